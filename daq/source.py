@@ -1,0 +1,65 @@
+"""The one interface every source of blocks implements: the NI card, the simulated card, a replay."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from daq.block import Block
+
+
+@runtime_checkable
+class BlockSource(Protocol):
+    """A stream of blocks on one hardware time base.
+
+    Life cycle: ``start()`` once, ``read_block()`` until it returns None (a finite source is done)
+    or the caller stops, then ``stop()``. ``stop()`` drains the samples still buffered (returned by
+    ``drain()``) and leaves any outputs in their safe state; it is safe to call twice and after an
+    error. Blocks come in order and contiguous: ``block.first_index`` equals the previous block's
+    ``end_index`` unless samples were lost, which is reported by raising ``DaqOverflowError``,
+    never by silently skipping.
+    """
+
+    @property
+    def channel_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def sample_rate_hz(self) -> float: ...
+
+    @property
+    def description(self) -> str:
+        """Which card or file this is, for the recording's provenance."""
+        ...
+
+    @property
+    def simulated(self) -> bool: ...
+
+    def start(self) -> None: ...
+
+    def read_block(self, timeout_s: float = 1.0) -> Block | None:
+        """The next block; None once a finite source has delivered everything.
+
+        Raises DaqOverflowError, DeviceLostError or DaqTimeoutError."""
+        ...
+
+    def drain(self) -> list[Block]:
+        """The blocks still buffered after the last read, taken before stopping."""
+        ...
+
+    def stop(self) -> None: ...
+
+
+class RigOutputs(Protocol):
+    """The rig's outputs: motor-drive speed setpoint (AO) and drive enable (DO)."""
+
+    def set_speed_setpoint_rpm(self, rpm: float) -> None: ...
+
+    def set_drive_enable(self, enabled: bool) -> None: ...
+
+    def safe_state(self) -> None:
+        """Setpoint 0 V and enable off. Must never raise: it runs on every fault path."""
+        ...
+
+
+def default_block_size(sample_rate_hz: float) -> int:
+    """About ten reads a second, never more than 10 000 samples a read."""
+    return max(1, min(10_000, round(sample_rate_hz * 0.1)))

@@ -1,0 +1,1 @@
+"""hwm-rig: gui layer."""

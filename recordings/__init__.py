@@ -1,0 +1,1 @@
+"""hwm-rig: recordings layer."""
