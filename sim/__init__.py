@@ -1,1 +1,52 @@
-"""hwm-rig: sim layer."""
+"""The 2-DOF tub model of the rig with the nonlinear friction-damper law (docs/model.md).
+
+Pure: numpy, scipy and its own compiled kernel; it imports no other layer of the project.
+"""
+
+from sim.metrics import SteadyState, half_peak_to_peak, steady_state
+from sim.model import LiveModel, SolverSettings, Trace
+from sim.parameters import (
+    Damper,
+    DamperLaw,
+    ParameterError,
+    RigParameters,
+    dampers_for,
+    parse_configuration,
+)
+from sim.run import SimulationResult, simulate
+from sim.speed import (
+    ConstantSpeed,
+    RampProfile,
+    SampledSpeed,
+    SpinSpeed,
+    rad_s_to_rpm,
+    rpm_to_rad_s,
+)
+from sim.sweep import SweepCase, SweepPoint, grid_cases, run_sweep
+
+__all__ = [
+    "ConstantSpeed",
+    "Damper",
+    "DamperLaw",
+    "LiveModel",
+    "ParameterError",
+    "RampProfile",
+    "RigParameters",
+    "SampledSpeed",
+    "SimulationResult",
+    "SolverSettings",
+    "SpinSpeed",
+    "SteadyState",
+    "SweepCase",
+    "SweepPoint",
+    "Trace",
+    "dampers_for",
+    "grid_cases",
+    "half_peak_to_peak",
+    "parse_configuration",
+    "rad_s_to_rpm",
+    "rpm_to_rad_s",
+    "run_sweep",
+    "simulate",
+    "steady_state",
+]

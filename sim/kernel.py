@@ -1,0 +1,150 @@
+"""The compiled integrator: classical RK4 with fixed sub-steps between requested output times.
+
+Why fixed-step RK4 rather than an adaptive solver: the forcing is smooth and periodic, the
+regularised friction law has a known stiffness (so a stable step is known in advance), and the live
+comparison must advance the model by exactly one DAQ block at a time and resume where it stopped.
+Accuracy against a tight-tolerance adaptive reference is measured in bench/bench_model.py.
+
+State layout (6 floats): x, y (m), vx, vy (m/s), phase φ (rad), dissipated energy E_d (J).
+Parameter layout (9 floats): see ``PARAMETER_LAYOUT``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+STATE_SIZE = 6
+PARAMETER_LAYOUT = ("mass", "m_r", "kxx", "kxy", "kyy", "c0", "c1", "c2", "stick_velocity")
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _derivatives(
+    state: npt.NDArray[np.float64],
+    cos_phase: float,
+    sin_phase: float,
+    omega: float,
+    alpha: float,
+    p: npt.NDArray[np.float64],
+    axes: npt.NDArray[np.float64],
+    counts: npt.NDArray[np.float64],
+    out: npt.NDArray[np.float64],
+) -> float:
+    """Write d(x, y, vx, vy, ·, E_d)/dt into ``out``; return the largest piston speed here.
+
+    The phase is not integrated here: it is known exactly from ω(t), so its sine and cosine come in
+    as arguments (and can be shared between RK4 stages at the same time)."""
+    x = state[0]
+    y = state[1]
+    vx = state[2]
+    vy = state[3]
+    fx = -(p[2] * x + p[3] * y)
+    fy = -(p[3] * x + p[4] * y)
+    eps2 = p[8] * p[8]
+    power = 0.0
+    fastest = 0.0
+    for j in range(axes.shape[0]):
+        ex = axes[j, 0]
+        ey = axes[j, 1]
+        v = vx * ex + vy * ey
+        speed = abs(v)
+        if speed > fastest:
+            fastest = speed
+        # Smooth sign(v) = v / sqrt(v² + ε²): odd, bounded, and F·v ≥ 0 so E_d never decreases.
+        force = counts[j] * (v / math.sqrt(v * v + eps2)) * (p[7] + p[6] * speed + p[5] * speed * speed)
+        fx -= force * ex
+        fy -= force * ey
+        power += force * v
+    w2 = omega * omega
+    fx += p[1] * (w2 * cos_phase + alpha * sin_phase)
+    fy += p[1] * (w2 * sin_phase - alpha * cos_phase)
+    out[0] = vx
+    out[1] = vy
+    out[2] = fx / p[0]
+    out[3] = fy / p[0]
+    out[4] = 0.0
+    out[5] = power
+    return fastest
+
+
+@numba.njit(cache=True, nogil=True)
+def advance(
+    state: npt.NDArray[np.float64],
+    time_s: float,
+    omega_rad_s: float,
+    out_times: npt.NDArray[np.float64],
+    out_omegas: npt.NDArray[np.float64],
+    p: npt.NDArray[np.float64],
+    axes: npt.NDArray[np.float64],
+    counts: npt.NDArray[np.float64],
+    max_step_s: float,
+    out: npt.NDArray[np.float64],
+) -> float:
+    """Advance ``state`` (in place) from ``time_s`` through every output time; fill ``out``.
+
+    ω is taken linear between consecutive known points (the current one, then each output time),
+    so φ̈ is constant over each interval and φ is an exact quadratic in time. Returns the largest
+    piston speed met on the way.
+    """
+    k1 = np.empty(STATE_SIZE)
+    k2 = np.empty(STATE_SIZE)
+    k3 = np.empty(STATE_SIZE)
+    k4 = np.empty(STATE_SIZE)
+    tmp = np.empty(STATE_SIZE)
+    fastest = 0.0
+    t = time_s
+    w = omega_rad_s
+    for i in range(out_times.shape[0]):
+        interval = out_times[i] - t
+        w_end = out_omegas[i]
+        if interval > 0.0:
+            alpha = (w_end - w) / interval
+            n_sub = int(math.ceil(interval / max_step_s - 1e-9))
+            h = interval / n_sub
+            # Phase advance to mid-step and end of step; constant over the interval when α = 0.
+            half_turn = w * 0.5 * h + alpha * h * h / 8.0
+            full_turn = w * h + alpha * h * h / 2.0
+            cos_half = math.cos(half_turn)
+            sin_half = math.sin(half_turn)
+            cos_full = math.cos(full_turn)
+            sin_full = math.sin(full_turn)
+            for k in range(n_sub):
+                w0 = w + alpha * (k * h)
+                w_mid = w0 + alpha * (0.5 * h)
+                w1 = w0 + alpha * h
+                if alpha != 0.0 and k > 0:
+                    half_turn = w0 * 0.5 * h + alpha * h * h / 8.0
+                    full_turn = w0 * h + alpha * h * h / 2.0
+                    cos_half = math.cos(half_turn)
+                    sin_half = math.sin(half_turn)
+                    cos_full = math.cos(full_turn)
+                    sin_full = math.sin(full_turn)
+                c0 = math.cos(state[4])
+                s0 = math.sin(state[4])
+                c_mid = c0 * cos_half - s0 * sin_half
+                s_mid = s0 * cos_half + c0 * sin_half
+                c1 = c0 * cos_full - s0 * sin_full
+                s1 = s0 * cos_full + c0 * sin_full
+                speed = _derivatives(state, c0, s0, w0, alpha, p, axes, counts, k1)
+                if speed > fastest:
+                    fastest = speed
+                for n in range(STATE_SIZE):
+                    tmp[n] = state[n] + 0.5 * h * k1[n]
+                _derivatives(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, k2)
+                for n in range(STATE_SIZE):
+                    tmp[n] = state[n] + 0.5 * h * k2[n]
+                _derivatives(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, k3)
+                for n in range(STATE_SIZE):
+                    tmp[n] = state[n] + h * k3[n]
+                _derivatives(tmp, c1, s1, w1, alpha, p, axes, counts, k4)
+                for n in range(STATE_SIZE):
+                    state[n] += (h / 6.0) * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
+                state[4] += full_turn
+            t = out_times[i]
+            w = w_end
+        for n in range(STATE_SIZE):
+            out[i, n] = state[n]
+    return fastest

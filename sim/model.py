@@ -1,0 +1,227 @@
+"""The 2-DOF tub model: one integrator for whole runs and for block-by-block streaming.
+
+``LiveModel.advance`` moves the model over the next stretch of time with that stretch's measured
+spin speed and resumes exactly where it stopped: the live comparison calls it once per DAQ block,
+and ``simulate`` calls it once for a whole run, so both uses share one code path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sim import kernel
+from sim.parameters import ParameterError, RigParameters
+
+FloatArray = npt.NDArray[np.float64]
+
+# RK4's stability interval on the negative real axis is about [-2.785, 0].
+_RK4_REAL_STABILITY = 2.785
+
+
+@dataclass(frozen=True, slots=True)
+class SolverSettings:
+    """Step control. The step is the smaller of ``max_step_s`` and a fraction of the explicit
+    stability limit set by the friction law's steepest slope (C2/ε at v = 0)."""
+
+    max_step_s: float = 1e-3
+    stability_fraction: float = 0.7
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_step_s) and self.max_step_s > 0):
+            raise ParameterError(f"max_step_s = {self.max_step_s!r}: must be > 0")
+        if not 0 < self.stability_fraction <= 1:
+            raise ParameterError(
+                f"stability_fraction = {self.stability_fraction!r}: must be in (0, 1]"
+            )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class CompiledParameters:
+    """The arrays the kernel takes, derived once from RigParameters."""
+
+    vector: FloatArray
+    axes: FloatArray
+    counts: FloatArray
+    damper_axes: FloatArray
+    spring_axes: FloatArray
+    step_s: float
+
+    @classmethod
+    def build(cls, params: RigParameters, settings: SolverSettings) -> CompiledParameters:
+        springs = np.array(params.spring_axes, dtype=np.float64)
+        stiffness = params.spring_stiffness_n_m * (springs.T @ springs)
+        law = params.damper_law
+        vector = np.array(
+            [
+                params.tub_mass_kg,
+                params.unbalance_mass_kg * params.unbalance_radius_m,
+                stiffness[0, 0],
+                stiffness[0, 1],
+                stiffness[1, 1],
+                law.c0,
+                law.c1,
+                law.c2,
+                params.stick_velocity_m_s,
+            ],
+            dtype=np.float64,
+        )
+        # Dampers sharing an axis act as one with a multiple of the force: fewer evaluations.
+        grouped: dict[tuple[float, float], int] = {}
+        for damper in params.dampers:
+            grouped[damper.axis] = grouped.get(damper.axis, 0) + 1
+        axes = np.array(list(grouped) or [(0.0, 1.0)], dtype=np.float64).reshape(-1, 2)
+        counts = np.array(list(grouped.values()) or [0], dtype=np.float64)
+        slope = float(np.sum(counts)) * (law.c2 / params.stick_velocity_m_s + law.c1)
+        rate = slope / params.tub_mass_kg
+        step = settings.max_step_s
+        if rate > 0:
+            step = min(step, settings.stability_fraction * _RK4_REAL_STABILITY / rate)
+        damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
+        return cls(vector, axes, counts, damper_axes, springs, step)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Trace:
+    """The model's output at the requested times, with the forces the load cells would read."""
+
+    params: RigParameters
+    times_s: FloatArray
+    omega_rad_s: FloatArray
+    states: FloatArray  # (n, 6): x, y, vx, vy, phase, E_d
+    damper_axes: FloatArray
+    spring_axes: FloatArray
+    max_piston_speed_m_s: float
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.times_s.shape[0])
+
+    @property
+    def x_m(self) -> FloatArray:
+        return self.states[:, 0]
+
+    @property
+    def y_m(self) -> FloatArray:
+        return self.states[:, 1]
+
+    @property
+    def vx_m_s(self) -> FloatArray:
+        return self.states[:, 2]
+
+    @property
+    def vy_m_s(self) -> FloatArray:
+        return self.states[:, 3]
+
+    @property
+    def phase_rad(self) -> FloatArray:
+        return self.states[:, 4]
+
+    @property
+    def dissipated_energy_j(self) -> FloatArray:
+        return self.states[:, 5]
+
+    @property
+    def beyond_fit_range(self) -> bool:
+        """True when some piston moved faster than the damper law was fitted for."""
+        return self.max_piston_speed_m_s > self.params.damper_law.valid_speed_m_s
+
+    @property
+    def piston_speeds_m_s(self) -> FloatArray:
+        """(n_dampers, n) piston velocity along each damper's axis (extension positive)."""
+        return self.damper_axes @ self.states[:, 2:4].T
+
+    @property
+    def damper_forces_n(self) -> FloatArray:
+        """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads."""
+        v = self.piston_speeds_m_s
+        law = self.params.damper_law
+        speed = np.abs(v)
+        eps = self.params.stick_velocity_m_s
+        return (v / np.sqrt(v * v + eps * eps)) * (law.c2 + law.c1 * speed + law.c0 * speed * speed)
+
+    @property
+    def spring_forces_n(self) -> FloatArray:
+        """(2, n) spring tension (right, left) including the static preload the cells also read.
+
+        Moving the tub toward a spring's anchor shortens the spring and lowers its tension."""
+        along = self.spring_axes @ self.states[:, 0:2].T
+        return self.params.spring_preload_n - self.params.spring_stiffness_n_m * along
+
+
+class LiveModel:
+    """A model state that advances over successive stretches of time.
+
+    It starts at rest at the static equilibrium at ``start_time_s`` with phase ``initial_phase_rad``.
+    ω between calls is taken linear from the last known speed to the first of the next call.
+    """
+
+    def __init__(
+        self,
+        params: RigParameters,
+        settings: SolverSettings | None = None,
+        *,
+        start_time_s: float = 0.0,
+        initial_phase_rad: float = 0.0,
+        initial_omega_rad_s: float | None = None,
+    ) -> None:
+        self.params = params
+        self.settings = settings or SolverSettings()
+        self._compiled = CompiledParameters.build(params, self.settings)
+        self._state = np.zeros(kernel.STATE_SIZE, dtype=np.float64)
+        self._state[4] = initial_phase_rad
+        self._time_s = float(start_time_s)
+        self._omega: float | None = initial_omega_rad_s
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    @property
+    def step_s(self) -> float:
+        """The integration step in use."""
+        return self._compiled.step_s
+
+    @property
+    def state(self) -> FloatArray:
+        """A copy of x, y, vx, vy, phase, E_d."""
+        return self._state.copy()
+
+    @property
+    def phase_rad(self) -> float:
+        return float(self._state[4])
+
+    def shift_phase(self, delta_rad: float) -> None:
+        """Turn the unbalance by ``delta_rad``: used to align the model's phase with the rig's."""
+        self._state[4] += delta_rad
+
+    def advance(self, times_s: FloatArray, omega_rad_s: FloatArray) -> Trace:
+        times = np.ascontiguousarray(times_s, dtype=np.float64)
+        omegas = np.ascontiguousarray(omega_rad_s, dtype=np.float64)
+        if times.ndim != 1 or times.shape != omegas.shape:
+            raise ValueError("times and omegas must be 1-D arrays of the same length")
+        if times.size and (times[0] < self._time_s or np.any(np.diff(times) <= 0)):
+            raise ValueError(
+                f"output times must be increasing and start at or after the model time "
+                f"{self._time_s:.6f} s (got {times[0]:.6f} s)"
+            )
+        if not np.all(np.isfinite(omegas)):
+            raise ValueError("spin speeds must be finite")
+        out = np.empty((times.size, kernel.STATE_SIZE), dtype=np.float64)
+        fastest = 0.0
+        if times.size:
+            start_omega = self._omega if self._omega is not None else float(omegas[0])
+            c = self._compiled
+            fastest = kernel.advance(
+                self._state, self._time_s, start_omega, times, omegas,
+                c.vector, c.axes, c.counts, c.step_s, out,
+            )
+            self._time_s = float(times[-1])
+            self._omega = float(omegas[-1])
+        return Trace(
+            self.params, times, omegas, out, self._compiled.damper_axes,
+            self._compiled.spring_axes, float(fastest),
+        )
