@@ -54,7 +54,9 @@ def _derivatives(
         if speed > fastest:
             fastest = speed
         # Smooth sign(v) = v / sqrt(v² + ε²): odd, bounded, and F·v ≥ 0 so E_d never decreases.
-        force = counts[j] * (v / math.sqrt(v * v + eps2)) * (p[7] + p[6] * speed + p[5] * speed * speed)
+        force = (
+            counts[j] * (v / math.sqrt(v * v + eps2)) * (p[7] + p[6] * speed + p[5] * speed * speed)
+        )
         fx -= force * ex
         fy -= force * ey
         power += force * v
@@ -102,7 +104,7 @@ def advance(
         w_end = out_omegas[i]
         if interval > 0.0:
             alpha = (w_end - w) / interval
-            n_sub = int(math.ceil(interval / max_step_s - 1e-9))
+            n_sub = math.ceil(interval / max_step_s - 1e-9)
             h = interval / n_sub
             # Phase advance to mid-step and end of step; constant over the interval when α = 0.
             half_turn = w * 0.5 * h + alpha * h * h / 8.0

@@ -128,7 +128,9 @@ def steady_state(trace: Trace, window_s: float = 2.0) -> SteadyState:
     repeatability = math.nan
     if revolutions >= 2:
         centres = np.interp(
-            2 * math.pi * (np.ceil(phase[0] / (2 * math.pi)) + np.arange(revolutions) + 0.5), phase, t
+            2 * math.pi * (np.ceil(phase[0] / (2 * math.pi)) + np.arange(revolutions) + 0.5),
+            phase,
+            t,
         )
         drift_x = float(np.polyfit(centres, means[:, 0], 1)[0])
         drift_y = float(np.polyfit(centres, means[:, 1], 1)[0])

@@ -155,7 +155,7 @@ class Trace:
 class LiveModel:
     """A model state that advances over successive stretches of time.
 
-    It starts at rest at the static equilibrium at ``start_time_s`` with phase ``initial_phase_rad``.
+    It starts at rest at the static equilibrium at ``start_time_s``, phase ``initial_phase_rad``.
     ω between calls is taken linear from the last known speed to the first of the next call.
     """
 
@@ -216,12 +216,25 @@ class LiveModel:
             start_omega = self._omega if self._omega is not None else float(omegas[0])
             c = self._compiled
             fastest = kernel.advance(
-                self._state, self._time_s, start_omega, times, omegas,
-                c.vector, c.axes, c.counts, c.step_s, out,
+                self._state,
+                self._time_s,
+                start_omega,
+                times,
+                omegas,
+                c.vector,
+                c.axes,
+                c.counts,
+                c.step_s,
+                out,
             )
             self._time_s = float(times[-1])
             self._omega = float(omegas[-1])
         return Trace(
-            self.params, times, omegas, out, self._compiled.damper_axes,
-            self._compiled.spring_axes, float(fastest),
+            self.params,
+            times,
+            omegas,
+            out,
+            self._compiled.damper_axes,
+            self._compiled.spring_axes,
+            float(fastest),
         )

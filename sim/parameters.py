@@ -42,7 +42,9 @@ def _require_positive(name: str, value: float) -> None:
 def _require_angle(name: str, value: float, low: float, high: float) -> None:
     _require_finite(name, value)
     if not low < value < high:
-        raise ParameterError(f"{name} = {value!r}°: must lie strictly between {low:g}° and {high:g}°")
+        raise ParameterError(
+            f"{name} = {value!r}°: must lie strictly between {low:g}° and {high:g}°"
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,7 +193,9 @@ class RigParameters:
     def paper_rig(cls, configuration: str = "1R2L", theta_d_deg: float = 33.0) -> RigParameters:
         return cls(dampers=dampers_for(configuration, theta_d_deg))
 
-    def with_configuration(self, configuration: str, theta_d_deg: float | None = None) -> RigParameters:
+    def with_configuration(
+        self, configuration: str, theta_d_deg: float | None = None
+    ) -> RigParameters:
         """The same rig with other dampers, e.g. ``with_configuration('2R2L', 30)``."""
         angle = theta_d_deg if theta_d_deg is not None else self.theta_d_deg
         return replace(self, dampers=dampers_for(configuration, angle))
@@ -215,7 +219,11 @@ class RigParameters:
     @property
     def spring_preload_n(self) -> float:
         """Static tension in each spring: the pair carries the tub's weight."""
-        return self.tub_mass_kg * self.gravity_m_s2 / (2.0 * math.cos(math.radians(self.spring_angle_deg)))
+        return (
+            self.tub_mass_kg
+            * self.gravity_m_s2
+            / (2.0 * math.cos(math.radians(self.spring_angle_deg)))
+        )
 
     def as_dict(self) -> dict[str, object]:
         """Plain values for reports and JSON."""

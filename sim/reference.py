@@ -45,8 +45,13 @@ def reference_states(
         return np.concatenate([velocity, total / mass, [omega, float(force @ v)]])
 
     solution = solve_ivp(
-        rhs, (0.0, float(times_s[-1])), np.zeros(6), method=method, t_eval=times_s,
-        rtol=rtol, atol=atol,
+        rhs,
+        (0.0, float(times_s[-1])),
+        np.zeros(6),
+        method=method,
+        t_eval=times_s,
+        rtol=rtol,
+        atol=atol,
     )
     if not solution.success:
         raise RuntimeError(f"reference solver failed: {solution.message}")

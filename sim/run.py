@@ -31,7 +31,7 @@ def _check_run(duration_s: float, output_rate_hz: float, window_s: float) -> Non
         raise ParameterError(f"duration = {duration_s!r} s: at most 3600 s in one run")
     if not (math.isfinite(output_rate_hz) and output_rate_hz > 0):
         raise ParameterError(f"output rate = {output_rate_hz!r} Hz: must be > 0")
-    if not (math.isfinite(window_s) and 0 < window_s):
+    if not (math.isfinite(window_s) and window_s > 0):
         raise ParameterError(f"steady-state window = {window_s!r} s: must be > 0")
 
 
@@ -49,7 +49,7 @@ def simulate(
     params = params or RigParameters()
     spin = ConstantSpeed(float(speed)) if isinstance(speed, int | float) else speed
     _check_run(duration_s, output_rate_hz, window_s)
-    n_out = int(round(duration_s * output_rate_hz))
+    n_out = round(duration_s * output_rate_hz)
     times = np.arange(n_out + 1, dtype=np.float64) / output_rate_hz
     model = LiveModel(params, settings, initial_phase_rad=initial_phase_rad)
     trace = model.advance(times, spin.omega_at(times))

@@ -69,7 +69,9 @@ class RampProfile:
             raise ParameterError(f"speed profile speeds {self.rpm}: must be >= 0 rpm")
 
     @classmethod
-    def spin(cls, rpm: float, ramp_s: float, hold_s: float, ramp_down_s: float | None = None) -> RampProfile:
+    def spin(
+        cls, rpm: float, ramp_s: float, hold_s: float, ramp_down_s: float | None = None
+    ) -> RampProfile:
         down = ramp_s if ramp_down_s is None else ramp_down_s
         for name, value in (("ramp_s", ramp_s), ("hold_s", hold_s), ("ramp_down_s", down)):
             if not math.isfinite(value) or value <= 0:
@@ -99,7 +101,9 @@ class SampledSpeed:
 
     def __post_init__(self) -> None:
         if self.sample_times_s.shape != self.omega_rad_s.shape or self.sample_times_s.ndim != 1:
-            raise ParameterError("measured speed: times and speeds must be 1-D arrays of one length")
+            raise ParameterError(
+                "measured speed: times and speeds must be 1-D arrays of one length"
+            )
         if self.sample_times_s.size == 0 or np.any(np.diff(self.sample_times_s) <= 0):
             raise ParameterError("measured speed: times must be non-empty and strictly increasing")
         if not np.all(np.isfinite(self.omega_rad_s)) or np.any(self.omega_rad_s < 0):

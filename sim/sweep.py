@@ -46,21 +46,25 @@ def grid_cases(
     configs = list(configurations) if configurations is not None else [base.configuration]
     angles = list(theta_d_deg) if theta_d_deg is not None else [base.theta_d_deg]
     extra = overrides or {}
+    rpm_list = [float(r) for r in rpm]
     for name in extra:
         if name not in RigParameters.__dataclass_fields__ or name in ("dampers", "damper_law"):
             raise ParameterError(f"sweep parameter {name!r}: not a numeric rig parameter")
     names = list(extra)
+    value_lists = [[float(v) for v in extra[n]] for n in names]
     cases: list[SweepCase] = []
-    for config, angle, speed, *values in itertools.product(
-        configs, angles, list(rpm), *[list(extra[n]) for n in names]
-    ):
-        params = base.with_configuration(config, angle)
-        if names:
-            params = replace(params, **dict(zip(names, values, strict=True)))
-        label = f"{config} θD={angle:g}° {speed:g} rpm" + "".join(
-            f" {n}={v:g}" for n, v in zip(names, values, strict=True)
-        )
-        cases.append(SweepCase(params, float(speed), duration_s, label))
+    for config in configs:
+        for angle in angles:
+            for speed in rpm_list:
+                for values in itertools.product(*value_lists):
+                    params = base.with_configuration(config, angle)
+                    changes: dict[str, float] = dict(zip(names, values, strict=True))
+                    if changes:
+                        params = replace(params, **changes)  # type: ignore[arg-type]
+                    label = f"{config} θD={angle:g}° {speed:g} rpm" + "".join(
+                        f" {n}={v:g}" for n, v in changes.items()
+                    )
+                    cases.append(SweepCase(params, speed, duration_s, label))
     return cases
 
 
