@@ -54,12 +54,15 @@ class Block:
 
     def times_s(self) -> npt.NDArray[np.float64]:
         """Time of every sample since the start of acquisition."""
-        return (self.first_index + np.arange(self.n_samples, dtype=np.float64)) / self.sample_rate_hz
+        indices = self.first_index + np.arange(self.n_samples, dtype=np.float64)
+        return indices / self.sample_rate_hz
 
     def channel(self, name: str) -> npt.NDArray[np.float64]:
         """One channel's row; raises KeyError naming the channels that exist."""
         try:
             row = self.channel_names.index(name)
         except ValueError:
-            raise KeyError(f"no channel {name!r} in block; channels are {self.channel_names}") from None
+            raise KeyError(
+                f"no channel {name!r} in block; channels are {self.channel_names}"
+            ) from None
         return self.volts[row]

@@ -1,4 +1,5 @@
-"""The one interface every source of blocks implements: the NI card, the simulated card, a replay."""
+"""The one interface every source of blocks implements: the NI card, the simulated card, a
+replay."""
 
 from __future__ import annotations
 

@@ -1,0 +1,109 @@
+"""What a card can do: the NI USB-6251's published limits, or the limits a real device reports."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+_T = TypeVar("_T")
+
+
+def _names(prefix: str, count: int) -> tuple[str, ...]:
+    return tuple(f"{prefix}{i}" for i in range(count))
+
+
+@dataclass(frozen=True, slots=True)
+class DeviceSpec:
+    """The limits ``validate`` checks a configuration against.
+
+    Physical channels are relative to the device ("ai0", "ao1", "port0/line3", "ctr0").
+    Differential input i uses the pair ai<i> / ai<i + n_differential>; so a differential channel
+    must be on ai0…ai<n_differential-1> and occupies its partner too.
+    """
+
+    product_type: str
+    ai_physical_channels: tuple[str, ...]
+    n_differential: int
+    ai_resolution_bits: int
+    ai_max_single_channel_rate_hz: float
+    ai_max_multi_channel_rate_hz: float
+    ai_min_rate_hz: float
+    ai_voltage_ranges_v: tuple[float, ...]
+    ao_physical_channels: tuple[str, ...]
+    ao_max_volts: float
+    do_lines: tuple[str, ...]
+    counters: tuple[str, ...]
+    counter_bits: int
+    source: str = "spec"
+
+    def differential_partner(self, physical_channel: str) -> str | None:
+        """The negative input of a differential channel, None when it cannot be differential."""
+        index = self.ai_physical_channels.index(physical_channel)
+        if index >= self.n_differential:
+            return None
+        return self.ai_physical_channels[index + self.n_differential]
+
+
+USB_6251 = DeviceSpec(
+    product_type="USB-6251",
+    ai_physical_channels=_names("ai", 16),
+    n_differential=8,
+    ai_resolution_bits=16,
+    ai_max_single_channel_rate_hz=1.25e6,
+    ai_max_multi_channel_rate_hz=1.00e6,
+    ai_min_rate_hz=0.0,
+    ai_voltage_ranges_v=(10.0, 5.0, 2.0, 1.0, 0.5, 0.2, 0.1),
+    ao_physical_channels=_names("ao", 2),
+    ao_max_volts=10.0,
+    # 8 correlated lines on port0, 8 static lines each on port1 and port2 (the PFI lines).
+    do_lines=tuple(f"port{port}/line{line}" for port in range(3) for line in range(8)),
+    counters=_names("ctr", 2),
+    counter_bits=32,
+)
+"""The NI USB-6251 (M Series) as its specification states it."""
+
+
+def _relative(names: Any) -> tuple[str, ...]:
+    # nidaqmx names physical channels "Dev1/ai0"; configurations name them "ai0".
+    return tuple(str(name).split("/", 1)[1] if "/" in str(name) else str(name) for name in names)
+
+
+def _symmetric_ranges(pairs: Any) -> tuple[float, ...]:
+    """``ai_voltage_rngs`` is a flat list of (low, high) pairs; keep the symmetric ones as ±high."""
+    values = [float(v) for v in pairs]
+    ranges = {values[i + 1] for i in range(0, len(values) - 1, 2) if values[i] == -values[i + 1]}
+    if not ranges:
+        raise ValueError("no symmetric ranges")
+    return tuple(sorted(ranges, reverse=True))
+
+
+def spec_from_device(device: Any, fallback: DeviceSpec = USB_6251) -> DeviceSpec:
+    """The limits an nidaqmx ``Device`` reports, field by field; a field the device (or driver
+    version) cannot tell keeps the fallback's value, so a partial answer is still used."""
+    changes: dict[str, Any] = {}
+    sourced: list[str] = []
+
+    def take(field: str, read: Callable[[], _T]) -> None:
+        try:
+            value = read()
+        except Exception:  # any driver failure means "cannot tell": keep the spec
+            return
+        changes[field] = value
+        sourced.append(field)
+
+    take("product_type", lambda: str(device.product_type))
+    take("ai_physical_channels", lambda: _relative(device.ai_physical_chans.channel_names))
+    take("ai_max_single_channel_rate_hz", lambda: float(device.ai_max_single_chan_rate))
+    take("ai_max_multi_channel_rate_hz", lambda: float(device.ai_max_multi_chan_rate))
+    take("ai_min_rate_hz", lambda: float(device.ai_min_rate))
+    take("ai_voltage_ranges_v", lambda: _symmetric_ranges(device.ai_voltage_rngs))
+    take("ao_physical_channels", lambda: _relative(device.ao_physical_chans.channel_names))
+    take("do_lines", lambda: _relative(device.do_lines.channel_names))
+    take("counters", lambda: _relative(device.ci_physical_chans.channel_names))
+    take("counter_bits", lambda: int(device.ci_max_size))
+    if "ai_physical_channels" in changes:
+        changes["n_differential"] = len(changes["ai_physical_channels"]) // 2
+    source = "device" if len(sourced) == 10 else ("device+spec" if sourced else "spec")
+    return dataclasses.replace(fallback, source=source, **changes)

@@ -1,0 +1,300 @@
+"""A simulated NI USB-6251 wired to the virtual rig: the backend of every test and demo.
+
+It behaves like the real card seen through ``BlockSource``: blocks in order on one sample clock,
+16-bit quantised volts, a finite buffer that overflows when the consumer falls behind (real-time
+mode), drain before stop, outputs that drive the virtual motor. Samples are produced when read, a
+block at a time (vectorised noise and quantisation, the model advanced once per block), so the
+card needs no thread of its own.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+
+from daq.block import Block
+from daq.buffering import buffer_size_for
+from daq.clock import Clock, SystemClock
+from daq.config import AcquisitionConfig
+from daq.device_spec import USB_6251, DeviceSpec
+from daq.errors import (
+    DaqConfigurationError,
+    DaqError,
+    DaqOverflowError,
+    DaqTimeoutError,
+    DeviceLostError,
+)
+from daq.faults import FaultPlan
+from daq.sensors import FloatArray, quantise
+from daq.validation import validate
+from daq.virtual_rig import RigSignals, VirtualRig
+
+
+class SimulatedCard:
+    """A ``BlockSource`` for the simulated USB-6251; its outputs are ``card.outputs``.
+
+    ``realtime=True`` paces blocks by ``clock`` (a block is returned once the clock has passed its
+    last sample) and raises DaqOverflowError, as DAQmx -200279, when the consumer leaves more
+    unread samples than the buffer holds. ``realtime=False`` delivers as fast as it is read
+    (tests, offline runs); there is then nothing "in the buffer" to drain. The same ``seed`` gives
+    the same samples in both modes.
+    """
+
+    def __init__(
+        self,
+        config: AcquisitionConfig,
+        *,
+        rig: VirtualRig | None = None,
+        clock: Clock | None = None,
+        realtime: bool = True,
+        seed: int = 0,
+        faults: FaultPlan | None = None,
+        spec: DeviceSpec = USB_6251,
+    ) -> None:
+        validate(config, spec)
+        self.config = config
+        self.rig = rig if rig is not None else VirtualRig()
+        self.spec = spec
+        self.clock: Clock = clock if clock is not None else SystemClock()
+        self.realtime = realtime
+        self.seed = seed
+        self.faults = faults if faults is not None else FaultPlan()
+        self._rate = float(config.sample_rate_hz)
+        self._block = config.samples_per_block
+        self.buffer_size = buffer_size_for(self._rate, self._block)
+        self._total = config.samples_per_channel
+        analog = config.analog_channels
+        speed = config.speed_input
+        setpoint = config.speed_setpoint
+        self._signals = RigSignals(
+            self.rig,
+            tuple(channel.physical_channel for channel in analog),
+            speed.counter if speed is not None and speed.kind == "tach" else None,
+            setpoint_volts_per_rpm=setpoint.volts_per_rpm if setpoint is not None else 0.01,
+            tach_pulses_per_rev=speed.pulses_per_rev if speed is not None else 1.0,
+            tach_min_frequency_hz=speed.min_frequency_hz if speed is not None else 1.0,
+        )
+        self._ranges = np.array([c.range_v for c in analog], dtype=np.float64)[:, None]
+        self._noise = self._signals.noise_v
+        self._n_analog = len(analog)
+        self._rng = np.random.default_rng(seed)
+        self._state = "configured"
+        self._failure: DaqError | None = None
+        self._next_index = 0
+        self._t0 = 0.0
+        self._drained: list[Block] | None = None
+        self.outputs = SimulatedOutputs(self, config)
+
+    # -- BlockSource ------------------------------------------------------------------------
+
+    @property
+    def channel_names(self) -> tuple[str, ...]:
+        return self.config.channel_names
+
+    @property
+    def sample_rate_hz(self) -> float:
+        return self._rate
+
+    @property
+    def description(self) -> str:
+        mode = "real time" if self.realtime else "as fast as possible"
+        return f"simulated NI {self.spec.product_type} (seed {self.seed}, {mode})"
+
+    @property
+    def simulated(self) -> bool:
+        return True
+
+    @property
+    def device_lost(self) -> bool:
+        return isinstance(self._failure, DeviceLostError)
+
+    def start(self) -> None:
+        if self._state != "configured":
+            raise RuntimeError(f"the simulated card cannot start: it is {self._state}")
+        self._t0 = self.clock.now()
+        self._state = "running"
+
+    def read_block(self, timeout_s: float = 1.0) -> Block | None:
+        if self._state != "running":
+            raise RuntimeError(f"read_block on a card that is {self._state}")
+        if self._failure is not None:
+            raise self._failure
+        if self._total is not None and self._next_index >= self._total:
+            return None
+        first = self._next_index
+        end = first + self._block if self._total is None else min(first + self._block, self._total)
+        self._strike_faults(end, timeout_s)
+        if self.realtime:
+            now = self.clock.now()
+            self._check_overflow(now)
+            deadline = self._t0 + end / self._rate
+            if deadline - now > timeout_s:
+                self.clock.sleep_until(now + timeout_s)
+                raise DaqTimeoutError(
+                    f"no block within {timeout_s:g} s: the next one completes at sample {end}, "
+                    f"{deadline - now:.3f} s from now"
+                )
+            self.clock.sleep_until(deadline)
+        return self._produce(first, end)
+
+    def drain(self) -> list[Block]:
+        """In real time: every sample acquired but not read yet, as blocks (the last one may be
+        short). After ``stop()``: what stop drained. Raises DaqOverflowError if they were lost."""
+        if self._drained is not None:
+            drained, self._drained = self._drained, []
+            return drained
+        if self._state != "running" or self._failure is not None or not self.realtime:
+            return []
+        now = self.clock.now()
+        self._check_overflow(now)
+        acquired = self._acquired(now)
+        blocks: list[Block] = []
+        while self._next_index < acquired:
+            first = self._next_index
+            end = min(first + self._block, acquired)
+            if self._fault_at(end) is not None:
+                break
+            blocks.append(self._produce(first, end))
+        return blocks
+
+    def stop(self) -> None:
+        """Drain (kept for ``drain()``), stop acquiring, then put the outputs in the safe state."""
+        try:
+            if self._state == "running" and self._drained is None:
+                try:
+                    self._drained = self.drain()
+                except DaqError:
+                    self._drained = []
+            self._state = "stopped"
+        finally:
+            self.outputs.safe_state()
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _acquired(self, now: float) -> int:
+        acquired = math.floor((now - self._t0) * self._rate + 1e-9)
+        return acquired if self._total is None else min(acquired, self._total)
+
+    def _check_overflow(self, now: float) -> None:
+        unread = self._acquired(now) - self._next_index
+        if unread > self.buffer_size:
+            self._failure = DaqOverflowError(
+                f"samples lost: {unread} unread samples per channel exceed the "
+                f"{self.buffer_size}-sample buffer; sample {self._next_index} was overwritten "
+                "(the consumer did not keep up; as DAQmx error -200279)",
+                first_lost_index=self._next_index,
+            )
+            raise self._failure
+
+    def _fault_at(self, end: int) -> str | None:
+        plan = self.faults
+        for kind, limit in (
+            ("device_lost", plan.device_lost_after_samples),
+            ("overflow", plan.overflow_after_samples),
+            ("stall", plan.stall_after_samples),
+        ):
+            if limit is not None and end > limit:
+                return kind
+        return None
+
+    def _strike_faults(self, end: int, timeout_s: float) -> None:
+        kind = self._fault_at(end)
+        if kind == "device_lost":
+            self._failure = DeviceLostError(
+                f"simulated {self.spec.product_type} lost at sample {self._next_index} "
+                "(injected fault; as DAQmx error -50405)"
+            )
+            raise self._failure
+        if kind == "overflow":
+            self._failure = DaqOverflowError(
+                f"samples lost from sample {self._next_index} (injected fault; as DAQmx error "
+                "-200279)",
+                first_lost_index=self._next_index,
+            )
+            raise self._failure
+        if kind == "stall":
+            self.clock.sleep_until(self.clock.now() + timeout_s)
+            raise DaqTimeoutError(
+                f"no block within {timeout_s:g} s: the simulated card stalled at sample "
+                f"{self._next_index} (injected fault)"
+            )
+
+    def _produce(self, first: int, end: int) -> Block:
+        n = end - first
+        times = np.arange(first, end, dtype=np.float64) / self._rate
+        setpoint_v, enabled = self.outputs.pending()
+        self._signals.command(float(times[0]), setpoint_v, enabled)
+        rows = self._n_analog + (1 if self.config.has_tach else 0)
+        volts = np.empty((rows, n), dtype=np.float64)
+        analog = volts[: self._n_analog]
+        tach = self._signals.produce(times, analog)
+        analog += self._rng.standard_normal((self._n_analog, n)) * self._noise
+        self._quantise(analog)
+        if self.config.has_tach:
+            volts[-1] = tach if tach is not None else 0.0
+        self._next_index = end
+        return Block(first, self._rate, self.channel_names, volts)
+
+    def _quantise(self, analog: FloatArray) -> None:
+        quantise(analog, self._ranges, self.spec.ai_resolution_bits)
+
+
+class SimulatedOutputs:
+    """The simulated card's AO speed setpoint and DO drive enable, driving the virtual motor.
+
+    Safe to call from any thread; a new value takes effect at the start of the next block the card
+    produces (at most one block, about 0.1 s, after the call).
+    """
+
+    def __init__(self, card: SimulatedCard, config: AcquisitionConfig) -> None:
+        self._card = card
+        self._setpoint = config.speed_setpoint
+        self._enable = config.drive_enable
+        self._lock = threading.Lock()
+        self._setpoint_v = 0.0
+        self._enabled = False
+
+    def pending(self) -> tuple[float, bool]:
+        with self._lock:
+            return self._setpoint_v, self._enabled
+
+    def set_speed_setpoint_rpm(self, rpm: float) -> None:
+        if self._setpoint is None:
+            raise DaqConfigurationError("speed_setpoint: no AO speed setpoint is configured")
+        volts = rpm * self._setpoint.volts_per_rpm
+        if not (math.isfinite(volts) and 0.0 <= volts <= self._setpoint.max_volts):
+            raise DaqConfigurationError(
+                f"speed_setpoint: {rpm:g} rpm is {volts:g} V, outside 0–"
+                f"{self._setpoint.max_volts:g} V ({self._setpoint.volts_per_rpm:g} V/rpm)"
+            )
+        self._check_alive()
+        with self._lock:
+            self._setpoint_v = volts
+
+    def set_drive_enable(self, enabled: bool) -> None:
+        if self._enable is None:
+            raise DaqConfigurationError("drive_enable: no DO enable line is configured")
+        self._check_alive()
+        with self._lock:
+            self._enabled = bool(enabled)
+
+    def safe_state(self) -> None:
+        # A lost card cannot be written, but the virtual drive still sees its inputs drop (a real
+        # USB-6251 powers down its outputs to 0 V when it loses the bus).
+        with self._lock:
+            self._setpoint_v = 0.0
+            self._enabled = False
+
+    @property
+    def setpoint_v(self) -> float:
+        return self.pending()[0]
+
+    @property
+    def enabled(self) -> bool:
+        return self.pending()[1]
+
+    def _check_alive(self) -> None:
+        if self._card.device_lost:
+            raise DeviceLostError(f"simulated {self._card.spec.product_type} is lost")

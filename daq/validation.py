@@ -1,0 +1,153 @@
+"""Check a configuration against a card's limits before anything starts.
+
+Every problem is a DaqConfigurationError naming the channel or field, the value and the limit, so
+the operator can fix the rig file without reading the DAQmx manual.
+"""
+
+from __future__ import annotations
+
+import math
+
+from daq.buffering import buffer_size_for
+from daq.config import AcquisitionConfig, AnalogInputChannel
+from daq.device_spec import DeviceSpec
+from daq.errors import DaqConfigurationError
+
+_TERMINALS = ("differential", "rse", "nrse")
+
+
+def _fmt_rate(hz: float) -> str:
+    return f"{hz:,.0f} S/s"
+
+
+def _check_channel(channel: AnalogInputChannel, spec: DeviceSpec, owners: dict[str, str]) -> None:
+    where = f"channel {channel.name!r}"
+    card = spec.product_type
+    if channel.physical_channel not in spec.ai_physical_channels:
+        raise DaqConfigurationError(
+            f"{where}: physical channel {channel.physical_channel} does not exist on a {card} "
+            f"(analog inputs are {spec.ai_physical_channels[0]}–{spec.ai_physical_channels[-1]})"
+        )
+    if channel.terminal not in _TERMINALS:
+        raise DaqConfigurationError(
+            f"{where}: terminal {channel.terminal!r} is not one of {', '.join(_TERMINALS)}"
+        )
+    if channel.range_v not in spec.ai_voltage_ranges_v:
+        ranges = ", ".join(f"±{r:g}" for r in spec.ai_voltage_ranges_v)
+        raise DaqConfigurationError(
+            f"{where}: range ±{channel.range_v:g} V is not one a {card} has (its ranges are "
+            f"{ranges} V)"
+        )
+    used = [channel.physical_channel]
+    if channel.terminal == "differential":
+        partner = spec.differential_partner(channel.physical_channel)
+        if partner is None:
+            first = spec.ai_physical_channels[0]
+            last = spec.ai_physical_channels[spec.n_differential - 1]
+            raise DaqConfigurationError(
+                f"{where}: physical channel {channel.physical_channel} cannot be differential on "
+                f"a {card} (differential pairs are {first}–{last})"
+            )
+        used.append(partner)
+    for physical in used:
+        if physical in owners:
+            raise DaqConfigurationError(
+                f"{where}: input {physical} is already used by channel {owners[physical]!r} "
+                "(a differential channel also occupies its partner ai<n+8>)"
+            )
+        owners[physical] = channel.name
+
+
+def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
+    """Raise DaqConfigurationError for the first thing ``spec``'s card cannot do."""
+    card = spec.product_type
+    analog = config.analog_channels
+    if not analog:
+        raise DaqConfigurationError("channels: a run needs at least one analog input channel")
+    names = config.channel_names
+    for name in names:
+        if names.count(name) > 1:
+            raise DaqConfigurationError(f"channel {name!r}: the name is used twice")
+    if not (math.isfinite(config.sample_rate_hz) and config.sample_rate_hz > 0):
+        raise DaqConfigurationError(
+            f"sample_rate_hz: {config.sample_rate_hz} must be a positive, finite rate"
+        )
+    if config.sample_rate_hz < spec.ai_min_rate_hz:
+        raise DaqConfigurationError(
+            f"sample_rate_hz: {config.sample_rate_hz:g} S/s is below the {card}'s minimum "
+            f"{spec.ai_min_rate_hz:g} S/s"
+        )
+    owners: dict[str, str] = {}
+    for channel in analog:
+        _check_channel(channel, spec, owners)
+
+    n = len(analog)
+    if n == 1 and config.sample_rate_hz > spec.ai_max_single_channel_rate_hz:
+        raise DaqConfigurationError(
+            f"sample_rate_hz: {_fmt_rate(config.sample_rate_hz)} on one channel is over the "
+            f"{card}'s single-channel limit of {_fmt_rate(spec.ai_max_single_channel_rate_hz)}"
+        )
+    aggregate = config.sample_rate_hz * n
+    if n > 1 and aggregate > spec.ai_max_multi_channel_rate_hz:
+        raise DaqConfigurationError(
+            f"sample_rate_hz: {_fmt_rate(config.sample_rate_hz)} × {n} channels = "
+            f"{_fmt_rate(aggregate)} is over the {card}'s aggregate limit of "
+            f"{_fmt_rate(spec.ai_max_multi_channel_rate_hz)} (at most "
+            f"{_fmt_rate(math.floor(spec.ai_max_multi_channel_rate_hz / n))} per channel)"
+        )
+
+    block = config.samples_per_block
+    if block < 1:
+        raise DaqConfigurationError(f"block_size: {block} must be at least 1 sample")
+    buffer = buffer_size_for(config.sample_rate_hz, block)
+    if block > buffer // 2:
+        raise DaqConfigurationError(
+            f"block_size: {block} samples is more than half the {buffer}-sample buffer"
+        )
+    if config.samples_per_channel is not None and config.samples_per_channel < 1:
+        raise DaqConfigurationError(
+            f"samples_per_channel: {config.samples_per_channel} must be at least 1 (or None to "
+            "run until stopped)"
+        )
+
+    speed = config.speed_input
+    if speed is not None and speed.kind not in ("tach", "monitor"):
+        raise DaqConfigurationError(f"speed_input: kind {speed.kind!r} is not 'tach' or 'monitor'")
+    if speed is not None and speed.kind == "tach":
+        if speed.counter not in spec.counters:
+            raise DaqConfigurationError(
+                f"speed_input {speed.name!r}: counter {speed.counter} does not exist on a {card} "
+                f"(counters are {', '.join(spec.counters)})"
+            )
+        if not speed.pulses_per_rev > 0:
+            raise DaqConfigurationError(
+                f"speed_input {speed.name!r}: pulses_per_rev {speed.pulses_per_rev} must be > 0"
+            )
+        if not 0 < speed.min_frequency_hz < speed.max_frequency_hz:
+            raise DaqConfigurationError(
+                f"speed_input {speed.name!r}: frequency span {speed.min_frequency_hz:g}–"
+                f"{speed.max_frequency_hz:g} Hz must satisfy 0 < min < max"
+            )
+
+    setpoint = config.speed_setpoint
+    if setpoint is not None:
+        if setpoint.physical_channel not in spec.ao_physical_channels:
+            raise DaqConfigurationError(
+                f"speed_setpoint: output {setpoint.physical_channel} does not exist on a {card} "
+                f"(analog outputs are {', '.join(spec.ao_physical_channels)})"
+            )
+        if not setpoint.volts_per_rpm > 0:
+            raise DaqConfigurationError(
+                f"speed_setpoint: volts_per_rpm {setpoint.volts_per_rpm} must be > 0"
+            )
+        if not 0 < setpoint.max_volts <= spec.ao_max_volts:
+            raise DaqConfigurationError(
+                f"speed_setpoint: max_volts {setpoint.max_volts:g} V must be in (0, "
+                f"{spec.ao_max_volts:g}] V, the {card}'s output range"
+            )
+    enable = config.drive_enable
+    if enable is not None and enable.line not in spec.do_lines:
+        raise DaqConfigurationError(
+            f"drive_enable: line {enable.line} does not exist on a {card} (digital lines are "
+            f"{spec.do_lines[0]}–{spec.do_lines[-1]})"
+        )

@@ -1,0 +1,188 @@
+"""The rig the simulated card is wired to: the 2-DOF model with its own "true" parameters, a motor
+drive, and the transducers, producing the volts each input would see.
+
+Its true parameters differ slightly from the nominal model's by default, so that comparing the
+measurement with the nominal live model shows a real, known difference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+import numpy.typing as npt
+
+from daq.drive import DriveModel, DriveParameters
+from daq.errors import DaqConfigurationError
+from daq.sensors import SimulatedSensors
+from sim import LiveModel, RigParameters
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def default_true_parameters(nominal: RigParameters | None = None) -> RigParameters:
+    """The virtual rig's "truth": the nominal rig with a 4 % larger unbalance radius and dampers
+    10 % stronger than the fitted law, differences a comparison must be able to see."""
+    base = nominal if nominal is not None else RigParameters()
+    return dataclasses.replace(
+        base,
+        unbalance_radius_m=base.unbalance_radius_m * 1.04,
+        damper_law=base.damper_law.scaled(1.1),
+    )
+
+
+DEFAULT_WIRING: Mapping[str, str] = MappingProxyType(
+    {
+        "ai0": "lvdt_x",
+        "ai1": "lvdt_y",
+        "ai2": "spring_right",
+        "ai3": "spring_left",
+        "ai4": "damper_0",
+        "ai5": "damper_1",
+        "ai6": "damper_2",
+        "ai7": "speed_monitor",
+        "ctr0": "tach",
+    }
+)
+"""Which transducer is on which input of the virtual rig (the bundled rig file uses the same).
+Signals: lvdt_x, lvdt_y, spring_right, spring_left, damper_<j> (order of the true parameters'
+dampers), speed_monitor on an AI; tach on a counter. An input wired to nothing reads a floating
+input's noise around 0 V; a counter wired to nothing reads 0 Hz."""
+
+
+@dataclass(frozen=True, slots=True)
+class VirtualRig:
+    """Everything about the simulated rig that is not the card: physics, drive, sensors, wiring.
+
+    ``true_parameters=None`` means ``default_true_parameters()``; ``tach_pulses_per_rev=None``
+    means the tach wheel has the pulses per revolution the configuration says.
+    """
+
+    true_parameters: RigParameters | None = None
+    sensors: SimulatedSensors = field(default_factory=SimulatedSensors)
+    drive: DriveParameters = field(default_factory=DriveParameters)
+    wiring: Mapping[str, str] = field(default_factory=lambda: DEFAULT_WIRING)
+    tach_pulses_per_rev: float | None = None
+
+    def parameters(self) -> RigParameters:
+        if self.true_parameters is not None:
+            return self.true_parameters
+        return default_true_parameters()
+
+
+class RigSignals:
+    """Turns the model's motion at the sample times into clean volts (before noise and ADC) for a
+    given list of inputs, and a tach's measured pulse frequency. One instance per run."""
+
+    def __init__(
+        self,
+        rig: VirtualRig,
+        analog_inputs: tuple[str, ...],
+        counter: str | None,
+        *,
+        setpoint_volts_per_rpm: float,
+        tach_pulses_per_rev: float = 1.0,
+        tach_min_frequency_hz: float = 1.0,
+    ) -> None:
+        self.rig = rig
+        self.parameters = rig.parameters()
+        self.model = LiveModel(self.parameters)
+        self.drive = DriveModel(rig.drive, setpoint_volts_per_rpm)
+        n_dampers = len(self.parameters.dampers)
+        known = {"lvdt_x", "lvdt_y", "spring_right", "spring_left", "speed_monitor", "tach"}
+        known |= {f"damper_{j}" for j in range(n_dampers)}
+        for physical, signal in rig.wiring.items():
+            if signal not in known:
+                raise DaqConfigurationError(
+                    f"virtual rig wiring: {physical} is wired to {signal!r}, which this rig does "
+                    f"not have ({n_dampers} dampers; signals are {', '.join(sorted(known))})"
+                )
+        self._signals = tuple(rig.wiring.get(physical) for physical in analog_inputs)
+        self._tach = counter is not None and rig.wiring.get(counter) == "tach"
+        self._pulses_per_rev = rig.tach_pulses_per_rev or tach_pulses_per_rev
+        self._tach_min_frequency_hz = tach_min_frequency_hz
+        # Tach state carried across blocks: the pulse count and time of the last pulse edge, and
+        # the frequency the counter last measured (a period measurement between two edges).
+        self._pulse_count = 0.0
+        self._last_edge_s = -math.inf
+        self._held_hz = 0.0
+
+    @property
+    def noise_v(self) -> FloatArray:
+        """Per-row noise (V) of the analog inputs, a column for broadcasting."""
+        s = self.rig.sensors
+        table = {
+            "lvdt_x": s.lvdt_noise_v,
+            "lvdt_y": s.lvdt_noise_v,
+            "speed_monitor": s.monitor_noise_v,
+        }
+        rows = [
+            table.get(sig, s.load_cell_noise_v) if sig is not None else s.floating_input_noise_v
+            for sig in self._signals
+        ]
+        return np.array(rows, dtype=np.float64)[:, None]
+
+    def command(self, time_s: float, setpoint_v: float, enabled: bool) -> None:
+        self.drive.command(time_s, setpoint_v=setpoint_v, enabled=enabled)
+
+    def produce(self, times_s: FloatArray, out: FloatArray) -> FloatArray | None:
+        """Fill ``out`` (analog inputs × samples) with clean volts at ``times_s``; return the tach
+        row (Hz) when a tach is wired to the configured counter, else None."""
+        omega = self.drive.omega_at(times_s)
+        trace = self.model.advance(times_s, omega)
+        s = self.rig.sensors
+        springs: FloatArray | None = None
+        dampers: FloatArray | None = None
+        for row, signal in enumerate(self._signals):
+            if signal is None:
+                out[row] = 0.0
+            elif signal == "lvdt_x":
+                out[row] = s.lvdt_volts(trace.x_m)
+            elif signal == "lvdt_y":
+                out[row] = s.lvdt_volts(trace.y_m)
+            elif signal in ("spring_right", "spring_left"):
+                if springs is None:
+                    springs = trace.spring_forces_n
+                out[row] = s.spring_cell_volts(springs[0 if signal == "spring_right" else 1])
+            elif signal == "speed_monitor":
+                out[row] = omega * (self.rig.drive.monitor_volts_per_rpm * 60.0 / (2.0 * math.pi))
+            elif signal.startswith("damper_"):
+                if dampers is None:
+                    dampers = trace.damper_forces_n
+                out[row] = s.damper_cell_volts(dampers[int(signal.removeprefix("damper_"))])
+            else:  # "tach" wired to an AI: a pulse train is not a voltage this model produces
+                out[row] = 0.0
+        return self._tach_row(times_s, trace.phase_rad) if self._tach else None
+
+    def _tach_row(self, times_s: FloatArray, phase_rad: FloatArray) -> FloatArray:
+        """What a counter's frequency measurement reads: at each pulse edge, 1 / (time since the
+        previous edge); held until the next edge; 0 Hz once no edge came for 1/min_frequency."""
+        counts = np.floor(phase_rad * (self._pulses_per_rev / (2.0 * math.pi)))
+        previous = np.empty_like(counts)
+        previous[0] = self._pulse_count
+        previous[1:] = counts[:-1]
+        edges = np.flatnonzero(counts > previous)
+        row = np.empty_like(times_s)
+        if edges.size == 0:
+            row[:] = self._held_hz
+            last_edge = np.full(times_s.shape, self._last_edge_s)
+        else:
+            edge_times = times_s[edges]
+            periods = np.diff(edge_times, prepend=self._last_edge_s)
+            edge_hz = 1.0 / periods  # the first edge after a stop has an infinite period: 0 Hz
+            # Index of the latest edge at or before each sample (-1 before the first one).
+            latest = np.maximum.accumulate(np.where(counts > previous, np.arange(counts.size), -1))
+            position = np.searchsorted(edges, latest)
+            before = latest < 0
+            safe = np.where(before, 0, position)
+            row[:] = np.where(before, self._held_hz, edge_hz[safe])
+            last_edge = np.where(before, self._last_edge_s, edge_times[safe])
+            self._held_hz = float(edge_hz[-1])
+            self._last_edge_s = float(edge_times[-1])
+        self._pulse_count = float(counts[-1])
+        row[times_s - last_edge > 1.0 / self._tach_min_frequency_hz] = 0.0
+        return row
