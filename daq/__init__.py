@@ -2,5 +2,76 @@
 model."""
 
 from daq.block import Block
+from daq.buffering import buffer_size_for, daqmx_default_buffer_size
+from daq.cards import SIMULATED_DEVICE, DeviceListing, list_devices, open_card
+from daq.clock import Clock, ManualClock, SystemClock
+from daq.config import (
+    AcquisitionConfig,
+    AnalogInputChannel,
+    AnalogOutput,
+    DigitalOutput,
+    SpeedInput,
+)
+from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
+from daq.drive import DriveModel, DriveParameters
+from daq.errors import (
+    DaqConfigurationError,
+    DaqError,
+    DaqOverflowError,
+    DaqTimeoutError,
+    DeviceLostError,
+    DriverMissingError,
+)
+from daq.faults import FaultPlan
+from daq.ni_card import NidaqmxCard, NidaqmxOutputs, NiDeviceInfo, list_ni_devices, read_device_spec
+from daq.sensors import SimulatedSensors, quantise
+from daq.simulated_card import SimulatedCard, SimulatedOutputs
+from daq.source import BlockSource, RigOutputs, default_block_size
+from daq.validation import validate
+from daq.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
 
-__all__ = ["Block"]
+__all__ = [
+    "DEFAULT_WIRING",
+    "SIMULATED_DEVICE",
+    "USB_6251",
+    "AcquisitionConfig",
+    "AnalogInputChannel",
+    "AnalogOutput",
+    "Block",
+    "BlockSource",
+    "Clock",
+    "DaqConfigurationError",
+    "DaqError",
+    "DaqOverflowError",
+    "DaqTimeoutError",
+    "DeviceListing",
+    "DeviceLostError",
+    "DeviceSpec",
+    "DigitalOutput",
+    "DriveModel",
+    "DriveParameters",
+    "DriverMissingError",
+    "FaultPlan",
+    "ManualClock",
+    "NiDeviceInfo",
+    "NidaqmxCard",
+    "NidaqmxOutputs",
+    "RigOutputs",
+    "SimulatedCard",
+    "SimulatedOutputs",
+    "SimulatedSensors",
+    "SpeedInput",
+    "SystemClock",
+    "VirtualRig",
+    "buffer_size_for",
+    "daqmx_default_buffer_size",
+    "default_block_size",
+    "default_true_parameters",
+    "list_devices",
+    "list_ni_devices",
+    "open_card",
+    "quantise",
+    "read_device_spec",
+    "spec_from_device",
+    "validate",
+]

@@ -1,0 +1,464 @@
+"""The real NI card through nidaqmx: the one module of the project that imports ``nidaqmx``.
+
+The import is lazy (inside functions), so the project runs on a machine without the NI-DAQmx
+driver; anything that needs the driver raises DriverMissingError saying how to get it.
+
+Acquisition follows nidaqmx-python's and labscript's pattern: continuous hardware-timed AI, an
+every-N-samples callback on the driver's thread that reads exactly N samples into a fresh
+(channels × N) float64 array and queues the block (it never waits, catches everything, returns 0),
+a buffer that holds a whole number of blocks, and a drain of what is left before stopping.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import math
+import threading
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from daq.block import Block
+from daq.buffering import buffer_size_for
+from daq.config import AcquisitionConfig
+from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
+from daq.errors import (
+    DaqConfigurationError,
+    DaqError,
+    DaqOverflowError,
+    DaqTimeoutError,
+    DeviceLostError,
+    DriverMissingError,
+)
+from daq.sensors import FloatArray
+
+DRIVER_HELP = (
+    "the NI-DAQmx driver is not installed: install it from https://www.ni.com/en/support/"
+    "downloads/drivers/download.ni-daq-mx.html (Windows, or the Linux repository), or on a "
+    "supported Linux run `python -m nidaqmx installdriver`; the simulated card (device 'sim') "
+    "works without it"
+)
+
+OVERFLOW_CODES = frozenset({-200279, -200361})
+DEVICE_LOST_CODES = frozenset({-201003, -200045, -50808, -201190, -200324, -50405})
+TIMEOUT_CODES = frozenset({-200284})
+
+
+def import_nidaqmx() -> ModuleType:
+    """The nidaqmx package with the submodules this backend uses; DriverMissingError without it."""
+    try:
+        import nidaqmx
+        import nidaqmx.constants
+        import nidaqmx.errors
+        import nidaqmx.stream_readers
+        import nidaqmx.stream_writers
+        import nidaqmx.system
+    except ImportError as error:
+        raise DriverMissingError(
+            f"the nidaqmx Python package is missing ({error}): `pip install nidaqmx`, then "
+            + DRIVER_HELP
+        ) from error
+    return nidaqmx
+
+
+def map_daqmx_error(error: BaseException, context: str) -> DaqError:
+    """The typed error the session acts on for whatever nidaqmx (or the callback) raised."""
+    if isinstance(error, DaqError):
+        return error
+    nidaqmx = import_nidaqmx()
+    if isinstance(error, nidaqmx.errors.DaqNotFoundError | nidaqmx.errors.DaqNotSupportedError):
+        return DriverMissingError(f"{context}: {DRIVER_HELP}")
+    code = getattr(error, "error_code", None)
+    first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    message = f"{context}: {first_line} (DAQmx error {code})" if code else f"{context}: {error!r}"
+    if code in OVERFLOW_CODES:
+        return DaqOverflowError(message)
+    if code in DEVICE_LOST_CODES:
+        return DeviceLostError(message)
+    if code in TIMEOUT_CODES:
+        return DaqTimeoutError(message)
+    return DaqError(message)
+
+
+@dataclass(frozen=True, slots=True)
+class NiDeviceInfo:
+    name: str
+    product_type: str
+    serial_number: int | None
+    is_simulated: bool
+
+
+def list_ni_devices() -> list[NiDeviceInfo]:
+    """The NI devices the driver knows; DriverMissingError when there is no driver."""
+    nidaqmx = import_nidaqmx()
+    try:
+        devices = list(nidaqmx.system.System.local().devices)
+        infos = []
+        for device in devices:
+            try:
+                serial: int | None = int(device.serial_num)
+            except Exception:  # a simulated or network device may not tell its serial
+                serial = None
+            infos.append(
+                NiDeviceInfo(
+                    name=str(device.name),
+                    product_type=str(device.product_type),
+                    serial_number=serial,
+                    is_simulated=bool(device.is_simulated),
+                )
+            )
+        return infos
+    except Exception as error:
+        raise map_daqmx_error(error, "listing NI devices") from error
+
+
+def read_device_spec(device_name: str, fallback: DeviceSpec = USB_6251) -> DeviceSpec:
+    """The limits the real device reports (``ai_max_multi_chan_rate``, ``ai_voltage_rngs``, …),
+    each field the driver cannot tell taken from ``fallback``."""
+    nidaqmx = import_nidaqmx()
+    try:
+        device = nidaqmx.system.Device(device_name)
+        if device_name not in nidaqmx.system.System.local().devices.device_names:
+            raise DaqConfigurationError(f"device: no NI device named {device_name!r}")
+    except DaqError:
+        raise
+    except Exception as error:
+        raise map_daqmx_error(error, f"reading the limits of {device_name}") from error
+    return spec_from_device(device, fallback)
+
+
+class NidaqmxCard:
+    """A ``BlockSource`` on a real NI card. Configured (tasks created) on construction, so a
+    configuration the driver rejects fails before anything starts; ``card.outputs`` drives the
+    AO setpoint and DO enable."""
+
+    def __init__(self, config: AcquisitionConfig, device_name: str, spec: DeviceSpec) -> None:
+        self.config = config
+        self.device_name = device_name
+        self.spec = spec
+        self._nidaqmx = import_nidaqmx()
+        self._rate = float(config.sample_rate_hz)
+        self._block = config.samples_per_block
+        self.buffer_size = buffer_size_for(self._rate, self._block)
+        self._n_analog = len(config.analog_channels)
+        self._rows = len(config.channel_names)
+        self._total = config.samples_per_channel
+        # Blocks wait here for the session thread; about 2 s of data, at least 4 blocks, so a
+        # short hiccup of the consumer is absorbed and a long one becomes a reported overflow.
+        self._max_queued = max(4, math.ceil(2.0 * self._rate / self._block))
+        self._queue: collections.deque[Block] = collections.deque()
+        self._ready = threading.Condition()
+        self._read_lock = threading.Lock()
+        self._failure: DaqError | None = None
+        self._next_index = 0
+        self._done = False
+        self._draining = False
+        self._state = "configured"
+        self._drained: list[Block] | None = None
+        self._ai_task: Any = None
+        self._ci_task: Any = None
+        try:
+            self._configure()
+            self.outputs = NidaqmxOutputs(self._nidaqmx, config, device_name)
+        except BaseException:
+            self._close_tasks()
+            raise
+
+    # -- configuration ----------------------------------------------------------------------
+
+    def _configure(self) -> None:
+        nidaqmx = self._nidaqmx
+        constants = nidaqmx.constants
+        terminals = {
+            "differential": constants.TerminalConfiguration.DIFF,
+            "rse": constants.TerminalConfiguration.RSE,
+            "nrse": constants.TerminalConfiguration.NRSE,
+        }
+        dev = self.device_name
+        try:
+            self._ai_task = nidaqmx.Task(f"hwm-ai-{dev}")
+            for channel in self.config.analog_channels:
+                # Pass the range and terminal explicitly: DAQmx defaults to ±5 V and to the
+                # device's default terminal configuration.
+                self._ai_task.ai_channels.add_ai_voltage_chan(
+                    f"{dev}/{channel.physical_channel}",
+                    name_to_assign_to_channel=channel.name,
+                    terminal_config=terminals[channel.terminal],
+                    min_val=-channel.range_v,
+                    max_val=channel.range_v,
+                    units=constants.VoltageUnits.VOLTS,
+                )
+            # cfg_samp_clk_timing defaults to FINITE: a finite run here is still continuous
+            # and stops after the requested count, so every run reads the same way.
+            self._ai_task.timing.cfg_samp_clk_timing(
+                self._rate,
+                sample_mode=constants.AcquisitionType.CONTINUOUS,
+                samps_per_chan=self.buffer_size,
+            )
+            self._ai_task.in_stream.input_buf_size = self.buffer_size
+            self._ai_reader = nidaqmx.stream_readers.AnalogMultiChannelReader(
+                self._ai_task.in_stream
+            )
+            speed = self.config.speed_input
+            if speed is not None and speed.kind == "tach":
+                self._ci_task = nidaqmx.Task(f"hwm-tach-{dev}")
+                self._ci_task.ci_channels.add_ci_freq_chan(
+                    f"{dev}/{speed.counter}",
+                    name_to_assign_to_channel=speed.name,
+                    min_val=speed.min_frequency_hz,
+                    max_val=speed.max_frequency_hz,
+                    units=constants.FrequencyUnits.HZ,
+                    edge=constants.Edge.RISING,
+                    meas_method=constants.CounterFrequencyMethod.LOW_FREQUENCY_1_COUNTER,
+                )
+                # Sampled on the AI sample clock, so the tach row shares the AI time base.
+                self._ci_task.timing.cfg_samp_clk_timing(
+                    self._rate,
+                    source=f"/{dev}/ai/SampleClock",
+                    sample_mode=constants.AcquisitionType.CONTINUOUS,
+                    samps_per_chan=self.buffer_size,
+                )
+                self._ci_reader = nidaqmx.stream_readers.CounterReader(self._ci_task.in_stream)
+            # Registered before start(), as DAQmx requires.
+            self._ai_task.register_every_n_samples_acquired_into_buffer_event(
+                self._block, self._on_samples
+            )
+        except DaqError:
+            raise
+        except Exception as error:
+            mapped = map_daqmx_error(error, f"configuring {dev}")
+            if type(mapped) is DaqError:
+                raise DaqConfigurationError(str(mapped)) from error
+            raise mapped from error
+
+    # -- BlockSource ------------------------------------------------------------------------
+
+    @property
+    def channel_names(self) -> tuple[str, ...]:
+        return self.config.channel_names
+
+    @property
+    def sample_rate_hz(self) -> float:
+        return self._rate
+
+    @property
+    def description(self) -> str:
+        spec = self.spec
+        return f"NI {spec.product_type} {self.device_name} (nidaqmx, limits from {spec.source})"
+
+    @property
+    def simulated(self) -> bool:
+        return False
+
+    def start(self) -> None:
+        if self._state != "configured":
+            raise RuntimeError(f"the card cannot start: it is {self._state}")
+        try:
+            if self._ci_task is not None:
+                # The counter waits for the AI sample clock, so it is armed first.
+                self._ci_task.start()
+            self._ai_task.start()
+        except Exception as error:
+            raise map_daqmx_error(error, f"starting {self.device_name}") from error
+        self._state = "running"
+
+    def read_block(self, timeout_s: float = 1.0) -> Block | None:
+        with self._ready:
+            self._ready.wait_for(
+                lambda: bool(self._queue) or self._failure is not None or self._done, timeout_s
+            )
+            if self._queue:
+                return self._queue.popleft()
+            if self._failure is not None:
+                raise self._failure
+            if self._done:
+                return None
+        raise DaqTimeoutError(
+            f"no block from {self.device_name} within {timeout_s:g} s (next sample "
+            f"{self._next_index})"
+        )
+
+    def drain(self) -> list[Block]:
+        """The queued blocks and the samples still in the driver's buffer, read now."""
+        if self._drained is not None:
+            drained, self._drained = self._drained, []
+            return drained
+        if self._state == "running":
+            with self._read_lock:
+                self._draining = True
+                if self._failure is None and not self._done:
+                    try:
+                        available = int(self._ai_task.in_stream.avail_samp_per_chan)
+                        if available > 0:
+                            self._read_into_block(available)
+                    except Exception as error:
+                        self._fail(map_daqmx_error(error, f"draining {self.device_name}"))
+        with self._ready:
+            blocks = list(self._queue)
+            self._queue.clear()
+        return blocks
+
+    def stop(self) -> None:
+        """Drain (kept for ``drain()``), stop and release the tasks, outputs to the safe state."""
+        try:
+            if self._state == "running" and self._drained is None:
+                self._drained = self.drain()
+        finally:
+            self._state = "stopped"
+            self._close_tasks()
+            self.outputs.safe_state()
+            self.outputs.close()
+
+    # -- the driver's thread ----------------------------------------------------------------
+
+    def _on_samples(
+        self, task_handle: object, event_type: int, number_of_samples: int, callback_data: object
+    ) -> int:
+        # Runs on a DAQmx thread: an exception here would be lost (or kill the driver's
+        # thread), so every failure becomes the error the next read_block raises.
+        try:
+            with self._read_lock:
+                if not self._draining and self._failure is None and not self._done:
+                    self._read_into_block(int(number_of_samples))
+        except BaseException as error:  # nothing may escape into the driver
+            self._fail(map_daqmx_error(error, f"reading {self.device_name}"))
+        return 0
+
+    def _read_into_block(self, n: int) -> None:
+        # A fresh array per block: it becomes the Block's data and goes to the consumer, so
+        # reusing one buffer would overwrite data still being used downstream.
+        data: FloatArray = np.empty((self._rows, n), dtype=np.float64)
+        self._ai_reader.read_many_sample(
+            data[: self._n_analog], number_of_samples_per_channel=n, timeout=0.0
+        )
+        if self._ci_task is not None:
+            # The counter's samples are latched on the same clock edges but come by their own
+            # DMA transfer, which may trail the AI's by a little: allow one block period.
+            self._ci_reader.read_many_sample_double(
+                data[-1], number_of_samples_per_channel=n, timeout=self._block / self._rate
+            )
+        first = self._next_index
+        if self._total is not None and first + n >= self._total:
+            data = data[:, : self._total - first]
+            self._done = True
+        self._next_index = first + data.shape[1]
+        block = Block(first, self._rate, self.channel_names, data)
+        with self._ready:
+            if len(self._queue) >= self._max_queued:
+                self._failure = DaqOverflowError(
+                    f"samples lost: the consumer left {len(self._queue)} blocks unread; samples "
+                    f"from {first} were dropped",
+                    first_lost_index=first,
+                )
+            elif block.n_samples:
+                self._queue.append(block)
+            self._ready.notify_all()
+
+    def _fail(self, error: DaqError) -> None:
+        with self._ready:
+            if self._failure is None:
+                if isinstance(error, DaqOverflowError) and error.first_lost_index is None:
+                    error.first_lost_index = self._next_index
+                self._failure = error
+            self._ready.notify_all()
+
+    def _close_tasks(self) -> None:
+        for task in (self._ai_task, self._ci_task):
+            if task is None:
+                continue
+            for action in (task.stop, task.close):
+                # Releasing a lost device fails; the run is over anyway.
+                with contextlib.suppress(Exception):
+                    action()
+        self._ai_task = self._ci_task = None
+
+
+class NidaqmxOutputs:
+    """AO speed setpoint and DO drive enable on the real card, each an on-demand task."""
+
+    def __init__(self, nidaqmx: ModuleType, config: AcquisitionConfig, device_name: str) -> None:
+        self._setpoint = config.speed_setpoint
+        self._enable_line = config.drive_enable
+        self._device = device_name
+        self._lock = threading.Lock()
+        self._ao_task: Any = None
+        self._do_task: Any = None
+        self._closed = False
+        constants = nidaqmx.constants
+        try:
+            if self._setpoint is not None:
+                self._ao_task = nidaqmx.Task(f"hwm-ao-{device_name}")
+                self._ao_task.ao_channels.add_ao_voltage_chan(
+                    f"{device_name}/{self._setpoint.physical_channel}",
+                    min_val=0.0,
+                    max_val=self._setpoint.max_volts,
+                    units=constants.VoltageUnits.VOLTS,
+                )
+                self._ao_writer = nidaqmx.stream_writers.AnalogSingleChannelWriter(
+                    self._ao_task.out_stream, auto_start=True
+                )
+            if self._enable_line is not None:
+                self._do_task = nidaqmx.Task(f"hwm-do-{device_name}")
+                self._do_task.do_channels.add_do_chan(
+                    f"{device_name}/{self._enable_line.line}",
+                    line_grouping=constants.LineGrouping.CHAN_PER_LINE,
+                )
+                self._do_writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
+                    self._do_task.out_stream, auto_start=True
+                )
+        except Exception as error:
+            self.close()
+            mapped = map_daqmx_error(error, f"configuring the outputs of {device_name}")
+            if type(mapped) is DaqError:
+                raise DaqConfigurationError(str(mapped)) from error
+            raise mapped from error
+        self.safe_state()
+
+    def set_speed_setpoint_rpm(self, rpm: float) -> None:
+        if self._setpoint is None:
+            raise DaqConfigurationError("speed_setpoint: no AO speed setpoint is configured")
+        volts = rpm * self._setpoint.volts_per_rpm
+        if not (math.isfinite(volts) and 0.0 <= volts <= self._setpoint.max_volts):
+            raise DaqConfigurationError(
+                f"speed_setpoint: {rpm:g} rpm is {volts:g} V, outside 0–"
+                f"{self._setpoint.max_volts:g} V ({self._setpoint.volts_per_rpm:g} V/rpm)"
+            )
+        self._write(lambda: self._ao_writer.write_one_sample(volts), "writing the setpoint")
+
+    def set_drive_enable(self, enabled: bool) -> None:
+        if self._enable_line is None:
+            raise DaqConfigurationError("drive_enable: no DO enable line is configured")
+        self._write(
+            lambda: self._do_writer.write_one_sample_one_line(bool(enabled)), "writing the enable"
+        )
+
+    def safe_state(self) -> None:
+        """Enable off first (the drive stops driving), then setpoint 0 V; never raises."""
+        if self._do_task is not None:
+            # A lost card cannot be written; it drops its outputs itself.
+            with contextlib.suppress(Exception):
+                self._write(lambda: self._do_writer.write_one_sample_one_line(False), "")
+        if self._ao_task is not None:
+            with contextlib.suppress(Exception):
+                self._write(lambda: self._ao_writer.write_one_sample(0.0), "")
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+            for task in (self._ao_task, self._do_task):
+                if task is None:
+                    continue
+                with contextlib.suppress(Exception):
+                    task.close()
+
+    def _write(self, write: Any, what: str) -> None:
+        with self._lock:
+            if self._closed:
+                raise DaqError(f"{self._device} outputs are closed: the card was stopped")
+            try:
+                write()
+            except Exception as error:
+                raise map_daqmx_error(error, f"{what} on {self._device}") from error
