@@ -4,4 +4,5 @@
 # order of `hwm --help`.
 COMMAND_MODULES: tuple[str, ...] = (
     "simulate",
+    "devices",
 )
