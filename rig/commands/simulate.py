@@ -1,0 +1,232 @@
+"""`hwm sim` (one run of the model) and `hwm sweep` (a grid of runs on every core)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+from typing import Any
+
+from rig.cli_support import CommandError, print_json
+from rig.model_params import add_model_arguments, parameters_from_args
+from rig.progress import progress_bar
+from sim import ParameterError, RampProfile, grid_cases, run_sweep, simulate
+from sim.parameters import parse_configuration
+
+
+def _rpm(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of rpm") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"spin speed {text!r} rpm: must be a finite number >= 0")
+    return value
+
+
+def _number_list(text: str) -> list[float]:
+    """'600,800' → [600, 800]; '10:45:5' → 10, 15, …, 45 (the end included)."""
+    values: list[float] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if ":" in part:
+                start, stop, step = (float(v) for v in part.split(":"))
+                if step <= 0 or stop < start:
+                    raise ValueError
+                count = math.floor((stop - start) / step + 1e-9) + 1
+                values.extend(start + i * step for i in range(count))
+            else:
+                values.append(float(part))
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: expected numbers separated by commas, or START:STOP:STEP with STEP > 0"
+            ) from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: every value must be finite")
+    return values
+
+
+def _configurations(text: str) -> list[str]:
+    configs = [c.strip().upper() for c in text.split(",") if c.strip()]
+    try:
+        for config in configs:
+            parse_configuration(config)
+    except ParameterError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return configs
+
+
+def register(subparsers: Any) -> None:
+    sim_parser = subparsers.add_parser(
+        "sim",
+        help="run the 2-DOF tub model once and print its steady-state figures",
+        description="Run the model from rest at a constant spin speed (or a ramp) and report the "
+        "steady-state amplitude, mean position and drift, orbit repeatability, dissipated energy "
+        "and the fastest piston speed, over the last --window seconds.",
+    )
+    sim_parser.add_argument("--rpm", type=_rpm, default=600.0, help="drum speed, rpm (default 600)")
+    sim_parser.add_argument("--dampers", default="1R2L", help="configuration nRnL (default 1R2L)")
+    sim_parser.add_argument("--theta-d", type=float, default=33.0, help="θD, degrees (default 33)")
+    sim_parser.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
+    sim_parser.add_argument(
+        "--ramp",
+        type=float,
+        default=None,
+        metavar="S",
+        help="spin up from rest to --rpm over S seconds, then hold (default: at speed from t = 0)",
+    )
+    sim_parser.add_argument("--window", type=float, default=2.0, help="steady-state window, s")
+    sim_parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_model_arguments(sim_parser)
+    sim_parser.set_defaults(handler=run_sim)
+
+    sweep_parser = subparsers.add_parser(
+        "sweep",
+        help="run the model over a grid of θD, configurations and speeds on every core",
+        description="Every combination of --theta-d × --dampers × --rpm, 10 s each by default.",
+    )
+    sweep_parser.add_argument(
+        "--theta-d", type=_number_list, default=[33.0], help="θD values: 10:45:5 or 30,33,35"
+    )
+    sweep_parser.add_argument(
+        "--dampers", type=_configurations, default=["1R2L"], help="configurations: 1R1L,1R2L"
+    )
+    sweep_parser.add_argument("--rpm", type=_number_list, default=[600.0], help="speeds: 600,800")
+    sweep_parser.add_argument("--duration", type=float, default=10.0, help="seconds per run")
+    sweep_parser.add_argument("--workers", type=int, default=None, help="threads (default: cores)")
+    output = sweep_parser.add_mutually_exclusive_group()
+    output.add_argument("--csv", metavar="FILE", help="write the table as CSV ('-' for stdout)")
+    output.add_argument("--json", action="store_true", help="print a JSON list")
+    sweep_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_model_arguments(sweep_parser)
+    sweep_parser.set_defaults(handler=run_sweep_command)
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    try:
+        params = parameters_from_args(args, args.dampers.strip().upper(), args.theta_d)
+        speed = (
+            RampProfile(times_s=(0.0, args.ramp), rpm=(0.0, args.rpm))
+            if args.ramp is not None
+            else args.rpm
+        )
+        result = simulate(params, speed, args.duration, window_s=args.window)
+    except ParameterError as error:
+        raise CommandError(str(error)) from None
+    figures: dict[str, Any] = {
+        "rpm": args.rpm,
+        "configuration": params.configuration,
+        "theta_d_deg": params.theta_d_deg,
+        "duration_s": args.duration,
+        **result.steady.report(),
+        "fit_limit_m_s": params.damper_law.valid_speed_m_s,
+        "step_s": result.step_s,
+        "parameters": params.as_dict(),
+    }
+    if args.json:
+        print_json(figures)
+        return 0
+    s = result.steady
+    lines = [
+        f"Model: {params.configuration} at θD = {params.theta_d_deg:g}°, {args.rpm:g} rpm, "
+        f"{args.duration:g} s (r = {params.unbalance_radius_m:g} m, m = "
+        f"{params.unbalance_mass_kg:g} kg, M = {params.tub_mass_kg:g} kg)",
+        f"  amplitude      x {s.amplitude_x_m * 1e3:7.3f} mm   y {s.amplitude_y_m * 1e3:7.3f} mm"
+        f"   (half peak-to-peak, last {s.window_s:g} s)",
+        f"  mean position  x {s.mean_x_m * 1e3:7.3f} mm   y {s.mean_y_m * 1e3:7.3f} mm",
+        f"  drift          x {s.drift_x_m_s * 1e3:7.4f} mm/s y {s.drift_y_m_s * 1e3:7.4f} mm/s",
+        f"  orbit          repeatability {s.orbit_repeatability:.2e} over {s.revolutions} "
+        f"revolutions: {'stable' if s.orbit_stable else 'NOT stable'}",
+        f"  dissipated     {s.dissipated_energy_j:.1f} J in {args.duration:g} s "
+        f"({s.dissipation_power_w:.1f} W at the end)",
+        f"  piston speed   max {s.max_piston_speed_m_s:.3f} m/s"
+        + (
+            f"  WARNING: beyond the damper law's fitted range "
+            f"({params.damper_law.valid_speed_m_s:.2f} m/s)"
+            if s.beyond_fit_range
+            else f" (law fitted up to {params.damper_law.valid_speed_m_s:.2f} m/s)"
+        ),
+    ]
+    print("\n".join(lines))
+    return 0
+
+
+SWEEP_COLUMNS = (
+    "configuration",
+    "theta_d_deg",
+    "rpm",
+    "amplitude_x_mm",
+    "amplitude_y_mm",
+    "mean_x_mm",
+    "mean_y_mm",
+    "drift_x_mm_s",
+    "drift_y_mm_s",
+    "orbit_repeatability",
+    "orbit_stable",
+    "dissipated_energy_j",
+    "max_piston_speed_m_s",
+    "beyond_fit_range",
+)
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise CommandError(f"--duration {args.duration!r}: must be a number of seconds > 0")
+    if args.workers is not None and args.workers < 1:
+        raise CommandError(f"--workers {args.workers}: must be >= 1")
+    for value in args.rpm:
+        if value < 0:
+            raise CommandError(f"--rpm {value:g}: spin speeds must be >= 0")
+    try:
+        base = parameters_from_args(args, args.dampers[0], args.theta_d[0])
+        cases = grid_cases(
+            base,
+            theta_d_deg=args.theta_d,
+            configurations=args.dampers,
+            rpm=args.rpm,
+            duration_s=args.duration,
+        )
+        with progress_bar(len(cases), "sweep", "run", enabled=not args.no_progress) as bar:
+            points = run_sweep(cases, workers=args.workers, on_done=bar.update)
+    except ParameterError as error:
+        raise CommandError(str(error)) from None
+    rows = [
+        {
+            "configuration": p.case.params.configuration,
+            "theta_d_deg": p.case.params.theta_d_deg,
+            "rpm": p.case.rpm,
+            **{k: v for k, v in p.steady.report().items() if k in SWEEP_COLUMNS},
+        }
+        for p in points
+    ]
+    if args.json:
+        print_json(rows)
+        return 0
+    if args.csv is not None:
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=SWEEP_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+        if args.csv == "-":
+            sys.stdout.write(buffer.getvalue())
+        else:
+            try:
+                with open(args.csv, "w", encoding="utf-8", newline="") as handle:
+                    handle.write(buffer.getvalue())
+            except OSError as error:
+                raise CommandError(f"--csv {args.csv}: cannot write ({error.strerror})") from None
+            print(f"wrote {len(rows)} rows to {args.csv}", file=sys.stderr)
+        return 0
+    header = f"{'config':7} {'θD':>5} {'rpm':>6} {'x mm':>7} {'y mm':>7} {'E_d J':>8}"
+    print(f"{header} {'orbit':>9}  stable")
+    for row in rows:
+        print(
+            f"{row['configuration']:7} {row['theta_d_deg']:5.1f} {row['rpm']:6.0f} "
+            f"{row['amplitude_x_mm']:7.3f} {row['amplitude_y_mm']:7.3f} "
+            f"{row['dissipated_energy_j']:8.1f} {row['orbit_repeatability']:9.2e}  "
+            f"{'yes' if row['orbit_stable'] else 'NO'}"
+        )
+    return 0

@@ -1,0 +1,145 @@
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sim import (
+    ConstantSpeed,
+    DamperLaw,
+    LiveModel,
+    RampProfile,
+    RigParameters,
+    SampledSpeed,
+    half_peak_to_peak,
+    rpm_to_rad_s,
+    simulate,
+)
+from sim.reference import reference_states
+
+
+def test_one_run_matches_the_adaptive_reference() -> None:
+    params = RigParameters()
+    result = simulate(params, 600.0, 3.0, output_rate_hz=2000.0)
+    reference = reference_states(params, 600.0, result.trace.times_s, rtol=1e-9, atol=1e-11)
+    window = result.trace.times_s >= 1.0
+    for axis in (0, 1):
+        ours = half_peak_to_peak(result.trace.states[window, axis])
+        theirs = half_peak_to_peak(reference[window, axis])
+        assert ours == pytest.approx(theirs, rel=5e-3)
+    assert result.trace.dissipated_energy_j[-1] == pytest.approx(reference[-1, 5], rel=5e-3)
+
+
+def test_streaming_in_blocks_equals_one_whole_run() -> None:
+    params = RigParameters()
+    times = np.arange(1, 4001) / 1000.0
+    omega = RampProfile.spin(600, ramp_s=2.0, hold_s=5.0).omega_at(times)
+    whole = LiveModel(params).advance(times, omega)
+    model = LiveModel(params)
+    parts = [model.advance(times[i : i + 100], omega[i : i + 100]) for i in range(0, 4000, 100)]
+    streamed = np.concatenate([p.states for p in parts])
+    np.testing.assert_allclose(streamed, whole.states, rtol=0, atol=1e-12)
+    assert model.time_s == pytest.approx(4.0)
+
+
+def test_model_refuses_times_before_its_own() -> None:
+    model = LiveModel(RigParameters())
+    model.advance(np.array([0.1, 0.2]), np.array([10.0, 10.0]))
+    with pytest.raises(ValueError, match="model time"):
+        model.advance(np.array([0.15]), np.array([10.0]))
+
+
+def test_no_excitation_stays_at_rest() -> None:
+    result = simulate(RigParameters(unbalance_mass_kg=0.0), 600.0, 1.0)
+    assert np.all(result.trace.states[:, :4] == 0.0)
+
+
+def test_high_speed_amplitude_tends_to_the_mass_controlled_limit() -> None:
+    # Far above both natural frequencies and with weak damping the tub moves as m·r/M.
+    # A light viscous damper lets the start-up transient die out without limiting the response.
+    params = RigParameters(damper_law=DamperLaw.linear(200.0))
+    result = simulate(params, 3000.0, 8.0, output_rate_hz=5000.0)
+    limit = params.unbalance_mass_kg * params.unbalance_radius_m / params.tub_mass_kg
+    assert result.steady.amplitude_x_m == pytest.approx(limit, rel=0.01)
+    assert result.steady.amplitude_y_m == pytest.approx(limit, rel=0.02)
+
+
+def test_dissipated_energy_never_decreases_and_matches_the_power_integral() -> None:
+    result = simulate(RigParameters(), 600.0, 2.0, output_rate_hz=5000.0)
+    trace = result.trace
+    assert np.all(np.diff(trace.dissipated_energy_j) >= 0)
+    power = np.sum(trace.damper_forces_n * trace.piston_speeds_m_s, axis=0)
+    integral = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(trace.times_s)))
+    assert integral == pytest.approx(trace.dissipated_energy_j[-1], rel=1e-3)
+
+
+def test_load_cell_forces_have_the_right_signs_and_preload() -> None:
+    params = RigParameters()
+    result = simulate(params, 600.0, 8.0)
+    springs = result.trace.spring_forces_n
+    assert springs.shape == (2, result.trace.n_samples)
+    steady = result.trace.times_s > 6.0
+    assert np.mean(springs[0, steady]) == pytest.approx(params.spring_preload_n, rel=0.01)
+    # Tub up → shorter springs → less tension.
+    up = result.trace.y_m > 0.004
+    assert np.all(springs[:, up] < params.spring_preload_n)
+    dampers = result.trace.damper_forces_n
+    assert dampers.shape == (3, result.trace.n_samples)
+    assert np.all(np.sign(dampers) == np.sign(result.trace.piston_speeds_m_s))
+
+
+def test_friction_regularisation_converges_as_its_scale_shrinks() -> None:
+    # y and E_d: x carries a slow start-up transient that would mask the ε effect in 4 s.
+    amplitudes = []
+    energies = []
+    for eps in (1e-3, 1e-4, 1e-5):
+        result = simulate(RigParameters(stick_velocity_m_s=eps), 600.0, 4.0)
+        amplitudes.append(result.steady.amplitude_y_m)
+        energies.append(result.steady.dissipated_energy_j)
+    # Each tenfold reduction of ε changes the result less than the one before, and the default
+    # ε = 1e-3 m/s is already within 0.1 % of the sharp-switch limit.
+    assert abs(amplitudes[2] - amplitudes[1]) < abs(amplitudes[1] - amplitudes[0])
+    assert abs(energies[2] - energies[1]) < abs(energies[1] - energies[0])
+    assert abs(amplitudes[0] / amplitudes[2] - 1) < 1e-3
+    assert abs(energies[0] / energies[2] - 1) < 1e-3
+
+
+def test_step_shrinks_with_the_regularisation_scale_for_stability() -> None:
+    coarse = LiveModel(RigParameters(stick_velocity_m_s=1e-3)).step_s
+    fine = LiveModel(RigParameters(stick_velocity_m_s=1e-4)).step_s
+    assert fine < coarse / 5
+
+
+def test_piston_speed_beyond_the_fit_is_flagged() -> None:
+    calm = simulate(RigParameters(), 600.0, 2.0)
+    assert not calm.steady.beyond_fit_range
+    # A big unbalance drives the pistons past the 1.42 m/s fitted range.
+    violent = simulate(RigParameters(unbalance_mass_kg=6.0), 800.0, 2.0)
+    assert violent.steady.max_piston_speed_m_s > 1.42
+    assert violent.steady.beyond_fit_range
+
+
+def test_ramp_spin_up_passes_through_resonance_and_settles() -> None:
+    profile = RampProfile.spin(600, ramp_s=3.0, hold_s=5.0)
+    result = simulate(RigParameters(), profile, 8.0)
+    at_speed = simulate(RigParameters(), 600.0, 8.0)
+    assert result.steady.amplitude_y_m == pytest.approx(at_speed.steady.amplitude_y_m, rel=0.02)
+    np.testing.assert_allclose(result.trace.omega_rad_s[-1], rpm_to_rad_s(600.0), rtol=1e-12)
+
+
+def test_measured_speed_sequence_drives_the_model() -> None:
+    times = np.linspace(0.0, 6.0, 601)
+    measured = SampledSpeed(times, np.full(601, rpm_to_rad_s(600.0)))
+    a = simulate(RigParameters(), measured, 6.0)
+    b = simulate(RigParameters(), ConstantSpeed(600.0), 6.0)
+    np.testing.assert_allclose(a.trace.states, b.trace.states, atol=1e-12)
+
+
+def test_phase_shift_rotates_the_steady_orbit() -> None:
+    params = RigParameters(dampers=())
+    params = replace(params, damper_law=DamperLaw.linear(200.0)).with_configuration("1R1L")
+    base = simulate(params, 600.0, 4.0)
+    shifted = simulate(params, 600.0, 4.0, initial_phase_rad=math.pi)
+    # Half a turn of the unbalance flips the steady forced response.
+    tail = base.trace.times_s > 3.0
+    np.testing.assert_allclose(shifted.trace.x_m[tail], -base.trace.x_m[tail], atol=2e-5)
