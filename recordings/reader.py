@@ -1,0 +1,317 @@
+"""Reading an HDF5 recording lazily: open an hour-long file in milliseconds, read what is asked.
+
+A file still being written (or left by a killed writer) is opened in SWMR read mode, which sees
+everything up to the writer's last flush; ``refresh()`` shows what was flushed since.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+import numpy.typing as npt
+
+from recordings import format as fmt
+from recordings.base import RecordingBase, Units
+from recordings.errors import (
+    NotARecordingError,
+    NotHdf5Error,
+    RecordingFormatError,
+    TruncatedRecordingError,
+    UnsupportedVersionError,
+)
+from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
+from recordings.overview import Overview
+
+TDMS_SIGNATURE = b"TDSm"
+
+
+def _open_hdf5(path: Path) -> tuple[h5py.File, bool]:
+    """The h5py file and whether it is in SWMR read mode; typed errors for what is not HDF5."""
+    if not path.exists():
+        raise RecordingFormatError(f"{path}: no such file")
+    if not path.is_file():
+        raise RecordingFormatError(f"{path} is not a file")
+    size = path.stat().st_size
+    if size == 0:
+        raise NotHdf5Error(f"{path} is empty (0 bytes), not a recording")
+    with path.open("rb") as stream:
+        head = stream.read(8)
+    if not h5py.is_hdf5(path):
+        if head.startswith(TDMS_SIGNATURE):
+            raise NotHdf5Error(
+                f"{path} is a TDMS file, not an HDF5 recording; open it as TDMS with a channel map"
+            )
+        raise NotHdf5Error(f"{path} is not an HDF5 file (it starts with {head!r})")
+    try:
+        return h5py.File(path, "r"), False
+    except OSError as error:
+        text = str(error)
+        if "truncated file" in text:
+            raise TruncatedRecordingError(
+                f"{path} is truncated: it has {size} bytes, its HDF5 header promises more ({text})"
+            ) from None
+        if "already open for write" not in text:
+            raise NotHdf5Error(f"{path} cannot be opened as HDF5: {text}") from None
+    # A writer has it open, or was killed before closing it: SWMR read mode still opens it.
+    try:
+        file = h5py.File(path, "r", swmr=True)
+    except OSError as error:
+        raise NotHdf5Error(f"{path} cannot be opened as HDF5: {error}") from None
+    stored = file.id.get_filesize()
+    if size < stored:
+        file.close()
+        raise TruncatedRecordingError(
+            f"{path} is truncated: it has {size} bytes, its HDF5 header says {stored}"
+        )
+    return file, True
+
+
+def _text(value: object) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", errors="replace")
+    return str(value)
+
+
+def _check_version(path: Path, version: str) -> str:
+    try:
+        major = int(version.split(".")[0])
+    except ValueError:
+        raise NotARecordingError(f"{path} has an unreadable format_version {version!r}") from None
+    if major > fmt.FORMAT_MAJOR:
+        raise UnsupportedVersionError(
+            f"{path} is recording format {version}, newer than this hwm-rig reads "
+            f"({fmt.FORMAT_MAJOR}.x); install a newer hwm-rig to open it"
+        )
+    return version
+
+
+class Recording(RecordingBase):
+    """An HDF5 recording opened for reading. Use ``Recording.open(path)``."""
+
+    def __init__(self, path: Path, file: h5py.File, swmr: bool) -> None:
+        self.path = path
+        self._file = file
+        self._swmr = swmr
+        attrs = file.attrs
+        if _text(attrs.get("format", "")) != fmt.FORMAT_NAME:
+            tops = sorted(file.keys())
+            raise NotARecordingError(
+                f"{path} is an HDF5 file but not an hwm-rig recording (no root attribute "
+                f"format = {fmt.FORMAT_NAME!r}; top-level objects: {tops})"
+            )
+        self.format_version = _check_version(path, _text(attrs.get("format_version", "")))
+        try:
+            self._read_header(attrs)
+        except (KeyError, ValueError, TypeError) as error:
+            raise NotARecordingError(
+                f"{path} is an incomplete or damaged recording: {error}"
+            ) from None
+
+    def _read_header(self, attrs: h5py.AttributeManager) -> None:
+        f = self._file
+        self.sample_rate_hz = float(attrs["sample_rate_hz"])
+        if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):
+            raise ValueError(f"sample_rate_hz is {self.sample_rate_hz}")
+        self.start_time_utc = _text(attrs["start_time_utc"])
+        self.first_sample_index = int(attrs["first_sample_index"])
+        names = json.loads(_text(attrs["channel_names"]))
+        self.sim_trace_names: tuple[str, ...] = tuple(
+            json.loads(_text(attrs.get("sim_trace_names", "[]")))
+        )
+        group = f.get(fmt.CHANNELS_GROUP)
+        if not isinstance(group, h5py.Group):
+            raise KeyError(f"no /{fmt.CHANNELS_GROUP} group")
+        missing = [n for n in names if n not in group]
+        if missing:
+            raise KeyError(f"channel datasets {missing} are missing from /{fmt.CHANNELS_GROUP}")
+        self._channel_ds: list[h5py.Dataset] = [group[n] for n in names]
+        self.channels = tuple(
+            self._channel_info(n, ds) for n, ds in zip(names, self._channel_ds, strict=True)
+        )
+        config = f.get(fmt.CONFIG_DATASET)
+        properties: dict[str, str | float] = {}
+        for key, value in attrs.items():
+            if key.startswith("test."):
+                properties[key[5:]] = value if isinstance(value, str) else float(value)
+        self.metadata = RecordingMetadata(
+            operator=_text(attrs.get("operator", "")),
+            notes=_text(attrs.get("notes", "")),
+            source=_text(attrs.get("source", "")),
+            simulated=bool(attrs.get("simulated", False)),
+            test_properties=properties,
+            config_text=_text(config[()]) if config is not None else "",
+            software_version=_text(attrs.get("software_version", "")),
+        )
+        self._sim_ds = {
+            n: f[f"{fmt.SIM_GROUP}/{n}"]
+            for n in self.sim_trace_names
+            if f"{fmt.SIM_GROUP}/{n}" in f
+        }
+
+    @staticmethod
+    def _channel_info(name: str, ds: h5py.Dataset) -> ChannelInfo:
+        a = ds.attrs
+        return ChannelInfo(
+            name=name,
+            physical_channel=_text(a.get("physical_channel", "")),
+            units=_text(a.get("units", "V")),
+            range_v=float(a.get("range_v", math.nan)),
+            calibration=CalibrationInfo(
+                scale=float(a.get("calibration_scale", 1.0)),
+                offset=float(a.get("calibration_offset", 0.0)),
+                units=_text(a.get("calibration_units", "V")),
+                date=_text(a.get("calibration_date", "")),
+                sensor_model=_text(a.get("sensor_model", "")),
+                serial=_text(a.get("sensor_serial", "")),
+            ),
+        )
+
+    @classmethod
+    def open(cls, path: str | os.PathLike[str]) -> Recording:
+        """Open without loading any samples; raises a RecordingFormatError saying what is wrong."""
+        p = Path(path)
+        file, swmr = _open_hdf5(p)
+        try:
+            return cls(p, file, swmr)
+        except BaseException:
+            file.close()
+            raise
+
+    # ---- what is in the file -------------------------------------------------------------------
+
+    @property
+    def description(self) -> str:
+        source = f" of {self.metadata.source}" if self.metadata.source else ""
+        return f"recording {self.path}{source}"
+
+    @property
+    def live(self) -> bool:
+        """True when opened in SWMR mode: a writer has it open, or was killed before closing."""
+        return self._swmr
+
+    @property
+    def complete(self) -> bool:
+        """True once the writer closed the file cleanly."""
+        ds = self._file.get(fmt.COMPLETE_DATASET)
+        if ds is None:
+            return False
+        if self._swmr:
+            ds.refresh()
+        return bool(ds[()])
+
+    @property
+    def n_samples(self) -> int:
+        return min(int(ds.shape[0]) for ds in self._channel_ds)
+
+    def read_indices(self, start: int, stop: int) -> npt.NDArray[np.float64]:
+        n = self.n_samples
+        start, stop = max(0, min(start, n)), max(0, min(stop, n))
+        stop = max(start, stop)
+        out = np.empty((len(self._channel_ds), stop - start), dtype=np.float64)
+        if stop > start:
+            for row, ds in zip(out, self._channel_ds, strict=True):
+                row[:] = ds[start:stop]
+        return out
+
+    def read_sim(
+        self, start_s: float = 0.0, end_s: float | None = None
+    ) -> dict[str, npt.NDArray[np.float64]]:
+        """The model's traces over the same window as ``read``; NaN where none was recorded."""
+        start, stop = self.index_range(start_s, end_s)
+        out = {}
+        for name, ds in self._sim_ds.items():
+            values = np.full(stop - start, np.nan)
+            have = max(0, min(stop, int(ds.shape[0])) - start)
+            if have:
+                values[:have] = ds[start : start + have]
+            out[name] = values
+        return out
+
+    def _table_length(self, group: str, names: tuple[str, ...]) -> list[h5py.Dataset]:
+        g = self._file.get(group)
+        if not isinstance(g, h5py.Group):
+            return []
+        return [g[n] for n in names if n in g]
+
+    @property
+    def events(self) -> tuple[Event, ...]:
+        ds = self._table_length(fmt.EVENTS_GROUP, ("sample_index", "kind", "message"))
+        if len(ds) != 3:
+            return ()
+        n = min(int(d.shape[0]) for d in ds)
+        if n == 0:
+            return ()
+        index, kind, message = (d[:n] for d in ds)
+        return tuple(
+            Event(int(i), fmt.decode_fixed(k), fmt.decode_fixed(m))
+            for i, k, m in zip(index, kind, message, strict=True)
+        )
+
+    @property
+    def gaps(self) -> tuple[Gap, ...]:
+        ds = self._table_length(fmt.GAPS_GROUP, ("first_index", "count"))
+        if len(ds) != 2:
+            return ()
+        n = min(int(d.shape[0]) for d in ds)
+        if n == 0:
+            return ()
+        first, count = (d[:n] for d in ds)
+        return tuple(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True))
+
+    def overview(
+        self, level: int | None = None, max_points: int = 2000, units: Units = "volts"
+    ) -> Overview:
+        """The stored min/max at one level, completed from raw samples the writer had not binned.
+
+        Reads at most ``ceil(n / samples_per_bin)`` bins, so drawing a whole file costs the same
+        for a minute and for an hour.
+        """
+        level = self._check_level(level, max_points)
+        spb = fmt.samples_per_bin(level)
+        group = self._file.get(f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}")
+        n = self.n_samples
+        if not isinstance(group, h5py.Group):
+            mins, maxs = self._computed_bins(0, n, spb)
+            return self._make_overview(level, mins, maxs, units)
+        datasets = [group[name] for name in self.channel_names]
+        if self._swmr:
+            for ds in datasets:
+                ds.refresh()
+        stored = min(int(ds.shape[0]) for ds in datasets)
+        # A closed file's last stored bin is partial and final; a live file's bins are all whole,
+        # and the samples after them are binned here from the raw data.
+        use = min(stored, math.ceil(n / spb)) if self.complete else min(stored, n // spb)
+        mins = np.empty((len(datasets), use))
+        maxs = np.empty((len(datasets), use))
+        for row, ds in enumerate(datasets):
+            pairs = ds[:use]
+            mins[row], maxs[row] = pairs[:, 0], pairs[:, 1]
+        covered = min(n, use * spb)
+        if covered < n:
+            tail_min, tail_max = self._computed_bins(covered, n, spb)
+            mins = np.concatenate((mins, tail_min), axis=1)
+            maxs = np.concatenate((maxs, tail_max), axis=1)
+        return self._make_overview(level, mins, maxs, units)
+
+    def refresh(self) -> None:
+        if not self._swmr:
+            return
+        for ds in (*self._channel_ds, *self._sim_ds.values()):
+            ds.refresh()
+        for group, names in (
+            (fmt.EVENTS_GROUP, ("sample_index", "kind", "message")),
+            (fmt.GAPS_GROUP, ("first_index", "count")),
+        ):
+            for ds in self._table_length(group, names):
+                ds.refresh()
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> Recording:
+        return self

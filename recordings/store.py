@@ -1,0 +1,259 @@
+"""The HDF5 side of the writer: lay out a new recording, then append to it in SWMR mode.
+
+Only the writer thread uses a RecordingStore (h5py serialises every call under one lock, so a
+second thread would only wait). Everything a file will ever hold is created before
+``swmr_mode = True``: SWMR allows appending to existing datasets, never creating new objects.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from datetime import datetime
+from pathlib import Path
+
+import h5py
+import numpy as np
+import numpy.typing as npt
+
+from recordings import format as fmt
+from recordings.metadata import ChannelInfo, Event, Gap, RecordingMetadata
+from recordings.overview import OverviewAccumulator
+
+_NAN_PIECE = 1 << 20  # lost samples are fed to the overview in pieces of this many
+
+
+class RecordingStore:
+    """An open recording being written: samples, sim traces, events, gaps and the overview."""
+
+    def __init__(
+        self,
+        path: Path,
+        channels: Sequence[ChannelInfo],
+        sample_rate_hz: float,
+        metadata: RecordingMetadata,
+        sim_trace_names: Sequence[str],
+        first_sample_index: int,
+        start_time_utc: datetime,
+    ) -> None:
+        self.path = path
+        self.n_samples = 0
+        self._channel_names = tuple(c.name for c in channels)
+        self._gaps: list[tuple[int, int]] = []  # recorded [start, end) ranges, for de-duplication
+        # "x": a recording is evidence; never overwrite one that exists.
+        self._file = h5py.File(path, "x", libver="latest")
+        try:
+            self._create_layout(
+                channels,
+                sample_rate_hz,
+                metadata,
+                sim_trace_names,
+                first_sample_index,
+                start_time_utc,
+            )
+            self._file.swmr_mode = True
+        except BaseException:
+            self._file.close()
+            raise
+        self._overview = OverviewAccumulator(
+            len(channels),
+            fmt.OVERVIEW_BASE,
+            fmt.OVERVIEW_RATIO,
+            fmt.OVERVIEW_LEVELS,
+            fmt.SAMPLE_DTYPE,
+        )
+
+    def _create_layout(
+        self,
+        channels: Sequence[ChannelInfo],
+        sample_rate_hz: float,
+        metadata: RecordingMetadata,
+        sim_trace_names: Sequence[str],
+        first_sample_index: int,
+        start_time_utc: datetime,
+    ) -> None:
+        f = self._file
+        chunk = fmt.chunk_samples(sample_rate_hz)
+        attrs = f.attrs
+        attrs["format"] = fmt.FORMAT_NAME
+        attrs["format_version"] = fmt.FORMAT_VERSION
+        attrs["start_time_utc"] = start_time_utc.isoformat().replace("+00:00", "Z")
+        attrs["sample_rate_hz"] = float(sample_rate_hz)
+        attrs["first_sample_index"] = int(first_sample_index)
+        attrs["source"] = metadata.source
+        attrs["simulated"] = np.bool_(metadata.simulated)
+        attrs["software_version"] = metadata.software_version
+        attrs["operator"] = metadata.operator
+        attrs["notes"] = metadata.notes
+        attrs["channel_names"] = json.dumps(list(self._channel_names))
+        attrs["sim_trace_names"] = json.dumps(list(sim_trace_names))
+        for key, value in metadata.test_properties.items():
+            attrs[f"test.{key}"] = value if isinstance(value, str) else float(value)
+
+        f.create_dataset(fmt.CONFIG_DATASET, data=metadata.config_text, dtype=h5py.string_dtype())
+        # 0 while writing, 1 once closed cleanly: a dataset, because SWMR may not touch attributes.
+        f.create_dataset(fmt.COMPLETE_DATASET, data=np.uint8(0))
+
+        group = f.create_group(fmt.CHANNELS_GROUP)
+        self._channel_ds: list[h5py.Dataset] = []
+        for info in channels:
+            ds = self._growable(group, info.name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
+            cal = info.calibration
+            ds.attrs["units"] = info.units
+            ds.attrs["physical_channel"] = info.physical_channel
+            ds.attrs["range_v"] = float(info.range_v)
+            ds.attrs["calibration_scale"] = float(cal.scale)
+            ds.attrs["calibration_offset"] = float(cal.offset)
+            ds.attrs["calibration_units"] = cal.units
+            ds.attrs["calibration_date"] = cal.date
+            ds.attrs["sensor_model"] = cal.sensor_model
+            ds.attrs["sensor_serial"] = cal.serial
+            self._channel_ds.append(ds)
+
+        sim = f.create_group(fmt.SIM_GROUP)
+        self._sim_ds: dict[str, h5py.Dataset] = {
+            name: self._growable(sim, name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
+            for name in sim_trace_names
+        }
+
+        overview = f.create_group(fmt.OVERVIEW_GROUP)
+        self._overview_ds: list[list[h5py.Dataset]] = []
+        for level in range(fmt.OVERVIEW_LEVELS):
+            lg = overview.create_group(fmt.overview_level_name(level))
+            lg.attrs["samples_per_bin"] = fmt.samples_per_bin(level)
+            self._overview_ds.append(
+                [
+                    lg.create_dataset(
+                        name,
+                        shape=(0, 2),
+                        maxshape=(None, 2),
+                        chunks=(1024, 2),
+                        dtype=fmt.SAMPLE_DTYPE,
+                        fillvalue=fmt.FILL_VALUE,
+                    )
+                    for name in self._channel_names
+                ]
+            )
+
+        events = f.create_group(fmt.EVENTS_GROUP)
+        self._event_index = self._growable(events, "sample_index", np.dtype(np.int64), 256, 0)
+        self._event_kind = self._growable(events, "kind", fmt.KIND_DTYPE, 256, b"")
+        self._event_message = self._growable(events, "message", fmt.MESSAGE_DTYPE, 256, b"")
+        gaps = f.create_group(fmt.GAPS_GROUP)
+        self._gap_first = self._growable(gaps, "first_index", np.dtype(np.int64), 256, 0)
+        self._gap_count = self._growable(gaps, "count", np.dtype(np.int64), 256, 0)
+
+    @staticmethod
+    def _growable(
+        group: h5py.Group, name: str, dtype: np.dtype, chunk: int, fill: object
+    ) -> h5py.Dataset:
+        return group.create_dataset(
+            name, shape=(0,), maxshape=(None,), chunks=(chunk,), dtype=dtype, fillvalue=fill
+        )
+
+    def append_samples(self, position: int, samples: npt.NDArray[np.float32]) -> None:
+        """Write (channels × n) samples whose first one is at recording index ``position``."""
+        if position < self.n_samples:
+            raise ValueError(
+                f"samples at index {position} overlap the {self.n_samples} already written"
+            )
+        if position > self.n_samples:
+            self._skip_lost(position)
+        end = position + samples.shape[1]
+        for ds, row in zip(self._channel_ds, samples, strict=True):
+            ds.resize((end,))
+            ds[position:end] = row
+        self.n_samples = end
+        self._write_overview(self._overview.push(samples))
+
+    def _skip_lost(self, position: int) -> None:
+        """Lost samples: record the gap, grow the datasets (the fill value makes them NaN)."""
+        first = self.n_samples
+        self.record_gap(first, position - first)
+        for ds in self._channel_ds:
+            ds.resize((position,))
+        n_channels = len(self._channel_ds)
+        at = first
+        while at < position:
+            piece = min(_NAN_PIECE, position - at)
+            nan = np.full((n_channels, piece), fmt.FILL_VALUE, dtype=fmt.SAMPLE_DTYPE)
+            self._write_overview(self._overview.push(nan))
+            at += piece
+        self.n_samples = position
+
+    def _write_overview(
+        self, levels: list[tuple[npt.NDArray[np.floating], npt.NDArray[np.floating]]]
+    ) -> None:
+        for datasets, (mins, maxs) in zip(self._overview_ds, levels, strict=True):
+            n_new = mins.shape[1]
+            if n_new == 0:
+                continue
+            start = datasets[0].shape[0]
+            pairs = np.stack((mins, maxs), axis=2)  # channels × bins × 2
+            for ds, rows in zip(datasets, pairs, strict=True):
+                ds.resize((start + n_new, 2))
+                ds[start:] = rows
+
+    def append_sim(self, position: int, traces: Mapping[str, npt.NDArray[np.float64]]) -> None:
+        for name, values in traces.items():
+            ds = self._sim_ds[name]
+            end = position + values.shape[0]
+            if end > ds.shape[0]:
+                ds.resize((end,))
+            ds[position:end] = values.astype(fmt.SAMPLE_DTYPE, copy=False)
+
+    def append_events(self, events: Sequence[Event]) -> None:
+        if not events:
+            return
+        start = self._event_index.shape[0]
+        end = start + len(events)
+        for ds in (self._event_index, self._event_kind, self._event_message):
+            ds.resize((end,))
+        self._event_index[start:end] = np.array([e.sample_index for e in events], dtype=np.int64)
+        self._event_kind[start:end] = np.array(
+            [fmt.encode_fixed(e.kind, fmt.KIND_LENGTH) for e in events], dtype=fmt.KIND_DTYPE
+        )
+        self._event_message[start:end] = np.array(
+            [fmt.encode_fixed(e.message, fmt.MESSAGE_LENGTH) for e in events],
+            dtype=fmt.MESSAGE_DTYPE,
+        )
+
+    def record_gap(self, first: int, count: int) -> None:
+        """Add the part of [first, first + count) not already in the gaps table."""
+        pieces = [(first, first + count)]
+        for lo, hi in self._gaps:
+            next_pieces = []
+            for a, b in pieces:
+                if b <= lo or a >= hi:
+                    next_pieces.append((a, b))
+                    continue
+                if a < lo:
+                    next_pieces.append((a, lo))
+                if b > hi:
+                    next_pieces.append((hi, b))
+            pieces = next_pieces
+        pieces = [(a, b) for a, b in pieces if b > a]
+        if not pieces:
+            return
+        self._gaps.extend(pieces)
+        start = self._gap_first.shape[0]
+        end = start + len(pieces)
+        self._gap_first.resize((end,))
+        self._gap_count.resize((end,))
+        self._gap_first[start:end] = np.array([a for a, _ in pieces], dtype=np.int64)
+        self._gap_count[start:end] = np.array([b - a for a, b in pieces], dtype=np.int64)
+
+    def gaps(self) -> list[Gap]:
+        return [Gap(a, b - a) for a, b in self._gaps]
+
+    def flush(self) -> None:
+        self._file.flush()
+
+    def finish(self) -> None:
+        """Close the overview's last bins and mark the file complete (before the last flush)."""
+        self._write_overview(self._overview.finish())
+        self._file[fmt.COMPLETE_DATASET][()] = np.uint8(1)
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()

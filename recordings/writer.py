@@ -1,0 +1,445 @@
+"""The recorder: a thread that writes blocks to an HDF5 recording, fed by a bounded queue.
+
+The session calls ``submit`` from its fan-out thread; it never waits on the disk. Everything that
+touches h5py runs on the writer thread. The file is flushed at least every ``flush_interval_s``
+of the injected clock, so a crash (SIGKILL, power loss of the process) loses at most that much.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import math
+import os
+import queue
+import threading
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+import numpy.typing as npt
+
+from daq.block import Block
+from daq.clock import Clock, SystemClock
+from recordings import format as fmt
+from recordings.errors import RecorderError
+from recordings.metadata import ChannelInfo, Event, RecordingMetadata
+from recordings.store import RecordingStore
+
+# How long the idle writer waits for work before checking the flush deadline again (real time).
+_IDLE_POLL_S = 0.05
+# Consecutive queued blocks are written as one array, up to this many samples a channel.
+_MAX_BATCH_SAMPLES = 1 << 20
+
+
+@dataclass(frozen=True, slots=True)
+class _SimItem:
+    position: int
+    traces: dict[str, npt.NDArray[np.float64]]
+
+
+@dataclass(frozen=True, slots=True)
+class _FlushItem:
+    done: threading.Event
+
+
+class _StopItem:
+    pass
+
+
+_Item = Block | _SimItem | _FlushItem | _StopItem
+
+
+def describe_write_error(error: BaseException) -> str:
+    """Say in plain words what a write failure means for the operator."""
+    code = getattr(error, "errno", None)
+    text = str(error) or type(error).__name__
+    if code == errno.ENOSPC or "No space left" in text:
+        return f"the disk is full ({text})"
+    if code == errno.EFBIG or "File too large" in text:
+        return f"the file reached the file system's size limit ({text})"
+    if code == errno.EDQUOT:
+        return f"the disk quota is exhausted ({text})"
+    return f"write error: {type(error).__name__}: {text}"
+
+
+class RecordingWriter:
+    """Writes one recording; a context manager (``start`` on enter, ``close`` on exit).
+
+    Sample indices passed in (block ``first_index``, events, gaps) are the session's acquisition
+    indices; ``first_index`` is the acquisition index of the recording's first sample, which the
+    file stores as index 0. A block that starts after the previous one ended is a loss: the
+    skipped samples read back as NaN and appear in the gaps table.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        channels: Sequence[ChannelInfo],
+        sample_rate_hz: float,
+        metadata: RecordingMetadata,
+        *,
+        queue_blocks: int = 64,
+        sim_trace_names: Sequence[str] = (),
+        first_index: int = 0,
+        clock: Clock | None = None,
+        flush_interval_s: float = 0.5,
+        start_time_utc: datetime | None = None,
+        on_flush: Callable[[int], None] | None = None,
+        on_error: Callable[[RecorderError], None] | None = None,
+    ) -> None:
+        names = [c.name for c in channels]
+        if not names:
+            raise ValueError("a recording needs at least one channel")
+        if len(set(names)) != len(names):
+            raise ValueError(f"channel names must be unique, got {names}")
+        if len(set(sim_trace_names)) != len(sim_trace_names):
+            raise ValueError(f"sim trace names must be unique, got {list(sim_trace_names)}")
+        for name in sim_trace_names:
+            ChannelInfo(name)  # same naming rule as channels
+        if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+            raise ValueError(f"sample_rate_hz must be finite and > 0, got {sample_rate_hz}")
+        if queue_blocks < 1:
+            raise ValueError(f"queue_blocks must be >= 1, got {queue_blocks}")
+        if not 0 < flush_interval_s <= 1.0:
+            raise ValueError(f"flush_interval_s must be in (0, 1] s, got {flush_interval_s}")
+        if first_index < 0:
+            raise ValueError(f"first_index must be >= 0, got {first_index}")
+        self.path = Path(path)
+        self.channels = tuple(channels)
+        self.channel_names = tuple(names)
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.metadata = metadata
+        self.sim_trace_names = tuple(sim_trace_names)
+        self.first_index = first_index
+        self._clock: Clock = clock or SystemClock()
+        self._flush_interval_s = flush_interval_s
+        self._start_time = start_time_utc or datetime.now(UTC)
+        self._on_flush = on_flush
+        self._on_error = on_error
+
+        self._queue: queue.Queue[_Item] = queue.Queue(maxsize=queue_blocks)
+        self._notes: deque[Event | tuple[int, int]] = deque()  # events and gaps: never dropped
+        self._lock = threading.Lock()  # guards the submit-side bookkeeping below
+        self._next_index = first_index
+        self._sim_next: dict[str, int] = dict.fromkeys(self.sim_trace_names, first_index)
+        self._thread: threading.Thread | None = None
+        self._ready = threading.Event()
+        self._closed = False
+        self._error: RecorderError | None = None
+        self._flushed_samples = 0
+
+    # ---- state the session reads -------------------------------------------------------------
+
+    @property
+    def error(self) -> RecorderError | None:
+        """Why the recording stopped, if it failed; None while healthy or after a clean close."""
+        return self._error
+
+    @property
+    def flushed_samples(self) -> int:
+        """Samples per channel that are on disk for certain (as of the last flush)."""
+        return self._flushed_samples
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    # ---- life cycle ----------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Create the file and start the writer thread; raises RecorderError if it cannot."""
+        if self._thread is not None:
+            raise RecorderError(f"recording {self.path} was already started")
+        self._thread = threading.Thread(
+            target=self._run, name=f"recorder:{self.path.name}", daemon=True
+        )
+        self._thread.start()
+        self._ready.wait()
+        if self._error is not None:
+            self._thread.join()
+            raise self._error
+
+    def close(self) -> None:
+        """Write everything queued, finish the overview, flush and close. Idempotent.
+
+        Never raises for a write failure: that is in ``error`` (and was reported to
+        ``on_error``). Safe to call after an error, or without ``start``.
+        """
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+        thread = self._thread
+        if thread is None:
+            return
+        while thread.is_alive():
+            try:
+                self._queue.put(_StopItem(), timeout=_IDLE_POLL_S)
+                break
+            except queue.Full:
+                continue  # the writer is draining; it died if is_alive turns false
+        thread.join()
+
+    def __enter__(self) -> RecordingWriter:
+        self.start()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # ---- producer side (session thread) --------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._error is not None:
+            raise RecorderError(str(self._error)) from self._error
+        if self._closed:
+            raise RecorderError(f"recording {self.path} is closed")
+        if self._thread is None:
+            raise RecorderError(f"recording {self.path} was not started")
+
+    def submit(self, block: Block, *, timeout_s: float = 0.0) -> None:
+        """Queue a block for writing; by default never waits.
+
+        Raises RecorderError when the queue is full (the block is not recorded: its samples
+        will show as a gap when the next block is accepted) or the writer has failed or closed.
+        ``timeout_s`` > 0 waits that long for room (for offline conversion, never live).
+        """
+        if block.channel_names != self.channel_names:
+            raise ValueError(
+                f"block channels {block.channel_names} differ from the recording's "
+                f"{self.channel_names}"
+            )
+        if block.sample_rate_hz != self.sample_rate_hz:
+            raise ValueError(
+                f"block rate {block.sample_rate_hz} Hz differs from the recording's "
+                f"{self.sample_rate_hz} Hz"
+            )
+        with self._lock:
+            self._check_open()
+            if block.first_index < self._next_index:
+                raise ValueError(
+                    f"block at index {block.first_index} overlaps samples already submitted "
+                    f"(next expected index {self._next_index})"
+                )
+            try:
+                if timeout_s > 0:
+                    self._queue.put(block, timeout=timeout_s)
+                else:
+                    self._queue.put_nowait(block)
+            except queue.Full:
+                raise RecorderError(
+                    f"recorder queue full ({self._queue.maxsize} blocks): the disk is not keeping "
+                    f"up; samples {block.first_index}..{block.end_index - 1} were not recorded"
+                ) from None
+            self._next_index = block.end_index
+
+    def submit_sim(
+        self,
+        first_index: int,
+        traces: Mapping[str, npt.ArrayLike],
+        *,
+        timeout_s: float = 0.0,
+    ) -> None:
+        """Queue model traces on the samples' time base, from acquisition index ``first_index``."""
+        arrays = {name: np.asarray(values, dtype=np.float64) for name, values in traces.items()}
+        unknown = sorted(set(arrays) - set(self.sim_trace_names))
+        if unknown:
+            raise ValueError(
+                f"sim traces {unknown} were not declared; declared: {list(self.sim_trace_names)}"
+            )
+        for name, values in arrays.items():
+            if values.ndim != 1:
+                raise ValueError(f"sim trace {name!r} must be 1-D, got shape {values.shape}")
+        with self._lock:
+            self._check_open()
+            for name in arrays:
+                if first_index < self._sim_next[name]:
+                    raise ValueError(
+                        f"sim trace {name!r} at index {first_index} overlaps what was already "
+                        f"submitted (next index {self._sim_next[name]})"
+                    )
+            item = _SimItem(first_index - self.first_index, arrays)
+            try:
+                if timeout_s > 0:
+                    self._queue.put(item, timeout=timeout_s)
+                else:
+                    self._queue.put_nowait(item)
+            except queue.Full:
+                raise RecorderError(
+                    f"recorder queue full ({self._queue.maxsize} items): model traces from index "
+                    f"{first_index} were not recorded"
+                ) from None
+            for name, values in arrays.items():
+                self._sim_next[name] = first_index + values.shape[0]
+
+    def add_event(self, sample_index: int, kind: str, message: str) -> None:
+        """Record an alarm, interlock trip, operator mark or speed change at a sample."""
+        position = self._position(sample_index, "event")
+        with self._lock:
+            self._check_open()
+            self._notes.append(Event(position, kind, message))
+
+    def add_gap(self, first_index: int, count: int) -> None:
+        """Record ``count`` samples lost from ``first_index``; a repeat of a known gap is merged."""
+        if count <= 0:
+            raise ValueError(f"gap count must be > 0, got {count}")
+        position = self._position(first_index, "gap")
+        with self._lock:
+            self._check_open()
+            self._notes.append((position, count))
+
+    def flush(self, timeout_s: float = 10.0) -> int:
+        """Write and flush everything submitted so far; returns ``flushed_samples``."""
+        done = threading.Event()
+        with self._lock:
+            self._check_open()
+        try:
+            self._queue.put(_FlushItem(done), timeout=timeout_s)
+        except queue.Full:
+            raise RecorderError(f"recorder queue stayed full for {timeout_s} s") from None
+        while not done.wait(_IDLE_POLL_S):
+            if not self.running:
+                break
+        if self._error is not None:
+            raise RecorderError(str(self._error)) from self._error
+        return self._flushed_samples
+
+    def _position(self, index: int, what: str) -> int:
+        if index < self.first_index:
+            raise ValueError(
+                f"{what} at index {index} is before the recording's first sample "
+                f"({self.first_index})"
+            )
+        return index - self.first_index
+
+    # ---- writer thread -------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        try:
+            store = RecordingStore(
+                self.path,
+                self.channels,
+                self.sample_rate_hz,
+                self.metadata,
+                self.sim_trace_names,
+                self.first_index,
+                self._start_time,
+            )
+        except FileExistsError:
+            self._fail_message(f"{self.path} already exists; a recording is never overwritten")
+            self._ready.set()
+            return
+        except BaseException as error:  # reported to the session, never lost
+            self._fail_message(
+                f"cannot create recording {self.path}: {describe_write_error(error)}", error
+            )
+            self._ready.set()
+            return
+        self._ready.set()
+        try:
+            self._loop(store)
+        except BaseException as error:  # the file stays good up to the last flush
+            self._fail_message(
+                f"recording {self.path} stopped: {describe_write_error(error)}; the first "
+                f"{self._flushed_samples} samples of every channel were flushed and stay in "
+                f"the file",
+                error,
+            )
+        finally:
+            # A second failure while closing adds nothing to the first.
+            with contextlib.suppress(BaseException):
+                store.close()
+
+    def _loop(self, store: RecordingStore) -> None:
+        next_flush = self._clock.now() + self._flush_interval_s
+        pending: _Item | None = None
+        while True:
+            item = pending
+            pending = None
+            if item is None:
+                try:
+                    item = self._queue.get(timeout=_IDLE_POLL_S)
+                except queue.Empty:
+                    item = None
+            if isinstance(item, Block):
+                pending = self._write_blocks(store, item)
+            elif isinstance(item, _SimItem):
+                store.append_sim(item.position, item.traces)
+            self._write_notes(store)
+            if isinstance(item, _StopItem):
+                store.finish()
+                self._flushed_samples = store.n_samples
+                self._notify_flush()
+                return
+            if isinstance(item, _FlushItem) or self._clock.now() >= next_flush:
+                store.flush()
+                self._flushed_samples = store.n_samples
+                next_flush = self._clock.now() + self._flush_interval_s
+                self._notify_flush()
+            if isinstance(item, _FlushItem):
+                item.done.set()
+
+    def _write_blocks(self, store: RecordingStore, first: Block) -> _Item | None:
+        """Write ``first`` and the contiguous blocks queued behind it as one array.
+
+        Returns the item taken from the queue that did not belong to the batch, if any.
+        """
+        batch = [first]
+        total = first.n_samples
+        leftover: _Item | None = None
+        while total < _MAX_BATCH_SAMPLES:
+            try:
+                nxt = self._queue.get_nowait()
+            except queue.Empty:
+                break
+            if isinstance(nxt, Block) and nxt.first_index == batch[-1].end_index:
+                batch.append(nxt)
+                total += nxt.n_samples
+            else:
+                leftover = nxt
+                break
+        if len(batch) == 1:
+            samples = first.volts.astype(fmt.SAMPLE_DTYPE)
+        else:
+            samples = np.empty((len(self.channel_names), total), dtype=fmt.SAMPLE_DTYPE)
+            at = 0
+            for block in batch:
+                samples[:, at : at + block.n_samples] = block.volts
+                at += block.n_samples
+        store.append_samples(first.first_index - self.first_index, samples)
+        return leftover
+
+    def _write_notes(self, store: RecordingStore) -> None:
+        events: list[Event] = []
+        while self._notes:
+            note = self._notes.popleft()
+            if isinstance(note, Event):
+                events.append(note)
+            else:
+                store.record_gap(*note)
+        store.append_events(events)
+
+    def _notify_flush(self) -> None:
+        if self._on_flush is not None:
+            # A progress callback must not stop the recording.
+            with contextlib.suppress(Exception):
+                self._on_flush(self._flushed_samples)
+
+    def _fail_message(self, message: str, cause: BaseException | None = None) -> None:
+        error = RecorderError(message)
+        error.__cause__ = cause
+        self._error = error
+        if self._on_error is not None:
+            # The callback must not hide the original failure.
+            with contextlib.suppress(Exception):
+                self._on_error(error)

@@ -1,0 +1,217 @@
+"""`hwm info` and `hwm export`: look into a recording (or a TDMS file) without writing code."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from recordings import (
+    UNITS,
+    Recording,
+    RecordingBase,
+    RecordingFormatError,
+    export_csv,
+    open_recording,
+)
+from rig.cli_support import CommandError, print_json
+
+
+def _channel_map(pairs: list[str] | None) -> dict[str, str] | None:
+    if not pairs:
+        return None
+    mapping = {}
+    for pair in pairs:
+        name, sep, tdms_channel = pair.partition("=")
+        if not sep or not name or not tdms_channel:
+            raise CommandError(
+                f"--map wants NAME=TDMS_CHANNEL (or NAME=Group/Channel), got {pair!r}"
+            )
+        mapping[name] = tdms_channel
+    return mapping
+
+
+@contextmanager
+def _opened(path: str, pairs: list[str] | None) -> Iterator[RecordingBase]:
+    try:
+        recording = open_recording(path, _channel_map(pairs))
+    except (RecordingFormatError, ValueError) as error:
+        raise CommandError(str(error)) from None
+    except OSError as error:
+        raise CommandError(f"{path}: {error}") from None
+    try:
+        yield recording
+    finally:
+        recording.close()
+
+
+def describe(recording: RecordingBase) -> dict[str, Any]:
+    """Everything `hwm info` shows, as plain JSON-ready values."""
+    meta = recording.metadata
+    rate = recording.sample_rate_hz
+    info: dict[str, Any] = {
+        "file": str(getattr(recording, "path", "")),
+        "description": recording.description,
+        "sample_rate_hz": rate,
+        "n_samples": recording.n_samples,
+        "duration_s": recording.duration_s,
+        "source": meta.source,
+        "simulated": meta.simulated,
+        "operator": meta.operator,
+        "notes": meta.notes,
+        "software_version": meta.software_version,
+        "test_properties": dict(meta.test_properties),
+        "channels": [
+            {
+                "name": c.name,
+                "physical_channel": c.physical_channel,
+                "units": c.units,
+                "range_v": c.range_v,
+                "calibration": {
+                    "scale": c.calibration.scale,
+                    "offset": c.calibration.offset,
+                    "units": c.calibration.units,
+                    "date": c.calibration.date,
+                    "sensor_model": c.calibration.sensor_model,
+                    "serial": c.calibration.serial,
+                },
+            }
+            for c in recording.channels
+        ],
+        "gaps": [
+            {"first_index": g.first_index, "count": g.count, "start_s": g.first_index / rate}
+            for g in recording.gaps
+        ],
+        "lost_samples": recording.lost_samples,
+        "events": [
+            {
+                "sample_index": e.sample_index,
+                "time_s": e.sample_index / rate,
+                "kind": e.kind,
+                "message": e.message,
+            }
+            for e in recording.events
+        ],
+    }
+    if isinstance(recording, Recording):
+        info["format_version"] = recording.format_version
+        info["start_time_utc"] = recording.start_time_utc
+        info["complete"] = recording.complete
+        info["sim_traces"] = list(recording.sim_trace_names)
+    return info
+
+
+def _print_info(info: dict[str, Any]) -> None:
+    out = sys.stdout
+    out.write(f"{info['file']}\n")
+    if "format_version" in info:
+        state = "complete" if info["complete"] else "not closed (writer running or killed)"
+        out.write(f"  format      {info['format_version']}, {state}\n")
+        out.write(f"  started     {info['start_time_utc']}\n")
+    out.write(f"  duration    {info['duration_s']:.3f} s ({info['n_samples']} samples)\n")
+    out.write(f"  rate        {info['sample_rate_hz']:g} S/s\n")
+    out.write(f"  source      {info['source']}{' (simulated)' if info['simulated'] else ''}\n")
+    if info["operator"]:
+        out.write(f"  operator    {info['operator']}\n")
+    if info["notes"]:
+        out.write(f"  notes       {info['notes']}\n")
+    for key, value in info["test_properties"].items():
+        out.write(f"  test        {key} = {value}\n")
+    out.write(f"  channels    {len(info['channels'])}\n")
+    for c in info["channels"]:
+        cal = c["calibration"]
+        sensor = " ".join(s for s in (cal["sensor_model"], cal["serial"]) if s)
+        out.write(
+            f"    {c['name']:<12} {c['physical_channel']:<12} ±{c['range_v']:g} {c['units']}  "
+            f"({c['units']} − {cal['offset']:g}) × {cal['scale']:g} → {cal['units']}"
+            f"{'  ' + sensor if sensor else ''}{'  cal ' + cal['date'] if cal['date'] else ''}\n"
+        )
+    out.write(f"  gaps        {len(info['gaps'])} ({info['lost_samples']} samples lost)\n")
+    for g in info["gaps"]:
+        out.write(
+            f"    at {g['start_s']:.6f} s: {g['count']} samples from index {g['first_index']}\n"
+        )
+    out.write(f"  events      {len(info['events'])}\n")
+    for e in info["events"]:
+        out.write(f"    {e['time_s']:12.6f} s  {e['kind']:<14} {e['message']}\n")
+
+
+def run_info(args: argparse.Namespace) -> int:
+    with _opened(args.file, args.map) as recording:
+        info = describe(recording)
+    if args.json:
+        print_json(info)
+    else:
+        _print_info(info)
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    if args.start is not None and args.end is not None and args.end < args.start:
+        raise CommandError(f"--end {args.end} is before --start {args.start}")
+    target = args.csv or str(Path(args.file).with_suffix(".csv"))
+    if target != "-" and Path(target).exists() and not args.force:
+        raise CommandError(f"{target} exists; give --force to overwrite it")
+    with _opened(args.file, args.map) as recording:
+        start = args.start if args.start is not None else 0.0
+        try:
+            if target == "-":
+                rows = export_csv(recording, sys.stdout, start, args.end, args.units)
+            else:
+                with open(target, "w", newline="", encoding="utf-8") as out:
+                    rows = export_csv(recording, out, start, args.end, args.units)
+        except ValueError as error:
+            raise CommandError(str(error)) from None
+        except OSError as error:
+            raise CommandError(f"cannot write {target}: {error}") from None
+    if target != "-":
+        print(
+            f"wrote {rows} rows × {len(recording.channels)} channels to {target}", file=sys.stderr
+        )
+    return 0
+
+
+def _add_map(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--map",
+        action="append",
+        metavar="NAME=TDMS_CHANNEL",
+        help="for a TDMS file: which TDMS channel (Channel or Group/Channel) is rig channel "
+        "NAME; repeat per channel (default: every channel under its own name)",
+    )
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    info = subparsers.add_parser(
+        "info",
+        help="show a recording's duration, channels, rate, gaps, events and calibration",
+        description="Show what a recording (HDF5, or a TDMS file) holds, without loading it.",
+    )
+    info.add_argument("file", metavar="FILE")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_map(info)
+    info.set_defaults(handler=run_info)
+
+    export = subparsers.add_parser(
+        "export",
+        help="export a recording (or part of it) to CSV",
+        description="Write a time column and one column per channel as CSV.",
+    )
+    export.add_argument("file", metavar="FILE")
+    export.add_argument(
+        "--csv",
+        nargs="?",
+        const="",
+        required=True,
+        metavar="OUT",
+        help="CSV file to write (default: FILE with .csv; '-' for standard output)",
+    )
+    export.add_argument("--start", type=float, metavar="S", help="first time, s (default 0)")
+    export.add_argument("--end", type=float, metavar="S", help="end time, s (default: the end)")
+    export.add_argument("--units", choices=UNITS, default="volts", help="default: volts")
+    export.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    _add_map(export)
+    export.set_defaults(handler=run_export)
