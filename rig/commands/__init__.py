@@ -5,4 +5,5 @@
 COMMAND_MODULES: tuple[str, ...] = (
     "simulate",
     "devices",
+    "recording_files",
 )
