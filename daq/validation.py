@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-from daq.buffering import buffer_size_for
 from daq.config import AcquisitionConfig, AnalogInputChannel
 from daq.device_spec import DeviceSpec
 from daq.errors import DaqConfigurationError
@@ -52,7 +51,7 @@ def _check_channel(channel: AnalogInputChannel, spec: DeviceSpec, owners: dict[s
     for physical in used:
         if physical in owners:
             raise DaqConfigurationError(
-                f"{where}: input {physical} is already used by channel {owners[physical]!r} "
+                f"{where}: input {physical} is already used by {owners[physical]!r} "
                 "(a differential channel also occupies its partner ai<n+8>)"
             )
         owners[physical] = channel.name
@@ -99,11 +98,6 @@ def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
     block = config.samples_per_block
     if block < 1:
         raise DaqConfigurationError(f"block_size: {block} must be at least 1 sample")
-    buffer = buffer_size_for(config.sample_rate_hz, block)
-    if block > buffer // 2:
-        raise DaqConfigurationError(
-            f"block_size: {block} samples is more than half the {buffer}-sample buffer"
-        )
     if config.samples_per_channel is not None and config.samples_per_channel < 1:
         raise DaqConfigurationError(
             f"samples_per_channel: {config.samples_per_channel} must be at least 1 (or None to "

@@ -1,0 +1,46 @@
+"""Shared fixtures for the daq tests: a rig-like configuration, a guard against leaked threads."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+
+import pytest
+
+from daq import AcquisitionConfig, AnalogInputChannel, AnalogOutput, DigitalOutput, SpeedInput
+
+RIG_CHANNELS = (
+    AnalogInputChannel("lvdt_x", "ai0", "differential", 5.0),
+    AnalogInputChannel("lvdt_y", "ai1", "differential", 5.0),
+    AnalogInputChannel("spring_right", "ai2", "differential", 5.0),
+    AnalogInputChannel("spring_left", "ai3", "differential", 5.0),
+    AnalogInputChannel("damper_0", "ai4", "differential", 5.0),
+    AnalogInputChannel("damper_1", "ai5", "differential", 5.0),
+    AnalogInputChannel("damper_2", "ai6", "differential", 5.0),
+)
+
+
+def rig_config(
+    sample_rate_hz: float = 2000.0,
+    *,
+    speed: SpeedInput | None = None,
+    block_size: int | None = None,
+    samples_per_channel: int | None = None,
+) -> AcquisitionConfig:
+    return AcquisitionConfig(
+        channels=RIG_CHANNELS,
+        sample_rate_hz=sample_rate_hz,
+        block_size=block_size,
+        speed_input=speed if speed is not None else SpeedInput(kind="tach"),
+        speed_setpoint=AnalogOutput("ao0", volts_per_rpm=0.01),
+        drive_enable=DigitalOutput("port0/line0"),
+        samples_per_channel=samples_per_channel,
+    )
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_threads() -> Iterator[None]:
+    before = set(threading.enumerate())
+    yield
+    leaked = [t for t in threading.enumerate() if t not in before and t.is_alive()]
+    assert not leaked, f"test leaked threads: {leaked}"

@@ -1,0 +1,139 @@
+"""The simulated card's parts: ADC quantisation, transducers, drive, buffer rule, device limits."""
+
+from __future__ import annotations
+
+import math
+from unittest import mock
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from daq import (
+    USB_6251,
+    DriveModel,
+    DriveParameters,
+    SimulatedSensors,
+    buffer_size_for,
+    daqmx_default_buffer_size,
+    quantise,
+    spec_from_device,
+)
+from daq.drive import RPM_TO_RAD_S
+
+
+@given(st.floats(-12.0, 12.0), st.sampled_from(USB_6251.ai_voltage_ranges_v))
+def test_quantise_is_within_half_an_lsb_inside_the_range_and_clips_outside(
+    volts: float, range_v: float
+) -> None:
+    lsb = range_v / 32768
+    value = quantise(np.array([volts]), range_v)[0]
+    assert abs(round(value / lsb) * lsb - value) < 1e-12 * range_v  # on the code grid
+    if -range_v <= volts <= range_v - lsb:
+        assert abs(value - volts) <= lsb / 2 + 1e-15
+    elif volts > range_v:
+        assert value == pytest.approx(range_v - lsb)
+    elif volts < -range_v:
+        assert value == -range_v
+
+
+def test_quantise_per_row_ranges_in_place() -> None:
+    data = np.array([[0.3, 20.0], [0.3, -20.0]])
+    out = quantise(data, np.array([[10.0], [0.5]]))
+    assert out is data
+    assert data[0, 1] == pytest.approx(10.0 - 10.0 / 32768)
+    assert data[1, 1] == -0.5
+    assert abs(data[1, 0] - 0.3) <= 0.5 / 32768 / 2
+
+
+def test_lvdt_clips_at_its_stroke_and_load_cells_at_the_amplifier() -> None:
+    s = SimulatedSensors()
+    assert list(s.lvdt_volts(np.array([0.01, 0.03, -0.03]))) == pytest.approx([2.0, 5.0, -5.0])
+    assert s.spring_cell_volts(np.array([162.0]))[0] == pytest.approx(1.62 + s.spring_cell_zero_v)
+    assert s.damper_cell_volts(np.array([50.0]))[0] == pytest.approx(1.0 + s.damper_cell_zero_v)
+    assert s.damper_cell_volts(np.array([1e4]))[0] == s.amplifier_limit_v
+
+
+def test_drive_ramps_to_the_setpoint_and_turns_only_while_enabled() -> None:
+    drive = DriveModel(DriveParameters(accel_rpm_per_s=100.0, brake_rpm_per_s=200.0), 0.01)
+    times = np.array([0.0, 1.0, 5.0, 7.0, 10.0])
+    drive.command(0.0, setpoint_v=6.0, enabled=False)
+    assert not drive.omega_at(times).any()  # a setpoint without enable does not turn the drum
+    drive.command(0.0, setpoint_v=6.0, enabled=True)
+    rpm = drive.omega_at(times) / RPM_TO_RAD_S
+    assert list(rpm) == pytest.approx([0.0, 100.0, 500.0, 600.0, 600.0])
+    drive.command(10.0, setpoint_v=6.0, enabled=False)
+    rpm = drive.omega_at(np.array([10.0, 11.0, 13.0, 20.0])) / RPM_TO_RAD_S
+    assert list(rpm) == pytest.approx([600.0, 400.0, 0.0, 0.0])
+    assert drive.setpoint_v == 6.0 and not drive.enabled
+
+
+def test_drive_clamps_to_its_maximum_and_uses_its_own_scale() -> None:
+    drive = DriveModel(DriveParameters(volts_per_rpm=0.005, max_rpm=1000.0), 0.01)
+    drive.command(0.0, setpoint_v=10.0, enabled=True)  # 2000 rpm on its scale, clamped
+    assert drive.omega_at(np.array([100.0]))[0] == pytest.approx(1000.0 * RPM_TO_RAD_S)
+
+
+def test_buffer_is_a_whole_number_of_blocks_and_at_least_the_daqmx_default() -> None:
+    assert daqmx_default_buffer_size(50) == 1_000
+    assert daqmx_default_buffer_size(5_000) == 10_000
+    assert daqmx_default_buffer_size(142_857) == 100_000
+    assert daqmx_default_buffer_size(1.25e6) == 1_000_000
+    size = buffer_size_for(142_857, 10_000)
+    assert size == 100_000 and size % 10_000 == 0
+    assert buffer_size_for(142_857, 14_286) == 7 * 14_286
+    assert buffer_size_for(10, 7) == 1_001
+
+
+def _device() -> mock.Mock:
+    import nidaqmx.system
+
+    device = mock.create_autospec(nidaqmx.system.Device, instance=True, spec_set=True)
+    collection = nidaqmx.system._collections.physical_channel_collection.PhysicalChannelCollection
+
+    def channels(names: list[str]) -> mock.Mock:
+        spec = mock.create_autospec(collection, instance=True, spec_set=True)
+        spec.channel_names = names
+        return spec
+
+    device.product_type = "USB-6251"
+    device.ai_physical_chans = channels([f"Dev1/ai{i}" for i in range(16)])
+    device.ai_max_single_chan_rate = 1.25e6
+    device.ai_max_multi_chan_rate = 1.0e6
+    device.ai_min_rate = 0.0
+    device.ai_voltage_rngs = [-10.0, 10.0, -5.0, 5.0, -0.1, 0.1, 0.0, 5.0]
+    device.ao_physical_chans = channels(["Dev1/ao0", "Dev1/ao1"])
+    device.do_lines = channels([f"Dev1/port0/line{i}" for i in range(8)])
+    device.ci_physical_chans = channels(["Dev1/ctr0", "Dev1/ctr1"])
+    device.ci_max_size = 32
+    return device
+
+
+def test_limits_are_read_from_the_real_device_when_it_can_tell() -> None:
+    spec = spec_from_device(_device())
+    assert spec.source == "device"
+    assert spec.ai_voltage_ranges_v == (10.0, 5.0, 0.1)  # the unipolar 0–5 V pair is not ±
+    assert spec.ai_physical_channels == USB_6251.ai_physical_channels
+    assert spec.n_differential == 8
+    assert spec.do_lines == tuple(f"port0/line{i}" for i in range(8))
+    assert spec.counters == ("ctr0", "ctr1") and spec.ao_physical_channels == ("ao0", "ao1")
+
+
+def test_a_field_the_device_cannot_tell_keeps_the_spec_value() -> None:
+    import nidaqmx.errors
+
+    device = _device()
+    type(device).ai_max_multi_chan_rate = mock.PropertyMock(
+        side_effect=nidaqmx.errors.DaqError("property not supported", -200197)
+    )
+    spec = spec_from_device(device)
+    assert spec.source == "device+spec"
+    assert spec.ai_max_multi_channel_rate_hz == USB_6251.ai_max_multi_channel_rate_hz
+    assert spec.ai_voltage_ranges_v == (10.0, 5.0, 0.1)
+
+
+def test_differential_partner() -> None:
+    assert USB_6251.differential_partner("ai3") == "ai11"
+    assert USB_6251.differential_partner("ai12") is None
+    assert math.isclose(USB_6251.ai_max_multi_channel_rate_hz / 7, 142_857.14, rel_tol=1e-6)

@@ -1,0 +1,146 @@
+"""A configuration is checked before anything starts; every error names the field, value, limit."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from daq import (
+    USB_6251,
+    AcquisitionConfig,
+    AnalogInputChannel,
+    AnalogOutput,
+    DaqConfigurationError,
+    DigitalOutput,
+    SpeedInput,
+    default_block_size,
+    validate,
+)
+from tests.daq.conftest import RIG_CHANNELS, rig_config
+
+
+def _with(channels: tuple[AnalogInputChannel, ...], **changes: object) -> AcquisitionConfig:
+    return dataclasses.replace(rig_config(), channels=channels, **changes)  # type: ignore[arg-type]
+
+
+def test_the_rig_configuration_is_valid_at_the_aggregate_limit() -> None:
+    validate(rig_config(142_857.0), USB_6251)
+
+
+def test_rate_times_channels_over_the_aggregate_limit() -> None:
+    with pytest.raises(DaqConfigurationError) as error:
+        validate(rig_config(150_000.0), USB_6251)
+    message = str(error.value)
+    assert "150,000 S/s × 7 channels = 1,050,000 S/s" in message
+    assert "aggregate limit of 1,000,000 S/s" in message
+    assert "(at most 142,857 S/s per channel)" in message
+
+
+def test_the_speed_monitor_counts_as_an_ai_channel() -> None:
+    config = rig_config(142_857.0, speed=SpeedInput(kind="monitor", physical_channel="ai7"))
+    with pytest.raises(DaqConfigurationError, match="× 8 channels"):
+        validate(config, USB_6251)
+    validate(dataclasses.replace(config, sample_rate_hz=125_000.0), USB_6251)
+
+
+def test_one_channel_may_use_the_single_channel_rate() -> None:
+    one = (AnalogInputChannel("x", "ai0"),)
+    validate(_with(one, sample_rate_hz=1.25e6, speed_input=None), USB_6251)
+    with pytest.raises(DaqConfigurationError, match="single-channel limit of 1,250,000 S/s"):
+        validate(_with(one, sample_rate_hz=1.3e6, speed_input=None), USB_6251)
+
+
+def test_a_range_the_card_lacks() -> None:
+    channels = (AnalogInputChannel("lvdt_x", "ai0", "differential", 3.0),)
+    with pytest.raises(DaqConfigurationError) as error:
+        validate(_with(channels), USB_6251)
+    assert "channel 'lvdt_x': range ±3 V" in str(error.value)
+    assert "±10, ±5, ±2, ±1, ±0.5, ±0.2, ±0.1 V" in str(error.value)
+
+
+def test_a_channel_the_card_does_not_have() -> None:
+    with pytest.raises(DaqConfigurationError, match=r"'x': physical channel ai16 does not exist"):
+        validate(_with((AnalogInputChannel("x", "ai16", "rse"),)), USB_6251)
+
+
+def test_differential_on_the_upper_bank() -> None:
+    with pytest.raises(DaqConfigurationError) as error:
+        validate(_with((AnalogInputChannel("lvdt_x", "ai9"),)), USB_6251)
+    assert str(error.value) == (
+        "channel 'lvdt_x': physical channel ai9 cannot be differential on a USB-6251 "
+        "(differential pairs are ai0–ai7)"
+    )
+
+
+def test_two_channels_on_one_input() -> None:
+    same = (AnalogInputChannel("a", "ai2", "rse"), AnalogInputChannel("b", "ai2", "rse"))
+    with pytest.raises(DaqConfigurationError, match="'b': input ai2 is already used by 'a'"):
+        validate(_with(same), USB_6251)
+    # A differential channel on ai0 also occupies ai8.
+    partner = (AnalogInputChannel("a", "ai0"), AnalogInputChannel("b", "ai8", "rse"))
+    with pytest.raises(DaqConfigurationError, match="'b': input ai8 is already used by 'a'"):
+        validate(_with(partner), USB_6251)
+
+
+def test_duplicate_names_and_bad_terminal() -> None:
+    twice = (AnalogInputChannel("a", "ai0"), AnalogInputChannel("a", "ai1"))
+    with pytest.raises(DaqConfigurationError, match="channel 'a': the name is used twice"):
+        validate(_with(twice), USB_6251)
+    bad = (AnalogInputChannel("a", "ai0", "pseudo"),)  # type: ignore[arg-type]
+    with pytest.raises(DaqConfigurationError, match="terminal 'pseudo'"):
+        validate(_with(bad), USB_6251)
+
+
+@pytest.mark.parametrize(
+    ("changes", "expected"),
+    [
+        ({"speed_setpoint": AnalogOutput("ao2")}, "speed_setpoint: output ao2 does not exist"),
+        ({"speed_setpoint": AnalogOutput("ao0", volts_per_rpm=0.0)}, "volts_per_rpm 0.0"),
+        ({"speed_setpoint": AnalogOutput("ao0", max_volts=12.0)}, "max_volts 12 V"),
+        ({"drive_enable": DigitalOutput("port3/line0")}, "drive_enable: line port3/line0"),
+        ({"speed_input": SpeedInput(counter="ctr2")}, "counter ctr2 does not exist"),
+        ({"speed_input": SpeedInput(pulses_per_rev=0)}, "pulses_per_rev 0"),
+        ({"speed_input": SpeedInput(min_frequency_hz=5, max_frequency_hz=1)}, "0 < min < max"),
+        ({"speed_input": SpeedInput(kind="optical")}, "kind 'optical'"),  # type: ignore[arg-type]
+        ({"sample_rate_hz": 0.0}, "sample_rate_hz: 0.0 must be a positive"),
+        ({"block_size": 0}, "block_size: 0 must be at least 1"),
+        ({"samples_per_channel": 0}, "samples_per_channel: 0"),
+        ({"channels": ()}, "at least one analog input"),
+    ],
+)
+def test_each_field_is_checked(changes: dict[str, object], expected: str) -> None:
+    config = dataclasses.replace(rig_config(), **changes)  # type: ignore[arg-type]
+    with pytest.raises(DaqConfigurationError, match=re.escape(expected)):
+        validate(config, USB_6251)
+
+
+def test_a_rate_below_the_device_minimum() -> None:
+    spec = dataclasses.replace(USB_6251, ai_min_rate_hz=10.0)
+    with pytest.raises(DaqConfigurationError, match="below the USB-6251's minimum 10 S/s"):
+        validate(rig_config(5.0), spec)
+
+
+def test_configuration_properties() -> None:
+    config = rig_config(2000.0, speed=SpeedInput(kind="monitor", name="monitor"))
+    assert config.samples_per_block == default_block_size(2000.0) == 200
+    assert config.channel_names == (*(c.name for c in RIG_CHANNELS), "monitor")
+    assert config.analog_channels[-1] == AnalogInputChannel("monitor", "ai7", "differential", 10.0)
+    assert not config.has_tach
+    assert rig_config().has_tach and rig_config().analog_channels == RIG_CHANNELS
+    assert rig_config(block_size=123).samples_per_block == 123
+
+
+@given(st.floats(1.0, 1e6), st.integers(1, 16))
+def test_the_aggregate_rule_is_exactly_the_limit(rate: float, n: int) -> None:
+    channels = tuple(AnalogInputChannel(f"c{i}", f"ai{i}", "rse") for i in range(n))
+    config = AcquisitionConfig(channels, rate, block_size=1)
+    limit = USB_6251.ai_max_single_channel_rate_hz if n == 1 else 1e6
+    if rate * n <= limit or (n == 1 and rate <= limit):
+        validate(config, USB_6251)
+    else:
+        with pytest.raises(DaqConfigurationError):
+            validate(config, USB_6251)
