@@ -6,4 +6,5 @@ COMMAND_MODULES: tuple[str, ...] = (
     "simulate",
     "devices",
     "recording_files",
+    "paper",
 )

@@ -1,0 +1,95 @@
+"""`hwm paper`: run the paper's whole study with our model and write its report (Markdown + PNG)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from rig.cli_support import CommandError
+from rig.paper_report import StudySpec, run_paper_study, write_paper_report
+from rig.progress import progress_bar
+
+DEFAULT_OUT_DIR = Path("paper-report")
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"duration {text!r} s: must be a finite number > 0")
+    if value > 600:
+        # 108 runs of 600 s is already minutes of work and hundreds of MB of orbit traces.
+        raise argparse.ArgumentTypeError(f"duration {text!r} s: at most 600 s per run")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "paper",
+        help="reproduce the paper's studies with the model and write a Markdown + PNG report",
+        description="Run the paper's whole study (θD 10°–45° in 1° steps and six damper "
+        "configurations, at 600 and 800 rpm) and write report.md with Table 2 side by side "
+        "(measured, the paper's two models, ours), E_d and orbit figures (Figs. 8–13), and a "
+        "discussion of which of the paper's claims the model confirms.",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT_DIR,
+        metavar="DIR",
+        help=f"folder for report.md and the figures (default ./{DEFAULT_OUT_DIR}; created)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=_duration,
+        default=10.0,
+        metavar="S",
+        help="seconds simulated per run, from rest (default 10, as the paper)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.set_defaults(handler=run)
+
+
+def _check_out_dir(out: Path) -> None:
+    """Refuse an unusable folder before spending time on the study."""
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {out}: exists and is not a folder")
+    parent = next((p for p in [out, *out.parents] if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise CommandError(f"--out {out}: {parent} is a file, not a folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    out: Path = args.out
+    _check_out_dir(out)
+    spec = StudySpec(duration_s=args.duration)
+    with progress_bar(spec.n_runs, "paper study", "run", enabled=not args.no_progress) as bar:
+        study = run_paper_study(spec, on_done=bar.update)
+    try:
+        report = write_paper_report(study, out)
+    except OSError as error:
+        raise CommandError(f"--out {out}: cannot write the report: {error.strerror}") from None
+    ours = study.mae_pct("ours")
+    linear = study.mae_pct("paper linear")
+    nonlinear = study.mae_pct("paper nonlinear")
+    print(f"report: {report}")
+    print(
+        f"Table 2 mean absolute error: ours {ours:.1f} % "
+        f"(paper's linear model {linear:.1f} %, nonlinear {nonlinear:.1f} %)"
+    )
+    base_angle = spec.base.theta_d_deg
+    for rpm in spec.speeds_rpm:
+        steady = dict(study.theta_sweep(rpm))[base_angle]
+        print(
+            f"E_d at {spec.duration_s:g} s, {spec.base.configuration} θD={base_angle:g}°, "
+            f"{rpm:g} rpm: {steady.dissipated_energy_j:.0f} J "
+            f"(steady {steady.dissipation_power_w:.0f} W)"
+        )
+    print(f"{len(study.steady) + len(study.orbits)} runs in {study.elapsed_s:.2f} s")
+    sys.stdout.flush()
+    return 0
