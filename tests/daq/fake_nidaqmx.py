@@ -1,0 +1,93 @@
+"""Autospecced stand-ins for the nidaqmx objects the backend uses, checked against the real
+package's signatures (ARCHITECTURE.md): a Task autospec alone accepts anything on its
+property-valued collections, so each of those gets its own spec_set autospec."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+from unittest import mock
+
+import nidaqmx
+import nidaqmx.stream_readers
+import nidaqmx.stream_writers
+import nidaqmx.system
+import nidaqmx.task
+from nidaqmx.task.collections import (
+    AIChannelCollection,
+    AOChannelCollection,
+    CIChannelCollection,
+    DOChannelCollection,
+)
+
+# The real class, kept before any test patches ``nidaqmx.Task``.
+REAL_TASK = nidaqmx.Task
+
+
+def make_task() -> Any:
+    task = mock.create_autospec(REAL_TASK, instance=True)
+    task.ai_channels = mock.create_autospec(AIChannelCollection, instance=True, spec_set=True)
+    task.ao_channels = mock.create_autospec(AOChannelCollection, instance=True, spec_set=True)
+    task.do_channels = mock.create_autospec(DOChannelCollection, instance=True, spec_set=True)
+    task.ci_channels = mock.create_autospec(CIChannelCollection, instance=True, spec_set=True)
+    task.timing = mock.create_autospec(nidaqmx.task.Timing, instance=True, spec_set=True)
+    task.in_stream = mock.create_autospec(nidaqmx.task.InStream, instance=True, spec_set=True)
+    task.out_stream = mock.create_autospec(nidaqmx.task.OutStream, instance=True, spec_set=True)
+    return task
+
+
+@dataclass
+class FakeDriver:
+    """The tasks the backend created, by name prefix, and the reader/writer class mocks."""
+
+    tasks: dict[str, Any] = field(default_factory=dict)
+    ai_reader: Any = None
+    counter_reader: Any = None
+    analog_writer: Any = None
+    digital_writer: Any = None
+    manager: mock.Mock = field(default_factory=mock.Mock)
+
+    def task(self, prefix: str) -> Any:
+        (name,) = [n for n in self.tasks if n.startswith(prefix)]
+        return self.tasks[name]
+
+    def callback(self) -> Callable[[object, int, int, object], int]:
+        call = self.task("hwm-ai").register_every_n_samples_acquired_into_buffer_event.call_args
+        return call.args[1]
+
+
+@contextmanager
+def fake_driver() -> Iterator[FakeDriver]:
+    driver = FakeDriver()
+
+    def new_task(new_task_name: str = "", **_: object) -> Any:
+        task = make_task()
+        driver.tasks[new_task_name] = task
+        # One manager records the order of calls across tasks (counter armed before AI).
+        driver.manager.attach_mock(task.start, f"{new_task_name}.start")
+        return task
+
+    task_class = mock.create_autospec(REAL_TASK, side_effect=new_task)
+    with ExitStack() as stack:
+        stack.enter_context(mock.patch.object(nidaqmx, "Task", task_class))
+        readers = nidaqmx.stream_readers
+        writers = nidaqmx.stream_writers
+        driver.ai_reader = stack.enter_context(
+            mock.patch.object(readers, "AnalogMultiChannelReader", autospec=True)
+        )
+        driver.counter_reader = stack.enter_context(
+            mock.patch.object(readers, "CounterReader", autospec=True)
+        )
+        driver.analog_writer = stack.enter_context(
+            mock.patch.object(writers, "AnalogSingleChannelWriter", autospec=True)
+        )
+        driver.digital_writer = stack.enter_context(
+            mock.patch.object(writers, "DigitalSingleChannelWriter", autospec=True)
+        )
+        yield driver
+
+
+def daq_error(code: int, message: str = "DAQmx says no") -> nidaqmx.errors.DaqError:
+    return nidaqmx.errors.DaqError(message, code)

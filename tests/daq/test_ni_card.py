@@ -1,0 +1,361 @@
+"""The nidaqmx backend against the real package's signatures; the test drives the callback."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import threading
+from typing import Any
+from unittest import mock
+
+import nidaqmx
+import nidaqmx.constants as c
+import numpy as np
+import pytest
+
+from daq import (
+    USB_6251,
+    DaqConfigurationError,
+    DaqError,
+    DaqOverflowError,
+    DaqTimeoutError,
+    DeviceLostError,
+    DriverMissingError,
+    NidaqmxCard,
+    buffer_size_for,
+    list_ni_devices,
+    read_device_spec,
+)
+from daq.ni_card import import_nidaqmx, map_daqmx_error
+from tests.daq.conftest import rig_config
+from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver
+
+N = 100
+
+
+def _config(**changes: Any) -> Any:
+    return dataclasses.replace(rig_config(2000.0, block_size=N), **changes)
+
+
+def _fill(value_of: Any) -> Any:
+    """A read_many_sample side effect that fills the array as the driver would."""
+
+    def read(
+        data: np.ndarray, number_of_samples_per_channel: int = -1, timeout: float = 10.0
+    ) -> int:
+        assert data.dtype == np.float64 and data.flags.c_contiguous
+        assert data.shape[-1] == number_of_samples_per_channel
+        data[...] = value_of(data.shape)
+        return number_of_samples_per_channel
+
+    return read
+
+
+@pytest.fixture
+def driver() -> Any:
+    with fake_driver() as fake:
+        yield fake
+
+
+def _open(driver: FakeDriver, **changes: Any) -> NidaqmxCard:
+    card = NidaqmxCard(_config(**changes), "Dev1", USB_6251)
+    counter = iter(range(10**6))
+    driver.ai_reader.return_value.read_many_sample.side_effect = _fill(
+        lambda shape: np.full(shape, float(next(counter)))
+    )
+    driver.counter_reader.return_value.read_many_sample_double.side_effect = _fill(
+        lambda shape: np.full(shape, 10.0)
+    )
+    return card
+
+
+def test_configures_continuous_differential_ai_with_explicit_ranges(driver: FakeDriver) -> None:
+    card = _open(driver)
+    ai = driver.task("hwm-ai")
+    first = ai.ai_channels.add_ai_voltage_chan.call_args_list[0]
+    assert first == mock.call(
+        "Dev1/ai0",
+        name_to_assign_to_channel="lvdt_x",
+        terminal_config=c.TerminalConfiguration.DIFF,
+        min_val=-5.0,
+        max_val=5.0,
+        units=c.VoltageUnits.VOLTS,
+    )
+    assert ai.ai_channels.add_ai_voltage_chan.call_count == 7
+    buffer = buffer_size_for(2000.0, N)
+    assert buffer % N == 0
+    ai.timing.cfg_samp_clk_timing.assert_called_once_with(
+        2000.0, sample_mode=c.AcquisitionType.CONTINUOUS, samps_per_chan=buffer
+    )
+    assert ai.in_stream.input_buf_size == buffer
+    driver.ai_reader.assert_called_once_with(ai.in_stream)
+    ai.register_every_n_samples_acquired_into_buffer_event.assert_called_once()
+    assert ai.register_every_n_samples_acquired_into_buffer_event.call_args.args[0] == N
+    ai.start.assert_not_called()  # registered before start; nothing starts on construction
+    tach = driver.task("hwm-tach")
+    tach.ci_channels.add_ci_freq_chan.assert_called_once_with(
+        "Dev1/ctr0",
+        name_to_assign_to_channel="speed",
+        min_val=1.0,
+        max_val=2000.0,
+        units=c.FrequencyUnits.HZ,
+        edge=c.Edge.RISING,
+        meas_method=c.CounterFrequencyMethod.LOW_FREQUENCY_1_COUNTER,
+    )
+    assert tach.timing.cfg_samp_clk_timing.call_args.kwargs["source"] == "/Dev1/ai/SampleClock"
+    card.start()
+    assert [name for name, *_ in driver.manager.mock_calls] == [
+        "hwm-tach-Dev1.start",
+        "hwm-ai-Dev1.start",
+    ]
+    card.stop()
+    assert not card.simulated and "USB-6251 Dev1" in card.description
+
+
+def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    callback = driver.callback()
+    for _ in range(3):
+        assert callback(None, 1, N, None) == 0
+    reader = driver.ai_reader.return_value
+    assert reader.read_many_sample.call_args.kwargs["number_of_samples_per_channel"] == N
+    blocks = [card.read_block(timeout_s=0.0) for _ in range(3)]
+    assert [b.first_index for b in blocks if b] == [0, N, 2 * N]
+    for i, block in enumerate(blocks):
+        assert block is not None and block.volts.shape == (8, N)
+        assert block.channel_names == rig_config().channel_names
+        assert np.all(block.volts[:7] == i) and np.all(block.channel("speed") == 10.0)
+    with pytest.raises(DaqTimeoutError, match="no block from Dev1"):
+        card.read_block(timeout_s=0.0)
+    card.stop()
+
+
+def test_a_reader_waiting_on_the_session_thread_gets_a_block_from_the_driver_thread(
+    driver: FakeDriver,
+) -> None:
+    card = _open(driver, speed_input=None)
+    card.start()
+    callback = driver.callback()
+    thread = threading.Timer(0.01, callback, args=(None, 1, N, None))
+    thread.start()
+    block = card.read_block(timeout_s=5.0)
+    thread.join()
+    assert block is not None and block.volts.shape == (7, N)
+    card.stop()
+
+
+def test_overflow_in_the_callback_is_raised_in_order_with_the_lost_index(
+    driver: FakeDriver,
+) -> None:
+    card = _open(driver)
+    card.start()
+    callback = driver.callback()
+    callback(None, 1, N, None)
+    reader = driver.ai_reader.return_value
+    reader.read_many_sample.side_effect = daq_error(
+        -200279, "Attempted to read samples no longer available"
+    )
+    assert callback(None, 1, N, None) == 0  # never raises into the driver
+    assert card.read_block(timeout_s=0.0) is not None  # the block before the loss comes first
+    with pytest.raises(DaqOverflowError, match="-200279") as error:
+        card.read_block(timeout_s=0.0)
+    assert error.value.first_lost_index == N
+    card.stop()
+
+
+@pytest.mark.parametrize("code", [-50405, -201003, -200045])
+def test_a_lost_device_becomes_device_lost(driver: FakeDriver, code: int) -> None:
+    card = _open(driver)
+    card.start()
+    driver.ai_reader.return_value.read_many_sample.side_effect = daq_error(code)
+    assert driver.callback()(None, 1, N, None) == 0
+    with pytest.raises(DeviceLostError, match=str(code)):
+        card.read_block(timeout_s=0.0)
+    outputs = card.outputs
+    driver.digital_writer.return_value.write_one_sample_one_line.side_effect = daq_error(code)
+    with pytest.raises(DeviceLostError):
+        outputs.set_drive_enable(True)
+    card.stop()  # safe: the outputs' failure to write is swallowed
+
+
+def test_anything_the_callback_raises_is_caught(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    driver.ai_reader.return_value.read_many_sample.side_effect = RuntimeError("bug")
+    assert driver.callback()(None, 1, N, None) == 0
+    with pytest.raises(DaqError, match="RuntimeError"):
+        card.read_block(timeout_s=0.0)
+    card.stop()
+
+
+def test_a_full_queue_is_a_reported_overflow_not_a_silent_drop(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    callback = driver.callback()
+    limit = max(4, 2 * 2000 // N)
+    for _ in range(limit + 1):
+        callback(None, 1, N, None)
+    for i in range(limit):
+        block = card.read_block(timeout_s=0.0)
+        assert block is not None and block.first_index == i * N
+    with pytest.raises(DaqOverflowError, match="unread") as error:
+        card.read_block(timeout_s=0.0)
+    assert error.value.first_lost_index == limit * N
+    card.stop()
+
+
+def test_drain_reads_what_is_left_then_stop_releases_and_makes_safe(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    callback = driver.callback()
+    callback(None, 1, N, None)
+    ai = driver.task("hwm-ai")
+    ai.in_stream.avail_samp_per_chan = 37
+    drained = card.drain()
+    assert [(b.first_index, b.n_samples) for b in drained] == [(0, N), (N, 37)]
+    callback(None, 1, N, None)  # a late event after the drain reads nothing
+    assert driver.ai_reader.return_value.read_many_sample.call_count == 2
+    card.stop()
+    ai.stop.assert_called_once_with()
+    ai.close.assert_called_once_with()
+    driver.task("hwm-tach").close.assert_called_once_with()
+    do = driver.digital_writer.return_value.write_one_sample_one_line
+    ao = driver.analog_writer.return_value.write_one_sample
+    assert do.call_args == mock.call(False) and ao.call_args == mock.call(0.0)
+    driver.task("hwm-ao").close.assert_called_once_with()
+    with pytest.raises(DaqError, match="outputs are closed"):
+        card.outputs.set_drive_enable(True)
+    card.stop()  # twice is fine
+
+
+def test_stop_drains_by_itself_and_keeps_the_blocks(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    driver.callback()(None, 1, N, None)
+    driver.task("hwm-ai").in_stream.avail_samp_per_chan = 0
+    card.stop()
+    assert [b.first_index for b in card.drain()] == [0]
+
+
+def test_a_finite_run_ends_on_exactly_the_count(driver: FakeDriver) -> None:
+    card = _open(driver, samples_per_channel=250)
+    card.start()
+    callback = driver.callback()
+    for _ in range(4):
+        callback(None, 1, N, None)
+    sizes = []
+    while (block := card.read_block(timeout_s=0.0)) is not None:
+        sizes.append(block.n_samples)
+    assert sizes == [100, 100, 50]
+    card.stop()
+
+
+def test_outputs_write_volts_and_lines_through_the_stream_writers(driver: FakeDriver) -> None:
+    card = _open(driver)
+    ao = driver.task("hwm-ao")
+    ao.ao_channels.add_ao_voltage_chan.assert_called_once_with(
+        "Dev1/ao0", min_val=0.0, max_val=10.0, units=c.VoltageUnits.VOLTS
+    )
+    driver.task("hwm-do").do_channels.add_do_chan.assert_called_once_with(
+        "Dev1/port0/line0", line_grouping=c.LineGrouping.CHAN_PER_LINE
+    )
+    driver.analog_writer.assert_called_once_with(ao.out_stream, auto_start=True)
+    analog = driver.analog_writer.return_value.write_one_sample
+    digital = driver.digital_writer.return_value.write_one_sample_one_line
+    assert analog.call_args == mock.call(0.0) and digital.call_args == mock.call(False)  # safe
+    card.outputs.set_speed_setpoint_rpm(600.0)
+    card.outputs.set_drive_enable(True)
+    assert analog.call_args == mock.call(6.0) and digital.call_args == mock.call(True)
+    with pytest.raises(DaqConfigurationError, match="outside 0–10 V"):
+        card.outputs.set_speed_setpoint_rpm(2000.0)
+    card.stop()
+
+
+def test_a_configuration_the_driver_rejects_is_a_configuration_error(driver: FakeDriver) -> None:
+    with mock.patch("tests.daq.fake_nidaqmx.make_task") as make:
+        from tests.daq.fake_nidaqmx import make_task
+
+        task = make_task()
+        make.return_value = task
+        task.ai_channels.add_ai_voltage_chan.side_effect = daq_error(-200077, "Invalid value")
+        with pytest.raises(DaqConfigurationError, match=r"configuring Dev1: Invalid value"):
+            NidaqmxCard(_config(), "Dev1", USB_6251)
+        task.close.assert_called_once_with()  # nothing left reserved
+
+
+def test_without_the_driver_the_message_says_how_to_get_it() -> None:
+    with pytest.raises(DriverMissingError, match="installdriver"):
+        NidaqmxCard(_config(), "Dev1", USB_6251)
+    with pytest.raises(DriverMissingError, match=r"ni\.com"):
+        list_ni_devices()
+    with pytest.raises(DriverMissingError, match="NI-DAQmx driver is not installed"):
+        read_device_spec("Dev1")
+
+
+def test_without_the_package_the_message_says_pip_install() -> None:
+    with (
+        mock.patch.dict(sys.modules, {"nidaqmx": None}),
+        pytest.raises(DriverMissingError, match="pip install nidaqmx"),
+    ):
+        import_nidaqmx()
+
+
+@pytest.mark.parametrize(
+    ("code", "kind"),
+    [
+        (-200279, DaqOverflowError),
+        (-200361, DaqOverflowError),
+        (-201003, DeviceLostError),
+        (-200045, DeviceLostError),
+        (-50808, DeviceLostError),
+        (-201190, DeviceLostError),
+        (-200324, DeviceLostError),
+        (-50405, DeviceLostError),
+        (-200284, DaqTimeoutError),
+        (-200077, DaqError),
+    ],
+)
+def test_error_codes_map_to_typed_errors(code: int, kind: type[DaqError]) -> None:
+    mapped = map_daqmx_error(daq_error(code, "first line\nmore"), "reading Dev1")
+    assert type(mapped) is kind
+    assert str(mapped) == f"reading Dev1: first line (DAQmx error {code})"
+    assert map_daqmx_error(mapped, "again") is mapped
+    missing = map_daqmx_error(nidaqmx.errors.DaqNotFoundError("no"), "x")
+    assert isinstance(missing, DriverMissingError)
+
+
+def test_devices_and_limits_are_read_through_the_system(driver: FakeDriver) -> None:
+    system = mock.create_autospec(nidaqmx.system.System, instance=True)
+    device = mock.create_autospec(nidaqmx.system.Device, instance=True)
+    device.name, device.product_type, device.serial_num = "Dev1", "USB-6251", 0x1234
+    device.is_simulated = False
+    device.ai_max_multi_chan_rate = 1.0e6
+    collection = mock.create_autospec(
+        nidaqmx.system._collections.device_collection.DeviceCollection, instance=True
+    )
+    collection.__iter__.return_value = iter([device])
+    collection.device_names = ["Dev1"]
+    system.devices = collection
+    with (
+        mock.patch.object(nidaqmx.system.System, "local", return_value=system),
+        mock.patch.object(nidaqmx.system, "Device", return_value=device),
+    ):
+        (info,) = list_ni_devices()
+        assert (info.name, info.product_type, info.serial_number) == ("Dev1", "USB-6251", 0x1234)
+        spec = read_device_spec("Dev1")
+        assert spec.product_type == "USB-6251" and spec.source in ("device", "device+spec")
+        with pytest.raises(DaqConfigurationError, match="no NI device named 'Dev9'"):
+            read_device_spec("Dev9")
+
+
+@pytest.mark.hardware
+def test_a_real_device_lists_and_reports_limits() -> None:
+    try:
+        devices = list_ni_devices()
+    except DriverMissingError:
+        pytest.skip("the NI-DAQmx driver is not installed")
+    if not devices:
+        pytest.skip("no NI device attached")
+    spec = read_device_spec(devices[0].name)
+    assert spec.ai_max_multi_channel_rate_hz > 0
