@@ -1,0 +1,103 @@
+"""open_card hides which card the session has; `hwm devices`; nidaqmx stays in one lazy module."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+from daq import (
+    DaqConfigurationError,
+    DeviceLostError,
+    DriverMissingError,
+    FaultPlan,
+    ManualClock,
+    SimulatedCard,
+    VirtualRig,
+    list_devices,
+    open_card,
+)
+from rig.cli import main
+from sim import RigParameters
+from tests.daq.conftest import rig_config
+
+DAQ = pathlib.Path(__file__).resolve().parents[2] / "daq"
+
+
+def test_open_card_gives_the_simulated_card_and_its_outputs() -> None:
+    truth = RigParameters(unbalance_radius_m=0.3)
+    source, outputs = open_card(
+        rig_config(),
+        "sim",
+        clock=ManualClock(),
+        realtime=False,
+        seed=3,
+        true_parameters=truth,
+        faults=FaultPlan(device_lost_after_samples=300),
+    )
+    assert isinstance(source, SimulatedCard) and outputs is source.outputs
+    assert source.rig.parameters() is truth and source.seed == 3 and not source.realtime
+    source.start()
+    assert source.read_block() is not None
+    with pytest.raises(DeviceLostError):
+        source.read_block()
+    source.stop()
+
+
+def test_open_card_uses_the_configured_device_and_rig() -> None:
+    rig = VirtualRig(wiring={"ai0": "lvdt_y"})
+    source, _ = open_card(dataclasses.replace(rig_config(), device="sim"), rig=rig)
+    assert isinstance(source, SimulatedCard) and source.rig is rig
+
+
+def test_open_card_validates_first() -> None:
+    with pytest.raises(DaqConfigurationError, match="aggregate"):
+        open_card(rig_config(150_000.0), "sim")
+
+
+def test_open_card_on_a_real_device_without_the_driver() -> None:
+    with pytest.raises(DriverMissingError, match="simulated card"):
+        open_card(rig_config(), "Dev1")
+
+
+def test_list_devices_says_why_there_are_no_ni_devices() -> None:
+    listing = list_devices()
+    assert listing.ni_devices == ()
+    assert listing.driver_message is not None and "NI-DAQmx" in listing.driver_message
+    assert listing.simulated[0] == "sim" and listing.simulated[1].product_type == "USB-6251"
+
+
+def test_hwm_devices(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["devices"]) == 0
+    text = capsys.readouterr().out
+    assert "NI devices:" in text and "driver is not installed" in text
+    assert "sim: simulated NI USB-6251" in text and "8 differential AI" in text
+    assert main(["devices", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["ni_devices"] == [] and "installdriver" in report["driver_message"]
+    assert report["simulated"]["ai_max_multi_channel_rate_hz"] == 1e6
+    assert report["simulated"]["ai_voltage_ranges_v"][0] == 10.0
+
+
+def test_nidaqmx_is_imported_in_one_module_only_and_lazily() -> None:
+    importers = sorted(
+        path.name
+        for path in DAQ.glob("*.py")
+        if re.search(r"^\s*(import|from)\s+nidaqmx", path.read_text(), re.MULTILINE)
+    )
+    assert importers == ["ni_card.py"]
+    top_level = re.findall(r"^(?:import|from) nidaqmx", (DAQ / "ni_card.py").read_text(), re.M)
+    assert top_level == []
+    probe = (
+        "import sys, daq, rig.cli; from daq import open_card, list_devices; "
+        "rig.cli.build_parser(); print('nidaqmx' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=DAQ.parent
+    )
+    assert out.stdout.strip() == "False"
