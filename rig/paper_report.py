@@ -329,7 +329,8 @@ def discuss(study: PaperStudy) -> list[Finding]:
         beats = ours < lin and ours < nonlin
         findings.append(
             Finding(
-                claim="The model reproduces Table 2's measured amplitudes (1R2L, θD = 33°).",
+                claim="Our model, with the default r, matches Table 2's measured amplitudes "
+                "(1R2L, θD = 33°) better than both of the paper's models.",
                 verdict="confirmed" if beats else "not confirmed",
                 evidence=(
                     f"mean absolute error {ours:.1f} % ({study.mae_mm('ours'):.2f} mm) with the "
@@ -598,6 +599,8 @@ def discuss(study: PaperStudy) -> list[Finding]:
 # ---------------------------------------------------------------------------------------------
 # Rendering.
 
+# The soft horizontal mode (≈0.5 Hz) needs a few seconds from rest to settle at θD = 33°.
+SETTLED_DURATION_S = 5.0
 SPEED_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 LAST_REVOLUTIONS = 5
 
@@ -705,7 +708,11 @@ def _repeatability_text(value: float) -> str:
 
 def _orbit_panel(ax: Axes, orbit: OrbitTrace, title: str) -> None:
     ax.plot(
-        orbit.x_mm, orbit.y_mm, color="0.75", lw=0.5, label=f"0–{orbit.times_s[-1]:g} s from rest"
+        orbit.x_mm,
+        orbit.y_mm,
+        color="0.75",
+        lw=0.5,
+        label=f"0–{orbit.times_s[-1]:g} s from rest\n(start-up may leave the frame)",
     )
     last = orbit.last_revolutions(LAST_REVOLUTIONS)
     ax.plot(
@@ -730,7 +737,7 @@ def _orbit_panel(ax: Axes, orbit: OrbitTrace, title: str) -> None:
 def _figure_orbits(orbits: Sequence[tuple[str, OrbitTrace]], suptitle: str) -> Figure:
     columns = 3
     rows = max(1, math.ceil(len(orbits) / columns))
-    figure = Figure(figsize=(10.0, 3.6 * rows + 0.6), layout="constrained")
+    figure = Figure(figsize=(10.0, 4.1 * rows + 0.9), layout="constrained")
     axes = figure.subplots(rows, columns, squeeze=False, sharex=True, sharey=True)
     limit_mm = _orbit_limit([orbit for _, orbit in orbits])
     for index, ax in enumerate(axes.flat):
@@ -745,7 +752,9 @@ def _figure_orbits(orbits: Sequence[tuple[str, OrbitTrace]], suptitle: str) -> F
             ax.set_ylabel("y, vertical (mm)")
         if index // columns == rows - 1:
             ax.set_xlabel("x, horizontal (mm)")
-    axes.flat[0].legend(fontsize=7, loc="lower left")
+    # One legend for the figure, below the panels, so it covers no orbit.
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8)
     figure.suptitle(suptitle)
     return figure
 
@@ -792,9 +801,17 @@ def _figure_energy_vs_configuration(study: PaperStudy) -> Figure:
     return figure
 
 
+# The first second from rest swings up to ~4× the steady orbit; framing the axes on it would
+# shrink the steady orbit, which is what the figure is for, to a dot. x(t) shows the start-up.
+ORBIT_FRAME_FROM_S = 1.0
+
+
 def _orbit_limit(orbits: Sequence[OrbitTrace]) -> float:
-    peak = max(float(max(np.abs(o.x_mm).max(), np.abs(o.y_mm).max())) for o in orbits)
-    return math.ceil(peak * 1.05)
+    peaks = []
+    for o in orbits:
+        later = o.times_s >= min(ORBIT_FRAME_FROM_S, 0.5 * float(o.times_s[-1]))
+        peaks.append(float(max(np.abs(o.x_mm[later]).max(), np.abs(o.y_mm[later]).max())))
+    return math.ceil(max(peaks) * 1.1)
 
 
 def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -821,6 +838,12 @@ def _report_markdown(study: PaperStudy, figures: dict[str, str]) -> str:
         f"{len(study.steady)} steady-state runs and {len(study.orbits)} orbit runs took "
         f"{study.elapsed_s:.2f} s.\n"
     )
+    if spec.duration_s < SETTLED_DURATION_S:
+        out.append(
+            f"**Caution:** {spec.duration_s:g} s runs are shorter than the "
+            f"{SETTLED_DURATION_S:g} s the start-up transient needs to die out; the amplitudes "
+            "and stability verdicts below describe the transient, not the steady spin.\n"
+        )
     if study.table2:
         out.append("## Table 2: steady-state amplitudes, 1R2L at θD = 33°\n")
         header = [
