@@ -266,6 +266,8 @@ class NidaqmxCard:
         self._state = "running"
 
     def read_block(self, timeout_s: float = 1.0) -> Block | None:
+        if self._state != "running":
+            raise RuntimeError(f"read_block on a card that is {self._state}")
         with self._ready:
             self._ready.wait_for(
                 lambda: bool(self._queue) or self._failure is not None or self._done, timeout_s

@@ -116,6 +116,18 @@ class SimulatedCard:
         self._t0 = self.clock.now()
         self._state = "running"
 
+    def output_time_s(self) -> float:
+        """When an output written now acts, on the sample clock: in real time, the clock's
+        present; as fast as possible, the start of the next block (there is no "present")."""
+        next_sample_s = self._next_index / self._rate
+        if self.realtime and self._state == "running":
+            return max(self.clock.now() - self._t0, next_sample_s)
+        return next_sample_s
+
+    @property
+    def stopped(self) -> bool:
+        return self._state == "stopped"
+
     def read_block(self, timeout_s: float = 1.0) -> Block | None:
         if self._state != "running":
             raise RuntimeError(f"read_block on a card that is {self._state}")
@@ -224,8 +236,8 @@ class SimulatedCard:
     def _produce(self, first: int, end: int) -> Block:
         n = end - first
         times = np.arange(first, end, dtype=np.float64) / self._rate
-        setpoint_v, enabled = self.outputs.pending()
-        self._signals.command(float(times[0]), setpoint_v, enabled)
+        for time_s, setpoint_v, enabled in self.outputs.take_commands():
+            self._signals.command(time_s, setpoint_v, enabled)
         rows = self._n_analog + (1 if self.config.has_tach else 0)
         volts = np.empty((rows, n), dtype=np.float64)
         analog = volts[: self._n_analog]
@@ -244,8 +256,9 @@ class SimulatedCard:
 class SimulatedOutputs:
     """The simulated card's AO speed setpoint and DO drive enable, driving the virtual motor.
 
-    Safe to call from any thread; a new value takes effect at the start of the next block the card
-    produces (at most one block, about 0.1 s, after the call).
+    Safe to call from any thread. In real time a write acts at the clock's present, as on the
+    real card; as fast as possible, at the start of the next block. After ``stop()`` (or a lost
+    card) writes raise, as the real card's closed tasks do; ``safe_state`` never raises.
     """
 
     def __init__(self, card: SimulatedCard, config: AcquisitionConfig) -> None:
@@ -255,10 +268,13 @@ class SimulatedOutputs:
         self._lock = threading.Lock()
         self._setpoint_v = 0.0
         self._enabled = False
+        self._commands: list[tuple[float, float, bool]] = []
 
-    def pending(self) -> tuple[float, bool]:
+    def take_commands(self) -> list[tuple[float, float, bool]]:
+        """The (time, setpoint volts, enabled) writes since the last call, in order."""
         with self._lock:
-            return self._setpoint_v, self._enabled
+            commands, self._commands = self._commands, []
+        return commands
 
     def set_speed_setpoint_rpm(self, rpm: float) -> None:
         if self._setpoint is None:
@@ -269,32 +285,38 @@ class SimulatedOutputs:
                 f"speed_setpoint: {rpm:g} rpm is {volts:g} V, outside 0–"
                 f"{self._setpoint.max_volts:g} V ({self._setpoint.volts_per_rpm:g} V/rpm)"
             )
-        self._check_alive()
-        with self._lock:
-            self._setpoint_v = volts
+        self._check_writable()
+        self._write(volts, self._enabled)
 
     def set_drive_enable(self, enabled: bool) -> None:
         if self._enable is None:
             raise DaqConfigurationError("drive_enable: no DO enable line is configured")
-        self._check_alive()
-        with self._lock:
-            self._enabled = bool(enabled)
+        self._check_writable()
+        self._write(self._setpoint_v, bool(enabled))
 
     def safe_state(self) -> None:
         # A lost card cannot be written, but the virtual drive still sees its inputs drop (a real
         # USB-6251 powers down its outputs to 0 V when it loses the bus).
-        with self._lock:
-            self._setpoint_v = 0.0
-            self._enabled = False
+        self._write(0.0, False)
 
     @property
     def setpoint_v(self) -> float:
-        return self.pending()[0]
+        with self._lock:
+            return self._setpoint_v
 
     @property
     def enabled(self) -> bool:
-        return self.pending()[1]
+        with self._lock:
+            return self._enabled
 
-    def _check_alive(self) -> None:
+    def _write(self, setpoint_v: float, enabled: bool) -> None:
+        time_s = self._card.output_time_s()
+        with self._lock:
+            self._setpoint_v, self._enabled = setpoint_v, enabled
+            self._commands.append((time_s, setpoint_v, enabled))
+
+    def _check_writable(self) -> None:
         if self._card.device_lost:
             raise DeviceLostError(f"simulated {self._card.spec.product_type} is lost")
+        if self._card.stopped:
+            raise DaqError("simulated card outputs are closed: the card was stopped")

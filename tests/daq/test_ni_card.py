@@ -236,6 +236,17 @@ def test_stop_drains_by_itself_and_keeps_the_blocks(driver: FakeDriver) -> None:
     driver.task("hwm-ai").in_stream.avail_samp_per_chan = 0
     card.stop()
     assert [b.first_index for b in card.drain()] == [0]
+    with pytest.raises(RuntimeError, match="stopped"):
+        card.read_block()
+
+
+def test_reading_before_start_is_a_usage_error(driver: FakeDriver) -> None:
+    card = _open(driver)
+    with pytest.raises(RuntimeError, match="configured"):
+        card.read_block()
+    card.stop()
+    with pytest.raises(RuntimeError, match="cannot start"):
+        card.start()
 
 
 def test_a_finite_run_ends_on_exactly_the_count(driver: FakeDriver) -> None:

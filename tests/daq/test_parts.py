@@ -137,3 +137,13 @@ def test_differential_partner() -> None:
     assert USB_6251.differential_partner("ai3") == "ai11"
     assert USB_6251.differential_partner("ai12") is None
     assert math.isclose(USB_6251.ai_max_multi_channel_rate_hz / 7, 142_857.14, rel_tol=1e-6)
+
+
+def test_drive_commands_act_from_their_own_time_even_inside_an_evaluated_span() -> None:
+    drive = DriveModel(DriveParameters(accel_rpm_per_s=100.0), 0.01)
+    drive.command(1.0, setpoint_v=10.0, enabled=True)
+    drive.command(2.0, setpoint_v=10.0, enabled=False)  # brake at 300 rpm/s from 100 rpm
+    rpm = drive.omega_at(np.array([0.5, 1.0, 1.5, 2.0, 2.2, 3.0])) / RPM_TO_RAD_S
+    assert list(rpm) == pytest.approx([0.0, 0.0, 50.0, 100.0, 40.0, 0.0])
+    # Pieces before the asked times are forgotten; the answer for later times is unchanged.
+    assert drive.omega_at(np.array([2.1]))[0] / RPM_TO_RAD_S == pytest.approx(70.0)

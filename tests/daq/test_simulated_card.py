@@ -320,3 +320,30 @@ def test_the_aggregate_limit_configuration_runs() -> None:
     card.stop()
     assert [b.n_samples for b in blocks] == [10_000] * 3
     assert math.isclose(blocks[-1].start_time_s, 20_000 / 142_857.0)
+
+
+def test_in_real_time_an_output_acts_at_the_moment_it_is_written() -> None:
+    monitor = SpeedInput(kind="monitor", name="monitor", physical_channel="ai7")
+    clock = ManualClock()
+    card = _card(config=rig_config(1000.0, speed=monitor), clock=clock)
+    card.start()
+    card.outputs.set_speed_setpoint_rpm(600.0)
+    _read(card, 2)  # 0.2 s
+    clock.advance(0.05)
+    card.outputs.set_drive_enable(True)  # at 0.25 s, in the middle of the next block
+    block = card.read_block()
+    assert block is not None
+    speed = block.channel("monitor")
+    assert abs(speed[:50]).max() < 0.01  # before the write, at rest
+    # From 0.25 s on, ramping at 150 rpm/s: 0.01 V/rpm × 150 rpm/s × 0.049 s at the block end.
+    assert speed[-1] == pytest.approx(0.01 * 150 * 0.049, abs=0.01)
+    card.stop()
+
+
+def test_outputs_are_closed_after_stop_but_safe_state_still_works() -> None:
+    card = _card()
+    card.start()
+    card.stop()
+    with pytest.raises(DaqError, match="outputs are closed"):
+        card.outputs.set_drive_enable(True)
+    card.outputs.safe_state()
