@@ -70,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
     spec = StudySpec(duration_s=args.duration)
     with progress_bar(spec.n_runs, "paper study", "run", enabled=not args.no_progress) as bar:
         study = run_paper_study(spec, on_done=bar.update)
+    if not args.no_progress:
+        # Drawing the figures takes longer than the study itself; say so instead of going quiet.
+        print(f"writing the report and figures into {out} ...", file=sys.stderr, flush=True)
     try:
         report = write_paper_report(study, out)
     except OSError as error:
