@@ -1,11 +1,7 @@
-"""Shared fixtures for the daq tests: a rig-like configuration, a guard against leaked threads."""
+"""Shared helpers for the daq tests: the rig's configuration (the suite's conftest fails any test
+that leaks a thread)."""
 
 from __future__ import annotations
-
-import threading
-from collections.abc import Iterator
-
-import pytest
 
 from daq import AcquisitionConfig, AnalogInputChannel, AnalogOutput, DigitalOutput, SpeedInput
 
@@ -36,11 +32,3 @@ def rig_config(
         drive_enable=DigitalOutput("port0/line0"),
         samples_per_channel=samples_per_channel,
     )
-
-
-@pytest.fixture(autouse=True)
-def no_leaked_threads() -> Iterator[None]:
-    before = set(threading.enumerate())
-    yield
-    leaked = [t for t in threading.enumerate() if t not in before and t.is_alive()]
-    assert not leaked, f"test leaked threads: {leaked}"

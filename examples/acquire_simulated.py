@@ -1,0 +1,84 @@
+"""Acquire from the simulated USB-6251: spin the virtual rig up to a speed and print what the
+sensors saw, block by block, then stop (drain, outputs safe).
+
+    python examples/acquire_simulated.py [--rpm 600] [--seconds 8] [--fast]
+
+``--fast`` delivers as fast as possible instead of in real time. The same code runs on the real
+card by passing its device name (``--device Dev1``) when the NI-DAQmx driver is installed.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+import numpy as np
+
+from daq import (
+    AcquisitionConfig,
+    AnalogInputChannel,
+    AnalogOutput,
+    DaqError,
+    DigitalOutput,
+    SimulatedSensors,
+    SpeedInput,
+    open_card,
+)
+
+CHANNELS = (
+    AnalogInputChannel("lvdt_x", "ai0", "differential", 5.0),
+    AnalogInputChannel("lvdt_y", "ai1", "differential", 5.0),
+    AnalogInputChannel("spring_right", "ai2", "differential", 5.0),
+    AnalogInputChannel("damper_0", "ai4", "differential", 5.0),
+)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rpm", type=float, default=600.0)
+    parser.add_argument("--seconds", type=float, default=8.0)
+    parser.add_argument("--rate", type=float, default=5000.0)
+    parser.add_argument("--device", default="sim")
+    parser.add_argument("--fast", action="store_true", help="do not pace in real time")
+    args = parser.parse_args(argv)
+
+    config = AcquisitionConfig(
+        channels=CHANNELS,
+        sample_rate_hz=args.rate,
+        speed_input=SpeedInput(kind="tach", counter="ctr0", pulses_per_rev=1),
+        speed_setpoint=AnalogOutput("ao0", volts_per_rpm=0.01),
+        drive_enable=DigitalOutput("port0/line0"),
+        samples_per_channel=round(args.seconds * args.rate),
+    )
+    try:
+        source, outputs = open_card(config, args.device, realtime=not args.fast)
+    except DaqError as error:
+        print(f"cannot open {args.device}: {error}")
+        return 2
+    mm_per_v = SimulatedSensors().lvdt_m_per_v * 1e3
+    print(f"{source.description}: {', '.join(source.channel_names)} at {args.rate:g} S/s")
+    outputs.set_speed_setpoint_rpm(args.rpm)
+    outputs.set_drive_enable(True)
+    source.start()
+    try:
+        seconds_seen = 0
+        while (block := source.read_block(timeout_s=2.0)) is not None:
+            if block.end_index // round(args.rate) > seconds_seen:
+                seconds_seen = block.end_index // round(args.rate)
+                x = block.channel("lvdt_x") * mm_per_v
+                y = block.channel("lvdt_y") * mm_per_v
+                print(
+                    f"t = {block.end_index / args.rate:5.1f} s  "
+                    f"speed {60 * float(np.median(block.channel('speed'))):6.1f} rpm  "
+                    f"x ±{(x.max() - x.min()) / 2:4.2f} mm  y ±{(y.max() - y.min()) / 2:4.2f} mm  "
+                    f"spring {block.channel('spring_right').mean():5.3f} V"
+                )
+        left = source.drain()
+        print(f"done: {sum(b.n_samples for b in left)} samples left in the buffer at the end")
+    finally:
+        source.stop()  # drains what is left, then setpoint 0 V and enable off
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
