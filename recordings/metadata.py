@@ -80,7 +80,7 @@ class Event:
     message: str
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, order=True)
 class Gap:
     """``count`` samples lost from ``first_index`` on (recording indices); they read as NaN."""
 

@@ -30,8 +30,11 @@ from recordings.overview import Overview
 TDMS_SIGNATURE = b"TDSm"
 
 
-def _open_hdf5(path: Path) -> tuple[h5py.File, bool]:
-    """The h5py file and whether it is in SWMR read mode; typed errors for what is not HDF5."""
+def _open_hdf5(path: Path) -> tuple[h5py.File, bool, bool]:
+    """The h5py file, whether it is in SWMR read mode, and whether it was closed but cut short.
+
+    Typed errors for what is not HDF5.
+    """
     if not path.exists():
         raise RecordingFormatError(f"{path}: no such file")
     if not path.is_file():
@@ -48,27 +51,35 @@ def _open_hdf5(path: Path) -> tuple[h5py.File, bool]:
             )
         raise NotHdf5Error(f"{path} is not an HDF5 file (it starts with {head!r})")
     try:
-        return h5py.File(path, "r"), False
+        return h5py.File(path, "r"), False, False
     except OSError as error:
         text = str(error)
-        if "truncated file" in text:
-            raise TruncatedRecordingError(
-                f"{path} is truncated: it has {size} bytes, its HDF5 header promises more ({text})"
-            ) from None
-        if "already open for write" not in text:
+        cut = "truncated file" in text
+        if not cut and "already open for write" not in text:
             raise NotHdf5Error(f"{path} cannot be opened as HDF5: {text}") from None
-    # A writer has it open, or was killed before closing it: SWMR read mode still opens it.
+    # A writer has it open, was killed before closing it, or it is shorter than its header says
+    # (cut off, or the disk filled): SWMR read mode still opens it, without the size check.
     try:
         file = h5py.File(path, "r", swmr=True)
     except OSError as error:
-        raise NotHdf5Error(f"{path} cannot be opened as HDF5: {error}") from None
-    stored = file.id.get_filesize()
-    if size < stored:
-        file.close()
-        raise TruncatedRecordingError(
-            f"{path} is truncated: it has {size} bytes, its HDF5 header says {stored}"
-        )
-    return file, True
+        raise TruncatedRecordingError(f"{path} is damaged or truncated: {error}") from None
+    return file, True, cut
+
+
+def intact_samples(ds: h5py.Dataset, file_size: int) -> int:
+    """How many leading samples of ``ds`` lie wholly inside a file cut at ``file_size`` bytes.
+
+    Beyond its end HDF5 reads zeros without complaint, so a cut file must be bounded by hand.
+    """
+    first_bad = int(ds.shape[0])
+
+    def visit(chunk: h5py.h5d.StoreInfo) -> None:
+        nonlocal first_bad
+        if chunk.byte_offset + chunk.size > file_size:
+            first_bad = min(first_bad, int(chunk.chunk_offset[0]))
+
+    ds.id.chunk_iter(visit)
+    return first_bad
 
 
 def _text(value: object) -> str:
@@ -93,10 +104,14 @@ def _check_version(path: Path, version: str) -> str:
 class Recording(RecordingBase):
     """An HDF5 recording opened for reading. Use ``Recording.open(path)``."""
 
-    def __init__(self, path: Path, file: h5py.File, swmr: bool) -> None:
+    def __init__(
+        self, path: Path, file: h5py.File, swmr: bool, cut: bool = False, salvage: bool = False
+    ) -> None:
         self.path = path
         self._file = file
         self._swmr = swmr
+        self._limit: int | None = None
+        self._file_size = 0
         attrs = file.attrs
         if _text(attrs.get("format", "")) != fmt.FORMAT_NAME:
             tops = sorted(file.keys())
@@ -107,10 +122,29 @@ class Recording(RecordingBase):
         self.format_version = _check_version(path, _text(attrs.get("format_version", "")))
         try:
             self._read_header(attrs)
-        except (KeyError, ValueError, TypeError) as error:
+        except (KeyError, ValueError, TypeError, OSError) as error:
             raise NotARecordingError(
                 f"{path} is an incomplete or damaged recording: {error}"
             ) from None
+        # Open for SWMR (a writer running, or killed): the writer may have allocated more than
+        # it has written yet, so only the samples wholly in the file are shown.
+        self._bound_by_file = swmr
+        self._update_limit()
+        if cut and not salvage:
+            intact = self.n_samples
+            raise TruncatedRecordingError(
+                f"{path} is truncated: it has {path.stat().st_size} bytes, fewer than its HDF5 "
+                f"header says; its first {intact} samples ({intact / self.sample_rate_hz:.3f} s) "
+                f"are intact and can be read with salvage (hwm info --salvage)"
+            )
+        self._cut = cut
+
+    def _update_limit(self) -> None:
+        if not self._bound_by_file:
+            return
+        size = self.path.stat().st_size
+        self._file_size = size
+        self._limit = min(intact_samples(ds, size) for ds in self._channel_ds)
 
     def _read_header(self, attrs: h5py.AttributeManager) -> None:
         f = self._file
@@ -172,12 +206,17 @@ class Recording(RecordingBase):
         )
 
     @classmethod
-    def open(cls, path: str | os.PathLike[str]) -> Recording:
-        """Open without loading any samples; raises a RecordingFormatError saying what is wrong."""
+    def open(cls, path: str | os.PathLike[str], *, salvage: bool = False) -> Recording:
+        """Open without loading any samples; raises a RecordingFormatError saying what is wrong.
+
+        A truncated file (cut off in a copy, or by a disk that filled) raises
+        TruncatedRecordingError unless ``salvage`` is true: then only its intact leading samples
+        are readable (``truncated`` is true) and its overview is computed from them.
+        """
         p = Path(path)
-        file, swmr = _open_hdf5(p)
+        file, swmr, cut = _open_hdf5(p)
         try:
-            return cls(p, file, swmr)
+            return cls(p, file, swmr, cut, salvage)
         except BaseException:
             file.close()
             raise
@@ -205,8 +244,14 @@ class Recording(RecordingBase):
         return bool(ds[()])
 
     @property
+    def truncated(self) -> bool:
+        """True when opened with salvage: the file is shorter than HDF5 says it should be."""
+        return self._cut
+
+    @property
     def n_samples(self) -> int:
-        return min(int(ds.shape[0]) for ds in self._channel_ds)
+        n = min(int(ds.shape[0]) for ds in self._channel_ds)
+        return n if self._limit is None else min(n, self._limit)
 
     def read_indices(self, start: int, stop: int) -> npt.NDArray[np.float64]:
         n = self.n_samples
@@ -226,11 +271,16 @@ class Recording(RecordingBase):
         out = {}
         for name, ds in self._sim_ds.items():
             values = np.full(stop - start, np.nan)
-            have = max(0, min(stop, int(ds.shape[0])) - start)
+            have = max(0, min(stop, self._readable(ds)) - start)
             if have:
                 values[:have] = ds[start : start + have]
             out[name] = values
         return out
+
+    def _readable(self, ds: h5py.Dataset) -> int:
+        """Rows of ``ds`` that are really in the file (all of them unless opened for SWMR)."""
+        n = int(ds.shape[0])
+        return min(n, intact_samples(ds, self._file_size)) if self._bound_by_file else n
 
     def _table_length(self, group: str, names: tuple[str, ...]) -> list[h5py.Dataset]:
         g = self._file.get(group)
@@ -243,25 +293,27 @@ class Recording(RecordingBase):
         ds = self._table_length(fmt.EVENTS_GROUP, ("sample_index", "kind", "message"))
         if len(ds) != 3:
             return ()
-        n = min(int(d.shape[0]) for d in ds)
+        n = min(self._readable(d) for d in ds)
         if n == 0:
             return ()
         index, kind, message = (d[:n] for d in ds)
-        return tuple(
+        events = [
             Event(int(i), fmt.decode_fixed(k), fmt.decode_fixed(m))
             for i, k, m in zip(index, kind, message, strict=True)
-        )
+        ]
+        return tuple(sorted(events, key=lambda e: e.sample_index))
 
     @property
     def gaps(self) -> tuple[Gap, ...]:
         ds = self._table_length(fmt.GAPS_GROUP, ("first_index", "count"))
         if len(ds) != 2:
             return ()
-        n = min(int(d.shape[0]) for d in ds)
+        n = min(self._readable(d) for d in ds)
         if n == 0:
             return ()
         first, count = (d[:n] for d in ds)
-        return tuple(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True))
+        # Rows are in the order losses were reported; readers want them in time order.
+        return tuple(sorted(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True)))
 
     def overview(
         self, level: int | None = None, max_points: int = 2000, units: Units = "volts"
@@ -275,14 +327,14 @@ class Recording(RecordingBase):
         spb = fmt.samples_per_bin(level)
         group = self._file.get(f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}")
         n = self.n_samples
-        if not isinstance(group, h5py.Group):
+        if not isinstance(group, h5py.Group) or self.truncated:
             mins, maxs = self._computed_bins(0, n, spb)
             return self._make_overview(level, mins, maxs, units)
         datasets = [group[name] for name in self.channel_names]
         if self._swmr:
             for ds in datasets:
                 ds.refresh()
-        stored = min(int(ds.shape[0]) for ds in datasets)
+        stored = min(self._readable(ds) for ds in datasets)
         # A closed file's last stored bin is partial and final; a live file's bins are all whole,
         # and the samples after them are binned here from the raw data.
         use = min(stored, math.ceil(n / spb)) if self.complete else min(stored, n // spb)
@@ -303,6 +355,7 @@ class Recording(RecordingBase):
             return
         for ds in (*self._channel_ds, *self._sim_ds.values()):
             ds.refresh()
+        self._update_limit()
         for group, names in (
             (fmt.EVENTS_GROUP, ("sample_index", "kind", "message")),
             (fmt.GAPS_GROUP, ("first_index", "count")),

@@ -7,7 +7,10 @@ second thread would only wait). Everything a file will ever hold is created befo
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import tempfile
 from collections.abc import Mapping, Sequence
 from datetime import datetime
 from pathlib import Path
@@ -255,5 +258,36 @@ class RecordingStore:
         self._file[fmt.COMPLETE_DATASET][()] = np.uint8(1)
         self._file.flush()
 
+    def abandon(self) -> None:
+        """Close after a write failure without writing anything more to the file.
+
+        HDF5 cannot close a file it cannot flush, and then crashes the process at exit retrying.
+        The file on disk is already as good as it gets (every sample up to the last flush, as
+        after a crash), so HDF5's descriptor is pointed at a scratch file first: its last
+        writes land there, the close succeeds, the recording is left as it was.
+        """
+        with contextlib.suppress(BaseException):
+            fd = self._file.id.get_vfd_handle()
+            scratch = _scratch_fd()
+            os.dup2(scratch, fd)
+            os.close(scratch)
+        with contextlib.suppress(BaseException):
+            self.close()
+
     def close(self) -> None:
+        # Drop our dataset handles before the file: after a failed write, HDF5 may refuse to
+        # close the file, and handles still alive then crash at garbage collection.
+        self._channel_ds = []
+        self._sim_ds = {}
+        self._overview_ds = []
+        for name in ("_event_index", "_event_kind", "_event_message", "_gap_first", "_gap_count"):
+            self.__dict__.pop(name, None)
         self._file.close()
+
+
+def _scratch_fd() -> int:
+    """A writable descriptor that does not touch the recording's disk."""
+    if hasattr(os, "memfd_create"):
+        return os.memfd_create("hwm-abandoned-recording")
+    with tempfile.TemporaryFile() as scratch:
+        return os.dup(scratch.fileno())

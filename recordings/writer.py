@@ -12,6 +12,8 @@ import errno
 import math
 import os
 import queue
+import re
+import shutil
 import threading
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
@@ -51,20 +53,34 @@ class _StopItem:
     pass
 
 
+class _LowDiskSpace(Exception):
+    def __init__(self, free_bytes: int) -> None:
+        super().__init__(free_bytes)
+        self.free_bytes = free_bytes
+
+
 _Item = Block | _SimItem | _FlushItem | _StopItem
 
 
 def describe_write_error(error: BaseException) -> str:
-    """Say in plain words what a write failure means for the operator."""
+    """Say in plain words what a write failure means for the operator.
+
+    HDF5 reports a failed system call inside a long multi-line message; the errno and the
+    system's text are picked out of it.
+    """
+    text = " ".join(str(error).split()) or type(error).__name__
     code = getattr(error, "errno", None)
-    text = str(error) or type(error).__name__
-    if code == errno.ENOSPC or "No space left" in text:
-        return f"the disk is full ({text})"
-    if code == errno.EFBIG or "File too large" in text:
-        return f"the file reached the file system's size limit ({text})"
+    found = re.search(r"errno = (\d+), error message = '([^']*)'", text)
+    if found:
+        code = int(found.group(1))
+        text = f"{found.group(2)} (errno {code}) in HDF5: {text.split(' (')[0]}"
+    if code == errno.ENOSPC:
+        return f"the disk is full: {text}"
+    if code == errno.EFBIG:
+        return f"the file reached the file system's size limit: {text}"
     if code == errno.EDQUOT:
-        return f"the disk quota is exhausted ({text})"
-    return f"write error: {type(error).__name__}: {text}"
+        return f"the disk quota is exhausted: {text}"
+    return f"write error: {text}"
 
 
 class RecordingWriter:
@@ -91,6 +107,7 @@ class RecordingWriter:
         start_time_utc: datetime | None = None,
         on_flush: Callable[[int], None] | None = None,
         on_error: Callable[[RecorderError], None] | None = None,
+        min_free_bytes: int | None = None,
     ) -> None:
         names = [c.name for c in channels]
         if not names:
@@ -121,6 +138,13 @@ class RecordingWriter:
         self._start_time = start_time_utc or datetime.now(UTC)
         self._on_flush = on_flush
         self._on_error = on_error
+        # Stop cleanly while there is room to close the file: HDF5 cannot close a file on a disk
+        # that is already full. Default: 64 MiB plus ten seconds of data.
+        self._min_free_bytes = (
+            min_free_bytes
+            if min_free_bytes is not None
+            else (64 << 20) + int(10 * self.sample_rate_hz * len(names) * fmt.SAMPLE_DTYPE.itemsize)
+        )
 
         self._queue: queue.Queue[_Item] = queue.Queue(maxsize=queue_blocks)
         self._notes: deque[Event | tuple[int, int]] = deque()  # events and gaps: never dropped
@@ -348,17 +372,45 @@ class RecordingWriter:
         self._ready.set()
         try:
             self._loop(store)
+            store.close()
+        except _LowDiskSpace as low:
+            self._stop_for_space(store, low)
         except BaseException as error:  # the file stays good up to the last flush
-            self._fail_message(
-                f"recording {self.path} stopped: {describe_write_error(error)}; the first "
-                f"{self._flushed_samples} samples of every channel were flushed and stay in "
-                f"the file",
-                error,
-            )
-        finally:
-            # A second failure while closing adds nothing to the first.
-            with contextlib.suppress(BaseException):
-                store.close()
+            self._write_failed(store, error)
+
+    def _stop_for_space(self, store: RecordingStore, low: _LowDiskSpace) -> None:
+        """Stop before the disk is full: the file is closed normally and is complete."""
+        try:
+            store.finish()
+            store.close()
+        except BaseException as error:
+            self._write_failed(store, error)
+            return
+        self._flushed_samples = store.n_samples
+        self._notify_flush()
+        self._fail_message(
+            f"recording {self.path} stopped: the disk is nearly full "
+            f"({low.free_bytes / 1e6:.0f} MB free, the recorder keeps "
+            f"{self._min_free_bytes / 1e6:.0f} MB in reserve); the file "
+            f"is closed and complete with {store.n_samples} samples "
+            f"({store.n_samples / self.sample_rate_hz:.1f} s)"
+        )
+
+    def _write_failed(self, store: RecordingStore, error: BaseException) -> None:
+        self._fail_message(
+            f"recording {self.path} stopped: {describe_write_error(error)}; the first "
+            f"{self._flushed_samples} samples of every channel were flushed and stay in the file",
+            error,
+        )
+        store.abandon()
+
+    def _check_space(self) -> None:
+        try:
+            free = shutil.disk_usage(self.path.parent).free
+        except OSError:
+            return  # the next write will say what is wrong, if anything is
+        if free < self._min_free_bytes:
+            raise _LowDiskSpace(free)
 
     def _loop(self, store: RecordingStore) -> None:
         next_flush = self._clock.now() + self._flush_interval_s
@@ -382,6 +434,7 @@ class RecordingWriter:
                 self._notify_flush()
                 return
             if isinstance(item, _FlushItem) or self._clock.now() >= next_flush:
+                self._check_space()
                 store.flush()
                 self._flushed_samples = store.n_samples
                 next_flush = self._clock.now() + self._flush_interval_s

@@ -1,0 +1,297 @@
+"""The writer: what it stores, its queue and flush policy, and how it fails."""
+
+from __future__ import annotations
+
+import errno
+import threading
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from daq.block import Block
+from daq.clock import ManualClock
+from recordings import RecorderError, Recording, RecordingWriter
+from recordings import format as fmt
+from recordings.store import RecordingStore
+
+from .support import NAMES, RATE, block, blocks, channels, expected, metadata, signal, write
+
+
+def test_round_trip_keeps_every_sample_and_the_metadata(tmp_path: Path) -> None:
+    path = tmp_path / "run.h5"
+    bl = blocks([100, 250, 1, 649])
+    write(path, bl)
+    with Recording.open(path) as rec:
+        assert rec.n_samples == 1000
+        assert rec.duration_s == pytest.approx(1.0)
+        np.testing.assert_array_equal(rec.read().data, expected(bl, 1000))
+        assert rec.metadata == metadata()
+        assert rec.channels == tuple(channels())
+        assert rec.complete and not rec.live
+        assert rec.gaps == () and rec.events == ()
+
+
+def test_float32_storage_is_lossless_for_16_bit_codes(tmp_path: Path) -> None:
+    # Every code of a ±10 V 16-bit ADC, through float32 and back, lands on the same code.
+    codes = np.arange(-32768, 32768)
+    volts = codes * (20.0 / 65536)
+    path = tmp_path / "codes.h5"
+    writer = RecordingWriter(path, channels(NAMES[:1]), RATE, metadata(), clock=ManualClock())
+    with writer:
+        writer.submit(Block(0, RATE, NAMES[:1], volts[None, :]))
+    with Recording.open(path) as rec:
+        back = rec.read_indices(0, codes.size)[0]
+    np.testing.assert_array_equal(np.round(back / (20.0 / 65536)).astype(int), codes)
+    assert np.max(np.abs(back - volts)) < (20.0 / 65536) / 100
+
+
+def test_root_and_channel_attributes_are_plain_hdf5(tmp_path: Path) -> None:
+    path = tmp_path / "attrs.h5"
+    write(path, blocks([10]))
+    with h5py.File(path, "r") as f:
+        assert f.attrs["format"] == fmt.FORMAT_NAME
+        assert f.attrs["format_version"] == fmt.FORMAT_VERSION
+        assert f.attrs["start_time_utc"].endswith("Z")
+        assert f.attrs["sample_rate_hz"] == RATE
+        assert bool(f.attrs["simulated"]) is True
+        assert f.attrs["test.unbalance_mass_kg"] == 0.5
+        assert f.attrs["test.damper_configuration"] == "4 friction dampers"
+        assert f["config"][()].decode() == metadata().config_text
+        ds = f["channels/lvdt_y"]
+        assert ds.dtype == np.float32 and ds.ndim == 1 and ds.maxshape == (None,)
+        assert ds.attrs["calibration_scale"] == 10.0
+        assert ds.attrs["sensor_serial"] == "SN0001"
+        assert ds.attrs["physical_channel"] == "Dev1/ai1"
+        assert f["events/kind"].dtype == np.dtype("S32")
+
+
+def test_lost_samples_read_as_nan_and_are_in_the_gaps_table(tmp_path: Path) -> None:
+    path = tmp_path / "gap.h5"
+    bl = blocks([100, 100, 100], skip={1: 30, 2: 5})
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock())
+    with writer:
+        for b in bl:
+            writer.submit(b)
+        writer.add_gap(100, 30)  # the session reports the same loss: no duplicate row
+        writer.add_gap(330, 25)  # lost at the end (no later block), overlapping the last block
+    with Recording.open(path) as rec:
+        assert rec.n_samples == 335
+        assert [(g.first_index, g.count) for g in rec.gaps] == [(100, 30), (230, 5), (330, 25)]
+        assert rec.lost_samples == 60
+        np.testing.assert_array_equal(rec.read().data, expected(bl, 335))
+        assert np.isnan(rec.read_indices(100, 130)).all()
+
+
+def test_events_keep_utf8_and_are_cut_to_their_fixed_length(tmp_path: Path) -> None:
+    path = tmp_path / "events.h5"
+    writer = RecordingWriter(
+        path, channels(), RATE, metadata(), clock=ManualClock(), first_index=50
+    )
+    long_message = "é" * 300  # 600 bytes: cut at a character boundary to 256
+    with writer:
+        writer.submit(block(50, 100))
+        writer.add_event(60, "interlock", "spring cell over 900 N — drive disabled")
+        writer.add_event(149, "mark", long_message)
+        with pytest.raises(ValueError, match="before the recording's first sample"):
+            writer.add_event(10, "mark", "too early")
+    with Recording.open(path) as rec:
+        events = rec.events
+        assert rec.first_sample_index == 50
+    assert events[0].sample_index == 10 and events[0].kind == "interlock"
+    assert events[0].message == "spring cell over 900 N — drive disabled"
+    assert events[1].message == "é" * 128
+
+
+def test_sim_traces_share_the_sample_time_base(tmp_path: Path) -> None:
+    path = tmp_path / "sim.h5"
+    writer = RecordingWriter(
+        path, channels(), RATE, metadata(), clock=ManualClock(), sim_trace_names=("x_m", "y_m")
+    )
+    with writer:
+        writer.submit(block(0, 200))
+        writer.submit_sim(0, {"x_m": np.linspace(0, 1, 100), "y_m": np.ones(100)})
+        writer.submit_sim(150, {"x_m": np.full(50, 2.0)})
+        with pytest.raises(ValueError, match="not declared"):
+            writer.submit_sim(200, {"z": np.ones(3)})
+        with pytest.raises(ValueError, match="overlaps"):
+            writer.submit_sim(180, {"x_m": np.ones(3)})
+    with Recording.open(path) as rec:
+        sim = rec.read_sim(0.0, 0.2)
+        assert rec.sim_trace_names == ("x_m", "y_m")
+    np.testing.assert_allclose(sim["x_m"][:100], np.linspace(0, 1, 100), rtol=1e-7)
+    assert np.isnan(sim["x_m"][100:150]).all()
+    np.testing.assert_array_equal(sim["x_m"][150:], 2.0)
+    assert np.isnan(sim["y_m"][100:]).all()
+
+
+def test_submit_checks_the_block_against_the_recording(tmp_path: Path) -> None:
+    writer = RecordingWriter(tmp_path / "c.h5", channels(), RATE, metadata(), clock=ManualClock())
+    with pytest.raises(RecorderError, match="not started"):
+        writer.submit(block(0, 10))
+    with writer:
+        writer.submit(block(0, 10))
+        with pytest.raises(ValueError, match="overlaps"):
+            writer.submit(block(5, 10))
+        with pytest.raises(ValueError, match="channels"):
+            writer.submit(Block(10, RATE, ("a",), np.zeros((1, 3))))
+        with pytest.raises(ValueError, match="rate"):
+            writer.submit(Block(10, 2 * RATE, NAMES, np.zeros((3, 3))))
+    with pytest.raises(RecorderError, match="closed"):
+        writer.submit(block(10, 10))
+    writer.close()  # idempotent
+
+
+def test_an_existing_file_is_never_overwritten(tmp_path: Path) -> None:
+    path = tmp_path / "exists.h5"
+    path.write_bytes(b"precious")
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock())
+    with pytest.raises(RecorderError, match="never overwritten"):
+        writer.start()
+    assert path.read_bytes() == b"precious"
+    assert writer.error is not None
+    writer.close()
+
+
+def test_constructor_rejects_bad_arguments(tmp_path: Path) -> None:
+    p = tmp_path / "x.h5"
+    with pytest.raises(ValueError, match="at least one channel"):
+        RecordingWriter(p, [], RATE, metadata())
+    with pytest.raises(ValueError, match="unique"):
+        RecordingWriter(p, channels(("a", "a")), RATE, metadata())
+    with pytest.raises(ValueError, match="sample_rate_hz"):
+        RecordingWriter(p, channels(), 0.0, metadata())
+    with pytest.raises(ValueError, match="flush_interval_s"):
+        RecordingWriter(p, channels(), RATE, metadata(), flush_interval_s=2.0)
+    with pytest.raises(ValueError, match="queue_blocks"):
+        RecordingWriter(p, channels(), RATE, metadata(), queue_blocks=0)
+
+
+def test_a_full_queue_raises_and_the_refused_block_becomes_a_gap(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    release = threading.Event()
+    writing = threading.Event()
+    original = RecordingStore.append_samples
+
+    def stalled(self: RecordingStore, position: int, samples: np.ndarray) -> None:
+        writing.set()
+        release.wait(10.0)  # the disk "stalls" until the test lets it go
+        original(self, position, samples)
+
+    monkeypatch.setattr(RecordingStore, "append_samples", stalled)
+    path = tmp_path / "full.h5"
+    writer = RecordingWriter(
+        path, channels(), RATE, metadata(), clock=ManualClock(), queue_blocks=3
+    )
+    with writer:
+        writer.submit(block(0, 10))
+        assert writing.wait(10.0)
+        accepted = 1
+        with pytest.raises(RecorderError, match="queue full") as refused:
+            for k in range(1, 10):
+                writer.submit(block(10 * k, 10))
+                accepted += 1
+        assert accepted == 4  # one being written + three queued
+        assert "samples 40..49 were not recorded" in str(refused.value)
+        release.set()
+        writer.submit(block(50, 10), timeout_s=10.0)  # room again once the disk is back
+    with Recording.open(path) as rec:
+        assert rec.n_samples == 60
+        assert [(g.first_index, g.count) for g in rec.gaps] == [(40, 10)]
+
+
+def test_flushes_follow_the_injected_clock(tmp_path: Path) -> None:
+    clock = ManualClock()
+    flushed: list[int] = []
+    flush_seen = threading.Event()
+
+    def on_flush(n: int) -> None:
+        flushed.append(n)
+        flush_seen.set()
+
+    writer = RecordingWriter(
+        tmp_path / "f.h5",
+        channels(),
+        RATE,
+        metadata(),
+        clock=clock,
+        flush_interval_s=0.5,
+        on_flush=on_flush,
+    )
+    with writer:
+        writer.submit(block(0, 100))
+        assert writer.flushed_samples == 0 and flushed == []
+        clock.advance(0.5)  # the deadline passes: the (idle) writer flushes on its own
+        assert flush_seen.wait(10.0)
+        assert flushed[0] == 100 and writer.flushed_samples == 100
+        assert writer.flush() == 100
+    assert flushed[-1] == 100
+
+
+def _fail_writes_after(monkeypatch: pytest.MonkeyPatch, error: OSError) -> threading.Event:
+    armed = threading.Event()
+    original = h5py.Dataset.__setitem__
+
+    def setitem(self: h5py.Dataset, key: object, value: object) -> None:
+        if armed.is_set():
+            raise error
+        original(self, key, value)
+
+    monkeypatch.setattr(h5py.Dataset, "__setitem__", setitem)
+    return armed
+
+
+def test_a_full_disk_stops_cleanly_and_keeps_what_was_flushed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    armed = _fail_writes_after(monkeypatch, OSError(errno.ENOSPC, "No space left on device"))
+    reported: list[RecorderError] = []
+    failed = threading.Event()
+
+    def on_error(error: RecorderError) -> None:
+        reported.append(error)
+        failed.set()
+
+    path = tmp_path / "disk.h5"
+    bl = blocks([100, 100, 100])
+    writer = RecordingWriter(
+        path, channels(), RATE, metadata(), clock=ManualClock(), on_error=on_error
+    )
+    writer.start()
+    writer.submit(bl[0])
+    writer.submit(bl[1])
+    assert writer.flush() == 200
+    armed.set()
+    writer.submit(bl[2])
+    assert failed.wait(10.0)
+    message = str(reported[0])
+    assert "the disk is full" in message and "first 200 samples" in message
+    assert writer.error is reported[0]
+    with pytest.raises(RecorderError, match="disk is full"):
+        writer.submit(block(300, 10))
+    with pytest.raises(RecorderError, match="disk is full"):
+        writer.add_event(300, "mark", "after the failure")
+    writer.close()
+    writer.close()
+    monkeypatch.undo()
+    with Recording.open(path) as rec:
+        assert rec.n_samples >= 200
+        np.testing.assert_array_equal(rec.read_indices(0, 200), expected(bl, 300)[:, :200])
+
+
+def test_a_failure_while_creating_the_file_is_raised_by_start(tmp_path: Path) -> None:
+    writer = RecordingWriter(tmp_path / "no" / "dir" / "x.h5", channels(), RATE, metadata())
+    with pytest.raises(RecorderError, match="cannot create recording"):
+        writer.start()
+    writer.close()
+
+
+def test_many_small_blocks_are_batched_into_one_write(tmp_path: Path) -> None:
+    path = tmp_path / "small.h5"
+    bl = blocks([7] * 300)
+    write(path, bl, queue_blocks=400)
+    with Recording.open(path) as rec:
+        np.testing.assert_array_equal(rec.read().data, expected(bl, 2100))
+    assert signal(0, 3).shape == (3, 3)
