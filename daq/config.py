@@ -31,8 +31,10 @@ class AnalogInputChannel:
 class SpeedInput:
     """The drum-speed measurement, delivered as the last row of every block.
 
-    ``kind="tach"``: a pulse train on a counter (``counter``, ``pulses_per_rev``), the row holds the
-    measured pulse frequency in Hz, 0 while no pulse arrives within ``1/min_frequency_hz``.
+    ``kind="tach"``: a pulse train on a counter (``counter``, ``pulses_per_rev``), its edges
+    counted on the AI sample clock; the row holds the measured pulse frequency in Hz (see
+    daq/tach.py), 0 while no pulse arrives within ``1/min_frequency_hz``. ``max_frequency_hz`` is
+    the fastest pulse rate expected, for the session's plausibility checks.
     ``kind="monitor"``: the drive's analog speed monitor on an AI channel, the row holds volts;
     ``volts_per_rpm`` is the drive's monitor scale (kept here so calibration can use it).
     """

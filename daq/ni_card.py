@@ -34,6 +34,7 @@ from daq.errors import (
     DriverMissingError,
 )
 from daq.sensors import FloatArray
+from daq.tach import TachDecoder
 
 DRIVER_HELP = (
     "the NI-DAQmx driver is not installed: install it from https://www.ni.com/en/support/"
@@ -205,22 +206,24 @@ class NidaqmxCard:
             speed = self.config.speed_input
             if speed is not None and speed.kind == "tach":
                 self._ci_task = nidaqmx.Task(f"hwm-tach-{dev}")
-                self._ci_task.ci_channels.add_ci_freq_chan(
+                # Buffered edge counting latched on the AI sample clock: the counts share the AI
+                # time base and are decoded into a frequency (daq/tach.py explains why not a
+                # sample-clocked frequency measurement).
+                self._ci_task.ci_channels.add_ci_count_edges_chan(
                     f"{dev}/{speed.counter}",
                     name_to_assign_to_channel=speed.name,
-                    min_val=speed.min_frequency_hz,
-                    max_val=speed.max_frequency_hz,
-                    units=constants.FrequencyUnits.HZ,
                     edge=constants.Edge.RISING,
-                    meas_method=constants.CounterFrequencyMethod.LOW_FREQUENCY_1_COUNTER,
+                    initial_count=0,
+                    count_direction=constants.CountDirection.COUNT_UP,
                 )
-                # Sampled on the AI sample clock, so the tach row shares the AI time base.
                 self._ci_task.timing.cfg_samp_clk_timing(
                     self._rate,
                     source=f"/{dev}/ai/SampleClock",
                     sample_mode=constants.AcquisitionType.CONTINUOUS,
                     samps_per_chan=self.buffer_size,
                 )
+                self._ci_task.in_stream.input_buf_size = self.buffer_size
+                self._tach = TachDecoder(self._rate, speed.min_frequency_hz)
                 self._ci_reader = nidaqmx.stream_readers.CounterReader(self._ci_task.in_stream)
             # Registered before start(), as DAQmx requires.
             self._ai_task.register_every_n_samples_acquired_into_buffer_event(
@@ -336,13 +339,15 @@ class NidaqmxCard:
         self._ai_reader.read_many_sample(
             data[: self._n_analog], number_of_samples_per_channel=n, timeout=0.0
         )
-        if self._ci_task is not None:
-            # The counter's samples are latched on the same clock edges but come by their own
-            # DMA transfer, which may trail the AI's by a little: allow one block period.
-            self._ci_reader.read_many_sample_double(
-                data[-1], number_of_samples_per_channel=n, timeout=self._block / self._rate
-            )
         first = self._next_index
+        if self._ci_task is not None:
+            counts = np.empty(n, dtype=np.uint32)
+            # The counts are latched on the same clock edges but come by their own DMA
+            # transfer, which may trail the AI's a little: allow one block period.
+            self._ci_reader.read_many_sample_uint32(
+                counts, number_of_samples_per_channel=n, timeout=self._block / self._rate
+            )
+            self._tach.frequency(counts, first, data[-1])
         if self._total is not None and first + n >= self._total:
             data = data[:, : self._total - first]
             self._done = True

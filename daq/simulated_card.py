@@ -72,6 +72,7 @@ class SimulatedCard:
             self.rig,
             tuple(channel.physical_channel for channel in analog),
             speed.counter if speed is not None and speed.kind == "tach" else None,
+            sample_rate_hz=self._rate,
             setpoint_volts_per_rpm=setpoint.volts_per_rpm if setpoint is not None else 0.01,
             tach_pulses_per_rev=speed.pulses_per_rev if speed is not None else 1.0,
             tach_min_frequency_hz=speed.min_frequency_hz if speed is not None else 1.0,
@@ -235,13 +236,12 @@ class SimulatedCard:
 
     def _produce(self, first: int, end: int) -> Block:
         n = end - first
-        times = np.arange(first, end, dtype=np.float64) / self._rate
         for time_s, setpoint_v, enabled in self.outputs.take_commands():
             self._signals.command(time_s, setpoint_v, enabled)
         rows = self._n_analog + (1 if self.config.has_tach else 0)
         volts = np.empty((rows, n), dtype=np.float64)
         analog = volts[: self._n_analog]
-        tach = self._signals.produce(times, analog)
+        tach = self._signals.produce(first, analog)
         analog += self._rng.standard_normal((self._n_analog, n)) * self._noise
         self._quantise(analog)
         if self.config.has_tach:

@@ -19,6 +19,7 @@ import numpy.typing as npt
 from daq.drive import DriveModel, DriveParameters
 from daq.errors import DaqConfigurationError
 from daq.sensors import SimulatedSensors
+from daq.tach import TachDecoder
 from sim import LiveModel, RigParameters
 
 FloatArray = npt.NDArray[np.float64]
@@ -84,6 +85,7 @@ class RigSignals:
         analog_inputs: tuple[str, ...],
         counter: str | None,
         *,
+        sample_rate_hz: float,
         setpoint_volts_per_rpm: float,
         tach_pulses_per_rev: float = 1.0,
         tach_min_frequency_hz: float = 1.0,
@@ -104,12 +106,8 @@ class RigSignals:
         self._signals = tuple(rig.wiring.get(physical) for physical in analog_inputs)
         self._tach = counter is not None and rig.wiring.get(counter) == "tach"
         self._pulses_per_rev = rig.tach_pulses_per_rev or tach_pulses_per_rev
-        self._tach_min_frequency_hz = tach_min_frequency_hz
-        # Tach state carried across blocks: the pulse count and time of the last pulse edge, and
-        # the frequency the counter last measured (a period measurement between two edges).
-        self._pulse_count = 0.0
-        self._last_edge_s = -math.inf
-        self._held_hz = 0.0
+        self._rate = sample_rate_hz
+        self._decoder = TachDecoder(sample_rate_hz, tach_min_frequency_hz)
 
     @property
     def noise_v(self) -> FloatArray:
@@ -129,9 +127,10 @@ class RigSignals:
     def command(self, time_s: float, setpoint_v: float, enabled: bool) -> None:
         self.drive.command(time_s, setpoint_v=setpoint_v, enabled=enabled)
 
-    def produce(self, times_s: FloatArray, out: FloatArray) -> FloatArray | None:
-        """Fill ``out`` (analog inputs × samples) with clean volts at ``times_s``; return the tach
-        row (Hz) when a tach is wired to the configured counter, else None."""
+    def produce(self, first_index: int, out: FloatArray) -> FloatArray | None:
+        """Fill ``out`` (analog inputs × samples) with clean volts at samples ``first_index …``;
+        return the tach row (Hz) when a tach is wired to the configured counter, else None."""
+        times_s = (first_index + np.arange(out.shape[1], dtype=np.float64)) / self._rate
         omega = self.drive.omega_at(times_s)
         trace = self.model.advance(times_s, omega)
         s = self.rig.sensors
@@ -156,33 +155,11 @@ class RigSignals:
                 out[row] = s.damper_cell_volts(dampers[int(signal.removeprefix("damper_"))])
             else:  # "tach" wired to an AI: a pulse train is not a voltage this model produces
                 out[row] = 0.0
-        return self._tach_row(times_s, trace.phase_rad) if self._tach else None
+        return self._tach_row(first_index, trace.phase_rad) if self._tach else None
 
-    def _tach_row(self, times_s: FloatArray, phase_rad: FloatArray) -> FloatArray:
-        """What a counter's frequency measurement reads: at each pulse edge, 1 / (time since the
-        previous edge); held until the next edge; 0 Hz once no edge came for 1/min_frequency."""
-        counts = np.floor(phase_rad * (self._pulses_per_rev / (2.0 * math.pi)))
-        previous = np.empty_like(counts)
-        previous[0] = self._pulse_count
-        previous[1:] = counts[:-1]
-        edges = np.flatnonzero(counts > previous)
-        row = np.empty_like(times_s)
-        if edges.size == 0:
-            row[:] = self._held_hz
-            last_edge = np.full(times_s.shape, self._last_edge_s)
-        else:
-            edge_times = times_s[edges]
-            periods = np.diff(edge_times, prepend=self._last_edge_s)
-            edge_hz = 1.0 / periods  # the first edge after a stop has an infinite period: 0 Hz
-            # Index of the latest edge at or before each sample (-1 before the first one).
-            latest = np.maximum.accumulate(np.where(counts > previous, np.arange(counts.size), -1))
-            position = np.searchsorted(edges, latest)
-            before = latest < 0
-            safe = np.where(before, 0, position)
-            row[:] = np.where(before, self._held_hz, edge_hz[safe])
-            last_edge = np.where(before, self._last_edge_s, edge_times[safe])
-            self._held_hz = float(edge_hz[-1])
-            self._last_edge_s = float(edge_times[-1])
-        self._pulse_count = float(counts[-1])
-        row[times_s - last_edge > 1.0 / self._tach_min_frequency_hz] = 0.0
-        return row
+    def _tach_row(self, first_index: int, phase_rad: FloatArray) -> FloatArray:
+        """What the counter latches (the pulse count of the tach wheel at each sample), decoded
+        into a frequency exactly as the real card's counts are."""
+        pulses = np.floor(phase_rad * (self._pulses_per_rev / (2.0 * math.pi))).astype(np.int64)
+        counts = (pulses % (1 << 32)).astype(np.uint32)
+        return self._decoder.frequency(counts, first_index, np.empty(counts.shape[0]))

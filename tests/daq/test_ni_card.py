@@ -51,6 +51,22 @@ def _fill(value_of: Any) -> Any:
     return read
 
 
+def _counts(samples_per_pulse: int) -> Any:
+    """A read_many_sample_uint32 side effect: the latched count of a steady pulse train."""
+    position = iter(range(0, 10**9, 1))
+
+    def read(
+        data: np.ndarray, number_of_samples_per_channel: int = -1, timeout: float = 10.0
+    ) -> int:
+        assert data.dtype == np.uint32 and data.shape == (number_of_samples_per_channel,)
+        start = next(position) * number_of_samples_per_channel
+        index = start + np.arange(number_of_samples_per_channel)
+        data[:] = index // samples_per_pulse
+        return number_of_samples_per_channel
+
+    return read
+
+
 @pytest.fixture
 def driver() -> Any:
     with fake_driver() as fake:
@@ -63,9 +79,8 @@ def _open(driver: FakeDriver, **changes: Any) -> NidaqmxCard:
     driver.ai_reader.return_value.read_many_sample.side_effect = _fill(
         lambda shape: np.full(shape, float(next(counter)))
     )
-    driver.counter_reader.return_value.read_many_sample_double.side_effect = _fill(
-        lambda shape: np.full(shape, 10.0)
-    )
+    # A tach at 10 pulses a second on the 2000 S/s clock: one edge every 200 samples.
+    driver.counter_reader.return_value.read_many_sample_uint32.side_effect = _counts(200)
     return card
 
 
@@ -93,15 +108,14 @@ def test_configures_continuous_differential_ai_with_explicit_ranges(driver: Fake
     assert ai.register_every_n_samples_acquired_into_buffer_event.call_args.args[0] == N
     ai.start.assert_not_called()  # registered before start; nothing starts on construction
     tach = driver.task("hwm-tach")
-    tach.ci_channels.add_ci_freq_chan.assert_called_once_with(
+    tach.ci_channels.add_ci_count_edges_chan.assert_called_once_with(
         "Dev1/ctr0",
         name_to_assign_to_channel="speed",
-        min_val=1.0,
-        max_val=2000.0,
-        units=c.FrequencyUnits.HZ,
         edge=c.Edge.RISING,
-        meas_method=c.CounterFrequencyMethod.LOW_FREQUENCY_1_COUNTER,
+        initial_count=0,
+        count_direction=c.CountDirection.COUNT_UP,
     )
+    assert tach.in_stream.input_buf_size == buffer
     assert tach.timing.cfg_samp_clk_timing.call_args.kwargs["source"] == "/Dev1/ai/SampleClock"
     card.start()
     assert [name for name, *_ in driver.manager.mock_calls] == [
@@ -116,16 +130,19 @@ def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDrive
     card = _open(driver)
     card.start()
     callback = driver.callback()
-    for _ in range(3):
+    for _ in range(5):
         assert callback(None, 1, N, None) == 0
     reader = driver.ai_reader.return_value
     assert reader.read_many_sample.call_args.kwargs["number_of_samples_per_channel"] == N
-    blocks = [card.read_block(timeout_s=0.0) for _ in range(3)]
-    assert [b.first_index for b in blocks if b] == [0, N, 2 * N]
+    blocks = [card.read_block(timeout_s=0.0) for _ in range(5)]
+    assert [b.first_index for b in blocks if b] == [0, N, 2 * N, 3 * N, 4 * N]
     for i, block in enumerate(blocks):
         assert block is not None and block.volts.shape == (8, N)
         assert block.channel_names == rig_config().channel_names
-        assert np.all(block.volts[:7] == i) and np.all(block.channel("speed") == 10.0)
+        assert np.all(block.volts[:7] == i)
+    tach = np.hstack([b.channel("speed") for b in blocks if b])
+    # Edges at samples 200 (the first: no period yet) and 400 (200 samples later: 10 Hz).
+    assert not tach[:400].any() and np.all(tach[400:] == 10.0)
     with pytest.raises(DaqTimeoutError, match="no block from Dev1"):
         card.read_block(timeout_s=0.0)
     card.stop()

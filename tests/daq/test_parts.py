@@ -147,3 +147,30 @@ def test_drive_commands_act_from_their_own_time_even_inside_an_evaluated_span() 
     assert list(rpm) == pytest.approx([0.0, 0.0, 50.0, 100.0, 40.0, 0.0])
     # Pieces before the asked times are forgotten; the answer for later times is unchanged.
     assert drive.omega_at(np.array([2.1]))[0] / RPM_TO_RAD_S == pytest.approx(70.0)
+
+
+def test_tach_decoder_measures_the_period_between_count_rises() -> None:
+    from daq.tach import TachDecoder
+
+    decoder = TachDecoder(1000.0, min_frequency_hz=1.0)
+    counts = np.repeat(np.arange(10, dtype=np.uint32), 100)  # a rise every 100 samples: 10 Hz
+    hz = decoder.frequency(counts, 0, np.empty(1000))
+    assert not hz[:200].any()  # the first rise has no period before it
+    assert np.all(hz[200:] == 10.0)
+    # No more pulses: held, then 0 Hz once no rise came for 1 / min_frequency (1000 samples).
+    hz = decoder.frequency(np.full(1500, 9, dtype=np.uint32), 1000, np.empty(1500))
+    assert np.all(hz[:900] == 10.0) and not hz[901:].any()
+    # Restarting: a new first rise, then a period again; two pulses in one sample count double.
+    counts = np.array([9] * 10 + [10] * 10 + [12] * 10, dtype=np.uint32)
+    hz = decoder.frequency(counts, 2500, np.empty(30))
+    assert list(hz[[0, 10, 20]]) == [0.0, 0.0, 200.0]
+
+
+def test_tach_decoder_survives_the_32_bit_rollover() -> None:
+    from daq.tach import TachDecoder
+
+    decoder = TachDecoder(1000.0, min_frequency_hz=1.0)
+    start = np.array([2**32 - 3] * 5, dtype=np.uint32)
+    decoder.frequency(start, 0, np.empty(5))  # the first rise, from the initial count 0
+    counts = np.array([2**32 - 2, 2**32 - 1, 0, 1], dtype=np.uint32)
+    assert list(decoder.frequency(counts, 5, np.empty(4))) == [200.0, 1000.0, 1000.0, 1000.0]
