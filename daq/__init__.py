@@ -1,5 +1,19 @@
 """Data acquisition: the NI USB-6251 through nidaqmx, and a simulated card built on the rig
-model."""
+model, behind one interface.
+
+The session builds an ``AcquisitionConfig`` (channels, rate, block size, speed input, outputs,
+optional finite length) and calls ``open_card(config, "sim" | "Dev1", ...)``, which validates it
+against the card's limits (``validate``, ``USB_6251`` or the limits the real device reports) and
+returns a ``BlockSource`` and its ``RigOutputs``. Blocks are (channels × samples) volts with the
+index of their first sample; the speed input is the last row (tach: Hz; monitor: volts). Errors
+are typed: DaqConfigurationError, DaqOverflowError, DeviceLostError, DaqTimeoutError,
+DriverMissingError.
+
+Modules, one role each: config (what to acquire), device_spec (what a card can do), validation,
+buffering (buffer size rule), simulated_card (pacing, faults, ADC) on virtual_rig (sim/ model,
+drive, sensors, wiring), drive, sensors, tach (counts → Hz, shared by both cards), faults,
+ni_card (the only module that imports nidaqmx, lazily), cards (open_card, list_devices).
+"""
 
 from daq.block import Block
 from daq.buffering import buffer_size_for, daqmx_default_buffer_size

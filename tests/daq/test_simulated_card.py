@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from daq import (
     USB_6251,
@@ -347,3 +349,23 @@ def test_outputs_are_closed_after_stop_but_safe_state_still_works() -> None:
     with pytest.raises(DaqError, match="outputs are closed"):
         card.outputs.set_drive_enable(True)
     card.outputs.safe_state()
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    rate=st.sampled_from([500.0, 1000.0, 3000.0]),
+    block=st.integers(1, 700),
+    total=st.integers(1, 3000),
+)
+def test_blocks_are_contiguous_and_a_finite_run_is_exact(
+    rate: float, block: int, total: int
+) -> None:
+    config = rig_config(rate, block_size=block, samples_per_channel=total)
+    card = SimulatedCard(config, clock=ManualClock(), realtime=True)
+    card.start()
+    expected = 0
+    while (got := card.read_block()) is not None:
+        assert got.first_index == expected and 0 < got.n_samples <= block
+        expected = got.end_index
+    card.stop()
+    assert expected == total
