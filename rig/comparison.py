@@ -1,0 +1,551 @@
+"""Measured vs model, per revolution of the drum and as a running summary.
+
+The session hands every block's measured and model signals (SI units) with the model's unbalance
+phase φ, which it keeps aligned with the rig (rig/session.py). A revolution is one turn of φ
+(φ from 2πk to 2π(k+1)); for each one this module reports:
+
+- amplitude per axis, half the peak-to-peak as in the paper's Table 2, measured and model, and
+  the error (model − measured) / measured in %. Measured signals are smoothed by a 1 ms moving
+  average first, so the LVDT noise does not inflate their peaks;
+- phase lag per axis: how far the displacement's once-per-revolution component lags the
+  unbalance force's component on that axis (x behind cos φ, y behind sin φ), in degrees in
+  [0, 360), measured and model. Both use the model's φ as the drum angle: the rig has no angle
+  reference of its own, so φ is the model's, aligned so that the two orbits coincide on average.
+  The difference between the measured and model lags is therefore the per-axis part of the
+  mismatch; ``orbit_phase_deg`` is what remains of the common part, the angle by which the
+  measured orbit leads the model's in that revolution (≈ 0 once the alignment has settled);
+- orbit error: RMS distance between the measured and model orbits / the model's RMS radius, %;
+- spring and damper forces: amplitude (half peak-to-peak) and mean of every load cell against
+  the model's force for the same spring or damper (the means differ by the spring preload when
+  the spring cells are tared to zero at rest);
+- E_d, the energy the dampers dissipate in the revolution, J: model from its own integral;
+  measured as Σ_j ∫ F_j d(e_j·u), the damper cells' forces times the piston displacement along
+  each damper's axis from the LVDTs (trapezoidal rule).
+
+The running summary averages the revolutions of the last ``steady_window_s`` at the current speed;
+the final summary does the same over the end of the longest steady-speed stretch of the run (the
+hold at top speed of a spin profile): the paper's steady-state comparison.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from sim import half_peak_to_peak
+
+FloatArray = npt.NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+ORBIT_POINTS = 64
+# Revolutions slower than this (a stopped or crawling drum) give no figures.
+MAX_REVOLUTION_S = 2.5
+# Consecutive revolutions within this fraction of the stretch's median speed are "steady".
+STEADY_SPEED_TOLERANCE = 0.015
+
+
+def _pct(model: float, measured: float) -> float:
+    return (model - measured) / measured * 100.0 if measured else math.nan
+
+
+def _lag_deg(values: FloatArray, phase: FloatArray, quarter: float) -> float:
+    """Lag (deg, [0, 360)) of the once-per-rev component of ``values`` behind cos(φ − quarter)."""
+    centred = values - values.mean()
+    c = complex(np.dot(centred, np.exp(-1j * phase)))
+    if c == 0:
+        return math.nan
+    return math.degrees(-math.atan2(c.imag, c.real) - quarter) % 360.0
+
+
+@dataclass(frozen=True, slots=True)
+class ForceChannel:
+    """A load cell and the model force it is compared with (row of the model's springs or
+    dampers); ``axis`` is the damper's axis (for the measured E_d), None for a spring."""
+
+    name: str
+    kind: Literal["spring", "damper"]
+    model_index: int
+    axis: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class ForceFigures:
+    channel: str
+    kind: str
+    amplitude_measured_n: float
+    amplitude_model_n: float
+    error_pct: float
+    mean_measured_n: float
+    mean_model_n: float
+
+
+@dataclass(frozen=True, slots=True)
+class RevolutionFigures:
+    """One revolution's comparison (see the module doc); sample indices are [start, end)."""
+
+    number: int
+    start_index: int
+    end_index: int
+    end_time_s: float
+    duration_s: float
+    speed_rpm: float
+    amplitude_x_measured_mm: float
+    amplitude_x_model_mm: float
+    error_x_pct: float
+    amplitude_y_measured_mm: float
+    amplitude_y_model_mm: float
+    error_y_pct: float
+    phase_lag_x_measured_deg: float
+    phase_lag_x_model_deg: float
+    phase_lag_y_measured_deg: float
+    phase_lag_y_model_deg: float
+    orbit_phase_deg: float
+    orbit_error_pct: float
+    energy_measured_j: float
+    energy_model_j: float
+    energy_error_pct: float
+    forces: tuple[ForceFigures, ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+_SUMMARY_FIELDS = (
+    "speed_rpm",
+    "amplitude_x_measured_mm",
+    "amplitude_x_model_mm",
+    "amplitude_y_measured_mm",
+    "amplitude_y_model_mm",
+    "phase_lag_x_measured_deg",
+    "phase_lag_x_model_deg",
+    "phase_lag_y_measured_deg",
+    "phase_lag_y_model_deg",
+    "orbit_phase_deg",
+    "orbit_error_pct",
+    "energy_measured_j",
+    "energy_model_j",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class Summary:
+    """Means over ``revolutions`` consecutive revolutions from ``start_time_s`` to
+    ``end_time_s``; ``steady`` says the stretch lasted at least the requested window."""
+
+    revolutions: int
+    start_time_s: float
+    end_time_s: float
+    steady: bool
+    speed_rpm: float
+    amplitude_x_measured_mm: float
+    amplitude_x_model_mm: float
+    error_x_pct: float
+    amplitude_y_measured_mm: float
+    amplitude_y_model_mm: float
+    error_y_pct: float
+    phase_lag_x_measured_deg: float
+    phase_lag_x_model_deg: float
+    phase_lag_y_measured_deg: float
+    phase_lag_y_model_deg: float
+    orbit_phase_deg: float
+    orbit_error_pct: float
+    energy_per_rev_measured_j: float
+    energy_per_rev_model_j: float
+    energy_error_pct: float
+    forces: tuple[ForceFigures, ...] = field(default=())
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def table(self) -> str:
+        """A Table-2-like text table: amplitude measured vs model per axis, and the rest."""
+        lines = [
+            f"steady state at {self.speed_rpm:.0f} rpm, {self.revolutions} revolutions "
+            f"({self.start_time_s:.1f}–{self.end_time_s:.1f} s)"
+            + ("" if self.steady else "  [shorter than the steady window: not steady]"),
+            f"{'':24}{'measured':>10}{'model':>10}{'error %':>10}",
+            f"{'amplitude x (mm)':24}{self.amplitude_x_measured_mm:10.3f}"
+            f"{self.amplitude_x_model_mm:10.3f}{self.error_x_pct:10.1f}",
+            f"{'amplitude y (mm)':24}{self.amplitude_y_measured_mm:10.3f}"
+            f"{self.amplitude_y_model_mm:10.3f}{self.error_y_pct:10.1f}",
+            f"{'phase lag x (deg)':24}{self.phase_lag_x_measured_deg:10.1f}"
+            f"{self.phase_lag_x_model_deg:10.1f}",
+            f"{'phase lag y (deg)':24}{self.phase_lag_y_measured_deg:10.1f}"
+            f"{self.phase_lag_y_model_deg:10.1f}",
+            f"{'E_d per rev (J)':24}{self.energy_per_rev_measured_j:10.3f}"
+            f"{self.energy_per_rev_model_j:10.3f}{self.energy_error_pct:10.1f}",
+        ]
+        for f in self.forces:
+            lines.append(
+                f"{f.channel + ' ampl. (N)':24}{f.amplitude_measured_n:10.2f}"
+                f"{f.amplitude_model_n:10.2f}{f.error_pct:10.1f}"
+            )
+        lines.append(
+            f"orbit: measured leads model by {self.orbit_phase_deg:.1f}°, RMS distance "
+            f"{self.orbit_error_pct:.1f} % of the model's radius"
+        )
+        return "\n".join(lines)
+
+
+def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | None:
+    if not revs:
+        return None
+
+    def mean(name: str) -> float:
+        values = np.array([getattr(r, name) for r in revs], dtype=np.float64)
+        values = values[np.isfinite(values)]
+        return float(values.mean()) if values.size else math.nan
+
+    def circular_mean_deg(name: str) -> float:
+        values = np.radians([getattr(r, name) for r in revs])
+        values = values[np.isfinite(values)]
+        if not values.size:
+            return math.nan
+        return math.degrees(math.atan2(np.sin(values).mean(), np.cos(values).mean())) % 360.0
+
+    m = {name: mean(name) for name in _SUMMARY_FIELDS}
+    for name in (
+        "phase_lag_x_measured_deg",
+        "phase_lag_x_model_deg",
+        "phase_lag_y_measured_deg",
+        "phase_lag_y_model_deg",
+    ):
+        m[name] = circular_mean_deg(name)
+    orbit_phase = circular_mean_deg("orbit_phase_deg")
+    m["orbit_phase_deg"] = (
+        (orbit_phase + 180.0) % 360.0 - 180.0 if math.isfinite(orbit_phase) else orbit_phase
+    )
+    forces = []
+    for i, first in enumerate(revs[0].forces):
+        meas = float(np.mean([r.forces[i].amplitude_measured_n for r in revs]))
+        model = float(np.mean([r.forces[i].amplitude_model_n for r in revs]))
+        forces.append(
+            ForceFigures(
+                first.channel,
+                first.kind,
+                meas,
+                model,
+                _pct(model, meas),
+                float(np.mean([r.forces[i].mean_measured_n for r in revs])),
+                float(np.mean([r.forces[i].mean_model_n for r in revs])),
+            )
+        )
+    start = revs[0].end_time_s - revs[0].duration_s
+    end = revs[-1].end_time_s
+    return Summary(
+        revolutions=len(revs),
+        start_time_s=start,
+        end_time_s=end,
+        steady=end - start >= 0.95 * window_s,
+        speed_rpm=m["speed_rpm"],
+        amplitude_x_measured_mm=m["amplitude_x_measured_mm"],
+        amplitude_x_model_mm=m["amplitude_x_model_mm"],
+        error_x_pct=_pct(m["amplitude_x_model_mm"], m["amplitude_x_measured_mm"]),
+        amplitude_y_measured_mm=m["amplitude_y_measured_mm"],
+        amplitude_y_model_mm=m["amplitude_y_model_mm"],
+        error_y_pct=_pct(m["amplitude_y_model_mm"], m["amplitude_y_measured_mm"]),
+        phase_lag_x_measured_deg=m["phase_lag_x_measured_deg"],
+        phase_lag_x_model_deg=m["phase_lag_x_model_deg"],
+        phase_lag_y_measured_deg=m["phase_lag_y_measured_deg"],
+        phase_lag_y_model_deg=m["phase_lag_y_model_deg"],
+        orbit_phase_deg=m["orbit_phase_deg"],
+        orbit_error_pct=m["orbit_error_pct"],
+        energy_per_rev_measured_j=m["energy_measured_j"],
+        energy_per_rev_model_j=m["energy_model_j"],
+        energy_error_pct=_pct(m["energy_model_j"], m["energy_measured_j"]),
+        forces=tuple(forces),
+    )
+
+
+class _Smoother:
+    """Causal moving average over ``width`` samples, carried across blocks."""
+
+    def __init__(self, rows: int, width: int) -> None:
+        self.width = width
+        self._tail = np.zeros((rows, 0))
+
+    def __call__(self, data: FloatArray) -> FloatArray:
+        if self.width <= 1:
+            return data
+        joined = np.concatenate([self._tail, data], axis=1)
+        self._tail = joined[:, -(self.width - 1) :]
+        csum = np.cumsum(joined, axis=1)
+        csum = np.concatenate([np.zeros((joined.shape[0], 1)), csum], axis=1)
+        n = joined.shape[1]
+        counts = np.minimum(np.arange(1, n + 1), self.width)
+        ends = np.arange(1, n + 1)
+        out = (csum[:, ends] - csum[:, ends - counts]) / counts
+        return out[:, -data.shape[1] :]
+
+
+# Row layout of the buffers a revolution is cut from.
+_PHASE, _OMEGA, _XM, _YM, _XS, _YS, _XMS, _YMS, _EM, _ES = range(10)
+_FIXED_ROWS = 10
+
+
+class Comparison:
+    """Cuts the stream into revolutions and computes their figures (not thread-safe: the session
+    thread owns it; others read ``revolutions`` copies through the session's snapshot)."""
+
+    def __init__(
+        self,
+        sample_rate_hz: float,
+        forces: Sequence[ForceChannel] = (),
+        *,
+        steady_window_s: float = 2.0,
+    ) -> None:
+        self.rate = float(sample_rate_hz)
+        self.forces = tuple(forces)
+        self.steady_window_s = steady_window_s
+        n_forces = len(self.forces)
+        self._rows = _FIXED_ROWS + 3 * n_forces  # measured raw, smoothed, model
+        self._smooth = _Smoother(2 + n_forces, max(1, round(self.rate / 1000.0)))
+        self._pending: list[FloatArray] = []
+        self._pending_n = 0
+        self._pending_start = 0
+        self._revolution_k: int | None = None
+        self._energy_measured = 0.0
+        self._last_u: FloatArray | None = None  # piston positions at the previous sample
+        self._last_f: FloatArray | None = None
+        self._damper_rows = [i for i, f in enumerate(self.forces) if f.kind == "damper" and f.axis]
+        self._damper_axes = np.array(
+            [self.forces[i].axis for i in self._damper_rows], dtype=np.float64
+        ).reshape(-1, 2)
+        self.revolutions: list[RevolutionFigures] = []
+        self.last_orbit: tuple[FloatArray, FloatArray] | None = None  # (2, 64) measured, model
+        self.skipped_revolutions = 0
+
+    @property
+    def energy_measured_j(self) -> float:
+        """Cumulative measured E_d since the start (J)."""
+        return self._energy_measured
+
+    def _measured_energy(self, x: FloatArray, y: FloatArray, forces: FloatArray) -> FloatArray:
+        """Cumulative measured E_d at each sample (J)."""
+        n = x.size
+        if not self._damper_rows:
+            return np.full(n, self._energy_measured)
+        u = self._damper_axes @ np.vstack([x, y])  # (dampers, n) piston positions
+        f = forces[self._damper_rows]
+        prev_u = self._last_u if self._last_u is not None else u[:, :1]
+        prev_f = self._last_f if self._last_f is not None else f[:, :1]
+        du = np.diff(np.concatenate([prev_u, u], axis=1), axis=1)
+        favg = 0.5 * (np.concatenate([prev_f, f[:, :-1]], axis=1) + f)
+        increments = np.sum(favg * du, axis=0)
+        cumulative = self._energy_measured + np.cumsum(increments)
+        self._energy_measured = float(cumulative[-1])
+        self._last_u = u[:, -1:].copy()
+        self._last_f = f[:, -1:].copy()
+        return cumulative
+
+    def update(
+        self,
+        first_index: int,
+        phase_rad: FloatArray,
+        omega_rad_s: FloatArray,
+        x_m: FloatArray,
+        y_m: FloatArray,
+        model_x_m: FloatArray,
+        model_y_m: FloatArray,
+        model_energy_j: FloatArray,
+        forces_n: FloatArray,
+        model_forces_n: FloatArray,
+    ) -> list[RevolutionFigures]:
+        """Add one block; return the revolutions it completed. ``forces_n`` and
+        ``model_forces_n`` are (len(forces), n) in the order of ``forces``."""
+        n = phase_rad.size
+        if n == 0:
+            return []
+        smoothed = self._smooth(np.vstack([x_m, y_m, forces_n]))
+        energy = self._measured_energy(x_m, y_m, forces_n)
+        data = np.vstack(
+            [
+                phase_rad,
+                omega_rad_s,
+                x_m,
+                y_m,
+                model_x_m,
+                model_y_m,
+                smoothed[0],
+                smoothed[1],
+                energy,
+                model_energy_j,
+                forces_n,
+                smoothed[2:],
+                model_forces_n,
+            ]
+        )
+        k = np.floor(phase_rad / TWO_PI)
+        # A phase alignment step may move φ back a little: a revolution is never counted twice.
+        start_k = self._revolution_k if self._revolution_k is not None else int(k[0])
+        k = np.maximum.accumulate(np.maximum(k, start_k))
+        if self._revolution_k is None:
+            self._revolution_k = int(k[0])
+            self._pending_start = first_index
+        boundaries = np.flatnonzero(np.diff(np.concatenate(([self._revolution_k], k))) > 0)
+        done: list[RevolutionFigures] = []
+        at = 0
+        for b in (int(v) for v in boundaries):
+            if b > at:
+                self._pending.append(data[:, at:b])
+                self._pending_n += b - at
+            figures = self._close_revolution(first_index + b)
+            if figures is not None:
+                done.append(figures)
+            self._revolution_k = int(k[b])
+            self._pending_start = first_index + b
+            at = b
+        if at < n:
+            self._pending.append(data[:, at:])
+            self._pending_n += n - at
+        if self._pending_n > MAX_REVOLUTION_S * self.rate:
+            # The drum is (nearly) stopped: no revolution to report; drop what piled up.
+            self._pending.clear()
+            self._pending_n = 0
+            self._pending_start = first_index + n
+            self.skipped_revolutions += 1
+        self.revolutions.extend(done)
+        return done
+
+    def _close_revolution(self, end_index: int) -> RevolutionFigures | None:
+        if not self._pending:
+            return None
+        rev = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
+        self._pending = []
+        self._pending_n = 0
+        start_index = self._pending_start
+        n = rev.shape[1]
+        if n < 8 or start_index + n != end_index:
+            return None
+        number = int(self._revolution_k or 0)
+        phase = rev[_PHASE]
+        xm, ym, xs, ys = rev[_XM], rev[_YM], rev[_XS], rev[_YS]
+        amp_xm = half_peak_to_peak(rev[_XMS]) * 1e3
+        amp_ym = half_peak_to_peak(rev[_YMS]) * 1e3
+        amp_xs = half_peak_to_peak(xs) * 1e3
+        amp_ys = half_peak_to_peak(ys) * 1e3
+        zm = (xm - xm.mean()) + 1j * (ym - ym.mean())
+        zs = (xs - xs.mean()) + 1j * (ys - ys.mean())
+        cross = complex(np.vdot(zs, zm))
+        orbit_phase = math.degrees(math.atan2(cross.imag, cross.real))
+        radius = float(np.sqrt(np.mean(np.abs(zs) ** 2)))
+        orbit_error = (
+            float(np.sqrt(np.mean(np.abs(zm - zs) ** 2))) / radius * 100 if radius else math.nan
+        )
+        e_meas = float(rev[_EM, -1] - rev[_EM, 0])
+        e_model = float(rev[_ES, -1] - rev[_ES, 0])
+        # Energy between the first and last sample covers n − 1 of the n sample intervals.
+        scale = n / (n - 1)
+        e_meas *= scale
+        e_model *= scale
+        nf = len(self.forces)
+        forces = []
+        for i, fc in enumerate(self.forces):
+            raw = rev[_FIXED_ROWS + i]
+            smooth = rev[_FIXED_ROWS + nf + i]
+            model = rev[_FIXED_ROWS + 2 * nf + i]
+            a_meas = half_peak_to_peak(smooth)
+            a_model = half_peak_to_peak(model)
+            forces.append(
+                ForceFigures(
+                    fc.name,
+                    fc.kind,
+                    a_meas,
+                    a_model,
+                    _pct(a_model, a_meas),
+                    float(raw.mean()),
+                    float(model.mean()),
+                )
+            )
+        grid = phase[0] + np.arange(ORBIT_POINTS) * (TWO_PI / ORBIT_POINTS)
+        if np.all(np.diff(phase) > 0):
+            self.last_orbit = (
+                np.vstack([np.interp(grid, phase, xm), np.interp(grid, phase, ym)]),
+                np.vstack([np.interp(grid, phase, xs), np.interp(grid, phase, ys)]),
+            )
+        duration = n / self.rate
+        return RevolutionFigures(
+            number=number,
+            start_index=start_index,
+            end_index=end_index,
+            end_time_s=end_index / self.rate,
+            duration_s=duration,
+            speed_rpm=float(rev[_OMEGA].mean()) * 60.0 / TWO_PI,
+            amplitude_x_measured_mm=amp_xm,
+            amplitude_x_model_mm=amp_xs,
+            error_x_pct=_pct(amp_xs, amp_xm),
+            amplitude_y_measured_mm=amp_ym,
+            amplitude_y_model_mm=amp_ys,
+            error_y_pct=_pct(amp_ys, amp_ym),
+            phase_lag_x_measured_deg=_lag_deg(xm, phase, 0.0),
+            phase_lag_x_model_deg=_lag_deg(xs, phase, 0.0),
+            phase_lag_y_measured_deg=_lag_deg(ym, phase, math.pi / 2),
+            phase_lag_y_model_deg=_lag_deg(ys, phase, math.pi / 2),
+            orbit_phase_deg=orbit_phase,
+            orbit_error_pct=orbit_error,
+            energy_measured_j=e_meas,
+            energy_model_j=e_model,
+            energy_error_pct=_pct(e_model, e_meas),
+            forces=tuple(forces),
+        )
+
+    # -- summaries ---------------------------------------------------------------------------
+
+    def _tail_of_stretch(self, revs: Sequence[RevolutionFigures]) -> list[RevolutionFigures]:
+        """The revolutions of the last ``steady_window_s`` of ``revs`` (one steady stretch)."""
+        if not revs:
+            return []
+        end = revs[-1].end_time_s
+        return [r for r in revs if r.end_time_s - r.duration_s >= end - self.steady_window_s - 1e-9]
+
+    def _stretches(self) -> list[list[RevolutionFigures]]:
+        """Consecutive revolutions at a steady speed (within the tolerance of their median)."""
+        out: list[list[RevolutionFigures]] = []
+        current: list[RevolutionFigures] = []
+        for r in self.revolutions:
+            if current:
+                reference = float(np.median([c.speed_rpm for c in current[-20:]]))
+                contiguous = r.start_index == current[-1].end_index
+                if (
+                    contiguous
+                    and abs(r.speed_rpm - reference) <= STEADY_SPEED_TOLERANCE * reference
+                ):
+                    current.append(r)
+                    continue
+                out.append(current)
+            current = [r]
+        if current:
+            out.append(current)
+        return out
+
+    def running_summary(self) -> Summary | None:
+        """The current steady stretch's last window (None before the first revolution)."""
+        # Walk back from the latest revolution only: this runs once per block.
+        if not self.revolutions:
+            return None
+        latest = self.revolutions[-1]
+        reference = latest.speed_rpm
+        start = latest.end_time_s - self.steady_window_s - 1e-9
+        tail = [latest]
+        for r in reversed(self.revolutions[:-1]):
+            if r.end_time_s - r.duration_s < start or r.end_index != tail[-1].start_index:
+                break
+            if abs(r.speed_rpm - reference) > STEADY_SPEED_TOLERANCE * reference:
+                break
+            tail.append(r)
+        tail.reverse()
+        return summarise(tail, self.steady_window_s)
+
+    def final_summary(self) -> Summary | None:
+        """The last window of the longest steady stretch (ties: the later one): the run's
+        steady-state comparison."""
+        stretches = [s for s in self._stretches() if np.median([r.speed_rpm for r in s]) >= 60.0]
+        if not stretches:
+            return None
+        durations = [sum(r.duration_s for r in s) for s in stretches]
+        best = max(range(len(stretches)), key=lambda i: (durations[i], i))
+        return summarise(self._tail_of_stretch(stretches[best]), self.steady_window_s)

@@ -1,0 +1,209 @@
+"""Spin profiles: the drum speed the session asks the drive for, as a function of time.
+
+A profile is piecewise linear through (time s, rpm) points and holds its last point. It comes from
+the rig file's ``[profile]`` table, from a CSV of ``time_s,rpm`` rows, or from ``--rpm N`` (ramp,
+hold, ramp down). The default is a washing machine's spin-up: a slow distribution phase (the
+laundry spreads against the drum at ~90 rpm), then a ramp to 600 rpm, a hold, and a ramp down.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim import ParameterError, RampProfile
+
+
+class ProfileError(ValueError):
+    """A profile that cannot be used; the message names the field or the file line."""
+
+
+@dataclass(frozen=True, slots=True)
+class SpinProfile:
+    """Speed setpoint through ``points`` (time s, rpm); ``name`` says where it came from."""
+
+    name: str
+    times_s: tuple[float, ...]
+    rpm: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        try:
+            RampProfile(self.times_s, self.rpm)
+        except ParameterError as error:
+            raise ProfileError(f"profile {self.name!r}: {error}") from None
+        if self.times_s[0] != 0.0:
+            raise ProfileError(
+                f"profile {self.name!r}: the first point is at {self.times_s[0]:g} s; it must be "
+                "at 0 s (the start of the run)"
+            )
+
+    @property
+    def duration_s(self) -> float:
+        return self.times_s[-1]
+
+    @property
+    def max_rpm(self) -> float:
+        return max(self.rpm)
+
+    def rpm_at(self, time_s: float) -> float:
+        return float(np.interp(time_s, self.times_s, self.rpm))
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "times_s": list(self.times_s), "rpm": list(self.rpm)}
+
+
+def washing_spin_up() -> SpinProfile:
+    """The default 20 s demo: distribute at 90 rpm, ramp to 600 rpm (about 100 rpm/s, which a
+    washing-machine drive follows), hold 7 s for a steady orbit, ramp down."""
+    return SpinProfile(
+        "washing spin-up to 600 rpm",
+        (0.0, 2.0, 5.0, 10.0, 17.0, 20.0),
+        (0.0, 90.0, 90.0, 600.0, 600.0, 0.0),
+    )
+
+
+def ramp_hold(
+    rpm: float,
+    *,
+    ramp_s: float | None = None,
+    hold_s: float = 10.0,
+    ramp_down_s: float | None = None,
+) -> SpinProfile:
+    """Ramp to ``rpm`` over ``ramp_s`` (default: at 100 rpm/s, at least 2 s), hold, ramp down."""
+    if not (math.isfinite(rpm) and rpm > 0):
+        raise ProfileError(f"rpm = {rpm!r}: must be a number > 0")
+    up = ramp_s if ramp_s is not None else max(2.0, rpm / 100.0)
+    down = ramp_down_s if ramp_down_s is not None else max(2.0, rpm / 200.0)
+    for label, value in (("ramp_s", up), ("hold_s", hold_s), ("ramp_down_s", down)):
+        if not (math.isfinite(value) and value > 0):
+            raise ProfileError(f"{label} = {value!r}: must be > 0 s")
+    return SpinProfile(
+        f"ramp to {rpm:g} rpm, hold {hold_s:g} s",
+        (0.0, up, up + hold_s, up + hold_s + down),
+        (0.0, float(rpm), float(rpm), 0.0),
+    )
+
+
+def for_run_length(rpm: float, seconds: float) -> SpinProfile:
+    """``--rpm N`` with a run of ``seconds``: ramp up, hold, and be back at 0 at the end."""
+    up = max(2.0, rpm / 100.0)
+    down = max(2.0, rpm / 200.0)
+    hold = seconds - up - down
+    if hold <= 0:
+        raise ProfileError(
+            f"--seconds {seconds:g}: too short to ramp to {rpm:g} rpm ({up:g} s), hold and ramp "
+            f"down ({down:g} s); give at least {up + down + 1:g} s"
+        )
+    return ramp_hold(rpm, ramp_s=up, hold_s=hold, ramp_down_s=down)
+
+
+def load_csv(path: Path) -> SpinProfile:
+    """Rows ``time_s,rpm``; a header row and lines starting with ``#`` are skipped."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ProfileError(f"profile file {path}: {error.strerror or error}") from None
+    times: list[float] = []
+    speeds: list[float] = []
+    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
+            continue
+        if len(row) != 2:
+            raise ProfileError(f"{path}:{number}: expected 'time_s,rpm', got {','.join(row)!r}")
+        try:
+            t, n = float(row[0]), float(row[1])
+        except ValueError:
+            if not times:  # a header line
+                continue
+            raise ProfileError(f"{path}:{number}: {','.join(row)!r} is not two numbers") from None
+        times.append(t)
+        speeds.append(n)
+    if not times:
+        raise ProfileError(f"profile file {path}: no 'time_s,rpm' rows")
+    return SpinProfile(path.name, tuple(times), tuple(speeds))
+
+
+def from_table(table: Mapping[str, Any], where: str, base_dir: Path | None) -> SpinProfile:
+    """The rig file's profile table: ``kind = "washing"`` (the default), ``"ramp"`` (``rpm``,
+    ``ramp_s``, ``hold_s``, ``ramp_down_s``), ``"points"`` (``times_s``, ``rpm`` lists) or
+    ``"csv"`` (``file``, relative to the rig file)."""
+    kind = table.get("kind", "washing")
+    allowed = {
+        "washing": set(),
+        "ramp": {"rpm", "ramp_s", "hold_s", "ramp_down_s"},
+        "points": {"times_s", "rpm"},
+        "csv": {"file"},
+    }
+    if kind not in allowed:
+        raise ProfileError(
+            f"{where}.kind = {kind!r}: must be one of {', '.join(repr(k) for k in allowed)}"
+        )
+    for key in table:
+        if key != "kind" and key not in allowed[kind]:
+            known = ", ".join(sorted(allowed[kind])) or "none"
+            raise ProfileError(
+                f"{where}.{key}: not a key of a {kind!r} profile (its keys are: {known})"
+            )
+    if kind == "washing":
+        return washing_spin_up()
+    if kind == "ramp":
+        numbers: dict[str, float | None] = {}
+        for key in ("rpm", "ramp_s", "hold_s", "ramp_down_s"):
+            value = table.get(key)
+            if value is not None and (
+                not isinstance(value, int | float) or isinstance(value, bool)
+            ):
+                raise ProfileError(f"{where}.{key} = {value!r}: must be a number")
+            numbers[key] = None if value is None else float(value)
+        if numbers["rpm"] is None:
+            raise ProfileError(f"{where}.rpm: missing (a 'ramp' profile needs the target rpm)")
+        try:
+            return ramp_hold(
+                numbers["rpm"],
+                ramp_s=numbers["ramp_s"],
+                hold_s=numbers["hold_s"] if numbers["hold_s"] is not None else 10.0,
+                ramp_down_s=numbers["ramp_down_s"],
+            )
+        except ProfileError as error:
+            raise ProfileError(f"{where}: {error}") from None
+    if kind == "points":
+        lists = []
+        for key in ("times_s", "rpm"):
+            value = table.get(key)
+            if not isinstance(value, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in value
+            ):
+                raise ProfileError(f"{where}.{key} = {value!r}: must be a list of numbers")
+            lists.append(tuple(float(v) for v in value))
+        return SpinProfile("rig file profile", lists[0], lists[1])
+    file = table.get("file")
+    if not isinstance(file, str) or not file:
+        raise ProfileError(f"{where}.file = {file!r}: must name a CSV file of time_s,rpm rows")
+    path = Path(file)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    return load_csv(path)
+
+
+def load_profile_file(path: Path) -> SpinProfile:
+    """``--profile FILE``: a CSV, or a TOML file holding a ``[profile]`` table."""
+    if path.suffix.lower() == ".toml":
+        import tomllib
+
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except OSError as error:
+            raise ProfileError(f"profile file {path}: {error.strerror or error}") from None
+        except tomllib.TOMLDecodeError as error:
+            raise ProfileError(f"profile file {path}: not valid TOML ({error})") from None
+        table = data.get("profile", data)
+        if not isinstance(table, dict):
+            raise ProfileError(f"profile file {path}: [profile] must be a table")
+        return from_table(table, "profile", path.parent)
+    return load_csv(path)

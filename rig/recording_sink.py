@@ -1,0 +1,166 @@
+"""Where the session's blocks go on disk: everything into one recording, or only windows around
+events.
+
+``ContinuousSink`` writes every block into one file. ``EventWindowSink`` keeps the last
+``pre_trigger_s`` of blocks in memory and writes nothing until an event (an alarm, a trip, a
+fault, an operator mark); then it opens a recording that starts with those buffered blocks and
+stays open until ``post_trigger_s`` after the last event. Each window is its own file
+(``<stem>-001.h5``, ``<stem>-002.h5``, …) whose first sample is the window's first acquisition
+index: the stretches between windows were deliberately not recorded, which is not the same as
+samples lost, so they must not appear as gaps inside one file.
+
+Both raise ``RecorderError`` (from the writer) when the recording cannot keep up or fails; the
+session treats that as a fault.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from daq.block import Block
+from recordings import RecorderError, RecordingWriter
+
+FloatArray = npt.NDArray[np.float64]
+WriterFactory = Callable[[Path, int], RecordingWriter]
+
+
+class Sink(Protocol):
+    @property
+    def paths(self) -> tuple[Path, ...]: ...
+
+    @property
+    def flushed_samples(self) -> int: ...
+
+    def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None: ...
+
+    def event(self, sample_index: int, kind: str, message: str) -> None: ...
+
+    def gap(self, first_index: int, count: int) -> None: ...
+
+    def close(self) -> RecorderError | None:
+        """Close every open file; never raises; returns the writer's error, if any."""
+        ...
+
+
+class ContinuousSink:
+    def __init__(self, path: Path, factory: WriterFactory) -> None:
+        self._writer = factory(path, 0)
+        self._writer.start()
+        self._paths = (path,)
+
+    @property
+    def paths(self) -> tuple[Path, ...]:
+        return self._paths
+
+    @property
+    def flushed_samples(self) -> int:
+        return self._writer.flushed_samples
+
+    def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None:
+        self._writer.submit(block)
+        if sim:
+            self._writer.submit_sim(block.first_index, sim)
+
+    def event(self, sample_index: int, kind: str, message: str) -> None:
+        self._writer.add_event(sample_index, kind, message)
+
+    def gap(self, first_index: int, count: int) -> None:
+        self._writer.add_gap(first_index, count)
+
+    def close(self) -> RecorderError | None:
+        self._writer.close()
+        return self._writer.error
+
+
+class EventWindowSink:
+    def __init__(
+        self,
+        path: Path,
+        factory: WriterFactory,
+        sample_rate_hz: float,
+        pre_trigger_s: float,
+        post_trigger_s: float,
+    ) -> None:
+        self._base = path
+        self._factory = factory
+        self._pre = round(pre_trigger_s * sample_rate_hz)
+        self._post = round(post_trigger_s * sample_rate_hz)
+        self._buffer: deque[tuple[Block, Mapping[str, FloatArray]]] = deque()
+        self._buffered = 0
+        self._writer: RecordingWriter | None = None
+        self._close_at = 0
+        self._paths: list[Path] = []
+        self._flushed_before = 0
+        self._error: RecorderError | None = None
+
+    @property
+    def paths(self) -> tuple[Path, ...]:
+        return tuple(self._paths)
+
+    @property
+    def flushed_samples(self) -> int:
+        current = self._writer.flushed_samples if self._writer is not None else 0
+        return self._flushed_before + current
+
+    def _window_path(self) -> Path:
+        number = len(self._paths) + 1
+        return self._base.with_name(f"{self._base.stem}-{number:03d}{self._base.suffix or '.h5'}")
+
+    def _close_writer(self) -> None:
+        writer = self._writer
+        if writer is None:
+            return
+        self._writer = None
+        writer.close()
+        self._flushed_before += writer.flushed_samples
+        if writer.error is not None and self._error is None:
+            self._error = writer.error
+
+    def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None:
+        if self._writer is not None and block.first_index >= self._close_at:
+            self._close_writer()
+        if self._writer is not None:
+            self._writer.submit(block)
+            if sim:
+                self._writer.submit_sim(block.first_index, sim)
+            return
+        self._buffer.append((block, sim))
+        self._buffered += block.n_samples
+        # Keep whole blocks covering at least the pre-trigger window (and the current block).
+        while len(self._buffer) > 1 and self._buffered - self._buffer[0][0].n_samples >= max(
+            self._pre, block.n_samples
+        ):
+            old, _ = self._buffer.popleft()
+            self._buffered -= old.n_samples
+
+    def event(self, sample_index: int, kind: str, message: str) -> None:
+        if self._writer is None:
+            first = self._buffer[0][0].first_index if self._buffer else sample_index
+            path = self._window_path()
+            self._paths.append(path)
+            writer = self._factory(path, first)
+            writer.start()
+            self._writer = writer
+            # Blocks submitted in order; a buffered block older than a gap stays a gap.
+            while self._buffer:
+                block, sim = self._buffer.popleft()
+                writer.submit(block)
+                if sim:
+                    writer.submit_sim(block.first_index, sim)
+            self._buffered = 0
+        self._writer.add_event(max(sample_index, self._writer.first_index), kind, message)
+        self._close_at = max(self._close_at, sample_index + self._post)
+
+    def gap(self, first_index: int, count: int) -> None:
+        if self._writer is not None and first_index >= self._writer.first_index:
+            self._writer.add_gap(first_index, count)
+
+    def close(self) -> RecorderError | None:
+        self._close_writer()
+        return self._error

@@ -1,0 +1,739 @@
+"""A run of the rig: blocks from a source, calibrated, fanned out to the recorder, the live model,
+the comparison, the alarms and the display buffers; the drive commanded by a spin profile.
+
+Threads (docs/architecture.md): the card's driver thread (real card) or none (simulated card,
+replay) fills the source; one session thread reads blocks and does everything below in order;
+the recorder writes on its own thread behind a bounded queue. Nothing here waits on a consumer:
+the recorder's queue refuses a block when full (a fault: reported, recorded, the rig made safe),
+and the display side only ever takes the latest snapshot or a frame from a queue that drops its
+oldest frame when nobody reads it (``frames_skipped`` counts them).
+
+Per block, on the session thread:
+ 1. the volts are rounded to float32, what the recording keeps, so that replaying a recording
+    repeats this run's arithmetic exactly;
+ 2. calibration (rig/calibration.py) gives mm and N, and SI for the model;
+ 3. the drum speed: tach, speed monitor, or the LVDT orbit, else the commanded speed
+    (rig/speed_estimate.py);
+ 4. the live model advances over the block at that speed, from its own state; its unbalance phase
+    is then nudged so that its orbit turns in phase with the measured one (``phase_gain`` of the
+    remaining angle per block), which keeps the two curves overlaid;
+ 5. alarms on channels and derived values; a critical one trips the interlock;
+ 6. the block and the model's traces go to the recorder;
+ 7. the comparison cuts revolutions and updates the figures; the display rings and the snapshot
+    are updated.
+
+Any fault (device lost, overflow, timeout, recorder error, an exception here) ends the run in the
+safe state (enable off, setpoint 0), with an event recorded and the recording closed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import queue
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from daq import (
+    Block,
+    BlockSource,
+    DaqConfigurationError,
+    DaqError,
+    DaqOverflowError,
+    DaqTimeoutError,
+    DeviceLostError,
+    RigOutputs,
+)
+from recordings import (
+    CalibrationInfo,
+    ChannelInfo,
+    RecorderError,
+    RecordingMetadata,
+    RecordingWriter,
+)
+from rig.alarms import AlarmMonitor, AlarmTransition, Interlock, Level
+from rig.calibration import Calibration
+from rig.comparison import Comparison, ForceChannel, RevolutionFigures, Summary
+from rig.config import RigConfig
+from rig.profiles import SpinProfile
+from rig.recording_sink import ContinuousSink, EventWindowSink, Sink
+from rig.speed_estimate import (
+    RPM_PER_RAD_S,
+    MonitorSpeed,
+    OrbitSpeed,
+    SpeedEstimate,
+    TachSpeed,
+    orbit_phase_offset,
+)
+from sim import LiveModel
+
+FloatArray = npt.NDArray[np.float64]
+State = Literal["idle", "running", "finished", "failed"]
+SETPOINT_TRACE = "setpoint_rpm"
+SPEED_TRACE = "speed_rpm"
+
+
+@dataclass(frozen=True, slots=True)
+class SessionEvent:
+    sample_index: int
+    kind: str
+    message: str
+
+
+@dataclass(frozen=True, slots=True)
+class RecordingPlan:
+    """Where and how to record: ``mode`` "all" or "events" (windows around events)."""
+
+    path: Path
+    metadata: RecordingMetadata = field(default_factory=RecordingMetadata)
+    mode: Literal["all", "events"] = "all"
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    """What a display or the CLI shows; a new one after every block (immutable, share freely)."""
+
+    state: State
+    samples_acquired: int
+    samples_expected: int | None
+    time_s: float
+    speed_rpm: float
+    speed_source: str
+    setpoint_rpm: float
+    alarm_levels: Mapping[str, str]
+    worst_alarm: str
+    interlock_tripped: bool
+    interlock_reason: str
+    last_revolution: RevolutionFigures | None
+    running_summary: Summary | None
+    revolutions: int
+    events: int
+    samples_lost: int
+    recorder_flushed_samples: int
+    error: str | None
+    block_arrival: float  # clock time the newest block was read
+    published: float  # clock time this snapshot was made
+
+
+@dataclass(frozen=True, slots=True)
+class RunResult:
+    """The end of a run: what was acquired, lost, recorded, compared and why it ended."""
+
+    state: State
+    error: str | None
+    samples_per_channel: int
+    samples_expected: int | None
+    samples_lost: int
+    gaps: tuple[tuple[int, int], ...]
+    revolutions: int
+    summary: Summary | None
+    events: tuple[SessionEvent, ...]
+    recordings: tuple[str, ...]
+    interlock_reason: str
+    speed_sources: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.state == "finished" and self.error is None
+
+    def as_dict(self) -> dict[str, Any]:
+        out = dataclasses.asdict(self)
+        out["ok"] = self.ok
+        return out
+
+
+class RingBuffer:
+    """The last ``capacity`` samples of ``rows`` signals, for a display to redraw from.
+
+    The session writes; any thread reads a consistent copy with ``read``."""
+
+    def __init__(self, names: tuple[str, ...], capacity: int, sample_rate_hz: float) -> None:
+        self.names = names
+        self.capacity = capacity
+        self.rate = sample_rate_hz
+        self._data = np.full((len(names), capacity), np.nan)
+        self._end = 0  # acquisition index one past the newest sample
+        self._count = 0
+        self._lock = threading.Lock()
+
+    def write(self, end_index: int, rows: FloatArray) -> None:
+        n = rows.shape[1]
+        with self._lock:
+            if n >= self.capacity:
+                self._data[:] = rows[:, -self.capacity :]
+                self._count = self.capacity
+            else:
+                position = end_index % self.capacity
+                start = (position - n) % self.capacity
+                if start + n <= self.capacity:
+                    self._data[:, start : start + n] = rows
+                else:
+                    split = self.capacity - start
+                    self._data[:, start:] = rows[:, :split]
+                    self._data[:, : n - split] = rows[:, split:]
+                self._count = min(self.capacity, self._count + n)
+            self._end = end_index
+
+    def read(self) -> tuple[FloatArray, FloatArray]:
+        """(times s, rows × samples), oldest first."""
+        with self._lock:
+            count = self._count
+            end = self._end
+            position = end % self.capacity
+            index = (np.arange(position - count, position)) % self.capacity
+            data = self._data[:, index].copy()
+        times = (np.arange(end - count, end, dtype=np.float64)) / self.rate
+        return times, data
+
+
+class Session:
+    """One run. ``start()`` launches the session thread; ``wait()`` returns when it has ended;
+    ``result`` then says how. ``snapshot()``, ``frames``, ``display`` and ``orbit()`` are the
+    views a GUI or the CLI reads from any thread. ``stop()`` ends the run early (the card is
+    drained first, so nothing acquired is lost)."""
+
+    def __init__(
+        self,
+        config: RigConfig,
+        source: BlockSource,
+        outputs: RigOutputs | None = None,
+        *,
+        calibration: Calibration | None = None,
+        profile: SpinProfile | None = None,
+        recording: RecordingPlan | None = None,
+        samples_expected: int | None = None,
+        setpoint_trace: Callable[[int, int], FloatArray] | None = None,
+        writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
+        read_timeout_s: float = 2.0,
+        now: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.config = config
+        self.source = source
+        self.outputs = outputs
+        self.calibration = calibration or Calibration.datasheet(config)
+        self.profile = profile
+        self.recording = recording
+        self.samples_expected = samples_expected
+        self._setpoint_trace = setpoint_trace
+        self._writer_factory = writer_factory
+        self._read_timeout_s = read_timeout_s
+        self._now = now
+        self.rate = float(source.sample_rate_hz)
+        settings = config.session
+
+        names = source.channel_names
+        self._rows = [names.index(c.name) for c in config.channels if c.name in names]
+        missing = [c.name for c in config.channels if c.name not in names]
+        if missing:
+            raise DaqConfigurationError(
+                f"the source has no channel {missing[0]!r} (it has {', '.join(names)})"
+            )
+        cal = [self.calibration.get(c.name) for c in config.channels]
+        self._offsets = np.array([c.offset_v for c in cal])[:, None]
+        self._scales = np.array([c.scale for c in cal])[:, None]
+        self._si = np.array([c.si_per_unit for c in config.channels])[:, None]
+        self._units = tuple(c.units for c in config.channels)
+        lx, ly = config.lvdt("x"), config.lvdt("y")
+        self._ix = config.channels.index(lx) if lx else None
+        self._iy = config.channels.index(ly) if ly else None
+        dampers = config.model.dampers
+        force_channels: list[ForceChannel] = []
+        self._force_rows: list[int] = []
+        for i, c in enumerate(config.channels):
+            if c.sensor == "spring_cell" and c.spring is not None:
+                force_channels.append(
+                    ForceChannel(c.name, "spring", 0 if c.spring == "right" else 1)
+                )
+                self._force_rows.append(i)
+            elif c.sensor == "damper_cell" and c.damper is not None:
+                force_channels.append(
+                    ForceChannel(c.name, "damper", c.damper, dampers[c.damper].axis)
+                )
+                self._force_rows.append(i)
+        self._force_channels = tuple(force_channels)
+        self._damper_rows = [i for i, c in enumerate(config.channels) if c.sensor == "damper_cell"]
+
+        speed = config.speed_input
+        self._speed_row: int | None = None
+        self._tach: TachSpeed | None = None
+        self._monitor: MonitorSpeed | None = None
+        if speed is not None and speed.name in names:
+            self._speed_row = names.index(speed.name)
+            if speed.kind == "tach":
+                self._tach = TachSpeed(speed.pulses_per_rev)
+            else:
+                self._monitor = MonitorSpeed(speed.volts_per_rpm)
+        self._orbit = (
+            OrbitSpeed(self.rate, min_orbit_m=settings.min_orbit_mm * 1e-3)
+            if self._ix is not None and self._iy is not None
+            else None
+        )
+        self.model = LiveModel(config.model)
+        self.comparison = Comparison(
+            self.rate, force_channels, steady_window_s=settings.steady_window_s
+        )
+        self.alarms = AlarmMonitor(config.alarms)
+        self.interlock = Interlock(outputs, self._on_trip)
+        self._controls = (
+            outputs is not None and profile is not None and config.speed_setpoint is not None
+        )
+
+        display_names = (
+            *(c.name for c in config.channels),
+            "model_x_mm",
+            "model_y_mm",
+            SPEED_TRACE,
+        )
+        self.display = RingBuffer(
+            display_names, max(1, round(settings.display_seconds * self.rate)), self.rate
+        )
+        self.frames: queue.Queue[Snapshot] = queue.Queue(maxsize=settings.display_queue_frames)
+        self.frames_skipped = 0
+
+        self._sim_names = self._sim_trace_names()
+        self._events: list[SessionEvent] = []
+        self._events_lock = threading.Lock()
+        self._sink: Sink | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._done = threading.Event()
+        self._state: State = "idle"
+        self._error: str | None = None
+        self._next_index: int | None = None
+        self._acquired = 0
+        self._lost = 0
+        self._gaps: list[tuple[int, int]] = []
+        self._commanded_rpm = 0.0
+        self._last_fallback_end = 0.0
+        self._last_speed: SpeedEstimate | None = None
+        self._speed_sources: set[str] = set()
+        self._last_arrival = 0.0
+        self._snapshot = self._make_snapshot(0.0)
+        self.result: RunResult | None = None
+        self.started_at: float | None = None  # clock time of sample 0 (source started)
+        self.trip_time: float | None = None  # clock time the interlock tripped
+        self.latencies_s: deque[float] = deque(maxlen=10_000)  # block arrival → snapshot
+
+    # -- public API --------------------------------------------------------------------------
+
+    def start(self) -> None:
+        if self._thread is not None:
+            raise RuntimeError("a session runs once; make a new Session for a new run")
+        self._state = "running"
+        self._thread = threading.Thread(target=self._run, name="hwm-session", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Ask the run to end after the current block (the card is drained)."""
+        self._stop.set()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """True once the run has ended (the recording is closed by then)."""
+        return self._done.wait(timeout_s)
+
+    def run(self) -> RunResult:
+        """Start, wait for the end, return the result (the CLI and tests)."""
+        self.start()
+        self.wait()
+        assert self.result is not None
+        return self.result
+
+    def snapshot(self) -> Snapshot:
+        return self._snapshot
+
+    @property
+    def events(self) -> tuple[SessionEvent, ...]:
+        with self._events_lock:
+            return tuple(self._events)
+
+    def orbit(self) -> tuple[FloatArray, FloatArray] | None:
+        """The last revolution's orbit, measured and model, (2, 64) each in metres."""
+        return self.comparison.last_orbit
+
+    def mark(self, message: str) -> None:
+        """An operator's mark at the newest sample (recorded)."""
+        self._event(max(0, self._acquired - 1), "mark", message)
+
+    # -- the session thread ------------------------------------------------------------------
+
+    def _sim_trace_names(self) -> tuple[str, ...]:
+        if not self.config.session.record_model:
+            return (SETPOINT_TRACE,)
+        names = [f"model_{c.name}" for c in self._model_mapped_channels()]
+        return (*names, "model_energy_j", "model_phase_rad", SPEED_TRACE, SETPOINT_TRACE)
+
+    def _model_mapped_channels(self) -> list[Any]:
+        return [
+            c for c in self.config.channels if c.sensor in ("lvdt", "spring_cell", "damper_cell")
+        ]
+
+    def _channel_infos(self) -> list[ChannelInfo]:
+        infos = []
+        names = self.source.channel_names
+        by_name = {c.name: c for c in self.config.channels}
+        for name in names:
+            c = by_name.get(name)
+            if c is None:  # the speed row
+                units = "Hz" if self._tach is not None else "V"
+                infos.append(ChannelInfo(name, units=units, range_v=math.nan))
+                continue
+            cal = self.calibration.get(name)
+            infos.append(
+                ChannelInfo(
+                    name=name,
+                    physical_channel=c.physical_channel,
+                    units="V",
+                    range_v=c.range_v,
+                    calibration=CalibrationInfo(
+                        scale=cal.scale,
+                        offset=cal.offset_v,
+                        units=cal.units,
+                        date=cal.date or cal.method,
+                        sensor_model=cal.sensor_model,
+                        serial=cal.serial,
+                    ),
+                )
+            )
+        return infos
+
+    def _open_sink(self) -> None:
+        plan = self.recording
+        if plan is None:
+            return
+        infos = self._channel_infos()
+        metadata = plan.metadata
+        if not metadata.config_text:
+            metadata = dataclasses.replace(metadata, config_text=self.config.text)
+        queue_blocks = 2 * self.config.session.recorder_queue_blocks
+
+        def default_factory(path: Path, first_index: int) -> RecordingWriter:
+            return RecordingWriter(
+                path,
+                infos,
+                self.rate,
+                metadata,
+                queue_blocks=queue_blocks,
+                sim_trace_names=self._sim_names,
+                first_index=first_index,
+            )
+
+        factory = self._writer_factory or default_factory
+        if plan.mode == "events":
+            s = self.config.session
+            self._sink = EventWindowSink(
+                plan.path, factory, self.rate, s.pre_trigger_s, s.post_trigger_s
+            )
+        else:
+            self._sink = ContinuousSink(plan.path, factory)
+
+    def _run(self) -> None:
+        outcome: str | None = None
+        source_started = False
+        try:
+            self._open_sink()
+            self._event(0, "start", f"run started: {self.source.description}")
+            if self.calibration is not None:
+                self._event(0, "calibration", self._calibration_text())
+            self.source.start()
+            source_started = True
+            self.started_at = self._now()
+            self._command(0.0, first=True)
+            while not self._stop.is_set():
+                block = self.source.read_block(self._read_timeout_s)
+                if block is None:
+                    break
+                self._process(block)
+            for block in self.source.drain():
+                self._process(block)
+        except DeviceLostError as error:
+            outcome = f"device lost: {error}"
+        except DaqOverflowError as error:
+            outcome = f"samples lost (overflow): {error}"
+            if error.first_lost_index is not None and self._sink is not None:
+                with contextlib.suppress(Exception):
+                    self._sink.gap(error.first_lost_index, 1)
+        except DaqTimeoutError as error:
+            outcome = f"acquisition stalled: {error}"
+        except RecorderError as error:
+            outcome = f"recorder error: {error}"
+        except DaqError as error:
+            outcome = f"acquisition error: {error}"
+        except Exception as error:  # any failure at all must end in the safe state
+            where = traceback.extract_tb(error.__traceback__)[-1]
+            outcome = (
+                f"session error: {type(error).__name__}: {error} "
+                f"(at {Path(where.filename).name}:{where.lineno})"
+            )
+        finally:
+            self._finish(outcome, source_started)
+
+    def _finish(self, outcome: str | None, source_started: bool) -> None:
+        index = max(0, self._acquired - 1)
+        if outcome is not None:
+            self._error = outcome
+            self.interlock.trip(index, outcome)
+        elif self.outputs is not None:
+            with contextlib.suppress(Exception):
+                self.outputs.safe_state()
+        if source_started:
+            with contextlib.suppress(Exception):
+                self.source.stop()
+        self._event(index, "fault" if outcome else "end", outcome or "run ended normally")
+        recorder_error = None
+        if self._sink is not None:
+            recorder_error = self._sink.close()
+        if recorder_error is not None and self._error is None:
+            self._error = f"recorder error: {recorder_error}"
+        self._state = "failed" if self._error else "finished"
+        snapshot = self._make_snapshot(self._now())
+        self._snapshot = snapshot
+        self._push_frame(snapshot)
+        self.result = RunResult(
+            state=self._state,
+            error=self._error,
+            samples_per_channel=self._acquired,
+            samples_expected=self.samples_expected,
+            samples_lost=self._lost,
+            gaps=tuple(self._gaps),
+            revolutions=len(self.comparison.revolutions),
+            summary=self.comparison.final_summary(),
+            events=self.events,
+            recordings=tuple(str(p) for p in (self._sink.paths if self._sink else ())),
+            interlock_reason=self.interlock.reason,
+            speed_sources=tuple(sorted(self._speed_sources)),
+        )
+        self._done.set()
+
+    def _calibration_text(self) -> str:
+        parts = [
+            f"{c.channel}: ({c.method}) {c.scale:.6g} {c.units}/V, zero {c.offset_v:.6g} V"
+            for c in self.calibration.channels
+        ]
+        return "; ".join(parts)
+
+    def _event(self, sample_index: int, kind: str, message: str) -> None:
+        event = SessionEvent(sample_index, kind, message)
+        with self._events_lock:
+            self._events.append(event)
+        if self._sink is not None:
+            try:
+                self._sink.event(sample_index, kind, message)
+            except RecorderError:
+                if kind not in ("fault", "end"):
+                    raise
+            except ValueError:  # an index before an event window's first sample
+                pass
+
+    def _on_trip(self, sample_index: int, reason: str) -> None:
+        self.trip_time = self._now()
+        self._event(sample_index, "interlock", f"interlock tripped: {reason}")
+
+    def _command(self, time_s: float, first: bool = False) -> None:
+        """Write the profile's setpoint for the next block (and enable the drive at the start)."""
+        if not self._controls or self.interlock.tripped:
+            self._commanded_rpm = 0.0 if self.interlock.tripped else self._commanded_rpm
+            return
+        assert self.outputs is not None and self.profile is not None
+        rpm = self.profile.rpm_at(time_s)
+        self.outputs.set_speed_setpoint_rpm(rpm)
+        if first:
+            self.outputs.set_drive_enable(True)
+            self._event(0, "drive", f"drive enabled; profile: {self.profile.name}")
+        self._commanded_rpm = rpm
+
+    def _fallback_rpm(self, block: Block, previous_rpm: float) -> FloatArray:
+        if self._setpoint_trace is not None:
+            return self._setpoint_trace(block.first_index, block.n_samples)
+        # The drive ramps from the old setpoint to the new one across the block.
+        n = block.n_samples
+        return np.linspace(previous_rpm, self._commanded_rpm, n + 1)[1:]
+
+    def _process(self, block: Block) -> None:
+        arrival = self._now()
+        self._last_arrival = arrival
+        n = block.n_samples
+        if n == 0:
+            return
+        first = block.first_index
+        if self._next_index is not None and first != self._next_index:
+            lost = first - self._next_index
+            self._lost += lost
+            self._gaps.append((self._next_index, lost))
+            if self._sink is not None:
+                self._sink.gap(self._next_index, lost)
+            self._event(self._next_index, "gap", f"{lost} samples lost from {self._next_index}")
+        self._next_index = block.end_index
+        volts = block.volts.astype(np.float32).astype(np.float64)
+        times = block.times_s()
+        units = (volts[self._rows] - self._offsets) * self._scales  # mm, N
+        si = units * self._si  # m, N
+
+        fallback_rpm = self._fallback_rpm(block, self._last_fallback_end)
+        self._last_fallback_end = float(fallback_rpm[-1])
+        fallback = fallback_rpm / RPM_PER_RAD_S
+        if self._tach is not None and self._speed_row is not None:
+            speed = self._tach.update(volts[self._speed_row])
+        elif self._monitor is not None and self._speed_row is not None:
+            speed = self._monitor.update(volts[self._speed_row])
+        elif self._orbit is not None and self._ix is not None and self._iy is not None:
+            speed = self._orbit.update(times, si[self._ix], si[self._iy], fallback)
+        else:
+            speed = SpeedEstimate(fallback, "setpoint", False)
+        self._last_speed = speed
+        self._speed_sources.add(speed.source)
+        omega = speed.omega_rad_s
+
+        trace = self.model.advance(times, omega)
+        x = si[self._ix] if self._ix is not None else None
+        y = si[self._iy] if self._iy is not None else None
+        residual_mm = math.nan
+        if x is not None and y is not None:
+            offset, model_radius = orbit_phase_offset(x, y, trace.x_m, trace.y_m)
+            measured_radius = float(np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2)))
+            minimum = self.config.session.min_orbit_mm * 1e-3
+            if measured_radius >= minimum and model_radius >= minimum:
+                self.model.shift_phase(self.config.session.phase_gain * offset)
+            residual_mm = float(np.sqrt(np.mean((x - trace.x_m) ** 2 + (y - trace.y_m) ** 2)) * 1e3)
+
+        spring_forces = trace.spring_forces_n
+        damper_forces = trace.damper_forces_n
+        model_rows: dict[str, FloatArray] = {}
+        for c in self.config.channels:
+            if c.sensor == "lvdt":
+                values = trace.x_m if c.axis == "x" else trace.y_m
+                model_rows[c.name] = values / c.si_per_unit
+            elif c.sensor == "spring_cell":
+                model_rows[c.name] = spring_forces[0 if c.spring == "right" else 1]
+            elif c.sensor == "damper_cell" and c.damper is not None:
+                model_rows[c.name] = damper_forces[c.damper]
+
+        self._alarms(block, units, si, omega, fallback_rpm, speed, residual_mm)
+
+        if self._sink is not None:
+            sim: dict[str, FloatArray] = {SETPOINT_TRACE: fallback_rpm}
+            if self.config.session.record_model:
+                for name, values in model_rows.items():
+                    sim[f"model_{name}"] = values
+                sim["model_energy_j"] = trace.dissipated_energy_j
+                sim["model_phase_rad"] = trace.phase_rad
+                sim[SPEED_TRACE] = omega * RPM_PER_RAD_S
+            try:
+                self._sink.submit(block, sim)
+            except RecorderError:
+                self._lost += n
+                self._gaps.append((first, n))
+                with contextlib.suppress(Exception):
+                    self._sink.gap(first, n)
+                raise
+
+        self._acquired = block.end_index
+        if x is not None and y is not None and self._force_rows is not None:
+            forces = si[self._force_rows] if self._force_rows else np.zeros((0, n))
+            model_forces = (
+                np.vstack([model_rows[f.name] for f in self._force_channels])
+                if self._force_channels
+                else np.zeros((0, n))
+            )
+            self.comparison.update(
+                first,
+                trace.phase_rad,
+                omega,
+                x,
+                y,
+                trace.x_m,
+                trace.y_m,
+                trace.dissipated_energy_j,
+                forces,
+                model_forces,
+            )
+        model_x_mm = trace.x_m * 1e3
+        model_y_mm = trace.y_m * 1e3
+        self.display.write(
+            block.end_index, np.vstack([units, model_x_mm, model_y_mm, omega * RPM_PER_RAD_S])
+        )
+        self._command(block.end_index / self.rate + n / self.rate)
+        snapshot = self._make_snapshot(arrival)
+        self._snapshot = snapshot
+        self.latencies_s.append(snapshot.published - arrival)
+        self._push_frame(snapshot)
+
+    def _alarms(
+        self,
+        block: Block,
+        units: FloatArray,
+        si: FloatArray,
+        omega: FloatArray,
+        setpoint_rpm: FloatArray,
+        speed: SpeedEstimate,
+        residual_mm: float,
+    ) -> None:
+        if not self.alarms.rules:
+            return
+        quantities: dict[str, FloatArray | float] = {
+            c.name: units[i] for i, c in enumerate(self.config.channels)
+        }
+        rpm = omega * RPM_PER_RAD_S
+        quantities["speed_rpm"] = rpm
+        if self._ix is not None and self._iy is not None:
+            quantities["displacement_mm"] = np.hypot(si[self._ix], si[self._iy]) * 1e3
+        if self._damper_rows:
+            quantities["damper_force_n"] = np.max(np.abs(si[self._damper_rows]), axis=0)
+        if speed.source in ("tach", "monitor") and self._controls:
+            quantities["speed_error_rpm"] = np.abs(rpm - setpoint_rpm)
+        if math.isfinite(residual_mm):
+            quantities["model_residual_mm"] = residual_mm
+        transitions = self.alarms.evaluate(quantities, block.first_index, block.end_index)
+        for t in transitions:
+            self._alarm_event(t)
+
+    def _alarm_event(self, t: AlarmTransition) -> None:
+        self._event(t.sample_index, "alarm", t.message)
+        if t.level == Level.CRITICAL:
+            self.interlock.trip(t.sample_index, t.message)
+
+    def _push_frame(self, snapshot: Snapshot) -> None:
+        """Latest-wins: a display that is behind loses its oldest frame, never the session."""
+        while True:
+            try:
+                self.frames.put_nowait(snapshot)
+                return
+            except queue.Full:
+                with contextlib.suppress(queue.Empty):
+                    self.frames.get_nowait()
+                    self.frames_skipped += 1
+
+    def _make_snapshot(self, arrival: float) -> Snapshot:
+        revolutions = self.comparison.revolutions
+        speed = self._last_speed
+        return Snapshot(
+            state=self._state,
+            samples_acquired=self._acquired,
+            samples_expected=self.samples_expected,
+            time_s=self._acquired / self.rate,
+            speed_rpm=speed.rpm if speed is not None else 0.0,
+            speed_source=speed.source if speed is not None else "",
+            setpoint_rpm=self._commanded_rpm,
+            alarm_levels=self.alarms.levels(),
+            worst_alarm=self.alarms.worst().name.lower(),
+            interlock_tripped=self.interlock.tripped,
+            interlock_reason=self.interlock.reason,
+            last_revolution=revolutions[-1] if revolutions else None,
+            running_summary=self.comparison.running_summary() if revolutions else None,
+            revolutions=len(revolutions),
+            events=len(self._events),
+            samples_lost=self._lost,
+            recorder_flushed_samples=self._sink.flushed_samples if self._sink else 0,
+            error=self._error,
+            block_arrival=arrival,
+            published=self._now(),
+        )

@@ -1,0 +1,193 @@
+"""The drum speed, block by block: from a tach, from the drive's speed monitor, or from the tub's
+own orbit.
+
+Without a speed sensor the LVDTs tell the speed: the unbalance turns once per revolution and, in
+steady spin, drives the tub round an orbit once per revolution, so the angle of z = (x − x̄) +
+i(y − ȳ) advances by 2π per revolution. ``OrbitSpeed`` unwraps that angle sample by sample; over
+the last few revolutions (about 3) ω is the whole turns made divided by the time they took,
+measured from one point of the orbit back to the same point. The orbit is an ellipse, not a
+circle, so its angle does not advance uniformly within a revolution; timing whole turns makes that
+irrelevant (a straight-line fit over a window of whole blocks would be biased by it, by 0.25 % at
+600 rpm). A straight-line fit still checks that the angle rises steadily. The estimate lags a
+ramp by about half the window.
+
+A tub held by its friction dampers (at rest, during the slow distribution phase of a spin-up)
+does not orbit: its LVDTs show noise, whose angle turns at random. The estimate is trusted only
+while the orbit radius exceeds ``min_orbit_m`` and the fitted angle rises steadily; otherwise the
+caller's fallback is used (the commanded speed: the drive follows its setpoint), and the result
+says which source was used.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+RPM_PER_RAD_S = 60.0 / TWO_PI
+
+SpeedSource = Literal["tach", "monitor", "orbit", "setpoint"]
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedEstimate:
+    """ω at every sample of a block (rad/s), the source it came from, and its value at the end."""
+
+    omega_rad_s: FloatArray
+    source: SpeedSource
+    measured: bool  # from the rig itself (tach, monitor, orbit) rather than the setpoint
+
+    @property
+    def rpm(self) -> float:
+        return float(self.omega_rad_s[-1]) * RPM_PER_RAD_S if self.omega_rad_s.size else 0.0
+
+
+class TachSpeed:
+    """A counter's pulse frequency (Hz) → ω; a tach reading 0 Hz means the drum stopped."""
+
+    def __init__(self, pulses_per_rev: float) -> None:
+        self._factor = TWO_PI / pulses_per_rev
+
+    def update(self, hz: FloatArray) -> SpeedEstimate:
+        return SpeedEstimate(np.maximum(hz, 0.0) * self._factor, "tach", True)
+
+
+class MonitorSpeed:
+    """The drive's analog speed monitor (V) → ω."""
+
+    def __init__(self, volts_per_rpm: float) -> None:
+        self._factor = 1.0 / (volts_per_rpm * RPM_PER_RAD_S)
+
+    def update(self, volts: FloatArray) -> SpeedEstimate:
+        return SpeedEstimate(np.maximum(volts, 0.0) * self._factor, "monitor", True)
+
+
+class OrbitSpeed:
+    """ω from the angle of the orbit (x, y in metres), with the commanded ω as the fallback."""
+
+    def __init__(
+        self,
+        sample_rate_hz: float,
+        *,
+        min_orbit_m: float = 3e-4,
+        window_revolutions: float = 3.0,
+        min_window_s: float = 0.2,
+        max_window_s: float = 1.5,
+        centre_window_s: float = 1.0,
+    ) -> None:
+        self.rate = float(sample_rate_hz)
+        self.min_orbit_m = min_orbit_m
+        self.window_revolutions = window_revolutions
+        self.min_window_s = min_window_s
+        self.max_window_s = max_window_s
+        # Keep every k-th sample's angle: ~1 kHz is plenty for a fit over revolutions.
+        self._decimate = max(1, round(self.rate / 1000.0))
+        self._history_t: deque[FloatArray] = deque()
+        self._history_a: deque[FloatArray] = deque()
+        self._history_valid: deque[tuple[float, bool]] = deque()  # (block end time, orbit ok)
+        self._centre_sums: deque[tuple[float, float, float, int]] = deque()  # (t_end, Σx, Σy, n)
+        self._centre_window_s = centre_window_s
+        self._last_angle: float | None = None
+        self._omega_end = 0.0  # ω handed out at the end of the last block
+        self._estimate = 0.0
+        self.valid = False
+        self.radius_m = 0.0
+        self.centre_m = (0.0, 0.0)
+
+    def _centre(self, t_end: float, x: FloatArray, y: FloatArray) -> tuple[float, float]:
+        """Mean position over the last ~second: the orbit's centre, which drifts slowly."""
+        self._centre_sums.append((t_end, float(x.sum()), float(y.sum()), x.size))
+        while self._centre_sums and self._centre_sums[0][0] < t_end - self._centre_window_s:
+            self._centre_sums.popleft()
+        n = sum(s[3] for s in self._centre_sums)
+        return (sum(s[1] for s in self._centre_sums) / n, sum(s[2] for s in self._centre_sums) / n)
+
+    def update(
+        self, times_s: FloatArray, x: FloatArray, y: FloatArray, fallback: FloatArray
+    ) -> SpeedEstimate:
+        n = times_s.size
+        t_end = float(times_s[-1])
+        cx, cy = self._centre(t_end, x, y)
+        self.centre_m = (cx, cy)
+        dx = x - cx
+        dy = y - cy
+        radius = float(np.sqrt(np.mean(dx * dx + dy * dy)))
+        self.radius_m = radius
+        angle = np.arctan2(dy, dx)
+        if self._last_angle is not None:
+            angle = np.unwrap(np.concatenate(([self._last_angle], angle)))[1:]
+        else:
+            angle = np.unwrap(angle)
+        self._last_angle = float(angle[-1])
+        step = self._decimate
+        self._history_t.append(times_s[::step].copy())
+        self._history_a.append(angle[::step].copy())
+        self._history_valid.append((t_end, radius >= self.min_orbit_m))
+
+        window = self.max_window_s
+        if self._estimate > 0:
+            window = min(
+                self.max_window_s,
+                max(self.min_window_s, self.window_revolutions * TWO_PI / self._estimate),
+            )
+        start = t_end - window
+        while self._history_t and self._history_t[0][-1] < start - self.max_window_s:
+            self._history_t.popleft()
+            self._history_a.popleft()
+        while self._history_valid and self._history_valid[0][0] < start:
+            self._history_valid.popleft()
+        t = np.concatenate(self._history_t)
+        a = np.concatenate(self._history_a)
+        keep = t >= start
+        t, a = t[keep], a[keep]
+        covered = t.size > 4 and (t[-1] - t[0]) >= 0.8 * window
+        orbit_ok = all(ok for _, ok in self._history_valid) and radius >= self.min_orbit_m
+        slope = 0.0
+        steady = False
+        if covered and orbit_ok:
+            tc = t - t.mean()
+            slope = float(np.dot(tc, a - a.mean()) / np.dot(tc, tc))
+            residual = a - a.mean() - slope * tc
+            # An orbit turning steadily: the angle stays within ~1 rad of its straight line.
+            steady = slope > 0 and float(np.sqrt(np.mean(residual * residual))) < 1.0
+        if steady:
+            # The value: the time the orbit took for its last whole turns, from the same point
+            # of the orbit to the same point. A straight-line fit over the window would be
+            # biased by the orbit's non-uniform angle when the window does not hold whole turns.
+            turns = math.floor((a[-1] - a[0]) / TWO_PI)
+            if turns >= 1:
+                target = a[-1] - turns * TWO_PI
+                i = int(np.searchsorted(a, target, side="right")) - 1
+                if 0 <= i < a.size - 1 and a[i + 1] > a[i]:
+                    crossing = t[i] + (target - a[i]) / (a[i + 1] - a[i]) * (t[i + 1] - t[i])
+                    if t[-1] > crossing:
+                        slope = turns * TWO_PI / (t[-1] - crossing)
+            self._estimate = slope
+            self.valid = True
+            omega = np.linspace(self._omega_end, slope, n + 1)[1:] if n > 1 else np.array([slope])
+            self._omega_end = slope
+            return SpeedEstimate(omega, "orbit", True)
+        self.valid = False
+        self._estimate = float(fallback[-1]) if fallback.size else 0.0
+        self._omega_end = self._estimate
+        return SpeedEstimate(np.asarray(fallback, dtype=np.float64), "setpoint", False)
+
+
+def orbit_phase_offset(
+    x_meas: FloatArray, y_meas: FloatArray, x_model: FloatArray, y_model: FloatArray
+) -> tuple[float, float]:
+    """(angle by which the measured orbit leads the model's, rad; model orbit RMS radius, m).
+
+    The amplitude-weighted circular mean of the angle between the two (centred) orbits over the
+    same samples: angle(Σ z_meas · conj(z_model))."""
+    zm = (x_meas - x_meas.mean()) + 1j * (y_meas - y_meas.mean())
+    zs = (x_model - x_model.mean()) + 1j * (y_model - y_model.mean())
+    cross = complex(np.vdot(zs, zm))  # Σ conj(zs)·zm
+    radius = float(np.sqrt(np.mean(np.abs(zs) ** 2))) if zs.size else 0.0
+    return math.atan2(cross.imag, cross.real), radius
