@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from daq import BlockSource
 from rig.config import RigConfig
 
 FloatArray = npt.NDArray[np.float64]
@@ -262,3 +263,32 @@ class CalibrationHistory:
             if entry.channel in base.names and entry.units == base.get(entry.channel).units:
                 latest[entry.channel] = entry
         return base.replaced(latest.values())
+
+
+def read_at_rest(
+    source: BlockSource, channels: Sequence[str], samples: int, timeout_s: float = 2.0
+) -> dict[str, FloatArray]:
+    """Start ``source``, read ``samples`` per channel (volts, as the recording keeps them), stop.
+
+    The caller keeps the drive disabled: a tare is taken with the drum at rest."""
+    names = source.channel_names
+    missing = [c for c in channels if c not in names]
+    if missing:
+        raise CalibrationError(f"no channel {missing[0]!r} on this card (it has {names})")
+    rows = [names.index(c) for c in channels]
+    pieces: list[FloatArray] = []
+    have = 0
+    source.start()
+    try:
+        while have < samples:
+            block = source.read_block(timeout_s)
+            if block is None:
+                break
+            pieces.append(block.volts[rows].astype(np.float32).astype(np.float64))
+            have += block.n_samples
+    finally:
+        source.stop()
+    if not pieces:
+        raise CalibrationError("the card delivered no samples to average")
+    data = np.concatenate(pieces, axis=1)[:, :samples]
+    return {name: data[i] for i, name in enumerate(channels)}

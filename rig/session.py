@@ -554,9 +554,11 @@ class Session:
     def _fallback_rpm(self, block: Block, previous_rpm: float) -> FloatArray:
         if self._setpoint_trace is not None:
             return self._setpoint_trace(block.first_index, block.n_samples)
-        # The drive ramps from the old setpoint to the new one across the block.
+        # The drive ramps from the old setpoint to the new one across the block. Rounded to
+        # float32 as the recording stores it, so that a replay falls back on the same numbers.
         n = block.n_samples
-        return np.linspace(previous_rpm, self._commanded_rpm, n + 1)[1:]
+        ramp = np.linspace(previous_rpm, self._commanded_rpm, n + 1)[1:]
+        return ramp.astype(np.float32).astype(np.float64)
 
     def _process(self, block: Block) -> None:
         arrival = self._now()

@@ -7,4 +7,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "devices",
     "recording_files",
     "paper",
+    "acquire",
+    "replay",
+    "config_cmd",
+    "calibrate",
 )

@@ -1,0 +1,267 @@
+"""`hwm calibrate`: tare, two-point and datasheet calibrations, headless; the history on disk."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from daq import ManualClock
+from rig.calibration import (
+    CalibrationError,
+    ChannelCalibration,
+    read_at_rest,
+    tare,
+    two_point,
+)
+from rig.cli_support import CommandError, print_json
+from rig.commands.run_support import (
+    add_calibration_dir_argument,
+    add_config_argument,
+    calibration_in_force,
+    config_from_args,
+    history_for,
+    open_device,
+)
+from rig.config import RigConfig
+
+
+def _point(text: str) -> tuple[float, float]:
+    load, sep, volts = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        value = (float(load), float(volts))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected LOAD:VOLTS, e.g. 0:0.012") from None
+    if not all(math.isfinite(v) for v in value):
+        raise argparse.ArgumentTypeError(f"{text!r}: both numbers must be finite")
+    return value
+
+
+def _rest_load(text: str) -> tuple[str, float]:
+    name, sep, load = text.partition("=")
+    try:
+        if not sep or not name:
+            raise ValueError
+        return name, float(load)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected NAME=LOAD, e.g. spring_right=162"
+        ) from None
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    add_config_argument(p)
+    add_calibration_dir_argument(p)
+
+
+def _device_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", required=True, help="'sim' or DevN")
+    p.add_argument(
+        "--seconds", type=float, default=None, help="averaging window (default: rig file's)"
+    )
+    p.add_argument("--fast", action="store_true", help="simulated card: do not wait in real time")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "calibrate", help="calibrate the sensors (tare, two-point, datasheet)"
+    )
+    sub = p.add_subparsers(dest="calibrate_command", metavar="ACTION", required=True)
+
+    show = sub.add_parser("show", help="the calibration in force")
+    _common(show)
+    show.add_argument("--json", action="store_true")
+    show.set_defaults(handler=run_show)
+
+    history = sub.add_parser("history", help="every calibration recorded, oldest first")
+    _common(history)
+    history.add_argument("--channel", help="only this channel")
+    history.add_argument("--json", action="store_true")
+    history.set_defaults(handler=run_history)
+
+    t = sub.add_parser("tare", help="zero the load cells at rest (drive disabled), averaged")
+    _common(t)
+    _device_args(t)
+    t.add_argument(
+        "--channels", help="comma-separated channels (default: every spring and damper cell)"
+    )
+    t.add_argument(
+        "--rest-load",
+        type=_rest_load,
+        action="append",
+        default=[],
+        metavar="NAME=LOAD",
+        help="what a channel really carries at rest, in its units (default 0)",
+    )
+    t.set_defaults(handler=run_tare)
+
+    m = sub.add_parser("measure", help="the mean volts of channels at rest (for two-point)")
+    _common(m)
+    _device_args(m)
+    m.add_argument("--channels", required=True, help="comma-separated channels")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(handler=run_measure)
+
+    tp = sub.add_parser("two-point", help="scale and zero from two known loads")
+    _common(tp)
+    tp.add_argument("--channel", required=True)
+    tp.add_argument(
+        "--point",
+        type=_point,
+        action="append",
+        required=True,
+        metavar="LOAD:VOLTS",
+        help="a known load (channel units) and the volts read under it; give it twice",
+    )
+    tp.set_defaults(handler=run_two_point)
+
+    d = sub.add_parser("datasheet", help="go back to the rig file's datasheet scale and zero")
+    _common(d)
+    d.add_argument("--channel", required=True, help="a channel, or 'all'")
+    d.set_defaults(handler=run_datasheet)
+
+
+def _print_entries(entries: list[ChannelCalibration], as_json: bool) -> None:
+    if as_json:
+        print_json([e.as_record() for e in entries])
+        return
+    for e in entries:
+        when = f" {e.date}" if e.date else ""
+        note = f"  ({e.note})" if e.note else ""
+        print(
+            f"{e.channel:14} {e.method:10} scale {e.scale:.6g} {e.units}/V  zero "
+            f"{e.offset_v:+.6g} V{when}{note}"
+        )
+
+
+def run_show(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    _print_entries(list(calibration_in_force(config, args).channels), args.json)
+    return 0
+
+
+def run_history(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    try:
+        entries = history_for(config, args).entries()
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+    if args.channel:
+        entries = [e for e in entries if e.channel == args.channel]
+    if not entries and not args.json:
+        print(f"no calibrations recorded in {history_for(config, args).path}")
+        return 0
+    _print_entries(entries, args.json)
+    return 0
+
+
+def _channels(config: RigConfig, text: str | None, default_cells: bool) -> list[str]:
+    if text is None and default_cells:
+        return [c.name for c in config.channels if c.sensor in ("spring_cell", "damper_cell")]
+    names = [n.strip() for n in (text or "").split(",") if n.strip()]
+    for name in names:
+        if name not in config.channel_names:
+            raise CommandError(
+                f"--channels: no channel {name!r} (channels: {', '.join(config.channel_names)})"
+            )
+    if not names:
+        raise CommandError("--channels: name at least one channel")
+    return names
+
+
+def _read(config: RigConfig, args: argparse.Namespace, channels: list[str]) -> dict[str, Any]:
+    seconds = args.seconds if args.seconds is not None else config.tare_seconds
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise CommandError(f"--seconds {seconds!r}: must be > 0")
+    samples = max(1, round(seconds * config.sample_rate_hz))
+    realtime = not (args.device == "sim" and args.fast)
+    source, outputs = open_device(
+        config, args.device, samples, realtime=realtime, clock=None if realtime else ManualClock()
+    )
+    outputs.safe_state()  # the drum must be at rest: enable off, setpoint 0
+    try:
+        return dict(read_at_rest(source, channels, samples))
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+    except Exception as error:
+        raise CommandError(f"reading {args.device} failed: {error}") from None
+    finally:
+        outputs.safe_state()
+
+
+def run_tare(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    channels = _channels(config, args.channels, default_cells=True)
+    rest = dict(args.rest_load)
+    unknown = [n for n in rest if n not in channels]
+    if unknown:
+        raise CommandError(f"--rest-load {unknown[0]}: not one of the tared channels {channels}")
+    calibration = calibration_in_force(config, args)
+    volts = _read(config, args, channels)
+    try:
+        entries = tare(calibration, volts, rest_loads=rest)
+        history_for(config, args).append(entries)
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+    print(f"tared {len(entries)} channels; history: {history_for(config, args).path}")
+    _print_entries(entries, False)
+    return 0
+
+
+def run_measure(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    channels = _channels(config, args.channels, default_cells=False)
+    volts = _read(config, args, channels)
+    figures = {
+        n: {"mean_v": float(v.mean()), "sd_v": float(v.std()), "samples": int(v.size)}
+        for n, v in volts.items()
+    }
+    if args.json:
+        print_json(figures)
+    else:
+        for name, f in figures.items():
+            print(f"{name:14} {f['mean_v']:+.6f} V (sd {f['sd_v']:.2g} V, {f['samples']} samples)")
+    return 0
+
+
+def run_two_point(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    if args.channel not in config.channel_names:
+        raise CommandError(
+            f"--channel: no channel {args.channel!r} (channels: {', '.join(config.channel_names)})"
+        )
+    calibration = calibration_in_force(config, args)
+    try:
+        entry = two_point(calibration, args.channel, args.point)
+        history_for(config, args).append([entry])
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+    _print_entries([entry], False)
+    return 0
+
+
+def run_datasheet(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    from rig.calibration import Calibration, _now
+
+    sheet = Calibration.datasheet(config)
+    if args.channel == "all":
+        names = list(config.channel_names)
+    elif args.channel in config.channel_names:
+        names = [args.channel]
+    else:
+        raise CommandError(
+            f"--channel: no channel {args.channel!r} (channels: {', '.join(config.channel_names)}"
+            ", or 'all')"
+        )
+    import dataclasses
+
+    entries = [dataclasses.replace(sheet.get(n), date=_now()) for n in names]
+    try:
+        history_for(config, args).append(entries)
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+    _print_entries(entries, False)
+    return 0

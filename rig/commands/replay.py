@@ -1,0 +1,70 @@
+"""`hwm replay`: the live run's comparison again, from a recording (HDF5 or TDMS)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from rig.cli_support import CommandError, print_json
+from rig.commands.run_support import result_json, result_text, watch
+from rig.config import ConfigError
+from rig.replay import ReplayError, open_replay
+
+
+def _mapping(text: str) -> tuple[str, str]:
+    name, sep, channel = text.partition("=")
+    if not sep or not name or not channel:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=CHANNEL (or Group/Channel)")
+    return name, channel
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "replay",
+        help="replay a recording through the session: the same comparison as the live run",
+        description="Replay an HDF5 recording (its own rig file and calibration) or a TDMS file "
+        "(with --config and --map) through the live pipeline: speed estimate, model, comparison, "
+        "alarms. On a simulated run's recording the figures are the live run's.",
+    )
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--config", metavar="FILE", help="rig file for a TDMS file or to override")
+    p.add_argument(
+        "--map",
+        type=_mapping,
+        action="append",
+        default=None,
+        metavar="NAME=CHANNEL",
+        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    channel_map = dict(args.map) if args.map else None
+    try:
+        plan = open_replay(args.file, config_path=args.config, channel_map=channel_map)
+    except (ReplayError, ConfigError) as error:
+        raise CommandError(str(error)) from None
+    try:
+        session = plan.session
+        session.start()
+        watch(session, label="replay", quiet=True)
+        result = session.result
+        assert result is not None
+    finally:
+        plan.recording.close()
+    if args.json:
+        print_json(
+            result_json(
+                result,
+                {
+                    "file": args.file,
+                    "config_from_recording": plan.config_from_recording,
+                    "calibration_from_recording": plan.calibration_from_recording,
+                },
+            )
+        )
+    else:
+        print(result_text(result, f"hwm replay: {args.file}"))
+    return 0 if result.ok else 1

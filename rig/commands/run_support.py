@@ -1,0 +1,198 @@
+"""What `hwm acquire`, `hwm replay` and `hwm calibrate` share: loading the rig file and the
+calibration as a user error (exit 2) when they are wrong, opening a card, and reporting a run."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from daq import BlockSource, Clock, DaqError, RigOutputs, open_card
+from rig.calibration import Calibration, CalibrationError, CalibrationHistory
+from rig.cli_support import CommandError
+from rig.config import ConfigError, RigConfig, load_config
+from rig.session import RunResult, Session, Snapshot
+
+
+def add_config_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--config", metavar="FILE", default=None, help="rig file (default: the bundled paper rig)"
+    )
+
+
+def add_calibration_dir_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--calibration-dir",
+        metavar="DIR",
+        default=None,
+        help="calibration history directory (default: the rig file's, else $HWM_CALIBRATION_DIR, "
+        "else ~/.local/share/hwm-rig/calibration)",
+    )
+
+
+def config_from_args(args: argparse.Namespace) -> RigConfig:
+    try:
+        return load_config(args.config)
+    except ConfigError as error:
+        raise CommandError(str(error)) from None
+
+
+def history_for(config: RigConfig, args: argparse.Namespace) -> CalibrationHistory:
+    directory = getattr(args, "calibration_dir", None)
+    return CalibrationHistory(Path(directory) if directory else config.calibration_dir())
+
+
+def calibration_in_force(config: RigConfig, args: argparse.Namespace) -> Calibration:
+    try:
+        return history_for(config, args).in_force(config)
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+
+
+def open_device(
+    config: RigConfig,
+    device: str,
+    samples: int | None,
+    *,
+    realtime: bool = True,
+    clock: Clock | None = None,
+    seed: int | None = None,
+) -> tuple[BlockSource, RigOutputs]:
+    """Validate for the card and open it; every refusal is a CommandError naming the limit."""
+    try:
+        acquisition = config.acquisition(device, samples)
+        return open_card(
+            acquisition,
+            device,
+            clock=clock,
+            realtime=realtime,
+            seed=config.simulated.seed if seed is None else seed,
+            true_parameters=config.simulated.true_parameters,
+        )
+    except (ConfigError, DaqError) as error:
+        raise CommandError(str(error)) from None
+
+
+def watch(session: Session, *, label: str, quiet: bool) -> None:
+    """Live progress on stderr until the run ends; Ctrl-C stops the run cleanly (drained,
+    safe state, recording closed) and is re-raised once it has."""
+    expected = session.samples_expected
+    rate = session.rate
+    interactive = sys.stderr.isatty()
+    last_line = 0.0
+    try:
+        while not session.wait(0.25):
+            if quiet:
+                continue
+            snap = session.snapshot()
+            now = time.monotonic()
+            if not interactive and now - last_line < 2.0:
+                continue
+            last_line = now
+            line = progress_line(snap, expected, rate, label)
+            if interactive:
+                sys.stderr.write("\r" + line[:160].ljust(120))
+            else:
+                sys.stderr.write(line + "\n")
+            sys.stderr.flush()
+    except KeyboardInterrupt:
+        session.stop()
+        session.wait()
+        if interactive and not quiet:
+            sys.stderr.write("\n")
+        raise
+    if interactive and not quiet:
+        sys.stderr.write("\r" + progress_line(session.snapshot(), expected, rate, label)[:160])
+        sys.stderr.write("\n")
+
+
+def progress_line(snap: Snapshot, expected: int | None, rate: float, label: str) -> str:
+    total = f"/{expected / rate:.1f}" if expected else ""
+    parts = [
+        f"{label} {snap.time_s:6.1f}{total} s",
+        f"{snap.speed_rpm:5.0f} rpm ({snap.speed_source or '-'})",
+    ]
+    rev = snap.last_revolution
+    if rev is not None:
+        parts.append(
+            f"x {rev.amplitude_x_measured_mm:.2f}/{rev.amplitude_x_model_mm:.2f} mm "
+            f"y {rev.amplitude_y_measured_mm:.2f}/{rev.amplitude_y_model_mm:.2f} mm (meas/model)"
+        )
+    if snap.worst_alarm != "normal":
+        parts.append(f"alarm: {snap.worst_alarm}")
+    if snap.interlock_tripped:
+        parts.append("INTERLOCK TRIPPED")
+    if snap.samples_lost:
+        parts.append(f"lost {snap.samples_lost}")
+    return "  ".join(parts)
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def result_json(result: RunResult, extra: dict[str, Any]) -> dict[str, Any]:
+    """The run's one JSON object: counts, amplitudes measured and modelled, the rest."""
+    s = result.summary
+    amplitudes: dict[str, Any] = {}
+    if s is not None:
+        amplitudes = {
+            "x": {
+                "measured_mm": s.amplitude_x_measured_mm,
+                "model_mm": s.amplitude_x_model_mm,
+                "error_pct": s.error_x_pct,
+            },
+            "y": {
+                "measured_mm": s.amplitude_y_measured_mm,
+                "model_mm": s.amplitude_y_model_mm,
+                "error_pct": s.error_y_pct,
+            },
+        }
+    out: dict[str, Any] = {
+        **extra,
+        "ok": result.ok,
+        "state": result.state,
+        "error": result.error,
+        "samples_per_channel": result.samples_per_channel,
+        "samples_expected": result.samples_expected,
+        "samples_lost": result.samples_lost,
+        "gaps": [list(g) for g in result.gaps],
+        "revolutions": result.revolutions,
+        "speed_sources": list(result.speed_sources),
+        "amplitudes": amplitudes,
+        "summary": s.as_dict() if s is not None else None,
+        "interlock": result.interlock_reason or None,
+        "recordings": list(result.recordings),
+        "events": [
+            {"sample_index": e.sample_index, "kind": e.kind, "message": e.message}
+            for e in result.events
+        ],
+    }
+    return out
+
+
+def result_text(result: RunResult, header: str) -> str:
+    lines = [header]
+    expected = f" of {result.samples_expected}" if result.samples_expected is not None else ""
+    lines.append(
+        f"samples per channel: {result.samples_per_channel}{expected}, lost: "
+        f"{result.samples_lost}, revolutions: {result.revolutions}, speed from: "
+        f"{', '.join(result.speed_sources) or '-'}"
+    )
+    for path in result.recordings:
+        lines.append(f"recording: {path}")
+    alarms = [e for e in result.events if e.kind in ("alarm", "interlock")]
+    if alarms:
+        lines.append(f"alarms and trips: {len(alarms)} (last: {alarms[-1].message})")
+    if result.summary is not None:
+        lines.append("")
+        lines.append(result.summary.table())
+    else:
+        lines.append("no steady revolutions to compare (the drum never reached a steady speed)")
+    if result.error:
+        lines.append("")
+        lines.append(f"RUN FAILED: {result.error} (the rig was put in its safe state)")
+    return "\n".join(lines)
