@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from daq import FaultPlan
-from recordings import Recording, RecorderError, RecordingWriter
+from recordings import RecorderError, Recording, RecordingWriter
 from rig.comparison import Comparison
 from rig.profiles import ramp_hold
 from rig.replay import open_replay
@@ -31,7 +31,7 @@ def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Session, RunR
 
 
 def test_default_run_records_every_sample(default_run: tuple[Session, RunResult, Path]) -> None:
-    session, result, out = default_run
+    _session, result, out = default_run
     assert result.ok, result.error
     assert result.samples_per_channel == 200_000 == result.samples_expected
     assert result.samples_lost == 0 and result.gaps == ()
