@@ -89,8 +89,7 @@ class AlarmRule:
     def update(self, values: FloatArray, first_index: int) -> list[AlarmTransition]:
         """Feed consecutive samples starting at ``first_index``; return the level changes."""
         v = self._prepared(values)
-        # NaN (a lost or unknown value) never changes a level.
-        v = np.where(np.isnan(v), -np.inf, v)
+        known = ~np.isnan(v)  # NaN (a lost or unknown value) never changes a level
         if v.size:
             self.last_value = float(values[-1])
         out: list[AlarmTransition] = []
@@ -106,7 +105,7 @@ class AlarmRule:
                     change |= rest >= threshold
                 elif level == self.level:
                     change |= rest <= threshold - self.config.hysteresis
-            hits = np.flatnonzero(change)
+            hits = np.flatnonzero(change & known[position:])
             if hits.size == 0:
                 break
             at = position + int(hits[0])

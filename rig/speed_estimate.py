@@ -91,7 +91,8 @@ class OrbitSpeed:
         self._history_t: deque[FloatArray] = deque()
         self._history_a: deque[FloatArray] = deque()
         self._history_valid: deque[tuple[float, bool]] = deque()  # (block end time, orbit ok)
-        self._centre_sums: deque[tuple[float, float, float, int]] = deque()  # (t_end, Σx, Σy, n)
+        self._history_x: deque[FloatArray] = deque()
+        self._history_y: deque[FloatArray] = deque()
         self._centre_window_s = centre_window_s
         self._last_angle: float | None = None
         self._omega_end = 0.0  # ω handed out at the end of the last block
@@ -101,18 +102,30 @@ class OrbitSpeed:
         self.centre_m = (0.0, 0.0)
 
     def _centre(self, t_end: float, x: FloatArray, y: FloatArray) -> tuple[float, float]:
-        """Mean position over the last ~second: the orbit's centre, which drifts slowly."""
-        self._centre_sums.append((t_end, float(x.sum()), float(y.sum()), x.size))
-        while self._centre_sums and self._centre_sums[0][0] < t_end - self._centre_window_s:
-            self._centre_sums.popleft()
-        n = sum(s[3] for s in self._centre_sums)
-        return (sum(s[1] for s in self._centre_sums) / n, sum(s[2] for s in self._centre_sums) / n)
+        """Mean position over the last whole turns (about a second's worth): the orbit's centre,
+        which drifts slowly. Whole turns, because a mean over a part-turn is pulled towards
+        that part of the orbit, and a centre that moves from block to block spoils the timing
+        of whole turns below."""
+        step = self._decimate
+        self._history_x.append(x[::step].copy())
+        self._history_y.append(y[::step].copy())
+        t = np.concatenate(self._history_t)
+        span = self._centre_window_s
+        if self._estimate > 0:
+            period = TWO_PI / self._estimate
+            span = period * max(1, math.floor(self._centre_window_s / period))
+        keep = t > t_end - span
+        xs = np.concatenate(self._history_x)[keep]
+        ys = np.concatenate(self._history_y)[keep]
+        return float(xs.mean()), float(ys.mean())
 
     def update(
         self, times_s: FloatArray, x: FloatArray, y: FloatArray, fallback: FloatArray
     ) -> SpeedEstimate:
         n = times_s.size
         t_end = float(times_s[-1])
+        step = self._decimate
+        self._history_t.append(times_s[::step].copy())
         cx, cy = self._centre(t_end, x, y)
         self.centre_m = (cx, cy)
         dx = x - cx
@@ -125,8 +138,6 @@ class OrbitSpeed:
         else:
             angle = np.unwrap(angle)
         self._last_angle = float(angle[-1])
-        step = self._decimate
-        self._history_t.append(times_s[::step].copy())
         self._history_a.append(angle[::step].copy())
         self._history_valid.append((t_end, radius >= self.min_orbit_m))
 
@@ -137,9 +148,10 @@ class OrbitSpeed:
                 max(self.min_window_s, self.window_revolutions * TWO_PI / self._estimate),
             )
         start = t_end - window
-        while self._history_t and self._history_t[0][-1] < start - self.max_window_s:
-            self._history_t.popleft()
-            self._history_a.popleft()
+        horizon = t_end - max(self.max_window_s, self._centre_window_s) - 0.5
+        while self._history_t and self._history_t[0][-1] < horizon:
+            for history in (self._history_t, self._history_a, self._history_x, self._history_y):
+                history.popleft()
         while self._history_valid and self._history_valid[0][0] < start:
             self._history_valid.popleft()
         t = np.concatenate(self._history_t)

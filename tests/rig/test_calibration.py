@@ -1,0 +1,97 @@
+"""Calibration: tare, two-point, datasheet, the history on disk, reading at rest."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from daq import ManualClock, open_card
+from rig.calibration import (
+    Calibration,
+    CalibrationError,
+    CalibrationHistory,
+    ChannelCalibration,
+    read_at_rest,
+    tare,
+    two_point,
+)
+from rig.config import load_config
+
+
+def test_datasheet_and_units() -> None:
+    cal = Calibration.datasheet(load_config())
+    x = cal.get("lvdt_x")
+    assert (x.scale, x.units, x.method) == (5.0, "mm", "datasheet")
+    assert x.to_units(1.0) == 5.0
+    with pytest.raises(CalibrationError, match="no calibration for channel 'nope'"):
+        cal.get("nope")
+
+
+def test_tare_keeps_the_scale_and_sets_the_zero() -> None:
+    cal = Calibration.datasheet(load_config())
+    rng = np.random.default_rng(1)
+    volts = {"damper_r1": -0.008 + 0.003 * rng.standard_normal(20_000)}
+    (entry,) = tare(cal, volts)
+    assert entry.method == "tare" and entry.scale == 50.0
+    assert entry.offset_v == pytest.approx(-0.008, abs=1e-4)
+    (spring,) = tare(cal, {"spring_right": np.full(10, 1.632)}, rest_loads={"spring_right": 162.0})
+    assert spring.to_units(1.632) == pytest.approx(162.0)
+    with pytest.raises(CalibrationError, match="no finite readings"):
+        tare(cal, {"damper_r1": np.array([np.nan])})
+
+
+def test_two_point() -> None:
+    cal = Calibration.datasheet(load_config())
+    entry = two_point(cal, "damper_l1", [(0.0, 0.01), (100.0, 2.01)])
+    assert entry.scale == pytest.approx(50.0) and entry.offset_v == pytest.approx(0.01)
+    assert entry.to_units(1.01) == pytest.approx(50.0)
+    with pytest.raises(CalibrationError, match="the two loads are equal"):
+        two_point(cal, "damper_l1", [(5.0, 0.1), (5.0, 0.2)])
+    with pytest.raises(CalibrationError, match="do not differ"):
+        two_point(cal, "damper_l1", [(0.0, 0.1), (5.0, 0.1)])
+    with pytest.raises(CalibrationError, match="exactly 2 points"):
+        two_point(cal, "damper_l1", [(0.0, 0.1)])
+
+
+def test_history_in_force_and_errors(tmp_path: Path) -> None:
+    config = load_config()
+    history = CalibrationHistory(tmp_path / "cal")
+    assert history.entries() == [] and history.in_force(config) == Calibration.datasheet(config)
+    base = Calibration.datasheet(config)
+    first = dataclasses.replace(base.get("damper_r1"), offset_v=-0.01, method="tare")
+    second = dataclasses.replace(base.get("damper_r1"), offset_v=-0.008, method="tare")
+    wrong_units = dataclasses.replace(base.get("lvdt_x"), units="m", scale=0.005)
+    history.append([first])
+    history.append([second, wrong_units])
+    assert len(history.entries()) == 3
+    in_force = history.in_force(config)
+    assert in_force.get("damper_r1").offset_v == -0.008  # the latest wins
+    assert in_force.get("lvdt_x") == base.get("lvdt_x")  # a mm/V scale is never read as m/V
+    history.path.write_text(history.path.read_text() + "not json\n")
+    with pytest.raises(CalibrationError, match=r"history.jsonl:4: not a JSON object"):
+        history.entries()
+    with pytest.raises(CalibrationError, match="scale 0"):
+        ChannelCalibration("a", 0.0, 0.0, "N")
+
+
+def test_read_at_rest_on_the_simulated_card_finds_the_sensor_zeros() -> None:
+    config = load_config()
+    card, outputs = open_card(
+        config.acquisition("sim", 20_000), "sim", clock=ManualClock(), realtime=False
+    )
+    outputs.safe_state()
+    volts = read_at_rest(card, ["damper_r1", "spring_left"], 20_000)
+    entries = tare(Calibration.datasheet(config), volts)
+    sensors = card.rig.sensors
+    damper = next(e for e in entries if e.channel == "damper_r1")
+    assert damper.offset_v == pytest.approx(sensors.damper_cell_zero_v, abs=2e-4)
+    spring = next(e for e in entries if e.channel == "spring_left")
+    preload = card.rig.parameters().spring_preload_n
+    assert spring.offset_v == pytest.approx(
+        sensors.spring_cell_zero_v + preload / sensors.spring_cell_n_per_v, abs=2e-4
+    )
+    with pytest.raises(CalibrationError, match="no channel 'nope'"):
+        read_at_rest(card, ["nope"], 10)

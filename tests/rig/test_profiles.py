@@ -1,0 +1,77 @@
+"""Spin profiles: the default washing spin-up, --rpm, CSV and TOML files, and their errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rig.profiles import (
+    ProfileError,
+    SpinProfile,
+    for_run_length,
+    from_table,
+    load_csv,
+    load_profile_file,
+    ramp_hold,
+    washing_spin_up,
+)
+
+
+def test_washing_spin_up() -> None:
+    p = washing_spin_up()
+    assert p.duration_s == 20.0 and p.max_rpm == 600.0
+    assert p.rpm_at(3.0) == 90.0 and p.rpm_at(12.0) == 600.0 and p.rpm_at(25.0) == 0.0
+    assert p.rpm_at(7.5) == pytest.approx(345.0)
+
+
+def test_ramp_hold_and_run_length() -> None:
+    p = ramp_hold(800, ramp_s=5, hold_s=10, ramp_down_s=4)
+    assert p.times_s == (0.0, 5.0, 15.0, 19.0) and p.rpm == (0.0, 800.0, 800.0, 0.0)
+    q = for_run_length(600, 20)
+    assert q.duration_s == pytest.approx(20.0) and q.max_rpm == 600
+    with pytest.raises(ProfileError, match="too short"):
+        for_run_length(600, 5)
+    with pytest.raises(ProfileError, match="rpm = -1"):
+        ramp_hold(-1)
+
+
+def test_profile_must_start_at_zero_and_increase() -> None:
+    with pytest.raises(ProfileError, match="at 0 s"):
+        SpinProfile("p", (1.0, 2.0), (0.0, 1.0))
+    with pytest.raises(ProfileError, match="strictly increasing"):
+        SpinProfile("p", (0.0, 2.0, 2.0), (0.0, 1.0, 1.0))
+
+
+def test_csv(tmp_path: Path) -> None:
+    f = tmp_path / "spin.csv"
+    f.write_text("time_s,rpm\n# a comment\n0,0\n5,400\n10,400\n12,0\n")
+    p = load_csv(f)
+    assert p.times_s == (0, 5, 10, 12) and p.max_rpm == 400
+    bad = tmp_path / "bad.csv"
+    bad.write_text("0,0\n1,x\n")
+    with pytest.raises(ProfileError, match=r"bad.csv:2"):
+        load_csv(bad)
+    with pytest.raises(ProfileError, match="no 'time_s,rpm' rows"):
+        (tmp_path / "empty.csv").write_text("time_s,rpm\n")
+        load_csv(tmp_path / "empty.csv")
+    with pytest.raises(ProfileError, match="No such file"):
+        load_csv(tmp_path / "missing.csv")
+
+
+def test_toml_and_tables(tmp_path: Path) -> None:
+    f = tmp_path / "p.toml"
+    f.write_text('[profile]\nkind = "points"\ntimes_s = [0, 4, 8]\nrpm = [0, 500, 500]\n')
+    assert load_profile_file(f).max_rpm == 500
+    (tmp_path / "s.csv").write_text("0,0\n2,100\n")
+    assert from_table({"kind": "csv", "file": "s.csv"}, "profile", tmp_path).max_rpm == 100
+    assert from_table({"kind": "ramp", "rpm": 300}, "profile", None).max_rpm == 300
+    with pytest.raises(ProfileError, match=r"profile\.hold: not a key of a 'ramp' profile"):
+        from_table({"kind": "ramp", "rpm": 300, "hold": 3}, "profile", None)
+    with pytest.raises(ProfileError, match=r"profile\.rpm: missing"):
+        from_table({"kind": "ramp"}, "profile", None)
+    with pytest.raises(ProfileError, match="must be a list of numbers"):
+        from_table({"kind": "points", "times_s": [0, "a"], "rpm": [0, 1]}, "profile", None)
+    (tmp_path / "bad.toml").write_text("[profile\n")
+    with pytest.raises(ProfileError, match="not valid TOML"):
+        load_profile_file(tmp_path / "bad.toml")
