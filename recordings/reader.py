@@ -6,10 +6,13 @@ everything up to the writer's last flush; ``refresh()`` shows what was flushed s
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
+import re
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -54,8 +57,10 @@ def _open_hdf5(path: Path) -> tuple[h5py.File, bool, bool]:
         return h5py.File(path, "r"), False, False
     except OSError as error:
         text = str(error)
-        cut = "truncated file" in text
-        if not cut and "already open for write" not in text:
+        stored = re.search(r"stored_eof = (\d+)", text)
+        if "truncated file" in text and stored:
+            return _open_cut(path, int(stored.group(1))), False, True
+        if "already open for write" not in text:
             raise NotHdf5Error(f"{path} cannot be opened as HDF5: {text}") from None
     # A writer has it open, was killed before closing it, or it is shorter than its header says
     # (cut off, or the disk filled): SWMR read mode still opens it, without the size check.
@@ -63,7 +68,59 @@ def _open_hdf5(path: Path) -> tuple[h5py.File, bool, bool]:
         file = h5py.File(path, "r", swmr=True)
     except OSError as error:
         raise TruncatedRecordingError(f"{path} is damaged or truncated: {error}") from None
-    return file, True, cut
+    return file, True, False
+
+
+class _ZeroPadded(io.RawIOBase):
+    """A cut file seen at the length its header promises, zeros past the real end.
+
+    HDF5 then opens it normally (SWMR mode would retry every unreadable header for minutes);
+    whatever lies past the cut is refused by checksums, or bounded with ``intact_samples``.
+    """
+
+    def __init__(self, path: Path, length: int) -> None:
+        self._file = path.open("rb")
+        self._real = path.stat().st_size
+        self._length = max(length, self._real)
+        self._pos = 0
+
+    def readable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
+        base = {io.SEEK_SET: 0, io.SEEK_CUR: self._pos, io.SEEK_END: self._length}[whence]
+        self._pos = base + offset
+        return self._pos
+
+    def tell(self) -> int:
+        return self._pos
+
+    def readinto(self, buffer: Any) -> int:
+        view = memoryview(buffer).cast("B")
+        want = max(0, min(len(view), self._length - self._pos))
+        got = 0
+        if self._pos < self._real:
+            self._file.seek(self._pos)
+            got = self._file.readinto(view[: min(want, self._real - self._pos)]) or 0
+        view[got:want] = bytes(want - got)
+        self._pos += want
+        return want
+
+    def close(self) -> None:
+        self._file.close()
+        super().close()
+
+
+def _open_cut(path: Path, stored_eof: int) -> h5py.File:
+    padded = _ZeroPadded(path, stored_eof)
+    try:
+        return h5py.File(padded, "r")
+    except OSError as error:
+        padded.close()
+        raise TruncatedRecordingError(f"{path} is truncated beyond repair: {error}") from None
 
 
 def intact_samples(ds: h5py.Dataset, file_size: int) -> int:
@@ -128,7 +185,7 @@ class Recording(RecordingBase):
             ) from None
         # Open for SWMR (a writer running, or killed): the writer may have allocated more than
         # it has written yet, so only the samples wholly in the file are shown.
-        self._bound_by_file = swmr
+        self._bound_by_file = swmr or cut
         self._update_limit()
         if cut and not salvage:
             intact = self.n_samples
@@ -217,6 +274,13 @@ class Recording(RecordingBase):
         file, swmr, cut = _open_hdf5(p)
         try:
             return cls(p, file, swmr, cut, salvage)
+        except RecordingFormatError:
+            file.close()
+            raise
+        except (KeyError, OSError) as error:
+            file.close()
+            what = "truncated beyond repair" if cut else "damaged"
+            raise RecordingFormatError(f"{p} is {what}: {error}") from None
         except BaseException:
             file.close()
             raise
