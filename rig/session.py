@@ -17,7 +17,8 @@ Per block, on the session thread:
  4. the live model advances over the block at that speed, from its own state; its unbalance phase
     is then nudged so that its orbit turns in phase with the measured one (``phase_gain`` of the
     remaining angle per block), which keeps the two curves overlaid;
- 5. alarms on channels and derived values; a critical one trips the interlock;
+ 5. alarms: those on channels right after calibration (a trip must not wait for the model),
+    those on the speed and the model's residual once known; a critical one trips the interlock;
  6. the block and the model's traces go to the recorder;
  7. the comparison cuts revolutions and updates the figures; the display rings and the snapshot
     are updated.
@@ -323,6 +324,10 @@ class Session:
         self.started_at: float | None = None  # clock time of sample 0 (source started)
         self.trip_time: float | None = None  # clock time the interlock tripped
         self.latencies_s: deque[float] = deque(maxlen=10_000)  # block arrival → snapshot
+        # A revolution's figure is published once its last sample has arrived: its latency is
+        # counted from the arrival of its first sample's block (the worst sample of it).
+        self.figure_latencies_s: deque[float] = deque(maxlen=10_000)
+        self._arrivals: deque[tuple[int, float]] = deque(maxlen=256)  # (block end, arrival)
 
     # -- public API --------------------------------------------------------------------------
 
@@ -579,6 +584,7 @@ class Session:
         times = block.times_s()
         units = (volts[self._rows] - self._offsets) * self._scales  # mm, N
         si = units * self._si  # m, N
+        self._measured_alarms(block, units, si)
 
         fallback_rpm = self._fallback_rpm(block, self._last_fallback_end)
         self._last_fallback_end = float(fallback_rpm[-1])
@@ -619,7 +625,7 @@ class Session:
             elif c.sensor == "damper_cell" and c.damper is not None:
                 model_rows[c.name] = damper_forces[c.damper]
 
-        self._alarms(block, units, si, omega, fallback_rpm, speed, residual_mm)
+        self._derived_alarms(block, omega, fallback_rpm, speed, residual_mm)
 
         if self._sink is not None:
             sim: dict[str, FloatArray] = {SETPOINT_TRACE: fallback_rpm}
@@ -646,7 +652,7 @@ class Session:
                 if self._force_channels
                 else np.zeros((0, n))
             )
-            self.comparison.update(
+            done = self.comparison.update(
                 first,
                 trace.phase_rad,
                 omega,
@@ -658,6 +664,12 @@ class Session:
                 forces,
                 model_forces,
             )
+            self._arrivals.append((block.end_index, arrival))
+            if done:
+                published = self._now()
+                for rev in done:
+                    came = next((t for end, t in self._arrivals if end > rev.start_index), arrival)
+                    self.figure_latencies_s.append(published - came)
         model_x_mm = trace.x_m * 1e3
         model_y_mm = trace.y_m * 1e3
         self.display.write(
@@ -669,33 +681,39 @@ class Session:
         self.latencies_s.append(snapshot.published - arrival)
         self._push_frame(snapshot)
 
-    def _alarms(
-        self,
-        block: Block,
-        units: FloatArray,
-        si: FloatArray,
-        omega: FloatArray,
-        setpoint_rpm: FloatArray,
-        speed: SpeedEstimate,
-        residual_mm: float,
-    ) -> None:
+    def _measured_alarms(self, block: Block, units: FloatArray, si: FloatArray) -> None:
+        """Alarms on what was measured, evaluated before anything else is done with the block,
+        so that a trip follows the crossing sample's arrival by microseconds."""
         if not self.alarms.rules:
             return
         quantities: dict[str, FloatArray | float] = {
             c.name: units[i] for i, c in enumerate(self.config.channels)
         }
-        rpm = omega * RPM_PER_RAD_S
-        quantities["speed_rpm"] = rpm
         if self._ix is not None and self._iy is not None:
             quantities["displacement_mm"] = np.hypot(si[self._ix], si[self._iy]) * 1e3
         if self._damper_rows:
             quantities["damper_force_n"] = np.max(np.abs(si[self._damper_rows]), axis=0)
+        for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):
+            self._alarm_event(t)
+
+    def _derived_alarms(
+        self,
+        block: Block,
+        omega: FloatArray,
+        setpoint_rpm: FloatArray,
+        speed: SpeedEstimate,
+        residual_mm: float,
+    ) -> None:
+        """Alarms on the speed and on the model's residual, once those are known."""
+        if not self.alarms.rules:
+            return
+        rpm = omega * RPM_PER_RAD_S
+        quantities: dict[str, FloatArray | float] = {"speed_rpm": rpm}
         if speed.source in ("tach", "monitor") and self._controls:
             quantities["speed_error_rpm"] = np.abs(rpm - setpoint_rpm)
         if math.isfinite(residual_mm):
             quantities["model_residual_mm"] = residual_mm
-        transitions = self.alarms.evaluate(quantities, block.first_index, block.end_index)
-        for t in transitions:
+        for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):
             self._alarm_event(t)
 
     def _alarm_event(self, t: AlarmTransition) -> None:
