@@ -20,11 +20,17 @@ def is_tdms(path: str | os.PathLike[str]) -> bool:
 
 
 def open_recording(
-    path: str | os.PathLike[str], channel_map: Mapping[str, str] | None = None
+    path: str | os.PathLike[str],
+    channel_map: Mapping[str, str] | None = None,
+    *,
+    salvage: bool = False,
 ) -> RecordingBase:
-    """A Recording for HDF5, a TdmsRecording for TDMS; the channel map applies to TDMS only."""
+    """A Recording for HDF5, a TdmsRecording for TDMS; the channel map applies to TDMS only.
+
+    ``salvage`` opens a truncated HDF5 recording at its intact samples (see ``Recording.open``).
+    """
     if is_tdms(path):
         return open_tdms(path, channel_map)
     if channel_map:
         raise ValueError(f"{path} is not a TDMS file; a channel map applies to TDMS files only")
-    return Recording.open(path)
+    return Recording.open(path, salvage=salvage)

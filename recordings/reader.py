@@ -127,16 +127,32 @@ def intact_samples(ds: h5py.Dataset, file_size: int) -> int:
     """How many leading samples of ``ds`` lie wholly inside a file cut at ``file_size`` bytes.
 
     Beyond its end HDF5 reads zeros without complaint, so a cut file must be bounded by hand.
+    When the chunk index itself is cut, only the chunks listed before the cut count.
     """
-    first_bad = int(ds.shape[0])
+    n = int(ds.shape[0])
+    if n == 0 or ds.chunks is None:
+        return n
+    good: set[int] = set()
+    first_bad = n
 
     def visit(chunk: h5py.h5d.StoreInfo) -> None:
         nonlocal first_bad
-        if chunk.byte_offset + chunk.size > file_size:
+        if chunk.byte_offset + chunk.size <= file_size:
+            good.add(int(chunk.chunk_offset[0]))
+        else:
             first_bad = min(first_bad, int(chunk.chunk_offset[0]))
 
-    ds.id.chunk_iter(visit)
-    return first_bad
+    try:
+        ds.id.chunk_iter(visit)
+    except (RuntimeError, OSError):
+        # The index is cut too: trust only the unbroken run of chunks it listed. A chunk never
+        # written (a lost stretch reading as NaN) also ends the run: salvage errs on the safe side.
+        step = int(ds.chunks[0])
+        at = 0
+        while at < first_bad and at in good:
+            at += step
+        first_bad = at
+    return min(n, first_bad)
 
 
 def _text(value: object) -> str:

@@ -36,16 +36,23 @@ class TdmsRecording(RecordingBase):
         self.path = Path(path)
         if not self.path.is_file():
             raise RecordingFormatError(f"{self.path}: no such file")
+        # Our own stream, so it is closed on every failure (npTDMS leaves its own open then).
+        self._stream = self.path.open("rb")
         try:
-            self._tdms = TdmsFile.open(self.path)
-        except Exception as error:  # npTDMS raises ValueError, struct.error, EOFError, ...
-            raise RecordingFormatError(
-                f"{self.path} is not a readable TDMS file: {error}"
-            ) from None
-        try:
+            if self._stream.read(4) != b"TDSm":
+                raise RecordingFormatError(
+                    f"{self.path} is not a readable TDMS file (no TDSm lead-in)"
+                )
+            self._stream.seek(0)
+            try:
+                self._tdms = TdmsFile.open(self._stream)
+            except Exception as error:  # npTDMS raises ValueError, struct.error, EOFError, ...
+                raise RecordingFormatError(
+                    f"{self.path} is not a readable TDMS file: {error}"
+                ) from None
             self._setup(channel_map, sample_rate_hz)
         except BaseException:
-            self._tdms.close()
+            self.close()
             raise
 
     def _setup(self, channel_map: Mapping[str, str] | None, sample_rate_hz: float | None) -> None:
@@ -145,7 +152,10 @@ class TdmsRecording(RecordingBase):
         return out
 
     def close(self) -> None:
-        self._tdms.close()
+        tdms = getattr(self, "_tdms", None)
+        if tdms is not None:
+            tdms.close()
+        self._stream.close()
 
     def __enter__(self) -> TdmsRecording:
         return self

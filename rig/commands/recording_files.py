@@ -35,9 +35,9 @@ def _channel_map(pairs: list[str] | None) -> dict[str, str] | None:
 
 
 @contextmanager
-def _opened(path: str, pairs: list[str] | None) -> Iterator[RecordingBase]:
+def _opened(path: str, pairs: list[str] | None, salvage: bool) -> Iterator[RecordingBase]:
     try:
-        recording = open_recording(path, _channel_map(pairs))
+        recording = open_recording(path, _channel_map(pairs), salvage=salvage)
     except (RecordingFormatError, ValueError) as error:
         raise CommandError(str(error)) from None
     except OSError as error:
@@ -100,6 +100,7 @@ def describe(recording: RecordingBase) -> dict[str, Any]:
         info["format_version"] = recording.format_version
         info["start_time_utc"] = recording.start_time_utc
         info["complete"] = recording.complete
+        info["truncated"] = recording.truncated
         info["sim_traces"] = list(recording.sim_trace_names)
     return info
 
@@ -109,6 +110,8 @@ def _print_info(info: dict[str, Any]) -> None:
     out.write(f"{info['file']}\n")
     if "format_version" in info:
         state = "complete" if info["complete"] else "not closed (writer running or killed)"
+        if info["truncated"]:
+            state += "; TRUNCATED, showing its intact samples only"
         out.write(f"  format      {info['format_version']}, {state}\n")
         out.write(f"  started     {info['start_time_utc']}\n")
     out.write(f"  duration    {info['duration_s']:.3f} s ({info['n_samples']} samples)\n")
@@ -140,7 +143,7 @@ def _print_info(info: dict[str, Any]) -> None:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    with _opened(args.file, args.map) as recording:
+    with _opened(args.file, args.map, args.salvage) as recording:
         info = describe(recording)
     if args.json:
         print_json(info)
@@ -155,7 +158,7 @@ def run_export(args: argparse.Namespace) -> int:
     target = args.csv or str(Path(args.file).with_suffix(".csv"))
     if target != "-" and Path(target).exists() and not args.force:
         raise CommandError(f"{target} exists; give --force to overwrite it")
-    with _opened(args.file, args.map) as recording:
+    with _opened(args.file, args.map, args.salvage) as recording:
         start = args.start if args.start is not None else 0.0
         try:
             if target == "-":
@@ -174,7 +177,12 @@ def run_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_map(parser: argparse.ArgumentParser) -> None:
+def _add_file_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--salvage",
+        action="store_true",
+        help="open a truncated recording anyway, at the samples that are intact",
+    )
     parser.add_argument(
         "--map",
         action="append",
@@ -192,7 +200,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     info.add_argument("file", metavar="FILE")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    _add_map(info)
+    _add_file_options(info)
     info.set_defaults(handler=run_info)
 
     export = subparsers.add_parser(
@@ -213,5 +221,5 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     export.add_argument("--end", type=float, metavar="S", help="end time, s (default: the end)")
     export.add_argument("--units", choices=UNITS, default="volts", help="default: volts")
     export.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
-    _add_map(export)
+    _add_file_options(export)
     export.set_defaults(handler=run_export)

@@ -1,0 +1,187 @@
+"""`hwm info` and `hwm export`: output, options, and one clear line + exit 2 for bad files."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from nptdms import ChannelObject, TdmsWriter
+
+from daq.clock import ManualClock
+from recordings import RecordingWriter
+from rig.cli import main
+
+from .support import NAMES, RATE, block, blocks, channels, expected, metadata
+
+
+@pytest.fixture
+def recording(tmp_path: Path) -> Path:
+    path = tmp_path / "run.h5"
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock())
+    with writer:
+        writer.submit(block(0, 500))
+        writer.submit(block(520, 480))
+        writer.add_event(250, "speed", "setpoint 800 rpm")
+        writer.add_event(900, "interlock", "LVDT x beyond ±20 mm")
+    return path
+
+
+def test_info_prints_what_the_file_holds(
+    recording: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["info", str(recording)]) == 0
+    out = capsys.readouterr().out
+    for text in (
+        "1.0, complete",
+        "1.000 s (1000 samples)",
+        "1000 S/s",
+        "simulated USB-6251 (simulated)",
+        "A. Tester",
+        "unbalance_mass_kg = 0.5",
+        "lvdt_x",
+        "Dev1/ai0",
+        "DCT 1000A SN0000",
+        "2026-11-02",
+        "1 (20 samples lost)",
+        "20 samples from index 500",
+        "setpoint 800 rpm",
+        "LVDT x beyond ±20 mm",
+    ):
+        assert text in out, text
+
+
+def test_info_json_is_strict_and_complete(
+    recording: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["info", str(recording), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["duration_s"] == 1.0 and info["sample_rate_hz"] == RATE
+    assert [c["name"] for c in info["channels"]] == list(NAMES)
+    assert info["channels"][2]["calibration"]["scale"] == -15.0
+    assert info["gaps"] == [{"first_index": 500, "count": 20, "start_s": 0.5}]
+    assert [e["kind"] for e in info["events"]] == ["speed", "interlock"]
+    assert info["events"][0]["time_s"] == 0.25
+    assert info["complete"] is True and info["format_version"] == "1.0"
+    assert info["test_properties"]["damper_configuration"] == "4 friction dampers"
+
+
+def test_export_writes_time_and_channels(recording: Path, tmp_path: Path) -> None:
+    out = tmp_path / "part.csv"
+    assert (
+        main(["export", str(recording), "--csv", str(out), "--start", "0.49", "--end", "0.53"]) == 0
+    )
+    rows = list(csv.reader(out.read_text().splitlines()))
+    assert rows[0] == ["time_s", "lvdt_x [V]", "lvdt_y [V]", "cell_spring_l [V]"]
+    assert len(rows) == 41
+    assert float(rows[1][0]) == pytest.approx(0.49)
+    want = expected([block(0, 500), block(520, 480)], 1000)
+    np.testing.assert_allclose([float(v) for v in rows[1][1:]], want[:, 490], rtol=1e-8)
+    assert rows[15][1:] == ["", "", ""]  # a lost sample is an empty cell
+
+
+def test_export_in_engineering_units_to_the_default_path(
+    recording: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["export", str(recording), "--csv", "--units", "engineering", "--end", "0.01"]) == 0
+    out = recording.with_suffix(".csv")
+    assert "wrote 10 rows" in capsys.readouterr().err
+    rows = list(csv.reader(out.read_text().splitlines()))
+    assert rows[0][1:] == ["lvdt_x [mm]", "lvdt_y [mm]", "cell_spring_l [N]"]
+    cal = channels()[1].calibration
+    v = float(expected(blocks([10]), 10)[1, 3])
+    assert float(rows[4][2]) == pytest.approx((v - cal.offset) * cal.scale, rel=1e-7)
+    assert main(["export", str(recording), "--csv"]) == 2
+    assert "exists; give --force" in capsys.readouterr().err
+    assert main(["export", str(recording), "--csv", "--force"]) == 0
+
+
+def test_export_to_stdout_and_bad_windows(
+    recording: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["export", str(recording), "--csv", "-", "--end", "0.002"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 3
+    assert main(["export", str(recording), "--csv", "-", "--start", "0.5", "--end", "0.2"]) == 2
+    assert "before --start" in capsys.readouterr().err
+
+
+def _bad_files(tmp_path: Path, recording: Path) -> dict[str, tuple[Path, str]]:
+    empty = tmp_path / "empty.h5"
+    empty.write_bytes(b"")
+    text = tmp_path / "text.h5"
+    text.write_text("not hdf5")
+    cut = tmp_path / "cut.h5"
+    data = recording.read_bytes()
+    cut.write_bytes(data[: len(data) // 3])
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    newer = tmp_path / "newer.h5"
+    newer.write_bytes(data)
+    with h5py.File(newer, "a") as f:
+        f.attrs["format_version"] = "3.0"
+    tdms = tmp_path / "run.tdms"
+    with TdmsWriter(tdms) as w:
+        w.write_segment([ChannelObject("G", "ai0", np.zeros(8), properties={"wf_increment": 0.1})])
+    return {
+        "missing": (tmp_path / "nope.h5", "no such file"),
+        "empty": (empty, "empty"),
+        "not hdf5": (text, "not an HDF5 file"),
+        "truncated": (cut, "truncated"),
+        "not a recording": (other, "not an hwm-rig recording"),
+        "newer": (newer, "newer than this hwm-rig"),
+        "tdms unmapped": (tdms, "no channel for ['lvdt_x=ai7']"),
+    }
+
+
+@pytest.mark.parametrize("command", ["info", "export"])
+def test_bad_files_give_one_line_and_exit_2(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    for kind, (path, message) in _bad_files(tmp_path, recording).items():
+        argv = [command, str(path)]
+        if command == "export":
+            argv += ["--csv", str(tmp_path / f"{kind}.csv")]
+        if kind == "tdms unmapped":
+            argv += ["--map", "lvdt_x=ai7"]
+        assert main(argv) == 2, kind
+        err = capsys.readouterr().err
+        assert message in err, (kind, err)
+        assert err.count("\n") == 1 and "Traceback" not in err, (kind, err)
+
+
+def test_info_on_a_tdms_file_and_a_bad_map(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    tdms = tmp_path / "run.tdms"
+    with TdmsWriter(tdms) as w:
+        w.write_segment([ChannelObject("G", "ai0", np.ones(8), properties={"wf_increment": 0.01})])
+    assert main(["info", str(tdms), "--map", "lvdt_x=G/ai0", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["channels"][0]["name"] == "lvdt_x" and info["sample_rate_hz"] == pytest.approx(100)
+    assert main(["info", str(tdms), "--map", "lvdt_x"]) == 2
+    assert "NAME=TDMS_CHANNEL" in capsys.readouterr().err
+    h5 = tmp_path / "x.h5"
+    h5.write_bytes(b"")
+    assert main(["info", str(h5), "--map", "a=b"]) == 2
+    assert "TDMS files only" in capsys.readouterr().err
+
+
+def test_info_salvages_a_cut_file_on_request(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cut = tmp_path / "cut.h5"
+    big = tmp_path / "big.h5"
+    writer = RecordingWriter(big, channels(), RATE, metadata(), clock=ManualClock())
+    with writer:
+        writer.submit(block(0, 30_000))
+    data = big.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["info", str(cut)]) == 2
+    capsys.readouterr()
+    assert main(["info", str(cut), "--salvage", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["truncated"] is True and 0 < info["n_samples"] < 30_000
