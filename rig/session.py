@@ -65,7 +65,7 @@ from recordings import (
 from rig.alarms import AlarmMonitor, AlarmTransition, Interlock, Level
 from rig.calibration import Calibration
 from rig.comparison import Comparison, ForceChannel, RevolutionFigures, Summary
-from rig.config import RigConfig
+from rig.config import ChannelConfig, RigConfig
 from rig.profiles import SpinProfile
 from rig.recording_sink import ContinuousSink, EventWindowSink, Sink
 from rig.speed_estimate import (
@@ -377,7 +377,7 @@ class Session:
         names = [f"model_{c.name}" for c in self._model_mapped_channels()]
         return (*names, "model_energy_j", "model_phase_rad", SPEED_TRACE, SETPOINT_TRACE)
 
-    def _model_mapped_channels(self) -> list[Any]:
+    def _model_mapped_channels(self) -> list[ChannelConfig]:
         return [
             c for c in self.config.channels if c.sensor in ("lvdt", "spring_cell", "damper_cell")
         ]
@@ -447,8 +447,7 @@ class Session:
         try:
             self._open_sink()
             self._event(0, "start", f"run started: {self.source.description}")
-            if self.calibration is not None:
-                self._event(0, "calibration", self._calibration_text())
+            self._event(0, "calibration", self._calibration_text())
             self.source.start()
             source_started = True
             self.started_at = self._now()
@@ -645,7 +644,7 @@ class Session:
                 raise
 
         self._acquired = block.end_index
-        if x is not None and y is not None and self._force_rows is not None:
+        if x is not None and y is not None:
             forces = si[self._force_rows] if self._force_rows else np.zeros((0, n))
             model_forces = (
                 np.vstack([model_rows[f.name] for f in self._force_channels])
