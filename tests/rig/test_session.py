@@ -105,6 +105,9 @@ def test_snapshot_display_and_frames(default_run: tuple[Session, RunResult, Path
     snap = session.snapshot()
     assert snap.state == "finished" and snap.samples_acquired == 200_000
     assert snap.last_revolution is not None
+    assert snap.running_summary is not None and snap.revolutions == len(
+        session.comparison.revolutions
+    )
     times, data = session.display.read()
     assert data.shape == (len(session.display.names), 100_000)
     assert times[-1] == pytest.approx(19.9999)

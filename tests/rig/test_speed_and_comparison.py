@@ -142,3 +142,18 @@ def test_a_stopped_drum_gives_no_revolutions() -> None:
         )
     assert comparison.revolutions == [] and comparison.skipped_revolutions >= 1
     assert comparison.final_summary() is None
+
+
+def test_display_ring_buffer_wraps_in_order() -> None:
+    from rig.session import RingBuffer
+
+    ring = RingBuffer(("a", "b"), 5, 10.0)
+    ring.write(3, np.array([[0.0, 1, 2], [10, 11, 12]]))
+    times, data = ring.read()
+    assert times.tolist() == [0.0, 0.1, 0.2] and data[0].tolist() == [0, 1, 2]
+    ring.write(7, np.array([[3.0, 4, 5, 6], [13, 14, 15, 16]]))
+    times, data = ring.read()
+    assert data[0].tolist() == [2, 3, 4, 5, 6] and data[1].tolist() == [12, 13, 14, 15, 16]
+    assert times[-1] == pytest.approx(0.6)
+    ring.write(20, np.arange(26.0).reshape(2, 13))
+    assert ring.read()[1][0].tolist() == [8, 9, 10, 11, 12]
