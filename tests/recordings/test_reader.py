@@ -23,6 +23,7 @@ from recordings import (
 )
 from recordings import format as fmt
 from recordings.overview import reduce_bins
+from recordings.reader import intact_samples
 
 from .support import NAMES, RATE, blocks, channels, expected, metadata, write
 
@@ -208,3 +209,13 @@ def test_a_recording_can_start_mid_acquisition(tmp_path: Path) -> None:
             rec.read().data, blocks([200], start=10_000)[0].volts.astype(np.float32)
         )
     assert rec.channel_names == NAMES
+
+
+def test_a_lost_stretch_longer_than_a_chunk_is_not_taken_for_a_cut(tmp_path: Path) -> None:
+    path = tmp_path / "gap.h5"
+    bl = blocks([100, 100], skip={1: 10 * fmt.chunk_samples(RATE)})
+    write(path, bl)
+    with h5py.File(path, "r") as f:
+        ds = f["channels/lvdt_x"]
+        assert intact_samples(ds, path.stat().st_size) == ds.shape[0]
+        assert intact_samples(ds, 0) == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import shutil
 import threading
 from pathlib import Path
 
@@ -295,3 +296,40 @@ def test_many_small_blocks_are_batched_into_one_write(tmp_path: Path) -> None:
     with Recording.open(path) as rec:
         np.testing.assert_array_equal(rec.read().data, expected(bl, 2100))
     assert signal(0, 3).shape == (3, 3)
+
+
+def test_a_nearly_full_disk_stops_the_recording_with_a_complete_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    free = {"bytes": 10**12}
+
+    def disk_usage(path: object) -> shutil._ntuple_diskusage:
+        return shutil._ntuple_diskusage(2 * 10**12, 10**12, free["bytes"])
+
+    monkeypatch.setattr("recordings.writer.shutil.disk_usage", disk_usage)
+    failed = threading.Event()
+    path = tmp_path / "space.h5"
+    writer = RecordingWriter(
+        path,
+        channels(),
+        RATE,
+        metadata(),
+        clock=ManualClock(),
+        min_free_bytes=50_000_000,
+        on_error=lambda error: failed.set(),
+    )
+    writer.start()
+    writer.submit(block(0, 100))
+    assert writer.flush() == 100
+    free["bytes"] = 20_000_000
+    writer.submit(block(100, 100))
+    with pytest.raises(RecorderError, match="disk is nearly full"):
+        writer.flush()
+    assert failed.is_set()
+    message = str(writer.error)
+    assert "20 MB free" in message and "50 MB in reserve" in message
+    assert "closed and complete with 200 samples" in message
+    writer.close()
+    with Recording.open(path) as rec:
+        assert rec.complete and rec.n_samples == 200
+        np.testing.assert_array_equal(rec.read().data, expected(blocks([200]), 200))
