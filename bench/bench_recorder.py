@@ -47,7 +47,8 @@ def run(directory: Path, seconds: float, paced: bool, tag: str) -> tuple[float, 
     # A few distinct blocks of 16-bit codes in volts, reused: generating noise is not the writer's
     # cost.
     pool = [
-        (rng.integers(-32768, 32768, (len(NAMES), block_size)) * (20.0 / 65536)) for _ in range(4)
+        (rng.integers(-32768, 32768, (len(NAMES), block_size)) * (20.0 / 65536)).astype(np.float64)
+        for _ in range(4)
     ]
     path = directory / f"bench-{tag}.h5"
     channels = [ChannelInfo(n, physical_channel=f"Dev1/ai{i}") for i, n in enumerate(NAMES)]

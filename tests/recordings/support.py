@@ -52,7 +52,7 @@ def signal(first: int, n: int, n_channels: int = len(NAMES)) -> npt.NDArray[np.f
     """Deterministic 16-bit-like readings: codes × LSB of a ±10 V range, distinct per channel."""
     idx = np.arange(first, first + n, dtype=np.int64)
     codes = ((idx[None, :] * 37 + np.arange(n_channels)[:, None] * 1009) % 65536) - 32768
-    return codes * (20.0 / 65536)
+    return (codes * (20.0 / 65536)).astype(np.float64)
 
 
 def block(first: int, n: int, names: Sequence[str] = NAMES, rate: float = RATE) -> Block:

@@ -12,6 +12,7 @@ import pytest
 
 from recordings import Recording
 from recordings.overview import reduce_bins
+from rig.cli import main
 
 from .support import RATE, block, expected
 
@@ -39,7 +40,7 @@ def _check_samples(rec: Recording, n: int) -> None:
 
 
 def test_sigkill_leaves_every_flushed_sample_readable_and_a_reader_follows_live(
-    tmp_path: Path,
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = tmp_path / "killed.h5"
     child = _start("kill", path)
@@ -74,6 +75,8 @@ def test_sigkill_leaves_every_flushed_sample_readable_and_a_reader_follows_live(
         np.testing.assert_array_equal(ov.min, lo)
         np.testing.assert_array_equal(ov.max, hi)
         assert rec.duration_s == rec.n_samples / RATE
+    assert main(["info", str(path)]) == 0
+    assert "not closed (writer running or killed)" in capsys.readouterr().out
 
 
 @pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc/self/fd")

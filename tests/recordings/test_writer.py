@@ -37,7 +37,7 @@ def test_round_trip_keeps_every_sample_and_the_metadata(tmp_path: Path) -> None:
 def test_float32_storage_is_lossless_for_16_bit_codes(tmp_path: Path) -> None:
     # Every code of a ±10 V 16-bit ADC, through float32 and back, lands on the same code.
     codes = np.arange(-32768, 32768)
-    volts = codes * (20.0 / 65536)
+    volts = (codes * (20.0 / 65536)).astype(np.float64)
     path = tmp_path / "codes.h5"
     writer = RecordingWriter(path, channels(NAMES[:1]), RATE, metadata(), clock=ManualClock())
     with writer:
