@@ -148,33 +148,51 @@ class RecordingBase(ABC):
             data = self.to_engineering(data)
         return Window(start, self.sample_rate_hz, self.channel_names, self.units_of(units), data)
 
-    def choose_level(self, max_points: int) -> int:
-        """The finest overview level that draws the whole file in at most ``max_points`` bins."""
+    def choose_level(self, max_points: int, n_samples: int | None = None) -> int:
+        """The finest overview level that draws ``n_samples`` (default: the whole file) in at most
+        ``max_points`` bins."""
         if max_points < 1:
             raise ValueError(f"max_points must be >= 1, got {max_points}")
-        n = self.n_samples
+        n = self.n_samples if n_samples is None else n_samples
         for level in range(fmt.OVERVIEW_LEVELS):
             if math.ceil(n / fmt.samples_per_bin(level)) <= max_points:
                 return level
         return fmt.OVERVIEW_LEVELS - 1
 
     def overview(
-        self, level: int | None = None, max_points: int = 2000, units: Units = "volts"
+        self,
+        level: int | None = None,
+        max_points: int = 2000,
+        units: Units = "volts",
+        start_s: float = 0.0,
+        end_s: float | None = None,
     ) -> Overview:
-        """Min/max of every channel over the whole file at one level (see ``choose_level``)."""
-        level = self._check_level(level, max_points)
+        """Min/max of every channel at one level, over the whole file or a zoomed window.
+
+        The level is ``level``, or the finest one that draws the window in at most
+        ``max_points`` bins. Bins stay on the level's grid, so the first and last may reach a
+        little outside [start_s, end_s).
+        """
+        level, first_bin, stop = self._overview_span(level, max_points, start_s, end_s)
         spb = fmt.samples_per_bin(level)
-        mins, maxs = self._computed_bins(0, self.n_samples, spb)
-        return self._make_overview(level, mins, maxs, units)
+        mins, maxs = self._computed_bins(first_bin * spb, stop, spb)
+        return self._make_overview(level, mins, maxs, units, first_bin)
 
     # ---- helpers for subclasses ----------------------------------------------------------------
 
-    def _check_level(self, level: int | None, max_points: int) -> int:
+    def _overview_span(
+        self, level: int | None, max_points: int, start_s: float, end_s: float | None
+    ) -> tuple[int, int, int]:
+        """(level, first bin, stop sample) of the bins covering the window."""
+        start, stop = self.index_range(start_s, end_s)
         if level is None:
-            return self.choose_level(max_points)
-        if not 0 <= level < fmt.OVERVIEW_LEVELS:
+            level = self.choose_level(max_points, stop - start)
+        elif not 0 <= level < fmt.OVERVIEW_LEVELS:
             raise ValueError(f"overview level must be 0..{fmt.OVERVIEW_LEVELS - 1}, got {level}")
-        return level
+        spb = fmt.samples_per_bin(level)
+        first_bin = start // spb
+        stop = min(self.n_samples, -(-stop // spb) * spb) if stop > start else first_bin * spb
+        return level, first_bin, stop
 
     def _computed_bins(
         self, start: int, stop: int, spb: int
@@ -198,6 +216,7 @@ class RecordingBase(ABC):
         mins: npt.NDArray[np.float64],
         maxs: npt.NDArray[np.float64],
         units: Units,
+        first_bin: int = 0,
     ) -> Overview:
         _check_units(units)
         if units == "engineering":
@@ -205,7 +224,7 @@ class RecordingBase(ABC):
             # A negative scale turns a bin's minimum reading into its maximum value.
             mins, maxs = np.fmin(lo, hi), np.fmax(lo, hi)
         spb = fmt.samples_per_bin(level)
-        first = np.arange(mins.shape[1], dtype=np.int64) * spb
+        first = (first_bin + np.arange(mins.shape[1], dtype=np.int64)) * spb
         return Overview(
             level,
             spb,

@@ -396,20 +396,24 @@ class Recording(RecordingBase):
         return tuple(sorted(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True)))
 
     def overview(
-        self, level: int | None = None, max_points: int = 2000, units: Units = "volts"
+        self,
+        level: int | None = None,
+        max_points: int = 2000,
+        units: Units = "volts",
+        start_s: float = 0.0,
+        end_s: float | None = None,
     ) -> Overview:
         """The stored min/max at one level, completed from raw samples the writer had not binned.
 
-        Reads at most ``ceil(n / samples_per_bin)`` bins, so drawing a whole file costs the same
-        for a minute and for an hour.
+        Reads only the bins of the window (at most about ``max_points``), so drawing a whole
+        file costs the same for a minute and for an hour.
         """
-        level = self._check_level(level, max_points)
+        level, first_bin, stop = self._overview_span(level, max_points, start_s, end_s)
         spb = fmt.samples_per_bin(level)
         group = self._file.get(f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}")
-        n = self.n_samples
         if not isinstance(group, h5py.Group) or self.truncated:
-            mins, maxs = self._computed_bins(0, n, spb)
-            return self._make_overview(level, mins, maxs, units)
+            return super().overview(level, max_points, units, start_s, end_s)
+        n = self.n_samples
         datasets = [group[name] for name in self.channel_names]
         if self._swmr:
             for ds in datasets:
@@ -418,17 +422,19 @@ class Recording(RecordingBase):
         # A closed file's last stored bin is partial and final; a live file's bins are all whole,
         # and the samples after them are binned here from the raw data.
         use = min(stored, math.ceil(n / spb)) if self.complete else min(stored, n // spb)
-        mins = np.empty((len(datasets), use))
-        maxs = np.empty((len(datasets), use))
-        for row, ds in enumerate(datasets):
-            pairs = ds[:use]
-            mins[row], maxs[row] = pairs[:, 0], pairs[:, 1]
-        covered = min(n, use * spb)
-        if covered < n:
-            tail_min, tail_max = self._computed_bins(covered, n, spb)
+        last_bin = max(first_bin, min(use, -(-stop // spb)))
+        mins = np.empty((len(datasets), last_bin - first_bin))
+        maxs = np.empty_like(mins)
+        if last_bin > first_bin:
+            for row, ds in enumerate(datasets):
+                pairs = ds[first_bin:last_bin]
+                mins[row], maxs[row] = pairs[:, 0], pairs[:, 1]
+        covered = max(first_bin, last_bin) * spb
+        if covered < stop:
+            tail_min, tail_max = self._computed_bins(covered, stop, spb)
             mins = np.concatenate((mins, tail_min), axis=1)
             maxs = np.concatenate((maxs, tail_max), axis=1)
-        return self._make_overview(level, mins, maxs, units)
+        return self._make_overview(level, mins, maxs, units, first_bin)
 
     def refresh(self) -> None:
         if not self._swmr:

@@ -74,6 +74,10 @@ def test_sigkill_leaves_every_flushed_sample_readable_and_a_reader_follows_live(
         lo, hi = reduce_bins(raw, raw, ov.samples_per_bin)
         np.testing.assert_array_equal(ov.min, lo)
         np.testing.assert_array_equal(ov.max, hi)
+        # A zoom onto the end reaches into the samples the writer had not binned yet.
+        zoom = rec.overview(level=1, start_s=rec.duration_s - 1.3)
+        first = int(zoom.first_index[0]) // zoom.samples_per_bin
+        np.testing.assert_array_equal(zoom.min, lo[:, first:])
         assert rec.duration_s == rec.n_samples / RATE
     assert main(["info", str(path)]) == 0
     assert "not closed (writer running or killed)" in capsys.readouterr().out

@@ -219,3 +219,27 @@ def test_a_lost_stretch_longer_than_a_chunk_is_not_taken_for_a_cut(tmp_path: Pat
         ds = f["channels/lvdt_x"]
         assert intact_samples(ds, path.stat().st_size) == ds.shape[0]
         assert intact_samples(ds, 0) == 0
+
+
+@pytest.mark.parametrize(("start_s", "end_s"), [(0.1, 0.3), (0.0, 0.05), (1.9, None), (0.5, 0.5)])
+def test_a_zoomed_overview_reads_only_the_bins_of_its_window(
+    recording: Path, start_s: float, end_s: float | None
+) -> None:
+    with Recording.open(recording) as rec:
+        raw = rec.read().data
+        ov = rec.overview(max_points=10, start_s=start_s, end_s=end_s)
+        spb = ov.samples_per_bin
+        start, stop = rec.index_range(start_s, end_s)
+        if stop == start:
+            assert ov.n_bins == 0
+            return
+        assert ov.first_index[0] <= start < ov.first_index[0] + spb
+        assert ov.first_index[-1] < stop <= ov.first_index[-1] + spb
+        assert ov.n_bins <= 10 or ov.level == fmt.OVERVIEW_LEVELS - 1
+        lo, hi = reduce_bins(raw, raw, spb)
+        first_bin = ov.first_index[0] // spb
+        np.testing.assert_array_equal(ov.min, lo[:, first_bin : first_bin + ov.n_bins])
+        np.testing.assert_array_equal(ov.max, hi[:, first_bin : first_bin + ov.n_bins])
+        computed = super(Recording, rec).overview(ov.level, start_s=start_s, end_s=end_s)
+        np.testing.assert_array_equal(computed.min, ov.min)
+        np.testing.assert_array_equal(computed.first_index, ov.first_index)
