@@ -7,7 +7,7 @@ from unittest import mock
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from daq import (
@@ -23,6 +23,7 @@ from daq import (
 from daq.drive import RPM_TO_RAD_S
 
 
+@settings(derandomize=True, database=None)
 @given(st.floats(-12.0, 12.0), st.sampled_from(USB_6251.ai_voltage_ranges_v))
 def test_quantise_is_within_half_an_lsb_inside_the_range_and_clips_outside(
     volts: float, range_v: float

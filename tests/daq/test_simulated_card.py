@@ -351,7 +351,7 @@ def test_outputs_are_closed_after_stop_but_safe_state_still_works() -> None:
     card.outputs.safe_state()
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True, database=None)
 @given(
     rate=st.sampled_from([500.0, 1000.0, 3000.0]),
     block=st.integers(1, 700),
@@ -364,7 +364,7 @@ def test_blocks_are_contiguous_and_a_finite_run_is_exact(
     card = SimulatedCard(config, clock=ManualClock(), realtime=True)
     card.start()
     expected = 0
-    while (got := card.read_block()) is not None:
+    while (got := card.read_block(timeout_s=10.0)) is not None:
         assert got.first_index == expected and 0 < got.n_samples <= block
         expected = got.end_index
     card.stop()

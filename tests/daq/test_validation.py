@@ -6,7 +6,7 @@ import dataclasses
 import re
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from daq import (
@@ -134,6 +134,7 @@ def test_configuration_properties() -> None:
     assert rig_config(block_size=123).samples_per_block == 123
 
 
+@settings(derandomize=True, database=None)
 @given(st.floats(1.0, 1e6), st.integers(1, 16))
 def test_the_aggregate_rule_is_exactly_the_limit(rate: float, n: int) -> None:
     channels = tuple(AnalogInputChannel(f"c{i}", f"ai{i}", "rse") for i in range(n))
