@@ -101,3 +101,31 @@ def test_nidaqmx_is_imported_in_one_module_only_and_lazily() -> None:
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=DAQ.parent
     )
     assert out.stdout.strip() == "False"
+
+
+def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from unittest import mock
+
+    from daq import NiDeviceInfo
+
+    found = [
+        NiDeviceInfo("Dev1", "USB-6251", 0x1A2B, False),
+        NiDeviceInfo("Sim2", "PCIe-6251", None, True),
+    ]
+    with mock.patch("daq.cards.list_ni_devices", return_value=found):
+        assert main(["devices"]) == 0
+        text = capsys.readouterr().out
+        assert "Dev1: USB-6251, serial 1A2B" in text
+        assert "Sim2: PCIe-6251 (NI-DAQmx simulated device)" in text
+        assert "none:" not in text
+        assert main(["devices", "--json"]) == 0
+        report = json.loads(capsys.readouterr().out)
+        assert report["driver_message"] is None
+        assert report["ni_devices"][0] == {
+            "name": "Dev1",
+            "product_type": "USB-6251",
+            "serial_number": 0x1A2B,
+            "is_simulated": False,
+        }
