@@ -7,8 +7,14 @@ import threading
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import settings
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+# Property tests explore the same examples on every run and machine: a failure is reproducible,
+# and no timing deadline makes a shared, noisy machine fail a correct test.
+settings.register_profile("hwm", derandomize=True, database=None, deadline=None)
+settings.load_profile("hwm")
 
 
 @pytest.fixture(autouse=True)
