@@ -541,11 +541,12 @@ class Comparison:
         return summarise(tail, self.steady_window_s)
 
     def final_summary(self) -> Summary | None:
-        """The last window of the longest steady stretch (ties: the later one): the run's
-        steady-state comparison."""
+        """The last window of the steady stretch with the most revolutions (ties: the longer,
+        then the later one): the run's steady-state comparison. Counting revolutions, not
+        seconds, so one slow turn during a spin-up does not outweigh a short hold at speed."""
         stretches = [s for s in self._stretches() if np.median([r.speed_rpm for r in s]) >= 60.0]
         if not stretches:
             return None
         durations = [sum(r.duration_s for r in s) for s in stretches]
-        best = max(range(len(stretches)), key=lambda i: (durations[i], i))
+        best = max(range(len(stretches)), key=lambda i: (len(stretches[i]), durations[i], i))
         return summarise(self._tail_of_stretch(stretches[best]), self.steady_window_s)

@@ -90,17 +90,36 @@ def ramp_hold(
     )
 
 
+# A washing-machine drive follows about this much; faster requests only make it lag.
+GENTLE_RAMP_RPM_PER_S = 100.0
+# The share of a short run spent reaching speed, so that most of it is at speed.
+SHORT_RUN_RAMP_SHARE = 0.4
+
+
 def for_run_length(rpm: float, seconds: float) -> SpinProfile:
-    """``--rpm N`` with a run of ``seconds``: ramp up, hold, and be back at 0 at the end."""
-    up = max(2.0, rpm / 100.0)
-    down = max(2.0, rpm / 200.0)
+    """``--rpm N`` with a run of ``seconds``: ramp up, hold, and be back at 0 at the end.
+
+    A run too short for the gentle ramp, hold and ramp down still runs as asked: it ramps up over
+    at most 40 % of the run and holds to the end, where the session's stop brings the drive to 0
+    (setpoint 0, enable off), so the recording is mostly at the requested speed. ``--rpm 0``
+    records the rig at rest (for a tare or a noise check)."""
+    if not (math.isfinite(rpm) and rpm >= 0):
+        raise ProfileError(f"--rpm {rpm!r}: must be a number >= 0")
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ProfileError(f"--seconds {seconds!r}: must be a number > 0")
+    if rpm == 0:
+        return SpinProfile("at rest (0 rpm)", (0.0, seconds), (0.0, 0.0))
+    up = max(2.0, rpm / GENTLE_RAMP_RPM_PER_S)
+    down = max(2.0, rpm / (2 * GENTLE_RAMP_RPM_PER_S))
     hold = seconds - up - down
-    if hold <= 0:
-        raise ProfileError(
-            f"--seconds {seconds:g}: too short to ramp to {rpm:g} rpm ({up:g} s), hold and ramp "
-            f"down ({down:g} s); give at least {up + down + 1:g} s"
-        )
-    return ramp_hold(rpm, ramp_s=up, hold_s=hold, ramp_down_s=down)
+    if hold >= 1.0:
+        return ramp_hold(rpm, ramp_s=up, hold_s=hold, ramp_down_s=down)
+    up = min(up, SHORT_RUN_RAMP_SHARE * seconds)
+    return SpinProfile(
+        f"ramp to {rpm:g} rpm over {up:g} s, hold to the end of the {seconds:g} s run",
+        (0.0, up, seconds),
+        (0.0, float(rpm), float(rpm)),
+    )
 
 
 def load_csv(path: Path) -> SpinProfile:

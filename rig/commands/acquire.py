@@ -37,6 +37,16 @@ def _positive(text: str) -> float:
     return value
 
 
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number >= 0")
+    return value
+
+
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "acquire",
@@ -45,10 +55,18 @@ def register(subparsers: Any) -> None:
         "spin profile, record everything to HDF5 with the live model's traces, and print a "
         "Table-2-like comparison of measured and model amplitudes at the end.",
     )
-    p.add_argument("--device", required=True, help="'sim' for the simulated USB-6251, or DevN")
+    p.add_argument(
+        "--device",
+        default="sim",
+        help="'sim' for the simulated USB-6251 (the default), or an NI device name such as Dev1",
+    )
     add_config_argument(p)
     speed = p.add_mutually_exclusive_group()
-    speed.add_argument("--rpm", type=_positive, help="ramp to N rpm, hold, ramp down")
+    speed.add_argument(
+        "--rpm",
+        type=_non_negative,
+        help="ramp to N rpm, hold, ramp down (a short run: ramp, then hold to the end; 0: at rest)",
+    )
     speed.add_argument("--profile", metavar="FILE", help="spin profile: CSV time_s,rpm or TOML")
     p.add_argument(
         "--seconds", type=_positive, help="run length (default: the profile's length; 20 s)"

@@ -57,7 +57,9 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _device_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--device", required=True, help="'sim' or DevN")
+    p.add_argument(
+        "--device", default="sim", help="'sim' (the default) or an NI device name such as Dev1"
+    )
     p.add_argument(
         "--seconds", type=float, default=None, help="averaging window (default: rig file's)"
     )

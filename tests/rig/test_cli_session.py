@@ -68,7 +68,7 @@ def test_acquire_records_exactly_s_times_r_and_replay_repeats_it(
         (["acquire", "--device", "sim", "--config", "/nonexistent/rig.toml"], "no such rig file"),
         (["acquire", "--device", "Dev1", "--fast"], "NI-DAQmx"),
         (["acquire", "--device", "sim", "--profile", "/nonexistent.csv"], "No such file"),
-        (["acquire", "--device", "sim", "--rpm", "900", "--seconds", "4"], "too short"),
+        (["acquire", "--device", "sim", "--rpm", "5000"], "over the setpoint"),
         (["replay", "/nonexistent/run.h5"], "no such file"),
         (["config", "check", "/nonexistent/rig.toml"], "no such rig file"),
     ],

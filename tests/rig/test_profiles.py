@@ -30,8 +30,13 @@ def test_ramp_hold_and_run_length() -> None:
     assert p.times_s == (0.0, 5.0, 15.0, 19.0) and p.rpm == (0.0, 800.0, 800.0, 0.0)
     q = for_run_length(600, 20)
     assert q.duration_s == pytest.approx(20.0) and q.max_rpm == 600
-    with pytest.raises(ProfileError, match="too short"):
-        for_run_length(600, 5)
+    short = for_run_length(600, 5)
+    # Too short for the gentle ramp and ramp down: reach speed in 40 % of the run, then hold.
+    assert short.times_s == (0.0, 2.0, 5.0) and short.rpm == (0.0, 600.0, 600.0)
+    rest = for_run_length(0, 3)
+    assert rest.max_rpm == 0.0 and rest.duration_s == 3.0
+    with pytest.raises(ProfileError, match="--rpm -5"):
+        for_run_length(-5, 10)
     with pytest.raises(ProfileError, match="rpm = -1"):
         ramp_hold(-1)
 

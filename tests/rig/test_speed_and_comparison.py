@@ -157,3 +157,35 @@ def test_display_ring_buffer_wraps_in_order() -> None:
     assert times[-1] == pytest.approx(0.6)
     ring.write(20, np.arange(26.0).reshape(2, 13))
     assert ring.read()[1][0].tolist() == [8, 9, 10, 11, 12]
+
+
+def test_final_summary_prefers_the_hold_at_speed_to_one_slow_turn() -> None:
+    """A short run: one slow distribution turn (0.67 s) and a short hold at 600 rpm (0.5 s).
+    The comparison reported is the hold, not the slow turn that lasted longer."""
+    slow, fast = 90 * 2 * math.pi / 60, 600 * 2 * math.pi / 60
+    t = np.arange(int(1.3 * RATE)) / RATE
+    switch = 2 * math.pi / slow + 0.02  # just over one slow turn
+    omega = np.where(t < switch, slow, fast)
+    phase = np.concatenate([[0.0], np.cumsum(omega[:-1]) / RATE])
+    x = 5e-3 * np.cos(phase - math.radians(170))
+    y = 6e-3 * np.sin(phase - math.radians(160))
+    comparison = Comparison(RATE, steady_window_s=2.0)
+    for start in range(0, t.size, 1000):
+        part = slice(start, start + 1000)
+        n = x[part].size
+        comparison.update(
+            start,
+            phase[part],
+            omega[part],
+            x[part],
+            y[part],
+            x[part],
+            y[part],
+            np.zeros(n),
+            np.zeros((0, n)),
+            np.zeros((0, n)),
+        )
+    final = comparison.final_summary()
+    assert final is not None
+    assert final.speed_rpm == pytest.approx(600.0, rel=0.01) and final.revolutions >= 4
+    assert not final.steady  # shorter than the 2 s window, and it says so
