@@ -7,9 +7,11 @@ limits before anything starts.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
+from daq.errors import DaqConfigurationError
 from daq.source import default_block_size
 
 Terminal = Literal["differential", "rse", "nrse"]
@@ -65,6 +67,17 @@ class AnalogOutput:
     physical_channel: str = "ao0"
     volts_per_rpm: float = 0.01
     max_volts: float = 10.0
+
+    def volts_for(self, rpm: float) -> float:
+        """The setpoint voltage for ``rpm``; DaqConfigurationError outside 0…``max_volts``, so
+        a bad request never reaches the drive (both cards write through this)."""
+        volts = rpm * self.volts_per_rpm
+        if not (math.isfinite(volts) and 0.0 <= volts <= self.max_volts):
+            raise DaqConfigurationError(
+                f"speed_setpoint: {rpm:g} rpm is {volts:g} V, outside 0–{self.max_volts:g} V "
+                f"({self.volts_per_rpm:g} V/rpm)"
+            )
+        return volts
 
 
 @dataclass(frozen=True, slots=True)

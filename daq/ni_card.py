@@ -427,12 +427,7 @@ class NidaqmxOutputs:
     def set_speed_setpoint_rpm(self, rpm: float) -> None:
         if self._setpoint is None:
             raise DaqConfigurationError("speed_setpoint: no AO speed setpoint is configured")
-        volts = rpm * self._setpoint.volts_per_rpm
-        if not (math.isfinite(volts) and 0.0 <= volts <= self._setpoint.max_volts):
-            raise DaqConfigurationError(
-                f"speed_setpoint: {rpm:g} rpm is {volts:g} V, outside 0–"
-                f"{self._setpoint.max_volts:g} V ({self._setpoint.volts_per_rpm:g} V/rpm)"
-            )
+        volts = self._setpoint.volts_for(rpm)
         self._write(lambda: self._ao_writer.write_one_sample(volts), "writing the setpoint")
 
     def set_drive_enable(self, enabled: bool) -> None:

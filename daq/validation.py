@@ -37,24 +37,32 @@ def _check_channel(channel: AnalogInputChannel, spec: DeviceSpec, owners: dict[s
             f"{where}: range ±{channel.range_v:g} V is not one a {card} has (its ranges are "
             f"{ranges} V)"
         )
-    used = [channel.physical_channel]
+    # The inputs the channel occupies, each with how to name it (and its owner) in a message.
+    physical = channel.physical_channel
+    used = {physical: (physical, f"channel {channel.name!r}")}
     if channel.terminal == "differential":
-        partner = spec.differential_partner(channel.physical_channel)
+        partner = spec.differential_partner(physical)
         if partner is None:
             first = spec.ai_physical_channels[0]
             last = spec.ai_physical_channels[spec.n_differential - 1]
             raise DaqConfigurationError(
-                f"{where}: physical channel {channel.physical_channel} cannot be differential on "
-                f"a {card} (differential pairs are {first}–{last})"
+                f"{where}: physical channel {physical} cannot be differential on a {card} "
+                f"(differential pairs are {first}–{last}, their negative inputs "
+                f"{spec.ai_physical_channels[spec.n_differential]}–{spec.ai_physical_channels[-1]})"
             )
-        used.append(partner)
-    for physical in used:
-        if physical in owners:
+        used[partner] = (
+            f"{partner} (the negative input of differential {physical})",
+            f"channel {channel.name!r} (differential on {physical}, whose negative input is "
+            f"{partner})",
+        )
+    for input_name, (what, _) in used.items():
+        if input_name in owners:
             raise DaqConfigurationError(
-                f"{where}: input {physical} is already used by {owners[physical]!r} "
-                "(a differential channel also occupies its partner ai<n+8>)"
+                f"{where}: input {what} is already used by {owners[input_name]}; an input can "
+                "carry only one channel"
             )
-        owners[physical] = channel.name
+    for input_name, (_, owner) in used.items():
+        owners[input_name] = owner
 
 
 def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:

@@ -31,13 +31,20 @@ def test_the_rig_configuration_is_valid_at_the_aggregate_limit() -> None:
     validate(rig_config(142_857.0), USB_6251)
 
 
-def test_rate_times_channels_over_the_aggregate_limit() -> None:
+def _message(config: AcquisitionConfig) -> str:
     with pytest.raises(DaqConfigurationError) as error:
-        validate(rig_config(150_000.0), USB_6251)
-    message = str(error.value)
-    assert "150,000 S/s × 7 channels = 1,050,000 S/s" in message
-    assert "aggregate limit of 1,000,000 S/s" in message
-    assert "(at most 142,857 S/s per channel)" in message
+        validate(config, USB_6251)
+    return str(error.value)
+
+
+# Each rule of the issue: the message names the channel or field, the value and the limit.
+
+
+def test_rate_times_channels_over_the_aggregate_limit() -> None:
+    assert _message(rig_config(150_000.0)) == (
+        "sample_rate_hz: 150,000 S/s × 7 channels = 1,050,000 S/s is over the USB-6251's "
+        "aggregate limit of 1,000,000 S/s (at most 142,857 S/s per channel)"
+    )
 
 
 def test_the_speed_monitor_counts_as_an_ai_channel() -> None:
@@ -50,40 +57,92 @@ def test_the_speed_monitor_counts_as_an_ai_channel() -> None:
 def test_one_channel_may_use_the_single_channel_rate() -> None:
     one = (AnalogInputChannel("x", "ai0"),)
     validate(_with(one, sample_rate_hz=1.25e6, speed_input=None), USB_6251)
-    with pytest.raises(DaqConfigurationError, match="single-channel limit of 1,250,000 S/s"):
-        validate(_with(one, sample_rate_hz=1.3e6, speed_input=None), USB_6251)
+    assert _message(_with(one, sample_rate_hz=1.3e6, speed_input=None)) == (
+        "sample_rate_hz: 1,300,000 S/s on one channel is over the USB-6251's single-channel "
+        "limit of 1,250,000 S/s"
+    )
 
 
 def test_a_range_the_card_lacks() -> None:
     channels = (AnalogInputChannel("lvdt_x", "ai0", "differential", 3.0),)
-    with pytest.raises(DaqConfigurationError) as error:
-        validate(_with(channels), USB_6251)
-    assert "channel 'lvdt_x': range ±3 V" in str(error.value)
-    assert "±10, ±5, ±2, ±1, ±0.5, ±0.2, ±0.1 V" in str(error.value)
+    assert _message(_with(channels)) == (
+        "channel 'lvdt_x': range ±3 V is not one a USB-6251 has (its ranges are ±10, ±5, ±2, "
+        "±1, ±0.5, ±0.2, ±0.1 V)"
+    )
 
 
 def test_a_channel_the_card_does_not_have() -> None:
-    with pytest.raises(DaqConfigurationError, match=r"'x': physical channel ai16 does not exist"):
-        validate(_with((AnalogInputChannel("x", "ai16", "rse"),)), USB_6251)
+    assert _message(_with((AnalogInputChannel("x", "ai16", "rse"),))) == (
+        "channel 'x': physical channel ai16 does not exist on a USB-6251 (analog inputs are "
+        "ai0–ai15)"
+    )
 
 
 def test_differential_on_the_upper_bank() -> None:
-    with pytest.raises(DaqConfigurationError) as error:
-        validate(_with((AnalogInputChannel("lvdt_x", "ai9"),)), USB_6251)
-    assert str(error.value) == (
+    assert _message(_with((AnalogInputChannel("lvdt_x", "ai9"),))) == (
         "channel 'lvdt_x': physical channel ai9 cannot be differential on a USB-6251 "
-        "(differential pairs are ai0–ai7)"
+        "(differential pairs are ai0–ai7, their negative inputs ai8–ai15)"
     )
 
 
 def test_two_channels_on_one_input() -> None:
     same = (AnalogInputChannel("a", "ai2", "rse"), AnalogInputChannel("b", "ai2", "rse"))
-    with pytest.raises(DaqConfigurationError, match="'b': input ai2 is already used by 'a'"):
-        validate(_with(same), USB_6251)
-    # A differential channel on ai0 also occupies ai8.
+    assert _message(_with(same)) == (
+        "channel 'b': input ai2 is already used by channel 'a'; an input can carry only one channel"
+    )
+    # A differential channel on ai0 also occupies ai8, whichever comes first.
     partner = (AnalogInputChannel("a", "ai0"), AnalogInputChannel("b", "ai8", "rse"))
-    with pytest.raises(DaqConfigurationError, match="'b': input ai8 is already used by 'a'"):
-        validate(_with(partner), USB_6251)
+    assert _message(_with(partner)) == (
+        "channel 'b': input ai8 is already used by channel 'a' (differential on ai0, whose "
+        "negative input is ai8); an input can carry only one channel"
+    )
+    reverse = (AnalogInputChannel("a", "ai8", "rse"), AnalogInputChannel("b", "ai0"))
+    assert _message(_with(reverse)) == (
+        "channel 'b': input ai8 (the negative input of differential ai0) is already used by "
+        "channel 'a'; an input can carry only one channel"
+    )
+    # The rig's own wiring (7 differential pairs) leaves ai7/ai15 free for a speed monitor.
+    validate(rig_config(speed=SpeedInput(kind="monitor", physical_channel="ai7")), USB_6251)
+    assert (
+        "'speed': input ai14 is already used by channel 'damper_2' (differential on ai6"
+        in _message(
+            rig_config(speed=SpeedInput(kind="monitor", physical_channel="ai14", terminal="rse"))
+        )
+    )
+
+
+@pytest.mark.parametrize(
+    ("changes", "expected"),
+    [
+        (
+            {"speed_setpoint": AnalogOutput("ao2")},
+            "speed_setpoint: output ao2 does not exist on a USB-6251 (analog outputs are ao0, ao1)",
+        ),
+        (
+            {"drive_enable": DigitalOutput("port3/line0")},
+            "drive_enable: line port3/line0 does not exist on a USB-6251 (digital lines are "
+            "port0/line0–port2/line7)",
+        ),
+        (
+            {"drive_enable": DigitalOutput("port0/line8")},
+            "drive_enable: line port0/line8 does not exist on a USB-6251 (digital lines are "
+            "port0/line0–port2/line7)",
+        ),
+        (
+            {"speed_input": SpeedInput(counter="ctr2")},
+            "speed_input 'speed': counter ctr2 does not exist on a USB-6251 (counters are ctr0, "
+            "ctr1)",
+        ),
+        (
+            {"speed_setpoint": AnalogOutput("ao0", max_volts=12.0)},
+            "speed_setpoint: max_volts 12 V must be in (0, 10] V, the USB-6251's output range",
+        ),
+    ],
+)
+def test_an_output_line_or_counter_that_does_not_exist(
+    changes: dict[str, object], expected: str
+) -> None:
+    assert _message(dataclasses.replace(rig_config(), **changes)) == expected  # type: ignore[arg-type]
 
 
 def test_duplicate_names_and_bad_terminal() -> None:
@@ -98,11 +157,7 @@ def test_duplicate_names_and_bad_terminal() -> None:
 @pytest.mark.parametrize(
     ("changes", "expected"),
     [
-        ({"speed_setpoint": AnalogOutput("ao2")}, "speed_setpoint: output ao2 does not exist"),
         ({"speed_setpoint": AnalogOutput("ao0", volts_per_rpm=0.0)}, "volts_per_rpm 0.0"),
-        ({"speed_setpoint": AnalogOutput("ao0", max_volts=12.0)}, "max_volts 12 V"),
-        ({"drive_enable": DigitalOutput("port3/line0")}, "drive_enable: line port3/line0"),
-        ({"speed_input": SpeedInput(counter="ctr2")}, "counter ctr2 does not exist"),
         ({"speed_input": SpeedInput(pulses_per_rev=0)}, "pulses_per_rev 0"),
         ({"speed_input": SpeedInput(min_frequency_hz=5, max_frequency_hz=1)}, "0 < min < max"),
         ({"speed_input": SpeedInput(kind="optical")}, "kind 'optical'"),  # type: ignore[arg-type]
