@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -67,43 +68,71 @@ USB_6251 = DeviceSpec(
 
 def _relative(names: Any) -> tuple[str, ...]:
     # nidaqmx names physical channels "Dev1/ai0"; configurations name them "ai0".
-    return tuple(str(name).split("/", 1)[1] if "/" in str(name) else str(name) for name in names)
+    relative = tuple(
+        str(name).split("/", 1)[1] if "/" in str(name) else str(name) for name in names
+    )
+    if not relative:
+        raise ValueError("no channels")
+    return relative
+
+
+def _rate(value: Any, *, zero_ok: bool = False) -> float:
+    rate = float(value)
+    if not (math.isfinite(rate) and (rate >= 0 if zero_ok else rate > 0)):
+        raise ValueError(f"implausible rate {rate}")
+    return rate
+
+
+def _pairs(pairs: Any) -> list[tuple[float, float]]:
+    values = [float(v) for v in pairs]
+    return [(values[i], values[i + 1]) for i in range(0, len(values) - 1, 2)]
 
 
 def _symmetric_ranges(pairs: Any) -> tuple[float, ...]:
     """``ai_voltage_rngs`` is a flat list of (low, high) pairs; keep the symmetric ones as ±high."""
-    values = [float(v) for v in pairs]
-    ranges = {values[i + 1] for i in range(0, len(values) - 1, 2) if values[i] == -values[i + 1]}
+    ranges = {high for low, high in _pairs(pairs) if high > 0 and low == -high}
     if not ranges:
         raise ValueError("no symmetric ranges")
     return tuple(sorted(ranges, reverse=True))
 
 
+def _max_output(pairs: Any) -> float:
+    """``ao_voltage_rngs``, (low, high) pairs too: the largest high end."""
+    return _rate(max(high for _, high in _pairs(pairs)))
+
+
+def _bits(value: Any) -> int:
+    bits = int(value)
+    if not 0 < bits <= 64:
+        raise ValueError(f"implausible counter size {bits}")
+    return bits
+
+
 def spec_from_device(device: Any, fallback: DeviceSpec = USB_6251) -> DeviceSpec:
     """The limits an nidaqmx ``Device`` reports, field by field; a field the device (or driver
-    version) cannot tell keeps the fallback's value, so a partial answer is still used."""
+    version) cannot tell, or answers implausibly (no channels, a rate ≤ 0), keeps the fallback's
+    value, so a partial answer is still used and ``source`` says which it was."""
     changes: dict[str, Any] = {}
-    sourced: list[str] = []
 
     def take(field: str, read: Callable[[], _T]) -> None:
         try:
-            value = read()
+            changes[field] = read()
         except Exception:  # any driver failure means "cannot tell": keep the spec
             return
-        changes[field] = value
-        sourced.append(field)
 
     take("product_type", lambda: str(device.product_type))
     take("ai_physical_channels", lambda: _relative(device.ai_physical_chans.channel_names))
-    take("ai_max_single_channel_rate_hz", lambda: float(device.ai_max_single_chan_rate))
-    take("ai_max_multi_channel_rate_hz", lambda: float(device.ai_max_multi_chan_rate))
-    take("ai_min_rate_hz", lambda: float(device.ai_min_rate))
+    take("ai_max_single_channel_rate_hz", lambda: _rate(device.ai_max_single_chan_rate))
+    take("ai_max_multi_channel_rate_hz", lambda: _rate(device.ai_max_multi_chan_rate))
+    take("ai_min_rate_hz", lambda: _rate(device.ai_min_rate, zero_ok=True))
     take("ai_voltage_ranges_v", lambda: _symmetric_ranges(device.ai_voltage_rngs))
     take("ao_physical_channels", lambda: _relative(device.ao_physical_chans.channel_names))
+    take("ao_max_volts", lambda: _max_output(device.ao_voltage_rngs))
     take("do_lines", lambda: _relative(device.do_lines.channel_names))
     take("counters", lambda: _relative(device.ci_physical_chans.channel_names))
-    take("counter_bits", lambda: int(device.ci_max_size))
+    take("counter_bits", lambda: _bits(device.ci_max_size))
     if "ai_physical_channels" in changes:
+        # M Series: input i pairs with i + n/2 (the 6251's ai0/ai8 … ai7/ai15).
         changes["n_differential"] = len(changes["ai_physical_channels"]) // 2
-    source = "device" if len(sourced) == 10 else ("device+spec" if sourced else "spec")
+    source = "device" if len(changes) == 12 else ("device+spec" if changes else "spec")
     return dataclasses.replace(fallback, source=source, **changes)

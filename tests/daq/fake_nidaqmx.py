@@ -15,6 +15,7 @@ import nidaqmx.stream_readers
 import nidaqmx.stream_writers
 import nidaqmx.system
 import nidaqmx.task
+from nidaqmx.system._collections.physical_channel_collection import PhysicalChannelCollection
 from nidaqmx.task.collections import (
     AIChannelCollection,
     AOChannelCollection,
@@ -36,6 +37,52 @@ def make_task() -> Any:
     task.in_stream = mock.create_autospec(nidaqmx.task.InStream, instance=True, spec_set=True)
     task.out_stream = mock.create_autospec(nidaqmx.task.OutStream, instance=True, spec_set=True)
     return task
+
+
+def make_device(
+    *,
+    product_type: str = "USB-6251",
+    ai_channels: list[str] | None = None,
+    ai_max_single_chan_rate: float = 1.25e6,
+    ai_max_multi_chan_rate: float = 1.0e6,
+    ai_voltage_rngs: list[float] | None = None,
+    ao_voltage_rngs: list[float] | None = None,
+    do_lines: list[str] | None = None,
+    ci_max_size: int = 32,
+) -> Any:
+    """An ``nidaqmx.system.Device`` answering like a USB-6251 (``Dev1``), spec_set down to its
+    physical-channel collections so a misspelt property fails the test."""
+    device = mock.create_autospec(nidaqmx.system.Device, instance=True, spec_set=True)
+
+    def channels(names: list[str]) -> Any:
+        spec = mock.create_autospec(PhysicalChannelCollection, instance=True, spec_set=True)
+        spec.channel_names = names
+        return spec
+
+    device.name = "Dev1"
+    device.product_type = product_type
+    device.serial_num = 0x1A2B3C
+    device.is_simulated = False
+    device.ai_physical_chans = channels(
+        ai_channels if ai_channels is not None else [f"Dev1/ai{i}" for i in range(16)]
+    )
+    device.ai_max_single_chan_rate = ai_max_single_chan_rate
+    device.ai_max_multi_chan_rate = ai_max_multi_chan_rate
+    device.ai_min_rate = 0.0
+    # Flat (low, high) pairs, as DAQmx reports them; the 0–5 V pair is not a ± range.
+    device.ai_voltage_rngs = (
+        ai_voltage_rngs
+        if ai_voltage_rngs is not None
+        else [-10.0, 10.0, -5.0, 5.0, -0.1, 0.1, 0.0, 5.0]
+    )
+    device.ao_voltage_rngs = ao_voltage_rngs if ao_voltage_rngs is not None else [-10.0, 10.0]
+    device.ao_physical_chans = channels(["Dev1/ao0", "Dev1/ao1"])
+    device.do_lines = channels(
+        do_lines if do_lines is not None else [f"Dev1/port0/line{i}" for i in range(8)]
+    )
+    device.ci_physical_chans = channels(["Dev1/ctr0", "Dev1/ctr1"])
+    device.ci_max_size = ci_max_size
+    return device
 
 
 @dataclass

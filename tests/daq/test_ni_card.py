@@ -22,13 +22,15 @@ from daq import (
     DeviceLostError,
     DriverMissingError,
     NidaqmxCard,
+    NiDeviceInfo,
     buffer_size_for,
     list_ni_devices,
+    open_card,
     read_device_spec,
 )
 from daq.ni_card import import_nidaqmx, map_daqmx_error
 from tests.daq.conftest import rig_config
-from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver
+from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver, make_device
 
 N = 100
 
@@ -354,27 +356,56 @@ def test_error_codes_map_to_typed_errors(code: int, kind: type[DaqError]) -> Non
 
 
 def test_devices_and_limits_are_read_through_the_system(driver: FakeDriver) -> None:
-    system = mock.create_autospec(nidaqmx.system.System, instance=True)
-    device = mock.create_autospec(nidaqmx.system.Device, instance=True)
-    device.name, device.product_type, device.serial_num = "Dev1", "USB-6251", 0x1234
-    device.is_simulated = False
-    device.ai_max_multi_chan_rate = 1.0e6
+    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
+    device = make_device(
+        do_lines=[f"Dev1/port{p}/line{i}" for p in range(3) for i in range(8)],
+        ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
+    )
     collection = mock.create_autospec(
-        nidaqmx.system._collections.device_collection.DeviceCollection, instance=True
+        nidaqmx.system._collections.device_collection.DeviceCollection,
+        instance=True,
+        spec_set=True,
     )
     collection.__iter__.return_value = iter([device])
     collection.device_names = ["Dev1"]
     system.devices = collection
     with (
         mock.patch.object(nidaqmx.system.System, "local", return_value=system),
-        mock.patch.object(nidaqmx.system, "Device", return_value=device),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device) as new,
     ):
         (info,) = list_ni_devices()
-        assert (info.name, info.product_type, info.serial_number) == ("Dev1", "USB-6251", 0x1234)
+        assert info == NiDeviceInfo("Dev1", "USB-6251", 0x1A2B3C, False)
         spec = read_device_spec("Dev1")
-        assert spec.product_type == "USB-6251" and spec.source in ("device", "device+spec")
+        new.assert_called_with("Dev1")
+        # Every field answered by the device; the USB-6251's answers are its spec sheet's.
+        assert spec == dataclasses.replace(USB_6251, source="device")
         with pytest.raises(DaqConfigurationError, match="no NI device named 'Dev9'"):
             read_device_spec("Dev9")
+
+
+def test_open_card_on_a_real_device_validates_against_the_limits_it_reports(
+    driver: FakeDriver,
+) -> None:
+    # A device that reports a lower aggregate limit than the spec sheet: its word is the limit.
+    device = make_device(ai_max_multi_chan_rate=500_000.0)
+    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
+    system.devices = mock.create_autospec(
+        nidaqmx.system._collections.device_collection.DeviceCollection,
+        instance=True,
+        spec_set=True,
+    )
+    system.devices.device_names = ["Dev1"]
+    with (
+        mock.patch.object(nidaqmx.system.System, "local", return_value=system),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device),
+    ):
+        with pytest.raises(DaqConfigurationError) as error:
+            open_card(rig_config(100_000.0), "Dev1")
+        assert "aggregate limit of 500,000 S/s (at most 71,428 S/s per channel)" in str(error.value)
+        assert driver.tasks == {}  # refused before any task was created
+        source, _ = open_card(rig_config(50_000.0), "Dev1")
+        assert isinstance(source, NidaqmxCard) and source.spec.source == "device"
+        source.stop()
 
 
 @pytest.mark.hardware

@@ -21,6 +21,7 @@ from daq import (
     spec_from_device,
 )
 from daq.drive import RPM_TO_RAD_S
+from tests.daq.fake_nidaqmx import make_device
 
 
 @settings(derandomize=True, database=None)
@@ -87,33 +88,13 @@ def test_buffer_is_a_whole_number_of_blocks_and_at_least_the_daqmx_default() -> 
     assert buffer_size_for(10, 7) == 1_001
 
 
-def _device() -> mock.Mock:
-    import nidaqmx.system
-
-    device = mock.create_autospec(nidaqmx.system.Device, instance=True, spec_set=True)
-    collection = nidaqmx.system._collections.physical_channel_collection.PhysicalChannelCollection
-
-    def channels(names: list[str]) -> mock.Mock:
-        spec = mock.create_autospec(collection, instance=True, spec_set=True)
-        spec.channel_names = names
-        return spec
-
-    device.product_type = "USB-6251"
-    device.ai_physical_chans = channels([f"Dev1/ai{i}" for i in range(16)])
-    device.ai_max_single_chan_rate = 1.25e6
-    device.ai_max_multi_chan_rate = 1.0e6
-    device.ai_min_rate = 0.0
-    device.ai_voltage_rngs = [-10.0, 10.0, -5.0, 5.0, -0.1, 0.1, 0.0, 5.0]
-    device.ao_physical_chans = channels(["Dev1/ao0", "Dev1/ao1"])
-    device.do_lines = channels([f"Dev1/port0/line{i}" for i in range(8)])
-    device.ci_physical_chans = channels(["Dev1/ctr0", "Dev1/ctr1"])
-    device.ci_max_size = 32
-    return device
-
-
 def test_limits_are_read_from_the_real_device_when_it_can_tell() -> None:
-    spec = spec_from_device(_device())
+    spec = spec_from_device(make_device())
     assert spec.source == "device"
+    assert (
+        spec.ai_max_multi_channel_rate_hz == 1.0e6 and spec.ai_max_single_channel_rate_hz == 1.25e6
+    )
+    assert spec.ao_max_volts == 10.0 and spec.counter_bits == 32 and spec.ai_min_rate_hz == 0.0
     assert spec.ai_voltage_ranges_v == (10.0, 5.0, 0.1)  # the unipolar 0–5 V pair is not ±
     assert spec.ai_physical_channels == USB_6251.ai_physical_channels
     assert spec.n_differential == 8
@@ -124,7 +105,7 @@ def test_limits_are_read_from_the_real_device_when_it_can_tell() -> None:
 def test_a_field_the_device_cannot_tell_keeps_the_spec_value() -> None:
     import nidaqmx.errors
 
-    device = _device()
+    device = make_device(ai_max_multi_chan_rate=2.0e6)
     type(device).ai_max_multi_chan_rate = mock.PropertyMock(
         side_effect=nidaqmx.errors.DaqError("property not supported", -200197)
     )
@@ -132,6 +113,51 @@ def test_a_field_the_device_cannot_tell_keeps_the_spec_value() -> None:
     assert spec.source == "device+spec"
     assert spec.ai_max_multi_channel_rate_hz == USB_6251.ai_max_multi_channel_rate_hz
     assert spec.ai_voltage_ranges_v == (10.0, 5.0, 0.1)
+
+
+def test_an_implausible_answer_keeps_the_spec_value() -> None:
+    """A driver that answers with nothing (no channels, a 0 S/s limit, no ranges) must not give
+    a card that validates nothing or everything."""
+    device = make_device(
+        ai_max_multi_chan_rate=0.0,
+        ai_max_single_chan_rate=float("nan"),
+        ai_voltage_rngs=[0.0, 5.0],
+        ao_voltage_rngs=[],
+        ci_max_size=0,
+        ai_channels=[],
+        do_lines=[],
+    )
+    spec = spec_from_device(device)
+    assert spec.source == "device+spec" and spec.product_type == "USB-6251"
+    for field in (
+        "ai_max_multi_channel_rate_hz",
+        "ai_max_single_channel_rate_hz",
+        "ai_voltage_ranges_v",
+        "ao_max_volts",
+        "counter_bits",
+        "ai_physical_channels",
+        "n_differential",
+        "do_lines",
+    ):
+        assert getattr(spec, field) == getattr(USB_6251, field), field
+    assert spec.counters == ("ctr0", "ctr1")
+
+
+def test_a_different_card_reports_its_own_limits() -> None:
+    # A USB-6009-like answer: 8 inputs (4 differential), 48 kS/s, ±10 … ±1 V ranges, 0–5 V AO.
+    device = make_device(
+        product_type="USB-6009",
+        ai_channels=[f"Dev2/ai{i}" for i in range(8)],
+        ai_max_single_chan_rate=48_000.0,
+        ai_max_multi_chan_rate=48_000.0,
+        ai_voltage_rngs=[-20.0, 20.0, -10.0, 10.0, -1.0, 1.0],
+        ao_voltage_rngs=[0.0, 5.0],
+        ci_max_size=32,
+    )
+    spec = spec_from_device(device)
+    assert (spec.product_type, spec.n_differential, spec.ao_max_volts) == ("USB-6009", 4, 5.0)
+    assert spec.ai_voltage_ranges_v == (20.0, 10.0, 1.0)
+    assert spec.differential_partner("ai3") == "ai7" and spec.differential_partner("ai4") is None
 
 
 def test_differential_partner() -> None:
