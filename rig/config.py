@@ -29,7 +29,9 @@ from daq import (
     AnalogOutput,
     DaqConfigurationError,
     DigitalOutput,
+    DriveParameters,
     SpeedInput,
+    VirtualRig,
     validate,
 )
 from rig.profiles import ProfileError, SpinProfile, from_table, washing_spin_up
@@ -129,11 +131,31 @@ class SessionSettings:
     # The LVDT speed estimate is trusted once the orbit radius exceeds this (a stuck tub shows
     # only noise, whose angle turns at random).
     min_orbit_mm: float = 0.3
+    # The LVDT speed estimate is rejected (the drive's ramp-limited setpoint is used) when it is
+    # further than this fraction (speed_ramp_tolerance while the drive ramps), or than
+    # speed_floor_rpm if that is larger, from that setpoint.
+    speed_tolerance: float = 0.15
+    speed_ramp_tolerance: float = 0.05
+    speed_floor_rpm: float = 10.0
+    # The model-residual alarm is armed only once the drive has held a constant speed this long:
+    # during a ramp the tub's free vibration makes a residual the model does not try to follow.
+    residual_settle_s: float = 2.0
     # Fraction of the measured-vs-model orbit phase difference removed per block: a slow loop,
     # so the model's unbalance is nudged rather than jerked into place.
     phase_gain: float = 0.3
     recorder_queue_blocks: int = 64
     display_queue_frames: int = 8
+
+
+@dataclass(frozen=True, slots=True)
+class DriveRamp:
+    """How fast the motor drive follows its setpoint (rpm/s up, and braking down). The session
+    uses it to know where the drum should be during a ramp (the prior of the LVDT speed
+    estimate, the model's speed while the tub does not orbit); the simulated card's drive
+    follows the same limits."""
+
+    accel_rpm_per_s: float = 150.0
+    brake_rpm_per_s: float = 300.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,6 +180,7 @@ class RigConfig:
     speed_input: SpeedInput | None = None
     speed_setpoint: AnalogOutput | None = None
     drive_enable: DigitalOutput | None = None
+    drive: DriveRamp = field(default_factory=DriveRamp)
     alarms: tuple[AlarmConfig, ...] = ()
     calibration_directory: str = ""
     tare_seconds: float = 2.0
@@ -549,6 +572,12 @@ def _session(t: _Table | None) -> SessionSettings:
         ),
         record_model=t.boolean("record_model", d.record_model),
         min_orbit_mm=t.number("min_orbit_mm", d.min_orbit_mm, positive=True),
+        speed_tolerance=t.number("speed_tolerance", d.speed_tolerance, positive=True, maximum=1.0),
+        speed_ramp_tolerance=t.number(
+            "speed_ramp_tolerance", d.speed_ramp_tolerance, positive=True, maximum=1.0
+        ),
+        speed_floor_rpm=t.number("speed_floor_rpm", d.speed_floor_rpm, minimum=0.0),
+        residual_settle_s=t.number("residual_settle_s", d.residual_settle_s, minimum=0.0),
         phase_gain=t.number("phase_gain", d.phase_gain, minimum=0.0, maximum=1.0),
         recorder_queue_blocks=t.integer(
             "recorder_queue_blocks", d.recorder_queue_blocks, minimum=2
@@ -613,6 +642,14 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
         enable = DigitalOutput(line=enable_t.string("line", "port0/line0", USB_6251.do_lines))
         enable_t.finish()
     speed_input = _speed_input(root.table("speed_input"))
+    drive_t = root.table("drive")
+    drive = DriveRamp()
+    if drive_t is not None:
+        drive = DriveRamp(
+            accel_rpm_per_s=drive_t.number("accel_rpm_per_s", drive.accel_rpm_per_s, positive=True),
+            brake_rpm_per_s=drive_t.number("brake_rpm_per_s", drive.brake_rpm_per_s, positive=True),
+        )
+        drive_t.finish()
 
     profile_t = root.table("profile")
     try:
@@ -665,6 +702,7 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
         speed_input=speed_input,
         speed_setpoint=setpoint,
         drive_enable=enable,
+        drive=drive,
         alarms=tuple(alarms),
         calibration_directory=directory,
         tare_seconds=tare_s,
@@ -673,6 +711,16 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
     )
     config.acquisition()  # the card's own limits: rate × channels, differential pairs, lines
     return config
+
+
+def simulated_rig(config: RigConfig) -> VirtualRig:
+    """The simulated card's rig for ``config``: its true physics, and a drive that ramps as the
+    rig file says the drive does."""
+    drive = DriveParameters(
+        accel_rpm_per_s=config.drive.accel_rpm_per_s,
+        brake_rpm_per_s=config.drive.brake_rpm_per_s,
+    )
+    return VirtualRig(true_parameters=config.simulated.true_parameters, drive=drive)
 
 
 def load_config(path: Path | str | None = None) -> RigConfig:
@@ -732,6 +780,7 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
         out["speed_setpoint"] = dataclasses.asdict(config.speed_setpoint)
     if config.drive_enable is not None:
         out["drive_enable"] = dataclasses.asdict(config.drive_enable)
+    out["drive"] = dataclasses.asdict(config.drive)
     if config.speed_input is not None:
         s = config.speed_input
         if s.kind == "tach":

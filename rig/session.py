@@ -70,6 +70,7 @@ from rig.profiles import SpinProfile
 from rig.recording_sink import ContinuousSink, EventWindowSink, Sink
 from rig.speed_estimate import (
     RPM_PER_RAD_S,
+    DriveFollower,
     MonitorSpeed,
     OrbitSpeed,
     SpeedEstimate,
@@ -275,7 +276,13 @@ class Session:
             else:
                 self._monitor = MonitorSpeed(speed.volts_per_rpm)
         self._orbit = (
-            OrbitSpeed(self.rate, min_orbit_m=settings.min_orbit_mm * 1e-3)
+            OrbitSpeed(
+                self.rate,
+                min_orbit_m=settings.min_orbit_mm * 1e-3,
+                tolerance=settings.speed_tolerance,
+                ramp_tolerance=settings.speed_ramp_tolerance,
+                floor_rad_s=settings.speed_floor_rpm / RPM_PER_RAD_S,
+            )
             if self._ix is not None and self._iy is not None
             else None
         )
@@ -315,7 +322,12 @@ class Session:
         self._lost = 0
         self._gaps: list[tuple[int, int]] = []
         self._commanded_rpm = 0.0
-        self._last_fallback_end = 0.0
+        self._drive = DriveFollower(
+            self.rate, config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s
+        )
+        # The session knows where the drum should be when it drives the rig, or when a replay
+        # brings the run's setpoints: the LVDT estimate then has a prior (rig/speed_estimate.py).
+        self._has_prior = self._controls or setpoint_trace is not None
         self._last_speed: SpeedEstimate | None = None
         self._speed_sources: set[str] = set()
         self._last_arrival = 0.0
@@ -555,14 +567,13 @@ class Session:
             self._event(0, "drive", f"drive enabled; profile: {self.profile.name}")
         self._commanded_rpm = rpm
 
-    def _fallback_rpm(self, block: Block, previous_rpm: float) -> FloatArray:
+    def _setpoint_rpm(self, block: Block) -> FloatArray:
+        """The setpoint in force at each sample of the block (written after the previous block),
+        rounded to float32 as the recording stores it, so that a replay has the same numbers."""
         if self._setpoint_trace is not None:
             return self._setpoint_trace(block.first_index, block.n_samples)
-        # The drive ramps from the old setpoint to the new one across the block. Rounded to
-        # float32 as the recording stores it, so that a replay falls back on the same numbers.
-        n = block.n_samples
-        ramp = np.linspace(previous_rpm, self._commanded_rpm, n + 1)[1:]
-        return ramp.astype(np.float32).astype(np.float64)
+        values = np.full(block.n_samples, self._commanded_rpm, dtype=np.float32)
+        return values.astype(np.float64)
 
     def _process(self, block: Block) -> None:
         arrival = self._now()
@@ -585,15 +596,17 @@ class Session:
         si = units * self._si  # m, N
         self._measured_alarms(block, units, si)
 
-        fallback_rpm = self._fallback_rpm(block, self._last_fallback_end)
-        self._last_fallback_end = float(fallback_rpm[-1])
-        fallback = fallback_rpm / RPM_PER_RAD_S
+        setpoint_rpm = self._setpoint_rpm(block)
+        expected_rpm = self._drive.follow(setpoint_rpm)  # where the drive takes the drum
+        fallback = expected_rpm / RPM_PER_RAD_S
         if self._tach is not None and self._speed_row is not None:
             speed = self._tach.update(volts[self._speed_row])
         elif self._monitor is not None and self._speed_row is not None:
             speed = self._monitor.update(volts[self._speed_row])
         elif self._orbit is not None and self._ix is not None and self._iy is not None:
-            speed = self._orbit.update(times, si[self._ix], si[self._iy], fallback)
+            speed = self._orbit.update(
+                times, si[self._ix], si[self._iy], fallback, prior=self._has_prior
+            )
         else:
             speed = SpeedEstimate(fallback, "setpoint", False)
         self._last_speed = speed
@@ -624,10 +637,10 @@ class Session:
             elif c.sensor == "damper_cell" and c.damper is not None:
                 model_rows[c.name] = damper_forces[c.damper]
 
-        self._derived_alarms(block, omega, fallback_rpm, speed, residual_mm)
+        self._derived_alarms(block, omega, expected_rpm, speed, residual_mm)
 
         if self._sink is not None:
-            sim: dict[str, FloatArray] = {SETPOINT_TRACE: fallback_rpm}
+            sim: dict[str, FloatArray] = {SETPOINT_TRACE: setpoint_rpm}
             if self.config.session.record_model:
                 for name, values in model_rows.items():
                     sim[f"model_{name}"] = values
@@ -699,17 +712,19 @@ class Session:
         self,
         block: Block,
         omega: FloatArray,
-        setpoint_rpm: FloatArray,
+        expected_rpm: FloatArray,
         speed: SpeedEstimate,
         residual_mm: float,
     ) -> None:
-        """Alarms on the speed and on the model's residual, once those are known."""
+        """Alarms on the speed and on the model's residual, once those are known. The speed
+        error is against where the drive should have taken the drum (its ramp-limited
+        setpoint), so a ramp the drive follows is no error."""
         if not self.alarms.rules:
             return
         rpm = omega * RPM_PER_RAD_S
         quantities: dict[str, FloatArray | float] = {"speed_rpm": rpm}
         if speed.source in ("tach", "monitor") and self._controls:
-            quantities["speed_error_rpm"] = np.abs(rpm - setpoint_rpm)
+            quantities["speed_error_rpm"] = np.abs(rpm - expected_rpm)
         if math.isfinite(residual_mm):
             quantities["model_residual_mm"] = residual_mm
         for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):

@@ -8,8 +8,17 @@ the last few revolutions (about 3) ω is the whole turns made divided by the tim
 measured from one point of the orbit back to the same point. The orbit is an ellipse, not a
 circle, so its angle does not advance uniformly within a revolution; timing whole turns makes that
 irrelevant (a straight-line fit over a window of whole blocks would be biased by it, by 0.25 % at
-600 rpm). A straight-line fit still checks that the angle rises steadily. The estimate lags a
-ramp by about half the window.
+600 rpm). A straight-line fit still checks that the angle rises steadily.
+
+Whole turns give the mean speed over the window, which lags a ramp by half the window (15 % at
+300 rpm on a 150 rpm/s ramp), and at low speed the tub's free vibration (x mode ≈ 0.5 Hz, y ≈
+2.9 Hz, excited when the tub breaks free of its dampers) bends the orbit so that a turn can be
+missed or gained. When the session drives the rig it knows where the drum should be: the setpoint
+followed at the drive's acceleration limit (``DriveFollower``, the *prior*). The orbit then gives
+the level and the prior the shape: the estimate at the block's end is the orbit's mean speed plus
+the prior's rise over the second half of the window, so a ramp is followed without lag; an
+estimate further than ``tolerance`` from the prior is rejected and the prior used. In steady spin
+the prior is flat, so the estimate is the orbit's own, exact on a periodic orbit.
 
 A tub held by its friction dampers (at rest, during the slow distribution phase of a spin-up)
 does not orbit: its LVDTs show noise, whose angle turns at random. The estimate is trusted only
@@ -20,6 +29,7 @@ says which source was used.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -68,8 +78,44 @@ class MonitorSpeed:
         return SpeedEstimate(np.maximum(volts, 0.0) * self._factor, "monitor", True)
 
 
+class DriveFollower:
+    """The drum speed a drive reaches following a setpoint at its acceleration (braking) limit.
+
+    ``follow`` takes the setpoint in force at each sample (rpm) and returns the speed at each
+    sample, continuing from the previous call; a setpoint held over a stretch is followed in one
+    vectorised step, so a block with one setpoint costs one numpy expression."""
+
+    def __init__(self, sample_rate_hz: float, accel_rpm_per_s: float, brake_rpm_per_s: float):
+        self._dt = 1.0 / float(sample_rate_hz)
+        self._accel = float(accel_rpm_per_s)
+        self._brake = float(brake_rpm_per_s)
+        self.rpm = 0.0  # the speed at the next sample
+
+    def follow(self, setpoint_rpm: FloatArray) -> FloatArray:
+        n = setpoint_rpm.size
+        out = np.empty(n)
+        bounds = (0, *(np.flatnonzero(np.diff(setpoint_rpm)) + 1).tolist(), n)
+        w = self.rpm
+        for lo, hi in itertools.pairwise(bounds):
+            if hi <= lo:
+                continue
+            target = float(setpoint_rpm[lo])
+            delta = target - w
+            rate = self._accel if delta > 0 else self._brake
+            steps = np.arange(hi - lo + 1, dtype=np.float64) * (rate * self._dt)
+            reach = np.minimum(steps, abs(delta))
+            path = w + math.copysign(1.0, delta) * reach
+            out[lo:hi] = path[:-1]
+            w = float(path[-1])
+        self.rpm = w
+        return out
+
+
 class OrbitSpeed:
-    """ω from the angle of the orbit (x, y in metres), with the commanded ω as the fallback."""
+    """ω from the angle of the orbit (x, y in metres), with the commanded ω as the fallback.
+
+    ``tolerance`` (a fraction; ``ramp_tolerance`` while the prior ramps) and ``floor_rad_s``:
+    how far an estimate may be from the prior before it is rejected (see the module doc)."""
 
     def __init__(
         self,
@@ -80,8 +126,15 @@ class OrbitSpeed:
         min_window_s: float = 0.2,
         max_window_s: float = 1.5,
         centre_window_s: float = 1.0,
+        tolerance: float = 0.15,
+        ramp_tolerance: float = 0.05,
+        floor_rad_s: float = 10.0 / RPM_PER_RAD_S,
     ) -> None:
         self.rate = float(sample_rate_hz)
+        self.tolerance = tolerance
+        self.ramp_tolerance = ramp_tolerance
+        self.floor_rad_s = floor_rad_s
+        self.rejected = 0  # blocks whose orbit estimate was too far from the prior
         self.min_orbit_m = min_orbit_m
         self.window_revolutions = window_revolutions
         self.min_window_s = min_window_s
@@ -93,6 +146,8 @@ class OrbitSpeed:
         self._history_valid: deque[tuple[float, bool]] = deque()  # (block end time, orbit ok)
         self._history_x: deque[FloatArray] = deque()
         self._history_y: deque[FloatArray] = deque()
+        self._history_p: deque[FloatArray] = deque()  # the prior ω
+        self._offset_end = 0.0  # estimate − prior at the end of the last block
         self._centre_window_s = centre_window_s
         self._last_angle: float | None = None
         self._omega_end = 0.0  # ω handed out at the end of the last block
@@ -120,12 +175,22 @@ class OrbitSpeed:
         return float(xs.mean()), float(ys.mean())
 
     def update(
-        self, times_s: FloatArray, x: FloatArray, y: FloatArray, fallback: FloatArray
+        self,
+        times_s: FloatArray,
+        x: FloatArray,
+        y: FloatArray,
+        fallback: FloatArray,
+        *,
+        prior: bool = False,
     ) -> SpeedEstimate:
+        """``fallback``: ω (rad/s) per sample when the orbit cannot tell; with ``prior`` it is
+        also where the drum should be (the drive's ramp-limited setpoint): the estimate follows
+        its shape and is rejected when far from it."""
         n = times_s.size
         t_end = float(times_s[-1])
         step = self._decimate
         self._history_t.append(times_s[::step].copy())
+        self._history_p.append(np.asarray(fallback[::step], dtype=np.float64))
         cx, cy = self._centre(t_end, x, y)
         self.centre_m = (cx, cy)
         dx = x - cx
@@ -150,14 +215,21 @@ class OrbitSpeed:
         start = t_end - window
         horizon = t_end - max(self.max_window_s, self._centre_window_s) - 0.5
         while self._history_t and self._history_t[0][-1] < horizon:
-            for history in (self._history_t, self._history_a, self._history_x, self._history_y):
+            for history in (
+                self._history_t,
+                self._history_a,
+                self._history_x,
+                self._history_y,
+                self._history_p,
+            ):
                 history.popleft()
         while self._history_valid and self._history_valid[0][0] < start:
             self._history_valid.popleft()
         t = np.concatenate(self._history_t)
         a = np.concatenate(self._history_a)
+        p = np.concatenate(self._history_p)
         keep = t >= start
-        t, a = t[keep], a[keep]
+        t, a, p = t[keep], a[keep], p[keep]
         covered = t.size > 4 and (t[-1] - t[0]) >= 0.8 * window
         orbit_ok = all(ok for _, ok in self._history_valid) and radius >= self.min_orbit_m
         slope = 0.0
@@ -168,11 +240,13 @@ class OrbitSpeed:
             residual = a - a.mean() - slope * tc
             # An orbit turning steadily: the angle stays within ~1 rad of its straight line.
             steady = slope > 0 and float(np.sqrt(np.mean(residual * residual))) < 1.0
+        prior_end = float(fallback[-1]) if fallback.size else 0.0
         if steady:
             # The value: the time the orbit took for its last whole turns, from the same point
             # of the orbit to the same point. A straight-line fit over the window would be
             # biased by the orbit's non-uniform angle when the window does not hold whole turns.
             turns = math.floor((a[-1] - a[0]) / TWO_PI)
+            since = t[0]
             if turns >= 1:
                 target = a[-1] - turns * TWO_PI
                 i = int(np.searchsorted(a, target, side="right")) - 1
@@ -180,14 +254,42 @@ class OrbitSpeed:
                     crossing = t[i] + (target - a[i]) / (a[i + 1] - a[i]) * (t[i + 1] - t[i])
                     if t[-1] > crossing:
                         slope = turns * TWO_PI / (t[-1] - crossing)
+                        since = crossing
+            if prior:
+                # The mean over the window lags a ramp: add the prior's rise from its mean over
+                # the same stretch to its end (zero in steady spin).
+                rise = prior_end - float(np.mean(p[t >= since]))
+                slope += rise
+                # While the drive ramps (the tub's free vibration is excited then) an estimate
+                # must agree closely; in steady spin a drive whose speed is a little off its
+                # setpoint is still measured.
+                ramping = abs(rise) > 1e-3 * max(prior_end, 1.0)
+                tolerance = self.ramp_tolerance if ramping else self.tolerance
+                if abs(slope - prior_end) > max(tolerance * prior_end, self.floor_rad_s):
+                    steady = False
+                    self.rejected += 1
+        if steady:
             self._estimate = slope
             self.valid = True
-            omega = np.linspace(self._omega_end, slope, n + 1)[1:] if n > 1 else np.array([slope])
+            offset = slope - prior_end if prior else 0.0
+            if prior:
+                # The prior's shape across the block, offset by the estimate's difference from
+                # it (interpolated from the last block's, so ω has no step).
+                omega = (
+                    np.asarray(fallback, dtype=np.float64)
+                    + np.linspace(self._offset_end, offset, n + 1)[1:]
+                )
+            else:
+                omega = (
+                    np.linspace(self._omega_end, slope, n + 1)[1:] if n > 1 else np.array([slope])
+                )
             self._omega_end = slope
+            self._offset_end = offset
             return SpeedEstimate(omega, "orbit", True)
         self.valid = False
-        self._estimate = float(fallback[-1]) if fallback.size else 0.0
+        self._estimate = prior_end
         self._omega_end = self._estimate
+        self._offset_end = 0.0
         return SpeedEstimate(np.asarray(fallback, dtype=np.float64), "setpoint", False)
 
 

@@ -13,7 +13,7 @@ from typing import Any
 from daq import BlockSource, Clock, DaqError, RigOutputs, open_card
 from rig.calibration import Calibration, CalibrationError, CalibrationHistory
 from rig.cli_support import CommandError
-from rig.config import ConfigError, RigConfig, load_config
+from rig.config import ConfigError, RigConfig, load_config, simulated_rig
 from rig.session import RunResult, Session, Snapshot
 
 
@@ -71,6 +71,7 @@ def open_device(
             realtime=realtime,
             seed=config.simulated.seed if seed is None else seed,
             true_parameters=config.simulated.true_parameters,
+            rig=simulated_rig(config),
         )
     except (ConfigError, DaqError) as error:
         raise CommandError(str(error)) from None

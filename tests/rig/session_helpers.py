@@ -9,7 +9,7 @@ from typing import Any
 
 from daq import FaultPlan, ManualClock, open_card
 from daq.source import RigOutputs
-from rig.config import RigConfig, as_dict, load_config, parse_config, to_toml
+from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
 from rig.profiles import SpinProfile
 from rig.session import RecordingPlan, Session
 
@@ -63,6 +63,7 @@ def sim_session(
         seed=seed,
         true_parameters=config.simulated.true_parameters,
         faults=faults,
+        rig=simulated_rig(config),
     )
     logged = RecordingOutputs(outputs, card)
     plan = None

@@ -1,0 +1,107 @@
+"""The LVDT speed estimate on a simulated spin-up, against the simulated drive's true speed.
+
+The simulated card's drive speed is read from its analog speed monitor (ai7), wired on the card
+but not given to the session, which must estimate the speed from the LVDTs' orbit."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from daq import Block, ManualClock, SpeedInput, open_card
+from rig.config import load_config, simulated_rig
+from rig.profiles import for_run_length
+from rig.session import Session
+from rig.speed_estimate import RPM_PER_RAD_S, DriveFollower, OrbitSpeed
+
+
+class MonitorTap:
+    """A card whose speed-monitor row is kept aside (the truth) as blocks are read."""
+
+    def __init__(self, card: Any, row_name: str, volts_per_rpm: float) -> None:
+        self.card = card
+        self.row = card.channel_names.index(row_name)
+        self.volts_per_rpm = volts_per_rpm
+        self.truth: list[np.ndarray] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.card, name)
+
+    def read_block(self, timeout_s: float = 1.0) -> Block | None:
+        block: Block | None = self.card.read_block(timeout_s)
+        if block is not None:
+            self.truth.append(block.volts[self.row] / self.volts_per_rpm)
+        return block
+
+
+def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up() -> None:
+    config = load_config()
+    monitor = SpeedInput(kind="monitor", name="speed_monitor", physical_channel="ai7")
+    seconds = 5.0
+    samples = round(seconds * config.sample_rate_hz)
+    card, outputs = open_card(
+        dataclasses.replace(config, speed_input=monitor).acquisition("sim", samples),
+        "sim",
+        clock=ManualClock(),
+        realtime=False,
+        rig=simulated_rig(config),
+    )
+    tap = MonitorTap(card, "speed_monitor", monitor.volts_per_rpm)
+    # `hwm acquire --rpm 600 --seconds 5`: the profile asks 300 rpm/s, the drive does 150.
+    session = Session(
+        config, tap, outputs, profile=for_run_length(600.0, seconds), samples_expected=samples
+    )
+    estimates: list[tuple[np.ndarray, str]] = []
+    process = session._process
+
+    def keep(block: Block) -> None:
+        process(block)
+        speed = session._last_speed
+        assert speed is not None
+        estimates.append((speed.omega_rad_s * RPM_PER_RAD_S, speed.source))
+
+    session._process = keep  # type: ignore[method-assign]
+    result = session.run()
+    assert result.ok
+    truth = np.concatenate(tap.truth)
+    estimate = np.concatenate([e for e, _ in estimates])
+    sources = np.concatenate([np.full(e.size, s) for e, s in estimates])
+    spinning = truth > 200.0
+    error = np.abs(estimate - truth) / np.maximum(truth, 1.0)
+    assert np.max(error[spinning]) < 0.05  # was 115 %: the setpoint ran ahead of the drum
+    # the orbit does the measuring, not the prior: most of the ramp above 300 rpm and the hold
+    ramp = (truth > 300.0) & (truth < 590.0)
+    assert np.mean(sources[ramp] == "orbit") > 0.6
+    hold = np.arange(truth.size) > 4.3 * config.sample_rate_hz
+    assert np.all(sources[hold] == "orbit")
+    assert np.max(error[hold]) < 0.005
+
+
+def test_drive_follower_ramps_at_its_limits() -> None:
+    follower = DriveFollower(1000.0, accel_rpm_per_s=100.0, brake_rpm_per_s=200.0)
+    up = follower.follow(np.full(2000, 150.0))
+    assert up[0] == 0.0 and np.isclose(up[1000], 100.0) and up[-1] == 150.0
+    down = follower.follow(np.concatenate([np.full(100, 150.0), np.zeros(900)]))
+    assert down[100] == 150.0 and np.isclose(down[600], 50.0) and down[-1] == 0.0
+
+
+def test_an_orbit_far_from_the_drives_speed_is_rejected() -> None:
+    rate = 10_000.0
+    speed = OrbitSpeed(rate)
+    w = 600.0 / RPM_PER_RAD_S
+    result = None
+    for k in range(20):
+        t = (k * 1000 + np.arange(1000)) / rate
+        x, y = 4e-3 * np.cos(w * t), 5e-3 * np.sin(w * t)
+        # the drive should be at 400 rpm: an orbit at 600 rpm is not believed
+        result = speed.update(t, x, y, np.full(1000, 400.0 / RPM_PER_RAD_S), prior=True)
+    assert result is not None and result.source == "setpoint" and speed.rejected > 0
+    for k in range(20, 40):
+        t = (k * 1000 + np.arange(1000)) / rate
+        x, y = 4e-3 * np.cos(w * t), 5e-3 * np.sin(w * t)
+        result = speed.update(t, x, y, np.full(1000, 590.0 / RPM_PER_RAD_S), prior=True)
+    # 1.7 % off the drive's speed in steady spin: measured, exactly
+    assert result.source == "orbit"
+    assert abs(result.rpm - 600.0) < 1e-6
