@@ -14,6 +14,10 @@ FORMAT_NAME = "hwm-rig recording"
 FORMAT_VERSION = "1.0"
 FORMAT_MAJOR = 1
 
+# The HDF5 file-format versions a recording is written with: both bounds at 1.10, the oldest that
+# has SWMR, so HDF5 1.10 readers (MATLAB R2021b and later, h5dump/HDFView 1.10) open every object.
+HDF5_LIBVER = ("v110", "v110")
+
 CHANNELS_GROUP = "channels"
 SIM_GROUP = "sim"
 OVERVIEW_GROUP = "overview"
@@ -36,9 +40,27 @@ OVERVIEW_RATIO = 8
 OVERVIEW_LEVELS = 8
 
 KIND_LENGTH = 32
-MESSAGE_LENGTH = 256
+# Room for a calibration summary of every channel (~300 bytes for the rig's seven): a message is
+# evidence, so it should fit whole; a longer one is cut and says so with a trailing "…".
+MESSAGE_LENGTH = 1024
+CUT_MARK = "…"
+# In memory the tables' strings are numpy bytes tagged UTF-8 (h5py converts only UTF-8 to UTF-8).
 KIND_DTYPE = h5py.string_dtype("utf-8", KIND_LENGTH)
 MESSAGE_DTYPE = h5py.string_dtype("utf-8", MESSAGE_LENGTH)
+
+
+def fixed_string_type(length: int) -> h5py.Datatype:
+    """The tables' on-disk string: ``length`` bytes of UTF-8, NUL-terminated (holds length − 1).
+
+    NUL-terminated rather than h5py's NUL-padded default: h5dump and HDFView print a padded
+    string with every pad byte (a thousand ``\000`` per message), a terminated one as its text.
+    Fixed-length because SWMR cannot append variable-length data safely.
+    """
+    tid = h5py.h5t.C_S1.copy()
+    tid.set_size(length)
+    tid.set_strpad(h5py.h5t.STR_NULLTERM)
+    tid.set_cset(h5py.h5t.CSET_UTF8)
+    return h5py.Datatype(tid)
 
 
 def samples_per_bin(level: int) -> int:
@@ -61,11 +83,14 @@ def chunk_samples(sample_rate_hz: float) -> int:
 
 
 def encode_fixed(text: str, length: int) -> bytes:
-    """UTF-8 bytes cut to ``length`` at a character boundary (a fixed-length HDF5 string)."""
+    """UTF-8 bytes of at most ``length`` (a fixed-length HDF5 string); a longer text is cut at a
+    character boundary and ends in ``CUT_MARK``, so a reader knows it was cut."""
     data = text.encode("utf-8")
     if len(data) <= length:
         return data
-    return data[:length].decode("utf-8", errors="ignore").encode("utf-8")
+    mark = CUT_MARK.encode("utf-8")
+    kept = data[: length - len(mark)].decode("utf-8", errors="ignore").encode("utf-8")
+    return kept + mark
 
 
 def decode_fixed(value: bytes | str) -> str:

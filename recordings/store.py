@@ -43,8 +43,10 @@ class RecordingStore:
         self.n_samples = 0
         self._channel_names = tuple(c.name for c in channels)
         self._gaps: list[tuple[int, int]] = []  # recorded [start, end) ranges, for de-duplication
-        # "x": a recording is evidence; never overwrite one that exists.
-        self._file = h5py.File(path, "x", libver="latest")
+        # "x": a recording is evidence; never overwrite one that exists. The file format is pinned
+        # to HDF5 1.10 (the oldest that has SWMR): "latest" under an HDF5 2.x h5py writes object
+        # versions that the HDF5 1.10 inside MATLAB and the Debian h5dump cannot read.
+        self._file = h5py.File(path, "x", libver=fmt.HDF5_LIBVER)
         try:
             self._create_layout(
                 channels,
@@ -84,7 +86,8 @@ class RecordingStore:
         attrs["sample_rate_hz"] = float(sample_rate_hz)
         attrs["first_sample_index"] = int(first_sample_index)
         attrs["source"] = metadata.source
-        attrs["simulated"] = np.bool_(metadata.simulated)
+        # 0/1, not numpy's bool (an HDF5 enum that MATLAB reads as a cell of 'TRUE'/'FALSE').
+        attrs["simulated"] = np.uint8(metadata.simulated)
         attrs["software_version"] = metadata.software_version
         attrs["operator"] = metadata.operator
         attrs["notes"] = metadata.notes
@@ -140,15 +143,19 @@ class RecordingStore:
 
         events = f.create_group(fmt.EVENTS_GROUP)
         self._event_index = self._growable(events, "sample_index", np.dtype(np.int64), 256, 0)
-        self._event_kind = self._growable(events, "kind", fmt.KIND_DTYPE, 256, b"")
-        self._event_message = self._growable(events, "message", fmt.MESSAGE_DTYPE, 256, b"")
+        self._event_kind = self._growable(
+            events, "kind", fmt.fixed_string_type(fmt.KIND_LENGTH), 256, b""
+        )
+        self._event_message = self._growable(
+            events, "message", fmt.fixed_string_type(fmt.MESSAGE_LENGTH), 256, b""
+        )
         gaps = f.create_group(fmt.GAPS_GROUP)
         self._gap_first = self._growable(gaps, "first_index", np.dtype(np.int64), 256, 0)
         self._gap_count = self._growable(gaps, "count", np.dtype(np.int64), 256, 0)
 
     @staticmethod
     def _growable(
-        group: h5py.Group, name: str, dtype: np.dtype, chunk: int, fill: object
+        group: h5py.Group, name: str, dtype: np.dtype | h5py.Datatype, chunk: int, fill: object
     ) -> h5py.Dataset:
         return group.create_dataset(
             name, shape=(0,), maxshape=(None,), chunks=(chunk,), dtype=dtype, fillvalue=fill
@@ -213,11 +220,12 @@ class RecordingStore:
         for ds in (self._event_index, self._event_kind, self._event_message):
             ds.resize((end,))
         self._event_index[start:end] = np.array([e.sample_index for e in events], dtype=np.int64)
+        # One byte of each fixed-length string is its NUL terminator.
         self._event_kind[start:end] = np.array(
-            [fmt.encode_fixed(e.kind, fmt.KIND_LENGTH) for e in events], dtype=fmt.KIND_DTYPE
+            [fmt.encode_fixed(e.kind, fmt.KIND_LENGTH - 1) for e in events], dtype=fmt.KIND_DTYPE
         )
         self._event_message[start:end] = np.array(
-            [fmt.encode_fixed(e.message, fmt.MESSAGE_LENGTH) for e in events],
+            [fmt.encode_fixed(e.message, fmt.MESSAGE_LENGTH - 1) for e in events],
             dtype=fmt.MESSAGE_DTYPE,
         )
 

@@ -56,7 +56,8 @@ def test_root_and_channel_attributes_are_plain_hdf5(tmp_path: Path) -> None:
         assert f.attrs["format_version"] == fmt.FORMAT_VERSION
         assert f.attrs["start_time_utc"].endswith("Z")
         assert f.attrs["sample_rate_hz"] == RATE
-        assert bool(f.attrs["simulated"]) is True
+        # Plain 0/1, not numpy's bool (an HDF5 enum MATLAB reads as a cell of 'TRUE').
+        assert f.attrs["simulated"] == 1 and f.attrs.get_id("simulated").dtype == np.uint8
         assert f.attrs["test.unbalance_mass_kg"] == 0.5
         assert f.attrs["test.damper_configuration"] == "4 friction dampers"
         assert f["config"][()].decode() == metadata().config_text
@@ -66,6 +67,9 @@ def test_root_and_channel_attributes_are_plain_hdf5(tmp_path: Path) -> None:
         assert ds.attrs["sensor_serial"] == "SN0001"
         assert ds.attrs["physical_channel"] == "Dev1/ai1"
         assert f["events/kind"].dtype == np.dtype("S32")
+        assert f["events/message"].dtype == np.dtype(f"S{fmt.MESSAGE_LENGTH}")
+        # NUL-terminated, so h5dump prints the text, not a run of pad bytes.
+        assert f["events/message"].id.get_type().get_strpad() == h5py.h5t.STR_NULLTERM
 
 
 def test_lost_samples_read_as_nan_and_are_in_the_gaps_table(tmp_path: Path) -> None:
@@ -90,7 +94,7 @@ def test_events_keep_utf8_and_are_cut_to_their_fixed_length(tmp_path: Path) -> N
     writer = RecordingWriter(
         path, channels(), RATE, metadata(), clock=ManualClock(), first_index=50
     )
-    long_message = "é" * 300  # 600 bytes: cut at a character boundary to 256
+    long_message = "é" * 600  # 1200 bytes: cut at a character boundary, marked as cut
     with writer:
         writer.submit(block(50, 100))
         writer.add_event(60, "interlock", "spring cell over 900 N — drive disabled")
@@ -102,7 +106,8 @@ def test_events_keep_utf8_and_are_cut_to_their_fixed_length(tmp_path: Path) -> N
         assert rec.first_sample_index == 50
     assert events[0].sample_index == 10 and events[0].kind == "interlock"
     assert events[0].message == "spring cell over 900 N — drive disabled"
-    assert events[1].message == "é" * 128
+    assert events[1].message == "é" * 510 + "…"  # 1020 + 3 bytes, with the NUL: <= 1024
+    assert len(events[1].message.encode()) < fmt.MESSAGE_LENGTH
 
 
 def test_sim_traces_share_the_sample_time_base(tmp_path: Path) -> None:
