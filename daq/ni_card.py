@@ -141,7 +141,8 @@ class NidaqmxCard:
         self.device_name = device_name
         self.spec = spec
         self._nidaqmx = import_nidaqmx()
-        self._rate = float(config.sample_rate_hz)
+        self.requested_rate_hz = float(config.sample_rate_hz)
+        self._rate = self.requested_rate_hz  # until the driver says what it runs at
         self._block = config.samples_per_block
         self.buffer_size = buffer_size_for(self._rate, self._block)
         self._n_analog = len(config.analog_channels)
@@ -199,6 +200,12 @@ class NidaqmxCard:
                 sample_mode=constants.AcquisitionType.CONTINUOUS,
                 samps_per_chan=self.buffer_size,
             )
+            # DAQmx runs the clock at a rate its timebase divides down to (20 MHz / an integer
+            # on M Series: 3000 S/s becomes 2999.85 S/s); blocks carry the rate really used,
+            # or an hour's recording would be 0.2 s off.
+            coerced = float(self._ai_task.timing.samp_clk_rate)
+            if math.isfinite(coerced) and coerced > 0:
+                self._rate = coerced
             self._ai_task.in_stream.input_buf_size = self.buffer_size
             self._ai_reader = nidaqmx.stream_readers.AnalogMultiChannelReader(
                 self._ai_task.in_stream
@@ -250,7 +257,12 @@ class NidaqmxCard:
     @property
     def description(self) -> str:
         spec = self.spec
-        return f"NI {spec.product_type} {self.device_name} (nidaqmx, limits from {spec.source})"
+        rate = ""
+        if self._rate != self.requested_rate_hz:
+            rate = f", clock {self._rate:.6g} S/s for the {self.requested_rate_hz:g} asked"
+        return (
+            f"NI {spec.product_type} {self.device_name} (nidaqmx, limits from {spec.source}{rate})"
+        )
 
     @property
     def simulated(self) -> bool:

@@ -95,6 +95,7 @@ class FakeDriver:
     analog_writer: Any = None
     digital_writer: Any = None
     manager: mock.Mock = field(default_factory=mock.Mock)
+    coerce_rate: Callable[[float], float] = float
 
     def task(self, prefix: str) -> Any:
         (name,) = [n for n in self.tasks if n.startswith(prefix)]
@@ -112,8 +113,23 @@ def fake_driver() -> Iterator[FakeDriver]:
     def new_task(new_task_name: str = "", **_: object) -> Any:
         task = make_task()
         driver.tasks[new_task_name] = task
-        # One manager records the order of calls across tasks (counter armed before AI).
-        driver.manager.attach_mock(task.start, f"{new_task_name}.start")
+        # One manager records the order of calls across tasks (counter armed before AI, the
+        # callback registered before start, the drain read before stop).
+        for action in (
+            "start",
+            "stop",
+            "close",
+            "register_every_n_samples_acquired_into_buffer_event",
+        ):
+            driver.manager.attach_mock(getattr(task, action), f"{new_task_name}.{action}")
+        timing = task.timing
+
+        def configure_clock(rate: float, **__: object) -> None:
+            # DAQmx coerces the rate to one its timebase can divide down to; reading
+            # samp_clk_rate afterwards gives the rate the card really runs at.
+            timing.samp_clk_rate = driver.coerce_rate(rate)
+
+        timing.cfg_samp_clk_timing.side_effect = configure_clock
         return task
 
     task_class = mock.create_autospec(REAL_TASK, side_effect=new_task)
@@ -132,6 +148,12 @@ def fake_driver() -> Iterator[FakeDriver]:
         )
         driver.digital_writer = stack.enter_context(
             mock.patch.object(writers, "DigitalSingleChannelWriter", autospec=True)
+        )
+        manager = driver.manager
+        manager.attach_mock(driver.ai_reader.return_value.read_many_sample, "ai.read_many_sample")
+        manager.attach_mock(driver.analog_writer.return_value.write_one_sample, "ao.write")
+        manager.attach_mock(
+            driver.digital_writer.return_value.write_one_sample_one_line, "do.write"
         )
         yield driver
 

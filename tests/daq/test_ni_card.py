@@ -120,7 +120,7 @@ def test_configures_continuous_differential_ai_with_explicit_ranges(driver: Fake
     assert tach.in_stream.input_buf_size == buffer
     assert tach.timing.cfg_samp_clk_timing.call_args.kwargs["source"] == "/Dev1/ai/SampleClock"
     card.start()
-    assert [name for name, *_ in driver.manager.mock_calls] == [
+    assert [name for name, *_ in driver.manager.mock_calls if name.endswith(".start")] == [
         "hwm-tach-Dev1.start",
         "hwm-ai-Dev1.start",
     ]
@@ -135,7 +135,10 @@ def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDrive
     for _ in range(5):
         assert callback(None, 1, N, None) == 0
     reader = driver.ai_reader.return_value
-    assert reader.read_many_sample.call_args.kwargs["number_of_samples_per_channel"] == N
+    # Exactly N, and never waiting: the event says N are already in the buffer.
+    assert reader.read_many_sample.call_count == 5
+    for call in reader.read_many_sample.call_args_list:
+        assert call.kwargs == {"number_of_samples_per_channel": N, "timeout": 0.0}
     blocks = [card.read_block(timeout_s=0.0) for _ in range(5)]
     assert [b.first_index for b in blocks if b] == [0, N, 2 * N, 3 * N, 4 * N]
     for i, block in enumerate(blocks):
@@ -147,6 +150,43 @@ def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDrive
     assert not tach[:400].any() and np.all(tach[400:] == 10.0)
     with pytest.raises(DaqTimeoutError, match="no block from Dev1"):
         card.read_block(timeout_s=0.0)
+    card.stop()
+
+
+def test_the_callback_is_registered_before_start_and_stop_drains_before_stopping(
+    driver: FakeDriver,
+) -> None:
+    card = _open(driver)
+    card.start()
+    calls = [name for name, *_ in driver.manager.mock_calls]
+    register = "hwm-ai-Dev1.register_every_n_samples_acquired_into_buffer_event"
+    assert calls.index(register) < calls.index("hwm-ai-Dev1.start")
+    driver.callback()(None, 1, N, None)
+    driver.task("hwm-ai").in_stream.avail_samp_per_chan = 37
+    driver.manager.reset_mock()
+    card.stop()
+    order = [(name, args) for name, args, _ in driver.manager.mock_calls]
+    # The 37 samples still in the buffer are read while the task runs, then it stops, and only
+    # then do the outputs go safe: enable off first, then the setpoint to 0 V.
+    names = [name for name, _ in order]
+    assert names[0] == "ai.read_many_sample"
+    assert names.index("ai.read_many_sample") < names.index("hwm-ai-Dev1.stop")
+    assert names.index("hwm-ai-Dev1.stop") < names.index("do.write") < names.index("ao.write")
+    assert ("do.write", (False,)) in order and ("ao.write", (0.0,)) in order
+    assert [(b.first_index, b.n_samples) for b in card.drain()] == [(0, N), (N, 37)]
+
+
+def test_blocks_carry_the_rate_the_driver_coerced_the_clock_to(driver: FakeDriver) -> None:
+    # M Series: the sample clock is 20 MHz divided by an integer.
+    driver.coerce_rate = lambda rate: 20e6 / round(20e6 / rate)
+    card = _open(driver, sample_rate_hz=3000.0)
+    assert card.sample_rate_hz == pytest.approx(2999.85, abs=0.01)
+    assert card.requested_rate_hz == 3000.0
+    assert "clock 2999.85 S/s for the 3000 asked" in card.description
+    card.start()
+    driver.callback()(None, 1, N, None)
+    block = card.read_block(timeout_s=0.0)
+    assert block is not None and block.sample_rate_hz == card.sample_rate_hz
     card.stop()
 
 
