@@ -72,6 +72,49 @@ def _derivatives(
     return fastest
 
 
+# The regularised friction law switches sign within ±NEAR_STICK·ε of zero piston speed. A step
+# that jumps across that band gets each switch's impulse wrong, and the errors pile up in the
+# weakly damped horizontal mode; near stick, a step at the stability limit gets the creep wrong.
+# So the step shortens to land on the band's edge, crosses the band in a few steps, and stays
+# short while a piston creeps inside it.
+NEAR_STICK = 3.0
+STEPS_ACROSS_BAND = 4.0
+SHORTEST_STEP_FRACTION = 1.0 / 64.0
+CREEP_STEP_FRACTION = 1.0 / 8.0
+# Margin on the linear forecast of when a piston reaches the band (its acceleration changes).
+LOOKAHEAD = 1.5
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _step_length(
+    state: npt.NDArray[np.float64],
+    rates: npt.NDArray[np.float64],
+    axes: npt.NDArray[np.float64],
+    band: float,
+    regular: float,
+    inside: float,
+) -> float:
+    """The step to take from ``state`` (whose derivatives are ``rates``): at most ``regular``,
+    and at most ``inside`` while a piston is within the band."""
+    h = regular
+    shortest = min(regular * SHORTEST_STEP_FRACTION, inside)
+    for j in range(axes.shape[0]):
+        v = state[2] * axes[j, 0] + state[3] * axes[j, 1]
+        a = rates[2] * axes[j, 0] + rates[3] * axes[j, 1]
+        speed = abs(v)
+        if speed <= band:
+            # Inside the band: cross it in a few steps, or creep with short ones while stuck.
+            across = 2.0 * band / (STEPS_ACROSS_BAND * abs(a)) if a != 0.0 else regular
+            candidate = min(across, inside)
+        elif v * a < 0.0 and (speed - band) < LOOKAHEAD * abs(a) * h:
+            # Heading into the band within this step: stop at its edge.
+            candidate = (speed - band) / abs(a)
+        else:
+            continue
+        h = min(h, max(candidate, shortest))
+    return h
+
+
 @numba.njit(cache=True, nogil=True)
 def advance(
     state: npt.NDArray[np.float64],
@@ -83,13 +126,15 @@ def advance(
     axes: npt.NDArray[np.float64],
     counts: npt.NDArray[np.float64],
     max_step_s: float,
+    band_step_s: float,
     out: npt.NDArray[np.float64],
 ) -> float:
     """Advance ``state`` (in place) from ``time_s`` through every output time; fill ``out``.
 
     ω is taken linear between consecutive known points (the current one, then each output time),
-    so φ̈ is constant over each interval and φ is an exact quadratic in time. Returns the largest
-    piston speed met on the way.
+    so φ̈ is constant over each interval and φ is an exact quadratic in time. The step is the
+    largest that divides the interval into steps ≤ ``max_step_s``, shortened around the
+    friction law's switch (see ``_step_length``). Returns the largest piston speed met on the way.
     """
     k1 = np.empty(STATE_SIZE)
     k2 = np.empty(STATE_SIZE)
@@ -97,6 +142,7 @@ def advance(
     k4 = np.empty(STATE_SIZE)
     tmp = np.empty(STATE_SIZE)
     fastest = 0.0
+    band = NEAR_STICK * p[8]
     t = time_s
     w = omega_rad_s
     for i in range(out_times.shape[0]):
@@ -105,34 +151,41 @@ def advance(
         if interval > 0.0:
             alpha = (w_end - w) / interval
             n_sub = math.ceil(interval / max_step_s - 1e-9)
-            h = interval / n_sub
-            # Phase advance to mid-step and end of step; constant over the interval when α = 0.
-            half_turn = w * 0.5 * h + alpha * h * h / 8.0
-            full_turn = w * h + alpha * h * h / 2.0
-            cos_half = math.cos(half_turn)
-            sin_half = math.sin(half_turn)
-            cos_full = math.cos(full_turn)
-            sin_full = math.sin(full_turn)
-            for k in range(n_sub):
-                w0 = w + alpha * (k * h)
+            h_regular = interval / n_sub
+            # Phase advance over a regular step at constant speed: the same for the whole interval.
+            regular_half = w * 0.5 * h_regular
+            regular_full = w * h_regular
+            cos_rh = math.cos(regular_half)
+            sin_rh = math.sin(regular_half)
+            cos_rf = math.cos(regular_full)
+            sin_rf = math.sin(regular_full)
+            elapsed = 0.0
+            while interval - elapsed > 1e-9 * h_regular:
+                w0 = w + alpha * elapsed
+                c0 = math.cos(state[4])
+                s0 = math.sin(state[4])
+                speed = _derivatives(state, c0, s0, w0, alpha, p, axes, counts, k1)
+                if speed > fastest:
+                    fastest = speed
+                h = _step_length(state, k1, axes, band, h_regular, band_step_s)
+                if h > interval - elapsed:
+                    h = interval - elapsed
                 w_mid = w0 + alpha * (0.5 * h)
                 w1 = w0 + alpha * h
-                if alpha != 0.0 and k > 0:
+                if alpha == 0.0 and h == h_regular:
+                    full_turn = regular_full
+                    cos_half, sin_half, cos_full, sin_full = cos_rh, sin_rh, cos_rf, sin_rf
+                else:
                     half_turn = w0 * 0.5 * h + alpha * h * h / 8.0
                     full_turn = w0 * h + alpha * h * h / 2.0
                     cos_half = math.cos(half_turn)
                     sin_half = math.sin(half_turn)
                     cos_full = math.cos(full_turn)
                     sin_full = math.sin(full_turn)
-                c0 = math.cos(state[4])
-                s0 = math.sin(state[4])
                 c_mid = c0 * cos_half - s0 * sin_half
                 s_mid = s0 * cos_half + c0 * sin_half
                 c1 = c0 * cos_full - s0 * sin_full
                 s1 = s0 * cos_full + c0 * sin_full
-                speed = _derivatives(state, c0, s0, w0, alpha, p, axes, counts, k1)
-                if speed > fastest:
-                    fastest = speed
                 for n in range(STATE_SIZE):
                     tmp[n] = state[n] + 0.5 * h * k1[n]
                 _derivatives(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, k2)
@@ -145,6 +198,7 @@ def advance(
                 for n in range(STATE_SIZE):
                     state[n] += (h / 6.0) * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
                 state[4] += full_turn
+                elapsed += h
             t = out_times[i]
             w = w_end
         for n in range(STATE_SIZE):

@@ -24,8 +24,10 @@ _RK4_REAL_STABILITY = 2.785
 
 @dataclass(frozen=True, slots=True)
 class SolverSettings:
-    """Step control. The step is the smaller of ``max_step_s`` and a fraction of the explicit
-    stability limit set by the friction law's steepest slope (C2/ε at v = 0)."""
+    """Step control. The regular step is the smaller of ``max_step_s`` and a fraction of the
+    explicit stability limit set by the friction law's slope outside the switch band
+    (|v| > NEAR_STICK·ε); inside the band, where the slope peaks at C2/ε, steps are shortened to
+    that fraction of its own, much tighter, limit (see ``sim.kernel``)."""
 
     max_step_s: float = 1e-3
     stability_fraction: float = 0.7
@@ -49,6 +51,7 @@ class CompiledParameters:
     damper_axes: FloatArray
     spring_axes: FloatArray
     step_s: float
+    band_step_s: float
 
     @classmethod
     def build(cls, params: RigParameters, settings: SolverSettings) -> CompiledParameters:
@@ -75,13 +78,21 @@ class CompiledParameters:
             grouped[damper.axis] = grouped.get(damper.axis, 0) + 1
         axes = np.array(list(grouped) or [(0.0, 1.0)], dtype=np.float64).reshape(-1, 2)
         counts = np.array(list(grouped.values()) or [0], dtype=np.float64)
-        slope = float(np.sum(counts)) * (law.c2 / params.stick_velocity_m_s + law.c1)
-        rate = slope / params.tub_mass_kg
-        step = settings.max_step_s
-        if rate > 0:
-            step = min(step, settings.stability_fraction * _RK4_REAL_STABILITY / rate)
+        eps = params.stick_velocity_m_s
+        band = kernel.NEAR_STICK * eps
+        n_dampers = float(np.sum(counts))
+        # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
+        slope_inside = n_dampers * (law.c2 / eps + law.c1)
+        slope_outside = n_dampers * (law.c2 * eps * eps / (band * band + eps * eps) ** 1.5 + law.c1)
+        limit = settings.stability_fraction * _RK4_REAL_STABILITY * params.tub_mass_kg
+
+        def stable_step(slope: float) -> float:
+            return limit / slope if slope > 0 else math.inf
+
+        step = min(settings.max_step_s, stable_step(slope_outside))
+        band_step = min(step * kernel.CREEP_STEP_FRACTION, stable_step(slope_inside))
         damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
-        return cls(vector, axes, counts, damper_axes, springs, step)
+        return cls(vector, axes, counts, damper_axes, springs, step, band_step)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -186,6 +197,11 @@ class LiveModel:
         return self._compiled.step_s
 
     @property
+    def band_step_s(self) -> float:
+        """The longest step taken while a piston is inside the friction law's switch band."""
+        return self._compiled.band_step_s
+
+    @property
     def state(self) -> FloatArray:
         """A copy of x, y, vx, vy, phase, E_d."""
         return self._state.copy()
@@ -225,6 +241,7 @@ class LiveModel:
                 c.axes,
                 c.counts,
                 c.step_s,
+                c.band_step_s,
                 out,
             )
             self._time_s = float(times[-1])

@@ -24,9 +24,14 @@ def reference_states(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     method: str = "DOP853",
+    ramp_rpm_per_s: float = 0.0,
+    tangential: bool = True,
 ) -> FloatArray:
-    """(n, 6) states x, y, vx, vy, phase, E_d at ``times_s`` for a constant speed from rest."""
-    omega = rpm_to_rad_s(rpm)
+    """(n, 6) states x, y, vx, vy, phase, E_d at ``times_s`` from rest, the drum at ``rpm`` at
+    t = 0 and changing at ``ramp_rpm_per_s`` (0: the paper's constant speed). ``tangential=False``
+    drops the φ̈ part of the unbalance force, to show what it contributes."""
+    omega0 = rpm_to_rad_s(rpm)
+    alpha = rpm_to_rad_s(ramp_rpm_per_s)
     springs = np.array(params.spring_axes)
     stiffness = params.spring_stiffness_n_m * springs.T @ springs
     axes = np.array([d.axis for d in params.dampers]).reshape(-1, 2)
@@ -35,13 +40,16 @@ def reference_states(
     mass = params.tub_mass_kg
     m_r = params.unbalance_mass_kg * params.unbalance_radius_m
 
-    def rhs(_t: float, s: FloatArray) -> FloatArray:
+    def rhs(t: float, s: FloatArray) -> FloatArray:
         u, velocity, phase = s[0:2], s[2:4], s[4]
+        omega = omega0 + alpha * t
         v = axes @ velocity
         speed = np.abs(v)
         force = v / np.sqrt(v * v + eps * eps) * (law.c2 + law.c1 * speed + law.c0 * speed**2)
         total = -stiffness @ u - axes.T @ force
-        total += m_r * omega**2 * np.array([np.cos(phase), np.sin(phase)])
+        c, sn = np.cos(phase), np.sin(phase)
+        a = alpha if tangential else 0.0
+        total += m_r * np.array([omega**2 * c + a * sn, omega**2 * sn - a * c])
         return np.concatenate([velocity, total / mass, [omega, float(force @ v)]])
 
     solution = solve_ivp(

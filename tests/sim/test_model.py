@@ -30,6 +30,25 @@ def test_one_run_matches_the_adaptive_reference() -> None:
     assert result.trace.dissipated_energy_j[-1] == pytest.approx(reference[-1, 5], rel=5e-3)
 
 
+def test_spin_up_with_the_angular_acceleration_term_matches_the_reference() -> None:
+    # A fast ramp (300 rpm/s from 100 rpm) makes the φ̈ term of the unbalance force matter.
+    params = RigParameters()
+    times = np.arange(0, 3001) / 1000.0
+    speed = RampProfile(times_s=(0.0, 3.0), rpm=(100.0, 1000.0))
+    ours = LiveModel(params).advance(times, speed.omega_at(times)).states
+    reference = reference_states(params, 100.0, times, ramp_rpm_per_s=300.0, rtol=1e-9, atol=1e-11)
+    scale = np.max(np.abs(reference[:, 0:2]))
+    error = np.max(np.abs(ours[:, 0:2] - reference[:, 0:2]))
+    assert error < 1e-3 * scale
+    np.testing.assert_allclose(ours[:, 4], reference[:, 4], rtol=1e-9)
+    # Without φ̈ the response differs by far more than our error: the term is really there.
+    radial_only = reference_states(
+        params, 100.0, times, ramp_rpm_per_s=300.0, rtol=1e-9, atol=1e-11, tangential=False
+    )
+    contribution = np.max(np.abs(radial_only[:, 0:2] - reference[:, 0:2]))
+    assert contribution > 1e-2 * scale and contribution > 20 * error
+
+
 def test_streaming_in_blocks_equals_one_whole_run() -> None:
     params = RigParameters()
     times = np.arange(1, 4001) / 1000.0
@@ -104,10 +123,21 @@ def test_friction_regularisation_converges_as_its_scale_shrinks() -> None:
     assert abs(energies[0] / energies[2] - 1) < 1e-3
 
 
-def test_step_shrinks_with_the_regularisation_scale_for_stability() -> None:
-    coarse = LiveModel(RigParameters(stick_velocity_m_s=1e-3)).step_s
-    fine = LiveModel(RigParameters(stick_velocity_m_s=1e-4)).step_s
-    assert fine < coarse / 5
+def test_steps_shorten_inside_the_friction_switch_band_as_its_scale_shrinks() -> None:
+    coarse = LiveModel(RigParameters(stick_velocity_m_s=1e-3))
+    fine = LiveModel(RigParameters(stick_velocity_m_s=1e-4))
+    assert fine.step_s == coarse.step_s  # outside the band the law is no stiffer
+    assert fine.band_step_s < coarse.band_step_s / 3  # inside it, C2/ε sets the limit
+
+
+def test_crossing_the_switch_band_does_not_depend_on_the_output_grid() -> None:
+    # The step lands on the band's edge wherever the output samples fall: outputs at 1 kHz (1 ms
+    # steps) and at 10 kHz (0.1 ms steps) give the same motion to 0.1 % of its size.
+    params = RigParameters()
+    coarse = simulate(params, 800.0, 3.0, output_rate_hz=1000.0).trace
+    fine = simulate(params, 800.0, 3.0, output_rate_hz=10000.0).trace
+    size = float(np.max(np.abs(fine.states[:, 0:2])))
+    np.testing.assert_allclose(fine.states[::10, 0:2], coarse.states[:, 0:2], atol=1e-3 * size)
 
 
 def test_piston_speed_beyond_the_fit_is_flagged() -> None:
