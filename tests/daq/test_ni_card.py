@@ -10,6 +10,7 @@ from unittest import mock
 
 import nidaqmx
 import nidaqmx.constants as c
+import nidaqmx.stream_readers
 import numpy as np
 import pytest
 
@@ -33,6 +34,9 @@ from tests.daq.conftest import rig_config
 from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver, make_device
 
 N = 100
+# The real classes, kept before the fake driver patches them.
+REAL_AI_READER = nidaqmx.stream_readers.AnalogMultiChannelReader
+REAL_COUNTER_READER = nidaqmx.stream_readers.CounterReader
 
 
 def _config(**changes: Any) -> Any:
@@ -458,3 +462,40 @@ def test_a_real_device_lists_and_reports_limits() -> None:
         pytest.skip("no NI device attached")
     spec = read_device_spec(devices[0].name)
     assert spec.ai_max_multi_channel_rate_hz > 0
+
+
+def _real_reader(reader_class: Any, n_channels: int, fill: Any) -> Any:
+    """A real nidaqmx reader over an interpreter autospec, as nidaqmx's own unit tests do: the
+    package's array-shape checks and argument passing run, only the C library is replaced."""
+    from nidaqmx._base_interpreter import BaseInterpreter
+
+    interpreter = mock.create_autospec(BaseInterpreter, instance=True, spec_set=True)
+    interpreter.read_analog_f64.side_effect = fill
+    interpreter.read_counter_u32_ex.side_effect = fill
+    task = mock.NonCallableMock(_handle=object(), _interpreter=interpreter)
+    task._calculate_num_samps_per_chan.side_effect = lambda n: n
+    stream = mock.NonCallableMock(_task=task, num_chans=n_channels)
+    return reader_class(stream), interpreter
+
+
+def test_the_real_readers_accept_the_arrays_the_callback_passes(driver: FakeDriver) -> None:
+    def analog(handle: object, n: int, timeout: float, fill_mode: int, data: Any) -> Any:
+        data[...] = 0.25
+        return data, n
+
+    def counter(handle: object, n: int, timeout: float, fill_mode: int, data: Any) -> Any:
+        data[...] = np.arange(n, dtype=np.uint32) // 50
+        return data, n
+
+    card = _open(driver)
+    ai, ai_interpreter = _real_reader(REAL_AI_READER, 7, analog)
+    ci, _ = _real_reader(REAL_COUNTER_READER, 1, counter)
+    card._ai_reader, card._ci_reader = ai, ci
+    card.start()
+    assert driver.callback()(None, 1, N, None) == 0
+    block = card.read_block(timeout_s=0.0)  # no error: shapes and dtypes passed nidaqmx's checks
+    assert block is not None and np.all(block.volts[:7] == 0.25)
+    (call,) = ai_interpreter.read_analog_f64.call_args_list
+    assert call.args[1:4] == (N, 0.0, c.FillMode.GROUP_BY_CHANNEL.value)
+    assert call.args[4].shape == (7, N) and call.args[4].dtype == np.float64
+    card.stop()
