@@ -369,3 +369,61 @@ def test_blocks_are_contiguous_and_a_finite_run_is_exact(
         expected = got.end_index
     card.stop()
     assert expected == total
+
+
+def test_at_rest_each_input_reads_its_zero_offset_plus_its_noise() -> None:
+    sensors = SimulatedSensors()
+    still = dataclasses.replace(default_true_parameters(), unbalance_mass_kg=0.0)
+    card = _card(rig=VirtualRig(true_parameters=still, sensors=sensors), realtime=False)
+    card.start()
+    data = np.hstack([b.volts for b in _read(card, 20)])  # 4000 samples a channel
+    card.stop()
+    names = card.channel_names
+    preload_v = still.spring_preload_n / sensors.spring_cell_n_per_v + sensors.spring_cell_zero_v
+    expected = {
+        "lvdt_x": (0.0, sensors.lvdt_noise_v),
+        "lvdt_y": (0.0, sensors.lvdt_noise_v),
+        "spring_right": (preload_v, sensors.load_cell_noise_v),
+        "spring_left": (preload_v, sensors.load_cell_noise_v),
+        "damper_0": (sensors.damper_cell_zero_v, sensors.load_cell_noise_v),
+        "damper_1": (sensors.damper_cell_zero_v, sensors.load_cell_noise_v),
+        "damper_2": (sensors.damper_cell_zero_v, sensors.load_cell_noise_v),
+    }
+    for name, (mean_v, noise_v) in expected.items():
+        row = data[names.index(name)]
+        # 4000 samples: the mean within 4 standard errors, the std within 5 %.
+        assert row.mean() == pytest.approx(mean_v, abs=4 * noise_v / math.sqrt(row.size)), name
+        assert row.std() == pytest.approx(noise_v, rel=0.05), name
+    assert not data[names.index("speed")].any()  # the drum does not turn
+
+
+def test_an_input_beyond_its_range_reads_the_end_code() -> None:
+    # The spring cell's preload (≈ 1.6 V) on the ±1 V range: every sample is the top code.
+    channels = (
+        AnalogInputChannel("spring_right", "ai2", "differential", 1.0),
+        AnalogInputChannel("lvdt_x", "ai0", "differential", 0.5),
+    )
+    card = _card(config=dataclasses.replace(rig_config(), channels=channels), realtime=False)
+    _spin(card, 600.0)
+    card.start()
+    data = np.hstack([b.volts for b in _read(card, 60)][-10:])
+    card.stop()
+    assert np.all(data[0] == 1.0 - 1.0 / 32768)
+    # The LVDT swings ±1 V at 600 rpm; on ±0.5 V it clips at both ends of the code range.
+    assert data[1].max() == 0.5 - 0.5 / 32768 and data[1].min() == -0.5
+
+
+def test_the_lvdt_clips_at_the_end_of_its_stroke() -> None:
+    # A ±2 mm stroke (±0.4 V) against the ±5 mm orbit at 600 rpm; read on ±10 V, so the flat
+    # tops are the transducer's, not the ADC's.
+    sensors = SimulatedSensors(lvdt_stroke_m=0.002)
+    channels = (AnalogInputChannel("lvdt_x", "ai0", "differential", 10.0),)
+    config = dataclasses.replace(rig_config(), channels=channels)
+    card = _card(config=config, rig=VirtualRig(sensors=sensors), realtime=False)
+    _spin(card, 600.0)
+    card.start()
+    x = np.hstack([b.channel("lvdt_x") for b in _read(card, 60)][-10:])
+    card.stop()
+    noise = 5 * sensors.lvdt_noise_v
+    assert 0.4 - noise < x.max() < 0.4 + noise and -0.4 - noise < x.min() < -0.4 + noise
+    assert np.mean(np.abs(x) > 0.4 - noise) > 0.2  # flat tops: much of each turn at the stops
