@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import sys
+import types
 from pathlib import Path
 
+import numpy as np
+import pytest
+
+from daq.clock import ManualClock
+from recordings import RecordingWriter
 from recordings import format as fmt
+
+from .support import NAMES, RATE, block, channels, expected, metadata
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "recording-format.md"
 
@@ -30,3 +39,41 @@ def test_the_document_names_every_group_and_limit() -> None:
     assert f"fixed {fmt.KIND_LENGTH}-byte" in text and f"fixed {fmt.MESSAGE_LENGTH}-byte" in text
     assert f"{fmt.OVERVIEW_BASE} × {fmt.OVERVIEW_RATIO}^k" in text
     assert f"k = 0 … {fmt.OVERVIEW_LEVELS - 1}" in text
+
+
+def _python_example() -> str:
+    text = DOC.read_text(encoding="utf-8")
+    start = text.index("```python\n") + len("```python\n")
+    return text[start : text.index("```", start)]
+
+
+class _FakeDataFrame:
+    """Just enough of pandas.DataFrame for the document's example (pandas is not a dependency)."""
+
+    def __init__(self, columns: dict[str, object]) -> None:
+        self.columns = columns
+        self.index: object = None
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values())))  # type: ignore[arg-type]
+
+
+def test_the_python_example_reads_a_recording_without_hwm_rig(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "run.h5"
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock())
+    with writer:
+        writer.submit(block(0, 250))
+        writer.add_event(10, "mark", "dwell é")
+    monkeypatch.setitem(sys.modules, "pandas", types.SimpleNamespace(DataFrame=_FakeDataFrame))
+    scope: dict[str, object] = {}
+    exec(_python_example().replace('"run.h5"', repr(str(path))), scope)
+    df, events = scope["df"], scope["events"]
+    assert isinstance(df, _FakeDataFrame) and isinstance(events, _FakeDataFrame)
+    assert list(df.columns) == list(NAMES)  # acquisition order
+    np.testing.assert_array_equal(
+        np.vstack([df.columns[n] for n in NAMES]), expected([block(0, 250)], 250)
+    )
+    np.testing.assert_allclose(df.index, np.arange(250) / RATE)  # type: ignore[arg-type]
+    assert events.columns["message"] == ["dwell é"] and events.columns["kind"] == ["mark"]
