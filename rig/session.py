@@ -85,6 +85,13 @@ SETPOINT_TRACE = "setpoint_rpm"
 SPEED_TRACE = "speed_rpm"
 
 
+class ControlRefused(RuntimeError):
+    """An operator command the session will not carry out; the message says why."""
+
+
+ControlMode = Literal["profile", "manual", "none"]
+
+
 @dataclass(frozen=True, slots=True)
 class SessionEvent:
     sample_index: int
@@ -125,6 +132,8 @@ class Snapshot:
     error: str | None
     block_arrival: float  # clock time the newest block was read
     published: float  # clock time this snapshot was made
+    drive_enabled: bool = False
+    control: ControlMode = "none"  # who sets the speed: the profile, the operator, or nobody
 
 
 @dataclass(frozen=True, slots=True)
@@ -292,9 +301,18 @@ class Session:
         )
         self.alarms = AlarmMonitor(config.alarms)
         self.interlock = Interlock(outputs, self._on_trip)
-        self._controls = (
-            outputs is not None and profile is not None and config.speed_setpoint is not None
+        # The session can drive the rig when it has outputs and a setpoint; a profile makes it
+        # do so by itself, the operator API (command_speed, ...) by hand.
+        self._can_drive = outputs is not None and config.speed_setpoint is not None
+        self._controls = self._can_drive and profile is not None
+        self._control_lock = threading.Lock()
+        self._requests: list[tuple[str, float]] = []  # applied by the session thread
+        self._mode: ControlMode = (
+            "profile" if self._controls else ("manual" if self._can_drive else "none")
         )
+        self._manual_rpm = 0.0
+        self._drive_enabled = False
+        self._setpoint_written = 0.0
 
         display_names = (
             *(c.name for c in config.channels),
@@ -327,7 +345,7 @@ class Session:
         )
         # The session knows where the drum should be when it drives the rig, or when a replay
         # brings the run's setpoints: the LVDT estimate then has a prior (rig/speed_estimate.py).
-        self._has_prior = self._controls or setpoint_trace is not None
+        self._has_prior = self._can_drive or setpoint_trace is not None
         self._last_speed: SpeedEstimate | None = None
         self._speed_sources: set[str] = set()
         self._last_arrival = 0.0
@@ -376,6 +394,50 @@ class Session:
     def orbit(self) -> tuple[FloatArray, FloatArray] | None:
         """The last revolution's orbit, measured and model, (2, 64) each in metres."""
         return self.comparison.last_orbit
+
+    # -- operator control (any thread) ---------------------------------------------------------
+    #
+    # Each request is checked here (a refusal raises ControlRefused at once) and carried out by
+    # the session thread where the profile's setpoint is written, after the block in hand: so it
+    # acts from the next block (within ~0.1 s), is recorded as an event at the first sample it
+    # acts on, and a replay sees the same setpoints. After an interlock trip every request is
+    # refused until ``interlock.reset()``; a reset leaves the drive disabled at 0 rpm under
+    # manual control, so the drum restarts only when the operator asks.
+
+    def command_speed(self, rpm: float) -> None:
+        """Set the speed by hand (pauses the profile until ``resume_profile``)."""
+        limit = self.max_rpm
+        if not (math.isfinite(rpm) and 0.0 <= rpm <= limit):
+            raise ControlRefused(f"speed {rpm!r} rpm: must be 0–{limit:g} rpm")
+        self._request("speed", float(rpm))
+
+    def set_drive_enabled(self, enabled: bool) -> None:
+        """Switch the drive enable line; disabling lets the drum brake to a stop."""
+        self._request("enable", 1.0 if enabled else 0.0)
+
+    def resume_profile(self) -> None:
+        """Hand the speed back to the profile, at the point the run has reached in it."""
+        if self.profile is None:
+            raise ControlRefused("this run has no spin profile to resume")
+        self._request("profile", 0.0)
+
+    @property
+    def max_rpm(self) -> float:
+        """The highest speed the setpoint output can command."""
+        sp = self.config.speed_setpoint
+        return sp.max_volts / sp.volts_per_rpm if sp is not None else 0.0
+
+    def _request(self, kind: str, value: float) -> None:
+        if not self._can_drive:
+            raise ControlRefused("this session does not drive the rig (no outputs or setpoint)")
+        if self._done.is_set():
+            raise ControlRefused("the run has ended")
+        with self._control_lock:
+            if self.interlock.tripped:
+                raise ControlRefused(
+                    f"the interlock is tripped ({self.interlock.reason}); reset it first"
+                )
+            self._requests.append((kind, value))
 
     def mark(self, message: str) -> None:
         """An operator's mark at the newest sample (recorded)."""
@@ -555,17 +617,55 @@ class Session:
         self._event(sample_index, "interlock", f"interlock tripped: {reason}")
 
     def _command(self, time_s: float, first: bool = False) -> None:
-        """Write the profile's setpoint for the next block (and enable the drive at the start)."""
-        if not self._controls or self.interlock.tripped:
-            self._commanded_rpm = 0.0 if self.interlock.tripped else self._commanded_rpm
+        """Write the setpoint (and enable) for the next block: the operator's requests since
+        the last block, then the profile's or the operator's speed. After a trip nothing is
+        written (the interlock has made the outputs safe) and control falls back to manual."""
+        if not self._can_drive:
             return
-        assert self.outputs is not None and self.profile is not None
-        rpm = self.profile.rpm_at(time_s)
-        self.outputs.set_speed_setpoint_rpm(rpm)
-        if first:
-            self.outputs.set_drive_enable(True)
-            self._event(0, "drive", f"drive enabled; profile: {self.profile.name}")
-        self._commanded_rpm = rpm
+        assert self.outputs is not None
+        index = self._acquired
+        with self._control_lock:
+            requests, self._requests = self._requests, []
+            tripped = self.interlock.tripped
+        if tripped:
+            self._mode, self._manual_rpm, self._drive_enabled = "manual", 0.0, False
+            self._commanded_rpm = self._setpoint_written = 0.0  # what safe_state wrote
+            for kind, _ in requests:  # made just before the trip
+                self._event(index, "operator", f"operator {kind} request dropped: interlock")
+            return
+        enable = self._drive_enabled
+        if first and self._mode == "profile":
+            enable = True
+        for kind, value in requests:
+            if kind == "speed":
+                self._mode, self._manual_rpm = "manual", value
+                self._event(index, "operator", f"operator: speed set to {value:g} rpm")
+            elif kind == "enable":
+                enable = value > 0.5
+                self._event(
+                    index, "operator", f"operator: drive {'enabled' if enable else 'disabled'}"
+                )
+            elif kind == "profile" and self.profile is not None:
+                self._mode = "profile"
+                self._event(
+                    index,
+                    "operator",
+                    f"operator: profile resumed at {index / self.rate:.2f} s "
+                    f"({self.profile.rpm_at(time_s):g} rpm)",
+                )
+        rpm = self._manual_rpm
+        if self._mode == "profile" and self.profile is not None:
+            rpm = self.profile.rpm_at(time_s)
+        if first or rpm != self._setpoint_written:
+            self.outputs.set_speed_setpoint_rpm(rpm)
+            self._setpoint_written = rpm
+        if enable != self._drive_enabled or (first and enable):
+            self.outputs.set_drive_enable(enable)
+            if first and self.profile is not None and self._mode == "profile":
+                self._event(0, "drive", f"drive enabled; profile: {self.profile.name}")
+        self._drive_enabled = enable
+        # What the drive is asked for: its setpoint while enabled, a stop otherwise.
+        self._commanded_rpm = rpm if enable else 0.0
 
     def _setpoint_rpm(self, block: Block) -> FloatArray:
         """The setpoint in force at each sample of the block (written after the previous block),
@@ -723,7 +823,7 @@ class Session:
             return
         rpm = omega * RPM_PER_RAD_S
         quantities: dict[str, FloatArray | float] = {"speed_rpm": rpm}
-        if speed.source in ("tach", "monitor") and self._controls:
+        if speed.source in ("tach", "monitor") and self._can_drive:
             quantities["speed_error_rpm"] = np.abs(rpm - expected_rpm)
         if math.isfinite(residual_mm):
             quantities["model_residual_mm"] = residual_mm
@@ -770,4 +870,6 @@ class Session:
             error=self._error,
             block_arrival=arrival,
             published=self._now(),
+            drive_enabled=self._drive_enabled and not self.interlock.tripped,
+            control=self._mode,
         )
