@@ -37,10 +37,10 @@ from daq.sensors import FloatArray
 from daq.tach import TachDecoder
 
 DRIVER_HELP = (
-    "the NI-DAQmx driver is not installed: install it from https://www.ni.com/en/support/"
-    "downloads/drivers/download.ni-daq-mx.html (Windows, or the Linux repository), or on a "
-    "supported Linux run `python -m nidaqmx installdriver`; the simulated card (device 'sim') "
-    "works without it"
+    "the NI-DAQmx driver is not installed. Get it from https://www.ni.com/en/support/downloads/"
+    "drivers/download.ni-daq-mx.html (Windows, or NI's Linux repository), or on a supported "
+    "Linux run `python -m nidaqmx installdriver`. The simulated card (device 'sim') works "
+    "without it."
 )
 
 OVERFLOW_CODES = frozenset({-200279, -200361})
@@ -59,7 +59,7 @@ def import_nidaqmx() -> ModuleType:
         import nidaqmx.system
     except ImportError as error:
         raise DriverMissingError(
-            f"the nidaqmx Python package is missing ({error}): `pip install nidaqmx`, then "
+            f"the nidaqmx Python package is missing ({error}): `pip install nidaqmx`; if "
             + DRIVER_HELP
         ) from error
     return nidaqmx
@@ -113,7 +113,10 @@ def list_ni_devices() -> list[NiDeviceInfo]:
             )
         return infos
     except Exception as error:
-        raise map_daqmx_error(error, "listing NI devices") from error
+        mapped = map_daqmx_error(error, "listing NI devices")
+        if isinstance(mapped, DriverMissingError):
+            raise DriverMissingError(DRIVER_HELP) from error  # the whole message, no context
+        raise mapped from error
 
 
 def read_device_spec(device_name: str, fallback: DeviceSpec = USB_6251) -> DeviceSpec:

@@ -4,9 +4,11 @@ them."""
 from __future__ import annotations
 
 import argparse
+import math
+import textwrap
 from typing import Any
 
-from daq import list_devices
+from daq import DeviceSpec, list_devices
 from rig.cli_support import print_json
 
 
@@ -21,6 +23,31 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run_devices)
 
 
+def _limits(spec: DeviceSpec) -> list[tuple[str, str]]:
+    """What a lab engineer checks a wiring plan against, one labelled line each."""
+    ai = spec.ai_physical_channels
+    n_diff = spec.n_differential
+    pairs = ""
+    if 0 < n_diff < len(ai):
+        pairs = f" ({ai[0]}–{ai[n_diff - 1]}, negatives {ai[n_diff]}–{ai[-1]})"
+    return [
+        (
+            "AI",
+            f"{len(ai)} single-ended / {n_diff} differential{pairs}, {spec.ai_resolution_bits}-bit",
+        ),
+        ("ranges", ", ".join(f"±{r:g}" for r in spec.ai_voltage_ranges_v) + " V"),
+        (
+            "rate",
+            f"{spec.ai_max_single_channel_rate_hz / 1e6:.2f} MS/s on one channel, "
+            f"{spec.ai_max_multi_channel_rate_hz / 1e6:.2f} MS/s aggregate "
+            f"({math.floor(spec.ai_max_multi_channel_rate_hz / 7):,} S/s each on 7 channels)",
+        ),
+        ("AO", f"{', '.join(spec.ao_physical_channels)} (±{spec.ao_max_volts:g} V)"),
+        ("DIO", f"{len(spec.do_lines)} lines, {spec.do_lines[0]}–{spec.do_lines[-1]}"),
+        ("counters", f"{', '.join(spec.counters)} ({spec.counter_bits}-bit)"),
+    ]
+
+
 def run_devices(args: argparse.Namespace) -> int:
     listing = list_devices()
     sim_name, spec = listing.simulated
@@ -29,12 +56,15 @@ def run_devices(args: argparse.Namespace) -> int:
         "product_type": spec.product_type,
         "ai_channels": len(spec.ai_physical_channels),
         "ai_differential_channels": spec.n_differential,
+        "ai_resolution_bits": spec.ai_resolution_bits,
         "ai_max_multi_channel_rate_hz": spec.ai_max_multi_channel_rate_hz,
         "ai_max_single_channel_rate_hz": spec.ai_max_single_channel_rate_hz,
         "ai_voltage_ranges_v": list(spec.ai_voltage_ranges_v),
         "ao_channels": list(spec.ao_physical_channels),
+        "ao_max_volts": spec.ao_max_volts,
         "do_lines": len(spec.do_lines),
         "counters": list(spec.counters),
+        "counter_bits": spec.counter_bits,
     }
     ni = [
         {"name": name, "product_type": product, "serial_number": serial, "is_simulated": is_sim}
@@ -45,19 +75,29 @@ def run_devices(args: argparse.Namespace) -> int:
             {"ni_devices": ni, "driver_message": listing.driver_message, "simulated": simulated}
         )
         return 0
-    print("NI devices:")
     if listing.driver_message is not None:
-        print(f"  none: {listing.driver_message}")
+        print("NI devices: none")
+        message = listing.driver_message
+        print(
+            textwrap.fill(
+                message[:1].upper() + message[1:],
+                96,
+                initial_indent="  ",
+                subsequent_indent="  ",
+                break_on_hyphens=False,
+                break_long_words=False,
+            )
+        )
+    else:
+        print("NI devices:")
     for device in ni:
         serial = f", serial {device['serial_number']:X}" if device["serial_number"] else ""
         flag = " (NI-DAQmx simulated device)" if device["is_simulated"] else ""
         print(f"  {device['name']}: {device['product_type']}{serial}{flag}")
     print("Simulated card:")
     print(
-        f"  {sim_name}: simulated NI {spec.product_type} on the virtual rig "
-        f"({len(spec.ai_physical_channels)} SE / {spec.n_differential} differential AI, "
-        f"{spec.ai_resolution_bits}-bit, {spec.ai_max_multi_channel_rate_hz / 1e6:g} MS/s "
-        f"aggregate, {len(spec.ao_physical_channels)} AO, {len(spec.do_lines)} DIO lines, "
-        f"{len(spec.counters)} counters)"
+        f"  {sim_name}: simulated NI {spec.product_type} on the virtual rig (--device {sim_name})"
     )
+    for label, text in _limits(spec):
+        print(f"    {label:<9} {text}")
     return 0

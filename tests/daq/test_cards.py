@@ -75,11 +75,26 @@ def test_list_devices_says_why_there_are_no_ni_devices() -> None:
 def test_hwm_devices(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["devices"]) == 0
     text = capsys.readouterr().out
-    assert "NI devices:" in text and "driver is not installed" in text
-    assert "sim: simulated NI USB-6251" in text and "8 differential AI" in text
+    lines = text.splitlines()
+    assert lines[0] == "NI devices: none"
+    assert lines[1] == "  The NI-DAQmx driver is not installed. Get it from"
+    assert "`python -m nidaqmx installdriver`" in text and "ni.com" in text
+    assert all(len(line) <= 100 for line in lines)
+    assert "  sim: simulated NI USB-6251 on the virtual rig (--device sim)" in lines
+    assert (
+        "    AI        16 single-ended / 8 differential (ai0–ai7, negatives ai8–ai15), 16-bit"
+        in lines
+    )
+    assert "    ranges    ±10, ±5, ±2, ±1, ±0.5, ±0.2, ±0.1 V" in lines
+    assert (
+        "    rate      1.25 MS/s on one channel, 1.00 MS/s aggregate (142,857 S/s each on 7 "
+        "channels)" in lines
+    )
+    assert "    counters  ctr0, ctr1 (32-bit)" in lines
     assert main(["devices", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["ni_devices"] == [] and "installdriver" in report["driver_message"]
+    assert report["driver_message"].startswith("the NI-DAQmx driver is not installed")
     assert report["simulated"]["ai_max_multi_channel_rate_hz"] == 1e6
     assert report["simulated"]["ai_voltage_ranges_v"][0] == 10.0
 
@@ -117,7 +132,7 @@ def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
     with mock.patch("daq.cards.list_ni_devices", return_value=found):
         assert main(["devices"]) == 0
         text = capsys.readouterr().out
-        assert "Dev1: USB-6251, serial 1A2B" in text
+        assert text.startswith("NI devices:\n  Dev1: USB-6251, serial 1A2B\n")
         assert "Sim2: PCIe-6251 (NI-DAQmx simulated device)" in text
         assert "none:" not in text
         assert main(["devices", "--json"]) == 0
@@ -129,3 +144,15 @@ def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
             "serial_number": 0x1A2B,
             "is_simulated": False,
         }
+
+
+def test_hwm_devices_when_the_driver_reports_none(capsys: pytest.CaptureFixture[str]) -> None:
+    from unittest import mock
+
+    with mock.patch("daq.cards.list_ni_devices", return_value=[]):
+        assert main(["devices"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[:2] == [
+        "NI devices: none",
+        "  The NI-DAQmx driver is installed but reports no devices",
+    ]
