@@ -4,9 +4,12 @@ The import is lazy (inside functions), so the project runs on a machine without 
 driver; anything that needs the driver raises DriverMissingError saying how to get it.
 
 Acquisition follows nidaqmx-python's and labscript's pattern: continuous hardware-timed AI, an
-every-N-samples callback on the driver's thread that reads exactly N samples into a fresh
-(channels × N) float64 array and queues the block (it never waits, catches everything, returns 0),
-a buffer that holds a whole number of blocks, and a drain of what is left before stopping.
+every-N-samples callback on the driver's thread that reads exactly N samples with
+``read_many_sample`` into a (channels × N) float64 array allocated for that block and queues the
+block (catches everything, returns 0), a buffer that holds a whole number of blocks, and a drain
+of what is left before stopping. The AI read never waits (timeout 0: the event says the N samples
+are there); with a tach, the counts latched on the same clock edges come by their own transfer
+and are waited for at most one block period, so the callback can be held that long.
 """
 
 from __future__ import annotations
