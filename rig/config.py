@@ -57,7 +57,9 @@ DERIVED_QUANTITIES: Mapping[str, str] = {
     "speed_rpm": "drum speed in use, rpm",
     "speed_error_rpm": "|measured speed − setpoint|, rpm (needs a tach or speed monitor)",
     "damper_force_n": "largest |damper force| of all damper cells, N",
-    "model_residual_mm": "RMS of measured − model displacement over a block, mm",
+    "model_residual_mm": "RMS of measured − model displacement over a block, mm (steady spin)",
+    "model_residual_pct": "RMS of measured − model orbit (each centred) over a block, % of the "
+    "model orbit's RMS radius (steady spin)",
 }
 
 

@@ -346,6 +346,8 @@ class Session:
         # The session knows where the drum should be when it drives the rig, or when a replay
         # brings the run's setpoints: the LVDT estimate then has a prior (rig/speed_estimate.py).
         self._has_prior = self._can_drive or setpoint_trace is not None
+        self._steady_from = 0  # first sample of the current steady-speed stretch
+        self._settle_samples = round(settings.residual_settle_s * self.rate)
         self._last_speed: SpeedEstimate | None = None
         self._speed_sources: set[str] = set()
         self._last_arrival = 0.0
@@ -716,14 +718,22 @@ class Session:
         trace = self.model.advance(times, omega)
         x = si[self._ix] if self._ix is not None else None
         y = si[self._iy] if self._iy is not None else None
-        residual_mm = math.nan
+        residual_mm = residual_pct = math.nan
         if x is not None and y is not None:
             offset, model_radius = orbit_phase_offset(x, y, trace.x_m, trace.y_m)
             measured_radius = float(np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2)))
             minimum = self.config.session.min_orbit_mm * 1e-3
             if measured_radius >= minimum and model_radius >= minimum:
                 self.model.shift_phase(self.config.session.phase_gain * offset)
-            residual_mm = float(np.sqrt(np.mean((x - trace.x_m) ** 2 + (y - trace.y_m) ** 2)) * 1e3)
+            if self._residual_armed(block, expected_rpm, omega):
+                residual_mm = float(
+                    np.sqrt(np.mean((x - trace.x_m) ** 2 + (y - trace.y_m) ** 2)) * 1e3
+                )
+                if model_radius >= minimum:
+                    # centred: an LVDT's zero (where it is mounted) is no disagreement
+                    dx = (x - x.mean()) - (trace.x_m - trace.x_m.mean())
+                    dy = (y - y.mean()) - (trace.y_m - trace.y_m.mean())
+                    residual_pct = float(np.sqrt(np.mean(dx * dx + dy * dy))) / model_radius * 100
 
         spring_forces = trace.spring_forces_n
         damper_forces = trace.damper_forces_n
@@ -737,7 +747,7 @@ class Session:
             elif c.sensor == "damper_cell" and c.damper is not None:
                 model_rows[c.name] = damper_forces[c.damper]
 
-        self._derived_alarms(block, omega, expected_rpm, speed, residual_mm)
+        self._derived_alarms(block, omega, expected_rpm, speed, residual_mm, residual_pct)
 
         if self._sink is not None:
             sim: dict[str, FloatArray] = {SETPOINT_TRACE: setpoint_rpm}
@@ -793,6 +803,17 @@ class Session:
         self.latencies_s.append(snapshot.published - arrival)
         self._push_frame(snapshot)
 
+    def _residual_armed(self, block: Block, expected_rpm: FloatArray, omega: FloatArray) -> bool:
+        """The model-residual alarms watch steady spin only: the drive has held one speed for
+        ``residual_settle_s`` (the speed in use when the session has no setpoint). During a
+        ramp, and while the tub breaks free of its dampers, its free vibration is a residual
+        the model is not meant to follow."""
+        rpm = expected_rpm if self._has_prior else omega * RPM_PER_RAD_S
+        low, high = float(rpm.min()), float(rpm.max())
+        if low < 1.0 or high - low > 0.01 * high:
+            self._steady_from = block.end_index
+        return (block.end_index - self._steady_from) >= self._settle_samples
+
     def _measured_alarms(self, block: Block, units: FloatArray, si: FloatArray) -> None:
         """Alarms on what was measured, evaluated before anything else is done with the block,
         so that a trip follows the crossing sample's arrival by microseconds."""
@@ -815,6 +836,7 @@ class Session:
         expected_rpm: FloatArray,
         speed: SpeedEstimate,
         residual_mm: float,
+        residual_pct: float,
     ) -> None:
         """Alarms on the speed and on the model's residual, once those are known. The speed
         error is against where the drive should have taken the drum (its ramp-limited
@@ -827,6 +849,8 @@ class Session:
             quantities["speed_error_rpm"] = np.abs(rpm - expected_rpm)
         if math.isfinite(residual_mm):
             quantities["model_residual_mm"] = residual_mm
+        if math.isfinite(residual_pct):
+            quantities["model_residual_pct"] = residual_pct
         for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):
             self._alarm_event(t)
 

@@ -49,6 +49,24 @@ def test_default_run_records_every_sample(default_run: tuple[Session, RunResult,
         assert "[channels.lvdt_x]" in rec.metadata.config_text
         kinds = [e.kind for e in rec.events]
         assert kinds[0] == "start" and "calibration" in kinds and kinds[-1] == "end"
+        # The default alarms stay quiet on a healthy rig: no warning during the spin-up (the
+        # model-residual warning used to fire on every run while the tub broke free).
+        assert "alarm" not in kinds
+
+
+def test_model_residual_warns_in_steady_spin_only() -> None:
+    def change(d: dict[str, Any]) -> None:  # the rig's unbalance twice the model's
+        d["simulated"]["parameters"]["unbalance_radius_m"] = 0.5
+
+    config = config_with(change)
+    session, _, _ = sim_session(config, 7.0, None, profile=ramp_hold(400, ramp_s=3.0, hold_s=10))
+    result = session.run()
+    alarms = [e for e in result.events if e.kind == "alarm"]
+    assert [e.message.split(":")[0] for e in alarms] == ["model residual"]
+    # armed once the drive has held 400 rpm (from 3.0 s) for residual_settle_s (2 s)
+    assert alarms[0].sample_index == pytest.approx(5.0 * config.sample_rate_hz, abs=1000)
+    value = float(alarms[0].message.split("model_residual_pct = ")[1].split(",")[0])
+    assert "warning" in alarms[0].message and value > 100.0  # healthy: ~4 %
 
 
 def test_measured_follows_true_physics_and_model_the_nominal(
