@@ -17,7 +17,6 @@ import numpy as np
 import numpy.typing as npt
 from nptdms import TdmsFile
 
-from daq.block import Block
 from recordings.base import RecordingBase
 from recordings.errors import RecordingFormatError, TdmsChannelError
 from recordings.metadata import ChannelInfo, RecordingMetadata
@@ -180,6 +179,10 @@ def import_tdms(
     block_samples: int = 100_000,
 ) -> Path:
     """Convert a TDMS file into an HDF5 recording written by the same writer (with overview)."""
+    # Deferred: any daq import runs daq/__init__ (the simulated card, numba); opening a TDMS
+    # file for reading needs none of it.
+    from daq.block import Block
+
     with open_tdms(tdms_path, channel_map, sample_rate_hz) as tdms:
         meta = metadata or tdms.metadata
         writer = RecordingWriter(out_path, tdms.channels, tdms.sample_rate_hz, meta, queue_blocks=8)

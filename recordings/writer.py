@@ -21,16 +21,21 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING, TypeAlias, TypeGuard
 
 import numpy as np
 import numpy.typing as npt
 
-from daq.block import Block
-from daq.clock import Clock, SystemClock
 from recordings import format as fmt
 from recordings.errors import RecorderError
 from recordings.metadata import ChannelInfo, Event, RecordingMetadata
 from recordings.store import RecordingStore
+
+if TYPE_CHECKING:
+    # Types only: importing any daq module runs daq/__init__, which loads the simulated card and
+    # numba (about a second in a fresh process); reading a recording needs none of it.
+    from daq.block import Block
+    from daq.clock import Clock
 
 # How long the idle writer waits for work before checking the flush deadline again (real time).
 _IDLE_POLL_S = 0.05
@@ -59,7 +64,19 @@ class _LowDiskSpace(Exception):
         self.free_bytes = free_bytes
 
 
-_Item = Block | _SimItem | _FlushItem | _StopItem
+_Item: TypeAlias = "Block | _SimItem | _FlushItem | _StopItem"
+# Everything on the queue that is not a block (blocks are checked by ``submit``).
+_CONTROL_ITEMS = (_SimItem, _FlushItem, _StopItem)
+
+
+def _is_block(item: _Item | None) -> TypeGuard[Block]:
+    return item is not None and not isinstance(item, _CONTROL_ITEMS)
+
+
+def _system_clock() -> Clock:
+    from daq.clock import SystemClock  # deferred: see the TYPE_CHECKING import above
+
+    return SystemClock()
 
 
 def describe_write_error(error: BaseException) -> str:
@@ -133,7 +150,7 @@ class RecordingWriter:
         self.metadata = metadata
         self.sim_trace_names = tuple(sim_trace_names)
         self.first_index = first_index
-        self._clock: Clock = clock or SystemClock()
+        self._clock: Clock = clock or _system_clock()
         self._flush_interval_s = flush_interval_s
         self._start_time = start_time_utc or datetime.now(UTC)
         self._on_flush = on_flush
@@ -255,16 +272,12 @@ class RecordingWriter:
                     f"block at index {block.first_index} overlaps samples already submitted "
                     f"(next expected index {self._next_index})"
                 )
-            try:
-                if timeout_s > 0:
-                    self._queue.put(block, timeout=timeout_s)
-                else:
-                    self._queue.put_nowait(block)
-            except queue.Full:
-                raise RecorderError(
-                    f"recorder queue full ({self._queue.maxsize} blocks): the disk is not keeping "
-                    f"up; samples {block.first_index}..{block.end_index - 1} were not recorded"
-                ) from None
+            self._put(
+                block,
+                timeout_s,
+                f"recorder queue full ({self._queue.maxsize} blocks): the disk is not keeping "
+                f"up; samples {block.first_index}..{block.end_index - 1} were not recorded",
+            )
             self._next_index = block.end_index
 
     def submit_sim(
@@ -292,19 +305,24 @@ class RecordingWriter:
                         f"sim trace {name!r} at index {first_index} overlaps what was already "
                         f"submitted (next index {self._sim_next[name]})"
                     )
-            item = _SimItem(first_index - self.first_index, arrays)
-            try:
-                if timeout_s > 0:
-                    self._queue.put(item, timeout=timeout_s)
-                else:
-                    self._queue.put_nowait(item)
-            except queue.Full:
-                raise RecorderError(
-                    f"recorder queue full ({self._queue.maxsize} items): model traces from index "
-                    f"{first_index} were not recorded"
-                ) from None
+            self._put(
+                _SimItem(first_index - self.first_index, arrays),
+                timeout_s,
+                f"recorder queue full ({self._queue.maxsize} items): model traces from index "
+                f"{first_index} were not recorded",
+            )
             for name, values in arrays.items():
                 self._sim_next[name] = first_index + values.shape[0]
+
+    def _put(self, item: _Item, timeout_s: float, when_full: str) -> None:
+        """Queue ``item``, waiting up to ``timeout_s`` (0: not at all) for room."""
+        try:
+            if timeout_s > 0:
+                self._queue.put(item, timeout=timeout_s)
+            else:
+                self._queue.put_nowait(item)
+        except queue.Full:
+            raise RecorderError(when_full) from None
 
     def add_event(self, sample_index: int, kind: str, message: str) -> None:
         """Record an alarm, interlock trip, operator mark or speed change at a sample."""
@@ -423,7 +441,7 @@ class RecordingWriter:
                     item = self._queue.get(timeout=_IDLE_POLL_S)
                 except queue.Empty:
                     item = None
-            if isinstance(item, Block):
+            if _is_block(item):
                 pending = self._write_blocks(store, item)
             elif isinstance(item, _SimItem):
                 store.append_sim(item.position, item.traces)
@@ -455,7 +473,7 @@ class RecordingWriter:
                 nxt = self._queue.get_nowait()
             except queue.Empty:
                 break
-            if isinstance(nxt, Block) and nxt.first_index == batch[-1].end_index:
+            if _is_block(nxt) and nxt.first_index == batch[-1].end_index:
                 batch.append(nxt)
                 total += nxt.n_samples
             else:

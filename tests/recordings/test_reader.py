@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import h5py
@@ -243,3 +245,18 @@ def test_a_zoomed_overview_reads_only_the_bins_of_its_window(
         computed = super(Recording, rec).overview(ov.level, start_s=start_s, end_s=end_s)
         np.testing.assert_array_equal(computed.min, ov.min)
         np.testing.assert_array_equal(computed.first_index, ov.first_index)
+
+
+def test_reading_a_recording_does_not_import_daq_or_numba(recording: Path) -> None:
+    # Any daq module runs daq/__init__ (the simulated card and numba: most of a second in a fresh
+    # process), which `hwm info` and analysis scripts should not pay for.
+    code = (
+        "import sys, recordings\n"
+        f"with recordings.open_recording({str(recording)!r}) as rec:\n"
+        "    rec.read(0.0, 0.5); rec.overview(max_points=10); rec.events; rec.gaps\n"
+        "print(sorted(m for m in ('daq', 'numba', 'sim') if m in sys.modules))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
+    )
+    assert done.stdout.strip() == "[]", done.stdout + done.stderr
