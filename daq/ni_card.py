@@ -6,10 +6,11 @@ driver; anything that needs the driver raises DriverMissingError saying how to g
 Acquisition follows nidaqmx-python's and labscript's pattern: continuous hardware-timed AI, an
 every-N-samples callback on the driver's thread that reads exactly N samples with
 ``read_many_sample`` into a (channels × N) float64 array allocated for that block and queues the
-block (catches everything, returns 0), a buffer that holds a whole number of blocks, and a drain
-of what is left before stopping. The AI read never waits (timeout 0: the event says the N samples
-are there); with a tach, the counts latched on the same clock edges come by their own transfer
-and are waited for at most one block period, so the callback can be held that long.
+block (never waits, catches everything, returns 0), a buffer that holds a whole number of
+blocks, and a drain of what is left before stopping. The AI read has timeout 0 (the event says
+the N samples are there); with a tach, the counts latched on the same clock edges come by their
+own transfer and may trail: the callback reads only the counts that have arrived, and a block is
+queued once its counts are complete (on a later event, or in the drain, which may wait).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from daq.block import Block
 from daq.buffering import buffer_size_for
@@ -164,6 +166,9 @@ class NidaqmxCard:
         self._next_index = 0
         self._done = False
         self._draining = False
+        self._finished = False  # a finite run's last block is queued
+        self._awaiting_counts: collections.deque[tuple[int, FloatArray]] = collections.deque()
+        self._counts: npt.NDArray[np.uint32] = np.empty(0, dtype=np.uint32)
         self._state = "configured"
         self._drained: list[Block] | None = None
         self._ai_task: Any = None
@@ -291,13 +296,14 @@ class NidaqmxCard:
             raise RuntimeError(f"read_block on a card that is {self._state}")
         with self._ready:
             self._ready.wait_for(
-                lambda: bool(self._queue) or self._failure is not None or self._done, timeout_s
+                lambda: bool(self._queue) or self._failure is not None or self._finished,
+                timeout_s,
             )
             if self._queue:
                 return self._queue.popleft()
             if self._failure is not None:
                 raise self._failure
-            if self._done:
+            if self._finished:
                 return None
         raise DaqTimeoutError(
             f"no block from {self.device_name} within {timeout_s:g} s (next sample "
@@ -312,11 +318,13 @@ class NidaqmxCard:
         if self._state == "running":
             with self._read_lock:
                 self._draining = True
-                if self._failure is None and not self._done:
+                if self._failure is None:
                     try:
-                        available = int(self._ai_task.in_stream.avail_samp_per_chan)
-                        if available > 0:
-                            self._read_into_block(available)
+                        available = 0 if self._done else self._ai_task.in_stream.avail_samp_per_chan
+                        if int(available) > 0:
+                            self._read_ai(int(available))
+                        # On the session thread, stopping: the last counts may be waited for.
+                        self._collect_counts(wait_s=max(1.0, 2 * self._block / self._rate))
                     except Exception as error:
                         self._fail(map_daqmx_error(error, f"draining {self.device_name}"))
         with self._ready:
@@ -344,13 +352,15 @@ class NidaqmxCard:
         # thread), so every failure becomes the error the next read_block raises.
         try:
             with self._read_lock:
-                if not self._draining and self._failure is None and not self._done:
-                    self._read_into_block(int(number_of_samples))
+                if not self._draining and self._failure is None:
+                    if not self._done:
+                        self._read_ai(int(number_of_samples))
+                    self._collect_counts(wait_s=0.0)
         except BaseException as error:  # nothing may escape into the driver
             self._fail(map_daqmx_error(error, f"reading {self.device_name}"))
         return 0
 
-    def _read_into_block(self, n: int) -> None:
+    def _read_ai(self, n: int) -> None:
         # A fresh array per block: it becomes the Block's data and goes to the consumer, so
         # reusing one buffer would overwrite data still being used downstream.
         data: FloatArray = np.empty((self._rows, n), dtype=np.float64)
@@ -358,18 +368,50 @@ class NidaqmxCard:
             data[: self._n_analog], number_of_samples_per_channel=n, timeout=0.0
         )
         first = self._next_index
-        if self._ci_task is not None:
-            counts = np.empty(n, dtype=np.uint32)
-            # The counts are latched on the same clock edges but come by their own DMA
-            # transfer, which may trail the AI's a little: allow one block period.
-            self._ci_reader.read_many_sample_uint32(
-                counts, number_of_samples_per_channel=n, timeout=self._block / self._rate
-            )
-            self._tach.frequency(counts, first, data[-1])
         if self._total is not None and first + n >= self._total:
             data = data[:, : self._total - first]
             self._done = True
         self._next_index = first + data.shape[1]
+        if self._ci_task is None:
+            self._deliver(first, data)
+        else:
+            self._awaiting_counts.append((first, data))
+
+    def _collect_counts(self, wait_s: float) -> None:
+        """Complete the blocks waiting for their tach counts. The counts are latched on the same
+        clock edges as the AI samples but come by their own transfer and may trail a little:
+        ``wait_s=0`` (the driver's thread) reads only what has arrived, the rest completes on
+        a later event; the drain waits up to ``wait_s`` for the last ones."""
+        if self._ci_task is None:
+            if self._done:
+                self._finish()
+            return
+        missing = sum(data.shape[1] for _, data in self._awaiting_counts) - self._counts.size
+        if missing > 0:
+            if wait_s == 0.0:
+                missing = min(missing, int(self._ci_task.in_stream.avail_samp_per_chan))
+            if missing > 0:
+                counts = np.empty(missing, dtype=np.uint32)
+                self._ci_reader.read_many_sample_uint32(
+                    counts, number_of_samples_per_channel=missing, timeout=wait_s
+                )
+                self._counts = np.concatenate((self._counts, counts))
+        while self._awaiting_counts and self._counts.size >= self._awaiting_counts[0][1].shape[1]:
+            first, data = self._awaiting_counts.popleft()
+            n = data.shape[1]
+            self._tach.frequency(self._counts[:n], first, data[-1])
+            self._counts = self._counts[n:]
+            self._deliver(first, data)
+        behind = sum(data.shape[1] for _, data in self._awaiting_counts)
+        if behind > self.buffer_size:
+            raise DaqTimeoutError(
+                f"the tach counter on {self.device_name} stopped delivering: its counts are "
+                f"{behind} samples behind the analog inputs"
+            )
+        if self._done and not self._awaiting_counts:
+            self._finish()
+
+    def _deliver(self, first: int, data: FloatArray) -> None:
         block = Block(first, self._rate, self.channel_names, data)
         with self._ready:
             if len(self._queue) >= self._max_queued:
@@ -380,6 +422,11 @@ class NidaqmxCard:
                 )
             elif block.n_samples:
                 self._queue.append(block)
+            self._ready.notify_all()
+
+    def _finish(self) -> None:
+        with self._ready:
+            self._finished = True
             self._ready.notify_all()
 
     def _fail(self, error: DaqError) -> None:

@@ -59,14 +59,14 @@ def _fill(value_of: Any) -> Any:
 
 def _counts(samples_per_pulse: int) -> Any:
     """A read_many_sample_uint32 side effect: the latched count of a steady pulse train."""
-    position = iter(range(0, 10**9, 1))
+    position = [0]
 
     def read(
         data: np.ndarray, number_of_samples_per_channel: int = -1, timeout: float = 10.0
     ) -> int:
         assert data.dtype == np.uint32 and data.shape == (number_of_samples_per_channel,)
-        start = next(position) * number_of_samples_per_channel
-        index = start + np.arange(number_of_samples_per_channel)
+        index = position[0] + np.arange(number_of_samples_per_channel)
+        position[0] += number_of_samples_per_channel
         data[:] = index // samples_per_pulse
         return number_of_samples_per_channel
 
@@ -87,6 +87,9 @@ def _open(driver: FakeDriver, **changes: Any) -> NidaqmxCard:
     )
     # A tach at 10 pulses a second on the 2000 S/s clock: one edge every 200 samples.
     driver.counter_reader.return_value.read_many_sample_uint32.side_effect = _counts(200)
+    if "hwm-tach-Dev1" in driver.tasks:
+        # The counts have arrived with the AI samples unless a test says otherwise.
+        driver.task("hwm-tach").in_stream.avail_samp_per_chan = 10**6
     return card
 
 
@@ -191,6 +194,50 @@ def test_blocks_carry_the_rate_the_driver_coerced_the_clock_to(driver: FakeDrive
     driver.callback()(None, 1, N, None)
     block = card.read_block(timeout_s=0.0)
     assert block is not None and block.sample_rate_hz == card.sample_rate_hz
+    card.stop()
+
+
+def test_tach_counts_that_trail_the_ai_are_waited_for_by_a_later_event_not_the_callback(
+    driver: FakeDriver,
+) -> None:
+    card = _open(driver)
+    card.start()
+    callback = driver.callback()
+    tach_stream = driver.task("hwm-tach").in_stream
+    counter = driver.counter_reader.return_value.read_many_sample_uint32
+    tach_stream.avail_samp_per_chan = 0  # the counter's transfer has not come in yet
+    assert callback(None, 1, N, None) == 0
+    counter.assert_not_called()  # nothing to read: the callback does not wait for it
+    with pytest.raises(DaqTimeoutError):
+        card.read_block(timeout_s=0.0)  # the block waits for its counts
+    tach_stream.avail_samp_per_chan = N + 30  # the first block's counts and part of the next
+    assert callback(None, 1, N, None) == 0
+    assert counter.call_args.kwargs == {"number_of_samples_per_channel": N + 30, "timeout": 0.0}
+    first = card.read_block(timeout_s=0.0)
+    assert first is not None and first.first_index == 0
+    with pytest.raises(DaqTimeoutError):
+        card.read_block(timeout_s=0.0)
+    # Stopping: the drain waits (on the session thread) for the last 70 counts.
+    driver.task("hwm-ai").in_stream.avail_samp_per_chan = 0
+    tach_stream.avail_samp_per_chan = 0
+    card.stop()
+    assert counter.call_args.kwargs["number_of_samples_per_channel"] == N - 30
+    assert counter.call_args.kwargs["timeout"] >= 1.0
+    (second,) = card.drain()
+    assert second.first_index == N and second.n_samples == N
+    tach = np.hstack([first.channel("speed"), second.channel("speed")])
+    assert not tach.any()  # the first edge (sample 200) is not reached: still 0 Hz, in order
+
+
+def test_a_tach_counter_that_stops_delivering_is_a_timeout_not_a_hang(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    driver.task("hwm-tach").in_stream.avail_samp_per_chan = 0
+    callback = driver.callback()
+    for _ in range(card.buffer_size // N + 1):
+        callback(None, 1, N, None)
+    with pytest.raises(DaqTimeoutError, match="tach counter on Dev1 stopped delivering"):
+        card.read_block(timeout_s=0.0)
     card.stop()
 
 
