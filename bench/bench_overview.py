@@ -28,6 +28,8 @@ from daq.block import Block
 from recordings import ChannelInfo, RecordingMetadata, RecordingWriter
 
 RATE = 10_000.0
+TARGET_S = 0.5  # open + whole-file overview of the hour
+TARGET_MB = 200.0  # the process's peak RSS while doing it
 NAMES = ("lvdt_x", "lvdt_y", "spring_l", "spring_r", "damper_1", "damper_2", "damper_3")
 
 _CHILD = """
@@ -95,17 +97,31 @@ def main() -> int:
         f"open + whole-file overview (<= {args.max_points} points), 7 x {RATE:.0f} S/s, "
         f"median of {args.repeats} fresh processes:"
     )
+    medians = []
     for label, size, runs in rows:
         seconds = statistics.median(r["seconds"] for r in runs)
         py_peak = statistics.median(r["py_peak_mb"] for r in runs)
         rss = statistics.median(r["rss_mb"] for r in runs)
         imports = statistics.median(r["import_s"] for r in runs)
+        medians.append((seconds, rss))
         print(
             f"  {label:<9} {size / 1e6:8.1f} MB file  level {runs[0]['level']:.0f} "
             f"({runs[0]['bins']:.0f} bins)  {1000 * seconds:7.2f} ms  "
             f"allocated {py_peak:6.2f} MB  peak RSS {rss:6.1f} MB  (import first: {imports:.2f} s)"
         )
-    return 0
+    (minute_s, _), (hour_s, hour_rss) = medians
+    # "No slower": the hour may take the minute's time plus measurement noise (20 %, 5 ms).
+    checks = [
+        (f"1 hour open + draw {1000 * hour_s:.1f} ms <= {TARGET_S:g} s", hour_s <= TARGET_S),
+        (f"1 hour peak RSS {hour_rss:.0f} MB <= {TARGET_MB:.0f} MB", hour_rss <= TARGET_MB),
+        (
+            f"1 hour no slower than 1 minute ({1000 * hour_s:.1f} vs {1000 * minute_s:.1f} ms)",
+            hour_s <= 1.2 * minute_s + 0.005,
+        ),
+    ]
+    for text, ok in checks:
+        print(f"  target: {text:<60} {'ok' if ok else 'MISSED'}")
+    return 0 if all(ok for _, ok in checks) else 1
 
 
 if __name__ == "__main__":

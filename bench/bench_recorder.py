@@ -25,6 +25,7 @@ from daq.source import default_block_size
 from recordings import ChannelInfo, RecordingMetadata, RecordingWriter
 
 RATE = 142_857.0
+TARGET_CORE_FRACTION = 0.10
 NAMES = ("lvdt_x", "lvdt_y", "spring_l", "spring_r", "damper_1", "damper_2", "damper_3")
 
 
@@ -90,7 +91,11 @@ def main() -> int:
         f"writer at {len(NAMES)} x {RATE:.0f} S/s, {default_block_size(RATE)}-sample blocks, "
         f"{args.repeats} runs of {args.seconds:g} s (medians):"
     )
-    print(f"  writer thread CPU  {100 * writer_cpu:5.1f} % of one core   (target <= 10 %)")
+    verdict = "ok" if writer_cpu <= TARGET_CORE_FRACTION else "MISSED"
+    print(
+        f"  writer thread CPU  {100 * writer_cpu:5.1f} % of one core   "
+        f"(target <= {100 * TARGET_CORE_FRACTION:.0f} %: {verdict})"
+    )
     print(
         f"  whole process CPU  {100 * process_cpu:5.1f} % of one core   (incl. the paced producer)"
     )
@@ -98,7 +103,7 @@ def main() -> int:
         f"  as fast as possible: {speed:5.1f} x real time "
         f"({speed * RATE * len(NAMES) / 1e6:.1f} MS/s aggregate)"
     )
-    return 0
+    return 0 if writer_cpu <= TARGET_CORE_FRACTION else 1
 
 
 if __name__ == "__main__":

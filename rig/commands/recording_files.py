@@ -161,6 +161,17 @@ def run_export(args: argparse.Namespace) -> int:
     with _opened(args.file, args.map, args.salvage) as recording:
         start = args.start if args.start is not None else 0.0
         try:
+            first, stop = recording.index_range(start, args.end)
+        except ValueError as error:
+            raise CommandError(str(error)) from None
+        if stop == first:
+            # An empty CSV is never what was meant: say why instead of writing a bare header.
+            end = "the end" if args.end is None else f"{args.end:g} s"
+            raise CommandError(
+                f"no samples from {start:g} s to {end}: {args.file} is "
+                f"{recording.duration_s:.3f} s long"
+            )
+        try:
             if target == "-":
                 rows = export_csv(recording, sys.stdout, start, args.end, args.units)
             else:

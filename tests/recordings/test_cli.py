@@ -106,6 +106,12 @@ def test_export_to_stdout_and_bad_windows(
     assert len(capsys.readouterr().out.splitlines()) == 3
     assert main(["export", str(recording), "--csv", "-", "--start", "0.5", "--end", "0.2"]) == 2
     assert "before --start" in capsys.readouterr().err
+    # A window with no samples is refused rather than exported as a bare header.
+    for window in (["--start", "5"], ["--start", "0.3", "--end", "0.3"]):
+        assert main(["export", str(recording), "--csv", "-", *window]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and "no samples from" in err and "is 1.000 s long" in err, err
+        assert err.count("\n") == 1
 
 
 def _bad_files(tmp_path: Path, recording: Path) -> dict[str, tuple[Path, str]]:

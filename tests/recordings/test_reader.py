@@ -260,3 +260,30 @@ def test_reading_a_recording_does_not_import_daq_or_numba(recording: Path) -> No
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
     )
     assert done.stdout.strip() == "[]", done.stdout + done.stderr
+
+
+def test_open_and_a_whole_file_overview_read_no_samples(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # What makes an hour open in milliseconds: opening reads attributes only, and drawing the
+    # whole file reads the stored bins of one level, never the samples.
+    path = tmp_path / "long.h5"
+    write(path, blocks([50_000, 50_000, 37_000]), queue_blocks=4)
+    reads: list[tuple[str, int]] = []
+    original = h5py.Dataset.__getitem__
+
+    def counting(self: h5py.Dataset, key: object) -> object:
+        value = original(self, key)
+        reads.append((str(self.name), int(np.size(value))))
+        return value
+
+    monkeypatch.setattr(h5py.Dataset, "__getitem__", counting)
+    with Recording.open(path) as rec:
+        assert not [name for name, _ in reads if name.startswith("/channels/")]
+        ov = rec.overview(max_points=300)
+        assert (ov.level, ov.n_bins) == (1, math.ceil(137_000 / 512))
+        assert not [name for name, _ in reads if name.startswith("/channels/")]
+        from_overview = sum(n for name, n in reads if name.startswith("/overview/"))
+        assert from_overview == len(NAMES) * ov.n_bins * 2
+        rec.read(100.0, 100.5)  # a window reads that window only
+    assert sum(n for name, n in reads if name.startswith("/channels/")) == len(NAMES) * 500
