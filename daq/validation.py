@@ -131,6 +131,12 @@ def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
                 f"{speed.max_frequency_hz:g} Hz must satisfy 0 < min < max"
             )
 
+    if speed is not None and speed.kind == "monitor" and not speed.volts_per_rpm > 0:
+        raise DaqConfigurationError(
+            f"speed_input {speed.name!r}: volts_per_rpm {speed.volts_per_rpm} must be > 0 (the "
+            "drive's speed-monitor scale)"
+        )
+
     setpoint = config.speed_setpoint
     if setpoint is not None:
         if setpoint.physical_channel not in spec.ao_physical_channels:

@@ -161,6 +161,10 @@ def test_duplicate_names_and_bad_terminal() -> None:
         ({"speed_input": SpeedInput(pulses_per_rev=0)}, "pulses_per_rev 0"),
         ({"speed_input": SpeedInput(min_frequency_hz=5, max_frequency_hz=1)}, "0 < min < max"),
         ({"speed_input": SpeedInput(kind="optical")}, "kind 'optical'"),  # type: ignore[arg-type]
+        (
+            {"speed_input": SpeedInput(kind="monitor", volts_per_rpm=0.0)},
+            "speed_input 'speed': volts_per_rpm 0.0 must be > 0",
+        ),
         ({"sample_rate_hz": 0.0}, "sample_rate_hz: 0.0 must be a positive"),
         ({"block_size": 0}, "block_size: 0 must be at least 1"),
         ({"samples_per_channel": 0}, "samples_per_channel: 0"),
