@@ -65,8 +65,8 @@ class RecordingBase(ABC):
         """Samples per channel readable now (grows for a file still being written)."""
 
     @abstractmethod
-    def read_indices(self, start: int, stop: int) -> npt.NDArray[np.float64]:
-        """Stored readings (channels × (stop − start)), lost samples as NaN; clipped to the file."""
+    def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
+        """Fill ``out`` (channels × (stop − start)) with samples [start, stop), inside the file."""
 
     @property
     @abstractmethod
@@ -112,6 +112,16 @@ class RecordingBase(ABC):
     @property
     def lost_samples(self) -> int:
         return sum(g.count for g in self.gaps)
+
+    def read_indices(self, start: int, stop: int) -> npt.NDArray[np.float64]:
+        """Stored readings (channels × (stop − start)), lost samples as NaN; clipped to the file."""
+        n = self.n_samples
+        start = max(0, min(start, n))
+        stop = max(start, min(stop, n))
+        out = np.empty((len(self.channels), stop - start), dtype=np.float64)
+        if stop > start:
+            self._read_into(start, stop, out)
+        return out
 
     def units_of(self, units: Units) -> tuple[str, ...]:
         _check_units(units)

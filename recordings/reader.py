@@ -333,15 +333,9 @@ class Recording(RecordingBase):
         n = min(int(ds.shape[0]) for ds in self._channel_ds)
         return n if self._limit is None else min(n, self._limit)
 
-    def read_indices(self, start: int, stop: int) -> npt.NDArray[np.float64]:
-        n = self.n_samples
-        start, stop = max(0, min(start, n)), max(0, min(stop, n))
-        stop = max(start, stop)
-        out = np.empty((len(self._channel_ds), stop - start), dtype=np.float64)
-        if stop > start:
-            for row, ds in zip(out, self._channel_ds, strict=True):
-                row[:] = ds[start:stop]
-        return out
+    def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
+        for row, ds in zip(out, self._channel_ds, strict=True):
+            row[:] = ds[start:stop]
 
     def read_sim(
         self, start_s: float = 0.0, end_s: float | None = None

@@ -141,14 +141,9 @@ class TdmsRecording(RecordingBase):
     def n_samples(self) -> int:
         return self._n
 
-    def read_indices(self, start: int, stop: int) -> npt.NDArray[np.float64]:
-        start, stop = max(0, min(start, self._n)), max(0, min(stop, self._n))
-        stop = max(start, stop)
-        out = np.empty((len(self._channels), stop - start), dtype=np.float64)
-        if stop > start:
-            for row, channel in zip(out, self._channels, strict=True):
-                row[:] = channel[start:stop]
-        return out
+    def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
+        for row, channel in zip(out, self._channels, strict=True):
+            row[:] = channel[start:stop]
 
     def close(self) -> None:
         tdms = getattr(self, "_tdms", None)
