@@ -340,6 +340,9 @@ class Session:
         self._lost = 0
         self._gaps: list[tuple[int, int]] = []
         self._commanded_rpm = 0.0
+        # What the drive is asked for, from the sample at which each write acts: (index, rpm).
+        self._drive_inputs: deque[tuple[int, float]] = deque()
+        self._input_rpm = 0.0  # the drive's input in force at the start of the next block
         self._drive = DriveFollower(
             self.rate, config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s
         )
@@ -614,8 +617,28 @@ class Session:
             except ValueError:  # an index before an event window's first sample
                 pass
 
+    def _acting_index(self) -> int:
+        """The sample at which an output written now acts: the card's present (a write waits
+        for nothing), never before the next block. A slow block (the first one compiles the
+        model) therefore delays the drive, and the prior knows it."""
+        index = self._acquired
+        # The simulated card says when on its own clock (as fast as possible it has no present);
+        # a real card's outputs act at the session clock's present.
+        output_time = getattr(self.source, "output_time_s", None)
+        if callable(output_time):
+            return max(index, math.floor(float(output_time()) * self.rate + 1e-9))
+        if self.started_at is not None:
+            index = max(index, math.floor((self._now() - self.started_at) * self.rate))
+        return index
+
+    def _drive_input(self, rpm: float) -> None:
+        with self._control_lock:
+            self._drive_inputs.append((self._acting_index(), rpm))
+
     def _on_trip(self, sample_index: int, reason: str) -> None:
         self.trip_time = self._now()
+        if self._can_drive:
+            self._drive_input(0.0)  # safe_state: setpoint 0, enable off
         self._event(sample_index, "interlock", f"interlock tripped: {reason}")
 
     def _command(self, time_s: float, first: bool = False) -> None:
@@ -667,15 +690,24 @@ class Session:
                 self._event(0, "drive", f"drive enabled; profile: {self.profile.name}")
         self._drive_enabled = enable
         # What the drive is asked for: its setpoint while enabled, a stop otherwise.
-        self._commanded_rpm = rpm if enable else 0.0
+        commanded = rpm if enable else 0.0
+        if first or commanded != self._commanded_rpm:
+            self._drive_input(commanded)
+        self._commanded_rpm = commanded
 
     def _setpoint_rpm(self, block: Block) -> FloatArray:
-        """The setpoint in force at each sample of the block (written after the previous block),
-        rounded to float32 as the recording stores it, so that a replay has the same numbers."""
+        """The drive's input at each sample of the block (the setpoint while enabled, 0 once
+        disabled or tripped) from the sample each write acted at, rounded to float32 as the
+        recording stores it (``setpoint_rpm``), so that a replay has the same numbers."""
         if self._setpoint_trace is not None:
             return self._setpoint_trace(block.first_index, block.n_samples)
-        values = np.full(block.n_samples, self._commanded_rpm, dtype=np.float32)
-        return values.astype(np.float64)
+        values = np.full(block.n_samples, self._input_rpm)
+        with self._control_lock:
+            while self._drive_inputs and self._drive_inputs[0][0] < block.end_index:
+                index, rpm = self._drive_inputs.popleft()
+                values[max(0, index - block.first_index) :] = rpm
+                self._input_rpm = rpm
+        return values.astype(np.float32).astype(np.float64)
 
     def _process(self, block: Block) -> None:
         arrival = self._now()

@@ -9,6 +9,7 @@ import dataclasses
 from typing import Any
 
 import numpy as np
+import pytest
 
 from daq import Block, ManualClock, SpeedInput, open_card
 from rig.config import load_config, simulated_rig
@@ -36,27 +37,39 @@ class MonitorTap:
         return block
 
 
-def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up() -> None:
+@pytest.mark.parametrize("slow_first_block", [False, True], ids=["fast", "real-time-slow-start"])
+def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_block: bool) -> None:
+    """As fast as possible; and in real time (on a manual clock) with a first block that takes
+    0.4 s to process, as the model's first call does on a real machine: the drive then starts
+    late, and the estimate must know it."""
     config = load_config()
+    clock = ManualClock()
     monitor = SpeedInput(kind="monitor", name="speed_monitor", physical_channel="ai7")
     seconds = 5.0
     samples = round(seconds * config.sample_rate_hz)
     card, outputs = open_card(
         dataclasses.replace(config, speed_input=monitor).acquisition("sim", samples),
         "sim",
-        clock=ManualClock(),
-        realtime=False,
+        clock=clock,
+        realtime=slow_first_block,
         rig=simulated_rig(config),
     )
     tap = MonitorTap(card, "speed_monitor", monitor.volts_per_rpm)
     # `hwm acquire --rpm 600 --seconds 5`: the profile asks 300 rpm/s, the drive does 150.
     session = Session(
-        config, tap, outputs, profile=for_run_length(600.0, seconds), samples_expected=samples
+        config,
+        tap,
+        outputs,
+        profile=for_run_length(600.0, seconds),
+        samples_expected=samples,
+        now=clock.now,
     )
     estimates: list[tuple[np.ndarray, str]] = []
     process = session._process
 
     def keep(block: Block) -> None:
+        if slow_first_block and block.first_index == 0:
+            clock.advance(0.4)
         process(block)
         speed = session._last_speed
         assert speed is not None
@@ -74,7 +87,8 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up() -> None:
     # the orbit does the measuring, not the prior: most of the ramp above 300 rpm and the hold
     ramp = (truth > 300.0) & (truth < 590.0)
     assert np.mean(sources[ramp] == "orbit") > 0.6
-    hold = np.arange(truth.size) > 4.3 * config.sample_rate_hz
+    at_speed = int(np.flatnonzero(truth > 599.0)[0])  # 4.0 s, or 4.4 s after the slow start
+    hold = np.arange(truth.size) > at_speed + 0.3 * config.sample_rate_hz
     assert np.all(sources[hold] == "orbit")
     assert np.max(error[hold]) < 0.005
 
