@@ -146,8 +146,9 @@ class RecordingStore:
         self._event_kind = self._growable(
             events, "kind", fmt.fixed_string_type(fmt.KIND_LENGTH), 256, b""
         )
+        # 64 rows a chunk: a chunk of 1 KiB messages is allocated whole on the first event.
         self._event_message = self._growable(
-            events, "message", fmt.fixed_string_type(fmt.MESSAGE_LENGTH), 256, b""
+            events, "message", fmt.fixed_string_type(fmt.MESSAGE_LENGTH), 64, b""
         )
         gaps = f.create_group(fmt.GAPS_GROUP)
         self._gap_first = self._growable(gaps, "first_index", np.dtype(np.int64), 256, 0)

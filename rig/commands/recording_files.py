@@ -132,6 +132,9 @@ def _print_info(info: dict[str, Any]) -> None:
             f"({c['units']} − {cal['offset']:g}) × {cal['scale']:g} → {cal['units']}"
             f"{'  ' + sensor if sensor else ''}{'  cal ' + cal['date'] if cal['date'] else ''}\n"
         )
+    if info.get("sim_traces"):
+        names = info["sim_traces"]
+        out.write(f"  sim traces  {len(names)}: {', '.join(names)}\n")
     out.write(f"  gaps        {len(info['gaps'])} ({info['lost_samples']} samples lost)\n")
     for g in info["gaps"]:
         out.write(

@@ -21,7 +21,9 @@ from .support import NAMES, RATE, block, blocks, channels, expected, metadata
 @pytest.fixture
 def recording(tmp_path: Path) -> Path:
     path = tmp_path / "run.h5"
-    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock())
+    writer = RecordingWriter(
+        path, channels(), RATE, metadata(), clock=ManualClock(), sim_trace_names=("model_x",)
+    )
     with writer:
         writer.submit(block(0, 500))
         writer.submit(block(520, 480))
@@ -47,6 +49,7 @@ def test_info_prints_what_the_file_holds(
         "DCT 1000A SN0000",
         "2026-11-02",
         "1 (20 samples lost)",
+        "sim traces  1: model_x",
         "20 samples from index 500",
         "setpoint 800 rpm",
         "LVDT x beyond ±20 mm",
