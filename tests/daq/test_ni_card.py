@@ -247,12 +247,43 @@ def test_a_reader_waiting_on_the_session_thread_gets_a_block_from_the_driver_thr
     card = _open(driver, speed_input=None)
     card.start()
     callback = driver.callback()
-    thread = threading.Timer(0.01, callback, args=(None, 1, N, None))
-    thread.start()
-    block = card.read_block(timeout_s=5.0)
-    thread.join()
-    assert block is not None and block.volts.shape == (7, N)
+    # The driver's event fires only once the session thread is inside read_block (it holds the
+    # condition's lock there, so the callback's hand-off waits until it is really waiting):
+    # no sleep, and the wake-up path is the one exercised.
+    waiting = threading.Event()
+    wait_for = card._ready.wait_for
+
+    def noting_wait_for(predicate: Any, timeout: float | None = None) -> Any:
+        waiting.set()
+        return wait_for(predicate, timeout)
+
+    card._ready.wait_for = noting_wait_for  # type: ignore[method-assign]
+    got: list[Any] = []
+    reader = threading.Thread(target=lambda: got.append(card.read_block(timeout_s=30.0)))
+    reader.start()
+    assert waiting.wait(timeout=30.0)
+    assert callback(None, 1, N, None) == 0
+    reader.join()
+    assert len(got) == 1 and got[0] is not None and got[0].volts.shape == (7, N)
     card.stop()
+
+
+@pytest.mark.parametrize(
+    ("code", "kind"), [(-50405, DeviceLostError), (-200279, DaqOverflowError), (-1, DaqError)]
+)
+def test_a_start_the_driver_refuses_is_a_typed_error_and_stop_still_cleans_up(
+    driver: FakeDriver, code: int, kind: type[DaqError]
+) -> None:
+    card = _open(driver)
+    driver.task("hwm-ai").start.side_effect = daq_error(code)
+    with pytest.raises(kind, match=rf"starting Dev1: .*\(DAQmx error {code}\)"):
+        card.start()
+    card.stop()
+    driver.task("hwm-ai").close.assert_called_once_with()
+    driver.task("hwm-tach").close.assert_called_once_with()
+    assert driver.digital_writer.return_value.write_one_sample_one_line.call_args == mock.call(
+        False
+    )
 
 
 def test_overflow_in_the_callback_is_raised_in_order_with_the_lost_index(
