@@ -737,7 +737,13 @@ def load_config(path: Path | str | None = None) -> RigConfig:
         raise ConfigError(f"{file}: cannot read it ({error.strerror or error})") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{file}: not a text file (a rig file is UTF-8 TOML)") from None
-    return parse_config(text, str(file), file.parent)
+    try:
+        return parse_config(text, str(file), file.parent)
+    except ConfigError as error:
+        message = str(error)
+        if message.startswith(str(file)):
+            raise
+        raise ConfigError(f"{file}: {message}") from None  # which file, for `--config FILE`
 
 
 # -- back to TOML ------------------------------------------------------------------------------

@@ -226,3 +226,25 @@ def load_profile_file(path: Path) -> SpinProfile:
             raise ProfileError(f"profile file {path}: [profile] must be a table")
         return from_table(table, "profile", path.parent)
     return load_csv(path)
+
+
+def drive_follows(profile: SpinProfile, accel_rpm_per_s: float, brake_rpm_per_s: float) -> str:
+    """A note when the profile ramps faster than the drive can follow (empty if it can): when
+    the drum really reaches the profile's top speed, which is what a short run's user needs to
+    know to read its steady-state figures."""
+    up = [
+        (r1 - r0) / (t1 - t0)
+        for t0, t1, r0, r1 in zip(
+            profile.times_s, profile.times_s[1:], profile.rpm, profile.rpm[1:], strict=False
+        )
+    ]
+    down = [-rate for rate in up if rate < 0]
+    if max(up, default=0.0) <= accel_rpm_per_s and max(down, default=0.0) <= brake_rpm_per_s:
+        return ""
+    top = profile.max_rpm
+    asked = profile.times_s[profile.rpm.index(top)]
+    reached = asked + max(0.0, top / accel_rpm_per_s - asked)
+    return (
+        f"the drive ramps at {accel_rpm_per_s:g} rpm/s (brakes at {brake_rpm_per_s:g}): "
+        f"{top:g} rpm is reached at {reached:.1f} s, not {asked:g} s"
+    )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -23,7 +24,7 @@ from rig.commands.run_support import (
     watch,
 )
 from rig.config import ConfigError, as_dict, to_toml
-from rig.profiles import ProfileError, for_run_length, load_profile_file
+from rig.profiles import ProfileError, drive_follows, for_run_length, load_profile_file
 from rig.session import RecordingPlan, Session
 
 
@@ -155,6 +156,9 @@ def run(args: argparse.Namespace) -> int:
         recording=RecordingPlan(out, metadata, mode),
         samples_expected=samples,
     )
+    note = drive_follows(profile, config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s)
+    if note and not args.json:
+        sys.stderr.write(f"hwm acquire: note: {note}\n")
     session.start()
     watch(session, label="acquire", quiet=args.json)
     result = session.result
@@ -168,15 +172,14 @@ def run(args: argparse.Namespace) -> int:
                     "sample_rate_hz": config.sample_rate_hz,
                     "seconds": seconds,
                     "profile": profile.as_dict(),
+                    "drive_note": note or None,
                 },
             )
         )
     else:
-        print(
-            result_text(
-                result,
-                f"hwm acquire: {source.description}, {config.sample_rate_hz:g} S/s × "
-                f"{len(config.channels)} channels, {seconds:g} s, profile: {profile.name}",
-            )
+        header = (
+            f"hwm acquire: {source.description}, {config.sample_rate_hz:g} S/s × "
+            f"{len(config.channels)} channels, {seconds:g} s, profile: {profile.name}"
         )
+        print(result_text(result, header + (f"\n({note})" if note else "")))
     return 0 if result.ok else 1

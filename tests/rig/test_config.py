@@ -109,6 +109,12 @@ def test_not_toml_and_missing_or_unreadable_files(tmp_path: Path) -> None:
         load_config(binary)
     with pytest.raises(ConfigError, match=r"device: missing table \[device\]"):
         parse_config("[channels]\n")
+    # from a file, the message says which file first (`hwm acquire --config FILE`)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[device]\nsample_rate_hz = 1e4\n", encoding="utf-8")
+    with pytest.raises(ConfigError) as error:
+        load_config(bad)
+    assert str(error.value) == f"{bad}: channels: missing table [channels]"
 
 
 def test_profile_over_the_setpoint_span() -> None:

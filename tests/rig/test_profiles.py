@@ -9,6 +9,7 @@ import pytest
 from rig.profiles import (
     ProfileError,
     SpinProfile,
+    drive_follows,
     for_run_length,
     from_table,
     load_csv,
@@ -80,3 +81,9 @@ def test_toml_and_tables(tmp_path: Path) -> None:
     (tmp_path / "bad.toml").write_text("[profile\n")
     with pytest.raises(ProfileError, match="not valid TOML"):
         load_profile_file(tmp_path / "bad.toml")
+
+
+def test_a_note_when_the_profile_ramps_faster_than_the_drive() -> None:
+    assert drive_follows(washing_spin_up(), 150.0, 300.0) == ""
+    note = drive_follows(for_run_length(600.0, 5.0), 150.0, 300.0)
+    assert note.endswith("600 rpm is reached at 4.0 s, not 2 s")
