@@ -61,6 +61,8 @@ class DeviceListing:
     ni_devices: tuple[tuple[str, str, int | None, bool], ...]
     driver_message: str | None
     simulated: tuple[str, DeviceSpec]
+    ni_limits: tuple[DeviceSpec | None, ...] = ()
+    """Per NI device, the limits it reports (None where the driver could not say)."""
 
 
 def list_devices() -> DeviceListing:
@@ -70,5 +72,11 @@ def list_devices() -> DeviceListing:
         message = None if found else "the NI-DAQmx driver is installed but reports no devices"
         devices = tuple((d.name, d.product_type, d.serial_number, d.is_simulated) for d in found)
     except DaqError as error:  # no driver, or a driver that fails: say so, list the sim
-        devices, message = (), str(error)
-    return DeviceListing(devices, message, (SIMULATED_DEVICE, USB_6251))
+        return DeviceListing((), str(error), (SIMULATED_DEVICE, USB_6251))
+    limits: list[DeviceSpec | None] = []
+    for name, *_ in devices:
+        try:
+            limits.append(read_device_spec(name))
+        except DaqError:  # a device that will not tell is still listed
+            limits.append(None)
+    return DeviceListing(devices, message, (SIMULATED_DEVICE, USB_6251), tuple(limits))

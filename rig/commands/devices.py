@@ -48,11 +48,15 @@ def _limits(spec: DeviceSpec) -> list[tuple[str, str]]:
     ]
 
 
-def run_devices(args: argparse.Namespace) -> int:
-    listing = list_devices()
-    sim_name, spec = listing.simulated
-    simulated = {
-        "name": sim_name,
+_SOURCES = {
+    "device": "the device itself",
+    "device+spec": "the device, the rest from the USB-6251 spec",
+    "spec": "the USB-6251 spec",
+}
+
+
+def _limits_json(spec: DeviceSpec) -> dict[str, Any]:
+    return {
         "product_type": spec.product_type,
         "ai_channels": len(spec.ai_physical_channels),
         "ai_differential_channels": spec.n_differential,
@@ -65,10 +69,24 @@ def run_devices(args: argparse.Namespace) -> int:
         "do_lines": len(spec.do_lines),
         "counters": list(spec.counters),
         "counter_bits": spec.counter_bits,
+        "source": spec.source,
     }
+
+
+def run_devices(args: argparse.Namespace) -> int:
+    listing = list_devices()
+    sim_name, spec = listing.simulated
+    simulated = {"name": sim_name, **_limits_json(spec)}
+    limits = listing.ni_limits or (None,) * len(listing.ni_devices)
     ni = [
-        {"name": name, "product_type": product, "serial_number": serial, "is_simulated": is_sim}
-        for name, product, serial, is_sim in listing.ni_devices
+        {
+            "name": name,
+            "product_type": product,
+            "serial_number": serial,
+            "is_simulated": is_sim,
+            "limits": None if spec_of is None else _limits_json(spec_of),
+        }
+        for (name, product, serial, is_sim), spec_of in zip(listing.ni_devices, limits, strict=True)
     ]
     if args.json:
         print_json(
@@ -90,10 +108,18 @@ def run_devices(args: argparse.Namespace) -> int:
         )
     else:
         print("NI devices:")
-    for device in ni:
+    for device, spec_of in zip(ni, limits, strict=True):
         serial = f", serial {device['serial_number']:X}" if device["serial_number"] else ""
         flag = " (NI-DAQmx simulated device)" if device["is_simulated"] else ""
-        print(f"  {device['name']}: {device['product_type']}{serial}{flag}")
+        print(
+            f"  {device['name']}: {device['product_type']}{serial}{flag} (--device {device['name']})"
+        )
+        if spec_of is None:
+            print("    limits    the driver did not report them; the USB-6251 spec is assumed")
+            continue
+        for label, text in _limits(spec_of):
+            print(f"    {label:<9} {text}")
+        print(f"    {'from':<9} {_SOURCES.get(spec_of.source, spec_of.source)}")
     print("Simulated card:")
     print(
         f"  {sim_name}: simulated NI {spec.product_type} on the virtual rig (--device {sim_name})"

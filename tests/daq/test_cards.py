@@ -123,27 +123,50 @@ def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
 ) -> None:
     from unittest import mock
 
-    from daq import NiDeviceInfo
+    from daq import USB_6251, DaqError, NiDeviceInfo
 
     found = [
         NiDeviceInfo("Dev1", "USB-6251", 0x1A2B, False),
         NiDeviceInfo("Sim2", "PCIe-6251", None, True),
     ]
-    with mock.patch("daq.cards.list_ni_devices", return_value=found):
+    reported = dataclasses.replace(USB_6251, ai_max_multi_channel_rate_hz=0.9e6, source="device")
+
+    def limits(name: str) -> object:
+        if name == "Sim2":
+            raise DaqError("reading the limits of Sim2: property not supported")
+        return reported
+
+    with (
+        mock.patch("daq.cards.list_ni_devices", return_value=found),
+        mock.patch("daq.cards.read_device_spec", side_effect=limits),
+    ):
         assert main(["devices"]) == 0
         text = capsys.readouterr().out
-        assert text.startswith("NI devices:\n  Dev1: USB-6251, serial 1A2B\n")
-        assert "Sim2: PCIe-6251 (NI-DAQmx simulated device)" in text
-        assert "none:" not in text
+        lines = text.splitlines()
+        assert lines[:2] == ["NI devices:", "  Dev1: USB-6251, serial 1A2B (--device Dev1)"]
+        dev1 = lines[
+            2 : lines.index("  Sim2: PCIe-6251 (NI-DAQmx simulated device) (--device Sim2)")
+        ]
+        assert (
+            "    rate      1.25 MS/s on one channel, 0.90 MS/s aggregate (128,571 S/s each on 7 "
+            "channels)" in dev1
+        )
+        assert dev1[-1] == "    from      the device itself"
+        assert "    limits    the driver did not report them; the USB-6251 spec is assumed" in lines
+        assert "none" not in lines[0]
         assert main(["devices", "--json"]) == 0
         report = json.loads(capsys.readouterr().out)
         assert report["driver_message"] is None
-        assert report["ni_devices"][0] == {
+        first, second = report["ni_devices"]
+        assert {k: first[k] for k in ("name", "product_type", "serial_number", "is_simulated")} == {
             "name": "Dev1",
             "product_type": "USB-6251",
             "serial_number": 0x1A2B,
             "is_simulated": False,
         }
+        assert first["limits"]["ai_max_multi_channel_rate_hz"] == 0.9e6
+        assert first["limits"]["source"] == "device"
+        assert second["limits"] is None and second["is_simulated"] is True
 
 
 def test_hwm_devices_when_the_driver_reports_none(capsys: pytest.CaptureFixture[str]) -> None:
