@@ -111,9 +111,8 @@ def run_devices(args: argparse.Namespace) -> int:
     for device, spec_of in zip(ni, limits, strict=True):
         serial = f", serial {device['serial_number']:X}" if device["serial_number"] else ""
         flag = " (NI-DAQmx simulated device)" if device["is_simulated"] else ""
-        print(
-            f"  {device['name']}: {device['product_type']}{serial}{flag} (--device {device['name']})"
-        )
+        name = device["name"]
+        print(f"  {name}: {device['product_type']}{serial}{flag} (--device {name})")
         if spec_of is None:
             print("    limits    the driver did not report them; the USB-6251 spec is assumed")
             continue
