@@ -63,6 +63,12 @@ DERIVED_QUANTITIES: Mapping[str, str] = {
 }
 
 
+# Reads per second when the rig file gives no block_size: 20 rather than the usual 10, so that a
+# revolution's figure is out within 200 ms of its first sample and a trip within 100 ms of the
+# sample that crossed (a block must be complete before it is processed).
+READS_PER_SECOND = 20.0
+
+
 class ConfigError(ValueError):
     """A rig file that cannot be used; the message names the key path, the value and the rule."""
 
@@ -208,6 +214,13 @@ class RigConfig:
         chosen = self.calibration_directory or os.environ.get(CALIBRATION_DIR_ENV, "")
         return Path(chosen or DEFAULT_CALIBRATION_DIR).expanduser()
 
+    @property
+    def samples_per_block(self) -> int:
+        """The block the card delivers and a replay repeats: ``block_size``, else 1/20 s."""
+        if self.block_size is not None:
+            return self.block_size
+        return max(1, min(10_000, round(self.sample_rate_hz / READS_PER_SECOND)))
+
     def with_rate(self, sample_rate_hz: float) -> RigConfig:
         return dataclasses.replace(self, sample_rate_hz=float(sample_rate_hz))
 
@@ -219,7 +232,7 @@ class RigConfig:
             channels=tuple(c.daq_channel() for c in self.channels),
             sample_rate_hz=self.sample_rate_hz,
             device=device,
-            block_size=self.block_size,
+            block_size=self.samples_per_block,
             speed_input=self.speed_input,
             speed_setpoint=self.speed_setpoint,
             drive_enable=self.drive_enable,
@@ -764,8 +777,7 @@ def _model_table(params: RigParameters) -> dict[str, Any]:
 def as_dict(config: RigConfig) -> dict[str, Any]:
     """The resolved configuration as plain TOML-able values (``hwm config show``)."""
     device: dict[str, Any] = {"product": "USB-6251", "sample_rate_hz": config.sample_rate_hz}
-    if config.block_size is not None:
-        device["block_size"] = config.block_size
+    device["block_size"] = config.samples_per_block  # resolved: a replay repeats it
     channels: dict[str, Any] = {}
     for c in config.channels:
         entry: dict[str, Any] = {

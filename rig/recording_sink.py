@@ -10,7 +10,9 @@ index: the stretches between windows were deliberately not recorded, which is no
 samples lost, so they must not appear as gaps inside one file.
 
 Both raise ``RecorderError`` (from the writer) when the recording cannot keep up or fails; the
-session treats that as a fault.
+session treats that as a fault. ``wait_s`` > 0 lets a submit wait that long for room in the
+writer's queue instead: only for a source no clock paces (the simulated card as fast as
+possible), which acquires nothing while it waits.
 """
 
 from __future__ import annotations
@@ -48,8 +50,17 @@ class Sink(Protocol):
         ...
 
 
+def _write(
+    writer: RecordingWriter, block: Block, sim: Mapping[str, FloatArray], wait_s: float
+) -> None:
+    writer.submit(block, timeout_s=wait_s)
+    if sim:
+        writer.submit_sim(block.first_index, sim, timeout_s=wait_s)
+
+
 class ContinuousSink:
-    def __init__(self, path: Path, factory: WriterFactory) -> None:
+    def __init__(self, path: Path, factory: WriterFactory, wait_s: float = 0.0) -> None:
+        self._wait_s = wait_s
         self._writer = factory(path, 0)
         self._writer.start()
         self._paths = (path,)
@@ -63,9 +74,7 @@ class ContinuousSink:
         return self._writer.flushed_samples
 
     def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None:
-        self._writer.submit(block)
-        if sim:
-            self._writer.submit_sim(block.first_index, sim)
+        _write(self._writer, block, sim, self._wait_s)
 
     def event(self, sample_index: int, kind: str, message: str) -> None:
         self._writer.add_event(sample_index, kind, message)
@@ -86,7 +95,9 @@ class EventWindowSink:
         sample_rate_hz: float,
         pre_trigger_s: float,
         post_trigger_s: float,
+        wait_s: float = 0.0,
     ) -> None:
+        self._wait_s = wait_s
         self._base = path
         self._factory = factory
         self._pre = round(pre_trigger_s * sample_rate_hz)
@@ -126,9 +137,7 @@ class EventWindowSink:
         if self._writer is not None and block.first_index >= self._close_at:
             self._close_writer()
         if self._writer is not None:
-            self._writer.submit(block)
-            if sim:
-                self._writer.submit_sim(block.first_index, sim)
+            _write(self._writer, block, sim, self._wait_s)
             return
         self._buffer.append((block, sim))
         self._buffered += block.n_samples
@@ -150,9 +159,7 @@ class EventWindowSink:
             # Blocks submitted in order; a buffered block older than a gap stays a gap.
             while self._buffer:
                 block, sim = self._buffer.popleft()
-                writer.submit(block)
-                if sim:
-                    writer.submit_sim(block.first_index, sim)
+                _write(writer, block, sim, self._wait_s)
             self._buffered = 0
         self._writer.add_event(max(sample_index, self._writer.first_index), kind, message)
         self._close_at = max(self._close_at, sample_index + self._post)

@@ -121,7 +121,7 @@ def _plan(
             f"{', '.join(recording.channel_names)}); give a channel map NAME=TDMS_CHANNEL"
         )
     calibration = _recording_calibration(recording, config) if from_recording else None
-    source = ReplaySource(recording, speed=speed, clock=clock, block_size=config.block_size)
+    source = ReplaySource(recording, speed=speed, clock=clock, block_size=config.samples_per_block)
     setpoint = None
     if isinstance(recording, Recording) and SETPOINT_TRACE in recording.sim_trace_names:
         setpoint = _SetpointTrace(recording)

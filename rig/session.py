@@ -512,13 +512,17 @@ class Session:
             )
 
         factory = self._writer_factory or default_factory
+        # A source no clock paces (the simulated card as fast as possible) acquires nothing
+        # while the session waits, so it waits for the recorder rather than fail; a card paced
+        # by its clock never waits (a full queue is then a fault, see the module doc).
+        wait_s = 10.0 if getattr(self.source, "realtime", True) is False else 0.0
         if plan.mode == "events":
             s = self.config.session
             self._sink = EventWindowSink(
-                plan.path, factory, self.rate, s.pre_trigger_s, s.post_trigger_s
+                plan.path, factory, self.rate, s.pre_trigger_s, s.post_trigger_s, wait_s
             )
         else:
-            self._sink = ContinuousSink(plan.path, factory)
+            self._sink = ContinuousSink(plan.path, factory, wait_s)
 
     def _run(self) -> None:
         outcome: str | None = None

@@ -40,7 +40,7 @@ def test_bundled_default_is_the_papers_rig() -> None:
     assert true.unbalance_radius_m == pytest.approx(config.model.unbalance_radius_m * 1.04)
     assert true.damper_law.c2 == pytest.approx(config.model.damper_law.c2 * 1.1)
     acq = config.acquisition("sim", 1000)
-    assert acq.samples_per_channel == 1000 and acq.samples_per_block == 1000
+    assert acq.samples_per_channel == 1000 and acq.samples_per_block == 500  # 20 reads a second
 
 
 def test_show_output_is_a_valid_rig_file_that_resolves_the_same() -> None:

@@ -40,8 +40,9 @@ def at_blocks(session: Session, actions: dict[int, Callable[[], None]]) -> list[
 
 def test_speed_enable_and_resume_by_hand(tmp_path: Path) -> None:
     out = tmp_path / "manual.h5"
+    config = config_with(lambda d: d["device"].update(block_size=1000))  # 0.1 s blocks
     session, card, logged = sim_session(
-        config_with(), 6.0, out, profile=ramp_hold(400, ramp_s=2.0, hold_s=10.0)
+        config, 6.0, out, profile=ramp_hold(400, ramp_s=2.0, hold_s=10.0)
     )
     refused: list[str] = []
 

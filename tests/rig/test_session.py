@@ -218,7 +218,7 @@ def test_recorder_error_is_reported_recorded_and_safe(tmp_path: Path) -> None:
     result = session.run()
     assert result.state == "failed" and "recorder error" in (result.error or "")
     # The refused block is a recorded loss, not a silent one.
-    assert result.samples_lost == 1000 and result.gaps == ((15_000, 1000),)
+    assert result.samples_lost == 500 and result.gaps == ((15_000, 500),)  # one 0.05 s block
     _assert_safe(logged, card)
     with _readable(out) as rec:
         assert rec.n_samples == 15_000

@@ -45,7 +45,7 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_blo
     config = load_config()
     clock = ManualClock()
     monitor = SpeedInput(kind="monitor", name="speed_monitor", physical_channel="ai7")
-    seconds = 5.0
+    seconds = 6.0
     samples = round(seconds * config.sample_rate_hz)
     card, outputs = open_card(
         dataclasses.replace(config, speed_input=monitor).acquisition("sim", samples),
@@ -55,7 +55,7 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_blo
         rig=simulated_rig(config),
     )
     tap = MonitorTap(card, "speed_monitor", monitor.volts_per_rpm)
-    # `hwm acquire --rpm 600 --seconds 5`: the profile asks 300 rpm/s, the drive does 150.
+    # `hwm acquire --rpm 600 --seconds 6`: the profile asks 250 rpm/s, the drive does 150.
     session = Session(
         config,
         tap,
@@ -88,9 +88,12 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_blo
     ramp = (truth > 300.0) & (truth < 590.0)
     assert np.mean(sources[ramp] == "orbit") > 0.6
     at_speed = int(np.flatnonzero(truth > 599.0)[0])  # 4.0 s, or 4.4 s after the slow start
-    hold = np.arange(truth.size) > at_speed + 0.3 * config.sample_rate_hz
-    assert np.all(sources[hold] == "orbit")
-    assert np.max(error[hold]) < 0.005
+    assert np.all(sources[at_speed + 3000 :] == "orbit")
+    # once the estimate's windows (3 turns, its centre's 1 s) have left the ramp: exact but for
+    # the monitor's own noise (±0.4 rpm)
+    hold = slice(at_speed + 5000, None)
+    assert truth[hold].size >= 5000
+    assert np.max(error[hold]) < 0.005 and np.mean(error[hold]) < 0.001
 
 
 def test_drive_follower_ramps_at_its_limits() -> None:
