@@ -28,24 +28,23 @@ from rig.profiles import ProfileError, drive_follows, for_run_length, load_profi
 from rig.session import RecordingPlan, Session
 
 
-def _positive(text: str) -> float:
+def _number(text: str, *, strict: bool) -> float:
+    """A finite number > 0 (``strict``) or >= 0, for argparse."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a number > 0")
+    if not (math.isfinite(value) and (value > 0 if strict else value >= 0)):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number {'>' if strict else '>='} 0")
     return value
+
+
+def _positive(text: str) -> float:
+    return _number(text, strict=True)
 
 
 def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a number >= 0")
-    return value
+    return _number(text, strict=False)
 
 
 def register(subparsers: Any) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import threading
 from pathlib import Path
 from typing import Any
@@ -325,34 +324,22 @@ def test_stop_drains_and_ends_cleanly(tmp_path: Path) -> None:
         assert rec.n_samples == 20_000
 
 
-def test_tach_is_used_when_configured() -> None:
-    def change(d: dict[str, Any]) -> None:
-        d["speed_input"] = {
-            "kind": "tach",
-            "name": "tach",
-            "counter": "ctr0",
-            "pulses_per_rev": 1.0,
-        }
-
-    config = config_with(change)
+@pytest.mark.parametrize(
+    ("speed_input", "tolerance"),
+    [
+        ({"kind": "tach", "name": "tach", "counter": "ctr0", "pulses_per_rev": 1.0}, 0.02),
+        (
+            {"kind": "monitor", "name": "speed", "physical_channel": "ai7", "volts_per_rpm": 0.01},
+            0.01,
+        ),
+    ],
+    ids=["tach", "monitor"],
+)
+def test_a_speed_sensor_is_used_when_configured(
+    speed_input: dict[str, Any], tolerance: float
+) -> None:
+    config = config_with(lambda d: d.update(speed_input=speed_input))
     session, _, _ = sim_session(config, 6.0, None, profile=ramp_hold(300, hold_s=10))
     result = session.run()
-    assert result.ok and result.speed_sources == ("tach",)
-    assert session.snapshot().speed_rpm == pytest.approx(300.0, rel=0.02)
-
-
-def test_speed_monitor_is_used_when_configured() -> None:
-    def change(d: dict[str, Any]) -> None:
-        d["speed_input"] = {
-            "kind": "monitor",
-            "name": "speed",
-            "physical_channel": "ai7",
-            "volts_per_rpm": 0.01,
-        }
-
-    config = config_with(change)
-    session, _, _ = sim_session(config, 5.0, None, profile=ramp_hold(300, hold_s=10))
-    result = session.run()
-    assert result.ok and result.speed_sources == ("monitor",)
-    assert session.snapshot().speed_rpm == pytest.approx(300.0, rel=0.01)
-    assert math.isfinite(session.snapshot().speed_rpm)
+    assert result.ok and result.speed_sources == (speed_input["kind"],)
+    assert session.snapshot().speed_rpm == pytest.approx(300.0, rel=tolerance)
