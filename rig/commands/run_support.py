@@ -105,9 +105,10 @@ def watch(session: Session, *, label: str, quiet: bool) -> None:
         if interactive and not quiet:
             sys.stderr.write("\n")
         raise
-    if interactive and not quiet:
-        sys.stderr.write("\r" + progress_line(session.snapshot(), expected, rate, label)[:160])
-        sys.stderr.write("\n")
+    if not quiet:  # the end of the run, also in a log (where lines come every 2 s)
+        final = progress_line(session.snapshot(), expected, rate, label)
+        sys.stderr.write(("\r" + final[:160] if interactive else final) + "\n")
+        sys.stderr.flush()
 
 
 def progress_line(snap: Snapshot, expected: int | None, rate: float, label: str) -> str:

@@ -61,6 +61,25 @@ def test_acquire_records_exactly_s_times_r_and_replay_repeats_it(
     assert code == 0 and "amplitude x (mm)" in text and "error %" in text
 
 
+def test_acquire_text_progress_note_and_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, err = _run(
+        capsys,
+        *("acquire", "--device", "sim", "--fast", "--rpm", "600", "--seconds", "5"),
+        *("--out", str(tmp_path / "p.h5")),
+    )
+    assert code == 0
+    lines = err.splitlines()
+    # the drive cannot follow the short run's ramp: said before the run and in the header
+    assert lines[0].endswith("600 rpm is reached at 4.0 s, not 2 s")
+    assert "600 rpm is reached at 4.0 s" in out
+    # progress on stderr, ending on the run's last sample with the last revolution's figures
+    assert lines[-1].startswith("acquire    5.0/5.0 s") and "(meas/model)" in lines[-1]
+    assert "samples per channel: 50000 of 50000, lost: 0" in out
+    assert "amplitude x (mm)" in out and "error %" in out
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
