@@ -16,9 +16,12 @@ Whole turns give the mean speed over the window, which lags a ramp by half the w
 missed or gained. When the session drives the rig it knows where the drum should be: the setpoint
 followed at the drive's acceleration limit (``DriveFollower``, the *prior*). The orbit then gives
 the level and the prior the shape: the estimate at the block's end is the orbit's mean speed plus
-the prior's rise over the second half of the window, so a ramp is followed without lag; an
-estimate further than ``tolerance`` from the prior is rejected and the prior used. In steady spin
-the prior is flat, so the estimate is the orbit's own, exact on a periodic orbit.
+the prior's rise from its mean over the window to its end, so a ramp is followed without lag; an
+estimate further than ``tolerance`` from the prior is rejected and the prior used, and the
+difference between estimate and prior, which a real drive changes slowly, follows its new value
+by ``offset_gain`` (0.3) per block, so one turn gained or missed moves the speed little. In
+steady spin the prior is flat, so the estimate converges to the orbit's own (within ~10 blocks),
+exact on a periodic orbit.
 
 A tub held by its friction dampers (at rest, during the slow distribution phase of a spin-up)
 does not orbit: its LVDTs show noise, whose angle turns at random. The estimate is trusted only
@@ -115,7 +118,8 @@ class OrbitSpeed:
     """ω from the angle of the orbit (x, y in metres), with the commanded ω as the fallback.
 
     ``tolerance`` (a fraction; ``ramp_tolerance`` while the prior ramps) and ``floor_rad_s``:
-    how far an estimate may be from the prior before it is rejected (see the module doc)."""
+    how far an estimate may be from the prior before it is rejected; ``offset_gain``: the part
+    of the change in (estimate − prior) taken per block (see the module doc)."""
 
     def __init__(
         self,
@@ -129,10 +133,12 @@ class OrbitSpeed:
         tolerance: float = 0.15,
         ramp_tolerance: float = 0.05,
         floor_rad_s: float = 10.0 / RPM_PER_RAD_S,
+        offset_gain: float = 0.3,
     ) -> None:
         self.rate = float(sample_rate_hz)
         self.tolerance = tolerance
         self.ramp_tolerance = ramp_tolerance
+        self.offset_gain = offset_gain
         self.floor_rad_s = floor_rad_s
         self.rejected = 0  # blocks whose orbit estimate was too far from the prior
         self.min_orbit_m = min_orbit_m
@@ -273,6 +279,10 @@ class OrbitSpeed:
             self.valid = True
             offset = slope - prior_end if prior else 0.0
             if prior:
+                # The drive's departure from its prior changes slowly; what changes from one
+                # block to the next is the free vibration's doing: follow it a part at a time.
+                offset = self._offset_end + self.offset_gain * (offset - self._offset_end)
+                slope = prior_end + offset
                 # The prior's shape across the block, offset by the estimate's difference from
                 # it (interpolated from the last block's, so ω has no step).
                 omega = (

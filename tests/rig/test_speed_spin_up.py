@@ -115,10 +115,10 @@ def test_an_orbit_far_from_the_drives_speed_is_rejected() -> None:
         # the drive should be at 400 rpm: an orbit at 600 rpm is not believed
         result = speed.update(t, x, y, np.full(1000, 400.0 / RPM_PER_RAD_S), prior=True)
     assert result is not None and result.source == "setpoint" and speed.rejected > 0
-    for k in range(20, 40):
+    for k in range(20, 80):
         t = (k * 1000 + np.arange(1000)) / rate
         x, y = 4e-3 * np.cos(w * t), 5e-3 * np.sin(w * t)
         result = speed.update(t, x, y, np.full(1000, 590.0 / RPM_PER_RAD_S), prior=True)
-    # 1.7 % off the drive's speed in steady spin: measured, exactly
+    # 1.7 % off the drive's speed in steady spin: measured, exactly once converged
     assert result.source == "orbit"
     assert abs(result.rpm - 600.0) < 1e-6
