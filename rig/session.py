@@ -864,6 +864,7 @@ class Session:
             quantities["damper_force_n"] = np.max(np.abs(si[self._damper_rows]), axis=0)
         for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):
             self._alarm_event(t)
+        self._trip_while_critical(block)
 
     def _derived_alarms(
         self,
@@ -889,11 +890,20 @@ class Session:
             quantities["model_residual_pct"] = residual_pct
         for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):
             self._alarm_event(t)
+        self._trip_while_critical(block)
 
     def _alarm_event(self, t: AlarmTransition) -> None:
         self._event(t.sample_index, "alarm", t.message)
         if t.level == Level.CRITICAL:
             self.interlock.trip(t.sample_index, t.message)
+
+    def _trip_while_critical(self, block: Block) -> None:
+        """A reset does not outlast a critical alarm: while a rule is still at its critical
+        level (it leaves it only ``hysteresis`` back), the interlock trips again."""
+        if self.interlock.tripped or self.alarms.worst() != Level.CRITICAL:
+            return
+        names = [r.config.name for r in self.alarms.rules if r.level == Level.CRITICAL]
+        self.interlock.trip(block.end_index - 1, f"{', '.join(names)}: still CRITICAL")
 
     def _push_frame(self, snapshot: Snapshot) -> None:
         """Latest-wins: a display that is behind loses its oldest frame, never the session."""

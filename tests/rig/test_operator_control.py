@@ -6,6 +6,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -132,3 +133,30 @@ def test_commands_from_another_thread_while_running(tmp_path: Path) -> None:
     written = [value for kind, value, _ in logged.calls if kind == "setpoint"]
     assert written[-1] == speeds[-1]  # every request applied, in order, the last one last
     assert [w for w in written if w in speeds] == sorted(set(w for w in written if w in speeds))
+
+
+def test_a_reset_does_not_outlast_a_critical_alarm() -> None:
+    def change(d: dict[str, Any]) -> None:
+        d["device"]["block_size"] = 1000
+        # critical from 300 rpm, cleared only below 50 rpm: the run-down keeps it critical
+        d["alarms"] = [
+            {"name": "drum speed", "quantity": "speed_rpm", "critical": 300.0, "hysteresis": 250.0}
+        ]
+
+    session, _, logged = sim_session(
+        config_with(change), 6.0, None, profile=ramp_hold(500, hold_s=10)
+    )
+    tripped_at: list[int | None] = []
+
+    def reset() -> None:
+        tripped_at.append(session.interlock.sample_index)
+        session.interlock.reset()
+
+    # The trip comes at ~3.0 s (300 rpm on the 150 rpm/s ramp); reset at 3.1 s, still 270 rpm.
+    at_blocks(session, {30: reset})
+    result = session.run()
+    assert result.ok and tripped_at[0] is not None and 29_000 <= tripped_at[0] < 30_000
+    trips = [e for e in result.events if e.kind == "interlock"]
+    assert len(trips) == 2 and "drum speed: still CRITICAL" in trips[1].message
+    assert trips[1].sample_index == 31_999  # the first block processed after the reset
+    assert [c for c in logged.calls if c[0] == "safe"][1][2] == 32_000
