@@ -531,6 +531,9 @@ class Session:
             self._open_sink()
             self._event(0, "start", f"run started: {self.source.description}")
             self._event(0, "calibration", self._calibration_text())
+            # The model's first call loads its compiled kernel (~0.3 s): done on a throwaway
+            # model before the card starts, so the first block is not late, nor the drive.
+            LiveModel(self.config.model).advance(np.arange(2) / self.rate, np.zeros(2))
             self.source.start()
             source_started = True
             self.started_at = self._now()
