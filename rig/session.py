@@ -350,6 +350,7 @@ class Session:
         # brings the run's setpoints: the LVDT estimate then has a prior (rig/speed_estimate.py).
         self._has_prior = self._can_drive or setpoint_trace is not None
         self._steady_from = 0  # first sample of the current steady-speed stretch
+        self._disagreement_reported = False
         self._settle_samples = round(settings.residual_settle_s * self.rate)
         self._last_speed: SpeedEstimate | None = None
         self._speed_sources: set[str] = set()
@@ -748,6 +749,7 @@ class Session:
             speed = self._orbit.update(
                 times, si[self._ix], si[self._iy], fallback, prior=self._has_prior
             )
+            self._report_disagreement(block)
         else:
             speed = SpeedEstimate(fallback, "setpoint", False)
         self._last_speed = speed
@@ -841,6 +843,23 @@ class Session:
         self._snapshot = snapshot
         self.latencies_s.append(snapshot.published - arrival)
         self._push_frame(snapshot)
+
+    def _report_disagreement(self, block: Block) -> None:
+        """Once per stretch: the drum turns steadily at another speed than the drive's."""
+        orbit = self._orbit
+        assert orbit is not None
+        if orbit.disagreement is None:
+            self._disagreement_reported = False
+        elif not self._disagreement_reported:
+            self._disagreement_reported = True
+            measured, expected = orbit.disagreement
+            self._event(
+                block.end_index - 1,
+                "speed",
+                f"the drum turns at {measured:.0f} rpm (LVDT orbit), not the {expected:.0f} rpm "
+                "the drive was asked for; the orbit's speed is used (check the drive's setpoint "
+                "scale, speed_setpoint.volts_per_rpm)",
+            )
 
     def _residual_armed(self, block: Block, expected_rpm: FloatArray, omega: FloatArray) -> bool:
         """The model-residual alarms watch steady spin only: the drive has held one speed for

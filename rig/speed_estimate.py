@@ -141,6 +141,11 @@ class OrbitSpeed:
         self.offset_gain = offset_gain
         self.floor_rad_s = floor_rad_s
         self.rejected = 0  # blocks whose orbit estimate was too far from the prior
+        # Estimates far from a flat prior, (time, ω): if they agree among themselves for
+        # ``persist_s`` the drum does turn at that speed, and ``disagreement`` says so.
+        self._disagreeing: deque[tuple[float, float]] = deque()
+        self.persist_s = 1.0
+        self.disagreement: tuple[float, float] | None = None  # (orbit rpm, drive's prior rpm)
         self.min_orbit_m = min_orbit_m
         self.window_revolutions = window_revolutions
         self.min_window_s = min_window_s
@@ -179,6 +184,18 @@ class OrbitSpeed:
         xs = np.concatenate(self._history_x)[keep]
         ys = np.concatenate(self._history_y)[keep]
         return float(xs.mean()), float(ys.mean())
+
+    def _persistent(self, t_end: float, omega: float) -> bool:
+        """Whether estimates far from the (flat) prior have agreed within 1 % for persist_s."""
+        self._disagreeing.append((t_end, omega))
+        while self._disagreeing and self._disagreeing[0][0] < t_end - 1.5 * self.persist_s:
+            self._disagreeing.popleft()
+        if not _agree([w for _, w in self._disagreeing], 0.01):
+            last = self._disagreeing[-1]
+            self._disagreeing.clear()
+            self._disagreeing.append(last)
+            return False
+        return t_end - self._disagreeing[0][0] >= self.persist_s
 
     def update(
         self,
@@ -271,7 +288,16 @@ class OrbitSpeed:
                 # setpoint is still measured.
                 ramping = abs(rise) > 1e-3 * max(prior_end, 1.0)
                 tolerance = self.ramp_tolerance if ramping else self.tolerance
-                if abs(slope - prior_end) > max(tolerance * prior_end, self.floor_rad_s):
+                if ramping:
+                    self._disagreeing.clear()
+                if abs(slope - prior_end) <= max(tolerance * prior_end, self.floor_rad_s):
+                    self._disagreeing.clear()
+                    self.disagreement = None
+                elif not ramping and self._persistent(t_end, slope):
+                    # A drum that turns steadily at another speed than the drive was asked for
+                    # (a drive whose setpoint scale is off, a slipping belt): believe the orbit.
+                    self.disagreement = (slope * RPM_PER_RAD_S, prior_end * RPM_PER_RAD_S)
+                else:
                     steady = False
                     self.rejected += 1
         if steady:
@@ -301,6 +327,10 @@ class OrbitSpeed:
         self._omega_end = self._estimate
         self._offset_end = 0.0
         return SpeedEstimate(np.asarray(fallback, dtype=np.float64), "setpoint", False)
+
+
+def _agree(values: list[float], fraction: float) -> bool:
+    return max(values) - min(values) <= fraction * max(values)
 
 
 def orbit_phase_offset(

@@ -104,21 +104,61 @@ def test_drive_follower_ramps_at_its_limits() -> None:
     assert down[100] == 150.0 and np.isclose(down[600], 50.0) and down[-1] == 0.0
 
 
-def test_an_orbit_far_from_the_drives_speed_is_rejected() -> None:
+def test_an_orbit_far_from_the_drives_speed_is_rejected_unless_it_persists() -> None:
     rate = 10_000.0
     speed = OrbitSpeed(rate)
     w = 600.0 / RPM_PER_RAD_S
-    result = None
-    for k in range(20):
-        t = (k * 1000 + np.arange(1000)) / rate
-        x, y = 4e-3 * np.cos(w * t), 5e-3 * np.sin(w * t)
-        # the drive should be at 400 rpm: an orbit at 600 rpm is not believed
-        result = speed.update(t, x, y, np.full(1000, 400.0 / RPM_PER_RAD_S), prior=True)
-    assert result is not None and result.source == "setpoint" and speed.rejected > 0
-    for k in range(20, 80):
-        t = (k * 1000 + np.arange(1000)) / rate
-        x, y = 4e-3 * np.cos(w * t), 5e-3 * np.sin(w * t)
-        result = speed.update(t, x, y, np.full(1000, 590.0 / RPM_PER_RAD_S), prior=True)
-    # 1.7 % off the drive's speed in steady spin: measured, exactly once converged
-    assert result.source == "orbit"
-    assert abs(result.rpm - 600.0) < 1e-6
+
+    def feed(blocks: range, prior_rpm: float) -> list[str]:
+        sources = []
+        for k in blocks:
+            t = (k * 1000 + np.arange(1000)) / rate
+            x, y = 4e-3 * np.cos(w * t), 5e-3 * np.sin(w * t)
+            prior = np.full(1000, prior_rpm / RPM_PER_RAD_S)
+            sources.append(speed.update(t, x, y, prior, prior=True).source)
+        return sources
+
+    # the drive should be at 400 rpm: an orbit at 600 rpm is not believed at first...
+    first = feed(range(10), 400.0)
+    assert first[-1] == "setpoint" and speed.rejected > 0 and speed.disagreement is None
+    # ...but one that stays at 600 rpm for a second is the drum's speed
+    later = feed(range(10, 30), 400.0)
+    assert later[-1] == "orbit" and speed.disagreement is not None
+    assert speed.disagreement == pytest.approx((600.0, 400.0))
+    # 1.7 % off the drive's speed in steady spin: within tolerance, measured exactly once
+    # converged
+    feed(range(30, 90), 590.0)
+    assert speed.disagreement is None
+    t = (90_000 + np.arange(1000)) / rate
+    result = speed.update(
+        t,
+        4e-3 * np.cos(w * t),
+        5e-3 * np.sin(w * t),
+        np.full(1000, 590 / RPM_PER_RAD_S),
+        prior=True,
+    )
+    assert result.source == "orbit" and abs(result.rpm - 600.0) < 1e-6
+
+
+def test_a_drive_off_its_setpoint_is_measured_and_reported() -> None:
+    """A drive whose setpoint scale is 25 % off turns the drum at 480 rpm when asked for 600:
+    beyond the estimate's tolerance of the prior, but steady, so the orbit is believed (and
+    said to be) rather than the model run at a speed the drum does not have."""
+    config = load_config()
+    seconds = 9.0
+    samples = round(seconds * config.sample_rate_hz)
+    rig = simulated_rig(config)
+    rig = dataclasses.replace(rig, drive=dataclasses.replace(rig.drive, volts_per_rpm=0.0125))
+    card, outputs = open_card(
+        config.acquisition("sim", samples), "sim", clock=ManualClock(), realtime=False, rig=rig
+    )
+    session = Session(
+        config, card, outputs, profile=for_run_length(600.0, seconds), samples_expected=samples
+    )
+    result = session.run()
+    assert result.ok
+    notes = [e for e in result.events if e.kind == "speed"]
+    assert len(notes) == 1 and "turns at 480 rpm (LVDT orbit), not the 600 rpm" in notes[0].message
+    assert session.snapshot().speed_source == "orbit"
+    assert session.snapshot().speed_rpm == pytest.approx(480.0, rel=1e-3)
+    assert result.summary is not None and result.summary.speed_rpm == pytest.approx(480, rel=2e-3)
