@@ -9,7 +9,8 @@ Measures, on the simulated USB-6251 paced by the wall clock, with the recorder w
   computes its virtual rig (model, noise, ADC) in the same process; its own cost is measured
   separately and reported, so the session's share can be told apart.
 
-Run: python bench/bench_session.py [--seconds 6]
+Run: python bench/bench_session.py [--seconds 6]; each target is printed with ok or MISSED, and
+the exit code is 1 if any was missed.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import copy
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,7 +26,7 @@ from typing import Any
 
 from daq import ManualClock, open_card
 from recordings import RecordingMetadata
-from rig.config import RigConfig, as_dict, load_config, parse_config, to_toml
+from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
 from rig.profiles import SpinProfile
 from rig.session import RecordingPlan, Session
 
@@ -63,7 +65,7 @@ def run_realtime(
         config.acquisition("sim", samples),
         "sim",
         realtime=True,
-        true_parameters=config.simulated.true_parameters,
+        rig=simulated_rig(config),
     )
     session = Session(
         config,
@@ -103,7 +105,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=6.0)
     args = parser.parse_args()
     # Compile the model kernel once (numba cache) so the run measures steady work only.
-    run_realtime(0.5, None, Path(tempfile.mkdtemp()) / "warm.h5")
+    with tempfile.TemporaryDirectory() as tmp:
+        run_realtime(0.5, None, Path(tmp) / "warm.h5")
 
     with tempfile.TemporaryDirectory() as tmp:
         session, cpu, wall = run_realtime(args.seconds, None, Path(tmp) / "bench.h5")
@@ -118,7 +121,18 @@ def main() -> None:
     ]
     all_figure_ms = [1e3 * v for v in session.figure_latencies_s]
     card_cpu = card_only_cpu(args.seconds)
-    print(f"session at 7 × 10 kS/s, {args.seconds:g} s in real time, recording to HDF5")
+    block_s = session.config.samples_per_block / session.rate
+    print(
+        f"session at 7 × 10 kS/s, {args.seconds:g} s in real time, {block_s:g} s blocks, "
+        "recording to HDF5"
+    )
+    missed: list[str] = []
+
+    def verdict(name: str, ok: bool) -> str:
+        if not ok:
+            missed.append(name)
+        return "ok" if ok else "MISSED"
+
     print(
         f"  block arrival → snapshot: median {statistics.median(block_ms):.2f} ms, "
         f"p99 {_pct(block_ms, 0.99):.2f} ms, max {max(block_ms):.2f} ms ({len(block_ms)} blocks)"
@@ -126,13 +140,15 @@ def main() -> None:
     print(
         f"  sample arrival → its revolution's figure: median {statistics.median(figure_ms):.1f}"
         f" ms, p99 {_pct(figure_ms, 0.99):.1f} ms, max {max(figure_ms):.1f} ms "
-        f"({len(figure_ms)} revolutions at 600 rpm; target ≤ 200 ms); over the whole run "
-        f"with the spin-up: max {max(all_figure_ms):.1f} ms"
+        f"({len(figure_ms)} revolutions at 600 rpm; target ≤ 200 ms: "
+        f"{verdict('figure latency', max(figure_ms) <= 200.0)}); over the whole run with the "
+        f"spin-up: max {max(all_figure_ms):.1f} ms"
     )
     print(
         f"  CPU: {100 * cpu / wall:.1f} % of one core for the whole process "
         f"(simulated card alone: {100 * card_cpu / args.seconds:.1f} %, so the session, model, "
-        f"comparison and recorder: ~{100 * (cpu - card_cpu) / wall:.1f} %; target ≤ 25 %)"
+        f"comparison and recorder: ~{100 * (cpu - card_cpu) / wall:.1f} %; target ≤ 25 %: "
+        f"{verdict('CPU', cpu / wall <= 0.25)})"
     )
 
     trips = []
@@ -146,8 +162,11 @@ def main() -> None:
     print(
         f"  interlock trip after the crossing sample was acquired: median "
         f"{statistics.median(trips):.1f} ms, max {max(trips):.1f} ms over {len(trips)} trips "
-        "(target ≤ 100 ms, one block)"
+        f"(target ≤ 100 ms, one block: {verdict('trip latency', max(trips) <= 100.0)})"
     )
+    if missed:
+        print(f"MISSED: {', '.join(missed)}")
+        sys.exit(1)
 
 
 if __name__ == "__main__":
