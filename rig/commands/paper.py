@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from rig.cli_support import CommandError
-from rig.paper_report import StudySpec, run_paper_study, write_paper_report
 from rig.progress import progress_bar
 
 DEFAULT_OUT_DIR = Path("paper-report")
@@ -67,6 +66,9 @@ def _check_out_dir(out: Path) -> None:
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     _check_out_dir(out)
+    # Imported here: the report pulls in matplotlib, which every other `hwm` command can do without.
+    from rig.paper_report import StudySpec, run_paper_study, write_paper_report
+
     spec = StudySpec(duration_s=args.duration)
     with progress_bar(spec.n_runs, "paper study", "run", enabled=not args.no_progress) as bar:
         study = run_paper_study(spec, on_done=bar.update)
