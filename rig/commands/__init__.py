@@ -3,12 +3,12 @@
 # Each entry is a module of this package with a `register(subparsers)` function. The order is the
 # order of `hwm --help`.
 COMMAND_MODULES: tuple[str, ...] = (
-    "simulate",
-    "devices",
-    "recording_files",
-    "paper",
     "acquire",
     "replay",
+    "recording_files",
+    "devices",
     "config_cmd",
     "calibrate",
+    "simulate",
+    "paper",
 )
