@@ -6,7 +6,7 @@ comparison must advance the model by exactly one DAQ block at a time and resume 
 Accuracy against a tight-tolerance adaptive reference is measured in bench/bench_model.py.
 
 State layout (6 floats): x, y (m), vx, vy (m/s), phase φ (rad), dissipated energy E_d (J).
-Parameter layout (9 floats): see ``PARAMETER_LAYOUT``.
+Parameter layout (10 floats): see ``PARAMETER_LAYOUT``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,18 @@ import numpy as np
 import numpy.typing as npt
 
 STATE_SIZE = 6
-PARAMETER_LAYOUT = ("mass", "m_r", "kxx", "kxy", "kyy", "c0", "c1", "c2", "stick_velocity")
+PARAMETER_LAYOUT = (
+    "mass",
+    "m_r",
+    "kxx",
+    "kxy",
+    "kyy",
+    "c0",
+    "c1",
+    "c2",
+    "stick_velocity",
+    "law_speed_limit",
+)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -53,10 +64,12 @@ def _derivatives(
         speed = abs(v)
         if speed > fastest:
             fastest = speed
+        # Beyond the fitted range the polynomial falls (and turns negative near 3.9 m/s, which
+        # would feed energy in): hold the force at the range's end instead. The run is flagged.
+        law_speed = speed if speed < p[9] else p[9]
+        magnitude = p[7] + p[6] * law_speed + p[5] * law_speed * law_speed
         # Smooth sign(v) = v / sqrt(v² + ε²): odd, bounded, and F·v ≥ 0 so E_d never decreases.
-        force = (
-            counts[j] * (v / math.sqrt(v * v + eps2)) * (p[7] + p[6] * speed + p[5] * speed * speed)
-        )
+        force = counts[j] * (v / math.sqrt(v * v + eps2)) * magnitude
         fx -= force * ex
         fy -= force * ey
         power += force * v

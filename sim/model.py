@@ -69,6 +69,7 @@ class CompiledParameters:
                 law.c1,
                 law.c2,
                 params.stick_velocity_m_s,
+                law.valid_speed_m_s,
             ],
             dtype=np.float64,
         )
@@ -150,7 +151,7 @@ class Trace:
         """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads."""
         v = self.piston_speeds_m_s
         law = self.params.damper_law
-        speed = np.abs(v)
+        speed = np.minimum(np.abs(v), law.valid_speed_m_s)  # held beyond the fit, as the kernel
         eps = self.params.stick_velocity_m_s
         return (v / np.sqrt(v * v + eps * eps)) * (law.c2 + law.c1 * speed + law.c0 * speed * speed)
 

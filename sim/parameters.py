@@ -173,6 +173,11 @@ class RigParameters:
         _require_finite("unbalance_mass_kg", self.unbalance_mass_kg)
         if self.unbalance_mass_kg < 0:
             raise ParameterError(f"unbalance_mass_kg = {self.unbalance_mass_kg!r}: must be >= 0")
+        if self.unbalance_mass_kg >= self.tub_mass_kg:
+            raise ParameterError(
+                f"unbalance_mass_kg = {self.unbalance_mass_kg!r}: must be less than the tub's mass "
+                f"tub_mass_kg = {self.tub_mass_kg!r} (it is part of it)"
+            )
         _require_positive("unbalance_radius_m", self.unbalance_radius_m)
         if self.unbalance_radius_m > 1.0:
             raise ParameterError(

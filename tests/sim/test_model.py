@@ -147,6 +147,13 @@ def test_piston_speed_beyond_the_fit_is_flagged() -> None:
     violent = simulate(RigParameters(unbalance_mass_kg=6.0), 800.0, 2.0)
     assert violent.steady.max_piston_speed_m_s > 1.42
     assert violent.steady.beyond_fit_range
+    # Beyond the fit the force is held at the range's end, never the falling (and, past 3.9 m/s,
+    # negative) polynomial: the run stays bounded and E_d keeps rising.
+    law = violent.params.damper_law
+    peak = law.force_at(law.valid_speed_m_s)
+    assert np.max(np.abs(violent.trace.damper_forces_n)) <= peak + 1e-9
+    assert np.all(np.isfinite(violent.trace.states))
+    assert np.all(np.diff(violent.trace.dissipated_energy_j) >= 0)
 
 
 def test_ramp_spin_up_passes_through_resonance_and_settles() -> None:

@@ -51,6 +51,7 @@ def test_fit_limit_is_where_the_polynomial_peaks() -> None:
         ("spring_stiffness_n_m", 0.0, "spring_stiffness_n_m = 0.0: must be > 0"),
         ("unbalance_mass_kg", -0.1, "unbalance_mass_kg = -0.1: must be >= 0"),
         ("stick_velocity_m_s", 0.0, "stick_velocity_m_s"),
+        ("unbalance_mass_kg", 40.0, "must be less than the tub's mass"),
     ],
 )
 def test_non_physical_parameters_are_refused_by_name(
