@@ -67,6 +67,8 @@ DERIVED_QUANTITIES: Mapping[str, str] = {
 # revolution's figure is out within 200 ms of its first sample and a trip within 100 ms of the
 # sample that crossed (a block must be complete before it is processed).
 READS_PER_SECOND = 20.0
+# The longest block a rig file may ask for (samples per channel); also at most 1 s of samples.
+MAX_BLOCK_SIZE = 10_000
 
 
 class ConfigError(ValueError):
@@ -205,6 +207,17 @@ class RigConfig:
                 return c
         raise KeyError(f"no channel {name!r}; channels are {', '.join(self.channel_names)}")
 
+    @property
+    def instrumented_dampers(self) -> tuple[int, ...]:
+        """The model's dampers (indices, right ones first) that a damper cell measures."""
+        return tuple(sorted(c.damper for c in self.channels if c.damper is not None))
+
+    @property
+    def uninstrumented_dampers(self) -> tuple[int, ...]:
+        """The model's dampers no damper cell measures (the measured E_d lacks them)."""
+        have = set(self.instrumented_dampers)
+        return tuple(i for i in range(len(self.model.dampers)) if i not in have)
+
     def lvdt(self, axis: str) -> ChannelConfig | None:
         return next((c for c in self.channels if c.sensor == "lvdt" and c.axis == axis), None)
 
@@ -219,7 +232,7 @@ class RigConfig:
         """The block the card delivers and a replay repeats: ``block_size``, else 1/20 s."""
         if self.block_size is not None:
             return self.block_size
-        return max(1, min(10_000, round(self.sample_rate_hz / READS_PER_SECOND)))
+        return max(1, min(MAX_BLOCK_SIZE, round(self.sample_rate_hz / READS_PER_SECOND)))
 
     def with_rate(self, sample_rate_hz: float) -> RigConfig:
         return dataclasses.replace(self, sample_rate_hz=float(sample_rate_hz))
@@ -614,6 +627,14 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
     assert device is not None
     rate = device.number("sample_rate_hz", required=True, positive=True)
     block_size = device.integer("block_size", 0, minimum=1) if device.has("block_size") else None
+    if block_size is not None:
+        limit = min(MAX_BLOCK_SIZE, max(1, math.floor(rate)))
+        if block_size > limit:
+            raise ConfigError(
+                f"device.block_size = {block_size}: must be <= {limit} samples (at most "
+                f"{MAX_BLOCK_SIZE} samples and at most 1 s of samples at {rate:g} S/s: a block "
+                "must be complete before it is processed, so its length bounds every latency)"
+            )
     device.string("product", "USB-6251", ("USB-6251",))
     device.finish()
 
@@ -626,12 +647,23 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
 
     model = _model(root.table("model"), RigParameters())
     n_dampers = len(model.dampers)
+    damper_owner: dict[int, str] = {}
     for c in channels:
-        if c.damper is not None and c.damper >= n_dampers:
+        if c.damper is None:
+            continue
+        if c.damper >= n_dampers:
             raise ConfigError(
                 f"channels.{c.name}.damper = {c.damper}: the model's {model.configuration} "
-                f"configuration has dampers 0–{n_dampers - 1}"
+                f"configuration has dampers {_index_range(n_dampers)} (right ones first)"
             )
+        if c.damper in damper_owner:
+            raise ConfigError(
+                f"channels.{c.name}.damper = {c.damper}: damper {c.damper} is already measured "
+                f"by channel {damper_owner[c.damper]!r}; each damper of the model's "
+                f"{model.configuration} configuration ({_index_range(n_dampers)}) has at most "
+                "one cell"
+            )
+        damper_owner[c.damper] = c.name
     for axis in ("x", "y"):
         found = [c.name for c in channels if c.axis == axis]
         if len(found) > 1:
@@ -726,6 +758,10 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
     )
     config.acquisition()  # the card's own limits: rate × channels, differential pairs, lines
     return config
+
+
+def _index_range(n: int) -> str:
+    return "0" if n == 1 else f"0–{n - 1}"
 
 
 def simulated_rig(config: RigConfig) -> VirtualRig:

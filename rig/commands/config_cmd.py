@@ -7,7 +7,14 @@ import sys
 from typing import Any
 
 from rig.cli_support import CommandError, print_json
-from rig.config import ConfigError, as_dict, default_config_path, load_config, to_toml
+from rig.config import (
+    ConfigError,
+    RigConfig,
+    as_dict,
+    default_config_path,
+    load_config,
+    to_toml,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -29,12 +36,36 @@ def run_check(args: argparse.Namespace) -> int:
         raise CommandError(str(error)) from None
     model = config.model
     print(
-        f"{args.file}: OK — {len(config.channels)} channels at {config.sample_rate_hz:g} S/s, "
+        f"{args.file}: OK — {_inputs(config)} at {config.sample_rate_hz:g} S/s, "
         f"model {model.configuration} at θD = {model.theta_d_deg:g}°, profile "
         f"{config.profile.name!r} ({config.profile.duration_s:g} s, up to "
-        f"{config.profile.max_rpm:g} rpm), {len(config.alarms)} alarms"
+        f"{config.profile.max_rpm:g} rpm), {_count(len(config.alarms), 'alarm')}"
     )
+    missing = config.uninstrumented_dampers
+    if missing:
+        sides = [model.dampers[i].side for i in missing]
+        which = ", ".join(f"{i} ({side})" for i, side in zip(missing, sides, strict=True))
+        print(
+            f"note: the model's {model.configuration} dampers {which} have no damper cell: "
+            "they are not instrumented, and the measured E_d covers only the dampers that are"
+        )
     return 0
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _inputs(config: RigConfig) -> str:
+    """The analog inputs, and the speed input when there is one (a monitor is an input too)."""
+    text = _count(len(config.channels), "analog input")
+    speed = config.speed_input
+    if speed is not None:
+        if speed.kind == "monitor":
+            text += f" + speed monitor on {speed.physical_channel}"
+        else:
+            text += f" + tach on {speed.counter}"
+    return text
 
 
 def run_show(args: argparse.Namespace) -> int:
