@@ -37,7 +37,10 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
         "--params",
         type=Path,
         metavar="FILE",
-        help="TOML file of model parameters (keys as in `hwm sim --help`); options override it",
+        help="TOML file of model parameters: RigParameters field names (tub_mass_kg, "
+        "unbalance_mass_kg, unbalance_radius_m, spring_stiffness_n_m, spring_angle_deg, "
+        "stick_velocity_m_s), a [damper_law] table (c0, c1, c2), configuration and theta_d_deg; "
+        "single options override it",
     )
     for option, _field, text in SCALAR_OPTIONS + LAW_OPTIONS:
         group.add_argument(option, type=float, default=None, help=text)

@@ -94,6 +94,8 @@ NEAR_STICK = 3.0
 STEPS_ACROSS_BAND = 4.0
 SHORTEST_STEP_FRACTION = 1.0 / 64.0
 CREEP_STEP_FRACTION = 1.0 / 8.0
+# RK4 on the forced response: 64 steps a turn keep its phase error below 1e-8 a turn.
+STEPS_PER_REVOLUTION = 64.0
 # Margin on the linear forecast of when a piston reaches the band (its acceleration changes).
 LOOKAHEAD = 1.5
 
@@ -163,7 +165,12 @@ def advance(
         w_end = out_omegas[i]
         if interval > 0.0:
             alpha = (w_end - w) / interval
-            n_sub = math.ceil(interval / max_step_s - 1e-9)
+            # At most max_step_s, and at least STEPS_PER_REVOLUTION steps a turn at any speed.
+            fastest_turn = max(abs(w), abs(w_end))
+            step_cap = max_step_s
+            if fastest_turn * max_step_s * STEPS_PER_REVOLUTION > 2.0 * math.pi:
+                step_cap = 2.0 * math.pi / (STEPS_PER_REVOLUTION * fastest_turn)
+            n_sub = math.ceil(interval / step_cap - 1e-9)
             h_regular = interval / n_sub
             # Phase advance over a regular step at constant speed: the same for the whole interval.
             regular_half = w * 0.5 * h_regular

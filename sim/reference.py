@@ -44,7 +44,7 @@ def reference_states(
         u, velocity, phase = s[0:2], s[2:4], s[4]
         omega = omega0 + alpha * t
         v = axes @ velocity
-        speed = np.abs(v)
+        speed = np.minimum(np.abs(v), law.valid_speed_m_s)  # held beyond the fitted range
         force = v / np.sqrt(v * v + eps * eps) * (law.c2 + law.c1 * speed + law.c0 * speed**2)
         total = -stiffness @ u - axes.T @ force
         c, sn = np.cos(phase), np.sin(phase)

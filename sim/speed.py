@@ -18,6 +18,17 @@ from sim.parameters import ParameterError
 FloatArray = npt.NDArray[np.float64]
 
 
+# Beyond any washing machine's spin (they stop near 1 600 rpm) and beyond the small-motion model.
+MAX_RPM = 5000.0
+
+
+def _check_rpm(label: str, rpm: float) -> None:
+    if not math.isfinite(rpm) or rpm < 0 or rpm > MAX_RPM:
+        raise ParameterError(
+            f"{label} = {rpm!r} rpm: must be a finite number from 0 to {MAX_RPM:g}"
+        )
+
+
 def rpm_to_rad_s(rpm: float) -> float:
     return 2.0 * math.pi * rpm / 60.0
 
@@ -39,8 +50,7 @@ class ConstantSpeed:
     rpm: float
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.rpm) or self.rpm < 0:
-            raise ParameterError(f"spin speed = {self.rpm!r} rpm: must be a finite number >= 0")
+        _check_rpm("spin speed", self.rpm)
 
     def omega_at(self, times_s: FloatArray) -> FloatArray:
         return np.full(np.shape(times_s), rpm_to_rad_s(self.rpm), dtype=np.float64)
@@ -65,8 +75,8 @@ class RampProfile:
             raise ParameterError("speed profile: times and speeds must be finite numbers")
         if np.any(np.diff(values) <= 0):
             raise ParameterError(f"speed profile times {self.times_s}: must be strictly increasing")
-        if np.any(speeds < 0):
-            raise ParameterError(f"speed profile speeds {self.rpm}: must be >= 0 rpm")
+        for value in speeds:
+            _check_rpm("speed profile speed", float(value))
 
     @classmethod
     def spin(
@@ -108,6 +118,8 @@ class SampledSpeed:
             raise ParameterError("measured speed: times must be non-empty and strictly increasing")
         if not np.all(np.isfinite(self.omega_rad_s)) or np.any(self.omega_rad_s < 0):
             raise ParameterError("measured speed: speeds must be finite and >= 0")
+        if np.any(self.omega_rad_s > rpm_to_rad_s(MAX_RPM)):
+            raise ParameterError(f"measured speed: above {MAX_RPM:g} rpm")
 
     def omega_at(self, times_s: FloatArray) -> FloatArray:
         return np.interp(times_s, self.sample_times_s, self.omega_rad_s).astype(np.float64)

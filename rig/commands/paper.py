@@ -67,8 +67,15 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     _check_out_dir(out)
     # Imported here: the report pulls in matplotlib, which every other `hwm` command can do without.
-    from rig.paper_report import StudySpec, run_paper_study, write_paper_report
+    from rig.paper_report import SETTLED_DURATION_S, StudySpec, run_paper_study, write_paper_report
 
+    if args.duration < SETTLED_DURATION_S:
+        print(
+            f"hwm paper: note: runs of {args.duration:g} s end before the start-up transient has "
+            f"died out (about {SETTLED_DURATION_S:g} s): the amplitudes and verdicts of this "
+            "report are not steady-state figures",
+            file=sys.stderr,
+        )
     spec = StudySpec(duration_s=args.duration)
     with progress_bar(spec.n_runs, "paper study", "run", enabled=not args.no_progress) as bar:
         study = run_paper_study(spec, on_done=bar.update)

@@ -14,6 +14,10 @@ from rig.model_params import add_model_arguments, parameters_from_args
 from rig.progress import progress_bar
 from sim import ParameterError, RampProfile, grid_cases, run_sweep, simulate
 from sim.parameters import parse_configuration
+from sim.speed import MAX_RPM
+
+# More runs than this is a typo in a range (a step of 0.001), not a study.
+MAX_SWEEP_RUNS = 20_000
 
 
 def _rpm(text: str) -> float:
@@ -21,8 +25,10 @@ def _rpm(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of rpm") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"spin speed {text!r} rpm: must be a finite number >= 0")
+    if not math.isfinite(value) or value < 0 or value > MAX_RPM:
+        raise argparse.ArgumentTypeError(
+            f"spin speed {text!r} rpm: must be a finite number from 0 to {MAX_RPM:g}"
+        )
     return value
 
 
@@ -105,7 +111,32 @@ def register(subparsers: Any) -> None:
     sweep_parser.set_defaults(handler=run_sweep_command)
 
 
+def _run_notes(args: argparse.Namespace) -> list[str]:
+    """What makes the figures less than steady-state figures, said next to them."""
+    notes = []
+    start = args.duration - args.window
+    if args.ramp is not None and args.ramp > start:
+        reached = args.rpm * min(1.0, args.duration / args.ramp)
+        notes.append(
+            f"the ramp ends at {args.ramp:g} s, inside the {args.window:g} s window (the drum is "
+            f"at {reached:.0f} rpm at the end): these are not steady-state figures"
+        )
+    elif start < 3.0:
+        notes.append(
+            f"the window starts at {start:g} s, before the start-up transient has died out "
+            "(about 3 s): these are not steady-state figures"
+        )
+    return notes
+
+
 def run_sim(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.window) and 0 < args.window <= args.duration):
+        raise CommandError(
+            f"--window {args.window:g} s: must be > 0 and no longer than the run "
+            f"(--duration {args.duration:g} s)"
+        )
+    if args.ramp is not None and not (math.isfinite(args.ramp) and args.ramp > 0):
+        raise CommandError(f"--ramp {args.ramp:g} s: must be a number of seconds > 0")
     try:
         params = parameters_from_args(args, args.dampers.strip().upper(), args.theta_d)
         speed = (
@@ -124,6 +155,7 @@ def run_sim(args: argparse.Namespace) -> int:
         **result.steady.report(),
         "fit_limit_m_s": params.damper_law.valid_speed_m_s,
         "step_s": result.step_s,
+        "notes": _run_notes(args),
         "parameters": params.as_dict(),
     }
     if args.json:
@@ -150,6 +182,7 @@ def run_sim(args: argparse.Namespace) -> int:
             else f" (law fitted up to {params.damper_law.valid_speed_m_s:.2f} m/s)"
         ),
     ]
+    lines += [f"  note: {note}" for note in figures["notes"]]
     print("\n".join(lines))
     return 0
 
@@ -178,8 +211,14 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise CommandError(f"--workers {args.workers}: must be >= 1")
     for value in args.rpm:
-        if value < 0:
-            raise CommandError(f"--rpm {value:g}: spin speeds must be >= 0")
+        if not 0 <= value <= MAX_RPM:
+            raise CommandError(f"--rpm {value:g}: spin speeds must be from 0 to {MAX_RPM:g} rpm")
+    runs = len(args.theta_d) * len(args.dampers) * len(args.rpm)
+    if runs > MAX_SWEEP_RUNS:
+        raise CommandError(
+            f"{runs:,} runs ({len(args.dampers)} configurations × {len(args.theta_d)} θD × "
+            f"{len(args.rpm)} speeds): at most {MAX_SWEEP_RUNS:,} in one sweep; check the steps"
+        )
     try:
         base = parameters_from_args(args, args.dampers[0], args.theta_d[0])
         cases = grid_cases(

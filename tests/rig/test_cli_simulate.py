@@ -100,6 +100,11 @@ def test_every_parameter_can_be_set_and_a_file_too(
         (["sim", "--duration", "-1"], "duration"),
         (["sweep", "--dampers", "1R1L,9X"], "9X"),
         (["sweep", "--theta-d", "10:5:1"], "START:STOP:STEP"),
+        (["sim", "--rpm", "100000"], "from 0 to 5000"),
+        (["sim", "--window", "20"], "no longer than the run"),
+        (["sim", "--ramp", "-1"], "--ramp -1"),
+        (["sweep", "--theta-d", "10:45:0.001"], "at most 20,000"),
+        (["sim", "--unbalance-mass", "50"], "less than the tub's mass"),
     ],
 )
 def test_bad_input_is_one_clear_line_and_exit_2(
@@ -165,3 +170,12 @@ def test_sweep_csv_and_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
         capsys, "sweep", "--rpm", "600,800", "--duration", "2", "--json", "--no-progress"
     )
     assert code == 0 and [r["rpm"] for r in json.loads(out)] == [600.0, 800.0]
+
+
+def test_figures_that_are_not_steady_say_so(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "sim", "--ramp", "20", "--duration", "10")
+    assert code == 0 and "note: the ramp ends at 20 s" in out and "300 rpm" in out
+    code, out, _ = run(capsys, "sim", "--duration", "3", "--json")
+    assert code == 0 and any("transient" in n for n in json.loads(out)["notes"])
+    code, out, _ = run(capsys, "sim", "--json")
+    assert json.loads(out)["notes"] == []

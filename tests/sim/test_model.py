@@ -180,3 +180,14 @@ def test_phase_shift_rotates_the_steady_orbit() -> None:
     # Half a turn of the unbalance flips the steady forced response.
     tail = base.trace.times_s > 3.0
     np.testing.assert_allclose(shifted.trace.x_m[tail], -base.trace.x_m[tail], atol=2e-5)
+
+
+def test_high_speeds_keep_enough_steps_per_revolution() -> None:
+    # At 3000 rpm a 1 ms step would be 2 steps a turn; the kernel takes at least 64.
+    params = RigParameters()
+    result = simulate(params, 3000.0, 2.0, output_rate_hz=1000.0)
+    reference = reference_states(params, 3000.0, result.trace.times_s, rtol=1e-9, atol=1e-12)
+    window = result.trace.times_s >= 1.0
+    for axis in (0, 1):
+        ours = half_peak_to_peak(result.trace.states[window, axis])
+        assert ours == pytest.approx(half_peak_to_peak(reference[window, axis]), rel=5e-3)
