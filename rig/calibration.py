@@ -10,9 +10,11 @@ an LVDT, N for a load cell). Three ways to get one:
 - two-point: two known loads and the volts read under each give scale and offset.
 
 The history is one JSON object per line in ``history.jsonl`` under the calibration directory
-(``RigConfig.calibration_dir()``), appended, never rewritten: the calibration in force is the
-datasheet overlaid by each channel's latest entry. The session writes the calibration in force
-into every recording, next to the raw volts, so a wrong one can be corrected afterwards.
+(``RigConfig.calibration_dir()``), appended, never rewritten; each entry records the card it was
+made on (``device``). The calibration in force for a card is the datasheet overlaid by each
+channel's latest entry made on that card (an entry without a card counts for every card). The
+session writes the calibration in force into every recording, next to the raw volts, so a wrong
+one can be corrected afterwards.
 """
 
 from __future__ import annotations
@@ -59,6 +61,9 @@ class ChannelCalibration:
     sensor_model: str = ""
     serial: str = ""
     note: str = ""
+    # The card the calibration was made on ("sim", "Dev1"); "" = every card (a datasheet value,
+    # or an entry of a history written before entries recorded their card).
+    device: str = ""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.scale) and self.scale != 0):
@@ -141,6 +146,7 @@ def tare(
     *,
     rest_loads: Mapping[str, float] | None = None,
     note: str = "",
+    device: str = "",
 ) -> list[ChannelCalibration]:
     """New zeros for the given channels from their readings at rest, averaged; the scale stays.
 
@@ -160,6 +166,7 @@ def tare(
                 offset_v=offset,
                 method="tare",
                 date=_now(),
+                device=device,
                 note=note
                 or f"mean of {values.size} samples at rest, sd {float(values.std()):.3g} V",
             )
@@ -172,6 +179,7 @@ def two_point(
     channel: str,
     points: Sequence[tuple[float, float]],
     note: str = "",
+    device: str = "",
 ) -> ChannelCalibration:
     """Scale and offset from two (known load in units, volts read) points."""
     if len(points) != 2:
@@ -199,6 +207,7 @@ def two_point(
         offset_v=offset,
         method="two-point",
         date=_now(),
+        device=device,
         note=note
         or f"{load1:g} {current.units} at {v1:.6g} V, {load2:g} {current.units} at {v2:.6g} V",
     )
@@ -252,17 +261,27 @@ class CalibrationHistory:
                 raise CalibrationError(f"{self.path}:{number}: {error}") from None
         return out
 
-    def in_force(self, config: RigConfig) -> Calibration:
-        """The datasheet calibration overlaid by each channel's latest entry.
+    def in_force(self, config: RigConfig, device: str | None = None) -> Calibration:
+        """The datasheet calibration overlaid by each channel's latest entry made on ``device``.
 
+        ``device`` None takes the entries of every card. An entry without a card (a datasheet
+        reset for every card, or a history written before entries recorded their card) counts
+        for every device: a tare on the simulated card never becomes the real card's zero.
         An entry whose units differ from the rig file's channel (the sensor was re-declared) is
         not applied: a mm/V scale must never be read as N/V."""
         base = Calibration.datasheet(config)
         latest: dict[str, ChannelCalibration] = {}
         for entry in self.entries():
+            if not applies_to(entry, device):
+                continue
             if entry.channel in base.names and entry.units == base.get(entry.channel).units:
                 latest[entry.channel] = entry
         return base.replaced(latest.values())
+
+
+def applies_to(entry: ChannelCalibration, device: str | None) -> bool:
+    """Whether a history entry counts for ``device`` (None: for any)."""
+    return device is None or not entry.device or entry.device.lower() == device.lower()
 
 
 def read_at_rest(

@@ -8,8 +8,10 @@ from typing import Any
 
 from daq import ManualClock
 from rig.calibration import (
+    Calibration,
     CalibrationError,
     ChannelCalibration,
+    applies_to,
     read_at_rest,
     tare,
     two_point,
@@ -18,12 +20,16 @@ from rig.cli_support import CommandError, print_json
 from rig.commands.run_support import (
     add_calibration_dir_argument,
     add_config_argument,
-    calibration_in_force,
     config_from_args,
     history_for,
     open_device,
 )
 from rig.config import RigConfig
+
+# The longest tare or measurement window: the card's samples are held in memory and the
+# simulated card runs the rig's physics for all of them (a typo such as 1e6 must not run for
+# minutes or hours).
+MAX_SECONDS = 60.0
 
 
 def _point(text: str) -> tuple[float, float]:
@@ -56,12 +62,22 @@ def _common(p: argparse.ArgumentParser) -> None:
     add_calibration_dir_argument(p)
 
 
+def _device_argument(p: argparse.ArgumentParser, default: str | None, help_text: str) -> None:
+    p.add_argument("--device", default=default, help=help_text)
+
+
 def _device_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--device", default="sim", help="'sim' (the default) or an NI device name such as Dev1"
+    _device_argument(
+        p,
+        "sim",
+        "'sim' (the default) or an NI device name such as Dev1; the calibration is recorded "
+        "for this card only",
     )
     p.add_argument(
-        "--seconds", type=float, default=None, help="averaging window (default: rig file's)"
+        "--seconds",
+        type=float,
+        default=None,
+        help=f"averaging window (default: rig file's; at most {MAX_SECONDS:g} s)",
     )
     p.add_argument("--fast", action="store_true", help="simulated card: do not wait in real time")
 
@@ -74,12 +90,21 @@ def register(subparsers: Any) -> None:
 
     show = sub.add_parser("show", help="the calibration in force")
     _common(show)
+    _device_argument(
+        show,
+        None,
+        "the calibration in force on this card, 'sim' or e.g. Dev1 (default: the latest entry "
+        "of any card)",
+    )
     show.add_argument("--json", action="store_true")
     show.set_defaults(handler=run_show)
 
     history = sub.add_parser("history", help="every calibration recorded, oldest first")
     _common(history)
     history.add_argument("--channel", help="only this channel")
+    _device_argument(
+        history, None, "only the entries that count for this card (its own and card-less ones)"
+    )
     history.add_argument("--json", action="store_true")
     history.set_defaults(handler=run_history)
 
@@ -108,6 +133,12 @@ def register(subparsers: Any) -> None:
 
     tp = sub.add_parser("two-point", help="scale and zero from two known loads")
     _common(tp)
+    _device_argument(
+        tp,
+        "sim",
+        "the card the volts were read on (as `measure --device`): 'sim' (the default) or e.g. "
+        "Dev1; the calibration is recorded for this card only",
+    )
     tp.add_argument("--channel", required=True)
     tp.add_argument(
         "--point",
@@ -122,6 +153,7 @@ def register(subparsers: Any) -> None:
     d = sub.add_parser("datasheet", help="go back to the rig file's datasheet scale and zero")
     _common(d)
     d.add_argument("--channel", required=True, help="a channel, or 'all'")
+    _device_argument(d, None, "only for this card, 'sim' or e.g. Dev1 (default: every card)")
     d.set_defaults(handler=run_datasheet)
 
 
@@ -132,15 +164,28 @@ def _print_entries(entries: list[ChannelCalibration], as_json: bool) -> None:
     for e in entries:
         when = f" {e.date}" if e.date else ""
         note = f"  ({e.note})" if e.note else ""
+        card = _card(e)
         print(
-            f"{e.channel:14} {e.method:10} scale {e.scale:.6g} {e.units}/V  zero "
+            f"{e.channel:14} {e.method:10} {card:12} scale {e.scale:.6g} {e.units}/V  zero "
             f"{e.offset_v:+.6g} V{when}{note}"
         )
 
 
+def _card(entry: ChannelCalibration) -> str:
+    return f"on {entry.device}" if entry.device else "any card"
+
+
+def _in_force(config: RigConfig, args: argparse.Namespace, device: str | None) -> Calibration:
+    """The calibration in force on ``device`` (None: the latest entry of any card)."""
+    try:
+        return history_for(config, args).in_force(config, device)
+    except CalibrationError as error:
+        raise CommandError(str(error)) from None
+
+
 def run_show(args: argparse.Namespace) -> int:
     config = config_from_args(args)
-    _print_entries(list(calibration_in_force(config, args).channels), args.json)
+    _print_entries(list(_in_force(config, args, args.device).channels), args.json)
     return 0
 
 
@@ -152,6 +197,8 @@ def run_history(args: argparse.Namespace) -> int:
         raise CommandError(str(error)) from None
     if args.channel:
         entries = [e for e in entries if e.channel == args.channel]
+    if args.device is not None:
+        entries = [e for e in entries if applies_to(e, args.device)]
     if not entries and not args.json:
         print(f"no calibrations recorded in {history_for(config, args).path}")
         return 0
@@ -175,8 +222,14 @@ def _channels(config: RigConfig, text: str | None, default_cells: bool) -> list[
 
 def _read(config: RigConfig, args: argparse.Namespace, channels: list[str]) -> dict[str, Any]:
     seconds = args.seconds if args.seconds is not None else config.tare_seconds
+    given = "--seconds" if args.seconds is not None else "calibration.tare_seconds ="
     if not (math.isfinite(seconds) and seconds > 0):
         raise CommandError(f"--seconds {seconds!r}: must be > 0")
+    if seconds > MAX_SECONDS:
+        raise CommandError(
+            f"{given} {seconds:g}: at most {MAX_SECONDS:g} s (a tare or measurement averages "
+            "the rig at rest; a few seconds are enough)"
+        )
     samples = max(1, round(seconds * config.sample_rate_hz))
     realtime = not (args.device == "sim" and args.fast)
     source, outputs = open_device(
@@ -200,14 +253,15 @@ def run_tare(args: argparse.Namespace) -> int:
     unknown = [n for n in rest if n not in channels]
     if unknown:
         raise CommandError(f"--rest-load {unknown[0]}: not one of the tared channels {channels}")
-    calibration = calibration_in_force(config, args)
+    calibration = _in_force(config, args, args.device)
     volts = _read(config, args, channels)
     try:
-        entries = tare(calibration, volts, rest_loads=rest)
+        entries = tare(calibration, volts, rest_loads=rest, device=args.device)
         history_for(config, args).append(entries)
     except CalibrationError as error:
         raise CommandError(str(error)) from None
-    print(f"tared {len(entries)} channels; history: {history_for(config, args).path}")
+    count = f"{len(entries)} channel" + ("" if len(entries) == 1 else "s")
+    print(f"tared {count} on {args.device}; history: {history_for(config, args).path}")
     _print_entries(entries, False)
     return 0
 
@@ -234,9 +288,17 @@ def run_two_point(args: argparse.Namespace) -> int:
         raise CommandError(
             f"--channel: no channel {args.channel!r} (channels: {', '.join(config.channel_names)})"
         )
-    calibration = calibration_in_force(config, args)
+    channel = config.channel(args.channel)
+    for load, volts in args.point:
+        if abs(volts) > channel.range_v:
+            raise CommandError(
+                f"--point {load:g}:{volts:g}: {volts:g} V is outside channel {channel.name!r}'s "
+                f"input range ±{channel.range_v:g} V ({channel.physical_channel}): the card "
+                "cannot have read it"
+            )
+    calibration = _in_force(config, args, args.device)
     try:
-        entry = two_point(calibration, args.channel, args.point)
+        entry = two_point(calibration, args.channel, args.point, device=args.device)
         history_for(config, args).append([entry])
     except CalibrationError as error:
         raise CommandError(str(error)) from None
@@ -260,7 +322,8 @@ def run_datasheet(args: argparse.Namespace) -> int:
         )
     import dataclasses
 
-    entries = [dataclasses.replace(sheet.get(n), date=_now()) for n in names]
+    device = args.device or ""
+    entries = [dataclasses.replace(sheet.get(n), date=_now(), device=device) for n in names]
     try:
         history_for(config, args).append(entries)
     except CalibrationError as error:
