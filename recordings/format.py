@@ -18,6 +18,16 @@ FORMAT_MAJOR = 1
 # has SWMR, so HDF5 1.10 readers (MATLAB R2021b and later, h5dump/HDFView 1.10) open every object.
 HDF5_LIBVER = ("v110", "v110")
 
+# Root attributes without which a file is not a readable recording (the others have defaults).
+REQUIRED_ROOT_ATTRIBUTES = (
+    "format",
+    "format_version",
+    "start_time_utc",
+    "sample_rate_hz",
+    "first_sample_index",
+    "channel_names",
+)
+
 CHANNELS_GROUP = "channels"
 SIM_GROUP = "sim"
 OVERVIEW_GROUP = "overview"

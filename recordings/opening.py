@@ -7,7 +7,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from recordings.base import RecordingBase
-from recordings.reader import TDMS_SIGNATURE, Recording
+from recordings.errors import NotHdf5Error, RecordingFormatError
+from recordings.reader import HDF5_SIGNATURE, TDMS_SIGNATURE, Recording
 from recordings.tdms import open_tdms
 
 
@@ -27,10 +28,23 @@ def open_recording(
 ) -> RecordingBase:
     """A Recording for HDF5, a TdmsRecording for TDMS; the channel map applies to TDMS only.
 
-    ``salvage`` opens a truncated HDF5 recording at its intact samples (see ``Recording.open``).
+    ``salvage`` opens a truncated file at its intact samples (see ``Recording.open``,
+    ``open_tdms``). A file named ``.tdms`` that is neither TDMS nor HDF5 is "not a TDMS file".
     """
     if is_tdms(path):
         return open_tdms(path, channel_map)
+    p = Path(path)
+    if p.suffix.lower() == ".tdms" and p.is_file():
+        # Named as TDMS but without its lead-in: say what it is not by the name it was given.
+        with p.open("rb") as stream:
+            head = stream.read(8)
+        if not head:
+            raise NotHdf5Error(f"{p} is empty (0 bytes), not a TDMS file")
+        if not head.startswith(HDF5_SIGNATURE):
+            raise RecordingFormatError(
+                f"{p} is not a TDMS file (it starts with {head!r}, not the TDMS lead-in "
+                f"{TDMS_SIGNATURE!r})"
+            )
     if channel_map:
         raise ValueError(f"{path} is not a TDMS file; a channel map applies to TDMS files only")
     return Recording.open(path, salvage=salvage)

@@ -33,8 +33,40 @@ from recordings.overview import Overview
 TDMS_SIGNATURE = b"TDSm"
 
 
-def _open_hdf5(path: Path) -> tuple[h5py.File, bool, bool]:
-    """The h5py file, whether it is in SWMR read mode, and whether it was closed but cut short.
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def superblock_eof(head: bytes) -> tuple[int, int | None]:
+    """(bytes the HDF5 superblock at the start of ``head`` needs, its end-of-file address).
+
+    The address is None when ``head`` is too short to hold it. Superblock versions 0 to 3
+    (HDF5 file format spec, "Superblock"); a user block before the superblock is not looked for
+    (a recording has none). The stored address is relative to the base address, which is 0
+    without a user block.
+    """
+    if len(head) < 14 or not head.startswith(HDF5_SIGNATURE):
+        return 14, None
+    version = head[8]
+    if version >= 2:
+        size_of_offsets = head[9]
+        addresses_at = 12
+        needed = 12 + 4 * size_of_offsets + 4
+        eof_at = addresses_at + 2 * size_of_offsets
+    else:
+        size_of_offsets = head[13]
+        addresses_at = 24 if version == 0 else 28
+        # Four addresses, then the root group's symbol table entry (2 addresses + 24 bytes).
+        needed = addresses_at + 6 * size_of_offsets + 24
+        eof_at = addresses_at + 2 * size_of_offsets
+    if size_of_offsets not in (2, 4, 8, 16) or len(head) < eof_at + size_of_offsets:
+        return needed, None
+    eof = int.from_bytes(head[eof_at : eof_at + size_of_offsets], "little")
+    return needed, eof
+
+
+def _open_hdf5(path: Path) -> tuple[h5py.File, bool, int | None]:
+    """The h5py file, whether it is in SWMR read mode, and, for a closed file cut short, the size
+    its header says it has (None when it is whole).
 
     Typed errors for what is not HDF5.
     """
@@ -46,21 +78,31 @@ def _open_hdf5(path: Path) -> tuple[h5py.File, bool, bool]:
     if size == 0:
         raise NotHdf5Error(f"{path} is empty (0 bytes), not a recording")
     with path.open("rb") as stream:
-        head = stream.read(8)
+        head = stream.read(256)
     if not h5py.is_hdf5(path):
         if head.startswith(TDMS_SIGNATURE):
             raise NotHdf5Error(
                 f"{path} is a TDMS file, not an HDF5 recording; open it as TDMS with a channel map"
             )
-        raise NotHdf5Error(f"{path} is not an HDF5 file (it starts with {head!r})")
+        raise NotHdf5Error(f"{path} is not an HDF5 file (it starts with {head[:8]!r})")
     try:
-        return h5py.File(path, "r"), False, False
+        return h5py.File(path, "r"), False, None
     except OSError as error:
         text = str(error)
         stored = re.search(r"stored_eof = (\d+)", text)
         if "truncated file" in text and stored:
-            return _open_cut(path, int(stored.group(1))), False, True
+            return _open_cut(path, int(stored.group(1))), False, int(stored.group(1))
         if "already open for write" not in text:
+            needed, eof = superblock_eof(head)
+            if size < needed or (eof is not None and size < eof):
+                promised = (
+                    f"its HDF5 header says {eof}"
+                    if eof is not None
+                    else "cut off inside its HDF5 superblock"
+                )
+                raise TruncatedRecordingError(
+                    f"{path} is truncated beyond repair: it has {size} bytes, {promised}"
+                ) from None
             raise NotHdf5Error(f"{path} cannot be opened as HDF5: {text}") from None
     # A writer has it open, was killed before closing it, or it is shorter than its header says
     # (cut off, or the disk filled): SWMR read mode still opens it, without the size check.
@@ -68,7 +110,7 @@ def _open_hdf5(path: Path) -> tuple[h5py.File, bool, bool]:
         file = h5py.File(path, "r", swmr=True)
     except OSError as error:
         raise TruncatedRecordingError(f"{path} is damaged or truncated: {error}") from None
-    return file, True, False
+    return file, True, None
 
 
 class _ZeroPadded(io.RawIOBase):
@@ -178,7 +220,13 @@ class Recording(RecordingBase):
     """An HDF5 recording opened for reading. Use ``Recording.open(path)``."""
 
     def __init__(
-        self, path: Path, file: h5py.File, swmr: bool, cut: bool = False, salvage: bool = False
+        self,
+        path: Path,
+        file: h5py.File,
+        swmr: bool,
+        cut: bool = False,
+        salvage: bool = False,
+        stored_eof: int | None = None,
     ) -> None:
         self.path = path
         self._file = file
@@ -186,13 +234,33 @@ class Recording(RecordingBase):
         self._limit: int | None = None
         self._file_size = 0
         attrs = file.attrs
-        if _text(attrs.get("format", "")) != fmt.FORMAT_NAME:
+        try:
+            present = set(attrs.keys())
+            kind = _text(attrs.get("format", ""))
+        except (RuntimeError, OSError, KeyError):
+            # Not even the list of attributes reads: their storage is damaged or cut off.
+            present, kind = set(), ""
+        missing = [name for name in fmt.REQUIRED_ROOT_ATTRIBUTES if name not in present]
+        if cut and (missing or kind != fmt.FORMAT_NAME):
+            # Past the cut HDF5 reads zeros: the root attributes of a badly cut file are gone.
+            size = path.stat().st_size
+            promised = f" of the {stored_eof}" if stored_eof is not None else ""
+            raise TruncatedRecordingError(
+                f"{path} is truncated beyond repair: it has {size} bytes{promised} its HDF5 "
+                f"header says, and its root attributes lie past the cut"
+            )
+        if kind != fmt.FORMAT_NAME:
             tops = sorted(file.keys())
             raise NotARecordingError(
                 f"{path} is an HDF5 file but not an hwm-rig recording (no root attribute "
                 f"format = {fmt.FORMAT_NAME!r}; top-level objects: {tops})"
             )
-        self.format_version = _check_version(path, _text(attrs.get("format_version", "")))
+        if missing:
+            raise NotARecordingError(
+                f"{path} is an incomplete or damaged recording: it lacks the root "
+                f"attribute{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
+            )
+        self.format_version = _check_version(path, _text(attrs["format_version"]))
         try:
             self._read_header(attrs)
         except (KeyError, ValueError, TypeError, OSError) as error:
@@ -205,10 +273,15 @@ class Recording(RecordingBase):
         self._update_limit()
         if cut and not salvage:
             intact = self.n_samples
+            readable = (
+                f"its first {intact} samples ({intact / self.sample_rate_hz:.3f} s) are intact "
+                f"and can be read with salvage (hwm info --salvage)"
+                if intact
+                else "none of its samples is intact"
+            )
             raise TruncatedRecordingError(
                 f"{path} is truncated: it has {path.stat().st_size} bytes, fewer than its HDF5 "
-                f"header says; its first {intact} samples ({intact / self.sample_rate_hz:.3f} s) "
-                f"are intact and can be read with salvage (hwm info --salvage)"
+                f"header says; {readable}"
             )
         self._cut = cut
 
@@ -287,16 +360,21 @@ class Recording(RecordingBase):
         are readable (``truncated`` is true) and its overview is computed from them.
         """
         p = Path(path)
-        file, swmr, cut = _open_hdf5(p)
+        file, swmr, stored_eof = _open_hdf5(p)
+        cut = stored_eof is not None
         try:
-            return cls(p, file, swmr, cut, salvage)
+            return cls(p, file, swmr, cut, salvage, stored_eof)
         except RecordingFormatError:
             file.close()
             raise
-        except (KeyError, OSError) as error:
+        except (KeyError, OSError, RuntimeError) as error:
             file.close()
-            what = "truncated beyond repair" if cut else "damaged"
-            raise RecordingFormatError(f"{p} is {what}: {error}") from None
+            if cut:
+                raise TruncatedRecordingError(
+                    f"{p} is truncated beyond repair: it has {p.stat().st_size} bytes of the "
+                    f"{stored_eof} its HDF5 header says ({error})"
+                ) from None
+            raise RecordingFormatError(f"{p} is damaged: {error}") from None
         except BaseException:
             file.close()
             raise

@@ -116,7 +116,9 @@ def _print_info(info: dict[str, Any]) -> None:
         out.write(f"  started     {info['start_time_utc']}\n")
     out.write(f"  duration    {info['duration_s']:.3f} s ({info['n_samples']} samples)\n")
     out.write(f"  rate        {info['sample_rate_hz']:g} S/s\n")
-    out.write(f"  source      {info['source']}{' (simulated)' if info['simulated'] else ''}\n")
+    # A simulated run says so once: the source text of a simulated card already does.
+    simulated = info["simulated"] and "simulated" not in info["source"].lower()
+    out.write(f"  source      {info['source']}{' (simulated)' if simulated else ''}\n")
     if info["operator"]:
         out.write(f"  operator    {info['operator']}\n")
     if info["notes"]:
@@ -158,7 +160,7 @@ def run_info(args: argparse.Namespace) -> int:
 def run_export(args: argparse.Namespace) -> int:
     if args.start is not None and args.end is not None and args.end < args.start:
         raise CommandError(f"--end {args.end} is before --start {args.start}")
-    target = args.csv or str(Path(args.file).with_suffix(".csv"))
+    target = args.out or str(Path(args.file).with_suffix(".csv"))
     if target != "-" and Path(target).exists() and not args.force:
         raise CommandError(f"{target} exists; give --force to overwrite it")
     with _opened(args.file, args.map, args.salvage) as recording:
@@ -225,11 +227,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     export.add_argument("file", metavar="FILE")
     export.add_argument(
         "--csv",
-        nargs="?",
-        const="",
-        required=True,
+        action="store_true",
+        help="write CSV (the only format, so the flag may be left out; it takes no file name: "
+        "give that with -o)",
+    )
+    export.add_argument(
+        "-o",
+        "--out",
         metavar="OUT",
-        help="CSV file to write (default: FILE with .csv; '-' for standard output)",
+        help="CSV file to write (default: FILE with .csv beside it; '-' for standard output)",
     )
     export.add_argument("--start", type=float, metavar="S", help="first time, s (default 0)")
     export.add_argument("--end", type=float, metavar="S", help="end time, s (default: the end)")

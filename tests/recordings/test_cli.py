@@ -41,7 +41,7 @@ def test_info_prints_what_the_file_holds(
         "1.0, complete",
         "1.000 s (1000 samples)",
         "1000 S/s",
-        "simulated USB-6251 (simulated)",
+        "source      simulated USB-6251\n",  # simulated once, not "… (simulated)" again
         "A. Tester",
         "unbalance_mass_kg = 0.5",
         "lvdt_x",
@@ -75,7 +75,10 @@ def test_info_json_is_strict_and_complete(
 def test_export_writes_time_and_channels(recording: Path, tmp_path: Path) -> None:
     out = tmp_path / "part.csv"
     assert (
-        main(["export", str(recording), "--csv", str(out), "--start", "0.49", "--end", "0.53"]) == 0
+        main(
+            ["export", str(recording), "--csv", "-o", str(out), "--start", "0.49", "--end", "0.53"]
+        )
+        == 0
     )
     rows = list(csv.reader(out.read_text().splitlines()))
     assert rows[0] == ["time_s", "lvdt_x [V]", "lvdt_y [V]", "cell_spring_l [V]"]
@@ -105,13 +108,13 @@ def test_export_in_engineering_units_to_the_default_path(
 def test_export_to_stdout_and_bad_windows(
     recording: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["export", str(recording), "--csv", "-", "--end", "0.002"]) == 0
+    assert main(["export", str(recording), "--out", "-", "--end", "0.002"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 3
-    assert main(["export", str(recording), "--csv", "-", "--start", "0.5", "--end", "0.2"]) == 2
+    assert main(["export", str(recording), "-o", "-", "--start", "0.5", "--end", "0.2"]) == 2
     assert "before --start" in capsys.readouterr().err
     # A window with no samples is refused rather than exported as a bare header.
     for window in (["--start", "5"], ["--start", "0.3", "--end", "0.3"]):
-        assert main(["export", str(recording), "--csv", "-", *window]) == 2
+        assert main(["export", str(recording), "-o", "-", *window]) == 2
         out, err = capsys.readouterr()
         assert out == "" and "no samples from" in err and "is 1.000 s long" in err, err
         assert err.count("\n") == 1
@@ -153,7 +156,7 @@ def test_bad_files_give_one_line_and_exit_2(
     for kind, (path, message) in _bad_files(tmp_path, recording).items():
         argv = [command, str(path)]
         if command == "export":
-            argv += ["--csv", str(tmp_path / f"{kind}.csv")]
+            argv += ["--csv", "-o", str(tmp_path / f"{kind}.csv")]
         if kind == "tdms unmapped":
             argv += ["--map", "lvdt_x=ai7"]
         assert main(argv) == 2, kind
@@ -194,3 +197,47 @@ def test_info_salvages_a_cut_file_on_request(
     assert main(["info", str(cut), "--salvage", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["truncated"] is True and 0 < info["n_samples"] < 30_000
+
+
+def test_export_csv_is_a_flag_before_the_file(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # `--csv` used to take an optional OUT and swallowed the file name that followed it.
+    assert main(["export", "--csv", str(recording), "--end", "0.01"]) == 0
+    assert "wrote 10 rows" in capsys.readouterr().err
+    assert len(recording.with_suffix(".csv").read_text().splitlines()) == 11
+    out = tmp_path / "o.csv"
+    assert main(["export", "--csv", "--out", str(out), str(recording), "--end", "0.002"]) == 0
+    assert len(out.read_text().splitlines()) == 3
+    # `--csv OUT` is no longer accepted: OUT would be a second file, refused, nothing written.
+    with pytest.raises(SystemExit) as exit_info:
+        main(["export", str(recording), "--csv", str(tmp_path / "old.csv")])
+    assert exit_info.value.code == 2 and not (tmp_path / "old.csv").exists()
+    assert "unrecognized arguments" in capsys.readouterr().err
+
+
+def test_a_real_source_not_called_simulated_is_marked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from recordings import RecordingMetadata
+
+    path = tmp_path / "model.h5"
+    meta = RecordingMetadata(source="NI USB-6251 Dev1", simulated=True)
+    with RecordingWriter(path, channels(), RATE, meta, clock=ManualClock()) as writer:
+        writer.submit(block(0, 10))
+    assert main(["info", str(path)]) == 0
+    assert "source      NI USB-6251 Dev1 (simulated)\n" in capsys.readouterr().out
+
+
+def test_a_text_file_named_tdms_is_not_a_tdms_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = tmp_path / "notes.TDMS"
+    text.write_text("channel list, see logbook\n")
+    assert main(["info", str(text)]) == 2
+    err = capsys.readouterr().err
+    assert "notes.TDMS is not a TDMS file" in err and "HDF5" not in err, err
+    empty = tmp_path / "empty.tdms"
+    empty.write_bytes(b"")
+    assert main(["info", str(empty)]) == 2
+    assert "empty (0 bytes), not a TDMS file" in capsys.readouterr().err

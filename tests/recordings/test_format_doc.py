@@ -77,3 +77,18 @@ def test_the_python_example_reads_a_recording_without_hwm_rig(
     )
     np.testing.assert_allclose(df.index, np.arange(250) / RATE)  # type: ignore[arg-type]
     assert events.columns["message"] == ["dwell é"] and events.columns["kind"] == ["mark"]
+
+
+def test_the_document_states_the_writers_flush_interval_and_required_attributes() -> None:
+    import inspect
+
+    import recordings.writer as writer_module
+
+    text = " ".join(DOC.read_text(encoding="utf-8").split())
+    default = inspect.signature(RecordingWriter).parameters["flush_interval_s"].default
+    assert f"(default {default:g} s;" in text
+    assert f"every {writer_module._IDLE_POLL_S * 1000:g} ms" in text
+    assert "at least once a second" not in text
+    required = ", ".join(f"`{name}`" for name in fmt.REQUIRED_ROOT_ATTRIBUTES[:-1])
+    assert f"{required} and `{fmt.REQUIRED_ROOT_ATTRIBUTES[-1]}` are required" in text
+    assert "hwm export [--csv] run.h5 [-o OUT]" in text

@@ -25,7 +25,7 @@ from recordings import (
 )
 from recordings import format as fmt
 from recordings.overview import reduce_bins
-from recordings.reader import intact_samples
+from recordings.reader import intact_samples, superblock_eof
 
 from .support import NAMES, RATE, blocks, channels, expected, metadata, write
 
@@ -158,6 +158,40 @@ def test_a_truncated_copy_says_how_much_is_intact(tmp_path: Path) -> None:
     tiny.write_bytes(data[:600])
     with pytest.raises(RecordingFormatError):
         Recording.open(tiny, salvage=True)
+
+
+@pytest.mark.parametrize("size", [8, 40, 48, 1000, 5000, 20_000])
+def test_a_badly_cut_file_is_called_truncated_not_another_hdf5_file(
+    tmp_path: Path, size: int
+) -> None:
+    """Cut inside the superblock, or before the root attributes: still "truncated"."""
+    path = tmp_path / "full.h5"
+    write(path, blocks([20_000]))
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(path.read_bytes()[:size])
+    for salvage in (False, True):
+        with pytest.raises(TruncatedRecordingError, match=rf"cut.h5 is truncated.* {size} bytes"):
+            Recording.open(cut, salvage=salvage)
+
+
+def test_superblock_end_of_file_address(tmp_path: Path) -> None:
+    path = tmp_path / "full.h5"
+    write(path, blocks([100]))
+    data = path.read_bytes()
+    assert superblock_eof(data[:64]) == (48, len(data))  # version 3, 8-byte addresses
+    assert superblock_eof(data[:30]) == (48, None)
+    assert superblock_eof(b"not hdf5 at all") == (14, None)
+
+
+@pytest.mark.parametrize("name", fmt.REQUIRED_ROOT_ATTRIBUTES[1:])
+def test_a_missing_root_attribute_is_named_with_the_file(recording: Path, name: str) -> None:
+    with h5py.File(recording, "a") as f:
+        del f.attrs[name]
+    with pytest.raises(NotARecordingError) as info:
+        Recording.open(recording)
+    text = str(info.value)
+    assert text.startswith(str(recording)) and f"lacks the root attribute {name}" in text, text
+    assert "synchronously" not in text
 
 
 def test_hdf5_that_is_not_a_recording(tmp_path: Path) -> None:
