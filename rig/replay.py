@@ -4,9 +4,13 @@ An HDF5 recording made by ``hwm acquire`` holds the resolved rig file it ran wit
 in force on every channel, the raw volts and the commanded speed (``setpoint_rpm``, the speed the
 model falls back on while the tub does not orbit). Replayed with those, in blocks of the size the
 run used, the session repeats the live run's arithmetic exactly, so its figures are the live
-run's figures. A TDMS file (or a recording without a usable rig file) is replayed with the rig
-file given, or the bundled default: its channels must carry that file's channel names (map them
-with a channel map) and their volts are calibrated with that file's datasheet values.
+run's figures. ``--config FILE`` replaces the stored rig file, but the stored calibration is
+still used (``calibration="config"`` takes the rig file's datasheet values instead). Whenever an
+HDF5 recording is not replayed with its own rig file or calibration, ``ReplayPlan.notices`` says
+so and why (a rig file given, a stored rig file that does not parse, a stored calibration that
+does not fit the rig file's channels). A TDMS file is replayed with the rig file given, or the
+bundled default: its channels must carry that file's channel names (map them with a channel
+map) and their volts are calibrated with that file's datasheet values.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +38,8 @@ from rig.config import ConfigError, RigConfig, load_config, parse_config
 from rig.session import SETPOINT_TRACE, Session
 
 FloatArray = npt.NDArray[np.float64]
+CalibrationChoice = Literal["recording", "config"]
+CALIBRATION_CHOICES: tuple[str, ...] = ("recording", "config")
 
 
 class ReplayError(ValueError):
@@ -45,16 +52,26 @@ class ReplayPlan:
     recording: RecordingBase
     config_from_recording: bool
     calibration_from_recording: bool
+    # Why the recording's own rig file or calibration was not used, one line each.
+    notices: tuple[str, ...] = ()
 
 
-def _recording_calibration(recording: RecordingBase, config: RigConfig) -> Calibration | None:
-    """The calibration stored with the recording, when it matches the rig file's channels."""
+def _recording_calibration(
+    recording: RecordingBase, config: RigConfig
+) -> tuple[Calibration | None, str]:
+    """The calibration stored with the recording, when it matches the rig file's channels; else
+    None and why not."""
     by_name = {c.name: c for c in recording.channels}
     entries = []
     for channel in config.channels:
         info = by_name.get(channel.name)
-        if info is None or info.calibration.units != channel.units:
-            return None
+        if info is None:
+            return None, f"it has no channel {channel.name!r}"
+        if info.calibration.units != channel.units:
+            return None, (
+                f"channel {channel.name!r} is stored in {info.calibration.units!r}, the rig file "
+                f"has {channel.units!r}"
+            )
         cal = info.calibration
         entries.append(
             ChannelCalibration(
@@ -69,7 +86,7 @@ def _recording_calibration(recording: RecordingBase, config: RigConfig) -> Calib
                 note="from the recording",
             )
         )
-    return Calibration(tuple(entries))
+    return Calibration(tuple(entries)), ""
 
 
 def open_replay(
@@ -79,8 +96,17 @@ def open_replay(
     channel_map: Mapping[str, str] | None = None,
     speed: float | None = None,
     clock: Clock | None = None,
+    calibration: CalibrationChoice | None = None,
 ) -> ReplayPlan:
-    """A Session over the recording at ``path``, not started. Raises ReplayError, ConfigError."""
+    """A Session over the recording at ``path``, not started. Raises ReplayError, ConfigError.
+
+    ``calibration``: "recording" (the default for an HDF5 recording, also with ``config_path``)
+    uses the calibration stored with the recording, "config" the rig file's datasheet values
+    (the only choice for a TDMS file)."""
+    if calibration is not None and calibration not in CALIBRATION_CHOICES:
+        raise ReplayError(
+            f"calibration {calibration!r}: must be one of {', '.join(CALIBRATION_CHOICES)}"
+        )
     file = Path(path)
     if not file.exists():
         raise ReplayError(f"{file}: no such file")
@@ -89,7 +115,7 @@ def open_replay(
     except (RecordingFormatError, ValueError) as error:
         raise ReplayError(str(error)) from None
     try:
-        return _plan(recording, config_path, speed, clock)
+        return _plan(recording, config_path, speed, clock, calibration)
     except BaseException:
         recording.close()
         raise
@@ -100,17 +126,34 @@ def _plan(
     config_path: str | os.PathLike[str] | None,
     speed: float | None,
     clock: Clock | None,
+    calibration_choice: CalibrationChoice | None = None,
 ) -> ReplayPlan:
+    stores_rig = isinstance(recording, Recording)  # HDF5: its rig file and calibration
+    notices: list[str] = []
     config: RigConfig | None = None
     from_recording = False
-    if config_path is None and recording.metadata.config_text:
-        try:
-            config = parse_config(recording.metadata.config_text, f"{recording.description}")
-            from_recording = True
-        except ConfigError:
-            config = None  # e.g. a TDMS file's properties: not a rig file
+    stored_problem = ""
+    if stores_rig:
+        if not recording.metadata.config_text:
+            stored_problem = "the recording stores no rig file"
+        else:
+            try:
+                stored = parse_config(recording.metadata.config_text, f"{recording.description}")
+            except ConfigError as error:
+                stored_problem = f"the stored rig file does not parse ({error})"
+            else:
+                if config_path is None:
+                    config, from_recording = stored, True
     if config is None:
         config = load_config(Path(config_path) if config_path is not None else None)
+        if stores_rig:
+            if config_path is not None:
+                why = f"--config {config_path} given"
+                if stored_problem:
+                    why += f" ({stored_problem})"
+                notices.append(f"{why}: not the recording's stored rig file")
+            else:
+                notices.append(f"{stored_problem}: using the bundled default rig file")
     rate = recording.sample_rate_hz
     if not math.isclose(rate, config.sample_rate_hz):
         config = config.with_rate(rate)
@@ -120,7 +163,25 @@ def _plan(
             f"{recording.description} has no channel {missing[0]!r} of the rig file (it has "
             f"{', '.join(recording.channel_names)}); give a channel map NAME=TDMS_CHANNEL"
         )
-    calibration = _recording_calibration(recording, config) if from_recording else None
+    calibration: Calibration | None = None
+    if calibration_choice == "recording" and not stores_rig:
+        raise ReplayError(
+            f"{recording.description} stores no calibration (not an HDF5 recording): replay it "
+            "with calibration 'config' (the rig file's datasheet values)"
+        )
+    if stores_rig:
+        if calibration_choice == "config":
+            notices.append(
+                "--calibration config: the rig file's datasheet calibration, not the one stored "
+                "with the recording"
+            )
+        else:
+            calibration, why_not = _recording_calibration(recording, config)
+            if calibration is None:
+                notices.append(
+                    f"the stored calibration does not fit the rig file ({why_not}): using the "
+                    "rig file's datasheet calibration"
+                )
     source = ReplaySource(recording, speed=speed, clock=clock, block_size=config.samples_per_block)
     setpoint = None
     if isinstance(recording, Recording) and SETPOINT_TRACE in recording.sim_trace_names:
@@ -133,7 +194,7 @@ def _plan(
         samples_expected=recording.n_samples,
         setpoint_trace=setpoint,
     )
-    return ReplayPlan(session, recording, from_recording, calibration is not None)
+    return ReplayPlan(session, recording, from_recording, calibration is not None, tuple(notices))
 
 
 class _SetpointTrace:

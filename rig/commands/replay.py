@@ -8,7 +8,7 @@ from typing import Any
 from rig.cli_support import CommandError, print_json
 from rig.commands.run_support import result_json, result_text, watch
 from rig.config import ConfigError
-from rig.replay import ReplayError, open_replay
+from rig.replay import CALIBRATION_CHOICES, ReplayError, open_replay
 
 
 def _mapping(text: str) -> tuple[str, str]:
@@ -36,6 +36,13 @@ def register(subparsers: Any) -> None:
         metavar="NAME=CHANNEL",
         help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
     )
+    p.add_argument(
+        "--calibration",
+        choices=CALIBRATION_CHOICES,
+        default=None,
+        help="'recording' (the default for an HDF5 recording, also with --config): the "
+        "calibration stored with the run; 'config': the rig file's datasheet values",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
 
@@ -43,7 +50,12 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     channel_map = dict(args.map) if args.map else None
     try:
-        plan = open_replay(args.file, config_path=args.config, channel_map=channel_map)
+        plan = open_replay(
+            args.file,
+            config_path=args.config,
+            channel_map=channel_map,
+            calibration=args.calibration,
+        )
     except (ReplayError, ConfigError) as error:
         raise CommandError(str(error)) from None
     try:
@@ -62,9 +74,12 @@ def run(args: argparse.Namespace) -> int:
                     "file": args.file,
                     "config_from_recording": plan.config_from_recording,
                     "calibration_from_recording": plan.calibration_from_recording,
+                    "notices": list(plan.notices),
                 },
             )
         )
     else:
+        for notice in plan.notices:
+            print(f"note: {notice}")
         print(result_text(result, f"hwm replay: {args.file}"))
     return 0 if result.ok else 1

@@ -1,0 +1,150 @@
+"""`hwm replay` keeps the recording's own calibration and says when it does not use what the
+recording stores."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import h5py
+import pytest
+
+from recordings.format import CONFIG_DATASET
+from rig.cli import main
+from rig.config import default_config_path
+from rig.replay import ReplayError, open_replay
+
+
+def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> Any:
+    code, out, err = _run(capsys, *argv)
+    assert code == 0, err
+    return json.loads(out)
+
+
+@pytest.fixture(scope="module")
+def tared_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
+    """A short simulated run recorded after a tare of spring_right; its tared zero (V)."""
+    base = tmp_path_factory.mktemp("tared")
+    cal = ["--calibration-dir", str(base / "cal")]
+    assert main(["calibrate", "tare", "--fast", "--seconds", "0.2", *cal]) == 0
+    out = base / "tared.h5"
+    argv = ["acquire", "--device", "sim", "--fast", "--rpm", "300", "--seconds", "1"]
+    assert main([*argv, "--rate", "2000", "--out", str(out), *cal, "--json"]) == 0
+    history = [
+        json.loads(line) for line in (base / "cal" / "history.jsonl").read_text().splitlines()
+    ]
+    zero = next(e["offset_v"] for e in history if e["channel"] == "spring_right")
+    assert abs(zero) > 0.5  # the preload: datasheet zero 0 V would read ~160 N at rest
+    return out, zero
+
+
+def test_replay_with_config_keeps_the_stored_calibration(
+    tared_run: tuple[Path, float], tmp_path: Path
+) -> None:
+    out, zero = tared_run
+    rig = tmp_path / "base.toml"
+    shutil.copy(default_config_path(), rig)
+    plan = open_replay(out, config_path=rig)
+    try:
+        assert not plan.config_from_recording and plan.calibration_from_recording
+        assert plan.session.calibration.get("spring_right").offset_v == pytest.approx(zero)
+        assert len(plan.notices) == 1 and f"--config {rig} given" in plan.notices[0]
+    finally:
+        plan.recording.close()
+    plan = open_replay(out, config_path=rig, calibration="config")
+    try:
+        assert not plan.calibration_from_recording
+        assert plan.session.calibration.get("spring_right").offset_v == 0.0
+        assert any("--calibration config" in n for n in plan.notices)
+    finally:
+        plan.recording.close()
+    plan = open_replay(out)  # the recording's own: no notice
+    try:
+        assert plan.config_from_recording and plan.calibration_from_recording
+        assert plan.notices == ()
+    finally:
+        plan.recording.close()
+
+
+def test_replay_cli_prints_the_notice_and_json_carries_it(
+    tared_run: tuple[Path, float], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, _ = tared_run
+    rig = tmp_path / "base.toml"
+    shutil.copy(default_config_path(), rig)
+    data = _json(capsys, "replay", str(out), "--config", str(rig), "--json")
+    assert data["calibration_from_recording"] is True and data["config_from_recording"] is False
+    assert len(data["notices"]) == 1
+    code, text, _ = _run(capsys, "replay", str(out), "--config", str(rig))
+    notes = [line for line in text.splitlines() if line.startswith("note: ")]
+    assert code in (0, 1) and len(notes) == 1 and "stored rig file" in notes[0]
+    plain = _json(capsys, "replay", str(out), "--json")
+    assert plain["notices"] == []
+    code, text, _ = _run(capsys, "replay", str(out), "--calibration", "config")
+    assert "note: --calibration config" in text
+
+
+def test_a_stored_rig_file_that_does_not_parse_is_said_and_the_calibration_kept(
+    tared_run: tuple[Path, float], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    source, zero = tared_run
+    broken = tmp_path / "broken.h5"
+    shutil.copy(source, broken)
+    with h5py.File(broken, "r+") as f:
+        del f[CONFIG_DATASET]
+        f.create_dataset(
+            CONFIG_DATASET, data="[device]\nsample_rate_hz = -1\n", dtype=h5py.string_dtype()
+        )
+    plan = open_replay(broken)
+    try:
+        assert not plan.config_from_recording and plan.calibration_from_recording
+        assert plan.session.calibration.get("spring_right").offset_v == pytest.approx(zero)
+        (notice,) = plan.notices
+        assert notice.startswith("the stored rig file does not parse (")
+        assert "sample_rate_hz" in notice and notice.endswith("using the bundled default rig file")
+    finally:
+        plan.recording.close()
+    data = _json(capsys, "replay", str(broken), "--json")
+    assert data["notices"] == [notice]
+
+
+def test_a_tdms_file_has_no_stored_calibration_to_ask_for(
+    tared_run: tuple[Path, float], tmp_path: Path
+) -> None:
+    import numpy as np
+    from nptdms import ChannelObject, TdmsWriter
+
+    from recordings import Recording
+
+    source, _ = tared_run
+    tdms = tmp_path / "t.tdms"
+    with Recording.open(source) as rec, TdmsWriter(tdms) as writer:
+        data = rec.read_indices(0, rec.n_samples)
+        writer.write_segment(
+            [
+                ChannelObject(
+                    "rig",
+                    name,
+                    np.asarray(row, dtype=np.float64),
+                    properties={"wf_increment": 1.0 / rec.sample_rate_hz},
+                )
+                for name, row in zip(rec.channel_names, data, strict=True)
+            ]
+        )
+    plan = open_replay(tdms)  # the rig file's datasheet, as documented: nothing to notice
+    try:
+        assert plan.notices == () and not plan.calibration_from_recording
+    finally:
+        plan.recording.close()
+    with pytest.raises(ReplayError, match="stores no calibration"):
+        open_replay(tdms, calibration="recording")
+    with pytest.raises(ReplayError, match="calibration 'bogus'"):
+        open_replay(tdms, calibration="bogus")  # type: ignore[arg-type]
