@@ -13,6 +13,7 @@ format, so its output is itself a valid rig file.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import tomllib
@@ -174,6 +175,11 @@ class SimulatedRig:
 
     true_parameters: RigParameters
     seed: int = 0
+    # How the rig file gave it (``hwm config show`` writes it back the same way): the factors on
+    # the model, and the absolute ``[simulated.parameters]`` overrides as JSON ("" = none).
+    unbalance_radius_factor: float = 1.0
+    damper_law_factor: float = 1.0
+    overrides_json: str = ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -509,9 +515,11 @@ def _simulated(t: _Table | None, model: RigParameters) -> SimulatedRig:
         )
     except ParameterError as error:
         raise ConfigError(f"{t.path}: {error}") from None
-    true_parameters = _model(t.table("parameters"), base)
+    parameters = t.table("parameters")
+    true_parameters = _model(parameters, base)
     t.finish(("unbalance_radius_factor", "damper_law_factor", "seed", "parameters"))
-    return SimulatedRig(true_parameters, seed)
+    overrides = json.dumps(parameters.data, sort_keys=True) if parameters is not None else ""
+    return SimulatedRig(true_parameters, seed, radius_factor, damper_factor, overrides)
 
 
 def _speed_input(t: _Table | None) -> SpeedInput | None:
@@ -616,8 +624,17 @@ def _session(t: _Table | None) -> SessionSettings:
     return settings
 
 
-def parse_config(text: str, source: str = "<string>", base_dir: Path | None = None) -> RigConfig:
-    """Parse and validate a rig file's text; raises ConfigError."""
+def parse_config(
+    text: str,
+    source: str = "<string>",
+    base_dir: Path | None = None,
+    *,
+    sample_rate_hz: float | None = None,
+) -> RigConfig:
+    """Parse and validate a rig file's text; raises ConfigError.
+
+    ``sample_rate_hz`` (e.g. ``--rate``) replaces the file's rate before the card's limits are
+    checked, so a file whose own rate is over them can still be run at a rate that is not."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -626,6 +643,10 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
     device = root.table("device", required=True)
     assert device is not None
     rate = device.number("sample_rate_hz", required=True, positive=True)
+    if sample_rate_hz is not None:
+        if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+            raise ConfigError(f"sample rate {sample_rate_hz!r}: must be a positive number")
+        rate = float(sample_rate_hz)
     block_size = device.integer("block_size", 0, minimum=1) if device.has("block_size") else None
     if block_size is not None:
         limit = min(MAX_BLOCK_SIZE, max(1, math.floor(rate)))
@@ -774,9 +795,11 @@ def simulated_rig(config: RigConfig) -> VirtualRig:
     return VirtualRig(true_parameters=config.simulated.true_parameters, drive=drive)
 
 
-def load_config(path: Path | str | None = None) -> RigConfig:
+def load_config(
+    path: Path | str | None = None, *, sample_rate_hz: float | None = None
+) -> RigConfig:
     """The rig file at ``path``, or the bundled default; raises ConfigError (also for a missing
-    or unreadable file)."""
+    or unreadable file). ``sample_rate_hz`` replaces the file's rate (see ``parse_config``)."""
     file = Path(path) if path is not None else default_config_path()
     try:
         text = file.read_text(encoding="utf-8")
@@ -787,7 +810,7 @@ def load_config(path: Path | str | None = None) -> RigConfig:
     except UnicodeDecodeError:
         raise ConfigError(f"{file}: not a text file (a rig file is UTF-8 TOML)") from None
     try:
-        return parse_config(text, str(file), file.parent)
+        return parse_config(text, str(file), file.parent, sample_rate_hz=sample_rate_hz)
     except ConfigError as error:
         message = str(error)
         if message.startswith(str(file)):
@@ -858,17 +881,28 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
                 "volts_per_rpm": s.volts_per_rpm,
             }
     out["model"] = _model_table(config.model)
-    out["simulated"] = {
-        "unbalance_radius_factor": 1.0,
-        "damper_law_factor": 1.0,
-        "seed": config.simulated.seed,
-        "parameters": _model_table(config.simulated.true_parameters),
+    sim = config.simulated
+    simulated: dict[str, Any] = {
+        "unbalance_radius_factor": sim.unbalance_radius_factor,
+        "damper_law_factor": sim.damper_law_factor,
+        "seed": sim.seed,
     }
-    out["profile"] = {
-        "kind": "points",
-        "times_s": list(config.profile.times_s),
-        "rpm": list(config.profile.rpm),
-    }
+    if sim.overrides_json:
+        simulated["parameters"] = json.loads(sim.overrides_json)
+    out["simulated"] = simulated
+    washing = washing_spin_up()
+    if (config.profile.name, config.profile.times_s, config.profile.rpm) == (
+        washing.name,
+        washing.times_s,
+        washing.rpm,
+    ):
+        out["profile"] = {"kind": "washing"}  # keeps its name
+    else:
+        out["profile"] = {
+            "kind": "points",
+            "times_s": list(config.profile.times_s),
+            "rpm": list(config.profile.rpm),
+        }
     out["session"] = dataclasses.asdict(config.session)
     calibration: dict[str, Any] = {"tare_seconds": config.tare_seconds}
     if config.calibration_directory:
