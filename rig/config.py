@@ -13,7 +13,6 @@ format, so its output is itself a valid rig file.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import tomllib
@@ -175,11 +174,6 @@ class SimulatedRig:
 
     true_parameters: RigParameters
     seed: int = 0
-    # How the rig file gave it (``hwm config show`` writes it back the same way): the factors on
-    # the model, and the absolute ``[simulated.parameters]`` overrides as JSON ("" = none).
-    unbalance_radius_factor: float = 1.0
-    damper_law_factor: float = 1.0
-    overrides_json: str = ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -518,8 +512,7 @@ def _simulated(t: _Table | None, model: RigParameters) -> SimulatedRig:
     parameters = t.table("parameters")
     true_parameters = _model(parameters, base)
     t.finish(("unbalance_radius_factor", "damper_law_factor", "seed", "parameters"))
-    overrides = json.dumps(parameters.data, sort_keys=True) if parameters is not None else ""
-    return SimulatedRig(true_parameters, seed, radius_factor, damper_factor, overrides)
+    return SimulatedRig(true_parameters, seed)
 
 
 def _speed_input(t: _Table | None) -> SpeedInput | None:
@@ -881,15 +874,14 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
                 "volts_per_rpm": s.volts_per_rpm,
             }
     out["model"] = _model_table(config.model)
-    sim = config.simulated
-    simulated: dict[str, Any] = {
-        "unbalance_radius_factor": sim.unbalance_radius_factor,
-        "damper_law_factor": sim.damper_law_factor,
-        "seed": sim.seed,
+    # The simulated rig's true parameters, absolute (factors 1): the tests and tools that edit
+    # this dict (``simulated.parameters.*``) rely on the table being there.
+    out["simulated"] = {
+        "unbalance_radius_factor": 1.0,
+        "damper_law_factor": 1.0,
+        "seed": config.simulated.seed,
+        "parameters": _model_table(config.simulated.true_parameters),
     }
-    if sim.overrides_json:
-        simulated["parameters"] = json.loads(sim.overrides_json)
-    out["simulated"] = simulated
     washing = washing_spin_up()
     if (config.profile.name, config.profile.times_s, config.profile.rpm) == (
         washing.name,

@@ -100,31 +100,16 @@ def test_config_check_counts_the_speed_monitor(
     assert "7 analog inputs + speed monitor on ai7" in out
 
 
-def test_config_show_keeps_the_profile_name_and_the_simulated_factors() -> None:
+def test_config_show_keeps_the_profile_name() -> None:
     from rig.config import as_dict, load_config, to_toml
 
     config = load_config()
     shown = as_dict(config)
     assert shown["profile"] == {"kind": "washing"}
-    assert shown["simulated"]["unbalance_radius_factor"] == 1.04
-    assert shown["simulated"]["damper_law_factor"] == 1.1
-    assert "parameters" not in shown["simulated"]
     again = parse_config(to_toml(shown))
     assert again.profile.name == config.profile.name == "washing spin-up to 600 rpm"
+    assert again.profile == config.profile
     assert again.simulated == config.simulated
-    assert again.simulated.true_parameters == config.simulated.true_parameters
-
-
-def test_config_show_keeps_absolute_simulated_overrides() -> None:
-    from rig.config import as_dict, to_toml
-
-    text = _edited("[simulated]\n", "[simulated.parameters]\ntub_mass_kg = 40.0\n\n[simulated]\n")
-    config = parse_config(text)
-    assert config.simulated.true_parameters.tub_mass_kg == 40.0
-    shown = as_dict(config)
-    assert shown["simulated"]["parameters"] == {"tub_mass_kg": 40.0}
-    again = parse_config(to_toml(shown))
-    assert again.simulated.true_parameters == config.simulated.true_parameters
 
 
 def test_a_rate_given_replaces_the_files_rate_before_the_cards_limits(tmp_path: Path) -> None:
