@@ -32,7 +32,7 @@ def open_recording(
     ``open_tdms``). A file named ``.tdms`` that is neither TDMS nor HDF5 is "not a TDMS file".
     """
     if is_tdms(path):
-        return open_tdms(path, channel_map)
+        return open_tdms(path, channel_map, salvage=salvage)
     p = Path(path)
     if p.suffix.lower() == ".tdms" and p.is_file():
         # Named as TDMS but without its lead-in: say what it is not by the name it was given.

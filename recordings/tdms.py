@@ -4,23 +4,146 @@ Channels are mapped by name: the map says which TDMS channel holds each rig chan
 ``"Group/Channel"`` or just ``"Channel"`` when the name is unique in the file. Values are taken
 as npTDMS returns them, with the file's own scaling applied (volts for a DAQmx voltage channel).
 The rate comes from the waveform property ``wf_increment`` (seconds per sample).
+
+A TDMS channel name may hold a '/' (DAQmx logs name channels ``Dev1/ai0``); without a map such a
+channel is read as ``Dev1_ai0``. Channels must be of equal length (they are sampled together);
+a file whose last segment is cut off is refused as truncated, or read at its whole segments with
+``salvage``. npTDMS's log warnings are kept in ``notices``, never printed.
 """
 
 from __future__ import annotations
 
+import io
+import logging
 import math
 import os
-from collections.abc import Mapping
+import struct
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from nptdms import TdmsFile
 
 from recordings.base import RecordingBase
-from recordings.errors import RecordingFormatError, TdmsChannelError
+from recordings.errors import RecordingFormatError, TdmsChannelError, TruncatedRecordingError
 from recordings.metadata import ChannelInfo, RecordingMetadata
 from recordings.writer import RecordingWriter
+
+_LEAD_IN_BYTES = 28
+_SEGMENT_INCOMPLETE = 0xFFFF_FFFF_FFFF_FFFF
+_TOC_BIG_ENDIAN = 1 << 6
+
+
+@dataclass(frozen=True, slots=True)
+class TdmsSegments:
+    """How much of a TDMS file is whole: ``whole`` segments in its first ``intact_bytes``.
+
+    ``cut`` says what is wrong with the rest (empty when the file ends after a whole segment).
+    """
+
+    whole: int
+    intact_bytes: int
+    size: int
+    cut: str = ""
+
+
+def scan_segments(stream: Any, size: int) -> TdmsSegments:
+    """Walk the segments' lead-ins (tag, ToC mask, version, next-segment offset, raw offset).
+
+    A segment is whole when the file holds all of it: its lead-in, metadata and raw data up to
+    where its next-segment offset points. LabVIEW writes an all-ones offset into a segment it
+    did not finish (it stopped, crashed or lost power).
+    """
+    at, whole = 0, 0
+    while at < size:
+        stream.seek(at)
+        lead = stream.read(_LEAD_IN_BYTES)
+        number = f"segment {whole + 1} (at byte {at})"
+        if len(lead) < _LEAD_IN_BYTES:
+            return TdmsSegments(whole, at, size, f"{number} is cut inside its lead-in")
+        if lead[:4] != b"TDSm":
+            return TdmsSegments(
+                whole, at, size, f"{number} does not start with TDSm but {lead[:4]!r}"
+            )
+        toc = int.from_bytes(lead[4:8], "little")
+        order = ">" if toc & _TOC_BIG_ENDIAN else "<"
+        _version, next_offset, _raw_offset = struct.unpack(order + "lQQ", lead[8:28])
+        if next_offset == _SEGMENT_INCOMPLETE:
+            return TdmsSegments(whole, at, size, f"{number} was never finished by its writer")
+        end = at + _LEAD_IN_BYTES + next_offset
+        if end > size:
+            return TdmsSegments(whole, at, size, f"{number} needs the file to reach byte {end}")
+        whole += 1
+        at = end
+    return TdmsSegments(whole, at, size)
+
+
+class _Prefix(io.RawIOBase):
+    """The first ``length`` bytes of a file, seen as the whole file (npTDMS reads to its end)."""
+
+    def __init__(self, stream: Any, length: int) -> None:
+        self._stream = stream
+        self._length = length
+        self._pos = 0
+
+    def readable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
+        base = {io.SEEK_SET: 0, io.SEEK_CUR: self._pos, io.SEEK_END: self._length}[whence]
+        self._pos = max(0, base + offset)
+        return self._pos
+
+    def tell(self) -> int:
+        return self._pos
+
+    def readinto(self, buffer: Any) -> int:
+        view = memoryview(buffer).cast("B")
+        want = max(0, min(len(view), self._length - self._pos))
+        if want == 0:
+            return 0
+        self._stream.seek(self._pos)
+        got = self._stream.readinto(view[:want]) or 0
+        self._pos += got
+        return got
+
+
+class _Collect(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+@contextmanager
+def _nptdms_warnings(into: list[str]) -> Iterator[None]:
+    """Keep what npTDMS logs (``[nptdms.reader WARNING] …``) out of the terminal, in ``into``."""
+    logger = logging.getLogger("nptdms")
+    handler = _Collect()
+    propagate = logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+        into.extend(m for m in handler.messages if m not in into)
+
+
+def safe_channel_name(name: str, index: int) -> str:
+    """A TDMS channel name as a rig channel name: '/' becomes '_' (``Dev1/ai0`` → ``Dev1_ai0``)."""
+    safe = name.replace("/", "_")
+    return safe if safe and safe not in (".", "..") else f"channel{index}"
 
 
 class TdmsRecording(RecordingBase):
@@ -31,10 +154,14 @@ class TdmsRecording(RecordingBase):
         path: str | os.PathLike[str],
         channel_map: Mapping[str, str] | None = None,
         sample_rate_hz: float | None = None,
+        *,
+        salvage: bool = False,
     ) -> None:
         self.path = Path(path)
         if not self.path.is_file():
             raise RecordingFormatError(f"{self.path}: no such file")
+        self.notices: list[str] = []
+        self._truncated = False
         # Our own stream, so it is closed on every failure (npTDMS leaves its own open then).
         self._stream = self.path.open("rb")
         try:
@@ -42,14 +169,44 @@ class TdmsRecording(RecordingBase):
                 raise RecordingFormatError(
                     f"{self.path} is not a readable TDMS file (no TDSm lead-in)"
                 )
-            self._stream.seek(0)
+            size = self.path.stat().st_size
+            segments = scan_segments(self._stream, size)
+            if segments.cut and segments.whole == 0:
+                raise TruncatedRecordingError(
+                    f"{self.path}: truncated TDMS file ({size} bytes; {segments.cut}); it has "
+                    f"no whole segment, so nothing can be read"
+                )
+            # npTDMS sees only the whole segments: it would read a cut one as empty or ragged.
+            view = io.BufferedReader(_Prefix(self._stream, segments.intact_bytes), 1 << 16)
             try:
-                self._tdms = TdmsFile.open(self._stream)
+                with _nptdms_warnings(self.notices):
+                    self._tdms = TdmsFile.open(view)
             except Exception as error:  # npTDMS raises ValueError, struct.error, EOFError, ...
                 raise RecordingFormatError(
                     f"{self.path} is not a readable TDMS file: {error}"
                 ) from None
-            self._setup(channel_map, sample_rate_hz)
+            try:
+                self._setup(channel_map, sample_rate_hz)
+            except RecordingFormatError as error:
+                if segments.cut:
+                    raise TruncatedRecordingError(
+                        f"{self.path}: truncated TDMS file ({size} bytes; {segments.cut}); "
+                        f"its {segments.whole} whole segments do not make a recording: {error}"
+                    ) from None
+                raise
+            if segments.cut:
+                whole = f"{segments.whole} whole segment{'s' if segments.whole > 1 else ''}"
+                read = (
+                    f"the first {whole} ({segments.intact_bytes} of {size} bytes): {self._n} "
+                    f"samples a channel ({self._n / self.sample_rate_hz:.3f} s)"
+                )
+                if not salvage:
+                    raise TruncatedRecordingError(
+                        f"{self.path}: truncated TDMS file ({segments.cut}); intact are {read}, "
+                        f"which can be read with salvage (hwm info --salvage)"
+                    )
+                self._truncated = True
+                self.notices.insert(0, f"truncated TDMS file ({segments.cut}); read only {read}")
         except BaseException:
             self.close()
             raise
@@ -57,31 +214,45 @@ class TdmsRecording(RecordingBase):
     def _setup(self, channel_map: Mapping[str, str] | None, sample_rate_hz: float | None) -> None:
         by_path = {}
         by_name: dict[str, list[str]] = {}
+        by_safe: dict[str, list[str]] = {}
         for group in self._tdms.groups():
             for channel in group.channels():
                 key = f"{group.name}/{channel.name}"
                 by_path[key] = channel
                 by_name.setdefault(channel.name, []).append(key)
+                by_safe.setdefault(safe_channel_name(channel.name, len(by_path)), []).append(key)
+
+        def spec_of(key: str) -> str:
+            """How --map names a channel: its name, or Group/Channel when the name repeats."""
+            name = by_path[key].name
+            return name if len(by_name[name]) == 1 else key
+
         if channel_map is None:
-            names = [c.name for c in by_path.values()]
-            duplicates = sorted({n for n in names if names.count(n) > 1})
+            duplicates = {n: keys for n, keys in by_safe.items() if len(keys) > 1}
             if duplicates:
+                name, keys = next(iter(duplicates.items()))
                 raise TdmsChannelError(
-                    f"{self.path} has channels {duplicates} in more than one group; give a "
-                    f"channel map (NAME=Group/Channel)"
+                    f"{self.path} has more than one channel that would be read as "
+                    f"{sorted(duplicates)} (the same name in more than one group, or names alike "
+                    f"once '/' is read as '_': "
+                    f"{', '.join(k for ks in duplicates.values() for k in ks)}, as "
+                    f"Group/Channel); say which to read with a channel map NAME=CHANNEL, e.g. "
+                    f"--map {name}={keys[0]}"
                 )
-            channel_map = {c.name: key for key, c in by_path.items()}
+            channel_map = {n: keys[0] for n, keys in by_safe.items()}
         if not channel_map:
             raise TdmsChannelError(f"{self.path} has no channels")
         chosen = []
         missing, ambiguous = [], []
         for name, spec in channel_map.items():
             if spec in by_path:
-                chosen.append((name, by_path[spec]))
+                chosen.append((name, spec))
             elif len(by_name.get(spec, [])) == 1:
-                chosen.append((name, by_path[by_name[spec][0]]))
+                chosen.append((name, by_name[spec][0]))
             elif spec in by_name:
                 ambiguous.append(f"{spec} (in {by_name[spec]})")
+            elif len(by_safe.get(spec, [])) == 1:
+                chosen.append((name, by_safe[spec][0]))
             else:
                 missing.append(f"{name}={spec}")
         if missing or ambiguous:
@@ -90,21 +261,38 @@ class TdmsRecording(RecordingBase):
                 parts.append(f"has no channel for {missing}")
             if ambiguous:
                 parts.append(f"has ambiguous channel names {ambiguous}")
+            example = spec_of(next(iter(by_path))) if by_path else "CHANNEL"
             raise TdmsChannelError(
-                f"{self.path} {' and '.join(parts)}; its channels are {sorted(by_path)}"
+                f"{self.path} {' and '.join(parts)}; its channels are {sorted(by_path)} "
+                f"(map one as NAME=Channel or NAME=Group/Channel, e.g. --map lvdt_x={example})"
             )
-        self._channels = [channel for _, channel in chosen]
-        self.channels = tuple(
-            ChannelInfo(
-                name,
-                physical_channel=ch.path,
-                units=str(ch.properties.get("unit_string", "V")),
-                range_v=math.nan,
+        self._channels = [by_path[key] for _, key in chosen]
+        try:
+            self.channels = tuple(
+                ChannelInfo(
+                    name,
+                    physical_channel=spec_of(key),
+                    units=str(by_path[key].properties.get("unit_string", "V")),
+                    range_v=math.nan,
+                )
+                for name, key in chosen
             )
-            for name, ch in chosen
-        )
+        except ValueError as error:
+            raise TdmsChannelError(f"{self.path}: in the channel map, {error}") from None
+        lengths = {name: len(by_path[key]) for name, key in chosen}
+        if len(set(lengths.values())) > 1:
+            listed = ", ".join(
+                f"{name}{'' if name == spec_of(key) else f' ({spec_of(key)})'} "
+                f"{lengths[name]} samples"
+                for name, key in chosen
+            )
+            raise TdmsChannelError(
+                f"{self.path}: its channels differ in length: {listed}; hwm-rig reads channels "
+                f"sampled together and does not cut them to the shortest (map only channels of "
+                f"equal length)"
+            )
         self.sample_rate_hz = self._rate(sample_rate_hz)
-        self._n = min(len(ch) for ch in self._channels)
+        self._n = min(lengths.values())
         props = self._tdms.properties
         self.metadata = RecordingMetadata(
             notes=str(props.get("description", "")),
@@ -141,9 +329,15 @@ class TdmsRecording(RecordingBase):
     def n_samples(self) -> int:
         return self._n
 
+    @property
+    def truncated(self) -> bool:
+        """True when opened with salvage at the whole segments of a cut file."""
+        return self._truncated
+
     def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
-        for row, channel in zip(out, self._channels, strict=True):
-            row[:] = channel[start:stop]
+        with _nptdms_warnings(self.notices):
+            for row, channel in zip(out, self._channels, strict=True):
+                row[:] = channel[start:stop]
 
     def close(self) -> None:
         tdms = getattr(self, "_tdms", None)
@@ -159,9 +353,16 @@ def open_tdms(
     path: str | os.PathLike[str],
     channel_map: Mapping[str, str] | None = None,
     sample_rate_hz: float | None = None,
+    *,
+    salvage: bool = False,
 ) -> TdmsRecording:
-    """Open a TDMS file as a recording; every mapped channel must exist."""
-    return TdmsRecording(path, channel_map, sample_rate_hz)
+    """Open a TDMS file as a recording; every mapped channel must exist.
+
+    A file whose last segment is cut off raises TruncatedRecordingError, saying how much its
+    whole segments hold; with ``salvage`` those are read (``truncated`` is true, ``notices``
+    says what was read).
+    """
+    return TdmsRecording(path, channel_map, sample_rate_hz, salvage=salvage)
 
 
 def import_tdms(

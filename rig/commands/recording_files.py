@@ -96,11 +96,14 @@ def describe(recording: RecordingBase) -> dict[str, Any]:
             for e in recording.events
         ],
     }
+    # What the reader had to say about the file (a TDMS file read at its whole segments,
+    # npTDMS's warnings): shown, never printed raw by the library.
+    info["notices"] = list(getattr(recording, "notices", ()))
+    info["truncated"] = bool(getattr(recording, "truncated", False))
     if isinstance(recording, Recording):
         info["format_version"] = recording.format_version
         info["start_time_utc"] = recording.start_time_utc
         info["complete"] = recording.complete
-        info["truncated"] = recording.truncated
         info["sim_traces"] = list(recording.sim_trace_names)
     return info
 
@@ -114,6 +117,8 @@ def _print_info(info: dict[str, Any]) -> None:
             state += "; TRUNCATED, showing its intact samples only"
         out.write(f"  format      {info['format_version']}, {state}\n")
         out.write(f"  started     {info['start_time_utc']}\n")
+    for notice in info["notices"]:
+        out.write(f"  NOTE        {notice}\n")
     out.write(f"  duration    {info['duration_s']:.3f} s ({info['n_samples']} samples)\n")
     out.write(f"  rate        {info['sample_rate_hz']:g} S/s\n")
     # A simulated run says so once: the source text of a simulated card already does.

@@ -13,10 +13,14 @@ from recordings import (
     RecordingFormatError,
     ReplaySource,
     TdmsChannelError,
+    TdmsRecording,
+    TruncatedRecordingError,
     import_tdms,
     open_recording,
     open_tdms,
 )
+from recordings.tdms import TdmsSegments, scan_segments
+from rig.cli import main
 
 RATE = 2000.0
 
@@ -51,7 +55,8 @@ def test_open_tdms_maps_channels_by_name(tmp_path: Path) -> None:
         assert rec.sample_rate_hz == pytest.approx(RATE)
         assert rec.n_samples == 5000 and rec.duration_s == pytest.approx(2.5)
         np.testing.assert_array_equal(rec.read(0.5, 1.0).data, data[:, 1000:2000])
-        assert rec.channels[2].physical_channel == "/'Loads'/'Dev1_ai2'"
+        # physical_channel names the TDMS channel as --map does (its name when unique).
+        assert rec.channels[2].physical_channel == "Dev1_ai2"
         ov = rec.overview(level=1)
         np.testing.assert_array_equal(ov.max[0, 0], data[0, :512].max())
 
@@ -118,3 +123,148 @@ def test_a_file_that_is_not_tdms(tmp_path: Path) -> None:
         open_tdms(path)
     with pytest.raises(ValueError, match="TDMS files only"):
         open_recording(tmp_path / "x.h5", {"a": "b"})
+
+
+def _segments(path: Path, segments: int = 4, n: int = 1000) -> np.ndarray:
+    data = np.vstack([np.arange(segments * n, dtype=np.float64) + 1000 * k for k in range(2)])
+    props = {"wf_increment": 1 / RATE}
+    with TdmsWriter(path) as writer:
+        for s in range(segments):
+            part = slice(s * n, (s + 1) * n)
+            writer.write_segment(
+                [ChannelObject("Analog", f"ai{k}", data[k, part], properties=props) for k in (0, 1)]
+            )
+    return data
+
+
+def test_a_tdms_cut_inside_its_first_segment_is_truncated_and_npTDMS_stays_quiet(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good.tdms"
+    _segments(good, segments=1, n=20_000)
+    cut = tmp_path / "cut.tdms"
+    cut.write_bytes(good.read_bytes()[:200_000])
+    truncated = pytest.raises(TruncatedRecordingError, match=r"cut.tdms: truncated TDMS file \(")
+    for salvage in (False, True):
+        with caplog.at_level("DEBUG"), truncated:
+            open_tdms(cut, salvage=salvage)
+    assert not [r for r in caplog.records if r.name.startswith("nptdms")]
+    capsys.readouterr()
+    assert main(["info", str(cut)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "truncated TDMS file" in err and "nothing can be read" in err
+    assert "nptdms" not in err and err.count("\n") == 1, err
+
+
+def test_a_tdms_cut_after_whole_segments_says_what_they_hold(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good.tdms"
+    data = _segments(good)
+    whole = good.read_bytes()
+    cut = tmp_path / "cut.tdms"
+    cut.write_bytes(whole[: len(whole) * 5 // 8])  # two whole segments and half of the third
+    with pytest.raises(
+        TruncatedRecordingError, match=r"first 2 whole segments .*: 2000 samples a channel"
+    ):
+        open_recording(cut)
+    with caplog.at_level("DEBUG"), open_recording(cut, salvage=True) as rec:
+        assert isinstance(rec, TdmsRecording) and rec.truncated
+        assert rec.n_samples == 2000
+        np.testing.assert_array_equal(rec.read().data, data[:, :2000])
+        assert rec.notices[0].startswith("truncated TDMS file (segment 3")
+    assert not [r for r in caplog.records if r.name.startswith("nptdms")]
+    assert main(["info", str(cut), "--salvage"]) == 0
+    out = capsys.readouterr().out
+    assert "NOTE        truncated TDMS file" in out and "(2000 samples)" in out
+    with open_tdms(good) as rec:
+        assert not rec.truncated and rec.notices == [] and rec.n_samples == 4000
+
+
+def test_segment_scan(tmp_path: Path) -> None:
+    good = tmp_path / "good.tdms"
+    _segments(good, segments=3)
+    size = good.stat().st_size
+    with good.open("rb") as stream:
+        assert scan_segments(stream, size) == TdmsSegments(3, size, size)
+        cut = scan_segments(stream, size - 1)
+    assert cut.whole == 2 and "segment 3" in cut.cut
+    unfinished = tmp_path / "unfinished.tdms"
+    raw = bytearray(good.read_bytes())
+    raw[12:20] = b"\xff" * 8  # LabVIEW's mark of a segment it never finished
+    unfinished.write_bytes(bytes(raw))
+    with unfinished.open("rb") as stream:
+        found = scan_segments(stream, len(raw))
+    assert found.whole == 0 and "never finished" in found.cut
+
+
+def test_channels_of_unequal_length_are_refused_with_their_lengths(tmp_path: Path) -> None:
+    path = tmp_path / "ragged.tdms"
+    props = {"wf_increment": 1 / RATE}
+    with TdmsWriter(path) as writer:
+        writer.write_segment(
+            [
+                ChannelObject("A", "ai0", np.zeros(40_000), properties=props),
+                ChannelObject("A", "ai1", np.zeros(80_000), properties=props),
+            ]
+        )
+    with pytest.raises(
+        TdmsChannelError, match=r"ragged.tdms: .*differ in length: ai0 40000 samples, ai1 80000"
+    ):
+        open_tdms(path)
+    with pytest.raises(TdmsChannelError, match=r"lvdt_x \(ai0\) 40000 samples"):
+        open_tdms(path, {"lvdt_x": "ai0", "lvdt_y": "A/ai1"})
+    with open_tdms(path, {"lvdt_y": "ai1"}) as rec:  # one channel: nothing to cut
+        assert rec.n_samples == 80_000
+
+
+def test_daqmx_channel_names_with_a_slash(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "renamed.tdms"
+    props = {"wf_increment": 1 / RATE}
+    with TdmsWriter(path) as writer:
+        writer.write_segment(
+            [ChannelObject("Log", f"Dev1/ai{k}", np.full(10, k), properties=props) for k in (0, 1)]
+        )
+    with open_tdms(path) as rec:
+        assert rec.channel_names == ("Dev1_ai0", "Dev1_ai1")
+        assert [c.physical_channel for c in rec.channels] == ["Dev1/ai0", "Dev1/ai1"]
+    for spec in ("Dev1/ai1", "Log/Dev1/ai1", "Dev1_ai1"):
+        with open_tdms(path, {"lvdt_x": spec}) as rec:
+            assert rec.channel_names == ("lvdt_x",) and rec.read().data[0, 0] == 1.0
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "Dev1_ai0" in out and "Dev1/ai0" in out
+    with pytest.raises(TdmsChannelError, match=r"renamed.tdms .*e\.g\. --map lvdt_x=Dev1/ai0"):
+        open_tdms(path, {"lvdt_x": "ai7"})
+    with pytest.raises(TdmsChannelError, match=r"renamed.tdms: in the channel map.*'a/b'"):
+        open_tdms(path, {"a/b": "Dev1/ai0"})
+    out_h5 = import_tdms(path, tmp_path / "renamed.h5")
+    with Recording.open(out_h5) as rec:
+        assert rec.channel_names == ("Dev1_ai0", "Dev1_ai1")
+        assert rec.channels[0].physical_channel == "Dev1/ai0"
+    clash = tmp_path / "clash.tdms"
+    with TdmsWriter(clash) as writer:
+        writer.write_segment(
+            [ChannelObject("Log", n, np.zeros(4), properties=props) for n in ("a/b", "a_b")]
+        )
+    with pytest.raises(TdmsChannelError, match=r"clash.tdms .*'a_b'.*--map a_b=Log/a/b"):
+        open_tdms(clash)
+
+
+def test_nptdms_warnings_are_kept_as_notices_not_printed(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "odd.tdms"
+    _segments(path, segments=1, n=10)
+    raw = bytearray(path.read_bytes())
+    raw[8:12] = (4711).to_bytes(4, "little")  # a version npTDMS does not know: it warns
+    path.write_bytes(bytes(raw))
+    with caplog.at_level("DEBUG"), open_tdms(path) as rec:
+        assert rec.n_samples == 10
+        assert any("4711" in n for n in rec.notices), rec.notices
+    assert not [r for r in caplog.records if r.name.startswith("nptdms")]
+    assert main(["info", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert "NOTE" in out and "4711" in out and err == ""
