@@ -9,6 +9,7 @@ laundry spreads against the drum at ~90 rpm), then a ramp to 600 rpm, a hold, an
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -94,15 +95,24 @@ def ramp_hold(
 GENTLE_RAMP_RPM_PER_S = 100.0
 # The share of a short run spent reaching speed, so that most of it is at speed.
 SHORT_RUN_RAMP_SHARE = 0.4
+# The session's steady window (``session.steady_window_s``): a hold shorter than this gives no
+# steady figures.
+STEADY_WINDOW_S = 2.0
 
 
-def for_run_length(rpm: float, seconds: float) -> SpinProfile:
+def for_run_length(
+    rpm: float, seconds: float, *, steady_window_s: float = STEADY_WINDOW_S
+) -> SpinProfile:
     """``--rpm N`` with a run of ``seconds``: ramp up, hold, and be back at 0 at the end.
 
-    A run too short for the gentle ramp, hold and ramp down still runs as asked: it ramps up over
-    at most 40 % of the run and holds to the end, where the session's stop brings the drive to 0
-    (setpoint 0, enable off), so the recording is mostly at the requested speed. ``--rpm 0``
-    records the rig at rest (for a tare or a noise check)."""
+    The gentle shape (ramp at 100 rpm/s, at least 2 s; hold; ramp down at half that) is used
+    when its hold is at least the steady window plus the ramp-down (``min_hold``), so that the
+    steady figures have room. A shorter run still runs as asked: it ramps up (over at most 40 %
+    of the run) and holds to the end, where the session's stop brings the drive to 0 (setpoint
+    0, enable off), so the recording is mostly at the requested speed. That hold is kept at
+    most ``min_hold``, the gentle shape's hold where it takes over (the ramp is then slower than
+    the gentle one), so the hold never shrinks as the run grows. ``--rpm 0`` records the rig at
+    rest (for a tare or a noise check)."""
     if not (math.isfinite(rpm) and rpm >= 0):
         raise ProfileError(f"--rpm {rpm!r}: must be a number >= 0")
     if not (math.isfinite(seconds) and seconds > 0):
@@ -111,15 +121,27 @@ def for_run_length(rpm: float, seconds: float) -> SpinProfile:
         return SpinProfile("at rest (0 rpm)", (0.0, seconds), (0.0, 0.0))
     up = max(2.0, rpm / GENTLE_RAMP_RPM_PER_S)
     down = max(2.0, rpm / (2 * GENTLE_RAMP_RPM_PER_S))
+    min_hold = steady_window_s + down
     hold = seconds - up - down
-    if hold >= 1.0:
+    if hold >= min_hold:
         return ramp_hold(rpm, ramp_s=up, hold_s=hold, ramp_down_s=down)
-    up = min(up, SHORT_RUN_RAMP_SHARE * seconds)
+    ramp = max(min(up, SHORT_RUN_RAMP_SHARE * seconds), seconds - min_hold)
     return SpinProfile(
-        f"ramp to {rpm:g} rpm over {up:g} s, hold to the end of the {seconds:g} s run",
-        (0.0, up, seconds),
+        f"ramp to {rpm:g} rpm over {ramp:.3g} s, hold to the end of the {seconds:g} s run",
+        (0.0, ramp, seconds),
         (0.0, float(rpm), float(rpm)),
     )
+
+
+def hold_s(profile: SpinProfile) -> float:
+    """How long the profile holds its top speed (its longest stretch at ``max_rpm``)."""
+    top = profile.max_rpm
+    longest = 0.0
+    points = list(zip(profile.times_s, profile.rpm, strict=True))
+    for (t0, r0), (t1, r1) in itertools.pairwise(points):
+        if r0 == r1 == top:
+            longest = max(longest, t1 - t0)
+    return longest
 
 
 def load_csv(path: Path) -> SpinProfile:
@@ -228,10 +250,32 @@ def load_profile_file(path: Path) -> SpinProfile:
     return load_csv(path)
 
 
-def drive_follows(profile: SpinProfile, accel_rpm_per_s: float, brake_rpm_per_s: float) -> str:
+def _drum_peak(
+    profile: SpinProfile, accel_rpm_per_s: float, brake_rpm_per_s: float, seconds: float
+) -> float:
+    """The highest speed the drive reaches within ``seconds``, following the profile at its
+    ramp limits from rest."""
+    steps = 20_000
+    dt = seconds / steps
+    times = (np.arange(steps) + 1) * dt
+    target = np.interp(times, profile.times_s, profile.rpm)
+    speed = peak = 0.0
+    for wanted in target.tolist():
+        speed += min(max(wanted - speed, -brake_rpm_per_s * dt), accel_rpm_per_s * dt)
+        peak = max(peak, speed)
+    return peak
+
+
+def drive_follows(
+    profile: SpinProfile,
+    accel_rpm_per_s: float,
+    brake_rpm_per_s: float,
+    seconds: float | None = None,
+) -> str:
     """A note when the profile ramps faster than the drive can follow (empty if it can): when
     the drum really reaches the profile's top speed, which is what a short run's user needs to
-    know to read its steady-state figures."""
+    know to read its steady-state figures, or, when that is after the run's end (``seconds``,
+    default the profile's length), the speed it gets to."""
     up = [
         (r1 - r0) / (t1 - t0)
         for t0, t1, r0, r1 in zip(
@@ -244,7 +288,12 @@ def drive_follows(profile: SpinProfile, accel_rpm_per_s: float, brake_rpm_per_s:
     top = profile.max_rpm
     asked = profile.times_s[profile.rpm.index(top)]
     reached = asked + max(0.0, top / accel_rpm_per_s - asked)
-    return (
-        f"the drive ramps at {accel_rpm_per_s:g} rpm/s (brakes at {brake_rpm_per_s:g}): "
-        f"{top:g} rpm is reached at {reached:.1f} s, not {asked:g} s"
-    )
+    limits = f"the drive ramps at {accel_rpm_per_s:g} rpm/s (brakes at {brake_rpm_per_s:g})"
+    length = profile.duration_s if seconds is None else seconds
+    if reached > length + 1e-9:
+        peak = _drum_peak(profile, accel_rpm_per_s, brake_rpm_per_s, length)
+        return (
+            f"{limits}: the drive does not reach {top:g} rpm within the {length:g} s run "
+            f"(it gets to {peak:.0f} rpm)"
+        )
+    return f"{limits}: {top:g} rpm is reached at {reached:.1f} s, not {asked:g} s"
