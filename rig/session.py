@@ -39,6 +39,7 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any, Literal
 
@@ -137,6 +138,16 @@ class Snapshot:
 
 
 @dataclass(frozen=True, slots=True)
+class InterlockTrip:
+    """The interlock tripped at ``sample_index`` (``time_s`` into the run) because of ``reason``
+    (an alarm's critical level; a fault is the run's ``error`` instead)."""
+
+    sample_index: int
+    time_s: float
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
 class RunResult:
     """The end of a run: what was acquired, lost, recorded, compared and why it ended."""
 
@@ -152,10 +163,20 @@ class RunResult:
     recordings: tuple[str, ...]
     interlock_reason: str
     speed_sources: tuple[str, ...]
+    # Every trip by an alarm (a reset and a new crossing trip again), first first.
+    trips: tuple[InterlockTrip, ...] = ()
+    # Why the run ended before its end, when it was stopped ("stopped by the operator ...").
+    stopped: str = ""
 
     @property
     def ok(self) -> bool:
+        """The run did not fail (a trip is no failure: see ``interlock_tripped``)."""
         return self.state == "finished" and self.error is None
+
+    @property
+    def interlock_tripped(self) -> bool:
+        """An alarm tripped the interlock during the run (the run went on, recording)."""
+        return bool(self.trips)
 
     def as_dict(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
@@ -332,6 +353,9 @@ class Session:
         self._sink: Sink | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self._stop_reason = ""
+        self._trips: list[InterlockTrip] = []
+        self._faulting = False  # the trip in _finish is the fault's, not an alarm's
         self._done = threading.Event()
         self._state: State = "idle"
         self._error: str | None = None
@@ -358,6 +382,8 @@ class Session:
         self._snapshot = self._make_snapshot(0.0)
         self.result: RunResult | None = None
         self.started_at: float | None = None  # clock time of sample 0 (source started)
+        # UTC time of acquisition index 0; every recording's start_time_utc derives from it.
+        self.start_time_utc: datetime | None = None
         self.trip_time: float | None = None  # clock time the interlock tripped
         self.latencies_s: deque[float] = deque(maxlen=10_000)  # block arrival → snapshot
         # A revolution's figure is published once its last sample has arrived: its latency is
@@ -374,8 +400,11 @@ class Session:
         self._thread = threading.Thread(target=self._run, name="hwm-session", daemon=True)
         self._thread.start()
 
-    def stop(self) -> None:
-        """Ask the run to end after the current block (the card is drained)."""
+    def stop(self, reason: str = "stopped by the operator") -> None:
+        """Ask the run to end after the current block (the card is drained); ``reason`` goes
+        into the run's end event ("run stopped by the operator (interrupt)")."""
+        if not self._stop.is_set():
+            self._stop_reason = reason
         self._stop.set()
 
     def wait(self, timeout_s: float | None = None) -> bool:
@@ -502,6 +531,11 @@ class Session:
         queue_blocks = 2 * self.config.session.recorder_queue_blocks
 
         def default_factory(path: Path, first_index: int) -> RecordingWriter:
+            # Sample i of the file is at start_time_utc + i / rate (docs/recording-format.md):
+            # an event window's file starts at its first sample's time, not when it was opened.
+            start = self.start_time_utc
+            if start is not None:
+                start = start + timedelta(seconds=first_index / self.rate)
             return RecordingWriter(
                 path,
                 infos,
@@ -510,6 +544,7 @@ class Session:
                 queue_blocks=queue_blocks,
                 sim_trace_names=self._sim_names,
                 first_index=first_index,
+                start_time_utc=start,
             )
 
         factory = self._writer_factory or default_factory
@@ -529,12 +564,14 @@ class Session:
         outcome: str | None = None
         source_started = False
         try:
-            self._open_sink()
-            self._event(0, "start", f"run started: {self.source.description}")
-            self._event(0, "calibration", self._calibration_text())
             # The model's first call loads its compiled kernel (~0.3 s): done on a throwaway
             # model before the card starts, so the first block is not late, nor the drive.
             LiveModel(self.config.model).advance(np.arange(2) / self.rate, np.zeros(2))
+            # The time of sample 0: the card starts right after the recording is created.
+            self.start_time_utc = datetime.now(UTC)
+            self._open_sink()
+            self._event(0, "start", f"run started: {self.source.description}")
+            self._event(0, "calibration", self._calibration_text())
             self.source.start()
             source_started = True
             self.started_at = self._now()
@@ -572,6 +609,7 @@ class Session:
         index = max(0, self._acquired - 1)
         if outcome is not None:
             self._error = outcome
+            self._faulting = True
             self.interlock.trip(index, outcome)
         elif self.outputs is not None:
             with contextlib.suppress(Exception):
@@ -579,7 +617,8 @@ class Session:
         if source_started:
             with contextlib.suppress(Exception):
                 self.source.stop()
-        self._event(index, "fault" if outcome else "end", outcome or "run ended normally")
+        stopped = self._stop_reason if self._stop.is_set() else ""
+        self._event(index, "fault" if outcome else "end", outcome or self._end_message(stopped))
         recorder_error = None
         if self._sink is not None:
             recorder_error = self._sink.close()
@@ -602,8 +641,24 @@ class Session:
             recordings=tuple(str(p) for p in (self._sink.paths if self._sink else ())),
             interlock_reason=self.interlock.reason,
             speed_sources=tuple(sorted(self._speed_sources)),
+            trips=tuple(self._trips),
+            stopped=stopped,
         )
         self._done.set()
+
+    def _end_message(self, stopped: str) -> str:
+        """The end event: how the run ended (normally, stopped, after an interlock trip)."""
+        trip = ""
+        if self._trips:
+            first = self._trips[0]
+            trip = f"after an interlock trip at {first.time_s:.2f} s ({first.reason})"
+            if len(self._trips) > 1:
+                trip += f", {len(self._trips)} trips in all"
+        if stopped:
+            return f"run {stopped}" + (f", {trip}" if trip else "")
+        if trip:
+            return f"run ended {trip}; the drive was stopped and the run-down recorded"
+        return "run ended normally"
 
     def _calibration_text(self) -> str:
         parts = [
@@ -645,6 +700,8 @@ class Session:
 
     def _on_trip(self, sample_index: int, reason: str) -> None:
         self.trip_time = self._now()
+        if not self._faulting:
+            self._trips.append(InterlockTrip(sample_index, sample_index / self.rate, reason))
         if self._can_drive:
             self._drive_input(0.0)  # safe_state: setpoint 0, enable off
         self._event(sample_index, "interlock", f"interlock tripped: {reason}")

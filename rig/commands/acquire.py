@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import math
-import sys
+import os
+import shutil
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -23,8 +25,14 @@ from rig.commands.run_support import (
     result_text,
     watch,
 )
-from rig.config import ConfigError, as_dict, to_toml
-from rig.profiles import ProfileError, drive_follows, for_run_length, load_profile_file
+from rig.config import ConfigError, RigConfig, as_dict, to_toml
+from rig.profiles import (
+    ProfileError,
+    SpinProfile,
+    drive_follows,
+    for_run_length,
+    load_profile_file,
+)
 from rig.session import RecordingPlan, Session
 
 
@@ -36,6 +44,19 @@ def _number(text: str, *, strict: bool) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (math.isfinite(value) and (value > 0 if strict else value >= 0)):
         raise argparse.ArgumentTypeError(f"{text!r}: must be a number {'>' if strict else '>='} 0")
+    return value
+
+
+def _seed(text: str | None) -> int | None:
+    """``--seed``: a simulated card's noise seed, an integer >= 0 (a CommandError: one line)."""
+    if text is None:
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise CommandError(f"--seed {text}: must be an integer >= 0")
     return value
 
 
@@ -54,6 +75,12 @@ def register(subparsers: Any) -> None:
         description="Acquire S × R samples per channel from the card, drive the motor through a "
         "spin profile, record everything to HDF5 with the live model's traces, and print a "
         "Table-2-like comparison of measured and model amplitudes at the end.",
+        epilog="Exit status: 0 the run completed; 1 the run failed (a fault: the rig was put in "
+        "its safe state, the recording closed); 2 bad input (nothing was started); 3 the run "
+        "completed but the interlock tripped (an alarm reached its critical level: the drive "
+        "was stopped, the run-down recorded; INTERLOCK TRIPPED in the result, "
+        '"state": "tripped" with --json); 130 stopped by Ctrl-C (the run so far is recorded '
+        "and its result printed).",
     )
     p.add_argument(
         "--device",
@@ -78,7 +105,11 @@ def register(subparsers: Any) -> None:
         choices=("all", "events"),
         help="record everything, or only windows around events (default: the rig file's)",
     )
-    p.add_argument("--seed", type=int, help="simulated card: noise seed (default: rig file's)")
+    p.add_argument(
+        "--seed", metavar="N", help="simulated card: noise seed, >= 0 (default: rig file's)"
+    )
+    p.add_argument("--operator", metavar="NAME", default="", help="who runs the test (recorded)")
+    p.add_argument("--notes", metavar="TEXT", default="", help="free text (recorded)")
     p.add_argument(
         "--fast",
         action="store_true",
@@ -90,6 +121,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    seed = _seed(args.seed)
     config = config_from_args(args)
     if args.rate is not None:
         config = config.with_rate(args.rate)
@@ -118,10 +150,10 @@ def run(args: argparse.Namespace) -> int:
     if samples < 1:
         raise CommandError(f"--seconds {seconds:g} at {config.sample_rate_hz:g} S/s is no sample")
     out = Path(args.out) if args.out else Path(f"hwm-run-{datetime.now():%Y%m%d-%H%M%S}.h5")
-    if out.exists():
-        raise CommandError(f"{out} already exists; a recording is never overwritten")
-    if not out.parent.exists():
-        raise CommandError(f"{out.parent}: no such directory for the recording")
+    mode = args.record or config.session.recording_mode
+    _check_out(out, args.out, mode)
+    if mode == "all":
+        _check_room(out, config, samples, seconds)
     calibration = calibration_in_force(config, args)
     simulated = args.device == "sim"
     realtime = not (simulated and args.fast)
@@ -131,20 +163,16 @@ def run(args: argparse.Namespace) -> int:
         samples,
         realtime=realtime,
         clock=None if realtime else ManualClock(),
-        seed=args.seed,
+        seed=seed,
     )
-    mode = args.record or config.session.recording_mode
     metadata = RecordingMetadata(
+        operator=args.operator,
+        notes=args.notes,
         source=source.description,
         simulated=source.simulated,
         config_text=to_toml(as_dict(config)),
         software_version=__version__,
-        test_properties={
-            "profile": profile.name,
-            "configuration": config.model.configuration,
-            "theta_d_deg": config.model.theta_d_deg,
-            "seconds": seconds,
-        },
+        test_properties=_test_properties(config, profile, seconds),
     )
     session = Session(
         config,
@@ -155,11 +183,15 @@ def run(args: argparse.Namespace) -> int:
         recording=RecordingPlan(out, metadata, mode),
         samples_expected=samples,
     )
-    note = drive_follows(profile, config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s)
-    if note and not args.json:
-        sys.stderr.write(f"hwm acquire: note: {note}\n")
+    note = drive_follows(
+        profile, config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s, seconds
+    )
     session.start()
-    watch(session, label="acquire", quiet=args.json)
+    interrupted = False
+    try:
+        watch(session, label="acquire", quiet=args.json)
+    except KeyboardInterrupt:  # the run was stopped cleanly; its result is still reported
+        interrupted = True
     result = session.result
     assert result is not None
     if args.json:
@@ -172,7 +204,9 @@ def run(args: argparse.Namespace) -> int:
                     "seconds": seconds,
                     "profile": profile.as_dict(),
                     "drive_note": note or None,
+                    "interrupted": interrupted,
                 },
+                trip_fails=True,
             )
         )
     else:
@@ -181,4 +215,74 @@ def run(args: argparse.Namespace) -> int:
             f"{len(config.channels)} channels, {seconds:g} s, profile: {profile.name}"
         )
         print(result_text(result, header + (f"\n({note})" if note else "")))
-    return 0 if result.ok else 1
+    if interrupted:
+        return 130
+    if not result.ok:
+        return 1
+    return 3 if result.interlock_tripped else 0
+
+
+def _test_properties(config: RigConfig, profile: SpinProfile, seconds: float) -> dict[str, Any]:
+    """The recording's ``test.<property>`` attributes (docs/recording-format.md)."""
+    model = config.model
+    return {
+        "damper_configuration": model.configuration,
+        "theta_d_deg": model.theta_d_deg,
+        "unbalance_mass_kg": model.unbalance_mass_kg,
+        "unbalance_radius_m": model.unbalance_radius_m,
+        "profile": profile.name,
+        "max_rpm": profile.max_rpm,
+        "seconds": seconds,
+    }
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n / 1e3:.3g} kB"
+
+
+def _check_room(out: Path, config: RigConfig, samples: int, seconds: float) -> None:
+    """A run whose recording cannot fit on the disk is bad input (``--seconds 1e9``): float32
+    per sample for every channel and model trace, uncompressed (docs/recording-format.md)."""
+    channels = len(config.channels) + (1 if config.speed_input is not None else 0)
+    models = sum(c.sensor in ("lvdt", "spring_cell", "damper_cell") for c in config.channels)
+    traces = 1 + (models + 3 if config.session.record_model else 0)
+    needed = samples * (channels + traces) * 4.0
+    try:
+        free = float(shutil.disk_usage(out.parent).free)
+    except OSError:
+        return  # _check_out has made sure the folder is there; nothing more to say
+    if needed > free:
+        raise CommandError(
+            f"--seconds {seconds:g}: the recording would need about {_size(needed)}, "
+            f"{out.parent.resolve()} has {_size(free)} free"
+        )
+
+
+def _check_out(out: Path, given: str | None, mode: str) -> None:
+    """Bad input before the card starts: the recording's folder must exist and the file must
+    be creatable there; an existing recording is never overwritten (nor an event window's)."""
+    name = f"--out {given}" if given else str(out)
+    if out.exists() or out.is_symlink():
+        raise CommandError(f"{out} already exists; a recording is never overwritten")
+    if mode == "events":
+        windows = sorted(out.parent.glob(f"{out.stem}-[0-9][0-9][0-9]{out.suffix or '.h5'}"))
+        if windows:
+            raise CommandError(
+                f"{windows[0]} already exists (an event window of {out.name}); a recording is "
+                "never overwritten"
+            )
+    if not out.parent.is_dir():
+        raise CommandError(f"{name}: cannot create the recording (no such directory: {out.parent})")
+    probe = out if mode != "events" else out.with_name(f"{out.stem}-000.probe")
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except OSError as error:
+        reason = os.strerror(error.errno).lower() if error.errno else str(error)
+        if error.errno == errno.EEXIST:
+            reason = "the file appeared meanwhile"
+        raise CommandError(f"{name}: cannot create the recording ({reason})") from None
+    os.close(fd)
+    probe.unlink(missing_ok=True)

@@ -79,7 +79,8 @@ def open_device(
 
 def watch(session: Session, *, label: str, quiet: bool) -> None:
     """Live progress on stderr until the run ends; Ctrl-C stops the run cleanly (drained,
-    safe state, recording closed) and is re-raised once it has."""
+    safe state, recording closed, the end event "run stopped by the operator (interrupt)") and
+    is re-raised once it has (``session.result`` is then the partial run's)."""
     expected = session.samples_expected
     rate = session.rate
     interactive = sys.stderr.isatty()
@@ -100,8 +101,13 @@ def watch(session: Session, *, label: str, quiet: bool) -> None:
                 sys.stderr.write(line + "\n")
             sys.stderr.flush()
     except KeyboardInterrupt:
-        session.stop()
-        session.wait()
+        session.stop("stopped by the operator (interrupt)")
+        while True:  # a second Ctrl-C must not leave the run unfinished: it ends in moments
+            try:
+                session.wait()
+                break
+            except KeyboardInterrupt:
+                continue
         if interactive and not quiet:
             sys.stderr.write("\n")
         raise
@@ -136,8 +142,42 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def result_json(result: RunResult, extra: dict[str, Any]) -> dict[str, Any]:
-    """The run's one JSON object: counts, amplitudes measured and modelled, the rest."""
+def trip_line(result: RunResult) -> str:
+    """``INTERLOCK TRIPPED at 1.81 s: <rule>: CRITICAL (<quantity> = <value>, …)``, or ""."""
+    if not result.trips:
+        return ""
+    first = result.trips[0]
+    more = f" ({len(result.trips)} trips in all)" if len(result.trips) > 1 else ""
+    return (
+        f"INTERLOCK TRIPPED at {first.time_s:.2f} s: {first.reason}{more}; the drive was stopped "
+        "(enable off, setpoint 0) and the run-down recorded"
+    )
+
+
+def interlock_json(result: RunResult) -> dict[str, Any] | None:
+    """The interlock trips of a run, for ``--json`` (None when it never tripped)."""
+    if not result.trips:
+        return None
+    first = result.trips[0]
+    return {
+        "tripped": True,
+        "sample_index": first.sample_index,
+        "time_s": first.time_s,
+        "reason": first.reason,
+        "trips": [
+            {"sample_index": t.sample_index, "time_s": t.time_s, "reason": t.reason}
+            for t in result.trips
+        ],
+    }
+
+
+def result_json(
+    result: RunResult, extra: dict[str, Any], *, trip_fails: bool = False
+) -> dict[str, Any]:
+    """The run's one JSON object: counts, amplitudes measured and modelled, the rest.
+
+    ``trip_fails`` (``hwm acquire``): a run the interlock tripped is ``"ok": false`` with
+    ``"state": "tripped"`` (it completed, recording the run-down; ``interlock`` says why)."""
     s = result.summary
     amplitudes: dict[str, Any] = {}
     if s is not None:
@@ -153,10 +193,14 @@ def result_json(result: RunResult, extra: dict[str, Any]) -> dict[str, Any]:
                 "error_pct": s.error_y_pct,
             },
         }
+    ok, state = result.ok, str(result.state)
+    if trip_fails and result.interlock_tripped and state == "finished":
+        ok, state = False, "tripped"
     out: dict[str, Any] = {
         **extra,
-        "ok": result.ok,
-        "state": result.state,
+        "ok": ok,
+        "state": state,
+        "stopped": result.stopped or None,
         "error": result.error,
         "samples_per_channel": result.samples_per_channel,
         "samples_expected": result.samples_expected,
@@ -166,7 +210,7 @@ def result_json(result: RunResult, extra: dict[str, Any]) -> dict[str, Any]:
         "speed_sources": list(result.speed_sources),
         "amplitudes": amplitudes,
         "summary": s.as_dict() if s is not None else None,
-        "interlock": result.interlock_reason or None,
+        "interlock": interlock_json(result),
         "recordings": list(result.recordings),
         "events": [
             {"sample_index": e.sample_index, "kind": e.kind, "message": e.message}
@@ -178,6 +222,9 @@ def result_json(result: RunResult, extra: dict[str, Any]) -> dict[str, Any]:
 
 def result_text(result: RunResult, header: str) -> str:
     lines = [header]
+    tripped = trip_line(result)
+    if result.stopped:
+        lines.append(f"run {result.stopped}")
     expected = f" of {result.samples_expected}" if result.samples_expected is not None else ""
     lines.append(
         f"samples per channel: {result.samples_per_channel}{expected}, lost: "
@@ -197,4 +244,7 @@ def result_text(result: RunResult, header: str) -> str:
     if result.error:
         lines.append("")
         lines.append(f"RUN FAILED: {result.error} (the rig was put in its safe state)")
+    elif tripped:
+        lines.append("")
+        lines.append(tripped)
     return "\n".join(lines)

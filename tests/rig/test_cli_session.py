@@ -71,9 +71,9 @@ def test_acquire_text_progress_note_and_table(
     )
     assert code == 0
     lines = err.splitlines()
-    # the drive cannot follow the short run's ramp: said before the run and in the header
-    assert lines[0].endswith("600 rpm is reached at 4.0 s, not 2 s")
-    assert "600 rpm is reached at 4.0 s" in out
+    # the drive cannot follow the short run's ramp: said once, in the result's header
+    assert "600 rpm is reached at 4.0 s, not 2 s" in out
+    assert "is reached at" not in err
     # progress on stderr, ending on the run's last sample with the last revolution's figures
     assert lines[-1].startswith("acquire    5.0/5.0 s") and "(meas/model)" in lines[-1]
     assert "samples per channel: 50000 of 50000, lost: 0" in out

@@ -1,0 +1,282 @@
+"""`hwm acquire`: an interlock trip is visible (exit 3), Ctrl-C is recorded as such (exit 130,
+the partial result still printed), bad --out and --seed are one line (exit 2), event windows
+carry their first sample's time, the recording's metadata, the drive note once."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import threading
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from daq import Block
+from recordings import Recording
+from rig.cli import main
+from rig.session import Session
+
+
+def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _trip_rig(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
+    """The bundled rig with the tub-x alarm at warning 2 mm / critical 3 mm."""
+    code, shown, _ = _run(capsys, "config", "show")
+    assert code == 0
+    old = 'quantity = "lvdt_x"\nwarning = 15.0\ncritical = 22.0'
+    assert old in shown
+    rig = tmp_path / "trip.toml"
+    rig.write_text(shown.replace(old, 'quantity = "lvdt_x"\nwarning = 2.0\ncritical = 3.0', 1))
+    return rig
+
+
+FAST = ("acquire", "--device", "sim", "--fast")
+
+
+def test_an_interlock_trip_is_a_clear_line_an_end_event_and_exit_3(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = _trip_rig(tmp_path, capsys)
+    out = tmp_path / "trip.h5"
+    code, text, _ = _run(
+        capsys, *FAST, "--config", str(rig), "--rpm", "600", "--seconds", "8", "--out", str(out)
+    )
+    assert code == 3
+    line = r"^INTERLOCK TRIPPED at (\d+\.\d\d) s: tub x: CRITICAL \(lvdt_x = "
+    found = re.search(line, text, re.M)
+    assert found is not None, text
+    assert found.group(1) == "1.81"
+    with Recording.open(out) as rec:
+        last = rec.events[-1]
+    assert last.kind == "end"
+    assert last.message.startswith("run ended after an interlock trip at 1.81 s (tub x: CRITICAL")
+    assert "normally" not in last.message
+
+
+def test_an_interlock_trip_in_json_is_not_ok_and_tripped(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = _trip_rig(tmp_path, capsys)
+    code, text, _ = _run(
+        capsys,
+        *FAST,
+        *("--config", str(rig), "--rpm", "600", "--seconds", "3", "--json"),
+        *("--out", str(tmp_path / "t.h5")),
+    )
+    assert code == 3
+    data: dict[str, Any] = json.loads(text)
+    assert data["ok"] is False and data["state"] == "tripped" and data["error"] is None
+    interlock = data["interlock"]
+    assert interlock["tripped"] is True and interlock["reason"].startswith("tub x: CRITICAL")
+    assert interlock["time_s"] == pytest.approx(interlock["sample_index"] / 10_000)
+    assert 0 < interlock["time_s"] < 3 and len(interlock["trips"]) >= 1
+    assert data["events"][-1]["message"].startswith("run ended after an interlock trip")
+
+
+def test_acquire_help_documents_the_exit_codes(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["acquire", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "3 the run completed but the interlock tripped" in text
+    assert "130 stopped by Ctrl-C" in text and "2 bad input" in text
+
+
+def test_no_trip_is_still_exit_0_ok_and_ended_normally(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, text, _ = _run(
+        capsys, *FAST, "--rpm", "300", "--seconds", "2", "--json", "--out", str(tmp_path / "n.h5")
+    )
+    data = json.loads(text)
+    assert code == 0 and data["ok"] is True and data["state"] == "finished"
+    assert data["interlock"] is None and data["stopped"] is None
+    assert data["events"][-1]["message"] == "run ended normally"
+
+
+def _interrupt_at(monkeypatch: pytest.MonkeyPatch, sample: int) -> threading.Event:
+    """Ctrl-C in the CLI's wait loop once the session has reached ``sample``; the session is
+    held there until the CLI has asked it to stop (deterministic, no sleeping)."""
+    reached, released = threading.Event(), threading.Event()
+    raised: list[bool] = []
+    process, wait = Session._process, Session.wait
+
+    def held_process(self: Session, block: Block) -> None:
+        if block.first_index >= sample and not reached.is_set():
+            reached.set()
+            released.wait(30)
+        process(self, block)
+
+    def interrupting_wait(self: Session, timeout_s: float | None = None) -> bool:
+        if timeout_s is None:
+            released.set()
+        elif reached.is_set() and not raised:
+            raised.append(True)
+            raise KeyboardInterrupt
+        return wait(self, timeout_s)
+
+    monkeypatch.setattr(Session, "_process", held_process)
+    monkeypatch.setattr(Session, "wait", interrupting_wait)
+    return released
+
+
+@pytest.mark.parametrize("as_json", [True, False])
+def test_ctrl_c_is_recorded_as_the_operator_s_stop_exit_130_result_printed(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    as_json: bool,
+) -> None:
+    released = _interrupt_at(monkeypatch, 20_000)
+    out = tmp_path / "int.h5"
+    try:
+        code, text, _ = _run(
+            capsys,
+            *FAST,
+            *("--rpm", "600", "--seconds", "8", "--out", str(out)),
+            *(("--json",) if as_json else ()),
+        )
+    finally:
+        released.set()
+    assert code == 130
+    if as_json:
+        data = json.loads(text)
+        assert data["interrupted"] is True
+        assert data["stopped"] == "stopped by the operator (interrupt)"
+        assert 20_000 <= data["samples_per_channel"] < 80_000
+        assert data["events"][-1]["message"] == "run stopped by the operator (interrupt)"
+    else:
+        assert "run stopped by the operator (interrupt)" in text
+    with Recording.open(out) as rec:  # readable, closed cleanly, with the operator's stop
+        assert rec.complete and 20_000 <= rec.n_samples < 80_000
+        last = rec.events[-1]
+    assert last.kind == "end" and last.message == "run stopped by the operator (interrupt)"
+
+
+@pytest.mark.parametrize("seed", ["-1", "abc", "1.5"])
+def test_a_bad_seed_is_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], seed: str) -> None:
+    code, out, err = _run(capsys, *FAST, "--seed", seed)
+    assert code == 2 and out == ""
+    assert err.strip() == f"hwm acquire: error: --seed {seed}: must be an integer >= 0"
+
+
+def _bad_out(capsys: pytest.CaptureFixture[str], out: Path, *extra: str) -> str:
+    code, text, err = _run(capsys, *FAST, "--seconds", "1", "--out", str(out), *extra)
+    assert code == 2 and text == "" and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    return err.strip()
+
+
+@pytest.mark.skipif(not Path("/sys").is_dir(), reason="no /sys here")
+def test_out_in_an_unwritable_system_folder_is_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    err = _bad_out(capsys, Path("/sys/foo.h5"))
+    assert err == (
+        "hwm acquire: error: --out /sys/foo.h5: cannot create the recording (permission denied)"
+    )
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only folder")
+def test_out_in_a_read_only_folder_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    try:
+        err = _bad_out(capsys, folder / "r.h5")
+    finally:
+        folder.chmod(0o700)
+    assert err.endswith("cannot create the recording (permission denied)")
+    assert list(folder.iterdir()) == []
+
+
+def test_out_in_a_missing_folder_or_over_a_window_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    err = _bad_out(capsys, tmp_path / "nope" / "r.h5")
+    assert err.endswith(f"cannot create the recording (no such directory: {tmp_path / 'nope'})")
+    (tmp_path / "ev-001.h5").write_text("")
+    err = _bad_out(capsys, tmp_path / "ev.h5", "--record", "events")
+    assert "ev-001.h5 already exists" in err and "never overwritten" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ev-001.h5"]  # no probe left
+
+
+def _utc(text: str) -> datetime:
+    return datetime.fromisoformat(text.replace("Z", "+00:00"))
+
+
+def test_event_windows_start_at_their_first_sample_s_time(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = _trip_rig(tmp_path, capsys)
+    out = tmp_path / "ev.h5"
+    code, text, _ = _run(
+        capsys,
+        *FAST,
+        *("--config", str(rig), "--rpm", "600", "--seconds", "8", "--record", "events"),
+        *("--out", str(out), "--json"),
+    )
+    assert code == 3
+    paths = json.loads(text)["recordings"]
+    assert len(paths) >= 2
+    starts = []
+    for path in paths:
+        with Recording.open(path) as rec:
+            starts.append((rec.first_sample_index, _utc(rec.start_time_utc), rec.sample_rate_hz))
+    first_index, first_time, rate = starts[0]
+    assert first_index == 0
+    for index, start, _ in starts[1:]:
+        assert index > 0
+        offset = (start - first_time).total_seconds()
+        assert offset == pytest.approx(index / rate, abs=1e-5)
+
+
+def test_operator_notes_and_the_documented_test_properties_are_recorded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "m.h5"
+    code, _, _ = _run(
+        capsys,
+        *FAST,
+        *("--rpm", "300", "--seconds", "1", "--out", str(out)),
+        *("--operator", "A. Tester", "--notes", "new damper pads, 2nd run"),
+    )
+    assert code == 0
+    with Recording.open(out) as rec:
+        meta = rec.metadata
+    assert meta.operator == "A. Tester" and meta.notes == "new damper pads, 2nd run"
+    props = meta.test_properties
+    assert props["damper_configuration"] == "1R2L"
+    assert props["unbalance_mass_kg"] == pytest.approx(0.62)
+    assert props["theta_d_deg"] == pytest.approx(33.0) and props["seconds"] == 1.0
+    assert "ramp to 300 rpm" in str(props["profile"])
+
+
+def test_the_drive_note_is_said_once_and_never_after_the_run_s_end(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, err = _run(
+        capsys, *FAST, "--rpm", "600", "--seconds", "3", "--out", str(tmp_path / "d.h5")
+    )
+    assert code == 0
+    note = "the drive does not reach 600 rpm within the 3 s run (it gets to 450 rpm)"
+    assert out.count(note) == 1 and note not in err
+    assert "is reached at" not in out
+
+
+def test_a_run_too_long_for_the_disk_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "big.h5"
+    code, text, err = _run(capsys, *FAST, "--seconds", "1e9", "--out", str(out))
+    assert code == 2 and text == "" and len(err.strip().splitlines()) == 1
+    assert "--seconds 1e+09: the recording would need about" in err and "TB" in err
+    assert not out.exists()
