@@ -35,7 +35,8 @@ def add_calibration_dir_argument(parser: argparse.ArgumentParser) -> None:
 
 def config_from_args(args: argparse.Namespace) -> RigConfig:
     try:
-        return load_config(args.config)
+        # A --rate replaces the file's own before the card's limits are checked.
+        return load_config(args.config, sample_rate_hz=getattr(args, "rate", None))
     except ConfigError as error:
         raise CommandError(str(error)) from None
 
@@ -47,7 +48,8 @@ def history_for(config: RigConfig, args: argparse.Namespace) -> CalibrationHisto
 
 def calibration_in_force(config: RigConfig, args: argparse.Namespace) -> Calibration:
     try:
-        return history_for(config, args).in_force(config)
+        # Only this card's calibrations: a tare on the simulated card is not the real rig's zero.
+        return history_for(config, args).in_force(config, getattr(args, "device", None))
     except CalibrationError as error:
         raise CommandError(str(error)) from None
 
