@@ -54,7 +54,8 @@ USB_6251 = DeviceSpec(
     ai_resolution_bits=16,
     ai_max_single_channel_rate_hz=1.25e6,
     ai_max_multi_channel_rate_hz=1.00e6,
-    ai_min_rate_hz=0.0,
+    # The slowest AI sample clock: the 20 MHz timebase divided by the largest 32-bit divisor.
+    ai_min_rate_hz=20e6 / 2**32,
     ai_voltage_ranges_v=(10.0, 5.0, 2.0, 1.0, 0.5, 0.2, 0.1),
     ao_physical_channels=_names("ao", 2),
     ao_max_volts=10.0,

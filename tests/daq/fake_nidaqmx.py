@@ -68,7 +68,7 @@ def make_device(
     )
     device.ai_max_single_chan_rate = ai_max_single_chan_rate
     device.ai_max_multi_chan_rate = ai_max_multi_chan_rate
-    device.ai_min_rate = 0.0
+    device.ai_min_rate = 20e6 / 2**32  # the 20 MHz timebase over a 32-bit divisor
     # Flat (low, high) pairs, as DAQmx reports them; the 0–5 V pair is not a ± range.
     device.ai_voltage_rngs = (
         ai_voltage_rngs

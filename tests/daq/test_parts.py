@@ -94,7 +94,8 @@ def test_limits_are_read_from_the_real_device_when_it_can_tell() -> None:
     assert (
         spec.ai_max_multi_channel_rate_hz == 1.0e6 and spec.ai_max_single_channel_rate_hz == 1.25e6
     )
-    assert spec.ao_max_volts == 10.0 and spec.counter_bits == 32 and spec.ai_min_rate_hz == 0.0
+    assert spec.ao_max_volts == 10.0 and spec.counter_bits == 32
+    assert spec.ai_min_rate_hz == pytest.approx(0.00466, rel=1e-3)
     assert spec.ai_voltage_ranges_v == (10.0, 5.0, 0.1)  # the unipolar 0–5 V pair is not ±
     assert spec.ai_physical_channels == USB_6251.ai_physical_channels
     assert spec.n_differential == 8

@@ -204,3 +204,10 @@ def test_the_aggregate_rule_is_exactly_the_limit(rate: float, n: int) -> None:
     else:
         with pytest.raises(DaqConfigurationError):
             validate(config, USB_6251)
+
+
+def test_a_rate_below_the_slowest_sample_clock_is_refused() -> None:
+    # The spec's own minimum: 20 MHz timebase / 2^32 ≈ 0.0047 S/s.
+    with pytest.raises(DaqConfigurationError, match=r"1e-09 S/s is below the USB-6251's minimum"):
+        validate(rig_config(1e-9), USB_6251)
+    validate(rig_config(0.01), USB_6251)
