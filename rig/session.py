@@ -78,7 +78,7 @@ from rig.speed_estimate import (
     TachSpeed,
     orbit_phase_offset,
 )
-from sim import LiveModel
+from sim import LiveModel, Trace
 
 FloatArray = npt.NDArray[np.float64]
 State = Literal["idle", "running", "finished", "failed"]
@@ -317,6 +317,14 @@ class Session:
             else None
         )
         self.model = LiveModel(config.model)
+        # With dampers the rig has no load cell on, the measured E_d covers only the instrumented
+        # ones, so the model's must too: (time, power, energy) carried from block to block.
+        self._energy_dampers = (
+            np.array(config.instrumented_dampers, dtype=np.intp)
+            if config.uninstrumented_dampers
+            else None
+        )
+        self._energy_carry: tuple[float, float, float] | None = None
         self.comparison = Comparison(
             self.rate, force_channels, steady_window_s=settings.steady_window_s
         )
@@ -880,7 +888,7 @@ class Session:
                 y,
                 trace.x_m,
                 trace.y_m,
-                trace.dissipated_energy_j,
+                self._model_energy(trace),
                 forces,
                 model_forces,
             )
@@ -944,6 +952,24 @@ class Session:
         for t in self.alarms.evaluate(quantities, block.first_index, block.end_index):
             self._alarm_event(t)
         self._trip_while_critical(block)
+
+    def _model_energy(self, trace: Trace) -> FloatArray:
+        """The model's cumulative dissipated energy over the dampers that are compared: all of
+        them, or, when some have no load cell, only the instrumented ones (trapezoid rule on
+        Σ F·v, continued from the previous block)."""
+        if self._energy_dampers is None:
+            return trace.dissipated_energy_j
+        idx = self._energy_dampers
+        power = np.sum(trace.damper_forces_n[idx] * trace.piston_speeds_m_s[idx], axis=0)
+        times = trace.times_s
+        if self._energy_carry is None:
+            self._energy_carry = (float(times[0]), float(power[0]), 0.0)
+        last_t, last_p, last_e = self._energy_carry
+        t = np.concatenate([[last_t], times])
+        p = np.concatenate([[last_p], power])
+        energy = last_e + np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))
+        self._energy_carry = (float(times[-1]), float(power[-1]), float(energy[-1]))
+        return energy
 
     def _derived_alarms(
         self,
