@@ -6,13 +6,11 @@ everything up to the writer's last flush; ``refresh()`` shows what was flushed s
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import re
 from pathlib import Path
-from typing import Any
 
 import h5py
 import numpy as np
@@ -27,6 +25,7 @@ from recordings.errors import (
     TruncatedRecordingError,
     UnsupportedVersionError,
 )
+from recordings.file_view import FixedLengthView
 from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
 from recordings.overview import Overview
 
@@ -113,51 +112,12 @@ def _open_hdf5(path: Path) -> tuple[h5py.File, bool, int | None]:
     return file, True, None
 
 
-class _ZeroPadded(io.RawIOBase):
-    """A cut file seen at the length its header promises, zeros past the real end.
-
-    HDF5 then opens it normally (SWMR mode would retry every unreadable header for minutes);
-    whatever lies past the cut is refused by checksums, or bounded with ``intact_samples``.
-    """
-
-    def __init__(self, path: Path, length: int) -> None:
-        self._file = path.open("rb")
-        self._real = path.stat().st_size
-        self._length = max(length, self._real)
-        self._pos = 0
-
-    def readable(self) -> bool:
-        return True
-
-    def seekable(self) -> bool:
-        return True
-
-    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
-        base = {io.SEEK_SET: 0, io.SEEK_CUR: self._pos, io.SEEK_END: self._length}[whence]
-        self._pos = base + offset
-        return self._pos
-
-    def tell(self) -> int:
-        return self._pos
-
-    def readinto(self, buffer: Any) -> int:
-        view = memoryview(buffer).cast("B")
-        want = max(0, min(len(view), self._length - self._pos))
-        got = 0
-        if self._pos < self._real:
-            self._file.seek(self._pos)
-            got = self._file.readinto(view[: min(want, self._real - self._pos)]) or 0
-        view[got:want] = bytes(want - got)
-        self._pos += want
-        return want
-
-    def close(self) -> None:
-        self._file.close()
-        super().close()
-
-
 def _open_cut(path: Path, stored_eof: int) -> h5py.File:
-    padded = _ZeroPadded(path, stored_eof)
+    # HDF5 opens a cut file at the length its header promises: zeros past the real end, which
+    # its checksums refuse (SWMR mode would retry every unreadable header for minutes), and
+    # whatever else lies past the cut is bounded with ``intact_samples``.
+    stream = path.open("rb")
+    padded = FixedLengthView(stream, max(stored_eof, path.stat().st_size), owns_stream=True)
     try:
         return h5py.File(padded, "r")
     except OSError as error:

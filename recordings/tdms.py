@@ -30,6 +30,7 @@ from nptdms import TdmsFile
 
 from recordings.base import RecordingBase
 from recordings.errors import RecordingFormatError, TdmsChannelError, TruncatedRecordingError
+from recordings.file_view import FixedLengthView
 from recordings.metadata import ChannelInfo, RecordingMetadata
 from recordings.writer import RecordingWriter
 
@@ -80,39 +81,6 @@ def scan_segments(stream: Any, size: int) -> TdmsSegments:
         whole += 1
         at = end
     return TdmsSegments(whole, at, size)
-
-
-class _Prefix(io.RawIOBase):
-    """The first ``length`` bytes of a file, seen as the whole file (npTDMS reads to its end)."""
-
-    def __init__(self, stream: Any, length: int) -> None:
-        self._stream = stream
-        self._length = length
-        self._pos = 0
-
-    def readable(self) -> bool:
-        return True
-
-    def seekable(self) -> bool:
-        return True
-
-    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
-        base = {io.SEEK_SET: 0, io.SEEK_CUR: self._pos, io.SEEK_END: self._length}[whence]
-        self._pos = max(0, base + offset)
-        return self._pos
-
-    def tell(self) -> int:
-        return self._pos
-
-    def readinto(self, buffer: Any) -> int:
-        view = memoryview(buffer).cast("B")
-        want = max(0, min(len(view), self._length - self._pos))
-        if want == 0:
-            return 0
-        self._stream.seek(self._pos)
-        got = self._stream.readinto(view[:want]) or 0
-        self._pos += got
-        return got
 
 
 class _Collect(logging.Handler):
@@ -177,7 +145,7 @@ class TdmsRecording(RecordingBase):
                     f"no whole segment, so nothing can be read"
                 )
             # npTDMS sees only the whole segments: it would read a cut one as empty or ragged.
-            view = io.BufferedReader(_Prefix(self._stream, segments.intact_bytes), 1 << 16)
+            view = io.BufferedReader(FixedLengthView(self._stream, segments.intact_bytes), 1 << 16)
             try:
                 with _nptdms_warnings(self.notices):
                     self._tdms = TdmsFile.open(view)
