@@ -18,6 +18,7 @@ from recordings import (
     open_recording,
 )
 from rig.cli_support import CommandError, print_json
+from rig.output_files import OutputFileError, check_output, open_output
 
 
 def _channel_map(pairs: list[str] | None) -> dict[str, str] | None:
@@ -166,8 +167,12 @@ def run_export(args: argparse.Namespace) -> int:
     if args.start is not None and args.end is not None and args.end < args.start:
         raise CommandError(f"--end {args.end} is before --start {args.start}")
     target = args.out or str(Path(args.file).with_suffix(".csv"))
-    if target != "-" and Path(target).exists() and not args.force:
-        raise CommandError(f"{target} exists; give --force to overwrite it")
+    option = "-o" if args.out else ""
+    if target != "-":
+        try:  # refused before the file is even opened: the recording is never at risk
+            check_output(target, reads=[args.file], force=args.force, option=option)
+        except OutputFileError as error:
+            raise CommandError(str(error)) from None
     with _opened(args.file, args.map, args.salvage) as recording:
         start = args.start if args.start is not None else 0.0
         try:
@@ -185,8 +190,10 @@ def run_export(args: argparse.Namespace) -> int:
             if target == "-":
                 rows = export_csv(recording, sys.stdout, start, args.end, args.units)
             else:
-                with open(target, "w", newline="", encoding="utf-8") as out:
+                with open_output(target, reads=[args.file], force=args.force, option=option) as out:
                     rows = export_csv(recording, out, start, args.end, args.units)
+        except OutputFileError as error:
+            raise CommandError(str(error)) from None
         except ValueError as error:
             raise CommandError(str(error)) from None
         except OSError as error:
@@ -245,6 +252,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     export.add_argument("--start", type=float, metavar="S", help="first time, s (default 0)")
     export.add_argument("--end", type=float, metavar="S", help="end time, s (default: the end)")
     export.add_argument("--units", choices=UNITS, default="volts", help="default: volts")
-    export.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    export.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite OUT if it exists (never the recording itself, nor any other recording)",
+    )
     _add_file_options(export)
     export.set_defaults(handler=run_export)

@@ -11,6 +11,7 @@ from typing import Any
 
 from rig.cli_support import CommandError, print_json
 from rig.model_params import add_model_arguments, parameters_from_args
+from rig.output_files import OutputFileError, open_output
 from rig.progress import progress_bar
 from sim import ParameterError, RampProfile, grid_cases, run_sweep, simulate
 from sim.parameters import parse_configuration
@@ -253,8 +254,11 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             sys.stdout.write(buffer.getvalue())
         else:
             try:
-                with open(args.csv, "w", encoding="utf-8", newline="") as handle:
+                # As before, an existing CSV is replaced; a recording never is.
+                with open_output(args.csv, force=True, option="--csv") as handle:
                     handle.write(buffer.getvalue())
+            except OutputFileError as error:
+                raise CommandError(str(error)) from None
             except OSError as error:
                 raise CommandError(f"--csv {args.csv}: cannot write ({error.strerror})") from None
             print(f"wrote {len(rows)} rows to {args.csv}", file=sys.stderr)

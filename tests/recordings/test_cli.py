@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
 import h5py
@@ -118,6 +119,48 @@ def test_export_to_stdout_and_bad_windows(
         out, err = capsys.readouterr()
         assert out == "" and "no samples from" in err and "is 1.000 s long" in err, err
         assert err.count("\n") == 1
+
+
+def test_export_never_writes_onto_the_recording_by_any_path_even_with_force(
+    recording: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    before = recording.read_bytes()
+    monkeypatch.chdir(tmp_path)
+    os.symlink(recording, tmp_path / "link.h5")
+    os.link(recording, tmp_path / "hard.h5")
+    (tmp_path / "sub").mkdir()
+    os.symlink(tmp_path, tmp_path / "here")
+    spellings = {
+        "same path": str(recording),
+        "relative": "run.h5",
+        "dot": "./run.h5",
+        "up and back": "sub/../run.h5",
+        "through a linked folder": "here/run.h5",
+        "symlink": "link.h5",
+        "hard link": "hard.h5",
+    }
+    for kind, out in spellings.items():
+        for read_as in (str(recording), "link.h5", "hard.h5"):
+            assert main(["export", read_as, "-o", out, "--force"]) == 2, (kind, read_as)
+            err = capsys.readouterr().err
+            assert "the file this command reads" in err and "not even with --force" in err, err
+            assert err.count("\n") == 1
+            assert recording.read_bytes() == before, (kind, read_as)
+    with h5py.File(recording, "r") as f:  # and it is still the whole recording
+        assert f["channels/lvdt_x"].shape == (1000,)
+
+
+def test_export_never_overwrites_another_recording(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    other = tmp_path / "other.csv"  # a recording by content, whatever its name
+    other.write_bytes(recording.read_bytes())
+    assert main(["export", str(recording), "-o", str(other), "--force"]) == 2
+    assert "a recording is never overwritten" in capsys.readouterr().err
+    assert other.read_bytes() == recording.read_bytes()
 
 
 def _bad_files(tmp_path: Path, recording: Path) -> dict[str, tuple[Path, str]]:

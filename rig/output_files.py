@@ -1,0 +1,140 @@
+"""The one way a command writes a file: never onto what it reads, never onto a recording.
+
+Every command that writes a file (``hwm export``'s CSV, ``hwm simulate --csv``, ``hwm recover``'s
+copy) goes through :func:`output_path` or :func:`open_output`, so the rules hold for all of them:
+
+- the output is never a file the command reads, by any name: the same file is found by device and
+  inode (``os.path.samefile``), so a symlink, a hard link, a relative path or ``./`` spellings are
+  all caught; ``--force`` never overrides this;
+- an existing recording (an HDF5 or TDMS file, known by its signature, not its name) is never
+  overwritten, ``--force`` or not: a recording is evidence;
+- anything else that exists is replaced only with ``force``;
+- the new content is written beside the target under a temporary name, synced, and renamed over
+  it only once it is whole: a failed or interrupted write leaves the old file as it was (and a
+  target that is a symlink keeps it: the file it points to is replaced).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TextIO
+
+# The first bytes of an HDF5 file (at offset 0, or after a user block of 512·2^k bytes) and of a
+# TDMS segment: what makes a file a recording, whatever its name.
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_TDMS_SIGNATURES = (b"TDSm", b"TDSh")
+_USER_BLOCK_OFFSETS = (0, 512, 1024, 2048, 4096, 8192)
+
+PathLike = str | os.PathLike[str]
+
+
+class OutputFileError(Exception):
+    """An output the command must not (or cannot) write; the message is one line for the user."""
+
+
+def is_recording_file(path: PathLike) -> bool:
+    """True when ``path`` holds an HDF5 file or a TDMS file (by content, not by name)."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(4)
+            if head in _TDMS_SIGNATURES:
+                return True
+            for offset in _USER_BLOCK_OFFSETS:
+                handle.seek(offset)
+                if handle.read(len(_HDF5_SIGNATURE)) == _HDF5_SIGNATURE:
+                    return True
+    except OSError:
+        return False
+    return False
+
+
+def _same_file(a: PathLike, b: PathLike) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def check_output(
+    target: PathLike, *, reads: Iterable[PathLike] = (), force: bool = False, option: str = ""
+) -> Path:
+    """Raise OutputFileError unless ``target`` may be written; returns the file to replace
+    (the target with its symlinks resolved)."""
+    shown = f"{option} {os.fspath(target)}" if option else os.fspath(target)
+    for source in reads:
+        if _same_file(target, source):
+            raise OutputFileError(
+                f"{shown} is {os.fspath(source)}, the file this command reads: it is never "
+                "written onto (not even with --force); give another output file"
+            )
+    real = Path(os.path.realpath(target))
+    if real.is_dir():
+        raise OutputFileError(f"{shown} is a folder; give a file name")
+    if not real.parent.is_dir():
+        raise OutputFileError(f"{shown}: no such folder {real.parent}")
+    if os.path.lexists(target) or real.exists():
+        if is_recording_file(real):
+            raise OutputFileError(
+                f"{shown} is a recording; a recording is never overwritten (not even with "
+                "--force); give another output file"
+            )
+        if not force:
+            raise OutputFileError(f"{shown} exists; give --force to overwrite it")
+    return real
+
+
+@contextmanager
+def output_path(
+    target: PathLike, *, reads: Iterable[PathLike] = (), force: bool = False, option: str = ""
+) -> Iterator[Path]:
+    """A temporary path beside ``target`` to write; renamed onto ``target`` when the block ends
+    without an exception (removed otherwise). Raises OutputFileError (see the module's rules)."""
+    sources = list(reads)
+    real = check_output(target, reads=sources, force=force, option=option)
+    try:
+        fd, temporary = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".part", dir=real.parent)
+    except OSError as error:
+        raise OutputFileError(
+            f"{option + ' ' if option else ''}{os.fspath(target)}: cannot write "
+            f"({error.strerror or error})"
+        ) from None
+    os.close(fd)
+    part = Path(temporary)
+    # mkstemp makes the file private (0600); an output is as readable as any file the user makes.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(part, 0o666 & ~umask)
+    try:
+        yield part
+        _sync(part)
+        # Checked again just before the rename: the target may have appeared (or been linked to
+        # the input) while the output was being written.
+        check_output(target, reads=sources, force=force, option=option)
+        os.replace(part, real)
+    except BaseException:
+        part.unlink(missing_ok=True)
+        raise
+
+
+def _sync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def open_output(
+    target: PathLike, *, reads: Iterable[PathLike] = (), force: bool = False, option: str = ""
+) -> Iterator[TextIO]:
+    """A UTF-8 text file to write (newlines as written), by :func:`output_path`'s rules."""
+    with (
+        output_path(target, reads=reads, force=force, option=option) as part,
+        open(part, "w", encoding="utf-8", newline="") as handle,
+    ):
+        yield handle

@@ -1,0 +1,134 @@
+"""The shared output opener: never onto the file read (by any name), never onto a recording,
+replace only with force, and a failed write leaves the old file as it was."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from rig.output_files import OutputFileError, check_output, is_recording_file, open_output
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+@pytest.fixture
+def source(tmp_path: Path) -> Path:
+    path = tmp_path / "run.h5"
+    path.write_bytes(HDF5_SIGNATURE + b"\0" * 100)
+    return path
+
+
+def _same_file_spellings(
+    source: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> list[str]:
+    monkeypatch.chdir(tmp_path)
+    os.symlink(source, tmp_path / "link.csv")
+    os.link(source, tmp_path / "hard.csv")
+    (tmp_path / "sub").mkdir()
+    os.symlink(tmp_path, tmp_path / "dirlink")
+    return [
+        str(source),
+        "run.h5",
+        "./run.h5",
+        "sub/../run.h5",
+        str(tmp_path / "dirlink" / "run.h5"),
+        "link.csv",
+        "hard.csv",
+    ]
+
+
+def test_the_file_read_is_refused_by_every_name_even_with_force(
+    source: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    before = source.read_bytes()
+    for spelling in _same_file_spellings(source, tmp_path, monkeypatch):
+        with (
+            pytest.raises(OutputFileError, match="the file this command reads"),
+            open_output(spelling, reads=[str(source)], force=True) as out,
+        ):
+            out.write("time_s\n")
+        assert source.read_bytes() == before, spelling
+
+
+def test_a_recording_is_never_overwritten_even_with_force(tmp_path: Path) -> None:
+    other = tmp_path / "other.dat"  # named like anything: the content makes it a recording
+    other.write_bytes(HDF5_SIGNATURE + b"\0" * 10)
+    tdms = tmp_path / "run.csv"
+    tdms.write_bytes(b"TDSm" + b"\0" * 24)
+    for path in (other, tdms):
+        before = path.read_bytes()
+        with pytest.raises(OutputFileError, match="a recording is never overwritten"):
+            check_output(path, force=True)
+        assert path.read_bytes() == before
+
+
+def test_an_hdf5_file_with_a_user_block_is_a_recording(tmp_path: Path) -> None:
+    path = tmp_path / "ub.h5"
+    path.write_bytes(b"x" * 512 + HDF5_SIGNATURE)
+    assert is_recording_file(path)
+    text = tmp_path / "notes.txt"
+    text.write_text("HDF is not at the start\n")
+    assert not is_recording_file(text)
+
+
+def test_an_existing_file_is_replaced_only_with_force(tmp_path: Path) -> None:
+    target = tmp_path / "out.csv"
+    target.write_text("old\n")
+    with pytest.raises(OutputFileError, match="exists; give --force"):
+        check_output(target, option="-o")
+    with open_output(target, force=True) as out:
+        out.write("new\n")
+    assert target.read_text() == "new\n"
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_leftovers(tmp_path: Path) -> None:
+    target = tmp_path / "out.csv"
+    target.write_text("old\n")
+    with pytest.raises(RuntimeError), open_output(target, force=True) as out:
+        out.write("half")
+        raise RuntimeError("disk gone")
+    assert target.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+
+
+def test_a_symlinked_output_keeps_its_link(tmp_path: Path) -> None:
+    real = tmp_path / "real.csv"
+    real.write_text("old\n")
+    link = tmp_path / "link.csv"
+    os.symlink(real, link)
+    with open_output(link, force=True) as out:
+        out.write("new\n")
+    assert link.is_symlink() and real.read_text() == "new\n"
+
+
+def test_a_new_file_gets_the_users_permissions(tmp_path: Path) -> None:
+    old = os.umask(0o022)
+    try:
+        with open_output(tmp_path / "new.csv") as out:
+            out.write("x\n")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "new.csv").stat().st_mode & 0o777 == 0o644
+
+
+def test_a_folder_or_a_missing_folder_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(OutputFileError, match="is a folder"):
+        check_output(tmp_path, force=True)
+    with pytest.raises(OutputFileError, match="no such folder"):
+        check_output(tmp_path / "nope" / "out.csv")
+
+
+def test_an_output_that_became_the_input_meanwhile_is_not_renamed_onto_it(
+    source: Path, tmp_path: Path
+) -> None:
+    target = tmp_path / "out.csv"
+    before = source.read_bytes()
+    with (
+        pytest.raises(OutputFileError, match="the file this command reads"),
+        open_output(target, reads=[source], force=True) as out,
+    ):
+        out.write("rows\n")
+        os.symlink(source, target)  # someone links the output to the recording mid-write
+    assert source.read_bytes() == before
