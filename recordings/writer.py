@@ -100,6 +100,13 @@ def describe_write_error(error: BaseException) -> str:
     return f"write error: {text}"
 
 
+def reserve_bytes(sample_rate_hz: float, n_channels: int) -> int:
+    """The free space a writer keeps on its disk by default: it stops cleanly (the file closed
+    and complete) once less is left, because HDF5 cannot close a file on a full disk. 64 MiB
+    plus ten seconds of data."""
+    return (64 << 20) + int(10 * sample_rate_hz * n_channels * fmt.SAMPLE_DTYPE.itemsize)
+
+
 class RecordingWriter:
     """Writes one recording; a context manager (``start`` on enter, ``close`` on exit).
 
@@ -155,12 +162,10 @@ class RecordingWriter:
         self._start_time = start_time_utc or datetime.now(UTC)
         self._on_flush = on_flush
         self._on_error = on_error
-        # Stop cleanly while there is room to close the file: HDF5 cannot close a file on a disk
-        # that is already full. Default: 64 MiB plus ten seconds of data.
         self._min_free_bytes = (
             min_free_bytes
             if min_free_bytes is not None
-            else (64 << 20) + int(10 * self.sample_rate_hz * len(names) * fmt.SAMPLE_DTYPE.itemsize)
+            else reserve_bytes(self.sample_rate_hz, len(names))
         )
 
         self._queue: queue.Queue[_Item] = queue.Queue(maxsize=queue_blocks)
@@ -397,8 +402,17 @@ class RecordingWriter:
             self._write_failed(store, error)
 
     def _stop_for_space(self, store: RecordingStore, low: _LowDiskSpace) -> None:
-        """Stop before the disk is full: the file is closed normally and is complete."""
+        """Stop before the disk is full: the file is closed normally and is complete, its last
+        event saying why it stopped."""
+        message = (
+            f"recording {self.path} stopped: the disk is nearly full "
+            f"({low.free_bytes / 1e6:.0f} MB free, the recorder keeps "
+            f"{self._min_free_bytes / 1e6:.0f} MB in reserve); the file "
+            f"is closed and complete with {store.n_samples} samples "
+            f"({store.n_samples / self.sample_rate_hz:.1f} s)"
+        )
         try:
+            store.append_events([Event(max(0, store.n_samples - 1), "fault", message)])
             store.finish()
             store.close()
         except BaseException as error:
@@ -406,13 +420,7 @@ class RecordingWriter:
             return
         self._flushed_samples = store.n_samples
         self._notify_flush()
-        self._fail_message(
-            f"recording {self.path} stopped: the disk is nearly full "
-            f"({low.free_bytes / 1e6:.0f} MB free, the recorder keeps "
-            f"{self._min_free_bytes / 1e6:.0f} MB in reserve); the file "
-            f"is closed and complete with {store.n_samples} samples "
-            f"({store.n_samples / self.sample_rate_hz:.1f} s)"
-        )
+        self._fail_message(message)
 
     def _write_failed(self, store: RecordingStore, error: BaseException) -> None:
         self._fail_message(

@@ -41,7 +41,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -84,6 +84,13 @@ FloatArray = npt.NDArray[np.float64]
 State = Literal["idle", "running", "finished", "failed"]
 SETPOINT_TRACE = "setpoint_rpm"
 SPEED_TRACE = "speed_rpm"
+
+
+def _describe(error: BaseException) -> str:
+    """``Type: message (at file:line)``: one line saying what failed where."""
+    frames = traceback.extract_tb(error.__traceback__)
+    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno})" if frames else ""
+    return f"{type(error).__name__}: {error}{where}"
 
 
 class ControlRefused(RuntimeError):
@@ -364,11 +371,17 @@ class Session:
         self._stop_reason = ""
         self._trips: list[InterlockTrip] = []
         self._faulting = False  # the trip in _finish is the fault's, not an alarm's
+        self._finishing = False  # the run is ending: events go to the recording if they can
+        self._end_lock = threading.Lock()  # one result, from whichever thread ends the run
+        # The session thread's last sign of life, for a watchdog in another thread: (phase,
+        # clock time). A phase's allowance: the model's first compile, a block, the file's close.
+        self._progress: tuple[str, float] = ("starting", now())
         self._done = threading.Event()
         self._state: State = "idle"
         self._error: str | None = None
         self._next_index: int | None = None
         self._acquired = 0
+        self._newest = 0  # one past the newest sample read (processed or not)
         self._lost = 0
         self._gaps: list[tuple[int, int]] = []
         self._commanded_rpm = 0.0
@@ -569,9 +582,24 @@ class Session:
             self._sink = ContinuousSink(plan.path, factory, wait_s)
 
     def _run(self) -> None:
+        """The session thread. Whatever happens in it, fault handling included, the run ends:
+        the outputs safe, a result, ``wait`` returning (``_last_resort`` if all else fails)."""
+        try:
+            outcome, source_started = self._acquire()
+            self._finish(outcome, source_started)
+        except BaseException as error:  # a fault while handling a fault: still end the run
+            self._last_resort(f"session error while ending the run: {_describe(error)}")
+        finally:
+            if not self._done.is_set():
+                self._last_resort("the session thread ended without a result")
+
+    def _acquire(self) -> tuple[str | None, bool]:
+        """Read and process blocks until the end, a stop or a fault; (the fault, or None; whether
+        the source was started)."""
         outcome: str | None = None
         source_started = False
         try:
+            self._alive("starting")
             # The model's first call loads its compiled kernel (~0.3 s): done on a throwaway
             # model before the card starts, so the first block is not late, nor the drive.
             LiveModel(self.config.model).advance(np.arange(2) / self.rate, np.zeros(2))
@@ -585,11 +613,13 @@ class Session:
             self.started_at = self._now()
             self._command(0.0, first=True)
             while not self._stop.is_set():
+                self._alive("running")
                 block = self.source.read_block(self._read_timeout_s)
                 if block is None:
                     break
                 self._process(block)
             for block in self.source.drain():
+                self._alive("running")
                 self._process(block)
         except DeviceLostError as error:
             outcome = f"device lost: {error}"
@@ -604,38 +634,77 @@ class Session:
             outcome = f"recorder error: {error}"
         except DaqError as error:
             outcome = f"acquisition error: {error}"
-        except Exception as error:  # any failure at all must end in the safe state
-            where = traceback.extract_tb(error.__traceback__)[-1]
-            outcome = (
-                f"session error: {type(error).__name__}: {error} "
-                f"(at {Path(where.filename).name}:{where.lineno})"
-            )
-        finally:
-            self._finish(outcome, source_started)
+        except BaseException as error:  # any failure at all must end in the safe state
+            outcome = f"session error: {_describe(error)}"
+        return outcome, source_started
 
     def _finish(self, outcome: str | None, source_started: bool) -> None:
-        index = max(0, self._acquired - 1)
+        """Safe state, the source stopped, the end event, the recording closed, the result.
+
+        From here on the recording takes what it still can: an event it refuses (the writer
+        stopped, the disk full) is not a new fault. Each step runs even if one before it failed;
+        such a failure is added to the run's error."""
+        self._finishing = True
+        self._alive("ending")
+        troubles: list[str] = []
+
+        def attempt(step: str, action: Callable[[], object]) -> None:
+            try:
+                action()
+            except Exception as error:
+                troubles.append(f"{step} failed: {_describe(error)}")
+
+        # The newest sample read: a fault in a block's processing comes after its events.
+        index = max(0, self._acquired - 1, self._newest - 1)
         if outcome is not None:
             self._error = outcome
             self._faulting = True
-            self.interlock.trip(index, outcome)
-        elif self.outputs is not None:
-            with contextlib.suppress(Exception):
-                self.outputs.safe_state()
+            attempt("the interlock trip", lambda: self.interlock.trip(index, outcome))
+        if self.outputs is not None:
+            attempt("the safe state", self.outputs.safe_state)
         if source_started:
-            with contextlib.suppress(Exception):
-                self.source.stop()
+            attempt("stopping the card", self.source.stop)
         stopped = self._stop_reason if self._stop.is_set() else ""
-        self._event(index, "fault" if outcome else "end", outcome or self._end_message(stopped))
+        attempt(
+            "the end event",
+            lambda: self._event(
+                index, "fault" if outcome else "end", outcome or self._end_message(stopped)
+            ),
+        )
         recorder_error = None
         if self._sink is not None:
-            recorder_error = self._sink.close()
+            try:
+                recorder_error = self._sink.close()
+            except Exception as error:
+                troubles.append(f"closing the recording failed: {_describe(error)}")
         if recorder_error is not None and self._error is None:
             self._error = f"recorder error: {recorder_error}"
+        if troubles:
+            self._error = "; ".join([*([self._error] if self._error else []), *troubles])
         self._state = "failed" if self._error else "finished"
-        snapshot = self._make_snapshot(self._now())
-        self._snapshot = snapshot
-        self._push_frame(snapshot)
+        summary: Summary | None = None
+        try:
+            summary = self.comparison.final_summary()
+        except Exception as error:
+            self._error = "; ".join(
+                [*([self._error] if self._error else []), f"the summary failed: {_describe(error)}"]
+            )
+            self._state = "failed"
+        self._publish_result(stopped, summary)
+
+    def _publish_result(self, stopped: str, summary: Summary | None) -> None:
+        """The result, once: the first thread to end the run (the session's, or ``abandon``'s)
+        writes it; the other changes nothing."""
+        with self._end_lock:
+            if self._done.is_set():
+                return
+            with contextlib.suppress(Exception):
+                snapshot = self._make_snapshot(self._now())
+                self._snapshot = snapshot
+                self._push_frame(snapshot)
+            self._publish(stopped, summary)
+
+    def _publish(self, stopped: str, summary: Summary | None) -> None:
         self.result = RunResult(
             state=self._state,
             error=self._error,
@@ -644,7 +713,7 @@ class Session:
             samples_lost=self._lost,
             gaps=tuple(self._gaps),
             revolutions=len(self.comparison.revolutions),
-            summary=self.comparison.final_summary(),
+            summary=summary,
             events=self.events,
             recordings=tuple(str(p) for p in (self._sink.paths if self._sink else ())),
             interlock_reason=self.interlock.reason,
@@ -653,6 +722,78 @@ class Session:
             stopped=stopped,
         )
         self._done.set()
+
+    def _last_resort(self, reason: str, *, close_sink: bool = True) -> None:
+        """End the run when ending it normally failed: outputs safe, a failed result, ``wait``
+        released. Only plain steps that cannot fail in turn (each one guarded)."""
+        if self._done.is_set():
+            return
+        self._finishing = True
+        self._error = "; ".join([*([self._error] if self._error else []), reason])
+        self._state = "failed"
+        with contextlib.suppress(BaseException):
+            self.interlock.trip(max(0, self._acquired - 1), reason)
+        if self.outputs is not None:
+            with contextlib.suppress(BaseException):
+                self.outputs.safe_state()
+        if close_sink and self._sink is not None:
+            with contextlib.suppress(BaseException):
+                self._sink.close()
+        try:
+            self._publish_result(self._stop_reason if self._stop.is_set() else "", None)
+        except BaseException:
+            if self._done.is_set():
+                return
+            self.result = RunResult(
+                state="failed",
+                error=self._error,
+                samples_per_channel=self._acquired,
+                samples_expected=self.samples_expected,
+                samples_lost=self._lost,
+                gaps=(),
+                revolutions=0,
+                summary=None,
+                events=(),
+                recordings=(),
+                interlock_reason=self.interlock.reason,
+                speed_sources=(),
+            )
+            self._done.set()
+
+    # Longest silence of the session thread in each phase before a watchdog gives up on it: the
+    # model's first compile (minutes on a slow machine), one block read and processed, the
+    # recording's close (its writer draining a full queue to a slow disk).
+    PHASE_ALLOWANCE_S: ClassVar[Mapping[str, float]] = {
+        "starting": 600.0,
+        "running": 30.0,
+        "ending": 120.0,
+    }
+
+    def _alive(self, phase: str) -> None:
+        self._progress = (phase, self._now())
+
+    def unresponsive(self) -> str | None:
+        """Why the session thread looks stuck (silent for longer than its phase allows, on the
+        session's clock), or None. For a watchdog; cheap, any thread."""
+        if self._done.is_set() or self._thread is None:
+            return None
+        if not self._thread.is_alive():
+            return "the session thread ended without a result"
+        phase, since = self._progress
+        silent = self._now() - since
+        allowed = max(self.PHASE_ALLOWANCE_S[phase], 10 * self._read_timeout_s)
+        if silent <= allowed:
+            return None
+        doing = {"starting": "starting", "running": "acquiring", "ending": "ending"}[phase]
+        return f"the session stopped responding while {doing} (no progress for {silent:.0f} s)"
+
+    def abandon(self, reason: str) -> None:
+        """End the run from another thread when the session thread no longer answers (stuck in
+        a driver or a disk): the outputs are made safe from here and the run ends failed with
+        ``reason``; the session thread, if it ever returns, changes nothing more. The recording
+        is left to its writer (closing it could wait on the very disk that stalled)."""
+        self._stop.set()
+        self._last_resort(reason, close_sink=False)
 
     def _end_message(self, stopped: str) -> str:
         """The end event: how the run ended (normally, stopped, after an interlock trip)."""
@@ -683,7 +824,9 @@ class Session:
             try:
                 self._sink.event(sample_index, kind, message)
             except RecorderError:
-                if kind not in ("fault", "end"):
+                # While the run ends the recording takes what it still can; before, a recording
+                # that refuses an event is a fault (the run ends for it).
+                if not self._finishing:
                     raise
             except ValueError:  # an index before an event window's first sample
                 pass
@@ -797,6 +940,7 @@ class Session:
                 self._sink.gap(self._next_index, lost)
             self._event(self._next_index, "gap", f"{lost} samples lost from {self._next_index}")
         self._next_index = block.end_index
+        self._newest = block.end_index
         volts = block.volts.astype(np.float32).astype(np.float64)
         times = block.times_s()
         units = (volts[self._rows] - self._offsets) * self._scales  # mm, N

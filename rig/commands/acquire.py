@@ -7,12 +7,14 @@ import errno
 import math
 import os
 import shutil
+import sys
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 from daq import ManualClock
 from recordings import RecordingMetadata
+from recordings.writer import reserve_bytes
 from rig import __version__
 from rig.cli_support import CommandError, print_json
 from rig.commands.run_support import (
@@ -215,6 +217,9 @@ def run(args: argparse.Namespace) -> int:
             f"{len(config.channels)} channels, {seconds:g} s, profile: {profile.name}"
         )
         print(result_text(result, header + (f"\n({note})" if note else "")))
+    if result.error:  # also in a log that keeps only stderr: one line, the reason
+        reason = " ".join(result.error.split())
+        sys.stderr.write(f"hwm acquire: RUN FAILED: {reason} (the rig was put in its safe state)\n")
     if interrupted:
         return 130
     if not result.ok:
@@ -245,19 +250,22 @@ def _size(n: float) -> str:
 
 def _check_room(out: Path, config: RigConfig, samples: int, seconds: float) -> None:
     """A run whose recording cannot fit on the disk is bad input (``--seconds 1e9``): float32
-    per sample for every channel and model trace, uncompressed (docs/recording-format.md)."""
+    per sample for every channel and model trace, uncompressed (docs/recording-format.md), plus
+    the free space the writer keeps in reserve (it stops the recording when less is left)."""
     channels = len(config.channels) + (1 if config.speed_input is not None else 0)
     models = sum(c.sensor in ("lvdt", "spring_cell", "damper_cell") for c in config.channels)
     traces = 1 + (models + 3 if config.session.record_model else 0)
-    needed = samples * (channels + traces) * 4.0
+    data = samples * (channels + traces) * 4.0
+    reserve = float(reserve_bytes(config.sample_rate_hz, channels))
     try:
         free = float(shutil.disk_usage(out.parent).free)
     except OSError:
         return  # _check_out has made sure the folder is there; nothing more to say
-    if needed > free:
+    if data + reserve > free:
         raise CommandError(
-            f"--seconds {seconds:g}: the recording would need about {_size(needed)}, "
-            f"{out.parent.resolve()} has {_size(free)} free"
+            f"--seconds {seconds:g}: the recording would need about {_size(data)} plus the "
+            f"{_size(reserve)} the recorder keeps free, {out.parent.resolve()} has "
+            f"{_size(free)} free"
         )
 
 

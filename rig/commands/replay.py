@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from rig.cli_support import CommandError, print_json
@@ -82,4 +83,6 @@ def run(args: argparse.Namespace) -> int:
         for notice in plan.notices:
             print(f"note: {notice}")
         print(result_text(result, f"hwm replay: {args.file}"))
+    if result.error:
+        sys.stderr.write(f"hwm replay: FAILED: {' '.join(result.error.split())}\n")
     return 0 if result.ok else 1

@@ -7,6 +7,7 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -79,23 +80,44 @@ def open_device(
         raise CommandError(str(error)) from None
 
 
-def watch(session: Session, *, label: str, quiet: bool) -> None:
+# After Ctrl-C the run ends within a block and the recording's close; past this, or at a second
+# Ctrl-C, the CLI ends it itself (outputs safe, the run failed with the reason).
+STOP_TIMEOUT_S = 30.0
+
+
+def watch(
+    session: Session,
+    *,
+    label: str,
+    quiet: bool,
+    poll_s: float = 0.25,
+    stop_timeout_s: float = STOP_TIMEOUT_S,
+    now: Callable[[], float] = time.monotonic,
+) -> None:
     """Live progress on stderr until the run ends; Ctrl-C stops the run cleanly (drained,
     safe state, recording closed, the end event "run stopped by the operator (interrupt)") and
-    is re-raised once it has (``session.result`` is then the partial run's)."""
+    is re-raised once it has (``session.result`` is then the partial run's).
+
+    Nothing here waits without a limit: a session thread that stops responding is abandoned
+    (``Session.abandon``: outputs safe, the run failed with the reason), as is one that does not
+    end within ``stop_timeout_s`` of a Ctrl-C, or at a second Ctrl-C."""
     expected = session.samples_expected
     rate = session.rate
     interactive = sys.stderr.isatty()
     last_line = 0.0
     try:
-        while not session.wait(0.25):
+        while not session.wait(poll_s):
+            stuck = session.unresponsive()
+            if stuck is not None:
+                session.abandon(stuck)
+                break
             if quiet:
                 continue
             snap = session.snapshot()
-            now = time.monotonic()
-            if not interactive and now - last_line < 2.0:
+            moment = now()
+            if not interactive and moment - last_line < 2.0:
                 continue
-            last_line = now
+            last_line = moment
             line = progress_line(snap, expected, rate, label)
             if interactive:
                 sys.stderr.write("\r" + line[:160].ljust(120))
@@ -104,12 +126,7 @@ def watch(session: Session, *, label: str, quiet: bool) -> None:
             sys.stderr.flush()
     except KeyboardInterrupt:
         session.stop("stopped by the operator (interrupt)")
-        while True:  # a second Ctrl-C must not leave the run unfinished: it ends in moments
-            try:
-                session.wait()
-                break
-            except KeyboardInterrupt:
-                continue
+        _wait_for_stop(session, poll_s, stop_timeout_s, now)
         if interactive and not quiet:
             sys.stderr.write("\n")
         raise
@@ -117,6 +134,24 @@ def watch(session: Session, *, label: str, quiet: bool) -> None:
         final = progress_line(session.snapshot(), expected, rate, label)
         sys.stderr.write(("\r" + final[:160] if interactive else final) + "\n")
         sys.stderr.flush()
+
+
+def _wait_for_stop(
+    session: Session, poll_s: float, timeout_s: float, now: Callable[[], float]
+) -> None:
+    """After a Ctrl-C: the run's own end, or the CLI's within ``timeout_s`` or at once on a
+    second Ctrl-C."""
+    deadline = now() + timeout_s
+    try:
+        while not session.wait(poll_s):
+            if now() >= deadline:
+                session.abandon(
+                    f"stopped by the operator (interrupt); the session did not end within "
+                    f"{timeout_s:g} s"
+                )
+                return
+    except KeyboardInterrupt:
+        session.abandon("stopped by the operator (a second interrupt, before the run had ended)")
 
 
 def progress_line(snap: Snapshot, expected: int | None, rate: float, label: str) -> str:

@@ -105,7 +105,7 @@ def _interrupt_at(monkeypatch: pytest.MonkeyPatch, sample: int) -> threading.Eve
     held there until the CLI has asked it to stop (deterministic, no sleeping)."""
     reached, released = threading.Event(), threading.Event()
     raised: list[bool] = []
-    process, wait = Session._process, Session.wait
+    process, wait, stop = Session._process, Session.wait, Session.stop
 
     def held_process(self: Session, block: Block) -> None:
         if block.first_index >= sample and not reached.is_set():
@@ -114,15 +114,18 @@ def _interrupt_at(monkeypatch: pytest.MonkeyPatch, sample: int) -> threading.Eve
         process(self, block)
 
     def interrupting_wait(self: Session, timeout_s: float | None = None) -> bool:
-        if timeout_s is None:
-            released.set()
-        elif reached.is_set() and not raised:
+        if reached.is_set() and not raised:
             raised.append(True)
             raise KeyboardInterrupt
         return wait(self, timeout_s)
 
+    def releasing_stop(self: Session, reason: str = "stopped by the operator") -> None:
+        stop(self, reason)
+        released.set()
+
     monkeypatch.setattr(Session, "_process", held_process)
     monkeypatch.setattr(Session, "wait", interrupting_wait)
+    monkeypatch.setattr(Session, "stop", releasing_stop)
     return released
 
 
