@@ -10,8 +10,9 @@ an LVDT, N for a load cell). Three ways to get one:
 - two-point: two known loads and the volts read under each give scale and offset.
 
 The history is one JSON object per line in ``history.jsonl`` under the calibration directory
-(``RigConfig.calibration_dir()``), appended, never rewritten; each entry records the card it was
-made on (``device``). The calibration in force for a card is the datasheet overlaid by each
+(``RigConfig.calibration_dir()``); entries are only ever added (the file is replaced whole by a
+copy with the new lines, so a crash or a full disk cannot tear it); each entry records the card
+it was made on (``device``). The calibration in force for a card is the datasheet overlaid by each
 channel's latest entry made on that card (an entry without a card counts for every card). The
 session writes the calibration in force into every recording, next to the raw volts, so a wrong
 one can be corrected afterwards.
@@ -23,7 +24,9 @@ import dataclasses
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -37,6 +40,10 @@ from rig.config import RigConfig
 
 FloatArray = npt.NDArray[np.float64]
 HISTORY_FILE = "history.jsonl"
+# Where a last line cut short is moved when the next entry is written (kept, never dropped), and
+# the lock file that serialises writers.
+TORN_FILE = "history.torn.jsonl"
+LOCK_FILE = ".history.lock"
 METHODS = ("datasheet", "tare", "two-point", "manual")
 
 
@@ -214,11 +221,27 @@ def two_point(
 
 
 class CalibrationHistory:
-    """Every calibration ever made for this rig, appended to ``directory/history.jsonl``."""
+    """Every calibration ever made for this rig, in ``directory/history.jsonl``.
 
-    def __init__(self, directory: Path) -> None:
+    Written so that a crash or a full disk cannot corrupt it: a new entry is added by writing the
+    whole history beside it under a temporary name, syncing it, and renaming it over the old one
+    (a write that fails leaves the old history as it was). Read so that a history cut short by
+    someone else (an append interrupted by a crash, a copy cut short) still serves: a last line
+    cut short is set aside with a notice and the entries before it are used; a bad line anywhere
+    else is refused, naming the file and line. ``notify`` receives each notice (they are also
+    kept in ``notices``)."""
+
+    def __init__(self, directory: Path, notify: Callable[[str], None] | None = None) -> None:
         self.directory = directory
         self.path = directory / HISTORY_FILE
+        self.torn_path = directory / TORN_FILE
+        self.notices: list[str] = []
+        self._notify = notify
+
+    def _notice(self, message: str) -> None:
+        self.notices.append(message)
+        if self._notify is not None:
+            self._notify(message)
 
     def append(self, entries: Iterable[ChannelCalibration]) -> None:
         lines = [json.dumps(e.as_record(), sort_keys=True) + "\n" for e in entries]
@@ -226,40 +249,90 @@ class CalibrationHistory:
             return
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
-            with self.path.open("a", encoding="utf-8") as f:
-                f.writelines(lines)
-                f.flush()
-                os.fsync(f.fileno())
+            with _history_lock(self.directory):
+                parsed = self._parse(self._read_bytes())
+                if parsed.torn:
+                    # Kept, not dropped: it may be the only trace of a calibration someone made.
+                    _append_synced(self.torn_path, parsed.torn + b"\n")
+                _replace_synced(self.path, parsed.whole + "".join(lines).encode("utf-8"))
         except OSError as error:
             raise CalibrationError(
-                f"cannot write the calibration history {self.path}: {error.strerror or error}"
+                f"cannot write the calibration history {self.path}: {error.strerror or error}; "
+                "the history is unchanged"
             ) from None
+        if parsed.torn:
+            self._notice(
+                f"{self.path}:{parsed.torn_line}: the last line was cut short (a write "
+                f"interrupted by a crash or a full disk); moved to {self.torn_path}"
+            )
 
     def entries(self) -> list[ChannelCalibration]:
         """All entries, oldest first; a missing file is an empty history."""
+        parsed = self._parse(self._read_bytes())
+        if parsed.torn:
+            self._notice(
+                f"{self.path}:{parsed.torn_line}: the last line is cut short (a write "
+                f"interrupted by a crash or a full disk): set aside, using the "
+                f"{len(parsed.entries)} entries before it; the next calibration written moves it "
+                f"to {self.torn_path}"
+            )
+        return parsed.entries
+
+    def _read_bytes(self) -> bytes:
         try:
-            text = self.path.read_text(encoding="utf-8")
+            return self.path.read_bytes()
         except FileNotFoundError:
-            return []
+            return b""
         except OSError as error:
             raise CalibrationError(
                 f"cannot read the calibration history {self.path}: {error.strerror or error}"
             ) from None
-        out = []
-        for number, line in enumerate(text.splitlines(), start=1):
-            if not line.strip():
-                continue
+
+    def _parse(self, data: bytes) -> _ParsedHistory:
+        lines = data.split(b"\n")
+        # The text after the last newline: "" for a history whose last line is whole.
+        tail = lines.pop()
+        entries: list[ChannelCalibration] = []
+        fix = (
+            "correct or delete that line (one JSON calibration entry per line; "
+            "`hwm calibrate history` lists the entries)"
+        )
+        for number, raw in enumerate(lines, start=1):
+            entry = self._entry(raw, number, fix)
+            if entry is not None:
+                entries.append(entry)
+        whole = data[: len(data) - len(tail)]
+        if tail.strip(b" \t\r\0"):
+            number = len(lines) + 1
             try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                raise CalibrationError(f"{self.path}:{number}: not a JSON object") from None
-            if not isinstance(record, dict):
-                raise CalibrationError(f"{self.path}:{number}: not a JSON object")
-            try:
-                out.append(ChannelCalibration.from_record(record))
-            except CalibrationError as error:
-                raise CalibrationError(f"{self.path}:{number}: {error}") from None
-        return out
+                entry = self._entry(tail, number, fix)
+            except CalibrationError:
+                # A line with no newline that is not a whole entry: the end of a write cut short
+                # (any proper prefix of a JSON object is not one).
+                return _ParsedHistory(entries, whole, tail, number)
+            if entry is not None:
+                entries.append(entry)
+                whole = data + b"\n"
+        return _ParsedHistory(entries, whole, b"", 0)
+
+    def _entry(self, raw: bytes, number: int, fix: str) -> ChannelCalibration | None:
+        where = f"{self.path}:{number}"
+        try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise CalibrationError(f"{where}: not UTF-8 text; {fix}") from None
+        if not line.strip():
+            return None
+        try:
+            record = json.loads(line)
+        except (json.JSONDecodeError, RecursionError):
+            raise CalibrationError(f"{where}: not a JSON object; {fix}") from None
+        if not isinstance(record, dict):
+            raise CalibrationError(f"{where}: not a JSON object; {fix}")
+        try:
+            return ChannelCalibration.from_record(record)
+        except CalibrationError as error:
+            raise CalibrationError(f"{where}: {error}; {fix}") from None
 
     def in_force(self, config: RigConfig, device: str | None = None) -> Calibration:
         """The datasheet calibration overlaid by each channel's latest entry made on ``device``.
@@ -277,6 +350,72 @@ class CalibrationHistory:
             if entry.channel in base.names and entry.units == base.get(entry.channel).units:
                 latest[entry.channel] = entry
         return base.replaced(latest.values())
+
+
+@dataclass(frozen=True, slots=True)
+class _ParsedHistory:
+    entries: list[ChannelCalibration]
+    whole: bytes  # the history's whole lines, each ending in a newline
+    torn: bytes  # a last line cut short ("" when there is none)
+    torn_line: int
+
+
+@contextmanager
+def _history_lock(directory: Path) -> Iterator[None]:
+    """Serialise writers (the CLI and the window may calibrate at once): read, add, replace."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: no advisory locks; the rename alone keeps the file whole
+        yield
+        return
+    with open(directory / LOCK_FILE, "a+b") as handle:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+def _replace_synced(path: Path, data: bytes) -> None:
+    """Write ``data`` under a temporary name beside ``path``, sync it, rename it over ``path``
+    and sync the folder: after a crash the file is either the old one or the new one."""
+    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        if path.exists():
+            os.chmod(temporary, path.stat().st_mode & 0o777)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(temporary, 0o666 & ~umask)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    _sync_folder(path.parent)
+
+
+def _append_synced(path: Path, data: bytes) -> None:
+    with open(path, "ab") as handle:
+        handle.write(data)
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _sync_folder(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # a folder cannot be opened on Windows; the rename is durable there anyway
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def applies_to(entry: ChannelCalibration, device: str | None) -> bool:

@@ -44,7 +44,11 @@ def config_from_args(args: argparse.Namespace) -> RigConfig:
 
 def history_for(config: RigConfig, args: argparse.Namespace) -> CalibrationHistory:
     directory = getattr(args, "calibration_dir", None)
-    return CalibrationHistory(Path(directory) if directory else config.calibration_dir())
+    folder = Path(directory) if directory else config.calibration_dir()
+    # A history whose last line was cut short is read without it: say so, once per read.
+    return CalibrationHistory(
+        folder, notify=lambda notice: print(f"hwm: note: {notice}", file=sys.stderr)
+    )
 
 
 def calibration_in_force(config: RigConfig, args: argparse.Namespace) -> Calibration:
