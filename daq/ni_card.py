@@ -18,6 +18,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import math
+import os
 import threading
 from dataclasses import dataclass
 from types import ModuleType
@@ -48,13 +49,25 @@ DRIVER_HELP = (
     "without it."
 )
 
+DRIVER_SWITCH = "HWM_NI_DRIVER"
+"""``HWM_NI_DRIVER=absent`` makes this process behave as if the NI-DAQmx driver were not
+installed: the test suite sets it, so no default test (nor a program it starts) can reach a real
+card on the rig's PC."""
+
 OVERFLOW_CODES = frozenset({-200279, -200361})
 DEVICE_LOST_CODES = frozenset({-201003, -200045, -50808, -201190, -200324, -50405})
 TIMEOUT_CODES = frozenset({-200284})
 
 
 def import_nidaqmx() -> ModuleType:
-    """The nidaqmx package with the submodules this backend uses; DriverMissingError without it."""
+    """The nidaqmx package with the submodules this backend uses; DriverMissingError without it
+    (or when ``HWM_NI_DRIVER=absent`` switches the driver off for this process)."""
+    if os.environ.get(DRIVER_SWITCH, "").strip().lower() == "absent":
+        raise DriverMissingError(
+            f"the NI-DAQmx driver is switched off in this process ({DRIVER_SWITCH}=absent, as "
+            "the test suite sets it so that nothing reaches a real card); unset it to use an "
+            "NI device. The simulated card (device 'sim') works without it."
+        )
     try:
         import nidaqmx
         import nidaqmx.constants
@@ -74,7 +87,10 @@ def map_daqmx_error(error: BaseException, context: str) -> DaqError:
     """The typed error the session acts on for whatever nidaqmx (or the callback) raised."""
     if isinstance(error, DaqError):
         return error
-    nidaqmx = import_nidaqmx()
+    # Only nidaqmx raises what is mapped here, so the package is there (the switch is not asked:
+    # it decides whether the driver is reached, not how its errors read).
+    import nidaqmx.errors
+
     if isinstance(error, nidaqmx.errors.DaqNotFoundError | nidaqmx.errors.DaqNotSupportedError):
         return DriverMissingError(f"{context}: {DRIVER_HELP}")
     code = getattr(error, "error_code", None)

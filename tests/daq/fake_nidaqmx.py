@@ -4,6 +4,7 @@ property-valued collections, so each of those gets its own spec_set autospec."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
@@ -22,6 +23,8 @@ from nidaqmx.task.collections import (
     CIChannelCollection,
     DOChannelCollection,
 )
+
+from daq.ni_card import DRIVER_SWITCH
 
 # The real class, kept before any test patches ``nidaqmx.Task``.
 REAL_TASK = nidaqmx.Task
@@ -134,6 +137,10 @@ def fake_driver() -> Iterator[FakeDriver]:
 
     task_class = mock.create_autospec(REAL_TASK, side_effect=new_task)
     with ExitStack() as stack:
+        # The project's switch is off so the backend runs; the suite's guard on nidaqmx's
+        # interpreter still stops anything this fake does not stand in for.
+        stack.enter_context(mock.patch.dict(os.environ))
+        os.environ.pop(DRIVER_SWITCH, None)
         stack.enter_context(mock.patch.object(nidaqmx, "Task", task_class))
         readers = nidaqmx.stream_readers
         writers = nidaqmx.stream_writers

@@ -24,6 +24,7 @@ from daq import (
 )
 from rig.cli import main
 from sim import RigParameters
+from tests.conftest import DriverGuard
 from tests.daq.conftest import rig_config
 
 DAQ = pathlib.Path(__file__).resolve().parents[2] / "daq"
@@ -72,7 +73,7 @@ def test_list_devices_says_why_there_are_no_ni_devices() -> None:
     assert listing.simulated[0] == "sim" and listing.simulated[1].product_type == "USB-6251"
 
 
-def test_hwm_devices(capsys: pytest.CaptureFixture[str]) -> None:
+def test_hwm_devices(capsys: pytest.CaptureFixture[str], missing_driver: DriverGuard) -> None:
     assert main(["devices"]) == 0
     text = capsys.readouterr().out
     lines = text.splitlines()
@@ -97,6 +98,7 @@ def test_hwm_devices(capsys: pytest.CaptureFixture[str]) -> None:
     assert report["driver_message"].startswith("the NI-DAQmx driver is not installed")
     assert report["simulated"]["ai_max_multi_channel_rate_hz"] == 1e6
     assert report["simulated"]["ai_voltage_ranges_v"][0] == 10.0
+    assert missing_driver.attempts  # the real package asked for the driver and found none
 
 
 def test_nidaqmx_is_imported_in_one_module_only_and_lazily() -> None:

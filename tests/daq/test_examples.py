@@ -7,6 +7,8 @@ import pathlib
 
 import pytest
 
+from tests.conftest import DriverGuard
+
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
 
@@ -29,8 +31,12 @@ def test_acquire_simulated_runs(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_acquire_simulated_says_when_the_device_cannot_open(
-    capsys: pytest.CaptureFixture[str],
+    capsys: pytest.CaptureFixture[str], missing_driver: DriverGuard
 ) -> None:
+    # On a machine without the driver (the suite's guard makes every machine one), so the
+    # example never reaches a card: on the rig's PC it would enable the drive.
     example = _load("acquire_simulated")
     assert example.main(["--device", "Dev1", "--seconds", "1"]) == 2  # type: ignore[attr-defined]
-    assert "driver is not installed" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.startswith("cannot open Dev1: ") and "driver is not installed" in out
+    assert missing_driver.attempts

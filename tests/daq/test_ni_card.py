@@ -30,6 +30,7 @@ from daq import (
     read_device_spec,
 )
 from daq.ni_card import import_nidaqmx, map_daqmx_error
+from tests.conftest import DriverGuard
 from tests.daq.conftest import rig_config
 from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver, make_device
 
@@ -436,16 +437,17 @@ def test_a_configuration_the_driver_rejects_is_a_configuration_error(driver: Fak
         task.close.assert_called_once_with()  # nothing left reserved
 
 
-def test_without_the_driver_the_message_says_how_to_get_it() -> None:
+def test_without_the_driver_the_message_says_how_to_get_it(missing_driver: DriverGuard) -> None:
     with pytest.raises(DriverMissingError, match="installdriver"):
         NidaqmxCard(_config(), "Dev1", USB_6251)
     with pytest.raises(DriverMissingError, match=r"ni\.com"):
         list_ni_devices()
     with pytest.raises(DriverMissingError, match="NI-DAQmx driver is not installed"):
         read_device_spec("Dev1")
+    assert len(missing_driver.attempts) == 3  # each went through nidaqmx down to the library
 
 
-def test_without_the_package_the_message_says_pip_install() -> None:
+def test_without_the_package_the_message_says_pip_install(missing_driver: DriverGuard) -> None:
     with (
         mock.patch.dict(sys.modules, {"nidaqmx": None}),
         pytest.raises(DriverMissingError, match="pip install nidaqmx"),
