@@ -33,8 +33,8 @@ def register(subparsers: Any) -> None:
         help="reproduce the paper's studies with the model and write a Markdown + PNG report",
         description="Run the paper's whole study (θD 10°–45° in 1° steps and six damper "
         "configurations, at 600 and 800 rpm) and write report.md with Table 2 side by side "
-        "(measured, the paper's two models, ours), E_d and orbit figures (Figs. 8–13), and a "
-        "discussion of which of the paper's claims the model confirms.",
+        "(measured, the paper's two models, ours), dissipated-energy and orbit figures "
+        "(Figs. 8–13), and a discussion of which of the paper's claims the model confirms.",
     )
     parser.add_argument(
         "--out",
@@ -98,9 +98,9 @@ def run(args: argparse.Namespace) -> int:
     for rpm in spec.speeds_rpm:
         steady = dict(study.theta_sweep(rpm))[base_angle]
         print(
-            f"E_d at {spec.duration_s:g} s, {spec.base.configuration} θD={base_angle:g}°, "
-            f"{rpm:g} rpm: {steady.dissipated_energy_j:.0f} J "
-            f"(steady {steady.dissipation_power_w:.0f} W)"
+            f"dissipated energy over the {spec.duration_s:g} s run, {spec.base.configuration} "
+            f"θD={base_angle:g}°, {rpm:g} rpm: {steady.dissipated_energy_j:.0f} J "
+            f"(steady spin {steady.dissipation_power_w:.0f} W)"
         )
     print(f"{len(study.steady) + len(study.orbits)} runs in {study.elapsed_s:.2f} s")
     sys.stdout.flush()
