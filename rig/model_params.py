@@ -1,15 +1,14 @@
-"""Model parameters from the command line and from parameter files (TOML), validated by name."""
+"""Model parameters from the command line; a parameter file (TOML) is read by the rig file's
+``[model]`` loader (rig/config/loader.py), so both take the same keys and give the same messages."""
 
 from __future__ import annotations
 
 import argparse
 import math
-import tomllib
-from dataclasses import fields, replace
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
-from sim import DamperLaw, ParameterError, RigParameters
+from sim import ParameterError, RigParameters
 
 # Command-line option → RigParameters field (or damper_law coefficient), with its unit for --help.
 SCALAR_OPTIONS: tuple[tuple[str, str, str], ...] = (
@@ -46,61 +45,20 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
         group.add_argument(option, type=float, default=None, help=text)
 
 
-def _number(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"{key} = {value!r}: must be a number")
-    return float(value)
-
-
-def parameters_from_file(path: Path) -> tuple[RigParameters, dict[str, Any]]:
-    """Read a parameter file: RigParameters fields at the top, coefficients under [damper_law],
-    and optionally ``configuration`` and ``theta_d_deg``. Returns the parameters and the extras."""
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"parameter file {path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ParameterError(f"parameter file {path}: cannot be read ({error})") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterError(f"parameter file {path}: not valid TOML ({error})") from None
-    scalar_fields = {f.name for f in fields(RigParameters)} - {"dampers", "damper_law"}
-    law_fields = {f.name for f in fields(DamperLaw)}
-    allowed = sorted(scalar_fields | {"damper_law", "configuration", "theta_d_deg"})
-    changes: dict[str, float] = {}
-    extras: dict[str, Any] = {}
-    law = DamperLaw()
-    for key, value in data.items():
-        if key in scalar_fields:
-            changes[key] = _number(key, value)
-        elif key == "damper_law":
-            if not isinstance(value, dict):
-                raise ParameterError(f"{path}: damper_law must be a table [damper_law]")
-            unknown = set(value) - law_fields
-            if unknown:
-                raise ParameterError(
-                    f"{path}: unknown damper_law key(s) {sorted(unknown)}; "
-                    f"allowed: {sorted(law_fields)}"
-                )
-            law = DamperLaw(**{k: _number(f"damper_law.{k}", v) for k, v in value.items()})
-        elif key == "configuration":
-            extras[key] = str(value)
-        elif key == "theta_d_deg":
-            extras[key] = _number(key, value)
-        else:
-            raise ParameterError(f"{path}: unknown key {key!r}; allowed: {', '.join(allowed)}")
-    params = RigParameters(damper_law=law, **changes)  # type: ignore[arg-type]
-    return params, extras
-
-
 def parameters_from_args(
     args: argparse.Namespace, configuration: str, theta_d: float
 ) -> RigParameters:
-    """The model the options describe: a parameter file if given, overridden by single options."""
-    base = RigParameters()
+    """The model the options describe: the paper's rig with the given dampers, then a parameter
+    file if given (read like a rig file's ``[model]`` table: its configuration and θD, when it
+    sets them, win), then the single options."""
+    base = RigParameters().with_configuration(configuration, theta_d)
     if args.params is not None:
-        base, extras = parameters_from_file(args.params)
-        configuration = extras.get("configuration", configuration)
-        theta_d = extras.get("theta_d_deg", theta_d)
+        from rig.config import ConfigError, load_model_file
+
+        try:
+            base = load_model_file(args.params, base)
+        except ConfigError as error:
+            raise ParameterError(str(error)) from None
     changes: dict[str, float] = {}
     for option, field_name, _ in SCALAR_OPTIONS:
         value = getattr(args, option.lstrip("-").replace("-", "_"))
@@ -115,5 +73,4 @@ def parameters_from_args(
     for name, value in changes.items():
         if not math.isfinite(value):
             raise ParameterError(f"{name} = {value!r}: must be a finite number")
-    params = replace(base, damper_law=law, **changes)  # type: ignore[arg-type]
-    return params.with_configuration(configuration, theta_d)
+    return replace(base, damper_law=law, **changes)  # type: ignore[arg-type]

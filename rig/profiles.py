@@ -14,10 +14,13 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Discriminator, Field, Tag, ValidationError
 
+from rig.schema import FileModel, PlainText, describe, why
+from rig.textfiles import TextFileError, read_text, read_toml, short_repr
 from sim import ParameterError, RampProfile
 
 
@@ -147,22 +150,28 @@ def hold_s(profile: SpinProfile) -> float:
 def load_csv(path: Path) -> SpinProfile:
     """Rows ``time_s,rpm``; a header row and lines starting with ``#`` are skipped."""
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ProfileError(f"profile file {path}: {error.strerror or error}") from None
+        text = read_text(path, "profile file")
+    except TextFileError as error:
+        raise ProfileError(str(error)) from None
     times: list[float] = []
     speeds: list[float] = []
     for number, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
             continue
         if len(row) != 2:
-            raise ProfileError(f"{path}:{number}: expected 'time_s,rpm', got {','.join(row)!r}")
+            raise ProfileError(
+                f"{path}:{number}: expected 'time_s,rpm', got {short_repr(','.join(row))}"
+            )
         try:
             t, n = float(row[0]), float(row[1])
         except ValueError:
             if not times:  # a header line
                 continue
-            raise ProfileError(f"{path}:{number}: {','.join(row)!r} is not two numbers") from None
+            raise ProfileError(
+                f"{path}:{number}: {short_repr(','.join(row))} is not two numbers"
+            ) from None
+        if not (math.isfinite(t) and math.isfinite(n)):
+            raise ProfileError(f"{path}:{number}: {short_repr(','.join(row))}: must be finite")
         times.append(t)
         speeds.append(n)
     if not times:
@@ -170,84 +179,147 @@ def load_csv(path: Path) -> SpinProfile:
     return SpinProfile(path.name, tuple(times), tuple(speeds))
 
 
+# -- the TOML profile table (a rig file's [profile], or a profile file of its own) --------------
+
+# The fastest a profile may ask for: the model's speed cap (sim/: at most 5000 rpm).
+MAX_PROFILE_RPM = 5000.0
+# The longest profile: a day. Longer is a typo (a run's samples are counted in 64-bit numbers,
+# and a recording of it would not fit any disk).
+MAX_PROFILE_S = 86_400.0
+
+_RPM_WHY = why(f"the model runs up to {MAX_PROFILE_RPM:g} rpm", "upper")
+_S_WHY = why("a profile lasts at most a day", "upper")
+
+
+class WashingTable(FileModel):
+    kind: Literal["washing"] = "washing"
+
+
+class RampTable(FileModel):
+    kind: Literal["ramp"]
+    rpm: float = Field(
+        gt=0, le=MAX_PROFILE_RPM, description="the target rpm", json_schema_extra=_RPM_WHY
+    )
+    ramp_s: float | None = Field(default=None, gt=0, le=MAX_PROFILE_S, json_schema_extra=_S_WHY)
+    hold_s: float = Field(default=10.0, gt=0, le=MAX_PROFILE_S, json_schema_extra=_S_WHY)
+    ramp_down_s: float | None = Field(
+        default=None, gt=0, le=MAX_PROFILE_S, json_schema_extra=_S_WHY
+    )
+
+
+class PointsTable(FileModel):
+    kind: Literal["points"]
+    times_s: list[float] = Field(min_length=2, description="a list of times, s, from 0")
+    rpm: list[float] = Field(min_length=2, description="a list of speeds, rpm, one per time")
+
+
+class CsvTable(FileModel):
+    kind: Literal["csv"]
+    file: PlainText = Field(min_length=1, description="a CSV file of time_s,rpm rows")
+
+
+def _kind(table: Any) -> str | None:
+    """The profile's kind; none given means the washing spin-up, but only for a table that sets
+    nothing else (``rpm = 700`` alone is a ramp or points profile without its kind)."""
+    if not isinstance(table, dict):
+        return None
+    kind = table.get("kind")
+    if kind is None:
+        return "washing" if not table else None
+    return kind if isinstance(kind, str) else None
+
+
+ProfileTable = Annotated[
+    Annotated[WashingTable, Tag("washing")]
+    | Annotated[RampTable, Tag("ramp")]
+    | Annotated[PointsTable, Tag("points")]
+    | Annotated[CsvTable, Tag("csv")],
+    Discriminator(_kind),
+]
+
+
+class _ProfileFile(FileModel):
+    """A profile file: its [profile] table (or the same keys at the top level)."""
+
+    profile: ProfileTable
+
+
 def from_table(table: Mapping[str, Any], where: str, base_dir: Path | None) -> SpinProfile:
-    """The rig file's profile table: ``kind = "washing"`` (the default), ``"ramp"`` (``rpm``,
-    ``ramp_s``, ``hold_s``, ``ramp_down_s``), ``"points"`` (``times_s``, ``rpm`` lists) or
-    ``"csv"`` (``file``, relative to the rig file)."""
-    kind = table.get("kind", "washing")
-    allowed = {
-        "washing": set(),
-        "ramp": {"rpm", "ramp_s", "hold_s", "ramp_down_s"},
-        "points": {"times_s", "rpm"},
-        "csv": {"file"},
-    }
-    if kind not in allowed:
-        raise ProfileError(
-            f"{where}.kind = {kind!r}: must be one of {', '.join(repr(k) for k in allowed)}"
-        )
-    for key in table:
-        if key != "kind" and key not in allowed[kind]:
-            known = ", ".join(sorted(allowed[kind])) or "none"
-            raise ProfileError(
-                f"{where}.{key}: not a key of a {kind!r} profile (its keys are: {known})"
-            )
-    if kind == "washing":
+    """A profile table: ``kind = "washing"`` (the default), ``"ramp"`` (``rpm``, ``ramp_s``,
+    ``hold_s``, ``ramp_down_s``), ``"points"`` (``times_s``, ``rpm`` lists) or ``"csv"``
+    (``file``, relative to ``base_dir``, the folder of the file holding the table).
+    ``where`` is the table's key path in messages."""
+    try:
+        parsed = _ProfileFile.model_validate({"profile": dict(table)}).profile
+    except ValidationError as error:
+        message = describe(error, _ProfileFile)[len("profile") :]
+        raise ProfileError(where + message if where else message.lstrip(".")) from None
+    return from_section(parsed, where, base_dir)
+
+
+def from_section(
+    table: WashingTable | RampTable | PointsTable | CsvTable, where: str, base_dir: Path | None
+) -> SpinProfile:
+    """The profile a validated table describes."""
+    if isinstance(table, WashingTable):
         return washing_spin_up()
-    if kind == "ramp":
-        numbers: dict[str, float | None] = {}
-        for key in ("rpm", "ramp_s", "hold_s", "ramp_down_s"):
-            value = table.get(key)
-            if value is not None and (
-                not isinstance(value, int | float) or isinstance(value, bool)
-            ):
-                raise ProfileError(f"{where}.{key} = {value!r}: must be a number")
-            numbers[key] = None if value is None else float(value)
-        if numbers["rpm"] is None:
-            raise ProfileError(f"{where}.rpm: missing (a 'ramp' profile needs the target rpm)")
+    if isinstance(table, RampTable):
         try:
             return ramp_hold(
-                numbers["rpm"],
-                ramp_s=numbers["ramp_s"],
-                hold_s=numbers["hold_s"] if numbers["hold_s"] is not None else 10.0,
-                ramp_down_s=numbers["ramp_down_s"],
+                table.rpm, ramp_s=table.ramp_s, hold_s=table.hold_s, ramp_down_s=table.ramp_down_s
             )
         except ProfileError as error:
             raise ProfileError(f"{where}: {error}") from None
-    if kind == "points":
-        lists = []
-        for key in ("times_s", "rpm"):
-            value = table.get(key)
-            if not isinstance(value, list) or not all(
-                isinstance(v, int | float) and not isinstance(v, bool) for v in value
-            ):
-                raise ProfileError(f"{where}.{key} = {value!r}: must be a list of numbers")
-            lists.append(tuple(float(v) for v in value))
-        return SpinProfile("rig file profile", lists[0], lists[1])
-    file = table.get("file")
-    if not isinstance(file, str) or not file:
-        raise ProfileError(f"{where}.file = {file!r}: must name a CSV file of time_s,rpm rows")
-    path = Path(file)
+    if isinstance(table, PointsTable):
+        if len(table.times_s) != len(table.rpm):
+            raise ProfileError(
+                f"{where}: times_s has {len(table.times_s)} points and rpm {len(table.rpm)}; "
+                "give one speed per time"
+            )
+        _check_points(table.times_s, table.rpm, where)
+        return SpinProfile("rig file profile", tuple(table.times_s), tuple(table.rpm))
+    path = Path(table.file)
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     return load_csv(path)
 
 
-def load_profile_file(path: Path) -> SpinProfile:
-    """``--profile FILE``: a CSV, or a TOML file holding a ``[profile]`` table."""
-    if path.suffix.lower() == ".toml":
-        import tomllib
+def _check_points(times: list[float], rpm: list[float], where: str) -> None:
+    for i, value in enumerate(rpm):
+        if not 0 <= value <= MAX_PROFILE_RPM:
+            raise ProfileError(
+                f"{where}.rpm[{i}] = {value:g}: must be between 0 and {MAX_PROFILE_RPM:g} "
+                f"({_RPM_WHY['why']})"
+            )
+    if times and times[-1] > MAX_PROFILE_S:
+        raise ProfileError(
+            f"{where}.times_s[{len(times) - 1}] = {times[-1]:g}: must be <= {MAX_PROFILE_S:g} "
+            f"({_S_WHY['why']})"
+        )
 
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except OSError as error:
-            raise ProfileError(f"profile file {path}: {error.strerror or error}") from None
-        except tomllib.TOMLDecodeError as error:
-            raise ProfileError(f"profile file {path}: not valid TOML ({error})") from None
-        table = data.get("profile", data)
-        if not isinstance(table, dict):
-            raise ProfileError(f"profile file {path}: [profile] must be a table")
-        return from_table(table, "profile", path.parent)
-    return load_csv(path)
+
+def load_profile_file(path: Path) -> SpinProfile:
+    """``--profile FILE``: a CSV, or a TOML file holding a ``[profile]`` table (or the same keys
+    at its top level). See docs/profiles.md."""
+    if path.suffix.lower() != ".toml":
+        return load_csv(path)
+    try:
+        data = read_toml(path, "profile file")
+    except TextFileError as error:
+        raise ProfileError(str(error)) from None
+    where = "profile" if "profile" in data else ""
+    table = data["profile"] if where else data
+    if where and len(data) > 1:
+        others = ", ".join(k for k in data if k != "profile")
+        raise ProfileError(
+            f"{path}: a profile file holds a [profile] table and nothing else (found {others})"
+        )
+    if not isinstance(table, dict):
+        raise ProfileError(f"{path}: profile must be a table [profile], got {short_repr(table)}")
+    try:
+        return from_table(table, where, path.parent)
+    except ProfileError as error:
+        raise ProfileError(f"{path}: {error}") from None
 
 
 def _drum_peak(

@@ -77,5 +77,6 @@ def run_show(args: argparse.Namespace) -> int:
         print_json(as_dict(config))
     else:
         source = args.file or default_config_path()
-        sys.stdout.write(f"# resolved from {source}\n" + to_toml(as_dict(config)))
+        text = to_toml(as_dict(config), comments_from=config.text)
+        sys.stdout.write(f"# resolved from {source}\n" + text)
     return 0

@@ -86,7 +86,7 @@ def test_acquire_text_progress_note_and_table(
         (["acquire", "--device", "sim", "--rate", "200000"], "aggregate limit"),
         (["acquire", "--device", "sim", "--config", "/nonexistent/rig.toml"], "no such rig file"),
         (["acquire", "--device", "Dev1", "--fast"], "NI-DAQmx"),
-        (["acquire", "--device", "sim", "--profile", "/nonexistent.csv"], "No such file"),
+        (["acquire", "--device", "sim", "--profile", "/nonexistent.csv"], "no such profile file"),
         (["acquire", "--device", "sim", "--rpm", "5000"], "over the setpoint"),
         (["replay", "/nonexistent/run.h5"], "no such file"),
         (["config", "check", "/nonexistent/rig.toml"], "no such rig file"),

@@ -133,9 +133,14 @@ def test_parameter_file_errors_name_the_key(
     path = tmp_path / "bad.toml"
     path.write_text("tub_mas_kg = 3\n")
     code, _, err = run(capsys, "sim", "--params", str(path))
-    assert code == 2 and "tub_mas_kg" in err and "allowed" in err
+    assert code == 2 and err.strip().endswith(
+        f"parameter file {path}: tub_mas_kg: unknown key (did you mean 'tub_mass_kg'?); the "
+        "file's top level takes configuration, damper_law, spring_angle_deg, "
+        "spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, tub_mass_kg, unbalance_mass_kg, "
+        "unbalance_radius_m"
+    )
     code, _, err = run(capsys, "sim", "--params", str(tmp_path / "none.toml"))
-    assert code == 2 and "no such file" in err
+    assert code == 2 and "none.toml: no such parameter file" in err
     path.write_text("[[[")
     code, _, err = run(capsys, "sim", "--params", str(path))
     assert code == 2 and "not valid TOML" in err

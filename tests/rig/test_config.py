@@ -1,4 +1,4 @@
-"""The rig file: the bundled default, the round trip through `config show`, and the messages."""
+"""The rig file: the bundled default, every rule's whole message, and the card's limits."""
 
 from __future__ import annotations
 
@@ -6,16 +6,21 @@ from pathlib import Path
 
 import pytest
 
-from rig.config import (
-    ConfigError,
-    as_dict,
-    default_config_path,
-    load_config,
-    parse_config,
-    to_toml,
-)
+from rig.cli import main
+from rig.config import ConfigError, default_config_path, load_config, parse_config
 
 DEFAULT = default_config_path().read_text(encoding="utf-8")
+
+
+def _edited(old: str, new: str) -> str:
+    assert old in DEFAULT
+    return DEFAULT.replace(old, new, 1)
+
+
+def _message(text: str) -> str:
+    with pytest.raises(ConfigError) as caught:
+        parse_config(text)
+    return str(caught.value)
 
 
 def test_bundled_default_is_the_papers_rig() -> None:
@@ -43,92 +48,385 @@ def test_bundled_default_is_the_papers_rig() -> None:
     assert acq.samples_per_channel == 1000 and acq.samples_per_block == 500  # 20 reads a second
 
 
-def test_show_output_is_a_valid_rig_file_that_resolves_the_same() -> None:
-    config = load_config()
-    again = parse_config(to_toml(as_dict(config)))
-    for name in ("channels", "model", "simulated", "session", "alarms", "speed_setpoint"):
-        assert getattr(again, name) == getattr(config, name)
-    assert again.profile.times_s == config.profile.times_s
-
-
-def _broken(old: str, new: str) -> str:
-    assert old in DEFAULT
-    return DEFAULT.replace(old, new, 1)
+RANGES = "±{10, 5, 2, 1, 0.5, 0.2, 0.1} V"
+LVDT_KEYS = (
+    "axis, offset_v, physical_channel, range_v, scale, sensor, sensor_model, serial, terminal, "
+    "units"
+)
 
 
 @pytest.mark.parametrize(
     ("old", "new", "expected"),
     [
-        ("range_v = 5.0", "range_v = 3.0", "channels.lvdt_x.range_v = 3: must be one of"),
+        (
+            "range_v = 5.0",
+            "range_v = 3.0",
+            f"channels.lvdt_x.range_v = 3.0: must be one of the USB-6251's input ranges {RANGES}",
+        ),
         (
             'physical_channel = "ai1"',
             'physical_channel = "ai0"',
-            "channels.lvdt_y.physical_channel",
+            "channels.lvdt_y.physical_channel = 'ai0': already used by channel 'lvdt_x'",
         ),
-        ('physical_channel = "ai1"', 'physical_channel = "ai99"', "must be an analog input"),
-        ("rnage", "rnage", ""),  # placeholder replaced below
-        ('sensor = "lvdt"', 'sensor = "laser"', "channels.lvdt_x.sensor = 'laser': must be one of"),
+        (
+            'physical_channel = "ai1"',
+            'physical_channel = "ai99"',
+            "channels.lvdt_y.physical_channel = 'ai99': must be an analog input of the USB-6251, "
+            "ai0–ai15",
+        ),
+        (
+            "range_v = 5.0",
+            "rnage_v = 5.0",
+            "channels.lvdt_x.rnage_v: unknown key (did you mean 'range_v'?); [channels.lvdt_x] "
+            f"(sensor = 'lvdt') takes {LVDT_KEYS}",
+        ),
+        (
+            'sensor = "lvdt"\n',
+            'sensor = "lvdt"\nspring = "left"\n',
+            "channels.lvdt_x.spring: unknown key; [channels.lvdt_x] (sensor = 'lvdt') takes "
+            f"{LVDT_KEYS} (sensor = 'spring_cell' takes spring)",
+        ),
+        (
+            'sensor = "lvdt"',
+            'sensor = "laser"',
+            "channels.lvdt_x.sensor = 'laser': must be one of 'lvdt', 'spring_cell', "
+            "'damper_cell', 'voltage'",
+        ),
+        (
+            'sensor = "lvdt"\n',
+            "",
+            "channels.lvdt_x.sensor: missing (one of 'lvdt' (with axis), 'spring_cell' (with "
+            "spring), 'damper_cell' (with damper), 'voltage' (no other key))",
+        ),
+        ('axis = "x"\n', "", "channels.lvdt_x.axis: missing (one of 'x', 'y')"),
+        (
+            "damper = 0 ",
+            "damper = -1 ",
+            "channels.damper_r1.damper = -1: must be >= 0 (the model's dampers are counted from "
+            "0, right ones first)",
+        ),
         ("scale = 5.0 ", 'scale = "five" ', "channels.lvdt_x.scale = 'five': must be a number"),
-        ("sample_rate_hz = 10000.0", "sample_rate_hz = -5.0", "device.sample_rate_hz = -5.0"),
-        ("damper = 2\n", "damper = 3\n", "channels.damper_l2.damper = 3: the model's 1R2L"),
-        ('configuration = "1R2L"', 'configuration = "1X2L"', "model.configuration"),
-        ("theta_d_deg = 33.0", "theta_d_deg = 95.0", "θD"),
-        ('quantity = "lvdt_x"', 'quantity = "lvdt_z"', "alarms[0].quantity = 'lvdt_z'"),
-        ("critical = 22.0", "critical = 10.0", "alarms[0].critical = 10: must be above"),
-        ('recording_mode = "all"', 'recording_mode = "some"', "session.recording_mode"),
-        ('line = "port0/line0"', 'line = "port9/line0"', "drive_enable.line = 'port9/line0'"),
-        ('kind = "washing"', 'kind = "spin"', "profile.kind = 'spin'"),
+        ("scale = 5.0 ", "scale = nan ", "channels.lvdt_x.scale = nan: must be a finite number"),
+        ("scale = 5.0 ", "scale = 0 ", "channels.lvdt_x.scale = 0: must be non-zero (mm per volt)"),
+        (
+            'units = "mm"',
+            'units = "N"',
+            "channels.lvdt_x.units = 'N': must be one of 'mm', 'm'",
+        ),
+        (
+            "range_v = 5.0",
+            "range_v = 5.0\noffset_v = 6.0",
+            "channels.lvdt_x.offset_v = 6.0: must be within the input range ±5 V (the volts read "
+            "at zero load)",
+        ),
+        (
+            'sensor_model = "MT 1260-50"',
+            'sensor_model = "MT\\n1260"',
+            "channels.damper_r1.sensor_model = 'MT\\n1260': must not contain control characters "
+            "(found '\\n')",
+        ),
+        (
+            "[channels.lvdt_x]",
+            '[channels."lvdt\\u0000x"]',
+            "channels.\"lvdt\\u0000x\": channel name 'lvdt\\x00x' must be non-empty, without '/' "
+            "or control characters (it names the channel's data in a recording)",
+        ),
+        (
+            "sample_rate_hz = 10000.0",
+            "sample_rate_hz = -5.0",
+            "device.sample_rate_hz = -5.0: must be > 0",
+        ),
+        (
+            "[device]\n",
+            "[device]\nblok_size = 500\n",
+            "device.blok_size: unknown key (did you mean 'block_size'?); [device] takes "
+            "block_size, product, sample_rate_hz",
+        ),
+        (
+            "damper = 2\n",
+            "damper = 3\n",
+            "channels.damper_l2.damper = 3: the model's 1R2L configuration has dampers 0–2 (right "
+            "ones first)",
+        ),
+        (
+            'configuration = "1R2L"',
+            'configuration = "1X2L"',
+            "model.configuration = '1X2L': damper configuration '1X2L': must be <nR>R<nL>L with "
+            "whole numbers, e.g. 1R2L, 2R2L",
+        ),
+        (
+            "theta_d_deg = 33.0",
+            "theta_d_deg = 95.0",
+            "model.theta_d_deg = 95.0: must be < 90 (the dampers' inclination from vertical)",
+        ),
+        (
+            "tub_mass_kg = 32.5",
+            "tub_mass_kg = 0.5",
+            "model.unbalance_mass_kg = 0.62: must be less than the tub's mass tub_mass_kg = 0.5 "
+            "(it is part of it)",
+        ),
+        (
+            "c2 = 59.243",
+            "c2 = -1.0",
+            "model.damper_law.c2 = -1.0: must be >= 0 (a damper dissipates energy)",
+        ),
+        (
+            "[model]\n",
+            "[model]\ntub = 3\n",
+            "model.tub: unknown key; [model] takes configuration, damper_law, spring_angle_deg, "
+            "spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, tub_mass_kg, "
+            "unbalance_mass_kg, unbalance_radius_m",
+        ),
+        ("seed = 0", "seed = -1", "simulated.seed = -1: must be >= 0"),
+        ("seed = 0", "seed = 1.5", "simulated.seed = 1.5: must be a whole number"),
+        (
+            'quantity = "lvdt_x"',
+            'quantity = "lvdt_z"',
+            "alarms[0].quantity = 'lvdt_z': must be a channel (lvdt_x, lvdt_y, spring_right, "
+            "spring_left, damper_r1, damper_l1, damper_l2) or a derived value (displacement_mm, "
+            "speed_rpm, speed_error_rpm, damper_force_n, model_residual_mm, model_residual_pct)",
+        ),
+        (
+            "critical = 22.0",
+            "critical = 10.0",
+            "alarms[0].critical = 10.0: must be above the warning level 15.0 (direction = 'above')",
+        ),
+        (
+            'name = "tub y"',
+            'name = "tub x"',
+            "alarms[1].name = 'tub x': the name is used twice",
+        ),
+        (
+            "hysteresis = 1.0",
+            "hysteresis = -1.0",
+            "alarms[0].hysteresis = -1.0: must be >= 0",
+        ),
+        (
+            "warning = 15.0               # mm; the LVDT's stroke ends at 25 mm\ncritical = 22.0",
+            "",
+            "alarms[0]: give a warning or a critical threshold (or both)",
+        ),
+        (
+            'recording_mode = "all"',
+            'recording_mode = "some"',
+            "session.recording_mode = 'some': must be one of 'all', 'events'",
+        ),
+        (
+            "display_seconds = 10.0",
+            "display_seconds = 1e9",
+            "session.display_seconds = 1000000000.0: must be <= 600 (the run keeps that much in "
+            "memory)",
+        ),
+        (
+            "[session]\n",
+            "[sesion]\n",
+            "sesion: unknown key (did you mean 'session'?); the file's top level takes alarms, "
+            "calibration, channels, device, drive, drive_enable, model, profile, session, "
+            "simulated, speed_input, speed_setpoint",
+        ),
+        (
+            "brake_rpm_per_s = 300.0",
+            "brake_rpm_per_s = true",
+            "drive.brake_rpm_per_s = true: must be a number",
+        ),
+        (
+            'line = "port0/line0"',
+            'line = "port0/line9"',
+            "drive_enable.line = 'port0/line9': must be one of "
+            + ", ".join(f"'port{p}/line{n}'" for p in range(3) for n in range(8)),
+        ),
+        (
+            "max_volts = 10.0",
+            "max_volts = 12.0",
+            "speed_setpoint.max_volts = 12.0: must be <= 10 (the USB-6251's analog outputs span "
+            "±10 V)",
+        ),
+        (
+            'kind = "washing"',
+            'kind = "spin"',
+            "profile.kind = 'spin': must be one of 'washing', 'ramp', 'points', 'csv'",
+        ),
+        (
+            'kind = "washing"',
+            "rpm = 700",
+            "profile.kind: missing (one of 'washing' (no other key), 'ramp' (with hold_s, "
+            "ramp_down_s, ramp_s, rpm), 'points' (with rpm, times_s), 'csv' (with file))",
+        ),
+        (
+            "tare_seconds = 2.0",
+            "tare_seconds = 0",
+            "calibration.tare_seconds = 0: must be > 0",
+        ),
+        (
+            "tare_seconds = 2.0",
+            "tare_seconds = 601",
+            "calibration.tare_seconds = 601: must be <= 600 (a tare averages the rig at rest)",
+        ),
     ],
 )
-def test_bad_values_are_named_with_their_key_path(old: str, new: str, expected: str) -> None:
-    if old == "rnage":
-        text = _broken("range_v = 5.0", "rnage_v = 5.0")
-        expected = "channels.lvdt_x.rnage_v: unknown key"
-    else:
-        text = _broken(old, new)
-    with pytest.raises(ConfigError) as info:
-        parse_config(text)
-    assert expected in str(info.value)
+def test_every_rule_names_the_key_path_the_value_and_the_limit(
+    old: str, new: str, expected: str
+) -> None:
+    assert _message(_edited(old, new)) == expected
+
+
+def test_tables_of_the_wrong_shape() -> None:
+    assert _message("[channels]\n") == "device: missing table [device]"
+    assert _message("device = 3\n") == "device: must be a table, got 3"
+    assert _message("[device]\nsample_rate_hz = 1e4\n") == "channels: missing table [channels]"
+    assert _message("[device]\nsample_rate_hz = 1e4\n[channels]\n") == (
+        "channels: at least one channel is needed"
+    )
+    assert _message(DEFAULT + "\n[speed_input]\nkind = 'laser'\n") == (
+        "speed_input.kind = 'laser': must be one of 'tach', 'monitor'"
+    )
+    assert _message(DEFAULT + "\n[speed_input]\nmax_frequency_hz = 0.5\nkind = 'tach'\n") == (
+        "speed_input.max_frequency_hz = 0.5: must be above min_frequency_hz = 1.0"
+    )
+    assert _message(DEFAULT.replace("[[alarms]]", "[[alarmz]]", 1)).startswith(
+        "alarmz: unknown key (did you mean 'alarms'?)"
+    )
+    no_alarms = DEFAULT[: DEFAULT.index("[[alarms]]")]
+    assert _message("alarms = 3\n" + no_alarms) == (
+        "alarms: must be an array of tables ([[alarms]]), got 3"
+    )
+    assert _message("alarms = [3]\n" + no_alarms) == "alarms[0]: must be a table, got 3"
 
 
 def test_rate_over_the_cards_aggregate_limit() -> None:
     with pytest.raises(ConfigError, match=r"7 channels = 1,400,000 S/s is over the USB-6251"):
-        parse_config(_broken("sample_rate_hz = 10000.0", "sample_rate_hz = 200000.0"))
+        parse_config(_edited("sample_rate_hz = 10000.0", "sample_rate_hz = 200000.0"))
     with pytest.raises(ConfigError, match="aggregate limit"):
         load_config().with_rate(200_000).acquisition()
 
 
 def test_not_toml_and_missing_or_unreadable_files(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="not valid TOML"):
-        parse_config("[device\n")
-    with pytest.raises(ConfigError, match="no such rig file"):
-        load_config(tmp_path / "nope.toml")
+    assert _message("[device\n").startswith("<string>: not valid TOML (")
+    assert _message("a = " + "[" * 100_000) == "<string>: not valid TOML (nested too deeply)"
+    assert str(_raises(tmp_path / "nope.toml")) == f"{tmp_path / 'nope.toml'}: no such rig file"
     binary = tmp_path / "bin.toml"
-    binary.write_bytes(b"\xff\xfe\x00")
-    with pytest.raises(ConfigError, match="not a text file"):
-        load_config(binary)
-    with pytest.raises(ConfigError, match=r"device: missing table \[device\]"):
-        parse_config("[channels]\n")
+    binary.write_bytes(b"[device]\nproduct = '\xff\xfe'\n")
+    assert str(_raises(binary)) == f"{binary} is not UTF-8 text (byte 0xff at offset 20)"
+    assert str(_raises(tmp_path)) == f"{tmp_path}: is a folder, not a rig file"
+    long_name = tmp_path / ("x" * 300 + ".toml")
+    assert str(_raises(long_name)).endswith(": the file name is too long for the filesystem")
+    assert (
+        str(_raises("a\x00b.toml")) == "'a\\x00b.toml': a file name cannot contain a NUL character"
+    )
     # from a file, the message says which file first (`hwm acquire --config FILE`)
     bad = tmp_path / "bad.toml"
     bad.write_text("[device]\nsample_rate_hz = 1e4\n", encoding="utf-8")
-    with pytest.raises(ConfigError) as error:
-        load_config(bad)
-    assert str(error.value) == f"{bad}: channels: missing table [channels]"
+    assert str(_raises(bad)) == f"{bad}: channels: missing table [channels]"
+
+
+def test_a_byte_order_mark_is_allowed(tmp_path: Path) -> None:
+    rig = tmp_path / "bom.toml"
+    rig.write_bytes(b"\xef\xbb\xbf" + DEFAULT.encode())
+    assert load_config(rig).channel_names == load_config().channel_names
+
+
+def _raises(path: Path | str) -> ConfigError:
+    with pytest.raises(ConfigError) as caught:
+        load_config(path)
+    return caught.value
 
 
 def test_profile_over_the_setpoint_span() -> None:
-    text = _broken('kind = "washing"', 'kind = "ramp"\nrpm = 1200.0').replace(
+    text = _edited('kind = "washing"', 'kind = "ramp"\nrpm = 1200.0').replace(
         "max_volts = 10.0", "max_volts = 5.0"
     )
-    with pytest.raises(ConfigError, match=r"1200 rpm needs 12 V, over speed_setpoint\.max_volts"):
-        parse_config(text)
+    assert _message(text) == (
+        "profile: its top speed 1200 rpm needs 12 V, over speed_setpoint.max_volts = 5 V"
+    )
 
 
 def test_calibration_directory_resolution(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv("HWM_CALIBRATION_DIR", str(tmp_path / "env"))
     assert load_config().calibration_dir() == tmp_path / "env"
-    text = _broken("tare_seconds = 2.0", f'tare_seconds = 2.0\ndirectory = "{tmp_path / "cfg"}"')
+    text = _edited("tare_seconds = 2.0", f'tare_seconds = 2.0\ndirectory = "{tmp_path / "cfg"}"')
     assert parse_config(text).calibration_dir() == tmp_path / "cfg"
     monkeypatch.delenv("HWM_CALIBRATION_DIR")
     assert str(load_config().calibration_dir()).endswith(".local/share/hwm-rig/calibration")
+
+
+# -- dampers, blocks, the speed input ----------------------------------------------------------
+
+
+def _model_2r2l() -> str:
+    return _edited('configuration = "1R2L"', 'configuration = "2R2L"')
+
+
+def test_two_cells_on_one_damper_are_refused() -> None:
+    assert _message(_edited("damper = 1\n", "damper = 0\n")) == (
+        "channels.damper_l1.damper = 0: damper 0 is already measured by channel 'damper_r1'; "
+        "each damper of the model's 1R2L configuration (0–2) has at most one cell"
+    )
+
+
+def test_uninstrumented_dampers_are_allowed_and_config_check_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = parse_config(_model_2r2l())
+    assert config.instrumented_dampers == (0, 1, 2)
+    assert config.uninstrumented_dampers == (3,)
+    assert parse_config(DEFAULT).uninstrumented_dampers == ()
+    rig = tmp_path / "rig.toml"
+    rig.write_text(_model_2r2l(), encoding="utf-8")
+    assert main(["config", "check", str(rig)]) == 0
+    out = capsys.readouterr().out
+    assert "OK" in out
+    note = [line for line in out.splitlines() if line.startswith("note:")]
+    assert len(note) == 1 and "3 (L)" in note[0] and "not instrumented" in note[0]
+
+
+def test_config_check_of_the_default_has_no_note(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["config", "check", str(default_config_path())]) == 0
+    out = capsys.readouterr().out
+    assert "note:" not in out and "7 analog inputs at" in out
+
+
+@pytest.mark.parametrize(("block", "limit"), [("100000000", "10000"), ("10001", "10000")])
+def test_block_size_has_an_upper_limit(block: str, limit: str) -> None:
+    assert _message(_edited("[device]\n", f"[device]\nblock_size = {block}\n")) == (
+        f"device.block_size = {block}: must be <= {limit} samples (at most 10000 samples and at "
+        "most 1 s of samples at 10000 S/s: a block must be complete before it is processed, so "
+        "its length bounds every latency)"
+    )
+
+
+def test_block_size_at_most_one_second_of_samples() -> None:
+    text = _edited("sample_rate_hz = 10000.0", "sample_rate_hz = 2000.0")
+    text = text.replace("[device]\n", "[device]\nblock_size = 2001\n", 1)
+    assert _message(text).startswith("device.block_size = 2001: must be <= 2000 samples")
+    ok = parse_config(text.replace("block_size = 2001", "block_size = 2000"))
+    assert ok.samples_per_block == 2000
+
+
+def test_block_size_zero_is_refused_and_the_limit_itself_is_fine() -> None:
+    assert _message(_edited("[device]\n", "[device]\nblock_size = 0\n")) == (
+        "device.block_size = 0: must be >= 1"
+    )
+    assert parse_config(_edited("[device]\n", "[device]\nblock_size = 10000\n")).block_size == 10000
+
+
+def test_config_check_counts_the_speed_monitor(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = tmp_path / "rig.toml"
+    text = DEFAULT + '\n[speed_input]\nkind = "monitor"\nphysical_channel = "ai7"\n'
+    assert parse_config(DEFAULT).speed_input is None
+    rig.write_text(text, encoding="utf-8")
+    assert main(["config", "check", str(rig)]) == 0
+    out = capsys.readouterr().out
+    assert "7 analog inputs + speed monitor on ai7" in out
+
+
+def test_a_rate_given_replaces_the_files_rate_before_the_cards_limits(tmp_path: Path) -> None:
+    rig = tmp_path / "fast.toml"
+    rig.write_text(_edited("sample_rate_hz = 10000.0", "sample_rate_hz = 200000.0"), "utf-8")
+    with pytest.raises(ConfigError, match="aggregate limit"):
+        load_config(rig)
+    assert load_config(rig, sample_rate_hz=10_000).sample_rate_hz == 10_000
+    with pytest.raises(ConfigError) as caught:
+        load_config(rig, sample_rate_hz=-1.0)
+    assert str(caught.value) == "--rate -1.0: must be a positive number"

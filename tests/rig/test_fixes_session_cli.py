@@ -30,10 +30,10 @@ def _trip_rig(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
     """The bundled rig with the tub-x alarm at warning 2 mm / critical 3 mm."""
     code, shown, _ = _run(capsys, "config", "show")
     assert code == 0
-    old = 'quantity = "lvdt_x"\nwarning = 15.0\ncritical = 22.0'
-    assert old in shown
+    old = re.compile(r'quantity = "lvdt_x"\nwarning = 15.0[^\n]*\ncritical = 22.0')
+    assert old.search(shown)
     rig = tmp_path / "trip.toml"
-    rig.write_text(shown.replace(old, 'quantity = "lvdt_x"\nwarning = 2.0\ncritical = 3.0', 1))
+    rig.write_text(old.sub('quantity = "lvdt_x"\nwarning = 2.0\ncritical = 3.0', shown, 1))
     return rig
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -56,31 +57,85 @@ def test_csv(tmp_path: Path) -> None:
     assert p.times_s == (0, 5, 10, 12) and p.max_rpm == 400
     bad = tmp_path / "bad.csv"
     bad.write_text("0,0\n1,x\n")
-    with pytest.raises(ProfileError, match=r"bad.csv:2"):
-        load_csv(bad)
-    with pytest.raises(ProfileError, match="no 'time_s,rpm' rows"):
-        (tmp_path / "empty.csv").write_text("time_s,rpm\n")
-        load_csv(tmp_path / "empty.csv")
-    with pytest.raises(ProfileError, match="No such file"):
-        load_csv(tmp_path / "missing.csv")
+    assert _error(load_csv, bad) == f"{bad}:2: '1,x' is not two numbers"
+    bad.write_text("0,0\n1,nan\n")
+    assert _error(load_csv, bad) == f"{bad}:2: '1,nan': must be finite"
+    bad.write_text("0,0,1\n")
+    assert _error(load_csv, bad) == f"{bad}:1: expected 'time_s,rpm', got '0,0,1'"
+    (tmp_path / "empty.csv").write_text("time_s,rpm\n")
+    assert _error(load_csv, tmp_path / "empty.csv") == (
+        f"profile file {tmp_path / 'empty.csv'}: no 'time_s,rpm' rows"
+    )
+    missing = tmp_path / "missing.csv"
+    assert _error(load_csv, missing) == f"{missing}: no such profile file"
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(b"time_s,rpm\n0,0\n# caf\xe9\n")
+    assert _error(load_csv, latin) == f"{latin} is not UTF-8 text (byte 0xe9 at offset 20)"
+
+
+def _error(function: Any, *args: Any) -> str:
+    with pytest.raises(ProfileError) as caught:
+        function(*args)
+    return str(caught.value)
+
+
+RAMP_KEYS = "hold_s, kind, ramp_down_s, ramp_s, rpm"
 
 
 def test_toml_and_tables(tmp_path: Path) -> None:
     f = tmp_path / "p.toml"
     f.write_text('[profile]\nkind = "points"\ntimes_s = [0, 4, 8]\nrpm = [0, 500, 500]\n')
     assert load_profile_file(f).max_rpm == 500
+    f.write_text('kind = "points"\ntimes_s = [0, 4, 8]\nrpm = [0, 500, 500]\n')  # no [profile]
+    assert load_profile_file(f).max_rpm == 500
     (tmp_path / "s.csv").write_text("0,0\n2,100\n")
     assert from_table({"kind": "csv", "file": "s.csv"}, "profile", tmp_path).max_rpm == 100
     assert from_table({"kind": "ramp", "rpm": 300}, "profile", None).max_rpm == 300
-    with pytest.raises(ProfileError, match=r"profile\.hold: not a key of a 'ramp' profile"):
-        from_table({"kind": "ramp", "rpm": 300, "hold": 3}, "profile", None)
-    with pytest.raises(ProfileError, match=r"profile\.rpm: missing"):
-        from_table({"kind": "ramp"}, "profile", None)
-    with pytest.raises(ProfileError, match="must be a list of numbers"):
-        from_table({"kind": "points", "times_s": [0, "a"], "rpm": [0, 1]}, "profile", None)
+    assert from_table({}, "profile", None) == washing_spin_up()
+    assert _error(from_table, {"kind": "ramp", "rpm": 300, "hold": 3}, "profile", None) == (
+        f"profile.hold: unknown key (did you mean 'hold_s'?); [profile] (kind = 'ramp') takes "
+        f"{RAMP_KEYS}"
+    )
+    assert _error(from_table, {"kind": "ramp"}, "profile", None) == (
+        "profile.rpm: missing (the target rpm)"
+    )
+    assert _error(from_table, {"kind": "ramp", "rpm": 9000}, "profile", None) == (
+        "profile.rpm = 9000: must be <= 5000 (the model runs up to 5000 rpm)"
+    )
+    table = {"kind": "points", "times_s": [0, "a"], "rpm": [0, 1]}
+    assert _error(from_table, table, "profile", None) == (
+        "profile.times_s[1] = 'a': must be a number"
+    )
+    table = {"kind": "points", "times_s": [0, 1, 2], "rpm": [0, 1]}
+    assert _error(from_table, table, "profile", None) == (
+        "profile: times_s has 3 points and rpm 2; give one speed per time"
+    )
+    table = {"kind": "points", "times_s": [0, 1], "rpm": [0, -1]}
+    assert _error(from_table, table, "profile", None) == (
+        "profile.rpm[1] = -1: must be between 0 and 5000 (the model runs up to 5000 rpm)"
+    )
     (tmp_path / "bad.toml").write_text("[profile\n")
-    with pytest.raises(ProfileError, match="not valid TOML"):
-        load_profile_file(tmp_path / "bad.toml")
+    assert _error(load_profile_file, tmp_path / "bad.toml").startswith(
+        f"{tmp_path / 'bad.toml'}: not valid TOML ("
+    )
+
+
+def test_a_table_without_its_kind_lists_the_kinds_and_their_keys(tmp_path: Path) -> None:
+    f = tmp_path / "p.toml"
+    f.write_text("rpm = 700\n")
+    assert _error(load_profile_file, f) == (
+        f"{f}: kind: missing (one of 'washing' (no other key), 'ramp' (with hold_s, ramp_down_s, "
+        "ramp_s, rpm), 'points' (with rpm, times_s), 'csv' (with file))"
+    )
+    f.write_text('[profile]\nkind = "washing"\nrpm = 700\n')
+    assert _error(load_profile_file, f) == (
+        f"{f}: profile.rpm: unknown key; [profile] (kind = 'washing') takes kind (kind = 'ramp' "
+        "or kind = 'points' takes rpm)"
+    )
+    f.write_text('[profile]\nkind = "ramp"\nrpm = 700\n[device]\nsample_rate_hz = 1.0\n')
+    assert _error(load_profile_file, f) == (
+        f"{f}: a profile file holds a [profile] table and nothing else (found device)"
+    )
 
 
 def test_a_note_when_the_profile_ramps_faster_than_the_drive() -> None:

@@ -1,0 +1,60 @@
+"""The drive: ``[speed_setpoint]`` (AO), ``[drive_enable]`` (DO), ``[drive]`` (its ramp limits)
+and the optional ``[speed_input]`` (a tach on a counter, or the drive's analog speed monitor)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from daq import USB_6251
+from rig.config.schema.common import (
+    AnalogInput,
+    AnalogOutputChannel,
+    Counter,
+    DigitalLine,
+    InputRange,
+    PlainText,
+)
+from rig.schema import FileModel, why
+
+
+class SpeedSetpointSection(FileModel):
+    physical_channel: AnalogOutputChannel = "ao0"
+    volts_per_rpm: float = Field(default=0.01, gt=0)
+    max_volts: float = Field(
+        default=10.0,
+        gt=0,
+        le=USB_6251.ao_max_volts,
+        json_schema_extra=why(f"the {USB_6251.product_type}'s analog outputs span ±10 V"),
+    )
+
+
+class DriveEnableSection(FileModel):
+    line: DigitalLine = "port0/line0"
+
+
+class DriveSection(FileModel):
+    accel_rpm_per_s: float = Field(default=150.0, gt=0)
+    brake_rpm_per_s: float = Field(default=300.0, gt=0)
+
+
+class TachInput(FileModel):
+    kind: Literal["tach"]
+    name: PlainText = "speed"
+    counter: Counter = "ctr0"
+    pulses_per_rev: float = Field(default=1.0, gt=0)
+    min_frequency_hz: float = Field(default=1.0, gt=0)
+    max_frequency_hz: float = Field(default=2000.0, gt=0)
+
+
+class MonitorInput(FileModel):
+    kind: Literal["monitor"]
+    name: PlainText = "speed"
+    physical_channel: AnalogInput = "ai7"
+    terminal: Literal["differential", "rse", "nrse"] = "differential"
+    range_v: InputRange = 10.0
+    volts_per_rpm: float = Field(default=0.01, gt=0)
+
+
+SpeedInputSection = Annotated[TachInput | MonitorInput, Field(discriminator="kind")]
