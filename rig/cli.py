@@ -7,31 +7,97 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from rig.cli_support import CommandError
-from rig.commands import COMMAND_MODULES
+from rig.commands import COMMANDS, command_named
+from rig.model_compile import compile_model_first
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from rig import __version__
+class _VersionAction(argparse.Action):
+    """--version, with the version looked up only when asked (importlib.metadata is not free)."""
 
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="print the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: Any, **kwargs: Any) -> None:
+        from rig import __version__
+
+        sys.stdout.write(f"hwm-rig {__version__}\n")
+        parser.exit()
+
+
+class _Subcommands:
+    """What a command module's ``register`` gets: argparse's sub-parsers, with each command's
+    one-line help taken from ``rig.commands.COMMANDS`` so that line lives in one place."""
+
+    def __init__(self, action: Any) -> None:
+        self._action = action
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        command = command_named(name)
+        if command is not None:
+            kwargs["help"] = command.summary
+        parser: argparse.ArgumentParser = self._action.add_parser(name, **kwargs)
+        return parser
+
+
+def _top_parser() -> tuple[argparse.ArgumentParser, Any]:
     parser = argparse.ArgumentParser(
         prog="hwm",
-        description="Horizontal washing-machine vibration rig: acquire, record, replay and compare "
-        "with the 2-DOF friction-damper model.",
+        description="Horizontal washing-machine vibration rig: run the rig and record it, replay "
+        "a recording, and compare both with the 2-DOF friction-damper model.",
+        epilog="`hwm COMMAND --help` shows what a command does, its options and their defaults.",
     )
-    parser.add_argument("--version", action="version", version=f"hwm-rig {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
-        module = importlib.import_module(f"rig.commands.{name}")
-        module.register(subparsers)
+    return parser, subparsers
+
+
+def _parser(modules: set[str]) -> argparse.ArgumentParser:
+    """The `hwm` parser with the commands of ``modules`` registered by their module and every
+    other command a placeholder (its name and summary, for `hwm --help` and the list of choices)."""
+    parser, subparsers = _top_parser()
+    imported: set[str] = set()
+    for entry in COMMANDS:
+        if entry.module not in modules:
+            subparsers.add_parser(entry.name, help=entry.summary, add_help=False)
+        elif entry.module not in imported:
+            importlib.import_module(f"rig.commands.{entry.module}").register(
+                _Subcommands(subparsers)
+            )
+            imported.add(entry.module)
     return parser
 
 
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The `hwm` parser: every command's module imported, or with ``command`` only its own."""
+    if command is None:
+        return _parser({entry.module for entry in COMMANDS})
+    wanted = command_named(command)
+    if wanted is None:
+        raise ValueError(f"no command {command!r}")
+    return _parser({wanted.module})
+
+
+def _command_in(argv: Sequence[str]) -> str | None:
+    """The command named on the line: `hwm`'s own options take no value, so it is the first
+    word that is not an option. None when there is none or it is no command."""
+    first = next((word for word in argv if not word.startswith("-")), None)
+    return first if first is not None and command_named(first) is not None else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = _command_in(words)
+    # With no command named, a parser of placeholders is enough: it prints the help, the
+    # version or the error, and imports no command module.
+    parser = build_parser(command) if command is not None else _parser(set())
+    args = parser.parse_args(words)
+    entry = command_named(args.command)
     try:
+        if entry is not None and entry.runs_model:
+            compile_model_first()
         code = args.handler(args)
     except CommandError as error:
         print(f"hwm {args.command}: error: {error.message}", file=sys.stderr)

@@ -3,8 +3,10 @@
 Pure: numpy, scipy and its own compiled kernel; it imports no other layer of the project.
 """
 
+from sim.kernel import CACHE_DIR as KERNEL_CACHE_DIR
+from sim.kernel import is_compiled as kernel_is_compiled
 from sim.metrics import SteadyState, half_peak_to_peak, steady_state
-from sim.model import LiveModel, SolverSettings, Trace
+from sim.model import LiveModel, SolverSettings, Trace, compile_kernel
 from sim.parameters import (
     Damper,
     DamperLaw,
@@ -25,6 +27,7 @@ from sim.speed import (
 from sim.sweep import SweepCase, SweepPoint, grid_cases, run_sweep
 
 __all__ = [
+    "KERNEL_CACHE_DIR",
     "ConstantSpeed",
     "Damper",
     "DamperLaw",
@@ -40,9 +43,11 @@ __all__ = [
     "SweepCase",
     "SweepPoint",
     "Trace",
+    "compile_kernel",
     "dampers_for",
     "grid_cases",
     "half_peak_to_peak",
+    "kernel_is_compiled",
     "parse_configuration",
     "rad_s_to_rpm",
     "rpm_to_rad_s",

@@ -12,10 +12,19 @@ Parameter layout (10 floats): see ``PARAMETER_LAYOUT``.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
 import numpy.typing as npt
+
+from sim.kernel_cache import PACKAGE_DIR, choose_cache_dir
+
+# Chosen before the functions below are decorated: numba picks a function's cache folder then.
+CACHE_DIR: Path | None = choose_cache_dir()
+if CACHE_DIR is not None and CACHE_DIR != PACKAGE_DIR / "__pycache__":
+    numba.config.CACHE_DIR = str(CACHE_DIR)  # type: ignore[attr-defined]
+_CACHE = CACHE_DIR is not None
 
 STATE_SIZE = 6
 PARAMETER_LAYOUT = (
@@ -32,7 +41,7 @@ PARAMETER_LAYOUT = (
 )
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=_CACHE, nogil=True, inline="always")
 def _derivatives(
     state: npt.NDArray[np.float64],
     cos_phase: float,
@@ -100,7 +109,7 @@ STEPS_PER_REVOLUTION = 64.0
 LOOKAHEAD = 1.5
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=_CACHE, nogil=True, inline="always")
 def _step_length(
     state: npt.NDArray[np.float64],
     rates: npt.NDArray[np.float64],
@@ -130,7 +139,7 @@ def _step_length(
     return h
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=_CACHE, nogil=True)
 def advance(
     state: npt.NDArray[np.float64],
     time_s: float,
@@ -224,3 +233,17 @@ def advance(
         for n in range(STATE_SIZE):
             out[i, n] = state[n]
     return fastest
+
+
+def is_compiled() -> bool:
+    """True if ``advance`` runs without compiling first: compiled in this process already, or a
+    compiled copy of this very source is in the cache. False means the next run compiles it
+    (some seconds, once)."""
+    if advance.signatures:
+        return True
+    cache = getattr(advance, "_cache", None)
+    try:
+        # numba's index of cached copies; it comes back empty when the source has changed.
+        return bool(cache._cache_file._load_index())  # type: ignore[union-attr]
+    except Exception:  # numba's cache internals moved: say "not compiled", the safe answer
+        return False

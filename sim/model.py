@@ -256,3 +256,9 @@ class LiveModel:
             self._compiled.spring_axes,
             float(fastest),
         )
+
+
+def compile_kernel() -> None:
+    """Compile (or load from the cache) the integrator now, with the types every run uses, so a
+    caller can say so first instead of the first run pausing without a word."""
+    LiveModel(RigParameters()).advance(np.array([1e-3]), np.array([0.0]))

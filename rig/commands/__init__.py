@@ -1,14 +1,75 @@
-"""The `hwm` sub-commands, one module each; every module exposes ``register(subparsers)``."""
+"""The `hwm` sub-commands, one module each; every module exposes ``register(subparsers)``.
 
-# Each entry is a module of this package with a `register(subparsers)` function. The order is the
-# order of `hwm --help`.
-COMMAND_MODULES: tuple[str, ...] = (
-    "acquire",
-    "replay",
-    "recording_files",
-    "devices",
-    "config_cmd",
-    "calibrate",
-    "simulate",
-    "paper",
+``COMMANDS`` lists every command with the module that registers it and the one line `hwm --help`
+shows for it, so `hwm --help` (and any one command) needs no command module imported but the one
+that runs: numpy, numba and h5py load only for the commands that use them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    name: str
+    module: str  # a module of this package whose register(subparsers) adds the command
+    summary: str  # the line `hwm --help` shows: what it does, for someone new to the rig
+    runs_model: bool = False  # it runs the compiled model (so its first run compiles it)
+
+
+# The order is the order of `hwm --help`: the rig's main job first.
+COMMANDS: tuple[Command, ...] = (
+    Command(
+        "acquire",
+        "acquire",
+        "run the rig (or the simulated card) and record it, with the model running beside it",
+        runs_model=True,
+    ),
+    Command(
+        "replay",
+        "replay",
+        "play a recording back through the same comparison with the model as a live run",
+        runs_model=True,
+    ),
+    Command(
+        "info",
+        "recording_files",
+        "show a recording's duration, channels, rate, gaps, events and calibration",
+    ),
+    Command("export", "recording_files", "export a recording (or part of it) to CSV"),
+    Command(
+        "devices",
+        "devices",
+        "list the NI devices (or say the driver is missing) and the simulated card",
+    ),
+    Command("config", "config_cmd", "check a rig file, or show the configuration in force"),
+    Command("calibrate", "calibrate", "calibrate the sensors (tare, two-point, datasheet)"),
+    Command(
+        "sim",
+        "simulate",
+        "run the model once and print its steady-state figures",
+        runs_model=True,
+    ),
+    Command(
+        "sweep",
+        "simulate",
+        "run the model over a grid of θD, damper configurations and speeds",
+        runs_model=True,
+    ),
+    Command(
+        "paper",
+        "paper",
+        "reproduce the paper's studies with the model: a Markdown report with figures",
+        runs_model=True,
+    ),
 )
+
+COMMAND_MODULES: tuple[str, ...] = tuple(dict.fromkeys(c.module for c in COMMANDS))
+
+
+def command_named(name: str) -> Command | None:
+    return next((c for c in COMMANDS if c.name == name), None)
+
+
+__all__ = ["COMMANDS", "COMMAND_MODULES", "Command", "command_named"]
