@@ -13,9 +13,15 @@ Modules, one role each: config (what to acquire), device_spec (what a card can d
 buffering (buffer size rule), simulated_card (pacing, faults, ADC) on virtual_rig (sim/ model,
 drive, sensors, wiring), drive, sensors, tach (counts → Hz, shared by both cards), faults,
 ni_card (the only module that imports nidaqmx, lazily), cards (open_card, list_devices).
+
+The simulated card and its virtual rig are imported on first use (``daq.SimulatedCard``, or
+``open_card(config, "sim")``): importing daq for the NI card loads neither them nor the model.
 """
 
-from daq.block import Block
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from daq.block import Block, FloatArray
 from daq.buffering import buffer_size_for, daqmx_default_buffer_size
 from daq.cards import SIMULATED_DEVICE, DeviceListing, list_devices, open_card
 from daq.clock import Clock, ManualClock, SystemClock
@@ -39,10 +45,30 @@ from daq.errors import (
 from daq.faults import FaultPlan
 from daq.ni_card import NidaqmxCard, NidaqmxOutputs, NiDeviceInfo, list_ni_devices, read_device_spec
 from daq.sensors import SimulatedSensors, quantise
-from daq.simulated_card import SimulatedCard, SimulatedOutputs
 from daq.source import BlockSource, RigOutputs, default_block_size
 from daq.validation import validate
-from daq.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
+
+if TYPE_CHECKING:
+    from daq.simulated_card import SimulatedCard, SimulatedOutputs
+    from daq.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
+
+# The simulated card runs the model (sim/, numba: most of a second to load): loaded on first
+# use, so the NI path and every module that only needs a Block or a config stay light.
+_SIMULATED = {
+    "SimulatedCard": "daq.simulated_card",
+    "SimulatedOutputs": "daq.simulated_card",
+    "VirtualRig": "daq.virtual_rig",
+    "DEFAULT_WIRING": "daq.virtual_rig",
+    "default_true_parameters": "daq.virtual_rig",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _SIMULATED.get(name)
+    if module is None:
+        raise AttributeError(f"module 'daq' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
 
 __all__ = [
     "DEFAULT_WIRING",
@@ -66,6 +92,7 @@ __all__ = [
     "DriveParameters",
     "DriverMissingError",
     "FaultPlan",
+    "FloatArray",
     "ManualClock",
     "NiDeviceInfo",
     "NidaqmxCard",

@@ -12,6 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+# The array type of readings everywhere in daq: float64, (channels × samples) in a block.
+FloatArray = npt.NDArray[np.float64]
+
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Block:
@@ -26,7 +29,7 @@ class Block:
     first_index: int
     sample_rate_hz: float
     channel_names: tuple[str, ...]
-    volts: npt.NDArray[np.float64]
+    volts: FloatArray
 
     def __post_init__(self) -> None:
         if self.volts.ndim != 2 or self.volts.shape[0] != len(self.channel_names):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from daq.clock import Clock
 from daq.config import AcquisitionConfig
@@ -12,11 +13,12 @@ from daq.device_spec import USB_6251, DeviceSpec
 from daq.errors import DaqError
 from daq.faults import FaultPlan
 from daq.ni_card import NidaqmxCard, list_ni_devices, read_device_spec
-from daq.simulated_card import SimulatedCard
 from daq.source import BlockSource, RigOutputs
 from daq.validation import validate
-from daq.virtual_rig import VirtualRig
-from sim import RigParameters
+
+if TYPE_CHECKING:
+    from daq.virtual_rig import VirtualRig
+    from sim import RigParameters
 
 SIMULATED_DEVICE = "sim"
 
@@ -41,6 +43,10 @@ def open_card(
     """
     name = device if device is not None else config.device
     if name == SIMULATED_DEVICE:
+        # Imported here: the simulated card runs the model (numba), which the NI path never needs.
+        from daq.simulated_card import SimulatedCard
+        from daq.virtual_rig import VirtualRig
+
         virtual = rig if rig is not None else VirtualRig()
         if true_parameters is not None:
             virtual = dataclasses.replace(virtual, true_parameters=true_parameters)

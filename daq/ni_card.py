@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from daq.block import Block
+from daq.block import Block, FloatArray
 from daq.buffering import buffer_size_for
 from daq.config import AcquisitionConfig
 from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
@@ -39,7 +39,6 @@ from daq.errors import (
     DeviceLostError,
     DriverMissingError,
 )
-from daq.sensors import FloatArray
 from daq.tach import TachDecoder
 
 DRIVER_HELP = (
