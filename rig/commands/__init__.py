@@ -58,6 +58,12 @@ COMMANDS: tuple[Command, ...] = (
         runs_model=True,
     ),
     Command(
+        "fit",
+        "fit",
+        "fit the model's parameters (unbalance radius, damper law, ...) to recordings",
+        runs_model=True,
+    ),
+    Command(
         "paper",
         "paper",
         "reproduce the paper's studies with the model: a Markdown report with figures",

@@ -1,0 +1,189 @@
+"""One recording as a least-squares problem: measured features per segment, and the model's.
+
+A feature is a channel's once-per-revolution amplitude in the frame of the revolution's own
+forward orbit (rig/fit/revolutions.py), averaged over the segment's revolutions: for a hold, one
+complex number per channel (its size and its phase relative to the orbit). The model is driven
+by the measured speed over the whole recording, from rest when the recording starts at rest and
+otherwise after ``RUN_IN_S`` at the first speed (so that its start-up transient has died out),
+and its features are taken over exactly the same samples and revolutions.
+
+The residual of a channel in a segment is (model − measured) / |measured|: a relative error, so
+an LVDT in metres and a load cell in newtons count alike, and every segment counts alike
+whatever its length. A segment's residual is the RMS of its channels' relative errors; the
+spin-up's bins together weigh as one hold.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from rig.fit.data import FitRecording
+from rig.fit.revolutions import (
+    Revolutions,
+    Segment,
+    SegmentRules,
+    SkippedStretch,
+    find_segments,
+    orbit_frame,
+)
+from sim import LiveModel, RigParameters, Trace
+
+FloatArray = npt.NDArray[np.float64]
+ComplexArray = npt.NDArray[np.complex128]
+# A recording that starts spinning: the model runs this long at the first speed before it.
+RUN_IN_S = 5.0
+# Below this the drum is taken as at rest at the recording's start (rad/s, ~5 rpm).
+AT_REST_RAD_S = 0.5
+# The smallest amplitude a relative error is taken against: 1 µm, 0.1 N.
+_FLOOR = {"x": 1e-6, "y": 1e-6, "spring": 0.1, "damper": 0.1}
+
+
+@dataclass(frozen=True, slots=True)
+class SegmentFeatures:
+    segment: Segment
+    measured: ComplexArray  # (channels,)
+    scale: FloatArray  # (channels,) what the error is relative to
+    weight: float
+
+
+class RecordingProblem:
+    """The measured features of one recording's segments and the model's for any parameters."""
+
+    def __init__(self, recording: FitRecording, rules: SegmentRules) -> None:
+        self.recording = recording
+        self.revolutions = Revolutions(recording.times_s, recording.speed_rad_s)
+        segments, self.skipped = find_segments(self.revolutions, rules)
+        self.channels = recording.channels
+        self._x = next(i for i, c in enumerate(self.channels) if c.role == "x")
+        self._y = next(i for i, c in enumerate(self.channels) if c.role == "y")
+        measured = np.stack([c.values for c in self.channels])
+        per_rev = orbit_frame(self.revolutions.amplitudes(measured), self._x, self._y)
+        usable = np.all(np.isfinite(per_rev), axis=0)
+        self._usable = usable
+        n_bins = sum(1 for s in segments if s.kind == "spin-up")
+        features: list[SegmentFeatures] = []
+        floors = np.array([_FLOOR[c.role] for c in self.channels])
+        for segment in segments:
+            revs = self._revs(segment)
+            if revs.size < 2:
+                continue
+            values = per_rev[:, revs]
+            mean = values.mean(axis=1)
+            spread = np.abs(values - mean[:, None]).std(axis=1) / math.sqrt(revs.size)
+            scale = np.maximum.reduce([np.abs(mean), 3.0 * spread, floors])
+            weight = 1.0 if segment.kind == "hold" else 1.0 / math.sqrt(n_bins)
+            features.append(SegmentFeatures(segment, mean, scale, weight))
+        self.features = tuple(features)
+        last = max((f.segment.last for f in features), default=-1)
+        self._end = int(self.revolutions.bounds[last + 1]) if last >= 0 else 0
+        self.skipped = list(self.skipped) + [
+            SkippedStretch(
+                s.start_s, s.end_s, s.speed_rpm, "every revolution lost samples or is too short"
+            )
+            for s in segments
+            if self._revs(s).size < 2
+        ]
+
+    def _revs(self, segment: Segment) -> npt.NDArray[np.int64]:
+        revs = np.arange(segment.first, segment.last + 1)
+        return revs[self._usable[revs]]
+
+    def model_signals(self, params: RigParameters) -> FloatArray:
+        """(channels, samples) the model's counterpart of every channel, up to the last sample
+        a segment uses."""
+        rec = self.recording
+        times = rec.times_s[: self._end]
+        omega = rec.speed_rad_s[: self._end]
+        start_omega = float(omega[0])
+        if start_omega < AT_REST_RAD_S:
+            model = LiveModel(params, start_time_s=float(times[0]))
+        else:
+            model = LiveModel(
+                params,
+                start_time_s=float(times[0]) - RUN_IN_S,
+                initial_omega_rad_s=start_omega,
+            )
+        trace = model.advance(times, omega)
+        rows: list[FloatArray] = []
+        springs = dampers = None
+        for channel in self.channels:
+            if channel.role == "x":
+                rows.append(trace.x_m)
+            elif channel.role == "y":
+                rows.append(trace.y_m)
+            elif channel.role == "spring":
+                springs = trace.spring_forces_n if springs is None else springs
+                rows.append(springs[channel.index])
+            else:
+                dampers = _interval_mean_damper_forces(trace) if dampers is None else dampers
+                rows.append(dampers[channel.index])
+        return np.stack(rows)
+
+    def model_features(self, params: RigParameters) -> list[ComplexArray]:
+        if not self.features:
+            return []
+        signals = self.model_signals(params)
+        full = np.zeros((signals.shape[0], self.recording.times_s.size))
+        full[:, : signals.shape[1]] = signals
+        per_rev = orbit_frame(self.revolutions.amplitudes(full), self._x, self._y)
+        return [per_rev[:, self._revs(f.segment)].mean(axis=1) for f in self.features]
+
+    def relative_errors(self, params: RigParameters) -> list[ComplexArray]:
+        """Per segment, (model − measured) / scale for every channel."""
+        model = self.model_features(params)
+        return [(m - f.measured) / f.scale for m, f in zip(model, self.features, strict=True)]
+
+
+def _interval_mean_damper_forces(trace: Trace) -> FloatArray:
+    """(dampers, samples) each damper's force averaged over its sample's interval (from half
+    way to the previous sample to half way to the next).
+
+    The Coulomb part of the law switches sign within microseconds as a piston passes v = 0,
+    so a force sampled at points moves in steps as the parameters move a switch across a
+    sample: the residual would be a staircase and its Jacobian noise. Averaged over the
+    interval (the piston velocity taken linear between the samples and the half-way points,
+    where the mean of the smooth sign v/√(v²+ε²) is exact: Δ√(v²+ε²)/Δv), the force moves
+    smoothly with the parameters, and its first harmonic is the continuous signal's."""
+    v = trace.piston_speeds_m_s
+    law = trace.params.damper_law
+    eps = trace.params.stick_velocity_m_s
+    half = np.empty((v.shape[0], v.shape[1] + 1))
+    half[:, 1:-1] = 0.5 * (v[:, 1:] + v[:, :-1])
+    half[:, 0] = v[:, 0]
+    half[:, -1] = v[:, -1]
+
+    def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
+        da = np.sqrt(a * a + eps * eps)
+        db = np.sqrt(b * b + eps * eps)
+        span = b - a
+        safe = np.abs(span) > 1e-12
+        point = 0.5 * (a + b)
+        at_point = point / np.sqrt(point * point + eps * eps)
+        return np.where(safe, (db - da) / np.where(safe, span, 1.0), at_point)
+
+    sign = 0.5 * (mean_sign(half[:, :-1], v) + mean_sign(v, half[:, 1:]))
+    speed = np.minimum(np.abs(v), law.valid_speed_m_s)
+    smooth = (v / np.sqrt(v * v + eps * eps)) * (law.c1 * speed + law.c0 * speed * speed)
+    return np.asarray(law.c2 * sign + smooth, dtype=np.float64)
+
+
+def residual_vector(
+    errors: Sequence[ComplexArray], features: Sequence[SegmentFeatures], keep: Sequence[bool]
+) -> FloatArray:
+    parts: list[FloatArray] = []
+    for error, feature, use in zip(errors, features, keep, strict=True):
+        if not use:
+            continue
+        scaled = error * (feature.weight / math.sqrt(error.size))
+        parts.append(np.concatenate([scaled.real, scaled.imag]))
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def segment_residual_pct(error: ComplexArray) -> float:
+    """RMS over the channels of |relative error|, in %."""
+    return float(100.0 * np.sqrt(np.mean(np.abs(error) ** 2)))
