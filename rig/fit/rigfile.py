@@ -1,9 +1,9 @@
 """A rig file with the fitted model: the rig file the recordings ran with, its ``[model]`` replaced.
 
 Every other table is the base rig file's, resolved and written by the project's own writer
-(``rig.config.as_dict`` / ``to_toml``), so ``hwm acquire --config`` and ``hwm replay --config``
-run the same rig with the fitted model; a comment at the top says which recordings the values
-come from and when.
+(``rig.config.as_dict`` / ``to_toml``, the base's comments kept), so ``hwm acquire --config``
+and ``hwm replay --config`` run the same rig with the fitted model; a comment at the top says
+which recordings the values come from and when.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
@@ -20,33 +21,40 @@ from rig.fit.data import FitInputError
 from rig.fit.solver import FitResult
 
 
+@dataclass(frozen=True, slots=True)
+class BaseRig:
+    """The rig file a fitted one is written from, and where it came from."""
+
+    config: RigConfig
+    source: str
+
+
 def base_rig_config(
     first_recording: str | os.PathLike[str], config_path: str | os.PathLike[str] | None
-) -> RigConfig:
+) -> BaseRig:
     """The rig file a fitted one is based on: ``config_path`` if given, else the one the
     recording stores (HDF5), else the bundled one. Raises FitInputError."""
     try:
         if config_path is not None:
-            return load_config(Path(config_path))
+            return BaseRig(load_config(Path(config_path)), os.fspath(config_path))
         try:
             recording = open_recording(first_recording)
         except (RecordingFormatError, ValueError, OSError) as error:
             raise FitInputError(str(error)) from None
         try:
             if isinstance(recording, Recording) and recording.metadata.config_text:
-                return parse_config(recording.metadata.config_text, recording.description)
+                config = parse_config(recording.metadata.config_text, recording.description)
+                return BaseRig(config, f"the rig file stored in {os.fspath(first_recording)}")
         finally:
             recording.close()
-        return load_config()
+        return BaseRig(load_config(), "the bundled rig file")
     except ConfigError as error:
         raise FitInputError(str(error)) from None
 
 
-def fitted_rig_text(
-    base: RigConfig, result: FitResult, files: Sequence[str], when: datetime
-) -> str:
+def fitted_rig_text(base: BaseRig, result: FitResult, files: Sequence[str], when: datetime) -> str:
     """The base rig file with the fitted values in ``[model]``, and a comment on where from."""
-    model = result.fitted_model(base.model)
+    model = result.fitted_model(base.config.model)
     values = ", ".join(
         f"{p.name} = {p.value:.6g} ± {p.uncertainty:.2g}"
         if p.uncertainty is not None
@@ -58,9 +66,10 @@ def fitted_rig_text(
         f"# from {', '.join(os.fspath(f) for f in files)}",
         f"# fitted: {values}",
         f"# (damper_law_scale multiplies C0, C1 and C2; {result.message})",
-        f"# the other tables are those of {base.source_path or 'the base rig file'}",
+        f"# the other tables are those of {base.source}",
         "",
     ]
-    text = "\n".join(lines) + to_toml(as_dict(dataclasses.replace(base, model=model)))
+    fitted = dataclasses.replace(base.config, model=model)
+    text = "\n".join(lines) + to_toml(as_dict(fitted), comments_from=base.config.text)
     parse_config(text, "fitted rig file")  # what is written is a valid rig file
     return text
