@@ -138,5 +138,6 @@ def test_only_commands_that_run_the_model_compile_it(monkeypatch: pytest.MonkeyP
         "replay",
         "sim",
         "sweep",
+        "fit",
         "paper",
     }
