@@ -7,6 +7,7 @@ import csv
 import io
 import math
 import sys
+import textwrap
 from typing import Any
 
 from rig.cli_support import CommandError, print_json
@@ -14,6 +15,7 @@ from rig.model_params import add_model_arguments, parameters_from_args
 from rig.output_files import OutputFileError, open_output
 from rig.progress import progress_bar
 from sim import ParameterError, RampProfile, grid_cases, run_sweep, simulate
+from sim.metrics import STABLE_DRIFT_FRACTION, STABLE_REPEATABILITY
 from sim.parameters import parse_configuration
 from sim.speed import MAX_RPM
 
@@ -66,18 +68,52 @@ def _configurations(text: str) -> list[str]:
     return configs
 
 
+# The help's description and epilog keep their own lines (RawDescriptionHelpFormatter): a table
+# of what each figure means would be run together into one paragraph otherwise.
+HELP_WIDTH = 79
+FIGURES_EPILOG = f"""\
+what the figures are (over the steady-state window, the last --window seconds):
+  amplitude x, y (mm)   half the peak-to-peak displacement (the paper's Table 2)
+  mean position (mm)    the tub's mean position; drift (mm/s): how fast it moves
+  orbit repeatability   the RMS distance between successive revolutions' orbits
+                        (x-y paths sampled at the same drum phases), over the
+                        amplitude: 0 repeats exactly, 0.05 means 5 % apart
+  stable                repeatability <= {STABLE_REPEATABILITY:.0%} and the mean drifting by less
+                        than {STABLE_DRIFT_FRACTION:.0%} of the amplitude over the window
+  dissipated (J)        energy the dampers dissipate over the whole run from
+                        rest, sum of the integral of F(v)*v (a live run reports
+                        it per revolution instead); its power (W) at the end
+  piston speed (m/s)    the fastest damper piston; beyond the damper law's
+                        fitted range it is flagged"""
+
+
 def register(subparsers: Any) -> None:
     sim_parser = subparsers.add_parser(
         "sim",
-        help="run the 2-DOF tub model once and print its steady-state figures",
-        description="Run the model from rest at a constant spin speed (or a ramp) and report the "
-        "steady-state amplitude, mean position and drift, orbit repeatability, dissipated energy "
-        "and the fastest piston speed, over the last --window seconds.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=textwrap.fill(
+            "Run the model of the tub alone, from rest, at a constant spin speed (or a ramp), "
+            "and print its steady-state figures: amplitude, mean position and drift, orbit "
+            "repeatability, dissipated energy and the fastest piston speed.",
+            HELP_WIDTH,
+        ),
+        epilog=FIGURES_EPILOG,
     )
     sim_parser.add_argument("--rpm", type=_rpm, default=600.0, help="drum speed, rpm (default 600)")
-    sim_parser.add_argument("--dampers", default="1R2L", help="configuration nRnL (default 1R2L)")
-    sim_parser.add_argument("--theta-d", type=float, default=33.0, help="θD, degrees (default 33)")
-    sim_parser.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
+    sim_parser.add_argument(
+        "--dampers",
+        default="1R2L",
+        help="damper configuration: nR dampers on the right, nL on the left (default 1R2L)",
+    )
+    sim_parser.add_argument(
+        "--theta-d",
+        type=float,
+        default=33.0,
+        help="damper inclination θD from vertical, degrees (default 33)",
+    )
+    sim_parser.add_argument(
+        "--duration", type=float, default=10.0, help="seconds from rest (default 10)"
+    )
     sim_parser.add_argument(
         "--ramp",
         type=float,
@@ -85,29 +121,66 @@ def register(subparsers: Any) -> None:
         metavar="S",
         help="spin up from rest to --rpm over S seconds, then hold (default: at speed from t = 0)",
     )
-    sim_parser.add_argument("--window", type=float, default=2.0, help="steady-state window, s")
+    sim_parser.add_argument(
+        "--window",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="steady-state window: the figures are taken over the last S seconds (default 2)",
+    )
     sim_parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_model_arguments(sim_parser)
     sim_parser.set_defaults(handler=run_sim)
 
     sweep_parser = subparsers.add_parser(
         "sweep",
-        help="run the model over a grid of θD, configurations and speeds on every core",
-        description="Every combination of --theta-d × --dampers × --rpm, 10 s each by default.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=textwrap.fill(
+            "Run the model for every combination of --theta-d × --dampers × --rpm, on every "
+            "core, each run from rest, and print one row of steady-state figures per run.",
+            HELP_WIDTH,
+        ),
+        epilog=FIGURES_EPILOG.replace("the last --window seconds", "the last 2 s of each run"),
     )
     sweep_parser.add_argument(
-        "--theta-d", type=_number_list, default=[33.0], help="θD values: 10:45:5 or 30,33,35"
+        "--theta-d",
+        type=_number_list,
+        default=[33.0],
+        metavar="LIST",
+        help="damper inclinations θD, degrees: 30,33,35 or START:STOP:STEP such as 10:45:5, the "
+        "end included (default 33)",
     )
     sweep_parser.add_argument(
-        "--dampers", type=_configurations, default=["1R2L"], help="configurations: 1R1L,1R2L"
+        "--dampers",
+        type=_configurations,
+        default=["1R2L"],
+        metavar="LIST",
+        help="damper configurations nRnL, comma-separated such as 1R1L,1R2L (default 1R2L)",
     )
-    sweep_parser.add_argument("--rpm", type=_number_list, default=[600.0], help="speeds: 600,800")
-    sweep_parser.add_argument("--duration", type=float, default=10.0, help="seconds per run")
-    sweep_parser.add_argument("--workers", type=int, default=None, help="threads (default: cores)")
+    sweep_parser.add_argument(
+        "--rpm",
+        type=_number_list,
+        default=[600.0],
+        metavar="LIST",
+        help="drum speeds, rpm: 600,800 or START:STOP:STEP (default 600)",
+    )
+    sweep_parser.add_argument(
+        "--duration", type=float, default=10.0, help="seconds per run, from rest (default 10)"
+    )
+    sweep_parser.add_argument(
+        "--workers", type=int, default=None, help="threads (default: one per core)"
+    )
     output = sweep_parser.add_mutually_exclusive_group()
-    output.add_argument("--csv", metavar="FILE", help="write the table as CSV ('-' for stdout)")
-    output.add_argument("--json", action="store_true", help="print a JSON list")
-    sweep_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    output.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="write the rows as CSV, one column per figure with its unit in its name ('-' for "
+        "stdout; default: a table on stdout)",
+    )
+    output.add_argument("--json", action="store_true", help="print the rows as a JSON list")
+    sweep_parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar on stderr (default: shown)"
+    )
     add_model_arguments(sweep_parser)
     sweep_parser.set_defaults(handler=run_sweep_command)
 
@@ -173,7 +246,7 @@ def run_sim(args: argparse.Namespace) -> int:
         f"  drift          x {s.drift_x_m_s * 1e3:7.4f} mm/s y {s.drift_y_m_s * 1e3:7.4f} mm/s",
         f"  orbit          repeatability {s.orbit_repeatability:.2e} over {s.revolutions} "
         f"revolutions: {'stable' if s.orbit_stable else 'NOT stable'}",
-        f"  dissipated     {s.dissipated_energy_j:.1f} J in {args.duration:g} s "
+        f"  dissipated     {s.dissipated_energy_j:.1f} J over the {args.duration:g} s run "
         f"({s.dissipation_power_w:.1f} W at the end)",
         f"  piston speed   max {s.max_piston_speed_m_s:.3f} m/s"
         + (
@@ -263,13 +336,15 @@ def run_sweep_command(args: argparse.Namespace) -> int:
                 raise CommandError(f"--csv {args.csv}: cannot write ({error.strerror})") from None
             print(f"wrote {len(rows)} rows to {args.csv}", file=sys.stderr)
         return 0
-    header = f"{'config':7} {'θD':>5} {'rpm':>6} {'x mm':>7} {'y mm':>7} {'E_d J':>8}"
-    print(f"{header} {'orbit':>9}  stable")
+    print(
+        f"{'config':7} {'θD (°)':>6} {'rpm':>6} {'x (mm)':>7} {'y (mm)':>7} "
+        f"{'dissipated (J)':>14} {'repeatability':>13}  stable"
+    )
     for row in rows:
         print(
-            f"{row['configuration']:7} {row['theta_d_deg']:5.1f} {row['rpm']:6.0f} "
+            f"{row['configuration']:7} {row['theta_d_deg']:6.1f} {row['rpm']:6.0f} "
             f"{row['amplitude_x_mm']:7.3f} {row['amplitude_y_mm']:7.3f} "
-            f"{row['dissipated_energy_j']:8.1f} {row['orbit_repeatability']:9.2e}  "
+            f"{row['dissipated_energy_j']:14.1f} {row['orbit_repeatability']:13.2e}  "
             f"{'yes' if row['orbit_stable'] else 'NO'}"
         )
     return 0

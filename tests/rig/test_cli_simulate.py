@@ -184,3 +184,61 @@ def test_figures_that_are_not_steady_say_so(capsys: pytest.CaptureFixture[str]) 
     assert code == 0 and any("transient" in n for n in json.loads(out)["notes"])
     code, out, _ = run(capsys, "sim", "--json")
     assert json.loads(out)["notes"] == []
+
+
+def test_the_sweep_table_names_each_column_with_its_unit_and_agrees_with_json(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, out, _ = run(capsys, "sweep", "--duration", "3", "--no-progress")
+    assert code == 0
+    header, row = out.splitlines()
+    assert " ".join(header.split()) == (
+        "config θD (°) rpm x (mm) y (mm) dissipated (J) repeatability stable"
+    )
+    code, out, _ = run(capsys, "sweep", "--duration", "3", "--no-progress", "--json")
+    (figures,) = json.loads(out)
+    # The same run, both ways: the table's energy is the JSON's whole-run dissipated_energy_j.
+    assert row.split()[:7] == [
+        "1R2L",
+        "33.0",
+        "600",
+        f"{figures['amplitude_x_mm']:.3f}",
+        f"{figures['amplitude_y_mm']:.3f}",
+        f"{figures['dissipated_energy_j']:.1f}",
+        f"{figures['orbit_repeatability']:.2e}",
+    ]
+    # 3 s of 1R2L at 600 rpm from rest: about 39 W once steady, so a little over 100 J in all.
+    assert 100 < figures["dissipated_energy_j"] < 130
+    assert "energy_per_rev_j" not in figures
+
+
+@pytest.mark.parametrize(
+    ("option", "default"),
+    [
+        ("--theta-d", "(default 33)"),
+        ("--dampers", "(default 1R2L)"),
+        ("--rpm", "(default 600)"),
+        ("--duration", "(default 10)"),
+        ("--workers", "(default: one per core)"),
+        ("--csv", "default: a table on stdout"),
+        ("--no-progress", "(default: shown)"),
+        ("--radius", "(default 0.25)"),
+    ],
+)
+def test_every_sweep_option_says_its_default(
+    option: str, default: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    text = capsys.readouterr().out
+    described = " ".join(text[text.index(f"  {option}") :].split("\n  --")[0].split())
+    assert default in described
+
+
+def test_the_help_explains_every_figure(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["sim", "--help"])
+    text = capsys.readouterr().out
+    for figure in ("amplitude x, y (mm)", "orbit repeatability", "stable", "dissipated (J)"):
+        assert f"\n  {figure}" in text
+    assert "over the whole run" in text
