@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from recordings.base import UNITS, RecordingBase, Units, Window
 from recordings.errors import (
+    DamagedRecordingError,
     NotARecordingError,
     NotHdf5Error,
     RecorderError,
@@ -46,6 +47,7 @@ __all__ = [
     "UNITS",
     "CalibrationInfo",
     "ChannelInfo",
+    "DamagedRecordingError",
     "Event",
     "Gap",
     "NotARecordingError",

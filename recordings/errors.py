@@ -23,6 +23,11 @@ class TruncatedRecordingError(RecordingFormatError):
     """The file is HDF5 but shorter than its own superblock says: it was cut off."""
 
 
+class DamagedRecordingError(RecordingFormatError):
+    """The file is an hwm-rig recording whose contents contradict each other or its format
+    (channels of different lengths in a closed file, a dataset of the wrong shape or type)."""
+
+
 class NotARecordingError(RecordingFormatError):
     """The file is valid HDF5 but lacks the attributes or groups of an hwm-rig recording."""
 

@@ -25,14 +25,16 @@ def open_recording(
     channel_map: Mapping[str, str] | None = None,
     *,
     salvage: bool = False,
+    sample_rate_hz: float | None = None,
 ) -> RecordingBase:
-    """A Recording for HDF5, a TdmsRecording for TDMS; the channel map applies to TDMS only.
+    """A Recording for HDF5, a TdmsRecording for TDMS; the channel map and ``sample_rate_hz``
+    (for a TDMS file without ``wf_increment``) apply to TDMS only.
 
     ``salvage`` opens a truncated file at its intact samples (see ``Recording.open``,
     ``open_tdms``). A file named ``.tdms`` that is neither TDMS nor HDF5 is "not a TDMS file".
     """
     if is_tdms(path):
-        return open_tdms(path, channel_map, salvage=salvage)
+        return open_tdms(path, channel_map, sample_rate_hz, salvage=salvage)
     p = Path(path)
     if p.suffix.lower() == ".tdms" and p.is_file():
         # Named as TDMS but without its lead-in: say what it is not by the name it was given.
@@ -47,4 +49,6 @@ def open_recording(
             )
     if channel_map:
         raise ValueError(f"{path} is not a TDMS file; a channel map applies to TDMS files only")
+    if sample_rate_hz is not None:
+        raise ValueError(f"{path} is not a TDMS file; an HDF5 recording stores its own sample rate")
     return Recording.open(path, salvage=salvage)

@@ -19,6 +19,7 @@ import numpy.typing as npt
 from recordings import format as fmt
 from recordings.base import RecordingBase, Units
 from recordings.errors import (
+    DamagedRecordingError,
     NotARecordingError,
     NotHdf5Error,
     RecordingFormatError,
@@ -235,7 +236,7 @@ class Recording(RecordingBase):
             intact = self.n_samples
             readable = (
                 f"its first {intact} samples ({intact / self.sample_rate_hz:.3f} s) are intact "
-                f"and can be read with salvage (hwm info --salvage)"
+                f"and can be read with salvage (--salvage)"
                 if intact
                 else "none of its samples is intact"
             )
@@ -244,6 +245,37 @@ class Recording(RecordingBase):
                 f"header says; {readable}"
             )
         self._cut = cut
+        self.notices: list[str] = []
+        self._check_lengths(salvage)
+
+    def _check_lengths(self, salvage: bool) -> None:
+        """Channels are sampled together: a closed file whose channels differ in length is
+        damaged, and is read (at the common length) only with salvage."""
+        lengths = {
+            c.name: int(ds.shape[0]) for c, ds in zip(self.channels, self._channel_ds, strict=True)
+        }
+        if len(set(lengths.values())) <= 1:
+            return
+        common = min(lengths.values())
+        listed = ", ".join(f"{name} {n} samples" for name, n in lengths.items())
+        seconds = common / self.sample_rate_hz
+        if not self.complete:
+            # A writer running (or killed) extends one channel after the other.
+            self.notices.append(
+                f"its channels differ in length ({listed}), as in a file not closed: read at "
+                f"the {common} samples ({seconds:.3f} s) every channel has"
+            )
+            return
+        if not salvage:
+            raise DamagedRecordingError(
+                f"{self.path} is damaged: it was closed as complete but its channels differ in "
+                f"length ({listed}); the {common} samples ({seconds:.3f} s) every channel has "
+                "can be read with salvage (--salvage)"
+            )
+        self.notices.append(
+            f"its channels differ in length ({listed}): read at the {common} samples "
+            f"({seconds:.3f} s) every channel has; the rest of the longer channels is left out"
+        )
 
     def _update_limit(self) -> None:
         if not self._bound_by_file:

@@ -171,7 +171,7 @@ class TdmsRecording(RecordingBase):
                 if not salvage:
                     raise TruncatedRecordingError(
                         f"{self.path}: truncated TDMS file ({segments.cut}); intact are {read}, "
-                        f"which can be read with salvage (hwm info --salvage)"
+                        f"which can be read with salvage (--salvage)"
                     )
                 self._truncated = True
                 self.notices.insert(0, f"truncated TDMS file ({segments.cut}); read only {read}")
@@ -279,7 +279,7 @@ class TdmsRecording(RecordingBase):
             if inc is None or not float(inc) > 0:
                 raise TdmsChannelError(
                     f"{self.path}: channel {ch.path} has no wf_increment property, so its rate is "
-                    f"unknown; give the sample rate"
+                    f"unknown; give its sample rate (--rate HZ)"
                 )
             increments[ch.path] = float(inc)
         values = list(increments.values())

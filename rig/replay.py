@@ -97,8 +97,14 @@ def open_replay(
     speed: float | None = None,
     clock: Clock | None = None,
     calibration: CalibrationChoice | None = None,
+    salvage: bool = False,
+    sample_rate_hz: float | None = None,
 ) -> ReplayPlan:
     """A Session over the recording at ``path``, not started. Raises ReplayError, ConfigError.
+
+    ``salvage`` replays a damaged or cut file at its intact samples (as ``open_recording``);
+    what the reader set aside is in the plan's notices. ``sample_rate_hz``: a TDMS file's rate
+    when it stores none (``wf_increment``).
 
     ``calibration``: "recording" (the default for an HDF5 recording, also with ``config_path``)
     uses the calibration stored with the recording, "config" the rig file's datasheet values
@@ -111,7 +117,9 @@ def open_replay(
     if not file.exists():
         raise ReplayError(f"{file}: no such file")
     try:
-        recording = open_recording(file, channel_map)
+        recording = open_recording(
+            file, channel_map, salvage=salvage, sample_rate_hz=sample_rate_hz
+        )
     except (RecordingFormatError, ValueError) as error:
         raise ReplayError(str(error)) from None
     try:
@@ -129,7 +137,8 @@ def _plan(
     calibration_choice: CalibrationChoice | None = None,
 ) -> ReplayPlan:
     stores_rig = isinstance(recording, Recording)  # HDF5: its rig file and calibration
-    notices: list[str] = []
+    # What the reader had to say about the file first (a salvaged file, a file not closed).
+    notices: list[str] = list(getattr(recording, "notices", ()))
     config: RigConfig | None = None
     from_recording = False
     stored_problem = ""

@@ -36,9 +36,12 @@ def _channel_map(pairs: list[str] | None) -> dict[str, str] | None:
 
 
 @contextmanager
-def _opened(path: str, pairs: list[str] | None, salvage: bool) -> Iterator[RecordingBase]:
+def _opened(args: argparse.Namespace) -> Iterator[RecordingBase]:
+    path = args.file
     try:
-        recording = open_recording(path, _channel_map(pairs), salvage=salvage)
+        recording = open_recording(
+            path, _channel_map(args.map), salvage=args.salvage, sample_rate_hz=args.rate
+        )
     except (RecordingFormatError, ValueError) as error:
         raise CommandError(str(error)) from None
     except OSError as error:
@@ -154,7 +157,7 @@ def _print_info(info: dict[str, Any]) -> None:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    with _opened(args.file, args.map, args.salvage) as recording:
+    with _opened(args) as recording:
         info = describe(recording)
     if args.json:
         print_json(info)
@@ -173,7 +176,9 @@ def run_export(args: argparse.Namespace) -> int:
             check_output(target, reads=[args.file], force=args.force, option=option)
         except OutputFileError as error:
             raise CommandError(str(error)) from None
-    with _opened(args.file, args.map, args.salvage) as recording:
+    with _opened(args) as recording:
+        for notice in getattr(recording, "notices", ()):
+            print(f"hwm export: note: {notice}", file=sys.stderr)
         start = args.start if args.start is not None else 0.0
         try:
             first, stop = recording.index_range(start, args.end)
@@ -217,6 +222,12 @@ def _add_file_options(parser: argparse.ArgumentParser) -> None:
         metavar="NAME=TDMS_CHANNEL",
         help="for a TDMS file: which TDMS channel (Channel or Group/Channel) is rig channel "
         "NAME; repeat per channel (default: every channel under its own name)",
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="for a TDMS file without wf_increment: its sample rate, S/s",
     )
 
 

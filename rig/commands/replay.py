@@ -44,6 +44,17 @@ def register(subparsers: Any) -> None:
         help="'recording' (the default for an HDF5 recording, also with --config): the "
         "calibration stored with the run; 'config': the rig file's datasheet values",
     )
+    p.add_argument(
+        "--salvage",
+        action="store_true",
+        help="replay a truncated or damaged recording anyway, at the samples that are intact",
+    )
+    p.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="for a TDMS file without wf_increment: its sample rate, S/s",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
 
@@ -56,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
             config_path=args.config,
             channel_map=channel_map,
             calibration=args.calibration,
+            salvage=args.salvage,
+            sample_rate_hz=args.rate,
         )
     except (ReplayError, ConfigError) as error:
         raise CommandError(str(error)) from None
