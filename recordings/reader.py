@@ -405,7 +405,31 @@ class Recording(RecordingBase):
 
     def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
         for row, ds in zip(out, self._channel_ds, strict=True):
-            row[:] = ds[start:stop]
+            row[:] = self._read_rows(ds, start, stop)
+
+    def _read_rows(self, ds: h5py.Dataset, start: int, stop: int) -> npt.NDArray[np.generic]:
+        """``ds[start:stop]``; a chunk whose checksum fails (or that cannot be read) is a
+        DamagedRecordingError naming the dataset and the samples, never an h5py error."""
+        try:
+            return np.asarray(ds[start:stop])
+        except (OSError, RuntimeError) as error:
+            rate = self.sample_rate_hz
+            raise DamagedRecordingError(
+                f"{self.path} is damaged: {ds.name} samples {start}–{stop - 1} "
+                f"({start / rate:.3f}–{stop / rate:.3f} s) cannot be read "
+                f"({str(error).splitlines()[0] if str(error) else type(error).__name__}); "
+                "`hwm info --verify` lists every damaged chunk"
+            ) from None
+
+    @property
+    def hdf5_file(self) -> h5py.File:
+        """The open h5py file, for tools that look at its objects (``recordings.verify``)."""
+        return self._file
+
+    def readable_rows(self, ds: h5py.Dataset) -> int:
+        """Rows of ``ds`` really in the file (fewer than its shape in a file cut short or not
+        closed, where HDF5 would read zeros or fill past what was written)."""
+        return self._readable(ds)
 
     def read_sim(
         self, start_s: float = 0.0, end_s: float | None = None
@@ -417,7 +441,7 @@ class Recording(RecordingBase):
             values = np.full(stop - start, np.nan)
             have = max(0, min(stop, self._readable(ds)) - start)
             if have:
-                values[:have] = ds[start : start + have]
+                values[:have] = self._read_rows(ds, start, start + have)
             out[name] = values
         return out
 
@@ -440,7 +464,7 @@ class Recording(RecordingBase):
         n = min(self._readable(d) for d in ds)
         if n == 0:
             return ()
-        index, kind, message = (d[:n] for d in ds)
+        index, kind, message = (self._read_rows(d, 0, n) for d in ds)
         events = [
             Event(int(i), fmt.decode_fixed(k), fmt.decode_fixed(m))
             for i, k, m in zip(index, kind, message, strict=True)
@@ -455,7 +479,7 @@ class Recording(RecordingBase):
         n = min(self._readable(d) for d in ds)
         if n == 0:
             return ()
-        first, count = (d[:n] for d in ds)
+        first, count = (self._read_rows(d, 0, n) for d in ds)
         # Rows are in the order losses were reported; readers want them in time order.
         return tuple(sorted(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True)))
 
@@ -491,7 +515,7 @@ class Recording(RecordingBase):
         maxs = np.empty_like(mins)
         if last_bin > first_bin:
             for row, ds in enumerate(datasets):
-                pairs = ds[first_bin:last_bin]
+                pairs = self._read_rows(ds, first_bin, last_bin)
                 mins[row], maxs[row] = pairs[:, 0], pairs[:, 1]
         covered = max(first_bin, last_bin) * spb
         if covered < stop:

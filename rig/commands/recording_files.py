@@ -17,6 +17,7 @@ from recordings import (
     export_csv,
     open_recording,
 )
+from recordings.verify import VerifyReport, verify
 from rig.cli_support import CommandError, print_json
 from rig.output_files import OutputFileError, check_output, open_output
 
@@ -158,12 +159,63 @@ def _print_info(info: dict[str, Any]) -> None:
 
 def run_info(args: argparse.Namespace) -> int:
     with _opened(args) as recording:
-        info = describe(recording)
+        report = _verify(recording) if args.verify else None
+        try:
+            info = describe(recording)
+        except RecordingFormatError as error:
+            if report is None or report.intact:
+                raise CommandError(str(error)) from None
+            info = None  # the damage the check found keeps the rest from being shown
     if args.json:
-        print_json(info)
+        out = dict(info or {"file": args.file})
+        if report is not None:
+            out["verify"] = _verify_json(report)
+        print_json(out)
     else:
-        _print_info(info)
-    return 0
+        if info is not None:
+            _print_info(info)
+        else:
+            sys.stdout.write(f"{args.file}\n")
+        if report is not None:
+            first, *rest = report.lines()
+            sys.stdout.write(f"  verify      {first}\n")
+            for line in rest:
+                sys.stdout.write(f"    {line}\n")
+    # A damaged file is a finding, not a mistake: exit 1, as a run that failed.
+    return 1 if report is not None and not report.intact else 0
+
+
+def _verify(recording: RecordingBase) -> VerifyReport:
+    if not isinstance(recording, Recording):
+        raise CommandError(
+            f"--verify checks an HDF5 recording's chunk checksums; {_file_of(recording)} is a "
+            "TDMS file, which stores none (import it to HDF5 to get them)"
+        )
+    return verify(recording)
+
+
+def _file_of(recording: RecordingBase) -> str:
+    return str(getattr(recording, "path", recording.description))
+
+
+def _verify_json(report: VerifyReport) -> dict[str, Any]:
+    return {
+        "intact": report.intact,
+        "datasets": report.datasets,
+        "chunks": report.chunks,
+        "checked_chunks": report.checked_chunks,
+        "unchecked_datasets": list(report.unchecked),
+        "damaged": [
+            {
+                "dataset": d.dataset,
+                "chunk": d.chunk,
+                "first_row": d.first_row,
+                "stop_row": d.stop_row,
+                "reason": d.reason,
+            }
+            for d in report.damaged
+        ],
+    }
 
 
 def run_export(args: argparse.Namespace) -> int:
@@ -239,6 +291,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     info.add_argument("file", metavar="FILE")
     info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.add_argument(
+        "--verify",
+        action="store_true",
+        help="read every chunk and check its checksum: say whether the file is intact and which "
+        "dataset and chunk are damaged (exit 1 when one is)",
+    )
     _add_file_options(info)
     info.set_defaults(handler=run_info)
 
