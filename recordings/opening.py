@@ -7,8 +7,9 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from recordings.base import RecordingBase
+from recordings.damaged import HDF5_SIGNATURE, TDMS_SIGNATURE
 from recordings.errors import NotHdf5Error, RecordingFormatError
-from recordings.reader import HDF5_SIGNATURE, TDMS_SIGNATURE, Recording
+from recordings.reader import Recording
 from recordings.tdms import open_tdms
 
 

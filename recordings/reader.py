@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 from pathlib import Path
 
 import h5py
@@ -18,144 +17,19 @@ import numpy.typing as npt
 
 from recordings import format as fmt
 from recordings.base import RecordingBase, Units
+from recordings.damaged import (
+    intact_samples,
+    open_hdf5,
+)
 from recordings.errors import (
     DamagedRecordingError,
     NotARecordingError,
-    NotHdf5Error,
     RecordingFormatError,
     TruncatedRecordingError,
     UnsupportedVersionError,
 )
-from recordings.file_view import FixedLengthView
 from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
 from recordings.overview import Overview
-
-TDMS_SIGNATURE = b"TDSm"
-
-
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-
-
-def superblock_eof(head: bytes) -> tuple[int, int | None]:
-    """(bytes the HDF5 superblock at the start of ``head`` needs, its end-of-file address).
-
-    The address is None when ``head`` is too short to hold it. Superblock versions 0 to 3
-    (HDF5 file format spec, "Superblock"); a user block before the superblock is not looked for
-    (a recording has none). The stored address is relative to the base address, which is 0
-    without a user block.
-    """
-    if len(head) < 14 or not head.startswith(HDF5_SIGNATURE):
-        return 14, None
-    version = head[8]
-    if version >= 2:
-        size_of_offsets = head[9]
-        addresses_at = 12
-        needed = 12 + 4 * size_of_offsets + 4
-        eof_at = addresses_at + 2 * size_of_offsets
-    else:
-        size_of_offsets = head[13]
-        addresses_at = 24 if version == 0 else 28
-        # Four addresses, then the root group's symbol table entry (2 addresses + 24 bytes).
-        needed = addresses_at + 6 * size_of_offsets + 24
-        eof_at = addresses_at + 2 * size_of_offsets
-    if size_of_offsets not in (2, 4, 8, 16) or len(head) < eof_at + size_of_offsets:
-        return needed, None
-    eof = int.from_bytes(head[eof_at : eof_at + size_of_offsets], "little")
-    return needed, eof
-
-
-def _open_hdf5(path: Path) -> tuple[h5py.File, bool, int | None]:
-    """The h5py file, whether it is in SWMR read mode, and, for a closed file cut short, the size
-    its header says it has (None when it is whole).
-
-    Typed errors for what is not HDF5.
-    """
-    if not path.exists():
-        raise RecordingFormatError(f"{path}: no such file")
-    if not path.is_file():
-        raise RecordingFormatError(f"{path} is not a file")
-    size = path.stat().st_size
-    if size == 0:
-        raise NotHdf5Error(f"{path} is empty (0 bytes), not a recording")
-    with path.open("rb") as stream:
-        head = stream.read(256)
-    if not h5py.is_hdf5(path):
-        if head.startswith(TDMS_SIGNATURE):
-            raise NotHdf5Error(
-                f"{path} is a TDMS file, not an HDF5 recording; open it as TDMS with a channel map"
-            )
-        raise NotHdf5Error(f"{path} is not an HDF5 file (it starts with {head[:8]!r})")
-    try:
-        return h5py.File(path, "r"), False, None
-    except OSError as error:
-        text = str(error)
-        stored = re.search(r"stored_eof = (\d+)", text)
-        if "truncated file" in text and stored:
-            return _open_cut(path, int(stored.group(1))), False, int(stored.group(1))
-        if "already open for write" not in text:
-            needed, eof = superblock_eof(head)
-            if size < needed or (eof is not None and size < eof):
-                promised = (
-                    f"its HDF5 header says {eof}"
-                    if eof is not None
-                    else "cut off inside its HDF5 superblock"
-                )
-                raise TruncatedRecordingError(
-                    f"{path} is truncated beyond repair: it has {size} bytes, {promised}"
-                ) from None
-            raise NotHdf5Error(f"{path} cannot be opened as HDF5: {text}") from None
-    # A writer has it open, was killed before closing it, or it is shorter than its header says
-    # (cut off, or the disk filled): SWMR read mode still opens it, without the size check.
-    try:
-        file = h5py.File(path, "r", swmr=True)
-    except OSError as error:
-        raise TruncatedRecordingError(f"{path} is damaged or truncated: {error}") from None
-    return file, True, None
-
-
-def _open_cut(path: Path, stored_eof: int) -> h5py.File:
-    # HDF5 opens a cut file at the length its header promises: zeros past the real end, which
-    # its checksums refuse (SWMR mode would retry every unreadable header for minutes), and
-    # whatever else lies past the cut is bounded with ``intact_samples``.
-    stream = path.open("rb")
-    padded = FixedLengthView(stream, max(stored_eof, path.stat().st_size), owns_stream=True)
-    try:
-        return h5py.File(padded, "r")
-    except OSError as error:
-        padded.close()
-        raise TruncatedRecordingError(f"{path} is truncated beyond repair: {error}") from None
-
-
-def intact_samples(ds: h5py.Dataset, file_size: int) -> int:
-    """How many leading samples of ``ds`` lie wholly inside a file cut at ``file_size`` bytes.
-
-    Beyond its end HDF5 reads zeros without complaint, so a cut file must be bounded by hand.
-    When the chunk index itself is cut, only the chunks listed before the cut count.
-    """
-    n = int(ds.shape[0])
-    if n == 0 or ds.chunks is None:
-        return n
-    good: set[int] = set()
-    first_bad = n
-
-    def visit(chunk: h5py.h5d.StoreInfo) -> None:
-        nonlocal first_bad
-        if chunk.byte_offset + chunk.size <= file_size:
-            good.add(int(chunk.chunk_offset[0]))
-        else:
-            first_bad = min(first_bad, int(chunk.chunk_offset[0]))
-
-    try:
-        ds.id.chunk_iter(visit)
-    except (RuntimeError, OSError):
-        # The index is cut too: trust only the unbroken run of chunks it listed. A chunk never
-        # written (a lost stretch reading as NaN) also ends the run: salvage errs on the safe side.
-        step = int(ds.chunks[0])
-        at = 0
-        while at < first_bad and at in good:
-            at += step
-        first_bad = at
-    return min(n, first_bad)
 
 
 def _text(value: object) -> str:
@@ -352,7 +226,7 @@ class Recording(RecordingBase):
         are readable (``truncated`` is true) and its overview is computed from them.
         """
         p = Path(path)
-        file, swmr, stored_eof = _open_hdf5(p)
+        file, swmr, stored_eof = open_hdf5(p)
         cut = stored_eof is not None
         try:
             return cls(p, file, swmr, cut, salvage, stored_eof)

@@ -39,6 +39,11 @@ COMMANDS: tuple[Command, ...] = (
     ),
     Command("export", "recording_files", "export a recording (or part of it) to CSV"),
     Command(
+        "recover",
+        "recover",
+        "make a recording whose writer was killed readable by every HDF5 tool",
+    ),
+    Command(
         "devices",
         "devices",
         "list the NI devices (or say the driver is missing) and the simulated card",

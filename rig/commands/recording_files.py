@@ -17,6 +17,7 @@ from recordings import (
     export_csv,
     open_recording,
 )
+from recordings.recover import file_state
 from recordings.verify import VerifyReport, verify
 from rig.cli_support import CommandError, print_json
 from rig.output_files import OutputFileError, check_output, open_output
@@ -109,6 +110,9 @@ def describe(recording: RecordingBase) -> dict[str, Any]:
         info["format_version"] = recording.format_version
         info["start_time_utc"] = recording.start_time_utc
         info["complete"] = recording.complete
+        state = file_state(recording)
+        info["state"] = state.describe(recording.path)
+        info["killed"] = state.killed
         info["sim_traces"] = list(recording.sim_trace_names)
     return info
 
@@ -117,7 +121,7 @@ def _print_info(info: dict[str, Any]) -> None:
     out = sys.stdout
     out.write(f"{info['file']}\n")
     if "format_version" in info:
-        state = "complete" if info["complete"] else "not closed (writer running or killed)"
+        state = info["state"]
         if info["truncated"]:
             state += "; TRUNCATED, showing its intact samples only"
         out.write(f"  format      {info['format_version']}, {state}\n")

@@ -80,7 +80,9 @@ def test_sigkill_leaves_every_flushed_sample_readable_and_a_reader_follows_live(
         np.testing.assert_array_equal(zoom.min, lo[:, first:])
         assert rec.duration_s == rec.n_samples / RATE
     assert main(["info", str(path)]) == 0
-    assert "not closed (writer running or killed)" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "not closed: its writer was killed or lost power" in out
+    assert f"hwm recover {path}" in out
 
 
 @pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc/self/fd")

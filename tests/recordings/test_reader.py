@@ -24,8 +24,8 @@ from recordings import (
     UnsupportedVersionError,
 )
 from recordings import format as fmt
+from recordings.damaged import intact_samples, superblock_eof
 from recordings.overview import reduce_bins
-from recordings.reader import intact_samples, superblock_eof
 
 from .support import NAMES, RATE, blocks, channels, expected, metadata, write
 
