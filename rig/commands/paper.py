@@ -94,6 +94,13 @@ def run(args: argparse.Namespace) -> int:
         f"Table 2 mean absolute error: ours {ours:.1f} % "
         f"(paper's linear model {linear:.1f} %, nonlinear {nonlinear:.1f} %)"
     )
+    for p in study.radius_cross_speed:
+        print(
+            f"Table 2 with r fitted at {p.fit_rpm:g} rpm ({p.radius_m:.4f} m): {p.predict_rpm:g} "
+            f"rpm predicted with a mean error of {p.mean_abs_error_pct:.1f} % "
+            f"(x {p.predicted_errors_pct['x']:+.1f} %, y {p.predicted_errors_pct['y']:+.1f} %; "
+            f"the paper's models {linear:.1f} % and {nonlinear:.1f} %, nothing held out)"
+        )
     base_angle = spec.base.theta_d_deg
     for rpm in spec.speeds_rpm:
         steady = dict(study.theta_sweep(rpm))[base_angle]

@@ -48,6 +48,46 @@ def _table2_section(study: PaperStudy, figures: dict[str, str]) -> list[str]:
         "not follow from its own amplitudes (e.g. its nonlinear 800 rpm y error is printed as "
         "17.65 %; |5.78 − 5.36| / 5.36 is 7.8 %).\n",
         f"![Table 2]({figures['table2']})\n",
+        *_radius_cross_speed_section(study),
+    ]
+
+
+def _radius_cross_speed_section(study: PaperStudy) -> list[str]:
+    """The radius fitted on one speed of Table 2 and the other speed predicted with it."""
+    if not study.radius_cross_speed:
+        return []
+    header = [
+        "r fitted on",
+        "r (m)",
+        "error there x, y (%)",
+        "predicted",
+        "x, y (mm)",
+        "measured x, y (mm)",
+        "error x, y (%)",
+        "MAE (%)",
+    ]
+    rows = [
+        [
+            f"{p.fit_rpm:g} rpm",
+            f"{p.radius_m:.4f}",
+            f"{p.fit_errors_pct['x']:+.1f}, {p.fit_errors_pct['y']:+.1f}",
+            f"{p.predict_rpm:g} rpm",
+            f"{p.predicted_mm['x']:.2f}, {p.predicted_mm['y']:.2f}",
+            f"{p.measured_mm['x']:.2f}, {p.measured_mm['y']:.2f}",
+            f"{p.predicted_errors_pct['x']:+.1f}, {p.predicted_errors_pct['y']:+.1f}",
+            f"**{p.mean_abs_error_pct:.1f}**",
+        ]
+        for p in study.radius_cross_speed
+    ]
+    return [
+        "### The unbalance radius fitted on one speed, the other speed predicted\n",
+        "The paper does not give r. Fitted (least squares on the x and y amplitudes) at one of "
+        "Table 2's speeds, the model predicts the other speed's amplitudes from nothing measured "
+        "at it:\n",
+        markdown_table(header, rows) + "\n",
+        f"The paper's own models miss Table 2 by {study.mae_pct('paper linear'):.1f} % (linear "
+        f"damper) and {study.mae_pct('paper nonlinear'):.1f} % (its nonlinear law) on average, "
+        "over all four cells with nothing held out.\n",
     ]
 
 

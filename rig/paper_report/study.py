@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from rig.fit.table2 import CrossSpeedPrediction, both_ways
 from rig.paper_report.published import (
     PAPER_CONFIGURATIONS,
     PAPER_ORBIT_THETA_D_DEG,
@@ -131,6 +132,9 @@ class PaperStudy:
     orbits: dict[CaseKey, OrbitTrace]
     table2: tuple[Table2Cell, ...]
     elapsed_s: float
+    # The unbalance radius fitted on one of Table 2's speeds, the other predicted with it (both
+    # ways round), when the study runs both speeds.
+    radius_cross_speed: tuple[CrossSpeedPrediction, ...] = ()
 
     @property
     def window_s(self) -> float:
@@ -243,8 +247,17 @@ def run_paper_study(
         steady=steady,
         orbits=orbits,
         table2=table2_cells(steady, spec.speeds_rpm),
+        radius_cross_speed=_radius_cross_speed(spec),
         elapsed_s=time.perf_counter() - started,
     )
+
+
+def _radius_cross_speed(spec: StudySpec) -> tuple[CrossSpeedPrediction, ...]:
+    speeds = sorted({rpm for rpm, _ in TABLE2_MEASURED_MM})
+    if len(speeds) != 2 or not all(rpm in spec.speeds_rpm for rpm in speeds):
+        return ()
+    rig = spec.base.with_configuration(PAPER_RIG_CONFIGURATION, PAPER_RIG_THETA_D_DEG)
+    return both_ways(TABLE2_MEASURED_MM, (speeds[0], speeds[1]), rig, duration_s=spec.duration_s)
 
 
 def n_dampers(configuration: str) -> int:
