@@ -15,9 +15,10 @@ map) and their volts are calibrated with that file's datasheet values.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -30,12 +31,13 @@ from recordings import (
     Recording,
     RecordingBase,
     RecordingFormatError,
+    RecordingWriter,
     ReplaySource,
     open_recording,
 )
 from rig.calibration import Calibration, ChannelCalibration
 from rig.config import ConfigError, RigConfig, load_config, parse_config
-from rig.session import SETPOINT_TRACE, Session
+from rig.session import SETPOINT_TRACE, RecordingPlan, Session
 
 FloatArray = npt.NDArray[np.float64]
 CalibrationChoice = Literal["recording", "config"]
@@ -99,6 +101,7 @@ def open_replay(
     calibration: CalibrationChoice | None = None,
     salvage: bool = False,
     sample_rate_hz: float | None = None,
+    writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
 ) -> ReplayPlan:
     """A Session over the recording at ``path``, not started. Raises ReplayError, ConfigError.
 
@@ -108,7 +111,8 @@ def open_replay(
 
     ``calibration``: "recording" (the default for an HDF5 recording, also with ``config_path``)
     uses the calibration stored with the recording, "config" the rig file's datasheet values
-    (the only choice for a TDMS file)."""
+    (the only choice for a TDMS file). ``writer_factory``: the session records through it, with
+    the model's traces (``hwm plot`` collects the replayed run in memory this way)."""
     if calibration is not None and calibration not in CALIBRATION_CHOICES:
         raise ReplayError(
             f"calibration {calibration!r}: must be one of {', '.join(CALIBRATION_CHOICES)}"
@@ -123,7 +127,7 @@ def open_replay(
     except (RecordingFormatError, ValueError) as error:
         raise ReplayError(str(error)) from None
     try:
-        return _plan(recording, config_path, speed, clock, calibration)
+        return _plan(recording, config_path, speed, clock, calibration, writer_factory)
     except BaseException:
         recording.close()
         raise
@@ -135,6 +139,7 @@ def _plan(
     speed: float | None,
     clock: Clock | None,
     calibration_choice: CalibrationChoice | None = None,
+    writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
 ) -> ReplayPlan:
     stores_rig = isinstance(recording, Recording)  # HDF5: its rig file and calibration
     # What the reader had to say about the file first (a salvaged file, a file not closed).
@@ -195,6 +200,13 @@ def _plan(
     setpoint = None
     if isinstance(recording, Recording) and SETPOINT_TRACE in recording.sim_trace_names:
         setpoint = _SetpointTrace(recording)
+    plan = None
+    if writer_factory is not None:
+        plan = RecordingPlan(Path(recording.description), mode="all")
+        if not config.session.record_model:
+            config = dataclasses.replace(
+                config, session=dataclasses.replace(config.session, record_model=True)
+            )
     session = Session(
         config,
         source,
@@ -202,6 +214,8 @@ def _plan(
         calibration=calibration,
         samples_expected=recording.n_samples,
         setpoint_trace=setpoint,
+        recording=plan,
+        writer_factory=writer_factory,
     )
     return ReplayPlan(session, recording, from_recording, calibration is not None, tuple(notices))
 

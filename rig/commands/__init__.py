@@ -33,6 +33,12 @@ COMMANDS: tuple[Command, ...] = (
         runs_model=True,
     ),
     Command(
+        "plot",
+        "plot",
+        "draw PNG figures of a recording: measured over the model, replayed through the session",
+        runs_model=True,
+    ),
+    Command(
         "info",
         "recording_files",
         "show a recording's duration, channels, rate, gaps, events and calibration",

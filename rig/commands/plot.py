@@ -1,0 +1,116 @@
+"""`hwm plot`: PNG figures of a recording, measured over the model, without a window."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from rig.cli_support import CommandError, print_json
+from rig.config import ConfigError
+from rig.replay import CALIBRATION_CHOICES, ReplayError
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number of seconds >= 0")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "plot",
+        help="PNG figures of a recording: measured over the model, replayed through the session",
+        description="Replay a recording (HDF5, or TDMS with --config/--map) through the session, "
+        "as `hwm replay` does, and write PNG figures: x and y against time, the orbit at each "
+        "steady hold, the load cells, amplitude and E_d per revolution against speed, and the "
+        "spectrum of x and y with the spin orders marked. Measured solid, model dashed. Prints "
+        "the paths it wrote.",
+    )
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--out", metavar="DIR", default=".", help="folder for the PNGs (default: here)")
+    p.add_argument("--start", type=_seconds, metavar="S", help="window start, s (default: 0)")
+    p.add_argument("--end", type=_seconds, metavar="S", help="window end, s (default: the end)")
+    p.add_argument("--config", metavar="FILE", help="rig file for a TDMS file or to override")
+    p.add_argument(
+        "--map",
+        action="append",
+        default=None,
+        metavar="NAME=CHANNEL",
+        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
+    )
+    p.add_argument("--calibration", choices=CALIBRATION_CHOICES, default=None)
+    p.add_argument("--json", action="store_true", help="print the paths as one JSON object")
+    p.set_defaults(handler=run)
+
+
+def _channel_map(items: list[str] | None) -> dict[str, str] | None:
+    if not items:
+        return None
+    out = {}
+    for text in items:
+        name, sep, channel = text.partition("=")
+        if not sep or not name or not channel:
+            raise CommandError(f"--map {text!r}: expected NAME=CHANNEL (or Group/Channel)")
+        out[name] = channel
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {out}: not a folder")
+    if args.start is not None and args.end is not None and args.end <= args.start:
+        raise CommandError(f"--end {args.end:g}: must be after --start {args.start:g}")
+    # Imported here: matplotlib and the session are not needed by `hwm --help`.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from rig.replay_capture import replay_run
+    from rig.run_figures import write_figures
+
+    try:
+        run_data = replay_run(
+            args.file,
+            config_path=args.config,
+            channel_map=_channel_map(args.map),
+            calibration=args.calibration,
+            start_s=args.start,
+            end_s=args.end,
+        )
+    except (ReplayError, ConfigError) as error:
+        raise CommandError(str(error)) from None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CommandError(f"--out {out}: cannot create the folder ({error.strerror})") from None
+    paths, notes = write_figures(run_data, out, Path(args.file).stem)
+    if args.json:
+        print_json(
+            {
+                "file": args.file,
+                "window_s": list(run_data.window_s),
+                "simulated": run_data.simulated,
+                "figures": [str(p) for p in paths],
+                "notes": notes,
+                "notices": list(run_data.notices),
+                "replay_ok": run_data.result.ok,
+            }
+        )
+    else:
+        for notice in run_data.notices:
+            print(f"note: {notice}")
+        for note in notes:
+            print(f"note: {note}")
+        for path in paths:
+            print(path)
+    if not run_data.result.ok:
+        print(f"hwm plot: the replay failed: {run_data.result.error}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,114 @@
+"""One look for every picture of the rig: the window, `hwm plot` and `hwm paper` draw with it.
+
+Each kind of quantity has one hue; measured data is drawn solid and the model dashed in the
+same hue, so a reader pairs a measured trace with its model by colour and tells them apart by
+the line. The colours are the Okabe–Ito palette (distinguishable with the common colour-vision
+deficiencies) and are given as ``#rrggbb`` so that both matplotlib and Qt take them as they are.
+This module knows neither library: each applies the ``dash`` flag its own way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+Kind = Literal[
+    "displacement_x",
+    "displacement_y",
+    "spring_force",
+    "damper_force",
+    "speed",
+    "speed_estimate",
+    "setpoint",
+    "energy",
+    "voltage",
+]
+Role = Literal["measured", "model"]
+
+# Okabe–Ito: blue, vermillion, bluish green, reddish purple, orange, sky blue, yellow, black.
+_HUES: dict[str, str] = {
+    "displacement_x": "#0072B2",
+    "displacement_y": "#D55E00",
+    "spring_force": "#009E73",
+    "damper_force": "#CC79A7",
+    "speed": "#000000",
+    "speed_estimate": "#56B4E9",
+    "setpoint": "#E69F00",
+    "energy": "#7A5A00",
+    "voltage": "#555555",
+}
+
+# Several load cells of one kind on one plot: the kind's hue and darker/lighter shades of it.
+_SHADES: tuple[float, ...] = (1.0, 0.65, 1.35, 0.45, 1.6)
+
+SIMULATED_LABEL = "SIMULATED"
+SIMULATED_COLOUR = "#B00020"
+TRIPPED_COLOUR = "#B00020"
+WARNING_COLOUR = "#E69F00"
+NORMAL_COLOUR = "#2E7D32"
+
+UNITS: dict[str, str] = {
+    "displacement_x": "mm",
+    "displacement_y": "mm",
+    "spring_force": "N",
+    "damper_force": "N",
+    "speed": "rpm",
+    "speed_estimate": "rpm",
+    "setpoint": "rpm",
+    "energy": "J",
+    "voltage": "V",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class LineStyle:
+    colour: str  # "#rrggbb"
+    dashed: bool
+    width: float
+
+    @property
+    def matplotlib(self) -> dict[str, Any]:
+        """Keyword arguments for ``Axes.plot``."""
+        return {
+            "color": self.colour,
+            "linestyle": "--" if self.dashed else "-",
+            "linewidth": self.width,
+        }
+
+
+def hue(kind: Kind, shade: int = 0) -> str:
+    """The kind's colour, or the ``shade``-th variant of it (for several cells of one kind)."""
+    base = _HUES[kind]
+    factor = _SHADES[shade % len(_SHADES)]
+    if factor == 1.0:
+        return base
+    channels = [int(base[i : i + 2], 16) for i in (1, 3, 5)]
+    if factor < 1.0:
+        mixed = [round(c * factor) for c in channels]
+    else:  # towards white
+        mixed = [round(c + (255 - c) * (factor - 1.0)) for c in channels]
+    return "#" + "".join(f"{min(255, max(0, c)):02x}" for c in mixed)
+
+
+def style(kind: Kind, role: Role = "measured", shade: int = 0) -> LineStyle:
+    """Measured solid, model dashed and a little heavier (it is drawn over the measurement)."""
+    if role == "model":
+        return LineStyle(hue(kind, shade), True, 1.6)
+    return LineStyle(hue(kind, shade), False, 1.2)
+
+
+def kind_of_channel(sensor: str, axis: str | None = None) -> Kind:
+    """The quantity kind of a rig channel (``ChannelConfig.sensor`` and ``axis``)."""
+    if sensor == "lvdt":
+        return "displacement_y" if axis == "y" else "displacement_x"
+    if sensor == "spring_cell":
+        return "spring_force"
+    if sensor == "damper_cell":
+        return "damper_force"
+    return "voltage"
+
+
+def window_title(file: str, start_s: float, end_s: float, simulated: bool) -> str:
+    """``run.h5, 0.0–60.0 s`` with `` — SIMULATED`` when the data came from the simulated card."""
+    text = f"{file}, {start_s:.1f}–{end_s:.1f} s"
+    return f"{text} — {SIMULATED_LABEL}" if simulated else text

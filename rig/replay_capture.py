@@ -1,0 +1,415 @@
+"""A recording replayed through the session's pipeline, kept in memory for pictures.
+
+``replay_run`` opens the file exactly as `hwm replay` does (``rig.replay.open_replay``: the
+recording's own rig file and calibration, or the ones given), runs the session over it as fast
+as it goes, and collects what the pipeline produced on the way, through the session's recorder
+interface (``writer_factory``): per sample the measured channels in their units, the model's
+traces, the speed in use and the drive's input. Nothing is recomputed here: the model traces,
+the speed and the revolutions are the replay's, so a picture agrees with `hwm replay`'s table.
+
+Memory stays bounded for any length of recording:
+
+- a min/max envelope of every trace over the whole run, about ``ENVELOPE_BINS`` bins;
+- the requested time window at full resolution, when it is at most ``max_window_s`` long;
+- for every steady hold (the speed in use within 1 % for at least ``min_hold_s``), its last
+  ``hold_capture_s`` at full resolution (orbits, load cells and spectra are drawn from these).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from daq import Block
+from recordings import RecorderError, RecordingWriter
+from recordings.overview import OverviewAccumulator
+from rig.comparison import RevolutionFigures
+from rig.config import RigConfig
+from rig.plot_style import Kind, kind_of_channel
+from rig.replay import CalibrationChoice, ReplayError, open_replay
+from rig.session import SETPOINT_TRACE, SPEED_TRACE, RunResult, Session
+
+FloatArray = npt.NDArray[np.floating]
+Float32Array = npt.NDArray[np.float32]
+Role = Literal["measured", "model", "speed", "setpoint"]
+
+ENVELOPE_BINS = 6000
+HOLD_TOLERANCE = 0.01  # of the hold's speed
+HOLD_TOLERANCE_RPM = 2.0  # at least this much, so that a slow hold's noise does not split it
+MIN_HOLD_RPM = 30.0  # below this the drum is at rest: no hold to show
+
+
+@dataclass(frozen=True, slots=True)
+class Row:
+    """One collected trace: a channel measured or modelled, or the speed or setpoint."""
+
+    name: str  # the channel's name, or "speed_rpm" / "setpoint_rpm"
+    role: Role
+    kind: Kind
+    units: str
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Stretch:
+    """Every row at full resolution from recording index ``first_index`` (NaN where lost)."""
+
+    first_index: int
+    sample_rate_hz: float
+    data: Float32Array  # rows × samples
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.data.shape[1])
+
+    def times_s(self) -> FloatArray:
+        return (
+            self.first_index + np.arange(self.n_samples, dtype=np.float64)
+        ) / self.sample_rate_hz
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Envelope:
+    """Min and max of every row over bins of ``samples_per_bin`` samples from index 0."""
+
+    samples_per_bin: int
+    sample_rate_hz: float
+    min: FloatArray
+    max: FloatArray
+
+    def times_s(self) -> FloatArray:
+        """The middle of every bin."""
+        n = self.min.shape[1]
+        return (np.arange(n) + 0.5) * self.samples_per_bin / self.sample_rate_hz
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Hold:
+    """A stretch of steady speed: ``start_s``–``end_s`` at ``rpm``; ``tail`` its last seconds."""
+
+    start_s: float
+    end_s: float
+    rpm: float
+    tail: Stretch
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ReplayedRun:
+    file: str
+    description: str
+    simulated: bool
+    sample_rate_hz: float
+    n_samples: int
+    config: RigConfig
+    rows: tuple[Row, ...]
+    envelope: Envelope
+    window: Stretch | None  # the requested window at full resolution, when short enough
+    window_s: tuple[float, float]
+    holds: tuple[Hold, ...]
+    revolutions: tuple[RevolutionFigures, ...]
+    result: RunResult
+    notices: tuple[str, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.sample_rate_hz
+
+    def row(self, name: str, role: Role) -> int:
+        """Index of the row of ``name`` (a channel, or "speed_rpm") in ``role``; KeyError."""
+        for i, r in enumerate(self.rows):
+            if r.name == name and r.role == role:
+                return i
+        raise KeyError(f"no {role} trace {name!r}")
+
+    def has(self, name: str, role: Role) -> bool:
+        return any(r.name == name and r.role == role for r in self.rows)
+
+
+class _Ring:
+    """The last ``capacity`` samples of every row, for the tail of the current stretch."""
+
+    def __init__(self, rows: int, capacity: int) -> None:
+        self.data = np.full((rows, capacity), np.nan, dtype=np.float32)
+        self.capacity = capacity
+        self.count = 0
+        self.end = 0  # recording index one past the newest sample
+        self._position = 0  # where the next sample goes
+
+    def reset(self, start_index: int) -> None:
+        self.count = 0
+        self.end = start_index
+        self._position = 0
+
+    def write(self, first_index: int, rows: FloatArray) -> None:
+        if self.count and first_index > self.end:  # a gap inside the stretch: NaN over it
+            self._put(np.full((rows.shape[0], min(first_index - self.end, self.capacity)), np.nan))
+        self._put(rows)
+        self.end = first_index + rows.shape[1]
+
+    def _put(self, rows: FloatArray) -> None:
+        n = rows.shape[1]
+        if n >= self.capacity:
+            self.data[:] = rows[:, -self.capacity :]
+            self._position = 0
+            self.count = self.capacity
+            return
+        at = self._position
+        first = min(n, self.capacity - at)
+        self.data[:, at : at + first] = rows[:, :first]
+        self.data[:, : n - first] = rows[:, first:]
+        self._position = (at + n) % self.capacity
+        self.count = min(self.capacity, self.count + n)
+
+    def copy(self) -> Float32Array:
+        """The samples held, oldest first."""
+        start = (self._position - self.count) % self.capacity
+        index = (start + np.arange(self.count)) % self.capacity
+        return self.data[:, index].copy()
+
+
+class RunCollector:
+    """Takes the session's recorder calls and keeps the envelope, the window and the holds.
+
+    It stands in for ``RecordingWriter`` (the same calls); ``attach`` gives it the session's
+    configuration and calibration before the run starts."""
+
+    def __init__(
+        self,
+        n_samples: int,
+        sample_rate_hz: float,
+        *,
+        window: tuple[int, int] | None,
+        hold_capture_s: float,
+        min_hold_s: float,
+    ) -> None:
+        self.rate = sample_rate_hz
+        self.n_samples = n_samples
+        self._window = window
+        self._hold_capacity = max(1, round(hold_capture_s * sample_rate_hz))
+        self._min_hold = max(1, round(min_hold_s * sample_rate_hz))
+        self.samples_per_bin = max(1, math.ceil(n_samples / ENVELOPE_BINS))
+        self.rows: tuple[Row, ...] = ()
+        self.first_index = 0
+        self.error: RecorderError | None = None
+        self.flushed_samples = 0
+        self.holds: list[Hold] = []
+        self._pending: Block | None = None
+        self._next = 0
+
+    # -- before the run -------------------------------------------------------------------
+
+    def attach(self, session: Session) -> None:
+        config = session.config
+        source_names = session.source.channel_names
+        self._source_rows = [source_names.index(c.name) for c in config.channels]
+        cal = [session.calibration.get(c.name) for c in config.channels]
+        self._offsets = np.array([c.offset_v for c in cal])[:, None]
+        self._scales = np.array([c.scale for c in cal])[:, None]
+        rows = [
+            Row(c.name, "measured", kind_of_channel(c.sensor, c.axis), c.units)
+            for c in config.channels
+        ]
+        self._model_names: list[str] = []
+        for c in config.channels:
+            if c.sensor in ("lvdt", "spring_cell", "damper_cell"):
+                rows.append(Row(c.name, "model", kind_of_channel(c.sensor, c.axis), c.units))
+                self._model_names.append(f"model_{c.name}")
+        rows.append(Row(SPEED_TRACE, "speed", "speed", "rpm"))
+        rows.append(Row(SETPOINT_TRACE, "setpoint", "setpoint", "rpm"))
+        self.rows = tuple(rows)
+        n_rows = len(rows)
+        self._speed_row = n_rows - 2
+        self._envelope = OverviewAccumulator(
+            n_rows, self.samples_per_bin, 2, 1, np.dtype(np.float64)
+        )
+        self._env_min: list[FloatArray] = []
+        self._env_max: list[FloatArray] = []
+        self.window: Float32Array | None = None
+        if self._window is not None:
+            start, stop = self._window
+            self.window = np.full((n_rows, stop - start), np.nan, dtype=np.float32)
+        self._ring = _Ring(n_rows, self._hold_capacity)
+        self._stretch_rpm = math.nan
+        self._stretch_start = 0
+
+    # -- the recorder's interface, called by the session thread -----------------------------
+
+    def start(self) -> None:
+        return None
+
+    def submit(self, block: Block, *, timeout_s: float = 0.0) -> None:
+        self._pending = block
+
+    def submit_sim(
+        self, first_index: int, traces: Mapping[str, FloatArray], *, timeout_s: float = 0.0
+    ) -> None:
+        block = self._pending
+        if block is None or block.first_index != first_index:
+            raise RecorderError(f"model traces at {first_index} without their block")
+        self._pending = None
+        volts = block.volts[self._source_rows].astype(np.float32).astype(np.float64)
+        measured = (volts - self._offsets) * self._scales
+        n = block.n_samples
+        nan = np.full(n, np.nan)
+        model = [traces.get(name, nan) for name in self._model_names]
+        rows = np.vstack(
+            [measured, *model, traces.get(SPEED_TRACE, nan), traces.get(SETPOINT_TRACE, nan)]
+        )
+        self._take(first_index, rows)
+        self.flushed_samples = block.end_index
+
+    def add_event(self, sample_index: int, kind: str, message: str) -> None:
+        return None
+
+    def add_gap(self, first_index: int, count: int) -> None:
+        return None
+
+    def close(self) -> None:
+        self._close_stretch()
+        for lo, hi in self._envelope.finish():
+            self._env_min.append(lo)
+            self._env_max.append(hi)
+
+    # -- what it keeps ----------------------------------------------------------------------
+
+    def _take(self, first: int, rows: FloatArray) -> None:
+        if first > self._next:  # lost samples: NaN in the envelope, the stretch ends
+            self._push_envelope(np.full((rows.shape[0], first - self._next), np.nan))
+            self._close_stretch()
+        self._push_envelope(rows)
+        self._next = first + rows.shape[1]
+        if self.window is not None and self._window is not None:
+            start, stop = self._window
+            a, b = max(first, start), min(first + rows.shape[1], stop)
+            if b > a:
+                self.window[:, a - start : b - start] = rows[:, a - first : b - first]
+        self._follow_hold(first, rows)
+
+    def _push_envelope(self, rows: FloatArray) -> None:
+        for at in range(0, rows.shape[1], 1 << 16):  # a long gap in pieces
+            ((lo, hi),) = self._envelope.push(rows[:, at : at + (1 << 16)])
+            if lo.shape[1]:
+                self._env_min.append(lo)
+                self._env_max.append(hi)
+
+    def _follow_hold(self, first: int, rows: FloatArray) -> None:
+        speeds = rows[self._speed_row]
+        rpm = float(np.nanmean(speeds)) if np.isfinite(speeds).any() else math.nan
+        reference = self._stretch_rpm
+        tolerance = max(HOLD_TOLERANCE * abs(reference), HOLD_TOLERANCE_RPM)
+        if not (math.isfinite(rpm) and abs(rpm - reference) <= tolerance):
+            self._close_stretch()
+            self._stretch_rpm = rpm
+            self._stretch_start = first
+            self._ring.reset(first)
+        self._ring.write(first, rows)
+
+    def _close_stretch(self) -> None:
+        length = self._ring.end - self._stretch_start
+        rpm = self._stretch_rpm
+        if self._ring.count and length >= self._min_hold and rpm >= MIN_HOLD_RPM:
+            tail = self._ring.copy()
+            first = self._ring.end - tail.shape[1]
+            speeds = tail[self._speed_row]
+            self.holds.append(
+                Hold(
+                    self._stretch_start / self.rate,
+                    self._ring.end / self.rate,
+                    float(np.nanmean(speeds)),
+                    Stretch(first, self.rate, tail),
+                )
+            )
+        self._ring.reset(self._ring.end)
+        self._stretch_rpm = math.nan
+
+    def envelope(self) -> Envelope:
+        n = len(self.rows)
+        lo = np.concatenate(self._env_min, axis=1) if self._env_min else np.empty((n, 0))
+        hi = np.concatenate(self._env_max, axis=1) if self._env_max else np.empty((n, 0))
+        return Envelope(self.samples_per_bin, self.rate, lo, hi)
+
+
+def replay_run(
+    path: str | os.PathLike[str],
+    *,
+    config_path: str | os.PathLike[str] | None = None,
+    channel_map: Mapping[str, str] | None = None,
+    calibration: CalibrationChoice | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+    max_window_s: float = 120.0,
+    hold_capture_s: float = 5.0,
+) -> ReplayedRun:
+    """Replay the file through the session and collect it (see the module doc). Raises
+    ReplayError (a bad file or window) and ConfigError (a bad rig file)."""
+    collectors: list[RunCollector] = []
+    pending: dict[str, object] = {}
+
+    def factory(_path: Path, first_index: int) -> RecordingWriter:
+        collector = pending["collector"]
+        assert isinstance(collector, RunCollector)
+        collector.first_index = first_index
+        return collector  # type: ignore[return-value]  # the writer's interface, in memory
+
+    plan = open_replay(
+        path,
+        config_path=config_path,
+        channel_map=channel_map,
+        calibration=calibration,
+        writer_factory=factory,
+    )
+    try:
+        recording = plan.recording
+        session = plan.session
+        rate = recording.sample_rate_hz
+        n = recording.n_samples
+        duration = n / rate
+        start = 0.0 if start_s is None else start_s
+        end = duration if end_s is None else min(end_s, duration)
+        if not (math.isfinite(start) and math.isfinite(end)):
+            raise ReplayError(f"--start/--end must be finite numbers, got {start}..{end}")
+        if start < 0 or start >= duration:
+            raise ReplayError(f"--start {start:g} s: outside the recording (0 to {duration:.3f} s)")
+        if end <= start:
+            raise ReplayError(f"--end {end:g} s: must be after --start {start:g} s")
+        first, stop = recording.index_range(start, end)
+        window = (first, stop) if (stop - first) <= max_window_s * rate else None
+        collector = RunCollector(
+            n,
+            rate,
+            window=window,
+            hold_capture_s=hold_capture_s,
+            min_hold_s=session.config.session.steady_window_s,
+        )
+        collector.attach(session)
+        pending["collector"] = collector
+        collectors.append(collector)
+        result = session.run()
+        simulated = bool(recording.metadata.simulated)
+        description = recording.description
+    finally:
+        plan.recording.close()
+    return ReplayedRun(
+        file=Path(path).name,
+        description=description,
+        simulated=simulated,
+        sample_rate_hz=rate,
+        n_samples=n,
+        config=session.config,
+        rows=collector.rows,
+        envelope=collector.envelope(),
+        window=Stretch(window[0], rate, collector.window)
+        if window is not None and collector.window is not None
+        else None,
+        window_s=(start, end),
+        holds=tuple(collector.holds),
+        revolutions=tuple(session.comparison.revolutions),
+        result=result,
+        notices=plan.notices,
+    )

@@ -1,0 +1,518 @@
+"""PNG figures of a replayed recording (``rig.replay_capture.ReplayedRun``), for `hwm plot`.
+
+Every figure names the file and the time window in its title, and says SIMULATED when the
+recording came from the simulated card. Measured data is solid, the model dashed in the same
+hue (``rig.plot_style``); axes in mm, N, rpm, s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from rig.plot_style import (
+    SIMULATED_COLOUR,
+    SIMULATED_LABEL,
+    Kind,
+    Role,
+    style,
+    window_title,
+)
+from rig.replay_capture import Hold, ReplayedRun, Stretch
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+FloatArray = npt.NDArray[Any]
+
+# Time series with more points than this are drawn as a min/max band per column; a column spans
+# at least ENVELOPE_MIN_S, a few revolutions in spin, so the band is the vibration's envelope
+# rather than an aliased picture of single revolutions.
+MAX_LINE_POINTS = 20_000
+BAND_COLUMNS = 1500
+ENVELOPE_MIN_S = 0.25
+ORBIT_REVOLUTIONS = 1
+LOADCELL_REVOLUTIONS = 3
+MAX_ORBIT_PANELS = 8
+DPI = 110
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+
+
+def _title(fig: Figure, run: ReplayedRun, what: str, span: tuple[float, float]) -> None:
+    fig.suptitle(f"{what}\n{window_title(run.file, span[0], span[1], False)}", fontsize=11)
+    if run.simulated:
+        fig.text(
+            0.995,
+            0.995,
+            SIMULATED_LABEL,
+            ha="right",
+            va="top",
+            color="white",
+            fontsize=10,
+            fontweight="bold",
+            bbox={"facecolor": SIMULATED_COLOUR, "edgecolor": "none", "pad": 3},
+        )
+
+
+def _legend_pair(ax: Axes, kind: Any, label: str) -> None:
+    """A two-entry legend: the measured and the model line of one hue."""
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], **style(kind, "measured").matplotlib),
+        Line2D([], [], **style(kind, "model").matplotlib),
+    ]
+    ax.legend(
+        handles,
+        [f"{label} measured", f"{label} model"],
+        loc="upper left",
+        bbox_to_anchor=(1.0, 1.0),
+        fontsize=8,
+    )
+
+
+def _bands(
+    times: FloatArray, lows: FloatArray, highs: FloatArray, per: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(column middle times, min, max) over columns of ``per`` consecutive values."""
+    n = lows.shape[0]
+    per = max(1, per)
+    whole = (n // per) * per
+    shape = (-1, per)
+    lo = np.fmin.reduce(lows[:whole].reshape(shape), axis=1)
+    hi = np.fmax.reduce(highs[:whole].reshape(shape), axis=1)
+    t = times[:whole].reshape(shape).mean(axis=1)
+    if whole < n:
+        lo = np.append(lo, np.fmin.reduce(lows[whole:]))
+        hi = np.append(hi, np.fmax.reduce(highs[whole:]))
+        t = np.append(t, times[whole:].mean())
+    return t, lo, hi
+
+
+class _Series:
+    """One row over the figure's window: full resolution when captured, else the envelope."""
+
+    def __init__(self, run: ReplayedRun) -> None:
+        self.run = run
+        self.start, self.end = run.window_s
+        window = run.window
+        self.full = window is not None
+        if window is not None:
+            self._times = window.times_s()
+            self._data = window.data
+        else:
+            env = run.envelope
+            t = env.times_s()
+            keep = (t >= self.start) & (t < self.end)
+            self._times = t[keep]
+            self._min = env.min[:, keep]
+            self._max = env.max[:, keep]
+
+    @property
+    def as_lines(self) -> bool:
+        return self.full and self._times.shape[0] <= MAX_LINE_POINTS
+
+    def _per_column(self, step_s: float) -> int:
+        span = max(self.end - self.start, 1e-9)
+        return max(1, math.ceil(max(span / BAND_COLUMNS, ENVELOPE_MIN_S) / step_s))
+
+    def draw(self, ax: Axes, row: int, kind: Any, role: str) -> None:
+        line = style(kind, "model" if role == "model" else "measured", 0).matplotlib
+        if self.full:
+            values = self._data[row].astype(np.float64)
+            if self.as_lines:
+                ax.plot(self._times, values, **line)
+                return
+            per = self._per_column(1.0 / self.run.sample_rate_hz)
+            t, lo, hi = _bands(self._times, values, values, per)
+        else:
+            env = self.run.envelope
+            per = self._per_column(env.samples_per_bin / env.sample_rate_hz)
+            t, lo, hi = _bands(self._times, self._min[row], self._max[row], per)
+        if kind in ("speed", "setpoint"):  # a speed is one line: the middle of its band
+            ax.plot(t, 0.5 * (lo + hi), **line)
+        elif role == "model":
+            ax.plot(t, lo, **line)
+            ax.plot(t, hi, **line)
+        else:
+            ax.fill_between(t, lo, hi, color=line["color"], alpha=0.35, linewidth=0)
+            ax.plot(t, lo, **{**line, "linewidth": 0.6})
+            ax.plot(t, hi, **{**line, "linewidth": 0.6})
+
+
+def _envelope_note(series: _Series) -> str:
+    if series.as_lines:
+        return ""
+    return " (the envelope: min/max per column; a window under 2 s shows the waveform)"
+
+
+def time_figure(run: ReplayedRun) -> Figure:
+    """x and y against time, measured over model, and the speed below."""
+    series = _Series(run)
+    fig = _new_figure(11, 7.5)
+    axes = fig.subplots(3, 1, sharex=True, height_ratios=[1, 1, 0.7])
+    span = run.window_s
+    for ax, axis in zip(axes[:2], ("x", "y"), strict=True):
+        channel = run.config.lvdt(axis)
+        kind = f"displacement_{axis}"
+        if channel is None or not run.has(channel.name, "measured"):
+            ax.text(0.5, 0.5, f"no LVDT on {axis}", transform=ax.transAxes, ha="center")
+            continue
+        series.draw(ax, run.row(channel.name, "measured"), kind, "measured")
+        if run.has(channel.name, "model"):
+            series.draw(ax, run.row(channel.name, "model"), kind, "model")
+        ax.set_ylabel(f"{axis} ({channel.units})")
+        _legend_pair(ax, kind, axis)
+        ax.grid(alpha=0.3)
+    ax = axes[2]
+    series.draw(ax, run.row("speed_rpm", "speed"), "speed", "measured")
+    series.draw(ax, run.row("setpoint_rpm", "setpoint"), "setpoint", "model")
+    from matplotlib.lines import Line2D
+
+    ax.legend(
+        [
+            Line2D([], [], **style("speed").matplotlib),
+            Line2D([], [], **style("setpoint", "model").matplotlib),
+        ],
+        ["speed in use", "drive's input\n(setpoint)"],
+        loc="upper left",
+        bbox_to_anchor=(1.0, 1.0),
+        fontsize=8,
+    )
+    ax.set_ylabel("speed (rpm)")
+    ax.set_xlabel("time (s)")
+    ax.set_xlim(span[0], span[1])
+    ax.grid(alpha=0.3)
+    _title(fig, run, "Displacement, measured over model" + _envelope_note(series), span)
+    return fig
+
+
+def _revolution_span(hold_tail: Stretch, run: ReplayedRun, rpm: float, revs: int) -> slice:
+    """The last ``revs`` revolutions of a hold's captured tail."""
+    per_rev = 60.0 / max(rpm, 1e-9) * run.sample_rate_hz
+    n = hold_tail.n_samples
+    return slice(max(0, n - round(revs * per_rev)), n)
+
+
+def _hold_data(run: ReplayedRun, hold: Hold) -> Stretch:
+    """What is drawn of a hold: its part inside the requested window when that was captured at
+    full resolution, else its captured tail (its last seconds)."""
+    window = run.window
+    if window is not None:
+        rate = run.sample_rate_hz
+        a = max(round(hold.start_s * rate), window.first_index)
+        b = min(round(hold.end_s * rate), window.first_index + window.n_samples)
+        if b - a >= 16:
+            part = window.data[:, a - window.first_index : b - window.first_index]
+            return Stretch(a, rate, part)
+    return hold.tail
+
+
+def _holds_in_window(run: ReplayedRun) -> list[Hold]:
+    start, end = run.window_s
+    return [h for h in run.holds if h.end_s > start and h.start_s < end]
+
+
+def _main_hold(run: ReplayedRun) -> Hold | None:
+    """The longest steady hold in the window (the test's speed, usually)."""
+    holds = _holds_in_window(run)
+    return max(holds, key=lambda h: h.end_s - h.start_s) if holds else None
+
+
+def _no_orbit(run: ReplayedRun, hold: Hold, x_name: str, y_name: str) -> bool:
+    """The tub does not orbit at this hold (held by its dampers): measured and model orbits
+    both smaller than the session's ``min_orbit_mm`` (RMS radius)."""
+    data = hold.tail.data
+    minimum = run.config.session.min_orbit_mm
+    for role in ("measured", "model"):
+        if run.has(x_name, role) and run.has(y_name, role):
+            x = data[run.row(x_name, role)].astype(np.float64)
+            y = data[run.row(y_name, role)].astype(np.float64)
+            radius = math.sqrt(
+                float(np.nanmean((x - np.nanmean(x)) ** 2 + (y - np.nanmean(y)) ** 2))
+            )
+            if radius >= minimum:
+                return False
+    return True
+
+
+def orbit_figure(run: ReplayedRun) -> Figure | None:
+    """The orbit (x against y) at each steady hold, measured over model."""
+    lx, ly = run.config.lvdt("x"), run.config.lvdt("y")
+    if lx is None or ly is None:
+        return None
+    holds: list[Hold] = []
+    still: list[Hold] = []
+    for hold in _holds_in_window(run):
+        (still if _no_orbit(run, hold, lx.name, ly.name) else holds).append(hold)
+    if not holds:
+        return None
+    if len(holds) > MAX_ORBIT_PANELS:  # the longest ones, in time order
+        holds = sorted(
+            sorted(holds, key=lambda h: h.start_s - h.end_s)[:MAX_ORBIT_PANELS],
+            key=lambda h: h.start_s,
+        )
+    columns = min(4, len(holds))
+    rows = math.ceil(len(holds) / columns)
+    fig = _new_figure(max(3.6 * columns + 1.8, 8.0), 3.7 * rows + 1.0)
+    grid = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
+    for ax, hold in zip(grid, holds, strict=False):
+        stretch = _hold_data(run, hold)
+        span = _revolution_span(stretch, run, hold.rpm, ORBIT_REVOLUTIONS)
+        data = stretch.data[:, span]
+        for role in ("measured", "model"):
+            if not (run.has(lx.name, role) and run.has(ly.name, role)):
+                continue
+            x = data[run.row(lx.name, role)]
+            y = data[run.row(ly.name, role)]
+            ax.plot(x, y, **style("displacement_x", role).matplotlib)
+        t0, t1 = stretch.times_s()[span][[0, -1]]
+        ax.set_title(f"{hold.rpm:.0f} rpm, {t0:.1f}–{t1:.1f} s", fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"x ({lx.units})")
+        ax.set_ylabel(f"y ({ly.units})")
+        ax.grid(alpha=0.3)
+    for ax in grid[len(holds) :]:
+        ax.set_visible(False)
+    _legend_pair(grid[min(columns, len(holds)) - 1], "displacement_x", "orbit")
+    quiet = ""
+    if still:
+        speeds = ", ".join(f"{h.rpm:.0f}" for h in still)
+        quiet = f"\n(no orbit at {speeds} rpm: the tub is held by its dampers)"
+    _title(
+        fig,
+        run,
+        "Orbit at each steady hold (its last revolution), measured over model" + quiet,
+        run.window_s,
+    )
+    return fig
+
+
+def _short_stretch(run: ReplayedRun, revolutions: int) -> tuple[Stretch, slice, str] | None:
+    """What to draw waveforms from: the window when short, else the main hold's last
+    revolutions."""
+    window = run.window
+    if window is not None and window.n_samples <= 2.0 * run.sample_rate_hz:
+        return window, slice(0, window.n_samples), "the window"
+    hold = _main_hold(run)
+    if hold is None:
+        if window is not None:
+            n = min(window.n_samples, round(2.0 * run.sample_rate_hz))
+            return window, slice(window.n_samples - n, window.n_samples), "the window's end"
+        return None
+    stretch = _hold_data(run, hold)
+    span = _revolution_span(stretch, run, hold.rpm, revolutions)
+    return stretch, span, f"the {hold.rpm:.0f} rpm hold"
+
+
+def loadcell_figure(run: ReplayedRun) -> Figure | None:
+    """Every load cell, measured against the model's force, over a few revolutions."""
+    cells = [c for c in run.config.channels if c.sensor in ("spring_cell", "damper_cell")]
+    what = _short_stretch(run, LOADCELL_REVOLUTIONS)
+    if not cells or what is None:
+        return None
+    stretch, span, where = what
+    times = stretch.times_s()[span]
+    fig = _new_figure(11, 1.7 * len(cells) + 1.2)
+    axes = np.atleast_1d(fig.subplots(len(cells), 1, sharex=True, squeeze=False)).ravel()
+    for ax, cell in zip(axes, cells, strict=True):
+        kind: Kind = "spring_force" if cell.sensor == "spring_cell" else "damper_force"
+        for role in ("measured", "model"):
+            if run.has(cell.name, role):
+                values = stretch.data[run.row(cell.name, role), span]
+                ax.plot(times, values, **style(kind, role).matplotlib)
+        ax.set_ylabel(f"{cell.name}\n({cell.units})", fontsize=8)
+        _legend_pair(ax, kind, cell.name)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    t0, t1 = float(times[0]), float(times[-1])
+    _title(
+        fig, run, f"Load cells, measured vs model, over {where} ({t0:.2f}–{t1:.2f} s)", run.window_s
+    )
+    return fig
+
+
+def _binned(speeds: FloatArray, values: FloatArray, edges: FloatArray) -> tuple[FloatArray, ...]:
+    """Median of ``values`` in each speed bin that has any (bin centre, median)."""
+    centres, medians = [], []
+    which = np.digitize(speeds, edges)
+    for b in np.unique(which):
+        v = values[(which == b) & np.isfinite(values)]
+        if v.size:
+            centres.append(float(np.median(speeds[which == b])))
+            medians.append(float(np.median(v)))
+    return np.array(centres), np.array(medians)
+
+
+def runup_figure(run: ReplayedRun) -> Figure | None:
+    """Amplitude x, y and E_d per revolution against speed over the run (the run-up curve)."""
+    start, end = run.window_s
+    revs = [r for r in run.revolutions if start <= r.end_time_s <= end and r.speed_rpm > 0]
+    if len(revs) < 2:
+        return None
+    speeds = np.array([r.speed_rpm for r in revs])
+    top = float(speeds.max())
+    width = max(5.0, top / 80.0)
+    edges = np.arange(0.0, top + width, width)
+    fig = _new_figure(9, 8.5)
+    axes = fig.subplots(3, 1, sharex=True)
+    panels: list[tuple[str, Any, str, str, str]] = [
+        (
+            "amplitude x (mm)",
+            "displacement_x",
+            "amplitude_x_measured_mm",
+            "amplitude_x_model_mm",
+            "x",
+        ),
+        (
+            "amplitude y (mm)",
+            "displacement_y",
+            "amplitude_y_measured_mm",
+            "amplitude_y_model_mm",
+            "y",
+        ),
+        ("E_d per revolution (J)", "energy", "energy_measured_j", "energy_model_j", "E_d"),
+    ]
+    for ax, (label, kind, measured, model, name) in zip(axes, panels, strict=True):
+        pairs: tuple[tuple[Role, str], ...] = (("measured", measured), ("model", model))
+        for role, field in pairs:
+            values = np.array([getattr(r, field) for r in revs], dtype=np.float64)
+            c, m = _binned(speeds, values, edges)
+            line = style(kind, role).matplotlib
+            ax.plot(c, m, marker="o" if role == "measured" else None, markersize=2.5, **line)
+        ax.set_ylabel(label)
+        _legend_pair(ax, kind, name)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("drum speed (rpm)")
+    axes[-1].set_xlim(left=0)
+    _title(
+        fig,
+        run,
+        f"Run-up: per-revolution figures against speed ({len(revs)} revolutions, median per "
+        f"{width:.0f} rpm)",
+        run.window_s,
+    )
+    return fig
+
+
+def _amplitude_spectrum(values: FloatArray, rate: float) -> tuple[FloatArray, FloatArray]:
+    """Single-sided amplitude spectrum (a sine of amplitude A peaks at A), Hann window."""
+    v = values[np.isfinite(values)]
+    v = v - v.mean()
+    window = np.hanning(v.size)
+    spectrum = np.abs(np.fft.rfft(v * window)) * 2.0 / window.sum()
+    return np.fft.rfftfreq(v.size, 1.0 / rate), spectrum.astype(np.float64)
+
+
+def spectrum_figure(run: ReplayedRun) -> Figure | None:
+    """The spectrum of x and y at the main hold (or the window), the 1× spin order marked."""
+    hold = _main_hold(run)
+    lx, ly = run.config.lvdt("x"), run.config.lvdt("y")
+    if lx is None or ly is None:
+        return None
+    if hold is not None:
+        stretch, rpm = _hold_data(run, hold), hold.rpm
+        where = f"the {rpm:.0f} rpm hold"
+    elif run.window is not None:
+        stretch = run.window
+        rpm = float(np.nanmedian(stretch.data[run.row("speed_rpm", "speed")]))
+        where = "the window"
+    else:
+        return None
+    if stretch.n_samples < 64:
+        return None
+    t = stretch.times_s()
+    spin_hz = rpm / 60.0
+    fig = _new_figure(11, 6.5)
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, channel, axis in zip(axes, (lx, ly), ("x", "y"), strict=True):
+        kind: Kind = "displacement_x" if axis == "x" else "displacement_y"
+        peak = 0.0
+        for role in ("measured", "model"):
+            if run.has(channel.name, role):
+                values = stretch.data[run.row(channel.name, role)].astype(np.float64)
+                f, a = _amplitude_spectrum(values, run.sample_rate_hz)
+                ax.semilogy(f[1:], a[1:], **style(kind, role).matplotlib)
+                peak = max(peak, float(np.nanmax(a[1:])) if a.size > 1 else 0.0)
+        if peak > 0:
+            # Six decades under the largest peak: the model's noise-free floor is no information.
+            ax.set_ylim(peak * 1e-6, peak * 3.0)
+        if spin_hz > 0:
+            for order in (1, 2, 3):
+                ax.axvline(
+                    order * spin_hz,
+                    color="#444444",
+                    linestyle=":",
+                    linewidth=1.0,
+                    alpha=1.0 if order == 1 else 0.5,
+                )
+            ax.annotate(
+                f"1× spin ({spin_hz:.2f} Hz)",
+                (spin_hz, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(4, -12),
+                textcoords="offset points",
+                fontsize=8,
+            )
+        ax.set_ylabel(f"amplitude {axis} ({channel.units})")
+        _legend_pair(ax, kind, axis)
+        ax.grid(alpha=0.3)
+    top = max(6.0 * spin_hz, 10.0) if spin_hz > 0 else 50.0
+    axes[-1].set_xlim(0, min(top, run.sample_rate_hz / 2))
+    axes[-1].set_xlabel("frequency (Hz)")
+    resolution = run.sample_rate_hz / stretch.n_samples
+    _title(
+        fig,
+        run,
+        f"Spectrum of x and y over {where} ({t[0]:.1f}–{t[-1]:.1f} s, "
+        f"resolution {resolution:.2f} Hz; dotted: 1×, 2×, 3× the spin)",
+        run.window_s,
+    )
+    return fig
+
+
+FIGURES: tuple[tuple[str, Callable[[ReplayedRun], Figure | None], str], ...] = (
+    ("time", time_figure, "x and y against time"),
+    ("orbits", orbit_figure, "no steady hold in the window: no orbit figure"),
+    ("loadcells", loadcell_figure, "no load cell or no steady hold: no load-cell figure"),
+    ("runup", runup_figure, "fewer than 2 revolutions in the window: no run-up figure"),
+    ("spectrum", spectrum_figure, "no steady hold in the window: no spectrum"),
+)
+
+
+def write_figures(run: ReplayedRun, out_dir: Path, stem: str) -> tuple[list[Path], list[str]]:
+    """Every figure as ``<stem>-<name>.png`` in ``out_dir``; (paths written, notes on the ones
+    that could not be drawn)."""
+    written: list[Path] = []
+    notes: list[str] = []
+    for name, make, why_not in FIGURES:
+        fig = make(run)
+        if fig is None:
+            notes.append(why_not)
+            continue
+        path = out_dir / f"{stem}-{name}.png"
+        fig.savefig(path)
+        written.append(path)
+    return written, notes
+
+
+__all__ = [
+    "FIGURES",
+    "loadcell_figure",
+    "orbit_figure",
+    "runup_figure",
+    "spectrum_figure",
+    "time_figure",
+    "write_figures",
+]

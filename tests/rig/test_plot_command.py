@@ -1,0 +1,140 @@
+"""`hwm plot`: the figures of a recording, their titles and axes, and bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+import pytest
+
+from rig.cli import main
+from rig.replay_capture import ReplayedRun, replay_run
+from rig.run_figures import (
+    loadcell_figure,
+    orbit_figure,
+    runup_figure,
+    spectrum_figure,
+    time_figure,
+)
+from tests.rig.plot_support import make_recording, make_tdms
+
+matplotlib.use("Agg")
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_recording(tmp_path_factory.mktemp("plot") / "run.h5")
+
+
+@pytest.fixture(scope="module")
+def whole(recording: Path) -> ReplayedRun:
+    return replay_run(recording)
+
+
+def test_plot_writes_every_figure_and_prints_the_paths(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plot", str(recording), "--out", str(tmp_path / "figs")]) == 0
+    printed = capsys.readouterr().out.split()
+    names = ["time", "orbits", "loadcells", "runup", "spectrum"]
+    expected = [str(tmp_path / "figs" / f"run-{n}.png") for n in names]
+    assert printed == expected
+    for path in expected:
+        assert Path(path).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _texts(fig: object) -> str:
+    from matplotlib.figure import Figure
+
+    assert isinstance(fig, Figure)
+    parts = [t.get_text() for t in fig.texts]
+    if fig._suptitle is not None:
+        parts.append(fig._suptitle.get_text())
+    for ax in fig.axes:
+        parts += [ax.get_title(), ax.get_xlabel(), ax.get_ylabel()]
+    return "\n".join(parts)
+
+
+def test_titles_name_the_file_the_window_and_simulated(recording: Path) -> None:
+    run = replay_run(recording, start_s=4.0, end_s=5.5)
+    for make in (time_figure, orbit_figure, loadcell_figure, runup_figure, spectrum_figure):
+        text = _texts(make(run))
+        assert "run.h5, 4.0–5.5 s" in text, make.__name__
+        assert "SIMULATED" in text, make.__name__
+
+
+def test_axes_are_in_engineering_units(whole: ReplayedRun) -> None:
+    run = whole
+    time_text = _texts(time_figure(run))
+    assert "x (mm)" in time_text and "y (mm)" in time_text
+    assert "speed (rpm)" in time_text and "time (s)" in time_text
+    assert "(N)" in _texts(loadcell_figure(run))
+    runup = _texts(runup_figure(run))
+    assert "amplitude x (mm)" in runup and "(J)" in runup and "drum speed (rpm)" in runup
+    assert "frequency (Hz)" in _texts(spectrum_figure(run))
+
+
+def test_the_spectrum_marks_the_spin_order_at_the_hold_speed(whole: ReplayedRun) -> None:
+    run = whole
+    fig = spectrum_figure(run)
+    assert fig is not None
+    lines = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == ":"]
+    assert lines, "no order lines"
+    first_order = min(float(ln.get_xdata()[0]) for ln in lines)
+    assert first_order == pytest.approx(400.0 / 60.0, rel=0.01)
+    # the measured spectrum's peak sits at that order
+    measured = fig.axes[0].get_lines()[0]
+    f, a = measured.get_xdata(), measured.get_ydata()
+    assert f[a.argmax()] == pytest.approx(400.0 / 60.0, abs=0.5)
+
+
+def test_a_window_with_no_hold_says_which_figures_it_skipped(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert (
+        main(["plot", str(recording), "--out", str(tmp_path), "--start", "0", "--end", "0.5"]) == 0
+    )
+    out = capsys.readouterr().out
+    assert "note: no steady hold in the window: no orbit figure" in out
+    assert str(tmp_path / "run-time.png") in out
+
+
+def test_a_tdms_file_is_plotted_with_the_bundled_rig_file(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    tdms = make_tdms(recording, tmp_path / "lab.tdms")
+    assert main(["plot", str(tdms), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert str(tmp_path / "lab-time.png") in out
+    assert str(tmp_path / "lab-orbits.png") in out
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--start", "3", "--end", "2"], "--end 2: must be after --start 3"),
+        (["--start", "100"], "outside the recording"),
+    ],
+)
+def test_bad_windows_are_one_line_and_exit_2(
+    recording: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    extra: list[str],
+    message: str,
+) -> None:
+    assert main(["plot", str(recording), "--out", str(tmp_path), *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert err.count("\n") == 1
+
+
+def test_a_missing_file_and_an_out_that_is_a_file_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plot", str(tmp_path / "nothing.h5")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["plot", str(tmp_path / "nothing.h5"), "--out", str(blocker)]) == 2
+    assert "not a folder" in capsys.readouterr().err

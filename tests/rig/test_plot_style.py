@@ -1,0 +1,43 @@
+"""One look for every picture: a hue per quantity kind, measured solid, model dashed."""
+
+from __future__ import annotations
+
+import re
+from typing import get_args
+
+from rig.plot_style import Kind, hue, kind_of_channel, style, window_title
+
+
+def test_measured_and_model_share_a_hue_and_differ_by_the_line() -> None:
+    for kind in get_args(Kind):
+        measured, model = style(kind, "measured"), style(kind, "model")
+        assert measured.colour == model.colour
+        assert not measured.dashed
+        assert model.dashed
+        assert model.matplotlib["linestyle"] == "--"
+        assert measured.matplotlib["linestyle"] == "-"
+
+
+def test_every_kind_has_its_own_colour() -> None:
+    colours = [hue(kind) for kind in get_args(Kind)]
+    assert len(set(colours)) == len(colours)
+    assert all(re.fullmatch(r"#[0-9a-fA-F]{6}", c) for c in colours)
+
+
+def test_several_cells_of_one_kind_get_distinct_shades() -> None:
+    shades = [hue("damper_force", i) for i in range(5)]
+    assert len(set(shades)) == 5
+    assert shades[0] == hue("damper_force")
+
+
+def test_channels_map_to_their_kind() -> None:
+    assert kind_of_channel("lvdt", "x") == "displacement_x"
+    assert kind_of_channel("lvdt", "y") == "displacement_y"
+    assert kind_of_channel("spring_cell") == "spring_force"
+    assert kind_of_channel("damper_cell") == "damper_force"
+    assert kind_of_channel("voltage") == "voltage"
+
+
+def test_a_title_says_simulated_only_when_it_is() -> None:
+    assert window_title("run.h5", 0.0, 60.0, True) == "run.h5, 0.0–60.0 s — SIMULATED"
+    assert "SIMULATED" not in window_title("run.h5", 0.0, 60.0, False)
