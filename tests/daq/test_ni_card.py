@@ -532,18 +532,6 @@ def test_open_card_on_a_real_device_validates_against_the_limits_it_reports(
         source.stop()
 
 
-@pytest.mark.hardware
-def test_a_real_device_lists_and_reports_limits() -> None:
-    try:
-        devices = list_ni_devices()
-    except DriverMissingError:
-        pytest.skip("the NI-DAQmx driver is not installed")
-    if not devices:
-        pytest.skip("no NI device attached")
-    spec = read_device_spec(devices[0].name)
-    assert spec.ai_max_multi_channel_rate_hz > 0
-
-
 def _real_reader(reader_class: Any, n_channels: int, fill: Any) -> Any:
     """A real nidaqmx reader over an interpreter autospec, as nidaqmx's own unit tests do: the
     package's array-shape checks and argument passing run, only the C library is replaced."""
