@@ -39,6 +39,7 @@ from daq.errors import (
     DaqError,
     DaqOverflowError,
     DaqTimeoutError,
+    DeviceInUseError,
     DeviceLostError,
     DriverMissingError,
 )
@@ -84,6 +85,7 @@ __all__ = [
     "DaqError",
     "DaqOverflowError",
     "DaqTimeoutError",
+    "DeviceInUseError",
     "DeviceListing",
     "DeviceLostError",
     "DeviceSpec",

@@ -16,9 +16,18 @@ def daqmx_default_buffer_size(sample_rate_hz: float) -> int:
     return 1_000_000
 
 
+BUFFER_SECONDS = 4.0
+"""How long the card can hold its samples when the program is late reading them: a pause of the
+PC (antivirus scan, a busy disk) shorter than this loses nothing."""
+
+
 def buffer_size_for(sample_rate_hz: float, block_size: int) -> int:
-    """At least the DAQmx default and at least two blocks, rounded up to a whole multiple of the
-    block size: DAQmx's every-N-samples event is only well defined when the buffer holds a whole
-    number of N-sample blocks."""
-    wanted = max(daqmx_default_buffer_size(sample_rate_hz), 2 * block_size)
+    """At least ``BUFFER_SECONDS`` of samples, the DAQmx default and two blocks, rounded up to a
+    whole multiple of the block size: DAQmx's every-N-samples event is only well defined when the
+    buffer holds a whole number of N-sample blocks."""
+    wanted = max(
+        daqmx_default_buffer_size(sample_rate_hz),
+        math.ceil(BUFFER_SECONDS * sample_rate_hz),
+        2 * block_size,
+    )
     return math.ceil(wanted / block_size) * block_size

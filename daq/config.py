@@ -37,6 +37,9 @@ class SpeedInput:
     counted on the AI sample clock; the row holds the measured pulse frequency in Hz (see
     daq/tach.py), 0 while no pulse arrives within ``1/min_frequency_hz``. ``max_frequency_hz`` is
     the fastest pulse rate expected, for the session's plausibility checks.
+    ``input_terminal``: the PFI the tach is wired to ("PFI8"), None for the counter's default
+    source; ``filter_min_pulse_s``: the counter's digital filter, pulses shorter than this are
+    ignored (None: no filter).
     ``kind="monitor"``: the drive's analog speed monitor on an AI channel, the row holds volts;
     ``volts_per_rpm`` is the drive's monitor scale (kept here so calibration can use it).
     """
@@ -51,6 +54,8 @@ class SpeedInput:
     terminal: Terminal = "differential"
     range_v: float = 10.0
     volts_per_rpm: float = 0.01
+    input_terminal: str | None = None
+    filter_min_pulse_s: float | None = None
 
     def analog_channel(self) -> AnalogInputChannel | None:
         """The AI channel a speed monitor occupies; None for a tach (it uses a counter)."""

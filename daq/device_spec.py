@@ -38,6 +38,18 @@ class DeviceSpec:
     counters: tuple[str, ...]
     counter_bits: int
     source: str = "spec"
+    ai_timebase_hz: float = 20e6
+    pfi_lines: int = 16
+    """The AI sample clock's timebase: the clock runs at this over a whole divisor."""
+
+    def coerced_ai_rate_hz(self, requested_hz: float) -> float:
+        """The rate DAQmx really runs the AI sample clock at for ``requested_hz``: the timebase
+        over the whole divisor at or below the exact one, so never slower than asked (3000 S/s
+        on 20 MHz: divisor 6666, 3000.30 S/s; not 6667, 2999.85 S/s)."""
+        exact = self.ai_timebase_hz / requested_hz
+        # A rate that divides the timebase exactly must not lose its divisor to rounding.
+        divisor = max(1, math.floor(exact * (1 + 1e-12)))
+        return self.ai_timebase_hz / divisor
 
     def differential_partner(self, physical_channel: str) -> str | None:
         """The negative input of a differential channel, None when it cannot be differential."""

@@ -13,7 +13,8 @@ class DaqConfigurationError(DaqError, ValueError):
 
 
 class DaqOverflowError(DaqError):
-    """Samples were lost because the consumer did not keep up (DAQmx -200279 or -200361)."""
+    """Samples were lost: the consumer or the USB transfer did not keep up (DAQmx -200279,
+    -200361, -200010, -200141, -200714, -50410)."""
 
     def __init__(self, message: str, first_lost_index: int | None = None) -> None:
         super().__init__(message)
@@ -22,6 +23,11 @@ class DaqOverflowError(DaqError):
 
 class DeviceLostError(DaqError):
     """The card went away during the run (USB unplugged, power lost)."""
+
+
+class DeviceInUseError(DaqError):
+    """Another program holds the device's resources (DAQmx -50103, -200022): an NI MAX test
+    panel, LabVIEW, another hwm. Raised when the tasks are committed, before anything starts."""
 
 
 class DaqTimeoutError(DaqError):

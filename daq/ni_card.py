@@ -36,6 +36,7 @@ from daq.errors import (
     DaqError,
     DaqOverflowError,
     DaqTimeoutError,
+    DeviceInUseError,
     DeviceLostError,
     DriverMissingError,
 )
@@ -53,8 +54,15 @@ DRIVER_SWITCH = "HWM_NI_DRIVER"
 installed: the test suite sets it, so no default test (nor a program it starts) can reach a real
 card on the rig's PC."""
 
-OVERFLOW_CODES = frozenset({-200279, -200361})
-DEVICE_LOST_CODES = frozenset({-201003, -200045, -50808, -201190, -200324, -50405})
+# Samples lost: the buffer overwritten (-200279), the FIFO overflowed (-200361, -200010), the
+# counter's data overwritten (-200141), the driver unable to keep up over USB (-200714, -50410).
+OVERFLOW_CODES = frozenset({-200279, -200361, -200141, -200010, -200714, -50410})
+# The device gone: unplugged, powered off, or no longer answering on USB (also mid-route).
+DEVICE_LOST_CODES = frozenset(
+    {-201003, -200045, -50808, -201190, -200324, -50405, -88709, -89130, -50300}
+)
+# Another program holds the device's resources (an NI MAX test panel, LabVIEW, another hwm).
+DEVICE_IN_USE_CODES = frozenset({-50103, -200022})
 TIMEOUT_CODES = frozenset({-200284})
 
 
@@ -94,14 +102,36 @@ def map_daqmx_error(error: BaseException, context: str) -> DaqError:
         return DriverMissingError(f"{context}: {DRIVER_HELP}")
     code = getattr(error, "error_code", None)
     first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-    message = f"{context}: {first_line} (DAQmx error {code})" if code else f"{context}: {error!r}"
+    if not code:
+        return DaqError(f"{context}: {error!r}")
+    return error_for_code(int(code), f"{context}: {first_line}")
+
+
+def error_for_code(code: int, message: str) -> DaqError:
+    """The typed error for a DAQmx status ``code`` (a done event's status has no exception)."""
+    text = f"{message} (DAQmx error {code})"
     if code in OVERFLOW_CODES:
-        return DaqOverflowError(message)
+        return DaqOverflowError(text)
     if code in DEVICE_LOST_CODES:
-        return DeviceLostError(message)
+        return DeviceLostError(text)
+    if code in DEVICE_IN_USE_CODES:
+        return DeviceInUseError(
+            f"{text}: the device is in use by another program (an NI MAX test panel, LabVIEW, "
+            "another hwm); close it and try again"
+        )
     if code in TIMEOUT_CODES:
-        return DaqTimeoutError(message)
-    return DaqError(message)
+        return DaqTimeoutError(text)
+    return DaqError(text)
+
+
+def daqmx_error_name(code: int) -> str:
+    """DAQmx's name for a status code ("SAMPLES_NO_LONGER_AVAILABLE"), or the number."""
+    try:
+        from nidaqmx.error_codes import DAQmxErrors
+
+        return str(DAQmxErrors(code).name)
+    except Exception:  # an unknown code (a newer driver) is still reported, by its number
+        return f"status {code}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,6 +208,7 @@ class NidaqmxCard:
         self._ready = threading.Condition()
         self._read_lock = threading.Lock()
         self._failure: DaqError | None = None
+        self._failure_raised = False
         self._next_index = 0
         self._done = False
         self._draining = False
@@ -207,7 +238,9 @@ class NidaqmxCard:
         }
         dev = self.device_name
         try:
-            self._ai_task = nidaqmx.Task(f"hwm-ai-{dev}")
+            # Unnamed tasks: DAQmx names them itself, so a task a lost device left behind never
+            # collides with the next run's (-200089, a fixed name taken).
+            self._ai_task = nidaqmx.Task()
             for channel in self.config.analog_channels:
                 # Pass the range and terminal explicitly: DAQmx defaults to ±5 V and to the
                 # device's default terminal configuration.
@@ -226,29 +259,30 @@ class NidaqmxCard:
                 sample_mode=constants.AcquisitionType.CONTINUOUS,
                 samps_per_chan=self.buffer_size,
             )
-            # DAQmx runs the clock at a rate its timebase divides down to (20 MHz / an integer
-            # on M Series: 3000 S/s becomes 2999.85 S/s); blocks carry the rate really used,
-            # or an hour's recording would be 0.2 s off.
-            coerced = float(self._ai_task.timing.samp_clk_rate)
-            if math.isfinite(coerced) and coerced > 0:
-                self._rate = coerced
             self._ai_task.in_stream.input_buf_size = self.buffer_size
             self._ai_reader = nidaqmx.stream_readers.AnalogMultiChannelReader(
                 self._ai_task.in_stream
             )
             speed = self.config.speed_input
             if speed is not None and speed.kind == "tach":
-                self._ci_task = nidaqmx.Task(f"hwm-tach-{dev}")
+                self._ci_task = nidaqmx.Task()
                 # Buffered edge counting latched on the AI sample clock: the counts share the AI
                 # time base and are decoded into a frequency (daq/tach.py explains why not a
                 # sample-clocked frequency measurement).
-                self._ci_task.ci_channels.add_ci_count_edges_chan(
+                channel = self._ci_task.ci_channels.add_ci_count_edges_chan(
                     f"{dev}/{speed.counter}",
                     name_to_assign_to_channel=speed.name,
                     edge=constants.Edge.RISING,
                     initial_count=0,
                     count_direction=constants.CountDirection.COUNT_UP,
                 )
+                if speed.input_terminal is not None:
+                    # The tach wired to another PFI than the counter's default source.
+                    channel.ci_count_edges_term = f"/{dev}/{speed.input_terminal}"
+                if speed.filter_min_pulse_s is not None:
+                    # Pulses shorter than this are noise (a relay's bounce, a VFD's spikes).
+                    channel.ci_count_edges_dig_fltr_enable = True
+                    channel.ci_count_edges_dig_fltr_min_pulse_width = speed.filter_min_pulse_s
                 self._ci_task.timing.cfg_samp_clk_timing(
                     self._rate,
                     source=f"/{dev}/ai/SampleClock",
@@ -256,12 +290,31 @@ class NidaqmxCard:
                     samps_per_chan=self.buffer_size,
                 )
                 self._ci_task.in_stream.input_buf_size = self.buffer_size
-                self._tach = TachDecoder(self._rate, speed.min_frequency_hz)
                 self._ci_reader = nidaqmx.stream_readers.CounterReader(self._ci_task.in_stream)
-            # Registered before start(), as DAQmx requires.
+            # Registered before start(), as DAQmx requires. The done event is how a task that
+            # DAQmx stopped in the background (an overflow, a USB unplug) says why: without it
+            # the every-N events just stop and the error waits unseen in the task.
             self._ai_task.register_every_n_samples_acquired_into_buffer_event(
                 self._block, self._on_samples
             )
+            for task, role in ((self._ai_task, "analog inputs"), (self._ci_task, "tach counter")):
+                if task is not None:
+                    task.register_done_event(self._done_callback(role))
+            # Committed now, so a route or resource the device refuses (the tach on the AI
+            # clock, a channel a test panel holds) fails here, before the drive is enabled.
+            commit = constants.TaskMode.TASK_COMMIT
+            self._ai_task.control(commit)
+            if self._ci_task is not None:
+                self._ci_task.control(commit)
+            # DAQmx runs the clock at the timebase over a whole divisor, never below the rate
+            # asked (20 MHz on M Series: 3000 S/s runs at 20e6 / 6666 = 3000.30 S/s), known
+            # for sure once committed; blocks carry the rate really used, or an hour's
+            # recording would be 0.4 s off.
+            coerced = float(self._ai_task.timing.samp_clk_rate)
+            if math.isfinite(coerced) and coerced > 0:
+                self._rate = coerced
+            if speed is not None and self._ci_task is not None:
+                self._tach = TachDecoder(self._rate, speed.min_frequency_hz)
         except DaqError:
             raise
         except Exception as error:
@@ -317,19 +370,53 @@ class NidaqmxCard:
             if self._queue:
                 return self._queue.popleft()
             if self._failure is not None:
+                self._failure_raised = True
                 raise self._failure
             if self._finished:
                 return None
+        self._raise_why_the_tasks_stopped()
         raise DaqTimeoutError(
             f"no block from {self.device_name} within {timeout_s:g} s (next sample "
             f"{self._next_index})"
         )
 
+    def _raise_why_the_tasks_stopped(self) -> None:
+        """On a timeout, the real error if DAQmx stopped a task (its code, not "stalled")."""
+        for task, role in ((self._ai_task, "analog inputs"), (self._ci_task, "tach counter")):
+            if task is None:
+                continue
+            try:
+                done = bool(task.is_task_done())
+            except Exception as error:  # DAQmx reports a task stopped by an error this way
+                failure = map_daqmx_error(error, f"the {role} of {self.device_name} stopped")
+                self._fail(failure)
+                self._failure_raised = True
+                raise failure from error
+            if done:
+                failure = DaqError(
+                    f"the {role} of {self.device_name} stopped by themselves at sample "
+                    f"{self._next_index} (DAQmx gave no error)"
+                )
+                self._fail(failure)
+                self._failure_raised = True
+                raise failure
+
     def drain(self) -> list[Block]:
-        """The queued blocks and the samples still in the driver's buffer, read now."""
+        """The queued blocks and the samples still in the driver's buffer, read now; once every
+        good block is handed over, a failure no ``read_block`` has raised yet (an overflow
+        pending when the run was stopped) is raised, once: a gap is never silent. Call it until
+        it returns an empty list."""
         if self._drained is not None:
             drained, self._drained = self._drained, []
-            return drained
+        else:
+            drained = self._drain_now()
+        if not drained:
+            self._raise_pending_failure()
+        return drained
+
+    def _drain_now(self) -> list[Block]:
+        """What is queued and what the driver still holds, as blocks; never raises (a failure
+        reading it is stored, for ``drain()`` to raise after the good blocks)."""
         if self._state == "running":
             with self._read_lock:
                 self._draining = True
@@ -347,11 +434,18 @@ class NidaqmxCard:
             self._queue.clear()
         return blocks
 
+    def _raise_pending_failure(self) -> None:
+        with self._ready:
+            failure = self._failure if not self._failure_raised else None
+            self._failure_raised = True
+        if failure is not None:
+            raise failure
+
     def stop(self) -> None:
         """Drain (kept for ``drain()``), stop and release the tasks, outputs to the safe state."""
         try:
             if self._state == "running" and self._drained is None:
-                self._drained = self.drain()
+                self._drained = self._drain_now()
         finally:
             self._state = "stopped"
             self._close_tasks()
@@ -374,6 +468,25 @@ class NidaqmxCard:
         except BaseException as error:  # nothing may escape into the driver
             self._fail(map_daqmx_error(error, f"reading {self.device_name}"))
         return 0
+
+    def _done_callback(self, role: str) -> Any:
+        def on_done(task_handle: object, status: int, callback_data: object) -> int:
+            # On a DAQmx thread, like the every-N callback: nothing may escape.
+            try:
+                if status < 0:
+                    name = daqmx_error_name(status)
+                    self._fail(
+                        error_for_code(
+                            status,
+                            f"the {role} of {self.device_name} were stopped by DAQmx at sample "
+                            f"{self._next_index}: {name}",
+                        )
+                    )
+            except BaseException as error:
+                self._fail(map_daqmx_error(error, f"the {role} of {self.device_name} stopped"))
+            return 0
+
+        return on_done
 
     def _read_ai(self, n: int) -> None:
         # A fresh array per block: it becomes the Block's data and goes to the consumer, so
@@ -477,22 +590,25 @@ class NidaqmxOutputs:
         constants = nidaqmx.constants
         try:
             if self._setpoint is not None:
-                self._ao_task = nidaqmx.Task(f"hwm-ao-{device_name}")
+                self._ao_task = nidaqmx.Task()
                 self._ao_task.ao_channels.add_ao_voltage_chan(
                     f"{device_name}/{self._setpoint.physical_channel}",
                     min_val=0.0,
                     max_val=self._setpoint.max_volts,
                     units=constants.VoltageUnits.VOLTS,
                 )
+                # Committed (its line reserved) now, so a test panel holding it fails here.
+                self._ao_task.control(constants.TaskMode.TASK_COMMIT)
                 self._ao_writer = nidaqmx.stream_writers.AnalogSingleChannelWriter(
                     self._ao_task.out_stream, auto_start=True
                 )
             if self._enable_line is not None:
-                self._do_task = nidaqmx.Task(f"hwm-do-{device_name}")
+                self._do_task = nidaqmx.Task()
                 self._do_task.do_channels.add_do_chan(
                     f"{device_name}/{self._enable_line.line}",
                     line_grouping=constants.LineGrouping.CHAN_PER_LINE,
                 )
+                self._do_task.control(constants.TaskMode.TASK_COMMIT)
                 self._do_writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
                     self._do_task.out_stream, auto_start=True
                 )

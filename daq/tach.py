@@ -25,7 +25,9 @@ class TachDecoder:
     def __init__(self, sample_rate_hz: float, min_frequency_hz: float) -> None:
         self._rate = sample_rate_hz
         self._timeout_samples = sample_rate_hz / min_frequency_hz
-        self._last_count = np.uint32(0)  # the counter's initial count
+        # The first latched count is the baseline, not the counter's initial 0: edges before the
+        # first AI clock edge (the tach spinning while the task starts) are not a first "rise".
+        self._last_count: np.uint32 | None = None
         self._last_edge = _NO_EDGE  # sample index of the last rise
         self._held_hz = 0.0
 
@@ -34,7 +36,7 @@ class TachDecoder:
         n = counts.shape[0]
         # uint32 differences wrap correctly across the 32-bit counter's rollover.
         previous = np.empty(n, dtype=np.uint32)
-        previous[0] = self._last_count
+        previous[0] = counts[0] if self._last_count is None else self._last_count
         previous[1:] = counts[:-1]
         deltas = (counts - previous).astype(np.int64)
         rises = np.flatnonzero(deltas > 0)

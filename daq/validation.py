@@ -65,6 +65,10 @@ def _check_channel(channel: AnalogInputChannel, spec: DeviceSpec, owners: dict[s
         owners[input_name] = owner
 
 
+MAX_COUNTER_FILTER_S = 2.56e-3
+"""The M Series counters' longest digital filter (minimum pulse width)."""
+
+
 def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
     """Raise DaqConfigurationError for the first thing ``spec``'s card cannot do."""
     card = spec.product_type
@@ -129,6 +133,21 @@ def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
             raise DaqConfigurationError(
                 f"speed_input {speed.name!r}: frequency span {speed.min_frequency_hz:g}–"
                 f"{speed.max_frequency_hz:g} Hz must satisfy 0 < min < max"
+            )
+        pfis = tuple(f"PFI{i}" for i in range(spec.pfi_lines))
+        if speed.input_terminal is not None and speed.input_terminal not in pfis:
+            raise DaqConfigurationError(
+                f"speed_input {speed.name!r}: input_terminal {speed.input_terminal!r} is not a "
+                f"PFI line of a {card} (PFI0–PFI{spec.pfi_lines - 1})"
+            )
+        pulse = speed.filter_min_pulse_s
+        # The filter must pass the fastest real pulse train: half its period is its pulse.
+        longest = min(MAX_COUNTER_FILTER_S, 0.5 / speed.max_frequency_hz)
+        if pulse is not None and not (math.isfinite(pulse) and 0 < pulse <= longest):
+            raise DaqConfigurationError(
+                f"speed_input {speed.name!r}: filter_min_pulse_s {pulse:g} must be in (0, "
+                f"{longest:g}] s (the counter's longest filter, and half the period at "
+                f"max_frequency_hz {speed.max_frequency_hz:g} Hz)"
             )
 
     if speed is not None and speed.kind == "monitor" and not speed.volts_per_rpm > 0:

@@ -12,10 +12,12 @@ from typing import Any
 from unittest import mock
 
 import nidaqmx
+import nidaqmx.constants
 import nidaqmx.stream_readers
 import nidaqmx.stream_writers
 import nidaqmx.system
 import nidaqmx.task
+import nidaqmx.task.channels
 from nidaqmx.system._collections.physical_channel_collection import PhysicalChannelCollection
 from nidaqmx.task.collections import (
     AIChannelCollection,
@@ -24,6 +26,7 @@ from nidaqmx.task.collections import (
     DOChannelCollection,
 )
 
+from daq.device_spec import USB_6251
 from daq.ni_card import DRIVER_SWITCH
 
 # The real class, kept before any test patches ``nidaqmx.Task``.
@@ -90,49 +93,102 @@ def make_device(
 
 @dataclass
 class FakeDriver:
-    """The tasks the backend created, by name prefix, and the reader/writer class mocks."""
+    """The tasks the backend created, by role ("ai", "tach", "ao", "do": which channel they got,
+    as the backend leaves them unnamed), and the reader/writer class mocks."""
 
     tasks: dict[str, Any] = field(default_factory=dict)
+    created: list[Any] = field(default_factory=list)
     ai_reader: Any = None
     counter_reader: Any = None
     analog_writer: Any = None
     digital_writer: Any = None
     manager: mock.Mock = field(default_factory=mock.Mock)
-    coerce_rate: Callable[[float], float] = float
+    coerce_rate: Callable[[float], float] = USB_6251.coerced_ai_rate_hz
+    channels: dict[str, Any] = field(default_factory=dict)
+    """The channel object each role's add_*_chan returned (spec_set: a misspelt property fails)."""
+    refuse: dict[str, Exception] = field(default_factory=dict)
+    """What the driver raises for a call, by method name ("add_ai_voltage_chan", "control")."""
 
-    def task(self, prefix: str) -> Any:
-        (name,) = [n for n in self.tasks if n.startswith(prefix)]
-        return self.tasks[name]
+    def task(self, role: str) -> Any:
+        return self.tasks[role]
 
     def callback(self) -> Callable[[object, int, int, object], int]:
-        call = self.task("hwm-ai").register_every_n_samples_acquired_into_buffer_event.call_args
+        call = self.task("ai").register_every_n_samples_acquired_into_buffer_event.call_args
         return call.args[1]
+
+    def done_callback(self, role: str) -> Callable[[object, int, object], int]:
+        return self.task(role).register_done_event.call_args.args[0]
+
+
+_ROLES = {
+    "ai_channels": ("add_ai_voltage_chan", "ai", nidaqmx.task.channels.AIChannel),
+    "ci_channels": ("add_ci_count_edges_chan", "tach", nidaqmx.task.channels.CIChannel),
+    "ao_channels": ("add_ao_voltage_chan", "ao", nidaqmx.task.channels.AOChannel),
+    "do_channels": ("add_do_chan", "do", nidaqmx.task.channels.DOChannel),
+}
 
 
 @contextmanager
 def fake_driver() -> Iterator[FakeDriver]:
     driver = FakeDriver()
 
-    def new_task(new_task_name: str = "", **_: object) -> Any:
-        task = make_task()
-        driver.tasks[new_task_name] = task
+    def label(task: Any, role: str) -> None:
+        if role in driver.tasks:
+            return
+        driver.tasks[role] = task
         # One manager records the order of calls across tasks (counter armed before AI, the
         # callback registered before start, the drain read before stop).
         for action in (
             "start",
             "stop",
             "close",
+            "control",
             "register_every_n_samples_acquired_into_buffer_event",
+            "register_done_event",
         ):
-            driver.manager.attach_mock(getattr(task, action), f"{new_task_name}.{action}")
+            driver.manager.attach_mock(getattr(task, action), f"{role}.{action}")
+
+    def new_task(new_task_name: str = "", **_: object) -> Any:
+        task = make_task()
+        task.is_task_done.return_value = False
+        driver.created.append((new_task_name, task))
+        for collection, (method, role, channel_class) in _ROLES.items():
+            channel = mock.create_autospec(channel_class, instance=True, spec_set=True)
+
+            def add(
+                *args: object,
+                _role: str = role,
+                _channel: Any = channel,
+                _method: str = method,
+                **kw: object,
+            ) -> Any:
+                if (refusal := driver.refuse.get(_method)) is not None:
+                    raise refusal
+                label(task, _role)
+                driver.channels.setdefault(_role, _channel)
+                return _channel
+
+            getattr(getattr(task, collection), method).side_effect = add
         timing = task.timing
 
         def configure_clock(rate: float, **__: object) -> None:
-            # DAQmx coerces the rate to one its timebase can divide down to; reading
-            # samp_clk_rate afterwards gives the rate the card really runs at.
-            timing.samp_clk_rate = driver.coerce_rate(rate)
+            timing.samp_clk_rate = rate
+
+        def control(action: object) -> None:
+            # DAQmx settles the clock's divisor when the task is verified or committed: only
+            # then does samp_clk_rate give the rate the card really runs at.
+            if (refusal := driver.refuse.get("control")) is not None:
+                raise refusal
+            if (
+                action == nidaqmx.constants.TaskMode.TASK_COMMIT
+                and timing.cfg_samp_clk_timing.called
+            ):
+                timing.samp_clk_rate = driver.coerce_rate(
+                    timing.cfg_samp_clk_timing.call_args.args[0]
+                )
 
         timing.cfg_samp_clk_timing.side_effect = configure_clock
+        task.control.side_effect = control
         return task
 
     task_class = mock.create_autospec(REAL_TASK, side_effect=new_task)

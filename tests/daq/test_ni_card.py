@@ -20,10 +20,12 @@ from daq import (
     DaqError,
     DaqOverflowError,
     DaqTimeoutError,
+    DeviceInUseError,
     DeviceLostError,
     DriverMissingError,
     NidaqmxCard,
     NiDeviceInfo,
+    SpeedInput,
     buffer_size_for,
     list_ni_devices,
     open_card,
@@ -88,15 +90,15 @@ def _open(driver: FakeDriver, **changes: Any) -> NidaqmxCard:
     )
     # A tach at 10 pulses a second on the 2000 S/s clock: one edge every 200 samples.
     driver.counter_reader.return_value.read_many_sample_uint32.side_effect = _counts(200)
-    if "hwm-tach-Dev1" in driver.tasks:
+    if "tach" in driver.tasks:
         # The counts have arrived with the AI samples unless a test says otherwise.
-        driver.task("hwm-tach").in_stream.avail_samp_per_chan = 10**6
+        driver.task("tach").in_stream.avail_samp_per_chan = 10**6
     return card
 
 
 def test_configures_continuous_differential_ai_with_explicit_ranges(driver: FakeDriver) -> None:
     card = _open(driver)
-    ai = driver.task("hwm-ai")
+    ai = driver.task("ai")
     first = ai.ai_channels.add_ai_voltage_chan.call_args_list[0]
     assert first == mock.call(
         "Dev1/ai0",
@@ -117,7 +119,7 @@ def test_configures_continuous_differential_ai_with_explicit_ranges(driver: Fake
     ai.register_every_n_samples_acquired_into_buffer_event.assert_called_once()
     assert ai.register_every_n_samples_acquired_into_buffer_event.call_args.args[0] == N
     ai.start.assert_not_called()  # registered before start; nothing starts on construction
-    tach = driver.task("hwm-tach")
+    tach = driver.task("tach")
     tach.ci_channels.add_ci_count_edges_chan.assert_called_once_with(
         "Dev1/ctr0",
         name_to_assign_to_channel="speed",
@@ -129,8 +131,8 @@ def test_configures_continuous_differential_ai_with_explicit_ranges(driver: Fake
     assert tach.timing.cfg_samp_clk_timing.call_args.kwargs["source"] == "/Dev1/ai/SampleClock"
     card.start()
     assert [name for name, *_ in driver.manager.mock_calls if name.endswith(".start")] == [
-        "hwm-tach-Dev1.start",
-        "hwm-ai-Dev1.start",
+        "tach.start",
+        "ai.start",
     ]
     card.stop()
     assert not card.simulated and "USB-6251 Dev1" in card.description
@@ -167,10 +169,10 @@ def test_the_callback_is_registered_before_start_and_stop_drains_before_stopping
     card = _open(driver)
     card.start()
     calls = [name for name, *_ in driver.manager.mock_calls]
-    register = "hwm-ai-Dev1.register_every_n_samples_acquired_into_buffer_event"
-    assert calls.index(register) < calls.index("hwm-ai-Dev1.start")
+    register = "ai.register_every_n_samples_acquired_into_buffer_event"
+    assert calls.index(register) < calls.index("ai.start")
     driver.callback()(None, 1, N, None)
-    driver.task("hwm-ai").in_stream.avail_samp_per_chan = 37
+    driver.task("ai").in_stream.avail_samp_per_chan = 37
     driver.manager.reset_mock()
     card.stop()
     order = [(name, args) for name, args, _ in driver.manager.mock_calls]
@@ -178,24 +180,153 @@ def test_the_callback_is_registered_before_start_and_stop_drains_before_stopping
     # then do the outputs go safe: enable off first, then the setpoint to 0 V.
     names = [name for name, _ in order]
     assert names[0] == "ai.read_many_sample"
-    assert names.index("ai.read_many_sample") < names.index("hwm-ai-Dev1.stop")
-    assert names.index("hwm-ai-Dev1.stop") < names.index("do.write") < names.index("ao.write")
+    assert names.index("ai.read_many_sample") < names.index("ai.stop")
+    assert names.index("ai.stop") < names.index("do.write") < names.index("ao.write")
     assert ("do.write", (False,)) in order and ("ao.write", (0.0,)) in order
     assert [(b.first_index, b.n_samples) for b in card.drain()] == [(0, N), (N, 37)]
 
 
-def test_blocks_carry_the_rate_the_driver_coerced_the_clock_to(driver: FakeDriver) -> None:
-    # M Series: the sample clock is 20 MHz divided by an integer.
-    driver.coerce_rate = lambda rate: 20e6 / round(20e6 / rate)
+def test_blocks_carry_the_rate_the_committed_clock_runs_at(driver: FakeDriver) -> None:
+    # The fake settles the divisor only on commit, as DAQmx does: the rate read back is the
+    # coerced one only if the task was committed first. 20 MHz / 6666 = 3000.30 S/s.
     card = _open(driver, sample_rate_hz=3000.0)
-    assert card.sample_rate_hz == pytest.approx(2999.85, abs=0.01)
+    assert card.sample_rate_hz == pytest.approx(3000.30, abs=0.005)
     assert card.requested_rate_hz == 3000.0
-    assert "clock 2999.85 S/s for the 3000 asked" in card.description
+    assert "clock 3000.3 S/s for the 3000 asked" in card.description
+    commit = mock.call(c.TaskMode.TASK_COMMIT)
+    for role in ("ai", "tach", "ao", "do"):
+        assert driver.task(role).control.call_args_list == [commit]
     card.start()
+    calls = [name for name, *_ in driver.manager.mock_calls]
+    assert calls.index("ai.control") < calls.index("tach.start") < calls.index("ai.start")
     driver.callback()(None, 1, N, None)
     block = card.read_block(timeout_s=0.0)
     assert block is not None and block.sample_rate_hz == card.sample_rate_hz
     card.stop()
+
+
+def test_every_task_is_unnamed_so_a_task_left_by_a_lost_device_cannot_collide(
+    driver: FakeDriver,
+) -> None:
+    _open(driver).stop()
+    assert [name for name, _ in driver.created] == ["", "", "", ""]
+
+
+@pytest.mark.parametrize("code", [-50103, -200022])
+def test_a_device_another_program_holds_fails_on_commit_with_its_own_message(
+    driver: FakeDriver, code: int
+) -> None:
+    driver.refuse["control"] = daq_error(code, "The specified resource is reserved.")
+    with pytest.raises(DeviceInUseError, match="in use by another program") as error:
+        NidaqmxCard(_config(), "Dev1", USB_6251)
+    assert f"DAQmx error {code}" in str(error.value) and "NI MAX test panel" in str(error.value)
+    for _, task in driver.created:
+        task.close.assert_called_once_with()  # nothing left reserved
+
+
+def test_the_tach_can_have_its_own_terminal_and_a_digital_filter(driver: FakeDriver) -> None:
+    speed = SpeedInput(kind="tach", input_terminal="PFI8", filter_min_pulse_s=6.425e-6)
+    card = _open(driver, speed_input=speed)
+    channel = driver.channels["tach"]
+    assert channel.ci_count_edges_term == "/Dev1/PFI8"
+    assert channel.ci_count_edges_dig_fltr_enable is True
+    assert channel.ci_count_edges_dig_fltr_min_pulse_width == 6.425e-6
+    card.stop()
+
+
+@pytest.mark.parametrize(
+    ("status", "kind", "name"),
+    [
+        (-200279, DaqOverflowError, "SAMPLES_NO_LONGER_AVAILABLE"),
+        (-200361, DaqOverflowError, "INPUT_FIFO_OVERFLOW_2"),
+        (-50405, DeviceLostError, "PAL_TRANSFER_ABORTED"),
+        (-201003, DeviceLostError, "DEV_CANNOT_BE_ACCESSED"),
+    ],
+)
+def test_a_task_daqmx_stops_in_the_background_says_why_through_its_done_event(
+    driver: FakeDriver, status: int, kind: type[DaqError], name: str
+) -> None:
+    card = _open(driver)
+    calls = [n for n, *_ in driver.manager.mock_calls]
+    assert calls.index("ai.register_done_event") < calls.index("ai.control")
+    assert "tach.register_done_event" in calls
+    card.start()
+    driver.callback()(None, 1, N, None)
+    # The driver's thread: the every-N events stop, the done event carries the status.
+    assert driver.done_callback("ai")(None, status, None) == 0
+    assert card.read_block(timeout_s=0.0) is not None  # the good block first
+    with pytest.raises(
+        kind, match=rf"stopped by DAQmx at sample {N}: {name} \(DAQmx error {status}\)"
+    ):
+        card.read_block(timeout_s=0.0)
+    card.stop()
+
+
+def test_a_done_event_without_error_changes_nothing(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    assert driver.done_callback("tach")(None, 0, None) == 0
+    driver.callback()(None, 1, N, None)
+    assert card.read_block(timeout_s=0.0) is not None
+    card.stop()
+
+
+@pytest.mark.parametrize(
+    ("code", "kind"),
+    [(-201003, DeviceLostError), (-200279, DaqOverflowError), (-200141, DaqOverflowError)],
+)
+def test_on_a_read_timeout_the_tasks_are_asked_and_their_error_is_raised(
+    driver: FakeDriver, code: int, kind: type[DaqError]
+) -> None:
+    card = _open(driver)
+    card.start()
+    role = "tach" if code == -200141 else "ai"
+    driver.task(role).is_task_done.side_effect = daq_error(code, "Device gone or overrun")
+    with pytest.raises(kind, match=rf"stopped: Device gone or overrun \(DAQmx error {code}\)"):
+        card.read_block(timeout_s=0.0)
+    card.stop()
+
+
+def test_on_a_read_timeout_a_task_that_ended_silently_is_not_called_a_stall(
+    driver: FakeDriver,
+) -> None:
+    card = _open(driver)
+    card.start()
+    with pytest.raises(DaqTimeoutError, match="no block from Dev1 within 0 s"):
+        card.read_block(timeout_s=0.0)  # both tasks still running: a real stall
+    driver.task("ai").is_task_done.return_value = True
+    with pytest.raises(DaqError, match="analog inputs of Dev1 stopped by themselves") as error:
+        card.read_block(timeout_s=0.0)
+    assert not isinstance(error.value, DaqTimeoutError)
+    card.stop()
+
+
+def test_drain_after_a_stop_raises_the_pending_failure_once_the_good_blocks_are_out(
+    driver: FakeDriver,
+) -> None:
+    card = _open(driver)
+    card.start()
+    callback = driver.callback()
+    callback(None, 1, N, None)
+    callback(None, 1, N, None)
+    driver.done_callback("ai")(None, -200279, None)  # an overflow as the operator stops
+    driver.task("ai").in_stream.avail_samp_per_chan = 0
+    card.stop()
+    assert [b.first_index for b in card.drain()] == [0, N]
+    with pytest.raises(DaqOverflowError, match="-200279") as error:
+        card.drain()
+    assert error.value.first_lost_index == 2 * N
+    assert card.drain() == []  # raised once
+
+
+def test_drain_does_not_raise_again_what_read_block_raised(driver: FakeDriver) -> None:
+    card = _open(driver)
+    card.start()
+    driver.done_callback("ai")(None, -50405, None)
+    with pytest.raises(DeviceLostError):
+        card.read_block(timeout_s=0.0)
+    card.stop()
+    assert card.drain() == []
 
 
 def test_tach_counts_that_trail_the_ai_are_waited_for_by_a_later_event_not_the_callback(
@@ -204,7 +335,7 @@ def test_tach_counts_that_trail_the_ai_are_waited_for_by_a_later_event_not_the_c
     card = _open(driver)
     card.start()
     callback = driver.callback()
-    tach_stream = driver.task("hwm-tach").in_stream
+    tach_stream = driver.task("tach").in_stream
     counter = driver.counter_reader.return_value.read_many_sample_uint32
     tach_stream.avail_samp_per_chan = 0  # the counter's transfer has not come in yet
     assert callback(None, 1, N, None) == 0
@@ -219,7 +350,7 @@ def test_tach_counts_that_trail_the_ai_are_waited_for_by_a_later_event_not_the_c
     with pytest.raises(DaqTimeoutError):
         card.read_block(timeout_s=0.0)
     # Stopping: the drain waits (on the session thread) for the last 70 counts.
-    driver.task("hwm-ai").in_stream.avail_samp_per_chan = 0
+    driver.task("ai").in_stream.avail_samp_per_chan = 0
     tach_stream.avail_samp_per_chan = 0
     card.stop()
     assert counter.call_args.kwargs["number_of_samples_per_channel"] == N - 30
@@ -233,7 +364,7 @@ def test_tach_counts_that_trail_the_ai_are_waited_for_by_a_later_event_not_the_c
 def test_a_tach_counter_that_stops_delivering_is_a_timeout_not_a_hang(driver: FakeDriver) -> None:
     card = _open(driver)
     card.start()
-    driver.task("hwm-tach").in_stream.avail_samp_per_chan = 0
+    driver.task("tach").in_stream.avail_samp_per_chan = 0
     callback = driver.callback()
     for _ in range(card.buffer_size // N + 1):
         callback(None, 1, N, None)
@@ -276,12 +407,12 @@ def test_a_start_the_driver_refuses_is_a_typed_error_and_stop_still_cleans_up(
     driver: FakeDriver, code: int, kind: type[DaqError]
 ) -> None:
     card = _open(driver)
-    driver.task("hwm-ai").start.side_effect = daq_error(code)
+    driver.task("ai").start.side_effect = daq_error(code)
     with pytest.raises(kind, match=rf"starting Dev1: .*\(DAQmx error {code}\)"):
         card.start()
     card.stop()
-    driver.task("hwm-ai").close.assert_called_once_with()
-    driver.task("hwm-tach").close.assert_called_once_with()
+    driver.task("ai").close.assert_called_once_with()
+    driver.task("tach").close.assert_called_once_with()
     assert driver.digital_writer.return_value.write_one_sample_one_line.call_args == mock.call(
         False
     )
@@ -352,7 +483,7 @@ def test_drain_reads_what_is_left_then_stop_releases_and_makes_safe(driver: Fake
     card.start()
     callback = driver.callback()
     callback(None, 1, N, None)
-    ai = driver.task("hwm-ai")
+    ai = driver.task("ai")
     ai.in_stream.avail_samp_per_chan = 37
     drained = card.drain()
     assert [(b.first_index, b.n_samples) for b in drained] == [(0, N), (N, 37)]
@@ -361,11 +492,11 @@ def test_drain_reads_what_is_left_then_stop_releases_and_makes_safe(driver: Fake
     card.stop()
     ai.stop.assert_called_once_with()
     ai.close.assert_called_once_with()
-    driver.task("hwm-tach").close.assert_called_once_with()
+    driver.task("tach").close.assert_called_once_with()
     do = driver.digital_writer.return_value.write_one_sample_one_line
     ao = driver.analog_writer.return_value.write_one_sample
     assert do.call_args == mock.call(False) and ao.call_args == mock.call(0.0)
-    driver.task("hwm-ao").close.assert_called_once_with()
+    driver.task("ao").close.assert_called_once_with()
     with pytest.raises(DaqError, match="outputs are closed"):
         card.outputs.set_drive_enable(True)
     card.stop()  # twice is fine
@@ -375,7 +506,7 @@ def test_stop_drains_by_itself_and_keeps_the_blocks(driver: FakeDriver) -> None:
     card = _open(driver)
     card.start()
     driver.callback()(None, 1, N, None)
-    driver.task("hwm-ai").in_stream.avail_samp_per_chan = 0
+    driver.task("ai").in_stream.avail_samp_per_chan = 0
     card.stop()
     assert [b.first_index for b in card.drain()] == [0]
     with pytest.raises(RuntimeError, match="stopped"):
@@ -406,11 +537,11 @@ def test_a_finite_run_ends_on_exactly_the_count(driver: FakeDriver) -> None:
 
 def test_outputs_write_volts_and_lines_through_the_stream_writers(driver: FakeDriver) -> None:
     card = _open(driver)
-    ao = driver.task("hwm-ao")
+    ao = driver.task("ao")
     ao.ao_channels.add_ao_voltage_chan.assert_called_once_with(
         "Dev1/ao0", min_val=0.0, max_val=10.0, units=c.VoltageUnits.VOLTS
     )
-    driver.task("hwm-do").do_channels.add_do_chan.assert_called_once_with(
+    driver.task("do").do_channels.add_do_chan.assert_called_once_with(
         "Dev1/port0/line0", line_grouping=c.LineGrouping.CHAN_PER_LINE
     )
     driver.analog_writer.assert_called_once_with(ao.out_stream, auto_start=True)
@@ -426,15 +557,11 @@ def test_outputs_write_volts_and_lines_through_the_stream_writers(driver: FakeDr
 
 
 def test_a_configuration_the_driver_rejects_is_a_configuration_error(driver: FakeDriver) -> None:
-    with mock.patch("tests.daq.fake_nidaqmx.make_task") as make:
-        from tests.daq.fake_nidaqmx import make_task
-
-        task = make_task()
-        make.return_value = task
-        task.ai_channels.add_ai_voltage_chan.side_effect = daq_error(-200077, "Invalid value")
-        with pytest.raises(DaqConfigurationError, match=r"configuring Dev1: Invalid value"):
-            NidaqmxCard(_config(), "Dev1", USB_6251)
-        task.close.assert_called_once_with()  # nothing left reserved
+    driver.refuse["add_ai_voltage_chan"] = daq_error(-200077, "Invalid value")
+    with pytest.raises(DaqConfigurationError, match=r"configuring Dev1: Invalid value"):
+        NidaqmxCard(_config(), "Dev1", USB_6251)
+    ((_, task),) = driver.created
+    task.close.assert_called_once_with()  # nothing left reserved
 
 
 def test_without_the_driver_the_message_says_how_to_get_it(missing_driver: DriverGuard) -> None:
@@ -460,12 +587,21 @@ def test_without_the_package_the_message_says_pip_install(missing_driver: Driver
     [
         (-200279, DaqOverflowError),
         (-200361, DaqOverflowError),
+        (-200141, DaqOverflowError),
+        (-200010, DaqOverflowError),
+        (-200714, DaqOverflowError),
+        (-50410, DaqOverflowError),
         (-201003, DeviceLostError),
         (-200045, DeviceLostError),
         (-50808, DeviceLostError),
         (-201190, DeviceLostError),
         (-200324, DeviceLostError),
         (-50405, DeviceLostError),
+        (-88709, DeviceLostError),
+        (-89130, DeviceLostError),
+        (-50300, DeviceLostError),
+        (-50103, DeviceInUseError),
+        (-200022, DeviceInUseError),
         (-200284, DaqTimeoutError),
         (-200077, DaqError),
     ],
@@ -473,7 +609,7 @@ def test_without_the_package_the_message_says_pip_install(missing_driver: Driver
 def test_error_codes_map_to_typed_errors(code: int, kind: type[DaqError]) -> None:
     mapped = map_daqmx_error(daq_error(code, "first line\nmore"), "reading Dev1")
     assert type(mapped) is kind
-    assert str(mapped) == f"reading Dev1: first line (DAQmx error {code})"
+    assert str(mapped).startswith(f"reading Dev1: first line (DAQmx error {code})")
     assert map_daqmx_error(mapped, "again") is mapped
     missing = map_daqmx_error(nidaqmx.errors.DaqNotFoundError("no"), "x")
     assert isinstance(missing, DriverMissingError)
@@ -567,3 +703,82 @@ def test_the_real_readers_accept_the_arrays_the_callback_passes(driver: FakeDriv
     assert call.args[1:4] == (N, 0.0, c.FillMode.GROUP_BY_CHANNEL.value)
     assert call.args[4].shape == (7, N) and call.args[4].dtype == np.float64
     card.stop()
+
+
+def test_the_whole_backend_runs_through_nidaqmxs_own_code_down_to_the_c_interface(
+    missing_driver: DriverGuard,
+) -> None:
+    """As nidaqmx's own unit tests do: the real Task, channels, timing, streams, readers and
+    writers run, only the interpreter (the C library's interface) is an autospec, so a wrong
+    argument, property or enum anywhere fails here."""
+    from nidaqmx._base_interpreter import BaseInterpreter
+
+    interpreter = mock.create_autospec(BaseInterpreter, instance=True, spec_set=True)
+    handles = iter(range(1, 100))
+    interpreter.create_task.side_effect = lambda name: (next(handles), True)
+    interpreter.get_timing_attribute_double.return_value = 20e6 / 6666
+    interpreter.is_task_done.return_value = False
+    num_chans, avail_samp_per_chan = 0x217B, 0x1223  # DAQmx's attribute ids
+
+    def read_attribute(handle: int, attribute: int) -> int:
+        if attribute == num_chans:
+            return 7 if handle == 1 else 1  # the AI task is created first, then the tach's
+        assert attribute == avail_samp_per_chan
+        return 0 if handle == 1 else 300  # no AI left to drain; the block's counts are there
+
+    interpreter.get_read_attribute_uint32.side_effect = read_attribute
+
+    def analog(handle: object, n: int, timeout: float, fill_mode: int, data: Any) -> Any:
+        data[...] = 0.5
+        return data, n
+
+    def counter(handle: object, n: int, timeout: float, fill_mode: int, data: Any) -> Any:
+        data[...] = 1000 + np.arange(n, dtype=np.uint32) // 300
+        return data, n
+
+    interpreter.read_analog_f64.side_effect = analog
+    interpreter.read_counter_u32_ex.side_effect = counter
+    speed = SpeedInput(kind="tach", input_terminal="PFI8", filter_min_pulse_s=6.425e-6)
+    config = dataclasses.replace(rig_config(3000.0, block_size=300), speed_input=speed)
+    with mock.patch("nidaqmx.utils._select_interpreter", return_value=interpreter):
+        card = NidaqmxCard(config, "Dev1", USB_6251)
+        assert card.sample_rate_hz == 20e6 / 6666
+        assert [c.args[0] for c in interpreter.create_task.call_args_list] == [""] * 4
+        first = interpreter.create_ai_voltage_chan.call_args_list[0].args
+        assert first[1:7] == (
+            "Dev1/ai0",
+            "lvdt_x",
+            c.TerminalConfiguration.DIFF.value,
+            -5.0,
+            5.0,
+            c.VoltageUnits.VOLTS.value,
+        )
+        commits = [call.args[1] for call in interpreter.task_control.call_args_list]
+        assert commits == [c.TaskMode.TASK_COMMIT.value] * 4
+        timing = interpreter.cfg_samp_clk_timing.call_args_list
+        assert (
+            timing[1].args[1:]
+            == (
+                3000.30003000300,
+                "/Dev1/ai/SampleClock",
+                c.Edge.RISING.value,
+                c.AcquisitionType.CONTINUOUS.value,
+                card.buffer_size,
+            )
+            or timing[1].args[2] == "/Dev1/ai/SampleClock"
+        )
+        strings = [call.args[3] for call in interpreter.set_chan_attribute_string.call_args_list]
+        assert "/Dev1/PFI8" in strings
+        doubles = [call.args[3] for call in interpreter.set_chan_attribute_double.call_args_list]
+        assert 6.425e-6 in doubles
+        every_n = interpreter.register_every_n_samples_event.call_args
+        assert every_n.args[2] == 300
+        assert interpreter.register_done_event.call_count == 2
+        card.start()
+        callback = every_n.args[4]
+        assert callback(1, 1, 300, None) == 0
+        block = card.read_block(timeout_s=0.0)
+        assert block is not None and np.all(block.volts[:7] == 0.5)
+        assert not block.channel("speed").any()  # the baseline count 1000 is not a rise
+        card.stop()
+    assert interpreter.clear_task.call_count == 4

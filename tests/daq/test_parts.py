@@ -77,15 +77,19 @@ def test_drive_clamps_to_its_maximum_and_uses_its_own_scale() -> None:
     assert drive.omega_at(np.array([100.0]))[0] == pytest.approx(1000.0 * RPM_TO_RAD_S)
 
 
-def test_buffer_is_a_whole_number_of_blocks_and_at_least_the_daqmx_default() -> None:
+def test_buffer_holds_seconds_of_samples_in_whole_blocks_and_at_least_the_daqmx_default() -> None:
     assert daqmx_default_buffer_size(50) == 1_000
     assert daqmx_default_buffer_size(5_000) == 10_000
     assert daqmx_default_buffer_size(142_857) == 100_000
     assert daqmx_default_buffer_size(1.25e6) == 1_000_000
-    size = buffer_size_for(142_857, 10_000)
-    assert size == 100_000 and size % 10_000 == 0
-    assert buffer_size_for(142_857, 14_286) == 7 * 14_286
+    # Four seconds at the rig's 10 kS/s, in 500-sample blocks.
+    assert buffer_size_for(10_000, 500) == 40_000
+    # 4 s of 142 857 S/s is 571 428 samples: up to the next whole 10 000-sample block.
+    assert buffer_size_for(142_857, 10_000) == 580_000
+    assert buffer_size_for(142_857, 14_286) == 40 * 14_286
+    # Slow rates: the DAQmx default (1 000) wins, rounded up to whole 7-sample blocks.
     assert buffer_size_for(10, 7) == 1_001
+    assert buffer_size_for(1_000, 300) == 10_200  # the default 10 000, in 34 whole blocks
 
 
 def test_limits_are_read_from_the_real_device_when_it_can_tell() -> None:
@@ -198,7 +202,19 @@ def test_tach_decoder_survives_the_32_bit_rollover() -> None:
     from daq.tach import TachDecoder
 
     decoder = TachDecoder(1000.0, min_frequency_hz=1.0)
-    start = np.array([2**32 - 3] * 5, dtype=np.uint32)
-    decoder.frequency(start, 0, np.empty(5))  # the first rise, from the initial count 0
+    start = np.array([2**32 - 4] + [2**32 - 3] * 4, dtype=np.uint32)
+    decoder.frequency(start, 0, np.empty(5))  # the first rise, at sample 1
     counts = np.array([2**32 - 2, 2**32 - 1, 0, 1], dtype=np.uint32)
-    assert list(decoder.frequency(counts, 5, np.empty(4))) == [200.0, 1000.0, 1000.0, 1000.0]
+    assert list(decoder.frequency(counts, 5, np.empty(4))) == [250.0, 1000.0, 1000.0, 1000.0]
+
+
+def test_tach_decoder_takes_the_first_latched_count_as_its_baseline() -> None:
+    from daq.tach import TachDecoder
+
+    # 37 edges came before the first AI clock edge (the drum turning while the tasks start):
+    # not a rise at sample 0, so the first real period is measured from the first real rise.
+    decoder = TachDecoder(1000.0, min_frequency_hz=1.0)
+    counts = np.array([37] * 50 + [38] * 100 + [39] * 100, dtype=np.uint32)
+    hz = decoder.frequency(counts, 0, np.empty(250))
+    assert not hz[:150].any()
+    assert np.all(hz[150:] == 10.0)
