@@ -86,6 +86,7 @@ class SimulatedCard:
         self._next_index = 0
         self._t0 = 0.0
         self._drained: list[Block] | None = None
+        self._drain_end: int | None = None
         self.outputs = SimulatedOutputs(self, config)
 
     # -- BlockSource ------------------------------------------------------------------------
@@ -162,7 +163,11 @@ class SimulatedCard:
             return []
         now = self.clock.now()
         self._check_overflow(now)
-        acquired = self._acquired(now)
+        # Like the real card, a drain takes what was acquired when it was first called: the
+        # caller repeats it until it is empty, and that ends even while the clock runs on.
+        if self._drain_end is None:
+            self._drain_end = self._acquired(now)
+        acquired = self._drain_end
         blocks: list[Block] = []
         while self._next_index < acquired:
             first = self._next_index

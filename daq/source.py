@@ -43,7 +43,9 @@ class BlockSource(Protocol):
         ...
 
     def drain(self) -> list[Block]:
-        """The blocks still buffered after the last read, taken before stopping."""
+        """The blocks still buffered after the last read, taken before stopping. Asked until it
+        returns an empty list: once the good blocks are out, a failure no ``read_block`` raised
+        yet (samples lost as the run was stopped) is raised, so a gap is never silent."""
         ...
 
     def stop(self) -> None: ...

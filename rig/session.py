@@ -618,9 +618,12 @@ class Session:
                 if block is None:
                     break
                 self._process(block)
-            for block in self.source.drain():
-                self._alive("running")
-                self._process(block)
+            # drain() raises a failure still pending (an overflow as the run was stopped) once
+            # its good blocks are out, so it is asked until it is empty: a gap is never silent.
+            while blocks := self.source.drain():
+                for block in blocks:
+                    self._alive("running")
+                    self._process(block)
         except DeviceLostError as error:
             outcome = f"device lost: {error}"
         except DaqOverflowError as error:

@@ -324,6 +324,8 @@ def _speed_input(t: SpeedInputSection | None) -> SpeedInput | None:
         pulses_per_rev=t.pulses_per_rev,
         min_frequency_hz=t.min_frequency_hz,
         max_frequency_hz=t.max_frequency_hz,
+        input_terminal=t.input_terminal,
+        filter_min_pulse_s=t.filter_min_pulse_s,
     )
 
 

@@ -89,11 +89,21 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
     speed = config.speed_input
     if speed is not None:
         keys = (
-            ("name", "counter", "pulses_per_rev", "min_frequency_hz", "max_frequency_hz")
+            (
+                "name",
+                "counter",
+                "pulses_per_rev",
+                "min_frequency_hz",
+                "max_frequency_hz",
+                "input_terminal",
+                "filter_min_pulse_s",
+            )
             if speed.kind == "tach"
             else ("name", "physical_channel", "terminal", "range_v", "volts_per_rpm")
         )
-        out["speed_input"] = {"kind": speed.kind, **{k: getattr(speed, k) for k in keys}}
+        # An unset option (None) has no TOML form: left out, as in the file.
+        values = {k: getattr(speed, k) for k in keys if getattr(speed, k) is not None}
+        out["speed_input"] = {"kind": speed.kind, **values}
     out["model"] = _model_table(config.model)
     # The simulated rig's true parameters, absolute (factors 1): the tests and tools that edit
     # this dict (``simulated.parameters.*``) rely on the table being there.

@@ -211,3 +211,43 @@ def test_a_rate_below_the_slowest_sample_clock_is_refused() -> None:
     with pytest.raises(DaqConfigurationError, match=r"1e-09 S/s is below the USB-6251's minimum"):
         validate(rig_config(1e-9), USB_6251)
     validate(rig_config(0.01), USB_6251)
+
+
+@pytest.mark.parametrize(
+    ("changes", "expected"),
+    [
+        ({"input_terminal": "PFI16"}, "input_terminal 'PFI16' is not a PFI line of a USB-6251"),
+        ({"input_terminal": "ctr1"}, "(PFI0–PFI15)"),
+        ({"filter_min_pulse_s": 0.0}, "filter_min_pulse_s 0 must be in (0, 0.00025] s"),
+        # Half the period of the fastest tach (2 kHz): a longer filter would eat real pulses.
+        ({"filter_min_pulse_s": 3e-4}, "half the period at max_frequency_hz 2000 Hz"),
+        (
+            {"filter_min_pulse_s": 3e-3, "max_frequency_hz": 10.0},
+            "filter_min_pulse_s 0.003 must be in (0, 0.00256] s (the counter's longest filter",
+        ),
+    ],
+)
+def test_the_tach_terminal_and_filter_are_checked(
+    changes: dict[str, object], expected: str
+) -> None:
+    speed = dataclasses.replace(SpeedInput(kind="tach"), **changes)  # type: ignore[arg-type]
+    with pytest.raises(DaqConfigurationError) as error:
+        validate(rig_config(speed=speed), USB_6251)
+    assert expected in str(error.value)
+
+
+def test_a_tach_on_a_pfi_line_with_a_short_filter_is_valid() -> None:
+    speed = SpeedInput(kind="tach", input_terminal="PFI0", filter_min_pulse_s=6.425e-6)
+    validate(rig_config(speed=speed), USB_6251)
+
+
+@pytest.mark.parametrize(
+    ("requested", "divisor"),
+    [(3000.0, 6666), (10_000.0, 2000), (7000.0, 2857), (142_857.0, 140), (1e6, 20), (1.0, 20e6)],
+)
+def test_the_ai_clock_runs_at_the_timebase_over_a_whole_divisor_never_slower(
+    requested: float, divisor: int
+) -> None:
+    coerced = USB_6251.coerced_ai_rate_hz(requested)
+    assert coerced == 20e6 / divisor
+    assert coerced >= requested and 20e6 / (divisor + 1) < requested

@@ -17,6 +17,7 @@ __all__ = [
     "Counter",
     "DigitalLine",
     "InputRange",
+    "PfiLine",
     "PlainText",
     "Product",
 ]
@@ -54,4 +55,7 @@ InputRange = Annotated[float, AfterValidator(_input_range)]
 AnalogOutputChannel = Annotated[str, AfterValidator(_one_of(USB_6251.ao_physical_channels))]
 DigitalLine = Annotated[str, AfterValidator(_one_of(USB_6251.do_lines))]
 Counter = Annotated[str, AfterValidator(_one_of(USB_6251.counters))]
+PfiLine = Annotated[
+    str, AfterValidator(_one_of(tuple(f"PFI{i}" for i in range(USB_6251.pfi_lines))))
+]
 Product = Annotated[str, AfterValidator(_one_of(("USB-6251",)))]

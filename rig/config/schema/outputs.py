@@ -8,12 +8,14 @@ from typing import Annotated, Literal
 from pydantic import Field
 
 from daq import USB_6251
+from daq.validation import MAX_COUNTER_FILTER_S
 from rig.config.schema.common import (
     AnalogInput,
     AnalogOutputChannel,
     Counter,
     DigitalLine,
     InputRange,
+    PfiLine,
     PlainText,
 )
 from rig.schema import FileModel, why
@@ -46,6 +48,15 @@ class TachInput(FileModel):
     pulses_per_rev: float = Field(default=1.0, gt=0)
     min_frequency_hz: float = Field(default=1.0, gt=0)
     max_frequency_hz: float = Field(default=2000.0, gt=0)
+    # The PFI the tach is wired to when not the counter's default source (ctr0: PFI8).
+    input_terminal: PfiLine | None = None
+    # The counter's digital filter: pulses shorter than this are noise, not edges.
+    filter_min_pulse_s: float | None = Field(
+        default=None,
+        gt=0,
+        le=MAX_COUNTER_FILTER_S,
+        json_schema_extra=why("the M Series counters' longest digital filter is 2.56 ms"),
+    )
 
 
 class MonitorInput(FileModel):
