@@ -40,6 +40,13 @@ class DeviceSpec:
     source: str = "spec"
     ai_timebase_hz: float = 20e6
     pfi_lines: int = 16
+    counter_timebase_hz: float = 80e6
+    """The counters' fastest timebase: a generated pulse train's period is whole ticks of it."""
+
+    def coerced_pulse_frequency_hz(self, requested_hz: float) -> float:
+        """The frequency a counter output really generates for ``requested_hz``."""
+        return self.counter_timebase_hz / max(2, round(self.counter_timebase_hz / requested_hz))
+
     """The AI sample clock's timebase: the clock runs at this over a whole divisor."""
 
     def coerced_ai_rate_hz(self, requested_hz: float) -> float:

@@ -347,6 +347,10 @@ class NidaqmxCard:
     def simulated(self) -> bool:
         return False
 
+    def loopback(self) -> NidaqmxLoopback:
+        """Outputs for a loopback self-test on this card (docs/hardware.md: the wiring)."""
+        return NidaqmxLoopback(self.device_name)
+
     def start(self) -> None:
         if self._state != "configured":
             raise RuntimeError(f"the card cannot start: it is {self._state}")
@@ -660,3 +664,88 @@ class NidaqmxOutputs:
                 write()
             except Exception as error:
                 raise map_daqmx_error(error, f"{what} on {self._device}") from error
+
+
+def ni_versions() -> tuple[str, str]:
+    """(the nidaqmx package's version, the NI-DAQmx driver's "major.minor.update")."""
+    nidaqmx = import_nidaqmx()
+    try:
+        version = nidaqmx.system.System.local().driver_version
+        driver = f"{version.major_version}.{version.minor_version}.{version.update_version}"
+    except Exception as error:
+        mapped = map_daqmx_error(error, "reading the NI-DAQmx driver's version")
+        if isinstance(mapped, DriverMissingError):
+            raise DriverMissingError(DRIVER_HELP) from error
+        raise mapped from error
+    return str(getattr(nidaqmx, "__version__", "unknown")), driver
+
+
+def ni_self_test(device_name: str) -> None:
+    """The device's own self-test (as NI MAX's "Self-Test"); raises the typed error it reports."""
+    nidaqmx = import_nidaqmx()
+    try:
+        nidaqmx.system.Device(device_name).self_test_device()
+    except Exception as error:
+        raise map_daqmx_error(error, f"the self-test of {device_name}") from error
+
+
+class NidaqmxLoopback:
+    """``LoopbackOutputs`` on the real card: a counter's pulse train and an analog output, each
+    its own unnamed task, released by ``close`` (the voltage back to 0 V first)."""
+
+    def __init__(self, device_name: str) -> None:
+        self._nidaqmx = import_nidaqmx()
+        self._device = device_name
+        self._pulse_tasks: list[Any] = []
+        self._voltage_tasks: list[tuple[Any, Any]] = []
+
+    def start_pulse_train(self, counter: str, frequency_hz: float) -> float:
+        constants = self._nidaqmx.constants
+        task = self._nidaqmx.Task()
+        self._pulse_tasks.append(task)
+        try:
+            channel = task.co_channels.add_co_pulse_chan_freq(
+                f"{self._device}/{counter}",
+                units=constants.FrequencyUnits.HZ,
+                idle_state=constants.Level.LOW,
+                initial_delay=0.0,
+                freq=frequency_hz,
+                duty_cycle=0.5,
+            )
+            task.timing.cfg_implicit_timing(sample_mode=constants.AcquisitionType.CONTINUOUS)
+            task.control(constants.TaskMode.TASK_COMMIT)
+            generated = float(channel.co_pulse_freq)  # whole ticks of the counter's timebase
+            task.start()
+        except Exception as error:
+            raise map_daqmx_error(error, f"starting a pulse train on {counter}") from error
+        return generated
+
+    def write_voltage(self, physical_channel: str, volts: float) -> None:
+        try:
+            task = self._nidaqmx.Task()
+            task.ao_channels.add_ao_voltage_chan(
+                f"{self._device}/{physical_channel}",
+                min_val=-10.0,
+                max_val=10.0,
+                units=self._nidaqmx.constants.VoltageUnits.VOLTS,
+            )
+            writer = self._nidaqmx.stream_writers.AnalogSingleChannelWriter(
+                task.out_stream, auto_start=True
+            )
+            self._voltage_tasks.append((task, writer))
+            writer.write_one_sample(float(volts))
+        except Exception as error:
+            raise map_daqmx_error(error, f"writing {volts:g} V on {physical_channel}") from error
+
+    def close(self) -> None:
+        for task, writer in self._voltage_tasks:
+            with contextlib.suppress(Exception):
+                writer.write_one_sample(0.0)
+            with contextlib.suppress(Exception):
+                task.close()
+        for task in self._pulse_tasks:
+            for action in (task.stop, task.close):
+                with contextlib.suppress(Exception):
+                    action()
+        self._voltage_tasks.clear()
+        self._pulse_tasks.clear()

@@ -27,6 +27,7 @@ from daq.errors import (
     DeviceLostError,
 )
 from daq.faults import FaultPlan
+from daq.loopback import SimulatedLoopback
 from daq.sensors import FloatArray, quantise
 from daq.validation import validate
 from daq.virtual_rig import RigSignals, VirtualRig
@@ -107,6 +108,15 @@ class SimulatedCard:
     @property
     def simulated(self) -> bool:
         return True
+
+    @property
+    def signals(self) -> RigSignals:
+        """The virtual rig's signals this card reads (its loopback outputs act on them)."""
+        return self._signals
+
+    def loopback(self) -> SimulatedLoopback:
+        """Outputs for a loopback self-test, wired back by the virtual rig's wiring."""
+        return SimulatedLoopback(self)
 
     @property
     def device_lost(self) -> bool:

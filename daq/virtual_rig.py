@@ -52,7 +52,11 @@ DEFAULT_WIRING: Mapping[str, str] = MappingProxyType(
 """Which transducer is on which input of the virtual rig (the bundled rig file uses the same).
 Signals: lvdt_x, lvdt_y, spring_right, spring_left, damper_<j> (order of the true parameters'
 dampers), speed_monitor on an AI; tach on a counter. An input wired to nothing reads a floating
-input's noise around 0 V; a counter wired to nothing reads 0 Hz."""
+input's noise around 0 V; a counter wired to nothing reads 0 Hz. For a loopback test an AI may be
+wired to an analog output ("ao1": it reads what that output writes) and a counter to another
+counter's pulse output ("ctr1": it counts the pulse train that counter generates)."""
+
+LOOPBACK_SIGNALS = frozenset({"ao0", "ao1", "ctr0", "ctr1"})
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,7 +100,7 @@ class RigSignals:
         self.drive = DriveModel(rig.drive, setpoint_volts_per_rpm)
         n_dampers = len(self.parameters.dampers)
         known = {"lvdt_x", "lvdt_y", "spring_right", "spring_left", "speed_monitor", "tach"}
-        known |= {f"damper_{j}" for j in range(n_dampers)}
+        known |= {f"damper_{j}" for j in range(n_dampers)} | LOOPBACK_SIGNALS
         for physical, signal in rig.wiring.items():
             if signal not in known:
                 raise DaqConfigurationError(
@@ -105,6 +109,11 @@ class RigSignals:
                 )
         self._signals = tuple(rig.wiring.get(physical) for physical in analog_inputs)
         self._tach = counter is not None and rig.wiring.get(counter) == "tach"
+        wired = rig.wiring.get(counter) if counter is not None else None
+        self._pulse_source = wired if wired in LOOPBACK_SIGNALS else None
+        self._test_volts: dict[str, float] = {}
+        # Per counter output: (frequency in Hz, time it started in s).
+        self._pulse_trains: dict[str, tuple[float, float]] = {}
         self._pulses_per_rev = rig.tach_pulses_per_rev or tach_pulses_per_rev
         self._rate = sample_rate_hz
         self._decoder = TachDecoder(sample_rate_hz, tach_min_frequency_hz)
@@ -126,6 +135,17 @@ class RigSignals:
 
     def command(self, time_s: float, setpoint_v: float, enabled: bool) -> None:
         self.drive.command(time_s, setpoint_v=setpoint_v, enabled=enabled)
+
+    def set_test_voltage(self, output: str, volts: float) -> None:
+        """What an analog output wired back to an input writes (a loopback test)."""
+        self._test_volts[output] = float(volts)
+
+    def set_pulse_train(self, counter: str, frequency_hz: float | None, time_s: float) -> None:
+        """A counter output generating ``frequency_hz`` from ``time_s`` on (None: stopped)."""
+        if frequency_hz is None:
+            self._pulse_trains.pop(counter, None)
+        else:
+            self._pulse_trains[counter] = (float(frequency_hz), float(time_s))
 
     def produce(self, first_index: int, out: FloatArray) -> FloatArray | None:
         """Fill ``out`` (analog inputs × samples) with clean volts at samples ``first_index …``;
@@ -153,9 +173,26 @@ class RigSignals:
                 if dampers is None:
                     dampers = trace.damper_forces_n
                 out[row] = s.damper_cell_volts(dampers[int(signal.removeprefix("damper_"))])
-            else:  # "tach" wired to an AI: a pulse train is not a voltage this model produces
+            elif signal in self._test_volts:
+                out[row] = self._test_volts[signal]
+            else:  # a pulse train on an AI, an output never written: 0 V
                 out[row] = 0.0
+        if self._pulse_source is not None:
+            return self._pulse_row(first_index, times_s)
         return self._tach_row(first_index, trace.phase_rad) if self._tach else None
+
+    def _pulse_row(self, first_index: int, times_s: FloatArray) -> FloatArray:
+        """A counter counting another counter's pulse train, decoded like a tach."""
+        train = self._pulse_trains.get(self._pulse_source or "")
+        if train is None:
+            counts = np.zeros(times_s.shape[0], dtype=np.uint32)
+        else:
+            frequency_hz, start_s = train
+            # A rising edge at the start of every period, the first one at the start.
+            elapsed = np.maximum(times_s - start_s, -1.0)
+            pulses = np.where(elapsed >= 0, np.floor(elapsed * frequency_hz + 1e-9) + 1, 0)
+            counts = (pulses.astype(np.int64) % (1 << 32)).astype(np.uint32)
+        return self._decoder.frequency(counts, first_index, np.empty(counts.shape[0]))
 
     def _tach_row(self, first_index: int, phase_rad: FloatArray) -> FloatArray:
         """What the counter latches (the pulse count of the tach wheel at each sample), decoded

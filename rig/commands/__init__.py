@@ -54,6 +54,11 @@ COMMANDS: tuple[Command, ...] = (
         "devices",
         "list the NI devices (or say the driver is missing) and the simulated card",
     ),
+    Command(
+        "selftest",
+        "selftest",
+        "check the card, driver, rig channels, recorder and loopback wiring before a test day",
+    ),
     Command("config", "config_cmd", "check a rig file, or show the configuration in force"),
     Command("calibrate", "calibrate", "calibrate the sensors (tare, two-point, datasheet)"),
     Command(

@@ -23,6 +23,7 @@ from nidaqmx.task.collections import (
     AIChannelCollection,
     AOChannelCollection,
     CIChannelCollection,
+    COChannelCollection,
     DOChannelCollection,
 )
 
@@ -39,6 +40,7 @@ def make_task() -> Any:
     task.ao_channels = mock.create_autospec(AOChannelCollection, instance=True, spec_set=True)
     task.do_channels = mock.create_autospec(DOChannelCollection, instance=True, spec_set=True)
     task.ci_channels = mock.create_autospec(CIChannelCollection, instance=True, spec_set=True)
+    task.co_channels = mock.create_autospec(COChannelCollection, instance=True, spec_set=True)
     task.timing = mock.create_autospec(nidaqmx.task.Timing, instance=True, spec_set=True)
     task.in_stream = mock.create_autospec(nidaqmx.task.InStream, instance=True, spec_set=True)
     task.out_stream = mock.create_autospec(nidaqmx.task.OutStream, instance=True, spec_set=True)
@@ -125,6 +127,7 @@ _ROLES = {
     "ci_channels": ("add_ci_count_edges_chan", "tach", nidaqmx.task.channels.CIChannel),
     "ao_channels": ("add_ao_voltage_chan", "ao", nidaqmx.task.channels.AOChannel),
     "do_channels": ("add_do_chan", "do", nidaqmx.task.channels.DOChannel),
+    "co_channels": ("add_co_pulse_chan_freq", "co", nidaqmx.task.channels.COChannel),
 }
 
 
@@ -166,6 +169,8 @@ def fake_driver() -> Iterator[FakeDriver]:
                     raise refusal
                 label(task, _role)
                 driver.channels.setdefault(_role, _channel)
+                if _role == "co":  # DAQmx reads back the frequency whole timebase ticks give
+                    _channel.co_pulse_freq = USB_6251.coerced_pulse_frequency_hz(float(kw["freq"]))
                 return _channel
 
             getattr(getattr(task, collection), method).side_effect = add
