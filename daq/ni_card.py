@@ -666,6 +666,16 @@ class NidaqmxOutputs:
                 raise map_daqmx_error(error, f"{what} on {self._device}") from error
 
 
+def nidaqmx_version() -> str:
+    """The installed nidaqmx package's version, without asking the driver."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("nidaqmx")
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
 def ni_versions() -> tuple[str, str]:
     """(the nidaqmx package's version, the NI-DAQmx driver's "major.minor.update")."""
     nidaqmx = import_nidaqmx()

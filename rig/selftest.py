@@ -184,14 +184,9 @@ def run_selftest(
 
 
 def _versions(run: _Run) -> bool:
-    from daq.ni_card import DriverMissingError, ni_versions
+    from daq.ni_card import DriverMissingError, ni_versions, nidaqmx_version
 
-    try:
-        import nidaqmx
-
-        package = str(getattr(nidaqmx, "__version__", "unknown"))
-    except ImportError:
-        package = "not installed"
+    package = nidaqmx_version()
     if run.simulated:
         return run.add(
             "versions",
