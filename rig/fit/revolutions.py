@@ -14,7 +14,7 @@ amplitude and its phase relative to that orbit, does not depend on where φ star
 measured and model revolutions compare without a phase to guess.
 
 A hold is a stretch of consecutive revolutions within ``tolerance`` of the stretch's median speed
-(as the live comparison's steady stretches, docs/session.md); its first ``settle_s`` are left
+(the live comparison's steady-speed tolerance, docs/session.md); its first ``settle_s`` are left
 out (the free vibration the ramp excited), and what remains must last ``min_hold_s``.
 The spin-up is the rising revolutions above ``spin_up_min_rpm`` outside the holds, in bins of
 ``spin_up_bin_revolutions``.
@@ -29,6 +29,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from rig.comparison import STEADY_SPEED_TOLERANCE
+
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
 IntArray = npt.NDArray[np.int64]
@@ -40,7 +42,7 @@ RPM_PER_RAD_S = 60.0 / TWO_PI
 class SegmentRules:
     """How holds and the spin-up are found (see the module doc)."""
 
-    tolerance: float = 0.015
+    tolerance: float = STEADY_SPEED_TOLERANCE
     settle_s: float = 2.0
     min_hold_s: float = 1.0
     min_hold_rpm: float = 200.0

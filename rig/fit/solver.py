@@ -297,7 +297,13 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         )
         return undetermined(
             "no steady hold to fit"
-            + (f" ({why})" if why else " (the speed never stays within 1.5 % for 3 s)")
+            + (
+                f" ({why})"
+                if why
+                else f" (the speed never stays within {options.rules.tolerance * 100:g} % for "
+                f"{options.rules.settle_s + options.rules.min_hold_s:g} s at "
+                f"{options.rules.min_hold_rpm:g} rpm or more)"
+            )
         )
     objective = _Objective(problems, names, nominal)
     keep_all = [[True] * len(p.features) for p in problems]
