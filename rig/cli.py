@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
 from collections.abc import Sequence
 from typing import Any
 
-from rig.cli_support import CommandError
+from rig.cli_support import CommandError, OneLineParser
 from rig.commands import COMMANDS, command_named
 from rig.model_compile import compile_model_first
 
@@ -43,7 +44,7 @@ class _Subcommands:
 
 
 def _top_parser() -> tuple[argparse.ArgumentParser, Any]:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="hwm",
         description="Horizontal washing-machine vibration rig: run the rig and record it, replay "
         "a recording, and compare both with the 2-DOF friction-damper model.",
@@ -87,13 +88,28 @@ def _command_in(argv: Sequence[str]) -> str | None:
     return first if first is not None and command_named(first) is not None else None
 
 
+def _innermost(
+    parser: argparse.ArgumentParser, args: argparse.Namespace
+) -> argparse.ArgumentParser:
+    """The (sub-)command parser the arguments were for, so an error names ``hwm calibrate tare``,
+    not ``hwm``."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            chosen = getattr(args, action.dest, None)
+            if chosen in action.choices:
+                return _innermost(action.choices[chosen], args)
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_in(words)
     # With no command named, a parser of placeholders is enough: it prints the help, the
     # version or the error, and imports no command module.
     parser = build_parser(command) if command is not None else _parser(set())
-    args = parser.parse_args(words)
+    args, extra = parser.parse_known_args(words)
+    if extra:
+        _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
     entry = command_named(args.command)
     try:
         if entry is not None and entry.runs_model:
@@ -109,6 +125,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"hwm {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as error:
+        # A name the filesystem refuses, wherever a command opens it: the user's to fix.
+        if error.errno != errno.ENAMETOOLONG:
+            raise
+        name = str(error.filename or "")
+        short = name if len(name) <= 80 else f"{name[:40]}…{name[-30:]}"
+        print(
+            f"hwm {args.command}: error: {short}: the file name is too long for the filesystem",
+            file=sys.stderr,
+        )
+        return 2
+    except ValueError as error:
+        if "embedded null" not in str(error):
+            raise
+        print(
+            f"hwm {args.command}: error: a file name cannot contain a NUL character",
+            file=sys.stderr,
+        )
+        return 2
     return int(code or 0)
 
 

@@ -8,6 +8,7 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+from rig.cli_support import number_type
 from sim import ParameterError, RigParameters
 
 # Command-line option → RigParameters field (or damper_law coefficient), with its unit for --help.
@@ -42,7 +43,7 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
         "single options override it",
     )
     for option, _field, text in SCALAR_OPTIONS + LAW_OPTIONS:
-        group.add_argument(option, type=float, default=None, help=text)
+        group.add_argument(option, type=number_type(), default=None, help=text)
 
 
 def parameters_from_args(

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import errno
-import math
 import os
 import shutil
 import sys
@@ -16,7 +15,7 @@ from daq import ManualClock
 from recordings import RecordingMetadata
 from recordings.writer import reserve_bytes
 from rig import __version__
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import CommandError, number_type, print_json
 from rig.commands.run_support import (
     add_calibration_dir_argument,
     add_config_argument,
@@ -29,6 +28,7 @@ from rig.commands.run_support import (
 )
 from rig.config import ConfigError, RigConfig, as_dict, to_toml
 from rig.profiles import (
+    MAX_PROFILE_RPM,
     ProfileError,
     SpinProfile,
     drive_follows,
@@ -36,17 +36,6 @@ from rig.profiles import (
     load_profile_file,
 )
 from rig.session import RecordingPlan, Session
-
-
-def _number(text: str, *, strict: bool) -> float:
-    """A finite number > 0 (``strict``) or >= 0, for argparse."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and (value > 0 if strict else value >= 0)):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a number {'>' if strict else '>='} 0")
-    return value
 
 
 def _seed(text: str | None) -> int | None:
@@ -62,12 +51,13 @@ def _seed(text: str | None) -> int | None:
     return value
 
 
-def _positive(text: str) -> float:
-    return _number(text, strict=True)
-
-
-def _non_negative(text: str) -> float:
-    return _number(text, strict=False)
+_positive = number_type(above=0.0)
+_rpm = number_type(
+    minimum=0.0,
+    maximum=MAX_PROFILE_RPM,
+    unit="rpm",
+    why=f"the model runs up to {MAX_PROFILE_RPM:g} rpm",
+)
 
 
 def register(subparsers: Any) -> None:
@@ -93,7 +83,7 @@ def register(subparsers: Any) -> None:
     speed = p.add_mutually_exclusive_group()
     speed.add_argument(
         "--rpm",
-        type=_non_negative,
+        type=_rpm,
         help="ramp to N rpm, hold, ramp down (a short run: ramp, then hold to the end; 0: at rest)",
     )
     speed.add_argument("--profile", metavar="FILE", help="spin profile: CSV time_s,rpm or TOML")

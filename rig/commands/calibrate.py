@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any
 
 from daq import ManualClock
@@ -16,7 +15,7 @@ from rig.calibration import (
     tare,
     two_point,
 )
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import CommandError, name_value, number, number_type, print_json
 from rig.commands.run_support import (
     add_calibration_dir_argument,
     add_config_argument,
@@ -24,37 +23,27 @@ from rig.commands.run_support import (
     history_for,
     open_device,
 )
-from rig.config import RigConfig
-
-# The longest tare or measurement window: the card's samples are held in memory and the
-# simulated card runs the rig's physics for all of them (a typo such as 1e6 must not run for
-# minutes or hours).
-MAX_SECONDS = 60.0
+from rig.config import MAX_TARE_SECONDS, RigConfig
 
 
 def _point(text: str) -> tuple[float, float]:
     load, sep, volts = text.partition(":")
-    try:
-        if not sep:
-            raise ValueError
-        value = (float(load), float(volts))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected LOAD:VOLTS, e.g. 0:0.012") from None
-    if not all(math.isfinite(v) for v in value):
-        raise argparse.ArgumentTypeError(f"{text!r}: both numbers must be finite")
-    return value
+    if not sep or not load.strip() or not volts.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: expected LOAD:VOLTS, e.g. 0:0.012")
+    return number(load), number(volts)
 
 
 def _rest_load(text: str) -> tuple[str, float]:
-    name, sep, load = text.partition("=")
-    try:
-        if not sep or not name:
-            raise ValueError
-        return name, float(load)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: expected NAME=LOAD, e.g. spring_right=162"
-        ) from None
+    name, load = name_value(text, "LOAD", "spring_right=162")
+    return name, number(load)
+
+
+_seconds = number_type(
+    above=0.0,
+    maximum=MAX_TARE_SECONDS,
+    unit="s",
+    why="a tare or measurement averages the rig at rest; a few seconds are enough",
+)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -75,9 +64,9 @@ def _device_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--seconds",
-        type=float,
+        type=_seconds,
         default=None,
-        help=f"averaging window (default: rig file's; at most {MAX_SECONDS:g} s)",
+        help=f"averaging window (default: rig file's; at most {MAX_TARE_SECONDS:g} s)",
     )
     p.add_argument("--fast", action="store_true", help="simulated card: do not wait in real time")
 
@@ -222,14 +211,6 @@ def _channels(config: RigConfig, text: str | None, default_cells: bool) -> list[
 
 def _read(config: RigConfig, args: argparse.Namespace, channels: list[str]) -> dict[str, Any]:
     seconds = args.seconds if args.seconds is not None else config.tare_seconds
-    given = "--seconds" if args.seconds is not None else "calibration.tare_seconds ="
-    if not (math.isfinite(seconds) and seconds > 0):
-        raise CommandError(f"--seconds {seconds!r}: must be > 0")
-    if seconds > MAX_SECONDS:
-        raise CommandError(
-            f"{given} {seconds:g}: at most {MAX_SECONDS:g} s (a tare or measurement averages "
-            "the rig at rest; a few seconds are enough)"
-        )
     samples = max(1, round(seconds * config.sample_rate_hz))
     realtime = not (args.device == "sim" and args.fast)
     source, outputs = open_device(

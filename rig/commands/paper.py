@@ -3,28 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
-from rig.cli_support import CommandError
+from rig.cli_support import CommandError, number_type
 from rig.progress import progress_bar
 
 DEFAULT_OUT_DIR = Path("paper-report")
 
 
-def _duration(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"duration {text!r} s: must be a finite number > 0")
-    if value > 600:
-        # 108 runs of 600 s is already minutes of work and hundreds of MB of orbit traces.
-        raise argparse.ArgumentTypeError(f"duration {text!r} s: at most 600 s per run")
-    return value
+_duration = number_type(
+    above=0.0, maximum=600.0, unit="s", why="per run: 108 runs of 600 s are minutes of work"
+)
 
 
 def register(subparsers: Any) -> None:

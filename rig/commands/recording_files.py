@@ -19,22 +19,14 @@ from recordings import (
 )
 from recordings.recover import file_state
 from recordings.verify import VerifyReport, verify
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import (
+    CommandError,
+    channel_map,
+    channel_map_dict,
+    number_type,
+    print_json,
+)
 from rig.output_files import OutputFileError, check_output, open_output
-
-
-def _channel_map(pairs: list[str] | None) -> dict[str, str] | None:
-    if not pairs:
-        return None
-    mapping = {}
-    for pair in pairs:
-        name, sep, tdms_channel = pair.partition("=")
-        if not sep or not name or not tdms_channel:
-            raise CommandError(
-                f"--map wants NAME=TDMS_CHANNEL (or NAME=Group/Channel), got {pair!r}"
-            )
-        mapping[name] = tdms_channel
-    return mapping
 
 
 @contextmanager
@@ -42,7 +34,7 @@ def _opened(args: argparse.Namespace) -> Iterator[RecordingBase]:
     path = args.file
     try:
         recording = open_recording(
-            path, _channel_map(args.map), salvage=args.salvage, sample_rate_hz=args.rate
+            path, channel_map_dict(args.map), salvage=args.salvage, sample_rate_hz=args.rate
         )
     except (RecordingFormatError, ValueError) as error:
         raise CommandError(str(error)) from None
@@ -274,6 +266,7 @@ def _add_file_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--map",
+        type=channel_map,
         action="append",
         metavar="NAME=TDMS_CHANNEL",
         help="for a TDMS file: which TDMS channel (Channel or Group/Channel) is rig channel "
@@ -281,7 +274,7 @@ def _add_file_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rate",
-        type=float,
+        type=number_type(above=0.0),
         metavar="HZ",
         help="for a TDMS file without wf_increment: its sample rate, S/s",
     )
@@ -322,8 +315,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="OUT",
         help="CSV file to write (default: FILE with .csv beside it; '-' for standard output)",
     )
-    export.add_argument("--start", type=float, metavar="S", help="first time, s (default 0)")
-    export.add_argument("--end", type=float, metavar="S", help="end time, s (default: the end)")
+    export.add_argument(
+        "--start", type=number_type(), metavar="S", help="first time, s (default 0)"
+    )
+    export.add_argument(
+        "--end", type=number_type(), metavar="S", help="end time, s (default: the end)"
+    )
     export.add_argument("--units", choices=UNITS, default="volts", help="default: volts")
     export.add_argument(
         "--force",

@@ -6,17 +6,10 @@ import argparse
 import sys
 from typing import Any
 
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import CommandError, channel_map, channel_map_dict, print_json
 from rig.commands.run_support import result_json, result_text, watch
 from rig.config import ConfigError
 from rig.replay import CALIBRATION_CHOICES, ReplayError, open_replay
-
-
-def _mapping(text: str) -> tuple[str, str]:
-    name, sep, channel = text.partition("=")
-    if not sep or not name or not channel:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=CHANNEL (or Group/Channel)")
-    return name, channel
 
 
 def register(subparsers: Any) -> None:
@@ -31,7 +24,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--config", metavar="FILE", help="rig file for a TDMS file or to override")
     p.add_argument(
         "--map",
-        type=_mapping,
+        type=channel_map,
         action="append",
         default=None,
         metavar="NAME=CHANNEL",
@@ -60,12 +53,12 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    channel_map = dict(args.map) if args.map else None
+    mapping = channel_map_dict(args.map)
     try:
         plan = open_replay(
             args.file,
             config_path=args.config,
-            channel_map=channel_map,
+            channel_map=mapping,
             calibration=args.calibration,
             salvage=args.salvage,
             sample_rate_hz=args.rate,

@@ -10,7 +10,13 @@ import sys
 import textwrap
 from typing import Any
 
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import (
+    CommandError,
+    number_list_type,
+    number_type,
+    print_json,
+    whole_number_type,
+)
 from rig.model_params import add_model_arguments, parameters_from_args
 from rig.output_files import OutputFileError, open_output
 from rig.progress import progress_bar
@@ -23,39 +29,10 @@ from sim.speed import MAX_RPM
 MAX_SWEEP_RUNS = 20_000
 
 
-def _rpm(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of rpm") from None
-    if not math.isfinite(value) or value < 0 or value > MAX_RPM:
-        raise argparse.ArgumentTypeError(
-            f"spin speed {text!r} rpm: must be a finite number from 0 to {MAX_RPM:g}"
-        )
-    return value
-
-
-def _number_list(text: str) -> list[float]:
-    """'600,800' → [600, 800]; '10:45:5' → 10, 15, …, 45 (the end included)."""
-    values: list[float] = []
-    for part in text.split(","):
-        part = part.strip()
-        try:
-            if ":" in part:
-                start, stop, step = (float(v) for v in part.split(":"))
-                if step <= 0 or stop < start:
-                    raise ValueError
-                count = math.floor((stop - start) / step + 1e-9) + 1
-                values.extend(start + i * step for i in range(count))
-            else:
-                values.append(float(part))
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{text!r}: expected numbers separated by commas, or START:STOP:STEP with STEP > 0"
-            ) from None
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r}: every value must be finite")
-    return values
+_rpm = number_type(minimum=0.0, maximum=MAX_RPM, unit="rpm", why="the model's speed range")
+_number_list = number_list_type()
+_seconds = number_type(above=0.0, unit="s")
+_number = number_type()
 
 
 def _configurations(text: str) -> list[str]:
@@ -107,23 +84,23 @@ def register(subparsers: Any) -> None:
     )
     sim_parser.add_argument(
         "--theta-d",
-        type=float,
+        type=_number,
         default=33.0,
         help="damper inclination θD from vertical, degrees (default 33)",
     )
     sim_parser.add_argument(
-        "--duration", type=float, default=10.0, help="seconds from rest (default 10)"
+        "--duration", type=_seconds, default=10.0, help="seconds from rest (default 10)"
     )
     sim_parser.add_argument(
         "--ramp",
-        type=float,
+        type=_seconds,
         default=None,
         metavar="S",
         help="spin up from rest to --rpm over S seconds, then hold (default: at speed from t = 0)",
     )
     sim_parser.add_argument(
         "--window",
-        type=float,
+        type=_seconds,
         default=2.0,
         metavar="S",
         help="steady-state window: the figures are taken over the last S seconds (default 2)",
@@ -165,10 +142,13 @@ def register(subparsers: Any) -> None:
         help="drum speeds, rpm: 600,800 or START:STOP:STEP (default 600)",
     )
     sweep_parser.add_argument(
-        "--duration", type=float, default=10.0, help="seconds per run, from rest (default 10)"
+        "--duration", type=_seconds, default=10.0, help="seconds per run, from rest (default 10)"
     )
     sweep_parser.add_argument(
-        "--workers", type=int, default=None, help="threads (default: one per core)"
+        "--workers",
+        type=whole_number_type(minimum=1),
+        default=None,
+        help="threads (default: one per core)",
     )
     output = sweep_parser.add_mutually_exclusive_group()
     output.add_argument(

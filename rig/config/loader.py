@@ -27,6 +27,8 @@ from daq import (
 from rig.config.objects import (
     DERIVED_QUANTITIES,
     MAX_BLOCK_SIZE,
+    MAX_BUFFER_BYTES,
+    MAX_READS_PER_SECOND,
     AlarmConfig,
     ChannelConfig,
     ConfigError,
@@ -99,6 +101,7 @@ def parse_config(
                 "must be complete before it is processed, so its length bounds every latency)"
             )
     channels = _channels(file.channels)
+    _check_pace_and_memory(file, rate, sample_rate_hz is not None and rate_option, len(channels))
     model = model_parameters(file.model, RigParameters(), "model")
     _check_dampers(channels, model)
     simulated = _simulated(file.simulated, model)
@@ -140,6 +143,38 @@ def parse_config(
     except ConfigError as error:
         raise ConfigError(_rate_named(str(error), sample_rate_hz, rate_option)) from None
     return config
+
+
+def _check_pace_and_memory(file: RigFile, rate: float, option: str | bool, n: int) -> None:
+    """What the run keeps in memory and how often it processes a block, at this rate."""
+    at = f"{rate:g} S/s" + (f" ({option})" if option else "")
+    block = file.device.block_size
+    if block is not None and rate / block > MAX_READS_PER_SECOND:
+        least = math.ceil(rate / MAX_READS_PER_SECOND)
+        raise ConfigError(
+            f"device.block_size = {block}: at {at} that is {rate / block:,.0f} blocks a second; "
+            f"at most {MAX_READS_PER_SECOND:g} (each block is processed whole, and more would "
+            f"fall behind the card): at least {least} samples"
+        )
+    s = file.session
+    buffers = (
+        ("display_seconds", s.display_seconds, n + 3, "the display keeps"),
+        (
+            "pre_trigger_s",
+            s.pre_trigger_s if s.recording_mode == "events" else 0.0,
+            n + 12,
+            "the event recording keeps",
+        ),
+    )
+    for key, seconds, traces, what in buffers:
+        size = seconds * rate * traces * 8
+        if size > MAX_BUFFER_BYTES:
+            most = MAX_BUFFER_BYTES / (rate * traces * 8)
+            raise ConfigError(
+                f"{key_value('session.' + key, seconds)}: at {at} {what} {seconds:g} s × "
+                f"{traces} traces = {size / 2**30:.3g} GiB in memory; at most "
+                f"{MAX_BUFFER_BYTES / 2**30:g} GiB, so at most {most:.3g} s at this rate"
+            )
 
 
 def _rate_named(message: str, given: float | None, option: str) -> str:

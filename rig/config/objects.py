@@ -56,6 +56,14 @@ DERIVED_QUANTITIES: Mapping[str, str] = {
 # revolution's figure is out within 200 ms of its first sample and a trip within 100 ms of the
 # sample that crossed (a block must be complete before it is processed).
 READS_PER_SECOND = 20.0
+# The longest tare or measurement window: the card's samples are held in memory and the
+# simulated card runs the rig's physics for all of them (a typo such as 1e6 must not run for
+# minutes or hours).
+MAX_TARE_SECONDS = 60.0
+# The most memory the display ring or the pre-trigger buffer of a run may take, and the most
+# blocks a second the session is asked to process (each block is processed whole).
+MAX_BUFFER_BYTES = 1 << 30
+MAX_READS_PER_SECOND = 100.0
 # The longest block a rig file may ask for (samples per channel); also at most 1 s of samples.
 MAX_BLOCK_SIZE = 10_000
 

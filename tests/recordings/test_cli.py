@@ -217,8 +217,9 @@ def test_info_on_a_tdms_file_and_a_bad_map(
     assert main(["info", str(tdms), "--map", "lvdt_x=G/ai0", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["channels"][0]["name"] == "lvdt_x" and info["sample_rate_hz"] == pytest.approx(100)
-    assert main(["info", str(tdms), "--map", "lvdt_x"]) == 2
-    assert "NAME=TDMS_CHANNEL" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # argparse's own type error: one line
+        main(["info", str(tdms), "--map", "lvdt_x"])
+    assert exit_.value.code == 2 and "NAME=TDMS_CHANNEL" in capsys.readouterr().err
     h5 = tmp_path / "x.h5"
     h5.write_bytes(b"")
     assert main(["info", str(h5), "--map", "a=b"]) == 2

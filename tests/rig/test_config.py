@@ -259,8 +259,9 @@ LVDT_KEYS = (
         ),
         (
             "tare_seconds = 2.0",
-            "tare_seconds = 601",
-            "calibration.tare_seconds = 601: must be <= 600 (a tare averages the rig at rest)",
+            "tare_seconds = 61",
+            "calibration.tare_seconds = 61: must be <= 60 (a tare or measurement averages the rig "
+            "at rest; a few seconds are enough)",
         ),
     ],
 )
@@ -430,3 +431,53 @@ def test_a_rate_given_replaces_the_files_rate_before_the_cards_limits(tmp_path: 
     with pytest.raises(ConfigError) as caught:
         load_config(rig, sample_rate_hz=-1.0)
     assert str(caught.value) == "--rate -1.0: must be a positive number"
+
+
+# -- what acquire would refuse or choke on, refused by the file's check ------------------------
+
+
+def test_a_block_the_session_could_not_keep_up_with_is_refused() -> None:
+    assert _message(_edited("[device]\n", "[device]\nblock_size = 1\n")) == (
+        "device.block_size = 1: at 10000 S/s that is 10,000 blocks a second; at most 100 (each "
+        "block is processed whole, and more would fall behind the card): at least 100 samples"
+    )
+    assert parse_config(_edited("[device]\n", "[device]\nblock_size = 100\n")).block_size == 100
+
+
+def test_buffers_that_would_not_fit_in_memory_are_refused() -> None:
+    text = _edited("display_seconds = 10.0", "display_seconds = 100.0")
+    assert parse_config(text).session.display_seconds == 100.0  # 0.07 GiB at 10 kS/s
+    assert _message_at(text, 140_000.0) == (
+        "session.display_seconds = 100.0: at 140000 S/s (--rate) the display keeps 100 s × 10 "
+        "traces = 1.04 GiB in memory; at most 1 GiB, so at most 95.9 s at this rate"
+    )
+    events = _edited('recording_mode = "all"', 'recording_mode = "events"').replace(
+        "pre_trigger_s = 2.0", "pre_trigger_s = 600.0"
+    )
+    assert _message_at(events, 30_000.0) == (
+        "session.pre_trigger_s = 600.0: at 30000 S/s (--rate) the event recording keeps 600 s × "
+        "19 traces = 2.55 GiB in memory; at most 1 GiB, so at most 235 s at this rate"
+    )
+
+
+def _message_at(text: str, rate: float) -> str:
+    with pytest.raises(ConfigError) as caught:
+        parse_config(text, sample_rate_hz=rate)
+    return str(caught.value)
+
+
+def test_a_friction_band_the_live_model_could_not_follow_is_refused() -> None:
+    assert _message(_edited("stick_velocity_m_s = 0.001", "stick_velocity_m_s = 1e-12")) == (
+        "model.stick_velocity_m_s = 1e-12: must be >= 0.0001 (the model's step shrinks with it, "
+        "and the live model would fall behind the card; docs/model.md: its figures converge by "
+        "1e-3)"
+    )
+
+
+def test_a_rate_given_on_the_command_line_is_named_in_the_cards_messages() -> None:
+    with pytest.raises(ConfigError) as caught:
+        load_config(sample_rate_hz=0.001)
+    assert str(caught.value) == "--rate: 0.001 S/s is below the USB-6251's minimum 0.00465661 S/s"
+    with pytest.raises(ConfigError) as caught:
+        load_config(default_config_path(), sample_rate_hz=0.001, rate_option="--sample-rate")
+    assert str(caught.value).startswith("--sample-rate: 0.001 S/s is below")

@@ -122,10 +122,13 @@ def test_tare_refuses_a_huge_window_at_once(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cal = ["--calibration-dir", str(tmp_path / "cal")]
-    code, out, err = _run(capsys, "calibrate", "tare", "--fast", "--seconds", "1e6", *cal)
-    assert code == 2 and out == ""
-    assert "--seconds 1e+06: at most 60 s" in err
-    code, _, err = _run(
-        capsys, "calibrate", "measure", "--fast", "--seconds", "61", "--channels", "damper_r1", *cal
-    )
-    assert code == 2 and "at most 60 s" in err
+    for argv in (
+        ["tare", "--fast", "--seconds", "1e6"],
+        ["measure", "--fast", "--seconds", "61", "--channels", "damper_r1"],
+    ):
+        with pytest.raises(SystemExit) as exit_:
+            main(["calibrate", *argv, *cal])
+        out, err = capsys.readouterr()
+        assert exit_.value.code == 2 and out == ""
+        assert f"argument --seconds: {argv[3]}: must be <= 60 s (a tare or measurement" in err
+    assert not (tmp_path / "cal").exists()

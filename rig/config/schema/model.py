@@ -10,6 +10,9 @@ from pydantic import Field
 
 from rig.schema import FileModel, why
 
+# The smallest friction regularisation a rig file may ask for (see docs/model.md).
+MIN_STICK_VELOCITY_M_S = 1e-4
+
 
 class DamperLawSection(FileModel):
     c0: float | None = None
@@ -36,7 +39,14 @@ class ModelSection(FileModel):
     spring_angle_deg: float | None = Field(
         default=None, gt=-90, lt=90, json_schema_extra=why("the springs' inclination from vertical")
     )
-    stick_velocity_m_s: float | None = Field(default=None, gt=0)
+    stick_velocity_m_s: float | None = Field(
+        default=None,
+        ge=MIN_STICK_VELOCITY_M_S,
+        json_schema_extra=why(
+            "the model's step shrinks with it, and the live model would fall behind the card; "
+            "docs/model.md: its figures converge by 1e-3"
+        ),
+    )
     damper_law: DamperLawSection | None = None
 
     def scalars(self) -> dict[str, float]:

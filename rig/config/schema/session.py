@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from rig.config.objects import SessionSettings
+from rig.config.objects import MAX_TARE_SECONDS, SessionSettings
 from rig.config.schema.common import PlainText
 from rig.schema import FileModel, why
 
@@ -41,7 +41,12 @@ class SessionSection(FileModel):
 class CalibrationSection(FileModel):
     directory: PlainText = ""
     tare_seconds: float = Field(
-        default=2.0, gt=0, le=600, json_schema_extra=why("a tare averages the rig at rest", "upper")
+        default=2.0,
+        gt=0,
+        le=MAX_TARE_SECONDS,
+        json_schema_extra=why(
+            "a tare or measurement averages the rig at rest; a few seconds are enough", "upper"
+        ),
     )
 
 

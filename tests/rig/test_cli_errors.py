@@ -1,0 +1,86 @@
+"""`hwm`: command-line mistakes are one line with a hint, and names the filesystem refuses."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rig.cli import main
+
+
+def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    with pytest.raises(SystemExit) as exit_:
+        main(list(argv))
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err  # one line, no usage block
+    return err.rstrip("\n")
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (
+            ["export"],
+            "hwm export: error: the following arguments are required: FILE "
+            "(see 'hwm export --help')",
+        ),
+        (
+            ["acquire", "--bogus"],
+            "hwm acquire: error: unrecognized arguments: --bogus (see 'hwm acquire --help')",
+        ),
+        (
+            ["calibrate", "tare", "--seconds", "61"],
+            "hwm calibrate tare: error: argument --seconds: 61: must be <= 60 s (a tare or "
+            "measurement averages the rig at rest; a few seconds are enough) "
+            "(see 'hwm calibrate tare --help')",
+        ),
+        (
+            ["acquire", "--rate", "nan"],
+            "hwm acquire: error: argument --rate: nan: must be a finite number "
+            "(see 'hwm acquire --help')",
+        ),
+        (
+            ["sweep", "--rpm", "0:1e300:1e-300"],
+            "hwm sweep: error: argument --rpm: '0:1e300:1e-300': more than 100,000 values (check "
+            "the step) (see 'hwm sweep --help')",
+        ),
+        (
+            ["calibrate", "tare", "--rest-load", "spring_right=nan"],
+            "hwm calibrate tare: error: argument --rest-load: nan: must be a finite number "
+            "(see 'hwm calibrate tare --help')",
+        ),
+        (
+            ["replay", "x.tdms", "--map", "lvdt_x"],
+            "hwm replay: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
+            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm replay --help')",
+        ),
+        (
+            ["info", "x.tdms", "--map", "lvdt_x"],
+            "hwm info: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
+            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm info --help')",
+        ),
+        (["nosuch"], None),
+    ],
+)
+def test_command_line_mistakes_are_one_line_with_a_hint(
+    capsys: pytest.CaptureFixture[str], argv: list[str], expected: str | None
+) -> None:
+    message = _error(capsys, *argv)
+    if expected is None:
+        assert message.startswith("hwm: error: argument COMMAND: invalid choice: 'nosuch'")
+        assert message.endswith("(see 'hwm --help')")
+    else:
+        assert message == expected
+
+
+def test_a_name_too_long_for_the_filesystem_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / ("r" * 300 + ".h5")
+    code = main(["acquire", "--device", "sim", "--fast", "--seconds", "1", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert code == 2
+    assert err.startswith(f"hwm acquire: error: {str(out)[:40]}…")
+    assert err.endswith(": the file name is too long for the filesystem")
