@@ -1,10 +1,10 @@
 """The 2-DOF tub model of the rig with the nonlinear friction-damper law (docs/model.md).
 
 Pure: numpy, scipy and its own compiled kernel; it imports no other layer of the project.
+``import sim`` does not load numba: the kernel loads with the first run (``sim/kernel_cache.py``).
 """
 
-from sim.kernel import CACHE_DIR as KERNEL_CACHE_DIR
-from sim.kernel import is_compiled as kernel_is_compiled
+from sim.kernel_cache import KERNEL_CACHE_DIR, kernel_is_compiled
 from sim.metrics import SteadyState, half_peak_to_peak, steady_state
 from sim.model import LiveModel, SolverSettings, Trace, compile_kernel
 from sim.parameters import (

@@ -12,33 +12,28 @@ Parameter layout (10 floats): see ``PARAMETER_LAYOUT``.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numba
 import numpy as np
 import numpy.typing as npt
 
-from sim.kernel_cache import PACKAGE_DIR, choose_cache_dir
-
-# Chosen before the functions below are decorated: numba picks a function's cache folder then.
-CACHE_DIR: Path | None = choose_cache_dir()
-if CACHE_DIR is not None and CACHE_DIR != PACKAGE_DIR / "__pycache__":
-    numba.config.CACHE_DIR = str(CACHE_DIR)  # type: ignore[attr-defined]
-_CACHE = CACHE_DIR is not None
-
-STATE_SIZE = 6
-PARAMETER_LAYOUT = (
-    "mass",
-    "m_r",
-    "kxx",
-    "kxy",
-    "kyy",
-    "c0",
-    "c1",
-    "c2",
-    "stick_velocity",
-    "law_speed_limit",
+from sim.kernel_cache import KERNEL_CACHE_DIR
+from sim.kernel_layout import (
+    LOOKAHEAD,
+    NEAR_STICK,
+    PARAMETER_LAYOUT,
+    SHORTEST_STEP_FRACTION,
+    STATE_SIZE,
+    STEPS_ACROSS_BAND,
+    STEPS_PER_REVOLUTION,
 )
+
+# numba picks a function's cache folder when it is decorated: point it at the kernel's own
+# folder for the decorations below only, and give the setting back for any other numba user.
+_CACHE = KERNEL_CACHE_DIR is not None
+_OTHERS_CACHE_DIR = numba.config.CACHE_DIR  # type: ignore[attr-defined]
+if KERNEL_CACHE_DIR is not None:
+    numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
 
 
 @numba.njit(cache=_CACHE, nogil=True, inline="always")
@@ -92,21 +87,6 @@ def _derivatives(
     out[4] = 0.0
     out[5] = power
     return fastest
-
-
-# The regularised friction law switches sign within ±NEAR_STICK·ε of zero piston speed. A step
-# that jumps across that band gets each switch's impulse wrong, and the errors pile up in the
-# weakly damped horizontal mode; near stick, a step at the stability limit gets the creep wrong.
-# So the step shortens to land on the band's edge, crosses the band in a few steps, and stays
-# short while a piston creeps inside it.
-NEAR_STICK = 3.0
-STEPS_ACROSS_BAND = 4.0
-SHORTEST_STEP_FRACTION = 1.0 / 64.0
-CREEP_STEP_FRACTION = 1.0 / 8.0
-# RK4 on the forced response: 64 steps a turn keep its phase error below 1e-8 a turn.
-STEPS_PER_REVOLUTION = 64.0
-# Margin on the linear forecast of when a piston reaches the band (its acceleration changes).
-LOOKAHEAD = 1.5
 
 
 @numba.njit(cache=_CACHE, nogil=True, inline="always")
@@ -235,15 +215,6 @@ def advance(
     return fastest
 
 
-def is_compiled() -> bool:
-    """True if ``advance`` runs without compiling first: compiled in this process already, or a
-    compiled copy of this very source is in the cache. False means the next run compiles it
-    (some seconds, once)."""
-    if advance.signatures:
-        return True
-    cache = getattr(advance, "_cache", None)
-    try:
-        # numba's index of cached copies; it comes back empty when the source has changed.
-        return bool(cache._cache_file._load_index())  # type: ignore[union-attr]
-    except Exception:  # numba's cache internals moved: say "not compiled", the safe answer
-        return False
+numba.config.CACHE_DIR = _OTHERS_CACHE_DIR  # type: ignore[attr-defined]
+
+__all__ = ["PARAMETER_LAYOUT", "STATE_SIZE", "advance"]

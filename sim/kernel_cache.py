@@ -1,13 +1,19 @@
-"""Where the compiled kernel is cached: a folder the user can write, chosen before compiling.
+"""Where the compiled kernel is cached, and whether a compiled copy is there, without numba.
 
-numba caches next to the source (``sim/__pycache__``) by default. An installed package's folder
-may be read-only (a system or shared site-packages); then the kernel goes to the user's cache
-folder instead, and if no folder can be written it is compiled on every run rather than failing.
-``NUMBA_CACHE_DIR``, when the user sets it, is honoured as numba documents.
+The compiled copy is kept beside the source (``sim/__pycache__``) when that folder can be
+written. An installed package's folder may be read-only (a system or shared site-packages); then
+it goes to the user's cache folder, and if no folder can be written the kernel is compiled on
+every run rather than failing. ``NUMBA_CACHE_DIR``, when the user sets it, is the base instead.
+
+In that base the kernel has a folder of its own named by a digest of ``kernel.py`` and
+``kernel_layout.py``: numba checks only the decorated function's own file for changes, and the
+kernel compiles in constants from the layout module too, so a change to either gets a fresh
+folder and a fresh compile.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import tempfile
@@ -39,19 +45,54 @@ def writable_folder(folder: Path) -> bool:
     return True
 
 
+def kernel_digest(package_dir: Path = PACKAGE_DIR) -> str:
+    """A digest of the kernel's sources and of the Python running it."""
+    digest = hashlib.sha256(f"{sys.version_info[0]}.{sys.version_info[1]}".encode())
+    for name in ("kernel.py", "kernel_layout.py"):
+        digest.update((package_dir / name).read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def choose_cache_dir(
-    package_dir: Path = PACKAGE_DIR, environ: Mapping[str, str] = os.environ
+    package_dir: Path = PACKAGE_DIR,
+    environ: Mapping[str, str] = os.environ,
+    digest: str | None = None,
 ) -> Path | None:
-    """The folder the kernel is cached in: the user's ``NUMBA_CACHE_DIR`` if set, else the
-    package's ``__pycache__`` if writable, else the user cache folder if writable, else None
-    (nowhere: compile on every run)."""
+    """The kernel's cache folder: its digest's folder in the user's ``NUMBA_CACHE_DIR`` if set,
+    else in the package's ``__pycache__`` if writable, else in the user cache folder if
+    writable; None if none can be written (compile on every run)."""
     chosen = environ.get("NUMBA_CACHE_DIR")
-    if chosen:
-        return Path(chosen)
-    for folder in (package_dir / "__pycache__", user_cache_dir(environ)):
-        if writable_folder(folder):
-            return folder
+    bases = [Path(chosen)] if chosen else [package_dir / "__pycache__", user_cache_dir(environ)]
+    folder_name = f"kernel-{digest or kernel_digest()}"
+    for base in bases:
+        if writable_folder(base / folder_name):
+            return base / folder_name
     return None
 
 
-__all__ = ["PACKAGE_DIR", "choose_cache_dir", "user_cache_dir", "writable_folder"]
+# Decided once per process, before the kernel is decorated (numba fixes the folder then).
+KERNEL_CACHE_DIR: Path | None = choose_cache_dir()
+
+
+def kernel_is_compiled() -> bool:
+    """True if a run will not compile the kernel first: it is compiled in this process already,
+    or numba's index of a compiled copy is in the kernel's cache folder. Cheap, and loads no
+    numba; False means the next run compiles (some seconds, once)."""
+    kernel = sys.modules.get("sim.kernel")
+    if kernel is not None and kernel.advance.signatures:
+        return True
+    if KERNEL_CACHE_DIR is None:
+        return False
+    python = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    return any(KERNEL_CACHE_DIR.glob(f"*/kernel.advance-*.{python}.nbi"))
+
+
+__all__ = [
+    "KERNEL_CACHE_DIR",
+    "PACKAGE_DIR",
+    "choose_cache_dir",
+    "kernel_digest",
+    "kernel_is_compiled",
+    "user_cache_dir",
+    "writable_folder",
+]

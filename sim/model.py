@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sim import kernel
+from sim import kernel_layout
 from sim.parameters import ParameterError, RigParameters
 
 FloatArray = npt.NDArray[np.float64]
@@ -80,7 +80,7 @@ class CompiledParameters:
         axes = np.array(list(grouped) or [(0.0, 1.0)], dtype=np.float64).reshape(-1, 2)
         counts = np.array(list(grouped.values()) or [0], dtype=np.float64)
         eps = params.stick_velocity_m_s
-        band = kernel.NEAR_STICK * eps
+        band = kernel_layout.NEAR_STICK * eps
         n_dampers = float(np.sum(counts))
         # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
         slope_inside = n_dampers * (law.c2 / eps + law.c1)
@@ -91,7 +91,7 @@ class CompiledParameters:
             return limit / slope if slope > 0 else math.inf
 
         step = min(settings.max_step_s, stable_step(slope_outside))
-        band_step = min(step * kernel.CREEP_STEP_FRACTION, stable_step(slope_inside))
+        band_step = min(step * kernel_layout.CREEP_STEP_FRACTION, stable_step(slope_inside))
         damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
         return cls(vector, axes, counts, damper_axes, springs, step, band_step)
 
@@ -183,7 +183,7 @@ class LiveModel:
         self.params = params
         self.settings = settings or SolverSettings()
         self._compiled = CompiledParameters.build(params, self.settings)
-        self._state = np.zeros(kernel.STATE_SIZE, dtype=np.float64)
+        self._state = np.zeros(kernel_layout.STATE_SIZE, dtype=np.float64)
         self._state[4] = initial_phase_rad
         self._time_s = float(start_time_s)
         self._omega: float | None = initial_omega_rad_s
@@ -227,9 +227,13 @@ class LiveModel:
             )
         if not np.all(np.isfinite(omegas)):
             raise ValueError("spin speeds must be finite")
-        out = np.empty((times.size, kernel.STATE_SIZE), dtype=np.float64)
+        out = np.empty((times.size, kernel_layout.STATE_SIZE), dtype=np.float64)
         fastest = 0.0
         if times.size:
+            # Loaded on the first run, not on import: numba takes most of a second to load, and
+            # a command can say what it is doing (or a run's thread load it) meanwhile.
+            from sim import kernel
+
             start_omega = self._omega if self._omega is not None else float(omegas[0])
             c = self._compiled
             fastest = kernel.advance(

@@ -1,4 +1,5 @@
-"""Where the compiled kernel is kept, and whether a run will have to compile it first."""
+"""Where the compiled kernel is kept, whether a run will have to compile it first, and that
+`import sim` does not load numba."""
 
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ from pathlib import Path
 import pytest
 
 from sim import KERNEL_CACHE_DIR, compile_kernel, kernel_is_compiled
-from sim.kernel_cache import choose_cache_dir, user_cache_dir
+from sim.kernel_cache import PACKAGE_DIR, choose_cache_dir, kernel_digest, user_cache_dir
 
 ROOT = Path(__file__).resolve().parents[2]
+DIGEST = "0123456789abcdef"
 
 
 def _blocked(folder: Path) -> Path:
@@ -24,7 +26,9 @@ def _blocked(folder: Path) -> Path:
 
 def test_a_writable_package_folder_keeps_the_cache_beside_the_source(tmp_path: Path) -> None:
     env = {"XDG_CACHE_HOME": str(tmp_path / "user")}
-    assert choose_cache_dir(tmp_path / "pkg", env) == tmp_path / "pkg" / "__pycache__"
+    chosen = choose_cache_dir(tmp_path / "pkg", env, DIGEST)
+    assert chosen == tmp_path / "pkg" / "__pycache__" / f"kernel-{DIGEST}"
+    assert chosen.is_dir()
 
 
 def test_a_read_only_package_folder_sends_the_cache_to_the_users_cache_folder(
@@ -34,30 +38,39 @@ def test_a_read_only_package_folder_sends_the_cache_to_the_users_cache_folder(
     env = {"XDG_CACHE_HOME": str(tmp_path / "cache")}
     if sys.platform.startswith("linux"):
         assert user_cache_dir(env) == tmp_path / "cache" / "hwm-rig" / "numba"
-    assert choose_cache_dir(package, env) == user_cache_dir(env)
-    assert user_cache_dir(env).is_dir()
+    assert choose_cache_dir(package, env, DIGEST) == user_cache_dir(env) / f"kernel-{DIGEST}"
 
 
 def test_with_no_writable_folder_the_kernel_is_not_cached(tmp_path: Path) -> None:
     if not sys.platform.startswith("linux"):
         pytest.skip("the user cache folder is taken from XDG_CACHE_HOME on Linux only")
-    package = _blocked(tmp_path / "pkg")
     env = {"XDG_CACHE_HOME": str(_blocked(tmp_path / "home"))}
-    assert choose_cache_dir(package, env) is None
+    assert choose_cache_dir(_blocked(tmp_path / "pkg"), env, DIGEST) is None
 
 
-def test_the_users_numba_cache_dir_wins(tmp_path: Path) -> None:
+def test_the_users_numba_cache_dir_is_the_base(tmp_path: Path) -> None:
     env = {"NUMBA_CACHE_DIR": str(tmp_path / "mine"), "XDG_CACHE_HOME": str(tmp_path / "x")}
-    assert choose_cache_dir(tmp_path / "pkg", env) == tmp_path / "mine"
+    chosen = choose_cache_dir(tmp_path / "pkg", env, DIGEST)
+    assert chosen == tmp_path / "mine" / f"kernel-{DIGEST}"
 
 
-def _compiled_in_fresh_process(cache_dir: Path | None) -> str:
-    """In a new interpreter: is the kernel compiled, and where is it cached? ``cache_dir`` is its
-    NUMBA_CACHE_DIR, None for this process's own setting."""
-    probe = "import sim; print(sim.kernel_is_compiled(), sim.KERNEL_CACHE_DIR)"
+def test_a_change_to_the_kernel_or_its_constants_gets_a_new_cache_folder(tmp_path: Path) -> None:
+    for name in ("kernel.py", "kernel_layout.py"):
+        (tmp_path / name).write_bytes((PACKAGE_DIR / name).read_bytes())
+    assert kernel_digest(tmp_path) == kernel_digest(PACKAGE_DIR)
+    layout = tmp_path / "kernel_layout.py"
+    layout.write_text(layout.read_text().replace("NEAR_STICK = 3.0", "NEAR_STICK = 3.5"))
+    assert kernel_digest(tmp_path) != kernel_digest(PACKAGE_DIR)
+    assert KERNEL_CACHE_DIR is not None
+    assert KERNEL_CACHE_DIR.name == f"kernel-{kernel_digest(PACKAGE_DIR)}"
+
+
+def _fresh_process(probe: str, cache_base: Path | None = None) -> str:
+    """``probe``'s output in a new interpreter; ``cache_base`` its NUMBA_CACHE_DIR (None: this
+    process's own setting)."""
     env = dict(os.environ)
-    if cache_dir is not None:
-        env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    if cache_base is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache_base)
     out = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=ROOT, env=env
     )
@@ -67,7 +80,20 @@ def _compiled_in_fresh_process(cache_dir: Path | None) -> str:
 def test_a_fresh_process_knows_whether_the_cache_holds_a_compiled_kernel(tmp_path: Path) -> None:
     compile_kernel()
     assert kernel_is_compiled()
-    assert KERNEL_CACHE_DIR is not None
-    # The cache this process compiled into holds the kernel; an empty one does not.
-    assert _compiled_in_fresh_process(None) == f"True {KERNEL_CACHE_DIR}"
-    assert _compiled_in_fresh_process(tmp_path / "empty") == f"False {tmp_path / 'empty'}"
+    probe = "import sys, sim; print(sim.kernel_is_compiled(), 'numba' in sys.modules)"
+    # The cache this process compiled into holds the kernel; an empty one does not. Asking
+    # loads no numba either way.
+    assert _fresh_process(probe) == "True False"
+    assert _fresh_process(probe, tmp_path / "empty") == "False False"
+
+
+def test_import_sim_loads_no_numba_and_the_first_run_does() -> None:
+    probe = (
+        "import sys, sim\n"
+        "before = 'numba' in sys.modules\n"
+        "model = sim.LiveModel(sim.RigParameters())\n"
+        "constructed = 'numba' in sys.modules\n"
+        "sim.simulate(duration_s=0.01)\n"
+        "print(before, constructed, 'numba' in sys.modules)"
+    )
+    assert _fresh_process(probe) == "False False True"
