@@ -39,11 +39,10 @@ def test_reading_a_recording_loads_no_simulated_card_and_no_model() -> None:
     assert _loaded_after("import recordings\nrecordings.Recording, recordings.open_recording") == []
 
 
-def test_the_simulated_card_loads_on_first_use() -> None:
+def test_the_simulated_card_loads_on_first_use_and_numba_with_its_first_run() -> None:
     assert _loaded_after("import daq\ndaq.SimulatedCard") == [
         "daq.simulated_card",
         "daq.virtual_rig",
-        "numba",
         "sim",
     ]
 
