@@ -30,6 +30,7 @@ from daq.config import (
     AnalogInputChannel,
     AnalogOutput,
     DigitalOutput,
+    Heartbeat,
     SpeedInput,
 )
 from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
@@ -95,6 +96,7 @@ __all__ = [
     "DriverMissingError",
     "FaultPlan",
     "FloatArray",
+    "Heartbeat",
     "ManualClock",
     "NiDeviceInfo",
     "NidaqmxCard",

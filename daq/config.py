@@ -93,6 +93,17 @@ class DigitalOutput:
 
 
 @dataclass(frozen=True, slots=True)
+class Heartbeat:
+    """A DO line the session toggles once per block it has processed, for a missing-pulse relay
+    in the drive's enable circuit: when the program dies, hangs or loses the card, the toggling
+    stops and the relay opens the drive's safe-stop input within ``relay_timeout_s`` (the
+    relay's own setting; the simulated rig models it). docs/hardware.md shows the wiring."""
+
+    line: str = "port0/line1"
+    relay_timeout_s: float = 0.5
+
+
+@dataclass(frozen=True, slots=True)
 class AcquisitionConfig:
     """A whole run: inputs, rate, block size, outputs and an optional finite length.
 
@@ -109,6 +120,7 @@ class AcquisitionConfig:
     speed_setpoint: AnalogOutput | None = None
     drive_enable: DigitalOutput | None = None
     samples_per_channel: int | None = None
+    heartbeat: Heartbeat | None = None
 
     @property
     def samples_per_block(self) -> int:

@@ -586,10 +586,13 @@ class NidaqmxOutputs:
     def __init__(self, nidaqmx: ModuleType, config: AcquisitionConfig, device_name: str) -> None:
         self._setpoint = config.speed_setpoint
         self._enable_line = config.drive_enable
+        self._heartbeat = config.heartbeat
         self._device = device_name
         self._lock = threading.Lock()
         self._ao_task: Any = None
         self._do_task: Any = None
+        self._beat_task: Any = None
+        self._beat_level = False
         self._closed = False
         constants = nidaqmx.constants
         try:
@@ -616,6 +619,16 @@ class NidaqmxOutputs:
                 self._do_writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
                     self._do_task.out_stream, auto_start=True
                 )
+            if self._heartbeat is not None:
+                self._beat_task = nidaqmx.Task()
+                self._beat_task.do_channels.add_do_chan(
+                    f"{device_name}/{self._heartbeat.line}",
+                    line_grouping=constants.LineGrouping.CHAN_PER_LINE,
+                )
+                self._beat_task.control(constants.TaskMode.TASK_COMMIT)
+                self._beat_writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
+                    self._beat_task.out_stream, auto_start=True
+                )
         except Exception as error:
             self.close()
             mapped = map_daqmx_error(error, f"configuring the outputs of {device_name}")
@@ -637,8 +650,16 @@ class NidaqmxOutputs:
             lambda: self._do_writer.write_one_sample_one_line(bool(enabled)), "writing the enable"
         )
 
+    def heartbeat(self) -> None:
+        if self._beat_task is None:
+            return
+        level = not self._beat_level
+        self._write(lambda: self._beat_writer.write_one_sample_one_line(level), "the heartbeat")
+        self._beat_level = level
+
     def safe_state(self) -> None:
-        """Enable off first (the drive stops driving), then setpoint 0 V; never raises."""
+        """Enable off first (the drive stops driving), then setpoint 0 V, then the heartbeat
+        low (its pulses stop, so the relay opens too); never raises."""
         if self._do_task is not None:
             # A lost card cannot be written; it drops its outputs itself.
             with contextlib.suppress(Exception):
@@ -646,11 +667,15 @@ class NidaqmxOutputs:
         if self._ao_task is not None:
             with contextlib.suppress(Exception):
                 self._write(lambda: self._ao_writer.write_one_sample(0.0), "")
+        if self._beat_task is not None:
+            with contextlib.suppress(Exception):
+                self._write(lambda: self._beat_writer.write_one_sample_one_line(False), "")
+                self._beat_level = False
 
     def close(self) -> None:
         with self._lock:
             self._closed = True
-            for task in (self._ao_task, self._do_task):
+            for task in (self._ao_task, self._do_task, self._beat_task):
                 if task is None:
                     continue
                 with contextlib.suppress(Exception):

@@ -77,6 +77,7 @@ class SimulatedCard:
             setpoint_volts_per_rpm=setpoint.volts_per_rpm if setpoint is not None else 0.01,
             tach_pulses_per_rev=speed.pulses_per_rev if speed is not None else 1.0,
             tach_min_frequency_hz=speed.min_frequency_hz if speed is not None else 1.0,
+            relay_timeout_s=config.heartbeat.relay_timeout_s if config.heartbeat else None,
         )
         self._ranges = np.array([c.range_v for c in analog], dtype=np.float64)[:, None]
         self._noise = self._signals.noise_v
@@ -251,8 +252,11 @@ class SimulatedCard:
 
     def _produce(self, first: int, end: int) -> Block:
         n = end - first
-        for time_s, setpoint_v, enabled in self.outputs.take_commands():
-            self._signals.command(time_s, setpoint_v, enabled)
+        for time_s, setpoint_v, enabled, beat in self.outputs.take_commands():
+            if beat:
+                self._signals.heartbeat(time_s)
+            else:
+                self._signals.command(time_s, setpoint_v, enabled)
         rows = self._n_analog + (1 if self.config.has_tach else 0)
         volts = np.empty((rows, n), dtype=np.float64)
         analog = volts[: self._n_analog]
@@ -280,13 +284,16 @@ class SimulatedOutputs:
         self._card = card
         self._setpoint = config.speed_setpoint
         self._enable = config.drive_enable
+        self._heartbeat = config.heartbeat
         self._lock = threading.Lock()
         self._setpoint_v = 0.0
         self._enabled = False
-        self._commands: list[tuple[float, float, bool]] = []
+        self._beats = 0
+        self._commands: list[tuple[float, float, bool, bool]] = []
 
-    def take_commands(self) -> list[tuple[float, float, bool]]:
-        """The (time, setpoint volts, enabled) writes since the last call, in order."""
+    def take_commands(self) -> list[tuple[float, float, bool, bool]]:
+        """The (time, setpoint volts, enabled, heartbeat edge) writes since the last call, in
+        order."""
         with self._lock:
             commands, self._commands = self._commands, []
         return commands
@@ -303,6 +310,21 @@ class SimulatedOutputs:
             raise DaqConfigurationError("drive_enable: no DO enable line is configured")
         self._check_writable()
         self._write(self._setpoint_v, bool(enabled))
+
+    def heartbeat(self) -> None:
+        if self._heartbeat is None:
+            return
+        self._check_writable()
+        time_s = self._card.output_time_s()
+        with self._lock:
+            self._beats += 1
+            self._commands.append((time_s, self._setpoint_v, self._enabled, True))
+
+    @property
+    def heartbeats(self) -> int:
+        """Heartbeat edges written so far."""
+        with self._lock:
+            return self._beats
 
     def safe_state(self) -> None:
         # A lost card cannot be written, but the virtual drive still sees its inputs drop (a real
@@ -323,7 +345,7 @@ class SimulatedOutputs:
         time_s = self._card.output_time_s()
         with self._lock:
             self._setpoint_v, self._enabled = setpoint_v, enabled
-            self._commands.append((time_s, setpoint_v, enabled))
+            self._commands.append((time_s, setpoint_v, enabled, False))
 
     def _check_writable(self) -> None:
         if self._card.device_lost:

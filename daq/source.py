@@ -62,6 +62,11 @@ class RigOutputs(Protocol):
         """Setpoint 0 V and enable off. Must never raise: it runs on every fault path."""
         ...
 
+    def heartbeat(self) -> None:
+        """Toggle the heartbeat line, once per block the session has processed (nothing when
+        none is configured): its pulses stopping lets a relay cut the drive's enable."""
+        ...
+
 
 def default_block_size(sample_rate_hz: float) -> int:
     """About ten reads a second, never more than 10 000 samples a read."""

@@ -178,3 +178,23 @@ def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
             f"drive_enable: line {enable.line} does not exist on a {card} (digital lines are "
             f"{spec.do_lines[0]}–{spec.do_lines[-1]})"
         )
+    beat = config.heartbeat
+    if beat is not None:
+        if beat.line not in spec.do_lines:
+            raise DaqConfigurationError(
+                f"heartbeat: line {beat.line} does not exist on a {card} (digital lines are "
+                f"{spec.do_lines[0]}–{spec.do_lines[-1]})"
+            )
+        if enable is not None and beat.line == enable.line:
+            raise DaqConfigurationError(
+                f"heartbeat: line {beat.line} is the drive_enable line; it needs its own"
+            )
+        # Toggled once per block: the relay must outlast a few block periods, or it would
+        # open in normal running.
+        shortest = 3 * config.samples_per_block / config.sample_rate_hz
+        if not (math.isfinite(beat.relay_timeout_s) and beat.relay_timeout_s >= shortest):
+            raise DaqConfigurationError(
+                f"heartbeat: relay_timeout_s {beat.relay_timeout_s:g} s must be at least three "
+                f"block periods ({shortest:g} s at {config.samples_per_block} samples per "
+                f"block and {config.sample_rate_hz:g} S/s)"
+            )

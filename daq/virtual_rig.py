@@ -93,6 +93,7 @@ class RigSignals:
         setpoint_volts_per_rpm: float,
         tach_pulses_per_rev: float = 1.0,
         tach_min_frequency_hz: float = 1.0,
+        relay_timeout_s: float | None = None,
     ) -> None:
         self.rig = rig
         self.parameters = rig.parameters()
@@ -111,6 +112,13 @@ class RigSignals:
         self._tach = counter is not None and rig.wiring.get(counter) == "tach"
         wired = rig.wiring.get(counter) if counter is not None else None
         self._pulse_source = wired if wired in LOOPBACK_SIGNALS else None
+        # The missing-pulse relay in the enable circuit (None: no heartbeat, enable wired
+        # straight): open until the first pulse, and again once none came for its timeout.
+        self._relay_timeout_s = relay_timeout_s
+        self._relay_closed = relay_timeout_s is None
+        self._last_beat_s = 0.0
+        self._enable_line = False
+        self._setpoint_v = 0.0
         self._test_volts: dict[str, float] = {}
         # Per counter output: (frequency in Hz, time it started in s).
         self._pulse_trains: dict[str, tuple[float, float]] = {}
@@ -134,7 +142,35 @@ class RigSignals:
         return np.array(rows, dtype=np.float64)[:, None]
 
     def command(self, time_s: float, setpoint_v: float, enabled: bool) -> None:
-        self.drive.command(time_s, setpoint_v=setpoint_v, enabled=enabled)
+        self._relay_dropout(time_s)
+        self._setpoint_v, self._enable_line = setpoint_v, enabled
+        self.drive.command(time_s, setpoint_v=setpoint_v, enabled=enabled and self._relay_closed)
+
+    def heartbeat(self, time_s: float) -> None:
+        """A heartbeat edge at ``time_s``: the relay (re)closes and holds for its timeout."""
+        if self._relay_timeout_s is None:
+            return
+        self._relay_dropout(time_s)
+        self._last_beat_s = time_s
+        if not self._relay_closed:
+            self._relay_closed = True
+            if self._enable_line:
+                self.drive.command(time_s, setpoint_v=self._setpoint_v, enabled=True)
+
+    @property
+    def relay_closed(self) -> bool:
+        """Whether the drive's enable circuit is closed (always, without a heartbeat)."""
+        return self._relay_closed
+
+    def _relay_dropout(self, until_s: float) -> None:
+        """The relay opening, if its timeout ran out before ``until_s``: the drive sees its
+        enable drop then, whatever the DO line still says."""
+        if self._relay_timeout_s is None or not self._relay_closed:
+            return
+        dropout_s = self._last_beat_s + self._relay_timeout_s
+        if dropout_s <= until_s:
+            self._relay_closed = False
+            self.drive.command(dropout_s, setpoint_v=self._setpoint_v, enabled=False)
 
     def set_test_voltage(self, output: str, volts: float) -> None:
         """What an analog output wired back to an input writes (a loopback test)."""
@@ -151,6 +187,8 @@ class RigSignals:
         """Fill ``out`` (analog inputs × samples) with clean volts at samples ``first_index …``;
         return the tach row (Hz) when a tach is wired to the configured counter, else None."""
         times_s = (first_index + np.arange(out.shape[1], dtype=np.float64)) / self._rate
+        if times_s.size:
+            self._relay_dropout(float(times_s[-1]))
         omega = self.drive.omega_at(times_s)
         trace = self.model.advance(times_s, omega)
         s = self.rig.sensors

@@ -618,6 +618,10 @@ class Session:
                 if block is None:
                     break
                 self._process(block)
+                if self.outputs is not None:
+                    # Only a session that keeps processing blocks keeps the drive's relay
+                    # closed: a hang, a crash or a lost card stops the pulses (docs/hardware.md).
+                    self.outputs.heartbeat()
             # drain() raises a failure still pending (an overflow as the run was stopped) once
             # its good blocks are out, so it is asked until it is empty: a gap is never silent.
             while blocks := self.source.drain():

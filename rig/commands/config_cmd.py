@@ -15,6 +15,7 @@ from rig.config import (
     load_config,
     to_toml,
 )
+from rig.input_ranges import range_findings
 
 
 def register(subparsers: Any) -> None:
@@ -41,6 +42,11 @@ def run_check(args: argparse.Namespace) -> int:
         f"{config.profile.name!r} ({config.profile.duration_s:g} s, up to "
         f"{config.profile.max_rpm:g} rpm), {_count(len(config.alarms), 'alarm')}"
     )
+    warnings, notes = range_findings(config)
+    for warning in warnings:
+        print(f"warning: {warning}")
+    for note in notes:
+        print(f"note: {note}")
     missing = config.uninstrumented_dampers
     if missing:
         sides = [model.dampers[i].side for i in missing]

@@ -21,6 +21,7 @@ from daq import (
     AnalogOutput,
     DigitalOutput,
     DriveParameters,
+    Heartbeat,
     SpeedInput,
     VirtualRig,
 )
@@ -132,6 +133,7 @@ def parse_config(
         speed_input=_speed_input(file.speed_input),
         speed_setpoint=setpoint,
         drive_enable=enable,
+        heartbeat=Heartbeat(**file.heartbeat.model_dump()) if file.heartbeat else None,
         drive=DriveRamp(**file.drive.model_dump()),
         alarms=_alarms(file.alarms, tuple(c.name for c in channels)),
         calibration_directory=file.calibration.directory,
@@ -257,6 +259,7 @@ def _channels(tables: dict[str, ChannelSection]) -> tuple[ChannelConfig, ...]:
                 units=t.units,
                 terminal=t.terminal,
                 range_v=t.range_v,
+                sensor_output_v=t.sensor_output_v,
                 offset_v=t.offset_v,
                 sensor_model=t.sensor_model,
                 serial=t.serial,

@@ -20,6 +20,7 @@ from daq import (
     AnalogOutput,
     DaqConfigurationError,
     DigitalOutput,
+    Heartbeat,
     SpeedInput,
     validate,
 )
@@ -91,6 +92,8 @@ class ChannelConfig:
     range_v: float = 10.0
     offset_v: float = 0.0
     sensor_model: str = ""
+    sensor_output_v: float | None = None
+    """The sensor's (or its conditioner's) full-scale output, ±volts; None: not stated."""
     serial: str = ""
     axis: Literal["x", "y"] | None = None
     spring: Literal["right", "left"] | None = None
@@ -180,6 +183,7 @@ class RigConfig:
     speed_input: SpeedInput | None = None
     speed_setpoint: AnalogOutput | None = None
     drive_enable: DigitalOutput | None = None
+    heartbeat: Heartbeat | None = None
     drive: DriveRamp = field(default_factory=DriveRamp)
     alarms: tuple[AlarmConfig, ...] = ()
     calibration_directory: str = ""
@@ -239,6 +243,7 @@ class RigConfig:
             speed_setpoint=self.speed_setpoint,
             drive_enable=self.drive_enable,
             samples_per_channel=samples_per_channel,
+            heartbeat=self.heartbeat,
         )
         try:
             validate(config, USB_6251)

@@ -60,6 +60,8 @@ def _channel_table(c: Any) -> dict[str, Any]:
         "range_v": c.range_v,
         "sensor": c.sensor,
     }
+    if c.sensor_output_v is not None:
+        entry["sensor_output_v"] = c.sensor_output_v
     for key in ("axis", "spring", "damper"):
         if getattr(c, key) is not None:
             entry[key] = getattr(c, key)
@@ -85,6 +87,8 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
         out["speed_setpoint"] = dataclasses.asdict(config.speed_setpoint)
     if config.drive_enable is not None:
         out["drive_enable"] = dataclasses.asdict(config.drive_enable)
+    if config.heartbeat is not None:
+        out["heartbeat"] = dataclasses.asdict(config.heartbeat)
     out["drive"] = dataclasses.asdict(config.drive)
     speed = config.speed_input
     if speed is not None:

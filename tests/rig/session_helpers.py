@@ -42,6 +42,9 @@ class RecordingOutputs:
         self.calls.append(("safe", None, self.card._next_index))
         self.inner.safe_state()
 
+    def heartbeat(self) -> None:
+        self.inner.heartbeat()
+
 
 def sim_session(
     config: RigConfig,

@@ -17,6 +17,8 @@ class _Channel(FileModel):
     physical_channel: AnalogInput = Field(description="an analog input, e.g. 'ai0'")
     terminal: Terminal = "differential"
     range_v: InputRange = 10.0
+    # The sensor's (or its conditioner's) full-scale output, ±volts: what range_v must hold.
+    sensor_output_v: float | None = Field(default=None, gt=0, le=60.0)
     scale: float = Field(description="a number is required: the sensitivity in units per volt")
     offset_v: float = 0.0
     sensor_model: PlainText = ""

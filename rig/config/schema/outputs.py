@@ -36,6 +36,16 @@ class DriveEnableSection(FileModel):
     line: DigitalLine = "port0/line0"
 
 
+class HeartbeatSection(FileModel):
+    line: DigitalLine = "port0/line1"
+    relay_timeout_s: float = Field(
+        default=0.5,
+        gt=0,
+        le=10.0,
+        json_schema_extra=why("the missing-pulse relay's timeout: how long the drive may run on"),
+    )
+
+
 class DriveSection(FileModel):
     accel_rpm_per_s: float = Field(default=150.0, gt=0)
     brake_rpm_per_s: float = Field(default=300.0, gt=0)

@@ -10,6 +10,7 @@ from rig.config.schema.model import ModelSection, SimulatedSection
 from rig.config.schema.outputs import (
     DriveEnableSection,
     DriveSection,
+    HeartbeatSection,
     SpeedInputSection,
     SpeedSetpointSection,
 )
@@ -25,6 +26,7 @@ class RigFile(FileModel):
     simulated: SimulatedSection = SimulatedSection()
     speed_setpoint: SpeedSetpointSection | None = None
     drive_enable: DriveEnableSection | None = None
+    heartbeat: HeartbeatSection | None = None
     drive: DriveSection = DriveSection()
     speed_input: SpeedInputSection | None = None
     profile: ProfileTable = Field(default_factory=WashingTable)
