@@ -50,8 +50,8 @@ def test_bundled_default_is_the_papers_rig() -> None:
 
 RANGES = "±{10, 5, 2, 1, 0.5, 0.2, 0.1} V"
 LVDT_KEYS = (
-    "axis, offset_v, physical_channel, range_v, scale, sensor, sensor_model, serial, terminal, "
-    "units"
+    "axis, offset_v, physical_channel, range_v, scale, sensor, sensor_model, sensor_output_v, "
+    "serial, terminal, units"
 )
 
 
@@ -221,8 +221,8 @@ LVDT_KEYS = (
             "[session]\n",
             "[sesion]\n",
             "sesion: unknown key (did you mean 'session'?); the file's top level takes alarms, "
-            "calibration, channels, device, drive, drive_enable, model, profile, session, "
-            "simulated, speed_input, speed_setpoint",
+            "calibration, channels, device, drive, drive_enable, heartbeat, model, profile, "
+            "session, simulated, speed_input, speed_setpoint",
         ),
         (
             "brake_rpm_per_s = 300.0",
