@@ -423,8 +423,11 @@ class NidaqmxCard:
         reading it is stored, for ``drain()`` to raise after the good blocks)."""
         if self._state == "running":
             with self._read_lock:
+                # The driver's buffer is read once, by the first drain: the task runs on, and a
+                # caller asking until empty must reach the end.
+                first = not self._draining
                 self._draining = True
-                if self._failure is None:
+                if self._failure is None and first:
                     try:
                         available = 0 if self._done else self._ai_task.in_stream.avail_samp_per_chan
                         if int(available) > 0:

@@ -489,6 +489,11 @@ def test_drain_reads_what_is_left_then_stop_releases_and_makes_safe(driver: Fake
     assert [(b.first_index, b.n_samples) for b in drained] == [(0, N), (N, 37)]
     callback(None, 1, N, None)  # a late event after the drain reads nothing
     assert driver.ai_reader.return_value.read_many_sample.call_count == 2
+    # Asked again while the task still acquires: the buffer was read once, so a caller that
+    # drains until empty gets there.
+    ai.in_stream.avail_samp_per_chan = 500
+    assert card.drain() == []
+    assert driver.ai_reader.return_value.read_many_sample.call_count == 2
     card.stop()
     ai.stop.assert_called_once_with()
     ai.close.assert_called_once_with()

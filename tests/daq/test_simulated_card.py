@@ -238,6 +238,10 @@ def test_drain_returns_what_was_acquired_but_not_read_then_stop_is_safe() -> Non
     clock.advance(0.27)  # 540 samples acquired since block 2 ended
     drained = card.drain()
     assert [(b.first_index, b.n_samples) for b in drained] == [(400, 200), (600, 200), (800, 140)]
+    # Asked again as the clock runs on: a drain takes what was acquired when it began, so a
+    # caller draining until empty gets there.
+    clock.advance(0.5)
+    assert card.drain() == []
     card.stop()
     assert card.outputs.setpoint_v == 0.0 and not card.outputs.enabled
     card.stop()  # twice is fine
