@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -95,3 +96,44 @@ def test_read_at_rest_on_the_simulated_card_finds_the_sensor_zeros() -> None:
     )
     with pytest.raises(CalibrationError, match="no channel 'nope'"):
         read_at_rest(card, ["nope"], 10)
+
+
+def test_in_force_takes_only_the_devices_entries_and_cardless_ones(tmp_path: Path) -> None:
+    config = load_config()
+    base = Calibration.datasheet(config)
+    history = CalibrationHistory(tmp_path / "cal")
+    old = dataclasses.replace(base.get("spring_left"), offset_v=0.3, method="tare")  # no card
+    on_real = dataclasses.replace(
+        base.get("damper_r1"), offset_v=-0.01, method="tare", device="Dev1"
+    )
+    on_sim = dataclasses.replace(base.get("damper_r1"), offset_v=-0.5, method="tare", device="sim")
+    history.append([old, on_real, on_sim])
+    assert [e.device for e in history.entries()] == ["", "Dev1", "sim"]
+    real = history.in_force(config, "Dev1")
+    assert real.get("damper_r1").offset_v == -0.01  # the later sim tare is not the real zero
+    assert real.get("spring_left").offset_v == 0.3  # an entry without a card counts everywhere
+    sim = history.in_force(config, "sim")
+    assert sim.get("damper_r1").offset_v == -0.5 and sim.get("spring_left").offset_v == 0.3
+    assert history.in_force(config, "Dev2").get("damper_r1") == base.get("damper_r1")
+    assert history.in_force(config).get("damper_r1").offset_v == -0.5  # no card: the latest
+
+
+def test_an_older_history_line_without_a_device_is_read_and_counts_for_every_card(
+    tmp_path: Path,
+) -> None:
+    config = load_config()
+    history = CalibrationHistory(tmp_path)
+    record = Calibration.datasheet(config).get("damper_l1").as_record()
+    del record["device"]
+    record.update(offset_v=0.02, method="tare")
+    history.path.write_text(json.dumps(record) + "\n", encoding="utf-8")
+    assert history.in_force(config, "Dev1").get("damper_l1").offset_v == 0.02
+
+
+def test_tare_and_two_point_record_the_card() -> None:
+    config = load_config()
+    base = Calibration.datasheet(config)
+    entries = tare(base, {"damper_r1": np.full(10, 0.01)}, device="Dev1")
+    assert entries[0].device == "Dev1" and entries[0].as_record()["device"] == "Dev1"
+    entry = two_point(base, "damper_l1", [(0.0, 0.0), (100.0, 2.0)], device="sim")
+    assert entry.device == "sim"

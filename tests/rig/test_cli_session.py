@@ -2,35 +2,20 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 
 from recordings import Recording
-from rig.cli import main
-
-
-def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
-    code, out, err = _run(capsys, *argv)
-    assert code == 0, err
-    data: dict[str, Any] = json.loads(out)
-    return data
+from tests.cli_support import cli_json, run_cli
 
 
 def test_acquire_records_exactly_s_times_r_and_replay_repeats_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "a.h5"
-    live = _json(
+    live = cli_json(
         capsys,
         "acquire",
         "--device",
@@ -53,18 +38,18 @@ def test_acquire_records_exactly_s_times_r_and_replay_repeats_it(
     assert amplitudes["x"]["measured_mm"] > 3.0 and amplitudes["x"]["model_mm"] > 3.0
     with Recording.open(out) as rec:
         assert rec.n_samples == 38_000 and rec.sample_rate_hz == 4000
-    replayed = _json(capsys, "replay", str(out), "--json")
+    replayed = cli_json(capsys, "replay", str(out), "--json")
     assert replayed["config_from_recording"] and replayed["calibration_from_recording"]
     assert replayed["amplitudes"] == amplitudes
     assert replayed["summary"] == live["summary"]
-    code, text, _ = _run(capsys, "replay", str(out))
+    code, text, _ = run_cli(capsys, "replay", str(out))
     assert code == 0 and "amplitude x (mm)" in text and "error %" in text
 
 
 def test_acquire_text_progress_note_and_table(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code, out, err = _run(
+    code, out, err = run_cli(
         capsys,
         *("acquire", "--device", "sim", "--fast", "--rpm", "600", "--seconds", "5"),
         *("--out", str(tmp_path / "p.h5")),
@@ -95,7 +80,7 @@ def test_acquire_text_progress_note_and_table(
 def test_bad_input_is_exit_2_with_one_line(
     capsys: pytest.CaptureFixture[str], argv: list[str], message: str
 ) -> None:
-    code, out, err = _run(capsys, *argv)
+    code, out, err = run_cli(capsys, *argv)
     assert code == 2 and out == ""
     assert message in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
@@ -105,29 +90,29 @@ def test_broken_config_and_not_a_recording(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rig = tmp_path / "rig.toml"
-    code, shown, _ = _run(capsys, "config", "show")
+    code, shown, _ = run_cli(capsys, "config", "show")
     assert code == 0
     rig.write_text(shown.replace("range_v = 5.0", "range_v = 7.0", 1))
-    code, _, err = _run(capsys, "acquire", "--device", "sim", "--config", str(rig))
+    code, _, err = run_cli(capsys, "acquire", "--device", "sim", "--config", str(rig))
     assert code == 2 and "channels.lvdt_x.range_v = 7" in err
     junk = tmp_path / "junk.h5"
     junk.write_text("not hdf5")
-    code, _, err = _run(capsys, "replay", str(junk))
+    code, _, err = run_cli(capsys, "replay", str(junk))
     assert code == 2 and "junk.h5" in err
     existing = tmp_path / "exists.h5"
     existing.write_text("")
-    code, _, err = _run(capsys, "acquire", "--device", "sim", "--out", str(existing))
+    code, _, err = run_cli(capsys, "acquire", "--device", "sim", "--out", str(existing))
     assert code == 2 and "never overwritten" in err
 
 
 def test_config_show_then_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code, shown, _ = _run(capsys, "config", "show")
+    code, shown, _ = run_cli(capsys, "config", "show")
     assert code == 0 and "[channels.damper_l2]" in shown
     rig = tmp_path / "resolved.toml"
     rig.write_text(shown)
-    code, out, _ = _run(capsys, "config", "check", str(rig))
+    code, out, _ = run_cli(capsys, "config", "check", str(rig))
     assert code == 0 and "OK" in out and "1R2L" in out
-    data = _json(capsys, "config", "show", str(rig), "--json")
+    data = cli_json(capsys, "config", "show", str(rig), "--json")
     assert data["channels"]["lvdt_x"]["physical_channel"] == "ai0"
 
 
@@ -135,15 +120,15 @@ def test_calibrate_headless_and_the_calibration_goes_into_the_recording(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cal = ["--calibration-dir", str(tmp_path / "cal")]
-    code, out, err = _run(
+    code, out, err = run_cli(
         capsys, "calibrate", "tare", "--device", "sim", "--fast", "--seconds", "0.5", *cal
     )
     assert code == 0, err
     assert "tared 5 channels" in out
-    entries = _json(capsys, "calibrate", "show", "--json", *cal)
+    entries = cli_json(capsys, "calibrate", "show", "--json", *cal)
     damper = next(e for e in entries if e["channel"] == "damper_r1")
     assert damper["method"] == "tare" and damper["offset_v"] == pytest.approx(-0.008, abs=5e-4)
-    measured = _json(
+    measured = cli_json(
         capsys,
         "calibrate",
         "measure",
@@ -158,7 +143,7 @@ def test_calibrate_headless_and_the_calibration_goes_into_the_recording(
         *cal,
     )
     assert measured["damper_l1"]["samples"] == 2000
-    code, out, _ = _run(
+    code, out, _ = run_cli(
         capsys,
         "calibrate",
         "two-point",
@@ -171,7 +156,7 @@ def test_calibrate_headless_and_the_calibration_goes_into_the_recording(
         *cal,
     )
     assert code == 0 and "two-point" in out
-    code, _, err = _run(
+    code, _, err = run_cli(
         capsys,
         "calibrate",
         "two-point",
@@ -184,13 +169,13 @@ def test_calibrate_headless_and_the_calibration_goes_into_the_recording(
         *cal,
     )
     assert code == 2 and "loads are equal" in err
-    history = _json(capsys, "calibrate", "history", "--json", *cal)
+    history = cli_json(capsys, "calibrate", "history", "--json", *cal)
     assert len(history) == 6
-    code, out, _ = _run(capsys, "calibrate", "datasheet", "--channel", "damper_r1", *cal)
+    code, out, _ = run_cli(capsys, "calibrate", "datasheet", "--channel", "damper_r1", *cal)
     assert code == 0 and "datasheet" in out
 
     out_file = tmp_path / "cal.h5"
-    run = _json(
+    run = cli_json(
         capsys,
         "acquire",
         "--device",
@@ -219,7 +204,7 @@ def test_replay_a_tdms_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     from nptdms import ChannelObject, TdmsWriter
 
     out = tmp_path / "t.h5"
-    _json(
+    cli_json(
         capsys,
         "acquire",
         "--device",
@@ -247,8 +232,8 @@ def test_replay_a_tdms_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
                 for name, row in zip(rec.channel_names, data, strict=True)
             ]
         )
-    from_h5 = _json(capsys, "replay", str(out), "--json")
-    from_tdms = _json(capsys, "replay", str(tdms), "--json")
+    from_h5 = cli_json(capsys, "replay", str(out), "--json")
+    from_tdms = cli_json(capsys, "replay", str(tdms), "--json")
     assert from_tdms["config_from_recording"] is False
     assert from_tdms["samples_per_channel"] == 140_000
     for axis in ("x", "y"):

@@ -6,16 +6,11 @@ from pathlib import Path
 import pytest
 
 from rig.cli import main
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+from tests.cli_support import run_cli
 
 
 def test_sim_json_has_the_contract_keys(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(
+    code, out, _ = run_cli(
         capsys,
         "sim",
         "--rpm",
@@ -47,7 +42,7 @@ def test_sim_json_has_the_contract_keys(capsys: pytest.CaptureFixture[str]) -> N
 
 
 def test_sim_readable_summary(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "sim", "--duration", "3")
+    code, out, _ = run_cli(capsys, "sim", "--duration", "3")
     assert code == 0
     assert "amplitude" in out and "mm" in out and "dissipated" in out
 
@@ -59,7 +54,7 @@ def test_every_parameter_can_be_set_and_a_file_too(
     path.write_text(
         "tub_mass_kg = 40.0\nconfiguration = '2R2L'\ntheta_d_deg = 30\n[damper_law]\nc2 = 50.0\n"
     )
-    code, out, _ = run(
+    code, out, _ = run_cli(
         capsys,
         "sim",
         "--params",
@@ -132,23 +127,23 @@ def test_parameter_file_errors_name_the_key(
 ) -> None:
     path = tmp_path / "bad.toml"
     path.write_text("tub_mas_kg = 3\n")
-    code, _, err = run(capsys, "sim", "--params", str(path))
+    code, _, err = run_cli(capsys, "sim", "--params", str(path))
     assert code == 2 and err.strip().endswith(
         f"parameter file {path}: tub_mas_kg: unknown key (did you mean 'tub_mass_kg'?); the "
         "file's top level takes configuration, damper_law, spring_angle_deg, "
         "spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, tub_mass_kg, unbalance_mass_kg, "
         "unbalance_radius_m"
     )
-    code, _, err = run(capsys, "sim", "--params", str(tmp_path / "none.toml"))
+    code, _, err = run_cli(capsys, "sim", "--params", str(tmp_path / "none.toml"))
     assert code == 2 and "none.toml: no such parameter file" in err
     path.write_text("[[[")
-    code, _, err = run(capsys, "sim", "--params", str(path))
+    code, _, err = run_cli(capsys, "sim", "--params", str(path))
     assert code == 2 and "not valid TOML" in err
 
 
 def test_sweep_csv_and_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out_file = tmp_path / "sweep.csv"
-    code, _, _ = run(
+    code, _, _ = run_cli(
         capsys,
         "sweep",
         "--theta-d",
@@ -171,31 +166,31 @@ def test_sweep_csv_and_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
         ("1R2L", 30.0),
         ("1R2L", 35.0),
     ]
-    code, out, _ = run(
+    code, out, _ = run_cli(
         capsys, "sweep", "--rpm", "600,800", "--duration", "2", "--json", "--no-progress"
     )
     assert code == 0 and [r["rpm"] for r in json.loads(out)] == [600.0, 800.0]
 
 
 def test_figures_that_are_not_steady_say_so(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "sim", "--ramp", "20", "--duration", "10")
+    code, out, _ = run_cli(capsys, "sim", "--ramp", "20", "--duration", "10")
     assert code == 0 and "note: the ramp ends at 20 s" in out and "300 rpm" in out
-    code, out, _ = run(capsys, "sim", "--duration", "3", "--json")
+    code, out, _ = run_cli(capsys, "sim", "--duration", "3", "--json")
     assert code == 0 and any("transient" in n for n in json.loads(out)["notes"])
-    code, out, _ = run(capsys, "sim", "--json")
+    code, out, _ = run_cli(capsys, "sim", "--json")
     assert json.loads(out)["notes"] == []
 
 
 def test_the_sweep_table_names_each_column_with_its_unit_and_agrees_with_json(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    code, out, _ = run(capsys, "sweep", "--duration", "3", "--no-progress")
+    code, out, _ = run_cli(capsys, "sweep", "--duration", "3", "--no-progress")
     assert code == 0
     header, row = out.splitlines()
     assert " ".join(header.split()) == (
         "config θD (°) rpm x (mm) y (mm) dissipated (J) repeatability stable"
     )
-    code, out, _ = run(capsys, "sweep", "--duration", "3", "--no-progress", "--json")
+    code, out, _ = run_cli(capsys, "sweep", "--duration", "3", "--no-progress", "--json")
     (figures,) = json.loads(out)
     # The same run, both ways: the table's energy is the JSON's whole-run dissipated_energy_j.
     assert row.split()[:7] == [

@@ -3,12 +3,11 @@ both outputs, a failing check, usage errors, and a real device without a driver.
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from daq.loopback import SimulatedLoopback
 from rig.cli import main
+from tests.cli_support import run_cli_json
 
 FAST = ["--seconds", "1"]
 ALL_CHECKS = [
@@ -26,8 +25,9 @@ ALL_CHECKS = [
 
 
 def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, dict[str, object]]:
-    code = main(["selftest", *argv, "--json"])
-    return code, json.loads(capsys.readouterr().out)
+    """`hwm selftest ARGV --json`: (exit code, its report)."""
+    code, report = run_cli_json(capsys, "selftest", *argv, "--json")
+    return code, report
 
 
 def test_every_check_runs_and_passes_on_the_simulated_card(

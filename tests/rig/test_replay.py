@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
-from typing import Any
 
 import h5py
 import pytest
@@ -15,18 +14,7 @@ from recordings.format import CONFIG_DATASET
 from rig.cli import main
 from rig.config import default_config_path
 from rig.replay import ReplayError, open_replay
-
-
-def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> Any:
-    code, out, err = _run(capsys, *argv)
-    assert code == 0, err
-    return json.loads(out)
+from tests.cli_support import cli_json, run_cli
 
 
 @pytest.fixture(scope="module")
@@ -80,15 +68,15 @@ def test_replay_cli_prints_the_notice_and_json_carries_it(
     out, _ = tared_run
     rig = tmp_path / "base.toml"
     shutil.copy(default_config_path(), rig)
-    data = _json(capsys, "replay", str(out), "--config", str(rig), "--json")
+    data = cli_json(capsys, "replay", str(out), "--config", str(rig), "--json")
     assert data["calibration_from_recording"] is True and data["config_from_recording"] is False
     assert len(data["notices"]) == 1
-    code, text, _ = _run(capsys, "replay", str(out), "--config", str(rig))
+    code, text, _ = run_cli(capsys, "replay", str(out), "--config", str(rig))
     notes = [line for line in text.splitlines() if line.startswith("note: ")]
     assert code in (0, 1) and len(notes) == 1 and "stored rig file" in notes[0]
-    plain = _json(capsys, "replay", str(out), "--json")
+    plain = cli_json(capsys, "replay", str(out), "--json")
     assert plain["notices"] == []
-    code, text, _ = _run(capsys, "replay", str(out), "--calibration", "config")
+    code, text, _ = run_cli(capsys, "replay", str(out), "--calibration", "config")
     assert "note: --calibration config" in text
 
 
@@ -112,7 +100,7 @@ def test_a_stored_rig_file_that_does_not_parse_is_said_and_the_calibration_kept(
         assert "sample_rate_hz" in notice and notice.endswith("using the bundled default rig file")
     finally:
         plan.recording.close()
-    data = _json(capsys, "replay", str(broken), "--json")
+    data = cli_json(capsys, "replay", str(broken), "--json")
     assert data["notices"] == [notice]
 
 

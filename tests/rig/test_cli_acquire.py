@@ -4,10 +4,13 @@ carry their first sample's time, the recording's metadata, the drive note once."
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
+import subprocess
 import threading
+from collections.abc import Iterator
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -18,17 +21,12 @@ from daq import Block
 from recordings import Recording
 from rig.cli import main
 from rig.session import Session
-
-
-def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+from tests.cli_support import run_cli
 
 
 def _trip_rig(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
     """The bundled rig with the tub-x alarm at warning 2 mm / critical 3 mm."""
-    code, shown, _ = _run(capsys, "config", "show")
+    code, shown, _ = run_cli(capsys, "config", "show")
     assert code == 0
     old = re.compile(r'quantity = "lvdt_x"\nwarning = 15.0[^\n]*\ncritical = 22.0')
     assert old.search(shown)
@@ -45,7 +43,7 @@ def test_an_interlock_trip_is_a_clear_line_an_end_event_and_exit_3(
 ) -> None:
     rig = _trip_rig(tmp_path, capsys)
     out = tmp_path / "trip.h5"
-    code, text, _ = _run(
+    code, text, _ = run_cli(
         capsys, *FAST, "--config", str(rig), "--rpm", "600", "--seconds", "8", "--out", str(out)
     )
     assert code == 3
@@ -64,7 +62,7 @@ def test_an_interlock_trip_in_json_is_not_ok_and_tripped(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rig = _trip_rig(tmp_path, capsys)
-    code, text, _ = _run(
+    code, text, _ = run_cli(
         capsys,
         *FAST,
         *("--config", str(rig), "--rpm", "600", "--seconds", "3", "--json"),
@@ -91,7 +89,7 @@ def test_acquire_help_documents_the_exit_codes(capsys: pytest.CaptureFixture[str
 def test_no_trip_is_still_exit_0_ok_and_ended_normally(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code, text, _ = _run(
+    code, text, _ = run_cli(
         capsys, *FAST, "--rpm", "300", "--seconds", "2", "--json", "--out", str(tmp_path / "n.h5")
     )
     data = json.loads(text)
@@ -139,7 +137,7 @@ def test_ctrl_c_is_recorded_as_the_operator_s_stop_exit_130_result_printed(
     released = _interrupt_at(monkeypatch, 20_000)
     out = tmp_path / "int.h5"
     try:
-        code, text, _ = _run(
+        code, text, _ = run_cli(
             capsys,
             *FAST,
             *("--rpm", "600", "--seconds", "8", "--out", str(out)),
@@ -164,13 +162,13 @@ def test_ctrl_c_is_recorded_as_the_operator_s_stop_exit_130_result_printed(
 
 @pytest.mark.parametrize("seed", ["-1", "abc", "1.5"])
 def test_a_bad_seed_is_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], seed: str) -> None:
-    code, out, err = _run(capsys, *FAST, "--seed", seed)
+    code, out, err = run_cli(capsys, *FAST, "--seed", seed)
     assert code == 2 and out == ""
     assert err.strip() == f"hwm acquire: error: --seed {seed}: must be an integer >= 0"
 
 
 def _bad_out(capsys: pytest.CaptureFixture[str], out: Path, *extra: str) -> str:
-    code, text, err = _run(capsys, *FAST, "--seconds", "1", "--out", str(out), *extra)
+    code, text, err = run_cli(capsys, *FAST, "--seconds", "1", "--out", str(out), *extra)
     assert code == 2 and text == "" and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     return err.strip()
@@ -186,19 +184,39 @@ def test_out_in_an_unwritable_system_folder_is_one_line(
     )
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only folder")
-def test_out_in_a_read_only_folder_is_one_line(
+@contextlib.contextmanager
+def _unwritable_folder(folder: Path) -> Iterator[str]:
+    """``folder``, made so that no file can be created in it, and the reason the system gives:
+    read-only permissions for a user; for root, who writes through permissions, the immutable
+    attribute (chattr +i)."""
+    folder.mkdir()
+    if os.geteuid() != 0:
+        folder.chmod(0o500)
+        try:
+            yield "permission denied"
+        finally:
+            folder.chmod(0o700)
+        return
+    made = subprocess.run(["chattr", "+i", str(folder)], capture_output=True, check=False)
+    if made.returncode != 0:
+        pytest.skip(f"root, and chattr +i is refused here: {made.stderr.decode().strip()}")
+    try:
+        yield "operation not permitted"
+    finally:
+        subprocess.run(["chattr", "-i", str(folder)], check=True)
+
+
+def test_out_in_a_folder_that_cannot_be_written_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     folder = tmp_path / "ro"
-    folder.mkdir()
-    folder.chmod(0o500)
-    try:
+    with _unwritable_folder(folder) as reason:
         err = _bad_out(capsys, folder / "r.h5")
-    finally:
-        folder.chmod(0o700)
-    assert err.endswith("cannot create the recording (permission denied)")
-    assert list(folder.iterdir()) == []
+        assert list(folder.iterdir()) == []
+    assert (
+        err
+        == f"hwm acquire: error: --out {folder / 'r.h5'}: cannot create the recording ({reason})"
+    )
 
 
 def test_out_in_a_missing_folder_or_over_a_window_is_one_line(
@@ -221,7 +239,7 @@ def test_event_windows_start_at_their_first_sample_s_time(
 ) -> None:
     rig = _trip_rig(tmp_path, capsys)
     out = tmp_path / "ev.h5"
-    code, text, _ = _run(
+    code, text, _ = run_cli(
         capsys,
         *FAST,
         *("--config", str(rig), "--rpm", "600", "--seconds", "8", "--record", "events"),
@@ -246,7 +264,7 @@ def test_operator_notes_and_the_documented_test_properties_are_recorded(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "m.h5"
-    code, _, _ = _run(
+    code, _, _ = run_cli(
         capsys,
         *FAST,
         *("--rpm", "300", "--seconds", "1", "--out", str(out)),
@@ -266,7 +284,7 @@ def test_operator_notes_and_the_documented_test_properties_are_recorded(
 def test_the_drive_note_is_said_once_and_never_after_the_run_s_end(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code, out, err = _run(
+    code, out, err = run_cli(
         capsys, *FAST, "--rpm", "600", "--seconds", "3", "--out", str(tmp_path / "d.h5")
     )
     assert code == 0
@@ -279,7 +297,7 @@ def test_a_run_too_long_for_the_disk_is_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "big.h5"
-    code, text, err = _run(capsys, *FAST, "--seconds", "1e9", "--out", str(out))
+    code, text, err = run_cli(capsys, *FAST, "--seconds", "1e9", "--out", str(out))
     assert code == 2 and text == "" and len(err.strip().splitlines()) == 1
     assert "--seconds 1e+09: the recording would need about" in err and "TB" in err
     assert not out.exists()

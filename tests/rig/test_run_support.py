@@ -1,4 +1,5 @@
-"""The calibration a run uses is the one made on its own card."""
+"""What a run is given (rig/commands/run_support.py): the calibration made on its own card, and
+a --rate that replaces the rig file's rate before the card's limits are checked."""
 
 from __future__ import annotations
 
