@@ -1,6 +1,8 @@
-"""`hwm acquire`: an interlock trip is visible (exit 3), Ctrl-C is recorded as such (exit 130,
-the partial result still printed), bad --out and --seed are one line (exit 2), event windows
-carry their first sample's time, the recording's metadata, the drive note once."""
+"""`hwm acquire`: a run records exactly S × R samples a channel and its replay repeats its
+figures; the text progress, note and table; an interlock trip is visible (exit 3), Ctrl-C is
+recorded as such (exit 130, the partial result still printed), bad --out and --seed are one line
+(exit 2), event windows carry their first sample's time, the recording's metadata, the drive
+note once."""
 
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ from daq import Block
 from recordings import Recording
 from rig.cli import main
 from rig.session import Session
-from tests.cli_support import run_cli
+from tests.cli_support import cli_json, run_cli
 
 
 def _trip_rig(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
@@ -301,3 +303,57 @@ def test_a_run_too_long_for_the_disk_is_bad_input(
     assert code == 2 and text == "" and len(err.strip().splitlines()) == 1
     assert "--seconds 1e+09: the recording would need about" in err and "TB" in err
     assert not out.exists()
+
+
+def test_acquire_records_exactly_s_times_r_and_replay_repeats_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "a.h5"
+    live = cli_json(
+        capsys,
+        "acquire",
+        "--device",
+        "sim",
+        "--fast",
+        "--rpm",
+        "500",
+        "--seconds",
+        "9.5",
+        "--rate",
+        "4000",
+        "--out",
+        str(out),
+        "--json",
+    )
+    assert live["samples_per_channel"] == 38_000 == live["samples_expected"]
+    assert live["samples_lost"] == 0 and live["ok"] is True
+    amplitudes = live["amplitudes"]
+    assert set(amplitudes) == {"x", "y"}
+    assert amplitudes["x"]["measured_mm"] > 3.0 and amplitudes["x"]["model_mm"] > 3.0
+    with Recording.open(out) as rec:
+        assert rec.n_samples == 38_000 and rec.sample_rate_hz == 4000
+    replayed = cli_json(capsys, "replay", str(out), "--json")
+    assert replayed["config_from_recording"] and replayed["calibration_from_recording"]
+    assert replayed["amplitudes"] == amplitudes
+    assert replayed["summary"] == live["summary"]
+    code, text, _ = run_cli(capsys, "replay", str(out))
+    assert code == 0 and "amplitude x (mm)" in text and "error %" in text
+
+
+def test_acquire_text_progress_note_and_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, err = run_cli(
+        capsys,
+        *("acquire", "--device", "sim", "--fast", "--rpm", "600", "--seconds", "5"),
+        *("--out", str(tmp_path / "p.h5")),
+    )
+    assert code == 0
+    lines = err.splitlines()
+    # the drive cannot follow the short run's ramp: said once, in the result's header
+    assert "600 rpm is reached at 4.0 s, not 2 s" in out
+    assert "is reached at" not in err
+    # progress on stderr, ending on the run's last sample with the last revolution's figures
+    assert lines[-1].startswith("acquire    5.0/5.0 s") and "(meas/model)" in lines[-1]
+    assert "samples per channel: 50000 of 50000, lost: 0" in out
+    assert "amplitude x (mm)" in out and "error %" in out

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from rig.cli import main
+from tests.cli_support import run_cli
 
 
 def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
@@ -84,3 +85,43 @@ def test_a_name_too_long_for_the_filesystem_is_one_line(
     assert code == 2
     assert err.startswith(f"hwm acquire: error: {str(out)[:40]}…")
     assert err.endswith(": the file name is too long for the filesystem")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["acquire", "--device", "sim", "--rate", "200000"], "aggregate limit"),
+        (["acquire", "--device", "sim", "--config", "/nonexistent/rig.toml"], "no such rig file"),
+        (["acquire", "--device", "Dev1", "--fast"], "NI-DAQmx"),
+        (["acquire", "--device", "sim", "--profile", "/nonexistent.csv"], "no such profile file"),
+        (["acquire", "--device", "sim", "--rpm", "5000"], "over the setpoint"),
+        (["replay", "/nonexistent/run.h5"], "no such file"),
+        (["config", "check", "/nonexistent/rig.toml"], "no such rig file"),
+    ],
+)
+def test_bad_input_is_exit_2_with_one_line(
+    capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 2 and out == ""
+    assert message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_broken_config_and_not_a_recording(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rig = tmp_path / "rig.toml"
+    code, shown, _ = run_cli(capsys, "config", "show")
+    assert code == 0
+    rig.write_text(shown.replace("range_v = 5.0", "range_v = 7.0", 1))
+    code, _, err = run_cli(capsys, "acquire", "--device", "sim", "--config", str(rig))
+    assert code == 2 and "channels.lvdt_x.range_v = 7" in err
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not hdf5")
+    code, _, err = run_cli(capsys, "replay", str(junk))
+    assert code == 2 and "junk.h5" in err
+    existing = tmp_path / "exists.h5"
+    existing.write_text("")
+    code, _, err = run_cli(capsys, "acquire", "--device", "sim", "--out", str(existing))
+    assert code == 2 and "never overwritten" in err

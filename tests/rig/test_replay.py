@@ -1,5 +1,5 @@
-"""`hwm replay` keeps the recording's own calibration and says when it does not use what the
-recording stores."""
+"""`hwm replay`: it keeps the recording's own calibration and says when it does not use what the
+recording stores; a TDMS file, which has no rig file, replays with the bundled one."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import shutil
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 
+from recordings import Recording
 from recordings.format import CONFIG_DATASET
 from rig.cli import main
 from rig.config import default_config_path
@@ -136,3 +138,51 @@ def test_a_tdms_file_has_no_stored_calibration_to_ask_for(
         open_replay(tdms, calibration="recording")
     with pytest.raises(ReplayError, match="calibration 'bogus'"):
         open_replay(tdms, calibration="bogus")  # type: ignore[arg-type]
+
+
+def test_replay_a_tdms_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A TDMS file has no rig file, calibration or commanded speed: the bundled rig file's
+    datasheet calibration gives the same volts → mm, and without the commanded speed the model
+    only starts once the tub orbits, so it matches once both have settled at the hold."""
+    from nptdms import ChannelObject, TdmsWriter
+
+    out = tmp_path / "t.h5"
+    cli_json(
+        capsys,
+        "acquire",
+        "--device",
+        "sim",
+        "--fast",
+        "--rpm",
+        "500",
+        "--seconds",
+        "14",
+        "--out",
+        str(out),
+        "--json",
+    )
+    tdms = tmp_path / "t.tdms"
+    with Recording.open(out) as rec, TdmsWriter(tdms) as writer:
+        data = rec.read_indices(0, rec.n_samples)
+        writer.write_segment(
+            [
+                ChannelObject(
+                    "rig",
+                    name,
+                    np.asarray(row, dtype=np.float64),
+                    properties={"wf_increment": 1.0 / rec.sample_rate_hz},
+                )
+                for name, row in zip(rec.channel_names, data, strict=True)
+            ]
+        )
+    from_h5 = cli_json(capsys, "replay", str(out), "--json")
+    from_tdms = cli_json(capsys, "replay", str(tdms), "--json")
+    assert from_tdms["config_from_recording"] is False
+    assert from_tdms["samples_per_channel"] == 140_000
+    for axis in ("x", "y"):
+        assert from_tdms["amplitudes"][axis]["measured_mm"] == pytest.approx(
+            from_h5["amplitudes"][axis]["measured_mm"], rel=1e-3
+        )
+        assert from_tdms["amplitudes"][axis]["model_mm"] == pytest.approx(
+            from_h5["amplitudes"][axis]["model_mm"], rel=0.02
+        )
