@@ -3,6 +3,8 @@ both outputs, a failing check, usage errors, and a real device without a driver.
 
 from __future__ import annotations
 
+from unittest import mock
+
 import pytest
 
 from daq.loopback import SimulatedLoopback
@@ -124,3 +126,85 @@ def test_usage_errors_are_one_line_and_exit_2(
     with pytest.raises(SystemExit) as exit_:
         main(["selftest"])  # --device is required
     assert exit_.value.code == 2
+
+
+def test_on_a_real_device_every_check_goes_through_the_nidaqmx_backend(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Dev1 through the fake driver (autospecced nidaqmx): the driver's every-N event fires
+    before each read, as it would while the card acquires."""
+    import nidaqmx.system
+    import nidaqmx.types
+    import numpy as np
+
+    from daq import USB_6251, NidaqmxCard
+    from tests.daq.fake_nidaqmx import fake_driver, make_device
+
+    real_read = NidaqmxCard.read_block
+
+    def read_after_the_event(self: NidaqmxCard, timeout_s: float = 1.0) -> object:
+        if not self._queue:
+            self._on_samples(None, 1, self.config.samples_per_block, None)
+        return real_read(self, timeout_s)
+
+    monkeypatch.setattr(NidaqmxCard, "read_block", read_after_the_event)
+    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
+    system.driver_version = nidaqmx.types.DriverVersion(2024, 1, 0)
+    system.devices = mock.create_autospec(
+        nidaqmx.system._collections.device_collection.DeviceCollection,
+        instance=True,
+        spec_set=True,
+    )
+    system.devices.device_names = ["Dev1"]
+    device = make_device(
+        do_lines=[f"Dev1/port{p}/line{i}" for p in range(3) for i in range(8)],
+        ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
+    )
+    with (
+        fake_driver() as driver,
+        mock.patch.object(nidaqmx.system.System, "local", return_value=system),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device),
+    ):
+        counter = iter(range(10**6))
+
+        def fill(data: np.ndarray, number_of_samples_per_channel: int, timeout: float) -> int:
+            data[...] = float(next(counter))  # each block its own value: order is checked
+            return number_of_samples_per_channel
+
+        driver.ai_reader.return_value.read_many_sample.side_effect = fill
+        code, report = _json(capsys, "--device", "Dev1", "--seconds", "0.5")
+    assert code == 0, [c for c in report["checks"] if not c["ok"]]  # type: ignore[union-attr]
+    checks = {c["name"]: c for c in report["checks"]}  # type: ignore[union-attr]
+    assert list(checks) == [n for n in ALL_CHECKS if "loopback" not in n and n != "overflow"]
+    assert checks["versions"]["value"].endswith("NI-DAQmx 2024.1.0")
+    device.self_test_device.assert_called_once_with()
+    assert checks["product and limits"]["value"] == "USB-6251, limits from device"
+    assert checks["acquisition"]["value"].startswith("5000 samples in 10 blocks, clock 10000 S/s")
+    assert checks["recorder"]["ok"] is True
+    # Every task the check opened was released, and the drive was never enabled.
+    for _, task in driver.created:
+        task.close.assert_called_once_with()
+    enables = driver.digital_writer.return_value.write_one_sample_one_line.call_args_list
+    assert enables and all(c == mock.call(False) for c in enables)
+
+
+def test_a_device_short_of_the_usb_6251_is_named_for_what_it_lacks() -> None:
+    import dataclasses
+
+    from daq import USB_6251
+    from rig.selftest import limits_shortfall
+
+    assert limits_shortfall(USB_6251, USB_6251) == []
+    lesser = dataclasses.replace(
+        USB_6251,
+        product_type="USB-6211",
+        ai_max_multi_channel_rate_hz=250e3,
+        ai_voltage_ranges_v=(10.0, 5.0, 1.0, 0.2),
+        counters=("ctr0",),
+    )
+    assert limits_shortfall(lesser, USB_6251) == [
+        "product USB-6211, expected USB-6251",
+        "aggregate AI rate 250000 < 1e+06",
+        "input ranges missing: 2.0, 0.5, 0.1",
+        "counters missing: ctr1",
+    ]
