@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 import tomllib
 from pathlib import Path
@@ -12,19 +11,14 @@ import pytest
 
 from recordings import Recording
 from rig.cli import main
+from tests.cli_support import run_cli, run_cli_json
 from tests.rig.fit.conftest import FAST_RATE_HZ, TRUTH_A, _fast
 from tests.rig.fit.simulated_runs import record, rig_data
 
 
-def _run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    code = main(list(args))
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
 def _json(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict[str, Any]]:
-    code, out, _ = _run(capsys, *args, "--json")
-    data: dict[str, Any] = json.loads(out)
+    """`hwm ARGS --json`: (exit code, the JSON it printed)."""
+    code, data = run_cli_json(capsys, *args, "--json")
     return code, data
 
 
@@ -62,7 +56,7 @@ def test_json_has_the_documented_shape_and_a_determined_fit_exits_0(
 def test_text_output_lists_values_correlation_holds_and_prediction(
     capsys: pytest.CaptureFixture[str], recording_a: Path
 ) -> None:
-    code, out, _ = _run(capsys, "fit", str(recording_a), "--params", "unbalance_radius_m")
+    code, out, _ = run_cli(capsys, "fit", str(recording_a), "--params", "unbalance_radius_m")
     assert code == 0
     assert "unbalance_radius_m" in out and "± 1σ" in out
     assert "hold" in out and "600 rpm" in out and "800 rpm" in out
@@ -78,7 +72,7 @@ def test_an_undetermined_fit_exits_1_with_the_reason_and_saves_nothing(
     assert data["determined"] is False and "no steady hold" in data["message"]
     assert all(p["value"] is None for p in data["parameters"].values())
     assert not saved.exists()
-    code, out, _ = _run(capsys, "fit", str(ramp_only))
+    code, out, _ = run_cli(capsys, "fit", str(ramp_only))
     assert code == 1 and "NOT DETERMINED: no steady hold" in out
 
 
@@ -93,7 +87,7 @@ def test_an_undetermined_fit_exits_1_with_the_reason_and_saves_nothing(
 def test_bad_options_are_one_line_and_exit_2(
     capsys: pytest.CaptureFixture[str], recording_a: Path, args: list[str], message: str
 ) -> None:
-    code, out, err = _run(capsys, "fit", str(recording_a), *args)
+    code, out, err = run_cli(capsys, "fit", str(recording_a), *args)
     assert code == 2 and out == ""
     assert message in err and len(err.strip().splitlines()) == 1
 
@@ -104,7 +98,7 @@ def test_bad_files_are_one_line_and_exit_2(
     text = tmp_path / "notes.h5"
     text.write_text("not a recording", encoding="utf-8")
     for path, message in ((tmp_path / "missing.h5", "no such file"), (text, "notes.h5")):
-        code, _, err = _run(capsys, "fit", str(path))
+        code, _, err = run_cli(capsys, "fit", str(path))
         assert code == 2 and message in err and len(err.strip().splitlines()) == 1
 
 
@@ -113,10 +107,10 @@ def test_save_refuses_to_overwrite_without_force_and_never_a_recording(
 ) -> None:
     existing = tmp_path / "rig.toml"
     existing.write_text("# mine\n", encoding="utf-8")
-    code, _, err = _run(capsys, "fit", str(recording_a), "--save", str(existing))
+    code, _, err = run_cli(capsys, "fit", str(recording_a), "--save", str(existing))
     assert code == 2 and "--force" in err
     assert existing.read_text(encoding="utf-8") == "# mine\n"
-    code, _, err = _run(capsys, "fit", str(recording_a), "--save", str(recording_a), "--force")
+    code, _, err = run_cli(capsys, "fit", str(recording_a), "--save", str(recording_a), "--force")
     assert code == 2 and "reads" in err
     with Recording.open(recording_a) as rec:
         assert rec.n_samples > 0
