@@ -277,6 +277,44 @@ def intact_samples(ds: h5py.Dataset, file_size: int) -> int:
     return min(n, first_bad)
 
 
+@dataclass(frozen=True, slots=True)
+class Expected:
+    """What one dataset of a recording must be: its rank, the numpy kinds it may hold, and for
+    a 2-D one its row width."""
+
+    what: str  # "a 1-D dataset of numbers"
+    ndim: int
+    kinds: str  # numpy dtype kinds: "f" float, "i"/"u" integer, "S" bytes
+    width: int | None = None
+
+
+CHANNEL = Expected("a 1-D dataset of numbers", 1, "fiu")
+COUNTS = Expected("a 1-D dataset of integers", 1, "iu")
+TEXT = Expected("a 1-D dataset of fixed-length strings", 1, "S")
+BINS = Expected("a 2-D dataset of (min, max) number pairs", 2, "fiu", 2)
+FLAG = Expected("a scalar number", 0, "iub")
+
+
+def dataset_problem(obj: object, expected: Expected) -> str | None:
+    """Why ``obj`` is not the dataset ``expected`` describes, or None when it is."""
+    if not isinstance(obj, h5py.Dataset):
+        kind = "group" if isinstance(obj, h5py.Group) else type(obj).__name__
+        return f"is a {kind}, not {expected.what}"
+    try:
+        shape, kind = obj.shape, obj.dtype.kind
+    except (OSError, RuntimeError, TypeError, ValueError) as error:
+        return f"cannot be read ({error})"
+    rank = len(shape) if shape is not None else -1
+    if expected.ndim == 0:
+        if rank not in (0, 1) or (rank == 1 and shape[0] != 1):
+            return f"has shape {shape}, not {expected.what}"
+    elif rank != expected.ndim or (expected.width is not None and shape[1] != expected.width):
+        return f"has shape {shape}, not {expected.what}"
+    if kind not in expected.kinds:
+        return f"holds {obj.dtype} values, not {expected.what}"
+    return None
+
+
 def writers_of(path: Path) -> list[int]:
     """Ids of the processes that have ``path`` open (Linux, from /proc; [] elsewhere or when
     /proc cannot be read). The reader's own process is left out."""

@@ -6,10 +6,13 @@ everything up to the writer's last flush; ``refresh()`` shows what was flushed s
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar, cast
 
 import h5py
 import numpy as np
@@ -18,6 +21,13 @@ import numpy.typing as npt
 from recordings import format as fmt
 from recordings.base import RecordingBase, Units
 from recordings.damaged import (
+    BINS,
+    CHANNEL,
+    COUNTS,
+    FLAG,
+    TEXT,
+    Expected,
+    dataset_problem,
     intact_samples,
     open_hdf5,
 )
@@ -30,6 +40,36 @@ from recordings.errors import (
 )
 from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
 from recordings.overview import Overview
+
+_Method = TypeVar("_Method", bound=Callable[..., Any])
+
+
+def _reads_file(method: _Method) -> _Method:
+    """What h5py raises while it reads a damaged file after it opened (an object header that
+    fails its checksum, a table that cannot be opened) is a DamagedRecordingError naming the
+    file and what was being read, never an h5py error."""
+
+    @functools.wraps(method)
+    def reading(self: Recording, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return method(self, *args, **kwargs)
+        except RecordingFormatError:
+            raise
+        except (KeyError, OSError, RuntimeError, TypeError, IndexError) as error:
+            what = method.__name__.strip("_").replace("_", " ")
+            text = str(error).splitlines()[0].strip("'\"") if str(error) else type(error).__name__
+            raise DamagedRecordingError(
+                f"{self.path} is damaged: its {what} cannot be read ({text})"
+            ) from None
+
+    return cast(_Method, reading)
+
+
+_SUFFIX_UNITS = {"rpm": "rpm", "j": "J", "rad": "rad", "mm": "mm", "n": "N", "s": "s", "w": "W"}
+
+
+def _unit_from_suffix(name: str) -> str:
+    return _SUFFIX_UNITS.get(name.rsplit("_", 1)[-1].lower(), "") if "_" in name else ""
 
 
 def _text(value: object) -> str:
@@ -98,6 +138,8 @@ class Recording(RecordingBase):
         self.format_version = _check_version(path, _text(attrs["format_version"]))
         try:
             self._read_header(attrs)
+        except RecordingFormatError:
+            raise
         except (KeyError, ValueError, TypeError, OSError) as error:
             raise NotARecordingError(
                 f"{path} is an incomplete or damaged recording: {error}"
@@ -120,7 +162,55 @@ class Recording(RecordingBase):
             )
         self._cut = cut
         self.notices: list[str] = []
+        self._set_aside: set[str] = set()
+        self._check_layout(salvage)
         self._check_lengths(salvage)
+
+    def _check_layout(self, salvage: bool) -> None:
+        """The datasets beside the channels (model traces, events, gaps, overview, the complete
+        flag) must be of their shape and type; one that is not makes the file damaged: refused,
+        or with salvage set aside with a notice (the channels still read)."""
+        f = self._file
+        expected: list[tuple[str, Expected]] = [(fmt.COMPLETE_DATASET, FLAG)]
+        expected += [(f"{fmt.SIM_GROUP}/{n}", CHANNEL) for n in self._sim_ds]
+        expected += [
+            (f"{fmt.EVENTS_GROUP}/sample_index", COUNTS),
+            (f"{fmt.EVENTS_GROUP}/kind", TEXT),
+            (f"{fmt.EVENTS_GROUP}/message", TEXT),
+            (f"{fmt.GAPS_GROUP}/first_index", COUNTS),
+            (f"{fmt.GAPS_GROUP}/count", COUNTS),
+        ]
+        for level in range(fmt.OVERVIEW_LEVELS):
+            base = f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}"
+            if base in f:
+                expected += [(f"{base}/{n}", BINS) for n in self.channel_names]
+        for where, shape in expected:
+            try:
+                obj = f.get(where)
+            except (KeyError, OSError, RuntimeError, TypeError, ValueError) as error:
+                obj, problem = None, f"cannot be read ({error})"
+            else:
+                if obj is None:
+                    # Missing tables read as empty and a missing overview is computed, but a
+                    # missing level dataset or a missing flag is damage.
+                    if not where.startswith(fmt.OVERVIEW_GROUP) and where != fmt.COMPLETE_DATASET:
+                        continue
+                    problem = "is missing"
+                else:
+                    problem = dataset_problem(obj, shape) or ""
+            if not problem:
+                continue
+            if not salvage:
+                raise DamagedRecordingError(
+                    f"{self.path} is damaged: /{where} {problem}; its channels can be read with "
+                    "salvage (--salvage)"
+                )
+            self._set_aside.add(where.split("/")[0] if "/" in where else where)
+            self._set_aside.add(where)
+            self.notices.append(f"/{where} {problem}: set aside")
+        for name in list(self._sim_ds):
+            if f"{fmt.SIM_GROUP}/{name}" in self._set_aside:
+                del self._sim_ds[name]
 
     def _check_lengths(self, salvage: bool) -> None:
         """Channels are sampled together: a closed file whose channels differ in length is
@@ -176,6 +266,13 @@ class Recording(RecordingBase):
         if missing:
             raise KeyError(f"channel datasets {missing} are missing from /{fmt.CHANNELS_GROUP}")
         self._channel_ds: list[h5py.Dataset] = [group[n] for n in names]
+        for name, ds in zip(names, self._channel_ds, strict=True):
+            problem = dataset_problem(ds, CHANNEL)
+            if problem:
+                raise DamagedRecordingError(
+                    f"{self.path} is damaged: /{fmt.CHANNELS_GROUP}/{name} {problem} (a channel "
+                    "is one reading per sample)"
+                )
         self.channels = tuple(
             self._channel_info(n, ds) for n, ds in zip(names, self._channel_ds, strict=True)
         )
@@ -198,6 +295,19 @@ class Recording(RecordingBase):
             for n in self.sim_trace_names
             if f"{fmt.SIM_GROUP}/{n}" in f
         }
+
+    @property
+    def stored_sim_traces(self) -> tuple[str, ...]:
+        """The model traces the file holds (``sim_trace_names`` less any never created)."""
+        return tuple(self._sim_ds)
+
+    @property
+    def sim_trace_units(self) -> tuple[str, ...]:
+        """The unit of each stored model trace (as ``stored_sim_traces``), from its name:
+        ``model_<channel>`` is in that channel's engineering unit; ``…_rpm`` rpm, ``…_j`` J,
+        ``…_rad`` rad, ``…_mm`` mm, ``…_n`` N; "" when the name says none."""
+        by_channel = {f"model_{c.name}": c.calibration.units for c in self.channels}
+        return tuple(by_channel.get(n) or _unit_from_suffix(n) for n in self._sim_ds)
 
     @staticmethod
     def _channel_info(name: str, ds: h5py.Dataset) -> ChannelInfo:
@@ -233,7 +343,8 @@ class Recording(RecordingBase):
         except RecordingFormatError:
             file.close()
             raise
-        except (KeyError, OSError, RuntimeError) as error:
+        except (KeyError, OSError, RuntimeError, IndexError, TypeError, ValueError) as error:
+            # Whatever else a damaged file makes h5py or numpy raise is still "damaged".
             file.close()
             if cut:
                 raise TruncatedRecordingError(
@@ -258,14 +369,15 @@ class Recording(RecordingBase):
         return self._swmr
 
     @property
+    @_reads_file
     def complete(self) -> bool:
         """True once the writer closed the file cleanly."""
         ds = self._file.get(fmt.COMPLETE_DATASET)
-        if ds is None:
+        if ds is None or fmt.COMPLETE_DATASET in self._set_aside:
             return False
         if self._swmr:
             ds.refresh()
-        return bool(ds[()])
+        return bool(np.asarray(ds[()]).reshape(-1)[0])
 
     @property
     def truncated(self) -> bool:
@@ -273,10 +385,12 @@ class Recording(RecordingBase):
         return self._cut
 
     @property
+    @_reads_file
     def n_samples(self) -> int:
         n = min(int(ds.shape[0]) for ds in self._channel_ds)
         return n if self._limit is None else min(n, self._limit)
 
+    @_reads_file
     def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
         for row, ds in zip(out, self._channel_ds, strict=True):
             row[:] = self._read_rows(ds, start, stop)
@@ -305,11 +419,17 @@ class Recording(RecordingBase):
         closed, where HDF5 would read zeros or fill past what was written)."""
         return self._readable(ds)
 
+    @_reads_file
     def read_sim(
         self, start_s: float = 0.0, end_s: float | None = None
     ) -> dict[str, npt.NDArray[np.float64]]:
         """The model's traces over the same window as ``read``; NaN where none was recorded."""
         start, stop = self.index_range(start_s, end_s)
+        return self.read_sim_indices(start, stop)
+
+    @_reads_file
+    def read_sim_indices(self, start: int, stop: int) -> dict[str, npt.NDArray[np.float64]]:
+        """The model's traces at recording indices [start, stop); NaN where none was recorded."""
         out = {}
         for name, ds in self._sim_ds.items():
             values = np.full(stop - start, np.nan)
@@ -325,12 +445,15 @@ class Recording(RecordingBase):
         return min(n, intact_samples(ds, self._file_size)) if self._bound_by_file else n
 
     def _table_length(self, group: str, names: tuple[str, ...]) -> list[h5py.Dataset]:
+        if group in self._set_aside:
+            return []
         g = self._file.get(group)
         if not isinstance(g, h5py.Group):
             return []
         return [g[n] for n in names if n in g]
 
     @property
+    @_reads_file
     def events(self) -> tuple[Event, ...]:
         ds = self._table_length(fmt.EVENTS_GROUP, ("sample_index", "kind", "message"))
         if len(ds) != 3:
@@ -346,6 +469,7 @@ class Recording(RecordingBase):
         return tuple(sorted(events, key=lambda e: e.sample_index))
 
     @property
+    @_reads_file
     def gaps(self) -> tuple[Gap, ...]:
         ds = self._table_length(fmt.GAPS_GROUP, ("first_index", "count"))
         if len(ds) != 2:
@@ -357,6 +481,7 @@ class Recording(RecordingBase):
         # Rows are in the order losses were reported; readers want them in time order.
         return tuple(sorted(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True)))
 
+    @_reads_file
     def overview(
         self,
         level: int | None = None,
@@ -373,7 +498,11 @@ class Recording(RecordingBase):
         level, first_bin, stop = self._overview_span(level, max_points, start_s, end_s)
         spb = fmt.samples_per_bin(level)
         group = self._file.get(f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}")
-        if not isinstance(group, h5py.Group) or self.truncated:
+        if (
+            not isinstance(group, h5py.Group)
+            or self.truncated
+            or fmt.OVERVIEW_GROUP in (self._set_aside)
+        ):
             return super().overview(level, max_points, units, start_s, end_s)
         n = self.n_samples
         datasets = [group[name] for name in self.channel_names]
@@ -398,6 +527,7 @@ class Recording(RecordingBase):
             maxs = np.concatenate((maxs, tail_max), axis=1)
         return self._make_overview(level, mins, maxs, units, first_bin)
 
+    @_reads_file
     def refresh(self) -> None:
         if not self._swmr:
             return

@@ -29,7 +29,12 @@ import numpy.typing as npt
 from nptdms import TdmsFile
 
 from recordings.base import RecordingBase
-from recordings.errors import RecordingFormatError, TdmsChannelError, TruncatedRecordingError
+from recordings.errors import (
+    DamagedRecordingError,
+    RecordingFormatError,
+    TdmsChannelError,
+    TruncatedRecordingError,
+)
 from recordings.file_view import FixedLengthView
 from recordings.metadata import ChannelInfo, RecordingMetadata
 from recordings.writer import RecordingWriter
@@ -83,28 +88,45 @@ def scan_segments(stream: Any, size: int) -> TdmsSegments:
     return TdmsSegments(whole, at, size)
 
 
+# A notice quotes at most this much of a message: npTDMS puts whole damaged segments in some.
+_NOTICE_LENGTH = 160
+# What npTDMS logs when a name or a property of the file is not UTF-8 text: damaged metadata.
+_DECODING_WARNING = "Error decoding string"
+
+
 class _Collect(logging.Handler):
     def __init__(self) -> None:
         super().__init__(logging.WARNING)
         self.messages: list[str] = []
 
     def emit(self, record: logging.LogRecord) -> None:
-        self.messages.append(record.getMessage())
+        message = " ".join(record.getMessage().split())
+        if len(message) > _NOTICE_LENGTH:
+            message = message[: _NOTICE_LENGTH - 1] + "…"
+        self.messages.append(message)
 
 
 @contextmanager
 def _nptdms_warnings(into: list[str]) -> Iterator[None]:
-    """Keep what npTDMS logs (``[nptdms.reader WARNING] …``) out of the terminal, in ``into``."""
-    logger = logging.getLogger("nptdms")
+    """Keep what npTDMS logs (``[nptdms.reader WARNING] …``) out of the terminal, in ``into``.
+
+    npTDMS gives each of its modules a logger with its own stderr handler, so each of them is
+    redirected, not only the package's."""
+    names = ["nptdms"] + [
+        name for name in logging.Logger.manager.loggerDict if name.startswith("nptdms.")
+    ]
+    loggers = [logging.getLogger(name) for name in names]
+    saved = [(lg.handlers[:], lg.propagate) for lg in loggers]
     handler = _Collect()
-    propagate = logger.propagate
-    logger.addHandler(handler)
-    logger.propagate = False
+    for lg in loggers:
+        lg.handlers = [handler]
+        lg.propagate = False
     try:
         yield
     finally:
-        logger.removeHandler(handler)
-        logger.propagate = propagate
+        for lg, (handlers, propagate) in zip(loggers, saved, strict=True):
+            lg.handlers = handlers
+            lg.propagate = propagate
         into.extend(m for m in handler.messages if m not in into)
 
 
@@ -153,6 +175,7 @@ class TdmsRecording(RecordingBase):
                 raise RecordingFormatError(
                     f"{self.path} is not a readable TDMS file: {error}"
                 ) from None
+            self._check_metadata(salvage)
             try:
                 self._setup(channel_map, sample_rate_hz)
             except RecordingFormatError as error:
@@ -302,10 +325,34 @@ class TdmsRecording(RecordingBase):
         """True when opened with salvage at the whole segments of a cut file."""
         return self._truncated
 
+    def _check_metadata(self, salvage: bool) -> None:
+        """Names or properties that are not UTF-8 text: the file's metadata is damaged (npTDMS
+        would read it with the bad bytes replaced). Refused unless salvaged, then noted."""
+        damaged = [m for m in self.notices if _DECODING_WARNING in m]
+        if not damaged:
+            return
+        count = f"{len(damaged)} name{'s' if len(damaged) > 1 else ''} or propert"
+        count += "ies" if len(damaged) > 1 else "y"
+        if not salvage:
+            raise DamagedRecordingError(
+                f"{self.path}: its TDMS metadata is damaged ({count} not UTF-8 text); with "
+                "salvage (--salvage) it is read with the damaged characters replaced"
+            )
+        self.notices[:] = [m for m in self.notices if _DECODING_WARNING not in m]
+        self.notices.insert(
+            0, f"TDMS metadata damaged ({count} not UTF-8 text): read with U+FFFD in their place"
+        )
+
     def _read_into(self, start: int, stop: int, out: npt.NDArray[np.float64]) -> None:
-        with _nptdms_warnings(self.notices):
-            for row, channel in zip(out, self._channels, strict=True):
-                row[:] = channel[start:stop]
+        try:
+            with _nptdms_warnings(self.notices):
+                for row, channel in zip(out, self._channels, strict=True):
+                    row[:] = channel[start:stop]
+        except Exception as error:  # npTDMS raises ValueError, struct.error, EOFError, ...
+            raise DamagedRecordingError(
+                f"{self.path}: samples {start}–{stop - 1} cannot be read (the file is damaged: "
+                f"{' '.join(str(error).split())[:_NOTICE_LENGTH] or type(error).__name__})"
+            ) from None
 
     def close(self) -> None:
         tdms = getattr(self, "_tdms", None)

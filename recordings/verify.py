@@ -88,11 +88,21 @@ def verify(recording: Recording) -> VerifyReport:
         if isinstance(obj, h5py.Dataset):
             datasets.append(obj)
 
-    file.visititems(collect)
     chunks = checked = 0
     unchecked: list[str] = []
     damaged: list[DamagedChunk] = []
+    try:
+        file.visititems(collect)
+    except (OSError, RuntimeError, KeyError, ValueError) as error:
+        # The objects listed before the damage are still checked; the damage itself is named.
+        damaged.append(DamagedChunk("/", 0, 0, 1, f"the file's object tree {_reason(error)}"))
     for ds in datasets:
+        try:
+            has_sum = _has_fletcher32(ds) if ds.chunks is not None else False
+            rows = recording.readable_rows(ds) if ds.chunks is not None else 0
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as error:
+            damaged.append(DamagedChunk(ds.name or "?", 0, 0, 1, _reason(error)))
+            continue
         if ds.chunks is None:
             try:
                 ds[()]
@@ -100,11 +110,9 @@ def verify(recording: Recording) -> VerifyReport:
                 damaged.append(DamagedChunk(ds.name, 0, 0, 1, _reason(error)))
             chunks += 1
             continue
-        has_sum = _has_fletcher32(ds)
         if not has_sum:
             unchecked.append(ds.name)
         step = int(ds.chunks[0])
-        rows = recording.readable_rows(ds)
         for number, first in enumerate(range(0, rows, step)):
             stop = min(rows, first + step)
             chunks += 1

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 
 from recordings import Recording
@@ -156,3 +157,77 @@ def test_clearing_a_killed_writers_flags_lets_plain_h5py_open_it(tmp_path: Path)
     with Recording.open(path) as rec:
         assert rec.n_samples == 3000 and not rec.complete
     assert clear_status_flags(path).status_flags == 0  # nothing left to clear
+
+
+def _replace(path: Path, where: str, data: object) -> None:
+    with h5py.File(path, "a") as f:
+        del f[where]
+        f[where] = data
+
+
+@pytest.mark.parametrize(
+    ("data", "problem"),
+    [
+        (1.5, "has shape (), not a 1-D dataset of numbers"),
+        (np.zeros((10, 3), np.float32), "has shape (10, 3), not a 1-D dataset of numbers"),
+        (np.array([b"a", b"b"]), "holds |S1 values, not a 1-D dataset of numbers"),
+    ],
+)
+def test_a_channel_of_the_wrong_shape_or_type_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], data: object, problem: str
+) -> None:
+    from rig.cli import main
+
+    path = tmp_path / "run.h5"
+    write(path, blocks([100]))
+    _replace(path, "channels/lvdt_y", data)
+    for argv in (["info", str(path)], ["info", str(path), "--salvage"], ["recover", str(path)]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"/channels/lvdt_y {problem}" in err, err
+
+
+def test_a_damaged_table_is_refused_and_set_aside_with_salvage(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rig.cli import main
+
+    path = tmp_path / "run.h5"
+    write(path, blocks([100]))
+    _replace(path, "events/kind", np.zeros((3, 2)))
+    assert main(["info", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "/events/kind has shape (3, 2)" in err and "--salvage" in err
+    assert main(["info", str(path), "--salvage"]) == 0
+    out = capsys.readouterr().out
+    assert "NOTE        /events/kind has shape (3, 2)" in out and "events      0" in out
+    assert "(100 samples)" in out
+
+
+def _tdms_with_damaged_metadata(path: Path) -> None:
+    from nptdms import ChannelObject, TdmsWriter
+
+    props = {"wf_increment": 0.001, "unit_string": "V"}
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("G", "lvdt_x", np.arange(50.0), properties=props)])
+    data = bytearray(path.read_bytes())
+    at = data.index(b"unit_string")
+    data[at + 1] = 0xF1  # no longer UTF-8
+    path.write_bytes(bytes(data))
+
+
+def test_damaged_tdms_metadata_is_one_line_not_raw_nptdms_warnings(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    from rig.cli import main
+
+    path = tmp_path / "run.tdms"
+    _tdms_with_damaged_metadata(path)
+    assert main(["info", str(path)]) == 2
+    out, err = capfd.readouterr()
+    assert err.count("\n") == 1 and "TDMS metadata is damaged (1 name or property" in err, err
+    assert "nptdms" not in err and "WARNING" not in err
+    assert main(["info", str(path), "--salvage"]) == 0
+    out, err = capfd.readouterr()
+    assert "NOTE        TDMS metadata damaged" in out and "(50 samples)" in out
+    assert err == ""
