@@ -241,10 +241,14 @@ def run_export(args: argparse.Namespace) -> int:
             )
         try:
             if target == "-":
-                rows = export_csv(recording, sys.stdout, start, args.end, args.units)
+                rows = export_csv(
+                    recording, sys.stdout, start, args.end, args.units, sim=not args.no_model
+                )
             else:
                 with open_output(target, reads=[args.file], force=args.force, option=option) as out:
-                    rows = export_csv(recording, out, start, args.end, args.units)
+                    rows = export_csv(
+                        recording, out, start, args.end, args.units, sim=not args.no_model
+                    )
         except OutputFileError as error:
             raise CommandError(str(error)) from None
         except ValueError as error:
@@ -252,8 +256,11 @@ def run_export(args: argparse.Namespace) -> int:
         except OSError as error:
             raise CommandError(f"cannot write {target}: {error}") from None
     if target != "-":
+        n_sim = 0 if args.no_model else len(getattr(recording, "stored_sim_traces", ()))
+        traces = f" + {n_sim} model traces" if n_sim else ""
         print(
-            f"wrote {rows} rows × {len(recording.channels)} channels to {target}", file=sys.stderr
+            f"wrote {rows} rows × {len(recording.channels)} channels{traces} to {target}",
+            file=sys.stderr,
         )
     return 0
 
@@ -300,7 +307,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     export = subparsers.add_parser(
         "export",
         help="export a recording (or part of it) to CSV",
-        description="Write a time column and one column per channel as CSV.",
+        description="Write a time column, one column per channel (engineering units by "
+        "default) and one per model trace (the model's prediction of each channel, its energy "
+        "and phase, the speed estimate and the drive's setpoint) as CSV; the header row names "
+        "every column's unit.",
     )
     export.add_argument("file", metavar="FILE")
     export.add_argument(
@@ -321,7 +331,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     export.add_argument(
         "--end", type=number_type(), metavar="S", help="end time, s (default: the end)"
     )
-    export.add_argument("--units", choices=UNITS, default="volts", help="default: volts")
+    export.add_argument(
+        "--units",
+        choices=UNITS,
+        default="engineering",
+        help="the channels in engineering units (mm, N: the calibration stored with them; the "
+        "default) or as read (volts); the model traces are always in their own units",
+    )
+    export.add_argument(
+        "--no-model",
+        action="store_true",
+        help="leave out the model traces and the speed (only time and channels)",
+    )
     export.add_argument(
         "--force",
         action="store_true",

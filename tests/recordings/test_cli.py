@@ -13,7 +13,7 @@ import pytest
 from nptdms import ChannelObject, TdmsWriter
 
 from daq.clock import ManualClock
-from recordings import RecordingWriter
+from recordings import Recording, RecordingWriter
 from rig.cli import main
 
 from .support import NAMES, RATE, block, blocks, channels, expected, metadata
@@ -75,29 +75,26 @@ def test_info_json_is_strict_and_complete(
 
 def test_export_writes_time_and_channels(recording: Path, tmp_path: Path) -> None:
     out = tmp_path / "part.csv"
-    assert (
-        main(
-            ["export", str(recording), "--csv", "-o", str(out), "--start", "0.49", "--end", "0.53"]
-        )
-        == 0
-    )
+    window = ["--start", "0.49", "--end", "0.53"]
+    assert main(["export", str(recording), "-o", str(out), *window, "--units", "volts"]) == 0
     rows = list(csv.reader(out.read_text().splitlines()))
-    assert rows[0] == ["time_s", "lvdt_x [V]", "lvdt_y [V]", "cell_spring_l [V]"]
+    # The model trace follows the channels (never recorded here: empty cells).
+    assert rows[0] == ["time_s", "lvdt_x [V]", "lvdt_y [V]", "cell_spring_l [V]", "model_x"]
     assert len(rows) == 41
     assert float(rows[1][0]) == pytest.approx(0.49)
     want = expected([block(0, 500), block(520, 480)], 1000)
-    np.testing.assert_allclose([float(v) for v in rows[1][1:]], want[:, 490], rtol=1e-8)
-    assert rows[15][1:] == ["", "", ""]  # a lost sample is an empty cell
+    np.testing.assert_allclose([float(v) for v in rows[1][1:4]], want[:, 490], rtol=1e-8)
+    assert rows[15][1:] == ["", "", "", ""]  # a lost sample is an empty cell
 
 
 def test_export_in_engineering_units_to_the_default_path(
     recording: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["export", str(recording), "--csv", "--units", "engineering", "--end", "0.01"]) == 0
+    assert main(["export", str(recording), "--csv", "--end", "0.01", "--no-model"]) == 0
     out = recording.with_suffix(".csv")
-    assert "wrote 10 rows" in capsys.readouterr().err
+    assert "wrote 10 rows × 3 channels to" in capsys.readouterr().err
     rows = list(csv.reader(out.read_text().splitlines()))
-    assert rows[0][1:] == ["lvdt_x [mm]", "lvdt_y [mm]", "cell_spring_l [N]"]
+    assert rows[0][1:] == ["lvdt_x [mm]", "lvdt_y [mm]", "cell_spring_l [N]"]  # the default
     cal = channels()[1].calibration
     v = float(expected(blocks([10]), 10)[1, 3])
     assert float(rows[4][2]) == pytest.approx((v - cal.offset) * cal.scale, rel=1e-7)
@@ -285,3 +282,40 @@ def test_a_text_file_named_tdms_is_not_a_tdms_file(
     empty.write_bytes(b"")
     assert main(["info", str(empty)]) == 2
     assert "empty (0 bytes), not a TDMS file" in capsys.readouterr().err
+
+
+def test_export_writes_the_model_traces_and_the_speed_with_their_units(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = tmp_path / "run.h5"
+    argv = ["acquire", "--device", "sim", "--fast", "--seconds", "2", "--rate", "1000"]
+    assert main([*argv, "--rpm", "400", "--out", str(run), "--json"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "run.csv"
+    assert main(["export", str(run), "-o", str(out)]) == 0
+    assert "model traces to" in capsys.readouterr().err
+    rows = list(csv.reader(out.read_text().splitlines()))
+    header = rows[0]
+    with Recording.open(run) as rec:
+        names, sim = rec.channel_names, rec.stored_sim_traces
+        volts = rec.read_indices(0, rec.n_samples)
+        eng = rec.to_engineering(volts)
+        traces = rec.read_sim_indices(0, rec.n_samples)
+        cal = {c.name: c.calibration.units for c in rec.channels}
+    assert len(rows) == 1 + 2000
+    assert header[1 : 1 + len(names)] == [f"{n} [{cal[n]}]" for n in names]
+    for name, unit in (("model_lvdt_x", "mm"), ("speed_rpm", "rpm"), ("setpoint_rpm", "rpm")):
+        assert f"{name} [{unit}]" in header, header
+    assert "model_energy_j [J]" in header and "model_phase_rad [rad]" in header
+    assert len(header) == 1 + len(names) + len(sim)
+    table = np.array([[float(v) if v else np.nan for v in row] for row in rows[1:]])
+    np.testing.assert_allclose(table[:, 1 : 1 + len(names)], eng.T, rtol=1e-7, atol=1e-9)
+    for k, name in enumerate(sim):
+        np.testing.assert_allclose(
+            table[:, 1 + len(names) + k], traces[name], rtol=1e-7, atol=1e-9, equal_nan=True
+        )
+    assert np.nanmax(table[:, header.index("setpoint_rpm [rpm]")]) == pytest.approx(400)
+    raw = tmp_path / "raw.csv"
+    assert main(["export", str(run), "-o", str(raw), "--units", "volts"]) == 0
+    raw_header = next(csv.reader(raw.read_text().splitlines()))
+    assert raw_header[1] == f"{names[0]} [V]" and "model_lvdt_x [mm]" in raw_header
