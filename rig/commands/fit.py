@@ -41,6 +41,14 @@ def register(subparsers: Any) -> None:
         "a TDMS file: the bundled one)",
     )
     p.add_argument(
+        "--map",
+        type=_mapping,
+        action="append",
+        default=None,
+        metavar="NAME=CHANNEL",
+        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
+    )
+    p.add_argument(
         "--save",
         metavar="FILE",
         help="write a rig file with the fitted values in [model] (use it with hwm acquire "
@@ -49,6 +57,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--force", action="store_true", help="--save may replace an existing file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
+
+
+def _mapping(text: str) -> tuple[str, str]:
+    name, sep, channel = text.partition("=")
+    if not sep or not name or not channel:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=CHANNEL (or Group/Channel)")
+    return name, channel
 
 
 def run(args: argparse.Namespace) -> int:
@@ -74,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
         except OutputFileError as error:
             raise CommandError(str(error)) from None
     try:
-        recordings = [load_recording(f, config_path=args.config) for f in args.files]
+        channel_map = dict(args.map) if args.map else None
+        recordings = [
+            load_recording(f, config_path=args.config, channel_map=channel_map) for f in args.files
+        ]
         base = base_rig_config(args.files[0], args.config) if args.save is not None else None
         result = fit(recordings, FitOptions(parameters=names))
     except FitInputError as error:

@@ -154,6 +154,7 @@ def load_recording(
     path: str | os.PathLike[str],
     *,
     config_path: str | os.PathLike[str] | None = None,
+    channel_map: Mapping[str, str] | None = None,
     fit_rate_hz: float = DEFAULT_FIT_RATE_HZ,
 ) -> FitRecording:
     """Read a recording (HDF5 or TDMS) for a fit. Raises FitInputError.
@@ -161,12 +162,13 @@ def load_recording(
     The nominal model and the channels' meaning come from ``config_path`` if given, else from the
     rig file an HDF5 recording stores, else from the bundled rig file; in each case without its
     ``[simulated]`` table. An HDF5 recording's stored calibration is used; a TDMS file's volts
-    are calibrated with the rig file's datasheet values."""
+    are calibrated with the rig file's datasheet values, its channels found by the rig file's
+    names or by ``channel_map`` (rig channel → TDMS channel)."""
     file = Path(path)
     if not file.exists():
         raise FitInputError(f"{file}: no such file")
     try:
-        recording = open_recording(file)
+        recording = open_recording(file, channel_map or None)
     except (RecordingFormatError, ValueError, OSError) as error:
         raise FitInputError(str(error)) from None
     try:
@@ -231,7 +233,7 @@ def _load(
         have = ", ".join(recording.channel_names)
         raise FitInputError(
             f"{file}: a fit needs both LVDTs (x and y) of the rig file {source}; the recording "
-            f"has {have}"
+            f"has {have} (a TDMS file's channels are named with --map NAME=CHANNEL)"
         )
     speed, speed_source = _speed(recording, rows, rate)
     group = max(1, math.floor(rate / fit_rate_hz)) if fit_rate_hz > 0 else 1

@@ -171,3 +171,18 @@ def test_acquire_with_the_saved_rig_file_agrees_better(
         errors.append(_orbit_error(capsys, *args, "--seed", "4"))
         shutil.rmtree(tmp_path / "calibration", ignore_errors=True)
     assert errors[1] < errors[0] / 4
+
+
+def test_a_tdms_file_needs_its_channels_mapped(
+    capsys: pytest.CaptureFixture[str], recording_a: Path, tmp_path: Path
+) -> None:
+    from tests.rig.fit.test_data import _as_tdms
+
+    tdms = tmp_path / "logger.tdms"
+    channel_map = _as_tdms(recording_a, tdms)
+    code, _, err = _run(capsys, "fit", str(tdms))
+    assert code == 2 and "--map" in err
+    maps = [f"--map={name}={channel}" for name, channel in channel_map.items()]
+    code, data = _json(capsys, "fit", str(tdms), *maps)
+    assert code == 0, data["message"]
+    assert data["parameters"]["unbalance_radius_m"]["value"] == pytest.approx(TRUTH_A[0], rel=0.02)

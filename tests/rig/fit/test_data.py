@@ -152,3 +152,53 @@ def test_the_input_is_frozen(recording_a: Path) -> None:
     loaded = load_recording(recording_a)
     with pytest.raises(dataclasses.FrozenInstanceError):
         loaded.nominal = RigParameters(unbalance_radius_m=TRUTH_A[0])  # type: ignore[misc]
+
+
+def _as_tdms(recording: Path, target: Path) -> dict[str, str]:
+    """The recording's volts as a logger's TDMS file (channels Dev1_ai0…, no speed trace);
+    returns the channel map rig name → TDMS name."""
+    from nptdms import ChannelObject, GroupObject, TdmsWriter
+
+    from recordings import Recording
+
+    with Recording.open(recording) as rec:
+        volts = rec.read_indices(0, rec.n_samples)
+        names = rec.channel_names
+        props = {"wf_increment": 1.0 / rec.sample_rate_hz}
+    tdms_names = [f"Dev1_ai{i}" for i in range(len(names))]
+    with TdmsWriter(target) as writer:
+        writer.write_segment(
+            [
+                GroupObject("Analog", properties={}),
+                *[
+                    ChannelObject("Analog", tdms, row, properties=props)
+                    for tdms, row in zip(tdms_names, volts, strict=True)
+                ],
+            ]
+        )
+    return dict(zip(names, tdms_names, strict=True))
+
+
+def test_a_tdms_file_is_fitted_with_the_rig_files_calibration_and_the_orbit_speed(
+    recording_a: Path, tmp_path: Path
+) -> None:
+    tdms = tmp_path / "logger.tdms"
+    channel_map = _as_tdms(recording_a, tdms)
+    with pytest.raises(FitInputError, match="--map"):
+        load_recording(tdms)
+    loaded = load_recording(tdms, channel_map=channel_map)
+    assert loaded.speed_source == "orbit"
+    assert loaded.nominal == load_config().model
+    result = fit([loaded], FitOptions(prediction=False))
+    assert result.determined, result.message
+    assert result.value("unbalance_radius_m") == pytest.approx(TRUTH_A[0], rel=0.02)
+    assert result.value("damper_law_scale") == pytest.approx(TRUTH_A[1], rel=0.03)
+
+
+def test_fit_of_recordings_of_different_nominal_models_is_refused(recording_a: Path) -> None:
+    loaded = load_recording(recording_a)
+    other = dataclasses.replace(
+        loaded, nominal=dataclasses.replace(loaded.nominal, unbalance_radius_m=0.3)
+    )
+    with pytest.raises(FitInputError, match="nominal unbalance_radius_m"):
+        fit([loaded, other])
