@@ -159,6 +159,8 @@ def _text(result: Any, saved: str | None, asked: str | None) -> str:
             )
     elif result.determined:
         lines.append(f"prediction: {result.prediction_note}")
+    for note in result.notes:
+        lines.append(f"note: {note}")
     if result.determined:
         lines.append(f"determined: {result.message}")
     else:

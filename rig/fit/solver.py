@@ -50,6 +50,8 @@ class FitOptions:
     min_improvement: float = 0.1
     prediction: bool = True
     max_evaluations: int = 200
+    # A determined fit whose residual stays above this (%) gets a note saying so.
+    large_residual_pct: float = 2.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +101,8 @@ class FitResult:
     residual_after_pct: float | None
     evaluations: int
     files: tuple[str, ...]
+    # Things worth knowing about a determined fit (a residual that stays large).
+    notes: tuple[str, ...] = ()
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -146,19 +150,10 @@ class FitResult:
                 for p in self.parameters
             },
             "correlation": self.correlation,
-            "holds": [
-                {
-                    "file": h.file,
-                    "kind": h.kind,
-                    "speed_rpm": h.speed_rpm,
-                    "start_s": h.start_s,
-                    "end_s": h.end_s,
-                    "revolutions": h.revolutions,
-                    "residual_before_pct": h.residual_before_pct,
-                    "residual_after_pct": h.residual_after_pct,
-                }
-                for h in self.holds
-            ],
+            "holds": [_segment_dict(h) for h in self.holds if h.kind == "hold"],
+            # The spin-up's bins of revolutions, fitted with the holds (together they weigh as
+            # one hold).
+            "spin_up": [_segment_dict(h) for h in self.holds if h.kind != "hold"],
             "prediction": prediction,
             "determined": self.determined,
             "message": self.message,
@@ -175,8 +170,21 @@ class FitResult:
                 for file, s in self.skipped
             ],
             "files": list(self.files),
+            "notes": list(self.notes),
             "evaluations": self.evaluations,
         }
+
+
+def _segment_dict(h: HoldResidual) -> dict[str, Any]:
+    return {
+        "file": h.file,
+        "speed_rpm": h.speed_rpm,
+        "start_s": h.start_s,
+        "end_s": h.end_s,
+        "revolutions": h.revolutions,
+        "residual_before_pct": h.residual_before_pct,
+        "residual_after_pct": h.residual_after_pct,
+    }
 
 
 class _Objective:
@@ -391,6 +399,13 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
                 "recordings do not move the parameters from their nominal values"
             )
     determined = not message
+    notes: tuple[str, ...] = ()
+    if determined and rms_after > options.large_residual_pct:
+        notes = (
+            f"the residual after the fit is {rms_after:.1f} %: the model does not follow these "
+            "recordings in something the fitted parameters cannot change (a simulated rig of "
+            "the model's own physics leaves 0.1–0.5 %); see docs/fit.md, identifiability",
+        )
     if determined:
         message = (
             f"fitted {len(names)} parameter(s) to {n_holds} hold(s) in {len(recordings)} "
@@ -429,6 +444,7 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         residual_after_pct=rms_after,
         evaluations=objective.evaluations,
         files=files,
+        notes=notes,
     )
 
 

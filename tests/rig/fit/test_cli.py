@@ -45,10 +45,11 @@ def test_json_has_the_documented_shape_and_a_determined_fit_exits_0(
     assert data["parameters"]["damper_law_scale"]["value"] == pytest.approx(TRUTH_A[1], rel=0.03)
     assert data["determined"] is True
     assert len(data["correlation"]) == 2 and len(data["correlation"][0]) == 2
-    holds = [h for h in data["holds"] if h["kind"] == "hold"]
-    assert [round(h["speed_rpm"]) for h in holds] == [600, 800]
-    for h in data["holds"]:
+    assert [round(h["speed_rpm"]) for h in data["holds"]] == [600, 800]
+    assert data["spin_up"] and all(250 <= b["speed_rpm"] < 800 for b in data["spin_up"])
+    for h in data["holds"] + data["spin_up"]:
         assert {"speed_rpm", "residual_before_pct", "residual_after_pct"} <= set(h)
+        assert h["residual_after_pct"] < h["residual_before_pct"] / 5
     assert data["prediction"]["available"] is True
     assert len(data["prediction"]["holds"]) == 2
 

@@ -142,3 +142,15 @@ def test_the_fitted_model_carries_the_values(fit_a: FitResult, loaded_a: FitReco
     assert scale is not None
     assert model.damper_law.c1 == pytest.approx(loaded_a.nominal.damper_law.c1 * scale)
     assert model.tub_mass_kg == loaded_a.nominal.tub_mass_kg
+
+
+def test_a_residual_that_stays_large_is_noted(loaded_a: FitRecording) -> None:
+    # The damper law is 10 % off and not fitted: the radius cannot make up for it.
+    result = fit([loaded_a], FitOptions(parameters=("unbalance_radius_m",), prediction=False))
+    assert result.determined, result.message
+    assert result.residual_after_pct is not None and result.residual_after_pct > 2.0
+    assert result.notes and "does not follow" in result.notes[0]
+
+
+def test_a_fit_that_follows_the_rig_has_no_note(fit_a: FitResult) -> None:
+    assert fit_a.notes == ()
