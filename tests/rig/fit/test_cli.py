@@ -181,7 +181,7 @@ def test_a_tdms_file_needs_its_channels_mapped(
 
     tdms = tmp_path / "logger.tdms"
     channel_map = _as_tdms(recording_a, tdms)
-    code, _, err = _run(capsys, "fit", str(tdms))
+    code, _, err = run_cli(capsys, "fit", str(tdms))
     assert code == 2 and "--map" in err
     maps = [f"--map={name}={channel}" for name, channel in channel_map.items()]
     code, data = _json(capsys, "fit", str(tdms), *maps)
