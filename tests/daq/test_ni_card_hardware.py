@@ -16,6 +16,7 @@ from daq import (
     AcquisitionConfig,
     BlockSource,
     DaqError,
+    Heartbeat,
     NidaqmxCard,
     RigOutputs,
     SpeedInput,
@@ -110,3 +111,21 @@ def test_after_the_stop_nothing_can_enable_the_drive(open_rig_card: OpenCard) ->
         outputs.set_drive_enable(True)
     with pytest.raises(DaqError, match="outputs are closed"):
         outputs.set_speed_setpoint_rpm(600.0)
+
+
+def test_the_heartbeat_line_toggles_on_the_device(open_rig_card: OpenCard) -> None:
+    config = dataclasses.replace(rig_acquisition(10_000.0), heartbeat=Heartbeat("port0/line1", 0.5))
+    card, outputs = open_rig_card(config)
+    card.start()
+    for _ in range(10):
+        assert card.read_block(timeout_s=2.0) is not None
+        outputs.heartbeat()
+    card.stop()
+
+
+def test_selftest_passes_on_the_device(hardware_device: str) -> None:
+    from rig.selftest import run_selftest
+
+    report = run_selftest(load_config(None), hardware_device, seconds=2.0)
+    failed = [check.line() for check in report.checks if not check.ok]
+    assert report.ok, failed
