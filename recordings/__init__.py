@@ -7,6 +7,7 @@ simulated card and numba (most of a second in a fresh process), and reading a fi
 it. ``ReplaySource`` (a daq block source) is therefore imported on first use.
 """
 
+import importlib
 from typing import TYPE_CHECKING
 
 from recordings.base import UNITS, RecordingBase, Units, Window
@@ -26,19 +27,28 @@ from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, Record
 from recordings.opening import is_tdms, open_recording
 from recordings.overview import Overview
 from recordings.reader import Recording
-from recordings.tdms import TdmsRecording, import_tdms, open_tdms
 from recordings.writer import RecordingWriter
 
 if TYPE_CHECKING:
     from recordings.replay import ReplaySource
+    from recordings.tdms import TdmsRecording, import_tdms, open_tdms
+
+
+# Loaded on first use: the replay source is a daq block source, and the TDMS reader loads
+# npTDMS (and asyncio with it); reading an HDF5 recording needs neither.
+_ON_FIRST_USE = {
+    "ReplaySource": "recordings.replay",
+    "TdmsRecording": "recordings.tdms",
+    "import_tdms": "recordings.tdms",
+    "open_tdms": "recordings.tdms",
+}
 
 
 def __getattr__(name: str) -> object:
-    if name == "ReplaySource":
-        from recordings.replay import ReplaySource
-
-        return ReplaySource
-    raise AttributeError(f"module 'recordings' has no attribute {name!r}")
+    module = _ON_FIRST_USE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'recordings' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
 
 
 __all__ = [

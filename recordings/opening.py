@@ -10,7 +10,6 @@ from recordings.base import RecordingBase
 from recordings.damaged import HDF5_SIGNATURE, TDMS_SIGNATURE
 from recordings.errors import NotHdf5Error, RecordingFormatError
 from recordings.reader import Recording
-from recordings.tdms import open_tdms
 
 
 def is_tdms(path: str | os.PathLike[str]) -> bool:
@@ -35,6 +34,9 @@ def open_recording(
     ``open_tdms``). A file named ``.tdms`` that is neither TDMS nor HDF5 is "not a TDMS file".
     """
     if is_tdms(path):
+        # Imported here: npTDMS (and the asyncio it loads) is for LabVIEW files only.
+        from recordings.tdms import open_tdms
+
         return open_tdms(path, channel_map, sample_rate_hz, salvage=salvage)
     p = Path(path)
     if p.suffix.lower() == ".tdms" and p.is_file():

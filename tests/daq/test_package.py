@@ -1,5 +1,6 @@
 """`import daq` for the NI card, and `import recordings` to read a file, load neither the
-simulated card nor the model (numba), yet every name of the packages is there on first use."""
+simulated card nor the model (numba), nor the TDMS reader for an HDF5 file, yet every name of
+the packages is there on first use."""
 
 from __future__ import annotations
 
@@ -13,11 +14,12 @@ import recordings
 
 ROOT = Path(__file__).resolve().parents[2]
 SIMULATION = ("numba", "sim", "daq.simulated_card", "daq.virtual_rig", "recordings.replay")
+TDMS = ("nptdms", "recordings.tdms")
 
 
-def _loaded_after(code: str) -> list[str]:
-    """Which of SIMULATION a fresh interpreter has loaded after running ``code``."""
-    report = f"print(json.dumps(sorted(set({SIMULATION!r}) & set(sys.modules))))"
+def _loaded_after(code: str, watched: tuple[str, ...] = SIMULATION) -> list[str]:
+    """Which of ``watched`` a fresh interpreter has loaded after running ``code``."""
+    report = f"print(json.dumps(sorted(set({watched!r}) & set(sys.modules))))"
     probe = f"import json, sys\n{code}\n{report}"
     out = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=ROOT
@@ -35,8 +37,10 @@ def test_the_ni_path_loads_no_simulated_card_and_no_model() -> None:
     assert _loaded_after(code) == []
 
 
-def test_reading_a_recording_loads_no_simulated_card_and_no_model() -> None:
-    assert _loaded_after("import recordings\nrecordings.Recording, recordings.open_recording") == []
+def test_reading_a_recording_loads_no_simulated_card_no_model_and_no_tdms_reader() -> None:
+    code = "import recordings\nrecordings.Recording, recordings.open_recording"
+    assert _loaded_after(code, SIMULATION + TDMS) == []
+    assert _loaded_after("import recordings\nrecordings.open_tdms", TDMS) == list(TDMS)
 
 
 def test_the_simulated_card_loads_on_first_use_and_numba_with_its_first_run() -> None:
