@@ -39,6 +39,12 @@ COMMANDS: tuple[Command, ...] = (
         runs_model=True,
     ),
     Command(
+        "gui",
+        "gui",
+        "open the operator's window: live plots, controls and alarms, or a recording replayed",
+        runs_model=True,
+    ),
+    Command(
         "info",
         "recording_files",
         "show a recording's duration, channels, rate, gaps, events and calibration",

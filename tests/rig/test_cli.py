@@ -137,6 +137,7 @@ def test_only_commands_that_run_the_model_compile_it(monkeypatch: pytest.MonkeyP
         "acquire",
         "replay",
         "plot",
+        "gui",
         "sim",
         "sweep",
         "fit",

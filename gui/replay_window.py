@@ -1,0 +1,587 @@
+"""The replay window: a recording (HDF5 or TDMS) on a timeline, a window of it at full
+resolution, and playback through the session's pipeline with the model re-run beside it.
+
+Opening draws the whole file's min/max overview on the timeline first (the recorder's stored
+levels: a 1-hour file opens at once), with events as lines and gaps as red bands; the chosen
+window (drag or resize it on the timeline, or zoom the plots below) is read at full resolution
+on the reader's thread and drawn on linked time axes, with one cursor whose readout gives every
+trace at its time. Play replays from the window's start at ×1 or ×N through ``open_replay`` (the
+same pipeline as `hwm replay`): the plots then follow the session's display ring.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pyqtgraph as pg
+import pyqtgraph.exporters
+from PySide6.QtCore import Qt, QTimer, Slot
+from PySide6.QtGui import QAction, QCloseEvent
+from PySide6.QtWidgets import (
+    QComboBox,
+    QFileDialog,
+    QHBoxLayout,
+    QLabel,
+    QMainWindow,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from gui.background import BackgroundCall
+from gui.decimate import min_max
+from gui.file_reader import FileReader, FileSummary, WindowData, nearest
+from gui.pens import pen
+from gui.plots import LINE_KEY, data_range, new_plot, pixel_columns, title_html
+from rig.plot_style import SIMULATED_LABEL, Kind, hue, kind_of_channel
+from rig.replay import ReplayPlan, open_replay
+from rig.session import Session
+
+FRAME_MS = 33
+DEFAULT_WINDOW_S = 10.0
+PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
+EVENT_COLOURS = {"alarm": "#E69F00", "interlock": "#B00020", "fault": "#B00020", "gap": "#B00020"}
+
+
+class ReplayWindow(QMainWindow):
+    def __init__(
+        self,
+        path: str | None = None,
+        *,
+        config_path: str | None = None,
+        channel_map: dict[str, str] | None = None,
+    ) -> None:
+        super().__init__()
+        self.config_path = config_path
+        self.channel_map = channel_map
+        self.summary: FileSummary | None = None
+        self.window_data: WindowData | None = None
+        self.first_frame_s: float | None = None
+        self.plan: ReplayPlan | None = None
+        self._player: BackgroundCall | None = None
+        self._awaiting = 0
+        self.reader = FileReader(self)
+        self.reader.opened.connect(self._opened)
+        self.reader.window_ready.connect(self._window_ready)
+        self.reader.failed.connect(self._failed)
+        self.resize(1600, 1000)
+        self._build()
+        self._debounce = QTimer(self)
+        self._debounce.setSingleShot(True)
+        self._debounce.setInterval(60)
+        self._debounce.timeout.connect(self._request_window)
+        self._timer = QTimer(self)
+        self._timer.setInterval(FRAME_MS)
+        self._timer.timeout.connect(self._play_frame)
+        self._timer.start()
+        self.setWindowTitle("hwm — replay")
+        if path is not None:
+            self.open_file(path)
+
+    # -- layout ---------------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        menu = self.menuBar().addMenu("&File")
+        for text, slot in (
+            ("&Open…", self._browse),
+            ("Export view as &PNG…", self.export_png_dialog),
+            ("Export view as &SVG…", self.export_svg_dialog),
+            ("Export window as &CSV…", self.export_csv_dialog),
+        ):
+            action = QAction(text, self)
+            action.triggered.connect(slot)
+            menu.addAction(action)
+        self.timeline_widget = pg.GraphicsLayoutWidget()
+        self.timeline_widget.setBackground("w")
+        self.timeline_widget.setMaximumHeight(190)
+        self.timeline = new_plot(self.timeline_widget, 0, 0, "whole file", "mm", "time (s)", False)
+        self.timeline.setMouseEnabled(x=False, y=False)
+        self.region = pg.LinearRegionItem(values=(0.0, DEFAULT_WINDOW_S), movable=True)
+        self.region.setZValue(10)
+        self.region.sigRegionChanged.connect(self._region_moved)
+        self.timeline.addItem(self.region)
+        self.position = pg.InfiniteLine(angle=90, pen=pg.mkPen("#000000", width=2))
+        self.position.setVisible(False)
+        self.timeline.addItem(self.position)
+        self._timeline_items: list[pg.GraphicsObject] = []
+
+        self.detail = pg.GraphicsLayoutWidget()
+        self.detail.setBackground("w")
+        self.readout = QLabel("open a recording: File → Open")
+        self.readout.setWordWrap(True)
+        self.readout.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+
+        controls = QHBoxLayout()
+        self.play_button = QPushButton("Play from the window's start")
+        self.play_button.clicked.connect(self.play)
+        self.speed = QComboBox()
+        for s in PLAY_SPEEDS:
+            self.speed.addItem(f"×{s:g}", s)
+        self.stop_button = QPushButton("Stop")
+        self.stop_button.clicked.connect(self.stop_playing)
+        self.message = QLabel()
+        for w in (self.play_button, self.speed, self.stop_button):
+            controls.addWidget(w)
+        controls.addWidget(self.message, 1)
+
+        central = QWidget()
+        layout = QVBoxLayout(central)
+        layout.setContentsMargins(2, 2, 2, 2)
+        layout.addWidget(self.timeline_widget)
+        layout.addLayout(controls)
+        layout.addWidget(self.detail, 1)
+        layout.addWidget(self.readout)
+        self.setCentralWidget(central)
+        self.status = QLabel()
+        self.statusBar().addWidget(self.status, 1)
+
+    def _build_details(self, summary: FileSummary) -> None:
+        d = self.detail
+        d.clear()
+        sim = summary.simulated
+        names = summary.channel_names
+        units = dict(zip(names, summary.units, strict=True))
+        lvdts = [n for n in names if n.startswith("lvdt")]
+        springs = [n for n in names if n.startswith("spring")]
+        dampers = [n for n in names if n.startswith("damper")]
+        others = [n for n in names if n not in (*lvdts, *springs, *dampers)]
+        rows: list[tuple[str, list[str], str]] = []
+        for n in lvdts:
+            rows.append((f"{n} ({units[n]}) {LINE_KEY}", [n], units[n]))
+        if springs:
+            rows.append((f"spring cells (N) {LINE_KEY}", springs, "N"))
+        if dampers:
+            rows.append((f"damper cells (N) {LINE_KEY}", dampers, "N"))
+        for n in others:
+            rows.append((f"{n} ({units[n]})", [n], units[n]))
+        if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:
+            rows.append(("drum speed (rpm): speed in use ━, setpoint ╍", [], "rpm"))
+        self.detail_plots: list[pg.PlotItem] = []
+        self.detail_curves: dict[str, pg.PlotDataItem] = {}
+        self.cursors: list[pg.InfiniteLine] = []
+        self._plot_traces: list[list[str]] = []
+        for r, (title, channels, unit) in enumerate(rows):
+            colours = (
+                [(c, hue(self._kind(c), i)) for i, c in enumerate(channels)]
+                if len(channels) > 1
+                else []
+            )
+            plot = new_plot(d, r, 0, title, unit, "time (s)", sim, names=colours)
+            plot.setMouseEnabled(x=True, y=False)
+            if self.detail_plots:
+                plot.setXLink(self.detail_plots[0])
+            traces: list[str] = []
+            for shade, c in enumerate(channels):
+                kind = self._kind(c)
+                self._add(plot, c, pen(kind, "measured", shade))
+                self._add(plot, f"model_{c}", pen(kind, "model", shade))
+                traces += [c, f"model_{c}"]
+            if not channels:
+                self._add(plot, "speed_rpm", pen("speed"))
+                self._add(plot, "setpoint_rpm", pen("setpoint", "model"))
+                traces += ["speed_rpm", "setpoint_rpm"]
+            cursor = pg.InfiniteLine(angle=90, movable=True, pen=pg.mkPen("#444444", width=1))
+            cursor.sigPositionChanged.connect(self._cursor_moved)
+            plot.addItem(cursor, ignoreBounds=True)
+            self.cursors.append(cursor)
+            self.detail_plots.append(plot)
+            self._plot_traces.append(traces)
+        if self.detail_plots:
+            self.detail_plots[0].sigXRangeChanged.connect(self._zoomed)
+
+    def _kind(self, channel: str) -> Kind:
+        if channel.startswith("lvdt"):
+            return kind_of_channel("lvdt", "y" if channel.endswith("y") else "x")
+        if channel.startswith("spring"):
+            return "spring_force"
+        if channel.startswith("damper"):
+            return "damper_force"
+        return "voltage"
+
+    def _add(self, plot: pg.PlotItem, name: str, qpen: object) -> None:
+        item = pg.PlotDataItem(pen=qpen, connect="finite")
+        plot.addItem(item)
+        self.detail_curves[name] = item
+
+    # -- opening ---------------------------------------------------------------------------------
+
+    def open_file(self, path: str) -> None:
+        self.stop_playing()
+        self.message.setText(f"opening {path} …")
+        self._opened_at = _now()
+        self.reader.open(path, self.channel_map)
+
+    @Slot()
+    def _browse(self) -> None:
+        name, _ = QFileDialog.getOpenFileName(
+            self, "Open a recording", "", "Recordings (*.h5 *.hdf5 *.tdms);;All files (*)"
+        )
+        if name:
+            self.open_file(name)
+
+    @Slot(object)
+    def _opened(self, summary: object) -> None:
+        assert isinstance(summary, FileSummary)
+        self.summary = summary
+        self.message.setText("")
+        name = Path(summary.path).name
+        title = f"hwm — replay — {name}"
+        if summary.simulated:
+            title += f" — {SIMULATED_LABEL}"
+        self.setWindowTitle(title)
+        self._draw_timeline(summary)
+        self._build_details(summary)
+        self.region.blockSignals(True)
+        self.region.setBounds((0.0, summary.duration_s))
+        self.region.setRegion((0.0, min(DEFAULT_WINDOW_S, summary.duration_s)))
+        self.region.blockSignals(False)
+        self._request_window()
+        self.status.setText(
+            f"{name}: {summary.duration_s:.1f} s at {summary.sample_rate_hz:g} S/s, "
+            f"{len(summary.channel_names)} channels, {len(summary.events)} events, "
+            f"{len(summary.gaps)} gaps ({sum(g.count for g in summary.gaps)} samples lost)"
+        )
+
+    def _draw_timeline(self, summary: FileSummary) -> None:
+        plot = self.timeline
+        for item in self._timeline_items:
+            plot.removeItem(item)
+        self._timeline_items = []
+        plot.setTitle(
+            title_html(f"{Path(summary.path).name}: whole file (min/max)", summary.simulated)
+        )
+        t = summary.overview_times
+        low, high = [], []
+        for i, name in enumerate(summary.channel_names):
+            if not name.startswith("lvdt"):
+                continue
+            kind = self._kind(name)
+            line_t = np.repeat(t, 2)
+            values = np.empty(2 * t.size)
+            values[0::2] = summary.overview_min[i]
+            values[1::2] = summary.overview_max[i]
+            item = pg.PlotDataItem(line_t, values, pen=pen(kind), connect="finite")
+            plot.addItem(item)
+            self._timeline_items.append(item)
+            low.append(np.nanmin(summary.overview_min[i]) if t.size else 0.0)
+            high.append(np.nanmax(summary.overview_max[i]) if t.size else 1.0)
+        rate = summary.sample_rate_hz
+        for gap in summary.gaps:
+            band = pg.LinearRegionItem(
+                values=(gap.first_index / rate, gap.end_index / rate),
+                movable=False,
+                brush=pg.mkBrush(176, 0, 32, 90),
+            )
+            plot.addItem(band)
+            self._timeline_items.append(band)
+        for event in summary.events:
+            if event.kind in ("start", "calibration", "end"):
+                continue
+            colour = EVENT_COLOURS.get(event.kind, "#555555")
+            line = pg.InfiniteLine(
+                pos=event.sample_index / rate,
+                angle=90,
+                pen=pg.mkPen(colour, width=1, style=Qt.PenStyle.DotLine),
+                label=event.kind,
+                labelOpts={"position": 0.9, "color": colour},
+            )
+            line.setToolTip(event.message)
+            plot.addItem(line)
+            self._timeline_items.append(line)
+        plot.setXRange(0.0, max(summary.duration_s, 1e-3), padding=0.01)
+        if low:
+            span = (min(low), max(high))
+            pad = 0.1 * (span[1] - span[0]) or 1.0
+            plot.setYRange(span[0] - pad, span[1] + pad, padding=0.0)
+
+    # -- the window ------------------------------------------------------------------------------
+
+    @Slot()
+    def _region_moved(self) -> None:
+        if self.playing:
+            return
+        start, end = self.region.getRegion()
+        if self.detail_plots:
+            plot = self.detail_plots[0]
+            plot.blockSignals(True)
+            plot.setXRange(start, end, padding=0.0)
+            plot.blockSignals(False)
+        self._debounce.start()
+
+    @Slot(object, object)
+    def _zoomed(self, _view: object, span: object) -> None:
+        if self.playing or self.summary is None:
+            return
+        start, end = (float(v) for v in span)  # type: ignore[attr-defined]
+        self.region.blockSignals(True)
+        self.region.setRegion((max(0.0, start), min(self.summary.duration_s, end)))
+        self.region.blockSignals(False)
+        self._debounce.start()
+
+    @Slot()
+    def _request_window(self) -> None:
+        if self.summary is None:
+            return
+        start, end = self.region.getRegion()
+        columns = pixel_columns(self.detail_plots[0]) if self.detail_plots else 1000
+        self._awaiting = self.reader.read_window(float(start), float(end), columns)
+
+    @Slot(object)
+    def _window_ready(self, data: object) -> None:
+        assert isinstance(data, WindowData)
+        if self.playing:
+            return
+        self.window_data = data
+        for name, item in self.detail_curves.items():
+            t, v = data.traces.get(name, (np.empty(0), np.empty(0)))
+            item.setData(t, v)
+        for plot, traces in zip(self.detail_plots, self._plot_traces, strict=True):
+            plot.blockSignals(True)
+            plot.setXRange(data.start_s, data.end_s, padding=0.0)
+            plot.blockSignals(False)
+            values = [data.traces[n][1] for n in traces if n in data.traces]
+            if values:
+                span = data_range(
+                    np.vstack(
+                        [
+                            np.pad(v, (0, max(map(len, values)) - len(v)), constant_values=np.nan)
+                            for v in values
+                        ]
+                    ),
+                    list(range(len(values))),
+                )
+                if span is not None:
+                    plot.setYRange(*span, padding=0.0)
+        middle = 0.5 * (data.start_s + data.end_s)
+        for cursor in self.cursors:
+            cursor.blockSignals(True)
+            cursor.setValue(middle)
+            cursor.blockSignals(False)
+        self._show_readout(middle)
+        if self.first_frame_s is None:
+            self.first_frame_s = _now() - self._opened_at
+        kind = "full resolution" if data.full else "min/max overview (zoom in for samples)"
+        self.message.setText(f"window {data.start_s:.2f}–{data.end_s:.2f} s, {kind}")
+
+    @Slot(str)
+    def _failed(self, message: str) -> None:
+        self.message.setText(f"cannot read: {message}")
+
+    @Slot(object)
+    def _cursor_moved(self, line: object) -> None:
+        assert isinstance(line, pg.InfiniteLine)
+        at = float(line.value())
+        for cursor in self.cursors:
+            if cursor is not line:
+                cursor.blockSignals(True)
+                cursor.setValue(at)
+                cursor.blockSignals(False)
+        self._show_readout(at)
+
+    def _show_readout(self, at: float) -> None:
+        data = self.window_data
+        summary = self.summary
+        if data is None or summary is None:
+            return
+        units = dict(zip(summary.channel_names, summary.units, strict=True))
+        parts = [f"<b>t = {at:.4f} s</b>"]
+        for name in summary.channel_names:
+            measured = self._value(data, name, at)
+            model = self._value(data, f"model_{name}", at)
+            text = f"{name} {_fmt(measured)}"
+            if math.isfinite(model):
+                text += f" (model {_fmt(model)})"
+            parts.append(f"{text} {units[name]}")
+        for name in ("speed_rpm", "setpoint_rpm"):
+            value = self._value(data, name, at)
+            if math.isfinite(value):
+                parts.append(f"{name.removesuffix('_rpm')} {value:.1f} rpm")
+        self.readout.setText(" · ".join(parts))
+
+    @staticmethod
+    def _value(data: WindowData, name: str, at: float) -> float:
+        if data.raw_times is not None and name in data.raw:
+            return nearest(data.raw_times, data.raw[name], at)
+        if name in data.traces:
+            t, v = data.traces[name]
+            return nearest(t, v, at)
+        return math.nan
+
+    # -- playing through the pipeline ------------------------------------------------------------
+
+    @property
+    def playing(self) -> bool:
+        return self.plan is not None
+
+    @property
+    def session(self) -> Session | None:
+        return self.plan.session if self.plan is not None else None
+
+    @Slot()
+    def play(self) -> None:
+        summary = self.summary
+        if summary is None or self.playing or (self._player and self._player.running):
+            return
+        start = float(self.region.getRegion()[0])
+        speed = float(self.speed.currentData())
+        path, config, channel_map = summary.path, self.config_path, self.channel_map
+
+        def build() -> ReplayPlan:
+            plan = open_replay(path, config_path=config, channel_map=channel_map, speed=speed)
+            plan.session.source.seek(start)  # type: ignore[attr-defined]
+            return plan
+
+        self.message.setText(f"replaying from {start:.1f} s at ×{speed:g} …")
+        self._player = BackgroundCall("replay", build, self)
+        self._player.done.connect(self._play_started)
+        self._player.failed.connect(self._failed)
+        self._player.start()
+
+    @Slot(object)
+    def _play_started(self, plan: object) -> None:
+        assert isinstance(plan, ReplayPlan)
+        self.plan = plan
+        self.position.setVisible(True)
+        for note in plan.notices:
+            self.message.setText(f"note: {note}")
+        plan.session.start()
+
+    @Slot()
+    def stop_playing(self) -> None:
+        plan = self.plan
+        if plan is None:
+            return
+        plan.session.stop("replay stopped in the window")
+        plan.session.wait(10.0)
+        plan.recording.close()
+        self.plan = None
+        self.position.setVisible(False)
+        self._request_window()
+
+    @Slot()
+    def _play_frame(self) -> None:
+        session = self.session
+        if session is None:
+            return
+        times, rows = session.display.read()
+        if times.size:
+            columns = pixel_columns(self.detail_plots[0]) if self.detail_plots else 1000
+            index = {n: i for i, n in enumerate(session.display.names)}
+            # The ring carries the model's orbit as model_x_mm / model_y_mm.
+            ring_name = {"model_lvdt_x": "model_x_mm", "model_lvdt_y": "model_y_mm"}
+            for name, item in self.detail_curves.items():
+                row = index.get(ring_name.get(name, name))
+                if row is None:
+                    item.setData([], [])
+                    continue
+                item.setData(*min_max(times, rows[row], columns))
+            end = float(times[-1])
+            for plot in self.detail_plots:
+                plot.blockSignals(True)
+                plot.setXRange(end - DEFAULT_WINDOW_S, end, padding=0.0)
+                plot.blockSignals(False)
+            self.position.setValue(end)
+        if session.wait(0):
+            done = session.result
+            self.message.setText(
+                f"replay ended: {done.revolutions} revolutions" if done else "replay ended"
+            )
+            self.stop_playing()
+
+    # -- export ----------------------------------------------------------------------------------
+
+    def export_png(self, path: str) -> None:
+        exporter = pyqtgraph.exporters.ImageExporter(self.detail.scene())
+        exporter.export(path)
+
+    def export_svg(self, path: str) -> None:
+        # Qt's own SVG painter: pyqtgraph's SVG exporter cannot parse the paths Qt 6 writes.
+        from PySide6.QtGui import QPainter
+        from PySide6.QtSvg import QSvgGenerator
+
+        generator = QSvgGenerator()
+        generator.setFileName(path)
+        generator.setSize(self.detail.size())
+        generator.setViewBox(self.detail.rect())
+        generator.setTitle(self.windowTitle())
+        painter = QPainter(generator)
+        try:
+            self.detail.render(painter)
+        finally:
+            painter.end()
+
+    def export_csv(self, path: str) -> int:
+        """The window's full-resolution measured and model traces in engineering units; the
+        number of rows written (0: the window is too long to have been read whole)."""
+        data = self.window_data
+        summary = self.summary
+        if data is None or summary is None or data.raw_times is None:
+            return 0
+        units = dict(zip(summary.channel_names, summary.units, strict=True))
+        names = list(data.raw)
+        header = ["time_s"] + [
+            f"{n} ({units.get(n, units.get(n.removeprefix('model_'), ''))})"
+            if n in units or n.removeprefix("model_") in units
+            else n
+            for n in names
+        ]
+        with open(path, "w", newline="", encoding="utf-8") as stream:
+            writer = csv.writer(stream)
+            writer.writerow(header)
+            columns = np.column_stack([data.raw_times, *(data.raw[n] for n in names)])
+            for row in columns:
+                writer.writerow([f"{v:.9g}" for v in row])
+        return int(data.raw_times.size)
+
+    def _save_dialog(self, title: str, pattern: str) -> str:
+        name, _ = QFileDialog.getSaveFileName(self, title, "", pattern)
+        return name
+
+    @Slot()
+    def export_png_dialog(self) -> None:
+        name = self._save_dialog("Export the view", "PNG (*.png)")
+        if name:
+            self.export_png(name)
+
+    @Slot()
+    def export_svg_dialog(self) -> None:
+        name = self._save_dialog("Export the view", "SVG (*.svg)")
+        if name:
+            self.export_svg(name)
+
+    @Slot()
+    def export_csv_dialog(self) -> None:
+        name = self._save_dialog("Export the window", "CSV (*.csv)")
+        if name:
+            rows = self.export_csv(name)
+            if rows == 0:
+                self.message.setText("the window is too long to export whole: zoom in first")
+
+    # -- closing ---------------------------------------------------------------------------------
+
+    def shutdown(self) -> None:
+        """Stop playing, the reader thread and the file (idempotent)."""
+        self._timer.stop()
+        self.stop_playing()
+        if self._player is not None:
+            self._player.join(10.0)
+            if self.plan is not None:
+                self.stop_playing()
+        self.reader.close()
+
+    def closeEvent(self, event: QCloseEvent) -> None:
+        self.shutdown()
+        super().closeEvent(event)
+
+
+def _fmt(value: float) -> str:
+    return "–" if not math.isfinite(value) else f"{value:.3f}"
+
+
+def _now() -> float:
+    import time
+
+    return time.perf_counter()

@@ -1,0 +1,104 @@
+"""`hwm gui`: the operator's window, live on the rig (or the simulated card) or over a recording."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+from pathlib import Path
+from typing import Any
+
+from rig.cli_support import CommandError
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number >= 0")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "gui",
+        help="the operator's window: live plots, controls and alarms, or a recording replayed",
+        description="Open the window. Live: choose the card and rig file, start and stop, record, "
+        "set the speed or run a profile, watch measured against model; with --rpm or --profile "
+        "the run starts at once. --replay FILE opens a recording (HDF5 or TDMS) instead.",
+    )
+    p.add_argument("--device", default="sim", help="'sim' (the default) or an NI device, Dev1")
+    p.add_argument("--config", metavar="FILE", help="rig file (default: the bundled paper rig)")
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument("--rpm", type=_number, help="start at once: ramp to N rpm and hold")
+    speed.add_argument("--profile", metavar="FILE", help="start at once with this spin profile")
+    p.add_argument("--seconds", type=_number, help="run length (default: until stopped)")
+    p.add_argument("--out", metavar="FILE", help="record the run to this file")
+    p.add_argument("--operator", default="", help="who runs the test (recorded)")
+    p.add_argument("--notes", default="", help="free text (recorded)")
+    p.add_argument("--seed", type=int, default=None, help="simulated card: noise seed")
+    p.add_argument("--calibration-dir", metavar="DIR", default=None)
+    p.add_argument("--replay", metavar="FILE", help="open a recording instead of the rig")
+    p.add_argument(
+        "--map",
+        action="append",
+        default=None,
+        metavar="NAME=CHANNEL",
+        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
+    )
+    p.add_argument("--screenshot", metavar="FILE", help="save the window as PNG, then quit")
+    p.add_argument("--quit-after", type=_number, metavar="S", help="close after S seconds")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.screenshot is not None and args.quit_after is None:
+        raise CommandError("--screenshot needs --quit-after S (when to take it)")
+    if args.screenshot is not None and not Path(args.screenshot).parent.resolve().is_dir():
+        raise CommandError(f"--screenshot {args.screenshot}: no such folder")
+    if args.replay is not None and not Path(args.replay).exists():
+        raise CommandError(f"{args.replay}: no such file")
+    if args.out is not None and Path(args.out).exists():
+        raise CommandError(f"{args.out} already exists; a recording is never overwritten")
+    if args.seed is not None and args.seed < 0:
+        raise CommandError(f"--seed {args.seed}: must be an integer >= 0")
+    from rig.live_run import LiveRequest, LiveRunError, load_rig
+
+    try:
+        load_rig(args.config)
+    except LiveRunError as error:
+        raise CommandError(str(error)) from None
+    request = LiveRequest(
+        device=args.device,
+        config_path=args.config,
+        rpm=args.rpm,
+        profile_path=args.profile,
+        seconds=args.seconds,
+        record=Path(args.out) if args.out else None,
+        operator=args.operator,
+        notes=args.notes,
+        seed=args.seed,
+        calibration_dir=args.calibration_dir,
+    )
+    channel_map = None
+    if args.map:
+        channel_map = {}
+        for text in args.map:
+            name, sep, channel = text.partition("=")
+            if not sep or not name or not channel:
+                raise CommandError(f"--map {text!r}: expected NAME=CHANNEL")
+            channel_map[name] = channel
+    # The window is loaded by name: rig never imports gui (the layers), and no other command
+    # pays for Qt.
+    app = importlib.import_module("gui.app")
+    code: int = app.run(
+        request,
+        replay=args.replay,
+        start=args.rpm is not None or args.profile is not None,
+        screenshot=Path(args.screenshot) if args.screenshot else None,
+        quit_after_s=args.quit_after,
+        channel_map=channel_map,
+    )
+    return code

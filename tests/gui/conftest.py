@@ -1,0 +1,43 @@
+"""The window's tests: offscreen, and a Qt warning fails the test (pytest-qt's log check).
+
+The offscreen platform itself says once that it "does not support propagateSizeHints()" when a
+window is shown: a property of the platform, not of the window, so that one line is ignored.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+RIG_FILE = Path(__file__).resolve().parents[2] / "rig" / "data" / "default_rig.toml"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if "tests/gui" in str(item.fspath).replace(os.sep, "/"):
+            item.add_marker(pytest.mark.qt_log_level_fail("WARNING"))
+            item.add_marker(pytest.mark.qt_log_ignore("does not support propagateSizeHints"))
+
+
+@pytest.fixture
+def calibration_dir(tmp_path: Path) -> Iterator[str]:
+    """A calibration history of the test's own: a tare never touches the user's."""
+    directory = tmp_path / "calibration"
+    directory.mkdir()
+    yield str(directory)
+
+
+def tripping_rig_file(folder: Path) -> Path:
+    """The bundled rig with the 'tub x' alarm's critical level at 2 mm: a 600 rpm run trips."""
+    text = RIG_FILE.read_text(encoding="utf-8")
+    text = text.replace("warning = 15.0 ", "warning = 1.0 ", 1).replace(
+        "critical = 22.0", "critical = 2.0", 1
+    )
+    path = folder / "tripping.toml"
+    path.write_text(text, encoding="utf-8")
+    return path

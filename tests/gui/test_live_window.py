@@ -1,0 +1,216 @@
+"""The live window over a simulated run: what it shows, what its controls do, and that a frozen
+window costs no sample."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+from pytestqt.qtbot import QtBot
+
+from gui.live_window import LiveWindow
+from recordings import Recording
+from rig.cli import main
+from rig.live_run import LiveRequest
+from tests.gui.conftest import tripping_rig_file
+
+
+def _window(qtbot: QtBot, request: LiveRequest, start: bool = True) -> LiveWindow:
+    window = LiveWindow(request, start=start)
+    qtbot.addWidget(window)
+    window.show()
+    return window
+
+
+def _until_started(qtbot: QtBot, window: LiveWindow) -> None:
+    qtbot.waitUntil(lambda: window.session is not None, timeout=30_000)
+
+
+def _until_ended(qtbot: QtBot, window: LiveWindow, timeout_ms: int = 60_000) -> None:
+    _until_started(qtbot, window)
+    session = window.session
+    assert session is not None
+    qtbot.waitUntil(lambda: session.wait(0), timeout=timeout_ms)
+    for _ in range(2 * 10):  # the slow refresh runs every 10th frame
+        window.redraw()
+
+
+def test_a_simulated_run_is_marked_simulated_everywhere_and_drawn(
+    qtbot: QtBot, calibration_dir: str
+) -> None:
+    window = _window(
+        qtbot, LiveRequest(rpm=600.0, seconds=6.0, fast=True, calibration_dir=calibration_dir)
+    )
+    _until_ended(qtbot, window)
+    assert "SIMULATED" in window.windowTitle()
+    assert "SIMULATED" in window.banner.text()
+    plots = [*window.time_plots, window.orbit_plot, window.energy_plot, window.runup_plot]
+    for plot in plots:
+        assert "SIMULATED" in plot.titleLabel.text
+    x_measured = window.curves[0].item
+    x, y = x_measured.getData()
+    assert x is not None and 0 < x.size <= 2 * window.graphics.width() + 4
+    assert np.nanmax(np.abs(y)) > 3.0  # mm: the tub orbits at 600 rpm
+    model_x, _ = window.curves[1].item.getData()
+    assert model_x is not None and model_x.size > 0
+    orbit, _ = window.orbit_measured.item.getData()
+    assert orbit is not None and orbit.size == 64
+    assert window.table.table.rowCount() >= 5
+    assert window.table.table.item(0, 0).text() != "–"
+    assert "lost 0" in window.status.text()
+    assert "speed from" in window.status.text()
+    energy, _ = window.energy_measured.item.getData()
+    assert energy is not None and energy.size == len(window.session.comparison.revolutions)
+
+
+def test_a_real_card_run_is_not_called_simulated(qtbot: QtBot) -> None:
+    window = _window(qtbot, LiveRequest(device="Dev1"), start=False)
+    assert "SIMULATED" not in window.windowTitle()
+    assert "SIMULATED" not in window.banner.text()
+    assert all("SIMULATED" not in p.titleLabel.text for p in window.time_plots)
+
+
+def test_a_run_that_cannot_start_says_why_in_the_window(qtbot: QtBot) -> None:
+    window = _window(qtbot, LiveRequest(device="Dev9", rpm=100.0))
+    qtbot.waitUntil(lambda: "cannot start" in window.message.text(), timeout=30_000)
+    assert window.session is None
+    assert window.start_button.isEnabled()
+
+
+def test_a_tripped_interlock_is_impossible_to_miss_and_can_be_reset(
+    qtbot: QtBot, tmp_path: Path, calibration_dir: str
+) -> None:
+    rig = tripping_rig_file(tmp_path)
+    window = _window(
+        qtbot,
+        LiveRequest(config_path=str(rig), rpm=600.0, seconds=12.0, calibration_dir=calibration_dir),
+    )
+    _until_started(qtbot, window)
+    session = window.session
+    assert session is not None
+    qtbot.waitUntil(lambda: session.interlock.tripped, timeout=30_000)
+    qtbot.waitUntil(lambda: "INTERLOCK TRIPPED" in window.banner.text(), timeout=5_000)
+    assert "#B00020" in window.banner.styleSheet()
+    assert window.alarm_list.count() >= 1
+    assert window.reset_button.isEnabled()
+    first = window.alarm_list.item(0)
+    assert first.font().bold()
+    qtbot.mouseClick(window.ack_button, Qt.MouseButton.LeftButton)
+    assert not window.alarm_list.item(0).font().bold()
+    qtbot.mouseClick(window.reset_button, Qt.MouseButton.LeftButton)
+    assert not session.interlock.tripped or "still CRITICAL" in session.interlock.reason
+    qtbot.mouseClick(window.stop_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: session.wait(0), timeout=30_000)
+    marks = [e.message for e in session.events if e.kind == "mark"]
+    assert any("acknowledged" in m for m in marks)
+    assert "operator reset the interlock" in marks
+
+
+def test_the_operators_speed_and_drive_enable_reach_the_session(
+    qtbot: QtBot, calibration_dir: str
+) -> None:
+    window = _window(qtbot, LiveRequest(rpm=600.0, seconds=4.0, calibration_dir=calibration_dir))
+    _until_started(qtbot, window)
+    session = window.session
+    assert session is not None
+    window.rpm.setValue(300.0)
+    qtbot.mouseClick(window.set_speed_button, Qt.MouseButton.LeftButton)
+    window.drive_enable.setChecked(True)
+    window.drive_enable.click()  # as the operator's click: unchecks, the drive disabled
+    qtbot.waitUntil(lambda: session.wait(0), timeout=30_000)
+    operator = [e.message for e in session.events if e.kind == "operator"]
+    assert "operator: speed set to 300 rpm" in operator
+    assert "operator: drive disabled" in operator
+
+
+def _freeze_during_run(qtbot: QtBot, tmp_path: Path, calibration_dir: str, busy: bool) -> None:
+    """A window that does not return to its event loop for 5 s (a modal dialog: ``sleep``; a
+    long redraw: a pure-Python loop that holds the GIL between switches) loses no sample."""
+    out = tmp_path / "frozen.h5"
+    seconds = 8.0
+    window = _window(
+        qtbot,
+        LiveRequest(rpm=600.0, seconds=seconds, record=out, calibration_dir=calibration_dir),
+    )
+    _until_started(qtbot, window)
+    session = window.session
+    assert session is not None
+    qtbot.waitUntil(lambda: session.snapshot().samples_acquired > 5_000, timeout=30_000)
+    frozen_at = session.snapshot().samples_acquired
+    end = time.monotonic() + 5.0
+    if busy:
+        count = 0
+        while time.monotonic() < end:
+            count += 1
+    else:
+        time.sleep(5.0)
+    during = session.snapshot().samples_acquired - frozen_at
+    assert during >= 4.0 * session.rate  # acquisition went on while the window was frozen
+    qtbot.waitUntil(lambda: session.wait(0), timeout=60_000)
+    result = session.result
+    assert result is not None and result.ok, result
+    assert result.samples_lost == 0
+    with Recording.open(out) as rec:
+        assert rec.n_samples == round(seconds * session.rate)
+        assert rec.gaps == ()
+        data = rec.read_indices(0, rec.n_samples)
+        assert np.isfinite(data).all()
+
+
+def test_a_window_frozen_for_5_s_costs_no_sample(
+    qtbot: QtBot, tmp_path: Path, calibration_dir: str
+) -> None:
+    _freeze_during_run(qtbot, tmp_path, calibration_dir, busy=False)
+
+
+def test_a_window_busy_for_5_s_costs_no_sample(
+    qtbot: QtBot, tmp_path: Path, calibration_dir: str
+) -> None:
+    _freeze_during_run(qtbot, tmp_path, calibration_dir, busy=True)
+
+
+def test_the_tare_button_records_new_zeros(qtbot: QtBot, calibration_dir: str) -> None:
+    window = _window(qtbot, LiveRequest(calibration_dir=calibration_dir), start=False)
+    qtbot.mouseClick(window.tare_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: "tared 5 load cells" in window.message.text(), timeout=30_000)
+    assert (Path(calibration_dir) / "history.jsonl").exists()
+
+
+def test_gui_screenshot_quits_with_exit_0(
+    qtbot: QtBot, tmp_path: Path, calibration_dir: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    shot = tmp_path / "live.png"
+    code = main(
+        [
+            "gui",
+            "--rpm",
+            "600",
+            "--seconds",
+            "4",
+            "--calibration-dir",
+            calibration_dir,
+            "--screenshot",
+            str(shot),
+            "--quit-after",
+            "2",
+        ]
+    )
+    assert code == 0
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert str(shot) in capsys.readouterr().out
+
+
+def test_gui_refuses_a_screenshot_without_a_time(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["gui", "--screenshot", "x.png"]) == 2
+    assert "--quit-after" in capsys.readouterr().err
+
+
+def test_gui_refuses_a_replay_of_a_missing_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["gui", "--replay", str(tmp_path / "none.h5")]) == 2
+    err = capsys.readouterr().err
+    assert "no such file" in err and err.count("\n") == 1

@@ -1,0 +1,189 @@
+"""The replay window: the timeline first, a window at full resolution, one cursor for every
+trace, export, and playback through the session's pipeline."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pyqtgraph as pg
+import pytest
+from pytestqt.qtbot import QtBot
+
+from gui.replay_window import ReplayWindow
+from recordings import Recording
+from tests.recordings import support
+from tests.rig.plot_support import make_recording, make_tdms
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_recording(tmp_path_factory.mktemp("replay") / "run.h5")
+
+
+@pytest.fixture
+def windows() -> Iterator[list[ReplayWindow]]:
+    """Every window a test opens, shut down at its end (reader thread, replay)."""
+    opened: list[ReplayWindow] = []
+    yield opened
+    for window in opened:
+        window.shutdown()
+
+
+@pytest.fixture
+def open_window(qtbot: QtBot, windows: list[ReplayWindow]) -> Callable[[Path], ReplayWindow]:
+    def open_(path: Path) -> ReplayWindow:
+        window = ReplayWindow(str(path))
+        windows.append(window)
+        qtbot.addWidget(window)
+        window.show()
+        qtbot.waitUntil(lambda: window.window_data is not None, timeout=30_000)
+        return window
+
+    return open_
+
+
+def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    window = open_window(recording)
+    summary = window.summary
+    assert summary is not None
+    assert "SIMULATED" in window.windowTitle()
+    assert "SIMULATED" in window.timeline.titleLabel.text
+    assert all("SIMULATED" in p.titleLabel.text for p in window.detail_plots)
+    assert summary.overview_min.shape[1] <= 2000
+    data = window.window_data
+    assert data is not None and data.full
+    assert (data.start_s, data.end_s) == (0.0, pytest.approx(5.5))
+    x, y = window.detail_curves["lvdt_x"].getData()
+    assert x is not None and x.size <= 2 * window.detail.width() + 4
+    model_x, _ = window.detail_curves["model_lvdt_x"].getData()
+    assert model_x is not None and model_x.size > 0
+    with Recording.open(recording) as rec:
+        raw = rec.read(units="engineering").channel("lvdt_x")
+    assert np.nanmax(y) == pytest.approx(raw.max(), abs=1e-6)  # min/max keeps the peaks
+    assert np.nanmin(y) == pytest.approx(raw.min(), abs=1e-6)
+    assert window.first_frame_s is not None
+
+
+def test_zooming_reads_the_new_window_and_the_cursor_reads_every_trace(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    window = open_window(recording)
+    window.region.setRegion((3.0, 3.5))
+    qtbot.waitUntil(
+        lambda: window.window_data is not None and window.window_data.start_s == 3.0,
+        timeout=30_000,
+    )
+    plot_range = window.detail_plots[0].viewRange()[0]
+    assert plot_range == pytest.approx([3.0, 3.5], abs=0.01)
+    window.cursors[1].setValue(3.2345)  # any plot's cursor moves them all
+    assert all(c.value() == pytest.approx(3.2345) for c in window.cursors)
+    text = window.readout.text()
+    assert "t = 3.2345 s" in text
+    with Recording.open(recording) as rec:
+        index = round(3.2345 * rec.sample_rate_hz)
+        expected = rec.to_engineering(rec.read_indices(index, index + 1))[:, 0]
+        model = rec.read_sim(index / rec.sample_rate_hz, (index + 1) / rec.sample_rate_hz)
+    for name, value in zip(rec.channel_names, expected, strict=True):
+        assert f"{name} {value:.3f}" in text
+    assert f"(model {model['model_lvdt_x'][0]:.3f})" in text
+
+
+def test_export_writes_the_window_as_csv_and_the_view_as_png_and_svg(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    open_window: Callable[[Path], ReplayWindow],
+) -> None:
+    window = open_window(recording)
+    window.region.setRegion((1.0, 1.1))
+    qtbot.waitUntil(
+        lambda: window.window_data is not None and window.window_data.start_s == 1.0,
+        timeout=30_000,
+    )
+    rows = window.export_csv(str(tmp_path / "w.csv"))
+    with Recording.open(recording) as rec:
+        first, stop = rec.index_range(1.0, 1.1)
+        truth = rec.to_engineering(rec.read_indices(first, stop))
+        sim = rec.read_sim(1.0, 1.1)
+    assert rows == stop - first
+    with open(tmp_path / "w.csv", encoding="utf-8") as stream:
+        table = list(csv.reader(stream))
+    header = table[0]
+    assert header[0] == "time_s"
+    assert "lvdt_x (mm)" in header and "model_lvdt_x (mm)" in header
+    assert "damper_r1 (N)" in header
+    values = np.array(table[1:], dtype=np.float64)
+    x = values[:, header.index("lvdt_x (mm)")]
+    np.testing.assert_allclose(x, truth[0], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        values[:, header.index("model_lvdt_x (mm)")], sim["model_lvdt_x"], rtol=1e-6, atol=1e-6
+    )
+    window.export_png(str(tmp_path / "v.png"))
+    window.export_svg(str(tmp_path / "v.svg"))
+    assert (tmp_path / "v.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "<svg" in (tmp_path / "v.svg").read_text(encoding="utf-8")[:2000]
+
+
+def test_events_and_gaps_are_marked_on_the_timeline(
+    tmp_path: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    path = tmp_path / "gappy.h5"
+    writer_blocks = support.blocks([500] * 6, skip={3: 250})
+    support.write(path, writer_blocks)
+    with Recording.open(path) as rec:
+        gaps = rec.gaps
+    assert gaps, "the writer records the jump as a gap"
+    window = open_window(path)
+    bands = [i for i in window.timeline.items if isinstance(i, pg.LinearRegionItem)]
+    gap_bands = [b for b in bands if b is not window.region]
+    rate = support.RATE
+    assert [tuple(b.getRegion()) for b in gap_bands] == [
+        (pytest.approx(g.first_index / rate), pytest.approx(g.end_index / rate)) for g in gaps
+    ]
+    assert "1 gaps (250 samples lost)" in window.status.text()
+
+
+def test_a_tdms_file_opens_with_its_overview(
+    recording: Path, tmp_path: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    tdms = make_tdms(recording, tmp_path / "lab.tdms")
+    window = open_window(tdms)
+    assert window.summary is not None and window.summary.n_samples == 55_000
+    x, _ = window.detail_curves["lvdt_x"].getData()
+    assert x is not None and x.size > 0
+    assert "SIMULATED" not in window.windowTitle()  # a TDMS file does not say where it came from
+
+
+def test_a_file_that_is_no_recording_is_said_in_the_window(
+    qtbot: QtBot, tmp_path: Path, windows: list[ReplayWindow]
+) -> None:
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    window = ReplayWindow(str(junk))
+    windows.append(window)
+    qtbot.addWidget(window)
+    qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
+    assert window.summary is None
+
+
+def test_play_runs_the_pipeline_with_the_model_beside_it(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    window = open_window(recording)
+    window.speed.setCurrentIndex(window.speed.findData(10.0))
+    window.play()
+    qtbot.waitUntil(lambda: window.plan is not None, timeout=30_000)
+    session = window.session
+    assert session is not None
+    qtbot.waitUntil(lambda: session.wait(0), timeout=30_000)
+    window._play_frame()  # the last frame, then the replay is closed
+    result = session.result
+    assert result is not None and result.ok
+    assert result.revolutions > 10
+    assert "replay ended" in window.message.text()
+    assert window.plan is None
