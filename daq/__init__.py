@@ -34,7 +34,7 @@ from daq.config import (
     SpeedInput,
 )
 from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
-from daq.drive import DriveModel, DriveParameters
+from daq.drive import DriveFollower, DriveModel, DriveParameters, DriveRamp
 from daq.errors import (
     DaqConfigurationError,
     DaqError,
@@ -91,8 +91,10 @@ __all__ = [
     "DeviceLostError",
     "DeviceSpec",
     "DigitalOutput",
+    "DriveFollower",
     "DriveModel",
     "DriveParameters",
+    "DriveRamp",
     "DriverMissingError",
     "FaultPlan",
     "FloatArray",

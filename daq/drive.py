@@ -8,15 +8,40 @@ command starts a new piece at the moment it was given.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from sim import RAD_S_PER_RPM
+
 FloatArray = npt.NDArray[np.float64]
 
-RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+
+@dataclass(frozen=True, slots=True)
+class DriveRamp:
+    """How a drive moves the drum toward a commanded speed: at ``accel_rpm_per_s`` when speeding
+    up, at ``brake_rpm_per_s`` when slowing down, then it holds. The one ramp of the project:
+    the simulated drive (``DriveModel``) moves the virtual drum along it and the session's prior
+    (``DriveFollower``) expects the real drum along it."""
+
+    accel_rpm_per_s: float = 150.0
+    brake_rpm_per_s: float = 300.0
+
+    def rate_rpm_per_s(self, from_rpm: float, to_rpm: float) -> float:
+        return self.accel_rpm_per_s if to_rpm > from_rpm else self.brake_rpm_per_s
+
+    def path(self, from_rpm: float, to_rpm: float, elapsed_s: FloatArray) -> FloatArray:
+        """The speed (rpm) ``elapsed_s`` after leaving ``from_rpm`` for ``to_rpm`` (negative
+        elapsed times are the start)."""
+        delta = to_rpm - from_rpm
+        if delta == 0.0:
+            return np.full(np.shape(elapsed_s), from_rpm, dtype=np.float64)
+        rate = self.rate_rpm_per_s(from_rpm, to_rpm)
+        reach = np.clip(np.asarray(elapsed_s, dtype=np.float64) * rate, 0.0, abs(delta))
+        return from_rpm + math.copysign(1.0, delta) * reach
 
 
 @dataclass(frozen=True, slots=True)
@@ -31,22 +56,21 @@ class DriveParameters:
     brake_rpm_per_s: float = 300.0
     monitor_volts_per_rpm: float = 0.01
 
+    @property
+    def ramp(self) -> DriveRamp:
+        return DriveRamp(self.accel_rpm_per_s, self.brake_rpm_per_s)
+
 
 @dataclass(frozen=True, slots=True)
 class _Piece:
-    """From ``t0`` at speed ``w0`` (rad/s), heading for ``target`` at ``rate`` (rad/s²)."""
+    """From ``t0`` at ``rpm0``, heading for ``target_rpm`` along the drive's ramp."""
 
     t0: float
-    w0: float
-    target: float
-    rate: float
+    rpm0: float
+    target_rpm: float
 
-    def omega(self, times_s: FloatArray) -> FloatArray:
-        delta = self.target - self.w0
-        if delta == 0.0:
-            return np.full(times_s.shape, self.w0)
-        reach = np.clip((times_s - self.t0) * self.rate, 0.0, abs(delta))
-        return self.w0 + math.copysign(1.0, delta) * reach
+    def rpm(self, ramp: DriveRamp, times_s: FloatArray) -> FloatArray:
+        return ramp.path(self.rpm0, self.target_rpm, times_s - self.t0)
 
 
 class DriveModel:
@@ -57,8 +81,9 @@ class DriveModel:
 
     def __init__(self, parameters: DriveParameters, volts_per_rpm: float) -> None:
         self.parameters = parameters
+        self._ramp = parameters.ramp
         self._volts_per_rpm = parameters.volts_per_rpm or volts_per_rpm
-        self._pieces = [_Piece(0.0, 0.0, 0.0, 0.0)]
+        self._pieces = [_Piece(0.0, 0.0, 0.0)]
         self._setpoint_v = 0.0
         self._enabled = False
 
@@ -74,16 +99,13 @@ class DriveModel:
         """Apply new inputs from ``time_s`` on (never before the previous command)."""
         last = self._pieces[-1]
         time_s = max(time_s, last.t0)
-        w0 = float(last.omega(np.array([time_s]))[0])
+        rpm0 = float(last.rpm(self._ramp, np.array([time_s]))[0])
         self._setpoint_v = setpoint_v
         self._enabled = enabled
         target = 0.0
         if enabled:
-            rpm = min(max(setpoint_v / self._volts_per_rpm, 0.0), self.parameters.max_rpm)
-            target = rpm * RPM_TO_RAD_S
-        p = self.parameters
-        rate = (p.accel_rpm_per_s if target > w0 else p.brake_rpm_per_s) * RPM_TO_RAD_S
-        self._pieces.append(_Piece(time_s, w0, target, rate))
+            target = min(max(setpoint_v / self._volts_per_rpm, 0.0), self.parameters.max_rpm)
+        self._pieces.append(_Piece(time_s, rpm0, target))
 
     def omega_at(self, times_s: FloatArray) -> FloatArray:
         """Drum speed (rad/s) at increasing ``times_s``; pieces that end before ``times_s[0]``
@@ -94,9 +116,36 @@ class DriveModel:
             del self._pieces[:keep]
             starts = starts[keep:]
         if len(self._pieces) == 1:
-            return self._pieces[0].omega(times_s)
+            return self._pieces[0].rpm(self._ramp, times_s) * RAD_S_PER_RPM
         out = np.empty_like(times_s)
         bounds = np.searchsorted(times_s, starts[1:], side="left")
         for piece, lo, hi in zip(self._pieces, (0, *bounds), (*bounds, times_s.size), strict=True):
-            out[lo:hi] = piece.omega(times_s[lo:hi])
+            out[lo:hi] = piece.rpm(self._ramp, times_s[lo:hi])
+        return out * RAD_S_PER_RPM
+
+
+class DriveFollower:
+    """The drum speed a drive reaches following a setpoint along its ``DriveRamp``, sample by
+    sample: ``follow`` takes the setpoint in force at each sample (rpm) and returns the speed at
+    each sample, continuing from the previous call; a setpoint held over a stretch is followed
+    in one vectorised step."""
+
+    def __init__(self, sample_rate_hz: float, ramp: DriveRamp) -> None:
+        self._dt = 1.0 / float(sample_rate_hz)
+        self.ramp = ramp
+        self.rpm = 0.0  # the speed at the next sample
+
+    def follow(self, setpoint_rpm: FloatArray) -> FloatArray:
+        n = setpoint_rpm.size
+        out = np.empty(n)
+        bounds = (0, *(np.flatnonzero(np.diff(setpoint_rpm)) + 1).tolist(), n)
+        w = self.rpm
+        for lo, hi in itertools.pairwise(bounds):
+            if hi <= lo:
+                continue
+            target = float(setpoint_rpm[lo])
+            path = self.ramp.path(w, target, np.arange(hi - lo + 1, dtype=np.float64) * self._dt)
+            out[lo:hi] = path[:-1]
+            w = float(path[-1])
+        self.rpm = w
         return out

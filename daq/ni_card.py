@@ -351,6 +351,14 @@ class NidaqmxCard:
         """Outputs for a loopback self-test on this card (docs/hardware.md: the wiring)."""
         return NidaqmxLoopback(self.device_name)
 
+    @property
+    def realtime(self) -> bool:
+        return True
+
+    def output_time_s(self) -> float | None:
+        """An output acts when written; the card gives no sample-clock time for "now"."""
+        return None
+
     def start(self) -> None:
         if self._state != "configured":
             raise RuntimeError(f"the card cannot start: it is {self._state}")

@@ -59,7 +59,7 @@ class SimulatedCard:
         self.rig = rig if rig is not None else VirtualRig()
         self.spec = spec
         self.clock: Clock = clock if clock is not None else SystemClock()
-        self.realtime = realtime
+        self._realtime = realtime
         self.seed = seed
         self.faults = faults if faults is not None else FaultPlan()
         self._rate = float(config.sample_rate_hz)
@@ -118,6 +118,10 @@ class SimulatedCard:
     def loopback(self) -> SimulatedLoopback:
         """Outputs for a loopback self-test, wired back by the virtual rig's wiring."""
         return SimulatedLoopback(self)
+
+    @property
+    def realtime(self) -> bool:
+        return self._realtime
 
     @property
     def device_lost(self) -> bool:

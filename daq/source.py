@@ -34,6 +34,19 @@ class BlockSource(Protocol):
     @property
     def simulated(self) -> bool: ...
 
+    @property
+    def realtime(self) -> bool:
+        """Paced by its own clock (a card acquiring): samples keep coming while the consumer
+        works, so nothing may wait on a slow consumer. False: blocks come as fast as they are
+        read (the simulated card as fast as possible, a replay), and waiting loses nothing."""
+        ...
+
+    def output_time_s(self) -> float | None:
+        """When an output written now acts, in seconds from sample 0 on this source's sample
+        clock; None when the source cannot say (the consumer then uses its own clock since
+        ``start``)."""
+        ...
+
     def start(self) -> None: ...
 
     def read_block(self, timeout_s: float = 1.0) -> Block | None:

@@ -20,7 +20,7 @@ from daq.drive import DriveModel, DriveParameters
 from daq.errors import DaqConfigurationError
 from daq.sensors import SimulatedSensors
 from daq.tach import TachDecoder
-from sim import LiveModel, RigParameters
+from sim import LiveModel, RigParameters, output_every_for, rad_s_to_rpm
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -124,6 +124,9 @@ class RigSignals:
         self._pulse_trains: dict[str, tuple[float, float]] = {}
         self._pulses_per_rev = rig.tach_pulses_per_rev or tach_pulses_per_rev
         self._rate = sample_rate_hz
+        # The physics is integrated at >= 10 kS/s and interpolated between (sim/model.py); the
+        # sensors' noise and the ADC act on every sample.
+        self._model_every = output_every_for(sample_rate_hz)
         self._decoder = TachDecoder(sample_rate_hz, tach_min_frequency_hz)
 
     @property
@@ -190,7 +193,7 @@ class RigSignals:
         if times_s.size:
             self._relay_dropout(float(times_s[-1]))
         omega = self.drive.omega_at(times_s)
-        trace = self.model.advance(times_s, omega)
+        trace = self.model.advance(times_s, omega, output_every=self._model_every)
         s = self.rig.sensors
         springs: FloatArray | None = None
         dampers: FloatArray | None = None
@@ -206,7 +209,7 @@ class RigSignals:
                     springs = trace.spring_forces_n
                 out[row] = s.spring_cell_volts(springs[0 if signal == "spring_right" else 1])
             elif signal == "speed_monitor":
-                out[row] = omega * (self.rig.drive.monitor_volts_per_rpm * 60.0 / (2.0 * math.pi))
+                out[row] = rad_s_to_rpm(omega) * self.rig.drive.monitor_volts_per_rpm
             elif signal.startswith("damper_"):
                 if dampers is None:
                     dampers = trace.damper_forces_n

@@ -85,6 +85,15 @@ class ReplaySource:
         """Whether the replayed samples came from a model (the recording's own flag)."""
         return self._recording.metadata.simulated
 
+    @property
+    def realtime(self) -> bool:
+        """A replay waits for its reader: nothing is lost by waiting."""
+        return False
+
+    def output_time_s(self) -> float | None:
+        """A replay drives nothing."""
+        return None
+
     def start(self) -> None:
         with self._lock:
             if self._started:

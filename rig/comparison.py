@@ -29,6 +29,7 @@ hold at top speed of a spin profile): the paper's steady-state comparison.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -52,13 +53,21 @@ def _pct(model: float, measured: float) -> float:
     return (model - measured) / measured * 100.0 if measured else math.nan
 
 
-def _lag_deg(values: FloatArray, phase: FloatArray, quarter: float) -> float:
-    """Lag (deg, [0, 360)) of the once-per-rev component of ``values`` behind cos(φ − quarter)."""
-    centred = values - values.mean()
-    c = complex(np.dot(centred, np.exp(-1j * phase)))
-    if c == 0:
-        return math.nan
-    return math.degrees(-math.atan2(c.imag, c.real) - quarter) % 360.0
+def _lags_deg(rows: FloatArray, phase: FloatArray, quarters: Sequence[float]) -> list[float]:
+    """Lag (deg, [0, 360)) of the once-per-rev component of each row behind cos(φ − quarter):
+    the angle of Σ (v − v̄)·e^(−iφ), with cos φ and sin φ computed once for all rows."""
+    centred = rows - rows.mean(axis=1, keepdims=True)
+    basis = np.empty((phase.size, 2))
+    np.cos(phase, out=basis[:, 0])
+    np.sin(phase, out=basis[:, 1])
+    projections = centred @ basis  # (rows, 2): Σ v cos φ, Σ v sin φ
+    out = []
+    for (real, sine), quarter in zip(projections, quarters, strict=True):
+        if real == 0 and sine == 0:
+            out.append(math.nan)
+        else:
+            out.append(math.degrees(-math.atan2(-sine, real) - quarter) % 360.0)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -259,6 +268,196 @@ def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | N
         energy_error_pct=_pct(m["energy_model_j"], m["energy_measured_j"]),
         forces=tuple(forces),
     )
+
+
+# A steady hold: at least this fast, as long as the steady window, and not a slow ramp (its
+# first and last revolutions within twice the steady tolerance of its median).
+HOLD_MIN_RPM = 60.0
+# The run-up curve's speed bins.
+RUN_UP_BIN_RPM = 20.0
+
+
+@dataclass(frozen=True, slots=True)
+class Hold:
+    """One steady hold of a run: ``start_time_s`` to ``end_time_s``, ``revolutions`` turns at a
+    median ``speed_rpm``; ``figures`` compares its last steady window, as the run's summary."""
+
+    speed_rpm: float
+    start_time_s: float
+    end_time_s: float
+    revolutions: int
+    figures: Summary
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_time_s - self.start_time_s
+
+    def as_dict(self) -> dict[str, Any]:
+        """The hold (``speed_rpm``, ``start_time_s``, ``end_time_s``, ``revolutions``,
+        ``duration_s``) and the summary's figures over its compared window (``window_*``)."""
+        figures = self.figures.as_dict()
+        out: dict[str, Any] = {
+            "speed_rpm": self.speed_rpm,
+            "start_time_s": self.start_time_s,
+            "end_time_s": self.end_time_s,
+            "duration_s": self.duration_s,
+            "revolutions": self.revolutions,
+            "window_start_time_s": figures.pop("start_time_s"),
+            "window_end_time_s": figures.pop("end_time_s"),
+            "window_revolutions": figures.pop("revolutions"),
+            "window_speed_rpm": figures.pop("speed_rpm"),
+        }
+        out.update(figures)
+        return out
+
+    def table(self) -> str:
+        return (
+            f"hold at {self.speed_rpm:.0f} rpm, {self.start_time_s:.1f}–{self.end_time_s:.1f} s "
+            f"({self.duration_s:.1f} s, {self.revolutions} revolutions); compared: "
+            + self.figures.table()
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class RunUpPoint:
+    """Amplitudes and E_d per revolution, measured and model, averaged over the revolutions of
+    one speed bin of the run-up (the revolutions up to the first at the run's top speed)."""
+
+    speed_rpm: float
+    revolutions: int
+    amplitude_x_measured_mm: float
+    amplitude_x_model_mm: float
+    amplitude_y_measured_mm: float
+    amplitude_y_model_mm: float
+    energy_measured_j: float
+    energy_model_j: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def steady_stretches(revolutions: Sequence[RevolutionFigures]) -> list[list[RevolutionFigures]]:
+    """Consecutive revolutions at a steady speed (within the tolerance of their median)."""
+    out: list[list[RevolutionFigures]] = []
+    current: list[RevolutionFigures] = []
+    for r in revolutions:
+        if current:
+            reference = float(np.median([c.speed_rpm for c in current[-20:]]))
+            contiguous = r.start_index == current[-1].end_index
+            if contiguous and abs(r.speed_rpm - reference) <= STEADY_SPEED_TOLERANCE * reference:
+                current.append(r)
+                continue
+            out.append(current)
+        current = [r]
+    if current:
+        out.append(current)
+    return out
+
+
+def tail_window(revs: Sequence[RevolutionFigures], window_s: float) -> list[RevolutionFigures]:
+    """The revolutions of the last ``window_s`` of ``revs`` (one steady stretch)."""
+    if not revs:
+        return []
+    end = revs[-1].end_time_s
+    return [r for r in revs if r.end_time_s - r.duration_s >= end - window_s - 1e-9]
+
+
+def _merged_stretches(
+    revolutions: Sequence[RevolutionFigures],
+) -> list[list[RevolutionFigures]]:
+    """Steady stretches, with stretches at the same speed joined across up to two revolutions
+    that strayed (a revolution's mean speed jitters by about a percent with the speed estimate
+    and the phase lock; one that strays a little further does not end a hold)."""
+    stretches = steady_stretches(revolutions)
+    out: list[list[RevolutionFigures]] = []
+    between: list[RevolutionFigures] = []
+    for stretch in stretches:
+        if out and len(stretch) <= 2 and len(between) + len(stretch) <= 2:
+            between.extend(stretch)
+            continue
+        if out:
+            reference = float(np.median([r.speed_rpm for r in out[-1][-20:]]))
+            here = float(np.median([r.speed_rpm for r in stretch[:20]]))
+            near = all(
+                abs(r.speed_rpm - reference) <= 3 * STEADY_SPEED_TOLERANCE * reference
+                for r in between
+            )
+            if near and abs(here - reference) <= STEADY_SPEED_TOLERANCE * reference:
+                out[-1].extend([*between, *stretch])
+                between = []
+                continue
+            out.extend([r] for r in between)
+            between = []
+        out.append(list(stretch))
+    out.extend([r] for r in between)
+    return out
+
+
+def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
+    """Every steady hold of a run, in time order: consecutive revolutions at one speed (within
+    ``STEADY_SPEED_TOLERANCE`` of its median; up to two revolutions that strayed do not end it),
+    at ``HOLD_MIN_RPM`` or faster, lasting at least ``steady_window_s`` and not a slow ramp;
+    each compared over its last ``steady_window_s``. Works on any revolutions: a live run's, or
+    a replay's (``Session.revolutions()``)."""
+    out: list[Hold] = []
+    for stretch in _merged_stretches(revolutions):
+        speeds = np.array([r.speed_rpm for r in stretch])
+        median = float(np.median(speeds))
+        start = stretch[0].end_time_s - stretch[0].duration_s
+        end = stretch[-1].end_time_s
+        if median < HOLD_MIN_RPM or end - start < 0.95 * steady_window_s:
+            continue
+        ends = (float(np.median(speeds[:5])), float(np.median(speeds[-5:])))
+        if abs(ends[1] - ends[0]) > 2 * STEADY_SPEED_TOLERANCE * median:
+            continue
+        figures = summarise(tail_window(stretch, steady_window_s), steady_window_s)
+        if figures is not None:
+            # The hold lasted the steady window even when the revolutions of its last window
+            # cover a little less of it (one that straddles the window's start is left out).
+            figures = dataclasses.replace(figures, steady=True)
+            out.append(Hold(median, start, end, len(stretch), figures))
+    return out
+
+
+def longest_hold(holds: Sequence[Hold]) -> Hold | None:
+    """The hold with the most revolutions (ties: the later): the run's summary."""
+    if not holds:
+        return None
+    return max(reversed(holds), key=lambda h: h.revolutions)
+
+
+def run_up(
+    revolutions: Sequence[RevolutionFigures], bin_rpm: float = RUN_UP_BIN_RPM
+) -> list[RunUpPoint]:
+    """The run-up curve: the revolutions from the start to the first at the run's top speed,
+    binned by speed (``bin_rpm`` wide, centred on multiples of it), means of each bin."""
+    if not revolutions:
+        return []
+    speeds = np.array([r.speed_rpm for r in revolutions])
+    top = int(np.argmax(speeds))
+    rising = revolutions[: top + 1]
+    bins: dict[int, list[RevolutionFigures]] = {}
+    for r in rising:
+        bins.setdefault(round(r.speed_rpm / bin_rpm), []).append(r)
+
+    def mean(revs: list[RevolutionFigures], name: str) -> float:
+        values = np.array([getattr(r, name) for r in revs], dtype=np.float64)
+        values = values[np.isfinite(values)]
+        return float(values.mean()) if values.size else math.nan
+
+    return [
+        RunUpPoint(
+            speed_rpm=mean(revs, "speed_rpm"),
+            revolutions=len(revs),
+            amplitude_x_measured_mm=mean(revs, "amplitude_x_measured_mm"),
+            amplitude_x_model_mm=mean(revs, "amplitude_x_model_mm"),
+            amplitude_y_measured_mm=mean(revs, "amplitude_y_measured_mm"),
+            amplitude_y_model_mm=mean(revs, "amplitude_y_model_mm"),
+            energy_measured_j=mean(revs, "energy_measured_j"),
+            energy_model_j=mean(revs, "energy_model_j"),
+        )
+        for _, revs in sorted(bins.items())
+    ]
 
 
 class _Smoother:
@@ -468,6 +667,9 @@ class Comparison:
                 np.vstack([np.interp(grid, phase, xs), np.interp(grid, phase, ys)]),
             )
         duration = n / self.rate
+        lag_xm, lag_xs, lag_ym, lag_ys = _lags_deg(
+            np.vstack([xm, xs, ym, ys]), phase, (0.0, 0.0, math.pi / 2, math.pi / 2)
+        )
         return RevolutionFigures(
             number=number,
             start_index=start_index,
@@ -481,10 +683,10 @@ class Comparison:
             amplitude_y_measured_mm=amp_ym,
             amplitude_y_model_mm=amp_ys,
             error_y_pct=_pct(amp_ys, amp_ym),
-            phase_lag_x_measured_deg=_lag_deg(xm, phase, 0.0),
-            phase_lag_x_model_deg=_lag_deg(xs, phase, 0.0),
-            phase_lag_y_measured_deg=_lag_deg(ym, phase, math.pi / 2),
-            phase_lag_y_model_deg=_lag_deg(ys, phase, math.pi / 2),
+            phase_lag_x_measured_deg=lag_xm,
+            phase_lag_x_model_deg=lag_xs,
+            phase_lag_y_measured_deg=lag_ym,
+            phase_lag_y_model_deg=lag_ys,
             orbit_phase_deg=orbit_phase,
             orbit_error_pct=orbit_error,
             energy_measured_j=e_meas,
@@ -495,32 +697,8 @@ class Comparison:
 
     # -- summaries ---------------------------------------------------------------------------
 
-    def _tail_of_stretch(self, revs: Sequence[RevolutionFigures]) -> list[RevolutionFigures]:
-        """The revolutions of the last ``steady_window_s`` of ``revs`` (one steady stretch)."""
-        if not revs:
-            return []
-        end = revs[-1].end_time_s
-        return [r for r in revs if r.end_time_s - r.duration_s >= end - self.steady_window_s - 1e-9]
-
     def _stretches(self) -> list[list[RevolutionFigures]]:
-        """Consecutive revolutions at a steady speed (within the tolerance of their median)."""
-        out: list[list[RevolutionFigures]] = []
-        current: list[RevolutionFigures] = []
-        for r in self.revolutions:
-            if current:
-                reference = float(np.median([c.speed_rpm for c in current[-20:]]))
-                contiguous = r.start_index == current[-1].end_index
-                if (
-                    contiguous
-                    and abs(r.speed_rpm - reference) <= STEADY_SPEED_TOLERANCE * reference
-                ):
-                    current.append(r)
-                    continue
-                out.append(current)
-            current = [r]
-        if current:
-            out.append(current)
-        return out
+        return steady_stretches(self.revolutions)
 
     def running_summary(self) -> Summary | None:
         """The current steady stretch's last window (None before the first revolution)."""
@@ -541,12 +719,25 @@ class Comparison:
         return summarise(tail, self.steady_window_s)
 
     def final_summary(self) -> Summary | None:
-        """The last window of the steady stretch with the most revolutions (ties: the longer,
-        then the later one): the run's steady-state comparison. Counting revolutions, not
-        seconds, so one slow turn during a spin-up does not outweigh a short hold at speed."""
+        """The run's steady-state comparison: the hold with the most revolutions (its last
+        steady window); without a hold, the last window of the steady stretch with the most
+        revolutions (ties: the longer, then the later one), marked not steady when shorter than
+        the window. Counting revolutions, not seconds, so one slow turn during a spin-up does
+        not outweigh a short hold at speed."""
+        hold = longest_hold(self.holds())
+        if hold is not None:
+            return hold.figures
         stretches = [s for s in self._stretches() if np.median([r.speed_rpm for r in s]) >= 60.0]
         if not stretches:
             return None
         durations = [sum(r.duration_s for r in s) for s in stretches]
         best = max(range(len(stretches)), key=lambda i: (len(stretches[i]), durations[i], i))
-        return summarise(self._tail_of_stretch(stretches[best]), self.steady_window_s)
+        return summarise(tail_window(stretches[best], self.steady_window_s), self.steady_window_s)
+
+    def holds(self) -> list[Hold]:
+        """Every steady hold so far (``find_holds``)."""
+        return find_holds(self.revolutions, self.steady_window_s)
+
+    def run_up(self) -> list[RunUpPoint]:
+        """The run-up curve so far (``run_up``)."""
+        return run_up(self.revolutions)

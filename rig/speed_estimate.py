@@ -14,7 +14,7 @@ Whole turns give the mean speed over the window, which lags a ramp by half the w
 300 rpm on a 150 rpm/s ramp), and at low speed the tub's free vibration (x mode ≈ 0.5 Hz, y ≈
 2.9 Hz, excited when the tub breaks free of its dampers) bends the orbit so that a turn can be
 missed or gained. When the session drives the rig it knows where the drum should be: the setpoint
-followed at the drive's acceleration limit (``DriveFollower``, the *prior*). The orbit then gives
+followed along the drive's ramp (``daq.drive.DriveFollower``, the *prior*). The orbit then gives
 the level and the prior the shape: the estimate at the block's end is the orbit's mean speed plus
 the prior's rise from its mean over the window to its end, so a ramp is followed without lag; an
 estimate further than ``tolerance`` from the prior is rejected and the prior used, and the
@@ -32,7 +32,6 @@ says which source was used.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -41,9 +40,10 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from sim import RPM_PER_RAD_S
+
 FloatArray = npt.NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
-RPM_PER_RAD_S = 60.0 / TWO_PI
 
 SpeedSource = Literal["tach", "monitor", "orbit", "setpoint"]
 
@@ -79,39 +79,6 @@ class MonitorSpeed:
 
     def update(self, volts: FloatArray) -> SpeedEstimate:
         return SpeedEstimate(np.maximum(volts, 0.0) * self._factor, "monitor", True)
-
-
-class DriveFollower:
-    """The drum speed a drive reaches following a setpoint at its acceleration (braking) limit.
-
-    ``follow`` takes the setpoint in force at each sample (rpm) and returns the speed at each
-    sample, continuing from the previous call; a setpoint held over a stretch is followed in one
-    vectorised step, so a block with one setpoint costs one numpy expression."""
-
-    def __init__(self, sample_rate_hz: float, accel_rpm_per_s: float, brake_rpm_per_s: float):
-        self._dt = 1.0 / float(sample_rate_hz)
-        self._accel = float(accel_rpm_per_s)
-        self._brake = float(brake_rpm_per_s)
-        self.rpm = 0.0  # the speed at the next sample
-
-    def follow(self, setpoint_rpm: FloatArray) -> FloatArray:
-        n = setpoint_rpm.size
-        out = np.empty(n)
-        bounds = (0, *(np.flatnonzero(np.diff(setpoint_rpm)) + 1).tolist(), n)
-        w = self.rpm
-        for lo, hi in itertools.pairwise(bounds):
-            if hi <= lo:
-                continue
-            target = float(setpoint_rpm[lo])
-            delta = target - w
-            rate = self._accel if delta > 0 else self._brake
-            steps = np.arange(hi - lo + 1, dtype=np.float64) * (rate * self._dt)
-            reach = np.minimum(steps, abs(delta))
-            path = w + math.copysign(1.0, delta) * reach
-            out[lo:hi] = path[:-1]
-            w = float(path[-1])
-        self.rpm = w
-        return out
 
 
 class OrbitSpeed:

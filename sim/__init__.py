@@ -6,7 +6,7 @@ Pure: numpy, scipy and its own compiled kernel; it imports no other layer of the
 
 from sim.kernel_cache import KERNEL_CACHE_DIR, kernel_is_compiled
 from sim.metrics import SteadyState, half_peak_to_peak, steady_state
-from sim.model import LiveModel, SolverSettings, Trace, compile_kernel
+from sim.model import LiveModel, SolverSettings, Trace, compile_kernel, output_every_for
 from sim.parameters import (
     Damper,
     DamperLaw,
@@ -17,6 +17,8 @@ from sim.parameters import (
 )
 from sim.run import SimulationResult, simulate
 from sim.speed import (
+    RAD_S_PER_RPM,
+    RPM_PER_RAD_S,
     ConstantSpeed,
     RampProfile,
     SampledSpeed,
@@ -28,6 +30,8 @@ from sim.sweep import SweepCase, SweepPoint, grid_cases, run_sweep
 
 __all__ = [
     "KERNEL_CACHE_DIR",
+    "RAD_S_PER_RPM",
+    "RPM_PER_RAD_S",
     "ConstantSpeed",
     "Damper",
     "DamperLaw",
@@ -48,6 +52,7 @@ __all__ = [
     "grid_cases",
     "half_peak_to_peak",
     "kernel_is_compiled",
+    "output_every_for",
     "parse_configuration",
     "rad_s_to_rpm",
     "rpm_to_rad_s",

@@ -21,6 +21,18 @@ FloatArray = npt.NDArray[np.float64]
 # RK4's stability interval on the negative real axis is about [-2.785, 0].
 _RK4_REAL_STABILITY = 2.785
 
+# The fewest integrated output points a second a caller at a high sample rate needs: 10 000
+# resolves the orbit at the model's top speed (5000 rpm, 83 Hz: 120 points a turn, where linear
+# interpolation between points is within (2π/120)²/8 = 0.03 % of the amplitude; at 1400 rpm
+# 0.003 %), and at the rig's usual 10 kS/s every sample is integrated.
+MIN_OUTPUT_RATE_HZ = 10_000.0
+
+
+def output_every_for(sample_rate_hz: float) -> int:
+    """The ``LiveModel.advance`` stride for a sample rate: every sample up to 20 kS/s, then
+    every k-th with at least ``MIN_OUTPUT_RATE_HZ`` points a second (14 at 142 857 S/s)."""
+    return max(1, math.floor(sample_rate_hz / MIN_OUTPUT_RATE_HZ))
+
 
 @dataclass(frozen=True, slots=True)
 class SolverSettings:
@@ -215,7 +227,16 @@ class LiveModel:
         """Turn the unbalance by ``delta_rad``: used to align the model's phase with the rig's."""
         self._state[4] += delta_rad
 
-    def advance(self, times_s: FloatArray, omega_rad_s: FloatArray) -> Trace:
+    def advance(
+        self, times_s: FloatArray, omega_rad_s: FloatArray, *, output_every: int = 1
+    ) -> Trace:
+        """Advance through ``times_s`` at the speeds ``omega_rad_s``; the state at every time.
+
+        ``output_every`` > 1 integrates to every that-many-th time only (and the last) and fills
+        the times between by linear interpolation of the state: the integrator still takes its
+        own steps (at most ``max_step_s``, at least 64 a revolution), so a sample rate far above
+        what resolves the motion (a card at 142 kS/s) costs the interpolation, not a step per
+        sample. Between those times ω is taken linear, as between any two output times."""
         times = np.ascontiguousarray(times_s, dtype=np.float64)
         omegas = np.ascontiguousarray(omega_rad_s, dtype=np.float64)
         if times.ndim != 1 or times.shape != omegas.shape:
@@ -227,30 +248,26 @@ class LiveModel:
             )
         if not np.all(np.isfinite(omegas)):
             raise ValueError("spin speeds must be finite")
-        out = np.empty((times.size, kernel_layout.STATE_SIZE), dtype=np.float64)
+        if output_every < 1:
+            raise ValueError(f"output_every must be >= 1, got {output_every}")
+        n = times.size
         fastest = 0.0
-        if times.size:
-            # Loaded on the first run, not on import: numba takes most of a second to load, and
-            # a command can say what it is doing (or a run's thread load it) meanwhile.
-            from sim import kernel
-
-            start_omega = self._omega if self._omega is not None else float(omegas[0])
-            c = self._compiled
-            fastest = kernel.advance(
-                self._state,
-                self._time_s,
-                start_omega,
-                times,
-                omegas,
-                c.vector,
-                c.axes,
-                c.counts,
-                c.step_s,
-                c.band_step_s,
-                out,
-            )
-            self._time_s = float(times[-1])
-            self._omega = float(omegas[-1])
+        if n and output_every > 1 and n > 2:
+            picks = np.arange(output_every - 1, n, output_every)
+            if picks[-1] != n - 1:
+                picks = np.append(picks, n - 1)
+            knots = np.empty((picks.size + 1, kernel_layout.STATE_SIZE), dtype=np.float64)
+            knots[0] = self._state
+            knot_times = np.concatenate(([self._time_s], times[picks]))
+            fastest = self._integrate(times[picks], omegas[picks], knots[1:])
+            out = np.empty((n, kernel_layout.STATE_SIZE), dtype=np.float64)
+            for column in range(kernel_layout.STATE_SIZE):
+                out[:, column] = np.interp(times, knot_times, knots[:, column])
+            out[picks] = knots[1:]
+        else:
+            out = np.empty((n, kernel_layout.STATE_SIZE), dtype=np.float64)
+            if n:
+                fastest = self._integrate(times, omegas, out)
         return Trace(
             self.params,
             times,
@@ -260,6 +277,30 @@ class LiveModel:
             self._compiled.spring_axes,
             float(fastest),
         )
+
+    def _integrate(self, times: FloatArray, omegas: FloatArray, out: FloatArray) -> float:
+        # Loaded on the first run, not on import: numba takes most of a second to load, and
+        # a command can say what it is doing (or a run's thread load it) meanwhile.
+        from sim import kernel
+
+        start_omega = self._omega if self._omega is not None else float(omegas[0])
+        c = self._compiled
+        fastest = kernel.advance(
+            self._state,
+            self._time_s,
+            start_omega,
+            times,
+            omegas,
+            c.vector,
+            c.axes,
+            c.counts,
+            c.step_s,
+            c.band_step_s,
+            out,
+        )
+        self._time_s = float(times[-1])
+        self._omega = float(omegas[-1])
+        return float(fastest)
 
 
 def compile_kernel() -> None:

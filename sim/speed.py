@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -29,12 +29,20 @@ def _check_rpm(label: str, rpm: float) -> None:
         )
 
 
-def rpm_to_rad_s(rpm: float) -> float:
-    return 2.0 * math.pi * rpm / 60.0
+# The one conversion between rpm and rad/s of the project (the drive, the card, the session).
+RAD_S_PER_RPM = 2.0 * math.pi / 60.0
+RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+_Speed = TypeVar("_Speed", float, FloatArray)
 
 
-def rad_s_to_rpm(omega: float) -> float:
-    return omega * 60.0 / (2.0 * math.pi)
+def rpm_to_rad_s(rpm: _Speed) -> _Speed:
+    """rpm → rad/s, for a number or an array."""
+    return rpm * RAD_S_PER_RPM
+
+
+def rad_s_to_rpm(omega: _Speed) -> _Speed:
+    """rad/s → rpm, for a number or an array."""
+    return omega * RPM_PER_RAD_S
 
 
 class SpinSpeed(Protocol):
@@ -99,7 +107,7 @@ class RampProfile:
         return np.interp(times_s, self.times_s, self.rpm).astype(np.float64)
 
     def omega_at(self, times_s: FloatArray) -> FloatArray:
-        return self.rpm_at(times_s) * (2.0 * math.pi / 60.0)
+        return rpm_to_rad_s(self.rpm_at(times_s))
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -251,6 +251,8 @@ def result_json(
         "speed_sources": list(result.speed_sources),
         "amplitudes": amplitudes,
         "summary": s.as_dict() if s is not None else None,
+        "holds": [h.as_dict() for h in result.holds],
+        "run_up": [point.as_dict() for point in result.run_up],
         "interlock": interlock_json(result),
         "recordings": list(result.recordings),
         "events": [
@@ -277,11 +279,27 @@ def result_text(result: RunResult, header: str) -> str:
     alarms = [e for e in result.events if e.kind in ("alarm", "interlock")]
     if alarms:
         lines.append(f"alarms and trips: {len(alarms)} (last: {alarms[-1].message})")
-    if result.summary is not None:
+    summary = result.summary
+    for number, hold in enumerate(result.holds, 1):
         lines.append("")
-        lines.append(result.summary.table())
+        lines.append(f"hold {number} of {len(result.holds)}: " + hold.table())
+    if summary is not None and any(h.figures == summary for h in result.holds):
+        speed = f"{summary.speed_rpm:.0f} rpm"
+        lines.append("")
+        lines.append(f"summary: the hold at {speed} (the one with the most revolutions)")
+    elif summary is not None:
+        lines.append("")
+        lines.append(summary.table())
     else:
         lines.append("no steady revolutions to compare (the drum never reached a steady speed)")
+    if result.run_up:
+        top = max(result.run_up, key=lambda p: p.amplitude_x_measured_mm)
+        lines.append(
+            f"run-up: {len(result.run_up)} speeds from {result.run_up[0].speed_rpm:.0f} to "
+            f"{result.run_up[-1].speed_rpm:.0f} rpm; largest x {top.amplitude_x_measured_mm:.2f} "
+            f"mm measured ({top.amplitude_x_model_mm:.2f} mm model) at {top.speed_rpm:.0f} rpm "
+            "(the curve: --json run_up)"
+        )
     if result.error:
         lines.append("")
         lines.append(f"RUN FAILED: {result.error} (the rig was put in its safe state)")

@@ -20,7 +20,7 @@ from daq import (
     quantise,
     spec_from_device,
 )
-from daq.drive import RPM_TO_RAD_S
+from sim import RAD_S_PER_RPM as RPM_TO_RAD_S
 from tests.daq.fake_nidaqmx import make_device
 
 

@@ -29,6 +29,7 @@ class RecordingOutputs:
         self.inner = inner
         self.card = card
         self.calls: list[tuple[str, object, int]] = []
+        self.heartbeats = 0
 
     def set_speed_setpoint_rpm(self, rpm: float) -> None:
         self.calls.append(("setpoint", rpm, self.card._next_index))

@@ -86,6 +86,9 @@ class _Outputs:
         self.safe += 1
         raise RuntimeError("a dead card")  # the interlock must survive it
 
+    def heartbeat(self) -> None:
+        raise AssertionError("never driven")
+
 
 def test_interlock_trips_once_and_latches() -> None:
     outputs = _Outputs()

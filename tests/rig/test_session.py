@@ -15,9 +15,15 @@ from rig.comparison import Comparison
 from rig.profiles import ramp_hold
 from rig.replay import open_replay
 from rig.session import RunResult, Session
+from rig.session.record import RecordStage
 from sim import simulate
 
 from .session_helpers import config_with, sim_session
+
+
+def _record(session: Session) -> RecordStage:
+    assert session.record is not None
+    return session.record
 
 
 @pytest.fixture(scope="module")
@@ -201,7 +207,7 @@ def test_recorder_error_is_reported_recorded_and_safe(tmp_path: Path) -> None:
     config = config_with()
 
     def factory(path: Path, first_index: int) -> RecordingWriter:
-        infos = session._channel_infos()
+        infos = _record(session).infos
         from recordings import RecordingMetadata
 
         return _FailingWriter(
@@ -209,7 +215,7 @@ def test_recorder_error_is_reported_recorded_and_safe(tmp_path: Path) -> None:
             infos,
             config.sample_rate_hz,
             RecordingMetadata(),
-            sim_trace_names=session._sim_names,
+            sim_trace_names=_record(session).sim_names,
             first_index=first_index,
         )
 

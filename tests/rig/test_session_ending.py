@@ -21,11 +21,17 @@ from rig.commands.run_support import watch
 from rig.comparison import Comparison
 from rig.profiles import ramp_hold
 from rig.session import Session
+from rig.session.record import RecordStage
 
 from .session_helpers import config_with, sim_session
 
 Usage = namedtuple("Usage", "total used free")
 _real_disk_usage = shutil.disk_usage
+
+
+def _record(session: Session) -> RecordStage:
+    assert session.record is not None
+    return session.record
 
 
 class SteppingClock:
@@ -63,10 +69,10 @@ def _stepping_writer(session_ref: list[Session]) -> Any:
         session = session_ref[0]
         return RecordingWriter(
             path,
-            session._channel_infos(),
+            _record(session).infos,
             session.rate,
             RecordingMetadata(),
-            sim_trace_names=session._sim_names,
+            sim_trace_names=_record(session).sim_names,
             first_index=first_index,
             clock=SteppingClock(),
             queue_blocks=1000,
@@ -137,10 +143,10 @@ def test_an_interlock_event_the_recorder_refuses_ends_the_run_instead_of_killing
         s = ref[0]
         return _RefusingInterlockEvents(
             path,
-            s._channel_infos(),
+            _record(s).infos,
             s.rate,
             RecordingMetadata(),
-            sim_trace_names=s._sim_names,
+            sim_trace_names=_record(s).sim_names,
             first_index=first_index,
         )
 

@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 
 from daq import Block, ManualClock, SpeedInput, open_card
+from daq.drive import DriveFollower, DriveRamp
 from rig.config import load_config, simulated_rig
 from rig.profiles import for_run_length
 from rig.session import Session
-from rig.speed_estimate import RPM_PER_RAD_S, DriveFollower, OrbitSpeed
+from rig.speed_estimate import OrbitSpeed
+from sim import RPM_PER_RAD_S
 
 
 class MonitorTap:
@@ -71,7 +73,7 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_blo
         if slow_first_block and block.first_index == 0:
             clock.advance(0.4)
         process(block)
-        speed = session._last_speed
+        speed = session.speed.last
         assert speed is not None
         estimates.append((speed.omega_rad_s * RPM_PER_RAD_S, speed.source))
 
@@ -97,7 +99,7 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_blo
 
 
 def test_drive_follower_ramps_at_its_limits() -> None:
-    follower = DriveFollower(1000.0, accel_rpm_per_s=100.0, brake_rpm_per_s=200.0)
+    follower = DriveFollower(1000.0, DriveRamp(accel_rpm_per_s=100.0, brake_rpm_per_s=200.0))
     up = follower.follow(np.full(2000, 150.0))
     assert up[0] == 0.0 and np.isclose(up[1000], 100.0) and up[-1] == 150.0
     down = follower.follow(np.concatenate([np.full(100, 150.0), np.zeros(900)]))

@@ -1,0 +1,51 @@
+"""A run of the rig: blocks from a source pass through the stages (calibrate, speed, model,
+alarms, record, compare, display) on one session thread, which also drives the motor from a
+spin profile or the operator, and ends every run in the safe state (docs/session.md).
+
+- ``runner``: ``Session``, the thread, the order of the stages, faults and the safe state;
+- ``context``: the block context the stages fill, their reports, the recorded trace names;
+- ``stage``: the interface every stage implements;
+- ``calibrate``, ``speed``, ``model``, ``alarms``, ``record``, ``compare``, ``display``: the
+  stages;
+- ``control``: operator control and the drive prior;
+- ``results``: ``Snapshot`` and ``RunResult``; ``rings``: the display rings.
+"""
+
+from rig.comparison import Hold, RunUpPoint, find_holds, run_up
+from rig.session.context import (
+    SETPOINT_TRACE,
+    SPEED_TRACE,
+    BlockContext,
+    ControlMode,
+    SessionEvent,
+    State,
+    Trip,
+)
+from rig.session.control import ControlRefused
+from rig.session.record import RecordingPlan
+from rig.session.results import InterlockTrip, RunResult, Snapshot
+from rig.session.rings import RingBuffer
+from rig.session.runner import Session
+from rig.session.stage import Stage
+
+__all__ = [
+    "SETPOINT_TRACE",
+    "SPEED_TRACE",
+    "BlockContext",
+    "ControlMode",
+    "ControlRefused",
+    "Hold",
+    "InterlockTrip",
+    "RecordingPlan",
+    "RingBuffer",
+    "RunResult",
+    "RunUpPoint",
+    "Session",
+    "SessionEvent",
+    "Snapshot",
+    "Stage",
+    "State",
+    "Trip",
+    "find_holds",
+    "run_up",
+]

@@ -1,0 +1,92 @@
+"""Stage 6, compare: measured against model, revolution by revolution (rig/comparison.py), from
+the calibrated LVDTs and load cells and the model's rows, phase and E_d; the holds and the
+run-up curve are derived from the revolutions at the end (``Comparison.holds``, ``run_up``)."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from rig.comparison import Comparison, ForceChannel
+from rig.config import RigConfig
+from rig.session.context import BlockContext, FloatArray, Report
+
+
+def force_channels(config: RigConfig) -> tuple[list[ForceChannel], list[int]]:
+    """The load cells the comparison takes, and their rows among the rig's channels."""
+    dampers = config.model.dampers
+    channels: list[ForceChannel] = []
+    rows: list[int] = []
+    for i, c in enumerate(config.channels):
+        if c.sensor == "spring_cell" and c.spring is not None:
+            channels.append(ForceChannel(c.name, "spring", 0 if c.spring == "right" else 1))
+            rows.append(i)
+        elif c.sensor == "damper_cell" and c.damper is not None:
+            channels.append(ForceChannel(c.name, "damper", c.damper, dampers[c.damper].axis))
+            rows.append(i)
+    return channels, rows
+
+
+class CompareStage:
+    name = "compare"
+    trace_names: tuple[str, ...] = ()
+
+    def __init__(
+        self,
+        config: RigConfig,
+        sample_rate_hz: float,
+        model_energy: Callable[[], FloatArray],
+        now: Callable[[], float],
+    ) -> None:
+        channels, rows = force_channels(config)
+        self.comparison = Comparison(
+            sample_rate_hz, channels, steady_window_s=config.session.steady_window_s
+        )
+        self._names = [f.name for f in channels]
+        self._rows = rows
+        lx, ly = config.lvdt("x"), config.lvdt("y")
+        self._ix = config.channels.index(lx) if lx else None
+        self._iy = config.channels.index(ly) if ly else None
+        self._model_energy = model_energy  # the model stage's E_d over the compared dampers
+        self._now = now
+        # A revolution's figure is published once its last sample has arrived: its latency is
+        # counted from the arrival of its first sample's block (the worst sample of it).
+        self.figure_latencies_s: deque[float] = deque(maxlen=10_000)
+        self._arrivals: deque[tuple[int, float]] = deque(maxlen=256)  # (block end, arrival)
+
+    def process(self, block: BlockContext) -> Sequence[Report]:
+        ix, iy = self._ix, self._iy
+        trace = block.trace
+        if ix is None or iy is None or trace is None:
+            return ()
+        n = block.n
+        si = block.si
+        forces = si[self._rows] if self._rows else np.zeros((0, n))
+        model_forces = (
+            np.vstack([block.model_rows[name] for name in self._names])
+            if self._names
+            else np.zeros((0, n))
+        )
+        done = self.comparison.update(
+            block.first_index,
+            trace.phase_rad,
+            block.omega,
+            si[ix],
+            si[iy],
+            trace.x_m,
+            trace.y_m,
+            self._model_energy(),
+            forces,
+            model_forces,
+        )
+        self._arrivals.append((block.end_index, block.arrival))
+        if done:
+            published = self._now()
+            for rev in done:
+                came = next(
+                    (t for end, t in self._arrivals if end > rev.start_index), block.arrival
+                )
+                self.figure_latencies_s.append(published - came)
+        return ()

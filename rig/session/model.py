@@ -1,0 +1,161 @@
+"""Stage 3, model: the live model advances over the block at the block's speed, from its own
+state; its unbalance phase is then nudged so that its orbit turns in phase with the measured one
+(``phase_gain`` of the remaining angle per block), which keeps the two curves overlaid. Adds the
+model's value for every channel, its E_d over the compared dampers, its traces for the recording
+and the model-residual quantities for the alarms.
+
+At a sample rate above 20 kS/s the model is integrated at >= 10 kS/s and interpolated between
+(``sim.output_every_for``): its traces still have every sample, at a fraction of the cost.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from rig.config import RigConfig
+from rig.session.context import (
+    MODEL_ENERGY_TRACE,
+    MODEL_PHASE_TRACE,
+    BlockContext,
+    FloatArray,
+    Report,
+    model_trace_name,
+)
+from rig.speed_estimate import orbit_phase_offset
+from sim import LiveModel, Trace, output_every_for, rad_s_to_rpm
+
+
+class ModelStage:
+    name = "model"
+
+    def __init__(self, config: RigConfig, sample_rate_hz: float) -> None:
+        settings = config.session
+        self.config = config
+        self.rate = float(sample_rate_hz)
+        self.model = LiveModel(config.model)
+        self.output_every = output_every_for(self.rate)
+        self._phase_gain = settings.phase_gain
+        self._min_orbit_m = settings.min_orbit_mm * 1e-3
+        self._settle_samples = round(settings.residual_settle_s * self.rate)
+        self._steady_from = 0  # first sample of the current steady-speed stretch
+        lx, ly = config.lvdt("x"), config.lvdt("y")
+        self._ix = config.channels.index(lx) if lx else None
+        self._iy = config.channels.index(ly) if ly else None
+        self._mapped = [
+            c for c in config.channels if c.sensor in ("lvdt", "spring_cell", "damper_cell")
+        ]
+        self._record = settings.record_model
+        self.trace_names = (
+            (
+                *(model_trace_name(c.name) for c in self._mapped),
+                MODEL_ENERGY_TRACE,
+                MODEL_PHASE_TRACE,
+            )
+            if self._record
+            else ()
+        )
+        # With dampers the rig has no load cell on, the measured E_d covers only the instrumented
+        # ones, so the model's must too: (time, power, energy) carried from block to block.
+        self._energy_dampers = (
+            np.array(config.instrumented_dampers, dtype=np.intp)
+            if config.uninstrumented_dampers
+            else None
+        )
+        self._energy_carry: tuple[float, float, float] | None = None
+        self.energy_j: FloatArray = np.zeros(0)  # the compared dampers' E_d, this block
+
+    def warm_up(self) -> None:
+        """The model's first call loads its compiled kernel (~0.3 s; minutes the first time on
+        a new machine): done on a throwaway model before the card starts, so the first block is
+        not late, nor the drive."""
+        LiveModel(self.config.model).advance(np.arange(3) / self.rate, np.zeros(3))
+
+    def process(self, block: BlockContext) -> Sequence[Report]:
+        omega = block.omega
+        trace = self.model.advance(block.times_s(), omega, output_every=self.output_every)
+        block.trace = trace
+        ix, iy = self._ix, self._iy
+        if ix is not None and iy is not None:
+            self._lock_phase_and_residual(block, block.si[ix], block.si[iy], trace)
+        rows = self._model_rows(trace)
+        block.model_rows = rows
+        self.energy_j = self._model_energy(trace)
+        if self._record:
+            for c in self._mapped:
+                block.traces[model_trace_name(c.name)] = rows[c.name]
+            block.traces[MODEL_ENERGY_TRACE] = trace.dissipated_energy_j
+            block.traces[MODEL_PHASE_TRACE] = trace.phase_rad
+        return ()
+
+    def _lock_phase_and_residual(
+        self, block: BlockContext, x: FloatArray, y: FloatArray, trace: Trace
+    ) -> None:
+        offset, model_radius = orbit_phase_offset(x, y, trace.x_m, trace.y_m)
+        measured_radius = float(np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2)))
+        minimum = self._min_orbit_m
+        if measured_radius >= minimum and model_radius >= minimum:
+            self.model.shift_phase(self._phase_gain * offset)
+        if not self._residual_armed(block):
+            return
+        residual_mm = float(np.sqrt(np.mean((x - trace.x_m) ** 2 + (y - trace.y_m) ** 2)) * 1e3)
+        if math.isfinite(residual_mm):
+            block.quantities["model_residual_mm"] = residual_mm
+        if model_radius >= minimum:
+            # centred: an LVDT's zero (where it is mounted) is no disagreement
+            dx = (x - x.mean()) - (trace.x_m - trace.x_m.mean())
+            dy = (y - y.mean()) - (trace.y_m - trace.y_m.mean())
+            residual_pct = float(np.sqrt(np.mean(dx * dx + dy * dy))) / model_radius * 100
+            if math.isfinite(residual_pct):
+                block.quantities["model_residual_pct"] = residual_pct
+
+    def _residual_armed(self, block: BlockContext) -> bool:
+        """The model-residual alarms watch steady spin only: the drive has held one speed for
+        ``residual_settle_s`` (the speed in use when the session has no setpoint). During a
+        ramp, and while the tub breaks free of its dampers, its free vibration is a residual
+        the model is not meant to follow."""
+        rpm = block.expected_rpm if block.has_prior else rad_s_to_rpm(block.omega)
+        low, high = float(rpm.min()), float(rpm.max())
+        if low < 1.0 or high - low > 0.01 * high:
+            self._steady_from = block.end_index
+        return (block.end_index - self._steady_from) >= self._settle_samples
+
+    def _model_rows(self, trace: Trace) -> dict[str, FloatArray]:
+        """The model's value for every channel it has a counterpart for, in the channel's units
+        (LVDTs in mm, load cells in N)."""
+        rows: dict[str, FloatArray] = {}
+        springs: FloatArray | None = None
+        dampers: FloatArray | None = None
+        for c in self._mapped:
+            if c.sensor == "lvdt":
+                values = trace.x_m if c.axis == "x" else trace.y_m
+                rows[c.name] = values / c.si_per_unit
+            elif c.sensor == "spring_cell":
+                if springs is None:
+                    springs = trace.spring_forces_n
+                rows[c.name] = springs[0 if c.spring == "right" else 1]
+            elif c.damper is not None:
+                if dampers is None:
+                    dampers = trace.damper_forces_n
+                rows[c.name] = dampers[c.damper]
+        return rows
+
+    def _model_energy(self, trace: Trace) -> FloatArray:
+        """The model's cumulative dissipated energy over the dampers that are compared: all of
+        them, or, when some have no load cell, only the instrumented ones (trapezoid rule on
+        Σ F·v, continued from the previous block)."""
+        if self._energy_dampers is None:
+            return trace.dissipated_energy_j
+        idx = self._energy_dampers
+        power = np.sum(trace.damper_forces_n[idx] * trace.piston_speeds_m_s[idx], axis=0)
+        times = trace.times_s
+        if self._energy_carry is None:
+            self._energy_carry = (float(times[0]), float(power[0]), 0.0)
+        last_t, last_p, last_e = self._energy_carry
+        t = np.concatenate([[last_t], times])
+        p = np.concatenate([[last_p], power])
+        energy = last_e + np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))
+        self._energy_carry = (float(times[-1]), float(power[-1]), float(energy[-1]))
+        return energy

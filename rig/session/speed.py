@@ -1,0 +1,111 @@
+"""Stage 2, speed: the drum's speed at every sample, from the tach, the drive's speed monitor, or
+the LVDT orbit, else where the drive should have taken the drum (rig/speed_estimate.py); the
+speed alarms' quantities; once per stretch, an event when the drum turns steadily at another
+speed than the drive was asked for."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from rig.config import RigConfig
+from rig.session.context import SPEED_TRACE, BlockContext, Report, SessionEvent
+from rig.speed_estimate import MonitorSpeed, OrbitSpeed, SpeedEstimate, TachSpeed
+from sim import RPM_PER_RAD_S, rpm_to_rad_s
+
+
+class SpeedStage:
+    name = "speed"
+
+    def __init__(
+        self,
+        config: RigConfig,
+        sample_rate_hz: float,
+        source_channels: Sequence[str],
+        *,
+        drives: bool,
+    ) -> None:
+        settings = config.session
+        self._drives = drives  # a speed error is against the drive's setpoint: only when driving
+        self.trace_names = (SPEED_TRACE,) if settings.record_model else ()
+        speed = config.speed_input
+        self._row: int | None = None
+        self.tach: TachSpeed | None = None
+        self._monitor: MonitorSpeed | None = None
+        if speed is not None and speed.name in source_channels:
+            self._row = list(source_channels).index(speed.name)
+            if speed.kind == "tach":
+                self.tach = TachSpeed(speed.pulses_per_rev)
+            else:
+                self._monitor = MonitorSpeed(speed.volts_per_rpm)
+        lx, ly = config.lvdt("x"), config.lvdt("y")
+        self._ix = config.channels.index(lx) if lx else None
+        self._iy = config.channels.index(ly) if ly else None
+        self._orbit = (
+            OrbitSpeed(
+                sample_rate_hz,
+                min_orbit_m=settings.min_orbit_mm * 1e-3,
+                tolerance=settings.speed_tolerance,
+                ramp_tolerance=settings.speed_ramp_tolerance,
+                floor_rad_s=rpm_to_rad_s(settings.speed_floor_rpm),
+            )
+            if self._ix is not None and self._iy is not None
+            else None
+        )
+        self._disagreement_reported = False
+        self.last: SpeedEstimate | None = None
+        self.sources: set[str] = set()
+
+    def process(self, block: BlockContext) -> Sequence[Report]:
+        fallback = rpm_to_rad_s(block.expected_rpm)
+        reports: list[Report] = []
+        if self.tach is not None and self._row is not None:
+            speed = self.tach.update(block.volts[self._row])
+        elif self._monitor is not None and self._row is not None:
+            speed = self._monitor.update(block.volts[self._row])
+        elif self._orbit is not None and self._ix is not None and self._iy is not None:
+            speed = self._orbit.update(
+                block.times_s(),
+                block.si[self._ix],
+                block.si[self._iy],
+                fallback,
+                prior=block.has_prior,
+            )
+            reports.extend(self._disagreement(block))
+        else:
+            speed = SpeedEstimate(fallback, "setpoint", False)
+        block.speed = speed
+        self.last = speed
+        self.sources.add(speed.source)
+        rpm = speed.omega_rad_s * RPM_PER_RAD_S
+        block.quantities["speed_rpm"] = rpm
+        if speed.source in ("tach", "monitor") and self._drives:
+            # Against where the drive should have taken the drum (its ramp-limited setpoint),
+            # so a ramp the drive follows is no error.
+            expected = block.expected_rpm
+            block.quantities["speed_error_rpm"] = lambda: np.abs(rpm - expected)
+        if self.trace_names:
+            block.traces[SPEED_TRACE] = rpm
+        return reports
+
+    def _disagreement(self, block: BlockContext) -> list[Report]:
+        """Once per stretch: the drum turns steadily at another speed than the drive's."""
+        orbit = self._orbit
+        assert orbit is not None
+        if orbit.disagreement is None:
+            self._disagreement_reported = False
+            return []
+        if self._disagreement_reported:
+            return []
+        self._disagreement_reported = True
+        measured, expected = orbit.disagreement
+        return [
+            SessionEvent(
+                block.end_index - 1,
+                "speed",
+                f"the drum turns at {measured:.0f} rpm (LVDT orbit), not the {expected:.0f} rpm "
+                "the drive was asked for; the orbit's speed is used (check the drive's setpoint "
+                "scale, speed_setpoint.volts_per_rpm)",
+            )
+        ]
