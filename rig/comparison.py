@@ -33,7 +33,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -460,6 +460,101 @@ def run_up(
     ]
 
 
+_REVOLUTION_FIELDS = (
+    "end_time_s",
+    "duration_s",
+    "speed_rpm",
+    "amplitude_x_measured_mm",
+    "amplitude_x_model_mm",
+    "error_x_pct",
+    "amplitude_y_measured_mm",
+    "amplitude_y_model_mm",
+    "error_y_pct",
+    "phase_lag_x_measured_deg",
+    "phase_lag_x_model_deg",
+    "phase_lag_y_measured_deg",
+    "phase_lag_y_model_deg",
+    "orbit_phase_deg",
+    "orbit_error_pct",
+    "energy_measured_j",
+    "energy_model_j",
+    "energy_error_pct",
+)
+_FORCE_FIELDS = (
+    "amplitude_measured_n",
+    "amplitude_model_n",
+    "error_pct",
+    "mean_measured_n",
+    "mean_model_n",
+)
+_LOG_CHUNK = 1024
+
+
+class RevolutionLog(Sequence[RevolutionFigures]):
+    """Every revolution of a run, kept as rows of numbers (376 bytes a revolution with five
+    load cells, not the ~2 kB of the figures' objects: a ten-minute run at full speed stays
+    within a few MB) and handed out as ``RevolutionFigures``, exactly as they were added.
+    Appended to by one thread; indexing and ``len`` are safe from others."""
+
+    def __init__(self, forces: Sequence[ForceChannel]) -> None:
+        self._forces = tuple(forces)
+        self._width = 3 + len(_REVOLUTION_FIELDS) + len(_FORCE_FIELDS) * len(self._forces)
+        self._chunks: list[FloatArray] = []
+        self._count = 0
+
+    def append(self, rev: RevolutionFigures) -> None:
+        row = [float(rev.number), float(rev.start_index), float(rev.end_index)]
+        row.extend(getattr(rev, name) for name in _REVOLUTION_FIELDS)
+        for f in rev.forces:
+            row.extend(getattr(f, name) for name in _FORCE_FIELDS)
+        chunk, at = divmod(self._count, _LOG_CHUNK)
+        if chunk == len(self._chunks):
+            self._chunks.append(np.empty((_LOG_CHUNK, self._width)))
+        self._chunks[chunk][at] = row
+        self._count += 1
+
+    def extend(self, revs: Sequence[RevolutionFigures]) -> None:
+        for rev in revs:
+            self.append(rev)
+
+    def __len__(self) -> int:
+        return self._count
+
+    def _row(self, i: int) -> RevolutionFigures:
+        chunk, at = divmod(i, _LOG_CHUNK)
+        values = self._chunks[chunk][at].tolist()
+        n = len(_REVOLUTION_FIELDS)
+        fixed = dict(zip(_REVOLUTION_FIELDS, values[3 : 3 + n], strict=True))
+        forces = []
+        for k, fc in enumerate(self._forces):
+            at_force = 3 + n + k * len(_FORCE_FIELDS)
+            numbers = values[at_force : at_force + len(_FORCE_FIELDS)]
+            forces.append(ForceFigures(fc.name, fc.kind, *numbers))
+        return RevolutionFigures(
+            number=int(values[0]),
+            start_index=int(values[1]),
+            end_index=int(values[2]),
+            forces=tuple(forces),
+            **fixed,
+        )
+
+    @overload
+    def __getitem__(self, index: int) -> RevolutionFigures: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[RevolutionFigures]: ...
+
+    def __getitem__(self, index: int | slice) -> RevolutionFigures | list[RevolutionFigures]:
+        count = self._count
+        if isinstance(index, slice):
+            return [self._row(i) for i in range(*index.indices(count))]
+        if index < 0:
+            index += count
+        if not 0 <= index < count:
+            raise IndexError("revolution index out of range")
+        return self._row(index)
+
+
 class _Smoother:
     """Causal moving average over ``width`` samples, carried across blocks."""
 
@@ -514,7 +609,7 @@ class Comparison:
         self._damper_axes = np.array(
             [self.forces[i].axis for i in self._damper_rows], dtype=np.float64
         ).reshape(-1, 2)
-        self.revolutions: list[RevolutionFigures] = []
+        self.revolutions = RevolutionLog(self.forces)
         self.last_orbit: tuple[FloatArray, FloatArray] | None = None  # (2, 64) measured, model
         self.skipped_revolutions = 0
 
@@ -705,11 +800,13 @@ class Comparison:
         # Walk back from the latest revolution only: this runs once per block.
         if not self.revolutions:
             return None
-        latest = self.revolutions[-1]
+        revolutions = self.revolutions
+        latest = revolutions[-1]
         reference = latest.speed_rpm
         start = latest.end_time_s - self.steady_window_s - 1e-9
         tail = [latest]
-        for r in reversed(self.revolutions[:-1]):
+        for i in range(len(revolutions) - 2, -1, -1):
+            r = revolutions[i]
             if r.end_time_s - r.duration_s < start or r.end_index != tail[-1].start_index:
                 break
             if abs(r.speed_rpm - reference) > STEADY_SPEED_TOLERANCE * reference:

@@ -121,6 +121,7 @@ def test_replay_reproduces_the_live_figures(default_run: tuple[Session, RunResul
     assert replayed.samples_per_channel == live.samples_per_channel
     assert replayed.summary == live.summary
     assert replayed.revolutions == live.revolutions
+    assert replayed.holds == live.holds and replayed.run_up == live.run_up
 
 
 def test_snapshot_display_and_frames(default_run: tuple[Session, RunResult, Path]) -> None:

@@ -140,7 +140,7 @@ def test_a_stopped_drum_gives_no_revolutions() -> None:
         comparison.update(
             b * 1000, z + 0.1, z, z, z, z, z, z, np.zeros((0, 1000)), np.zeros((0, 1000))
         )
-    assert comparison.revolutions == [] and comparison.skipped_revolutions >= 1
+    assert len(comparison.revolutions) == 0 and comparison.skipped_revolutions >= 1
     assert comparison.final_summary() is None
 
 
