@@ -15,8 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sim import RAD_S_PER_RPM
-
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -108,7 +106,15 @@ class DriveModel:
         self._pieces.append(_Piece(time_s, rpm0, target))
 
     def omega_at(self, times_s: FloatArray) -> FloatArray:
-        """Drum speed (rad/s) at increasing ``times_s``; pieces that end before ``times_s[0]``
+        """Drum speed (rad/s) at increasing ``times_s`` (``rpm_at`` in rad/s)."""
+        # Imported here: the simulated drive runs only with the simulated card, which loads the
+        # model anyway, and ``daq`` itself must load no model (the NI path does not need it).
+        from sim import rpm_to_rad_s
+
+        return rpm_to_rad_s(self.rpm_at(times_s))
+
+    def rpm_at(self, times_s: FloatArray) -> FloatArray:
+        """Drum speed (rpm) at increasing ``times_s``; pieces that end before ``times_s[0]``
         are forgotten, so later calls must not ask for earlier times."""
         starts = np.array([piece.t0 for piece in self._pieces])
         if times_s.size:
@@ -116,12 +122,12 @@ class DriveModel:
             del self._pieces[:keep]
             starts = starts[keep:]
         if len(self._pieces) == 1:
-            return self._pieces[0].rpm(self._ramp, times_s) * RAD_S_PER_RPM
+            return self._pieces[0].rpm(self._ramp, times_s)
         out = np.empty_like(times_s)
         bounds = np.searchsorted(times_s, starts[1:], side="left")
         for piece, lo, hi in zip(self._pieces, (0, *bounds), (*bounds, times_s.size), strict=True):
             out[lo:hi] = piece.rpm(self._ramp, times_s[lo:hi])
-        return out * RAD_S_PER_RPM
+        return out
 
 
 class DriveFollower:

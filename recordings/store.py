@@ -215,6 +215,12 @@ class RecordingStore:
                 ds.resize((start + n_new, 2))
                 ds[start:] = rows
 
+    def sim_samples(self) -> int:
+        """The shortest model trace's length (``n_samples`` when there are none)."""
+        if not self._sim_ds:
+            return self.n_samples
+        return min(ds.shape[0] for ds in self._sim_ds.values())
+
     def append_sim(self, position: int, traces: Mapping[str, npt.NDArray[np.float64]]) -> None:
         for name, values in traces.items():
             ds = self._sim_ds[name]

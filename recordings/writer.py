@@ -100,6 +100,10 @@ def describe_write_error(error: BaseException) -> str:
     return f"write error: {text}"
 
 
+# The longest a flush is put off so that the model traces can catch up with the channels.
+MAX_FLUSH_INTERVAL_S = 1.0
+
+
 def reserve_bytes(sample_rate_hz: float, n_channels: int) -> int:
     """The free space a writer keeps on its disk by default: it stops cleanly (the file closed
     and complete) once less is left, because HDF5 cannot close a file on a full disk. 64 MiB
@@ -459,7 +463,10 @@ class RecordingWriter:
                 self._flushed_samples = store.n_samples
                 self._notify_flush()
                 return
-            if isinstance(item, _FlushItem) or self._clock.now() >= next_flush:
+            now = self._clock.now()
+            if isinstance(item, _FlushItem) or (
+                now >= next_flush and self._consistent(store, pending, next_flush, now)
+            ):
                 self._check_space()
                 store.flush()
                 self._flushed_samples = store.n_samples
@@ -467,6 +474,17 @@ class RecordingWriter:
                 self._notify_flush()
             if isinstance(item, _FlushItem):
                 item.done.set()
+
+    def _consistent(
+        self, store: RecordingStore, pending: _Item | None, due: float, now: float
+    ) -> bool:
+        """Whether a flush now leaves the file with its model traces as long as its channels:
+        a block's traces come as the next item, so a flush waits for them (a kill then leaves
+        channels and traces of one length), but never past ``MAX_FLUSH_INTERVAL_S`` since the
+        last flush (the promise of the format)."""
+        if now >= due - self._flush_interval_s + MAX_FLUSH_INTERVAL_S:
+            return True
+        return pending is None and store.sim_samples() >= store.n_samples
 
     def _write_blocks(self, store: RecordingStore, first: Block) -> _Item | None:
         """Write ``first`` and the contiguous blocks queued behind it as one array.

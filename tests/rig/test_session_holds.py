@@ -1,0 +1,155 @@
+"""Every steady hold compared: holds found in a run's revolutions (an outlier revolution does not
+split one, a ramp is none), one table per hold in the text, ``holds`` and ``run_up`` in --json of
+acquire and replay, the summary the hold with the most revolutions."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from rig.cli import main
+from rig.comparison import RevolutionFigures, find_holds, run_up
+from sim import simulate
+
+STEPS = "time_s,rpm\n0,0\n2,300\n8,300\n9.5,500\n15.5,500\n17,0\n"
+
+
+def _rev(number: int, start_s: float, rpm: float, amplitude: float = 1.0) -> RevolutionFigures:
+    rate = 10_000.0
+    duration = 60.0 / rpm
+    start = round(start_s * rate)
+    end = start + round(duration * rate)
+    return RevolutionFigures(
+        number=number,
+        start_index=start,
+        end_index=end,
+        end_time_s=end / rate,
+        duration_s=(end - start) / rate,
+        speed_rpm=rpm,
+        amplitude_x_measured_mm=amplitude,
+        amplitude_x_model_mm=amplitude * 1.1,
+        error_x_pct=10.0,
+        amplitude_y_measured_mm=amplitude,
+        amplitude_y_model_mm=amplitude,
+        error_y_pct=0.0,
+        phase_lag_x_measured_deg=10.0,
+        phase_lag_x_model_deg=10.0,
+        phase_lag_y_measured_deg=10.0,
+        phase_lag_y_model_deg=10.0,
+        orbit_phase_deg=0.0,
+        orbit_error_pct=1.0,
+        energy_measured_j=2.0 * amplitude,
+        energy_model_j=2.0 * amplitude,
+        energy_error_pct=0.0,
+    )
+
+
+def _run_of(speeds: list[float], amplitudes: list[float] | None = None) -> list[RevolutionFigures]:
+    revs: list[RevolutionFigures] = []
+    t = 0.0
+    for i, rpm in enumerate(speeds):
+        rev = _rev(i, t, rpm, amplitudes[i] if amplitudes else 1.0)
+        if revs:  # contiguous: each starts where the last ended
+            rev = _rev(i, revs[-1].end_index / 10_000.0, rpm, amplitudes[i] if amplitudes else 1.0)
+        revs.append(rev)
+        t = rev.end_time_s
+    return revs
+
+
+def test_two_holds_are_found_with_their_speeds_and_times() -> None:
+    ramp = [100.0 + 10 * i for i in range(20)]  # 100 → 290 rpm, 3.4 %/rev down to 3.5 %
+    revs = _run_of([*ramp, *[300.0] * 20, *[320 + 20 * i for i in range(9)], *[500.0] * 30])
+    holds = find_holds(revs, 2.0)
+    assert [round(h.speed_rpm) for h in holds] == [300, 500]
+    first = holds[0]
+    assert first.revolutions == 20 and first.duration_s == pytest.approx(4.0, abs=0.01)
+    assert first.start_time_s == pytest.approx(revs[20].end_time_s - revs[20].duration_s)
+    assert first.end_time_s == pytest.approx(revs[39].end_time_s)
+    # Compared over its last 2 s: ten revolutions of 0.2 s.
+    assert first.figures.revolutions == 10 and first.figures.steady
+    assert holds[1].figures.revolutions == 16  # 2 s at 0.12 s a revolution
+
+
+def test_an_outlier_revolution_does_not_split_a_hold() -> None:
+    speeds = [300.0] * 15 + [294.0] + [300.0] * 15  # one revolution 2 % slow
+    holds = find_holds(_run_of(speeds), 2.0)
+    assert len(holds) == 1 and holds[0].revolutions == 31
+
+
+def test_a_ramp_a_crawl_and_a_short_hold_are_no_holds() -> None:
+    slow_ramp = [300.0 * (1.004**i) for i in range(60)]  # 0.4 %/rev, 27 % in all
+    assert find_holds(_run_of(slow_ramp), 2.0) == []
+    assert find_holds(_run_of([50.0] * 10), 2.0) == []  # below 60 rpm
+    assert find_holds(_run_of([600.0] * 15), 2.0) == []  # 1.5 s
+
+
+def test_the_run_up_curve_bins_the_rising_revolutions_by_speed() -> None:
+    rising = [100.0 + 5 * i for i in range(40)]  # 100 → 295 rpm
+    amplitudes = [s / 100.0 for s in rising]
+    down = [250.0, 200.0, 150.0]
+    points = run_up(_run_of([*rising, 295.0, *down], [*amplitudes, 2.95, 1.0, 1.0, 1.0]))
+    speeds = [p.speed_rpm for p in points]
+    assert speeds == sorted(speeds) and len(points) == len({round(s / 20) for s in rising})
+    assert sum(p.revolutions for p in points) == 40  # up to the first at the top, not after
+    for p in points:  # the mean of its bin: amplitude = speed / 100 here
+        assert p.amplitude_x_measured_mm == pytest.approx(p.speed_rpm / 100.0)
+        assert p.amplitude_x_model_mm == pytest.approx(1.1 * p.speed_rpm / 100.0)
+
+
+def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict:
+    code = main(list(argv))
+    text, _ = capsys.readouterr()
+    assert code in (0, 3)
+    return json.loads(text)
+
+
+def test_acquire_and_replay_compare_every_hold(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    profile = tmp_path / "steps.csv"
+    profile.write_text(STEPS)
+    out = tmp_path / "steps.h5"
+    live = _json(
+        capsys, "acquire", "--fast", "--profile", str(profile), "--json", "--out", str(out)
+    )
+    holds = live["holds"]
+    assert [round(h["speed_rpm"] / 10) * 10 for h in holds] == [300, 500]
+    # Each hold from where the drive reaches the speed to where the next ramp starts.
+    assert holds[0]["start_time_s"] == pytest.approx(2.0, abs=0.3)
+    assert holds[0]["end_time_s"] == pytest.approx(8.0, abs=0.3)
+    assert holds[1]["start_time_s"] == pytest.approx(9.5, abs=0.4)
+    assert holds[1]["end_time_s"] == pytest.approx(15.5, abs=0.3)
+    for h in holds:
+        assert {"speed_rpm", "start_time_s", "end_time_s", "revolutions"} <= h.keys()
+        assert {"amplitude_x_measured_mm", "amplitude_y_model_mm", "forces"} <= h.keys()
+        assert h["revolutions"] >= h["window_revolutions"] > 0
+    # The summary is the longer hold's comparison.
+    summary = live["summary"]
+    assert summary["speed_rpm"] == holds[1]["window_speed_rpm"]
+    assert summary["amplitude_x_measured_mm"] == holds[1]["amplitude_x_measured_mm"]
+    # The model's amplitude in each hold is the model's own steady state at that speed.
+    for h in holds:
+        steady = simulate(speed=h["window_speed_rpm"], duration_s=8.0).steady
+        assert h["amplitude_x_model_mm"] == pytest.approx(steady.amplitude_x_m * 1e3, rel=0.03)
+        assert h["amplitude_y_model_mm"] == pytest.approx(steady.amplitude_y_m * 1e3, rel=0.03)
+    run_up_points = live["run_up"]
+    speeds = [p["speed_rpm"] for p in run_up_points]
+    assert speeds == sorted(speeds) and speeds[-1] >= 480
+    replayed = _json(capsys, "replay", str(out), "--json")
+    assert replayed["holds"] == holds and replayed["run_up"] == run_up_points
+
+
+def test_the_text_result_has_a_table_per_hold(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    profile = tmp_path / "steps.csv"
+    profile.write_text(STEPS)
+    code = main(["acquire", "--fast", "--profile", str(profile), "--out", str(tmp_path / "t.h5")])
+    text, _ = capsys.readouterr()
+    assert code in (0, 3)
+    assert "hold 1 of 2: hold at 300 rpm" in text and "hold 2 of 2: hold at 500 rpm" in text
+    assert text.count("amplitude x (mm)") == 2 and text.count("E_d per rev (J)") == 2
+    assert "summary: the hold at 500 rpm" in text
+    assert "run-up: " in text

@@ -1,0 +1,127 @@
+"""The stages one by one, on hand-made block contexts: each takes what it needs from the
+context, adds its part, and reports by what it returns."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from daq import Block
+from rig.calibration import Calibration
+from rig.session.alarms import AlarmStage
+from rig.session.calibrate import CalibrateStage
+from rig.session.context import BlockContext, SessionEvent, Trip
+from rig.session.display import DisplayStage
+from rig.session.rings import RingBuffer
+from rig.session.speed import SpeedStage
+
+from .session_helpers import config_with
+
+
+def _context(config: Any, volts: np.ndarray, first: int = 0, rate: float = 10_000.0) -> Any:
+    names = tuple(c.name for c in config.channels)
+    block = Block(first, rate, names, volts)
+    n = volts.shape[1]
+    return BlockContext(block, 0.0, np.zeros(n), np.full(n, 300.0), has_prior=True)
+
+
+def test_calibrate_rounds_to_what_is_recorded_and_scales_to_units() -> None:
+    config = config_with()
+    calibration = Calibration.datasheet(config)
+    stage = CalibrateStage(config, calibration, tuple(c.name for c in config.channels))
+    volts = np.full((len(config.channels), 4), 0.1 + 1e-9)  # not a float32 value
+    ctx = _context(config, volts)
+    assert stage.process(ctx) == ()
+    assert ctx.volts.dtype == np.float64 and ctx.volts[0, 0] == np.float32(0.1 + 1e-9)
+    lvdt = calibration.get(config.channels[0].name)
+    expected = (np.float64(np.float32(0.1 + 1e-9)) - lvdt.offset_v) * lvdt.scale
+    assert ctx.units[0, 0] == pytest.approx(expected)
+    assert ctx.si[0, 0] == pytest.approx(expected * config.channels[0].si_per_unit)
+    # A derived quantity is computed only when asked (a function), then is the hypot in mm.
+    displacement = ctx.quantities["displacement_mm"]
+    assert callable(displacement)
+    x, y = ctx.si[0, 0], ctx.si[1, 0]
+    assert displacement()[0] == pytest.approx(np.hypot(x, y) * 1e3)
+
+
+def test_speed_without_lvdts_or_sensor_is_where_the_drive_takes_the_drum() -> None:
+    config = config_with()
+    stage = SpeedStage(config, 10_000.0, ("none",), drives=True)
+    stage._orbit = None  # no LVDT pair: nothing to estimate from
+    ctx = _context(config, np.zeros((len(config.channels), 5)))
+    stage.process(ctx)
+    assert ctx.speed is not None and ctx.speed.source == "setpoint"
+    assert ctx.omega == pytest.approx(np.full(5, 300.0 * 2 * np.pi / 60))
+    assert ctx.quantities["speed_rpm"] == pytest.approx(np.full(5, 300.0))
+
+
+def test_alarms_report_the_crossing_and_a_trip_and_trip_again_while_critical() -> None:
+    def change(d: dict[str, Any]) -> None:
+        d["alarms"] = [{"name": "tub x", "quantity": "lvdt_x", "warning": 1.0, "critical": 2.0}]
+
+    config = config_with(change)
+    tripped = {"now": False}
+    stage = AlarmStage(config.alarms, lambda: tripped["now"])
+    ctx = _context(config, np.zeros((len(config.channels), 4)))
+    ctx.quantities["lvdt_x"] = np.array([0.5, 1.5, 2.5, 2.4])
+    reports = stage.process(ctx)
+    kinds = [type(r).__name__ for r in reports]
+    assert kinds == ["SessionEvent", "SessionEvent", "Trip"]
+    trip = reports[2]
+    assert isinstance(trip, Trip) and trip.sample_index == 2 and "CRITICAL" in trip.reason
+    assert all(isinstance(r, SessionEvent) and r.kind == "alarm" for r in reports[:2])
+    # Next block, still critical (hysteresis 0: 2.0 is still critical) and the interlock reset:
+    later = _context(config, np.zeros((len(config.channels), 2)), first=4)
+    later.quantities["lvdt_x"] = np.array([2.2, 2.3])
+    again = stage.process(later)
+    assert [type(r) for r in again] == [Trip] and "still CRITICAL" in again[0].reason
+    tripped["now"] = True
+    assert stage.process(later) == []  # tripped: no repeat
+
+
+def test_display_at_full_rate_keeps_every_fourteenth_sample_on_the_sample_grid() -> None:
+    config = config_with()
+    rate = 142_857.0
+    stage = DisplayStage(config, rate)
+    assert stage.every == 14 and stage.ring.rate == pytest.approx(rate / 14)
+    channels = len(config.channels)
+    for first in (0, 7143, 14286):  # blocks not a multiple of the stride long
+        volts = np.tile(np.arange(first, first + 7143, dtype=np.float64), (channels, 1))
+        ctx = _context(config, volts, first, rate)
+        ctx.units = volts  # the sample index as the value
+        from rig.speed_estimate import SpeedEstimate
+
+        ctx.speed = SpeedEstimate(np.zeros(7143), "setpoint", False)
+        stage.process(ctx)
+    times, rows = stage.ring.read()
+    indices = rows[0]
+    assert np.all(indices % 14 == 0) and np.all(np.diff(indices) == 14)
+    assert times == pytest.approx(indices / rate)
+
+
+def test_a_ring_read_that_overlaps_a_write_is_retried() -> None:
+    ring = RingBuffer(("a",), 8, 10.0)
+    ring.write(5, np.arange(5, dtype=np.float64)[None, :])
+    original = ring._data
+
+    class Interrupted:
+        """The first copy overlaps a write (the version moves), the second does not."""
+
+        calls = 0
+
+        def __getitem__(self, index: Any) -> Any:
+            Interrupted.calls += 1
+            if Interrupted.calls == 1:
+                ring._version += 2
+            return original[index]
+
+    ring._data = Interrupted()  # type: ignore[assignment]
+    times, rows = ring.read()
+    assert Interrupted.calls == 2
+    assert rows[0].tolist() == [0, 1, 2, 3, 4] and times.tolist() == [0.0, 0.1, 0.2, 0.3, 0.4]
+    ring._data = original
+    ring.write(11, np.arange(5, 11, dtype=np.float64)[None, :])  # wraps
+    times, rows = ring.read()
+    assert rows[0].tolist() == [3, 4, 5, 6, 7, 8, 9, 10]
