@@ -59,6 +59,31 @@ class RingBuffer:
         """One past the newest sample written (a reader can tell whether anything is new)."""
         return self._end
 
+    def read_since(self, index: int) -> tuple[int, FloatArray]:
+        """(first index, rows × samples) of the samples from ``index`` on, oldest first; from
+        the oldest sample held when ``index`` is older than that (the reader fell behind)."""
+        start = end = 0
+        data = np.zeros((len(self.names), 0))
+        for _ in range(_READ_ATTEMPTS):
+            version = self._version
+            if version % 2:
+                time.sleep(0)
+                continue
+            end, count = self._end, self._count
+            start = max(index, end - count)
+            n = max(0, end - start)
+            position = start % self.capacity
+            if n == 0:
+                data = np.zeros((len(self.names), 0))
+            elif position + n <= self.capacity:
+                data = self._data[:, position : position + n].copy()
+            else:
+                split = self.capacity - position
+                data = np.concatenate((self._data[:, position:], self._data[:, : n - split]), 1)
+            if self._version == version:
+                break
+        return (start if data.shape[1] else end), data
+
     def read(self) -> tuple[FloatArray, FloatArray]:
         """(times s, rows × samples), oldest first."""
         data = np.zeros((len(self.names), 0))

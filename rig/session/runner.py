@@ -206,6 +206,20 @@ class Session:
         at a higher one)."""
         return self.display_stage.ring
 
+    @display.setter
+    def display(self, ring: RingBuffer) -> None:
+        """A ring of the same names, capacity and rate (a window's own kind), before the start."""
+        if self._thread is not None:
+            raise RuntimeError("the display ring is replaced only before the run starts")
+        current = self.display_stage.ring
+        if (ring.names, ring.capacity, ring.rate) != (
+            current.names,
+            current.capacity,
+            current.rate,
+        ):
+            raise ValueError("a display ring must have the session's names, capacity and rate")
+        self.display_stage.ring = ring
+
     @property
     def figure_latencies_s(self) -> deque[float]:
         return self.compare.figure_latencies_s
