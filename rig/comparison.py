@@ -57,12 +57,11 @@ def _lags_deg(rows: FloatArray, phase: FloatArray, quarters: Sequence[float]) ->
     """Lag (deg, [0, 360)) of the once-per-rev component of each row behind cos(φ − quarter):
     the angle of Σ (v − v̄)·e^(−iφ), with cos φ and sin φ computed once for all rows."""
     centred = rows - rows.mean(axis=1, keepdims=True)
-    basis = np.empty((phase.size, 2))
-    np.cos(phase, out=basis[:, 0])
-    np.sin(phase, out=basis[:, 1])
-    projections = centred @ basis  # (rows, 2): Σ v cos φ, Σ v sin φ
+    # Σ v cos φ and Σ v sin φ per row, without a BLAS call (whose threads would spin).
+    cosines = np.einsum("ij,j->i", centred, np.cos(phase))
+    sines = np.einsum("ij,j->i", centred, np.sin(phase))
     out = []
-    for (real, sine), quarter in zip(projections, quarters, strict=True):
+    for real, sine, quarter in zip(cosines, sines, quarters, strict=True):
         if real == 0 and sine == 0:
             out.append(math.nan)
         else:
@@ -562,18 +561,20 @@ class _Smoother:
         self.width = width
         self._tail = np.zeros((rows, 0))
 
-    def __call__(self, data: FloatArray) -> FloatArray:
+    def __call__(self, data: FloatArray, picks: slice | None = None) -> FloatArray:
+        """The average at every sample of ``data``, or only at ``picks`` of it."""
         if self.width <= 1:
-            return data
+            return data if picks is None else data[:, picks]
         joined = np.concatenate([self._tail, data], axis=1)
         self._tail = joined[:, -(self.width - 1) :]
         csum = np.cumsum(joined, axis=1)
         csum = np.concatenate([np.zeros((joined.shape[0], 1)), csum], axis=1)
-        n = joined.shape[1]
-        counts = np.minimum(np.arange(1, n + 1), self.width)
-        ends = np.arange(1, n + 1)
-        out = (csum[:, ends] - csum[:, ends - counts]) / counts
-        return out[:, -data.shape[1] :]
+        offset = joined.shape[1] - data.shape[1]
+        ends = np.arange(offset + 1, joined.shape[1] + 1)
+        if picks is not None:
+            ends = ends[picks]
+        counts = np.minimum(ends, self.width)
+        return (csum[:, ends] - csum[:, ends - counts]) / counts
 
 
 # Row layout of the buffers a revolution is cut from.
@@ -583,7 +584,12 @@ _FIXED_ROWS = 10
 
 class Comparison:
     """Cuts the stream into revolutions and computes their figures (not thread-safe: the session
-    thread owns it; others read ``revolutions`` copies through the session's snapshot)."""
+    thread owns it; others read ``revolutions`` copies through the session's snapshot).
+
+    ``stride`` > 1 computes the figures from every ``stride``-th sample (on the acquisition's
+    sample grid) after the full-rate work that needs every sample (the 1 ms moving average, the
+    measured E_d's integral): at a card's full rate the revolution's figures then cost what they
+    cost at 10 kS/s, which resolves the orbit as well (sim.output_every_for)."""
 
     def __init__(
         self,
@@ -591,7 +597,11 @@ class Comparison:
         forces: Sequence[ForceChannel] = (),
         *,
         steady_window_s: float = 2.0,
+        stride: int = 1,
     ) -> None:
+        if stride < 1:
+            raise ValueError(f"stride must be >= 1, got {stride}")
+        self.stride = stride
         self.rate = float(sample_rate_hz)
         self.forces = tuple(forces)
         self.steady_window_s = steady_window_s
@@ -610,6 +620,7 @@ class Comparison:
             [self.forces[i].axis for i in self._damper_rows], dtype=np.float64
         ).reshape(-1, 2)
         self.revolutions = RevolutionLog(self.forces)
+        self._running: tuple[int, Summary | None] | None = None
         self.last_orbit: tuple[FloatArray, FloatArray] | None = None  # (2, 64) measured, model
         self.skipped_revolutions = 0
 
@@ -623,7 +634,8 @@ class Comparison:
         n = x.size
         if not self._damper_rows:
             return np.full(n, self._energy_measured)
-        u = self._damper_axes @ np.vstack([x, y])  # (dampers, n) piston positions
+        axes = self._damper_axes
+        u = axes[:, 0:1] * x + axes[:, 1:2] * y  # (dampers, n) piston positions
         f = forces[self._damper_rows]
         prev_u = self._last_u if self._last_u is not None else u[:, :1]
         prev_f = self._last_f if self._last_f is not None else f[:, :1]
@@ -651,35 +663,42 @@ class Comparison:
     ) -> list[RevolutionFigures]:
         """Add one block; return the revolutions it completed. ``forces_n`` and
         ``model_forces_n`` are (len(forces), n) in the order of ``forces``."""
-        n = phase_rad.size
+        n_samples = phase_rad.size
+        if n_samples == 0:
+            return []
+        stride = self.stride
+        start = (-first_index) % stride  # the first sample of the block on the stride's grid
+        picks = slice(start, None, stride)
+        smoothed = self._smooth(np.vstack([x_m, y_m, forces_n]), picks)
+        energy = self._measured_energy(x_m, y_m, forces_n)[picks]
+        n = len(range(start, n_samples, stride))
         if n == 0:
             return []
-        smoothed = self._smooth(np.vstack([x_m, y_m, forces_n]))
-        energy = self._measured_energy(x_m, y_m, forces_n)
+        first = first_index + start  # the acquisition index of the first column
         data = np.vstack(
             [
-                phase_rad,
-                omega_rad_s,
-                x_m,
-                y_m,
-                model_x_m,
-                model_y_m,
+                phase_rad[picks],
+                omega_rad_s[picks],
+                x_m[picks],
+                y_m[picks],
+                model_x_m[picks],
+                model_y_m[picks],
                 smoothed[0],
                 smoothed[1],
                 energy,
-                model_energy_j,
-                forces_n,
+                model_energy_j[picks],
+                forces_n[:, picks],
                 smoothed[2:],
-                model_forces_n,
+                model_forces_n[:, picks],
             ]
         )
-        k = np.floor(phase_rad / TWO_PI)
+        k = np.floor(data[_PHASE] / TWO_PI)
         # A phase alignment step may move φ back a little: a revolution is never counted twice.
         start_k = self._revolution_k if self._revolution_k is not None else int(k[0])
         k = np.maximum.accumulate(np.maximum(k, start_k))
         if self._revolution_k is None:
             self._revolution_k = int(k[0])
-            self._pending_start = first_index
+            self._pending_start = first
         boundaries = np.flatnonzero(np.diff(np.concatenate(([self._revolution_k], k))) > 0)
         done: list[RevolutionFigures] = []
         at = 0
@@ -687,20 +706,20 @@ class Comparison:
             if b > at:
                 self._pending.append(data[:, at:b])
                 self._pending_n += b - at
-            figures = self._close_revolution(first_index + b)
+            figures = self._close_revolution(first + b * stride)
             if figures is not None:
                 done.append(figures)
             self._revolution_k = int(k[b])
-            self._pending_start = first_index + b
+            self._pending_start = first + b * stride
             at = b
         if at < n:
             self._pending.append(data[:, at:])
             self._pending_n += n - at
-        if self._pending_n > MAX_REVOLUTION_S * self.rate:
+        if self._pending_n * stride > MAX_REVOLUTION_S * self.rate:
             # The drum is (nearly) stopped: no revolution to report; drop what piled up.
             self._pending.clear()
             self._pending_n = 0
-            self._pending_start = first_index + n
+            self._pending_start = first + n * stride
             self.skipped_revolutions += 1
         self.revolutions.extend(done)
         return done
@@ -713,7 +732,7 @@ class Comparison:
         self._pending_n = 0
         start_index = self._pending_start
         n = rev.shape[1]
-        if n < 8 or start_index + n != end_index:
+        if n < 8 or start_index + n * self.stride != end_index:
             return None
         number = int(self._revolution_k or 0)
         phase = rev[_PHASE]
@@ -761,7 +780,7 @@ class Comparison:
                 np.vstack([np.interp(grid, phase, xm), np.interp(grid, phase, ym)]),
                 np.vstack([np.interp(grid, phase, xs), np.interp(grid, phase, ys)]),
             )
-        duration = n / self.rate
+        duration = (end_index - start_index) / self.rate
         lag_xm, lag_xs, lag_ym, lag_ys = _lags_deg(
             np.vstack([xm, xs, ym, ys]), phase, (0.0, 0.0, math.pi / 2, math.pi / 2)
         )
@@ -796,8 +815,17 @@ class Comparison:
         return steady_stretches(self.revolutions)
 
     def running_summary(self) -> Summary | None:
-        """The current steady stretch's last window (None before the first revolution)."""
-        # Walk back from the latest revolution only: this runs once per block.
+        """The current steady stretch's last window (None before the first revolution); the
+        same object until a revolution is added (it is asked for once per block)."""
+        count = len(self.revolutions)
+        if self._running is not None and self._running[0] == count:
+            return self._running[1]
+        summary = self._running_summary()
+        self._running = (count, summary)
+        return summary
+
+    def _running_summary(self) -> Summary | None:
+        # Walk back from the latest revolution only.
         if not self.revolutions:
             return None
         revolutions = self.revolutions

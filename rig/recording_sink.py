@@ -39,6 +39,11 @@ class Sink(Protocol):
     @property
     def flushed_samples(self) -> int: ...
 
+    @property
+    def refused(self) -> tuple[int, int] | None:
+        """(first index, count) of the samples the last refused ``submit`` did not record."""
+        ...
+
     def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None: ...
 
     def event(self, sample_index: int, kind: str, message: str) -> None: ...
@@ -59,11 +64,23 @@ def _write(
 
 
 class ContinuousSink:
-    def __init__(self, path: Path, factory: WriterFactory, wait_s: float = 0.0) -> None:
+    """Every block into one recording. Consecutive blocks are handed to the writer together,
+    ``coalesce_samples`` at a time (0.2 s by default in the session): a write to the file costs
+    about as much per call as per sample at the card's full rate, so four 50 ms blocks in one
+    call cost a quarter. A block after a gap, ``flush_pending`` and ``close`` hand over what is
+    held at once; a refused hand-over's samples are in ``refused``."""
+
+    def __init__(
+        self, path: Path, factory: WriterFactory, wait_s: float = 0.0, coalesce_samples: int = 1
+    ) -> None:
         self._wait_s = wait_s
         self._writer = factory(path, 0)
         self._writer.start()
         self._paths = (path,)
+        self._coalesce = max(1, coalesce_samples)
+        self._held: list[tuple[Block, Mapping[str, FloatArray]]] = []
+        self._held_samples = 0
+        self.refused: tuple[int, int] | None = None  # (first index, count) of the last refusal
 
     @property
     def paths(self) -> tuple[Path, ...]:
@@ -74,7 +91,25 @@ class ContinuousSink:
         return self._writer.flushed_samples
 
     def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None:
-        _write(self._writer, block, sim, self._wait_s)
+        if self._held and block.first_index != self._held[-1][0].end_index:
+            self.flush_pending()
+        self._held.append((block, sim))
+        self._held_samples += block.n_samples
+        if self._held_samples >= self._coalesce:
+            self.flush_pending()
+
+    def flush_pending(self) -> None:
+        """Hand the blocks held to the writer (raises RecorderError; ``refused`` says which
+        samples were not recorded)."""
+        held, self._held, self._held_samples = self._held, [], 0
+        if not held:
+            return
+        block, sim = _joined(held)
+        try:
+            _write(self._writer, block, sim, self._wait_s)
+        except RecorderError:
+            self.refused = (block.first_index, block.n_samples)
+            raise
 
     def event(self, sample_index: int, kind: str, message: str) -> None:
         self._writer.add_event(sample_index, kind, message)
@@ -83,8 +118,27 @@ class ContinuousSink:
         self._writer.add_gap(first_index, count)
 
     def close(self) -> RecorderError | None:
+        try:
+            self.flush_pending()
+        except RecorderError as error:
+            if self._writer.error is None:
+                self._writer.close()
+                return error
         self._writer.close()
         return self._writer.error
+
+
+def _joined(
+    held: list[tuple[Block, Mapping[str, FloatArray]]],
+) -> tuple[Block, Mapping[str, FloatArray]]:
+    """Contiguous blocks (and their traces) as one."""
+    if len(held) == 1:
+        return held[0]
+    first = held[0][0]
+    volts = np.concatenate([b.volts for b, _ in held], axis=1)
+    names = held[0][1].keys()
+    sim = {name: np.concatenate([s[name] for _, s in held]) for name in names}
+    return Block(first.first_index, first.sample_rate_hz, first.channel_names, volts), sim
 
 
 class EventWindowSink:
@@ -109,6 +163,7 @@ class EventWindowSink:
         self._paths: list[Path] = []
         self._flushed_before = 0
         self._error: RecorderError | None = None
+        self.refused: tuple[int, int] | None = None
 
     @property
     def paths(self) -> tuple[Path, ...]:
@@ -137,7 +192,11 @@ class EventWindowSink:
         if self._writer is not None and block.first_index >= self._close_at:
             self._close_writer()
         if self._writer is not None:
-            _write(self._writer, block, sim, self._wait_s)
+            try:
+                _write(self._writer, block, sim, self._wait_s)
+            except RecorderError:
+                self.refused = (block.first_index, block.n_samples)
+                raise
             return
         self._buffer.append((block, sim))
         self._buffered += block.n_samples

@@ -156,7 +156,10 @@ class Trace:
     @property
     def piston_speeds_m_s(self) -> FloatArray:
         """(n_dampers, n) piston velocity along each damper's axis (extension positive)."""
-        return self.damper_axes @ self.states[:, 2:4].T
+        # Written out rather than a matrix product: a 2-term sum per damper needs no BLAS call
+        # (whose threads would spin on other cores for nothing).
+        axes = self.damper_axes
+        return axes[:, 0:1] * self.states[:, 2] + axes[:, 1:2] * self.states[:, 3]
 
     @property
     def damper_forces_n(self) -> FloatArray:
@@ -172,7 +175,8 @@ class Trace:
         """(2, n) spring tension (right, left) including the static preload the cells also read.
 
         Moving the tub toward a spring's anchor shortens the spring and lowers its tension."""
-        along = self.spring_axes @ self.states[:, 0:2].T
+        axes = self.spring_axes
+        along = axes[:, 0:1] * self.states[:, 0] + axes[:, 1:2] * self.states[:, 1]
         return self.params.spring_preload_n - self.params.spring_stiffness_n_m * along
 
 

@@ -21,6 +21,7 @@ from rig.commands.run_support import (
     add_config_argument,
     calibration_in_force,
     config_from_args,
+    next_steps,
     open_device,
     result_json,
     result_text,
@@ -178,6 +179,12 @@ def run(args: argparse.Namespace) -> int:
     note = drive_follows(
         profile, config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s, seconds
     )
+    header = (
+        f"hwm acquire: {source.description}, {config.sample_rate_hz:g} S/s × "
+        f"{len(config.channels)} channels, {seconds:g} s, profile: {profile.name}"
+    )
+    if not args.json:  # what is about to run, before it runs
+        print(header + (f"\n({note})" if note else ""), flush=True)
     session.start()
     interrupted = False
     try:
@@ -202,11 +209,11 @@ def run(args: argparse.Namespace) -> int:
             )
         )
     else:
-        header = (
-            f"hwm acquire: {source.description}, {config.sample_rate_hz:g} S/s × "
-            f"{len(config.channels)} channels, {seconds:g} s, profile: {profile.name}"
-        )
-        print(result_text(result, header + (f"\n({note})" if note else "")))
+        print(result_text(result))
+        steps = next_steps(result)
+        if steps:
+            print("")
+            print(steps)
     if result.error:  # also in a log that keeps only stderr: one line, the reason
         reason = " ".join(result.error.split())
         sys.stderr.write(f"hwm acquire: RUN FAILED: {reason} (the rig was put in its safe state)\n")

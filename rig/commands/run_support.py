@@ -14,6 +14,7 @@ from typing import Any
 from daq import BlockSource, Clock, DaqError, RigOutputs, open_card
 from rig.calibration import Calibration, CalibrationError, CalibrationHistory
 from rig.cli_support import CommandError
+from rig.commands import command_named
 from rig.config import ConfigError, RigConfig, load_config, simulated_rig
 from rig.session import RunResult, Session, Snapshot
 
@@ -252,6 +253,7 @@ def result_json(
         "amplitudes": amplitudes,
         "summary": s.as_dict() if s is not None else None,
         "holds": [h.as_dict() for h in result.holds],
+        "alarms": [{"name": a.name, "raised": a.raised, "worst": a.worst} for a in result.alarms],
         "run_up": [point.as_dict() for point in result.run_up],
         "interlock": interlock_json(result),
         "recordings": list(result.recordings),
@@ -263,8 +265,24 @@ def result_json(
     return out
 
 
-def result_text(result: RunResult, header: str) -> str:
-    lines = [header]
+def next_steps(result: RunResult) -> str:
+    """What to do with the recording next (empty without one)."""
+    if not result.recordings:
+        return ""
+    path = result.recordings[0]
+    quoted = f'"{path}"' if " " in path else path
+    more = f" (and {len(result.recordings) - 1} more windows)" if len(result.recordings) > 1 else ""
+    steps = [f"hwm info {quoted}", f"hwm plot {quoted}"]
+    if command_named("gui") is not None:
+        steps.append(f"hwm gui --replay {quoted}")
+    steps.append(f"hwm replay {quoted}")
+    return "next: " + "  ·  ".join(steps) + more
+
+
+def result_text(result: RunResult, header: str = "") -> str:
+    """The result as text; ``header`` first when given (``hwm acquire`` prints its own before
+    the run)."""
+    lines = [header] if header else []
     tripped = trip_line(result)
     if result.stopped:
         lines.append(f"run {result.stopped}")
@@ -276,9 +294,12 @@ def result_text(result: RunResult, header: str) -> str:
     )
     for path in result.recordings:
         lines.append(f"recording: {path}")
-    alarms = [e for e in result.events if e.kind in ("alarm", "interlock")]
-    if alarms:
-        lines.append(f"alarms and trips: {len(alarms)} (last: {alarms[-1].message})")
+    if result.alarms:
+        counts = ", ".join(
+            f"{a.name} {a.raised}× (worst {a.worst.upper() if a.worst == 'critical' else a.worst})"
+            for a in result.alarms
+        )
+        lines.append(f"alarms: {counts}")
     summary = result.summary
     for number, hold in enumerate(result.holds, 1):
         lines.append("")

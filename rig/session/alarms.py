@@ -11,10 +11,20 @@ as this stage returns, before the block is recorded or compared.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from rig.alarms import AlarmMonitor, Level
 from rig.config import AlarmConfig
 from rig.session.context import BlockContext, Quantity, Report, SessionEvent, Trip
+
+
+@dataclass(frozen=True, slots=True)
+class AlarmCount:
+    """One alarm over a run: how often it rose (to warning or critical), the worst level."""
+
+    name: str
+    raised: int
+    worst: str  # "warning" or "critical"
 
 
 class AlarmStage:
@@ -25,6 +35,17 @@ class AlarmStage:
         self.monitor = AlarmMonitor(rules)
         self._tripped = tripped  # the interlock's state (a reset re-arms the trip)
         self.transitions = 0
+        # Per rule: how often it rose to a warning or critical level, and the worst it reached.
+        self._raised = {rule.config.name: 0 for rule in self.monitor.rules}
+        self._worst = {rule.config.name: Level.NORMAL for rule in self.monitor.rules}
+
+    def summary(self) -> tuple[AlarmCount, ...]:
+        """Every rule that left its normal level: how often it rose, the worst level reached."""
+        return tuple(
+            AlarmCount(name, self._raised[name], self._worst[name].name.lower())
+            for name in self._raised
+            if self._raised[name]
+        )
 
     def process(self, block: BlockContext) -> Sequence[Report]:
         if not self.monitor.rules:
@@ -38,6 +59,9 @@ class AlarmStage:
         reports: list[Report] = []
         for t in self.monitor.evaluate(quantities, block.first_index, block.end_index):
             self.transitions += 1
+            if t.level > t.previous:
+                self._raised[t.alarm] += 1
+                self._worst[t.alarm] = max(self._worst[t.alarm], t.level)
             reports.append(SessionEvent(t.sample_index, "alarm", t.message))
             if t.level == Level.CRITICAL:
                 reports.append(Trip(t.sample_index, t.message))

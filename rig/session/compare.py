@@ -12,6 +12,7 @@ import numpy as np
 from rig.comparison import Comparison, ForceChannel
 from rig.config import RigConfig
 from rig.session.context import BlockContext, FloatArray, Report
+from sim import output_every_for
 
 
 def force_channels(config: RigConfig) -> tuple[list[ForceChannel], list[int]]:
@@ -41,8 +42,12 @@ class CompareStage:
         now: Callable[[], float],
     ) -> None:
         channels, rows = force_channels(config)
+        # At a card rate above 20 kS/s the figures come from every k-th sample (>= 10 kS/s).
         self.comparison = Comparison(
-            sample_rate_hz, channels, steady_window_s=config.session.steady_window_s
+            sample_rate_hz,
+            channels,
+            steady_window_s=config.session.steady_window_s,
+            stride=output_every_for(sample_rate_hz),
         )
         self._names = [f.name for f in channels]
         self._rows = rows

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rig.comparison import Hold, RevolutionFigures, RunUpPoint, Summary
+from rig.session.alarms import AlarmCount
 from rig.session.context import ControlMode, SessionEvent, State
 
 
@@ -77,6 +78,8 @@ class RunResult:
     stopped: str = ""
     holds: tuple[Hold, ...] = ()
     run_up: tuple[RunUpPoint, ...] = ()
+    # Every alarm that left its normal level: how often it rose, the worst level it reached.
+    alarms: tuple[AlarmCount, ...] = ()
 
     @property
     def ok(self) -> bool:

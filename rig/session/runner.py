@@ -395,9 +395,11 @@ class Session:
             try:
                 reports = stage.process(context)
             except RecorderError:
-                if stage is self.record:  # the refused block is a recorded loss
-                    self._lost += n
-                    self._gaps.append((first, n))
+                if stage is self.record and self.record.refused:
+                    # The refused samples (the blocks handed over together) are a recorded loss.
+                    refused_first, count = self.record.refused[-1]
+                    self._lost += count
+                    self._gaps.append((refused_first, count))
                 raise
             self._reports(reports)
             if stage is self.record:
@@ -518,6 +520,7 @@ class Session:
             stopped=stopped,
             holds=holds,
             run_up=curve,
+            alarms=self.alarm_stage.summary(),
         )
         self._done.set()
 

@@ -64,5 +64,5 @@ def test_every_flush_leaves_the_model_traces_as_long_as_the_channels(
     session, _, _ = sim_session(config_with(change), 4.0, tmp_path / "f.h5", writer_factory=factory)
     ref.append(session)
     assert session.run().ok
-    assert len(flushes) > 10
+    assert len(flushes) >= 8
     assert all(channels == traces for channels, traces in flushes), flushes
