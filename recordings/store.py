@@ -11,7 +11,7 @@ import contextlib
 import json
 import os
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from datetime import datetime
 from pathlib import Path
 
@@ -296,7 +296,9 @@ class RecordingStore:
             scratch = _scratch_fd()
             os.dup2(scratch, fd)
             os.close(scratch)
-        with contextlib.suppress(BaseException):
+        # A process file-size limit (RLIMIT_FSIZE) bounds the scratch file too, and the last
+        # writes land past it: lift the soft limit to the hard one for the close only.
+        with _file_size_limit_lifted(), contextlib.suppress(BaseException):
             self.close()
 
     def close(self) -> None:
@@ -308,6 +310,27 @@ class RecordingStore:
         for name in ("_event_index", "_event_kind", "_event_message", "_gap_first", "_gap_count"):
             self.__dict__.pop(name, None)
         self._file.close()
+
+
+@contextlib.contextmanager
+def _file_size_limit_lifted() -> Iterator[None]:
+    try:
+        import resource
+    except ImportError:  # Windows: no such limit
+        yield
+        return
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    lifted = False
+    if soft != hard:
+        with contextlib.suppress(ValueError, OSError):
+            resource.setrlimit(resource.RLIMIT_FSIZE, (hard, hard))
+            lifted = True
+    try:
+        yield
+    finally:
+        if lifted:
+            with contextlib.suppress(ValueError, OSError):
+                resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
 
 
 def _scratch_fd() -> int:
