@@ -8,13 +8,14 @@ hue (``rig.plot_style``); axes in mm, N, rpm, s.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+from rig.output_files import output_path
 from rig.plot_style import (
     SIMULATED_COLOUR,
     SIMULATED_LABEL,
@@ -491,9 +492,13 @@ FIGURES: tuple[tuple[str, Callable[[ReplayedRun], Figure | None], str], ...] = (
 )
 
 
-def write_figures(run: ReplayedRun, out_dir: Path, stem: str) -> tuple[list[Path], list[str]]:
+def write_figures(
+    run: ReplayedRun, out_dir: Path, stem: str, reads: Sequence[Path] = ()
+) -> tuple[list[Path], list[str]]:
     """Every figure as ``<stem>-<name>.png`` in ``out_dir``; (paths written, notes on the ones
-    that could not be drawn)."""
+    that could not be drawn). Written through the shared output opener: never onto ``reads``
+    (the recording plotted) or any recording, each figure whole or not at all. Raises
+    OutputFileError."""
     written: list[Path] = []
     notes: list[str] = []
     for name, make, why_not in FIGURES:
@@ -502,7 +507,8 @@ def write_figures(run: ReplayedRun, out_dir: Path, stem: str) -> tuple[list[Path
             notes.append(why_not)
             continue
         path = out_dir / f"{stem}-{name}.png"
-        fig.savefig(path)
+        with output_path(path, reads=reads, force=True) as part:
+            fig.savefig(part, format="png")
         written.append(path)
     return written, notes
 

@@ -10,6 +10,7 @@ from typing import Any
 
 from rig.cli_support import CommandError, print_json
 from rig.config import ConfigError
+from rig.output_files import OutputFileError
 from rig.replay import CALIBRATION_CHOICES, ReplayError
 
 
@@ -90,7 +91,10 @@ def run(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise CommandError(f"--out {out}: cannot create the folder ({error.strerror})") from None
-    paths, notes = write_figures(run_data, out, Path(args.file).stem)
+    try:
+        paths, notes = write_figures(run_data, out, Path(args.file).stem, reads=[Path(args.file)])
+    except OutputFileError as error:
+        raise CommandError(str(error)) from None
     if args.json:
         print_json(
             {

@@ -138,3 +138,15 @@ def test_a_missing_file_and_an_out_that_is_a_file_are_refused(
     blocker.write_text("x")
     assert main(["plot", str(tmp_path / "nothing.h5"), "--out", str(blocker)]) == 2
     assert "not a folder" in capsys.readouterr().err
+
+
+def test_a_figure_never_overwrites_a_recording(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A recording that happens to bear a figure's name is left as it is: one line, exit 2.
+    victim = tmp_path / f"{recording.stem}-time.png"
+    victim.write_bytes(recording.read_bytes())
+    assert main(["plot", str(recording), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a recording is never overwritten" in err
+    assert victim.read_bytes() == recording.read_bytes()
