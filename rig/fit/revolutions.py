@@ -13,23 +13,29 @@ forward orbit, A_x + i A_y (the tub's whirl with the unbalance): what remains, e
 amplitude and its phase relative to that orbit, does not depend on where φ started, and the
 measured and model revolutions compare without a phase to guess.
 
-A hold is a stretch of consecutive revolutions within ``tolerance`` of the stretch's median speed
-(the live comparison's steady-speed tolerance, docs/session.md); its first ``settle_s`` are left
-out (the free vibration the ramp excited), and what remains must last ``min_hold_s``.
+A hold is one of the live comparison's steady holds (``rig.comparison.find_holds``, the same
+rule as the session's per-hold comparison, docs/session.md) at ``min_hold_rpm`` or faster; its
+first ``settle_s`` are left out (the free vibration the ramp excited), and what remains must last
+``min_hold_s``.
 The spin-up is the rising revolutions above ``spin_up_min_rpm`` outside the holds, in bins of
 ``spin_up_bin_revolutions``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from rig.comparison import STEADY_SPEED_TOLERANCE
+from rig.comparison import (
+    RevolutionFigures,
+    find_holds,
+    steady_stretches,
+)
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
@@ -42,7 +48,6 @@ RPM_PER_RAD_S = 60.0 / TWO_PI
 class SegmentRules:
     """How holds and the spin-up are found (see the module doc)."""
 
-    tolerance: float = STEADY_SPEED_TOLERANCE
     settle_s: float = 2.0
     min_hold_s: float = 1.0
     min_hold_rpm: float = 200.0
@@ -176,63 +181,105 @@ def orbit_frame(amplitudes: ComplexArray, x_row: int, y_row: int) -> ComplexArra
     return np.asarray(amplitudes * turn[None, :], dtype=np.complex128)
 
 
+def _as_revolution_figures(revolutions: Revolutions) -> list[RevolutionFigures]:
+    """The revolutions as the live comparison's revolution records (speed and time only), so
+    the holds are found by the comparison's own rule."""
+    b = revolutions.bounds
+    times = revolutions.times_s
+    blank: dict[str, Any] = dict.fromkeys(_FIGURE_FIELDS, math.nan)
+    return [
+        RevolutionFigures(
+            number=r,
+            start_index=int(b[r]),
+            end_index=int(b[r + 1]),
+            end_time_s=float(times[b[r + 1]]),
+            duration_s=float(times[b[r + 1]] - times[b[r]]),
+            speed_rpm=float(revolutions.rpm[r]),
+            **blank,
+        )
+        for r in range(revolutions.count)
+    ]
+
+
+_FIGURE_FIELDS = tuple(
+    f.name
+    for f in dataclasses.fields(RevolutionFigures)
+    if f.name
+    not in ("number", "start_index", "end_index", "end_time_s", "duration_s", "speed_rpm", "forces")
+)
+
+
 def find_segments(
     revolutions: Revolutions, rules: SegmentRules
 ) -> tuple[list[Segment], list[SkippedStretch]]:
-    """The holds and spin-up bins of one recording, and the steady stretches left out."""
+    """The holds and spin-up bins of one recording, and the steady stretches left out.
+
+    The holds are the live comparison's (``rig.comparison.find_holds``: consecutive revolutions
+    within its steady-speed tolerance, a stray revolution or two not ending one, no slow ramp)
+    lasting ``settle_s + min_hold_s`` at ``min_hold_rpm`` or faster; each is used from
+    ``settle_s`` after its start."""
     rpm = revolutions.rpm
     segments: list[Segment] = []
     skipped: list[SkippedStretch] = []
     in_hold = np.zeros(rpm.size, dtype=bool)
-    first = 0
-    while first < rpm.size:
-        last = first
-        while last + 1 < rpm.size:
-            median = float(np.median(rpm[first : last + 2]))
-            if abs(rpm[last + 1] - median) > rules.tolerance * median:
-                break
-            last += 1
-        start_s = float(revolutions.start_s[first])
-        end_s = float(revolutions.end_s[last])
-        speed = float(np.median(rpm[first : last + 1]))
+    records = _as_revolution_figures(revolutions)
+    starts = revolutions.start_s
+    ends = np.array([r.end_time_s for r in records])
+    needed = rules.settle_s + rules.min_hold_s
+
+    def span(start_s: float, end_s: float) -> tuple[int, int]:
+        first = int(np.searchsorted(starts, start_s - 1e-9))
+        last = int(np.searchsorted(ends, end_s + 1e-9, side="right")) - 1
+        return first, last
+
+    for hold in find_holds(records, needed):
+        first, last = span(hold.start_time_s, hold.end_time_s)
+        if last < first:
+            continue
+        in_hold[first : last + 1] = True
+        if hold.speed_rpm < rules.min_hold_rpm:
+            skipped.append(
+                SkippedStretch(
+                    hold.start_time_s,
+                    hold.end_time_s,
+                    hold.speed_rpm,
+                    f"at {hold.speed_rpm:.0f} rpm, below the {rules.min_hold_rpm:g} rpm a hold "
+                    "needs (the dampers hold the tub: little once-per-revolution motion)",
+                )
+            )
+            continue
+        begin = int(np.searchsorted(starts, hold.start_time_s + rules.settle_s - 1e-9))
+        begin = min(max(begin, first), last)
+        segments.append(
+            Segment(
+                "hold",
+                begin,
+                last,
+                float(starts[begin]),
+                float(revolutions.end_s[last]),
+                float(np.median(rpm[begin : last + 1])),
+            )
+        )
+    for stretch in steady_stretches(records):
+        first, last = stretch[0].number, stretch[-1].number
+        start_s = float(starts[first])
+        end_s = float(ends[last])
         length = end_s - start_s
-        if speed >= rules.min_hold_rpm and length >= rules.settle_s + rules.min_hold_s:
-            begin = int(np.searchsorted(revolutions.start_s, start_s + rules.settle_s))
-            begin = min(max(begin, first), last)
-            in_hold[first : last + 1] = True
-            segments.append(
-                Segment(
-                    "hold",
-                    begin,
-                    last,
-                    float(revolutions.start_s[begin]),
-                    end_s,
-                    float(np.median(rpm[begin : last + 1])),
-                )
+        if in_hold[first : last + 1].any() or length < 1.0:
+            continue
+        in_hold[first : last + 1] = True
+        speed = float(np.median(rpm[first : last + 1]))
+        if speed >= rules.min_hold_rpm:
+            reason = (
+                f"steady for {length:.1f} s only; a hold needs {rules.settle_s:g} s to "
+                f"settle and {rules.min_hold_s:g} s to compare"
             )
-        elif length >= 1.0 and speed >= rules.min_hold_rpm:
-            in_hold[first : last + 1] = True
-            skipped.append(
-                SkippedStretch(
-                    start_s,
-                    end_s,
-                    speed,
-                    f"steady for {length:.1f} s only; a hold needs {rules.settle_s:g} s to "
-                    f"settle and {rules.min_hold_s:g} s to compare",
-                )
+        else:
+            reason = (
+                f"at {speed:.0f} rpm, below the {rules.min_hold_rpm:g} rpm a hold needs (the "
+                "dampers hold the tub: little once-per-revolution motion)"
             )
-        elif length >= 1.0:
-            in_hold[first : last + 1] = True
-            skipped.append(
-                SkippedStretch(
-                    start_s,
-                    end_s,
-                    speed,
-                    f"at {speed:.0f} rpm, below the {rules.min_hold_rpm:g} rpm a hold needs "
-                    "(the dampers hold the tub: little once-per-revolution motion)",
-                )
-            )
-        first = last + 1
+        skipped.append(SkippedStretch(start_s, end_s, speed, reason))
     if rules.spin_up and rpm.size > 1:
         rising = np.zeros(rpm.size, dtype=bool)
         rising[1:] = rpm[1:] > rpm[:-1]

@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
+from rig.comparison import STEADY_SPEED_TOLERANCE
 from rig.fit.data import FitInputError, FitRecording
 from rig.fit.parameters import (
     DEFAULT_PARAMETERS,
@@ -308,7 +309,7 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
             + (
                 f" ({why})"
                 if why
-                else f" (the speed never stays within {options.rules.tolerance * 100:g} % for "
+                else f" (the speed never stays within {STEADY_SPEED_TOLERANCE * 100:g} % for "
                 f"{options.rules.settle_s + options.rules.min_hold_s:g} s at "
                 f"{options.rules.min_hold_rpm:g} rpm or more)"
             )
