@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import Any
 
@@ -184,3 +185,27 @@ def test_a_note_when_the_profile_ramps_faster_than_the_drive() -> None:
     assert drive_follows(washing_spin_up(), 150.0, 300.0) == ""
     note = drive_follows(for_run_length(600.0, 5.0), 150.0, 300.0)
     assert note.endswith("600 rpm is reached at 4.0 s, not 2 s")
+
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "profiles"
+
+
+@pytest.mark.parametrize(
+    ("name", "duration_s", "top_rpm", "holds"),
+    [
+        ("washing-cycle.toml", 58.0, 800.0, {90.0: 7.0, 400.0: 12.0, 800.0: 16.0}),
+        ("run-up-in-steps.csv", 48.0, 800.0, {200.0: 8.0, 400.0: 8.0, 600.0: 8.0, 800.0: 8.0}),
+        ("spin-down.toml", 50.0, 1000.0, {1000.0: 10.0}),
+    ],
+)
+def test_the_example_profiles_load_as_documented(
+    name: str, duration_s: float, top_rpm: float, holds: dict[float, float]
+) -> None:
+    profile = load_profile_file(EXAMPLES / name)
+    assert profile.duration_s == duration_s and profile.max_rpm == top_rpm
+    points = list(zip(profile.times_s, profile.rpm, strict=True))
+    for rpm, seconds in holds.items():
+        held = [t1 - t0 for (t0, r0), (t1, r1) in itertools.pairwise(points) if r0 == r1 == rpm]
+        assert held == [seconds], (name, rpm)
+    assert profile.rpm[-1] == 0.0  # every example ends at rest
+    assert drive_follows(profile, 150.0, 300.0) == ""  # within the default drive's ramps
