@@ -24,6 +24,9 @@ class CalibrationInfo:
     date: str = ""
     sensor_model: str = ""
     serial: str = ""
+    # How it was made ("datasheet", "tare", "two-point", "manual"); "" in files older than this
+    # attribute, where ``date`` may hold the method instead of a date.
+    method: str = ""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.scale) and self.scale != 0.0):

@@ -322,6 +322,7 @@ class Recording(RecordingBase):
                 offset=float(a.get("calibration_offset", 0.0)),
                 units=_text(a.get("calibration_units", "V")),
                 date=_text(a.get("calibration_date", "")),
+                method=_text(a.get("calibration_method", "")),
                 sensor_model=_text(a.get("sensor_model", "")),
                 serial=_text(a.get("sensor_serial", "")),
             ),

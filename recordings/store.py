@@ -112,6 +112,7 @@ class RecordingStore:
             ds.attrs["calibration_offset"] = float(cal.offset)
             ds.attrs["calibration_units"] = cal.units
             ds.attrs["calibration_date"] = cal.date
+            ds.attrs["calibration_method"] = cal.method
             ds.attrs["sensor_model"] = cal.sensor_model
             ds.attrs["sensor_serial"] = cal.serial
             self._channel_ds.append(ds)

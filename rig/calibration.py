@@ -36,6 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from daq import BlockSource
+from recordings import CalibrationInfo
 from rig.config import RigConfig
 
 FloatArray = npt.NDArray[np.float64]
@@ -92,6 +93,38 @@ class ChannelCalibration:
     def as_record(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def info(self) -> CalibrationInfo:
+        """What a recording stores of it (``recordings`` cannot import this layer)."""
+        return CalibrationInfo(
+            scale=self.scale,
+            offset=self.offset_v,
+            units=self.units,
+            date=self.date,
+            sensor_model=self.sensor_model,
+            serial=self.serial,
+            method=self.method,
+        )
+
+    @classmethod
+    def from_info(cls, channel: str, info: CalibrationInfo, note: str = "") -> ChannelCalibration:
+        """A recording's stored calibration. Files written before the method was stored may
+        hold it in the date ("datasheet" where no date was known); an unknown method reads as
+        "manual"."""
+        method, date = info.method, info.date
+        if not method and date in METHODS:
+            method, date = date, ""
+        return cls(
+            channel=channel,
+            scale=info.scale,
+            offset_v=info.offset,
+            units=info.units,
+            method=method if method in METHODS else "manual",
+            date=date,
+            sensor_model=info.sensor_model,
+            serial=info.serial,
+            note=note,
+        )
+
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> ChannelCalibration:
         known = {f.name for f in dataclasses.fields(cls)}
@@ -143,8 +176,16 @@ class Calibration:
             )
         return Calibration(tuple(by_name.get(c.channel, c) for c in self.channels))
 
-    def as_records(self) -> list[dict[str, Any]]:
-        return [c.as_record() for c in self.channels]
+
+def rest_loads(config: RigConfig, channels: Iterable[str]) -> dict[str, float]:
+    """What each channel really carries with the rig at rest, in its units, from the model: a
+    spring cell its spring's static tension (the pair carries the tub's weight:
+    M·g / (2 cos θs), about 162 N on the paper's rig), everything else 0 (a damper carries no
+    static load, an LVDT reads the rest position as its zero)."""
+    preload = config.model.spring_preload_n
+    return {
+        name: preload if config.channel(name).sensor == "spring_cell" else 0.0 for name in channels
+    }
 
 
 def tare(
@@ -157,7 +198,8 @@ def tare(
 ) -> list[ChannelCalibration]:
     """New zeros for the given channels from their readings at rest, averaged; the scale stays.
 
-    ``rest_loads`` (units) is what a channel really carries at rest (default 0)."""
+    ``rest_loads`` (units) is what a channel really carries at rest (default 0; see
+    ``rest_loads()``): the zero is set so that the channel reads that load at rest."""
     loads = rest_loads or {}
     out: list[ChannelCalibration] = []
     for name, volts in volts_by_channel.items():
@@ -166,7 +208,11 @@ def tare(
         if values.size == 0 or not np.all(np.isfinite(values)):
             raise CalibrationError(f"tare of {name!r}: no finite readings to average")
         mean = float(values.mean())
-        offset = mean - float(loads.get(name, 0.0)) / current.scale
+        load = float(loads.get(name, 0.0))
+        if not math.isfinite(load):
+            raise CalibrationError(f"tare of {name!r}: the load at rest {load!r} is not finite")
+        offset = mean - load / current.scale
+        reads = f", set to read {load:.6g} {current.units}" if load else ""
         out.append(
             dataclasses.replace(
                 current,
@@ -175,7 +221,10 @@ def tare(
                 date=_now(),
                 device=device,
                 note=note
-                or f"mean of {values.size} samples at rest, sd {float(values.std()):.3g} V",
+                or (
+                    f"mean of {values.size} samples at rest {mean:+.6g} V, sd "
+                    f"{float(values.std()):.3g} V{reads}"
+                ),
             )
         )
     return out

@@ -71,12 +71,11 @@ def _lags_deg(rows: FloatArray, phase: FloatArray, quarters: Sequence[float]) ->
 
 @dataclass(frozen=True, slots=True)
 class ForceChannel:
-    """A load cell and the model force it is compared with (row of the model's springs or
-    dampers); ``axis`` is the damper's axis (for the measured E_d), None for a spring."""
+    """A load cell and the kind of model force it is compared with; ``axis`` is the damper's
+    axis (for the measured E_d), None for a spring."""
 
     name: str
     kind: Literal["spring", "damper"]
-    model_index: int
     axis: tuple[float, float] | None = None
 
 

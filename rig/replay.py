@@ -74,19 +74,8 @@ def _recording_calibration(
                 f"channel {channel.name!r} is stored in {info.calibration.units!r}, the rig file "
                 f"has {channel.units!r}"
             )
-        cal = info.calibration
         entries.append(
-            ChannelCalibration(
-                channel=channel.name,
-                scale=cal.scale,
-                offset_v=cal.offset,
-                units=cal.units,
-                method="manual",
-                date=cal.date,
-                sensor_model=cal.sensor_model,
-                serial=cal.serial,
-                note="from the recording",
-            )
+            ChannelCalibration.from_info(channel.name, info.calibration, "from the recording")
         )
     return Calibration(tuple(entries)), ""
 

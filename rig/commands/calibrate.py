@@ -12,6 +12,7 @@ from rig.calibration import (
     ChannelCalibration,
     applies_to,
     read_at_rest,
+    rest_loads,
     tare,
     two_point,
 )
@@ -97,7 +98,14 @@ def register(subparsers: Any) -> None:
     history.add_argument("--json", action="store_true")
     history.set_defaults(handler=run_history)
 
-    t = sub.add_parser("tare", help="zero the load cells at rest (drive disabled), averaged")
+    t = sub.add_parser(
+        "tare",
+        help="set the load cells' zeros at rest (drive disabled), averaged",
+        description="Read the channels with the drum at rest and set each one's zero so that it "
+        "reads what it really carries at rest: a damper cell 0, a spring cell the model's static "
+        "load (its share of the tub's weight, about 162 N on the paper's rig), an LVDT 0. The "
+        "scale is kept.",
+    )
     _common(t)
     _device_args(t)
     t.add_argument(
@@ -109,7 +117,8 @@ def register(subparsers: Any) -> None:
         action="append",
         default=[],
         metavar="NAME=LOAD",
-        help="what a channel really carries at rest, in its units (default 0)",
+        help="what a channel really carries at rest, in its units (default: a spring cell the "
+        "model's static load, every other channel 0); repeat per channel",
     )
     t.set_defaults(handler=run_tare)
 
@@ -230,21 +239,41 @@ def _read(config: RigConfig, args: argparse.Namespace, channels: list[str]) -> d
 def run_tare(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     channels = _channels(config, args.channels, default_cells=True)
-    rest = dict(args.rest_load)
-    unknown = [n for n in rest if n not in channels]
+    given = dict(args.rest_load)
+    unknown = [n for n in given if n not in channels]
     if unknown:
-        raise CommandError(f"--rest-load {unknown[0]}: not one of the tared channels {channels}")
+        raise CommandError(
+            f"--rest-load {unknown[0]}: not one of the tared channels ({', '.join(channels)})"
+        )
+    loads = {**rest_loads(config, channels), **given}
     calibration = _in_force(config, args, args.device)
     volts = _read(config, args, channels)
     try:
-        entries = tare(calibration, volts, rest_loads=rest, device=args.device)
+        entries = tare(calibration, volts, rest_loads=loads, device=args.device)
         history_for(config, args).append(entries)
     except CalibrationError as error:
         raise CommandError(str(error)) from None
     count = f"{len(entries)} channel" + ("" if len(entries) == 1 else "s")
     print(f"tared {count} on {args.device}; history: {history_for(config, args).path}")
+    for name in channels:
+        print(f"  {name:14} reads {_rest_text(config, name, loads[name], name in given)}")
     _print_entries(entries, False)
     return 0
+
+
+def _rest_text(config: RigConfig, name: str, load: float, given: bool) -> str:
+    """What the channel is set to read at rest, and where that figure comes from."""
+    units = config.channel(name).units
+    if given:
+        return f"{load:.6g} {units} at rest (--rest-load)"
+    if config.channel(name).sensor == "spring_cell":
+        m = config.model
+        return (
+            f"{load:.1f} {units} at rest: the model's static spring load M·g / (2 cos θs) = "
+            f"{m.tub_mass_kg:g} kg × {m.gravity_m_s2:g} m/s² / (2 cos {m.spring_angle_deg:g}°) "
+            f"(--rest-load {name}=LOAD for another)"
+        )
+    return f"0 {units} at rest"
 
 
 def run_measure(args: argparse.Namespace) -> int:

@@ -4,7 +4,6 @@ calibration as a user error (exit 2) when they are wrong, opening a card, and re
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -178,10 +177,6 @@ def progress_line(snap: Snapshot, expected: int | None, rate: float, label: str)
     if snap.samples_lost:
         parts.append(f"lost {snap.samples_lost}")
     return "  ".join(parts)
-
-
-def _finite(value: float) -> float | None:
-    return value if math.isfinite(value) else None
 
 
 def trip_line(result: RunResult) -> str:

@@ -22,10 +22,10 @@ def force_channels(config: RigConfig) -> tuple[list[ForceChannel], list[int]]:
     rows: list[int] = []
     for i, c in enumerate(config.channels):
         if c.sensor == "spring_cell" and c.spring is not None:
-            channels.append(ForceChannel(c.name, "spring", 0 if c.spring == "right" else 1))
+            channels.append(ForceChannel(c.name, "spring"))
             rows.append(i)
         elif c.sensor == "damper_cell" and c.damper is not None:
-            channels.append(ForceChannel(c.name, "damper", c.damper, dampers[c.damper].axis))
+            channels.append(ForceChannel(c.name, "damper", dampers[c.damper].axis))
             rows.append(i)
     return channels, rows
 

@@ -19,7 +19,6 @@ from typing import Literal
 
 from daq import BlockSource
 from recordings import (
-    CalibrationInfo,
     ChannelInfo,
     RecorderError,
     RecordingMetadata,
@@ -67,14 +66,7 @@ def channel_infos(
                 physical_channel=c.physical_channel,
                 units="V",
                 range_v=c.range_v,
-                calibration=CalibrationInfo(
-                    scale=cal.scale,
-                    offset=cal.offset_v,
-                    units=cal.units,
-                    date=cal.date or cal.method,
-                    sensor_model=cal.sensor_model,
-                    serial=cal.serial,
-                ),
+                calibration=cal.info(),
             )
         )
     return infos

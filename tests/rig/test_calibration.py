@@ -16,6 +16,7 @@ from rig.calibration import (
     CalibrationHistory,
     ChannelCalibration,
     read_at_rest,
+    rest_loads,
     tare,
     two_point,
 )
@@ -137,3 +138,44 @@ def test_tare_and_two_point_record_the_card() -> None:
     assert entries[0].device == "Dev1" and entries[0].as_record()["device"] == "Dev1"
     entry = two_point(base, "damper_l1", [(0.0, 0.0), (100.0, 2.0)], device="sim")
     assert entry.device == "sim"
+
+
+# The paper's rig: the springs pair carries the 32.5 kg tub at 10° from vertical.
+SPRING_LOAD_N = 32.5 * 9.80665 / (2 * np.cos(np.radians(10.0)))  # 161.82 N
+
+
+def test_at_rest_a_spring_cell_carries_its_share_of_the_tub_and_a_damper_nothing() -> None:
+    config = load_config()
+    loads = rest_loads(config, config.channel_names)
+    assert loads["spring_right"] == pytest.approx(SPRING_LOAD_N, rel=1e-12)
+    assert loads["spring_left"] == pytest.approx(SPRING_LOAD_N, rel=1e-12)
+    assert pytest.approx(161.8, abs=0.05) == SPRING_LOAD_N
+    assert {loads[n] for n in ("damper_r1", "damper_l1", "damper_l2", "lvdt_x", "lvdt_y")} == {0.0}
+
+
+def test_a_tare_sets_the_zero_so_that_each_cell_reads_its_rest_load() -> None:
+    config = load_config()
+    cal = Calibration.datasheet(config)
+    volts = {"spring_right": np.full(100, 1.63), "damper_r1": np.full(100, -0.008)}
+    entries = {e.channel: e for e in tare(cal, volts, rest_loads=rest_loads(config, volts))}
+    assert entries["spring_right"].to_units(1.63) == pytest.approx(SPRING_LOAD_N)
+    assert entries["spring_right"].offset_v == pytest.approx(1.63 - SPRING_LOAD_N / 100.0)
+    assert entries["damper_r1"].to_units(-0.008) == pytest.approx(0.0, abs=1e-12)
+    assert entries["spring_right"].note.endswith(f"set to read {SPRING_LOAD_N:.6g} N")
+    with pytest.raises(CalibrationError, match="the load at rest nan is not finite"):
+        tare(cal, volts, rest_loads={"spring_right": float("nan")})
+
+
+def test_a_recording_stores_the_method_apart_from_the_date() -> None:
+    cal = Calibration.datasheet(load_config()).get("spring_right")
+    info = cal.info()
+    assert (info.method, info.date, info.scale, info.offset) == ("datasheet", "", 100.0, 0.0)
+    again = ChannelCalibration.from_info("spring_right", info, "from the recording")
+    assert (again.method, again.date, again.note) == ("datasheet", "", "from the recording")
+    # files written before the method was stored held it in the date
+    old = dataclasses.replace(info, method="", date="datasheet")
+    converted = ChannelCalibration.from_info("x", old)
+    assert (converted.method, converted.date) == ("datasheet", "")
+    dated = dataclasses.replace(info, method="", date="2026-05-01T10:00:00Z")
+    assert ChannelCalibration.from_info("x", dated).method == "manual"
+    assert ChannelCalibration.from_info("x", dated).date == "2026-05-01T10:00:00Z"

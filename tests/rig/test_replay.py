@@ -32,7 +32,8 @@ def tared_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
         json.loads(line) for line in (base / "cal" / "history.jsonl").read_text().splitlines()
     ]
     zero = next(e["offset_v"] for e in history if e["channel"] == "spring_right")
-    assert abs(zero) > 0.5  # the preload: datasheet zero 0 V would read ~160 N at rest
+    # the cell's own zero (the tare keeps the ~162 N preload), distinct from the datasheet's 0 V
+    assert 0.001 < abs(zero) < 0.05
     return out, zero
 
 

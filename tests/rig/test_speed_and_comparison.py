@@ -63,7 +63,7 @@ def test_orbit_phase_offset_sign() -> None:
 def test_revolution_figures_on_known_signals() -> None:
     rpm = 600.0
     w = rpm * 2 * math.pi / 60
-    forces = [ForceChannel("damper", "damper", 0, (math.sin(0.5), math.cos(0.5)))]
+    forces = [ForceChannel("damper", "damper", (math.sin(0.5), math.cos(0.5)))]
     comparison = Comparison(RATE, forces, steady_window_s=1.0)
     for b in range(30):
         t = (b * 1000 + np.arange(1000)) / RATE
@@ -111,7 +111,7 @@ def test_measured_energy_from_damper_force_and_piston_motion() -> None:
     """A damper of constant friction F moving ±A along its axis dissipates 4·F·A a turn."""
     w = 2 * math.pi * 10
     axis = (0.0, 1.0)
-    comparison = Comparison(RATE, [ForceChannel("d", "damper", 0, axis)])
+    comparison = Comparison(RATE, [ForceChannel("d", "damper", axis)])
     amplitude, friction = 5e-3, 60.0
     for b in range(12):
         t = (b * 1000 + np.arange(1000)) / RATE
