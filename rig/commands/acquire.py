@@ -11,7 +11,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from daq import ManualClock
+from daq import USB_6251, ManualClock
 from recordings import RecordingMetadata
 from recordings.writer import reserve_bytes
 from rig import __version__
@@ -53,6 +53,12 @@ def _seed(text: str | None) -> int | None:
 
 
 _positive = number_type(above=0.0)
+_rate = number_type(
+    above=0.0,
+    maximum=USB_6251.ai_max_single_channel_rate_hz,
+    unit="S/s",
+    why=f"the {USB_6251.product_type}'s fastest sample clock",
+)
 _rpm = number_type(
     minimum=0.0,
     maximum=MAX_PROFILE_RPM,
@@ -91,7 +97,7 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--seconds", type=_positive, help="run length (default: the profile's length; 20 s)"
     )
-    p.add_argument("--rate", type=_positive, help="samples per second per channel")
+    p.add_argument("--rate", type=_rate, help="samples per second per channel")
     p.add_argument("--out", metavar="FILE", help="recording (default: hwm-run-<time>.h5 here)")
     p.add_argument(
         "--record",

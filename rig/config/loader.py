@@ -122,6 +122,10 @@ def parse_config(
             f"{profile.max_rpm * setpoint.volts_per_rpm:g} V, over speed_setpoint.max_volts = "
             f"{setpoint.max_volts:g} V"
         )
+    speed_input = _speed_input(file.speed_input)
+    _check_speed_input(speed_input, profile.max_rpm)
+    alarms = _alarms(file.alarms, tuple(c.name for c in channels))
+    _check_speed_error_alarms(alarms, speed_input, setpoint)
     config = RigConfig(
         sample_rate_hz=float(rate),
         channels=channels,
@@ -130,12 +134,12 @@ def parse_config(
         profile=profile,
         session=file.session.settings(),
         block_size=block_size,
-        speed_input=_speed_input(file.speed_input),
+        speed_input=speed_input,
         speed_setpoint=setpoint,
         drive_enable=enable,
         heartbeat=Heartbeat(**file.heartbeat.model_dump()) if file.heartbeat else None,
         drive=DriveRamp(**file.drive.model_dump()),
-        alarms=_alarms(file.alarms, tuple(c.name for c in channels)),
+        alarms=alarms,
         calibration_directory=file.calibration.directory,
         tare_seconds=file.calibration.tare_seconds,
         text=text,
@@ -365,6 +369,36 @@ def _speed_input(t: SpeedInputSection | None) -> SpeedInput | None:
         input_terminal=t.input_terminal,
         filter_min_pulse_s=t.filter_min_pulse_s,
     )
+
+
+def _check_speed_input(speed: SpeedInput | None, top_rpm: float) -> None:
+    """A tach must be able to count the profile's top speed."""
+    if speed is None or speed.kind != "tach":
+        return
+    needed = top_rpm * speed.pulses_per_rev / 60.0
+    if needed > speed.max_frequency_hz:
+        raise ConfigError(
+            f"{key_value('speed_input.max_frequency_hz', speed.max_frequency_hz)}: the profile's "
+            f"top speed {top_rpm:g} rpm at {speed.pulses_per_rev:g} pulses a revolution is "
+            f"{needed:g} Hz; raise it to at least that"
+        )
+
+
+def _check_speed_error_alarms(
+    alarms: tuple[AlarmConfig, ...], speed: SpeedInput | None, setpoint: AnalogOutput | None
+) -> None:
+    """``speed_error_rpm`` compares a measured speed with the setpoint: both must exist."""
+    missing = [
+        what
+        for what, present in (("[speed_input]", speed), ("[speed_setpoint]", setpoint))
+        if present is None
+    ]
+    for i, alarm in enumerate(alarms):
+        if alarm.quantity == "speed_error_rpm" and missing:
+            raise ConfigError(
+                f"alarms[{i}].quantity = 'speed_error_rpm': compares the measured speed with the "
+                f"drive's setpoint, and this rig file has no {' and no '.join(missing)}"
+            )
 
 
 def _alarms(tables: list[AlarmSection], channels: tuple[str, ...]) -> tuple[AlarmConfig, ...]:

@@ -481,3 +481,37 @@ def test_a_rate_given_on_the_command_line_is_named_in_the_cards_messages() -> No
     with pytest.raises(ConfigError) as caught:
         load_config(default_config_path(), sample_rate_hz=0.001, rate_option="--sample-rate")
     assert str(caught.value).startswith("--sample-rate: 0.001 S/s is below")
+
+
+def test_a_tach_that_cannot_count_the_top_speed_is_refused() -> None:
+    tach = _edited("[drive]\n", '[speed_input]\nkind = "tach"\npulses_per_rev = 4.0\n\n[drive]\n')
+    assert parse_config(tach).speed_input is not None  # 600 rpm × 4 = 40 Hz, under 2000 Hz
+    slow = tach.replace("pulses_per_rev = 4.0", "pulses_per_rev = 4.0\nmax_frequency_hz = 30.0")
+    assert _message(slow) == (
+        "speed_input.max_frequency_hz = 30.0: the profile's top speed 600 rpm at 4 pulses a "
+        "revolution is 40 Hz; raise it to at least that"
+    )
+
+
+def test_a_speed_error_alarm_needs_a_measured_speed_and_a_setpoint() -> None:
+    text = _edited('quantity = "speed_rpm"', 'quantity = "speed_error_rpm"')
+    assert _message(text) == (
+        "alarms[3].quantity = 'speed_error_rpm': compares the measured speed with the drive's "
+        "setpoint, and this rig file has no [speed_input]"
+    )
+    monitor = text.replace("[drive]\n", '[speed_input]\nkind = "monitor"\n\n[drive]\n', 1)
+    assert parse_config(monitor).alarms[3].quantity == "speed_error_rpm"
+
+
+def test_a_setpoint_scale_the_card_cannot_resolve_is_refused() -> None:
+    assert _message(_edited("volts_per_rpm = 0.01", "volts_per_rpm = 1e-300")) == (
+        "speed_setpoint.volts_per_rpm = 1e-300: must be >= 0.0001 (the card's 16 bits resolve "
+        "0.3 mV on ±10 V: below it one step is over 3 rpm)"
+    )
+
+
+def test_a_rate_over_the_cards_fastest_clock_is_refused_by_the_file() -> None:
+    assert _message(_edited("sample_rate_hz = 10000.0", "sample_rate_hz = 1e308")) == (
+        "device.sample_rate_hz = 1e+308: must be <= 1.25e+06 (the USB-6251's fastest sample "
+        "clock)"
+    )

@@ -20,10 +20,17 @@ from rig.config.schema.common import (
 )
 from rig.schema import FileModel, why
 
+# The card's 16-bit converters resolve about 0.3 mV on ±10 V: with a smaller scale one step of
+# the setpoint (or of the monitor's reading) is more than 3 rpm.
+MIN_VOLTS_PER_RPM = 1e-4
+_RESOLUTION = "the card's 16 bits resolve 0.3 mV on ±10 V: below it one step is over 3 rpm"
+
 
 class SpeedSetpointSection(FileModel):
     physical_channel: AnalogOutputChannel = "ao0"
-    volts_per_rpm: float = Field(default=0.01, gt=0)
+    volts_per_rpm: float = Field(
+        default=0.01, ge=MIN_VOLTS_PER_RPM, json_schema_extra=why(_RESOLUTION, "lower")
+    )
     max_volts: float = Field(
         default=10.0,
         gt=0,
@@ -75,7 +82,9 @@ class MonitorInput(FileModel):
     physical_channel: AnalogInput = "ai7"
     terminal: Literal["differential", "rse", "nrse"] = "differential"
     range_v: InputRange = 10.0
-    volts_per_rpm: float = Field(default=0.01, gt=0)
+    volts_per_rpm: float = Field(
+        default=0.01, ge=MIN_VOLTS_PER_RPM, json_schema_extra=why(_RESOLUTION, "lower")
+    )
 
 
 SpeedInputSection = Annotated[TachInput | MonitorInput, Field(discriminator="kind")]
