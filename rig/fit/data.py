@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +39,7 @@ from rig.config import (
     to_toml,
 )
 from rig.speed_estimate import OrbitSpeed
+from rig.textfiles import TextFileError, parse_toml, read_text
 from sim import RigParameters
 
 FloatArray = npt.NDArray[np.float64]
@@ -91,9 +91,9 @@ class FitRecording:
 def nominal_rig_text(text: str) -> str:
     """The rig file's text without its ``[simulated]`` table: all a fit may know of a rig file."""
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"not valid TOML: {error}") from None
+        data = parse_toml(text, "the rig file")
+    except TextFileError as error:
+        raise ConfigError(str(error)) from None
     data.pop("simulated", None)
     try:
         return to_toml(data)
@@ -187,11 +187,9 @@ def _rig_text(
     else:
         source = default_config_path()
     try:
-        return source.read_text(encoding="utf-8"), str(source), source.parent
-    except FileNotFoundError:
-        raise FitInputError(f"{source}: no such rig file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise FitInputError(f"{source}: cannot read it as a rig file ({error})") from None
+        return read_text(source, "rig file"), str(source), source.parent
+    except TextFileError as error:
+        raise FitInputError(str(error)) from None
 
 
 def _load(

@@ -512,6 +512,5 @@ def test_a_setpoint_scale_the_card_cannot_resolve_is_refused() -> None:
 
 def test_a_rate_over_the_cards_fastest_clock_is_refused_by_the_file() -> None:
     assert _message(_edited("sample_rate_hz = 10000.0", "sample_rate_hz = 1e308")) == (
-        "device.sample_rate_hz = 1e+308: must be <= 1.25e+06 (the USB-6251's fastest sample "
-        "clock)"
+        "device.sample_rate_hz = 1e+308: must be <= 1.25e+06 (the USB-6251's fastest sample clock)"
     )
