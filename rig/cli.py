@@ -101,6 +101,18 @@ def _innermost(
     return parser
 
 
+def _output_hint(parser: argparse.ArgumentParser, extra: Sequence[str]) -> str:
+    """A stray word where a command takes its output file as an option (``--csv out.csv``
+    for ``-o out.csv``): say which option names it."""
+    if not any(not word.startswith("-") for word in extra):
+        return ""
+    for action in parser._actions:
+        if "-o" in action.option_strings:
+            name = "/".join(action.option_strings)
+            return f"; an output file is given with {name} {action.metavar or 'FILE'}"
+    return ""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_in(words)
@@ -109,7 +121,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser(command) if command is not None else _parser(set())
     args, extra = parser.parse_known_args(words)
     if extra:
-        _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
+        command_parser = _innermost(parser, args)
+        hint = _output_hint(command_parser, extra)
+        command_parser.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
     entry = command_named(args.command)
     try:
         if entry is not None and entry.runs_model:

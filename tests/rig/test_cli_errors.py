@@ -62,6 +62,11 @@ def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
             "hwm info: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
             "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm info --help')",
         ),
+        (
+            ["export", "f.h5", "--csv", "out.csv"],
+            "hwm export: error: unrecognized arguments: out.csv; an output file is given with "
+            "-o/--out OUT (see 'hwm export --help')",
+        ),
         (["nosuch"], None),
     ],
 )
