@@ -7,8 +7,8 @@ and once the run is going redraws as fast as it can for ``--seconds``: every red
 new samples of 7 channels plus the model's traces, folds them into min/max columns, hands
 every curve its data and paints the plots (synchronously). Reported: redraws per second (the
 median frame), the slowest frame, and the run's samples lost and gaps. ``--full-rate`` runs the
-card at the USB-6251's aggregate maximum (1.25 MS/s over 7 channels) instead: the window may
-draw less often, acquisition must lose nothing.
+card at the USB-6251's multi-channel aggregate maximum (1 MS/s over 7 channels) instead: the
+window may draw less often, acquisition must lose nothing.
 Targets: >= 30 redraws a second at 10 kS/s with the 3x margin a slower machine needs (>= 90
 here), 0 samples lost in both.
 """
@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_FPS = 30.0
 MARGIN = 3.0
-FULL_RATE = 1.25e6 / 7
+FULL_RATE = 142_857.0  # 7 channels at the USB-6251's 1 MS/s aggregate limit
 
 _CHILD = """
 import json, os, sys, time
@@ -79,11 +79,13 @@ def measure(seconds: float, rate: float) -> dict[str, float]:
         )
         done = subprocess.run(
             [sys.executable, "-c", code],
-            check=True,
             capture_output=True,
             text=True,
             env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
         )
+    if done.returncode != 0:
+        lines = [line for line in done.stderr.splitlines() if "propagateSizeHints" not in line]
+        raise RuntimeError(lines[-1] if lines else f"exit {done.returncode}")
     figures: dict[str, float] = json.loads(done.stdout.strip().splitlines()[-1])
     return figures
 
@@ -99,7 +101,12 @@ def main() -> int:
     if args.full_rate:
         cases.append((f"7 x {FULL_RATE:.0f} S/s (the card's full rate)", FULL_RATE, 1.0))
     for label, rate, needed in cases:
-        r = measure(args.seconds, rate)
+        try:
+            r = measure(args.seconds, rate)
+        except RuntimeError as error:
+            print(f"{label}: the run did not go: {error}: MISSED")
+            ok = False
+            continue
         good = r["fps"] >= needed and r["lost"] == 0 and r["gaps"] == 0 and bool(r["ok"])
         ok &= good
         print(

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ FloatArray = npt.NDArray[np.float64]
 FULL_RESOLUTION_SAMPLES = 300_000
 # The recorded model traces the window draws: the channels' own and the speed.
 _SPEEDS = ("speed_rpm", "setpoint_rpm")
+_PIECE = 16_384  # samples a channel per read
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -172,14 +174,26 @@ class FileReader(QObject):
         first, stop = recording.index_range(start_s, end_s)
         traces: dict[str, tuple[FloatArray, FloatArray]] = {}
         if stop - first <= FULL_RESOLUTION_SAMPLES:
-            window = recording.read(start_s, end_s, units="engineering")
-            times = window.times_s()
-            raw = {name: window.data[i] for i, name in enumerate(window.channel_names)}
-            if isinstance(recording, Recording):
-                wanted = {f"model_{n}" for n in window.channel_names} | set(_SPEEDS)
-                for name, values in recording.read_sim(start_s, end_s).items():
-                    if name in wanted:
-                        raw[name] = values
+            rate = recording.sample_rate_hz
+            names = recording.channel_names
+            data = np.empty((len(names), stop - first))
+            sim: dict[str, list[FloatArray]] = {}
+            wanted = {f"model_{n}" for n in names} | set(_SPEEDS)
+            # In pieces: h5py keeps the GIL for the whole of one read, and the GUI thread must
+            # not wait that long; between pieces it gets the interpreter back.
+            for a in range(first, stop, _PIECE):
+                b = min(stop, a + _PIECE)
+                data[:, a - first : b - first] = recording.read_indices(a, b)
+                if isinstance(recording, Recording):
+                    for name, values in recording.read_sim(a / rate, b / rate).items():
+                        if name in wanted:
+                            sim.setdefault(name, []).append(values)
+                time.sleep(0)
+            data = recording.to_engineering(data)
+            times = (first + np.arange(stop - first, dtype=np.float64)) / rate
+            raw = {name: data[i] for i, name in enumerate(names)}
+            for name, parts in sim.items():
+                raw[name] = np.concatenate(parts)
             for name, values in raw.items():
                 traces[name] = min_max(times, values, columns)
             return WindowData(request, start_s, end_s, True, traces, times, raw)

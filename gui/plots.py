@@ -68,6 +68,10 @@ def new_plot(
         colspan=colspan,
         title=title_html(title, simulated, names),
     )
+    # A fixed width for the value axis: otherwise a tick label that grows by a digit widens the
+    # axis, which re-lays out (and repaints) every plot of the window; it also lines up the
+    # stacked plots' time axes.
+    plot.getAxis("left").setWidth(58)
     plot.setLabel("left", left)
     plot.setLabel("bottom", bottom)
     plot.showGrid(x=True, y=True, alpha=0.25)

@@ -169,7 +169,12 @@ class ReplayWindow(QMainWindow):
                 if len(channels) > 1
                 else []
             )
-            plot = new_plot(d, r, 0, title, unit, "time (s)", sim, names=colours)
+            last = r == len(rows) - 1
+            plot = new_plot(d, r, 0, title, unit, "time (s)" if last else "", sim, names=colours)
+            if not last:
+                # One time scale under the linked plots: the others keep their grid lines but
+                # no tick labels, whose text is most of what re-ranging costs on every window.
+                plot.getAxis("bottom").setStyle(showValues=False)
             plot.setMouseEnabled(x=True, y=False)
             if self.detail_plots:
                 plot.setXLink(self.detail_plots[0])
@@ -354,7 +359,7 @@ class ReplayWindow(QMainWindow):
                     list(range(len(values))),
                 )
                 if span is not None:
-                    plot.setYRange(*span, padding=0.0)
+                    _follow_range(plot, span)
         middle = 0.5 * (data.start_s + data.end_s)
         for cursor in self.cursors:
             cursor.blockSignals(True)
@@ -575,6 +580,17 @@ class ReplayWindow(QMainWindow):
     def closeEvent(self, event: QCloseEvent) -> None:
         self.shutdown()
         super().closeEvent(event)
+
+
+def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:
+    """Set the y range only when the data leaves it or fills less than half of it: each new
+    range rebuilds the axis, which scrubbing would otherwise do for every window."""
+    low, high = plot.viewRange()[1]
+    new_low, new_high = span
+    inside = low <= new_low and new_high <= high
+    if inside and (new_high - new_low) >= 0.5 * (high - low):
+        return
+    plot.setYRange(new_low, new_high, padding=0.0)
 
 
 def _fmt(value: float) -> str:
