@@ -28,9 +28,15 @@ from recordings import Recording
 from recordings.store import RecordingStore
 from rig.cli import main
 
-from .trials import check_recording, report
+from .trials import check_recording, compile_the_model, report
 
 pytestmark = pytest.mark.faults
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _compiled_model() -> None:
+    compile_the_model()
+
 
 Usage = namedtuple("Usage", "total used free")
 _real_disk_usage = shutil.disk_usage

@@ -22,9 +22,15 @@ import pytest
 from recordings import Recording, RecordingFormatError
 from rig.cli import main
 
-from .trials import check_recording, report
+from .trials import check_recording, compile_the_model, report
 
 pytestmark = [pytest.mark.faults, pytest.mark.slow]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _compiled_model() -> None:
+    compile_the_model()  # the children then load the compiled copy, saying nothing
+
 
 REPO = Path(__file__).resolve().parents[2]
 KILLS = 20

@@ -8,6 +8,7 @@ when ``HWM_FAULT_REPORT`` names a file, added to it as one JSON line, for docs/r
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from dataclasses import asdict, dataclass
@@ -48,6 +49,14 @@ def check_recording(path: Path, *, salvage: bool = False) -> FileFigures:
     return FileFigures(
         n, n / rate, complete, min(sim_rows) if sim_rows else -1, events[-1] if events else None
     )
+
+
+def compile_the_model() -> None:
+    """The model's first compile prints two lines on stderr (a fresh checkout): done here, so a
+    trial's stderr holds only what its run says."""
+    from rig.model_compile import compile_model_first
+
+    compile_model_first(io.StringIO())
 
 
 def report(trial: str, **figures: object) -> None:
