@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -67,7 +68,7 @@ def describe(recording: RecordingBase) -> dict[str, Any]:
                 "name": c.name,
                 "physical_channel": c.physical_channel,
                 "units": c.units,
-                "range_v": c.range_v,
+                "range_v": c.range_v if math.isfinite(c.range_v) else None,  # TDMS: none
                 "calibration": {
                     "scale": c.calibration.scale,
                     "offset": c.calibration.offset,
@@ -135,8 +136,12 @@ def _print_info(info: dict[str, Any]) -> None:
     for c in info["channels"]:
         cal = c["calibration"]
         sensor = " ".join(s for s in (cal["sensor_model"], cal["serial"]) if s)
+        # A TDMS file does not say at which input range it was taken.
+        span = c["range_v"]
+        known = span is not None and math.isfinite(span)
+        span_text = f"±{span:g} {c['units']}" if known else "range not in the file"
         out.write(
-            f"    {c['name']:<12} {c['physical_channel']:<12} ±{c['range_v']:g} {c['units']}  "
+            f"    {c['name']:<12} {c['physical_channel']:<12} {span_text}  "
             f"({c['units']} − {cal['offset']:g}) × {cal['scale']:g} → {cal['units']}"
             f"{'  ' + sensor if sensor else ''}{'  cal ' + cal['date'] if cal['date'] else ''}\n"
         )

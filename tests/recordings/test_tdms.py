@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +73,24 @@ def test_replay_accepts_a_tdms_file(tmp_path: Path) -> None:
     source.stop()
     np.testing.assert_array_equal(np.hstack([b.volts for b in blocks]), data)
     assert "TDMS file" in source.description and source.simulated is False
+
+
+def test_info_of_a_tdms_file_says_its_ranges_are_not_in_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A TDMS file stores no input range: the text says so, the JSON gives null (not NaN)."""
+    path = tmp_path / "run.tdms"
+    _write_tdms(path)
+    maps = [a for name, spec in MAP.items() for a in ("--map", f"{name}={spec}")]
+    assert main(["info", str(path), *maps]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.strip().startswith(tuple(MAP))]
+    assert len(rows) == 3 and all("range not in the file" in r for r in rows), rows
+    assert "nan" not in out.lower()
+    assert main(["info", str(path), *maps, "--json"]) == 0
+    text = capsys.readouterr().out
+    assert "NaN" not in text
+    assert [c["range_v"] for c in json.loads(text)["channels"]] == [None, None, None]
 
 
 def test_import_tdms_writes_a_recording(tmp_path: Path) -> None:
