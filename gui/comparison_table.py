@@ -27,7 +27,7 @@ def _cell(value: float, digits: int) -> str:
 
 
 class ComparisonTable(QWidget):
-    """Rows: amplitude x, y; phase lag x, y; E_d per revolution; each load cell's amplitude."""
+    """Rows: amplitude x, y; phase lag x, y; energy per revolution; each load cell's amplitude."""
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -76,7 +76,7 @@ class ComparisonTable(QWidget):
                 "",
             ),
             (
-                "E_d per rev (J)",
+                "energy per rev (J)",
                 _cell(s.energy_per_rev_measured_j, 3),
                 _cell(s.energy_per_rev_model_j, 3),
                 _cell(s.energy_error_pct, 1),

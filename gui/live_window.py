@@ -328,7 +328,9 @@ class LiveWindow(QMainWindow):
             self.orbit_plot, "displacement_x", "measured", "measured", None
         )
         self.orbit_model = add_curve(self.orbit_plot, "displacement_x", "model", "model", None)
-        self.energy_plot = new_plot(g, 2, 1, "E_d per revolution", "E_d (J)", "time (s)", sim)
+        self.energy_plot = new_plot(
+            g, 2, 1, "energy per revolution", "energy per rev (J)", "time (s)", sim
+        )
         self.energy_measured = add_curve(self.energy_plot, "energy", "measured", "measured", None)
         self.energy_model = add_curve(self.energy_plot, "energy", "model", "model", None)
         self.runup_plot = new_plot(
@@ -728,9 +730,9 @@ class LiveWindow(QMainWindow):
         self._revolutions.extend(new)
         revs = self._revolutions
         t = np.array([r.end_time_s for r in revs])
-        self.energy_measured.item.setData(t, np.array([r.energy_measured_j for r in revs]))
-        self.energy_model.item.setData(t, np.array([r.energy_model_j for r in revs]))
-        energy = [v for r in revs for v in (r.energy_measured_j, r.energy_model_j)]
+        self.energy_measured.item.setData(t, np.array([r.energy_per_rev_measured_j for r in revs]))
+        self.energy_model.item.setData(t, np.array([r.energy_per_rev_model_j for r in revs]))
+        energy = [v for r in revs for v in (r.energy_per_rev_measured_j, r.energy_per_rev_model_j)]
         finite = [v for v in energy if math.isfinite(v)]
         if finite:
             self.energy_plot.setXRange(0.0, max(float(t[-1]), 1.0), padding=0.02)

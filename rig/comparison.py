@@ -18,7 +18,9 @@ phase φ, which it keeps aligned with the rig (rig/session.py). A revolution is 
 - spring and damper forces: amplitude (half peak-to-peak) and mean of every load cell against
   the model's force for the same spring or damper (the means differ by the spring preload when
   the spring cells are tared to zero at rest);
-- E_d, the energy the dampers dissipate in the revolution, J: model from its own integral;
+- energy per revolution (``energy_per_rev_*_j``), the energy the dampers dissipate in the
+  revolution, J (a model run alone reports ``dissipated_energy_j``, over the whole run): model
+  from its own integral;
   measured as Σ_j ∫ F_j d(e_j·u), the damper cells' forces times the piston displacement along
   each damper's axis from the LVDTs (trapezoidal rule).
 
@@ -112,8 +114,8 @@ class RevolutionFigures:
     phase_lag_y_model_deg: float
     orbit_phase_deg: float
     orbit_error_pct: float
-    energy_measured_j: float
-    energy_model_j: float
+    energy_per_rev_measured_j: float
+    energy_per_rev_model_j: float
     energy_error_pct: float
     forces: tuple[ForceFigures, ...] = ()
 
@@ -133,8 +135,8 @@ _SUMMARY_FIELDS = (
     "phase_lag_y_model_deg",
     "orbit_phase_deg",
     "orbit_error_pct",
-    "energy_measured_j",
-    "energy_model_j",
+    "energy_per_rev_measured_j",
+    "energy_per_rev_model_j",
 )
 
 
@@ -183,7 +185,7 @@ class Summary:
             f"{self.phase_lag_x_model_deg:10.1f}",
             f"{'phase lag y (deg)':24}{self.phase_lag_y_measured_deg:10.1f}"
             f"{self.phase_lag_y_model_deg:10.1f}",
-            f"{'E_d per rev (J)':24}{self.energy_per_rev_measured_j:10.3f}"
+            f"{'energy per rev (J)':24}{self.energy_per_rev_measured_j:10.3f}"
             f"{self.energy_per_rev_model_j:10.3f}{self.energy_error_pct:10.1f}",
         ]
         for f in self.forces:
@@ -196,6 +198,24 @@ class Summary:
             f"{self.orbit_error_pct:.1f} % of the model's radius"
         )
         return "\n".join(lines)
+
+
+# What the table of ``Summary.table`` shows, for the --help of the commands that print it. Kept
+# beside the table so that a new row is explained where it is added.
+TABLE_HELP = """\
+the comparison printed at the end: measured beside the model, averaged over the
+revolutions of the steady state (the hold at top speed)
+  amplitude x, y (mm)     half the peak-to-peak displacement of the tub (the
+                          paper's Table 2), horizontal x and vertical y
+  phase lag x, y (deg)    how far the displacement lags the unbalance force
+  energy per rev (J)      the energy the dampers dissipate in one revolution
+                          (measured: damper cell forces times piston travel)
+  <cell> ampl. (N)        half the peak-to-peak force of each load cell
+  error %                 (model - measured) / measured x 100: negative when the
+                          model is below the measurement
+  orbit                   the tub's x-y path over a revolution: by how many
+                          degrees the measured path leads the model's, and the
+                          RMS distance between them as a % of the model's radius"""
 
 
 def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | None:
@@ -261,9 +281,9 @@ def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | N
         phase_lag_y_model_deg=m["phase_lag_y_model_deg"],
         orbit_phase_deg=m["orbit_phase_deg"],
         orbit_error_pct=m["orbit_error_pct"],
-        energy_per_rev_measured_j=m["energy_measured_j"],
-        energy_per_rev_model_j=m["energy_model_j"],
-        energy_error_pct=_pct(m["energy_model_j"], m["energy_measured_j"]),
+        energy_per_rev_measured_j=m["energy_per_rev_measured_j"],
+        energy_per_rev_model_j=m["energy_per_rev_model_j"],
+        energy_error_pct=_pct(m["energy_per_rev_model_j"], m["energy_per_rev_measured_j"]),
         forces=tuple(forces),
     )
 
@@ -318,7 +338,7 @@ class Hold:
 
 @dataclass(frozen=True, slots=True)
 class RunUpPoint:
-    """Amplitudes and E_d per revolution, measured and model, averaged over the revolutions of
+    """Amplitudes and energy per revolution, measured and model, averaged over the revolutions of
     one speed bin of the run-up (the revolutions up to the first at the run's top speed)."""
 
     speed_rpm: float
@@ -327,8 +347,8 @@ class RunUpPoint:
     amplitude_x_model_mm: float
     amplitude_y_measured_mm: float
     amplitude_y_model_mm: float
-    energy_measured_j: float
-    energy_model_j: float
+    energy_per_rev_measured_j: float
+    energy_per_rev_model_j: float
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -451,8 +471,8 @@ def run_up(
             amplitude_x_model_mm=mean(revs, "amplitude_x_model_mm"),
             amplitude_y_measured_mm=mean(revs, "amplitude_y_measured_mm"),
             amplitude_y_model_mm=mean(revs, "amplitude_y_model_mm"),
-            energy_measured_j=mean(revs, "energy_measured_j"),
-            energy_model_j=mean(revs, "energy_model_j"),
+            energy_per_rev_measured_j=mean(revs, "energy_per_rev_measured_j"),
+            energy_per_rev_model_j=mean(revs, "energy_per_rev_model_j"),
         )
         for _, revs in sorted(bins.items())
     ]
@@ -474,8 +494,8 @@ _REVOLUTION_FIELDS = (
     "phase_lag_y_model_deg",
     "orbit_phase_deg",
     "orbit_error_pct",
-    "energy_measured_j",
-    "energy_model_j",
+    "energy_per_rev_measured_j",
+    "energy_per_rev_model_j",
     "energy_error_pct",
 )
 _FORCE_FIELDS = (
@@ -624,12 +644,12 @@ class Comparison:
         self.skipped_revolutions = 0
 
     @property
-    def energy_measured_j(self) -> float:
-        """Cumulative measured E_d since the start (J)."""
+    def dissipated_energy_measured_j(self) -> float:
+        """The energy the compared dampers dissipated since the start, measured (J)."""
         return self._energy_measured
 
     def _measured_energy(self, x: FloatArray, y: FloatArray, forces: FloatArray) -> FloatArray:
-        """Cumulative measured E_d at each sample (J)."""
+        """The measured dissipated energy since the start at each sample (J)."""
         n = x.size
         if not self._damper_rows:
             return np.full(n, self._energy_measured)
@@ -802,8 +822,8 @@ class Comparison:
             phase_lag_y_model_deg=lag_ys,
             orbit_phase_deg=orbit_phase,
             orbit_error_pct=orbit_error,
-            energy_measured_j=e_meas,
-            energy_model_j=e_model,
+            energy_per_rev_measured_j=e_meas,
+            energy_per_rev_model_j=e_model,
             energy_error_pct=_pct(e_model, e_meas),
             forces=tuple(forces),
         )

@@ -357,7 +357,7 @@ def _binned(speeds: FloatArray, values: FloatArray, edges: FloatArray) -> tuple[
 
 
 def runup_figure(run: ReplayedRun) -> Figure | None:
-    """Amplitude x, y and E_d per revolution against speed over the run (the run-up curve)."""
+    """Amplitude x, y and energy per revolution against speed over the run (the run-up curve)."""
     start, end = run.window_s
     revs = [r for r in run.revolutions if start <= r.end_time_s <= end and r.speed_rpm > 0]
     if len(revs) < 2:
@@ -383,7 +383,13 @@ def runup_figure(run: ReplayedRun) -> Figure | None:
             "amplitude_y_model_mm",
             "y",
         ),
-        ("E_d per revolution (J)", "energy", "energy_measured_j", "energy_model_j", "E_d"),
+        (
+            "energy per revolution (J)",
+            "energy",
+            "energy_per_rev_measured_j",
+            "energy_per_rev_model_j",
+            "energy",
+        ),
     ]
     for ax, (label, kind, measured, model, name) in zip(axes, panels, strict=True):
         pairs: tuple[tuple[Role, str], ...] = (("measured", measured), ("model", model))

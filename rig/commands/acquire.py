@@ -7,6 +7,8 @@ import errno
 import os
 import shutil
 import sys
+import textwrap
+import tomllib
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -27,7 +29,8 @@ from rig.commands.run_support import (
     result_text,
     watch,
 )
-from rig.config import ConfigError, RigConfig, as_dict, to_toml
+from rig.comparison import TABLE_HELP
+from rig.config import ConfigError, RigConfig, as_dict, default_config_path, to_toml
 from rig.profiles import (
     MAX_PROFILE_RPM,
     ProfileError,
@@ -67,19 +70,37 @@ _rpm = number_type(
 )
 
 
+# The help's description and epilog keep their lines (the table of the comparison's rows).
+HELP_WIDTH = 79
+
+
+def _bundled_rate() -> float:
+    """The bundled rig file's sample rate, read as plain TOML (no validation: this is help)."""
+    with default_config_path().open("rb") as handle:
+        return float(tomllib.load(handle)["device"]["sample_rate_hz"])
+
+
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "acquire",
-        help="run the rig (or the simulated card), record every sample, compare with the model",
-        description="Acquire S × R samples per channel from the card, drive the motor through a "
-        "spin profile, record everything to HDF5 with the live model's traces, and print a "
-        "Table-2-like comparison of measured and model amplitudes at the end.",
-        epilog="Exit status: 0 the run completed; 1 the run failed (a fault: the rig was put in "
-        "its safe state, the recording closed); 2 bad input (nothing was started); 3 the run "
-        "completed but the interlock tripped (an alarm reached its critical level: the drive "
-        "was stopped, the run-down recorded; INTERLOCK TRIPPED in the result, "
-        '"state": "tripped" with --json); 130 stopped by Ctrl-C (the run so far is recorded '
-        "and its result printed).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=textwrap.fill(
+            "Run the rig and record it: drive the drum through a spin profile, record every "
+            "sample of the card (or of the simulated card) to HDF5 with the model run beside "
+            "it at the same speed, and print how the measurement compares with the model.",
+            HELP_WIDTH,
+        ),
+        epilog=TABLE_HELP
+        + "\n\n"
+        + textwrap.fill(
+            "Exit status: 0 the run completed; 1 the run failed (a fault: the rig was put in "
+            "its safe state, the recording closed); 2 bad input (nothing was started); 3 the run "
+            "completed but the interlock tripped (an alarm reached its critical level: the drive "
+            "was stopped, the run-down recorded; INTERLOCK TRIPPED in the result, "
+            '"state": "tripped" with --json); 130 stopped by Ctrl-C (the run so far is recorded '
+            "and its result printed).",
+            HELP_WIDTH,
+        ),
     )
     p.add_argument(
         "--device",
@@ -97,7 +118,13 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--seconds", type=_positive, help="run length (default: the profile's length; 20 s)"
     )
-    p.add_argument("--rate", type=_rate, help="samples per second per channel")
+    p.add_argument(
+        "--rate",
+        type=_rate,
+        metavar="S/s",
+        help="samples per second per channel (default: the rig file's device.sample_rate_hz, "
+        f"{_bundled_rate():g} S/s in the bundled rig file)",
+    )
     p.add_argument("--out", metavar="FILE", help="recording (default: hwm-run-<time>.h5 here)")
     p.add_argument(
         "--record",

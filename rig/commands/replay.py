@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from typing import Any
 
 from rig.cli_support import CommandError, channel_map, channel_map_dict, print_json
 from rig.commands.run_support import result_json, result_text, watch
+from rig.comparison import TABLE_HELP
 from rig.config import ConfigError
 from rig.replay import CALIBRATION_CHOICES, ReplayError, open_replay
 
@@ -15,10 +17,15 @@ from rig.replay import CALIBRATION_CHOICES, ReplayError, open_replay
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "replay",
-        help="replay a recording through the session: the same comparison as the live run",
-        description="Replay an HDF5 recording (its own rig file and calibration) or a TDMS file "
-        "(with --config and --map) through the live pipeline: speed estimate, model, comparison, "
-        "alarms. On a simulated run's recording the figures are the live run's.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=textwrap.fill(
+            "Play a recording back through the same comparison as a live run: an HDF5 recording "
+            "(with its own rig file and calibration) or a TDMS file (with --config and --map) "
+            "goes through the speed estimate, the model, the comparison and the alarms. On a "
+            "simulated run's recording the figures are the live run's.",
+            79,
+        ),
+        epilog=TABLE_HELP,
     )
     p.add_argument("file", metavar="FILE")
     p.add_argument("--config", metavar="FILE", help="rig file for a TDMS file or to override")

@@ -22,6 +22,7 @@ import pytest
 from daq import Block
 from recordings import Recording
 from rig.cli import main
+from rig.config import load_config
 from rig.session import Session
 from tests.cli_support import cli_json, run_cli
 
@@ -86,6 +87,53 @@ def test_acquire_help_documents_the_exit_codes(capsys: pytest.CaptureFixture[str
     text = " ".join(capsys.readouterr().out.split())
     assert "3 the run completed but the interlock tripped" in text
     assert "130 stopped by Ctrl-C" in text and "2 bad input" in text
+
+
+def test_acquire_help_says_the_rate_default_of_the_bundled_rig_file(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit):
+        main(["acquire", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert text.split("options: ")[0].endswith(
+        "Run the rig and record it: drive the drum through a spin profile, record every sample "
+        "of the card (or of the simulated card) to HDF5 with the model run beside it at the same "
+        "speed, and print how the measurement compares with the model. "
+    )
+    rate = load_config().sample_rate_hz  # the bundled rig file, validated
+    assert f"device.sample_rate_hz, {rate:g} S/s in the bundled rig file)" in text
+
+
+def _explained(label: str) -> str:
+    """The line of the comparison's help that explains a row of the table."""
+    if label.endswith(" ampl. (N)"):
+        return "<cell> ampl. (N)"
+    for name in ("amplitude", "phase lag"):
+        if label.startswith(name):  # one line for both axes
+            return f"{name} x, y {label.rsplit(' ', 1)[1]}"
+    return label
+
+
+def test_every_row_and_column_of_the_comparison_is_explained_in_the_help(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ("acquire", "--device", "sim", "--fast", "--rpm", "300", "--seconds", "4")
+    code, out, _ = run_cli(capsys, *argv, "--out", str(tmp_path / "t.h5"))
+    assert code == 0
+    table = out[out.index("steady state at") :].splitlines()
+    header = table[1].split()
+    assert header == ["measured", "model", "error", "%"]
+    end = next(i for i, line in enumerate(table) if line.startswith("orbit:"))  # its last line
+    rows = [line[:24].strip() for line in table[2:end]]
+    assert "energy per rev (J)" in rows and any(r.endswith(" ampl. (N)") for r in rows)
+    for command in ("acquire", "replay"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        text = capsys.readouterr().out
+        for row in rows:
+            assert f"\n  {_explained(row)}  " in text, (command, row)
+        assert "\n  error %  " in text and "(model - measured) / measured x 100" in text
+        assert "\n  orbit  " in text
 
 
 def test_no_trip_is_still_exit_0_ok_and_ended_normally(

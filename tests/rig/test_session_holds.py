@@ -40,8 +40,8 @@ def _rev(number: int, start_s: float, rpm: float, amplitude: float = 1.0) -> Rev
         phase_lag_y_model_deg=10.0,
         orbit_phase_deg=0.0,
         orbit_error_pct=1.0,
-        energy_measured_j=2.0 * amplitude,
-        energy_model_j=2.0 * amplitude,
+        energy_per_rev_measured_j=2.0 * amplitude,
+        energy_per_rev_model_j=2.0 * amplitude,
         energy_error_pct=0.0,
     )
 
@@ -150,6 +150,6 @@ def test_the_text_result_has_a_table_per_hold(
     text, _ = capsys.readouterr()
     assert code in (0, 3)
     assert "hold 1 of 2: hold at 300 rpm" in text and "hold 2 of 2: hold at 500 rpm" in text
-    assert text.count("amplitude x (mm)") == 2 and text.count("E_d per rev (J)") == 2
+    assert text.count("amplitude x (mm)") == 2 and text.count("energy per rev (J)") == 2
     assert "summary: the hold at 500 rpm" in text
     assert "run-up: " in text

@@ -97,7 +97,7 @@ def test_revolution_figures_on_known_signals() -> None:
     assert rev.phase_lag_x_model_deg == pytest.approx(175.0, abs=0.5)
     assert rev.forces[0].amplitude_measured_n == pytest.approx(80.0, rel=2e-3)
     assert rev.forces[0].error_pct == pytest.approx(-10.0, abs=0.3)
-    assert rev.energy_model_j == 0.0
+    assert rev.energy_per_rev_model_j == 0.0
     summary = comparison.running_summary()
     assert summary is not None and summary.steady and 9 <= summary.revolutions <= 11
     assert summary.amplitude_y_measured_mm == pytest.approx(6.0, rel=2e-3)
@@ -130,7 +130,7 @@ def test_measured_energy_from_damper_force_and_piston_motion() -> None:
             force[None, :],
         )
     rev = comparison.revolutions[-1]
-    assert rev.energy_measured_j == pytest.approx(4 * friction * amplitude, rel=0.01)
+    assert rev.energy_per_rev_measured_j == pytest.approx(4 * friction * amplitude, rel=0.01)
 
 
 def test_a_stopped_drum_gives_no_revolutions() -> None:
