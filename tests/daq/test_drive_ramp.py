@@ -35,3 +35,11 @@ def test_the_simulated_drive_and_the_prior_agree_sample_for_sample() -> None:
     expected = np.concatenate([follower.follow(setpoint[i : i + 500]) for i in range(0, 9000, 500)])
     assert np.max(np.abs(simulated - expected)) < 1e-6
     assert simulated[4000] == pytest.approx(600.0) and simulated[6999] == pytest.approx(200.0)
+
+
+def test_drive_follower_ramps_at_its_limits() -> None:
+    follower = DriveFollower(1000.0, DriveRamp(accel_rpm_per_s=100.0, brake_rpm_per_s=200.0))
+    up = follower.follow(np.full(2000, 150.0))
+    assert up[0] == 0.0 and np.isclose(up[1000], 100.0) and up[-1] == 150.0
+    down = follower.follow(np.concatenate([np.full(100, 150.0), np.zeros(900)]))
+    assert down[100] == 150.0 and np.isclose(down[600], 50.0) and down[-1] == 0.0

@@ -350,3 +350,78 @@ def test_a_speed_sensor_is_used_when_configured(
     result = session.run()
     assert result.ok and result.speed_sources == (speed_input["kind"],)
     assert session.snapshot().speed_rpm == pytest.approx(300.0, rel=tolerance)
+
+
+def test_display_ring_buffer_wraps_in_order() -> None:
+    from rig.session import RingBuffer
+
+    ring = RingBuffer(("a", "b"), 5, 10.0)
+    ring.write(3, np.array([[0.0, 1, 2], [10, 11, 12]]))
+    times, data = ring.read()
+    assert times.tolist() == [0.0, 0.1, 0.2] and data[0].tolist() == [0, 1, 2]
+    ring.write(7, np.array([[3.0, 4, 5, 6], [13, 14, 15, 16]]))
+    times, data = ring.read()
+    assert data[0].tolist() == [2, 3, 4, 5, 6] and data[1].tolist() == [12, 13, 14, 15, 16]
+    assert times[-1] == pytest.approx(0.6)
+    ring.write(20, np.arange(26.0).reshape(2, 13))
+    assert ring.read()[1][0].tolist() == [8, 9, 10, 11, 12]
+
+
+def _tripping(d: dict[str, Any]) -> None:
+    d["alarms"] = [
+        {"name": "tub x", "quantity": "lvdt_x", "warning": 1.5, "critical": 2.0, "hysteresis": 0.2}
+    ]
+
+
+def test_a_trip_is_in_the_result_and_the_end_event(tmp_path: Path) -> None:
+    out = tmp_path / "trip.h5"
+    session, _, _ = sim_session(config_with(_tripping), 6.0, out, profile=ramp_hold(500, hold_s=10))
+    result = session.run()
+    assert result.ok and result.interlock_tripped and result.stopped == ""
+    first = result.trips[0]
+    assert first.sample_index == session.interlock.sample_index
+    assert first.time_s == first.sample_index / session.rate
+    assert first.reason.startswith("tub x: CRITICAL")
+    with Recording.open(out) as rec:
+        end = rec.events[-1]
+    assert end.kind == "end"
+    assert end.message.startswith(f"run ended after an interlock trip at {first.time_s:.2f} s")
+
+
+def test_a_fault_is_not_counted_as_an_alarm_trip(tmp_path: Path) -> None:
+    session, _, _ = sim_session(
+        config_with(), 3.0, tmp_path / "lost.h5", faults=FaultPlan(device_lost_after_samples=9_000)
+    )
+    result = session.run()
+    assert result.state == "failed" and not result.interlock_tripped
+    assert result.events[-1].kind == "fault"
+
+
+def test_a_stop_says_who_stopped_the_run(tmp_path: Path) -> None:
+    out = tmp_path / "stop.h5"
+    session, _, _ = sim_session(config_with(), 3.0, out)
+    session.stop()  # before the first block: a GUI's stop button
+    session.start()
+    session.wait()
+    result = session.result
+    assert result is not None and result.ok and result.stopped == "stopped by the operator"
+    with Recording.open(out) as rec:
+        assert rec.events[-1].message == "run stopped by the operator"
+
+
+def _model_2r2l(data: dict[str, Any]) -> None:
+    data["model"]["configuration"] = "2R2L"
+    data["simulated"]["parameters"]["configuration"] = "2R2L"
+
+
+def test_model_energy_covers_only_the_instrumented_dampers() -> None:
+    config = config_with(_model_2r2l)
+    assert config.uninstrumented_dampers == (3,)
+    session, _, _ = sim_session(config, 14.0, None)
+    summary = session.run().summary
+    assert summary is not None
+    # The simulated truth's dampers are 10 % stronger than the model's: over the same three
+    # cells the model's E_d per revolution is a little below the measured one. Summing all four
+    # modelled dampers instead would put it about a third above.
+    ratio = summary.energy_per_rev_model_j / summary.energy_per_rev_measured_j
+    assert 0.8 < ratio < 1.0

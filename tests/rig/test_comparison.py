@@ -1,4 +1,4 @@
-"""Speed from the orbit, tach and monitor; the per-revolution comparison on known signals."""
+"""The per-revolution comparison of measured and model on known signals, and its summary."""
 
 from __future__ import annotations
 
@@ -8,56 +8,8 @@ import numpy as np
 import pytest
 
 from rig.comparison import Comparison, ForceChannel, summarise
-from rig.speed_estimate import MonitorSpeed, OrbitSpeed, TachSpeed, orbit_phase_offset
 
 RATE = 10_000.0
-
-
-def _orbit(rpm: float, blocks: int, amplitude: tuple[float, float] = (4.5e-3, 5.4e-3)) -> list:
-    w = rpm * 2 * math.pi / 60
-    out = []
-    for b in range(blocks):
-        t = (b * 1000 + np.arange(1000)) / RATE
-        # An ellipse with a second harmonic: its angle does not advance uniformly.
-        x = amplitude[0] * np.cos(w * t + 3) + 3e-4 * np.cos(2 * w * t) + 1e-3
-        y = amplitude[1] * np.sin(w * t + 2.7) - 2e-3
-        out.append((t, x, y))
-    return out
-
-
-@pytest.mark.parametrize("rpm", [300.0, 600.0, 800.0, 1200.0])
-def test_orbit_speed_times_whole_turns(rpm: float) -> None:
-    estimator = OrbitSpeed(RATE)
-    for t, x, y in _orbit(rpm, 25):
-        estimate = estimator.update(t, x, y, np.zeros(t.size))
-    assert estimate.source == "orbit" and estimate.measured
-    assert estimate.rpm == pytest.approx(rpm, rel=5e-4)
-
-
-def test_a_stuck_tub_falls_back_to_the_setpoint() -> None:
-    estimator = OrbitSpeed(RATE, min_orbit_m=3e-4)
-    rng = np.random.default_rng(0)
-    for b in range(20):
-        t = (b * 1000 + np.arange(1000)) / RATE
-        noise = 1e-5 * rng.standard_normal((2, 1000))
-        estimate = estimator.update(t, noise[0], noise[1], np.full(1000, 9.42))
-    assert estimate.source == "setpoint" and not estimate.measured
-    assert estimate.rpm == pytest.approx(90.0, rel=1e-3)
-
-
-def test_tach_and_monitor() -> None:
-    assert TachSpeed(2.0).update(np.array([20.0])).rpm == pytest.approx(600.0)
-    assert TachSpeed(1.0).update(np.array([-1.0])).rpm == 0.0
-    assert MonitorSpeed(0.01).update(np.array([6.0])).rpm == pytest.approx(600.0)
-
-
-def test_orbit_phase_offset_sign() -> None:
-    t = np.arange(1000) / RATE
-    w = 2 * math.pi * 10
-    lead, radius = orbit_phase_offset(
-        np.cos(w * t + 0.3), np.sin(w * t + 0.3), np.cos(w * t), np.sin(w * t)
-    )
-    assert lead == pytest.approx(0.3, abs=1e-6) and radius == pytest.approx(1.0, rel=1e-3)
 
 
 def test_revolution_figures_on_known_signals() -> None:
@@ -142,21 +94,6 @@ def test_a_stopped_drum_gives_no_revolutions() -> None:
         )
     assert len(comparison.revolutions) == 0 and comparison.skipped_revolutions >= 1
     assert comparison.final_summary() is None
-
-
-def test_display_ring_buffer_wraps_in_order() -> None:
-    from rig.session import RingBuffer
-
-    ring = RingBuffer(("a", "b"), 5, 10.0)
-    ring.write(3, np.array([[0.0, 1, 2], [10, 11, 12]]))
-    times, data = ring.read()
-    assert times.tolist() == [0.0, 0.1, 0.2] and data[0].tolist() == [0, 1, 2]
-    ring.write(7, np.array([[3.0, 4, 5, 6], [13, 14, 15, 16]]))
-    times, data = ring.read()
-    assert data[0].tolist() == [2, 3, 4, 5, 6] and data[1].tolist() == [12, 13, 14, 15, 16]
-    assert times[-1] == pytest.approx(0.6)
-    ring.write(20, np.arange(26.0).reshape(2, 13))
-    assert ring.read()[1][0].tolist() == [8, 9, 10, 11, 12]
 
 
 def test_final_summary_prefers_the_hold_at_speed_to_one_slow_turn() -> None:

@@ -1,22 +1,24 @@
-"""The LVDT speed estimate on a simulated spin-up, against the simulated drive's true speed.
+"""The drum speed: from the orbit (whole turns timed), the tach and the speed monitor on known
+signals; the LVDT estimate on a simulated spin-up against the simulated drive's true speed.
 
-The simulated card's drive speed is read from its analog speed monitor (ai7), wired on the card
-but not given to the session, which must estimate the speed from the LVDTs' orbit."""
+On the spin-up, the simulated card's drive speed is read from its analog speed monitor (ai7),
+wired on the card but not given to the session, which must estimate the speed from the LVDTs'
+orbit."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
 import pytest
 
 from daq import Block, ManualClock, SpeedInput, open_card
-from daq.drive import DriveFollower, DriveRamp
 from rig.config import load_config, simulated_rig
 from rig.profiles import for_run_length
 from rig.session import Session
-from rig.speed_estimate import OrbitSpeed
+from rig.speed_estimate import MonitorSpeed, OrbitSpeed, TachSpeed, orbit_phase_offset
 from sim import RPM_PER_RAD_S
 
 
@@ -98,14 +100,6 @@ def test_orbit_speed_tracks_the_true_drum_speed_through_a_spin_up(slow_first_blo
     assert np.max(error[hold]) < 0.005 and np.mean(error[hold]) < 0.001
 
 
-def test_drive_follower_ramps_at_its_limits() -> None:
-    follower = DriveFollower(1000.0, DriveRamp(accel_rpm_per_s=100.0, brake_rpm_per_s=200.0))
-    up = follower.follow(np.full(2000, 150.0))
-    assert up[0] == 0.0 and np.isclose(up[1000], 100.0) and up[-1] == 150.0
-    down = follower.follow(np.concatenate([np.full(100, 150.0), np.zeros(900)]))
-    assert down[100] == 150.0 and np.isclose(down[600], 50.0) and down[-1] == 0.0
-
-
 def test_an_orbit_far_from_the_drives_speed_is_rejected_unless_it_persists() -> None:
     rate = 10_000.0
     speed = OrbitSpeed(rate)
@@ -164,3 +158,53 @@ def test_a_drive_off_its_setpoint_is_measured_and_reported() -> None:
     assert session.snapshot().speed_source == "orbit"
     assert session.snapshot().speed_rpm == pytest.approx(480.0, rel=1e-3)
     assert result.summary is not None and result.summary.speed_rpm == pytest.approx(480, rel=2e-3)
+
+
+RATE = 10_000.0
+
+
+def _orbit(rpm: float, blocks: int, amplitude: tuple[float, float] = (4.5e-3, 5.4e-3)) -> list:
+    w = rpm * 2 * math.pi / 60
+    out = []
+    for b in range(blocks):
+        t = (b * 1000 + np.arange(1000)) / RATE
+        # An ellipse with a second harmonic: its angle does not advance uniformly.
+        x = amplitude[0] * np.cos(w * t + 3) + 3e-4 * np.cos(2 * w * t) + 1e-3
+        y = amplitude[1] * np.sin(w * t + 2.7) - 2e-3
+        out.append((t, x, y))
+    return out
+
+
+@pytest.mark.parametrize("rpm", [300.0, 600.0, 800.0, 1200.0])
+def test_orbit_speed_times_whole_turns(rpm: float) -> None:
+    estimator = OrbitSpeed(RATE)
+    for t, x, y in _orbit(rpm, 25):
+        estimate = estimator.update(t, x, y, np.zeros(t.size))
+    assert estimate.source == "orbit" and estimate.measured
+    assert estimate.rpm == pytest.approx(rpm, rel=5e-4)
+
+
+def test_a_stuck_tub_falls_back_to_the_setpoint() -> None:
+    estimator = OrbitSpeed(RATE, min_orbit_m=3e-4)
+    rng = np.random.default_rng(0)
+    for b in range(20):
+        t = (b * 1000 + np.arange(1000)) / RATE
+        noise = 1e-5 * rng.standard_normal((2, 1000))
+        estimate = estimator.update(t, noise[0], noise[1], np.full(1000, 9.42))
+    assert estimate.source == "setpoint" and not estimate.measured
+    assert estimate.rpm == pytest.approx(90.0, rel=1e-3)
+
+
+def test_tach_and_monitor() -> None:
+    assert TachSpeed(2.0).update(np.array([20.0])).rpm == pytest.approx(600.0)
+    assert TachSpeed(1.0).update(np.array([-1.0])).rpm == 0.0
+    assert MonitorSpeed(0.01).update(np.array([6.0])).rpm == pytest.approx(600.0)
+
+
+def test_orbit_phase_offset_sign() -> None:
+    t = np.arange(1000) / RATE
+    w = 2 * math.pi * 10
+    lead, radius = orbit_phase_offset(
+        np.cos(w * t + 0.3), np.sin(w * t + 0.3), np.cos(w * t), np.sin(w * t)
+    )
+    assert lead == pytest.approx(0.3, abs=1e-6) and radius == pytest.approx(1.0, rel=1e-3)
