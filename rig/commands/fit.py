@@ -7,7 +7,7 @@ import math
 from datetime import UTC, datetime
 from typing import Any
 
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import CommandError, channel_map, channel_map_dict, print_json
 from rig.output_files import OutputFileError, check_output, open_output
 
 EXIT_UNDETERMINED = 1
@@ -42,7 +42,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--map",
-        type=_mapping,
+        type=channel_map,
         action="append",
         default=None,
         metavar="NAME=CHANNEL",
@@ -57,13 +57,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--force", action="store_true", help="--save may replace an existing file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
-
-
-def _mapping(text: str) -> tuple[str, str]:
-    name, sep, channel = text.partition("=")
-    if not sep or not name or not channel:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=CHANNEL (or Group/Channel)")
-    return name, channel
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,9 +82,9 @@ def run(args: argparse.Namespace) -> int:
         except OutputFileError as error:
             raise CommandError(str(error)) from None
     try:
-        channel_map = dict(args.map) if args.map else None
+        mapping = channel_map_dict(args.map)
         recordings = [
-            load_recording(f, config_path=args.config, channel_map=channel_map) for f in args.files
+            load_recording(f, config_path=args.config, channel_map=mapping) for f in args.files
         ]
         base = base_rig_config(args.files[0], args.config) if args.save is not None else None
         result = fit(recordings, FitOptions(parameters=names))

@@ -4,21 +4,18 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 from pathlib import Path
 from typing import Any
 
-from rig.cli_support import CommandError
+from rig.cli_support import (
+    CommandError,
+    channel_map,
+    channel_map_dict,
+    number_type,
+    whole_number_type,
+)
 
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a number >= 0")
-    return value
+_number = number_type(minimum=0.0)
 
 
 def register(subparsers: Any) -> None:
@@ -38,14 +35,17 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", metavar="FILE", help="record the run to this file")
     p.add_argument("--operator", default="", help="who runs the test (recorded)")
     p.add_argument("--notes", default="", help="free text (recorded)")
-    p.add_argument("--seed", type=int, default=None, help="simulated card: noise seed")
+    p.add_argument(
+        "--seed", type=whole_number_type(minimum=0), default=None, help="simulated card: noise seed"
+    )
     p.add_argument("--calibration-dir", metavar="DIR", default=None)
     p.add_argument("--replay", metavar="FILE", help="open a recording instead of the rig")
     p.add_argument(
         "--map",
+        type=channel_map,
         action="append",
         default=None,
-        metavar="NAME=CHANNEL",
+        metavar="NAME=TDMS_CHANNEL",
         help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
     )
     p.add_argument("--screenshot", metavar="FILE", help="save the window as PNG, then quit")
@@ -82,14 +82,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         calibration_dir=args.calibration_dir,
     )
-    channel_map = None
-    if args.map:
-        channel_map = {}
-        for text in args.map:
-            name, sep, channel = text.partition("=")
-            if not sep or not name or not channel:
-                raise CommandError(f"--map {text!r}: expected NAME=CHANNEL")
-            channel_map[name] = channel
+    mapping = channel_map_dict(args.map)
     # The window is loaded by name: rig never imports gui (the layers), and no other command
     # pays for Qt.
     app = importlib.import_module("gui.app")
@@ -99,6 +92,6 @@ def run(args: argparse.Namespace) -> int:
         start=args.rpm is not None or args.profile is not None,
         screenshot=Path(args.screenshot) if args.screenshot else None,
         quit_after_s=args.quit_after,
-        channel_map=channel_map,
+        channel_map=mapping,
     )
     return code

@@ -3,25 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import CommandError, number_type, print_json
 from rig.config import ConfigError
 from rig.output_files import OutputFileError
 from rig.replay import CALIBRATION_CHOICES, ReplayError
 
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a number of seconds >= 0")
-    return value
+_seconds = number_type(minimum=0.0, unit="s")
 
 
 def register(subparsers: Any) -> None:

@@ -7,7 +7,7 @@ import sys
 import textwrap
 from typing import Any
 
-from rig.cli_support import CommandError, channel_map, channel_map_dict, print_json
+from rig.cli_support import CommandError, channel_map, channel_map_dict, number_type, print_json
 from rig.commands.run_support import result_json, result_text, watch
 from rig.comparison import TABLE_HELP
 from rig.config import ConfigError
@@ -51,7 +51,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--rate",
-        type=float,
+        type=number_type(above=0.0),
         metavar="HZ",
         help="for a TDMS file without wf_increment: its sample rate, S/s",
     )

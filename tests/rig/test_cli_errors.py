@@ -67,6 +67,20 @@ def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
             "hwm export: error: unrecognized arguments: out.csv; an output file is given with "
             "-o/--out OUT (see 'hwm export --help')",
         ),
+        (
+            ["fit", "x.tdms", "--map", "lvdt_x"],
+            "hwm fit: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
+            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm fit --help')",
+        ),
+        (
+            ["gui", "--replay", "x.tdms", "--map", "lvdt_x"],
+            "hwm gui: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
+            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm gui --help')",
+        ),
+        (
+            ["plot", "x.h5", "--start", "-1"],
+            "hwm plot: error: argument --start: -1: must be >= 0 s (see 'hwm plot --help')",
+        ),
         (["nosuch"], None),
     ],
 )
