@@ -4,6 +4,7 @@ calibration as a user error (exit 2) when they are wrong, opening a card, and re
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -108,9 +109,13 @@ def watch(
     expected = session.samples_expected
     rate = session.rate
     interactive = sys.stderr.isatty()
-    last_line = 0.0
+    last_line = -math.inf
+    # The first line as soon as the run has started, not a poll later: the command should say
+    # at once that it is running.
+    wait_s = 0.0
     try:
-        while not session.wait(poll_s):
+        while not session.wait(wait_s):
+            wait_s = poll_s
             stuck = session.unresponsive()
             if stuck is not None:
                 session.abandon(stuck)

@@ -1,5 +1,6 @@
-"""What a run is given (rig/commands/run_support.py): the calibration made on its own card, and
-a --rate that replaces the rig file's rate before the card's limits are checked."""
+"""What a run is given and shows (rig/commands/run_support.py): the calibration made on its own
+card, a --rate that replaces the rig file's rate before the card's limits are checked, and its
+progress from the moment it starts."""
 
 from __future__ import annotations
 
@@ -7,9 +8,12 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+import pytest
+
 from rig.calibration import Calibration, CalibrationHistory
-from rig.commands.run_support import calibration_in_force, config_from_args
+from rig.commands.run_support import calibration_in_force, config_from_args, watch
 from rig.config import load_config
+from tests.rig.session_helpers import config_with, sim_session
 
 
 def test_a_run_on_a_card_ignores_tares_made_on_the_simulated_card(tmp_path: Path) -> None:
@@ -34,3 +38,16 @@ def test_a_rate_option_replaces_the_files_rate_before_the_limits(tmp_path: Path)
     )
     config = config_from_args(argparse.Namespace(config=rig, rate=10000.0))
     assert config.sample_rate_hz == 10000.0
+
+
+def test_the_first_progress_line_comes_as_soon_as_the_run_starts(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # A poll far longer than the run: any line before the end can only be the one written at
+    # once when the run starts.
+    session, _, _ = sim_session(config_with(), 0.5, None)
+    session.start()
+    watch(session, label="acquire", quiet=False, poll_s=60.0)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2, lines
+    assert lines[0].startswith("acquire ") and lines[1].startswith("acquire    0.5/0.5 s")
