@@ -56,6 +56,9 @@ def test_a_simulated_run_is_marked_simulated_everywhere_and_drawn(
     assert np.nanmax(np.abs(y)) > 3.0  # mm: the tub orbits at 600 rpm
     model_x, _ = window.curves[1].item.getData()
     assert model_x is not None and model_x.size > 0
+    cell = next(c for c in window.curves if c.label == "damper_r1 model")
+    _, force = cell.item.getData()
+    assert force is not None and np.nanmax(force) - np.nanmin(force) > 10.0  # N, the model's
     orbit, _ = window.orbit_measured.item.getData()
     assert orbit is not None and orbit.size == 64
     assert window.table.table.rowCount() >= 5
