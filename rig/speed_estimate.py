@@ -23,6 +23,11 @@ by ``offset_gain`` (0.3) per block, so one turn gained or missed moves the speed
 steady spin the prior is flat, so the estimate converges to the orbit's own (within ~10 blocks),
 exact on a periodic orbit.
 
+Without a prior (a TDMS file has no setpoint trace) the orbit is all there is: its angle is that
+of the position averaged over ~10 ms (so the held tub's orbit of tens of µm is timed too), the
+steadiness test fits a parabola (a ramp passes it, noise does not), and the mean over whole turns
+is moved to the block's end by the acceleration the successive turns show.
+
 A tub held by its friction dampers (at rest, during the slow distribution phase of a spin-up)
 does not orbit: its LVDTs show noise, whose angle turns at random. The estimate is trusted only
 while the orbit radius exceeds ``min_orbit_m`` and the fitted angle rises steadily; otherwise the
@@ -119,6 +124,10 @@ class OrbitSpeed:
         self.max_window_s = max_window_s
         # Keep every k-th sample's angle: ~1 kHz is plenty for a fit over revolutions.
         self._decimate = max(1, round(self.rate / 1000.0))
+        # Without a prior: the kept samples' running mean over ~10 ms (see update).
+        self._smooth = max(2, round(0.01 * self.rate / self._decimate))
+        self._tail_x = np.zeros(0)
+        self._tail_y = np.zeros(0)
         self._history_t: deque[FloatArray] = deque()
         self._history_a: deque[FloatArray] = deque()
         self._history_valid: deque[tuple[float, bool]] = deque()  # (block end time, orbit ok)
@@ -187,14 +196,28 @@ class OrbitSpeed:
         dy = y - cy
         radius = float(np.sqrt(np.mean(dx * dx + dy * dy)))
         self.radius_m = radius
-        angle = np.arctan2(dy, dx)
+        if prior:
+            angle = np.arctan2(dy, dx)
+        else:
+            # Without a prior the orbit is all there is, also while the tub is held by its
+            # dampers and its orbit is a few tens of µm: the angle of the mean position over
+            # each kept sample's ~1 ms, then over the last ``smooth_s`` (10 ms: a uniform delay,
+            # which timing whole turns ignores), whose noise is ~10× smaller than one sample's.
+            starts = np.arange(0, n, step)
+            counts = np.diff(np.append(starts, n))
+            mx = np.concatenate((self._tail_x, np.add.reduceat(dx, starts) / counts))
+            my = np.concatenate((self._tail_y, np.add.reduceat(dy, starts) / counts))
+            k, carried = self._smooth, self._tail_x.size
+            self._tail_x, self._tail_y = mx[-(k - 1) :], my[-(k - 1) :]
+            angle = np.arctan2(_running_mean(my, k, carried), _running_mean(mx, k, carried))
         if self._last_angle is not None:
             angle = np.unwrap(np.concatenate(([self._last_angle], angle)))[1:]
         else:
             angle = np.unwrap(angle)
         self._last_angle = float(angle[-1])
-        self._history_a.append(angle[::step].copy())
-        self._history_valid.append((t_end, radius >= self.min_orbit_m))
+        self._history_a.append(angle[::step].copy() if prior else angle)
+        # Without a prior a small orbit is trusted when its angle turns steadily (below).
+        self._history_valid.append((t_end, radius >= self.min_orbit_m or not prior))
 
         window = self.max_window_s
         if self._estimate > 0:
@@ -220,16 +243,36 @@ class OrbitSpeed:
         p = np.concatenate(self._history_p)
         keep = t >= start
         t, a, p = t[keep], a[keep], p[keep]
-        covered = t.size > 4 and (t[-1] - t[0]) >= 0.8 * window
-        orbit_ok = all(ok for _, ok in self._history_valid) and radius >= self.min_orbit_m
+        span = float(t[-1] - t[0]) if t.size else 0.0
+        covered = t.size > 4 and span >= 0.8 * window
+        if not prior and not covered and t.size > 4 and span >= self.min_window_s:
+            # No prior to fall back on: a shorter stretch (the start of a run, or just after
+            # the orbit was lost) will do if it holds a whole turn.
+            covered = a[-1] - a[0] >= TWO_PI
+        orbit_ok = all(ok for _, ok in self._history_valid) and (
+            radius >= self.min_orbit_m or not prior
+        )
         slope = 0.0
         steady = False
+        accel = 0.0  # the orbit's own angular acceleration (without a prior), rad/s²
         if covered and orbit_ok:
             tc = t - t.mean()
-            slope = float(np.dot(tc, a - a.mean()) / np.dot(tc, tc))
-            residual = a - a.mean() - slope * tc
-            # An orbit turning steadily: the angle stays within ~1 rad of its straight line.
-            steady = slope > 0 and float(np.sqrt(np.mean(residual * residual))) < 1.0
+            if prior:
+                slope = float(np.dot(tc, a - a.mean()) / np.dot(tc, tc))
+                residual = a - a.mean() - slope * tc
+                # An orbit turning steadily: the angle stays within ~1 rad of its straight line.
+                steady = slope > 0 and float(np.sqrt(np.mean(residual * residual))) < 1.0
+            else:
+                # No prior to give the ramp's shape: the orbit's angle is fitted with a
+                # parabola (a constant acceleration over the window), which also lets a ramp
+                # pass the steadiness test that a straight line would fail.
+                c2, c1, c0 = np.polyfit(tc, a, 2)
+                residual = a - (c2 * tc * tc + c1 * tc + c0)
+                rms = float(np.sqrt(np.mean(residual * residual)))
+                accel = 2.0 * float(c2)
+                slope = float(c1) + accel * float(t[-1] - t.mean())  # the fit's ω at the end
+                # Noise, whose angle turns at random, strays far from any parabola.
+                steady = slope > 0 and rms < 1.0
         prior_end = float(fallback[-1]) if fallback.size else 0.0
         if steady:
             # The value: the time the orbit took for its last whole turns, from the same point
@@ -237,6 +280,7 @@ class OrbitSpeed:
             # biased by the orbit's non-uniform angle when the window does not hold whole turns.
             turns = math.floor((a[-1] - a[0]) / TWO_PI)
             since = t[0]
+            timed = False
             if turns >= 1:
                 target = a[-1] - turns * TWO_PI
                 i = int(np.searchsorted(a, target, side="right")) - 1
@@ -245,6 +289,15 @@ class OrbitSpeed:
                     if t[-1] > crossing:
                         slope = turns * TWO_PI / (t[-1] - crossing)
                         since = crossing
+                        timed = True
+            if not prior and timed:
+                # The mean over whole turns lags a ramp by half their time: add the rise the
+                # orbit's acceleration gives from their middle to the end. The acceleration
+                # from the speeds of successive whole turns where there are two or more (the
+                # parabola's is biased by the orbit's ellipticity; a turn's time is not).
+                if turns >= 2:
+                    accel = _turn_acceleration(t, a, turns)
+                slope += accel * 0.5 * (t_end - since)
             if prior:
                 # The mean over the window lags a ramp: add the prior's rise from its mean over
                 # the same stretch to its end (zero in steady spin).
@@ -294,6 +347,30 @@ class OrbitSpeed:
         self._omega_end = self._estimate
         self._offset_end = 0.0
         return SpeedEstimate(np.asarray(fallback, dtype=np.float64), "setpoint", False)
+
+
+def _running_mean(values: FloatArray, k: int, carried: int) -> FloatArray:
+    """The mean of each value and the k − 1 before it (fewer at the start), for the values after
+    the first ``carried`` (those carried over from the last block)."""
+    sums = np.cumsum(np.concatenate(([0.0], values)))
+    ends = np.arange(carried + 1, values.size + 1)
+    begins = np.maximum(ends - k, 0)
+    return (sums[ends] - sums[begins]) / (ends - begins)
+
+
+def _turn_acceleration(t: FloatArray, a: FloatArray, turns: int) -> float:
+    """rad/s²: the slope of the speeds of the last ``turns`` whole turns of the unwrapped angle
+    ``a`` at times ``t``, each turn's speed 2π over its time, at its middle."""
+    rising = np.maximum.accumulate(a)
+    targets = rising[-1] - TWO_PI * np.arange(turns, -1, -1)
+    times = np.interp(targets, rising, t)
+    durations = np.diff(times)
+    if np.any(durations <= 0):
+        return 0.0
+    speeds = TWO_PI / durations
+    middles = times[:-1] + 0.5 * durations
+    mc = middles - middles.mean()
+    return float(np.dot(mc, speeds - speeds.mean()) / np.dot(mc, mc))
 
 
 def _agree(values: list[float], fraction: float) -> bool:
