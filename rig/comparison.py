@@ -40,7 +40,7 @@ from typing import Any, Literal, overload
 import numpy as np
 import numpy.typing as npt
 
-from sim import half_peak_to_peak
+from sim import half_peak_to_peak, rad_s_to_rpm
 
 FloatArray = npt.NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -809,7 +809,7 @@ class Comparison:
             end_index=end_index,
             end_time_s=end_index / self.rate,
             duration_s=duration,
-            speed_rpm=float(rev[_OMEGA].mean()) * 60.0 / TWO_PI,
+            speed_rpm=rad_s_to_rpm(float(rev[_OMEGA].mean())),
             amplitude_x_measured_mm=amp_xm,
             amplitude_x_model_mm=amp_xs,
             error_x_pct=_pct(amp_xs, amp_xm),
