@@ -81,6 +81,8 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
         assert child.returncode == -signal.SIGKILL
         figures = check_recording(path)
         assert not figures.complete and figures.samples > 0
+        # A flush waits for the block's model traces: the model is never a block behind.
+        assert figures.sim_rows == figures.samples, (trial, figures)
         with Recording.open(path) as rec:
             started = datetime.fromisoformat(rec.start_time_utc.replace("Z", "+00:00"))
         # Wall time from the first sample to the kill, less what the file holds: at least
