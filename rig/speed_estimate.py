@@ -343,8 +343,11 @@ class OrbitSpeed:
             self._offset_end = offset
             return SpeedEstimate(omega, "orbit", True)
         self.valid = False
-        self._estimate = prior_end
-        self._omega_end = self._estimate
+        if prior:
+            self._estimate = prior_end
+        # else: the window stays that of the last speed measured (a lost orbit is looked for
+        # again over its last few turns, not over a window many turns long)
+        self._omega_end = prior_end
         self._offset_end = 0.0
         return SpeedEstimate(np.asarray(fallback, dtype=np.float64), "setpoint", False)
 
