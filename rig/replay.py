@@ -38,10 +38,12 @@ from recordings import (
 from rig.calibration import Calibration, ChannelCalibration
 from rig.config import ConfigError, RigConfig, load_config, parse_config
 from rig.session import SETPOINT_TRACE, RecordingPlan, Session
+from rig.session.playback import RecordedTraces, playback_unavailable
 
 FloatArray = npt.NDArray[np.float64]
 CalibrationChoice = Literal["recording", "config"]
 CALIBRATION_CHOICES: tuple[str, ...] = ("recording", "config")
+PLAYBACK_BLOCK_S = 1.0  # the block a played-back replay reads (rig/session/playback.py)
 
 
 class ReplayError(ValueError):
@@ -56,6 +58,8 @@ class ReplayPlan:
     calibration_from_recording: bool
     # Why the recording's own rig file or calibration was not used, one line each.
     notices: tuple[str, ...] = ()
+    # playback asked for: "" when the recorded model traces are played back, else why not.
+    live_model_because: str = ""
 
 
 def _recording_calibration(
@@ -91,6 +95,7 @@ def open_replay(
     salvage: bool = False,
     sample_rate_hz: float | None = None,
     writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
+    playback: bool = False,
 ) -> ReplayPlan:
     """A Session over the recording at ``path``, not started. Raises ReplayError, ConfigError.
 
@@ -101,7 +106,12 @@ def open_replay(
     ``calibration``: "recording" (the default for an HDF5 recording, also with ``config_path``)
     uses the calibration stored with the recording, "config" the rig file's datasheet values
     (the only choice for a TDMS file). ``writer_factory``: the session records through it, with
-    the model's traces (``hwm plot`` collects the replayed run in memory this way)."""
+    the model's traces (``hwm plot`` collects the replayed run in memory this way).
+
+    ``playback``: an HDF5 recording that holds the model traces it was recorded with is
+    replayed with them played back (rig/session/playback.py) in blocks of ``PLAYBACK_BLOCK_S``,
+    not with the model integrated again at the run's block size; otherwise (a TDMS file, no
+    ``/sim`` model traces) with the live model, and ``live_model_because`` says why."""
     if calibration is not None and calibration not in CALIBRATION_CHOICES:
         raise ReplayError(
             f"calibration {calibration!r}: must be one of {', '.join(CALIBRATION_CHOICES)}"
@@ -116,7 +126,7 @@ def open_replay(
     except (RecordingFormatError, ValueError) as error:
         raise ReplayError(str(error)) from None
     try:
-        return _plan(recording, config_path, speed, clock, calibration, writer_factory)
+        return _plan(recording, config_path, speed, clock, calibration, writer_factory, playback)
     except BaseException:
         recording.close()
         raise
@@ -129,6 +139,7 @@ def _plan(
     clock: Clock | None,
     calibration_choice: CalibrationChoice | None = None,
     writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
+    playback: bool = False,
 ) -> ReplayPlan:
     stores_rig = isinstance(recording, Recording)  # HDF5: its rig file and calibration
     # What the reader had to say about the file first (a salvaged file, a file not closed).
@@ -185,7 +196,17 @@ def _plan(
                     f"the stored calibration does not fit the rig file ({why_not}): using the "
                     "rig file's datasheet calibration"
                 )
-    source = ReplaySource(recording, speed=speed, clock=clock, block_size=config.samples_per_block)
+    recorded: RecordedTraces | None = None
+    live_because = ""
+    block_size = config.samples_per_block
+    if playback:
+        live_because = playback_unavailable(recording, config)
+        if not live_because and isinstance(recording, Recording):
+            recorded = RecordedTraces(recording, config)
+            # The played-back stages do not depend on the block size: large blocks, so that
+            # the stages' cost per block does not add up over a long recording.
+            block_size = max(block_size, round(PLAYBACK_BLOCK_S * rate))
+    source = ReplaySource(recording, speed=speed, clock=clock, block_size=block_size)
     setpoint = None
     if isinstance(recording, Recording) and SETPOINT_TRACE in recording.sim_trace_names:
         setpoint = _SetpointTrace(recording)
@@ -205,8 +226,16 @@ def _plan(
         setpoint_trace=setpoint,
         recording=plan,
         writer_factory=writer_factory,
+        recorded=recorded,
     )
-    return ReplayPlan(session, recording, from_recording, calibration is not None, tuple(notices))
+    return ReplayPlan(
+        session,
+        recording,
+        from_recording,
+        calibration is not None,
+        tuple(notices),
+        live_model_because=live_because,
+    )
 
 
 class _SetpointTrace:

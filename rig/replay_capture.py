@@ -345,9 +345,14 @@ def replay_run(
     end_s: float | None = None,
     max_window_s: float = 120.0,
     hold_capture_s: float = 5.0,
+    playback: bool = True,
 ) -> ReplayedRun:
     """Replay the file through the session and collect it (see the module doc). Raises
-    ReplayError (a bad file or window) and ConfigError (a bad rig file)."""
+    ReplayError (a bad file or window) and ConfigError (a bad rig file).
+
+    ``playback`` (the default): the model traces the recording holds are played back rather
+    than the model integrated again (``open_replay``'s ``playback``): the same revolutions and
+    summary as `hwm replay` within float32 rounding, in a fraction of the time."""
     collectors: list[RunCollector] = []
     pending: dict[str, object] = {}
 
@@ -363,6 +368,7 @@ def replay_run(
         channel_map=channel_map,
         calibration=calibration,
         writer_factory=factory,
+        playback=playback,
     )
     try:
         recording = plan.recording

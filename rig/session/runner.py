@@ -60,6 +60,7 @@ from rig.session.context import (
 from rig.session.control import DrivePrior, OperatorControl
 from rig.session.display import DisplayStage
 from rig.session.model import ModelStage
+from rig.session.playback import PlaybackModelStage, PlaybackSpeedStage, RecordedTraces
 from rig.session.record import RecordingPlan, RecordStage, channel_infos
 from rig.session.results import InterlockTrip, RunResult, Snapshot
 from rig.session.rings import RingBuffer
@@ -93,6 +94,7 @@ class Session:
         samples_expected: int | None = None,
         setpoint_trace: Callable[[int, int], FloatArray] | None = None,
         writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
+        recorded: RecordedTraces | None = None,
         read_timeout_s: float = 2.0,
         now: Callable[[], float] = time.monotonic,
     ) -> None:
@@ -125,8 +127,15 @@ class Session:
 
         # The stages, in their order (docs/session.md).
         self.calibrate = CalibrateStage(config, self.calibration, names)
-        self.speed = SpeedStage(config, self.rate, names, drives=self.control.can_drive)
-        self.model_stage = ModelStage(config, self.rate)
+        # A replay of a recording's own model traces plays them back (rig/session/playback.py).
+        self.speed: SpeedStage
+        self.model_stage: ModelStage
+        if recorded is None:
+            self.speed = SpeedStage(config, self.rate, names, drives=self.control.can_drive)
+            self.model_stage = ModelStage(config, self.rate)
+        else:
+            self.speed = PlaybackSpeedStage(config, self.rate, names, recorded)
+            self.model_stage = PlaybackModelStage(config, self.rate, recorded)
         self.alarm_stage = AlarmStage(config.alarms, lambda: self.interlock.tripped)
         self.compare = CompareStage(config, self.rate, lambda: self.model_stage.energy_j, self._now)
         self.display_stage = DisplayStage(config, self.rate)

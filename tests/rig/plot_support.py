@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from recordings import Recording
 from rig.cli import main
@@ -51,3 +54,21 @@ def make_tdms(source: Path, out: Path) -> Path:
             ]
         )
     return out
+
+
+def assert_figures_close(a: object, b: object) -> None:
+    """A replay's figures against a reference's: every number within 0.1 % (and 1e-3 of its
+    unit near zero); everything else equal."""
+    assert type(a) is type(b)
+    for field in dataclasses.fields(a):  # type: ignore[arg-type]
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if isinstance(x, tuple):
+            assert len(x) == len(y), field.name
+            for p, q in zip(x, y, strict=True):
+                assert_figures_close(p, q)
+        elif isinstance(x, float) and not isinstance(x, bool):
+            assert math.isnan(x) == math.isnan(y), field.name
+            if not math.isnan(x):
+                assert x == pytest.approx(y, rel=1e-3, abs=1e-3), field.name
+        else:
+            assert x == y, field.name

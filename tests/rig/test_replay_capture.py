@@ -10,7 +10,7 @@ import pytest
 from recordings import Recording
 from rig.replay import ReplayError, open_replay
 from rig.replay_capture import ReplayedRun, replay_run
-from tests.rig.plot_support import make_recording
+from tests.rig.plot_support import assert_figures_close, make_recording
 
 
 @pytest.fixture(scope="module")
@@ -49,6 +49,8 @@ def test_model_traces_are_the_live_runs_recorded_ones(recording: Path, whole: Re
 def test_revolutions_and_summary_are_those_of_hwm_replay(
     recording: Path, whole: ReplayedRun
 ) -> None:
+    """The recorded model traces played back (the default) give `hwm replay`'s figures,
+    revolution by revolution, within float32 rounding."""
     run = whole
     plan = open_replay(recording)
     try:
@@ -56,6 +58,19 @@ def test_revolutions_and_summary_are_those_of_hwm_replay(
     finally:
         plan.recording.close()
     assert run.result.revolutions == reference.revolutions == len(run.revolutions)
+    for played, live in zip(run.revolutions, plan.session.comparison.revolutions, strict=True):
+        assert_figures_close(played, live)
+    assert run.result.summary is not None and reference.summary is not None
+    assert_figures_close(run.result.summary, reference.summary)
+
+
+def test_the_live_model_gives_hwm_replays_summary_exactly(recording: Path) -> None:
+    run = replay_run(recording, playback=False)
+    plan = open_replay(recording)
+    try:
+        reference = plan.session.run()
+    finally:
+        plan.recording.close()
     assert run.result.summary == reference.summary
 
 
