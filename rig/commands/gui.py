@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import sys
+from collections.abc import MutableMapping
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +56,25 @@ def register(subparsers: Any) -> None:
     p.set_defaults(handler=run)
 
 
+def choose_display(environ: MutableMapping[str, str], platform: str, screenshot: bool) -> None:
+    """Make sure Qt has somewhere to draw before it starts: without a screen Qt aborts the
+    process (exit 134, a page of plugin names) instead of saying what is wrong. A screenshot
+    needs no screen, so it is drawn offscreen."""
+    if not platform.startswith("linux") or environ.get("QT_QPA_PLATFORM"):
+        return
+    if environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"):
+        return
+    if screenshot:
+        environ["QT_QPA_PLATFORM"] = "offscreen"
+        return
+    raise CommandError(
+        "no screen to open the window on (neither DISPLAY nor WAYLAND_DISPLAY is set): run it "
+        "on the desktop, or save a picture with --screenshot FILE --quit-after S"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
+    choose_display(os.environ, sys.platform, screenshot=args.screenshot is not None)
     if args.screenshot is not None and args.quit_after is None:
         raise CommandError("--screenshot needs --quit-after S (when to take it)")
     if args.screenshot is not None and not Path(args.screenshot).parent.resolve().is_dir():
