@@ -40,13 +40,12 @@ from rig.config import (
 )
 from rig.speed_estimate import OrbitSpeed
 from rig.textfiles import TextFileError, parse_toml, read_text
-from sim import RigParameters
+from sim import RigParameters, rpm_to_rad_s
 
 FloatArray = npt.NDArray[np.float64]
 ChannelRole = Literal["x", "y", "spring", "damper"]
 DEFAULT_FIT_RATE_HZ = 2000.0
 SPEED_TRACE = "speed_rpm"
-_RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 
 
 class FitInputError(ValueError):
@@ -264,6 +263,6 @@ def _speed(
         if rpm.size == recording.n_samples and np.isfinite(rpm).mean() > 0.99:
             finite = np.isfinite(rpm)
             filled = np.interp(np.arange(rpm.size), np.flatnonzero(finite), rpm[finite])
-            return np.maximum(filled, 0.0) * _RPM_TO_RAD_S, "recorded"
+            return rpm_to_rad_s(np.maximum(filled, 0.0)), "recorded"
     by_role: Mapping[str, Any] = {r: v for _, r, _, v in rows if r in ("x", "y")}
     return _orbit_speed(by_role["x"], by_role["y"], rate), "orbit"

@@ -36,12 +36,12 @@ from rig.comparison import (
     find_holds,
     steady_stretches,
 )
+from sim import RPM_PER_RAD_S
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
 IntArray = npt.NDArray[np.int64]
 TWO_PI = 2.0 * math.pi
-RPM_PER_RAD_S = 60.0 / TWO_PI
 
 
 @dataclass(frozen=True, slots=True)
