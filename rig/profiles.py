@@ -368,4 +368,12 @@ def drive_follows(
             f"{limits}: the drive does not reach {top:g} rpm within the {length:g} s run "
             f"(it gets to {peak:.0f} rpm)"
         )
+    if reached - asked < 0.05:
+        # The top speed comes on time: what the drive cannot follow is a steeper stretch
+        # elsewhere (a fast ramp down, or an intermediate step).
+        return (
+            f"{limits}: {top:g} rpm is reached on time at {asked:g} s, but the drum lags where "
+            f"the profile changes faster (up to {max(up, default=0.0):g} rpm/s up, "
+            f"{max(down, default=0.0):g} rpm/s down)"
+        )
     return f"{limits}: {top:g} rpm is reached at {reached:.1f} s, not {asked:g} s"

@@ -187,6 +187,17 @@ def test_a_note_when_the_profile_ramps_faster_than_the_drive() -> None:
     assert note.endswith("600 rpm is reached at 4.0 s, not 2 s")
 
 
+def test_a_top_speed_reached_on_time_names_the_stretch_the_drive_cannot_follow() -> None:
+    # 0 -> 500 rpm in 10 s (50 rpm/s, within the drive), then down to 0 in 0.5 s (1000 rpm/s).
+    profile = SpinProfile("fast stop", (0.0, 10.0, 10.5), (0.0, 500.0, 0.0))
+    note = drive_follows(profile, 150.0, 300.0)
+    assert note == (
+        "the drive ramps at 150 rpm/s (brakes at 300): 500 rpm is reached on time at 10 s, "
+        "but the drum lags where the profile changes faster (up to 50 rpm/s up, "
+        "1000 rpm/s down)"
+    )
+
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "profiles"
 
 
