@@ -202,14 +202,15 @@ def _plan(
     if playback:
         live_because = playback_unavailable(recording, config)
         if not live_because and isinstance(recording, Recording):
-            recorded = RecordedTraces(recording, config)
+            has_setpoint = SETPOINT_TRACE in recording.sim_trace_names
+            recorded = RecordedTraces(recording, config, (SETPOINT_TRACE,) if has_setpoint else ())
             # The played-back stages do not depend on the block size: large blocks, so that
             # the stages' cost per block does not add up over a long recording.
             block_size = max(block_size, round(PLAYBACK_BLOCK_S * rate))
     source = ReplaySource(recording, speed=speed, clock=clock, block_size=block_size)
     setpoint = None
     if isinstance(recording, Recording) and SETPOINT_TRACE in recording.sim_trace_names:
-        setpoint = _SetpointTrace(recording)
+        setpoint = _SetpointTrace(recording, recorded)
     plan = None
     if writer_factory is not None:
         plan = RecordingPlan(Path(recording.description), mode="all")
@@ -241,11 +242,14 @@ def _plan(
 class _SetpointTrace:
     """The commanded speed recorded with the run, read block by block (rpm)."""
 
-    def __init__(self, recording: Recording) -> None:
+    def __init__(self, recording: Recording, recorded: RecordedTraces | None = None) -> None:
         self._recording = recording
         self._rate = recording.sample_rate_hz
+        self._recorded = recorded  # played back: read with the block's other traces, once
 
     def __call__(self, first_index: int, n: int) -> FloatArray:
+        if self._recorded is not None:
+            return np.nan_to_num(self._recorded.block(first_index, n)[SETPOINT_TRACE], nan=0.0)
         start, end = first_index / self._rate, (first_index + n) / self._rate
         values = self._recording.read_sim(start, end)[SETPOINT_TRACE]
         out = np.zeros(n)

@@ -67,9 +67,9 @@ class RecordedTraces:
     """The recording's model traces over one block at a time (the last block's kept, as both
     playback stages ask for it)."""
 
-    def __init__(self, recording: Recording, config: RigConfig) -> None:
+    def __init__(self, recording: Recording, config: RigConfig, extra: Sequence[str] = ()) -> None:
         self._recording = recording
-        self._names = needed_traces(config)
+        self._names = (*needed_traces(config), *extra)
         self._at: tuple[int, int] = (-1, -1)
         self._values: dict[str, FloatArray] = {}
 
