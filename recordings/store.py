@@ -26,6 +26,14 @@ from recordings.overview import OverviewAccumulator
 _NAN_PIECE = 1 << 20  # lost samples are fed to the overview in pieces of this many
 
 
+def _append_cache(chunk_bytes: int) -> dict[str, float]:
+    """A dataset's chunk cache for appending: the chunk being filled and the one before it, full
+    chunks evicted first. HDF5's default (1 MB a dataset, kept until full) grows for hours on a
+    long recording's 64 datasets (a coarse overview level fills its megabyte only after days),
+    +60 MB in 10 minutes at full rate; no read of the writer's own file needs the cache."""
+    return {"rdcc_nbytes": 2 * chunk_bytes, "rdcc_nslots": 7, "rdcc_w0": 1.0}
+
+
 class RecordingStore:
     """An open recording being written: samples, sim traces, events, gaps and the overview."""
 
@@ -138,6 +146,7 @@ class RecordingStore:
                         dtype=fmt.SAMPLE_DTYPE,
                         fillvalue=fmt.FILL_VALUE,
                         fletcher32=True,
+                        **_append_cache(1024 * 2 * fmt.SAMPLE_DTYPE.itemsize),
                     )
                     for name in self._channel_names
                 ]
@@ -171,6 +180,7 @@ class RecordingStore:
             dtype=dtype,
             fillvalue=fill,
             fletcher32=True,
+            **_append_cache(chunk * np.dtype(dtype).itemsize),
         )
 
     def append_samples(self, position: int, samples: npt.NDArray[np.float32]) -> None:

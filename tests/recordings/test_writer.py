@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import shutil
 import threading
+from datetime import UTC, datetime
 from pathlib import Path
 
 import h5py
@@ -338,3 +339,31 @@ def test_a_nearly_full_disk_stops_the_recording_with_a_complete_file(
     with Recording.open(path) as rec:
         assert rec.complete and rec.n_samples == 200
         np.testing.assert_array_equal(rec.read().data, expected(blocks([200]), 200))
+
+
+def test_every_dataset_caches_at_most_two_chunks_while_written(tmp_path: Path) -> None:
+    # HDF5's default chunk cache (1 MB a dataset) is filled for hours by the slow datasets of a
+    # long recording; the writer only ever appends, so two chunks a dataset are all it needs.
+    store = RecordingStore(
+        tmp_path / "cache.h5", channels(), RATE, metadata(), ["x"], 0, datetime.now(UTC)
+    )
+    try:
+        caches: list[tuple[str, int, int]] = []
+
+        def visit(name: str, obj: object) -> None:
+            if isinstance(obj, h5py.Dataset) and obj.chunks is not None:
+                nbytes = obj.id.get_access_plist().get_chunk_cache()[1]
+                chunk_bytes = int(np.prod(obj.chunks)) * obj.dtype.itemsize
+                caches.append((name, nbytes, chunk_bytes))
+
+        # The open writer's own file: a dataset opened again shares the writer's chunk cache.
+        store._file.visititems(visit)
+        assert len(caches) > 3 * len(NAMES)  # channels, overview levels, sim, events, gaps
+        assert all(nbytes <= 2 * chunk for _, nbytes, chunk in caches), caches
+        store.append_samples(0, signal(0, 5000).astype(np.float32))
+        store.append_sim(0, {"x": np.arange(5000.0)})
+    finally:
+        store.finish()
+        store.close()
+    with Recording.open(tmp_path / "cache.h5") as rec:
+        assert rec.n_samples == 5000
