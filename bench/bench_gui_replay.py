@@ -21,13 +21,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from daq.block import Block  # noqa: E402
-from recordings import ChannelInfo, RecordingMetadata, RecordingWriter  # noqa: E402
+from bench_overview import write_file  # noqa: E402  (beside this script)
 
 RATE = 10_000.0
 NAMES = ("lvdt_x", "lvdt_y", "spring_right", "spring_left", "damper_r1", "damper_l1", "damper_l2")
@@ -82,19 +79,7 @@ print(json.dumps(dict(first_frame_s=first, import_s=t_open - t0, stall_s=max(gap
 
 
 def write_hour(path: Path, seconds: float) -> None:
-    block = 100_000
-    t = np.arange(block) / RATE
-    channels = [ChannelInfo(n, physical_channel=f"Dev1/ai{i}") for i, n in enumerate(NAMES)]
-    writer = RecordingWriter(
-        path, channels, RATE, RecordingMetadata(source="bench"), queue_blocks=8
-    )
-    with writer:
-        for k in range(int(seconds * RATE / block)):
-            phase = 2 * np.pi * 13.3 * (t + k * block / RATE)
-            volts = np.vstack([np.sin(phase + i) * (1 + 0.1 * i) for i in range(len(NAMES))])
-            writer.submit(Block(k * block, RATE, NAMES, volts), timeout_s=60.0)
-    if writer.error is not None:
-        raise writer.error
+    write_file(path, seconds, NAMES)
 
 
 def main() -> int:

@@ -57,18 +57,20 @@ print(json.dumps(dict(result, seconds=t_open_draw, import_s=t_import - t0, py_pe
 """
 
 
-def write_file(path: Path, seconds: float) -> None:
+def write_file(path: Path, seconds: float, names: tuple[str, ...] = NAMES) -> None:
+    """A recording of ``seconds`` of phase-shifted sines on ``names``, written as the recorder
+    writes a run (also used by bench_gui_replay)."""
     block = 100_000
     t = np.arange(block) / RATE
-    channels = [ChannelInfo(n, physical_channel=f"Dev1/ai{i}") for i, n in enumerate(NAMES)]
+    channels = [ChannelInfo(n, physical_channel=f"Dev1/ai{i}") for i, n in enumerate(names)]
     writer = RecordingWriter(
         path, channels, RATE, RecordingMetadata(source="bench"), queue_blocks=8
     )
     with writer:
         for k in range(int(seconds * RATE / block)):
             phase = 2 * np.pi * 13.3 * (t + k * block / RATE)
-            volts = np.vstack([np.sin(phase + i) * (1 + 0.1 * i) for i in range(len(NAMES))])
-            writer.submit(Block(k * block, RATE, NAMES, volts), timeout_s=60.0)
+            volts = np.vstack([np.sin(phase + i) * (1 + 0.1 * i) for i in range(len(names))])
+            writer.submit(Block(k * block, RATE, names, volts), timeout_s=60.0)
     if writer.error is not None:
         raise writer.error
 
