@@ -30,6 +30,7 @@ from rig.calibration import (
 from rig.cli_support import CommandError
 from rig.commands.run_support import open_device
 from rig.config import ConfigError, RigConfig, as_dict, load_config, to_toml
+from rig.output_files import missing_folder
 from rig.profiles import ProfileError, SpinProfile, load_profile_file
 from rig.session import RecordingPlan, Session
 
@@ -136,8 +137,9 @@ def build_session(request: LiveRequest) -> Session:
     if record is not None:
         if record.exists():
             raise LiveRunError(f"{record} already exists; a recording is never overwritten")
-        if not record.parent.is_dir():
-            raise LiveRunError(f"{record}: no such folder {record.parent}")
+        problem = missing_folder(record.parent)
+        if problem is not None:
+            raise LiveRunError(f"{record}: {problem}")
     try:
         calibration: Calibration = history(config, request.calibration_dir).in_force(
             config, request.device

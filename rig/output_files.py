@@ -52,6 +52,21 @@ def is_recording_file(path: PathLike) -> bool:
     return False
 
 
+def missing_folder(folder: PathLike) -> str | None:
+    """Why a file cannot be created in ``folder``, or None when it is a folder: the nearest
+    part of the path that is in the way ("r/run.h5" where "r" is a file says so, rather than
+    "no such folder", which sends the user looking for a folder that should be made)."""
+    path = Path(folder)
+    if path.is_dir():
+        return None
+    for part in (path, *path.parents):
+        if part.exists() or part.is_symlink():
+            if part.is_dir():
+                break
+            return f"{os.fspath(part)} is a file, not a folder"
+    return f"no such folder {os.fspath(path)}"
+
+
 def _same_file(a: PathLike, b: PathLike) -> bool:
     try:
         return os.path.samefile(a, b)
@@ -74,8 +89,9 @@ def check_output(
     real = Path(os.path.realpath(target))
     if real.is_dir():
         raise OutputFileError(f"{shown} is a folder; give a file name")
-    if not real.parent.is_dir():
-        raise OutputFileError(f"{shown}: no such folder {real.parent}")
+    problem = missing_folder(real.parent)
+    if problem is not None:
+        raise OutputFileError(f"{shown}: {problem}")
     if os.path.lexists(target) or real.exists():
         if is_recording_file(real):
             raise OutputFileError(

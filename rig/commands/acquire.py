@@ -31,6 +31,7 @@ from rig.commands.run_support import (
 )
 from rig.comparison import TABLE_HELP
 from rig.config import ConfigError, RigConfig, as_dict, default_config_path, to_toml
+from rig.output_files import missing_folder
 from rig.profiles import (
     MAX_PROFILE_RPM,
     ProfileError,
@@ -312,8 +313,9 @@ def _check_out(out: Path, given: str | None, mode: str) -> None:
                 f"{windows[0]} already exists (an event window of {out.name}); a recording is "
                 "never overwritten"
             )
-    if not out.parent.is_dir():
-        raise CommandError(f"{name}: cannot create the recording (no such directory: {out.parent})")
+    problem = missing_folder(out.parent)
+    if problem is not None:
+        raise CommandError(f"{name}: cannot create the recording ({problem})")
     probe = out if mode != "events" else out.with_name(f"{out.stem}-000.probe")
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)

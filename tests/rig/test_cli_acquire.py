@@ -273,11 +273,16 @@ def test_out_in_a_missing_folder_or_over_a_window_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     err = _bad_out(capsys, tmp_path / "nope" / "r.h5")
-    assert err.endswith(f"cannot create the recording (no such directory: {tmp_path / 'nope'})")
+    assert err.endswith(f"cannot create the recording (no such folder {tmp_path / 'nope'})")
+    (tmp_path / "afile").write_text("")
+    err = _bad_out(capsys, tmp_path / "afile" / "deeper" / "r.h5")
+    assert err.endswith(
+        f"cannot create the recording ({tmp_path / 'afile'} is a file, not a folder)"
+    )
     (tmp_path / "ev-001.h5").write_text("")
     err = _bad_out(capsys, tmp_path / "ev.h5", "--record", "events")
     assert "ev-001.h5 already exists" in err and "never overwritten" in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ev-001.h5"]  # no probe left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "ev-001.h5"]  # no probe left
 
 
 def _utc(text: str) -> datetime:

@@ -8,7 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from rig.output_files import OutputFileError, check_output, is_recording_file, open_output
+from rig.output_files import (
+    OutputFileError,
+    check_output,
+    is_recording_file,
+    missing_folder,
+    open_output,
+)
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
@@ -118,6 +124,16 @@ def test_a_folder_or_a_missing_folder_is_refused(tmp_path: Path) -> None:
         check_output(tmp_path, force=True)
     with pytest.raises(OutputFileError, match="no such folder"):
         check_output(tmp_path / "nope" / "out.csv")
+
+
+def test_a_file_in_the_way_of_the_folder_is_named(tmp_path: Path) -> None:
+    (tmp_path / "notes").write_text("x")
+    for target in (tmp_path / "notes" / "out.csv", tmp_path / "notes" / "a" / "b" / "out.csv"):
+        with pytest.raises(OutputFileError) as raised:
+            check_output(target)
+        assert str(raised.value) == f"{target}: {tmp_path / 'notes'} is a file, not a folder"
+    assert missing_folder(tmp_path) is None
+    assert missing_folder(tmp_path / "a" / "b") == f"no such folder {tmp_path / 'a' / 'b'}"
 
 
 def test_an_output_that_became_the_input_meanwhile_is_not_renamed_onto_it(
