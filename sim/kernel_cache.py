@@ -9,18 +9,28 @@ In that base the kernel has a folder of its own named by a digest of ``kernel.py
 ``kernel_layout.py``: numba checks only the decorated function's own file for changes, and the
 kernel compiles in constants from the layout module too, so a change to either gets a fresh
 folder and a fresh compile.
+
+Each run marks its folder as used (its modification time); the folders of other digests, left by
+earlier versions of the kernel, are removed once none has used them for ``STALE_AFTER_S`` (30
+days). Not at once: two installs of different versions may share the user cache folder, and each
+would otherwise delete the other's compiled kernel on every run.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import shutil
 import sys
 import tempfile
+import time
 from collections.abc import Mapping
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+STALE_AFTER_S = 30 * 24 * 3600.0
+_KERNEL_FOLDER = re.compile(r"kernel-[0-9a-f]{16}")
 
 
 def user_cache_dir(environ: Mapping[str, str] = os.environ) -> Path:
@@ -66,8 +76,34 @@ def choose_cache_dir(
     folder_name = f"kernel-{digest or kernel_digest()}"
     for base in bases:
         if writable_folder(base / folder_name):
+            mark_used_and_prune(base / folder_name)
             return base / folder_name
     return None
+
+
+def mark_used_and_prune(folder: Path, now: float | None = None) -> list[Path]:
+    """Mark ``folder`` as used now, and remove its sibling kernel folders (other digests) that
+    no run has used for ``STALE_AFTER_S``; returns those removed. Never raises: a folder that
+    cannot be touched or removed is left as it is."""
+    now = time.time() if now is None else now
+    removed: list[Path] = []
+    try:
+        os.utime(folder, (now, now))
+        siblings = list(folder.parent.iterdir())
+    except OSError:
+        return removed
+    for sibling in siblings:
+        if sibling.name == folder.name or not _KERNEL_FOLDER.fullmatch(sibling.name):
+            continue
+        try:
+            stale = sibling.is_dir() and now - sibling.stat().st_mtime > STALE_AFTER_S
+        except OSError:
+            continue
+        if stale:
+            shutil.rmtree(sibling, ignore_errors=True)
+            if not sibling.exists():
+                removed.append(sibling)
+    return removed
 
 
 # Decided once per process, before the kernel is decorated (numba fixes the folder then).
@@ -93,6 +129,7 @@ __all__ = [
     "choose_cache_dir",
     "kernel_digest",
     "kernel_is_compiled",
+    "mark_used_and_prune",
     "user_cache_dir",
     "writable_folder",
 ]

@@ -11,7 +11,14 @@ from pathlib import Path
 import pytest
 
 from sim import KERNEL_CACHE_DIR, compile_kernel, kernel_is_compiled
-from sim.kernel_cache import PACKAGE_DIR, choose_cache_dir, kernel_digest, user_cache_dir
+from sim.kernel_cache import (
+    PACKAGE_DIR,
+    STALE_AFTER_S,
+    choose_cache_dir,
+    kernel_digest,
+    mark_used_and_prune,
+    user_cache_dir,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 DIGEST = "0123456789abcdef"
@@ -97,3 +104,32 @@ def test_import_sim_loads_no_numba_and_the_first_run_does() -> None:
         "print(before, constructed, 'numba' in sys.modules)"
     )
     assert _fresh_process(probe) == "False False True"
+
+
+def test_old_kernels_folders_are_pruned_after_a_month_unused_and_only_they(
+    tmp_path: Path,
+) -> None:
+    now = 2_000_000_000.0
+    base = tmp_path / "cache"
+    ours = base / f"kernel-{DIGEST}"
+    stale, recent = base / "kernel-aaaaaaaaaaaaaaaa", base / "kernel-bbbbbbbbbbbbbbbb"
+    unrelated = base / "kernel-notes"  # not a digest folder: never the cache's to remove
+    for folder, age_days in ((ours, 90), (stale, 31), (recent, 29), (unrelated, 400)):
+        folder.mkdir(parents=True)
+        (folder / "kernel.advance-1.py311.nbi").write_text("")
+        os.utime(folder, (now - age_days * 86400, now - age_days * 86400))
+    assert mark_used_and_prune(ours, now) == [stale]
+    assert sorted(p.name for p in base.iterdir()) == sorted(
+        [ours.name, recent.name, unrelated.name]
+    )
+    assert ours.stat().st_mtime == now  # marked as used: the next version will not prune it
+    assert mark_used_and_prune(ours, now + STALE_AFTER_S + 1) == [recent]
+
+
+def test_choosing_the_folder_marks_it_used(tmp_path: Path) -> None:
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "mine")}
+    chosen = choose_cache_dir(tmp_path / "pkg", env, DIGEST)
+    assert chosen is not None
+    os.utime(chosen, (0, 0))
+    assert choose_cache_dir(tmp_path / "pkg", env, DIGEST) == chosen
+    assert chosen.stat().st_mtime > STALE_AFTER_S
