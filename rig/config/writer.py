@@ -238,7 +238,65 @@ def _with_comments(text: str, source: str) -> str:
     for lines in tail.values():
         out.extend(["", *lines])
     out.extend(["", *_trimmed(pending)])
-    return "\n".join(out).rstrip("\n") + "\n"
+    return "\n".join(_defaults_in_place(out)).rstrip("\n") + "\n"
+
+
+_COMMENTED_KEY = re.compile(r"^\s*#\s*([A-Za-z0-9_\-]+)\s*=")
+
+
+def _defaults_in_place(lines: list[str]) -> list[str]:
+    """A key the rig file leaves to its default is shown there as a commented-out line with the
+    default's explanation (``# block_size = 500  # default: ...``); resolved, the key is a live
+    line of its own. Rather than print both (the live line, then the commented one repeating
+    it), the explanation moves onto the live line, with the comment lines continuing it, and
+    the commented-out line goes."""
+    live: dict[tuple[str, str], int] = {}
+    commented: list[tuple[int, tuple[str, str]]] = []
+    walker = _Walker()
+    for index, line in enumerate(lines):
+        if line.lstrip().startswith("#"):
+            match = _COMMENTED_KEY.match(line)
+            if match is not None and _comment_start(line[line.index("#") + 1 :]) >= 0:
+                commented.append((index, (walker.table, match.group(1))))
+            continue
+        name = walker.name(line) if line.strip() else None
+        if name is not None and name[1]:
+            live[name] = index
+    moves: dict[int, list[str]] = {}  # live line index -> its new line and continuations
+    dropped: set[int] = set()
+    for index, name in commented:
+        target = live.get(name)
+        if target is None or _comment_start(lines[target]) >= 0 or target in moves:
+            continue
+        line = lines[index]
+        first = line.index("#")
+        column = first + 1 + _comment_start(line[first + 1 :])
+        key_line = lines[target]
+        merged = (
+            f"{key_line.ljust(column)}{line[column:]}"
+            if len(key_line) < column
+            else f"{key_line}  {line[column:]}"
+        )
+        block = [merged]
+        dropped.add(index)
+        following = index + 1
+        while following < len(lines) and _continues(lines[following], column):
+            block.append(lines[following])
+            dropped.add(following)
+            following += 1
+        moves[target] = block
+    out: list[str] = []
+    for index, line in enumerate(lines):
+        if index in moves:
+            out.extend(moves[index])
+        elif index not in dropped:
+            out.append(line)
+    return out
+
+
+def _continues(line: str, column: int) -> bool:
+    """A comment line indented to ``column``: the previous line's trailing comment goes on."""
+    return len(line) > column and line[column] == "#" and not line[:column].strip()
 
 
 def _split_last_group(lines: list[str]) -> tuple[list[str], list[str]]:

@@ -84,3 +84,23 @@ def test_comment_marks_inside_strings_are_not_comments(tmp_path: Path) -> None:
     shown = to_toml(as_dict(config), comments_from=text)
     assert 'sensor_model = "MT #1260" # cell 1' in shown
     assert parse_config(shown).channel("damper_r1").sensor_model == "MT #1260"
+
+
+def test_a_key_left_to_its_default_is_shown_once_with_the_default_explained(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    text = default_config_path().read_text(encoding="utf-8")
+    explained = next(line for line in text.splitlines() if line.startswith("# block_size ="))
+    column = explained.index("#", 1)
+    text = text.replace("sample_rate_hz = 10000.0", "sample_rate_hz = 20000.0", 1)
+    rig = tmp_path / "rig.toml"
+    rig.write_text(text, encoding="utf-8")
+    assert main(["config", "show", str(rig)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert not any(line.lstrip().startswith("# block_size") for line in lines)
+    (shown,) = (line for line in lines if line.startswith("block_size"))
+    assert shown.startswith("block_size = 1000 ") and shown.index("#") == column
+    assert shown[column:] == explained[column:]
+    after = lines[lines.index(shown) + 1]
+    assert after.index("#") == column and "≤ 200 ms" in after  # its continuation follows it
+    assert parse_config("\n".join(lines)).block_size == 1000
