@@ -4,7 +4,9 @@ sensors saw, block by block, then stop (drain, outputs safe).
     python examples/acquire_simulated.py [--rpm 600] [--seconds 8] [--fast]
 
 ``--fast`` delivers as fast as possible instead of in real time. The same code runs on the real
-card by passing its device name (``--device Dev1``) when the NI-DAQmx driver is installed.
+card by passing its device name (``--device Dev1``) when the NI-DAQmx driver is installed; there
+the drum turns only with ``--enable-drive`` (without it the sensors are read at rest, the drive
+disabled): an example run by hand on the rig's PC must not start the machine by surprise.
 """
 
 from __future__ import annotations
@@ -40,7 +42,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=5000.0)
     parser.add_argument("--device", default="sim")
     parser.add_argument("--fast", action="store_true", help="do not pace in real time")
+    parser.add_argument(
+        "--enable-drive",
+        action="store_true",
+        help="on a real card, enable the drive and spin the drum (the simulated card always does)",
+    )
     args = parser.parse_args(argv)
+    spin = args.device == "sim" or args.enable_drive
 
     config = AcquisitionConfig(
         channels=CHANNELS,
@@ -57,10 +65,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     mm_per_v = SimulatedSensors().lvdt_m_per_v * 1e3
     print(f"{source.description}: {', '.join(source.channel_names)} at {args.rate:g} S/s")
-    outputs.set_speed_setpoint_rpm(args.rpm)
-    outputs.set_drive_enable(True)
-    source.start()
+    if not spin:
+        print(f"{args.device}: the drive stays disabled (give --enable-drive to spin the drum)")
     try:
+        if spin:
+            outputs.set_speed_setpoint_rpm(args.rpm)
+            outputs.set_drive_enable(True)
+        source.start()
         seconds_seen = 0
         while (block := source.read_block(timeout_s=2.0)) is not None:
             if block.end_index // round(args.rate) > seconds_seen:
@@ -76,7 +87,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         left = source.drain()
         print(f"done: {sum(b.n_samples for b in left)} samples left in the buffer at the end")
     finally:
-        source.stop()  # drains what is left, then setpoint 0 V and enable off
+        try:
+            source.stop()  # drains what is left
+        finally:
+            outputs.safe_state()  # setpoint 0 V and enable off, also when the start failed
     return 0
 
 
