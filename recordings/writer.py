@@ -3,6 +3,13 @@
 The session calls ``submit`` from its fan-out thread; it never waits on the disk. Everything that
 touches h5py runs on the writer thread. The file is flushed at least every ``flush_interval_s``
 of the injected clock, so a crash (SIGKILL, power loss of the process) loses at most that much.
+
+The writer gathers what it is given between two flushes in memory (as float32, what the file
+keeps) and writes it just before the flush, one write a dataset: an h5py call costs about as
+much as writing a few thousand samples, and a block of 500 samples went to 7 channels, 11 model
+traces and the overview's levels in ~80 calls (0.07 of a core at 7 × 10 kS/s; ~0.01 now).
+Nothing is less safe for it: what is written but not flushed is no more in the file after a
+kill than what is held.
 """
 
 from __future__ import annotations
@@ -39,8 +46,49 @@ if TYPE_CHECKING:
 
 # How long the idle writer waits for work before checking the flush deadline again (real time).
 _IDLE_POLL_S = 0.05
-# Consecutive queued blocks are written as one array, up to this many samples a channel.
-_MAX_BATCH_SAMPLES = 1 << 20
+# The most samples a channel (or model trace) held in memory between writes: a flush interval's
+# worth at the rate, at least 4 Ki; a block longer than that is written as it comes.
+_MIN_HELD_SAMPLES = 1 << 12
+_MAX_HELD_SAMPLES = 1 << 20
+
+
+class _Held:
+    """Consecutive samples of some rows (the channels, or one model trace) not written yet, in a
+    float32 buffer allocated once: ``start`` is the recording index of the first, ``count`` how
+    many are held."""
+
+    def __init__(self, rows: int, capacity: int) -> None:
+        self.rows = rows
+        self.capacity = capacity
+        self._buffer: npt.NDArray[np.float32] | None = None  # allocated on first use
+        self.start = 0
+        self.count = 0
+
+    @property
+    def end(self) -> int:
+        return self.start + self.count
+
+    def fits(self, position: int, n: int) -> bool:
+        """Whether ``n`` samples at ``position`` can be added (they follow what is held, or
+        nothing is held, and there is room)."""
+        return (self.count == 0 or position == self.end) and self.count + n <= self.capacity
+
+    def add(self, position: int, values: npt.NDArray[np.floating]) -> None:
+        """Add (rows × n) values (1-D for one row) at ``position``; ``fits`` said yes."""
+        if self._buffer is None:
+            self._buffer = np.empty((self.rows, self.capacity), dtype=fmt.SAMPLE_DTYPE)
+        if self.count == 0:
+            self.start = position
+        n = values.shape[-1]
+        self._buffer[:, self.count : self.count + n] = values  # converted to float32 here
+        self.count += n
+
+    def take(self) -> npt.NDArray[np.float32]:
+        """What is held (a view, valid until the next ``add``), emptied."""
+        assert self._buffer is not None
+        held = self._buffer[:, : self.count]
+        self.count = 0
+        return held
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,6 +230,17 @@ class RecordingWriter:
         self._closed = False
         self._error: RecorderError | None = None
         self._flushed_samples = 0
+        # Writer thread only: what is held until the next flush (see the module's doc).
+        held = int(
+            min(
+                _MAX_HELD_SAMPLES,
+                max(_MIN_HELD_SAMPLES, math.ceil(MAX_FLUSH_INTERVAL_S * self.sample_rate_hz) + 1),
+            )
+        )
+        self._held_samples = _Held(len(names), held)
+        self._held_sim = {name: _Held(1, held) for name in self.sim_trace_names}
+        self._written_samples = 0  # recording positions written to the store
+        self._written_sim = dict.fromkeys(self.sim_trace_names, 0)
 
     # ---- state the session reads -------------------------------------------------------------
 
@@ -444,29 +503,27 @@ class RecordingWriter:
 
     def _loop(self, store: RecordingStore) -> None:
         next_flush = self._clock.now() + self._flush_interval_s
-        pending: _Item | None = None
         while True:
-            item = pending
-            pending = None
-            if item is None:
-                try:
-                    item = self._queue.get(timeout=_IDLE_POLL_S)
-                except queue.Empty:
-                    item = None
+            try:
+                item: _Item | None = self._queue.get(timeout=_IDLE_POLL_S)
+            except queue.Empty:
+                item = None
             if _is_block(item):
-                pending = self._write_blocks(store, item)
+                self._hold_block(store, item)
             elif isinstance(item, _SimItem):
-                store.append_sim(item.position, item.traces)
+                self._hold_sim(store, item)
             self._write_notes(store)
             if isinstance(item, _StopItem):
+                self._write_held(store)
                 store.finish()
                 self._flushed_samples = store.n_samples
                 self._notify_flush()
                 return
             now = self._clock.now()
             if isinstance(item, _FlushItem) or (
-                now >= next_flush and self._consistent(store, pending, next_flush, now)
+                now >= next_flush and self._consistent(next_flush, now)
             ):
+                self._write_held(store)
                 self._check_space()
                 store.flush()
                 self._flushed_samples = store.n_samples
@@ -475,46 +532,68 @@ class RecordingWriter:
             if isinstance(item, _FlushItem):
                 item.done.set()
 
-    def _consistent(
-        self, store: RecordingStore, pending: _Item | None, due: float, now: float
-    ) -> bool:
+    def _consistent(self, due: float, now: float) -> bool:
         """Whether a flush now leaves the file with its model traces as long as its channels:
         a block's traces come as the next item, so a flush waits for them (a kill then leaves
         channels and traces of one length), but never past ``MAX_FLUSH_INTERVAL_S`` since the
         last flush (the promise of the format)."""
         if now >= due - self._flush_interval_s + MAX_FLUSH_INTERVAL_S:
             return True
-        return pending is None and store.sim_samples() >= store.n_samples
+        if not self._held_sim:
+            return True
+        return min(self._sim_end(name) for name in self._held_sim) >= self._samples_end()
 
-    def _write_blocks(self, store: RecordingStore, first: Block) -> _Item | None:
-        """Write ``first`` and the contiguous blocks queued behind it as one array.
+    def _samples_end(self) -> int:
+        """One past the last sample the writer has taken (held or written), recording index."""
+        held = self._held_samples
+        return held.end if held.count else self._written_samples
 
-        Returns the item taken from the queue that did not belong to the batch, if any.
-        """
-        batch = [first]
-        total = first.n_samples
-        leftover: _Item | None = None
-        while total < _MAX_BATCH_SAMPLES:
-            try:
-                nxt = self._queue.get_nowait()
-            except queue.Empty:
-                break
-            if _is_block(nxt) and nxt.first_index == batch[-1].end_index:
-                batch.append(nxt)
-                total += nxt.n_samples
-            else:
-                leftover = nxt
-                break
-        if len(batch) == 1:
-            samples = first.volts.astype(fmt.SAMPLE_DTYPE)
+    def _sim_end(self, name: str) -> int:
+        held = self._held_sim[name]
+        return held.end if held.count else self._written_sim[name]
+
+    def _hold_block(self, store: RecordingStore, block: Block) -> None:
+        """Keep the block's samples until the next flush (written first if it does not follow
+        what is held, or there is no room); a block longer than what is held is written now."""
+        position = block.first_index - self.first_index
+        held = self._held_samples
+        if not held.fits(position, block.n_samples):
+            self._write_held_samples(store)
+        if block.n_samples > held.capacity:
+            store.append_samples(position, block.volts.astype(fmt.SAMPLE_DTYPE))
+            self._written_samples = store.n_samples
         else:
-            samples = np.empty((len(self.channel_names), total), dtype=fmt.SAMPLE_DTYPE)
-            at = 0
-            for block in batch:
-                samples[:, at : at + block.n_samples] = block.volts
-                at += block.n_samples
-        store.append_samples(first.first_index - self.first_index, samples)
-        return leftover
+            held.add(position, block.volts)
+
+    def _hold_sim(self, store: RecordingStore, item: _SimItem) -> None:
+        for name, values in item.traces.items():
+            held = self._held_sim[name]
+            if not held.fits(item.position, values.shape[0]):
+                self._write_held_trace(store, name)
+            if values.shape[0] > held.capacity:
+                store.append_sim(item.position, {name: values})
+                self._written_sim[name] = item.position + values.shape[0]
+            else:
+                held.add(item.position, values)
+
+    def _write_held(self, store: RecordingStore) -> None:
+        self._write_held_samples(store)
+        for name in self._held_sim:
+            self._write_held_trace(store, name)
+
+    def _write_held_samples(self, store: RecordingStore) -> None:
+        held = self._held_samples
+        if held.count:
+            start = held.start
+            store.append_samples(start, held.take())
+            self._written_samples = store.n_samples
+
+    def _write_held_trace(self, store: RecordingStore, name: str) -> None:
+        held = self._held_sim[name]
+        if held.count:
+            start, end = held.start, held.end
+            store.append_sim(start, {name: held.take()[0]})
+            self._written_sim[name] = end
 
     def _write_notes(self, store: RecordingStore) -> None:
         events: list[Event] = []

@@ -64,22 +64,14 @@ def _write(
 
 
 class ContinuousSink:
-    """Every block into one recording. Consecutive blocks are handed to the writer together,
-    ``coalesce_samples`` at a time (0.2 s by default in the session): a write to the file costs
-    about as much per call as per sample at the card's full rate, so four 50 ms blocks in one
-    call cost a quarter. A block after a gap, ``flush_pending`` and ``close`` hand over what is
-    held at once; a refused hand-over's samples are in ``refused``."""
+    """Every block into one recording, handed to the writer as it comes (the writer holds what
+    it is given until its next flush and writes it then, one write a dataset)."""
 
-    def __init__(
-        self, path: Path, factory: WriterFactory, wait_s: float = 0.0, coalesce_samples: int = 1
-    ) -> None:
+    def __init__(self, path: Path, factory: WriterFactory, wait_s: float = 0.0) -> None:
         self._wait_s = wait_s
         self._writer = factory(path, 0)
         self._writer.start()
         self._paths = (path,)
-        self._coalesce = max(1, coalesce_samples)
-        self._held: list[tuple[Block, Mapping[str, FloatArray]]] = []
-        self._held_samples = 0
         self.refused: tuple[int, int] | None = None  # (first index, count) of the last refusal
 
     @property
@@ -91,20 +83,7 @@ class ContinuousSink:
         return self._writer.flushed_samples
 
     def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None:
-        if self._held and block.first_index != self._held[-1][0].end_index:
-            self.flush_pending()
-        self._held.append((block, sim))
-        self._held_samples += block.n_samples
-        if self._held_samples >= self._coalesce:
-            self.flush_pending()
-
-    def flush_pending(self) -> None:
-        """Hand the blocks held to the writer (raises RecorderError; ``refused`` says which
-        samples were not recorded)."""
-        held, self._held, self._held_samples = self._held, [], 0
-        if not held:
-            return
-        block, sim = _joined(held)
+        """Raises RecorderError; ``refused`` then says which samples were not recorded."""
         try:
             _write(self._writer, block, sim, self._wait_s)
         except RecorderError:
@@ -118,27 +97,8 @@ class ContinuousSink:
         self._writer.add_gap(first_index, count)
 
     def close(self) -> RecorderError | None:
-        try:
-            self.flush_pending()
-        except RecorderError as error:
-            if self._writer.error is None:
-                self._writer.close()
-                return error
         self._writer.close()
         return self._writer.error
-
-
-def _joined(
-    held: list[tuple[Block, Mapping[str, FloatArray]]],
-) -> tuple[Block, Mapping[str, FloatArray]]:
-    """Contiguous blocks (and their traces) as one."""
-    if len(held) == 1:
-        return held[0]
-    first = held[0][0]
-    volts = np.concatenate([b.volts for b, _ in held], axis=1)
-    names = held[0][1].keys()
-    sim = {name: np.concatenate([s[name] for _, s in held]) for name in names}
-    return Block(first.first_index, first.sample_rate_hz, first.channel_names, volts), sim
 
 
 class EventWindowSink:

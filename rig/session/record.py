@@ -28,15 +28,10 @@ from rig.calibration import Calibration
 from rig.config import RigConfig
 from rig.recording_sink import ContinuousSink, EventWindowSink, Sink
 from rig.session.context import BlockContext, Report, SessionEvent
-from sim import output_every_for
 
 WriterFactory = Callable[[Path, int], RecordingWriter]
 # How long a submit may wait for room in the writer's queue when no clock paces the source.
 UNPACED_WAIT_S = 10.0
-# Consecutive blocks handed to the writer together above 20 kS/s (rig/recording_sink.py): a
-# write costs about as much per call as per sample at a card's full rate. Adds at most this to
-# what a kill loses.
-COALESCE_S = 0.2
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,10 +123,7 @@ class RecordStage:
                 plan.path, factory, self.rate, s.pre_trigger_s, s.post_trigger_s, wait_s
             )
         else:
-            # Only above 20 kS/s, where a write per 50 ms block is what the writer spends its time
-            # on; at the rig's usual rates every block goes to the writer as it comes.
-            coalesce = round(COALESCE_S * self.rate) if output_every_for(self.rate) > 1 else 1
-            self.sink = ContinuousSink(plan.path, factory, wait_s, coalesce_samples=coalesce)
+            self.sink = ContinuousSink(plan.path, factory, wait_s)
 
     def process(self, block: BlockContext) -> Sequence[Report]:
         sink = self.sink

@@ -189,11 +189,11 @@ def test_a_full_queue_raises_and_the_refused_block_becomes_a_gap(
 
     monkeypatch.setattr(RecordingStore, "append_samples", stalled)
     path = tmp_path / "full.h5"
-    writer = RecordingWriter(
-        path, channels(), RATE, metadata(), clock=ManualClock(), queue_blocks=3
-    )
+    clock = ManualClock()
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=clock, queue_blocks=3)
     with writer:
         writer.submit(block(0, 10))
+        clock.advance(1.0)  # the flush is due: the writer writes what it holds, and stalls
         assert writing.wait(10.0)
         accepted = 1
         with pytest.raises(RecorderError, match="queue full") as refused:
@@ -272,6 +272,8 @@ def test_a_full_disk_stops_cleanly_and_keeps_what_was_flushed(
     assert writer.flush() == 200
     armed.set()
     writer.submit(bl[2])
+    with pytest.raises(RecorderError, match="disk is full"):
+        writer.flush()  # the held block is written before the flush, and fails
     assert failed.wait(10.0)
     message = str(reported[0])
     assert "the disk is full" in message and "first 200 samples" in message
@@ -295,12 +297,75 @@ def test_a_failure_while_creating_the_file_is_raised_by_start(tmp_path: Path) ->
     writer.close()
 
 
-def test_many_small_blocks_are_batched_into_one_write(tmp_path: Path) -> None:
+def _count_writes(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, int, int]]:
+    """(what, position, samples) of every write the store is asked for."""
+    writes: list[tuple[str, int, int]] = []
+    samples, sim = RecordingStore.append_samples, RecordingStore.append_sim
+
+    def append_samples(self: RecordingStore, position: int, data: np.ndarray) -> None:
+        writes.append(("samples", position, data.shape[1]))
+        samples(self, position, data)
+
+    def append_sim(self: RecordingStore, position: int, traces: dict[str, np.ndarray]) -> None:
+        writes.extend((name, position, v.shape[0]) for name, v in traces.items())
+        sim(self, position, traces)
+
+    monkeypatch.setattr(RecordingStore, "append_samples", append_samples)
+    monkeypatch.setattr(RecordingStore, "append_sim", append_sim)
+    return writes
+
+
+def test_what_comes_between_two_flushes_is_written_once_a_dataset(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    writes = _count_writes(monkeypatch)
     path = tmp_path / "small.h5"
     bl = blocks([7] * 300)
-    write(path, bl, queue_blocks=400)
+    writer = RecordingWriter(
+        path,
+        channels(),
+        RATE,
+        metadata(),
+        clock=ManualClock(),
+        sim_trace_names=("x_m", "y_m"),
+        queue_blocks=700,
+    )
+    with writer:
+        for b in bl[:150]:
+            writer.submit(b)
+            writer.submit_sim(b.first_index, {"x_m": b.volts[0], "y_m": b.volts[1]})
+        assert writes == []  # held until the flush
+        assert writer.flush() == 1050
+        assert sorted(writes) == [("samples", 0, 1050), ("x_m", 0, 1050), ("y_m", 0, 1050)]
+        for b in bl[150:]:
+            writer.submit(b)
+            writer.submit_sim(b.first_index, {"x_m": b.volts[0], "y_m": b.volts[1]})
+    assert sorted(writes[3:]) == [("samples", 1050, 1050), ("x_m", 1050, 1050), ("y_m", 1050, 1050)]
     with Recording.open(path) as rec:
         np.testing.assert_array_equal(rec.read().data, expected(bl, 2100))
+        sim = rec.read_sim(0.0, 2.1)
+    np.testing.assert_array_equal(sim["x_m"], expected(bl, 2100)[0])
+    np.testing.assert_array_equal(sim["y_m"], expected(bl, 2100)[1])
+
+
+def test_held_samples_are_written_when_they_stop_following_on_or_fill_the_buffer(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    writes = _count_writes(monkeypatch)
+    path = tmp_path / "held.h5"
+    # RATE is 1 kS/s, so 4096 samples are held at most; a block longer than that is written
+    # as it comes, one after a gap only once what was held before the gap is written.
+    bl = blocks([3000, 3000, 5000, 100, 100], skip={3: 40})
+    write(path, bl)
+    assert [w for w in writes if w[0] == "samples"] == [
+        ("samples", 0, 3000),  # the second block does not fit beside the first
+        ("samples", 3000, 3000),  # the third is longer than what is held: written at once
+        ("samples", 6000, 5000),
+        ("samples", 11_040, 200),  # after the gap, held until the close
+    ]
+    with Recording.open(path) as rec:
+        np.testing.assert_array_equal(rec.read().data, expected(bl, 11_240))
+        assert [(g.first_index, g.count) for g in rec.gaps] == [(11_000, 40)]
     assert signal(0, 3).shape == (3, 3)
 
 
