@@ -1,12 +1,14 @@
 """The live window: the rig run from the operator's seat.
 
-The window owns no state of the rig. It builds a session (``rig.live_run``) on a background
-thread, then reads it: one ``QTimer`` on the GUI thread pulls the session's latest snapshot and
-display ring about 30 times a second and hands each existing curve its data, decimated to two
-points per pixel column; ranges, the table, the revolution plots and the status line are
-refreshed a few times a second. Operator actions call the session's control API, which the
-session carries out between blocks. A frozen window (a modal dialog, a slow redraw) only skips
-frames: the session thread, the card and the recorder never wait for it.
+The window owns no state of the rig. It starts the run in a process of its own
+(``rig.live_process``: the session and its recorder, built by ``rig.live_run``) from a
+background thread, then reads it: one ``QTimer`` on the GUI thread pulls the run's latest
+snapshot and the display ring's new samples (shared memory) about 30 times a second and hands
+each existing curve its data, decimated to two points per pixel column; ranges, the table, the
+revolution plots and the status line are refreshed a few times a second. Operator actions go to
+the session's control API in that process, which carries them out between blocks. A frozen
+window (a modal dialog, a slow redraw, a loop holding this interpreter's lock) only skips
+frames: the card, the session and the recorder never wait for it.
 """
 
 from __future__ import annotations
@@ -58,8 +60,8 @@ from gui.plots import (
 )
 from rig.comparison import RevolutionFigures
 from rig.config import RigConfig
-from rig.display_tail import TailRing, install
-from rig.live_run import LiveRequest, build_session, load_rig, tare_cells
+from rig.live_process import LiveProcess, SharedRing
+from rig.live_run import LiveRequest, load_rig, tare_cells
 from rig.plot_style import (
     NORMAL_COLOUR,
     SIMULATED_COLOUR,
@@ -70,7 +72,7 @@ from rig.plot_style import (
     hue,
     kind_of_channel,
 )
-from rig.session import ControlRefused, Session, SessionEvent, Snapshot
+from rig.session import ControlRefused, SessionEvent, Snapshot
 
 FRAME_MS = 33  # ~30 redraws a second
 SLOW_EVERY = 10  # ranges, table, revolutions and status every 10th frame (~3 a second)
@@ -81,7 +83,9 @@ class LiveWindow(QMainWindow):
     def __init__(self, request: LiveRequest, *, start: bool = False) -> None:
         super().__init__()
         self.request = request
-        self.session: Session | None = None
+        self.session: LiveProcess | None = None
+        self._starting: LiveProcess | None = None  # set by the start's thread, closed on exit
+        self._closed = False
         self._builder: BackgroundCall | None = None
         self._tare: BackgroundCall | None = None
         self.config: RigConfig = load_rig(request.config_path)
@@ -92,7 +96,7 @@ class LiveWindow(QMainWindow):
         self._revolutions: list[RevolutionFigures] = []
         self._setpoints: deque[tuple[float, float]] = deque(maxlen=4000)
         self._unacknowledged = 0
-        self._tail: TailRing | None = None
+        self._tail: SharedRing | None = None
         self._strip: ColumnStrip | None = None
         self.resize(1600, 1000)
         self._build()
@@ -498,14 +502,24 @@ class LiveWindow(QMainWindow):
         self._say("")
         self.start_button.setEnabled(False)
         self._title("starting")
-        self._builder = BackgroundCall("start", lambda: build_session(request), self)
+        if self.session is not None:
+            self.session.close()  # the last run's: ended, its ring still mapped here
+
+        def start() -> LiveProcess:
+            self._starting = LiveProcess.start(request)
+            return self._starting
+
+        self._builder = BackgroundCall("start", start, self)
         self._builder.done.connect(self._started)
         self._builder.failed.connect(self._start_failed)
         self._builder.start()
 
     @Slot(object)
     def _started(self, session: object) -> None:
-        assert isinstance(session, Session)
+        assert isinstance(session, LiveProcess)
+        if self._closed:  # the window closed while the run was starting
+            session.close()
+            return
         self.session = session
         self._build_plots()
         self._revolutions = []
@@ -513,10 +527,9 @@ class LiveWindow(QMainWindow):
         self._events_seen = 0
         self.alarm_list.clear()
         self._unacknowledged = 0
-        self._tail = install(session)  # before the start: the ring the session will write
+        self._tail = session.display  # the run's ring in shared memory, read by its tail
         self._strip = None
         self._model_rows(session.display.names)
-        session.start()
         self._buttons(running=True)
         self.drive_enable.setChecked(session.profile is not None)
 
@@ -576,11 +589,14 @@ class LiveWindow(QMainWindow):
     @Slot()
     def reset_interlock(self) -> None:
         session = self.session
-        if session is None or not session.interlock.tripped:
+        if session is None or not session.snapshot().interlock_tripped:
             return
-        session.interlock.reset()
-        if not session.wait(0):
-            session.mark("operator reset the interlock")
+        try:
+            session.reset_interlock()
+        except ControlRefused as error:
+            self._say(f"interlock reset refused: {error}")
+            return
+        session.mark("operator reset the interlock")
         self._say("interlock reset: the drive stays disabled at 0 rpm until commanded")
 
     @Slot()
@@ -651,7 +667,7 @@ class LiveWindow(QMainWindow):
         if drew:
             self.frame_seconds.append(time.perf_counter() - began)
 
-    def _ring_columns(self, session: Session) -> tuple[Any, Any] | None:
+    def _ring_columns(self, session: LiveProcess) -> tuple[Any, Any] | None:
         """(times before now, rows) of the display ring, two points per pixel column: from the
         strip of columns fed with the new samples only (the tail read), else from the whole
         ring decimated now."""
@@ -676,7 +692,7 @@ class LiveWindow(QMainWindow):
         times, rows = strip.lines()
         return times - strip.end_index / ring.rate, rows
 
-    def _draw_traces(self, session: Session, snap: Snapshot, slow: bool) -> None:
+    def _draw_traces(self, session: LiveProcess, snap: Snapshot, slow: bool) -> None:
         drawn = self._ring_columns(session)
         if drawn is None:
             return
@@ -723,8 +739,8 @@ class LiveWindow(QMainWindow):
             reach = float(np.nanmax(np.abs(both))) * 1.1 if np.isfinite(both).any() else 1.0
             self.orbit_plot.vb.setRange(xRange=(-reach, reach), yRange=(-reach, reach), padding=0.0)
 
-    def _draw_revolutions(self, session: Session) -> None:
-        new = session.comparison.revolutions[len(self._revolutions) :]
+    def _draw_revolutions(self, session: LiveProcess) -> None:
+        new = session.revolutions(len(self._revolutions))
         if not new:
             return
         self._revolutions.extend(new)
@@ -754,7 +770,7 @@ class LiveWindow(QMainWindow):
         self.runup_plot.setXRange(0.0, max(top * 1.05, 10.0), padding=0.0)
         self.runup_plot.setYRange(0.0, max(amplitude * 1.1, 0.1), padding=0.0)
 
-    def _draw_state(self, session: Session, snap: Snapshot) -> None:
+    def _draw_state(self, session: LiveProcess, snap: Snapshot) -> None:
         self.table.show_summary(snap.running_summary)
         for event in session.events[self._events_seen :]:
             self._events_seen += 1
@@ -792,7 +808,7 @@ class LiveWindow(QMainWindow):
         self.alarm_list.scrollToBottom()
         self._unacknowledged += 1
 
-    def status_line(self, session: Session, snap: Snapshot) -> str:
+    def status_line(self, session: LiveProcess, snap: Snapshot) -> str:
         parts = [f"samples {snap.samples_acquired:,} per channel, lost {snap.samples_lost:,}"]
         plan = session.recording
         if plan is not None:
@@ -818,14 +834,15 @@ class LiveWindow(QMainWindow):
     # -- closing ---------------------------------------------------------------------------------
 
     def shutdown(self, timeout_s: float = 10.0) -> None:
-        """End the run (drained, recorded, safe state) and every background thread."""
+        """End the run (drained, recorded, safe state; its process gone, its ring unlinked) and
+        every background thread."""
         self._timer.stop()
-        if self.session is not None:
-            self.session.stop("stopped by the operator (window closed)")
-            self.session.wait(timeout_s)
+        self._closed = True
         for call in (self._builder, self._tare):
             if call is not None:
                 call.join(timeout_s)
+        for run in {id(r): r for r in (self.session, self._starting) if r is not None}.values():
+            run.close(timeout_s)
 
     def closeEvent(self, event: QCloseEvent) -> None:
         self.shutdown()

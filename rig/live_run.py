@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from daq import ManualClock
+from daq import FaultPlan, ManualClock
 from recordings import RecordingMetadata
 from rig import __version__
 from rig.calibration import (
@@ -60,6 +60,7 @@ class LiveRequest:
     calibration_dir: str | None = None
     fast: bool = False  # the simulated card as fast as possible (tests)
     rate: float | None = None  # samples per second per channel instead of the rig file's
+    faults: FaultPlan | None = None  # the simulated card told to fail (tests of the run's end)
 
 
 def load_rig(config_path: str | os.PathLike[str] | None) -> RigConfig:
@@ -114,8 +115,20 @@ def test_properties(
     return out
 
 
-def build_session(request: LiveRequest) -> Session:
-    """The session of the run asked for, not started. Raises LiveRunError."""
+@dataclass(frozen=True, slots=True)
+class CheckedRequest:
+    """A request that passed every check short of opening the card."""
+
+    config: RigConfig
+    profile: SpinProfile
+    samples: int | None
+    calibration: Calibration
+
+
+def check_request(request: LiveRequest) -> CheckedRequest:
+    """Every refusal of ``request`` that needs no card (the rig file, the speed or profile, the
+    length, the recording's file, the calibration), as LiveRunError: the window says them before
+    it starts a run's process."""
     config = load_rig(request.config_path)
     if request.rate is not None:
         if not (math.isfinite(request.rate) and request.rate > 0):
@@ -146,6 +159,15 @@ def build_session(request: LiveRequest) -> Session:
         )
     except CalibrationError as error:
         raise LiveRunError(str(error)) from None
+    return CheckedRequest(config, profile, samples, calibration)
+
+
+def build_session(request: LiveRequest) -> Session:
+    """The session of the run asked for, not started. Raises LiveRunError."""
+    checked = check_request(request)
+    config, profile, samples = checked.config, checked.profile, checked.samples
+    calibration = checked.calibration
+    record = request.record
     fast = request.fast and request.device == "sim"
     try:
         source, outputs = open_device(
@@ -155,6 +177,7 @@ def build_session(request: LiveRequest) -> Session:
             realtime=not fast,
             clock=ManualClock() if fast else None,
             seed=request.seed,
+            faults=request.faults if request.device == "sim" else None,
         )
     except CommandError as error:
         raise LiveRunError(error.message) from None

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from daq import BlockSource, Clock, DaqError, RigOutputs, open_card
+from daq import BlockSource, Clock, DaqError, FaultPlan, RigOutputs, open_card
 from rig.calibration import Calibration, CalibrationError, CalibrationHistory
 from rig.cli_support import CommandError
 from rig.commands import command_named
@@ -68,6 +68,7 @@ def open_device(
     realtime: bool = True,
     clock: Clock | None = None,
     seed: int | None = None,
+    faults: FaultPlan | None = None,
 ) -> tuple[BlockSource, RigOutputs]:
     """Validate for the card and open it; every refusal is a CommandError naming the limit."""
     try:
@@ -80,6 +81,7 @@ def open_device(
             seed=config.simulated.seed if seed is None else seed,
             true_parameters=config.simulated.true_parameters,
             rig=simulated_rig(config),
+            **({"faults": faults} if faults is not None else {}),
         )
     except (ConfigError, DaqError) as error:
         raise CommandError(str(error)) from None

@@ -66,7 +66,7 @@ def test_a_simulated_run_is_marked_simulated_everywhere_and_drawn(
     assert "lost 0" in window.status.text()
     assert "speed from" in window.status.text()
     energy, _ = window.energy_measured.item.getData()
-    assert energy is not None and energy.size == len(window.session.comparison.revolutions)
+    assert energy is not None and energy.size == len(window.session.revolutions())
 
 
 def test_a_real_card_run_is_not_called_simulated(qtbot: QtBot) -> None:
@@ -94,7 +94,7 @@ def test_a_tripped_interlock_is_impossible_to_miss_and_can_be_reset(
     _until_started(qtbot, window)
     session = window.session
     assert session is not None
-    qtbot.waitUntil(lambda: session.interlock.tripped, timeout=30_000)
+    qtbot.waitUntil(lambda: session.snapshot().interlock_tripped, timeout=30_000)
     qtbot.waitUntil(lambda: "INTERLOCK TRIPPED" in window.banner.text(), timeout=5_000)
     assert "#B00020" in window.banner.styleSheet()
     assert window.alarm_list.count() >= 1
@@ -103,8 +103,14 @@ def test_a_tripped_interlock_is_impossible_to_miss_and_can_be_reset(
     assert first.font().bold()
     qtbot.mouseClick(window.ack_button, Qt.MouseButton.LeftButton)
     assert not window.alarm_list.item(0).font().bold()
+    tripped_by = session.snapshot().interlock_reason
     qtbot.mouseClick(window.reset_button, Qt.MouseButton.LeftButton)
-    assert not session.interlock.tripped or "still CRITICAL" in session.interlock.reason
+
+    def reset() -> bool:  # cleared, or tripped anew by the alarm that is still critical
+        snap = session.snapshot()
+        return not snap.interlock_tripped or snap.interlock_reason != tripped_by
+
+    qtbot.waitUntil(reset, timeout=10_000)
     qtbot.mouseClick(window.stop_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: session.wait(0), timeout=30_000)
     marks = [e.message for e in session.events if e.kind == "mark"]
@@ -169,12 +175,6 @@ def test_a_window_frozen_for_5_s_costs_no_sample(
     _freeze_during_run(qtbot, tmp_path, calibration_dir, busy=False)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known limitation: a window spinning in Python holds the GIL, the session and "
-    "recorder threads fall behind, and the recorder's queue can fill (the run then ends with a "
-    "recorder error); the cure is the session in a child process (docs/gui.md)",
-)
 def test_a_window_busy_for_5_s_costs_no_sample(
     qtbot: QtBot, tmp_path: Path, calibration_dir: str
 ) -> None:
