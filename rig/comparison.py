@@ -24,6 +24,9 @@ phase φ, which it keeps aligned with the rig (rig/session.py). A revolution is 
   measured as Σ_j ∫ F_j d(e_j·u), the damper cells' forces times the piston displacement along
   each damper's axis from the LVDTs (trapezoidal rule).
 
+All the revolutions a block completes are computed at once (``rig.segments``: reductions over
+consecutive revolutions of one buffer), so a long block costs no Python work per revolution.
+
 The running summary averages the revolutions of the last ``steady_window_s`` at the current speed;
 the final summary does the same over the end of the longest steady-speed stretch of the run (the
 hold at top speed of a spin profile): the paper's steady-state comparison.
@@ -33,14 +36,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
 
-from sim import half_peak_to_peak, rad_s_to_rpm
+from rig import segments
+from sim import rad_s_to_rpm
 
 FloatArray = npt.NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -53,22 +57,6 @@ STEADY_SPEED_TOLERANCE = 0.015
 
 def _pct(model: float, measured: float) -> float:
     return (model - measured) / measured * 100.0 if measured else math.nan
-
-
-def _lags_deg(rows: FloatArray, phase: FloatArray, quarters: Sequence[float]) -> list[float]:
-    """Lag (deg, [0, 360)) of the once-per-rev component of each row behind cos(φ − quarter):
-    the angle of Σ (v − v̄)·e^(−iφ), with cos φ and sin φ computed once for all rows."""
-    centred = rows - rows.mean(axis=1, keepdims=True)
-    # Σ v cos φ and Σ v sin φ per row, without a BLAS call (whose threads would spin).
-    cosines = np.einsum("ij,j->i", centred, np.cos(phase))
-    sines = np.einsum("ij,j->i", centred, np.sin(phase))
-    out = []
-    for real, sine, quarter in zip(cosines, sines, quarters, strict=True):
-        if real == 0 and sine == 0:
-            out.append(math.nan)
-        else:
-            out.append(math.degrees(-math.atan2(-sine, real) - quarter) % 360.0)
-    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -506,6 +494,9 @@ _FORCE_FIELDS = (
     "mean_model_n",
 )
 _LOG_CHUNK = 1024
+_COLUMNS = {
+    name: i for i, name in enumerate(("number", "start_index", "end_index", *_REVOLUTION_FIELDS))
+}
 
 
 class RevolutionLog(Sequence[RevolutionFigures]):
@@ -516,7 +507,7 @@ class RevolutionLog(Sequence[RevolutionFigures]):
 
     def __init__(self, forces: Sequence[ForceChannel]) -> None:
         self._forces = tuple(forces)
-        self._width = 3 + len(_REVOLUTION_FIELDS) + len(_FORCE_FIELDS) * len(self._forces)
+        self.width = 3 + len(_REVOLUTION_FIELDS) + len(_FORCE_FIELDS) * len(self._forces)
         self._chunks: list[FloatArray] = []
         self._count = 0
 
@@ -525,36 +516,58 @@ class RevolutionLog(Sequence[RevolutionFigures]):
         row.extend(getattr(rev, name) for name in _REVOLUTION_FIELDS)
         for f in rev.forces:
             row.extend(getattr(f, name) for name in _FORCE_FIELDS)
-        chunk, at = divmod(self._count, _LOG_CHUNK)
-        if chunk == len(self._chunks):
-            self._chunks.append(np.empty((_LOG_CHUNK, self._width)))
-        self._chunks[chunk][at] = row
-        self._count += 1
+        self._add(np.array([row], dtype=np.float64))
 
     def extend(self, revs: Sequence[RevolutionFigures]) -> None:
         for rev in revs:
             self.append(rev)
 
+    def extend_rows(self, table: FloatArray) -> list[RevolutionFigures]:
+        """Add revolutions given as rows of numbers (number, start and end index, then the
+        figures in the log's order); returns them as ``RevolutionFigures``."""
+        self._add(table)
+        return [self._figures(values) for values in table.tolist()]
+
+    def _add(self, table: FloatArray) -> None:
+        count, done = self._count, 0
+        while done < table.shape[0]:
+            chunk, at = divmod(count + done, _LOG_CHUNK)
+            if chunk == len(self._chunks):
+                self._chunks.append(np.empty((_LOG_CHUNK, self.width)))
+            take = min(table.shape[0] - done, _LOG_CHUNK - at)
+            self._chunks[chunk][at : at + take] = table[done : done + take]
+            done += take
+        self._count = count + done  # after the rows are written: readers see whole rows
+
     def __len__(self) -> int:
         return self._count
 
-    def _row(self, i: int) -> RevolutionFigures:
-        chunk, at = divmod(i, _LOG_CHUNK)
-        values = self._chunks[chunk][at].tolist()
+    def column(self, name: str) -> FloatArray:
+        """One field of every revolution so far, in order: ``number``, ``start_index``,
+        ``end_index`` or one of ``RevolutionFigures``' figures."""
+        index = _COLUMNS[name]
+        count = self._count
+        parts = [chunk[:, index] for chunk in self._chunks]
+        return np.concatenate(parts)[:count] if parts else np.empty(0)
+
+    def _figures(self, values: list[float]) -> RevolutionFigures:
         n = len(_REVOLUTION_FIELDS)
-        fixed = dict(zip(_REVOLUTION_FIELDS, values[3 : 3 + n], strict=True))
-        forces = []
-        for k, fc in enumerate(self._forces):
-            at_force = 3 + n + k * len(_FORCE_FIELDS)
-            numbers = values[at_force : at_force + len(_FORCE_FIELDS)]
-            forces.append(ForceFigures(fc.name, fc.kind, *numbers))
+        width = len(_FORCE_FIELDS)
+        forces = tuple(
+            ForceFigures(fc.name, fc.kind, *values[3 + n + k * width : 3 + n + (k + 1) * width])
+            for k, fc in enumerate(self._forces)
+        )
         return RevolutionFigures(
             number=int(values[0]),
             start_index=int(values[1]),
             end_index=int(values[2]),
-            forces=tuple(forces),
-            **fixed,
+            forces=forces,
+            **dict(zip(_REVOLUTION_FIELDS, values[3 : 3 + n], strict=True)),
         )
+
+    def _row(self, i: int) -> RevolutionFigures:
+        chunk, at = divmod(i, _LOG_CHUNK)
+        return self._figures(self._chunks[chunk][at].tolist())
 
     @overload
     def __getitem__(self, index: int) -> RevolutionFigures: ...
@@ -586,9 +599,16 @@ class _Smoother:
             return data if picks is None else data[:, picks]
         joined = np.concatenate([self._tail, data], axis=1)
         self._tail = joined[:, -(self.width - 1) :]
-        csum = np.cumsum(joined, axis=1)
-        csum = np.concatenate([np.zeros((joined.shape[0], 1)), csum], axis=1)
+        csum = np.zeros((joined.shape[0], joined.shape[1] + 1))
+        np.cumsum(joined, axis=1, out=csum[:, 1:])
         offset = joined.shape[1] - data.shape[1]
+        width = self.width
+        if offset == width - 1:  # a whole window behind every sample: slices, no gathering
+            high = csum[:, offset + 1 :]
+            low = csum[:, offset + 1 - width : csum.shape[1] - width]
+            if picks is not None:
+                high, low = high[:, picks], low[:, picks]
+            return (high - low) / width
         ends = np.arange(offset + 1, joined.shape[1] + 1)
         if picks is not None:
             ends = ends[picks]
@@ -596,9 +616,74 @@ class _Smoother:
         return (csum[:, ends] - csum[:, ends - counts]) / counts
 
 
-# Row layout of the buffers a revolution is cut from.
-_PHASE, _OMEGA, _XM, _YM, _XS, _YS, _XMS, _YMS, _EM, _ES = range(10)
-_FIXED_ROWS = 10
+_ROLES = ("measured", "model")
+
+
+class _Layout:
+    """Where a revolution's figures come from (rows of the buffer the revolutions are cut
+    from) and go (columns of the log's rows), so that all revolutions' figures are written in
+    a few array operations. The buffer's rows: the phase, ω, the measured and the model
+    energy, then x, y and the load cells measured, the same smoothed (amplitudes are taken of
+    these), then x, y and the load cells of the model: rows that are used together are
+    neighbours, and are taken as slices."""
+
+    PHASE, OMEGA, ENERGY_MEASURED, ENERGY_MODEL = range(4)
+    ENERGY = slice(2, 4)
+    X_MEASURED, Y_MEASURED = 4, 5
+
+    def __init__(self, n_forces: int) -> None:
+        def force(i: int, name: str) -> int:
+            return len(_COLUMNS) + i * len(_FORCE_FIELDS) + _FORCE_FIELDS.index(name)
+
+        def indices(values: Iterable[int]) -> npt.NDArray[np.intp]:
+            return np.array(list(values), dtype=np.intp)
+
+        nf = n_forces
+        forces = range(nf)
+        self.rows = 10 + 3 * nf
+        self.raw = slice(4, 6 + nf)  # x, y, load cells as measured
+        self.raw_forces = slice(6, 6 + nf)
+        self.smoothed = slice(6 + nf, 8 + 2 * nf)  # x, y, load cells, smoothed
+        self.model = slice(8 + 2 * nf, 10 + 3 * nf)  # x, y, load cells of the model
+        self.model_forces = slice(10 + 2 * nf, 10 + 3 * nf)
+        self.x_model, self.y_model = 8 + 2 * nf, 9 + 2 * nf
+        self.amplitudes = slice(6 + nf, 10 + 3 * nf)  # smoothed then model
+        self.amplitude_scale = np.array(([1e3] * 2 + [1.0] * nf) * 2)[:, None]  # m → mm
+        # x and y measured, x and y model.
+        self.displacements = indices([4, 5, self.x_model, self.y_model])
+        self.orbit_rows = indices([self.PHASE, *self.displacements])
+        # The lags are of x behind cos φ and of y behind sin φ = cos(φ − π/2).
+        self.lag_quarters = np.array([0.0, math.pi / 2, 0.0, math.pi / 2])[:, None]
+        self.lag_columns = indices(
+            _COLUMNS[f"phase_lag_{axis}_{role}_deg"] for role in _ROLES for axis in "xy"
+        )
+        self.end_time = _COLUMNS["end_time_s"]
+        self.duration = _COLUMNS["duration_s"]
+        self.speed = _COLUMNS["speed_rpm"]
+        self.orbit_phase = _COLUMNS["orbit_phase_deg"]
+        self.orbit_error = _COLUMNS["orbit_error_pct"]
+        # Measured, model and error %: x, y, every load cell, then the energy per revolution.
+        self.measured_columns, self.model_columns = (
+            indices(
+                [
+                    _COLUMNS[f"amplitude_x_{role}_mm"],
+                    _COLUMNS[f"amplitude_y_{role}_mm"],
+                    *(force(i, f"amplitude_{role}_n") for i in forces),
+                    _COLUMNS[f"energy_per_rev_{role}_j"],
+                ]
+            )
+            for role in _ROLES
+        )
+        self.error_columns = indices(
+            [
+                _COLUMNS["error_x_pct"],
+                _COLUMNS["error_y_pct"],
+                *(force(i, "error_pct") for i in forces),
+                _COLUMNS["energy_error_pct"],
+            ]
+        )
+        self.mean_measured_columns = indices(force(i, "mean_measured_n") for i in forces)
+        self.mean_model_columns = indices(force(i, "mean_model_n") for i in forces)
 
 
 class Comparison:
@@ -625,10 +710,10 @@ class Comparison:
         self.forces = tuple(forces)
         self.steady_window_s = steady_window_s
         n_forces = len(self.forces)
-        self._rows = _FIXED_ROWS + 3 * n_forces  # measured raw, smoothed, model
+        self._layout = _Layout(n_forces)
         self._smooth = _Smoother(2 + n_forces, max(1, round(self.rate / 1000.0)))
-        self._pending: list[FloatArray] = []
-        self._pending_n = 0
+        # The columns of the revolution under way (its start at _pending_start).
+        self._pending = np.empty((self._layout.rows, 0))
         self._pending_start = 0
         self._revolution_k: int | None = None
         self._energy_measured = 0.0
@@ -640,7 +725,8 @@ class Comparison:
         ).reshape(-1, 2)
         self.revolutions = RevolutionLog(self.forces)
         self._running: tuple[int, Summary | None] | None = None
-        self.last_orbit: tuple[FloatArray, FloatArray] | None = None  # (2, 64) measured, model
+        self._last_orbit: tuple[FloatArray, tuple[FloatArray, FloatArray]] | None = None
+        self._last_orbit_rows: FloatArray | None = None
         self.skipped_revolutions = 0
 
     @property
@@ -688,30 +774,37 @@ class Comparison:
         stride = self.stride
         start = (-first_index) % stride  # the first sample of the block on the stride's grid
         picks = slice(start, None, stride)
-        smoothed = self._smooth(np.vstack([x_m, y_m, forces_n]), picks)
-        energy = self._measured_energy(x_m, y_m, forces_n)[picks]
         n = len(range(start, n_samples, stride))
+        at = self._layout
+        # The block's columns go after the revolution under way's, in one buffer that the
+        # revolutions are then cut from as slices.
+        held = self._pending.shape[1]
+        columns = np.empty((at.rows, held + n))
+        columns[:, :held] = self._pending
+        data = columns[:, held:]
+        if stride == 1:
+            data[at.X_MEASURED] = x_m
+            data[at.Y_MEASURED] = y_m
+            data[at.raw_forces] = forces_n
+            raw = data[at.raw]
+            data[at.smoothed] = self._smooth(raw)
+            energy = self._measured_energy(raw[0], raw[1], raw[2:])
+        else:
+            full_rate = np.vstack([x_m, y_m, forces_n])
+            data[at.raw] = full_rate[:, picks]
+            data[at.smoothed] = self._smooth(full_rate, picks)
+            energy = self._measured_energy(x_m, y_m, forces_n)[picks]
         if n == 0:
             return []
+        data[at.ENERGY_MEASURED] = energy
+        data[at.PHASE] = phase_rad[picks]
+        data[at.OMEGA] = omega_rad_s[picks]
+        data[at.ENERGY_MODEL] = model_energy_j[picks]
+        data[at.x_model] = model_x_m[picks]
+        data[at.y_model] = model_y_m[picks]
+        data[at.model_forces] = model_forces_n[:, picks]
         first = first_index + start  # the acquisition index of the first column
-        data = np.vstack(
-            [
-                phase_rad[picks],
-                omega_rad_s[picks],
-                x_m[picks],
-                y_m[picks],
-                model_x_m[picks],
-                model_y_m[picks],
-                smoothed[0],
-                smoothed[1],
-                energy,
-                model_energy_j[picks],
-                forces_n[:, picks],
-                smoothed[2:],
-                model_forces_n[:, picks],
-            ]
-        )
-        k = np.floor(data[_PHASE] / TWO_PI)
+        k = np.floor(data[at.PHASE] / TWO_PI)
         # A phase alignment step may move φ back a little: a revolution is never counted twice.
         start_k = self._revolution_k if self._revolution_k is not None else int(k[0])
         k = np.maximum.accumulate(np.maximum(k, start_k))
@@ -720,113 +813,143 @@ class Comparison:
             self._pending_start = first
         boundaries = np.flatnonzero(np.diff(np.concatenate(([self._revolution_k], k))) > 0)
         done: list[RevolutionFigures] = []
-        at = 0
-        for b in (int(v) for v in boundaries):
-            if b > at:
-                self._pending.append(data[:, at:b])
-                self._pending_n += b - at
-            figures = self._close_revolution(first + b * stride)
-            if figures is not None:
-                done.append(figures)
-            self._revolution_k = int(k[b])
-            self._pending_start = first + b * stride
-            at = b
-        if at < n:
-            self._pending.append(data[:, at:])
-            self._pending_n += n - at
-        if self._pending_n * stride > MAX_REVOLUTION_S * self.rate:
+        if boundaries.size:
+            done = self._close_revolutions(columns, held, boundaries, k, first)
+            columns = columns[:, held + int(boundaries[-1]) :]
+        self._pending = columns
+        if columns.shape[1] * stride > MAX_REVOLUTION_S * self.rate:
             # The drum is (nearly) stopped: no revolution to report; drop what piled up.
-            self._pending.clear()
-            self._pending_n = 0
+            self._pending = columns[:, :0]
             self._pending_start = first + n * stride
             self.skipped_revolutions += 1
-        self.revolutions.extend(done)
         return done
 
-    def _close_revolution(self, end_index: int) -> RevolutionFigures | None:
-        if not self._pending:
-            return None
-        rev = np.concatenate(self._pending, axis=1) if len(self._pending) > 1 else self._pending[0]
-        self._pending = []
-        self._pending_n = 0
-        start_index = self._pending_start
-        n = rev.shape[1]
-        if n < 8 or start_index + n * self.stride != end_index:
-            return None
-        number = int(self._revolution_k or 0)
-        phase = rev[_PHASE]
-        xm, ym, xs, ys = rev[_XM], rev[_YM], rev[_XS], rev[_YS]
-        amp_xm = half_peak_to_peak(rev[_XMS]) * 1e3
-        amp_ym = half_peak_to_peak(rev[_YMS]) * 1e3
-        amp_xs = half_peak_to_peak(xs) * 1e3
-        amp_ys = half_peak_to_peak(ys) * 1e3
-        zm = (xm - xm.mean()) + 1j * (ym - ym.mean())
-        zs = (xs - xs.mean()) + 1j * (ys - ys.mean())
-        cross = complex(np.vdot(zs, zm))
-        orbit_phase = math.degrees(math.atan2(cross.imag, cross.real))
-        radius = float(np.sqrt(np.mean(np.abs(zs) ** 2)))
-        orbit_error = (
-            float(np.sqrt(np.mean(np.abs(zm - zs) ** 2))) / radius * 100 if radius else math.nan
-        )
-        e_meas = float(rev[_EM, -1] - rev[_EM, 0])
-        e_model = float(rev[_ES, -1] - rev[_ES, 0])
-        # Energy between the first and last sample covers n − 1 of the n sample intervals.
-        scale = n / (n - 1)
-        e_meas *= scale
-        e_model *= scale
-        nf = len(self.forces)
-        forces = []
-        for i, fc in enumerate(self.forces):
-            raw = rev[_FIXED_ROWS + i]
-            smooth = rev[_FIXED_ROWS + nf + i]
-            model = rev[_FIXED_ROWS + 2 * nf + i]
-            a_meas = half_peak_to_peak(smooth)
-            a_model = half_peak_to_peak(model)
-            forces.append(
-                ForceFigures(
-                    fc.name,
-                    fc.kind,
-                    a_meas,
-                    a_model,
-                    _pct(a_model, a_meas),
-                    float(raw.mean()),
-                    float(model.mean()),
-                )
+    def _close_revolutions(
+        self,
+        columns: FloatArray,
+        held: int,
+        boundaries: npt.NDArray[np.intp],
+        k: FloatArray,
+        first: int,
+    ) -> list[RevolutionFigures]:
+        """Close the revolutions that end at the block's ``boundaries`` (its columns, after the
+        ``held`` columns of the revolution that was under way): the first one is what was held
+        and the block up to the first boundary, each of the others lies in the block. All their
+        figures are computed at once; the ones too short or not contiguous (a gap) are left
+        out. Adds them to the log and returns them."""
+        stride = self.stride
+        starts = np.concatenate(([0], held + boundaries[:-1]))
+        start_index = np.concatenate(([self._pending_start], first + boundaries[:-1] * stride))
+        end_index = first + boundaries * stride
+        numbers = np.concatenate(([self._revolution_k or 0], k[boundaries[:-1]]))
+        self._revolution_k = int(k[boundaries[-1]])
+        self._pending_start = int(end_index[-1])
+        if held + boundaries[0] == 0:  # nothing before the first boundary
+            starts, start_index, end_index, numbers = (
+                starts[1:],
+                start_index[1:],
+                end_index[1:],
+                numbers[1:],
             )
+            if not starts.size:
+                return []
+        closed = columns[:, starts[0] : held + boundaries[-1]]
+        starts = starts - starts[0]
+        lengths = segments.lengths_of(starts, closed.shape[1])
+        keep = (lengths >= 8) & (start_index + lengths * stride == end_index)
+        if not keep.any():
+            return []
+        table = self._revolution_table(closed, starts, lengths, end_index)
+        table[:, 0], table[:, 1], table[:, 2] = numbers, start_index, end_index
+        self._keep_last_orbit(closed, starts[keep], lengths[keep])
+        return self.revolutions.extend_rows(table[keep] if not keep.all() else table)
+
+    def _revolution_table(
+        self,
+        columns: FloatArray,
+        starts: npt.NDArray[np.intp],
+        lengths: npt.NDArray[np.intp],
+        end_index: npt.NDArray[np.intp],
+    ) -> FloatArray:
+        """(revolutions, fields): every revolution's figures in ``RevolutionLog``'s order (see
+        the module doc for what each one is), the number and indices left to the caller."""
+        at = self._layout
+        out = np.empty((starts.size, self.revolutions.width))
+        means = segments.means(columns, starts, lengths)
+        centred = columns[at.displacements] - np.repeat(means[at.displacements], lengths, axis=1)
+        xm, ym, xs, ys = centred
+        phase = columns[at.PHASE]
+        # Every sum over a revolution in one pass: the once-per-revolution component of each
+        # displacement, Σ (v − v̄)·e^(−iφ) (its cosine and sine parts), and of the orbits as
+        # complex z = x + iy, Σ conj(z_model)·z_measured and the RMS radii.
+        products = np.empty((12, phase.size))
+        np.multiply(centred, np.cos(phase), out=products[0:4])
+        np.multiply(centred, np.sin(phase), out=products[4:8])
+        products[8] = xs * xm + ys * ym
+        products[9] = xs * ym - ys * xm
+        products[10] = xs * xs + ys * ys
+        products[11] = (xm - xs) ** 2 + (ym - ys) ** 2
+        sums = segments.sums(products, starts)
+        cosines, sines = sums[0:4], sums[4:8]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lags = np.degrees(-np.arctan2(-sines, cosines) - at.lag_quarters) % 360.0
+            lags[(cosines == 0) & (sines == 0)] = math.nan
+            out[:, at.lag_columns] = lags.T
+            out[:, at.orbit_phase] = np.degrees(np.arctan2(sums[9], sums[8]))
+            radius = np.sqrt(sums[10] / lengths)
+            apart = np.sqrt(sums[11] / lengths)
+            out[:, at.orbit_error] = np.where(radius != 0, apart / radius * 100, math.nan)
+            # Measured beside model: amplitudes of x, y and each load cell, and the energy
+            # (between the first and last sample it covers n − 1 of the n sample intervals).
+            amplitudes = segments.half_peak_to_peak(columns[at.amplitudes], starts, lengths)
+            amplitudes *= at.amplitude_scale
+            energy = segments.changes(columns[at.ENERGY], starts, lengths)
+            energy *= lengths / (lengths - 1)
+            half = amplitudes.shape[0] // 2
+            measured = np.vstack([amplitudes[:half], energy[:1]])
+            model = np.vstack([amplitudes[half:], energy[1:]])
+            errors = (model - measured) / measured * 100.0
+            errors[measured == 0] = math.nan
+        out[:, at.measured_columns] = measured.T
+        out[:, at.model_columns] = model.T
+        out[:, at.error_columns] = errors.T
+        out[:, at.mean_measured_columns] = means[at.raw_forces].T
+        out[:, at.mean_model_columns] = means[at.model_forces].T
+        out[:, at.end_time] = end_index / self.rate
+        out[:, at.duration] = lengths * self.stride / self.rate
+        out[:, at.speed] = rad_s_to_rpm(means[at.OMEGA])
+        return out
+
+    def _keep_last_orbit(
+        self, columns: FloatArray, starts: npt.NDArray[np.intp], lengths: npt.NDArray[np.intp]
+    ) -> None:
+        """Keep the latest of these revolutions whose phase only increases, for ``last_orbit``."""
+        rows = self._layout.orbit_rows
+        for start, length in zip(starts[::-1].tolist(), lengths[::-1].tolist(), strict=True):
+            phase = columns[self._layout.PHASE, start : start + length]
+            if np.all(np.diff(phase) > 0):
+                self._last_orbit_rows = columns[rows, start : start + length]
+                return
+
+    @property
+    def last_orbit(self) -> tuple[FloatArray, FloatArray] | None:
+        """The latest revolution's orbit (whose phase only increases), measured and model, each
+        (2, 64): x and y on 64 phases from its start; None before the first one. Worked out
+        when asked for (read from other threads: the revolution it is of is taken once)."""
+        rows = self._last_orbit_rows
+        cached = self._last_orbit
+        if rows is None:
+            return None
+        if cached is not None and cached[0] is rows:
+            return cached[1]
+        phase, xm, ym, xs, ys = rows
         grid = phase[0] + np.arange(ORBIT_POINTS) * (TWO_PI / ORBIT_POINTS)
-        if np.all(np.diff(phase) > 0):
-            self.last_orbit = (
-                np.vstack([np.interp(grid, phase, xm), np.interp(grid, phase, ym)]),
-                np.vstack([np.interp(grid, phase, xs), np.interp(grid, phase, ys)]),
-            )
-        duration = (end_index - start_index) / self.rate
-        lag_xm, lag_xs, lag_ym, lag_ys = _lags_deg(
-            np.vstack([xm, xs, ym, ys]), phase, (0.0, 0.0, math.pi / 2, math.pi / 2)
+        orbit = (
+            np.vstack([np.interp(grid, phase, xm), np.interp(grid, phase, ym)]),
+            np.vstack([np.interp(grid, phase, xs), np.interp(grid, phase, ys)]),
         )
-        return RevolutionFigures(
-            number=number,
-            start_index=start_index,
-            end_index=end_index,
-            end_time_s=end_index / self.rate,
-            duration_s=duration,
-            speed_rpm=rad_s_to_rpm(float(rev[_OMEGA].mean())),
-            amplitude_x_measured_mm=amp_xm,
-            amplitude_x_model_mm=amp_xs,
-            error_x_pct=_pct(amp_xs, amp_xm),
-            amplitude_y_measured_mm=amp_ym,
-            amplitude_y_model_mm=amp_ys,
-            error_y_pct=_pct(amp_ys, amp_ym),
-            phase_lag_x_measured_deg=lag_xm,
-            phase_lag_x_model_deg=lag_xs,
-            phase_lag_y_measured_deg=lag_ym,
-            phase_lag_y_model_deg=lag_ys,
-            orbit_phase_deg=orbit_phase,
-            orbit_error_pct=orbit_error,
-            energy_per_rev_measured_j=e_meas,
-            energy_per_rev_model_j=e_model,
-            energy_error_pct=_pct(e_model, e_meas),
-            forces=tuple(forces),
-        )
+        self._last_orbit = (rows, orbit)
+        return orbit
 
     # -- summaries ---------------------------------------------------------------------------
 

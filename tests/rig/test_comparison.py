@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 
 from rig.comparison import Comparison, ForceChannel, summarise
+from sim import half_peak_to_peak
 
 RATE = 10_000.0
 
@@ -126,3 +128,133 @@ def test_final_summary_prefers_the_hold_at_speed_to_one_slow_turn() -> None:
     assert final is not None
     assert final.speed_rpm == pytest.approx(600.0, rel=0.01) and final.revolutions >= 4
     assert not final.steady  # shorter than the 2 s window, and it says so
+
+
+def _moving_average(values: np.ndarray, width: int) -> np.ndarray:
+    """Causal moving average over ``width`` samples (fewer at the very start)."""
+    csum = np.concatenate([[0.0], np.cumsum(values)])
+    i = np.arange(values.size)
+    low = np.maximum(0, i - width + 1)
+    return (csum[i + 1] - csum[low]) / (i + 1 - low)
+
+
+def _lag_deg(values: np.ndarray, phase: np.ndarray, quarter: float) -> float:
+    """How far the once-per-revolution component lags cos(φ − quarter): −arg Σ (v − v̄)·e^(−iφ)."""
+    component = np.sum((values - values.mean()) * np.exp(-1j * phase))
+    return math.degrees(-float(np.angle(component)) - quarter) % 360.0
+
+
+def test_figures_of_blocks_of_any_size_equal_a_revolution_by_revolution_reference() -> None:
+    """A run-up from 300 to 900 rpm and a hold, with noise, fed in blocks of random sizes: every
+    revolution's figures equal those computed one revolution at a time from the whole signal
+    (cut where ⌊φ/2π⌋ steps, as the module doc defines a revolution)."""
+    rng = np.random.default_rng(11)
+    n = int(6.0 * RATE)
+    t = np.arange(n) / RATE
+    rpm = np.minimum(300.0 + 200.0 * t, 900.0)
+    omega = rpm * 2 * math.pi / 60
+    phase = 0.3 + np.concatenate([[0.0], np.cumsum(omega[:-1]) / RATE])
+    x = 5e-3 * np.cos(phase - 2.9) + 2e-4 + 3e-5 * rng.standard_normal(n)
+    y = 6e-3 * np.sin(phase - 2.7) - 1e-4 + 3e-5 * rng.standard_normal(n)
+    xs = 4.5e-3 * np.cos(phase - 3.0)
+    ys = 5.5e-3 * np.sin(phase - 3.0)
+    model_energy = 0.8 * t**1.2
+    axes = [(math.sin(0.5), math.cos(0.5)), (-math.sin(0.6), math.cos(0.6))]
+    forces = [
+        ForceChannel("spring", "spring"),
+        ForceChannel("d1", "damper", axes[0]),
+        ForceChannel("d2", "damper", axes[1]),
+    ]
+    measured_forces = np.vstack(
+        [
+            160.0 + 20.0 * np.sin(phase),
+            70.0 * np.tanh(np.cos(phase - 0.4) * 5) + rng.standard_normal(n),
+            60.0 * np.tanh(np.cos(phase + 0.3) * 5) + rng.standard_normal(n),
+        ]
+    )
+    model_forces = 0.9 * measured_forces
+    comparison = Comparison(RATE, forces)
+    at = 0
+    while at < n:
+        size = int(rng.integers(1, 3000))
+        part = slice(at, at + size)
+        comparison.update(
+            at,
+            phase[part],
+            omega[part],
+            x[part],
+            y[part],
+            xs[part],
+            ys[part],
+            model_energy[part],
+            measured_forces[:, part],
+            model_forces[:, part],
+        )
+        at += size
+
+    k = np.floor(phase / (2 * math.pi))
+    cuts = [0, *(np.flatnonzero(np.diff(k)) + 1).tolist()]
+    expected = list(itertools.pairwise(cuts))
+    revs = list(comparison.revolutions)
+    assert [(r.start_index, r.end_index) for r in revs] == expected
+    smooth = [_moving_average(v, 10) for v in (x, y, *measured_forces)]
+    pistons = [a[0] * x + a[1] * y for a in axes]
+    increments = sum(
+        0.5 * (f[1:] + f[:-1]) * np.diff(u)
+        for f, u in zip(measured_forces[1:], pistons, strict=True)
+    )
+    energy = np.concatenate([[0.0], np.cumsum(increments)])
+    for rev, (a, b) in zip(revs, expected, strict=True):
+        span = slice(a, b)
+        p = phase[span]
+        assert rev.number == int(k[a])
+        assert rev.speed_rpm == pytest.approx(np.mean(rpm[span]), rel=1e-9)
+        assert rev.amplitude_x_measured_mm == pytest.approx(
+            half_peak_to_peak(smooth[0][span]) * 1e3, rel=1e-9
+        )
+        assert rev.amplitude_y_model_mm == pytest.approx(
+            half_peak_to_peak(ys[span]) * 1e3, rel=1e-9
+        )
+        assert rev.phase_lag_x_measured_deg == pytest.approx(_lag_deg(x[span], p, 0.0), abs=1e-7)
+        assert rev.phase_lag_y_measured_deg == pytest.approx(
+            _lag_deg(y[span], p, math.pi / 2), abs=1e-7
+        )
+        assert rev.phase_lag_x_model_deg == pytest.approx(_lag_deg(xs[span], p, 0.0), abs=1e-7)
+        assert rev.phase_lag_y_model_deg == pytest.approx(
+            _lag_deg(ys[span], p, math.pi / 2), abs=1e-7
+        )
+        zm = (x[span] - x[span].mean()) + 1j * (y[span] - y[span].mean())
+        zs = (xs[span] - xs[span].mean()) + 1j * (ys[span] - ys[span].mean())
+        assert rev.orbit_phase_deg == pytest.approx(
+            math.degrees(np.angle(np.vdot(zs, zm))), abs=1e-7
+        )
+        radius = math.sqrt(np.mean(np.abs(zs) ** 2))
+        assert rev.orbit_error_pct == pytest.approx(
+            math.sqrt(np.mean(np.abs(zm - zs) ** 2)) / radius * 100, rel=1e-9
+        )
+        scale = (b - a) / (b - a - 1)
+        assert rev.energy_per_rev_measured_j == pytest.approx(
+            (energy[b - 1] - energy[a]) * scale, rel=1e-9
+        )
+        assert rev.energy_per_rev_model_j == pytest.approx(
+            (model_energy[b - 1] - model_energy[a]) * scale, rel=1e-9
+        )
+        for i, figures in enumerate(rev.forces):
+            assert figures.amplitude_measured_n == pytest.approx(
+                half_peak_to_peak(smooth[2 + i][span]), rel=1e-9
+            )
+            assert figures.amplitude_model_n == pytest.approx(
+                half_peak_to_peak(model_forces[i, span]), rel=1e-9
+            )
+            assert figures.mean_measured_n == pytest.approx(
+                np.mean(measured_forces[i, span]), rel=1e-9
+            )
+            assert figures.mean_model_n == pytest.approx(np.mean(model_forces[i, span]), rel=1e-9)
+    last = revs[-1]
+    p = phase[last.start_index : last.end_index]
+    grid = p[0] + np.arange(64) * (2 * math.pi / 64)
+    assert comparison.last_orbit is not None
+    measured_orbit, _ = comparison.last_orbit
+    np.testing.assert_allclose(
+        measured_orbit[0], np.interp(grid, p, x[last.start_index : last.end_index])
+    )
