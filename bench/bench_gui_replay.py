@@ -1,14 +1,21 @@
 """The replay window over a 1-hour recording: first frame, memory, and stalls while scrubbing.
 
-Run: ``python bench/bench_gui_replay.py [--file REC.h5] [--steps 60]``. Without ``--file`` a
-1-hour recording at 7 × 10 kS/s (about 1 GB) is written first by the real writer into a
-temporary folder. A fresh process opens it in the replay window (offscreen, 1600 × 1000) and
-measures: the time from opening to the first frame (the whole-file overview on the timeline
-and the first window drawn), the process's peak RSS, and, while the window is dragged across
-the file in ``--steps`` steps (each step a new window to read), the longest time the GUI
-thread's event loop did not turn (a 5 ms heartbeat timer: a gap in its beats is a stall).
-Targets: first frame <= 1 s and no stall > 100 ms, met with the 3x margin (<= 0.33 s, <= 33 ms
-here); <= 300 MB resident.
+Run: ``python bench/bench_gui_replay.py [--file REC.h5] [--repeats 3] [--steps 60]``. Without
+``--file`` a 1-hour recording at 7 × 10 kS/s with the model traces a simulated run records beside
+them (about 2 GB) is written first by the real writer into a temporary folder. Each repeat is a
+fresh process that opens it in the replay window (offscreen, 1600 × 1000) and measures:
+
+- the first frame: from creating the window to the whole-file overview on the timeline and the
+  first window drawn (the imports of Qt and the window before it are given on their own);
+- scrubbing, while a 5 ms heartbeat timer runs on the GUI thread (a gap in its beats is a
+  stall: the window did not answer for that long): first ``--steps`` jumps of the window across
+  the file, 0.1 s apart, then a drag (the window moved a little every 16 ms for 2 s, as a mouse
+  delivers it); the longest stall over both, how many jumps were drawn within 0.1 s, and how
+  long after the drag's last move its window was drawn;
+- the process's peak RSS.
+
+Targets: first frame <= 1 s and no stall > 100 ms, CPU figures met with the 3x margin
+(<= 0.33 s, <= 33 ms here); <= 300 MB resident. Medians over the repeats; exit 1 on a miss.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -35,25 +43,43 @@ RSS_MB = 300.0
 
 _CHILD = """
 import json, sys, time
-sys.path.insert(0, {root!r})
 t0 = time.perf_counter()
+sys.path.insert(0, {root!r})
 from PySide6.QtCore import QTimer
 from gui.app import application
 from gui.replay_window import ReplayWindow
 app = application()
 t_open = time.perf_counter()
+beats = []
+timer = QTimer()
+timer.setInterval(5)
+timer.timeout.connect(lambda: beats.append((time.perf_counter(), time.thread_time())))
+
+def turn(seconds):
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        app.processEvents()
+        time.sleep(0.002)
+
+def gaps():
+    wall = sorted(b[0] - a[0] for a, b in zip(beats, beats[1:]))
+    cpu = max((b[1] - a[1] for a, b in zip(beats, beats[1:])), default=0.0)
+    return wall, cpu
+
+timer.start()
+turn(1.0)  # the event loop alone first: what the machine's load costs it
+timer.stop()
+idle = gaps()[0][-1]
+beats.clear()
+t_open = time.perf_counter()
 window = ReplayWindow({path!r})
 window.resize(1600, 1000)
 window.show()
-while window.window_data is None:
+while not window.drawn:
     app.processEvents()
     time.sleep(0.001)
 app.processEvents()
 first = time.perf_counter() - t_open
-beats = []
-timer = QTimer()
-timer.setInterval(5)
-timer.timeout.connect(lambda: beats.append(time.perf_counter()))
 timer.start()
 duration = window.summary.duration_s
 width = 10.0
@@ -61,25 +87,68 @@ answered = 0
 for k in range({steps}):
     start = (duration - width) * k / max(1, {steps} - 1)
     window.region.setRegion((start, start + width))
-    wanted = window.reader.requests
-    end = time.perf_counter() + 0.1
-    while time.perf_counter() < end:
-        app.processEvents()
-        time.sleep(0.002)
-    if window.window_data is not None and window.window_data.request >= wanted - 1:
+    turn(0.1)
+    if window.drawn and abs(window.window_data.start_s - start) < 1e-6:
         answered += 1
-gaps = [b - a for a, b in zip(beats, beats[1:])]
+start = 0.25 * duration
+for k in range(125):
+    window.region.setRegion((start + 0.4 * k, start + 0.4 * k + width))
+    turn(0.016)
+last = start + 0.4 * 124
+moved = time.perf_counter()
+while time.perf_counter() - moved < 5.0:
+    if window.drawn and abs(window.window_data.start_s - last) < 1e-6:
+        break
+    turn(0.002)
+settle = time.perf_counter() - moved
+timer.stop()
+wall, cpu = gaps()
 with open("/proc/self/status") as status:
     rss_kb = next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))
 window.shutdown()
-print(json.dumps(dict(first_frame_s=first, import_s=t_open - t0, stall_s=max(gaps) if gaps else 0,
-                      beats=len(beats), answered=answered, rss_mb=rss_kb / 1e3,
+print(json.dumps(dict(first_frame_s=first, import_s=t_open - t0, stall_s=wall[-1] if wall else 0,
+                      p99_s=wall[int(0.99 * (len(wall) - 1))] if wall else 0, cpu_s=cpu,
+                      idle_s=idle, answered=answered, settle_s=settle, rss_mb=rss_kb / 1e3,
                       duration_s=duration)))
 """
 
 
 def write_hour(path: Path, seconds: float) -> None:
-    write_file(path, seconds, NAMES)
+    write_file(path, seconds, NAMES, model=True)
+
+
+def measure(path: Path, steps: int) -> dict[str, float]:
+    code = _CHILD.format(root=str(ROOT), path=str(path), steps=steps)
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
+    )
+    result: dict[str, float] = json.loads(done.stdout.strip().splitlines()[-1])
+    return result
+
+
+def verdict(name: str, values: list[float], unit: str, target: float, margin: float) -> bool:
+    """One line: the median (and range) of ``values`` against the target, which is met with
+    ``margin`` (3 for CPU, 1 for memory); True when met. ``unit`` "ms" shows seconds as ms."""
+    scale = 1e3 if unit == "ms" else 1.0
+    digits = 3 if unit == "s" else 0
+    median = statistics.median(values)
+    limit = target / margin
+
+    def show(value: float) -> str:
+        return f"{value * scale:.{digits}f}"
+
+    spread = f" ({show(min(values))}–{show(max(values))})" if len(values) > 1 else ""
+    wanted = f"<= {show(target)} {unit}"
+    if margin > 1:
+        wanted += f", with the {margin:g}x margin <= {show(limit)} {unit}"
+    under = f"x{target / median:.1f} under the target" if median > 0 else "0"
+    met = "ok" if median <= limit else "MISSED"
+    print(f"  {name}: {show(median)} {unit}{spread}; target {wanted}: {met} ({under})")
+    return median <= limit
 
 
 def main() -> int:
@@ -87,40 +156,42 @@ def main() -> int:
     parser.add_argument("--file", type=Path)
     parser.add_argument("--seconds", type=float, default=3600.0)
     parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="hwm-bench-", dir=Path.cwd()) as tmp:
         path = args.file
         if path is None:
             path = Path(tmp) / "hour.h5"
-            print(f"writing a {args.seconds:g} s recording at 7 x {RATE:g} S/s ...", flush=True)
+            print(
+                f"writing a {args.seconds:g} s recording at 7 x {RATE:g} S/s with model traces ...",
+                flush=True,
+            )
             write_hour(path, args.seconds)
-        code = _CHILD.format(root=str(ROOT), path=str(path), steps=args.steps)
-        done = subprocess.run(
-            [sys.executable, "-c", code],
-            check=True,
-            capture_output=True,
-            text=True,
-            env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
-        )
-    r = json.loads(done.stdout.strip().splitlines()[-1])
-    first_ok = r["first_frame_s"] <= FIRST_FRAME_S / MARGIN
-    stall_ok = r["stall_s"] <= STALL_S / MARGIN
-    rss_ok = r["rss_mb"] <= RSS_MB
+        runs = [measure(path, args.steps) for _ in range(args.repeats)]
+    load = os.getloadavg()[0]
     print(
-        f"replay window over {r['duration_s']:.0f} s: first frame {r['first_frame_s']:.3f} s "
-        f"(target <= {FIRST_FRAME_S / MARGIN:.2f} s with the margin: "
-        f"{'ok' if first_ok else 'MISSED'}; Qt and the window imported first in "
-        f"{r['import_s']:.2f} s)"
+        f"replay window over {runs[0]['duration_s']:.0f} s, median of {args.repeats} fresh "
+        f"processes (load average {load:.1f} at the end):"
     )
+    ok = [
+        verdict("first frame", [r["first_frame_s"] for r in runs], "s", FIRST_FRAME_S, MARGIN),
+        verdict("longest stall scrubbing", [r["stall_s"] for r in runs], "ms", STALL_S, MARGIN),
+        verdict("peak RSS", [r["rss_mb"] for r in runs], "MB", RSS_MB, 1.0),
+    ]
+    imports = statistics.median(r["import_s"] for r in runs)
+    p99 = statistics.median(r["p99_s"] for r in runs)
+    answered = statistics.median(r["answered"] for r in runs)
+    settle = statistics.median(r["settle_s"] for r in runs)
+    cpu = statistics.median(r["cpu_s"] for r in runs)
+    idle = statistics.median(r["idle_s"] for r in runs)
     print(
-        f"scrubbing {args.steps} windows: longest event-loop stall {r['stall_s'] * 1e3:.0f} ms "
-        f"(target <= {STALL_S / MARGIN * 1e3:.0f} ms: {'ok' if stall_ok else 'MISSED'}), "
-        f"{r['answered']}/{args.steps} windows drawn within 0.1 s"
+        f"  scrubbing: the GUI thread's own CPU in its longest turn {cpu * 1e3:.0f} ms; 99 % of "
+        f"the turns within {p99 * 1e3:.0f} ms; the event loop alone, before the window, stalled "
+        f"up to {idle * 1e3:.0f} ms (the machine's load); {answered:.0f}/{args.steps} jumps drawn "
+        f"within 0.1 s; a drag's last window drawn {settle * 1e3:.0f} ms after its last move"
     )
-    print(
-        f"peak RSS {r['rss_mb']:.0f} MB (target <= {RSS_MB:.0f} MB: {'ok' if rss_ok else 'MISSED'})"
-    )
-    return 0 if first_ok and stall_ok and rss_ok else 1
+    print(f"  (Qt and the window were imported before the first frame in {imports:.2f} s)")
+    return 0 if all(ok) else 1
 
 
 if __name__ == "__main__":

@@ -57,20 +57,34 @@ print(json.dumps(dict(result, seconds=t_open_draw, import_s=t_import - t0, py_pe
 """
 
 
-def write_file(path: Path, seconds: float, names: tuple[str, ...] = NAMES) -> None:
+def write_file(
+    path: Path, seconds: float, names: tuple[str, ...] = NAMES, *, model: bool = False
+) -> None:
     """A recording of ``seconds`` of phase-shifted sines on ``names``, written as the recorder
-    writes a run (also used by bench_gui_replay)."""
+    writes a run (also used by bench_gui_replay). ``model``: with the model traces a run on the
+    simulated card records beside them (``model_<channel>``, the speed and its setpoint)."""
     block = 100_000
     t = np.arange(block) / RATE
     channels = [ChannelInfo(n, physical_channel=f"Dev1/ai{i}") for i, n in enumerate(names)]
+    sim_names = (*(f"model_{n}" for n in names), "speed_rpm", "setpoint_rpm") if model else ()
     writer = RecordingWriter(
-        path, channels, RATE, RecordingMetadata(source="bench"), queue_blocks=8
+        path,
+        channels,
+        RATE,
+        RecordingMetadata(source="bench"),
+        queue_blocks=8,
+        sim_trace_names=sim_names,
     )
     with writer:
         for k in range(int(seconds * RATE / block)):
             phase = 2 * np.pi * 13.3 * (t + k * block / RATE)
             volts = np.vstack([np.sin(phase + i) * (1 + 0.1 * i) for i in range(len(names))])
             writer.submit(Block(k * block, RATE, names, volts), timeout_s=60.0)
+            if model:
+                traces = {f"model_{n}": 0.95 * np.sin(phase + i + 0.1) for i, n in enumerate(names)}
+                traces["speed_rpm"] = 798.0 + 0.5 * np.sin(phase / 13.3)
+                traces["setpoint_rpm"] = np.full(block, 798.0)
+                writer.submit_sim(k * block, traces, timeout_s=60.0)
     if writer.error is not None:
         raise writer.error
 

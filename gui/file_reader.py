@@ -1,11 +1,13 @@
 """Every read of a recording for the replay window, on one worker thread.
 
-The GUI thread never calls h5py (nor npTDMS): it posts a request and gets arrays back by a
-queued signal. Requests are latest-wins: while the worker reads, a newer window request
-replaces an older one that has not started, so scrubbing never queues up reads. A window is
-read at full resolution when it is short enough, else from the recorder's min/max overview
-levels (a 1-hour file draws at once), and decimated on the worker to two points per pixel
-column, so what reaches the GUI thread is small.
+The GUI thread never calls h5py (nor npTDMS): it posts a request and takes the answer when the
+worker signals it. Both ways are latest-wins: a newer window request replaces one that has not
+started, and an answer the GUI has not taken yet is replaced by a newer one, so however fast
+the window is dragged the worker reads one window at a time, the latest asked for when it
+starts, and the GUI draws only the newest it has (a drag is drawn as often as a read takes).
+A window is read at full resolution when it is short enough, else from the recorder's min/max
+overview levels (a 1-hour file draws at once), and decimated on the worker to two points per
+pixel column, so what reaches the GUI thread is small.
 """
 
 from __future__ import annotations
@@ -25,10 +27,12 @@ from gui.decimate import min_max
 from recordings import Event, Gap, Recording, RecordingBase, open_recording
 
 FloatArray = npt.NDArray[np.float64]
+Float32Array = npt.NDArray[np.float32]
 
 # A window of at most this many samples a channel (30 s at 10 kS/s) is read at full resolution,
 # model traces too, and kept for the cursor and the CSV export; a longer one is drawn from the
-# overview levels. It bounds what one window costs in memory (~50 MB) and in reading time.
+# overview levels. It bounds what one window costs in memory (as float32, the file's own type:
+# ~20 MB with the model traces) and in reading time.
 FULL_RESOLUTION_SAMPLES = 300_000
 # The recorded model traces the window draws: the channels' own and the speed.
 _SPEEDS = ("speed_rpm", "setpoint_rpm")
@@ -61,37 +65,72 @@ class FileSummary:
 @dataclass(frozen=True, slots=True, eq=False)
 class WindowData:
     """A window [start_s, end_s): per trace name its (times, values), decimated for drawing,
-    and the full-resolution arrays when the window was read whole (for the cursor and CSV)."""
+    and, when the window was read whole, every sample from ``first_index`` on (engineering
+    units, float32 as stored) for the cursor and the CSV export."""
 
     request: int
     start_s: float
     end_s: float
     full: bool
     traces: dict[str, tuple[FloatArray, FloatArray]]
-    raw_times: FloatArray | None = None
-    raw: dict[str, FloatArray] = field(default_factory=dict)
+    first_index: int = 0
+    sample_rate_hz: float = 1.0
+    raw: dict[str, Float32Array] = field(default_factory=dict)
+
+    @property
+    def raw_times(self) -> FloatArray | None:
+        """The full-resolution samples' times (None when the window was not read whole)."""
+        if not self.full or not self.raw:
+            return None
+        n = len(next(iter(self.raw.values())))
+        return (self.first_index + np.arange(n, dtype=np.float64)) / self.sample_rate_hz
+
+    def value_at(self, name: str, at: float) -> float:
+        """The trace's value at the sample nearest ``at`` (NaN outside the window or with no
+        such trace): the full-resolution sample when there is one, else the drawn point's."""
+        values = self.raw.get(name)
+        if values is not None:
+            if not math.isfinite(at):
+                return math.nan
+            i = round(at * self.sample_rate_hz) - self.first_index
+            return float(values[i]) if 0 <= i < values.size else math.nan
+        if name in self.traces:
+            return nearest(*self.traces[name], at)
+        return math.nan
 
 
 class FileReader(QObject):
-    """Owns the open recording; one thread reads it."""
+    """Owns the open recording; one thread reads it. ``start`` False: the thread is started
+    later by ``start()`` (requests posted before then wait, latest-wins, for it)."""
 
     opened = Signal(object)  # FileSummary
-    window_ready = Signal(object)  # WindowData
+    window_ready = Signal()  # take_window() has the newest answer
     failed = Signal(str)
 
-    def __init__(self, parent: QObject | None = None) -> None:
+    def __init__(self, parent: QObject | None = None, *, start: bool = True) -> None:
         super().__init__(parent)
         self._lock = threading.Condition()
         self._pending: dict[str, tuple[Any, ...]] = {}
+        self._answer: WindowData | None = None
         self._closing = False
         self._thread = threading.Thread(target=self._run, name="hwm-gui-reader", daemon=True)
-        self._thread.start()
         self._recording: RecordingBase | None = None
         self.requests = 0
+        self.windows_read = 0
+        if start:
+            self.start()
 
     # -- requests (GUI thread) ------------------------------------------------------------------
 
+    def start(self) -> None:
+        if self._thread.ident is None:
+            self._thread.start()
+
     def open(self, path: str, channel_map: dict[str, str] | None = None) -> None:
+        """Open the file (whatever window was asked for the previous one is forgotten)."""
+        with self._lock:
+            self._pending.pop("window", None)
+            self._answer = None
         self._post("open", (path, channel_map))
 
     def read_window(self, start_s: float, end_s: float, columns: int) -> int:
@@ -100,12 +139,21 @@ class FileReader(QObject):
         self._post("window", (self.requests, start_s, end_s, columns))
         return self.requests
 
+    def take_window(self) -> WindowData | None:
+        """The newest answer not taken yet (None: it was taken already)."""
+        with self._lock:
+            answer, self._answer = self._answer, None
+        return answer
+
     def close(self, timeout_s: float = 5.0) -> None:
         """Stop the worker and close the file (idempotent)."""
         with self._lock:
             self._closing = True
             self._lock.notify_all()
-        self._thread.join(timeout_s)
+        if self._thread.ident is not None:
+            self._thread.join(timeout_s)
+        elif self._recording is not None:  # never started: nothing was opened
+            self._recording.close()
 
     def _post(self, kind: str, payload: tuple[Any, ...]) -> None:
         with self._lock:
@@ -129,7 +177,7 @@ class FileReader(QObject):
                         if kind == "open":
                             self.opened.emit(self._open(*payload))
                         else:
-                            self.window_ready.emit(self._window(*payload))
+                            self._answer_window(payload)
                     except Exception as error:  # a bad file is said in the window, no crash
                         self.failed.emit(str(error) or type(error).__name__)
                 except RuntimeError:  # the window is gone: nobody to answer
@@ -137,6 +185,23 @@ class FileReader(QObject):
         finally:
             if self._recording is not None:
                 self._recording.close()
+
+    def _answer_window(self, payload: tuple[Any, ...]) -> None:
+        data = self._window(*payload)
+        if data is None:
+            return
+        with self._lock:
+            if "open" in self._pending:  # the window of a file being replaced
+                return
+            self._answer = data
+            self.windows_read += 1
+        self.window_ready.emit()
+
+    def _abandoned(self) -> bool:
+        """Another file is to be opened, or the window closes: the read under way is not
+        wanted. (A newer window does not stop it: a drag would never draw.)"""
+        with self._lock:
+            return self._closing or "open" in self._pending
 
     def _open(self, path: str, channel_map: dict[str, str] | None) -> FileSummary:
         if self._recording is not None:
@@ -163,7 +228,10 @@ class FileReader(QObject):
             gaps=recording.gaps,
         )
 
-    def _window(self, request: int, start_s: float, end_s: float, columns: int) -> WindowData:
+    def _window(
+        self, request: int, start_s: float, end_s: float, columns: int
+    ) -> WindowData | None:
+        """The window, or None when it was abandoned while being read."""
         recording = self._recording
         if recording is None:
             raise RuntimeError("no recording is open")
@@ -172,35 +240,19 @@ class FileReader(QObject):
         if not end_s > start_s:
             end_s = min(recording.duration_s, start_s + 1.0 / recording.sample_rate_hz)
         first, stop = recording.index_range(start_s, end_s)
-        traces: dict[str, tuple[FloatArray, FloatArray]] = {}
         if stop - first <= FULL_RESOLUTION_SAMPLES:
+            raw = self._read_whole(recording, first, stop)
+            if raw is None:
+                return None
             rate = recording.sample_rate_hz
-            names = recording.channel_names
-            data = np.empty((len(names), stop - first))
-            sim: dict[str, list[FloatArray]] = {}
-            wanted = {f"model_{n}" for n in names} | set(_SPEEDS)
-            # In pieces: h5py keeps the GIL for the whole of one read, and the GUI thread must
-            # not wait that long; between pieces it gets the interpreter back.
-            for a in range(first, stop, _PIECE):
-                b = min(stop, a + _PIECE)
-                data[:, a - first : b - first] = recording.read_indices(a, b)
-                if isinstance(recording, Recording):
-                    for name, values in recording.read_sim(a / rate, b / rate).items():
-                        if name in wanted:
-                            sim.setdefault(name, []).append(values)
-                time.sleep(0)
-            data = recording.to_engineering(data)
             times = (first + np.arange(stop - first, dtype=np.float64)) / rate
-            raw = {name: data[i] for i, name in enumerate(names)}
-            for name, parts in sim.items():
-                raw[name] = np.concatenate(parts)
-            for name, values in raw.items():
-                traces[name] = min_max(times, values, columns)
-            return WindowData(request, start_s, end_s, True, traces, times, raw)
+            traces = {name: min_max(times, values, columns) for name, values in raw.items()}
+            return WindowData(request, start_s, end_s, True, traces, first, rate, raw)
         overview = recording.overview(
             max_points=columns, units="engineering", start_s=start_s, end_s=end_s
         )
         centre = overview.times_s() + 0.5 * overview.samples_per_bin / overview.sample_rate_hz
+        traces = {}
         for i, name in enumerate(overview.channel_names):
             # min and max of each bin, drawn as one line through both
             t = np.repeat(centre, 2)
@@ -209,6 +261,36 @@ class FileReader(QObject):
             v[1::2] = overview.max[i]
             traces[name] = (t, v)
         return WindowData(request, start_s, end_s, False, traces)
+
+    def _read_whole(
+        self, recording: RecordingBase, first: int, stop: int
+    ) -> dict[str, Float32Array] | None:
+        """Every channel and its recorded model traces over [first, stop), in engineering
+        units; None when abandoned (checked between pieces)."""
+        names = recording.channel_names
+        n = stop - first
+        raw = {name: np.empty(n, dtype=np.float32) for name in names}
+        sim: tuple[str, ...] = ()
+        if isinstance(recording, Recording):
+            wanted = {f"model_{c}" for c in names} | set(_SPEEDS)
+            sim = tuple(s for s in recording.stored_sim_traces if s in wanted)
+            raw.update((name, np.empty(n, dtype=np.float32)) for name in sim)
+        for a in range(first, stop, _PIECE):
+            if self._abandoned():
+                return None
+            b = min(stop, a + _PIECE)
+            piece = recording.to_engineering(recording.read_indices(a, b))
+            for row, name in enumerate(names):
+                raw[name][a - first : b - first] = piece[row]
+            if sim:
+                assert isinstance(recording, Recording)
+                traces = recording.read_sim_indices(a, b)
+                for name in sim:
+                    raw[name][a - first : b - first] = traces[name]
+            # h5py keeps the GIL for the whole of one read: between pieces the GUI thread gets
+            # the interpreter back.
+            time.sleep(0)
+        return raw
 
 
 def nearest(times: FloatArray, values: FloatArray, at: float) -> float:

@@ -67,6 +67,7 @@ def new_plot(
         rowspan=rowspan,
         colspan=colspan,
         title=title_html(title, simulated, names),
+        enableMenu=False,  # never shown (below); building it is a sixth of a plot's cost
     )
     # A fixed width for the value axis: otherwise a tick label that grows by a digit widens the
     # axis, which re-lays out (and repaints) every plot of the window; it also lines up the

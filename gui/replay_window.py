@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import csv
 import math
+import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyqtgraph as pg
@@ -33,12 +35,14 @@ from PySide6.QtWidgets import (
 
 from gui.background import BackgroundCall
 from gui.decimate import min_max
-from gui.file_reader import FileReader, FileSummary, WindowData, nearest
+from gui.file_reader import FileReader, FileSummary, WindowData
 from gui.pens import pen
-from gui.plots import LINE_KEY, data_range, new_plot, pixel_columns, title_html
+from gui.plots import LINE_KEY, new_plot, pixel_columns, title_html
 from rig.plot_style import SIMULATED_LABEL, Kind, hue, kind_of_channel
-from rig.replay import ReplayPlan, open_replay
-from rig.session import Session
+
+if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
+    from rig.replay import ReplayPlan
+    from rig.session import Session
 
 FRAME_MS = 33
 DEFAULT_WINDOW_S = 10.0
@@ -53,26 +57,31 @@ class ReplayWindow(QMainWindow):
         *,
         config_path: str | None = None,
         channel_map: dict[str, str] | None = None,
+        reader: FileReader | None = None,
     ) -> None:
         super().__init__()
         self.config_path = config_path
         self.channel_map = channel_map
         self.summary: FileSummary | None = None
-        self.window_data: WindowData | None = None
+        self.window_data: WindowData | None = None  # the newest window: drawn, readout, export
         self.first_frame_s: float | None = None
         self.plan: ReplayPlan | None = None
         self._player: BackgroundCall | None = None
+        self._stoppers: list[BackgroundCall] = []
         self._awaiting = 0
-        self.reader = FileReader(self)
+        self._drawn: list[int] = []
+        self._last_drawn = -1
+        self.reader = reader if reader is not None else FileReader()
+        self.reader.setParent(self)
         self.reader.opened.connect(self._opened)
         self.reader.window_ready.connect(self._window_ready)
         self.reader.failed.connect(self._failed)
         self.resize(1600, 1000)
         self._build()
-        self._debounce = QTimer(self)
-        self._debounce.setSingleShot(True)
-        self._debounce.setInterval(60)
-        self._debounce.timeout.connect(self._request_window)
+        self._stepper = QTimer(self)
+        self._stepper.setSingleShot(True)
+        self._stepper.setInterval(0)
+        self._stepper.timeout.connect(self._draw_step)
         self._timer = QTimer(self)
         self._timer.setInterval(FRAME_MS)
         self._timer.timeout.connect(self._play_frame)
@@ -113,6 +122,9 @@ class ReplayWindow(QMainWindow):
         self.readout = QLabel("open a recording: File → Open")
         self.readout.setWordWrap(True)
         self.readout.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        # Room for the two lines every channel's readout takes from the start: a readout that
+        # grows when the first window arrives would resize, and repaint, every plot above it.
+        self.readout.setMinimumHeight(2 * self.readout.fontMetrics().lineSpacing() + 4)
 
         controls = QHBoxLayout()
         self.play_button = QPushButton("Play from the window's start")
@@ -160,7 +172,7 @@ class ReplayWindow(QMainWindow):
         if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:
             rows.append(("drum speed (rpm): speed in use ━, setpoint ╍", [], "rpm"))
         self.detail_plots: list[pg.PlotItem] = []
-        self.detail_curves: dict[str, pg.PlotDataItem] = {}
+        self.detail_curves: dict[str, pg.PlotCurveItem] = {}
         self.cursors: list[pg.InfiniteLine] = []
         self._plot_traces: list[list[str]] = []
         for r, (title, channels, unit) in enumerate(rows):
@@ -176,8 +188,12 @@ class ReplayWindow(QMainWindow):
                 # no tick labels, whose text is most of what re-ranging costs on every window.
                 plot.getAxis("bottom").setStyle(showValues=False)
             plot.setMouseEnabled(x=True, y=False)
-            if self.detail_plots:
-                plot.setXLink(self.detail_plots[0])
+            # Seconds whatever the window's length: the automatic prefix (ks) would also set
+            # the axis label's text again on every window.
+            plot.getAxis("bottom").enableAutoSIPrefix(False)
+            # The time axes follow one another through the window (the region), not pyqtgraph's
+            # links: a link moves every plot at once, which repaints them all in one go.
+            plot.sigXRangeChanged.connect(self._zoomed)
             traces: list[str] = []
             for shade, c in enumerate(channels):
                 kind = self._kind(c)
@@ -194,8 +210,7 @@ class ReplayWindow(QMainWindow):
             self.cursors.append(cursor)
             self.detail_plots.append(plot)
             self._plot_traces.append(traces)
-        if self.detail_plots:
-            self.detail_plots[0].sigXRangeChanged.connect(self._zoomed)
+        self._drawn = [0] * len(self.detail_plots)  # per plot: the request it shows
 
     def _kind(self, channel: str) -> Kind:
         if channel.startswith("lvdt"):
@@ -207,7 +222,9 @@ class ReplayWindow(QMainWindow):
         return "voltage"
 
     def _add(self, plot: pg.PlotItem, name: str, qpen: object) -> None:
-        item = pg.PlotDataItem(pen=qpen, connect="finite")
+        # The bare curve, not a PlotDataItem: the data is decimated already, and what a data
+        # item adds (its own bounds, downsampling and symbols) costs on every window.
+        item = pg.PlotCurveItem(pen=qpen, connect="finite")
         plot.addItem(item)
         self.detail_curves[name] = item
 
@@ -216,8 +233,14 @@ class ReplayWindow(QMainWindow):
     def open_file(self, path: str) -> None:
         self.stop_playing()
         self.message.setText(f"opening {path} …")
-        self._opened_at = _now()
+        self._opened_at = time.perf_counter()
+        self.summary = None
+        self.window_data = None
+        self.first_frame_s = None
         self.reader.open(path, self.channel_map)
+        # The first window is asked for at once: the reader reads it while this thread lays
+        # out the plots for the file (their width is not known yet: the window's is near it).
+        self._awaiting = self.reader.read_window(0.0, DEFAULT_WINDOW_S, max(100, self.width() - 80))
 
     @Slot()
     def _browse(self) -> None:
@@ -238,12 +261,14 @@ class ReplayWindow(QMainWindow):
             title += f" — {SIMULATED_LABEL}"
         self.setWindowTitle(title)
         self._draw_timeline(summary)
+        # Nothing of the plots is painted until the first window is drawn on them all: a paint
+        # of empty plots now would only delay it.
+        self.detail.setUpdatesEnabled(False)
         self._build_details(summary)
         self.region.blockSignals(True)
         self.region.setBounds((0.0, summary.duration_s))
         self.region.setRegion((0.0, min(DEFAULT_WINDOW_S, summary.duration_s)))
         self.region.blockSignals(False)
-        self._request_window()
         self.status.setText(
             f"{name}: {summary.duration_s:.1f} s at {summary.sample_rate_hz:g} S/s, "
             f"{len(summary.channel_names)} channels, {len(summary.events)} events, "
@@ -306,25 +331,21 @@ class ReplayWindow(QMainWindow):
 
     @Slot()
     def _region_moved(self) -> None:
-        if self.playing:
-            return
-        start, end = self.region.getRegion()
-        if self.detail_plots:
-            plot = self.detail_plots[0]
-            plot.blockSignals(True)
-            plot.setXRange(start, end, padding=0.0)
-            plot.blockSignals(False)
-        self._debounce.start()
+        # The plots below move when the window's samples are there: moving them now would
+        # repaint them once more, over samples they do not have.
+        if not self.playing:
+            self._request_window()
 
     @Slot(object, object)
     def _zoomed(self, _view: object, span: object) -> None:
+        """A plot zoomed or panned by the mouse: the window follows it, the others with it."""
         if self.playing or self.summary is None:
             return
         start, end = (float(v) for v in span)  # type: ignore[attr-defined]
         self.region.blockSignals(True)
         self.region.setRegion((max(0.0, start), min(self.summary.duration_s, end)))
         self.region.blockSignals(False)
-        self._debounce.start()
+        self._request_window()
 
     @Slot()
     def _request_window(self) -> None:
@@ -334,45 +355,80 @@ class ReplayWindow(QMainWindow):
         columns = pixel_columns(self.detail_plots[0]) if self.detail_plots else 1000
         self._awaiting = self.reader.read_window(float(start), float(end), columns)
 
-    @Slot(object)
-    def _window_ready(self, data: object) -> None:
-        assert isinstance(data, WindowData)
-        if self.playing:
-            return
+    @Slot()
+    def _window_ready(self) -> None:
+        data = self.reader.take_window()
+        if data is None or self.playing or self.summary is None:
+            return  # taken already (signals queued while the GUI was busy), or not wanted now
         self.window_data = data
-        for name, item in self.detail_curves.items():
-            t, v = data.traces.get(name, (np.empty(0), np.empty(0)))
-            item.setData(t, v)
-        for plot, traces in zip(self.detail_plots, self._plot_traces, strict=True):
-            plot.blockSignals(True)
-            plot.setXRange(data.start_s, data.end_s, padding=0.0)
-            plot.blockSignals(False)
-            values = [data.traces[n][1] for n in traces if n in data.traces]
-            if values:
-                span = data_range(
-                    np.vstack(
-                        [
-                            np.pad(v, (0, max(map(len, values)) - len(v)), constant_values=np.nan)
-                            for v in values
-                        ]
-                    ),
-                    list(range(len(values))),
-                )
-                if span is not None:
-                    _follow_range(plot, span)
-        middle = 0.5 * (data.start_s + data.end_s)
-        for cursor in self.cursors:
-            cursor.blockSignals(True)
-            cursor.setValue(middle)
-            cursor.blockSignals(False)
-        self._show_readout(middle)
-        if self.first_frame_s is None:
-            self.first_frame_s = _now() - self._opened_at
+        self._show_readout(0.5 * (data.start_s + data.end_s))
         kind = "full resolution" if data.full else "min/max overview (zoom in for samples)"
         self.message.setText(f"window {data.start_s:.2f}–{data.end_s:.2f} s, {kind}")
+        if not any(self._drawn):
+            # The first window of a file: every plot at once, there is nothing to scrub yet.
+            for k in range(len(self.detail_plots)):
+                self._draw_plot(k, data)
+            self.detail.setUpdatesEnabled(True)
+            self._note_first_frame()
+        elif not self._stepper.isActive():
+            self._draw_step()
+
+    @Slot()
+    def _draw_step(self) -> None:
+        """Draw the newest window on one plot whose drawing is older, then let the event loop
+        paint it before the next: a scrub step costs the GUI thread one plot's redraw at a
+        time (a few ms), never all of them in one go. Round robin from the last plot drawn,
+        so that windows arriving faster than a sweep still reach every plot."""
+        data = self.window_data
+        if data is None or self.playing:
+            return
+        n = len(self.detail_plots)
+        for offset in range(1, n + 1):
+            k = (self._last_drawn + offset) % n
+            if self._drawn[k] != data.request:
+                self._draw_plot(k, data)
+                self._stepper.start()
+                return
+        self._note_first_frame()
+
+    def _draw_plot(self, k: int, data: WindowData) -> None:
+        plot = self.detail_plots[k]
+        empty = (np.empty(0), np.empty(0))
+        traces = self._plot_traces[k]
+        for name in traces:
+            self.detail_curves[name].setData(*data.traces.get(name, empty))
+        # The region, not the window's own span: a drag has moved on while it was read, and a
+        # plot being zoomed by the mouse must not be sent back.
+        start, end = self.region.getRegion()
+        plot.blockSignals(True)
+        plot.setXRange(float(start), float(end), padding=0.0)
+        plot.blockSignals(False)
+        span = _span([data.traces[n][1] for n in traces if n in data.traces])
+        if span is not None:
+            _follow_range(plot, span)
+        cursor = self.cursors[k]
+        cursor.blockSignals(True)
+        cursor.setValue(0.5 * (data.start_s + data.end_s))
+        cursor.blockSignals(False)
+        # pyqtgraph moves a plot's contents to a new range just before painting it, which
+        # makes that paint ask for a second one: moved here, the plot is painted once.
+        plot.vb.updateMatrix()
+        self._drawn[k] = data.request
+        self._last_drawn = k
+
+    @property
+    def drawn(self) -> bool:
+        """Every plot shows ``window_data``."""
+        data = self.window_data
+        return data is not None and all(r == data.request for r in self._drawn)
+
+    def _note_first_frame(self) -> None:
+        if self.first_frame_s is None:
+            self.first_frame_s = time.perf_counter() - self._opened_at
 
     @Slot(str)
     def _failed(self, message: str) -> None:
+        self.detail.setUpdatesEnabled(True)
         self.message.setText(f"cannot read: {message}")
 
     @Slot(object)
@@ -394,26 +450,17 @@ class ReplayWindow(QMainWindow):
         units = dict(zip(summary.channel_names, summary.units, strict=True))
         parts = [f"<b>t = {at:.4f} s</b>"]
         for name in summary.channel_names:
-            measured = self._value(data, name, at)
-            model = self._value(data, f"model_{name}", at)
+            measured = data.value_at(name, at)
+            model = data.value_at(f"model_{name}", at)
             text = f"{name} {_fmt(measured)}"
             if math.isfinite(model):
                 text += f" (model {_fmt(model)})"
             parts.append(f"{text} {units[name]}")
         for name in ("speed_rpm", "setpoint_rpm"):
-            value = self._value(data, name, at)
+            value = data.value_at(name, at)
             if math.isfinite(value):
                 parts.append(f"{name.removesuffix('_rpm')} {value:.1f} rpm")
         self.readout.setText(" · ".join(parts))
-
-    @staticmethod
-    def _value(data: WindowData, name: str, at: float) -> float:
-        if data.raw_times is not None and name in data.raw:
-            return nearest(data.raw_times, data.raw[name], at)
-        if name in data.traces:
-            t, v = data.traces[name]
-            return nearest(t, v, at)
-        return math.nan
 
     # -- playing through the pipeline ------------------------------------------------------------
 
@@ -435,6 +482,8 @@ class ReplayWindow(QMainWindow):
         path, config, channel_map = summary.path, self.config_path, self.channel_map
 
         def build() -> ReplayPlan:
+            from rig.replay import open_replay
+
             plan = open_replay(path, config_path=config, channel_map=channel_map, speed=speed)
             plan.session.source.seek(start)  # type: ignore[attr-defined]
             return plan
@@ -447,6 +496,8 @@ class ReplayWindow(QMainWindow):
 
     @Slot(object)
     def _play_started(self, plan: object) -> None:
+        from rig.replay import ReplayPlan
+
         assert isinstance(plan, ReplayPlan)
         self.plan = plan
         self.position.setVisible(True)
@@ -460,10 +511,18 @@ class ReplayWindow(QMainWindow):
         if plan is None:
             return
         plan.session.stop("replay stopped in the window")
-        plan.session.wait(10.0)
-        plan.recording.close()
         self.plan = None
         self.position.setVisible(False)
+
+        def finish() -> None:
+            # Off this thread: the session's last block may take a moment, and closing the
+            # file is h5py's.
+            plan.session.wait(10.0)
+            plan.recording.close()
+
+        stopper = BackgroundCall("replay-stop", finish, self)
+        self._stoppers = [s for s in self._stoppers if s.running] + [stopper]
+        stopper.start()
         self._request_window()
 
     @Slot()
@@ -575,6 +634,8 @@ class ReplayWindow(QMainWindow):
             self._player.join(10.0)
             if self.plan is not None:
                 self.stop_playing()
+        for stopper in self._stoppers:
+            stopper.join(15.0)
         self.reader.close()
 
     def closeEvent(self, event: QCloseEvent) -> None:
@@ -593,11 +654,17 @@ def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:
     plot.setYRange(new_low, new_high, padding=0.0)
 
 
+def _span(values: list[np.ndarray]) -> tuple[float, float] | None:
+    """(min, max) over the traces, padded by 10 % (a growing amplitude stays in view); None
+    when there is nothing finite."""
+    lows = [np.nanmin(v) for v in values if v.size and not np.isnan(v).all()]
+    highs = [np.nanmax(v) for v in values if v.size and not np.isnan(v).all()]
+    if not lows:
+        return None
+    low, high = float(min(lows)), float(max(highs))
+    pad = max(0.1 * (high - low), 1e-3 * max(abs(low), abs(high)), 1e-6)
+    return low - pad, high + pad
+
+
 def _fmt(value: float) -> str:
     return "–" if not math.isfinite(value) else f"{value:.3f}"
-
-
-def _now() -> float:
-    import time
-
-    return time.perf_counter()

@@ -34,6 +34,12 @@ TDMS_SIGNATURE = b"TDSm"
 LOCK_WAIT_S = 2.0
 _LOCK_RETRY_S = 0.02
 
+# A reader's chunk cache, per dataset. HDF5 2.0 raised its default from 1 MB to 8 MB; a reader
+# takes each chunk once or twice (a window read in pieces), so one that wanders over a long
+# file (a replay window scrubbed across an hour's 18 channel and model datasets) kept up to
+# 144 MB of chunks it would not read again. 256 kB holds 8 of a channel's 32 kB chunks.
+READ_CHUNK_CACHE_BYTES = 256 * 1024
+
 # Superblock 2/3 status flags (HDF5 H5Fpkg.h): opened for writing, opened for SWMR writing.
 _WRITE_ACCESS = 0x01
 _SWMR_WRITE_ACCESS = 0x04
@@ -200,7 +206,7 @@ def _open_once(path: Path) -> tuple[h5py.File, bool, int | None]:
             )
         raise NotHdf5Error(f"{path} is not an HDF5 file (it starts with {head[:8]!r})")
     try:
-        return h5py.File(path, "r"), False, None
+        return h5py.File(path, "r", rdcc_nbytes=READ_CHUNK_CACHE_BYTES), False, None
     except OSError as error:
         if _is_lock_error(error):
             raise _Locked(str(error).split("(", 1)[-1].rstrip(")")) from None
@@ -224,7 +230,7 @@ def _open_once(path: Path) -> tuple[h5py.File, bool, int | None]:
     # A writer has it open, was killed before closing it, or it is shorter than its header says
     # (cut off, or the disk filled): SWMR read mode still opens it, without the size check.
     try:
-        file = h5py.File(path, "r", swmr=True)
+        file = h5py.File(path, "r", swmr=True, rdcc_nbytes=READ_CHUNK_CACHE_BYTES)
     except OSError as error:
         if _is_lock_error(error):
             raise _Locked(str(error)) from None
@@ -239,7 +245,7 @@ def open_cut(path: Path, stored_eof: int) -> h5py.File:
     stream = path.open("rb")
     padded = FixedLengthView(stream, max(stored_eof, path.stat().st_size), owns_stream=True)
     try:
-        return h5py.File(padded, "r")
+        return h5py.File(padded, "r", rdcc_nbytes=READ_CHUNK_CACHE_BYTES)
     except OSError as error:
         padded.close()
         raise TruncatedRecordingError(f"{path} is truncated beyond repair: {error}") from None

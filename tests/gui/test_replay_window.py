@@ -4,18 +4,28 @@ trace, export, and playback through the session's pipeline."""
 from __future__ import annotations
 
 import csv
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
+import h5py
 import numpy as np
 import pyqtgraph as pg
 import pytest
+from PySide6.QtCore import Qt
 from pytestqt.qtbot import QtBot
 
 from gui.replay_window import ReplayWindow
 from recordings import Recording
 from tests.recordings import support
 from tests.rig.plot_support import make_recording, make_tdms
+
+
+def shows(window: ReplayWindow, start_s: float) -> bool:
+    """Every plot of the window shows the window starting at ``start_s``."""
+    data = window.window_data
+    return window.drawn and data is not None and data.start_s == start_s
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +49,7 @@ def open_window(qtbot: QtBot, windows: list[ReplayWindow]) -> Callable[[Path], R
         windows.append(window)
         qtbot.addWidget(window)
         window.show()
-        qtbot.waitUntil(lambda: window.window_data is not None, timeout=30_000)
+        qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
         return window
 
     return open_
@@ -74,12 +84,9 @@ def test_zooming_reads_the_new_window_and_the_cursor_reads_every_trace(
 ) -> None:
     window = open_window(recording)
     window.region.setRegion((3.0, 3.5))
-    qtbot.waitUntil(
-        lambda: window.window_data is not None and window.window_data.start_s == 3.0,
-        timeout=30_000,
-    )
-    plot_range = window.detail_plots[0].viewRange()[0]
-    assert plot_range == pytest.approx([3.0, 3.5], abs=0.01)
+    qtbot.waitUntil(lambda: shows(window, 3.0), timeout=30_000)
+    for plot in window.detail_plots:  # one time axis through every plot
+        assert plot.viewRange()[0] == pytest.approx([3.0, 3.5], abs=0.01)
     window.cursors[1].setValue(3.2345)  # any plot's cursor moves them all
     assert all(c.value() == pytest.approx(3.2345) for c in window.cursors)
     text = window.readout.text()
@@ -101,10 +108,7 @@ def test_export_writes_the_window_as_csv_and_the_view_as_png_and_svg(
 ) -> None:
     window = open_window(recording)
     window.region.setRegion((1.0, 1.1))
-    qtbot.waitUntil(
-        lambda: window.window_data is not None and window.window_data.start_s == 1.0,
-        timeout=30_000,
-    )
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
     rows = window.export_csv(str(tmp_path / "w.csv"))
     with Recording.open(recording) as rec:
         first, stop = rec.index_range(1.0, 1.1)
@@ -187,3 +191,95 @@ def test_play_runs_the_pipeline_with_the_model_beside_it(
     assert result.revolutions > 10
     assert "replay ended" in window.message.text()
     assert window.plan is None
+
+
+def test_a_new_window_is_drawn_on_every_plot_with_its_samples(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    window = open_window(recording)
+    window.region.setRegion((2.0, 4.0))
+    qtbot.waitUntil(lambda: shows(window, 2.0), timeout=30_000)
+    with Recording.open(recording) as rec:
+        first, stop = rec.index_range(2.0, 4.0)
+        truth = rec.to_engineering(rec.read_indices(first, stop))
+        model = rec.read_sim(2.0, 4.0)
+    for row, name in enumerate(rec.channel_names):
+        for trace, values in ((name, truth[row]), (f"model_{name}", model[f"model_{name}"])):
+            t, v = window.detail_curves[trace].getData()
+            assert t is not None and v is not None
+            assert t[0] >= 2.0 and t[-1] < 4.0
+            # min/max per pixel column: the band the samples cover, nothing else
+            assert np.nanmax(v) == pytest.approx(values.max(), rel=1e-6, abs=1e-6)
+            assert np.nanmin(v) == pytest.approx(values.min(), rel=1e-6, abs=1e-6)
+    speed_t, _ = window.detail_curves["speed_rpm"].getData()
+    assert speed_t is not None and speed_t.size > 0
+
+
+def test_answers_that_pile_up_while_the_window_is_busy_draw_only_the_newest(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    window = open_window(recording)
+    answered = threading.Semaphore(0)
+    # Counted on the reader's thread: the GUI thread handles no event until all three are in.
+    window.reader.window_ready.connect(answered.release, Qt.ConnectionType.DirectConnection)
+    drawn: list[float] = []
+    draw_plot = window._draw_plot
+
+    def spy(k: int, data: Any) -> None:
+        drawn.append(data.start_s)
+        draw_plot(k, data)
+
+    window._draw_plot = spy  # type: ignore[method-assign]
+    read_before = window.reader.windows_read
+    for start in (1.0, 2.0, 3.0):
+        window.region.setRegion((start, start + 0.5))
+        assert answered.acquire(timeout=30.0)
+    assert window.reader.windows_read == read_before + 3  # each was read in turn
+    qtbot.waitUntil(lambda: shows(window, 3.0), timeout=30_000)
+    assert set(drawn) == {3.0}  # the two older answers were never drawn
+    assert len(drawn) == len(window.detail_plots)  # each plot once
+
+
+def test_the_window_never_calls_h5py_on_its_own_thread(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    open_window: Callable[[Path], ReplayWindow],
+) -> None:
+    calls: list[tuple[str, bool]] = []
+
+    def watch(cls: type, name: str) -> None:
+        original = getattr(cls, name)
+
+        def watched(*args: Any, **kwargs: Any) -> Any:
+            calls.append((f"{cls.__name__}.{name}", threading.current_thread() is main))
+            return original(*args, **kwargs)
+
+        monkeypatch.setattr(cls, name, watched)
+
+    main = threading.main_thread()
+    for cls, name in (
+        (h5py.File, "__init__"),
+        (h5py.File, "close"),
+        (h5py.Group, "__getitem__"),
+        (h5py.Dataset, "__getitem__"),
+    ):
+        watch(cls, name)
+    window = open_window(recording)
+    window.region.setRegion((1.0, 3.0))  # full resolution
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
+    window.region.setRegion((0.0, 5.5))  # longer than a full read: the overview levels
+    qtbot.waitUntil(lambda: shows(window, 0.0), timeout=30_000)
+    window.cursors[0].setValue(2.5)
+    window.export_csv(str(tmp_path / "w.csv"))
+    window.export_png(str(tmp_path / "v.png"))
+    window.speed.setCurrentIndex(window.speed.findData(10.0))
+    window.play()
+    qtbot.waitUntil(lambda: window.session is not None, timeout=30_000)
+    window.stop_playing()
+    qtbot.waitUntil(lambda: shows(window, 0.0), timeout=30_000)
+    window.shutdown()
+    assert calls, "the watch sees h5py's calls"
+    on_gui_thread = sorted({name for name, on_main in calls if on_main})
+    assert on_gui_thread == []

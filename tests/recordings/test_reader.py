@@ -24,7 +24,7 @@ from recordings import (
     UnsupportedVersionError,
 )
 from recordings import format as fmt
-from recordings.damaged import intact_samples, superblock_eof
+from recordings.damaged import READ_CHUNK_CACHE_BYTES, intact_samples, superblock_eof
 from recordings.overview import reduce_bins
 
 from .support import NAMES, RATE, blocks, channels, expected, metadata, write
@@ -321,3 +321,15 @@ def test_open_and_a_whole_file_overview_read_no_samples(
         assert from_overview == len(NAMES) * ov.n_bins * 2
         rec.read(100.0, 100.5)  # a window reads that window only
     assert sum(n for name, n in reads if name.startswith("/channels/")) == len(NAMES) * 500
+
+
+def test_a_reader_caches_little_of_each_dataset(recording: Path) -> None:
+    """HDF5 2.0 caches up to 8 MB of every dataset read by default: a reader wandering over a
+    long file (a replay window scrubbed across an hour) would keep that much of each."""
+    assert READ_CHUNK_CACHE_BYTES <= 1 << 20
+    with Recording.open(recording) as rec:
+        rec.read_indices(0, rec.n_samples)
+        datasets = list(rec.hdf5_file[fmt.CHANNELS_GROUP].values())
+        assert datasets
+        for ds in datasets:
+            assert ds.id.get_access_plist().get_chunk_cache()[1] == READ_CHUNK_CACHE_BYTES
