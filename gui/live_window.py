@@ -833,7 +833,7 @@ class LiveWindow(QMainWindow):
 
     # -- closing ---------------------------------------------------------------------------------
 
-    def shutdown(self, timeout_s: float = 10.0) -> None:
+    def shutdown(self, timeout_s: float = 30.0) -> None:
         """End the run (drained, recorded, safe state; its process gone, its ring unlinked) and
         every background thread."""
         self._timer.stop()

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from rig.comparison import RevolutionFigures
+from rig.comparison import ForceChannel, RevolutionFigures
 from rig.config import RigConfig
 from rig.profiles import SpinProfile
 from rig.session import RecordingPlan, RunResult, SessionEvent, Snapshot
@@ -49,6 +49,7 @@ class Layout:
     ring_capacity: int
     ring_rate: float
     description: str
+    forces: tuple[ForceChannel, ...]  # the load cells a revolution's figures are given for
 
 
 @dataclass(frozen=True, slots=True)

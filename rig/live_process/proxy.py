@@ -30,7 +30,7 @@ from collections.abc import Callable
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
-from rig.comparison import RevolutionFigures
+from rig.comparison import RevolutionFigures, RevolutionLog
 from rig.live_process.protocol import Layout, Message, Update
 from rig.live_process.shared_ring import SharedRing
 from rig.live_process.worker import serve
@@ -143,7 +143,7 @@ class LiveProcess:
         self._lock = threading.Lock()
         self._send_lock = threading.Lock()
         self._events: list[SessionEvent] = []
-        self._revolutions: list[RevolutionFigures] = []
+        self._revolutions = RevolutionLog(layout.forces)  # compact: a long run has many
         self._orbit: tuple[FloatArray, FloatArray] | None = None
         self._snapshot = _first_snapshot(layout)
         self._phase = "starting"
@@ -215,7 +215,8 @@ class LiveProcess:
 
     def revolutions(self, since: int = 0) -> tuple[RevolutionFigures, ...]:
         with self._lock:
-            return tuple(self._revolutions[since:])
+            log = self._revolutions
+            return tuple(log[i] for i in range(since, len(log)))
 
     def orbit(self) -> tuple[FloatArray, FloatArray] | None:
         return self._orbit

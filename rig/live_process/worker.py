@@ -95,6 +95,7 @@ class Worker:
             ring_capacity=ring.capacity,
             ring_rate=ring.rate,
             description=session.source.description,
+            forces=tuple(session.comparison.forces),
         )
         shared = self.attach(session, layout) if self.send(("built", layout)) else None
         if shared is None:
@@ -103,6 +104,12 @@ class Worker:
         try:
             session.start()
             self.serve_run(session)
+        except BaseException:
+            # A failure here must not leave the run going unwatched: it ends as if stopped
+            # (drained, recorded, outputs safe) before this process reports the failure.
+            session.stop("stopped because the run's process failed")
+            self.wait_for_end(session)
+            raise
         finally:
             if self.window_gone:
                 shared.unlink()  # nobody else will

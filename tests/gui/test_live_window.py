@@ -3,6 +3,8 @@ window costs no sample."""
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from pathlib import Path
 
@@ -179,6 +181,38 @@ def test_a_window_busy_for_5_s_costs_no_sample(
     qtbot: QtBot, tmp_path: Path, calibration_dir: str
 ) -> None:
     _freeze_during_run(qtbot, tmp_path, calibration_dir, busy=True)
+
+
+def test_a_run_process_that_dies_is_said_in_the_window(qtbot: QtBot, calibration_dir: str) -> None:
+    window = _window(qtbot, LiveRequest(rpm=300.0, fast=True, calibration_dir=calibration_dir))
+    _until_started(qtbot, window)
+    session = window.session
+    assert session is not None
+    qtbot.waitUntil(lambda: session.snapshot().samples_acquired > 0, timeout=30_000)
+    os.kill(session.pid or 0, signal.SIGKILL)
+    qtbot.waitUntil(lambda: "RUN FAILED" in window.banner.text(), timeout=30_000)
+    assert "the run's process was killed (SIGKILL)" in window.banner.text()
+    assert "run failed" in window.windowTitle()
+    assert window.start_button.isEnabled() and not window.stop_button.isEnabled()
+
+
+def test_closing_the_window_mid_run_ends_the_run_its_process_and_its_ring(
+    qtbot: QtBot, calibration_dir: str
+) -> None:
+    window = _window(qtbot, LiveRequest(rpm=300.0, fast=True, calibration_dir=calibration_dir))
+    _until_started(qtbot, window)
+    session = window.session
+    assert session is not None
+    qtbot.waitUntil(lambda: session.snapshot().samples_acquired > 0, timeout=30_000)
+    maps = Path(f"/proc/{session.pid}/maps").read_text()
+    assert "Qt6" not in maps and "PySide6" not in maps  # the run's process never loads Qt
+    segment = Path("/dev/shm") / session.display.name
+    assert segment.exists()
+    window.close()
+    assert session.wait(0) and not session.process_alive
+    assert session.result is not None and session.result.ok, session.result
+    assert session.result.stopped == "stopped by the operator (window closed)"
+    assert not segment.exists()
 
 
 def test_the_tare_button_records_new_zeros(qtbot: QtBot, calibration_dir: str) -> None:

@@ -161,6 +161,21 @@ def test_a_killed_run_process_is_reported_and_its_recording_stays_readable(
     _all_gone(run)
 
 
+def test_a_run_process_that_fails_ends_its_run_safely_first(tmp_path: Path) -> None:
+    out = tmp_path / "crashed.h5"
+    run = LiveProcess.start(LiveRequest(rpm=300.0, record=out, calibration_dir=str(tmp_path)))
+    _until(lambda: run.snapshot().recorder_flushed_samples > 2_000)
+    assert run._send(("command", 1))  # a message it cannot take: its loop fails
+    assert run.wait(60)
+    result = run.result
+    assert result is not None
+    assert result.error == "the run's process crashed (exit code 1) before the run ended"
+    with Recording.open(out) as rec:  # stopped and closed before the process went
+        assert rec.events[-1].message == "run stopped because the run's process failed"
+        assert rec.n_samples >= 2_000 and rec.gaps == ()
+    _all_gone(run)
+
+
 def test_a_run_process_that_stops_answering_is_ended_and_reported(tmp_path: Path) -> None:
     run = LiveProcess.start(
         LiveRequest(rpm=300.0, fast=True, calibration_dir=str(tmp_path)), silence_s=1.0
