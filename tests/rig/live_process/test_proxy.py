@@ -41,6 +41,10 @@ def _segment_gone(run: LiveProcess) -> bool:
     return not (Path("/dev/shm") / run.display.name).exists()
 
 
+def _rings_of_this_process() -> list[str]:
+    return [n for n in os.listdir("/dev/shm") if n.startswith(f"hwm-ring-{os.getpid()}-")]
+
+
 def _all_gone(run: LiveProcess) -> None:
     """What every ending leaves: the process gone, no segment, no link thread."""
     run.close()
@@ -48,6 +52,7 @@ def _all_gone(run: LiveProcess) -> None:
     assert _segment_gone(run)
     assert not [t for t in threading.enumerate() if t.name == "hwm-live-link"]
     assert multiprocessing.active_children() == []
+    assert _rings_of_this_process() == []
 
 
 def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> None:
@@ -255,13 +260,12 @@ def test_a_device_the_run_process_cannot_open_is_refused_with_build_sessions_wor
     request = LiveRequest(device="Dev9", rpm=100.0, calibration_dir=str(tmp_path))
     with pytest.raises(LiveRunError) as here:
         build_session(request)
-    before = set(os.listdir("/dev/shm"))
     with pytest.raises(LiveRunError) as there:
         LiveProcess.start(request)
     assert str(there.value) == str(here.value)
     assert "NI-DAQmx driver" in str(there.value)
     assert multiprocessing.active_children() == []
-    assert set(os.listdir("/dev/shm")) <= before
+    assert _rings_of_this_process() == []
 
 
 @pytest.mark.parametrize(
