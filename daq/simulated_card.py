@@ -265,7 +265,9 @@ class SimulatedCard:
         volts = np.empty((rows, n), dtype=np.float64)
         analog = volts[: self._n_analog]
         tach = self._signals.produce(first, analog)
-        analog += self._rng.standard_normal((self._n_analog, n)) * self._noise
+        noise = self._rng.standard_normal((self._n_analog, n))
+        noise *= self._noise
+        analog += noise
         self._quantise(analog)
         if self.config.has_tach:
             volts[-1] = tach if tach is not None else 0.0

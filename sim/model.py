@@ -159,16 +159,32 @@ class Trace:
         # Written out rather than a matrix product: a 2-term sum per damper needs no BLAS call
         # (whose threads would spin on other cores for nothing).
         axes = self.damper_axes
-        return axes[:, 0:1] * self.states[:, 2] + axes[:, 1:2] * self.states[:, 3]
+        speeds = axes[:, 0:1] * self.states[:, 2]
+        speeds += axes[:, 1:2] * self.states[:, 3]
+        return speeds
 
     @property
     def damper_forces_n(self) -> FloatArray:
         """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads."""
+        # (v / √(v² + ε²)) · (c2 + c1·s + c0·s²), s = min(|v|, valid speed), in place: at a
+        # card's full rate each temporary is a few hundred kB; the same operations in the same
+        # order as written out, so the same values.
         v = self.piston_speeds_m_s
         law = self.params.damper_law
-        speed = np.minimum(np.abs(v), law.valid_speed_m_s)  # held beyond the fit, as the kernel
+        speed = np.abs(v)
+        np.minimum(speed, law.valid_speed_m_s, out=speed)  # held beyond the fit, as the kernel
+        law_value = speed * law.c1
+        law_value += law.c2
+        square = speed * law.c0
+        square *= speed
+        law_value += square
         eps = self.params.stick_velocity_m_s
-        return (v / np.sqrt(v * v + eps * eps)) * (law.c2 + law.c1 * speed + law.c0 * speed * speed)
+        direction = v * v
+        direction += eps * eps
+        np.sqrt(direction, out=direction)
+        np.divide(v, direction, out=direction)
+        direction *= law_value
+        return direction
 
     @property
     def spring_forces_n(self) -> FloatArray:
@@ -264,9 +280,7 @@ class LiveModel:
             knots[0] = self._state
             knot_times = np.concatenate(([self._time_s], times[picks]))
             fastest = self._integrate(times[picks], omegas[picks], knots[1:])
-            out = np.empty((n, kernel_layout.STATE_SIZE), dtype=np.float64)
-            for column in range(kernel_layout.STATE_SIZE):
-                out[:, column] = np.interp(times, knot_times, knots[:, column])
+            out = _interpolated(times, knot_times, knots, output_every)
             out[picks] = knots[1:]
         else:
             out = np.empty((n, kernel_layout.STATE_SIZE), dtype=np.float64)
@@ -305,6 +319,32 @@ class LiveModel:
         self._time_s = float(times[-1])
         self._omega = float(omegas[-1])
         return float(fastest)
+
+
+def _interpolated(
+    times: FloatArray, knot_times: FloatArray, knots: FloatArray, every: int
+) -> FloatArray:
+    """The state at ``times`` by linear interpolation between the knots (the state at
+    ``knot_times``: the model's time before ``times[0]``, then every ``every``-th time and the
+    last). Sample ``i`` lies between knots ``i // every`` and the next: all columns in one
+    broadcast (the segments are known, no search), not one ``np.interp`` a column."""
+    n, columns = times.size, knots.shape[1]
+    whole = (n // every) * every  # samples in whole segments; the rest end at the last knot
+    out = np.empty((n, columns), dtype=np.float64)
+    left_t = knot_times[:-1]
+    span = np.diff(knot_times)
+    slopes = np.diff(knots, axis=0) / span[:, None]
+    segments = whole // every
+    if segments:
+        offsets = times[:whole].reshape(segments, every) - left_t[:segments, None]
+        shaped = out[:whole].reshape(segments, every, columns)
+        np.multiply(slopes[:segments, None, :], offsets[:, :, None], out=shaped)
+        shaped += knots[:segments, None, :]
+    if whole < n:
+        tail = times[whole:] - left_t[segments]
+        np.multiply(slopes[segments], tail[:, None], out=out[whole:])
+        out[whole:] += knots[segments]
+    return out
 
 
 def compile_kernel() -> None:

@@ -28,13 +28,20 @@ class CalibrateStage:
         lx, ly = config.lvdt("x"), config.lvdt("y")
         self._ix = config.channels.index(lx) if lx else None
         self._iy = config.channels.index(ly) if ly else None
-        self._damper_rows = [i for i, c in enumerate(config.channels) if c.sensor == "damper_cell"]
+        dampers = [i for i, c in enumerate(config.channels) if c.sensor == "damper_cell"]
+        # Consecutive rows (the bundled rig file's ai4–ai6) are a view, not a copy, per block.
+        consecutive = dampers == list(range(dampers[0], dampers[-1] + 1)) if dampers else False
+        self._damper_rows: slice | list[int] | None = (
+            slice(dampers[0], dampers[-1] + 1) if consecutive else (dampers or None)
+        )
 
     def process(self, block: BlockContext) -> Sequence[Report]:
         # Rounded to float32, what the recording keeps, so that replaying a recording repeats
         # this run's arithmetic exactly.
         volts = block.block.volts.astype(np.float32).astype(np.float64)
-        units = (volts[self._rows] - self._offsets) * self._scales  # mm, N
+        units = volts[self._rows]  # a copy: volts stay as recorded
+        units -= self._offsets
+        units *= self._scales  # mm, N
         si = units * self._si  # m, N
         block.volts, block.units, block.si = volts, units, si
         q = block.quantities
@@ -43,8 +50,8 @@ class CalibrateStage:
         ix, iy = self._ix, self._iy
         if ix is not None and iy is not None:
             q["displacement_mm"] = lambda: _displacement_mm(si[ix], si[iy])
-        if self._damper_rows:
-            rows = self._damper_rows
+        rows = self._damper_rows
+        if rows is not None:
             q["damper_force_n"] = lambda: _largest(si[rows])
         return ()
 

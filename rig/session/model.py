@@ -5,7 +5,10 @@ model's value for every channel, its E_d over the compared dampers, its traces f
 and the model-residual quantities for the alarms.
 
 At a sample rate above 20 kS/s the model is integrated at >= 10 kS/s and interpolated between
-(``sim.output_every_for``): its traces still have every sample, at a fraction of the cost.
+(``sim.output_every_for``): its traces still have every sample, at a fraction of the cost. The
+phase lock and the residual quantities use the integrated points only: 10 kS/s is 1000 points a
+turn at 600 rpm and 120 at the model's top speed (5000 rpm), far more than an orbit's angle or an
+RMS over a block needs, and interpolated points add nothing a line between knots does not hold.
 """
 
 from __future__ import annotations
@@ -79,7 +82,13 @@ class ModelStage:
         block.trace = trace
         ix, iy = self._ix, self._iy
         if ix is not None and iy is not None:
-            self._lock_phase_and_residual(block, block.si[ix], block.si[iy], trace)
+            # The orbits' angle and the residual from the model's integrated points (every
+            # ``output_every``-th sample, >= 10 kS/s: hundreds of points a turn, the same
+            # statistics as every sample), not from the points interpolated between them.
+            picks = slice(self.output_every - 1, None, self.output_every)
+            self._lock_phase_and_residual(
+                block, block.si[ix, picks], block.si[iy, picks], trace.x_m[picks], trace.y_m[picks]
+            )
         rows = self._model_rows(trace)
         block.model_rows = rows
         self.energy_j = self._model_energy(trace)
@@ -91,22 +100,22 @@ class ModelStage:
         return ()
 
     def _lock_phase_and_residual(
-        self, block: BlockContext, x: FloatArray, y: FloatArray, trace: Trace
+        self, block: BlockContext, x: FloatArray, y: FloatArray, mx: FloatArray, my: FloatArray
     ) -> None:
-        offset, model_radius = orbit_phase_offset(x, y, trace.x_m, trace.y_m)
+        offset, model_radius = orbit_phase_offset(x, y, mx, my)
         measured_radius = float(np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2)))
         minimum = self._min_orbit_m
         if measured_radius >= minimum and model_radius >= minimum:
             self.model.shift_phase(self._phase_gain * offset)
         if not self._residual_armed(block):
             return
-        residual_mm = float(np.sqrt(np.mean((x - trace.x_m) ** 2 + (y - trace.y_m) ** 2)) * 1e3)
+        residual_mm = float(np.sqrt(np.mean((x - mx) ** 2 + (y - my) ** 2)) * 1e3)
         if math.isfinite(residual_mm):
             block.quantities["model_residual_mm"] = residual_mm
         if model_radius >= minimum:
             # centred: an LVDT's zero (where it is mounted) is no disagreement
-            dx = (x - x.mean()) - (trace.x_m - trace.x_m.mean())
-            dy = (y - y.mean()) - (trace.y_m - trace.y_m.mean())
+            dx = (x - x.mean()) - (mx - mx.mean())
+            dy = (y - y.mean()) - (my - my.mean())
             residual_pct = float(np.sqrt(np.mean(dx * dx + dy * dy))) / model_radius * 100
             if math.isfinite(residual_pct):
                 block.quantities["model_residual_pct"] = residual_pct

@@ -186,6 +186,7 @@ class Session:
         self._newest = 0  # one past the newest sample read (processed or not)
         self._lost = 0
         self._gaps: list[tuple[int, int]] = []
+        self._newest_revolution: tuple[int, RevolutionFigures | None] = (0, None)
         self._snapshot = self._make_snapshot(0.0)
         self.result: RunResult | None = None
         self.started_at: float | None = None  # clock time of sample 0 (source started)
@@ -676,8 +677,15 @@ class Session:
                     self.frames.get_nowait()
                     self.frames_skipped += 1
 
+    def _last_revolution(self, count: int) -> RevolutionFigures | None:
+        """The newest revolution's figures, built once per revolution, not once per block."""
+        if self._newest_revolution[0] != count:
+            self._newest_revolution = (count, self.comparison.revolutions[-1] if count else None)
+        return self._newest_revolution[1]
+
     def _make_snapshot(self, arrival: float) -> Snapshot:
         revolutions = self.comparison.revolutions
+        count = len(revolutions)
         speed = self.speed.last
         return Snapshot(
             state=self._state,
@@ -691,9 +699,9 @@ class Session:
             worst_alarm=self.alarms.worst().name.lower(),
             interlock_tripped=self.interlock.tripped,
             interlock_reason=self.interlock.reason,
-            last_revolution=revolutions[-1] if revolutions else None,
-            running_summary=self.comparison.running_summary() if revolutions else None,
-            revolutions=len(revolutions),
+            last_revolution=self._last_revolution(count),
+            running_summary=self.comparison.running_summary() if count else None,
+            revolutions=count,
             events=len(self._events),
             samples_lost=self._lost,
             recorder_flushed_samples=self.record.flushed_samples if self.record else 0,
