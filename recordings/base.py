@@ -81,6 +81,13 @@ class RecordingBase(ABC):
     def gaps(self) -> tuple[Gap, ...]:
         return ()
 
+    @property
+    def run_up(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        """The run-up curve the recording keeps (``format.RUN_UP_COLUMNS``, one row a speed
+        bin), or None when it keeps none (a TDMS file, an older recording, a run killed
+        before its end): the caller then computes it from the revolutions."""
+        return None
+
     def close(self) -> None:
         return None
 

@@ -11,7 +11,7 @@ import numpy as np
 FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
 # a newer major, which may change the meaning of what is already there.
-FORMAT_VERSION = "1.0"
+FORMAT_VERSION = "1.1"  # 1.1 added /result/run_up
 FORMAT_MAJOR = 1
 
 # The HDF5 file-format versions a recording is written with: both bounds at 1.10, the oldest that
@@ -35,6 +35,22 @@ EVENTS_GROUP = "events"
 GAPS_GROUP = "gaps"
 CONFIG_DATASET = "config"
 COMPLETE_DATASET = "complete"
+# The session's result kept in the file (written as the recording is closed).
+RESULT_GROUP = "result"
+RUN_UP_GROUP = "result/run_up"
+# 0 until the run-up curve is written (a run killed first, a file whose writer was given none).
+RUN_UP_STORED_DATASET = "result/run_up_stored"
+# The run-up curve, one row per speed bin: column, unit, numpy type (docs/recording-format.md).
+RUN_UP_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
+    ("speed_rpm", "rpm", np.dtype(np.float64)),
+    ("revolutions", "1", np.dtype(np.int64)),
+    ("amplitude_x_measured_mm", "mm", np.dtype(np.float64)),
+    ("amplitude_x_model_mm", "mm", np.dtype(np.float64)),
+    ("amplitude_y_measured_mm", "mm", np.dtype(np.float64)),
+    ("amplitude_y_model_mm", "mm", np.dtype(np.float64)),
+    ("energy_per_rev_measured_j", "J", np.dtype(np.float64)),
+    ("energy_per_rev_model_j", "J", np.dtype(np.float64)),
+)
 
 # The stored reading: float32 keeps a 16-bit ADC's codes distinct with room to spare (its
 # resolution at ±10 V is ~1 µV against an LSB of 305 µV) at half the size of float64.

@@ -180,6 +180,12 @@ class Recording(RecordingBase):
             (f"{fmt.GAPS_GROUP}/first_index", COUNTS),
             (f"{fmt.GAPS_GROUP}/count", COUNTS),
         ]
+        if fmt.RUN_UP_GROUP in f:
+            expected += [(fmt.RUN_UP_STORED_DATASET, FLAG)]
+            expected += [
+                (f"{fmt.RUN_UP_GROUP}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
+                for name, _, dtype in fmt.RUN_UP_COLUMNS
+            ]
         for level in range(fmt.OVERVIEW_LEVELS):
             base = f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}"
             if base in f:
@@ -192,8 +198,9 @@ class Recording(RecordingBase):
             else:
                 if obj is None:
                     # Missing tables read as empty and a missing overview is computed, but a
-                    # missing level dataset or a missing flag is damage.
-                    if not where.startswith(fmt.OVERVIEW_GROUP) and where != fmt.COMPLETE_DATASET:
+                    # missing level dataset, run-up column or flag is damage.
+                    damage = where.startswith((fmt.OVERVIEW_GROUP, fmt.RESULT_GROUP))
+                    if not damage and where != fmt.COMPLETE_DATASET:
                         continue
                     problem = "is missing"
                 else:
@@ -481,6 +488,28 @@ class Recording(RecordingBase):
         first, count = (self._read_rows(d, 0, n) for d in ds)
         # Rows are in the order losses were reported; readers want them in time order.
         return tuple(sorted(Gap(int(a), int(c)) for a, c in zip(first, count, strict=True)))
+
+    @property
+    @_reads_file
+    def run_up(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        if fmt.RESULT_GROUP in self._set_aside or fmt.RUN_UP_GROUP not in self._file:
+            return None
+        if not self.complete:
+            return None  # still being written, or its writer was killed: not stored yet
+        stored = self._file[fmt.RUN_UP_STORED_DATASET]
+        if not bool(np.asarray(stored[()]).reshape(-1)[0]):
+            return None
+        group = self._file[fmt.RUN_UP_GROUP]
+        columns = {
+            name: self._read_rows(group[name], 0, int(group[name].shape[0]))
+            for name, _, _ in fmt.RUN_UP_COLUMNS
+        }
+        if len({c.shape[0] for c in columns.values()}) != 1:
+            raise DamagedRecordingError(
+                f"{self.path} is damaged: the columns of /{fmt.RUN_UP_GROUP} differ in length "
+                f"({', '.join(f'{n} {c.shape[0]}' for n, c in columns.items())})"
+            )
+        return columns
 
     @_reads_file
     def overview(

@@ -46,8 +46,11 @@ class RecordingStore:
         sim_trace_names: Sequence[str],
         first_sample_index: int,
         start_time_utc: datetime,
+        *,
+        run_up: bool = False,
     ) -> None:
         self.path = path
+        self._run_up_ds: dict[str, h5py.Dataset] = {}
         self.n_samples = 0
         self._channel_names = tuple(c.name for c in channels)
         self._gaps: list[tuple[int, int]] = []  # recorded [start, end) ranges, for de-duplication
@@ -64,6 +67,8 @@ class RecordingStore:
                 first_sample_index,
                 start_time_utc,
             )
+            if run_up:
+                self._create_run_up()
             self._file.swmr_mode = True
         except BaseException:
             self._file.close()
@@ -164,6 +169,29 @@ class RecordingStore:
         gaps = f.create_group(fmt.GAPS_GROUP)
         self._gap_first = self._growable(gaps, "first_index", np.dtype(np.int64), 256, 0)
         self._gap_count = self._growable(gaps, "count", np.dtype(np.int64), 256, 0)
+
+    def _create_run_up(self) -> None:
+        """The run-up table, empty until the run ends (SWMR cannot create it then)."""
+        group = self._file.create_group(fmt.RUN_UP_GROUP)
+        for name, units, dtype in fmt.RUN_UP_COLUMNS:
+            ds = self._growable(group, name, dtype, 256, 0)
+            ds.attrs["units"] = units
+            self._run_up_ds[name] = ds
+        self._file.create_dataset(fmt.RUN_UP_STORED_DATASET, data=np.uint8(0))
+
+    def write_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """The run-up curve (every column of ``fmt.RUN_UP_COLUMNS``, one row a speed bin)."""
+        if not self._run_up_ds:
+            raise ValueError(f"{self.path} was created without a run-up table")
+        rows = {len(columns[name]) for name in self._run_up_ds}
+        if len(rows) != 1:
+            raise ValueError(f"run-up columns of different lengths: {sorted(rows)}")
+        n = rows.pop()
+        for name, ds in self._run_up_ds.items():
+            ds.resize((n,))
+            if n:
+                ds[:] = np.asarray(columns[name], dtype=ds.dtype)
+        self._file[fmt.RUN_UP_STORED_DATASET][()] = np.uint8(1)
 
     @staticmethod
     def _growable(
@@ -318,6 +346,7 @@ class RecordingStore:
         self._channel_ds = []
         self._sim_ds = {}
         self._overview_ds = []
+        self._run_up_ds = {}
         for name in ("_event_index", "_event_kind", "_event_message", "_gap_first", "_gap_count"):
             self.__dict__.pop(name, None)
         self._file.close()

@@ -184,7 +184,10 @@ class RecordingWriter:
         on_flush: Callable[[int], None] | None = None,
         on_error: Callable[[RecorderError], None] | None = None,
         min_free_bytes: int | None = None,
+        run_up: bool = False,
     ) -> None:
+        """``run_up``: the file gets a run-up table, written at the close from ``set_run_up``
+        (docs/recording-format.md, ``/result/run_up``)."""
         names = [c.name for c in channels]
         if not names:
             raise ValueError("a recording needs at least one channel")
@@ -240,6 +243,8 @@ class RecordingWriter:
         self._held_samples = _Held(len(names), held)
         self._held_sim = {name: _Held(1, held) for name in self.sim_trace_names}
         self._written_samples = 0  # recording positions written to the store
+        self.keeps_run_up = run_up
+        self._run_up: dict[str, npt.NDArray[np.generic]] | None = None
         self._written_sim = dict.fromkeys(self.sim_trace_names, 0)
 
     # ---- state the session reads -------------------------------------------------------------
@@ -408,6 +413,24 @@ class RecordingWriter:
             self._check_open()
             self._notes.append((position, count))
 
+    def set_run_up(self, columns: Mapping[str, npt.ArrayLike]) -> None:
+        """The run-up curve to keep in the file, written as it is closed: one 1-D column per
+        name of ``format.RUN_UP_COLUMNS``, one row a speed bin (a later call replaces it)."""
+        if not self.keeps_run_up:
+            raise ValueError(f"recording {self.path} was created without a run-up table")
+        wanted = [name for name, _, _ in fmt.RUN_UP_COLUMNS]
+        if sorted(columns) != sorted(wanted):
+            raise ValueError(f"run-up columns must be {wanted}, got {sorted(columns)}")
+        arrays = {
+            name: np.asarray(columns[name], dtype=dtype) for name, _, dtype in fmt.RUN_UP_COLUMNS
+        }
+        lengths = {a.shape for a in arrays.values()}
+        if len(lengths) != 1 or len(next(iter(lengths))) != 1:
+            raise ValueError(f"run-up columns must be 1-D of one length, got {sorted(lengths)}")
+        with self._lock:
+            self._check_open()
+            self._run_up = arrays
+
     def flush(self, timeout_s: float = 10.0) -> int:
         """Write and flush everything submitted so far; returns ``flushed_samples``."""
         done = threading.Event()
@@ -444,6 +467,7 @@ class RecordingWriter:
                 self.sim_trace_names,
                 self.first_index,
                 self._start_time,
+                run_up=self.keeps_run_up,
             )
         except FileExistsError:
             self._fail_message(f"{self.path} already exists; a recording is never overwritten")
@@ -455,9 +479,12 @@ class RecordingWriter:
             )
             self._ready.set()
             return
+        # The first flush is due a flush interval after ``start`` returns (not after this thread
+        # reaches its loop), on the writer's clock.
+        first_flush = self._clock.now() + self._flush_interval_s
         self._ready.set()
         try:
-            self._loop(store)
+            self._loop(store, first_flush)
             store.close()
         except _LowDiskSpace as low:
             self._stop_for_space(store, low)
@@ -501,8 +528,7 @@ class RecordingWriter:
         if free < self._min_free_bytes:
             raise _LowDiskSpace(free)
 
-    def _loop(self, store: RecordingStore) -> None:
-        next_flush = self._clock.now() + self._flush_interval_s
+    def _loop(self, store: RecordingStore, next_flush: float) -> None:
         while True:
             try:
                 item: _Item | None = self._queue.get(timeout=_IDLE_POLL_S)
@@ -515,6 +541,10 @@ class RecordingWriter:
             self._write_notes(store)
             if isinstance(item, _StopItem):
                 self._write_held(store)
+                with self._lock:
+                    run_up = self._run_up
+                if run_up is not None:
+                    store.write_run_up(run_up)
                 store.finish()
                 self._flushed_samples = store.n_samples
                 self._notify_flush()

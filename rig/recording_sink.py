@@ -50,6 +50,10 @@ class Sink(Protocol):
 
     def gap(self, first_index: int, count: int) -> None: ...
 
+    def store_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """The run's run-up curve, for the file to keep as it is closed (where it keeps one)."""
+        ...
+
     def close(self) -> RecorderError | None:
         """Close every open file; never raises; returns the writer's error, if any."""
         ...
@@ -95,6 +99,10 @@ class ContinuousSink:
 
     def gap(self, first_index: int, count: int) -> None:
         self._writer.add_gap(first_index, count)
+
+    def store_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        if self._writer.keeps_run_up:
+            self._writer.set_run_up(columns)
 
     def close(self) -> RecorderError | None:
         self._writer.close()
@@ -186,6 +194,10 @@ class EventWindowSink:
     def gap(self, first_index: int, count: int) -> None:
         if self._writer is not None and first_index >= self._writer.first_index:
             self._writer.add_gap(first_index, count)
+
+    def store_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """Nothing: a window is a part of the run, and the curve is the whole run's (a replay
+        of a window computes the window's own)."""
 
     def close(self) -> RecorderError | None:
         self._close_writer()

@@ -34,7 +34,8 @@ from rig.comparison import RevolutionFigures
 from rig.config import RigConfig
 from rig.plot_style import Kind, kind_of_channel
 from rig.replay import CalibrationChoice, ReplayError, open_replay
-from rig.session import SETPOINT_TRACE, SPEED_TRACE, RunResult, Session
+from rig.session import SETPOINT_TRACE, SPEED_TRACE, RunResult, RunUpPoint, Session
+from rig.session.record import recorded_run_up
 
 FloatArray = npt.NDArray[np.floating]
 Float32Array = npt.NDArray[np.float32]
@@ -115,6 +116,9 @@ class ReplayedRun:
     revolutions: tuple[RevolutionFigures, ...]
     result: RunResult
     notices: tuple[str, ...]
+    # The run-up curve the recording keeps (the live run's), else the replay's.
+    run_up: tuple[RunUpPoint, ...] = ()
+    run_up_recorded: bool = False
 
     @property
     def duration_s(self) -> float:
@@ -198,6 +202,7 @@ class RunCollector:
         self.first_index = 0
         self.error: RecorderError | None = None
         self.flushed_samples = 0
+        self.keeps_run_up = False  # the replay's curve is in its result
         self.holds: list[Hold] = []
         self._pending: Block | None = None
         self._next = 0
@@ -399,6 +404,7 @@ def replay_run(
         result = session.run()
         simulated = bool(recording.metadata.simulated)
         description = recording.description
+        recorded = recorded_run_up(recording)
     finally:
         plan.recording.close()
     return ReplayedRun(
@@ -418,4 +424,6 @@ def replay_run(
         revolutions=tuple(session.comparison.revolutions),
         result=result,
         notices=plan.notices,
+        run_up=recorded if recorded is not None else result.run_up,
+        run_up_recorded=recorded is not None,
     )

@@ -344,28 +344,13 @@ def loadcell_figure(run: ReplayedRun) -> Figure | None:
     return fig
 
 
-def _binned(speeds: FloatArray, values: FloatArray, edges: FloatArray) -> tuple[FloatArray, ...]:
-    """Median of ``values`` in each speed bin that has any (bin centre, median)."""
-    centres, medians = [], []
-    which = np.digitize(speeds, edges)
-    for b in np.unique(which):
-        v = values[(which == b) & np.isfinite(values)]
-        if v.size:
-            centres.append(float(np.median(speeds[which == b])))
-            medians.append(float(np.median(v)))
-    return np.array(centres), np.array(medians)
-
-
 def runup_figure(run: ReplayedRun) -> Figure | None:
-    """Amplitude x, y and energy per revolution against speed over the run (the run-up curve)."""
-    start, end = run.window_s
-    revs = [r for r in run.revolutions if start <= r.end_time_s <= end and r.speed_rpm > 0]
-    if len(revs) < 2:
+    """Amplitude x, y and energy per revolution against speed while the drum ran up (the run-up
+    curve the recording keeps, or the replay's for a file without one)."""
+    curve = run.run_up
+    if len(curve) < 2:
         return None
-    speeds = np.array([r.speed_rpm for r in revs])
-    top = float(speeds.max())
-    width = max(5.0, top / 80.0)
-    edges = np.arange(0.0, top + width, width)
+    speeds = np.array([p.speed_rpm for p in curve])
     fig = _new_figure(9, 8.5)
     axes = fig.subplots(3, 1, sharex=True)
     panels: list[tuple[str, Any, str, str, str]] = [
@@ -394,20 +379,23 @@ def runup_figure(run: ReplayedRun) -> Figure | None:
     for ax, (label, kind, measured, model, name) in zip(axes, panels, strict=True):
         pairs: tuple[tuple[Role, str], ...] = (("measured", measured), ("model", model))
         for role, field in pairs:
-            values = np.array([getattr(r, field) for r in revs], dtype=np.float64)
-            c, m = _binned(speeds, values, edges)
+            values = np.array([getattr(p, field) for p in curve], dtype=np.float64)
             line = style(kind, role).matplotlib
-            ax.plot(c, m, marker="o" if role == "measured" else None, markersize=2.5, **line)
+            ax.plot(
+                speeds, values, marker="o" if role == "measured" else None, markersize=2.5, **line
+            )
         ax.set_ylabel(label)
         _legend_pair(ax, kind, name)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("drum speed (rpm)")
     axes[-1].set_xlim(left=0)
+    where = "kept in the recording" if run.run_up_recorded else "from the replay"
+    revolutions = sum(p.revolutions for p in curve)
     _title(
         fig,
         run,
-        f"Run-up: per-revolution figures against speed ({len(revs)} revolutions, median per "
-        f"{width:.0f} rpm)",
+        f"Run-up: {len(curve)} speeds, {revolutions} revolutions up to the top speed "
+        f"(the curve {where})",
         run.window_s,
     )
     return fig
@@ -493,7 +481,7 @@ FIGURES: tuple[tuple[str, Callable[[ReplayedRun], Figure | None], str], ...] = (
     ("time", time_figure, "x and y against time"),
     ("orbits", orbit_figure, "no steady hold in the window: no orbit figure"),
     ("loadcells", loadcell_figure, "no load cell or no steady hold: no load-cell figure"),
-    ("runup", runup_figure, "fewer than 2 revolutions in the window: no run-up figure"),
+    ("runup", runup_figure, "fewer than 2 speeds in the run-up: no run-up figure"),
     ("spectrum", spectrum_figure, "no steady hold in the window: no spectrum"),
 )
 

@@ -17,14 +17,19 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
 from daq import BlockSource
 from recordings import (
     ChannelInfo,
     RecorderError,
+    RecordingBase,
     RecordingMetadata,
     RecordingWriter,
 )
+from recordings import format as fmt
 from rig.calibration import Calibration
+from rig.comparison import RunUpPoint
 from rig.config import RigConfig
 from rig.recording_sink import ContinuousSink, EventWindowSink, Sink
 from rig.session.context import BlockContext, Report, SessionEvent
@@ -113,6 +118,8 @@ class RecordStage:
                 sim_trace_names=self.sim_names,
                 first_index=first_index,
                 start_time_utc=start,
+                # The run's result is kept in a recording of the whole run, not in a window.
+                run_up=plan.mode == "all",
             )
 
         factory = self._factory or default_factory
@@ -152,6 +159,13 @@ class RecordStage:
         if self.sink is not None:
             self.sink.gap(first_index, count)
 
+    def store_run_up(self, points: Sequence[RunUpPoint]) -> None:
+        """The run-up curve, kept in the recording as it is closed (``/result/run_up``)."""
+        if self.sink is not None:
+            # A writer that has failed says so when it is closed; the curve is only lost then.
+            with contextlib.suppress(RecorderError):
+                self.sink.store_run_up(run_up_columns(points))
+
     @property
     def paths(self) -> tuple[Path, ...]:
         return self.sink.paths if self.sink is not None else ()
@@ -162,3 +176,37 @@ class RecordStage:
 
     def close(self) -> RecorderError | None:
         return self.sink.close() if self.sink is not None else None
+
+
+def run_up_columns(points: Sequence[RunUpPoint]) -> dict[str, np.ndarray]:
+    """The curve as the recording's columns (``recordings.format.RUN_UP_COLUMNS``)."""
+    return {
+        name: np.array([getattr(p, name) for p in points], dtype=dtype)
+        for name, _, dtype in fmt.RUN_UP_COLUMNS
+    }
+
+
+def recorded_run_up(recording: RecordingBase) -> tuple[RunUpPoint, ...] | None:
+    """The run-up curve the recording keeps, or None when it keeps none (an older recording,
+    a TDMS file, a run killed before its end, an event window): then compute it from the
+    revolutions (``rig.comparison.run_up``)."""
+    columns = recording.run_up
+    if columns is None:
+        return None
+
+    def at(name: str, i: int) -> float:
+        return float(columns[name][i])
+
+    return tuple(
+        RunUpPoint(
+            speed_rpm=at("speed_rpm", i),
+            revolutions=int(columns["revolutions"][i]),
+            amplitude_x_measured_mm=at("amplitude_x_measured_mm", i),
+            amplitude_x_model_mm=at("amplitude_x_model_mm", i),
+            amplitude_y_measured_mm=at("amplitude_y_measured_mm", i),
+            amplitude_y_model_mm=at("amplitude_y_model_mm", i),
+            energy_per_rev_measured_j=at("energy_per_rev_measured_j", i),
+            energy_per_rev_model_j=at("energy_per_rev_model_j", i),
+        )
+        for i in range(len(columns["speed_rpm"]))
+    )

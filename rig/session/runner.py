@@ -463,6 +463,16 @@ class Session:
         kind = "fault" if outcome else "end"
         message = outcome or self._end_message(stopped)
         attempt("the end event", lambda: self._event(SessionEvent(index, kind, message)))
+        # The run-up curve before the recording closes: the file keeps it (/result/run_up).
+        curve: tuple[RunUpPoint, ...] = ()
+        result_errors: list[str] = []
+        try:
+            curve = self.run_up()
+        except Exception as error:
+            result_errors.append(f"the run-up curve failed: {_describe(error)}")
+        record = self.record
+        if record is not None and not result_errors:
+            attempt("keeping the run-up curve", lambda: record.store_run_up(curve))
         recorder_error = None
         if self.record is not None:
             try:
@@ -476,15 +486,13 @@ class Session:
         self._state = "failed" if self._error else "finished"
         summary: Summary | None = None
         holds: tuple[Hold, ...] = ()
-        curve: tuple[RunUpPoint, ...] = ()
         try:
             summary = self.comparison.final_summary()
             holds = self.holds()
-            curve = self.run_up()
         except Exception as error:
-            self._error = "; ".join(
-                [*([self._error] if self._error else []), f"the summary failed: {_describe(error)}"]
-            )
+            result_errors.append(f"the summary failed: {_describe(error)}")
+        if result_errors:
+            self._error = "; ".join([*([self._error] if self._error else []), *result_errors])
             self._state = "failed"
         self._publish_result(stopped, summary, holds, curve)
 

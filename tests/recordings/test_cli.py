@@ -14,6 +14,7 @@ from nptdms import ChannelObject, TdmsWriter
 
 from daq.clock import ManualClock
 from recordings import Recording, RecordingWriter
+from recordings import format as fmt
 from rig.cli import main
 
 from .support import NAMES, RATE, block, blocks, channels, expected, metadata
@@ -39,7 +40,7 @@ def test_info_prints_what_the_file_holds(
     assert main(["info", str(recording)]) == 0
     out = capsys.readouterr().out
     for text in (
-        "1.0, complete",
+        f"{fmt.FORMAT_VERSION}, complete",
         "1.000 s (1000 samples)",
         "1000 S/s",
         "source      simulated USB-6251\n",  # simulated once, not "… (simulated)" again
@@ -69,7 +70,7 @@ def test_info_json_is_strict_and_complete(
     assert info["gaps"] == [{"first_index": 500, "count": 20, "start_s": 0.5}]
     assert [e["kind"] for e in info["events"]] == ["speed", "interlock"]
     assert info["events"][0]["time_s"] == 0.25
-    assert info["complete"] is True and info["format_version"] == "1.0"
+    assert info["complete"] is True and info["format_version"] == fmt.FORMAT_VERSION
     assert info["test_properties"]["damper_configuration"] == "4 friction dampers"
 
 

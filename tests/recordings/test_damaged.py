@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 import pytest
 
-from recordings import Recording
+from recordings import DamagedRecordingError, Recording
 from recordings.damaged import (
     RecordingLockedError,
     clear_status_flags,
@@ -231,3 +231,24 @@ def test_damaged_tdms_metadata_is_one_line_not_raw_nptdms_warnings(
     out, err = capfd.readouterr()
     assert "NOTE        TDMS metadata damaged" in out and "(50 samples)" in out
     assert err == ""
+
+
+def test_a_damaged_run_up_column_is_refused_and_set_aside_with_salvage(tmp_path: Path) -> None:
+    from daq.clock import ManualClock
+    from recordings import RecordingWriter
+    from recordings import format as fmt
+
+    from .support import RATE, block, channels, metadata
+
+    path = tmp_path / "run.h5"
+    with RecordingWriter(
+        path, channels(), RATE, metadata(), clock=ManualClock(), run_up=True
+    ) as writer:
+        writer.submit(block(0, 100))
+        writer.set_run_up({name: np.ones(2, dtype) for name, _, dtype in fmt.RUN_UP_COLUMNS})
+    _replace(path, "result/run_up/speed_rpm", np.array([b"a", b"b"]))
+    with pytest.raises(DamagedRecordingError, match="/result/run_up/speed_rpm holds"):
+        Recording.open(path)
+    with Recording.open(path, salvage=True) as rec:
+        assert rec.run_up is None and rec.n_samples == 100
+        assert any("/result/run_up/speed_rpm" in note for note in rec.notices)

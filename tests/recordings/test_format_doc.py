@@ -34,8 +34,13 @@ def test_the_document_names_every_group_and_limit() -> None:
         fmt.GAPS_GROUP,
         fmt.CONFIG_DATASET,
         fmt.COMPLETE_DATASET,
+        fmt.RUN_UP_GROUP,
+        fmt.RUN_UP_STORED_DATASET,
     ):
         assert f"/{name}" in text, name
+    for name, units, _ in fmt.RUN_UP_COLUMNS:  # each column in the table with its units
+        row = next(line for line in text.splitlines() if f"`{name}`" in line and "|" in line)
+        assert f"| {units} " in row, name
     assert f"fixed {fmt.KIND_LENGTH}-byte" in text and f"fixed {fmt.MESSAGE_LENGTH}-byte" in text
     assert f"{fmt.OVERVIEW_BASE} × {fmt.OVERVIEW_RATIO}^k" in text
     assert f"k = 0 … {fmt.OVERVIEW_LEVELS - 1}" in text

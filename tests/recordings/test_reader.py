@@ -27,7 +27,7 @@ from recordings import format as fmt
 from recordings.damaged import READ_CHUNK_CACHE_BYTES, intact_samples, superblock_eof
 from recordings.overview import reduce_bins
 
-from .support import NAMES, RATE, blocks, channels, expected, metadata, write
+from .support import NAMES, RATE, block, blocks, channels, expected, metadata, write
 
 
 @pytest.fixture
@@ -333,3 +333,17 @@ def test_a_reader_caches_little_of_each_dataset(recording: Path) -> None:
         assert datasets
         for ds in datasets:
             assert ds.id.get_access_plist().get_chunk_cache()[1] == READ_CHUNK_CACHE_BYTES
+
+
+def test_a_file_still_being_written_keeps_no_run_up_curve_yet(tmp_path: Path) -> None:
+    path = tmp_path / "live.h5"
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock(), run_up=True)
+    with writer:
+        writer.submit(block(0, 100))
+        writer.set_run_up({name: np.ones(3, dtype) for name, _, dtype in fmt.RUN_UP_COLUMNS})
+        writer.flush()
+        with Recording.open(path) as live:
+            assert not live.complete and live.run_up is None
+    with Recording.open(path) as done:
+        curve = done.run_up
+        assert curve is not None and curve["speed_rpm"].shape == (3,)

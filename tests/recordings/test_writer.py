@@ -432,3 +432,54 @@ def test_every_dataset_caches_at_most_two_chunks_while_written(tmp_path: Path) -
         store.close()
     with Recording.open(tmp_path / "cache.h5") as rec:
         assert rec.n_samples == 5000
+
+
+def _curve(n: int) -> dict[str, np.ndarray]:
+    rows = np.arange(n, dtype=np.float64)
+    return {
+        name: (rows + 1).astype(np.int64) if dtype.kind == "i" else rows * 20.0 + k
+        for k, (name, _, dtype) in enumerate(fmt.RUN_UP_COLUMNS)
+    }
+
+
+def test_the_run_up_curve_is_kept_as_the_file_closes_with_its_units(tmp_path: Path) -> None:
+    path = tmp_path / "curve.h5"
+    writer = RecordingWriter(path, channels(), RATE, metadata(), clock=ManualClock(), run_up=True)
+    with writer:
+        writer.submit(block(0, 100))
+        writer.set_run_up(_curve(2))  # replaced by the next call
+        writer.set_run_up(_curve(5))
+    with Recording.open(path) as rec:
+        curve = rec.run_up
+    assert curve is not None
+    for name, values in _curve(5).items():
+        np.testing.assert_array_equal(curve[name], values)
+        assert curve[name].dtype == values.dtype
+    with h5py.File(path, "r") as f:
+        units = {name: f[f"result/run_up/{name}"].attrs["units"] for name in curve}
+    assert units["speed_rpm"] == "rpm" and units["revolutions"] == "1"
+    assert units["amplitude_x_model_mm"] == "mm" and units["energy_per_rev_measured_j"] == "J"
+
+
+def test_a_recording_without_a_curve_says_so(tmp_path: Path) -> None:
+    given_none = tmp_path / "none.h5"
+    with RecordingWriter(given_none, channels(), RATE, metadata(), run_up=True) as writer:
+        writer.submit(block(0, 10))
+    without_table = write(tmp_path / "plain.h5", [block(0, 10)])
+    with pytest.raises(ValueError, match="without a run-up table"):
+        without_table.set_run_up(_curve(1))
+    for path in (given_none, tmp_path / "plain.h5"):
+        with Recording.open(path) as rec:
+            assert rec.complete and rec.run_up is None
+
+
+def test_the_run_up_columns_are_checked_when_given(tmp_path: Path) -> None:
+    with RecordingWriter(tmp_path / "c.h5", channels(), RATE, metadata(), run_up=True) as writer:
+        missing = _curve(3)
+        del missing["revolutions"]
+        with pytest.raises(ValueError, match="run-up columns must be"):
+            writer.set_run_up(missing)
+        uneven = _curve(3)
+        uneven["speed_rpm"] = np.arange(4.0)
+        with pytest.raises(ValueError, match="1-D of one length"):
+            writer.set_run_up(uneven)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 import pytest
 
 from rig.cli import main
@@ -150,3 +151,57 @@ def test_a_figure_never_overwrites_a_recording(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "a recording is never overwritten" in err
     assert victim.read_bytes() == recording.read_bytes()
+
+
+def _lines(fig: object, panel: int) -> list[tuple[list[float], list[float]]]:
+    from matplotlib.figure import Figure
+
+    assert isinstance(fig, Figure)
+    return [
+        (list(map(float, line.get_xdata())), list(map(float, line.get_ydata())))  # type: ignore[arg-type]
+        for line in fig.axes[panel].get_lines()
+    ]
+
+
+def test_the_run_up_figure_draws_the_curve_the_recording_keeps(
+    recording: Path, tmp_path: Path
+) -> None:
+    import shutil
+
+    import h5py
+
+    copy = tmp_path / "kept.h5"
+    shutil.copyfile(recording, copy)
+    with h5py.File(copy, "r+") as f:
+        column = f["result/run_up/amplitude_x_measured_mm"]
+        marked = 1.0 + np.arange(column.shape[0])  # not what a replay would compute
+        column[:] = marked
+    run = replay_run(copy)
+    assert run.run_up_recorded and len(run.run_up) >= 2
+    assert [p.amplitude_x_measured_mm for p in run.run_up] == marked.tolist()
+    assert run.run_up != run.result.run_up  # read from the file, not the replay's
+    fig = runup_figure(run)
+    (speeds, measured), (_, model) = _lines(fig, 0)
+    assert speeds == [p.speed_rpm for p in run.run_up] and measured == marked.tolist()
+    assert model == [p.amplitude_x_model_mm for p in run.run_up]
+    assert "kept in the recording" in _texts(fig)
+
+
+def test_a_recording_without_a_run_up_curve_draws_the_replays(
+    recording: Path, tmp_path: Path
+) -> None:
+    import shutil
+
+    import h5py
+
+    old = tmp_path / "old.h5"
+    shutil.copyfile(recording, old)
+    with h5py.File(old, "r+") as f:  # as a recording of format 1.0 is
+        del f["result"]
+        f.attrs["format_version"] = "1.0"
+    run = replay_run(old)
+    assert not run.run_up_recorded
+    assert run.run_up == run.result.run_up and len(run.run_up) >= 2
+    (speeds, _), _ = _lines(runup_figure(run), 0)
+    assert speeds == [p.speed_rpm for p in run.result.run_up]
+    assert "from the replay" in _texts(runup_figure(run))

@@ -15,7 +15,7 @@ from rig.comparison import Comparison
 from rig.profiles import ramp_hold
 from rig.replay import open_replay
 from rig.session import RunResult, Session
-from rig.session.record import RecordStage
+from rig.session.record import RecordStage, recorded_run_up
 from sim import simulate
 
 from .session_helpers import config_with, sim_session
@@ -122,6 +122,20 @@ def test_replay_reproduces_the_live_figures(default_run: tuple[Session, RunResul
     assert replayed.summary == live.summary
     assert replayed.revolutions == live.revolutions
     assert replayed.holds == live.holds and replayed.run_up == live.run_up
+
+
+def test_the_recording_keeps_the_run_up_curve_of_the_run(
+    default_run: tuple[Session, RunResult, Path],
+) -> None:
+    _, live, out = default_run
+    with Recording.open(out) as rec:
+        kept = recorded_run_up(rec)
+    assert kept is not None and len(kept) >= 5
+    # What the recording gives back is the run's own curve, number for number.
+    assert kept == live.run_up
+    speeds = [p.speed_rpm for p in kept]
+    assert speeds == sorted(speeds) and speeds[-1] > 500.0  # the spin-up to 600 rpm
+    assert sum(p.revolutions for p in kept) <= live.revolutions
 
 
 def test_snapshot_display_and_frames(default_run: tuple[Session, RunResult, Path]) -> None:
@@ -310,6 +324,10 @@ def test_event_mode_records_windows_around_events(tmp_path: Path) -> None:
         assert rec.gaps == ()
         assert rec.n_samples < 30_000
         assert any(e.kind == "alarm" for e in rec.events)
+    assert result.run_up  # the run has a curve, but a window is only a part of the run
+    for path in paths:
+        with _readable(path) as rec:
+            assert rec.run_up is None
 
 
 def test_stop_drains_and_ends_cleanly(tmp_path: Path) -> None:
