@@ -11,8 +11,11 @@ import numpy as np
 
 from rig.config import RigConfig
 from rig.session.context import SPEED_TRACE, BlockContext, Report, SessionEvent
-from rig.speed_estimate import MonitorSpeed, OrbitSpeed, SpeedEstimate, TachSpeed
+from rig.speed_estimate import MonitorSpeed, OrbitSpeed, OrderSpeed, SpeedEstimate, TachSpeed
 from sim import RPM_PER_RAD_S, rpm_to_rad_s
+
+# Without a prior, the orbit's whole turns are used where they agree with the order estimate.
+ORBIT_AGREEMENT = 0.03
 
 
 class SpeedStage:
@@ -53,6 +56,24 @@ class SpeedStage:
             if self._ix is not None and self._iy is not None
             else None
         )
+        # Without a prior (a TDMS file): the once-per-revolution order of the LVDTs and of
+        # every load cell, the orbit confirming what the cells see.
+        self._order_rows: list[int] = []
+        self._order: OrderSpeed | None = None
+        if self._ix is not None and self._iy is not None:
+            cells = [
+                i
+                for i, c in enumerate(config.channels)
+                if c.sensor in ("spring_cell", "damper_cell")
+            ]
+            self._order_rows = [self._ix, self._iy, *cells]
+            self._order = OrderSpeed(
+                sample_rate_hz,
+                orbit_rows=(0, 1),
+                accel_rpm_per_s=config.drive.accel_rpm_per_s,
+                brake_rpm_per_s=config.drive.brake_rpm_per_s,
+            )
+        self._omega_end = 0.0  # without a prior: ω handed out at the end of the last block
         self._disagreement_reported = False
         self.last: SpeedEstimate | None = None
         self.sources: set[str] = set()
@@ -64,6 +85,8 @@ class SpeedStage:
             speed = self.tach.update(block.volts[self._row])
         elif self._monitor is not None and self._row is not None:
             speed = self._monitor.update(block.volts[self._row])
+        elif self._order is not None and not block.has_prior:
+            speed = self._without_prior(block)
         elif self._orbit is not None and self._ix is not None and self._iy is not None:
             speed = self._orbit.update(
                 block.times_s(),
@@ -88,6 +111,33 @@ class SpeedStage:
         if self.trace_names:
             block.traces[SPEED_TRACE] = rpm
         return reports
+
+    def _without_prior(self, block: BlockContext) -> SpeedEstimate:
+        """The order estimate, or where the orbit is large and steady and agrees with it (within
+        ``ORBIT_AGREEMENT``) the orbit's whole turns timed, which are exact in steady spin
+        (the order estimate's steady value carries the harmonics' leakage, ~0.05 %)."""
+        assert self._order is not None and self._orbit is not None
+        assert self._ix is not None and self._iy is not None
+        times = block.times_s()
+        x, y = block.si[self._ix], block.si[self._iy]
+        order = self._order.update(times, block.si[self._order_rows])
+        orbit = self._orbit.update(times, x, y, np.zeros(times.size))
+        if (
+            orbit.source == "orbit"
+            and self._orbit.radius_m >= self._orbit.min_orbit_m
+            and (
+                order.source != "orbit" or abs(orbit.rpm - order.rpm) <= ORBIT_AGREEMENT * order.rpm
+            )
+        ):
+            end = float(orbit.omega_rad_s[-1])
+        elif order.source == "orbit":
+            end = float(order.omega_rad_s[-1])
+        else:
+            self._omega_end = 0.0
+            return SpeedEstimate(np.zeros(times.size), "setpoint", False)
+        omega = np.linspace(self._omega_end, end, times.size + 1)[1:]
+        self._omega_end = end
+        return SpeedEstimate(omega, "orbit", True)
 
     def _disagreement(self, block: BlockContext) -> list[Report]:
         """Once per stretch: the drum turns steadily at another speed than the drive's."""

@@ -18,7 +18,13 @@ from daq import Block, ManualClock, SpeedInput, open_card
 from rig.config import load_config, simulated_rig
 from rig.profiles import for_run_length
 from rig.session import Session
-from rig.speed_estimate import MonitorSpeed, OrbitSpeed, TachSpeed, orbit_phase_offset
+from rig.speed_estimate import (
+    MonitorSpeed,
+    OrbitSpeed,
+    OrderSpeed,
+    TachSpeed,
+    orbit_phase_offset,
+)
 from sim import RPM_PER_RAD_S
 
 
@@ -208,3 +214,108 @@ def test_orbit_phase_offset_sign() -> None:
         np.cos(w * t + 0.3), np.sin(w * t + 0.3), np.cos(w * t), np.sin(w * t)
     )
     assert lead == pytest.approx(0.3, abs=1e-6) and radius == pytest.approx(1.0, rel=1e-3)
+
+
+# The order estimate (no prior): synthetic channels whose drum angle is known exactly.
+ORDER_RATE = 10_000.0
+ORDER_BLOCK = 500
+
+
+def _drum(rpm_points: tuple[tuple[float, float], ...], seconds: float, rate: float) -> np.ndarray:
+    """The drum angle (rad) at every sample of a piecewise-linear speed profile."""
+    t = np.arange(round(seconds * rate)) / rate
+    times, rpm = zip(*rpm_points, strict=True)
+    omega = np.interp(t, times, rpm) / RPM_PER_RAD_S
+    return np.asarray(np.cumsum(omega) / rate, dtype=np.float64)
+
+
+def _channels(
+    phase: np.ndarray, rate: float, seed: int, *, orbit_m: float = 4e-3, ringing_hz: float = 0.0
+) -> np.ndarray:
+    """LVDT x, y (m) and two damper cells (N) driven by the drum angle, the orbit's size growing
+    with the speed as the unbalance force does, with the tub's free vibration at its natural
+    frequencies (0.5 Hz in x, 2.9 Hz in y) decaying after each start, the cells' friction
+    square wave and the simulated card's noise (10 µm, 0.15 N a sample)."""
+    t = np.arange(phase.size) / rate
+    omega = np.gradient(phase, 1.0 / rate)
+    size = np.minimum(omega / (600.0 / RPM_PER_RAD_S), 1.0) ** 2
+    free = np.exp(-t)
+    x = orbit_m * size * np.cos(phase) + 3e-4 * free * np.sin(2 * math.pi * 0.5 * t)
+    y = 1.2 * orbit_m * size * np.sin(phase - 0.4) + 2e-4 * free * np.sin(2 * math.pi * 2.9 * t)
+    force = 30.0 * np.minimum(size * 30.0, 1.0)
+    cells = [force * np.sign(np.cos(phase + lag)) for lag in (0.3, 2.0)]
+    if ringing_hz:
+        cells[0] = 5.0 * np.sin(2 * math.pi * ringing_hz * t)
+    rows = np.vstack([x, y, *cells])
+    noise = np.random.default_rng(seed).standard_normal(rows.shape)
+    return rows + noise * np.array([[1e-5], [1e-5], [0.15], [0.15]])
+
+
+def _run_order(rows: np.ndarray, rate: float, block: int) -> tuple[np.ndarray, list[str]]:
+    estimator = OrderSpeed(rate)
+    omega, sources = [], []
+    for start in range(0, rows.shape[1] - block + 1, block):
+        t = (start + np.arange(block)) / rate
+        estimate = estimator.update(t, rows[:, start : start + block])
+        omega.append(estimate.omega_rad_s)
+        sources.append(estimate.source)
+    return np.concatenate(omega), sources
+
+
+@pytest.mark.parametrize(
+    "profile",
+    [
+        ((0.0, 0.0), (2.0, 90.0), (5.0, 90.0), (8.0, 600.0), (12.0, 600.0)),
+        ((0.0, 0.0), (1.0, 150.0), (6.0, 150.0), (7.0, 300.0), (12.0, 300.0)),
+        ((0.0, 0.0), (4.0, 600.0), (6.0, 600.0), (9.0, 150.0), (16.0, 150.0)),
+    ],
+    ids=["spin-up-from-a-held-tub", "holds-at-low-speed", "spin-down-through-resonance"],
+)
+def test_the_order_estimate_counts_the_drum_s_turns(
+    profile: tuple[tuple[float, float], ...],
+) -> None:
+    """The turns the estimate integrates against the drum's own, within 2 % (about a turn of 40
+    to 80: the first turn from rest, before there are two turns to measure, is not counted),
+    through ramps, holds and the tub's free vibration; the speed at the end of the last hold
+    within 1 % (a turn missed at a change of ramp is handed back at up to a tenth of the speed
+    for a few seconds)."""
+    phase = _drum(profile, profile[-1][0], ORDER_RATE)
+    omega, sources = _run_order(_channels(phase, ORDER_RATE, 11), ORDER_RATE, ORDER_BLOCK)
+    turns = float(np.sum(omega)) / ORDER_RATE / (2 * math.pi)
+    true_turns = float(phase[omega.size - 1]) / (2 * math.pi)
+    assert turns == pytest.approx(true_turns, rel=0.02)
+    assert sources[-1] == "orbit"
+    assert omega[-1] * RPM_PER_RAD_S == pytest.approx(profile[-1][1], rel=0.01)
+
+
+def test_the_order_estimate_is_the_same_at_the_card_s_full_rate() -> None:
+    """At 142 857 S/s (blocks of 7143, not a whole number of the 571-sample means) and at
+    10 kS/s the same drum gives the same turns within 0.2 %."""
+    profile = ((0.0, 0.0), (2.0, 90.0), (4.0, 90.0), (7.0, 500.0), (8.0, 500.0))
+    counts = []
+    for rate, block in ((ORDER_RATE, ORDER_BLOCK), (142_857.0, 7143)):
+        phase = _drum(profile, 8.0, rate)
+        omega, _ = _run_order(_channels(phase, rate, 5), rate, block)
+        counts.append(float(np.sum(omega[: 150 * block])) / rate / (2 * math.pi))  # 7.5 s
+    assert counts[1] == pytest.approx(counts[0], rel=2e-3)
+
+
+def test_noise_and_a_cell_ringing_alone_give_no_order_speed() -> None:
+    """A tub at rest: the LVDTs' noise, and one load cell ringing at 20 Hz (a damper's
+    stick-slip) that the orbit does not share."""
+    phase = np.zeros(round(6.0 * ORDER_RATE))
+    rows = _channels(phase, ORDER_RATE, 2, ringing_hz=20.0)
+    omega, sources = _run_order(rows, ORDER_RATE, ORDER_BLOCK)
+    assert set(sources) == {"setpoint"} and not np.any(omega)
+
+
+def test_a_drum_that_stops_reads_zero_again() -> None:
+    """Up to 400 rpm, then braked to rest at 6.5 s: the estimate follows it down and reads 0
+    (the fallback) within a second of the stop; the turns on the way within 2 %."""
+    profile = ((0.0, 0.0), (3.0, 400.0), (5.0, 400.0), (6.5, 0.0), (10.0, 0.0))
+    phase = _drum(profile, 10.0, ORDER_RATE)
+    omega, sources = _run_order(_channels(phase, ORDER_RATE, 8), ORDER_RATE, ORDER_BLOCK)
+    stopped = round(7.5 * ORDER_RATE / ORDER_BLOCK)
+    assert set(sources[stopped:]) == {"setpoint"} and not np.any(omega[stopped * ORDER_BLOCK :])
+    turns = float(np.sum(omega)) / ORDER_RATE / (2 * math.pi)
+    assert turns == pytest.approx(float(phase[-1]) / (2 * math.pi), rel=0.02)

@@ -28,14 +28,23 @@ def _replay(args: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, An
     return result
 
 
-def test_the_orbit_alone_finds_the_revolutions_of_a_washing_spin_up(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """The default profile: the tub held by its dampers at 90 rpm, then a ramp to 600 rpm."""
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "profiles"
+
+
+def _record_and_copy(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], acquire: list[str], rig: str | None = None
+) -> tuple[dict[str, Any], dict[str, Any], int]:
+    """A simulated run recorded to HDF5 (with the setpoint trace) and the same samples as a
+    LabVIEW file holds them (TDMS: no setpoint trace, no rig file) replayed with the run's rig
+    file: (replay of the HDF5, replay of the TDMS, the drum's true whole turns)."""
     h5 = tmp_path / "run.h5"
-    assert main(["acquire", "--seconds", "14", "--fast", "--out", str(h5), "--json"]) == 0
+    config = []
+    if rig is not None:
+        (tmp_path / "sim.toml").write_text(rig)
+        config = ["--config", str(tmp_path / "sim.toml")]
+    command = ["acquire", "--fast", "--out", str(h5), "--json", *config, *acquire]
+    assert main(command) == 0
     capsys.readouterr()
-    # The same samples as a LabVIEW file would hold them: no setpoint trace, no rig file.
     tdms, rig_file = tmp_path / "run.tdms", tmp_path / "rig.toml"
     with open_recording(h5) as rec:
         data = rec.read(0.0, rec.duration_s).data
@@ -52,11 +61,19 @@ def test_the_orbit_alone_finds_the_revolutions_of_a_washing_spin_up(
     maps = [a for n in names for a in ("--map", f"{n}={n}")]
     without = _replay([str(tdms), "--config", str(rig_file), *maps], capsys)
     assert "orbit" in without["speed_sources"]
-
-    # The simulated drum follows the setpoint at the drive's ramp limits (its true turns).
+    # The simulated drum follows the recorded setpoint at the drive's ramp limits: its true
+    # turns, a reference independent of either estimate.
     ramp = tomllib_drive(rig_file)
     drum_rpm = DriveFollower(rate, DriveRamp(*ramp)).follow(np.asarray(setpoint, dtype=float))
     true_turns = math.floor(np.sum(drum_rpm) / rate / 60.0)  # whole revolutions
+    return with_setpoint, without, true_turns
+
+
+def test_the_orbit_alone_finds_the_revolutions_of_a_washing_spin_up(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The default profile: the tub held by its dampers at 90 rpm, then a ramp to 600 rpm."""
+    with_setpoint, without, true_turns = _record_and_copy(tmp_path, capsys, ["--seconds", "14"])
     counts = (with_setpoint["revolutions"], without["revolutions"])
     assert counts[1] == pytest.approx(counts[0], rel=0.02, abs=1)
     for count in counts:
@@ -75,6 +92,59 @@ def test_the_orbit_alone_finds_the_revolutions_of_a_washing_spin_up(
         "energy_per_rev_model_j",
     ):
         assert b[key] == pytest.approx(a[key], rel=1e-3), key
+
+
+# A rig whose drum carries another unbalance than the paper's (the live model keeps 0.62 kg).
+def _rig_with_unbalance(kg: float) -> str:
+    text = (Path(__file__).resolve().parents[2] / "rig" / "data" / "default_rig.toml").read_text()
+    marker = "damper_law_factor = 1.1\nseed = 0\n"
+    assert marker in text
+    return text.replace(marker, f"{marker}[simulated.parameters]\nunbalance_mass_kg = {kg}\n")
+
+
+@pytest.mark.parametrize(
+    ("acquire", "unbalance_kg"),
+    [
+        (["--seconds", "14", "--profile", str(EXAMPLES / "run-up-in-steps.csv")], None),
+        (["--seconds", "14", "--rpm", "600"], None),
+        (["--seconds", "14", "--profile", "SPIN_DOWN"], None),
+        (["--seconds", "14", "--rpm", "1000", "--seed", "7"], None),
+        (["--seconds", "14", "--profile", "LOW_HOLD"], 0.3),
+    ],
+    ids=[
+        "run-up-in-steps",
+        "fast-ramp-to-600",
+        "spin-down-to-150",
+        "ramp-to-1000-other-noise",
+        "hold-at-150-small-unbalance",
+    ],
+)
+def test_the_orbit_alone_counts_the_revolutions_of_any_profile(
+    acquire: list[str],
+    unbalance_kg: float | None,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Without the setpoint trace: within 2 % of the recording's count with it, and of the
+    drum's true turns (or a revolution), on ramps through the tub's natural frequencies, steps,
+    spin-downs, low holds, another unbalance and another noise seed."""
+    profiles = {
+        "SPIN_DOWN": "time_s,rpm\n0,0\n4,600\n7,600\n12,150\n14,150\n",
+        "LOW_HOLD": "time_s,rpm\n0,0\n2,150\n14,150\n",
+    }
+    args = []
+    for arg in acquire:
+        if arg in profiles:
+            path = tmp_path / f"{arg.lower()}.csv"
+            path.write_text(profiles[arg])
+            arg = str(path)
+        args.append(arg)
+    rig = _rig_with_unbalance(unbalance_kg) if unbalance_kg is not None else None
+    with_setpoint, without, true_turns = _record_and_copy(tmp_path, capsys, args, rig)
+    # (the true count is of whole turns from the start, a revolution's rounding either way)
+    assert with_setpoint["revolutions"] == pytest.approx(true_turns, rel=0.02, abs=1)
+    assert without["revolutions"] == pytest.approx(true_turns, rel=0.02, abs=1)
+    assert without["revolutions"] == pytest.approx(with_setpoint["revolutions"], rel=0.02)
 
 
 def test_noise_alone_gives_no_speed_without_a_prior() -> None:
