@@ -1,7 +1,7 @@
 """The live window's redraw rate with a run going, on one core, and what the run lost.
 
 Run: ``python bench/bench_gui_live.py [--seconds 10] [--rate 10000] [--full-rate]``. A fresh
-process, pinned to one CPU (the session, the recorder and the window share it, and the GIL),
+process, pinned to one CPU (the window and the run's process, session and recorder, share it),
 opens the live window offscreen at 1600 × 1000 on the simulated card at 600 rpm, recording,
 and once the run is going redraws as fast as it can for ``--seconds``: every redraw takes the
 new samples of 7 channels plus the model's traces, folds them into min/max columns, hands

@@ -19,6 +19,8 @@ from rig.cli import main
 from rig.live_run import LiveRequest
 from tests.gui.conftest import tripping_rig_file
 
+POSIX_ONLY = "sends POSIX signals, looks in /proc and /dev/shm"
+
 
 def _window(qtbot: QtBot, request: LiveRequest, start: bool = True) -> LiveWindow:
     window = LiveWindow(request, start=start)
@@ -183,6 +185,7 @@ def test_a_window_busy_for_5_s_costs_no_sample(
     _freeze_during_run(qtbot, tmp_path, calibration_dir, busy=True)
 
 
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason=POSIX_ONLY)
 def test_a_run_process_that_dies_is_said_in_the_window(qtbot: QtBot, calibration_dir: str) -> None:
     window = _window(qtbot, LiveRequest(rpm=300.0, fast=True, calibration_dir=calibration_dir))
     _until_started(qtbot, window)
@@ -196,6 +199,7 @@ def test_a_run_process_that_dies_is_said_in_the_window(qtbot: QtBot, calibration
     assert window.start_button.isEnabled() and not window.stop_button.isEnabled()
 
 
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason=POSIX_ONLY)
 def test_closing_the_window_mid_run_ends_the_run_its_process_and_its_ring(
     qtbot: QtBot, calibration_dir: str
 ) -> None:
@@ -208,6 +212,8 @@ def test_closing_the_window_mid_run_ends_the_run_its_process_and_its_ring(
     assert "Qt6" not in maps and "PySide6" not in maps  # the run's process never loads Qt
     segment = Path("/dev/shm") / session.display.name
     assert segment.exists()
+    window.tare()  # the tare runs in this process, and never beside a run
+    assert "tare refused: a run is going" in window.message.text()
     window.close()
     assert session.wait(0) and not session.process_alive
     assert session.result is not None and session.result.ok, session.result

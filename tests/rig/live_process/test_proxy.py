@@ -24,10 +24,15 @@ from daq import FaultPlan
 from recordings import Recording
 from rig.live_process import LiveProcess, exit_reason
 from rig.live_process.protocol import Layout
+from rig.live_process.proxy import safe_outputs_from_here
 from rig.live_run import LiveRequest, LiveRunError, build_session
 from rig.session import ControlRefused
 
 ROOT = Path(__file__).resolve().parents[3]
+pytestmark = pytest.mark.skipif(
+    not Path("/proc/self").is_dir() or not Path("/dev/shm").is_dir(),
+    reason="sends POSIX signals, looks for processes in /proc and segments in /dev/shm",
+)
 
 
 def _until(condition: Callable[[], bool], timeout_s: float = 30.0) -> None:
@@ -279,3 +284,55 @@ def test_a_device_the_run_process_cannot_open_is_refused_with_build_sessions_wor
 )
 def test_the_way_a_run_process_ended_is_said_in_words(code: int, reason: str) -> None:
     assert exit_reason(code) == reason
+
+
+def _layout() -> Layout:
+    session = build_session(LiveRequest(rpm=100.0, seconds=0.1, fast=True))
+    session.source.stop()
+    return Layout(
+        config=session.config,
+        rate=session.rate,
+        profile=session.profile,
+        recording=None,
+        samples_expected=None,
+        max_rpm=session.max_rpm,
+        ring_names=session.display.names,
+        ring_capacity=session.display.capacity,
+        ring_rate=session.display.rate,
+        description="",
+        forces=(),
+    )
+
+
+def test_after_a_dead_run_process_a_real_cards_outputs_are_made_safe_from_the_window(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls: list[str] = []
+
+    class Outputs:
+        def safe_state(self) -> None:
+            calls.append("safe_state")
+
+        def close(self) -> None:
+            calls.append("outputs closed")
+
+    class Source:
+        def stop(self) -> None:
+            calls.append("source stopped")
+
+    def open_device(config: object, device: str, samples: object) -> tuple[Source, Outputs]:
+        calls.append(f"opened {device}")
+        return Source(), Outputs()
+
+    monkeypatch.setattr("rig.commands.run_support.open_device", open_device)
+    note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
+    assert note == "; the window put the outputs in their safe state"
+    assert calls == ["opened Dev1", "safe_state", "source stopped", "outputs closed"]
+    # The simulated card's outputs went with its process: nothing to open.
+    assert safe_outputs_from_here(LiveRequest(device="sim"), _layout()) == ""
+
+
+def test_a_card_the_window_cannot_open_after_a_dead_run_is_said_in_the_reason() -> None:
+    note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
+    assert note.startswith("; the outputs could not be made safe from the window (")
+    assert "NI-DAQmx driver" in note

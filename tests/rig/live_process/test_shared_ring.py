@@ -135,6 +135,7 @@ def test_a_writer_that_died_mid_write_gives_nothing_rather_than_a_torn_copy() ->
         writer.close()
 
 
+@pytest.mark.skipif(not Path("/dev/shm").is_dir(), reason="POSIX shared memory in /dev/shm")
 def test_the_segments_name_goes_at_unlink_and_the_owner_reads_until_it_closes() -> None:
     writer, reader = _pair(10)
     writer.write(4, _rows(0, 4))
