@@ -47,7 +47,13 @@ from daq.errors import (
 from daq.faults import FaultPlan
 from daq.ni_card import NidaqmxCard, NidaqmxOutputs, NiDeviceInfo, list_ni_devices, read_device_spec
 from daq.sensors import SimulatedSensors, quantise
-from daq.source import BlockSource, RigOutputs, default_block_size
+from daq.source import (
+    MAX_BLOCK_SIZE,
+    READS_PER_SECOND,
+    BlockSource,
+    RigOutputs,
+    default_block_size,
+)
 from daq.validation import validate
 
 if TYPE_CHECKING:
@@ -74,6 +80,8 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "DEFAULT_WIRING",
+    "MAX_BLOCK_SIZE",
+    "READS_PER_SECOND",
     "SIMULATED_DEVICE",
     "USB_6251",
     "AcquisitionConfig",

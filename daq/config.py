@@ -107,7 +107,7 @@ class Heartbeat:
 class AcquisitionConfig:
     """A whole run: inputs, rate, block size, outputs and an optional finite length.
 
-    ``block_size=None`` means ``default_block_size(sample_rate_hz)`` (about ten reads a second).
+    ``block_size=None`` means ``default_block_size(sample_rate_hz)`` (1/20 s, ``daq.source``).
     ``samples_per_channel=None`` runs until stopped; a number ends the run on exactly that count.
     ``device`` names the card: "sim" for the simulated USB-6251, else the NI device ("Dev1").
     """

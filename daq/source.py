@@ -81,6 +81,18 @@ class RigOutputs(Protocol):
         ...
 
 
+# The one default block length of the project (the cards, a replay, the session), 1/20 s: a
+# block must be complete before it is processed, so its length bounds how late a revolution's
+# figure (target 200 ms after its first sample) and an interlock trip (target 100 ms after the
+# sample that crossed) can be. With the usual ~10 reads a second (0.1 s blocks) the session
+# missed both (bench/bench_session.py: figure max 203 ms, trip 101 ms); 20 reads a second keep
+# the per-read overhead small for the card's driver and the session alike.
+READS_PER_SECOND = 20.0
+# The longest block (samples per channel): 10 000, as the NI examples read; at the USB-6251's
+# 1 MS/s aggregate (7 × 142 857 S/s) a 1/20 s block is 7 143 samples, under it.
+MAX_BLOCK_SIZE = 10_000
+
+
 def default_block_size(sample_rate_hz: float) -> int:
-    """About ten reads a second, never more than 10 000 samples a read."""
-    return max(1, min(10_000, round(sample_rate_hz * 0.1)))
+    """1/20 s of samples (``READS_PER_SECOND``), at least 1, at most ``MAX_BLOCK_SIZE``."""
+    return max(1, min(MAX_BLOCK_SIZE, round(sample_rate_hz / READS_PER_SECOND)))

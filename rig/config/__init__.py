@@ -15,6 +15,7 @@ simulated or a real USB-6251; ``hwm config show`` prints the resolved configurat
 format, so its output is itself a valid rig file.
 """
 
+from daq import MAX_BLOCK_SIZE, READS_PER_SECOND
 from rig.config.loader import (
     default_config_path,
     load_config,
@@ -27,9 +28,7 @@ from rig.config.objects import (
     CALIBRATION_DIR_ENV,
     DEFAULT_CALIBRATION_DIR,
     DERIVED_QUANTITIES,
-    MAX_BLOCK_SIZE,
     MAX_TARE_SECONDS,
-    READS_PER_SECOND,
     RECORDING_MODES,
     SENSOR_KINDS,
     SENSOR_UNITS,

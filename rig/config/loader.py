@@ -18,6 +18,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from daq import (
+    MAX_BLOCK_SIZE,
     AnalogOutput,
     DigitalOutput,
     DriveParameters,
@@ -27,7 +28,6 @@ from daq import (
 )
 from rig.config.objects import (
     DERIVED_QUANTITIES,
-    MAX_BLOCK_SIZE,
     MAX_BUFFER_BYTES,
     MAX_READS_PER_SECOND,
     AlarmConfig,

@@ -22,6 +22,7 @@ from daq import (
     DigitalOutput,
     Heartbeat,
     SpeedInput,
+    default_block_size,
     validate,
 )
 from rig.profiles import SpinProfile
@@ -53,10 +54,6 @@ DERIVED_QUANTITIES: Mapping[str, str] = {
     "model orbit's RMS radius (steady spin)",
 }
 
-# Reads per second when the rig file gives no block_size: 20 rather than the usual 10, so that a
-# revolution's figure is out within 200 ms of its first sample and a trip within 100 ms of the
-# sample that crossed (a block must be complete before it is processed).
-READS_PER_SECOND = 20.0
 # The longest tare or measurement window: the card's samples are held in memory and the
 # simulated card runs the rig's physics for all of them (a typo such as 1e6 must not run for
 # minutes or hours).
@@ -65,8 +62,8 @@ MAX_TARE_SECONDS = 60.0
 # blocks a second the session is asked to process (each block is processed whole).
 MAX_BUFFER_BYTES = 1 << 30
 MAX_READS_PER_SECOND = 100.0
-# The longest block a rig file may ask for (samples per channel); also at most 1 s of samples.
-MAX_BLOCK_SIZE = 10_000
+# The longest block a rig file may ask for is daq's MAX_BLOCK_SIZE, and at most 1 s of samples;
+# without block_size the block is daq's default (1/20 s: daq/source.py says why).
 
 
 class ConfigError(ValueError):
@@ -222,10 +219,11 @@ class RigConfig:
 
     @property
     def samples_per_block(self) -> int:
-        """The block the card delivers and a replay repeats: ``block_size``, else 1/20 s."""
+        """The block the card delivers and a replay repeats: ``block_size``, else daq's default
+        (1/20 s)."""
         if self.block_size is not None:
             return self.block_size
-        return max(1, min(MAX_BLOCK_SIZE, round(self.sample_rate_hz / READS_PER_SECOND)))
+        return default_block_size(self.sample_rate_hz)
 
     def with_rate(self, sample_rate_hz: float) -> RigConfig:
         return dataclasses.replace(self, sample_rate_hz=float(sample_rate_hz))

@@ -39,7 +39,7 @@ def test_open_card_gives_the_simulated_card_and_its_outputs() -> None:
         realtime=False,
         seed=3,
         true_parameters=truth,
-        faults=FaultPlan(device_lost_after_samples=300),
+        faults=FaultPlan(device_lost_after_samples=150),  # in the second 100-sample block
     )
     assert isinstance(source, SimulatedCard) and outputs is source.outputs
     assert source.rig.parameters() is truth and source.seed == 3 and not source.realtime

@@ -59,10 +59,11 @@ def test_it_is_a_block_source_with_contiguous_blocks_in_volts() -> None:
     card.start()
     blocks = _read(card, 5)
     card.stop()
-    assert [b.first_index for b in blocks] == [0, 200, 400, 600, 800]
+    # 1/20 s blocks: 100 samples at 2 kS/s.
+    assert [b.first_index for b in blocks] == [0, 100, 200, 300, 400]
     for block in blocks:
         assert block.channel_names == card.channel_names == rig_config().channel_names
-        assert block.volts.shape == (8, 200) and block.volts.dtype == np.float64
+        assert block.volts.shape == (8, 100) and block.volts.dtype == np.float64
         assert block.sample_rate_hz == 2000.0
 
 
@@ -139,16 +140,16 @@ def test_the_drum_turns_only_while_enabled_and_follows_the_setpoint_ramp() -> No
     card = _card(config=rig_config(1000.0, speed=monitor), realtime=False)
     card.start()
     card.outputs.set_speed_setpoint_rpm(600.0)
-    idle = _read(card, 10)
+    idle = _read(card, 20)  # 1 s in 1/20 s blocks
     assert abs(idle[-1].channel("monitor")).max() < 0.01  # setpoint alone: no motion
     card.outputs.set_drive_enable(True)
-    ramp = _read(card, 10)  # 1 s at the default 150 rpm/s
+    ramp = _read(card, 20)  # 1 s at the default 150 rpm/s
     assert ramp[-1].channel("monitor")[-1] == pytest.approx(1.5, abs=0.02)
-    _read(card, 40)
+    _read(card, 80)  # 4 s
     steady = card.read_block()
     assert steady is not None and steady.channel("monitor").mean() == pytest.approx(6.0, abs=0.01)
     card.outputs.set_drive_enable(False)
-    _read(card, 30)  # brakes at 300 rpm/s
+    _read(card, 60)  # 3 s, braking at 300 rpm/s
     stopped = card.read_block()
     assert stopped is not None and abs(stopped.channel("monitor")).max() < 0.01
     card.stop()
@@ -160,7 +161,7 @@ def test_tach_reads_zero_while_stopped_and_pulse_frequency_when_turning() -> Non
     card.start()
     assert not _read(card, 3)[-1].channel("speed").any()
     _spin(card, 300.0)
-    blocks = _read(card, 40)
+    blocks = _read(card, 80)  # 4 s in 1/20 s blocks
     card.stop()
     assert blocks[-1].channel("speed")[-1] == pytest.approx(20.0, rel=0.01)  # 5 rev/s × 4
 
@@ -187,8 +188,8 @@ def test_realtime_pacing_waits_on_the_clock_until_the_last_sample() -> None:
     clock = ManualClock(100.0)
     card = _card(clock=clock)
     card.start()
-    _read(card, 3)
-    assert clock.now() == pytest.approx(100.0 + 600 / 2000.0)
+    _read(card, 3)  # 3 blocks of 1/20 s: 300 samples at 2 kS/s
+    assert clock.now() == pytest.approx(100.0 + 300 / 2000.0)
     card.stop()
 
 
@@ -200,7 +201,7 @@ def test_a_consumer_that_falls_behind_gets_an_overflow() -> None:
     clock.advance(card.buffer_size / 2000.0 + 1.0)  # the buffer (10 000 samples) wrapped
     with pytest.raises(DaqOverflowError, match="-200279") as error:
         card.read_block()
-    assert error.value.first_lost_index == 400
+    assert error.value.first_lost_index == 200  # after two blocks of 100
     with pytest.raises(DaqOverflowError):  # the task stays in error, as DAQmx's does
         card.read_block()
     assert card.drain() == []
@@ -211,9 +212,10 @@ def test_a_read_that_cannot_complete_in_time_times_out() -> None:
     clock = ManualClock()
     card = _card(clock=clock)
     card.start()
-    with pytest.raises(DaqTimeoutError, match=r"no block within 0\.05 s"):
-        card.read_block(timeout_s=0.05)
-    assert clock.now() == pytest.approx(0.05)
+    # A block is 0.05 s; a read that may wait only 0.02 s for it times out.
+    with pytest.raises(DaqTimeoutError, match=r"no block within 0\.02 s"):
+        card.read_block(timeout_s=0.02)
+    assert clock.now() == pytest.approx(0.02)
     assert card.read_block(timeout_s=1.0) is not None  # the same block, later
     card.stop()
 
@@ -225,7 +227,7 @@ def test_finite_run_stops_on_exactly_the_count() -> None:
     while (block := card.read_block()) is not None:
         blocks.append(block)
     card.stop()
-    assert [b.n_samples for b in blocks] == [200] * 5 + [50]
+    assert [b.n_samples for b in blocks] == [100] * 10 + [50]
     assert blocks[-1].end_index == 1050
 
 
@@ -237,7 +239,14 @@ def test_drain_returns_what_was_acquired_but_not_read_then_stop_is_safe() -> Non
     _read(card, 2)
     clock.advance(0.27)  # 540 samples acquired since block 2 ended
     drained = card.drain()
-    assert [(b.first_index, b.n_samples) for b in drained] == [(400, 200), (600, 200), (800, 140)]
+    assert [(b.first_index, b.n_samples) for b in drained] == [
+        (200, 100),
+        (300, 100),
+        (400, 100),
+        (500, 100),
+        (600, 100),
+        (700, 40),
+    ]
     # Asked again as the clock runs on: a drain takes what was acquired when it began, so a
     # caller draining until empty gets there.
     clock.advance(0.5)
@@ -252,9 +261,9 @@ def test_stop_drains_by_itself_and_keeps_the_blocks_for_drain() -> None:
     card = _card(clock=clock)
     card.start()
     _read(card, 1)
-    clock.advance(0.1)
+    clock.advance(0.1)  # two more blocks of 100 samples acquired
     card.stop()
-    assert [b.first_index for b in card.drain()] == [200]
+    assert [b.first_index for b in card.drain()] == [100, 200]
     assert card.drain() == []
     with pytest.raises(RuntimeError, match="stopped"):
         card.read_block()
@@ -275,9 +284,9 @@ def test_no_drain_as_fast_as_possible_and_lifecycle_errors() -> None:
 @pytest.mark.parametrize(
     ("faults", "error", "message"),
     [
-        (FaultPlan(overflow_after_samples=700), DaqOverflowError, "injected"),
-        (FaultPlan(device_lost_after_samples=700), DeviceLostError, "lost at sample 600"),
-        (FaultPlan(stall_after_samples=700), DaqTimeoutError, "stalled at sample 600"),
+        (FaultPlan(overflow_after_samples=350), DaqOverflowError, "injected"),
+        (FaultPlan(device_lost_after_samples=350), DeviceLostError, "lost at sample 300"),
+        (FaultPlan(stall_after_samples=350), DaqTimeoutError, "stalled at sample 300"),
     ],
 )
 def test_injected_faults_strike_after_the_given_samples(
@@ -287,18 +296,18 @@ def test_injected_faults_strike_after_the_given_samples(
     card = _card(faults=faults, clock=clock)
     _spin(card)
     card.start()
-    assert [b.end_index for b in _read(card, 3)] == [200, 400, 600]
+    assert [b.end_index for b in _read(card, 3)] == [100, 200, 300]
     with pytest.raises(error, match=message):
         card.read_block(timeout_s=0.5)
     if error is DaqOverflowError:
         with pytest.raises(DaqOverflowError) as again:
             card.read_block()
-        assert again.value.first_lost_index == 600
+        assert again.value.first_lost_index == 300
     if error is DeviceLostError:
         with pytest.raises(DeviceLostError):
             card.outputs.set_drive_enable(True)
     if error is DaqTimeoutError:
-        assert clock.now() == pytest.approx(0.3 + 0.5)
+        assert clock.now() == pytest.approx(0.15 + 0.5)
     card.stop()  # safe after every fault
     assert card.outputs.setpoint_v == 0.0 and not card.outputs.enabled
 
@@ -324,8 +333,8 @@ def test_the_aggregate_limit_configuration_runs() -> None:
     card.start()
     blocks = _read(card, 3)
     card.stop()
-    assert [b.n_samples for b in blocks] == [10_000] * 3
-    assert math.isclose(blocks[-1].start_time_s, 20_000 / 142_857.0)
+    assert [b.n_samples for b in blocks] == [7143] * 3  # 1/20 s, under the 10 000 cap
+    assert math.isclose(blocks[-1].start_time_s, 2 * 7143 / 142_857.0)
 
 
 def test_in_real_time_an_output_acts_at_the_moment_it_is_written() -> None:
@@ -334,15 +343,15 @@ def test_in_real_time_an_output_acts_at_the_moment_it_is_written() -> None:
     card = _card(config=rig_config(1000.0, speed=monitor), clock=clock)
     card.start()
     card.outputs.set_speed_setpoint_rpm(600.0)
-    _read(card, 2)  # 0.2 s
-    clock.advance(0.05)
-    card.outputs.set_drive_enable(True)  # at 0.25 s, in the middle of the next block
+    _read(card, 4)  # 0.2 s in blocks of 50 samples
+    clock.advance(0.025)
+    card.outputs.set_drive_enable(True)  # at 0.225 s, in the middle of the next block
     block = card.read_block()
     assert block is not None
     speed = block.channel("monitor")
-    assert abs(speed[:50]).max() < 0.01  # before the write, at rest
-    # From 0.25 s on, ramping at 150 rpm/s: 0.01 V/rpm × 150 rpm/s × 0.049 s at the block end.
-    assert speed[-1] == pytest.approx(0.01 * 150 * 0.049, abs=0.01)
+    assert abs(speed[:25]).max() < 0.01  # before the write, at rest
+    # From 0.225 s on, ramping at 150 rpm/s: 0.01 V/rpm × 150 rpm/s × 0.024 s at the block end.
+    assert speed[-1] == pytest.approx(0.01 * 150 * 0.024, abs=0.005)
     card.stop()
 
 

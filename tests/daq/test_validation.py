@@ -185,12 +185,19 @@ def test_a_rate_below_the_device_minimum() -> None:
 
 def test_configuration_properties() -> None:
     config = rig_config(2000.0, speed=SpeedInput(kind="monitor", name="monitor"))
-    assert config.samples_per_block == default_block_size(2000.0) == 200
+    assert config.samples_per_block == default_block_size(2000.0) == 100  # 1/20 s
     assert config.channel_names == (*(c.name for c in RIG_CHANNELS), "monitor")
     assert config.analog_channels[-1] == AnalogInputChannel("monitor", "ai7", "differential", 10.0)
     assert not config.has_tach
     assert rig_config().has_tach and rig_config().analog_channels == RIG_CHANNELS
     assert rig_config(block_size=123).samples_per_block == 123
+
+
+def test_the_default_block_is_a_twentieth_of_a_second_and_at_most_10_000_samples() -> None:
+    assert default_block_size(10_000.0) == 500
+    assert default_block_size(142_857.0) == 7143  # the USB-6251's aggregate over 7 channels
+    assert default_block_size(1_000_000.0) == 10_000
+    assert default_block_size(10.0) == 1
 
 
 @settings(derandomize=True, database=None)

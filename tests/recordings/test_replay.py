@@ -129,7 +129,7 @@ def test_replay_of_an_open_recording_leaves_it_open(path: Path) -> None:
     with Recording.open(path) as rec:
         source = ReplaySource(rec, speed=None)
         source.start()
-        assert len(_all(source)) == 10  # default block: a tenth of a second
+        assert len(_all(source)) == 20  # default block: a twentieth of a second
         source.stop()
         assert rec.n_samples == 1000  # still open
         assert source.recording is rec and source.duration_s == 1.0
