@@ -73,6 +73,10 @@ def new_plot(
     # axis, which re-lays out (and repaints) every plot of the window; it also lines up the
     # stacked plots' time axes.
     plot.getAxis("left").setWidth(58)
+    for side in ("left", "bottom"):
+        # The labels carry their unit in their text, so pyqtgraph's SI prefix never shows;
+        # left on, it sets the label's text again on every range change.
+        plot.getAxis(side).enableAutoSIPrefix(False)
     plot.setLabel("left", left)
     plot.setLabel("bottom", bottom)
     plot.showGrid(x=True, y=True, alpha=0.25)

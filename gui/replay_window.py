@@ -4,9 +4,10 @@ resolution, and playback through the session's pipeline with the model re-run be
 Opening draws the whole file's min/max overview on the timeline first (the recorder's stored
 levels: a 1-hour file opens at once), with events as lines and gaps as red bands; the chosen
 window (drag or resize it on the timeline, or zoom the plots below) is read at full resolution
-on the reader's thread and drawn on linked time axes, with one cursor whose readout gives every
-trace at its time. Play replays from the window's start at ×1 or ×N through ``open_replay`` (the
-same pipeline as `hwm replay`): the plots then follow the session's display ring.
+on the reader's thread and drawn a plot at a time, every plot's time axis on the window, with
+one cursor whose readout gives every trace at its time. Play replays from the window's start at
+×1 or ×N through ``open_replay`` (the same pipeline as `hwm replay`): the plots then follow the
+session's display ring.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from PySide6.QtGui import QAction, QCloseEvent
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
+    QGraphicsItem,
     QHBoxLayout,
     QLabel,
     QMainWindow,
@@ -124,7 +126,7 @@ class ReplayWindow(QMainWindow):
         self.readout.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
         # Room for the two lines every channel's readout takes from the start: a readout that
         # grows when the first window arrives would resize, and repaint, every plot above it.
-        self.readout.setMinimumHeight(2 * self.readout.fontMetrics().lineSpacing() + 4)
+        self.readout.setMinimumHeight(2 * self.readout.fontMetrics().lineSpacing())
 
         controls = QHBoxLayout()
         self.play_button = QPushButton("Play from the window's start")
@@ -184,13 +186,10 @@ class ReplayWindow(QMainWindow):
             last = r == len(rows) - 1
             plot = new_plot(d, r, 0, title, unit, "time (s)" if last else "", sim, names=colours)
             if not last:
-                # One time scale under the linked plots: the others keep their grid lines but
+                # One time scale under the stacked plots: the others keep their grid lines but
                 # no tick labels, whose text is most of what re-ranging costs on every window.
                 plot.getAxis("bottom").setStyle(showValues=False)
             plot.setMouseEnabled(x=True, y=False)
-            # Seconds whatever the window's length: the automatic prefix (ks) would also set
-            # the axis label's text again on every window.
-            plot.getAxis("bottom").enableAutoSIPrefix(False)
             # The time axes follow one another through the window (the region), not pyqtgraph's
             # links: a link moves every plot at once, which repaints them all in one go.
             plot.sigXRangeChanged.connect(self._zoomed)
@@ -265,6 +264,7 @@ class ReplayWindow(QMainWindow):
         # of empty plots now would only delay it.
         self.detail.setUpdatesEnabled(False)
         self._build_details(summary)
+        self.detail.ci.layout.activate()
         self.region.blockSignals(True)
         self.region.setBounds((0.0, summary.duration_s))
         self.region.setRegion((0.0, min(DEFAULT_WINDOW_S, summary.duration_s)))
@@ -293,7 +293,10 @@ class ReplayWindow(QMainWindow):
             values = np.empty(2 * t.size)
             values[0::2] = summary.overview_min[i]
             values[1::2] = summary.overview_max[i]
-            item = pg.PlotDataItem(line_t, values, pen=pen(kind), connect="finite")
+            item = pg.PlotCurveItem(line_t, values, pen=pen(kind), connect="finite")
+            # Kept as a picture: the overview never changes, and the window's region is dragged
+            # over it on every scrub step (redrawing the curves costs more than the region).
+            item.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
             plot.addItem(item)
             self._timeline_items.append(item)
             low.append(np.nanmin(summary.overview_min[i]) if t.size else 0.0)
@@ -368,7 +371,9 @@ class ReplayWindow(QMainWindow):
             # The first window of a file: every plot at once, there is nothing to scrub yet.
             for k in range(len(self.detail_plots)):
                 self._draw_plot(k, data)
-            self.detail.setUpdatesEnabled(True)
+            # Painted once the scene has taken in what changed (its own queued work, which
+            # would ask for a second paint after a first one now).
+            QTimer.singleShot(0, self._show_details)
             self._note_first_frame()
         elif not self._stepper.isActive():
             self._draw_step()
@@ -425,6 +430,10 @@ class ReplayWindow(QMainWindow):
     def _note_first_frame(self) -> None:
         if self.first_frame_s is None:
             self.first_frame_s = time.perf_counter() - self._opened_at
+
+    @Slot()
+    def _show_details(self) -> None:
+        self.detail.setUpdatesEnabled(True)
 
     @Slot(str)
     def _failed(self, message: str) -> None:
