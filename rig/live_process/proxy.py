@@ -310,6 +310,9 @@ class LiveProcess:
         try:
             self._link_loop()
         except BaseException as error:  # whatever happens here, the run ends with a reason
+            # Unwatched, the run must not go on: SIGTERM stops it as the operator would.
+            self._process.terminate()
+            self._end_process()
             self._gone(f"the window lost its link to the run's process ({error!r})")
         finally:
             if not self._done.is_set():

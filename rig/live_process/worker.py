@@ -37,6 +37,7 @@ from rig.session import ControlRefused, Session
 POLL_S = 0.02  # the longest a request waits to be read
 GO_WAIT_S = 60.0  # from "built" to the window's "go" (it creates the ring meanwhile)
 HANDOVER_S = 60.0  # after the run's end, how long the result waits for the window to take it
+HANDOVER_TERMINATED_S = 2.0  # the same after a SIGTERM: whoever sent it wants this process gone
 WINDOW_GONE = "stopped because the window's process ended"
 TERMINATED = "stopped by a termination signal (SIGTERM)"
 
@@ -168,7 +169,8 @@ class Worker:
                 session.abandon(stuck)
             if session.wait(0):
                 ended_at = ended_at if ended_at is not None else time.monotonic()
-                if time.monotonic() - ended_at > HANDOVER_S:
+                handover = HANDOVER_TERMINATED_S if self.terminated else HANDOVER_S
+                if time.monotonic() - ended_at > handover:
                     return  # the window never came for its result; the recording is closed
 
     @staticmethod

@@ -186,6 +186,24 @@ def test_a_run_process_that_fails_ends_its_run_safely_first(tmp_path: Path) -> N
     _all_gone(run)
 
 
+def test_a_window_that_loses_its_link_ends_the_run_cleanly_and_says_why(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = LiveProcess.start(LiveRequest(rpm=300.0, fast=True, calibration_dir=str(tmp_path)))
+    _until(lambda: run.snapshot().samples_acquired > 0)
+
+    def broken(update: object) -> None:
+        raise RuntimeError("a reply it cannot take")
+
+    monkeypatch.setattr(run, "_take", broken)
+    assert run.wait(60)
+    result = run.result
+    assert result is not None and result.error is not None
+    assert result.error.startswith("the window lost its link to the run's process (RuntimeError")
+    assert run._process.exitcode == 0  # stopped by its SIGTERM handler, not killed
+    _all_gone(run)
+
+
 def test_a_run_process_that_stops_answering_is_ended_and_reported(tmp_path: Path) -> None:
     run = LiveProcess.start(
         LiveRequest(rpm=300.0, fast=True, calibration_dir=str(tmp_path)), silence_s=1.0
