@@ -135,7 +135,8 @@ class LiveProcess:
         self.max_rpm = layout.max_rpm
         self.display = ring
         self.result: RunResult | None = None
-        self.figure_latencies_s: collections.deque[float] = collections.deque(maxlen=1000)
+        # The newest figure's latency only (the run's process keeps the whole history).
+        self.figure_latencies_s: collections.deque[float] = collections.deque(maxlen=1)
         self._process = process
         self._connection = connection
         self._make_safe = make_safe

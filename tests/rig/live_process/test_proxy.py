@@ -74,7 +74,7 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     assert len(run.revolutions()) == result.revolutions > 20
     orbit = run.orbit()
     assert orbit is not None and orbit[0].shape == (2, 64)
-    assert run.figure_latencies_s
+    assert len(run.figure_latencies_s) == 1 and 0 < run.figure_latencies_s[-1] < 10.0
     with Recording.open(out) as rec:
         assert rec.n_samples == 60_000
         assert [e.message for e in rec.events] == [e.message for e in run.events]
