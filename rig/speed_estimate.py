@@ -205,13 +205,20 @@ class OrbitSpeed:
         self._history_p.append(np.asarray(fallback[::step], dtype=np.float64))
         cx, cy = self._centre(t_end, x, y)
         self.centre_m = (cx, cy)
-        dx = x - cx
-        dy = y - cy
-        radius = float(np.sqrt(np.mean(dx * dx + dy * dy)))
+        # RMS radius about the centre over every sample, without a per-sample temporary:
+        # mean((x − cx)²) = mean(x²) − 2·cx·mean(x) + cx²
+        mean_x, mean_y = float(np.mean(x)), float(np.mean(y))
+        square = (float(np.dot(x, x)) + float(np.dot(y, y))) / max(n, 1)
+        square += -2.0 * (cx * mean_x + cy * mean_y) + cx * cx + cy * cy
+        radius = math.sqrt(max(square, 0.0))
         self.radius_m = radius
         if prior:
-            angle = np.arctan2(dy, dx)
+            # Only the kept samples' angles (~1 kHz) go into the history, so only theirs are
+            # computed: the same values as every sample's angle taken every ``step``.
+            angle = np.arctan2(y[::step] - cy, x[::step] - cx)
         else:
+            dx = x - cx
+            dy = y - cy
             # Without a prior the orbit is all there is, also while the tub is held by its
             # dampers and its orbit is a few tens of µm: the angle of the mean position over
             # each kept sample's ~1 ms, then over the last ``smooth_s`` (10 ms: a uniform delay,
@@ -228,7 +235,7 @@ class OrbitSpeed:
         else:
             angle = np.unwrap(angle)
         self._last_angle = float(angle[-1])
-        self._history_a.append(angle[::step].copy() if prior else angle)
+        self._history_a.append(angle)
         # Without a prior a small orbit is trusted when its angle turns steadily (below).
         self._history_valid.append((t_end, radius >= self.min_orbit_m or not prior))
 
