@@ -285,8 +285,22 @@ def _run_order(rows: np.ndarray, rate: float, block: int) -> tuple[np.ndarray, l
         ((0.0, 0.0), (2.0, 90.0), (5.0, 90.0), (8.0, 600.0), (12.0, 600.0)),
         ((0.0, 0.0), (1.0, 150.0), (6.0, 150.0), (7.0, 300.0), (12.0, 300.0)),
         ((0.0, 0.0), (4.0, 600.0), (6.0, 600.0), (9.0, 150.0), (16.0, 150.0)),
+        (
+            (0.0, 0.0),
+            (3.0, 400.0),
+            (6.0, 400.0),
+            (8.0, 0.0),
+            (10.0, 0.0),
+            (13.0, 500.0),
+            (18.0, 500.0),
+        ),
     ],
-    ids=["spin-up-from-a-held-tub", "holds-at-low-speed", "spin-down-through-resonance"],
+    ids=[
+        "spin-up-from-a-held-tub",
+        "holds-at-low-speed",
+        "spin-down-through-resonance",
+        "stopped-and-started-again",
+    ],
 )
 def test_the_order_estimate_counts_the_drum_s_turns(
     profile: tuple[tuple[float, float], ...],
