@@ -70,6 +70,7 @@ class ReplayWindow(QMainWindow):
         self.plan: ReplayPlan | None = None
         self._player: BackgroundCall | None = None
         self._stoppers: list[BackgroundCall] = []
+        self._exports: list[BackgroundCall] = []
         self._awaiting = 0
         self._drawn: list[int] = []
         self._last_drawn = -1
@@ -589,25 +590,14 @@ class ReplayWindow(QMainWindow):
     def export_csv(self, path: str) -> int:
         """The window's full-resolution measured and model traces in engineering units; the
         number of rows written (0: the window is too long to have been read whole)."""
-        data = self.window_data
-        summary = self.summary
+        data, units = self._exportable()
+        return 0 if data is None else write_window_csv(path, data, units)
+
+    def _exportable(self) -> tuple[WindowData | None, dict[str, str]]:
+        data, summary = self.window_data, self.summary
         if data is None or summary is None or data.raw_times is None:
-            return 0
-        units = dict(zip(summary.channel_names, summary.units, strict=True))
-        names = list(data.raw)
-        header = ["time_s"] + [
-            f"{n} ({units.get(n, units.get(n.removeprefix('model_'), ''))})"
-            if n in units or n.removeprefix("model_") in units
-            else n
-            for n in names
-        ]
-        with open(path, "w", newline="", encoding="utf-8") as stream:
-            writer = csv.writer(stream)
-            writer.writerow(header)
-            columns = np.column_stack([data.raw_times, *(data.raw[n] for n in names)])
-            for row in columns:
-                writer.writerow([f"{v:.9g}" for v in row])
-        return int(data.raw_times.size)
+            return None, {}
+        return data, dict(zip(summary.channel_names, summary.units, strict=True))
 
     def _save_dialog(self, title: str, pattern: str) -> str:
         name, _ = QFileDialog.getSaveFileName(self, title, "", pattern)
@@ -628,10 +618,30 @@ class ReplayWindow(QMainWindow):
     @Slot()
     def export_csv_dialog(self) -> None:
         name = self._save_dialog("Export the window", "CSV (*.csv)")
-        if name:
-            rows = self.export_csv(name)
-            if rows == 0:
-                self.message.setText("the window is too long to export whole: zoom in first")
+        if not name:
+            return
+        data, units = self._exportable()
+        if data is None:
+            self.message.setText("the window is too long to export whole: zoom in first")
+            return
+        # On a thread of its own: 30 s of every trace is 5 million numbers to format, seconds of
+        # work the window must not freeze for. The window's samples never change once read.
+        export = BackgroundCall("export", lambda: (write_window_csv(name, data, units), name), self)
+        export.done.connect(self._exported)
+        export.failed.connect(self._export_failed)
+        self._exports = [e for e in self._exports if e.running] + [export]
+        self.message.setText(f"exporting {data.end_s - data.start_s:.2f} s to {name} …")
+        export.start()
+
+    @Slot(object)
+    def _exported(self, result: object) -> None:
+        assert isinstance(result, tuple)
+        rows, name = result
+        self.message.setText(f"wrote {rows} rows to {name}")
+
+    @Slot(str)
+    def _export_failed(self, message: str) -> None:
+        self.message.setText(f"cannot export: {message}")
 
     # -- closing ---------------------------------------------------------------------------------
 
@@ -645,11 +655,36 @@ class ReplayWindow(QMainWindow):
                 self.stop_playing()
         for stopper in self._stoppers:
             stopper.join(15.0)
+        for export in self._exports:  # a file half written is worse than a moment's wait
+            export.join(120.0)
         self.reader.close()
 
     def closeEvent(self, event: QCloseEvent) -> None:
         self.shutdown()
         super().closeEvent(event)
+
+
+def write_window_csv(path: str, data: WindowData, units: dict[str, str]) -> int:
+    """A window read whole as CSV: time, then every channel and recorded model trace, in
+    engineering units named in the header; the number of rows written."""
+    times = data.raw_times
+    if times is None:
+        return 0
+    names = list(data.raw)
+    header = ["time_s"] + [
+        f"{n} ({units.get(n, units.get(n.removeprefix('model_'), ''))})"
+        if n in units or n.removeprefix("model_") in units
+        else n
+        for n in names
+    ]
+    row = ",".join(["%.9g"] * (1 + len(names))) + "\n"
+    with open(path, "w", newline="", encoding="utf-8") as stream:
+        csv.writer(stream).writerow(header)
+        for start in range(0, times.size, 10_000):
+            part = slice(start, start + 10_000)
+            columns = np.column_stack([times[part], *(data.raw[n][part] for n in names)])
+            stream.write("".join(row % tuple(values) for values in columns.tolist()))
+    return int(times.size)
 
 
 def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:

@@ -16,6 +16,7 @@ import pytest
 from PySide6.QtCore import Qt
 from pytestqt.qtbot import QtBot
 
+import gui.replay_window as replay_window
 from gui.replay_window import ReplayWindow
 from recordings import Recording
 from tests.recordings import support
@@ -283,3 +284,38 @@ def test_the_window_never_calls_h5py_on_its_own_thread(
     assert calls, "the watch sees h5py's calls"
     on_gui_thread = sorted({name for name, on_main in calls if on_main})
     assert on_gui_thread == []
+
+
+def test_the_csv_export_from_the_menu_runs_beside_the_window(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    open_window: Callable[[Path], ReplayWindow],
+) -> None:
+    window = open_window(recording)
+    window.region.setRegion((1.0, 1.5))
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
+    target = tmp_path / "menu.csv"
+    monkeypatch.setattr(
+        replay_window.QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), "")
+    )
+    writers: list[bool] = []
+    write = replay_window.write_window_csv
+
+    def spy(*args: Any) -> int:
+        writers.append(threading.current_thread() is threading.main_thread())
+        return write(*args)
+
+    monkeypatch.setattr(replay_window, "write_window_csv", spy)
+    window.export_csv_dialog()
+    qtbot.waitUntil(lambda: "wrote" in window.message.text(), timeout=30_000)
+    assert writers == [False]  # written off the GUI thread
+    with Recording.open(recording) as rec:
+        first, stop = rec.index_range(1.0, 1.5)
+        truth = rec.to_engineering(rec.read_indices(first, stop))
+    assert window.message.text() == f"wrote {stop - first} rows to {target}"
+    with open(target, encoding="utf-8") as stream:
+        table = list(csv.reader(stream))
+    values = np.array(table[1:], dtype=np.float64)
+    np.testing.assert_allclose(values[:, table[0].index("lvdt_y (mm)")], truth[1], atol=1e-6)
