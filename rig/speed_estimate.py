@@ -18,10 +18,14 @@ followed along the drive's ramp (``daq.drive.DriveFollower``, the *prior*). The 
 the level and the prior the shape: the estimate at the block's end is the orbit's mean speed plus
 the prior's rise from its mean over the window to its end, so a ramp is followed without lag; an
 estimate further than ``tolerance`` from the prior is rejected and the prior used, and the
-difference between estimate and prior, which a real drive changes slowly, follows its new value
-by ``offset_gain`` (0.3) per block, so one turn gained or missed moves the speed little. In
-steady spin the prior is flat, so the estimate converges to the orbit's own (within ~10 blocks),
-exact on a periodic orbit.
+difference between estimate and prior, which a real drive changes slowly (a belt's slip, a
+setpoint scale a little off), follows its new value with a time constant of
+``offset_time_constant_s`` (1.5 s). The orbit's own speed over three turns is not steady even
+when the drum is: the free vibration the ramp excited beats with the forced orbit for seconds
+after it (±2 % turn to turn at 300 rpm on the simulated rig), and a speed that followed it
+within a few blocks split one hold into two; over 1.5 s the beat averages out (±0.3 %), and one
+turn gained or missed moves the speed little. In steady spin the prior is flat, so the estimate
+converges to the orbit's own mean, exact on a periodic orbit.
 
 Without a prior (a TDMS file has no setpoint trace) the measurement is all there is.
 ``OrbitSpeed`` without a prior takes the angle of the position averaged over ~10 ms (so the held
@@ -103,8 +107,8 @@ class OrbitSpeed:
     """ω from the angle of the orbit (x, y in metres), with the commanded ω as the fallback.
 
     ``tolerance`` (a fraction; ``ramp_tolerance`` while the prior ramps) and ``floor_rad_s``:
-    how far an estimate may be from the prior before it is rejected; ``offset_gain``: the part
-    of the change in (estimate − prior) taken per block (see the module doc)."""
+    how far an estimate may be from the prior before it is rejected; ``offset_time_constant_s``:
+    how fast (estimate − prior) follows a new value (see the module doc)."""
 
     def __init__(
         self,
@@ -118,12 +122,12 @@ class OrbitSpeed:
         tolerance: float = 0.15,
         ramp_tolerance: float = 0.05,
         floor_rad_s: float = 10.0 / RPM_PER_RAD_S,
-        offset_gain: float = 0.3,
+        offset_time_constant_s: float = 1.5,
     ) -> None:
         self.rate = float(sample_rate_hz)
         self.tolerance = tolerance
         self.ramp_tolerance = ramp_tolerance
-        self.offset_gain = offset_gain
+        self.offset_time_constant_s = offset_time_constant_s
         self.floor_rad_s = floor_rad_s
         self.rejected = 0  # blocks whose orbit estimate was too far from the prior
         # Estimates far from a flat prior, (time, ω): if they agree among themselves for
@@ -294,6 +298,7 @@ class OrbitSpeed:
                 # Noise, whose angle turns at random, strays far from any parabola.
                 steady = slope > 0 and rms < 1.0
         prior_end = float(fallback[-1]) if fallback.size else 0.0
+        jump = False
         if steady:
             # The value: the time the orbit took for its last whole turns, from the same point
             # of the orbit to the same point. A straight-line fit over the window would be
@@ -335,7 +340,9 @@ class OrbitSpeed:
                     self.disagreement = None
                 elif not ramping and self._persistent(t_end, slope):
                     # A drum that turns steadily at another speed than the drive was asked for
-                    # (a drive whose setpoint scale is off, a slipping belt): believe the orbit.
+                    # (a drive whose setpoint scale is off, a slipping belt): believe the orbit,
+                    # at once when it is first found (it has persisted: it is no beat).
+                    jump = self.disagreement is None
                     self.disagreement = (slope * RPM_PER_RAD_S, prior_end * RPM_PER_RAD_S)
                 else:
                     steady = False
@@ -346,8 +353,11 @@ class OrbitSpeed:
             offset = slope - prior_end if prior else 0.0
             if prior:
                 # The drive's departure from its prior changes slowly; what changes from one
-                # block to the next is the free vibration's doing: follow it a part at a time.
-                offset = self._offset_end + self.offset_gain * (offset - self._offset_end)
+                # block to the next is the free vibration's doing: follow it a part at a time,
+                # a first-order filter stepped by the block's own length (the same filter
+                # whatever the block size).
+                gain = 1.0 if jump else -math.expm1(-n / self.rate / self.offset_time_constant_s)
+                offset = self._offset_end + gain * (offset - self._offset_end)
                 slope = prior_end + offset
                 # The prior's shape across the block, offset by the estimate's difference from
                 # it (interpolated from the last block's, so ω has no step).

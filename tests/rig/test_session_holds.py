@@ -11,7 +11,10 @@ import pytest
 
 from rig.cli import main
 from rig.comparison import RevolutionFigures, find_holds, run_up
+from rig.profiles import ramp_hold
 from sim import simulate
+
+from .session_helpers import config_with, sim_session
 
 STEPS = "time_s,rpm\n0,0\n2,300\n8,300\n9.5,500\n15.5,500\n17,0\n"
 
@@ -76,6 +79,23 @@ def test_an_outlier_revolution_does_not_split_a_hold() -> None:
     speeds = [300.0] * 15 + [294.0] + [300.0] * 15  # one revolution 2 % slow
     holds = find_holds(_run_of(speeds), 2.0)
     assert len(holds) == 1 and holds[0].revolutions == 31
+
+
+@pytest.mark.parametrize(("rpm", "seed"), [(300.0, 0), (300.0, 4), (450.0, 2)])
+def test_one_held_speed_is_one_hold_and_its_revolutions_are_steady(rpm: float, seed: int) -> None:
+    """The free vibration the ramp excites beats with the forced orbit for seconds after it: a
+    speed that followed the orbit turn by turn wandered ±2 % and split a 300 rpm hold in two."""
+    session, _, _ = sim_session(
+        config_with(), 12.0, None, profile=ramp_hold(rpm, hold_s=7), seed=seed
+    )
+    session.run()
+    (hold,) = session.holds()
+    assert hold.speed_rpm == pytest.approx(rpm, rel=0.005)
+    # within the hold, away from the ramps' ends (a hold's last turn may straddle the ramp down)
+    held = [r for r in session.revolutions() if hold.start_time_s + 0.5 <= r.end_time_s]
+    held = [r for r in held if r.end_time_s <= hold.end_time_s - 0.3]
+    assert len(held) >= 15
+    assert max(abs(r.speed_rpm - rpm) for r in held) < 0.01 * rpm
 
 
 def test_a_ramp_a_crawl_and_a_short_hold_are_no_holds() -> None:

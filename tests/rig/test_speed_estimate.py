@@ -128,10 +128,10 @@ def test_an_orbit_far_from_the_drives_speed_is_rejected_unless_it_persists() -> 
     assert later[-1] == "orbit" and speed.disagreement is not None
     assert speed.disagreement == pytest.approx((600.0, 400.0))
     # 1.7 % off the drive's speed in steady spin: within tolerance, measured exactly once
-    # converged
-    feed(range(30, 90), 590.0)
+    # converged (the offset from the prior follows with a 1.5 s time constant)
+    feed(range(30, 360), 590.0)
     assert speed.disagreement is None
-    t = (90_000 + np.arange(1000)) / rate
+    t = (360_000 + np.arange(1000)) / rate
     result = speed.update(
         t,
         4e-3 * np.cos(w * t),
