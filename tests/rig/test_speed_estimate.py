@@ -194,11 +194,12 @@ def test_orbit_speed_times_whole_turns(rpm: float) -> None:
 def test_with_a_prior_the_orbit_s_kept_samples_time_whole_turns(rate: float) -> None:
     """The angle taken at the ~1 kHz samples only: an elliptic orbit with a second harmonic at
     1200 rpm (the angle advances unevenly, 7° between kept samples) in blocks of 50 ms, the
-    prior 3 % off: the estimate converges to the orbit's own speed within 0.05 %."""
+    prior 3 % off: the estimate converges to the orbit's own speed within 0.05 % (its
+    departure from the prior followed with a 1.5 s time constant: 8 s)."""
     w = 1200.0 / RPM_PER_RAD_S
     n = round(rate / 20)
     estimator = OrbitSpeed(rate)
-    for b in range(60):
+    for b in range(160):
         t = (b * n + np.arange(n)) / rate
         x = 4.5e-3 * np.cos(w * t + 3) + 3e-4 * np.cos(2 * w * t) + 1e-3
         y = 5.4e-3 * np.sin(w * t + 2.7) - 2e-3
