@@ -213,9 +213,13 @@ def _open_once(path: Path) -> tuple[h5py.File, bool, int | None]:
         text = str(error)
         # h5py says how long the file should be only in its message text.
         stored = re.search(r"stored_eof = (\d+)", text)
-        if "truncated file" in text and stored:
+        block = read_superblock(head)
+        if "truncated file" in text and stored and not (block and block.open_for_writing):
             return open_cut(path, int(stored.group(1))), False, int(stored.group(1))
-        if "already open for write" not in text:
+        # Marked open for writing and shorter than its header says: a live writer caught
+        # between extending the file's end and writing what lies there (each flush), or one
+        # killed as its disk filled; SWMR read mode below takes both.
+        if "already open for write" not in text and not (block and block.open_for_writing):
             needed, eof = superblock_eof(head)
             if size < needed or (eof is not None and size < eof):
                 promised = (

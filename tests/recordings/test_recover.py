@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from recordings import Recording
+from recordings.errors import TruncatedRecordingError
 from rig.cli import main
 
 CHILD = Path(__file__).with_name("writer_child.py")
@@ -175,6 +176,33 @@ def test_a_file_still_being_written_is_not_recovered(
         assert "is being written (process" in err and err.count("\n") == 1
     assert main(["info", str(running)]) == 0
     assert "being written (process" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("short_by", [200, 24600])
+def test_a_file_caught_mid_flush_is_still_a_file_being_written(
+    running: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    short_by: int,
+) -> None:
+    """Each flush extends the file's end in its header before it writes what lies there: a
+    reader that opens it in between finds it shorter than its header says. Marked open for
+    writing and held by a process, it is being written, not "truncated beyond repair"."""
+    caught = tmp_path / "caught.h5"
+    data = running.read_bytes()
+    caught.write_bytes(data[: len(data) - short_by])  # the header still marks it open
+    monkeypatch.setattr("recordings.recover.writers_of", lambda path: [4242])
+
+    def cut_beyond_repair(path: Path, stored_eof: int) -> None:
+        # What a closed file cut short gets; here the zeros past the end would fall on the
+        # metadata the flush had not yet written (as they did on a loaded machine).
+        raise TruncatedRecordingError(f"{path} is truncated beyond repair")
+
+    monkeypatch.setattr("recordings.damaged.open_cut", cut_beyond_repair)
+    assert main(["recover", str(caught)]) == 2
+    err = capsys.readouterr().err
+    assert "is being written (process 4242 has it open)" in err and err.count("\n") == 1
 
 
 def test_recover_of_what_is_not_a_recording_is_one_line(
