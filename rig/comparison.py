@@ -207,52 +207,67 @@ revolutions of the steady state (the hold at top speed)
 
 
 def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | None:
+    """The means over ``revs`` (see ``Summary``); None when there are none."""
     if not revs:
         return None
+    table = np.array([_row_of(r) for r in revs], dtype=np.float64)
+    return _summary_of_rows(table, [(f.channel, f.kind) for f in revs[0].forces], window_s)
 
-    def mean(name: str) -> float:
-        values = np.array([getattr(r, name) for r in revs], dtype=np.float64)
-        values = values[np.isfinite(values)]
-        return float(values.mean()) if values.size else math.nan
 
-    def circular_mean_deg(name: str) -> float:
-        values = np.radians([getattr(r, name) for r in revs])
-        values = values[np.isfinite(values)]
-        if not values.size:
-            return math.nan
-        return math.degrees(math.atan2(np.sin(values).mean(), np.cos(values).mean())) % 360.0
+def _summary_of(
+    revolutions: Sequence[RevolutionFigures], indices: npt.NDArray[np.intp], window_s: float
+) -> Summary | None:
+    """``summarise`` of ``revolutions[i] for i in indices``: from a ``RevolutionLog``'s rows
+    without a figures object per revolution."""
+    if not indices.size:
+        return None
+    if isinstance(revolutions, RevolutionLog):
+        return _summary_of_rows(revolutions.rows(indices), revolutions.force_names, window_s)
+    return summarise([revolutions[int(i)] for i in indices], window_s)
 
-    m = {name: mean(name) for name in _SUMMARY_FIELDS}
-    for name in (
-        "phase_lag_x_measured_deg",
-        "phase_lag_x_model_deg",
-        "phase_lag_y_measured_deg",
-        "phase_lag_y_model_deg",
-    ):
-        m[name] = circular_mean_deg(name)
-    orbit_phase = circular_mean_deg("orbit_phase_deg")
+
+def _finite_means(table: FloatArray) -> FloatArray:
+    """The mean of each column's finite values (NaN where there is none)."""
+    finite = np.isfinite(table)
+    counts = finite.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(counts > 0, np.where(finite, table, 0.0).sum(axis=0) / counts, math.nan)
+
+
+def _circular_means_deg(table: FloatArray) -> FloatArray:
+    """The circular mean of each column's finite angles (deg, [0, 360); NaN where none)."""
+    radians = np.radians(table)
+    finite = np.isfinite(radians)
+    counts = finite.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sines = np.where(finite, np.sin(radians), 0.0).sum(axis=0) / counts
+        cosines = np.where(finite, np.cos(radians), 0.0).sum(axis=0) / counts
+    return np.where(counts > 0, np.degrees(np.arctan2(sines, cosines)) % 360.0, math.nan)
+
+
+def _summary_of_rows(
+    table: FloatArray, forces: Sequence[tuple[str, str]], window_s: float
+) -> Summary:
+    """``summarise`` of revolutions given as rows in ``RevolutionLog``'s layout."""
+    m = dict(zip(_SUMMARY_FIELDS, _finite_means(table[:, _SUMMARY_COLUMNS]).tolist(), strict=True))
+    angles = _circular_means_deg(table[:, _ANGLE_COLUMNS]).tolist()
+    m.update(zip(_ANGLE_FIELDS, angles, strict=True))
+    orbit_phase = m["orbit_phase_deg"]
     m["orbit_phase_deg"] = (
         (orbit_phase + 180.0) % 360.0 - 180.0 if math.isfinite(orbit_phase) else orbit_phase
     )
-    forces = []
-    for i, first in enumerate(revs[0].forces):
-        meas = float(np.mean([r.forces[i].amplitude_measured_n for r in revs]))
-        model = float(np.mean([r.forces[i].amplitude_model_n for r in revs]))
-        forces.append(
-            ForceFigures(
-                first.channel,
-                first.kind,
-                meas,
-                model,
-                _pct(model, meas),
-                float(np.mean([r.forces[i].mean_measured_n for r in revs])),
-                float(np.mean([r.forces[i].mean_model_n for r in revs])),
-            )
+    force_means = table[:, len(_COLUMNS) :].mean(axis=0).tolist()
+    per = len(_FORCE_FIELDS)
+    figures = []
+    for i, (name, kind) in enumerate(forces):
+        meas, model, _, mean_meas, mean_model = force_means[i * per : (i + 1) * per]
+        figures.append(
+            ForceFigures(name, kind, meas, model, _pct(model, meas), mean_meas, mean_model)
         )
-    start = revs[0].end_time_s - revs[0].duration_s
-    end = revs[-1].end_time_s
+    start = float(table[0, _COLUMNS["end_time_s"]] - table[0, _COLUMNS["duration_s"]])
+    end = float(table[-1, _COLUMNS["end_time_s"]])
     return Summary(
-        revolutions=len(revs),
+        revolutions=table.shape[0],
         start_time_s=start,
         end_time_s=end,
         steady=end - start >= 0.95 * window_s,
@@ -272,7 +287,7 @@ def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | N
         energy_per_rev_measured_j=m["energy_per_rev_measured_j"],
         energy_per_rev_model_j=m["energy_per_rev_model_j"],
         energy_error_pct=_pct(m["energy_per_rev_model_j"], m["energy_per_rev_measured_j"]),
-        forces=tuple(forces),
+        forces=tuple(figures),
     )
 
 
@@ -342,22 +357,60 @@ class RunUpPoint:
         return asdict(self)
 
 
-def steady_stretches(revolutions: Sequence[RevolutionFigures]) -> list[list[RevolutionFigures]]:
-    """Consecutive revolutions at a steady speed (within the tolerance of their median)."""
-    out: list[list[RevolutionFigures]] = []
-    current: list[RevolutionFigures] = []
-    for r in revolutions:
-        if current:
-            reference = float(np.median([c.speed_rpm for c in current[-20:]]))
-            contiguous = r.start_index == current[-1].end_index
-            if contiguous and abs(r.speed_rpm - reference) <= STEADY_SPEED_TOLERANCE * reference:
-                current.append(r)
-                continue
-            out.append(current)
-        current = [r]
-    if current:
-        out.append(current)
+def revolution_column(revolutions: Sequence[RevolutionFigures], name: str) -> FloatArray:
+    """One field of every revolution (``RevolutionLog.column``'s names), as an array: from a
+    ``RevolutionLog`` without making a figures object per revolution."""
+    if isinstance(revolutions, RevolutionLog):
+        return revolutions.column(name)
+    return np.array([getattr(r, name) for r in revolutions], dtype=np.float64)
+
+
+class _Columns:
+    """The numbers of a run's revolutions that holds and stretches are found by, as arrays
+    (taken from a ``RevolutionLog`` without making a figures object per revolution)."""
+
+    def __init__(self, revolutions: Sequence[RevolutionFigures]) -> None:
+        def get(name: str) -> FloatArray:
+            return revolution_column(revolutions, name)
+
+        self.get = get
+        self.speed = get("speed_rpm")
+        self.start_index = get("start_index")
+        self.end_index = get("end_index")
+        self.start_time = get("end_time_s") - get("duration_s")
+        self.end_time = get("end_time_s")
+
+
+def _median(values: Sequence[float]) -> float:
+    """``np.median`` of a few numbers (the same value), without numpy's overhead per call."""
+    ordered = sorted(values)
+    half = len(ordered) // 2
+    return ordered[half] if len(ordered) % 2 else (ordered[half - 1] + ordered[half]) / 2
+
+
+def _steady_bounds(columns: _Columns) -> list[tuple[int, int]]:
+    """``steady_stretches`` as [first, stop) index ranges."""
+    speed = columns.speed.tolist()
+    starts = columns.start_index.tolist()
+    ends = columns.end_index.tolist()
+    out: list[tuple[int, int]] = []
+    first = 0
+    for i in range(1, len(speed)):
+        reference = _median(speed[max(first, i - 20) : i])
+        contiguous = starts[i] == ends[i - 1]
+        if contiguous and abs(speed[i] - reference) <= STEADY_SPEED_TOLERANCE * reference:
+            continue
+        out.append((first, i))
+        first = i
+    if speed:
+        out.append((first, len(speed)))
     return out
+
+
+def steady_stretches(revolutions: Sequence[RevolutionFigures]) -> list[list[RevolutionFigures]]:
+    """Consecutive revolutions at a steady speed (within the tolerance of the median of the
+    stretch's last 20)."""
+    return [list(revolutions[a:b]) for a, b in _steady_bounds(_Columns(revolutions))]
 
 
 def tail_window(revs: Sequence[RevolutionFigures], window_s: float) -> list[RevolutionFigures]:
@@ -368,35 +421,39 @@ def tail_window(revs: Sequence[RevolutionFigures], window_s: float) -> list[Revo
     return [r for r in revs if r.end_time_s - r.duration_s >= end - window_s - 1e-9]
 
 
-def _merged_stretches(
-    revolutions: Sequence[RevolutionFigures],
-) -> list[list[RevolutionFigures]]:
+def _tail_window_of(columns: _Columns, a: int, b: int, window_s: float) -> npt.NDArray[np.intp]:
+    """``tail_window`` of the stretch of revolutions [a, b): their indices."""
+    keep = columns.start_time[a:b] >= columns.end_time[b - 1] - window_s - 1e-9
+    return a + np.flatnonzero(keep)
+
+
+def _merged_bounds(columns: _Columns) -> list[tuple[int, int]]:
     """Steady stretches, with stretches at the same speed joined across up to two revolutions
     that strayed (a revolution's mean speed jitters by about a percent with the speed estimate
     and the phase lock; one that strays a little further does not end a hold)."""
-    stretches = steady_stretches(revolutions)
-    out: list[list[RevolutionFigures]] = []
-    between: list[RevolutionFigures] = []
-    for stretch in stretches:
-        if out and len(stretch) <= 2 and len(between) + len(stretch) <= 2:
-            between.extend(stretch)
+    speed = columns.speed.tolist()
+    out: list[list[int]] = []
+    between: list[int] = []  # the revolutions that strayed, since the last stretch
+    for a, b in _steady_bounds(columns):
+        if out and b - a <= 2 and len(between) + b - a <= 2:
+            between.extend(range(a, b))
             continue
         if out:
-            reference = float(np.median([r.speed_rpm for r in out[-1][-20:]]))
-            here = float(np.median([r.speed_rpm for r in stretch[:20]]))
+            last_a, last_b = out[-1]
+            reference = _median(speed[max(last_a, last_b - 20) : last_b])
+            here = _median(speed[a : min(b, a + 20)])
             near = all(
-                abs(r.speed_rpm - reference) <= 3 * STEADY_SPEED_TOLERANCE * reference
-                for r in between
+                abs(speed[i] - reference) <= 3 * STEADY_SPEED_TOLERANCE * reference for i in between
             )
             if near and abs(here - reference) <= STEADY_SPEED_TOLERANCE * reference:
-                out[-1].extend([*between, *stretch])
+                out[-1][1] = b  # the revolutions between and this stretch follow it
                 between = []
                 continue
-            out.extend([r] for r in between)
+            out.extend([i, i + 1] for i in between)
             between = []
-        out.append(list(stretch))
-    out.extend([r] for r in between)
-    return out
+        out.append([a, b])
+    out.extend([i, i + 1] for i in between)
+    return [(a, b) for a, b in out]
 
 
 def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
@@ -406,22 +463,25 @@ def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float)
     each compared over its last ``steady_window_s``. Works on any revolutions: a live run's, or
     a replay's (``Session.revolutions()``)."""
     out: list[Hold] = []
-    for stretch in _merged_stretches(revolutions):
-        speeds = np.array([r.speed_rpm for r in stretch])
-        median = float(np.median(speeds))
-        start = stretch[0].end_time_s - stretch[0].duration_s
-        end = stretch[-1].end_time_s
+    columns = _Columns(revolutions)
+    for a, b in _merged_bounds(columns):
+        speeds = columns.speed[a:b].tolist()
+        median = _median(speeds)
+        start = float(columns.start_time[a])
+        end = float(columns.end_time[b - 1])
         if median < HOLD_MIN_RPM or end - start < 0.95 * steady_window_s:
             continue
-        ends = (float(np.median(speeds[:5])), float(np.median(speeds[-5:])))
+        ends = (_median(speeds[:5]), _median(speeds[-5:]))
         if abs(ends[1] - ends[0]) > 2 * STEADY_SPEED_TOLERANCE * median:
             continue
-        figures = summarise(tail_window(stretch, steady_window_s), steady_window_s)
+        figures = _summary_of(
+            revolutions, _tail_window_of(columns, a, b, steady_window_s), steady_window_s
+        )
         if figures is not None:
             # The hold lasted the steady window even when the revolutions of its last window
             # cover a little less of it (one that straddles the window's start is left out).
             figures = dataclasses.replace(figures, steady=True)
-            out.append(Hold(median, start, end, len(stretch), figures))
+            out.append(Hold(median, start, end, b - a, figures))
     return out
 
 
@@ -432,37 +492,46 @@ def longest_hold(holds: Sequence[Hold]) -> Hold | None:
     return max(reversed(holds), key=lambda h: h.revolutions)
 
 
+_RUN_UP_FIELDS = (
+    "amplitude_x_measured_mm",
+    "amplitude_x_model_mm",
+    "amplitude_y_measured_mm",
+    "amplitude_y_model_mm",
+    "energy_per_rev_measured_j",
+    "energy_per_rev_model_j",
+)
+
+
 def run_up(
     revolutions: Sequence[RevolutionFigures], bin_rpm: float = RUN_UP_BIN_RPM
 ) -> list[RunUpPoint]:
     """The run-up curve: the revolutions from the start to the first at the run's top speed,
-    binned by speed (``bin_rpm`` wide, centred on multiples of it), means of each bin."""
+    binned by speed (``bin_rpm`` wide, centred on multiples of it), means of each bin (of its
+    finite values)."""
     if not revolutions:
         return []
-    speeds = np.array([r.speed_rpm for r in revolutions])
-    top = int(np.argmax(speeds))
-    rising = revolutions[: top + 1]
-    bins: dict[int, list[RevolutionFigures]] = {}
-    for r in rising:
-        bins.setdefault(round(r.speed_rpm / bin_rpm), []).append(r)
+    columns = _Columns(revolutions)
+    speeds = columns.speed[: int(np.argmax(columns.speed)) + 1]  # the rising revolutions
+    bins, which, counts = np.unique(
+        np.round(speeds / bin_rpm), return_inverse=True, return_counts=True
+    )
 
-    def mean(revs: list[RevolutionFigures], name: str) -> float:
-        values = np.array([getattr(r, name) for r in revs], dtype=np.float64)
-        values = values[np.isfinite(values)]
-        return float(values.mean()) if values.size else math.nan
+    def means(values: FloatArray) -> FloatArray:
+        finite = np.isfinite(values)
+        total = np.bincount(which, weights=np.where(finite, values, 0.0), minlength=bins.size)
+        taken = np.bincount(which, weights=finite, minlength=bins.size)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(taken > 0, total / taken, math.nan)
 
+    figures = {name: means(columns.get(name)[: speeds.size]) for name in _RUN_UP_FIELDS}
+    speed = means(speeds)
     return [
         RunUpPoint(
-            speed_rpm=mean(revs, "speed_rpm"),
-            revolutions=len(revs),
-            amplitude_x_measured_mm=mean(revs, "amplitude_x_measured_mm"),
-            amplitude_x_model_mm=mean(revs, "amplitude_x_model_mm"),
-            amplitude_y_measured_mm=mean(revs, "amplitude_y_measured_mm"),
-            amplitude_y_model_mm=mean(revs, "amplitude_y_model_mm"),
-            energy_per_rev_measured_j=mean(revs, "energy_per_rev_measured_j"),
-            energy_per_rev_model_j=mean(revs, "energy_per_rev_model_j"),
+            speed_rpm=float(speed[i]),
+            revolutions=int(counts[i]),
+            **{name: float(values[i]) for name, values in figures.items()},
         )
-        for _, revs in sorted(bins.items())
+        for i in range(bins.size)
     ]
 
 
@@ -494,9 +563,29 @@ _FORCE_FIELDS = (
     "mean_model_n",
 )
 _LOG_CHUNK = 1024
+_ANGLE_FIELDS = (
+    "phase_lag_x_measured_deg",
+    "phase_lag_x_model_deg",
+    "phase_lag_y_measured_deg",
+    "phase_lag_y_model_deg",
+    "orbit_phase_deg",
+)
+
+
+def _row_of(rev: RevolutionFigures) -> list[float]:
+    """A revolution as a row of numbers in ``RevolutionLog``'s layout."""
+    row = [float(rev.number), float(rev.start_index), float(rev.end_index)]
+    row.extend(getattr(rev, name) for name in _REVOLUTION_FIELDS)
+    for f in rev.forces:
+        row.extend(getattr(f, name) for name in _FORCE_FIELDS)
+    return row
+
+
 _COLUMNS = {
     name: i for i, name in enumerate(("number", "start_index", "end_index", *_REVOLUTION_FIELDS))
 }
+_SUMMARY_COLUMNS = [_COLUMNS[name] for name in _SUMMARY_FIELDS]
+_ANGLE_COLUMNS = [_COLUMNS[name] for name in _ANGLE_FIELDS]
 
 
 class RevolutionLog(Sequence[RevolutionFigures]):
@@ -511,12 +600,13 @@ class RevolutionLog(Sequence[RevolutionFigures]):
         self._chunks: list[FloatArray] = []
         self._count = 0
 
+    @property
+    def force_names(self) -> list[tuple[str, str]]:
+        """(name, kind) of every load cell, in the rows' order."""
+        return [(f.name, f.kind) for f in self._forces]
+
     def append(self, rev: RevolutionFigures) -> None:
-        row = [float(rev.number), float(rev.start_index), float(rev.end_index)]
-        row.extend(getattr(rev, name) for name in _REVOLUTION_FIELDS)
-        for f in rev.forces:
-            row.extend(getattr(f, name) for name in _FORCE_FIELDS)
-        self._add(np.array([row], dtype=np.float64))
+        self._add(np.array([_row_of(rev)], dtype=np.float64))
 
     def extend(self, revs: Sequence[RevolutionFigures]) -> None:
         for rev in revs:
@@ -542,13 +632,23 @@ class RevolutionLog(Sequence[RevolutionFigures]):
     def __len__(self) -> int:
         return self._count
 
-    def column(self, name: str) -> FloatArray:
-        """One field of every revolution so far, in order: ``number``, ``start_index``,
-        ``end_index`` or one of ``RevolutionFigures``' figures."""
+    def column(self, name: str, since: int = 0) -> FloatArray:
+        """One field of every revolution from ``since`` on, in order: ``number``,
+        ``start_index``, ``end_index`` or one of ``RevolutionFigures``' figures."""
         index = _COLUMNS[name]
         count = self._count
-        parts = [chunk[:, index] for chunk in self._chunks]
-        return np.concatenate(parts)[:count] if parts else np.empty(0)
+        first = since // _LOG_CHUNK
+        parts = [chunk[:, index] for chunk in self._chunks[first : -(-count // _LOG_CHUNK)]]
+        if not parts:
+            return np.empty(0)
+        return np.concatenate(parts)[since - first * _LOG_CHUNK : count - first * _LOG_CHUNK]
+
+    def rows(self, indices: npt.NDArray[np.intp]) -> FloatArray:
+        """The revolutions at ``indices`` as rows of numbers (a copy)."""
+        chunk, at = np.divmod(indices, _LOG_CHUNK)
+        if indices.size and chunk[0] == chunk[-1]:
+            return self._chunks[int(chunk[0])][at]
+        return np.array([self._chunks[c][a] for c, a in zip(chunk, at, strict=True)])
 
     def _figures(self, values: list[float]) -> RevolutionFigures:
         n = len(_REVOLUTION_FIELDS)
@@ -725,6 +825,7 @@ class Comparison:
         ).reshape(-1, 2)
         self.revolutions = RevolutionLog(self.forces)
         self._running: tuple[int, Summary | None] | None = None
+        self._holds: tuple[int, tuple[Hold, ...]] | None = None
         self._last_orbit: tuple[FloatArray, tuple[FloatArray, FloatArray]] | None = None
         self._last_orbit_rows: FloatArray | None = None
         self.skipped_revolutions = 0
@@ -953,9 +1054,6 @@ class Comparison:
 
     # -- summaries ---------------------------------------------------------------------------
 
-    def _stretches(self) -> list[list[RevolutionFigures]]:
-        return steady_stretches(self.revolutions)
-
     def running_summary(self) -> Summary | None:
         """The current steady stretch's last window (None before the first revolution); the
         same object until a revolution is added (it is asked for once per block)."""
@@ -967,23 +1065,34 @@ class Comparison:
         return summary
 
     def _running_summary(self) -> Summary | None:
-        # Walk back from the latest revolution only.
-        if not self.revolutions:
+        # Walk back from the latest revolution only: over the last few rows of the log, more
+        # when all of them belong to the window.
+        log = self.revolutions
+        count = len(log)
+        if not count:
             return None
-        revolutions = self.revolutions
-        latest = revolutions[-1]
-        reference = latest.speed_rpm
-        start = latest.end_time_s - self.steady_window_s - 1e-9
-        tail = [latest]
-        for i in range(len(revolutions) - 2, -1, -1):
-            r = revolutions[i]
-            if r.end_time_s - r.duration_s < start or r.end_index != tail[-1].start_index:
-                break
-            if abs(r.speed_rpm - reference) > STEADY_SPEED_TOLERANCE * reference:
-                break
-            tail.append(r)
-        tail.reverse()
-        return summarise(tail, self.steady_window_s)
+        look = 64
+        while True:
+            since = max(0, count - look)
+            speed = log.column("speed_rpm", since)
+            start_index = log.column("start_index", since)
+            end_index = log.column("end_index", since)
+            end_time = log.column("end_time_s", since)
+            start_time = end_time - log.column("duration_s", since)
+            reference = speed[-1]
+            start = end_time[-1] - self.steady_window_s - 1e-9
+            # Whether each earlier revolution joins the one after it in the tail.
+            joins = (
+                (start_time[:-1] >= start)
+                & (end_index[:-1] == start_index[1:])
+                & (np.abs(speed[:-1] - reference) <= STEADY_SPEED_TOLERANCE * reference)
+            )
+            breaks = np.flatnonzero(~joins)
+            if breaks.size or since == 0:
+                first = since + (int(breaks[-1]) + 1 if breaks.size else 0)
+                indices = np.arange(first, count)
+                return _summary_of(log, indices, self.steady_window_s)
+            look *= 4
 
     def final_summary(self) -> Summary | None:
         """The run's steady-state comparison: the hold with the most revolutions (its last
@@ -994,16 +1103,34 @@ class Comparison:
         hold = longest_hold(self.holds())
         if hold is not None:
             return hold.figures
-        stretches = [s for s in self._stretches() if np.median([r.speed_rpm for r in s]) >= 60.0]
+        columns = _Columns(self.revolutions)
+        durations = columns.get("duration_s")
+        stretches = [
+            (a, b)
+            for a, b in _steady_bounds(columns)
+            if _median(columns.speed[a:b].tolist()) >= HOLD_MIN_RPM
+        ]
         if not stretches:
             return None
-        durations = [sum(r.duration_s for r in s) for s in stretches]
-        best = max(range(len(stretches)), key=lambda i: (len(stretches[i]), durations[i], i))
-        return summarise(tail_window(stretches[best], self.steady_window_s), self.steady_window_s)
+        best = max(
+            range(len(stretches)),
+            key=lambda i: (
+                stretches[i][1] - stretches[i][0],
+                float(np.sum(durations[stretches[i][0] : stretches[i][1]])),
+                i,
+            ),
+        )
+        a, b = stretches[best]
+        window = self.steady_window_s
+        return _summary_of(self.revolutions, _tail_window_of(columns, a, b, window), window)
 
     def holds(self) -> list[Hold]:
-        """Every steady hold so far (``find_holds``)."""
-        return find_holds(self.revolutions, self.steady_window_s)
+        """Every steady hold so far (``find_holds``); worked out again only when a revolution
+        was added."""
+        count = len(self.revolutions)
+        if self._holds is None or self._holds[0] != count:
+            self._holds = (count, tuple(find_holds(self.revolutions, self.steady_window_s)))
+        return list(self._holds[1])
 
     def run_up(self) -> list[RunUpPoint]:
         """The run-up curve so far (``run_up``)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -113,7 +113,7 @@ class ReplayedRun:
     window: Stretch | None  # the requested window at full resolution, when short enough
     window_s: tuple[float, float]
     holds: tuple[Hold, ...]
-    revolutions: tuple[RevolutionFigures, ...]
+    revolutions: Sequence[RevolutionFigures]  # the replay's RevolutionLog
     result: RunResult
     notices: tuple[str, ...]
     # The run-up curve the recording keeps (the live run's), else the replay's.
@@ -421,7 +421,7 @@ def replay_run(
         else None,
         window_s=(start, end),
         holds=tuple(collector.holds),
-        revolutions=tuple(session.comparison.revolutions),
+        revolutions=session.comparison.revolutions,
         result=result,
         notices=plan.notices,
         run_up=recorded if recorded is not None else result.run_up,

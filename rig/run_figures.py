@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from rig.output_files import output_path
+from rig.figure_files import write_png
 from rig.plot_style import (
     SIMULATED_COLOUR,
     SIMULATED_LABEL,
@@ -429,6 +429,8 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
         return None
     t = stretch.times_s()
     spin_hz = rpm / 60.0
+    # The band shown: a few spin orders (the rest is drawn for nothing).
+    top = min(max(6.0 * spin_hz, 10.0) if spin_hz > 0 else 50.0, run.sample_rate_hz / 2)
     fig = _new_figure(11, 6.5)
     axes = fig.subplots(2, 1, sharex=True)
     for ax, channel, axis in zip(axes, (lx, ly), ("x", "y"), strict=True):
@@ -438,8 +440,9 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
             if run.has(channel.name, role):
                 values = stretch.data[run.row(channel.name, role)].astype(np.float64)
                 f, a = _amplitude_spectrum(values, run.sample_rate_hz)
-                ax.semilogy(f[1:], a[1:], **style(kind, role).matplotlib)
-                peak = max(peak, float(np.nanmax(a[1:])) if a.size > 1 else 0.0)
+                shown = slice(1, int(np.searchsorted(f, top, side="right")) + 1)  # no DC
+                ax.semilogy(f[shown], a[shown], **style(kind, role).matplotlib)
+                peak = max(peak, float(np.nanmax(a[shown])) if a.size > 1 else 0.0)
         if peak > 0:
             # Six decades under the largest peak: the model's noise-free floor is no information.
             ax.set_ylim(peak * 1e-6, peak * 3.0)
@@ -463,8 +466,7 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
         ax.set_ylabel(f"amplitude {axis} ({channel.units})")
         _legend_pair(ax, kind, axis)
         ax.grid(alpha=0.3)
-    top = max(6.0 * spin_hz, 10.0) if spin_hz > 0 else 50.0
-    axes[-1].set_xlim(0, min(top, run.sample_rate_hz / 2))
+    axes[-1].set_xlim(0, top)
     axes[-1].set_xlabel("frequency (Hz)")
     resolution = run.sample_rate_hz / stretch.n_samples
     _title(
@@ -500,10 +502,7 @@ def write_figures(
         if fig is None:
             notes.append(why_not)
             continue
-        path = out_dir / f"{stem}-{name}.png"
-        with output_path(path, reads=reads, force=True) as part:
-            fig.savefig(part, format="png")
-        written.append(path)
+        written.append(write_png(fig, out_dir / f"{stem}-{name}.png", reads=reads))
     return written, notes
 
 

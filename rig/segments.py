@@ -35,39 +35,62 @@ def centred(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArr
     return values - np.repeat(means(values, starts, lengths), lengths, axis=-1)
 
 
-def _refined_maxima(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArray:
-    """(rows, segments): each row's largest value over each segment, refined by a parabola
-    through the largest sample and its two neighbours when both are in the segment
-    (``sim.metrics``'s rule, so that the amplitude does not depend on where the samples fall);
-    NaN where the segment holds a NaN."""
-    peak = np.maximum.reduceat(values, starts, axis=1)
+def _refine(
+    values: FloatArray,
+    starts: IntArray,
+    lengths: IntArray,
+    at: IntArray,
+) -> FloatArray:
+    """(rows, segments): the value at column ``at`` of each segment (an extreme sample),
+    refined by a parabola through it and its two neighbours when both are in the segment
+    (``sim.metrics``'s rule, so that the amplitude does not depend on where the samples fall)."""
     n = values.shape[1]
-    # The first column of each segment holding its maximum (argmax per segment): the flat
-    # positions of the hits come in row-major order, so the key (row, segment) never decreases.
-    hits = np.flatnonzero(values == np.repeat(peak, lengths, axis=1))
-    row, column = np.divmod(hits, n)
-    key = row * starts.size + np.searchsorted(starts, column, side="right") - 1
-    first = np.flatnonzero(np.concatenate(([True], key[1:] != key[:-1])))
-    index = np.zeros(peak.shape, dtype=np.intp)  # a NaN segment has no hit: its peak is NaN
-    index.flat[key[first]] = column[first]
-    inside = index - starts
     rows = np.arange(values.shape[0])[:, None]
-    left = values[rows, np.maximum(index - 1, 0)]
-    right = values[rows, np.minimum(index + 1, n - 1)]
+    column = starts + at
+    peak = values[rows, column]
+    left = values[rows, np.maximum(column - 1, 0)]
+    right = values[rows, np.minimum(column + 1, n - 1)]
     curvature = left - 2.0 * peak + right
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = 0.5 * (left - right) / curvature
-    refine = (inside > 0) & (inside < lengths - 1) & (curvature != 0.0) & (np.abs(offset) <= 1.0)
+    refine = (at > 0) & (at < lengths - 1) & (curvature != 0.0) & (np.abs(offset) <= 1.0)
     return np.where(refine, peak - 0.25 * (left - right) * offset, peak)
+
+
+def _first_hits(values: FloatArray, starts: IntArray, lengths: IntArray) -> IntArray:
+    """(rows, segments): where in each segment its largest value first is (argmax), for
+    segments of any lengths; NaN as argmax has it (the first NaN)."""
+    peak = np.maximum.reduceat(values, starts, axis=1)
+    n = values.shape[1]
+    # The flat positions of the hits come in row-major order: the key (row, segment) never
+    # decreases, and the first of each key is the segment's first hit.
+    hits = np.flatnonzero((values == np.repeat(peak, lengths, axis=1)) | np.isnan(values))
+    row, column = np.divmod(hits, n)
+    segment = np.searchsorted(starts, column, side="right") - 1
+    key = row * starts.size + segment
+    first = np.flatnonzero(np.concatenate(([True], key[1:] != key[:-1])))
+    at = np.zeros(peak.shape, dtype=np.intp)
+    at.flat[key[first]] = column[first] - starts[segment[first]]
+    return at
 
 
 def half_peak_to_peak(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArray:
     """(rows, segments): ``sim.half_peak_to_peak`` of each row over each segment."""
-    # The minima as the negated maxima of the negated rows (the refinement is odd in the
-    # values, so this is exact): one pass for both.
-    rows = values.shape[0]
-    extrema = _refined_maxima(np.concatenate([values, -values]), starts, lengths)
-    return 0.5 * (extrema[:rows] + extrema[rows:])
+    longest = int(lengths.max())
+    if longest * starts.size <= 2 * values.shape[1]:
+        # Segments of similar lengths (revolutions at a steady or slowly changing speed): each
+        # gathered into a row of the longest one's length, padded with its own last value (the
+        # first extreme is the same), and the extremes found along it.
+        padded = starts[:, None] + np.minimum(np.arange(longest), lengths[:, None] - 1)
+        gathered = values[:, padded]
+        highest, lowest = gathered.argmax(axis=2), gathered.argmin(axis=2)
+    else:
+        # The minima as the negated maxima of the negated rows.
+        both = _first_hits(np.concatenate([values, -values]), starts, lengths)
+        highest, lowest = both[: values.shape[0]], both[values.shape[0] :]
+    return 0.5 * (
+        _refine(values, starts, lengths, highest) - _refine(values, starts, lengths, lowest)
+    )
 
 
 def changes(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArray:

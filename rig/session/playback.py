@@ -128,7 +128,7 @@ class PlaybackModelStage(ModelStage):
         y_mm = values[model_trace_name(self._mapped_lvdt("y"))]
         x, y = x_mm * self._si_x, y_mm * self._si_y
         times = block.times_s()
-        states = np.empty((block.n, 6))
+        states = np.empty((block.n, 6), order="F")  # filled and read by columns
         states[:, 0], states[:, 1] = x, y
         # Velocities are not recorded: the figures do not use them (the load cells' model
         # forces are recorded); differences of the positions stand in.

@@ -8,7 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from rig.comparison import Comparison, ForceChannel, summarise
+from rig.comparison import (
+    Comparison,
+    ForceChannel,
+    RevolutionFigures,
+    RevolutionLog,
+    find_holds,
+    run_up,
+    steady_stretches,
+    summarise,
+)
 from sim import half_peak_to_peak
 
 RATE = 10_000.0
@@ -258,3 +267,66 @@ def test_figures_of_blocks_of_any_size_equal_a_revolution_by_revolution_referenc
     np.testing.assert_allclose(
         measured_orbit[0], np.interp(grid, p, x[last.start_index : last.end_index])
     )
+
+
+def test_the_log_gives_a_column_from_any_revolution_on_across_its_chunks() -> None:
+    log = RevolutionLog([ForceChannel("cell", "spring")])
+    rows = np.zeros((2500, log.width))
+    rows[:, 0] = np.arange(2500)
+    rows[:, 5] = 100.0 + np.arange(2500)  # speed_rpm
+    log.extend_rows(rows[:1000])
+    log.extend_rows(rows[1000:])
+    assert len(log) == 2500 and log[1500].speed_rpm == 1600.0 and log[-1].number == 2499
+    for since in (0, 1, 1023, 1024, 1025, 2047, 2048, 2499, 2500):
+        np.testing.assert_array_equal(
+            log.column("speed_rpm", since), 100.0 + np.arange(since, 2500)
+        )
+    np.testing.assert_array_equal(log.column("number"), np.arange(2500))
+
+
+def _steady_run(comparison: Comparison, rpm: float, seconds: float) -> None:
+    w = rpm * 2 * math.pi / 60
+    n = int(seconds * RATE)
+    for start in range(0, n, 1000):
+        t = (start + np.arange(1000)) / RATE
+        x = 5e-3 * np.cos(w * t)
+        comparison.update(
+            start,
+            w * t,
+            np.full(1000, w),
+            x,
+            x,
+            x,
+            x,
+            np.zeros(1000),
+            np.zeros((0, 1000)),
+            np.zeros((0, 1000)),
+        )
+
+
+def test_the_running_summary_takes_every_revolution_of_a_long_window() -> None:
+    """3000 rpm: a 2 s window holds 100 revolutions of 20 ms."""
+    comparison = Comparison(RATE, steady_window_s=2.0)
+    _steady_run(comparison, 3000.0, 3.0)
+    revs = list(comparison.revolutions)
+    window_start = revs[-1].end_time_s - 2.0 - 1e-9
+    expected = [r for r in revs if r.end_time_s - r.duration_s >= window_start]
+    summary = comparison.running_summary()
+    assert summary is not None and summary.steady
+    assert summary.revolutions == len(expected) == 100
+    assert summary.start_time_s == pytest.approx(expected[0].end_time_s - expected[0].duration_s)
+
+
+def test_holds_and_the_run_up_of_the_log_equal_those_of_its_revolutions_as_a_list() -> None:
+    comparison = Comparison(RATE, steady_window_s=1.0)
+    _steady_run(comparison, 600.0, 2.5)
+    assert len(comparison.revolutions) > 20
+    as_list = list(comparison.revolutions)
+    assert find_holds(comparison.revolutions, 1.0) == find_holds(as_list, 1.0)
+    assert len(find_holds(as_list, 1.0)) == 1
+    assert run_up(comparison.revolutions) == run_up(as_list)
+
+    def numbers(stretches: list[list[RevolutionFigures]]) -> list[list[int]]:
+        return [[r.number for r in stretch] for stretch in stretches]
+
+    assert numbers(steady_stretches(comparison.revolutions)) == numbers(steady_stretches(as_list))

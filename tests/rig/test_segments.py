@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from rig import segments
 from sim import half_peak_to_peak
@@ -14,7 +15,16 @@ def _split(values: np.ndarray, starts: np.ndarray) -> list[np.ndarray]:
     return np.split(values, starts[1:], axis=-1)
 
 
-def test_half_peak_to_peak_per_segment_equals_sims_on_each_segment() -> None:
+@pytest.mark.parametrize(
+    "starts",
+    [
+        # Segments of 1, 2 and 3 columns (no neighbours to refine by), and longer ones.
+        [0, 1, 3, 6, 150, 151, 700, 1333, 1999],
+        # Similar lengths, as revolutions at a steady speed.
+        [0, 137, 275, 412, 550, 688, 825, 963, 1100, 1238, 1375, 1513, 1650, 1788, 1925],
+    ],
+)
+def test_half_peak_to_peak_per_segment_equals_sims_on_each_segment(starts: list[int]) -> None:
     rng = np.random.default_rng(4)
     t = np.arange(2000) / 1000.0
     values = np.vstack(
@@ -24,23 +34,24 @@ def test_half_peak_to_peak_per_segment_equals_sims_on_each_segment() -> None:
             np.where(t < 1.0, 0.0, 1.0),  # an edge
         ]
     )
-    # Segments of 1, 2 and 3 columns (no neighbours to refine by), and longer ones.
-    starts = np.array([0, 1, 3, 6, 150, 151, 700, 1333, 1999])
-    lengths = segments.lengths_of(starts, values.shape[1])
-    ours = segments.half_peak_to_peak(values, starts, lengths)
+    lengths = segments.lengths_of(np.array(starts), values.shape[1])
+    ours = segments.half_peak_to_peak(values, np.array(starts), lengths)
     for row in range(values.shape[0]):
         expected = [half_peak_to_peak(part) for part in _split(values[row], starts)]
         np.testing.assert_allclose(ours[row], expected, rtol=1e-12, atol=1e-15)
 
 
-def test_a_segment_holding_a_nan_has_a_nan_amplitude_and_the_others_do_not() -> None:
+@pytest.mark.parametrize("starts", [[0, 100, 200], [0, 1, 2, 3, 4, 5, 6, 100, 200]])
+def test_a_segment_holding_a_nan_has_a_nan_amplitude_and_the_others_do_not(
+    starts: list[int],
+) -> None:
     values = np.sin(np.arange(300) / 10.0)[None, :].copy()
     values[0, 120] = math.nan
-    starts = np.array([0, 100, 200])
-    ours = segments.half_peak_to_peak(values, starts, segments.lengths_of(starts, 300))
-    assert math.isnan(ours[0, 1])
-    assert ours[0, 0] == half_peak_to_peak(values[0, :100])
-    assert ours[0, 2] == half_peak_to_peak(values[0, 200:])
+    at = np.array(starts)
+    ours = segments.half_peak_to_peak(values, at, segments.lengths_of(at, 300))[0]
+    expected = [half_peak_to_peak(part) for part in _split(values[0], at)]
+    assert math.isnan(ours[-2]) and math.isnan(expected[-2])
+    np.testing.assert_array_equal(np.delete(ours, -2), np.delete(expected, -2))
 
 
 def test_means_centred_and_changes_per_segment() -> None:
