@@ -44,6 +44,7 @@ _SHADES: tuple[float, ...] = (1.0, 0.65, 1.35, 0.45, 1.6)
 SIMULATED_LABEL = "SIMULATED"
 SIMULATED_COLOUR = "#B00020"
 TRIPPED_COLOUR = "#B00020"
+UNSTABLE_COLOUR = TRIPPED_COLOUR  # an orbit the model finds unstable: a warning to the reader
 WARNING_COLOUR = "#E69F00"
 NORMAL_COLOUR = "#2E7D32"
 
@@ -95,6 +96,13 @@ def style(kind: Kind, role: Role = "measured", shade: int = 0) -> LineStyle:
     if role == "model":
         return LineStyle(hue(kind, shade), True, 1.6)
     return LineStyle(hue(kind, shade), False, 1.2)
+
+
+def model_alone(kind: Kind, shade: int = 0, width: float = 1.2) -> LineStyle:
+    """The model drawn with no measurement beside it (`hwm paper`'s studies): its hue, solid.
+    The dashes are there to tell the model from a measurement; with none to tell it from, on a
+    trace that turns dozens of times across a panel, they only read as noise."""
+    return LineStyle(hue(kind, shade), False, width)
 
 
 def kind_of_channel(sensor: str, axis: str | None = None) -> Kind:

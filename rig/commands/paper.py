@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from rig.cli_support import CommandError, number_type
+from rig.output_files import OutputFileError, is_recording_file
 from rig.progress import progress_bar
 
 DEFAULT_OUT_DIR = Path("paper-report")
@@ -45,20 +46,30 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run)
 
 
-def _check_out_dir(out: Path) -> None:
-    """Refuse an unusable folder before spending time on the study."""
+def _check_out_dir(out: Path, names: list[str]) -> None:
+    """Refuse an unusable folder before spending time on the study: not a folder, or holding a
+    recording under a name the report writes (a report of an earlier run there is replaced)."""
     if out.exists() and not out.is_dir():
         raise CommandError(f"--out {out}: exists and is not a folder")
     parent = next((p for p in [out, *out.parents] if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise CommandError(f"--out {out}: {parent} is a file, not a folder")
+    for name in names:
+        if is_recording_file(out / name):
+            raise CommandError(
+                f"--out {out}: {name} there is a recording, and a recording is never "
+                "overwritten; give another folder"
+            )
 
 
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
-    _check_out_dir(out)
     # Imported here: the report pulls in matplotlib, which every other `hwm` command can do without.
     from rig.paper_report import SETTLED_DURATION_S, StudySpec, run_paper_study, write_paper_report
+    from rig.paper_report.markdown import report_file_names
+
+    spec = StudySpec(duration_s=args.duration)
+    _check_out_dir(out, report_file_names(spec))
 
     if args.duration < SETTLED_DURATION_S:
         print(
@@ -67,7 +78,6 @@ def run(args: argparse.Namespace) -> int:
             "report are not steady-state figures",
             file=sys.stderr,
         )
-    spec = StudySpec(duration_s=args.duration)
     with progress_bar(spec.n_runs, "paper study", "run", enabled=not args.no_progress) as bar:
         study = run_paper_study(spec, on_done=bar.update)
     if not args.no_progress:
@@ -75,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"writing the report and figures into {out} ...", file=sys.stderr, flush=True)
     try:
         report = write_paper_report(study, out)
+    except OutputFileError as error:
+        raise CommandError(f"--out {out}: {error}") from None
     except OSError as error:
         raise CommandError(f"--out {out}: cannot write the report: {error.strerror}") from None
     ours = study.mae_pct("ours")

@@ -1,6 +1,13 @@
 """The report's figures, drawn with matplotlib's Agg canvas (no pyplot: no global figure state, no
 GUI backend). Each function takes the study and returns a ``Figure``; nothing here computes a
 finding.
+
+They look like every other picture of the rig (``rig.plot_style``): one hue per kind of quantity
+(displacement, energy). Table 2 sets the measurement beside the models: the measured bars are
+filled, the models' hatched (the bars' dashes) in lighter shades of the same hue. Everything else
+is the model alone, drawn solid in its hue (``model_alone``); the two speeds of the study are two
+shades of the kind's hue, and a verdict of instability is in the alarm red. Written through
+``rig.figure_files`` like `hwm plot`'s.
 """
 
 from __future__ import annotations
@@ -12,17 +19,16 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 
+from rig.figure_files import write_png
 from rig.paper_report.published import PAPER_FIG8_VALUES_N_M_S
 from rig.paper_report.study import OrbitTrace, PaperStudy, n_dampers
+from rig.plot_style import UNSTABLE_COLOUR, Kind, hue, model_alone
 from sim.metrics import STABLE_REPEATABILITY
 
-SPEED_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
-TABLE2_COLOURS = ("black", "tab:gray", "tab:purple", "tab:green", "tab:olive", "tab:cyan")
 LAST_REVOLUTIONS = 5
 ORBIT_COLUMNS = 3
 # The first second from rest swings up to ~4× the steady orbit; framing the axes on it would
@@ -31,11 +37,31 @@ ORBIT_FRAME_FROM_S = 1.0
 # A repeatability of exactly 0 cannot be drawn on a log axis; it is drawn at this floor.
 REPEATABILITY_FLOOR = 1e-6
 DPI = 110
+# Table 2's bars: the measurement filled, each model hatched (the bars' dashes) in a lighter
+# shade of the same hue, a hatch of its own.
+TABLE2_KIND: Kind = "displacement_x"
+_MODEL_HATCHES = ("//", "\\\\", "xx")
+
+
+# The study's speeds (600, then 800 rpm): a lighter and a darker shade of the kind's hue, the
+# slower lighter, and a marker each, so the two read apart in grey too.
+_SPEED_SHADES = (2, 1, 4, 3)
+SPEED_MARKERS = ("o", "s", "^", "D")
+
+
+def speed_colour(kind: Kind, index: int) -> str:
+    """The ``index``-th speed of the study in the hue of ``kind``."""
+    return hue(kind, _SPEED_SHADES[index % len(_SPEED_SHADES)])
+
+
+def speed_marker(index: int) -> str:
+    return SPEED_MARKERS[index % len(SPEED_MARKERS)]
 
 
 def save_figure(figure: Figure, path: Path) -> None:
-    FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=DPI)
+    """``figure`` as a PNG at ``path`` through the shared writer (never onto a recording; a
+    figure there from an earlier report is replaced)."""
+    write_png(figure, path, dpi=DPI)
 
 
 def table2_figure(study: PaperStudy) -> Figure:
@@ -49,10 +75,21 @@ def table2_figure(study: PaperStudy) -> Figure:
     ]
     width = 0.8 / len(series)
     positions = np.arange(len(cells), dtype=np.float64)
+    edge = hue(TABLE2_KIND)
     for i, (name, values) in enumerate(series):
         legend = name if name == "measured" else f"{name} (MAE {study.mae_pct(name):.1f} %)"
         offset = (i - (len(series) - 1) / 2) * width
-        bars = ax.bar(positions + offset, values, width, label=legend, color=TABLE2_COLOURS[i % 6])
+        measured = name == "measured"
+        bars = ax.bar(
+            positions + offset,
+            values,
+            width,
+            label=legend,
+            color=edge if measured else hue(TABLE2_KIND, (2, 4)[i % 2]),
+            edgecolor=edge,
+            hatch=None if measured else _MODEL_HATCHES[(i - 1) % len(_MODEL_HATCHES)],
+            linewidth=0.8,
+        )
         ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1)
     ax.set_xticks(positions, labels)
     ax.set_ylabel("steady-state amplitude, half peak-to-peak (mm)")
@@ -77,7 +114,9 @@ def energy_vs_theta_figure(study: PaperStudy) -> Figure:
     assert isinstance(ax_energy, Axes) and isinstance(ax_paper, Axes)
     assert isinstance(ax_repeat, Axes)
     for i, rpm in enumerate(spec.speeds_rpm):
-        colour = SPEED_COLOURS[i % len(SPEED_COLOURS)]
+        colour = speed_colour("energy", i)
+        model = model_alone("energy", _SPEED_SHADES[i % len(_SPEED_SHADES)]).matplotlib
+        marker = speed_marker(i)
         sweep = study.theta_sweep(rpm)
         angles = np.array([a for a, _ in sweep])
         energy = np.array([s.dissipated_energy_j for _, s in sweep])
@@ -86,8 +125,15 @@ def energy_vs_theta_figure(study: PaperStudy) -> Figure:
             REPEATABILITY_FLOOR,
         )
         unstable = np.array([not s.orbit_stable for _, s in sweep])
-        ax_energy.plot(angles, energy, "o-", ms=3, color=colour, label=f"{rpm:g} rpm")
-        ax_repeat.semilogy(angles, repeat, "o-", ms=3, color=colour, label=f"{rpm:g} rpm")
+        ax_energy.plot(angles, energy, marker=marker, ms=3.5, **model, label=f"{rpm:g} rpm")
+        ax_repeat.semilogy(
+            angles,
+            repeat,
+            marker=marker,
+            ms=3.5,
+            **model_alone("displacement_x", _SPEED_SHADES[i % len(_SPEED_SHADES)]).matplotlib,
+            label=f"{rpm:g} rpm",
+        )
         if unstable.any():
             ax_repeat.plot(
                 angles[unstable],
@@ -95,7 +141,7 @@ def energy_vs_theta_figure(study: PaperStudy) -> Figure:
                 "x",
                 ms=9,
                 mew=2,
-                color="tab:red",
+                color=UNSTABLE_COLOUR,
                 label="unstable" if i == 0 else None,
             )
         quoted = PAPER_FIG8_VALUES_N_M_S.get(rpm)
@@ -103,7 +149,8 @@ def energy_vs_theta_figure(study: PaperStudy) -> Figure:
             ax_paper.plot(
                 list(quoted),
                 list(quoted.values()),
-                "s--",
+                marker=marker,
+                ls=":",  # the paper's printed values: points, not a curve of ours
                 mfc="none",
                 color=colour,
                 label=f"{rpm:g} rpm",
@@ -125,12 +172,12 @@ def energy_vs_theta_figure(study: PaperStudy) -> Figure:
     quoted_max = max((max(v.values()) for v in PAPER_FIG8_VALUES_N_M_S.values()), default=1.0)
     ax_paper.set_ylim(0, quoted_max * 1.15)
     ax_paper.legend(loc="lower right", fontsize=8)
-    ax_repeat.axhline(STABLE_REPEATABILITY, color="tab:red", lw=1, ls=":")
+    ax_repeat.axhline(STABLE_REPEATABILITY, color=UNSTABLE_COLOUR, lw=1, ls=":")
     ax_repeat.text(
         max(spec.theta_d_deg),
         STABLE_REPEATABILITY * 1.15,
         f"stability limit {STABLE_REPEATABILITY:.0%}",
-        color="tab:red",
+        color=UNSTABLE_COLOUR,
         fontsize=8,
         ha="right",
     )
@@ -161,7 +208,10 @@ def energy_vs_configuration_figure(study: PaperStudy) -> Figure:
             energy,
             width,
             label=f"{rpm:g} rpm",
-            color=SPEED_COLOURS[i % len(SPEED_COLOURS)],
+            color=speed_colour("energy", i),
+            edgecolor=hue("energy"),
+            hatch="//",  # the model's
+            linewidth=0.8,
         )
         ax.bar_label(bars, fmt="%.0f", fontsize=7, padding=1)
     ax.set_xticks(positions, [f"{c}\n({n_dampers(c)} dampers)" for c in configs])
@@ -191,6 +241,8 @@ def _repeatability_text(value: float) -> str:
 
 
 FADE_STEPS = 24
+# The model's orbit: five revolutions on top of each other.
+_ORBIT_STYLE = model_alone("displacement_x", width=1.0).matplotlib
 
 
 def _faded_path(x: np.ndarray, y: np.ndarray) -> LineCollection:
@@ -206,13 +258,13 @@ def _orbit_panel(ax: Axes, orbit: OrbitTrace, title: str) -> None:
     last = orbit.last_revolutions(LAST_REVOLUTIONS)
     before = slice(0, (last.start or 0) + 1)
     ax.add_collection(_faded_path(orbit.x_mm[before], orbit.y_mm[before]))
-    ax.plot(orbit.x_mm[last], orbit.y_mm[last], color="tab:blue", lw=0.9)
+    ax.plot(orbit.x_mm[last], orbit.y_mm[last], **_ORBIT_STYLE)
     s = orbit.steady
     state = "stable" if s.orbit_stable else "UNSTABLE"
     ax.set_title(
         f"{title}: {state}\nrepeatability {_repeatability_text(s.orbit_repeatability)}",
         fontsize=9,
-        color="black" if s.orbit_stable else "tab:red",
+        color="black" if s.orbit_stable else UNSTABLE_COLOUR,
         pad=3,
     )
     ax.set_aspect("equal", adjustable="box")
@@ -262,6 +314,10 @@ def orbits_figure(
     return figure
 
 
+# x of the model, thin: about 100 revolutions across the panel.
+_X_TIME_STYLE = model_alone("displacement_x", width=0.5).matplotlib
+
+
 def x_time_figure(orbits: Sequence[tuple[str, OrbitTrace]], suptitle: str) -> Figure:
     """x(t) over the whole run, one panel per case on a shared mm axis: the paper's 'ramp-up of
     x' is read off this, not off the orbit."""
@@ -274,7 +330,7 @@ def x_time_figure(orbits: Sequence[tuple[str, OrbitTrace]], suptitle: str) -> Fi
     for ax, (title, orbit) in zip(axes, orbits, strict=True):
         window_start = float(orbit.times_s[-1]) - orbit.steady.window_s
         ax.axvspan(window_start, float(orbit.times_s[-1]), color="0.92", lw=0)
-        ax.plot(orbit.times_s, orbit.x_mm, lw=0.5, color="tab:blue")
+        ax.plot(orbit.times_s, orbit.x_mm, **_X_TIME_STYLE)
         stable = orbit.steady.orbit_stable
         ax.set_ylabel(f"{title}\nx (mm)", fontsize=8)
         ax.text(
@@ -285,7 +341,7 @@ def x_time_figure(orbits: Sequence[tuple[str, OrbitTrace]], suptitle: str) -> Fi
             rotation=90,
             fontsize=8,
             va="center",
-            color="black" if stable else "tab:red",
+            color="black" if stable else UNSTABLE_COLOUR,
         )
         ax.set_ylim(-limit, limit)
         ax.tick_params(labelsize=8)

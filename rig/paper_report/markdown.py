@@ -7,9 +7,16 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from rig.output_files import check_output, open_output
 from rig.paper_report import figures as draw
 from rig.paper_report.findings import Finding, discuss
-from rig.paper_report.study import SETTLED_DURATION_S, CaseKey, PaperStudy, n_dampers
+from rig.paper_report.study import (
+    SETTLED_DURATION_S,
+    CaseKey,
+    PaperStudy,
+    StudySpec,
+    n_dampers,
+)
 from sim.metrics import ORBIT_PHASES, STABLE_DRIFT_FRACTION, STABLE_REPEATABILITY
 
 
@@ -218,6 +225,18 @@ def report_markdown(study: PaperStudy, figures: dict[str, str]) -> str:
     return "\n".join(out)
 
 
+REPORT_FILE = "report.md"
+
+
+def report_file_names(spec: StudySpec) -> list[str]:
+    """Every file a report of ``spec`` may write into its folder (Table 2's figure only when the
+    study has Table 2's speeds)."""
+    names = ["table2", "energy_theta", "energy_configuration"]
+    for rpm in spec.speeds_rpm:
+        names += [f"orbits_theta_{rpm:g}", f"x_time_theta_{rpm:g}", f"orbits_config_{rpm:g}"]
+    return [REPORT_FILE, *(f"{name}.png" for name in names)]
+
+
 def report_figures(study: PaperStudy) -> dict[str, Figure]:
     """Every figure of the report by name (its file is ``NAME.png``)."""
     spec = study.spec
@@ -250,15 +269,31 @@ def report_figures(study: PaperStudy) -> dict[str, Figure]:
 
 
 def write_paper_report(study: PaperStudy, out_dir: Path) -> Path:
-    """Render every figure and ``report.md`` into ``out_dir`` (created); returns report.md."""
+    """Render every figure and ``report.md`` into ``out_dir`` (created); returns report.md.
+
+    Every file goes through the shared output opener (``rig.output_files``): each is written
+    whole under a temporary name and renamed, so an interrupted report leaves the files of the
+    last one as they were; a report of an earlier run is replaced, a recording never (raises
+    ``OutputFileError`` before anything of this report is written over). The report is written
+    last: one that names its figures is never beside figures of another run."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    files: dict[str, str] = {}
-    for name, figure in report_figures(study).items():
-        files[name] = f"{name}.png"
+    figures = report_figures(study)
+    files = {name: f"{name}.png" for name in figures}
+    report = out_dir / REPORT_FILE
+    for target in (report, *(out_dir / f for f in files.values())):
+        check_output(target, force=True)
+    for name, figure in figures.items():
         draw.save_figure(figure, out_dir / files[name])
-    report = out_dir / "report.md"
-    report.write_text(report_markdown(study, files), encoding="utf-8")
+    with open_output(report, force=True) as handle:
+        handle.write(report_markdown(study, files))
     return report
 
 
-__all__ = ["markdown_table", "report_figures", "report_markdown", "write_paper_report"]
+__all__ = [
+    "REPORT_FILE",
+    "markdown_table",
+    "report_figures",
+    "report_file_names",
+    "report_markdown",
+    "write_paper_report",
+]

@@ -42,3 +42,18 @@ def test_cli_rejects_an_output_path_that_is_a_file(
     err = capsys.readouterr().err
     assert err.count("hwm paper: error: --out") == 2
     assert "Traceback" not in err
+
+
+def test_cli_refuses_to_write_over_a_recording_in_the_report_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "report"
+    out.mkdir()
+    recording = b"\x89HDF\r\n\x1a\n" + bytes(64)
+    (out / "report.md").write_bytes(recording)
+    assert main(["paper", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hwm paper: error: --out") and "report.md there is a recording" in err
+    assert "--force" not in err  # hwm paper has no such option
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert (out / "report.md").read_bytes() == recording

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 from matplotlib.axes import Axes
+from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
 
+from rig.output_files import OutputFileError
 from rig.paper_report import write_paper_report
-from rig.paper_report.markdown import report_figures, report_markdown
+from rig.paper_report.markdown import report_figures, report_file_names, report_markdown
 from rig.paper_report.study import CaseKey, PaperStudy, StudySpec
+from rig.plot_style import UNSTABLE_COLOUR, hue
 from sim import SteadyState
 from tests.rig.paper_report.support import figures, measured_amplitudes, orbit, study_of
 
@@ -77,6 +82,7 @@ def test_the_report_links_every_figure_it_writes(study: PaperStudy, tmp_path: Pa
     text = report.read_text(encoding="utf-8")
     pngs = {p.stem for p in report.parent.glob("*.png")}
     assert pngs == ALL_FIGURES
+    assert {p.name for p in report.parent.iterdir()} == set(report_file_names(SPEC))
     for name in pngs:
         assert f"]({name}.png)" in text
         data = (report.parent / f"{name}.png").read_bytes()
@@ -126,3 +132,74 @@ def test_our_energy_and_the_papers_values_are_on_separate_panels_with_their_unit
     ours_600, papers_600 = ours.get_lines()[0], papers.get_lines()[0]
     assert list(ours_600.get_ydata()) == [738.0, 738.0]  # type: ignore[arg-type]
     assert list(papers_600.get_ydata()) == [8.16, 7.38, 8.18]  # type: ignore[arg-type]
+
+
+def test_the_figures_are_drawn_in_the_rigs_shared_style(study: PaperStudy) -> None:
+    unstable_key = CaseKey("1R2L", 10.0, 600.0)
+    orbits = dict(study.orbits)
+    orbits[unstable_key] = dataclasses.replace(orbits[unstable_key], steady=figures(stable=False))
+    x_time = _visible_axes(dataclasses.replace(study, orbits=orbits), "x_time_theta_600")
+    for ax in x_time:
+        (line,) = ax.get_lines()
+        assert line.get_color() == hue("displacement_x") and line.get_linestyle() == "-"
+    verdicts = [t for ax in x_time for t in ax.texts]
+    assert [t.get_text() for t in verdicts] == ["UNSTABLE", "stable"]
+    assert [t.get_color() for t in verdicts] == [UNSTABLE_COLOUR, "black"]
+    ours, _, stability = _visible_axes(study, "energy_theta")
+    slow, fast = (line.get_color() for line in ours.get_lines()[:2])
+    assert slow != fast
+    assert {slow, fast} <= {hue("energy", shade) for shade in range(5)}
+    curves = [line for line in stability.get_lines() if str(line.get_label()).endswith("rpm")]
+    assert len({line.get_color() for line in curves}) == 2
+    assert {line.get_color() for line in curves} <= {
+        hue("displacement_x", shade) for shade in range(5)
+    }
+    marks = [line for line in stability.get_lines() if line.get_label() == "unstable"]
+    assert marks and all(line.get_color() == UNSTABLE_COLOUR for line in marks)
+    (table,) = _visible_axes(study, "table2")
+    measured, *models = table.containers
+    assert all(to_hex(bar.get_facecolor()) == hue("displacement_x").lower() for bar in measured)
+    assert all(not bar.get_hatch() for bar in measured)
+    assert all(bar.get_hatch() for container in models for bar in container)
+
+
+def _recording_bytes() -> bytes:
+    return b"\x89HDF\r\n\x1a\n" + bytes(100)
+
+
+def test_a_recording_where_a_figure_would_go_is_never_overwritten(
+    study: PaperStudy, tmp_path: Path
+) -> None:
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "table2.png").write_bytes(_recording_bytes())
+    with pytest.raises(OutputFileError, match="a recording is never overwritten"):
+        write_paper_report(study, out)
+    assert (out / "table2.png").read_bytes() == _recording_bytes()
+    assert sorted(p.name for p in out.iterdir()) == ["table2.png"]  # nothing else written
+
+
+def test_an_interrupted_report_leaves_the_last_one_whole(
+    study: PaperStudy, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    report = write_paper_report(study, tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    drawn = 0
+
+    def failing_savefig(self: Figure, *args: object, **kwargs: object) -> None:
+        nonlocal drawn
+        drawn += 1
+        if drawn == 3:
+            raise OSError(28, "No space left on device")
+        original(self, *args, **kwargs)
+
+    original = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", failing_savefig)
+    with pytest.raises(OSError, match="No space left"):
+        write_paper_report(study, tmp_path)
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    # The two figures drawn before the failure are new (and whole); the rest, report.md among
+    # them, are the last report's; no temporary file is left behind.
+    assert set(after) == set(before)
+    assert after[report.name] == before[report.name]
+    assert sum(after[name] == before[name] for name in before) >= len(before) - 2
