@@ -41,7 +41,8 @@ with open("/proc/self/status") as status:
     rss_kb = next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))
 print(json.dumps(dict(import_s=t1 - t0, replay_s=t2 - t1, figures_s=t3 - t2,
                       figures=len(paths), revolutions=len(run.revolutions),
-                      duration_s=run.duration_s, rss_mb=rss_kb / 1e3)))
+                      duration_s=run.duration_s, rss_mb=rss_kb / 1e3,
+                      cpu_s=time.process_time())))
 """
 
 
@@ -80,12 +81,17 @@ def main() -> int:
     wall = statistics.median(r["wall_s"] for r in runs)
     replay = statistics.median(r["replay_s"] for r in runs)
     drawing = statistics.median(r["figures_s"] for r in runs)
+    cpu = statistics.median(r["cpu_s"] for r in runs)
     first = runs[0]
+    with open("/proc/loadavg") as load:
+        load_average = load.read().split()[0]
     print(
         f"hwm plot of {first['duration_s']:.0f} s ({first['revolutions']} revolutions, "
         f"{first['figures']} figures): {wall:.2f} s wall (median of {len(runs)}): replay "
         f"through the session {replay:.2f} s, figures {drawing:.2f} s, imports "
-        f"{first['import_s']:.2f} s; peak RSS {max(r['rss_mb'] for r in runs):.0f} MB"
+        f"{first['import_s']:.2f} s; CPU {cpu:.2f} s (a wall time well above it is a machine "
+        f"busy with others: load average {load_average}); peak RSS "
+        f"{max(r['rss_mb'] for r in runs):.0f} MB"
     )
     scaled = TARGET_S * first["duration_s"] / 600.0
     limit = scaled / MARGIN
