@@ -1025,12 +1025,13 @@ class Comparison:
         self, columns: FloatArray, starts: npt.NDArray[np.intp], lengths: npt.NDArray[np.intp]
     ) -> None:
         """Keep the latest of these revolutions whose phase only increases, for ``last_orbit``."""
-        rows = self._layout.orbit_rows
-        for start, length in zip(starts[::-1].tolist(), lengths[::-1].tolist(), strict=True):
-            phase = columns[self._layout.PHASE, start : start + length]
-            if np.all(np.diff(phase) > 0):
-                self._last_orbit_rows = columns[rows, start : start + length]
-                return
+        # The steps of φ that do not increase, counted up to each column (one pass for all).
+        stalls = np.concatenate(([0], np.cumsum(np.diff(columns[self._layout.PHASE]) <= 0)))
+        ends = starts + lengths - 1
+        increasing = np.flatnonzero(stalls[ends] == stalls[starts])
+        if increasing.size:
+            start, length = int(starts[increasing[-1]]), int(lengths[increasing[-1]])
+            self._last_orbit_rows = columns[self._layout.orbit_rows, start : start + length]
 
     @property
     def last_orbit(self) -> tuple[FloatArray, FloatArray] | None:

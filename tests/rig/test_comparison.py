@@ -330,3 +330,20 @@ def test_holds_and_the_run_up_of_the_log_equal_those_of_its_revolutions_as_a_lis
         return [[r.number for r in stretch] for stretch in stretches]
 
     assert numbers(steady_stretches(comparison.revolutions)) == numbers(steady_stretches(as_list))
+
+
+def test_the_last_orbit_is_of_the_latest_revolution_whose_phase_only_increases() -> None:
+    w = 600.0 * 2 * math.pi / 60  # 0.1 s a revolution
+    n = 5500
+    t = np.arange(n) / RATE
+    phase = w * t
+    phase[4150] = phase[4149]  # a stalled step in the revolution from 0.4 to 0.5 s
+    x = 5e-3 * np.cos(phase) + t  # each revolution's orbit sits elsewhere
+    zeros = np.zeros((0, n))
+    comparison = Comparison(RATE)
+    comparison.update(0, phase, np.full(n, w), x, x, x, x, np.zeros(n), zeros, zeros)
+    assert [r.start_index for r in comparison.revolutions][-2:] == [3000, 4000]
+    assert comparison.last_orbit is not None
+    measured, _ = comparison.last_orbit
+    # The orbit of the revolution from 0.3 to 0.4 s: its first grid point is its first sample.
+    assert measured[0, 0] == pytest.approx(x[3000])
