@@ -5,7 +5,9 @@ Measures, on the simulated USB-6251 paced by the wall clock, with the recorder w
   revolution's first sample to that revolution's comparison figure (target ≤ 200 ms);
 - interlock trip latency: from the moment the sample that crossed the critical threshold was
   acquired to safe_state (target ≤ one block, 100 ms);
-- CPU: process CPU time / wall time over the run (target ≤ 25 % of one core). The simulated card
+- CPU: process CPU time / wall time over the steady run, from 1 s of samples to 0.5 s before
+  the end (target ≤ 25 % of one core, and with a 3× margin ≤ 8.3 %; the whole run's, its start
+  and end included, is printed beside it). The simulated card
   computes its virtual rig (model, noise, ADC) in the same process; its own cost is measured
   separately and reported, so the session's share can be told apart.
 
@@ -58,7 +60,9 @@ def _pct(values: list[float], q: float) -> float:
 
 def run_realtime(
     seconds: float, critical_x_mm: float | None, out: Path
-) -> tuple[Session, float, float]:
+) -> tuple[Session, float, float, float]:
+    """The session, its process CPU and wall time over the whole run, and the CPU share of one
+    core over the steady run."""
     config = _config(critical_x_mm)
     samples = round(seconds * config.sample_rate_hz)
     card, outputs = open_card(
@@ -76,10 +80,23 @@ def run_realtime(
         samples_expected=samples,
     )
     cpu0, wall0 = time.process_time(), time.perf_counter()
-    result = session.run()
+    session.start()
+    # The steady run: from 1 s of samples to 0.5 s before the end (the session's start, with
+    # the recording's file and the model set up, and its end, with the file closed, left out).
+    marks: list[tuple[float, float]] = []
+    for mark_s in (1.0, seconds - 0.5):
+        wanted = round(mark_s * config.sample_rate_hz)
+        while session.snapshot().samples_acquired < wanted and not session.wait(0.005):
+            pass
+        marks.append((time.process_time(), time.perf_counter()))
+    if not session.wait(seconds + 30.0):
+        session.stop("the benchmark's run did not end")
+        raise SystemExit("the session did not end within its run length + 30 s")
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
-    assert result.ok, result.error
-    return session, cpu, wall
+    result = session.result
+    assert result is not None and result.ok, result
+    (c1, w1), (c2, w2) = marks
+    return session, cpu, wall, (c2 - c1) / max(w2 - w1, 1e-9)
 
 
 def card_only_cpu(seconds: float) -> float:
@@ -109,7 +126,7 @@ def main() -> None:
         run_realtime(0.5, None, Path(tmp) / "warm.h5")
 
     with tempfile.TemporaryDirectory() as tmp:
-        session, cpu, wall = run_realtime(args.seconds, None, Path(tmp) / "bench.h5")
+        session, cpu, wall, steady = run_realtime(args.seconds, None, Path(tmp) / "bench.h5")
     block_ms = [1e3 * v for v in session.latencies_s]
     # A revolution's figure cannot come before the revolution ends: at low speed (the spin-up)
     # that alone takes longer than 200 ms, so the target is read at the test speed.
@@ -145,16 +162,21 @@ def main() -> None:
         f"spin-up: max {max(all_figure_ms):.1f} ms"
     )
     print(
-        f"  CPU: {100 * cpu / wall:.1f} % of one core for the whole process "
-        f"(simulated card alone: {100 * card_cpu / args.seconds:.1f} %, so the session, model, "
-        f"comparison and recorder: ~{100 * (cpu - card_cpu) / wall:.1f} %; target ≤ 25 %: "
-        f"{verdict('CPU', cpu / wall <= 0.25)})"
+        f"  CPU over the steady run (from 1 s to 0.5 s before the end): {100 * steady:.1f} % of "
+        f"one core for the whole process (simulated card alone: "
+        f"{100 * card_cpu / args.seconds:.1f} %); target ≤ 25 %: "
+        f"{verdict('CPU', steady <= 0.25)}; with a 3× margin, ≤ 8.3 %: "
+        f"{verdict('CPU with margin', steady <= 0.25 / 3)}"
+    )
+    print(
+        f"  CPU over the whole run, its start and end included: {100 * cpu / wall:.1f} % of one "
+        "core"
     )
 
     trips = []
     for threshold in (2.0, 3.0, 4.0):
         with tempfile.TemporaryDirectory() as tmp:
-            s, _, _ = run_realtime(4.0, threshold, Path(tmp) / "trip.h5")
+            s, _, _, _ = run_realtime(4.0, threshold, Path(tmp) / "trip.h5")
         assert s.trip_time is not None and s.started_at is not None
         assert s.interlock.sample_index is not None
         acquired = s.started_at + (s.interlock.sample_index + 1) / s.rate
