@@ -4,6 +4,7 @@ trace, export, and playback through the session's pipeline."""
 from __future__ import annotations
 
 import csv
+import gc
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -242,6 +243,7 @@ def test_answers_that_pile_up_while_the_window_is_busy_draw_only_the_newest(
 
 
 def test_the_window_never_calls_h5py_on_its_own_thread(
+    request: pytest.FixtureRequest,
     qtbot: QtBot,
     recording: Path,
     tmp_path: Path,
@@ -260,6 +262,12 @@ def test_the_window_never_calls_h5py_on_its_own_thread(
         monkeypatch.setattr(cls, name, watched)
 
     main = threading.main_thread()
+    # The watch runs Python inside h5py's global lock on the reader's thread (Group.__getitem__
+    # holds it while it makes the File): a cyclic garbage collection that the GUI thread starts
+    # meanwhile and that frees an h5py object waits for that lock while holding the GIL, and
+    # the two threads deadlock (h5py's documented threading caveat). No collection here.
+    gc.disable()
+    request.addfinalizer(gc.enable)
     for cls, name in (
         (h5py.File, "__init__"),
         (h5py.File, "close"),
