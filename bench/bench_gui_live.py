@@ -5,12 +5,21 @@ process, pinned to one CPU (the window and the run's process, session and record
 opens the live window offscreen at 1600 × 1000 on the simulated card at 600 rpm, recording,
 and once the run is going redraws as fast as it can for ``--seconds``: every redraw takes the
 new samples of 7 channels plus the model's traces, folds them into min/max columns, hands
-every curve its data and paints the plots (synchronously). Reported: redraws per second (the
-median frame), the slowest frame, and the run's samples lost and gaps. ``--full-rate`` runs the
-card at the USB-6251's multi-channel aggregate maximum (1 MS/s over 7 channels) instead: the
-window may draw less often, acquisition must lose nothing.
-Targets: >= 30 redraws a second at 10 kS/s with the 3x margin a slower machine needs (>= 90
-here), 0 samples lost in both.
+every curve its data and paints the plots once, as the window's timer does. Reported: the
+frame's CPU on the window's thread (median, and the mean with the every-10th-frame refresh of
+ranges, table and revolution plots), the CPU everything else spent per second of data (the
+run's own process: the session, the recorder and the simulated card's physics, which the rig's
+card does in hardware; the window's other threads), the redraws a second that leaves on one
+core, the median frame's wall-clock rate (it also counts the time the run had the core: load
+from other processes lowers it),
+and the run's samples lost and gaps. ``--full-rate`` runs the card at the USB-6251's
+multi-channel aggregate maximum (1 MS/s over 7 channels) instead: the window may draw less
+often, acquisition must lose nothing.
+
+Target: >= 30 redraws a second on one core beside the run at 10 kS/s on a machine 3x slower
+than this one, i.e. (1 - 3 x run CPU per second) / (3 x mean frame CPU) >= 30 (a frame's CPU
+about 11 ms or less when the run costs little), and 0 samples lost; at the full rate 0 lost and
+the window still drawing (>= 1 redraw a second).
 """
 
 from __future__ import annotations
@@ -36,15 +45,29 @@ if hasattr(os, "sched_setaffinity"):
     os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
 from pathlib import Path
 import numpy as np
+from PySide6.QtCore import QEvent, QObject
 from gui.app import application
 from gui.live_window import LiveWindow
 from rig.live_run import LiveRequest
+
+
+class Paints(QObject):
+    count = 0
+
+    def eventFilter(self, watched, event):
+        if event.type() == QEvent.Type.Paint:
+            Paints.count += 1
+        return False
+
+
 app = application()
 request = LiveRequest(rpm=600.0, seconds={seconds} + 8.0, record=Path({out!r}),
                       calibration_dir={tmp!r}, rate={rate})
 window = LiveWindow(request, start=True)
 window.resize(1600, 1000)
 window.show()
+paints = Paints()
+window.graphics.viewport().installEventFilter(paints)
 deadline = time.monotonic() + 60
 while window.session is None or window.session.snapshot().samples_acquired < 3 * {rate}:
     app.processEvents()
@@ -52,21 +75,56 @@ while window.session is None or window.session.snapshot().samples_acquired < 3 *
     if time.monotonic() > deadline:
         raise SystemExit("the run did not start")
 session = window.session
-frames = []
+
+
+def tree_cpu():
+    # CPU seconds of this process and every process below it (the run's own process)
+    tick = os.sysconf("SC_CLK_TCK")
+    stats = {{}}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{{entry}}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            stats[int(entry)] = (int(fields[1]), (int(fields[11]) + int(fields[12])) / tick)
+    total, wanted = 0.0, {{os.getpid()}}
+    grew = True
+    while grew:
+        grew = False
+        for pid, (parent, _) in stats.items():
+            if parent in wanted and pid not in wanted:
+                wanted.add(pid)
+                grew = True
+    return sum(stats[pid][1] for pid in wanted if pid in stats)
+
+
+walls, cpus = [], []
+first = session.snapshot().samples_acquired
+tree0, thread0 = tree_cpu(), time.thread_time()
 end = time.monotonic() + {seconds}
 while time.monotonic() < end:
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.thread_time()
     window._last_drawn_samples = -1  # draw even when no block arrived since the last frame
     window.redraw()
-    window.graphics.viewport().repaint()
-    app.processEvents()
-    frames.append(time.perf_counter() - began)
+    painted = Paints.count
+    limit = time.monotonic() + 1.0
+    while Paints.count == painted and time.monotonic() < limit:
+        app.processEvents()  # the scene's update, then the view's one paint
+    cpus.append(time.thread_time() - cpu)
+    walls.append(time.perf_counter() - began)
+others = (tree_cpu() - tree0) - (time.thread_time() - thread0)
+data_s = (session.snapshot().samples_acquired - first) / {rate}
 session.wait(120)
 result = session.result
 window.shutdown()
-frames = np.array(frames)
-print(json.dumps(dict(frames=len(frames), fps=1.0 / float(np.median(frames)),
-                      achieved=len(frames) / {seconds}, slowest_ms=float(frames.max()) * 1e3,
+walls, cpus = np.array(walls), np.array(cpus)
+print(json.dumps(dict(frames=len(walls), fps=1.0 / float(np.median(walls)),
+                      achieved=len(walls) / {seconds}, slowest_ms=float(walls.max()) * 1e3,
+                      cpu_median_ms=float(np.median(cpus)) * 1e3,
+                      cpu_mean_ms=float(cpus.mean()) * 1e3,
+                      run_cpu=others / max(data_s, 1e-9), data_s=data_s,
                       lost=result.samples_lost, gaps=len(result.gaps), ok=result.ok,
                       error=result.error)))
 """
@@ -90,31 +148,55 @@ def measure(seconds: float, rate: float) -> dict[str, float]:
     return figures
 
 
+def affordable(run_cpu: float, frame_cpu_s: float, slower: float) -> float:
+    """Redraws a second one core affords beside a run costing ``run_cpu`` of it per second of
+    data, on a machine ``slower`` times slower."""
+    return max(0.0, 1.0 - slower * run_cpu) / (slower * frame_cpu_s)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=10_000.0)
     parser.add_argument("--full-rate", action="store_true")
     args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     ok = True
-    cases = [(f"7 x {args.rate:.0f} S/s", args.rate, TARGET_FPS * MARGIN)]
+    cases = [(f"7 x {args.rate:.0f} S/s", args.rate, False)]
     if args.full_rate:
-        cases.append((f"7 x {FULL_RATE:.0f} S/s (the card's full rate)", FULL_RATE, 1.0))
-    for label, rate, needed in cases:
+        cases.append((f"7 x {FULL_RATE:.0f} S/s (the card's full rate)", FULL_RATE, True))
+    for label, rate, full in cases:
         try:
             r = measure(args.seconds, rate)
         except RuntimeError as error:
             print(f"{label}: the run did not go: {error}: MISSED")
             ok = False
             continue
-        good = r["fps"] >= needed and r["lost"] == 0 and r["gaps"] == 0 and bool(r["ok"])
-        ok &= good
+        lost_ok = r["lost"] == 0 and r["gaps"] == 0 and bool(r["ok"])
+        here = affordable(r["run_cpu"], r["cpu_mean_ms"] / 1e3, 1.0)
+        slower = affordable(r["run_cpu"], r["cpu_mean_ms"] / 1e3, MARGIN)
         print(
-            f"{label}, one core: {r['fps']:.0f} redraws/s (median frame; {r['achieved']:.0f}/s "
-            f"achieved, slowest {r['slowest_ms']:.0f} ms); run lost {r['lost']:.0f} samples, "
-            f"{r['gaps']:.0f} gaps{'' if r['ok'] else ', failed: ' + str(r['error'])}: "
-            f"target >= {needed:.0f} redraws/s and 0 lost: {'ok' if good else 'MISSED'}"
+            f"{label}, one core: frame CPU {r['cpu_median_ms']:.1f} ms median, "
+            f"{r['cpu_mean_ms']:.1f} ms mean ({r['frames']:.0f} frames); everything else "
+            f"{r['run_cpu']:.2f} of the core per second of data ({r['data_s']:.1f} s of data); "
+            f"wall clock {r['fps']:.0f} redraws/s median frame ({r['achieved']:.0f}/s achieved, "
+            f"slowest {r['slowest_ms']:.0f} ms); run lost {r['lost']:.0f} samples, "
+            f"{r['gaps']:.0f} gaps{'' if r['ok'] else ', failed: ' + str(r['error'])}"
         )
+        if full:
+            good = lost_ok and r["achieved"] >= 1.0
+            print(
+                f"  target 0 lost and the window drawing (>= 1 redraw/s): "
+                f"{r['achieved']:.0f}/s, {r['lost']:.0f} lost: {'ok' if good else 'MISSED'}"
+            )
+        else:
+            good = lost_ok and slower >= TARGET_FPS
+            print(
+                f"  one core affords {here:.0f} redraws/s here, {slower:.0f} on a machine "
+                f"{MARGIN:.0f}x slower: target >= {TARGET_FPS:.0f} there "
+                f"(margin {slower / TARGET_FPS:.1f}x) and 0 lost: {'ok' if good else 'MISSED'}"
+            )
+        ok &= good
     return 0 if ok else 1
 
 

@@ -13,7 +13,6 @@ frames: the card, the session and the recorder never wait for it.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from pathlib import Path
@@ -51,6 +50,8 @@ from gui.decimate import ColumnStrip, min_max
 from gui.plots import (
     LINE_KEY,
     Curve,
+    Ranges,
+    Revolutions,
     add_curve,
     binned_by_speed,
     data_range,
@@ -98,6 +99,10 @@ class LiveWindow(QMainWindow):
         self._unacknowledged = 0
         self._tail: SharedRing | None = None
         self._strip: ColumnStrip | None = None
+        self._orbit: tuple[Any, Any] | None = None
+        self._orbit_revolutions = -1
+        self._revolution_arrays = Revolutions()
+        self._range_keeper = Ranges()
         self.resize(1600, 1000)
         self._build()
         self._timer = QTimer(self)
@@ -270,6 +275,10 @@ class LiveWindow(QMainWindow):
     def _build_plots(self) -> None:
         g = self.graphics
         g.clear()
+        # new plots: nothing of the last run's is drawn on them yet
+        self._orbit, self._orbit_revolutions = None, -1
+        self._revolution_arrays = Revolutions()
+        self._range_keeper = Ranges()
         sim = self.simulated
         cfg = self.config
         seconds = cfg.session.display_seconds
@@ -308,30 +317,40 @@ class LiveWindow(QMainWindow):
                 continue
             kind: Kind = kind_of_channel("lvdt", channel.axis)
             self.curves.append(
-                add_curve(plots[key], kind, "measured", "measured", names.index(channel.name))
+                add_curve(
+                    plots[key], kind, "measured", "measured", names.index(channel.name), dense=True
+                )
             )
-            self.curves.append(add_curve(plots[key], kind, "model", "model", None))
+            self.curves.append(add_curve(plots[key], kind, "model", "model", None, dense=True))
             self._axis_rows[key] = [names.index(channel.name)]
         for key, cells in (("springs", springs), ("dampers", dampers)):
             self._axis_rows[key] = []
             for shade, c in enumerate(cells):
                 kind = kind_of_channel(c.sensor)
                 row = names.index(c.name)
-                self.curves.append(add_curve(plots[key], kind, "measured", c.name, row, shade))
                 self.curves.append(
-                    add_curve(plots[key], kind, "model", f"{c.name} model", None, shade)
+                    add_curve(plots[key], kind, "measured", c.name, row, shade, dense=True)
+                )
+                self.curves.append(
+                    add_curve(plots[key], kind, "model", f"{c.name} model", None, shade, dense=True)
                 )
                 self._axis_rows[key].append(row)
-        self.speed_curve = add_curve(plots["speed"], "speed", "measured", "speed in use", None)
-        self.setpoint_curve = add_curve(plots["speed"], "setpoint", "model", "setpoint", None)
+        self.speed_curve = add_curve(
+            plots["speed"], "speed", "measured", "speed in use", None, dense=True
+        )
+        self.setpoint_curve = add_curve(
+            plots["speed"], "setpoint", "model", "setpoint", None, dense=True
+        )
         self.orbit_plot = new_plot(
             g, 0, 1, "orbit, last revolution", "y (mm)", "x (mm)", sim, rowspan=2
         )
         self.orbit_plot.setAspectLocked(True)
         self.orbit_measured = add_curve(
-            self.orbit_plot, "displacement_x", "measured", "measured", None
+            self.orbit_plot, "displacement_x", "measured", "measured", None, dense=True
         )
-        self.orbit_model = add_curve(self.orbit_plot, "displacement_x", "model", "model", None)
+        self.orbit_model = add_curve(
+            self.orbit_plot, "displacement_x", "model", "model", None, dense=True
+        )
         self.energy_plot = new_plot(
             g, 2, 1, "energy per revolution", "energy per rev (J)", "time (s)", sim
         )
@@ -369,7 +388,7 @@ class LiveWindow(QMainWindow):
         index = {name: i for i, name in enumerate(ring_names)}
         model_curves = [c for c in self.curves if c.label == "model" or c.label.endswith(" model")]
         for curve in model_curves:
-            plot_of = next(k for k, p in self.plots.items() if curve.item in p.listDataItems())
+            plot_of = next(k for k, p in self.plots.items() if curve.plot is p)
             if plot_of == "x" and lx is not None:
                 curve.row = index.get("model_x_mm", index.get(f"model_{lx.name}"))
             elif plot_of == "y" and ly is not None:
@@ -384,7 +403,7 @@ class LiveWindow(QMainWindow):
         # (model_<cell>); until then their plots say that they show the measurement only.
         for key in ("springs", "dampers"):
             plot = self.plots[key]
-            cells = [c for c in self.curves if c.item in plot.listDataItems()]
+            cells = [c for c in self.curves if c.plot is plot]
             if cells and all(c.row is None for c in cells if c.label.endswith(" model")):
                 kind: Kind = "spring_force" if key == "springs" else "damper_force"
                 names = [
@@ -702,23 +721,33 @@ class LiveWindow(QMainWindow):
                 curve.item.setData(relative, rows[curve.row])
         if self._speed_row is not None:
             self.speed_curve.item.setData(relative, rows[self._speed_row])
-        self._setpoints.append((snap.time_s, snap.setpoint_rpm))
-        if self._setpoints:
-            points = np.array(self._setpoints)
-            self.setpoint_curve.item.setData(points[:, 0] - snap.time_s, points[:, 1])
-        orbit = session.orbit()
-        if orbit is not None:
-            measured, model = orbit
-            self.orbit_measured.item.setData(measured[0] * 1e3, measured[1] * 1e3)
-            self.orbit_model.item.setData(model[0] * 1e3, model[1] * 1e3)
+        setpoints = self._setpoints
+        if not setpoints or snap.time_s > setpoints[-1][0]:
+            setpoints.append((snap.time_s, snap.setpoint_rpm))
+        # the window's seconds and the one point before them, so that the line reaches the edge
+        start = snap.time_s - self.config.session.display_seconds
+        while len(setpoints) > 1 and setpoints[1][0] <= start:
+            setpoints.popleft()
+        points = np.array(setpoints)
+        self.setpoint_curve.item.setData(points[:, 0] - snap.time_s, points[:, 1])
+        # The orbit is the last revolution's: drawn again only when a revolution came in.
+        if snap.revolutions != self._orbit_revolutions:
+            orbit = session.orbit()
+            if orbit is not None:
+                self._orbit_revolutions = snap.revolutions
+                self._orbit = orbit
+                measured, model = orbit
+                self.orbit_measured.item.setData(measured[0] * 1e3, measured[1] * 1e3)
+                self.orbit_model.item.setData(model[0] * 1e3, model[1] * 1e3)
         if slow:
-            self._ranges(rows, orbit)
+            self._ranges(rows)
 
-    def _ranges(self, rows: Any, orbit: Any) -> None:
+    def _ranges(self, rows: Any) -> None:
+        ranges = self._range_keeper
         for key, plot in self.plots.items():
             indices = list(self._axis_rows.get(key, []))
             for curve in self.curves:
-                if curve.row is not None and curve.item in plot.listDataItems():
+                if curve.row is not None and curve.plot is plot:
                     indices.append(curve.row)
             if key == "speed":
                 indices = [self._speed_row] if self._speed_row is not None else []
@@ -728,32 +757,41 @@ class LiveWindow(QMainWindow):
                 top = max(peak, max((s for _, s in self._setpoints), default=0.0), 10.0)
                 if span is not None:
                     top = max(top, span[1])
-                plot.setYRange(min(span[0], 0.0) if span else 0.0, top * 1.1, padding=0.0)
+                ranges.set(plot, 1, min(span[0], 0.0) if span else 0.0, top * 1.1)
                 continue
             span = data_range(rows, sorted(set(indices)))
             if span is not None:
-                plot.setYRange(*span, padding=0.0)
-        if orbit is not None:
-            measured, model = orbit
+                ranges.set(plot, 1, *span)
+        if self._orbit is not None:
+            measured, model = self._orbit
             both = np.concatenate([measured, model], axis=1) * 1e3
             reach = float(np.nanmax(np.abs(both))) * 1.1 if np.isfinite(both).any() else 1.0
-            self.orbit_plot.vb.setRange(xRange=(-reach, reach), yRange=(-reach, reach), padding=0.0)
+            ranges.set(self.orbit_plot, 0, -reach, reach)
+            ranges.set(self.orbit_plot, 1, -reach, reach)
 
     def _draw_revolutions(self, session: LiveProcess) -> None:
         new = session.revolutions(len(self._revolutions))
         if not new:
             return
         self._revolutions.extend(new)
-        revs = self._revolutions
-        t = np.array([r.end_time_s for r in revs])
-        self.energy_measured.item.setData(t, np.array([r.energy_per_rev_measured_j for r in revs]))
-        self.energy_model.item.setData(t, np.array([r.energy_per_rev_model_j for r in revs]))
-        energy = [v for r in revs for v in (r.energy_per_rev_measured_j, r.energy_per_rev_model_j)]
-        finite = [v for v in energy if math.isfinite(v)]
-        if finite:
-            self.energy_plot.setXRange(0.0, max(float(t[-1]), 1.0), padding=0.02)
-            self.energy_plot.setYRange(min(0.0, min(finite)), max(finite) * 1.1 + 1e-6, padding=0.0)
-        top = max(r.speed_rpm for r in revs)
+        revs = self._revolution_arrays
+        revs.extend(new)
+        ranges = self._range_keeper
+        t = revs["end_time_s"]
+        columns = pixel_columns(self.energy_plot)
+        measured = revs["energy_per_rev_measured_j"]
+        model = revs["energy_per_rev_model_j"]
+        self.energy_measured.item.setData(*min_max(t, measured, columns))
+        self.energy_model.item.setData(*min_max(t, model, columns))
+        energy = np.concatenate((measured, model))
+        finite = energy[np.isfinite(energy)]
+        if finite.size:
+            ranges.set(self.energy_plot, 0, 0.0, max(float(t[-1]), 1.0), padding=0.02)
+            ranges.set(
+                self.energy_plot, 1, min(0.0, float(finite.min())), float(finite.max()) * 1.1 + 1e-6
+            )
+        speeds = revs["speed_rpm"]
+        top = float(np.max(speeds))
         width = max(5.0, top / 80.0)
         amplitude = 0.0
         fields = (
@@ -763,12 +801,12 @@ class LiveWindow(QMainWindow):
             "amplitude_y_model_mm",
         )
         for curve, field in zip(self.runup, fields, strict=True):
-            speeds, values = binned_by_speed(revs, field, width)
-            curve.item.setData(speeds, values)
+            centres, values = binned_by_speed(speeds, revs[field], width)
+            curve.item.setData(centres, values)
             if values.size:
                 amplitude = max(amplitude, float(np.nanmax(values)))
-        self.runup_plot.setXRange(0.0, max(top * 1.05, 10.0), padding=0.0)
-        self.runup_plot.setYRange(0.0, max(amplitude * 1.1, 0.1), padding=0.0)
+        ranges.set(self.runup_plot, 0, 0.0, max(top * 1.05, 10.0))
+        ranges.set(self.runup_plot, 1, 0.0, max(amplitude * 1.1, 0.1))
 
     def _draw_state(self, session: LiveProcess, snap: Snapshot) -> None:
         self.table.show_summary(snap.running_summary)

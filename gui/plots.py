@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 import pyqtgraph as pg
+from PySide6.QtGui import QPainterPath, QPen
+from PySide6.QtWidgets import QGraphicsPathItem
 
 from gui.decimate import min_max
 from gui.pens import pen
@@ -39,13 +41,46 @@ def title_html(text: str, simulated: bool, names: Sequence[tuple[str, str]] = ()
     return "&nbsp;&nbsp;".join(parts)
 
 
+class Line(QGraphicsPathItem):
+    """A line through points already decimated to the view, drawn by Qt alone.
+
+    ``pg.PlotDataItem`` costs about half a millisecond a ``setData`` in Python (its own
+    downsampling, clipping, finite check, bounds and path), once per curve per frame, and
+    paints through Python. This builds the path once per ``setData`` (pyqtgraph's array to path
+    conversion; NaN breaks the line over lost samples) and leaves the painting and the bounds
+    to ``QGraphicsPathItem``, in C++: a frame's paint then never waits for the interpreter,
+    which the run's threads share. The pen is the same pen at width 0, Qt's one-pixel cosmetic
+    line, so that the bounds are the path's own rather than a stroke of it in data units."""
+
+    def __init__(self, qpen: QPen) -> None:
+        super().__init__()
+        thin = QPen(qpen)
+        thin.setWidthF(0.0)
+        self.setPen(thin)
+        self._x: npt.NDArray[np.float64] = np.empty(0)
+        self._y: npt.NDArray[np.float64] = np.empty(0)
+
+    def setData(self, x: npt.ArrayLike, y: npt.ArrayLike) -> None:
+        xs = np.asarray(x, dtype=np.float64)
+        ys = np.asarray(y, dtype=np.float64)
+        if xs.shape != ys.shape or xs.ndim != 1:
+            raise ValueError(f"x and y must be 1-D of one length, got {xs.shape}, {ys.shape}")
+        self._x, self._y = xs, ys
+        self.setPath(pg.arrayToQPath(xs, ys, connect="finite") if xs.size else QPainterPath())
+
+    def getData(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        return self._x, self._y
+
+
 @dataclass(slots=True)
 class Curve:
-    """A curve and the row of the data it draws (``row`` None: fed by hand)."""
+    """A curve, the plot it is on and the row of the data it draws (``row`` None: fed by
+    hand)."""
 
-    item: pg.PlotDataItem
+    item: pg.PlotDataItem | Line
     row: int | None
     label: str
+    plot: pg.PlotItem | None = None
 
 
 def new_plot(
@@ -93,11 +128,19 @@ def add_curve(
     label: str,
     row: int | None,
     shade: int = 0,
+    *,
+    dense: bool = False,
 ) -> Curve:
-    item = pg.PlotDataItem(pen=pen(kind, role, shade), connect="finite")
-    item.setClipToView(False)  # the data is already decimated to the view
+    """A curve on ``plot``; ``dense``: a ``Line`` for a trace set every frame from decimated
+    columns, else a ``pg.PlotDataItem`` (a few hundred points set now and then)."""
+    item: pg.PlotDataItem | Line
+    if dense:
+        item = Line(pen(kind, role, shade))
+    else:
+        item = pg.PlotDataItem(pen=pen(kind, role, shade), connect="finite")
+        item.setClipToView(False)  # the data is already decimated to the view
     plot.addItem(item)
-    return Curve(item, row, label)
+    return Curve(item, row, label, plot)
 
 
 def pixel_columns(plot: pg.PlotItem) -> int:
@@ -129,28 +172,106 @@ def data_range(rows: FloatArray, indices: Sequence[int]) -> tuple[float, float] 
 
 
 def binned_by_speed(
-    revolutions: Sequence[RevolutionFigures], field: str, width_rpm: float
+    speeds: npt.NDArray[np.float64], values: npt.NDArray[np.float64], width_rpm: float
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Median of ``field`` per speed bin, bins in speed order (the run-up curve)."""
-    if not revolutions:
-        return np.empty(0), np.empty(0)
-    speeds = np.array([r.speed_rpm for r in revolutions])
-    values = np.array([getattr(r, field) for r in revolutions], dtype=np.float64)
-    keep = np.isfinite(values) & (speeds > 0)
+    """Median speed and median value per speed bin of ``width_rpm``, bins in speed order (the
+    run-up curve); revolutions without a finite value or at rest are left out. One sort, no
+    loop over bins: an hour's run has tens of thousands of revolutions."""
+    keep = np.isfinite(values) & np.isfinite(speeds) & (speeds > 0)
     speeds, values = speeds[keep], values[keep]
     if speeds.size == 0:
         return np.empty(0), np.empty(0)
     bins = np.floor(speeds / width_rpm).astype(np.int64)
-    order = np.argsort(bins, kind="stable")
-    bins, speeds, values = bins[order], speeds[order], values[order]
-    edges = np.flatnonzero(np.diff(bins)) + 1
-    centres = np.array([np.median(s) for s in np.split(speeds, edges)])
-    medians = np.array([np.median(v) for v in np.split(values, edges)])
-    return centres, medians
+    return _medians(bins, speeds), _medians(bins, values)
+
+
+def _medians(
+    bins: npt.NDArray[np.int64], values: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """The median of ``values`` in each bin (bins in increasing order)."""
+    order = np.lexsort((values, bins))
+    bins, values = bins[order], values[order]
+    starts = np.flatnonzero(np.concatenate(([True], bins[1:] != bins[:-1])))
+    counts = np.diff(np.append(starts, bins.size))
+    low = starts + (counts - 1) // 2
+    high = starts + counts // 2
+    return np.asarray(0.5 * (values[low] + values[high]), dtype=np.float64)
+
+
+class Revolutions:
+    """The compared revolutions' figures as growing arrays, one row a field: a frame converts
+    only the revolutions that are new, never the whole run's list again."""
+
+    FIELDS = (
+        "end_time_s",
+        "speed_rpm",
+        "energy_per_rev_measured_j",
+        "energy_per_rev_model_j",
+        "amplitude_x_measured_mm",
+        "amplitude_x_model_mm",
+        "amplitude_y_measured_mm",
+        "amplitude_y_model_mm",
+    )
+
+    def __init__(self) -> None:
+        self._data = np.empty((len(self.FIELDS), 256))
+        self.count = 0
+
+    def extend(self, revolutions: Sequence[RevolutionFigures]) -> None:
+        n = len(revolutions)
+        if n == 0:
+            return
+        if self.count + n > self._data.shape[1]:
+            grown = np.empty((len(self.FIELDS), 2 * (self.count + n)))
+            grown[:, : self.count] = self._data[:, : self.count]
+            self._data = grown
+        new = np.array([[getattr(r, f) for f in self.FIELDS] for r in revolutions], dtype=float)
+        self._data[:, self.count : self.count + n] = new.T
+        self.count += n
+
+    def __getitem__(self, field: str) -> npt.NDArray[np.float64]:
+        return self._data[self.FIELDS.index(field), : self.count]
+
+
+class Ranges:
+    """Sets plots' ranges only when they have moved: re-ranging makes pyqtgraph rebuild the
+    axis (tick values, labels, the grid), the dearest thing a frame can do, and a steady
+    signal's range wobbles a little at every refresh. A range within ``tolerance`` of its span
+    of the one set last is left as it is; the data ranges given carry more padding than that,
+    so what is drawn stays in view."""
+
+    def __init__(self, tolerance: float = 0.02) -> None:
+        self.tolerance = tolerance
+        self._last: dict[tuple[int, int], tuple[float, float]] = {}
+        self._plots: list[pg.PlotItem] = []  # held, so that an id is never reused while kept
+
+    def set(
+        self, plot: pg.PlotItem, axis: int, low: float, high: float, padding: float = 0.0
+    ) -> bool:
+        """Range of ``axis`` (0 x, 1 y) of ``plot``; True when it was set."""
+        key = (id(plot), axis)
+        last = self._last.get(key)
+        if last is not None:
+            span = max(last[1] - last[0], 1e-12)
+            if abs(low - last[0]) <= self.tolerance * span and abs(high - last[1]) <= (
+                self.tolerance * span
+            ):
+                return False
+        else:
+            self._plots.append(plot)
+        self._last[key] = (low, high)
+        if axis == 0:
+            plot.setXRange(low, high, padding=padding)
+        else:
+            plot.setYRange(low, high, padding=padding)
+        return True
 
 
 __all__ = [
     "Curve",
+    "Line",
+    "Ranges",
+    "Revolutions",
     "add_curve",
     "binned_by_speed",
     "data_range",

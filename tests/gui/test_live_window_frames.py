@@ -1,0 +1,210 @@
+"""The live window's frames over a run fed by hand: what a frame draws, and what it leaves alone
+(a frame with no new sample draws nothing; the orbit, E_d and run-up are set only when a
+revolution came in; ranges follow the data)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import Counter
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pyqtgraph as pg
+import pytest
+from pytestqt.qtbot import QtBot
+
+from gui.live_window import SLOW_EVERY, LiveWindow
+from gui.plots import Line
+from rig.comparison import RevolutionFigures
+from rig.config import RigConfig
+from rig.live_run import LiveRequest
+from rig.session import Snapshot
+from rig.session.display import DisplayStage
+
+RATE = 1_000.0
+
+
+class HandFedRun:
+    """What the window reads of a run (snapshot, display ring, orbit, revolutions), written by
+    the test: every frame's input is known."""
+
+    def __init__(self, config: RigConfig) -> None:
+        self.config = config
+        self.rate = RATE
+        self.display = DisplayStage(config, RATE).ring
+        self.events: list[Any] = []
+        self.profile = None
+        self.recording = None
+        self.figure_latencies_s: list[float] = []
+        self.samples = 0
+        self._stopped = False
+        self._revolutions: list[RevolutionFigures] = []
+        self._orbit: tuple[np.ndarray, np.ndarray] | None = None
+        self._snapshot = self._snap()
+
+    def _snap(self) -> Snapshot:
+        return Snapshot(
+            state="running",
+            samples_acquired=self.samples,
+            samples_expected=None,
+            time_s=self.samples / RATE,
+            speed_rpm=600.0,
+            speed_source="setpoint",
+            setpoint_rpm=600.0,
+            alarm_levels={},
+            worst_alarm="normal",
+            interlock_tripped=False,
+            interlock_reason="",
+            last_revolution=self._revolutions[-1] if self._revolutions else None,
+            running_summary=None,
+            revolutions=len(self._revolutions),
+            events=0,
+            samples_lost=0,
+            recorder_flushed_samples=self.samples,
+            error=None,
+            block_arrival=0.0,
+            published=0.0,
+        )
+
+    def feed(self, n: int, amplitude_mm: float = 5.0) -> None:
+        """``n`` more samples of a 10 Hz orbit (every ring row a sine of its own size)."""
+        t = (self.samples + np.arange(n)) / RATE
+        rows = np.vstack(
+            [
+                amplitude_mm * (k + 1) * np.sin(2 * np.pi * 10 * t)
+                for k in range(len(self.display.names))
+            ]
+        )
+        self.samples += n
+        self.display.write(self.samples, rows)
+        self._snapshot = self._snap()
+
+    def revolution(self) -> None:
+        number = len(self._revolutions)
+        angle = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+        circle = np.vstack([np.cos(angle), np.sin(angle)]) * (0.004 + 1e-4 * number)
+        self._orbit = (circle, 0.9 * circle)
+        figures = {f.name: 1.0 + number for f in dataclasses.fields(RevolutionFigures)}
+        figures.update(number=number, start_index=0, end_index=1, forces=())
+        figures.update(end_time_s=self.samples / RATE, speed_rpm=600.0)
+        self._revolutions.append(RevolutionFigures(**figures))
+        self._snapshot = self._snap()
+
+    def snapshot(self) -> Snapshot:
+        return self._snapshot
+
+    def orbit(self) -> tuple[np.ndarray, np.ndarray] | None:
+        return self._orbit
+
+    def revolutions(self, since: int = 0) -> tuple[RevolutionFigures, ...]:
+        return tuple(self._revolutions[since:])
+
+    def wait(self, timeout: float | None = None) -> bool:
+        return self._stopped
+
+    def stop(self, reason: str = "") -> None:
+        self._stopped = True
+
+    def close(self, timeout_s: float = 0.0) -> None:
+        self._stopped = True
+
+
+@pytest.fixture
+def window(qtbot: QtBot) -> Iterator[LiveWindow]:
+    window = LiveWindow(LiveRequest(rpm=600.0))
+    qtbot.addWidget(window)
+    window.show()
+    window._timer.stop()  # the test draws the frames itself
+    yield window
+
+
+def _attach(window: LiveWindow, run: HandFedRun) -> None:
+    window.session = run  # type: ignore[assignment]
+    window._tail = run.display  # type: ignore[assignment]
+    window._strip = None
+    window._model_rows(run.display.names)
+
+
+@pytest.fixture
+def sets(monkeypatch: pytest.MonkeyPatch) -> Counter[int]:
+    """How many times each curve item was given data (by id)."""
+    counts: Counter[int] = Counter()
+    for cls in (Line, pg.PlotDataItem):
+        original = cls.setData
+
+        def counting(self: Any, *args: Any, _original: Any = original, **kwargs: Any) -> None:
+            counts[id(self)] += 1
+            _original(self, *args, **kwargs)
+
+        monkeypatch.setattr(cls, "setData", counting)
+    return counts
+
+
+def _frames(window: LiveWindow, n: int) -> None:
+    for _ in range(n):
+        window.redraw()
+
+
+def test_a_frame_with_no_new_sample_draws_nothing(window: LiveWindow, sets: Counter[int]) -> None:
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    run.feed(2_000)
+    run.revolution()
+    _frames(window, SLOW_EVERY)
+    assert sets[id(window.curves[0].item)] == 1
+    drawn = len(window.frame_seconds)
+    sets.clear()
+    _frames(window, 3 * SLOW_EVERY)  # slow refreshes among them
+    assert sum(sets.values()) == 0
+    assert len(window.frame_seconds) == drawn
+    run.feed(50)
+    _frames(window, 1)
+    assert sets[id(window.curves[0].item)] == 1  # a new block: drawn at the next frame
+
+
+def test_the_traces_show_every_new_samples_extremes(window: LiveWindow) -> None:
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    for _ in range(40):
+        run.feed(37)
+        _frames(window, 1)
+    run.feed(1_000, amplitude_mm=9.0)  # the last second grows: the trace and its range follow
+    _frames(window, SLOW_EVERY)
+    x_row = window.curves[0].row
+    assert x_row is not None
+    t, x = window.curves[0].item.getData()
+    assert t[-1] <= 0.0 and t[0] >= -window.config.session.display_seconds
+    want = 9.0 * (x_row + 1)
+    assert np.nanmax(x) == pytest.approx(want, rel=1e-3)
+    assert np.nanmin(x) == pytest.approx(-want, rel=1e-3)
+    low, high = window.time_plots[0].viewRange()[1]
+    assert low < -want and high > want
+
+
+def test_the_orbit_and_revolution_plots_are_set_only_for_a_new_revolution(
+    window: LiveWindow, sets: Counter[int]
+) -> None:
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    orbit, energy, runup = (
+        window.orbit_measured.item,
+        window.energy_measured.item,
+        window.runup[0].item,
+    )
+    run.feed(500)
+    run.revolution()
+    _frames(window, SLOW_EVERY)
+    assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (1, 1, 1)
+    for _ in range(3 * SLOW_EVERY):  # new samples every frame, no new revolution
+        run.feed(20)
+        _frames(window, 1)
+    assert sets[id(window.curves[0].item)] == 1 + 3 * SLOW_EVERY
+    assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (1, 1, 1)
+    run.revolution()
+    run.feed(20)
+    _frames(window, SLOW_EVERY)
+    assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (2, 2, 2)
+    measured, _ = run.orbit() or (None, None)
+    assert measured is not None
+    np.testing.assert_allclose(orbit.getData()[0], measured[0] * 1e3)

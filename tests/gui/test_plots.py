@@ -1,0 +1,159 @@
+"""The plots' pieces: a line drawn as given (broken over NaN, a flat one drawn too), the run-up's
+medians per speed bin, ranges set only when they moved, the revolutions as growing arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+import pytest
+from PySide6.QtCore import QRectF, Qt
+from PySide6.QtGui import QColor, QImage, QPainter, QPen
+from PySide6.QtWidgets import QGraphicsScene
+from pytestqt.qtbot import QtBot
+
+from gui.plots import Line, Ranges, Revolutions, binned_by_speed
+from rig.comparison import RevolutionFigures
+
+
+def _render(line: Line, width: int = 40, height: int = 10) -> np.ndarray:
+    """The scene holding ``line`` rendered 1:1 (scene unit = pixel); True where it is dark."""
+    scene = QGraphicsScene()
+    scene.addItem(line)
+    image = QImage(width, height, QImage.Format.Format_RGB32)
+    image.fill(QColor("white"))
+    painter = QPainter(image)
+    scene.render(painter, QRectF(0, 0, width, height), QRectF(0, 0, width, height))
+    painter.end()
+    bits = np.frombuffer(image.constBits(), np.uint8).reshape(height, image.bytesPerLine())
+    pixels = bits[:, : 4 * width].reshape(height, width, 4)[:, :, :3]
+    return np.asarray(pixels.sum(axis=2) < 3 * 128)
+
+
+def _pen() -> QPen:
+    pen = QPen(QColor("black"))
+    pen.setCosmetic(True)
+    return pen
+
+
+def test_a_line_is_drawn_through_its_points_and_broken_over_nan(qtbot: QtBot) -> None:
+    line = Line(_pen())
+    x = np.array([2.0, 12.0, np.nan, 24.0, 34.0])
+    y = np.full(5, 5.0)  # also flat: a held speed has no height and is drawn all the same
+    line.setData(x, y)
+    dark = _render(line)
+    row = dark[5]
+    assert row[3:12].all() and row[25:34].all()
+    assert not row[14:23].any()  # the lost samples' stretch is left empty
+    assert not dark[:4].any() and not dark[7:].any()
+    got_x, got_y = line.getData()
+    np.testing.assert_array_equal(got_x, x)
+    np.testing.assert_array_equal(got_y, y)
+
+
+def test_a_line_keeps_the_pens_colour_and_dash_at_one_pixel(qtbot: QtBot) -> None:
+    pen = pg.mkPen(color="#0072B2", width=1)
+    pen.setStyle(Qt.PenStyle.DashLine)
+    line = Line(pen)
+    assert line.pen().color() == pen.color()
+    assert line.pen().style() == Qt.PenStyle.DashLine
+    line.setData(np.array([0.0, 39.0]), np.array([5.0, 5.0]))
+    row = _render(line)[5]
+    assert 0.3 < row.mean() < 0.9  # dashes: neither a solid line nor nothing
+
+
+def test_a_line_refuses_mismatched_data(qtbot: QtBot) -> None:
+    with pytest.raises(ValueError, match="one length"):
+        Line(_pen()).setData(np.arange(3.0), np.arange(4.0))
+
+
+def test_an_empty_line_draws_nothing(qtbot: QtBot) -> None:
+    line = Line(_pen())
+    line.setData(np.empty(0), np.empty(0))
+    assert not _render(line).any()
+
+
+def _reference_bins(
+    speeds: np.ndarray, values: np.ndarray, width: float
+) -> tuple[list[float], list[float]]:
+    keep = np.isfinite(values) & (speeds > 0)
+    by_bin: dict[int, tuple[list[float], list[float]]] = {}
+    for s, v in zip(speeds[keep], values[keep], strict=True):
+        entry = by_bin.setdefault(int(np.floor(s / width)), ([], []))
+        entry[0].append(float(s))
+        entry[1].append(float(v))
+    bins = sorted(by_bin)
+    return (
+        [float(np.median(by_bin[b][0])) for b in bins],
+        [float(np.median(by_bin[b][1])) for b in bins],
+    )
+
+
+def test_the_run_up_is_the_median_of_each_speed_bin() -> None:
+    rng = np.random.default_rng(11)
+    speeds = rng.uniform(0.0, 800.0, 5_001)
+    speeds[:20] = 0.0  # at rest: left out
+    values = rng.normal(3.0, 1.0, speeds.size)
+    values[::97] = np.nan  # a revolution without a figure: left out
+    centres, medians = binned_by_speed(speeds, values, 10.0)
+    want_centres, want_medians = _reference_bins(speeds, values, 10.0)
+    np.testing.assert_allclose(centres, want_centres)
+    np.testing.assert_allclose(medians, want_medians)
+
+
+def test_a_run_up_of_nothing_is_empty() -> None:
+    centres, medians = binned_by_speed(np.zeros(3), np.ones(3), 5.0)
+    assert centres.size == 0 and medians.size == 0
+
+
+def test_a_range_is_set_again_only_when_it_moved(qtbot: QtBot) -> None:
+    widget = pg.GraphicsLayoutWidget()
+    qtbot.addWidget(widget)
+    plot = widget.addPlot()
+    plot.disableAutoRange()
+    ranges = Ranges(tolerance=0.02)
+    assert ranges.set(plot, 1, -5.0, 5.0)
+    assert plot.viewRange()[1] == pytest.approx([-5.0, 5.0])
+    assert not ranges.set(plot, 1, -5.1, 5.1)  # 1 % of the span: left as it is
+    assert plot.viewRange()[1] == pytest.approx([-5.0, 5.0])
+    assert ranges.set(plot, 1, -6.0, 6.0)  # grown: set
+    assert plot.viewRange()[1] == pytest.approx([-6.0, 6.0])
+    assert ranges.set(plot, 0, 0.0, 3.0)  # the other axis is its own
+    assert plot.viewRange()[0] == pytest.approx([0.0, 3.0])
+    assert plot.viewRange()[1] == pytest.approx([-6.0, 6.0])
+
+
+def _revolution(number: int) -> RevolutionFigures:
+    f = float(number)
+    return RevolutionFigures(
+        number=number,
+        start_index=100 * number,
+        end_index=100 * (number + 1),
+        end_time_s=0.1 * (number + 1),
+        duration_s=0.1,
+        speed_rpm=600.0 + f,
+        amplitude_x_measured_mm=1.0 + f,
+        amplitude_x_model_mm=2.0 + f,
+        error_x_pct=0.0,
+        amplitude_y_measured_mm=3.0 + f,
+        amplitude_y_model_mm=4.0 + f,
+        error_y_pct=0.0,
+        phase_lag_x_measured_deg=0.0,
+        phase_lag_x_model_deg=0.0,
+        phase_lag_y_measured_deg=0.0,
+        phase_lag_y_model_deg=0.0,
+        orbit_phase_deg=0.0,
+        orbit_error_pct=0.0,
+        energy_per_rev_measured_j=5.0 + f,
+        energy_per_rev_model_j=6.0 + f,
+        energy_error_pct=0.0,
+    )
+
+
+def test_revolutions_grow_by_the_new_ones_and_keep_every_figure() -> None:
+    revolutions = Revolutions()
+    all_of_them = [_revolution(n) for n in range(1_000)]
+    for start, stop in ((0, 1), (1, 300), (300, 300), (300, 1_000)):
+        revolutions.extend(all_of_them[start:stop])
+    assert revolutions.count == 1_000
+    for field in Revolutions.FIELDS:
+        np.testing.assert_array_equal(revolutions[field], [getattr(r, field) for r in all_of_them])
