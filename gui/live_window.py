@@ -439,8 +439,11 @@ class LiveWindow(QMainWindow):
             if self.simulated
             else ""
         )
-        self.banner.setText(f"{text}{sim}")
-        self.banner.setStyleSheet(f"background: {colour}; color: white; padding: 4px")
+        if self.banner.text() != f"{text}{sim}":
+            self.banner.setText(f"{text}{sim}")
+        style = f"background: {colour}; color: white; padding: 4px"
+        if self.banner.styleSheet() != style:  # a new style sheet re-polishes the widget
+            self.banner.setStyleSheet(style)
 
     def _buttons(self, running: bool) -> None:
         during: tuple[QWidget, ...] = (
