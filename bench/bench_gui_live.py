@@ -68,7 +68,7 @@ window.resize(1600, 1000)
 window.show()
 paints = Paints()
 window.graphics.viewport().installEventFilter(paints)
-deadline = time.monotonic() + 60
+deadline = time.monotonic() + 300  # a loaded machine starts the run process slowly
 while window.session is None or window.session.snapshot().samples_acquired < 3 * {rate}:
     app.processEvents()
     time.sleep(0.01)

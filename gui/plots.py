@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 import pyqtgraph as pg
-from PySide6.QtGui import QPainterPath, QPen
+from PySide6.QtCore import QRectF
+from PySide6.QtGui import QPainter, QPainterPath, QPen
 from PySide6.QtWidgets import QGraphicsPathItem
 
 from gui.decimate import min_max
@@ -81,6 +82,61 @@ class Curve:
     row: int | None
     label: str
     plot: pg.PlotItem | None = None
+
+
+class GridAxis(pg.AxisItem):
+    """An axis whose grid lines are drawn by Qt alone, over the plot's view, not by the axis.
+
+    pyqtgraph draws a grid by running the axis's ticks across the plot: the axis then covers
+    the plot area, and every frame that redraws a trace there replays the axis's picture, its
+    lines and its tick labels, through Python. This axis works out its ticks as pyqtgraph does
+    (the same lines, levels and alphas, above the traces as before) but hands the lines to path
+    items of its own and keeps only its line and labels in its picture, so that its bounds are
+    its own strip beside the plot: a redrawn trace repaints the grid (C++), never the axis. The
+    lines follow the axis: they are rebuilt whenever its picture is (a new range or size)."""
+
+    grid: float | bool  # pyqtgraph's: the grid's alpha (0-255), or False
+
+    def __init__(self, orientation: str, **kwargs: object) -> None:
+        super().__init__(orientation, **kwargs)
+        self._lines: list[QGraphicsPathItem] = []
+
+    def boundingRect(self) -> QRectF:
+        # The axis's own strip (and the room pyqtgraph leaves labels past its ends): not the
+        # plot, and not the short ticks pyqtgraph draws into it without a grid either.
+        rect = QRectF(self.mapRectFromParent(self.geometry()))
+        hide = self.style["hideOverlappingLabels"]
+        try:
+            m = 0 if hide is True else 15 if hide is False else int(hide)
+        except (TypeError, ValueError):
+            m = 0
+        if self.orientation in ("left", "right"):
+            return rect.adjusted(0, -m, 0, m)
+        return rect.adjusted(-m, 0, m, 0)
+
+    def generateDrawSpecs(self, p: QPainter) -> object:
+        specs = super().generateDrawSpecs(p)
+        view = self.linkedView()
+        if specs is None or self.grid is False or view is None:
+            for line in self._lines:
+                line.hide()
+            return specs
+        axis_spec, tick_specs, text_specs = specs
+        paths: dict[tuple[int, float], tuple[QPen, QPainterPath]] = {}
+        for tick_pen, start, stop in tick_specs:
+            key = (tick_pen.color().rgba(), tick_pen.widthF())
+            _, path = paths.setdefault(key, (tick_pen, QPainterPath()))
+            path.moveTo(start)
+            path.lineTo(stop)
+        while len(self._lines) < len(paths):
+            self._lines.append(QGraphicsPathItem(self))
+        for line, (tick_pen, path) in zip(self._lines, paths.values(), strict=False):
+            line.setPen(tick_pen)
+            line.setPath(path)
+            line.show()
+        for line in self._lines[len(paths) :]:
+            line.hide()
+        return axis_spec, [], text_specs
 
 
 def new_plot(
@@ -269,6 +325,7 @@ class Ranges:
 
 __all__ = [
     "Curve",
+    "GridAxis",
     "Line",
     "Ranges",
     "Revolutions",

@@ -11,7 +11,7 @@ from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QGraphicsScene
 from pytestqt.qtbot import QtBot
 
-from gui.plots import Line, Ranges, Revolutions, binned_by_speed
+from gui.plots import GridAxis, Line, Ranges, Revolutions, binned_by_speed
 from rig.comparison import RevolutionFigures
 
 
@@ -25,7 +25,7 @@ def _render(line: Line, width: int = 40, height: int = 10) -> np.ndarray:
     scene.render(painter, QRectF(0, 0, width, height), QRectF(0, 0, width, height))
     painter.end()
     bits = np.frombuffer(image.constBits(), np.uint8).reshape(height, image.bytesPerLine())
-    pixels = bits[:, : 4 * width].reshape(height, width, 4)[:, :, :3]
+    pixels = bits[:, : 4 * width].reshape(height, width, 4)[:, :, :3].copy()  # image's own
     return np.asarray(pixels.sum(axis=2) < 3 * 128)
 
 
@@ -157,3 +157,48 @@ def test_revolutions_grow_by_the_new_ones_and_keep_every_figure() -> None:
     assert revolutions.count == 1_000
     for field in Revolutions.FIELDS:
         np.testing.assert_array_equal(revolutions[field], [getattr(r, field) for r in all_of_them])
+
+
+def _grid_plot(qtbot: QtBot, axes: dict[str, pg.AxisItem] | None) -> np.ndarray:
+    widget = pg.GraphicsLayoutWidget()
+    qtbot.addWidget(widget)
+    widget.setBackground("w")
+    widget.resize(420, 300)
+    plot = widget.addPlot(axisItems=axes)
+    plot.showGrid(x=True, y=True, alpha=0.25)
+    plot.disableAutoRange()
+    plot.setXRange(-10.0, 0.0, padding=0.0)
+    plot.setYRange(-5.0, 5.0, padding=0.0)
+    plot.plot(np.linspace(-10.0, 0.0, 200), 4.0 * np.sin(np.linspace(0.0, 30.0, 200)))
+    widget.show()
+    qtbot.waitExposed(widget)
+    widget.grab()  # the first paint lays the axes out and makes the grid
+    image = widget.grab().toImage().convertToFormat(QImage.Format.Format_RGB32)
+    bits = np.frombuffer(image.constBits(), np.uint8).reshape(image.height(), -1)
+    return bits[:, : 4 * image.width()].reshape(image.height(), image.width(), 4).copy()
+
+
+def test_a_grid_axis_draws_the_grid_pyqtgraph_draws(qtbot: QtBot) -> None:
+    stock = _grid_plot(qtbot, None)
+    ours = _grid_plot(qtbot, {"left": GridAxis("left"), "bottom": GridAxis("bottom")})
+    assert stock.shape == ours.shape
+    differ = np.abs(stock.astype(int) - ours.astype(int)).sum(axis=2) > 0
+    assert differ.mean() < 0.002  # the same picture, to a few pixels
+    lines = np.abs(stock.astype(int) - 255).sum(axis=2) > 0
+    assert lines.mean() > 0.05  # and not two empty ones
+
+
+def test_a_grid_axis_keeps_to_its_strip_beside_the_plot(qtbot: QtBot) -> None:
+    widget = pg.GraphicsLayoutWidget()
+    qtbot.addWidget(widget)
+    left = GridAxis("left")
+    plot = widget.addPlot(axisItems={"left": left, "bottom": GridAxis("bottom")})
+    plot.showGrid(x=True, y=True, alpha=0.25)
+    widget.resize(400, 300)
+    widget.show()
+    qtbot.waitExposed(widget)
+    widget.grab()
+    axis = left.mapRectToScene(left.boundingRect())
+    view = plot.vb.mapRectToScene(plot.vb.boundingRect())
+    assert axis.right() <= view.left() + 1.0  # a redrawn trace does not repaint the axis
+    assert axis.height() > 0.5 * view.height()
