@@ -105,8 +105,13 @@ first = session.snapshot().samples_acquired
 tree0, thread0 = tree_cpu(), time.thread_time()
 end = time.monotonic() + {seconds}
 while time.monotonic() < end:
+    # A frame as the window draws one: after a block came in (a frame with nothing new draws
+    # nothing, and would wait here for a paint that never comes). The wait is not measured.
+    acquired = session.snapshot().samples_acquired
+    while session.snapshot().samples_acquired == acquired and time.monotonic() < end:
+        app.processEvents()
+        time.sleep(0.0005)
     began, cpu = time.perf_counter(), time.thread_time()
-    window._last_drawn_samples = -1  # draw even when no block arrived since the last frame
     window.redraw()
     painted = Paints.count
     limit = time.monotonic() + 1.0
