@@ -27,6 +27,7 @@ from daq import FaultPlan
 from recordings import Recording
 from recordings.store import RecordingStore
 from rig.cli import main
+from tests.rig.session_helpers import SteppingClock
 
 from .trials import check_recording, compile_the_model, report
 
@@ -43,20 +44,6 @@ _real_disk_usage = shutil.disk_usage
 WRITER_CHILD = Path(__file__).resolve().parents[1] / "recordings" / "writer_child.py"
 RATE = 10_000  # the bundled rig file's
 ACQUIRE = ["acquire", "--device", "sim", "--fast", "--rpm", "400", "--json"]
-
-
-class SteppingClock:
-    """The writer's clock, 1 s a reading: every loop of the writer flushes and checks the disk."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def now(self) -> float:
-        self.t += 1.0
-        return self.t
-
-    def sleep_until(self, deadline: float) -> None:
-        self.t = max(self.t, deadline)
 
 
 def _acquire(

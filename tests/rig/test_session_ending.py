@@ -23,7 +23,7 @@ from rig.profiles import ramp_hold
 from rig.session import Session
 from rig.session.record import RecordStage
 
-from .session_helpers import config_with, sim_session
+from .session_helpers import SteppingClock, config_with, sim_session
 
 Usage = namedtuple("Usage", "total used free")
 _real_disk_usage = shutil.disk_usage
@@ -32,21 +32,6 @@ _real_disk_usage = shutil.disk_usage
 def _record(session: Session) -> RecordStage:
     assert session.record is not None
     return session.record
-
-
-class SteppingClock:
-    """A writer's clock that moves 1 s per reading: every loop of the writer is a flush (and a
-    disk-space check), without sleeping."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def now(self) -> float:
-        self.t += 1.0
-        return self.t
-
-    def sleep_until(self, deadline: float) -> None:
-        self.t = max(self.t, deadline)
 
 
 def _disk_fills_after(monkeypatch: pytest.MonkeyPatch, checks: int) -> None:
