@@ -33,7 +33,7 @@ def write_png(
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(figure)  # a figure made without pyplot has no canvas of its own yet
-    with output_path(path, reads=reads, force=force) as part:
+    with output_path(path, reads=reads, force=force, force_option=None) as part:
         figure.savefig(
             part,
             format="png",

@@ -9,6 +9,7 @@ copy) goes through :func:`output_path` or :func:`open_output`, so the rules hold
 - an existing recording (an HDF5 or TDMS file, known by its signature, not its name) is never
   overwritten, ``--force`` or not: a recording is evidence;
 - anything else that exists is replaced only with ``force``;
+- the messages speak of ``--force`` only to a command that has the option (``force_option``);
 - the new content is written beside the target under a temporary name, synced, and renamed over
   it only once it is whole: a failed or interrupted write leaves the old file as it was (and a
   target that is a symlink keeps it: the file it points to is replaced).
@@ -20,6 +21,7 @@ import os
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import TextIO
 
@@ -75,16 +77,23 @@ def _same_file(a: PathLike, b: PathLike) -> bool:
 
 
 def check_output(
-    target: PathLike, *, reads: Iterable[PathLike] = (), force: bool = False, option: str = ""
+    target: PathLike,
+    *,
+    reads: Iterable[PathLike] = (),
+    force: bool = False,
+    option: str = "",
+    force_option: str | None = "--force",
 ) -> Path:
     """Raise OutputFileError unless ``target`` may be written; returns the file to replace
-    (the target with its symlinks resolved)."""
+    (the target with its symlinks resolved). ``force_option`` is the command's option that sets
+    ``force``, None for a command that has none (its messages then do not offer one)."""
+    never = f" (not even with {force_option})" if force_option else ""
     shown = f"{option} {os.fspath(target)}" if option else os.fspath(target)
     for source in reads:
         if _same_file(target, source):
             raise OutputFileError(
                 f"{shown} is {os.fspath(source)}, the file this command reads: it is never "
-                "written onto (not even with --force); give another output file"
+                f"written onto{never}; give another output file"
             )
     real = Path(os.path.realpath(target))
     if real.is_dir():
@@ -95,22 +104,32 @@ def check_output(
     if os.path.lexists(target) or real.exists():
         if is_recording_file(real):
             raise OutputFileError(
-                f"{shown} is a recording; a recording is never overwritten (not even with "
-                "--force); give another output file"
+                f"{shown} is a recording; a recording is never overwritten{never}; "
+                "give another output file"
             )
         if not force:
-            raise OutputFileError(f"{shown} exists; give --force to overwrite it")
+            if force_option:
+                raise OutputFileError(f"{shown} exists; give {force_option} to overwrite it")
+            raise OutputFileError(f"{shown} exists; give another output file")
     return real
 
 
 @contextmanager
 def output_path(
-    target: PathLike, *, reads: Iterable[PathLike] = (), force: bool = False, option: str = ""
+    target: PathLike,
+    *,
+    reads: Iterable[PathLike] = (),
+    force: bool = False,
+    option: str = "",
+    force_option: str | None = "--force",
 ) -> Iterator[Path]:
     """A temporary path beside ``target`` to write; renamed onto ``target`` when the block ends
     without an exception (removed otherwise). Raises OutputFileError (see the module's rules)."""
     sources = list(reads)
-    real = check_output(target, reads=sources, force=force, option=option)
+    rules = partial(
+        check_output, target, reads=sources, force=force, option=option, force_option=force_option
+    )
+    real = rules()
     try:
         fd, temporary = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".part", dir=real.parent)
     except OSError as error:
@@ -129,7 +148,7 @@ def output_path(
         _sync(part)
         # Checked again just before the rename: the target may have appeared (or been linked to
         # the input) while the output was being written.
-        check_output(target, reads=sources, force=force, option=option)
+        rules()
         os.replace(part, real)
     except BaseException:
         part.unlink(missing_ok=True)
@@ -146,11 +165,18 @@ def _sync(path: Path) -> None:
 
 @contextmanager
 def open_output(
-    target: PathLike, *, reads: Iterable[PathLike] = (), force: bool = False, option: str = ""
+    target: PathLike,
+    *,
+    reads: Iterable[PathLike] = (),
+    force: bool = False,
+    option: str = "",
+    force_option: str | None = "--force",
 ) -> Iterator[TextIO]:
     """A UTF-8 text file to write (newlines as written), by :func:`output_path`'s rules."""
     with (
-        output_path(target, reads=reads, force=force, option=option) as part,
+        output_path(
+            target, reads=reads, force=force, option=option, force_option=force_option
+        ) as part,
         open(part, "w", encoding="utf-8", newline="") as handle,
     ):
         yield handle

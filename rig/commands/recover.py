@@ -83,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
             return _report(args, source, state, holds, "flags cleared", None, None)
         target = Path(args.out) if args.out else source.with_name(f"{source.stem}-recovered.h5")
         try:
-            with output_path(target, reads=[source], option="-o" if args.out else "") as part:
+            with output_path(
+                target, reads=[source], option="-o" if args.out else "", force_option=None
+            ) as part:
                 copied = write_recovered_copy(recording, part)
                 _check_copy(part, copied)
         except OutputFileError as error:

@@ -308,7 +308,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         else:
             try:
                 # As before, an existing CSV is replaced; a recording never is.
-                with open_output(args.csv, force=True, option="--csv") as handle:
+                with open_output(args.csv, force=True, option="--csv", force_option=None) as handle:
                     handle.write(buffer.getvalue())
             except OutputFileError as error:
                 raise CommandError(str(error)) from None

@@ -281,10 +281,10 @@ def write_paper_report(study: PaperStudy, out_dir: Path) -> Path:
     files = {name: f"{name}.png" for name in figures}
     report = out_dir / REPORT_FILE
     for target in (report, *(out_dir / f for f in files.values())):
-        check_output(target, force=True)
+        check_output(target, force=True, force_option=None)
     for name, figure in figures.items():
         draw.save_figure(figure, out_dir / files[name])
-    with open_output(report, force=True) as handle:
+    with open_output(report, force=True, force_option=None) as handle:
         handle.write(report_markdown(study, files))
     return report
 

@@ -121,7 +121,9 @@ def test_recover_writes_a_closed_complete_copy_that_every_tool_opens(
     assert main(["recover", str(copy)]) == 0  # a closed, complete file: nothing to do
     assert "nothing to recover" in capsys.readouterr().out
     assert main(["recover", str(path)]) == 2  # the copy is a recording: never overwritten
-    assert "a recording is never overwritten" in capsys.readouterr().err
+    refusal = capsys.readouterr().err
+    assert "a recording is never overwritten" in refusal
+    assert "--force" not in refusal  # recover has no such option to offer
 
 
 def test_recover_never_writes_onto_the_file_it_reads(

@@ -148,3 +148,23 @@ def test_an_output_that_became_the_input_meanwhile_is_not_renamed_onto_it(
         out.write("rows\n")
         os.symlink(source, target)  # someone links the output to the recording mid-write
     assert source.read_bytes() == before
+
+
+def test_a_command_without_force_is_not_offered_one(source: Path, tmp_path: Path) -> None:
+    """A command with no --force (hwm recover, hwm plot, hwm paper) never tells the user to
+    give it, in any of the three refusals; a command with one names its own option."""
+    existing = tmp_path / "out.csv"
+    existing.write_text("old\n")
+    refusals = [
+        (existing, [], "exists; give another output file"),
+        (source, [], "a recording is never overwritten; give another output file"),
+        (tmp_path / "run.h5", [source], "it is never written onto; give another output file"),
+    ]
+    for target, reads, message in refusals:
+        with pytest.raises(OutputFileError) as refused:
+            check_output(target, reads=reads, force_option=None)
+        assert message in str(refused.value)
+        assert "--force" not in str(refused.value)
+    with pytest.raises(OutputFileError, match="exists; give --overwrite to overwrite it"):
+        check_output(existing, force_option="--overwrite")
+    assert existing.read_text() == "old\n"
