@@ -83,9 +83,13 @@ def run_realtime(
     session.start()
     # The steady run: from 1 s of samples to 0.5 s before the end (the session's start, with
     # the recording's file and the model set up, and its end, with the file closed, left out).
+    # The bench's own thread sleeps until shortly before each mark and only then watches the
+    # snapshot closely: polling it every few milliseconds for the whole run would add its own
+    # wake-ups (~1 % of a core) to the session's CPU.
     marks: list[tuple[float, float]] = []
     for mark_s in (1.0, seconds - 0.5):
         wanted = round(mark_s * config.sample_rate_hz)
+        session.wait(max(0.0, wall0 + mark_s - 0.1 - time.perf_counter()))
         while session.snapshot().samples_acquired < wanted and not session.wait(0.005):
             pass
         marks.append((time.process_time(), time.perf_counter()))

@@ -687,33 +687,100 @@ class RevolutionLog(Sequence[RevolutionFigures]):
 
 
 class _Smoother:
-    """Causal moving average over ``width`` samples, carried across blocks."""
+    """Causal moving average over ``width`` samples, carried across blocks.
+
+    A block's rows are written once, after the ``width − 1`` samples carried from the block
+    before, into a work buffer that is reused from block to block; the average is the difference
+    of that buffer's cumulative sums ``width`` apart. The sums start again at every block (from
+    the carried samples), so no sum grows over the run and rounding does not build up; the
+    result is the direct formula's, mean(v[i − width + 1 .. i]) (fewer samples at the start)."""
 
     def __init__(self, rows: int, width: int) -> None:
         self.width = width
-        self._tail = np.zeros((rows, 0))
+        self._rows = rows
+        self._used = 0  # columns of _work the last block filled, the carried ones included
+        self._work = np.zeros((rows, 0))  # the carried samples, then the block's
+        self._sums = np.zeros((rows, 1))  # 0, then the cumulative sums of _work
 
-    def __call__(self, data: FloatArray, picks: slice | None = None) -> FloatArray:
-        """The average at every sample of ``data``, or only at ``picks`` of it."""
-        if self.width <= 1:
-            return data if picks is None else data[:, picks]
-        joined = np.concatenate([self._tail, data], axis=1)
-        self._tail = joined[:, -(self.width - 1) :]
-        csum = np.zeros((joined.shape[0], joined.shape[1] + 1))
-        np.cumsum(joined, axis=1, out=csum[:, 1:])
-        offset = joined.shape[1] - data.shape[1]
+    def __call__(
+        self, parts: Sequence[FloatArray], out: FloatArray, picks: slice | None = None
+    ) -> FloatArray:
+        """Add a block given as consecutive rows in ``parts`` (1-d arrays are one row each);
+        write the average at every sample of it, or only at ``picks``, into ``out``. Returns the
+        block's rows as given, a view that is valid until the next call."""
+        n = parts[0].shape[-1]
         width = self.width
-        if offset == width - 1:  # a whole window behind every sample: slices, no gathering
-            high = csum[:, offset + 1 :]
-            low = csum[:, offset + 1 - width : csum.shape[1] - width]
+        # The samples the first averages need from the blocks before, to the front.
+        carried = min(width - 1, self._used)
+        if carried and self._used > carried:
+            self._work[:, :carried] = self._work[:, self._used - carried : self._used]
+        used = carried + n
+        self._used = used
+        if self._work.shape[1] < used:
+            work = np.empty((self._rows, max(used, 2 * self._work.shape[1])))
+            work[:, :carried] = self._work[:, :carried]
+            self._work = work
+            self._sums = np.zeros((self._rows, work.shape[1] + 1))
+        block = self._work[:, carried:used]
+        row = 0
+        for part in parts:
+            rows = 1 if part.ndim == 1 else part.shape[0]
+            block[row : row + rows] = part
+            row += rows
+        if width <= 1:
+            out[...] = block if picks is None else block[:, picks]
+            return block
+        sums = self._sums[:, : used + 1]
+        np.cumsum(self._work[:, :used], axis=1, out=sums[:, 1:])
+        if carried == width - 1:  # a whole window behind every sample: slices, no gathering
+            high = sums[:, width:]
+            low = sums[:, :n]
             if picks is not None:
                 high, low = high[:, picks], low[:, picks]
-            return (high - low) / width
-        ends = np.arange(offset + 1, joined.shape[1] + 1)
-        if picks is not None:
-            ends = ends[picks]
-        counts = np.minimum(ends, self.width)
-        return (csum[:, ends] - csum[:, ends - counts]) / counts
+            np.subtract(high, low, out=out)
+            out /= width
+        else:
+            ends = np.arange(carried + 1, used + 1)
+            if picks is not None:
+                ends = ends[picks]
+            counts = np.minimum(ends, width)
+            np.divide(sums[:, ends] - sums[:, ends - counts], counts, out=out)
+        return block
+
+
+class _PendingRevolution:
+    """The columns of the revolution under way and of the block being added after them, in one
+    buffer that grows in place: a block's columns are written once, where they stay until their
+    revolution closes (its figures are computed from a view), so the revolution under way is
+    not copied again at every block; only the columns after the last revolution a block closes
+    move to the front."""
+
+    def __init__(self, rows: int) -> None:
+        self._buffer = np.empty((rows, 0))
+        self.held = 0  # columns in use
+        self.start_index = 0  # the acquisition index of the revolution's first sample
+
+    def extend(self, n: int) -> FloatArray:
+        """``n`` more columns after the held ones (a view, to be filled), now held too."""
+        used = self.held + n
+        if used > self._buffer.shape[1]:
+            grown = np.empty((self._buffer.shape[0], max(used, 2 * self._buffer.shape[1], 64)))
+            grown[:, : self.held] = self._buffer[:, : self.held]
+            self._buffer = grown
+        new = self._buffer[:, self.held : used]
+        self.held = used
+        return new
+
+    def columns(self) -> FloatArray:
+        """The held columns (a view, valid until the next ``extend`` or ``keep_from``)."""
+        return self._buffer[:, : self.held]
+
+    def keep_from(self, column: int) -> None:
+        """Drop the held columns before ``column``; the rest move to the front."""
+        rest = self.held - column
+        if rest and column:
+            self._buffer[:, :rest] = self._buffer[:, column : self.held]
+        self.held = rest
 
 
 _ROLES = ("measured", "model")
@@ -812,17 +879,18 @@ class Comparison:
         n_forces = len(self.forces)
         self._layout = _Layout(n_forces)
         self._smooth = _Smoother(2 + n_forces, max(1, round(self.rate / 1000.0)))
-        # The columns of the revolution under way (its start at _pending_start).
-        self._pending = np.empty((self._layout.rows, 0))
-        self._pending_start = 0
+        self._pending = _PendingRevolution(self._layout.rows)
         self._revolution_k: int | None = None
         self._energy_measured = 0.0
-        self._last_u: FloatArray | None = None  # piston positions at the previous sample
-        self._last_f: FloatArray | None = None
-        self._damper_rows = [i for i, f in enumerate(self.forces) if f.kind == "damper" and f.axis]
-        self._damper_axes = np.array(
-            [self.forces[i].axis for i in self._damper_rows], dtype=np.float64
-        ).reshape(-1, 2)
+        dampers = [i for i, f in enumerate(self.forces) if f.kind == "damper" and f.axis]
+        self._damper_rows = dampers
+        axes = np.array([self.forces[i].axis for i in dampers], dtype=np.float64).reshape(-1, 2)
+        self._damper_axes = (axes[:, 0:1], axes[:, 1:2])
+        # The piston positions and damper forces, the previous block's last sample first
+        # (column 0; none before the first block), reused from block to block.
+        self._pistons = np.empty((len(dampers), 0))
+        self._damper_forces = np.empty((len(dampers), 0))
+        self._started = False
         self.revolutions = RevolutionLog(self.forces)
         self._running: tuple[int, Summary | None] | None = None
         self._holds: tuple[int, tuple[Hold, ...]] | None = None
@@ -835,24 +903,39 @@ class Comparison:
         """The energy the compared dampers dissipated since the start, measured (J)."""
         return self._energy_measured
 
-    def _measured_energy(self, x: FloatArray, y: FloatArray, forces: FloatArray) -> FloatArray:
-        """The measured dissipated energy since the start at each sample (J)."""
+    def _measured_energy(
+        self, x: FloatArray, y: FloatArray, forces: FloatArray, out: FloatArray
+    ) -> None:
+        """The measured dissipated energy since the start at each sample (J), into ``out``."""
         n = x.size
         if not self._damper_rows:
-            return np.full(n, self._energy_measured)
-        axes = self._damper_axes
-        u = axes[:, 0:1] * x + axes[:, 1:2] * y  # (dampers, n) piston positions
-        f = forces[self._damper_rows]
-        prev_u = self._last_u if self._last_u is not None else u[:, :1]
-        prev_f = self._last_f if self._last_f is not None else f[:, :1]
-        du = np.diff(np.concatenate([prev_u, u], axis=1), axis=1)
-        favg = 0.5 * (np.concatenate([prev_f, f[:, :-1]], axis=1) + f)
-        increments = np.sum(favg * du, axis=0)
-        cumulative = self._energy_measured + np.cumsum(increments)
-        self._energy_measured = float(cumulative[-1])
-        self._last_u = u[:, -1:].copy()
-        self._last_f = f[:, -1:].copy()
-        return cumulative
+            out[...] = self._energy_measured
+            return
+        if self._pistons.shape[1] < n + 1:
+            pistons = np.empty((len(self._damper_rows), n + 1))
+            damper_forces = np.empty_like(pistons)
+            if self._started:
+                pistons[:, 0] = self._pistons[:, 0]
+                damper_forces[:, 0] = self._damper_forces[:, 0]
+            self._pistons, self._damper_forces = pistons, damper_forces
+        u = self._pistons[:, : n + 1]
+        f = self._damper_forces[:, : n + 1]
+        ax, ay = self._damper_axes
+        np.multiply(ax, x, out=u[:, 1:])
+        u[:, 1:] += ay * y
+        f[:, 1:] = forces[self._damper_rows]
+        if not self._started:  # the first sample has no interval before it
+            self._started = True
+            u[:, 0], f[:, 0] = u[:, 1], f[:, 1]
+        # Trapezoids: ½ (F[i−1] + F[i]) (u[i] − u[i−1]), summed over the dampers.
+        work = f[:, 1:] + f[:, :-1]
+        work *= np.diff(u, axis=1)
+        increments = np.add.reduce(work, axis=0)
+        increments *= 0.5
+        np.cumsum(increments, out=out)
+        out += self._energy_measured
+        self._energy_measured = float(out[-1])
+        u[:, 0], f[:, 0] = u[:, n], f[:, n]
 
     def update(
         self,
@@ -878,50 +961,54 @@ class Comparison:
         n = len(range(start, n_samples, stride))
         at = self._layout
         # The block's columns go after the revolution under way's, in one buffer that the
-        # revolutions are then cut from as slices.
-        held = self._pending.shape[1]
-        columns = np.empty((at.rows, held + n))
-        columns[:, :held] = self._pending
-        data = columns[:, held:]
+        # revolutions are then cut from as views.
+        pending = self._pending
+        held = pending.held
+        data = pending.extend(n)
         if stride == 1:
-            data[at.X_MEASURED] = x_m
-            data[at.Y_MEASURED] = y_m
-            data[at.raw_forces] = forces_n
-            raw = data[at.raw]
-            data[at.smoothed] = self._smooth(raw)
-            energy = self._measured_energy(raw[0], raw[1], raw[2:])
+            raw = self._smooth((x_m, y_m, forces_n), data[at.smoothed])
+            data[at.raw] = raw
+            self._measured_energy(x_m, y_m, forces_n, data[at.ENERGY_MEASURED])
         else:
-            full_rate = np.vstack([x_m, y_m, forces_n])
+            full_rate = self._smooth((x_m, y_m, forces_n), data[at.smoothed], picks)
             data[at.raw] = full_rate[:, picks]
-            data[at.smoothed] = self._smooth(full_rate, picks)
-            energy = self._measured_energy(x_m, y_m, forces_n)[picks]
+            energy = np.empty(n_samples)
+            self._measured_energy(x_m, y_m, forces_n, energy)
+            data[at.ENERGY_MEASURED] = energy[picks]
         if n == 0:
             return []
-        data[at.ENERGY_MEASURED] = energy
-        data[at.PHASE] = phase_rad[picks]
-        data[at.OMEGA] = omega_rad_s[picks]
-        data[at.ENERGY_MODEL] = model_energy_j[picks]
-        data[at.x_model] = model_x_m[picks]
-        data[at.y_model] = model_y_m[picks]
-        data[at.model_forces] = model_forces_n[:, picks]
+        if stride == 1:
+            data[at.PHASE] = phase_rad
+            data[at.OMEGA] = omega_rad_s
+            data[at.ENERGY_MODEL] = model_energy_j
+            data[at.x_model] = model_x_m
+            data[at.y_model] = model_y_m
+            data[at.model_forces] = model_forces_n
+        else:
+            data[at.PHASE] = phase_rad[picks]
+            data[at.OMEGA] = omega_rad_s[picks]
+            data[at.ENERGY_MODEL] = model_energy_j[picks]
+            data[at.x_model] = model_x_m[picks]
+            data[at.y_model] = model_y_m[picks]
+            data[at.model_forces] = model_forces_n[:, picks]
         first = first_index + start  # the acquisition index of the first column
-        k = np.floor(data[at.PHASE] / TWO_PI)
-        # A phase alignment step may move φ back a little: a revolution is never counted twice.
-        start_k = self._revolution_k if self._revolution_k is not None else int(k[0])
-        k = np.maximum.accumulate(np.maximum(k, start_k))
+        k = np.divide(data[at.PHASE], TWO_PI)
+        np.floor(k, out=k)
         if self._revolution_k is None:
             self._revolution_k = int(k[0])
-            self._pending_start = first
-        boundaries = np.flatnonzero(np.diff(np.concatenate(([self._revolution_k], k))) > 0)
+            pending.start_index = first
+        # A phase alignment step may move φ back a little: a revolution is never counted twice.
+        np.maximum(k, self._revolution_k, out=k)
+        np.maximum.accumulate(k, out=k)
         done: list[RevolutionFigures] = []
-        if boundaries.size:
-            done = self._close_revolutions(columns, held, boundaries, k, first)
-            columns = columns[:, held + int(boundaries[-1]) :]
-        self._pending = columns
-        if columns.shape[1] * stride > MAX_REVOLUTION_S * self.rate:
+        if k[-1] > self._revolution_k:
+            boundaries = np.flatnonzero(np.diff(k, prepend=self._revolution_k) > 0)
+            done = self._close_revolutions(pending.columns(), held, boundaries, k, first)
+            pending.keep_from(held + int(boundaries[-1]))
+        if pending.held * stride > MAX_REVOLUTION_S * self.rate:
             # The drum is (nearly) stopped: no revolution to report; drop what piled up.
-            self._pending = columns[:, :0]
-            self._pending_start = first + n * stride
+            pending.keep_from(pending.held)
+            pending.start_index = first + n * stride
             self.skipped_revolutions += 1
         return done
 
@@ -940,11 +1027,13 @@ class Comparison:
         out. Adds them to the log and returns them."""
         stride = self.stride
         starts = np.concatenate(([0], held + boundaries[:-1]))
-        start_index = np.concatenate(([self._pending_start], first + boundaries[:-1] * stride))
+        start_index = np.concatenate(
+            ([self._pending.start_index], first + boundaries[:-1] * stride)
+        )
         end_index = first + boundaries * stride
         numbers = np.concatenate(([self._revolution_k or 0], k[boundaries[:-1]]))
         self._revolution_k = int(k[boundaries[-1]])
-        self._pending_start = int(end_index[-1])
+        self._pending.start_index = int(end_index[-1])
         if held + boundaries[0] == 0:  # nothing before the first boundary
             starts, start_index, end_index, numbers = (
                 starts[1:],

@@ -60,6 +60,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from rig.rolling import RollingRows
 from sim import RPM_PER_RAD_S
 
 FloatArray = npt.NDArray[np.float64]
@@ -145,12 +146,11 @@ class OrbitSpeed:
         self._smooth = max(2, round(0.01 * self.rate / self._decimate))
         self._tail_x = np.zeros(0)
         self._tail_y = np.zeros(0)
-        self._history_t: deque[FloatArray] = deque()
-        self._history_a: deque[FloatArray] = deque()
+        # The kept samples of the last seconds: time, the orbit's unwrapped angle, x, y and the
+        # prior ω, in one buffer appended to block by block (rig/rolling.py).
+        self._history = RollingRows(5, capacity=4 * round(self.rate / self._decimate))
+        self._history_blocks: deque[tuple[float, int]] = deque()  # (block end time, columns)
         self._history_valid: deque[tuple[float, bool]] = deque()  # (block end time, orbit ok)
-        self._history_x: deque[FloatArray] = deque()
-        self._history_y: deque[FloatArray] = deque()
-        self._history_p: deque[FloatArray] = deque()  # the prior ω
         self._offset_end = 0.0  # estimate − prior at the end of the last block
         self._centre_window_s = centre_window_s
         self._last_angle: float | None = None
@@ -160,23 +160,17 @@ class OrbitSpeed:
         self.radius_m = 0.0
         self.centre_m = (0.0, 0.0)
 
-    def _centre(self, t_end: float, x: FloatArray, y: FloatArray) -> tuple[float, float]:
+    def _centre(self, t_end: float) -> tuple[float, float]:
         """Mean position over the last whole turns (about a second's worth): the orbit's centre,
         which drifts slowly. Whole turns, because a mean over a part-turn is pulled towards
         that part of the orbit, and a centre that moves from block to block spoils the timing
         of whole turns below."""
-        step = self._decimate
-        self._history_x.append(x[::step].copy())
-        self._history_y.append(y[::step].copy())
-        t = np.concatenate(self._history_t)
         span = self._centre_window_s
         if self._estimate > 0:
             period = TWO_PI / self._estimate
             span = period * max(1, math.floor(self._centre_window_s / period))
-        keep = t > t_end - span
-        xs = np.concatenate(self._history_x)[keep]
-        ys = np.concatenate(self._history_y)[keep]
-        return float(xs.mean()), float(ys.mean())
+        recent = self._history.since(t_end - span, inclusive=False)
+        return float(recent[2].mean()), float(recent[3].mean())
 
     def _persistent(self, t_end: float, omega: float) -> bool:
         """Whether estimates far from the (flat) prior have agreed within 1 % for persist_s."""
@@ -205,9 +199,13 @@ class OrbitSpeed:
         n = times_s.size
         t_end = float(times_s[-1])
         step = self._decimate
-        self._history_t.append(times_s[::step].copy())
-        self._history_p.append(np.asarray(fallback[::step], dtype=np.float64))
-        cx, cy = self._centre(t_end, x, y)
+        kept = self._history.append(len(range(0, n, step)))
+        self._history_blocks.append((t_end, kept.shape[1]))
+        kept[0] = times_s[::step]
+        kept[2] = x[::step]
+        kept[3] = y[::step]
+        kept[4] = fallback[::step]
+        cx, cy = self._centre(t_end)
         self.centre_m = (cx, cy)
         # RMS radius about the centre over every sample, without a per-sample temporary:
         # mean((x − cx)²) = mean(x²) − 2·cx·mean(x) + cx²
@@ -239,7 +237,7 @@ class OrbitSpeed:
         else:
             angle = np.unwrap(angle)
         self._last_angle = float(angle[-1])
-        self._history_a.append(angle)
+        kept[1] = angle
         # Without a prior a small orbit is trusted when its angle turns steadily (below).
         self._history_valid.append((t_end, radius >= self.min_orbit_m or not prior))
 
@@ -250,23 +248,15 @@ class OrbitSpeed:
                 max(self.min_window_s, self.window_revolutions * TWO_PI / self._estimate),
             )
         start = t_end - window
+        # The blocks that ended before the longest window (and the centre's) began are not
+        # looked at again.
         horizon = t_end - max(self.max_window_s, self._centre_window_s) - 0.5
-        while self._history_t and self._history_t[0][-1] < horizon:
-            for history in (
-                self._history_t,
-                self._history_a,
-                self._history_x,
-                self._history_y,
-                self._history_p,
-            ):
-                history.popleft()
+        while self._history_blocks and self._history_blocks[0][0] < horizon:
+            self._history.drop_oldest(self._history_blocks.popleft()[1])
         while self._history_valid and self._history_valid[0][0] < start:
             self._history_valid.popleft()
-        t = np.concatenate(self._history_t)
-        a = np.concatenate(self._history_a)
-        p = np.concatenate(self._history_p)
-        keep = t >= start
-        t, a, p = t[keep], a[keep], p[keep]
+        window_rows = self._history.since(start)
+        t, a, p = window_rows[0], window_rows[1], window_rows[4]
         span = float(t[-1] - t[0]) if t.size else 0.0
         covered = t.size > 4 and span >= 0.8 * window
         if not prior and not covered and t.size > 4 and span >= self.min_window_s:
