@@ -1,18 +1,26 @@
-"""`hwm plot` of a 10-minute recording: the time to the last figure, and where it goes.
+"""`hwm plot` of a 10-minute recording: wall and CPU time to the last figure, and where it goes.
 
-Run: ``python bench/bench_plot.py [--file REC.h5] [--seconds 600] [--repeats 1]``. Without
-``--file`` a recording of ``--seconds`` at 7 × 10 kS/s is made first on the simulated card
-(``hwm acquire --fast --rpm 800``, a few minutes). Each measurement is a fresh ``hwm plot``
-process; reported: wall time of the whole command, and inside it the replay through the session
-(the pipeline that gives the model traces and revolutions) and the drawing of the figures, with
-the process's peak RSS. Target: 10 s for a 10-minute recording, met with the 3x margin a slower
-machine needs (<= 3.3 s here).
+Run: ``python bench/bench_plot.py [--file REC.h5] [--seconds 600] [--repeats 3]
+[--path recording|replay|both]``. Without ``--file`` a recording of ``--seconds`` at
+7 × 10 kS/s is made first on the simulated card (``hwm acquire --fast --rpm 800``, about a
+minute). Each measurement is a fresh process running the command itself (``rig.cli.main(["plot",
+FILE, "--out", DIR])``); its wall time is taken from outside and its CPU time (user + system,
+the interpreter's start included) from the operating system's account of the child. Inside it,
+the imports, getting the run (``rig.stored_run.run_for_figures``) and drawing the figures
+(``rig.run_figures.write_figures``) are timed too.
+
+``--path recording`` (what `hwm plot` does with a recording that stores its result),
+``replay`` (the same figures through the session, as for a TDMS or an older file), or
+``both`` (the default: both, alternately, so that the two are compared in the same minutes).
+Target: 10 s for a 10-minute recording, met with the 3x margin a slower machine needs (<= 3.3 s
+here), in wall time and in CPU time, judged on the recording path.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -26,23 +34,41 @@ MARGIN = 3.0
 
 _CHILD = """
 import json, sys, time
-sys.path.insert(0, {root!r})
 t0 = time.perf_counter()
+sys.path.insert(0, {root!r})
+from rig.cli import main
 import matplotlib
 matplotlib.use("Agg")
+import matplotlib.figure, matplotlib.backends.backend_agg  # what `hwm plot` imports to draw
+import rig.run_figures, rig.stored_run
 from rig.replay_capture import replay_run
-from rig.run_figures import write_figures
 t1 = time.perf_counter()
-run = replay_run({path!r})
-t2 = time.perf_counter()
-paths, notes = write_figures(run, __import__("pathlib").Path({out!r}), "bench")
-t3 = time.perf_counter()
+times = {{}}
+got = {{}}
+
+def timed(name, function):
+    def call(*args, **kwargs):
+        start = time.perf_counter()
+        out = function(*args, **kwargs)
+        times[name] = time.perf_counter() - start
+        got[name] = out
+        return out
+    return call
+
+if {path!r} == "replay":
+    def run_for_figures(path, **kwargs):
+        return replay_run(path, replayed_because="bench", **kwargs)
+    rig.stored_run.run_for_figures = timed("run_s", run_for_figures)
+else:
+    rig.stored_run.run_for_figures = timed("run_s", rig.stored_run.run_for_figures)
+rig.run_figures.write_figures = timed("figures_s", rig.run_figures.write_figures)
+code = main(["plot", {file!r}, "--out", {out!r}])
+run = got["run_s"]
 with open("/proc/self/status") as status:
     rss_kb = next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))
-print(json.dumps(dict(import_s=t1 - t0, replay_s=t2 - t1, figures_s=t3 - t2,
-                      figures=len(paths), revolutions=len(run.revolutions),
-                      duration_s=run.duration_s, rss_mb=rss_kb / 1e3,
-                      cpu_s=time.process_time())))
+print(json.dumps(dict(code=code, import_s=t1 - t0, run_s=times["run_s"], rss_mb=rss_kb / 1e3,
+                      figures_s=times["figures_s"], figures=len(got["figures_s"][0]),
+                      origin=run.origin, holds=len(run.holds), duration_s=run.duration_s)))
 """
 
 
@@ -52,54 +78,74 @@ def make_recording(path: Path, seconds: float) -> None:
     subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
 
 
-def measure(path: Path, out: Path) -> dict[str, float]:
+def _children_cpu_s() -> float:
+    """User + system CPU of every child reaped so far (the operating system's account)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def measure(file: Path, out: Path, path: str) -> dict[str, float | str]:
+    code = _CHILD.format(root=str(ROOT), file=str(file), out=str(out), path=path)
+    cpu_before = _children_cpu_s()
     start = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, "-c", _CHILD.format(root=str(ROOT), path=str(path), out=str(out))],
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    figures = json.loads(done.stdout.strip().splitlines()[-1])
-    figures["wall_s"] = time.perf_counter() - start
-    return figures
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"hwm plot failed (exit {done.returncode}):\n{done.stderr}")
+    result: dict[str, float | str] = json.loads(done.stdout.strip().splitlines()[-1])
+    result["wall_s"] = wall
+    result["cpu_s"] = _children_cpu_s() - cpu_before
+    return result
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--file", type=Path, help="an existing recording (default: make one)")
     parser.add_argument("--seconds", type=float, default=600.0)
-    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--path", choices=("recording", "replay", "both"), default="both")
     args = parser.parse_args()
+    paths = ["recording", "replay"] if args.path == "both" else [args.path]
     with tempfile.TemporaryDirectory() as tmp:
-        path = args.file
-        if path is None:
-            path = Path(tmp) / "ten-minutes.h5"
+        file = args.file
+        if file is None:
+            file = Path(tmp) / "ten-minutes.h5"
             print(f"making a {args.seconds:g} s recording on the simulated card ...", flush=True)
-            make_recording(path, args.seconds)
-        runs = [measure(path, Path(tmp)) for _ in range(args.repeats)]
-    wall = statistics.median(r["wall_s"] for r in runs)
-    replay = statistics.median(r["replay_s"] for r in runs)
-    drawing = statistics.median(r["figures_s"] for r in runs)
-    cpu = statistics.median(r["cpu_s"] for r in runs)
-    first = runs[0]
+            make_recording(file, args.seconds)
+        runs: dict[str, list[dict[str, float | str]]] = {p: [] for p in paths}
+        for _ in range(args.repeats):
+            for path in paths:  # alternately: both see the same load
+                runs[path].append(measure(file, Path(tmp), path))
     with open("/proc/loadavg") as load:
-        load_average = load.read().split()[0]
-    print(
-        f"hwm plot of {first['duration_s']:.0f} s ({first['revolutions']} revolutions, "
-        f"{first['figures']} figures): {wall:.2f} s wall (median of {len(runs)}): replay "
-        f"through the session {replay:.2f} s, figures {drawing:.2f} s, imports "
-        f"{first['import_s']:.2f} s; CPU {cpu:.2f} s (a wall time well above it is a machine "
-        f"busy with others: load average {load_average}); peak RSS "
-        f"{max(r['rss_mb'] for r in runs):.0f} MB"
-    )
-    scaled = TARGET_S * first["duration_s"] / 600.0
-    limit = scaled / MARGIN
-    ok = wall <= limit
-    print(
-        f"target: <= {scaled:.1f} s for this length, {limit:.2f} s with the {MARGIN:g}x margin: "
-        f"{'ok' if ok else 'MISSED'}"
-    )
+        load_average = " ".join(load.read().split()[:3])
+    ok = True
+    for path in paths:
+        rows = runs[path]
+
+        def median(key: str, rows: list[dict[str, float | str]] = rows) -> float:
+            return statistics.median(float(r[key]) for r in rows)
+
+        first = rows[0]
+        duration = float(first["duration_s"])
+        print(
+            f"hwm plot of {duration:.0f} s, drawn from the {first['origin']} "
+            f"({first['holds']} steady holds, {first['figures']} figures), median of "
+            f"{len(rows)}: {median('wall_s'):.2f} s wall, {median('cpu_s'):.2f} s CPU "
+            f"(user + system); inside: imports {median('import_s'):.2f} s, the run "
+            f"{median('run_s'):.2f} s, the figures {median('figures_s'):.2f} s (wall); peak "
+            f"RSS {max(float(r['rss_mb']) for r in rows):.0f} MB; load average {load_average}"
+        )
+        if path != "recording" and "recording" in paths:
+            continue  # the fallback's figure is for comparison; the target is the main path's
+        scaled = TARGET_S * duration / 600.0
+        limit = scaled / MARGIN
+        for what in ("wall", "cpu"):
+            met = median(f"{what}_s") <= limit
+            ok = ok and met
+            print(
+                f"target: {what} <= {scaled:.1f} s for this length, {limit:.2f} s with the "
+                f"{MARGIN:g}x margin: {median(f'{what}_s'):.2f} s {'ok' if met else 'MISSED'}"
+            )
     return 0 if ok else 1
 
 

@@ -10,7 +10,7 @@ import functools
 import json
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
@@ -436,11 +436,20 @@ class Recording(RecordingBase):
         return self.read_sim_indices(start, stop)
 
     @_reads_file
-    def read_sim_indices(self, start: int, stop: int) -> dict[str, npt.NDArray[np.float64]]:
-        """The model's traces at recording indices [start, stop); NaN where none was recorded."""
+    def read_sim_indices(
+        self,
+        start: int,
+        stop: int,
+        names: Sequence[str] | None = None,
+        dtype: npt.DTypeLike = np.float64,
+    ) -> dict[str, npt.NDArray[Any]]:
+        """The model's traces at recording indices [start, stop) (only ``names`` when given:
+        KeyError for one not stored; as ``dtype``, float32 being the values as stored); NaN
+        where none was recorded."""
         out = {}
-        for name, ds in self._sim_ds.items():
-            values = np.full(stop - start, np.nan)
+        chosen = self._sim_ds if names is None else {n: self._sim_ds[n] for n in names}
+        for name, ds in chosen.items():
+            values = np.full(stop - start, np.nan, dtype=dtype)
             have = max(0, min(stop, self._readable(ds)) - start)
             if have:
                 values[:have] = self._read_rows(ds, start, start + have)

@@ -21,7 +21,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -37,8 +37,10 @@ from recordings import (
 )
 from rig.calibration import Calibration, ChannelCalibration
 from rig.config import ConfigError, RigConfig, load_config, parse_config
-from rig.session import SETPOINT_TRACE, RecordingPlan, Session
-from rig.session.playback import RecordedTraces, playback_unavailable
+
+if TYPE_CHECKING:
+    from rig.session import Session
+    from rig.session.playback import RecordedTraces
 
 FloatArray = npt.NDArray[np.float64]
 CalibrationChoice = Literal["recording", "config"]
@@ -132,15 +134,28 @@ def open_replay(
         raise
 
 
-def _plan(
+@dataclass(frozen=True, slots=True)
+class RigChoice:
+    """The rig file and calibration a recording is replayed (or drawn) with, and why."""
+
+    config: RigConfig
+    calibration: Calibration | None  # None: the rig file's datasheet values
+    config_from_recording: bool
+    notices: tuple[str, ...]
+
+    def in_force(self) -> Calibration:
+        return self.calibration or Calibration.datasheet(self.config)
+
+
+def choose_rig(
     recording: RecordingBase,
-    config_path: str | os.PathLike[str] | None,
-    speed: float | None,
-    clock: Clock | None,
+    config_path: str | os.PathLike[str] | None = None,
     calibration_choice: CalibrationChoice | None = None,
-    writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
-    playback: bool = False,
-) -> ReplayPlan:
+) -> RigChoice:
+    """The rig file and calibration for ``recording`` (see the module doc): the recording's own
+    ones unless told otherwise or unusable, each departure a notice. Raises ReplayError (a
+    channel of the rig file missing, a calibration asked of a file that stores none) and
+    ConfigError."""
     stores_rig = isinstance(recording, Recording)  # HDF5: its rig file and calibration
     # What the reader had to say about the file first (a salvaged file, a file not closed).
     notices: list[str] = list(getattr(recording, "notices", ()))
@@ -196,6 +211,27 @@ def _plan(
                     f"the stored calibration does not fit the rig file ({why_not}): using the "
                     "rig file's datasheet calibration"
                 )
+    return RigChoice(config, calibration, from_recording, tuple(notices))
+
+
+def _plan(
+    recording: RecordingBase,
+    config_path: str | os.PathLike[str] | None,
+    speed: float | None,
+    clock: Clock | None,
+    calibration_choice: CalibrationChoice | None = None,
+    writer_factory: Callable[[Path, int], RecordingWriter] | None = None,
+    playback: bool = False,
+) -> ReplayPlan:
+    # The session is imported here: `hwm plot` of a recording that stores what its figures
+    # need opens it with ``choose_rig`` alone and never runs one.
+    from rig.session import SETPOINT_TRACE, RecordingPlan, Session
+    from rig.session.playback import RecordedTraces, playback_unavailable
+
+    rig = choose_rig(recording, config_path, calibration_choice)
+    config, calibration = rig.config, rig.calibration
+    notices = list(rig.notices)
+    rate = recording.sample_rate_hz
     recorded: RecordedTraces | None = None
     live_because = ""
     block_size = config.samples_per_block
@@ -232,7 +268,7 @@ def _plan(
     return ReplayPlan(
         session,
         recording,
-        from_recording,
+        rig.config_from_recording,
         calibration is not None,
         tuple(notices),
         live_model_because=live_because,
@@ -243,15 +279,18 @@ class _SetpointTrace:
     """The commanded speed recorded with the run, read block by block (rpm)."""
 
     def __init__(self, recording: Recording, recorded: RecordedTraces | None = None) -> None:
+        from rig.session import SETPOINT_TRACE
+
+        self._name = SETPOINT_TRACE
         self._recording = recording
         self._rate = recording.sample_rate_hz
         self._recorded = recorded  # played back: read with the block's other traces, once
 
     def __call__(self, first_index: int, n: int) -> FloatArray:
         if self._recorded is not None:
-            return np.nan_to_num(self._recorded.block(first_index, n)[SETPOINT_TRACE], nan=0.0)
+            return np.nan_to_num(self._recorded.block(first_index, n)[self._name], nan=0.0)
         start, end = first_index / self._rate, (first_index + n) / self._rate
-        values = self._recording.read_sim(start, end)[SETPOINT_TRACE]
+        values = self._recording.read_sim(start, end)[self._name]
         out = np.zeros(n)
         have = min(n, values.size)
         out[:have] = values[:have]

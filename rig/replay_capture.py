@@ -1,5 +1,10 @@
 """A recording replayed through the session's pipeline, kept in memory for pictures.
 
+What `hwm plot` draws, whichever way it was obtained: ``ReplayedRun`` (the rows, their envelope
+over the window, the window at full resolution, the steady holds' tails, the run-up curve).
+This module gets it by replay; ``rig.stored_run`` reads it from a recording that stores it
+all, with the same rows, bins, holds and arithmetic, so the two give the same figures.
+
 ``replay_run`` opens the file exactly as `hwm replay` does (``rig.replay.open_replay``: the
 recording's own rig file and calibration, or the ones given), runs the session over it as fast
 as it goes, and collects what the pipeline produced on the way, through the session's recorder
@@ -9,10 +14,13 @@ the speed and the revolutions are the replay's, so a picture agrees with `hwm re
 
 Memory stays bounded for any length of recording:
 
-- a min/max envelope of every trace over the whole run, about ``ENVELOPE_BINS`` bins;
+- a min/max envelope over the requested window of the traces the time figure draws (x and y
+  measured and model, the speed and the setpoint), in bins of an overview level of the
+  recording format (``envelope_samples_per_bin``: at most ``ENVELOPE_BINS`` over the window);
 - the requested time window at full resolution, when it is at most ``max_window_s`` long;
-- for every steady hold (the speed in use within 1 % for at least ``min_hold_s``), its last
-  ``hold_capture_s`` at full resolution (orbits, load cells and spectra are drawn from these).
+- for every steady hold (the speed in use within 1 % for at least ``min_hold_s``, judged on
+  the mean of each block the session passes: ``SteadySpeed``), its last ``hold_capture_s``
+  at full resolution (orbits, load cells and spectra are drawn from these).
 """
 
 from __future__ import annotations
@@ -22,20 +30,28 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from daq import Block
-from recordings import RecorderError, RecordingWriter
+from recordings import RecorderError
+from recordings import format as fmt
 from recordings.overview import OverviewAccumulator
-from rig.comparison import RevolutionFigures
 from rig.config import RigConfig
 from rig.plot_style import Kind, kind_of_channel
-from rig.replay import CalibrationChoice, ReplayError, open_replay
-from rig.session import SETPOINT_TRACE, SPEED_TRACE, RunResult, RunUpPoint, Session
-from rig.session.record import recorded_run_up
+from rig.replay import CalibrationChoice, ReplayError
+
+if TYPE_CHECKING:
+    from daq import Block
+    from recordings import RecordingWriter
+    from rig.comparison import RevolutionFigures, RunUpPoint
+    from rig.session import RunResult, Session
+
+# The session's names of the speed in use and the drive's input (rig.session.context): written
+# here so that drawing a stored run does not import the session.
+SPEED_TRACE = "speed_rpm"
+SETPOINT_TRACE = "setpoint_rpm"
 
 FloatArray = npt.NDArray[np.floating]
 Float32Array = npt.NDArray[np.float32]
@@ -55,6 +71,40 @@ class Row:
     role: Role
     kind: Kind
     units: str
+
+
+def run_rows(config: RigConfig) -> tuple[Row, ...]:
+    """The rows kept of a run, in order: every channel measured, the model's trace of every
+    LVDT and load cell, then the speed in use and the drive's input."""
+    rows = [
+        Row(c.name, "measured", kind_of_channel(c.sensor, c.axis), c.units) for c in config.channels
+    ]
+    for c in config.channels:
+        if c.sensor in ("lvdt", "spring_cell", "damper_cell"):
+            rows.append(Row(c.name, "model", kind_of_channel(c.sensor, c.axis), c.units))
+    rows.append(Row(SPEED_TRACE, "speed", "speed", "rpm"))
+    rows.append(Row(SETPOINT_TRACE, "setpoint", "setpoint", "rpm"))
+    return tuple(rows)
+
+
+def envelope_rows(config: RigConfig, rows: Sequence[Row]) -> tuple[int, ...]:
+    """Which of ``rows`` the envelope keeps: what the time figure draws at screen resolution
+    (x and y measured and model, the speed in use and the drive's input)."""
+    names = {c.name for c in (config.lvdt("x"), config.lvdt("y")) if c is not None}
+    return tuple(
+        i for i, r in enumerate(rows) if r.name in names or r.role in ("speed", "setpoint")
+    )
+
+
+def envelope_samples_per_bin(window_samples: int) -> int:
+    """The envelope's bin: the finest overview level of the recording format that draws the
+    window in at most ``ENVELOPE_BINS`` bins (so that a recording's stored overview gives the
+    same bins as a replay)."""
+    for level in range(fmt.OVERVIEW_LEVELS):
+        spb = fmt.samples_per_bin(level)
+        if math.ceil(window_samples / spb) <= ENVELOPE_BINS:
+            return spb
+    return fmt.samples_per_bin(fmt.OVERVIEW_LEVELS - 1)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -77,17 +127,28 @@ class Stretch:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Envelope:
-    """Min and max of every row over bins of ``samples_per_bin`` samples from index 0."""
+    """Min and max of the rows ``rows`` (indices into the run's rows) over bins of
+    ``samples_per_bin`` samples on the grid from index 0, from bin ``first_bin`` on: the bins
+    that cover the run's window."""
 
     samples_per_bin: int
     sample_rate_hz: float
+    rows: tuple[int, ...]
+    first_bin: int
     min: FloatArray
     max: FloatArray
 
     def times_s(self) -> FloatArray:
         """The middle of every bin."""
         n = self.min.shape[1]
-        return (np.arange(n) + 0.5) * self.samples_per_bin / self.sample_rate_hz
+        return (self.first_bin + np.arange(n) + 0.5) * self.samples_per_bin / self.sample_rate_hz
+
+    def position(self, row: int) -> int:
+        """Where run row ``row`` is in ``min``/``max``; KeyError when not kept."""
+        try:
+            return self.rows.index(row)
+        except ValueError:
+            raise KeyError(f"row {row} is not in the envelope") from None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -100,8 +161,13 @@ class Hold:
     tail: Stretch
 
 
+Origin = Literal["recording", "replay"]
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class ReplayedRun:
+    """A recorded run as its figures need it, read from the recording or replayed."""
+
     file: str
     description: str
     simulated: bool
@@ -113,16 +179,28 @@ class ReplayedRun:
     window: Stretch | None  # the requested window at full resolution, when short enough
     window_s: tuple[float, float]
     holds: tuple[Hold, ...]
-    revolutions: Sequence[RevolutionFigures]  # the replay's RevolutionLog
-    result: RunResult
     notices: tuple[str, ...]
     # The run-up curve the recording keeps (the live run's), else the replay's.
     run_up: tuple[RunUpPoint, ...] = ()
     run_up_recorded: bool = False
+    # "recording": read from what the recording stores (rig.stored_run), no replay; "replay":
+    # through the session, and ``replayed_because`` says why the recording was not enough.
+    origin: Origin = "replay"
+    replayed_because: str = ""
+    # A replay's revolutions (its RevolutionLog) and result; none when read from the recording.
+    revolutions: Sequence[RevolutionFigures] = ()
+    result: RunResult | None = None
 
     @property
     def duration_s(self) -> float:
         return self.n_samples / self.sample_rate_hz
+
+    @property
+    def error(self) -> str:
+        """Why the replay failed ("" when it did not, or when there was none)."""
+        if self.result is None or self.result.ok:
+            return ""
+        return str(self.result.error)
 
     def row(self, name: str, role: Role) -> int:
         """Index of the row of ``name`` (a channel, or "speed_rpm") in ``role``; KeyError."""
@@ -133,6 +211,53 @@ class ReplayedRun:
 
     def has(self, name: str, role: Role) -> bool:
         return any(r.name == name and r.role == role for r in self.rows)
+
+
+@dataclass(frozen=True, slots=True)
+class SteadyStretch:
+    """Recording indices [start, end) at one speed: a hold when long and fast enough."""
+
+    start: int
+    end: int
+    rpm: float  # the mean speed of the stretch's first block
+
+
+class SteadySpeed:
+    """Follows the speed in use block by block and says where a steady stretch ends.
+
+    A block whose mean speed is within ``HOLD_TOLERANCE`` (at least ``HOLD_TOLERANCE_RPM``) of
+    the stretch's first block continues it; any other block, or lost samples, ends it. An ended
+    stretch at least ``min_hold_samples`` long and at ``MIN_HOLD_RPM`` or faster is a hold. The
+    replay's collector and the reader of a stored run both feed it the same blocks."""
+
+    def __init__(self, min_hold_samples: int) -> None:
+        self._min_hold = max(1, min_hold_samples)
+        self._rpm = math.nan
+        self._start = 0
+        self._end = 0
+
+    def follow(self, first: int, speeds: FloatArray) -> tuple[SteadyStretch | None, bool]:
+        """(the hold the block ended, if any; whether the block starts a new stretch)."""
+        rpm = float(np.nanmean(speeds)) if np.isfinite(speeds).any() else math.nan
+        reference = self._rpm
+        tolerance = max(HOLD_TOLERANCE * abs(reference), HOLD_TOLERANCE_RPM)
+        ended: SteadyStretch | None = None
+        new = not (math.isfinite(rpm) and abs(rpm - reference) <= tolerance)
+        if new:
+            ended = self.end()
+            self._rpm = rpm
+            self._start = first
+        self._end = first + speeds.shape[0]
+        return ended, new
+
+    def end(self) -> SteadyStretch | None:
+        """End the stretch (lost samples, the run's end): the hold it was, if it was one."""
+        stretch = SteadyStretch(self._start, self._end, self._rpm)
+        self._rpm = math.nan
+        self._start = self._end
+        if stretch.end - stretch.start >= self._min_hold and stretch.rpm >= MIN_HOLD_RPM:
+            return stretch
+        return None
 
 
 class _Ring:
@@ -177,6 +302,17 @@ class _Ring:
         return self.data[:, index].copy()
 
 
+def hold_of(stretch: SteadyStretch, tail: Stretch, speed_row: int) -> Hold:
+    """The hold of ``stretch``, its last samples ``tail``; its speed the tail's mean."""
+    rate = tail.sample_rate_hz
+    return Hold(
+        stretch.start / rate,
+        stretch.end / rate,
+        float(np.nanmean(tail.data[speed_row])),
+        tail,
+    )
+
+
 class RunCollector:
     """Takes the session's recorder calls and keeps the envelope, the window and the holds.
 
@@ -188,16 +324,21 @@ class RunCollector:
         n_samples: int,
         sample_rate_hz: float,
         *,
-        window: tuple[int, int] | None,
+        window: tuple[int, int],
+        full_window: bool,
         hold_capture_s: float,
         min_hold_s: float,
     ) -> None:
         self.rate = sample_rate_hz
         self.n_samples = n_samples
         self._window = window
+        self._full_window = full_window
         self._hold_capacity = max(1, round(hold_capture_s * sample_rate_hz))
-        self._min_hold = max(1, round(min_hold_s * sample_rate_hz))
-        self.samples_per_bin = max(1, math.ceil(n_samples / ENVELOPE_BINS))
+        self._steady = SteadySpeed(round(min_hold_s * sample_rate_hz))
+        start, stop = window
+        self.samples_per_bin = envelope_samples_per_bin(stop - start)
+        # The envelope's bins that cover the window: [first bin, stop bin).
+        self._bins = (start // self.samples_per_bin, -(-stop // self.samples_per_bin))
         self.rows: tuple[Row, ...] = ()
         self.first_index = 0
         self.error: RecorderError | None = None
@@ -206,6 +347,7 @@ class RunCollector:
         self.holds: list[Hold] = []
         self._pending: Block | None = None
         self._next = 0
+        self._bins_out = 0  # envelope bins emitted so far, from index 0
 
     # -- before the run -------------------------------------------------------------------
 
@@ -216,32 +358,21 @@ class RunCollector:
         cal = [session.calibration.get(c.name) for c in config.channels]
         self._offsets = np.array([c.offset_v for c in cal])[:, None]
         self._scales = np.array([c.scale for c in cal])[:, None]
-        rows = [
-            Row(c.name, "measured", kind_of_channel(c.sensor, c.axis), c.units)
-            for c in config.channels
-        ]
-        self._model_names: list[str] = []
-        for c in config.channels:
-            if c.sensor in ("lvdt", "spring_cell", "damper_cell"):
-                rows.append(Row(c.name, "model", kind_of_channel(c.sensor, c.axis), c.units))
-                self._model_names.append(f"model_{c.name}")
-        rows.append(Row(SPEED_TRACE, "speed", "speed", "rpm"))
-        rows.append(Row(SETPOINT_TRACE, "setpoint", "setpoint", "rpm"))
-        self.rows = tuple(rows)
-        n_rows = len(rows)
+        self.rows = run_rows(config)
+        self._model_names = [f"model_{r.name}" for r in self.rows if r.role == "model"]
+        n_rows = len(self.rows)
         self._speed_row = n_rows - 2
+        self._envelope_rows = envelope_rows(config, self.rows)
         self._envelope = OverviewAccumulator(
-            n_rows, self.samples_per_bin, 2, 1, np.dtype(np.float64)
+            len(self._envelope_rows), self.samples_per_bin, 2, 1, np.dtype(np.float64)
         )
         self._env_min: list[FloatArray] = []
         self._env_max: list[FloatArray] = []
         self.window: Float32Array | None = None
-        if self._window is not None:
+        if self._full_window:
             start, stop = self._window
             self.window = np.full((n_rows, stop - start), np.nan, dtype=np.float32)
         self._ring = _Ring(n_rows, self._hold_capacity)
-        self._stretch_rpm = math.nan
-        self._stretch_start = 0
 
     # -- the recorder's interface, called by the session thread -----------------------------
 
@@ -276,68 +407,79 @@ class RunCollector:
         return None
 
     def close(self) -> None:
-        self._close_stretch()
-        for lo, hi in self._envelope.finish():
-            self._env_min.append(lo)
-            self._env_max.append(hi)
+        self._close_stretch(self._steady.end())
+        ((lo, hi),) = self._envelope.finish()
+        self._keep_bins(lo, hi)
 
     # -- what it keeps ----------------------------------------------------------------------
 
     def _take(self, first: int, rows: FloatArray) -> None:
         if first > self._next:  # lost samples: NaN in the envelope, the stretch ends
             self._push_envelope(np.full((rows.shape[0], first - self._next), np.nan))
-            self._close_stretch()
+            self._close_stretch(self._steady.end())
         self._push_envelope(rows)
         self._next = first + rows.shape[1]
-        if self.window is not None and self._window is not None:
+        if self.window is not None:
             start, stop = self._window
             a, b = max(first, start), min(first + rows.shape[1], stop)
             if b > a:
                 self.window[:, a - start : b - start] = rows[:, a - first : b - first]
-        self._follow_hold(first, rows)
-
-    def _push_envelope(self, rows: FloatArray) -> None:
-        for at in range(0, rows.shape[1], 1 << 16):  # a long gap in pieces
-            ((lo, hi),) = self._envelope.push(rows[:, at : at + (1 << 16)])
-            if lo.shape[1]:
-                self._env_min.append(lo)
-                self._env_max.append(hi)
-
-    def _follow_hold(self, first: int, rows: FloatArray) -> None:
-        speeds = rows[self._speed_row]
-        rpm = float(np.nanmean(speeds)) if np.isfinite(speeds).any() else math.nan
-        reference = self._stretch_rpm
-        tolerance = max(HOLD_TOLERANCE * abs(reference), HOLD_TOLERANCE_RPM)
-        if not (math.isfinite(rpm) and abs(rpm - reference) <= tolerance):
-            self._close_stretch()
-            self._stretch_rpm = rpm
-            self._stretch_start = first
+        ended, new = self._steady.follow(first, rows[self._speed_row])
+        self._close_stretch(ended)
+        if new:
             self._ring.reset(first)
         self._ring.write(first, rows)
 
-    def _close_stretch(self) -> None:
-        length = self._ring.end - self._stretch_start
-        rpm = self._stretch_rpm
-        if self._ring.count and length >= self._min_hold and rpm >= MIN_HOLD_RPM:
-            tail = self._ring.copy()
-            first = self._ring.end - tail.shape[1]
-            speeds = tail[self._speed_row]
-            self.holds.append(
-                Hold(
-                    self._stretch_start / self.rate,
-                    self._ring.end / self.rate,
-                    float(np.nanmean(speeds)),
-                    Stretch(first, self.rate, tail),
-                )
-            )
-        self._ring.reset(self._ring.end)
-        self._stretch_rpm = math.nan
+    def _push_envelope(self, rows: FloatArray) -> None:
+        if self._next >= self._bins[1] * self.samples_per_bin:
+            return  # past the window: nothing more is kept
+        kept = rows[list(self._envelope_rows)]
+        for at in range(0, kept.shape[1], 1 << 16):  # a long gap in pieces
+            ((lo, hi),) = self._envelope.push(kept[:, at : at + (1 << 16)])
+            self._keep_bins(lo, hi)
+
+    def _keep_bins(self, lo: FloatArray, hi: FloatArray) -> None:
+        """Of the bins just completed, those that cover the window."""
+        first = self._bins_out
+        self._bins_out += lo.shape[1]
+        a = max(0, self._bins[0] - first)
+        b = min(lo.shape[1], self._bins[1] - first)
+        if b > a:
+            self._env_min.append(lo[:, a:b])
+            self._env_max.append(hi[:, a:b])
+
+    def _close_stretch(self, ended: SteadyStretch | None) -> None:
+        if ended is None or not self._ring.count:
+            return
+        tail = self._ring.copy()
+        first = self._ring.end - tail.shape[1]
+        self.holds.append(hold_of(ended, Stretch(first, self.rate, tail), self._speed_row))
 
     def envelope(self) -> Envelope:
-        n = len(self.rows)
+        n = len(self._envelope_rows)
         lo = np.concatenate(self._env_min, axis=1) if self._env_min else np.empty((n, 0))
         hi = np.concatenate(self._env_max, axis=1) if self._env_max else np.empty((n, 0))
-        return Envelope(self.samples_per_bin, self.rate, lo, hi)
+        return Envelope(self.samples_per_bin, self.rate, self._envelope_rows, self._bins[0], lo, hi)
+
+
+def window_indices(
+    n_samples: int, rate: float, start_s: float | None, end_s: float | None
+) -> tuple[float, float, int, int]:
+    """The window asked for, checked against the recording: (start s, end s, first index,
+    stop index). Raises ReplayError."""
+    duration = n_samples / rate
+    start = 0.0 if start_s is None else start_s
+    end = duration if end_s is None else min(end_s, duration)
+    if not (math.isfinite(start) and math.isfinite(end)):
+        raise ReplayError(f"--start/--end must be finite numbers, got {start}..{end}")
+    if start < 0 or start >= duration:
+        raise ReplayError(f"--start {start:g} s: outside the recording (0 to {duration:.3f} s)")
+    if end <= start:
+        raise ReplayError(f"--end {end:g} s: must be after --start {start:g} s")
+    # As RecordingBase.index_range: a hair of tolerance so that t = k / rate lands on sample k.
+    first = min(n_samples, max(0, math.ceil(start * rate - 1e-6)))
+    stop = min(n_samples, max(0, math.ceil(end * rate - 1e-6)))
+    return start, end, first, max(first, stop)
 
 
 def replay_run(
@@ -351,6 +493,7 @@ def replay_run(
     max_window_s: float = 120.0,
     hold_capture_s: float = 5.0,
     playback: bool = True,
+    replayed_because: str = "",
 ) -> ReplayedRun:
     """Replay the file through the session and collect it (see the module doc). Raises
     ReplayError (a bad file or window) and ConfigError (a bad rig file).
@@ -358,7 +501,9 @@ def replay_run(
     ``playback`` (the default): the model traces the recording holds are played back rather
     than the model integrated again (``open_replay``'s ``playback``): the same revolutions and
     summary as `hwm replay` within float32 rounding, in a fraction of the time."""
-    collectors: list[RunCollector] = []
+    from rig.replay import open_replay
+    from rig.session.record import recorded_run_up
+
     pending: dict[str, object] = {}
 
     def factory(_path: Path, first_index: int) -> RecordingWriter:
@@ -380,27 +525,18 @@ def replay_run(
         session = plan.session
         rate = recording.sample_rate_hz
         n = recording.n_samples
-        duration = n / rate
-        start = 0.0 if start_s is None else start_s
-        end = duration if end_s is None else min(end_s, duration)
-        if not (math.isfinite(start) and math.isfinite(end)):
-            raise ReplayError(f"--start/--end must be finite numbers, got {start}..{end}")
-        if start < 0 or start >= duration:
-            raise ReplayError(f"--start {start:g} s: outside the recording (0 to {duration:.3f} s)")
-        if end <= start:
-            raise ReplayError(f"--end {end:g} s: must be after --start {start:g} s")
-        first, stop = recording.index_range(start, end)
-        window = (first, stop) if (stop - first) <= max_window_s * rate else None
+        start, end, first, stop = window_indices(n, rate, start_s, end_s)
+        full = (stop - first) <= max_window_s * rate
         collector = RunCollector(
             n,
             rate,
-            window=window,
+            window=(first, stop),
+            full_window=full,
             hold_capture_s=hold_capture_s,
             min_hold_s=session.config.session.steady_window_s,
         )
         collector.attach(session)
         pending["collector"] = collector
-        collectors.append(collector)
         result = session.run()
         simulated = bool(recording.metadata.simulated)
         description = recording.description
@@ -416,14 +552,14 @@ def replay_run(
         config=session.config,
         rows=collector.rows,
         envelope=collector.envelope(),
-        window=Stretch(window[0], rate, collector.window)
-        if window is not None and collector.window is not None
-        else None,
+        window=Stretch(first, rate, collector.window) if collector.window is not None else None,
         window_s=(start, end),
         holds=tuple(collector.holds),
-        revolutions=session.comparison.revolutions,
-        result=result,
         notices=plan.notices,
         run_up=recorded if recorded is not None else result.run_up,
         run_up_recorded=recorded is not None,
+        origin="replay",
+        replayed_because=replayed_because,
+        revolutions=session.comparison.revolutions,
+        result=result,
     )

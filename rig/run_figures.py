@@ -47,7 +47,38 @@ DPI = 110
 def _new_figure(width: float, height: float) -> Figure:
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+    # No layout engine: constrained layout draws the whole figure once more to measure it, a
+    # third of the figures' time. The figures' margins are fixed instead (``_axes``).
+    return Figure(figsize=(width, height), dpi=DPI)
+
+
+def _axes(
+    fig: Figure,
+    rows: int,
+    columns: int,
+    *,
+    left: float = 0.85,
+    right: float = 1.75,
+    top: float = 0.75,
+    bottom: float = 0.55,
+    hgap: float = 0.15,
+    wgap: float = 0.2,
+    **subplots: Any,
+) -> Any:
+    """``fig.subplots`` with margins and gaps in inches: room for the tick labels and the
+    axis label on the left, the legends outside on the right, the two-line title above."""
+    width, height = fig.get_size_inches()
+    cell_h = (height - top - bottom - (rows - 1) * hgap) / rows
+    cell_w = (width - left - right - (columns - 1) * wgap) / columns
+    grid = {
+        "left": left / width,
+        "right": 1.0 - right / width,
+        "top": 1.0 - top / height,
+        "bottom": bottom / height,
+        "hspace": hgap / cell_h,
+        "wspace": wgap / cell_w,
+    }
+    return fig.subplots(rows, columns, gridspec_kw=grid, **subplots)
 
 
 def _title(fig: Figure, run: ReplayedRun, what: str, span: tuple[float, float]) -> None:
@@ -119,6 +150,7 @@ class _Series:
             self._times = t[keep]
             self._min = env.min[:, keep]
             self._max = env.max[:, keep]
+            self._position = env.position
 
     @property
     def as_lines(self) -> bool:
@@ -140,7 +172,8 @@ class _Series:
         else:
             env = self.run.envelope
             per = self._per_column(env.samples_per_bin / env.sample_rate_hz)
-            t, lo, hi = _bands(self._times, self._min[row], self._max[row], per)
+            at = self._position(row)
+            t, lo, hi = _bands(self._times, self._min[at], self._max[at], per)
         if kind in ("speed", "setpoint"):  # a speed is one line: the middle of its band
             ax.plot(t, 0.5 * (lo + hi), **line)
         elif role == "model":
@@ -162,7 +195,7 @@ def time_figure(run: ReplayedRun) -> Figure:
     """x and y against time, measured over model, and the speed below."""
     series = _Series(run)
     fig = _new_figure(11, 7.5)
-    axes = fig.subplots(3, 1, sharex=True, height_ratios=[1, 1, 0.7])
+    axes = _axes(fig, 3, 1, right=1.6, sharex=True, height_ratios=[1, 1, 0.7])
     span = run.window_s
     for ax, axis in zip(axes[:2], ("x", "y"), strict=True):
         channel = run.config.lvdt(axis)
@@ -267,7 +300,9 @@ def orbit_figure(run: ReplayedRun) -> Figure | None:
     columns = min(4, len(holds))
     rows = math.ceil(len(holds) / columns)
     fig = _new_figure(max(3.6 * columns + 1.8, 8.0), 3.7 * rows + 1.0)
-    grid = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
+    grid = np.atleast_1d(
+        _axes(fig, rows, columns, right=1.5, top=1.0, hgap=0.85, wgap=0.8, squeeze=False)
+    ).ravel()
     for ax, hold in zip(grid, holds, strict=False):
         stretch = _hold_data(run, hold)
         span = _revolution_span(stretch, run, hold.rpm, ORBIT_REVOLUTIONS)
@@ -326,7 +361,9 @@ def loadcell_figure(run: ReplayedRun) -> Figure | None:
     stretch, span, where = what
     times = stretch.times_s()[span]
     fig = _new_figure(11, 1.7 * len(cells) + 1.2)
-    axes = np.atleast_1d(fig.subplots(len(cells), 1, sharex=True, squeeze=False)).ravel()
+    axes = np.atleast_1d(
+        _axes(fig, len(cells), 1, left=1.0, right=1.85, sharex=True, squeeze=False)
+    ).ravel()
     for ax, cell in zip(axes, cells, strict=True):
         kind: Kind = "spring_force" if cell.sensor == "spring_cell" else "damper_force"
         for role in ("measured", "model"):
@@ -352,7 +389,7 @@ def runup_figure(run: ReplayedRun) -> Figure | None:
         return None
     speeds = np.array([p.speed_rpm for p in curve])
     fig = _new_figure(9, 8.5)
-    axes = fig.subplots(3, 1, sharex=True)
+    axes = _axes(fig, 3, 1, right=1.5, sharex=True)
     panels: list[tuple[str, Any, str, str, str]] = [
         (
             "amplitude x (mm)",
@@ -432,7 +469,7 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
     # The band shown: a few spin orders (the rest is drawn for nothing).
     top = min(max(6.0 * spin_hz, 10.0) if spin_hz > 0 else 50.0, run.sample_rate_hz / 2)
     fig = _new_figure(11, 6.5)
-    axes = fig.subplots(2, 1, sharex=True)
+    axes = _axes(fig, 2, 1, right=1.35, sharex=True)
     for ax, channel, axis in zip(axes, (lx, ly), ("x", "y"), strict=True):
         kind: Kind = "displacement_x" if axis == "x" else "displacement_y"
         peak = 0.0

@@ -18,12 +18,13 @@ _seconds = number_type(minimum=0.0, unit="s")
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "plot",
-        help="PNG figures of a recording: measured over the model, replayed through the session",
-        description="Replay a recording (HDF5, or TDMS with --config/--map) through the session, "
-        "as `hwm replay` does, and write PNG figures: x and y against time, the orbit at each "
-        "steady hold, the load cells, amplitude and E_d per revolution against speed, and the "
-        "spectrum of x and y with the spin orders marked. Measured solid, model dashed. Prints "
-        "the paths it wrote.",
+        help="PNG figures of a recording: measured over the model",
+        description="Write PNG figures of a recording (HDF5, or TDMS with --config/--map): x and "
+        "y against time, the orbit at each steady hold, the load cells, amplitude and E_d per "
+        "revolution against speed, and the spectrum of x and y with the spin orders marked. "
+        "Measured solid, model dashed. A recording that stores its run's model traces and "
+        "result is drawn from them; any other file is replayed through the session first, as "
+        "`hwm replay` does. Prints the paths it wrote.",
     )
     p.add_argument("file", metavar="FILE")
     p.add_argument("--out", metavar="DIR", default=".", help="folder for the PNGs (default: here)")
@@ -64,11 +65,11 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from rig.replay_capture import replay_run
     from rig.run_figures import write_figures
+    from rig.stored_run import run_for_figures
 
     try:
-        run_data = replay_run(
+        run_data = run_for_figures(
             args.file,
             config_path=args.config,
             channel_map=_channel_map(args.map),
@@ -95,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
                 "figures": [str(p) for p in paths],
                 "notes": notes,
                 "notices": list(run_data.notices),
-                "replay_ok": run_data.result.ok,
+                "drawn_from": run_data.origin,
+                "replayed_because": run_data.replayed_because,
+                "replay_ok": not run_data.error,
             }
         )
     else:
@@ -105,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"note: {note}")
         for path in paths:
             print(path)
-    if not run_data.result.ok:
-        print(f"hwm plot: the replay failed: {run_data.result.error}", file=sys.stderr)
+    if run_data.error:
+        print(f"hwm plot: the replay failed: {run_data.error}", file=sys.stderr)
         return 1
     return 0

@@ -179,6 +179,7 @@ def test_the_run_up_figure_draws_the_curve_the_recording_keeps(
     run = replay_run(copy)
     assert run.run_up_recorded and len(run.run_up) >= 2
     assert [p.amplitude_x_measured_mm for p in run.run_up] == marked.tolist()
+    assert run.result is not None
     assert run.run_up != run.result.run_up  # read from the file, not the replay's
     fig = runup_figure(run)
     (speeds, measured), (_, model) = _lines(fig, 0)
@@ -200,7 +201,7 @@ def test_a_recording_without_a_run_up_curve_draws_the_replays(
         del f["result"]
         f.attrs["format_version"] = "1.0"
     run = replay_run(old)
-    assert not run.run_up_recorded
+    assert not run.run_up_recorded and run.result is not None
     assert run.run_up == run.result.run_up and len(run.run_up) >= 2
     (speeds, _), _ = _lines(runup_figure(run), 0)
     assert speeds == [p.speed_rpm for p in run.result.run_up]

@@ -57,6 +57,7 @@ def test_revolutions_and_summary_are_those_of_hwm_replay(
         reference = plan.session.run()
     finally:
         plan.recording.close()
+    assert run.result is not None and run.origin == "replay"
     assert run.result.revolutions == reference.revolutions == len(run.revolutions)
     for played, live in zip(run.revolutions, plan.session.comparison.revolutions, strict=True):
         assert_figures_close(played, live)
@@ -66,6 +67,7 @@ def test_revolutions_and_summary_are_those_of_hwm_replay(
 
 def test_the_live_model_gives_hwm_replays_summary_exactly(recording: Path) -> None:
     run = replay_run(recording, playback=False)
+    assert run.result is not None
     plan = open_replay(recording)
     try:
         reference = plan.session.run()
@@ -82,7 +84,7 @@ def test_the_envelope_is_the_min_and_max_of_every_bin(recording: Path, whole: Re
     spb = env.samples_per_bin
     bins = -(-x.size // spb)
     assert env.min.shape[1] == bins
-    row = run.row("lvdt_x", "measured")
+    row = env.position(run.row("lvdt_x", "measured"))
     for b in (0, bins // 3, bins - 1):
         chunk = x[b * spb : (b + 1) * spb]
         assert env.min[row, b] == pytest.approx(chunk.min(), abs=1e-5)
