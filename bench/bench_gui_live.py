@@ -112,7 +112,10 @@ while time.monotonic() < end:
         app.processEvents()
         time.sleep(0.0005)
     began, cpu = time.perf_counter(), time.thread_time()
+    drawn = len(window.frame_seconds), window.frames_drawn
     window.redraw()
+    if window.frames_drawn == drawn[1]:
+        continue  # not due yet: the window skips this tick (gui.frame_pacing)
     painted = Paints.count
     limit = time.monotonic() + 1.0
     while Paints.count == painted and time.monotonic() < limit:

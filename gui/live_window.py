@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, QTimer, Slot
-from PySide6.QtGui import QCloseEvent, QFont
+from PySide6.QtGui import QCloseEvent, QFont, QPaintEvent
 from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
@@ -47,6 +48,7 @@ from PySide6.QtWidgets import (
 from gui.background import BackgroundCall
 from gui.comparison_table import ComparisonTable
 from gui.decimate import ColumnStrip, min_max
+from gui.frame_pacing import FRAME_S, FramePacer
 from gui.plots import (
     LINE_KEY,
     Curve,
@@ -75,14 +77,34 @@ from rig.plot_style import (
 )
 from rig.session import ControlRefused, SessionEvent, Snapshot
 
-FRAME_MS = 33  # ~30 redraws a second
-SLOW_EVERY = 10  # ranges, table, revolutions and status every 10th frame (~3 a second)
 ALARM_KINDS = ("alarm", "interlock", "fault")
 
 
-class LiveWindow(QMainWindow):
-    def __init__(self, request: LiveRequest, *, start: bool = False) -> None:
+class TimedGraphics(pg.GraphicsLayoutWidget):
+    """The plots' view, telling how long each of its paints took: the paint is a frame's
+    dearest part, and the frame's time on the status line includes it."""
+
+    def __init__(self, painted: Callable[[float], None], clock: Callable[[], float]) -> None:
         super().__init__()
+        self._painted, self._clock = painted, clock
+
+    def paintEvent(self, ev: QPaintEvent) -> None:
+        began = self._clock()
+        super().paintEvent(ev)
+        self._painted(self._clock() - began)
+
+
+class LiveWindow(QMainWindow):
+    def __init__(
+        self,
+        request: LiveRequest,
+        *,
+        start: bool = False,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        super().__init__()
+        self.pacer = FramePacer(clock)
+        self._clock = clock
         self.request = request
         self.session: LiveProcess | None = None
         self._starting: LiveProcess | None = None  # set by the start's thread, closed on exit
@@ -91,7 +113,6 @@ class LiveWindow(QMainWindow):
         self._tare: BackgroundCall | None = None
         self.config: RigConfig = load_rig(request.config_path)
         self.frames_drawn = 0
-        self.frame_seconds: deque[float] = deque(maxlen=300)
         self._last_drawn_samples = -1
         self._events_seen = 0
         self._revolutions: list[RevolutionFigures] = []
@@ -106,7 +127,7 @@ class LiveWindow(QMainWindow):
         self.resize(1600, 1000)
         self._build()
         self._timer = QTimer(self)
-        self._timer.setInterval(FRAME_MS)
+        self._timer.setInterval(round(FRAME_S * 1e3))
         self._timer.timeout.connect(self.redraw)
         self._timer.start()
         self._show_idle()
@@ -144,7 +165,7 @@ class LiveWindow(QMainWindow):
         scroll.setWidgetResizable(True)
         scroll.setFixedWidth(310)
 
-        self.graphics = pg.GraphicsLayoutWidget()
+        self.graphics = TimedGraphics(self.pacer.painted, clock=self._clock)
         self.graphics.setBackground("w")
         self._build_plots()
         self.table = ComparisonTable()
@@ -669,16 +690,24 @@ class LiveWindow(QMainWindow):
 
     # -- drawing ---------------------------------------------------------------------------------
 
+    @property
+    def frame_seconds(self) -> deque[float]:
+        """The latest frames' times, each its update and the paint that showed it."""
+        return self.pacer.frame_seconds
+
     @Slot()
     def redraw(self) -> None:
-        """One frame: the newest ring contents into the curves (skipped when nothing is new)."""
+        """One frame, when one is due (``gui.frame_pacing``): the newest ring contents into
+        the curves (nothing when nothing is new), and the slow refresh when that is due."""
         session = self.session
-        if session is None:
+        if session is None or not self.pacer.frame_due():
             return
-        began = time.perf_counter()
+        began = self.pacer.update_began()
         snap = session.snapshot()
-        slow = self.frames_drawn % SLOW_EVERY == 0
-        drew = snap.samples_acquired != self._last_drawn_samples
+        slow = self.pacer.slow_due()
+        # Plots nobody can see (a minimised window) are left as they are: the next frame shown
+        # reads the ring from where this one left off.
+        drew = snap.samples_acquired != self._last_drawn_samples and self._plots_visible()
         if drew:
             self._last_drawn_samples = snap.samples_acquired
             self._draw_traces(session, snap, slow)
@@ -686,8 +715,15 @@ class LiveWindow(QMainWindow):
             self._draw_revolutions(session)
             self._draw_state(session, snap)
         self.frames_drawn += 1
-        if drew:
-            self.frame_seconds.append(time.perf_counter() - began)
+        self.pacer.update_ended(began, changed=drew)
+
+    def draw_now(self) -> None:
+        """Everything drawn now, whatever the pacing: the traces, the revolutions, the state."""
+        self.pacer.reset()
+        self.redraw()
+
+    def _plots_visible(self) -> bool:
+        return self.graphics.isVisible() and not self.isMinimized()
 
     def _ring_columns(self, session: LiveProcess) -> tuple[Any, Any] | None:
         """(times before now, rows) of the display ring, two points per pixel column: from the
@@ -868,8 +904,9 @@ class LiveWindow(QMainWindow):
         if session.figure_latencies_s:
             parts.append(f"figure latency {session.figure_latencies_s[-1] * 1e3:.0f} ms")
         parts.append(f"speed from {snap.speed_source or '-'}")
-        if self.frame_seconds:
-            parts.append(f"frame {np.median(self.frame_seconds) * 1e3:.0f} ms")
+        frame_ms = self.pacer.median_ms()
+        if frame_ms is not None:
+            parts.append(f"frame {frame_ms:.0f} ms")
         return "  ·  ".join(parts)
 
     # -- closing ---------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ import numpy.typing as npt
 import pyqtgraph as pg
 from PySide6.QtCore import QRectF
 from PySide6.QtGui import QPainter, QPainterPath, QPen
-from PySide6.QtWidgets import QGraphicsPathItem
+from PySide6.QtWidgets import QGraphicsItem, QGraphicsPathItem
 
 from gui.decimate import min_max
 from gui.pens import pen
@@ -100,6 +100,11 @@ class GridAxis(pg.AxisItem):
     def __init__(self, orientation: str, **kwargs: object) -> None:
         super().__init__(orientation, **kwargs)
         self._lines: list[QGraphicsPathItem] = []
+        # The axis's picture (its line, ticks and labels) changes only with its range or size,
+        # but is painted whenever a redrawn trace's update touches the strip (a trace's dirty
+        # rect is padded by Qt for antialiasing, so it reaches the axis beside the plot): from a
+        # cached pixmap, Qt repaints it without calling into Python at all.
+        self.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
 
     def boundingRect(self) -> QRectF:
         # The axis's own strip (and the room pyqtgraph leaves labels past its ends): not the
@@ -158,6 +163,7 @@ def new_plot(
         rowspan=rowspan,
         colspan=colspan,
         title=title_html(title, simulated, names),
+        axisItems={side: GridAxis(side) for side in ("left", "bottom")},
         enableMenu=False,  # never shown (below); building it is a sixth of a plot's cost
     )
     # A fixed width for the value axis: otherwise a tick label that grows by a digit widens the

@@ -38,8 +38,7 @@ def _until_ended(qtbot: QtBot, window: LiveWindow, timeout_ms: int = 60_000) -> 
     session = window.session
     assert session is not None
     qtbot.waitUntil(lambda: session.wait(0), timeout=timeout_ms)
-    for _ in range(2 * 10):  # the slow refresh runs every 10th frame
-        window.redraw()
+    window.draw_now()  # the run's end drawn whatever the pacing
 
 
 def test_a_simulated_run_is_marked_simulated_everywhere_and_drawn(

@@ -14,7 +14,9 @@ import pyqtgraph as pg
 import pytest
 from pytestqt.qtbot import QtBot
 
-from gui.live_window import SLOW_EVERY, LiveWindow
+from daq.clock import ManualClock
+from gui.frame_pacing import FRAME_S, SLOW_S
+from gui.live_window import LiveWindow
 from gui.plots import Line
 from rig.comparison import RevolutionFigures
 from rig.config import RigConfig
@@ -23,6 +25,7 @@ from rig.session import Snapshot
 from rig.session.display import DisplayStage
 
 RATE = 1_000.0
+SLOW_EVERY = int(SLOW_S / FRAME_S) + 1  # timer ticks from one slow refresh to the next
 
 
 class HandFedRun:
@@ -111,8 +114,13 @@ class HandFedRun:
 
 
 @pytest.fixture
-def window(qtbot: QtBot) -> Iterator[LiveWindow]:
-    window = LiveWindow(LiveRequest(rpm=600.0))
+def clock() -> ManualClock:
+    return ManualClock()
+
+
+@pytest.fixture
+def window(qtbot: QtBot, clock: ManualClock) -> Iterator[LiveWindow]:
+    window = LiveWindow(LiveRequest(rpm=600.0), clock=clock.now)
     qtbot.addWidget(window)
     window.show()
     window._timer.stop()  # the test draws the frames itself
@@ -141,36 +149,40 @@ def sets(monkeypatch: pytest.MonkeyPatch) -> Counter[int]:
     return counts
 
 
-def _frames(window: LiveWindow, n: int) -> None:
+def _frames(window: LiveWindow, clock: ManualClock, n: int) -> None:
+    """``n`` ticks of the window's timer, a frame's interval apart on the window's clock."""
     for _ in range(n):
+        clock.advance(FRAME_S)
         window.redraw()
 
 
-def test_a_frame_with_no_new_sample_draws_nothing(window: LiveWindow, sets: Counter[int]) -> None:
+def test_a_frame_with_no_new_sample_draws_nothing(
+    window: LiveWindow, clock: ManualClock, sets: Counter[int]
+) -> None:
     run = HandFedRun(window.config)
     _attach(window, run)
     run.feed(2_000)
     run.revolution()
-    _frames(window, SLOW_EVERY)
+    _frames(window, clock, SLOW_EVERY)
     assert sets[id(window.curves[0].item)] == 1
     drawn = len(window.frame_seconds)
     sets.clear()
-    _frames(window, 3 * SLOW_EVERY)  # slow refreshes among them
+    _frames(window, clock, 3 * SLOW_EVERY)  # slow refreshes among them
     assert sum(sets.values()) == 0
     assert len(window.frame_seconds) == drawn
     run.feed(50)
-    _frames(window, 1)
+    _frames(window, clock, 1)
     assert sets[id(window.curves[0].item)] == 1  # a new block: drawn at the next frame
 
 
-def test_the_traces_show_every_new_samples_extremes(window: LiveWindow) -> None:
+def test_the_traces_show_every_new_samples_extremes(window: LiveWindow, clock: ManualClock) -> None:
     run = HandFedRun(window.config)
     _attach(window, run)
     for _ in range(40):
         run.feed(37)
-        _frames(window, 1)
+        _frames(window, clock, 1)
     run.feed(1_000, amplitude_mm=9.0)  # the last second grows: the trace and its range follow
-    _frames(window, SLOW_EVERY)
+    _frames(window, clock, SLOW_EVERY)
     x_row = window.curves[0].row
     assert x_row is not None
     t, x = window.curves[0].item.getData()
@@ -183,7 +195,7 @@ def test_the_traces_show_every_new_samples_extremes(window: LiveWindow) -> None:
 
 
 def test_the_orbit_and_revolution_plots_are_set_only_for_a_new_revolution(
-    window: LiveWindow, sets: Counter[int]
+    window: LiveWindow, clock: ManualClock, sets: Counter[int]
 ) -> None:
     run = HandFedRun(window.config)
     _attach(window, run)
@@ -194,17 +206,76 @@ def test_the_orbit_and_revolution_plots_are_set_only_for_a_new_revolution(
     )
     run.feed(500)
     run.revolution()
-    _frames(window, SLOW_EVERY)
+    _frames(window, clock, SLOW_EVERY)
     assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (1, 1, 1)
     for _ in range(3 * SLOW_EVERY):  # new samples every frame, no new revolution
         run.feed(20)
-        _frames(window, 1)
+        _frames(window, clock, 1)
     assert sets[id(window.curves[0].item)] == 1 + 3 * SLOW_EVERY
     assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (1, 1, 1)
     run.revolution()
     run.feed(20)
-    _frames(window, SLOW_EVERY)
+    _frames(window, clock, SLOW_EVERY)
     assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (2, 2, 2)
     measured, _ = run.orbit() or (None, None)
     assert measured is not None
     np.testing.assert_allclose(orbit.getData()[0], measured[0] * 1e3)
+
+
+def test_the_status_lines_frame_time_includes_the_paint(
+    window: LiveWindow, clock: ManualClock, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    update, paint = window._draw_traces, pg.GraphicsView.paintEvent
+
+    def slow_update(*args: Any) -> None:
+        update(*args)
+        clock.advance(0.003)
+
+    def slow_paint(self: Any, event: Any) -> None:
+        paint(self, event)
+        clock.advance(0.020)
+
+    monkeypatch.setattr(window, "_draw_traces", slow_update)
+    monkeypatch.setattr(pg.GraphicsView, "paintEvent", slow_paint)
+    for _ in range(5):
+        run.feed(100)
+        clock.advance(1.0)
+        window.redraw()
+        window.graphics.viewport().repaint()  # the paint the new data asks for
+    assert list(window.frame_seconds) == pytest.approx([0.023] * 5)
+    clock.advance(1.0)
+    window.redraw()  # the slow refresh: the status line
+    assert "frame 23 ms" in window.status.text()
+
+
+def test_a_slow_display_draws_less_often_by_the_time_its_frames_take(
+    window: LiveWindow, clock: ManualClock, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    paint = pg.GraphicsView.paintEvent
+
+    def slow_paint(self: Any, event: Any) -> None:
+        paint(self, event)
+        clock.advance(0.150)  # a display that takes 150 ms to paint a frame
+
+    monkeypatch.setattr(pg.GraphicsView, "paintEvent", slow_paint)
+    drawn_at: list[float] = []
+    for _ in range(150):  # the timer's ticks over about 5 s; a block at every tick
+        run.feed(33)
+        clock.advance(FRAME_S)
+        before = window.frames_drawn
+        now = clock.now()
+        window.redraw()
+        if window.frames_drawn > before:
+            drawn_at.append(now)
+            window.graphics.viewport().repaint()
+    gaps = np.diff(drawn_at)
+    assert gaps.min() >= 2 * 0.150 - 1e-9  # half the thread left to everything else
+    assert gaps.max() <= 2 * 0.150 + FRAME_S + 1e-9  # and drawing again as soon as due
+    assert window.pacer.skipped > 0
+    clock.advance(1.0)
+    window.redraw()  # the samples of the skipped ticks are drawn by the next frame
+    assert window._strip is not None and window._strip.end_index == run.samples

@@ -1,0 +1,101 @@
+"""When the live window draws, and what a frame cost, both by the clock rather than by frames.
+
+A frame is the data handed to the plots (the window's update) and the paint that shows it; its
+cost is the sum of the two, the paint included, since on a raster display the paint is most of
+it. A display slower than the timer skips frames: after a frame that cost ``c`` seconds the next
+is drawn no sooner than ``c / share`` seconds after it began, so that drawing keeps at most
+``share`` of the window's thread and the rest is left for the operator's clicks and the link to
+the run. The slow refresh (ranges, the table, the revolution plots, the status line) comes every
+``slow_s`` seconds, however many frames were drawn or skipped meanwhile.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+
+FRAME_S = 0.033  # ~30 redraws a second
+SLOW_S = 1.0 / 3.0  # ranges, table, revolutions and status ~3 times a second
+SHARE = 0.5  # at most half of the window's thread spent drawing
+
+
+class FramePacer:
+    def __init__(
+        self,
+        clock: Callable[[], float] = time.perf_counter,
+        *,
+        interval_s: float = FRAME_S,
+        slow_s: float = SLOW_S,
+        share: float = SHARE,
+        kept: int = 300,
+    ) -> None:
+        if interval_s <= 0 or slow_s <= 0 or not 0 < share <= 1:
+            raise ValueError(
+                f"interval_s and slow_s must be > 0 and share in (0, 1], got "
+                f"{interval_s}, {slow_s}, {share}"
+            )
+        self.clock = clock
+        self.interval_s, self.slow_s, self.share = interval_s, slow_s, share
+        self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
+        self.skipped = 0
+        self._next_frame = -float("inf")
+        self._next_slow = -float("inf")
+        self._began: float | None = None  # the frame under way: when its update began
+        self._update_s = 0.0
+
+    def frame_due(self) -> bool:
+        """Whether a frame is drawn now (counted as skipped when not)."""
+        if self.clock() >= self._next_frame:
+            return True
+        self.skipped += 1
+        return False
+
+    def slow_due(self) -> bool:
+        """Whether the slow refresh is due now; when it is, the next is ``slow_s`` from now."""
+        now = self.clock()
+        if now < self._next_slow:
+            return False
+        self._next_slow = now + self.slow_s
+        return True
+
+    def update_began(self) -> float:
+        """A frame's update begins; a frame whose paint never came ends here, as its update."""
+        if self._began is not None:
+            self._finish(0.0)
+        now = self.clock()
+        self._began = now
+        return now
+
+    def update_ended(self, began: float, changed: bool) -> None:
+        """The update that began at ``began`` is done; ``changed``: it gave the plots new data,
+        so a paint follows and the frame ends with it. Otherwise nothing was drawn."""
+        if changed:
+            self._update_s = self.clock() - began
+        else:
+            self._began = None
+
+    def painted(self, paint_s: float) -> None:
+        """The view painted for ``paint_s`` seconds: the frame under way (if any) ends."""
+        if self._began is not None:
+            self._finish(paint_s)
+
+    def reset(self) -> None:
+        """A frame and the slow refresh both due now."""
+        self._next_frame = self._next_slow = -float("inf")
+
+    def median_ms(self) -> float | None:
+        if not self.frame_seconds:
+            return None
+        ordered = sorted(self.frame_seconds)
+        n = len(ordered)
+        middle = 0.5 * (ordered[(n - 1) // 2] + ordered[n // 2])
+        return middle * 1e3
+
+    def _finish(self, paint_s: float) -> None:
+        assert self._began is not None
+        cost = self._update_s + paint_s
+        self.frame_seconds.append(cost)
+        self._next_frame = self._began + max(self.interval_s, cost / self.share)
+        self._began = None
+        self._update_s = 0.0
