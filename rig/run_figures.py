@@ -447,6 +447,32 @@ def _amplitude_spectrum(values: FloatArray, rate: float) -> tuple[FloatArray, Fl
     return np.fft.rfftfreq(v.size, 1.0 / rate), spectrum.astype(np.float64)
 
 
+_SUPERSCRIPTS = str.maketrans(
+    "-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
+)
+
+
+def _decade_label(value: float, _position: int) -> str:
+    """``10⁻³``: a decade in plain text with superscript digits (matplotlib's own log labels
+    are mathtext, parsed and laid out for every label)."""
+    if value <= 0:
+        return ""
+    exponent = math.log10(value)
+    if abs(exponent - round(exponent)) > 1e-6:
+        return ""
+    return "10" + str(round(exponent)).translate(_SUPERSCRIPTS)
+
+
+def _decade_ticks(ax: Axes) -> None:
+    """A log axis labelled at its decades, with no minor ticks: over six decades the minor
+    ticks are a comb too fine to read a value off, and each is an object matplotlib makes and
+    lays out (a third of the figure's time)."""
+    from matplotlib.ticker import FuncFormatter, NullLocator
+
+    ax.yaxis.set_major_formatter(FuncFormatter(_decade_label))
+    ax.yaxis.set_minor_locator(NullLocator())
+
+
 def spectrum_figure(run: ReplayedRun) -> Figure | None:
     """The spectrum of x and y at the main hold (or the window), the 1× spin order marked."""
     hold = _main_hold(run)
@@ -483,6 +509,7 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
         if peak > 0:
             # Six decades under the largest peak: the model's noise-free floor is no information.
             ax.set_ylim(peak * 1e-6, peak * 3.0)
+        _decade_ticks(ax)
         if spin_hz > 0:
             for order in (1, 2, 3):
                 ax.axvline(

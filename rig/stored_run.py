@@ -26,8 +26,9 @@ figures`` then replays it.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -60,6 +61,9 @@ from rig.replay_capture import (
     run_rows,
     window_indices,
 )
+
+if TYPE_CHECKING:
+    from rig.comparison import RunUpPoint
 
 
 class NotStored(Exception):
@@ -226,7 +230,6 @@ def read_run(
     """The run as `hwm plot` draws it, read from the recording (see the module doc). Raises
     NotStored (the recording lacks something: replay it), ReplayError (a bad file or window)
     and ConfigError (a bad rig file)."""
-    from rig.session.record import recorded_run_up
 
     file = Path(path)
     if not file.exists():
@@ -252,7 +255,7 @@ def read_run(
                 window = Stretch(first, rate, reader.read(first, stop))
             capture = max(1, round(hold_capture_s * rate))
             holds = _holds(reader, n, block, config.session.steady_window_s, rate, capture)
-            run_up = recorded_run_up(stored)
+            run_up = _stored_run_up(stored)
         except DamagedRecordingError as error:
             raise NotStored(f"a part of the recording cannot be read ({error})") from None
         if not run_up:
@@ -278,6 +281,33 @@ def read_run(
         recording.close()
 
 
+def _stored_run_up(recording: Recording) -> tuple[RunUpPoint, ...]:
+    """The run-up curve the recording keeps, as ``rig.session.record.recorded_run_up`` reads it
+    (that module would bring the whole session in, a tenth of a second of imports)."""
+    from rig.comparison import RunUpPoint
+
+    columns = recording.run_up
+    if columns is None:
+        raise NotStored("the recording keeps no run-up curve")
+
+    def at(name: str, i: int) -> float:
+        return float(columns[name][i])
+
+    return tuple(
+        RunUpPoint(
+            speed_rpm=at("speed_rpm", i),
+            revolutions=int(columns["revolutions"][i]),
+            amplitude_x_measured_mm=at("amplitude_x_measured_mm", i),
+            amplitude_x_model_mm=at("amplitude_x_model_mm", i),
+            amplitude_y_measured_mm=at("amplitude_y_measured_mm", i),
+            amplitude_y_model_mm=at("amplitude_y_model_mm", i),
+            energy_per_rev_measured_j=at("energy_per_rev_measured_j", i),
+            energy_per_rev_model_j=at("energy_per_rev_model_j", i),
+        )
+        for i in range(len(columns["speed_rpm"]))
+    )
+
+
 def run_for_figures(
     path: str | os.PathLike[str],
     *,
@@ -286,9 +316,11 @@ def run_for_figures(
     calibration: CalibrationChoice | None = None,
     start_s: float | None = None,
     end_s: float | None = None,
+    before_replay: Callable[[], object] | None = None,
 ) -> ReplayedRun:
     """The run `hwm plot` draws: read from the recording when it stores all of it, else
-    replayed through the session (``ReplayedRun.replayed_because`` says why)."""
+    replayed through the session (``ReplayedRun.replayed_because`` says why), ``before_replay``
+    called first (`hwm plot` compiles the model there if it must)."""
     if channel_map:
         because = "a channel map given (a TDMS file)"
     else:
@@ -302,6 +334,8 @@ def run_for_figures(
             )
         except NotStored as error:
             because = str(error)
+    if before_replay is not None:
+        before_replay()
     return replay_run(
         path,
         config_path=config_path,

@@ -35,8 +35,9 @@ COMMANDS: tuple[Command, ...] = (
     Command(
         "plot",
         "plot",
-        "draw PNG figures of a recording: measured over the model, replayed through the session",
-        runs_model=True,
+        "draw PNG figures of a recording: measured over the model",
+        # A recording that stores its run's result is drawn without the model: `hwm plot`
+        # compiles it, if it must, only before a replay (rig/commands/plot.py).
     ),
     Command(
         "gui",

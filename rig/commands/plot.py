@@ -65,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
+    from rig.model_compile import compile_model_first
     from rig.run_figures import write_figures
     from rig.stored_run import run_for_figures
 
@@ -76,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
             calibration=args.calibration,
             start_s=args.start,
             end_s=args.end,
+            before_replay=compile_model_first,
         )
     except (ReplayError, ConfigError) as error:
         raise CommandError(str(error)) from None

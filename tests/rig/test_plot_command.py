@@ -206,3 +206,13 @@ def test_a_recording_without_a_run_up_curve_draws_the_replays(
     (speeds, _), _ = _lines(runup_figure(run), 0)
     assert speeds == [p.speed_rpm for p in run.result.run_up]
     assert "from the replay" in _texts(runup_figure(run))
+
+
+def test_the_spectrum_labels_its_decades_in_plain_text() -> None:
+    from rig.run_figures import _decade_label
+
+    assert _decade_label(1e-3, 0) == "10\u207b\u00b3"
+    assert _decade_label(1.0, 0) == "10\u2070"
+    assert _decade_label(100.0, 0) == "10\u00b2"
+    assert _decade_label(2e-3, 0) == ""  # not a decade: no label
+    assert _decade_label(0.0, 0) == ""

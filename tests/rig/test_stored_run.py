@@ -258,3 +258,33 @@ def test_steady_speed_finds_the_holds_of_a_known_profile() -> None:
     last = steady.end()
     assert last is None  # the drum at rest: no hold
     assert [(h.start, h.end, h.rpm) for h in holds] == [(700, 1500, 400.0), (1500, 1800, 420.0)]
+
+
+def test_a_stored_recording_is_drawn_without_compiling_the_model_a_replay_compiles_first(
+    recording: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[str] = []
+    monkeypatch.setattr("rig.model_compile.compile_model_first", lambda: calls.append("compile"))
+    assert main(["plot", str(recording), "--out", str(tmp_path)]) == 0
+    assert calls == []
+    old = _without_result(recording, tmp_path / "old.h5")
+    assert main(["plot", str(old), "--out", str(tmp_path)]) == 0
+    assert calls == ["compile"]
+
+
+def test_drawing_a_stored_recording_imports_neither_the_session_nor_the_model(
+    recording: Path, tmp_path: Path
+) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from rig.cli import main; "
+        f"assert main(['plot', {str(recording)!r}, '--out', {str(tmp_path)!r}]) == 0; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'numba' "
+        "or m.startswith('rig.session') or m == 'sim.kernel'))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert done.stdout.strip().splitlines()[-1] == "[]"
