@@ -41,6 +41,7 @@ ENVELOPE_MIN_S = 0.25
 ORBIT_REVOLUTIONS = 1
 LOADCELL_REVOLUTIONS = 3
 MAX_ORBIT_PANELS = 8
+SPEED_MIN_SPAN_RPM = 20.0
 DPI = 110
 
 
@@ -225,6 +226,13 @@ def time_figure(run: ReplayedRun) -> Figure:
         fontsize=8,
     )
     ax.set_ylabel("speed (rpm)")
+    # A steady speed's noise is a hundredth of an rpm: at least SPEED_MIN_SPAN_RPM shown, and
+    # the values themselves on the axis (not an offset above it, "+8e2").
+    low, high = ax.get_ylim()
+    if high - low < SPEED_MIN_SPAN_RPM:
+        middle = 0.5 * (low + high)
+        ax.set_ylim(middle - SPEED_MIN_SPAN_RPM / 2, middle + SPEED_MIN_SPAN_RPM / 2)
+    ax.ticklabel_format(axis="y", useOffset=False)
     ax.set_xlabel("time (s)")
     ax.set_xlim(span[0], span[1])
     ax.grid(alpha=0.3)
@@ -427,11 +435,14 @@ def runup_figure(run: ReplayedRun) -> Figure | None:
     axes[-1].set_xlabel("drum speed (rpm)")
     axes[-1].set_xlim(left=0)
     where = "kept in the recording" if run.run_up_recorded else "from the replay"
+    # The curve is the run's, whatever the window: say so when a window was asked for.
+    start, end = run.window_s
+    whole = "" if start <= 0 and end >= run.duration_s else " of the whole run, not the window's"
     revolutions = sum(p.revolutions for p in curve)
     _title(
         fig,
         run,
-        f"Run-up: {len(curve)} speeds, {revolutions} revolutions up to the top speed "
+        f"Run-up{whole}: {len(curve)} speeds, {revolutions} revolutions up to the top speed "
         f"(the curve {where})",
         run.window_s,
     )

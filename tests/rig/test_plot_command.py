@@ -216,3 +216,20 @@ def test_the_spectrum_labels_its_decades_in_plain_text() -> None:
     assert _decade_label(100.0, 0) == "10\u00b2"
     assert _decade_label(2e-3, 0) == ""  # not a decade: no label
     assert _decade_label(0.0, 0) == ""
+
+
+def test_a_steady_speed_is_drawn_on_a_readable_span_without_an_offset(recording: Path) -> None:
+    run = replay_run(recording, start_s=4.0, end_s=4.5)  # inside the 400 rpm hold
+    speed_axes = time_figure(run).axes[2]
+    low, high = speed_axes.get_ylim()
+    assert high - low >= 20.0 and low < 400.0 < high
+    assert not speed_axes.yaxis.get_major_formatter().get_useOffset()  # type: ignore[attr-defined]
+
+
+def test_the_run_up_of_a_window_says_it_is_the_whole_runs(
+    whole: ReplayedRun, recording: Path
+) -> None:
+    assert "whole run" not in _texts(runup_figure(whole))
+    windowed = _texts(runup_figure(replay_run(recording, start_s=4.0, end_s=5.0)))
+    assert "Run-up of the whole run, not the window's" in windowed
+    assert "run.h5, 4.0–5.0 s" in windowed
