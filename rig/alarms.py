@@ -86,12 +86,35 @@ class AlarmRule:
                 new = level
         return new
 
+    def _quiet(self, v: FloatArray) -> bool:
+        """Whether no sample of ``v`` (sign-adjusted) can change the level: every known value
+        below each higher threshold and above the current level's hysteresis band, judged from
+        the block's extremes (NaN left out) rather than sample by sample. Most blocks."""
+        if not v.size:
+            return True
+        highest = lowest = None
+        for level in (Level.WARNING, Level.CRITICAL):
+            threshold = self._thresholds[level]
+            if threshold is None:
+                continue
+            if level > self.level:
+                highest = np.fmax.reduce(v) if highest is None else highest
+                if not highest < threshold:  # NaN (every value unknown) is not judged here
+                    return False
+            elif level == self.level:
+                lowest = np.fmin.reduce(v) if lowest is None else lowest
+                if not lowest > threshold - self.config.hysteresis:
+                    return False
+        return True
+
     def update(self, values: FloatArray, first_index: int) -> list[AlarmTransition]:
         """Feed consecutive samples starting at ``first_index``; return the level changes."""
         v = self._prepared(values)
-        known = ~np.isnan(v)  # NaN (a lost or unknown value) never changes a level
         if v.size:
             self.last_value = float(values[-1])
+        if self._quiet(v):
+            return []
+        known = ~np.isnan(v)  # NaN (a lost or unknown value) never changes a level
         out: list[AlarmTransition] = []
         position = 0
         while position < v.size:

@@ -170,7 +170,7 @@ class OrbitSpeed:
             period = TWO_PI / self._estimate
             span = period * max(1, math.floor(self._centre_window_s / period))
         recent = self._history.since(t_end - span, inclusive=False)
-        return float(recent[2].mean()), float(recent[3].mean())
+        return _mean(recent[2]), _mean(recent[3])
 
     def _persistent(self, t_end: float, omega: float) -> bool:
         """Whether estimates far from the (flat) prior have agreed within 1 % for persist_s."""
@@ -209,7 +209,7 @@ class OrbitSpeed:
         self.centre_m = (cx, cy)
         # RMS radius about the centre over every sample, without a per-sample temporary:
         # mean((x − cx)²) = mean(x²) − 2·cx·mean(x) + cx²
-        mean_x, mean_y = float(np.mean(x)), float(np.mean(y))
+        mean_x, mean_y = _mean(x), _mean(y)
         square = (float(np.dot(x, x)) + float(np.dot(y, y))) / max(n, 1)
         square += -2.0 * (cx * mean_x + cy * mean_y) + cx * cx + cy * cy
         radius = math.sqrt(max(square, 0.0))
@@ -270,21 +270,23 @@ class OrbitSpeed:
         steady = False
         accel = 0.0  # the orbit's own angular acceleration (without a prior), rad/s²
         if covered and orbit_ok:
-            tc = t - t.mean()
+            t_mean = _mean(t)
+            tc = t - t_mean
             if prior:
-                slope = float(np.dot(tc, a - a.mean()) / np.dot(tc, tc))
-                residual = a - a.mean() - slope * tc
+                ac = a - _mean(a)
+                slope = float(np.dot(tc, ac) / np.dot(tc, tc))
+                residual = ac - slope * tc
                 # An orbit turning steadily: the angle stays within ~1 rad of its straight line.
-                steady = slope > 0 and float(np.sqrt(np.mean(residual * residual))) < 1.0
+                steady = slope > 0 and math.sqrt(_mean(residual * residual)) < 1.0
             else:
                 # No prior to give the ramp's shape: the orbit's angle is fitted with a
                 # parabola (a constant acceleration over the window), which also lets a ramp
                 # pass the steadiness test that a straight line would fail.
                 c2, c1, c0 = np.polyfit(tc, a, 2)
                 residual = a - (c2 * tc * tc + c1 * tc + c0)
-                rms = float(np.sqrt(np.mean(residual * residual)))
+                rms = math.sqrt(_mean(residual * residual))
                 accel = 2.0 * float(c2)
-                slope = float(c1) + accel * float(t[-1] - t.mean())  # the fit's ω at the end
+                slope = float(c1) + accel * (float(t[-1]) - t_mean)  # the fit's ω at the end
                 # Noise, whose angle turns at random, strays far from any parabola.
                 steady = slope > 0 and rms < 1.0
         prior_end = float(fallback[-1]) if fallback.size else 0.0
@@ -316,7 +318,7 @@ class OrbitSpeed:
             if prior:
                 # The mean over the window lags a ramp: add the prior's rise from its mean over
                 # the same stretch to its end (zero in steady spin).
-                rise = prior_end - float(np.mean(p[t >= since]))
+                rise = prior_end - _mean(p[t >= since])
                 slope += rise
                 # While the drive ramps (the tub's free vibration is excited then) an estimate
                 # must agree closely; in steady spin a drive whose speed is a little off its
@@ -625,6 +627,12 @@ def _chirp_peak(
     return omega, alpha
 
 
+def _mean(values: FloatArray) -> float:
+    """``np.mean`` of a 1-d array (the same value: the same sum over the same count), without
+    its wrapper's cost (a few calls a block)."""
+    return float(np.add.reduce(values)) / values.size
+
+
 def _running_mean(values: FloatArray, k: int, carried: int) -> FloatArray:
     """The mean of each value and the k − 1 before it (fewer at the start), for the values after
     the first ``carried`` (those carried over from the last block)."""
@@ -660,8 +668,15 @@ def orbit_phase_offset(
 
     The amplitude-weighted circular mean of the angle between the two (centred) orbits over the
     same samples: angle(Σ z_meas · conj(z_model))."""
-    zm = (x_meas - x_meas.mean()) + 1j * (y_meas - y_meas.mean())
-    zs = (x_model - x_model.mean()) + 1j * (y_model - y_model.mean())
-    cross = complex(np.vdot(zs, zm))  # Σ conj(zs)·zm
-    radius = float(np.sqrt(np.mean(np.abs(zs) ** 2))) if zs.size else 0.0
-    return math.atan2(cross.imag, cross.real), radius
+    if not x_model.size:
+        return 0.0, 0.0
+    a, b, c, d = (v - np.add.reduce(v) / v.size for v in (x_meas, y_meas, x_model, y_model))
+    return orbit_angle(a, b, c, d), math.sqrt((np.dot(c, c) + np.dot(d, d)) / c.size)
+
+
+def orbit_angle(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> float:
+    """The angle by which the orbit (a, b) leads (c, d), both centred (rad):
+    angle(Σ (a + ib)·(c − id)), in real dot products (no complex temporaries)."""
+    real = float(np.dot(c, a)) + float(np.dot(d, b))
+    imaginary = float(np.dot(c, b)) - float(np.dot(d, a))
+    return math.atan2(imaginary, real)

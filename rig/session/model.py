@@ -27,7 +27,7 @@ from rig.session.context import (
     Report,
     model_trace_name,
 )
-from rig.speed_estimate import orbit_phase_offset
+from rig.speed_estimate import orbit_angle
 from sim import LiveModel, Trace, output_every_for, rad_s_to_rpm
 
 
@@ -102,21 +102,29 @@ class ModelStage:
     def _lock_phase_and_residual(
         self, block: BlockContext, x: FloatArray, y: FloatArray, mx: FloatArray, my: FloatArray
     ) -> None:
-        offset, model_radius = orbit_phase_offset(x, y, mx, my)
-        measured_radius = float(np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2)))
+        # Each orbit centred once; the angle between them, their radii and the residuals are
+        # then sums of products (dot products: no complex or squared temporaries).
+        n = x.size
+        if n == 0:  # a block shorter than the model's stride: nothing integrated in it
+            return
+        a, b, c, d = (v - np.add.reduce(v) / n for v in (x, y, mx, my))
+        offset = orbit_angle(a, b, c, d)
+        model_radius = math.sqrt((np.dot(c, c) + np.dot(d, d)) / n)
+        measured_radius = math.sqrt((np.dot(a, a) + np.dot(b, b)) / n)
         minimum = self._min_orbit_m
         if measured_radius >= minimum and model_radius >= minimum:
             self.model.shift_phase(self._phase_gain * offset)
         if not self._residual_armed(block):
             return
-        residual_mm = float(np.sqrt(np.mean((x - mx) ** 2 + (y - my) ** 2)) * 1e3)
+        ex, ey = x - mx, y - my
+        residual_mm = math.sqrt((np.dot(ex, ex) + np.dot(ey, ey)) / n) * 1e3
         if math.isfinite(residual_mm):
             block.quantities["model_residual_mm"] = residual_mm
         if model_radius >= minimum:
             # centred: an LVDT's zero (where it is mounted) is no disagreement
-            dx = (x - x.mean()) - (mx - mx.mean())
-            dy = (y - y.mean()) - (my - my.mean())
-            residual_pct = float(np.sqrt(np.mean(dx * dx + dy * dy))) / model_radius * 100
+            a -= c
+            b -= d
+            residual_pct = math.sqrt((np.dot(a, a) + np.dot(b, b)) / n) / model_radius * 100
             if math.isfinite(residual_pct):
                 block.quantities["model_residual_pct"] = residual_pct
 

@@ -100,3 +100,45 @@ def test_interlock_trips_once_and_latches() -> None:
     assert lock.tripped and lock.reason == "first" and lock.sample_index == 5
     lock.reset()
     assert not lock.tripped
+
+
+def _reference_levels(
+    values: np.ndarray, warning: float | None, critical: float | None, hysteresis: float
+) -> list[tuple[int, Level]]:
+    """Sample by sample: a level is entered at its threshold and left only ``hysteresis``
+    back from it; NaN changes nothing."""
+    level, out = Level.NORMAL, []
+    for i, value in enumerate(values):
+        if np.isnan(value):
+            continue
+        new = Level.NORMAL
+        for candidate, threshold in ((Level.WARNING, warning), (Level.CRITICAL, critical)):
+            if threshold is None:
+                continue
+            held = candidate <= level and value > threshold - hysteresis
+            if value >= threshold or held:
+                new = candidate
+        if new != level:
+            out.append((i, new))
+            level = new
+    return out
+
+
+def test_levels_over_blocks_of_any_size_equal_a_sample_by_sample_reference() -> None:
+    """Random walks through the thresholds, in blocks of random sizes (most blocks change
+    nothing, some change it several times), NaN here and there: the same transitions."""
+    rng = np.random.default_rng(4)
+    for trial in range(40):
+        warning = None if trial % 5 == 0 else 1.0
+        critical = None if trial % 7 == 3 else 2.0
+        hysteresis = float(rng.choice([0.0, 0.1, 0.3]))
+        rule = _rule(warning=warning, critical=critical, hysteresis=hysteresis, absolute=False)
+        values = np.cumsum(rng.normal(0.0, 0.08, 3000)) % 3.0
+        values[rng.random(values.size) < 0.01] = np.nan
+        found: list[tuple[int, Level]] = []
+        at = 0
+        while at < values.size:
+            size = int(rng.integers(1, 400))
+            found += [(t.sample_index, t.level) for t in rule.update(values[at : at + size], at)]
+            at += size
+        assert found == _reference_levels(values, warning, critical, hysteresis)
