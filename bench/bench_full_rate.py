@@ -2,11 +2,14 @@
 real time on the simulated card, with the recording, the live model, the comparison and the
 display rings, for ten minutes; then again while another process keeps one core busy.
 
-Prints, per run: samples lost, the process's CPU per second of data (excluding start-up, the
-simulated card's own work included), resident memory at the start (once running) and at the end,
-and the per-block latency (block arrival → snapshot). Targets: 0 samples lost; ≤ 0.6 of one
-core per second of data (and ≤ 0.2 for the 3× margin a slower machine needs); memory flat
-(≤ +10 MB from the first minute to the end); 0 lost with a core busy. Each target is printed
+Prints, per run: the load average, samples lost, the process's CPU per second of data
+(excluding start-up, the simulated card's own work included), resident memory once running,
+after the first minute and at its highest after that, the recorder's queue (its high-water mark
+and the bytes the writer keeps), how near the card came to an overflow (the most samples left
+unread in its buffer, the longest time between two reads), and the per-block latency (block
+arrival → snapshot). Targets: 0 samples lost; ≤ 0.6 of one core per second of data (and ≤ 0.2
+for the 3× margin a slower machine needs); memory flat (the highest resident memory after the
+first minute ≤ +10 MB over the first minute's); 0 lost with a core busy. Each target is printed
 with ok or MISSED; the exit code is 1 if any was missed.
 
 Run: python bench/bench_full_rate.py [--minutes 10] [--busy-minutes 1]
@@ -15,6 +18,7 @@ Run: python bench/bench_full_rate.py [--minutes 10] [--busy-minutes 1]
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -22,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from daq import open_card
+from daq import SimulatedCard, open_card
 from recordings import RecordingMetadata
 from rig.config import RigConfig, load_config, simulated_rig
 from rig.profiles import SpinProfile
@@ -42,6 +46,10 @@ def _rss_mb() -> float:
 def _pct(values: list[float], q: float) -> float:
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def _load() -> str:
+    return "/".join(f"{v:.1f}" for v in os.getloadavg())
 
 
 def _config() -> RigConfig:
@@ -64,32 +72,62 @@ def run(seconds: float, out: Path, label: str) -> dict[str, float]:
         recording=RecordingPlan(out, RecordingMetadata(source=card.description)),
         samples_expected=samples,
     )
+    load_before = _load()
     session.start()
     while session.started_at is None and not session.wait(0.01):
         pass  # start-up: the model's compile, the recording created
     cpu0, wall0 = time.process_time(), time.perf_counter()
     rss = [(0.0, _rss_mb())]
+    settle_s = min(60.0, 0.2 * seconds)  # the rings, queues and buffers filled
+    settled: tuple[int, int] | None = None  # the recorder's (queue high water, bytes) then
     while not session.wait(1.0):
         rss.append((time.perf_counter() - wall0, _rss_mb()))
+        if settled is None and rss[-1][0] >= settle_s and session.record is not None:
+            settled = (session.record.queue_high_water, session.record.held_bytes)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
-    rss.append((wall, _rss_mb()))
+    after_close = _rss_mb()
     result = session.result
     assert result is not None
     lost = result.samples_lost + ((samples - result.samples_per_channel) if result.error else 0)
     data_s = result.samples_per_channel / RATE_HZ
-    # Memory "at the start": once the first minute has filled the rings, queues and buffers.
-    settled = next((mb for t, mb in rss if t >= min(60.0, 0.2 * seconds)), rss[0][1])
+    # Memory "at the start": once the first minute has filled the rings, queues and buffers;
+    # judged on its highest while running after that (not one reading at the close, which
+    # frees the recorder's buffers).
+    running = [(t, mb) for t, mb in rss if t >= settle_s] or rss
+    first = running[0][1]
+    highest = max(mb for _, mb in running)
     block_ms = [1e3 * v for v in session.latencies_s]
     print(f"{label}: {seconds / 60:g} min of 7 × {RATE_HZ:g} S/s in real time, recorded")
+    print(f"  load average (1/5/15 min): {load_before} before, {_load()} after")
     print(
         f"  samples per channel: {result.samples_per_channel} of {samples}, lost: {lost}"
         + (f" (run failed: {result.error})" if result.error else "")
     )
     print(f"  CPU per second of data: {cpu / max(data_s, 1e-9):.3f} of one core ({wall:.0f} s)")
     print(
-        f"  resident memory: {rss[0][1]:.0f} MB when running, {settled:.0f} MB after the first "
-        f"minute, {rss[-1][1]:.0f} MB at the end"
+        f"  resident memory: {rss[0][1]:.1f} MB when running, {first:.1f} MB after "
+        f"{settle_s:.0f} s, highest after that {highest:.1f} MB, {running[-1][1]:.1f} MB at the "
+        f"end of the run, {after_close:.1f} MB once the recording is closed"
     )
+    record = session.record
+    if record is not None:
+        then = (
+            f" ({settled[0]} items and {settled[1] / 1e6:.1f} MB after {settle_s:.0f} s)"
+            if settled
+            else ""
+        )
+        print(
+            f"  recorder: queue high water {record.queue_high_water} items of "
+            f"{2 * config.session.recorder_queue_blocks}, writer keeps "
+            f"{record.held_bytes / 1e6:.1f} MB for data{then}"
+        )
+    if isinstance(card, SimulatedCard):
+        print(
+            f"  card buffer: at most {card.unread_high_water} of {card.buffer_size} samples a "
+            f"channel unread ({card.unread_high_water / RATE_HZ:.2f} of "
+            f"{card.buffer_size / RATE_HZ:.1f} s), longest between two reads "
+            f"{1e3 * card.longest_read_gap_s:.0f} ms"
+        )
     if block_ms:
         print(
             f"  block arrival → snapshot: median {statistics.median(block_ms):.2f} ms, p99 "
@@ -99,7 +137,7 @@ def run(seconds: float, out: Path, label: str) -> dict[str, float]:
     return {
         "lost": float(lost),
         "cpu_per_s": cpu / max(data_s, 1e-9),
-        "rss_growth_mb": rss[-1][1] - settled,
+        "rss_growth_mb": highest - first,
     }
 
 

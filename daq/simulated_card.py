@@ -89,6 +89,9 @@ class SimulatedCard:
         self._t0 = 0.0
         self._drained: list[Block] | None = None
         self._drain_end: int | None = None
+        self._unread_high_water = 0
+        self._last_read_s: float | None = None
+        self._longest_read_gap_s = 0.0
         self.outputs = SimulatedOutputs(self, config)
 
     # -- BlockSource ------------------------------------------------------------------------
@@ -145,6 +148,18 @@ class SimulatedCard:
     def stopped(self) -> bool:
         return self._state == "stopped"
 
+    @property
+    def unread_high_water(self) -> int:
+        """The most samples per channel the buffer held unread at a read, in real time: how near
+        the consumer came to an overflow (at ``buffer_size``)."""
+        return self._unread_high_water
+
+    @property
+    def longest_read_gap_s(self) -> float:
+        """The longest time on the card's clock between one read's return and the next read,
+        in real time: the consumer's longest stall."""
+        return self._longest_read_gap_s
+
     def read_block(self, timeout_s: float = 1.0) -> Block | None:
         if self._state != "running":
             raise RuntimeError(f"read_block on a card that is {self._state}")
@@ -157,6 +172,8 @@ class SimulatedCard:
         self._strike_faults(end, timeout_s)
         if self.realtime:
             now = self.clock.now()
+            if self._last_read_s is not None:
+                self._longest_read_gap_s = max(self._longest_read_gap_s, now - self._last_read_s)
             self._check_overflow(now)
             deadline = self._t0 + end / self._rate
             if deadline - now > timeout_s:
@@ -166,6 +183,9 @@ class SimulatedCard:
                     f"{deadline - now:.3f} s from now"
                 )
             self.clock.sleep_until(deadline)
+            block = self._produce(first, end)
+            self._last_read_s = self.clock.now()
+            return block
         return self._produce(first, end)
 
     def drain(self) -> list[Block]:
@@ -212,6 +232,7 @@ class SimulatedCard:
 
     def _check_overflow(self, now: float) -> None:
         unread = self._acquired(now) - self._next_index
+        self._unread_high_water = max(self._unread_high_water, unread)
         if unread > self.buffer_size:
             self._failure = DaqOverflowError(
                 f"samples lost: {unread} unread samples per channel exceed the "

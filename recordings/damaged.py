@@ -37,7 +37,7 @@ _LOCK_RETRY_S = 0.02
 # A reader's chunk cache, per dataset. HDF5 2.0 raised its default from 1 MB to 8 MB; a reader
 # takes each chunk once or twice (a window read in pieces), so one that wanders over a long
 # file (a replay window scrubbed across an hour's 18 channel and model datasets) kept up to
-# 144 MB of chunks it would not read again. 256 kB holds 8 of a channel's 32 kB chunks.
+# 144 MB of chunks it would not read again. 256 kB holds 16 of a channel's 16 kB chunks at 10 kS/s.
 READ_CHUNK_CACHE_BYTES = 256 * 1024
 
 # Superblock 2/3 status flags (HDF5 H5Fpkg.h): opened for writing, opened for SWMR writing.

@@ -98,13 +98,16 @@ def overview_level_name(level: int) -> str:
 
 
 def chunk_samples(sample_rate_hz: float) -> int:
-    """About half a second of one channel per chunk, a power of two between 1 Ki and 64 Ki.
+    """Up to half a second of one channel per chunk: the largest power of two not over it,
+    between 1 Ki and 64 Ki (4 Ki at 10 kS/s, 64 Ki at 142 857 S/s).
 
     Big enough that the per-chunk index stays small for an hour-long file, small enough that a
-    reader of a short window does not pull megabytes it does not need.
+    reader of a short window does not pull megabytes it does not need, and no longer than the
+    writer's flushes are apart: it flushes whole chunks (recordings/writer.py), so a chunk
+    completes well within its flush interval.
     """
     target = max(1.0, sample_rate_hz * 0.5)
-    size = 1 << int(np.ceil(np.log2(target)))
+    size = 1 << int(np.floor(np.log2(target)))
     return int(min(65536, max(1024, size)))
 
 

@@ -260,7 +260,7 @@ class RecordingStore:
             return self.n_samples
         return min(ds.shape[0] for ds in self._sim_ds.values())
 
-    def append_sim(self, position: int, traces: Mapping[str, npt.NDArray[np.float64]]) -> None:
+    def append_sim(self, position: int, traces: Mapping[str, npt.NDArray[np.floating]]) -> None:
         for name, values in traces.items():
             ds = self._sim_ds[name]
             end = position + values.shape[0]

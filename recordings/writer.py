@@ -10,6 +10,20 @@ much as writing a few thousand samples, and a block of 500 samples went to 7 cha
 traces and the overview's levels in ~80 calls (0.07 of a core at 7 × 10 kS/s; ~0.01 now).
 Nothing is less safe for it: what is written but not flushed is no more in the file after a
 kill than what is held.
+
+A flush writes whole chunks: once every channel and trace has reached a chunk boundary past the
+last flush (and a quarter of ``flush_interval_s`` has passed since it), what is held up to that
+boundary is written and flushed and the rest stays held. HDF5 writes a chunk whole, checksum
+and all, so a flush in the middle of a chunk wrote that chunk again at the next flush (at the
+card's full rate, chunks of ~0.46 s against flushes every 0.5 s: every chunk went to the disk
+about twice). A flush that ends inside a chunk comes only after ``flush_interval_s`` without a
+boundary (a slow rate, a pause), at a flush asked for and at the close.
+
+What the queue holds is float32 too, in buffers taken from a pool (``_Slots``) and given back
+once the writer has copied them: the queue never keeps the caller's float64 arrays alive, and
+in a steady run nothing is allocated per block, so a queue that fills for a moment (the machine
+busy) leaves the process no larger than its deepest fill; ``queue_high_water`` says how deep
+that was.
 """
 
 from __future__ import annotations
@@ -28,7 +42,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, TypeAlias, TypeGuard
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -46,10 +60,57 @@ if TYPE_CHECKING:
 
 # How long the idle writer waits for work before checking the flush deadline again (real time).
 _IDLE_POLL_S = 0.05
-# The most samples a channel (or model trace) held in memory between writes: a flush interval's
-# worth at the rate, at least 4 Ki; a block longer than that is written as it comes.
+# The most samples a channel (or model trace) held in memory between writes: two chunks (a whole
+# chunk and what came after its boundary), at least 4 Ki; a block longer than that is written as
+# it comes.
 _MIN_HELD_SAMPLES = 1 << 12
 _MAX_HELD_SAMPLES = 1 << 20
+# The shortest time between two flushes of whole chunks, a part of the flush interval: where a
+# chunk (at most 64 Ki samples) lasts a few tens of ms, or the writer is fed faster than real
+# time (an import), several chunks go per flush, not a flush per chunk.
+_CHUNK_FLUSH_SPACING = 0.25
+
+
+class _Slots:
+    """Float32 buffers of ``rows`` × (at least) n samples for the items on the queue: taken by
+    the producer, given back by the writer once it has copied them, and reused.
+
+    ``reserve`` of them (as many as a full queue needs) are made, and filled, when the first
+    block comes: the process has their memory from the start, and a queue that fills later (the
+    machine busy, the disk slow) takes none more. One more is made only when none is free."""
+
+    def __init__(self, rows: int, reserve: int) -> None:
+        self.rows = rows
+        self.reserve = reserve
+        self._free: deque[npt.NDArray[np.float32]] = deque()  # append/pop: thread-safe
+        self._samples = 0  # each buffer's length: the longest asked for so far
+        self._allocated = 0  # buffers of the current length in existence
+
+    def take(self, n: int) -> npt.NDArray[np.float32]:
+        """A buffer of ``rows`` × (>= n); ``[:, :n]`` of it is the caller's to fill."""
+        if n > self._samples:  # a longer block than before: buffers of the new length from now
+            self._samples = n
+            self._free.clear()
+            self._free.extend(
+                np.full((self.rows, n), np.nan, dtype=fmt.SAMPLE_DTYPE) for _ in range(self.reserve)
+            )
+            self._allocated = self.reserve
+        while True:
+            try:
+                buffer = self._free.pop()
+            except IndexError:
+                self._allocated += 1
+                return np.empty((self.rows, self._samples), dtype=fmt.SAMPLE_DTYPE)
+            if buffer.shape[1] >= n:
+                return buffer
+
+    def give(self, buffer: npt.NDArray[np.float32]) -> None:
+        if buffer.shape[1] == self._samples:  # an older, shorter buffer is dropped
+            self._free.append(buffer)
+
+    @property
+    def allocated_bytes(self) -> int:
+        return self._allocated * self.rows * self._samples * fmt.SAMPLE_DTYPE.itemsize
 
 
 class _Held:
@@ -73,10 +134,16 @@ class _Held:
         nothing is held, and there is room)."""
         return (self.count == 0 or position == self.end) and self.count + n <= self.capacity
 
+    @property
+    def allocated_bytes(self) -> int:
+        return 0 if self._buffer is None else self._buffer.nbytes
+
     def add(self, position: int, values: npt.NDArray[np.floating]) -> None:
         """Add (rows × n) values (1-D for one row) at ``position``; ``fits`` said yes."""
         if self._buffer is None:
-            self._buffer = np.empty((self.rows, self.capacity), dtype=fmt.SAMPLE_DTYPE)
+            # Filled at once: its pages are the process's from the first block, not one flush
+            # interval deeper at a time as a late catch-up first reaches them.
+            self._buffer = np.full((self.rows, self.capacity), np.nan, dtype=fmt.SAMPLE_DTYPE)
         if self.count == 0:
             self.start = position
         n = values.shape[-1]
@@ -90,11 +157,37 @@ class _Held:
         self.count = 0
         return held
 
+    def head(self, end: int) -> npt.NDArray[np.float32]:
+        """What is held before recording index ``end`` (a view; ``drop_head`` when written)."""
+        assert self._buffer is not None
+        return self._buffer[:, : end - self.start]
+
+    def drop_head(self, end: int) -> None:
+        """Forget what is held before ``end``: the rest moves to the buffer's front."""
+        assert self._buffer is not None
+        n = end - self.start
+        rest = self.count - n
+        if rest > 0:
+            self._buffer[:, :rest] = self._buffer[:, n : self.count]
+        self.start, self.count = end, rest
+
+
+@dataclass(frozen=True, slots=True)
+class _SampleItem:
+    """A block's samples on the queue: float32 in a buffer of the pool (``values`` a view)."""
+
+    position: int
+    values: npt.NDArray[np.float32]
+    buffer: npt.NDArray[np.float32]
+
 
 @dataclass(frozen=True, slots=True)
 class _SimItem:
+    """A block's model traces, each a float32 row of one buffer of the pool."""
+
     position: int
-    traces: dict[str, npt.NDArray[np.float64]]
+    traces: dict[str, npt.NDArray[np.float32]]
+    buffers: tuple[npt.NDArray[np.float32], ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,13 +205,7 @@ class _LowDiskSpace(Exception):
         self.free_bytes = free_bytes
 
 
-_Item: TypeAlias = "Block | _SimItem | _FlushItem | _StopItem"
-# Everything on the queue that is not a block (blocks are checked by ``submit``).
-_CONTROL_ITEMS = (_SimItem, _FlushItem, _StopItem)
-
-
-def _is_block(item: _Item | None) -> TypeGuard[Block]:
-    return item is not None and not isinstance(item, _CONTROL_ITEMS)
+_Item: TypeAlias = "_SampleItem | _SimItem | _FlushItem | _StopItem"
 
 
 def _system_clock() -> Clock:
@@ -148,7 +235,7 @@ def describe_write_error(error: BaseException) -> str:
     return f"write error: {text}"
 
 
-# The longest a flush is put off so that the model traces can catch up with the channels.
+# The longest flush interval there is (the promise of the format: a kill loses at most this).
 MAX_FLUSH_INTERVAL_S = 1.0
 
 
@@ -179,7 +266,7 @@ class RecordingWriter:
         sim_trace_names: Sequence[str] = (),
         first_index: int = 0,
         clock: Clock | None = None,
-        flush_interval_s: float = 0.5,
+        flush_interval_s: float = MAX_FLUSH_INTERVAL_S,
         start_time_utc: datetime | None = None,
         on_flush: Callable[[int], None] | None = None,
         on_error: Callable[[RecorderError], None] | None = None,
@@ -233,15 +320,20 @@ class RecordingWriter:
         self._closed = False
         self._error: RecorderError | None = None
         self._flushed_samples = 0
+        # The queue's buffers (taken by ``submit``, given back by the writer thread).
+        # A block's traces follow its samples on the queue: a full queue holds half of each (and
+        # the writer one of each being copied); without traces, all of it samples.
+        traced = bool(self.sim_trace_names)
+        per_kind = math.ceil(queue_blocks / 2) + 1 if traced else queue_blocks + 1
+        self._sample_slots = _Slots(len(names), per_kind)
+        self._sim_slots = _Slots(len(self.sim_trace_names), per_kind if traced else 0)
+        self._queue_high_water = 0
         # Writer thread only: what is held until the next flush (see the module's doc).
-        held = int(
-            min(
-                _MAX_HELD_SAMPLES,
-                max(_MIN_HELD_SAMPLES, math.ceil(MAX_FLUSH_INTERVAL_S * self.sample_rate_hz) + 1),
-            )
-        )
+        self._chunk = fmt.chunk_samples(self.sample_rate_hz)
+        held = min(_MAX_HELD_SAMPLES, max(_MIN_HELD_SAMPLES, 2 * self._chunk))
         self._held_samples = _Held(len(names), held)
         self._held_sim = {name: _Held(1, held) for name in self.sim_trace_names}
+        self._flushed_end = 0  # recording index up to which every dataset was last flushed
         self._written_samples = 0  # recording positions written to the store
         self.keeps_run_up = run_up
         self._run_up: dict[str, npt.NDArray[np.generic]] | None = None
@@ -262,6 +354,20 @@ class RecordingWriter:
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
+
+    @property
+    def queue_high_water(self) -> int:
+        """The most items (a block's samples, its traces) the queue has held at once."""
+        return self._queue_high_water
+
+    @property
+    def held_bytes(self) -> int:
+        """The memory the writer keeps for data: the queue's buffers (made for a full queue when
+        the first block comes) and what it holds between flushes."""
+        held = self._held_samples.allocated_bytes + sum(
+            h.allocated_bytes for h in self._held_sim.values()
+        )
+        return self._sample_slots.allocated_bytes + self._sim_slots.allocated_bytes + held
 
     # ---- life cycle ----------------------------------------------------------------------------
 
@@ -345,12 +451,21 @@ class RecordingWriter:
                     f"block at index {block.first_index} overlaps samples already submitted "
                     f"(next expected index {self._next_index})"
                 )
-            self._put(
-                block,
-                timeout_s,
-                f"recorder queue full ({self._queue.maxsize} blocks): the disk is not keeping "
-                f"up; samples {block.first_index}..{block.end_index - 1} were not recorded",
-            )
+            n = block.n_samples
+            buffer = self._sample_slots.take(n)
+            values = buffer[:, :n]
+            np.copyto(values, block.volts, casting="unsafe")  # to float32, what is kept
+            try:
+                self._put(
+                    _SampleItem(block.first_index - self.first_index, values, buffer),
+                    timeout_s,
+                    f"recorder queue full ({self._queue.maxsize} blocks): the disk is not "
+                    f"keeping up; samples {block.first_index}..{block.end_index - 1} were not "
+                    "recorded",
+                )
+            except RecorderError:
+                self._sample_slots.give(buffer)
+                raise
             self._next_index = block.end_index
 
     def submit_sim(
@@ -361,7 +476,7 @@ class RecordingWriter:
         timeout_s: float = 0.0,
     ) -> None:
         """Queue model traces on the samples' time base, from acquisition index ``first_index``."""
-        arrays = {name: np.asarray(values, dtype=np.float64) for name, values in traces.items()}
+        arrays = {name: np.asarray(values) for name, values in traces.items()}
         unknown = sorted(set(arrays) - set(self.sim_trace_names))
         if unknown:
             raise ValueError(
@@ -378,14 +493,46 @@ class RecordingWriter:
                         f"sim trace {name!r} at index {first_index} overlaps what was already "
                         f"submitted (next index {self._sim_next[name]})"
                     )
-            self._put(
-                _SimItem(first_index - self.first_index, arrays),
-                timeout_s,
-                f"recorder queue full ({self._queue.maxsize} items): model traces from index "
-                f"{first_index} were not recorded",
-            )
+            item = self._sim_item(first_index - self.first_index, arrays)
+            try:
+                self._put(
+                    item,
+                    timeout_s,
+                    f"recorder queue full ({self._queue.maxsize} items): model traces from index "
+                    f"{first_index} were not recorded",
+                )
+            except RecorderError:
+                self._give_back(item)
+                raise
             for name, values in arrays.items():
                 self._sim_next[name] = first_index + values.shape[0]
+
+    def _sim_item(self, position: int, arrays: Mapping[str, npt.NDArray[Any]]) -> _SimItem:
+        """The traces as float32 rows of pooled buffers: one buffer for traces of one length
+        (a session's block), a buffer each otherwise."""
+        lengths = {values.shape[0] for values in arrays.values()}
+        traces: dict[str, npt.NDArray[np.float32]] = {}
+        buffers: list[npt.NDArray[np.float32]] = []
+        if len(lengths) == 1:
+            n = lengths.pop()
+            buffer = self._sim_slots.take(n)
+            buffers.append(buffer)
+            for row, (name, values) in zip(buffer, arrays.items(), strict=False):
+                traces[name] = row[:n]
+                np.copyto(traces[name], values, casting="unsafe")
+        else:
+            for name, values in arrays.items():
+                traces[name] = values.astype(fmt.SAMPLE_DTYPE)
+        return _SimItem(position, traces, tuple(buffers))
+
+    def _give_back(self, item: _Item) -> None:
+        """The item's buffers back to the pool, once its values are copied (writer thread) or
+        it was refused (producer)."""
+        if isinstance(item, _SampleItem):
+            self._sample_slots.give(item.buffer)
+        elif isinstance(item, _SimItem):
+            for buffer in item.buffers:
+                self._sim_slots.give(buffer)
 
     def _put(self, item: _Item, timeout_s: float, when_full: str) -> None:
         """Queue ``item``, waiting up to ``timeout_s`` (0: not at all) for room."""
@@ -396,6 +543,7 @@ class RecordingWriter:
                 self._queue.put_nowait(item)
         except queue.Full:
             raise RecorderError(when_full) from None
+        self._queue_high_water = max(self._queue_high_water, self._queue.qsize())
 
     def add_event(self, sample_index: int, kind: str, message: str) -> None:
         """Record an alarm, interlock trip, operator mark or speed change at a sample."""
@@ -529,15 +677,18 @@ class RecordingWriter:
             raise _LowDiskSpace(free)
 
     def _loop(self, store: RecordingStore, next_flush: float) -> None:
+        last_flush = next_flush - self._flush_interval_s
         while True:
             try:
                 item: _Item | None = self._queue.get(timeout=_IDLE_POLL_S)
             except queue.Empty:
                 item = None
-            if _is_block(item):
-                self._hold_block(store, item)
+            if isinstance(item, _SampleItem):
+                self._hold_samples(store, item)
             elif isinstance(item, _SimItem):
                 self._hold_sim(store, item)
+            if item is not None:
+                self._give_back(item)
             self._write_notes(store)
             if isinstance(item, _StopItem):
                 self._write_held(store)
@@ -550,28 +701,45 @@ class RecordingWriter:
                 self._notify_flush()
                 return
             now = self._clock.now()
-            if isinstance(item, _FlushItem) or (
-                now >= next_flush and self._consistent(next_flush, now)
-            ):
+            due = now >= next_flush
+            boundary = self._chunk_boundary()
+            whole_chunks = boundary > self._flushed_end and (
+                due or now - last_flush >= _CHUNK_FLUSH_SPACING * self._flush_interval_s
+            )
+            if isinstance(item, _FlushItem):
                 self._write_held(store)
-                self._check_space()
-                store.flush()
-                self._flushed_samples = store.n_samples
-                next_flush = self._clock.now() + self._flush_interval_s
-                self._notify_flush()
+                self._flush(store, self._consistent_end())
+            elif whole_chunks:
+                self._write_held_until(store, boundary)
+                self._flush(store, boundary)
+            elif due:
+                # Up to where every channel and trace is given: a block's traces come as the
+                # next item, and a kill then leaves channels and traces of one length.
+                end = self._consistent_end()
+                self._write_held_until(store, end)
+                self._flush(store, end)
+            else:
+                continue
+            last_flush = self._clock.now()
+            next_flush = last_flush + self._flush_interval_s
             if isinstance(item, _FlushItem):
                 item.done.set()
 
-    def _consistent(self, due: float, now: float) -> bool:
-        """Whether a flush now leaves the file with its model traces as long as its channels:
-        a block's traces come as the next item, so a flush waits for them (a kill then leaves
-        channels and traces of one length), but never past ``MAX_FLUSH_INTERVAL_S`` since the
-        last flush (the promise of the format)."""
-        if now >= due - self._flush_interval_s + MAX_FLUSH_INTERVAL_S:
-            return True
-        if not self._held_sim:
-            return True
-        return min(self._sim_end(name) for name in self._held_sim) >= self._samples_end()
+    def _flush(self, store: RecordingStore, end: int) -> None:
+        self._check_space()
+        store.flush()
+        self._flushed_samples = store.n_samples
+        self._flushed_end = end
+        self._notify_flush()
+
+    def _consistent_end(self) -> int:
+        """One past the last recording index every channel and trace has been given."""
+        ends = [self._sim_end(name) for name in self._held_sim]
+        return min([self._samples_end(), *ends])
+
+    def _chunk_boundary(self) -> int:
+        """The last chunk boundary every channel and trace has reached."""
+        return self._consistent_end() // self._chunk * self._chunk
 
     def _samples_end(self) -> int:
         """One past the last sample the writer has taken (held or written), recording index."""
@@ -582,18 +750,19 @@ class RecordingWriter:
         held = self._held_sim[name]
         return held.end if held.count else self._written_sim[name]
 
-    def _hold_block(self, store: RecordingStore, block: Block) -> None:
+    def _hold_samples(self, store: RecordingStore, item: _SampleItem) -> None:
         """Keep the block's samples until the next flush (written first if it does not follow
         what is held, or there is no room); a block longer than what is held is written now."""
-        position = block.first_index - self.first_index
+        position, values = item.position, item.values
+        n = values.shape[1]
         held = self._held_samples
-        if not held.fits(position, block.n_samples):
+        if not held.fits(position, n):
             self._write_held_samples(store)
-        if block.n_samples > held.capacity:
-            store.append_samples(position, block.volts.astype(fmt.SAMPLE_DTYPE))
+        if n > held.capacity:
+            store.append_samples(position, values)
             self._written_samples = store.n_samples
         else:
-            held.add(position, block.volts)
+            held.add(position, values)
 
     def _hold_sim(self, store: RecordingStore, item: _SimItem) -> None:
         for name, values in item.traces.items():
@@ -610,6 +779,20 @@ class RecordingWriter:
         self._write_held_samples(store)
         for name in self._held_sim:
             self._write_held_trace(store, name)
+
+    def _write_held_until(self, store: RecordingStore, end: int) -> None:
+        """Write what is held before recording index ``end`` (a chunk boundary every dataset
+        has reached), keep the rest."""
+        held = self._held_samples
+        if held.count and held.start < end:
+            store.append_samples(held.start, held.head(end))
+            held.drop_head(end)
+            self._written_samples = end
+        for name, trace in self._held_sim.items():
+            if trace.count and trace.start < end:
+                store.append_sim(trace.start, {name: trace.head(end)[0]})
+                trace.drop_head(end)
+                self._written_sim[name] = end
 
     def _write_held_samples(self, store: RecordingStore) -> None:
         held = self._held_samples

@@ -40,6 +40,16 @@ class Sink(Protocol):
     def flushed_samples(self) -> int: ...
 
     @property
+    def queue_high_water(self) -> int:
+        """The most items the writer's queue held at once (``RecordingWriter``)."""
+        ...
+
+    @property
+    def held_bytes(self) -> int:
+        """The memory the open writer keeps for data (``RecordingWriter.held_bytes``)."""
+        ...
+
+    @property
     def refused(self) -> tuple[int, int] | None:
         """(first index, count) of the samples the last refused ``submit`` did not record."""
         ...
@@ -86,6 +96,14 @@ class ContinuousSink:
     def flushed_samples(self) -> int:
         return self._writer.flushed_samples
 
+    @property
+    def queue_high_water(self) -> int:
+        return self._writer.queue_high_water
+
+    @property
+    def held_bytes(self) -> int:
+        return self._writer.held_bytes
+
     def submit(self, block: Block, sim: Mapping[str, FloatArray]) -> None:
         """Raises RecorderError; ``refused`` then says which samples were not recorded."""
         try:
@@ -130,6 +148,7 @@ class EventWindowSink:
         self._close_at = 0
         self._paths: list[Path] = []
         self._flushed_before = 0
+        self._high_water_before = 0
         self._error: RecorderError | None = None
         self.refused: tuple[int, int] | None = None
 
@@ -142,6 +161,15 @@ class EventWindowSink:
         current = self._writer.flushed_samples if self._writer is not None else 0
         return self._flushed_before + current
 
+    @property
+    def queue_high_water(self) -> int:
+        current = self._writer.queue_high_water if self._writer is not None else 0
+        return max(self._high_water_before, current)
+
+    @property
+    def held_bytes(self) -> int:
+        return self._writer.held_bytes if self._writer is not None else 0
+
     def _window_path(self) -> Path:
         number = len(self._paths) + 1
         return self._base.with_name(f"{self._base.stem}-{number:03d}{self._base.suffix or '.h5'}")
@@ -153,6 +181,7 @@ class EventWindowSink:
         self._writer = None
         writer.close()
         self._flushed_before += writer.flushed_samples
+        self._high_water_before = max(self._high_water_before, writer.queue_high_water)
         if writer.error is not None and self._error is None:
             self._error = writer.error
 

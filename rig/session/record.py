@@ -174,6 +174,17 @@ class RecordStage:
     def flushed_samples(self) -> int:
         return self.sink.flushed_samples if self.sink is not None else 0
 
+    @property
+    def queue_high_water(self) -> int:
+        """The most items the recorder's queue held at once (each window's, in event mode)."""
+        return self.sink.queue_high_water if self.sink is not None else 0
+
+    @property
+    def held_bytes(self) -> int:
+        """The memory the open recorder keeps for data: it grows only with the queue's high
+        water (``RecordingWriter.held_bytes``)."""
+        return self.sink.held_bytes if self.sink is not None else 0
+
     def close(self) -> RecorderError | None:
         return self.sink.close() if self.sink is not None else None
 

@@ -208,6 +208,22 @@ def test_a_consumer_that_falls_behind_gets_an_overflow() -> None:
     card.stop()
 
 
+def test_the_card_says_how_near_a_late_consumer_came_to_an_overflow() -> None:
+    clock = ManualClock()
+    card = _card(clock=clock)
+    card.start()
+    _read(card, 2)  # on time: 200 samples at 2 kS/s, none left unread
+    assert card.unread_high_water == 0 and card.longest_read_gap_s == 0.0
+    clock.advance(1.0)  # the consumer stalls for a second
+    _read(card, 1)
+    # 1.1 s acquired (2 200 samples), 200 read: 2 000 were waiting in the buffer.
+    assert card.unread_high_water == 2000 < card.buffer_size
+    assert card.longest_read_gap_s == pytest.approx(1.0)
+    _read(card, 30)  # caught up: the marks keep the worst
+    assert card.unread_high_water == 2000
+    card.stop()
+
+
 def test_a_read_that_cannot_complete_in_time_times_out() -> None:
     clock = ManualClock()
     card = _card(clock=clock)
