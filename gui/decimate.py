@@ -132,3 +132,32 @@ class ColumnStrip:
     @property
     def end_index(self) -> int | None:
         return self._next
+
+    @property
+    def first_column(self) -> int:
+        """The absolute number of the oldest complete column held."""
+        return self._head - self._filled
+
+    def complete_since(
+        self, column: int
+    ) -> tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(first column, lows, highs: rows × columns) of the complete columns from number
+        ``column`` on (from the oldest held when that is older); none when there are none. A
+        column's middle is at ``(number + 0.5) * per / rate`` seconds."""
+        first = max(column, self.first_column)
+        count = max(0, self._head - first)
+        slots = (first + np.arange(count)) % self.columns
+        return first, self._lo[:, slots], self._hi[:, slots]
+
+    def partial(
+        self,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float] | None:
+        """(lows, highs, the middle of its samples in seconds) of the column being filled,
+        None when no sample of it came yet."""
+        n = self._carry.shape[1]
+        if n == 0:
+            return None
+        with np.errstate(all="ignore"):
+            lo = np.fmin.reduce(self._carry, axis=1)
+            hi = np.fmax.reduce(self._carry, axis=1)
+        return lo, hi, (self._head * self.per + 0.5 * n) / self.rate

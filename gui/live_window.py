@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,9 +50,10 @@ from gui.background import BackgroundCall
 from gui.comparison_table import ComparisonTable
 from gui.decimate import ColumnStrip, min_max
 from gui.frame_pacing import FRAME_S, FramePacer
+from gui.pens import pen
 from gui.plots import (
     LINE_KEY,
-    Curve,
+    Line,
     Ranges,
     Revolutions,
     add_curve,
@@ -61,6 +63,7 @@ from gui.plots import (
     pixel_columns,
     title_html,
 )
+from gui.scrolling_traces import ScrollingTraces, StripTrace
 from rig.comparison import RevolutionFigures
 from rig.config import RigConfig
 from rig.live_process import LiveProcess, SharedRing
@@ -72,12 +75,23 @@ from rig.plot_style import (
     TRIPPED_COLOUR,
     WARNING_COLOUR,
     Kind,
+    Role,
     hue,
     kind_of_channel,
 )
 from rig.session import ControlRefused, SessionEvent, Snapshot
 
 ALARM_KINDS = ("alarm", "interlock", "fault")
+
+
+@dataclass(slots=True)
+class RingCurve:
+    """A trace of the display ring (``row`` None: not in the ring) on a time plot."""
+
+    item: StripTrace
+    row: int | None
+    label: str
+    plot: pg.PlotItem
 
 
 class TimedGraphics(pg.GraphicsLayoutWidget):
@@ -117,6 +131,7 @@ class LiveWindow(QMainWindow):
         self._events_seen = 0
         self._revolutions: list[RevolutionFigures] = []
         self._setpoints: deque[tuple[float, float]] = deque(maxlen=4000)
+        self._setpoint_seen = self._setpoint_until = -float("inf")
         self._unacknowledged = 0
         self._tail: SharedRing | None = None
         self._strip: ColumnStrip | None = None
@@ -305,7 +320,7 @@ class LiveWindow(QMainWindow):
         seconds = cfg.session.display_seconds
         bottom = "time before now (s)"
         self.time_plots: list[pg.PlotItem] = []
-        self.curves: list[Curve] = []
+        self.curves: list[RingCurve] = []
         self._axis_rows: dict[str, list[int]] = {}
         lx, ly = cfg.lvdt("x"), cfg.lvdt("y")
         names = [c.name for c in cfg.channels]
@@ -325,6 +340,7 @@ class LiveWindow(QMainWindow):
             ("dampers", "damper cells (N)", "damper cells (N):"),
             ("speed", "speed (rpm)", "drum speed (rpm):"),
         ]
+        self._scrolling: dict[str, ScrollingTraces] = {}
         for r, (key, label, title) in enumerate(layout_rows):
             plot = new_plot(g, r, 0, title, label, bottom, sim, names=cell_names.get(key, ()))
             plot.setXRange(-seconds, 0.0, padding=0.0)
@@ -332,33 +348,32 @@ class LiveWindow(QMainWindow):
             self.time_plots.append(plot)
             if r:
                 plot.setXLink(self.time_plots[0])
+            self._scrolling[key] = ScrollingTraces(plot)
         self.plots = plots
+
+        def trace(
+            key: str, kind: Kind, role: Role, label: str, row: int | None, shade: int = 0
+        ) -> RingCurve:
+            # a trace of the display ring: drawn column by column into its plot's picture
+            item = self._scrolling[key].add(pen(kind, role, shade), row)
+            return RingCurve(item, row, label, plots[key])
+
         for channel, key in ((lx, "x"), (ly, "y")):
             if channel is None:
                 continue
             kind: Kind = kind_of_channel("lvdt", channel.axis)
-            self.curves.append(
-                add_curve(
-                    plots[key], kind, "measured", "measured", names.index(channel.name), dense=True
-                )
-            )
-            self.curves.append(add_curve(plots[key], kind, "model", "model", None, dense=True))
+            self.curves.append(trace(key, kind, "measured", "measured", names.index(channel.name)))
+            self.curves.append(trace(key, kind, "model", "model", None))
             self._axis_rows[key] = [names.index(channel.name)]
         for key, cells in (("springs", springs), ("dampers", dampers)):
             self._axis_rows[key] = []
             for shade, c in enumerate(cells):
                 kind = kind_of_channel(c.sensor)
                 row = names.index(c.name)
-                self.curves.append(
-                    add_curve(plots[key], kind, "measured", c.name, row, shade, dense=True)
-                )
-                self.curves.append(
-                    add_curve(plots[key], kind, "model", f"{c.name} model", None, shade, dense=True)
-                )
+                self.curves.append(trace(key, kind, "measured", c.name, row, shade))
+                self.curves.append(trace(key, kind, "model", f"{c.name} model", None, shade))
                 self._axis_rows[key].append(row)
-        self.speed_curve = add_curve(
-            plots["speed"], "speed", "measured", "speed in use", None, dense=True
-        )
+        self.speed_curve = trace("speed", "speed", "measured", "speed in use", None)
         self.setpoint_curve = add_curve(
             plots["speed"], "setpoint", "model", "setpoint", None, dense=True
         )
@@ -417,9 +432,10 @@ class LiveWindow(QMainWindow):
             else:
                 cell = curve.label.removesuffix(" model")
                 curve.row = index.get(f"model_{cell}")
-            if curve.row is None:
-                curve.item.setData([], [])
         self._speed_row = index.get("speed_rpm")
+        self.speed_curve.row = self._speed_row
+        for curve in (*self.curves, self.speed_curve):
+            curve.item.owner.set_row(curve.item, curve.row)
         # The load cells' model forces are drawn once the display ring carries them
         # (model_<cell>); until then their plots say that they show the measurement only.
         for key in ("springs", "dampers"):
@@ -567,6 +583,7 @@ class LiveWindow(QMainWindow):
         self._build_plots()
         self._revolutions = []
         self._setpoints.clear()
+        self._setpoint_seen = self._setpoint_until = -float("inf")
         self._events_seen = 0
         self.alarm_list.clear()
         self._unacknowledged = 0
@@ -725,50 +742,29 @@ class LiveWindow(QMainWindow):
     def _plots_visible(self) -> bool:
         return self.graphics.isVisible() and not self.isMinimized()
 
-    def _ring_columns(self, session: LiveProcess) -> tuple[Any, Any] | None:
-        """(times before now, rows) of the display ring, two points per pixel column: from the
-        strip of columns fed with the new samples only (the tail read), else from the whole
-        ring decimated now."""
+    def _ring_strip(self, session: LiveProcess) -> ColumnStrip | None:
+        """The display ring's min/max columns (two points per pixel column), fed with the
+        samples that came since the last frame only (the ring's tail)."""
         ring = session.display
         columns = pixel_columns(self.time_plots[0])
-        tail = self._tail
-        if tail is None:
-            times, rows = ring.read()
-            if times.size == 0:
-                return None
-            relative = times - times[-1]
-            out = [min_max(relative, row, columns) for row in rows]
-            return out[0][0], np.vstack([v for _, v in out])
         strip = self._strip
         if strip is None or strip.columns != columns:
             per = max(1, -(-ring.capacity // columns))
             strip = self._strip = ColumnStrip(len(ring.names), per, columns, ring.rate)
+        tail = self._tail if self._tail is not None else ring
         first, data = tail.read_since(strip.end_index or 0)
         strip.push(first, data)
         if strip.end_index is None:
             return None
-        times, rows = strip.lines()
-        return times - strip.end_index / ring.rate, rows
+        return strip
 
     def _draw_traces(self, session: LiveProcess, snap: Snapshot, slow: bool) -> None:
-        drawn = self._ring_columns(session)
-        if drawn is None:
+        strip = self._ring_strip(session)
+        if strip is None:
             return
-        relative, rows = drawn
-        for curve in self.curves:
-            if curve.row is not None:
-                curve.item.setData(relative, rows[curve.row])
-        if self._speed_row is not None:
-            self.speed_curve.item.setData(relative, rows[self._speed_row])
-        setpoints = self._setpoints
-        if not setpoints or snap.time_s > setpoints[-1][0]:
-            setpoints.append((snap.time_s, snap.setpoint_rpm))
-        # the window's seconds and the one point before them, so that the line reaches the edge
-        start = snap.time_s - self.config.session.display_seconds
-        while len(setpoints) > 1 and setpoints[1][0] <= start:
-            setpoints.popleft()
-        points = np.array(setpoints)
-        self.setpoint_curve.item.setData(points[:, 0] - snap.time_s, points[:, 1])
+        for traces in self._scrolling.values():
+            traces.show_strip(strip)
+        self._draw_setpoint(snap)
         # The orbit is the last revolution's: drawn again only when a revolution came in.
         if snap.revolutions != self._orbit_revolutions:
             orbit = session.orbit()
@@ -779,7 +775,36 @@ class LiveWindow(QMainWindow):
                 self.orbit_measured.item.setData(measured[0] * 1e3, measured[1] * 1e3)
                 self.orbit_model.item.setData(model[0] * 1e3, model[1] * 1e3)
         if slow:
-            self._ranges(rows)
+            self._ranges(strip.lines()[1])
+
+    def _draw_setpoint(self, snap: Snapshot) -> None:
+        """The setpoints the snapshots gave, as a line in seconds since the start moved under
+        the time axis: its path is made again only when the setpoint changed (or once a
+        window's length into a hold), not at every frame."""
+        setpoints, now, value = self._setpoints, snap.time_s, snap.setpoint_rpm
+        seconds = self.config.session.display_seconds
+        changed = False
+        if not setpoints:
+            setpoints.append((now, value))
+            changed = True
+        elif now > self._setpoint_seen and value != setpoints[-1][1]:
+            if setpoints[-1][0] < self._setpoint_seen:  # held until the frame before this one
+                setpoints.append((self._setpoint_seen, setpoints[-1][1]))
+            setpoints.append((now, value))
+            changed = True
+        self._setpoint_seen = max(self._setpoint_seen, now)
+        # the window's seconds and the one point before them, so that the line reaches the edge
+        while len(setpoints) > 1 and setpoints[1][0] <= now - seconds:
+            setpoints.popleft()
+            changed = True
+        line = self.setpoint_curve.item
+        assert isinstance(line, Line)
+        if changed or now >= self._setpoint_until:
+            # the newest setpoint held on for a window's length: past now, out of view
+            self._setpoint_until = now + seconds
+            points = np.array([*setpoints, (self._setpoint_until, setpoints[-1][1])])
+            line.setData(points[:, 0], points[:, 1])
+        line.setPos(-now, 0.0)
 
     def _ranges(self, rows: Any) -> None:
         ranges = self._range_keeper

@@ -18,6 +18,7 @@ from daq.clock import ManualClock
 from gui.frame_pacing import FRAME_S, SLOW_S
 from gui.live_window import LiveWindow
 from gui.plots import Line
+from gui.scrolling_traces import ScrollingTraces
 from rig.comparison import RevolutionFigures
 from rig.config import RigConfig
 from rig.live_run import LiveRequest
@@ -136,16 +137,21 @@ def _attach(window: LiveWindow, run: HandFedRun) -> None:
 
 @pytest.fixture
 def sets(monkeypatch: pytest.MonkeyPatch) -> Counter[int]:
-    """How many times each curve item was given data (by id)."""
+    """How many times each curve item was given data, and each time plot's traces the strip's
+    columns (by id)."""
     counts: Counter[int] = Counter()
-    for cls in (Line, pg.PlotDataItem):
-        original = cls.setData
+    for cls, method in (
+        (Line, "setData"),
+        (pg.PlotDataItem, "setData"),
+        (ScrollingTraces, "show_strip"),
+    ):
+        original = getattr(cls, method)
 
         def counting(self: Any, *args: Any, _original: Any = original, **kwargs: Any) -> None:
             counts[id(self)] += 1
             _original(self, *args, **kwargs)
 
-        monkeypatch.setattr(cls, "setData", counting)
+        monkeypatch.setattr(cls, method, counting)
     return counts
 
 
@@ -164,7 +170,7 @@ def test_a_frame_with_no_new_sample_draws_nothing(
     run.feed(2_000)
     run.revolution()
     _frames(window, clock, SLOW_EVERY)
-    assert sets[id(window.curves[0].item)] == 1
+    assert sets[id(window.curves[0].item.owner)] == 1
     drawn = len(window.frame_seconds)
     sets.clear()
     _frames(window, clock, 3 * SLOW_EVERY)  # slow refreshes among them
@@ -172,7 +178,7 @@ def test_a_frame_with_no_new_sample_draws_nothing(
     assert len(window.frame_seconds) == drawn
     run.feed(50)
     _frames(window, clock, 1)
-    assert sets[id(window.curves[0].item)] == 1  # a new block: drawn at the next frame
+    assert sets[id(window.curves[0].item.owner)] == 1  # a new block: drawn at the next frame
 
 
 def test_the_traces_show_every_new_samples_extremes(window: LiveWindow, clock: ManualClock) -> None:
@@ -211,7 +217,7 @@ def test_the_orbit_and_revolution_plots_are_set_only_for_a_new_revolution(
     for _ in range(3 * SLOW_EVERY):  # new samples every frame, no new revolution
         run.feed(20)
         _frames(window, clock, 1)
-    assert sets[id(window.curves[0].item)] == 1 + 3 * SLOW_EVERY
+    assert sets[id(window.curves[0].item.owner)] == 1 + 3 * SLOW_EVERY
     assert (sets[id(orbit)], sets[id(energy)], sets[id(runup)]) == (1, 1, 1)
     run.revolution()
     run.feed(20)
