@@ -42,6 +42,7 @@ ORBIT_REVOLUTIONS = 1
 LOADCELL_REVOLUTIONS = 3
 MAX_ORBIT_PANELS = 8
 SPEED_MIN_SPAN_RPM = 20.0
+MAIN_HOLD_SHARE = 0.9
 DPI = 110
 
 
@@ -267,9 +268,17 @@ def _holds_in_window(run: ReplayedRun) -> list[Hold]:
 
 
 def _main_hold(run: ReplayedRun) -> Hold | None:
-    """The longest steady hold in the window (the test's speed, usually)."""
+    """The test's speed, usually: the longest steady hold in the window, or the fastest of
+    those about as long (``MAIN_HOLD_SHARE`` of the longest; a run-up in equal steps is
+    shown at its top speed, not its first step)."""
     holds = _holds_in_window(run)
-    return max(holds, key=lambda h: h.end_s - h.start_s) if holds else None
+    if not holds:
+        return None
+    longest = max(h.end_s - h.start_s for h in holds)
+    return max(
+        (h for h in holds if h.end_s - h.start_s >= MAIN_HOLD_SHARE * longest),
+        key=lambda h: h.rpm,
+    )
 
 
 def _no_orbit(run: ReplayedRun, hold: Hold, x_name: str, y_name: str) -> bool:

@@ -258,8 +258,6 @@ def read_run(
             run_up = _stored_run_up(stored)
         except DamagedRecordingError as error:
             raise NotStored(f"a part of the recording cannot be read ({error})") from None
-        if not run_up:
-            raise NotStored("the recording keeps no run-up curve")
         return ReplayedRun(
             file=file.name,
             description=stored.description,

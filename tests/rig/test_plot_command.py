@@ -233,3 +233,20 @@ def test_the_run_up_of_a_window_says_it_is_the_whole_runs(
     windowed = _texts(runup_figure(replay_run(recording, start_s=4.0, end_s=5.0)))
     assert "Run-up of the whole run, not the window's" in windowed
     assert "run.h5, 4.0–5.0 s" in windowed
+
+
+def test_a_run_up_in_equal_steps_shows_its_top_speed(whole: ReplayedRun) -> None:
+    import dataclasses
+
+    from rig.replay_capture import Hold
+    from rig.run_figures import _main_hold
+
+    tail = whole.holds[-1].tail
+    steps = tuple(Hold(10.0 * k, 10.0 * k + 8.0, 200.0 * (k + 1), tail) for k in range(4))
+    longer_slow = (*steps, Hold(40.0, 60.0, 90.0, tail))
+    run = dataclasses.replace(whole, holds=steps, window_s=(0.0, 100.0))
+    main_hold = _main_hold(run)
+    assert main_hold is not None and main_hold.rpm == 800.0  # equal steps: the fastest
+    run = dataclasses.replace(whole, holds=longer_slow, window_s=(0.0, 100.0))
+    main_hold = _main_hold(run)
+    assert main_hold is not None and main_hold.rpm == 90.0  # clearly the longest: that one

@@ -288,3 +288,24 @@ def test_drawing_a_stored_recording_imports_neither_the_session_nor_the_model(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
     )
     assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_an_empty_stored_run_up_curve_is_the_runs_own_not_a_reason_to_replay(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run that never ran up (a spin-down, a run at rest) stores a curve of no rows: that
+    is its result, drawn as such (no run-up figure), not a file to replay."""
+    copy = tmp_path / "flat.h5"
+    shutil.copyfile(recording, copy)
+    with h5py.File(copy, "r+") as f:
+        group = f["result/run_up"]
+        for name in list(group):
+            dtype, attrs = group[name].dtype, dict(group[name].attrs)
+            del group[name]
+            group.create_dataset(name, shape=(0,), dtype=dtype)
+            group[name].attrs.update(attrs)
+    run = read_run(copy)
+    assert run.origin == "recording" and run.run_up == ()
+    assert main(["plot", str(copy), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "note: fewer than 2 speeds in the run-up: no run-up figure" in out
