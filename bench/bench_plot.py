@@ -6,8 +6,8 @@ Run: ``python bench/bench_plot.py [--file REC.h5] [--seconds 600] [--repeats 3]
 minute). Each measurement is a fresh process running the command itself (``rig.cli.main(["plot",
 FILE, "--out", DIR])``); its wall time is taken from outside and its CPU time (user + system,
 the interpreter's start included) from the operating system's account of the child. Inside it,
-the imports, getting the run (``rig.stored_run.run_for_figures``) and drawing the figures
-(``rig.run_figures.write_figures``) are timed too.
+the CPU time of the imports, of getting the run (``rig.stored_run.run_for_figures``) and of
+drawing the figures (``rig.run_figures.write_figures``).
 
 ``--path recording`` (what `hwm plot` does with a recording that stores its result),
 ``replay`` (the same figures through the session, as for a TDMS or an older file), or
@@ -34,7 +34,7 @@ MARGIN = 3.0
 
 _CHILD = """
 import json, sys, time
-t0 = time.perf_counter()
+t0 = time.process_time()
 sys.path.insert(0, {root!r})
 from rig.cli import main
 import matplotlib
@@ -42,21 +42,22 @@ matplotlib.use("Agg")
 import matplotlib.figure, matplotlib.backends.backend_agg  # what `hwm plot` imports to draw
 import rig.run_figures, rig.stored_run
 from rig.replay_capture import replay_run
-t1 = time.perf_counter()
+t1 = time.process_time()
 times = {{}}
 got = {{}}
 
 def timed(name, function):
     def call(*args, **kwargs):
-        start = time.perf_counter()
+        start = time.process_time()
         out = function(*args, **kwargs)
-        times[name] = time.perf_counter() - start
+        times[name] = time.process_time() - start
         got[name] = out
         return out
     return call
 
 if {path!r} == "replay":
-    def run_for_figures(path, **kwargs):
+    def run_for_figures(path, before_replay=None, **kwargs):
+        before_replay()
         return replay_run(path, replayed_because="bench", **kwargs)
     rig.stored_run.run_for_figures = timed("run_s", run_for_figures)
 else:
@@ -131,8 +132,8 @@ def main() -> int:
             f"hwm plot of {duration:.0f} s, drawn from the {first['origin']} "
             f"({first['holds']} steady holds, {first['figures']} figures), median of "
             f"{len(rows)}: {median('wall_s'):.2f} s wall, {median('cpu_s'):.2f} s CPU "
-            f"(user + system); inside: imports {median('import_s'):.2f} s, the run "
-            f"{median('run_s'):.2f} s, the figures {median('figures_s'):.2f} s (wall); peak "
+            f"(user + system); inside, CPU: imports {median('import_s'):.2f} s, the run "
+            f"{median('run_s'):.2f} s, the figures {median('figures_s'):.2f} s; peak "
             f"RSS {max(float(r['rss_mb']) for r in rows):.0f} MB; load average {load_average}"
         )
         if path != "recording" and "recording" in paths:
