@@ -27,7 +27,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -40,76 +42,120 @@ MARGIN = 3.0
 FIRST_FRAME_S = 1.0
 STALL_S = 0.1
 RSS_MB = 300.0
+# What the first frame must not wait for: the live run, the rig file, the session and replay
+# pipeline, the comparison, the model and its compiler, the figures' library, TDMS.
+HEAVY = (
+    "rig.live_run",
+    "rig.config",
+    "rig.session",
+    "rig.replay",
+    "rig.comparison",
+    "sim",
+    "numba",
+    "scipy",
+    "matplotlib",
+    "nptdms",
+    "daq",
+)
 
 _CHILD = """
 import json, sys, time
-t0 = time.perf_counter()
+started = {started!r}  # the parent's clock just before it started this process
+stamps = dict(python=time.time())
 sys.path.insert(0, {root!r})
+# `hwm gui --replay FILE` itself: the command's parser, its checks and gui.app.run_replay, with
+# the event loop driven here (gui.app is imported first only to hand the loop to this script;
+# the same modules load either way).
+import gui.app
 from PySide6.QtCore import QTimer
-from gui.app import application
-from gui.replay_window import ReplayWindow
-app = application()
-t_open = time.perf_counter()
-beats = []
-timer = QTimer()
-timer.setInterval(5)
-timer.timeout.connect(lambda: beats.append((time.perf_counter(), time.thread_time())))
+HEAVY = {heavy!r}
+out = {{}}
 
-def turn(seconds):
-    end = time.perf_counter() + seconds
-    while time.perf_counter() < end:
+def drive(make, screenshot, quit_after_s):
+    app = gui.app.application()
+    stamps["imports"] = time.time()
+    window = make()
+    stamps["window"] = time.time()
+    opened_cpu = time.process_time()
+    window.resize(1600, 1000)
+    window.show()
+    state = dict(loaded=None)
+
+    def overview():
+        stamps["overview"] = time.time()
+        state["loaded"] = sorted(m for m in HEAVY if m in sys.modules)
+
+    window.overview_shown.connect(overview)
+    window.first_window_shown.connect(lambda: stamps.setdefault("first_window", time.time()))
+    while not window.drawn:
         app.processEvents()
-        time.sleep(0.002)
-
-def gaps():
-    wall = sorted(b[0] - a[0] for a, b in zip(beats, beats[1:]))
-    cpu = max((b[1] - a[1] for a, b in zip(beats, beats[1:])), default=0.0)
-    return wall, cpu
-
-timer.start()
-turn(1.0)  # the event loop alone first: what the machine's load costs it
-timer.stop()
-idle = gaps()[0][-1]
-beats.clear()
-t_open = time.perf_counter()
-window = ReplayWindow({path!r})
-window.resize(1600, 1000)
-window.show()
-while not window.drawn:
+        time.sleep(0.001)
     app.processEvents()
-    time.sleep(0.001)
-app.processEvents()
-first = time.perf_counter() - t_open
-timer.start()
-duration = window.summary.duration_s
-width = 10.0
-answered = 0
-for k in range({steps}):
-    start = (duration - width) * k / max(1, {steps} - 1)
-    window.region.setRegion((start, start + width))
-    turn(0.1)
-    if window.drawn and abs(window.window_data.start_s - start) < 1e-6:
-        answered += 1
-start = 0.25 * duration
-for k in range(125):
-    window.region.setRegion((start + 0.4 * k, start + 0.4 * k + width))
-    turn(0.016)
-last = start + 0.4 * 124
-moved = time.perf_counter()
-while time.perf_counter() - moved < 5.0:
-    if window.drawn and abs(window.window_data.start_s - last) < 1e-6:
-        break
-    turn(0.002)
-settle = time.perf_counter() - moved
-timer.stop()
-wall, cpu = gaps()
+    stamps["full"] = time.time()
+    out.update(first_cpu_s=time.process_time() - opened_cpu, heavy=state["loaded"])
+    scrub(app, window)
+    window.shutdown()
+    return 0
+
+def scrub(app, window):
+    beats = []
+    timer = QTimer()
+    timer.setInterval(5)
+    timer.timeout.connect(lambda: beats.append((time.perf_counter(), time.thread_time())))
+
+    def turn(seconds):
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            app.processEvents()
+            time.sleep(0.002)
+
+    def gaps():
+        wall = sorted(b[0] - a[0] for a, b in zip(beats, beats[1:]))
+        cpu = max((b[1] - a[1] for a, b in zip(beats, beats[1:])), default=0.0)
+        return wall, cpu
+
+    timer.start()
+    turn(1.0)  # the event loop alone first: what the machine's load costs it
+    timer.stop()
+    idle = gaps()[0][-1]
+    beats.clear()
+    timer.start()
+    duration = window.summary.duration_s
+    width = 10.0
+    answered = 0
+    for k in range({steps}):
+        start = (duration - width) * k / max(1, {steps} - 1)
+        window.region.setRegion((start, start + width))
+        turn(0.1)
+        if window.drawn and abs(window.window_data.start_s - start) < 1e-6:
+            answered += 1
+    start = 0.25 * duration
+    for k in range(125):
+        window.region.setRegion((start + 0.4 * k, start + 0.4 * k + width))
+        turn(0.016)
+    last = start + 0.4 * 124
+    moved = time.perf_counter()
+    while time.perf_counter() - moved < 5.0:
+        if window.drawn and abs(window.window_data.start_s - last) < 1e-6:
+            break
+        turn(0.002)
+    settle = time.perf_counter() - moved
+    timer.stop()
+    wall, cpu = gaps()
+    out.update(stall_s=wall[-1] if wall else 0, median_turn_s=wall[len(wall) // 2] if wall else 0,
+               p99_s=wall[int(0.99 * (len(wall) - 1))] if wall else 0, cpu_s=cpu, idle_s=idle,
+               answered=answered, settle_s=settle, duration_s=duration)
+
+gui.app._run = drive
+from rig.cli import main
+code = main(["gui", "--replay", {path!r}])
 with open("/proc/self/status") as status:
     rss_kb = next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))
-window.shutdown()
-print(json.dumps(dict(first_frame_s=first, import_s=t_open - t0, stall_s=wall[-1] if wall else 0,
-                      p99_s=wall[int(0.99 * (len(wall) - 1))] if wall else 0, cpu_s=cpu,
-                      idle_s=idle, answered=answered, settle_s=settle, rss_mb=rss_kb / 1e3,
-                      duration_s=duration)))
+since = {{name: at - started for name, at in stamps.items()}}
+print(json.dumps(dict(out, code=code, rss_mb=rss_kb / 1e3, since=since,
+                      first_frame_s=since["overview"], window_overview_s=stamps["overview"]
+                      - stamps["window"], window_first_s=stamps["first_window"] - stamps["window"],
+                      window_full_s=stamps["full"] - stamps["window"])))
 """
 
 
@@ -117,8 +163,9 @@ def write_hour(path: Path, seconds: float) -> None:
     write_file(path, seconds, NAMES, model=True)
 
 
-def measure(path: Path, steps: int) -> dict[str, float]:
-    code = _CHILD.format(root=str(ROOT), path=str(path), steps=steps)
+def measure(path: Path, steps: int) -> dict[str, Any]:
+    started = time.time()
+    code = _CHILD.format(root=str(ROOT), path=str(path), steps=steps, started=started, heavy=HEAVY)
     done = subprocess.run(
         [sys.executable, "-c", code],
         check=True,
@@ -126,7 +173,7 @@ def measure(path: Path, steps: int) -> dict[str, float]:
         text=True,
         env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
     )
-    result: dict[str, float] = json.loads(done.stdout.strip().splitlines()[-1])
+    result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
     return result
 
 
@@ -174,23 +221,60 @@ def main() -> int:
         f"processes (load average {load:.1f} at the end):"
     )
     ok = [
-        verdict("first frame", [r["first_frame_s"] for r in runs], "s", FIRST_FRAME_S, MARGIN),
-        verdict("longest stall scrubbing", [r["stall_s"] for r in runs], "ms", STALL_S, MARGIN),
+        verdict(
+            "first frame, `hwm gui --replay` started -> the whole file's overview on screen",
+            [r["first_frame_s"] for r in runs],
+            "s",
+            FIRST_FRAME_S,
+            MARGIN,
+        ),
+        verdict(
+            "  of it the window's own, created -> overview on screen",
+            [r["window_overview_s"] for r in runs],
+            "s",
+            FIRST_FRAME_S,
+            MARGIN,
+        ),
+        verdict(
+            "longest stall scrubbing (median of the runs' longest; the range's top is the "
+            "longest of all)",
+            [r["stall_s"] for r in runs],
+            "ms",
+            STALL_S,
+            MARGIN,
+        ),
         verdict("peak RSS", [r["rss_mb"] for r in runs], "MB", RSS_MB, 1.0),
     ]
-    imports = statistics.median(r["import_s"] for r in runs)
-    p99 = statistics.median(r["p99_s"] for r in runs)
-    answered = statistics.median(r["answered"] for r in runs)
-    settle = statistics.median(r["settle_s"] for r in runs)
-    cpu = statistics.median(r["cpu_s"] for r in runs)
-    idle = statistics.median(r["idle_s"] for r in runs)
+
+    def median(key: str) -> float:
+        return statistics.median(float(r[key]) for r in runs)
+
+    names = {
+        "python": "the interpreter running",
+        "imports": "Qt, pyqtgraph and the window imported, the command's checks done",
+        "window": "the window built",
+        "overview": "the whole file's overview on screen",
+        "first_window": "the first window on every plot (from the overview levels)",
+        "full": "the first window at full resolution, model traces too",
+    }
+    print("  the start, from the command (median ms):")
+    for key, text in names.items():
+        at = statistics.median(r["since"][key] for r in runs)
+        print(f"    {at * 1e3:6.0f}  {text}")
+    heavy = sorted({m for r in runs for m in r["heavy"]})
     print(
-        f"  scrubbing: the GUI thread's own CPU in its longest turn {cpu * 1e3:.0f} ms; 99 % of "
-        f"the turns within {p99 * 1e3:.0f} ms; the event loop alone, before the window, stalled "
-        f"up to {idle * 1e3:.0f} ms (the machine's load); {answered:.0f}/{args.steps} jumps drawn "
-        f"within 0.1 s; a drag's last window drawn {settle * 1e3:.0f} ms after its last move"
+        f"  the CPU of both threads from the window built to its full-resolution window "
+        f"{median('first_cpu_s') * 1e3:.0f} ms; loaded at the first frame of "
+        f"{', '.join(HEAVY)}: {', '.join(heavy) if heavy else 'none'}"
     )
-    print(f"  (Qt and the window were imported before the first frame in {imports:.2f} s)")
+    print(
+        f"  scrubbing: the GUI thread's own CPU in its longest turn {median('cpu_s') * 1e3:.0f} "
+        f"ms; the median turn {median('median_turn_s') * 1e3:.1f} ms, 99 % within "
+        f"{median('p99_s') * 1e3:.0f} ms (a 5 ms heartbeat); the event loop alone, before the "
+        f"window, stalled up to {median('idle_s') * 1e3:.0f} ms (the machine's load); "
+        f"{median('answered'):.0f}/{args.steps} jumps drawn within 0.1 s; a drag's last window "
+        f"drawn {median('settle_s') * 1e3:.0f} ms after its last move"
+    )
     return 0 if all(ok) else 1
 
 

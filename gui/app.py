@@ -8,12 +8,15 @@ with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``).
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMainWindow
 
-from rig.live_run import LiveRequest
+if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
+    from rig.live_run import LiveRequest
 
 EXIT_SCREENSHOT_FAILED = 1
 
@@ -28,33 +31,46 @@ def application() -> QApplication:
     return QApplication(sys.argv[:1])
 
 
-def make_window(
+def run_live(
     request: LiveRequest,
     *,
-    replay: str | None = None,
-    start: bool = False,
-    channel_map: dict[str, str] | None = None,
-) -> QMainWindow:
-    if replay is not None:
-        from gui.replay_window import ReplayWindow
-
-        return ReplayWindow(replay, config_path=request.config_path, channel_map=channel_map)
-    from gui.live_window import LiveWindow
-
-    return LiveWindow(request, start=start)
-
-
-def run(
-    request: LiveRequest,
-    *,
-    replay: str | None = None,
     start: bool = False,
     screenshot: Path | None = None,
     quit_after_s: float | None = None,
+) -> int:
+    """The live window; ``start``: the run starts at once."""
+
+    def make() -> QMainWindow:
+        from gui.live_window import LiveWindow
+
+        return LiveWindow(request, start=start)
+
+    return _run(make, screenshot, quit_after_s)
+
+
+def run_replay(
+    path: str,
+    *,
+    config_path: str | None = None,
     channel_map: dict[str, str] | None = None,
+    screenshot: Path | None = None,
+    quit_after_s: float | None = None,
+) -> int:
+    """The replay window over ``path`` (HDF5 or TDMS)."""
+
+    def make() -> QMainWindow:
+        from gui.replay_window import ReplayWindow
+
+        return ReplayWindow(path, config_path=config_path, channel_map=channel_map)
+
+    return _run(make, screenshot, quit_after_s)
+
+
+def _run(
+    make: Callable[[], QMainWindow], screenshot: Path | None, quit_after_s: float | None
 ) -> int:
     app = application()
-    window = make_window(request, replay=replay, start=start, channel_map=channel_map)
+    window = make()
     window.show()
     outcome = {"code": 0}
     # A loop of our own rather than app.exec()/app.quit(): quitting the application leaves a

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,7 +67,8 @@ class FileSummary:
 class WindowData:
     """A window [start_s, end_s): per trace name its (times, values), decimated for drawing,
     and, when the window was read whole, every sample from ``first_index`` on (engineering
-    units, float32 as stored) for the cursor and the CSV export."""
+    units, float32 as stored) for the cursor and the CSV export. ``preview``: a quick look at
+    the window from the overview levels, drawn while its samples are read (opening a file)."""
 
     request: int
     start_s: float
@@ -76,6 +78,14 @@ class WindowData:
     first_index: int = 0
     sample_rate_hz: float = 1.0
     raw: dict[str, Float32Array] = field(default_factory=dict)
+    preview: bool = False
+    # per trace its (min, max) over the window, worked out on the reader: not on the GUI thread
+    extremes: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def key(self) -> tuple[int, bool]:
+        """What a plot showing this window shows: the request, and whether as its preview."""
+        return self.request, self.preview
 
     @property
     def raw_times(self) -> FloatArray | None:
@@ -84,6 +94,16 @@ class WindowData:
             return None
         n = len(next(iter(self.raw.values())))
         return (self.first_index + np.arange(n, dtype=np.float64)) / self.sample_rate_hz
+
+    def span_of(self, names: Sequence[str]) -> tuple[float, float] | None:
+        """(min, max) over the named traces, padded by 10 % (a growing amplitude stays in
+        view); None when none of them has a finite value."""
+        found = [self.extremes[n] for n in names if n in self.extremes]
+        if not found:
+            return None
+        low, high = min(f[0] for f in found), max(f[1] for f in found)
+        pad = max(0.1 * (high - low), 1e-3 * max(abs(low), abs(high)), 1e-6)
+        return low - pad, high + pad
 
     def value_at(self, name: str, at: float) -> float:
         """The trace's value at the sample nearest ``at`` (NaN outside the window or with no
@@ -116,7 +136,8 @@ class FileReader(QObject):
         self._thread = threading.Thread(target=self._run, name="hwm-gui-reader", daemon=True)
         self._recording: RecordingBase | None = None
         self.requests = 0
-        self.windows_read = 0
+        self.windows_read = 0  # answers read from the file as asked
+        self.previews_sent = 0  # quick looks from the overview levels, before the samples
         if start:
             self.start()
 
@@ -187,21 +208,47 @@ class FileReader(QObject):
                 self._recording.close()
 
     def _answer_window(self, payload: tuple[Any, ...]) -> None:
-        data = self._window(*payload)
-        if data is None:
-            return
-        with self._lock:
-            if "open" in self._pending:  # the window of a file being replaced
+        request, start_s, end_s, columns = payload
+        if self._previewed(start_s, end_s):
+            # A look at once from the finest overview level (a few kilobytes: level 0's bins
+            # are about a pixel column of a 10 s window), then the samples: a drag is drawn
+            # from the levels as fast as it moves, and read whole where it rests.
+            look = self._from_overview(request, start_s, end_s, columns, level=0, preview=True)
+            if not self._hand_over(look):
                 return
+        data = self._window(*payload)
+        if data is not None:
+            self._hand_over(data)
+
+    def _hand_over(self, data: WindowData) -> bool:
+        """Make ``data`` the answer and say so; False when it is not wanted any more."""
+        with self._lock:
+            if "open" in self._pending or self._closing:  # the window of a file being replaced
+                return False
+            if data.preview and "window" in self._pending:
+                return False  # a newer window is asked for already
             self._answer = data
-            self.windows_read += 1
+            if data.preview:
+                self.previews_sent += 1
+            else:
+                self.windows_read += 1
         self.window_ready.emit()
+        return True
+
+    def _previewed(self, start_s: float, end_s: float) -> bool:
+        """The window is to be read whole, and the file keeps overview levels to look at it
+        first (TDMS does not: a look would read its samples twice)."""
+        recording = self._recording
+        if not isinstance(recording, Recording):
+            return False
+        first, stop = recording.index_range(max(0.0, start_s), min(recording.duration_s, end_s))
+        return stop - first <= FULL_RESOLUTION_SAMPLES
 
     def _abandoned(self) -> bool:
-        """Another file is to be opened, or the window closes: the read under way is not
-        wanted. (A newer window does not stop it: a drag would never draw.)"""
+        """Another file is to be opened, the window closes, or a newer window is asked for:
+        the read under way is not wanted (what was looked at meanwhile stays drawn)."""
         with self._lock:
-            return self._closing or "open" in self._pending
+            return self._closing or "open" in self._pending or "window" in self._pending
 
     def _open(self, path: str, channel_map: dict[str, str] | None) -> FileSummary:
         if self._recording is not None:
@@ -247,20 +294,44 @@ class FileReader(QObject):
             rate = recording.sample_rate_hz
             times = (first + np.arange(stop - first, dtype=np.float64)) / rate
             traces = {name: min_max(times, values, columns) for name, values in raw.items()}
-            return WindowData(request, start_s, end_s, True, traces, first, rate, raw)
+            return WindowData(
+                request, start_s, end_s, True, traces, first, rate, raw, extremes=_extremes(traces)
+            )
+        return self._from_overview(request, start_s, end_s, columns)
+
+    def _from_overview(
+        self,
+        request: int,
+        start_s: float,
+        end_s: float,
+        columns: int,
+        *,
+        level: int | None = None,
+        preview: bool = False,
+    ) -> WindowData:
+        """The window's channels from the overview levels (the finest that draws it in
+        ``columns`` bins, or ``level``), decimated to ``columns`` (measured only: the model
+        traces have no overview)."""
+        recording = self._recording
+        if recording is None:
+            raise RuntimeError("no recording is open")
+        start_s = max(0.0, start_s)
+        end_s = min(recording.duration_s, max(end_s, start_s))
         overview = recording.overview(
-            max_points=columns, units="engineering", start_s=start_s, end_s=end_s
+            level, max_points=columns, units="engineering", start_s=start_s, end_s=end_s
         )
         centre = overview.times_s() + 0.5 * overview.samples_per_bin / overview.sample_rate_hz
+        t = np.repeat(centre, 2)
         traces = {}
         for i, name in enumerate(overview.channel_names):
             # min and max of each bin, drawn as one line through both
-            t = np.repeat(centre, 2)
             v = np.empty(2 * overview.n_bins)
             v[0::2] = overview.min[i]
             v[1::2] = overview.max[i]
-            traces[name] = (t, v)
-        return WindowData(request, start_s, end_s, False, traces)
+            traces[name] = min_max(t, v, columns) if preview else (t, v)
+        return WindowData(
+            request, start_s, end_s, False, traces, preview=preview, extremes=_extremes(traces)
+        )
 
     def _read_whole(
         self, recording: RecordingBase, first: int, stop: int
@@ -291,6 +362,17 @@ class FileReader(QObject):
             # the interpreter back.
             time.sleep(0)
         return raw
+
+
+def _extremes(traces: dict[str, tuple[FloatArray, FloatArray]]) -> dict[str, tuple[float, float]]:
+    """Per trace its finite (min, max); a trace with no finite value is left out. The drawn
+    points are enough: min/max decimation keeps every column's extremes."""
+    out = {}
+    for name, (_, values) in traces.items():
+        finite = values[np.isfinite(values)]
+        if finite.size:
+            out[name] = (float(finite.min()), float(finite.max()))
+    return out
 
 
 def nearest(times: FloatArray, values: FloatArray, at: float) -> float:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -19,8 +20,10 @@ from PySide6.QtWidgets import QGraphicsItem, QGraphicsPathItem
 
 from gui.decimate import min_max
 from gui.pens import pen
-from rig.comparison import RevolutionFigures
 from rig.plot_style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, Role, hue
+
+if TYPE_CHECKING:  # a type only: the replay window's first frame needs no comparison
+    from rig.comparison import RevolutionFigures
 
 FloatArray = npt.NDArray[np.floating]
 

@@ -20,9 +20,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pyqtgraph as pg
-import pyqtgraph.exporters
-from PySide6.QtCore import Qt, QTimer, Slot
-from PySide6.QtGui import QAction, QCloseEvent
+from PySide6.QtCore import Qt, QTimer, Signal, Slot
+from PySide6.QtGui import QAction, QCloseEvent, QPen
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
@@ -39,7 +38,7 @@ from gui.background import BackgroundCall
 from gui.decimate import min_max
 from gui.file_reader import FileReader, FileSummary, WindowData
 from gui.pens import pen
-from gui.plots import LINE_KEY, new_plot, pixel_columns, title_html
+from gui.plots import LINE_KEY, Line, new_plot, pixel_columns, title_html
 from rig.plot_style import SIMULATED_LABEL, Kind, hue, kind_of_channel
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
@@ -53,6 +52,13 @@ EVENT_COLOURS = {"alarm": "#E69F00", "interlock": "#B00020", "fault": "#B00020",
 
 
 class ReplayWindow(QMainWindow):
+    # The whole file's overview is on screen (the timeline painted), then the first window is
+    # drawn on every plot: the two moments of opening a file (``opened_s``, ``first_window_s``).
+    overview_shown = Signal()
+    first_window_shown = Signal()
+    # A note from a thread of the window's (the replay being built): said in the message line.
+    _note = Signal(str)
+
     def __init__(
         self,
         path: str | None = None,
@@ -66,13 +72,14 @@ class ReplayWindow(QMainWindow):
         self.channel_map = channel_map
         self.summary: FileSummary | None = None
         self.window_data: WindowData | None = None  # the newest window: drawn, readout, export
-        self.first_frame_s: float | None = None
+        self.opened_s: float | None = None  # from open_file to the overview on screen
+        self.first_window_s: float | None = None  # ... to the first window on every plot
         self.plan: ReplayPlan | None = None
         self._player: BackgroundCall | None = None
         self._stoppers: list[BackgroundCall] = []
         self._exports: list[BackgroundCall] = []
         self._awaiting = 0
-        self._drawn: list[int] = []
+        self._drawn: list[tuple[int, bool] | None] = []  # per plot: the window it shows
         self._last_drawn = -1
         self.reader = reader if reader is not None else FileReader()
         self.reader.setParent(self)
@@ -81,6 +88,7 @@ class ReplayWindow(QMainWindow):
         self.reader.failed.connect(self._failed)
         self.resize(1600, 1000)
         self._build()
+        self._note.connect(self.message.setText)
         self._stepper = QTimer(self)
         self._stepper.setSingleShot(True)
         self._stepper.setInterval(0)
@@ -175,7 +183,7 @@ class ReplayWindow(QMainWindow):
         if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:
             rows.append(("drum speed (rpm): speed in use ━, setpoint ╍", [], "rpm"))
         self.detail_plots: list[pg.PlotItem] = []
-        self.detail_curves: dict[str, pg.PlotCurveItem] = {}
+        self.detail_curves: dict[str, Line] = {}
         self.cursors: list[pg.InfiniteLine] = []
         self._plot_traces: list[list[str]] = []
         for r, (title, channels, unit) in enumerate(rows):
@@ -210,7 +218,7 @@ class ReplayWindow(QMainWindow):
             self.cursors.append(cursor)
             self.detail_plots.append(plot)
             self._plot_traces.append(traces)
-        self._drawn = [0] * len(self.detail_plots)  # per plot: the request it shows
+        self._drawn = [None] * len(self.detail_plots)
 
     def _kind(self, channel: str) -> Kind:
         if channel.startswith("lvdt"):
@@ -221,10 +229,10 @@ class ReplayWindow(QMainWindow):
             return "damper_force"
         return "voltage"
 
-    def _add(self, plot: pg.PlotItem, name: str, qpen: object) -> None:
-        # The bare curve, not a PlotDataItem: the data is decimated already, and what a data
-        # item adds (its own bounds, downsampling and symbols) costs on every window.
-        item = pg.PlotCurveItem(pen=qpen, connect="finite")
+    def _add(self, plot: pg.PlotItem, name: str, qpen: QPen) -> None:
+        # A path painted by Qt alone, not a PlotDataItem or PlotCurveItem: the data is
+        # decimated already, and those paint (and work out their bounds) in Python.
+        item = Line(qpen)
         plot.addItem(item)
         self.detail_curves[name] = item
 
@@ -236,10 +244,12 @@ class ReplayWindow(QMainWindow):
         self._opened_at = time.perf_counter()
         self.summary = None
         self.window_data = None
-        self.first_frame_s = None
+        self.opened_s = None
+        self.first_window_s = None
         self.reader.open(path, self.channel_map)
-        # The first window is asked for at once: the reader reads it while this thread lays
-        # out the plots for the file (their width is not known yet: the window's is near it).
+        # The first window is asked for at once: the reader answers it from the overview levels
+        # right after the file's summary, then reads it whole while this thread lays out the
+        # plots (their width is not known yet: the window's is near it).
         self._awaiting = self.reader.read_window(0.0, DEFAULT_WINDOW_S, max(100, self.width() - 80))
 
     @Slot()
@@ -261,20 +271,37 @@ class ReplayWindow(QMainWindow):
             title += f" — {SIMULATED_LABEL}"
         self.setWindowTitle(title)
         self._draw_timeline(summary)
-        # Nothing of the plots is painted until the first window is drawn on them all: a paint
-        # of empty plots now would only delay it.
-        self.detail.setUpdatesEnabled(False)
-        self._build_details(summary)
-        self.detail.ci.layout.activate()
         self.region.blockSignals(True)
         self.region.setBounds((0.0, summary.duration_s))
         self.region.setRegion((0.0, min(DEFAULT_WINDOW_S, summary.duration_s)))
         self.region.blockSignals(False)
+        # Nothing of the plots is painted until the first window is drawn on them all: a paint
+        # of empty plots now would only delay it. They are built once the timeline is on
+        # screen (a timer runs after the paint this asks for): the whole file shows first.
+        self.detail.setUpdatesEnabled(False)
+        self.detail.clear()
+        self.detail_plots = []
+        QTimer.singleShot(0, self._lay_out)
         self.status.setText(
             f"{name}: {summary.duration_s:.1f} s at {summary.sample_rate_hz:g} S/s, "
             f"{len(summary.channel_names)} channels, {len(summary.events)} events, "
             f"{len(summary.gaps)} gaps ({sum(g.count for g in summary.gaps)} samples lost)"
         )
+
+    @Slot()
+    def _lay_out(self) -> None:
+        summary = self.summary
+        if summary is None:
+            return
+        if self.opened_s is None:
+            self.opened_s = time.perf_counter() - self._opened_at
+            self.overview_shown.emit()
+        self._build_details(summary)
+        self.detail.ci.layout.activate()
+        waiting = self.window_data
+        if waiting is not None:  # the first window came in while the plots were not built
+            self.window_data = None
+            self._show_window(waiting)
 
     def _draw_timeline(self, summary: FileSummary) -> None:
         plot = self.timeline
@@ -364,18 +391,28 @@ class ReplayWindow(QMainWindow):
         data = self.reader.take_window()
         if data is None or self.playing or self.summary is None:
             return  # taken already (signals queued while the GUI was busy), or not wanted now
+        if not self.detail_plots:  # laid out in a moment: drawn then
+            self.window_data = data
+            return
+        self._show_window(data)
+
+    def _show_window(self, data: WindowData) -> None:
         self.window_data = data
         self._show_readout(0.5 * (data.start_s + data.end_s))
-        kind = "full resolution" if data.full else "min/max overview (zoom in for samples)"
+        if data.preview:
+            kind = "min/max overview, reading the samples …"
+        elif data.full:
+            kind = "full resolution"
+        else:
+            kind = "min/max overview (zoom in for samples)"
         self.message.setText(f"window {data.start_s:.2f}–{data.end_s:.2f} s, {kind}")
-        if not any(self._drawn):
+        if all(key is None for key in self._drawn):
             # The first window of a file: every plot at once, there is nothing to scrub yet.
             for k in range(len(self.detail_plots)):
                 self._draw_plot(k, data)
             # Painted once the scene has taken in what changed (its own queued work, which
             # would ask for a second paint after a first one now).
             QTimer.singleShot(0, self._show_details)
-            self._note_first_frame()
         elif not self._stepper.isActive():
             self._draw_step()
 
@@ -391,11 +428,10 @@ class ReplayWindow(QMainWindow):
         n = len(self.detail_plots)
         for offset in range(1, n + 1):
             k = (self._last_drawn + offset) % n
-            if self._drawn[k] != data.request:
+            if self._drawn[k] != data.key:
                 self._draw_plot(k, data)
                 self._stepper.start()
                 return
-        self._note_first_frame()
 
     def _draw_plot(self, k: int, data: WindowData) -> None:
         plot = self.detail_plots[k]
@@ -409,7 +445,7 @@ class ReplayWindow(QMainWindow):
         plot.blockSignals(True)
         plot.setXRange(float(start), float(end), padding=0.0)
         plot.blockSignals(False)
-        span = _span([data.traces[n][1] for n in traces if n in data.traces])
+        span = data.span_of(traces)
         if span is not None:
             _follow_range(plot, span)
         cursor = self.cursors[k]
@@ -419,22 +455,27 @@ class ReplayWindow(QMainWindow):
         # pyqtgraph moves a plot's contents to a new range just before painting it, which
         # makes that paint ask for a second one: moved here, the plot is painted once.
         plot.vb.updateMatrix()
-        self._drawn[k] = data.request
+        self._drawn[k] = data.key
         self._last_drawn = k
 
     @property
     def drawn(self) -> bool:
-        """Every plot shows ``window_data``."""
+        """Every plot shows ``window_data``, read from the file as asked (not the quick look
+        from the overview levels that opening a file draws first)."""
         data = self.window_data
-        return data is not None and all(r == data.request for r in self._drawn)
-
-    def _note_first_frame(self) -> None:
-        if self.first_frame_s is None:
-            self.first_frame_s = time.perf_counter() - self._opened_at
+        return (
+            data is not None
+            and not data.preview
+            and bool(self._drawn)
+            and all(key == data.key for key in self._drawn)
+        )
 
     @Slot()
     def _show_details(self) -> None:
         self.detail.setUpdatesEnabled(True)
+        if self.first_window_s is None:
+            self.first_window_s = time.perf_counter() - self._opened_at
+            self.first_window_shown.emit()
 
     @Slot(str)
     def _failed(self, message: str) -> None:
@@ -492,6 +533,14 @@ class ReplayWindow(QMainWindow):
         path, config, channel_map = summary.path, self.config_path, self.channel_map
 
         def build() -> ReplayPlan:
+            # The pipeline loads now, on this thread: opening the file needed none of it.
+            from sim import kernel_is_compiled
+
+            if not kernel_is_compiled():
+                self._note.emit(
+                    f"replaying from {start:.1f} s at ×{speed:g}: the model is compiled for its "
+                    "first run (10-30 s, once) …"
+                )
             from rig.replay import open_replay
 
             plan = open_replay(path, config_path=config, channel_map=channel_map, speed=speed)
@@ -568,6 +617,8 @@ class ReplayWindow(QMainWindow):
     # -- export ----------------------------------------------------------------------------------
 
     def export_png(self, path: str) -> None:
+        import pyqtgraph.exporters  # loaded when first asked for, not to open a file
+
         exporter = pyqtgraph.exporters.ImageExporter(self.detail.scene())
         exporter.export(path)
 
@@ -696,18 +747,6 @@ def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:
     if inside and (new_high - new_low) >= 0.5 * (high - low):
         return
     plot.setYRange(new_low, new_high, padding=0.0)
-
-
-def _span(values: list[np.ndarray]) -> tuple[float, float] | None:
-    """(min, max) over the traces, padded by 10 % (a growing amplitude stays in view); None
-    when there is nothing finite."""
-    lows = [np.nanmin(v) for v in values if v.size and not np.isnan(v).all()]
-    highs = [np.nanmax(v) for v in values if v.size and not np.isnan(v).all()]
-    if not lows:
-        return None
-    low, high = float(min(lows)), float(max(highs))
-    pad = max(0.1 * (high - low), 1e-3 * max(abs(low), abs(high)), 1e-6)
-    return low - pad, high + pad
 
 
 def _fmt(value: float) -> str:

@@ -43,7 +43,8 @@ COMMANDS: tuple[Command, ...] = (
         "gui",
         "gui",
         "open the operator's window: live plots, controls and alarms, or a recording replayed",
-        runs_model=True,
+        # The live window compiles the model itself (rig/commands/gui.py): the replay window's
+        # first frame needs no model, and a replay compiles it, if it must, when Play starts.
     ),
     Command(
         "info",

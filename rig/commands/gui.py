@@ -85,12 +85,17 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"{args.out} already exists; a recording is never overwritten")
     if args.seed is not None and args.seed < 0:
         raise CommandError(f"--seed {args.seed}: must be an integer >= 0")
+    mapping = channel_map_dict(args.map)
+    if args.replay is not None:
+        return _replay(args, mapping)
     from rig.live_run import LiveRequest, LiveRunError, load_rig
+    from rig.model_compile import compile_model_first
 
     try:
         load_rig(args.config)
     except LiveRunError as error:
         raise CommandError(str(error)) from None
+    compile_model_first()  # the run's process would otherwise compile it without a word
     request = LiveRequest(
         device=args.device,
         config_path=args.config,
@@ -103,16 +108,36 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         calibration_dir=args.calibration_dir,
     )
-    mapping = channel_map_dict(args.map)
     # The window is loaded by name: rig never imports gui (the layers), and no other command
     # pays for Qt.
     app = importlib.import_module("gui.app")
-    code: int = app.run(
+    code: int = app.run_live(
         request,
-        replay=args.replay,
         start=args.rpm is not None or args.profile is not None,
         screenshot=Path(args.screenshot) if args.screenshot else None,
         quit_after_s=args.quit_after,
+    )
+    return code
+
+
+def _replay(args: argparse.Namespace, mapping: dict[str, str] | None) -> int:
+    """The replay window. Its first frame needs Qt, the file and the overview, nothing of the
+    live run, the rig file or the model: those load when Play is first pressed (the model is
+    compiled then if it must be, said in the window). A rig file given is checked now, so that
+    a bad one is one line here rather than a refusal at Play."""
+    if args.config is not None:
+        from rig.config import ConfigError, load_config
+
+        try:
+            load_config(Path(args.config))
+        except ConfigError as error:
+            raise CommandError(str(error)) from None
+    app = importlib.import_module("gui.app")
+    code: int = app.run_replay(
+        args.replay,
+        config_path=args.config,
         channel_map=mapping,
+        screenshot=Path(args.screenshot) if args.screenshot else None,
+        quit_after_s=args.quit_after,
     )
     return code

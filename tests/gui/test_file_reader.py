@@ -1,16 +1,19 @@
-"""The replay window's reader: one thread, latest-wins both ways."""
+"""The replay window's reader: one thread, latest-wins both ways, a look from the overview
+levels before a window's samples."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from PySide6.QtCore import Qt
 from pytestqt.qtbot import QtBot
 
-from gui.file_reader import FULL_RESOLUTION_SAMPLES, FileReader
+from gui.file_reader import FULL_RESOLUTION_SAMPLES, FileReader, WindowData
 from recordings import Recording
 from tests.rig.plot_support import make_recording
 
@@ -28,6 +31,26 @@ def paused() -> Iterator[FileReader]:
     reader.close()
 
 
+def read(qtbot: QtBot, reader: FileReader, reads: int = 1) -> WindowData | None:
+    """The answer once ``reads`` more windows have been read from the file (not looked at)."""
+    target = reader.windows_read + reads
+    qtbot.waitUntil(lambda: reader.windows_read >= target, timeout=30_000)
+    return reader.take_window()
+
+
+def answers(reader: FileReader) -> list[WindowData]:
+    """Every answer as the reader hands it over, taken on its own thread (none is missed)."""
+    seen: list[WindowData] = []
+
+    def take() -> None:
+        data = reader.take_window()
+        if data is not None:
+            seen.append(data)
+
+    reader.window_ready.connect(take, Qt.ConnectionType.DirectConnection)
+    return seen
+
+
 def test_of_several_window_requests_only_the_latest_is_read(
     qtbot: QtBot, recording: Path, paused: FileReader
 ) -> None:
@@ -35,9 +58,8 @@ def test_of_several_window_requests_only_the_latest_is_read(
         paused.open(str(recording))
         for start in (1.0, 2.0, 3.0):
             paused.read_window(start, start + 0.5, 400)
-        with qtbot.waitSignal(paused.window_ready, timeout=30_000):
-            paused.start()
-    answer = paused.take_window()
+        paused.start()
+    answer = read(qtbot, paused)
     assert answer is not None
     assert (answer.request, answer.start_s, answer.end_s) == (3, 3.0, 3.5)
     assert paused.windows_read == 1
@@ -50,9 +72,8 @@ def test_a_window_read_whole_keeps_every_sample_and_draws_two_points_a_column(
     paused.start()
     with qtbot.waitSignal(paused.opened, timeout=30_000):
         paused.open(str(recording))
-    with qtbot.waitSignal(paused.window_ready, timeout=30_000):
-        paused.read_window(1.25, 2.0, 300)
-    data = paused.take_window()
+    paused.read_window(1.25, 2.0, 300)
+    data = read(qtbot, paused)
     assert data is not None and data.full
     with Recording.open(recording) as rec:
         first, stop = rec.index_range(1.25, 2.0)
@@ -86,11 +107,78 @@ def test_a_window_longer_than_a_full_read_comes_from_the_overview(
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(file_reader, "FULL_RESOLUTION_SAMPLES", 1000)
-        with qtbot.waitSignal(paused.window_ready, timeout=30_000):
-            paused.read_window(0.0, duration, 200)
-    data = paused.take_window()
+        paused.read_window(0.0, duration, 200)
+        data = read(qtbot, paused)
     assert data is not None and not data.full and data.raw_times is None
     _, v = data.traces["lvdt_x"]
     assert v.size <= 2 * 200
     assert np.nanmax(v) == pytest.approx(truth.max(), abs=1e-6)
     assert np.nanmin(v) == pytest.approx(truth.min(), abs=1e-6)
+
+
+def test_a_window_is_looked_at_from_the_overview_levels_before_its_samples_are_read(
+    qtbot: QtBot, recording: Path, paused: FileReader
+) -> None:
+    seen = answers(paused)
+    paused.start()
+    with qtbot.waitSignal(paused.opened, timeout=30_000):
+        paused.open(str(recording))
+    request = paused.read_window(2.0, 4.0, 300)
+    qtbot.waitUntil(lambda: len(seen) == 2, timeout=30_000)
+    look, whole = seen
+    assert (look.request, look.preview, look.full) == (request, True, False)
+    assert (whole.request, whole.preview, whole.full) == (request, False, True)
+    assert look.key != whole.key  # a plot showing the look is drawn again with the samples
+    assert "model_lvdt_x" not in look.traces and "model_lvdt_x" in whole.traces
+    with Recording.open(recording) as rec:
+        first, stop = rec.index_range(2.0, 4.0)
+        truth = rec.to_engineering(rec.read_indices(first, stop))[0]
+    t, v = look.traces["lvdt_x"]
+    assert v.size <= 2 * 300 + 2
+    # The finest level's 64-sample bins, aligned on the file: the look's band holds the
+    # window's samples and reaches at most a bin past either end.
+    assert t[0] >= 2.0 - 64 / 10_000 and t[-1] <= 4.0 + 64 / 10_000
+    assert np.nanmax(v) >= truth.max() - 1e-6 and np.nanmin(v) <= truth.min() + 1e-6
+    assert look.extremes["lvdt_x"] == (pytest.approx(np.nanmin(v)), pytest.approx(np.nanmax(v)))
+
+
+def test_a_window_read_is_abandoned_for_a_newer_one_and_the_newer_is_read(
+    qtbot: QtBot, recording: Path, paused: FileReader, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen = answers(paused)
+    paused.start()
+    with qtbot.waitSignal(paused.opened, timeout=30_000):
+        paused.open(str(recording))
+    recording_object: Any = paused._recording
+    read_indices = recording_object.read_indices
+    asked: list[int] = []
+
+    def first_piece_then_a_newer_window(a: int, b: int) -> Any:
+        if not asked:  # the window moves on while its first piece is read (a drag)
+            asked.append(paused.read_window(4.0, 4.5, 300))
+        return read_indices(a, b)
+
+    monkeypatch.setattr(recording_object, "read_indices", first_piece_then_a_newer_window)
+    first = paused.read_window(0.5, 3.5, 300)  # 30 000 samples: two pieces
+    qtbot.waitUntil(lambda: any(d.full for d in seen), timeout=30_000)
+    assert [(d.request, d.full) for d in seen] == [
+        (first, False),
+        (asked[0], False),
+        (asked[0], True),
+    ]
+    assert paused.windows_read == 1  # the first window's samples were never all read
+
+
+def test_a_tdms_window_is_read_whole_without_a_look(
+    qtbot: QtBot, recording: Path, tmp_path: Path, paused: FileReader
+) -> None:
+    from tests.rig.plot_support import make_tdms
+
+    tdms = make_tdms(recording, tmp_path / "lab.tdms")
+    seen = answers(paused)
+    paused.start()
+    with qtbot.waitSignal(paused.opened, timeout=30_000):
+        paused.open(str(tdms))
+    paused.read_window(1.0, 2.0, 300)
+    qtbot.waitUntil(lambda: bool(seen), timeout=30_000)
+    assert [(d.preview, d.full) for d in seen] == [(False, True)]

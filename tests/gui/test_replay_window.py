@@ -78,7 +78,48 @@ def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
         raw = rec.read(units="engineering").channel("lvdt_x")
     assert np.nanmax(y) == pytest.approx(raw.max(), abs=1e-6)  # min/max keeps the peaks
     assert np.nanmin(y) == pytest.approx(raw.min(), abs=1e-6)
-    assert window.first_frame_s is not None
+    assert window.opened_s is not None and window.first_window_s is not None
+    assert window.opened_s <= window.first_window_s
+
+
+def test_opening_shows_the_overview_then_the_window_from_the_levels_then_its_samples(
+    qtbot: QtBot, recording: Path, windows: list[ReplayWindow], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    window = ReplayWindow()
+    windows.append(window)
+    qtbot.addWidget(window)
+    order: list[str] = []
+    window.overview_shown.connect(lambda: order.append("overview"))
+    window.first_window_shown.connect(lambda: order.append("window"))
+    looks: list[tuple[bool, bool]] = []
+    draw_plot = window._draw_plot
+
+    def spy(k: int, data: Any) -> None:
+        looks.append((data.preview, "model_lvdt_x" in data.traces))
+        draw_plot(k, data)
+
+    window._draw_plot = spy  # type: ignore[method-assign]
+    # The samples are read once the look is on screen: however busy the machine, the look is
+    # drawn before the samples replace it (latest-wins would otherwise skip it).
+    looked = threading.Event()
+    window.first_window_shown.connect(looked.set)
+    read_window = window.reader._window
+
+    def after_the_look(*args: Any) -> Any:
+        assert looked.wait(30.0)
+        return read_window(*args)
+
+    monkeypatch.setattr(window.reader, "_window", after_the_look)
+    window.show()
+    window.open_file(str(recording))
+    qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
+    assert order == ["overview", "window"]
+    n = len(window.detail_plots)
+    # every plot first from the overview levels (measured only), then from the samples with
+    # the model beside them, each plot once each
+    assert looks == [(True, False)] * n + [(False, True)] * n
+    data = window.window_data
+    assert data is not None and data.full and not data.preview
 
 
 def test_zooming_reads_the_new_window_and_the_cursor_reads_every_trace(
@@ -222,8 +263,16 @@ def test_answers_that_pile_up_while_the_window_is_busy_draw_only_the_newest(
 ) -> None:
     window = open_window(recording)
     answered = threading.Semaphore(0)
+    reader = window.reader
+    counted = [reader.windows_read]
+
+    def read_whole() -> None:  # on the reader's thread: a window read from the file, not a look
+        if reader.windows_read != counted[0]:
+            counted[0] = reader.windows_read
+            answered.release()
+
     # Counted on the reader's thread: the GUI thread handles no event until all three are in.
-    window.reader.window_ready.connect(answered.release, Qt.ConnectionType.DirectConnection)
+    reader.window_ready.connect(read_whole, Qt.ConnectionType.DirectConnection)
     drawn: list[float] = []
     draw_plot = window._draw_plot
 
@@ -238,7 +287,7 @@ def test_answers_that_pile_up_while_the_window_is_busy_draw_only_the_newest(
         assert answered.acquire(timeout=30.0)
     assert window.reader.windows_read == read_before + 3  # each was read in turn
     qtbot.waitUntil(lambda: shows(window, 3.0), timeout=30_000)
-    assert set(drawn) == {3.0}  # the two older answers were never drawn
+    assert set(drawn) == {3.0}  # the older answers (and every look) were never drawn
     assert len(drawn) == len(window.detail_plots)  # each plot once
 
 

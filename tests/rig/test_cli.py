@@ -136,7 +136,6 @@ def test_only_commands_that_run_the_model_compile_it(monkeypatch: pytest.MonkeyP
     assert {c.name for c in COMMANDS if c.runs_model} == {
         "acquire",
         "replay",
-        "gui",
         "sim",
         "sweep",
         "fit",

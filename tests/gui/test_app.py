@@ -1,0 +1,128 @@
+"""`hwm gui`'s start: the replay window's first frame waits for nothing of the live run, the
+rig file or the model; the live window compiles the model first, as the other model commands
+do."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import gui.app
+import rig.model_compile
+from rig.cli import main
+from rig.cli_support import CommandError
+from tests.rig.plot_support import make_recording
+
+ROOT = Path(__file__).resolve().parents[2]
+# What opening a recording must not load before its first frame (each is tenths of a second
+# in a fresh interpreter): the live run and the rig file, the session and replay pipeline, the
+# comparison, the model and its compiler, the figures' library, TDMS, the card.
+HEAVY = (
+    "rig.live_run",
+    "rig.config",
+    "rig.session",
+    "rig.replay",
+    "rig.comparison",
+    "sim",
+    "numba",
+    "scipy",
+    "matplotlib",
+    "nptdms",
+    "daq",
+)
+
+# `hwm gui --replay FILE` in a fresh interpreter, its event loop driven here so that what is
+# loaded can be looked at when the overview and the first window are on screen.
+_CHILD = """
+import json, sys, time
+import gui.app
+heavy = {heavy!r}
+seen = {{}}
+
+def drive(make, screenshot, quit_after_s):
+    app = gui.app.application()
+    window = make()
+    window.show()
+    loaded = lambda: sorted(m for m in heavy if m in sys.modules)
+    window.overview_shown.connect(lambda: seen.setdefault("overview", loaded()))
+    window.first_window_shown.connect(lambda: seen.setdefault("window", loaded()))
+    deadline = time.monotonic() + 60.0
+    while "window" not in seen and time.monotonic() < deadline:
+        app.processEvents()
+        time.sleep(0.001)
+    window.shutdown()
+    return 0
+
+gui.app._run = drive
+from rig.cli import main
+code = main(["gui", "--replay", {path!r}])
+print(json.dumps(dict(seen, code=code)))
+"""
+
+
+def test_the_replay_windows_first_frame_loads_nothing_of_the_live_run_or_the_model(
+    tmp_path: Path,
+) -> None:
+    recording = make_recording(tmp_path / "run.h5")
+    code = _CHILD.format(heavy=HEAVY, path=str(recording))
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout.strip().splitlines()[-1])
+    assert seen["code"] == 0
+    assert seen["overview"] == []
+    assert seen["window"] == []
+
+
+def test_the_replay_window_opens_without_compiling_the_model(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    compiled: list[bool] = []
+    monkeypatch.setattr(rig.model_compile, "compile_model_first", lambda: compiled.append(True))
+    opened: list[str] = []
+
+    def run_replay(path: str, **_: object) -> int:
+        opened.append(path)
+        return 0
+
+    monkeypatch.setattr(gui.app, "run_replay", run_replay)
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    recording = tmp_path / "run.h5"
+    recording.write_bytes(b"")  # the window says what is wrong with a file, not the command
+    assert main(["gui", "--replay", str(recording)]) == 0
+    assert opened == [str(recording)]
+    assert compiled == []
+
+
+def test_the_live_window_compiles_the_model_before_it_opens(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def compile_first() -> bool:
+        raise CommandError("compiled first")
+
+    monkeypatch.setattr(rig.model_compile, "compile_model_first", compile_first)
+    monkeypatch.setattr(gui.app, "run_live", lambda *a, **k: pytest.fail("opened uncompiled"))
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    assert main(["gui"]) == 2
+
+
+def test_a_bad_rig_file_for_a_replay_is_one_line_before_any_window(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(gui.app, "run_replay", lambda *a, **k: pytest.fail("window opened"))
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    recording = tmp_path / "run.h5"
+    recording.write_bytes(b"")
+    rig_file = tmp_path / "rig.toml"
+    rig_file.write_text("[device]\nsample_rate_hz = 'fast'\n", encoding="utf-8")
+    assert main(["gui", "--replay", str(recording), "--config", str(rig_file)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("hwm gui: error: ") and "sample_rate_hz" in err[0]
