@@ -4,10 +4,13 @@ The GUI thread never calls h5py (nor npTDMS): it posts a request and takes the a
 worker signals it. Both ways are latest-wins: a newer window request replaces one that has not
 started, and an answer the GUI has not taken yet is replaced by a newer one, so however fast
 the window is dragged the worker reads one window at a time, the latest asked for when it
-starts, and the GUI draws only the newest it has (a drag is drawn as often as a read takes).
-A window is read at full resolution when it is short enough, else from the recorder's min/max
-overview levels (a 1-hour file draws at once), and decimated on the worker to two points per
-pixel column, so what reaches the GUI thread is small.
+starts, and the GUI draws only the newest it has. A window is read at full resolution when it
+is short enough, else from the recorder's min/max overview levels (a 1-hour file draws at
+once), and decimated on the worker to two points per pixel column, so what reaches the GUI
+thread is small. A window asked for faster than windows can be read (a drag), and the first
+of a file, is looked at first from the finest overview level (kilobytes: its bins are about a
+pixel column of a 10 s window) and then read; a newer window gives up a read under way, so a
+drag is drawn from the levels as fast as it moves and read whole where it rests.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +41,9 @@ FULL_RESOLUTION_SAMPLES = 300_000
 # The recorded model traces the window draws: the channels' own and the speed.
 _SPEEDS = ("speed_rpm", "setpoint_rpm")
 _PIECE = 16_384  # samples a channel per read
+# Windows asked for closer together than this (or than a read takes) are a drag: each is looked
+# at from the overview levels before its samples are read. A mouse moves every ~16 ms.
+MOVING_S = 0.05
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -127,8 +133,18 @@ class FileReader(QObject):
     window_ready = Signal()  # take_window() has the newest answer
     failed = Signal(str)
 
-    def __init__(self, parent: QObject | None = None, *, start: bool = True) -> None:
+    def __init__(
+        self,
+        parent: QObject | None = None,
+        *,
+        start: bool = True,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         super().__init__(parent)
+        self._clock = clock
+        self._asked_at = -math.inf  # when the last window was asked for
+        self._read_s = 0.0  # how long the last window read whole took
+        self._look_next = False  # the first window of a file is looked at first
         self._lock = threading.Condition()
         self._pending: dict[str, tuple[Any, ...]] = {}
         self._answer: WindowData | None = None
@@ -152,12 +168,21 @@ class FileReader(QObject):
         with self._lock:
             self._pending.pop("window", None)
             self._answer = None
+            self._look_next = True
         self._post("open", (path, channel_map))
 
     def read_window(self, start_s: float, end_s: float, columns: int) -> int:
         """Ask for a window; returns the request's number (the answer carries it)."""
         self.requests += 1
-        self._post("window", (self.requests, start_s, end_s, columns))
+        now = self._clock()
+        with self._lock:
+            # Faster than a window can be read (a drag): looked at from the overview first,
+            # since the read under way will be given up for the next window anyway.
+            moving = now - self._asked_at < max(MOVING_S, 1.5 * self._read_s)
+            look = moving or self._look_next
+            self._look_next = False
+            self._asked_at = now
+        self._post("window", (self.requests, start_s, end_s, columns, look))
         return self.requests
 
     def take_window(self) -> WindowData | None:
@@ -208,16 +233,20 @@ class FileReader(QObject):
                 self._recording.close()
 
     def _answer_window(self, payload: tuple[Any, ...]) -> None:
-        request, start_s, end_s, columns = payload
-        if self._previewed(start_s, end_s):
+        request, start_s, end_s, columns, look = payload
+        if look and self._previewed(start_s, end_s):
             # A look at once from the finest overview level (a few kilobytes: level 0's bins
             # are about a pixel column of a 10 s window), then the samples: a drag is drawn
             # from the levels as fast as it moves, and read whole where it rests.
             look = self._from_overview(request, start_s, end_s, columns, level=0, preview=True)
             if not self._hand_over(look):
                 return
-        data = self._window(*payload)
+        began = self._clock()
+        data = self._window(request, start_s, end_s, columns)
         if data is not None:
+            if data.full:
+                with self._lock:
+                    self._read_s = self._clock() - began
             self._hand_over(data)
 
     def _hand_over(self, data: WindowData) -> bool:

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt, QTimer, Signal, Slot
+from PySide6.QtCore import QEvent, QObject, Qt, QTimer, Signal, Slot
 from PySide6.QtGui import QAction, QCloseEvent, QPen
 from PySide6.QtWidgets import (
     QComboBox,
@@ -46,6 +46,7 @@ if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, n
     from rig.session import Session
 
 FRAME_MS = 33
+PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
 DEFAULT_WINDOW_S = 10.0
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
 EVENT_COLOURS = {"alarm": "#E69F00", "interlock": "#B00020", "fault": "#B00020", "gap": "#B00020"}
@@ -89,10 +90,13 @@ class ReplayWindow(QMainWindow):
         self.resize(1600, 1000)
         self._build()
         self._note.connect(self.message.setText)
+        # The next plot is drawn once the last one is painted (the plots' view says when),
+        # or after PAINT_WAIT_MS if no paint comes (a hidden window).
         self._stepper = QTimer(self)
         self._stepper.setSingleShot(True)
-        self._stepper.setInterval(0)
         self._stepper.timeout.connect(self._draw_step)
+        self._awaiting_paint = False
+        self.detail.viewport().installEventFilter(self)
         self._timer = QTimer(self)
         self._timer.setInterval(FRAME_MS)
         self._timer.timeout.connect(self._play_frame)
@@ -430,7 +434,11 @@ class ReplayWindow(QMainWindow):
             k = (self._last_drawn + offset) % n
             if self._drawn[k] != data.key:
                 self._draw_plot(k, data)
-                self._stepper.start()
+                # Not at once: the scene hands a change to its view a turn or two of the event
+                # loop later, so the next plot drawn now would be painted with this one, two
+                # plots' paint in one turn. Paced by the paint, each turn paints one plot.
+                self._awaiting_paint = True
+                self._stepper.start(PAINT_WAIT_MS)
                 return
 
     def _draw_plot(self, k: int, data: WindowData) -> None:
@@ -457,6 +465,16 @@ class ReplayWindow(QMainWindow):
         plot.vb.updateMatrix()
         self._drawn[k] = data.key
         self._last_drawn = k
+
+    def eventFilter(self, watched: QObject, event: QEvent) -> bool:
+        if (
+            self._awaiting_paint
+            and event.type() == QEvent.Type.Paint
+            and watched is self.detail.viewport()
+        ):
+            self._awaiting_paint = False
+            self._stepper.start(0)  # runs once this paint is done
+        return False
 
     @property
     def drawn(self) -> bool:

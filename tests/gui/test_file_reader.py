@@ -23,10 +23,26 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return make_recording(tmp_path_factory.mktemp("reader") / "run.h5")
 
 
+class Clock:
+    """The reader's clock, moved by hand: whether windows come as fast as a drag is the
+    test's to say, not the machine's."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
 @pytest.fixture
-def paused() -> Iterator[FileReader]:
+def clock() -> Clock:
+    return Clock()
+
+
+@pytest.fixture
+def paused(clock: Clock) -> Iterator[FileReader]:
     """A reader whose thread is not started yet: requests wait for it."""
-    reader = FileReader(start=False)
+    reader = FileReader(start=False, clock=clock)
     yield reader
     reader.close()
 
@@ -182,3 +198,27 @@ def test_a_tdms_window_is_read_whole_without_a_look(
     paused.read_window(1.0, 2.0, 300)
     qtbot.waitUntil(lambda: bool(seen), timeout=30_000)
     assert [(d.preview, d.full) for d in seen] == [(False, True)]
+
+
+def test_a_window_asked_for_after_a_pause_is_read_without_a_look_and_a_drag_is_looked_at(
+    qtbot: QtBot, recording: Path, paused: FileReader, clock: Clock
+) -> None:
+    seen = answers(paused)
+    paused.start()
+    with qtbot.waitSignal(paused.opened, timeout=30_000):
+        paused.open(str(recording))
+    opening = paused.read_window(0.0, 1.0, 300)  # the file's first window: looked at
+    qtbot.waitUntil(lambda: paused.windows_read == 1, timeout=30_000)
+    clock.now += 10.0  # a pause: the next window is read straight away
+    paused_at = paused.read_window(1.0, 2.0, 300)
+    qtbot.waitUntil(lambda: paused.windows_read == 2, timeout=30_000)
+    clock.now += 0.016  # a mouse's next move: looked at first
+    dragged = paused.read_window(1.1, 2.1, 300)
+    qtbot.waitUntil(lambda: paused.windows_read == 3, timeout=30_000)
+    assert [(d.request, d.preview) for d in seen] == [
+        (opening, True),
+        (opening, False),
+        (paused_at, False),
+        (dragged, True),
+        (dragged, False),
+    ]
