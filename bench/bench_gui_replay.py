@@ -3,15 +3,19 @@
 Run: ``python bench/bench_gui_replay.py [--file REC.h5] [--repeats 3] [--steps 60]``. Without
 ``--file`` a 1-hour recording at 7 × 10 kS/s with the model traces a simulated run records beside
 them (about 2 GB) is written first by the real writer into a temporary folder. Each repeat is a
-fresh process that opens it in the replay window (offscreen, 1600 × 1000) and measures:
+fresh process running ``hwm gui --replay FILE`` (its parser, checks and ``gui.app.run_replay``;
+offscreen, 1600 × 1000; the event loop driven by the bench) and measures:
 
-- the first frame: from creating the window to the whole-file overview on the timeline and the
-  first window drawn (the imports of Qt and the window before it are given on their own);
+- the first frame: from the command's start to the whole file's overview on screen, with the
+  start's timeline (libraries loaded, window built, overview, the first window from the
+  overview levels, then at full resolution), the window's own part of it, and which heavy
+  modules (the live run, the rig file, the session, the model, ...) were loaded by then;
 - scrubbing, while a 5 ms heartbeat timer runs on the GUI thread (a gap in its beats is a
   stall: the window did not answer for that long): first ``--steps`` jumps of the window across
   the file, 0.1 s apart, then a drag (the window moved a little every 16 ms for 2 s, as a mouse
-  delivers it); the longest stall over both, how many jumps were drawn within 0.1 s, and how
-  long after the drag's last move its window was drawn;
+  delivers it); the longest stall over both (median over the repeats, and the longest of all),
+  the median turn, the GUI thread's own CPU in its longest turn, how many jumps were drawn
+  within 0.1 s, and how long after the drag's last move its window was drawn;
 - the process's peak RSS.
 
 Targets: first frame <= 1 s and no stall > 100 ms, CPU figures met with the 3x margin
