@@ -11,7 +11,7 @@ import numpy as np
 FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
 # a newer major, which may change the meaning of what is already there.
-FORMAT_VERSION = "1.1"  # 1.1 added /result/run_up
+FORMAT_VERSION = "1.2"  # 1.1 added /result/run_up; 1.2 the model angle wrapped (model_angle_rad)
 FORMAT_MAJOR = 1
 
 # The HDF5 file-format versions a recording is written with: both bounds at 1.10, the oldest that

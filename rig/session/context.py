@@ -25,7 +25,9 @@ FloatArray = npt.NDArray[np.float64]
 SETPOINT_TRACE = "setpoint_rpm"  # the drive's input at each sample (0 once disabled or tripped)
 SPEED_TRACE = "speed_rpm"  # the speed the model was run at
 MODEL_ENERGY_TRACE = "model_energy_j"
-MODEL_PHASE_TRACE = "model_phase_rad"
+# The model's drum angle, wrapped to [0, 2π) (format 1.2; rig/session/stored_phase.py says why).
+MODEL_ANGLE_TRACE = "model_angle_rad"
+MODEL_PHASE_TRACE = "model_phase_rad"  # the angle unwrapped, as recordings before 1.2 hold it
 
 
 def model_trace_name(channel: str) -> str:

@@ -20,13 +20,14 @@ import numpy as np
 
 from rig.config import RigConfig
 from rig.session.context import (
+    MODEL_ANGLE_TRACE,
     MODEL_ENERGY_TRACE,
-    MODEL_PHASE_TRACE,
     BlockContext,
     FloatArray,
     Report,
     model_trace_name,
 )
+from rig.session.stored_phase import wrapped_phase
 from rig.speed_estimate import orbit_angle
 from sim import LiveModel, Trace, output_every_for, rad_s_to_rpm
 
@@ -55,7 +56,7 @@ class ModelStage:
             (
                 *(model_trace_name(c.name) for c in self._mapped),
                 MODEL_ENERGY_TRACE,
-                MODEL_PHASE_TRACE,
+                MODEL_ANGLE_TRACE,
             )
             if self._record
             else ()
@@ -96,7 +97,7 @@ class ModelStage:
             for c in self._mapped:
                 block.traces[model_trace_name(c.name)] = rows[c.name]
             block.traces[MODEL_ENERGY_TRACE] = trace.dissipated_energy_j
-            block.traces[MODEL_PHASE_TRACE] = trace.phase_rad
+            block.traces[MODEL_ANGLE_TRACE] = wrapped_phase(trace.phase_rad)
         return ()
 
     def _lock_phase_and_residual(

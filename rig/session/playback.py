@@ -2,7 +2,8 @@
 
 A recording made by the session holds, beside the volts, the speed the model was run at and the
 model's traces (``/sim``: ``speed_rpm``, ``model_<channel>``, ``model_energy_j``,
-``model_phase_rad``). Replaying it with ``PlaybackSpeedStage`` and ``PlaybackModelStage`` in
+``model_angle_rad``, or the unwrapped ``model_phase_rad`` of a recording before format 1.2).
+Replaying it with ``PlaybackSpeedStage`` and ``PlaybackModelStage`` in
 place of the speed and model stages gives the comparison those traces back, block by block,
 instead of estimating the speed and integrating the model again: the same revolutions and
 summary as a live replay (float32 storage aside), at any block size, so the replay can read
@@ -21,6 +22,7 @@ import numpy as np
 from recordings import Recording, RecordingBase
 from rig.config import RigConfig
 from rig.session.context import (
+    MODEL_ANGLE_TRACE,
     MODEL_ENERGY_TRACE,
     MODEL_PHASE_TRACE,
     SPEED_TRACE,
@@ -31,18 +33,21 @@ from rig.session.context import (
 )
 from rig.session.model import ModelStage
 from rig.session.speed import SpeedStage
+from rig.session.stored_phase import PhaseUnwrapper, wrapped_phase
 from rig.speed_estimate import SpeedEstimate, SpeedSource, orbit_phase_offset
 from sim import rpm_to_rad_s
 
 
 def needed_traces(config: RigConfig) -> tuple[str, ...]:
+    """The traces a playback reads, the model's angle aside (``angle_trace``)."""
     mapped = [c for c in config.channels if c.sensor in ("lvdt", "spring_cell", "damper_cell")]
-    return (
-        SPEED_TRACE,
-        *(model_trace_name(c.name) for c in mapped),
-        MODEL_ENERGY_TRACE,
-        MODEL_PHASE_TRACE,
-    )
+    return (SPEED_TRACE, *(model_trace_name(c.name) for c in mapped), MODEL_ENERGY_TRACE)
+
+
+def angle_trace(recording: Recording) -> str | None:
+    """The recording's trace of the model's angle: wrapped (format 1.2 on), else unwrapped."""
+    have = set(recording.sim_trace_names)
+    return next((name for name in (MODEL_ANGLE_TRACE, MODEL_PHASE_TRACE) if name in have), None)
 
 
 def playback_unavailable(recording: RecordingBase, config: RigConfig) -> str:
@@ -58,6 +63,8 @@ def playback_unavailable(recording: RecordingBase, config: RigConfig) -> str:
     missing = [name for name in needed_traces(config) if name not in have]
     if missing:
         return f"the recording holds no model trace {missing[0]!r}"
+    if angle_trace(recording) is None:
+        return f"the recording holds no model trace {MODEL_ANGLE_TRACE!r}"
     if recording.gaps:
         return "the recording has gaps"
     return ""
@@ -69,7 +76,10 @@ class RecordedTraces:
 
     def __init__(self, recording: Recording, config: RigConfig, extra: Sequence[str] = ()) -> None:
         self._recording = recording
-        self._names = (*needed_traces(config), *extra)
+        angle = angle_trace(recording)
+        assert angle is not None  # playback_unavailable: the recording has one
+        self.angle = angle
+        self._names = (*needed_traces(config), angle, *extra)
         self._at: tuple[int, int] = (-1, -1)
         self._values: dict[str, FloatArray] = {}
 
@@ -118,6 +128,9 @@ class PlaybackModelStage(ModelStage):
         super().__init__(config, sample_rate_hz)
         self._recorded = recorded
         self._empty = self.model.advance(np.zeros(0), np.zeros(0))  # the rig's axes, no state
+        # Blocks come in order; a replay started mid-run loses only whole turns, which no figure
+        # reads (revolutions are counted from where the replay starts).
+        self._phase = PhaseUnwrapper()
 
     def warm_up(self) -> None:
         return None  # nothing is integrated
@@ -134,7 +147,7 @@ class PlaybackModelStage(ModelStage):
         # forces are recorded); differences of the positions stand in.
         states[:, 2] = np.gradient(x, times) if block.n > 1 else 0.0
         states[:, 3] = np.gradient(y, times) if block.n > 1 else 0.0
-        states[:, 4] = values[MODEL_PHASE_TRACE]
+        states[:, 4] = self._phase.unwrap(values[self._recorded.angle])
         states[:, 5] = values[MODEL_ENERGY_TRACE]
         trace = dataclasses.replace(
             self._empty, times_s=times, omega_rad_s=block.omega, states=states
@@ -150,7 +163,7 @@ class PlaybackModelStage(ModelStage):
             for name, row in rows.items():
                 block.traces[model_trace_name(name)] = row
             block.traces[MODEL_ENERGY_TRACE] = trace.dissipated_energy_j
-            block.traces[MODEL_PHASE_TRACE] = trace.phase_rad
+            block.traces[MODEL_ANGLE_TRACE] = wrapped_phase(trace.phase_rad)
         return ()
 
     def _mapped_lvdt(self, axis: str) -> str:

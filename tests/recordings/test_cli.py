@@ -307,7 +307,7 @@ def test_export_writes_the_model_traces_and_the_speed_with_their_units(
     assert header[1 : 1 + len(names)] == [f"{n} [{cal[n]}]" for n in names]
     for name, unit in (("model_lvdt_x", "mm"), ("speed_rpm", "rpm"), ("setpoint_rpm", "rpm")):
         assert f"{name} [{unit}]" in header, header
-    assert "model_energy_j [J]" in header and "model_phase_rad [rad]" in header
+    assert "model_energy_j [J]" in header and "model_angle_rad [rad]" in header
     assert len(header) == 1 + len(names) + len(sim)
     table = np.array([[float(v) if v else np.nan for v in row] for row in rows[1:]])
     np.testing.assert_allclose(table[:, 1 : 1 + len(names)], eng.T, rtol=1e-7, atol=1e-9)
