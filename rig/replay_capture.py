@@ -187,6 +187,9 @@ class ReplayedRun:
     # through the session, and ``replayed_because`` says why the recording was not enough.
     origin: Origin = "replay"
     replayed_because: str = ""
+    # The file holds the drive's input (``/sim/setpoint_rpm``); else the setpoint row is the
+    # session's stand-in (0), not a recorded command.
+    setpoint_recorded: bool = True
     # A replay's revolutions (its RevolutionLog) and result; none when read from the recording.
     revolutions: Sequence[RevolutionFigures] = ()
     result: RunResult | None = None
@@ -541,6 +544,7 @@ def replay_run(
         simulated = bool(recording.metadata.simulated)
         description = recording.description
         recorded = recorded_run_up(recording)
+        setpoint_recorded = SETPOINT_TRACE in getattr(recording, "sim_trace_names", ())
     finally:
         plan.recording.close()
     return ReplayedRun(
@@ -560,6 +564,7 @@ def replay_run(
         run_up_recorded=recorded is not None,
         origin="replay",
         replayed_because=replayed_because,
+        setpoint_recorded=setpoint_recorded,
         revolutions=session.comparison.revolutions,
         result=result,
     )

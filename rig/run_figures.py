@@ -213,15 +213,20 @@ def time_figure(run: ReplayedRun) -> Figure:
         ax.grid(alpha=0.3)
     ax = axes[2]
     series.draw(ax, run.row("speed_rpm", "speed"), "speed", "measured")
-    series.draw(ax, run.row("setpoint_rpm", "setpoint"), "setpoint", "model")
     from matplotlib.lines import Line2D
 
+    handles = [Line2D([], [], **style("speed").matplotlib)]
+    labels = ["speed in use"]
+    if run.setpoint_recorded:
+        series.draw(ax, run.row("setpoint_rpm", "setpoint"), "setpoint", "model")
+        handles.append(Line2D([], [], **style("setpoint", "model").matplotlib))
+        labels.append("drive's input\n(setpoint)")
+    else:  # a TDMS file, an older recording: a line at 0 would read as a drive told to stop
+        handles.append(Line2D([], [], linestyle="none"))
+        labels.append("no drive input\nin the file")
     ax.legend(
-        [
-            Line2D([], [], **style("speed").matplotlib),
-            Line2D([], [], **style("setpoint", "model").matplotlib),
-        ],
-        ["speed in use", "drive's input\n(setpoint)"],
+        handles,
+        labels,
         loc="upper left",
         bbox_to_anchor=(1.0, 1.0),
         fontsize=8,

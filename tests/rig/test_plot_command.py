@@ -250,3 +250,17 @@ def test_a_run_up_in_equal_steps_shows_its_top_speed(whole: ReplayedRun) -> None
     run = dataclasses.replace(whole, holds=longer_slow, window_s=(0.0, 100.0))
     main_hold = _main_hold(run)
     assert main_hold is not None and main_hold.rpm == 90.0  # clearly the longest: that one
+
+
+def test_a_file_without_the_drives_input_draws_no_setpoint_line(
+    recording: Path, tmp_path: Path, whole: ReplayedRun
+) -> None:
+    tdms = make_tdms(recording, tmp_path / "lab.tdms")
+    run = replay_run(tdms)
+    assert not run.setpoint_recorded and whole.setpoint_recorded
+    speed_axes = time_figure(run).axes[2]
+    assert len(speed_axes.get_lines()) == 1  # the speed in use alone, no line at 0 rpm
+    legend = speed_axes.get_legend()
+    assert legend is not None
+    assert "no drive input\nin the file" in [t.get_text() for t in legend.get_texts()]
+    assert len(time_figure(whole).axes[2].get_lines()) == 2
