@@ -1,6 +1,6 @@
 """A recorded run for its figures, read from what the recording stores: no replay.
 
-A recording made by the session (format 1.1, recorded whole, closed cleanly, no gaps) holds
+A recording made by the session (format 1.1 or later, recorded whole, closed cleanly, no gaps) holds
 everything `hwm plot` draws: the volts and their calibration, the model's traces and the speed
 in use (``/sim``, the live run's own), the drive's input, a min/max overview of every channel
 (``/overview``) and the run's run-up curve (``/result/run_up``). Replaying it through the
@@ -169,7 +169,8 @@ def _envelope(
         level=level, start_s=first / rate, end_s=stop / rate, units="volts"
     )
     if overview.n_bins != stop_bin - first_bin or int(overview.first_index[0]) != first_bin * spb:
-        raise NotStored("the stored overview does not cover the window")  # never for 1.1 files
+        # Never for a file the session wrote: its overview covers every sample.
+        raise NotStored("the stored overview does not cover the window")
     names = recording.channel_names
     lows = np.empty((len(keep), stop_bin - first_bin))
     highs = np.empty_like(lows)
