@@ -813,6 +813,7 @@ class _Layout:
         self.smoothed = slice(6 + nf, 8 + 2 * nf)  # x, y, load cells, smoothed
         self.model = slice(8 + 2 * nf, 10 + 3 * nf)  # x, y, load cells of the model
         self.model_forces = slice(10 + 2 * nf, 10 + 3 * nf)
+        self.model_force_rows = range(10 + 2 * nf, 10 + 3 * nf)
         self.x_model, self.y_model = 8 + 2 * nf, 9 + 2 * nf
         self.amplitudes = slice(6 + nf, 10 + 3 * nf)  # smoothed then model
         self.amplitude_scale = np.array(([1e3] * 2 + [1.0] * nf) * 2)[:, None]  # m → mm
@@ -948,10 +949,10 @@ class Comparison:
         model_y_m: FloatArray,
         model_energy_j: FloatArray,
         forces_n: FloatArray,
-        model_forces_n: FloatArray,
+        model_forces_n: FloatArray | Sequence[FloatArray],
     ) -> list[RevolutionFigures]:
-        """Add one block; return the revolutions it completed. ``forces_n`` and
-        ``model_forces_n`` are (len(forces), n) in the order of ``forces``."""
+        """Add one block; return the revolutions it completed. ``forces_n`` is
+        (len(forces), n) in the order of ``forces``, ``model_forces_n`` the same or its rows."""
         n_samples = phase_rad.size
         if n_samples == 0:
             return []
@@ -983,14 +984,16 @@ class Comparison:
             data[at.ENERGY_MODEL] = model_energy_j
             data[at.x_model] = model_x_m
             data[at.y_model] = model_y_m
-            data[at.model_forces] = model_forces_n
+            for row, values in zip(at.model_force_rows, model_forces_n, strict=True):
+                data[row] = values
         else:
             data[at.PHASE] = phase_rad[picks]
             data[at.OMEGA] = omega_rad_s[picks]
             data[at.ENERGY_MODEL] = model_energy_j[picks]
             data[at.x_model] = model_x_m[picks]
             data[at.y_model] = model_y_m[picks]
-            data[at.model_forces] = model_forces_n[:, picks]
+            for row, values in zip(at.model_force_rows, model_forces_n, strict=True):
+                data[row] = values[picks]
         first = first_index + start  # the acquisition index of the first column
         k = np.divide(data[at.PHASE], TWO_PI)
         np.floor(k, out=k)
@@ -1066,7 +1069,12 @@ class Comparison:
         at = self._layout
         out = np.empty((starts.size, self.revolutions.width))
         means = segments.means(columns, starts, lengths)
-        centred = columns[at.displacements] - np.repeat(means[at.displacements], lengths, axis=1)
+        centre = means[at.displacements]
+        # One revolution (the usual block's): its means broadcast; several: each repeated over
+        # its own columns.
+        centred = columns[at.displacements] - (
+            centre if starts.size == 1 else np.repeat(centre, lengths, axis=1)
+        )
         xm, ym, xs, ys = centred
         phase = columns[at.PHASE]
         # Every sum over a revolution in one pass: the once-per-revolution component of each

@@ -40,12 +40,13 @@ def _refine(
     starts: IntArray,
     lengths: IntArray,
     at: IntArray,
+    rows: IntArray,
 ) -> FloatArray:
-    """(rows, segments): the value at column ``at`` of each segment (an extreme sample),
-    refined by a parabola through it and its two neighbours when both are in the segment
-    (``sim.metrics``'s rule, so that the amplitude does not depend on where the samples fall)."""
+    """(len(rows), segments): the value of row ``rows[r]`` at column ``at[r]`` of each segment
+    (an extreme sample), refined by a parabola through it and its two neighbours when both are
+    in the segment (``sim.metrics``'s rule, so that the amplitude does not depend on where the
+    samples fall)."""
     n = values.shape[1]
-    rows = np.arange(values.shape[0])[:, None]
     column = starts + at
     peak = values[rows, column]
     left = values[rows, np.maximum(column - 1, 0)]
@@ -77,7 +78,11 @@ def _first_hits(values: FloatArray, starts: IntArray, lengths: IntArray) -> IntA
 def half_peak_to_peak(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArray:
     """(rows, segments): ``sim.half_peak_to_peak`` of each row over each segment."""
     longest = int(lengths.max())
-    if longest * starts.size <= 2 * values.shape[1]:
+    n_rows = values.shape[0]
+    if starts.size == 1:
+        # One segment, the whole array (a block that closes one revolution): along the rows.
+        highest, lowest = values.argmax(axis=1)[:, None], values.argmin(axis=1)[:, None]
+    elif longest * starts.size <= 2 * values.shape[1]:
         # Segments of similar lengths (revolutions at a steady or slowly changing speed): each
         # gathered into a row of the longest one's length, padded with its own last value (the
         # first extreme is the same), and the extremes found along it.
@@ -87,10 +92,11 @@ def half_peak_to_peak(values: FloatArray, starts: IntArray, lengths: IntArray) -
     else:
         # The minima as the negated maxima of the negated rows.
         both = _first_hits(np.concatenate([values, -values]), starts, lengths)
-        highest, lowest = both[: values.shape[0]], both[values.shape[0] :]
-    return 0.5 * (
-        _refine(values, starts, lengths, highest) - _refine(values, starts, lengths, lowest)
-    )
+        highest, lowest = both[:n_rows], both[n_rows:]
+    # Both extremes of every row refined at once.
+    rows = np.tile(np.arange(n_rows), 2)[:, None]
+    refined = _refine(values, starts, lengths, np.concatenate([highest, lowest]), rows)
+    return 0.5 * (refined[:n_rows] - refined[n_rows:])
 
 
 def changes(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArray:

@@ -19,7 +19,11 @@ class CalibrateStage:
     def __init__(
         self, config: RigConfig, calibration: Calibration, source_channels: Sequence[str]
     ) -> None:
-        self._rows = [source_channels.index(c.name) for c in config.channels]
+        rows = [source_channels.index(c.name) for c in config.channels]
+        # The rig's channels in the source's order (the usual case, a speed row after them):
+        # a view of the volts, offset into a new array in one pass.
+        in_order = rows == list(range(rows[0], rows[0] + len(rows))) if rows else False
+        self._rows: slice | list[int] = slice(rows[0], rows[-1] + 1) if in_order else rows
         cal = [calibration.get(c.name) for c in config.channels]
         self._offsets = np.array([c.offset_v for c in cal])[:, None]
         self._scales = np.array([c.scale for c in cal])[:, None]
@@ -39,8 +43,7 @@ class CalibrateStage:
         # Rounded to float32, what the recording keeps, so that replaying a recording repeats
         # this run's arithmetic exactly.
         volts = block.block.volts.astype(np.float32).astype(np.float64)
-        units = volts[self._rows]  # a copy: volts stay as recorded
-        units -= self._offsets
+        units = np.subtract(volts[self._rows], self._offsets)  # a new array: volts as recorded
         units *= self._scales  # mm, N
         si = units * self._si  # m, N
         block.volts, block.units, block.si = volts, units, si

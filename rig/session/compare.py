@@ -50,7 +50,9 @@ class CompareStage:
             stride=output_every_for(sample_rate_hz),
         )
         self._names = [f.name for f in channels]
-        self._rows = rows
+        # Consecutive rows (the bundled rig file's ai2–ai6) are a view of the block, not a copy.
+        consecutive = bool(rows) and rows == list(range(rows[0], rows[0] + len(rows)))
+        self._rows: slice | list[int] = slice(rows[0], rows[-1] + 1) if consecutive else rows
         lx, ly = config.lvdt("x"), config.lvdt("y")
         self._ix = config.channels.index(lx) if lx else None
         self._iy = config.channels.index(ly) if ly else None
@@ -68,12 +70,9 @@ class CompareStage:
             return ()
         n = block.n
         si = block.si
-        forces = si[self._rows] if self._rows else np.zeros((0, n))
-        model_forces = (
-            np.vstack([block.model_rows[name] for name in self._names])
-            if self._names
-            else np.zeros((0, n))
-        )
+        forces = si[self._rows] if self._names else np.zeros((0, n))
+        # Row by row: the comparison takes the model's forces only on its stride's grid.
+        model_forces = [block.model_rows[name] for name in self._names]
         done = self.comparison.update(
             block.first_index,
             trace.phase_rad,

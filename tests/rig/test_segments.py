@@ -22,6 +22,8 @@ def _split(values: np.ndarray, starts: np.ndarray) -> list[np.ndarray]:
         [0, 1, 3, 6, 150, 151, 700, 1333, 1999],
         # Similar lengths, as revolutions at a steady speed.
         [0, 137, 275, 412, 550, 688, 825, 963, 1100, 1238, 1375, 1513, 1650, 1788, 1925],
+        # One segment, the whole array (a block that closes one revolution).
+        [0],
     ],
 )
 def test_half_peak_to_peak_per_segment_equals_sims_on_each_segment(starts: list[int]) -> None:
@@ -41,7 +43,7 @@ def test_half_peak_to_peak_per_segment_equals_sims_on_each_segment(starts: list[
         np.testing.assert_allclose(ours[row], expected, rtol=1e-12, atol=1e-15)
 
 
-@pytest.mark.parametrize("starts", [[0, 100, 200], [0, 1, 2, 3, 4, 5, 6, 100, 200]])
+@pytest.mark.parametrize("starts", [[0, 100, 200], [0, 1, 2, 3, 4, 5, 6, 100, 200], [0]])
 def test_a_segment_holding_a_nan_has_a_nan_amplitude_and_the_others_do_not(
     starts: list[int],
 ) -> None:
@@ -50,8 +52,9 @@ def test_a_segment_holding_a_nan_has_a_nan_amplitude_and_the_others_do_not(
     at = np.array(starts)
     ours = segments.half_peak_to_peak(values, at, segments.lengths_of(at, 300))[0]
     expected = [half_peak_to_peak(part) for part in _split(values[0], at)]
-    assert math.isnan(ours[-2]) and math.isnan(expected[-2])
-    np.testing.assert_array_equal(np.delete(ours, -2), np.delete(expected, -2))
+    held = len(starts) - 2 if len(starts) > 1 else 0  # the segment that holds sample 120
+    assert math.isnan(ours[held]) and math.isnan(expected[held])
+    np.testing.assert_array_equal(np.delete(ours, held), np.delete(expected, held))
 
 
 def test_means_centred_and_changes_per_segment() -> None:
