@@ -134,6 +134,20 @@ def _bands(
     return t, lo, hi
 
 
+def _speed_line(t: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """A speed drawn from its min/max columns as one line through both extremes of every
+    column, the first in time first: a speed changes slowly, so a column on a rising stretch
+    reaches its minimum before its maximum. A ramp stays a ramp and reaches its ends (the
+    columns' middles started an hour's run-up at 400 rpm); a steady column is flat."""
+    if t.shape[0] < 2:
+        return t, 0.5 * (lo + hi)
+    quarter = 0.25 * float(np.median(np.diff(t)))
+    rising = np.gradient(0.5 * (lo + hi)) >= 0
+    xs = np.column_stack((t - quarter, t + quarter)).ravel()
+    ys = np.column_stack((np.where(rising, lo, hi), np.where(rising, hi, lo))).ravel()
+    return xs, ys
+
+
 class _Series:
     """One row over the figure's window: full resolution when captured, else the envelope."""
 
@@ -176,8 +190,8 @@ class _Series:
             per = self._per_column(env.samples_per_bin / env.sample_rate_hz)
             at = self._position(row)
             t, lo, hi = _bands(self._times, self._min[at], self._max[at], per)
-        if kind in ("speed", "setpoint"):  # a speed is one line: the middle of its band
-            ax.plot(t, 0.5 * (lo + hi), **line)
+        if kind in ("speed", "setpoint"):
+            ax.plot(*_speed_line(t, lo, hi), **line)
         elif role == "model":
             ax.plot(t, lo, **line)
             ax.plot(t, hi, **line)

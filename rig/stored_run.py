@@ -143,15 +143,19 @@ class _Rows:
             yield at, self.stored(name, at, min(stop, at + piece))
 
     def read(self, start: int, stop: int) -> Float32Array:
-        """Every row over [start, stop) at full resolution."""
+        """Every row over [start, stop) at full resolution (read in pieces: the float64 a
+        piece is calculated in stays small beside the float32 result)."""
         out = np.empty((len(self.rows), stop - start), dtype=np.float32)
         n_measured = len(self.measured)
-        volts = self._recording.read_indices(start, stop)[self._source_rows]
-        out[:n_measured] = (volts - self.offsets) * self.scales
-        for i, row in enumerate(self.rows[n_measured:], start=n_measured):
-            trace = _trace_of(row)
-            assert trace is not None
-            out[i] = self.as_handed_on(trace, self.stored(trace, start, stop))
+        for at in range(start, stop, _PIECE):
+            end = min(stop, at + _PIECE)
+            part = out[:, at - start : end - start]
+            volts = self._recording.read_indices(at, end)[self._source_rows]
+            part[:n_measured] = (volts - self.offsets) * self.scales
+            for i, row in enumerate(self.rows[n_measured:], start=n_measured):
+                trace = _trace_of(row)
+                assert trace is not None
+                part[i] = self.as_handed_on(trace, self.stored(trace, at, end))
         return out
 
 

@@ -264,3 +264,17 @@ def test_a_file_without_the_drives_input_draws_no_setpoint_line(
     assert legend is not None
     assert "no drive input\nin the file" in [t.get_text() for t in legend.get_texts()]
     assert len(time_figure(whole).axes[2].get_lines()) == 2
+
+
+def test_a_speed_drawn_from_columns_reaches_both_ends_of_a_ramp() -> None:
+    from rig.run_figures import _speed_line
+
+    t = np.arange(6) + 0.5  # columns of 1 s: at rest, a ramp 0 -> 800 over two columns, held
+    lo = np.array([0.0, 0.0, 400.0, 800.0, 800.0, 800.0])
+    hi = np.array([0.0, 400.0, 800.0, 800.0, 800.0, 800.0])
+    xs, ys = _speed_line(t, lo, hi)
+    assert np.all(np.diff(xs) > 0)  # one line forward in time
+    assert ys.min() == 0.0 and ys.max() == 800.0
+    assert np.all(np.diff(ys) >= 0)  # a rising speed never drawn falling
+    _, falling_ys = _speed_line(t, lo[::-1], hi[::-1])
+    assert np.all(np.diff(falling_ys) <= 0) and falling_ys[-1] == 0.0
