@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 from PySide6.QtCore import QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMainWindow
 
+from gui.gui_thread_gc import GuiThreadCollector
+
 if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
     from rig.live_run import LiveRequest
 
@@ -70,6 +72,21 @@ def _run(
     make: Callable[[], QMainWindow], screenshot: Path | None, quit_after_s: float | None
 ) -> int:
     app = application()
+    # Garbage cycles collected on this thread only while the window is up (gui/gui_thread_gc.py).
+    collector = GuiThreadCollector()
+    collector.hold()
+    try:
+        return _show(app, make, screenshot, quit_after_s)
+    finally:
+        collector.release()
+
+
+def _show(
+    app: QApplication,
+    make: Callable[[], QMainWindow],
+    screenshot: Path | None,
+    quit_after_s: float | None,
+) -> int:
     window = make()
     window.show()
     outcome = {"code": 0}

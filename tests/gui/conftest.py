@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from gui.gui_thread_gc import GuiThreadCollector
+
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
 RIG_FILE = Path(__file__).resolve().parents[2] / "rig" / "data" / "default_rig.toml"
@@ -22,6 +24,20 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         if "tests/gui" in str(item.fspath).replace(os.sep, "/"):
             item.add_marker(pytest.mark.qt_log_level_fail("WARNING"))
             item.add_marker(pytest.mark.qt_log_ignore("does not support propagateSizeHints"))
+
+
+@pytest.fixture(autouse=True)
+def gui_thread_collection(request: pytest.FixtureRequest, qapp: object) -> Iterator[None]:
+    """As in `hwm gui` (gui/app.py): garbage cycles collected on the GUI thread only, so a test's
+    background thread (a reader, an export) never deletes an earlier test's Qt objects; its own
+    windows are collected here, on this thread, once it has ended."""
+    if request.node.get_closest_marker("collector_state") is not None:
+        yield
+        return
+    collector = GuiThreadCollector()
+    collector.hold()
+    yield
+    collector.release()
 
 
 @pytest.fixture
