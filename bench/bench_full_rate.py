@@ -80,10 +80,13 @@ def run(seconds: float, out: Path, label: str) -> dict[str, float]:
     rss = [(0.0, _rss_mb())]
     settle_s = min(60.0, 0.2 * seconds)  # the rings, queues and buffers filled
     settled: tuple[int, int] | None = None  # the recorder's (queue high water, bytes) then
+    held = 0  # the most the writer kept for data (it gives it back as it closes)
     while not session.wait(1.0):
         rss.append((time.perf_counter() - wall0, _rss_mb()))
-        if settled is None and rss[-1][0] >= settle_s and session.record is not None:
-            settled = (session.record.queue_high_water, session.record.held_bytes)
+        if session.record is not None:
+            held = max(held, session.record.held_bytes)
+            if settled is None and rss[-1][0] >= settle_s:
+                settled = (session.record.queue_high_water, session.record.held_bytes)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     after_close = _rss_mb()
     result = session.result
@@ -118,8 +121,8 @@ def run(seconds: float, out: Path, label: str) -> dict[str, float]:
         )
         print(
             f"  recorder: queue high water {record.queue_high_water} items of "
-            f"{2 * config.session.recorder_queue_blocks}, writer keeps "
-            f"{record.held_bytes / 1e6:.1f} MB for data{then}"
+            f"{2 * config.session.recorder_queue_blocks}, writer kept at most "
+            f"{held / 1e6:.1f} MB for data{then}"
         )
     if isinstance(card, SimulatedCard):
         print(

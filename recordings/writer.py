@@ -108,6 +108,13 @@ class _Slots:
         if buffer.shape[1] == self._samples:  # an older, shorter buffer is dropped
             self._free.append(buffer)
 
+    def release(self) -> None:
+        """The writer has ended: its buffers go (a window that keeps the finished session
+        keeps no recorder memory), and none are made ahead again."""
+        self.reserve = 0
+        self._free.clear()
+        self._allocated = 0
+
     @property
     def allocated_bytes(self) -> int:
         return self._allocated * self.rows * self._samples * fmt.SAMPLE_DTYPE.itemsize
@@ -156,6 +163,10 @@ class _Held:
         held = self._buffer[:, : self.count]
         self.count = 0
         return held
+
+    def release(self) -> None:
+        self._buffer = None
+        self.count = 0
 
     def head(self, end: int) -> npt.NDArray[np.float32]:
         """What is held before recording index ``end`` (a view; ``drop_head`` when written)."""
@@ -363,7 +374,7 @@ class RecordingWriter:
     @property
     def held_bytes(self) -> int:
         """The memory the writer keeps for data: the queue's buffers (made for a full queue when
-        the first block comes) and what it holds between flushes."""
+        the first block comes) and what it holds between flushes; 0 once it has ended."""
         held = self._held_samples.allocated_bytes + sum(
             h.allocated_bytes for h in self._held_sim.values()
         )
@@ -638,6 +649,15 @@ class RecordingWriter:
             self._stop_for_space(store, low)
         except BaseException as error:  # the file stays good up to the last flush
             self._write_failed(store, error)
+        finally:
+            self._release_buffers()
+
+    def _release_buffers(self) -> None:
+        self._sample_slots.release()
+        self._sim_slots.release()
+        self._held_samples.release()
+        for held in self._held_sim.values():
+            held.release()
 
     def _stop_for_space(self, store: RecordingStore, low: _LowDiskSpace) -> None:
         """Stop before the disk is full: the file is closed normally and is complete, its last

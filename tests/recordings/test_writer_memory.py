@@ -131,6 +131,7 @@ def test_a_queue_that_fills_and_a_long_run_add_no_memory(
             writer.flush()
         assert writer.held_bytes == deepest
         assert writer.queue_high_water == depth
+    assert writer.held_bytes == 0  # closed: its memory is given back
     total = first + 100 * n
     with Recording.open(path) as rec:
         assert rec.n_samples == total
