@@ -21,9 +21,9 @@ boundary (a slow rate, a pause), at a flush asked for and at the close.
 
 What the queue holds is float32 too, in buffers taken from a pool (``_Slots``) and given back
 once the writer has copied them: the queue never keeps the caller's float64 arrays alive, and
-in a steady run nothing is allocated per block, so a queue that fills for a moment (the machine
-busy) leaves the process no larger than its deepest fill; ``queue_high_water`` says how deep
-that was.
+nothing is allocated per block. The pool is made for a full queue when the first block comes,
+so a queue that fills later (the machine busy, the disk slow) takes no memory more;
+``queue_high_water`` says how deep it got, ``held_bytes`` what the writer keeps.
 """
 
 from __future__ import annotations

@@ -34,9 +34,9 @@ def _compiled_model() -> None:
 
 REPO = Path(__file__).resolve().parents[2]
 KILLS = 20
-FLUSH_INTERVAL_S = 0.5  # the writer's default
-# What a kill may lose: the samples since the last flush (at most the flush interval), the block
-# the session was handling, and the slack of a loaded PC between the kill and the last flush.
+FLUSH_INTERVAL_S = 1024 / 2000  # the writer flushes as each chunk completes: 1 Ki at 2 kS/s
+# What a kill may lose: the samples since the last flush (at most a chunk), the block the
+# session was handling, and the slack of a loaded PC between the kill and the last flush.
 LOSS_BOUND_S = FLUSH_INTERVAL_S + 1.0
 
 
@@ -81,7 +81,7 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
         assert child.returncode == -signal.SIGKILL
         figures = check_recording(path)
         assert not figures.complete and figures.samples > 0
-        # A flush waits for the block's model traces: the model is never a block behind.
+        # A flush stops where the model traces do: the model is never a block behind.
         assert figures.sim_rows == figures.samples, (trial, figures)
         with Recording.open(path) as rec:
             started = datetime.fromisoformat(rec.start_time_utc.replace("Z", "+00:00"))
