@@ -123,7 +123,9 @@ def test_a_file_size_limit_ends_the_run_with_exit_1_and_a_readable_file(tmp_path
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, resource.RLIM_INFINITY))
         from rig.cli import main
-        sys.exit(main(["acquire", "--device", "sim", "--fast", "--rpm", "400", "--seconds",
+        # In real time: the writer flushes as each chunk completes on the card's clock, so
+        # several flushes come before the limit (as fast as possible, none might).
+        sys.exit(main(["acquire", "--device", "sim", "--rpm", "400", "--seconds",
                        "30", "--out", {str(path)!r}, "--json"]))
         """
     )
@@ -141,11 +143,13 @@ def test_a_file_size_limit_ends_the_run_with_exit_1_and_a_readable_file(tmp_path
     assert "File too large" in lines[0] and "safe state" in lines[0]
     flushed = int(lines[0].split("the first ")[1].split(" samples")[0])
     assert path.stat().st_size <= limit
-    # The failed write left the file shorter than its header says: refused as truncated, read
-    # with salvage, and recovered as a closed copy; every flushed sample is there.
-    with pytest.raises(RecordingFormatError, match="--salvage"):
-        Recording.open(path)
-    figures = check_recording(path, salvage=True)
+    # The writes are of whole chunks, so the failed one (a chunk past the limit, or the flush
+    # after it) leaves the file as at its last flush, not shorter than its header says: it opens
+    # as a file whose writer stopped, and is recovered as a closed copy; every flushed sample is
+    # there.
+    with Recording.open(path) as rec:
+        assert not rec.complete
+    figures = check_recording(path)
     assert figures.samples >= flushed > 0
     copy = tmp_path / "copy.h5"
     assert main(["recover", str(path), "-o", str(copy), "--json"]) == 0
