@@ -71,7 +71,7 @@ class AlarmRule:
 
     def _prepared(self, values: FloatArray) -> FloatArray:
         v = np.abs(values) if self.config.absolute else np.asarray(values, dtype=np.float64)
-        return v * self._sign
+        return v if self._sign == 1.0 else v * self._sign  # read only: no copy needed
 
     def _level_of(self, value: float, current: Level) -> Level:
         """The level for one value given the current level (hysteresis on the way down)."""

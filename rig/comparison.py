@@ -643,6 +643,19 @@ class RevolutionLog(Sequence[RevolutionFigures]):
             return np.empty(0)
         return np.concatenate(parts)[since - first * _LOG_CHUNK : count - first * _LOG_CHUNK]
 
+    def rows_since(self, since: int) -> FloatArray:
+        """The revolutions from ``since`` on as rows of numbers (a view when they lie in one
+        chunk; do not write to it)."""
+        count = self._count
+        first, last = since // _LOG_CHUNK, max(since, count - 1) // _LOG_CHUNK
+        if since >= count:
+            return np.empty((0, self.width))
+        if first == last:
+            return self._chunks[first][since - first * _LOG_CHUNK : count - first * _LOG_CHUNK]
+        head = self._chunks[first][since - first * _LOG_CHUNK :]
+        tail = self._chunks[last][: count - last * _LOG_CHUNK]
+        return np.concatenate([head, *self._chunks[first + 1 : last], tail])
+
     def rows(self, indices: npt.NDArray[np.intp]) -> FloatArray:
         """The revolutions at ``indices`` as rows of numbers (a copy)."""
         chunk, at = np.divmod(indices, _LOG_CHUNK)
@@ -930,7 +943,7 @@ class Comparison:
             u[:, 0], f[:, 0] = u[:, 1], f[:, 1]
         # Trapezoids: ½ (F[i−1] + F[i]) (u[i] − u[i−1]), summed over the dampers.
         work = f[:, 1:] + f[:, :-1]
-        work *= np.diff(u, axis=1)
+        work *= np.subtract(u[:, 1:], u[:, :-1])
         increments = np.add.reduce(work, axis=0)
         increments *= 0.5
         np.cumsum(increments, out=out)
@@ -1172,11 +1185,12 @@ class Comparison:
         look = 64
         while True:
             since = max(0, count - look)
-            speed = log.column("speed_rpm", since)
-            start_index = log.column("start_index", since)
-            end_index = log.column("end_index", since)
-            end_time = log.column("end_time_s", since)
-            start_time = end_time - log.column("duration_s", since)
+            recent = log.rows_since(since)
+            speed = recent[:, _COLUMNS["speed_rpm"]]
+            start_index = recent[:, _COLUMNS["start_index"]]
+            end_index = recent[:, _COLUMNS["end_index"]]
+            end_time = recent[:, _COLUMNS["end_time_s"]]
+            start_time = end_time - recent[:, _COLUMNS["duration_s"]]
             reference = speed[-1]
             start = end_time[-1] - self.steady_window_s - 1e-9
             # Whether each earlier revolution joins the one after it in the tail.
@@ -1187,9 +1201,9 @@ class Comparison:
             )
             breaks = np.flatnonzero(~joins)
             if breaks.size or since == 0:
-                first = since + (int(breaks[-1]) + 1 if breaks.size else 0)
-                indices = np.arange(first, count)
-                return _summary_of(log, indices, self.steady_window_s)
+                first = int(breaks[-1]) + 1 if breaks.size else 0
+                window = self.steady_window_s
+                return _summary_of_rows(recent[first:], log.force_names, window)
             look *= 4
 
     def final_summary(self) -> Summary | None:

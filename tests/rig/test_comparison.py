@@ -284,6 +284,8 @@ def test_the_log_gives_a_column_from_any_revolution_on_across_its_chunks() -> No
             log.column("speed_rpm", since), 100.0 + np.arange(since, 2500)
         )
     np.testing.assert_array_equal(log.column("number"), np.arange(2500))
+    for since in (0, 1, 1023, 1024, 1025, 2047, 2048, 2049, 2499, 2500):
+        np.testing.assert_array_equal(log.rows_since(since), rows[since:])
 
 
 def _steady_run(comparison: Comparison, rpm: float, seconds: float) -> None:
