@@ -80,6 +80,7 @@ class ReplayWindow(QMainWindow):
         self._stoppers: list[BackgroundCall] = []
         self._exports: list[BackgroundCall] = []
         self._awaiting = 0
+        self._asked: tuple[float, float, int] | None = None  # the window last asked for
         self._drawn: list[tuple[int, bool] | None] = []  # per plot: the window it shows
         self._last_drawn = -1
         self.reader = reader if reader is not None else FileReader()
@@ -250,11 +251,12 @@ class ReplayWindow(QMainWindow):
         self.window_data = None
         self.opened_s = None
         self.first_window_s = None
+        self._asked = (0.0, DEFAULT_WINDOW_S, max(100, self.width() - 80))
         self.reader.open(path, self.channel_map)
         # The first window is asked for at once: the reader answers it from the overview levels
         # right after the file's summary, then reads it whole while this thread lays out the
         # plots (their width is not known yet: the window's is near it).
-        self._awaiting = self.reader.read_window(0.0, DEFAULT_WINDOW_S, max(100, self.width() - 80))
+        self._awaiting = self.reader.read_window(*self._asked)
 
     @Slot()
     def _browse(self) -> None:
@@ -388,7 +390,13 @@ class ReplayWindow(QMainWindow):
             return
         start, end = self.region.getRegion()
         columns = pixel_columns(self.detail_plots[0]) if self.detail_plots else 1000
-        self._awaiting = self.reader.read_window(float(start), float(end), columns)
+        asked = (float(start), float(end), columns)
+        if asked == self._asked:
+            # Asked already, and drawn or on its way (a wheel zoomed out past the file's ends
+            # sets the same window again at every step): nothing to read, nothing to repaint.
+            return
+        self._asked = asked
+        self._awaiting = self.reader.read_window(*asked)
 
     @Slot()
     def _window_ready(self) -> None:
@@ -498,6 +506,7 @@ class ReplayWindow(QMainWindow):
     @Slot(str)
     def _failed(self, message: str) -> None:
         self.detail.setUpdatesEnabled(True)
+        self._asked = None  # asking for the same window again tries again
         self.message.setText(f"cannot read: {message}")
 
     @Slot(object)
@@ -577,6 +586,7 @@ class ReplayWindow(QMainWindow):
 
         assert isinstance(plan, ReplayPlan)
         self.plan = plan
+        self._asked = None  # the plots follow the replay now: the window is read again after
         self.position.setVisible(True)
         for note in plan.notices:
             self.message.setText(f"note: {note}")
@@ -691,7 +701,11 @@ class ReplayWindow(QMainWindow):
             return
         data, units = self._exportable()
         if data is None:
-            self.message.setText("the window is too long to export whole: zoom in first")
+            shown = self.window_data
+            if shown is not None and shown.preview:
+                self.message.setText("the window's samples are being read: export in a moment")
+            else:
+                self.message.setText("the window is too long to export whole: zoom in first")
             return
         # On a thread of its own: 30 s of every trace is 5 million numbers to format, seconds of
         # work the window must not freeze for. The window's samples never change once read.

@@ -47,10 +47,10 @@ def paused(clock: Clock) -> Iterator[FileReader]:
     reader.close()
 
 
-def read(qtbot: QtBot, reader: FileReader, reads: int = 1) -> WindowData | None:
-    """The answer once ``reads`` more windows have been read from the file (not looked at)."""
-    target = reader.windows_read + reads
-    qtbot.waitUntil(lambda: reader.windows_read >= target, timeout=30_000)
+def read(qtbot: QtBot, reader: FileReader, reads: int) -> WindowData | None:
+    """The answer once the reader has read ``reads`` windows from the file since it started
+    (looks from the overview levels not counted)."""
+    qtbot.waitUntil(lambda: reader.windows_read >= reads, timeout=30_000)
     return reader.take_window()
 
 
@@ -75,7 +75,7 @@ def test_of_several_window_requests_only_the_latest_is_read(
         for start in (1.0, 2.0, 3.0):
             paused.read_window(start, start + 0.5, 400)
         paused.start()
-    answer = read(qtbot, paused)
+    answer = read(qtbot, paused, 1)
     assert answer is not None
     assert (answer.request, answer.start_s, answer.end_s) == (3, 3.0, 3.5)
     assert paused.windows_read == 1
@@ -89,7 +89,7 @@ def test_a_window_read_whole_keeps_every_sample_and_draws_two_points_a_column(
     with qtbot.waitSignal(paused.opened, timeout=30_000):
         paused.open(str(recording))
     paused.read_window(1.25, 2.0, 300)
-    data = read(qtbot, paused)
+    data = read(qtbot, paused, 1)
     assert data is not None and data.full
     with Recording.open(recording) as rec:
         first, stop = rec.index_range(1.25, 2.0)
@@ -124,7 +124,7 @@ def test_a_window_longer_than_a_full_read_comes_from_the_overview(
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(file_reader, "FULL_RESOLUTION_SAMPLES", 1000)
         paused.read_window(0.0, duration, 200)
-        data = read(qtbot, paused)
+        data = read(qtbot, paused, 1)
     assert data is not None and not data.full and data.raw_times is None
     _, v = data.traces["lvdt_x"]
     assert v.size <= 2 * 200

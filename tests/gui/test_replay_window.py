@@ -376,3 +376,54 @@ def test_the_csv_export_from_the_menu_runs_beside_the_window(
         table = list(csv.reader(stream))
     values = np.array(table[1:], dtype=np.float64)
     np.testing.assert_allclose(values[:, table[0].index("lvdt_y (mm)")], truth[1], atol=1e-6)
+
+
+def test_a_csv_export_asked_for_while_the_samples_are_read_says_so_and_writes_nothing(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    windows: list[ReplayWindow],
+) -> None:
+    window = ReplayWindow()
+    windows.append(window)
+    qtbot.addWidget(window)
+    read_whole = threading.Event()  # the samples are read only once the test has asked
+    read_window = window.reader._window
+
+    def held(*args: Any) -> Any:
+        assert read_whole.wait(30.0)
+        return read_window(*args)
+
+    monkeypatch.setattr(window.reader, "_window", held)
+    window.show()
+    window.open_file(str(recording))
+    qtbot.waitUntil(lambda: window.first_window_s is not None, timeout=30_000)
+    data = window.window_data
+    assert data is not None and data.preview  # the look from the overview levels
+    target = tmp_path / "early.csv"
+    monkeypatch.setattr(
+        replay_window.QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), "")
+    )
+    window.export_csv_dialog()
+    assert window.message.text() == "the window's samples are being read: export in a moment"
+    assert not target.exists()
+    read_whole.set()
+    qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
+
+
+def test_asking_again_for_the_window_on_screen_reads_and_repaints_nothing(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    window = open_window(recording)
+    window.region.setRegion((1.0, 2.0))
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
+    asked, shown = window.reader.requests, window.window_data
+    # a wheel zooming out past the file's ends reports the window it has already
+    window._zoomed(None, (1.0, 2.0))
+    window._zoomed(None, (1.0, 2.0))
+    assert window.reader.requests == asked
+    window._zoomed(None, (1.5, 2.5))  # a window moved is read
+    assert window.reader.requests == asked + 1
+    qtbot.waitUntil(lambda: shows(window, 1.5), timeout=30_000)
+    assert window.window_data is not shown
