@@ -75,8 +75,7 @@ from PySide6.QtCore import QTimer
 HEAVY = {heavy!r}
 out = {{}}
 
-def drive(make, screenshot, quit_after_s):
-    app = gui.app.application()
+def drive(app, make, screenshot, quit_after_s):
     stamps["imports"] = time.time()
     window = make()
     stamps["window"] = time.time()
@@ -150,7 +149,7 @@ def scrub(app, window):
                p99_s=wall[int(0.99 * (len(wall) - 1))] if wall else 0, cpu_s=cpu, idle_s=idle,
                answered=answered, settle_s=settle, duration_s=duration)
 
-gui.app._run = drive
+gui.app._show = drive
 from rig.cli import main
 code = main(["gui", "--replay", {path!r}])
 with open("/proc/self/status") as status:

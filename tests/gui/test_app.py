@@ -44,8 +44,7 @@ import gui.app
 heavy = {heavy!r}
 seen = {{}}
 
-def drive(make, screenshot, quit_after_s):
-    app = gui.app.application()
+def drive(app, make, screenshot, quit_after_s):
     window = make()
     window.show()
     loaded = lambda: sorted(m for m in heavy if m in sys.modules)
@@ -58,7 +57,7 @@ def drive(make, screenshot, quit_after_s):
     window.shutdown()
     return 0
 
-gui.app._run = drive
+gui.app._show = drive
 from rig.cli import main
 code = main(["gui", "--replay", {path!r}])
 print(json.dumps(dict(seen, code=code)))
