@@ -20,6 +20,19 @@ from rig.cli_support import (
 
 _number = number_type(minimum=0.0)
 
+# The options of a live run (option, argparse dest): given with --replay they would be ignored.
+LIVE_ONLY = (
+    ("--device", "device"),
+    ("--rpm", "rpm"),
+    ("--profile", "profile"),
+    ("--seconds", "seconds"),
+    ("--out", "out"),
+    ("--operator", "operator"),
+    ("--notes", "notes"),
+    ("--seed", "seed"),
+    ("--calibration-dir", "calibration_dir"),
+)
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -29,15 +42,15 @@ def register(subparsers: Any) -> None:
         "set the speed or run a profile, watch measured against model; with --rpm or --profile "
         "the run starts at once. --replay FILE opens a recording (HDF5 or TDMS) instead.",
     )
-    p.add_argument("--device", default="sim", help="'sim' (the default) or an NI device, Dev1")
+    p.add_argument("--device", default=None, help="'sim' (the default) or an NI device, Dev1")
     p.add_argument("--config", metavar="FILE", help="rig file (default: the bundled paper rig)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--rpm", type=_number, help="start at once: ramp to N rpm and hold")
     speed.add_argument("--profile", metavar="FILE", help="start at once with this spin profile")
     p.add_argument("--seconds", type=_number, help="run length (default: until stopped)")
     p.add_argument("--out", metavar="FILE", help="record the run to this file")
-    p.add_argument("--operator", default="", help="who runs the test (recorded)")
-    p.add_argument("--notes", default="", help="free text (recorded)")
+    p.add_argument("--operator", default=None, help="who runs the test (recorded)")
+    p.add_argument("--notes", default=None, help="free text (recorded)")
     p.add_argument(
         "--seed", type=whole_number_type(minimum=0), default=None, help="simulated card: noise seed"
     )
@@ -87,7 +100,15 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"--seed {args.seed}: must be an integer >= 0")
     mapping = channel_map_dict(args.map)
     if args.replay is not None:
+        refused = [option for option, dest in LIVE_ONLY if getattr(args, dest) is not None]
+        if refused:
+            raise CommandError(
+                f"{', '.join(refused)}: for a live run, not with --replay (a replay plays the "
+                "recording as it was made)"
+            )
         return _replay(args, mapping)
+    if args.map is not None:
+        raise CommandError("--map names the channels of a TDMS file: give it with --replay FILE")
     from rig.live_run import LiveRequest, LiveRunError, load_rig
     from rig.model_compile import compile_model_first
 
@@ -97,14 +118,14 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(str(error)) from None
     compile_model_first()  # the run's process would otherwise compile it without a word
     request = LiveRequest(
-        device=args.device,
+        device=args.device or "sim",
         config_path=args.config,
         rpm=args.rpm,
         profile_path=args.profile,
         seconds=args.seconds,
         record=Path(args.out) if args.out else None,
-        operator=args.operator,
-        notes=args.notes,
+        operator=args.operator or "",
+        notes=args.notes or "",
         seed=args.seed,
         calibration_dir=args.calibration_dir,
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from rig.cli import main
@@ -53,3 +55,45 @@ def test_hwm_gui_without_a_screen_exits_2_with_one_line(
     lines = capsys.readouterr().err.splitlines()
     assert [line for line in lines if "error" in line] == lines[-1:]
     assert lines[-1].startswith("hwm gui: error: no screen to open the window on")
+
+
+@pytest.mark.parametrize(
+    "live_options",
+    [
+        ["--rpm", "600"],
+        ["--profile", "spin.toml"],
+        ["--out", "new.h5"],
+        ["--device", "sim"],
+        ["--seconds", "10", "--operator", "A. Tester"],
+        ["--seed", "3", "--notes", "n", "--calibration-dir", "cal"],
+    ],
+)
+def test_live_run_options_with_a_replay_are_refused_by_name(
+    live_options: list[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A replay plays the recording as it was made: a speed, a card or a file to record to
+    given beside it would be silently ignored, so it is refused before any window opens."""
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    monkeypatch.chdir(tmp_path)
+    recording = "run.h5"
+    with open(recording, "wb") as handle:
+        handle.write(b"\x89HDF\r\n\x1a\n")
+    assert main(["gui", "--replay", recording, *live_options]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    named, _, reason = err.removeprefix("hwm gui: error: ").partition(": ")
+    assert set(named.split(", ")) == {o for o in live_options if o.startswith("--")}
+    assert reason.startswith("for a live run, not with --replay")
+
+
+def test_a_tdms_channel_map_without_a_replay_is_refused(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    assert main(["gui", "--map", "lvdt_x=Dev1_ai0"]) == 2
+    assert "--map names the channels of a TDMS file: give it with --replay FILE" in (
+        capsys.readouterr().err
+    )
