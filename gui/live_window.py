@@ -850,7 +850,11 @@ class LiveWindow(QMainWindow):
         energy = np.concatenate((measured, model))
         finite = energy[np.isfinite(energy)]
         if finite.size:
-            ranges.set(self.energy_plot, 0, 0.0, max(float(t[-1]), 1.0), padding=0.02)
+            # the time axis grows by a quarter when the revolutions reach its end, rather than
+            # with every revolution: a new range rebuilds the axis and repaints the plot
+            view_end = self.energy_plot.vb.viewRange()[0][1]
+            if float(t[-1]) > view_end or view_end > 2.0 * max(float(t[-1]), 1.0):
+                ranges.set(self.energy_plot, 0, 0.0, 1.25 * max(float(t[-1]), 1.0), padding=0.02)
             ranges.set(
                 self.energy_plot, 1, min(0.0, float(finite.min())), float(finite.max()) * 1.1 + 1e-6
             )

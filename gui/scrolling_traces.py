@@ -15,6 +15,7 @@ time, since the points are the same and so is their place in the picture.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,15 +33,27 @@ KEEP_CHUNKS = 64  # drawn pieces kept per trace (for ``points``) before the old 
 
 @dataclass(eq=False)
 class StripTrace:
-    """One trace of a ``ScrollingTraces``: its pen, the strip row it draws (None: nothing)."""
+    """One trace of a ``ScrollingTraces``: its pen, the strip row it draws (None: nothing).
 
-    owner: ScrollingTraces
+    It holds its plot's traces by a weak reference: a cycle between a Qt item's wrapper and
+    plain objects is freed by Python's cyclic collector, which may run on any thread (a
+    reader's, an export's) and must never be the one to free a Qt object."""
+
+    _owner: weakref.ref[ScrollingTraces]
     qpen: QPen
     row: int | None = None
     _last: tuple[float, float] | None = None  # the last point drawn (abs time s, value)
+    _trim_at: int = KEEP_CHUNKS  # drawn pieces kept before those out of view are let go
     _drawn: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]] = field(
         default_factory=list
     )
+
+    @property
+    def owner(self) -> ScrollingTraces:
+        owner = self._owner()
+        if owner is None:
+            raise RuntimeError("the plot of this trace is gone")
+        return owner
 
     def pen(self) -> QPen:
         return self.qpen
@@ -96,7 +109,7 @@ class ScrollingTraces(QGraphicsItem):
     def add(self, qpen: QPen, row: int | None = None) -> StripTrace:
         thin = QPen(qpen)
         thin.setWidthF(0.0)  # one pixel, as gui.plots.Line's
-        trace = StripTrace(self, thin, row)
+        trace = StripTrace(weakref.ref(self), thin, row)
         self.traces.append(trace)
         self._geometry = None
         return trace
@@ -146,7 +159,7 @@ class ScrollingTraces(QGraphicsItem):
         )
         self._image.fill(Qt.GlobalColor.transparent)
         for trace in self.traces:
-            trace._last, trace._drawn = None, []
+            trace._last, trace._drawn, trace._trim_at = None, [], KEEP_CHUNKS
         self._next_column = strip.first_column
         self.redraws += 1
         self._draw_new(strip, whole=True)
@@ -154,53 +167,50 @@ class ScrollingTraces(QGraphicsItem):
     def _draw_new(self, strip: ColumnStrip, *, whole: bool = False) -> None:
         first, lo, hi = strip.complete_since(self._next_column)
         n = lo.shape[1]
-        if n == 0:
-            return
+        active = [trace for trace in self.traces if trace.row is not None]
         self._next_column = first + n
+        if n == 0 or not active:
+            return
         if not whole:
             self.columns_drawn += n
         self._scroll_for(strip, first + n)
-        times = np.repeat((first + np.arange(n) + 0.5) * strip.per / strip.rate, 2)
+        # every trace's points at once, each row led by the trace's last point drawn (the same
+        # time for every trace: the column before these), so that the lines join up
+        rows = [trace.row for trace in active if trace.row is not None]
+        times = np.empty(2 * n + 1)
+        times[1:] = np.repeat((first + np.arange(n) + 0.5) * strip.per / strip.rate, 2)
+        values = np.empty((len(active), 2 * n + 1))
+        values[:, 1::2] = lo[rows]
+        values[:, 2::2] = hi[rows]
+        lasts = [trace._last for trace in active]
+        joined = all(last is not None for last in lasts)
+        if joined:
+            times[0] = lasts[0][0]  # type: ignore[index]
+            values[:, 0] = [last[1] for last in lasts]  # type: ignore[index]
+        begin = 0 if joined else 1
+        x, y = self._to_picture(times[begin:], values[:, begin:])
+        whole_rows = np.asarray(np.isfinite(y).all(axis=1)).tolist()
         painter = QPainter(self._image)
         try:
-            for trace in self.traces:
-                if trace.row is None:
-                    continue
-                values = np.empty(2 * n)
-                values[0::2] = lo[trace.row]
-                values[1::2] = hi[trace.row]
-                t, v = times, values
-                if trace._last is not None:
-                    t = np.concatenate(([trace._last[0]], times))
-                    v = np.concatenate(([trace._last[1]], values))
-                self._stroke(painter, trace.qpen, t, v)
-                trace._last = (float(times[-1]), float(values[-1]))
-                trace._drawn.append((times, values))
-                if len(trace._drawn) > KEEP_CHUNKS:
+            for k, trace in enumerate(active):
+                painter.setPen(trace.qpen)
+                if whole_rows[k]:
+                    painter.drawPolyline(_polyline(x, y[k]))
+                else:  # lost samples: the line breaks over them
+                    painter.drawPath(pg.arrayToQPath(x, y[k], connect="finite"))
+                trace._last = (float(times[-1]), float(values[k, -1]))
+                trace._drawn.append((times[1:], values[k, 1:]))
+                if len(trace._drawn) > trace._trim_at:
                     self._forget_old(trace)
         finally:
             painter.end()
 
-    def _stroke(
-        self,
-        painter: QPainter,
-        qpen: QPen,
-        t: npt.NDArray[np.float64],
-        v: npt.NDArray[np.float64],
-    ) -> None:
-        x, y = self._to_picture(t, v)
-        painter.setPen(qpen)
-        if np.isfinite(y).all():
-            painter.drawPolyline(pg.functions.arrayToQPolygonF(x, y))
-        else:  # lost samples: the line breaks over them
-            painter.drawPath(pg.arrayToQPath(x, y, connect="finite"))
-
     def _to_picture(
-        self, t: npt.NDArray[np.float64], v: npt.NDArray[np.float64]
+        self, t: npt.NDArray[np.float64], v: npt.NDArray[np.floating]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         y0, y1 = self._y
         x = t * self._pps - self._base
-        y = (y1 - v) * (self._height / max(y1 - y0, 1e-300))
+        y = (y1 - v.astype(np.float64, copy=False)) * (self._height / max(y1 - y0, 1e-300))
         return x, y
 
     def _scroll_for(self, strip: ColumnStrip, end_column: int) -> None:
@@ -223,6 +233,7 @@ class ScrollingTraces(QGraphicsItem):
     def _forget_old(self, trace: StripTrace) -> None:
         left = self.now_s + self.view_x[0] - self.column_s
         trace._drawn = [c for c in trace._drawn if c[0][-1] >= left]
+        trace._trim_at = max(KEEP_CHUNKS, 2 * len(trace._drawn))
 
     def _place(self, strip: ColumnStrip) -> None:
         partial = strip.partial()
@@ -231,18 +242,29 @@ class ScrollingTraces(QGraphicsItem):
             lo, hi, middle = partial
             self._head = (self._next_column, lo, hi, middle)
         # the picture's pixel p is absolute time (p + base) / pps; the view's x = 0 is now + x0
-        x = round(self._base - (self.now_s + self.view_x[0]) * self._pps)
-        if self.pos().x() != x or self.pos().y() != 0.0:
-            self.setPos(float(x), 0.0)
+        offset = round(self._base - (self.now_s + self.view_x[0]) * self._pps)
+        if self.pos().x() != offset or self.pos().y() != 0.0:
+            self.setPos(float(offset), 0.0)
         # the heads' polylines made once a frame, not at every paint
         self._heads = []
-        for trace in self.traces:
-            for t, v in self.head_points(trace):
-                px, py = self._to_picture(t, v)
-                keep = np.isfinite(py)
-                if keep.sum() >= 2:
-                    points = [QPointF(a, b) for a, b in zip(px[keep], py[keep], strict=True)]
-                    self._heads.append((trace.qpen, QPolygonF(points)))
+        active = [trace for trace in self.traces if trace.row is not None]
+        if self._head is not None and active:
+            _, lo, hi, middle = self._head
+            rows = [trace.row for trace in active if trace.row is not None]
+            lasts = [trace._last for trace in active]
+            joined = all(last is not None for last in lasts)
+            start = lasts[0][0] if joined else middle  # type: ignore[index]
+            times = np.array([start, middle, middle])
+            values = np.empty((len(active), 3))
+            values[:, 0] = [last[1] for last in lasts] if joined else lo[rows]  # type: ignore[index]
+            values[:, 1], values[:, 2] = lo[rows], hi[rows]
+            x, y = self._to_picture(times, values)
+            for k, trace in enumerate(active):
+                keep = np.isfinite(y[k])
+                if keep.all():
+                    self._heads.append((trace.qpen, _polyline(x, y[k])))
+                elif keep.sum() >= 2:
+                    self._heads.append((trace.qpen, _polyline(x[keep], y[k][keep])))
         self.update()
 
     def head_points(
@@ -281,6 +303,17 @@ class ScrollingTraces(QGraphicsItem):
         if self._strip is not None:
             self._geometry = None
             self._show(self._strip)
+
+
+def _polyline(x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> QPolygonF:
+    """A polyline through the points, filled from numpy in place (no point objects)."""
+    polyline = QPolygonF()
+    polyline.resize(x.size)
+    if x.size:
+        view = pg.functions.ndarray_from_qpolygonf(polyline)
+        view[:, 0] = x
+        view[:, 1] = y
+    return polyline
 
 
 __all__ = ["PAD", "ScrollingTraces", "StripTrace"]
