@@ -3,22 +3,25 @@
 Run: ``python bench/bench_gui_live.py [--seconds 10] [--rate 10000] [--full-rate]``. A fresh
 process, pinned to one CPU (the window and the run's process, session and recorder, share it),
 opens the live window offscreen at 1600 × 1000 on the simulated card at 600 rpm, recording,
-and once the run is going redraws as fast as it can for ``--seconds``: every redraw takes the
-new samples of 7 channels plus the model's traces, folds them into min/max columns, hands
-every curve its data and paints the plots once, as the window's timer does. Reported: the
-frame's CPU on the window's thread (median, and the mean with the every-10th-frame refresh of
-ranges, table and revolution plots), the CPU everything else spent per second of data (the
-run's own process: the session, the recorder and the simulated card's physics, which the rig's
-card does in hardware; the window's other threads), the redraws a second that leaves on one
-core, the median frame's wall-clock rate (it also counts the time the run had the core: load
-from other processes lowers it),
-and the run's samples lost and gaps. ``--full-rate`` runs the card at the USB-6251's
-multi-channel aggregate maximum (1 MS/s over 7 channels) instead: the window may draw less
-often, acquisition must lose nothing.
+and once the run is going draws a frame after every new block for ``--seconds``: every frame
+takes the new samples of 7 channels plus the model's traces, folds them into min/max columns,
+hands every plot its new columns and paints the plots once, as the window's timer does.
+Reported: the frame's CPU on the window's thread, from the update to the end of the paint it
+asks for (median, slowest, and the mean with the slow refresh of ranges, table and revolution
+plots every 1/3 s; beside it the status line's own median frame time), the CPU everything else
+spent per second of data (the run's own process: the session, the recorder and the simulated
+card's physics, which the rig's card does in hardware; the window's other threads), the redraws
+a second that leaves on one core, the median frame's wall-clock rate (it also counts the time
+the run had the core: load from other processes lowers it), and the run's samples lost and
+gaps. ``--full-rate`` runs the card at the USB-6251's
+multi-channel aggregate maximum (1 MS/s over 7 channels) as well, unpinned (on one core the
+simulated card's physics alone cannot keep up): the window may draw less often, acquisition
+must lose nothing.
 
 Target: >= 30 redraws a second on one core beside the run at 10 kS/s on a machine 3x slower
 than this one, i.e. (1 - 3 x run CPU per second) / (3 x mean frame CPU) >= 30 (a frame's CPU
-about 11 ms or less when the run costs little), and 0 samples lost; at the full rate 0 lost and
+about 7 ms or less with the run at 0.12 of the core, 11 ms with a run that cost nothing), and 0
+samples lost; at the full rate 0 lost and
 the window still drawing (>= 1 redraw a second).
 """
 
@@ -41,7 +44,7 @@ _CHILD = """
 import json, os, sys, time
 sys.path.insert(0, {root!r})
 os.environ["QT_QPA_PLATFORM"] = "offscreen"
-if hasattr(os, "sched_setaffinity"):
+if {pin} and hasattr(os, "sched_setaffinity"):
     os.sched_setaffinity(0, {{sorted(os.sched_getaffinity(0))[0]}})
 from pathlib import Path
 import numpy as np
@@ -126,22 +129,30 @@ others = (tree_cpu() - tree0) - (time.thread_time() - thread0)
 data_s = (session.snapshot().samples_acquired - first) / {rate}
 session.wait(120)
 result = session.result
+status_ms = window.pacer.median_ms()
 window.shutdown()
 walls, cpus = np.array(walls), np.array(cpus)
 print(json.dumps(dict(frames=len(walls), fps=1.0 / float(np.median(walls)),
                       achieved=len(walls) / {seconds}, slowest_ms=float(walls.max()) * 1e3,
                       cpu_median_ms=float(np.median(cpus)) * 1e3,
                       cpu_mean_ms=float(cpus.mean()) * 1e3,
+                      cpu_slowest_ms=float(cpus.max()) * 1e3,
+                      status_ms=status_ms or 0.0,
                       run_cpu=others / max(data_s, 1e-9), data_s=data_s,
                       lost=result.samples_lost, gaps=len(result.gaps), ok=result.ok,
                       error=result.error)))
 """
 
 
-def measure(seconds: float, rate: float) -> dict[str, float]:
+def measure(seconds: float, rate: float, pin: bool = True) -> dict[str, float]:
     with tempfile.TemporaryDirectory(prefix="hwm-bench-gui-") as tmp:
         code = _CHILD.format(
-            root=str(ROOT), seconds=seconds, rate=rate, out=str(Path(tmp) / "run.h5"), tmp=tmp
+            root=str(ROOT),
+            seconds=seconds,
+            rate=rate,
+            out=str(Path(tmp) / "run.h5"),
+            tmp=tmp,
+            pin=pin,
         )
         done = subprocess.run(
             [sys.executable, "-c", code],
@@ -170,12 +181,15 @@ def main() -> int:
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     ok = True
-    cases = [(f"7 x {args.rate:.0f} S/s", args.rate, False)]
+    cases = [(f"7 x {args.rate:.0f} S/s, one core", args.rate, False)]
     if args.full_rate:
-        cases.append((f"7 x {FULL_RATE:.0f} S/s (the card's full rate)", FULL_RATE, True))
+        # Not pinned: on one core the simulated card's physics alone (which the rig's card does
+        # in hardware) cannot keep up with 1 MS/s, window or not.
+        label = f"7 x {FULL_RATE:.0f} S/s (the card's full rate), every core"
+        cases.append((label, FULL_RATE, True))
     for label, rate, full in cases:
         try:
-            r = measure(args.seconds, rate)
+            r = measure(args.seconds, rate, pin=not full)
         except RuntimeError as error:
             print(f"{label}: the run did not go: {error}: MISSED")
             ok = False
@@ -184,8 +198,10 @@ def main() -> int:
         here = affordable(r["run_cpu"], r["cpu_mean_ms"] / 1e3, 1.0)
         slower = affordable(r["run_cpu"], r["cpu_mean_ms"] / 1e3, MARGIN)
         print(
-            f"{label}, one core: frame CPU {r['cpu_median_ms']:.1f} ms median, "
-            f"{r['cpu_mean_ms']:.1f} ms mean ({r['frames']:.0f} frames); everything else "
+            f"{label}: frame CPU (update and paint) {r['cpu_median_ms']:.1f} ms "
+            f"median, {r['cpu_mean_ms']:.1f} ms mean, {r['cpu_slowest_ms']:.0f} ms slowest "
+            f"({r['frames']:.0f} frames; the status line's frame {r['status_ms']:.1f} ms); "
+            f"everything else "
             f"{r['run_cpu']:.2f} of the core per second of data ({r['data_s']:.1f} s of data); "
             f"wall clock {r['fps']:.0f} redraws/s median frame ({r['achieved']:.0f}/s achieved, "
             f"slowest {r['slowest_ms']:.0f} ms); run lost {r['lost']:.0f} samples, "

@@ -544,6 +544,7 @@ class LiveWindow(QMainWindow):
             seed=self.request.seed,
             calibration_dir=self.request.calibration_dir,
             fast=self.request.fast,
+            rate=self.request.rate,
         )
 
     @Slot()

@@ -9,12 +9,15 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any, TypeVar
 
 import pytest
 
 from gui.gui_thread_gc import GuiThreadCollector
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+W = TypeVar("W")
 
 RIG_FILE = Path(__file__).resolve().parents[2] / "rig" / "data" / "default_rig.toml"
 
@@ -38,6 +41,32 @@ def gui_thread_collection(request: pytest.FixtureRequest, qapp: object) -> Itera
     collector.hold()
     yield
     collector.release()
+
+
+_WINDOWS: list[Any] = []
+
+
+def deleted_at_the_end(window: W) -> W:
+    """``window`` closed and deleted (Qt's object, at once) when the test ends."""
+    _WINDOWS.append(window)
+    return window
+
+
+@pytest.fixture(autouse=True)
+def _windows_deleted_on_this_thread() -> Iterator[None]:
+    """The windows a test made are closed and deleted at its end, here on the GUI thread. A
+    window's wrapper sits in reference cycles (its slots): left to Python's cyclic collector,
+    it would be freed wherever that next runs, perhaps on a later test's worker thread (a
+    reader's, an export's), where deleting a Qt widget starts timers from the wrong thread or
+    crashes."""
+    yield
+    import shiboken6
+
+    while _WINDOWS:
+        window = _WINDOWS.pop()
+        if shiboken6.isValid(window):
+            window.close()
+            shiboken6.delete(window)
 
 
 @pytest.fixture

@@ -11,20 +11,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
 from gui.live_window import LiveWindow
 from recordings import Recording
 from rig.cli import main
 from rig.live_run import LiveRequest
-from tests.gui.conftest import tripping_rig_file
+from tests.gui.conftest import deleted_at_the_end, tripping_rig_file
 
 POSIX_ONLY = "sends POSIX signals, looks in /proc and /dev/shm"
 
 
 def _window(qtbot: QtBot, request: LiveRequest, start: bool = True) -> LiveWindow:
-    window = LiveWindow(request, start=start)
-    qtbot.addWidget(window)
+    window = deleted_at_the_end(LiveWindow(request, start=start))
     window.show()
     return window
 
@@ -246,6 +246,9 @@ def test_gui_screenshot_quits_with_exit_0(
             "2",
         ]
     )
+    for widget in QApplication.topLevelWidgets():  # the command's window, closed by now
+        if isinstance(widget, LiveWindow):
+            deleted_at_the_end(widget)
     assert code == 0
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert str(shot) in capsys.readouterr().out
@@ -262,3 +265,13 @@ def test_gui_refuses_a_replay_of_a_missing_file(
     assert main(["gui", "--replay", str(tmp_path / "none.h5")]) == 2
     err = capsys.readouterr().err
     assert "no such file" in err and err.count("\n") == 1
+
+
+def test_the_run_started_from_the_controls_keeps_the_command_lines_rate_and_seed(
+    qtbot: QtBot, calibration_dir: str
+) -> None:
+    request = LiveRequest(rpm=450.0, rate=20_000.0, seed=7, calibration_dir=calibration_dir)
+    window = _window(qtbot, request, start=False)
+    started = window.request_from_controls()
+    assert (started.rate, started.seed, started.rpm) == (20_000.0, 7, 450.0)
+    assert started.calibration_dir == calibration_dir

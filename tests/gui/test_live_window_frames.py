@@ -24,6 +24,7 @@ from rig.config import RigConfig
 from rig.live_run import LiveRequest
 from rig.session import Snapshot
 from rig.session.display import DisplayStage
+from tests.gui.conftest import deleted_at_the_end
 
 RATE = 1_000.0
 SLOW_EVERY = int(SLOW_S / FRAME_S) + 1  # timer ticks from one slow refresh to the next
@@ -121,8 +122,7 @@ def clock() -> ManualClock:
 
 @pytest.fixture
 def window(qtbot: QtBot, clock: ManualClock) -> Iterator[LiveWindow]:
-    window = LiveWindow(LiveRequest(rpm=600.0), clock=clock.now)
-    qtbot.addWidget(window)
+    window = deleted_at_the_end(LiveWindow(LiveRequest(rpm=600.0), clock=clock.now))
     window.show()
     window._timer.stop()  # the test draws the frames itself
     yield window
