@@ -267,7 +267,7 @@ def test_gui_refuses_a_replay_of_a_missing_file(
     assert "no such file" in err and err.count("\n") == 1
 
 
-def test_the_run_started_from_the_controls_keeps_the_command_lines_rate_and_seed(
+def test_the_run_started_from_the_controls_keeps_the_requests_rate_and_seed(
     qtbot: QtBot, calibration_dir: str
 ) -> None:
     request = LiveRequest(rpm=450.0, rate=20_000.0, seed=7, calibration_dir=calibration_dir)
