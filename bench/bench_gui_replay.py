@@ -7,9 +7,11 @@ fresh process running ``hwm gui --replay FILE`` (its parser, checks and ``gui.ap
 offscreen, 1600 × 1000; the event loop driven by the bench) and measures:
 
 - the first frame: from the command's start to the whole file's overview on screen, with the
-  start's timeline (libraries loaded, window built, overview, the first window from the
+  start's timeline (Qt loaded and the command's checks done, the overview painted by Qt alone,
+  pyqtgraph and the replay window loaded and built behind it, the first window from the
   overview levels, then at full resolution), the window's own part of it, and which heavy
-  modules (the live run, the rig file, the session, the model, ...) were loaded by then;
+  modules (pyqtgraph, the live run, the rig file, the session, the model, ...) were loaded by
+  then;
 - scrubbing, while a 5 ms heartbeat timer runs on the GUI thread (a gap in its beats is a
   stall: the window did not answer for that long): first ``--steps`` jumps of the window across
   the file, 0.1 s apart, then a drag (the window moved a little every 16 ms for 2 s, as a mouse
@@ -46,9 +48,12 @@ MARGIN = 3.0
 FIRST_FRAME_S = 1.0
 STALL_S = 0.1
 RSS_MB = 300.0
-# What the first frame must not wait for: the live run, the rig file, the session and replay
-# pipeline, the comparison, the model and its compiler, the figures' library, TDMS.
+# What the first frame must not wait for: the plots' library and the replay window, the live
+# run, the rig file, the session and replay pipeline, the comparison, the model and its
+# compiler, the figures' library, TDMS.
 HEAVY = (
+    "pyqtgraph",
+    "gui.replay_window",
     "rig.live_run",
     "rig.config",
     "rig.session",
@@ -75,27 +80,34 @@ from PySide6.QtCore import QTimer
 HEAVY = {heavy!r}
 out = {{}}
 
+import gui.replay_opening
+
+class Watched(gui.replay_opening.OpeningWindow):
+    # What is loaded when the overview is first on screen (the window shown first paints it)
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.picture.painted.connect(
+            lambda: state.setdefault("loaded", sorted(m for m in HEAVY if m in sys.modules)))
+
+gui.replay_opening.OpeningWindow = Watched
+state = {{}}
+
 def drive(app, make, screenshot, quit_after_s):
     stamps["imports"] = time.time()
+    opened_cpu = time.process_time()
     window = make()
     stamps["window"] = time.time()
-    opened_cpu = time.process_time()
+    # the overview's paint, on the perf_counter clock, as a time.time() stamp
+    stamps["overview"] = window.overview_on_screen_at + (time.time() - time.perf_counter())
     window.resize(1600, 1000)
     window.show()
-    state = dict(loaded=None)
-
-    def overview():
-        stamps["overview"] = time.time()
-        state["loaded"] = sorted(m for m in HEAVY if m in sys.modules)
-
-    window.overview_shown.connect(overview)
     window.first_window_shown.connect(lambda: stamps.setdefault("first_window", time.time()))
     while not window.drawn:
         app.processEvents()
         time.sleep(0.001)
     app.processEvents()
     stamps["full"] = time.time()
-    out.update(first_cpu_s=time.process_time() - opened_cpu, heavy=state["loaded"])
+    out.update(first_cpu_s=time.process_time() - opened_cpu, heavy=state.get("loaded", []))
     scrub(app, window)
     window.shutdown()
     return 0
@@ -157,8 +169,8 @@ with open("/proc/self/status") as status:
 since = {{name: at - started for name, at in stamps.items()}}
 print(json.dumps(dict(out, code=code, rss_mb=rss_kb / 1e3, since=since,
                       first_frame_s=since["overview"], window_overview_s=stamps["overview"]
-                      - stamps["window"], window_first_s=stamps["first_window"] - stamps["window"],
-                      window_full_s=stamps["full"] - stamps["window"])))
+                      - stamps["imports"], window_first_s=stamps["first_window"]
+                      - stamps["imports"], window_full_s=stamps["full"] - stamps["imports"])))
 """
 
 
@@ -232,7 +244,7 @@ def main() -> int:
             MARGIN,
         ),
         verdict(
-            "  of it the window's own, created -> overview on screen",
+            "  of it the window's own, from the command's checks done -> overview on screen",
             [r["window_overview_s"] for r in runs],
             "s",
             FIRST_FRAME_S,
@@ -254,9 +266,9 @@ def main() -> int:
 
     names = {
         "python": "the interpreter running",
-        "imports": "Qt, pyqtgraph and the window imported, the command's checks done",
-        "window": "the window built",
-        "overview": "the whole file's overview on screen",
+        "imports": "Qt imported, the command's checks done",
+        "overview": "the whole file's overview on screen (numpy, h5py, the file read; Qt's paint)",
+        "window": "pyqtgraph and the replay window loaded, the window built behind it",
         "first_window": "the first window on every plot (from the overview levels)",
         "full": "the first window at full resolution, model traces too",
     }
@@ -266,7 +278,7 @@ def main() -> int:
         print(f"    {at * 1e3:6.0f}  {text}")
     heavy = sorted({m for r in runs for m in r["heavy"]})
     print(
-        f"  the CPU of both threads from the window built to its full-resolution window "
+        f"  the CPU of both threads from the command's checks to the full-resolution window "
         f"{median('first_cpu_s') * 1e3:.0f} ms; loaded at the first frame of "
         f"{', '.join(HEAVY)}: {', '.join(heavy) if heavy else 'none'}"
     )

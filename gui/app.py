@@ -27,9 +27,6 @@ def application() -> QApplication:
     app = QApplication.instance()
     if isinstance(app, QApplication):
         return app
-    import pyqtgraph as pg
-
-    pg.setConfigOptions(antialias=False, background="w", foreground="k")
     return QApplication(sys.argv[:1])
 
 
@@ -58,18 +55,35 @@ def run_replay(
     screenshot: Path | None = None,
     quit_after_s: float | None = None,
 ) -> int:
-    """The replay window over ``path`` (HDF5 or TDMS)."""
+    """The replay window over ``path`` (HDF5 or TDMS): the file's overview first, painted by
+    Qt alone while pyqtgraph and the replay window load (gui/replay_opening.py)."""
 
-    def make() -> QMainWindow:
+    def make() -> QMainWindow | None:
+        from gui.replay_opening import OpeningWindow
+
+        first = OpeningWindow(path, channel_map)
+        first.show()
+        waiting = QEventLoop()
+        first.ended.connect(waiting.quit)
+        waiting.exec()
+        if first.closed_early:
+            return None
         from gui.replay_window import ReplayWindow
 
-        return ReplayWindow(path, config_path=config_path, channel_map=channel_map)
+        window = ReplayWindow(
+            config_path=config_path, channel_map=channel_map, opening=first.opening()
+        )
+        window.setGeometry(first.geometry())
+        # Closed once the replay window is shown in its place (the caller shows it next).
+        QTimer.singleShot(0, first.close)
+        QTimer.singleShot(0, first.deleteLater)
+        return window
 
     return _run(make, screenshot, quit_after_s)
 
 
 def _run(
-    make: Callable[[], QMainWindow], screenshot: Path | None, quit_after_s: float | None
+    make: Callable[[], QMainWindow | None], screenshot: Path | None, quit_after_s: float | None
 ) -> int:
     app = application()
     # Garbage cycles collected on this thread only while the window is up (gui/gui_thread_gc.py).
@@ -83,11 +97,13 @@ def _run(
 
 def _show(
     app: QApplication,
-    make: Callable[[], QMainWindow],
+    make: Callable[[], QMainWindow | None],
     screenshot: Path | None,
     quit_after_s: float | None,
 ) -> int:
     window = make()
+    if window is None:  # closed before it was built
+        return 0
     window.show()
     outcome = {"code": 0}
     # A loop of our own rather than app.exec()/app.quit(): quitting the application leaves a

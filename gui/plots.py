@@ -27,6 +27,10 @@ if TYPE_CHECKING:  # a type only: the replay window's first frame needs no compa
 
 FloatArray = npt.NDArray[np.floating]
 
+# Every window's plots black on white, without antialiasing (a redraw's cost): set where the
+# plots' library is loaded for them, which the replay's first frame does without.
+pg.setConfigOptions(antialias=False, background="w", foreground="k")
+
 
 LINE_KEY = "━ measured&nbsp;&nbsp;╍ model"
 

@@ -39,7 +39,17 @@ from gui.decimate import min_max
 from gui.file_reader import FileReader, FileSummary, WindowData
 from gui.pens import pen
 from gui.plots import LINE_KEY, Line, new_plot, pixel_columns, title_html
-from rig.plot_style import SIMULATED_LABEL, Kind, hue, kind_of_channel
+from gui.replay_opening import (
+    DEFAULT_WINDOW_S,
+    EVENT_COLOURS,
+    ROUTINE_EVENTS,
+    TIMELINE_HEIGHT,
+    WINDOW_SIZE,
+    Opening,
+    channel_kind,
+    first_columns,
+)
+from rig.plot_style import SIMULATED_LABEL, Kind, hue
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
     from rig.replay import ReplayPlan
@@ -47,9 +57,7 @@ if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, n
 
 FRAME_MS = 33
 PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
-DEFAULT_WINDOW_S = 10.0
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
-EVENT_COLOURS = {"alarm": "#E69F00", "interlock": "#B00020", "fault": "#B00020", "gap": "#B00020"}
 
 
 class ReplayWindow(QMainWindow):
@@ -67,7 +75,10 @@ class ReplayWindow(QMainWindow):
         config_path: str | None = None,
         channel_map: dict[str, str] | None = None,
         reader: FileReader | None = None,
+        opening: Opening | None = None,
     ) -> None:
+        """``path``: the file to open; or ``opening``: the file opened by the window shown
+        first (gui.replay_opening), whose reader, summary and first window this one takes."""
         super().__init__()
         self.config_path = config_path
         self.channel_map = channel_map
@@ -75,6 +86,9 @@ class ReplayWindow(QMainWindow):
         self.window_data: WindowData | None = None  # the newest window: drawn, readout, export
         self.opened_s: float | None = None  # from open_file to the overview on screen
         self.first_window_s: float | None = None  # ... to the first window on every plot
+        # When the overview was first on screen (time.perf_counter), here or in the window
+        # shown first.
+        self.overview_on_screen_at: float | None = None
         self.plan: ReplayPlan | None = None
         self._player: BackgroundCall | None = None
         self._stoppers: list[BackgroundCall] = []
@@ -83,12 +97,14 @@ class ReplayWindow(QMainWindow):
         self._asked: tuple[float, float, int] | None = None  # the window last asked for
         self._drawn: list[tuple[int, bool] | None] = []  # per plot: the window it shows
         self._last_drawn = -1
+        if opening is not None:
+            reader = opening.reader
         self.reader = reader if reader is not None else FileReader()
         self.reader.setParent(self)
         self.reader.opened.connect(self._opened)
         self.reader.window_ready.connect(self._window_ready)
         self.reader.failed.connect(self._failed)
-        self.resize(1600, 1000)
+        self.resize(*WINDOW_SIZE)
         self._build()
         self._note.connect(self.message.setText)
         # The next plot is drawn once the last one is painted (the plots' view says when),
@@ -103,7 +119,9 @@ class ReplayWindow(QMainWindow):
         self._timer.timeout.connect(self._play_frame)
         self._timer.start()
         self.setWindowTitle("hwm — replay")
-        if path is not None:
+        if opening is not None:
+            self._take_over(opening)
+        elif path is not None:
             self.open_file(path)
 
     # -- layout ---------------------------------------------------------------------------------
@@ -121,7 +139,7 @@ class ReplayWindow(QMainWindow):
             menu.addAction(action)
         self.timeline_widget = pg.GraphicsLayoutWidget()
         self.timeline_widget.setBackground("w")
-        self.timeline_widget.setMaximumHeight(190)
+        self.timeline_widget.setMaximumHeight(TIMELINE_HEIGHT)
         self.timeline = new_plot(self.timeline_widget, 0, 0, "whole file", "mm", "time (s)", False)
         self.timeline.setMouseEnabled(x=False, y=False)
         self.region = pg.LinearRegionItem(values=(0.0, DEFAULT_WINDOW_S), movable=True)
@@ -226,13 +244,7 @@ class ReplayWindow(QMainWindow):
         self._drawn = [None] * len(self.detail_plots)
 
     def _kind(self, channel: str) -> Kind:
-        if channel.startswith("lvdt"):
-            return kind_of_channel("lvdt", "y" if channel.endswith("y") else "x")
-        if channel.startswith("spring"):
-            return "spring_force"
-        if channel.startswith("damper"):
-            return "damper_force"
-        return "voltage"
+        return channel_kind(channel)
 
     def _add(self, plot: pg.PlotItem, name: str, qpen: QPen) -> None:
         # A path painted by Qt alone, not a PlotDataItem or PlotCurveItem: the data is
@@ -251,12 +263,27 @@ class ReplayWindow(QMainWindow):
         self.window_data = None
         self.opened_s = None
         self.first_window_s = None
-        self._asked = (0.0, DEFAULT_WINDOW_S, max(100, self.width() - 80))
+        self._asked = (0.0, DEFAULT_WINDOW_S, first_columns(self.width()))
         self.reader.open(path, self.channel_map)
         # The first window is asked for at once: the reader answers it from the overview levels
         # right after the file's summary, then reads it whole while this thread lays out the
         # plots (their width is not known yet: the window's is near it).
         self._awaiting = self.reader.read_window(*self._asked)
+
+    def _take_over(self, opening: Opening) -> None:
+        """The file as the window shown first opened it: its overview was on screen there, the
+        first window is asked for (and may be here already)."""
+        self._opened_at = opening.asked_at
+        self._asked = opening.asked
+        self._awaiting = opening.request
+        if opening.painted_at is not None:
+            self.overview_on_screen_at = opening.painted_at
+            self.opened_s = opening.painted_at - opening.asked_at
+        if opening.summary is not None:
+            self._opened(opening.summary)
+            self._window_ready()  # an answer that came while this window was built
+        if opening.failure is not None:
+            self._failed(opening.failure)
 
     @Slot()
     def _browse(self) -> None:
@@ -300,8 +327,9 @@ class ReplayWindow(QMainWindow):
         if summary is None:
             return
         if self.opened_s is None:
-            self.opened_s = time.perf_counter() - self._opened_at
-            self.overview_shown.emit()
+            self.overview_on_screen_at = time.perf_counter()
+            self.opened_s = self.overview_on_screen_at - self._opened_at
+        self.overview_shown.emit()
         self._build_details(summary)
         self.detail.ci.layout.activate()
         waiting = self.window_data
@@ -345,7 +373,7 @@ class ReplayWindow(QMainWindow):
             plot.addItem(band)
             self._timeline_items.append(band)
         for event in summary.events:
-            if event.kind in ("start", "calibration", "end"):
+            if event.kind in ROUTINE_EVENTS:
                 continue
             colour = EVENT_COLOURS.get(event.kind, "#555555")
             line = pg.InfiniteLine(

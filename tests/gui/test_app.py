@@ -36,13 +36,28 @@ HEAVY = (
     "daq",
 )
 
+# What the first frame (the overview, painted by Qt alone) does not wait for either: the plots'
+# library and the replay window, loaded behind it.
+PLOTS = ("pyqtgraph", "gui.replay_window", "gui.plots")
+
 # `hwm gui --replay FILE` in a fresh interpreter, its event loop driven here so that what is
 # loaded can be looked at when the overview and the first window are on screen.
 _CHILD = """
 import json, sys, time
 import gui.app
+import gui.replay_opening
 heavy = {heavy!r}
+plots = {plots!r}
 seen = {{}}
+loaded = lambda names: sorted(m for m in names if m in sys.modules)
+
+class Watched(gui.replay_opening.OpeningWindow):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.picture.painted.connect(
+            lambda: seen.setdefault("painted", loaded((*plots, *heavy))))
+
+gui.replay_opening.OpeningWindow = Watched
 
 def drive(app, make, screenshot, quit_after_s):
     window = make()
@@ -68,7 +83,7 @@ def test_the_replay_windows_first_frame_loads_nothing_of_the_live_run_or_the_mod
     tmp_path: Path,
 ) -> None:
     recording = make_recording(tmp_path / "run.h5")
-    code = _CHILD.format(heavy=HEAVY, path=str(recording))
+    code = _CHILD.format(heavy=HEAVY, plots=PLOTS, path=str(recording))
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "PYTHONPATH": str(ROOT)}
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
@@ -76,6 +91,7 @@ def test_the_replay_windows_first_frame_loads_nothing_of_the_live_run_or_the_mod
     assert done.returncode == 0, done.stderr
     seen = json.loads(done.stdout.strip().splitlines()[-1])
     assert seen["code"] == 0
+    assert seen["painted"] == []  # the overview on screen before pyqtgraph is loaded
     assert seen["overview"] == []
     assert seen["window"] == []
 
