@@ -53,6 +53,15 @@ def channel_kind(channel: str) -> Kind:
     return "voltage"
 
 
+def timeline_unit(summary: FileSummary) -> str:
+    """The timeline's vertical unit: the LVDTs' as recorded (mm once calibrated; a file of raw
+    volts says V)."""
+    units = {
+        u for n, u in zip(summary.channel_names, summary.units, strict=True) if n.startswith("lvdt")
+    }
+    return ", ".join(sorted(units)) or "mm"
+
+
 def first_columns(window_width: int) -> int:
     """Pixel columns to ask the first window for, before the plots are laid out (their width is
     near the window's)."""
@@ -235,7 +244,8 @@ class OverviewPicture(QWidget):
         painter.save()
         painter.translate(metrics.ascent() + 1, area.center().y())
         painter.rotate(-90)
-        painter.drawText(QPointF(-0.5 * metrics.horizontalAdvance("mm"), 0), "mm")
+        unit = timeline_unit(self.summary) if self.summary is not None else "mm"
+        painter.drawText(QPointF(-0.5 * metrics.horizontalAdvance(unit), 0), unit)
         painter.restore()
 
     @staticmethod

@@ -48,6 +48,7 @@ from gui.replay_opening import (
     Opening,
     channel_kind,
     first_columns,
+    timeline_unit,
 )
 from rig.plot_style import SIMULATED_LABEL, Kind, hue
 
@@ -345,6 +346,7 @@ class ReplayWindow(QMainWindow):
         plot.setTitle(
             title_html(f"{Path(summary.path).name}: whole file (min/max)", summary.simulated)
         )
+        plot.setLabel("left", timeline_unit(summary))
         t = summary.overview_times
         low, high = [], []
         for i, name in enumerate(summary.channel_names):

@@ -13,7 +13,14 @@ from PySide6.QtGui import QColor, QImage
 from pytestqt.qtbot import QtBot
 
 import gui.file_reader as file_reader
-from gui.replay_opening import OpeningWindow, nice_ticks, tick_label
+from gui.file_reader import FileSummary
+from gui.replay_opening import (
+    OpeningWindow,
+    OverviewPicture,
+    nice_ticks,
+    tick_label,
+    timeline_unit,
+)
 from gui.replay_window import ReplayWindow
 from recordings import Recording
 from rig.plot_style import SIMULATED_COLOUR, hue
@@ -193,3 +200,48 @@ def test_closing_the_first_window_before_its_overview_ends_the_wait(
     with qtbot.waitSignal(window.ended, timeout=5_000):
         window.close()
     assert window.closed_early
+
+
+def summary_with(names: tuple[str, ...], units: tuple[str, ...]) -> FileSummary:
+    empty = np.empty((len(names), 0))
+    return FileSummary(
+        path="run.h5",
+        description="",
+        simulated=False,
+        sample_rate_hz=1000.0,
+        n_samples=0,
+        channel_names=names,
+        units=units,
+        sim_names=(),
+        overview_times=np.empty(0),
+        overview_min=empty,
+        overview_max=empty,
+        events=(),
+        gaps=(),
+    )
+
+
+@pytest.mark.parametrize(
+    ("names", "units", "shown"),
+    [
+        (("lvdt_x", "lvdt_y", "spring_left"), ("mm", "mm", "N"), "mm"),
+        (("lvdt_x", "lvdt_y", "spring_left"), ("V", "V", "V"), "V"),
+        (("lvdt_x", "lvdt_y"), ("mm", "V"), "V, mm"),
+        (("spring_left",), ("N",), "mm"),
+    ],
+)
+def test_the_timelines_unit_is_the_lvdts_own(
+    names: tuple[str, ...], units: tuple[str, ...], shown: str
+) -> None:
+    assert timeline_unit(summary_with(names, units)) == shown
+
+
+def test_an_empty_file_paints_an_empty_timeline(qtbot: QtBot) -> None:
+    picture = OverviewPicture()
+    qtbot.addWidget(picture)
+    picture.resize(800, 190)
+    picture.show_summary(summary_with(("lvdt_x", "lvdt_y"), ("mm", "mm")))
+    with qtbot.waitSignal(picture.painted, timeout=5_000):
+        picture.show()
+    frame = picture.frame()
+    assert frame is not None and frame.y_span == pytest.approx((-0.1, 1.1))
