@@ -64,6 +64,12 @@ class Paints(QObject):
 
 
 app = application()
+# As `hwm gui` runs its window (gui/app.py): garbage cycles collected on this thread only. Left
+# to the collector, the run's pipe reader collected the window's Qt objects on its own thread
+# once and the bench hung in Qt's destructors.
+from gui.gui_thread_gc import GuiThreadCollector
+collector = GuiThreadCollector()
+collector.hold()
 request = LiveRequest(rpm=600.0, seconds={seconds} + 8.0, record=Path({out!r}),
                       calibration_dir={tmp!r}, rate={rate})
 window = LiveWindow(request, start=True)
@@ -131,6 +137,7 @@ session.wait(120)
 result = session.result
 status_ms = window.pacer.median_ms()
 window.shutdown()
+collector.release()
 walls, cpus = np.array(walls), np.array(cpus)
 print(json.dumps(dict(frames=len(walls), fps=1.0 / float(np.median(walls)),
                       achieved=len(walls) / {seconds}, slowest_ms=float(walls.max()) * 1e3,
