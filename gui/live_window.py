@@ -387,8 +387,10 @@ class LiveWindow(QMainWindow):
         self.orbit_model = add_curve(
             self.orbit_plot, "displacement_x", "model", "model", None, dense=True
         )
+        # On the traces' time base (seconds before now), the whole run to its left: a change of
+        # the energy per revolution lines up with the traces' at the same time.
         self.energy_plot = new_plot(
-            g, 2, 1, "energy per revolution", "energy per rev (J)", "time (s)", sim
+            g, 2, 1, "energy per revolution", "energy per rev (J)", bottom, sim
         )
         self.energy_measured = add_curve(self.energy_plot, "energy", "measured", "measured", None)
         self.energy_model = add_curve(self.energy_plot, "energy", "model", "model", None)
@@ -730,7 +732,7 @@ class LiveWindow(QMainWindow):
             self._last_drawn_samples = snap.samples_acquired
             self._draw_traces(session, snap, slow)
         if slow:
-            self._draw_revolutions(session)
+            self._draw_revolutions(session, snap.time_s)
             self._draw_state(session, snap)
         self.frames_drawn += 1
         self.pacer.update_ended(began, changed=drew)
@@ -807,6 +809,19 @@ class LiveWindow(QMainWindow):
             line.setData(points[:, 0], points[:, 1])
         line.setPos(-now, 0.0)
 
+    def _place_energy(self, now: float) -> None:
+        """The energy per revolution drawn in seconds since the start and moved under the
+        traces' time axis (seconds before ``now``), as the setpoint is: its path is made again
+        only when revolutions come. The axis reaches back to the run's start and grows by a
+        quarter when the run outgrows it, not at every frame: a new range rebuilds the axis
+        and repaints the plot."""
+        for curve in (self.energy_measured, self.energy_model):
+            curve.item.setPos(-now, 0.0)
+        reach = max(now, 1.0)
+        view_start = self.energy_plot.vb.viewRange()[0][0]
+        if -reach < view_start or view_start < -2.0 * reach:
+            self._range_keeper.set(self.energy_plot, 0, -1.25 * reach, 0.0, padding=0.02)
+
     def _ranges(self, rows: Any) -> None:
         ranges = self._range_keeper
         for key, plot in self.plots.items():
@@ -834,7 +849,8 @@ class LiveWindow(QMainWindow):
             ranges.set(self.orbit_plot, 0, -reach, reach)
             ranges.set(self.orbit_plot, 1, -reach, reach)
 
-    def _draw_revolutions(self, session: LiveProcess) -> None:
+    def _draw_revolutions(self, session: LiveProcess, now: float) -> None:
+        self._place_energy(now)
         new = session.revolutions(len(self._revolutions))
         if not new:
             return
@@ -851,11 +867,6 @@ class LiveWindow(QMainWindow):
         energy = np.concatenate((measured, model))
         finite = energy[np.isfinite(energy)]
         if finite.size:
-            # the time axis grows by a quarter when the revolutions reach its end, rather than
-            # with every revolution: a new range rebuilds the axis and repaints the plot
-            view_end = self.energy_plot.vb.viewRange()[0][1]
-            if float(t[-1]) > view_end or view_end > 2.0 * max(float(t[-1]), 1.0):
-                ranges.set(self.energy_plot, 0, 0.0, 1.25 * max(float(t[-1]), 1.0), padding=0.02)
             ranges.set(
                 self.energy_plot, 1, min(0.0, float(finite.min())), float(finite.max()) * 1.1 + 1e-6
             )

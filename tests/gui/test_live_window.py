@@ -70,6 +70,16 @@ def test_a_simulated_run_is_marked_simulated_everywhere_and_drawn(
     assert "speed from" in window.status.text()
     energy, _ = window.energy_measured.item.getData()
     assert energy is not None and energy.size == len(window.session.revolutions())
+    # the energy per revolution on the traces' time base: seconds before now, the run's start
+    # in view, its newest revolution within the last second, moved as the setpoint line is
+    assert window.energy_plot.getAxis("bottom").labelText == "time before now (s)"
+    ends, _ = window.energy_model.item.getData()
+    shift = window.energy_measured.item.pos().x()
+    assert shift == window.energy_model.item.pos().x() == window.setpoint_curve.item.pos().x()
+    assert shift == -window.session.snapshot().time_s
+    assert -1.0 < float(ends.max()) + shift <= 0.0
+    left, right = window.energy_plot.vb.viewRange()[0]
+    assert left <= float(ends.min()) + shift and right >= 0.0
 
 
 def test_a_real_card_run_is_not_called_simulated(qtbot: QtBot) -> None:
