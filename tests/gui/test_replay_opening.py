@@ -164,7 +164,8 @@ def test_the_replay_window_takes_over_the_open_file_and_its_first_window(
     window = deleted_at_the_end(ReplayWindow(opening=first.opening()))
     replays.append(window)
     window.show()
-    qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
+    # drawn, then painted (first_window_s is taken once the plots' paint is let through)
+    qtbot.waitUntil(lambda: window.drawn and window.first_window_s is not None, timeout=30_000)
     assert opens == [recording], "the file is opened once, by the window shown first"
     assert window.summary is summary
     assert window.overview_on_screen_at == painted_at
