@@ -225,6 +225,11 @@ class FileReader(QObject):
                         else:
                             self._answer_window(payload)
                     except Exception as error:  # a bad file is said in the window, no crash
+                        if kind == "open":
+                            # The window asked for with it cannot be read either: its failure
+                            # ("no recording is open") would replace why the file could not be.
+                            with self._lock:
+                                self._pending.pop("window", None)
                         self.failed.emit(str(error) or type(error).__name__)
                 except RuntimeError:  # the window is gone: nobody to answer
                     return

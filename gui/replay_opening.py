@@ -329,7 +329,10 @@ class OpeningWindow(QMainWindow):
 
     @Slot(str)
     def _failed(self, message: str) -> None:
-        # Kept for the replay window (it says it), whether the file or its first window failed.
+        # Kept for the replay window (it says it), whether the file or its first window failed;
+        # why the file could not be read is the one to say.
+        if self.summary is None and self.failure is not None:
+            return
         self.failure = message
         self.message.setText(f"cannot read: {message}")
         if self.summary is None:

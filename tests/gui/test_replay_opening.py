@@ -184,8 +184,11 @@ def test_a_file_that_cannot_be_read_is_said_in_both_windows(
     path = tmp_path / "broken.h5"
     path.write_bytes(b"not a recording")
     first = opened(qtbot, path, openings)
-    assert first.summary is None and first.failure
-    assert "cannot read" in first.message.text()
+    first.reader.close()
+    qtbot.wait(50)  # the reader's last signals, if any, delivered
+    assert first.summary is None
+    assert first.failure.startswith(f"{path} is not an HDF5 file")
+    assert first.message.text() == f"cannot read: {first.failure}"
     window = deleted_at_the_end(ReplayWindow(opening=first.opening()))
     replays.append(window)
     assert window.summary is None

@@ -216,6 +216,10 @@ def test_a_file_that_is_no_recording_is_said_in_the_window(
     qtbot.addWidget(window)
     qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
     assert window.summary is None
+    # the first window, asked for with the file, is not read (nor said) once the file is not
+    window.reader.close()
+    qtbot.wait(50)  # the reader's last signals, if any, delivered
+    assert window.message.text().startswith(f"cannot read: {junk} is not an HDF5 file")
 
 
 def test_play_runs_the_pipeline_with_the_model_beside_it(
