@@ -131,7 +131,8 @@ _SUMMARY_FIELDS = (
 @dataclass(frozen=True, slots=True)
 class Summary:
     """Means over ``revolutions`` consecutive revolutions from ``start_time_s`` to
-    ``end_time_s``; ``steady`` says the stretch lasted at least the requested window."""
+    ``end_time_s``; ``steady`` says the stretch lasted at least the requested window (and, for
+    a run's final summary, that it is a steady hold's: ``Comparison.final_summary``)."""
 
     revolutions: int
     start_time_s: float
@@ -163,7 +164,7 @@ class Summary:
         lines = [
             f"steady state at {self.speed_rpm:.0f} rpm, {self.revolutions} revolutions "
             f"({self.start_time_s:.1f}–{self.end_time_s:.1f} s)"
-            + ("" if self.steady else "  [shorter than the steady window: not steady]"),
+            + ("" if self.steady else "  [not steady]"),
             f"{'':24}{'measured':>10}{'model':>10}{'error %':>10}",
             f"{'amplitude x (mm)':24}{self.amplitude_x_measured_mm:10.3f}"
             f"{self.amplitude_x_model_mm:10.3f}{self.error_x_pct:10.1f}",
@@ -292,7 +293,7 @@ def _summary_of_rows(
 
 
 # A steady hold: at least this fast, as long as the steady window, and not a slow ramp (its
-# first and last revolutions within twice the steady tolerance of its median).
+# speed's trend over the hold within the steady tolerance of its median: ``_drift_rpm``).
 HOLD_MIN_RPM = 60.0
 # The run-up curve's speed bins.
 RUN_UP_BIN_RPM = 20.0
@@ -456,6 +457,17 @@ def _merged_bounds(columns: _Columns) -> list[tuple[int, int]]:
     return [(a, b) for a, b in out]
 
 
+def _drift_rpm(speeds: Sequence[float], times_s: Sequence[float], duration_s: float) -> float:
+    """How much the speed changes over ``duration_s`` along the line through the medians of
+    the first and the last third of the revolutions (speed and mid time of each): a trend that
+    one revolution's jitter does not move, as a least-squares line's end points would be."""
+    k = max(1, len(speeds) // 3)
+    dt = _median(times_s[-k:]) - _median(times_s[:k])
+    if dt <= 0.0:
+        return 0.0
+    return (_median(speeds[-k:]) - _median(speeds[:k])) / dt * duration_s
+
+
 def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
     """Every steady hold of a run, in time order: consecutive revolutions at one speed (within
     ``STEADY_SPEED_TOLERANCE`` of its median; up to two revolutions that strayed do not end it),
@@ -471,8 +483,13 @@ def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float)
         end = float(columns.end_time[b - 1])
         if median < HOLD_MIN_RPM or end - start < 0.95 * steady_window_s:
             continue
-        ends = (_median(speeds[:5]), _median(speeds[-5:]))
-        if abs(ends[1] - ends[0]) > 2 * STEADY_SPEED_TOLERANCE * median:
+        # A ramp slower than a stretch's tolerance is cut into stretches that each change the
+        # speed by about twice the tolerance (a stretch ends once a revolution strays the
+        # tolerance from the median of the last 20): their trend, not their ends, tells them
+        # from a hold, whose trend stays well within the tolerance.
+        middles = (columns.start_time[a:b] + columns.end_time[a:b]) / 2
+        drift = _drift_rpm(speeds, middles.tolist(), end - start)
+        if abs(drift) > STEADY_SPEED_TOLERANCE * median:
             continue
         figures = _summary_of(
             revolutions, _tail_window_of(columns, a, b, steady_window_s), steady_window_s
@@ -1209,9 +1226,9 @@ class Comparison:
     def final_summary(self) -> Summary | None:
         """The run's steady-state comparison: the hold with the most revolutions (its last
         steady window); without a hold, the last window of the steady stretch with the most
-        revolutions (ties: the longer, then the later one), marked not steady when shorter than
-        the window. Counting revolutions, not seconds, so one slow turn during a spin-up does
-        not outweigh a short hold at speed."""
+        revolutions (ties: the longer, then the later one), marked not steady (a stretch of a
+        slow ramp lasts the window, and is still no hold). Counting revolutions, not seconds,
+        so one slow turn during a spin-up does not outweigh a short hold at speed."""
         hold = longest_hold(self.holds())
         if hold is not None:
             return hold.figures
@@ -1234,7 +1251,8 @@ class Comparison:
         )
         a, b = stretches[best]
         window = self.steady_window_s
-        return _summary_of(self.revolutions, _tail_window_of(columns, a, b, window), window)
+        summary = _summary_of(self.revolutions, _tail_window_of(columns, a, b, window), window)
+        return dataclasses.replace(summary, steady=False) if summary is not None else None
 
     def holds(self) -> list[Hold]:
         """Every steady hold so far (``find_holds``); worked out again only when a revolution

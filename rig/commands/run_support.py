@@ -306,12 +306,20 @@ def result_text(result: RunResult, header: str = "") -> str:
     for number, hold in enumerate(result.holds, 1):
         lines.append("")
         lines.append(f"hold {number} of {len(result.holds)}: " + hold.table())
-    if summary is not None and any(h.figures == summary for h in result.holds):
+    # The hold the summary is: by its number too, as two holds may be at one speed.
+    which = next((i for i, h in enumerate(result.holds, 1) if h.figures == summary), None)
+    if summary is not None and which is not None:
         speed = f"{summary.speed_rpm:.0f} rpm"
         lines.append("")
-        lines.append(f"summary: the hold at {speed} (the one with the most revolutions)")
+        lines.append(
+            f"summary: the hold at {speed} (hold {which}, the one with the most revolutions)"
+        )
     elif summary is not None:
         lines.append("")
+        lines.append(
+            "no steady hold (no speed was held for the steady window: a ramp, or a hold too "
+            "short); over the last window of the longest stretch at one speed instead:"
+        )
         lines.append(summary.table())
     else:
         lines.append("no steady revolutions to compare (the drum never reached a steady speed)")

@@ -10,8 +10,18 @@ from pathlib import Path
 import pytest
 
 from rig.cli import main
-from rig.comparison import RevolutionFigures, find_holds, run_up
+from rig.commands.run_support import result_text
+from rig.comparison import (
+    Comparison,
+    Hold,
+    RevolutionFigures,
+    Summary,
+    find_holds,
+    longest_hold,
+    run_up,
+)
 from rig.profiles import ramp_hold
+from rig.session import RunResult
 from sim import simulate
 
 from .session_helpers import config_with, sim_session
@@ -103,6 +113,58 @@ def test_a_ramp_a_crawl_and_a_short_hold_are_no_holds() -> None:
     assert find_holds(_run_of(slow_ramp), 2.0) == []
     assert find_holds(_run_of([50.0] * 10), 2.0) == []  # below 60 rpm
     assert find_holds(_run_of([600.0] * 15), 2.0) == []  # 1.5 s
+
+
+def test_a_ramp_slower_than_the_steady_tolerance_is_no_train_of_holds() -> None:
+    """A stretch ends once a revolution strays 1.5 % from the median of the last 20, so a ramp
+    at 0.2 %/rev (5 rpm/s at 400 rpm) is cut into stretches of about 3 % and 2 s each: none of
+    them is a hold."""
+    ramp = [380.0 * (1.002**i) for i in range(200)]  # 380 → 566 rpm over 26 s
+    assert find_holds(_run_of(ramp), 2.0) == []
+    # A hold at either end of that ramp is still one.
+    held = [380.0] * 30 + ramp + [ramp[-1]] * 40
+    assert [round(h.speed_rpm) for h in find_holds(_run_of(held), 2.0)] == [380, round(ramp[-1])]
+
+
+def test_without_a_hold_the_summary_is_not_steady_and_the_text_says_there_is_no_hold() -> None:
+    """A slow ramp's stretch lasts the steady window and is still no hold: the summary that
+    falls back on it is not steady-state figures, and the result says so."""
+    comparison = Comparison(10_000.0, steady_window_s=2.0)
+    comparison.revolutions.extend(_run_of([380.0 * (1.002**i) for i in range(200)]))
+    summary = comparison.final_summary()
+    assert summary is not None and summary.revolutions >= 10
+    assert comparison.holds() == [] and not summary.steady
+    text = result_text(_result(summary, ()))
+    assert "no steady hold" in text and "[not steady]" in text
+
+
+def test_the_summary_line_names_its_hold_by_number() -> None:
+    """Two holds at one speed: the line says which of them the summary is."""
+    revs = _run_of([*[400.0] * 20, *[300.0] * 15, *[400.0] * 25])
+    holds = find_holds(revs, 2.0)
+    assert [round(h.speed_rpm) for h in holds] == [400, 300, 400]
+    summary = longest_hold(holds)
+    assert summary is not None
+    text = result_text(_result(summary.figures, tuple(holds)))
+    assert "summary: the hold at 400 rpm (hold 3, " in text
+
+
+def _result(summary: Summary | None, holds: tuple[Hold, ...]) -> RunResult:
+    return RunResult(
+        state="finished",
+        error=None,
+        samples_per_channel=1,
+        samples_expected=1,
+        samples_lost=0,
+        gaps=(),
+        revolutions=200,
+        summary=summary,
+        events=(),
+        recordings=(),
+        interlock_reason="",
+        speed_sources=("orbit",),
+        holds=holds,
+    )
 
 
 def test_the_run_up_curve_bins_the_rising_revolutions_by_speed() -> None:
