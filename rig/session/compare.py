@@ -1,6 +1,7 @@
 """Stage 6, compare: measured against model, revolution by revolution (rig/comparison.py), from
-the calibrated LVDTs and load cells and the model's rows, phase and E_d; the holds and the
-run-up curve are derived from the revolutions at the end (``Comparison.holds``, ``run_up``)."""
+the calibrated LVDTs and load cells and the model's rows, phase and E_d, all from the block
+context; the holds and the run-up curve are derived from the revolutions at the end
+(``Comparison.holds``, ``run_up``)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 
 from rig.comparison import Comparison, ForceChannel
 from rig.config import RigConfig
-from rig.session.context import BlockContext, FloatArray, Report
+from rig.session.context import BlockContext, Report
 from sim import output_every_for
 
 
@@ -34,13 +35,7 @@ class CompareStage:
     name = "compare"
     trace_names: tuple[str, ...] = ()
 
-    def __init__(
-        self,
-        config: RigConfig,
-        sample_rate_hz: float,
-        model_energy: Callable[[], FloatArray],
-        now: Callable[[], float],
-    ) -> None:
+    def __init__(self, config: RigConfig, sample_rate_hz: float, now: Callable[[], float]) -> None:
         channels, rows = force_channels(config)
         # At a card rate above 20 kS/s the figures come from every k-th sample (>= 10 kS/s).
         self.comparison = Comparison(
@@ -56,7 +51,6 @@ class CompareStage:
         lx, ly = config.lvdt("x"), config.lvdt("y")
         self._ix = config.channels.index(lx) if lx else None
         self._iy = config.channels.index(ly) if ly else None
-        self._model_energy = model_energy  # the model stage's E_d over the compared dampers
         self._now = now
         # A revolution's figure is published once its last sample has arrived: its latency is
         # counted from the arrival of its first sample's block (the worst sample of it).
@@ -81,7 +75,7 @@ class CompareStage:
             si[iy],
             trace.x_m,
             trace.y_m,
-            self._model_energy(),
+            block.model_energy_j,
             forces,
             model_forces,
         )

@@ -71,7 +71,8 @@ class BlockContext:
       input and where it takes the drum, from the drive prior), ``has_prior``;
     - calibrate: ``volts`` (as recorded, float32), ``units`` (mm, N) and ``si`` (m, N);
     - speed: ``speed`` (ω at every sample and its source);
-    - model: ``trace`` and ``model_rows`` (the model's value for each channel, channel units);
+    - model: ``trace``, ``model_rows`` (the model's value for each channel, channel units) and
+      ``model_energy_j`` (its cumulative E_d over the dampers the comparison compares);
     - every stage: ``quantities`` for the alarms, ``traces`` for the recording.
     """
 
@@ -86,6 +87,7 @@ class BlockContext:
     speed: SpeedEstimate | None = None
     trace: Trace | None = None
     model_rows: dict[str, FloatArray] = field(default_factory=dict)
+    model_energy_j: FloatArray = field(default_factory=lambda: np.zeros(0))
     quantities: dict[str, QuantitySource] = field(default_factory=dict)
     traces: dict[str, FloatArray] = field(default_factory=dict)
 

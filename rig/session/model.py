@@ -69,7 +69,6 @@ class ModelStage:
             else None
         )
         self._energy_carry: tuple[float, float, float] | None = None
-        self.energy_j: FloatArray = np.zeros(0)  # the compared dampers' E_d, this block
 
     def warm_up(self) -> None:
         """The model's first call loads its compiled kernel (~0.3 s; minutes the first time on
@@ -92,7 +91,7 @@ class ModelStage:
             )
         rows = self._model_rows(trace)
         block.model_rows = rows
-        self.energy_j = self._model_energy(trace)
+        block.model_energy_j = self._model_energy(trace)
         if self._record:
             for c in self._mapped:
                 block.traces[model_trace_name(c.name)] = rows[c.name]

@@ -158,7 +158,7 @@ class PlaybackModelStage(ModelStage):
             self._residuals(block, block.si[ix], block.si[iy], x, y)
         rows = {c.name: values[model_trace_name(c.name)] for c in self._mapped}
         block.model_rows = rows
-        self.energy_j = trace.dissipated_energy_j
+        block.model_energy_j = trace.dissipated_energy_j
         if self._record:
             for name, row in rows.items():
                 block.traces[model_trace_name(name)] = row

@@ -137,7 +137,7 @@ class Session:
             self.speed = PlaybackSpeedStage(config, self.rate, names, recorded)
             self.model_stage = PlaybackModelStage(config, self.rate, recorded)
         self.alarm_stage = AlarmStage(config.alarms, lambda: self.interlock.tripped)
-        self.compare = CompareStage(config, self.rate, lambda: self.model_stage.energy_j, self._now)
+        self.compare = CompareStage(config, self.rate, self._now)
         self.display_stage = DisplayStage(config, self.rate)
         producing: list[Stage] = [self.calibrate, self.speed, self.model_stage, self.alarm_stage]
         trace_names = (*(n for s in producing for n in s.trace_names), SETPOINT_TRACE)

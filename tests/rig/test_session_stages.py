@@ -12,10 +12,13 @@ from daq import Block
 from rig.calibration import Calibration
 from rig.session.alarms import AlarmStage
 from rig.session.calibrate import CalibrateStage
+from rig.session.compare import CompareStage
 from rig.session.context import BlockContext, SessionEvent, Trip
 from rig.session.display import DisplayStage
+from rig.session.model import ModelStage
 from rig.session.rings import RingBuffer
 from rig.session.speed import SpeedStage
+from rig.speed_estimate import SpeedEstimate
 
 from .session_helpers import config_with
 
@@ -55,6 +58,48 @@ def test_speed_without_lvdts_or_sensor_is_where_the_drive_takes_the_drum() -> No
     assert ctx.speed is not None and ctx.speed.source == "setpoint"
     assert ctx.omega == pytest.approx(np.full(5, 300.0 * 2 * np.pi / 60))
     assert ctx.quantities["speed_rpm"] == pytest.approx(np.full(5, 300.0))
+
+
+def _spinning(config: Any, n: int, first: int, rpm: float = 600.0) -> Any:
+    """A block context after calibrate and speed: the tub at rest, the drum at ``rpm``."""
+    ctx = _context(config, np.zeros((len(config.channels), n)), first)
+    ctx.si = np.zeros((len(config.channels), n))
+    ctx.units = ctx.si.copy()
+    ctx.speed = SpeedEstimate(np.full(n, rpm * 2 * np.pi / 60), "setpoint", False)
+    return ctx
+
+
+def test_the_model_puts_its_rows_and_its_dissipated_energy_in_the_context() -> None:
+    config = config_with()
+    stage = ModelStage(config, 10_000.0)
+    ctx = _spinning(config, 500, 0)
+    assert stage.process(ctx) == ()
+    assert ctx.trace is not None and ctx.trace.x_m.shape == (500,)
+    assert set(ctx.model_rows) == {
+        c.name for c in config.channels if c.sensor in ("lvdt", "spring_cell", "damper_cell")
+    }
+    # every damper is instrumented on the bundled rig: the compared E_d is the model's own
+    assert ctx.model_energy_j.shape == (500,)
+    assert ctx.model_energy_j == pytest.approx(ctx.trace.dissipated_energy_j)
+    assert ctx.model_energy_j[-1] > 0.0
+
+
+def test_the_comparison_takes_the_model_energy_from_the_context() -> None:
+    """The model energy handed over in the context, 5 J per turn of the model's phase, is the
+    model's energy per revolution in every revolution the stage closes."""
+    config = config_with()
+    model = ModelStage(config, 10_000.0)
+    compare = CompareStage(config, 10_000.0, lambda: 0.0)
+    for b in range(20):  # 1 s at 600 rpm: about 10 revolutions
+        ctx = _spinning(config, 500, b * 500)
+        model.process(ctx)
+        assert ctx.trace is not None
+        ctx.model_energy_j = 5.0 * ctx.trace.phase_rad / (2 * np.pi)
+        assert compare.process(ctx) == ()
+    revolutions = compare.comparison.revolutions
+    assert len(revolutions) >= 5
+    for rev in revolutions:
+        assert rev.energy_per_rev_model_j == pytest.approx(5.0, rel=1e-3)
 
 
 def test_alarms_report_the_crossing_and_a_trip_and_trip_again_while_critical() -> None:
