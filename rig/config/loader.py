@@ -22,6 +22,7 @@ from daq import (
     AnalogOutput,
     DigitalOutput,
     DriveParameters,
+    DriveRamp,
     Heartbeat,
     SpeedInput,
     VirtualRig,
@@ -33,7 +34,6 @@ from rig.config.objects import (
     AlarmConfig,
     ChannelConfig,
     ConfigError,
-    DriveRamp,
     RigConfig,
     SimulatedRig,
 )

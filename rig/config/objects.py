@@ -20,6 +20,7 @@ from daq import (
     AnalogOutput,
     DaqConfigurationError,
     DigitalOutput,
+    DriveRamp,
     Heartbeat,
     SpeedInput,
     default_block_size,
@@ -148,17 +149,6 @@ class SessionSettings:
 
 
 @dataclass(frozen=True, slots=True)
-class DriveRamp:
-    """How fast the motor drive follows its setpoint (rpm/s up, and braking down). The session
-    uses it to know where the drum should be during a ramp (the prior of the LVDT speed
-    estimate, the model's speed while the tub does not orbit); the simulated card's drive
-    follows the same limits."""
-
-    accel_rpm_per_s: float = 150.0
-    brake_rpm_per_s: float = 300.0
-
-
-@dataclass(frozen=True, slots=True)
 class SimulatedRig:
     """The simulated card: its "true" physics (what the virtual rig really is) and its seed."""
 
@@ -181,6 +171,8 @@ class RigConfig:
     speed_setpoint: AnalogOutput | None = None
     drive_enable: DigitalOutput | None = None
     heartbeat: Heartbeat | None = None
+    # How fast the motor drive follows its setpoint: the one ramp of the session's prior and of
+    # the simulated drive (``daq.drive.DriveRamp``).
     drive: DriveRamp = field(default_factory=DriveRamp)
     alarms: tuple[AlarmConfig, ...] = ()
     calibration_directory: str = ""

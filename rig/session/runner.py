@@ -36,7 +36,6 @@ from daq import (
     DaqOverflowError,
     DaqTimeoutError,
     DeviceLostError,
-    DriveRamp,
     RigOutputs,
 )
 from recordings import RecorderError, RecordingWriter
@@ -116,8 +115,7 @@ class Session:
                 f"the source has no channel {missing[0]!r} (it has {', '.join(names)})"
             )
         self.interlock = Interlock(outputs, self._on_trip)
-        ramp = DriveRamp(config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s)
-        self.prior = DrivePrior(self.rate, ramp, setpoint_trace)
+        self.prior = DrivePrior(self.rate, config.drive, setpoint_trace)
         self.control = OperatorControl(
             config, outputs, profile, self.prior, self.interlock, self._acting_index, self.rate
         )

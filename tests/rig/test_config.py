@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from daq import DriveRamp
 from rig.cli import main
-from rig.config import ConfigError, default_config_path, load_config, parse_config
+from rig.config import ConfigError, default_config_path, load_config, parse_config, simulated_rig
 
 DEFAULT = default_config_path().read_text(encoding="utf-8")
 
@@ -514,3 +516,18 @@ def test_a_rate_over_the_cards_fastest_clock_is_refused_by_the_file() -> None:
     assert _message(_edited("sample_rate_hz = 10000.0", "sample_rate_hz = 1e308")) == (
         "device.sample_rate_hz = 1e+308: must be <= 1.25e+06 (the USB-6251's fastest sample clock)"
     )
+
+
+def test_the_rig_files_drive_is_the_one_ramp_of_the_prior_and_the_simulated_drive() -> None:
+    """``[drive]`` resolves to ``daq.DriveRamp`` itself (not a copy of its numbers): the ramp the
+    session's prior follows and the simulated drive moves the virtual drum along."""
+    text = _edited(
+        "accel_rpm_per_s = 150.0\nbrake_rpm_per_s = 300.0\n",
+        "accel_rpm_per_s = 120.0\nbrake_rpm_per_s = 240.0\n",
+    )
+    config = parse_config(text)
+    assert isinstance(config.drive, DriveRamp)
+    # 120 rpm/s up from rest, 240 rpm/s braking: a known path.
+    assert config.drive.path(0.0, 600.0, np.array([1.0, 10.0])).tolist() == [120.0, 600.0]
+    assert config.drive.path(600.0, 0.0, np.array([1.0])).tolist() == [360.0]
+    assert simulated_rig(config).drive.ramp == config.drive
