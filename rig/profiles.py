@@ -244,7 +244,9 @@ class _ProfileFile(FileModel):
     profile: ProfileTable
 
 
-def from_table(table: Mapping[str, Any], where: str, base_dir: Path | None) -> SpinProfile:
+def from_table(
+    table: Mapping[str, Any], where: str, base_dir: Path | None, name: str = "rig file profile"
+) -> SpinProfile:
     """A profile table: ``kind = "washing"`` (the default), ``"ramp"`` (``rpm``, ``ramp_s``,
     ``hold_s``, ``ramp_down_s``), ``"points"`` (``times_s``, ``rpm`` lists) or ``"csv"``
     (``file``, relative to ``base_dir``, the folder of the file holding the table).
@@ -254,13 +256,17 @@ def from_table(table: Mapping[str, Any], where: str, base_dir: Path | None) -> S
     except ValidationError as error:
         message = describe(error, _ProfileFile)[len("profile") :]
         raise ProfileError(where + message if where else message.lstrip(".")) from None
-    return from_section(parsed, where, base_dir)
+    return from_section(parsed, where, base_dir, name)
 
 
 def from_section(
-    table: WashingTable | RampTable | PointsTable | CsvTable, where: str, base_dir: Path | None
+    table: WashingTable | RampTable | PointsTable | CsvTable,
+    where: str,
+    base_dir: Path | None,
+    name: str = "rig file profile",
 ) -> SpinProfile:
-    """The profile a validated table describes."""
+    """The profile a validated table describes; ``name`` names a table of points (the others
+    name themselves: the washing spin-up, the ramp, the CSV file)."""
     if isinstance(table, WashingTable):
         return washing_spin_up()
     if isinstance(table, RampTable):
@@ -277,7 +283,7 @@ def from_section(
                 "give one speed per time"
             )
         _check_points(table.times_s, table.rpm, where)
-        return SpinProfile("rig file profile", tuple(table.times_s), tuple(table.rpm))
+        return SpinProfile(name, tuple(table.times_s), tuple(table.rpm))
     path = Path(table.file)
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
@@ -317,7 +323,7 @@ def load_profile_file(path: Path) -> SpinProfile:
     if not isinstance(table, dict):
         raise ProfileError(f"{path}: profile must be a table [profile], got {short_repr(table)}")
     try:
-        return from_table(table, where, path.parent)
+        return from_table(table, where, path.parent, path.name)
     except ProfileError as error:
         raise ProfileError(f"{path}: {error}") from None
 

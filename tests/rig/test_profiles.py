@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from rig.config import default_config_path, load_config
 from rig.profiles import (
     STEADY_WINDOW_S,
     ProfileError,
@@ -220,3 +221,18 @@ def test_the_example_profiles_load_as_documented(
         assert held == [seconds], (name, rpm)
     assert profile.rpm[-1] == 0.0  # every example ends at rest
     assert drive_follows(profile, 150.0, 300.0) == ""  # within the default drive's ramps
+
+
+def test_a_profile_file_of_points_is_named_by_its_file_and_the_rig_files_by_the_rig_file(
+    tmp_path: Path,
+) -> None:
+    """The name goes into the run's header and the recording's ``profile`` property: a points
+    table read with ``--profile`` was called "rig file profile"."""
+    assert load_profile_file(EXAMPLES / "washing-cycle.toml").name == "washing-cycle.toml"
+    rig_file = tmp_path / "rig.toml"
+    rig_file.write_text(
+        default_config_path()
+        .read_text(encoding="utf-8")
+        .replace('kind = "washing"\n', 'kind = "points"\ntimes_s = [0, 5]\nrpm = [0, 300]\n', 1)
+    )
+    assert load_config(rig_file).profile.name == "rig file profile"
