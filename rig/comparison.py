@@ -162,9 +162,8 @@ class Summary:
     def table(self) -> str:
         """A Table-2-like text table: amplitude measured vs model per axis, and the rest."""
         lines = [
-            f"steady state at {self.speed_rpm:.0f} rpm, {self.revolutions} revolutions "
-            f"({self.start_time_s:.1f}–{self.end_time_s:.1f} s)"
-            + ("" if self.steady else "  [not steady]"),
+            f"{'steady state' if self.steady else 'not steady'} at {self.speed_rpm:.0f} rpm, "
+            f"{self.revolutions} revolutions ({self.start_time_s:.1f}–{self.end_time_s:.1f} s)",
             f"{'':24}{'measured':>10}{'model':>10}{'error %':>10}",
             f"{'amplitude x (mm)':24}{self.amplitude_x_measured_mm:10.3f}"
             f"{self.amplitude_x_model_mm:10.3f}{self.error_x_pct:10.1f}",

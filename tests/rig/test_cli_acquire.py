@@ -120,7 +120,8 @@ def test_every_row_and_column_of_the_comparison_is_explained_in_the_help(
     argv = ("acquire", "--device", "sim", "--fast", "--rpm", "300", "--seconds", "4")
     code, out, _ = run_cli(capsys, *argv, "--out", str(tmp_path / "t.h5"))
     assert code == 0
-    table = out[out.index("steady state at") :].splitlines()
+    lines = out.splitlines()  # the table after its title line (steady state, or not steady)
+    table = lines[next(i for i, line in enumerate(lines) if " rpm, " in line and "–" in line) :]
     header = table[1].split()
     assert header == ["measured", "model", "error", "%"]
     end = next(i for i, line in enumerate(table) if line.startswith("orbit:"))  # its last line

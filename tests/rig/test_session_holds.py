@@ -135,7 +135,7 @@ def test_without_a_hold_the_summary_is_not_steady_and_the_text_says_there_is_no_
     assert summary is not None and summary.revolutions >= 10
     assert comparison.holds() == [] and not summary.steady
     text = result_text(_result(summary, ()))
-    assert "no steady hold" in text and "[not steady]" in text
+    assert "no steady hold" in text and f"not steady at {summary.speed_rpm:.0f} rpm" in text
 
 
 def test_the_summary_line_names_its_hold_by_number() -> None:
