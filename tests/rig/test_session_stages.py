@@ -3,19 +3,24 @@ context, adds its part, and reports by what it returns."""
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
 from daq import Block
+from recordings import open_recording
 from rig.calibration import Calibration
+from rig.comparison import RunUpPoint
 from rig.session.alarms import AlarmStage
 from rig.session.calibrate import CalibrateStage
 from rig.session.compare import CompareStage
 from rig.session.context import BlockContext, SessionEvent, Trip
 from rig.session.display import DisplayStage
 from rig.session.model import ModelStage
+from rig.session.record import RecordingPlan, RecordStage, channel_infos, recorded_run_up
 from rig.session.rings import RingBuffer
 from rig.session.speed import SpeedStage
 from rig.speed_estimate import SpeedEstimate
@@ -100,6 +105,42 @@ def test_the_comparison_takes_the_model_energy_from_the_context() -> None:
     assert len(revolutions) >= 5
     for rev in revolutions:
         assert rev.energy_per_rev_model_j == pytest.approx(5.0, rel=1e-3)
+
+
+class _Names:
+    """What ``channel_infos`` asks of a source: its channel names."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.channel_names = names
+
+
+def test_the_record_stage_keeps_the_volts_its_declared_traces_and_the_run_up(
+    tmp_path: Path,
+) -> None:
+    config = config_with()
+    names = tuple(c.name for c in config.channels)
+    infos = channel_infos(config, Calibration.datasheet(config), _Names(names), tach=False)
+    stage = RecordStage(
+        RecordingPlan(tmp_path / "r.h5"), config, infos, ("speed_rpm",), 10_000.0, paced=False
+    )
+    stage.open(datetime.now(UTC))
+    rng = np.random.default_rng(0)
+    volts = rng.uniform(-1.0, 1.0, (len(names), 3000))
+    for first in (0, 1000, 2000):
+        ctx = _context(config, volts[:, first : first + 1000], first)
+        ctx.traces["speed_rpm"] = np.full(1000, 300.0 + first)
+        ctx.traces["not_declared"] = np.ones(1000)  # a trace no stage declared is not kept
+        assert stage.process(ctx) == ()
+    point = RunUpPoint(300.0, 4, 1.0, 1.1, 2.0, 2.2, 3.0, 3.3)
+    stage.store_run_up([point])
+    assert stage.close() is None
+    with open_recording(tmp_path / "r.h5") as rec:
+        # the volts as float32, as the calibrate stage rounds them
+        assert np.array_equal(rec.read_indices(0, 3000), volts.astype(np.float32))
+        sim = rec.read_sim_indices(0, 3000)
+        assert set(sim) == {"speed_rpm"}
+        assert sim["speed_rpm"].tolist() == [300.0] * 1000 + [1300.0] * 1000 + [2300.0] * 1000
+        assert recorded_run_up(rec) == (point,)
 
 
 def test_alarms_report_the_crossing_and_a_trip_and_trip_again_while_critical() -> None:
