@@ -25,7 +25,7 @@ from rig.session.rings import RingBuffer
 from rig.session.speed import SpeedStage
 from rig.speed_estimate import SpeedEstimate
 
-from .session_helpers import config_with
+from .session_helpers import config_with, sim_session
 
 
 def _context(config: Any, volts: np.ndarray, first: int = 0, rate: float = 10_000.0) -> Any:
@@ -211,3 +211,12 @@ def test_a_ring_read_that_overlaps_a_write_is_retried() -> None:
     ring.write(11, np.arange(5, 11, dtype=np.float64)[None, :])  # wraps
     times, rows = ring.read()
     assert rows[0].tolist() == [3, 4, 5, 6, 7, 8, 9, 10]
+
+
+@pytest.mark.parametrize("recording", [True, False])
+def test_the_session_runs_the_stages_in_the_stated_order(tmp_path: Path, recording: bool) -> None:
+    """docs/session.md's order: an alarm's trip acts before the block is recorded or compared,
+    and the display shows what was compared."""
+    session, _, _ = sim_session(config_with(), 0.1, tmp_path / "r.h5" if recording else None)
+    order = ["calibrate", "speed", "model", "alarms", "record", "compare", "display"]
+    assert [s.name for s in session.stages] == [n for n in order if recording or n != "record"]
