@@ -458,8 +458,8 @@ def _merged_bounds(columns: _Columns) -> list[tuple[int, int]]:
 
 def _drift_rpm(speeds: Sequence[float], times_s: Sequence[float], duration_s: float) -> float:
     """How much the speed changes over ``duration_s`` along the line through the medians of
-    the first and the last third of the revolutions (speed and mid time of each): a trend that
-    one revolution's jitter does not move, as a least-squares line's end points would be."""
+    the first and the last third of the revolutions (speed and mid time of each): a trend a
+    stray revolution does not move, as it would move a least-squares line."""
     k = max(1, len(speeds) // 3)
     dt = _median(times_s[-k:]) - _median(times_s[:k])
     if dt <= 0.0:
