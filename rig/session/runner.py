@@ -36,7 +36,6 @@ from daq import (
     DaqOverflowError,
     DaqTimeoutError,
     DeviceLostError,
-    DriveRamp,
     RigOutputs,
 )
 from recordings import RecorderError, RecordingWriter
@@ -116,8 +115,7 @@ class Session:
                 f"the source has no channel {missing[0]!r} (it has {', '.join(names)})"
             )
         self.interlock = Interlock(outputs, self._on_trip)
-        ramp = DriveRamp(config.drive.accel_rpm_per_s, config.drive.brake_rpm_per_s)
-        self.prior = DrivePrior(self.rate, ramp, setpoint_trace)
+        self.prior = DrivePrior(self.rate, config.drive, setpoint_trace)
         self.control = OperatorControl(
             config, outputs, profile, self.prior, self.interlock, self._acting_index, self.rate
         )
@@ -137,7 +135,7 @@ class Session:
             self.speed = PlaybackSpeedStage(config, self.rate, names, recorded)
             self.model_stage = PlaybackModelStage(config, self.rate, recorded)
         self.alarm_stage = AlarmStage(config.alarms, lambda: self.interlock.tripped)
-        self.compare = CompareStage(config, self.rate, lambda: self.model_stage.energy_j, self._now)
+        self.compare = CompareStage(config, self.rate, self._now)
         self.display_stage = DisplayStage(config, self.rate)
         producing: list[Stage] = [self.calibrate, self.speed, self.model_stage, self.alarm_stage]
         trace_names = (*(n for s in producing for n in s.trace_names), SETPOINT_TRACE)
