@@ -294,6 +294,15 @@ def _summary_of_rows(
 # A steady hold: at least this fast, as long as the steady window, and not a slow ramp (its
 # speed's trend over the hold within the steady tolerance of its median: ``_drift_rpm``).
 HOLD_MIN_RPM = 60.0
+# A hold like that but shorter than the steady window is reported as not compared
+# (``find_short_holds``) once it lasts this fraction of the window and this many revolutions.
+# Measured on the simulated card: the top of a profile that ramps up to 1000 rpm and straight
+# down again at 50-100 rpm/s stays within the tolerance for 0.55-0.73 s (9-12 revolutions, a
+# trend of 0.4-1.3 %: no ramp by the drift rule); a hold the profile gives 1 s or more lasts
+# 1.05-1.5 s on the drum. Revolutions do not tell the two apart, time does. Three revolutions at
+# least: with fewer the drift rule has no revolution between its first and last third.
+SHORT_HOLD_MIN_WINDOW_FRACTION = 0.5
+SHORT_HOLD_MIN_REVOLUTIONS = 3
 # The run-up curve's speed bins.
 RUN_UP_BIN_RPM = 20.0
 
@@ -336,6 +345,34 @@ class Hold:
             f"hold at {self.speed_rpm:.0f} rpm, {self.start_time_s:.1f}–{self.end_time_s:.1f} s "
             f"({self.duration_s:.1f} s, {self.revolutions} revolutions); compared: "
             + self.figures.table()
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class ShortHold:
+    """A steady hold too short to compare (``find_short_holds``): ``revolutions`` turns at a
+    median ``speed_rpm`` from ``start_time_s`` to ``end_time_s``; ``reason`` says why it was not
+    compared."""
+
+    speed_rpm: float
+    start_time_s: float
+    end_time_s: float
+    revolutions: int
+    reason: str
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_time_s - self.start_time_s
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def line(self) -> str:
+        """One line for the text result, e.g. "hold at 800 rpm, 1.5 s (t 6.1–7.6 s): not
+        compared, shorter than the 2.0 s steady window"."""
+        return (
+            f"hold at {self.speed_rpm:.0f} rpm, {self.duration_s:.1f} s "
+            f"(t {self.start_time_s:.1f}–{self.end_time_s:.1f} s): not compared, {self.reason}"
         )
 
 
@@ -467,20 +504,16 @@ def _drift_rpm(speeds: Sequence[float], times_s: Sequence[float], duration_s: fl
     return (_median(speeds[-k:]) - _median(speeds[:k])) / dt * duration_s
 
 
-def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
-    """Every steady hold of a run, in time order: consecutive revolutions at one speed (within
-    ``STEADY_SPEED_TOLERANCE`` of its median; up to two revolutions that strayed do not end it),
-    at ``HOLD_MIN_RPM`` or faster, lasting at least ``steady_window_s`` and not a slow ramp;
-    each compared over its last ``steady_window_s``. Works on any revolutions: a live run's, or
-    a replay's (``Session.revolutions()``)."""
-    out: list[Hold] = []
-    columns = _Columns(revolutions)
+def _held_stretches(columns: _Columns, min_s: float) -> list[tuple[int, int, float, float, float]]:
+    """The stretches of ``_merged_bounds`` at ``HOLD_MIN_RPM`` or faster, lasting ``min_s`` or
+    more and not a slow ramp, in time order: (first, stop, median speed, start and end time)."""
+    out: list[tuple[int, int, float, float, float]] = []
     for a, b in _merged_bounds(columns):
         speeds = columns.speed[a:b].tolist()
         median = _median(speeds)
         start = float(columns.start_time[a])
         end = float(columns.end_time[b - 1])
-        if median < HOLD_MIN_RPM or end - start < 0.95 * steady_window_s:
+        if median < HOLD_MIN_RPM or end - start < min_s:
             continue
         # A ramp slower than a stretch's tolerance is cut into stretches that each change the
         # speed by about twice the tolerance (a stretch ends once a revolution strays the
@@ -490,6 +523,25 @@ def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float)
         drift = _drift_rpm(speeds, middles.tolist(), end - start)
         if abs(drift) > STEADY_SPEED_TOLERANCE * median:
             continue
+        out.append((a, b, median, start, end))
+    return out
+
+
+def _long_enough(steady_window_s: float) -> float:
+    """How long a stretch must last to be compared: the window, less the part of a revolution
+    that straddles the window's start."""
+    return 0.95 * steady_window_s
+
+
+def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
+    """Every steady hold of a run, in time order: consecutive revolutions at one speed (within
+    ``STEADY_SPEED_TOLERANCE`` of its median; up to two revolutions that strayed do not end it),
+    at ``HOLD_MIN_RPM`` or faster, lasting at least ``steady_window_s`` and not a slow ramp;
+    each compared over its last ``steady_window_s``. Works on any revolutions: a live run's, or
+    a replay's (``Session.revolutions()``)."""
+    out: list[Hold] = []
+    columns = _Columns(revolutions)
+    for a, b, median, start, end in _held_stretches(columns, _long_enough(steady_window_s)):
         figures = _summary_of(
             revolutions, _tail_window_of(columns, a, b, steady_window_s), steady_window_s
         )
@@ -499,6 +551,28 @@ def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float)
             figures = dataclasses.replace(figures, steady=True)
             out.append(Hold(median, start, end, b - a, figures))
     return out
+
+
+def find_short_holds(
+    revolutions: Sequence[RevolutionFigures], steady_window_s: float
+) -> list[ShortHold]:
+    """The holds ``find_holds`` leaves out only for being shorter than ``steady_window_s``, in
+    time order: steady, at ``HOLD_MIN_RPM`` or faster, not a slow ramp, lasting at least
+    ``SHORT_HOLD_MIN_WINDOW_FRACTION`` of the window and ``SHORT_HOLD_MIN_REVOLUTIONS``
+    revolutions (shorter is the top of a ramp up and down as often as a hold)."""
+    columns = _Columns(revolutions)
+    long_enough = _long_enough(steady_window_s)
+    # "2.0 s" as the rig file's window usually reads, but all of a window such as 2.25 s.
+    window = (
+        f"{steady_window_s:.1f}" if (steady_window_s * 10).is_integer() else f"{steady_window_s:g}"
+    )
+    reason = f"shorter than the {window} s steady window"
+    floor = SHORT_HOLD_MIN_WINDOW_FRACTION * steady_window_s
+    return [
+        ShortHold(median, start, end, b - a, reason)
+        for a, b, median, start, end in _held_stretches(columns, floor)
+        if end - start < long_enough and b - a >= SHORT_HOLD_MIN_REVOLUTIONS
+    ]
 
 
 def longest_hold(holds: Sequence[Hold]) -> Hold | None:
@@ -924,6 +998,7 @@ class Comparison:
         self.revolutions = RevolutionLog(self.forces)
         self._running: tuple[int, Summary | None] | None = None
         self._holds: tuple[int, tuple[Hold, ...]] | None = None
+        self._short_holds: tuple[int, tuple[ShortHold, ...]] | None = None
         self._last_orbit: tuple[FloatArray, tuple[FloatArray, FloatArray]] | None = None
         self._last_orbit_rows: FloatArray | None = None
         self.skipped_revolutions = 0
@@ -1260,6 +1335,15 @@ class Comparison:
         if self._holds is None or self._holds[0] != count:
             self._holds = (count, tuple(find_holds(self.revolutions, self.steady_window_s)))
         return list(self._holds[1])
+
+    def short_holds(self) -> list[ShortHold]:
+        """Every hold so far too short to compare (``find_short_holds``); worked out again only
+        when a revolution was added."""
+        count = len(self.revolutions)
+        if self._short_holds is None or self._short_holds[0] != count:
+            found = find_short_holds(self.revolutions, self.steady_window_s)
+            self._short_holds = (count, tuple(found))
+        return list(self._short_holds[1])
 
     def run_up(self) -> list[RunUpPoint]:
         """The run-up curve so far (``run_up``)."""

@@ -255,6 +255,7 @@ def result_json(
         "amplitudes": amplitudes,
         "summary": s.as_dict() if s is not None else None,
         "holds": [h.as_dict() for h in result.holds],
+        "short_holds": [h.as_dict() for h in result.short_holds],
         "alarms": [{"name": a.name, "raised": a.raised, "worst": a.worst} for a in result.alarms],
         "run_up": [point.as_dict() for point in result.run_up],
         "interlock": interlock_json(result),
@@ -281,6 +282,25 @@ def next_steps(result: RunResult) -> str:
     return "next: " + "  ·  ".join(steps) + more
 
 
+def _hold_lines(result: RunResult) -> list[str]:
+    """A table per compared hold and a line per hold too short to compare, in the order the
+    run held them; a blank line before each table and before each run of short lines."""
+    count = len(result.holds)
+    held = [
+        (h.start_time_s, True, f"hold {n} of {count}: " + h.table())
+        for n, h in enumerate(result.holds, 1)
+    ]
+    held.extend((h.start_time_s, False, h.line()) for h in result.short_holds)
+    lines: list[str] = []
+    after_table = True
+    for _, table, text in sorted(held, key=lambda item: item[0]):
+        if table or after_table:
+            lines.append("")
+        lines.append(text)
+        after_table = table
+    return lines
+
+
 def result_text(result: RunResult, header: str = "") -> str:
     """The result as text; ``header`` first when given (``hwm acquire`` prints its own before
     the run)."""
@@ -303,9 +323,7 @@ def result_text(result: RunResult, header: str = "") -> str:
         )
         lines.append(f"alarms: {counts}")
     summary = result.summary
-    for number, hold in enumerate(result.holds, 1):
-        lines.append("")
-        lines.append(f"hold {number} of {len(result.holds)}: " + hold.table())
+    lines.extend(_hold_lines(result))
     # The hold the summary is: by its number too, as two holds may be at one speed.
     which = next((i for i, h in enumerate(result.holds, 1) if h.figures == summary), None)
     if summary is not None and which is not None:

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from rig.comparison import Hold, RevolutionFigures, RunUpPoint, Summary
+from rig.comparison import Hold, RevolutionFigures, RunUpPoint, ShortHold, Summary
 from rig.session.alarms import AlarmCount
 from rig.session.context import ControlMode, SessionEvent, State
 
@@ -58,6 +58,7 @@ class RunResult:
 
     ``summary`` is the steady-state comparison of the hold with the most revolutions (its last
     ``steady_window_s``); ``holds`` compares every steady hold the same way, in time order;
+    ``short_holds`` are the holds too short for the window, not compared (in time order);
     ``run_up`` is amplitude and E_d against speed while the drum ran up."""
 
     state: State
@@ -80,6 +81,7 @@ class RunResult:
     run_up: tuple[RunUpPoint, ...] = ()
     # Every alarm that left its normal level: how often it rose, the worst level it reached.
     alarms: tuple[AlarmCount, ...] = ()
+    short_holds: tuple[ShortHold, ...] = ()
 
     @property
     def ok(self) -> bool:

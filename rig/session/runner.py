@@ -41,7 +41,14 @@ from daq import (
 from recordings import RecorderError, RecordingWriter
 from rig.alarms import AlarmMonitor, Interlock
 from rig.calibration import Calibration
-from rig.comparison import Comparison, Hold, RevolutionFigures, RunUpPoint, Summary
+from rig.comparison import (
+    Comparison,
+    Hold,
+    RevolutionFigures,
+    RunUpPoint,
+    ShortHold,
+    Summary,
+)
 from rig.config import RigConfig
 from rig.profiles import SpinProfile
 from rig.session.alarms import AlarmStage
@@ -255,6 +262,10 @@ class Session:
     def holds(self) -> tuple[Hold, ...]:
         """Every steady hold so far, each compared over its last steady window."""
         return tuple(self.comparison.holds())
+
+    def short_holds(self) -> tuple[ShortHold, ...]:
+        """Every hold so far too short for the steady window: seen, not compared."""
+        return tuple(self.comparison.short_holds())
 
     # -- life cycle ---------------------------------------------------------------------------
 
@@ -484,15 +495,17 @@ class Session:
         self._state = "failed" if self._error else "finished"
         summary: Summary | None = None
         holds: tuple[Hold, ...] = ()
+        short_holds: tuple[ShortHold, ...] = ()
         try:
             summary = self.comparison.final_summary()
             holds = self.holds()
+            short_holds = self.short_holds()
         except Exception as error:
             result_errors.append(f"the summary failed: {_describe(error)}")
         if result_errors:
             self._error = "; ".join([*([self._error] if self._error else []), *result_errors])
             self._state = "failed"
-        self._publish_result(stopped, summary, holds, curve)
+        self._publish_result(stopped, summary, holds, curve, short_holds)
 
     def _publish_result(
         self,
@@ -500,6 +513,7 @@ class Session:
         summary: Summary | None,
         holds: tuple[Hold, ...] = (),
         curve: tuple[RunUpPoint, ...] = (),
+        short_holds: tuple[ShortHold, ...] = (),
     ) -> None:
         """The result, once: the first thread to end the run (the session's, or ``abandon``'s)
         writes it; the other changes nothing."""
@@ -510,7 +524,7 @@ class Session:
                 snapshot = self._make_snapshot(self._now())
                 self._snapshot = snapshot
                 self._push_frame(snapshot)
-            self._publish(stopped, summary, holds, curve)
+            self._publish(stopped, summary, holds, curve, short_holds)
 
     def _publish(
         self,
@@ -518,6 +532,7 @@ class Session:
         summary: Summary | None,
         holds: tuple[Hold, ...],
         curve: tuple[RunUpPoint, ...],
+        short_holds: tuple[ShortHold, ...],
     ) -> None:
         self.result = RunResult(
             state=self._state,
@@ -537,6 +552,7 @@ class Session:
             holds=holds,
             run_up=curve,
             alarms=self.alarm_stage.summary(),
+            short_holds=short_holds,
         )
         self._done.set()
 

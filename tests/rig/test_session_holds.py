@@ -1,10 +1,12 @@
 """Every steady hold compared: holds found in a run's revolutions (an outlier revolution does not
 split one, a ramp is none), one table per hold in the text, ``holds`` and ``run_up`` in --json of
-acquire and replay, the summary the hold with the most revolutions."""
+acquire and replay, the summary the hold with the most revolutions; a hold too short for the
+steady window is named as not compared (``short_holds``)."""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -15,10 +17,13 @@ from rig.comparison import (
     Comparison,
     Hold,
     RevolutionFigures,
+    ShortHold,
     Summary,
     find_holds,
+    find_short_holds,
     longest_hold,
     run_up,
+    steady_stretches,
 )
 from rig.profiles import ramp_hold
 from rig.session import RunResult
@@ -149,7 +154,9 @@ def test_the_summary_line_names_its_hold_by_number() -> None:
     assert "summary: the hold at 400 rpm (hold 3, " in text
 
 
-def _result(summary: Summary | None, holds: tuple[Hold, ...]) -> RunResult:
+def _result(
+    summary: Summary | None, holds: tuple[Hold, ...], short_holds: tuple[ShortHold, ...] = ()
+) -> RunResult:
     return RunResult(
         state="finished",
         error=None,
@@ -164,6 +171,7 @@ def _result(summary: Summary | None, holds: tuple[Hold, ...]) -> RunResult:
         interlock_reason="",
         speed_sources=("orbit",),
         holds=holds,
+        short_holds=short_holds,
     )
 
 
@@ -235,3 +243,130 @@ def test_the_text_result_has_a_table_per_hold(
     assert text.count("amplitude x (mm)") == 2 and text.count("energy per rev (J)") == 2
     assert "summary: the hold at 500 rpm" in text
     assert "run-up: " in text
+
+
+def _ramp(from_rpm: float, to_rpm: float) -> list[float]:
+    """A ramp of 5 % a revolution between two speeds, each revolution a stretch of its own and
+    none within 3 % of either end (so none joins a hold)."""
+    count = math.ceil(math.log(to_rpm / from_rpm) / math.log(1.05))
+    speeds = [from_rpm * (to_rpm / from_rpm) ** (i / count) for i in range(1, count)]
+    return [v for v in speeds if min(abs(v / from_rpm - 1), abs(v / to_rpm - 1)) > 0.03]
+
+
+def test_a_short_hold_after_a_long_one_is_named_with_its_speed_times_and_reason() -> None:
+    revs = _run_of([*[300.0] * 20, *_ramp(300.0, 600.0), *[600.0] * 15])  # 4 s, then 1.5 s
+    assert [round(h.speed_rpm) for h in find_holds(revs, 2.0)] == [300]
+    (short,) = find_short_holds(revs, 2.0)
+    first = revs[-15]
+    assert short == ShortHold(
+        600.0,
+        first.end_time_s - first.duration_s,
+        revs[-1].end_time_s,
+        15,
+        "shorter than the 2.0 s steady window",
+    )
+    assert short.duration_s == pytest.approx(1.5)
+    assert short.as_dict() == {
+        "speed_rpm": 600.0,
+        "start_time_s": short.start_time_s,
+        "end_time_s": short.end_time_s,
+        "revolutions": 15,
+        "reason": "shorter than the 2.0 s steady window",
+    }
+
+
+def test_a_short_hold_between_two_long_ones_is_named_in_time_order() -> None:
+    speeds = [
+        *[300.0] * 20,
+        *_ramp(300.0, 500.0),
+        *[500.0] * 10,  # 1.2 s
+        *_ramp(500.0, 700.0),
+        *[700.0] * 30,
+    ]
+    revs = _run_of(speeds)
+    holds = find_holds(revs, 2.0)
+    assert [round(h.speed_rpm) for h in holds] == [300, 700]
+    (short,) = find_short_holds(revs, 2.0)
+    assert short.speed_rpm == 500.0 and short.revolutions == 10
+    assert holds[0].end_time_s < short.start_time_s < short.end_time_s < holds[1].start_time_s
+    # Its line in the text, between the two holds' tables.
+    text = result_text(_result(holds[1].figures, tuple(holds), (short,)))
+    line = (
+        f"hold at 500 rpm, 1.2 s (t {short.start_time_s:.1f}–{short.end_time_s:.1f} s): "
+        "not compared, shorter than the 2.0 s steady window"
+    )
+    assert text.index("hold 1 of 2: ") < text.index(line) < text.index("hold 2 of 2: ")
+
+
+@pytest.mark.parametrize(
+    "ramp",
+    [
+        [300.0 * (1.004**i) for i in range(60)],  # 0.4 %/rev: stretches of 1.4 s
+        [600.0 * (1.002**i) for i in range(150)],  # 0.2 %/rev at 600 rpm: 1.1-1.5 s
+    ],
+)
+def test_a_ramp_gives_no_short_holds(ramp: list[float]) -> None:
+    revs = _run_of(ramp)
+    # Its stretches are steady, fast enough and as long as a short hold: only the ramp's
+    # trend tells them from one.
+    lengths = [s[-1].end_time_s - s[0].end_time_s + s[0].duration_s for s in steady_stretches(revs)]
+    assert any(1.0 <= length < 1.9 for length in lengths)
+    assert find_short_holds(revs, 2.0) == []
+
+
+def test_a_hold_just_under_the_window_is_short_and_just_over_is_compared() -> None:
+    under = _run_of([600.0] * 18)  # 1.8 s
+    assert find_holds(under, 2.0) == [] and len(find_short_holds(under, 2.0)) == 1
+    over = _run_of([600.0] * 21)  # 2.1 s
+    assert len(find_holds(over, 2.0)) == 1 and find_short_holds(over, 2.0) == []
+
+
+def test_a_hold_shorter_than_half_the_window_or_three_revolutions_is_not_named() -> None:
+    assert find_short_holds(_run_of([600.0] * 9), 2.0) == []  # 0.9 s
+    assert len(find_short_holds(_run_of([600.0] * 11), 2.0)) == 1  # 1.1 s
+    assert find_short_holds(_run_of([80.0] * 2), 2.0) == []  # 1.5 s in two revolutions
+    assert len(find_short_holds(_run_of([110.0] * 3), 2.0)) == 1  # 1.6 s in three
+
+
+def test_a_short_hold_below_the_slowest_hold_speed_is_not_named() -> None:
+    # A 5 s window: three revolutions last half of it at 50 and at 70 rpm alike.
+    assert find_short_holds(_run_of([50.0] * 3), 5.0) == []  # below 60 rpm: a crawl
+    (short,) = find_short_holds(_run_of([70.0] * 3), 5.0)
+    assert short.reason == "shorter than the 5.0 s steady window"
+
+
+SHORT_AFTER_LONG = "time_s,rpm\n0,0\n2.7,400\n6.7,400\n9.7,800\n11.2,800\n12,0\n"
+
+
+def test_acquire_and_replay_name_the_hold_too_short_to_compare(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """400 rpm for 4 s, then 800 rpm for 1.5 s (the ramps within the drive's 150 rpm/s): the
+    first is compared, the second named as not compared, live and in the replay alike."""
+    profile = tmp_path / "short.csv"
+    profile.write_text(SHORT_AFTER_LONG)
+    out = tmp_path / "short.h5"
+    live = _json(
+        capsys, "acquire", "--fast", "--profile", str(profile), "--json", "--out", str(out)
+    )
+    assert [round(h["speed_rpm"]) for h in live["holds"]] == [400]
+    (short,) = live["short_holds"]
+    assert short.keys() == {"speed_rpm", "start_time_s", "end_time_s", "revolutions", "reason"}
+    assert short["speed_rpm"] == pytest.approx(800.0, rel=0.005)
+    assert short["start_time_s"] == pytest.approx(9.7, abs=0.2)
+    assert short["end_time_s"] == pytest.approx(11.2, abs=0.1)
+    assert short["revolutions"] >= 18  # 1.5 s at 0.075 s a revolution
+    assert short["reason"] == "shorter than the 2.0 s steady window"
+    replayed = _json(capsys, "replay", str(out), "--json")
+    assert replayed["short_holds"] == live["short_holds"]
+    assert replayed["holds"] == live["holds"]
+    code = main(["replay", str(out)])
+    text, _ = capsys.readouterr()
+    assert code in (0, 3)
+    duration = short["end_time_s"] - short["start_time_s"]
+    line = (
+        f"hold at 800 rpm, {duration:.1f} s (t {short['start_time_s']:.1f}–"
+        f"{short['end_time_s']:.1f} s): not compared, shorter than the 2.0 s steady window"
+    )
+    assert text.index("hold 1 of 1: hold at 400 rpm") < text.index(line)
+    assert text.index(line) < text.index("summary: the hold at 400 rpm")
