@@ -294,6 +294,14 @@ def _summary_of_rows(
 # A steady hold: at least this fast, as long as the steady window, and not a slow ramp (its
 # speed's trend over the hold within the steady tolerance of its median: ``_drift_rpm``).
 HOLD_MIN_RPM = 60.0
+# ... and its revolutions within the steady tolerance of its median, but for as many as the
+# merging of stretches lets through (two that strayed between stretches) or a tenth of them:
+# the top of a slow ramp up and down has no trend, but spans the tolerance several times.
+HOLD_STRAYS = 2
+HOLD_STRAY_FRACTION = 0.1
+# A stretch that followed a slow ramp is cut again against the median of each piece's first
+# revolutions (``_anchored_pieces``).
+HOLD_ANCHOR_REVOLUTIONS = 5
 # A hold like that but shorter than the steady window is reported as not compared
 # (``find_short_holds``) once it lasts this fraction of the window and this many revolutions.
 # Measured on the simulated card: the top of a profile that ramps up to 1000 rpm and straight
@@ -504,11 +512,69 @@ def _drift_rpm(speeds: Sequence[float], times_s: Sequence[float], duration_s: fl
     return (_median(speeds[-k:]) - _median(speeds[:k])) / dt * duration_s
 
 
+def _strayed(speeds: Sequence[float], median: float) -> int:
+    """How many of ``speeds`` lie further than the steady tolerance from ``median``."""
+    band = STEADY_SPEED_TOLERANCE * median
+    return sum(abs(v - median) > band for v in speeds)
+
+
+def _too_spread(speeds: Sequence[float]) -> bool:
+    """More revolutions than a hold lets stray lie outside the tolerance of their median."""
+    allowed = max(HOLD_STRAYS, HOLD_STRAY_FRACTION * len(speeds))
+    return _strayed(speeds, _median(speeds)) > allowed
+
+
+def _anchored_pieces(speed: Sequence[float], a: int, b: int) -> list[tuple[int, int]]:
+    """A stretch too spread for a hold (it followed a slow ramp: its reference is the median
+    of its last revolutions) cut where a revolution strays the tolerance from the median of
+    its piece's first ``HOLD_ANCHOR_REVOLUTIONS``, each piece with the revolutions at its ends
+    that lie outside half the tolerance of the piece's median left out: a hold the ramp led
+    into is one of the pieces, and a ramp's pieces keep its trend."""
+    cuts: list[tuple[int, int]] = []
+    first = a
+    for i in range(a + 1, b):
+        anchor = _median(speed[first : min(first + HOLD_ANCHOR_REVOLUTIONS, i)])
+        if abs(speed[i] - anchor) > STEADY_SPEED_TOLERANCE * anchor:
+            cuts.append((first, i))
+            first = i
+    cuts.append((first, b))
+    out: list[tuple[int, int]] = []
+    for lo, hi in cuts:
+        median = _median(speed[lo:hi])
+        # Half the tolerance: the ramp's revolutions on either side of a hold it led into go,
+        # and both sides alike (one side's longer tail would read as a trend).
+        band = 0.5 * STEADY_SPEED_TOLERANCE * median
+        while lo < hi and abs(speed[lo] - median) > band:
+            lo += 1
+        while hi > lo and abs(speed[hi - 1] - median) > band:
+            hi -= 1
+        if hi > lo:
+            out.append((lo, hi))
+    return out
+
+
+def _hold_candidates(columns: _Columns) -> list[tuple[int, int, float]]:
+    """``_merged_bounds``, with a stretch too spread for a hold cut into anchored pieces; each
+    with the trend it may have, as a fraction of its speed. A slow ramp's anchored piece spans
+    about the tolerance, so its trend is about the tolerance too: among them a hold is told by
+    a trend within half of it (a hold's is a few tenths of a percent)."""
+    speed = columns.speed.tolist()
+    out: list[tuple[int, int, float]] = []
+    for a, b in _merged_bounds(columns):
+        if _too_spread(speed[a:b]):
+            out.extend(
+                (lo, hi, 0.5 * STEADY_SPEED_TOLERANCE) for lo, hi in _anchored_pieces(speed, a, b)
+            )
+        else:
+            out.append((a, b, STEADY_SPEED_TOLERANCE))
+    return out
+
+
 def _held_stretches(columns: _Columns, min_s: float) -> list[tuple[int, int, float, float, float]]:
     """The stretches of ``_merged_bounds`` at ``HOLD_MIN_RPM`` or faster, lasting ``min_s`` or
     more and not a slow ramp, in time order: (first, stop, median speed, start and end time)."""
     out: list[tuple[int, int, float, float, float]] = []
-    for a, b in _merged_bounds(columns):
+    for a, b, trend_allowed in _hold_candidates(columns):
         speeds = columns.speed[a:b].tolist()
         median = _median(speeds)
         start = float(columns.start_time[a])
@@ -521,7 +587,12 @@ def _held_stretches(columns: _Columns, min_s: float) -> list[tuple[int, int, flo
         # from a hold, whose trend stays well within the tolerance.
         middles = (columns.start_time[a:b] + columns.end_time[a:b]) / 2
         drift = _drift_rpm(speeds, middles.tolist(), end - start)
-        if abs(drift) > STEADY_SPEED_TOLERANCE * median:
+        if abs(drift) > trend_allowed * median:
+            continue
+        # The top of a slow ramp up and down has no trend between its thirds, but its speed
+        # spans the tolerance several times over: a hold keeps its revolutions, all but a few
+        # that strayed, within the tolerance of its own median.
+        if _too_spread(speeds):
             continue
         out.append((a, b, median, start, end))
     return out

@@ -121,7 +121,8 @@ def test_every_row_and_column_of_the_comparison_is_explained_in_the_help(
     code, out, _ = run_cli(capsys, *argv, "--out", str(tmp_path / "t.h5"))
     assert code == 0
     lines = out.splitlines()  # the table after its title line (steady state, or not steady)
-    table = lines[next(i for i, line in enumerate(lines) if " rpm, " in line and "–" in line) :]
+    title = next(i for i, line in enumerate(lines) if line.startswith(("steady", "not steady")))
+    table = lines[title:]
     header = table[1].split()
     assert header == ["measured", "model", "error", "%"]
     end = next(i for i, line in enumerate(table) if line.startswith("orbit:"))  # its last line

@@ -370,3 +370,29 @@ def test_acquire_and_replay_name_the_hold_too_short_to_compare(
     )
     assert text.index("hold 1 of 1: hold at 400 rpm") < text.index(line)
     assert text.index(line) < text.index("summary: the hold at 400 rpm")
+
+
+def _up_and_down(rpm_per_rev: float, top_revolutions: int = 0) -> list[RevolutionFigures]:
+    """400 rpm up to 1000 rpm and straight down again at ``rpm_per_rev``, held at the top for
+    ``top_revolutions``."""
+    up = [400.0 + rpm_per_rev * i for i in range(round(600 / rpm_per_rev) + 1)]
+    return _run_of([*up, *[1000.0] * top_revolutions, *reversed(up[:-1])])
+
+
+@pytest.mark.parametrize("rpm_per_rev", [1.0, 2.0, 4.0])  # 17-67 rpm/s at the top
+def test_the_top_of_a_slow_ramp_up_and_down_is_no_hold(rpm_per_rev: float) -> None:
+    """The ramp is slow enough that a stretch follows it (each revolution within the
+    tolerance of the last 20's median) over the top and down again: the stretch has no trend
+    between its thirds, as it rises and falls as much, but its speed spans several times the
+    tolerance, which no hold's does. Cut against anchored medians, its pieces are the ramp's."""
+    revs = _up_and_down(rpm_per_rev)
+    assert find_holds(revs, 2.0) == []
+    assert find_short_holds(revs, 2.0) == []
+
+
+@pytest.mark.parametrize("rpm_per_rev", [0.5, 1.0, 2.0, 4.0])
+def test_a_hold_a_slow_ramp_leads_into_is_one(rpm_per_rev: float) -> None:
+    (hold,) = find_holds(_up_and_down(rpm_per_rev, top_revolutions=40), 2.0)
+    assert hold.speed_rpm == pytest.approx(1000.0, rel=0.002)
+    # and at most the ramp's revolutions within the tolerance of 1000 rpm on either side
+    assert 40 <= hold.revolutions <= 40 + 2 * 15.0 / rpm_per_rev + 2
