@@ -482,7 +482,15 @@ def window_indices(
     # As RecordingBase.index_range: a hair of tolerance so that t = k / rate lands on sample k.
     first = min(n_samples, max(0, math.ceil(start * rate - 1e-6)))
     stop = min(n_samples, max(0, math.ceil(end * rate - 1e-6)))
-    return start, end, first, max(first, stop)
+    if stop - first < 2:
+        # Between two samples, or after the last one (which is 1/rate before the end): nothing
+        # to draw a line, a hold or a spectrum from (an empty window failed deep in the reader).
+        raise ReplayError(
+            f"the window {start:.10g} to {end:.10g} s holds {max(0, stop - first)} sample(s) "
+            f"of the recording, at least 2 needed (one every {1e3 / rate:g} ms, the last at "
+            f"{(n_samples - 1) / rate:.4f} s)"
+        )
+    return start, end, first, stop
 
 
 def replay_run(

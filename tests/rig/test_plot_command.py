@@ -115,6 +115,9 @@ def test_a_tdms_file_is_plotted_with_the_bundled_rig_file(
     [
         (["--start", "3", "--end", "2"], "--end 2: must be after --start 3"),
         (["--start", "100"], "outside the recording"),
+        # after the last sample (5.4999 s) but before the end, and between two samples
+        (["--start", "5.49995"], "holds 0 sample(s) of the recording, at least 2 needed"),
+        (["--start", "2", "--end", "2.00001"], "holds 1 sample(s)"),
     ],
 )
 def test_bad_windows_are_one_line_and_exit_2(

@@ -116,7 +116,11 @@ def test_only_the_last_seconds_of_a_hold_are_kept(recording: Path) -> None:
 
 @pytest.mark.parametrize(
     ("start", "end", "message"),
-    [(6.0, None, "outside the recording"), (3.0, 2.0, "must be after")],
+    [
+        (6.0, None, "outside the recording"),
+        (3.0, 2.0, "must be after"),
+        (5.49995, None, "holds 0 sample"),
+    ],
 )
 def test_a_window_outside_the_recording_is_refused(
     recording: Path, start: float, end: float | None, message: str
