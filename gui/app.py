@@ -16,6 +16,7 @@ from PySide6.QtCore import QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMainWindow
 
 from gui.gui_thread_gc import GuiThreadCollector
+from rig.output_files import OutputFileError, output_path
 
 if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
     from rig.live_run import LiveRequest
@@ -82,6 +83,16 @@ def run_replay(
     return _run(make, screenshot, quit_after_s)
 
 
+def save_screenshot(window: QMainWindow, path: Path) -> None:
+    """The window as a PNG at ``path``, whatever its name ends in, written through the shared
+    output opener: whole or not at all, never onto a recording. Raises OutputFileError."""
+    image = window.grab()
+    with output_path(path, force=True, option="--screenshot", force_option=None) as part:
+        # The format named: the temporary file's ".part" would not tell Qt which to write.
+        if not image.save(str(part), "PNG"):
+            raise OutputFileError(f"--screenshot {path}: cannot write the PNG")
+
+
 def _run(
     make: Callable[[], QMainWindow | None], screenshot: Path | None, quit_after_s: float | None
 ) -> int:
@@ -113,9 +124,10 @@ def _show(
 
     def finish() -> None:
         if screenshot is not None:
-            image = window.grab()
-            if not image.save(str(screenshot)):
-                print(f"hwm gui: error: cannot write the screenshot {screenshot}", file=sys.stderr)
+            try:
+                save_screenshot(window, screenshot)
+            except OutputFileError as error:
+                print(f"hwm gui: error: {error}", file=sys.stderr)
                 outcome["code"] = EXIT_SCREENSHOT_FAILED
             else:
                 print(screenshot)

@@ -19,6 +19,7 @@ from rig.cli_support import (
 )
 
 _number = number_type(minimum=0.0)
+_seconds = number_type(above=0.0, unit="s")
 
 # The options of a live run (option, argparse dest): given with --replay they would be ignored.
 LIVE_ONLY = (
@@ -47,7 +48,7 @@ def register(subparsers: Any) -> None:
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--rpm", type=_number, help="start at once: ramp to N rpm and hold")
     speed.add_argument("--profile", metavar="FILE", help="start at once with this spin profile")
-    p.add_argument("--seconds", type=_number, help="run length (default: until stopped)")
+    p.add_argument("--seconds", type=_seconds, help="run length (default: until stopped)")
     p.add_argument("--out", metavar="FILE", help="record the run to this file")
     p.add_argument("--operator", default=None, help="who runs the test (recorded)")
     p.add_argument("--notes", default=None, help="free text (recorded)")
@@ -65,7 +66,7 @@ def register(subparsers: Any) -> None:
         help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
     )
     p.add_argument("--screenshot", metavar="FILE", help="save the window as PNG, then quit")
-    p.add_argument("--quit-after", type=_number, metavar="S", help="close after S seconds")
+    p.add_argument("--quit-after", type=_seconds, metavar="S", help="close after S seconds")
     p.set_defaults(handler=run)
 
 
@@ -90,10 +91,10 @@ def run(args: argparse.Namespace) -> int:
     choose_display(os.environ, sys.platform, screenshot=args.screenshot is not None)
     if args.screenshot is not None and args.quit_after is None:
         raise CommandError("--screenshot needs --quit-after S (when to take it)")
-    if args.screenshot is not None and not Path(args.screenshot).parent.resolve().is_dir():
-        raise CommandError(f"--screenshot {args.screenshot}: no such folder")
-    if args.replay is not None and not Path(args.replay).exists():
-        raise CommandError(f"{args.replay}: no such file")
+    if args.replay is not None:
+        check_replay_file(Path(args.replay))
+    if args.screenshot is not None:
+        check_screenshot(Path(args.screenshot), args.replay)
     if args.out is not None and Path(args.out).exists():
         raise CommandError(f"{args.out} already exists; a recording is never overwritten")
     if args.seed is not None and args.seed < 0:
@@ -109,14 +110,9 @@ def run(args: argparse.Namespace) -> int:
         return _replay(args, mapping)
     if args.map is not None:
         raise CommandError("--map names the channels of a TDMS file: give it with --replay FILE")
-    from rig.live_run import LiveRequest, LiveRunError, load_rig
+    from rig.live_run import LiveRequest, LiveRunError, check_request
     from rig.model_compile import compile_model_first
 
-    try:
-        load_rig(args.config)
-    except LiveRunError as error:
-        raise CommandError(str(error)) from None
-    compile_model_first()  # the run's process would otherwise compile it without a word
     request = LiveRequest(
         device=args.device or "sim",
         config_path=args.config,
@@ -129,6 +125,14 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         calibration_dir=args.calibration_dir,
     )
+    try:
+        # Every choice of the command line checked now (the rig file, the speed or profile, the
+        # length, the calibration), as one line: the window would say it only at Start, under
+        # a screenshot that exits 0.
+        check_request(request)
+    except LiveRunError as error:
+        raise CommandError(str(error)) from None
+    compile_model_first()  # the run's process would otherwise compile it without a word
     # The window is loaded by name: rig never imports gui (the layers), and no other command
     # pays for Qt.
     app = importlib.import_module("gui.app")
@@ -139,6 +143,42 @@ def run(args: argparse.Namespace) -> int:
         quit_after_s=args.quit_after,
     )
     return code
+
+
+def check_replay_file(path: Path) -> None:
+    """Refuse a path that is no file before any window opens (missing, or a folder);
+    what is wrong with a file's content the window says, as the opener words it (File → Open
+    is there to choose another). Raises CommandError."""
+    if not path.exists():
+        raise CommandError(f"{path}: no such file")
+    if path.is_dir():
+        raise CommandError(f"--replay {path} is a folder; give a recording (HDF5 or TDMS)")
+
+
+def check_screenshot(path: Path, replay: str | None) -> None:
+    """Refuse a screenshot that could not be written before the window runs for S seconds:
+    a folder, a missing folder, a recording (never overwritten), a folder not writable. Raises
+    CommandError."""
+    import tempfile
+
+    from rig.output_files import OutputFileError, check_output
+
+    try:
+        real = check_output(
+            path,
+            reads=[replay] if replay else [],
+            force=True,
+            option="--screenshot",
+            force_option=None,
+        )
+        with tempfile.TemporaryFile(dir=real.parent):
+            pass
+    except OutputFileError as error:
+        raise CommandError(str(error)) from None
+    except OSError as error:
+        raise CommandError(
+            f"--screenshot {path}: cannot write in {real.parent} ({error.strerror or error})"
+        ) from None
 
 
 def _replay(args: argparse.Namespace, mapping: dict[str, str] | None) -> int:

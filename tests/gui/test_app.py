@@ -141,3 +141,23 @@ def test_a_bad_rig_file_for_a_replay_is_one_line_before_any_window(
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1
     assert err[0].startswith("hwm gui: error: ") and "sample_rate_hz" in err[0]
+
+
+def test_the_screenshot_is_a_png_whatever_its_name_and_leaves_no_part_behind(
+    qapp: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from PySide6.QtWidgets import QLabel, QMainWindow
+
+    from tests.gui.conftest import deleted_at_the_end
+
+    def make() -> QMainWindow:
+        window = deleted_at_the_end(QMainWindow())
+        window.setCentralWidget(QLabel("shown"))
+        window.resize(200, 100)
+        return window
+
+    shot = tmp_path / "shot"  # no suffix for Qt to choose a format by: refused (exit 1) before
+    assert gui.app._show(gui.app.application(), make, shot, 0.01) == 0
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert capsys.readouterr().out.splitlines() == [str(shot)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["shot"]

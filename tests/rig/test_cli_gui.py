@@ -97,3 +97,93 @@ def test_a_tdms_channel_map_without_a_replay_is_refused(
     assert "--map names the channels of a TDMS file: give it with --replay FILE" in (
         capsys.readouterr().err
     )
+
+
+def _no_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    import gui.app
+
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    for name in ("run_live", "run_replay"):
+        monkeypatch.setattr(gui.app, name, lambda *a, **k: pytest.fail("a window opened"))
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--profile", "missing.toml"], "missing.toml: no such profile file"),
+        (["--profile", "."], ".: is a folder, not a profile file"),
+        (["--profile", "notes.txt"], "notes.txt:1: expected 'time_s,rpm'"),
+        (["--rpm", "99999"], "must be a finite number from 0 to 5000"),
+    ],
+)
+def test_a_live_runs_bad_choice_is_one_line_before_any_window(
+    options: list[str],
+    message: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Given on the command line the run starts at once: a choice it cannot start with was said
+    only inside the window (and a screenshot of it exited 0)."""
+    _no_window(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("hello\n", encoding="utf-8")
+    assert main(["gui", *options]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hwm gui: error: ")
+    assert message in err[0]
+
+
+@pytest.mark.parametrize("option", ["--seconds", "--quit-after"])
+def test_a_length_of_zero_is_refused(
+    option: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--quit-after 0 took the screenshot before anything was drawn; --seconds 0 was said at
+    Start, in the window."""
+    _no_window(monkeypatch)
+    with pytest.raises(SystemExit) as exited:
+        main(["gui", "--rpm", "600", option, "0"])
+    assert exited.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1].startswith(f"hwm gui: error: argument {option}: 0: must be > 0 s")
+
+
+def test_a_folder_to_replay_is_one_line_before_any_window(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _no_window(monkeypatch)
+    assert main(["gui", "--replay", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        f"hwm gui: error: --replay {tmp_path} is a folder; give a recording (HDF5 or TDMS)"
+    ]
+
+
+@pytest.mark.parametrize(
+    ("screenshot", "message"),
+    [
+        ("shots", "--screenshot shots is a folder; give a file name"),
+        ("missing/shot.png", "--screenshot missing/shot.png: no such folder "),
+        ("run.h5", "--screenshot run.h5 is run.h5, the file this command reads"),
+        ("other.h5", "--screenshot other.h5 is a recording; a recording is never overwritten"),
+    ],
+)
+def test_a_screenshot_that_cannot_be_written_is_refused_before_the_window_runs(
+    screenshot: str,
+    message: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Said after the window had run for S seconds (exit 1), or a recording written over."""
+    _no_window(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "shots").mkdir()
+    for name in ("run.h5", "other.h5"):
+        (tmp_path / name).write_bytes(b"\x89HDF\r\n\x1a\n")
+    argv = ["gui", "--replay", "run.h5", "--screenshot", screenshot, "--quit-after", "1"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hwm gui: error: ")
+    assert message in err[0]
+    assert (tmp_path / "other.h5").read_bytes() == b"\x89HDF\r\n\x1a\n"
