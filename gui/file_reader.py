@@ -225,6 +225,12 @@ class FileReader(QObject):
                         else:
                             self._answer_window(payload)
                     except Exception as error:  # a bad file is said in the window, no crash
+                        if kind == "open":
+                            # The window asked with it was the new file's: read from the file
+                            # still open, or failing for want of one, its answer would replace
+                            # what the window is told (why the file could not be opened).
+                            with self._lock:
+                                self._pending.pop("window", None)
                         self.failed.emit(str(error) or type(error).__name__)
                 except RuntimeError:  # the window is gone: nobody to answer
                     return
@@ -280,12 +286,17 @@ class FileReader(QObject):
             return self._closing or "open" in self._pending or "window" in self._pending
 
     def _open(self, path: str, channel_map: dict[str, str] | None) -> FileSummary:
+        """The new file's summary; the file open before is closed only once the new one is
+        read, so that a file that cannot be opened leaves the one on screen readable."""
+        recording = open_recording(Path(path), channel_map)
+        try:
+            overview = recording.overview(max_points=2000, units="engineering")
+        except BaseException:
+            recording.close()
+            raise
         if self._recording is not None:
             self._recording.close()
-            self._recording = None
-        recording = open_recording(Path(path), channel_map)
         self._recording = recording
-        overview = recording.overview(max_points=2000, units="engineering")
         sim = recording.sim_trace_names if isinstance(recording, Recording) else ()
         half_bin = 0.5 * overview.samples_per_bin / overview.sample_rate_hz
         return FileSummary(

@@ -57,6 +57,8 @@ if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, n
     from rig.session import Session
 
 FRAME_MS = 33
+# A file on screen: its summary, the window drawn and the window last asked for.
+_Shown = tuple[FileSummary, WindowData | None, tuple[float, float, int] | None]
 PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
 
@@ -96,6 +98,8 @@ class ReplayWindow(QMainWindow):
         self._exports: list[BackgroundCall] = []
         self._awaiting = 0
         self._asked: tuple[float, float, int] | None = None  # the window last asked for
+        # While another file is being opened: the file shown, its window and what was asked.
+        self._before: _Shown | None = None
         self._drawn: list[tuple[int, bool] | None] = []  # per plot: the window it shows
         self._last_drawn = -1
         if opening is not None:
@@ -260,6 +264,11 @@ class ReplayWindow(QMainWindow):
         self.stop_playing()
         self.message.setText(f"opening {path} …")
         self._opened_at = time.perf_counter()
+        # What is on screen, kept until the new file is open: the reader keeps its file open
+        # when the new one cannot be opened, and the window goes on showing it.
+        self._before = (
+            (self.summary, self.window_data, self._asked) if self.summary is not None else None
+        )
         self.summary = None
         self.window_data = None
         self.opened_s = None
@@ -297,6 +306,7 @@ class ReplayWindow(QMainWindow):
     @Slot(object)
     def _opened(self, summary: object) -> None:
         assert isinstance(summary, FileSummary)
+        self._before = None
         self.summary = summary
         self.message.setText("")
         name = Path(summary.path).name
@@ -537,6 +547,12 @@ class ReplayWindow(QMainWindow):
     def _failed(self, message: str) -> None:
         self.detail.setUpdatesEnabled(True)
         self._asked = None  # asking for the same window again tries again
+        before, self._before = self._before, None
+        if before is not None and self.summary is None:  # another file could not be opened
+            self.summary, self.window_data, self._asked = before
+            shown = Path(self.summary.path).name
+            self.message.setText(f"cannot read: {message} (still showing {shown})")
+            return
         self.message.setText(f"cannot read: {message}")
 
     @Slot(object)

@@ -222,3 +222,47 @@ def test_a_window_asked_for_after_a_pause_is_read_without_a_look_and_a_drag_is_l
         (dragged, True),
         (dragged, False),
     ]
+
+
+def _failures(reader: FileReader) -> list[str]:
+    """Every failure as the reader says it, taken on its own thread (none is missed)."""
+    said: list[str] = []
+    reader.failed.connect(said.append, Qt.ConnectionType.DirectConnection)
+    return said
+
+
+def _settled(qtbot: QtBot, reader: FileReader) -> None:
+    """Every request taken by the worker, then the worker stopped: all it had to say is said."""
+    qtbot.waitUntil(lambda: not reader._pending, timeout=30_000)
+    reader.close()
+
+
+def test_a_file_that_cannot_be_opened_is_said_once_in_the_openers_words(
+    qtbot: QtBot, tmp_path: Path, paused: FileReader
+) -> None:
+    """The window asked with the file was read for want of a file and its failure ("no
+    recording is open") replaced the reason."""
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"hello, not a recording")
+    said = _failures(paused)
+    paused.open(str(junk))
+    paused.read_window(0.0, 10.0, 400)
+    paused.start()
+    qtbot.waitUntil(lambda: bool(said), timeout=30_000)
+    _settled(qtbot, paused)
+    assert said == [f"{junk} is not an HDF5 file (it starts with b'hello, n')"]
+
+
+def test_the_file_open_before_stays_readable_when_another_cannot_be_opened(
+    qtbot: QtBot, recording: Path, tmp_path: Path, paused: FileReader
+) -> None:
+    paused.start()
+    with qtbot.waitSignal(paused.opened, timeout=30_000):
+        paused.open(str(recording))
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"")
+    with qtbot.waitSignal(paused.failed, timeout=30_000):
+        paused.open(str(junk))
+    paused.read_window(1.0, 1.5, 300)
+    data = read(qtbot, paused, 1)
+    assert data is not None and data.full and (data.start_s, data.end_s) == (1.0, 1.5)

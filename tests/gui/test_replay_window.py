@@ -15,6 +15,7 @@ import numpy as np
 import pyqtgraph as pg
 import pytest
 from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
 import gui.replay_window as replay_window
@@ -427,3 +428,45 @@ def test_asking_again_for_the_window_on_screen_reads_and_repaints_nothing(
     assert window.reader.requests == asked + 1
     qtbot.waitUntil(lambda: shows(window, 1.5), timeout=30_000)
     assert window.window_data is not shown
+
+
+def test_a_file_that_is_no_recording_is_said_in_the_openers_words(
+    qtbot: QtBot, tmp_path: Path, windows: list[ReplayWindow]
+) -> None:
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    window = ReplayWindow(str(junk))
+    windows.append(window)
+    qtbot.addWidget(window)
+    qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
+    window.reader.close()  # all the reader had to say is said (its thread joined) ...
+    QApplication.processEvents()  # ... and delivered
+    assert (
+        window.message.text()
+        == f"cannot read: {junk} is not an HDF5 file (it starts with b'not hdf5')"
+    )
+
+
+def test_a_broken_file_opened_after_a_good_one_leaves_the_good_one_on_screen(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    open_window: Callable[[Path], ReplayWindow],
+) -> None:
+    """The reader closed the file shown before opening the next: a file that could not be
+    opened left the window showing a file it could no longer read (no Play, no export, the
+    region's windows refused with "no recording is open")."""
+    window = open_window(recording)
+    title = window.windowTitle()
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"")
+    window.open_file(str(junk))
+    qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
+    assert window.message.text() == (
+        f"cannot read: {junk} is empty (0 bytes), not a recording (still showing run.h5)"
+    )
+    assert window.summary is not None and window.summary.path == str(recording)
+    assert window.windowTitle() == title
+    window.region.setRegion((2.0, 2.25))
+    qtbot.waitUntil(lambda: shows(window, 2.0), timeout=30_000)
+    assert window.export_csv(str(tmp_path / "w.csv")) == 2500
