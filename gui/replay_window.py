@@ -202,10 +202,11 @@ class ReplayWindow(QMainWindow):
         rows: list[tuple[str, list[str], str]] = []
         for n in lvdts:
             rows.append((f"{n} ({units[n]}) {LINE_KEY}", [n], units[n]))
-        if springs:
-            rows.append((f"spring cells (N) {LINE_KEY}", springs, "N"))
-        if dampers:
-            rows.append((f"damper cells (N) {LINE_KEY}", dampers, "N"))
+        for label, cells in (("spring cells", springs), ("damper cells", dampers)):
+            if cells:
+                # The cells' units as recorded: N once calibrated, V for a file of raw volts.
+                unit = ", ".join(sorted({units[n] for n in cells}))
+                rows.append((f"{label} ({unit}) {LINE_KEY}", cells, unit))
         for n in others:
             rows.append((f"{n} ({units[n]})", [n], units[n]))
         if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:

@@ -205,6 +205,10 @@ def test_a_tdms_file_opens_with_its_overview(
     x, _ = window.detail_curves["lvdt_x"].getData()
     assert x is not None and x.size > 0
     assert "SIMULATED" not in window.windowTitle()  # a TDMS file does not say where it came from
+    # raw volts, no calibration: every plot in V (the cells' said N)
+    for plot in window.detail_plots:
+        assert "(V)" in plot.titleLabel.text and "(N)" not in plot.titleLabel.text
+        assert plot.getAxis("left").labelText == "V"
 
 
 def test_a_file_that_is_no_recording_is_said_in_the_window(
