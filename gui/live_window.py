@@ -511,8 +511,13 @@ class LiveWindow(QMainWindow):
 
     # -- operator actions ------------------------------------------------------------------------
 
-    def _say(self, text: str) -> None:
+    def _say(self, text: str, colour: str = TRIPPED_COLOUR) -> None:
+        """A line under the controls: a refusal or a failure in the alarm red, unless said
+        otherwise (a tare's new zeros), each line in its own colour."""
         self.message.setText(text)
+        style = f"color: {colour}"
+        if self.message.styleSheet() != style:  # a new style sheet re-polishes the widget
+            self.message.setStyleSheet(style)
 
     def request_from_controls(self) -> LiveRequest:
         properties: dict[str, Any] = dict(self.request.test_properties)
@@ -688,8 +693,9 @@ class LiveWindow(QMainWindow):
         assert isinstance(entries, list)
         self.tare_button.setEnabled(True)
         zeros = ", ".join(f"{e.channel} {e.offset_v:+.4f} V" for e in entries)
-        self._say(f"tared {len(entries)} load cells (used from the next run): {zeros}")
-        self.message.setStyleSheet(f"color: {NORMAL_COLOUR}")
+        self._say(
+            f"tared {len(entries)} load cells (used from the next run): {zeros}", NORMAL_COLOUR
+        )
 
     @Slot(str)
     def _tare_failed(self, message: str) -> None:

@@ -18,6 +18,7 @@ from gui.live_window import LiveWindow
 from recordings import Recording
 from rig.cli import main
 from rig.live_run import LiveRequest
+from rig.plot_style import NORMAL_COLOUR, TRIPPED_COLOUR
 from tests.gui.conftest import deleted_at_the_end, tripping_rig_file
 
 POSIX_ONLY = "sends POSIX signals, looks in /proc and /dev/shm"
@@ -235,6 +236,13 @@ def test_the_tare_button_records_new_zeros(qtbot: QtBot, calibration_dir: str) -
     qtbot.mouseClick(window.tare_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: "tared 5 load cells" in window.message.text(), timeout=30_000)
     assert (Path(calibration_dir) / "history.jsonl").exists()
+    assert window.message.styleSheet() == f"color: {NORMAL_COLOUR}"
+    # a refusal after it is in the alarm red again (it stayed the tare's green)
+    window.profiled.setChecked(True)
+    window.profile_file.setText("no-such-profile.csv")
+    qtbot.mouseClick(window.start_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: "no such profile file" in window.message.text(), timeout=30_000)
+    assert window.message.styleSheet() == f"color: {TRIPPED_COLOUR}"
 
 
 def test_gui_screenshot_quits_with_exit_0(
