@@ -9,6 +9,7 @@ This module knows neither library: each applies the ``dash`` flag its own way.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -117,6 +118,10 @@ def kind_of_channel(sensor: str, axis: str | None = None) -> Kind:
 
 
 def window_title(file: str, start_s: float, end_s: float, simulated: bool) -> str:
-    """``run.h5, 0.0–60.0 s`` with `` — SIMULATED`` when the data came from the simulated card."""
-    text = f"{file}, {start_s:.1f}–{end_s:.1f} s"
+    """``run.h5, 0.0–60.0 s`` with `` — SIMULATED`` when the data came from the simulated card.
+    A window under a second gets the decimals its length needs (``2.030–2.080 s``: at one
+    decimal it read ``2.0–2.1 s``), up to a tenth of a millisecond."""
+    span = end_s - start_s
+    digits = 1 if not span > 0 else max(1, min(4, 1 - math.floor(math.log10(span))))
+    text = f"{file}, {start_s:.{digits}f}–{end_s:.{digits}f} s"
     return f"{text} — {SIMULATED_LABEL}" if simulated else text

@@ -41,6 +41,7 @@ ENVELOPE_MIN_S = 0.25
 ORBIT_REVOLUTIONS = 1
 LOADCELL_REVOLUTIONS = 3
 MAX_ORBIT_PANELS = 8
+MIN_SPECTRUM_BINS = 8  # frequency bins in the band a spectrum shows, at least
 SPEED_MIN_SPAN_RPM = 20.0
 MAIN_HOLD_SHARE = 0.9
 DPI = 110
@@ -533,6 +534,10 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
     spin_hz = rpm / 60.0
     # The band shown: a few spin orders (the rest is drawn for nothing).
     top = min(max(6.0 * spin_hz, 10.0) if spin_hz > 0 else 50.0, run.sample_rate_hz / 2)
+    if top * stretch.n_samples / run.sample_rate_hz < MIN_SPECTRUM_BINS:
+        # Too short a stretch to resolve the band (a 50 ms window: one 20 Hz bin under 30 Hz,
+        # drawn as a line beside the spin orders it cannot show).
+        return None
     fig = _new_figure(11, 6.5)
     axes = _axes(fig, 2, 1, right=1.35, sharex=True)
     for ax, channel, axis in zip(axes, (lx, ly), ("x", "y"), strict=True):
@@ -559,7 +564,8 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
                     alpha=1.0 if order == 1 else 0.5,
                 )
             ax.annotate(
-                f"1× spin ({spin_hz:.2f} Hz)",
+                # Outside a hold the speed changes: its median over the window is marked.
+                f"1× {'spin' if hold is not None else 'median spin'} ({spin_hz:.2f} Hz)",
                 (spin_hz, 1.0),
                 xycoords=("data", "axes fraction"),
                 xytext=(4, -12),
@@ -587,7 +593,11 @@ FIGURES: tuple[tuple[str, Callable[[ReplayedRun], Figure | None], str], ...] = (
     ("orbits", orbit_figure, "no steady hold in the window: no orbit figure"),
     ("loadcells", loadcell_figure, "no load cell or no steady hold: no load-cell figure"),
     ("runup", runup_figure, "fewer than 2 speeds in the run-up: no run-up figure"),
-    ("spectrum", spectrum_figure, "no steady hold in the window: no spectrum"),
+    (
+        "spectrum",
+        spectrum_figure,
+        "no steady hold in the window, or too short a stretch to resolve the spin: no spectrum",
+    ),
 )
 
 

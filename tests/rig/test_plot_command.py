@@ -281,3 +281,21 @@ def test_a_speed_drawn_from_columns_reaches_both_ends_of_a_ramp() -> None:
     assert np.all(np.diff(ys) >= 0)  # a rising speed never drawn falling
     _, falling_ys = _speed_line(t, lo[::-1], hi[::-1])
     assert np.all(np.diff(falling_ys) <= 0) and falling_ys[-1] == 0.0
+
+
+def test_a_window_too_short_to_resolve_the_spin_draws_no_spectrum(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """50 ms on the run-up: one 20 Hz bin under the band's 30 Hz, drawn as a lone line."""
+    argv = ["plot", str(recording), "--out", str(tmp_path), "--start", "2.0", "--end", "2.05"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "too short a stretch to resolve the spin: no spectrum" in out
+    assert not (tmp_path / "run-spectrum.png").exists()
+    assert (tmp_path / "run-time.png").exists()
+
+
+def test_the_spin_marked_outside_a_hold_is_the_windows_median(recording: Path) -> None:
+    fig = spectrum_figure(replay_run(recording, start_s=0.5, end_s=2.5))  # on the ramp
+    assert fig is not None
+    assert "1× median spin" in "\n".join(t.get_text() for t in fig.axes[0].texts)

@@ -41,3 +41,11 @@ def test_channels_map_to_their_kind() -> None:
 def test_a_title_says_simulated_only_when_it_is() -> None:
     assert window_title("run.h5", 0.0, 60.0, True) == "run.h5, 0.0–60.0 s — SIMULATED"
     assert "SIMULATED" not in window_title("run.h5", 0.0, 60.0, False)
+
+
+def test_a_short_windows_title_has_the_decimals_its_length_needs() -> None:
+    """At one decimal a 50 ms window read "2.0–2.1 s"."""
+    assert window_title("run.h5", 4.0, 5.5, False) == "run.h5, 4.0–5.5 s"
+    assert window_title("run.h5", 2.03, 2.08, False) == "run.h5, 2.030–2.080 s"
+    assert window_title("run.h5", 0.0, 0.5, False) == "run.h5, 0.00–0.50 s"
+    assert window_title("run.h5", 7.9998, 8.0, False) == "run.h5, 7.9998–8.0000 s"
