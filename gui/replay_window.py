@@ -15,6 +15,8 @@ from __future__ import annotations
 import csv
 import math
 import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -50,6 +52,7 @@ from gui.replay_opening import (
     first_columns,
     timeline_unit,
 )
+from rig.output_files import OutputFileError, output_path
 from rig.plot_style import SIMULATED_LABEL, Kind, hue
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
@@ -692,26 +695,35 @@ class ReplayWindow(QMainWindow):
     # -- export ----------------------------------------------------------------------------------
 
     def export_png(self, path: str) -> None:
+        """The plots as a PNG at ``path`` whatever its name ends in, written whole or not at
+        all and never onto a recording (the shared output opener). Raises OutputFileError."""
         import pyqtgraph.exporters  # loaded when first asked for, not to open a file
 
         exporter = pyqtgraph.exporters.ImageExporter(self.detail.scene())
-        exporter.export(path)
+        image = exporter.export(toBytes=True)
+        with _export_path(path) as part:
+            # The format named: neither the temporary ".part" nor a name without a suffix
+            # tells Qt which to write (it wrote nothing, and said nothing).
+            if not image.save(str(part), "PNG"):
+                raise OutputFileError(f"{path}: cannot write the PNG")
 
     def export_svg(self, path: str) -> None:
+        """The plots as SVG at ``path``, as ``export_png`` writes. Raises OutputFileError."""
         # Qt's own SVG painter: pyqtgraph's SVG exporter cannot parse the paths Qt 6 writes.
         from PySide6.QtGui import QPainter
         from PySide6.QtSvg import QSvgGenerator
 
-        generator = QSvgGenerator()
-        generator.setFileName(path)
-        generator.setSize(self.detail.size())
-        generator.setViewBox(self.detail.rect())
-        generator.setTitle(self.windowTitle())
-        painter = QPainter(generator)
-        try:
-            self.detail.render(painter)
-        finally:
-            painter.end()
+        with _export_path(path) as part:
+            generator = QSvgGenerator()
+            generator.setFileName(str(part))
+            generator.setSize(self.detail.size())
+            generator.setViewBox(self.detail.rect())
+            generator.setTitle(self.windowTitle())
+            painter = QPainter(generator)
+            try:
+                self.detail.render(painter)
+            finally:
+                painter.end()
 
     def export_csv(self, path: str) -> int:
         """The window's full-resolution measured and model traces in engineering units; the
@@ -733,13 +745,21 @@ class ReplayWindow(QMainWindow):
     def export_png_dialog(self) -> None:
         name = self._save_dialog("Export the view", "PNG (*.png)")
         if name:
-            self.export_png(name)
+            self._export_view(self.export_png, name)
 
     @Slot()
     def export_svg_dialog(self) -> None:
         name = self._save_dialog("Export the view", "SVG (*.svg)")
         if name:
-            self.export_svg(name)
+            self._export_view(self.export_svg, name)
+
+    def _export_view(self, export: Callable[[str], None], name: str) -> None:
+        try:
+            export(name)
+        except OutputFileError as error:
+            self.message.setText(f"cannot export: {error}")
+            return
+        self.message.setText(f"wrote the view to {name}")
 
     @Slot()
     def export_csv_dialog(self) -> None:
@@ -794,9 +814,15 @@ class ReplayWindow(QMainWindow):
         super().closeEvent(event)
 
 
+def _export_path(path: str) -> AbstractContextManager[Path]:
+    # The dialog asked before replacing a file: replaced, but never a recording.
+    return output_path(path, force=True, force_option=None)
+
+
 def write_window_csv(path: str, data: WindowData, units: dict[str, str]) -> int:
     """A window read whole as CSV: time, then every channel and recorded model trace, in
-    engineering units named in the header; the number of rows written."""
+    engineering units named in the header; the number of rows written. Written as the view's
+    exports are (whole or not at all, never onto a recording). Raises OutputFileError."""
     times = data.raw_times
     if times is None:
         return 0
@@ -808,7 +834,10 @@ def write_window_csv(path: str, data: WindowData, units: dict[str, str]) -> int:
         for n in names
     ]
     row = ",".join(["%.9g"] * (1 + len(names))) + "\n"
-    with open(path, "w", newline="", encoding="utf-8") as stream:
+    with (
+        _export_path(path) as temporary,
+        open(temporary, "w", newline="", encoding="utf-8") as stream,
+    ):
         csv.writer(stream).writerow(header)
         for start in range(0, times.size, 10_000):
             part = slice(start, start + 10_000)

@@ -474,3 +474,44 @@ def test_a_broken_file_opened_after_a_good_one_leaves_the_good_one_on_screen(
     window.region.setRegion((2.0, 2.25))
     qtbot.waitUntil(lambda: shows(window, 2.0), timeout=30_000)
     assert window.export_csv(str(tmp_path / "w.csv")) == 2500
+
+
+def test_the_views_export_is_a_png_or_svg_whatever_its_name(
+    qtbot: QtBot, recording: Path, tmp_path: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    """A name without a suffix (the save dialog adds none) wrote nothing and said nothing."""
+    window = open_window(recording)
+    window.export_png(str(tmp_path / "view"))
+    assert (tmp_path / "view").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    window.export_svg(str(tmp_path / "drawing"))
+    assert "<svg" in (tmp_path / "drawing").read_text(encoding="utf-8")[:2000]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drawing", "view"]  # no part left
+
+
+def test_an_export_that_cannot_be_written_is_said_and_never_lands_on_a_recording(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    open_window: Callable[[Path], ReplayWindow],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The view's exports failed without a word (and a Qt warning for SVG); the CSV export
+    wrote over whatever file was named, a recording too."""
+    window = open_window(recording)
+    window.region.setRegion((1.0, 1.1))
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
+    other = tmp_path / "other.h5"
+    other.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
+    before = other.read_bytes()
+    missing = tmp_path / "missing" / "view.png"
+    for dialog in (window.export_png_dialog, window.export_svg_dialog):
+        monkeypatch.setattr(window, "_save_dialog", lambda *_: str(missing))
+        dialog()
+        assert window.message.text().startswith(f"cannot export: {missing}: no such folder")
+    monkeypatch.setattr(window, "_save_dialog", lambda *_: str(other))
+    window.export_png_dialog()
+    assert "is a recording; a recording is never overwritten" in window.message.text()
+    window.export_csv_dialog()
+    qtbot.waitUntil(lambda: "cannot export" in window.message.text(), timeout=30_000)
+    assert "is a recording; a recording is never overwritten" in window.message.text()
+    assert other.read_bytes() == before
