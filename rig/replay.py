@@ -188,9 +188,16 @@ def choose_rig(
         config = config.with_rate(rate)
     missing = [c.name for c in config.channels if c.name not in recording.channel_names]
     if missing:
+        # A channel map names TDMS channels only: an HDF5 recording needs a rig file of its own
+        # channels (the map it was told to give was refused as "not a TDMS file").
+        remedy = (
+            "give a rig file that names its channels (--config FILE)"
+            if stores_rig
+            else "give a channel map NAME=TDMS_CHANNEL"
+        )
         raise ReplayError(
             f"{recording.description} has no channel {missing[0]!r} of the rig file (it has "
-            f"{', '.join(recording.channel_names)}); give a channel map NAME=TDMS_CHANNEL"
+            f"{', '.join(recording.channel_names)}); {remedy}"
         )
     calibration: Calibration | None = None
     if calibration_choice == "recording" and not stores_rig:

@@ -187,3 +187,19 @@ def test_replay_a_tdms_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         assert from_tdms["amplitudes"][axis]["model_mm"] == pytest.approx(
             from_h5["amplitudes"][axis]["model_mm"], rel=0.02
         )
+
+
+def test_an_hdf5_recording_without_the_rig_files_channels_is_told_to_give_a_rig_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """It was told to give a channel map, which an HDF5 recording refuses ("not a TDMS
+    file")."""
+    from tests.recordings import support
+
+    path = tmp_path / "three.h5"
+    support.write(path, support.blocks([500] * 2))  # lvdt_x, lvdt_y, cell_spring_l
+    assert main(["plot", str(path), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "has no channel 'spring_right' of the rig file" in err
+    assert err.rstrip().endswith("give a rig file that names its channels (--config FILE)")
+    assert "channel map" not in err
