@@ -37,6 +37,7 @@ import numpy.typing as npt
 
 from recordings import RecorderError
 from recordings import format as fmt
+from recordings.errors import DamagedRecordingError
 from recordings.overview import OverviewAccumulator
 from rig.config import RigConfig
 from rig.plot_style import Kind, kind_of_channel
@@ -505,9 +506,11 @@ def replay_run(
     hold_capture_s: float = 5.0,
     playback: bool = True,
     replayed_because: str = "",
+    salvage: bool = False,
 ) -> ReplayedRun:
     """Replay the file through the session and collect it (see the module doc). Raises
-    ReplayError (a bad file or window) and ConfigError (a bad rig file).
+    ReplayError (a bad file or window) and ConfigError (a bad rig file). ``salvage``: a
+    damaged or cut file at its intact samples (``open_replay``'s).
 
     ``playback`` (the default): the model traces the recording holds are played back rather
     than the model integrated again (``open_replay``'s ``playback``): the same revolutions and
@@ -530,6 +533,7 @@ def replay_run(
         calibration=calibration,
         writer_factory=factory,
         playback=playback,
+        salvage=salvage,
     )
     try:
         recording = plan.recording
@@ -551,7 +555,10 @@ def replay_run(
         result = session.run()
         simulated = bool(recording.metadata.simulated)
         description = recording.description
-        recorded = recorded_run_up(recording)
+        try:
+            recorded = recorded_run_up(recording)
+        except DamagedRecordingError:  # a salvaged file's kept curve: the replay's own instead
+            recorded = None
         setpoint_recorded = SETPOINT_TRACE in getattr(recording, "sim_trace_names", ())
     finally:
         plan.recording.close()

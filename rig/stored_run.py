@@ -320,12 +320,16 @@ def run_for_figures(
     start_s: float | None = None,
     end_s: float | None = None,
     before_replay: Callable[[], object] | None = None,
+    salvage: bool = False,
 ) -> ReplayedRun:
     """The run `hwm plot` draws: read from the recording when it stores all of it, else
     replayed through the session (``ReplayedRun.replayed_because`` says why), ``before_replay``
-    called first (`hwm plot` compiles the model there if it must)."""
+    called first (`hwm plot` compiles the model there if it must). ``salvage``: a damaged or
+    cut file replayed at its intact samples."""
     if channel_map:
         because = "a channel map given (a TDMS file)"
+    elif salvage:
+        because = "salvage asked for (a damaged or cut file, at its intact samples)"
     else:
         try:
             return read_run(
@@ -347,4 +351,5 @@ def run_for_figures(
         start_s=start_s,
         end_s=end_s,
         replayed_because=because,
+        salvage=salvage,
     )

@@ -39,6 +39,11 @@ def register(subparsers: Any) -> None:
         help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
     )
     p.add_argument("--calibration", choices=CALIBRATION_CHOICES, default=None)
+    p.add_argument(
+        "--salvage",
+        action="store_true",
+        help="plot a truncated or damaged recording anyway, at the samples that are intact",
+    )
     p.add_argument("--json", action="store_true", help="print the paths as one JSON object")
     p.set_defaults(handler=run)
 
@@ -78,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
             start_s=args.start,
             end_s=args.end,
             before_replay=compile_model_first,
+            salvage=args.salvage,
         )
     except (ReplayError, ConfigError) as error:
         raise CommandError(str(error)) from None

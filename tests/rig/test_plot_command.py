@@ -299,3 +299,19 @@ def test_the_spin_marked_outside_a_hold_is_the_windows_median(recording: Path) -
     fig = spectrum_figure(replay_run(recording, start_s=0.5, end_s=2.5))  # on the ramp
     assert fig is not None
     assert "1× median spin" in "\n".join(t.get_text() for t in fig.axes[0].texts)
+
+
+def test_a_cut_recording_is_plotted_with_salvage_as_its_error_says(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The error named --salvage, which `hwm plot` did not have; given, the run-up curve the
+    cut file keeps could not be read and the command ended in a traceback."""
+    cut = tmp_path / "cut.h5"
+    data = recording.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["plot", str(cut), "--out", str(tmp_path)]) == 2
+    assert "can be read with salvage (--salvage)" in capsys.readouterr().err
+    assert main(["plot", str(cut), "--out", str(tmp_path), "--salvage"]) == 0
+    out = capsys.readouterr().out
+    assert str(tmp_path / "cut-time.png") in out
+    assert (tmp_path / "cut-time.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
