@@ -53,6 +53,7 @@ def run_replay(
     *,
     config_path: str | None = None,
     channel_map: dict[str, str] | None = None,
+    salvage: bool = False,
     screenshot: Path | None = None,
     quit_after_s: float | None = None,
 ) -> int:
@@ -62,7 +63,7 @@ def run_replay(
     def make() -> QMainWindow | None:
         from gui.replay_opening import OpeningWindow
 
-        first = OpeningWindow(path, channel_map)
+        first = OpeningWindow(path, channel_map, salvage)
         first.show()
         waiting = QEventLoop()
         first.ended.connect(waiting.quit)
@@ -72,7 +73,10 @@ def run_replay(
         from gui.replay_window import ReplayWindow
 
         window = ReplayWindow(
-            config_path=config_path, channel_map=channel_map, opening=first.opening()
+            config_path=config_path,
+            channel_map=channel_map,
+            salvage=salvage,
+            opening=first.opening(),
         )
         window.setGeometry(first.geometry())
         # Closed once the replay window is shown in its place (the caller shows it next).

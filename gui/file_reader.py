@@ -163,13 +163,16 @@ class FileReader(QObject):
         if self._thread.ident is None:
             self._thread.start()
 
-    def open(self, path: str, channel_map: dict[str, str] | None = None) -> None:
-        """Open the file (whatever window was asked for the previous one is forgotten)."""
+    def open(
+        self, path: str, channel_map: dict[str, str] | None = None, salvage: bool = False
+    ) -> None:
+        """Open the file (whatever window was asked for the previous one is forgotten);
+        ``salvage``: a cut or damaged file at its intact samples."""
         with self._lock:
             self._pending.pop("window", None)
             self._answer = None
             self._look_next = True
-        self._post("open", (path, channel_map))
+        self._post("open", (path, channel_map, salvage))
 
     def read_window(self, start_s: float, end_s: float, columns: int) -> int:
         """Ask for a window; returns the request's number (the answer carries it)."""
@@ -285,10 +288,10 @@ class FileReader(QObject):
         with self._lock:
             return self._closing or "open" in self._pending or "window" in self._pending
 
-    def _open(self, path: str, channel_map: dict[str, str] | None) -> FileSummary:
+    def _open(self, path: str, channel_map: dict[str, str] | None, salvage: bool) -> FileSummary:
         """The new file's summary; the file open before is closed only once the new one is
         read, so that a file that cannot be opened leaves the one on screen readable."""
-        recording = open_recording(Path(path), channel_map)
+        recording = open_recording(Path(path), channel_map, salvage=salvage)
         try:
             overview = recording.overview(max_points=2000, units="engineering")
         except BaseException:

@@ -288,7 +288,9 @@ class OpeningWindow(QMainWindow):
 
     ended = Signal()
 
-    def __init__(self, path: str, channel_map: dict[str, str] | None = None) -> None:
+    def __init__(
+        self, path: str, channel_map: dict[str, str] | None = None, salvage: bool = False
+    ) -> None:
         super().__init__()
         self.setWindowTitle(f"hwm — replay — {Path(path).name}")
         self.resize(*WINDOW_SIZE)
@@ -313,7 +315,7 @@ class OpeningWindow(QMainWindow):
         self.reader.opened.connect(self._opened)
         self.reader.failed.connect(self._failed)
         self.asked_at = time.perf_counter()
-        self.reader.open(path, channel_map)
+        self.reader.open(path, channel_map, salvage)
         self.asked = (0.0, DEFAULT_WINDOW_S, first_columns(self.width()))
         self.request = self.reader.read_window(*self.asked)
         self.reader.start()

@@ -80,6 +80,7 @@ class ReplayWindow(QMainWindow):
         *,
         config_path: str | None = None,
         channel_map: dict[str, str] | None = None,
+        salvage: bool = False,
         reader: FileReader | None = None,
         opening: Opening | None = None,
     ) -> None:
@@ -88,6 +89,7 @@ class ReplayWindow(QMainWindow):
         super().__init__()
         self.config_path = config_path
         self.channel_map = channel_map
+        self.salvage = salvage  # a cut or damaged file opened (and played) at its intact samples
         self.summary: FileSummary | None = None
         self.window_data: WindowData | None = None  # the newest window: drawn, readout, export
         self.opened_s: float | None = None  # from open_file to the overview on screen
@@ -278,7 +280,7 @@ class ReplayWindow(QMainWindow):
         self.opened_s = None
         self.first_window_s = None
         self._asked = (0.0, DEFAULT_WINDOW_S, first_columns(self.width()))
-        self.reader.open(path, self.channel_map)
+        self.reader.open(path, self.channel_map, self.salvage)
         # The first window is asked for at once: the reader answers it from the overview levels
         # right after the file's summary, then reads it whole while this thread lays out the
         # plots (their width is not known yet: the window's is near it).
@@ -608,6 +610,7 @@ class ReplayWindow(QMainWindow):
         start = float(self.region.getRegion()[0])
         speed = float(self.speed.currentData())
         path, config, channel_map = summary.path, self.config_path, self.channel_map
+        salvage = self.salvage
 
         def build() -> ReplayPlan:
             # The pipeline loads now, on this thread: opening the file needed none of it.
@@ -620,7 +623,9 @@ class ReplayWindow(QMainWindow):
                 )
             from rig.replay import open_replay
 
-            plan = open_replay(path, config_path=config, channel_map=channel_map, speed=speed)
+            plan = open_replay(
+                path, config_path=config, channel_map=channel_map, speed=speed, salvage=salvage
+            )
             plan.session.source.seek(start)  # type: ignore[attr-defined]
             return plan
 

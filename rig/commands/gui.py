@@ -65,6 +65,11 @@ def register(subparsers: Any) -> None:
         metavar="NAME=TDMS_CHANNEL",
         help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
     )
+    p.add_argument(
+        "--salvage",
+        action="store_true",
+        help="with --replay: open a truncated or damaged recording at the samples that are intact",
+    )
     p.add_argument("--screenshot", metavar="FILE", help="save the window as PNG, then quit")
     p.add_argument("--quit-after", type=_seconds, metavar="S", help="close after S seconds")
     p.set_defaults(handler=run)
@@ -110,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         return _replay(args, mapping)
     if args.map is not None:
         raise CommandError("--map names the channels of a TDMS file: give it with --replay FILE")
+    if args.salvage:
+        raise CommandError("--salvage opens a damaged recording: give it with --replay FILE")
     from rig.live_run import LiveRequest, LiveRunError, check_request
     from rig.model_compile import compile_model_first
 
@@ -198,6 +205,7 @@ def _replay(args: argparse.Namespace, mapping: dict[str, str] | None) -> int:
         args.replay,
         config_path=args.config,
         channel_map=mapping,
+        salvage=args.salvage,
         screenshot=Path(args.screenshot) if args.screenshot else None,
         quit_after_s=args.quit_after,
     )

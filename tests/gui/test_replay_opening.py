@@ -153,9 +153,9 @@ def test_the_replay_window_takes_over_the_open_file_and_its_first_window(
     opens: list[Path] = []
     real_open = file_reader.open_recording
 
-    def counted(path: Path, *args: object) -> object:
+    def counted(path: Path, *args: object, **kwargs: object) -> object:
         opens.append(path)
-        return real_open(path, *args)  # type: ignore[arg-type]
+        return real_open(path, *args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(file_reader, "open_recording", counted)
     first = opened(qtbot, recording, openings)

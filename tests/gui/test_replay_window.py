@@ -515,3 +515,23 @@ def test_an_export_that_cannot_be_written_is_said_and_never_lands_on_a_recording
     qtbot.waitUntil(lambda: "cannot export" in window.message.text(), timeout=30_000)
     assert "is a recording; a recording is never overwritten" in window.message.text()
     assert other.read_bytes() == before
+
+
+def test_a_cut_recording_opens_with_salvage_as_its_error_says(
+    qtbot: QtBot, recording: Path, tmp_path: Path, windows: list[ReplayWindow]
+) -> None:
+    """The window said "can be read with salvage (--salvage)", an option `hwm gui` lacked."""
+    cut = tmp_path / "cut.h5"
+    data = recording.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    refused = ReplayWindow(str(cut))
+    windows.append(refused)
+    qtbot.addWidget(refused)
+    qtbot.waitUntil(lambda: "cannot read" in refused.message.text(), timeout=30_000)
+    assert "can be read with salvage (--salvage)" in refused.message.text()
+    window = ReplayWindow(str(cut), salvage=True)
+    windows.append(window)
+    qtbot.addWidget(window)
+    window.show()
+    qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
+    assert window.summary is not None and 0 < window.summary.n_samples < 55_000

@@ -187,3 +187,13 @@ def test_a_screenshot_that_cannot_be_written_is_refused_before_the_window_runs(
     assert len(err) == 1 and err[0].startswith("hwm gui: error: ")
     assert message in err[0]
     assert (tmp_path / "other.h5").read_bytes() == b"\x89HDF\r\n\x1a\n"
+
+
+def test_salvage_without_a_replay_is_refused(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _no_window(monkeypatch)
+    assert main(["gui", "--salvage"]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "hwm gui: error: --salvage opens a damaged recording: give it with --replay FILE"
+    ]
