@@ -164,7 +164,9 @@ def test_the_replay_window_takes_over_the_open_file_and_its_first_window(
     window = deleted_at_the_end(ReplayWindow(opening=first.opening()))
     replays.append(window)
     window.show()
-    qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
+    # Every plot drawn, then shown (``first_window_s`` set by the turn of the event loop after
+    # the drawing): waiting for ``drawn`` alone raced that turn.
+    qtbot.waitUntil(lambda: window.drawn and window.first_window_s is not None, timeout=30_000)
     assert opens == [recording], "the file is opened once, by the window shown first"
     assert window.summary is summary
     assert window.overview_on_screen_at == painted_at

@@ -79,8 +79,9 @@ def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
         raw = rec.read(units="engineering").channel("lvdt_x")
     assert np.nanmax(y) == pytest.approx(raw.max(), abs=1e-6)  # min/max keeps the peaks
     assert np.nanmin(y) == pytest.approx(raw.min(), abs=1e-6)
-    assert window.opened_s is not None and window.first_window_s is not None
-    assert window.opened_s <= window.first_window_s
+    # shown a turn of the event loop after the drawing that made it ``drawn``
+    qtbot.waitUntil(lambda: window.first_window_s is not None, timeout=30_000)
+    assert window.opened_s is not None and window.opened_s <= window.first_window_s
 
 
 def test_opening_shows_the_overview_then_the_window_from_the_levels_then_its_samples(
