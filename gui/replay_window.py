@@ -53,7 +53,7 @@ from gui.replay_opening import (
     timeline_unit,
 )
 from rig.output_files import OutputFileError, output_path
-from rig.plot_style import SIMULATED_LABEL, Kind, hue
+from rig.plot_style import SIMULATED_LABEL, Kind, hue, span_text
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
     from rig.replay import ReplayPlan
@@ -463,7 +463,7 @@ class ReplayWindow(QMainWindow):
             kind = "full resolution"
         else:
             kind = "min/max overview (zoom in for samples)"
-        self.message.setText(f"window {data.start_s:.2f}–{data.end_s:.2f} s, {kind}")
+        self.message.setText(f"window {span_text(data.start_s, data.end_s, 2)} s, {kind}")
         if all(key is None for key in self._drawn):
             # The first window of a file: every plot at once, there is nothing to scrub yet.
             for k in range(len(self.detail_plots)):

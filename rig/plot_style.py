@@ -117,11 +117,18 @@ def kind_of_channel(sensor: str, axis: str | None = None) -> Kind:
     return "voltage"
 
 
+def span_text(start_s: float, end_s: float, least: int = 1) -> str:
+    """``0.0–60.0``: a time window in seconds, with at least ``least`` decimals and as many as
+    its length needs under a second (``2.030–2.080``: at one decimal, ``2.0–2.1``), up to a
+    tenth of a millisecond."""
+    span = end_s - start_s
+    digits = least if not span > 0 else max(least, min(4, 1 - math.floor(math.log10(span))))
+    return f"{start_s:.{digits}f}–{end_s:.{digits}f}"
+
+
 def window_title(file: str, start_s: float, end_s: float, simulated: bool) -> str:
     """``run.h5, 0.0–60.0 s`` with `` — SIMULATED`` when the data came from the simulated card.
     A window under a second gets the decimals its length needs (``2.030–2.080 s``: at one
     decimal it read ``2.0–2.1 s``), up to a tenth of a millisecond."""
-    span = end_s - start_s
-    digits = 1 if not span > 0 else max(1, min(4, 1 - math.floor(math.log10(span))))
-    text = f"{file}, {start_s:.{digits}f}–{end_s:.{digits}f} s"
+    text = f"{file}, {span_text(start_s, end_s)} s"
     return f"{text} — {SIMULATED_LABEL}" if simulated else text

@@ -536,3 +536,14 @@ def test_a_cut_recording_opens_with_salvage_as_its_error_says(
     window.show()
     qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
     assert window.summary is not None and 0 < window.summary.n_samples < 55_000
+
+
+def test_a_short_window_is_named_with_the_decimals_its_length_needs(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    """At two decimals 2.003–2.008 s read "window 2.00–2.01 s"."""
+    window = open_window(recording)
+    assert window.message.text() == "window 0.00–5.50 s, full resolution"
+    window.region.setRegion((2.003, 2.008))
+    qtbot.waitUntil(lambda: shows(window, 2.003), timeout=30_000)
+    assert window.message.text() == "window 2.0030–2.0080 s, full resolution"

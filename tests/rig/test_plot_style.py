@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from typing import get_args
 
-from rig.plot_style import Kind, hue, kind_of_channel, style, window_title
+from rig.plot_style import Kind, hue, kind_of_channel, span_text, style, window_title
 
 
 def test_measured_and_model_share_a_hue_and_differ_by_the_line() -> None:
@@ -49,3 +49,5 @@ def test_a_short_windows_title_has_the_decimals_its_length_needs() -> None:
     assert window_title("run.h5", 2.03, 2.08, False) == "run.h5, 2.030–2.080 s"
     assert window_title("run.h5", 0.0, 0.5, False) == "run.h5, 0.00–0.50 s"
     assert window_title("run.h5", 7.9998, 8.0, False) == "run.h5, 7.9998–8.0000 s"
+    assert span_text(0.0, 10.0, 2) == "0.00–10.00"  # at least the decimals asked for
+    assert span_text(2.003, 2.008, 2) == "2.0030–2.0080"
