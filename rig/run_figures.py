@@ -582,7 +582,8 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
         fig,
         run,
         f"Spectrum of x and y over {where} ({t[0]:.1f}–{t[-1]:.1f} s, "
-        f"resolution {resolution:.2f} Hz; dotted: 1×, 2×, 3× the spin)",
+        f"resolution {resolution:.2f} Hz; "
+        + ("dotted: 1×, 2×, 3× the spin)" if spin_hz > 0 else "the drum at rest: no spin order)"),
         run.window_s,
     )
     return fig

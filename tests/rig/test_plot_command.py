@@ -315,3 +315,15 @@ def test_a_cut_recording_is_plotted_with_salvage_as_its_error_says(
     out = capsys.readouterr().out
     assert str(tmp_path / "cut-time.png") in out
     assert (tmp_path / "cut-time.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_spectrum_at_rest_marks_no_spin_order_and_says_so(tmp_path: Path) -> None:
+    """Its title named 1×, 2×, 3× the spin as dotted lines, and none was drawn."""
+    rest = tmp_path / "rest.h5"
+    argv = ["acquire", "--device", "sim", "--fast", "--rpm", "0", "--seconds", "1.5"]
+    assert main([*argv, "--seed", "3", "--out", str(rest), "--json"]) == 0
+    fig = spectrum_figure(replay_run(rest))
+    assert fig is not None
+    assert not [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == ":"]
+    text = _texts(fig)
+    assert "the drum at rest: no spin order" in text and "dotted" not in text
