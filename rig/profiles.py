@@ -244,21 +244,30 @@ class _ProfileFile(FileModel):
     profile: ProfileTable
 
 
-def from_table(table: Mapping[str, Any], where: str, base_dir: Path | None) -> SpinProfile:
+RIG_FILE_PROFILE = "rig file profile"  # a points profile's name, given in the rig file
+
+
+def from_table(
+    table: Mapping[str, Any], where: str, base_dir: Path | None, source: str = RIG_FILE_PROFILE
+) -> SpinProfile:
     """A profile table: ``kind = "washing"`` (the default), ``"ramp"`` (``rpm``, ``ramp_s``,
     ``hold_s``, ``ramp_down_s``), ``"points"`` (``times_s``, ``rpm`` lists) or ``"csv"``
     (``file``, relative to ``base_dir``, the folder of the file holding the table).
-    ``where`` is the table's key path in messages."""
+    ``where`` is the table's key path in messages; ``source`` names a points profile (the file
+    it came from)."""
     try:
         parsed = _ProfileFile.model_validate({"profile": dict(table)}).profile
     except ValidationError as error:
         message = describe(error, _ProfileFile)[len("profile") :]
         raise ProfileError(where + message if where else message.lstrip(".")) from None
-    return from_section(parsed, where, base_dir)
+    return from_section(parsed, where, base_dir, source)
 
 
 def from_section(
-    table: WashingTable | RampTable | PointsTable | CsvTable, where: str, base_dir: Path | None
+    table: WashingTable | RampTable | PointsTable | CsvTable,
+    where: str,
+    base_dir: Path | None,
+    source: str = RIG_FILE_PROFILE,
 ) -> SpinProfile:
     """The profile a validated table describes."""
     if isinstance(table, WashingTable):
@@ -277,7 +286,7 @@ def from_section(
                 "give one speed per time"
             )
         _check_points(table.times_s, table.rpm, where)
-        return SpinProfile("rig file profile", tuple(table.times_s), tuple(table.rpm))
+        return SpinProfile(source, tuple(table.times_s), tuple(table.rpm))
     path = Path(table.file)
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
@@ -317,7 +326,9 @@ def load_profile_file(path: Path) -> SpinProfile:
     if not isinstance(table, dict):
         raise ProfileError(f"{path}: profile must be a table [profile], got {short_repr(table)}")
     try:
-        return from_table(table, where, path.parent)
+        # Named for its file, as a CSV profile is: "rig file profile" in the recording sent a
+        # reader to the rig file for a profile it does not hold.
+        return from_table(table, where, path.parent, source=path.name)
     except ProfileError as error:
         raise ProfileError(f"{path}: {error}") from None
 

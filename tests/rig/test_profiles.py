@@ -129,6 +129,8 @@ def test_toml_and_tables(tmp_path: Path) -> None:
     f = tmp_path / "p.toml"
     f.write_text('[profile]\nkind = "points"\ntimes_s = [0, 4, 8]\nrpm = [0, 500, 500]\n')
     assert load_profile_file(f).max_rpm == 500
+    # named for its file, as a CSV profile is (it was "rig file profile" in the recording)
+    assert load_profile_file(f).name == "p.toml"
     f.write_text('kind = "points"\ntimes_s = [0, 4, 8]\nrpm = [0, 500, 500]\n')  # no [profile]
     assert load_profile_file(f).max_rpm == 500
     (tmp_path / "s.csv").write_text("0,0\n2,100\n")
