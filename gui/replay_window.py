@@ -60,10 +60,10 @@ if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, n
     from rig.session import Session
 
 FRAME_MS = 33
-# A file on screen: its summary, the window drawn and the window last asked for.
-_Shown = tuple[FileSummary, WindowData | None, tuple[float, float, int] | None]
 PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
+# A file on screen: its summary, the window drawn and the window last asked for.
+_Shown = tuple[FileSummary, WindowData | None, tuple[float, float, int] | None]
 
 
 class ReplayWindow(QMainWindow):
