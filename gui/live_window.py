@@ -13,6 +13,7 @@ frames: the card, the session and the recorder never wait for it.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Callable
@@ -106,6 +107,15 @@ class TimedGraphics(pg.GraphicsLayoutWidget):
         began = self._clock()
         super().paintEvent(ev)
         self._painted(self._clock() - began)
+
+
+def decimals_for(value: float | None, least: int, most: int = 6) -> int:
+    """The decimals a spin box needs to hold ``value`` as given: a length or speed from the
+    command line is started from the controls, and a box of fewer decimals rounded it
+    (``--seconds 0.04`` ran until stopped, ``--rpm 450.6`` at 451 rpm)."""
+    if value is None or not math.isfinite(value):
+        return least
+    return next((d for d in range(least, most) if round(value, d) == value), most)
 
 
 class LiveWindow(QMainWindow):
@@ -221,7 +231,7 @@ class LiveWindow(QMainWindow):
         form.addRow("rig file", row)
         self.length = QDoubleSpinBox()
         self.length.setRange(0.0, 1e6)
-        self.length.setDecimals(1)
+        self.length.setDecimals(decimals_for(self.request.seconds, least=1))
         self.length.setSuffix(" s")
         self.length.setSpecialValueText("until stopped")
         self.length.setValue(self.request.seconds or 0.0)
@@ -249,7 +259,7 @@ class LiveWindow(QMainWindow):
         group.addButton(self.profiled)
         self.rpm = QDoubleSpinBox()
         self.rpm.setRange(0.0, 5000.0)
-        self.rpm.setDecimals(0)
+        self.rpm.setDecimals(decimals_for(self.request.rpm, least=0))
         self.rpm.setSuffix(" rpm")
         self.rpm.setValue(self.request.rpm if self.request.rpm is not None else 600.0)
         self.profile_file = QLineEdit(self.request.profile_path or "")

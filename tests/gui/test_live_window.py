@@ -293,3 +293,20 @@ def test_the_run_started_from_the_controls_keeps_the_requests_rate_and_seed(
     started = window.request_from_controls()
     assert (started.rate, started.seed, started.rpm) == (20_000.0, 7, 450.0)
     assert started.calibration_dir == calibration_dir
+
+
+def test_the_command_lines_speed_and_length_are_started_as_given(
+    qtbot: QtBot, calibration_dir: str
+) -> None:
+    """The run starts from the controls, whose boxes rounded them: --seconds 0.04 became "until
+    stopped" (a run that never ended) and --rpm 450.6 became 451 rpm."""
+    request = LiveRequest(rpm=450.6, seconds=0.04, calibration_dir=calibration_dir)
+    started = _window(qtbot, request, start=False).request_from_controls()
+    assert (started.rpm, started.seconds) == (450.6, 0.04)
+    request = LiveRequest(rpm=600.0, seconds=12.34, calibration_dir=calibration_dir)
+    window = _window(qtbot, request, start=False)
+    assert (window.request_from_controls().rpm, window.request_from_controls().seconds) == (
+        600.0,
+        12.34,
+    )
+    assert window.rpm.text() == "600 rpm" and window.length.text() == "12.34 s"
