@@ -230,7 +230,8 @@ class LiveWindow(QMainWindow):
         row.addWidget(browse)
         form.addRow("rig file", row)
         self.length = QDoubleSpinBox()
-        self.length.setRange(0.0, 1e6)
+        # A length given on the command line is held whatever it is (a box clamps silently).
+        self.length.setRange(0.0, max(1e6, self.request.seconds or 0.0))
         self.length.setDecimals(decimals_for(self.request.seconds, least=1))
         self.length.setSuffix(" s")
         self.length.setSpecialValueText("until stopped")

@@ -310,3 +310,5 @@ def test_the_command_lines_speed_and_length_are_started_as_given(
         12.34,
     )
     assert window.rpm.text() == "600 rpm" and window.length.text() == "12.34 s"
+    long_run = LiveRequest(rpm=600.0, seconds=2e6, calibration_dir=calibration_dir)
+    assert _window(qtbot, long_run, start=False).request_from_controls().seconds == 2e6
