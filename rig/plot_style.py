@@ -122,7 +122,9 @@ def span_text(start_s: float, end_s: float, least: int = 1) -> str:
     its length needs under a second (``2.030–2.080``: at one decimal, ``2.0–2.1``), up to a
     tenth of a millisecond."""
     span = end_s - start_s
-    digits = least if not span > 0 else max(least, min(4, 1 - math.floor(math.log10(span))))
+    # A hair of tolerance: 5.01 - 5.0 is 0.00999..., a decade below the 0.01 it is.
+    decade = math.floor(math.log10(span) + 1e-9) if span > 0 else 0
+    digits = least if not span > 0 else max(least, min(4, 1 - decade))
     return f"{start_s:.{digits}f}–{end_s:.{digits}f}"
 
 

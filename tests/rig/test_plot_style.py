@@ -51,3 +51,4 @@ def test_a_short_windows_title_has_the_decimals_its_length_needs() -> None:
     assert window_title("run.h5", 7.9998, 8.0, False) == "run.h5, 7.9998–8.0000 s"
     assert span_text(0.0, 10.0, 2) == "0.00–10.00"  # at least the decimals asked for
     assert span_text(2.003, 2.008, 2) == "2.0030–2.0080"
+    assert span_text(5.0, 5.01) == "5.000–5.010"  # 5.01 - 5.0 is 0.00999...
