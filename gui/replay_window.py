@@ -155,6 +155,8 @@ class ReplayWindow(QMainWindow):
         self.region = pg.LinearRegionItem(values=(0.0, DEFAULT_WINDOW_S), movable=True)
         self.region.setZValue(10)
         self.region.sigRegionChanged.connect(self._region_moved)
+        # Shown with a file: over an empty timeline it filled it, as if a file were there.
+        self.region.setVisible(False)
         self.timeline.addItem(self.region)
         self.position = pg.InfiniteLine(angle=90, pen=pg.mkPen("#000000", width=2))
         self.position.setVisible(False)
@@ -325,6 +327,7 @@ class ReplayWindow(QMainWindow):
         self.region.setBounds((0.0, summary.duration_s))
         self.region.setRegion((0.0, min(DEFAULT_WINDOW_S, summary.duration_s)))
         self.region.blockSignals(False)
+        self.region.setVisible(True)
         # Nothing of the plots is painted until the first window is drawn on them all: a paint
         # of empty plots now would only delay it. They are built once the timeline is on
         # screen (a timer runs after the paint this asks for): the whole file shows first.

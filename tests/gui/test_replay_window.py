@@ -64,6 +64,7 @@ def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
     window = open_window(recording)
     summary = window.summary
     assert summary is not None
+    assert window.region.isVisible()
     assert "SIMULATED" in window.windowTitle()
     assert "SIMULATED" in window.timeline.titleLabel.text
     assert all("SIMULATED" in p.titleLabel.text for p in window.detail_plots)
@@ -222,6 +223,7 @@ def test_a_file_that_is_no_recording_is_said_in_the_window(
     qtbot.addWidget(window)
     qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
     assert window.summary is None
+    assert not window.region.isVisible()  # no window over an empty timeline
 
 
 def test_play_runs_the_pipeline_with_the_model_beside_it(
