@@ -16,6 +16,7 @@ from PySide6.QtCore import QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMainWindow
 
 from gui.gui_thread_gc import GuiThreadCollector
+from rig.output_files import OutputFileError, output_path
 
 if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
     from rig.live_run import LiveRequest
@@ -52,6 +53,7 @@ def run_replay(
     *,
     config_path: str | None = None,
     channel_map: dict[str, str] | None = None,
+    salvage: bool = False,
     screenshot: Path | None = None,
     quit_after_s: float | None = None,
 ) -> int:
@@ -61,7 +63,7 @@ def run_replay(
     def make() -> QMainWindow | None:
         from gui.replay_opening import OpeningWindow
 
-        first = OpeningWindow(path, channel_map)
+        first = OpeningWindow(path, channel_map, salvage)
         first.show()
         waiting = QEventLoop()
         first.ended.connect(waiting.quit)
@@ -71,7 +73,10 @@ def run_replay(
         from gui.replay_window import ReplayWindow
 
         window = ReplayWindow(
-            config_path=config_path, channel_map=channel_map, opening=first.opening()
+            config_path=config_path,
+            channel_map=channel_map,
+            salvage=salvage,
+            opening=first.opening(),
         )
         window.setGeometry(first.geometry())
         # Closed once the replay window is shown in its place (the caller shows it next).
@@ -80,6 +85,16 @@ def run_replay(
         return window
 
     return _run(make, screenshot, quit_after_s)
+
+
+def save_screenshot(window: QMainWindow, path: Path) -> None:
+    """The window as a PNG at ``path``, whatever its name ends in, written through the shared
+    output opener: whole or not at all, never onto a recording. Raises OutputFileError."""
+    image = window.grab()
+    with output_path(path, force=True, option="--screenshot", force_option=None) as part:
+        # The format named: the temporary file's ".part" would not tell Qt which to write.
+        if not image.save(str(part), "PNG"):
+            raise OutputFileError(f"--screenshot {path}: cannot write the PNG")
 
 
 def _run(
@@ -113,9 +128,10 @@ def _show(
 
     def finish() -> None:
         if screenshot is not None:
-            image = window.grab()
-            if not image.save(str(screenshot)):
-                print(f"hwm gui: error: cannot write the screenshot {screenshot}", file=sys.stderr)
+            try:
+                save_screenshot(window, screenshot)
+            except OutputFileError as error:
+                print(f"hwm gui: error: {error}", file=sys.stderr)
                 outcome["code"] = EXIT_SCREENSHOT_FAILED
             else:
                 print(screenshot)

@@ -163,13 +163,16 @@ class FileReader(QObject):
         if self._thread.ident is None:
             self._thread.start()
 
-    def open(self, path: str, channel_map: dict[str, str] | None = None) -> None:
-        """Open the file (whatever window was asked for the previous one is forgotten)."""
+    def open(
+        self, path: str, channel_map: dict[str, str] | None = None, salvage: bool = False
+    ) -> None:
+        """Open the file (whatever window was asked for the previous one is forgotten);
+        ``salvage``: a cut or damaged file at its intact samples."""
         with self._lock:
             self._pending.pop("window", None)
             self._answer = None
             self._look_next = True
-        self._post("open", (path, channel_map))
+        self._post("open", (path, channel_map, salvage))
 
     def read_window(self, start_s: float, end_s: float, columns: int) -> int:
         """Ask for a window; returns the request's number (the answer carries it)."""
@@ -226,8 +229,9 @@ class FileReader(QObject):
                             self._answer_window(payload)
                     except Exception as error:  # a bad file is said in the window, no crash
                         if kind == "open":
-                            # The window asked for with it cannot be read either: its failure
-                            # ("no recording is open") would replace why the file could not be.
+                            # The window asked with it was the new file's: read from the file
+                            # still open, or failing for want of one, its answer would replace
+                            # what the window is told (why the file could not be opened).
                             with self._lock:
                                 self._pending.pop("window", None)
                         self.failed.emit(str(error) or type(error).__name__)
@@ -284,13 +288,18 @@ class FileReader(QObject):
         with self._lock:
             return self._closing or "open" in self._pending or "window" in self._pending
 
-    def _open(self, path: str, channel_map: dict[str, str] | None) -> FileSummary:
+    def _open(self, path: str, channel_map: dict[str, str] | None, salvage: bool) -> FileSummary:
+        """The new file's summary; the file open before is closed only once the new one is
+        read, so that a file that cannot be opened leaves the one on screen readable."""
+        recording = open_recording(Path(path), channel_map, salvage=salvage)
+        try:
+            overview = recording.overview(max_points=2000, units="engineering")
+        except BaseException:
+            recording.close()
+            raise
         if self._recording is not None:
             self._recording.close()
-            self._recording = None
-        recording = open_recording(Path(path), channel_map)
         self._recording = recording
-        overview = recording.overview(max_points=2000, units="engineering")
         sim = recording.sim_trace_names if isinstance(recording, Recording) else ()
         half_bin = 0.5 * overview.samples_per_bin / overview.sample_rate_hz
         return FileSummary(

@@ -13,6 +13,7 @@ frames: the card, the session and the recorder never wait for it.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Callable
@@ -106,6 +107,15 @@ class TimedGraphics(pg.GraphicsLayoutWidget):
         began = self._clock()
         super().paintEvent(ev)
         self._painted(self._clock() - began)
+
+
+def decimals_for(value: float | None, least: int, most: int = 6) -> int:
+    """The decimals a spin box needs to hold ``value`` as given: a length or speed from the
+    command line is started from the controls, and a box of fewer decimals rounded it
+    (``--seconds 0.04`` ran until stopped, ``--rpm 450.6`` at 451 rpm)."""
+    if value is None or not math.isfinite(value):
+        return least
+    return next((d for d in range(least, most) if round(value, d) == value), most)
 
 
 class LiveWindow(QMainWindow):
@@ -220,8 +230,9 @@ class LiveWindow(QMainWindow):
         row.addWidget(browse)
         form.addRow("rig file", row)
         self.length = QDoubleSpinBox()
-        self.length.setRange(0.0, 1e6)
-        self.length.setDecimals(1)
+        # A length given on the command line is held whatever it is (a box clamps silently).
+        self.length.setRange(0.0, max(1e6, self.request.seconds or 0.0))
+        self.length.setDecimals(decimals_for(self.request.seconds, least=1))
         self.length.setSuffix(" s")
         self.length.setSpecialValueText("until stopped")
         self.length.setValue(self.request.seconds or 0.0)
@@ -249,7 +260,7 @@ class LiveWindow(QMainWindow):
         group.addButton(self.profiled)
         self.rpm = QDoubleSpinBox()
         self.rpm.setRange(0.0, 5000.0)
-        self.rpm.setDecimals(0)
+        self.rpm.setDecimals(decimals_for(self.request.rpm, least=0))
         self.rpm.setSuffix(" rpm")
         self.rpm.setValue(self.request.rpm if self.request.rpm is not None else 600.0)
         self.profile_file = QLineEdit(self.request.profile_path or "")
@@ -511,8 +522,13 @@ class LiveWindow(QMainWindow):
 
     # -- operator actions ------------------------------------------------------------------------
 
-    def _say(self, text: str) -> None:
+    def _say(self, text: str, colour: str = TRIPPED_COLOUR) -> None:
+        """A line under the controls: a refusal or a failure in the alarm red, unless said
+        otherwise (a tare's new zeros), each line in its own colour."""
         self.message.setText(text)
+        style = f"color: {colour}"
+        if self.message.styleSheet() != style:  # a new style sheet re-polishes the widget
+            self.message.setStyleSheet(style)
 
     def request_from_controls(self) -> LiveRequest:
         properties: dict[str, Any] = dict(self.request.test_properties)
@@ -688,8 +704,9 @@ class LiveWindow(QMainWindow):
         assert isinstance(entries, list)
         self.tare_button.setEnabled(True)
         zeros = ", ".join(f"{e.channel} {e.offset_v:+.4f} V" for e in entries)
-        self._say(f"tared {len(entries)} load cells (used from the next run): {zeros}")
-        self.message.setStyleSheet(f"color: {NORMAL_COLOUR}")
+        self._say(
+            f"tared {len(entries)} load cells (used from the next run): {zeros}", NORMAL_COLOUR
+        )
 
     @Slot(str)
     def _tare_failed(self, message: str) -> None:

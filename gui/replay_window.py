@@ -15,6 +15,8 @@ from __future__ import annotations
 import csv
 import math
 import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -50,7 +52,8 @@ from gui.replay_opening import (
     first_columns,
     timeline_unit,
 )
-from rig.plot_style import SIMULATED_LABEL, Kind, hue
+from rig.output_files import OutputFileError, output_path
+from rig.plot_style import SIMULATED_LABEL, Kind, hue, span_text
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
     from rig.replay import ReplayPlan
@@ -59,6 +62,8 @@ if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, n
 FRAME_MS = 33
 PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
+# A file on screen: its summary, the window drawn and the window last asked for.
+_Shown = tuple[FileSummary, WindowData | None, tuple[float, float, int] | None]
 
 
 class ReplayWindow(QMainWindow):
@@ -75,6 +80,7 @@ class ReplayWindow(QMainWindow):
         *,
         config_path: str | None = None,
         channel_map: dict[str, str] | None = None,
+        salvage: bool = False,
         reader: FileReader | None = None,
         opening: Opening | None = None,
     ) -> None:
@@ -83,6 +89,7 @@ class ReplayWindow(QMainWindow):
         super().__init__()
         self.config_path = config_path
         self.channel_map = channel_map
+        self.salvage = salvage  # a cut or damaged file opened (and played) at its intact samples
         self.summary: FileSummary | None = None
         self.window_data: WindowData | None = None  # the newest window: drawn, readout, export
         self.opened_s: float | None = None  # from open_file to the overview on screen
@@ -96,6 +103,8 @@ class ReplayWindow(QMainWindow):
         self._exports: list[BackgroundCall] = []
         self._awaiting = 0
         self._asked: tuple[float, float, int] | None = None  # the window last asked for
+        # While another file is being opened: the file shown, its window and what was asked.
+        self._before: _Shown | None = None
         self._drawn: list[tuple[int, bool] | None] = []  # per plot: the window it shows
         self._last_drawn = -1
         if opening is not None:
@@ -146,6 +155,8 @@ class ReplayWindow(QMainWindow):
         self.region = pg.LinearRegionItem(values=(0.0, DEFAULT_WINDOW_S), movable=True)
         self.region.setZValue(10)
         self.region.sigRegionChanged.connect(self._region_moved)
+        # Shown with a file: over an empty timeline it filled it, as if a file were there.
+        self.region.setVisible(False)
         self.timeline.addItem(self.region)
         self.position = pg.InfiniteLine(angle=90, pen=pg.mkPen("#000000", width=2))
         self.position.setVisible(False)
@@ -198,10 +209,11 @@ class ReplayWindow(QMainWindow):
         rows: list[tuple[str, list[str], str]] = []
         for n in lvdts:
             rows.append((f"{n} ({units[n]}) {LINE_KEY}", [n], units[n]))
-        if springs:
-            rows.append((f"spring cells (N) {LINE_KEY}", springs, "N"))
-        if dampers:
-            rows.append((f"damper cells (N) {LINE_KEY}", dampers, "N"))
+        for label, cells in (("spring cells", springs), ("damper cells", dampers)):
+            if cells:
+                # The cells' units as recorded: N once calibrated, V for a file of raw volts.
+                unit = ", ".join(sorted({units[n] for n in cells}))
+                rows.append((f"{label} ({unit}) {LINE_KEY}", cells, unit))
         for n in others:
             rows.append((f"{n} ({units[n]})", [n], units[n]))
         if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:
@@ -260,12 +272,17 @@ class ReplayWindow(QMainWindow):
         self.stop_playing()
         self.message.setText(f"opening {path} …")
         self._opened_at = time.perf_counter()
+        # What is on screen, kept until the new file is open: the reader keeps its file open
+        # when the new one cannot be opened, and the window goes on showing it.
+        self._before = (
+            (self.summary, self.window_data, self._asked) if self.summary is not None else None
+        )
         self.summary = None
         self.window_data = None
         self.opened_s = None
         self.first_window_s = None
         self._asked = (0.0, DEFAULT_WINDOW_S, first_columns(self.width()))
-        self.reader.open(path, self.channel_map)
+        self.reader.open(path, self.channel_map, self.salvage)
         # The first window is asked for at once: the reader answers it from the overview levels
         # right after the file's summary, then reads it whole while this thread lays out the
         # plots (their width is not known yet: the window's is near it).
@@ -297,6 +314,7 @@ class ReplayWindow(QMainWindow):
     @Slot(object)
     def _opened(self, summary: object) -> None:
         assert isinstance(summary, FileSummary)
+        self._before = None
         self.summary = summary
         self.message.setText("")
         name = Path(summary.path).name
@@ -309,6 +327,7 @@ class ReplayWindow(QMainWindow):
         self.region.setBounds((0.0, summary.duration_s))
         self.region.setRegion((0.0, min(DEFAULT_WINDOW_S, summary.duration_s)))
         self.region.blockSignals(False)
+        self.region.setVisible(True)
         # Nothing of the plots is painted until the first window is drawn on them all: a paint
         # of empty plots now would only delay it. They are built once the timeline is on
         # screen (a timer runs after the paint this asks for): the whole file shows first.
@@ -447,7 +466,7 @@ class ReplayWindow(QMainWindow):
             kind = "full resolution"
         else:
             kind = "min/max overview (zoom in for samples)"
-        self.message.setText(f"window {data.start_s:.2f}–{data.end_s:.2f} s, {kind}")
+        self.message.setText(f"window {span_text(data.start_s, data.end_s, 2)} s, {kind}")
         if all(key is None for key in self._drawn):
             # The first window of a file: every plot at once, there is nothing to scrub yet.
             for k in range(len(self.detail_plots)):
@@ -537,6 +556,12 @@ class ReplayWindow(QMainWindow):
     def _failed(self, message: str) -> None:
         self.detail.setUpdatesEnabled(True)
         self._asked = None  # asking for the same window again tries again
+        before, self._before = self._before, None
+        if before is not None and self.summary is None:  # another file could not be opened
+            self.summary, self.window_data, self._asked = before
+            shown = Path(self.summary.path).name
+            self.message.setText(f"cannot read: {message} (still showing {shown})")
+            return
         self.message.setText(f"cannot read: {message}")
 
     @Slot(object)
@@ -588,6 +613,7 @@ class ReplayWindow(QMainWindow):
         start = float(self.region.getRegion()[0])
         speed = float(self.speed.currentData())
         path, config, channel_map = summary.path, self.config_path, self.channel_map
+        salvage = self.salvage
 
         def build() -> ReplayPlan:
             # The pipeline loads now, on this thread: opening the file needed none of it.
@@ -600,7 +626,9 @@ class ReplayWindow(QMainWindow):
                 )
             from rig.replay import open_replay
 
-            plan = open_replay(path, config_path=config, channel_map=channel_map, speed=speed)
+            plan = open_replay(
+                path, config_path=config, channel_map=channel_map, speed=speed, salvage=salvage
+            )
             plan.session.source.seek(start)  # type: ignore[attr-defined]
             return plan
 
@@ -675,26 +703,35 @@ class ReplayWindow(QMainWindow):
     # -- export ----------------------------------------------------------------------------------
 
     def export_png(self, path: str) -> None:
+        """The plots as a PNG at ``path`` whatever its name ends in, written whole or not at
+        all and never onto a recording (the shared output opener). Raises OutputFileError."""
         import pyqtgraph.exporters  # loaded when first asked for, not to open a file
 
         exporter = pyqtgraph.exporters.ImageExporter(self.detail.scene())
-        exporter.export(path)
+        image = exporter.export(toBytes=True)
+        with _export_path(path) as part:
+            # The format named: neither the temporary ".part" nor a name without a suffix
+            # tells Qt which to write (it wrote nothing, and said nothing).
+            if not image.save(str(part), "PNG"):
+                raise OutputFileError(f"{path}: cannot write the PNG")
 
     def export_svg(self, path: str) -> None:
+        """The plots as SVG at ``path``, as ``export_png`` writes. Raises OutputFileError."""
         # Qt's own SVG painter: pyqtgraph's SVG exporter cannot parse the paths Qt 6 writes.
         from PySide6.QtGui import QPainter
         from PySide6.QtSvg import QSvgGenerator
 
-        generator = QSvgGenerator()
-        generator.setFileName(path)
-        generator.setSize(self.detail.size())
-        generator.setViewBox(self.detail.rect())
-        generator.setTitle(self.windowTitle())
-        painter = QPainter(generator)
-        try:
-            self.detail.render(painter)
-        finally:
-            painter.end()
+        with _export_path(path) as part:
+            generator = QSvgGenerator()
+            generator.setFileName(str(part))
+            generator.setSize(self.detail.size())
+            generator.setViewBox(self.detail.rect())
+            generator.setTitle(self.windowTitle())
+            painter = QPainter(generator)
+            try:
+                self.detail.render(painter)
+            finally:
+                painter.end()
 
     def export_csv(self, path: str) -> int:
         """The window's full-resolution measured and model traces in engineering units; the
@@ -716,13 +753,21 @@ class ReplayWindow(QMainWindow):
     def export_png_dialog(self) -> None:
         name = self._save_dialog("Export the view", "PNG (*.png)")
         if name:
-            self.export_png(name)
+            self._export_view(self.export_png, name)
 
     @Slot()
     def export_svg_dialog(self) -> None:
         name = self._save_dialog("Export the view", "SVG (*.svg)")
         if name:
-            self.export_svg(name)
+            self._export_view(self.export_svg, name)
+
+    def _export_view(self, export: Callable[[str], None], name: str) -> None:
+        try:
+            export(name)
+        except OutputFileError as error:
+            self.message.setText(f"cannot export: {error}")
+            return
+        self.message.setText(f"wrote the view to {name}")
 
     @Slot()
     def export_csv_dialog(self) -> None:
@@ -777,9 +822,15 @@ class ReplayWindow(QMainWindow):
         super().closeEvent(event)
 
 
+def _export_path(path: str) -> AbstractContextManager[Path]:
+    # The dialog asked before replacing a file: replaced, but never a recording.
+    return output_path(path, force=True, force_option=None)
+
+
 def write_window_csv(path: str, data: WindowData, units: dict[str, str]) -> int:
     """A window read whole as CSV: time, then every channel and recorded model trace, in
-    engineering units named in the header; the number of rows written."""
+    engineering units named in the header; the number of rows written. Written as the view's
+    exports are (whole or not at all, never onto a recording). Raises OutputFileError."""
     times = data.raw_times
     if times is None:
         return 0
@@ -791,7 +842,10 @@ def write_window_csv(path: str, data: WindowData, units: dict[str, str]) -> int:
         for n in names
     ]
     row = ",".join(["%.9g"] * (1 + len(names))) + "\n"
-    with open(path, "w", newline="", encoding="utf-8") as stream:
+    with (
+        _export_path(path) as temporary,
+        open(temporary, "w", newline="", encoding="utf-8") as stream,
+    ):
         csv.writer(stream).writerow(header)
         for start in range(0, times.size, 10_000):
             part = slice(start, start + 10_000)

@@ -9,6 +9,7 @@ This module knows neither library: each applies the ``dash`` flag its own way.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -116,7 +117,20 @@ def kind_of_channel(sensor: str, axis: str | None = None) -> Kind:
     return "voltage"
 
 
+def span_text(start_s: float, end_s: float, least: int = 1) -> str:
+    """``0.0–60.0``: a time window in seconds, with at least ``least`` decimals and as many as
+    its length needs under a second (``2.030–2.080``: at one decimal, ``2.0–2.1``), up to a
+    tenth of a millisecond."""
+    span = end_s - start_s
+    # A hair of tolerance: 5.01 - 5.0 is 0.00999..., a decade below the 0.01 it is.
+    decade = math.floor(math.log10(span) + 1e-9) if span > 0 else 0
+    digits = least if not span > 0 else max(least, min(4, 1 - decade))
+    return f"{start_s:.{digits}f}–{end_s:.{digits}f}"
+
+
 def window_title(file: str, start_s: float, end_s: float, simulated: bool) -> str:
-    """``run.h5, 0.0–60.0 s`` with `` — SIMULATED`` when the data came from the simulated card."""
-    text = f"{file}, {start_s:.1f}–{end_s:.1f} s"
+    """``run.h5, 0.0–60.0 s`` with `` — SIMULATED`` when the data came from the simulated card.
+    A window under a second gets the decimals its length needs (``2.030–2.080 s``: at one
+    decimal it read ``2.0–2.1 s``), up to a tenth of a millisecond."""
+    text = f"{file}, {span_text(start_s, end_s)} s"
     return f"{text} — {SIMULATED_LABEL}" if simulated else text

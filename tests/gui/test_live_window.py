@@ -18,6 +18,7 @@ from gui.live_window import LiveWindow
 from recordings import Recording
 from rig.cli import main
 from rig.live_run import LiveRequest
+from rig.plot_style import NORMAL_COLOUR, TRIPPED_COLOUR
 from tests.gui.conftest import deleted_at_the_end, tripping_rig_file
 
 POSIX_ONLY = "sends POSIX signals, looks in /proc and /dev/shm"
@@ -235,6 +236,13 @@ def test_the_tare_button_records_new_zeros(qtbot: QtBot, calibration_dir: str) -
     qtbot.mouseClick(window.tare_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: "tared 5 load cells" in window.message.text(), timeout=30_000)
     assert (Path(calibration_dir) / "history.jsonl").exists()
+    assert window.message.styleSheet() == f"color: {NORMAL_COLOUR}"
+    # a refusal after it is in the alarm red again (it stayed the tare's green)
+    window.profiled.setChecked(True)
+    window.profile_file.setText("no-such-profile.csv")
+    qtbot.mouseClick(window.start_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: "no such profile file" in window.message.text(), timeout=30_000)
+    assert window.message.styleSheet() == f"color: {TRIPPED_COLOUR}"
 
 
 def test_gui_screenshot_quits_with_exit_0(
@@ -285,3 +293,22 @@ def test_the_run_started_from_the_controls_keeps_the_requests_rate_and_seed(
     started = window.request_from_controls()
     assert (started.rate, started.seed, started.rpm) == (20_000.0, 7, 450.0)
     assert started.calibration_dir == calibration_dir
+
+
+def test_the_command_lines_speed_and_length_are_started_as_given(
+    qtbot: QtBot, calibration_dir: str
+) -> None:
+    """The run starts from the controls, whose boxes rounded them: --seconds 0.04 became "until
+    stopped" (a run that never ended) and --rpm 450.6 became 451 rpm."""
+    request = LiveRequest(rpm=450.6, seconds=0.04, calibration_dir=calibration_dir)
+    started = _window(qtbot, request, start=False).request_from_controls()
+    assert (started.rpm, started.seconds) == (450.6, 0.04)
+    request = LiveRequest(rpm=600.0, seconds=12.34, calibration_dir=calibration_dir)
+    window = _window(qtbot, request, start=False)
+    assert (window.request_from_controls().rpm, window.request_from_controls().seconds) == (
+        600.0,
+        12.34,
+    )
+    assert window.rpm.text() == "600 rpm" and window.length.text() == "12.34 s"
+    long_run = LiveRequest(rpm=600.0, seconds=2e6, calibration_dir=calibration_dir)
+    assert _window(qtbot, long_run, start=False).request_from_controls().seconds == 2e6

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PySide6.QtGui import QColor, QImage
+from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
 import gui.file_reader as file_reader
@@ -153,9 +154,9 @@ def test_the_replay_window_takes_over_the_open_file_and_its_first_window(
     opens: list[Path] = []
     real_open = file_reader.open_recording
 
-    def counted(path: Path, *args: object) -> object:
+    def counted(path: Path, *args: object, **kwargs: object) -> object:
         opens.append(path)
-        return real_open(path, *args)  # type: ignore[arg-type]
+        return real_open(path, *args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(file_reader, "open_recording", counted)
     first = opened(qtbot, recording, openings)
@@ -185,7 +186,7 @@ def test_a_file_that_cannot_be_read_is_said_in_both_windows(
     path.write_bytes(b"not a recording")
     first = opened(qtbot, path, openings)
     first.reader.close()
-    qtbot.wait(50)  # the reader's last signals, if any, delivered
+    QApplication.processEvents()  # the reader's last signals, if any, delivered
     assert first.summary is None
     assert first.failure.startswith(f"{path} is not an HDF5 file")
     assert first.message.text() == f"cannot read: {first.failure}"

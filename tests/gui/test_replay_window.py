@@ -15,6 +15,7 @@ import numpy as np
 import pyqtgraph as pg
 import pytest
 from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
 import gui.replay_window as replay_window
@@ -63,6 +64,7 @@ def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
     window = open_window(recording)
     summary = window.summary
     assert summary is not None
+    assert window.region.isVisible()
     assert "SIMULATED" in window.windowTitle()
     assert "SIMULATED" in window.timeline.titleLabel.text
     assert all("SIMULATED" in p.titleLabel.text for p in window.detail_plots)
@@ -78,8 +80,9 @@ def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
         raw = rec.read(units="engineering").channel("lvdt_x")
     assert np.nanmax(y) == pytest.approx(raw.max(), abs=1e-6)  # min/max keeps the peaks
     assert np.nanmin(y) == pytest.approx(raw.min(), abs=1e-6)
-    assert window.opened_s is not None and window.first_window_s is not None
-    assert window.opened_s <= window.first_window_s
+    # shown a turn of the event loop after the drawing that made it ``drawn``
+    qtbot.waitUntil(lambda: window.first_window_s is not None, timeout=30_000)
+    assert window.opened_s is not None and window.opened_s <= window.first_window_s
 
 
 def test_opening_shows_the_overview_then_the_window_from_the_levels_then_its_samples(
@@ -204,6 +207,10 @@ def test_a_tdms_file_opens_with_its_overview(
     x, _ = window.detail_curves["lvdt_x"].getData()
     assert x is not None and x.size > 0
     assert "SIMULATED" not in window.windowTitle()  # a TDMS file does not say where it came from
+    # raw volts, no calibration: every plot in V (the cells' said N)
+    for plot in window.detail_plots:
+        assert "(V)" in plot.titleLabel.text and "(N)" not in plot.titleLabel.text
+        assert plot.getAxis("left").labelText == "V"
 
 
 def test_a_file_that_is_no_recording_is_said_in_the_window(
@@ -218,8 +225,9 @@ def test_a_file_that_is_no_recording_is_said_in_the_window(
     assert window.summary is None
     # the first window, asked for with the file, is not read (nor said) once the file is not
     window.reader.close()
-    qtbot.wait(50)  # the reader's last signals, if any, delivered
+    QApplication.processEvents()  # the reader's last signals, if any, delivered
     assert window.message.text().startswith(f"cannot read: {junk} is not an HDF5 file")
+    assert not window.region.isVisible()  # no window over an empty timeline
 
 
 def test_play_runs_the_pipeline_with_the_model_beside_it(
@@ -431,3 +439,117 @@ def test_asking_again_for_the_window_on_screen_reads_and_repaints_nothing(
     assert window.reader.requests == asked + 1
     qtbot.waitUntil(lambda: shows(window, 1.5), timeout=30_000)
     assert window.window_data is not shown
+
+
+def test_a_file_that_is_no_recording_is_said_in_the_openers_words(
+    qtbot: QtBot, tmp_path: Path, windows: list[ReplayWindow]
+) -> None:
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    window = ReplayWindow(str(junk))
+    windows.append(window)
+    qtbot.addWidget(window)
+    qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
+    window.reader.close()  # all the reader had to say is said (its thread joined) ...
+    QApplication.processEvents()  # ... and delivered
+    assert (
+        window.message.text()
+        == f"cannot read: {junk} is not an HDF5 file (it starts with b'not hdf5')"
+    )
+
+
+def test_a_broken_file_opened_after_a_good_one_leaves_the_good_one_on_screen(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    open_window: Callable[[Path], ReplayWindow],
+) -> None:
+    """The reader closed the file shown before opening the next: a file that could not be
+    opened left the window showing a file it could no longer read (no Play, no export, the
+    region's windows refused with "no recording is open")."""
+    window = open_window(recording)
+    title = window.windowTitle()
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"")
+    window.open_file(str(junk))
+    qtbot.waitUntil(lambda: "cannot read" in window.message.text(), timeout=30_000)
+    assert window.message.text() == (
+        f"cannot read: {junk} is empty (0 bytes), not a recording (still showing run.h5)"
+    )
+    assert window.summary is not None and window.summary.path == str(recording)
+    assert window.windowTitle() == title
+    window.region.setRegion((2.0, 2.25))
+    qtbot.waitUntil(lambda: shows(window, 2.0), timeout=30_000)
+    assert window.export_csv(str(tmp_path / "w.csv")) == 2500
+
+
+def test_the_views_export_is_a_png_or_svg_whatever_its_name(
+    qtbot: QtBot, recording: Path, tmp_path: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    """A name without a suffix (the save dialog adds none) wrote nothing and said nothing."""
+    window = open_window(recording)
+    window.export_png(str(tmp_path / "view"))
+    assert (tmp_path / "view").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    window.export_svg(str(tmp_path / "drawing"))
+    assert "<svg" in (tmp_path / "drawing").read_text(encoding="utf-8")[:2000]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drawing", "view"]  # no part left
+
+
+def test_an_export_that_cannot_be_written_is_said_and_never_lands_on_a_recording(
+    qtbot: QtBot,
+    recording: Path,
+    tmp_path: Path,
+    open_window: Callable[[Path], ReplayWindow],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The view's exports failed without a word (and a Qt warning for SVG); the CSV export
+    wrote over whatever file was named, a recording too."""
+    window = open_window(recording)
+    window.region.setRegion((1.0, 1.1))
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
+    other = tmp_path / "other.h5"
+    other.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
+    before = other.read_bytes()
+    missing = tmp_path / "missing" / "view.png"
+    for dialog in (window.export_png_dialog, window.export_svg_dialog):
+        monkeypatch.setattr(window, "_save_dialog", lambda *_: str(missing))
+        dialog()
+        assert window.message.text().startswith(f"cannot export: {missing}: no such folder")
+    monkeypatch.setattr(window, "_save_dialog", lambda *_: str(other))
+    window.export_png_dialog()
+    assert "is a recording; a recording is never overwritten" in window.message.text()
+    window.export_csv_dialog()
+    qtbot.waitUntil(lambda: "cannot export" in window.message.text(), timeout=30_000)
+    assert "is a recording; a recording is never overwritten" in window.message.text()
+    assert other.read_bytes() == before
+
+
+def test_a_cut_recording_opens_with_salvage_as_its_error_says(
+    qtbot: QtBot, recording: Path, tmp_path: Path, windows: list[ReplayWindow]
+) -> None:
+    """The window said "can be read with salvage (--salvage)", an option `hwm gui` lacked."""
+    cut = tmp_path / "cut.h5"
+    data = recording.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    refused = ReplayWindow(str(cut))
+    windows.append(refused)
+    qtbot.addWidget(refused)
+    qtbot.waitUntil(lambda: "cannot read" in refused.message.text(), timeout=30_000)
+    assert "can be read with salvage (--salvage)" in refused.message.text()
+    window = ReplayWindow(str(cut), salvage=True)
+    windows.append(window)
+    qtbot.addWidget(window)
+    window.show()
+    qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
+    assert window.summary is not None and 0 < window.summary.n_samples < 55_000
+
+
+def test_a_short_window_is_named_with_the_decimals_its_length_needs(
+    qtbot: QtBot, recording: Path, open_window: Callable[[Path], ReplayWindow]
+) -> None:
+    """At two decimals 2.003–2.008 s read "window 2.00–2.01 s"."""
+    window = open_window(recording)
+    assert window.message.text() == "window 0.00–5.50 s, full resolution"
+    window.region.setRegion((2.003, 2.008))
+    qtbot.waitUntil(lambda: shows(window, 2.003), timeout=30_000)
+    assert window.message.text() == "window 2.0030–2.0080 s, full resolution"

@@ -115,6 +115,9 @@ def test_a_tdms_file_is_plotted_with_the_bundled_rig_file(
     [
         (["--start", "3", "--end", "2"], "--end 2: must be after --start 3"),
         (["--start", "100"], "outside the recording"),
+        # after the last sample (5.4999 s) but before the end, and between two samples
+        (["--start", "5.49995"], "holds 0 sample(s) of the recording, at least 2 needed"),
+        (["--start", "2", "--end", "2.00001"], "holds 1 sample(s)"),
     ],
 )
 def test_bad_windows_are_one_line_and_exit_2(
@@ -278,3 +281,49 @@ def test_a_speed_drawn_from_columns_reaches_both_ends_of_a_ramp() -> None:
     assert np.all(np.diff(ys) >= 0)  # a rising speed never drawn falling
     _, falling_ys = _speed_line(t, lo[::-1], hi[::-1])
     assert np.all(np.diff(falling_ys) <= 0) and falling_ys[-1] == 0.0
+
+
+def test_a_window_too_short_to_resolve_the_spin_draws_no_spectrum(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """50 ms on the run-up: one 20 Hz bin under the band's 30 Hz, drawn as a lone line."""
+    argv = ["plot", str(recording), "--out", str(tmp_path), "--start", "2.0", "--end", "2.05"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "too short a stretch to resolve the spin: no spectrum" in out
+    assert not (tmp_path / "run-spectrum.png").exists()
+    assert (tmp_path / "run-time.png").exists()
+
+
+def test_the_spin_marked_outside_a_hold_is_the_windows_median(recording: Path) -> None:
+    fig = spectrum_figure(replay_run(recording, start_s=0.5, end_s=2.5))  # on the ramp
+    assert fig is not None
+    assert "1× median spin" in "\n".join(t.get_text() for t in fig.axes[0].texts)
+
+
+def test_a_cut_recording_is_plotted_with_salvage_as_its_error_says(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The error named --salvage, which `hwm plot` did not have; given, the run-up curve the
+    cut file keeps could not be read and the command ended in a traceback."""
+    cut = tmp_path / "cut.h5"
+    data = recording.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["plot", str(cut), "--out", str(tmp_path)]) == 2
+    assert "can be read with salvage (--salvage)" in capsys.readouterr().err
+    assert main(["plot", str(cut), "--out", str(tmp_path), "--salvage"]) == 0
+    out = capsys.readouterr().out
+    assert str(tmp_path / "cut-time.png") in out
+    assert (tmp_path / "cut-time.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_spectrum_at_rest_marks_no_spin_order_and_says_so(tmp_path: Path) -> None:
+    """Its title named 1×, 2×, 3× the spin as dotted lines, and none was drawn."""
+    rest = tmp_path / "rest.h5"
+    argv = ["acquire", "--device", "sim", "--fast", "--rpm", "0", "--seconds", "1.5"]
+    assert main([*argv, "--seed", "3", "--out", str(rest), "--json"]) == 0
+    fig = spectrum_figure(replay_run(rest))
+    assert fig is not None
+    assert not [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == ":"]
+    text = _texts(fig)
+    assert "the drum at rest: no spin order" in text and "dotted" not in text

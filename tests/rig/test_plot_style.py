@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from typing import get_args
 
-from rig.plot_style import Kind, hue, kind_of_channel, style, window_title
+from rig.plot_style import Kind, hue, kind_of_channel, span_text, style, window_title
 
 
 def test_measured_and_model_share_a_hue_and_differ_by_the_line() -> None:
@@ -41,3 +41,14 @@ def test_channels_map_to_their_kind() -> None:
 def test_a_title_says_simulated_only_when_it_is() -> None:
     assert window_title("run.h5", 0.0, 60.0, True) == "run.h5, 0.0–60.0 s — SIMULATED"
     assert "SIMULATED" not in window_title("run.h5", 0.0, 60.0, False)
+
+
+def test_a_short_windows_title_has_the_decimals_its_length_needs() -> None:
+    """At one decimal a 50 ms window read "2.0–2.1 s"."""
+    assert window_title("run.h5", 4.0, 5.5, False) == "run.h5, 4.0–5.5 s"
+    assert window_title("run.h5", 2.03, 2.08, False) == "run.h5, 2.030–2.080 s"
+    assert window_title("run.h5", 0.0, 0.5, False) == "run.h5, 0.00–0.50 s"
+    assert window_title("run.h5", 7.9998, 8.0, False) == "run.h5, 7.9998–8.0000 s"
+    assert span_text(0.0, 10.0, 2) == "0.00–10.00"  # at least the decimals asked for
+    assert span_text(2.003, 2.008, 2) == "2.0030–2.0080"
+    assert span_text(5.0, 5.01) == "5.000–5.010"  # 5.01 - 5.0 is 0.00999...
