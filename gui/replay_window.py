@@ -107,6 +107,7 @@ class ReplayWindow(QMainWindow):
         self._before: _Shown | None = None
         self._drawn: list[tuple[int, bool] | None] = []  # per plot: the window it shows
         self._last_drawn = -1
+        self._play_note: str | None = None  # how the last replay ended, said until the next window
         if opening is not None:
             reader = opening.reader
         self.reader = reader if reader is not None else FileReader()
@@ -420,6 +421,7 @@ class ReplayWindow(QMainWindow):
         # The plots below move when the window's samples are there: moving them now would
         # repaint them once more, over samples they do not have.
         if not self.playing:
+            self._play_note = None  # a window of the user's own: the replay's end is old news
             self._request_window()
 
     @Slot(object, object)
@@ -427,6 +429,7 @@ class ReplayWindow(QMainWindow):
         """A plot zoomed or panned by the mouse: the window follows it, the others with it."""
         if self.playing or self.summary is None:
             return
+        self._play_note = None
         start, end = (float(v) for v in span)  # type: ignore[attr-defined]
         self.region.blockSignals(True)
         self.region.setRegion((max(0.0, start), min(self.summary.duration_s, end)))
@@ -466,7 +469,9 @@ class ReplayWindow(QMainWindow):
             kind = "full resolution"
         else:
             kind = "min/max overview (zoom in for samples)"
-        self.message.setText(f"window {span_text(data.start_s, data.end_s, 2)} s, {kind}")
+        text = f"window {span_text(data.start_s, data.end_s, 2)} s, {kind}"
+        # How the last replay ended stays said beside the window read again after it.
+        self.message.setText(f"{self._play_note} · {text}" if self._play_note else text)
         if all(key is None for key in self._drawn):
             # The first window of a file: every plot at once, there is nothing to scrub yet.
             for k in range(len(self.detail_plots)):
@@ -695,9 +700,10 @@ class ReplayWindow(QMainWindow):
             self.position.setValue(end)
         if session.wait(0):
             done = session.result
-            self.message.setText(
+            self._play_note = (
                 f"replay ended: {done.revolutions} revolutions" if done else "replay ended"
             )
+            self.message.setText(self._play_note)
             self.stop_playing()
 
     # -- export ----------------------------------------------------------------------------------

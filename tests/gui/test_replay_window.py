@@ -244,8 +244,14 @@ def test_play_runs_the_pipeline_with_the_model_beside_it(
     result = session.result
     assert result is not None and result.ok
     assert result.revolutions > 10
-    assert "replay ended" in window.message.text()
+    assert window.message.text() == f"replay ended: {result.revolutions} revolutions"
     assert window.plan is None
+    # the window read again after the replay: its line keeps how the replay ended
+    qtbot.waitUntil(lambda: window.drawn and "full resolution" in window.message.text())
+    assert window.message.text().startswith(f"replay ended: {result.revolutions} revolutions · ")
+    window.region.setRegion((1.0, 3.0))  # the user's next window: the end is old news
+    qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
+    assert window.message.text().startswith("window 1.00–3.00 s")
 
 
 def test_a_new_window_is_drawn_on_every_plot_with_its_samples(
