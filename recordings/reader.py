@@ -162,6 +162,13 @@ class Recording(RecordingBase):
             )
         self._cut = cut
         self.notices: list[str] = []
+        if cut:  # opened with salvage: said wherever the file is read, not only in its error
+            intact = self.n_samples
+            self.notices.append(
+                f"truncated: it has {path.stat().st_size} bytes, fewer than its HDF5 header says; "
+                f"read at its first {intact} samples ({intact / self.sample_rate_hz:.3f} s), "
+                "which are intact"
+            )
         self._set_aside: set[str] = set()
         self._check_layout(salvage)
         self._check_lengths(salvage)

@@ -152,6 +152,12 @@ def test_a_truncated_copy_says_how_much_is_intact(tmp_path: Path) -> None:
     with Recording.open(cut, salvage=True) as rec:
         assert rec.truncated
         assert 0 < rec.n_samples < 20_000
+        # said wherever the salvaged file is read (hwm replay, plot, info print notices)
+        assert rec.notices[0] == (
+            f"truncated: it has {len(data) // 2} bytes, fewer than its HDF5 header says; read "
+            f"at its first {rec.n_samples} samples ({rec.n_samples / rec.sample_rate_hz:.3f} s), "
+            "which are intact"
+        )
         np.testing.assert_array_equal(rec.read().data, expected(bl, 20_000)[:, : rec.n_samples])
         assert rec.overview(level=0).n_bins == math.ceil(rec.n_samples / 64)
     tiny = tmp_path / "tiny.h5"
