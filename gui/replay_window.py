@@ -62,6 +62,7 @@ if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, n
 FRAME_MS = 33
 PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
+PLAYED_MODEL_KEY = "━ measured&nbsp;&nbsp;╍ model when played"
 # A file on screen: its summary, the window drawn and the window last asked for.
 _Shown = tuple[FileSummary, WindowData | None, tuple[float, float, int] | None]
 
@@ -208,13 +209,17 @@ class ReplayWindow(QMainWindow):
         dampers = [n for n in names if n.startswith("damper")]
         others = [n for n in names if n not in (*lvdts, *springs, *dampers)]
         rows: list[tuple[str, list[str], str]] = []
+        # A file without the model's traces (TDMS; a run recorded without them) has the model
+        # on its plots only while it is played, when the session runs it beside the samples.
+        recorded_model = any(n.startswith("model_") for n in summary.sim_names)
+        key = LINE_KEY if recorded_model else PLAYED_MODEL_KEY
         for n in lvdts:
-            rows.append((f"{n} ({units[n]}) {LINE_KEY}", [n], units[n]))
+            rows.append((f"{n} ({units[n]}) {key}", [n], units[n]))
         for label, cells in (("spring cells", springs), ("damper cells", dampers)):
             if cells:
                 # The cells' units as recorded: N once calibrated, V for a file of raw volts.
                 unit = ", ".join(sorted({units[n] for n in cells}))
-                rows.append((f"{label} ({unit}) {LINE_KEY}", cells, unit))
+                rows.append((f"{label} ({unit}) {key}", cells, unit))
         for n in others:
             rows.append((f"{n} ({units[n]})", [n], units[n]))
         if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:

@@ -68,6 +68,7 @@ def test_the_whole_file_is_on_the_timeline_and_a_window_at_full_resolution(
     assert "SIMULATED" in window.windowTitle()
     assert "SIMULATED" in window.timeline.titleLabel.text
     assert all("SIMULATED" in p.titleLabel.text for p in window.detail_plots)
+    assert not any("model when played" in p.titleLabel.text for p in window.detail_plots)
     assert summary.overview_min.shape[1] <= 2000
     data = window.window_data
     assert data is not None and data.full
@@ -211,6 +212,8 @@ def test_a_tdms_file_opens_with_its_overview(
     for plot in window.detail_plots:
         assert "(V)" in plot.titleLabel.text and "(N)" not in plot.titleLabel.text
         assert plot.getAxis("left").labelText == "V"
+    # no model traces in the file: the model is drawn only while it is played, and its key says so
+    assert all("model when played" in p.titleLabel.text for p in window.detail_plots)
 
 
 def test_a_file_that_is_no_recording_is_said_in_the_window(
