@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -60,10 +61,24 @@ def _channel_map(items: list[str] | None) -> dict[str, str] | None:
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    out = Path(args.out)
+def _check_out_folder(out: Path) -> None:
+    """Refuse a folder for the figures that cannot be made or written, before the work: made
+    only once there are figures to write (a run that fails leaves no empty folder behind)."""
     if out.exists() and not out.is_dir():
         raise CommandError(f"--out {out}: not a folder")
+    existing = out.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise CommandError(f"--out {out}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        where = "" if existing == out.absolute() else f" (in {existing})"
+        raise CommandError(f"--out {out}: cannot write there{where}: permission denied")
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    _check_out_folder(out)
     if args.start is not None and args.end is not None and args.end <= args.start:
         raise CommandError(f"--end {args.end:g}: must be after --start {args.start:g}")
     # Imported here: matplotlib and the session are not needed by `hwm --help`.

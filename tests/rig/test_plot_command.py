@@ -144,6 +144,29 @@ def test_a_missing_file_and_an_out_that_is_a_file_are_refused(
     assert "not a folder" in capsys.readouterr().err
 
 
+def test_an_out_folder_that_cannot_be_made_is_refused_before_the_work(
+    recording: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import rig.stored_run
+
+    monkeypatch.setattr(
+        rig.stored_run, "run_for_figures", lambda *a, **k: pytest.fail("the run was drawn")
+    )
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["plot", str(recording), "--out", str(blocker / "figures" / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{blocker} is a file, not a folder" in err
+    monkeypatch.setattr(rig.commands.plot.os, "access", lambda *a: False)  # a read-only folder
+    assert main(["plot", str(recording), "--out", str(tmp_path / "new")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot write there" in err and "permission denied" in err
+    assert not (tmp_path / "new").exists()
+
+
 def test_a_figure_never_overwrites_a_recording(
     recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
