@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal, overload
 
@@ -400,6 +400,28 @@ class RunUpPoint:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @staticmethod
+    def from_columns(columns: Mapping[str, npt.NDArray[np.generic]]) -> tuple[RunUpPoint, ...]:
+        """The curve a recording keeps (``Recording.run_up``: a column a field, a row a speed
+        bin), point by point."""
+
+        def at(name: str, i: int) -> float:
+            return float(columns[name][i])
+
+        return tuple(
+            RunUpPoint(
+                speed_rpm=at("speed_rpm", i),
+                revolutions=int(columns["revolutions"][i]),
+                amplitude_x_measured_mm=at("amplitude_x_measured_mm", i),
+                amplitude_x_model_mm=at("amplitude_x_model_mm", i),
+                amplitude_y_measured_mm=at("amplitude_y_measured_mm", i),
+                amplitude_y_model_mm=at("amplitude_y_model_mm", i),
+                energy_per_rev_measured_j=at("energy_per_rev_measured_j", i),
+                energy_per_rev_model_j=at("energy_per_rev_model_j", i),
+            )
+            for i in range(len(columns["speed_rpm"]))
+        )
 
 
 def revolution_column(revolutions: Sequence[RevolutionFigures], name: str) -> FloatArray:

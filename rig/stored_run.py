@@ -285,30 +285,14 @@ def read_run(
 
 
 def _stored_run_up(recording: Recording) -> tuple[RunUpPoint, ...]:
-    """The run-up curve the recording keeps, as ``rig.session.record.recorded_run_up`` reads it
-    (that module would bring the whole session in, a tenth of a second of imports)."""
+    """The run-up curve the recording keeps (read as ``rig.session.record.recorded_run_up``
+    reads it, without loading the session: a tenth of a second of imports)."""
     from rig.comparison import RunUpPoint
 
     columns = recording.run_up
     if columns is None:
         raise NotStored("the recording keeps no run-up curve")
-
-    def at(name: str, i: int) -> float:
-        return float(columns[name][i])
-
-    return tuple(
-        RunUpPoint(
-            speed_rpm=at("speed_rpm", i),
-            revolutions=int(columns["revolutions"][i]),
-            amplitude_x_measured_mm=at("amplitude_x_measured_mm", i),
-            amplitude_x_model_mm=at("amplitude_x_model_mm", i),
-            amplitude_y_measured_mm=at("amplitude_y_measured_mm", i),
-            amplitude_y_model_mm=at("amplitude_y_model_mm", i),
-            energy_per_rev_measured_j=at("energy_per_rev_measured_j", i),
-            energy_per_rev_model_j=at("energy_per_rev_model_j", i),
-        )
-        for i in range(len(columns["speed_rpm"]))
-    )
+    return RunUpPoint.from_columns(columns)
 
 
 def run_for_figures(

@@ -202,22 +202,4 @@ def recorded_run_up(recording: RecordingBase) -> tuple[RunUpPoint, ...] | None:
     a TDMS file, a run killed before its end, an event window): then compute it from the
     revolutions (``rig.comparison.run_up``)."""
     columns = recording.run_up
-    if columns is None:
-        return None
-
-    def at(name: str, i: int) -> float:
-        return float(columns[name][i])
-
-    return tuple(
-        RunUpPoint(
-            speed_rpm=at("speed_rpm", i),
-            revolutions=int(columns["revolutions"][i]),
-            amplitude_x_measured_mm=at("amplitude_x_measured_mm", i),
-            amplitude_x_model_mm=at("amplitude_x_model_mm", i),
-            amplitude_y_measured_mm=at("amplitude_y_measured_mm", i),
-            amplitude_y_model_mm=at("amplitude_y_model_mm", i),
-            energy_per_rev_measured_j=at("energy_per_rev_measured_j", i),
-            energy_per_rev_model_j=at("energy_per_rev_model_j", i),
-        )
-        for i in range(len(columns["speed_rpm"]))
-    )
+    return None if columns is None else RunUpPoint.from_columns(columns)
