@@ -42,30 +42,16 @@ sys.path.insert(0, str(ROOT))
 
 from bench_overview import write_file  # noqa: E402  (beside this script)
 
+from gui.replay_opening import LOADED_BEHIND_THE_OVERVIEW, LOADED_ON_PLAY  # noqa: E402
+
 RATE = 10_000.0
 NAMES = ("lvdt_x", "lvdt_y", "spring_right", "spring_left", "damper_r1", "damper_l1", "damper_l2")
 MARGIN = 3.0
 FIRST_FRAME_S = 1.0
 STALL_S = 0.1
 RSS_MB = 300.0
-# What the first frame must not wait for: the plots' library and the replay window, the live
-# run, the rig file, the session and replay pipeline, the comparison, the model and its
-# compiler, the figures' library, TDMS.
-HEAVY = (
-    "pyqtgraph",
-    "gui.replay_window",
-    "rig.live_run",
-    "rig.config",
-    "rig.session",
-    "rig.replay",
-    "rig.comparison",
-    "sim",
-    "numba",
-    "scipy",
-    "matplotlib",
-    "nptdms",
-    "daq",
-)
+# What the first frame must not wait for (gui/replay_opening.py says why).
+HEAVY = (*LOADED_BEHIND_THE_OVERVIEW, *LOADED_ON_PLAY)
 
 _CHILD = """
 import json, sys, time

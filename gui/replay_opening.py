@@ -31,6 +31,25 @@ from PySide6.QtWidgets import QLabel, QMainWindow, QVBoxLayout, QWidget
 from gui.file_reader import FileReader, FileSummary
 from rig.plot_style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, hue, kind_of_channel
 
+# What the first frame does not wait for, each tenths of a second to load in a fresh
+# interpreter: loaded behind the overview (the plots' library and the replay window), or only
+# when Play is first pressed (the live run and the rig file, the session and replay pipeline,
+# the comparison, the model and its compiler, the figures' library, TDMS, the card). Checked
+# in a fresh interpreter by tests/gui/test_app.py and bench/bench_gui_replay.py.
+LOADED_BEHIND_THE_OVERVIEW = ("pyqtgraph", "gui.replay_window", "gui.plots")
+LOADED_ON_PLAY = (
+    "rig.live_run",
+    "rig.config",
+    "rig.session",
+    "rig.replay",
+    "rig.comparison",
+    "sim",
+    "numba",
+    "scipy",
+    "matplotlib",
+    "nptdms",
+    "daq",
+)
 DEFAULT_WINDOW_S = 10.0  # the window first shown of a file, from its start
 TIMELINE_HEIGHT = 190  # the timeline's height in both windows, pixels
 WINDOW_SIZE = (1600, 1000)

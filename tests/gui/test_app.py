@@ -14,31 +14,16 @@ import pytest
 
 import gui.app
 import rig.model_compile
+from gui.replay_opening import LOADED_BEHIND_THE_OVERVIEW, LOADED_ON_PLAY
 from rig.cli import main
 from rig.cli_support import CommandError
 from tests.rig.plot_support import make_recording
 
 ROOT = Path(__file__).resolve().parents[2]
-# What opening a recording must not load before its first frame (each is tenths of a second
-# in a fresh interpreter): the live run and the rig file, the session and replay pipeline, the
-# comparison, the model and its compiler, the figures' library, TDMS, the card.
-HEAVY = (
-    "rig.live_run",
-    "rig.config",
-    "rig.session",
-    "rig.replay",
-    "rig.comparison",
-    "sim",
-    "numba",
-    "scipy",
-    "matplotlib",
-    "nptdms",
-    "daq",
-)
-
-# What the first frame (the overview, painted by Qt alone) does not wait for either: the plots'
-# library and the replay window, loaded behind it.
-PLOTS = ("pyqtgraph", "gui.replay_window", "gui.plots")
+# What opening a recording must not load before its first frame, and what it loads only behind
+# the overview (gui/replay_opening.py says why).
+HEAVY = LOADED_ON_PLAY
+PLOTS = LOADED_BEHIND_THE_OVERVIEW
 
 # `hwm gui --replay FILE` in a fresh interpreter, its event loop driven here so that what is
 # loaded can be looked at when the overview and the first window are on screen.
