@@ -44,6 +44,7 @@ from gui.plots import LINE_KEY, Line, new_plot, pixel_columns, title_html
 from gui.replay_opening import (
     DEFAULT_WINDOW_S,
     EVENT_COLOURS,
+    GAP_COLOUR,
     ROUTINE_EVENTS,
     TIMELINE_HEIGHT,
     WINDOW_SIZE,
@@ -51,6 +52,7 @@ from gui.replay_opening import (
     channel_kind,
     first_columns,
     timeline_unit,
+    y_span,
 )
 from rig.output_files import OutputFileError, output_path
 from rig.plot_style import SIMULATED_LABEL, Kind, hue, span_text
@@ -373,7 +375,7 @@ class ReplayWindow(QMainWindow):
         )
         plot.setLabel("left", timeline_unit(summary))
         t = summary.overview_times
-        low, high = [], []
+        lvdts = False
         for i, name in enumerate(summary.channel_names):
             if not name.startswith("lvdt"):
                 continue
@@ -388,14 +390,13 @@ class ReplayWindow(QMainWindow):
             item.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
             plot.addItem(item)
             self._timeline_items.append(item)
-            low.append(np.nanmin(summary.overview_min[i]) if t.size else 0.0)
-            high.append(np.nanmax(summary.overview_max[i]) if t.size else 1.0)
+            lvdts = True
         rate = summary.sample_rate_hz
         for gap in summary.gaps:
             band = pg.LinearRegionItem(
                 values=(gap.first_index / rate, gap.end_index / rate),
                 movable=False,
-                brush=pg.mkBrush(176, 0, 32, 90),
+                brush=pg.mkBrush(GAP_COLOUR),
             )
             plot.addItem(band)
             self._timeline_items.append(band)
@@ -414,10 +415,8 @@ class ReplayWindow(QMainWindow):
             plot.addItem(line)
             self._timeline_items.append(line)
         plot.setXRange(0.0, max(summary.duration_s, 1e-3), padding=0.01)
-        if low:
-            span = (min(low), max(high))
-            pad = 0.1 * (span[1] - span[0]) or 1.0
-            plot.setYRange(span[0] - pad, span[1] + pad, padding=0.0)
+        if lvdts:  # the range the window shown first drew the overview in
+            plot.setYRange(*y_span(summary), padding=0.0)
 
     # -- the window ------------------------------------------------------------------------------
 
