@@ -83,8 +83,6 @@ def drive(app, make, screenshot, quit_after_s):
     opened_cpu = time.process_time()
     window = make()
     stamps["window"] = time.time()
-    # the overview's paint, on the perf_counter clock, as a time.time() stamp
-    stamps["overview"] = window.overview_on_screen_at + (time.time() - time.perf_counter())
     window.resize(1600, 1000)
     window.show()
     window.first_window_shown.connect(lambda: stamps.setdefault("first_window", time.time()))
@@ -93,6 +91,9 @@ def drive(app, make, screenshot, quit_after_s):
         time.sleep(0.001)
     app.processEvents()
     stamps["full"] = time.time()
+    # the overview's paint, on the perf_counter clock, as a time.time() stamp (read once the
+    # window is drawn: a window shown first but never painted leaves it to the replay window)
+    stamps["overview"] = window.overview_on_screen_at + (time.time() - time.perf_counter())
     out.update(first_cpu_s=time.process_time() - opened_cpu, heavy=state.get("loaded", []))
     scrub(app, window)
     window.shutdown()

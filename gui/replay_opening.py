@@ -24,7 +24,7 @@ from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
-from PySide6.QtCore import QPointF, QRectF, Qt, Signal, Slot
+from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal, Slot
 from PySide6.QtGui import QCloseEvent, QColor, QFont, QPainter, QPaintEvent, QPen, QPolygonF
 from PySide6.QtWidgets import QLabel, QMainWindow, QVBoxLayout, QWidget
 
@@ -53,6 +53,9 @@ LOADED_ON_PLAY = (
 DEFAULT_WINDOW_S = 10.0  # the window first shown of a file, from its start
 TIMELINE_HEIGHT = 190  # the timeline's height in both windows, pixels
 WINDOW_SIZE = (1600, 1000)
+# How long the overview, once read, may wait for its paint before the replay window is loaded
+# without it (a minimised window is not painted).
+PAINT_WAIT_MS = 500
 # Events that mark every run (its start, its calibration, its end) are not drawn: the others
 # (alarms, trips, faults, operator notes) are what a reader looks for on the timeline.
 ROUTINE_EVENTS = ("start", "calibration", "end")
@@ -302,8 +305,10 @@ def y_span(summary: FileSummary) -> tuple[float, float]:
 
 class OpeningWindow(QMainWindow):
     """The window shown while the replay window loads: the file's overview as soon as it is
-    read. ``ended`` once the overview is painted or the file could not be read; ``opening()``
-    then hands the reader and what it has read to the replay window."""
+    read. ``ended`` (once) when the overview is painted, the file could not be read, the window
+    was closed, or the overview was read but no paint came for ``PAINT_WAIT_MS`` (a window
+    minimised or hidden is never painted: the replay window is loaded then all the same);
+    ``opening()`` then hands the reader and what it has read to the replay window."""
 
     ended = Signal()
 
@@ -328,6 +333,7 @@ class OpeningWindow(QMainWindow):
         self.failure: str | None = None
         self.painted_at: float | None = None
         self.closed_early = False  # closed by the user before the overview was on screen
+        self._ended = False
         # Not started until both requests are posted: the worker opens the file, then answers
         # the first window from the overview levels, then reads it whole.
         self.reader = FileReader(start=False)
@@ -345,8 +351,7 @@ class OpeningWindow(QMainWindow):
         self.summary = summary
         self.message.setText("loading the plots …")
         self.picture.show_summary(summary)
-        if not self.isVisible():  # nothing will be painted: the replay window takes it now
-            self._painted()
+        QTimer.singleShot(PAINT_WAIT_MS, self._end)
 
     @Slot(str)
     def _failed(self, message: str) -> None:
@@ -357,19 +362,25 @@ class OpeningWindow(QMainWindow):
         self.failure = message
         self.message.setText(f"cannot read: {message}")
         if self.summary is None:
-            self.ended.emit()
+            self._end()
 
     @Slot()
     def _painted(self) -> None:
-        if self.painted_at is None:
+        if self.painted_at is None and not self._ended:
             self.painted_at = time.perf_counter()
+            self._end()
+
+    @Slot()
+    def _end(self) -> None:
+        if not self._ended:
+            self._ended = True
             self.ended.emit()
 
     def closeEvent(self, event: QCloseEvent) -> None:
-        if self.painted_at is None and self.failure is None:
+        if not self._ended:
             self.closed_early = True
             self.reader.close()
-            self.ended.emit()
+            self._end()
         super().closeEvent(event)
 
     def opening(self) -> Opening:

@@ -250,3 +250,15 @@ def test_an_empty_file_paints_an_empty_timeline(qtbot: QtBot) -> None:
         picture.show()
     frame = picture.frame()
     assert frame is not None and frame.y_span == pytest.approx((-0.1, 1.1))
+
+
+def test_a_window_that_is_never_painted_hands_over_once_its_overview_is_read(
+    qtbot: QtBot, recording: Path, openings: list[OpeningWindow]
+) -> None:
+    """Minimised or hidden, the window gets no paint: the wait for it ends all the same."""
+    window = deleted_at_the_end(OpeningWindow(str(recording)))
+    openings.append(window)
+    with qtbot.waitSignal(window.ended, timeout=30_000):
+        pass  # never shown
+    assert window.summary is not None and window.painted_at is None
+    assert not window.closed_early
