@@ -27,7 +27,7 @@ from daq import FaultPlan
 from recordings import Recording
 from recordings.store import RecordingStore
 from rig.cli import main
-from tests.rig.session_helpers import SteppingClock
+from tests.recordings.support import SteppingClock
 
 from .trials import check_recording, compile_the_model, report
 

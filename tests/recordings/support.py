@@ -86,3 +86,18 @@ def expected(bl: Sequence[Block], n: int) -> npt.NDArray[np.float64]:
     for b in bl:
         out[:, b.first_index : b.end_index] = b.volts.astype(np.float32)
     return out
+
+
+class SteppingClock:
+    """A writer's clock that moves 1 s per reading: every loop of the writer is a flush (and a
+    disk-space check), without sleeping."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def now(self) -> float:
+        self.t += 1.0
+        return self.t
+
+    def sleep_until(self, deadline: float) -> None:
+        self.t = max(self.t, deadline)

@@ -15,7 +15,7 @@ from recordings import Recording, RecordingWriter
 from recordings import format as fmt
 from recordings.store import RecordingStore
 
-from .support import NAMES, channels, metadata, signal
+from .support import NAMES, SteppingClock, channels, metadata, signal
 
 TRACES = ("x_m", "y_m")
 
@@ -123,20 +123,6 @@ def test_a_writer_fed_faster_than_real_time_does_not_flush_every_chunk(
     assert writes == [("samples", 0, 13 * 300), ("samples", 13 * 300, 8 * 300)]
 
 
-class AlwaysDue:
-    """A second passes at every reading: every turn of the writer's loop finds a flush due."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def now(self) -> float:
-        self.t += 1.0
-        return self.t
-
-    def sleep_until(self, deadline: float) -> None:
-        self.t = max(self.t, deadline)
-
-
 def test_a_flush_due_by_time_stops_where_the_traces_do(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -144,7 +130,7 @@ def test_a_flush_due_by_time_stops_where_the_traces_do(
     rate = 1000.0
     path = tmp_path / "timed.h5"
     writer = RecordingWriter(
-        path, channels(), rate, metadata(), clock=AlwaysDue(), sim_trace_names=TRACES
+        path, channels(), rate, metadata(), clock=SteppingClock(), sim_trace_names=TRACES
     )
     with writer:
         for k in range(3):

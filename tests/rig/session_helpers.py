@@ -91,18 +91,3 @@ def sim_session(
         **session_kwargs,
     )
     return session, card, logged
-
-
-class SteppingClock:
-    """A writer's clock that moves 1 s per reading: every loop of the writer is a flush (and a
-    disk-space check), without sleeping."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def now(self) -> float:
-        self.t += 1.0
-        return self.t
-
-    def sleep_until(self, deadline: float) -> None:
-        self.t = max(self.t, deadline)

@@ -22,8 +22,9 @@ from rig.comparison import Comparison
 from rig.profiles import ramp_hold
 from rig.session import Session
 from rig.session.record import RecordStage
+from tests.recordings.support import SteppingClock
 
-from .session_helpers import SteppingClock, config_with, sim_session
+from .session_helpers import config_with, sim_session
 
 Usage = namedtuple("Usage", "total used free")
 _real_disk_usage = shutil.disk_usage
