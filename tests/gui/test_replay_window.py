@@ -31,6 +31,20 @@ def shows(window: ReplayWindow, start_s: float) -> bool:
     return window.drawn and data is not None and data.start_s == start_s
 
 
+def _reads_wait_for(
+    event: threading.Event, window: ReplayWindow, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The window's reader reads a window's samples only once ``event`` is set (its quick look
+    from the overview levels is not held)."""
+    read_window = window.reader._window
+
+    def held(*args: Any) -> Any:
+        assert event.wait(30.0)
+        return read_window(*args)
+
+    monkeypatch.setattr(window.reader, "_window", held)
+
+
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return make_recording(tmp_path_factory.mktemp("replay") / "run.h5")
@@ -107,13 +121,7 @@ def test_opening_shows_the_overview_then_the_window_from_the_levels_then_its_sam
     # drawn before the samples replace it (latest-wins would otherwise skip it).
     looked = threading.Event()
     window.first_window_shown.connect(looked.set)
-    read_window = window.reader._window
-
-    def after_the_look(*args: Any) -> Any:
-        assert looked.wait(30.0)
-        return read_window(*args)
-
-    monkeypatch.setattr(window.reader, "_window", after_the_look)
+    _reads_wait_for(looked, window, monkeypatch)
     window.show()
     window.open_file(str(recording))
     qtbot.waitUntil(lambda: window.drawn, timeout=30_000)
@@ -410,13 +418,7 @@ def test_a_csv_export_asked_for_while_the_samples_are_read_says_so_and_writes_no
     windows.append(window)
     qtbot.addWidget(window)
     read_whole = threading.Event()  # the samples are read only once the test has asked
-    read_window = window.reader._window
-
-    def held(*args: Any) -> Any:
-        assert read_whole.wait(30.0)
-        return read_window(*args)
-
-    monkeypatch.setattr(window.reader, "_window", held)
+    _reads_wait_for(read_whole, window, monkeypatch)
     window.show()
     window.open_file(str(recording))
     qtbot.waitUntil(lambda: window.first_window_s is not None, timeout=30_000)
