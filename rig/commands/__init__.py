@@ -88,6 +88,19 @@ COMMANDS: tuple[Command, ...] = (
         runs_model=True,
     ),
     Command(
+        "campaign",
+        "campaign",
+        "run a test campaign: a plan of damper configurations, θD and speeds, one recording each",
+        runs_model=True,
+    ),
+    Command(
+        "catalog",
+        "catalog",
+        "list a campaign folder's recordings and their steady holds (an SQLite index of them)",
+        # It replays a recording it has not indexed yet, for its holds.
+        runs_model=True,
+    ),
+    Command(
         "paper",
         "paper",
         "reproduce the paper's studies with the model: a Markdown report with figures",

@@ -1,0 +1,545 @@
+"""``DIR/catalog.sqlite``: an index of the folder's recordings, rebuilt from them at will.
+
+The recordings are the truth; the catalog only answers questions about them fast. It is SQLite
+(the standard library) in WAL mode, so a reader never waits for a writer and two processes that
+write to it (a campaign, `hwm catalog --add`) take turns under SQLite's own lock. Tables:
+
+- ``runs``: one row per recording: ``file`` (its name in the folder), ``campaign``,
+  ``run_name``, ``run_index``, ``dampers``, ``theta_d_deg``, ``instrumented`` (which dampers
+  carry a cell, e.g. ``R1L1L2``), ``started_utc``, ``seconds``, ``sample_rate_hz``, ``device``,
+  ``source``, ``simulated``, ``operator``, ``notes``, ``profile``, ``max_rpm``, ``complete``
+  (closed cleanly with every sample its run asked for), ``counted`` (complete and not set aside:
+  the run's result), ``set_aside`` (``cut`` or ``earlier`` for ``<run>.cut-N.h5`` /
+  ``<run>.earlier-N.h5``), ``problem`` (why it could not be read or replayed), and the file's
+  size and modification time, by which a changed file is noticed and indexed again.
+- ``holds``: one row per steady hold (the comparison's holds, ``rig.comparison.find_holds``):
+  ``file``, ``hold`` (1, 2, … in the run's order), ``speed_rpm``, ``start_s``, ``end_s``,
+  ``revolutions``, ``amplitude_x_measured_mm``, ``amplitude_x_model_mm``,
+  ``amplitude_y_measured_mm``, ``amplitude_y_model_mm``, ``energy_per_rev_measured_j``,
+  ``energy_per_rev_model_j``.
+- ``hold_cells``: each load cell's amplitude in each hold: ``file``, ``hold``, ``channel``,
+  ``kind`` (spring or damper), ``amplitude_measured_n``, ``amplitude_model_n`` (a table of its
+  own, as the cells are the rig file's).
+- ``meta``: ``schema_version``.
+
+The drift figures of drift detection are not stored yet: when it exists they belong in
+``holds`` as new columns (a new schema version, so an older catalog is rebuilt).
+
+A hold's figures come from the run's session when the campaign indexes its own run, and from a
+replay of the recording otherwise (``rig.replay``: on a recording of the session the replay
+repeats the live run's arithmetic, so both give the same rows). A catalog that is not one
+(damaged, not SQLite) or that a newer hwm-rig wrote is set aside as ``catalog.sqlite.damaged-N``
+or ``catalog.sqlite.newer-N`` (kept, never trusted) and rebuilt; an older one is rebuilt; every
+open checks the folder's files against the rows and indexes what changed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sqlite3
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rig.campaign.folder import (
+    CATALOG_NAME,
+    RecordingInfo,
+    recording_info,
+    recordings_in,
+    set_aside_name,
+)
+from rig.comparison import Hold
+
+SCHEMA_VERSION = 1
+# A hold is at a speed asked for when within this much of it (the drive's own scatter and the
+# hold's median are well inside): 2 %, at least 5 rpm.
+RPM_TOLERANCE = 0.02
+RPM_TOLERANCE_FLOOR = 5.0
+THETA_TOLERANCE_DEG = 0.05
+# A replay of one recording for its holds ends within this, or is abandoned (and said).
+REPLAY_TIMEOUT_S = 3600.0
+BUSY_TIMEOUT_S = 30.0
+
+_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE runs (
+    file TEXT PRIMARY KEY,
+    campaign TEXT NOT NULL,
+    run_name TEXT NOT NULL,
+    run_index INTEGER,
+    dampers TEXT NOT NULL,
+    theta_d_deg REAL,
+    instrumented TEXT NOT NULL,
+    started_utc TEXT NOT NULL,
+    seconds REAL,
+    sample_rate_hz REAL,
+    device TEXT NOT NULL,
+    source TEXT NOT NULL,
+    simulated INTEGER NOT NULL,
+    operator TEXT NOT NULL,
+    notes TEXT NOT NULL,
+    profile TEXT NOT NULL,
+    max_rpm REAL,
+    complete INTEGER NOT NULL,
+    counted INTEGER NOT NULL,
+    set_aside TEXT NOT NULL,
+    problem TEXT NOT NULL,
+    file_bytes INTEGER NOT NULL,
+    file_mtime_ns INTEGER NOT NULL
+);
+CREATE TABLE holds (
+    file TEXT NOT NULL REFERENCES runs(file) ON DELETE CASCADE,
+    hold INTEGER NOT NULL,
+    speed_rpm REAL NOT NULL,
+    start_s REAL NOT NULL,
+    end_s REAL NOT NULL,
+    revolutions INTEGER NOT NULL,
+    amplitude_x_measured_mm REAL,
+    amplitude_x_model_mm REAL,
+    amplitude_y_measured_mm REAL,
+    amplitude_y_model_mm REAL,
+    energy_per_rev_measured_j REAL,
+    energy_per_rev_model_j REAL,
+    PRIMARY KEY (file, hold)
+);
+CREATE TABLE hold_cells (
+    file TEXT NOT NULL,
+    hold INTEGER NOT NULL,
+    channel TEXT NOT NULL,
+    kind TEXT NOT NULL,
+    amplitude_measured_n REAL,
+    amplitude_model_n REAL,
+    PRIMARY KEY (file, hold, channel),
+    FOREIGN KEY (file, hold) REFERENCES holds(file, hold) ON DELETE CASCADE
+);
+"""
+
+RUN_COLUMNS = (
+    "file",
+    "campaign",
+    "run_name",
+    "run_index",
+    "dampers",
+    "theta_d_deg",
+    "instrumented",
+    "started_utc",
+    "seconds",
+    "sample_rate_hz",
+    "device",
+    "source",
+    "simulated",
+    "operator",
+    "notes",
+    "profile",
+    "max_rpm",
+    "complete",
+    "counted",
+    "set_aside",
+    "problem",
+    "file_bytes",
+    "file_mtime_ns",
+)
+HOLD_COLUMNS = (
+    "hold",
+    "speed_rpm",
+    "start_s",
+    "end_s",
+    "revolutions",
+    "amplitude_x_measured_mm",
+    "amplitude_x_model_mm",
+    "amplitude_y_measured_mm",
+    "amplitude_y_model_mm",
+    "energy_per_rev_measured_j",
+    "energy_per_rev_model_j",
+)
+CELL_COLUMNS = ("channel", "kind", "amplitude_measured_n", "amplitude_model_n")
+
+
+class CatalogError(ValueError):
+    """The catalog cannot be opened or written; the message names it and says why."""
+
+
+@dataclass(frozen=True, slots=True)
+class Query:
+    """Which runs to list: all of them, or those of a configuration, an angle, a speed."""
+
+    dampers: str | None = None
+    theta_d_deg: float | None = None
+    rpm: float | None = None
+    counted_only: bool = False
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _number(value: object) -> float | None:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
+
+
+def hold_rows(holds: Sequence[Hold]) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
+    """The catalog's rows of a run's holds: (hold, its cells), numbered from 1."""
+    out = []
+    for n, hold in enumerate(holds, 1):
+        f = hold.figures
+        row = {
+            "hold": n,
+            "speed_rpm": hold.speed_rpm,
+            "start_s": hold.start_time_s,
+            "end_s": hold.end_time_s,
+            "revolutions": hold.revolutions,
+            "amplitude_x_measured_mm": _finite(f.amplitude_x_measured_mm),
+            "amplitude_x_model_mm": _finite(f.amplitude_x_model_mm),
+            "amplitude_y_measured_mm": _finite(f.amplitude_y_measured_mm),
+            "amplitude_y_model_mm": _finite(f.amplitude_y_model_mm),
+            "energy_per_rev_measured_j": _finite(f.energy_per_rev_measured_j),
+            "energy_per_rev_model_j": _finite(f.energy_per_rev_model_j),
+        }
+        cells = [
+            {
+                "channel": c.channel,
+                "kind": c.kind,
+                "amplitude_measured_n": _finite(c.amplitude_measured_n),
+                "amplitude_model_n": _finite(c.amplitude_model_n),
+            }
+            for c in f.forces
+        ]
+        out.append((row, cells))
+    return out
+
+
+def replayed_holds(path: Path) -> tuple[Hold, ...]:
+    """A recording's holds, by replaying it through the session; ReplayError/ConfigError."""
+    from rig.replay import open_replay
+
+    plan = open_replay(path)
+    session = plan.session
+    try:
+        session.start()
+        if not session.wait(REPLAY_TIMEOUT_S):
+            session.abandon(f"the replay for the catalog took over {REPLAY_TIMEOUT_S:g} s")
+            session.wait(10.0)
+        result = session.result
+    finally:
+        plan.recording.close()
+    if result is None or result.error:
+        reason = result.error if result is not None else "no result"
+        raise ValueError(f"{path.name}: its replay failed ({reason})")
+    return result.holds
+
+
+def _run_row(folder: Path, info: RecordingInfo, props: Mapping[str, Any]) -> dict[str, Any]:
+    stat = info.path.stat()
+    aside = set_aside_name(info.path)
+    return {
+        "file": info.path.name,
+        "campaign": info.campaign,
+        "run_name": info.run_name or (aside[0] if aside else info.path.stem),
+        "run_index": int(props["run_index"])
+        if _number(props.get("run_index")) is not None
+        else None,
+        "dampers": info.configuration,
+        "theta_d_deg": info.theta_d_deg,
+        "instrumented": str(props.get("instrumented", "")),
+        "started_utc": str(props.get("_started_utc", "")),
+        "seconds": _number(props.get("_seconds")),
+        "sample_rate_hz": _number(props.get("_rate")),
+        "device": str(props.get("device", "")),
+        "source": str(props.get("_source", "")),
+        "simulated": int(bool(props.get("_simulated", False))),
+        "operator": str(props.get("_operator", "")),
+        "notes": str(props.get("_notes", "")),
+        "profile": str(props.get("profile", "")),
+        "max_rpm": _number(props.get("max_rpm")),
+        "complete": int(info.whole),
+        "counted": int(info.whole and aside is None),
+        "set_aside": aside[1] if aside else "",
+        "problem": info.problem,
+        "file_bytes": stat.st_size,
+        "file_mtime_ns": stat.st_mtime_ns,
+    }
+
+
+def _properties(path: Path) -> dict[str, Any]:
+    """The recording's test properties and header, for its row (empty if unreadable)."""
+    from recordings import Recording, RecordingFormatError
+
+    try:
+        recording = Recording.open(path, salvage=True)
+    except (OSError, RecordingFormatError, ValueError, KeyError):
+        return {}
+    try:
+        meta = recording.metadata
+        props: dict[str, Any] = dict(meta.test_properties)
+        props.update(
+            _started_utc=recording.start_time_utc,
+            _seconds=recording.n_samples / recording.sample_rate_hz,
+            _rate=recording.sample_rate_hz,
+            _source=meta.source,
+            _simulated=meta.simulated,
+            _operator=meta.operator,
+            _notes=meta.notes,
+        )
+        return props
+    finally:
+        recording.close()
+
+
+class Catalog:
+    """The catalog of one folder (see the module doc). Every method opens and closes its own
+    connection: nothing is held between calls, so a campaign and a `hwm catalog` take turns."""
+
+    def __init__(self, folder: Path, *, notify: Callable[[str], None] = lambda _: None) -> None:
+        self.folder = folder
+        self.path = folder / CATALOG_NAME
+        self.notify = notify
+
+    # -- connection ---------------------------------------------------------------------------
+
+    def _connect(self) -> sqlite3.Connection:
+        try:
+            db = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S, isolation_level=None)
+        except sqlite3.Error as error:
+            raise CatalogError(f"{self.path}: cannot be opened ({error})") from None
+        db.row_factory = sqlite3.Row
+        db.execute("PRAGMA foreign_keys = ON")
+        return db
+
+    def _set_aside(self, why: str) -> Path:
+        n = 1
+        while (target := self.path.with_name(f"{CATALOG_NAME}.{why}-{n}")).exists():
+            n += 1
+        for suffix in ("-wal", "-shm"):
+            side = self.path.with_name(CATALOG_NAME + suffix)
+            if side.exists():
+                os.replace(side, target.with_name(target.name + suffix))
+        os.replace(self.path, target)
+        return target
+
+    def _version(self) -> int | None:
+        """The stored schema version; None if the file is no catalog (damaged, not SQLite)."""
+        db = self._connect()
+        try:
+            row = db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+            if row is None:
+                return None
+            tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
+            if not {"runs", "holds", "hold_cells", "meta"} <= tables:
+                return None
+            if db.execute("PRAGMA quick_check").fetchone()[0] != "ok":
+                return None
+            return int(row[0])
+        except (sqlite3.DatabaseError, ValueError):
+            return None
+        finally:
+            db.close()
+
+    def _create(self) -> None:
+        db = self._connect()
+        try:
+            db.execute("PRAGMA journal_mode = WAL")
+            db.execute("BEGIN IMMEDIATE")
+            for statement in _SCHEMA.split(";"):
+                if statement.strip():
+                    db.execute(statement)
+            db.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            db.execute("COMMIT")
+        except sqlite3.Error as error:
+            raise CatalogError(f"{self.path}: cannot be written ({error})") from None
+        finally:
+            db.close()
+
+    def ensure(self) -> None:
+        """A catalog of this version at ``path``: made when missing; a damaged, newer or older
+        one set aside or rebuilt (said through ``notify``)."""
+        if not self.path.exists():
+            self._create()
+            return
+        version = self._version()
+        if version == SCHEMA_VERSION:
+            return
+        if version is None or version > SCHEMA_VERSION:
+            why = "damaged" if version is None else "newer"
+            what = (
+                "is damaged or not a catalog"
+                if version is None
+                else f"was written by a newer hwm-rig (schema {version}, this one reads "
+                f"{SCHEMA_VERSION})"
+            )
+            try:
+                moved = self._set_aside(why)
+            except OSError as error:
+                raise CatalogError(
+                    f"{self.path} {what} and cannot be set aside ({error})"
+                ) from None
+            self.notify(f"{self.path} {what}: kept as {moved.name}, rebuilt from the recordings")
+        else:
+            self.notify(f"{self.path} is of schema {version}: rebuilt from the recordings")
+            self.path.unlink()
+            for suffix in ("-wal", "-shm"):
+                self.path.with_name(CATALOG_NAME + suffix).unlink(missing_ok=True)
+        self._create()
+
+    # -- indexing -----------------------------------------------------------------------------
+
+    def _rows_of(
+        self, path: Path, holds: Sequence[Hold] | None
+    ) -> tuple[dict[str, Any], list[tuple[dict[str, Any], list[dict[str, Any]]]]]:
+        info = recording_info(path)
+        props = _properties(path)
+        if info.whole and holds is None:
+            try:
+                holds = replayed_holds(path)
+            except ValueError as error:  # ReplayError and ConfigError are ValueErrors
+                info = RecordingInfo(**{**_fields(info), "problem": " ".join(str(error).split())})
+                holds = ()
+        return _run_row(self.folder, info, props), hold_rows(holds or ())
+
+    def add(
+        self, paths: Iterable[Path], holds: Mapping[Path, Sequence[Hold]] | None = None
+    ) -> list[str]:
+        """Index (or index again) these recordings of the folder; their names."""
+        self.ensure()
+        rows = [self._rows_of(p, (holds or {}).get(p)) for p in paths]
+        self._write(rows)
+        return [run["file"] for run, _ in rows]
+
+    def _write(
+        self,
+        rows: Sequence[tuple[dict[str, Any], list[tuple[dict[str, Any], list[dict[str, Any]]]]]],
+        *,
+        replace_all: bool = False,
+    ) -> None:
+        db = self._connect()
+        try:
+            db.execute("BEGIN IMMEDIATE")
+            if replace_all:
+                db.execute("DELETE FROM runs")
+            for run, holds in rows:
+                db.execute("DELETE FROM runs WHERE file = ?", (run["file"],))
+                db.execute(
+                    f"INSERT INTO runs ({', '.join(RUN_COLUMNS)}) VALUES "
+                    f"({', '.join('?' * len(RUN_COLUMNS))})",
+                    [run[c] for c in RUN_COLUMNS],
+                )
+                for hold, cells in holds:
+                    db.execute(
+                        f"INSERT INTO holds (file, {', '.join(HOLD_COLUMNS)}) VALUES "
+                        f"({', '.join('?' * (len(HOLD_COLUMNS) + 1))})",
+                        [run["file"], *(hold[c] for c in HOLD_COLUMNS)],
+                    )
+                    for cell in cells:
+                        db.execute(
+                            f"INSERT INTO hold_cells (file, hold, {', '.join(CELL_COLUMNS)}) "
+                            f"VALUES ({', '.join('?' * (len(CELL_COLUMNS) + 2))})",
+                            [run["file"], hold["hold"], *(cell[c] for c in CELL_COLUMNS)],
+                        )
+            db.execute("COMMIT")
+        except sqlite3.Error as error:
+            raise CatalogError(f"{self.path}: cannot be written ({error})") from None
+        finally:
+            db.close()
+
+    def forget(self, path: Path) -> None:
+        self.ensure()
+        db = self._connect()
+        try:
+            db.execute("DELETE FROM runs WHERE file = ?", (path.name,))
+        except sqlite3.Error as error:
+            raise CatalogError(f"{self.path}: cannot be written ({error})") from None
+        finally:
+            db.close()
+
+    def rebuild(self) -> list[str]:
+        """Every row made again from the folder's recordings."""
+        self.ensure()
+        rows = [self._rows_of(p, None) for p in recordings_in(self.folder)]
+        self._write(rows, replace_all=True)
+        return [run["file"] for run, _ in rows]
+
+    def sync(self) -> list[str]:
+        """Index the recordings that are new or changed since they were indexed, forget the
+        rows of files that are gone; the names indexed."""
+        self.ensure()
+        db = self._connect()
+        try:
+            known = {
+                r["file"]: (r["file_bytes"], r["file_mtime_ns"])
+                for r in db.execute("SELECT file, file_bytes, file_mtime_ns FROM runs")
+            }
+        finally:
+            db.close()
+        present = {p.name: p for p in recordings_in(self.folder)}
+        changed = []
+        for name, path in present.items():
+            stat = path.stat()
+            if known.get(name) != (stat.st_size, stat.st_mtime_ns):
+                changed.append(path)
+        gone = [name for name in known if name not in present]
+        if gone:
+            db = self._connect()
+            try:
+                db.executemany("DELETE FROM runs WHERE file = ?", [(g,) for g in gone])
+            finally:
+                db.close()
+        return self.add(changed) if changed else []
+
+    # -- questions ----------------------------------------------------------------------------
+
+    def runs(self, query: Query | None = None) -> list[dict[str, Any]]:
+        """The runs the query asks for, in the campaign's order, each with its ``holds`` (each
+        hold with its ``cells``); ``rpm`` keeps only the holds at that speed."""
+        query = query or Query()
+        self.ensure()
+        where: list[str] = []
+        args: list[object] = []
+        if query.dampers is not None:
+            where.append("upper(dampers) = upper(?)")
+            args.append(query.dampers)
+        if query.theta_d_deg is not None:
+            where.append("abs(theta_d_deg - ?) <= ?")
+            args += [query.theta_d_deg, THETA_TOLERANCE_DEG]
+        if query.counted_only:
+            where.append("counted = 1")
+        sql = "SELECT * FROM runs" + (f" WHERE {' AND '.join(where)}" if where else "")
+        sql += " ORDER BY campaign, run_index IS NULL, run_index, set_aside, file"
+        db = self._connect()
+        try:
+            runs = [dict(r) for r in db.execute(sql, args)]
+            for run in runs:
+                holds = [
+                    dict(h)
+                    for h in db.execute(
+                        "SELECT * FROM holds WHERE file = ? ORDER BY hold", (run["file"],)
+                    )
+                ]
+                for hold in holds:
+                    del hold["file"]
+                    hold["cells"] = [
+                        {k: c[k] for k in CELL_COLUMNS}
+                        for c in db.execute(
+                            "SELECT * FROM hold_cells WHERE file = ? AND hold = ? ORDER BY rowid",
+                            (run["file"], hold["hold"]),
+                        )
+                    ]
+                if query.rpm is not None:
+                    tolerance = max(RPM_TOLERANCE * query.rpm, RPM_TOLERANCE_FLOOR)
+                    holds = [h for h in holds if abs(h["speed_rpm"] - query.rpm) <= tolerance]
+                run["holds"] = holds
+        except sqlite3.Error as error:
+            raise CatalogError(f"{self.path}: cannot be read ({error})") from None
+        finally:
+            db.close()
+        if query.rpm is not None:
+            runs = [r for r in runs if r["holds"]]
+        return runs
+
+
+def _fields(info: RecordingInfo) -> dict[str, Any]:
+    return {name: getattr(info, name) for name in RecordingInfo.__dataclass_fields__}
