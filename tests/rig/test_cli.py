@@ -139,5 +139,7 @@ def test_only_commands_that_run_the_model_compile_it(monkeypatch: pytest.MonkeyP
         "sim",
         "sweep",
         "fit",
+        "campaign",  # its runs run the model beside them
+        "catalog",  # it replays a recording it has not indexed yet
         "paper",
     }
