@@ -63,15 +63,25 @@ def _start(plan: Path, out: Path, calibration: Path) -> subprocess.Popen[bytes]:
     )
 
 
+def _flushed_samples(path: Path) -> int:
+    """The samples a reader sees in a recording being written (SWMR), 0 before its first flush."""
+    try:
+        with Recording.open(path, salvage=True) as recording:
+            return recording.n_samples
+    except (OSError, ValueError, KeyError):  # not yet a whole header
+        return 0
+
+
 def _when_second_run_records(child: subprocess.Popen[bytes], out: Path) -> None:
-    """Wait (bounded) until the first run is complete and the second one's file has samples."""
+    """Wait (bounded) until the first run is complete and the second one's file has samples
+    flushed."""
     deadline = time.monotonic() + START_TIMEOUT_S
     second = out / "second.h5"
     while time.monotonic() < deadline:
         if child.poll() is not None:
             _, err = child.communicate()
             pytest.fail(f"the campaign ended before its second run: {err.decode()}")
-        if second.exists() and second.stat().st_size > 200_000:
+        if second.exists() and _flushed_samples(second) > 0:
             return
         time.sleep(POLL_S)
     child.kill()
