@@ -262,3 +262,11 @@ class CampaignFolder:
                     recording.close()
         os.replace(path, target)
         return target
+
+
+def counted_recordings(folder: Path) -> list[Path]:
+    """The folder's recordings that count (whole, not set aside), in name order: what `hwm fit
+    DIR` fits, each with its own configuration."""
+    return [
+        p for p in recordings_in(folder) if set_aside_name(p) is None and recording_info(p).whole
+    ]

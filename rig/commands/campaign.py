@@ -156,7 +156,8 @@ def _check(args: argparse.Namespace) -> int:
             }
         )
         return 0
-    print(f"campaign {campaign.plan.name!r}: {len(campaign.rigs)} runs, the plan is valid")
+    n = len(campaign.rigs)
+    print(f"campaign {campaign.plan.name!r}: {n} run{'s' if n != 1 else ''}, the plan is valid")
     previous = None
     for rig in campaign.rigs:
         print(instructions(rig, previous, f"run {rig.run.index + 1} of {len(campaign.rigs)}"))

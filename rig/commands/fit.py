@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
 from rig.cli_support import CommandError, channel_map, channel_map_dict, print_json
@@ -26,7 +27,13 @@ def register(subparsers: Any) -> None:
         "per hold and a leave-one-hold-out prediction. Exit 0: determined; 1: not determined "
         "(the reason is printed); 2: bad input.",
     )
-    p.add_argument("files", nargs="+", metavar="FILE", help="recordings (HDF5 or TDMS)")
+    p.add_argument(
+        "files",
+        nargs="+",
+        metavar="FILE",
+        help="recordings (HDF5 or TDMS), or a campaign's folder (its counted recordings, each "
+        "with its own configuration)",
+    )
     p.add_argument(
         "--params",
         default=",".join(DEFAULT_PARAMETERS),
@@ -71,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         parse_parameter_list,
     )
 
+    args.files = _with_folders_expanded(args.files)
     try:
         names = parse_parameter_list(args.params)
     except FitParameterError as error:
@@ -107,6 +115,23 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_text(result, saved, args.save))
     return 0 if result.determined else EXIT_UNDETERMINED
+
+
+def _with_folders_expanded(files: list[str]) -> list[str]:
+    """A campaign folder stands for its counted recordings (rig.campaign.folder)."""
+    from rig.campaign.folder import counted_recordings
+
+    out: list[str] = []
+    for name in files:
+        path = Path(name)
+        if not path.is_dir():
+            out.append(name)
+            continue
+        found = counted_recordings(path)
+        if not found:
+            raise CommandError(f"{name}: a folder without a complete recording to fit")
+        out.extend(str(p) for p in found)
+    return out
 
 
 def _number(value: float | None, digits: int = 6) -> str:

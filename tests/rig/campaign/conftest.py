@@ -34,6 +34,4 @@ def three_configurations(tmp_path_factory: pytest.TempPathFactory) -> RanCampaig
 def campaign_copy(three_configurations: RanCampaign, tmp_path: Path) -> RanCampaign:
     folder = tmp_path / "out"
     shutil.copytree(three_configurations.folder, folder)
-    return RanCampaign(
-        three_configurations.plan, folder, three_configurations.calibration, 0
-    )
+    return RanCampaign(three_configurations.plan, folder, three_configurations.calibration, 0)

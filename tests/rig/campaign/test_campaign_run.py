@@ -57,9 +57,14 @@ def test_each_run_is_compared_with_a_model_of_its_own_configuration(
     # Fewer dampers: a larger orbit and less energy per revolution, in the rig and the model.
     for role in ("measured", "model"):
         assert hold["fewer"][f"amplitude_x_{role}_mm"] > hold["baseline"][f"amplitude_x_{role}_mm"]
-        assert hold["fewer"][f"energy_per_rev_{role}_j"] < hold["baseline"][f"energy_per_rev_{role}_j"]
+        assert (
+            hold["fewer"][f"energy_per_rev_{role}_j"] < hold["baseline"][f"energy_per_rev_{role}_j"]
+        )
     # The 1R1L run leaves the cell of the missing second left damper out; 2R4L keeps three.
-    cells = {name: {c["channel"] for c in h["cells"] if c["kind"] == "damper"} for name, h in hold.items()}
+    cells = {
+        name: {c["channel"] for c in h["cells"] if c["kind"] == "damper"}
+        for name, h in hold.items()
+    }
     assert cells["fewer"] == {"damper_r1", "damper_l1"}
     assert cells["more"] == cells["baseline"] == {"damper_r1", "damper_l1", "damper_l2"}
 
@@ -146,7 +151,9 @@ def test_a_second_campaign_into_one_folder_is_refused(
     )
     code, _, err = run_cli(capsys, *campaign_args(other, folder, campaign_copy.calibration))
     assert code == 2
-    assert "a recording of campaign 'damper study', not 'other study'; one campaign per folder" in err
+    assert (
+        "a recording of campaign 'damper study', not 'other study'; one campaign per folder" in err
+    )
     # While one campaign writes into the folder, another of the same plan is refused too.
     with FileLock(str(folder / ".campaign.lock"), timeout=0):
         code, _, err = run_cli(
