@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from PySide6.QtCore import QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMainWindow
@@ -83,6 +83,19 @@ def run_replay(
         QTimer.singleShot(0, first.close)
         QTimer.singleShot(0, first.deleteLater)
         return window
+
+    return _run(make, screenshot, quit_after_s)
+
+
+def run_campaign(
+    campaign: Any, *, screenshot: Path | None = None, quit_after_s: float | None = None
+) -> int:
+    """The campaign view over an open ``rig.campaign.runner.Campaign`` (closed with it)."""
+
+    def make() -> QMainWindow:
+        from gui.campaign_view import CampaignWindow
+
+        return CampaignWindow(campaign)
 
     return _run(make, screenshot, quit_after_s)
 

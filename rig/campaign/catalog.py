@@ -90,7 +90,7 @@ CREATE TABLE runs (
     file_mtime_ns INTEGER NOT NULL
 );
 CREATE TABLE holds (
-    file TEXT NOT NULL REFERENCES runs(file) ON DELETE CASCADE,
+    file TEXT NOT NULL REFERENCES runs(file) ON DELETE CASCADE ON UPDATE CASCADE,
     hold INTEGER NOT NULL,
     speed_rpm REAL NOT NULL,
     start_s REAL NOT NULL,
@@ -112,7 +112,7 @@ CREATE TABLE hold_cells (
     amplitude_measured_n REAL,
     amplitude_model_n REAL,
     PRIMARY KEY (file, hold, channel),
-    FOREIGN KEY (file, hold) REFERENCES holds(file, hold) ON DELETE CASCADE
+    FOREIGN KEY (file, hold) REFERENCES holds(file, hold) ON DELETE CASCADE ON UPDATE CASCADE
 );
 """
 
@@ -445,6 +445,31 @@ class Catalog:
             raise CatalogError(f"{self.path}: cannot be written ({error})") from None
         finally:
             db.close()
+
+    def moved(self, old: Path, new: Path) -> None:
+        """``old`` set aside as ``new`` (``<run>.cut-N.h5``, ``<run>.earlier-N.h5``): its row
+        follows it, not counted, with its holds (no replay); indexed afresh if it had none."""
+        self.ensure()
+        aside = set_aside_name(new)
+        stat = new.stat()
+        db = self._connect()
+        try:
+            db.execute("BEGIN IMMEDIATE")
+            db.execute("DELETE FROM runs WHERE file = ?", (new.name,))
+            changed = db.execute(
+                "UPDATE runs SET file = ?, counted = 0, set_aside = ?, file_bytes = ?, "
+                "file_mtime_ns = ? WHERE file = ?",
+                (new.name, aside[1] if aside else "", stat.st_size, stat.st_mtime_ns, old.name),
+            ).rowcount
+            db.execute("COMMIT")
+        except sqlite3.Error as error:
+            raise CatalogError(f"{self.path}: cannot be written ({error})") from None
+        finally:
+            db.close()
+        if not changed or aside is None or aside[1] == "cut":
+            # A cut file was indexed while it was written, or a recovered copy differs: afresh
+            # (a cut file is never replayed: it has no holds to count).
+            self.add([new])
 
     def forget(self, path: Path) -> None:
         self.ensure()

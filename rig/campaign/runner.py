@@ -171,8 +171,7 @@ class Campaign:
             raise CampaignError(f"{run.label} is done already ({run.file_name})")
         moved = self.folder.set_aside(run, "cut" if state == "cut" else "earlier")
         self.notify(f"{run.file_name} set aside as {moved.name} ({state}: kept, not counted)")
-        self.catalog.forget(self.folder.recording_path(run))
-        self.catalog.add([moved])
+        self.catalog.moved(self.folder.recording_path(run), moved)
 
     def calibration(self, config: RigConfig) -> Calibration:
         try:

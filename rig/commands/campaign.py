@@ -86,6 +86,21 @@ def register(subparsers: Any) -> None:
     run.add_argument(
         "--seed", type=whole_number_type(minimum=0), metavar="N", help="simulated card: noise seed"
     )
+    run.add_argument(
+        "--gui",
+        action="store_true",
+        help="the campaign view: the runs with their state, the next run's instructions, "
+        "start, skip, repeat (docs/campaigns.md)",
+    )
+    run.add_argument(
+        "--screenshot", metavar="FILE", help="--gui: save the window as PNG and quit (docs)"
+    )
+    run.add_argument(
+        "--quit-after",
+        type=number_type(above=0.0),
+        metavar="S",
+        help="--gui: close the window after S seconds (with --screenshot: grab it first)",
+    )
     add_calibration_dir_argument(run)
     run.set_defaults(handler=_run)
 
@@ -212,11 +227,26 @@ def _run(args: argparse.Namespace) -> int:
     except FolderError as error:
         raise CommandError(str(error)) from None
     try:
+        if args.gui:
+            return _window(args, campaign)
         return _run_open(args, campaign, write_report)
     except (FolderError, CampaignError, CatalogError) as error:
         raise CommandError(str(error)) from None
     finally:
         campaign.close()
+
+
+def _window(args: argparse.Namespace, campaign: Any) -> int:
+    """The campaign view: loaded by name, as `hwm gui` loads its window (rig imports no gui)."""
+    import importlib
+
+    app = importlib.import_module("gui.app")
+    screenshot = Path(args.screenshot) if args.screenshot else None
+    try:
+        code: int = app.run_campaign(campaign, screenshot=screenshot, quit_after_s=args.quit_after)
+    finally:
+        campaign.close()
+    return code
 
 
 def _run_open(args: argparse.Namespace, campaign: Any, write_report: Any) -> int:
