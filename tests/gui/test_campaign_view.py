@@ -136,3 +136,21 @@ def test_the_window_closes_with_a_run_going_and_lets_the_folder_go(
     # The run was stopped and indexed as cut: kept, not counted.
     runs = Catalog(tmp_path / "out").runs()
     assert [(r["file"], r["complete"], r["counted"]) for r in runs] == [("long.h5", 0, 0)]
+
+
+def test_hwm_campaign_run_gui_opens_the_view_and_saves_a_screenshot(
+    tmp_path: Path, capsys: object
+) -> None:
+    from rig.cli import main
+
+    plan = tmp_path / "plan.toml"
+    plan.write_text(PLAN, encoding="utf-8")
+    shot = tmp_path / "view.png"
+    code = main(
+        ["campaign", "run", str(plan), "--out", str(tmp_path / "out"), "--gui", "--fast",
+         "--rate", "1000", "--calibration-dir", str(tmp_path / "cal"),
+         "--screenshot", str(shot), "--quit-after", "0.5"]
+    )
+    assert code == 0
+    assert shot.read_bytes().startswith(b"\x89PNG")
+    assert not (tmp_path / "out" / ".campaign.lock").exists()

@@ -172,3 +172,12 @@ def test_campaign_check_lists_the_runs_and_runs_nothing(
     assert code == 0
     assert "1 run, the plan is valid" in out and "fit 2 right and 4 left dampers" in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.toml"]
+
+
+def test_the_papers_study_in_examples_is_a_valid_plan() -> None:
+    from rig.campaign import load_plan
+
+    plan = load_plan(Path(__file__).resolve().parents[3] / "examples/campaigns/damper-study.toml")
+    rigs = check_plan(plan, load_config())
+    assert [r.configuration for r in rigs[:6]] == ["1R2L", "1R1L", "2R2L", "3R3L", "2R4L", "2R5L"]
+    assert sorted({r.theta_d_deg for r in rigs}) == [10.0, 20.0, 30.0, 33.0, 35.0, 40.0, 45.0]
