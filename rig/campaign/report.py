@@ -26,6 +26,8 @@ from rig.plot_style import Kind, style
 from sim import parse_configuration
 
 DPI = 100
+# The measured energy is the cells' dampers' only (and the model's, in the comparison, the same).
+ENERGY_LABEL = "energy per revolution, dampers with a cell (J)"
 _SPEED_ROUND_RPM = 10.0  # holds grouped by speed to the nearest 10 rpm
 
 
@@ -147,7 +149,7 @@ def energy_by_configuration(
         _pair(ax, xs, pairs, kind, shade, f"{speed:g} rpm")
     ax.set_xticks(range(len(configurations)), configurations)
     ax.set_xlabel(f"damper configuration (θD = {theta:g}°)")
-    ax.set_ylabel(ylabel or "energy dissipated per revolution (J)")
+    ax.set_ylabel(ylabel or ENERGY_LABEL)
     ax.set_title(title or "Energy per revolution against the configuration")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -157,7 +159,11 @@ def energy_by_configuration(
 def energy_by_angle(points: Points) -> Figure:
     figure = Figure(figsize=(7.5, 4.2), dpi=DPI, layout="constrained")
     ax = figure.add_subplot()
-    series = sorted({(c, s) for (c, _, s) in points}, key=lambda cs: (_order(cs[0]), cs[1]))
+    every = sorted({(c, s) for (c, _, s) in points}, key=lambda cs: (_order(cs[0]), cs[1]))
+    # The configurations measured at several angles: one at a single θD is no curve against θD
+    # (it is in the figure against the configuration), unless no configuration has more.
+    swept = [cs for cs in every if sum(1 for (c, _, s) in points if (c, s) == cs) > 1]
+    series = swept or every
     for shade, (configuration, speed) in enumerate(series):
         angles = sorted(t for (c, t, s) in points if c == configuration and s == speed)
         _pair(
@@ -169,7 +175,7 @@ def energy_by_angle(points: Points) -> Figure:
             f"{configuration} {speed:g} rpm",
         )
     ax.set_xlabel("damper inclination θD (°)")
-    ax.set_ylabel("energy dissipated per revolution (J)")
+    ax.set_ylabel(ENERGY_LABEL)
     ax.set_title("Energy per revolution against θD")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
