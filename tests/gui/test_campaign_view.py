@@ -147,9 +147,23 @@ def test_hwm_campaign_run_gui_opens_the_view_and_saves_a_screenshot(
     plan.write_text(PLAN, encoding="utf-8")
     shot = tmp_path / "view.png"
     code = main(
-        ["campaign", "run", str(plan), "--out", str(tmp_path / "out"), "--gui", "--fast",
-         "--rate", "1000", "--calibration-dir", str(tmp_path / "cal"),
-         "--screenshot", str(shot), "--quit-after", "0.5"]
+        [
+            "campaign",
+            "run",
+            str(plan),
+            "--out",
+            str(tmp_path / "out"),
+            "--gui",
+            "--fast",
+            "--rate",
+            "1000",
+            "--calibration-dir",
+            str(tmp_path / "cal"),
+            "--screenshot",
+            str(shot),
+            "--quit-after",
+            "0.5",
+        ]
     )
     assert code == 0
     assert shot.read_bytes().startswith(b"\x89PNG")
