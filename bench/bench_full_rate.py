@@ -29,7 +29,7 @@ from pathlib import Path
 from daq import SimulatedCard, open_card
 from recordings import RecordingMetadata
 from rig.config import RigConfig, load_config, simulated_rig
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
 from rig.session import RecordingPlan, Session
 
 RATE_HZ = 142_857.0  # 7 channels × 142 857 S/s: the USB-6251's 1.00 MS/s aggregate

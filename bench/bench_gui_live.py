@@ -51,7 +51,7 @@ import numpy as np
 from PySide6.QtCore import QEvent, QObject
 from gui.app import application
 from gui.live_window import LiveWindow
-from rig.live_run import LiveRequest
+from rig.session.live_run import LiveRequest
 
 
 class Paints(QObject):

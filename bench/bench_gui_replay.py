@@ -149,7 +149,7 @@ def scrub(app, window):
                answered=answered, settle_s=settle, duration_s=duration)
 
 gui.app._show = drive
-from rig.cli import main
+from rig.cli.main import main
 code = main(["gui", "--replay", {path!r}])
 with open("/proc/self/status") as status:
     rss_kb = next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))

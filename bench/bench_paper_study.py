@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from rig.paper_report import (
+from rig.figures.paper_report import (
     PAPER_CONFIGURATIONS,
     PAPER_SPEEDS_RPM,
     PAPER_THETA_D_DEG,
@@ -38,7 +38,7 @@ TARGET_S = 3.0
 COLD_SCRIPT = """
 import time
 started = time.perf_counter()
-from rig.paper_report import run_paper_study
+from rig.figures.paper_report import run_paper_study
 imported = time.perf_counter()
 study = run_paper_study()
 done = time.perf_counter()

@@ -3,11 +3,12 @@
 Run: ``python bench/bench_plot.py [--file REC.h5] [--seconds 600] [--repeats 3]
 [--path recording|replay|both]``. Without ``--file`` a recording of ``--seconds`` at
 7 × 10 kS/s is made first on the simulated card (``hwm acquire --fast --rpm 800``, about a
-minute). Each measurement is a fresh process running the command itself (``rig.cli.main(["plot",
-FILE, "--out", DIR])``); its wall time is taken from outside and its CPU time (user + system,
-the interpreter's start included) from the operating system's account of the child. Inside it,
-the CPU time of the imports, of getting the run (``rig.stored_run.run_for_figures``) and of
-drawing the figures (``rig.run_figures.write_figures``).
+minute). Each measurement is a fresh process running the command itself
+(``rig.cli.main.main(["plot", FILE, "--out", DIR])``); its wall time is taken from outside and its
+CPU time (user + system, the interpreter's start included) from the operating system's account of
+the child. Inside it, the CPU time of the imports, of getting the run
+(``rig.replay.stored_run.run_for_figures``) and of drawing the figures
+(``rig.figures.run_figures.write_figures``).
 
 ``--path recording`` (what `hwm plot` does with a recording that stores its result),
 ``replay`` (the same figures through the session, as for a TDMS or an older file), or
@@ -36,12 +37,12 @@ _CHILD = """
 import json, sys, time
 t0 = time.process_time()
 sys.path.insert(0, {root!r})
-from rig.cli import main
+from rig.cli.main import main
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.figure, matplotlib.backends.backend_agg  # what `hwm plot` imports to draw
-import rig.run_figures, rig.stored_run
-from rig.replay_capture import replay_run
+import rig.figures.run_figures, rig.replay.stored_run
+from rig.replay.capture import replay_run
 t1 = time.process_time()
 times = {{}}
 got = {{}}
@@ -59,10 +60,10 @@ if {path!r} == "replay":
     def run_for_figures(path, before_replay=None, **kwargs):
         before_replay()
         return replay_run(path, replayed_because="bench", **kwargs)
-    rig.stored_run.run_for_figures = timed("run_s", run_for_figures)
+    rig.replay.stored_run.run_for_figures = timed("run_s", run_for_figures)
 else:
-    rig.stored_run.run_for_figures = timed("run_s", rig.stored_run.run_for_figures)
-rig.run_figures.write_figures = timed("figures_s", rig.run_figures.write_figures)
+    rig.replay.stored_run.run_for_figures = timed("run_s", rig.replay.stored_run.run_for_figures)
+rig.figures.run_figures.write_figures = timed("figures_s", rig.figures.run_figures.write_figures)
 code = main(["plot", {file!r}, "--out", {out!r}])
 run = got["run_s"]
 with open("/proc/self/status") as status:
@@ -74,7 +75,7 @@ print(json.dumps(dict(code=code, import_s=t1 - t0, run_s=times["run_s"], rss_mb=
 
 
 def make_recording(path: Path, seconds: float) -> None:
-    command = [sys.executable, "-m", "rig.cli", "acquire", "--device", "sim", "--fast"]
+    command = [sys.executable, "-m", "rig.cli.main", "acquire", "--device", "sim", "--fast"]
     command += ["--rpm", "800", "--seconds", f"{seconds:g}", "--out", str(path), "--json"]
     subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
 

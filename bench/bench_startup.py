@@ -26,7 +26,7 @@ HELP_TARGET_S = 0.3
 FIRST_LINE_TARGET_S = 1.0
 ROOT = Path(__file__).resolve().parents[1]
 # What the installed `hwm` script runs.
-HWM = [sys.executable, "-c", "import sys; from rig.cli import main; sys.exit(main())"]
+HWM = [sys.executable, "-c", "import sys; from rig.cli.main import main; sys.exit(main())"]
 
 
 def run_to_exit(command: list[str]) -> tuple[float, float]:
@@ -93,7 +93,7 @@ def main() -> int:
 
     # Compile (or load) the model once, so the run figure is the start-up of a compiled model.
     subprocess.run(
-        [sys.executable, "-c", "from rig.model_compile import compile_model_first as c; c()"],
+        [sys.executable, "-c", "from rig.cli.model_compile import compile_model_first as c; c()"],
         check=True,
         cwd=ROOT,
     )

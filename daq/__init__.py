@@ -57,17 +57,17 @@ from daq.source import (
 from daq.validation import validate
 
 if TYPE_CHECKING:
-    from daq.simulated_card import SimulatedCard, SimulatedOutputs
-    from daq.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
+    from daq.simulated.card import SimulatedCard, SimulatedOutputs
+    from daq.simulated.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
 
 # The simulated card runs the model (sim/, numba: most of a second to load): loaded on first
 # use, so the NI path and every module that only needs a Block or a config stay light.
 _SIMULATED = {
-    "SimulatedCard": "daq.simulated_card",
-    "SimulatedOutputs": "daq.simulated_card",
-    "VirtualRig": "daq.virtual_rig",
-    "DEFAULT_WIRING": "daq.virtual_rig",
-    "default_true_parameters": "daq.virtual_rig",
+    "SimulatedCard": "daq.simulated.card",
+    "SimulatedOutputs": "daq.simulated.card",
+    "VirtualRig": "daq.simulated.virtual_rig",
+    "DEFAULT_WIRING": "daq.simulated.virtual_rig",
+    "default_true_parameters": "daq.simulated.virtual_rig",
 }
 
 

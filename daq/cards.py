@@ -17,7 +17,7 @@ from daq.source import BlockSource, RigOutputs
 from daq.validation import validate
 
 if TYPE_CHECKING:
-    from daq.virtual_rig import VirtualRig
+    from daq.simulated.virtual_rig import VirtualRig
     from sim import RigParameters
 
 SIMULATED_DEVICE = "sim"
@@ -44,8 +44,8 @@ def open_card(
     name = device if device is not None else config.device
     if name == SIMULATED_DEVICE:
         # Imported here: the simulated card runs the model (numba), which the NI path never needs.
-        from daq.simulated_card import SimulatedCard
-        from daq.virtual_rig import VirtualRig
+        from daq.simulated.card import SimulatedCard
+        from daq.simulated.virtual_rig import VirtualRig
 
         virtual = rig if rig is not None else VirtualRig()
         if true_parameters is not None:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Protocol
 from daq.errors import DaqConfigurationError
 
 if TYPE_CHECKING:
-    from daq.simulated_card import SimulatedCard
+    from daq.simulated.card import SimulatedCard
 
 
 class LoopbackOutputs(Protocol):

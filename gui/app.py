@@ -1,6 +1,6 @@
 """`hwm gui`: the Qt application around the live or the replay window.
 
-Loaded by ``rig/commands/gui.py`` only when `hwm gui` runs, so that no other command pays for
+Loaded by ``rig/cli/commands/gui.py`` only when `hwm gui` runs, so that no other command pays for
 Qt. ``--screenshot FILE --quit-after S`` grabs the window after S seconds, saves it and quits
 with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``).
 """
@@ -19,7 +19,7 @@ from gui.gui_thread_gc import GuiThreadCollector
 from rig.output_files import OutputFileError, output_path
 
 if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
-    from rig.live_run import LiveRequest
+    from rig.session.live_run import LiveRequest
 
 EXIT_SCREENSHOT_FAILED = 1
 

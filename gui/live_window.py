@@ -1,7 +1,7 @@
 """The live window: the rig run from the operator's seat.
 
 The window owns no state of the rig. It starts the run in a process of its own
-(``rig.live_process``: the session and its recorder, built by ``rig.live_run``) from a
+(``rig.live_process``: the session and its recorder, built by ``rig.session.live_run``) from a
 background thread, then reads it: one ``QTimer`` on the GUI thread pulls the run's latest
 snapshot and the display ring's new samples (shared memory) about 30 times a second and hands
 each existing curve its data, decimated to two points per pixel column; ranges, the table, the
@@ -65,11 +65,9 @@ from gui.plots import (
     title_html,
 )
 from gui.scrolling_traces import ScrollingTraces, StripTrace
-from rig.comparison import RevolutionFigures
+from rig.analysis.comparison import RevolutionFigures
 from rig.config import RigConfig
-from rig.live_process import LiveProcess, SharedRing
-from rig.live_run import LiveRequest, load_rig, tare_cells
-from rig.plot_style import (
+from rig.figures.style import (
     NORMAL_COLOUR,
     SIMULATED_COLOUR,
     SIMULATED_LABEL,
@@ -80,7 +78,9 @@ from rig.plot_style import (
     hue,
     kind_of_channel,
 )
+from rig.live_process import LiveProcess, SharedRing
 from rig.session import ControlRefused, SessionEvent, Snapshot
+from rig.session.live_run import LiveRequest, load_rig, tare_cells
 
 ALARM_KINDS = ("alarm", "interlock", "fault")
 

@@ -1,11 +1,11 @@
-"""rig.plot_style in pyqtgraph's terms: pens for measured (solid) and model (dashed) lines."""
+"""rig.figures.style in pyqtgraph's terms: pens for measured (solid) and model (dashed) lines."""
 
 from __future__ import annotations
 
 import pyqtgraph as pg
 from PySide6.QtCore import Qt
 
-from rig.plot_style import Kind, Role, style
+from rig.figures.style import Kind, Role, style
 
 
 def pen(kind: Kind, role: Role = "measured", shade: int = 0) -> pg.QtGui.QPen:

@@ -20,10 +20,10 @@ from PySide6.QtWidgets import QGraphicsItem, QGraphicsPathItem
 
 from gui.decimate import min_max
 from gui.pens import pen
-from rig.plot_style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, Role, hue
+from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, Role, hue
 
 if TYPE_CHECKING:  # a type only: the replay window's first frame needs no comparison
-    from rig.comparison import RevolutionFigures
+    from rig.analysis.comparison import RevolutionFigures
 
 FloatArray = npt.NDArray[np.floating]
 

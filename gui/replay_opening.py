@@ -29,7 +29,7 @@ from PySide6.QtGui import QCloseEvent, QColor, QFont, QPainter, QPaintEvent, QPe
 from PySide6.QtWidgets import QLabel, QMainWindow, QVBoxLayout, QWidget
 
 from gui.file_reader import FileReader, FileSummary
-from rig.plot_style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, hue, kind_of_channel
+from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, hue, kind_of_channel
 
 # What the first frame does not wait for, each tenths of a second to load in a fresh
 # interpreter: loaded behind the overview (the plots' library and the replay window), or only
@@ -38,11 +38,11 @@ from rig.plot_style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, hue, kind_of
 # in a fresh interpreter by tests/gui/test_app.py and bench/bench_gui_replay.py.
 LOADED_BEHIND_THE_OVERVIEW = ("pyqtgraph", "gui.replay_window", "gui.plots")
 LOADED_ON_PLAY = (
-    "rig.live_run",
+    "rig.session.live_run",
     "rig.config",
     "rig.session",
-    "rig.replay",
-    "rig.comparison",
+    "rig.replay.opening",
+    "rig.analysis.comparison",
     "sim",
     "numba",
     "scipy",

@@ -54,11 +54,11 @@ from gui.replay_opening import (
     timeline_unit,
     y_span,
 )
+from rig.figures.style import SIMULATED_LABEL, Kind, hue, span_text
 from rig.output_files import OutputFileError, output_path
-from rig.plot_style import SIMULATED_LABEL, Kind, hue, span_text
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
-    from rig.replay import ReplayPlan
+    from rig.replay.opening import ReplayPlan
     from rig.session import Session
 
 FRAME_MS = 33
@@ -633,7 +633,7 @@ class ReplayWindow(QMainWindow):
                     f"replaying from {start:.1f} s at ×{speed:g}: the model is compiled for its "
                     "first run (10-30 s, once) …"
                 )
-            from rig.replay import open_replay
+            from rig.replay.opening import open_replay
 
             plan = open_replay(
                 path, config_path=config, channel_map=channel_map, speed=speed, salvage=salvage
@@ -649,7 +649,7 @@ class ReplayWindow(QMainWindow):
 
     @Slot(object)
     def _play_started(self, plan: object) -> None:
-        from rig.replay import ReplayPlan
+        from rig.replay.opening import ReplayPlan
 
         assert isinstance(plan, ReplayPlan)
         self.plan = plan

@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from rig.cli import main
+from rig.cli.main import main
 
 
 def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

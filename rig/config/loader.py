@@ -27,6 +27,7 @@ from daq import (
     SpeedInput,
     VirtualRig,
 )
+from rig.config.file_schema import describe, join_key, key_value, value_text
 from rig.config.objects import (
     DERIVED_QUANTITIES,
     MAX_BUFFER_BYTES,
@@ -37,6 +38,7 @@ from rig.config.objects import (
     RigConfig,
     SimulatedRig,
 )
+from rig.config.profiles import ProfileError, from_section
 from rig.config.schema import (
     AlarmSection,
     ChannelSection,
@@ -49,9 +51,7 @@ from rig.config.schema import (
     SpeedInputSection,
     SpringCellChannel,
 )
-from rig.profiles import ProfileError, from_section
-from rig.schema import describe, join_key, key_value, value_text
-from rig.textfiles import TextFileError, parse_toml, read_text
+from rig.config.textfiles import TextFileError, parse_toml, read_text
 from sim import DamperLaw, ParameterError, RigParameters, dampers_for
 
 

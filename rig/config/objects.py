@@ -26,7 +26,7 @@ from daq import (
     default_block_size,
     validate,
 )
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
 from sim import RigParameters
 
 SensorKind = Literal["lvdt", "spring_cell", "damper_cell", "voltage"]
@@ -76,7 +76,8 @@ class ChannelConfig:
     """One analog input and the transducer on it.
 
     ``scale`` is the datasheet sensitivity in ``units`` per volt and ``offset_v`` the nominal zero
-    (volts read at zero load); the calibration in force may replace both (rig/calibration.py).
+    (volts read at zero load); the calibration in force may replace both
+    (rig/calibration/history.py).
     ``axis`` (LVDT "x"/"y"), ``spring`` ("right"/"left") and ``damper`` (index into the model's
     dampers, right ones first) say which model quantity the channel is compared with.
     """

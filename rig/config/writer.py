@@ -17,7 +17,7 @@ from typing import Any
 import tomli_w
 
 from rig.config.objects import RigConfig
-from rig.profiles import washing_spin_up
+from rig.config.profiles import washing_spin_up
 from sim import RigParameters
 
 _MODEL_NUMBERS = (

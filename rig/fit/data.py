@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from recordings import Recording, RecordingBase, RecordingFormatError, open_recording
+from rig.analysis.speed.estimate import OrbitSpeed
 from rig.config import (
     SENSOR_UNITS,
     ChannelConfig,
@@ -38,8 +39,7 @@ from rig.config import (
     parse_config,
     to_toml,
 )
-from rig.speed_estimate import OrbitSpeed
-from rig.textfiles import TextFileError, parse_toml, read_text
+from rig.config.textfiles import TextFileError, parse_toml, read_text
 from sim import RigParameters, rpm_to_rad_s
 
 FloatArray = npt.NDArray[np.float64]

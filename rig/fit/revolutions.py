@@ -13,8 +13,8 @@ forward orbit, A_x + i A_y (the tub's whirl with the unbalance): what remains, e
 amplitude and its phase relative to that orbit, does not depend on where φ started, and the
 measured and model revolutions compare without a phase to guess.
 
-A hold is one of the live comparison's steady holds (``rig.comparison.find_holds``, the same
-rule as the session's per-hold comparison, docs/session.md) at ``min_hold_rpm`` or faster; its
+A hold is one of the live comparison's steady holds (``rig.analysis.comparison.find_holds``, the
+same rule as the session's per-hold comparison, docs/session.md) at ``min_hold_rpm`` or faster; its
 first ``settle_s`` are left out (the free vibration the ramp excited), and what remains must last
 ``min_hold_s``.
 The spin-up is the rising revolutions above ``spin_up_min_rpm`` outside the holds, in bins of
@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from rig.comparison import (
+from rig.analysis.comparison import (
     RevolutionFigures,
     find_holds,
     steady_stretches,
@@ -214,9 +214,9 @@ def find_segments(
 ) -> tuple[list[Segment], list[SkippedStretch]]:
     """The holds and spin-up bins of one recording, and the steady stretches left out.
 
-    The holds are the live comparison's (``rig.comparison.find_holds``: consecutive revolutions
-    within its steady-speed tolerance, a stray revolution or two not ending one, no slow ramp)
-    lasting ``settle_s + min_hold_s`` at ``min_hold_rpm`` or faster; each is used from
+    The holds are the live comparison's (``rig.analysis.comparison.find_holds``: consecutive
+    revolutions within its steady-speed tolerance, a stray revolution or two not ending one, no slow
+    ramp) lasting ``settle_s + min_hold_s`` at ``min_hold_rpm`` or faster; each is used from
     ``settle_s`` after its start."""
     rpm = revolutions.rpm
     segments: list[Segment] = []

@@ -23,9 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from rig.comparison import ForceChannel, RevolutionFigures
+from rig.analysis.comparison import ForceChannel, RevolutionFigures
 from rig.config import RigConfig
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
 from rig.session import RecordingPlan, RunResult, SessionEvent, Snapshot
 from rig.session.context import FloatArray
 

@@ -30,13 +30,13 @@ from collections.abc import Callable
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
-from rig.comparison import RevolutionFigures, RevolutionLog
+from rig.analysis.comparison import RevolutionFigures, RevolutionLog
 from rig.live_process.protocol import Layout, Message, Update
 from rig.live_process.shared_ring import SharedRing
 from rig.live_process.worker import serve
-from rig.live_run import LiveRequest, LiveRunError, check_request
 from rig.session import ControlRefused, RunResult, SessionEvent, Snapshot
 from rig.session.context import FloatArray
+from rig.session.live_run import LiveRequest, LiveRunError, check_request
 
 START_TIMEOUT_S = 120.0  # a fresh interpreter's imports and the card opened, on a slow machine
 UPDATE_S = 0.03  # how often the link asks for what is new (the window redraws every 33 ms)
@@ -66,8 +66,8 @@ def safe_outputs_from_here(request: LiveRequest, layout: Layout) -> str:
     simulated card went with its process). A note for the run's error."""
     if request.device == "sim":
         return ""
-    from rig.cli_support import CommandError
-    from rig.commands.run_support import open_device
+    from rig.cli.commands.run_support import open_device
+    from rig.cli.support import CommandError
 
     try:
         source, outputs = open_device(layout.config, request.device, None)

@@ -31,8 +31,8 @@ from rig.live_process.protocol import (
     Update,
 )
 from rig.live_process.shared_ring import SharedRing
-from rig.live_run import LiveRequest, LiveRunError, build_session
 from rig.session import ControlRefused, Session
+from rig.session.live_run import LiveRequest, LiveRunError, build_session
 
 POLL_S = 0.02  # the longest a request waits to be read
 GO_WAIT_S = 60.0  # from "built" to the window's "go" (it creates the ring meanwhile)

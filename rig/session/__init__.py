@@ -11,7 +11,14 @@ spin profile or the operator, and ends every run in the safe state (docs/session
 - ``results``: ``Snapshot`` and ``RunResult``; ``rings``: the display rings.
 """
 
-from rig.comparison import Hold, RunUpPoint, ShortHold, find_holds, find_short_holds, run_up
+from rig.analysis.comparison import (
+    Hold,
+    RunUpPoint,
+    ShortHold,
+    find_holds,
+    find_short_holds,
+    run_up,
+)
 from rig.session.context import (
     SETPOINT_TRACE,
     SPEED_TRACE,

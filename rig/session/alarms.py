@@ -1,6 +1,6 @@
-"""Stage 4, alarms: every rule (rig/alarms.py) fed its quantity from the block context, where the
-stages before put it (the channels, the displacement and the damper force by calibrate, the
-speed and its error by speed, the model's residual by model). A transition is an event; a
+"""Stage 4, alarms: every rule (rig/session/alarm_rules.py) fed its quantity from the block context,
+where the stages before put it (the channels, the displacement and the damper force by calibrate,
+the speed and its error by speed, the model's residual by model). A transition is an event; a
 critical level asks for a trip. A reset does not outlast a critical alarm: while a rule is still
 at its critical level (it leaves it only ``hysteresis`` back), the interlock trips again.
 
@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from rig.alarms import AlarmMonitor, Level
 from rig.config import AlarmConfig
+from rig.session.alarm_rules import AlarmMonitor, Level
 from rig.session.context import BlockContext, Quantity, Report, SessionEvent, Trip
 
 

@@ -1,5 +1,5 @@
 """Stage 1, calibrate: the block's volts as the recording keeps them (float32), then mm and N
-(rig/calibration.py), and SI for the model; the channels' own alarm quantities."""
+(rig/calibration/history.py), and SI for the model; the channels' own alarm quantities."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rig.calibration import Calibration
+from rig.calibration.history import Calibration
 from rig.config import RigConfig
 from rig.session.context import BlockContext, FloatArray, Report
 

@@ -1,5 +1,5 @@
-"""Stage 6, compare: measured against model, revolution by revolution (rig/comparison.py), from
-the calibrated LVDTs and load cells and the model's rows, phase and E_d, all from the block
+"""Stage 6, compare: measured against model, revolution by revolution (rig/analysis/comparison.py),
+from the calibrated LVDTs and load cells and the model's rows, phase and E_d, all from the block
 context; the holds and the run-up curve are derived from the revolutions at the end
 (``Comparison.holds``, ``run_up``)."""
 
@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from rig.comparison import Comparison, ForceChannel
+from rig.analysis.comparison import Comparison, ForceChannel
 from rig.config import RigConfig
 from rig.session.context import BlockContext, Report
 from sim import output_every_for

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from daq import Block
-from rig.speed_estimate import SpeedEstimate
+from rig.analysis.speed.estimate import SpeedEstimate
 from sim import Trace
 
 FloatArray = npt.NDArray[np.float64]

@@ -20,9 +20,9 @@ from collections.abc import Callable
 import numpy as np
 
 from daq import Block, DriveFollower, DriveRamp, RigOutputs
-from rig.alarms import Interlock
 from rig.config import RigConfig
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
+from rig.session.alarm_rules import Interlock
 from rig.session.context import ControlMode, FloatArray, SessionEvent
 
 

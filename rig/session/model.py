@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rig.analysis.speed.estimate import orbit_angle
 from rig.config import RigConfig
 from rig.session.context import (
     MODEL_ANGLE_TRACE,
@@ -28,7 +29,6 @@ from rig.session.context import (
     model_trace_name,
 )
 from rig.session.stored_phase import wrapped_phase
-from rig.speed_estimate import orbit_angle
 from sim import LiveModel, Trace, output_every_for, rad_s_to_rpm
 
 

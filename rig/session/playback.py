@@ -20,6 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from recordings import Recording, RecordingBase
+from rig.analysis.speed.estimate import SpeedEstimate, SpeedSource, orbit_phase_offset
 from rig.config import RigConfig
 from rig.session.context import (
     MODEL_ANGLE_TRACE,
@@ -34,7 +35,6 @@ from rig.session.context import (
 from rig.session.model import ModelStage
 from rig.session.speed import SpeedStage
 from rig.session.stored_phase import PhaseUnwrapper, wrapped_phase
-from rig.speed_estimate import SpeedEstimate, SpeedSource, orbit_phase_offset
 from sim import rpm_to_rad_s
 
 

@@ -1,5 +1,6 @@
 """Stage 5, record: the block and the traces the stages before added go to the recording
-(rig/recording_sink.py: everything, or windows around events); the run's events and gaps too.
+(rig/session/recording_sink.py: everything, or windows around events); the run's events and
+gaps too.
 
 The recorder's queue refuses a block when full: that is a fault (the block's samples are
 recorded as a gap, the run ends), except for a source no clock paces, which acquires nothing
@@ -28,11 +29,11 @@ from recordings import (
     RecordingWriter,
 )
 from recordings import format as fmt
-from rig.calibration import Calibration
-from rig.comparison import RunUpPoint
+from rig.analysis.comparison import RunUpPoint
+from rig.calibration.history import Calibration
 from rig.config import RigConfig
-from rig.recording_sink import ContinuousSink, EventWindowSink, Sink
 from rig.session.context import BlockContext, Report, SessionEvent
+from rig.session.recording_sink import ContinuousSink, EventWindowSink, Sink
 
 WriterFactory = Callable[[Path, int], RecordingWriter]
 # How long a submit may wait for room in the writer's queue when no clock paces the source.
@@ -200,6 +201,6 @@ def run_up_columns(points: Sequence[RunUpPoint]) -> dict[str, np.ndarray]:
 def recorded_run_up(recording: RecordingBase) -> tuple[RunUpPoint, ...] | None:
     """The run-up curve the recording keeps, or None when it keeps none (an older recording,
     a TDMS file, a run killed before its end, an event window): then compute it from the
-    revolutions (``rig.comparison.run_up``)."""
+    revolutions (``rig.analysis.comparison.run_up``)."""
     columns = recording.run_up
     return None if columns is None else RunUpPoint.from_columns(columns)

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from rig.comparison import Hold, RevolutionFigures, RunUpPoint, ShortHold, Summary
+from rig.analysis.comparison import Hold, RevolutionFigures, RunUpPoint, ShortHold, Summary
 from rig.session.alarms import AlarmCount
 from rig.session.context import ControlMode, SessionEvent, State
 

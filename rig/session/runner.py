@@ -39,9 +39,7 @@ from daq import (
     RigOutputs,
 )
 from recordings import RecorderError, RecordingWriter
-from rig.alarms import AlarmMonitor, Interlock
-from rig.calibration import Calibration
-from rig.comparison import (
+from rig.analysis.comparison import (
     Comparison,
     Hold,
     RevolutionFigures,
@@ -49,8 +47,10 @@ from rig.comparison import (
     ShortHold,
     Summary,
 )
+from rig.calibration.history import Calibration
 from rig.config import RigConfig
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
+from rig.session.alarm_rules import AlarmMonitor, Interlock
 from rig.session.alarms import AlarmStage
 from rig.session.calibrate import CalibrateStage
 from rig.session.compare import CompareStage
@@ -127,7 +127,8 @@ class Session:
             config, outputs, profile, self.prior, self.interlock, self._acting_index, self.rate
         )
         # The session knows where the drum should be when it drives the rig, or when a replay
-        # brings the run's setpoints: the LVDT estimate then has a prior (rig/speed_estimate.py).
+        # brings the run's setpoints: the LVDT estimate then has a prior
+        # (rig/analysis/speed/estimate.py).
         self._has_prior = self.control.can_drive or setpoint_trace is not None
 
         # The stages, in their order (docs/session.md).

@@ -1,6 +1,6 @@
 """Stage 2, speed: the drum's speed at every sample, from the tach, the drive's speed monitor, or
-the LVDT orbit, else where the drive should have taken the drum (rig/speed_estimate.py); the
-speed alarms' quantities; once per stretch, an event when the drum turns steadily at another
+the LVDT orbit, else where the drive should have taken the drum (rig/analysis/speed/estimate.py);
+the speed alarms' quantities; once per stretch, an event when the drum turns steadily at another
 speed than the drive was asked for."""
 
 from __future__ import annotations
@@ -9,9 +9,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rig.analysis.speed.estimate import (
+    MonitorSpeed,
+    OrbitSpeed,
+    OrderSpeed,
+    SpeedEstimate,
+    TachSpeed,
+)
 from rig.config import RigConfig
 from rig.session.context import SPEED_TRACE, BlockContext, Report, SessionEvent
-from rig.speed_estimate import MonitorSpeed, OrbitSpeed, OrderSpeed, SpeedEstimate, TachSpeed
 from sim import RPM_PER_RAD_S, rpm_to_rad_s
 
 # Without a prior, the orbit's whole turns are used where they agree with the order estimate.

@@ -22,7 +22,7 @@ from daq import (
     list_devices,
     open_card,
 )
-from rig.cli import main
+from rig.cli.main import main
 from sim import RigParameters
 from tests.conftest import DriverGuard
 from tests.daq.conftest import rig_config
@@ -111,8 +111,8 @@ def test_nidaqmx_is_imported_in_one_module_only_and_lazily() -> None:
     top_level = re.findall(r"^(?:import|from) nidaqmx", (DAQ / "ni_card.py").read_text(), re.M)
     assert top_level == []
     probe = (
-        "import sys, daq, rig.cli; from daq import open_card, list_devices; "
-        "rig.cli.build_parser(); print('nidaqmx' in sys.modules)"
+        "import sys, daq, rig.cli.main; from daq import open_card, list_devices; "
+        "rig.cli.main.build_parser(); print('nidaqmx' in sys.modules)"
     )
     out = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=DAQ.parent

@@ -124,7 +124,7 @@ def test_the_heartbeat_line_toggles_on_the_device(open_rig_card: OpenCard) -> No
 
 
 def test_selftest_passes_on_the_device(hardware_device: str) -> None:
-    from rig.selftest import run_selftest
+    from rig.checks.selftest import run_selftest
 
     report = run_selftest(load_config(None), hardware_device, seconds=2.0)
     failed = [check.line() for check in report.checks if not check.ok]

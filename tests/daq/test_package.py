@@ -13,7 +13,13 @@ import daq
 import recordings
 
 ROOT = Path(__file__).resolve().parents[2]
-SIMULATION = ("numba", "sim", "daq.simulated_card", "daq.virtual_rig", "recordings.replay")
+SIMULATION = (
+    "numba",
+    "sim",
+    "daq.simulated.card",
+    "daq.simulated.virtual_rig",
+    "recordings.replay",
+)
 TDMS = ("nptdms", "recordings.tdms")
 
 
@@ -45,8 +51,8 @@ def test_reading_a_recording_loads_no_simulated_card_no_model_and_no_tdms_reader
 
 def test_the_simulated_card_loads_on_first_use_and_numba_with_its_first_run() -> None:
     assert _loaded_after("import daq\ndaq.SimulatedCard") == [
-        "daq.simulated_card",
-        "daq.virtual_rig",
+        "daq.simulated.card",
+        "daq.simulated.virtual_rig",
         "sim",
     ]
 
@@ -55,5 +61,5 @@ def test_every_name_the_packages_export_is_there() -> None:
     for package in (daq, recordings):
         for name in package.__all__:
             assert getattr(package, name) is not None, f"{package.__name__}.{name}"
-    assert daq.SimulatedCard.__module__ == "daq.simulated_card"
-    assert daq.DEFAULT_WIRING is daq.virtual_rig.DEFAULT_WIRING  # type: ignore[attr-defined]
+    assert daq.SimulatedCard.__module__ == "daq.simulated.card"
+    assert daq.DEFAULT_WIRING is daq.simulated.virtual_rig.DEFAULT_WIRING  # type: ignore[attr-defined]

@@ -22,11 +22,11 @@ from typing import Any
 import pytest
 
 import recordings.writer as writer_module
-import rig.commands.run_support as run_support
+import rig.cli.commands.run_support as run_support
 from daq import FaultPlan
 from recordings import Recording
 from recordings.store import RecordingStore
-from rig.cli import main
+from rig.cli.main import main
 from tests.recordings.support import SteppingClock
 
 from .trials import check_recording, compile_the_model, report

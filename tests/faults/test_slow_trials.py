@@ -20,7 +20,7 @@ import h5py
 import pytest
 
 from recordings import Recording, RecordingFormatError
-from rig.cli import main
+from rig.cli.main import main
 
 from .trials import check_recording, compile_the_model, report
 
@@ -68,7 +68,7 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
         argv = ["acquire", "--device", "sim", "--rpm", "400", "--seconds", "120"]
         argv += ["--rate", "2000", "--out", str(path), "--json"]
         with subprocess.Popen(
-            [sys.executable, "-m", "rig.cli", *argv],
+            [sys.executable, "-m", "rig.cli.main", *argv],
             env=_env(),
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -122,7 +122,7 @@ def test_a_file_size_limit_ends_the_run_with_exit_1_and_a_readable_file(tmp_path
         # 4 GiB); a soft limit, as a user's ulimit -S -f.
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, resource.RLIM_INFINITY))
-        from rig.cli import main
+        from rig.cli.main import main
         # In real time: the writer flushes as each chunk completes on the card's clock, so
         # several flushes come before the limit (as fast as possible, none might).
         sys.exit(main(["acquire", "--device", "sim", "--rpm", "400", "--seconds",

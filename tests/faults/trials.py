@@ -54,7 +54,7 @@ def check_recording(path: Path, *, salvage: bool = False) -> FileFigures:
 def compile_the_model() -> None:
     """The model's first compile prints two lines on stderr (a fresh checkout): done here, so a
     trial's stderr holds only what its run says."""
-    from rig.model_compile import compile_model_first
+    from rig.cli.model_compile import compile_model_first
 
     compile_model_first(io.StringIO())
 

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 import gui.app
-import rig.model_compile
+import rig.cli.model_compile
 from gui.replay_opening import LOADED_BEHIND_THE_OVERVIEW, LOADED_ON_PLAY
-from rig.cli import main
-from rig.cli_support import CommandError
+from rig.cli.main import main
+from rig.cli.support import CommandError
 from tests.rig.plot_support import make_recording
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -58,7 +58,7 @@ def drive(app, make, screenshot, quit_after_s):
     return 0
 
 gui.app._show = drive
-from rig.cli import main
+from rig.cli.main import main
 code = main(["gui", "--replay", {path!r}])
 print(json.dumps(dict(seen, code=code)))
 """
@@ -85,7 +85,7 @@ def test_the_replay_window_opens_without_compiling_the_model(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     compiled: list[bool] = []
-    monkeypatch.setattr(rig.model_compile, "compile_model_first", lambda: compiled.append(True))
+    monkeypatch.setattr(rig.cli.model_compile, "compile_model_first", lambda: compiled.append(True))
     opened: list[str] = []
 
     def run_replay(path: str, **_: object) -> int:
@@ -107,7 +107,7 @@ def test_the_live_window_compiles_the_model_before_it_opens(
     def compile_first() -> bool:
         raise CommandError("compiled first")
 
-    monkeypatch.setattr(rig.model_compile, "compile_model_first", compile_first)
+    monkeypatch.setattr(rig.cli.model_compile, "compile_model_first", compile_first)
     monkeypatch.setattr(gui.app, "run_live", lambda *a, **k: pytest.fail("opened uncompiled"))
     monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
     assert main(["gui"]) == 2

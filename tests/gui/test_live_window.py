@@ -16,9 +16,9 @@ from pytestqt.qtbot import QtBot
 
 from gui.live_window import LiveWindow
 from recordings import Recording
-from rig.cli import main
-from rig.live_run import LiveRequest
-from rig.plot_style import NORMAL_COLOUR, TRIPPED_COLOUR
+from rig.cli.main import main
+from rig.figures.style import NORMAL_COLOUR, TRIPPED_COLOUR
+from rig.session.live_run import LiveRequest
 from tests.gui.conftest import deleted_at_the_end, tripping_rig_file
 
 POSIX_ONLY = "sends POSIX signals, looks in /proc and /dev/shm"

@@ -19,11 +19,11 @@ from gui.frame_pacing import FRAME_S, SLOW_S
 from gui.live_window import LiveWindow
 from gui.plots import Line
 from gui.scrolling_traces import ScrollingTraces
-from rig.comparison import RevolutionFigures
+from rig.analysis.comparison import RevolutionFigures
 from rig.config import RigConfig
-from rig.live_run import LiveRequest
 from rig.session import Snapshot
 from rig.session.display import DisplayStage
+from rig.session.live_run import LiveRequest
 from tests.gui.conftest import deleted_at_the_end
 
 RATE = 1_000.0

@@ -24,7 +24,7 @@ from gui.replay_opening import (
 )
 from gui.replay_window import ReplayWindow
 from recordings import Recording
-from rig.plot_style import SIMULATED_COLOUR, hue
+from rig.figures.style import SIMULATED_COLOUR, hue
 from tests.gui.conftest import deleted_at_the_end
 from tests.recordings import support
 from tests.rig.plot_support import make_recording

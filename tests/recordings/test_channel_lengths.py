@@ -14,7 +14,7 @@ import pytest
 from nptdms import ChannelObject, TdmsWriter
 
 from recordings import DamagedRecordingError, Recording, open_recording
-from rig.cli import build_parser, main
+from rig.cli.main import build_parser, main
 
 from .support import block, write
 

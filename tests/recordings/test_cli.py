@@ -15,7 +15,7 @@ from nptdms import ChannelObject, TdmsWriter
 from daq.clock import ManualClock
 from recordings import Recording, RecordingWriter
 from recordings import format as fmt
-from rig.cli import main
+from rig.cli.main import main
 
 from .support import NAMES, RATE, block, blocks, channels, expected, metadata
 

@@ -12,7 +12,7 @@ import pytest
 
 from recordings import Recording
 from recordings.overview import reduce_bins
-from rig.cli import main
+from rig.cli.main import main
 
 from .support import RATE, block, expected
 

@@ -176,7 +176,7 @@ def _replace(path: Path, where: str, data: object) -> None:
 def test_a_channel_of_the_wrong_shape_or_type_is_one_line_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], data: object, problem: str
 ) -> None:
-    from rig.cli import main
+    from rig.cli.main import main
 
     path = tmp_path / "run.h5"
     write(path, blocks([100]))
@@ -190,7 +190,7 @@ def test_a_channel_of_the_wrong_shape_or_type_is_one_line_exit_2(
 def test_a_damaged_table_is_refused_and_set_aside_with_salvage(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from rig.cli import main
+    from rig.cli.main import main
 
     path = tmp_path / "run.h5"
     write(path, blocks([100]))
@@ -219,7 +219,7 @@ def _tdms_with_damaged_metadata(path: Path) -> None:
 def test_damaged_tdms_metadata_is_one_line_not_raw_nptdms_warnings(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    from rig.cli import main
+    from rig.cli.main import main
 
     path = tmp_path / "run.tdms"
     _tdms_with_damaged_metadata(path)

@@ -17,7 +17,7 @@ import pytest
 
 from recordings import Recording
 from recordings.errors import TruncatedRecordingError
-from rig.cli import main
+from rig.cli.main import main
 
 CHILD = Path(__file__).with_name("writer_child.py")
 H5DUMP = shutil.which("h5dump")

@@ -21,7 +21,7 @@ from recordings import (
     open_tdms,
 )
 from recordings.tdms import TdmsSegments, scan_segments
-from rig.cli import main
+from rig.cli.main import main
 
 RATE = 2000.0
 

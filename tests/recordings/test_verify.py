@@ -13,7 +13,7 @@ import pytest
 
 from recordings import DamagedRecordingError, Recording
 from recordings.verify import verify
-from rig.cli import main
+from rig.cli.main import main
 
 from .support import block, blocks, write
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from recordings import Recording
-from rig.cli import main
+from rig.cli.main import main
 
 
 def make_recording(out: Path, rpm: float = 400.0, seconds: float = 5.5) -> Path:

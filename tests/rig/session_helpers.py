@@ -10,7 +10,7 @@ from typing import Any
 from daq import FaultPlan, ManualClock, open_card
 from daq.source import RigOutputs
 from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
 from rig.session import RecordingPlan, Session
 
 

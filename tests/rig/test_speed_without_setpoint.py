@@ -16,9 +16,9 @@ from nptdms import ChannelObject, GroupObject, TdmsWriter
 
 from daq.drive import DriveFollower, DriveRamp
 from recordings import open_recording
-from rig.cli import main
+from rig.analysis.speed.estimate import OrbitSpeed
+from rig.cli.main import main
 from rig.session.context import SETPOINT_TRACE
-from rig.speed_estimate import OrbitSpeed
 from sim import RPM_PER_RAD_S
 
 

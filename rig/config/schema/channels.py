@@ -7,8 +7,8 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
+from rig.config.file_schema import FileModel, why
 from rig.config.schema.common import AnalogInput, InputRange, PlainText
-from rig.schema import FileModel, why
 
 Terminal = Literal["differential", "rse", "nrse"]
 

@@ -9,7 +9,7 @@ from typing import Annotated
 from pydantic import AfterValidator
 
 from daq import USB_6251
-from rig.schema import PlainText, choices_text
+from rig.config.file_schema import PlainText, choices_text
 
 __all__ = [
     "AnalogInput",

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pydantic import Field
 
 from daq import USB_6251
+from rig.config.file_schema import FileModel, why
 from rig.config.schema.common import Product
-from rig.schema import FileModel, why
 
 
 class DeviceSection(FileModel):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from rig.schema import FileModel, why
+from rig.config.file_schema import FileModel, why
 
 # The smallest friction regularisation a rig file may ask for (see docs/model.md).
 MIN_STICK_VELOCITY_M_S = 1e-4

@@ -9,6 +9,7 @@ from pydantic import Field
 
 from daq import USB_6251
 from daq.validation import MAX_COUNTER_FILTER_S
+from rig.config.file_schema import FileModel, why
 from rig.config.schema.common import (
     AnalogInput,
     AnalogOutputChannel,
@@ -18,7 +19,6 @@ from rig.config.schema.common import (
     PfiLine,
     PlainText,
 )
-from rig.schema import FileModel, why
 
 # The card's 16-bit converters resolve about 0.3 mV on ±10 V: with a smaller scale one step of
 # the setpoint (or of the monitor's reading) is more than 3 rpm.

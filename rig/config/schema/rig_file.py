@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pydantic import Field
 
+from rig.config.file_schema import FileModel
+from rig.config.profiles import ProfileTable, WashingTable
 from rig.config.schema.channels import ChannelSection
 from rig.config.schema.device import DeviceSection
 from rig.config.schema.model import ModelSection, SimulatedSection
@@ -15,8 +17,6 @@ from rig.config.schema.outputs import (
     SpeedSetpointSection,
 )
 from rig.config.schema.session import AlarmSection, CalibrationSection, SessionSection
-from rig.profiles import ProfileTable, WashingTable
-from rig.schema import FileModel
 
 
 class RigFile(FileModel):

@@ -6,9 +6,9 @@ from typing import Literal
 
 from pydantic import Field
 
+from rig.config.file_schema import FileModel, why
 from rig.config.objects import MAX_TARE_SECONDS, SessionSettings
 from rig.config.schema.common import PlainText
-from rig.schema import FileModel, why
 
 _D = SessionSettings()
 _MEMORY = why("the run keeps that much in memory", "upper")

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from recordings import Recording
-from rig.cli import main
+from rig.cli.main import main
 from tests.cli_support import run_cli, run_cli_json
 from tests.rig.fit.conftest import FAST_RATE_HZ, TRUTH_A, _fast
 from tests.rig.fit.simulated_runs import record, rig_data

@@ -6,9 +6,9 @@ import dataclasses
 
 import pytest
 
+from rig.figures.paper_report import StudySpec, run_paper_study
+from rig.figures.paper_report.markdown import report_markdown
 from rig.fit.table2 import both_ways, cross_speed_prediction, steady_amplitudes_mm
-from rig.paper_report import StudySpec, run_paper_study
-from rig.paper_report.markdown import report_markdown
 from sim import RigParameters
 
 DURATION_S = 6.0  # long enough for a steady amplitude at 600-800 rpm; short for a test

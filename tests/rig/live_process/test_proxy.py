@@ -25,8 +25,8 @@ from recordings import Recording
 from rig.live_process import LiveProcess, exit_reason
 from rig.live_process.protocol import Layout
 from rig.live_process.proxy import safe_outputs_from_here
-from rig.live_run import LiveRequest, LiveRunError, build_session
 from rig.session import ControlRefused
+from rig.session.live_run import LiveRequest, LiveRunError, build_session
 
 ROOT = Path(__file__).resolve().parents[3]
 pytestmark = pytest.mark.skipif(
@@ -222,7 +222,7 @@ import os, sys
 from pathlib import Path
 sys.path.insert(0, {root!r})
 from rig.live_process import LiveProcess
-from rig.live_run import LiveRequest
+from rig.session.live_run import LiveRequest
 run = LiveProcess.start(LiveRequest(rpm=300.0, record=Path({out!r}), calibration_dir={cal!r}))
 while run.snapshot().recorder_flushed_samples < 3000:
     run.wait(0.02)
@@ -342,7 +342,7 @@ def test_after_a_dead_run_process_a_real_cards_outputs_are_made_safe_from_the_wi
         calls.append(f"opened {device}")
         return Source(), Outputs()
 
-    monkeypatch.setattr("rig.commands.run_support.open_device", open_device)
+    monkeypatch.setattr("rig.cli.commands.run_support.open_device", open_device)
     note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
     assert note == "; the window put the outputs in their safe state"
     assert calls == ["opened Dev1", "safe_state", "source stopped", "outputs closed"]

@@ -1,0 +1,66 @@
+"""`hwm selftest`: the check a technician runs on the lab PC before a test day, and that a bug
+report attaches (rig/checks/selftest.py does the checks; docs/hardware.md the loopback wiring)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from rig.checks.selftest import run_selftest
+from rig.cli.commands.run_support import add_config_argument, config_from_args
+from rig.cli.support import CommandError, print_json
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "selftest",
+        help="check the card, the driver, the rig file's channels and the recorder",
+        description="Check the acquisition chain before a test day: driver and nidaqmx versions, "
+        "the device's own self-test, its limits against the USB-6251, the rig file's channels "
+        "committed, seconds of contiguous blocks at the rig's rate, the recorder writing and "
+        "reading back; with --loopback (wiring in docs/hardware.md) ctr1's pulses read on the "
+        "tach input, AO1 read on a spare input and an overflow provoked on purpose. The drive is "
+        "never enabled. Exit 0 when every check passes, 1 when one fails.",
+    )
+    parser.add_argument(
+        "--device", required=True, help="'sim' for the simulated card, or the NI device (Dev1)"
+    )
+    parser.add_argument(
+        "--loopback", action="store_true", help="run the loopback checks (wiring in the docs)"
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=10.0, help="length of the acquisition check (10 s)"
+    )
+    parser.add_argument(
+        "--spare-input",
+        metavar="AI",
+        default=None,
+        help="the analog input AO1 is wired to for --loopback (default: the first the rig file "
+        "leaves free, ai7 on the bundled rig)",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_config_argument(parser)
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.seconds) and 0.1 <= args.seconds <= 600):
+        raise CommandError(f"--seconds {args.seconds:g}: must be between 0.1 and 600")
+    config = config_from_args(args)
+    report = run_selftest(
+        config,
+        args.device,
+        loopback=args.loopback,
+        seconds=args.seconds,
+        spare_input=args.spare_input,
+    )
+    if args.json:
+        print_json(report.as_dict())
+    else:
+        for check in report.checks:
+            print(check.line())
+        verdict = "all checks passed" if report.ok else "a check FAILED"
+        print(f"selftest on {report.device}: {verdict}", file=sys.stderr)
+    return 0 if report.ok else 1
