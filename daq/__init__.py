@@ -10,9 +10,10 @@ are typed: DaqConfigurationError, DaqOverflowError, DeviceLostError, DaqTimeoutE
 DriverMissingError.
 
 Modules, one role each: config (what to acquire), device_spec (what a card can do), validation,
-buffering (buffer size rule), simulated_card (pacing, faults, ADC) on virtual_rig (sim/ model,
-drive, sensors, wiring), drive, sensors, tach (counts → Hz, shared by both cards), faults,
-ni_card (the only module that imports nidaqmx, lazily), cards (open_card, list_devices).
+buffering (buffer size rule), simulated/ (the card: pacing, faults, ADC, on its virtual rig: sim/
+model, drive, sensors, wiring; its loopback outputs), drive, sensors, tach (counts → Hz, shared
+by both cards), faults, loopback (the self-test's outputs), ni_card (the only module that imports
+nidaqmx, lazily), cards (open_card, list_devices).
 
 The simulated card and its virtual rig are imported on first use (``daq.SimulatedCard``, or
 ``open_card(config, "sim")``): importing daq for the NI card loads neither them nor the model.

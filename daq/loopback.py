@@ -1,16 +1,11 @@
 """Outputs a loopback self-test drives besides the rig's own: a counter's pulse train wired into
 the tach input and an analog output wired into a spare analog input (docs/hardware.md shows the
 wiring). The real card drives them through nidaqmx (daq/ni_card.py), the simulated card through
-its virtual rig, whose wiring models the loopback wires."""
+its virtual rig, whose wiring models the loopback wires (daq/simulated/loopback.py)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
-
-from daq.errors import DaqConfigurationError
-
-if TYPE_CHECKING:
-    from daq.simulated.card import SimulatedCard
+from typing import Protocol
 
 
 class LoopbackOutputs(Protocol):
@@ -25,49 +20,3 @@ class LoopbackOutputs(Protocol):
     def close(self) -> None:
         """Stop the pulse train, the voltage back to 0 V, the outputs released; never raises."""
         ...
-
-
-class SimulatedLoopback:
-    """The simulated card's loopback outputs, acting on its virtual rig's signals. Used from the
-    thread that reads the card (the self-test's), like the card itself."""
-
-    def __init__(self, card: SimulatedCard) -> None:
-        self._card = card
-        self._trains: set[str] = set()
-        self._volts: set[str] = set()
-
-    def start_pulse_train(self, counter: str, frequency_hz: float) -> float:
-        spec = self._card.spec
-        if counter not in spec.counters:
-            raise DaqConfigurationError(
-                f"loopback: {counter} is not a counter of a {spec.product_type}"
-            )
-        if not 0 < frequency_hz <= spec.counter_timebase_hz / 2:
-            raise DaqConfigurationError(
-                f"loopback: pulse frequency {frequency_hz:g} Hz is out of range"
-            )
-        generated = spec.coerced_pulse_frequency_hz(frequency_hz)
-        self._card.signals.set_pulse_train(counter, generated, self._card.output_time_s())
-        self._trains.add(counter)
-        return generated
-
-    def write_voltage(self, physical_channel: str, volts: float) -> None:
-        spec = self._card.spec
-        if physical_channel not in spec.ao_physical_channels:
-            raise DaqConfigurationError(
-                f"loopback: {physical_channel} is not an analog output of a {spec.product_type}"
-            )
-        if abs(volts) > spec.ao_max_volts:
-            raise DaqConfigurationError(
-                f"loopback: {volts:g} V is outside ±{spec.ao_max_volts:g} V"
-            )
-        self._card.signals.set_test_voltage(physical_channel, volts)
-        self._volts.add(physical_channel)
-
-    def close(self) -> None:
-        for counter in self._trains:
-            self._card.signals.set_pulse_train(counter, None, 0.0)
-        for output in self._volts:
-            self._card.signals.set_test_voltage(output, 0.0)
-        self._trains.clear()
-        self._volts.clear()

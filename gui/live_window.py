@@ -73,11 +73,10 @@ from rig.figures.style import (
     SIMULATED_LABEL,
     TRIPPED_COLOUR,
     WARNING_COLOUR,
-    Kind,
     Role,
     hue,
-    kind_of_channel,
 )
+from rig.kinds import Kind, kind_of_channel
 from rig.live_process import LiveProcess, SharedRing
 from rig.session import ControlRefused, SessionEvent, Snapshot
 from rig.session.live_run import LiveRequest, load_rig, tare_cells

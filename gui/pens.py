@@ -5,7 +5,8 @@ from __future__ import annotations
 import pyqtgraph as pg
 from PySide6.QtCore import Qt
 
-from rig.figures.style import Kind, Role, style
+from rig.figures.style import Role, style
+from rig.kinds import Kind
 
 
 def pen(kind: Kind, role: Role = "measured", shade: int = 0) -> pg.QtGui.QPen:

@@ -20,7 +20,8 @@ from PySide6.QtWidgets import QGraphicsItem, QGraphicsPathItem
 
 from gui.decimate import min_max
 from gui.pens import pen
-from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, Role, hue
+from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Role, hue
+from rig.kinds import Kind
 
 if TYPE_CHECKING:  # a type only: the replay window's first frame needs no comparison
     from rig.analysis.comparison import RevolutionFigures

@@ -29,7 +29,8 @@ from PySide6.QtGui import QCloseEvent, QColor, QFont, QPainter, QPaintEvent, QPe
 from PySide6.QtWidgets import QLabel, QMainWindow, QVBoxLayout, QWidget
 
 from gui.file_reader import FileReader, FileSummary
-from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Kind, hue, kind_of_channel
+from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, hue
+from rig.kinds import Kind, kind_of_channel
 
 # What the first frame does not wait for, each tenths of a second to load in a fresh
 # interpreter: loaded behind the overview (the plots' library and the replay window), or only

@@ -54,7 +54,8 @@ from gui.replay_opening import (
     timeline_unit,
     y_span,
 )
-from rig.figures.style import SIMULATED_LABEL, Kind, hue, span_text
+from rig.figures.style import SIMULATED_LABEL, hue, span_text
+from rig.kinds import Kind
 from rig.output_files import OutputFileError, output_path
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file

@@ -27,8 +27,8 @@ from daq.errors import (
     DeviceLostError,
 )
 from daq.faults import FaultPlan
-from daq.loopback import SimulatedLoopback
 from daq.sensors import FloatArray, quantise
+from daq.simulated.loopback import SimulatedLoopback
 from daq.simulated.virtual_rig import RigSignals, VirtualRig
 from daq.validation import validate
 
@@ -120,7 +120,7 @@ class SimulatedCard:
 
     def loopback(self) -> SimulatedLoopback:
         """Outputs for a loopback self-test, wired back by the virtual rig's wiring."""
-        return SimulatedLoopback(self)
+        return SimulatedLoopback(self.spec, self._signals, self.output_time_s)
 
     @property
     def realtime(self) -> bool:

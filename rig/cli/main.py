@@ -12,7 +12,8 @@ from typing import Any
 
 from rig.cli.commands import COMMANDS, command_named
 from rig.cli.model_compile import compile_model_first
-from rig.cli.support import CommandError, OneLineParser
+from rig.cli.support import OneLineParser
+from rig.user_input import CommandError
 
 
 class _VersionAction(argparse.Action):

@@ -8,7 +8,14 @@ ignored is a setting the operator believes in and the rig does not have.
 Where things are: ``objects`` (what the program sees), ``schema/`` (one pydantic model per
 section: a new rig-file key goes there, and into ``objects`` and ``writer`` if the program uses
 it), ``loader`` (the rules that join several keys, model parameter files), ``writer``
-(``hwm config show``).
+(``hwm config show``); beside the rig file, the files it names and the checks it allows:
+``file_schema`` (the base every file's pydantic model builds on, and how its errors read),
+``textfiles`` (reading a text or TOML file as one clear error), ``profiles`` (spin profiles,
+in the rig file or their own file), ``model_params`` (model parameter options and files),
+``input_ranges`` (whether each input's range suits its sensor).
+
+It may import ``rig.user_input``, ``rig.output_files``, ``daq/`` and ``sim/``; nothing else of
+``rig/``: every package above reads its configuration from here.
 
 The bundled ``rig/data/default_rig.toml`` describes the paper's rig (1R2L, θD = 33°) on the
 simulated or a real USB-6251; ``hwm config show`` prints the resolved configuration in the same

@@ -8,7 +8,7 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from rig.cli.support import number_type
+from rig.user_input import number_type
 from sim import ParameterError, RigParameters
 
 # Command-line option → RigParameters field (or damper_law coefficient), with its unit for --help.

@@ -16,14 +16,8 @@ import numpy as np
 import numpy.typing as npt
 
 from rig.figures.files import write_png
-from rig.figures.style import (
-    SIMULATED_COLOUR,
-    SIMULATED_LABEL,
-    Kind,
-    Role,
-    style,
-    window_title,
-)
+from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Role, style, window_title
+from rig.kinds import Kind
 from rig.replay.capture import Hold, ReplayedRun, Stretch
 
 if TYPE_CHECKING:

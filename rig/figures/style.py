@@ -13,17 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
-Kind = Literal[
-    "displacement_x",
-    "displacement_y",
-    "spring_force",
-    "damper_force",
-    "speed",
-    "speed_estimate",
-    "setpoint",
-    "energy",
-    "voltage",
-]
+from rig.kinds import Kind
+
 Role = Literal["measured", "model"]
 
 # Okabe–Ito: blue, vermillion, bluish green, reddish purple, orange, sky blue, yellow, black.
@@ -104,17 +95,6 @@ def model_alone(kind: Kind, shade: int = 0, width: float = 1.2) -> LineStyle:
     The dashes are there to tell the model from a measurement; with none to tell it from, on a
     trace that turns dozens of times across a panel, they only read as noise."""
     return LineStyle(hue(kind, shade), False, width)
-
-
-def kind_of_channel(sensor: str, axis: str | None = None) -> Kind:
-    """The quantity kind of a rig channel (``ChannelConfig.sensor`` and ``axis``)."""
-    if sensor == "lvdt":
-        return "displacement_y" if axis == "y" else "displacement_x"
-    if sensor == "spring_cell":
-        return "spring_force"
-    if sensor == "damper_cell":
-        return "damper_force"
-    return "voltage"
 
 
 def span_text(start_s: float, end_s: float, least: int = 1) -> str:

@@ -66,8 +66,8 @@ def safe_outputs_from_here(request: LiveRequest, layout: Layout) -> str:
     simulated card went with its process). A note for the run's error."""
     if request.device == "sim":
         return ""
-    from rig.cli.commands.run_support import open_device
-    from rig.cli.support import CommandError
+    from rig.session.device import open_device
+    from rig.user_input import CommandError
 
     try:
         source, outputs = open_device(layout.config, request.device, None)

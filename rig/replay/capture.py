@@ -40,7 +40,7 @@ from recordings import format as fmt
 from recordings.errors import DamagedRecordingError
 from recordings.overview import OverviewAccumulator
 from rig.config import RigConfig
-from rig.figures.style import Kind, kind_of_channel
+from rig.kinds import Kind, kind_of_channel
 from rig.replay.opening import CalibrationChoice, ReplayError
 
 if TYPE_CHECKING:

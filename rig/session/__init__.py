@@ -8,7 +8,16 @@ spin profile or the operator, and ends every run in the safe state (docs/session
 - ``calibrate``, ``speed``, ``model``, ``alarms``, ``record``, ``compare``, ``display``: the
   stages;
 - ``control``: operator control and the drive prior;
-- ``results``: ``Snapshot`` and ``RunResult``; ``rings``: the display rings.
+- ``results``: ``Snapshot`` and ``RunResult``; ``rings``: the display rings;
+- ``alarm_rules``: the alarm levels with hysteresis and the latched interlock the alarms stage
+  and the control act on; ``recording_sink``: what of a run the recorder keeps (everything, or
+  windows around events);
+- ``device``: opening the card a run reads; ``live_run``: a live run asked for as one request
+  (the window's and the live process's), checked and built.
+
+It may import ``rig.calibration``, ``rig.config``, ``rig.analysis``, ``rig.output_files``,
+``rig.user_input`` and the layers below (``daq/``, ``recordings/``, ``sim/``); not the replay,
+the figures, the live process or the CLI, which all build on it.
 """
 
 from rig.analysis.comparison import (

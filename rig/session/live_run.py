@@ -27,12 +27,12 @@ from rig.calibration.history import (
     read_at_rest,
     tare,
 )
-from rig.cli.commands.run_support import open_device
-from rig.cli.support import CommandError
 from rig.config import ConfigError, RigConfig, as_dict, load_config, to_toml
 from rig.config.profiles import ProfileError, SpinProfile, load_profile_file
 from rig.output_files import missing_folder
 from rig.session import RecordingPlan, Session
+from rig.session.device import open_device
+from rig.user_input import CommandError
 
 MAX_TARE_SECONDS = 60.0
 

@@ -22,7 +22,7 @@ from typing import Any
 import pytest
 
 import recordings.writer as writer_module
-import rig.cli.commands.run_support as run_support
+import rig.session.device as device
 from daq import FaultPlan
 from recordings import Recording
 from recordings.store import RecordingStore
@@ -55,12 +55,12 @@ def _acquire(
 
 
 def _inject(monkeypatch: pytest.MonkeyPatch, plan: FaultPlan) -> None:
-    real = run_support.open_card
+    real = device.open_card
 
     def with_faults(*args: Any, **kwargs: Any) -> Any:
         return real(*args, **kwargs, faults=plan)
 
-    monkeypatch.setattr(run_support, "open_card", with_faults)
+    monkeypatch.setattr(device, "open_card", with_faults)
 
 
 def _failed_line(lines: list[str], *words: str) -> str:

@@ -16,7 +16,7 @@ import gui.app
 import rig.cli.model_compile
 from gui.replay_opening import LOADED_BEHIND_THE_OVERVIEW, LOADED_ON_PLAY
 from rig.cli.main import main
-from rig.cli.support import CommandError
+from rig.user_input import CommandError
 from tests.rig.plot_support import make_recording
 
 ROOT = Path(__file__).resolve().parents[2]

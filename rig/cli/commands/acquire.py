@@ -24,12 +24,11 @@ from rig.cli.commands.run_support import (
     calibration_in_force,
     config_from_args,
     next_steps,
-    open_device,
     result_json,
     result_text,
     watch,
 )
-from rig.cli.support import CommandError, number_type, print_json
+from rig.cli.support import print_json
 from rig.config import ConfigError, RigConfig, as_dict, default_config_path, to_toml
 from rig.config.profiles import (
     MAX_PROFILE_RPM,
@@ -41,6 +40,8 @@ from rig.config.profiles import (
 )
 from rig.output_files import missing_folder
 from rig.session import RecordingPlan, Session
+from rig.session.device import open_device
+from rig.user_input import CommandError, number_type
 
 
 def _seed(text: str | None) -> int | None:

@@ -21,10 +21,11 @@ from rig.cli.commands.run_support import (
     add_config_argument,
     config_from_args,
     history_for,
-    open_device,
 )
-from rig.cli.support import CommandError, name_value, number, number_type, print_json
+from rig.cli.support import name_value, print_json
 from rig.config import MAX_TARE_SECONDS, RigConfig
+from rig.session.device import open_device
+from rig.user_input import CommandError, number, number_type
 
 
 def _point(text: str) -> tuple[float, float]:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from rig.cli.support import CommandError, print_json
+from rig.cli.support import print_json
 from rig.config import (
     ConfigError,
     RigConfig,
@@ -16,6 +16,7 @@ from rig.config import (
     to_toml,
 )
 from rig.config.input_ranges import range_findings
+from rig.user_input import CommandError
 
 
 def register(subparsers: Any) -> None:

@@ -7,8 +7,9 @@ import math
 from datetime import UTC, datetime
 from typing import Any
 
-from rig.cli.support import CommandError, channel_map, channel_map_dict, print_json
+from rig.cli.support import channel_map, channel_map_dict, print_json
 from rig.output_files import OutputFileError, check_output, open_output
+from rig.user_input import CommandError
 
 EXIT_UNDETERMINED = 1
 

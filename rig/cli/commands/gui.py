@@ -10,13 +10,8 @@ from collections.abc import MutableMapping
 from pathlib import Path
 from typing import Any
 
-from rig.cli.support import (
-    CommandError,
-    channel_map,
-    channel_map_dict,
-    number_type,
-    whole_number_type,
-)
+from rig.cli.support import channel_map, channel_map_dict
+from rig.user_input import CommandError, number_type, whole_number_type
 
 _number = number_type(minimum=0.0)
 _seconds = number_type(above=0.0, unit="s")

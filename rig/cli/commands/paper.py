@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from rig.cli.progress import progress_bar
-from rig.cli.support import CommandError, number_type
 from rig.output_files import OutputFileError, is_recording_file
+from rig.user_input import CommandError, number_type
 
 DEFAULT_OUT_DIR = Path("paper-report")
 

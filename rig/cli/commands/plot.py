@@ -8,10 +8,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rig.cli.support import CommandError, number_type, print_json
+from rig.cli.support import print_json
 from rig.config import ConfigError
 from rig.output_files import OutputFileError
 from rig.replay.opening import CALIBRATION_CHOICES, ReplayError
+from rig.user_input import CommandError, number_type
 
 _seconds = number_type(minimum=0.0, unit="s")
 

@@ -20,14 +20,9 @@ from recordings import (
 )
 from recordings.recover import file_state
 from recordings.verify import VerifyReport, verify
-from rig.cli.support import (
-    CommandError,
-    channel_map,
-    channel_map_dict,
-    number_type,
-    print_json,
-)
+from rig.cli.support import channel_map, channel_map_dict, print_json
 from rig.output_files import OutputFileError, check_output, open_output
+from rig.user_input import CommandError, number_type
 
 
 @contextmanager

@@ -10,8 +10,9 @@ from typing import Any
 from recordings import Recording, RecordingFormatError
 from recordings.damaged import clear_status_flags
 from recordings.recover import FileState, Recovered, file_state, write_recovered_copy
-from rig.cli.support import CommandError, print_json
+from rig.cli.support import print_json
 from rig.output_files import OutputFileError, output_path
+from rig.user_input import CommandError
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

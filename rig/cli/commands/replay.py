@@ -9,9 +9,10 @@ from typing import Any
 
 from rig.analysis.comparison import TABLE_HELP
 from rig.cli.commands.run_support import result_json, result_text, watch
-from rig.cli.support import CommandError, channel_map, channel_map_dict, number_type, print_json
+from rig.cli.support import channel_map, channel_map_dict, print_json
 from rig.config import ConfigError
 from rig.replay.opening import CALIBRATION_CHOICES, ReplayError, open_replay
+from rig.user_input import CommandError, number_type
 
 
 def register(subparsers: Any) -> None:

@@ -1,5 +1,6 @@
 """What `hwm acquire`, `hwm replay` and `hwm calibrate` share: loading the rig file and the
-calibration as a user error (exit 2) when they are wrong, opening a card, and reporting a run."""
+calibration as a user error (exit 2) when they are wrong, watching a run, and reporting it (a card
+is opened by ``rig.session.device``)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from daq import BlockSource, Clock, DaqError, FaultPlan, RigOutputs, open_card
 from rig.calibration.history import Calibration, CalibrationError, CalibrationHistory
 from rig.cli.commands import command_named
-from rig.cli.support import CommandError
-from rig.config import ConfigError, RigConfig, load_config, simulated_rig
+from rig.config import ConfigError, RigConfig, load_config
 from rig.session import RunResult, Session, Snapshot
+from rig.user_input import CommandError
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
@@ -57,33 +57,6 @@ def calibration_in_force(config: RigConfig, args: argparse.Namespace) -> Calibra
         # Only this card's calibrations: a tare on the simulated card is not the real rig's zero.
         return history_for(config, args).in_force(config, getattr(args, "device", None))
     except CalibrationError as error:
-        raise CommandError(str(error)) from None
-
-
-def open_device(
-    config: RigConfig,
-    device: str,
-    samples: int | None,
-    *,
-    realtime: bool = True,
-    clock: Clock | None = None,
-    seed: int | None = None,
-    faults: FaultPlan | None = None,
-) -> tuple[BlockSource, RigOutputs]:
-    """Validate for the card and open it; every refusal is a CommandError naming the limit."""
-    try:
-        acquisition = config.acquisition(device, samples)
-        return open_card(
-            acquisition,
-            device,
-            clock=clock,
-            realtime=realtime,
-            seed=config.simulated.seed if seed is None else seed,
-            true_parameters=config.simulated.true_parameters,
-            rig=simulated_rig(config),
-            **({"faults": faults} if faults is not None else {}),
-        )
-    except (ConfigError, DaqError) as error:
         raise CommandError(str(error)) from None
 
 

@@ -10,7 +10,8 @@ from typing import Any
 
 from rig.checks.selftest import run_selftest
 from rig.cli.commands.run_support import add_config_argument, config_from_args
-from rig.cli.support import CommandError, print_json
+from rig.cli.support import print_json
+from rig.user_input import CommandError
 
 
 def register(subparsers: Any) -> None:

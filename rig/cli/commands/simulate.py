@@ -11,15 +11,10 @@ import textwrap
 from typing import Any
 
 from rig.cli.progress import progress_bar
-from rig.cli.support import (
-    CommandError,
-    number_list_type,
-    number_type,
-    print_json,
-    whole_number_type,
-)
+from rig.cli.support import print_json
 from rig.config.model_params import add_model_arguments, parameters_from_args
 from rig.output_files import OutputFileError, open_output
+from rig.user_input import CommandError, number_list_type, number_type, whole_number_type
 from sim import ParameterError, RampProfile, grid_cases, run_sweep, simulate
 from sim.metrics import STABLE_DRIFT_FRACTION, STABLE_REPEATABILITY
 from sim.parameters import parse_configuration

@@ -26,7 +26,8 @@ from matplotlib.layout_engine import ConstrainedLayoutEngine
 from rig.figures.files import write_png
 from rig.figures.paper_report.published import PAPER_FIG8_VALUES_N_M_S
 from rig.figures.paper_report.study import OrbitTrace, PaperStudy, n_dampers
-from rig.figures.style import UNSTABLE_COLOUR, Kind, hue, model_alone
+from rig.figures.style import UNSTABLE_COLOUR, hue, model_alone
+from rig.kinds import Kind
 from sim.metrics import STABLE_REPEATABILITY
 
 LAST_REVOLUTIONS = 5

@@ -7,7 +7,7 @@ from unittest import mock
 
 import pytest
 
-from daq.loopback import SimulatedLoopback
+from daq.simulated.loopback import SimulatedLoopback
 from rig.cli.main import main
 from tests.cli_support import run_cli_json
 

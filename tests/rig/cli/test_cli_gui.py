@@ -8,7 +8,7 @@ import pytest
 
 from rig.cli.commands.gui import choose_display
 from rig.cli.main import main
-from rig.cli.support import CommandError
+from rig.user_input import CommandError
 
 
 def test_no_screen_on_linux_is_a_clear_error_naming_the_screenshot_way_out() -> None:

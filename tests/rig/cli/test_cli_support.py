@@ -6,17 +6,8 @@ import argparse
 
 import pytest
 
-from rig.cli.support import (
-    MAX_LIST_VALUES,
-    CommandError,
-    OneLineParser,
-    channel_map,
-    channel_map_dict,
-    name_value,
-    number,
-    number_list,
-    whole_number_type,
-)
+from rig.cli.support import OneLineParser, channel_map, channel_map_dict, name_value
+from rig.user_input import MAX_LIST_VALUES, CommandError, number, number_list, whole_number_type
 
 
 def _refused(function: object, *args: object, **kwargs: object) -> str:

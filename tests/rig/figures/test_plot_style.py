@@ -5,7 +5,8 @@ from __future__ import annotations
 import re
 from typing import get_args
 
-from rig.figures.style import Kind, hue, kind_of_channel, span_text, style, window_title
+from rig.figures.style import hue, span_text, style, window_title
+from rig.kinds import Kind, kind_of_channel
 
 
 def test_measured_and_model_share_a_hue_and_differ_by_the_line() -> None:

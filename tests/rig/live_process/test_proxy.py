@@ -342,7 +342,7 @@ def test_after_a_dead_run_process_a_real_cards_outputs_are_made_safe_from_the_wi
         calls.append(f"opened {device}")
         return Source(), Outputs()
 
-    monkeypatch.setattr("rig.cli.commands.run_support.open_device", open_device)
+    monkeypatch.setattr("rig.session.device.open_device", open_device)
     note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
     assert note == "; the window put the outputs in their safe state"
     assert calls == ["opened Dev1", "safe_state", "source stopped", "outputs closed"]
