@@ -14,7 +14,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from rig.analysis.comparison import Summary
+from rig.analysis.summary import Summary
 
 ERROR_NOTE = (
     "error % = (model − measured) / measured: negative where the model is below the "

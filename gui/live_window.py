@@ -65,7 +65,7 @@ from gui.plots import (
     title_html,
 )
 from gui.scrolling_traces import ScrollingTraces, StripTrace
-from rig.analysis.comparison import RevolutionFigures
+from rig.analysis.revolution import RevolutionFigures
 from rig.config import RigConfig
 from rig.figures.style import (
     NORMAL_COLOUR,

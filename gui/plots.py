@@ -24,7 +24,7 @@ from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Role, hue
 from rig.kinds import Kind
 
 if TYPE_CHECKING:  # a type only: the replay window's first frame needs no comparison
-    from rig.analysis.comparison import RevolutionFigures
+    from rig.analysis.revolution import RevolutionFigures
 
 FloatArray = npt.NDArray[np.floating]
 

@@ -36,850 +36,37 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
-from typing import Any, Literal, overload
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from rig.analysis import segments
+from rig.analysis.holds import (
+    HOLD_MIN_RPM,
+    STEADY_SPEED_TOLERANCE,
+    Hold,
+    ShortHold,
+    find_holds,
+    find_short_holds,
+    longest_hold,
+    median_of,
+    steady_bounds,
+    tail_window_of,
+)
+from rig.analysis.revolution import (
+    MAX_REVOLUTION_S,
+    ORBIT_POINTS,
+    TWO_PI,
+    ForceChannel,
+    RevolutionFigures,
+)
+from rig.analysis.revolution_log import COLUMNS, FORCE_FIELDS, RevolutionColumns, RevolutionLog
+from rig.analysis.run_up import RunUpPoint, run_up
+from rig.analysis.summary import Summary, summary_of, summary_of_rows
 from sim import rad_s_to_rpm
 
 FloatArray = npt.NDArray[np.float64]
-TWO_PI = 2.0 * math.pi
-ORBIT_POINTS = 64
-# Revolutions slower than this (a stopped or crawling drum) give no figures.
-MAX_REVOLUTION_S = 2.5
-# Consecutive revolutions within this fraction of the stretch's median speed are "steady".
-STEADY_SPEED_TOLERANCE = 0.015
-
-
-def _pct(model: float, measured: float) -> float:
-    return (model - measured) / measured * 100.0 if measured else math.nan
-
-
-@dataclass(frozen=True, slots=True)
-class ForceChannel:
-    """A load cell and the kind of model force it is compared with; ``axis`` is the damper's
-    axis (for the measured E_d), None for a spring."""
-
-    name: str
-    kind: Literal["spring", "damper"]
-    axis: tuple[float, float] | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class ForceFigures:
-    channel: str
-    kind: str
-    amplitude_measured_n: float
-    amplitude_model_n: float
-    error_pct: float
-    mean_measured_n: float
-    mean_model_n: float
-
-
-@dataclass(frozen=True, slots=True)
-class RevolutionFigures:
-    """One revolution's comparison (see the module doc); sample indices are [start, end)."""
-
-    number: int
-    start_index: int
-    end_index: int
-    end_time_s: float
-    duration_s: float
-    speed_rpm: float
-    amplitude_x_measured_mm: float
-    amplitude_x_model_mm: float
-    error_x_pct: float
-    amplitude_y_measured_mm: float
-    amplitude_y_model_mm: float
-    error_y_pct: float
-    phase_lag_x_measured_deg: float
-    phase_lag_x_model_deg: float
-    phase_lag_y_measured_deg: float
-    phase_lag_y_model_deg: float
-    orbit_phase_deg: float
-    orbit_error_pct: float
-    energy_per_rev_measured_j: float
-    energy_per_rev_model_j: float
-    energy_error_pct: float
-    forces: tuple[ForceFigures, ...] = ()
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-_SUMMARY_FIELDS = (
-    "speed_rpm",
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "phase_lag_x_measured_deg",
-    "phase_lag_x_model_deg",
-    "phase_lag_y_measured_deg",
-    "phase_lag_y_model_deg",
-    "orbit_phase_deg",
-    "orbit_error_pct",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
-)
-
-
-@dataclass(frozen=True, slots=True)
-class Summary:
-    """Means over ``revolutions`` consecutive revolutions from ``start_time_s`` to
-    ``end_time_s``; ``steady`` says the stretch lasted at least the requested window (and, for
-    a run's final summary, that it is a steady hold's: ``Comparison.final_summary``)."""
-
-    revolutions: int
-    start_time_s: float
-    end_time_s: float
-    steady: bool
-    speed_rpm: float
-    amplitude_x_measured_mm: float
-    amplitude_x_model_mm: float
-    error_x_pct: float
-    amplitude_y_measured_mm: float
-    amplitude_y_model_mm: float
-    error_y_pct: float
-    phase_lag_x_measured_deg: float
-    phase_lag_x_model_deg: float
-    phase_lag_y_measured_deg: float
-    phase_lag_y_model_deg: float
-    orbit_phase_deg: float
-    orbit_error_pct: float
-    energy_per_rev_measured_j: float
-    energy_per_rev_model_j: float
-    energy_error_pct: float
-    forces: tuple[ForceFigures, ...] = field(default=())
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    def table(self) -> str:
-        """A Table-2-like text table: amplitude measured vs model per axis, and the rest."""
-        lines = [
-            f"{'steady state' if self.steady else 'not steady'} at {self.speed_rpm:.0f} rpm, "
-            f"{self.revolutions} revolutions ({self.start_time_s:.1f}–{self.end_time_s:.1f} s)",
-            f"{'':24}{'measured':>10}{'model':>10}{'error %':>10}",
-            f"{'amplitude x (mm)':24}{self.amplitude_x_measured_mm:10.3f}"
-            f"{self.amplitude_x_model_mm:10.3f}{self.error_x_pct:10.1f}",
-            f"{'amplitude y (mm)':24}{self.amplitude_y_measured_mm:10.3f}"
-            f"{self.amplitude_y_model_mm:10.3f}{self.error_y_pct:10.1f}",
-            f"{'phase lag x (deg)':24}{self.phase_lag_x_measured_deg:10.1f}"
-            f"{self.phase_lag_x_model_deg:10.1f}",
-            f"{'phase lag y (deg)':24}{self.phase_lag_y_measured_deg:10.1f}"
-            f"{self.phase_lag_y_model_deg:10.1f}",
-            f"{'energy per rev (J)':24}{self.energy_per_rev_measured_j:10.3f}"
-            f"{self.energy_per_rev_model_j:10.3f}{self.energy_error_pct:10.1f}",
-        ]
-        for f in self.forces:
-            lines.append(
-                f"{f.channel + ' ampl. (N)':24}{f.amplitude_measured_n:10.2f}"
-                f"{f.amplitude_model_n:10.2f}{f.error_pct:10.1f}"
-            )
-        lines.append(
-            f"orbit: measured leads model by {self.orbit_phase_deg:.1f}°, RMS distance "
-            f"{self.orbit_error_pct:.1f} % of the model's radius"
-        )
-        return "\n".join(lines)
-
-
-# What the table of ``Summary.table`` shows, for the --help of the commands that print it. Kept
-# beside the table so that a new row is explained where it is added.
-TABLE_HELP = """\
-the comparison printed at the end: measured beside the model, averaged over the
-revolutions of the steady state (the hold at top speed)
-  amplitude x, y (mm)     half the peak-to-peak displacement of the tub (the
-                          paper's Table 2), horizontal x and vertical y
-  phase lag x, y (deg)    how far the displacement lags the unbalance force
-  energy per rev (J)      the energy the dampers dissipate in one revolution
-                          (measured: damper cell forces times piston travel)
-  <cell> ampl. (N)        half the peak-to-peak force of each load cell
-  error %                 (model - measured) / measured x 100: negative when the
-                          model is below the measurement
-  orbit                   the tub's x-y path over a revolution: by how many
-                          degrees the measured path leads the model's, and the
-                          RMS distance between them as a % of the model's radius"""
-
-
-def summarise(revs: Sequence[RevolutionFigures], window_s: float) -> Summary | None:
-    """The means over ``revs`` (see ``Summary``); None when there are none."""
-    if not revs:
-        return None
-    table = np.array([_row_of(r) for r in revs], dtype=np.float64)
-    return _summary_of_rows(table, [(f.channel, f.kind) for f in revs[0].forces], window_s)
-
-
-def _summary_of(
-    revolutions: Sequence[RevolutionFigures], indices: npt.NDArray[np.intp], window_s: float
-) -> Summary | None:
-    """``summarise`` of ``revolutions[i] for i in indices``: from a ``RevolutionLog``'s rows
-    without a figures object per revolution."""
-    if not indices.size:
-        return None
-    if isinstance(revolutions, RevolutionLog):
-        return _summary_of_rows(revolutions.rows(indices), revolutions.force_names, window_s)
-    return summarise([revolutions[int(i)] for i in indices], window_s)
-
-
-def _finite_means(table: FloatArray) -> FloatArray:
-    """The mean of each column's finite values (NaN where there is none)."""
-    finite = np.isfinite(table)
-    counts = finite.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(counts > 0, np.where(finite, table, 0.0).sum(axis=0) / counts, math.nan)
-
-
-def _circular_means_deg(table: FloatArray) -> FloatArray:
-    """The circular mean of each column's finite angles (deg, [0, 360); NaN where none)."""
-    radians = np.radians(table)
-    finite = np.isfinite(radians)
-    counts = finite.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sines = np.where(finite, np.sin(radians), 0.0).sum(axis=0) / counts
-        cosines = np.where(finite, np.cos(radians), 0.0).sum(axis=0) / counts
-    return np.where(counts > 0, np.degrees(np.arctan2(sines, cosines)) % 360.0, math.nan)
-
-
-def _summary_of_rows(
-    table: FloatArray, forces: Sequence[tuple[str, str]], window_s: float
-) -> Summary:
-    """``summarise`` of revolutions given as rows in ``RevolutionLog``'s layout."""
-    m = dict(zip(_SUMMARY_FIELDS, _finite_means(table[:, _SUMMARY_COLUMNS]).tolist(), strict=True))
-    angles = _circular_means_deg(table[:, _ANGLE_COLUMNS]).tolist()
-    m.update(zip(_ANGLE_FIELDS, angles, strict=True))
-    orbit_phase = m["orbit_phase_deg"]
-    m["orbit_phase_deg"] = (
-        (orbit_phase + 180.0) % 360.0 - 180.0 if math.isfinite(orbit_phase) else orbit_phase
-    )
-    force_means = table[:, len(_COLUMNS) :].mean(axis=0).tolist()
-    per = len(_FORCE_FIELDS)
-    figures = []
-    for i, (name, kind) in enumerate(forces):
-        meas, model, _, mean_meas, mean_model = force_means[i * per : (i + 1) * per]
-        figures.append(
-            ForceFigures(name, kind, meas, model, _pct(model, meas), mean_meas, mean_model)
-        )
-    start = float(table[0, _COLUMNS["end_time_s"]] - table[0, _COLUMNS["duration_s"]])
-    end = float(table[-1, _COLUMNS["end_time_s"]])
-    return Summary(
-        revolutions=table.shape[0],
-        start_time_s=start,
-        end_time_s=end,
-        steady=end - start >= 0.95 * window_s,
-        speed_rpm=m["speed_rpm"],
-        amplitude_x_measured_mm=m["amplitude_x_measured_mm"],
-        amplitude_x_model_mm=m["amplitude_x_model_mm"],
-        error_x_pct=_pct(m["amplitude_x_model_mm"], m["amplitude_x_measured_mm"]),
-        amplitude_y_measured_mm=m["amplitude_y_measured_mm"],
-        amplitude_y_model_mm=m["amplitude_y_model_mm"],
-        error_y_pct=_pct(m["amplitude_y_model_mm"], m["amplitude_y_measured_mm"]),
-        phase_lag_x_measured_deg=m["phase_lag_x_measured_deg"],
-        phase_lag_x_model_deg=m["phase_lag_x_model_deg"],
-        phase_lag_y_measured_deg=m["phase_lag_y_measured_deg"],
-        phase_lag_y_model_deg=m["phase_lag_y_model_deg"],
-        orbit_phase_deg=m["orbit_phase_deg"],
-        orbit_error_pct=m["orbit_error_pct"],
-        energy_per_rev_measured_j=m["energy_per_rev_measured_j"],
-        energy_per_rev_model_j=m["energy_per_rev_model_j"],
-        energy_error_pct=_pct(m["energy_per_rev_model_j"], m["energy_per_rev_measured_j"]),
-        forces=tuple(figures),
-    )
-
-
-# A steady hold: at least this fast, as long as the steady window, and not a slow ramp (its
-# speed's trend over the hold within the steady tolerance of its median: ``_drift_rpm``).
-HOLD_MIN_RPM = 60.0
-# ... and its revolutions within the steady tolerance of its median, but for as many as the
-# merging of stretches lets through (two that strayed between stretches) or a tenth of them:
-# the top of a slow ramp up and down has no trend, but spans the tolerance several times.
-HOLD_STRAYS = 2
-HOLD_STRAY_FRACTION = 0.1
-# A stretch that followed a slow ramp is cut again against the median of each piece's first
-# revolutions (``_anchored_pieces``).
-HOLD_ANCHOR_REVOLUTIONS = 5
-# A hold like that but shorter than the steady window is reported as not compared
-# (``find_short_holds``) once it lasts this fraction of the window and this many revolutions.
-# Measured on the simulated card: the top of a profile that ramps up to 1000 rpm and straight
-# down again at 50-100 rpm/s stays within the tolerance for 0.55-0.73 s (9-12 revolutions, a
-# trend of 0.4-1.3 %: no ramp by the drift rule); a hold the profile gives 1 s or more lasts
-# 1.05-1.5 s on the drum. Revolutions do not tell the two apart, time does. Three revolutions at
-# least: with fewer the drift rule has no revolution between its first and last third.
-SHORT_HOLD_MIN_WINDOW_FRACTION = 0.5
-SHORT_HOLD_MIN_REVOLUTIONS = 3
-# The run-up curve's speed bins.
-RUN_UP_BIN_RPM = 20.0
-
-
-@dataclass(frozen=True, slots=True)
-class Hold:
-    """One steady hold of a run: ``start_time_s`` to ``end_time_s``, ``revolutions`` turns at a
-    median ``speed_rpm``; ``figures`` compares its last steady window, as the run's summary."""
-
-    speed_rpm: float
-    start_time_s: float
-    end_time_s: float
-    revolutions: int
-    figures: Summary
-
-    @property
-    def duration_s(self) -> float:
-        return self.end_time_s - self.start_time_s
-
-    def as_dict(self) -> dict[str, Any]:
-        """The hold (``speed_rpm``, ``start_time_s``, ``end_time_s``, ``revolutions``,
-        ``duration_s``) and the summary's figures over its compared window (``window_*``)."""
-        figures = self.figures.as_dict()
-        out: dict[str, Any] = {
-            "speed_rpm": self.speed_rpm,
-            "start_time_s": self.start_time_s,
-            "end_time_s": self.end_time_s,
-            "duration_s": self.duration_s,
-            "revolutions": self.revolutions,
-            "window_start_time_s": figures.pop("start_time_s"),
-            "window_end_time_s": figures.pop("end_time_s"),
-            "window_revolutions": figures.pop("revolutions"),
-            "window_speed_rpm": figures.pop("speed_rpm"),
-        }
-        out.update(figures)
-        return out
-
-    def table(self) -> str:
-        return (
-            f"hold at {self.speed_rpm:.0f} rpm, {self.start_time_s:.1f}–{self.end_time_s:.1f} s "
-            f"({self.duration_s:.1f} s, {self.revolutions} revolutions); compared: "
-            + self.figures.table()
-        )
-
-
-@dataclass(frozen=True, slots=True)
-class ShortHold:
-    """A steady hold too short to compare (``find_short_holds``): ``revolutions`` turns at a
-    median ``speed_rpm`` from ``start_time_s`` to ``end_time_s``; ``reason`` says why it was not
-    compared."""
-
-    speed_rpm: float
-    start_time_s: float
-    end_time_s: float
-    revolutions: int
-    reason: str
-
-    @property
-    def duration_s(self) -> float:
-        return self.end_time_s - self.start_time_s
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    def line(self) -> str:
-        """One line for the text result, e.g. "hold at 800 rpm, 1.5 s (t 6.1–7.6 s): not
-        compared, shorter than the 2.0 s steady window"."""
-        return (
-            f"hold at {self.speed_rpm:.0f} rpm, {self.duration_s:.1f} s "
-            f"(t {self.start_time_s:.1f}–{self.end_time_s:.1f} s): not compared, {self.reason}"
-        )
-
-
-@dataclass(frozen=True, slots=True)
-class RunUpPoint:
-    """Amplitudes and energy per revolution, measured and model, averaged over the revolutions of
-    one speed bin of the run-up (the revolutions up to the first at the run's top speed)."""
-
-    speed_rpm: float
-    revolutions: int
-    amplitude_x_measured_mm: float
-    amplitude_x_model_mm: float
-    amplitude_y_measured_mm: float
-    amplitude_y_model_mm: float
-    energy_per_rev_measured_j: float
-    energy_per_rev_model_j: float
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @staticmethod
-    def from_columns(columns: Mapping[str, npt.NDArray[np.generic]]) -> tuple[RunUpPoint, ...]:
-        """The curve a recording keeps (``Recording.run_up``: a column a field, a row a speed
-        bin), point by point."""
-
-        def at(name: str, i: int) -> float:
-            return float(columns[name][i])
-
-        return tuple(
-            RunUpPoint(
-                speed_rpm=at("speed_rpm", i),
-                revolutions=int(columns["revolutions"][i]),
-                amplitude_x_measured_mm=at("amplitude_x_measured_mm", i),
-                amplitude_x_model_mm=at("amplitude_x_model_mm", i),
-                amplitude_y_measured_mm=at("amplitude_y_measured_mm", i),
-                amplitude_y_model_mm=at("amplitude_y_model_mm", i),
-                energy_per_rev_measured_j=at("energy_per_rev_measured_j", i),
-                energy_per_rev_model_j=at("energy_per_rev_model_j", i),
-            )
-            for i in range(len(columns["speed_rpm"]))
-        )
-
-
-def revolution_column(revolutions: Sequence[RevolutionFigures], name: str) -> FloatArray:
-    """One field of every revolution (``RevolutionLog.column``'s names), as an array: from a
-    ``RevolutionLog`` without making a figures object per revolution."""
-    if isinstance(revolutions, RevolutionLog):
-        return revolutions.column(name)
-    return np.array([getattr(r, name) for r in revolutions], dtype=np.float64)
-
-
-class _Columns:
-    """The numbers of a run's revolutions that holds and stretches are found by, as arrays
-    (taken from a ``RevolutionLog`` without making a figures object per revolution)."""
-
-    def __init__(self, revolutions: Sequence[RevolutionFigures]) -> None:
-        def get(name: str) -> FloatArray:
-            return revolution_column(revolutions, name)
-
-        self.get = get
-        self.speed = get("speed_rpm")
-        self.start_index = get("start_index")
-        self.end_index = get("end_index")
-        self.start_time = get("end_time_s") - get("duration_s")
-        self.end_time = get("end_time_s")
-
-
-def _median(values: Sequence[float]) -> float:
-    """``np.median`` of a few numbers (the same value), without numpy's overhead per call."""
-    ordered = sorted(values)
-    half = len(ordered) // 2
-    return ordered[half] if len(ordered) % 2 else (ordered[half - 1] + ordered[half]) / 2
-
-
-def _steady_bounds(columns: _Columns) -> list[tuple[int, int]]:
-    """``steady_stretches`` as [first, stop) index ranges."""
-    speed = columns.speed.tolist()
-    starts = columns.start_index.tolist()
-    ends = columns.end_index.tolist()
-    out: list[tuple[int, int]] = []
-    first = 0
-    for i in range(1, len(speed)):
-        reference = _median(speed[max(first, i - 20) : i])
-        contiguous = starts[i] == ends[i - 1]
-        if contiguous and abs(speed[i] - reference) <= STEADY_SPEED_TOLERANCE * reference:
-            continue
-        out.append((first, i))
-        first = i
-    if speed:
-        out.append((first, len(speed)))
-    return out
-
-
-def steady_stretches(revolutions: Sequence[RevolutionFigures]) -> list[list[RevolutionFigures]]:
-    """Consecutive revolutions at a steady speed (within the tolerance of the median of the
-    stretch's last 20)."""
-    return [list(revolutions[a:b]) for a, b in _steady_bounds(_Columns(revolutions))]
-
-
-def tail_window(revs: Sequence[RevolutionFigures], window_s: float) -> list[RevolutionFigures]:
-    """The revolutions of the last ``window_s`` of ``revs`` (one steady stretch)."""
-    if not revs:
-        return []
-    end = revs[-1].end_time_s
-    return [r for r in revs if r.end_time_s - r.duration_s >= end - window_s - 1e-9]
-
-
-def _tail_window_of(columns: _Columns, a: int, b: int, window_s: float) -> npt.NDArray[np.intp]:
-    """``tail_window`` of the stretch of revolutions [a, b): their indices."""
-    keep = columns.start_time[a:b] >= columns.end_time[b - 1] - window_s - 1e-9
-    return a + np.flatnonzero(keep)
-
-
-def _merged_bounds(columns: _Columns) -> list[tuple[int, int]]:
-    """Steady stretches, with stretches at the same speed joined across up to two revolutions
-    that strayed (a revolution's mean speed jitters by about a percent with the speed estimate
-    and the phase lock; one that strays a little further does not end a hold)."""
-    speed = columns.speed.tolist()
-    out: list[list[int]] = []
-    between: list[int] = []  # the revolutions that strayed, since the last stretch
-    for a, b in _steady_bounds(columns):
-        if out and b - a <= 2 and len(between) + b - a <= 2:
-            between.extend(range(a, b))
-            continue
-        if out:
-            last_a, last_b = out[-1]
-            reference = _median(speed[max(last_a, last_b - 20) : last_b])
-            here = _median(speed[a : min(b, a + 20)])
-            near = all(
-                abs(speed[i] - reference) <= 3 * STEADY_SPEED_TOLERANCE * reference for i in between
-            )
-            if near and abs(here - reference) <= STEADY_SPEED_TOLERANCE * reference:
-                out[-1][1] = b  # the revolutions between and this stretch follow it
-                between = []
-                continue
-            out.extend([i, i + 1] for i in between)
-            between = []
-        out.append([a, b])
-    out.extend([i, i + 1] for i in between)
-    return [(a, b) for a, b in out]
-
-
-def _drift_rpm(speeds: Sequence[float], times_s: Sequence[float], duration_s: float) -> float:
-    """How much the speed changes over ``duration_s`` along the line through the medians of
-    the first and the last third of the revolutions (speed and mid time of each): a trend a
-    stray revolution does not move, as it would move a least-squares line."""
-    k = max(1, len(speeds) // 3)
-    dt = _median(times_s[-k:]) - _median(times_s[:k])
-    if dt <= 0.0:
-        return 0.0
-    return (_median(speeds[-k:]) - _median(speeds[:k])) / dt * duration_s
-
-
-def _strayed(speeds: Sequence[float], median: float) -> int:
-    """How many of ``speeds`` lie further than the steady tolerance from ``median``."""
-    band = STEADY_SPEED_TOLERANCE * median
-    return sum(abs(v - median) > band for v in speeds)
-
-
-def _too_spread(speeds: Sequence[float]) -> bool:
-    """More revolutions than a hold lets stray lie outside the tolerance of their median."""
-    allowed = max(HOLD_STRAYS, HOLD_STRAY_FRACTION * len(speeds))
-    return _strayed(speeds, _median(speeds)) > allowed
-
-
-def _anchored_pieces(speed: Sequence[float], a: int, b: int) -> list[tuple[int, int]]:
-    """A stretch too spread for a hold (it followed a slow ramp: its reference is the median
-    of its last revolutions) cut where a revolution strays the tolerance from the median of
-    its piece's first ``HOLD_ANCHOR_REVOLUTIONS``, each piece with the revolutions at its ends
-    that lie outside half the tolerance of the piece's median left out: a hold the ramp led
-    into is one of the pieces, and a ramp's pieces keep its trend."""
-    cuts: list[tuple[int, int]] = []
-    first = a
-    for i in range(a + 1, b):
-        anchor = _median(speed[first : min(first + HOLD_ANCHOR_REVOLUTIONS, i)])
-        if abs(speed[i] - anchor) > STEADY_SPEED_TOLERANCE * anchor:
-            cuts.append((first, i))
-            first = i
-    cuts.append((first, b))
-    out: list[tuple[int, int]] = []
-    for lo, hi in cuts:
-        median = _median(speed[lo:hi])
-        # Half the tolerance: the ramp's revolutions on either side of a hold it led into go,
-        # and both sides alike (one side's longer tail would read as a trend).
-        band = 0.5 * STEADY_SPEED_TOLERANCE * median
-        while lo < hi and abs(speed[lo] - median) > band:
-            lo += 1
-        while hi > lo and abs(speed[hi - 1] - median) > band:
-            hi -= 1
-        if hi > lo:
-            out.append((lo, hi))
-    return out
-
-
-def _hold_candidates(columns: _Columns) -> list[tuple[int, int, float]]:
-    """``_merged_bounds``, with a stretch too spread for a hold cut into anchored pieces; each
-    with the trend it may have, as a fraction of its speed. A slow ramp's anchored piece spans
-    about the tolerance, so its trend is about the tolerance too: among them a hold is told by
-    a trend within half of it (a hold's is a few tenths of a percent)."""
-    speed = columns.speed.tolist()
-    out: list[tuple[int, int, float]] = []
-    for a, b in _merged_bounds(columns):
-        if _too_spread(speed[a:b]):
-            out.extend(
-                (lo, hi, 0.5 * STEADY_SPEED_TOLERANCE) for lo, hi in _anchored_pieces(speed, a, b)
-            )
-        else:
-            out.append((a, b, STEADY_SPEED_TOLERANCE))
-    return out
-
-
-def _held_stretches(columns: _Columns, min_s: float) -> list[tuple[int, int, float, float, float]]:
-    """The stretches of ``_merged_bounds`` at ``HOLD_MIN_RPM`` or faster, lasting ``min_s`` or
-    more and not a slow ramp, in time order: (first, stop, median speed, start and end time)."""
-    out: list[tuple[int, int, float, float, float]] = []
-    for a, b, trend_allowed in _hold_candidates(columns):
-        speeds = columns.speed[a:b].tolist()
-        median = _median(speeds)
-        start = float(columns.start_time[a])
-        end = float(columns.end_time[b - 1])
-        if median < HOLD_MIN_RPM or end - start < min_s:
-            continue
-        # A ramp slower than a stretch's tolerance is cut into stretches that each change the
-        # speed by about twice the tolerance (a stretch ends once a revolution strays the
-        # tolerance from the median of the last 20): their trend, not their ends, tells them
-        # from a hold, whose trend stays well within the tolerance.
-        middles = (columns.start_time[a:b] + columns.end_time[a:b]) / 2
-        drift = _drift_rpm(speeds, middles.tolist(), end - start)
-        if abs(drift) > trend_allowed * median:
-            continue
-        # The top of a slow ramp up and down has no trend between its thirds, but its speed
-        # spans the tolerance several times over: a hold keeps its revolutions, all but a few
-        # that strayed, within the tolerance of its own median.
-        if _too_spread(speeds):
-            continue
-        out.append((a, b, median, start, end))
-    return out
-
-
-def _long_enough(steady_window_s: float) -> float:
-    """How long a stretch must last to be compared: the window, less the part of a revolution
-    that straddles the window's start."""
-    return 0.95 * steady_window_s
-
-
-def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
-    """Every steady hold of a run, in time order: consecutive revolutions at one speed (within
-    ``STEADY_SPEED_TOLERANCE`` of its median; up to two revolutions that strayed do not end it),
-    at ``HOLD_MIN_RPM`` or faster, lasting at least ``steady_window_s`` and not a slow ramp;
-    each compared over its last ``steady_window_s``. Works on any revolutions: a live run's, or
-    a replay's (``Session.revolutions()``)."""
-    out: list[Hold] = []
-    columns = _Columns(revolutions)
-    for a, b, median, start, end in _held_stretches(columns, _long_enough(steady_window_s)):
-        figures = _summary_of(
-            revolutions, _tail_window_of(columns, a, b, steady_window_s), steady_window_s
-        )
-        if figures is not None:
-            # The hold lasted the steady window even when the revolutions of its last window
-            # cover a little less of it (one that straddles the window's start is left out).
-            figures = dataclasses.replace(figures, steady=True)
-            out.append(Hold(median, start, end, b - a, figures))
-    return out
-
-
-def find_short_holds(
-    revolutions: Sequence[RevolutionFigures], steady_window_s: float
-) -> list[ShortHold]:
-    """The holds ``find_holds`` leaves out only for being shorter than ``steady_window_s``, in
-    time order: steady, at ``HOLD_MIN_RPM`` or faster, not a slow ramp, lasting at least
-    ``SHORT_HOLD_MIN_WINDOW_FRACTION`` of the window and ``SHORT_HOLD_MIN_REVOLUTIONS``
-    revolutions (shorter is the top of a ramp up and down as often as a hold)."""
-    columns = _Columns(revolutions)
-    long_enough = _long_enough(steady_window_s)
-    # "2.0 s" as the rig file's window usually reads, but all of a window such as 2.25 s.
-    window = (
-        f"{steady_window_s:.1f}" if (steady_window_s * 10).is_integer() else f"{steady_window_s:g}"
-    )
-    reason = f"shorter than the {window} s steady window"
-    floor = SHORT_HOLD_MIN_WINDOW_FRACTION * steady_window_s
-    return [
-        ShortHold(median, start, end, b - a, reason)
-        for a, b, median, start, end in _held_stretches(columns, floor)
-        if end - start < long_enough and b - a >= SHORT_HOLD_MIN_REVOLUTIONS
-    ]
-
-
-def longest_hold(holds: Sequence[Hold]) -> Hold | None:
-    """The hold with the most revolutions (ties: the later): the run's summary."""
-    if not holds:
-        return None
-    return max(reversed(holds), key=lambda h: h.revolutions)
-
-
-_RUN_UP_FIELDS = (
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
-)
-
-
-def run_up(
-    revolutions: Sequence[RevolutionFigures], bin_rpm: float = RUN_UP_BIN_RPM
-) -> list[RunUpPoint]:
-    """The run-up curve: the revolutions from the start to the first at the run's top speed,
-    binned by speed (``bin_rpm`` wide, centred on multiples of it), means of each bin (of its
-    finite values)."""
-    if not revolutions:
-        return []
-    columns = _Columns(revolutions)
-    speeds = columns.speed[: int(np.argmax(columns.speed)) + 1]  # the rising revolutions
-    bins, which, counts = np.unique(
-        np.round(speeds / bin_rpm), return_inverse=True, return_counts=True
-    )
-
-    def means(values: FloatArray) -> FloatArray:
-        finite = np.isfinite(values)
-        total = np.bincount(which, weights=np.where(finite, values, 0.0), minlength=bins.size)
-        taken = np.bincount(which, weights=finite, minlength=bins.size)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(taken > 0, total / taken, math.nan)
-
-    figures = {name: means(columns.get(name)[: speeds.size]) for name in _RUN_UP_FIELDS}
-    speed = means(speeds)
-    return [
-        RunUpPoint(
-            speed_rpm=float(speed[i]),
-            revolutions=int(counts[i]),
-            **{name: float(values[i]) for name, values in figures.items()},
-        )
-        for i in range(bins.size)
-    ]
-
-
-_REVOLUTION_FIELDS = (
-    "end_time_s",
-    "duration_s",
-    "speed_rpm",
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "error_x_pct",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "error_y_pct",
-    "phase_lag_x_measured_deg",
-    "phase_lag_x_model_deg",
-    "phase_lag_y_measured_deg",
-    "phase_lag_y_model_deg",
-    "orbit_phase_deg",
-    "orbit_error_pct",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
-    "energy_error_pct",
-)
-_FORCE_FIELDS = (
-    "amplitude_measured_n",
-    "amplitude_model_n",
-    "error_pct",
-    "mean_measured_n",
-    "mean_model_n",
-)
-_LOG_CHUNK = 1024
-_ANGLE_FIELDS = (
-    "phase_lag_x_measured_deg",
-    "phase_lag_x_model_deg",
-    "phase_lag_y_measured_deg",
-    "phase_lag_y_model_deg",
-    "orbit_phase_deg",
-)
-
-
-def _row_of(rev: RevolutionFigures) -> list[float]:
-    """A revolution as a row of numbers in ``RevolutionLog``'s layout."""
-    row = [float(rev.number), float(rev.start_index), float(rev.end_index)]
-    row.extend(getattr(rev, name) for name in _REVOLUTION_FIELDS)
-    for f in rev.forces:
-        row.extend(getattr(f, name) for name in _FORCE_FIELDS)
-    return row
-
-
-_COLUMNS = {
-    name: i for i, name in enumerate(("number", "start_index", "end_index", *_REVOLUTION_FIELDS))
-}
-_SUMMARY_COLUMNS = [_COLUMNS[name] for name in _SUMMARY_FIELDS]
-_ANGLE_COLUMNS = [_COLUMNS[name] for name in _ANGLE_FIELDS]
-
-
-class RevolutionLog(Sequence[RevolutionFigures]):
-    """Every revolution of a run, kept as rows of numbers (376 bytes a revolution with five
-    load cells, not the ~2 kB of the figures' objects: a ten-minute run at full speed stays
-    within a few MB) and handed out as ``RevolutionFigures``, exactly as they were added.
-    Appended to by one thread; indexing and ``len`` are safe from others."""
-
-    def __init__(self, forces: Sequence[ForceChannel]) -> None:
-        self._forces = tuple(forces)
-        self.width = 3 + len(_REVOLUTION_FIELDS) + len(_FORCE_FIELDS) * len(self._forces)
-        self._chunks: list[FloatArray] = []
-        self._count = 0
-
-    @property
-    def force_names(self) -> list[tuple[str, str]]:
-        """(name, kind) of every load cell, in the rows' order."""
-        return [(f.name, f.kind) for f in self._forces]
-
-    def append(self, rev: RevolutionFigures) -> None:
-        self._add(np.array([_row_of(rev)], dtype=np.float64))
-
-    def extend(self, revs: Sequence[RevolutionFigures]) -> None:
-        for rev in revs:
-            self.append(rev)
-
-    def extend_rows(self, table: FloatArray) -> list[RevolutionFigures]:
-        """Add revolutions given as rows of numbers (number, start and end index, then the
-        figures in the log's order); returns them as ``RevolutionFigures``."""
-        self._add(table)
-        return [self._figures(values) for values in table.tolist()]
-
-    def _add(self, table: FloatArray) -> None:
-        count, done = self._count, 0
-        while done < table.shape[0]:
-            chunk, at = divmod(count + done, _LOG_CHUNK)
-            if chunk == len(self._chunks):
-                self._chunks.append(np.empty((_LOG_CHUNK, self.width)))
-            take = min(table.shape[0] - done, _LOG_CHUNK - at)
-            self._chunks[chunk][at : at + take] = table[done : done + take]
-            done += take
-        self._count = count + done  # after the rows are written: readers see whole rows
-
-    def __len__(self) -> int:
-        return self._count
-
-    def column(self, name: str, since: int = 0) -> FloatArray:
-        """One field of every revolution from ``since`` on, in order: ``number``,
-        ``start_index``, ``end_index`` or one of ``RevolutionFigures``' figures."""
-        index = _COLUMNS[name]
-        count = self._count
-        first = since // _LOG_CHUNK
-        parts = [chunk[:, index] for chunk in self._chunks[first : -(-count // _LOG_CHUNK)]]
-        if not parts:
-            return np.empty(0)
-        return np.concatenate(parts)[since - first * _LOG_CHUNK : count - first * _LOG_CHUNK]
-
-    def rows_since(self, since: int) -> FloatArray:
-        """The revolutions from ``since`` on as rows of numbers (a view when they lie in one
-        chunk; do not write to it)."""
-        count = self._count
-        first, last = since // _LOG_CHUNK, max(since, count - 1) // _LOG_CHUNK
-        if since >= count:
-            return np.empty((0, self.width))
-        if first == last:
-            return self._chunks[first][since - first * _LOG_CHUNK : count - first * _LOG_CHUNK]
-        head = self._chunks[first][since - first * _LOG_CHUNK :]
-        tail = self._chunks[last][: count - last * _LOG_CHUNK]
-        return np.concatenate([head, *self._chunks[first + 1 : last], tail])
-
-    def rows(self, indices: npt.NDArray[np.intp]) -> FloatArray:
-        """The revolutions at ``indices`` as rows of numbers (a copy)."""
-        chunk, at = np.divmod(indices, _LOG_CHUNK)
-        if indices.size and chunk[0] == chunk[-1]:
-            return self._chunks[int(chunk[0])][at]
-        return np.array([self._chunks[c][a] for c, a in zip(chunk, at, strict=True)])
-
-    def _figures(self, values: list[float]) -> RevolutionFigures:
-        n = len(_REVOLUTION_FIELDS)
-        width = len(_FORCE_FIELDS)
-        forces = tuple(
-            ForceFigures(fc.name, fc.kind, *values[3 + n + k * width : 3 + n + (k + 1) * width])
-            for k, fc in enumerate(self._forces)
-        )
-        return RevolutionFigures(
-            number=int(values[0]),
-            start_index=int(values[1]),
-            end_index=int(values[2]),
-            forces=forces,
-            **dict(zip(_REVOLUTION_FIELDS, values[3 : 3 + n], strict=True)),
-        )
-
-    def _row(self, i: int) -> RevolutionFigures:
-        chunk, at = divmod(i, _LOG_CHUNK)
-        return self._figures(self._chunks[chunk][at].tolist())
-
-    @overload
-    def __getitem__(self, index: int) -> RevolutionFigures: ...
-
-    @overload
-    def __getitem__(self, index: slice) -> list[RevolutionFigures]: ...
-
-    def __getitem__(self, index: int | slice) -> RevolutionFigures | list[RevolutionFigures]:
-        count = self._count
-        if isinstance(index, slice):
-            return [self._row(i) for i in range(*index.indices(count))]
-        if index < 0:
-            index += count
-        if not 0 <= index < count:
-            raise IndexError("revolution index out of range")
-        return self._row(index)
 
 
 class _Smoother:
@@ -996,7 +183,7 @@ class _Layout:
 
     def __init__(self, n_forces: int) -> None:
         def force(i: int, name: str) -> int:
-            return len(_COLUMNS) + i * len(_FORCE_FIELDS) + _FORCE_FIELDS.index(name)
+            return len(COLUMNS) + i * len(FORCE_FIELDS) + FORCE_FIELDS.index(name)
 
         def indices(values: Iterable[int]) -> npt.NDArray[np.intp]:
             return np.array(list(values), dtype=np.intp)
@@ -1019,31 +206,31 @@ class _Layout:
         # The lags are of x behind cos φ and of y behind sin φ = cos(φ − π/2).
         self.lag_quarters = np.array([0.0, math.pi / 2, 0.0, math.pi / 2])[:, None]
         self.lag_columns = indices(
-            _COLUMNS[f"phase_lag_{axis}_{role}_deg"] for role in _ROLES for axis in "xy"
+            COLUMNS[f"phase_lag_{axis}_{role}_deg"] for role in _ROLES for axis in "xy"
         )
-        self.end_time = _COLUMNS["end_time_s"]
-        self.duration = _COLUMNS["duration_s"]
-        self.speed = _COLUMNS["speed_rpm"]
-        self.orbit_phase = _COLUMNS["orbit_phase_deg"]
-        self.orbit_error = _COLUMNS["orbit_error_pct"]
+        self.end_time = COLUMNS["end_time_s"]
+        self.duration = COLUMNS["duration_s"]
+        self.speed = COLUMNS["speed_rpm"]
+        self.orbit_phase = COLUMNS["orbit_phase_deg"]
+        self.orbit_error = COLUMNS["orbit_error_pct"]
         # Measured, model and error %: x, y, every load cell, then the energy per revolution.
         self.measured_columns, self.model_columns = (
             indices(
                 [
-                    _COLUMNS[f"amplitude_x_{role}_mm"],
-                    _COLUMNS[f"amplitude_y_{role}_mm"],
+                    COLUMNS[f"amplitude_x_{role}_mm"],
+                    COLUMNS[f"amplitude_y_{role}_mm"],
                     *(force(i, f"amplitude_{role}_n") for i in forces),
-                    _COLUMNS[f"energy_per_rev_{role}_j"],
+                    COLUMNS[f"energy_per_rev_{role}_j"],
                 ]
             )
             for role in _ROLES
         )
         self.error_columns = indices(
             [
-                _COLUMNS["error_x_pct"],
-                _COLUMNS["error_y_pct"],
+                COLUMNS["error_x_pct"],
+                COLUMNS["error_y_pct"],
                 *(force(i, "error_pct") for i in forces),
-                _COLUMNS["energy_error_pct"],
+                COLUMNS["energy_error_pct"],
             ]
         )
         self.mean_measured_columns = indices(force(i, "mean_measured_n") for i in forces)
@@ -1370,11 +557,11 @@ class Comparison:
         while True:
             since = max(0, count - look)
             recent = log.rows_since(since)
-            speed = recent[:, _COLUMNS["speed_rpm"]]
-            start_index = recent[:, _COLUMNS["start_index"]]
-            end_index = recent[:, _COLUMNS["end_index"]]
-            end_time = recent[:, _COLUMNS["end_time_s"]]
-            start_time = end_time - recent[:, _COLUMNS["duration_s"]]
+            speed = recent[:, COLUMNS["speed_rpm"]]
+            start_index = recent[:, COLUMNS["start_index"]]
+            end_index = recent[:, COLUMNS["end_index"]]
+            end_time = recent[:, COLUMNS["end_time_s"]]
+            start_time = end_time - recent[:, COLUMNS["duration_s"]]
             reference = speed[-1]
             start = end_time[-1] - self.steady_window_s - 1e-9
             # Whether each earlier revolution joins the one after it in the tail.
@@ -1387,7 +574,7 @@ class Comparison:
             if breaks.size or since == 0:
                 first = int(breaks[-1]) + 1 if breaks.size else 0
                 window = self.steady_window_s
-                return _summary_of_rows(recent[first:], log.force_names, window)
+                return summary_of_rows(recent[first:], log.force_names, window)
             look *= 4
 
     def final_summary(self) -> Summary | None:
@@ -1399,12 +586,12 @@ class Comparison:
         hold = longest_hold(self.holds())
         if hold is not None:
             return hold.figures
-        columns = _Columns(self.revolutions)
+        columns = RevolutionColumns(self.revolutions)
         durations = columns.get("duration_s")
         stretches = [
             (a, b)
-            for a, b in _steady_bounds(columns)
-            if _median(columns.speed[a:b].tolist()) >= HOLD_MIN_RPM
+            for a, b in steady_bounds(columns)
+            if median_of(columns.speed[a:b].tolist()) >= HOLD_MIN_RPM
         ]
         if not stretches:
             return None
@@ -1418,7 +605,7 @@ class Comparison:
         )
         a, b = stretches[best]
         window = self.steady_window_s
-        summary = _summary_of(self.revolutions, _tail_window_of(columns, a, b, window), window)
+        summary = summary_of(self.revolutions, tail_window_of(columns, a, b, window), window)
         return dataclasses.replace(summary, steady=False) if summary is not None else None
 
     def holds(self) -> list[Hold]:

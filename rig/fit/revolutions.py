@@ -13,7 +13,7 @@ forward orbit, A_x + i A_y (the tub's whirl with the unbalance): what remains, e
 amplitude and its phase relative to that orbit, does not depend on where φ started, and the
 measured and model revolutions compare without a phase to guess.
 
-A hold is one of the live comparison's steady holds (``rig.analysis.comparison.find_holds``, the
+A hold is one of the live comparison's steady holds (``rig.analysis.holds.find_holds``, the
 same rule as the session's per-hold comparison, docs/session.md) at ``min_hold_rpm`` or faster; its
 first ``settle_s`` are left out (the free vibration the ramp excited), and what remains must last
 ``min_hold_s``.
@@ -31,11 +31,8 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from rig.analysis.comparison import (
-    RevolutionFigures,
-    find_holds,
-    steady_stretches,
-)
+from rig.analysis.holds import find_holds, steady_stretches
+from rig.analysis.revolution import RevolutionFigures
 from sim import RPM_PER_RAD_S
 
 FloatArray = npt.NDArray[np.float64]
@@ -214,7 +211,7 @@ def find_segments(
 ) -> tuple[list[Segment], list[SkippedStretch]]:
     """The holds and spin-up bins of one recording, and the steady stretches left out.
 
-    The holds are the live comparison's (``rig.analysis.comparison.find_holds``: consecutive
+    The holds are the live comparison's (``rig.analysis.holds.find_holds``: consecutive
     revolutions within its steady-speed tolerance, a stray revolution or two not ending one, no slow
     ramp) lasting ``settle_s + min_hold_s`` at ``min_hold_rpm`` or faster; each is used from
     ``settle_s`` after its start."""

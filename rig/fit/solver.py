@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from rig.analysis.comparison import STEADY_SPEED_TOLERANCE
+from rig.analysis.holds import STEADY_SPEED_TOLERANCE
 from rig.fit.data import FitInputError, FitRecording
 from rig.fit.parameters import (
     DEFAULT_PARAMETERS,

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from rig.analysis.comparison import ForceChannel, RevolutionFigures
+from rig.analysis.revolution import ForceChannel, RevolutionFigures
 from rig.config import RigConfig
 from rig.config.profiles import SpinProfile
 from rig.session import RecordingPlan, RunResult, SessionEvent, Snapshot

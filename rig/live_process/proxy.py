@@ -30,7 +30,8 @@ from collections.abc import Callable
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
-from rig.analysis.comparison import RevolutionFigures, RevolutionLog
+from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.revolution_log import RevolutionLog
 from rig.live_process.protocol import Layout, Message, Update
 from rig.live_process.shared_ring import SharedRing
 from rig.live_process.worker import serve

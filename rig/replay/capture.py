@@ -46,7 +46,8 @@ from rig.replay.opening import CalibrationChoice, ReplayError
 if TYPE_CHECKING:
     from daq import Block
     from recordings import RecordingWriter
-    from rig.analysis.comparison import RevolutionFigures, RunUpPoint
+    from rig.analysis.revolution import RevolutionFigures
+    from rig.analysis.run_up import RunUpPoint
     from rig.session import RunResult, Session
 
 # The session's names of the speed in use and the drive's input (rig.session.context): written

@@ -63,7 +63,7 @@ from rig.replay.capture import (
 from rig.replay.opening import PLAYBACK_BLOCK_S, CalibrationChoice, ReplayError, choose_rig
 
 if TYPE_CHECKING:
-    from rig.analysis.comparison import RunUpPoint
+    from rig.analysis.run_up import RunUpPoint
 
 
 class NotStored(Exception):
@@ -287,7 +287,7 @@ def read_run(
 def _stored_run_up(recording: Recording) -> tuple[RunUpPoint, ...]:
     """The run-up curve the recording keeps (read as ``rig.session.record.recorded_run_up``
     reads it, without loading the session: a tenth of a second of imports)."""
-    from rig.analysis.comparison import RunUpPoint
+    from rig.analysis.run_up import RunUpPoint
 
     columns = recording.run_up
     if columns is None:

@@ -20,14 +20,8 @@ It may import ``rig.calibration``, ``rig.config``, ``rig.analysis``, ``rig.outpu
 the figures, the live process or the CLI, which all build on it.
 """
 
-from rig.analysis.comparison import (
-    Hold,
-    RunUpPoint,
-    ShortHold,
-    find_holds,
-    find_short_holds,
-    run_up,
-)
+from rig.analysis.holds import Hold, ShortHold, find_holds, find_short_holds
+from rig.analysis.run_up import RunUpPoint, run_up
 from rig.session.context import (
     SETPOINT_TRACE,
     SPEED_TRACE,

@@ -10,7 +10,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from rig.analysis.comparison import Comparison, ForceChannel
+from rig.analysis.comparison import Comparison
+from rig.analysis.revolution import ForceChannel
 from rig.config import RigConfig
 from rig.session.context import BlockContext, Report
 from sim import output_every_for

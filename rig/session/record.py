@@ -29,7 +29,7 @@ from recordings import (
     RecordingWriter,
 )
 from recordings import format as fmt
-from rig.analysis.comparison import RunUpPoint
+from rig.analysis.run_up import RunUpPoint
 from rig.calibration.history import Calibration
 from rig.config import RigConfig
 from rig.session.context import BlockContext, Report, SessionEvent
@@ -201,6 +201,6 @@ def run_up_columns(points: Sequence[RunUpPoint]) -> dict[str, np.ndarray]:
 def recorded_run_up(recording: RecordingBase) -> tuple[RunUpPoint, ...] | None:
     """The run-up curve the recording keeps, or None when it keeps none (an older recording,
     a TDMS file, a run killed before its end, an event window): then compute it from the
-    revolutions (``rig.analysis.comparison.run_up``)."""
+    revolutions (``rig.analysis.run_up.run_up``)."""
     columns = recording.run_up
     return None if columns is None else RunUpPoint.from_columns(columns)

@@ -8,7 +8,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from rig.analysis.comparison import Hold, RevolutionFigures, RunUpPoint, ShortHold, Summary
+from rig.analysis.holds import Hold, ShortHold
+from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import RunUpPoint
+from rig.analysis.summary import Summary
 from rig.session.alarms import AlarmCount
 from rig.session.context import ControlMode, SessionEvent, State
 

@@ -39,14 +39,11 @@ from daq import (
     RigOutputs,
 )
 from recordings import RecorderError, RecordingWriter
-from rig.analysis.comparison import (
-    Comparison,
-    Hold,
-    RevolutionFigures,
-    RunUpPoint,
-    ShortHold,
-    Summary,
-)
+from rig.analysis.comparison import Comparison
+from rig.analysis.holds import Hold, ShortHold
+from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import RunUpPoint
+from rig.analysis.summary import Summary
 from rig.calibration.history import Calibration
 from rig.config import RigConfig
 from rig.config.profiles import SpinProfile

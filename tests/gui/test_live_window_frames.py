@@ -19,7 +19,7 @@ from gui.frame_pacing import FRAME_S, SLOW_S
 from gui.live_window import LiveWindow
 from gui.plots import Line
 from gui.scrolling_traces import ScrollingTraces
-from rig.analysis.comparison import RevolutionFigures
+from rig.analysis.revolution import RevolutionFigures
 from rig.config import RigConfig
 from rig.session import Snapshot
 from rig.session.display import DisplayStage

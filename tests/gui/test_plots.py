@@ -12,7 +12,7 @@ from PySide6.QtWidgets import QGraphicsScene
 from pytestqt.qtbot import QtBot
 
 from gui.plots import GridAxis, Line, Ranges, Revolutions, binned_by_speed
-from rig.analysis.comparison import RevolutionFigures
+from rig.analysis.revolution import RevolutionFigures
 
 
 def _render(line: Line, width: int = 40, height: int = 10) -> np.ndarray:

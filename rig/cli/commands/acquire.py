@@ -17,7 +17,7 @@ from daq import USB_6251, ManualClock
 from recordings import RecordingMetadata
 from recordings.writer import reserve_bytes
 from rig import __version__
-from rig.analysis.comparison import TABLE_HELP
+from rig.analysis.summary import TABLE_HELP
 from rig.cli.commands.run_support import (
     add_calibration_dir_argument,
     add_config_argument,

@@ -7,7 +7,7 @@ import sys
 import textwrap
 from typing import Any
 
-from rig.analysis.comparison import TABLE_HELP
+from rig.analysis.summary import TABLE_HELP
 from rig.cli.commands.run_support import result_json, result_text, watch
 from rig.cli.support import channel_map, channel_map_dict, print_json
 from rig.config import ConfigError

@@ -8,18 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from rig.analysis.comparison import (
-    Comparison,
-    ForceChannel,
-    RevolutionFigures,
-    RevolutionLog,
-    _PendingRevolution,
-    _Smoother,
-    find_holds,
-    run_up,
-    steady_stretches,
-    summarise,
-)
+from rig.analysis.comparison import Comparison, _PendingRevolution, _Smoother
+from rig.analysis.holds import find_holds, steady_stretches
+from rig.analysis.revolution import ForceChannel, RevolutionFigures
+from rig.analysis.revolution_log import RevolutionLog
+from rig.analysis.run_up import run_up
+from rig.analysis.summary import summarise
 from sim import half_peak_to_peak
 
 RATE = 10_000.0

@@ -11,18 +11,18 @@ from pathlib import Path
 
 import pytest
 
-from rig.analysis.comparison import (
-    Comparison,
+from rig.analysis.comparison import Comparison
+from rig.analysis.holds import (
     Hold,
-    RevolutionFigures,
     ShortHold,
-    Summary,
     find_holds,
     find_short_holds,
     longest_hold,
-    run_up,
     steady_stretches,
 )
+from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import run_up
+from rig.analysis.summary import Summary
 from rig.cli.commands.run_support import result_text
 from rig.cli.main import main
 from rig.config.profiles import ramp_hold

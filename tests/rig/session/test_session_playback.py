@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from rig.analysis.comparison import RevolutionFigures
+from rig.analysis.revolution import RevolutionFigures
 from rig.cli.main import main
 from rig.config import default_config_path
 from rig.replay.opening import PLAYBACK_BLOCK_S, ReplayPlan, open_replay

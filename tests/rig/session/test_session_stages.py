@@ -12,7 +12,7 @@ import pytest
 
 from daq import Block
 from recordings import open_recording
-from rig.analysis.comparison import RunUpPoint
+from rig.analysis.run_up import RunUpPoint
 from rig.analysis.speed.estimate import SpeedEstimate
 from rig.calibration.history import Calibration
 from rig.session.alarms import AlarmStage
