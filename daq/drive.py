@@ -1,9 +1,12 @@
-"""The virtual motor drive: speed setpoint volts and enable line in, drum speed out.
+"""How a washing-machine drive moves the drum: the commanded speed followed at a limited
+acceleration (and braked at its own rate), zero with the enable line off.
 
-A washing-machine drive ramps: it moves the drum speed toward the commanded speed at a limited
-acceleration (and brakes at its own rate), and with the enable line off it commands zero. The speed
-is piecewise linear in time, so it is evaluated exactly at any sample times, vectorised; each
-command starts a new piece at the moment it was given.
+The speed is piecewise linear in time, so it is evaluated exactly at any sample times,
+vectorised; each command starts a new piece at the moment it was given. Two users, one law:
+``DriveModel`` is the simulated card's motor (setpoint volts and enable line in, drum speed
+out, in ``daq/simulated/``'s virtual rig); ``DriveFollower`` is where a real run's drive should
+have taken the drum, the prior the session's speed estimate leans on (``rig/session/control.py``,
+``DriveRamp``: the ramp rates a rig file gives).
 """
 
 from __future__ import annotations

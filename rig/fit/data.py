@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from recordings import Recording, RecordingBase, RecordingFormatError, open_recording
-from rig.analysis.speed.estimate import OrbitSpeed
+from rig.analysis.speed.orbit import OrbitSpeed
 from rig.config import (
     SENSOR_UNITS,
     ChannelConfig,

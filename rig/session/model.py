@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rig.analysis.speed.estimate import orbit_angle
+from rig.analysis.speed.orbit import orbit_angle
 from rig.config import RigConfig
 from rig.session.context import (
     MODEL_ANGLE_TRACE,

@@ -20,7 +20,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from recordings import Recording, RecordingBase
-from rig.analysis.speed.estimate import SpeedEstimate, SpeedSource, orbit_phase_offset
+from rig.analysis.speed.estimate import SpeedEstimate, SpeedSource
+from rig.analysis.speed.orbit import orbit_phase_offset
 from rig.config import RigConfig
 from rig.session.context import (
     MODEL_ANGLE_TRACE,

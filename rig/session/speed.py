@@ -9,13 +9,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rig.analysis.speed.estimate import (
-    MonitorSpeed,
-    OrbitSpeed,
-    OrderSpeed,
-    SpeedEstimate,
-    TachSpeed,
-)
+from rig.analysis.speed.estimate import MonitorSpeed, SpeedEstimate, TachSpeed
+from rig.analysis.speed.orbit import OrbitSpeed
+from rig.analysis.speed.order import OrderSpeed
 from rig.config import RigConfig
 from rig.session.context import SPEED_TRACE, BlockContext, Report, SessionEvent
 from sim import RPM_PER_RAD_S, rpm_to_rad_s

@@ -26,15 +26,15 @@ def wrapped_phase(phase_rad: FloatArray) -> FloatArray:
 
 
 class PhaseUnwrapper:
-    """A recorded angle, block after consecutive block, made continuous again: a turn is added
-    wherever it falls back by more than π from one sample to the next (the model's drum advances
-    by well under π a sample at any rate and speed the rig runs). An angle recorded unwrapped
-    never falls back, and comes out as it went in. NaN (no model trace there) stays NaN and does
-    not break the count."""
+    """A recorded angle, block after consecutive block, made continuous again by ``np.unwrap``
+    (a turn added wherever it falls back by more than π from one sample to the next: the model's
+    drum advances by well under π a sample at any rate and speed the rig runs), each block
+    continued from the last angle of the one before. An angle recorded unwrapped never falls
+    back, and comes out as it went in. NaN (no model trace there) stays NaN and does not break
+    the count."""
 
     def __init__(self) -> None:
-        self._last = math.nan  # the last finite recorded value
-        self._turns = 0.0  # whole turns added after ``_last``
+        self._last = math.nan  # the last finite angle handed out, unwrapped
 
     def unwrap(self, recorded: FloatArray) -> FloatArray:
         values = np.asarray(recorded, dtype=np.float64)
@@ -43,10 +43,8 @@ class PhaseUnwrapper:
         held = values[finite]  # each compared with the last finite value before it
         if held.size == 0:
             return out
-        first = held[0] if math.isnan(self._last) else self._last
-        step = held - np.concatenate(([first], held[:-1]))
-        turns = self._turns + np.cumsum(step < -math.pi) - np.cumsum(step > math.pi)
-        out[finite] = held + TWO_PI * turns
-        self._last = float(held[-1])
-        self._turns = float(turns[-1])
+        before = () if math.isnan(self._last) else (self._last,)
+        unwrapped = np.unwrap(np.concatenate((before, held)))[len(before) :]
+        out[finite] = unwrapped
+        self._last = float(unwrapped[-1])
         return out

@@ -16,7 +16,7 @@ from nptdms import ChannelObject, GroupObject, TdmsWriter
 
 from daq.drive import DriveFollower, DriveRamp
 from recordings import open_recording
-from rig.analysis.speed.estimate import OrbitSpeed
+from rig.analysis.speed.orbit import OrbitSpeed
 from rig.cli.main import main
 from rig.session.context import SETPOINT_TRACE
 from sim import RPM_PER_RAD_S

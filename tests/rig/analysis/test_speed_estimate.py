@@ -15,13 +15,9 @@ import numpy as np
 import pytest
 
 from daq import Block, ManualClock, SpeedInput, open_card
-from rig.analysis.speed.estimate import (
-    MonitorSpeed,
-    OrbitSpeed,
-    OrderSpeed,
-    TachSpeed,
-    orbit_phase_offset,
-)
+from rig.analysis.speed.estimate import MonitorSpeed, TachSpeed
+from rig.analysis.speed.orbit import OrbitSpeed, orbit_phase_offset
+from rig.analysis.speed.order import OrderSpeed
 from rig.config import load_config, simulated_rig
 from rig.config.profiles import for_run_length
 from rig.session import Session
