@@ -56,9 +56,8 @@ from gui.plots import (
     LINE_KEY,
     Line,
     Ranges,
-    Revolutions,
+    RevolutionArrays,
     add_curve,
-    binned_by_speed,
     data_range,
     new_plot,
     pixel_columns,
@@ -66,6 +65,7 @@ from gui.plots import (
 )
 from gui.scrolling_traces import ScrollingTraces, StripTrace
 from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import binned_run_up
 from rig.config import RigConfig
 from rig.figures.style import (
     NORMAL_COLOUR,
@@ -146,7 +146,7 @@ class LiveWindow(QMainWindow):
         self._strip: ColumnStrip | None = None
         self._orbit: tuple[Any, Any] | None = None
         self._orbit_revolutions = -1
-        self._revolution_arrays = Revolutions()
+        self._revolution_arrays = RevolutionArrays()
         self._range_keeper = Ranges()
         self.resize(1600, 1000)
         self._build()
@@ -323,7 +323,7 @@ class LiveWindow(QMainWindow):
         g.clear()
         # new plots: nothing of the last run's is drawn on them yet
         self._orbit, self._orbit_revolutions = None, -1
-        self._revolution_arrays = Revolutions()
+        self._revolution_arrays = RevolutionArrays()
         self._range_keeper = Ranges()
         sim = self.simulated
         cfg = self.config
@@ -888,7 +888,6 @@ class LiveWindow(QMainWindow):
             )
         speeds = revs["speed_rpm"]
         top = float(np.max(speeds))
-        width = max(5.0, top / 80.0)
         amplitude = 0.0
         fields = (
             "amplitude_x_measured_mm",
@@ -896,11 +895,15 @@ class LiveWindow(QMainWindow):
             "amplitude_y_measured_mm",
             "amplitude_y_model_mm",
         )
+        # The run-up the session's results and the recording keep (rig.analysis.run_up): the
+        # rising revolutions in the same speed bins, the same means.
+        centres, _, curves = binned_run_up(speeds, revs.__getitem__)
         for curve, field in zip(self.runup, fields, strict=True):
-            centres, values = binned_by_speed(speeds, revs[field], width)
-            curve.item.setData(centres, values)
-            if values.size:
-                amplitude = max(amplitude, float(np.nanmax(values)))
+            values = curves[field]
+            drawn = np.isfinite(values)
+            curve.item.setData(centres[drawn], values[drawn])
+            if drawn.any():
+                amplitude = max(amplitude, float(np.max(values[drawn])))
         ranges.set(self.runup_plot, 0, 0.0, max(top * 1.05, 10.0))
         ranges.set(self.runup_plot, 1, 0.0, max(amplitude * 1.1, 0.1))
 

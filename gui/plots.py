@@ -241,34 +241,7 @@ def data_range(rows: FloatArray, indices: Sequence[int]) -> tuple[float, float] 
     return low - pad, high + pad
 
 
-def binned_by_speed(
-    speeds: npt.NDArray[np.float64], values: npt.NDArray[np.float64], width_rpm: float
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Median speed and median value per speed bin of ``width_rpm``, bins in speed order (the
-    run-up curve); revolutions without a finite value or at rest are left out. One sort, no
-    loop over bins: an hour's run has tens of thousands of revolutions."""
-    keep = np.isfinite(values) & np.isfinite(speeds) & (speeds > 0)
-    speeds, values = speeds[keep], values[keep]
-    if speeds.size == 0:
-        return np.empty(0), np.empty(0)
-    bins = np.floor(speeds / width_rpm).astype(np.int64)
-    return _medians(bins, speeds), _medians(bins, values)
-
-
-def _medians(
-    bins: npt.NDArray[np.int64], values: npt.NDArray[np.float64]
-) -> npt.NDArray[np.float64]:
-    """The median of ``values`` in each bin (bins in increasing order)."""
-    order = np.lexsort((values, bins))
-    bins, values = bins[order], values[order]
-    starts = np.flatnonzero(np.concatenate(([True], bins[1:] != bins[:-1])))
-    counts = np.diff(np.append(starts, bins.size))
-    low = starts + (counts - 1) // 2
-    high = starts + counts // 2
-    return np.asarray(0.5 * (values[low] + values[high]), dtype=np.float64)
-
-
-class Revolutions:
+class RevolutionArrays:
     """The compared revolutions' figures as growing arrays, one row a field: a frame converts
     only the revolutions that are new, never the whole run's list again."""
 
@@ -342,9 +315,8 @@ __all__ = [
     "GridAxis",
     "Line",
     "Ranges",
-    "Revolutions",
+    "RevolutionArrays",
     "add_curve",
-    "binned_by_speed",
     "data_range",
     "feed",
     "hue",

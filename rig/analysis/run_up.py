@@ -1,11 +1,12 @@
 """The run-up curve: the rising revolutions of a run, from the start to the first at its top
 speed, in speed bins (``RUN_UP_BIN_RPM`` wide, centred on multiples of it), the means of each bin
-(``run_up``, ``RunUpPoint``): the curve the session's results and a recording keep."""
+(``run_up``, ``RunUpPoint``; ``binned_run_up`` from columns): the curve the session's results and
+a recording keep, and the live window draws."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -60,7 +61,7 @@ class RunUpPoint:
         )
 
 
-_RUN_UP_FIELDS = (
+RUN_UP_FIELDS = (
     "amplitude_x_measured_mm",
     "amplitude_x_model_mm",
     "amplitude_y_measured_mm",
@@ -70,16 +71,22 @@ _RUN_UP_FIELDS = (
 )
 
 
-def run_up(
-    revolutions: Sequence[RevolutionFigures], bin_rpm: float = RUN_UP_BIN_RPM
-) -> list[RunUpPoint]:
-    """The run-up curve: the revolutions from the start to the first at the run's top speed,
-    binned by speed (``bin_rpm`` wide, centred on multiples of it), means of each bin (of its
-    finite values)."""
-    if not revolutions:
-        return []
-    columns = RevolutionColumns(revolutions)
-    speeds = columns.speed[: int(np.argmax(columns.speed)) + 1]  # the rising revolutions
+def binned_run_up(
+    speed_rpm: FloatArray, column: Callable[[str], FloatArray], bin_rpm: float = RUN_UP_BIN_RPM
+) -> tuple[FloatArray, npt.NDArray[np.intp], dict[str, FloatArray]]:
+    """The run-up curve from columns: every revolution's speed, and ``column(name)`` the
+    revolutions' values of each of ``RUN_UP_FIELDS``. The revolutions from the start to the
+    first at the top speed, binned by speed (``bin_rpm`` wide, centred on multiples of it);
+    (the mean speed of each bin, its count of revolutions, the mean of each field's finite
+    values in it), bins in speed order. The session's results and the live window both take
+    it from here."""
+    if speed_rpm.size == 0:
+        return (
+            np.empty(0),
+            np.empty(0, dtype=np.intp),
+            {name: np.empty(0) for name in RUN_UP_FIELDS},
+        )
+    speeds = speed_rpm[: int(np.argmax(speed_rpm)) + 1]  # the rising revolutions
     bins, which, counts = np.unique(
         np.round(speeds / bin_rpm), return_inverse=True, return_counts=True
     )
@@ -91,13 +98,23 @@ def run_up(
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(taken > 0, total / taken, math.nan)
 
-    figures = {name: means(columns.get(name)[: speeds.size]) for name in _RUN_UP_FIELDS}
-    speed = means(speeds)
+    figures = {name: means(column(name)[: speeds.size]) for name in RUN_UP_FIELDS}
+    return means(speeds), counts, figures
+
+
+def run_up(
+    revolutions: Sequence[RevolutionFigures], bin_rpm: float = RUN_UP_BIN_RPM
+) -> list[RunUpPoint]:
+    """The run-up curve of ``revolutions`` (``binned_run_up``), a point a speed bin."""
+    if not revolutions:
+        return []
+    columns = RevolutionColumns(revolutions)
+    speed, counts, figures = binned_run_up(columns.speed, columns.get, bin_rpm)
     return [
         RunUpPoint(
             speed_rpm=float(speed[i]),
             revolutions=int(counts[i]),
             **{name: float(values[i]) for name, values in figures.items()},
         )
-        for i in range(bins.size)
+        for i in range(speed.size)
     ]

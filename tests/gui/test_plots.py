@@ -1,7 +1,11 @@
-"""The plots' pieces: a line drawn as given (broken over NaN, a flat one drawn too), the run-up's
-medians per speed bin, ranges set only when they moved, the revolutions as growing arrays."""
+"""The plots' pieces: a line drawn as given (broken over NaN, a flat one drawn too), the run-up
+the window draws (the session's), ranges set only when they moved, the revolutions as growing
+arrays."""
 
 from __future__ import annotations
+
+import dataclasses
+import math
 
 import numpy as np
 import pyqtgraph as pg
@@ -11,8 +15,9 @@ from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QGraphicsScene
 from pytestqt.qtbot import QtBot
 
-from gui.plots import GridAxis, Line, Ranges, Revolutions, binned_by_speed
+from gui.plots import GridAxis, Line, Ranges, RevolutionArrays
 from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import RUN_UP_FIELDS, binned_run_up, run_up
 
 
 def _render(line: Line, width: int = 40, height: int = 10) -> np.ndarray:
@@ -72,39 +77,6 @@ def test_an_empty_line_draws_nothing(qtbot: QtBot) -> None:
     assert not _render(line).any()
 
 
-def _reference_bins(
-    speeds: np.ndarray, values: np.ndarray, width: float
-) -> tuple[list[float], list[float]]:
-    keep = np.isfinite(values) & (speeds > 0)
-    by_bin: dict[int, tuple[list[float], list[float]]] = {}
-    for s, v in zip(speeds[keep], values[keep], strict=True):
-        entry = by_bin.setdefault(int(np.floor(s / width)), ([], []))
-        entry[0].append(float(s))
-        entry[1].append(float(v))
-    bins = sorted(by_bin)
-    return (
-        [float(np.median(by_bin[b][0])) for b in bins],
-        [float(np.median(by_bin[b][1])) for b in bins],
-    )
-
-
-def test_the_run_up_is_the_median_of_each_speed_bin() -> None:
-    rng = np.random.default_rng(11)
-    speeds = rng.uniform(0.0, 800.0, 5_001)
-    speeds[:20] = 0.0  # at rest: left out
-    values = rng.normal(3.0, 1.0, speeds.size)
-    values[::97] = np.nan  # a revolution without a figure: left out
-    centres, medians = binned_by_speed(speeds, values, 10.0)
-    want_centres, want_medians = _reference_bins(speeds, values, 10.0)
-    np.testing.assert_allclose(centres, want_centres)
-    np.testing.assert_allclose(medians, want_medians)
-
-
-def test_a_run_up_of_nothing_is_empty() -> None:
-    centres, medians = binned_by_speed(np.zeros(3), np.ones(3), 5.0)
-    assert centres.size == 0 and medians.size == 0
-
-
 def test_a_range_is_set_again_only_when_it_moved(qtbot: QtBot) -> None:
     widget = pg.GraphicsLayoutWidget()
     qtbot.addWidget(widget)
@@ -150,12 +122,12 @@ def _revolution(number: int) -> RevolutionFigures:
 
 
 def test_revolutions_grow_by_the_new_ones_and_keep_every_figure() -> None:
-    revolutions = Revolutions()
+    revolutions = RevolutionArrays()
     all_of_them = [_revolution(n) for n in range(1_000)]
     for start, stop in ((0, 1), (1, 300), (300, 300), (300, 1_000)):
         revolutions.extend(all_of_them[start:stop])
     assert revolutions.count == 1_000
-    for field in Revolutions.FIELDS:
+    for field in RevolutionArrays.FIELDS:
         np.testing.assert_array_equal(revolutions[field], [getattr(r, field) for r in all_of_them])
 
 
@@ -202,3 +174,30 @@ def test_a_grid_axis_keeps_to_its_strip_beside_the_plot(qtbot: QtBot) -> None:
     view = plot.vb.mapRectToScene(plot.vb.boundingRect())
     assert axis.right() <= view.left() + 1.0  # a redrawn trace does not repaint the axis
     assert axis.height() > 0.5 * view.height()
+
+
+def test_the_window_draws_the_run_up_the_session_keeps() -> None:
+    """The window's columns binned as the window bins them give the session's run-up curve
+    (``rig.analysis.run_up.run_up``, which the results and the recording keep): the same bins,
+    the same means, the rising revolutions only."""
+    rng = np.random.default_rng(11)
+    up = np.linspace(0.0, 800.0, 400)
+    speeds = np.concatenate((up, 800.0 + rng.normal(0.0, 2.0, 200), up[::-1]))  # up, held, down
+    revolutions = [
+        dataclasses.replace(
+            _revolution(n),
+            speed_rpm=float(s),
+            amplitude_x_measured_mm=float(rng.normal(3.0, 1.0)),
+            amplitude_y_model_mm=math.nan if n % 97 == 0 else float(rng.normal(2.0, 0.5)),
+        )
+        for n, s in enumerate(speeds)
+    ]
+    arrays = RevolutionArrays()
+    arrays.extend(revolutions)
+    centres, counts, curves = binned_run_up(arrays["speed_rpm"], arrays.__getitem__)
+    kept = run_up(revolutions)
+    np.testing.assert_array_equal(centres, [p.speed_rpm for p in kept])
+    np.testing.assert_array_equal(counts, [p.revolutions for p in kept])
+    for field in RUN_UP_FIELDS:
+        np.testing.assert_array_equal(curves[field], [getattr(p, field) for p in kept])
+    assert counts.sum() == int(np.argmax(speeds)) + 1  # the ramp down is not the run-up
