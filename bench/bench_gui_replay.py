@@ -22,6 +22,10 @@ offscreen, 1600 × 1000; the event loop driven by the bench) and measures:
 
 Targets: first frame <= 1 s and no stall > 100 ms, CPU figures met with the 3x margin
 (<= 0.33 s, <= 33 ms here); <= 300 MB resident. Medians over the repeats; exit 1 on a miss.
+The report says how much of the file was in the page cache before each repeat
+(``bench/page_cache.py``): the hour the bench has just written, or opened in the repeat before,
+is read from memory, so its first frame is a warm one; ``--cold`` drops the file before each
+repeat (Linux) to time the first frame of a file read from the disk.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench_overview import write_file  # noqa: E402  (beside this script)
+from page_cache import cache_note, drop, resident_fraction  # noqa: E402  (beside this script)
 
 from gui.replay_opening import LOADED_BEHIND_THE_OVERVIEW, LOADED_ON_PLAY  # noqa: E402
 
@@ -206,6 +211,12 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=3600.0)
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--cold",
+        action="store_true",
+        help="drop the file from the page cache before each repeat (Linux), so that the first "
+        "frame reads it from the disk as on its first opening after a reboot",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="hwm-bench-", dir=Path.cwd()) as tmp:
         path = args.file
@@ -216,12 +227,21 @@ def main() -> int:
                 flush=True,
             )
             write_hour(path, args.seconds)
-        runs = [measure(path, args.steps) for _ in range(args.repeats)]
+        runs, cached = [], []
+        for _ in range(args.repeats):
+            if args.cold and not drop(path):
+                raise SystemExit("--cold: this system cannot drop a file from its cache")
+            cached.append(resident_fraction(path))
+            runs.append(measure(path, args.steps))
+        # Said with the figures: a file just written, or opened by the repeat before, is read
+        # from memory; the first frame of a file read from the disk is not measured then.
+        note = cache_note(path, written_here=args.file is None, fractions=cached)
     load = os.getloadavg()[0]
     print(
         f"replay window over {runs[0]['duration_s']:.0f} s, median of {args.repeats} fresh "
         f"processes (load average {load:.1f} at the end):"
     )
+    print(f"  {note}")
     ok = [
         verdict(
             "first frame, `hwm gui --replay` started -> the whole file's overview on screen",

@@ -15,6 +15,10 @@ the child. Inside it, the CPU time of the imports, of getting the run
 ``both`` (the default: both, alternately, so that the two are compared in the same minutes).
 Target: 10 s for a 10-minute recording, met with the 3x margin a slower machine needs (<= 3.3 s
 here), in wall time and in CPU time, judged on the recording path.
+The report says how much of the file was in the page cache before each measurement
+(``bench/page_cache.py``): a recording the bench has just made, or read in the repeat before,
+is read from memory; ``--cold`` drops it before each measurement (Linux) to time reads from the
+disk.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from page_cache import cache_note, drop, resident_fraction  # beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_S = 10.0
@@ -106,6 +112,12 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=600.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--path", choices=("recording", "replay", "both"), default="both")
+    parser.add_argument(
+        "--cold",
+        action="store_true",
+        help="drop the file from the page cache before each measurement (Linux), so that it "
+        "is read from the disk as on its first reading after a reboot",
+    )
     args = parser.parse_args()
     paths = ["recording", "replay"] if args.path == "both" else [args.path]
     with tempfile.TemporaryDirectory() as tmp:
@@ -115,9 +127,16 @@ def main() -> int:
             print(f"making a {args.seconds:g} s recording on the simulated card ...", flush=True)
             make_recording(file, args.seconds)
         runs: dict[str, list[dict[str, float | str]]] = {p: [] for p in paths}
+        cached: list[float | None] = []
         for _ in range(args.repeats):
             for path in paths:  # alternately: both see the same load
+                if args.cold and not drop(file):
+                    raise SystemExit("--cold: this system cannot drop a file from its cache")
+                cached.append(resident_fraction(file))
                 runs[path].append(measure(file, Path(tmp), path))
+        # Said with the figures: a file just written, or read by the repeat before, is read from
+        # memory, and its times say nothing of a file read from the disk.
+        note = cache_note(file, written_here=args.file is None, fractions=cached)
     with open("/proc/loadavg") as load:
         load_average = " ".join(load.read().split()[:3])
     ok = True
@@ -137,6 +156,7 @@ def main() -> int:
             f"{median('run_s'):.2f} s, the figures {median('figures_s'):.2f} s; peak "
             f"RSS {max(float(r['rss_mb']) for r in rows):.0f} MB; load average {load_average}"
         )
+        print(f"  {note}")
         if path != "recording" and "recording" in paths:
             continue  # the fallback's figure is for comparison; the target is the main path's
         scaled = TARGET_S * duration / 600.0
