@@ -422,7 +422,9 @@ class Comparison:
             out[:, at.orbit_error] = np.where(radius != 0, apart / radius * 100, math.nan)
             # Measured beside model: amplitudes of x, y and each load cell, and the energy
             # (between the first and last sample it covers n − 1 of the n sample intervals).
-            amplitudes = segments.half_peak_to_peak(columns[at.amplitudes], starts, lengths)
+            amplitudes = segments.half_peak_to_peak_per_segment(
+                columns[at.amplitudes], starts, lengths
+            )
             amplitudes *= at.amplitude_scale
             energy = segments.changes(columns[at.ENERGY], starts, lengths)
             energy *= lengths / (lengths - 1)

@@ -75,7 +75,9 @@ def _first_hits(values: FloatArray, starts: IntArray, lengths: IntArray) -> IntA
     return at
 
 
-def half_peak_to_peak(values: FloatArray, starts: IntArray, lengths: IntArray) -> FloatArray:
+def half_peak_to_peak_per_segment(
+    values: FloatArray, starts: IntArray, lengths: IntArray
+) -> FloatArray:
     """(rows, segments): ``sim.half_peak_to_peak`` of each row over each segment."""
     longest = int(lengths.max())
     n_rows = values.shape[0]

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from rig.figures.files import write_png
 from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Role, style, window_title
 from rig.kinds import Kind
-from rig.replay.capture import Hold, ReplayedRun, Stretch
+from rig.replay.capture import ReplayedRun, SteadyHold, Stretch
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -262,7 +262,7 @@ def _revolution_span(hold_tail: Stretch, run: ReplayedRun, rpm: float, revs: int
     return slice(max(0, n - round(revs * per_rev)), n)
 
 
-def _hold_data(run: ReplayedRun, hold: Hold) -> Stretch:
+def _hold_data(run: ReplayedRun, hold: SteadyHold) -> Stretch:
     """What is drawn of a hold: its part inside the requested window when that was captured at
     full resolution, else its captured tail (its last seconds)."""
     window = run.window
@@ -276,12 +276,12 @@ def _hold_data(run: ReplayedRun, hold: Hold) -> Stretch:
     return hold.tail
 
 
-def _holds_in_window(run: ReplayedRun) -> list[Hold]:
+def _holds_in_window(run: ReplayedRun) -> list[SteadyHold]:
     start, end = run.window_s
     return [h for h in run.holds if h.end_s > start and h.start_s < end]
 
 
-def _main_hold(run: ReplayedRun) -> Hold | None:
+def _main_hold(run: ReplayedRun) -> SteadyHold | None:
     """The test's speed, usually: the longest steady hold in the window, or the fastest of
     those about as long (``MAIN_HOLD_SHARE`` of the longest; a run-up in equal steps is
     shown at its top speed, not its first step)."""
@@ -295,7 +295,7 @@ def _main_hold(run: ReplayedRun) -> Hold | None:
     )
 
 
-def _no_orbit(run: ReplayedRun, hold: Hold, x_name: str, y_name: str) -> bool:
+def _no_orbit(run: ReplayedRun, hold: SteadyHold, x_name: str, y_name: str) -> bool:
     """The tub does not orbit at this hold (held by its dampers): measured and model orbits
     both smaller than the session's ``min_orbit_mm`` (RMS radius)."""
     data = hold.tail.data
@@ -317,8 +317,8 @@ def orbit_figure(run: ReplayedRun) -> Figure | None:
     lx, ly = run.config.lvdt("x"), run.config.lvdt("y")
     if lx is None or ly is None:
         return None
-    holds: list[Hold] = []
-    still: list[Hold] = []
+    holds: list[SteadyHold] = []
+    still: list[SteadyHold] = []
     for hold in _holds_in_window(run):
         (still if _no_orbit(run, hold, lx.name, ly.name) else holds).append(hold)
     if not holds:

@@ -154,8 +154,10 @@ class Envelope:
 
 
 @dataclass(frozen=True, slots=True, eq=False)
-class Hold:
-    """A stretch of steady speed: ``start_s``–``end_s`` at ``rpm``; ``tail`` its last seconds."""
+class SteadyHold:
+    """A stretch of steady speed the figures draw: ``start_s``–``end_s`` at ``rpm``; ``tail`` its
+    last seconds. Found block by block by ``SteadySpeed``, not from revolutions as the table's
+    holds are (``rig.analysis.holds.Hold``), so the two need not be the same stretch."""
 
     start_s: float
     end_s: float
@@ -180,7 +182,7 @@ class ReplayedRun:
     envelope: Envelope
     window: Stretch | None  # the requested window at full resolution, when short enough
     window_s: tuple[float, float]
-    holds: tuple[Hold, ...]
+    holds: tuple[SteadyHold, ...]
     notices: tuple[str, ...]
     # The run-up curve the recording keeps (the live run's), else the replay's.
     run_up: tuple[RunUpPoint, ...] = ()
@@ -307,10 +309,10 @@ class _Ring:
         return self.data[:, index].copy()
 
 
-def hold_of(stretch: SteadyStretch, tail: Stretch, speed_row: int) -> Hold:
+def hold_of(stretch: SteadyStretch, tail: Stretch, speed_row: int) -> SteadyHold:
     """The hold of ``stretch``, its last samples ``tail``; its speed the tail's mean."""
     rate = tail.sample_rate_hz
-    return Hold(
+    return SteadyHold(
         stretch.start / rate,
         stretch.end / rate,
         float(np.nanmean(tail.data[speed_row])),
@@ -349,7 +351,7 @@ class RunCollector:
         self.error: RecorderError | None = None
         self.flushed_samples = 0
         self.keeps_run_up = False  # the replay's curve is in its result
-        self.holds: list[Hold] = []
+        self.holds: list[SteadyHold] = []
         self._pending: Block | None = None
         self._next = 0
         self._bins_out = 0  # envelope bins emitted so far, from index 0

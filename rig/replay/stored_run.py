@@ -48,9 +48,9 @@ from rig.replay.capture import (
     Envelope,
     Float32Array,
     FloatArray,
-    Hold,
     ReplayedRun,
     Row,
+    SteadyHold,
     SteadySpeed,
     Stretch,
     envelope_rows,
@@ -201,7 +201,7 @@ def _envelope(
 
 def _holds(
     reader: _Rows, n: int, block: int, min_hold_s: float, rate: float, capture: int
-) -> list[Hold]:
+) -> list[SteadyHold]:
     """The steady holds, found as a played-back replay finds them: on the speed's block means."""
     steady = SteadySpeed(round(min_hold_s * rate))
     stretches = []

@@ -37,7 +37,7 @@ def test_half_peak_to_peak_per_segment_equals_sims_on_each_segment(starts: list[
         ]
     )
     lengths = segments.lengths_of(np.array(starts), values.shape[1])
-    ours = segments.half_peak_to_peak(values, np.array(starts), lengths)
+    ours = segments.half_peak_to_peak_per_segment(values, np.array(starts), lengths)
     for row in range(values.shape[0]):
         expected = [half_peak_to_peak(part) for part in _split(values[row], starts)]
         np.testing.assert_allclose(ours[row], expected, rtol=1e-12, atol=1e-15)
@@ -50,7 +50,7 @@ def test_a_segment_holding_a_nan_has_a_nan_amplitude_and_the_others_do_not(
     values = np.sin(np.arange(300) / 10.0)[None, :].copy()
     values[0, 120] = math.nan
     at = np.array(starts)
-    ours = segments.half_peak_to_peak(values, at, segments.lengths_of(at, 300))[0]
+    ours = segments.half_peak_to_peak_per_segment(values, at, segments.lengths_of(at, 300))[0]
     expected = [half_peak_to_peak(part) for part in _split(values[0], at)]
     held = len(starts) - 2 if len(starts) > 1 else 0  # the segment that holds sample 120
     assert math.isnan(ours[held]) and math.isnan(expected[held])

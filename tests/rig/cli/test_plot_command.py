@@ -265,11 +265,11 @@ def test_a_run_up_in_equal_steps_shows_its_top_speed(whole: ReplayedRun) -> None
     import dataclasses
 
     from rig.figures.run_figures import _main_hold
-    from rig.replay.capture import Hold
+    from rig.replay.capture import SteadyHold
 
     tail = whole.holds[-1].tail
-    steps = tuple(Hold(10.0 * k, 10.0 * k + 8.0, 200.0 * (k + 1), tail) for k in range(4))
-    longer_slow = (*steps, Hold(40.0, 60.0, 90.0, tail))
+    steps = tuple(SteadyHold(10.0 * k, 10.0 * k + 8.0, 200.0 * (k + 1), tail) for k in range(4))
+    longer_slow = (*steps, SteadyHold(40.0, 60.0, 90.0, tail))
     run = dataclasses.replace(whole, holds=steps, window_s=(0.0, 100.0))
     main_hold = _main_hold(run)
     assert main_hold is not None and main_hold.rpm == 800.0  # equal steps: the fastest
