@@ -235,7 +235,7 @@ def test_a_recording_without_a_run_up_curve_draws_the_replays(
 
 
 def test_the_spectrum_labels_its_decades_in_plain_text() -> None:
-    from rig.figures.run_figures import _decade_label
+    from rig.figures.spectrum_figure import _decade_label
 
     assert _decade_label(1e-3, 0) == "10\u207b\u00b3"
     assert _decade_label(1.0, 0) == "10\u2070"
@@ -264,18 +264,18 @@ def test_the_run_up_of_a_window_says_it_is_the_whole_runs(
 def test_a_run_up_in_equal_steps_shows_its_top_speed(whole: ReplayedRun) -> None:
     import dataclasses
 
-    from rig.figures.run_figures import _main_hold
+    from rig.figures.run_parts import main_hold
     from rig.replay.capture import SteadyHold
 
     tail = whole.holds[-1].tail
     steps = tuple(SteadyHold(10.0 * k, 10.0 * k + 8.0, 200.0 * (k + 1), tail) for k in range(4))
     longer_slow = (*steps, SteadyHold(40.0, 60.0, 90.0, tail))
     run = dataclasses.replace(whole, holds=steps, window_s=(0.0, 100.0))
-    main_hold = _main_hold(run)
-    assert main_hold is not None and main_hold.rpm == 800.0  # equal steps: the fastest
+    chosen = main_hold(run)
+    assert chosen is not None and chosen.rpm == 800.0  # equal steps: the fastest
     run = dataclasses.replace(whole, holds=longer_slow, window_s=(0.0, 100.0))
-    main_hold = _main_hold(run)
-    assert main_hold is not None and main_hold.rpm == 90.0  # clearly the longest: that one
+    chosen = main_hold(run)
+    assert chosen is not None and chosen.rpm == 90.0  # clearly the longest: that one
 
 
 def test_a_file_without_the_drives_input_draws_no_setpoint_line(
@@ -293,16 +293,16 @@ def test_a_file_without_the_drives_input_draws_no_setpoint_line(
 
 
 def test_a_speed_drawn_from_columns_reaches_both_ends_of_a_ramp() -> None:
-    from rig.figures.run_figures import _speed_line
+    from rig.figures.run_parts import speed_line
 
     t = np.arange(6) + 0.5  # columns of 1 s: at rest, a ramp 0 -> 800 over two columns, held
     lo = np.array([0.0, 0.0, 400.0, 800.0, 800.0, 800.0])
     hi = np.array([0.0, 400.0, 800.0, 800.0, 800.0, 800.0])
-    xs, ys = _speed_line(t, lo, hi)
+    xs, ys = speed_line(t, lo, hi)
     assert np.all(np.diff(xs) > 0)  # one line forward in time
     assert ys.min() == 0.0 and ys.max() == 800.0
     assert np.all(np.diff(ys) >= 0)  # a rising speed never drawn falling
-    _, falling_ys = _speed_line(t, lo[::-1], hi[::-1])
+    _, falling_ys = speed_line(t, lo[::-1], hi[::-1])
     assert np.all(np.diff(falling_ys) <= 0) and falling_ys[-1] == 0.0
 
 
