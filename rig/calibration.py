@@ -24,7 +24,6 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -32,12 +31,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import filelock
 import numpy as np
 import numpy.typing as npt
 
 from daq import BlockSource
 from recordings import CalibrationInfo
 from rig.config import RigConfig
+from rig.output_files import write_atomically
 
 FloatArray = npt.NDArray[np.float64]
 HISTORY_FILE = "history.jsonl"
@@ -45,6 +46,9 @@ HISTORY_FILE = "history.jsonl"
 # the lock file that serialises writers.
 TORN_FILE = "history.torn.jsonl"
 LOCK_FILE = ".history.lock"
+# How long a writer waits for another to finish (a write takes milliseconds; a writer that holds
+# the lock longer is stuck, and the operator is told rather than left waiting).
+LOCK_TIMEOUT_S = 10.0
 METHODS = ("datasheet", "tare", "two-point", "manual")
 
 
@@ -303,7 +307,7 @@ class CalibrationHistory:
                 if parsed.torn:
                     # Kept, not dropped: it may be the only trace of a calibration someone made.
                     _append_synced(self.torn_path, parsed.torn + b"\n")
-                _replace_synced(self.path, parsed.whole + "".join(lines).encode("utf-8"))
+                write_atomically(self.path, parsed.whole + "".join(lines).encode("utf-8"))
         except OSError as error:
             raise CalibrationError(
                 f"cannot write the calibration history {self.path}: {error.strerror or error}; "
@@ -411,40 +415,24 @@ class _ParsedHistory:
 
 @contextmanager
 def _history_lock(directory: Path) -> Iterator[None]:
-    """Serialise writers (the CLI and the window may calibrate at once): read, add, replace."""
+    """Serialise writers (the CLI and the window may calibrate at once): read, add, replace.
+    A lock the operating system holds (``filelock``: ``flock`` on POSIX, a byte-range lock on
+    Windows), so it is released when its holder dies, however it dies; a writer waits at most
+    ``LOCK_TIMEOUT_S`` for another."""
+    timeout_s = LOCK_TIMEOUT_S
+    lock = filelock.FileLock(directory / LOCK_FILE, timeout=timeout_s)
     try:
-        import fcntl
-    except ImportError:  # Windows: no advisory locks; the rename alone keeps the file whole
+        lock.acquire()
+    except filelock.Timeout:
+        raise CalibrationError(
+            f"the calibration history {directory / HISTORY_FILE} is being written by another "
+            f"program (it held {directory / LOCK_FILE} for {timeout_s:g} s); try again once it "
+            "has finished"
+        ) from None
+    try:
         yield
-        return
-    with open(directory / LOCK_FILE, "a+b") as handle:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
-
-
-def _replace_synced(path: Path, data: bytes) -> None:
-    """Write ``data`` under a temporary name beside ``path``, sync it, rename it over ``path``
-    and sync the folder: after a crash the file is either the old one or the new one."""
-    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        if path.exists():
-            os.chmod(temporary, path.stat().st_mode & 0o777)
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(temporary, 0o666 & ~umask)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    _sync_folder(path.parent)
+    finally:
+        lock.release()
 
 
 def _append_synced(path: Path, data: bytes) -> None:
@@ -452,19 +440,6 @@ def _append_synced(path: Path, data: bytes) -> None:
         handle.write(data)
         handle.flush()
         os.fsync(handle.fileno())
-
-
-def _sync_folder(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:  # a folder cannot be opened on Windows; the rename is durable there anyway
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def applies_to(entry: ChannelCalibration, device: str | None) -> bool:

@@ -13,13 +13,20 @@ copy) goes through :func:`output_path` or :func:`open_output`, so the rules hold
 - the new content is written beside the target under a temporary name, synced, and renamed over
   it only once it is whole: a failed or interrupted write leaves the old file as it was (and a
   target that is a symlink keeps it: the file it points to is replaced).
+
+:func:`replaced_atomically` is that last rule on its own, the project's one atomic file write
+(the calibration history uses it too). It holds on Windows as on Linux: the file is synced
+through a handle opened for writing (Windows refuses to sync a read-only one), a new file gets
+the user's default permissions from the system itself when it is created (no process-wide umask
+is changed), a replaced one keeps its own.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
-from collections.abc import Iterable, Iterator
+import secrets
+import stat
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
@@ -131,34 +138,118 @@ def output_path(
     )
     real = rules()
     try:
-        fd, temporary = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".part", dir=real.parent)
-    except OSError as error:
-        raise OutputFileError(
-            f"{option + ' ' if option else ''}{os.fspath(target)}: cannot write "
-            f"({error.strerror or error})"
-        ) from None
-    os.close(fd)
-    part = Path(temporary)
-    # mkstemp makes the file private (0600); an output is as readable as any file the user makes.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(part, 0o666 & ~umask)
-    try:
-        yield part
-        _sync(part)
         # Checked again just before the rename: the target may have appeared (or been linked to
         # the input) while the output was being written.
-        rules()
-        os.replace(part, real)
+        with replaced_atomically(real, before_rename=rules) as part:
+            yield part
+    except _CannotCreate as error:
+        raise OutputFileError(
+            f"{option + ' ' if option else ''}{os.fspath(target)}: cannot write ({error.reason})"
+        ) from None
+    except ReplaceRefusedError as error:
+        raise OutputFileError(
+            f"{option + ' ' if option else ''}{os.fspath(target)}: cannot be replaced "
+            f"({error.strerror or error}); a file another program has open (a spreadsheet, a "
+            "viewer) cannot be replaced on Windows: close it there and run again"
+        ) from None
+
+
+# Windows opens files in text mode unless told otherwise (elsewhere the flag does not exist).
+_BINARY = getattr(os, "O_BINARY", 0)
+
+
+class ReplaceRefusedError(OSError):
+    """The finished file could not be renamed over its target (on Windows: the target is open in
+    another program that does not share it for deletion); the target is left as it was."""
+
+
+class _CannotCreate(Exception):
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+def _new_part(target: Path) -> Path:
+    """A new empty file beside ``target``, under a name no one else uses. Created with mode 0666
+    so the system applies the user's umask itself (what any new file of theirs gets; mkstemp's
+    0600 would make an output private)."""
+    for _ in range(100):
+        part = target.parent / f".{target.name}.{secrets.token_hex(4)}.part"
+        try:
+            fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _BINARY, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as error:
+            raise _CannotCreate(error.strerror or str(error)) from None
+        os.close(fd)
+        return part
+    raise _CannotCreate(f"no free temporary name in {os.fspath(target.parent)}")
+
+
+@contextmanager
+def replaced_atomically(
+    target: Path, *, before_rename: Callable[[], object] | None = None
+) -> Iterator[Path]:
+    """A new file beside ``target`` to fill (by name: any library may write it). When the block
+    ends without an exception it is synced, given ``target``'s permissions if ``target`` exists,
+    renamed over ``target`` (``before_rename`` is called just before: it may raise to refuse),
+    and the folder is synced: after a crash ``target`` is either the old file or the new one.
+    On an exception the new file is removed and ``target`` is left as it was."""
+    part = _new_part(target)
+    try:
+        yield part
+        sync_file(part)
+        if before_rename is not None:
+            before_rename()
+        try:
+            mode = stat.S_IMODE(os.stat(target).st_mode)
+        except FileNotFoundError:
+            pass
+        else:
+            os.chmod(part, mode)
+        try:
+            os.replace(part, target)
+        except OSError as error:
+            raise ReplaceRefusedError(error.errno, error.strerror, os.fspath(target)) from None
     except BaseException:
         part.unlink(missing_ok=True)
         raise
+    sync_folder(target.parent)
 
 
-def _sync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
+def write_atomically(target: Path, data: bytes) -> None:
+    """Replace ``target`` by a file holding ``data``, by :func:`replaced_atomically`."""
+    with (
+        replaced_atomically(target) as part,
+        os.fdopen(os.open(part, os.O_WRONLY | os.O_TRUNC | _BINARY), "wb") as handle,
+    ):
+        handle.write(data)
+
+
+def sync_file(path: Path) -> None:
+    """Force ``path``'s content to the disk, through a handle opened for writing: Windows'
+    ``FlushFileBuffers`` fails on a read-only one (EBADF), and so ``os.fsync`` does there."""
+    fd = os.open(path, os.O_WRONLY | _BINARY)
     try:
         os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def sync_folder(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (POSIX: sync the folder). Never raises: Windows cannot
+    open a folder as a file (NTFS journals the rename itself), and a filesystem that cannot sync
+    one leaves it to the system."""
+    if os.name == "nt":
+        return
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
     finally:
         os.close(fd)
 

@@ -254,3 +254,83 @@ def test_a_run_with_a_torn_history_goes_ahead_with_a_note(
     assert damper["scale"] == 52.0  # the last whole entry
     assert err.startswith("hwm: note: ") and "history.jsonl:4: the last line is cut short" in err
     assert err.count("\n") == 1
+
+
+_WRITER = """
+import sys, warnings
+if sys.argv[3] == "no-fcntl":
+    sys.modules["fcntl"] = None  # as on Windows
+    warnings.simplefilter("ignore")  # filelock says it falls back to a lock file here
+sys.path.insert(0, {repo!r})
+from pathlib import Path
+from rig.calibration import CalibrationHistory, ChannelCalibration
+history = CalibrationHistory(Path(sys.argv[1]))
+print("ready", flush=True)
+sys.stdin.readline()
+for i in range({n}):
+    entry = ChannelCalibration(
+        channel="damper_r1", scale=1.0 + i, offset_v=0.0, units="N", method="tare",
+        note=f"{{sys.argv[2]}} {{i}}",
+    )
+    history.append([entry])
+"""
+
+
+@pytest.mark.parametrize("fcntl", ["fcntl", "no-fcntl"])
+def test_two_writers_at_once_lose_no_entry_with_or_without_fcntl(
+    tmp_path: Path, fcntl: str
+) -> None:
+    """Each append reads the history and replaces it whole: two writers unlocked lose entries
+    (each replaces the other's). The lock holds without fcntl too, as on Windows."""
+    n = 30
+    folder = tmp_path / "cal"
+    script = _WRITER.format(repo=str(REPO), n=n)
+    writers = [
+        subprocess.Popen(
+            [sys.executable, "-c", script, str(folder), who, fcntl],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for who in ("cli", "window")
+    ]
+    try:
+        for writer in writers:
+            assert writer.stdout is not None and writer.stdout.readline() == "ready\n"
+        for writer in writers:
+            assert writer.stdin is not None
+            writer.stdin.write("go\n")
+            writer.stdin.flush()
+        for writer in writers:
+            _, err = writer.communicate(timeout=120)
+            assert writer.returncode == 0, err
+    finally:
+        for writer in writers:
+            if writer.poll() is None:
+                writer.kill()
+                writer.wait(timeout=30)
+    notes = sorted(e.note for e in CalibrationHistory(folder).entries())
+    assert notes == sorted(f"{who} {i}" for who in ("cli", "window") for i in range(n))
+
+
+def test_a_writer_that_holds_the_lock_too_long_is_named_not_waited_for_forever(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import filelock
+
+    history = _history(tmp_path)
+    before = history.path.read_bytes()
+    monkeypatch.setattr(calibration, "LOCK_TIMEOUT_S", 0.0)  # one try, no waiting here
+    with (
+        filelock.FileLock(history.directory / calibration.LOCK_FILE),
+        pytest.raises(CalibrationError) as refused,
+    ):
+        history.append([_entry(7)])
+    assert str(refused.value) == (
+        f"the calibration history {history.path} is being written by another program (it held "
+        f"{history.directory / calibration.LOCK_FILE} for 0 s); try again once it has finished"
+    )
+    assert history.path.read_bytes() == before
+    history.append([_entry(7)])  # released: the next append goes ahead
+    assert history.entries()[-1] == _entry(7)

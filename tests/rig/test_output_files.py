@@ -168,3 +168,40 @@ def test_a_command_without_force_is_not_offered_one(source: Path, tmp_path: Path
     with pytest.raises(OutputFileError, match="exists; give --overwrite to overwrite it"):
         check_output(existing, force_option="--overwrite")
     assert existing.read_text() == "old\n"
+
+
+def test_a_target_that_cannot_be_replaced_is_one_line_and_left_as_it_was(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On Windows a file open in another program (a CSV in a spreadsheet) cannot be replaced."""
+    target = tmp_path / "out.csv"
+    target.write_text("old\n")
+
+    def in_use(src: object, dst: object) -> None:
+        raise PermissionError(13, "Access is denied")
+
+    monkeypatch.setattr(os, "replace", in_use)
+    with (
+        pytest.raises(OutputFileError) as refused,
+        open_output(target, force=True, option="-o") as out,
+    ):
+        out.write("new\n")
+    assert str(refused.value).startswith(f"-o {target}: cannot be replaced (Access is denied); ")
+    assert target.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+
+
+def test_a_replaced_file_keeps_its_permissions_and_the_umask_is_never_changed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    target = tmp_path / "out.csv"
+    target.write_text("old\n")
+    target.chmod(0o640)
+
+    def umask(mask: int) -> int:
+        raise AssertionError("the umask is process-wide: never changed")
+
+    monkeypatch.setattr(os, "umask", umask)
+    with open_output(target, force=True) as out:
+        out.write("new\n")
+    assert target.stat().st_mode & 0o777 == 0o640 and target.read_text() == "new\n"
