@@ -28,20 +28,18 @@ import time
 from collections.abc import Mapping
 from pathlib import Path
 
+import platformdirs
+
 PACKAGE_DIR = Path(__file__).resolve().parent
 STALE_AFTER_S = 30 * 24 * 3600.0
 _KERNEL_FOLDER = re.compile(r"kernel-[0-9a-f]{16}")
 
 
-def user_cache_dir(environ: Mapping[str, str] = os.environ) -> Path:
-    """This platform's per-user cache folder for the project's compiled kernel."""
-    if sys.platform == "win32":
-        base = Path(environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
-        return base / "hwm-rig" / "Cache" / "numba"
-    if sys.platform == "darwin":
-        return Path.home() / "Library" / "Caches" / "hwm-rig" / "numba"
-    base = Path(environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "hwm-rig" / "numba"
+def user_cache_dir() -> Path:
+    """This platform's per-user cache folder for the project's compiled kernel (``platformdirs``:
+    Linux ``$XDG_CACHE_HOME`` or ``~/.cache``, Windows ``%LOCALAPPDATA%\\hwm-rig\\Cache``,
+    macOS ``~/Library/Caches``)."""
+    return platformdirs.user_cache_path("hwm-rig", appauthor=False) / "numba"
 
 
 def writable_folder(folder: Path) -> bool:
@@ -72,7 +70,7 @@ def choose_cache_dir(
     else in the package's ``__pycache__`` if writable, else in the user cache folder if
     writable; None if none can be written (compile on every run)."""
     chosen = environ.get("NUMBA_CACHE_DIR")
-    bases = [Path(chosen)] if chosen else [package_dir / "__pycache__", user_cache_dir(environ)]
+    bases = [Path(chosen)] if chosen else [package_dir / "__pycache__", user_cache_dir()]
     folder_name = f"kernel-{digest or kernel_digest()}"
     for base in bases:
         if writable_folder(base / folder_name):

@@ -31,7 +31,8 @@ def add_calibration_dir_argument(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         default=None,
         help="calibration history directory (default: the rig file's, else $HWM_CALIBRATION_DIR, "
-        "else ~/.local/share/hwm-rig/calibration)",
+        "else the user's data folder: on Linux ~/.local/share/hwm-rig/calibration, on Windows "
+        "%%LOCALAPPDATA%%\\hwm-rig\\calibration)",
     )
 
 

@@ -26,7 +26,6 @@ from rig.config.loader import (
 )
 from rig.config.objects import (
     CALIBRATION_DIR_ENV,
-    DEFAULT_CALIBRATION_DIR,
     DERIVED_QUANTITIES,
     MAX_TARE_SECONDS,
     RECORDING_MODES,
@@ -40,12 +39,12 @@ from rig.config.objects import (
     SensorKind,
     SessionSettings,
     SimulatedRig,
+    default_calibration_dir,
 )
 from rig.config.writer import as_dict, to_toml
 
 __all__ = [
     "CALIBRATION_DIR_ENV",
-    "DEFAULT_CALIBRATION_DIR",
     "DERIVED_QUANTITIES",
     "MAX_BLOCK_SIZE",
     "MAX_TARE_SECONDS",
@@ -62,6 +61,7 @@ __all__ = [
     "SessionSettings",
     "SimulatedRig",
     "as_dict",
+    "default_calibration_dir",
     "default_config_path",
     "load_config",
     "load_model_file",

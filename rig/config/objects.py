@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+import platformdirs
+
 from daq import (
     USB_6251,
     AcquisitionConfig,
@@ -41,7 +43,15 @@ SENSOR_UNITS: Mapping[str, Mapping[str, float]] = {
 }
 RECORDING_MODES = ("all", "events")
 CALIBRATION_DIR_ENV = "HWM_CALIBRATION_DIR"
-DEFAULT_CALIBRATION_DIR = "~/.local/share/hwm-rig/calibration"
+
+
+def default_calibration_dir() -> Path:
+    """The user's data folder for the calibration history, as the platform keeps it
+    (``platformdirs``): Linux ``$XDG_DATA_HOME/hwm-rig/calibration`` (``~/.local/share`` when
+    unset), Windows ``%LOCALAPPDATA%\\hwm-rig\\calibration``, macOS
+    ``~/Library/Application Support/hwm-rig/calibration``."""
+    return platformdirs.user_data_path("hwm-rig", appauthor=False) / "calibration"
+
 
 # The quantities an alarm may watch besides a channel (a channel is watched in its calibrated
 # unit: mm for an LVDT, N for a load cell). Derived values are computed by the session per block.
@@ -205,9 +215,9 @@ class RigConfig:
 
     def calibration_dir(self) -> Path:
         """Where the calibration history lives: the rig file's ``calibration.directory``, else
-        $HWM_CALIBRATION_DIR, else ~/.local/share/hwm-rig/calibration."""
+        $HWM_CALIBRATION_DIR, else the user's data folder (``default_calibration_dir()``)."""
         chosen = self.calibration_directory or os.environ.get(CALIBRATION_DIR_ENV, "")
-        return Path(chosen or DEFAULT_CALIBRATION_DIR).expanduser()
+        return Path(chosen).expanduser() if chosen else default_calibration_dir()
 
     @property
     def samples_per_block(self) -> int:

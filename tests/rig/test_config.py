@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,14 @@ import pytest
 
 from daq import DriveRamp
 from rig.cli import main
-from rig.config import ConfigError, default_config_path, load_config, parse_config, simulated_rig
+from rig.config import (
+    ConfigError,
+    default_calibration_dir,
+    default_config_path,
+    load_config,
+    parse_config,
+    simulated_rig,
+)
 
 DEFAULT = default_config_path().read_text(encoding="utf-8")
 
@@ -349,7 +357,15 @@ def test_calibration_directory_resolution(monkeypatch: pytest.MonkeyPatch, tmp_p
     text = _edited("tare_seconds = 2.0", f'tare_seconds = 2.0\ndirectory = "{tmp_path / "cfg"}"')
     assert parse_config(text).calibration_dir() == tmp_path / "cfg"
     monkeypatch.delenv("HWM_CALIBRATION_DIR")
-    assert str(load_config().calibration_dir()).endswith(".local/share/hwm-rig/calibration")
+    # The platform's user data folder (platformdirs); on Linux $XDG_DATA_HOME, else ~/.local/share.
+    if sys.platform.startswith("linux"):
+        monkeypatch.delenv("XDG_DATA_HOME", raising=False)
+        monkeypatch.setenv("HOME", str(tmp_path / "home"))
+        expected = tmp_path / "home" / ".local" / "share" / "hwm-rig" / "calibration"
+        assert load_config().calibration_dir() == expected
+        monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+        assert load_config().calibration_dir() == tmp_path / "data" / "hwm-rig" / "calibration"
+    assert load_config().calibration_dir() == default_calibration_dir()
 
 
 # -- dampers, blocks, the speed input ----------------------------------------------------------

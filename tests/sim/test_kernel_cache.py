@@ -39,20 +39,22 @@ def test_a_writable_package_folder_keeps_the_cache_beside_the_source(tmp_path: P
 
 
 def test_a_read_only_package_folder_sends_the_cache_to_the_users_cache_folder(
-    tmp_path: Path,
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     package = _blocked(tmp_path / "site-packages")  # sim/__pycache__ cannot be made
-    env = {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     if sys.platform.startswith("linux"):
-        assert user_cache_dir(env) == tmp_path / "cache" / "hwm-rig" / "numba"
-    assert choose_cache_dir(package, env, DIGEST) == user_cache_dir(env) / f"kernel-{DIGEST}"
+        assert user_cache_dir() == tmp_path / "cache" / "hwm-rig" / "numba"
+    assert choose_cache_dir(package, {}, DIGEST) == user_cache_dir() / f"kernel-{DIGEST}"
 
 
-def test_with_no_writable_folder_the_kernel_is_not_cached(tmp_path: Path) -> None:
+def test_with_no_writable_folder_the_kernel_is_not_cached(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     if not sys.platform.startswith("linux"):
         pytest.skip("the user cache folder is taken from XDG_CACHE_HOME on Linux only")
-    env = {"XDG_CACHE_HOME": str(_blocked(tmp_path / "home"))}
-    assert choose_cache_dir(_blocked(tmp_path / "pkg"), env, DIGEST) is None
+    monkeypatch.setenv("XDG_CACHE_HOME", str(_blocked(tmp_path / "home")))
+    assert choose_cache_dir(_blocked(tmp_path / "pkg"), {}, DIGEST) is None
 
 
 def test_the_users_numba_cache_dir_is_the_base(tmp_path: Path) -> None:
