@@ -6,7 +6,8 @@ moment, or with their status flags set. Everything hwm-rig knows about such file
   writing and never closed), with the Jenkins lookup3 checksum that guards superblocks 2 and 3;
 - the opener: plain read, else the cut-file repair (the file seen at the length its header
   promises), else SWMR read (a writer running, or killed); a file locked by a writer that has
-  not yet switched to SWMR is retried for a bounded time;
+  not yet switched to SWMR, or in use by another program for a moment (Windows' sharing and
+  lock violations), is retried for a bounded time;
 - which leading samples of a dataset lie wholly inside a cut file;
 - clearing the status flags in place (what ``h5clear -s`` does), for ``hwm recover --in-place``.
 """
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
+import psutil
 
 from recordings.errors import NotHdf5Error, RecordingFormatError, TruncatedRecordingError
 from recordings.file_view import FixedLengthView
@@ -176,13 +178,11 @@ def open_hdf5(
     while True:
         try:
             return _open_once(path)
-        except _Locked as locked:
+        except (_Locked, OSError) as error:
+            if not isinstance(error, _Locked) and not is_sharing_violation(error):
+                raise
             if clock() >= deadline:
-                raise RecordingLockedError(
-                    f"{path} is locked by a program that has it open for writing without SWMR "
-                    f"({locked}); an hwm-rig writer allows readers within moments of creating a "
-                    f"file, so another program holds it: open it once that program has closed it"
-                ) from None
+                raise RecordingLockedError(_locked_message(path, error, lock_wait_s)) from None
             sleep(_LOCK_RETRY_S)
 
 
@@ -190,8 +190,48 @@ class _Locked(Exception):
     pass
 
 
-def _is_lock_error(error: OSError) -> bool:
-    return "unable to lock file" in str(error)
+# Windows' "the file is in use": ERROR_SHARING_VIOLATION (32: another program opened it without
+# sharing it, as a writer laying a file out or a virus scanner does) and ERROR_LOCK_VIOLATION
+# (33: a range of it is locked, as HDF5's own file lock does there).
+_SHARING_WINERRORS = (32, 33)
+# The same as HDF5 and h5py word it, on any platform: the Windows system messages of 32 and 33,
+# and HDF5's own lock ("unable to lock file, errno = 11, ..." on POSIX).
+_SHARING_TEXTS = (
+    "unable to lock file",
+    "sharing violation",
+    "being used by another process",
+    "another process has locked a portion of the file",
+)
+
+
+def is_sharing_violation(error: BaseException) -> bool:
+    """True when ``error`` says the file is in use by another program for a moment (a lock or a
+    share mode), not that it is damaged or missing: worth opening again shortly."""
+    if not isinstance(error, OSError):
+        return False
+    if getattr(error, "winerror", None) in _SHARING_WINERRORS:
+        return True
+    # HDF5's messages carry the system's text, not its code; errno 32 and 33 alone are no sign
+    # (POSIX's EPIPE and EDOM; Windows' C library reports a sharing violation as EACCES).
+    text = str(error).lower()
+    return any(words in text for words in _SHARING_TEXTS)
+
+
+def _locked_message(path: Path, error: Exception, waited_s: float) -> str:
+    if isinstance(error, _Locked):
+        return (
+            f"{path} is locked by a program that has it open for writing without SWMR "
+            f"({error}); an hwm-rig writer allows readers within moments of creating a "
+            f"file, so another program holds it: open it once that program has closed it"
+        )
+    text = (error.strerror if isinstance(error, OSError) else None) or str(error).strip()
+    why = text.splitlines()[0] if text else type(error).__name__
+    return (
+        f"{path} is in use by another program that does not share it ({why}), still after "
+        f"{waited_s:g} s: open it once that program has closed it (on Windows an antivirus or "
+        "backup program may hold a new file for a moment; a folder on a network share cannot "
+        "be read while it is being written)"
+    )
 
 
 def _open_once(path: Path) -> tuple[h5py.File, bool, int | None]:
@@ -208,7 +248,7 @@ def _open_once(path: Path) -> tuple[h5py.File, bool, int | None]:
     try:
         return h5py.File(path, "r", rdcc_nbytes=READ_CHUNK_CACHE_BYTES), False, None
     except OSError as error:
-        if _is_lock_error(error):
+        if is_sharing_violation(error):
             raise _Locked(str(error).split("(", 1)[-1].rstrip(")")) from None
         text = str(error)
         # h5py says how long the file should be only in its message text.
@@ -236,7 +276,7 @@ def _open_once(path: Path) -> tuple[h5py.File, bool, int | None]:
     try:
         file = h5py.File(path, "r", swmr=True, rdcc_nbytes=READ_CHUNK_CACHE_BYTES)
     except OSError as error:
-        if _is_lock_error(error):
+        if is_sharing_violation(error):
             raise _Locked(str(error)) from None
         raise TruncatedRecordingError(f"{path} is damaged or truncated: {error}") from None
     return file, True, None
@@ -326,33 +366,38 @@ def dataset_problem(obj: object, expected: Expected) -> str | None:
 
 
 def writers_of(path: Path) -> list[int]:
-    """Ids of the processes that have ``path`` open (Linux, from /proc; [] elsewhere or when
-    /proc cannot be read). The reader's own process is left out."""
-    proc = Path("/proc")
-    if not proc.is_dir():
-        return []
+    """Ids of the other processes that have ``path`` open, on every platform (``psutil``: Linux
+    reads /proc, Windows the system's handle table, macOS libproc). A process whose open files
+    cannot be listed (another user's, without the rights) is not counted: [] when none can be.
+    The reader's own process is left out."""
     try:
         target = path.resolve()
         st = target.stat()
     except OSError:
         return []
+    wanted = os.path.normcase(os.fspath(target))
     own = os.getpid()
     found = []
-    for entry in proc.iterdir():
-        if not entry.name.isdigit() or int(entry.name) == own:
+    for process in psutil.process_iter():
+        if process.pid == own:
             continue
         try:
-            fds = list((entry / "fd").iterdir())
-        except OSError:
+            files = process.open_files()
+        except (psutil.Error, OSError):  # gone meanwhile, another user's, a zombie
             continue
-        for fd in fds:
-            try:
-                if os.path.samestat(fd.stat(), st):
-                    found.append(int(entry.name))
-                    break
-            except OSError:
-                continue
+        if any(_same_file(opened.path, wanted, st) for opened in files):
+            found.append(process.pid)
     return found
+
+
+def _same_file(opened: str, wanted: str, st: os.stat_result) -> bool:
+    """The same file by name, else (a hard link, another spelling) by device and inode."""
+    if os.path.normcase(opened) == wanted:
+        return True
+    try:
+        return os.path.samestat(os.stat(opened), st)
+    except OSError:
+        return False
 
 
 def clear_status_flags(path: Path) -> Superblock:

@@ -1,8 +1,10 @@
 """Damaged and locked files: the superblock and its checksum, a reader that meets a writer's
-lock before the writer switches to SWMR, clearing a killed writer's status flags."""
+lock before the writer switches to SWMR (or Windows' sharing and lock violations), the processes
+that have a file open, clearing a killed writer's status flags."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -13,13 +15,15 @@ import h5py
 import numpy as np
 import pytest
 
-from recordings import DamagedRecordingError, Recording
+from recordings import DamagedRecordingError, Recording, damaged
 from recordings.damaged import (
     RecordingLockedError,
     clear_status_flags,
+    is_sharing_violation,
     lookup3,
     open_hdf5,
     read_superblock,
+    writers_of,
 )
 
 from .support import blocks, write
@@ -123,6 +127,131 @@ def test_a_file_locked_for_good_is_refused_after_the_bound(
     assert len(waits) == 4  # 0, 0.5, 1.0, 1.5 s tried; at 2.0 s it gives up
 
 
+def _windows_error(winerror: int, text: str) -> OSError:
+    """What Python raises on Windows for a file in use: errno EACCES, the system's code in
+    ``winerror`` (the attribute exists only there, so it is set by hand here)."""
+    error = PermissionError(13, text)
+    error.winerror = winerror  # type: ignore[attr-defined]
+    return error
+
+
+SHARING_VIOLATIONS = [
+    # Python's open() of a file another program opened without sharing it (a writer laying the
+    # file out, an antivirus scan).
+    _windows_error(
+        32, "The process cannot access the file because it is being used by another process"
+    ),
+    # ERROR_LOCK_VIOLATION: a range of it locked.
+    _windows_error(
+        33,
+        "The process cannot access the file because another process has locked "
+        "a portion of the file",
+    ),
+    # h5py's words for HDF5's own lock on Windows (no winerror: h5py raises a plain OSError).
+    OSError(
+        "Unable to synchronously open file (unable to lock file, errno = 33, error message = "
+        "'The process cannot access the file because another process has locked a portion of "
+        "the file.')"
+    ),
+    OSError("Unable to open file (file read failed: sharing violation)"),
+]
+
+
+@pytest.mark.parametrize(
+    "error", SHARING_VIOLATIONS, ids=["winerror32", "winerror33", "h5py", "text"]
+)
+@pytest.mark.parametrize("where", ["read_head", "h5py.File"])
+def test_a_file_in_use_for_a_moment_on_windows_is_opened_once_it_is_free(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, error: OSError, where: str
+) -> None:
+    path = tmp_path / "run.h5"
+    write(path, blocks([100]))
+    refusals = [error, error]
+    real = damaged.read_head if where == "read_head" else h5py.File
+
+    def in_use_then_free(*args: object, **kwargs: object) -> object:
+        if refusals:
+            raise refusals.pop()
+        return real(*args, **kwargs)  # type: ignore[operator]
+
+    if where == "read_head":
+        monkeypatch.setattr(damaged, "read_head", in_use_then_free)
+    else:
+        monkeypatch.setattr(damaged.h5py, "File", in_use_then_free)
+    waits: list[float] = []
+    file, swmr, _ = open_hdf5(path, clock=lambda: 0.0, sleep=waits.append)
+    with file:
+        assert not swmr and file["channels/lvdt_x"].shape == (100,)
+    assert len(waits) == 2 and not refusals
+
+
+def test_a_file_in_use_for_good_is_refused_after_the_bound_naming_the_reason(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "run.h5"
+    write(path, blocks([100]))
+
+    def in_use(path: Path, n: int = 256) -> bytes:
+        raise SHARING_VIOLATIONS[0]
+
+    monkeypatch.setattr(damaged, "read_head", in_use)
+    now = [0.0]
+
+    def sleep(seconds: float) -> None:
+        now[0] += 0.5
+
+    with pytest.raises(RecordingLockedError) as refused:
+        open_hdf5(path, lock_wait_s=2.0, clock=lambda: now[0], sleep=sleep)
+    assert str(refused.value).startswith(
+        f"{path} is in use by another program that does not share it (The process cannot "
+        "access the file because it is being used by another process), still after 2 s"
+    )
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        PermissionError(13, "Permission denied"),  # a real refusal: retrying would not help
+        OSError(32, "Broken pipe"),  # errno 32 on POSIX is no sharing violation
+        OSError(33, "Numerical argument out of domain"),
+        OSError("Unable to open file (file signature not found)"),
+    ],
+)
+def test_other_errors_are_not_taken_for_a_file_in_use(error: OSError) -> None:
+    assert not is_sharing_violation(error)
+    assert all(is_sharing_violation(e) for e in SHARING_VIOLATIONS)
+
+
+def test_the_processes_that_have_a_file_open_are_found_by_any_name(tmp_path: Path) -> None:
+    path = tmp_path / "run.h5"
+    path.write_bytes(b"x")
+    other = tmp_path / "other.h5"
+    other.write_bytes(b"y")
+    link = tmp_path / "hard.h5"
+    os.link(path, link)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys; f = open(sys.argv[1], 'r+b'); print(1, flush=True); sys.stdin.read()",
+            str(link),
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "1"
+        with path.open("rb"):  # the reader's own handle is never counted
+            assert writers_of(path) == [holder.pid]
+            assert writers_of(link) == [holder.pid]
+        assert writers_of(other) == []
+        assert writers_of(tmp_path / "missing.h5") == []
+    finally:
+        holder.communicate("", timeout=30)
+    assert writers_of(path) == []
+
+
 def _killed(tmp_path: Path) -> Path:
     path = tmp_path / "killed.h5"
     script = textwrap.dedent(
@@ -144,6 +273,7 @@ def _killed(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="kills its writer with SIGKILL (POSIX)")
 def test_clearing_a_killed_writers_flags_lets_plain_h5py_open_it(tmp_path: Path) -> None:
     path = _killed(tmp_path)
     with pytest.raises(OSError, match="already open for write"):

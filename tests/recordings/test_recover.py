@@ -1,11 +1,10 @@
-"""`hwm recover`: a file whose writer was SIGKILLed becomes a closed, complete copy that plain
+"""`hwm recover`: a file whose writer was killed becomes a closed, complete copy that plain
 h5py and h5dump open (or has its flags cleared in place); the original is never changed."""
 
 from __future__ import annotations
 
 import json
 import shutil
-import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -18,6 +17,7 @@ import pytest
 from recordings import Recording
 from recordings.errors import TruncatedRecordingError
 from rig.cli import main
+from tests.platforms import KILLED
 
 CHILD = Path(__file__).with_name("writer_child.py")
 H5DUMP = shutil.which("h5dump")
@@ -47,9 +47,9 @@ def killed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int]:
     with _start(path) as child:
         for _ in range(3):
             last = _flushed(child)
-        child.send_signal(signal.SIGKILL)
+        child.kill()  # SIGKILL; TerminateProcess on Windows: no chance to close the file
         child.wait(timeout=30)
-    assert child.returncode == -signal.SIGKILL
+    assert child.returncode == KILLED
     return path, last
 
 
@@ -168,7 +168,6 @@ def running(tmp_path: Path) -> Iterator[Path]:
             child.wait(timeout=30)
 
 
-@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="finds writers through /proc")
 def test_a_file_still_being_written_is_not_recovered(
     running: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
