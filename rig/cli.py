@@ -12,6 +12,7 @@ from typing import Any
 
 from rig.cli_support import CommandError, OneLineParser
 from rig.commands import COMMANDS, command_named
+from rig.console_text import make_output_safe
 from rig.model_compile import compile_model_first
 
 
@@ -114,6 +115,7 @@ def _output_hint(parser: argparse.ArgumentParser, extra: Sequence[str]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    make_output_safe()  # a cp1252 console redirected to a file must not crash on "θ"
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_in(words)
     # With no command named, a parser of placeholders is enough: it prints the help, the
