@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import sys
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -18,6 +20,10 @@ from daq.ni_card import DRIVER_SWITCH
 pytest_plugins = ["pytester"]  # the suite's own policies are tested on inner test runs
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+# Windows has one start method, spawn: a process a test starts through multiprocessing starts as
+# it would on the lab's PC here too (the run's process asks for spawn itself; this is for the
+# default context, which is fork on Linux).
+multiprocessing.set_start_method("spawn", force=True)
 # Inherited by every program a test starts, before any fixture runs: the project's code sees no
 # driver (daq/ni_card.py honours it). The hardware tier's fixture takes it away per test.
 os.environ[DRIVER_SWITCH] = "absent"
@@ -102,6 +108,19 @@ def missing_driver(
     guard.expected = True
     monkeypatch.delenv(DRIVER_SWITCH, raising=False)
     return guard
+
+
+@pytest.fixture
+def windows_rules() -> Iterator[None]:
+    """Windows' rules for files (tests/windows_rules.py) for the whole test; on Windows itself
+    they are the system's own."""
+    if sys.platform == "win32":
+        yield
+        return
+    from tests.windows_rules import windows_rules as rules
+
+    with rules():
+        yield
 
 
 @pytest.fixture

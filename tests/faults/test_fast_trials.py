@@ -11,7 +11,6 @@ import os
 import random
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -27,6 +26,7 @@ from daq import FaultPlan
 from recordings import Recording
 from recordings.store import RecordingStore
 from rig.cli import main
+from tests.platforms import KILLED
 from tests.recordings.support import SteppingClock
 
 from .trials import check_recording, compile_the_model, report
@@ -196,9 +196,9 @@ def test_sigkilled_writers_lose_nothing_they_flushed(tmp_path: Path) -> None:
         ) as child:
             for _ in range(rng.randint(1, 6)):  # a seeded moment, in flushes
                 last = _flushed(child)
-            child.send_signal(signal.SIGKILL)
+            child.kill()  # SIGKILL; TerminateProcess on Windows
             child.wait(timeout=30)
-        assert child.returncode == -signal.SIGKILL
+        assert child.returncode == KILLED
         figures = check_recording(path)
         assert not figures.complete and figures.samples >= last
         with Recording.open(path) as rec:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import random
-import signal
 import subprocess
 import sys
 import textwrap
@@ -21,6 +20,7 @@ import pytest
 
 from recordings import Recording, RecordingFormatError
 from rig.cli import main
+from tests.platforms import KILLED, posix_only
 
 from .trials import check_recording, compile_the_model, report
 
@@ -76,9 +76,9 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
             _wait_for_samples(path, child, timeout_s=60)
             time.sleep(rng.uniform(0.05, 3.0))
             killed_at = datetime.now().astimezone()
-            child.send_signal(signal.SIGKILL)
+            child.kill()  # SIGKILL; TerminateProcess on Windows
             child.wait(timeout=30)
-        assert child.returncode == -signal.SIGKILL
+        assert child.returncode == KILLED
         figures = check_recording(path)
         assert not figures.complete and figures.samples > 0
         # A flush stops where the model traces do: the model is never a block behind.
@@ -111,6 +111,7 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
     )
 
 
+@posix_only("a file size limit (RLIMIT_FSIZE)")
 @pytest.mark.timeout(600)
 def test_a_file_size_limit_ends_the_run_with_exit_1_and_a_readable_file(tmp_path: Path) -> None:
     path = tmp_path / "limited.h5"

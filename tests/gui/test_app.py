@@ -129,8 +129,9 @@ def test_a_bad_rig_file_for_a_replay_is_one_line_before_any_window(
 
 
 def test_the_screenshot_is_a_png_whatever_its_name_and_leaves_no_part_behind(
-    qapp: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    qapp: object, tmp_path: Path, capsys: pytest.CaptureFixture[str], windows_rules: None
 ) -> None:
+    """Under Windows' rules for files (tests/windows_rules.py), as on the lab's PC."""
     from PySide6.QtWidgets import QLabel, QMainWindow
 
     from tests.gui.conftest import deleted_at_the_end

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +12,7 @@ import pytest
 from recordings import Recording
 from recordings.overview import reduce_bins
 from rig.cli import main
+from tests.platforms import KILLED
 
 from .support import RATE, block, expected
 
@@ -55,7 +55,7 @@ def test_sigkill_leaves_every_flushed_sample_readable_and_a_reader_follows_live(
             live.refresh()
             _check_samples(live, second)
         last = _flushed(child.stdout.readline())
-        child.send_signal(signal.SIGKILL)
+        child.kill()  # SIGKILL; TerminateProcess on Windows
         child.wait(timeout=30)
     finally:
         if child.poll() is None:
@@ -64,7 +64,7 @@ def test_sigkill_leaves_every_flushed_sample_readable_and_a_reader_follows_live(
         child.stdout.close()
         assert child.stderr is not None
         child.stderr.close()
-    assert child.returncode == -signal.SIGKILL
+    assert child.returncode == KILLED
     with Recording.open(path) as rec:
         assert rec.live and not rec.complete
         _check_samples(rec, last)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -107,7 +106,7 @@ def test_h5dump_reads_a_killed_recording_after_h5clear(tmp_path: Path) -> None:
     assert child.stdout is not None
     try:
         lines = [child.stdout.readline() for _ in range(3)]
-        child.send_signal(signal.SIGKILL)
+        child.kill()  # SIGKILL; TerminateProcess on Windows
         child.wait(timeout=30)
     finally:
         if child.poll() is None:

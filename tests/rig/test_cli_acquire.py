@@ -25,6 +25,7 @@ from rig.cli import main
 from rig.config import load_config
 from rig.session import Session
 from tests.cli_support import cli_json, run_cli
+from tests.platforms import posix_only
 
 
 def _trip_rig(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
@@ -258,6 +259,7 @@ def _unwritable_folder(folder: Path) -> Iterator[str]:
         subprocess.run(["chattr", "-i", str(folder)], check=True)
 
 
+@posix_only("a folder made unwritable by its mode bits or chattr +i")
 def test_out_in_a_folder_that_cannot_be_written_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

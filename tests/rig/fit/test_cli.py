@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tomllib
 from pathlib import Path
@@ -12,8 +13,10 @@ import pytest
 from recordings import Recording
 from rig.cli import main
 from tests.cli_support import run_cli, run_cli_json
+from tests.platforms import WINDOWS
 from tests.rig.fit.conftest import FAST_RATE_HZ, TRUTH_A, _fast
 from tests.rig.fit.simulated_runs import record, rig_data
+from tests.windows_rules import windows_rules
 
 
 def _json(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict[str, Any]]:
@@ -119,8 +122,10 @@ def test_save_refuses_to_overwrite_without_force_and_never_a_recording(
 
 @pytest.fixture(scope="module")
 def saved_rig(recording_a: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`hwm fit --save`, under Windows' rules for files (tests/windows_rules.py) off Windows."""
     target = tmp_path_factory.mktemp("saved") / "fitted.toml"
-    assert main(["fit", str(recording_a), "--save", str(target)]) == 0
+    with windows_rules() if not WINDOWS else contextlib.nullcontext():
+        assert main(["fit", str(recording_a), "--save", str(target)]) == 0
     return target
 
 

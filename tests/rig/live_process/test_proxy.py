@@ -15,6 +15,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from multiprocessing import shared_memory
 from pathlib import Path
 
 import numpy as np
@@ -27,12 +28,12 @@ from rig.live_process.protocol import Layout
 from rig.live_process.proxy import safe_outputs_from_here
 from rig.live_run import LiveRequest, LiveRunError, build_session
 from rig.session import ControlRefused
+from tests.platforms import WINDOWS, posix_only
 
 ROOT = Path(__file__).resolve().parents[3]
-pytestmark = pytest.mark.skipif(
-    not Path("/proc/self").is_dir() or not Path("/dev/shm").is_dir(),
-    reason="sends POSIX signals, looks for processes in /proc and segments in /dev/shm",
-)
+# The run's process is started with spawn on every platform (Windows' only start method), so
+# these run on Windows too, but for the ways of ending that only POSIX has.
+POSIX_SIGNALS = posix_only("sends POSIX signals (SIGTERM, SIGKILL, SIGSTOP) and reads /proc")
 
 
 def _until(condition: Callable[[], bool], timeout_s: float = 30.0) -> None:
@@ -43,10 +44,18 @@ def _until(condition: Callable[[], bool], timeout_s: float = 30.0) -> None:
 
 
 def _segment_gone(run: LiveProcess) -> bool:
+    if WINDOWS:  # no folder of segments: one that is gone cannot be attached by its name
+        try:
+            shared_memory.SharedMemory(run.display.name).close()
+        except FileNotFoundError:
+            return True
+        return False
     return not (Path("/dev/shm") / run.display.name).exists()
 
 
 def _rings_of_this_process() -> list[str]:
+    if WINDOWS:  # Windows cannot list its named segments; _segment_gone checks each run's
+        return []
     return [n for n in os.listdir("/dev/shm") if n.startswith(f"hwm-ring-{os.getpid()}-")]
 
 
@@ -65,6 +74,8 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     run = LiveProcess.start(
         LiveRequest(rpm=600.0, seconds=6.0, record=out, fast=True, calibration_dir=str(tmp_path))
     )
+    # Started as Windows starts every process (spawn), on every platform.
+    assert isinstance(run._process, multiprocessing.context.SpawnProcess)
     assert run.wait(60)
     result = run.result
     assert result is not None and result.ok, result
@@ -89,6 +100,7 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     _all_gone(run)
 
 
+@POSIX_SIGNALS
 def test_operator_commands_reach_the_run_and_refusals_come_back_in_its_words(
     tmp_path: Path,
 ) -> None:
@@ -142,6 +154,7 @@ def test_a_fault_in_the_run_ends_it_with_the_sessions_reason(tmp_path: Path) -> 
     _all_gone(run)
 
 
+@POSIX_SIGNALS
 def test_a_killed_run_process_is_reported_and_its_recording_stays_readable(
     tmp_path: Path,
 ) -> None:
@@ -204,6 +217,7 @@ def test_a_window_that_loses_its_link_ends_the_run_cleanly_and_says_why(
     _all_gone(run)
 
 
+@POSIX_SIGNALS
 def test_a_run_process_that_stops_answering_is_ended_and_reported(tmp_path: Path) -> None:
     run = LiveProcess.start(
         LiveRequest(rpm=300.0, fast=True, calibration_dir=str(tmp_path)), silence_s=1.0
@@ -239,6 +253,7 @@ def _running(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+@POSIX_SIGNALS
 def test_the_run_ends_itself_safely_when_the_windows_process_dies(tmp_path: Path) -> None:
     out = tmp_path / "orphan.h5"
     code = _WINDOW_THAT_DIES.format(root=str(ROOT), out=str(out), cal=str(tmp_path))

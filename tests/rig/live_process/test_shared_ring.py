@@ -14,6 +14,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rig.live_process.shared_ring import SharedRing
+from tests.platforms import posix_only
 
 NAMES = ("index", "minus")
 
@@ -135,7 +136,7 @@ def test_a_writer_that_died_mid_write_gives_nothing_rather_than_a_torn_copy() ->
         writer.close()
 
 
-@pytest.mark.skipif(not Path("/dev/shm").is_dir(), reason="POSIX shared memory in /dev/shm")
+@posix_only("a segment's name goes at unlink, in /dev/shm (Windows keeps it while it is open)")
 def test_the_segments_name_goes_at_unlink_and_the_owner_reads_until_it_closes() -> None:
     writer, reader = _pair(10)
     writer.write(4, _rows(0, 4))
