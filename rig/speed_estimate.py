@@ -69,6 +69,10 @@ TWO_PI = 2.0 * math.pi
 SpeedSource = Literal["tach", "monitor", "orbit", "setpoint"]
 # The order estimate without a prior works on block means at about this rate (module doc).
 DECIMATED_RATE_HZ = 250.0
+# An orbit whose minor axis is below this fraction of its major axis is timed by its position
+# along the major axis (OrbitSpeed._thin_axis): 0.2, so that the ellipses of every damper
+# configuration the paper studies (minor/major ~0.6-0.9) keep the orbit's own angle.
+THIN_ORBIT_RATIO = 0.2
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,18 +163,59 @@ class OrbitSpeed:
         self.valid = False
         self.radius_m = 0.0
         self.centre_m = (0.0, 0.0)
+        self._thin = False  # the last block's orbit too thin for its angle (_thin_axis)
 
     def _centre(self, t_end: float) -> tuple[float, float]:
         """Mean position over the last whole turns (about a second's worth): the orbit's centre,
         which drifts slowly. Whole turns, because a mean over a part-turn is pulled towards
         that part of the orbit, and a centre that moves from block to block spoils the timing
         of whole turns below."""
+        recent = self._history.since(t_end - self._centre_span(), inclusive=False)
+        return _mean(recent[2]), _mean(recent[3])
+
+    def _centre_span(self) -> float:
         span = self._centre_window_s
         if self._estimate > 0:
             period = TWO_PI / self._estimate
             span = period * max(1, math.floor(self._centre_window_s / period))
-        recent = self._history.since(t_end - span, inclusive=False)
-        return _mean(recent[2]), _mean(recent[3])
+        return span
+
+    def _thin_axis(self, t_end: float, cx: float, cy: float) -> tuple[float, float] | None:
+        """The orbit's major axis (a unit vector) where, in steady spin, the orbit is too thin
+        for its angle to be timed (minor/major below ``THIN_ORBIT_RATIO`` over the centre's
+        whole turns), else None. Along a line, as when the dampers on one side stick, the angle
+        of (x, y) jumps by ±π each time the tub passes the centre, by + or − as the noise falls,
+        and whole turns cannot be counted."""
+        recent = self._history.since(t_end - self._centre_span(), inclusive=False)
+        if recent.shape[1] < 8:
+            return None
+        if float(np.ptp(recent[4])) > 1e-3 * max(float(recent[4].max()), self.floor_rad_s):
+            # While the drive ramps the orbit's own angle is timed, as always: the quadrature
+            # is for steady spin, where a line orbit's estimate wandered.
+            return None
+        dx, dy = recent[2] - cx, recent[3] - cy
+        sxx, syy, sxy = float(np.dot(dx, dx)), float(np.dot(dy, dy)), float(np.dot(dx, dy))
+        half_trace, half_gap = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
+        major, minor = half_trace + half_gap, max(half_trace - half_gap, 0.0)
+        if major <= 0.0 or math.sqrt(minor / major) >= THIN_ORBIT_RATIO:
+            return None
+        direction = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+        return math.cos(direction), math.sin(direction)
+
+    def _quadrature_angle(
+        self, kept: FloatArray, axis: tuple[float, float], cx: float, cy: float
+    ) -> FloatArray:
+        """The phase-plane angle of a thin orbit: its position s along the major axis against
+        the same a quarter turn earlier (the prior's quarter period). For s = A·cos ωt that is
+        atan2(A·sin ωt, A·cos ωt) = ωt, which turns once a revolution whatever the orbit's
+        shape, a line included."""
+        times, prior = kept[0], kept[4]
+        quarter = 0.25 * TWO_PI / np.maximum(prior, self.floor_rad_s)
+        earlier = self._history.since(float(times[0] - quarter.max()) - 0.01)
+        ux, uy = axis
+        s_earlier = (earlier[2] - cx) * ux + (earlier[3] - cy) * uy
+        s = (kept[2] - cx) * ux + (kept[3] - cy) * uy
+        return np.arctan2(np.interp(times - quarter, earlier[0], s_earlier), s)
 
     def _persistent(self, t_end: float, omega: float) -> bool:
         """Whether estimates far from the (flat) prior have agreed within 1 % for persist_s."""
@@ -214,10 +259,16 @@ class OrbitSpeed:
         square += -2.0 * (cx * mean_x + cy * mean_y) + cx * cx + cy * cy
         radius = math.sqrt(max(square, 0.0))
         self.radius_m = radius
+        thin = False
         if prior:
             # Only the kept samples' angles (~1 kHz) go into the history, so only theirs are
             # computed: the same values as every sample's angle taken every ``step``.
-            angle = np.arctan2(y[::step] - cy, x[::step] - cx)
+            axis = self._thin_axis(t_end, cx, cy)
+            thin = axis is not None
+            if axis is None:
+                angle = np.arctan2(y[::step] - cy, x[::step] - cx)
+            else:
+                angle = self._quadrature_angle(kept, axis, cx, cy)
         else:
             dx = x - cx
             dy = y - cy
@@ -238,8 +289,14 @@ class OrbitSpeed:
             angle = np.unwrap(angle)
         self._last_angle = float(angle[-1])
         kept[1] = angle
-        # Without a prior a small orbit is trusted when its angle turns steadily (below).
-        self._history_valid.append((t_end, radius >= self.min_orbit_m or not prior))
+        # Without a prior a small orbit is trusted when its angle turns steadily (below). The
+        # angle changes its meaning where the orbit becomes thin or round again: whole turns
+        # are not timed across that block.
+        switched = thin != self._thin
+        self._thin = thin
+        self._history_valid.append(
+            (t_end, (radius >= self.min_orbit_m or not prior) and not switched)
+        )
 
         window = self.max_window_s
         if self._estimate > 0:

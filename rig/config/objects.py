@@ -141,8 +141,9 @@ class SessionSettings:
     # The model-residual alarm is armed only once the drive has held a constant speed this long:
     # during a ramp the tub's free vibration makes a residual the model does not try to follow.
     residual_settle_s: float = 2.0
-    # Fraction of the measured-vs-model orbit phase difference removed per block: a slow loop,
-    # so the model's unbalance is nudged rather than jerked into place.
+    # Fraction of the measured-vs-model phase difference removed per revolution
+    # (rig/session/phase_lock.py): a slow loop, so the model's unbalance is nudged rather than
+    # jerked into place.
     phase_gain: float = 0.3
     recorder_queue_blocks: int = 64
     display_queue_frames: int = 8

@@ -1,6 +1,6 @@
 """Stage 3, model: the live model advances over the block at the block's speed, from its own
-state; its unbalance phase is then nudged so that its orbit turns in phase with the measured one
-(``phase_gain`` of the remaining angle per block), which keeps the two curves overlaid. Adds the
+state; its unbalance phase is then nudged so that its response turns in phase with the measured
+one (rig/session/phase_lock.py), which keeps the two curves overlaid. Adds the
 model's value for every channel, its E_d over the compared dampers, its traces for the recording
 and the model-residual quantities for the alarms.
 
@@ -27,8 +27,8 @@ from rig.session.context import (
     Report,
     model_trace_name,
 )
+from rig.session.phase_lock import PhaseLock
 from rig.session.stored_phase import wrapped_phase
-from rig.speed_estimate import orbit_angle
 from sim import LiveModel, Trace, output_every_for, rad_s_to_rpm
 
 
@@ -41,8 +41,8 @@ class ModelStage:
         self.rate = float(sample_rate_hz)
         self.model = LiveModel(config.model)
         self.output_every = output_every_for(self.rate)
-        self._phase_gain = settings.phase_gain
         self._min_orbit_m = settings.min_orbit_mm * 1e-3
+        self.phase_lock = PhaseLock(settings.phase_gain, self._min_orbit_m)
         self._settle_samples = round(settings.residual_settle_s * self.rate)
         self._steady_from = 0  # first sample of the current steady-speed stretch
         lx, ly = config.lvdt("x"), config.lvdt("y")
@@ -86,9 +86,14 @@ class ModelStage:
             # ``output_every``-th sample, >= 10 kS/s: hundreds of points a turn, the same
             # statistics as every sample), not from the points interpolated between them.
             picks = slice(self.output_every - 1, None, self.output_every)
-            self._lock_phase_and_residual(
-                block, block.si[ix, picks], block.si[iy, picks], trace.x_m[picks], trace.y_m[picks]
+            x, y = block.si[ix, picks], block.si[iy, picks]
+            mx, my = trace.x_m[picks], trace.y_m[picks]
+            shift = self.phase_lock.update(
+                trace.times_s[picks], trace.phase_rad[picks], float(omega[-1]), (x, y), (mx, my)
             )
+            if shift:
+                self.model.shift_phase(shift)
+            self._residual(block, x, y, mx, my)
         rows = self._model_rows(trace)
         block.model_rows = rows
         block.model_energy_j = self._model_energy(trace)
@@ -99,23 +104,17 @@ class ModelStage:
             block.traces[MODEL_ANGLE_TRACE] = wrapped_phase(trace.phase_rad)
         return ()
 
-    def _lock_phase_and_residual(
+    def _residual(
         self, block: BlockContext, x: FloatArray, y: FloatArray, mx: FloatArray, my: FloatArray
     ) -> None:
-        # Each orbit centred once; the angle between them, their radii and the residuals are
-        # then sums of products (dot products: no complex or squared temporaries).
+        # Each orbit centred once; the radii and the residuals are then sums of products (dot
+        # products: no complex or squared temporaries).
         n = x.size
-        if n == 0:  # a block shorter than the model's stride: nothing integrated in it
+        if n == 0 or not self._residual_armed(block):  # n = 0: a block shorter than the stride
             return
         a, b, c, d = (v - np.add.reduce(v) / n for v in (x, y, mx, my))
-        offset = orbit_angle(a, b, c, d)
         model_radius = math.sqrt((np.dot(c, c) + np.dot(d, d)) / n)
-        measured_radius = math.sqrt((np.dot(a, a) + np.dot(b, b)) / n)
         minimum = self._min_orbit_m
-        if measured_radius >= minimum and model_radius >= minimum:
-            self.model.shift_phase(self._phase_gain * offset)
-        if not self._residual_armed(block):
-            return
         ex, ey = x - mx, y - my
         residual_mm = math.sqrt((np.dot(ex, ex) + np.dot(ey, ey)) / n) * 1e3
         if math.isfinite(residual_mm):

@@ -62,3 +62,35 @@ def test_the_figures_at_10_ks_s_are_within_a_thousandth_of_the_reference(run: st
     _close("summary", result.summary.as_dict(), reference["summary"], "summary")
     revolutions = [r.as_dict() for r in session.revolutions()]
     _close("revolutions", revolutions, reference["revolutions"], "revolutions")
+
+
+def _write_reference() -> None:
+    """Record the reference anew (``python -m tests.rig.test_session_reference_figures``): only
+    for a change that is meant to move the figures, named with its reason in the commit."""
+    figures = {}
+    for run in sorted(RUNS):
+        profile, seconds, seed = RUNS[run]
+        session, _, _ = sim_session(config_with(), seconds, None, profile=profile, seed=seed)
+        result = session.run()
+        assert result.summary is not None
+        figures[run] = {
+            "summary": result.summary.as_dict(),
+            "revolutions": [r.as_dict() for r in session.revolutions()],
+        }
+    path = Path(__file__).parent / "data" / "session_figures_10k.json"
+    path.write_text(json.dumps(_rounded(figures), separators=(",", ":")))
+
+
+def _rounded(value: Any) -> Any:
+    """Eight significant digits, as the reference keeps them."""
+    if isinstance(value, dict):
+        return {key: _rounded(v) for key, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.8g}")
+    return value
+
+
+if __name__ == "__main__":
+    _write_reference()
