@@ -354,8 +354,9 @@ class SimulatedOutputs:
             return self._beats
 
     def safe_state(self) -> None:
-        # A lost card cannot be written, but the virtual drive still sees its inputs drop (a real
-        # USB-6251 powers down its outputs to 0 V when it loses the bus).
+        # Written even to a lost simulated card, so the virtual drive sees its inputs drop. A
+        # real USB-6251 that is lost keeps its last outputs (its own supply holds them): there
+        # only the heartbeat relay stops the drive (docs/hardware.md).
         self._write(0.0, False)
 
     @property

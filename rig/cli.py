@@ -10,9 +10,11 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from rig import stop_signals
 from rig.cli_support import CommandError, OneLineParser
 from rig.commands import COMMANDS, command_named
 from rig.model_compile import compile_model_first
+from rig.stop_signals import StopRequested
 
 
 class _VersionAction(argparse.Action):
@@ -126,9 +128,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         command_parser.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
     entry = command_named(args.command)
     try:
-        if entry is not None and entry.runs_model:
-            compile_model_first()
-        code = args.handler(args)
+        # SIGTERM, SIGHUP, Ctrl-Break, the console closing: a run ends as by Stop, exit 1.
+        with stop_signals.installed():
+            if entry is not None and entry.runs_model:
+                compile_model_first()
+            code = args.handler(args)
+    except StopRequested as stop:
+        print(f"hwm {args.command}: {stop.reason}", file=sys.stderr)
+        return stop.exit_code
     except CommandError as error:
         print(f"hwm {args.command}: error: {error.message}", file=sys.stderr)
         return error.exit_code

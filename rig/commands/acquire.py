@@ -23,6 +23,7 @@ from rig.commands.run_support import (
     add_config_argument,
     calibration_in_force,
     config_from_args,
+    leave_now_if_abandoned,
     next_steps,
     open_device,
     result_json,
@@ -40,7 +41,8 @@ from rig.profiles import (
     for_run_length,
     load_profile_file,
 )
-from rig.session import RecordingPlan, Session
+from rig.session import RecordingPlan, RunResult, Session
+from rig.stop_signals import StopRequested
 
 
 def _seed(text: str | None) -> int | None:
@@ -99,7 +101,8 @@ def register(subparsers: Any) -> None:
             "completed but the interlock tripped (an alarm reached its critical level: the drive "
             "was stopped, the run-down recorded; INTERLOCK TRIPPED in the result, "
             '"state": "tripped" with --json); 130 stopped by Ctrl-C (the run so far is recorded '
-            "and its result printed).",
+            "and its result printed); 1 also when stopped by SIGTERM, SIGHUP, Ctrl-Break or "
+            "the console closing (stopped as by Ctrl-C, the reason in the recording's events).",
             HELP_WIDTH,
         ),
     )
@@ -221,10 +224,13 @@ def run(args: argparse.Namespace) -> int:
         print(header + (f"\n({note})" if note else ""), flush=True)
     session.start()
     interrupted = False
+    terminated = ""
     try:
         watch(session, label="acquire", quiet=args.json)
     except KeyboardInterrupt:  # the run was stopped cleanly; its result is still reported
         interrupted = True
+    except StopRequested as stop:  # SIGTERM, SIGHUP, a console event: stopped the same way
+        terminated = stop.reason
     result = session.result
     assert result is not None
     if args.json:
@@ -238,6 +244,7 @@ def run(args: argparse.Namespace) -> int:
                     "profile": profile.as_dict(),
                     "drive_note": note or None,
                     "interrupted": interrupted,
+                    "terminated": terminated or None,
                 },
                 trip_fails=True,
             )
@@ -251,9 +258,15 @@ def run(args: argparse.Namespace) -> int:
     if result.error:  # also in a log that keeps only stderr: one line, the reason
         reason = " ".join(result.error.split())
         sys.stderr.write(f"hwm acquire: RUN FAILED: {reason} (the rig was put in its safe state)\n")
+    if terminated:
+        sys.stderr.write(f"hwm acquire: {terminated}; the run so far is recorded\n")
+    return leave_now_if_abandoned(session, _exit_code(result, interrupted, terminated))
+
+
+def _exit_code(result: RunResult, interrupted: bool, terminated: str) -> int:
     if interrupted:
         return 130
-    if not result.ok:
+    if terminated or not result.ok:
         return 1
     return 3 if result.interlock_tripped else 0
 

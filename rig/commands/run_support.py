@@ -4,7 +4,9 @@ calibration as a user error (exit 2) when they are wrong, opening a card, and re
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -12,11 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from daq import BlockSource, Clock, DaqError, FaultPlan, RigOutputs, open_card
+from rig import stop_signals
 from rig.calibration import Calibration, CalibrationError, CalibrationHistory
 from rig.cli_support import CommandError
 from rig.commands import command_named
 from rig.config import ConfigError, RigConfig, load_config, simulated_rig
 from rig.session import RunResult, Session, Snapshot
+from rig.stop_signals import StopRequested, StopSignals
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
@@ -87,9 +91,15 @@ def open_device(
         raise CommandError(str(error)) from None
 
 
-# After Ctrl-C the run ends within a block and the recording's close; past this, or at a second
-# Ctrl-C, the CLI ends it itself (outputs safe, the run failed with the reason).
+# After Ctrl-C (or a termination signal) the run ends within a block and the recording's close;
+# past this the CLI ends it itself (outputs safe, the run failed with the reason). A second
+# interrupt shortens the wait to HURRY_TIMEOUT_S, never below what a normal stop needs: the
+# recorder must be let close its file (it owns h5py; an interpreter that exits while the writer
+# holds h5py's lock hangs in its finalisation, the file left open).
 STOP_TIMEOUT_S = 30.0
+HURRY_TIMEOUT_S = 10.0
+JOIN_S = 2.0
+INTERRUPT = "stopped by the operator (interrupt)"
 
 
 def watch(
@@ -100,14 +110,18 @@ def watch(
     poll_s: float = 0.25,
     stop_timeout_s: float = STOP_TIMEOUT_S,
     now: Callable[[], float] = time.monotonic,
+    stops: StopSignals | None = None,
 ) -> None:
-    """Live progress on stderr until the run ends; Ctrl-C stops the run cleanly (drained,
-    safe state, recording closed, the end event "run stopped by the operator (interrupt)") and
-    is re-raised once it has (``session.result`` is then the partial run's).
+    """Live progress on stderr until the run ends. Ctrl-C stops the run cleanly (drained, safe
+    state, recording closed, the end event "run stopped by the operator (interrupt)") and is
+    re-raised once it has; a termination signal or console event (``rig.stop_signals``) does the
+    same with its own reason and raises ``StopRequested``. ``session.result`` is then the
+    partial run's.
 
     Nothing here waits without a limit: a session thread that stops responding is abandoned
     (``Session.abandon``: outputs safe, the run failed with the reason), as is one that does not
-    end within ``stop_timeout_s`` of a Ctrl-C, or at a second Ctrl-C."""
+    end within ``stop_timeout_s`` of a stop (``HURRY_TIMEOUT_S`` of a second interrupt)."""
+    stops = stops if stops is not None else stop_signals.active()
     expected = session.samples_expected
     rate = session.rate
     interactive = sys.stderr.isatty()
@@ -118,6 +132,7 @@ def watch(
     try:
         while not session.wait(wait_s):
             wait_s = poll_s
+            stops.raise_if_requested()  # a console event, recorded on its own thread
             stuck = session.unresponsive()
             if stuck is not None:
                 session.abandon(stuck)
@@ -135,9 +150,9 @@ def watch(
             else:
                 sys.stderr.write(line + "\n")
             sys.stderr.flush()
-    except KeyboardInterrupt:
-        session.stop("stopped by the operator (interrupt)")
-        _wait_for_stop(session, poll_s, stop_timeout_s, now)
+    except (KeyboardInterrupt, StopRequested) as stop:
+        reason = stop.reason if isinstance(stop, StopRequested) else INTERRUPT
+        _stop_and_wait(session, reason, stops, poll_s, stop_timeout_s, now)
         if interactive and not quiet:
             sys.stderr.write("\n")
         raise
@@ -147,22 +162,57 @@ def watch(
         sys.stderr.flush()
 
 
-def _wait_for_stop(
-    session: Session, poll_s: float, timeout_s: float, now: Callable[[], float]
+def _stop_and_wait(
+    session: Session,
+    reason: str,
+    stops: StopSignals,
+    poll_s: float,
+    timeout_s: float,
+    now: Callable[[], float],
 ) -> None:
-    """After a Ctrl-C: the run's own end, or the CLI's within ``timeout_s`` or at once on a
-    second Ctrl-C."""
-    deadline = now() + timeout_s
-    try:
-        while not session.wait(poll_s):
-            if now() >= deadline:
-                session.abandon(
-                    f"stopped by the operator (interrupt); the session did not end within "
-                    f"{timeout_s:g} s"
+    """Stop the run and wait for its end: the session's own (the recording closed by its
+    writer), or the CLI's within ``timeout_s``. A further Ctrl-C or signal meanwhile raises
+    nothing (``StopSignals.stopping``): it shortens the wait to ``HURRY_TIMEOUT_S``."""
+    hurried = False
+    with stops.stopping():
+        session.stop(reason)
+        deadline = now() + timeout_s
+        while True:
+            try:
+                if session.wait(poll_s):
+                    return
+            except (KeyboardInterrupt, StopRequested):
+                # Raised before the handlers were quiet (a second Ctrl-C right after the
+                # first): a hurry like any later one.
+                hurried = True
+            if (hurried or stops.hurried) and deadline - now() > HURRY_TIMEOUT_S:
+                hurried = True
+                deadline = now() + HURRY_TIMEOUT_S
+                sys.stderr.write(
+                    f"\nhwm: stopping: the recording is being closed (at most "
+                    f"{HURRY_TIMEOUT_S:g} s more)\n"
                 )
+                sys.stderr.flush()
+            if now() >= deadline:
+                hurry = ", after a second interrupt" if hurried or stops.hurried else ""
+                waited = HURRY_TIMEOUT_S if hurry else timeout_s
+                session.abandon(f"{reason}; the session did not end within {waited:g} s{hurry}")
                 return
-    except KeyboardInterrupt:
-        session.abandon("stopped by the operator (a second interrupt, before the run had ended)")
+
+
+def leave_now_if_abandoned(session: Session, code: int) -> int:
+    """``code``, once the run's threads have ended. A run abandoned with its session thread
+    still stuck (in a driver or a disk) may hold h5py's lock: the interpreter's exit would wait
+    on it for ever, so the process ends here, its output flushed; the recording is left to
+    ``hwm recover``."""
+    # The session thread ends right after it has published the result (and closed the file).
+    if session.join(JOIN_S):
+        return code
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
+    os._exit(code)
 
 
 def progress_line(snap: Snapshot, expected: int | None, rate: float, label: str) -> str:

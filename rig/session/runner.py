@@ -179,6 +179,7 @@ class Session:
         self._trips: list[InterlockTrip] = []
         self._faulting = False  # the trip in _finish is the fault's, not an alarm's
         self._finishing = False  # the run is ending: events go to the recording if they can
+        self._left_open = False  # abandoned: the recording is left to its writer, not closed
         self._end_lock = threading.Lock()  # one result, from whichever thread ends the run
         # The session thread's last sign of life, for a watchdog in another thread: (phase,
         # clock time). A phase's allowance: the model's first compile, a block, the file's close.
@@ -286,6 +287,14 @@ class Session:
     def wait(self, timeout_s: float | None = None) -> bool:
         """True once the run has ended (the recording is closed by then)."""
         return self._done.wait(timeout_s)
+
+    def join(self, timeout_s: float) -> bool:
+        """True once the session thread has ended (never started counts as ended): after an
+        ``abandon`` it may still be stuck in a driver or a disk, with the recording open."""
+        if self._thread is None:
+            return True
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
 
     def run(self) -> RunResult:
         """Start, wait for the end, return the result (tests and scripts; the CLI watches)."""
@@ -537,7 +546,7 @@ class Session:
         self.result = RunResult(
             state=self._state,
             error=self._error,
-            samples_per_channel=self._acquired,
+            samples_per_channel=self._samples_reported(),
             samples_expected=self.samples_expected,
             samples_lost=self._lost,
             gaps=tuple(self._gaps),
@@ -634,7 +643,19 @@ class Session:
         ``reason``; the session thread, if it ever returns, changes nothing more. The recording
         is left to its writer (closing it could wait on the very disk that stalled)."""
         self._stop.set()
+        self._left_open = True
         self._last_resort(reason, close_sink=False)
+
+    def _samples_reported(self) -> int:
+        """The run's samples per channel: those processed, or, for a recording left open to
+        its writer (an abandoned run), those its file holds so far (what the writer flushed):
+        a result never counts samples the file does not hold."""
+        if self._left_open and self.record is not None:
+            plan = self.recording
+            if plan is not None and plan.mode == "all":
+                with contextlib.suppress(Exception):
+                    return min(self._acquired, int(self.record.flushed_samples))
+        return self._acquired
 
     def _end_message(self, stopped: str) -> str:
         """The end event: how the run ended (normally, stopped, after an interlock trip)."""

@@ -17,7 +17,7 @@ import recordings.writer as writer_module
 from daq import Block, FaultPlan
 from recordings import RecorderError, Recording, RecordingMetadata, RecordingWriter
 from rig.cli import main
-from rig.commands.run_support import watch
+from rig.commands.run_support import HURRY_TIMEOUT_S, STOP_TIMEOUT_S, watch
 from rig.comparison import Comparison
 from rig.profiles import ramp_hold
 from rig.session import Session
@@ -298,25 +298,35 @@ def test_ctrl_c_ends_the_run_even_when_the_session_does_not_stop(
         session._thread.join(30)
 
 
-def test_a_second_ctrl_c_ends_the_run_at_once(
+def test_a_second_ctrl_c_shortens_the_wait_for_a_session_that_does_not_stop(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    session, card, logged = sim_session(config_with(), 4.0, tmp_path / "k2.h5")
+    clock = FakeTime()
+    session, card, logged = sim_session(config_with(), 4.0, tmp_path / "k2.h5", now=clock)
     stuck = _StuckSource(card, 10_000)
     session.source = stuck
+    waits: list[float] = []
 
     def always_interrupted(timeout_s: float | None = None) -> bool:
         assert stuck.reached.wait(30)
+        waits.append(clock.t)
+        clock.t += 1.0
         raise KeyboardInterrupt
 
     monkeypatch.setattr(session, "wait", always_interrupted)
     try:
         session.start()
         with pytest.raises(KeyboardInterrupt):
-            watch(session, label="t", quiet=True)
+            watch(session, label="t", quiet=True, stop_timeout_s=STOP_TIMEOUT_S, now=clock)
         result = session.result
         assert result is not None and result.state == "failed"
-        assert "a second interrupt" in (result.error or "")
+        assert f"did not end within {HURRY_TIMEOUT_S:g} s, after a second interrupt" in (
+            result.error or ""
+        )
+        # Abandoned once the shortened wait ran out, not at the second interrupt, nor at the
+        # full stop timeout: the recorder had its chance to close the file.
+        assert HURRY_TIMEOUT_S <= clock.t - waits[1] <= HURRY_TIMEOUT_S + 2.0
+        assert clock.t < STOP_TIMEOUT_S
         _assert_safe(logged, card)
     finally:
         stuck.release.set()
