@@ -14,7 +14,7 @@ from daq.errors import DaqError
 from daq.faults import FaultPlan
 from daq.ni_card import NidaqmxCard, list_ni_devices, read_device_spec
 from daq.source import BlockSource, RigOutputs
-from daq.validation import validate
+from daq.validation import refuse_unguarded_drive, validate
 
 if TYPE_CHECKING:
     from daq.virtual_rig import VirtualRig
@@ -56,6 +56,7 @@ def open_card(
         return card, card.outputs
     spec = read_device_spec(name)
     validate(config, spec)
+    refuse_unguarded_drive(config, name)
     real = NidaqmxCard(config, name, spec)
     return real, real.outputs
 

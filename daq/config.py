@@ -87,9 +87,14 @@ class AnalogOutput:
 
 @dataclass(frozen=True, slots=True)
 class DigitalOutput:
-    """The drive-enable line, ``line`` relative to the device ("port0/line0"); high = enabled."""
+    """The drive-enable line, ``line`` relative to the device ("port0/line0"); high = enabled.
+
+    ``run_without_heartbeat``: the rig file's explicit statement that this drive runs without a
+    heartbeat relay (a real card is refused otherwise: it keeps its outputs when the program
+    dies, ``daq.validation.refuse_unguarded_drive``)."""
 
     line: str = "port0/line0"
+    run_without_heartbeat: bool = False
 
 
 @dataclass(frozen=True, slots=True)

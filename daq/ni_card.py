@@ -457,14 +457,15 @@ class NidaqmxCard:
             raise failure
 
     def stop(self) -> None:
-        """Drain (kept for ``drain()``), stop and release the tasks, outputs to the safe state."""
+        """Outputs to the safe state first (the drive stops whatever the inputs do next), then
+        drain (kept for ``drain()``), stop and release the tasks."""
+        self.outputs.safe_state()  # never raises
         try:
             if self._state == "running" and self._drained is None:
                 self._drained = self._drain_now()
         finally:
             self._state = "stopped"
             self._close_tasks()
-            self.outputs.safe_state()
             self.outputs.close()
 
     # -- the driver's thread ----------------------------------------------------------------
@@ -672,7 +673,9 @@ class NidaqmxOutputs:
         """Enable off first (the drive stops driving), then setpoint 0 V, then the heartbeat
         low (its pulses stop, so the relay opens too); never raises."""
         if self._do_task is not None:
-            # A lost card cannot be written; it drops its outputs itself.
+            # A lost card cannot be written, and it does not drop its outputs by itself: a
+            # USB-6251 on its own supply keeps its last AO and DO values until it is reset. Only
+            # the heartbeat relay stops the drive then (docs/hardware.md).
             with contextlib.suppress(Exception):
                 self._write(lambda: self._do_writer.write_one_sample_one_line(False), "")
         if self._ao_task is not None:

@@ -69,6 +69,21 @@ MAX_COUNTER_FILTER_S = 2.56e-3
 """The M Series counters' longest digital filter (minimum pulse width)."""
 
 
+def refuse_unguarded_drive(config: AcquisitionConfig, device: str) -> None:
+    """A real card that switches a drive needs the heartbeat relay: a USB-6251 keeps its last
+    outputs (enable high, the setpoint) when the program dies or loses it, and only the relay
+    then stops the drum. Refused unless the rig file states the opposite explicitly."""
+    enable = config.drive_enable
+    if enable is None or config.heartbeat is not None or enable.run_without_heartbeat:
+        return
+    raise DaqConfigurationError(
+        f"{device}: drive_enable ({enable.line}) without a [heartbeat]: if this program dies "
+        "the card keeps the drive enabled at its last setpoint and nothing stops the drum; wire "
+        "the missing-pulse relay and add [heartbeat] (docs/hardware.md), or state "
+        "drive_enable.run_without_heartbeat = true in the rig file"
+    )
+
+
 def validate(config: AcquisitionConfig, spec: DeviceSpec) -> None:
     """Raise DaqConfigurationError for the first thing ``spec``'s card cannot do."""
     card = spec.product_type

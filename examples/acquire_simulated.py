@@ -22,6 +22,7 @@ from daq import (
     AnalogOutput,
     DaqError,
     DigitalOutput,
+    Heartbeat,
     SimulatedSensors,
     SpeedInput,
     open_card,
@@ -56,6 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         speed_input=SpeedInput(kind="tach", counter="ctr0", pulses_per_rev=1),
         speed_setpoint=AnalogOutput("ao0", volts_per_rpm=0.01),
         drive_enable=DigitalOutput("port0/line0"),
+        # The missing-pulse relay on P0.1 (docs/hardware.md): the drive runs only while the
+        # program beats; a real card is refused without it (it keeps its outputs if we die).
+        heartbeat=Heartbeat("port0/line1", relay_timeout_s=0.5),
         samples_per_channel=round(args.seconds * args.rate),
     )
     try:
@@ -74,6 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         source.start()
         seconds_seen = 0
         while (block := source.read_block(timeout_s=2.0)) is not None:
+            outputs.heartbeat()  # once per block handled: the relay keeps the drive enabled
             if block.end_index // round(args.rate) > seconds_seen:
                 seconds_seen = block.end_index // round(args.rate)
                 x = block.channel("lvdt_x") * mm_per_v

@@ -16,12 +16,15 @@ from PySide6.QtCore import QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMainWindow
 
 from gui.gui_thread_gc import GuiThreadCollector
+from rig import stop_signals
 from rig.output_files import OutputFileError, output_path
 
 if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
     from rig.live_run import LiveRequest
 
 EXIT_SCREENSHOT_FAILED = 1
+EXIT_STOPPED_BY_SIGNAL = 1
+STOP_POLL_MS = 100  # how often the loop looks for a termination signal or console event
 
 
 def application() -> QApplication:
@@ -140,7 +143,34 @@ def _show(
 
     if quit_after_s is not None:
         QTimer.singleShot(round(quit_after_s * 1000), finish)
-    loop.exec()
+
+    # SIGTERM, SIGHUP, Ctrl-Break, the console closing (rig/stop_signals.py): a Qt slot cannot
+    # take an exception, so the handlers only record the request and this timer acts on it: the
+    # run is stopped with that reason (its process drains, records and leaves the outputs safe)
+    # and the window closes, waiting for the run's end as at its close button.
+    stops = stop_signals.active()
+    stops.raising = False
+
+    def stop_if_asked() -> None:
+        reason = stops.requested
+        if reason is None:
+            return
+        watcher.stop()
+        stop_for = getattr(window, "stop_for", None)
+        if callable(stop_for):
+            stop_for(reason)
+        outcome["code"] = EXIT_STOPPED_BY_SIGNAL
+        print(f"hwm gui: {reason}", file=sys.stderr)
+        window.close()
+        loop.quit()
+
+    watcher = QTimer()
+    watcher.timeout.connect(stop_if_asked)
+    watcher.start(STOP_POLL_MS)
+    try:
+        loop.exec()
+    finally:
+        watcher.stop()
     app.lastWindowClosed.disconnect(loop.quit)
     shutdown = getattr(window, "shutdown", None)
     if callable(shutdown):

@@ -622,6 +622,12 @@ class LiveWindow(QMainWindow):
         if self.session is not None:
             self.session.stop("stopped by the operator (window)")
 
+    def stop_for(self, reason: str) -> None:
+        """Stop the run, and one being started, with ``reason`` in its events (a termination
+        signal or console event reached the window's process)."""
+        for run in {id(r): r for r in (self.session, self._starting) if r is not None}.values():
+            run.stop(reason)
+
     def _control(self, action: str, call: Any) -> None:
         if self.session is None:
             return

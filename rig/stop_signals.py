@@ -25,7 +25,7 @@ import contextlib
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from types import FrameType
 from typing import Any
 
@@ -89,7 +89,9 @@ class StopSignals:
         self._reason: str | None = None
         self._stopping = False
         self._signalled = False  # a real signal or console event reached this process
-        self._listeners: list[Callable[[str], None]] = []
+        # Whether a signal raises StopRequested in the main thread; a Qt window's loop cannot
+        # take an exception in a slot, so it polls ``requested`` instead (gui/app.py).
+        self.raising = True
         self._console_routine: Any = None  # the ctypes callback, kept alive while installed
 
     # -- what the command reads ----------------------------------------------------------------
@@ -113,15 +115,6 @@ class StopSignals:
         reason = self.requested
         if reason is not None and not self._stopping:
             raise StopRequested(reason)
-
-    def when_requested(self, listener: Callable[[str], None]) -> None:
-        """Call ``listener(reason)`` at the first request (from the handler: keep it short and
-        thread-safe; a GUI posts to its own thread)."""
-        with self._lock:
-            self._listeners.append(listener)
-            reason = self._reason
-        if reason is not None:
-            listener(reason)
 
     def ended(self) -> None:
         """The command has ended (its run closed): a console handler waiting for it returns."""
@@ -148,12 +141,8 @@ class StopSignals:
             if first:
                 self._reason = reason
                 self._requested.set()
-            listeners = list(self._listeners) if first else []
         if not first or self._stopping:
             self._hurry.set()
-        for listener in listeners:
-            with contextlib.suppress(Exception):  # a handler must not fail
-                listener(reason)
         return first
 
     def on_signal(self, signum: int, _frame: FrameType | None) -> None:
@@ -162,7 +151,7 @@ class StopSignals:
         self._signalled = True
         name = signal.Signals(signum).name
         self.request(signal_reason(name))
-        if not self._stopping:
+        if self.raising and not self._stopping:
             raise StopRequested(signal_reason(name))
 
     def on_interrupt(self, signum: int, frame: FrameType | None) -> None:
@@ -194,12 +183,12 @@ class StopSignals:
     def installed(self, *, raising: bool = True) -> Iterator[StopSignals]:
         """The handlers in force for the block (main thread only; elsewhere nothing is
         installed). ``raising=False``: a signal only records the request (a process whose main
-        thread polls, like the live run's)."""
-        handler = self.on_signal if raising else self._record_signal
+        thread polls, like the live run's; ``raising`` may also be changed later)."""
+        self.raising = raising
         previous: dict[signal.Signals, Any] = {}
         if threading.current_thread() is threading.main_thread():
             for sig in termination_signals():
-                old = _set_handler(sig, handler)
+                old = _set_handler(sig, self.on_signal)
                 if old is not None:
                     previous[sig] = old
             if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
@@ -216,9 +205,6 @@ class StopSignals:
             for sig, old in previous.items():
                 _set_handler(sig, signal.SIG_IGN if self._signalled else old)
             self._remove_console_handler()
-
-    def _record_signal(self, signum: int, _frame: FrameType | None) -> None:
-        self.request(signal_reason(signal.Signals(signum).name))
 
     if sys.platform == "win32":
 

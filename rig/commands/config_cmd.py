@@ -47,6 +47,19 @@ def run_check(args: argparse.Namespace) -> int:
         print(f"warning: {warning}")
     for note in notes:
         print(f"note: {note}")
+    enable = config.drive_enable
+    if enable is not None and config.heartbeat is None:
+        if enable.run_without_heartbeat:
+            print(
+                "warning: the drive runs without a heartbeat relay (drive_enable."
+                "run_without_heartbeat = true): if the program dies a real card keeps the drive "
+                "enabled at its last setpoint"
+            )
+        else:
+            print(
+                "warning: drive_enable without a [heartbeat]: only --device sim will run; a real "
+                "card is refused (it keeps its outputs when the program dies; docs/hardware.md)"
+            )
     missing = config.uninstrumented_dampers
     if missing:
         sides = [model.dampers[i].side for i in missing]

@@ -111,7 +111,7 @@ def parse_config(
         setpoint = AnalogOutput(**file.speed_setpoint.model_dump())
     enable = None
     if file.drive_enable is not None:
-        enable = DigitalOutput(line=file.drive_enable.line)
+        enable = DigitalOutput(**file.drive_enable.model_dump())
     try:
         profile = from_section(file.profile, "profile", base_dir)
     except ProfileError as error:

@@ -86,7 +86,10 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
     if config.speed_setpoint is not None:
         out["speed_setpoint"] = dataclasses.asdict(config.speed_setpoint)
     if config.drive_enable is not None:
-        out["drive_enable"] = dataclasses.asdict(config.drive_enable)
+        enable = dataclasses.asdict(config.drive_enable)
+        if not enable["run_without_heartbeat"]:  # said only when the rig file says it
+            del enable["run_without_heartbeat"]
+        out["drive_enable"] = enable
     if config.heartbeat is not None:
         out["heartbeat"] = dataclasses.asdict(config.heartbeat)
     out["drive"] = dataclasses.asdict(config.drive)

@@ -9,7 +9,10 @@ The window's process to the run's:
 - ``("go", ring_name)`` or ``("cancel",)``, once, after ``built``;
 - ``("update", events_held, revolutions_held)``: what is new since;
 - ``("command", number, name, argument)``: operator control, answered ``answer``;
-- ``("stop", reason)``; ``("bye",)`` once the result has arrived.
+- ``("stop", reason)``; ``("bye",)`` once the result has arrived;
+- ``("quit", reason)``: the window can no longer watch the run (its link failed): stop it as
+  by Stop and end without waiting long for the window to take the result (the portable
+  counterpart of SIGTERM: on Windows ``terminate()`` is TerminateProcess, no safe state).
 
 The run's process to the window's:
 - ``("built", Layout)``, ``("refused", message)`` (the run cannot start as asked: a

@@ -311,8 +311,11 @@ class LiveProcess:
         try:
             self._link_loop()
         except BaseException as error:  # whatever happens here, the run ends with a reason
-            # Unwatched, the run must not go on: SIGTERM stops it as the operator would.
-            self._process.terminate()
+            # Unwatched, the run must not go on: it is told through its pipe to stop as the
+            # operator would (drained, recorded, outputs safe) and to end. terminate() only if
+            # the pipe is gone: on Windows that is TerminateProcess, which skips all of it.
+            if not self._send(("quit", "stopped because the window lost its link to the run")):
+                self._process.terminate()
             self._end_process()
             self._gone(f"the window lost its link to the run's process ({error!r})")
         finally:

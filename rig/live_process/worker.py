@@ -9,8 +9,11 @@ ended and the window has its result.
 Every way this process ends ends the run with a reason: the run's own end or a fault (the
 session's result); a stop from the window; the window's process gone (its end of the pipe
 closes: the run is stopped as by the operator, drained, recorded and left safe, and the ring's
-name unlinked here); SIGTERM (stopped the same way); a session thread that stops responding
-(abandoned, outputs safe). Ctrl-C in the terminal is the window's to handle: ignored here.
+name unlinked here); SIGTERM, SIGHUP, SIGBREAK and Windows' console close, logoff and shutdown
+(this process shares the window's console), through ``rig.stop_signals``, and the window's
+"quit" (its link failed: told through the pipe, never TerminateProcess'ed on Windows), each
+stopped the same way; a session thread that stops responding (abandoned, outputs safe). Ctrl-C
+in the terminal is the window's to handle: ignored here.
 """
 
 from __future__ import annotations
@@ -21,8 +24,8 @@ import time
 import traceback
 from multiprocessing.connection import Connection
 from pathlib import Path
-from types import FrameType
 
+from rig import stop_signals
 from rig.live_process.protocol import (
     MAX_EVENTS,
     MAX_REVOLUTIONS,
@@ -33,13 +36,13 @@ from rig.live_process.protocol import (
 from rig.live_process.shared_ring import SharedRing
 from rig.live_run import LiveRequest, LiveRunError, build_session
 from rig.session import ControlRefused, Session
+from rig.stop_signals import StopSignals
 
 POLL_S = 0.02  # the longest a request waits to be read
 GO_WAIT_S = 60.0  # from "built" to the window's "go" (it creates the ring meanwhile)
 HANDOVER_S = 60.0  # after the run's end, how long the result waits for the window to take it
-HANDOVER_TERMINATED_S = 2.0  # the same after a SIGTERM: whoever sent it wants this process gone
+HANDOVER_TERMINATED_S = 2.0  # the same after a signal or a quit: whoever sent it wants it gone
 WINDOW_GONE = "stopped because the window's process ended"
-TERMINATED = "stopped by a termination signal (SIGTERM)"
 
 
 def describe(error: BaseException) -> str:
@@ -51,20 +54,26 @@ def describe(error: BaseException) -> str:
 def serve(connection: Connection, request: LiveRequest) -> None:
     """The process's whole life (multiprocessing's target)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    worker = Worker(connection, request)
-    signal.signal(signal.SIGTERM, worker.on_sigterm)
-    worker.run()
+    # The signals only record the request: the loop below polls it every POLL_S.
+    with stop_signals.installed(raising=False) as stops:
+        Worker(connection, request, stops).run()
 
 
 class Worker:
-    def __init__(self, connection: Connection, request: LiveRequest) -> None:
+    def __init__(
+        self, connection: Connection, request: LiveRequest, stops: StopSignals | None = None
+    ) -> None:
         self.connection = connection
         self.request = request
-        self.terminated = False
+        self.stops = stops if stops is not None else StopSignals()
+        self.quit_reason = ""  # the window's "quit": its link failed, the run must not go on
         self.window_gone = False
 
-    def on_sigterm(self, _signum: int, _frame: FrameType | None) -> None:
-        self.terminated = True
+    @property
+    def terminated(self) -> str:
+        """Why this process was asked to end (a signal, a console event, the window's quit), or
+        ""."""
+        return self.stops.requested or self.quit_reason
 
     def send(self, message: Message) -> bool:
         """False when the window's end of the pipe is gone."""
@@ -150,7 +159,7 @@ class Worker:
         stopping = False
         while True:
             if self.terminated and not stopping:
-                session.stop(TERMINATED)
+                session.stop(self.terminated)
                 stopping = True
             try:
                 if (
@@ -191,6 +200,8 @@ class Worker:
             self.send(("answer", number, self.command(session, name, argument)))
         elif kind == "stop":
             session.stop(str(message[1]))
+        elif kind == "quit":
+            self.quit_reason = str(message[1])
         elif kind == "bye":
             return "bye"
         return None

@@ -354,6 +354,9 @@ class Session:
                 self.record.open(self.start_time_utc)
             self._event(SessionEvent(0, "start", f"run started: {self.source.description}"))
             self._event(SessionEvent(0, "calibration", self._calibration_text()))
+            unguarded = self._unguarded_drive()
+            if unguarded:
+                self._event(SessionEvent(0, "safety", unguarded))
             self.source.start()
             source_started = True
             self.started_at = self._now()
@@ -670,6 +673,18 @@ class Session:
         if trip:
             return f"run ended {trip}; the drive was stopped and the run-down recorded"
         return "run ended normally"
+
+    def _unguarded_drive(self) -> str:
+        """The rig file's stated opt-out of the heartbeat relay, for the recording's events."""
+        enable = self.config.drive_enable
+        if enable is None or self.config.heartbeat is not None:
+            return ""
+        if not enable.run_without_heartbeat:
+            return ""
+        return (
+            "the drive runs without a heartbeat relay (drive_enable.run_without_heartbeat = true "
+            "in the rig file): if the program dies the card keeps its last outputs"
+        )
 
     def _calibration_text(self) -> str:
         parts = [

@@ -3,7 +3,14 @@ that leaks a thread)."""
 
 from __future__ import annotations
 
-from daq import AcquisitionConfig, AnalogInputChannel, AnalogOutput, DigitalOutput, SpeedInput
+from daq import (
+    AcquisitionConfig,
+    AnalogInputChannel,
+    AnalogOutput,
+    DigitalOutput,
+    Heartbeat,
+    SpeedInput,
+)
 
 RIG_CHANNELS = (
     AnalogInputChannel("lvdt_x", "ai0", "differential", 5.0),
@@ -22,6 +29,8 @@ def rig_config(
     speed: SpeedInput | None = None,
     block_size: int | None = None,
     samples_per_channel: int | None = None,
+    heartbeat: Heartbeat | None = None,
+    enable: DigitalOutput | None = None,
 ) -> AcquisitionConfig:
     return AcquisitionConfig(
         channels=RIG_CHANNELS,
@@ -29,6 +38,7 @@ def rig_config(
         block_size=block_size,
         speed_input=speed if speed is not None else SpeedInput(kind="tach"),
         speed_setpoint=AnalogOutput("ao0", volts_per_rpm=0.01),
-        drive_enable=DigitalOutput("port0/line0"),
+        drive_enable=enable if enable is not None else DigitalOutput("port0/line0"),
         samples_per_channel=samples_per_channel,
+        heartbeat=heartbeat,
     )

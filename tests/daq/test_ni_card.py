@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import sys
 import threading
+from pathlib import Path
 from typing import Any
 from unittest import mock
 
@@ -22,7 +24,9 @@ from daq import (
     DaqTimeoutError,
     DeviceInUseError,
     DeviceLostError,
+    DigitalOutput,
     DriverMissingError,
+    Heartbeat,
     NidaqmxCard,
     NiDeviceInfo,
     SpeedInput,
@@ -163,7 +167,7 @@ def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDrive
     card.stop()
 
 
-def test_the_callback_is_registered_before_start_and_stop_drains_before_stopping(
+def test_the_callback_is_registered_before_start_and_stop_makes_safe_then_drains_then_stops(
     driver: FakeDriver,
 ) -> None:
     card = _open(driver)
@@ -176,12 +180,12 @@ def test_the_callback_is_registered_before_start_and_stop_drains_before_stopping
     driver.manager.reset_mock()
     card.stop()
     order = [(name, args) for name, args, _ in driver.manager.mock_calls]
-    # The 37 samples still in the buffer are read while the task runs, then it stops, and only
-    # then do the outputs go safe: enable off first, then the setpoint to 0 V.
+    # The outputs go safe first (enable off, then the setpoint to 0 V): the drive stops before
+    # anything else is done. Then the 37 samples still in the buffer are read while the task
+    # runs, and only then does it stop.
     names = [name for name, _ in order]
-    assert names[0] == "ai.read_many_sample"
-    assert names.index("ai.read_many_sample") < names.index("ai.stop")
-    assert names.index("ai.stop") < names.index("do.write") < names.index("ao.write")
+    assert names[:2] == ["do.write", "ao.write"]
+    assert names.index("ao.write") < names.index("ai.read_many_sample") < names.index("ai.stop")
     assert ("do.write", (False,)) in order and ("ao.write", (0.0,)) in order
     assert [(b.first_index, b.n_samples) for b in card.drain()] == [(0, N), (N, 37)]
 
@@ -668,9 +672,53 @@ def test_open_card_on_a_real_device_validates_against_the_limits_it_reports(
             open_card(rig_config(100_000.0), "Dev1")
         assert "aggregate limit of 500,000 S/s (at most 71,428 S/s per channel)" in str(error.value)
         assert driver.tasks == {}  # refused before any task was created
-        source, _ = open_card(rig_config(50_000.0), "Dev1")
+        source, _ = open_card(rig_config(50_000.0, heartbeat=Heartbeat()), "Dev1")
         assert isinstance(source, NidaqmxCard) and source.spec.source == "device"
         source.stop()
+
+
+# No device has this name: were the fake ever bypassed, nothing on a rig's PC would answer it.
+UNREAL_DEVICE = "NoSuchDevice-hwm-test"
+
+
+def _one_device_system(name: str) -> Any:
+    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
+    system.devices = mock.create_autospec(
+        nidaqmx.system._collections.device_collection.DeviceCollection,
+        instance=True,
+        spec_set=True,
+    )
+    system.devices.device_names = [name]
+    return system
+
+
+def test_a_real_device_with_a_drive_enable_and_no_heartbeat_is_refused_naming_the_risk(
+    driver: FakeDriver,
+) -> None:
+    with (
+        mock.patch.object(
+            nidaqmx.system.System, "local", return_value=_one_device_system(UNREAL_DEVICE)
+        ),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=make_device()),
+    ):
+        with pytest.raises(DaqConfigurationError) as error:
+            open_card(rig_config(), UNREAL_DEVICE)
+        message = str(error.value)
+        assert "\n" not in message
+        assert message.startswith(
+            f"{UNREAL_DEVICE}: drive_enable (port0/line0) without a [heartbeat]"
+        )
+        assert "keeps the drive enabled at its last setpoint" in message
+        assert "drive_enable.run_without_heartbeat = true" in message
+        assert driver.tasks == {} and driver.created == []  # nothing was opened
+        # With the relay's heartbeat, or the rig file's explicit opt-out, the card opens.
+        for config in (
+            rig_config(heartbeat=Heartbeat("port0/line1", 0.5)),
+            rig_config(enable=DigitalOutput("port0/line0", run_without_heartbeat=True)),
+        ):
+            source, _ = open_card(config, UNREAL_DEVICE)
+            assert isinstance(source, NidaqmxCard)
+            source.stop()
 
 
 def _real_reader(reader_class: Any, n_channels: int, fill: Any) -> Any:
@@ -787,3 +835,29 @@ def test_the_whole_backend_runs_through_nidaqmxs_own_code_down_to_the_c_interfac
         assert not block.channel("speed").any()  # the baseline count 1000 is not a rise
         card.stop()
     assert interpreter.clear_task.call_count == 4
+
+
+def test_hwm_acquire_refuses_it_in_one_line_exit_2_before_any_task(
+    driver: FakeDriver, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rig.cli import main
+    from rig.config import default_config_path
+
+    bundled = default_config_path().read_text(encoding="utf-8")
+    without = re.sub(r"\n\[heartbeat\]\n(?:[^\n\[][^\n]*\n)*", "\n", bundled)
+    assert without != bundled
+    rig = tmp_path / "rig.toml"
+    rig.write_text(without, encoding="utf-8")
+    argv = ["acquire", "--device", UNREAL_DEVICE, "--config", str(rig), "--seconds", "1"]
+    with (
+        mock.patch.object(
+            nidaqmx.system.System, "local", return_value=_one_device_system(UNREAL_DEVICE)
+        ),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=make_device()),
+    ):
+        code = main([*argv, "--calibration-dir", str(tmp_path), "--out", str(tmp_path / "r.h5")])
+    errors = capsys.readouterr().err.splitlines()
+    assert code == 2
+    assert len(errors) == 1 and "without a [heartbeat]" in errors[0], errors
+    assert errors[0].startswith(f"hwm acquire: error: {UNREAL_DEVICE}: drive_enable")
+    assert driver.created == [] and not (tmp_path / "r.h5").exists()

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
@@ -312,3 +312,47 @@ def test_the_command_lines_speed_and_length_are_started_as_given(
     assert window.rpm.text() == "600 rpm" and window.length.text() == "12.34 s"
     long_run = LiveRequest(rpm=600.0, seconds=2e6, calibration_dir=calibration_dir)
     assert _window(qtbot, long_run, start=False).request_from_controls().seconds == 2e6
+
+
+def test_a_console_event_ends_the_live_run_as_stop_does_and_the_window_exits_1(
+    qtbot: QtBot, calibration_dir: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Ctrl-Break's routine called directly (off Windows there is no console event); SIGTERM
+    # and SIGHUP record the same request through the same handlers (tests/rig/test_stop_signals).
+    import gui.app
+    from rig import stop_signals
+    from rig.stop_signals import CONSOLE_EVENTS, CTRL_BREAK_EVENT, termination_signals
+
+    out = tmp_path / "gui.h5"
+    request = LiveRequest(rpm=300.0, seconds=60.0, record=out, calibration_dir=calibration_dir)
+    made: list[LiveWindow] = []
+
+    def make() -> LiveWindow:
+        made.append(deleted_at_the_end(LiveWindow(request, start=True)))
+        return made[0]
+
+    saved = {sig: signal.getsignal(sig) for sig in (*termination_signals(), signal.SIGINT)}
+    try:
+        with stop_signals.installed() as stops:
+
+            def break_once_recording() -> None:
+                session = made[0].session if made else None
+                if session is not None and session.snapshot().recorder_flushed_samples > 0:
+                    assert stops.on_console_event(CTRL_BREAK_EVENT)
+                else:
+                    QTimer.singleShot(20, break_once_recording)
+
+            QTimer.singleShot(0, break_once_recording)
+            code = gui.app._show(gui.app.application(), make, None, None)
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    reason = f"stopped by {CONSOLE_EVENTS[CTRL_BREAK_EVENT]}"
+    assert code == 1
+    assert f"hwm gui: {reason}" in capsys.readouterr().err
+    session = made[0].session
+    assert session is not None and session.wait(0) and not session.process_alive
+    result = session.result
+    assert result is not None and result.ok and result.stopped == reason, result
+    with Recording.open(out) as rec:
+        assert rec.complete and rec.events[-1].message == f"run {reason}"

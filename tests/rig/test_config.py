@@ -397,8 +397,12 @@ def test_block_size_has_an_upper_limit(block: str, limit: str) -> None:
     )
 
 
+# A relay that outlasts three 1 s blocks, so the block limits are what these tests meet.
+SLOW_RELAY = ("relay_timeout_s = 0.5", "relay_timeout_s = 3.0")
+
+
 def test_block_size_at_most_one_second_of_samples() -> None:
-    text = _edited("sample_rate_hz = 10000.0", "sample_rate_hz = 2000.0")
+    text = _edited("sample_rate_hz = 10000.0", "sample_rate_hz = 2000.0").replace(*SLOW_RELAY)
     text = text.replace("[device]\n", "[device]\nblock_size = 2001\n", 1)
     assert _message(text).startswith("device.block_size = 2001: must be <= 2000 samples")
     ok = parse_config(text.replace("block_size = 2001", "block_size = 2000"))
@@ -409,7 +413,8 @@ def test_block_size_zero_is_refused_and_the_limit_itself_is_fine() -> None:
     assert _message(_edited("[device]\n", "[device]\nblock_size = 0\n")) == (
         "device.block_size = 0: must be >= 1"
     )
-    assert parse_config(_edited("[device]\n", "[device]\nblock_size = 10000\n")).block_size == 10000
+    text = _edited("[device]\n", "[device]\nblock_size = 10000\n").replace(*SLOW_RELAY)
+    assert parse_config(text).block_size == 10000
 
 
 def test_config_check_counts_the_speed_monitor(

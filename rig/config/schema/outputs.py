@@ -41,6 +41,9 @@ class SpeedSetpointSection(FileModel):
 
 class DriveEnableSection(FileModel):
     line: DigitalLine = "port0/line0"
+    # A real card with this line and no [heartbeat] is refused unless this says, in so many
+    # words, that the drive runs without the relay (docs/hardware.md).
+    run_without_heartbeat: bool = False
 
 
 class HeartbeatSection(FileModel):

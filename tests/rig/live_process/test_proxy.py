@@ -109,7 +109,7 @@ def test_operator_commands_reach_the_run_and_refusals_come_back_in_its_words(
         run.close()
     result = run.result
     assert result is not None and result.ok, result
-    assert result.stopped == "stopped by a termination signal (SIGTERM)"
+    assert result.stopped == "stopped by SIGTERM (a termination signal)"
     operator = [e.message for e in run.events if e.kind == "operator"]
     assert "operator: speed set to 300 rpm" in operator
     assert "operator: drive disabled" in operator
@@ -186,6 +186,26 @@ def test_a_run_process_that_fails_ends_its_run_safely_first(tmp_path: Path) -> N
     _all_gone(run)
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGHUP is POSIX's")
+def test_sighup_to_the_run_s_process_stops_the_run_as_stop_does(tmp_path: Path) -> None:
+    out = tmp_path / "hup.h5"
+    run = LiveProcess.start(LiveRequest(rpm=300.0, record=out, calibration_dir=str(tmp_path)))
+    try:
+        _until(lambda: run.snapshot().recorder_flushed_samples > 0)
+        os.kill(run.pid or 0, signal.SIGHUP)  # its terminal closed
+        assert run.wait(60)
+    finally:
+        run.close()
+    result = run.result
+    assert result is not None and result.ok, result
+    assert result.stopped == "stopped by SIGHUP (its terminal closed)"
+    assert run._process.exitcode == 0  # stopped by its handler, not killed by the signal
+    with Recording.open(out) as rec:
+        assert rec.complete
+        assert rec.events[-1].message == "run stopped by SIGHUP (its terminal closed)"
+    _all_gone(run)
+
+
 def test_a_window_that_loses_its_link_ends_the_run_cleanly_and_says_why(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -200,7 +220,7 @@ def test_a_window_that_loses_its_link_ends_the_run_cleanly_and_says_why(
     result = run.result
     assert result is not None and result.error is not None
     assert result.error.startswith("the window lost its link to the run's process (RuntimeError")
-    assert run._process.exitcode == 0  # stopped by its SIGTERM handler, not killed
+    assert run._process.exitcode == 0  # told to quit through its pipe, not terminated
     _all_gone(run)
 
 
