@@ -17,6 +17,7 @@ import recordings.writer as writer_module
 from daq import Block, FaultPlan
 from recordings import RecorderError, Recording, RecordingMetadata, RecordingWriter
 from rig.cli import main
+from rig.commands import run_support
 from rig.commands.run_support import HURRY_TIMEOUT_S, STOP_TIMEOUT_S, watch
 from rig.comparison import Comparison
 from rig.profiles import ramp_hold
@@ -257,11 +258,43 @@ def test_a_session_that_stops_responding_is_abandoned_safe_and_the_run_fails(
         assert result is not None and result.state == "failed"
         assert "stopped responding" in (result.error or "")
         _assert_safe(logged, card)
+        # The file left open to its writer: the run counts only what it holds (a reader of the
+        # live file sees the flushed samples), not the 10 000 the session had processed.
+        with Recording.open(tmp_path / "s.h5") as live:
+            held = live.n_samples
+        assert result.samples_per_channel <= held < 10_000
     finally:
         stuck.release.set()
         assert session._thread is not None
         session._thread.join(30)
     assert session.result is result  # the thread, once back, changed nothing
+
+
+def test_the_process_of_an_abandoned_run_ends_without_the_interpreter_s_exit(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A session thread still stuck may hold h5py's lock: the interpreter's exit would wait on
+    # it for ever, so the process ends by os._exit with the command's code, its output flushed.
+    class Stuck:
+        def join(self, timeout_s: float) -> bool:
+            return False
+
+    class Ended:
+        def join(self, timeout_s: float) -> bool:
+            return True
+
+    ended: list[int] = []
+
+    def exit_now(code: int) -> None:
+        ended.append(code)
+        raise SystemExit(code)
+
+    monkeypatch.setattr(run_support.os, "_exit", exit_now)
+    assert run_support.leave_now_if_abandoned(Ended(), 3) == 3  # type: ignore[arg-type]
+    assert ended == []
+    with pytest.raises(SystemExit):
+        run_support.leave_now_if_abandoned(Stuck(), 1)  # type: ignore[arg-type]
+    assert ended == [1]
 
 
 def test_ctrl_c_ends_the_run_even_when_the_session_does_not_stop(
