@@ -11,8 +11,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from rig.cli.commands import COMMANDS, command_named
+from rig.cli.console_text import make_output_safe
 from rig.cli.model_compile import compile_model_first
 from rig.cli.support import OneLineParser
+from rig.session import stop_signals
+from rig.session.stop_signals import StopRequested
 from rig.user_input import CommandError
 
 
@@ -115,6 +118,7 @@ def _output_hint(parser: argparse.ArgumentParser, extra: Sequence[str]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    make_output_safe()  # a cp1252 console redirected to a file must not crash on "θ"
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_in(words)
     # With no command named, a parser of placeholders is enough: it prints the help, the
@@ -127,9 +131,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         command_parser.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
     entry = command_named(args.command)
     try:
-        if entry is not None and entry.runs_model:
-            compile_model_first()
-        code = args.handler(args)
+        # SIGTERM, SIGHUP, Ctrl-Break, the console closing: a run ends as by Stop, exit 1.
+        with stop_signals.installed():
+            if entry is not None and entry.runs_model:
+                compile_model_first()
+            code = args.handler(args)
+    except StopRequested as stop:
+        print(f"hwm {args.command}: {stop.reason}", file=sys.stderr)
+        return stop.exit_code
     except CommandError as error:
         print(f"hwm {args.command}: error: {error.message}", file=sys.stderr)
         return error.exit_code

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,14 @@ import pytest
 
 from daq import DriveRamp
 from rig.cli.main import main
-from rig.config import ConfigError, default_config_path, load_config, parse_config, simulated_rig
+from rig.config import (
+    ConfigError,
+    default_calibration_dir,
+    default_config_path,
+    load_config,
+    parse_config,
+    simulated_rig,
+)
 
 DEFAULT = default_config_path().read_text(encoding="utf-8")
 
@@ -349,7 +357,15 @@ def test_calibration_directory_resolution(monkeypatch: pytest.MonkeyPatch, tmp_p
     text = _edited("tare_seconds = 2.0", f'tare_seconds = 2.0\ndirectory = "{tmp_path / "cfg"}"')
     assert parse_config(text).calibration_dir() == tmp_path / "cfg"
     monkeypatch.delenv("HWM_CALIBRATION_DIR")
-    assert str(load_config().calibration_dir()).endswith(".local/share/hwm-rig/calibration")
+    # The platform's user data folder (platformdirs); on Linux $XDG_DATA_HOME, else ~/.local/share.
+    if sys.platform.startswith("linux"):
+        monkeypatch.delenv("XDG_DATA_HOME", raising=False)
+        monkeypatch.setenv("HOME", str(tmp_path / "home"))
+        expected = tmp_path / "home" / ".local" / "share" / "hwm-rig" / "calibration"
+        assert load_config().calibration_dir() == expected
+        monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+        assert load_config().calibration_dir() == tmp_path / "data" / "hwm-rig" / "calibration"
+    assert load_config().calibration_dir() == default_calibration_dir()
 
 
 # -- dampers, blocks, the speed input ----------------------------------------------------------
@@ -397,8 +413,12 @@ def test_block_size_has_an_upper_limit(block: str, limit: str) -> None:
     )
 
 
+# A relay that outlasts three 1 s blocks, so the block limits are what these tests meet.
+SLOW_RELAY = ("relay_timeout_s = 0.5", "relay_timeout_s = 3.0")
+
+
 def test_block_size_at_most_one_second_of_samples() -> None:
-    text = _edited("sample_rate_hz = 10000.0", "sample_rate_hz = 2000.0")
+    text = _edited("sample_rate_hz = 10000.0", "sample_rate_hz = 2000.0").replace(*SLOW_RELAY)
     text = text.replace("[device]\n", "[device]\nblock_size = 2001\n", 1)
     assert _message(text).startswith("device.block_size = 2001: must be <= 2000 samples")
     ok = parse_config(text.replace("block_size = 2001", "block_size = 2000"))
@@ -409,7 +429,8 @@ def test_block_size_zero_is_refused_and_the_limit_itself_is_fine() -> None:
     assert _message(_edited("[device]\n", "[device]\nblock_size = 0\n")) == (
         "device.block_size = 0: must be >= 1"
     )
-    assert parse_config(_edited("[device]\n", "[device]\nblock_size = 10000\n")).block_size == 10000
+    text = _edited("[device]\n", "[device]\nblock_size = 10000\n").replace(*SLOW_RELAY)
+    assert parse_config(text).block_size == 10000
 
 
 def test_config_check_counts_the_speed_monitor(

@@ -17,7 +17,8 @@ import recordings.writer as writer_module
 from daq import Block, FaultPlan
 from recordings import RecorderError, Recording, RecordingMetadata, RecordingWriter
 from rig.analysis.comparison import Comparison
-from rig.cli.commands.run_support import watch
+from rig.cli.commands import run_support
+from rig.cli.commands.run_support import HURRY_TIMEOUT_S, STOP_TIMEOUT_S, watch
 from rig.cli.main import main
 from rig.config.profiles import ramp_hold
 from rig.session import Session
@@ -256,11 +257,43 @@ def test_a_session_that_stops_responding_is_abandoned_safe_and_the_run_fails(
         assert result is not None and result.state == "failed"
         assert "stopped responding" in (result.error or "")
         _assert_safe(logged, card)
+        # The file left open to its writer: the run counts only what it holds (a reader of the
+        # live file sees the flushed samples), not the 10 000 the session had processed.
+        with Recording.open(tmp_path / "s.h5") as live:
+            held = live.n_samples
+        assert result.samples_per_channel <= held < 10_000
     finally:
         stuck.release.set()
         assert session._thread is not None
         session._thread.join(30)
     assert session.result is result  # the thread, once back, changed nothing
+
+
+def test_the_process_of_an_abandoned_run_ends_without_the_interpreter_s_exit(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A session thread still stuck may hold h5py's lock: the interpreter's exit would wait on
+    # it for ever, so the process ends by os._exit with the command's code, its output flushed.
+    class Stuck:
+        def join(self, timeout_s: float) -> bool:
+            return False
+
+    class Ended:
+        def join(self, timeout_s: float) -> bool:
+            return True
+
+    ended: list[int] = []
+
+    def exit_now(code: int) -> None:
+        ended.append(code)
+        raise SystemExit(code)
+
+    monkeypatch.setattr(run_support.os, "_exit", exit_now)
+    assert run_support.leave_now_if_abandoned(Ended(), 3) == 3  # type: ignore[arg-type]
+    assert ended == []
+    with pytest.raises(SystemExit):
+        run_support.leave_now_if_abandoned(Stuck(), 1)  # type: ignore[arg-type]
+    assert ended == [1]
 
 
 def test_ctrl_c_ends_the_run_even_when_the_session_does_not_stop(
@@ -297,25 +330,35 @@ def test_ctrl_c_ends_the_run_even_when_the_session_does_not_stop(
         session._thread.join(30)
 
 
-def test_a_second_ctrl_c_ends_the_run_at_once(
+def test_a_second_ctrl_c_shortens_the_wait_for_a_session_that_does_not_stop(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    session, card, logged = sim_session(config_with(), 4.0, tmp_path / "k2.h5")
+    clock = FakeTime()
+    session, card, logged = sim_session(config_with(), 4.0, tmp_path / "k2.h5", now=clock)
     stuck = _StuckSource(card, 10_000)
     session.source = stuck
+    waits: list[float] = []
 
     def always_interrupted(timeout_s: float | None = None) -> bool:
         assert stuck.reached.wait(30)
+        waits.append(clock.t)
+        clock.t += 1.0
         raise KeyboardInterrupt
 
     monkeypatch.setattr(session, "wait", always_interrupted)
     try:
         session.start()
         with pytest.raises(KeyboardInterrupt):
-            watch(session, label="t", quiet=True)
+            watch(session, label="t", quiet=True, stop_timeout_s=STOP_TIMEOUT_S, now=clock)
         result = session.result
         assert result is not None and result.state == "failed"
-        assert "a second interrupt" in (result.error or "")
+        assert f"did not end within {HURRY_TIMEOUT_S:g} s, after a second interrupt" in (
+            result.error or ""
+        )
+        # Abandoned once the shortened wait ran out, not at the second interrupt, nor at the
+        # full stop timeout: the recorder had its chance to close the file.
+        assert HURRY_TIMEOUT_S <= clock.t - waits[1] <= HURRY_TIMEOUT_S + 2.0
+        assert clock.t < STOP_TIMEOUT_S
         _assert_safe(logged, card)
     finally:
         stuck.release.set()

@@ -28,7 +28,7 @@ def _replay(args: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, An
     return result
 
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "profiles"
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples" / "profiles"
 
 
 def _record_and_copy(
@@ -96,7 +96,7 @@ def test_the_orbit_alone_finds_the_revolutions_of_a_washing_spin_up(
 
 # A rig whose drum carries another unbalance than the paper's (the live model keeps 0.62 kg).
 def _rig_with_unbalance(kg: float) -> str:
-    text = (Path(__file__).resolve().parents[2] / "rig" / "data" / "default_rig.toml").read_text()
+    text = (Path(__file__).resolve().parents[3] / "rig" / "data" / "default_rig.toml").read_text()
     marker = "damper_law_factor = 1.1\nseed = 0\n"
     assert marker in text
     return text.replace(marker, f"{marker}[simulated.parameters]\nunbalance_mass_kg = {kg}\n")
