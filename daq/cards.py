@@ -14,10 +14,10 @@ from daq.errors import DaqError
 from daq.faults import FaultPlan
 from daq.ni_card import NidaqmxCard, list_ni_devices, read_device_spec
 from daq.source import BlockSource, RigOutputs
-from daq.validation import validate
+from daq.validation import refuse_unguarded_drive, validate
 
 if TYPE_CHECKING:
-    from daq.virtual_rig import VirtualRig
+    from daq.simulated.virtual_rig import VirtualRig
     from sim import RigParameters
 
 SIMULATED_DEVICE = "sim"
@@ -44,8 +44,8 @@ def open_card(
     name = device if device is not None else config.device
     if name == SIMULATED_DEVICE:
         # Imported here: the simulated card runs the model (numba), which the NI path never needs.
-        from daq.simulated_card import SimulatedCard
-        from daq.virtual_rig import VirtualRig
+        from daq.simulated.card import SimulatedCard
+        from daq.simulated.virtual_rig import VirtualRig
 
         virtual = rig if rig is not None else VirtualRig()
         if true_parameters is not None:
@@ -56,6 +56,7 @@ def open_card(
         return card, card.outputs
     spec = read_device_spec(name)
     validate(config, spec)
+    refuse_unguarded_drive(config, name)
     real = NidaqmxCard(config, name, spec)
     return real, real.outputs
 

@@ -30,7 +30,7 @@ from gui.background import BackgroundCall
 from rig.campaign.configure import RunRig
 from rig.campaign.report import write_report
 from rig.campaign.runner import Campaign, RunStatus
-from rig.plot_style import NORMAL_COLOUR, SIMULATED_COLOUR, SIMULATED_LABEL, WARNING_COLOUR
+from rig.figures.style import NORMAL_COLOUR, SIMULATED_COLOUR, SIMULATED_LABEL, WARNING_COLOUR
 from rig.session import Session
 
 POLL_MS = 250  # the running session's progress, four times a second

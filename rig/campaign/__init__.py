@@ -10,7 +10,7 @@ each run's session; ``catalog`` is the SQLite index of the folder's recordings (
 at will); ``report`` writes ``report.md`` with its figures.
 
 It may import ``sim``, ``daq``, ``recordings`` and the rest of ``rig`` below the CLI: never
-``rig.cli``, ``rig.commands`` or ``gui`` (pyproject's import-linter contracts). The window's
+``rig.cli``, ``rig.cli.commands`` or ``gui`` (pyproject's import-linter contracts). The window's
 campaign view (``gui/campaign_view.py``) and the CLI (``hwm campaign``, ``hwm catalog``) are
 views over it.
 """

@@ -12,7 +12,7 @@ write to it (a campaign, `hwm catalog --add`) take turns under SQLite's own lock
   the run's result), ``set_aside`` (``cut`` or ``earlier`` for ``<run>.cut-N.h5`` /
   ``<run>.earlier-N.h5``), ``problem`` (why it could not be read or replayed), and the file's
   size and modification time, by which a changed file is noticed and indexed again.
-- ``holds``: one row per steady hold (the comparison's holds, ``rig.comparison.find_holds``):
+- ``holds``: one row per steady hold (the comparison's holds, ``rig.analysis.holds.find_holds``):
   ``file``, ``hold`` (1, 2, … in the run's order), ``speed_rpm``, ``start_s``, ``end_s``,
   ``revolutions``, ``amplitude_x_measured_mm``, ``amplitude_x_model_mm``,
   ``amplitude_y_measured_mm``, ``amplitude_y_model_mm``, ``energy_per_rev_measured_j``,
@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rig.analysis.holds import Hold
 from rig.campaign.folder import (
     CATALOG_NAME,
     RecordingInfo,
@@ -50,7 +51,6 @@ from rig.campaign.folder import (
     recordings_in,
     set_aside_name,
 )
-from rig.comparison import Hold
 
 SCHEMA_VERSION = 1
 # A hold is at a speed asked for when within this much of it (the drive's own scatter and the
@@ -216,7 +216,7 @@ def hold_rows(holds: Sequence[Hold]) -> list[tuple[dict[str, Any], list[dict[str
 
 def replayed_holds(path: Path) -> tuple[Hold, ...]:
     """A recording's holds, by replaying it through the session; ReplayError/ConfigError."""
-    from rig.replay import open_replay
+    from rig.replay.opening import open_replay
 
     plan = open_replay(path)
     session = plan.session

@@ -19,9 +19,9 @@
 
 Every error is a ``PlanError`` that starts with the key path (``run[2].dampers``), gives the value
 found and says what is allowed, through the same schema machinery as the rig file
-(``rig.schema``). What needs the rig file (a configuration the damper cells cannot follow, a
-speed over the drive's setpoint span) is checked by ``rig.campaign.configure`` before the first
-run.
+(``rig.config.file_schema``). What needs the rig file (a configuration the damper cells cannot
+follow, a speed over the drive's setpoint span) is checked by ``rig.campaign.configure`` before
+the first run.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ from typing import Any
 
 from pydantic import Field, ValidationError, field_validator
 
-from rig.profiles import (
+from rig.config.file_schema import FileModel, PlainText, describe, key_value, why
+from rig.config.profiles import (
     GENTLE_RAMP_RPM_PER_S,
     MAX_PROFILE_RPM,
     MAX_PROFILE_S,
@@ -46,8 +47,7 @@ from rig.profiles import (
     for_run_length,
     load_profile_file,
 )
-from rig.schema import FileModel, PlainText, describe, key_value, why
-from rig.textfiles import TextFileError, parse_toml, read_text
+from rig.config.textfiles import TextFileError, parse_toml, read_text
 from sim import ParameterError, parse_configuration
 
 # A run's name is its recording's file name (``<name>.h5``): letters, digits, spaces, '.', '_'
@@ -59,8 +59,8 @@ NAME_RULE = (
 )
 # Names the folder keeps for itself: a run must not be called like them.
 RESERVED_STEMS = ("catalog", "report")
-# Each held speed of a list of holds is reached at the gentle ramp (rig.profiles), at least in
-# this long, and held at least the steady window after it.
+# Each held speed of a list of holds is reached at the gentle ramp (rig.config.profiles), at least
+# in this long, and held at least the steady window after it.
 MIN_RAMP_S = 1.0
 _RPM_WHY = why(f"the model runs up to {MAX_PROFILE_RPM:g} rpm", "upper")
 _S_WHY = why("a run lasts at most a day", "upper")

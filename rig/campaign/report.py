@@ -3,7 +3,7 @@
 Only counted runs go in (complete, not set aside: a cut run is never counted). The table is the
 paper's Table 2 over every configuration and speed the campaign held: each hold's amplitudes in
 x and y measured, model and the model's error, with the run's recording linked. The figures set
-the measurement beside the model (solid and dashed in one hue, ``rig.plot_style``): the energy
+the measurement beside the model (solid and dashed in one hue, ``rig.figures.style``): the energy
 the dampers dissipate in one revolution against the configuration, and against θD, one shade per
 speed (the paper's Figures 8 and 9, now from the rig), and the amplitudes against the
 configuration. A measured energy counts only the dampers that carry a cell (docs/campaigns.md).
@@ -21,8 +21,9 @@ from matplotlib.figure import Figure
 
 from rig.campaign.catalog import Catalog
 from rig.campaign.folder import FIGURES_DIR, REPORT_NAME
-from rig.figure_files import write_png
-from rig.plot_style import Kind, style
+from rig.figures.files import write_png
+from rig.figures.style import style
+from rig.kinds import Kind
 from sim import parse_configuration
 
 DPI = 100

@@ -23,7 +23,7 @@ from typing import Any
 from daq import DEFAULT_WIRING, BlockSource, DaqError, ManualClock, RigOutputs, open_card
 from recordings import RecordingMetadata
 from rig import __version__
-from rig.calibration import Calibration, CalibrationError, CalibrationHistory
+from rig.calibration.history import Calibration, CalibrationError, CalibrationHistory
 from rig.campaign.catalog import Catalog
 from rig.campaign.configure import RunRig, check_plan, instructions
 from rig.campaign.folder import CAMPAIGN_VERSION, CampaignFolder, RunState

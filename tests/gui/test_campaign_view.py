@@ -8,7 +8,7 @@ from pathlib import Path
 from pytestqt.qtbot import QtBot
 
 from gui.campaign_view import CampaignWindow
-from rig.calibration import CalibrationHistory
+from rig.calibration.history import CalibrationHistory
 from rig.campaign import parse_plan
 from rig.campaign.catalog import Catalog
 from rig.campaign.runner import Campaign
@@ -141,7 +141,7 @@ def test_the_window_closes_with_a_run_going_and_lets_the_folder_go(
 def test_hwm_campaign_run_gui_opens_the_view_and_saves_a_screenshot(
     tmp_path: Path, capsys: object
 ) -> None:
-    from rig.cli import main
+    from rig.cli.main import main
 
     plan = tmp_path / "plan.toml"
     plan.write_text(PLAN, encoding="utf-8")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from rig.cli import main
+from rig.cli.main import main
 from tests.rig.campaign.support import campaign_args, write_plan
 
 

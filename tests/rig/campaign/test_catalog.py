@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from rig.campaign.catalog import SCHEMA_VERSION, Catalog
-from rig.cli import main
+from rig.cli.main import main
 from tests.cli_support import run_cli
 from tests.rig.campaign.conftest import RanCampaign
 from tests.rig.campaign.support import RATE
