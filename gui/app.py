@@ -17,7 +17,7 @@ from PySide6.QtWidgets import QApplication, QMainWindow
 
 from gui.gui_thread_gc import GuiThreadCollector
 from rig.output_files import OutputFileError, output_path
-from rig.session import stop_signals
+from rig.system import stop_signals
 
 if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the live window only
     from rig.session.live_run import LiveRequest
@@ -144,7 +144,7 @@ def _show(
     if quit_after_s is not None:
         QTimer.singleShot(round(quit_after_s * 1000), finish)
 
-    # SIGTERM, SIGHUP, Ctrl-Break, the console closing (rig/session/stop_signals.py): a Qt slot
+    # SIGTERM, SIGHUP, Ctrl-Break, the console closing (rig/system/stop_signals.py): a Qt slot
     # cannot take an exception, so the handlers only record the request and this timer acts on
     # it: the run is stopped with that reason (its process drains, records and leaves the outputs
     # safe) and the window closes, waiting for the run's end as at its close button.

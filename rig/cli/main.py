@@ -14,8 +14,8 @@ from rig.cli.commands import COMMANDS, command_named
 from rig.cli.console_text import make_output_safe
 from rig.cli.model_compile import compile_model_first
 from rig.cli.support import OneLineParser
-from rig.session import stop_signals
-from rig.session.stop_signals import StopRequested
+from rig.system import stop_signals
+from rig.system.stop_signals import StopRequested
 from rig.user_input import CommandError
 
 

@@ -10,7 +10,7 @@ Every way this process ends ends the run with a reason: the run's own end or a f
 session's result); a stop from the window; the window's process gone (its end of the pipe
 closes: the run is stopped as by the operator, drained, recorded and left safe, and the ring's
 name unlinked here); SIGTERM, SIGHUP, SIGBREAK and Windows' console close, logoff and shutdown
-(this process shares the window's console), through ``rig.session.stop_signals``, and the window's
+(this process shares the window's console), through ``rig.system.stop_signals``, and the window's
 "quit" (its link failed: told through the pipe, never TerminateProcess'ed on Windows), each
 stopped the same way; a session thread that stops responding (abandoned, outputs safe). Ctrl-C
 in the terminal is the window's to handle: ignored here.
@@ -33,9 +33,10 @@ from rig.live_process.protocol import (
     Update,
 )
 from rig.live_process.shared_ring import SharedRing
-from rig.session import ControlRefused, Session, stop_signals
+from rig.session import ControlRefused, Session
 from rig.session.live_run import LiveRequest, LiveRunError, build_session
-from rig.session.stop_signals import StopSignals
+from rig.system import stop_signals
+from rig.system.stop_signals import StopSignals
 
 POLL_S = 0.02  # the longest a request waits to be read
 GO_WAIT_S = 60.0  # from "built" to the window's "go" (it creates the ring meanwhile)

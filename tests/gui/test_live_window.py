@@ -319,10 +319,10 @@ def test_a_console_event_ends_the_live_run_as_stop_does_and_the_window_exits_1(
 ) -> None:
     # Ctrl-Break's routine called directly (off Windows there is no console event); SIGTERM
     # and SIGHUP record the same request through the same handlers
-    # (tests/rig/session/test_stop_signals).
+    # (tests/rig/system/test_stop_signals).
     import gui.app
-    from rig.session import stop_signals
-    from rig.session.stop_signals import CONSOLE_EVENTS, CTRL_BREAK_EVENT, termination_signals
+    from rig.system import stop_signals
+    from rig.system.stop_signals import CONSOLE_EVENTS, CTRL_BREAK_EVENT, termination_signals
 
     out = tmp_path / "gui.h5"
     request = LiveRequest(rpm=300.0, seconds=60.0, record=out, calibration_dir=calibration_dir)

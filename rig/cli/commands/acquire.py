@@ -42,7 +42,7 @@ from rig.config.profiles import (
 from rig.output_files import missing_folder
 from rig.session import RecordingPlan, RunResult, Session
 from rig.session.device import open_device
-from rig.session.stop_signals import StopRequested
+from rig.system.stop_signals import StopRequested
 from rig.user_input import CommandError, number_type
 
 

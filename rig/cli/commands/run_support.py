@@ -17,8 +17,9 @@ from typing import Any
 from rig.calibration.history import Calibration, CalibrationError, CalibrationHistory
 from rig.cli.commands import command_named
 from rig.config import ConfigError, RigConfig, load_config
-from rig.session import RunResult, Session, Snapshot, stop_signals
-from rig.session.stop_signals import StopRequested, StopSignals
+from rig.session import RunResult, Session, Snapshot
+from rig.system import stop_signals
+from rig.system.stop_signals import StopRequested, StopSignals
 from rig.user_input import CommandError
 
 
@@ -88,7 +89,7 @@ def watch(
     """Live progress on stderr until the run ends. Ctrl-C stops the run cleanly (drained, safe
     state, recording closed, the end event "run stopped by the operator (interrupt)") and is
     re-raised once it has; a termination signal or console event
-    (``rig.session.stop_signals``) does the same with its own reason and raises
+    (``rig.system.stop_signals``) does the same with its own reason and raises
     ``StopRequested``. ``session.result`` is then the partial run's.
 
     Nothing here waits without a limit: a session thread that stops responding is abandoned

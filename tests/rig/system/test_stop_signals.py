@@ -1,4 +1,4 @@
-"""rig.session.stop_signals: the termination signals and Windows' console events end a run as
+"""rig.system.stop_signals: the termination signals and Windows' console events end a run as
 Stop does.
 
 The Windows console events cannot be raised off Windows; their handler (the routine
@@ -19,9 +19,10 @@ from daq import Block
 from daq.simulated.card import SimulatedOutputs
 from recordings import Recording
 from rig.cli.main import main
-from rig.session import Session, stop_signals
+from rig.session import Session
 from rig.session.record import RecordStage
-from rig.session.stop_signals import (
+from rig.system import stop_signals
+from rig.system.stop_signals import (
     CONSOLE_EVENTS,
     CTRL_BREAK_EVENT,
     CTRL_C_EVENT,
