@@ -28,7 +28,7 @@ from typing import Any
 
 from daq import ManualClock, open_card
 from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
-from rig.profiles import SpinProfile, ramp_hold
+from rig.config.profiles import SpinProfile, ramp_hold
 from rig.session import Session, phase_lock
 
 ORBIT_TARGET_PCT = 3.0

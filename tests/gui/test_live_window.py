@@ -16,9 +16,9 @@ from pytestqt.qtbot import QtBot
 
 from gui.live_window import LiveWindow
 from recordings import Recording
-from rig.cli import main
-from rig.live_run import LiveRequest
-from rig.plot_style import NORMAL_COLOUR, TRIPPED_COLOUR
+from rig.cli.main import main
+from rig.figures.style import NORMAL_COLOUR, TRIPPED_COLOUR
+from rig.session.live_run import LiveRequest
 from tests.gui.conftest import deleted_at_the_end, tripping_rig_file
 
 POSIX_ONLY = "sends POSIX signals, looks in /proc and /dev/shm"
@@ -318,10 +318,11 @@ def test_a_console_event_ends_the_live_run_as_stop_does_and_the_window_exits_1(
     qtbot: QtBot, calibration_dir: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # Ctrl-Break's routine called directly (off Windows there is no console event); SIGTERM
-    # and SIGHUP record the same request through the same handlers (tests/rig/test_stop_signals).
+    # and SIGHUP record the same request through the same handlers
+    # (tests/rig/system/test_stop_signals).
     import gui.app
-    from rig import stop_signals
-    from rig.stop_signals import CONSOLE_EVENTS, CTRL_BREAK_EVENT, termination_signals
+    from rig.system import stop_signals
+    from rig.system.stop_signals import CONSOLE_EVENTS, CTRL_BREAK_EVENT, termination_signals
 
     out = tmp_path / "gui.h5"
     request = LiveRequest(rpm=300.0, seconds=60.0, record=out, calibration_dir=calibration_dir)

@@ -16,7 +16,7 @@ import pytest
 
 from recordings import Recording
 from recordings.errors import TruncatedRecordingError
-from rig.cli import main
+from rig.cli.main import main
 from tests.platforms import KILLED
 
 CHILD = Path(__file__).with_name("writer_child.py")

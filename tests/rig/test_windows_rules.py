@@ -14,12 +14,12 @@ from pathlib import Path
 import pytest
 
 from recordings import Recording
-from rig.cli import main
-from rig.paper_report import write_paper_report
-from rig.paper_report.markdown import report_file_names
-from rig.paper_report.study import CaseKey, StudySpec
+from rig.cli.main import main
+from rig.figures.paper_report import write_paper_report
+from rig.figures.paper_report.markdown import report_file_names
+from rig.figures.paper_report.study import CaseKey, StudySpec
 from tests.platforms import WINDOWS
-from tests.rig.paper_report.support import figures, orbit, study_of
+from tests.rig.figures.paper_report.support import figures, orbit, study_of
 from tests.rig.plot_support import make_recording
 from tests.windows_rules import windows_rules
 

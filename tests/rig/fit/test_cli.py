@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 from recordings import Recording
-from rig.cli import main
+from rig.cli.main import main
 from tests.cli_support import run_cli, run_cli_json
 from tests.platforms import WINDOWS
 from tests.rig.fit.conftest import FAST_RATE_HZ, TRUTH_A, _fast
