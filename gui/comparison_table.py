@@ -23,11 +23,14 @@ ERROR_NOTE = (
 
 
 def _cell(value: float, digits: int) -> str:
-    return "–" if not math.isfinite(value) else f"{value:.{digits}f}"
+    """The value to ``digits`` decimals ("0.000", never "-0.000"); "–" for none."""
+    return "–" if not math.isfinite(value) else f"{round(value, digits) + 0.0:.{digits}f}"
 
 
 class ComparisonTable(QWidget):
-    """Rows: amplitude x, y; phase lag x, y; energy per revolution; each load cell's amplitude."""
+    """Rows: amplitude x, y; mean position x, y; phase lag x, y; energy per revolution; each
+    load cell's amplitude. Where the dampers hold the tub the heading says so, the phase lags
+    give way to each load cell's mean force and no error % is shown."""
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -50,6 +53,8 @@ class ComparisonTable(QWidget):
         layout.addWidget(note)
 
     def rows_of(self, s: Summary) -> list[tuple[str, str, str, str]]:
+        """The table's rows (label, measured, model, error %): a tub the dampers hold has its
+        position and each cell's mean force, no phase and no error % (``Summary``)."""
         rows = [
             (
                 "amplitude x (mm)",
@@ -64,25 +69,46 @@ class ComparisonTable(QWidget):
                 _cell(s.error_y_pct, 1),
             ),
             (
-                "phase lag x (°)",
-                _cell(s.phase_lag_x_measured_deg, 1),
-                _cell(s.phase_lag_x_model_deg, 1),
+                "mean position x (mm)",
+                _cell(s.mean_x_measured_mm, 3),
+                _cell(s.mean_x_model_mm, 3),
                 "",
             ),
             (
-                "phase lag y (°)",
-                _cell(s.phase_lag_y_measured_deg, 1),
-                _cell(s.phase_lag_y_model_deg, 1),
+                "mean position y (mm)",
+                _cell(s.mean_y_measured_mm, 3),
+                _cell(s.mean_y_model_mm, 3),
                 "",
             ),
+        ]
+        if not s.dampers_holding:
+            for axis in "xy":
+                rows.append(
+                    (
+                        f"phase lag {axis} (°)",
+                        _cell(getattr(s, f"phase_lag_{axis}_measured_deg"), 1),
+                        _cell(getattr(s, f"phase_lag_{axis}_model_deg"), 1),
+                        "",
+                    )
+                )
+        rows.append(
             (
                 "energy per rev (J)",
                 _cell(s.energy_per_rev_measured_j, 3),
                 _cell(s.energy_per_rev_model_j, 3),
                 _cell(s.energy_error_pct, 1),
-            ),
-        ]
+            )
+        )
         for f in s.forces:
+            if s.dampers_holding:  # what holds the tub: each cell's mean force
+                rows.append(
+                    (
+                        f"{f.channel} mean (N)",
+                        _cell(f.mean_measured_n, 2),
+                        _cell(f.mean_model_n, 2),
+                        "",
+                    )
+                )
             rows.append(
                 (
                     f"{f.channel} ampl. (N)",
@@ -99,9 +125,10 @@ class ComparisonTable(QWidget):
             self.table.setRowCount(0)
             return
         steady = "" if summary.steady else " (not yet steady)"
+        holding = f"<br>{summary.holding_line()}" if summary.dampers_holding else ""
         self.heading.setText(
             f"<b>{summary.speed_rpm:.0f} rpm</b>, {summary.revolutions} revolutions "
-            f"({summary.start_time_s:.1f}–{summary.end_time_s:.1f} s){steady}"
+            f"({summary.start_time_s:.1f}–{summary.end_time_s:.1f} s){steady}{holding}"
         )
         rows = self.rows_of(summary)
         self.table.setRowCount(len(rows))

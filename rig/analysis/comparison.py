@@ -15,6 +15,9 @@ phase φ, which it keeps aligned with the rig (rig/session.py). A revolution is 
   mismatch; ``orbit_phase_deg`` is what remains of the common part, the angle by which the
   measured orbit leads the model's in that revolution (≈ 0 once the alignment has settled);
 - orbit error: RMS distance between the measured and model orbits / the model's RMS radius, %;
+- mean position per axis, measured and model, mm: the orbits above are compared about their own
+  centres, so a model sitting off centre shows only here (and a tub the dampers hold has a
+  position and no orbit);
 - spring and damper forces: amplitude (half peak-to-peak) and mean of every load cell against
   the model's force for the same spring or damper (the means differ by the spring preload when
   the spring cells are tared to zero at rest);
@@ -64,7 +67,7 @@ from rig.analysis.revolution import (
 )
 from rig.analysis.revolution_log import COLUMNS, FORCE_FIELDS, RevolutionColumns, RevolutionLog
 from rig.analysis.run_up import RunUpPoint, run_up
-from rig.analysis.summary import Summary, summary_of, summary_of_rows
+from rig.analysis.summary import STILL_ORBIT_MM, Summary, summary_of, summary_of_rows
 from sim import rad_s_to_rpm
 
 FloatArray = npt.NDArray[np.float64]
@@ -141,6 +144,9 @@ class _Layout:
         self.amplitude_scale = np.array(([1e3] * 2 + [1.0] * nf) * 2)[:, None]  # m → mm
         # x and y measured, x and y model.
         self.displacements = indices([4, 5, self.x_model, self.y_model])
+        self.mean_position_columns = indices(
+            COLUMNS[f"mean_{axis}_{role}_mm"] for role in _ROLES for axis in "xy"
+        )
         self.orbit_rows = indices([self.PHASE, *self.displacements])
         # The lags are of x behind cos φ and of y behind sin φ = cos(φ − π/2).
         self.lag_quarters = np.array([0.0, math.pi / 2, 0.0, math.pi / 2])[:, None]
@@ -192,6 +198,7 @@ class Comparison:
         *,
         steady_window_s: float = 2.0,
         stride: int = 1,
+        still_orbit_mm: float = STILL_ORBIT_MM,
     ) -> None:
         if stride < 1:
             raise ValueError(f"stride must be >= 1, got {stride}")
@@ -199,6 +206,7 @@ class Comparison:
         self.rate = float(sample_rate_hz)
         self.forces = tuple(forces)
         self.steady_window_s = steady_window_s
+        self.still_orbit_mm = still_orbit_mm
         n_forces = len(self.forces)
         self._layout = _Layout(n_forces)
         self._smooth = MovingAverage(2 + n_forces, max(1, round(self.rate / 1000.0)))
@@ -438,6 +446,7 @@ class Comparison:
         out[:, at.error_columns] = errors.T
         out[:, at.mean_measured_columns] = means[at.raw_forces].T
         out[:, at.mean_model_columns] = means[at.model_forces].T
+        out[:, at.mean_position_columns] = centre.T * 1e3
         out[:, at.end_time] = end_index / self.rate
         out[:, at.duration] = lengths * self.stride / self.rate
         out[:, at.speed] = rad_s_to_rpm(means[at.OMEGA])
@@ -515,7 +524,9 @@ class Comparison:
             if breaks.size or since == 0:
                 first = int(breaks[-1]) + 1 if breaks.size else 0
                 window = self.steady_window_s
-                return summary_of_rows(recent[first:], log.force_names, window)
+                return summary_of_rows(
+                    recent[first:], log.force_names, window, still_orbit_mm=self.still_orbit_mm
+                )
             look *= 4
 
     def final_summary(self) -> Summary | None:
@@ -546,7 +557,8 @@ class Comparison:
         )
         a, b = stretches[best]
         window = self.steady_window_s
-        summary = summary_of(self.revolutions, tail_window_of(columns, a, b, window), window)
+        tail = tail_window_of(columns, a, b, window)
+        summary = summary_of(self.revolutions, tail, window, still_orbit_mm=self.still_orbit_mm)
         return dataclasses.replace(summary, steady=False) if summary is not None else None
 
     def holds(self) -> list[Hold]:
@@ -554,7 +566,10 @@ class Comparison:
         was added."""
         count = len(self.revolutions)
         if self._holds is None or self._holds[0] != count:
-            self._holds = (count, tuple(find_holds(self.revolutions, self.steady_window_s)))
+            found = find_holds(
+                self.revolutions, self.steady_window_s, still_orbit_mm=self.still_orbit_mm
+            )
+            self._holds = (count, tuple(found))
         return list(self._holds[1])
 
     def short_holds(self) -> list[ShortHold]:

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from rig.analysis.revolution import RevolutionFigures
 from rig.analysis.revolution_log import RevolutionColumns
-from rig.analysis.summary import Summary, summary_of
+from rig.analysis.summary import STILL_ORBIT_MM, Summary, summary_of
 
 FloatArray = npt.NDArray[np.float64]
 # Consecutive revolutions within this fraction of the stretch's median speed are "steady".
@@ -77,6 +77,7 @@ class Hold:
         return out
 
     def table(self) -> str:
+        """The hold's line and its figures' table (``Summary.table``)."""
         return (
             f"hold at {self.speed_rpm:.0f} rpm, {self.start_time_s:.1f}–{self.end_time_s:.1f} s "
             f"({self.duration_s:.1f} s, {self.revolutions} revolutions); compared: "
@@ -294,18 +295,23 @@ def _long_enough(steady_window_s: float) -> float:
     return 0.95 * steady_window_s
 
 
-def find_holds(revolutions: Sequence[RevolutionFigures], steady_window_s: float) -> list[Hold]:
+def find_holds(
+    revolutions: Sequence[RevolutionFigures],
+    steady_window_s: float,
+    *,
+    still_orbit_mm: float = STILL_ORBIT_MM,
+) -> list[Hold]:
     """Every steady hold of a run, in time order: consecutive revolutions at one speed (within
     ``STEADY_SPEED_TOLERANCE`` of its median; up to two revolutions that strayed do not end it),
     at ``HOLD_MIN_RPM`` or faster, lasting at least ``steady_window_s`` and not a slow ramp;
-    each compared over its last ``steady_window_s``. Works on any revolutions: a live run's, or
-    a replay's (``Session.revolutions()``)."""
+    each compared over its last ``steady_window_s`` (the dampers hold the tub when its measured
+    amplitudes are under ``still_orbit_mm``: ``Summary``). Works on any revolutions: a live
+    run's, or a replay's (``Session.revolutions()``)."""
     out: list[Hold] = []
     columns = RevolutionColumns(revolutions)
     for a, b, median, start, end in _held_stretches(columns, _long_enough(steady_window_s)):
-        figures = summary_of(
-            revolutions, tail_window_of(columns, a, b, steady_window_s), steady_window_s
-        )
+        window = tail_window_of(columns, a, b, steady_window_s)
+        figures = summary_of(revolutions, window, steady_window_s, still_orbit_mm=still_orbit_mm)
         if figures is not None:
             # The hold lasted the steady window even when the revolutions of its last window
             # cover a little less of it (one that straddles the window's start is left out).

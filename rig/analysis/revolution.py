@@ -70,6 +70,12 @@ class RevolutionFigures:
     energy_per_rev_model_j: float
     energy_error_pct: float
     forces: tuple[ForceFigures, ...] = ()
+    # The tub's mean position over the revolution (mm): a held tub has a position and no
+    # response, and a model off centre shows here while the orbits are compared centred.
+    mean_x_measured_mm: float = math.nan
+    mean_x_model_mm: float = math.nan
+    mean_y_measured_mm: float = math.nan
+    mean_y_model_mm: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -53,6 +53,10 @@ SUMMARY_FIELDS = (
     "orbit_error_pct",
     "energy_per_rev_measured_j",
     "energy_per_rev_model_j",
+    "mean_x_measured_mm",
+    "mean_x_model_mm",
+    "mean_y_measured_mm",
+    "mean_y_model_mm",
 )
 _REVOLUTION_FIELDS = (
     "end_time_s",
@@ -73,6 +77,10 @@ _REVOLUTION_FIELDS = (
     "energy_per_rev_measured_j",
     "energy_per_rev_model_j",
     "energy_error_pct",
+    "mean_x_measured_mm",
+    "mean_x_model_mm",
+    "mean_y_measured_mm",
+    "mean_y_model_mm",
 )
 FORCE_FIELDS = (
     "amplitude_measured_n",
@@ -108,7 +116,7 @@ ANGLE_COLUMNS = [COLUMNS[name] for name in ANGLE_FIELDS]
 
 
 class RevolutionLog(Sequence[RevolutionFigures]):
-    """Every revolution of a run, kept as rows of numbers (376 bytes a revolution with five
+    """Every revolution of a run, kept as rows of numbers (400 bytes a revolution with five
     load cells, not the ~2 kB of the figures' objects: a ten-minute run at full speed stays
     within a few MB) and handed out as ``RevolutionFigures``, exactly as they were added.
     Appended to by one thread; indexing and ``len`` are safe from others."""

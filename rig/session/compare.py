@@ -44,6 +44,7 @@ class CompareStage:
             channels,
             steady_window_s=config.session.steady_window_s,
             stride=output_every_for(sample_rate_hz),
+            still_orbit_mm=config.session.min_orbit_mm,
         )
         self._names = [f.name for f in channels]
         # Consecutive rows (the bundled rig file's ai2–ai6) are a view of the block, not a copy.

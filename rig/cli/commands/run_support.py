@@ -253,11 +253,15 @@ def result_json(
                 "measured_mm": s.amplitude_x_measured_mm,
                 "model_mm": s.amplitude_x_model_mm,
                 "error_pct": s.error_x_pct,
+                "mean_measured_mm": s.mean_x_measured_mm,
+                "mean_model_mm": s.mean_x_model_mm,
             },
             "y": {
                 "measured_mm": s.amplitude_y_measured_mm,
                 "model_mm": s.amplitude_y_model_mm,
                 "error_pct": s.error_y_pct,
+                "mean_measured_mm": s.mean_y_measured_mm,
+                "mean_model_mm": s.mean_y_model_mm,
             },
         }
     ok, state = result.ok, str(result.state)

@@ -366,3 +366,58 @@ def test_the_pending_revolution_keeps_its_columns_in_order_across_growth_and_cut
             reference = reference[:, cut:]
         np.testing.assert_array_equal(pending.columns(), reference)
         assert pending.held == reference.shape[1]
+
+
+def test_each_revolution_states_the_mean_position_measured_and_model() -> None:
+    """Orbits are compared about their own centres; the means are stated apart: the model's
+    x at +1.19 mm, the measured at +0.04 mm, y at −0.30 and +0.10 mm."""
+    rpm = 400.0
+    w = rpm * 2 * math.pi / 60
+    comparison = Comparison(RATE, (), steady_window_s=1.0)
+    for b in range(20):
+        t = (b * 1000 + np.arange(1000)) / RATE
+        phase = w * t
+        x = 0.04e-3 + 3e-3 * np.cos(phase - 2.0)
+        y = -0.30e-3 + 4e-3 * np.sin(phase - 2.0)
+        xs = 1.19e-3 + 3e-3 * np.cos(phase - 2.0)
+        ys = 0.10e-3 + 4e-3 * np.sin(phase - 2.0)
+        comparison.update(
+            b * 1000, phase, np.full(1000, w), x, y, xs, ys, np.zeros(1000),
+            np.empty((0, 1000)), np.empty((0, 1000)),
+        )  # fmt: skip
+    rev = comparison.revolutions[-1]
+    assert rev.mean_x_measured_mm == pytest.approx(0.04, abs=1e-3)
+    assert rev.mean_x_model_mm == pytest.approx(1.19, abs=1e-3)
+    assert rev.mean_y_measured_mm == pytest.approx(-0.30, abs=1e-3)
+    assert rev.mean_y_model_mm == pytest.approx(0.10, abs=1e-3)
+    summary = comparison.final_summary()
+    assert summary is not None and summary.mean_x_model_mm == pytest.approx(1.19, abs=1e-3)
+    assert not summary.dampers_holding  # 3-4 mm: an orbit
+
+
+def test_a_tub_at_rest_is_held_by_the_comparison_at_its_floor() -> None:
+    """A tub that stands (LVDT noise of 10 µm) while the drum turns at 90 rpm: its summary is
+    the dampers holding, judged by the comparison's ``still_orbit_mm``."""
+    rpm = 90.0
+    w = rpm * 2 * math.pi / 60
+    rng = np.random.default_rng(1)
+    held = Comparison(RATE, (), steady_window_s=2.0, still_orbit_mm=0.3)
+    strict = Comparison(RATE, (), steady_window_s=2.0, still_orbit_mm=0.005)
+    for b in range(80):
+        t = (b * 1000 + np.arange(1000)) / RATE
+        phase = w * t
+        x = 0.5e-3 + 1e-5 * rng.standard_normal(1000)
+        y = -0.2e-3 + 1e-5 * rng.standard_normal(1000)
+        xs, ys = 0.6e-3 + 2e-5 * np.cos(phase), -0.2e-3 + 2e-5 * np.sin(phase)
+        for c in (held, strict):
+            c.update(
+                b * 1000, phase, np.full(1000, w), x, y, xs, ys, np.zeros(1000),
+                np.empty((0, 1000)), np.empty((0, 1000)),
+            )  # fmt: skip
+    summary = held.final_summary()
+    assert summary is not None and summary.dampers_holding and math.isnan(summary.error_x_pct)
+    assert summary.mean_x_measured_mm == pytest.approx(0.5, abs=0.01)
+    assert summary.mean_x_model_mm == pytest.approx(0.6, abs=0.01)
+    assert [h.figures.dampers_holding for h in held.holds()] == [True]
+    other = strict.final_summary()
+    assert other is not None and not other.dampers_holding

@@ -107,9 +107,10 @@ def test_acquire_help_says_the_rate_default_of_the_bundled_rig_file(
 
 def _explained(label: str) -> str:
     """The line of the comparison's help that explains a row of the table."""
-    if label.endswith(" ampl. (N)"):
-        return "<cell> ampl. (N)"
-    for name in ("amplitude", "phase lag"):
+    for cell in (" ampl. (N)", " mean (N)"):
+        if label.endswith(cell):
+            return "<cell>" + cell
+    for name in ("amplitude", "phase lag", "mean position"):
         if label.startswith(name):  # one line for both axes
             return f"{name} x, y {label.rsplit(' ', 1)[1]}"
     return label
