@@ -74,6 +74,10 @@ class FitRecording:
     channels: tuple[FitChannel, ...]
     nominal: RigParameters
     speed_source: Literal["recorded", "orbit"]
+    # How many of the card's samples each point is the mean of (the card sampled every
+    # 1 / (sample_rate_hz · samples_averaged) s): what the uncertainty's bootstrap needs to
+    # know of the sampling (rig/fit/uncertainty.py).
+    samples_averaged: int = 1
 
     @property
     def sample_rate_hz(self) -> float:
@@ -249,6 +253,7 @@ def _load(
         channels=channels,
         nominal=rig.model,
         speed_source=speed_source,
+        samples_averaged=group,
     )
 
 

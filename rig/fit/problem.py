@@ -49,6 +49,8 @@ class SegmentFeatures:
     measured: ComplexArray  # (channels,)
     scale: FloatArray  # (channels,) what the error is relative to
     weight: float
+    # (channels, revolutions) the measured revolutions ``measured`` is the mean of.
+    per_revolution: ComplexArray
 
 
 class RecordingProblem:
@@ -77,7 +79,7 @@ class RecordingProblem:
             spread = np.abs(values - mean[:, None]).std(axis=1) / math.sqrt(revs.size)
             scale = np.maximum.reduce([np.abs(mean), 3.0 * spread, floors])
             weight = 1.0 if segment.kind == "hold" else 1.0 / math.sqrt(n_bins)
-            features.append(SegmentFeatures(segment, mean, scale, weight))
+            features.append(SegmentFeatures(segment, mean, scale, weight, values))
         self.features = tuple(features)
         last = max((f.segment.last for f in features), default=-1)
         self._end = int(self.revolutions.bounds[last + 1]) if last >= 0 else 0
@@ -93,9 +95,13 @@ class RecordingProblem:
         revs = np.arange(segment.first, segment.last + 1)
         return revs[self._usable[revs]]
 
-    def model_signals(self, params: RigParameters) -> FloatArray:
-        """(channels, samples) the model's counterpart of every channel, up to the last sample
-        a segment uses."""
+    @property
+    def damper_rows(self) -> list[int]:
+        """The rows (channels) of the damper cells, in the channels' order."""
+        return [i for i, c in enumerate(self.channels) if c.role == "damper"]
+
+    def model_trace(self, params: RigParameters) -> Trace:
+        """The model driven by the measured speed up to the last sample a segment uses."""
         rec = self.recording
         times = rec.times_s[: self._end]
         omega = rec.speed_rad_s[: self._end]
@@ -108,7 +114,12 @@ class RecordingProblem:
                 start_time_s=float(times[0]) - RUN_IN_S,
                 initial_omega_rad_s=start_omega,
             )
-        trace = model.advance(times, omega)
+        return model.advance(times, omega)
+
+    def model_signals(self, params: RigParameters, trace: Trace | None = None) -> FloatArray:
+        """(channels, samples) the model's counterpart of every channel, up to the last sample
+        a segment uses (of ``trace`` when given: the model at ``params``)."""
+        trace = trace if trace is not None else self.model_trace(params)
         rows: list[FloatArray] = []
         springs = dampers = None
         for channel in self.channels:
@@ -127,11 +138,41 @@ class RecordingProblem:
     def model_features(self, params: RigParameters) -> list[ComplexArray]:
         if not self.features:
             return []
-        signals = self.model_signals(params)
+        return self.features_of(self.model_signals(params))
+
+    def features_of(self, signals: FloatArray) -> list[ComplexArray]:
+        """Per segment, the features of ``signals`` (every channel, up to the last sample a
+        segment uses), in the frame of their own orbit as the measured ones."""
+        per_rev = self.per_revolution(signals)
+        return [per_rev[:, self._revs(f.segment)].mean(axis=1) for f in self.features]
+
+    def per_revolution(
+        self, signals: FloatArray, orbit: ComplexArray | None = None
+    ) -> ComplexArray:
+        """(channels, revolutions) every revolution's amplitudes of ``signals``, turned by the
+        angle of the revolution's forward orbit: their own x and y rows, or ``orbit`` when given
+        (the amplitudes of x + i y of another signal set: the rows of ``signals`` need not
+        hold x and y then)."""
         full = np.zeros((signals.shape[0], self.recording.times_s.size))
         full[:, : signals.shape[1]] = signals
-        per_rev = orbit_frame(self.revolutions.amplitudes(full), self._x, self._y)
-        return [per_rev[:, self._revs(f.segment)].mean(axis=1) for f in self.features]
+        amplitudes = self.revolutions.amplitudes(full)
+        if orbit is None:
+            return orbit_frame(amplitudes, self._x, self._y)
+        size = np.abs(orbit)
+        turn = np.where(size > 0, np.conj(orbit) / np.where(size > 0, size, 1.0), 1.0)
+        return np.asarray(amplitudes * turn[None, :], dtype=np.complex128)
+
+    def orbit_of(self, signals: FloatArray) -> ComplexArray:
+        """Every revolution's forward orbit A_x + i A_y of ``signals`` (all channels)."""
+        rows = np.stack([signals[self._x], signals[self._y]])
+        full = np.zeros((2, self.recording.times_s.size))
+        full[:, : rows.shape[1]] = rows
+        amplitudes = self.revolutions.amplitudes(full)
+        return np.asarray(amplitudes[0] + 1j * amplitudes[1], dtype=np.complex128)
+
+    def segment_revolutions(self, index: int) -> npt.NDArray[np.int64]:
+        """The usable revolutions of feature ``index``'s segment."""
+        return self._revs(self.features[index].segment)
 
     def relative_errors(self, params: RigParameters) -> list[ComplexArray]:
         """Per segment, (model − measured) / scale for every channel."""
@@ -140,22 +181,61 @@ class RecordingProblem:
 
 
 def _interval_mean_damper_forces(trace: Trace) -> FloatArray:
+    """``interval_mean_damper_forces`` of the trace's piston velocities."""
+    return interval_mean_damper_forces(trace.piston_speeds_m_s, trace.params)
+
+
+def tangent_steps(v: FloatArray) -> FloatArray:
+    """(rows, samples) each sample's tangent of ``v`` as the change over one sample interval:
+    the central difference, but the one-sided difference from the side away from a zero of
+    ``v`` between this sample and a neighbour.
+
+    A piston's acceleration jumps where it stops (its damper's Coulomb force turns over), so
+    a chord across that instant is bent: its zero misses the piston's by up to a quarter of
+    the interval times the jump's share of the acceleration (about 0.04 of a sample, always
+    the same way, as friction always reverses against the motion: a phase bias of the damper
+    forces that grows with the sample interval, 0.1-0.2 % of their first harmonic at 1 kS/s,
+    which a fit with θD free took up as θD 0.07° off). The tangent from the other side reaches
+    the zero within the interval's square."""
+    steps = np.empty_like(v)
+    if v.shape[-1] < 2:
+        steps[...] = 0.0
+        return steps
+    forward = np.diff(v, axis=-1)  # v[i+1] − v[i]
+    steps[..., 1:-1] = 0.5 * (forward[..., 1:] + forward[..., :-1])
+    steps[..., 0] = forward[..., 0]
+    steps[..., -1] = forward[..., -1]
+    positive = v > 0
+    after = np.zeros(v.shape, dtype=bool)  # a zero between sample i and i + 1
+    after[..., :-1] = positive[..., :-1] != positive[..., 1:]
+    before = np.zeros(v.shape, dtype=bool)  # a zero between sample i − 1 and i
+    before[..., 1:] = after[..., :-1]
+    only_after = after & ~before
+    only_before = before & ~after
+    backward = np.zeros_like(v)
+    backward[..., 1:] = forward
+    ahead = np.zeros_like(v)
+    ahead[..., :-1] = forward
+    steps[only_after] = backward[only_after]
+    steps[only_before] = ahead[only_before]
+    return steps
+
+
+def interval_mean_damper_forces(v: FloatArray, params: RigParameters) -> FloatArray:
     """(dampers, samples) each damper's force averaged over its sample's interval (from half
     way to the previous sample to half way to the next).
 
     The Coulomb part of the law switches sign within microseconds as a piston passes v = 0,
     so a force sampled at points moves in steps as the parameters move a switch across a
     sample: the residual would be a staircase and its Jacobian noise. Averaged over the
-    interval (the piston velocity taken linear between the samples and the half-way points,
+    interval (the piston velocity taken along its tangent at the sample, ``tangent_steps``,
     where the mean of the smooth sign v/√(v²+ε²) is exact: Δ√(v²+ε²)/Δv), the force moves
-    smoothly with the parameters, and its first harmonic is the continuous signal's."""
-    v = trace.piston_speeds_m_s
-    law = trace.params.damper_law
-    eps = trace.params.stick_velocity_m_s
-    half = np.empty((v.shape[0], v.shape[1] + 1))
-    half[:, 1:-1] = 0.5 * (v[:, 1:] + v[:, :-1])
-    half[:, 0] = v[:, 0]
-    half[:, -1] = v[:, -1]
+    smoothly with the parameters, and its first harmonic is the continuous signal's: the mean,
+    over a uniformly unknown offset of the sample grid, of what a card sampling at points
+    reads."""
+    law = params.damper_law
+    eps = params.stick_velocity_m_s
+    half_step = 0.5 * tangent_steps(v)
 
     def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
         da = np.sqrt(a * a + eps * eps)
@@ -166,10 +246,20 @@ def _interval_mean_damper_forces(trace: Trace) -> FloatArray:
         at_point = point / np.sqrt(point * point + eps * eps)
         return np.where(safe, (db - da) / np.where(safe, span, 1.0), at_point)
 
-    sign = 0.5 * (mean_sign(half[:, :-1], v) + mean_sign(v, half[:, 1:]))
+    sign = mean_sign(v - half_step, v + half_step)
     speed = np.minimum(np.abs(v), law.valid_speed_m_s)
     smooth = (v / np.sqrt(v * v + eps * eps)) * (law.c1 * speed + law.c0 * speed * speed)
     return np.asarray(law.c2 * sign + smooth, dtype=np.float64)
+
+
+def point_damper_forces(v: FloatArray, params: RigParameters) -> FloatArray:
+    """Each damper's force at the piston velocities ``v`` (dampers × samples) as a load cell
+    sampled at those instants reads it (``Trace.damper_forces_n``'s law)."""
+    law = params.damper_law
+    eps = params.stick_velocity_m_s
+    speed = np.minimum(np.abs(v), law.valid_speed_m_s)
+    value = law.c2 + law.c1 * speed + law.c0 * speed * speed
+    return np.asarray(v / np.sqrt(v * v + eps * eps) * value, dtype=np.float64)
 
 
 def residual_vector(

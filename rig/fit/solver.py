@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +37,7 @@ from rig.fit.parameters import (
 )
 from rig.fit.problem import RecordingProblem, residual_vector, segment_residual_pct
 from rig.fit.revolutions import SegmentRules, SkippedStretch
+from rig.fit.uncertainty import bootstrap_spread
 from sim import ParameterError, RigParameters
 
 FloatArray = npt.NDArray[np.float64]
@@ -53,6 +54,12 @@ class FitOptions:
     max_evaluations: int = 200
     # A determined fit whose residual stays above this (%) gets a note saying so.
     large_residual_pct: float = 2.0
+    # The stated uncertainty: "bootstrap" (rig/fit/uncertainty.py: the damper switch's
+    # sampling and the revolutions' correlated noise, replicated) or "linearised" (s²·(JᵀJ)⁻¹,
+    # white noise: kept to compare, it understates θD's by 5-8 times).
+    uncertainty: Literal["bootstrap", "linearised"] = "bootstrap"
+    bootstrap_replicas: int = 200
+    bootstrap_seed: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +111,10 @@ class FitResult:
     files: tuple[str, ...]
     # Things worth knowing about a determined fit (a residual that stays large).
     notes: tuple[str, ...] = ()
+    # How the uncertainties were worked out ("bootstrap" or "linearised") and, for the
+    # bootstrap, by how much the fit's residual exceeded its replicas' (>= 1).
+    uncertainty_method: str = "linearised"
+    uncertainty_inflation: float | None = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -172,6 +183,8 @@ class FitResult:
             ],
             "files": list(self.files),
             "notes": list(self.notes),
+            "uncertainty_method": self.uncertainty_method,
+            "uncertainty_inflation": self.uncertainty_inflation,
             "evaluations": self.evaluations,
         }
 
@@ -359,12 +372,29 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         covariance = np.asarray(np.linalg.inv(jtj) * variance, dtype=np.float64)
     correlation: list[list[float]] | None = None
     sigma: FloatArray | None = None
+    inflation: float | None = None
     if covariance is not None:
+        # The correlation is the linearised one: the geometry of the residual in the
+        # parameters, which the determination checks.
         sigma_factor = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-        sigma = sigma_factor * nominal
         with np.errstate(invalid="ignore", divide="ignore"):
             corr = covariance / np.outer(sigma_factor, sigma_factor)
         correlation = [[float(v) for v in row] for row in corr]
+        if options.uncertainty == "bootstrap":
+            spread = bootstrap_spread(
+                problems,
+                [
+                    apply_values(p.recording.nominal, names, (factors * nominal).tolist())
+                    for p in problems
+                ],
+                jac,
+                total_after,
+                replicas=options.bootstrap_replicas,
+                seed=options.bootstrap_seed,
+            )
+            sigma_factor = np.sqrt(np.maximum(np.diag(spread.covariance), 0.0))
+            inflation = spread.inflation
+        sigma = sigma_factor * nominal
 
     message = ""
     if solution.status <= 0:
@@ -446,6 +476,8 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         evaluations=objective.evaluations,
         files=files,
         notes=notes,
+        uncertainty_method=options.uncertainty if inflation is not None else "linearised",
+        uncertainty_inflation=inflation,
     )
 
 

@@ -29,7 +29,15 @@ from tests.rig.fit.conftest import TRUTH_A
 
 def test_the_fit_input_type_has_only_samples_speed_channels_and_the_nominal_model() -> None:
     hints = typing.get_type_hints(FitRecording)
-    assert set(hints) == {"name", "times_s", "speed_rad_s", "channels", "nominal", "speed_source"}
+    assert set(hints) == {
+        "name",
+        "times_s",
+        "speed_rad_s",
+        "channels",
+        "nominal",
+        "speed_source",
+        "samples_averaged",
+    }
     assert hints["nominal"] is RigParameters  # one model: the nominal; no room for a second
     assert set(typing.get_type_hints(FitChannel)) == {"name", "role", "index", "values"}
 
