@@ -2,7 +2,8 @@
 
 ``load_recording`` reads what a fit may know of a recording (``FitRecording``: the samples, the
 measured speed and the nominal model, never the simulated card's true parameters); ``fit`` adjusts
-the chosen parameters by least squares; ``fitted_rig_text`` writes the result as a rig file;
+the chosen parameters by least squares, with a bootstrap uncertainty (rig/fit/uncertainty.py);
+``fitted_rig_text`` writes the result as a rig file;
 ``table2`` fits the radius on one of the paper's speeds and predicts the other.
 """
 

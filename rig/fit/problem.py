@@ -221,7 +221,9 @@ def tangent_steps(v: FloatArray) -> FloatArray:
     return steps
 
 
-def interval_mean_damper_forces(v: FloatArray, params: RigParameters) -> FloatArray:
+def interval_mean_damper_forces(
+    v: FloatArray, params: RigParameters, steps: FloatArray | None = None
+) -> FloatArray:
     """(dampers, samples) each damper's force averaged over its sample's interval (from half
     way to the previous sample to half way to the next).
 
@@ -232,10 +234,11 @@ def interval_mean_damper_forces(v: FloatArray, params: RigParameters) -> FloatAr
     where the mean of the smooth sign v/√(v²+ε²) is exact: Δ√(v²+ε²)/Δv), the force moves
     smoothly with the parameters, and its first harmonic is the continuous signal's: the mean,
     over a uniformly unknown offset of the sample grid, of what a card sampling at points
-    reads."""
+    reads. ``steps``: the tangents' change over a sample (default ``tangent_steps(v)``; given,
+    ``v`` may be any samples, not a sequence)."""
     law = params.damper_law
     eps = params.stick_velocity_m_s
-    half_step = 0.5 * tangent_steps(v)
+    half_step = 0.5 * (tangent_steps(v) if steps is None else steps)
 
     def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
         da = np.sqrt(a * a + eps * eps)

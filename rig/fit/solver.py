@@ -2,10 +2,12 @@
 
 ``scipy.optimize.least_squares`` (trust-region reflective, bounded) adjusts the chosen parameters,
 each as a factor on its nominal value, to minimise the segments' relative errors
-(rig/fit/problem.py). The uncertainty is the usual linearised one: the covariance
-s²·(JᵀJ)⁻¹ with J the Jacobian at the solution and s² the residual's variance per degree of
-freedom (sum of squares / (residuals − parameters)), so it grows with whatever the model cannot
-follow: measurement noise, and the rig's departures from the model.
+(rig/fit/problem.py). The stated uncertainty is a bootstrap of the data's errors
+(rig/fit/uncertainty.py: where the damper cells' switch falls against the sample grid, and
+the revolutions' correlated noise); the usual linearised one, the covariance s²·(JᵀJ)⁻¹ with J
+the Jacobian at the solution and s² the residual's variance per degree of freedom (sum of
+squares / (residuals − parameters)), is given beside it, and its correlation is the one
+reported and checked.
 
 A fit is *determined* only when its numbers mean something; otherwise ``determined`` is False
 and ``message`` says why: no steady hold (or only ones too short), fewer residuals than
@@ -55,8 +57,9 @@ class FitOptions:
     # A determined fit whose residual stays above this (%) gets a note saying so.
     large_residual_pct: float = 2.0
     # The stated uncertainty: "bootstrap" (rig/fit/uncertainty.py: the damper switch's
-    # sampling and the revolutions' correlated noise, replicated) or "linearised" (s²·(JᵀJ)⁻¹,
-    # white noise: kept to compare, it understates θD's by 5-8 times).
+    # sampling and the revolutions' correlated noise, replicated; ``bootstrap_replicas`` the
+    # noise's replicas) or "linearised" (s²·(JᵀJ)⁻¹, white noise: kept to compare, it put
+    # θD's truth 4-8 σ off).
     uncertainty: Literal["bootstrap", "linearised"] = "bootstrap"
     bootstrap_replicas: int = 200
     bootstrap_seed: int = 0
@@ -64,10 +67,14 @@ class FitOptions:
 
 @dataclass(frozen=True, slots=True)
 class FittedParameter:
+    """A fitted parameter: ``uncertainty`` is the stated 1σ (the bootstrap's by default),
+    ``linearised_uncertainty`` the white-noise s²·(JᵀJ)⁻¹ one beside it."""
+
     name: str
     nominal: float
     value: float | None
     uncertainty: float | None
+    linearised_uncertainty: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,7 +165,12 @@ class FitResult:
             }
         return {
             "parameters": {
-                p.name: {"value": p.value, "uncertainty": p.uncertainty, "nominal": p.nominal}
+                p.name: {
+                    "value": p.value,
+                    "uncertainty": p.uncertainty,
+                    "linearised_uncertainty": p.linearised_uncertainty,
+                    "nominal": p.nominal,
+                }
                 for p in self.parameters
             },
             "correlation": self.correlation,
@@ -373,6 +385,7 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
     correlation: list[list[float]] | None = None
     sigma: FloatArray | None = None
     inflation: float | None = None
+    linearised: FloatArray | None = None
     if covariance is not None:
         # The correlation is the linearised one: the geometry of the residual in the
         # parameters, which the determination checks.
@@ -380,6 +393,7 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         with np.errstate(invalid="ignore", divide="ignore"):
             corr = covariance / np.outer(sigma_factor, sigma_factor)
         correlation = [[float(v) for v in row] for row in corr]
+        linearised = sigma_factor * nominal
         if options.uncertainty == "bootstrap":
             spread = bootstrap_spread(
                 problems,
@@ -448,6 +462,7 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
             float(v),
             float(f * v) if determined else None,
             float(sigma[i]) if determined and sigma is not None else None,
+            float(linearised[i]) if determined and linearised is not None else None,
         )
         for i, (n, v, f) in enumerate(zip(names, nominal, factors, strict=True))
     )

@@ -21,18 +21,20 @@ parameters, and neither is the white noise that the linearised covariance s²·(
   lock's wander, the ramps' free vibration dying out), which a hold's mean averages less than
   white noise.
 
-So each replica ``b`` of the bootstrap is a set of feature errors: (1) the model's damper
-forces at the fitted parameters sampled at points as the card samples them (each point the
-mean of ``samples_averaged`` card samples) at a time offset δ_b drawn uniformly over one card
-sample, less the interval means the fit compares with (the piston velocity at the shifted
-instants from its value and its slope at the sample: the velocity is smooth, only the force
-switches); plus (2) a moving-block bootstrap, over each segment's revolutions, of the measured
-revolutions' departures from their own linear trend (blocks of √N revolutions keep their
-correlation). Each replica's change of the fitted factors is the linearised one,
-Δθ_b = −(JᵀJ)⁻¹ Jᵀ ΔR_b (the perturbations are a per cent or less: linear), and the stated
-covariance their second moment. Should the fit leave more residual than the replicas do
-(``inflation``: the model lacks something the errors above do not explain), the covariance
-is scaled up by the ratio, as s² scales the linearised one.
+So the bootstrap replicates both. (1) The sampling: the model's damper forces at the fitted
+parameters, the whole response shifted by an offset δ within one card sample (the middles of
+``SAMPLING_OFFSETS`` equal strata, each recording its own: their offsets are independent),
+sampled at points as the card samples them (each fit point the mean of ``samples_averaged``
+card samples; the piston velocity at the shifted instants along its tangent: the velocity is
+smooth, only the force switches), less the interval means the fit compares with. (2) The
+noise: a moving-block bootstrap, over each segment's revolutions, of their residuals (measured
+less the model at the solution) about their mean, in circular blocks of ⌈√N⌉ revolutions, so
+correlated wander counts as it came and what the model follows (a ramp's free vibration) not
+at all. Each replica's change of the fitted factors is the linearised one,
+Δθ = −(JᵀJ)⁻¹ Jᵀ ΔR (the perturbations are a per cent or less: linear); the two parts are
+independent, so their covariances (second moments) add. Should the fit leave more residual
+than the replicas do (``inflation``: the model lacks something the errors above do not
+explain), the covariance is scaled up by the ratio, as s² scales the linearised one.
 """
 
 from __future__ import annotations
@@ -57,13 +59,17 @@ FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
 # Replicas at a time: each holds the damper rows of a whole recording.
 _CHUNK = 16
+# The sub-sample offsets the sampling's error is worked out at (the middles of as many equal
+# strata of a card sample): its second moment over the offset, a smooth periodic function of
+# it, to within a few per cent.
+SAMPLING_OFFSETS = 16
 
 
 @dataclass(frozen=True, slots=True)
 class BootstrapSpread:
     """The bootstrap's covariance of the fitted factors (parameters / nominal), the replicas'
     mean shift of them, how much the fit's residual exceeds the replicas' (≥ 1: the
-    covariance is scaled by it) and the number of replicas."""
+    covariance is scaled by it) and the number of noise replicas."""
 
     covariance: FloatArray
     mean_shift: FloatArray
@@ -76,13 +82,14 @@ def _sampling_errors(
     params: RigParameters,
     trace: Trace,
     signals: FloatArray,
-    rng: np.random.Generator,
-    replicas: int,
+    offsets: int,
 ) -> list[list[ComplexArray]]:
-    """Per replica, per segment: the feature error (every channel; only the damper cells'
+    """Per offset, per segment: the feature error (every channel; only the damper cells'
     non-zero) of sampling the model's damper forces (``trace``, whose signals the fit
-    compares are ``signals``) at points at a random sub-sample offset, against the interval
-    means the fit compares with."""
+    compares are ``signals``) at points at one of ``offsets`` sub-sample offsets spread evenly
+    over a card sample (the middles of equal strata), against the interval means the fit
+    compares with."""
+    replicas = offsets
     channels = problem.channels
     n_channels = len(channels)
     n_features = len(problem.features)
@@ -100,21 +107,30 @@ def _sampling_errors(
     slope = tangent_steps(speeds) / step if step > 0 else np.zeros_like(speeds)
     within = (np.arange(group) - (group - 1) / 2.0) * card_step
     revs = [problem.segment_revolutions(i) for i in range(n_features)]
+    # Point samples and interval means differ only where a piston stops within reach of a
+    # sample (elsewhere the sign is ±1 to within 2e-4 at 50 ε, and the rest of the law is
+    # smooth): worked out there only.
+    near = np.abs(speeds) <= np.abs(slope) * step + 50.0 * params.stick_velocity_m_s
+    where_row, where_sample = np.nonzero(near)
+    v_near = speeds[near]
+    slope_near = slope[near]
+    steps_near = slope_near * step
     out: list[list[ComplexArray]] = []
     for first in range(0, replicas, _CHUNK):
         count = min(_CHUNK, replicas - first)
-        shifts = rng.uniform(-0.5 * card_step, 0.5 * card_step, count)
+        strata = (np.arange(first, first + count) + 0.5) / replicas - 0.5
+        shifts = strata * card_step
         # The whole response shifted by δ against the sample grid (so no delay between the
         # channels): the card's point samples of it less the interval means of it.
-        forces = np.empty((count * len(rows), speeds.shape[1]))
+        forces = np.zeros((count * len(rows), speeds.shape[1]))
         for b, shift in enumerate(shifts):
-            shifted = speeds + shift * slope
-            total = np.zeros_like(speeds)
+            shifted = v_near + shift * slope_near
+            total = np.zeros_like(shifted)
             for offset in within:
-                total += point_damper_forces(shifted + offset * slope, params)
+                total += point_damper_forces(shifted + offset * slope_near, params)
             total /= group
-            total -= interval_mean_damper_forces(shifted, params)
-            forces[b * len(rows) : (b + 1) * len(rows)] = total
+            total -= interval_mean_damper_forces(shifted, params, steps_near)
+            forces[b * len(rows) + where_row, where_sample] = total
         per_rev = problem.per_revolution(forces, orbit)
         for b in range(count):
             error = per_rev[b * len(rows) : (b + 1) * len(rows)]
@@ -164,42 +180,63 @@ def bootstrap_spread(
     *,
     replicas: int,
     seed: int,
+    offsets: int = SAMPLING_OFFSETS,
 ) -> BootstrapSpread:
     """The covariance of the fitted factors (see the module doc): ``params`` each problem's
     model at the solution, ``jacobian`` and ``residual`` the fit's at the solution (over every
-    segment, in ``residual_vector``'s order)."""
+    segment, in ``residual_vector``'s order). The sampling's part is worked out over
+    ``offsets`` sub-sample offsets of each recording (its own: the recordings' are
+    independent), the noise's over ``replicas`` block-bootstrap replicas; the two are
+    independent, so their covariances add."""
     rng = np.random.default_rng(seed)
     jtj = jacobian.T @ jacobian
     gain = np.linalg.solve(jtj, jacobian.T)  # (p, m): Δθ = −gain · ΔR
-    columns: list[FloatArray] = []
-    per_problem = []
-    for problem, p in zip(problems, params, strict=True):
+    n_params = jacobian.shape[1]
+    sizes = [
+        residual_vector(
+            [np.zeros(len(p.channels), dtype=np.complex128)] * len(p.features),
+            p.features,
+            [True] * len(p.features),
+        ).size
+        for p in problems
+    ]
+    starts = np.concatenate(([0], np.cumsum(sizes)))
+
+    def perturbation(problem: RecordingProblem, errors: Sequence[ComplexArray]) -> FloatArray:
+        # The measured feature off by d: the residual (model − measured)/scale by −d/scale.
+        scaled = [-d / f.scale for d, f in zip(errors, problem.features, strict=True)]
+        return residual_vector(scaled, problem.features, [True] * len(problem.features))
+
+    covariance = np.zeros((n_params, n_params))
+    mean_shift = np.zeros(n_params)
+    expected_left = 0.0  # the residual the replicas leave after the fit, expected
+    noise_columns: list[list[FloatArray]] = [[] for _ in range(replicas)]
+    for k, (problem, p) in enumerate(zip(problems, params, strict=True)):
         trace = problem.model_trace(p)
         signals = problem.model_signals(p, trace)
-        sampling = _sampling_errors(problem, p, trace, signals, rng, replicas)
-        noise = _noise_errors(problem, signals, rng, replicas)
-        per_problem.append((problem, sampling, noise))
-    keep_all = [[True] * len(problem.features) for problem in problems]
-    for b in range(replicas):
-        parts = []
-        for (problem, sampling, noise), keep in zip(per_problem, keep_all, strict=True):
-            # The measured feature off by d: the residual (model − measured)/scale by −d/scale.
-            errors = [
-                -(s + n) / f.scale
-                for s, n, f in zip(sampling[b], noise[b], problem.features, strict=True)
-            ]
-            parts.append(residual_vector(errors, problem.features, keep))
-        columns.append(np.concatenate(parts) if parts else np.zeros(0))
-    perturbations = np.stack(columns, axis=1)  # (m, replicas)
-    shifts = -gain @ perturbations  # (p, replicas)
-    left = perturbations + jacobian @ shifts
-    replica_sum = float(np.mean(np.sum(left * left, axis=0)))
+        sampled = _sampling_errors(problem, p, trace, signals, offsets)
+        block = np.zeros((residual.size, len(sampled)))
+        for j, errors in enumerate(sampled):
+            block[starts[k] : starts[k + 1], j] = perturbation(problem, errors)
+        shifts = -gain @ block
+        covariance += shifts @ shifts.T / len(sampled)
+        mean_shift += shifts.mean(axis=1)
+        left = block + jacobian @ shifts
+        expected_left += float(np.mean(np.sum(left * left, axis=0)))
+        for b, errors in enumerate(_noise_errors(problem, signals, rng, replicas)):
+            noise_columns[b].append(perturbation(problem, errors))
+    if replicas:
+        noise = np.stack([np.concatenate(c) for c in noise_columns], axis=1)
+        shifts = -gain @ noise
+        covariance += shifts @ shifts.T / replicas
+        mean_shift += shifts.mean(axis=1)
+        left = noise + jacobian @ shifts
+        expected_left += float(np.mean(np.sum(left * left, axis=0)))
     actual = float(np.sum(residual * residual))
-    inflation = max(1.0, actual / replica_sum) if replica_sum > 0 else 1.0
-    covariance = inflation * (shifts @ shifts.T) / replicas
+    inflation = max(1.0, actual / expected_left) if expected_left > 0 else 1.0
     return BootstrapSpread(
-        covariance=np.asarray(covariance, dtype=np.float64),
-        mean_shift=np.asarray(shifts.mean(axis=1), dtype=np.float64),
+        covariance=np.asarray(inflation * covariance, dtype=np.float64),
+        mean_shift=np.asarray(mean_shift, dtype=np.float64),
         inflation=inflation,
         replicas=replicas,
     )

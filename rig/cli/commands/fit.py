@@ -129,6 +129,13 @@ def _text(result: Any, saved: str | None, asked: str | None) -> str:
             f"{p.name:24}{_number(p.nominal):>12}{_number(p.value):>12}"
             f"{_number(p.uncertainty, 2):>12}{change:>10}"
         )
+    if result.determined and result.uncertainty_method == "bootstrap":
+        inflation = result.uncertainty_inflation or 1.0
+        scaled = f", × {inflation:.2f} for the residual left" if inflation > 1.0 else ""
+        lines.append(
+            "± 1σ: bootstrap of the damper switch's sampling and the revolutions' correlated "
+            f"noise{scaled} (docs/fit.md)"
+        )
     if result.correlation is not None and len(result.parameters) > 1:
         lines.append("correlation")
         for name, row in zip(result.names, result.correlation, strict=True):

@@ -43,7 +43,9 @@ def test_json_has_the_documented_shape_and_a_determined_fit_exits_0(
     )
     assert list(data["parameters"]) == ["unbalance_radius_m", "damper_law_scale"]
     for entry in data["parameters"].values():
-        assert set(entry) == {"value", "uncertainty", "nominal"}
+        assert set(entry) == {"value", "uncertainty", "linearised_uncertainty", "nominal"}
+        assert entry["uncertainty"] > 0 and entry["linearised_uncertainty"] > 0
+    assert data["uncertainty_method"] == "bootstrap" and data["uncertainty_inflation"] >= 1.0
     assert data["parameters"]["unbalance_radius_m"]["value"] == pytest.approx(TRUTH_A[0], rel=0.02)
     assert data["parameters"]["damper_law_scale"]["value"] == pytest.approx(TRUTH_A[1], rel=0.03)
     assert data["determined"] is True
@@ -63,6 +65,7 @@ def test_text_output_lists_values_correlation_holds_and_prediction(
     code, out, _ = run_cli(capsys, "fit", str(recording_a), "--params", "unbalance_radius_m")
     assert code == 0
     assert "unbalance_radius_m" in out and "± 1σ" in out
+    assert "± 1σ: bootstrap of the damper switch's sampling" in out
     assert "hold" in out and "600 rpm" in out and "800 rpm" in out
     assert "predicted" in out and "determined:" in out
 
