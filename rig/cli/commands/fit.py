@@ -131,11 +131,8 @@ def _text(result: Any, saved: str | None, asked: str | None) -> str:
         )
     if result.determined and result.uncertainty_method == "bootstrap":
         inflation = result.uncertainty_inflation or 1.0
-        scaled = f", × {inflation:.2f} for the residual left" if inflation > 1.0 else ""
-        lines.append(
-            "± 1σ: bootstrap of the damper switch's sampling and the revolutions' correlated "
-            f"noise{scaled} (docs/fit.md)"
-        )
+        scaled = f"; × {inflation:.2f} for the residual left" if inflation > 1.0 else ""
+        lines.append(f"± 1σ: bootstrap (the damper switch's sampling, correlated noise{scaled})")
     if result.correlation is not None and len(result.parameters) > 1:
         lines.append("correlation")
         for name, row in zip(result.names, result.correlation, strict=True):

@@ -65,7 +65,7 @@ def test_text_output_lists_values_correlation_holds_and_prediction(
     code, out, _ = run_cli(capsys, "fit", str(recording_a), "--params", "unbalance_radius_m")
     assert code == 0
     assert "unbalance_radius_m" in out and "± 1σ" in out
-    assert "± 1σ: bootstrap of the damper switch's sampling" in out
+    assert "± 1σ: bootstrap (the damper switch's sampling" in out
     assert "hold" in out and "600 rpm" in out and "800 rpm" in out
     assert "predicted" in out and "determined:" in out
 
