@@ -2,10 +2,12 @@
 
 ``scipy.optimize.least_squares`` (trust-region reflective, bounded) adjusts the chosen parameters,
 each as a factor on its nominal value, to minimise the segments' relative errors
-(rig/fit/problem.py). The uncertainty is the usual linearised one: the covariance
-s²·(JᵀJ)⁻¹ with J the Jacobian at the solution and s² the residual's variance per degree of
-freedom (sum of squares / (residuals − parameters)), so it grows with whatever the model cannot
-follow: measurement noise, and the rig's departures from the model.
+(rig/fit/problem.py). The stated uncertainty is a bootstrap of the data's errors
+(rig/fit/uncertainty.py: where the damper cells' switch falls against the sample grid, and
+the revolutions' correlated noise); the usual linearised one, the covariance s²·(JᵀJ)⁻¹ with J
+the Jacobian at the solution and s² the residual's variance per degree of freedom (sum of
+squares / (residuals − parameters)), is given beside it, and its correlation is the one
+reported and checked.
 
 A fit is *determined* only when its numbers mean something; otherwise ``determined`` is False
 and ``message`` says why: no steady hold (or only ones too short), fewer residuals than
@@ -21,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +39,7 @@ from rig.fit.parameters import (
 )
 from rig.fit.problem import RecordingProblem, residual_vector, segment_residual_pct
 from rig.fit.revolutions import SegmentRules, SkippedStretch
+from rig.fit.uncertainty import bootstrap_spread
 from sim import ParameterError, RigParameters
 
 FloatArray = npt.NDArray[np.float64]
@@ -53,14 +56,25 @@ class FitOptions:
     max_evaluations: int = 200
     # A determined fit whose residual stays above this (%) gets a note saying so.
     large_residual_pct: float = 2.0
+    # The stated uncertainty: "bootstrap" (rig/fit/uncertainty.py: the damper switch's
+    # sampling and the revolutions' correlated noise, replicated; ``bootstrap_replicas`` the
+    # noise's replicas) or "linearised" (s²·(JᵀJ)⁻¹, white noise: kept to compare, it put
+    # θD's truth 4-8 σ off).
+    uncertainty: Literal["bootstrap", "linearised"] = "bootstrap"
+    bootstrap_replicas: int = 200
+    bootstrap_seed: int = 0
 
 
 @dataclass(frozen=True, slots=True)
 class FittedParameter:
+    """A fitted parameter: ``uncertainty`` is the stated 1σ (the bootstrap's by default),
+    ``linearised_uncertainty`` the white-noise s²·(JᵀJ)⁻¹ one beside it."""
+
     name: str
     nominal: float
     value: float | None
     uncertainty: float | None
+    linearised_uncertainty: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +118,10 @@ class FitResult:
     files: tuple[str, ...]
     # Things worth knowing about a determined fit (a residual that stays large).
     notes: tuple[str, ...] = ()
+    # How the uncertainties were worked out ("bootstrap" or "linearised") and, for the
+    # bootstrap, by how much the fit's residual exceeded its replicas' (>= 1).
+    uncertainty_method: str = "linearised"
+    uncertainty_inflation: float | None = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -147,7 +165,12 @@ class FitResult:
             }
         return {
             "parameters": {
-                p.name: {"value": p.value, "uncertainty": p.uncertainty, "nominal": p.nominal}
+                p.name: {
+                    "value": p.value,
+                    "uncertainty": p.uncertainty,
+                    "linearised_uncertainty": p.linearised_uncertainty,
+                    "nominal": p.nominal,
+                }
                 for p in self.parameters
             },
             "correlation": self.correlation,
@@ -172,6 +195,8 @@ class FitResult:
             ],
             "files": list(self.files),
             "notes": list(self.notes),
+            "uncertainty_method": self.uncertainty_method,
+            "uncertainty_inflation": self.uncertainty_inflation,
             "evaluations": self.evaluations,
         }
 
@@ -359,12 +384,31 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         covariance = np.asarray(np.linalg.inv(jtj) * variance, dtype=np.float64)
     correlation: list[list[float]] | None = None
     sigma: FloatArray | None = None
+    inflation: float | None = None
+    linearised: FloatArray | None = None
     if covariance is not None:
+        # The correlation is the linearised one: the geometry of the residual in the
+        # parameters, which the determination checks.
         sigma_factor = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-        sigma = sigma_factor * nominal
         with np.errstate(invalid="ignore", divide="ignore"):
             corr = covariance / np.outer(sigma_factor, sigma_factor)
         correlation = [[float(v) for v in row] for row in corr]
+        linearised = sigma_factor * nominal
+        if options.uncertainty == "bootstrap":
+            spread = bootstrap_spread(
+                problems,
+                [
+                    apply_values(p.recording.nominal, names, (factors * nominal).tolist())
+                    for p in problems
+                ],
+                jac,
+                total_after,
+                replicas=options.bootstrap_replicas,
+                seed=options.bootstrap_seed,
+            )
+            sigma_factor = np.sqrt(np.maximum(np.diag(spread.covariance), 0.0))
+            inflation = spread.inflation
+        sigma = sigma_factor * nominal
 
     message = ""
     if solution.status <= 0:
@@ -418,6 +462,7 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
             float(v),
             float(f * v) if determined else None,
             float(sigma[i]) if determined and sigma is not None else None,
+            float(linearised[i]) if determined and linearised is not None else None,
         )
         for i, (n, v, f) in enumerate(zip(names, nominal, factors, strict=True))
     )
@@ -446,6 +491,8 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
         evaluations=objective.evaluations,
         files=files,
         notes=notes,
+        uncertainty_method=options.uncertainty if inflation is not None else "linearised",
+        uncertainty_inflation=inflation,
     )
 
 
