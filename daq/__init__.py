@@ -12,7 +12,9 @@ DriverMissingError.
 Modules, one role each: config (what to acquire), device_spec (what a card can do), validation,
 buffering (buffer size rule), simulated_card (pacing, faults, ADC) on virtual_rig (sim/ model,
 drive, sensors, wiring), drive, sensors, tach (counts → Hz, shared by both cards), faults,
-ni_card (the only module that imports nidaqmx, lazily), cards (open_card, list_devices).
+ni_driver (the only module that imports nidaqmx, lazily: error codes, device identity and
+limits), ni_card (the NI acquisition), ni_outputs (its setpoint, enable, heartbeat and loopback
+outputs), cards (open_card, list_devices).
 
 The simulated card and its virtual rig are imported on first use (``daq.SimulatedCard``, or
 ``open_card(config, "sim")``): importing daq for the NI card loads neither them nor the model.
@@ -45,7 +47,9 @@ from daq.errors import (
     DriverMissingError,
 )
 from daq.faults import FaultPlan
-from daq.ni_card import NidaqmxCard, NidaqmxOutputs, NiDeviceInfo, list_ni_devices, read_device_spec
+from daq.ni_card import NidaqmxCard
+from daq.ni_driver import NiDeviceInfo, list_ni_devices, read_device_spec
+from daq.ni_outputs import NidaqmxOutputs
 from daq.sensors import SimulatedSensors, quantise
 from daq.source import (
     MAX_BLOCK_SIZE,

@@ -12,7 +12,8 @@ from daq.config import AcquisitionConfig
 from daq.device_spec import USB_6251, DeviceSpec
 from daq.errors import DaqError
 from daq.faults import FaultPlan
-from daq.ni_card import NidaqmxCard, list_ni_devices, read_device_spec
+from daq.ni_card import NidaqmxCard
+from daq.ni_driver import list_ni_devices, read_device_spec
 from daq.source import BlockSource, RigOutputs
 from daq.validation import validate
 

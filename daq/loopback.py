@@ -1,6 +1,6 @@
 """Outputs a loopback self-test drives besides the rig's own: a counter's pulse train wired into
 the tach input and an analog output wired into a spare analog input (docs/hardware.md shows the
-wiring). The real card drives them through nidaqmx (daq/ni_card.py), the simulated card through
+wiring). The real card drives them through nidaqmx (daq/ni_outputs.py), the simulated card through
 its virtual rig, whose wiring models the loopback wires."""
 
 from __future__ import annotations

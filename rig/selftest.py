@@ -184,7 +184,7 @@ def run_selftest(
 
 
 def _versions(run: _Run) -> bool:
-    from daq.ni_card import DriverMissingError, ni_versions, nidaqmx_version
+    from daq.ni_driver import DriverMissingError, ni_versions, nidaqmx_version
 
     package = nidaqmx_version()
     if run.simulated:
@@ -213,7 +213,7 @@ def _self_test(run: _Run) -> bool:
             "passes",
             "the simulated card has no hardware of its own to test",
         )
-    from daq.ni_card import ni_self_test
+    from daq.ni_driver import ni_self_test
 
     try:
         ni_self_test(run.device)

@@ -13,13 +13,13 @@ import nidaqmx.utils
 import pytest
 from hypothesis import settings
 
-from daq.ni_card import DRIVER_SWITCH
+from daq.ni_driver import DRIVER_SWITCH
 
 pytest_plugins = ["pytester"]  # the suite's own policies are tested on inner test runs
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 # Inherited by every program a test starts, before any fixture runs: the project's code sees no
-# driver (daq/ni_card.py honours it). The hardware tier's fixture takes it away per test.
+# driver (daq/ni_driver.py honours it). The hardware tier's fixture takes it away per test.
 os.environ[DRIVER_SWITCH] = "absent"
 
 # Property tests explore the same examples on every run and machine: a failure is reproducible,

@@ -28,7 +28,7 @@ from nidaqmx.task.collections import (
 )
 
 from daq.device_spec import USB_6251
-from daq.ni_card import DRIVER_SWITCH
+from daq.ni_driver import DRIVER_SWITCH
 
 # The real class, kept before any test patches ``nidaqmx.Task``.
 REAL_TASK = nidaqmx.Task

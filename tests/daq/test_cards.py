@@ -107,8 +107,8 @@ def test_nidaqmx_is_imported_in_one_module_only_and_lazily() -> None:
         for path in DAQ.glob("*.py")
         if re.search(r"^\s*(import|from)\s+nidaqmx", path.read_text(), re.MULTILINE)
     )
-    assert importers == ["ni_card.py"]
-    top_level = re.findall(r"^(?:import|from) nidaqmx", (DAQ / "ni_card.py").read_text(), re.M)
+    assert importers == ["ni_driver.py"]
+    top_level = re.findall(r"^(?:import|from) nidaqmx", (DAQ / "ni_driver.py").read_text(), re.M)
     assert top_level == []
     probe = (
         "import sys, daq, rig.cli; from daq import open_card, list_devices; "

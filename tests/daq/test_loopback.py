@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from daq import DaqConfigurationError, ManualClock, SimulatedCard, SpeedInput, VirtualRig
-from daq.ni_card import NidaqmxLoopback
+from daq.ni_outputs import NidaqmxLoopback
 from daq.virtual_rig import DEFAULT_WIRING
 from tests.daq.conftest import rig_config
 from tests.daq.fake_nidaqmx import FakeDriver, fake_driver

@@ -31,7 +31,7 @@ from daq import (
     open_card,
     read_device_spec,
 )
-from daq.ni_card import import_nidaqmx, map_daqmx_error
+from daq.ni_driver import import_nidaqmx, map_daqmx_error
 from tests.conftest import DriverGuard
 from tests.daq.conftest import rig_config
 from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver, make_device

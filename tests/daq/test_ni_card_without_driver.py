@@ -1,5 +1,5 @@
 """Outside the hardware tier no test reaches the NI-DAQmx driver, whatever is installed: the
-project honours ``HWM_NI_DRIVER=absent`` (daq/ni_card.py), the suite sets it for itself and for
+project honours ``HWM_NI_DRIVER=absent`` (daq/ni_driver.py), the suite sets it for itself and for
 every program a test starts, and nidaqmx's one way to the library is guarded (tests/conftest.py)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import nidaqmx.system
 import pytest
 
 from daq import DriverMissingError, list_devices, open_card
-from daq.ni_card import DRIVER_SWITCH, import_nidaqmx
+from daq.ni_driver import DRIVER_SWITCH, import_nidaqmx
 from tests.conftest import DriverGuard, DriverReachedError
 from tests.daq.conftest import rig_config
 
