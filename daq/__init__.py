@@ -12,6 +12,7 @@ DriverMissingError.
 Modules, one role each: config (what to acquire), device_spec (what a card can do), validation,
 buffering (buffer size rule), simulated_card (pacing, faults, ADC) on virtual_rig (sim/ model,
 drive, sensors, wiring), drive, sensors, tach (counts → Hz, shared by both cards), faults,
+input_faults (a dead or miswired sensor on the simulated card),
 ni_driver (the only module that imports nidaqmx, lazily: error codes, device identity and
 limits), ni_card (the NI acquisition), ni_outputs (its setpoint, enable, heartbeat and loopback
 outputs), cards (open_card, list_devices).

@@ -10,10 +10,15 @@ from typing import TYPE_CHECKING
 from daq.clock import Clock
 from daq.config import AcquisitionConfig
 from daq.device_spec import USB_6251, DeviceSpec
-from daq.errors import DaqError
+from daq.errors import DaqConfigurationError, DaqError
 from daq.faults import FaultPlan
 from daq.ni_card import NidaqmxCard
-from daq.ni_driver import list_ni_devices, read_device_spec
+from daq.ni_driver import (
+    NiDeviceInfo,
+    list_ni_devices,
+    read_device_identity,
+    read_device_spec,
+)
 from daq.source import BlockSource, RigOutputs
 from daq.validation import validate
 
@@ -55,10 +60,30 @@ def open_card(
             config, rig=virtual, clock=clock, realtime=realtime, seed=seed, faults=faults
         )
         return card, card.outputs
+    # Which device it is before what it can do: a different product's limits would refuse the
+    # configuration with a message about a rate or a range instead of the wrong card.
+    identity = read_device_identity(name)
+    check_device_identity(config, identity)
     spec = read_device_spec(name)
     validate(config, spec)
-    real = NidaqmxCard(config, name, spec)
+    real = NidaqmxCard(config, name, spec, identity=identity)
     return real, real.outputs
+
+
+def check_device_identity(config: AcquisitionConfig, identity: NiDeviceInfo) -> None:
+    """DaqConfigurationError, naming both, when the device is not the product the configuration
+    names or, with a serial pinned, not that very card."""
+    if identity.product_type != config.product_type:
+        raise DaqConfigurationError(
+            f"device.product: {identity.name} is a {identity.product_type}, not the "
+            f"{config.product_type} the rig file names"
+        )
+    pinned = config.serial_number
+    if pinned is not None and identity.serial_number != pinned:
+        raise DaqConfigurationError(
+            f"device.serial: {identity.name} has serial {identity.serial_text}, not the pinned "
+            f"{pinned:X}"
+        )
 
 
 @dataclass(frozen=True, slots=True)

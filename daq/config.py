@@ -110,6 +110,8 @@ class AcquisitionConfig:
     ``block_size=None`` means ``default_block_size(sample_rate_hz)`` (1/20 s, ``daq.source``).
     ``samples_per_channel=None`` runs until stopped; a number ends the run on exactly that count.
     ``device`` names the card: "sim" for the simulated USB-6251, else the NI device ("Dev1").
+    ``product_type``: what the NI device must be (DAQmx's product type); ``serial_number``, when
+    given, the one NI device the run may use (a rig file pins the rig's own card so).
     """
 
     channels: tuple[AnalogInputChannel, ...]
@@ -121,6 +123,8 @@ class AcquisitionConfig:
     drive_enable: DigitalOutput | None = None
     samples_per_channel: int | None = None
     heartbeat: Heartbeat | None = None
+    product_type: str = "USB-6251"
+    serial_number: int | None = None
 
     @property
     def samples_per_block(self) -> int:

@@ -32,7 +32,14 @@ from daq.errors import (
     DaqOverflowError,
     DaqTimeoutError,
 )
-from daq.ni_driver import daqmx_error_name, error_for_code, import_nidaqmx, map_daqmx_error
+from daq.ni_driver import (
+    NiDeviceInfo,
+    daqmx_error_name,
+    error_for_code,
+    import_nidaqmx,
+    map_daqmx_error,
+    read_device_identity,
+)
 from daq.ni_outputs import NidaqmxLoopback, NidaqmxOutputs
 from daq.tach import TachDecoder
 
@@ -40,13 +47,22 @@ from daq.tach import TachDecoder
 class NidaqmxCard:
     """A ``BlockSource`` on a real NI card. Configured (tasks created) on construction, so a
     configuration the driver rejects fails before anything starts; ``card.outputs`` drives the
-    AO setpoint and DO enable."""
+    AO setpoint and DO enable. ``identity`` is which device it is (DAQmx's product type, serial
+    and whether NI MAX simulates it); None reads it from the driver."""
 
-    def __init__(self, config: AcquisitionConfig, device_name: str, spec: DeviceSpec) -> None:
+    def __init__(
+        self,
+        config: AcquisitionConfig,
+        device_name: str,
+        spec: DeviceSpec,
+        *,
+        identity: NiDeviceInfo | None = None,
+    ) -> None:
         self.config = config
         self.device_name = device_name
         self.spec = spec
         self._nidaqmx = import_nidaqmx()
+        self.identity = identity if identity is not None else read_device_identity(device_name)
         self.requested_rate_hz = float(config.sample_rate_hz)
         self._rate = self.requested_rate_hz  # until the driver says what it runs at
         self._block = config.samples_per_block
@@ -192,13 +208,15 @@ class NidaqmxCard:
         rate = ""
         if self._rate != self.requested_rate_hz:
             rate = f", clock {self._rate:.6g} S/s for the {self.requested_rate_hz:g} asked"
-        return (
-            f"NI {spec.product_type} {self.device_name} (nidaqmx, limits from {spec.source}{rate})"
-        )
+        # The serial and DAQmx's own word on simulation go into every recording's provenance: a
+        # device NI MAX simulates delivers generated waveforms, never the rig's sensors.
+        return f"NI {self.identity.describe()} (nidaqmx, limits from {spec.source}{rate})"
 
     @property
     def simulated(self) -> bool:
-        return False
+        """True for a device NI MAX simulates: its data are no measurement, and the recording,
+        the figures and the window say SIMULATED as for the simulated card."""
+        return self.identity.is_simulated
 
     def loopback(self) -> NidaqmxLoopback:
         """Outputs for a loopback self-test on this card (docs/hardware.md: the wiring)."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any
 
 from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
 from daq.errors import (
@@ -118,32 +119,43 @@ def daqmx_error_name(code: int) -> str:
 
 @dataclass(frozen=True, slots=True)
 class NiDeviceInfo:
+    """Who a device is, as DAQmx says: its product type, its serial number (None where the
+    driver cannot tell) and whether it is a device NI MAX simulates (no hardware behind it)."""
+
     name: str
     product_type: str
     serial_number: int | None
     is_simulated: bool
+
+    @property
+    def serial_text(self) -> str:
+        """The serial as NI MAX shows it (hexadecimal, "1A2B3C"), or "unknown"."""
+        return f"{self.serial_number:X}" if self.serial_number is not None else "unknown"
+
+    def describe(self) -> str:
+        """``USB-6251 Dev1, serial 1A2B3C`` (``, DAQmx-simulated`` for a simulated device)."""
+        simulated = ", DAQmx-simulated" if self.is_simulated else ""
+        return f"{self.product_type} {self.name}, serial {self.serial_text}{simulated}"
+
+
+def _identity(device: Any) -> NiDeviceInfo:
+    try:
+        serial: int | None = int(device.serial_num)
+    except Exception:  # a network device, or an older driver, may not tell its serial
+        serial = None
+    return NiDeviceInfo(
+        name=str(device.name),
+        product_type=str(device.product_type),
+        serial_number=serial,
+        is_simulated=bool(device.is_simulated),
+    )
 
 
 def list_ni_devices() -> list[NiDeviceInfo]:
     """The NI devices the driver knows; DriverMissingError when there is no driver."""
     nidaqmx = import_nidaqmx()
     try:
-        devices = list(nidaqmx.system.System.local().devices)
-        infos = []
-        for device in devices:
-            try:
-                serial: int | None = int(device.serial_num)
-            except Exception:  # a simulated or network device may not tell its serial
-                serial = None
-            infos.append(
-                NiDeviceInfo(
-                    name=str(device.name),
-                    product_type=str(device.product_type),
-                    serial_number=serial,
-                    is_simulated=bool(device.is_simulated),
-                )
-            )
-        return infos
+        return [_identity(device) for device in nidaqmx.system.System.local().devices]
     except Exception as error:
         mapped = map_daqmx_error(error, "listing NI devices")
         if isinstance(mapped, DriverMissingError):
@@ -151,14 +163,32 @@ def list_ni_devices() -> list[NiDeviceInfo]:
         raise mapped from error
 
 
+def _device(nidaqmx: ModuleType, device_name: str) -> Any:
+    """The nidaqmx ``Device`` named so; DaqConfigurationError when the driver has none (a
+    ``Device`` of any name can be made: only the list says whether it exists)."""
+    device = nidaqmx.system.Device(device_name)
+    if device_name not in nidaqmx.system.System.local().devices.device_names:
+        raise DaqConfigurationError(f"device: no NI device named {device_name!r}")
+    return device
+
+
+def read_device_identity(device_name: str) -> NiDeviceInfo:
+    """Which device ``device_name`` is: product type, serial number, whether it is simulated."""
+    nidaqmx = import_nidaqmx()
+    try:
+        return _identity(_device(nidaqmx, device_name))
+    except DaqError:
+        raise
+    except Exception as error:
+        raise map_daqmx_error(error, f"reading which device {device_name} is") from error
+
+
 def read_device_spec(device_name: str, fallback: DeviceSpec = USB_6251) -> DeviceSpec:
     """The limits the real device reports (``ai_max_multi_chan_rate``, ``ai_voltage_rngs``, …),
     each field the driver cannot tell taken from ``fallback``."""
     nidaqmx = import_nidaqmx()
     try:
-        device = nidaqmx.system.Device(device_name)
-        if device_name not in nidaqmx.system.System.local().devices.device_names:
-            raise DaqConfigurationError(f"device: no NI device named {device_name!r}")
+        device = _device(nidaqmx, device_name)
     except DaqError:
         raise
     except Exception as error:

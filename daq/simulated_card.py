@@ -27,6 +27,7 @@ from daq.errors import (
     DeviceLostError,
 )
 from daq.faults import FaultPlan
+from daq.input_faults import InputFaults
 from daq.loopback import SimulatedLoopback
 from daq.sensors import FloatArray, quantise
 from daq.validation import validate
@@ -81,6 +82,13 @@ class SimulatedCard:
         )
         self._ranges = np.array([c.range_v for c in analog], dtype=np.float64)[:, None]
         self._noise = self._signals.noise_v
+        self._input_faults = InputFaults(
+            self.rig.input_faults,
+            tuple(channel.physical_channel for channel in analog),
+            self._ranges,
+            sample_rate_hz=self._rate,
+            seed=seed,
+        )
         self._n_analog = len(analog)
         self._rng = np.random.default_rng(seed)
         self._state = "configured"
@@ -289,6 +297,7 @@ class SimulatedCard:
         noise = self._rng.standard_normal((self._n_analog, n))
         noise *= self._noise
         analog += noise
+        self._input_faults.apply(analog)
         self._quantise(analog)
         if self.config.has_tach:
             volts[-1] = tach if tach is not None else 0.0

@@ -65,6 +65,8 @@ class VirtualRig:
 
     ``true_parameters=None`` means ``default_true_parameters()``; ``tach_pulses_per_rev=None``
     means the tach wheel has the pulses per revolution the configuration says.
+    ``input_faults``: physical channel → "railed", "flat" or "floating" (daq/input_faults.py),
+    a dead or miswired sensor on that input.
     """
 
     true_parameters: RigParameters | None = None
@@ -72,6 +74,7 @@ class VirtualRig:
     drive: DriveParameters = field(default_factory=DriveParameters)
     wiring: Mapping[str, str] = field(default_factory=lambda: DEFAULT_WIRING)
     tach_pulses_per_rev: float | None = None
+    input_faults: Mapping[str, str] = field(default_factory=dict)
 
     def parameters(self) -> RigParameters:
         if self.true_parameters is not None:

@@ -105,7 +105,7 @@ def parse_config(
     _check_pace_and_memory(file, rate, sample_rate_hz is not None and rate_option, len(channels))
     model = model_parameters(file.model, RigParameters(), "model")
     _check_dampers(channels, model)
-    simulated = _simulated(file.simulated, model)
+    simulated = _simulated(file.simulated, model, channels, _speed_input(file.speed_input))
     setpoint = None
     if file.speed_setpoint is not None:
         setpoint = AnalogOutput(**file.speed_setpoint.model_dump())
@@ -143,6 +143,8 @@ def parse_config(
         calibration_directory=file.calibration.directory,
         tare_seconds=file.calibration.tare_seconds,
         text=text,
+        product=file.device.product,
+        serial=int(file.device.serial, 16) if file.device.serial is not None else None,
     )
     try:
         config.acquisition()  # the card's own limits: rate × channels, differential pairs, lines
@@ -327,8 +329,24 @@ def model_parameters(table: ModelSection, base: RigParameters, path: str) -> Rig
         raise ConfigError(f"{where}{error}") from None
 
 
-def _simulated(t: SimulatedSection, model: RigParameters) -> SimulatedRig:
-    """True parameters = the model scaled by the factors, then any absolute overrides."""
+def _simulated(
+    t: SimulatedSection,
+    model: RigParameters,
+    channels: tuple[ChannelConfig, ...],
+    speed: SpeedInput | None,
+) -> SimulatedRig:
+    """True parameters = the model scaled by the factors, then any absolute overrides; the
+    wiring faults on channels the file has."""
+    names = [c.name for c in channels]
+    monitor = speed.analog_channel() if speed is not None else None
+    if monitor is not None:
+        names.append(monitor.name)
+    for name in t.wiring:
+        if name not in names:
+            raise ConfigError(
+                f"{join_key('simulated.wiring', name)}: no such channel; the channels are "
+                f"{', '.join(names)}"
+            )
     try:
         base = dataclasses.replace(
             model,
@@ -337,9 +355,11 @@ def _simulated(t: SimulatedSection, model: RigParameters) -> SimulatedRig:
         )
     except ParameterError as error:
         raise ConfigError(f"simulated: {error}") from None
+    wiring = dict(t.wiring)
     if t.parameters is None:
-        return SimulatedRig(base, t.seed)
-    return SimulatedRig(model_parameters(t.parameters, base, "simulated.parameters"), t.seed)
+        return SimulatedRig(base, t.seed, wiring)
+    truth = model_parameters(t.parameters, base, "simulated.parameters")
+    return SimulatedRig(truth, t.seed, wiring)
 
 
 def _speed_input(t: SpeedInputSection | None) -> SpeedInput | None:
@@ -445,7 +465,11 @@ def simulated_rig(config: RigConfig) -> VirtualRig:
         accel_rpm_per_s=config.drive.accel_rpm_per_s,
         brake_rpm_per_s=config.drive.brake_rpm_per_s,
     )
-    return VirtualRig(true_parameters=config.simulated.true_parameters, drive=drive)
+    physical = {c.name: c.physical_channel for c in config.acquisition().analog_channels}
+    faults = {physical[name]: fault for name, fault in config.simulated.wiring.items()}
+    return VirtualRig(
+        true_parameters=config.simulated.true_parameters, drive=drive, input_faults=faults
+    )
 
 
 # -- model parameter files (``hwm sim --params FILE``) -----------------------------------------

@@ -150,10 +150,13 @@ class SessionSettings:
 
 @dataclass(frozen=True, slots=True)
 class SimulatedRig:
-    """The simulated card: its "true" physics (what the virtual rig really is) and its seed."""
+    """The simulated card: its "true" physics (what the virtual rig really is), its seed, and
+    ``wiring``: channel name → "railed", "flat" or "floating", a dead or miswired sensor there
+    (``[simulated.wiring]``, for ``hwm selftest`` to find)."""
 
     true_parameters: RigParameters
     seed: int = 0
+    wiring: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,6 +181,9 @@ class RigConfig:
     calibration_directory: str = ""
     tare_seconds: float = 2.0
     text: str = field(default="", repr=False)
+    product: str = USB_6251.product_type
+    serial: int | None = None
+    """The one NI card the rig file may run on (``device.serial``), None: any of its product."""
 
     @property
     def channel_names(self) -> tuple[str, ...]:
@@ -234,6 +240,8 @@ class RigConfig:
             drive_enable=self.drive_enable,
             samples_per_channel=samples_per_channel,
             heartbeat=self.heartbeat,
+            product_type=self.product,
+            serial_number=self.serial,
         )
         try:
             validate(config, USB_6251)

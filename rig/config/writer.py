@@ -77,7 +77,9 @@ def _channel_table(c: Any) -> dict[str, Any]:
 
 def as_dict(config: RigConfig) -> dict[str, Any]:
     """The resolved configuration as plain TOML-able values (``hwm config show``)."""
-    device: dict[str, Any] = {"product": "USB-6251", "sample_rate_hz": config.sample_rate_hz}
+    device: dict[str, Any] = {"product": config.product, "sample_rate_hz": config.sample_rate_hz}
+    if config.serial is not None:
+        device["serial"] = f"{config.serial:X}"
     device["block_size"] = config.samples_per_block  # resolved: a replay repeats it
     out: dict[str, Any] = {
         "device": device,
@@ -117,6 +119,8 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
         "seed": config.simulated.seed,
         "parameters": _model_table(config.simulated.true_parameters),
     }
+    if config.simulated.wiring:
+        out["simulated"]["wiring"] = dict(config.simulated.wiring)
     if config.profile == washing_spin_up():
         out["profile"] = {"kind": "washing"}  # keeps its name
     else:

@@ -28,10 +28,16 @@ from nidaqmx.task.collections import (
 )
 
 from daq.device_spec import USB_6251
-from daq.ni_driver import DRIVER_SWITCH
+from daq.ni_driver import DRIVER_SWITCH, NiDeviceInfo
 
 # The real class, kept before any test patches ``nidaqmx.Task``.
 REAL_TASK = nidaqmx.Task
+
+DEVICE = "_NoSuchDev"
+"""The NI device the default tests name: DAQmx reserves names with a leading underscore (its
+internal channels, ``_ao0_vs_aognd``), so no device can have it, and a run of these tests that
+skips the suite's conftest still cannot reach the rig's card (its "Dev1")."""
+IDENTITY = NiDeviceInfo(DEVICE, "USB-6251", 0x1A2B3C, is_simulated=False)
 
 
 def make_task() -> Any:
@@ -58,7 +64,7 @@ def make_device(
     do_lines: list[str] | None = None,
     ci_max_size: int = 32,
 ) -> Any:
-    """An ``nidaqmx.system.Device`` answering like a USB-6251 (``Dev1``), spec_set down to its
+    """An ``nidaqmx.system.Device`` answering like a USB-6251 (``_NoSuchDev``), spec_set down to its
     physical-channel collections so a misspelt property fails the test."""
     device = mock.create_autospec(nidaqmx.system.Device, instance=True, spec_set=True)
 
@@ -67,12 +73,12 @@ def make_device(
         spec.channel_names = names
         return spec
 
-    device.name = "Dev1"
+    device.name = DEVICE
     device.product_type = product_type
     device.serial_num = 0x1A2B3C
     device.is_simulated = False
     device.ai_physical_chans = channels(
-        ai_channels if ai_channels is not None else [f"Dev1/ai{i}" for i in range(16)]
+        ai_channels if ai_channels is not None else [f"_NoSuchDev/ai{i}" for i in range(16)]
     )
     device.ai_max_single_chan_rate = ai_max_single_chan_rate
     device.ai_max_multi_chan_rate = ai_max_multi_chan_rate
@@ -84,11 +90,11 @@ def make_device(
         else [-10.0, 10.0, -5.0, 5.0, -0.1, 0.1, 0.0, 5.0]
     )
     device.ao_voltage_rngs = ao_voltage_rngs if ao_voltage_rngs is not None else [-10.0, 10.0]
-    device.ao_physical_chans = channels(["Dev1/ao0", "Dev1/ao1"])
+    device.ao_physical_chans = channels(["_NoSuchDev/ao0", "_NoSuchDev/ao1"])
     device.do_lines = channels(
-        do_lines if do_lines is not None else [f"Dev1/port0/line{i}" for i in range(8)]
+        do_lines if do_lines is not None else [f"_NoSuchDev/port0/line{i}" for i in range(8)]
     )
-    device.ci_physical_chans = channels(["Dev1/ctr0", "Dev1/ctr1"])
+    device.ci_physical_chans = channels(["_NoSuchDev/ctr0", "_NoSuchDev/ctr1"])
     device.ci_max_size = ci_max_size
     return device
 

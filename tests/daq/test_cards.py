@@ -63,7 +63,7 @@ def test_open_card_validates_first() -> None:
 
 def test_open_card_on_a_real_device_without_the_driver() -> None:
     with pytest.raises(DriverMissingError, match="simulated card"):
-        open_card(rig_config(), "Dev1")
+        open_card(rig_config(), "_NoSuchDev")
 
 
 def test_list_devices_says_why_there_are_no_ni_devices() -> None:
@@ -128,7 +128,7 @@ def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
     from daq import USB_6251, DaqError, NiDeviceInfo
 
     found = [
-        NiDeviceInfo("Dev1", "USB-6251", 0x1A2B, False),
+        NiDeviceInfo("_NoSuchDev", "USB-6251", 0x1A2B, False),
         NiDeviceInfo("Sim2", "PCIe-6251", None, True),
     ]
     reported = dataclasses.replace(USB_6251, ai_max_multi_channel_rate_hz=0.9e6, source="device")
@@ -145,7 +145,10 @@ def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
         assert main(["devices"]) == 0
         text = capsys.readouterr().out
         lines = text.splitlines()
-        assert lines[:2] == ["NI devices:", "  Dev1: USB-6251, serial 1A2B (--device Dev1)"]
+        assert lines[:2] == [
+            "NI devices:",
+            "  _NoSuchDev: USB-6251, serial 1A2B (--device _NoSuchDev)",
+        ]
         dev1 = lines[
             2 : lines.index("  Sim2: PCIe-6251 (NI-DAQmx simulated device) (--device Sim2)")
         ]
@@ -161,7 +164,7 @@ def test_hwm_devices_lists_ni_devices_when_the_driver_has_some(
         assert report["driver_message"] is None
         first, second = report["ni_devices"]
         assert {k: first[k] for k in ("name", "product_type", "serial_number", "is_simulated")} == {
-            "name": "Dev1",
+            "name": "_NoSuchDev",
             "product_type": "USB-6251",
             "serial_number": 0x1A2B,
             "is_simulated": False,

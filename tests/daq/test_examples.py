@@ -37,9 +37,9 @@ def test_acquire_simulated_says_when_the_device_cannot_open(
     # On a machine without the driver (the suite's guard makes every machine one), so the
     # example never reaches a card: on the rig's PC it would enable the drive.
     example = _load("acquire_simulated")
-    assert example.main(["--device", "Dev1", "--seconds", "1"]) == 2  # type: ignore[attr-defined]
+    assert example.main(["--device", "_NoSuchDev", "--seconds", "1"]) == 2  # type: ignore[attr-defined]
     out = capsys.readouterr().out
-    assert out.startswith("cannot open Dev1: ") and "driver is not installed" in out
+    assert out.startswith("cannot open _NoSuchDev: ") and "driver is not installed" in out
     assert missing_driver.attempts
 
 
@@ -64,7 +64,7 @@ class _WatchedOutputs:
 
 
 def _example_on_a_named_card(monkeypatch: pytest.MonkeyPatch) -> tuple[Any, list[_WatchedOutputs]]:
-    """The example with a card named "Dev1" that is the simulated one underneath."""
+    """The example with a card named "_NoSuchDev" that is the simulated one underneath."""
     example: Any = _load("acquire_simulated")
     opened: list[_WatchedOutputs] = []
     real_open = example.open_card
@@ -82,10 +82,12 @@ def test_on_a_real_card_the_drive_stays_disabled_unless_asked(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     example, opened = _example_on_a_named_card(monkeypatch)
-    assert example.main(["--device", "Dev1", "--seconds", "1", "--fast"]) == 0
+    assert example.main(["--device", "_NoSuchDev", "--seconds", "1", "--fast"]) == 0
     assert opened[0].enables == [] and opened[0].safe_states == 1
     assert "the drive stays disabled (give --enable-drive" in capsys.readouterr().out
-    assert example.main(["--device", "Dev1", "--seconds", "1", "--fast", "--enable-drive"]) == 0
+    assert (
+        example.main(["--device", "_NoSuchDev", "--seconds", "1", "--fast", "--enable-drive"]) == 0
+    )
     assert opened[1].enables == [True] and opened[1].safe_states == 1
 
 
@@ -104,6 +106,6 @@ def test_a_start_that_fails_leaves_the_outputs_safe(monkeypatch: pytest.MonkeyPa
 
     monkeypatch.setattr(example, "open_card", failing_start)
     with pytest.raises(RuntimeError, match="refused to start"):
-        example.main(["--device", "Dev1", "--seconds", "1", "--enable-drive"])
+        example.main(["--device", "_NoSuchDev", "--seconds", "1", "--enable-drive"])
     assert opened[0].enables == [True] and opened[0].safe_states == 1
     assert opened[0].outputs.enabled is False and opened[0].outputs.setpoint_v == 0.0

@@ -22,7 +22,7 @@ from daq import (
     validate,
 )
 from tests.daq.conftest import rig_config
-from tests.daq.fake_nidaqmx import FakeDriver, fake_driver
+from tests.daq.fake_nidaqmx import IDENTITY, FakeDriver, fake_driver
 
 RATE = 2000.0
 BLOCK = 200  # 0.1 s
@@ -116,12 +116,12 @@ def test_the_real_card_toggles_its_own_committed_do_line(driver: FakeDriver) -> 
     config = dataclasses.replace(
         rig_config(RATE, block_size=BLOCK), heartbeat=Heartbeat("port0/line1", 0.5)
     )
-    card = NidaqmxCard(config, "Dev1", USB_6251)
+    card = NidaqmxCard(config, "_NoSuchDev", USB_6251, identity=IDENTITY)
     (beat_task,) = [
         t
         for _, t in driver.created
         if t.do_channels.add_do_chan.call_args
-        == mock.call("Dev1/port0/line1", line_grouping=mock.ANY)
+        == mock.call("_NoSuchDev/port0/line1", line_grouping=mock.ANY)
     ]
     assert beat_task.control.call_count == 1  # committed with the others
     writes = driver.digital_writer.return_value.write_one_sample_one_line

@@ -102,13 +102,13 @@ def driver() -> Any:
 
 
 def test_the_real_loopback_uses_a_committed_pulse_task_and_an_ao_task(driver: FakeDriver) -> None:
-    loop = NidaqmxLoopback("Dev1")
+    loop = NidaqmxLoopback("_NoSuchDev")
     driver.channels.clear()
     generated = loop.start_pulse_train("ctr1", 100.0)
     assert loop.start_pulse_train("ctr0", 123.0) == pytest.approx(80e6 / 650_407, rel=1e-12)
     co = driver.task("co")
     co.co_channels.add_co_pulse_chan_freq.assert_called_once_with(
-        "Dev1/ctr1",
+        "_NoSuchDev/ctr1",
         units=c.FrequencyUnits.HZ,
         idle_state=c.Level.LOW,
         initial_delay=0.0,
@@ -121,7 +121,7 @@ def test_the_real_loopback_uses_a_committed_pulse_task_and_an_ao_task(driver: Fa
     assert generated == 100.0  # read back from the committed channel: 800 000 ticks of 80 MHz
     loop.write_voltage("ao1", 2.5)
     driver.task("ao").ao_channels.add_ao_voltage_chan.assert_called_once_with(
-        "Dev1/ao1", min_val=-10.0, max_val=10.0, units=c.VoltageUnits.VOLTS
+        "_NoSuchDev/ao1", min_val=-10.0, max_val=10.0, units=c.VoltageUnits.VOLTS
     )
     writes = driver.analog_writer.return_value.write_one_sample
     assert writes.call_args == mock.call(2.5)

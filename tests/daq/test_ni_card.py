@@ -34,7 +34,7 @@ from daq import (
 from daq.ni_driver import import_nidaqmx, map_daqmx_error
 from tests.conftest import DriverGuard
 from tests.daq.conftest import rig_config
-from tests.daq.fake_nidaqmx import FakeDriver, daq_error, fake_driver, make_device
+from tests.daq.fake_nidaqmx import IDENTITY, FakeDriver, daq_error, fake_driver, make_device
 
 N = 100
 # The real classes, kept before the fake driver patches them.
@@ -83,7 +83,7 @@ def driver() -> Any:
 
 
 def _open(driver: FakeDriver, **changes: Any) -> NidaqmxCard:
-    card = NidaqmxCard(_config(**changes), "Dev1", USB_6251)
+    card = NidaqmxCard(_config(**changes), "_NoSuchDev", USB_6251, identity=IDENTITY)
     counter = iter(range(10**6))
     driver.ai_reader.return_value.read_many_sample.side_effect = _fill(
         lambda shape: np.full(shape, float(next(counter)))
@@ -101,7 +101,7 @@ def test_configures_continuous_differential_ai_with_explicit_ranges(driver: Fake
     ai = driver.task("ai")
     first = ai.ai_channels.add_ai_voltage_chan.call_args_list[0]
     assert first == mock.call(
-        "Dev1/ai0",
+        "_NoSuchDev/ai0",
         name_to_assign_to_channel="lvdt_x",
         terminal_config=c.TerminalConfiguration.DIFF,
         min_val=-5.0,
@@ -121,21 +121,23 @@ def test_configures_continuous_differential_ai_with_explicit_ranges(driver: Fake
     ai.start.assert_not_called()  # registered before start; nothing starts on construction
     tach = driver.task("tach")
     tach.ci_channels.add_ci_count_edges_chan.assert_called_once_with(
-        "Dev1/ctr0",
+        "_NoSuchDev/ctr0",
         name_to_assign_to_channel="speed",
         edge=c.Edge.RISING,
         initial_count=0,
         count_direction=c.CountDirection.COUNT_UP,
     )
     assert tach.in_stream.input_buf_size == buffer
-    assert tach.timing.cfg_samp_clk_timing.call_args.kwargs["source"] == "/Dev1/ai/SampleClock"
+    assert (
+        tach.timing.cfg_samp_clk_timing.call_args.kwargs["source"] == "/_NoSuchDev/ai/SampleClock"
+    )
     card.start()
     assert [name for name, *_ in driver.manager.mock_calls if name.endswith(".start")] == [
         "tach.start",
         "ai.start",
     ]
     card.stop()
-    assert not card.simulated and "USB-6251 Dev1" in card.description
+    assert not card.simulated and "USB-6251 _NoSuchDev" in card.description
 
 
 def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDriver) -> None:
@@ -158,7 +160,7 @@ def test_the_callback_reads_exactly_n_and_blocks_come_in_order(driver: FakeDrive
     tach = np.hstack([b.channel("speed") for b in blocks if b])
     # Edges at samples 200 (the first: no period yet) and 400 (200 samples later: 10 Hz).
     assert not tach[:400].any() and np.all(tach[400:] == 10.0)
-    with pytest.raises(DaqTimeoutError, match="no block from Dev1"):
+    with pytest.raises(DaqTimeoutError, match="no block from _NoSuchDev"):
         card.read_block(timeout_s=0.0)
     card.stop()
 
@@ -218,7 +220,7 @@ def test_a_device_another_program_holds_fails_on_commit_with_its_own_message(
 ) -> None:
     driver.refuse["control"] = daq_error(code, "The specified resource is reserved.")
     with pytest.raises(DeviceInUseError, match="in use by another program") as error:
-        NidaqmxCard(_config(), "Dev1", USB_6251)
+        NidaqmxCard(_config(), "_NoSuchDev", USB_6251, identity=IDENTITY)
     assert f"DAQmx error {code}" in str(error.value) and "NI MAX test panel" in str(error.value)
     for _, task in driver.created:
         task.close.assert_called_once_with()  # nothing left reserved
@@ -228,7 +230,7 @@ def test_the_tach_can_have_its_own_terminal_and_a_digital_filter(driver: FakeDri
     speed = SpeedInput(kind="tach", input_terminal="PFI8", filter_min_pulse_s=6.425e-6)
     card = _open(driver, speed_input=speed)
     channel = driver.channels["tach"]
-    assert channel.ci_count_edges_term == "/Dev1/PFI8"
+    assert channel.ci_count_edges_term == "/_NoSuchDev/PFI8"
     assert channel.ci_count_edges_dig_fltr_enable is True
     assert channel.ci_count_edges_dig_fltr_min_pulse_width == 6.425e-6
     card.stop()
@@ -292,10 +294,12 @@ def test_on_a_read_timeout_a_task_that_ended_silently_is_not_called_a_stall(
 ) -> None:
     card = _open(driver)
     card.start()
-    with pytest.raises(DaqTimeoutError, match="no block from Dev1 within 0 s"):
+    with pytest.raises(DaqTimeoutError, match="no block from _NoSuchDev within 0 s"):
         card.read_block(timeout_s=0.0)  # both tasks still running: a real stall
     driver.task("ai").is_task_done.return_value = True
-    with pytest.raises(DaqError, match="analog inputs of Dev1 stopped by themselves") as error:
+    with pytest.raises(
+        DaqError, match="analog inputs of _NoSuchDev stopped by themselves"
+    ) as error:
         card.read_block(timeout_s=0.0)
     assert not isinstance(error.value, DaqTimeoutError)
     card.stop()
@@ -368,7 +372,7 @@ def test_a_tach_counter_that_stops_delivering_is_a_timeout_not_a_hang(driver: Fa
     callback = driver.callback()
     for _ in range(card.buffer_size // N + 1):
         callback(None, 1, N, None)
-    with pytest.raises(DaqTimeoutError, match="tach counter on Dev1 stopped delivering"):
+    with pytest.raises(DaqTimeoutError, match="tach counter on _NoSuchDev stopped delivering"):
         card.read_block(timeout_s=0.0)
     card.stop()
 
@@ -408,7 +412,7 @@ def test_a_start_the_driver_refuses_is_a_typed_error_and_stop_still_cleans_up(
 ) -> None:
     card = _open(driver)
     driver.task("ai").start.side_effect = daq_error(code)
-    with pytest.raises(kind, match=rf"starting Dev1: .*\(DAQmx error {code}\)"):
+    with pytest.raises(kind, match=rf"starting _NoSuchDev: .*\(DAQmx error {code}\)"):
         card.start()
     card.stop()
     driver.task("ai").close.assert_called_once_with()
@@ -544,10 +548,10 @@ def test_outputs_write_volts_and_lines_through_the_stream_writers(driver: FakeDr
     card = _open(driver)
     ao = driver.task("ao")
     ao.ao_channels.add_ao_voltage_chan.assert_called_once_with(
-        "Dev1/ao0", min_val=0.0, max_val=10.0, units=c.VoltageUnits.VOLTS
+        "_NoSuchDev/ao0", min_val=0.0, max_val=10.0, units=c.VoltageUnits.VOLTS
     )
     driver.task("do").do_channels.add_do_chan.assert_called_once_with(
-        "Dev1/port0/line0", line_grouping=c.LineGrouping.CHAN_PER_LINE
+        "_NoSuchDev/port0/line0", line_grouping=c.LineGrouping.CHAN_PER_LINE
     )
     driver.analog_writer.assert_called_once_with(ao.out_stream, auto_start=True)
     analog = driver.analog_writer.return_value.write_one_sample
@@ -563,19 +567,19 @@ def test_outputs_write_volts_and_lines_through_the_stream_writers(driver: FakeDr
 
 def test_a_configuration_the_driver_rejects_is_a_configuration_error(driver: FakeDriver) -> None:
     driver.refuse["add_ai_voltage_chan"] = daq_error(-200077, "Invalid value")
-    with pytest.raises(DaqConfigurationError, match=r"configuring Dev1: Invalid value"):
-        NidaqmxCard(_config(), "Dev1", USB_6251)
+    with pytest.raises(DaqConfigurationError, match=r"configuring _NoSuchDev: Invalid value"):
+        NidaqmxCard(_config(), "_NoSuchDev", USB_6251, identity=IDENTITY)
     ((_, task),) = driver.created
     task.close.assert_called_once_with()  # nothing left reserved
 
 
 def test_without_the_driver_the_message_says_how_to_get_it(missing_driver: DriverGuard) -> None:
     with pytest.raises(DriverMissingError, match="installdriver"):
-        NidaqmxCard(_config(), "Dev1", USB_6251)
+        NidaqmxCard(_config(), "_NoSuchDev", USB_6251, identity=IDENTITY)
     with pytest.raises(DriverMissingError, match=r"ni\.com"):
         list_ni_devices()
     with pytest.raises(DriverMissingError, match="NI-DAQmx driver is not installed"):
-        read_device_spec("Dev1")
+        read_device_spec("_NoSuchDev")
     assert len(missing_driver.attempts) == 3  # each went through nidaqmx down to the library
 
 
@@ -612,9 +616,9 @@ def test_without_the_package_the_message_says_pip_install(missing_driver: Driver
     ],
 )
 def test_error_codes_map_to_typed_errors(code: int, kind: type[DaqError]) -> None:
-    mapped = map_daqmx_error(daq_error(code, "first line\nmore"), "reading Dev1")
+    mapped = map_daqmx_error(daq_error(code, "first line\nmore"), "reading _NoSuchDev")
     assert type(mapped) is kind
-    assert str(mapped).startswith(f"reading Dev1: first line (DAQmx error {code})")
+    assert str(mapped).startswith(f"reading _NoSuchDev: first line (DAQmx error {code})")
     assert map_daqmx_error(mapped, "again") is mapped
     missing = map_daqmx_error(nidaqmx.errors.DaqNotFoundError("no"), "x")
     assert isinstance(missing, DriverMissingError)
@@ -623,7 +627,7 @@ def test_error_codes_map_to_typed_errors(code: int, kind: type[DaqError]) -> Non
 def test_devices_and_limits_are_read_through_the_system(driver: FakeDriver) -> None:
     system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
     device = make_device(
-        do_lines=[f"Dev1/port{p}/line{i}" for p in range(3) for i in range(8)],
+        do_lines=[f"_NoSuchDev/port{p}/line{i}" for p in range(3) for i in range(8)],
         ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
     )
     collection = mock.create_autospec(
@@ -632,16 +636,16 @@ def test_devices_and_limits_are_read_through_the_system(driver: FakeDriver) -> N
         spec_set=True,
     )
     collection.__iter__.return_value = iter([device])
-    collection.device_names = ["Dev1"]
+    collection.device_names = ["_NoSuchDev"]
     system.devices = collection
     with (
         mock.patch.object(nidaqmx.system.System, "local", return_value=system),
         mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device) as new,
     ):
         (info,) = list_ni_devices()
-        assert info == NiDeviceInfo("Dev1", "USB-6251", 0x1A2B3C, False)
-        spec = read_device_spec("Dev1")
-        new.assert_called_with("Dev1")
+        assert info == NiDeviceInfo("_NoSuchDev", "USB-6251", 0x1A2B3C, False)
+        spec = read_device_spec("_NoSuchDev")
+        new.assert_called_with("_NoSuchDev")
         # Every field answered by the device; the USB-6251's answers are its spec sheet's.
         assert spec == dataclasses.replace(USB_6251, source="device")
         with pytest.raises(DaqConfigurationError, match="no NI device named 'Dev9'"):
@@ -659,16 +663,16 @@ def test_open_card_on_a_real_device_validates_against_the_limits_it_reports(
         instance=True,
         spec_set=True,
     )
-    system.devices.device_names = ["Dev1"]
+    system.devices.device_names = ["_NoSuchDev"]
     with (
         mock.patch.object(nidaqmx.system.System, "local", return_value=system),
         mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device),
     ):
         with pytest.raises(DaqConfigurationError) as error:
-            open_card(rig_config(100_000.0), "Dev1")
+            open_card(rig_config(100_000.0), "_NoSuchDev")
         assert "aggregate limit of 500,000 S/s (at most 71,428 S/s per channel)" in str(error.value)
         assert driver.tasks == {}  # refused before any task was created
-        source, _ = open_card(rig_config(50_000.0), "Dev1")
+        source, _ = open_card(rig_config(50_000.0), "_NoSuchDev")
         assert isinstance(source, NidaqmxCard) and source.spec.source == "device"
         source.stop()
 
@@ -746,12 +750,12 @@ def test_the_whole_backend_runs_through_nidaqmxs_own_code_down_to_the_c_interfac
     speed = SpeedInput(kind="tach", input_terminal="PFI8", filter_min_pulse_s=6.425e-6)
     config = dataclasses.replace(rig_config(3000.0, block_size=300), speed_input=speed)
     with mock.patch("nidaqmx.utils._select_interpreter", return_value=interpreter):
-        card = NidaqmxCard(config, "Dev1", USB_6251)
+        card = NidaqmxCard(config, "_NoSuchDev", USB_6251, identity=IDENTITY)
         assert card.sample_rate_hz == 20e6 / 6666
         assert [c.args[0] for c in interpreter.create_task.call_args_list] == [""] * 4
         first = interpreter.create_ai_voltage_chan.call_args_list[0].args
         assert first[1:7] == (
-            "Dev1/ai0",
+            "_NoSuchDev/ai0",
             "lvdt_x",
             c.TerminalConfiguration.DIFF.value,
             -5.0,
@@ -765,15 +769,15 @@ def test_the_whole_backend_runs_through_nidaqmxs_own_code_down_to_the_c_interfac
             timing[1].args[1:]
             == (
                 3000.30003000300,
-                "/Dev1/ai/SampleClock",
+                "/_NoSuchDev/ai/SampleClock",
                 c.Edge.RISING.value,
                 c.AcquisitionType.CONTINUOUS.value,
                 card.buffer_size,
             )
-            or timing[1].args[2] == "/Dev1/ai/SampleClock"
+            or timing[1].args[2] == "/_NoSuchDev/ai/SampleClock"
         )
         strings = [call.args[3] for call in interpreter.set_chan_attribute_string.call_args_list]
-        assert "/Dev1/PFI8" in strings
+        assert "/_NoSuchDev/PFI8" in strings
         doubles = [call.args[3] for call in interpreter.set_chan_attribute_double.call_args_list]
         assert 6.425e-6 in doubles
         every_n = interpreter.register_every_n_samples_event.call_args

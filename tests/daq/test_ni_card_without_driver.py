@@ -27,7 +27,7 @@ def test_the_project_sees_no_driver_and_never_asks_nidaqmx_for_it(
 ) -> None:
     assert os.environ[DRIVER_SWITCH] == "absent"
     with pytest.raises(DriverMissingError, match=r"switched off .*HWM_NI_DRIVER=absent"):
-        open_card(rig_config(), "Dev1")
+        open_card(rig_config(), "_NoSuchDev")
     with pytest.raises(DriverMissingError, match="simulated card"):
         import_nidaqmx()
     listing = list_devices()
@@ -39,7 +39,7 @@ def test_every_way_into_the_driver_fails_loudly(missing_driver: DriverGuard) -> 
     for reach in (
         lambda: nidaqmx.Task(),
         lambda: nidaqmx.system.System.local().driver_version,
-        lambda: nidaqmx.system.Device("Dev1").product_type,
+        lambda: nidaqmx.system.Device("_NoSuchDev").product_type,
     ):
         with pytest.raises(DriverReachedError, match="outside the hardware tier"):
             reach()
@@ -52,7 +52,7 @@ def test_a_program_a_test_starts_sees_no_driver_either() -> None:
     probe = (
         "from daq import open_card, DriverMissingError\n"
         "from tests.daq.conftest import rig_config\n"
-        "try:\n    open_card(rig_config(), 'Dev1')\n"
+        "try:\n    open_card(rig_config(), '_NoSuchDev')\n"
         "except DriverMissingError as e:\n    print('missing:', e)\n"
     )
     out = subprocess.run(

@@ -84,7 +84,7 @@ def test_a_simulated_run_is_marked_simulated_everywhere_and_drawn(
 
 
 def test_a_real_card_run_is_not_called_simulated(qtbot: QtBot) -> None:
-    window = _window(qtbot, LiveRequest(device="Dev1"), start=False)
+    window = _window(qtbot, LiveRequest(device="_NoSuchDev"), start=False)
     assert "SIMULATED" not in window.windowTitle()
     assert "SIMULATED" not in window.banner.text()
     assert all("SIMULATED" not in p.titleLabel.text for p in window.time_plots)

@@ -111,7 +111,7 @@ def test_a_name_too_long_for_the_filesystem_is_one_line(
     [
         (["acquire", "--device", "sim", "--rate", "200000"], "aggregate limit"),
         (["acquire", "--device", "sim", "--config", "/nonexistent/rig.toml"], "no such rig file"),
-        (["acquire", "--device", "Dev1", "--fast"], "NI-DAQmx"),
+        (["acquire", "--device", "_NoSuchDev", "--fast"], "NI-DAQmx"),
         (["acquire", "--device", "sim", "--profile", "/nonexistent.csv"], "no such profile file"),
         (["acquire", "--device", "sim", "--rpm", "5000"], "over the setpoint"),
         (["replay", "/nonexistent/run.h5"], "no such file"),

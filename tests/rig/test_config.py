@@ -9,7 +9,15 @@ import pytest
 
 from daq import DriveRamp
 from rig.cli import main
-from rig.config import ConfigError, default_config_path, load_config, parse_config, simulated_rig
+from rig.config import (
+    ConfigError,
+    as_dict,
+    default_config_path,
+    load_config,
+    parse_config,
+    simulated_rig,
+    to_toml,
+)
 
 DEFAULT = default_config_path().read_text(encoding="utf-8")
 
@@ -142,7 +150,7 @@ LVDT_KEYS = (
             "[device]\n",
             "[device]\nblok_size = 500\n",
             "device.blok_size: unknown key (did you mean 'block_size'?); [device] takes "
-            "block_size, product, sample_rate_hz",
+            "block_size, product, sample_rate_hz, serial",
         ),
         (
             "damper = 2\n",
@@ -258,6 +266,23 @@ LVDT_KEYS = (
             "tare_seconds = 2.0",
             "tare_seconds = 0",
             "calibration.tare_seconds = 0: must be > 0",
+        ),
+        (
+            'product = "USB-6251"',
+            'product = "USB-6251"\nserial = "Dev1"',
+            "device.serial = 'Dev1': must be the card's serial number as NI MAX and `hwm "
+            "devices` show it: up to 8 hexadecimal digits, e.g. '1A2B3C4D'",
+        ),
+        (
+            "seed = 0\n",
+            'seed = 0\n[simulated.wiring]\nlvdt_z = "flat"\n',
+            "simulated.wiring.lvdt_z: no such channel; the channels are lvdt_x, lvdt_y, "
+            "spring_right, spring_left, damper_r1, damper_l1, damper_l2",
+        ),
+        (
+            "seed = 0\n",
+            'seed = 0\n[simulated.wiring]\nlvdt_x = "broken"\n',
+            "simulated.wiring.lvdt_x = 'broken': must be one of 'railed', 'flat', 'floating'",
         ),
         (
             "tare_seconds = 2.0",
@@ -531,3 +556,16 @@ def test_the_rig_files_drive_is_the_one_ramp_of_the_prior_and_the_simulated_driv
     assert config.drive.path(0.0, 600.0, np.array([1.0, 10.0])).tolist() == [120.0, 600.0]
     assert config.drive.path(600.0, 0.0, np.array([1.0])).tolist() == [360.0]
     assert simulated_rig(config).drive.ramp == config.drive
+
+
+def test_a_pinned_serial_and_the_simulated_wiring_reach_the_card() -> None:
+    text = _edited('product = "USB-6251"', 'product = "USB-6251"\nserial = "01a2B3c4"')
+    text = text.replace("seed = 0\n", 'seed = 0\n[simulated.wiring]\nspring_left = "railed"\n')
+    config = parse_config(text)
+    assert config.serial == 0x01A2B3C4
+    acquisition = config.acquisition("Dev1")
+    assert (acquisition.product_type, acquisition.serial_number) == ("USB-6251", 0x01A2B3C4)
+    assert config.simulated.wiring == {"spring_left": "railed"}
+    assert simulated_rig(config).input_faults == {"ai3": "railed"}
+    again = parse_config(to_toml(as_dict(config)))  # `hwm config show` writes both back
+    assert (again.serial, again.simulated.wiring) == (config.serial, config.simulated.wiring)

@@ -102,8 +102,8 @@ def test_a_spare_input_the_rig_file_uses_is_a_failed_wiring_check(
 def test_a_real_device_without_a_driver_fails_at_the_first_check(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    code, report = _json(capsys, "--device", "Dev1")
-    assert code == 1 and report["ok"] is False and report["device"] == "Dev1"
+    code, report = _json(capsys, "--device", "_NoSuchDev")
+    assert code == 1 and report["ok"] is False and report["device"] == "_NoSuchDev"
     checks = report["checks"]
     assert isinstance(checks, list)
     assert [c["name"] for c in checks] == ["versions", "drive disabled"]
@@ -131,7 +131,7 @@ def test_usage_errors_are_one_line_and_exit_2(
 def test_on_a_real_device_every_check_goes_through_the_nidaqmx_backend(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Dev1 through the fake driver (autospecced nidaqmx): the driver's every-N event fires
+    """_NoSuchDev through the fake driver (autospecced nidaqmx): the driver's every-N event fires
     before each read, as it would while the card acquires."""
     import nidaqmx.system
     import nidaqmx.types
@@ -155,9 +155,9 @@ def test_on_a_real_device_every_check_goes_through_the_nidaqmx_backend(
         instance=True,
         spec_set=True,
     )
-    system.devices.device_names = ["Dev1"]
+    system.devices.device_names = ["_NoSuchDev"]
     device = make_device(
-        do_lines=[f"Dev1/port{p}/line{i}" for p in range(3) for i in range(8)],
+        do_lines=[f"_NoSuchDev/port{p}/line{i}" for p in range(3) for i in range(8)],
         ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
     )
     with (
@@ -172,7 +172,7 @@ def test_on_a_real_device_every_check_goes_through_the_nidaqmx_backend(
             return number_of_samples_per_channel
 
         driver.ai_reader.return_value.read_many_sample.side_effect = fill
-        code, report = _json(capsys, "--device", "Dev1", "--seconds", "0.5")
+        code, report = _json(capsys, "--device", "_NoSuchDev", "--seconds", "0.5")
     assert code == 0, [c for c in report["checks"] if not c["ok"]]  # type: ignore[union-attr]
     checks = {c["name"]: c for c in report["checks"]}  # type: ignore[union-attr]
     assert list(checks) == [n for n in ALL_CHECKS if "loopback" not in n and n != "overflow"]

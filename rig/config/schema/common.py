@@ -9,6 +9,7 @@ from typing import Annotated
 from pydantic import AfterValidator
 
 from daq import USB_6251
+from daq.input_faults import INPUT_FAULTS
 from rig.schema import PlainText, choices_text
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "AnalogOutputChannel",
     "Counter",
     "DigitalLine",
+    "InputFault",
     "InputRange",
     "PfiLine",
     "PlainText",
@@ -58,4 +60,5 @@ Counter = Annotated[str, AfterValidator(_one_of(USB_6251.counters))]
 PfiLine = Annotated[
     str, AfterValidator(_one_of(tuple(f"PFI{i}" for i in range(USB_6251.pfi_lines))))
 ]
+InputFault = Annotated[str, AfterValidator(_one_of(INPUT_FAULTS))]
 Product = Annotated[str, AfterValidator(_one_of(("USB-6251",)))]

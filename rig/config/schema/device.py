@@ -2,15 +2,30 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+import re
+from typing import Annotated
+
+from pydantic import AfterValidator, Field
 
 from daq import USB_6251
 from rig.config.schema.common import Product
 from rig.schema import FileModel, why
 
 
+def _serial(value: str) -> str:
+    # NI MAX and `hwm devices` show a serial as up to 8 hexadecimal digits ("1A2B3C4D").
+    if not re.fullmatch(r"(0[xX])?[0-9A-Fa-f]{1,8}", value):
+        raise ValueError(
+            "must be the card's serial number as NI MAX and `hwm devices` show it: up to 8 "
+            "hexadecimal digits, e.g. '1A2B3C4D'"
+        )
+    return value
+
+
 class DeviceSection(FileModel):
     product: Product = "USB-6251"
+    # The one card the rig file may run on: a run on any other NI device is refused.
+    serial: Annotated[str, AfterValidator(_serial)] | None = None
     sample_rate_hz: float = Field(
         gt=0,
         le=USB_6251.ai_max_single_channel_rate_hz,

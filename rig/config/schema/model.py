@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
+from rig.config.schema.common import InputFault
 from rig.schema import FileModel, why
 
 # The smallest friction regularisation a rig file may ask for (see docs/model.md).
@@ -67,3 +68,6 @@ class SimulatedSection(FileModel):
     damper_law_factor: float = Field(default=1.1, gt=0)
     seed: int = Field(default=0, ge=0, le=2**63 - 1)
     parameters: ModelSection | None = None
+    # A channel name → what is wrong with its sensor on the simulated card (``hwm selftest``
+    # finds each; daq/input_faults.py says what each puts on the input).
+    wiring: dict[str, InputFault] = Field(default_factory=dict)

@@ -343,14 +343,14 @@ def test_after_a_dead_run_process_a_real_cards_outputs_are_made_safe_from_the_wi
         return Source(), Outputs()
 
     monkeypatch.setattr("rig.commands.run_support.open_device", open_device)
-    note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
+    note = safe_outputs_from_here(LiveRequest(device="_NoSuchDev"), _layout())
     assert note == "; the window put the outputs in their safe state"
-    assert calls == ["opened Dev1", "safe_state", "source stopped", "outputs closed"]
+    assert calls == ["opened _NoSuchDev", "safe_state", "source stopped", "outputs closed"]
     # The simulated card's outputs went with its process: nothing to open.
     assert safe_outputs_from_here(LiveRequest(device="sim"), _layout()) == ""
 
 
 def test_a_card_the_window_cannot_open_after_a_dead_run_is_said_in_the_reason() -> None:
-    note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
+    note = safe_outputs_from_here(LiveRequest(device="_NoSuchDev"), _layout())
     assert note.startswith("; the outputs could not be made safe from the window (")
     assert "NI-DAQmx driver" in note
