@@ -26,7 +26,13 @@ from typing import TYPE_CHECKING, Any
 
 from daq.block import Block, FloatArray
 from daq.buffering import buffer_size_for, daqmx_default_buffer_size
-from daq.cards import SIMULATED_DEVICE, DeviceListing, list_devices, open_card
+from daq.cards import (
+    SIMULATED_DEVICE,
+    DeviceListing,
+    check_device_identity,
+    list_devices,
+    open_card,
+)
 from daq.clock import Clock, ManualClock, SystemClock
 from daq.config import (
     AcquisitionConfig,
@@ -124,6 +130,7 @@ __all__ = [
     "SystemClock",
     "VirtualRig",
     "buffer_size_for",
+    "check_device_identity",
     "daqmx_default_buffer_size",
     "default_block_size",
     "default_true_parameters",

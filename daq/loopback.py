@@ -1,5 +1,6 @@
-"""Outputs a loopback self-test drives besides the rig's own: a counter's pulse train wired into
-the tach input and an analog output wired into a spare analog input (docs/hardware.md shows the
+"""Outputs a loopback self-test drives besides the rig's own, and the digital inputs it reads
+the rig's output lines back on: a counter's pulse train wired into the tach input, an analog
+output wired into a spare analog input, a DO line wired into another (docs/hardware.md shows the
 wiring). The real card drives them through nidaqmx (daq/ni_outputs.py), the simulated card through
 its virtual rig, whose wiring models the loopback wires."""
 
@@ -20,6 +21,10 @@ class LoopbackOutputs(Protocol):
 
     def write_voltage(self, physical_channel: str, volts: float) -> None:
         """Hold ``volts`` on an analog output other than the speed setpoint."""
+        ...
+
+    def read_line(self, line: str) -> bool:
+        """The level on digital line ``line`` ("port0/line2"), read as an input."""
         ...
 
     def close(self) -> None:
@@ -63,6 +68,22 @@ class SimulatedLoopback:
             )
         self._card.signals.set_test_voltage(physical_channel, volts)
         self._volts.add(physical_channel)
+
+    def read_line(self, line: str) -> bool:
+        spec = self._card.spec
+        if line not in spec.do_lines:
+            raise DaqConfigurationError(
+                f"loopback: {line} is not a digital line of a {spec.product_type}"
+            )
+        # The line reads what the output wired to it drives; a line wired to nothing reads low
+        # (the M Series lines' pull-down).
+        wired = self._card.rig.wiring.get(line)
+        config, outputs = self._card.config, self._card.outputs
+        if config.drive_enable is not None and wired == config.drive_enable.line:
+            return outputs.enabled
+        if config.heartbeat is not None and wired == config.heartbeat.line:
+            return outputs.heartbeat_level
+        return False
 
     def close(self) -> None:
         for counter in self._trains:

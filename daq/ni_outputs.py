@@ -91,6 +91,20 @@ class NidaqmxOutputs:
         self._write(lambda: self._beat_writer.write_one_sample_one_line(level), "the heartbeat")
         self._beat_level = level
 
+    def drive_enabled(self) -> bool:
+        """The drive-enable line as the card drives it, read back from its DO task (DAQmx reads
+        an output task's lines as they are driven), not what was last asked: False without an
+        enable line; raises the mapped DaqError when the card cannot be read."""
+        if self._do_task is None:
+            return False
+        with self._lock:
+            if self._closed:
+                raise DaqError(f"{self._device} outputs are closed: the card was stopped")
+            try:
+                return bool(self._do_task.read())
+            except Exception as error:
+                raise map_daqmx_error(error, f"reading the enable on {self._device}") from error
+
     def safe_state(self) -> None:
         """Enable off first (the drive stops driving), then setpoint 0 V, then the heartbeat
         low (its pulses stop, so the relay opens too); never raises."""
@@ -134,6 +148,7 @@ class NidaqmxLoopback:
         self._device = device_name
         self._pulse_tasks: list[Any] = []
         self._voltage_tasks: list[tuple[Any, Any]] = []
+        self._line_tasks: dict[str, Any] = {}
 
     def start_pulse_train(self, counter: str, frequency_hz: float) -> float:
         constants = self._nidaqmx.constants
@@ -173,7 +188,30 @@ class NidaqmxLoopback:
         except Exception as error:
             raise map_daqmx_error(error, f"writing {volts:g} V on {physical_channel}") from error
 
+    def read_line(self, line: str) -> bool:
+        try:
+            task = self._line_tasks.get(line)
+            if task is None:  # one input task per line, kept for the next read
+                task = self._nidaqmx.Task()
+                try:
+                    task.di_channels.add_di_chan(
+                        f"{self._device}/{line}",
+                        line_grouping=self._nidaqmx.constants.LineGrouping.CHAN_PER_LINE,
+                    )
+                except Exception:
+                    with contextlib.suppress(Exception):
+                        task.close()
+                    raise
+                self._line_tasks[line] = task
+            return bool(task.read())
+        except Exception as error:
+            raise map_daqmx_error(error, f"reading {line}") from error
+
     def close(self) -> None:
+        for task in self._line_tasks.values():
+            with contextlib.suppress(Exception):
+                task.close()
+        self._line_tasks.clear()
         for task, writer in self._voltage_tasks:
             with contextlib.suppress(Exception):
                 writer.write_one_sample(0.0)

@@ -79,6 +79,7 @@ class SimulatedCard:
             tach_pulses_per_rev=speed.pulses_per_rev if speed is not None else 1.0,
             tach_min_frequency_hz=speed.min_frequency_hz if speed is not None else 1.0,
             relay_timeout_s=config.heartbeat.relay_timeout_s if config.heartbeat else None,
+            setpoint_channel=setpoint.physical_channel if setpoint is not None else "ao0",
         )
         self._ranges = np.array([c.range_v for c in analog], dtype=np.float64)[:, None]
         self._noise = self._signals.noise_v
@@ -325,6 +326,7 @@ class SimulatedOutputs:
         self._setpoint_v = 0.0
         self._enabled = False
         self._beats = 0
+        self._beat_level = False
         self._commands: list[tuple[float, float, bool, bool]] = []
 
     def take_commands(self) -> list[tuple[float, float, bool, bool]]:
@@ -354,6 +356,7 @@ class SimulatedOutputs:
         time_s = self._card.output_time_s()
         with self._lock:
             self._beats += 1
+            self._beat_level = not self._beat_level
             self._commands.append((time_s, self._setpoint_v, self._enabled, True))
 
     @property
@@ -366,6 +369,18 @@ class SimulatedOutputs:
         # A lost card cannot be written, but the virtual drive still sees its inputs drop (a real
         # USB-6251 powers down its outputs to 0 V when it loses the bus).
         self._write(0.0, False)
+        with self._lock:
+            self._beat_level = False
+
+    def drive_enabled(self) -> bool:
+        """The enable line's level (as the real card's outputs read it back)."""
+        return self.enabled
+
+    @property
+    def heartbeat_level(self) -> bool:
+        """The heartbeat line's level: toggled by each beat, low after ``safe_state``."""
+        with self._lock:
+            return self._beat_level
 
     @property
     def setpoint_v(self) -> float:

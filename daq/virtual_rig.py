@@ -54,9 +54,14 @@ Signals: lvdt_x, lvdt_y, spring_right, spring_left, damper_<j> (order of the tru
 dampers), speed_monitor on an AI; tach on a counter. An input wired to nothing reads a floating
 input's noise around 0 V; a counter wired to nothing reads 0 Hz. For a loopback test an AI may be
 wired to an analog output ("ao1": it reads what that output writes) and a counter to another
-counter's pulse output ("ctr1": it counts the pulse train that counter generates)."""
+counter's pulse output ("ctr1": it counts the pulse train that counter generates); a digital
+line to a digital output ("port0/line2": "port0/line0" reads the drive enable back)."""
 
-LOOPBACK_SIGNALS = frozenset({"ao0", "ao1", "ctr0", "ctr1"})
+LOOPBACK_SIGNALS = frozenset(
+    {"ao0", "ao1", "ctr0", "ctr1", *(f"port0/line{line}" for line in range(8))}
+)
+"""What a loopback wire may carry into an input: an analog output (the rig's setpoint, or
+another), a counter's pulse output, or a digital output line (read back on another line)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,8 +102,10 @@ class RigSignals:
         tach_pulses_per_rev: float = 1.0,
         tach_min_frequency_hz: float = 1.0,
         relay_timeout_s: float | None = None,
+        setpoint_channel: str = "ao0",
     ) -> None:
         self.rig = rig
+        self._setpoint_channel = setpoint_channel
         self.parameters = rig.parameters()
         self.model = LiveModel(self.parameters)
         self.drive = DriveModel(rig.drive, setpoint_volts_per_rpm)
@@ -217,6 +224,8 @@ class RigSignals:
                 if dampers is None:
                     dampers = trace.damper_forces_n
                 out[row] = s.damper_cell_volts(dampers[int(signal.removeprefix("damper_"))])
+            elif signal == self._setpoint_channel:  # the drive's setpoint wired back
+                out[row] = self._setpoint_v
             elif signal in self._test_volts:
                 out[row] = self._test_volts[signal]
             else:  # a pulse train on an AI, an output never written: 0 V

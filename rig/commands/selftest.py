@@ -9,7 +9,12 @@ import sys
 from typing import Any
 
 from rig.cli_support import CommandError, print_json
-from rig.commands.run_support import add_config_argument, config_from_args
+from rig.commands.run_support import (
+    add_calibration_dir_argument,
+    add_config_argument,
+    calibration_in_force,
+    config_from_args,
+)
 from rig.selftest import run_selftest
 
 
@@ -18,11 +23,14 @@ def register(subparsers: Any) -> None:
         "selftest",
         help="check the card, the driver, the rig file's channels and the recorder",
         description="Check the acquisition chain before a test day: driver and nidaqmx versions, "
-        "the device's own self-test, its limits against the USB-6251, the rig file's channels "
-        "committed, seconds of contiguous blocks at the rig's rate, the recorder writing and "
-        "reading back; with --loopback (wiring in docs/hardware.md) ctr1's pulses read on the "
-        "tach input, AO1 read on a spare input and an overflow provoked on purpose. The drive is "
-        "never enabled. Exit 0 when every check passes, 1 when one fails.",
+        "which device it is (product, serial, whether NI MAX simulates it), its own self-test, "
+        "its limits against the USB-6251, the rig file's channels committed, seconds of "
+        "contiguous blocks at the rig's rate, each sensor with the drum at rest (railed, flat, "
+        "floating, a load cell off its static load), the recorder writing and reading back; "
+        "with --loopback (wiring in docs/hardware.md) ctr1's pulses read on the tach input, the "
+        "setpoint, enable and heartbeat outputs read back, and an overflow provoked on purpose. "
+        "The drive is never enabled. A check that cannot run on the card says 'skipped'. Exit 0 "
+        "when every check that ran passed, 1 when one failed.",
     )
     parser.add_argument(
         "--device", required=True, help="'sim' for the simulated card, or the NI device (Dev1)"
@@ -37,9 +45,10 @@ def register(subparsers: Any) -> None:
         "--spare-input",
         metavar="AI",
         default=None,
-        help="the analog input AO1 is wired to for --loopback (default: the first the rig file "
-        "leaves free, ai7 on the bundled rig)",
+        help="the analog input the setpoint output is wired to for --loopback (default: the "
+        "first the rig file leaves free, ai7 on the bundled rig)",
     )
+    add_calibration_dir_argument(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_config_argument(parser)
     parser.set_defaults(handler=run)
@@ -55,12 +64,17 @@ def run(args: argparse.Namespace) -> int:
         loopback=args.loopback,
         seconds=args.seconds,
         spare_input=args.spare_input,
+        # The load cells' static loads are read in the calibration in force on this card.
+        calibration=calibration_in_force(config, args),
     )
     if args.json:
         print_json(report.as_dict())
     else:
         for check in report.checks:
             print(check.line())
-        verdict = "all checks passed" if report.ok else "a check FAILED"
+        failed = sum(1 for check in report.checks if check.status == "fail")
+        verdict = "every check that ran passed" if report.ok else f"{failed} check(s) FAILED"
+        if report.skipped:
+            verdict += f"; {len(report.skipped)} skipped (not passed: they could not run here)"
         print(f"selftest on {report.device}: {verdict}", file=sys.stderr)
     return 0 if report.ok else 1

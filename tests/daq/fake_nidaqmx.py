@@ -24,6 +24,7 @@ from nidaqmx.task.collections import (
     AOChannelCollection,
     CIChannelCollection,
     COChannelCollection,
+    DIChannelCollection,
     DOChannelCollection,
 )
 
@@ -47,6 +48,7 @@ def make_task() -> Any:
     task.do_channels = mock.create_autospec(DOChannelCollection, instance=True, spec_set=True)
     task.ci_channels = mock.create_autospec(CIChannelCollection, instance=True, spec_set=True)
     task.co_channels = mock.create_autospec(COChannelCollection, instance=True, spec_set=True)
+    task.di_channels = mock.create_autospec(DIChannelCollection, instance=True, spec_set=True)
     task.timing = mock.create_autospec(nidaqmx.task.Timing, instance=True, spec_set=True)
     task.in_stream = mock.create_autospec(nidaqmx.task.InStream, instance=True, spec_set=True)
     task.out_stream = mock.create_autospec(nidaqmx.task.OutStream, instance=True, spec_set=True)
@@ -134,6 +136,7 @@ _ROLES = {
     "ao_channels": ("add_ao_voltage_chan", "ao", nidaqmx.task.channels.AOChannel),
     "do_channels": ("add_do_chan", "do", nidaqmx.task.channels.DOChannel),
     "co_channels": ("add_co_pulse_chan_freq", "co", nidaqmx.task.channels.COChannel),
+    "di_channels": ("add_di_chan", "di", nidaqmx.task.channels.DIChannel),
 }
 
 
@@ -160,6 +163,9 @@ def fake_driver() -> Iterator[FakeDriver]:
     def new_task(new_task_name: str = "", **_: object) -> Any:
         task = make_task()
         task.is_task_done.return_value = False
+        # A line read back (an output task's, or a loopback input's) reads low unless a test
+        # says otherwise: the safe state.
+        task.read.return_value = False
         driver.created.append((new_task_name, task))
         for collection, (method, role, channel_class) in _ROLES.items():
             channel = mock.create_autospec(channel_class, instance=True, spec_set=True)

@@ -11,11 +11,18 @@ import nidaqmx.constants as c
 import numpy as np
 import pytest
 
-from daq import DaqConfigurationError, ManualClock, SimulatedCard, SpeedInput, VirtualRig
+from daq import (
+    DaqConfigurationError,
+    Heartbeat,
+    ManualClock,
+    SimulatedCard,
+    SpeedInput,
+    VirtualRig,
+)
 from daq.ni_outputs import NidaqmxLoopback
 from daq.virtual_rig import DEFAULT_WIRING
 from tests.daq.conftest import rig_config
-from tests.daq.fake_nidaqmx import FakeDriver, fake_driver
+from tests.daq.fake_nidaqmx import DEVICE, FakeDriver, fake_driver
 
 LOOPED = {**DEFAULT_WIRING, "ai7": "ao1", "ctr0": "ctr1"}
 
@@ -131,3 +138,44 @@ def test_the_real_loopback_uses_a_committed_pulse_task_and_an_ao_task(driver: Fa
     for _, task in driver.created:
         task.close.assert_called_once_with()
     co.stop.assert_called_once_with()
+
+
+def test_the_real_loopback_reads_a_line_on_its_own_di_task(driver: FakeDriver) -> None:
+    loop = NidaqmxLoopback(DEVICE)
+    assert loop.read_line("port0/line2") is False
+    di = driver.task("di")
+    di.di_channels.add_di_chan.assert_called_once_with(
+        f"{DEVICE}/port0/line2", line_grouping=c.LineGrouping.CHAN_PER_LINE
+    )
+    di.read.return_value = True
+    assert loop.read_line("port0/line2") is True
+    loop.close()
+    for _, task in driver.created:
+        task.close.assert_called_once_with()
+
+
+def test_a_simulated_line_reads_the_output_it_is_wired_to() -> None:
+    config = dataclasses.replace(rig_config(), heartbeat=Heartbeat("port0/line1", 0.5))
+    wiring = {**DEFAULT_WIRING, "port0/line2": "port0/line0", "port0/line3": "port0/line1"}
+    card = SimulatedCard(config, rig=VirtualRig(wiring=wiring), clock=ManualClock(), realtime=False)
+    loop = card.loopback()
+    card.start()
+    assert (loop.read_line("port0/line2"), loop.read_line("port0/line3")) == (False, False)
+    card.outputs.set_drive_enable(True)
+    card.outputs.heartbeat()
+    assert (loop.read_line("port0/line2"), loop.read_line("port0/line3")) == (True, True)
+    assert loop.read_line("port0/line4") is False  # wired to nothing: the pull-down
+    card.outputs.safe_state()
+    assert (loop.read_line("port0/line2"), loop.read_line("port0/line3")) == (False, False)
+    with pytest.raises(DaqConfigurationError, match="port9/line0 is not a digital line"):
+        loop.read_line("port9/line0")
+    card.stop()
+
+
+def test_the_setpoint_output_wired_to_an_input_reads_back_on_it() -> None:
+    card = _card({**DEFAULT_WIRING, "ai7": "ao0"})
+    card.start()
+    card.outputs.set_speed_setpoint_rpm(250.0)  # 2.5 V at 0.01 V/rpm, the drive not enabled
+    spare = _read(card, 2)[7]
+    assert abs(float(np.mean(spare)) - 2.5) < 1e-3
+    card.stop()

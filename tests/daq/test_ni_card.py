@@ -791,3 +791,17 @@ def test_the_whole_backend_runs_through_nidaqmxs_own_code_down_to_the_c_interfac
         assert not block.channel("speed").any()  # the baseline count 1000 is not a rise
         card.stop()
     assert interpreter.clear_task.call_count == 4
+
+
+def test_the_outputs_read_the_enable_line_back_from_the_card(driver: FakeDriver) -> None:
+    card = _open(driver)
+    do = driver.task("do")
+    assert card.outputs.drive_enabled() is False
+    do.read.return_value = True  # whatever was written, the line is what the card drives
+    assert card.outputs.drive_enabled() is True
+    do.read.side_effect = daq_error(-201003, "Device cannot be accessed")
+    with pytest.raises(DeviceLostError, match="reading the enable on _NoSuchDev"):
+        card.outputs.drive_enabled()
+    card.stop()
+    with pytest.raises(DaqError, match="outputs are closed"):
+        card.outputs.drive_enabled()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 from collections.abc import Callable, Iterator
 
 import pytest
@@ -18,6 +19,7 @@ from daq import (
     DaqError,
     Heartbeat,
     NidaqmxCard,
+    NidaqmxOutputs,
     RigOutputs,
     SpeedInput,
     list_ni_devices,
@@ -61,7 +63,8 @@ def open_rig_card(hardware_device: str) -> Iterator[OpenCard]:
 
 
 def test_the_device_is_listed_and_is_a_usb_6251(hardware_device: str) -> None:
-    assert hardware_device in [device.name for device in list_ni_devices()]
+    (identity,) = [device for device in list_ni_devices() if device.name == hardware_device]
+    assert identity.product_type == "USB-6251"
     spec = read_device_spec(hardware_device)
     assert spec.product_type == "USB-6251"
     assert spec.ai_max_multi_channel_rate_hz == pytest.approx(1.0e6)
@@ -72,9 +75,21 @@ def test_the_rigs_tasks_commit_and_report_the_coerced_rate(
     open_rig_card: OpenCard, rate_hz: float
 ) -> None:
     card, _ = open_rig_card(rig_acquisition(rate_hz))
-    # 20 MHz divided by a whole number: 3000 S/s runs at 20e6 / 6666 = 3000.30 S/s.
-    divisor = round(TIMEBASE_HZ / rate_hz)
+    # 20 MHz over a whole divisor, which DAQmx rounds down (never slower than asked): 3000 S/s
+    # runs at 20e6 / 6666 = 3000.30 S/s, where round() would give 6667 and 2999.85 S/s.
+    divisor = math.floor(TIMEBASE_HZ / rate_hz)
     assert card.sample_rate_hz == pytest.approx(TIMEBASE_HZ / divisor, rel=1e-9)
+    assert card.sample_rate_hz >= rate_hz
+
+
+def test_the_card_says_whether_ni_max_simulates_it(
+    open_rig_card: OpenCard, hardware_device: str
+) -> None:
+    card, outputs = open_rig_card(rig_acquisition(10_000.0))
+    (identity,) = [device for device in list_ni_devices() if device.name == hardware_device]
+    assert card.simulated is identity.is_simulated
+    assert f"{hardware_device}, serial " in card.description
+    assert isinstance(outputs, NidaqmxOutputs) and outputs.drive_enabled() is False
 
 
 def test_blocks_are_contiguous_over_a_few_seconds(open_rig_card: OpenCard) -> None:
@@ -113,7 +128,8 @@ def test_after_the_stop_nothing_can_enable_the_drive(open_rig_card: OpenCard) ->
         outputs.set_speed_setpoint_rpm(600.0)
 
 
-def test_the_heartbeat_line_toggles_on_the_device(open_rig_card: OpenCard) -> None:
+def test_the_heartbeat_line_takes_a_write_per_block_on_the_device(open_rig_card: OpenCard) -> None:
+    # What reaches the wire is the loopback's to show (hwm selftest --loopback reads it back).
     config = dataclasses.replace(rig_acquisition(10_000.0), heartbeat=Heartbeat("port0/line1", 0.5))
     card, outputs = open_rig_card(config)
     card.start()

@@ -1,0 +1,122 @@
+"""`hwm selftest` on each sensor with the drum at rest: a railed, a flat and a floating input put
+on a channel by ``[simulated.wiring]``, and a load cell off its static load, each fail by the
+channel's name with what was seen and what was expected; the healthy card passes."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from rig.cli import main
+from rig.config import default_config_path, load_config
+from rig.selftest_sensors import AtRest, rest_load_tolerance_n
+from tests.cli_support import run_cli_json
+
+FAST = ["--seconds", "1"]
+
+
+def _rig(folder: Path, wiring: dict[str, str], *, old: str = "", new: str = "") -> str:
+    text = default_config_path().read_text().replace(old, new, 1) if old else None
+    text = text if text is not None else default_config_path().read_text()
+    table = "".join(f'{name} = "{fault}"\n' for name, fault in wiring.items())
+    path = folder / "rig.toml"
+    path.write_text(text + (f"\n[simulated.wiring]\n{table}" if wiring else ""))
+    return str(path)
+
+
+def _failed(capsys: pytest.CaptureFixture[str], rig: str) -> list[dict[str, Any]]:
+    code, report = run_cli_json(
+        capsys, "selftest", "--device", "sim", "--config", rig, *FAST, "--json"
+    )
+    failed = [c for c in report["checks"] if c["status"] == "fail"]
+    assert code == (1 if failed else 0)
+    return failed
+
+
+@pytest.mark.parametrize(
+    ("channel", "fault", "says"),
+    [
+        ("lvdt_x", "railed", r"railed: 100% of its samples at \+5 V, the end of its ±5 V range"),
+        ("spring_right", "railed", r"railed: 100% of its samples at \+5 V"),
+        ("lvdt_y", "flat", r"flat: 0\.00 mV rms of noise, a live sensor shows at least 0\.31 mV"),
+        ("damper_l2", "flat", r"flat: 0\.00 mV rms of noise"),
+        # 0.2 V rms of pickup, read back within a few %.
+        ("damper_l1", "floating", r"floating: noise (19\d|20\d) mV rms, its mean wandering"),
+        ("spring_left", "floating", r"floating: noise (19\d|20\d) mV rms, its mean wandering"),
+    ],
+)
+def test_each_wiring_fault_fails_its_channel_by_name(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, channel: str, fault: str, says: str
+) -> None:
+    failed = _failed(capsys, _rig(tmp_path, {channel: fault}))
+    assert [c["name"] for c in failed] == [f"sensor {channel}"]
+    assert re.match(says, failed[0]["message"]), failed[0]["message"]
+
+
+def test_three_faults_at_once_fail_three_channels_and_the_text_names_them(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    rig = _rig(tmp_path, {"lvdt_x": "railed", "spring_right": "flat", "damper_l1": "floating"})
+    assert main(["selftest", "--device", "sim", "--config", rig, *FAST]) == 1
+    captured = capsys.readouterr()
+    failed = [line for line in captured.out.splitlines() if line.startswith("FAIL")]
+    assert [line.split(":")[0] for line in failed] == [
+        "FAIL sensor lvdt_x",
+        "FAIL sensor spring_right",
+        "FAIL sensor damper_l1",
+    ]
+    # What was seen, and what was expected.
+    assert failed[0].startswith("FAIL sensor lvdt_x: +4.9998 V, noise 0.00 mV, drift 0.00 mV ")
+    assert "(limit: noise 0.31–50 mV, drift ≤ 50 mV, inside ±5 V)" in failed[0]
+    assert "; 161.8 ± 91 N)" in failed[1]
+    assert "3 check(s) FAILED" in captured.err
+
+
+def test_a_spring_cell_far_from_its_static_load_fails_by_name(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # spring_left read with a tenth of its sensitivity: 16 N where the tub hangs 162 N on it.
+    old = 'spring = "left"\nscale = 100.0'
+    rig = _rig(tmp_path, {}, old=old, new='spring = "left"\nscale = 10.0')
+    (failed,) = _failed(capsys, rig)
+    assert failed["name"] == "sensor spring_left"
+    assert failed["value"].startswith("+1.63")
+    assert " = 16.3 N, noise " in failed["value"]
+    assert failed["message"].startswith("static load 16.3 N, expected 161.8 ± 91 N")
+
+
+def test_the_healthy_simulated_card_passes_every_sensor(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert _failed(capsys, _rig(tmp_path, {})) == []
+
+
+def test_the_static_load_and_its_tolerance_come_from_the_model() -> None:
+    model = load_config(None).model
+    # The paper's rig: 32.5 kg on two springs at 10°, three dampers at 33° with C2 = 59.243 N.
+    preload = 32.5 * 9.81 / (2 * math.cos(math.radians(10.0)))
+    assert model.spring_preload_n == pytest.approx(preload, rel=1e-3)
+    assert preload == pytest.approx(161.8, abs=0.1)
+    held = 3 * 59.243 * math.cos(math.radians(33.0))
+    tolerance = rest_load_tolerance_n(model, "spring_cell")
+    assert tolerance == pytest.approx(0.1 * preload + held / 2, rel=1e-3)
+    assert rest_load_tolerance_n(model, "damper_cell") == pytest.approx(1.1 * 59.243)
+
+
+def test_what_an_input_shows_at_rest() -> None:
+    rng = np.random.default_rng(1)
+    healthy = AtRest.of(1.0 + rng.normal(0, 3e-3, 10_000), 5.0)
+    assert healthy.noise_v == pytest.approx(3e-3, rel=0.05)
+    assert healthy.drift_v < 1e-3 and healthy.railed_fraction == 0.0
+    ramp = AtRest.of(np.linspace(0.0, 0.5, 10_000), 5.0)  # a drift is no noise
+    assert ramp.noise_v < 1e-6 and ramp.drift_v == pytest.approx(0.45, rel=0.01)
+    end = 5.0 - 10.0 / 65536  # the converter's top code on ±5 V
+    railed = AtRest.of(np.full(100, end), 5.0)
+    assert (railed.railed_fraction, railed.railed_at_v, railed.noise_v) == (1.0, 5.0, 0.0)
+    low = AtRest.of(np.full(100, -5.0), 5.0)
+    assert (low.railed_fraction, low.railed_at_v) == (1.0, -5.0)
