@@ -18,6 +18,9 @@ import nidaqmx.stream_writers
 import nidaqmx.system
 import nidaqmx.task
 import nidaqmx.task.channels
+import nidaqmx.types
+import numpy as np
+import pytest
 from nidaqmx.system._collections.physical_channel_collection import PhysicalChannelCollection
 from nidaqmx.task.collections import (
     AIChannelCollection,
@@ -29,6 +32,7 @@ from nidaqmx.task.collections import (
 )
 
 from daq.device_spec import USB_6251
+from daq.ni_card import NidaqmxCard
 from daq.ni_driver import DRIVER_SWITCH, NiDeviceInfo
 
 # The real class, kept before any test patches ``nidaqmx.Task``.
@@ -240,3 +244,50 @@ def fake_driver() -> Iterator[FakeDriver]:
 
 def daq_error(code: int, message: str = "DAQmx says no") -> nidaqmx.errors.DaqError:
     return nidaqmx.errors.DaqError(message, code)
+
+
+@contextmanager
+def device_at_rest(
+    monkeypatch: pytest.MonkeyPatch, **answers: Any
+) -> Iterator[tuple[FakeDriver, Any]]:
+    """DEVICE through the fake driver (autospecced nidaqmx), answering ``answers`` on top of a
+    USB-6251's; the driver's every-N event fires before each read, as it would while the card
+    acquires, and the inputs read what the bundled rig's sensors give at rest: each its mean
+    and a few mV of noise (seeded), the spring cells their share of the tub's weight."""
+    real_read = NidaqmxCard.read_block
+
+    def read_after_the_event(self: NidaqmxCard, timeout_s: float = 1.0) -> object:
+        if not self._queue:
+            self._on_samples(None, 1, self.config.samples_per_block, None)
+        return real_read(self, timeout_s)
+
+    monkeypatch.setattr(NidaqmxCard, "read_block", read_after_the_event)
+    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
+    system.driver_version = nidaqmx.types.DriverVersion(2024, 1, 0)
+    system.devices = mock.create_autospec(
+        nidaqmx.system._collections.device_collection.DeviceCollection,
+        instance=True,
+        spec_set=True,
+    )
+    system.devices.device_names = [DEVICE]
+    device = make_device(
+        product_type=answers.pop("product_type", "USB-6251"),
+        do_lines=[f"{DEVICE}/port{p}/line{i}" for p in range(3) for i in range(8)],
+        ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
+    )
+    for name, value in answers.items():
+        setattr(device, name, value)
+    rng = np.random.default_rng(7)
+    means = np.array([0.0, 0.0, 1.62, 1.62, 0.0, 0.0, 0.0])[:, None]  # V: 162 N at 100 N/V
+    with (
+        fake_driver() as driver,
+        mock.patch.object(nidaqmx.system.System, "local", return_value=system),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device),
+    ):
+
+        def fill(data: np.ndarray, number_of_samples_per_channel: int, timeout: float) -> int:
+            data[...] = means + rng.normal(0.0, 3e-3, data.shape)
+            return number_of_samples_per_channel
+
+        driver.ai_reader.return_value.read_many_sample.side_effect = fill
+        yield driver, device

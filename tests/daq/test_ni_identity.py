@@ -16,9 +16,17 @@ import pytest
 
 from daq import USB_6251, DaqConfigurationError, NidaqmxCard, open_card
 from daq.ni_driver import NiDeviceInfo, read_device_identity
+from recordings import Recording
 from tests.cli_support import run_cli
 from tests.daq.conftest import rig_config
-from tests.daq.fake_nidaqmx import DEVICE, FakeDriver, daq_error, fake_driver, make_device
+from tests.daq.fake_nidaqmx import (
+    DEVICE,
+    FakeDriver,
+    daq_error,
+    device_at_rest,
+    fake_driver,
+    make_device,
+)
 
 
 @contextmanager
@@ -130,3 +138,19 @@ def test_hwm_acquire_refuses_a_device_of_another_product_in_one_line_with_exit_2
         "file names"
     ]
     assert driver.tasks == {} and not out.exists()
+
+
+def test_a_recording_from_a_device_ni_max_simulates_is_marked_simulated_with_its_serial(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "run.h5"
+    with device_at_rest(monkeypatch, is_simulated=True):
+        code, _, stderr = run_cli(
+            capsys, "acquire", "--device", DEVICE, "--seconds", "0.5", "--out", str(out)
+        )
+    assert code == 0, stderr
+    with Recording.open(out) as recording:
+        assert recording.metadata.simulated is True
+        assert recording.metadata.source.startswith(
+            f"NI USB-6251 {DEVICE}, serial 1A2B3C, DAQmx-simulated (nidaqmx"
+        )

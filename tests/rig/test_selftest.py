@@ -5,8 +5,6 @@ read back high). The sensors' checks at rest are tests/rig/test_selftest_sensors
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -14,15 +12,14 @@ from unittest import mock
 import nidaqmx
 import nidaqmx.system
 import nidaqmx.types
-import numpy as np
 import pytest
 
-from daq import USB_6251, NidaqmxCard
+from daq import USB_6251
 from daq.loopback import SimulatedLoopback
 from rig.cli import main
 from rig.config import default_config_path
 from tests.cli_support import run_cli_json
-from tests.daq.fake_nidaqmx import DEVICE, FakeDriver, fake_driver, make_device
+from tests.daq.fake_nidaqmx import DEVICE, device_at_rest
 
 FAST = ["--seconds", "1"]
 SENSORS = [
@@ -217,57 +214,10 @@ def test_usage_errors_are_one_line_and_exit_2(
     assert exit_.value.code == 2
 
 
-@contextmanager
-def _real_device(
-    monkeypatch: pytest.MonkeyPatch, **answers: Any
-) -> Iterator[tuple[FakeDriver, Any]]:
-    """DEVICE through the fake driver (autospecced nidaqmx), answering ``answers`` on top of a
-    USB-6251's; the driver's every-N event fires before each read, as it would while the card
-    acquires, and the inputs read what the bundled rig's sensors give at rest: each its mean
-    and a few mV of noise (seeded), the spring cells their share of the tub's weight."""
-    real_read = NidaqmxCard.read_block
-
-    def read_after_the_event(self: NidaqmxCard, timeout_s: float = 1.0) -> object:
-        if not self._queue:
-            self._on_samples(None, 1, self.config.samples_per_block, None)
-        return real_read(self, timeout_s)
-
-    monkeypatch.setattr(NidaqmxCard, "read_block", read_after_the_event)
-    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
-    system.driver_version = nidaqmx.types.DriverVersion(2024, 1, 0)
-    system.devices = mock.create_autospec(
-        nidaqmx.system._collections.device_collection.DeviceCollection,
-        instance=True,
-        spec_set=True,
-    )
-    system.devices.device_names = [DEVICE]
-    device = make_device(
-        product_type=answers.pop("product_type", "USB-6251"),
-        do_lines=[f"{DEVICE}/port{p}/line{i}" for p in range(3) for i in range(8)],
-        ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
-    )
-    for name, value in answers.items():
-        setattr(device, name, value)
-    rng = np.random.default_rng(7)
-    means = np.array([0.0, 0.0, 1.62, 1.62, 0.0, 0.0, 0.0])[:, None]  # V: 162 N at 100 N/V
-    with (
-        fake_driver() as driver,
-        mock.patch.object(nidaqmx.system.System, "local", return_value=system),
-        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device),
-    ):
-
-        def fill(data: np.ndarray, number_of_samples_per_channel: int, timeout: float) -> int:
-            data[...] = means + rng.normal(0.0, 3e-3, data.shape)
-            return number_of_samples_per_channel
-
-        driver.ai_reader.return_value.read_many_sample.side_effect = fill
-        yield driver, device
-
-
 def test_on_a_real_device_every_check_goes_through_the_nidaqmx_backend(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    with _real_device(monkeypatch) as (driver, device):
+    with device_at_rest(monkeypatch) as (driver, device):
         code, report = _json(capsys, "--device", DEVICE, "--seconds", "0.5")
     assert code == 0, [c for c in report["checks"] if not c["ok"]]
     checks = {c["name"]: c for c in report["checks"]}
@@ -295,7 +245,7 @@ def test_an_enable_line_the_card_drives_high_fails_the_drive_check(
 ) -> None:
     """The NI outputs read the enable back from the card: a line driven high (whatever the
     self-test wrote) fails the check."""
-    with _real_device(monkeypatch):
+    with device_at_rest(monkeypatch):
         real_task = nidaqmx.Task.side_effect
 
         def enable_stuck_high(*args: Any, **kwargs: Any) -> Any:
@@ -314,7 +264,7 @@ def test_an_enable_line_the_card_drives_high_fails_the_drive_check(
 def test_a_device_ni_max_simulates_skips_what_it_cannot_answer(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    with _real_device(monkeypatch, is_simulated=True) as (_, device):
+    with device_at_rest(monkeypatch, is_simulated=True) as (_, device):
         code, report = _json(capsys, "--device", DEVICE, "--seconds", "0.5")
     assert code == 0 and report["ok"] is True
     checks = {c["name"]: c for c in report["checks"]}
@@ -329,7 +279,7 @@ def test_a_device_ni_max_simulates_skips_what_it_cannot_answer(
 def test_a_device_of_another_product_fails_the_device_check_naming_both(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    with _real_device(monkeypatch, product_type="USB-6009") as (driver, _):
+    with device_at_rest(monkeypatch, product_type="USB-6009") as (driver, _):
         code, report = _json(capsys, "--device", DEVICE, "--seconds", "0.5")
     assert code == 1
     assert [c["name"] for c in report["checks"]] == ["versions", "device", "drive disabled"]
@@ -344,7 +294,6 @@ def test_a_device_of_another_product_fails_the_device_check_naming_both(
 def test_a_device_short_of_the_usb_6251_is_named_for_what_it_lacks() -> None:
     import dataclasses
 
-    from daq import USB_6251
     from rig.selftest import limits_shortfall
 
     assert limits_shortfall(USB_6251, USB_6251) == []
