@@ -55,6 +55,14 @@ def run_check(args: argparse.Namespace) -> int:
             f"note: the model's {model.configuration} dampers {which} have no damper cell: "
             "they are not instrumented, and the measured E_d covers only the dampers that are"
         )
+    faults = config.simulated.wiring
+    if faults:
+        # A file made to train with must not pass for the rig's own unnoticed.
+        listed = ", ".join(f"{name} {fault}" for name, fault in faults.items())
+        print(
+            f"note: [simulated.wiring] puts faulty sensors on the simulated card ({listed}): "
+            "`hwm selftest --device sim` fails them, and its recordings carry them"
+        )
     return 0
 
 
