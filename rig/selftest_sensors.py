@@ -59,12 +59,12 @@ class AtRest:
         lsb = 2.0 * range_v / 2.0**bits
         steps = np.diff(volts)
         noise = float(np.std(steps) / math.sqrt(2.0)) if steps.size else 0.0
-        slices = [s for s in np.array_split(volts, min(DRIFT_SLICES, volts.size)) if s.size]
-        means = [float(np.mean(s)) for s in slices]
+        slices = np.array_split(volts, max(1, min(DRIFT_SLICES, volts.size)))
+        means = [float(np.mean(s)) for s in slices if s.size]
         ends = volts >= range_v - 1.5 * lsb, volts <= -range_v + 0.5 * lsb
         high, low = int(np.count_nonzero(ends[0])), int(np.count_nonzero(ends[1]))
         return cls(
-            mean_v=float(np.mean(volts)),
+            mean_v=float(np.mean(volts)) if volts.size else 0.0,
             noise_v=noise,
             drift_v=max(means) - min(means) if means else 0.0,
             railed_fraction=(high + low) / volts.size if volts.size else 0.0,
@@ -114,7 +114,7 @@ def judge(
         f"noise {flat_v * 1e3:.2f}–{FLOATING_NOISE_V * 1e3:g} mV, drift ≤ "
         f"{FLOATING_DRIFT_V * 1e3:g} mV, inside ±{range_v:g} V"
     )
-    load: tuple[float, float, str] | None = None
+    load: tuple[float, float, float, str] | None = None
     if sensor in ("spring_cell", "damper_cell"):
         channel = calibration.get(name)
         reading = float(channel.to_units(seen.mean_v))
@@ -122,8 +122,10 @@ def judge(
         tolerance = rest_load_tolerance_n(config.model, sensor)
         value += f" = {reading:.1f} {channel.units}"
         limit += f"; {expected:.1f} ± {tolerance:.0f} {channel.units}"
-        load = (reading, expected, channel.units)
-    if seen.railed_fraction >= RAILED_FRACTION:
+        load = (reading, expected, tolerance, channel.units)
+    if volts.size == 0:
+        message = "no samples read from it"
+    elif seen.railed_fraction >= RAILED_FRACTION:
         message = (
             f"railed: {seen.railed_fraction:.0%} of its samples at {seen.railed_at_v:+g} V, the "
             f"end of its ±{range_v:g} V range (a sensor at rest reads well inside it)"
@@ -139,12 +141,12 @@ def judge(
             f"{seen.drift_v * 1e3:.0f} mV; a connected sensor at rest shows a few mV and a steady "
             "mean (an unplugged sensor or an open lead)"
         )
-    elif load is not None and abs(load[0] - load[1]) > rest_load_tolerance_n(config.model, sensor):
-        reading, expected, units = load
+    elif load is not None and abs(load[0] - load[1]) > load[2]:
+        reading, expected, tolerance, units = load
         message = (
-            f"static load {reading:.1f} {units}, expected {expected:.1f} ± "
-            f"{rest_load_tolerance_n(config.model, sensor):.0f} {units} from the model with the "
-            "drum at rest (a spring unhooked, a cell on the wrong input, or its calibration off)"
+            f"static load {reading:.1f} {units}, expected {expected:.1f} ± {tolerance:.0f} "
+            f"{units} from the model with the drum at rest (a spring unhooked, a cell on the "
+            "wrong input, or its calibration off)"
         )
     else:
         return Verdict(True, f"{value}, {noise}", limit, "")

@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from rig.calibration import Calibration
 from rig.cli import main
 from rig.config import default_config_path, load_config
-from rig.selftest_sensors import AtRest, rest_load_tolerance_n
+from rig.selftest_sensors import AtRest, judge, rest_load_tolerance_n
 from tests.cli_support import run_cli_json
 
 FAST = ["--seconds", "1"]
@@ -120,3 +121,13 @@ def test_what_an_input_shows_at_rest() -> None:
     assert (railed.railed_fraction, railed.railed_at_v, railed.noise_v) == (1.0, 5.0, 0.0)
     low = AtRest.of(np.full(100, -5.0), 5.0)
     assert (low.railed_fraction, low.railed_at_v) == (1.0, -5.0)
+
+
+def test_a_window_of_fewer_samples_than_tenths_or_none_is_judged_without_error() -> None:
+    three = AtRest.of(np.array([1.0, 1.2, 1.1]), 5.0)  # three slices of one sample each
+    assert three.drift_v == pytest.approx(0.2) and three.mean_v == pytest.approx(1.1)
+    empty = AtRest.of(np.zeros(0), 5.0)
+    assert (empty.noise_v, empty.drift_v, empty.railed_fraction) == (0.0, 0.0, 0.0)
+    config = load_config(None)
+    verdict = judge("lvdt_x", np.zeros(0), 5.0, config, Calibration.datasheet(config))
+    assert not verdict.ok and verdict.message == "no samples read from it"
