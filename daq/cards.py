@@ -20,10 +20,10 @@ from daq.ni_driver import (
     read_device_spec,
 )
 from daq.source import BlockSource, RigOutputs
-from daq.validation import validate
+from daq.validation import refuse_unguarded_drive, validate
 
 if TYPE_CHECKING:
-    from daq.virtual_rig import VirtualRig
+    from daq.simulated.virtual_rig import VirtualRig
     from sim import RigParameters
 
 SIMULATED_DEVICE = "sim"
@@ -50,8 +50,8 @@ def open_card(
     name = device if device is not None else config.device
     if name == SIMULATED_DEVICE:
         # Imported here: the simulated card runs the model (numba), which the NI path never needs.
-        from daq.simulated_card import SimulatedCard
-        from daq.virtual_rig import VirtualRig
+        from daq.simulated.card import SimulatedCard
+        from daq.simulated.virtual_rig import VirtualRig
 
         virtual = rig if rig is not None else VirtualRig()
         if true_parameters is not None:
@@ -66,6 +66,7 @@ def open_card(
     check_device_identity(config, identity)
     spec = read_device_spec(name)
     validate(config, spec)
+    refuse_unguarded_drive(config, name)
     real = NidaqmxCard(config, name, spec, identity=identity)
     return real, real.outputs
 

@@ -328,14 +328,15 @@ class NidaqmxCard:
             raise failure
 
     def stop(self) -> None:
-        """Drain (kept for ``drain()``), stop and release the tasks, outputs to the safe state."""
+        """Outputs to the safe state first (the drive stops whatever the inputs do next), then
+        drain (kept for ``drain()``), stop and release the tasks."""
+        self.outputs.safe_state()  # never raises
         try:
             if self._state == "running" and self._drained is None:
                 self._drained = self._drain_now()
         finally:
             self._state = "stopped"
             self._close_tasks()
-            self.outputs.safe_state()
             self.outputs.close()
 
     # -- the driver's thread ----------------------------------------------------------------

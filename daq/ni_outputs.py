@@ -109,7 +109,9 @@ class NidaqmxOutputs:
         """Enable off first (the drive stops driving), then setpoint 0 V, then the heartbeat
         low (its pulses stop, so the relay opens too); never raises."""
         if self._do_task is not None:
-            # A lost card cannot be written; it drops its outputs itself.
+            # A lost card cannot be written, and it does not drop its outputs by itself: a
+            # USB-6251 on its own supply keeps its last AO and DO values until it is reset. Only
+            # the heartbeat relay stops the drive then (docs/hardware.md).
             with contextlib.suppress(Exception):
                 self._write(lambda: self._do_writer.write_one_sample_one_line(False), "")
         if self._ao_task is not None:

@@ -8,7 +8,14 @@ ignored is a setting the operator believes in and the rig does not have.
 Where things are: ``objects`` (what the program sees), ``schema/`` (one pydantic model per
 section: a new rig-file key goes there, and into ``objects`` and ``writer`` if the program uses
 it), ``loader`` (the rules that join several keys, model parameter files), ``writer``
-(``hwm config show``).
+(``hwm config show``); beside the rig file, the files it names and the checks it allows:
+``file_schema`` (the base every file's pydantic model builds on, and how its errors read),
+``textfiles`` (reading a text or TOML file as one clear error), ``profiles`` (spin profiles,
+in the rig file or their own file), ``model_params`` (model parameter options and files),
+``input_ranges`` (whether each input's range suits its sensor).
+
+It may import ``rig.user_input``, ``rig.output_files``, ``daq/`` and ``sim/``; nothing else of
+``rig/``: every package above reads its configuration from here.
 
 The bundled ``rig/data/default_rig.toml`` describes the paper's rig (1R2L, θD = 33°) on the
 simulated or a real USB-6251; ``hwm config show`` prints the resolved configuration in the same
@@ -26,7 +33,6 @@ from rig.config.loader import (
 )
 from rig.config.objects import (
     CALIBRATION_DIR_ENV,
-    DEFAULT_CALIBRATION_DIR,
     DERIVED_QUANTITIES,
     MAX_TARE_SECONDS,
     RECORDING_MODES,
@@ -40,12 +46,12 @@ from rig.config.objects import (
     SensorKind,
     SessionSettings,
     SimulatedRig,
+    default_calibration_dir,
 )
 from rig.config.writer import as_dict, to_toml
 
 __all__ = [
     "CALIBRATION_DIR_ENV",
-    "DEFAULT_CALIBRATION_DIR",
     "DERIVED_QUANTITIES",
     "MAX_BLOCK_SIZE",
     "MAX_TARE_SECONDS",
@@ -62,6 +68,7 @@ __all__ = [
     "SessionSettings",
     "SimulatedRig",
     "as_dict",
+    "default_calibration_dir",
     "default_config_path",
     "load_config",
     "load_model_file",

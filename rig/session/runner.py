@@ -39,18 +39,15 @@ from daq import (
     RigOutputs,
 )
 from recordings import RecorderError, RecordingWriter
-from rig.alarms import AlarmMonitor, Interlock
-from rig.calibration import Calibration
-from rig.comparison import (
-    Comparison,
-    Hold,
-    RevolutionFigures,
-    RunUpPoint,
-    ShortHold,
-    Summary,
-)
+from rig.analysis.comparison import Comparison
+from rig.analysis.holds import Hold, ShortHold
+from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import RunUpPoint
+from rig.analysis.summary import Summary
+from rig.calibration.history import Calibration
 from rig.config import RigConfig
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
+from rig.session.alarm_rules import AlarmMonitor, Interlock
 from rig.session.alarms import AlarmStage
 from rig.session.calibrate import CalibrateStage
 from rig.session.compare import CompareStage
@@ -127,7 +124,8 @@ class Session:
             config, outputs, profile, self.prior, self.interlock, self._acting_index, self.rate
         )
         # The session knows where the drum should be when it drives the rig, or when a replay
-        # brings the run's setpoints: the LVDT estimate then has a prior (rig/speed_estimate.py).
+        # brings the run's setpoints: the LVDT estimate then has a prior
+        # (rig/analysis/speed/estimate.py).
         self._has_prior = self.control.can_drive or setpoint_trace is not None
 
         # The stages, in their order (docs/session.md).
@@ -179,6 +177,7 @@ class Session:
         self._trips: list[InterlockTrip] = []
         self._faulting = False  # the trip in _finish is the fault's, not an alarm's
         self._finishing = False  # the run is ending: events go to the recording if they can
+        self._left_open = False  # abandoned: the recording is left to its writer, not closed
         self._end_lock = threading.Lock()  # one result, from whichever thread ends the run
         # The session thread's last sign of life, for a watchdog in another thread: (phase,
         # clock time). A phase's allowance: the model's first compile, a block, the file's close.
@@ -287,6 +286,14 @@ class Session:
         """True once the run has ended (the recording is closed by then)."""
         return self._done.wait(timeout_s)
 
+    def join(self, timeout_s: float) -> bool:
+        """True once the session thread has ended (never started counts as ended): after an
+        ``abandon`` it may still be stuck in a driver or a disk, with the recording open."""
+        if self._thread is None:
+            return True
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
     def run(self) -> RunResult:
         """Start, wait for the end, return the result (tests and scripts; the CLI watches)."""
         self.start()
@@ -345,6 +352,9 @@ class Session:
                 self.record.open(self.start_time_utc)
             self._event(SessionEvent(0, "start", f"run started: {self.source.description}"))
             self._event(SessionEvent(0, "calibration", self._calibration_text()))
+            unguarded = self._unguarded_drive()
+            if unguarded:
+                self._event(SessionEvent(0, "safety", unguarded))
             self.source.start()
             source_started = True
             self.started_at = self._now()
@@ -537,7 +547,7 @@ class Session:
         self.result = RunResult(
             state=self._state,
             error=self._error,
-            samples_per_channel=self._acquired,
+            samples_per_channel=self._samples_reported(),
             samples_expected=self.samples_expected,
             samples_lost=self._lost,
             gaps=tuple(self._gaps),
@@ -634,7 +644,19 @@ class Session:
         ``reason``; the session thread, if it ever returns, changes nothing more. The recording
         is left to its writer (closing it could wait on the very disk that stalled)."""
         self._stop.set()
+        self._left_open = True
         self._last_resort(reason, close_sink=False)
+
+    def _samples_reported(self) -> int:
+        """The run's samples per channel: those processed, or, for a recording left open to
+        its writer (an abandoned run), those its file holds so far (what the writer flushed):
+        a result never counts samples the file does not hold."""
+        if self._left_open and self.record is not None:
+            plan = self.recording
+            if plan is not None and plan.mode == "all":
+                with contextlib.suppress(Exception):
+                    return min(self._acquired, int(self.record.flushed_samples))
+        return self._acquired
 
     def _end_message(self, stopped: str) -> str:
         """The end event: how the run ended (normally, stopped, after an interlock trip)."""
@@ -649,6 +671,18 @@ class Session:
         if trip:
             return f"run ended {trip}; the drive was stopped and the run-down recorded"
         return "run ended normally"
+
+    def _unguarded_drive(self) -> str:
+        """The rig file's stated opt-out of the heartbeat relay, for the recording's events."""
+        enable = self.config.drive_enable
+        if enable is None or self.config.heartbeat is not None:
+            return ""
+        if not enable.run_without_heartbeat:
+            return ""
+        return (
+            "the drive runs without a heartbeat relay (drive_enable.run_without_heartbeat = true "
+            "in the rig file): if the program dies the card keeps its last outputs"
+        )
 
     def _calibration_text(self) -> str:
         parts = [

@@ -14,7 +14,7 @@ from unittest import mock
 import nidaqmx.system
 import pytest
 
-from daq import USB_6251, DaqConfigurationError, NidaqmxCard, open_card
+from daq import USB_6251, DaqConfigurationError, Heartbeat, NidaqmxCard, open_card
 from daq.ni_driver import NiDeviceInfo, read_device_identity
 from recordings import Recording
 from tests.cli_support import run_cli
@@ -54,7 +54,7 @@ def _device(**answers: Any) -> Iterator[tuple[FakeDriver, Any]]:
 
 def test_a_device_of_another_product_is_refused_naming_both() -> None:
     with _device(product_type="USB-6009") as (driver, _), pytest.raises(DaqConfigurationError) as e:
-        open_card(rig_config(), DEVICE)
+        open_card(rig_config(heartbeat=Heartbeat("port0/line1", 0.5)), DEVICE)
     assert str(e.value) == (
         f"device.product: {DEVICE} is a USB-6009, not the USB-6251 the rig file names"
     )
@@ -63,7 +63,9 @@ def test_a_device_of_another_product_is_refused_naming_both() -> None:
 
 
 def test_a_pinned_serial_must_be_the_cards() -> None:
-    pinned = dataclasses.replace(rig_config(), serial_number=0x1A2B3D)
+    pinned = dataclasses.replace(
+        rig_config(heartbeat=Heartbeat("port0/line1", 0.5)), serial_number=0x1A2B3D
+    )
     with _device() as (driver, _):
         with pytest.raises(DaqConfigurationError) as error:
             open_card(pinned, DEVICE)
@@ -76,7 +78,9 @@ def test_a_pinned_serial_must_be_the_cards() -> None:
 
 
 def test_a_device_that_cannot_tell_its_serial_is_refused_when_one_is_pinned() -> None:
-    pinned = dataclasses.replace(rig_config(), serial_number=0x1A2B3C)
+    pinned = dataclasses.replace(
+        rig_config(heartbeat=Heartbeat("port0/line1", 0.5)), serial_number=0x1A2B3C
+    )
     with _device() as (_, device):
         # DAQmx answers a property the device does not support with an error.
         unsupported = daq_error(-200197, "Property not supported")
@@ -88,7 +92,7 @@ def test_a_device_that_cannot_tell_its_serial_is_refused_when_one_is_pinned() ->
 
 def test_a_device_ni_max_simulates_is_a_simulated_source_with_its_serial() -> None:
     with _device(is_simulated=True) as _:
-        source, _ = open_card(rig_config(), DEVICE)
+        source, _ = open_card(rig_config(heartbeat=Heartbeat("port0/line1", 0.5)), DEVICE)
         try:
             assert isinstance(source, NidaqmxCard)
             assert source.simulated is True
@@ -101,7 +105,7 @@ def test_a_device_ni_max_simulates_is_a_simulated_source_with_its_serial() -> No
 
 def test_a_real_device_is_not_simulated_and_says_its_serial() -> None:
     with _device() as _:
-        source, _ = open_card(rig_config(), DEVICE)
+        source, _ = open_card(rig_config(heartbeat=Heartbeat("port0/line1", 0.5)), DEVICE)
         try:
             assert source.simulated is False
             assert f"USB-6251 {DEVICE}, serial 1A2B3C (nidaqmx" in source.description
@@ -116,7 +120,7 @@ def test_the_identity_of_a_device_the_driver_does_not_list_is_refused() -> None:
 
 def test_a_card_made_without_an_identity_reads_it_from_the_driver() -> None:
     with _device(is_simulated=True) as _:
-        card = NidaqmxCard(rig_config(), DEVICE, USB_6251)
+        card = NidaqmxCard(rig_config(heartbeat=Heartbeat("port0/line1", 0.5)), DEVICE, USB_6251)
         try:
             assert card.identity == NiDeviceInfo(DEVICE, "USB-6251", 0x1A2B3C, True)
             assert card.simulated

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import random
-import signal
 import subprocess
 import sys
 import textwrap
@@ -20,7 +19,8 @@ import h5py
 import pytest
 
 from recordings import Recording, RecordingFormatError
-from rig.cli import main
+from rig.cli.main import main
+from tests.platforms import KILLED, posix_only
 
 from .trials import check_recording, compile_the_model, report
 
@@ -68,7 +68,7 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
         argv = ["acquire", "--device", "sim", "--rpm", "400", "--seconds", "120"]
         argv += ["--rate", "2000", "--out", str(path), "--json"]
         with subprocess.Popen(
-            [sys.executable, "-m", "rig.cli", *argv],
+            [sys.executable, "-m", "rig.cli.main", *argv],
             env=_env(),
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -76,9 +76,9 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
             _wait_for_samples(path, child, timeout_s=60)
             time.sleep(rng.uniform(0.05, 3.0))
             killed_at = datetime.now().astimezone()
-            child.send_signal(signal.SIGKILL)
+            child.kill()  # SIGKILL; TerminateProcess on Windows
             child.wait(timeout=30)
-        assert child.returncode == -signal.SIGKILL
+        assert child.returncode == KILLED
         figures = check_recording(path)
         assert not figures.complete and figures.samples > 0
         # A flush stops where the model traces do: the model is never a block behind.
@@ -111,6 +111,7 @@ def test_sigkill_at_20_seeded_moments_of_a_real_time_run(tmp_path: Path) -> None
     )
 
 
+@posix_only("a file size limit (RLIMIT_FSIZE)")
 @pytest.mark.timeout(600)
 def test_a_file_size_limit_ends_the_run_with_exit_1_and_a_readable_file(tmp_path: Path) -> None:
     path = tmp_path / "limited.h5"
@@ -122,7 +123,7 @@ def test_a_file_size_limit_ends_the_run_with_exit_1_and_a_readable_file(tmp_path
         # 4 GiB); a soft limit, as a user's ulimit -S -f.
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, resource.RLIM_INFINITY))
-        from rig.cli import main
+        from rig.cli.main import main
         # In real time: the writer flushes as each chunk completes on the card's clock, so
         # several flushes come before the limit (as fast as possible, none might).
         sys.exit(main(["acquire", "--device", "sim", "--rpm", "400", "--seconds",

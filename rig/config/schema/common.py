@@ -9,8 +9,8 @@ from typing import Annotated
 from pydantic import AfterValidator
 
 from daq import USB_6251
-from daq.input_faults import INPUT_FAULTS
-from rig.schema import PlainText, choices_text
+from daq.simulated.input_faults import INPUT_FAULTS
+from rig.config.file_schema import PlainText, choices_text
 
 __all__ = [
     "AnalogInput",

@@ -8,8 +8,8 @@ from typing import Annotated
 from pydantic import AfterValidator, Field
 
 from daq import USB_6251
+from rig.config.file_schema import FileModel, why
 from rig.config.schema.common import Product
-from rig.schema import FileModel, why
 
 
 def _serial(value: str) -> str:

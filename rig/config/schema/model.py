@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pydantic import Field
 
+from rig.config.file_schema import FileModel, why
 from rig.config.schema.common import InputFault
-from rig.schema import FileModel, why
 
 # The smallest friction regularisation a rig file may ask for (see docs/model.md).
 MIN_STICK_VELOCITY_M_S = 1e-4
@@ -69,5 +69,5 @@ class SimulatedSection(FileModel):
     seed: int = Field(default=0, ge=0, le=2**63 - 1)
     parameters: ModelSection | None = None
     # A channel name → what is wrong with its sensor on the simulated card (``hwm selftest``
-    # finds each; daq/input_faults.py says what each puts on the input).
+    # finds each; daq/simulated/input_faults.py says what each puts on the input).
     wiring: dict[str, InputFault] = Field(default_factory=dict)
