@@ -105,12 +105,12 @@ def test_in_force_takes_only_the_devices_entries_and_cardless_ones(tmp_path: Pat
     history = CalibrationHistory(tmp_path / "cal")
     old = dataclasses.replace(base.get("spring_left"), offset_v=0.3, method="tare")  # no card
     on_real = dataclasses.replace(
-        base.get("damper_r1"), offset_v=-0.01, method="tare", device="Dev1"
+        base.get("damper_r1"), offset_v=-0.01, method="tare", device="_NoSuchDev"
     )
     on_sim = dataclasses.replace(base.get("damper_r1"), offset_v=-0.5, method="tare", device="sim")
     history.append([old, on_real, on_sim])
-    assert [e.device for e in history.entries()] == ["", "Dev1", "sim"]
-    real = history.in_force(config, "Dev1")
+    assert [e.device for e in history.entries()] == ["", "_NoSuchDev", "sim"]
+    real = history.in_force(config, "_NoSuchDev")
     assert real.get("damper_r1").offset_v == -0.01  # the later sim tare is not the real zero
     assert real.get("spring_left").offset_v == 0.3  # an entry without a card counts everywhere
     sim = history.in_force(config, "sim")
@@ -128,14 +128,14 @@ def test_an_older_history_line_without_a_device_is_read_and_counts_for_every_car
     del record["device"]
     record.update(offset_v=0.02, method="tare")
     history.path.write_text(json.dumps(record) + "\n", encoding="utf-8")
-    assert history.in_force(config, "Dev1").get("damper_l1").offset_v == 0.02
+    assert history.in_force(config, "_NoSuchDev").get("damper_l1").offset_v == 0.02
 
 
 def test_tare_and_two_point_record_the_card() -> None:
     config = load_config()
     base = Calibration.datasheet(config)
-    entries = tare(base, {"damper_r1": np.full(10, 0.01)}, device="Dev1")
-    assert entries[0].device == "Dev1" and entries[0].as_record()["device"] == "Dev1"
+    entries = tare(base, {"damper_r1": np.full(10, 0.01)}, device="_NoSuchDev")
+    assert entries[0].device == "_NoSuchDev" and entries[0].as_record()["device"] == "_NoSuchDev"
     entry = two_point(base, "damper_l1", [(0.0, 0.0), (100.0, 2.0)], device="sim")
     assert entry.device == "sim"
 

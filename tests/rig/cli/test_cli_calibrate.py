@@ -31,12 +31,12 @@ def test_cli_tare_on_sim_does_not_change_the_real_cards_calibration(
     assert [e["device"] for e in history] == ["sim"]
     code, text, _ = run_cli(capsys, "calibrate", "history", *cal)
     assert "on sim" in text
-    real = cli_json(capsys, "calibrate", "show", "--device", "Dev1", "--json", *cal)
+    real = cli_json(capsys, "calibrate", "show", "--device", "_NoSuchDev", "--json", *cal)
     damper = next(e for e in real if e["channel"] == "damper_r1")
     assert damper["method"] == "datasheet" and damper["offset_v"] == 0.0
     sim = cli_json(capsys, "calibrate", "show", "--device", "sim", "--json", *cal)
     assert next(e for e in sim if e["channel"] == "damper_r1")["method"] == "tare"
-    assert cli_json(capsys, "calibrate", "history", "--device", "Dev1", "--json", *cal) == []
+    assert cli_json(capsys, "calibrate", "history", "--device", "_NoSuchDev", "--json", *cal) == []
     code, shown, _ = run_cli(capsys, "calibrate", "show", "--device", "sim", *cal)
     assert code == 0 and "on sim" in shown and "any card" in shown
 
@@ -63,9 +63,9 @@ def test_two_point_refuses_a_reading_outside_the_channels_range(
     history = [
         "calibrate", "two-point", "--channel", "damper_l1", "--point", "0:0", "--point", "100:2",
     ]  # fmt: skip
-    code, out, err = run_cli(capsys, *history, "--device", "Dev1", *cal)
+    code, out, err = run_cli(capsys, *history, "--device", "_NoSuchDev", *cal)
     assert code == 0, err
-    assert cli_json(capsys, "calibrate", "history", "--json", *cal)[0]["device"] == "Dev1"
+    assert cli_json(capsys, "calibrate", "history", "--json", *cal)[0]["device"] == "_NoSuchDev"
 
 
 def test_tare_refuses_a_huge_window_at_once(

@@ -22,7 +22,7 @@ def test_a_run_on_a_card_ignores_tares_made_on_the_simulated_card(tmp_path: Path
     history = CalibrationHistory(tmp_path)
     on_sim = dataclasses.replace(base.get("damper_r1"), offset_v=-0.5, method="tare", device="sim")
     history.append([on_sim])
-    for device, expected in (("Dev1", base.get("damper_r1").offset_v), ("sim", -0.5)):
+    for device, expected in (("_NoSuchDev", base.get("damper_r1").offset_v), ("sim", -0.5)):
         args = argparse.Namespace(device=device, calibration_dir=tmp_path)
         assert calibration_in_force(config, args).get("damper_r1").offset_v == expected
 

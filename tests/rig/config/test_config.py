@@ -578,7 +578,7 @@ def test_a_pinned_serial_and_the_simulated_wiring_reach_the_card() -> None:
     text = text.replace("seed = 0\n", 'seed = 0\n[simulated.wiring]\nspring_left = "railed"\n')
     config = parse_config(text)
     assert config.serial == 0x01A2B3C4
-    acquisition = config.acquisition("Dev1")
+    acquisition = config.acquisition("_NoSuchDev")
     assert (acquisition.product_type, acquisition.serial_number) == ("USB-6251", 0x01A2B3C4)
     assert config.simulated.wiring == {"spring_left": "railed"}
     assert simulated_rig(config).input_faults == {"ai3": "railed"}
