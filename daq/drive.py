@@ -49,13 +49,16 @@ class DriveRamp:
 class DriveParameters:
     """``volts_per_rpm`` is the drive's own setpoint scale (None: the one the configuration's
     AO uses, i.e. a correctly calibrated drive); speeds beyond ``max_rpm`` are clamped.
-    ``monitor_volts_per_rpm`` scales the drive's analog speed-monitor output."""
+    ``monitor_volts_per_rpm`` scales the drive's analog speed-monitor output.
+    ``start_rpm``: the drum's speed when the card starts (0: at rest), braked from there while
+    the enable is off: a drum still running down from an earlier spin."""
 
     volts_per_rpm: float | None = None
     max_rpm: float = 1400.0
     accel_rpm_per_s: float = 150.0
     brake_rpm_per_s: float = 300.0
     monitor_volts_per_rpm: float = 0.01
+    start_rpm: float = 0.0
 
     @property
     def ramp(self) -> DriveRamp:
@@ -84,7 +87,7 @@ class DriveModel:
         self.parameters = parameters
         self._ramp = parameters.ramp
         self._volts_per_rpm = parameters.volts_per_rpm or volts_per_rpm
-        self._pieces = [_Piece(0.0, 0.0, 0.0)]
+        self._pieces = [_Piece(0.0, parameters.start_rpm, 0.0)]
         self._setpoint_v = 0.0
         self._enabled = False
 

@@ -1,18 +1,20 @@
 """The lab PC's check before a test day (``hwm selftest``): driver and package versions, the
 device's own self-test, which device it is (product, serial, whether NI MAX simulates it) and its
 limits against the USB-6251 the project expects, the rig file's channels committed, seconds of
-contiguous blocks at the rig's rate, what each sensor says with the drum at rest and the drive
-disabled (railed, flat, floating, a load cell off its static load: rig/selftest_sensors.py), the
-recorder writing and reading back, and with ``loopback`` (wiring in docs/hardware.md) a counter's
-pulse train read back on the tach input, the rig's outputs read back (the setpoint on a spare
-analog input, the enable and heartbeat lines on spare digital lines) and an overflow provoked on
-purpose. The drive is never enabled, and the enable line is read back from the card to show it;
-every card and loopback output is released at the end.
+contiguous blocks at the rig's rate, whether the drum is at rest, what each sensor says then with
+the drive disabled (railed, flat, floating, a load cell off its static load:
+rig/checks/selftest_sensors.py), the recorder writing and reading back, and with ``loopback``
+(wiring in docs/hardware.md) a counter's pulse train read back on the tach input, the rig's
+outputs read back (the setpoint on a spare analog input, the enable and heartbeat lines on spare
+digital lines) and an overflow provoked on purpose. The drive is never enabled, and the enable
+line is read back from the card to show it; every card and loopback output is released at the
+end.
 
 On the simulated card every check that applies runs on it: its virtual rig is wired as the
 loopback asks, ``[simulated.wiring]`` puts a railed, flat or floating sensor on a channel, and a
 manual clock makes the run and the provoked overflow take no real time. A check that cannot run
-there (the versions, the device's own self-test) says "skipped (simulated card)", as do the checks
+there, or would only compare the simulated card with itself (the versions, which device it is,
+its limits, the device's own self-test) says "skipped (simulated card)", as do the checks
 a device NI MAX simulates cannot answer ("skipped (DAQmx-simulated device)"); a skipped check
 never counts as passed.
 """
@@ -40,7 +42,7 @@ from recordings import ChannelInfo, Recording, RecordingMetadata, RecordingWrite
 from rig.calibration.history import Calibration
 from rig.checks.selftest_loopback import TACH_COUNTER, loopback_checks, overflow_check
 from rig.checks.selftest_run import Check, SelftestReport, SelftestRun, acquire_blocks
-from rig.checks.selftest_sensors import judge
+from rig.checks.selftest_sensors import drum_at_rest, judge
 from rig.config import RigConfig
 
 __all__ = ["Check", "SelftestReport", "limits_shortfall", "run_selftest"]
@@ -101,8 +103,9 @@ def _identity(run: SelftestRun) -> bool:
     simulates it (its data would be generated waveforms, recorded as SIMULATED)."""
     product = run.config.product
     if run.simulated:
-        return run.add(
-            "device", True, f"simulated {product} on the virtual rig", product, "SIMULATED data"
+        # Nothing to compare: the simulated card is the rig file's product by construction.
+        return run.skip(
+            "device", f"the simulated {product} on the virtual rig; its recordings say SIMULATED"
         )
     from daq import check_device_identity
     from daq.ni_driver import read_device_identity
@@ -133,8 +136,12 @@ def _self_test(run: SelftestRun) -> bool:
 
 
 def _limits(run: SelftestRun) -> bool:
+    if run.simulated:
+        return run.skip(
+            "product and limits", "the simulated card has the USB-6251's datasheet limits"
+        )
     try:
-        spec = USB_6251 if run.simulated else read_device_spec(run.device)
+        spec = read_device_spec(run.device)
     except DaqError as error:
         return run.add("product and limits", False, "unknown", USB_6251.product_type, str(error))
     short = limits_shortfall(spec, USB_6251)
@@ -200,21 +207,40 @@ def _acquisition(run: SelftestRun) -> bool:
     )
     if not ok:
         return False
-    sensors_ok = _sensors(run, blocks)
-    return _recorder(run, acquisition, blocks, rate) and sensors_ok
+    # A faulty sensor or file is no reason not to go on: the loopback needs neither.
+    _sensors(run, blocks)
+    _recorder(run, acquisition, blocks, rate)
+    return True
 
 
 def _sensors(run: SelftestRun, blocks: list[Block]) -> bool:
-    """Each sensor with the drum at rest and the drive disabled (the self-test never enables
-    it): one check per channel, by its name (rig/selftest_sensors.py has the thresholds)."""
+    """Whether the drum is at rest, then each sensor with the drive disabled (the self-test
+    never enables it): one check per channel, by its name (rig/checks/selftest_sensors.py has
+    the rules and their thresholds). While the drum turns every sensor swings: they are not
+    judged then, and the test says to wait."""
     names = blocks[0].channel_names
     data = np.hstack([b.volts for b in blocks])
+    channels = run.config.channels
+    if run.no_hardware == "DAQmx-simulated device":
+        run.skip("drum at rest", "its inputs are generated waveforms, not the sensors")
+        for channel in channels:
+            run.skip(f"sensor {channel.name}", "its input is a generated waveform, not the sensor")
+        return True
+    speed = run.config.speed_input
+    rest = drum_at_rest(
+        {c.name: (data[names.index(c.name)], c.range_v) for c in channels},
+        speed,
+        data[names.index(speed.name)] if speed is not None and speed.name in names else None,
+        USB_6251.ai_resolution_bits,
+    )
+    if rest.cannot_tell:
+        run.skip("drum at rest", rest.message, because="too few live sensors")
+    elif not run.add("drum at rest", rest.ok, rest.value, rest.limit, rest.message):
+        for channel in channels:
+            run.skip(f"sensor {channel.name}", "judged only at rest", because="drum not at rest")
+        return False
     ok = True
-    for channel in run.config.channels:
-        check = f"sensor {channel.name}"
-        if run.no_hardware == "DAQmx-simulated device":
-            run.skip(check, "its input is a generated waveform, not the sensor")
-            continue
+    for channel in channels:
         verdict = judge(
             channel.name,
             data[names.index(channel.name)],
@@ -223,7 +249,9 @@ def _sensors(run: SelftestRun, blocks: list[Block]) -> bool:
             run.calibration,
             USB_6251.ai_resolution_bits,
         )
-        ok &= run.add(check, verdict.ok, verdict.value, verdict.limit, verdict.message)
+        ok &= run.add(
+            f"sensor {channel.name}", verdict.ok, verdict.value, verdict.limit, verdict.message
+        )
     return ok
 
 

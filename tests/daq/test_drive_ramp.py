@@ -43,3 +43,9 @@ def test_drive_follower_ramps_at_its_limits() -> None:
     assert up[0] == 0.0 and np.isclose(up[1000], 100.0) and up[-1] == 150.0
     down = follower.follow(np.concatenate([np.full(100, 150.0), np.zeros(900)]))
     assert down[100] == 150.0 and np.isclose(down[600], 50.0) and down[-1] == 0.0
+
+
+def test_a_drum_that_starts_turning_brakes_to_rest_with_the_enable_off() -> None:
+    drive = DriveModel(DriveParameters(start_rpm=600.0, brake_rpm_per_s=300.0), 0.01)
+    assert list(drive.rpm_at(np.array([0.0, 1.0, 2.0, 3.0]))) == [600.0, 300.0, 0.0, 0.0]
+    assert DriveModel(DriveParameters(), 0.01).rpm_at(np.array([0.0]))[0] == 0.0  # default: rest

@@ -42,6 +42,7 @@ ALL_CHECKS = [
     "product and limits",
     "channels committed",
     "acquisition",
+    "drum at rest",
     *SENSORS,
     "recorder",
     *LOOPBACK,
@@ -49,6 +50,8 @@ ALL_CHECKS = [
     "drive disabled",
 ]
 WITHOUT_LOOPBACK = [n for n in ALL_CHECKS if n not in LOOPBACK and n != "overflow"]
+# What the simulated card cannot answer, or could only answer about itself.
+SIM_SKIPPED = ["versions", "device", "device self-test", "product and limits"]
 
 
 def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, Any]:
@@ -67,10 +70,13 @@ def test_every_check_runs_and_passes_on_the_simulated_card(
     assert [c["name"] for c in checks] == ALL_CHECKS
     assert all(set(c) == {"name", "ok", "status", "value", "limit", "message"} for c in checks)
     by_name = {c["name"]: c for c in checks}
-    # What the simulated card cannot run is skipped, never passed.
-    for name in ("versions", "device self-test"):
-        assert by_name[name]["status"] == "skipped" and by_name[name]["ok"] is None
-        assert by_name[name]["value"] == "skipped (simulated card)"
+    # What the simulated card cannot run, or would only compare with itself, is skipped,
+    # never passed.
+    assert [c["name"] for c in checks if c["status"] == "skipped"] == SIM_SKIPPED
+    for name in SIM_SKIPPED:
+        assert by_name[name]["ok"] is None and by_name[name]["value"] == "skipped (simulated card)"
+    assert by_name["device"]["message"].endswith("its recordings say SIMULATED")
+    assert by_name["drum at rest"]["value"] == "0 of 7 inputs spreading beyond their noise"
     # The bundled rig file's heartbeat (P0.1) read back on P0.3: low after the safe state, then
     # the level after each of four toggles.
     assert by_name["heartbeat loopback"]["value"] == "01010 on port0/line3 from port0/line1"
@@ -132,12 +138,12 @@ def test_the_text_output_is_one_line_per_check(capsys: pytest.CaptureFixture[str
     lines = captured.out.splitlines()
     assert len(lines) == len(WITHOUT_LOOPBACK)
     for line, name in zip(lines, WITHOUT_LOOPBACK, strict=True):
-        if name in ("versions", "device self-test"):
+        if name in SIM_SKIPPED:
             assert line.startswith(f"skip {name}: skipped (simulated card): ")
         else:
             assert line.startswith(f"ok   {name}: ")
     assert captured.err == (
-        "selftest on sim: every check that ran passed; 2 skipped (not passed: they could not "
+        "selftest on sim: every check that ran passed; 4 skipped (not passed: they could not "
         "run here)\n"
     )
 
@@ -270,7 +276,7 @@ def test_a_device_ni_max_simulates_skips_what_it_cannot_answer(
     assert checks["device"]["value"] == f"USB-6251 {DEVICE}, serial 1A2B3C, DAQmx-simulated"
     assert "recorded as SIMULATED" in checks["device"]["message"]
     skipped = [name for name, c in checks.items() if c["status"] == "skipped"]
-    assert skipped == ["device self-test", *SENSORS]
+    assert skipped == ["device self-test", "drum at rest", *SENSORS]
     assert all(checks[n]["value"] == "skipped (DAQmx-simulated device)" for n in skipped)
     device.self_test_device.assert_not_called()
 
@@ -309,3 +315,15 @@ def test_a_device_short_of_the_usb_6251_is_named_for_what_it_lacks() -> None:
         "input ranges missing: 2.0, 0.5, 0.1",
         "counters missing: ctr1",
     ]
+
+
+def test_a_faulty_sensor_fails_its_check_and_the_loopback_still_runs(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    rig = _rig_file(tmp_path, extra='\n[simulated.wiring]\nspring_left = "flat"\n')
+    code, report = _json(capsys, "--device", "sim", "--loopback", "--config", rig, *FAST)
+    assert code == 1
+    checks = report["checks"]
+    assert [c["name"] for c in checks] == ALL_CHECKS
+    assert [c["name"] for c in checks if c["status"] == "fail"] == ["sensor spring_left"]
+    assert all(c["status"] == "ok" for c in checks if c["name"] in [*LOOPBACK, "overflow"])

@@ -4,6 +4,7 @@ channel's name with what was seen and what was expected; the healthy card passes
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 from rig.calibration.history import Calibration
-from rig.checks.selftest_sensors import AtRest, judge, rest_load_tolerance_n
+from rig.checks.selftest_sensors import AtRest, drum_at_rest, judge, rest_load_tolerance_n
 from rig.cli.main import main
 from rig.config import default_config_path, load_config
 from tests.cli_support import run_cli_json
@@ -47,8 +48,8 @@ def _failed(capsys: pytest.CaptureFixture[str], rig: str) -> list[dict[str, Any]
         ("lvdt_y", "flat", r"flat: 0\.00 mV rms of noise, a live sensor shows at least 0\.31 mV"),
         ("damper_l2", "flat", r"flat: 0\.00 mV rms of noise"),
         # 0.2 V rms of pickup, read back within a few %.
-        ("damper_l1", "floating", r"floating: noise (19\d|20\d) mV rms, its mean wandering"),
-        ("spring_left", "floating", r"floating: noise (19\d|20\d) mV rms, its mean wandering"),
+        ("damper_l1", "floating", r"floating: noise (19\d|20\d) mV rms, spread \d+ mV, its mean"),
+        ("spring_left", "floating", r"floating: noise (19\d|20\d) mV rms, spread \d+ mV, its mean"),
     ],
 )
 def test_each_wiring_fault_fails_its_channel_by_name(
@@ -72,8 +73,10 @@ def test_three_faults_at_once_fail_three_channels_and_the_text_names_them(
         "FAIL sensor damper_l1",
     ]
     # What was seen, and what was expected.
-    assert failed[0].startswith("FAIL sensor lvdt_x: +4.9998 V, noise 0.00 mV, drift 0.00 mV ")
-    assert "(limit: noise 0.31–50 mV, drift ≤ 50 mV, inside ±5 V)" in failed[0]
+    assert failed[0].startswith(
+        "FAIL sensor lvdt_x: +4.9998 V, noise 0.00 mV, spread 0.00 mV, drift 0.00 mV "
+    )
+    assert "(limit: noise 0.31–50 mV, spread and drift ≤ 50 mV, inside ±5 V)" in failed[0]
     assert "; 161.8 ± 91 N)" in failed[1]
     assert "3 check(s) FAILED" in captured.err
 
@@ -131,3 +134,104 @@ def test_a_window_of_fewer_samples_than_tenths_or_none_is_judged_without_error()
     config = load_config(None)
     verdict = judge("lvdt_x", np.zeros(0), 5.0, config, Calibration.datasheet(config))
     assert not verdict.ok and verdict.message == "no samples read from it"
+
+
+def _running_down(monkeypatch: pytest.MonkeyPatch, rpm: float) -> None:
+    """The simulated drum still turning at ``rpm`` when the self-test starts (braking from there
+    at the bundled rig file's 300 rpm/s, the enable held off)."""
+    import rig.checks.selftest_run as selftest_run
+
+    real = selftest_run.simulated_rig
+
+    def turning(config: Any) -> Any:
+        rig = real(config)
+        return dataclasses.replace(rig, drive=dataclasses.replace(rig.drive, start_rpm=rpm))
+
+    monkeypatch.setattr(selftest_run, "simulated_rig", turning)
+
+
+@pytest.mark.parametrize("rpm", [60.0, 800.0])
+def test_a_drum_still_running_down_fails_the_rest_check_and_no_sensor_is_judged(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, rpm: float
+) -> None:
+    _running_down(monkeypatch, rpm)
+    code, report = run_cli_json(capsys, "selftest", "--device", "sim", *FAST, "--json")
+    assert code == 1
+    checks = {c["name"]: c for c in report["checks"]}
+    rest = checks["drum at rest"]
+    assert rest["status"] == "fail", rest
+    assert rest["message"].startswith("the drum still turns or the tub swings: wait")
+    # Which inputs showed it, each against its own noise: at 60 rpm the damper cells at least.
+    swinging = re.findall(r"(\w+) spreads \d+ mV \((\d+)× its noise\)", rest["value"])
+    assert len(swinging) >= 2 and all(int(ratio) > 4 for _, ratio in swinging)
+    if rpm == 60.0:
+        assert {"damper_r1", "damper_l1", "damper_l2"} <= {name for name, _ in swinging}
+    sensors = [c for name, c in checks.items() if name.startswith("sensor ")]
+    assert len(sensors) == 7
+    assert all(c["status"] == "skipped" for c in sensors)
+    assert {c["value"] for c in sensors} == {"skipped (drum not at rest)"}
+    assert checks["recorder"]["status"] == "ok"  # the rest of the test goes on
+
+
+SPEED_INPUTS = {
+    "tach": '[speed_input]\nkind = "tach"\ncounter = "ctr0"\npulses_per_rev = 1.0\n',
+    "monitor": '[speed_input]\nkind = "monitor"\nphysical_channel = "ai7"\nvolts_per_rpm = 0.01\n',
+}
+
+
+@pytest.mark.parametrize("kind", ["tach", "monitor"])
+def test_with_a_speed_input_the_rest_check_asks_it(
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    kind: str,
+) -> None:
+    path = tmp_path / "rig.toml"
+    path.write_text(default_config_path().read_text() + "\n" + SPEED_INPUTS[kind])
+    argv = ["selftest", "--device", "sim", "--config", str(path), *FAST, "--json"]
+    code, report = run_cli_json(capsys, *argv)
+    rest = next(c for c in report["checks"] if c["name"] == "drum at rest")
+    assert code == 0 and rest["status"] == "ok", rest
+    assert rest["value"] == {"tach": "speed: up to 0 Hz (0 rpm)", "monitor": "speed: 0.0 rpm"}[kind]
+    _running_down(monkeypatch, 300.0)
+    code, report = run_cli_json(capsys, *argv)
+    rest = next(c for c in report["checks"] if c["name"] == "drum at rest")
+    assert code == 1 and rest["status"] == "fail"
+    assert rest["message"] == "the drum still turns: wait until it stops, then test again"
+    if kind == "tach":  # 300 rpm at the start (5 Hz), braking: read between pulses, below 5 Hz
+        hz = float(re.match(r"speed: up to ([\d.]+) Hz", rest["value"]).group(1))  # type: ignore[union-attr]
+        assert 1.0 < hz < 5.0
+    else:  # the window's mean: 300 rpm braking to rest at 300 rpm/s over the first second
+        rpm = float(re.match(r"speed: ([\d.]+) rpm", rest["value"]).group(1))  # type: ignore[union-attr]
+        assert rpm == pytest.approx(150.0, rel=0.05)
+
+
+def test_the_rest_check_from_the_sensors_themselves() -> None:
+    rng = np.random.default_rng(3)
+    t = np.arange(10_000) / 10_000.0
+    quiet = {f"in{i}": (rng.normal(1.0, 2e-3, t.size), 5.0) for i in range(5)}
+    assert drum_at_rest(quiet).ok
+    # Two inputs swinging at 5 Hz (a tub still moving): the drum is not at rest, both named.
+    swing = 0.1 * np.sin(2 * np.pi * 5.0 * t)
+    moving = {**quiet, "in0": (quiet["in0"][0] + swing, 5.0), "in3": (quiet["in3"][0] + swing, 5.0)}
+    verdict = drum_at_rest(moving)
+    assert not verdict.ok and not verdict.cannot_tell
+    assert verdict.value.startswith("in0 spreads 71 mV (35× its noise); in3 spreads 71 mV")
+    # One input with mains hum on it (an open lead) is that input's trouble, not the drum: its
+    # sample-to-sample noise stays under the floating limit, its spread does not.
+    hum = quiet["in1"][0] + 0.3 * np.sin(2 * np.pi * 50.0 * t)
+    one = {**quiet, "in1": (hum, 5.0)}
+    assert drum_at_rest(one).ok
+    seen = AtRest.of(hum, 5.0)
+    assert seen.noise_v < 0.05 < seen.spread_v
+    config = load_config(None)
+    verdict = judge("lvdt_x", hum, 5.0, config, Calibration.datasheet(config))
+    assert not verdict.ok and verdict.message.startswith("floating: noise ")
+    # Dead or railed inputs tell nothing: with fewer than two live ones the check cannot tell.
+    dead = {
+        "a": (np.full(t.size, 1.0), 5.0),
+        "b": (np.full(t.size, 5.0), 5.0),
+        **dict([*quiet.items()][:1]),
+    }
+    verdict = drum_at_rest(dead)
+    assert verdict.cannot_tell and "too few live sensors" in verdict.message
