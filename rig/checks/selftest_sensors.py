@@ -15,7 +15,8 @@ The thresholds, against what the inputs show (16-bit converter, one LSB = 2·ran
   does not pass for noise.
 - floating: noise above ``FLOATING_NOISE_V`` = 50 mV rms (17 times the noisiest healthy sensor's
   3 mV), a spread about the mean above the same 50 mV (mains hum on an open input moves little
-  from one sample to the next, 2 % of its amplitude at 50 Hz and 10 kS/s, but spreads wide), or
+  from one sample to the next, a noise of 1.6 % of its amplitude at 50 Hz and 10 kS/s, but
+  spreads wide: 71 %), or
   the mean wandering by more than ``FLOATING_DRIFT_V`` = 50 mV between tenths of the window (an
   unplugged input picks up hum and drifts by tenths of a volt; a healthy sensor at rest holds its
   mean to its noise over the √(n/10) samples of a tenth: microvolts).

@@ -130,7 +130,8 @@ def test_after_the_stop_nothing_can_enable_the_drive(open_rig_card: OpenCard) ->
 
 def test_the_heartbeat_line_takes_a_write_per_block_on_the_device(open_rig_card: OpenCard) -> None:
     # What reaches the wire is the loopback's to show (hwm selftest --loopback reads it back).
-    config = dataclasses.replace(rig_acquisition(10_000.0), heartbeat=Heartbeat("port0/line1", 0.5))
+    config = rig_acquisition(10_000.0)
+    assert config.heartbeat == Heartbeat("port0/line1", 0.5)  # in force in the bundled rig file
     card, outputs = open_rig_card(config)
     card.start()
     for _ in range(10):
