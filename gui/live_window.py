@@ -162,6 +162,10 @@ class LiveWindow(QMainWindow):
 
     @property
     def simulated(self) -> bool:
+        """The simulated card is named; or the run on the screen came from a card whose data
+        are simulated (a device NI MAX simulates: generated waveforms, whatever its name)."""
+        if self.session is not None and self.session.layout.simulated:
+            return True
         return self.device.currentText().strip().lower() == "sim"
 
     def _build(self) -> None:
@@ -469,7 +473,10 @@ class LiveWindow(QMainWindow):
     # -- titles and the interlock banner --------------------------------------------------------
 
     def _title(self, state: str) -> None:
-        card = "simulated USB-6251" if self.simulated else self.device.currentText()
+        name = self.device.currentText()
+        card = name if not self.simulated else "simulated USB-6251"
+        if self.simulated and name.strip().lower() != "sim":
+            card = f"{name} (simulated by NI MAX)"
         label = f"hwm — live — {card} — {state}"
         if self.simulated:
             label += f" — {SIMULATED_LABEL}"

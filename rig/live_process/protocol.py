@@ -53,6 +53,7 @@ class Layout:
     ring_rate: float
     description: str
     forces: tuple[ForceChannel, ...]  # the load cells a revolution's figures are given for
+    simulated: bool  # its data are simulated: the simulated card, or a device NI MAX simulates
 
 
 @dataclass(frozen=True, slots=True)

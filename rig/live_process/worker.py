@@ -105,6 +105,7 @@ class Worker:
             ring_rate=ring.rate,
             description=session.source.description,
             forces=tuple(session.comparison.forces),
+            simulated=session.source.simulated,
         )
         shared = self.attach(session, layout) if self.send(("built", layout)) else None
         if shared is None:

@@ -90,6 +90,30 @@ def test_a_real_card_run_is_not_called_simulated(qtbot: QtBot) -> None:
     assert all("SIMULATED" not in p.titleLabel.text for p in window.time_plots)
 
 
+def test_a_run_on_a_device_ni_max_simulates_is_marked_simulated_whatever_its_name(
+    qtbot: QtBot,
+) -> None:
+    from unittest import mock
+
+    from rig.live_process import LiveProcess
+
+    window = _window(qtbot, LiveRequest(device="_NoSuchDev"), start=False)
+    window._timer.stop()  # nothing polls the stand-in run
+    run = mock.create_autospec(LiveProcess, instance=True)
+    run.layout = mock.Mock(simulated=True)  # as its process found the card: DAQmx-simulated
+    window.session = run
+    window._build_plots()
+    window._title("running")
+    window._banner("interlock ok", NORMAL_COLOUR)
+    assert "_NoSuchDev (simulated by NI MAX)" in window.windowTitle()
+    assert "SIMULATED" in window.windowTitle() and "SIMULATED" in window.banner.text()
+    assert all("SIMULATED" in p.titleLabel.text for p in window.time_plots)
+    run.layout.simulated = False  # a real card's run: named as it is
+    window._title("running")
+    assert "SIMULATED" not in window.windowTitle() and "_NoSuchDev" in window.windowTitle()
+    window.session = None
+
+
 def test_a_run_that_cannot_start_says_why_in_the_window(qtbot: QtBot) -> None:
     window = _window(qtbot, LiveRequest(device="Dev9", rpm=100.0))
     qtbot.waitUntil(lambda: "cannot start" in window.message.text(), timeout=30_000)

@@ -76,6 +76,8 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     )
     # Started as Windows starts every process (spawn), on every platform.
     assert isinstance(run._process, multiprocessing.context.SpawnProcess)
+    assert run.layout.simulated is True  # as its card said (the window marks the run so)
+    assert run.layout.description.startswith("simulated NI USB-6251")
     assert run.wait(60)
     result = run.result
     assert result is not None and result.ok, result
@@ -354,6 +356,7 @@ def _layout() -> Layout:
         ring_rate=session.display.rate,
         description="",
         forces=(),
+        simulated=True,
     )
 
 
