@@ -35,7 +35,7 @@ import filelock
 import numpy as np
 import numpy.typing as npt
 
-from daq import BlockSource
+from daq import SIMULATED_DEVICE, BlockSource
 from recordings import CalibrationInfo
 from rig.config import RigConfig
 from rig.output_files import write_atomically
@@ -445,6 +445,19 @@ def _append_synced(path: Path, data: bytes) -> None:
 def applies_to(entry: ChannelCalibration, device: str | None) -> bool:
     """Whether a history entry counts for ``device`` (None: for any)."""
     return device is None or not entry.device or entry.device.lower() == device.lower()
+
+
+def refuse_generated_zeros(source: BlockSource, device: str) -> None:
+    """A tare is recorded for its card by name: taken on a device NI MAX simulates (generated
+    waveforms, not the sensors) it would become the zeros of the real card of that name. The
+    simulated card's tares are its own ("sim"). Stops ``source`` when it refuses."""
+    if source.simulated and device != SIMULATED_DEVICE:
+        source.stop()
+        raise CalibrationError(
+            f"{device} is simulated by NI MAX: its inputs are generated waveforms, not the "
+            f"sensors, and a tare would become the zeros of the real {device}; tare on the "
+            "rig's card"
+        )
 
 
 def read_at_rest(

@@ -25,6 +25,7 @@ from rig.calibration.history import (
     CalibrationHistory,
     ChannelCalibration,
     read_at_rest,
+    refuse_generated_zeros,
     tare,
 )
 from rig.config import ConfigError, RigConfig, as_dict, load_config, to_toml
@@ -234,6 +235,7 @@ def tare_cells(
     outputs.safe_state()  # the drum at rest: enable off, setpoint 0
     store = history(config, calibration_dir)
     try:
+        refuse_generated_zeros(source, device)
         volts = read_at_rest(source, channels, samples)
         entries = tare(store.in_force(config, device), volts, device=device)
         store.append(entries)

@@ -12,6 +12,7 @@ from rig.calibration.history import (
     ChannelCalibration,
     applies_to,
     read_at_rest,
+    refuse_generated_zeros,
     rest_loads,
     tare,
     two_point,
@@ -219,7 +220,11 @@ def _channels(config: RigConfig, text: str | None, default_cells: bool) -> list[
     return names
 
 
-def _read(config: RigConfig, args: argparse.Namespace, channels: list[str]) -> dict[str, Any]:
+def _read(
+    config: RigConfig, args: argparse.Namespace, channels: list[str], *, recorded: bool = False
+) -> dict[str, Any]:
+    """The channels' volts at rest; ``recorded``: for a calibration the history keeps (refused
+    on a device NI MAX simulates)."""
     seconds = args.seconds if args.seconds is not None else config.tare_seconds
     samples = max(1, round(seconds * config.sample_rate_hz))
     realtime = not (args.device == "sim" and args.fast)
@@ -228,6 +233,8 @@ def _read(config: RigConfig, args: argparse.Namespace, channels: list[str]) -> d
     )
     outputs.safe_state()  # the drum must be at rest: enable off, setpoint 0
     try:
+        if recorded:
+            refuse_generated_zeros(source, args.device)
         return dict(read_at_rest(source, channels, samples))
     except CalibrationError as error:
         raise CommandError(str(error)) from None
@@ -248,7 +255,7 @@ def run_tare(args: argparse.Namespace) -> int:
         )
     loads = {**rest_loads(config, channels), **given}
     calibration = _in_force(config, args, args.device)
-    volts = _read(config, args, channels)
+    volts = _read(config, args, channels, recorded=True)
     try:
         entries = tare(calibration, volts, rest_loads=loads, device=args.device)
         history_for(config, args).append(entries)

@@ -265,3 +265,30 @@ def test_a_recording_keeps_each_channels_method_and_date(
         sheet = dict(f["channels/lvdt_x"].attrs)
     assert tared["calibration_method"] == "tare" and tared["calibration_date"].startswith("20")
     assert sheet["calibration_method"] == "datasheet" and sheet["calibration_date"] == ""
+
+
+def test_a_tare_on_a_device_ni_max_simulates_is_refused_and_nothing_recorded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rig.session.live_run import LiveRunError, tare_cells
+    from tests.daq.fake_nidaqmx import DEVICE, device_at_rest
+
+    cal = ["--calibration-dir", str(tmp_path / "cal")]
+    tare = ["calibrate", "tare", "--device", DEVICE, "--seconds", "0.1", *cal]
+    with device_at_rest(monkeypatch, is_simulated=True) as (driver, _):
+        code, out, err = run_cli(capsys, *tare)
+        assert code == 2 and out == "" and len(err.splitlines()) == 1, err
+        assert f"{DEVICE} is simulated by NI MAX: its inputs are generated waveforms" in err
+        with pytest.raises(LiveRunError, match="a tare would become the zeros of the real"):
+            tare_cells(DEVICE, seconds=0.1, calibration_dir=str(tmp_path / "cal"))
+        # Looking is harmless: a measure reads it and records nothing.
+        measure = ["calibrate", "measure", "--device", DEVICE, "--seconds", "0.1"]
+        measure += ["--channels", "spring_left", *cal]
+        assert run_cli(capsys, *measure)[0] == 0
+        for _, task in driver.created:  # every task it opened was released
+            task.close.assert_called_once_with()
+    assert not (tmp_path / "cal" / "history.jsonl").exists()
+    with device_at_rest(monkeypatch) as _:  # the same name on real hardware: tared
+        code, out, err = run_cli(capsys, *tare)
+        assert code == 0, err
+    assert (tmp_path / "cal" / "history.jsonl").exists()
