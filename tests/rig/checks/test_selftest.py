@@ -1,7 +1,7 @@
 """`hwm selftest`: every check on the simulated card (its virtual rig wired for the loopback),
 both outputs, a failing check, usage errors, a real device without a driver, and the real
 device through autospecced nidaqmx (a DAQmx-simulated one, another product, an enable line
-read back high). The sensors' checks at rest are tests/rig/test_selftest_sensors.py."""
+read back high). The sensors' checks at rest are tests/rig/checks/test_selftest_sensors.py."""
 
 from __future__ import annotations
 
