@@ -164,7 +164,7 @@ class LiveWindow(QMainWindow):
     def simulated(self) -> bool:
         """The simulated card is named; or the run on the screen came from a card whose data
         are simulated (a device NI MAX simulates: generated waveforms, whatever its name)."""
-        if self.session is not None and self.session.layout.simulated:
+        if self.session is not None and self.session.simulated:
             return True
         return self.device.currentText().strip().lower() == "sim"
 

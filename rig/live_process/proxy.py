@@ -134,6 +134,7 @@ class LiveProcess:
         self.recording = layout.recording
         self.samples_expected = layout.samples_expected
         self.max_rpm = layout.max_rpm
+        self.simulated = layout.simulated  # the card's data are simulated, whatever its name
         self.display = ring
         self.result: RunResult | None = None
         # The newest figure's latency only (the run's process keeps the whole history).

@@ -100,7 +100,7 @@ def test_a_run_on_a_device_ni_max_simulates_is_marked_simulated_whatever_its_nam
     window = _window(qtbot, LiveRequest(device="_NoSuchDev"), start=False)
     window._timer.stop()  # nothing polls the stand-in run
     run = mock.create_autospec(LiveProcess, instance=True)
-    run.layout = mock.Mock(simulated=True)  # as its process found the card: DAQmx-simulated
+    run.simulated = True  # as its process found the card: DAQmx-simulated
     window.session = run
     window._build_plots()
     window._title("running")
@@ -108,7 +108,7 @@ def test_a_run_on_a_device_ni_max_simulates_is_marked_simulated_whatever_its_nam
     assert "_NoSuchDev (simulated by NI MAX)" in window.windowTitle()
     assert "SIMULATED" in window.windowTitle() and "SIMULATED" in window.banner.text()
     assert all("SIMULATED" in p.titleLabel.text for p in window.time_plots)
-    run.layout.simulated = False  # a real card's run: named as it is
+    run.simulated = False  # a real card's run: named as it is
     window._title("running")
     assert "SIMULATED" not in window.windowTitle() and "_NoSuchDev" in window.windowTitle()
     window.session = None

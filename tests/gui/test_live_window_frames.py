@@ -41,6 +41,7 @@ class HandFedRun:
         self.events: list[Any] = []
         self.profile = None
         self.recording = None
+        self.simulated = True  # the simulated card's run
         self.figure_latencies_s: list[float] = []
         self.samples = 0
         self._stopped = False

@@ -76,7 +76,7 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     )
     # Started as Windows starts every process (spawn), on every platform.
     assert isinstance(run._process, multiprocessing.context.SpawnProcess)
-    assert run.layout.simulated is True  # as its card said (the window marks the run so)
+    assert run.simulated is True  # as its card said (the window marks the run so)
     assert run.layout.description.startswith("simulated NI USB-6251")
     assert run.wait(60)
     result = run.result
