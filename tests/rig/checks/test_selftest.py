@@ -165,6 +165,14 @@ def test_a_tach_that_reads_off_by_more_than_the_tolerance_fails_the_test(
     failed = [line for line in captured.out.splitlines() if line.startswith("FAIL")]
     assert len(failed) == 1 and failed[0].startswith("FAIL tach loopback: ")
     assert "off by 0.5" in failed[0]
+    # The checks after it still ran.
+    assert [line.split(":")[0] for line in captured.out.splitlines()[-5:]] == [
+        "ok   setpoint loopback",
+        "ok   enable loopback",
+        "ok   heartbeat loopback",
+        "ok   overflow",
+        "ok   drive disabled",
+    ]
     assert "1 check(s) FAILED" in captured.err
     code, report = _json(capsys, "--device", "sim", "--loopback", *FAST)
     assert code == 1 and report["ok"] is False
