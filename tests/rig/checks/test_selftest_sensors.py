@@ -235,3 +235,21 @@ def test_the_rest_check_from_the_sensors_themselves() -> None:
     }
     verdict = drum_at_rest(dead)
     assert verdict.cannot_tell and "too few live sensors" in verdict.message
+
+
+def test_with_one_live_sensor_left_the_rest_check_is_skipped_and_the_sensors_still_judged(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    dead = ["lvdt_x", "lvdt_y", "spring_right", "spring_left", "damper_r1", "damper_l1"]
+    rig = _rig(tmp_path, {name: ("flat" if i % 2 else "railed") for i, name in enumerate(dead)})
+    code, report = run_cli_json(
+        capsys, "selftest", "--device", "sim", "--config", rig, *FAST, "--json"
+    )
+    checks = {c["name"]: c for c in report["checks"]}
+    rest = checks["drum at rest"]
+    assert code == 1 and rest["status"] == "skipped", rest
+    assert rest["value"] == "skipped (too few live sensors)"
+    assert rest["message"].startswith("too few live sensors to tell whether the drum is at rest")
+    failed = [name for name, c in checks.items() if c["status"] == "fail"]
+    assert failed == [f"sensor {name}" for name in dead]
+    assert checks["sensor damper_l2"]["status"] == "ok"
