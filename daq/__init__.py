@@ -12,8 +12,10 @@ DriverMissingError.
 Modules, one role each: config (what to acquire), device_spec (what a card can do), validation,
 buffering (buffer size rule), simulated/ (the card: pacing, faults, ADC, on its virtual rig: sim/
 model, drive, sensors, wiring; its loopback outputs), drive, sensors, tach (counts → Hz, shared
-by both cards), faults, loopback (the self-test's outputs), ni_card (the only module that imports
-nidaqmx, lazily), cards (open_card, list_devices).
+by both cards), faults, input_faults (a dead or miswired sensor on the simulated card), loopback
+(the self-test's outputs), ni_driver (the only module that imports nidaqmx, lazily: error codes,
+device identity and limits), ni_card (the NI acquisition), ni_outputs (its setpoint, enable,
+heartbeat and loopback outputs), cards (open_card, list_devices).
 
 The simulated card and its virtual rig are imported on first use (``daq.SimulatedCard``, or
 ``open_card(config, "sim")``): importing daq for the NI card loads neither them nor the model.
@@ -24,7 +26,13 @@ from typing import TYPE_CHECKING, Any
 
 from daq.block import Block, FloatArray
 from daq.buffering import buffer_size_for, daqmx_default_buffer_size
-from daq.cards import SIMULATED_DEVICE, DeviceListing, list_devices, open_card
+from daq.cards import (
+    SIMULATED_DEVICE,
+    DeviceListing,
+    check_device_identity,
+    list_devices,
+    open_card,
+)
 from daq.clock import Clock, ManualClock, SystemClock
 from daq.config import (
     AcquisitionConfig,
@@ -46,7 +54,9 @@ from daq.errors import (
     DriverMissingError,
 )
 from daq.faults import FaultPlan
-from daq.ni_card import NidaqmxCard, NidaqmxOutputs, NiDeviceInfo, list_ni_devices, read_device_spec
+from daq.ni_card import NidaqmxCard
+from daq.ni_driver import NiDeviceInfo, list_ni_devices, read_device_spec
+from daq.ni_outputs import NidaqmxOutputs
 from daq.sensors import SimulatedSensors, quantise
 from daq.source import (
     MAX_BLOCK_SIZE,
@@ -120,6 +130,7 @@ __all__ = [
     "SystemClock",
     "VirtualRig",
     "buffer_size_for",
+    "check_device_identity",
     "daqmx_default_buffer_size",
     "default_block_size",
     "default_true_parameters",

@@ -1,6 +1,7 @@
-"""Outputs a loopback self-test drives besides the rig's own: a counter's pulse train wired into
-the tach input and an analog output wired into a spare analog input (docs/hardware.md shows the
-wiring). The real card drives them through nidaqmx (daq/ni_card.py), the simulated card through
+"""Outputs a loopback self-test drives besides the rig's own, and the digital inputs it reads
+the rig's output lines back on: a counter's pulse train wired into the tach input, an analog
+output wired into a spare analog input, a DO line wired into another (docs/hardware.md shows the
+wiring). The real card drives them through nidaqmx (daq/ni_outputs.py), the simulated card through
 its virtual rig, whose wiring models the loopback wires (daq/simulated/loopback.py)."""
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ class LoopbackOutputs(Protocol):
 
     def write_voltage(self, physical_channel: str, volts: float) -> None:
         """Hold ``volts`` on an analog output other than the speed setpoint."""
+        ...
+
+    def read_line(self, line: str) -> bool:
+        """The level on digital line ``line`` ("port0/line2"), read as an input."""
         ...
 
     def close(self) -> None:

@@ -1,7 +1,5 @@
-"""The real NI card through nidaqmx: the one module of the project that imports ``nidaqmx``.
-
-The import is lazy (inside functions), so the project runs on a machine without the NI-DAQmx
-driver; anything that needs the driver raises DriverMissingError saying how to get it.
+"""The real NI card through nidaqmx (reached through daq/ni_driver.py, the one module that
+imports it): the acquisition, a ``BlockSource``; its outputs are daq/ni_outputs.py.
 
 Acquisition follows nidaqmx-python's and labscript's pattern: continuous hardware-timed AI, an
 every-N-samples callback on the driver's thread that reads exactly N samples with
@@ -18,10 +16,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import math
-import os
 import threading
-from dataclasses import dataclass
-from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -30,170 +25,44 @@ import numpy.typing as npt
 from daq.block import Block, FloatArray
 from daq.buffering import buffer_size_for
 from daq.config import AcquisitionConfig
-from daq.device_spec import USB_6251, DeviceSpec, spec_from_device
+from daq.device_spec import DeviceSpec
 from daq.errors import (
     DaqConfigurationError,
     DaqError,
     DaqOverflowError,
     DaqTimeoutError,
-    DeviceInUseError,
-    DeviceLostError,
-    DriverMissingError,
 )
+from daq.ni_driver import (
+    NiDeviceInfo,
+    daqmx_error_name,
+    error_for_code,
+    import_nidaqmx,
+    map_daqmx_error,
+    read_device_identity,
+)
+from daq.ni_outputs import NidaqmxLoopback, NidaqmxOutputs
 from daq.tach import TachDecoder
-
-DRIVER_HELP = (
-    "the NI-DAQmx driver is not installed. Get it from https://www.ni.com/en/support/downloads/"
-    "drivers/download.ni-daq-mx.html (Windows, or NI's Linux repository), or on a supported "
-    "Linux run `python -m nidaqmx installdriver`. The simulated card (device 'sim') works "
-    "without it."
-)
-
-DRIVER_SWITCH = "HWM_NI_DRIVER"
-"""``HWM_NI_DRIVER=absent`` makes this process behave as if the NI-DAQmx driver were not
-installed: the test suite sets it, so no default test (nor a program it starts) can reach a real
-card on the rig's PC."""
-
-# Samples lost: the buffer overwritten (-200279), the FIFO overflowed (-200361, -200010), the
-# counter's data overwritten (-200141), the driver unable to keep up over USB (-200714, -50410).
-OVERFLOW_CODES = frozenset({-200279, -200361, -200141, -200010, -200714, -50410})
-# The device gone: unplugged, powered off, or no longer answering on USB (also mid-route).
-DEVICE_LOST_CODES = frozenset(
-    {-201003, -200045, -50808, -201190, -200324, -50405, -88709, -89130, -50300}
-)
-# Another program holds the device's resources (an NI MAX test panel, LabVIEW, another hwm).
-DEVICE_IN_USE_CODES = frozenset({-50103, -200022})
-TIMEOUT_CODES = frozenset({-200284})
-
-
-def import_nidaqmx() -> ModuleType:
-    """The nidaqmx package with the submodules this backend uses; DriverMissingError without it
-    (or when ``HWM_NI_DRIVER=absent`` switches the driver off for this process)."""
-    if os.environ.get(DRIVER_SWITCH, "").strip().lower() == "absent":
-        raise DriverMissingError(
-            f"the NI-DAQmx driver is switched off in this process ({DRIVER_SWITCH}=absent, as "
-            "the test suite sets it so that nothing reaches a real card); unset it to use an "
-            "NI device. The simulated card (device 'sim') works without it."
-        )
-    try:
-        import nidaqmx
-        import nidaqmx.constants
-        import nidaqmx.errors
-        import nidaqmx.stream_readers
-        import nidaqmx.stream_writers
-        import nidaqmx.system
-    except ImportError as error:
-        raise DriverMissingError(
-            f"the nidaqmx Python package is missing ({error}): `pip install nidaqmx`; if "
-            + DRIVER_HELP
-        ) from error
-    return nidaqmx
-
-
-def map_daqmx_error(error: BaseException, context: str) -> DaqError:
-    """The typed error the session acts on for whatever nidaqmx (or the callback) raised."""
-    if isinstance(error, DaqError):
-        return error
-    # Only nidaqmx raises what is mapped here, so the package is there (the switch is not asked:
-    # it decides whether the driver is reached, not how its errors read).
-    import nidaqmx.errors
-
-    if isinstance(error, nidaqmx.errors.DaqNotFoundError | nidaqmx.errors.DaqNotSupportedError):
-        return DriverMissingError(f"{context}: {DRIVER_HELP}")
-    code = getattr(error, "error_code", None)
-    first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-    if not code:
-        return DaqError(f"{context}: {error!r}")
-    return error_for_code(int(code), f"{context}: {first_line}")
-
-
-def error_for_code(code: int, message: str) -> DaqError:
-    """The typed error for a DAQmx status ``code`` (a done event's status has no exception)."""
-    text = f"{message} (DAQmx error {code})"
-    if code in OVERFLOW_CODES:
-        return DaqOverflowError(text)
-    if code in DEVICE_LOST_CODES:
-        return DeviceLostError(text)
-    if code in DEVICE_IN_USE_CODES:
-        return DeviceInUseError(
-            f"{text}: the device is in use by another program (an NI MAX test panel, LabVIEW, "
-            "another hwm); close it and try again"
-        )
-    if code in TIMEOUT_CODES:
-        return DaqTimeoutError(text)
-    return DaqError(text)
-
-
-def daqmx_error_name(code: int) -> str:
-    """DAQmx's name for a status code ("SAMPLES_NO_LONGER_AVAILABLE"), or the number."""
-    try:
-        from nidaqmx.error_codes import DAQmxErrors
-
-        return str(DAQmxErrors(code).name)
-    except Exception:  # an unknown code (a newer driver) is still reported, by its number
-        return f"status {code}"
-
-
-@dataclass(frozen=True, slots=True)
-class NiDeviceInfo:
-    name: str
-    product_type: str
-    serial_number: int | None
-    is_simulated: bool
-
-
-def list_ni_devices() -> list[NiDeviceInfo]:
-    """The NI devices the driver knows; DriverMissingError when there is no driver."""
-    nidaqmx = import_nidaqmx()
-    try:
-        devices = list(nidaqmx.system.System.local().devices)
-        infos = []
-        for device in devices:
-            try:
-                serial: int | None = int(device.serial_num)
-            except Exception:  # a simulated or network device may not tell its serial
-                serial = None
-            infos.append(
-                NiDeviceInfo(
-                    name=str(device.name),
-                    product_type=str(device.product_type),
-                    serial_number=serial,
-                    is_simulated=bool(device.is_simulated),
-                )
-            )
-        return infos
-    except Exception as error:
-        mapped = map_daqmx_error(error, "listing NI devices")
-        if isinstance(mapped, DriverMissingError):
-            raise DriverMissingError(DRIVER_HELP) from error  # the whole message, no context
-        raise mapped from error
-
-
-def read_device_spec(device_name: str, fallback: DeviceSpec = USB_6251) -> DeviceSpec:
-    """The limits the real device reports (``ai_max_multi_chan_rate``, ``ai_voltage_rngs``, …),
-    each field the driver cannot tell taken from ``fallback``."""
-    nidaqmx = import_nidaqmx()
-    try:
-        device = nidaqmx.system.Device(device_name)
-        if device_name not in nidaqmx.system.System.local().devices.device_names:
-            raise DaqConfigurationError(f"device: no NI device named {device_name!r}")
-    except DaqError:
-        raise
-    except Exception as error:
-        raise map_daqmx_error(error, f"reading the limits of {device_name}") from error
-    return spec_from_device(device, fallback)
 
 
 class NidaqmxCard:
     """A ``BlockSource`` on a real NI card. Configured (tasks created) on construction, so a
     configuration the driver rejects fails before anything starts; ``card.outputs`` drives the
-    AO setpoint and DO enable."""
+    AO setpoint and DO enable. ``identity`` is which device it is (DAQmx's product type, serial
+    and whether NI MAX simulates it); None reads it from the driver."""
 
-    def __init__(self, config: AcquisitionConfig, device_name: str, spec: DeviceSpec) -> None:
+    def __init__(
+        self,
+        config: AcquisitionConfig,
+        device_name: str,
+        spec: DeviceSpec,
+        *,
+        identity: NiDeviceInfo | None = None,
+    ) -> None:
         self.config = config
         self.device_name = device_name
         self.spec = spec
         self._nidaqmx = import_nidaqmx()
+        self.identity = identity if identity is not None else read_device_identity(device_name)
         self.requested_rate_hz = float(config.sample_rate_hz)
         self._rate = self.requested_rate_hz  # until the driver says what it runs at
         self._block = config.samples_per_block
@@ -339,13 +208,15 @@ class NidaqmxCard:
         rate = ""
         if self._rate != self.requested_rate_hz:
             rate = f", clock {self._rate:.6g} S/s for the {self.requested_rate_hz:g} asked"
-        return (
-            f"NI {spec.product_type} {self.device_name} (nidaqmx, limits from {spec.source}{rate})"
-        )
+        # The serial and DAQmx's own word on simulation go into every recording's provenance: a
+        # device NI MAX simulates delivers generated waveforms, never the rig's sensors.
+        return f"NI {self.identity.describe()} (nidaqmx, limits from {spec.source}{rate})"
 
     @property
     def simulated(self) -> bool:
-        return False
+        """True for a device NI MAX simulates: its data are no measurement, and the recording,
+        the figures and the window say SIMULATED as for the simulated card."""
+        return self.identity.is_simulated
 
     def loopback(self) -> NidaqmxLoopback:
         """Outputs for a loopback self-test on this card (docs/hardware.md: the wiring)."""
@@ -590,211 +461,3 @@ class NidaqmxCard:
                 with contextlib.suppress(Exception):
                     action()
         self._ai_task = self._ci_task = None
-
-
-class NidaqmxOutputs:
-    """AO speed setpoint and DO drive enable on the real card, each an on-demand task."""
-
-    def __init__(self, nidaqmx: ModuleType, config: AcquisitionConfig, device_name: str) -> None:
-        self._setpoint = config.speed_setpoint
-        self._enable_line = config.drive_enable
-        self._heartbeat = config.heartbeat
-        self._device = device_name
-        self._lock = threading.Lock()
-        self._ao_task: Any = None
-        self._do_task: Any = None
-        self._beat_task: Any = None
-        self._beat_level = False
-        self._closed = False
-        constants = nidaqmx.constants
-        try:
-            if self._setpoint is not None:
-                self._ao_task = nidaqmx.Task()
-                self._ao_task.ao_channels.add_ao_voltage_chan(
-                    f"{device_name}/{self._setpoint.physical_channel}",
-                    min_val=0.0,
-                    max_val=self._setpoint.max_volts,
-                    units=constants.VoltageUnits.VOLTS,
-                )
-                # Committed (its line reserved) now, so a test panel holding it fails here.
-                self._ao_task.control(constants.TaskMode.TASK_COMMIT)
-                self._ao_writer = nidaqmx.stream_writers.AnalogSingleChannelWriter(
-                    self._ao_task.out_stream, auto_start=True
-                )
-            if self._enable_line is not None:
-                self._do_task = nidaqmx.Task()
-                self._do_task.do_channels.add_do_chan(
-                    f"{device_name}/{self._enable_line.line}",
-                    line_grouping=constants.LineGrouping.CHAN_PER_LINE,
-                )
-                self._do_task.control(constants.TaskMode.TASK_COMMIT)
-                self._do_writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
-                    self._do_task.out_stream, auto_start=True
-                )
-            if self._heartbeat is not None:
-                self._beat_task = nidaqmx.Task()
-                self._beat_task.do_channels.add_do_chan(
-                    f"{device_name}/{self._heartbeat.line}",
-                    line_grouping=constants.LineGrouping.CHAN_PER_LINE,
-                )
-                self._beat_task.control(constants.TaskMode.TASK_COMMIT)
-                self._beat_writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
-                    self._beat_task.out_stream, auto_start=True
-                )
-        except Exception as error:
-            self.close()
-            mapped = map_daqmx_error(error, f"configuring the outputs of {device_name}")
-            if type(mapped) is DaqError:
-                raise DaqConfigurationError(str(mapped)) from error
-            raise mapped from error
-        self.safe_state()
-
-    def set_speed_setpoint_rpm(self, rpm: float) -> None:
-        if self._setpoint is None:
-            raise DaqConfigurationError("speed_setpoint: no AO speed setpoint is configured")
-        volts = self._setpoint.volts_for(rpm)
-        self._write(lambda: self._ao_writer.write_one_sample(volts), "writing the setpoint")
-
-    def set_drive_enable(self, enabled: bool) -> None:
-        if self._enable_line is None:
-            raise DaqConfigurationError("drive_enable: no DO enable line is configured")
-        self._write(
-            lambda: self._do_writer.write_one_sample_one_line(bool(enabled)), "writing the enable"
-        )
-
-    def heartbeat(self) -> None:
-        if self._beat_task is None:
-            return
-        level = not self._beat_level
-        self._write(lambda: self._beat_writer.write_one_sample_one_line(level), "the heartbeat")
-        self._beat_level = level
-
-    def safe_state(self) -> None:
-        """Enable off first (the drive stops driving), then setpoint 0 V, then the heartbeat
-        low (its pulses stop, so the relay opens too); never raises."""
-        if self._do_task is not None:
-            # A lost card cannot be written, and it does not drop its outputs by itself: a
-            # USB-6251 on its own supply keeps its last AO and DO values until it is reset. Only
-            # the heartbeat relay stops the drive then (docs/hardware.md).
-            with contextlib.suppress(Exception):
-                self._write(lambda: self._do_writer.write_one_sample_one_line(False), "")
-        if self._ao_task is not None:
-            with contextlib.suppress(Exception):
-                self._write(lambda: self._ao_writer.write_one_sample(0.0), "")
-        if self._beat_task is not None:
-            with contextlib.suppress(Exception):
-                self._write(lambda: self._beat_writer.write_one_sample_one_line(False), "")
-                self._beat_level = False
-
-    def close(self) -> None:
-        with self._lock:
-            self._closed = True
-            for task in (self._ao_task, self._do_task, self._beat_task):
-                if task is None:
-                    continue
-                with contextlib.suppress(Exception):
-                    task.close()
-
-    def _write(self, write: Any, what: str) -> None:
-        with self._lock:
-            if self._closed:
-                raise DaqError(f"{self._device} outputs are closed: the card was stopped")
-            try:
-                write()
-            except Exception as error:
-                raise map_daqmx_error(error, f"{what} on {self._device}") from error
-
-
-def nidaqmx_version() -> str:
-    """The installed nidaqmx package's version, without asking the driver."""
-    from importlib import metadata
-
-    try:
-        return metadata.version("nidaqmx")
-    except metadata.PackageNotFoundError:
-        return "not installed"
-
-
-def ni_versions() -> tuple[str, str]:
-    """(the nidaqmx package's version, the NI-DAQmx driver's "major.minor.update")."""
-    nidaqmx = import_nidaqmx()
-    try:
-        version = nidaqmx.system.System.local().driver_version
-        driver = f"{version.major_version}.{version.minor_version}.{version.update_version}"
-    except Exception as error:
-        mapped = map_daqmx_error(error, "reading the NI-DAQmx driver's version")
-        if isinstance(mapped, DriverMissingError):
-            raise DriverMissingError(DRIVER_HELP) from error
-        raise mapped from error
-    return str(getattr(nidaqmx, "__version__", "unknown")), driver
-
-
-def ni_self_test(device_name: str) -> None:
-    """The device's own self-test (as NI MAX's "Self-Test"); raises the typed error it reports."""
-    nidaqmx = import_nidaqmx()
-    try:
-        nidaqmx.system.Device(device_name).self_test_device()
-    except Exception as error:
-        raise map_daqmx_error(error, f"the self-test of {device_name}") from error
-
-
-class NidaqmxLoopback:
-    """``LoopbackOutputs`` on the real card: a counter's pulse train and an analog output, each
-    its own unnamed task, released by ``close`` (the voltage back to 0 V first)."""
-
-    def __init__(self, device_name: str) -> None:
-        self._nidaqmx = import_nidaqmx()
-        self._device = device_name
-        self._pulse_tasks: list[Any] = []
-        self._voltage_tasks: list[tuple[Any, Any]] = []
-
-    def start_pulse_train(self, counter: str, frequency_hz: float) -> float:
-        constants = self._nidaqmx.constants
-        task = self._nidaqmx.Task()
-        self._pulse_tasks.append(task)
-        try:
-            channel = task.co_channels.add_co_pulse_chan_freq(
-                f"{self._device}/{counter}",
-                units=constants.FrequencyUnits.HZ,
-                idle_state=constants.Level.LOW,
-                initial_delay=0.0,
-                freq=frequency_hz,
-                duty_cycle=0.5,
-            )
-            task.timing.cfg_implicit_timing(sample_mode=constants.AcquisitionType.CONTINUOUS)
-            task.control(constants.TaskMode.TASK_COMMIT)
-            generated = float(channel.co_pulse_freq)  # whole ticks of the counter's timebase
-            task.start()
-        except Exception as error:
-            raise map_daqmx_error(error, f"starting a pulse train on {counter}") from error
-        return generated
-
-    def write_voltage(self, physical_channel: str, volts: float) -> None:
-        try:
-            task = self._nidaqmx.Task()
-            task.ao_channels.add_ao_voltage_chan(
-                f"{self._device}/{physical_channel}",
-                min_val=-10.0,
-                max_val=10.0,
-                units=self._nidaqmx.constants.VoltageUnits.VOLTS,
-            )
-            writer = self._nidaqmx.stream_writers.AnalogSingleChannelWriter(
-                task.out_stream, auto_start=True
-            )
-            self._voltage_tasks.append((task, writer))
-            writer.write_one_sample(float(volts))
-        except Exception as error:
-            raise map_daqmx_error(error, f"writing {volts:g} V on {physical_channel}") from error
-
-    def close(self) -> None:
-        for task, writer in self._voltage_tasks:
-            with contextlib.suppress(Exception):
-                writer.write_one_sample(0.0)
-            with contextlib.suppress(Exception):
-                task.close()
-        for task in self._pulse_tasks:
-            for action in (task.stop, task.close):
-                with contextlib.suppress(Exception):
-                    action()
-        self._voltage_tasks.clear()
-        self._pulse_tasks.clear()

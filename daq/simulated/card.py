@@ -28,6 +28,7 @@ from daq.errors import (
 )
 from daq.faults import FaultPlan
 from daq.sensors import FloatArray, quantise
+from daq.simulated.input_faults import InputFaults
 from daq.simulated.loopback import SimulatedLoopback
 from daq.simulated.virtual_rig import RigSignals, VirtualRig
 from daq.validation import validate
@@ -78,9 +79,17 @@ class SimulatedCard:
             tach_pulses_per_rev=speed.pulses_per_rev if speed is not None else 1.0,
             tach_min_frequency_hz=speed.min_frequency_hz if speed is not None else 1.0,
             relay_timeout_s=config.heartbeat.relay_timeout_s if config.heartbeat else None,
+            setpoint_channel=setpoint.physical_channel if setpoint is not None else "ao0",
         )
         self._ranges = np.array([c.range_v for c in analog], dtype=np.float64)[:, None]
         self._noise = self._signals.noise_v
+        self._input_faults = InputFaults(
+            self.rig.input_faults,
+            tuple(channel.physical_channel for channel in analog),
+            self._ranges,
+            sample_rate_hz=self._rate,
+            seed=seed,
+        )
         self._n_analog = len(analog)
         self._rng = np.random.default_rng(seed)
         self._state = "configured"
@@ -120,7 +129,18 @@ class SimulatedCard:
 
     def loopback(self) -> SimulatedLoopback:
         """Outputs for a loopback self-test, wired back by the virtual rig's wiring."""
-        return SimulatedLoopback(self.spec, self._signals, self.output_time_s)
+        return SimulatedLoopback(self.spec, self._signals, self.output_time_s, self._line_level)
+
+    def _line_level(self, line: str) -> bool:
+        # A digital line reads what the output wired to it drives; a line wired to nothing reads
+        # low (the M Series lines' pull-down).
+        wired = self.rig.wiring.get(line)
+        config = self.config
+        if config.drive_enable is not None and wired == config.drive_enable.line:
+            return self.outputs.enabled
+        if config.heartbeat is not None and wired == config.heartbeat.line:
+            return self.outputs.heartbeat_level
+        return False
 
     @property
     def realtime(self) -> bool:
@@ -289,6 +309,7 @@ class SimulatedCard:
         noise = self._rng.standard_normal((self._n_analog, n))
         noise *= self._noise
         analog += noise
+        self._input_faults.apply(analog)
         self._quantise(analog)
         if self.config.has_tach:
             volts[-1] = tach if tach is not None else 0.0
@@ -316,6 +337,7 @@ class SimulatedOutputs:
         self._setpoint_v = 0.0
         self._enabled = False
         self._beats = 0
+        self._beat_level = False
         self._commands: list[tuple[float, float, bool, bool]] = []
 
     def take_commands(self) -> list[tuple[float, float, bool, bool]]:
@@ -345,6 +367,7 @@ class SimulatedOutputs:
         time_s = self._card.output_time_s()
         with self._lock:
             self._beats += 1
+            self._beat_level = not self._beat_level
             self._commands.append((time_s, self._setpoint_v, self._enabled, True))
 
     @property
@@ -358,6 +381,18 @@ class SimulatedOutputs:
         # real USB-6251 that is lost keeps its last outputs (its own supply holds them): there
         # only the heartbeat relay stops the drive (docs/hardware.md).
         self._write(0.0, False)
+        with self._lock:
+            self._beat_level = False
+
+    def drive_enabled(self) -> bool:
+        """The enable line's level (as the real card's outputs read it back)."""
+        return self.enabled
+
+    @property
+    def heartbeat_level(self) -> bool:
+        """The heartbeat line's level: toggled by each beat, low after ``safe_state``."""
+        with self._lock:
+            return self._beat_level
 
     @property
     def setpoint_v(self) -> float:

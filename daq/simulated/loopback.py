@@ -1,7 +1,8 @@
 """The simulated card's loopback outputs (``daq.loopback.LoopbackOutputs``): a pulse train and a
-test voltage written into its virtual rig's signals, which its wiring carries back to the inputs.
-It is given the card's limits, its signals and its output clock, not the card, so the card and
-its loopback do not import each other."""
+test voltage written into its virtual rig's signals, which its wiring carries back to the inputs,
+and a digital line read back as an input. It is given the card's limits, its signals, its output
+clock and what its digital lines read, not the card, so the card and its loopback do not import
+each other."""
 
 from __future__ import annotations
 
@@ -17,11 +18,16 @@ class SimulatedLoopback:
     thread that reads the card (the self-test's), like the card itself."""
 
     def __init__(
-        self, spec: DeviceSpec, signals: RigSignals, output_time_s: Callable[[], float]
+        self,
+        spec: DeviceSpec,
+        signals: RigSignals,
+        output_time_s: Callable[[], float],
+        line_level: Callable[[str], bool],
     ) -> None:
         self._spec = spec
         self._signals = signals
         self._output_time_s = output_time_s
+        self._line_level = line_level
         self._trains: set[str] = set()
         self._volts: set[str] = set()
 
@@ -52,6 +58,14 @@ class SimulatedLoopback:
             )
         self._signals.set_test_voltage(physical_channel, volts)
         self._volts.add(physical_channel)
+
+    def read_line(self, line: str) -> bool:
+        spec = self._spec
+        if line not in spec.do_lines:
+            raise DaqConfigurationError(
+                f"loopback: {line} is not a digital line of a {spec.product_type}"
+            )
+        return self._line_level(line)
 
     def close(self) -> None:
         for counter in self._trains:

@@ -18,20 +18,31 @@ import nidaqmx.stream_writers
 import nidaqmx.system
 import nidaqmx.task
 import nidaqmx.task.channels
+import nidaqmx.types
+import numpy as np
+import pytest
 from nidaqmx.system._collections.physical_channel_collection import PhysicalChannelCollection
 from nidaqmx.task.collections import (
     AIChannelCollection,
     AOChannelCollection,
     CIChannelCollection,
     COChannelCollection,
+    DIChannelCollection,
     DOChannelCollection,
 )
 
 from daq.device_spec import USB_6251
-from daq.ni_card import DRIVER_SWITCH
+from daq.ni_card import NidaqmxCard
+from daq.ni_driver import DRIVER_SWITCH, NiDeviceInfo
 
 # The real class, kept before any test patches ``nidaqmx.Task``.
 REAL_TASK = nidaqmx.Task
+
+DEVICE = "_NoSuchDev"
+"""The NI device the default tests name: DAQmx reserves names with a leading underscore (its
+internal channels, ``_ao0_vs_aognd``), so no device can have it, and a run of these tests that
+skips the suite's conftest still cannot reach the rig's card (its "Dev1")."""
+IDENTITY = NiDeviceInfo(DEVICE, "USB-6251", 0x1A2B3C, is_simulated=False)
 
 
 def make_task() -> Any:
@@ -41,6 +52,7 @@ def make_task() -> Any:
     task.do_channels = mock.create_autospec(DOChannelCollection, instance=True, spec_set=True)
     task.ci_channels = mock.create_autospec(CIChannelCollection, instance=True, spec_set=True)
     task.co_channels = mock.create_autospec(COChannelCollection, instance=True, spec_set=True)
+    task.di_channels = mock.create_autospec(DIChannelCollection, instance=True, spec_set=True)
     task.timing = mock.create_autospec(nidaqmx.task.Timing, instance=True, spec_set=True)
     task.in_stream = mock.create_autospec(nidaqmx.task.InStream, instance=True, spec_set=True)
     task.out_stream = mock.create_autospec(nidaqmx.task.OutStream, instance=True, spec_set=True)
@@ -58,7 +70,7 @@ def make_device(
     do_lines: list[str] | None = None,
     ci_max_size: int = 32,
 ) -> Any:
-    """An ``nidaqmx.system.Device`` answering like a USB-6251 (``Dev1``), spec_set down to its
+    """An ``nidaqmx.system.Device`` answering like a USB-6251 (``_NoSuchDev``), spec_set down to its
     physical-channel collections so a misspelt property fails the test."""
     device = mock.create_autospec(nidaqmx.system.Device, instance=True, spec_set=True)
 
@@ -67,12 +79,12 @@ def make_device(
         spec.channel_names = names
         return spec
 
-    device.name = "Dev1"
+    device.name = DEVICE
     device.product_type = product_type
     device.serial_num = 0x1A2B3C
     device.is_simulated = False
     device.ai_physical_chans = channels(
-        ai_channels if ai_channels is not None else [f"Dev1/ai{i}" for i in range(16)]
+        ai_channels if ai_channels is not None else [f"_NoSuchDev/ai{i}" for i in range(16)]
     )
     device.ai_max_single_chan_rate = ai_max_single_chan_rate
     device.ai_max_multi_chan_rate = ai_max_multi_chan_rate
@@ -84,11 +96,11 @@ def make_device(
         else [-10.0, 10.0, -5.0, 5.0, -0.1, 0.1, 0.0, 5.0]
     )
     device.ao_voltage_rngs = ao_voltage_rngs if ao_voltage_rngs is not None else [-10.0, 10.0]
-    device.ao_physical_chans = channels(["Dev1/ao0", "Dev1/ao1"])
+    device.ao_physical_chans = channels(["_NoSuchDev/ao0", "_NoSuchDev/ao1"])
     device.do_lines = channels(
-        do_lines if do_lines is not None else [f"Dev1/port0/line{i}" for i in range(8)]
+        do_lines if do_lines is not None else [f"_NoSuchDev/port0/line{i}" for i in range(8)]
     )
-    device.ci_physical_chans = channels(["Dev1/ctr0", "Dev1/ctr1"])
+    device.ci_physical_chans = channels(["_NoSuchDev/ctr0", "_NoSuchDev/ctr1"])
     device.ci_max_size = ci_max_size
     return device
 
@@ -128,6 +140,7 @@ _ROLES = {
     "ao_channels": ("add_ao_voltage_chan", "ao", nidaqmx.task.channels.AOChannel),
     "do_channels": ("add_do_chan", "do", nidaqmx.task.channels.DOChannel),
     "co_channels": ("add_co_pulse_chan_freq", "co", nidaqmx.task.channels.COChannel),
+    "di_channels": ("add_di_chan", "di", nidaqmx.task.channels.DIChannel),
 }
 
 
@@ -154,6 +167,9 @@ def fake_driver() -> Iterator[FakeDriver]:
     def new_task(new_task_name: str = "", **_: object) -> Any:
         task = make_task()
         task.is_task_done.return_value = False
+        # A line read back (an output task's, or a loopback input's) reads low unless a test
+        # says otherwise: the safe state.
+        task.read.return_value = False
         driver.created.append((new_task_name, task))
         for collection, (method, role, channel_class) in _ROLES.items():
             channel = mock.create_autospec(channel_class, instance=True, spec_set=True)
@@ -228,3 +244,50 @@ def fake_driver() -> Iterator[FakeDriver]:
 
 def daq_error(code: int, message: str = "DAQmx says no") -> nidaqmx.errors.DaqError:
     return nidaqmx.errors.DaqError(message, code)
+
+
+@contextmanager
+def device_at_rest(
+    monkeypatch: pytest.MonkeyPatch, **answers: Any
+) -> Iterator[tuple[FakeDriver, Any]]:
+    """DEVICE through the fake driver (autospecced nidaqmx), answering ``answers`` on top of a
+    USB-6251's; the driver's every-N event fires before each read, as it would while the card
+    acquires, and the inputs read what the bundled rig's sensors give at rest: each its mean
+    and a few mV of noise (seeded), the spring cells their share of the tub's weight."""
+    real_read = NidaqmxCard.read_block
+
+    def read_after_the_event(self: NidaqmxCard, timeout_s: float = 1.0) -> object:
+        if not self._queue:
+            self._on_samples(None, 1, self.config.samples_per_block, None)
+        return real_read(self, timeout_s)
+
+    monkeypatch.setattr(NidaqmxCard, "read_block", read_after_the_event)
+    system = mock.create_autospec(nidaqmx.system.System, instance=True, spec_set=True)
+    system.driver_version = nidaqmx.types.DriverVersion(2024, 1, 0)
+    system.devices = mock.create_autospec(
+        nidaqmx.system._collections.device_collection.DeviceCollection,
+        instance=True,
+        spec_set=True,
+    )
+    system.devices.device_names = [DEVICE]
+    device = make_device(
+        product_type=answers.pop("product_type", "USB-6251"),
+        do_lines=[f"{DEVICE}/port{p}/line{i}" for p in range(3) for i in range(8)],
+        ai_voltage_rngs=[v for r in USB_6251.ai_voltage_ranges_v for v in (-r, r)],
+    )
+    for name, value in answers.items():
+        setattr(device, name, value)
+    rng = np.random.default_rng(7)
+    means = np.array([0.0, 0.0, 1.62, 1.62, 0.0, 0.0, 0.0])[:, None]  # V: 162 N at 100 N/V
+    with (
+        fake_driver() as driver,
+        mock.patch.object(nidaqmx.system.System, "local", return_value=system),
+        mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=device),
+    ):
+
+        def fill(data: np.ndarray, number_of_samples_per_channel: int, timeout: float) -> int:
+            data[...] = means + rng.normal(0.0, 3e-3, data.shape)
+            return number_of_samples_per_channel
+
+        driver.ai_reader.return_value.read_many_sample.side_effect = fill
+        yield driver, device

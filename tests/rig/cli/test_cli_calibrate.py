@@ -31,12 +31,12 @@ def test_cli_tare_on_sim_does_not_change_the_real_cards_calibration(
     assert [e["device"] for e in history] == ["sim"]
     code, text, _ = run_cli(capsys, "calibrate", "history", *cal)
     assert "on sim" in text
-    real = cli_json(capsys, "calibrate", "show", "--device", "Dev1", "--json", *cal)
+    real = cli_json(capsys, "calibrate", "show", "--device", "_NoSuchDev", "--json", *cal)
     damper = next(e for e in real if e["channel"] == "damper_r1")
     assert damper["method"] == "datasheet" and damper["offset_v"] == 0.0
     sim = cli_json(capsys, "calibrate", "show", "--device", "sim", "--json", *cal)
     assert next(e for e in sim if e["channel"] == "damper_r1")["method"] == "tare"
-    assert cli_json(capsys, "calibrate", "history", "--device", "Dev1", "--json", *cal) == []
+    assert cli_json(capsys, "calibrate", "history", "--device", "_NoSuchDev", "--json", *cal) == []
     code, shown, _ = run_cli(capsys, "calibrate", "show", "--device", "sim", *cal)
     assert code == 0 and "on sim" in shown and "any card" in shown
 
@@ -63,9 +63,9 @@ def test_two_point_refuses_a_reading_outside_the_channels_range(
     history = [
         "calibrate", "two-point", "--channel", "damper_l1", "--point", "0:0", "--point", "100:2",
     ]  # fmt: skip
-    code, out, err = run_cli(capsys, *history, "--device", "Dev1", *cal)
+    code, out, err = run_cli(capsys, *history, "--device", "_NoSuchDev", *cal)
     assert code == 0, err
-    assert cli_json(capsys, "calibrate", "history", "--json", *cal)[0]["device"] == "Dev1"
+    assert cli_json(capsys, "calibrate", "history", "--json", *cal)[0]["device"] == "_NoSuchDev"
 
 
 def test_tare_refuses_a_huge_window_at_once(
@@ -265,3 +265,30 @@ def test_a_recording_keeps_each_channels_method_and_date(
         sheet = dict(f["channels/lvdt_x"].attrs)
     assert tared["calibration_method"] == "tare" and tared["calibration_date"].startswith("20")
     assert sheet["calibration_method"] == "datasheet" and sheet["calibration_date"] == ""
+
+
+def test_a_tare_on_a_device_ni_max_simulates_is_refused_and_nothing_recorded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rig.session.live_run import LiveRunError, tare_cells
+    from tests.daq.fake_nidaqmx import DEVICE, device_at_rest
+
+    cal = ["--calibration-dir", str(tmp_path / "cal")]
+    tare = ["calibrate", "tare", "--device", DEVICE, "--seconds", "0.1", *cal]
+    with device_at_rest(monkeypatch, is_simulated=True) as (driver, _):
+        code, out, err = run_cli(capsys, *tare)
+        assert code == 2 and out == "" and len(err.splitlines()) == 1, err
+        assert f"{DEVICE} is simulated by NI MAX: its inputs are generated waveforms" in err
+        with pytest.raises(LiveRunError, match="a tare would become the zeros of the real"):
+            tare_cells(DEVICE, seconds=0.1, calibration_dir=str(tmp_path / "cal"))
+        # Looking is harmless: a measure reads it and records nothing.
+        measure = ["calibrate", "measure", "--device", DEVICE, "--seconds", "0.1"]
+        measure += ["--channels", "spring_left", *cal]
+        assert run_cli(capsys, *measure)[0] == 0
+        for _, task in driver.created:  # every task it opened was released
+            task.close.assert_called_once_with()
+    assert not (tmp_path / "cal" / "history.jsonl").exists()
+    with device_at_rest(monkeypatch) as _:  # the same name on real hardware: tared
+        code, out, err = run_cli(capsys, *tare)
+        assert code == 0, err
+    assert (tmp_path / "cal" / "history.jsonl").exists()
