@@ -60,6 +60,7 @@ from daq.validation import validate
 if TYPE_CHECKING:
     from daq.simulated.card import SimulatedCard, SimulatedOutputs
     from daq.simulated.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
+    from daq.simulated.wear import WearChange, WearSchedule
 
 # The simulated card runs the model (sim/, numba: most of a second to load): loaded on first
 # use, so the NI path and every module that only needs a Block or a config stay light.
@@ -69,6 +70,8 @@ _SIMULATED = {
     "VirtualRig": "daq.simulated.virtual_rig",
     "DEFAULT_WIRING": "daq.simulated.virtual_rig",
     "default_true_parameters": "daq.simulated.virtual_rig",
+    "WearChange": "daq.simulated.wear",
+    "WearSchedule": "daq.simulated.wear",
 }
 
 
@@ -119,6 +122,8 @@ __all__ = [
     "SpeedInput",
     "SystemClock",
     "VirtualRig",
+    "WearChange",
+    "WearSchedule",
     "buffer_size_for",
     "daqmx_default_buffer_size",
     "default_block_size",

@@ -86,9 +86,11 @@ class CompiledParameters:
             dtype=np.float64,
         )
         # Dampers sharing an axis act as one with a multiple of the force: fewer evaluations.
-        grouped: dict[tuple[float, float], int] = {}
+        # The multiple is the sum of their own law factors (a worn damper counts for less):
+        # they share the piston velocity, so each carries its own factor times the law.
+        grouped: dict[tuple[float, float], float] = {}
         for damper in params.dampers:
-            grouped[damper.axis] = grouped.get(damper.axis, 0) + 1
+            grouped[damper.axis] = grouped.get(damper.axis, 0.0) + damper.law_scale
         axes = np.array(list(grouped) or [(0.0, 1.0)], dtype=np.float64).reshape(-1, 2)
         counts = np.array(list(grouped.values()) or [0], dtype=np.float64)
         eps = params.stick_velocity_m_s
@@ -184,6 +186,9 @@ class Trace:
         np.sqrt(direction, out=direction)
         np.divide(v, direction, out=direction)
         direction *= law_value
+        scales = [d.law_scale for d in self.params.dampers]
+        if any(scale != 1.0 for scale in scales):
+            direction *= np.array(scales, dtype=np.float64)[:, None]
         return direction
 
     @property
@@ -242,6 +247,12 @@ class LiveModel:
     @property
     def phase_rad(self) -> float:
         return float(self._state[4])
+
+    def set_parameters(self, params: RigParameters) -> None:
+        """Go on from the present state with other parameters (a rig that changes during a run,
+        the simulated card's wear): the motion is continuous, the forces follow the new law."""
+        self.params = params
+        self._compiled = CompiledParameters.build(params, self.settings)
 
     def shift_phase(self, delta_rad: float) -> None:
         """Turn the unbalance by ``delta_rad``: used to align the model's phase with the rig's."""

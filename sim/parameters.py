@@ -107,15 +107,19 @@ class DamperLaw:
 
 @dataclass(frozen=True, slots=True)
 class Damper:
-    """One friction damper below the tub: its side and its inclination from vertical."""
+    """One friction damper below the tub: its side, its inclination from vertical, and a factor
+    on the rig's damper law for this damper alone (``law_scale``: a worn damper is weaker than
+    its neighbours; 1 for the rig's law as it is)."""
 
     side: Side
     angle_deg: float = 33.0
+    law_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if self.side not in ("R", "L"):
             raise ParameterError(f"damper side = {self.side!r}: must be 'R' or 'L'")
         _require_angle("damper angle_deg (θD)", self.angle_deg, 0.0, 90.0)
+        _require_positive("damper law_scale", self.law_scale)
 
     @property
     def axis(self) -> tuple[float, float]:
@@ -238,7 +242,11 @@ class RigParameters:
             if isinstance(value, DamperLaw):
                 out[f.name] = {g.name: getattr(value, g.name) for g in fields(value)}
             elif f.name == "dampers":
-                out[f.name] = [{"side": d.side, "angle_deg": d.angle_deg} for d in value]
+                out[f.name] = [
+                    {"side": d.side, "angle_deg": d.angle_deg}
+                    | ({"law_scale": d.law_scale} if d.law_scale != 1.0 else {})
+                    for d in value
+                ]
             else:
                 out[f.name] = value
         out["configuration"] = self.configuration

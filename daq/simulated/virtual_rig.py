@@ -19,6 +19,7 @@ import numpy.typing as npt
 from daq.drive import DriveModel, DriveParameters
 from daq.errors import DaqConfigurationError
 from daq.sensors import SimulatedSensors
+from daq.simulated.wear import WearSchedule, WornModel
 from daq.tach import TachDecoder
 from sim import LiveModel, RigParameters, output_every_for, rad_s_to_rpm
 
@@ -72,6 +73,8 @@ class VirtualRig:
     drive: DriveParameters = field(default_factory=DriveParameters)
     wiring: Mapping[str, str] = field(default_factory=lambda: DEFAULT_WIRING)
     tach_pulses_per_rev: float | None = None
+    # The true parameters changing during the run (daq/simulated/wear.py).
+    wear: WearSchedule = field(default_factory=WearSchedule)
 
     def parameters(self) -> RigParameters:
         if self.true_parameters is not None:
@@ -97,7 +100,8 @@ class RigSignals:
     ) -> None:
         self.rig = rig
         self.parameters = rig.parameters()
-        self.model = LiveModel(self.parameters)
+        self._worn = WornModel(self.parameters, rig.wear)
+        self.model: LiveModel = self._worn.model
         self.drive = DriveModel(rig.drive, setpoint_volts_per_rpm)
         n_dampers = len(self.parameters.dampers)
         known = {"lvdt_x", "lvdt_y", "spring_right", "spring_left", "speed_monitor", "tach"}
@@ -193,7 +197,8 @@ class RigSignals:
         if times_s.size:
             self._relay_dropout(float(times_s[-1]))
         omega = self.drive.omega_at(times_s)
-        trace = self.model.advance(times_s, omega, output_every=self._model_every)
+        model = self._worn.at(float(times_s[0])) if times_s.size else self.model
+        trace = model.advance(times_s, omega, output_every=self._model_every)
         s = self.rig.sensors
         springs: FloatArray | None = None
         dampers: FloatArray | None = None

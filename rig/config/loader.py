@@ -27,6 +27,7 @@ from daq import (
     SpeedInput,
     VirtualRig,
 )
+from daq.simulated.wear import SPRINGS, WearChange, WearSchedule
 from rig.config.file_schema import describe, join_key, key_value, value_text
 from rig.config.objects import (
     DERIVED_QUANTITIES,
@@ -50,6 +51,7 @@ from rig.config.schema import (
     SimulatedSection,
     SpeedInputSection,
     SpringCellChannel,
+    WearEntry,
 )
 from rig.config.textfiles import TextFileError, parse_toml, read_text
 from sim import DamperLaw, ParameterError, RigParameters, dampers_for
@@ -106,6 +108,7 @@ def parse_config(
     model = model_parameters(file.model, RigParameters(), "model")
     _check_dampers(channels, model)
     simulated = _simulated(file.simulated, model)
+    simulated = dataclasses.replace(simulated, wear=_wear(file.simulated.wear, channels))
     setpoint = None
     if file.speed_setpoint is not None:
         setpoint = AnalogOutput(**file.speed_setpoint.model_dump())
@@ -342,6 +345,32 @@ def _simulated(t: SimulatedSection, model: RigParameters) -> SimulatedRig:
     return SimulatedRig(model_parameters(t.parameters, base, "simulated.parameters"), t.seed)
 
 
+def _wear(
+    entries: dict[str, WearEntry], channels: tuple[ChannelConfig, ...]
+) -> tuple[WearChange, ...]:
+    """``[simulated.wear]``: each name a damper cell's channel (the damper it measures wears)
+    or ``springs``."""
+    dampers = {c.name: c.damper for c in channels if c.damper is not None}
+    allowed = (*dampers, SPRINGS)
+    out: list[WearChange] = []
+    for name, entry in entries.items():
+        if name != SPRINGS and name not in dampers:
+            raise ConfigError(
+                f"{join_key('simulated.wear', name)}: must be a damper cell's channel or "
+                f"'{SPRINGS}' ({', '.join(repr(a) for a in allowed)})"
+            )
+        out.append(
+            WearChange(
+                factor=entry.factor,
+                from_s=entry.from_s,
+                over_s=entry.over_s,
+                damper=dampers.get(name),
+                name=name,
+            )
+        )
+    return tuple(out)
+
+
 def _speed_input(t: SpeedInputSection | None) -> SpeedInput | None:
     if t is None:
         return None
@@ -445,7 +474,11 @@ def simulated_rig(config: RigConfig) -> VirtualRig:
         accel_rpm_per_s=config.drive.accel_rpm_per_s,
         brake_rpm_per_s=config.drive.brake_rpm_per_s,
     )
-    return VirtualRig(true_parameters=config.simulated.true_parameters, drive=drive)
+    return VirtualRig(
+        true_parameters=config.simulated.true_parameters,
+        drive=drive,
+        wear=WearSchedule(config.simulated.wear),
+    )
 
 
 # -- model parameter files (``hwm sim --params FILE``) -----------------------------------------

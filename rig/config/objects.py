@@ -28,6 +28,7 @@ from daq import (
     default_block_size,
     validate,
 )
+from daq.simulated.wear import WearChange
 from rig.config.profiles import SpinProfile
 from sim import RigParameters
 
@@ -166,6 +167,9 @@ class SimulatedRig:
 
     true_parameters: RigParameters
     seed: int = 0
+    # ``[simulated.wear]``: the truth changing during the run (daq/simulated/wear.py), each
+    # change with the rig file's name for its target (a damper cell's channel, or "springs").
+    wear: tuple[WearChange, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

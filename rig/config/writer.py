@@ -120,6 +120,12 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
         "seed": config.simulated.seed,
         "parameters": _model_table(config.simulated.true_parameters),
     }
+    if config.simulated.wear:
+        out["simulated"]["wear"] = {
+            w.name: {"factor": w.factor, "from_s": w.from_s}
+            | ({"over_s": w.over_s} if w.over_s else {})
+            for w in config.simulated.wear
+        }
     if config.profile == washing_spin_up():
         out["profile"] = {"kind": "washing"}  # keeps its name
     else:

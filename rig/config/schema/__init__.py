@@ -8,7 +8,7 @@ from rig.config.schema.channels import (
     VoltageChannel,
 )
 from rig.config.schema.device import DeviceSection
-from rig.config.schema.model import DamperLawSection, ModelSection, SimulatedSection
+from rig.config.schema.model import DamperLawSection, ModelSection, SimulatedSection, WearEntry
 from rig.config.schema.outputs import (
     DriveEnableSection,
     DriveSection,
@@ -40,4 +40,5 @@ __all__ = [
     "SpringCellChannel",
     "TachInput",
     "VoltageChannel",
+    "WearEntry",
 ]

@@ -62,8 +62,21 @@ class ModelSection(FileModel):
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
 
+class WearEntry(FileModel):
+    """One ``[simulated.wear]`` entry: a factor on a damper's law (or the springs' stiffness)
+    from a time on, optionally reached gradually."""
+
+    factor: float = Field(
+        gt=0, le=10, json_schema_extra=why("a factor on the law: 0.85 is 15 % weaker")
+    )
+    from_s: float = Field(default=0.0, ge=0, description="seconds after the run's start")
+    over_s: float = Field(default=0.0, ge=0, description="seconds the change takes (0: at once)")
+
+
 class SimulatedSection(FileModel):
     unbalance_radius_factor: float = Field(default=1.04, gt=0)
     damper_law_factor: float = Field(default=1.1, gt=0)
     seed: int = Field(default=0, ge=0, le=2**63 - 1)
     parameters: ModelSection | None = None
+    # A damper cell's channel name, or "springs", to the change of its law during the run.
+    wear: dict[str, WearEntry] = Field(default_factory=dict)

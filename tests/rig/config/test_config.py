@@ -552,3 +552,27 @@ def test_the_rig_files_drive_is_the_one_ramp_of_the_prior_and_the_simulated_driv
     assert config.drive.path(0.0, 600.0, np.array([1.0, 10.0])).tolist() == [120.0, 600.0]
     assert config.drive.path(600.0, 0.0, np.array([1.0])).tolist() == [360.0]
     assert simulated_rig(config).drive.ramp == config.drive
+
+
+def test_simulated_wear_names_a_damper_cell_or_the_springs() -> None:
+    text = DEFAULT + (
+        "\n[simulated.wear]\ndamper_l2 = { factor = 0.85, from_s = 20.0 }\n"
+        "springs = { factor = 0.95, from_s = 5.0, over_s = 10.0 }\n"
+    )
+    config = parse_config(text)
+    first, second = config.simulated.wear
+    assert (first.damper, first.factor, first.from_s, first.over_s) == (2, 0.85, 20.0, 0.0)
+    assert (second.damper, second.over_s) == (None, 10.0)
+    rig = simulated_rig(config)
+    worn = rig.wear.parameters_at(rig.parameters(), 30.0)
+    assert [d.law_scale for d in worn.dampers] == [1.0, 1.0, 0.85]
+    assert _message(DEFAULT + "\n[simulated.wear]\ndamper_x = { factor = 0.8 }\n") == (
+        "simulated.wear.damper_x: must be a damper cell's channel or 'springs' "
+        "('damper_r1', 'damper_l1', 'damper_l2', 'springs')"
+    )
+    assert _message(DEFAULT + "\n[simulated.wear]\nsprings = { factor = 0.0 }\n").startswith(
+        "simulated.wear.springs.factor = 0.0: must be > 0"
+    )
+    assert "takes factor, from_s, over_s" in _message(
+        DEFAULT + "\n[simulated.wear]\nsprings = { factor = 0.9, at_s = 3 }\n"
+    )
