@@ -34,6 +34,7 @@ from rig.config.loader import (
 from rig.config.objects import (
     CALIBRATION_DIR_ENV,
     DERIVED_QUANTITIES,
+    DRIFT_QUANTITY,
     MAX_TARE_SECONDS,
     RECORDING_MODES,
     SENSOR_KINDS,
@@ -41,18 +42,22 @@ from rig.config.objects import (
     AlarmConfig,
     ChannelConfig,
     ConfigError,
+    DriftNoise,
     DriveRamp,
+    ModelFit,
     RigConfig,
     SensorKind,
     SessionSettings,
     SimulatedRig,
     default_calibration_dir,
+    model_digest,
 )
-from rig.config.writer import as_dict, to_toml
+from rig.config.writer import as_dict, fitted_table, to_toml
 
 __all__ = [
     "CALIBRATION_DIR_ENV",
     "DERIVED_QUANTITIES",
+    "DRIFT_QUANTITY",
     "MAX_BLOCK_SIZE",
     "MAX_TARE_SECONDS",
     "READS_PER_SECOND",
@@ -62,7 +67,9 @@ __all__ = [
     "AlarmConfig",
     "ChannelConfig",
     "ConfigError",
+    "DriftNoise",
     "DriveRamp",
+    "ModelFit",
     "RigConfig",
     "SensorKind",
     "SessionSettings",
@@ -70,8 +77,10 @@ __all__ = [
     "as_dict",
     "default_calibration_dir",
     "default_config_path",
+    "fitted_table",
     "load_config",
     "load_model_file",
+    "model_digest",
     "model_parameters",
     "parse_config",
     "simulated_rig",

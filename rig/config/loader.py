@@ -31,19 +31,24 @@ from daq.simulated.wear import SPRINGS, WearChange, WearSchedule
 from rig.config.file_schema import describe, join_key, key_value, value_text
 from rig.config.objects import (
     DERIVED_QUANTITIES,
+    DRIFT_QUANTITY,
     MAX_BUFFER_BYTES,
     MAX_READS_PER_SECOND,
     AlarmConfig,
     ChannelConfig,
     ConfigError,
+    DriftNoise,
+    ModelFit,
     RigConfig,
     SimulatedRig,
+    model_digest,
 )
 from rig.config.profiles import ProfileError, from_section
 from rig.config.schema import (
     AlarmSection,
     ChannelSection,
     DamperCellChannel,
+    FittedSection,
     LvdtChannel,
     ModelSection,
     MonitorInput,
@@ -54,6 +59,7 @@ from rig.config.schema import (
     WearEntry,
 )
 from rig.config.textfiles import TextFileError, parse_toml, read_text
+from rig.kinds import drift_figure_names
 from sim import DamperLaw, ParameterError, RigParameters, dampers_for
 
 
@@ -143,6 +149,7 @@ def parse_config(
         heartbeat=Heartbeat(**file.heartbeat.model_dump()) if file.heartbeat else None,
         drive=DriveRamp(**file.drive.model_dump()),
         alarms=alarms,
+        model_fit=_model_fit(file.model.fitted, model, channels),
         calibration_directory=file.calibration.directory,
         tare_seconds=file.calibration.tare_seconds,
         text=text,
@@ -440,6 +447,15 @@ def _alarms(tables: list[AlarmSection], channels: tuple[str, ...]) -> tuple[Alar
                 f"{key_value(path + '.quantity', t.quantity)}: must be a channel "
                 f"({', '.join(channels)}) or a derived value ({', '.join(DERIVED_QUANTITIES)})"
             )
+        if t.quantity == DRIFT_QUANTITY:
+            _check_drift_alarm(t, path)
+        else:
+            for key in ("threshold_sigma", "min_scatter_pct"):
+                if getattr(t, key) is not None:
+                    raise ConfigError(
+                        f"{key_value(f'{path}.{key}', getattr(t, key))}: only a drift alarm "
+                        f"(quantity = '{DRIFT_QUANTITY}') takes it"
+                    )
         if t.warning is None and t.critical is None:
             raise ConfigError(f"{path}: give a warning or a critical threshold (or both)")
         if t.warning is not None and t.critical is not None:
@@ -462,9 +478,56 @@ def _alarms(tables: list[AlarmSection], channels: tuple[str, ...]) -> tuple[Alar
                 hysteresis=t.hysteresis,
                 direction=t.direction,
                 absolute=t.absolute,
+                threshold_sigma=t.threshold_sigma,
+                min_scatter_pct=t.min_scatter_pct,
             )
         )
     return tuple(out)
+
+
+def _check_drift_alarm(t: AlarmSection, path: str) -> None:
+    """A drift alarm's warning is the change it looks for (%); it raises no trip."""
+    if t.warning is None or t.warning <= 0:
+        raise ConfigError(
+            f"{key_value(path + '.warning', t.warning)}: a drift alarm needs the change it looks "
+            "for, in % of the fitted figure (> 0; e.g. 8)"
+        )
+    if t.critical is not None:
+        raise ConfigError(
+            f"{key_value(path + '.critical', t.critical)}: a drift alarm has no critical level "
+            "(drift is reported, never a reason to stop the drive)"
+        )
+
+
+def _model_fit(
+    t: FittedSection | None, model: RigParameters, channels: tuple[ChannelConfig, ...]
+) -> ModelFit | None:
+    """``[model.fitted]``, and whether it still holds for the ``[model]`` above it."""
+    if t is None:
+        return None
+    cells = [c for c in channels if c.damper is not None]
+    axes = [model.dampers[c.damper].axis for c in cells if c.damper is not None]
+    known = set(drift_figure_names([c.name for c in cells], axes))
+    for name in t.drift:
+        if name not in known:
+            raise ConfigError(
+                f"{join_key('model.fitted.drift', name)}: not a drift figure of this rig "
+                f"({', '.join(sorted(known))})"
+            )
+    stale = ""
+    if t.model_digest and t.model_digest != model_digest(model):
+        stale = "the [model] was changed after the fit (its digest is not the fitted model's)"
+    return ModelFit(
+        date=t.date,
+        recordings=tuple(t.recordings),
+        parameters=tuple(t.parameters),
+        residual_before_pct=t.residual_before_pct,
+        residual_after_pct=t.residual_after_pct,
+        model_digest=t.model_digest,
+        drift={k: DriftNoise(v.bias_pct, v.scatter_pct) for k, v in t.drift.items()},
+        by=t.by,
+        stale=stale,
+    )
 
 
 def simulated_rig(config: RigConfig) -> VirtualRig:

@@ -7,6 +7,8 @@ The rig file's TOML is validated by the schema (``rig/config/schema/``) and reso
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -64,7 +66,10 @@ DERIVED_QUANTITIES: Mapping[str, str] = {
     "model_residual_mm": "RMS of measured − model displacement over a block, mm (steady spin)",
     "model_residual_pct": "RMS of measured − model orbit (each centred) over a block, % of the "
     "model orbit's RMS radius (steady spin)",
+    "drift": "the damper forces, energy per revolution and orbit against the fitted model, per "
+    "steady revolution, by a sequential test (warning: the change in % it looks for)",
 }
+DRIFT_QUANTITY = "drift"
 
 # The longest tare or measurement window: the card's samples are held in memory and the
 # simulated card runs the rig's physics for all of them (a typo such as 1e6 must not run for
@@ -129,6 +134,40 @@ class AlarmConfig:
     hysteresis: float = 0.0
     direction: Literal["above", "below"] = "above"
     absolute: bool = True
+    # quantity = "drift" only: the test's threshold h (in scatters) and its least scatter, %.
+    threshold_sigma: float | None = None
+    min_scatter_pct: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class DriftNoise:
+    """One drift figure as the fit measured it: its mean residual against the fitted model and
+    the scatter of one revolution's residual about that, in %."""
+
+    bias_pct: float
+    scatter_pct: float
+
+
+@dataclass(frozen=True, slots=True)
+class ModelFit:
+    """``[model.fitted]``: the model is the one ``hwm fit`` fitted, from these recordings.
+    ``stale`` says why the mark no longer holds (the [model] was edited after), else ""."""
+
+    date: str
+    recordings: tuple[str, ...]
+    parameters: tuple[str, ...] = ()
+    residual_before_pct: float | None = None
+    residual_after_pct: float | None = None
+    model_digest: str = ""
+    drift: Mapping[str, DriftNoise] = field(default_factory=dict)
+    by: str = "hwm fit"
+    stale: str = ""
+
+
+def model_digest(params: RigParameters) -> str:
+    """A short digest of a model's parameters: the fitted mark names the model it was made for."""
+    text = json.dumps(params.as_dict(), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,6 +230,9 @@ class RigConfig:
     # the simulated drive (``daq.drive.DriveRamp``).
     drive: DriveRamp = field(default_factory=DriveRamp)
     alarms: tuple[AlarmConfig, ...] = ()
+    # ``[model.fitted]``: the model was fitted (provenance, the drift figures' noise); None:
+    # the nominal model, unfitted.
+    model_fit: ModelFit | None = None
     calibration_directory: str = ""
     tare_seconds: float = 2.0
     text: str = field(default="", repr=False)

@@ -16,7 +16,7 @@ from typing import Any
 
 import tomli_w
 
-from rig.config.objects import RigConfig
+from rig.config.objects import ModelFit, RigConfig
 from rig.config.profiles import washing_spin_up
 from sim import RigParameters
 
@@ -50,6 +50,27 @@ def _model_table(params: RigParameters) -> dict[str, Any]:
     if law.fit_limit_m_s is not None:
         law_table["fit_limit_m_s"] = law.fit_limit_m_s
     table["damper_law"] = law_table
+    return table
+
+
+def fitted_table(fit: ModelFit) -> dict[str, Any]:
+    """``[model.fitted]``: who fitted the model, when, from what, and its drift figures' noise."""
+    table: dict[str, Any] = {
+        "by": fit.by,
+        "date": fit.date,
+        "recordings": list(fit.recordings),
+        "parameters": list(fit.parameters),
+    }
+    for key in ("residual_before_pct", "residual_after_pct"):
+        if getattr(fit, key) is not None:
+            table[key] = getattr(fit, key)
+    if fit.model_digest:
+        table["model_digest"] = fit.model_digest
+    if fit.drift:
+        table["drift"] = {
+            name: {"bias_pct": n.bias_pct, "scatter_pct": n.scatter_pct}
+            for name, n in fit.drift.items()
+        }
     return table
 
 
@@ -112,6 +133,8 @@ def as_dict(config: RigConfig) -> dict[str, Any]:
         values = {k: getattr(speed, k) for k in keys if getattr(speed, k) is not None}
         out["speed_input"] = {"kind": speed.kind, **values}
     out["model"] = _model_table(config.model)
+    if config.model_fit is not None:
+        out["model"]["fitted"] = fitted_table(config.model_fit)
     # The simulated rig's true parameters, absolute (factors 1): the tests and tools that edit
     # this dict (``simulated.parameters.*``) rely on the table being there.
     out["simulated"] = {

@@ -1,4 +1,7 @@
-"""A rig file with the fitted model: the rig file the recordings ran with, its ``[model]`` replaced.
+"""A rig file with the fitted model: the rig file the recordings ran with, its ``[model]`` replaced
+and marked as fitted (``[model.fitted]``: by whom, when, from which recordings, the parameters and
+residuals, a digest of the model as written, and each drift figure's bias and scatter, which the
+live drift test normalises by; docs/session.md, "Drift").
 
 Every other table is the base rig file's, resolved and written by the project's own writer
 (``rig.config.as_dict`` / ``to_toml``, the base's comments kept), so ``hwm acquire --config``
@@ -9,6 +12,7 @@ which recordings the values come from and when.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,9 +20,22 @@ from datetime import datetime
 from pathlib import Path
 
 from recordings import Recording, RecordingFormatError, open_recording
-from rig.config import ConfigError, RigConfig, as_dict, load_config, parse_config, to_toml
+from rig.config import (
+    ConfigError,
+    DriftNoise,
+    ModelFit,
+    RigConfig,
+    as_dict,
+    load_config,
+    model_digest,
+    parse_config,
+    to_toml,
+)
 from rig.fit.data import FitInputError
 from rig.fit.solver import FitResult
+
+# The least scatter written for a drift figure, %: the live test divides by it.
+MIN_SCATTER_PCT = 1e-4
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,7 +86,25 @@ def fitted_rig_text(base: BaseRig, result: FitResult, files: Sequence[str], when
         f"# the other tables are those of {base.source}",
         "",
     ]
-    fitted = dataclasses.replace(base.config, model=model)
-    text = "\n".join(lines) + to_toml(as_dict(fitted), comments_from=base.config.text)
+    mark = ModelFit(
+        date=when.isoformat(timespec="seconds"),
+        recordings=tuple(os.fspath(f) for f in files),
+        parameters=result.names,
+        residual_before_pct=result.residual_before_pct,
+        residual_after_pct=result.residual_after_pct,
+        drift={
+            # the scatter the test divides by: never 0 (a noiseless simulated figure)
+            name: DriftNoise(n.bias_pct, max(n.scatter_pct, MIN_SCATTER_PCT))
+            for name, n in result.drift_noise.items()
+            if math.isfinite(n.bias_pct) and math.isfinite(n.scatter_pct)
+        },
+    )
+    fitted = dataclasses.replace(base.config, model=model, model_fit=mark)
+    comments = base.config.text
+    first = parse_config(to_toml(as_dict(fitted)), "fitted rig file")
+    # The mark names the model as written (its numbers rounded as the file keeps them).
+    mark = dataclasses.replace(mark, model_digest=model_digest(first.model))
+    fitted = dataclasses.replace(fitted, model_fit=mark)
+    text = "\n".join(lines) + to_toml(as_dict(fitted), comments_from=comments)
     parse_config(text, "fitted rig file")  # what is written is a valid rig file
     return text

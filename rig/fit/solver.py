@@ -19,7 +19,7 @@ With two or more holds each is also predicted by a fit on all the others (leave 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +29,7 @@ from scipy.optimize import least_squares
 
 from rig.analysis.holds import STEADY_SPEED_TOLERANCE
 from rig.fit.data import FitInputError, FitRecording
+from rig.fit.drift_noise import FigureNoise, drift_noise
 from rig.fit.parameters import (
     DEFAULT_PARAMETERS,
     apply_values,
@@ -104,6 +105,9 @@ class FitResult:
     files: tuple[str, ...]
     # Things worth knowing about a determined fit (a residual that stays large).
     notes: tuple[str, ...] = ()
+    # Per drift figure, its bias and per-revolution scatter with the fitted model over the
+    # holds (rig/fit/drift_noise.py): what ``--save`` writes for the live drift test.
+    drift_noise: Mapping[str, FigureNoise] = field(default_factory=dict)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -172,6 +176,14 @@ class FitResult:
             ],
             "files": list(self.files),
             "notes": list(self.notes),
+            "drift_noise": {
+                name: {
+                    "bias_pct": n.bias_pct,
+                    "scatter_pct": n.scatter_pct,
+                    "revolutions": n.revolutions,
+                }
+                for name, n in self.drift_noise.items()
+            },
             "evaluations": self.evaluations,
         }
 
@@ -432,7 +444,14 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
     else:
         prediction = _leave_one_out(objective, problems, before, bounds, options, names, nominal)
         note = "each hold predicted by a fit on all the other holds (and the spin-up)"
+    noise: Mapping[str, FigureNoise] = {}
+    if determined:
+        fitted_values = [float(f * v) for f, v in zip(factors, nominal, strict=True)]
+        noise = drift_noise(
+            problems, [apply_values(p.recording.nominal, names, fitted_values) for p in problems]
+        )
     return FitResult(
+        drift_noise=noise,
         parameters=parameters,
         correlation=correlation,
         holds=holds,

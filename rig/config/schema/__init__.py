@@ -8,7 +8,14 @@ from rig.config.schema.channels import (
     VoltageChannel,
 )
 from rig.config.schema.device import DeviceSection
-from rig.config.schema.model import DamperLawSection, ModelSection, SimulatedSection, WearEntry
+from rig.config.schema.model import (
+    DamperLawSection,
+    FittedSection,
+    ModelSection,
+    RigModelSection,
+    SimulatedSection,
+    WearEntry,
+)
 from rig.config.schema.outputs import (
     DriveEnableSection,
     DriveSection,
@@ -29,10 +36,12 @@ __all__ = [
     "DeviceSection",
     "DriveEnableSection",
     "DriveSection",
+    "FittedSection",
     "LvdtChannel",
     "ModelSection",
     "MonitorInput",
     "RigFile",
+    "RigModelSection",
     "SessionSection",
     "SimulatedSection",
     "SpeedInputSection",

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from rig.config.file_schema import FileModel, why
+from rig.config.file_schema import FileModel, PlainText, why
 
 # The smallest friction regularisation a rig file may ask for (see docs/model.md).
 MIN_STICK_VELOCITY_M_S = 1e-4
@@ -60,6 +60,35 @@ class ModelSection(FileModel):
             "stick_velocity_m_s",
         )
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+
+
+class DriftNoiseEntry(FileModel):
+    """What the fit measured of one drift figure: its mean residual against the fitted model
+    and the scatter of one revolution's residual about it, both in %."""
+
+    bias_pct: float = 0.0
+    scatter_pct: float = Field(gt=0, json_schema_extra=why("the sequential test divides by it"))
+
+
+class FittedSection(FileModel):
+    """``[model.fitted]``: written by ``hwm fit --save``; the model above is the fitted one."""
+
+    by: PlainText = "hwm fit"
+    date: PlainText = Field(description="when it was fitted (ISO 8601)")
+    recordings: list[PlainText] = Field(min_length=1)
+    parameters: list[PlainText] = Field(default_factory=list)
+    residual_before_pct: float | None = Field(default=None, ge=0)
+    residual_after_pct: float | None = Field(default=None, ge=0)
+    # A digest of the [model] it was fitted to: a [model] edited afterwards is not the fitted one.
+    model_digest: PlainText = ""
+    # Per drift figure ("energy", "orbit", "<damper cell>.force", "<damper cell>.phase").
+    drift: dict[str, DriftNoiseEntry] = Field(default_factory=dict)
+
+
+class RigModelSection(ModelSection):
+    """A rig file's ``[model]``: the model's keys, and ``[model.fitted]`` once it is fitted."""
+
+    fitted: FittedSection | None = None
 
 
 class WearEntry(FileModel):

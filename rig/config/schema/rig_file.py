@@ -8,7 +8,7 @@ from rig.config.file_schema import FileModel
 from rig.config.profiles import ProfileTable, WashingTable
 from rig.config.schema.channels import ChannelSection
 from rig.config.schema.device import DeviceSection
-from rig.config.schema.model import ModelSection, SimulatedSection
+from rig.config.schema.model import RigModelSection, SimulatedSection
 from rig.config.schema.outputs import (
     DriveEnableSection,
     DriveSection,
@@ -22,7 +22,7 @@ from rig.config.schema.session import AlarmSection, CalibrationSection, SessionS
 class RigFile(FileModel):
     device: DeviceSection
     channels: dict[str, ChannelSection]
-    model: ModelSection = ModelSection()
+    model: RigModelSection = RigModelSection()
     simulated: SimulatedSection = SimulatedSection()
     speed_setpoint: SpeedSetpointSection | None = None
     drive_enable: DriveEnableSection | None = None

@@ -58,3 +58,7 @@ class AlarmSection(FileModel):
     hysteresis: float = Field(default=0.0, ge=0)
     direction: Literal["above", "below"] = "above"
     absolute: bool = True
+    # quantity = "drift" only (rig/analysis/drift.py): the sequential test's decision threshold
+    # in scatters, and the least per-revolution scatter it assumes, %.
+    threshold_sigma: float | None = Field(default=None, gt=0)
+    min_scatter_pct: float | None = Field(default=None, gt=0)

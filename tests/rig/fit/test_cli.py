@@ -145,6 +145,33 @@ def test_the_saved_rig_file_has_the_fitted_model_and_says_where_from(
         assert data[table] == stored[table]
 
 
+def test_the_saved_model_is_marked_fitted_with_its_provenance_and_drift_scatter(
+    saved_rig: Path, recording_a: Path
+) -> None:
+    from rig.config import load_config, model_digest
+    from rig.session.drift import why_not_watched
+
+    config = load_config(saved_rig)
+    mark = config.model_fit
+    assert mark is not None and mark.stale == ""
+    assert mark.by == "hwm fit" and mark.recordings == (str(recording_a),)
+    assert mark.parameters == ("unbalance_radius_m", "damper_law_scale")
+    assert mark.date[:4].isdigit() and "T" in mark.date
+    assert mark.residual_after_pct is not None and mark.residual_before_pct is not None
+    assert mark.residual_after_pct < mark.residual_before_pct
+    assert mark.model_digest == model_digest(config.model)
+    cells = ("damper_r1", "damper_l1", "damper_l2")
+    expected = {f"{c}.force" for c in cells} | {"energy", "orbit"}
+    expected |= {"damper_r1.phase", "damper_l1+damper_l2.phase"}
+    assert set(mark.drift) == expected
+    # The fitted model follows its own simulated rig: each figure's bias within a few tenths
+    # of a per cent, and a revolution's scatter small but not nothing (the card's noise).
+    for name, noise in mark.drift.items():
+        assert abs(noise.bias_pct) < 1.0, (name, noise)
+        assert 0.0 < noise.scatter_pct < 3.0, (name, noise)
+    assert why_not_watched(config) == ""
+
+
 def _orbit_error(capsys: pytest.CaptureFixture[str], *args: str) -> float:
     code, data = _json(capsys, *args)
     assert code == 0
