@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from rig.config import AlarmConfig
+from rig.config import DRIFT_QUANTITY, AlarmConfig
 from rig.session.alarm_rules import AlarmMonitor, Level
 from rig.session.context import BlockContext, Quantity, Report, SessionEvent, Trip
 
@@ -32,7 +32,8 @@ class AlarmStage:
     trace_names: tuple[str, ...] = ()
 
     def __init__(self, rules: Sequence[AlarmConfig], tripped: Callable[[], bool]) -> None:
-        self.monitor = AlarmMonitor(rules)
+        # A drift rule is the drift stage's (rig/session/drift.py), not a threshold on a value.
+        self.monitor = AlarmMonitor([r for r in rules if r.quantity != DRIFT_QUANTITY])
         self._tripped = tripped  # the interlock's state (a reset re-arms the trip)
         self.transitions = 0
         # Per rule: how often it rose to a warning or critical level, and the worst it reached.

@@ -28,8 +28,9 @@ from rig.session.context import (
     model_trace_name,
 )
 from rig.session.phase_lock import PhaseLock
+from rig.session.steady import SteadySpeed
 from rig.session.stored_phase import wrapped_phase
-from sim import LiveModel, Trace, output_every_for, rad_s_to_rpm
+from sim import LiveModel, Trace, output_every_for
 
 
 class ModelStage:
@@ -43,8 +44,7 @@ class ModelStage:
         self.output_every = output_every_for(self.rate)
         self._min_orbit_m = settings.min_orbit_mm * 1e-3
         self.phase_lock = PhaseLock(settings.phase_gain, self._min_orbit_m)
-        self._settle_samples = round(settings.residual_settle_s * self.rate)
-        self._steady_from = 0  # first sample of the current steady-speed stretch
+        self.steady = SteadySpeed(self.rate, settings.residual_settle_s)
         lx, ly = config.lvdt("x"), config.lvdt("y")
         self._ix = config.channels.index(lx) if lx else None
         self._iy = config.channels.index(ly) if ly else None
@@ -129,14 +129,11 @@ class ModelStage:
 
     def _residual_armed(self, block: BlockContext) -> bool:
         """The model-residual alarms watch steady spin only: the drive has held one speed for
-        ``residual_settle_s`` (the speed in use when the session has no setpoint). During a
-        ramp, and while the tub breaks free of its dampers, its free vibration is a residual
-        the model is not meant to follow."""
-        rpm = block.expected_rpm if block.has_prior else rad_s_to_rpm(block.omega)
-        low, high = float(rpm.min()), float(rpm.max())
-        if low < 1.0 or high - low > 0.01 * high:
-            self._steady_from = block.end_index
-        return (block.end_index - self._steady_from) >= self._settle_samples
+        ``residual_settle_s`` (the speed in use when the session has no setpoint), judged over
+        that time, not per block (rig/session/steady.py). During a ramp, and while the tub
+        breaks free of its dampers, its free vibration is a residual the model is not meant to
+        follow."""
+        return self.steady.update(block)
 
     def _model_rows(self, trace: Trace) -> dict[str, FloatArray]:
         """The model's value for every channel it has a counterpart for, in the channel's units

@@ -14,6 +14,7 @@ from rig.analysis.run_up import RunUpPoint
 from rig.analysis.summary import Summary
 from rig.session.alarms import AlarmCount
 from rig.session.context import ControlMode, SessionEvent, State
+from rig.session.drift import DriftHold
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,6 +86,10 @@ class RunResult:
     # Every alarm that left its normal level: how often it rose, the worst level it reached.
     alarms: tuple[AlarmCount, ...] = ()
     short_holds: tuple[ShortHold, ...] = ()
+    # The steady holds the drift test watched, each figure's residual and decision; and why
+    # drift was not watched ("" when it was).
+    drift: tuple[DriftHold, ...] = ()
+    drift_note: str = ""
 
     @property
     def ok(self) -> bool:

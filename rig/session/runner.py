@@ -62,6 +62,7 @@ from rig.session.context import (
 )
 from rig.session.control import DrivePrior, OperatorControl
 from rig.session.display import DisplayStage
+from rig.session.drift import DriftHold, DriftStage
 from rig.session.model import ModelStage
 from rig.session.playback import PlaybackModelStage, PlaybackSpeedStage, RecordedTraces
 from rig.session.record import RecordingPlan, RecordStage, channel_infos
@@ -142,6 +143,7 @@ class Session:
         self.alarm_stage = AlarmStage(config.alarms, lambda: self.interlock.tripped)
         self.compare = CompareStage(config, self.rate, self._now)
         self.display_stage = DisplayStage(config, self.rate)
+        self.drift = DriftStage(config, self.rate)
         producing: list[Stage] = [self.calibrate, self.speed, self.model_stage, self.alarm_stage]
         trace_names = (*(n for s in producing for n in s.trace_names), SETPOINT_TRACE)
         self.record: RecordStage | None = None
@@ -162,6 +164,7 @@ class Session:
             *producing,
             *((self.record,) if self.record is not None else ()),
             self.compare,
+            self.drift,
             self.display_stage,
         )
 
@@ -191,6 +194,7 @@ class Session:
         self._lost = 0
         self._gaps: list[tuple[int, int]] = []
         self._newest_revolution: tuple[int, RevolutionFigures | None] = (0, None)
+        self._drift_holds: tuple[DriftHold, ...] = ()
         self._snapshot = self._make_snapshot(0.0)
         self.result: RunResult | None = None
         self.started_at: float | None = None  # clock time of sample 0 (source started)
@@ -486,6 +490,10 @@ class Session:
         curve: tuple[RunUpPoint, ...] = ()
         result_errors: list[str] = []
         try:
+            self._drift_holds = self.drift.finish()
+        except Exception as error:
+            result_errors.append(f"the drift figures failed: {_describe(error)}")
+        try:
             curve = self.run_up()
         except Exception as error:
             result_errors.append(f"the run-up curve failed: {_describe(error)}")
@@ -563,6 +571,8 @@ class Session:
             run_up=curve,
             alarms=self.alarm_stage.summary(),
             short_holds=short_holds,
+            drift=self._drift_holds,
+            drift_note=self.drift.unwatched,
         )
         self._done.set()
 

@@ -102,6 +102,7 @@ def watch(
     # The first line as soon as the run has started, not a poll later: the command should say
     # at once that it is running.
     wait_s = 0.0
+    said_drift = 0
     try:
         while not session.wait(wait_s):
             wait_s = poll_s
@@ -112,6 +113,7 @@ def watch(
                 break
             if quiet:
                 continue
+            said_drift = _say_drift(session, said_drift, interactive)
             snap = session.snapshot()
             moment = now()
             if not interactive and moment - last_line < 2.0:
@@ -133,6 +135,17 @@ def watch(
         final = progress_line(session.snapshot(), expected, rate, label)
         sys.stderr.write(("\r" + final[:160] if interactive else final) + "\n")
         sys.stderr.flush()
+
+
+def _say_drift(session: Session, said: int, interactive: bool) -> int:
+    """Each drift decision once, as it is made, on its own line; how many were said."""
+    drift = [e for e in session.events if e.kind == "drift"]
+    for event in drift[said:]:
+        sys.stderr.write(
+            ("\r" if interactive else "") + f"DRIFT at {event.sample_index / session.rate:.1f} s: "
+            f"{event.message}\n"
+        )
+    return len(drift)
 
 
 def _stop_and_wait(
@@ -281,6 +294,10 @@ def result_json(
         "short_holds": [h.as_dict() for h in result.short_holds],
         "alarms": [{"name": a.name, "raised": a.raised, "worst": a.worst} for a in result.alarms],
         "run_up": [point.as_dict() for point in result.run_up],
+        # Per steady hold the drift test watched: each figure's residual and its decision.
+        "drift": [h.as_dict() for h in result.drift],
+        "drift_watched": not result.drift_note,
+        "drift_note": result.drift_note or None,
         "interlock": interlock_json(result),
         "recordings": list(result.recordings),
         "events": [
@@ -324,6 +341,19 @@ def _hold_lines(result: RunResult) -> list[str]:
     return lines
 
 
+def _drift_lines(result: RunResult) -> list[str]:
+    """Each drift decision, or why drift was not watched."""
+    if result.drift_note:
+        return [f"drift not watched: {result.drift_note}"]
+    lines = [f"DRIFT: {e.message}" for e in result.events if e.kind == "drift"]
+    if not lines and result.drift:
+        lines.append(
+            f"drift: none in {len(result.drift)} steady hold(s) (each figure within the fitted "
+            "model's)"
+        )
+    return lines
+
+
 def result_text(result: RunResult, header: str = "") -> str:
     """The result as text; ``header`` first when given (``hwm acquire`` prints its own before
     the run)."""
@@ -345,6 +375,7 @@ def result_text(result: RunResult, header: str = "") -> str:
             for a in result.alarms
         )
         lines.append(f"alarms: {counts}")
+    lines.extend(_drift_lines(result))
     summary = result.summary
     lines.extend(_hold_lines(result))
     # The hold the summary is: by its number too, as two holds may be at one speed.

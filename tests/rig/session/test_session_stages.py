@@ -217,5 +217,5 @@ def test_the_session_runs_the_stages_in_the_stated_order(tmp_path: Path, recordi
     """docs/session.md's order: an alarm's trip acts before the block is recorded or compared,
     and the display shows what was compared."""
     session, _, _ = sim_session(config_with(), 0.1, tmp_path / "r.h5" if recording else None)
-    order = ["calibrate", "speed", "model", "alarms", "record", "compare", "display"]
+    order = ["calibrate", "speed", "model", "alarms", "record", "compare", "drift", "display"]
     assert [s.name for s in session.stages] == [n for n in order if recording or n != "record"]
