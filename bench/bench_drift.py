@@ -8,7 +8,9 @@ file, on the simulated card at 10 kS/s, run as fast as it goes (a manual clock):
 - **detection**: at each hold speed 400–800 rpm, each damper in turn is made weaker
   (`[simulated.wear]`, at once, 10 s into the hold) by 10 % and by 15 %; the delay from the
   change to the first `drift` event, and whether that event names the damper that changed and
-  no other damper's figure decides (targets: 10 % within 30 s, 15 % within 10 s, attributed);
+  no figure of another damper decides (the force phase of the worn damper's axis may: the
+  cells on one axis share its velocity, so it is theirs together) (targets: 10 % within 30 s,
+  15 % within 10 s, attributed);
 - **false alarms**: one run of an hour (`--hour-s`) of the fitted rig unchanged through holds of
   200–800 rpm (60–120 s each, in a seeded random order) with the drive's ramps between them:
   the drift events and alarm events raised (target: 0 and 0).
@@ -96,6 +98,12 @@ def _with(text: str, change: Any) -> RigConfig:
     return parse_config(to_toml(data), "bench rig")
 
 
+def _cells(event: Any) -> list[str]:
+    """The damper cells a drift event names ("damper_l1 and damper_l2 (one axis): ...")."""
+    head = event.message.split(":", 1)[0].removesuffix(" (one axis)")
+    return head.replace(" and ", ", ").split(", ")
+
+
 def _detection(text: str, speeds: list[float], dampers: list[str]) -> bool:
     missed = False
     print("detection (first drift event after the change; attributed: it names the damper)")
@@ -120,10 +128,10 @@ def _detection(text: str, speeds: list[float], dampers: list[str]) -> bool:
                 first = next(
                     (e for e in drift if e.sample_index / config.sample_rate_hz >= change_s), None
                 )
+                # Another damper's figure deciding, unless the figure is of the worn damper's
+                # axis (its force phase is all the axis's cells': they share the velocity).
                 others = [
-                    e
-                    for e in drift
-                    if e.message.startswith("damper_") and not e.message.startswith(damper + ":")
+                    e for e in drift if e.message.startswith("damper_") and damper not in _cells(e)
                 ]
                 delay = (
                     first.sample_index / config.sample_rate_hz - change_s

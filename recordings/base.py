@@ -88,6 +88,13 @@ class RecordingBase(ABC):
         before its end): the caller then computes it from the revolutions."""
         return None
 
+    @property
+    def drift(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        """The drift table the recording keeps (``format.drift_columns``, one row per steady
+        hold the drift test watched), or None when it keeps none (an older recording, a TDMS
+        file, a run killed before its end, an event window)."""
+        return None
+
     def close(self) -> None:
         return None
 

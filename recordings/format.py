@@ -5,6 +5,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import h5py
 import numpy as np
 
@@ -51,6 +53,37 @@ RUN_UP_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
     ("energy_per_rev_measured_j", "J", np.dtype(np.float64)),
     ("energy_per_rev_model_j", "J", np.dtype(np.float64)),
 )
+
+# The drift test's figures per steady hold it watched (rig/session/drift.py), one row per hold,
+# written at the close like the run-up curve: the hold's columns, then per drift figure
+# ``<figure>.<field>`` (a catalog reads a hold's figures from its row).
+DRIFT_GROUP = "result/drift"
+DRIFT_STORED_DATASET = "result/drift_stored"
+DRIFT_HOLD_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
+    ("speed_rpm", "rpm", np.dtype(np.float64)),
+    ("start_s", "s", np.dtype(np.float64)),
+    ("end_s", "s", np.dtype(np.float64)),
+    ("revolutions", "1", np.dtype(np.int64)),
+)
+# Per figure: its residual's mean and scatter over the hold (%), the revolutions it was taken
+# over, and the test's decision: the change (%) and from when (s), NaN when it did not decide.
+DRIFT_FIGURE_FIELDS: tuple[tuple[str, str, np.dtype], ...] = (
+    ("mean_pct", "%", np.dtype(np.float64)),
+    ("scatter_pct", "%", np.dtype(np.float64)),
+    ("revolutions", "1", np.dtype(np.int64)),
+    ("shift_pct", "%", np.dtype(np.float64)),
+    ("since_s", "s", np.dtype(np.float64)),
+)
+
+
+def drift_columns(figures: Sequence[str]) -> tuple[tuple[str, str, np.dtype], ...]:
+    """The drift table's columns for these figures (``rig.kinds.drift_figure_names``)."""
+    return DRIFT_HOLD_COLUMNS + tuple(
+        (f"{figure}.{name}", units, dtype)
+        for figure in figures
+        for name, units, dtype in DRIFT_FIGURE_FIELDS
+    )
+
 
 # The stored reading: float32 keeps a 16-bit ADC's codes distinct with room to spare (its
 # resolution at ±10 V is ~1 µV against an LSB of 305 µV) at half the size of float64.

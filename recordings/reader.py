@@ -507,6 +507,29 @@ class Recording(RecordingBase):
 
     @property
     @_reads_file
+    def drift(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        if fmt.RESULT_GROUP in self._set_aside or fmt.DRIFT_GROUP not in self._file:
+            return None
+        if not self.complete:
+            return None
+        stored = self._file[fmt.DRIFT_STORED_DATASET]
+        if not bool(np.asarray(stored[()]).reshape(-1)[0]):
+            return None
+        group = self._file[fmt.DRIFT_GROUP]
+        figures = [str(f) for f in group.attrs.get("figures", [])]
+        columns = {
+            name: self._read_rows(group[name], 0, int(group[name].shape[0]))
+            for name, _, _ in fmt.drift_columns(figures)
+            if name in group
+        }
+        if len({c.shape[0] for c in columns.values()}) > 1:
+            raise DamagedRecordingError(
+                f"{self.path} is damaged: the columns of /{fmt.DRIFT_GROUP} differ in length"
+            )
+        return columns
+
+    @property
+    @_reads_file
     def run_up(self) -> dict[str, npt.NDArray[np.generic]] | None:
         if fmt.RESULT_GROUP in self._set_aside or fmt.RUN_UP_GROUP not in self._file:
             return None

@@ -48,9 +48,11 @@ class RecordingStore:
         start_time_utc: datetime,
         *,
         run_up: bool = False,
+        drift_figures: Sequence[str] | None = None,
     ) -> None:
         self.path = path
         self._run_up_ds: dict[str, h5py.Dataset] = {}
+        self._drift_ds: dict[str, h5py.Dataset] = {}
         self.n_samples = 0
         self._channel_names = tuple(c.name for c in channels)
         self._gaps: list[tuple[int, int]] = []  # recorded [start, end) ranges, for de-duplication
@@ -69,6 +71,8 @@ class RecordingStore:
             )
             if run_up:
                 self._create_run_up()
+            if drift_figures is not None:
+                self._create_drift(drift_figures)
             self._file.swmr_mode = True
         except BaseException:
             self._file.close()
@@ -192,6 +196,30 @@ class RecordingStore:
             if n:
                 ds[:] = np.asarray(columns[name], dtype=ds.dtype)
         self._file[fmt.RUN_UP_STORED_DATASET][()] = np.uint8(1)
+
+    def _create_drift(self, figures: Sequence[str]) -> None:
+        """The drift table (one row per watched hold), empty until the run ends."""
+        group = self._file.create_group(fmt.DRIFT_GROUP)
+        group.attrs["figures"] = list(figures)
+        for name, units, dtype in fmt.drift_columns(figures):
+            ds = self._growable(group, name, dtype, 64, 0)
+            ds.attrs["units"] = units
+            self._drift_ds[name] = ds
+        self._file.create_dataset(fmt.DRIFT_STORED_DATASET, data=np.uint8(0))
+
+    def write_drift(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """The drift table (every column of ``fmt.drift_columns``, one row a hold)."""
+        if not self._drift_ds:
+            raise ValueError(f"{self.path} was created without a drift table")
+        rows = {len(columns[name]) for name in self._drift_ds}
+        if len(rows) != 1:
+            raise ValueError(f"drift columns of different lengths: {sorted(rows)}")
+        n = rows.pop()
+        for name, ds in self._drift_ds.items():
+            ds.resize((n,))
+            if n:
+                ds[:] = np.asarray(columns[name], dtype=ds.dtype)
+        self._file[fmt.DRIFT_STORED_DATASET][()] = np.uint8(1)
 
     @staticmethod
     def _growable(
@@ -347,6 +375,7 @@ class RecordingStore:
         self._sim_ds = {}
         self._overview_ds = []
         self._run_up_ds = {}
+        self._drift_ds = {}
         for name in ("_event_index", "_event_kind", "_event_message", "_gap_first", "_gap_count"):
             self.__dict__.pop(name, None)
         self._file.close()

@@ -283,9 +283,11 @@ class RecordingWriter:
         on_error: Callable[[RecorderError], None] | None = None,
         min_free_bytes: int | None = None,
         run_up: bool = False,
+        drift_figures: Sequence[str] | None = None,
     ) -> None:
         """``run_up``: the file gets a run-up table, written at the close from ``set_run_up``
-        (docs/recording-format.md, ``/result/run_up``)."""
+        (docs/recording-format.md, ``/result/run_up``); ``drift_figures``: a drift table with
+        these figures, written at the close from ``set_drift`` (``/result/drift``)."""
         names = [c.name for c in channels]
         if not names:
             raise ValueError("a recording needs at least one channel")
@@ -348,6 +350,8 @@ class RecordingWriter:
         self._written_samples = 0  # recording positions written to the store
         self.keeps_run_up = run_up
         self._run_up: dict[str, npt.NDArray[np.generic]] | None = None
+        self.drift_figures = tuple(drift_figures) if drift_figures is not None else None
+        self._drift: dict[str, npt.NDArray[np.generic]] | None = None
         self._written_sim = dict.fromkeys(self.sim_trace_names, 0)
 
     # ---- state the session reads -------------------------------------------------------------
@@ -590,6 +594,23 @@ class RecordingWriter:
             self._check_open()
             self._run_up = arrays
 
+    def set_drift(self, columns: Mapping[str, npt.ArrayLike]) -> None:
+        """The drift table to keep in the file, written as it is closed: one 1-D column per
+        name of ``format.drift_columns(drift_figures)``, one row a hold."""
+        if self.drift_figures is None:
+            raise ValueError(f"recording {self.path} was created without a drift table")
+        spec = fmt.drift_columns(self.drift_figures)
+        wanted = [name for name, _, _ in spec]
+        if sorted(columns) != sorted(wanted):
+            raise ValueError(f"drift columns must be {wanted}, got {sorted(columns)}")
+        arrays = {name: np.asarray(columns[name], dtype=dtype) for name, _, dtype in spec}
+        lengths = {a.shape for a in arrays.values()}
+        if len(lengths) != 1 or len(next(iter(lengths))) != 1:
+            raise ValueError(f"drift columns must be 1-D of one length, got {sorted(lengths)}")
+        with self._lock:
+            self._check_open()
+            self._drift = arrays
+
     def flush(self, timeout_s: float = 10.0) -> int:
         """Write and flush everything submitted so far; returns ``flushed_samples``."""
         done = threading.Event()
@@ -627,6 +648,7 @@ class RecordingWriter:
                 self.first_index,
                 self._start_time,
                 run_up=self.keeps_run_up,
+                drift_figures=self.drift_figures,
             )
         except FileExistsError:
             self._fail_message(f"{self.path} already exists; a recording is never overwritten")
@@ -714,8 +736,11 @@ class RecordingWriter:
                 self._write_held(store)
                 with self._lock:
                     run_up = self._run_up
+                    drift = self._drift
                 if run_up is not None:
                     store.write_run_up(run_up)
+                if drift is not None:
+                    store.write_drift(drift)
                 store.finish()
                 self._flushed_samples = store.n_samples
                 self._notify_flush()

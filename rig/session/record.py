@@ -33,6 +33,7 @@ from rig.analysis.run_up import RunUpPoint
 from rig.calibration.history import Calibration
 from rig.config import RigConfig
 from rig.session.context import BlockContext, Report, SessionEvent
+from rig.session.drift import DriftHold, FigureStats
 from rig.session.recording_sink import ContinuousSink, EventWindowSink, Sink
 
 WriterFactory = Callable[[Path, int], RecordingWriter]
@@ -87,8 +88,10 @@ class RecordStage:
         *,
         paced: bool,
         writer_factory: WriterFactory | None = None,
+        drift_figures: Sequence[str] | None = None,
     ) -> None:
         self.plan = plan
+        self.drift_figures = tuple(drift_figures) if drift_figures is not None else None
         self.config = config
         self.infos = tuple(infos)
         self.sim_names = tuple(trace_names)
@@ -121,6 +124,7 @@ class RecordStage:
                 start_time_utc=start,
                 # The run's result is kept in a recording of the whole run, not in a window.
                 run_up=plan.mode == "all",
+                drift_figures=self.drift_figures if plan.mode == "all" else None,
             )
 
         factory = self._factory or default_factory
@@ -167,6 +171,12 @@ class RecordStage:
             with contextlib.suppress(RecorderError):
                 self.sink.store_run_up(run_up_columns(points))
 
+    def store_drift(self, holds: Sequence[DriftHold]) -> None:
+        """The drift test's figures per hold, kept in the recording (``/result/drift``)."""
+        if self.sink is not None and self.drift_figures is not None:
+            with contextlib.suppress(RecorderError):
+                self.sink.store_drift(drift_columns(holds, self.drift_figures))
+
     @property
     def paths(self) -> tuple[Path, ...]:
         return self.sink.paths if self.sink is not None else ()
@@ -196,6 +206,54 @@ def run_up_columns(points: Sequence[RunUpPoint]) -> dict[str, np.ndarray]:
         name: np.array([getattr(p, name) for p in points], dtype=dtype)
         for name, _, dtype in fmt.RUN_UP_COLUMNS
     }
+
+
+def drift_columns(holds: Sequence[DriftHold], figures: Sequence[str]) -> dict[str, np.ndarray]:
+    """The drift holds as the recording's columns (``recordings.format.drift_columns``)."""
+    out: dict[str, np.ndarray] = {}
+    for name, _, dtype in fmt.DRIFT_HOLD_COLUMNS:
+        out[name] = np.array([getattr(h, name) for h in holds], dtype=dtype)
+    for figure in figures:
+        for part, _, dtype in fmt.DRIFT_FIGURE_FIELDS:
+            values = [
+                getattr(h.figures[figure], part) if figure in h.figures else math.nan for h in holds
+            ]
+            if dtype.kind == "i":
+                values = [0 if isinstance(v, float) and math.isnan(v) else v for v in values]
+            out[f"{figure}.{part}"] = np.array(values, dtype=dtype)
+    return out
+
+
+def recorded_drift(recording: RecordingBase) -> tuple[DriftHold, ...] | None:
+    """The drift holds the recording keeps, or None when it keeps none."""
+    columns = recording.drift
+    if columns is None:
+        return None
+    figures = list(dict.fromkeys(name.rsplit(".", 1)[0] for name in columns if "." in name))
+    n = len(columns["speed_rpm"])
+    holds = []
+    for i in range(n):
+        stats = {
+            figure: FigureStats(
+                float(columns[f"{figure}.mean_pct"][i]),
+                float(columns[f"{figure}.scatter_pct"][i]),
+                int(columns[f"{figure}.revolutions"][i]),
+                float(columns[f"{figure}.shift_pct"][i]),
+                float(columns[f"{figure}.since_s"][i]),
+            )
+            for figure in figures
+            if f"{figure}.mean_pct" in columns
+        }
+        holds.append(
+            DriftHold(
+                float(columns["speed_rpm"][i]),
+                float(columns["start_s"][i]),
+                float(columns["end_s"][i]),
+                int(columns["revolutions"][i]),
+                stats,
+            )
+        )
+    return tuple(holds)
 
 
 def recorded_run_up(recording: RecordingBase) -> tuple[RunUpPoint, ...] | None:

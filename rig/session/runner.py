@@ -159,6 +159,7 @@ class Session:
                 self.rate,
                 paced=source.realtime,
                 writer_factory=writer_factory,
+                drift_figures=self.drift.names if not self.drift.unwatched else None,
             )
         self.stages: tuple[Stage, ...] = (
             *producing,
@@ -493,6 +494,10 @@ class Session:
             self._drift_holds = self.drift.finish()
         except Exception as error:
             result_errors.append(f"the drift figures failed: {_describe(error)}")
+        drift_record = self.record
+        if drift_record is not None and not result_errors:
+            holds_seen = self._drift_holds
+            attempt("keeping the drift figures", lambda: drift_record.store_drift(holds_seen))
         try:
             curve = self.run_up()
         except Exception as error:

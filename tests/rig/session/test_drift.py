@@ -4,6 +4,7 @@ steady-hold rule that arms it, and what an unfitted model says."""
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -154,3 +155,38 @@ def test_steady_means_steady_over_seconds_not_per_block() -> None:
         armed.append(steady.update(_context(first, np.full(block, 1000.0))))
     # 2 s after the speed last left its band: the hold, and the ramp's last 0.4 s within 0.5 %
     assert 35 <= armed.index(True) <= 40
+
+
+def test_the_recording_keeps_each_holds_drift_figures_and_replay_reproduces_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from recordings import Recording
+    from rig.session.record import recorded_drift
+    from tests.cli_support import cli_json
+
+    monkeypatch.setenv("HWM_CALIBRATION_DIR", str(tmp_path / "calibration"))
+    config = fitted_matched({"damper_r1": {"factor": 0.88, "from_s": 9.0}})
+    out = tmp_path / "worn.h5"
+    profile = SpinProfile("holds", (0.0, 4.0, 14.0, 16.0, 24.0), (0.0, 600.0, 600.0, 800.0, 800.0))
+    session, _, _ = sim_session(config, 24.0, out, profile=profile)
+    result = session.run()
+    assert len(result.drift) == 2
+    with Recording.open(out) as rec:
+        stored = recorded_drift(rec)
+        columns = rec.drift
+    assert stored is not None and columns is not None
+    # One row per hold; a hold's figures read by name (what a catalog reads).
+    assert columns["speed_rpm"].tolist() == pytest.approx([600.0, 800.0], abs=1.0)
+    assert np.isfinite(columns["damper_r1.force.shift_pct"][0])
+    assert [h.as_dict() for h in stored] == [h.as_dict() for h in result.drift]
+    replayed = cli_json(capsys, "replay", str(out), "--json")
+    assert [h["speed_rpm"] for h in replayed["drift"]] == pytest.approx(
+        [h.speed_rpm for h in stored], abs=0.5
+    )
+    for again, kept in zip(replayed["drift"], stored, strict=True):
+        for name, figure in kept.figures.items():
+            got = again["figures"][name]
+            assert got["mean_pct"] == pytest.approx(figure.mean_pct, abs=0.05), name
+            assert got["decided"] == figure.decided, name
+    drift_events = [e["message"] for e in replayed["events"] if e["kind"] == "drift"]
+    assert drift_events == [e.message for e in result.events if e.kind == "drift"]
