@@ -183,9 +183,9 @@ LVDT_KEYS = (
         (
             "[model]\n",
             "[model]\ntub = 3\n",
-            "model.tub: unknown key; [model] takes configuration, damper_law, spring_angle_deg, "
-            "spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, tub_mass_kg, "
-            "unbalance_mass_kg, unbalance_radius_m",
+            "model.tub: unknown key; [model] takes configuration, damper_law, fitted, "
+            "spring_angle_deg, spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, "
+            "tub_mass_kg, unbalance_mass_kg, unbalance_radius_m",
         ),
         ("seed = 0", "seed = -1", "simulated.seed = -1: must be >= 0"),
         ("seed = 0", "seed = 1.5", "simulated.seed = 1.5: must be a whole number"),
@@ -194,7 +194,8 @@ LVDT_KEYS = (
             'quantity = "lvdt_z"',
             "alarms[0].quantity = 'lvdt_z': must be a channel (lvdt_x, lvdt_y, spring_right, "
             "spring_left, damper_r1, damper_l1, damper_l2) or a derived value (displacement_mm, "
-            "speed_rpm, speed_error_rpm, damper_force_n, model_residual_mm, model_residual_pct)",
+            "speed_rpm, speed_error_rpm, damper_force_n, model_residual_mm, model_residual_pct, "
+            "drift)",
         ),
         (
             "critical = 22.0",
