@@ -81,7 +81,9 @@ from rig.live_process import LiveProcess, SharedRing
 from rig.session import ControlRefused, SessionEvent, Snapshot
 from rig.session.live_run import LiveRequest, load_rig, tare_cells
 
-ALARM_KINDS = ("alarm", "interlock", "fault")
+ALARM_KINDS = ("alarm", "interlock", "fault", "drift")
+# A drift decision: a dashed line across the time plots at its time, until it scrolls out.
+DRIFT_MARK_STYLE = Qt.PenStyle.DashLine
 
 
 @dataclass(slots=True)
@@ -138,6 +140,7 @@ class LiveWindow(QMainWindow):
         self.frames_drawn = 0
         self._last_drawn_samples = -1
         self._events_seen = 0
+        self._drift_marks: list[tuple[float, list[pg.InfiniteLine]]] = []
         self._revolutions: list[RevolutionFigures] = []
         self._setpoints: deque[tuple[float, float]] = deque(maxlen=4000)
         self._setpoint_seen = self._setpoint_until = -float("inf")
@@ -603,6 +606,7 @@ class LiveWindow(QMainWindow):
         self._setpoints.clear()
         self._setpoint_seen = self._setpoint_until = -float("inf")
         self._events_seen = 0
+        self._drift_marks = []
         self.alarm_list.clear()
         self._unacknowledged = 0
         self._tail = session.display  # the run's ring in shared memory, read by its tail
@@ -790,6 +794,8 @@ class LiveWindow(QMainWindow):
         for traces in self._scrolling.values():
             traces.show_strip(strip)
         self._draw_setpoint(snap)
+        if self._drift_marks:
+            self._move_drift_marks(snap.time_s)
         # The orbit is the last revolution's: drawn again only when a revolution came in.
         if snap.revolutions != self._orbit_revolutions:
             orbit = session.orbit()
@@ -919,6 +925,8 @@ class LiveWindow(QMainWindow):
             self._events_seen += 1
             if event.kind in ALARM_KINDS:
                 self._add_alarm(event, session.rate)
+            if event.kind == "drift":
+                self._mark_drift(event.sample_index / session.rate, snap.time_s)
         if snap.state in ("finished", "failed"):
             state = "run failed" if snap.state == "failed" else "run ended"
         else:
@@ -938,6 +946,30 @@ class LiveWindow(QMainWindow):
             self.reset_button.setEnabled(snap.interlock_tripped)
             self.drive_enable.setChecked(snap.drive_enabled)
         self.status.setText(self.status_line(session, snap))
+
+    def _mark_drift(self, time_s: float, now_s: float) -> None:
+        """A dashed line at a drift decision's time on every time plot (time before now)."""
+        lines = []
+        for plot in self.time_plots:
+            mark = pg.mkPen(color=WARNING_COLOUR, width=1, style=DRIFT_MARK_STYLE)
+            mark.setCosmetic(True)
+            line = pg.InfiniteLine(pos=time_s - now_s, angle=90, pen=mark)
+            plot.addItem(line)
+            lines.append(line)
+        self._drift_marks.append((time_s, lines))
+
+    def _move_drift_marks(self, now_s: float) -> None:
+        seconds = self.config.session.display_seconds
+        kept: list[tuple[float, list[pg.InfiniteLine]]] = []
+        for time_s, lines in self._drift_marks:
+            if now_s - time_s > seconds:  # scrolled out of view
+                for plot, line in zip(self.time_plots, lines, strict=True):
+                    plot.removeItem(line)
+                continue
+            for line in lines:
+                line.setValue(time_s - now_s)
+            kept.append((time_s, lines))
+        self._drift_marks = kept
 
     def _add_alarm(self, event: SessionEvent, rate: float) -> None:
         item = QListWidgetItem(f"{event.sample_index / rate:8.2f} s  {event.kind}: {event.message}")

@@ -357,3 +357,26 @@ def test_a_console_event_ends_the_live_run_as_stop_does_and_the_window_exits_1(
     assert result is not None and result.ok and result.stopped == reason, result
     with Recording.open(out) as rec:
         assert rec.complete and rec.events[-1].message == f"run {reason}"
+
+
+def test_a_drift_decision_is_in_the_alarm_list_and_marked_on_the_plots(
+    qtbot: QtBot, tmp_path: Path, calibration_dir: str
+) -> None:
+    from rig.config import as_dict, to_toml
+    from tests.rig.session.test_drift import fitted_matched
+
+    config = fitted_matched({"damper_r1": {"factor": 0.8, "from_s": 7.0}}, rate=10_000.0)
+    rig = tmp_path / "worn.toml"
+    rig.write_text(to_toml(as_dict(config)), encoding="utf-8")
+    window = _window(
+        qtbot,
+        LiveRequest(config_path=str(rig), rpm=600.0, seconds=9.0, calibration_dir=calibration_dir),
+    )
+    _until_ended(qtbot, window)
+    entries = [window.alarm_list.item(i).text() for i in range(window.alarm_list.count())]
+    assert any("drift: damper_r1: force" in e for e in entries), entries
+    assert window._drift_marks
+    time_s, lines = window._drift_marks[0]
+    assert 7.0 < time_s < 8.0
+    assert len(lines) == len(window.time_plots)
+    assert all(line in plot.items for line, plot in zip(lines, window.time_plots, strict=True))
