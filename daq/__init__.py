@@ -70,6 +70,7 @@ from daq.validation import validate
 if TYPE_CHECKING:
     from daq.simulated.card import SimulatedCard, SimulatedOutputs
     from daq.simulated.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
+    from daq.simulated.wear import WearChange, WearSchedule
 
 # The simulated card runs the model (sim/, numba: most of a second to load): loaded on first
 # use, so the NI path and every module that only needs a Block or a config stay light.
@@ -79,6 +80,8 @@ _SIMULATED = {
     "VirtualRig": "daq.simulated.virtual_rig",
     "DEFAULT_WIRING": "daq.simulated.virtual_rig",
     "default_true_parameters": "daq.simulated.virtual_rig",
+    "WearChange": "daq.simulated.wear",
+    "WearSchedule": "daq.simulated.wear",
 }
 
 
@@ -129,6 +132,8 @@ __all__ = [
     "SpeedInput",
     "SystemClock",
     "VirtualRig",
+    "WearChange",
+    "WearSchedule",
     "buffer_size_for",
     "check_device_identity",
     "daqmx_default_buffer_size",

@@ -21,7 +21,7 @@ With two or more holds each is also predicted by a fit on all the others (leave 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -31,6 +31,7 @@ from scipy.optimize import least_squares
 
 from rig.analysis.holds import STEADY_SPEED_TOLERANCE
 from rig.fit.data import FitInputError, FitRecording
+from rig.fit.drift_noise import FigureNoise, drift_noise
 from rig.fit.parameters import (
     DEFAULT_PARAMETERS,
     apply_values,
@@ -122,6 +123,9 @@ class FitResult:
     # bootstrap, by how much the fit's residual exceeded its replicas' (>= 1).
     uncertainty_method: str = "linearised"
     uncertainty_inflation: float | None = None
+    # Per drift figure, its bias and per-revolution scatter with the fitted model over the
+    # holds (rig/fit/drift_noise.py): what ``--save`` writes for the live drift test.
+    drift_noise: Mapping[str, FigureNoise] = field(default_factory=dict)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -197,6 +201,14 @@ class FitResult:
             "notes": list(self.notes),
             "uncertainty_method": self.uncertainty_method,
             "uncertainty_inflation": self.uncertainty_inflation,
+            "drift_noise": {
+                name: {
+                    "bias_pct": n.bias_pct,
+                    "scatter_pct": n.scatter_pct,
+                    "revolutions": n.revolutions,
+                }
+                for name, n in self.drift_noise.items()
+            },
             "evaluations": self.evaluations,
         }
 
@@ -477,7 +489,14 @@ def fit(recordings: Sequence[FitRecording], options: FitOptions | None = None) -
     else:
         prediction = _leave_one_out(objective, problems, before, bounds, options, names, nominal)
         note = "each hold predicted by a fit on all the other holds (and the spin-up)"
+    noise: Mapping[str, FigureNoise] = {}
+    if determined:
+        fitted_values = [float(f * v) for f, v in zip(factors, nominal, strict=True)]
+        noise = drift_noise(
+            problems, [apply_values(p.recording.nominal, names, fitted_values) for p in problems]
+        )
     return FitResult(
+        drift_noise=noise,
         parameters=parameters,
         correlation=correlation,
         holds=holds,

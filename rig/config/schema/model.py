@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from rig.config.file_schema import FileModel, why
+from rig.config.file_schema import FileModel, PlainText, why
 from rig.config.schema.common import InputFault
 
 # The smallest friction regularisation a rig file may ask for (see docs/model.md).
@@ -63,6 +63,46 @@ class ModelSection(FileModel):
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
 
+class DriftNoiseEntry(FileModel):
+    """What the fit measured of one drift figure: its mean residual against the fitted model
+    and the scatter of one revolution's residual about it, both in %."""
+
+    bias_pct: float = 0.0
+    scatter_pct: float = Field(gt=0, json_schema_extra=why("the sequential test divides by it"))
+
+
+class FittedSection(FileModel):
+    """``[model.fitted]``: written by ``hwm fit --save``; the model above is the fitted one."""
+
+    by: PlainText = "hwm fit"
+    date: PlainText = Field(description="when it was fitted (ISO 8601)")
+    recordings: list[PlainText] = Field(min_length=1)
+    parameters: list[PlainText] = Field(default_factory=list)
+    residual_before_pct: float | None = Field(default=None, ge=0)
+    residual_after_pct: float | None = Field(default=None, ge=0)
+    # A digest of the [model] it was fitted to: a [model] edited afterwards is not the fitted one.
+    model_digest: PlainText = ""
+    # Per drift figure ("energy", "orbit", "<damper cell>.force", "<damper cell>.phase").
+    drift: dict[str, DriftNoiseEntry] = Field(default_factory=dict)
+
+
+class RigModelSection(ModelSection):
+    """A rig file's ``[model]``: the model's keys, and ``[model.fitted]`` once it is fitted."""
+
+    fitted: FittedSection | None = None
+
+
+class WearEntry(FileModel):
+    """One ``[simulated.wear]`` entry: a factor on a damper's law (or the springs' stiffness)
+    from a time on, optionally reached gradually."""
+
+    factor: float = Field(
+        gt=0, le=10, json_schema_extra=why("a factor on the law: 0.85 is 15 % weaker")
+    )
+    from_s: float = Field(default=0.0, ge=0, description="seconds after the run's start")
+    over_s: float = Field(default=0.0, ge=0, description="seconds the change takes (0: at once)")
+
+
 class SimulatedSection(FileModel):
     unbalance_radius_factor: float = Field(default=1.04, gt=0)
     damper_law_factor: float = Field(default=1.1, gt=0)
@@ -71,3 +111,5 @@ class SimulatedSection(FileModel):
     # A channel name → what is wrong with its sensor on the simulated card (``hwm selftest``
     # finds each; daq/simulated/input_faults.py says what each puts on the input).
     wiring: dict[str, InputFault] = Field(default_factory=dict)
+    # A damper cell's channel name, or "springs", to the change of its law during the run.
+    wear: dict[str, WearEntry] = Field(default_factory=dict)

@@ -185,9 +185,9 @@ LVDT_KEYS = (
         (
             "[model]\n",
             "[model]\ntub = 3\n",
-            "model.tub: unknown key; [model] takes configuration, damper_law, spring_angle_deg, "
-            "spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, tub_mass_kg, "
-            "unbalance_mass_kg, unbalance_radius_m",
+            "model.tub: unknown key; [model] takes configuration, damper_law, fitted, "
+            "spring_angle_deg, spring_stiffness_n_m, stick_velocity_m_s, theta_d_deg, "
+            "tub_mass_kg, unbalance_mass_kg, unbalance_radius_m",
         ),
         ("seed = 0", "seed = -1", "simulated.seed = -1: must be >= 0"),
         ("seed = 0", "seed = 1.5", "simulated.seed = 1.5: must be a whole number"),
@@ -196,7 +196,8 @@ LVDT_KEYS = (
             'quantity = "lvdt_z"',
             "alarms[0].quantity = 'lvdt_z': must be a channel (lvdt_x, lvdt_y, spring_right, "
             "spring_left, damper_r1, damper_l1, damper_l2) or a derived value (displacement_mm, "
-            "speed_rpm, speed_error_rpm, damper_force_n, model_residual_mm, model_residual_pct)",
+            "speed_rpm, speed_error_rpm, damper_force_n, model_residual_mm, model_residual_pct, "
+            "drift)",
         ),
         (
             "critical = 22.0",
@@ -584,3 +585,27 @@ def test_a_pinned_serial_and_the_simulated_wiring_reach_the_card() -> None:
     assert simulated_rig(config).input_faults == {"ai3": "railed"}
     again = parse_config(to_toml(as_dict(config)))  # `hwm config show` writes both back
     assert (again.serial, again.simulated.wiring) == (config.serial, config.simulated.wiring)
+
+
+def test_simulated_wear_names_a_damper_cell_or_the_springs() -> None:
+    text = DEFAULT + (
+        "\n[simulated.wear]\ndamper_l2 = { factor = 0.85, from_s = 20.0 }\n"
+        "springs = { factor = 0.95, from_s = 5.0, over_s = 10.0 }\n"
+    )
+    config = parse_config(text)
+    first, second = config.simulated.wear
+    assert (first.damper, first.factor, first.from_s, first.over_s) == (2, 0.85, 20.0, 0.0)
+    assert (second.damper, second.over_s) == (None, 10.0)
+    rig = simulated_rig(config)
+    worn = rig.wear.parameters_at(rig.parameters(), 30.0)
+    assert [d.law_scale for d in worn.dampers] == [1.0, 1.0, 0.85]
+    assert _message(DEFAULT + "\n[simulated.wear]\ndamper_x = { factor = 0.8 }\n") == (
+        "simulated.wear.damper_x: must be a damper cell's channel or 'springs' "
+        "('damper_r1', 'damper_l1', 'damper_l2', 'springs')"
+    )
+    assert _message(DEFAULT + "\n[simulated.wear]\nsprings = { factor = 0.0 }\n").startswith(
+        "simulated.wear.springs.factor = 0.0: must be > 0"
+    )
+    assert "takes factor, from_s, over_s" in _message(
+        DEFAULT + "\n[simulated.wear]\nsprings = { factor = 0.9, at_s = 3 }\n"
+    )
