@@ -20,10 +20,14 @@ write to it (a campaign, `hwm catalog --add`) take turns under SQLite's own lock
 - ``hold_cells``: each load cell's amplitude in each hold: ``file``, ``hold``, ``channel``,
   ``kind`` (spring or damper), ``amplitude_measured_n``, ``amplitude_model_n`` (a table of its
   own, as the cells are the rig file's).
-- ``meta``: ``schema_version``.
-
-The drift figures of drift detection are not stored yet: when it exists they belong in
-``holds`` as new columns (a new schema version, so an older catalog is rebuilt).
+- ``hold_drift``: the drift test's figures of each hold (docs/session.md, "Drift"), read from
+  the recording's own drift table (``/result/drift``): ``file``, ``hold``, ``figure``
+  (``damper_r1.force``, ``damper_l1+damper_l2.phase``, ``energy``, ``orbit``, …), ``mean_pct``
+  (the residual against the fitted model, mean over the hold), ``scatter_pct``, ``revolutions``,
+  ``shift_pct`` and ``since_s`` (the change the test decided on and when it began; NULL where it
+  did not decide). A drift hold belongs to the catalog's hold its revolutions overlap most; a run
+  that did not watch drift (no fitted model) has none.
+- ``meta``: ``schema_version`` (2: the drift figures; a catalog of schema 1 is rebuilt).
 
 A hold's figures come from the run's session when the campaign indexes its own run, and from a
 replay of the recording otherwise (``rig.replay``: on a recording of the session the replay
@@ -43,6 +47,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from rig.analysis.holds import Hold
 from rig.campaign.folder import (
     CATALOG_NAME,
@@ -52,7 +59,7 @@ from rig.campaign.folder import (
     set_aside_name,
 )
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 # A hold is at a speed asked for when within this much of it (the drive's own scatter and the
 # hold's median are well inside): 2 %, at least 5 rpm.
 RPM_TOLERANCE = 0.02
@@ -114,6 +121,18 @@ CREATE TABLE hold_cells (
     PRIMARY KEY (file, hold, channel),
     FOREIGN KEY (file, hold) REFERENCES holds(file, hold) ON DELETE CASCADE ON UPDATE CASCADE
 );
+CREATE TABLE hold_drift (
+    file TEXT NOT NULL,
+    hold INTEGER NOT NULL,
+    figure TEXT NOT NULL,
+    mean_pct REAL,
+    scatter_pct REAL,
+    revolutions INTEGER,
+    shift_pct REAL,
+    since_s REAL,
+    PRIMARY KEY (file, hold, figure),
+    FOREIGN KEY (file, hold) REFERENCES holds(file, hold) ON DELETE CASCADE ON UPDATE CASCADE
+);
 """
 
 RUN_COLUMNS = (
@@ -155,6 +174,7 @@ HOLD_COLUMNS = (
     "energy_per_rev_model_j",
 )
 CELL_COLUMNS = ("channel", "kind", "amplitude_measured_n", "amplitude_model_n")
+DRIFT_COLUMNS = ("figure", "mean_pct", "scatter_pct", "revolutions", "shift_pct", "since_s")
 
 
 class CatalogError(ValueError):
@@ -212,6 +232,57 @@ def hold_rows(holds: Sequence[Hold]) -> list[tuple[dict[str, Any], list[dict[str
         ]
         out.append((row, cells))
     return out
+
+
+def recorded_drift(path: Path) -> dict[str, npt.NDArray[np.generic]] | None:
+    """The drift table a recording keeps (``/result/drift``), or None: it keeps none (no fitted
+    model, an older file) or cannot be read (the run's row says its problem otherwise)."""
+    from recordings import RecordingFormatError, open_recording
+
+    try:
+        with open_recording(path) as recording:
+            return recording.drift
+    except (RecordingFormatError, OSError):
+        return None
+
+
+def attach_drift(
+    rows: list[tuple[dict[str, Any], list[dict[str, Any]]]],
+    table: Mapping[str, npt.NDArray[np.generic]] | None,
+) -> None:
+    """Give each hold row (``hold_rows``) the drift figures of the drift holds whose
+    revolutions overlap it most (key ``drift``: a list of ``DRIFT_COLUMNS`` rows). The drift
+    test finds its own steady stretches (speed steady over seconds), so its holds are matched to
+    the table's by time, not by number."""
+    if not table or "start_s" not in table:
+        return
+    starts = np.asarray(table["start_s"], dtype=float)
+    ends = np.asarray(table["end_s"], dtype=float)
+    figures = sorted({name.rsplit(".", 1)[0] for name in table if name.endswith(".mean_pct")})
+    for k in range(starts.size):
+        overlaps = [
+            min(ends[k], hold["end_s"]) - max(starts[k], hold["start_s"]) for hold, _ in rows
+        ]
+        best = int(np.argmax(overlaps))
+        if overlaps[best] <= 0.0:
+            continue
+        hold = rows[best][0]
+        listed = hold.setdefault("drift", [])
+        seen = {d["figure"] for d in listed}
+        for figure in figures:
+            if figure in seen:
+                continue  # a second drift hold in one table hold: the first (longer) is kept
+            revolutions = table.get(f"{figure}.revolutions")
+            listed.append(
+                {
+                    "figure": figure,
+                    "mean_pct": _number(table[f"{figure}.mean_pct"][k]),
+                    "scatter_pct": _number(table[f"{figure}.scatter_pct"][k]),
+                    "revolutions": int(revolutions[k]) if revolutions is not None else None,
+                    "shift_pct": _number(table[f"{figure}.shift_pct"][k]),
+                    "since_s": _number(table[f"{figure}.since_s"][k]),
+                }
+            )
 
 
 def replayed_holds(path: Path) -> tuple[Hold, ...]:
@@ -399,7 +470,10 @@ class Catalog:
             except ValueError as error:  # ReplayError and ConfigError are ValueErrors
                 info = RecordingInfo(**{**_fields(info), "problem": " ".join(str(error).split())})
                 holds = ()
-        return _run_row(self.folder, info, props), hold_rows(holds or ())
+        rows = hold_rows(holds or ())
+        if info.whole and rows:
+            attach_drift(rows, recorded_drift(path))
+        return _run_row(self.folder, info, props), rows
 
     def add(
         self, paths: Iterable[Path], holds: Mapping[Path, Sequence[Hold]] | None = None
@@ -439,6 +513,12 @@ class Catalog:
                             f"INSERT INTO hold_cells (file, hold, {', '.join(CELL_COLUMNS)}) "
                             f"VALUES ({', '.join('?' * (len(CELL_COLUMNS) + 2))})",
                             [run["file"], hold["hold"], *(cell[c] for c in CELL_COLUMNS)],
+                        )
+                    for figure in hold.get("drift", ()):
+                        db.execute(
+                            f"INSERT INTO hold_drift (file, hold, {', '.join(DRIFT_COLUMNS)}) "
+                            f"VALUES ({', '.join('?' * (len(DRIFT_COLUMNS) + 2))})",
+                            [run["file"], hold["hold"], *(figure[c] for c in DRIFT_COLUMNS)],
                         )
             db.execute("COMMIT")
         except sqlite3.Error as error:
@@ -553,6 +633,13 @@ class Catalog:
                             (run["file"], hold["hold"]),
                         )
                     ]
+                    hold["drift"] = {
+                        d["figure"]: {k: d[k] for k in DRIFT_COLUMNS[1:]}
+                        for d in db.execute(
+                            "SELECT * FROM hold_drift WHERE file = ? AND hold = ? ORDER BY rowid",
+                            (run["file"], hold["hold"]),
+                        )
+                    }
                 if query.rpm is not None:
                     tolerance = max(RPM_TOLERANCE * query.rpm, RPM_TOLERANCE_FLOOR)
                     holds = [h for h in holds if abs(h["speed_rpm"] - query.rpm) <= tolerance]

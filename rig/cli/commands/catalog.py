@@ -144,6 +144,11 @@ def _csv(runs: list[dict[str, Any]]) -> None:
     header = [*RUN_FIELDS, "hold", *HOLD_FIELDS]
     for channel in cells:
         header += [f"{channel}_measured_n", f"{channel}_model_n"]
+    # The drift figures of each hold (a fitted model's runs): the mean residual and the change
+    # the test decided on, as the recording's drift table names them.
+    figures = sorted({f for r in runs for h in r["holds"] for f in h.get("drift", {})})
+    for figure in figures:
+        header += [f"{figure}.mean_pct", f"{figure}.shift_pct"]
     writer = csv.writer(sys.stdout, lineterminator="\n")
     writer.writerow(header)
     for r in runs:
@@ -157,6 +162,10 @@ def _csv(runs: list[dict[str, Any]]) -> None:
             for channel in cells:
                 c = by_channel.get(channel)
                 row += [c["amplitude_measured_n"], c["amplitude_model_n"]] if c else ["", ""]
+            drift = h.get("drift", {})
+            for figure in figures:
+                d = drift.get(figure)
+                row += [d["mean_pct"], d["shift_pct"]] if d else ["", ""]
             writer.writerow(["" if v is None else v for v in row])
 
 

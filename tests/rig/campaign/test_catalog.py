@@ -209,3 +209,44 @@ def test_a_folder_with_other_files_is_refused(
     assert code == 2
     assert "holds files that are not recordings (notes.txt)" in err
     assert not (tmp_path / "catalog.sqlite").exists()
+
+
+def test_each_hold_carries_the_drift_figures_its_recording_keeps(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A fitted rig whose damper_r1 is 12 % weaker from 9 s, holds at 600 and 800 rpm: the file's
+    # drift table (/result/drift) reaches the catalog's holds, figure by figure, and its list.
+    from rig.config.profiles import SpinProfile
+    from tests.rig.session.test_drift import fitted_matched
+    from tests.rig.session_helpers import sim_session
+
+    monkeypatch.setenv("HWM_CALIBRATION_DIR", str(tmp_path / "calibration"))
+    folder = tmp_path / "worn"
+    folder.mkdir()
+    config = fitted_matched({"damper_r1": {"factor": 0.88, "from_s": 9.0}})
+    profile = SpinProfile("holds", (0.0, 4.0, 14.0, 16.0, 24.0), (0.0, 600.0, 600.0, 800.0, 800.0))
+    session, _, _ = sim_session(config, 24.0, folder / "worn.h5", profile=profile)
+    result = session.run()
+    assert len(result.drift) == 2
+    code, _, err = run_cli(capsys, "catalog", str(folder), "--add", str(folder / "worn.h5"))
+    assert code == 0, err
+    (run,) = Catalog(folder).runs()
+    watched = [h for h in run["holds"] if h["drift"]]
+    assert [round(h["speed_rpm"], -2) for h in watched] == [600.0, 800.0]
+    for hold, kept in zip(watched, result.drift, strict=True):
+        assert set(hold["drift"]) == set(kept.figures)
+        for name, figure in kept.figures.items():
+            assert hold["drift"][name]["mean_pct"] == pytest.approx(figure.mean_pct), name
+            assert hold["drift"][name]["revolutions"] == figure.revolutions, name
+    worn = watched[0]["drift"]["damper_r1.force"]
+    assert worn["mean_pct"] < -5.0 and worn["shift_pct"] is not None and worn["shift_pct"] < 0
+    assert watched[0]["drift"]["damper_l1.force"]["shift_pct"] is None  # not the worn one
+    code, out, _ = run_cli(capsys, "catalog", str(folder), "--json")
+    listed = json.loads(out)
+    assert listed[0]["holds"][-1]["drift"]["damper_r1.force"]["mean_pct"] < -5.0
+    code, out, _ = run_cli(capsys, "catalog", str(folder), "--csv")
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert float(rows[-1]["damper_r1.force.mean_pct"]) < -5.0
+    with sqlite3.connect(folder / "catalog.sqlite") as db:
+        figures = db.execute("SELECT DISTINCT figure FROM hold_drift ORDER BY figure").fetchall()
+    assert ("damper_r1.force",) in figures and ("energy",) in figures
