@@ -88,6 +88,14 @@ class RecordingBase(ABC):
         before its end): the caller then computes it from the revolutions."""
         return None
 
+    @property
+    def holds(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        """The run's steady holds the recording keeps (``format.HOLD_COLUMNS``, one row a
+        hold, the holds its table quotes), or None when it keeps none (a TDMS file, a file
+        before format 1.3, a run killed before its end): the caller then finds them in the
+        revolutions of a replay."""
+        return None
+
     def close(self) -> None:
         return None
 

@@ -11,7 +11,9 @@ import numpy as np
 FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
 # a newer major, which may change the meaning of what is already there.
-FORMAT_VERSION = "1.2"  # 1.1 added /result/run_up; 1.2 the model angle wrapped (model_angle_rad)
+# 1.1 added /result/run_up; 1.2 the model angle wrapped (model_angle_rad); 1.3 the run's steady
+# holds (/result/holds)
+FORMAT_VERSION = "1.3"
 FORMAT_MAJOR = 1
 
 # The HDF5 file-format versions a recording is written with: both bounds at 1.10, the oldest that
@@ -50,6 +52,17 @@ RUN_UP_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
     ("amplitude_y_model_mm", "mm", np.dtype(np.float64)),
     ("energy_per_rev_measured_j", "J", np.dtype(np.float64)),
     ("energy_per_rev_model_j", "J", np.dtype(np.float64)),
+)
+
+# The run's steady holds, one row a hold, as its table quotes them (docs/recording-format.md):
+# the figures draw these holds. 0 in the flag until they are written, as the run-up's.
+HOLDS_GROUP = "result/holds"
+HOLDS_STORED_DATASET = "result/holds_stored"
+HOLD_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
+    ("speed_rpm", "rpm", np.dtype(np.float64)),
+    ("start_time_s", "s", np.dtype(np.float64)),
+    ("end_time_s", "s", np.dtype(np.float64)),
+    ("revolutions", "1", np.dtype(np.int64)),
 )
 
 # The stored reading: float32 keeps a 16-bit ADC's codes distinct with room to spare (its

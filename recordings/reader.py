@@ -193,6 +193,12 @@ class Recording(RecordingBase):
                 (f"{fmt.RUN_UP_GROUP}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
                 for name, _, dtype in fmt.RUN_UP_COLUMNS
             ]
+        if fmt.HOLDS_GROUP in f:
+            expected += [(fmt.HOLDS_STORED_DATASET, FLAG)]
+            expected += [
+                (f"{fmt.HOLDS_GROUP}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
+                for name, _, dtype in fmt.HOLD_COLUMNS
+            ]
         for level in range(fmt.OVERVIEW_LEVELS):
             base = f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}"
             if base in f:
@@ -508,21 +514,31 @@ class Recording(RecordingBase):
     @property
     @_reads_file
     def run_up(self) -> dict[str, npt.NDArray[np.generic]] | None:
-        if fmt.RESULT_GROUP in self._set_aside or fmt.RUN_UP_GROUP not in self._file:
+        return self._result_table(fmt.RUN_UP_GROUP, fmt.RUN_UP_STORED_DATASET, fmt.RUN_UP_COLUMNS)
+
+    @property
+    @_reads_file
+    def holds(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        return self._result_table(fmt.HOLDS_GROUP, fmt.HOLDS_STORED_DATASET, fmt.HOLD_COLUMNS)
+
+    def _result_table(
+        self, where: str, stored_flag: str, layout: tuple[tuple[str, str, np.dtype], ...]
+    ) -> dict[str, npt.NDArray[np.generic]] | None:
+        if fmt.RESULT_GROUP in self._set_aside or where not in self._file:
             return None
         if not self.complete:
             return None  # still being written, or its writer was killed: not stored yet
-        stored = self._file[fmt.RUN_UP_STORED_DATASET]
+        stored = self._file[stored_flag]
         if not bool(np.asarray(stored[()]).reshape(-1)[0]):
             return None
-        group = self._file[fmt.RUN_UP_GROUP]
+        group = self._file[where]
         columns = {
             name: self._read_rows(group[name], 0, int(group[name].shape[0]))
-            for name, _, _ in fmt.RUN_UP_COLUMNS
+            for name, _, _ in layout
         }
         if len({c.shape[0] for c in columns.values()}) != 1:
             raise DamagedRecordingError(
-                f"{self.path} is damaged: the columns of /{fmt.RUN_UP_GROUP} differ in length "
+                f"{self.path} is damaged: the columns of /{where} differ in length "
                 f"({', '.join(f'{n} {c.shape[0]}' for n, c in columns.items())})"
             )
         return columns

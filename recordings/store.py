@@ -51,6 +51,7 @@ class RecordingStore:
     ) -> None:
         self.path = path
         self._run_up_ds: dict[str, h5py.Dataset] = {}
+        self._holds_ds: dict[str, h5py.Dataset] = {}
         self.n_samples = 0
         self._channel_names = tuple(c.name for c in channels)
         self._gaps: list[tuple[int, int]] = []  # recorded [start, end) ranges, for de-duplication
@@ -68,7 +69,7 @@ class RecordingStore:
                 start_time_utc,
             )
             if run_up:
-                self._create_run_up()
+                self._create_result_tables()
             self._file.swmr_mode = True
         except BaseException:
             self._file.close()
@@ -170,28 +171,46 @@ class RecordingStore:
         self._gap_first = self._growable(gaps, "first_index", np.dtype(np.int64), 256, 0)
         self._gap_count = self._growable(gaps, "count", np.dtype(np.int64), 256, 0)
 
-    def _create_run_up(self) -> None:
-        """The run-up table, empty until the run ends (SWMR cannot create it then)."""
-        group = self._file.create_group(fmt.RUN_UP_GROUP)
-        for name, units, dtype in fmt.RUN_UP_COLUMNS:
-            ds = self._growable(group, name, dtype, 256, 0)
-            ds.attrs["units"] = units
-            self._run_up_ds[name] = ds
-        self._file.create_dataset(fmt.RUN_UP_STORED_DATASET, data=np.uint8(0))
+    def _create_result_tables(self) -> None:
+        """The run's result tables (the run-up curve, the holds), empty until the run ends
+        (SWMR cannot create them then)."""
+        for group_name, columns, stored, into in (
+            (fmt.RUN_UP_GROUP, fmt.RUN_UP_COLUMNS, fmt.RUN_UP_STORED_DATASET, self._run_up_ds),
+            (fmt.HOLDS_GROUP, fmt.HOLD_COLUMNS, fmt.HOLDS_STORED_DATASET, self._holds_ds),
+        ):
+            group = self._file.create_group(group_name)
+            for name, units, dtype in columns:
+                ds = self._growable(group, name, dtype, 256, 0)
+                ds.attrs["units"] = units
+                into[name] = ds
+            self._file.create_dataset(stored, data=np.uint8(0))
 
     def write_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
         """The run-up curve (every column of ``fmt.RUN_UP_COLUMNS``, one row a speed bin)."""
-        if not self._run_up_ds:
-            raise ValueError(f"{self.path} was created without a run-up table")
-        rows = {len(columns[name]) for name in self._run_up_ds}
+        self._write_table(self._run_up_ds, columns, "run-up", fmt.RUN_UP_STORED_DATASET)
+
+    def write_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """The run's steady holds (every column of ``fmt.HOLD_COLUMNS``, one row a hold)."""
+        self._write_table(self._holds_ds, columns, "holds", fmt.HOLDS_STORED_DATASET)
+
+    def _write_table(
+        self,
+        datasets: Mapping[str, h5py.Dataset],
+        columns: Mapping[str, npt.NDArray[np.generic]],
+        what: str,
+        stored: str,
+    ) -> None:
+        if not datasets:
+            raise ValueError(f"{self.path} was created without a {what} table")
+        rows = {len(columns[name]) for name in datasets}
         if len(rows) != 1:
-            raise ValueError(f"run-up columns of different lengths: {sorted(rows)}")
+            raise ValueError(f"{what} columns of different lengths: {sorted(rows)}")
         n = rows.pop()
-        for name, ds in self._run_up_ds.items():
+        for name, ds in datasets.items():
             ds.resize((n,))
             if n:
                 ds[:] = np.asarray(columns[name], dtype=ds.dtype)
-        self._file[fmt.RUN_UP_STORED_DATASET][()] = np.uint8(1)
+        self._file[stored][()] = np.uint8(1)
 
     @staticmethod
     def _growable(
@@ -347,6 +366,7 @@ class RecordingStore:
         self._sim_ds = {}
         self._overview_ds = []
         self._run_up_ds = {}
+        self._holds_ds = {}
         for name in ("_event_index", "_event_kind", "_event_message", "_gap_first", "_gap_count"):
             self.__dict__.pop(name, None)
         self._file.close()

@@ -348,6 +348,7 @@ class RecordingWriter:
         self._written_samples = 0  # recording positions written to the store
         self.keeps_run_up = run_up
         self._run_up: dict[str, npt.NDArray[np.generic]] | None = None
+        self._holds: dict[str, npt.NDArray[np.generic]] | None = None
         self._written_sim = dict.fromkeys(self.sim_trace_names, 0)
 
     # ---- state the session reads -------------------------------------------------------------
@@ -575,20 +576,35 @@ class RecordingWriter:
     def set_run_up(self, columns: Mapping[str, npt.ArrayLike]) -> None:
         """The run-up curve to keep in the file, written as it is closed: one 1-D column per
         name of ``format.RUN_UP_COLUMNS``, one row a speed bin (a later call replaces it)."""
-        if not self.keeps_run_up:
-            raise ValueError(f"recording {self.path} was created without a run-up table")
-        wanted = [name for name, _, _ in fmt.RUN_UP_COLUMNS]
-        if sorted(columns) != sorted(wanted):
-            raise ValueError(f"run-up columns must be {wanted}, got {sorted(columns)}")
-        arrays = {
-            name: np.asarray(columns[name], dtype=dtype) for name, _, dtype in fmt.RUN_UP_COLUMNS
-        }
-        lengths = {a.shape for a in arrays.values()}
-        if len(lengths) != 1 or len(next(iter(lengths))) != 1:
-            raise ValueError(f"run-up columns must be 1-D of one length, got {sorted(lengths)}")
+        arrays = self._result_table(columns, fmt.RUN_UP_COLUMNS, "run-up")
         with self._lock:
             self._check_open()
             self._run_up = arrays
+
+    def set_holds(self, columns: Mapping[str, npt.ArrayLike]) -> None:
+        """The run's steady holds to keep in the file, written as it is closed: one 1-D column
+        per name of ``format.HOLD_COLUMNS``, one row a hold (a later call replaces them)."""
+        arrays = self._result_table(columns, fmt.HOLD_COLUMNS, "holds")
+        with self._lock:
+            self._check_open()
+            self._holds = arrays
+
+    def _result_table(
+        self,
+        columns: Mapping[str, npt.ArrayLike],
+        layout: tuple[tuple[str, str, np.dtype], ...],
+        what: str,
+    ) -> dict[str, npt.NDArray[np.generic]]:
+        if not self.keeps_run_up:
+            raise ValueError(f"recording {self.path} was created without a {what} table")
+        wanted = [name for name, _, _ in layout]
+        if sorted(columns) != sorted(wanted):
+            raise ValueError(f"{what} columns must be {wanted}, got {sorted(columns)}")
+        arrays = {name: np.asarray(columns[name], dtype=dtype) for name, _, dtype in layout}
+        lengths = {a.shape for a in arrays.values()}
+        if len(lengths) != 1 or len(next(iter(lengths))) != 1:
+            raise ValueError(f"{what} columns must be 1-D of one length, got {sorted(lengths)}")
+        return arrays
 
     def flush(self, timeout_s: float = 10.0) -> int:
         """Write and flush everything submitted so far; returns ``flushed_samples``."""
@@ -713,7 +729,9 @@ class RecordingWriter:
             if isinstance(item, _StopItem):
                 self._write_held(store)
                 with self._lock:
-                    run_up = self._run_up
+                    run_up, holds = self._run_up, self._holds
+                if holds is not None:
+                    store.write_holds(holds)
                 if run_up is not None:
                     store.write_run_up(run_up)
                 store.finish()

@@ -18,19 +18,23 @@ Memory stays bounded for any length of recording:
   measured and model, the speed and the setpoint), in bins of an overview level of the
   recording format (``envelope_samples_per_bin``: at most ``ENVELOPE_BINS`` over the window);
 - the requested time window at full resolution, when it is at most ``max_window_s`` long;
-- for every steady hold (the speed in use within 1 % for at least ``min_hold_s``, judged on
-  the mean of each block the session passes: ``SteadySpeed``), its last ``hold_capture_s``
-  at full resolution (orbits, load cells and spectra are drawn from these).
+- for every steady hold of the run's table (``rig.analysis.holds.find_holds`` over the replay's
+  revolutions: the holds `hwm replay` quotes), its last ``hold_capture_s`` at full resolution
+  (orbits, load cells and spectra are drawn from these). The holds are known only once the
+  run is over, so every row goes to a scratch file as it comes (float32, the rows' own values;
+  about 56 bytes a sample with the bundled rig's channels: 0.34 GB for 10 minutes at 10 kS/s,
+  on the disk, not in memory) and the holds' tails are read back from it.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping, Sequence
+import tempfile
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -60,9 +64,6 @@ Float32Array = npt.NDArray[np.float32]
 Role = Literal["measured", "model", "speed", "setpoint"]
 
 ENVELOPE_BINS = 6000
-HOLD_TOLERANCE = 0.01  # of the hold's speed
-HOLD_TOLERANCE_RPM = 2.0  # at least this much, so that a slow hold's noise does not split it
-MIN_HOLD_RPM = 30.0  # below this the drum is at rest: no hold to show
 
 
 @dataclass(frozen=True, slots=True)
@@ -155,9 +156,10 @@ class Envelope:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class SteadyHold:
-    """A stretch of steady speed the figures draw: ``start_s``–``end_s`` at ``rpm``; ``tail`` its
-    last seconds. Found block by block by ``SteadySpeed``, not from revolutions as the table's
-    holds are (``rig.analysis.holds.Hold``), so the two need not be the same stretch."""
+    """A steady hold as the figures draw it: one of the run's table's holds
+    (``rig.analysis.holds.Hold``, found by ``find_holds`` from the revolutions), ``start_s``–
+    ``end_s`` at ``rpm`` (the hold's median revolution speed, as the table quotes it);
+    ``tail`` its last seconds at full resolution."""
 
     start_s: float
     end_s: float
@@ -220,104 +222,80 @@ class ReplayedRun:
         return any(r.name == name and r.role == role for r in self.rows)
 
 
-@dataclass(frozen=True, slots=True)
-class SteadyStretch:
-    """Recording indices [start, end) at one speed: a hold when long and fast enough."""
+class HeldTimes(Protocol):
+    """What the figures take of a table's hold (``rig.analysis.holds.Hold`` has it)."""
 
-    start: int
-    end: int
-    rpm: float  # the mean speed of the stretch's first block
+    @property
+    def speed_rpm(self) -> float: ...
+    @property
+    def start_time_s(self) -> float: ...
+    @property
+    def end_time_s(self) -> float: ...
 
 
-class SteadySpeed:
-    """Follows the speed in use block by block and says where a steady stretch ends.
+def steady_holds(
+    holds: Iterable[HeldTimes],
+    rate: float,
+    capture: int,
+    read: Callable[[int, int], Float32Array],
+) -> tuple[SteadyHold, ...]:
+    """The figures' holds of the table's ``holds``: each with its last ``capture`` samples
+    (all of it when shorter), which ``read(first, stop)`` gives at recording indices. A
+    revolution starts and ends on a sample (its times are its indices over the rate)."""
+    out = []
+    for hold in holds:
+        start = round(hold.start_time_s * rate)
+        end = round(hold.end_time_s * rate)
+        first = max(start, end - capture)
+        out.append(
+            SteadyHold(
+                hold.start_time_s,
+                hold.end_time_s,
+                float(hold.speed_rpm),
+                Stretch(first, rate, read(first, end)),
+            )
+        )
+    return tuple(out)
 
-    A block whose mean speed is within ``HOLD_TOLERANCE`` (at least ``HOLD_TOLERANCE_RPM``) of
-    the stretch's first block continues it; any other block, or lost samples, ends it. An ended
-    stretch at least ``min_hold_samples`` long and at ``MIN_HOLD_RPM`` or faster is a hold. The
-    replay's collector and the reader of a stored run both feed it the same blocks."""
 
-    def __init__(self, min_hold_samples: int) -> None:
-        self._min_hold = max(1, min_hold_samples)
-        self._rpm = math.nan
-        self._start = 0
+class _ScratchRows:
+    """Every row of the run at full resolution in a scratch file, sample after sample (NaN over
+    lost samples), read back by recording index once the holds are known; the file goes when
+    closed (a temporary file: the system removes it, on Windows too)."""
+
+    def __init__(self, rows: int) -> None:
+        self._rows = rows
+        # Open for the collector's life, closed by close(): no context manager fits.
+        self._file = tempfile.TemporaryFile(prefix="hwm-plot-")  # noqa: SIM115
+        self._start: int | None = None
         self._end = 0
 
-    def follow(self, first: int, speeds: FloatArray) -> tuple[SteadyStretch | None, bool]:
-        """(the hold the block ended, if any; whether the block starts a new stretch)."""
-        rpm = float(np.nanmean(speeds)) if np.isfinite(speeds).any() else math.nan
-        reference = self._rpm
-        tolerance = max(HOLD_TOLERANCE * abs(reference), HOLD_TOLERANCE_RPM)
-        ended: SteadyStretch | None = None
-        new = not (math.isfinite(rpm) and abs(rpm - reference) <= tolerance)
-        if new:
-            ended = self.end()
-            self._rpm = rpm
-            self._start = first
-        self._end = first + speeds.shape[0]
-        return ended, new
-
-    def end(self) -> SteadyStretch | None:
-        """End the stretch (lost samples, the run's end): the hold it was, if it was one."""
-        stretch = SteadyStretch(self._start, self._end, self._rpm)
-        self._rpm = math.nan
-        self._start = self._end
-        if stretch.end - stretch.start >= self._min_hold and stretch.rpm >= MIN_HOLD_RPM:
-            return stretch
-        return None
-
-
-class _Ring:
-    """The last ``capacity`` samples of every row, for the tail of the current stretch."""
-
-    def __init__(self, rows: int, capacity: int) -> None:
-        self.data = np.full((rows, capacity), np.nan, dtype=np.float32)
-        self.capacity = capacity
-        self.count = 0
-        self.end = 0  # recording index one past the newest sample
-        self._position = 0  # where the next sample goes
-
-    def reset(self, start_index: int) -> None:
-        self.count = 0
-        self.end = start_index
-        self._position = 0
-
     def write(self, first_index: int, rows: FloatArray) -> None:
-        if self.count and first_index > self.end:  # a gap inside the stretch: NaN over it
-            self._put(np.full((rows.shape[0], min(first_index - self.end, self.capacity)), np.nan))
-        self._put(rows)
-        self.end = first_index + rows.shape[1]
+        if self._start is None:
+            self._start = self._end = first_index
+        if first_index > self._end:  # lost samples: NaN over them, in pieces
+            for at in range(self._end, first_index, 1 << 16):
+                n = min(1 << 16, first_index - at)
+                self._file.write(np.full((n, self._rows), np.nan, dtype=np.float32).tobytes())
+        self._file.write(np.ascontiguousarray(rows.T, dtype=np.float32).tobytes())
+        self._end = first_index + rows.shape[1]
 
-    def _put(self, rows: FloatArray) -> None:
-        n = rows.shape[1]
-        if n >= self.capacity:
-            self.data[:] = rows[:, -self.capacity :]
-            self._position = 0
-            self.count = self.capacity
-            return
-        at = self._position
-        first = min(n, self.capacity - at)
-        self.data[:, at : at + first] = rows[:, :first]
-        self.data[:, : n - first] = rows[:, first:]
-        self._position = (at + n) % self.capacity
-        self.count = min(self.capacity, self.count + n)
+    def read(self, first: int, stop: int) -> Float32Array:
+        """The rows over [first, stop), NaN where the file holds none."""
+        out = np.full((self._rows, max(0, stop - first)), np.nan, dtype=np.float32)
+        if self._start is None:
+            return out
+        a, b = max(first, self._start), min(stop, self._end)
+        if b > a:
+            self._file.seek((a - self._start) * self._rows * 4)
+            raw = self._file.read((b - a) * self._rows * 4)
+            values = np.frombuffer(raw, dtype=np.float32).reshape(b - a, self._rows)
+            out[:, a - first : b - first] = values.T
+            self._file.seek(0, os.SEEK_END)
+        return out
 
-    def copy(self) -> Float32Array:
-        """The samples held, oldest first."""
-        start = (self._position - self.count) % self.capacity
-        index = (start + np.arange(self.count)) % self.capacity
-        return self.data[:, index].copy()
-
-
-def hold_of(stretch: SteadyStretch, tail: Stretch, speed_row: int) -> SteadyHold:
-    """The hold of ``stretch``, its last samples ``tail``; its speed the tail's mean."""
-    rate = tail.sample_rate_hz
-    return SteadyHold(
-        stretch.start / rate,
-        stretch.end / rate,
-        float(np.nanmean(tail.data[speed_row])),
-        tail,
-    )
+    def close(self) -> None:
+        self._file.close()
 
 
 class RunCollector:
@@ -334,14 +312,12 @@ class RunCollector:
         window: tuple[int, int],
         full_window: bool,
         hold_capture_s: float,
-        min_hold_s: float,
     ) -> None:
         self.rate = sample_rate_hz
         self.n_samples = n_samples
         self._window = window
         self._full_window = full_window
         self._hold_capacity = max(1, round(hold_capture_s * sample_rate_hz))
-        self._steady = SteadySpeed(round(min_hold_s * sample_rate_hz))
         start, stop = window
         self.samples_per_bin = envelope_samples_per_bin(stop - start)
         # The envelope's bins that cover the window: [first bin, stop bin).
@@ -350,8 +326,7 @@ class RunCollector:
         self.first_index = 0
         self.error: RecorderError | None = None
         self.flushed_samples = 0
-        self.keeps_run_up = False  # the replay's curve is in its result
-        self.holds: list[SteadyHold] = []
+        self.keeps_run_up = False  # the replay's curve and holds are in its result
         self._pending: Block | None = None
         self._next = 0
         self._bins_out = 0  # envelope bins emitted so far, from index 0
@@ -379,7 +354,7 @@ class RunCollector:
         if self._full_window:
             start, stop = self._window
             self.window = np.full((n_rows, stop - start), np.nan, dtype=np.float32)
-        self._ring = _Ring(n_rows, self._hold_capacity)
+        self._scratch = _ScratchRows(n_rows)
 
     # -- the recorder's interface, called by the session thread -----------------------------
 
@@ -414,16 +389,26 @@ class RunCollector:
         return None
 
     def close(self) -> None:
-        self._close_stretch(self._steady.end())
         ((lo, hi),) = self._envelope.finish()
         self._keep_bins(lo, hi)
+
+    def holds(self, holds: Iterable[HeldTimes]) -> tuple[SteadyHold, ...]:
+        """The figures' holds of the replay's table ``holds``, their tails read back; then
+        the scratch file goes."""
+        try:
+            return steady_holds(holds, self.rate, self._hold_capacity, self._scratch.read)
+        finally:
+            self._scratch.close()
+
+    def discard(self) -> None:
+        """The scratch file goes (the replay failed before its holds were asked for)."""
+        self._scratch.close()
 
     # -- what it keeps ----------------------------------------------------------------------
 
     def _take(self, first: int, rows: FloatArray) -> None:
-        if first > self._next:  # lost samples: NaN in the envelope, the stretch ends
+        if first > self._next:  # lost samples: NaN in the envelope
             self._push_envelope(np.full((rows.shape[0], first - self._next), np.nan))
-            self._close_stretch(self._steady.end())
         self._push_envelope(rows)
         self._next = first + rows.shape[1]
         if self.window is not None:
@@ -431,11 +416,7 @@ class RunCollector:
             a, b = max(first, start), min(first + rows.shape[1], stop)
             if b > a:
                 self.window[:, a - start : b - start] = rows[:, a - first : b - first]
-        ended, new = self._steady.follow(first, rows[self._speed_row])
-        self._close_stretch(ended)
-        if new:
-            self._ring.reset(first)
-        self._ring.write(first, rows)
+        self._scratch.write(first, rows)
 
     def _push_envelope(self, rows: FloatArray) -> None:
         if self._next >= self._bins[1] * self.samples_per_bin:
@@ -454,13 +435,6 @@ class RunCollector:
         if b > a:
             self._env_min.append(lo[:, a:b])
             self._env_max.append(hi[:, a:b])
-
-    def _close_stretch(self, ended: SteadyStretch | None) -> None:
-        if ended is None or not self._ring.count:
-            return
-        tail = self._ring.copy()
-        first = self._ring.end - tail.shape[1]
-        self.holds.append(hold_of(ended, Stretch(first, self.rate, tail), self._speed_row))
 
     def envelope(self) -> Envelope:
         n = len(self._envelope_rows)
@@ -551,11 +525,16 @@ def replay_run(
             window=(first, stop),
             full_window=full,
             hold_capture_s=hold_capture_s,
-            min_hold_s=session.config.session.steady_window_s,
         )
         collector.attach(session)
         pending["collector"] = collector
-        result = session.run()
+        try:
+            result = session.run()
+        except BaseException:
+            collector.discard()
+            raise
+        # The table's holds, found from the replay's revolutions: the figures draw these.
+        holds = collector.holds(result.holds)
         simulated = bool(recording.metadata.simulated)
         description = recording.description
         try:
@@ -576,7 +555,7 @@ def replay_run(
         envelope=collector.envelope(),
         window=Stretch(first, rate, collector.window) if collector.window is not None else None,
         window_s=(start, end),
-        holds=tuple(collector.holds),
+        holds=holds,
         notices=plan.notices,
         run_up=recorded if recorded is not None else result.run_up,
         run_up_recorded=recorded is not None,

@@ -11,8 +11,8 @@ comparison, most of a replay's time) to give a run-up curve the file already kee
 - the time figure's envelope: the measured x and y from the stored overview level that
   ``envelope_samples_per_bin`` names (a few kB), the model's x and y, the speed and the
   setpoint binned from their traces over the window;
-- the speed in use over the whole run, to find the steady holds as a played-back replay does
-  (``SteadySpeed`` over the same 1 s blocks, ``rig.replay.opening.PLAYBACK_BLOCK_S``);
+- the run's steady holds as its table quoted them (``/result/holds``, format 1.3: the live
+  run's ``rig.analysis.holds.find_holds``, which a replay finds again from its revolutions);
 - at full resolution only what is drawn sample by sample: each hold's last seconds (orbits,
   load cells, spectra) and the requested window when it is short enough.
 
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -51,16 +52,15 @@ from rig.replay.capture import (
     ReplayedRun,
     Row,
     SteadyHold,
-    SteadySpeed,
     Stretch,
     envelope_rows,
     envelope_samples_per_bin,
-    hold_of,
     replay_run,
     run_rows,
+    steady_holds,
     window_indices,
 )
-from rig.replay.opening import PLAYBACK_BLOCK_S, CalibrationChoice, ReplayError, choose_rig
+from rig.replay.opening import CalibrationChoice, ReplayError, choose_rig
 
 if TYPE_CHECKING:
     from rig.analysis.run_up import RunUpPoint
@@ -90,6 +90,8 @@ def _check_stored(recording: RecordingBase, rows: tuple[Row, ...]) -> Recording:
         raise NotStored("the recording was not closed (still written, or its writer killed)")
     if recording.run_up is None:
         raise NotStored("the recording keeps no run-up curve (an older file, or an event window)")
+    if recording.holds is None:
+        raise NotStored("the recording keeps no holds (a file before format 1.3)")
     if recording.gaps:
         raise NotStored("the recording has gaps")
     have = set(recording.sim_trace_names)
@@ -199,27 +201,30 @@ def _envelope(
     return Envelope(spb, rate, keep, first_bin, lows, highs)
 
 
-def _holds(
-    reader: _Rows, n: int, block: int, min_hold_s: float, rate: float, capture: int
-) -> list[SteadyHold]:
-    """The steady holds, found as a played-back replay finds them: on the speed's block means."""
-    steady = SteadySpeed(round(min_hold_s * rate))
-    stretches = []
-    for at, values in reader.pieces(SPEED_TRACE, 0, n, block):
-        for first in range(at, at + values.shape[0], block):
-            speeds = reader.as_handed_on(SPEED_TRACE, values[first - at : first - at + block])
-            ended, _ = steady.follow(first, speeds)
-            if ended is not None:
-                stretches.append(ended)
-    last = steady.end()
-    if last is not None:
-        stretches.append(last)
-    speed_row = len(reader.rows) - 2
-    holds = []
-    for s in stretches:
-        start = max(s.start, s.end - capture)
-        holds.append(hold_of(s, Stretch(start, rate, reader.read(start, s.end)), speed_row))
-    return holds
+def _holds(reader: _Rows, recording: Recording, rate: float, capture: int) -> list[SteadyHold]:
+    """The holds the recording keeps (its table's), each with its last seconds read."""
+    columns = recording.holds
+    if columns is None:
+        raise NotStored("the recording keeps no holds")
+    return list(steady_holds(_StoredHold.all_of(columns), rate, capture, reader.read))
+
+
+@dataclass(frozen=True, slots=True)
+class _StoredHold:
+    """A row of ``/result/holds``: what the figures take of a table's hold."""
+
+    speed_rpm: float
+    start_time_s: float
+    end_time_s: float
+
+    @classmethod
+    def all_of(cls, columns: Mapping[str, np.ndarray]) -> list[_StoredHold]:
+        return [
+            cls(float(v), float(a), float(b))
+            for v, a, b in zip(
+                columns["speed_rpm"], columns["start_time_s"], columns["end_time_s"], strict=True
+            )
+        ]
 
 
 def read_run(
@@ -252,14 +257,13 @@ def read_run(
         n = stored.n_samples
         start, end, first, stop = window_indices(n, rate, start_s, end_s)
         reader = _Rows(stored, rows, rig.in_force())
-        block = max(config.samples_per_block, round(PLAYBACK_BLOCK_S * rate))
         try:
             envelope = _envelope(stored, reader, envelope_rows(config, rows), first, stop)
             window = None
             if stop - first <= max_window_s * rate:
                 window = Stretch(first, rate, reader.read(first, stop))
             capture = max(1, round(hold_capture_s * rate))
-            holds = _holds(reader, n, block, config.session.steady_window_s, rate, capture)
+            holds = _holds(reader, stored, rate, capture)
             run_up = _stored_run_up(stored)
         except DamagedRecordingError as error:
             raise NotStored(f"a part of the recording cannot be read ({error})") from None

@@ -29,6 +29,7 @@ from recordings import (
     RecordingWriter,
 )
 from recordings import format as fmt
+from rig.analysis.holds import Hold
 from rig.analysis.run_up import RunUpPoint
 from rig.calibration.history import Calibration
 from rig.config import RigConfig
@@ -167,6 +168,13 @@ class RecordStage:
             with contextlib.suppress(RecorderError):
                 self.sink.store_run_up(run_up_columns(points))
 
+    def store_holds(self, holds: Sequence[Hold]) -> None:
+        """The run's steady holds, kept in the recording as it is closed (``/result/holds``):
+        the holds `hwm plot` draws are then the ones the run's table quotes."""
+        if self.sink is not None:
+            with contextlib.suppress(RecorderError):
+                self.sink.store_holds(hold_columns(holds))
+
     @property
     def paths(self) -> tuple[Path, ...]:
         return self.sink.paths if self.sink is not None else ()
@@ -195,6 +203,14 @@ def run_up_columns(points: Sequence[RunUpPoint]) -> dict[str, np.ndarray]:
     return {
         name: np.array([getattr(p, name) for p in points], dtype=dtype)
         for name, _, dtype in fmt.RUN_UP_COLUMNS
+    }
+
+
+def hold_columns(holds: Sequence[Hold]) -> dict[str, np.ndarray]:
+    """The holds as the recording's columns (``recordings.format.HOLD_COLUMNS``)."""
+    return {
+        name: np.array([getattr(h, name) for h in holds], dtype=dtype)
+        for name, _, dtype in fmt.HOLD_COLUMNS
     }
 
 

@@ -64,6 +64,10 @@ class Sink(Protocol):
         """The run's run-up curve, for the file to keep as it is closed (where it keeps one)."""
         ...
 
+    def store_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """The run's steady holds, for the file to keep as it is closed (where it keeps them)."""
+        ...
+
     def close(self) -> RecorderError | None:
         """Close every open file; never raises; returns the writer's error, if any."""
         ...
@@ -121,6 +125,10 @@ class ContinuousSink:
     def store_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
         if self._writer.keeps_run_up:
             self._writer.set_run_up(columns)
+
+    def store_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        if self._writer.keeps_run_up:
+            self._writer.set_holds(columns)
 
     def close(self) -> RecorderError | None:
         self._writer.close()
@@ -227,6 +235,9 @@ class EventWindowSink:
     def store_run_up(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
         """Nothing: a window is a part of the run, and the curve is the whole run's (a replay
         of a window computes the window's own)."""
+
+    def store_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """Nothing, as for the run-up curve: the holds are the whole run's."""
 
     def close(self) -> RecorderError | None:
         self._close_writer()

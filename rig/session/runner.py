@@ -482,7 +482,8 @@ class Session:
         kind = "fault" if outcome else "end"
         message = outcome or self._end_message(stopped)
         attempt("the end event", lambda: self._event(SessionEvent(index, kind, message)))
-        # The run-up curve before the recording closes: the file keeps it (/result/run_up).
+        # The run-up curve and the holds before the recording closes: the file keeps them
+        # (/result/run_up, /result/holds).
         curve: tuple[RunUpPoint, ...] = ()
         result_errors: list[str] = []
         try:
@@ -492,6 +493,7 @@ class Session:
         record = self.record
         if record is not None and not result_errors:
             attempt("keeping the run-up curve", lambda: record.store_run_up(curve))
+            attempt("keeping the holds", lambda: record.store_holds(self.holds()))
         recorder_error = None
         if self.record is not None:
             try:

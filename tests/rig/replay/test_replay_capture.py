@@ -92,26 +92,40 @@ def test_the_envelope_is_the_min_and_max_of_every_bin(recording: Path, whole: Re
 
 
 def test_the_hold_is_found_at_the_profiles_speed(whole: ReplayedRun) -> None:
-    """400 rpm at the drive's 150 rpm/s: the drum is there after 2.7 s and holds to the end."""
+    """400 rpm at the drive's 150 rpm/s: the drum is there after 2.7 s and holds to the end;
+    the hold drawn is the table's (its last revolution ends within a revolution of 5.5 s)."""
     run = whole
-    holds = [h for h in run.holds if h.rpm > 100]
-    assert len(holds) == 1
-    hold = holds[0]
+    assert run.result is not None
+    (table,) = run.result.holds
+    (hold,) = run.holds
+    assert (hold.start_s, hold.end_s, hold.rpm) == (
+        table.start_time_s,
+        table.end_time_s,
+        table.speed_rpm,
+    )
     assert hold.rpm == pytest.approx(400.0, rel=0.01)
     assert 2.6 <= hold.start_s <= 3.2
-    assert hold.end_s == pytest.approx(5.5)
+    assert 5.5 - 60 / 400 <= hold.end_s <= 5.5
     # the tail is the hold's end (all of it here: shorter than the 5 s kept)
     assert hold.tail.n_samples == round((hold.end_s - hold.start_s) * run.sample_rate_hz)
-    assert hold.tail.times_s()[-1] == pytest.approx(5.5 - 1.0 / run.sample_rate_hz)
+    assert hold.tail.times_s()[-1] == pytest.approx(hold.end_s - 1.0 / run.sample_rate_hz)
+    assert np.isfinite(hold.tail.data).all()
 
 
 def test_only_the_last_seconds_of_a_hold_are_kept(recording: Path) -> None:
     run = replay_run(recording, hold_capture_s=1.0, max_window_s=2.0, start_s=3.0)
-    (hold,) = [h for h in run.holds if h.rpm > 100]
+    (hold,) = run.holds
     assert hold.tail.n_samples == round(1.0 * run.sample_rate_hz)
-    assert hold.tail.times_s()[-1] == pytest.approx(5.5 - 1.0 / run.sample_rate_hz)
+    assert hold.tail.times_s()[-1] == pytest.approx(hold.end_s - 1.0 / run.sample_rate_hz)
     assert run.window is None  # 2.5 s asked, 2 s allowed: the envelope only
     assert run.window_s == (3.0, pytest.approx(5.5))
+    # the tail is the rows as the replay passed them: the full-resolution window's samples
+    full = replay_run(recording, start_s=3.0)
+    assert full.window is not None
+    at = hold.tail.first_index - full.window.first_index
+    np.testing.assert_array_equal(
+        hold.tail.data, full.window.data[:, at : at + hold.tail.n_samples]
+    )
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +19,8 @@ from rig.replay.capture import (
     SETPOINT_TRACE,
     SPEED_TRACE,
     ReplayedRun,
-    SteadySpeed,
     replay_run,
+    steady_holds,
 )
 from rig.replay.stored_run import NotStored, read_run, run_for_figures
 from rig.session import SETPOINT_TRACE as SESSION_SETPOINT
@@ -55,7 +56,10 @@ def _assert_same_run(read: ReplayedRun, replayed: ReplayedRun) -> None:
         np.testing.assert_array_equal(read.window.data, replayed.window.data)
     assert len(read.holds) == len(replayed.holds) >= 1
     for h, k in zip(read.holds, replayed.holds, strict=True):
-        assert (h.start_s, h.end_s, h.rpm) == (k.start_s, k.end_s, k.rpm)
+        # The live run's table (stored) and the replay's: the same revolutions, their speeds
+        # within the float32 rounding of the played-back traces.
+        assert (h.start_s, h.end_s) == (k.start_s, k.end_s)
+        assert h.rpm == pytest.approx(k.rpm, rel=1e-6)
         assert h.tail.first_index == k.tail.first_index
         np.testing.assert_array_equal(h.tail.data, k.tail.data)
     assert read.run_up == replayed.run_up and read.run_up_recorded
@@ -97,7 +101,9 @@ def test_every_figure_draws_the_same_numbers_from_the_stored_run(
         numbers_a, numbers_b = _figure_numbers(a), _figure_numbers(b)
         assert len(numbers_a) == len(numbers_b) > 0, name
         for x, y in zip(numbers_a, numbers_b, strict=True):
-            np.testing.assert_array_equal(x, y, err_msg=name)
+            # Equal but for a hold's speed (the spectrum's 1× mark): the live run's table and
+            # the replay's, within the float32 rounding of the played-back traces.
+            np.testing.assert_allclose(x, y, rtol=1e-9, atol=0, err_msg=name)
         assert a.get_suptitle() == b.get_suptitle(), name
         drawn += 1
     assert drawn >= 4
@@ -239,25 +245,30 @@ def test_the_trace_names_are_the_sessions() -> None:
     assert (SPEED_TRACE, SETPOINT_TRACE) == (SESSION_SPEED, SESSION_SETPOINT)
 
 
-def test_steady_speed_finds_the_holds_of_a_known_profile() -> None:
-    """Blocks of 100 samples: a ramp in 50 rpm steps, 800 samples at 400 rpm (with 0.5 rpm of
-    noise, inside the 1 % / 2 rpm tolerance), a step to 420 rpm (outside it) held for 300
-    samples, then the drum at rest. At least 300 samples make a hold: the two flats are
-    holds, the ramp's steps are too short and the rest is too slow."""
-    blocks = [np.full(100, 50.0 * k) for k in range(1, 8)]  # 50 … 350 rpm, each a new stretch
-    blocks += [np.full(100, 400.0) + (k % 2) * 0.5 for k in range(8)]  # noise under 2 rpm
-    blocks += [np.full(100, 420.0) for _ in range(3)]
-    blocks += [np.zeros(100) for _ in range(5)]
-    steady = SteadySpeed(300)
-    holds = []
-    for k, speeds in enumerate(blocks):
-        ended, new = steady.follow(100 * k, speeds)
-        assert new == (k < 8 or k in (15, 18)), k
-        if ended is not None:
-            holds.append(ended)
-    last = steady.end()
-    assert last is None  # the drum at rest: no hold
-    assert [(h.start, h.end, h.rpm) for h in holds] == [(700, 1500, 400.0), (1500, 1800, 420.0)]
+@dataclass(frozen=True)
+class _Held:
+    speed_rpm: float
+    start_time_s: float
+    end_time_s: float
+
+
+def test_a_holds_tail_is_its_last_seconds_read_at_its_sample_indices() -> None:
+    """A hold of the table from 1.0 to 3.0 s at 1 kS/s: its tail is samples 2500-2999 when
+    half a second is kept, all of the hold (1000-2999) when 5 s are; the speed is the
+    table's."""
+    holds = [_Held(812.5, 1.0, 3.0)]
+    read: list[tuple[int, int]] = []
+
+    def reader(first: int, stop: int) -> np.ndarray:
+        read.append((first, stop))
+        return np.arange(first, stop, dtype=np.float32)[None, :]
+
+    (short,) = steady_holds(holds, 1000.0, 500, reader)
+    (whole,) = steady_holds(holds, 1000.0, 5000, reader)
+    assert read == [(2500, 3000), (1000, 3000)]
+    assert (short.start_s, short.end_s, short.rpm) == (1.0, 3.0, 812.5)
+    assert short.tail.first_index == 2500 and short.tail.data[0, -1] == 2999
+    assert whole.tail.first_index == 1000 and whole.tail.n_samples == 2000
 
 
 def test_a_stored_recording_is_drawn_without_compiling_the_model_a_replay_compiles_first(
