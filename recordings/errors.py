@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import errno
+import re
+
 
 class RecorderError(Exception):
     """The recording cannot take more data: the queue is full, the writer failed or is closed.
@@ -38,3 +41,24 @@ class UnsupportedVersionError(RecordingFormatError):
 
 class TdmsChannelError(RecordingFormatError):
     """A TDMS file lacks a channel the channel map asks for, or its channels do not line up."""
+
+
+def describe_write_error(error: BaseException) -> str:
+    """Say in plain words what a write failure means for the operator.
+
+    HDF5 reports a failed system call inside a long multi-line message; the errno and the
+    system's text are picked out of it.
+    """
+    text = " ".join(str(error).split()) or type(error).__name__
+    code = getattr(error, "errno", None)
+    found = re.search(r"errno = (\d+), error message = '([^']*)'", text)
+    if found:
+        code = int(found.group(1))
+        text = f"{found.group(2)} (errno {code}) in HDF5: {text.split(' (')[0]}"
+    if code == errno.ENOSPC:
+        return f"the disk is full: {text}"
+    if code == errno.EFBIG:
+        return f"the file reached the file system's size limit: {text}"
+    if code == errno.EDQUOT:
+        return f"the disk quota is exhausted: {text}"
+    return f"write error: {text}"

@@ -19,7 +19,8 @@ card's full rate, chunks of ~0.46 s against flushes every 0.5 s: every chunk wen
 about twice). A flush that ends inside a chunk comes only after ``flush_interval_s`` without a
 boundary (a slow rate, a pause), at a flush asked for and at the close.
 
-What the queue holds is float32 too, in buffers taken from a pool (``_Slots``) and given back
+What the queue holds is float32 too, in buffers taken from a pool (``BufferPool``,
+recordings/held.py, with what is held between flushes) and given back
 once the writer has copied them: the queue never keeps the caller's float64 arrays alive, and
 nothing is allocated per block. The pool is made for a full queue when the first block comes,
 so a queue that fills later (the machine busy, the disk slow) takes no memory more;
@@ -29,26 +30,33 @@ so a queue that fills later (the machine busy, the disk slow) takes no memory mo
 from __future__ import annotations
 
 import contextlib
-import errno
 import math
 import os
 import queue
-import re
-import shutil
 import threading
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, TypeAlias
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 from recordings import format as fmt
-from recordings.errors import RecorderError
+from recordings.disk_space import LowDiskSpace, check_space, reserve_bytes
+from recordings.errors import RecorderError, describe_write_error
+from recordings.held import (
+    BufferPool,
+    FlushItem,
+    HeldData,
+    Item,
+    SampleItem,
+    SimItem,
+    StopItem,
+    give_back,
+)
 from recordings.metadata import ChannelInfo, Event, RecordingMetadata
 from recordings.store import RecordingStore
 
@@ -71,190 +79,14 @@ _MAX_HELD_SAMPLES = 1 << 20
 _CHUNK_FLUSH_SPACING = 0.25
 
 
-class _Slots:
-    """Float32 buffers of ``rows`` × (at least) n samples for the items on the queue: taken by
-    the producer, given back by the writer once it has copied them, and reused.
-
-    ``reserve`` of them (as many as a full queue needs) are made, and filled, when the first
-    block comes: the process has their memory from the start, and a queue that fills later (the
-    machine busy, the disk slow) takes none more. One more is made only when none is free."""
-
-    def __init__(self, rows: int, reserve: int) -> None:
-        self.rows = rows
-        self.reserve = reserve
-        self._free: deque[npt.NDArray[np.float32]] = deque()  # append/pop: thread-safe
-        self._samples = 0  # each buffer's length: the longest asked for so far
-        self._allocated = 0  # buffers of the current length in existence
-
-    def take(self, n: int) -> npt.NDArray[np.float32]:
-        """A buffer of ``rows`` × (>= n); ``[:, :n]`` of it is the caller's to fill."""
-        if n > self._samples:  # a longer block than before: buffers of the new length from now
-            self._samples = n
-            self._free.clear()
-            self._free.extend(
-                np.full((self.rows, n), np.nan, dtype=fmt.SAMPLE_DTYPE) for _ in range(self.reserve)
-            )
-            self._allocated = self.reserve
-        while True:
-            try:
-                buffer = self._free.pop()
-            except IndexError:
-                self._allocated += 1
-                return np.empty((self.rows, self._samples), dtype=fmt.SAMPLE_DTYPE)
-            if buffer.shape[1] >= n:
-                return buffer
-
-    def give(self, buffer: npt.NDArray[np.float32]) -> None:
-        if buffer.shape[1] == self._samples:  # an older, shorter buffer is dropped
-            self._free.append(buffer)
-
-    def release(self) -> None:
-        """The writer has ended: its buffers go (a window that keeps the finished session
-        keeps no recorder memory), and none are made ahead again."""
-        self.reserve = 0
-        self._free.clear()
-        self._allocated = 0
-
-    @property
-    def allocated_bytes(self) -> int:
-        return self._allocated * self.rows * self._samples * fmt.SAMPLE_DTYPE.itemsize
-
-
-class _Held:
-    """Consecutive samples of some rows (the channels, or one model trace) not written yet, in a
-    float32 buffer allocated once: ``start`` is the recording index of the first, ``count`` how
-    many are held."""
-
-    def __init__(self, rows: int, capacity: int) -> None:
-        self.rows = rows
-        self.capacity = capacity
-        self._buffer: npt.NDArray[np.float32] | None = None  # allocated on first use
-        self.start = 0
-        self.count = 0
-
-    @property
-    def end(self) -> int:
-        return self.start + self.count
-
-    def fits(self, position: int, n: int) -> bool:
-        """Whether ``n`` samples at ``position`` can be added (they follow what is held, or
-        nothing is held, and there is room)."""
-        return (self.count == 0 or position == self.end) and self.count + n <= self.capacity
-
-    @property
-    def allocated_bytes(self) -> int:
-        return 0 if self._buffer is None else self._buffer.nbytes
-
-    def add(self, position: int, values: npt.NDArray[np.floating]) -> None:
-        """Add (rows × n) values (1-D for one row) at ``position``; ``fits`` said yes."""
-        if self._buffer is None:
-            # Filled at once: its pages are the process's from the first block, not one flush
-            # interval deeper at a time as a late catch-up first reaches them.
-            self._buffer = np.full((self.rows, self.capacity), np.nan, dtype=fmt.SAMPLE_DTYPE)
-        if self.count == 0:
-            self.start = position
-        n = values.shape[-1]
-        self._buffer[:, self.count : self.count + n] = values  # converted to float32 here
-        self.count += n
-
-    def take(self) -> npt.NDArray[np.float32]:
-        """What is held (a view, valid until the next ``add``), emptied."""
-        assert self._buffer is not None
-        held = self._buffer[:, : self.count]
-        self.count = 0
-        return held
-
-    def release(self) -> None:
-        self._buffer = None
-        self.count = 0
-
-    def head(self, end: int) -> npt.NDArray[np.float32]:
-        """What is held before recording index ``end`` (a view; ``drop_head`` when written)."""
-        assert self._buffer is not None
-        return self._buffer[:, : end - self.start]
-
-    def drop_head(self, end: int) -> None:
-        """Forget what is held before ``end``: the rest moves to the buffer's front."""
-        assert self._buffer is not None
-        n = end - self.start
-        rest = self.count - n
-        if rest > 0:
-            self._buffer[:, :rest] = self._buffer[:, n : self.count]
-        self.start, self.count = end, rest
-
-
-@dataclass(frozen=True, slots=True)
-class _SampleItem:
-    """A block's samples on the queue: float32 in a buffer of the pool (``values`` a view)."""
-
-    position: int
-    values: npt.NDArray[np.float32]
-    buffer: npt.NDArray[np.float32]
-
-
-@dataclass(frozen=True, slots=True)
-class _SimItem:
-    """A block's model traces, each a float32 row of one buffer of the pool."""
-
-    position: int
-    traces: dict[str, npt.NDArray[np.float32]]
-    buffers: tuple[npt.NDArray[np.float32], ...]
-
-
-@dataclass(frozen=True, slots=True)
-class _FlushItem:
-    done: threading.Event
-
-
-class _StopItem:
-    pass
-
-
-class _LowDiskSpace(Exception):
-    def __init__(self, free_bytes: int) -> None:
-        super().__init__(free_bytes)
-        self.free_bytes = free_bytes
-
-
-_Item: TypeAlias = "_SampleItem | _SimItem | _FlushItem | _StopItem"
-
-
 def _system_clock() -> Clock:
     from daq.clock import SystemClock  # deferred: see the TYPE_CHECKING import above
 
     return SystemClock()
 
 
-def describe_write_error(error: BaseException) -> str:
-    """Say in plain words what a write failure means for the operator.
-
-    HDF5 reports a failed system call inside a long multi-line message; the errno and the
-    system's text are picked out of it.
-    """
-    text = " ".join(str(error).split()) or type(error).__name__
-    code = getattr(error, "errno", None)
-    found = re.search(r"errno = (\d+), error message = '([^']*)'", text)
-    if found:
-        code = int(found.group(1))
-        text = f"{found.group(2)} (errno {code}) in HDF5: {text.split(' (')[0]}"
-    if code == errno.ENOSPC:
-        return f"the disk is full: {text}"
-    if code == errno.EFBIG:
-        return f"the file reached the file system's size limit: {text}"
-    if code == errno.EDQUOT:
-        return f"the disk quota is exhausted: {text}"
-    return f"write error: {text}"
-
-
 # The longest flush interval there is (the promise of the format: a kill loses at most this).
 MAX_FLUSH_INTERVAL_S = 1.0
-
-
-def reserve_bytes(sample_rate_hz: float, n_channels: int) -> int:
-    """The free space a writer keeps on its disk by default: it stops cleanly (the file closed
-    and complete) once less is left, because HDF5 cannot close a file on a full disk. 64 MiB
-    plus ten seconds of data."""
-    return (64 << 20) + int(10 * sample_rate_hz * n_channels * fmt.SAMPLE_DTYPE.itemsize)
 
 
 class RecordingWriter:
@@ -321,7 +153,7 @@ class RecordingWriter:
             else reserve_bytes(self.sample_rate_hz, len(names))
         )
 
-        self._queue: queue.Queue[_Item] = queue.Queue(maxsize=queue_blocks)
+        self._queue: queue.Queue[Item] = queue.Queue(maxsize=queue_blocks)
         self._notes: deque[Event | tuple[int, int]] = deque()  # events and gaps: never dropped
         self._lock = threading.Lock()  # guards the submit-side bookkeeping below
         self._next_index = first_index
@@ -336,20 +168,17 @@ class RecordingWriter:
         # the writer one of each being copied); without traces, all of it samples.
         traced = bool(self.sim_trace_names)
         per_kind = math.ceil(queue_blocks / 2) + 1 if traced else queue_blocks + 1
-        self._sample_slots = _Slots(len(names), per_kind)
-        self._sim_slots = _Slots(len(self.sim_trace_names), per_kind if traced else 0)
+        self._sample_slots = BufferPool(len(names), per_kind)
+        self._sim_slots = BufferPool(len(self.sim_trace_names), per_kind if traced else 0)
         self._queue_high_water = 0
         # Writer thread only: what is held until the next flush (see the module's doc).
         self._chunk = fmt.chunk_samples(self.sample_rate_hz)
         held = min(_MAX_HELD_SAMPLES, max(_MIN_HELD_SAMPLES, 2 * self._chunk))
-        self._held_samples = _Held(len(names), held)
-        self._held_sim = {name: _Held(1, held) for name in self.sim_trace_names}
+        self._held = HeldData(len(names), self.sim_trace_names, held)
         self._flushed_end = 0  # recording index up to which every dataset was last flushed
-        self._written_samples = 0  # recording positions written to the store
         self.keeps_run_up = run_up
         self._run_up: dict[str, npt.NDArray[np.generic]] | None = None
         self._holds: dict[str, npt.NDArray[np.generic]] | None = None
-        self._written_sim = dict.fromkeys(self.sim_trace_names, 0)
 
     # ---- state the session reads -------------------------------------------------------------
 
@@ -376,10 +205,8 @@ class RecordingWriter:
     def held_bytes(self) -> int:
         """The memory the writer keeps for data: the queue's buffers (made for a full queue when
         the first block comes) and what it holds between flushes; 0 once it has ended."""
-        held = self._held_samples.allocated_bytes + sum(
-            h.allocated_bytes for h in self._held_sim.values()
-        )
-        return self._sample_slots.allocated_bytes + self._sim_slots.allocated_bytes + held
+        pools = self._sample_slots.allocated_bytes + self._sim_slots.allocated_bytes
+        return pools + self._held.allocated_bytes
 
     # ---- life cycle ----------------------------------------------------------------------------
 
@@ -411,7 +238,7 @@ class RecordingWriter:
             return
         while thread.is_alive():
             try:
-                self._queue.put(_StopItem(), timeout=_IDLE_POLL_S)
+                self._queue.put(StopItem(), timeout=_IDLE_POLL_S)
                 break
             except queue.Full:
                 continue  # the writer is draining; it died if is_alive turns false
@@ -469,7 +296,7 @@ class RecordingWriter:
             np.copyto(values, block.volts, casting="unsafe")  # to float32, what is kept
             try:
                 self._put(
-                    _SampleItem(block.first_index - self.first_index, values, buffer),
+                    SampleItem(block.first_index - self.first_index, values, buffer),
                     timeout_s,
                     f"recorder queue full ({self._queue.maxsize} blocks): the disk is not "
                     f"keeping up; samples {block.first_index}..{block.end_index - 1} were not "
@@ -519,34 +346,13 @@ class RecordingWriter:
             for name, values in arrays.items():
                 self._sim_next[name] = first_index + values.shape[0]
 
-    def _sim_item(self, position: int, arrays: Mapping[str, npt.NDArray[Any]]) -> _SimItem:
-        """The traces as float32 rows of pooled buffers: one buffer for traces of one length
-        (a session's block), a buffer each otherwise."""
-        lengths = {values.shape[0] for values in arrays.values()}
-        traces: dict[str, npt.NDArray[np.float32]] = {}
-        buffers: list[npt.NDArray[np.float32]] = []
-        if len(lengths) == 1:
-            n = lengths.pop()
-            buffer = self._sim_slots.take(n)
-            buffers.append(buffer)
-            for row, (name, values) in zip(buffer, arrays.items(), strict=False):
-                traces[name] = row[:n]
-                np.copyto(traces[name], values, casting="unsafe")
-        else:
-            for name, values in arrays.items():
-                traces[name] = values.astype(fmt.SAMPLE_DTYPE)
-        return _SimItem(position, traces, tuple(buffers))
+    def _sim_item(self, position: int, arrays: Mapping[str, npt.NDArray[Any]]) -> SimItem:
+        return SimItem.packed(position, arrays, self._sim_slots)
 
-    def _give_back(self, item: _Item) -> None:
-        """The item's buffers back to the pool, once its values are copied (writer thread) or
-        it was refused (producer)."""
-        if isinstance(item, _SampleItem):
-            self._sample_slots.give(item.buffer)
-        elif isinstance(item, _SimItem):
-            for buffer in item.buffers:
-                self._sim_slots.give(buffer)
+    def _give_back(self, item: Item) -> None:
+        give_back(item, self._sample_slots, self._sim_slots)
 
-    def _put(self, item: _Item, timeout_s: float, when_full: str) -> None:
+    def _put(self, item: Item, timeout_s: float, when_full: str) -> None:
         """Queue ``item``, waiting up to ``timeout_s`` (0: not at all) for room."""
         try:
             if timeout_s > 0:
@@ -612,7 +418,7 @@ class RecordingWriter:
         with self._lock:
             self._check_open()
         try:
-            self._queue.put(_FlushItem(done), timeout=timeout_s)
+            self._queue.put(FlushItem(done), timeout=timeout_s)
         except queue.Full:
             raise RecorderError(f"recorder queue stayed full for {timeout_s} s") from None
         while not done.wait(_IDLE_POLL_S):
@@ -661,7 +467,7 @@ class RecordingWriter:
         try:
             self._loop(store, first_flush)
             store.close()
-        except _LowDiskSpace as low:
+        except LowDiskSpace as low:
             self._stop_for_space(store, low)
         except BaseException as error:  # the file stays good up to the last flush
             self._write_failed(store, error)
@@ -671,11 +477,9 @@ class RecordingWriter:
     def _release_buffers(self) -> None:
         self._sample_slots.release()
         self._sim_slots.release()
-        self._held_samples.release()
-        for held in self._held_sim.values():
-            held.release()
+        self._held.release()
 
-    def _stop_for_space(self, store: RecordingStore, low: _LowDiskSpace) -> None:
+    def _stop_for_space(self, store: RecordingStore, low: LowDiskSpace) -> None:
         """Stop before the disk is full: the file is closed normally and is complete, its last
         event saying why it stopped."""
         message = (
@@ -704,30 +508,22 @@ class RecordingWriter:
         )
         store.abandon()
 
-    def _check_space(self) -> None:
-        try:
-            free = shutil.disk_usage(self.path.parent).free
-        except OSError:
-            return  # the next write will say what is wrong, if anything is
-        if free < self._min_free_bytes:
-            raise _LowDiskSpace(free)
-
     def _loop(self, store: RecordingStore, next_flush: float) -> None:
         last_flush = next_flush - self._flush_interval_s
         while True:
             try:
-                item: _Item | None = self._queue.get(timeout=_IDLE_POLL_S)
+                item: Item | None = self._queue.get(timeout=_IDLE_POLL_S)
             except queue.Empty:
                 item = None
-            if isinstance(item, _SampleItem):
-                self._hold_samples(store, item)
-            elif isinstance(item, _SimItem):
-                self._hold_sim(store, item)
+            if isinstance(item, SampleItem):
+                self._held.hold_samples(store, item.position, item.values)
+            elif isinstance(item, SimItem):
+                self._held.hold_traces(store, item.position, item.traces)
             if item is not None:
                 self._give_back(item)
             self._write_notes(store)
-            if isinstance(item, _StopItem):
-                self._write_held(store)
+            if isinstance(item, StopItem):
+                self._held.write_all(store)
                 with self._lock:
                     run_up, holds = self._run_up, self._holds
                 if holds is not None:
@@ -740,111 +536,35 @@ class RecordingWriter:
                 return
             now = self._clock.now()
             due = now >= next_flush
-            boundary = self._chunk_boundary()
+            boundary = self._held.chunk_boundary(self._chunk)
             whole_chunks = boundary > self._flushed_end and (
                 due or now - last_flush >= _CHUNK_FLUSH_SPACING * self._flush_interval_s
             )
-            if isinstance(item, _FlushItem):
-                self._write_held(store)
-                self._flush(store, self._consistent_end())
+            if isinstance(item, FlushItem):
+                self._held.write_all(store)
+                self._flush(store, self._held.consistent_end())
             elif whole_chunks:
-                self._write_held_until(store, boundary)
+                self._held.write_until(store, boundary)
                 self._flush(store, boundary)
             elif due:
                 # Up to where every channel and trace is given: a block's traces come as the
                 # next item, and a kill then leaves channels and traces of one length.
-                end = self._consistent_end()
-                self._write_held_until(store, end)
+                end = self._held.consistent_end()
+                self._held.write_until(store, end)
                 self._flush(store, end)
             else:
                 continue
             last_flush = self._clock.now()
             next_flush = last_flush + self._flush_interval_s
-            if isinstance(item, _FlushItem):
+            if isinstance(item, FlushItem):
                 item.done.set()
 
     def _flush(self, store: RecordingStore, end: int) -> None:
-        self._check_space()
+        check_space(self.path.parent, self._min_free_bytes)
         store.flush()
         self._flushed_samples = store.n_samples
         self._flushed_end = end
         self._notify_flush()
-
-    def _consistent_end(self) -> int:
-        """One past the last recording index every channel and trace has been given."""
-        ends = [self._sim_end(name) for name in self._held_sim]
-        return min([self._samples_end(), *ends])
-
-    def _chunk_boundary(self) -> int:
-        """The last chunk boundary every channel and trace has reached."""
-        return self._consistent_end() // self._chunk * self._chunk
-
-    def _samples_end(self) -> int:
-        """One past the last sample the writer has taken (held or written), recording index."""
-        held = self._held_samples
-        return held.end if held.count else self._written_samples
-
-    def _sim_end(self, name: str) -> int:
-        held = self._held_sim[name]
-        return held.end if held.count else self._written_sim[name]
-
-    def _hold_samples(self, store: RecordingStore, item: _SampleItem) -> None:
-        """Keep the block's samples until the next flush (written first if it does not follow
-        what is held, or there is no room); a block longer than what is held is written now."""
-        position, values = item.position, item.values
-        n = values.shape[1]
-        held = self._held_samples
-        if not held.fits(position, n):
-            self._write_held_samples(store)
-        if n > held.capacity:
-            store.append_samples(position, values)
-            self._written_samples = store.n_samples
-        else:
-            held.add(position, values)
-
-    def _hold_sim(self, store: RecordingStore, item: _SimItem) -> None:
-        for name, values in item.traces.items():
-            held = self._held_sim[name]
-            if not held.fits(item.position, values.shape[0]):
-                self._write_held_trace(store, name)
-            if values.shape[0] > held.capacity:
-                store.append_sim(item.position, {name: values})
-                self._written_sim[name] = item.position + values.shape[0]
-            else:
-                held.add(item.position, values)
-
-    def _write_held(self, store: RecordingStore) -> None:
-        self._write_held_samples(store)
-        for name in self._held_sim:
-            self._write_held_trace(store, name)
-
-    def _write_held_until(self, store: RecordingStore, end: int) -> None:
-        """Write what is held before recording index ``end`` (a chunk boundary every dataset
-        has reached), keep the rest."""
-        held = self._held_samples
-        if held.count and held.start < end:
-            store.append_samples(held.start, held.head(end))
-            held.drop_head(end)
-            self._written_samples = end
-        for name, trace in self._held_sim.items():
-            if trace.count and trace.start < end:
-                store.append_sim(trace.start, {name: trace.head(end)[0]})
-                trace.drop_head(end)
-                self._written_sim[name] = end
-
-    def _write_held_samples(self, store: RecordingStore) -> None:
-        held = self._held_samples
-        if held.count:
-            start = held.start
-            store.append_samples(start, held.take())
-            self._written_samples = store.n_samples
-
-    def _write_held_trace(self, store: RecordingStore, name: str) -> None:
-        held = self._held_sim[name]
-        if held.count:
-            start, end = held.start, held.end
-            store.append_sim(start, {name: held.take()[0]})
-            self._written_sim[name] = end
 
     def _write_notes(self, store: RecordingStore) -> None:
         events: list[Event] = []

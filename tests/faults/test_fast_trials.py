@@ -20,6 +20,7 @@ from typing import Any
 
 import pytest
 
+import recordings.disk_space as disk_space
 import recordings.writer as writer_module
 import rig.session.device as device
 from daq import FaultPlan
@@ -112,7 +113,7 @@ def test_a_recorder_that_stops_on_a_full_disk_ends_the_run_with_its_reason(
                 return Usage(10**12, 10**12, 0)
         return _real_disk_usage(path)
 
-    monkeypatch.setattr(writer_module.shutil, "disk_usage", disk_usage)
+    monkeypatch.setattr(disk_space.shutil, "disk_usage", disk_usage)
     monkeypatch.setattr(writer_module, "_system_clock", SteppingClock)
     out = tmp_path / "full.h5"
     code, result, lines = _acquire(capsys, out, seconds=10)

@@ -377,7 +377,7 @@ def test_a_nearly_full_disk_stops_the_recording_with_a_complete_file(
     def disk_usage(path: object) -> shutil._ntuple_diskusage:
         return shutil._ntuple_diskusage(2 * 10**12, 10**12, free["bytes"])
 
-    monkeypatch.setattr("recordings.writer.shutil.disk_usage", disk_usage)
+    monkeypatch.setattr("recordings.disk_space.shutil.disk_usage", disk_usage)
     failed = threading.Event()
     path = tmp_path / "space.h5"
     writer = RecordingWriter(

@@ -15,7 +15,7 @@ from typing import Any
 
 from daq import USB_6251, ManualClock
 from recordings import RecordingMetadata
-from recordings.writer import reserve_bytes
+from recordings.disk_space import reserve_bytes
 from rig import __version__
 from rig.analysis.summary import TABLE_HELP
 from rig.cli.commands.run_support import (

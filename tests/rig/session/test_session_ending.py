@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 
+import recordings.disk_space as disk_space
 import recordings.writer as writer_module
 from daq import Block, FaultPlan
 from recordings import RecorderError, Recording, RecordingMetadata, RecordingWriter
@@ -47,7 +48,7 @@ def _disk_fills_after(monkeypatch: pytest.MonkeyPatch, checks: int) -> None:
                 return Usage(10**12, 10**12, 0)
         return _real_disk_usage(path)
 
-    monkeypatch.setattr(writer_module.shutil, "disk_usage", disk_usage)
+    monkeypatch.setattr(disk_space.shutil, "disk_usage", disk_usage)
 
 
 def _stepping_writer(session_ref: list[Session]) -> Any:
@@ -389,7 +390,7 @@ def test_the_up_front_disk_check_counts_the_recorder_s_reserve(
 ) -> None:
     # 2 s at 10 kS/s: ~2 MB of data; the writer keeps 64 MiB + 10 s of data free. A disk with
     # room for the data but not for the reserve is refused before the card starts.
-    reserve = writer_module.reserve_bytes(10_000.0, 7)
+    reserve = disk_space.reserve_bytes(10_000.0, 7)
     monkeypatch.setattr(
         shutil, "disk_usage", lambda path: Usage(10**12, 10**12, reserve // 2 + 5_000_000)
     )
