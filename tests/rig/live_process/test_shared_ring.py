@@ -105,8 +105,8 @@ def test_a_copy_the_writer_overwrote_meanwhile_is_read_again() -> None:
         copy = reader._copy
         calls = []
 
-        def torn(first: int, n: int) -> np.ndarray:
-            out = copy(first, n)
+        def torn(first: int, stop: int) -> np.ndarray:
+            out = copy(first, stop)
             if not calls:  # the writer laps the reader while it copies
                 writer.write(25, _rows(10, 15))
             calls.append(first)

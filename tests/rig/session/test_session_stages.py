@@ -12,6 +12,7 @@ import pytest
 
 from daq import Block
 from recordings import open_recording
+from rig.analysis.ring import SEQUENCE
 from rig.analysis.run_up import RunUpPoint
 from rig.analysis.speed.estimate import SpeedEstimate
 from rig.calibration.history import Calibration
@@ -199,7 +200,7 @@ def test_a_ring_read_that_overlaps_a_write_is_retried() -> None:
         def __getitem__(self, index: Any) -> Any:
             Interrupted.calls += 1
             if Interrupted.calls == 1:
-                ring._version += 2
+                ring._header[SEQUENCE] += 2
             return original[index]
 
     ring._data = Interrupted()  # type: ignore[assignment]
