@@ -8,15 +8,16 @@ on the reader's thread and drawn a plot at a time, every plot's time axis on the
 one cursor whose readout gives every trace at its time. Play replays from the window's start at
 ×1 or ×N through ``open_replay`` (the same pipeline as `hwm replay`): the plots then follow the
 session's display ring.
+
+Its parts by role: playback ``gui/replay_playback.py`` (``PlayingWindow``), the exports
+``gui/replay_export.py`` (``ExportingWindow``), which plots a file gets and what the cursor
+reads out ``gui/replay_plots.py``; this module lays the window out, opens a file and draws
+its windows.
 """
 
 from __future__ import annotations
 
-import csv
-import math
 import time
-from collections.abc import Callable
-from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,17 +31,15 @@ from PySide6.QtWidgets import (
     QGraphicsItem,
     QHBoxLayout,
     QLabel,
-    QMainWindow,
     QPushButton,
     QVBoxLayout,
     QWidget,
 )
 
 from gui.background import BackgroundCall
-from gui.decimate import min_max
 from gui.file_reader import FileReader, FileSummary, WindowData
 from gui.pens import pen
-from gui.plots import LINE_KEY, Line, new_plot, pixel_columns, title_html
+from gui.plots import Line, new_plot, pixel_columns, title_html
 from gui.replay_opening import (
     DEFAULT_WINDOW_S,
     EVENT_COLOURS,
@@ -54,29 +53,26 @@ from gui.replay_opening import (
     timeline_unit,
     y_span,
 )
+from gui.replay_playback import PlayingWindow
+from gui.replay_plots import detail_rows, readout_text
 from rig.figures.style import SIMULATED_LABEL, hue, span_text
 from rig.kinds import Kind
-from rig.output_files import OutputFileError, output_path
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
     from rig.replay.opening import ReplayPlan
-    from rig.session import Session
 
 FRAME_MS = 33
 PAINT_WAIT_MS = 50  # the longest a new window's next plot waits for the last one's paint
 PLAY_SPEEDS = (1.0, 2.0, 5.0, 10.0)
-PLAYED_MODEL_KEY = "━ measured&nbsp;&nbsp;╍ model when played"
 # A file on screen: its summary, the window drawn and the window last asked for.
 _Shown = tuple[FileSummary, WindowData | None, tuple[float, float, int] | None]
 
 
-class ReplayWindow(QMainWindow):
+class ReplayWindow(PlayingWindow):
     # The whole file's overview is on screen (the timeline painted), then the first window is
     # drawn on every plot: the two moments of opening a file (``opened_s``, ``first_window_s``).
     overview_shown = Signal()
     first_window_shown = Signal()
-    # A note from a thread of the window's (the replay being built): said in the message line.
-    _note = Signal(str)
 
     def __init__(
         self,
@@ -205,28 +201,7 @@ class ReplayWindow(QMainWindow):
         d = self.detail
         d.clear()
         sim = summary.simulated
-        names = summary.channel_names
-        units = dict(zip(names, summary.units, strict=True))
-        lvdts = [n for n in names if n.startswith("lvdt")]
-        springs = [n for n in names if n.startswith("spring")]
-        dampers = [n for n in names if n.startswith("damper")]
-        others = [n for n in names if n not in (*lvdts, *springs, *dampers)]
-        rows: list[tuple[str, list[str], str]] = []
-        # A file without the model's traces (TDMS; a run recorded without them) has the model
-        # on its plots only while it is played, when the session runs it beside the samples.
-        recorded_model = any(n.startswith("model_") for n in summary.sim_names)
-        key = LINE_KEY if recorded_model else PLAYED_MODEL_KEY
-        for n in lvdts:
-            rows.append((f"{n} ({units[n]}) {key}", [n], units[n]))
-        for label, cells in (("spring cells", springs), ("damper cells", dampers)):
-            if cells:
-                # The cells' units as recorded: N once calibrated, V for a file of raw volts.
-                unit = ", ".join(sorted({units[n] for n in cells}))
-                rows.append((f"{label} ({unit}) {key}", cells, unit))
-        for n in others:
-            rows.append((f"{n} ({units[n]})", [n], units[n]))
-        if "speed_rpm" in summary.sim_names or "setpoint_rpm" in summary.sim_names:
-            rows.append(("drum speed (rpm): speed in use ━, setpoint ╍", [], "rpm"))
+        rows = detail_rows(summary)
         self.detail_plots: list[pg.PlotItem] = []
         self.detail_curves: dict[str, Line] = {}
         self.cursors: list[pg.InfiniteLine] = []
@@ -590,227 +565,7 @@ class ReplayWindow(QMainWindow):
         summary = self.summary
         if data is None or summary is None:
             return
-        units = dict(zip(summary.channel_names, summary.units, strict=True))
-        parts = [f"<b>t = {at:.4f} s</b>"]
-        for name in summary.channel_names:
-            measured = data.value_at(name, at)
-            model = data.value_at(f"model_{name}", at)
-            text = f"{name} {_fmt(measured)}"
-            if math.isfinite(model):
-                text += f" (model {_fmt(model)})"
-            parts.append(f"{text} {units[name]}")
-        for name in ("speed_rpm", "setpoint_rpm"):
-            value = data.value_at(name, at)
-            if math.isfinite(value):
-                parts.append(f"{name.removesuffix('_rpm')} {value:.1f} rpm")
-        self.readout.setText(" · ".join(parts))
-
-    # -- playing through the pipeline ------------------------------------------------------------
-
-    @property
-    def playing(self) -> bool:
-        return self.plan is not None
-
-    @property
-    def session(self) -> Session | None:
-        return self.plan.session if self.plan is not None else None
-
-    @Slot()
-    def play(self) -> None:
-        summary = self.summary
-        if summary is None or self.playing or (self._player and self._player.running):
-            return
-        start = float(self.region.getRegion()[0])
-        speed = float(self.speed.currentData())
-        path, config, channel_map = summary.path, self.config_path, self.channel_map
-        salvage = self.salvage
-
-        def build() -> ReplayPlan:
-            # The pipeline loads now, on this thread: opening the file needed none of it.
-            from sim import kernel_is_compiled
-
-            if not kernel_is_compiled():
-                self._note.emit(
-                    f"replaying from {start:.1f} s at ×{speed:g}: the model is compiled for its "
-                    "first run (10-30 s, once) …"
-                )
-            from rig.replay.opening import open_replay
-
-            plan = open_replay(
-                path, config_path=config, channel_map=channel_map, speed=speed, salvage=salvage
-            )
-            plan.session.source.seek(start)  # type: ignore[attr-defined]
-            return plan
-
-        self.message.setText(f"replaying from {start:.1f} s at ×{speed:g} …")
-        self._player = BackgroundCall("replay", build, self)
-        self._player.done.connect(self._play_started)
-        self._player.failed.connect(self._failed)
-        self._player.start()
-
-    @Slot(object)
-    def _play_started(self, plan: object) -> None:
-        from rig.replay.opening import ReplayPlan
-
-        assert isinstance(plan, ReplayPlan)
-        self.plan = plan
-        self._asked = None  # the plots follow the replay now: the window is read again after
-        self.position.setVisible(True)
-        for note in plan.notices:
-            self.message.setText(f"note: {note}")
-        plan.session.start()
-
-    @Slot()
-    def stop_playing(self) -> None:
-        plan = self.plan
-        if plan is None:
-            return
-        plan.session.stop("replay stopped in the window")
-        self.plan = None
-        self.position.setVisible(False)
-
-        def finish() -> None:
-            # Off this thread: the session's last block may take a moment, and closing the
-            # file is h5py's.
-            plan.session.wait(10.0)
-            plan.recording.close()
-
-        stopper = BackgroundCall("replay-stop", finish, self)
-        self._stoppers = [s for s in self._stoppers if s.running] + [stopper]
-        stopper.start()
-        self._request_window()
-
-    @Slot()
-    def _play_frame(self) -> None:
-        session = self.session
-        if session is None:
-            return
-        times, rows = session.display.read()
-        if times.size:
-            columns = pixel_columns(self.detail_plots[0]) if self.detail_plots else 1000
-            index = {n: i for i, n in enumerate(session.display.names)}
-            # The ring carries the model's orbit as model_x_mm / model_y_mm.
-            ring_name = {"model_lvdt_x": "model_x_mm", "model_lvdt_y": "model_y_mm"}
-            for name, item in self.detail_curves.items():
-                row = index.get(ring_name.get(name, name))
-                if row is None:
-                    item.setData([], [])
-                    continue
-                item.setData(*min_max(times, rows[row], columns))
-            end = float(times[-1])
-            for plot in self.detail_plots:
-                plot.blockSignals(True)
-                plot.setXRange(end - DEFAULT_WINDOW_S, end, padding=0.0)
-                plot.blockSignals(False)
-            self.position.setValue(end)
-        if session.wait(0):
-            done = session.result
-            self._play_note = (
-                f"replay ended: {done.revolutions} revolutions" if done else "replay ended"
-            )
-            self.message.setText(self._play_note)
-            self.stop_playing()
-
-    # -- export ----------------------------------------------------------------------------------
-
-    def export_png(self, path: str) -> None:
-        """The plots as a PNG at ``path`` whatever its name ends in, written whole or not at
-        all and never onto a recording (the shared output opener). Raises OutputFileError."""
-        import pyqtgraph.exporters  # loaded when first asked for, not to open a file
-
-        exporter = pyqtgraph.exporters.ImageExporter(self.detail.scene())
-        image = exporter.export(toBytes=True)
-        with _export_path(path) as part:
-            # The format named: neither the temporary ".part" nor a name without a suffix
-            # tells Qt which to write (it wrote nothing, and said nothing).
-            if not image.save(str(part), "PNG"):
-                raise OutputFileError(f"{path}: cannot write the PNG")
-
-    def export_svg(self, path: str) -> None:
-        """The plots as SVG at ``path``, as ``export_png`` writes. Raises OutputFileError."""
-        # Qt's own SVG painter: pyqtgraph's SVG exporter cannot parse the paths Qt 6 writes.
-        from PySide6.QtGui import QPainter
-        from PySide6.QtSvg import QSvgGenerator
-
-        with _export_path(path) as part:
-            generator = QSvgGenerator()
-            generator.setFileName(str(part))
-            generator.setSize(self.detail.size())
-            generator.setViewBox(self.detail.rect())
-            generator.setTitle(self.windowTitle())
-            painter = QPainter(generator)
-            try:
-                self.detail.render(painter)
-            finally:
-                painter.end()
-
-    def export_csv(self, path: str) -> int:
-        """The window's full-resolution measured and model traces in engineering units; the
-        number of rows written (0: the window is too long to have been read whole)."""
-        data, units = self._exportable()
-        return 0 if data is None else write_window_csv(path, data, units)
-
-    def _exportable(self) -> tuple[WindowData | None, dict[str, str]]:
-        data, summary = self.window_data, self.summary
-        if data is None or summary is None or data.raw_times is None:
-            return None, {}
-        return data, dict(zip(summary.channel_names, summary.units, strict=True))
-
-    def _save_dialog(self, title: str, pattern: str) -> str:
-        name, _ = QFileDialog.getSaveFileName(self, title, "", pattern)
-        return name
-
-    @Slot()
-    def export_png_dialog(self) -> None:
-        name = self._save_dialog("Export the view", "PNG (*.png)")
-        if name:
-            self._export_view(self.export_png, name)
-
-    @Slot()
-    def export_svg_dialog(self) -> None:
-        name = self._save_dialog("Export the view", "SVG (*.svg)")
-        if name:
-            self._export_view(self.export_svg, name)
-
-    def _export_view(self, export: Callable[[str], None], name: str) -> None:
-        try:
-            export(name)
-        except OutputFileError as error:
-            self.message.setText(f"cannot export: {error}")
-            return
-        self.message.setText(f"wrote the view to {name}")
-
-    @Slot()
-    def export_csv_dialog(self) -> None:
-        name = self._save_dialog("Export the window", "CSV (*.csv)")
-        if not name:
-            return
-        data, units = self._exportable()
-        if data is None:
-            shown = self.window_data
-            if shown is not None and shown.preview:
-                self.message.setText("the window's samples are being read: export in a moment")
-            else:
-                self.message.setText("the window is too long to export whole: zoom in first")
-            return
-        # On a thread of its own: 30 s of every trace is 5 million numbers to format, seconds of
-        # work the window must not freeze for. The window's samples never change once read.
-        export = BackgroundCall("export", lambda: (write_window_csv(name, data, units), name), self)
-        export.done.connect(self._exported)
-        export.failed.connect(self._export_failed)
-        self._exports = [e for e in self._exports if e.running] + [export]
-        self.message.setText(f"exporting {data.end_s - data.start_s:.2f} s to {name} …")
-        export.start()
-
-    @Slot(object)
-    def _exported(self, result: object) -> None:
-        assert isinstance(result, tuple)
-        rows, name = result
-        self.message.setText(f"wrote {rows} rows to {name}")
-
-    @Slot(str)
-    def _export_failed(self, message: str) -> None:
-        self.message.setText(f"cannot export: {message}")
+        self.readout.setText(readout_text(data, summary, at))
 
     # -- closing ---------------------------------------------------------------------------------
 
@@ -833,38 +588,6 @@ class ReplayWindow(QMainWindow):
         super().closeEvent(event)
 
 
-def _export_path(path: str) -> AbstractContextManager[Path]:
-    # The dialog asked before replacing a file: replaced, but never a recording.
-    return output_path(path, force=True, force_option=None)
-
-
-def write_window_csv(path: str, data: WindowData, units: dict[str, str]) -> int:
-    """A window read whole as CSV: time, then every channel and recorded model trace, in
-    engineering units named in the header; the number of rows written. Written as the view's
-    exports are (whole or not at all, never onto a recording). Raises OutputFileError."""
-    times = data.raw_times
-    if times is None:
-        return 0
-    names = list(data.raw)
-    header = ["time_s"] + [
-        f"{n} ({units.get(n, units.get(n.removeprefix('model_'), ''))})"
-        if n in units or n.removeprefix("model_") in units
-        else n
-        for n in names
-    ]
-    row = ",".join(["%.9g"] * (1 + len(names))) + "\n"
-    with (
-        _export_path(path) as temporary,
-        open(temporary, "w", newline="", encoding="utf-8") as stream,
-    ):
-        csv.writer(stream).writerow(header)
-        for start in range(0, times.size, 10_000):
-            part = slice(start, start + 10_000)
-            columns = np.column_stack([times[part], *(data.raw[n][part] for n in names)])
-            stream.write("".join(row % tuple(values) for values in columns.tolist()))
-    return int(times.size)
-
-
 def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:
     """Set the y range only when the data leaves it or fills less than half of it: each new
     range rebuilds the axis, which scrubbing would otherwise do for every window."""
@@ -874,7 +597,3 @@ def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:
     if inside and (new_high - new_low) >= 0.5 * (high - low):
         return
     plot.setYRange(new_low, new_high, padding=0.0)
-
-
-def _fmt(value: float) -> str:
-    return "–" if not math.isfinite(value) else f"{value:.3f}"

@@ -21,7 +21,6 @@ import math
 import queue
 import threading
 import time
-import traceback
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from datetime import UTC, datetime
@@ -43,7 +42,6 @@ from rig.analysis.comparison import Comparison
 from rig.analysis.holds import Hold, ShortHold
 from rig.analysis.revolution import RevolutionFigures
 from rig.analysis.run_up import RunUpPoint
-from rig.analysis.summary import Summary
 from rig.calibration.history import Calibration
 from rig.config import RigConfig
 from rig.config.profiles import SpinProfile
@@ -62,6 +60,7 @@ from rig.session.context import (
 )
 from rig.session.control import DrivePrior, OperatorControl
 from rig.session.display import DisplayStage
+from rig.session.ending import RunEnding, describe
 from rig.session.model import ModelStage
 from rig.session.playback import PlaybackModelStage, PlaybackSpeedStage, RecordedTraces
 from rig.session.record import RecordingPlan, RecordStage, channel_infos
@@ -72,14 +71,7 @@ from rig.session.stage import Stage
 from sim import LiveModel
 
 
-def _describe(error: BaseException) -> str:
-    """``Type: message (at file:line)``: one line saying what failed where."""
-    frames = traceback.extract_tb(error.__traceback__)
-    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno})" if frames else ""
-    return f"{type(error).__name__}: {error}{where}"
-
-
-class Session:
+class Session(RunEnding):
     """One run. ``start()`` launches the session thread; ``wait()`` returns when it has ended;
     ``result`` then says how. ``snapshot()``, ``frames``, ``display``, ``orbit()``,
     ``revolutions()`` and ``run_up()`` are the views a GUI or the CLI reads from any thread.
@@ -333,7 +325,7 @@ class Session:
             outcome, source_started = self._acquire()
             self._finish(outcome, source_started)
         except BaseException as error:  # a fault while handling a fault: still end the run
-            self._last_resort(f"session error while ending the run: {_describe(error)}")
+            self._last_resort(f"session error while ending the run: {describe(error)}")
         finally:
             if not self._done.is_set():
                 self._last_resort("the session thread ended without a result")
@@ -389,7 +381,7 @@ class Session:
         except DaqError as error:
             outcome = f"acquisition error: {error}"
         except BaseException as error:  # any failure at all must end in the safe state
-            outcome = f"session error: {_describe(error)}"
+            outcome = f"session error: {describe(error)}"
         return outcome, source_started
 
     def _process(self, block: Block) -> None:
@@ -451,162 +443,6 @@ class Session:
         for event in events:
             self._event(event)
 
-    def _finish(self, outcome: str | None, source_started: bool) -> None:
-        """Safe state, the source stopped, the end event, the recording closed, the result.
-
-        From here on the recording takes what it still can: an event it refuses (the writer
-        stopped, the disk full) is not a new fault. Each step runs even if one before it failed;
-        such a failure is added to the run's error."""
-        self._finishing = True
-        self._alive("ending")
-        self.control.end()
-        troubles: list[str] = []
-
-        def attempt(step: str, action: Callable[[], object]) -> None:
-            try:
-                action()
-            except Exception as error:
-                troubles.append(f"{step} failed: {_describe(error)}")
-
-        # The newest sample read: a fault in a block's processing comes after its events.
-        index = max(0, self._acquired - 1, self._newest - 1)
-        if outcome is not None:
-            self._error = outcome
-            self._faulting = True
-            attempt("the interlock trip", lambda: self.interlock.trip(index, outcome))
-        if self.outputs is not None:
-            attempt("the safe state", self.outputs.safe_state)
-        if source_started:
-            attempt("stopping the card", self.source.stop)
-        stopped = self._stop_reason if self._stop.is_set() else ""
-        kind = "fault" if outcome else "end"
-        message = outcome or self._end_message(stopped)
-        attempt("the end event", lambda: self._event(SessionEvent(index, kind, message)))
-        # The run-up curve and the holds before the recording closes: the file keeps them
-        # (/result/run_up, /result/holds).
-        curve: tuple[RunUpPoint, ...] = ()
-        result_errors: list[str] = []
-        try:
-            curve = self.run_up()
-        except Exception as error:
-            result_errors.append(f"the run-up curve failed: {_describe(error)}")
-        record = self.record
-        if record is not None and not result_errors:
-            attempt("keeping the run-up curve", lambda: record.store_run_up(curve))
-            attempt("keeping the holds", lambda: record.store_holds(self.holds()))
-        recorder_error = None
-        if self.record is not None:
-            try:
-                recorder_error = self.record.close()
-            except Exception as error:
-                troubles.append(f"closing the recording failed: {_describe(error)}")
-        if recorder_error is not None and self._error is None:
-            self._error = f"recorder error: {recorder_error}"
-        if troubles:
-            self._error = "; ".join([*([self._error] if self._error else []), *troubles])
-        self._state = "failed" if self._error else "finished"
-        summary: Summary | None = None
-        holds: tuple[Hold, ...] = ()
-        short_holds: tuple[ShortHold, ...] = ()
-        try:
-            summary = self.comparison.final_summary()
-            holds = self.holds()
-            short_holds = self.short_holds()
-        except Exception as error:
-            result_errors.append(f"the summary failed: {_describe(error)}")
-        if result_errors:
-            self._error = "; ".join([*([self._error] if self._error else []), *result_errors])
-            self._state = "failed"
-        self._publish_result(stopped, summary, holds, curve, short_holds)
-
-    def _publish_result(
-        self,
-        stopped: str,
-        summary: Summary | None,
-        holds: tuple[Hold, ...] = (),
-        curve: tuple[RunUpPoint, ...] = (),
-        short_holds: tuple[ShortHold, ...] = (),
-    ) -> None:
-        """The result, once: the first thread to end the run (the session's, or ``abandon``'s)
-        writes it; the other changes nothing."""
-        with self._end_lock:
-            if self._done.is_set():
-                return
-            with contextlib.suppress(Exception):
-                snapshot = self._make_snapshot(self._now())
-                self._snapshot = snapshot
-                self._push_frame(snapshot)
-            self._publish(stopped, summary, holds, curve, short_holds)
-
-    def _publish(
-        self,
-        stopped: str,
-        summary: Summary | None,
-        holds: tuple[Hold, ...],
-        curve: tuple[RunUpPoint, ...],
-        short_holds: tuple[ShortHold, ...],
-    ) -> None:
-        self.result = RunResult(
-            state=self._state,
-            error=self._error,
-            samples_per_channel=self._samples_reported(),
-            samples_expected=self.samples_expected,
-            samples_lost=self._lost,
-            gaps=tuple(self._gaps),
-            revolutions=len(self.comparison.revolutions),
-            summary=summary,
-            events=self.events,
-            recordings=tuple(str(p) for p in (self.record.paths if self.record else ())),
-            interlock_reason=self.interlock.reason,
-            speed_sources=tuple(sorted(self.speed.sources)),
-            trips=tuple(self._trips),
-            stopped=stopped,
-            holds=holds,
-            run_up=curve,
-            alarms=self.alarm_stage.summary(),
-            short_holds=short_holds,
-        )
-        self._done.set()
-
-    def _last_resort(self, reason: str, *, close_sink: bool = True) -> None:
-        """End the run when ending it normally failed: outputs safe, a failed result, ``wait``
-        released. Only plain steps that cannot fail in turn (each one guarded)."""
-        if self._done.is_set():
-            return
-        self._finishing = True
-        self._error = "; ".join([*([self._error] if self._error else []), reason])
-        self._state = "failed"
-        with contextlib.suppress(BaseException):
-            self.control.end()
-        with contextlib.suppress(BaseException):
-            self.interlock.trip(max(0, self._acquired - 1), reason)
-        if self.outputs is not None:
-            with contextlib.suppress(BaseException):
-                self.outputs.safe_state()
-        if close_sink and self.record is not None:
-            with contextlib.suppress(BaseException):
-                self.record.close()
-        try:
-            self._publish_result(self._stop_reason if self._stop.is_set() else "", None)
-        except BaseException:
-            if self._done.is_set():
-                return
-            self.result = RunResult(
-                state="failed",
-                error=self._error,
-                samples_per_channel=self._acquired,
-                samples_expected=self.samples_expected,
-                samples_lost=self._lost,
-                gaps=(),
-                revolutions=0,
-                summary=None,
-                events=(),
-                recordings=(),
-                interlock_reason=self.interlock.reason,
-                speed_sources=(),
-            )
-            self._done.set()
-
     # Longest silence of the session thread in each phase before a watchdog gives up on it: the
     # model's first compile (minutes on a slow machine), one block read and processed, the
     # recording's close (its writer draining a full queue to a slow disk).
@@ -639,59 +475,6 @@ class Session:
             return None
         doing = {"starting": "starting", "running": "acquiring", "ending": "ending"}[phase]
         return f"the session stopped responding while {doing} (no progress for {silent:.0f} s)"
-
-    def abandon(self, reason: str) -> None:
-        """End the run from another thread when the session thread no longer answers (stuck in
-        a driver or a disk): the outputs are made safe from here and the run ends failed with
-        ``reason``; the session thread, if it ever returns, changes nothing more. The recording
-        is left to its writer (closing it could wait on the very disk that stalled)."""
-        self._stop.set()
-        self._left_open = True
-        self._last_resort(reason, close_sink=False)
-
-    def _samples_reported(self) -> int:
-        """The run's samples per channel: those processed, or, for a recording left open to
-        its writer (an abandoned run), those its file holds so far (what the writer flushed):
-        a result never counts samples the file does not hold."""
-        if self._left_open and self.record is not None:
-            plan = self.recording
-            if plan is not None and plan.mode == "all":
-                with contextlib.suppress(Exception):
-                    return min(self._acquired, int(self.record.flushed_samples))
-        return self._acquired
-
-    def _end_message(self, stopped: str) -> str:
-        """The end event: how the run ended (normally, stopped, after an interlock trip)."""
-        trip = ""
-        if self._trips:
-            first = self._trips[0]
-            trip = f"after an interlock trip at {first.time_s:.2f} s ({first.reason})"
-            if len(self._trips) > 1:
-                trip += f", {len(self._trips)} trips in all"
-        if stopped:
-            return f"run {stopped}" + (f", {trip}" if trip else "")
-        if trip:
-            return f"run ended {trip}; the drive was stopped and the run-down recorded"
-        return "run ended normally"
-
-    def _unguarded_drive(self) -> str:
-        """The rig file's stated opt-out of the heartbeat relay, for the recording's events."""
-        enable = self.config.drive_enable
-        if enable is None or self.config.heartbeat is not None:
-            return ""
-        if not enable.run_without_heartbeat:
-            return ""
-        return (
-            "the drive runs without a heartbeat relay (drive_enable.run_without_heartbeat = true "
-            "in the rig file): if the program dies the card keeps its last outputs"
-        )
-
-    def _calibration_text(self) -> str:
-        parts = [
-            f"{c.channel}: ({c.method}) {c.scale:.6g} {c.units}/V, zero {c.offset_v:.6g} V"
-            for c in self.calibration.channels
-        ]
-        return "; ".join(parts)
 
     def _event(self, event: SessionEvent) -> None:
         with self._events_lock:

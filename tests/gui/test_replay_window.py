@@ -18,7 +18,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QApplication
 from pytestqt.qtbot import QtBot
 
-import gui.replay_window as replay_window
+import gui.replay_export as replay_export
 from gui.replay_window import ReplayWindow
 from recordings import Recording
 from tests.recordings import support
@@ -384,16 +384,16 @@ def test_the_csv_export_from_the_menu_runs_beside_the_window(
     qtbot.waitUntil(lambda: shows(window, 1.0), timeout=30_000)
     target = tmp_path / "menu.csv"
     monkeypatch.setattr(
-        replay_window.QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), "")
+        replay_export.QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), "")
     )
     writers: list[bool] = []
-    write = replay_window.write_window_csv
+    write = replay_export.write_window_csv
 
     def spy(*args: Any) -> int:
         writers.append(threading.current_thread() is threading.main_thread())
         return write(*args)
 
-    monkeypatch.setattr(replay_window, "write_window_csv", spy)
+    monkeypatch.setattr(replay_export, "write_window_csv", spy)
     window.export_csv_dialog()
     qtbot.waitUntil(lambda: "wrote" in window.message.text(), timeout=30_000)
     assert writers == [False]  # written off the GUI thread
@@ -426,7 +426,7 @@ def test_a_csv_export_asked_for_while_the_samples_are_read_says_so_and_writes_no
     assert data is not None and data.preview  # the look from the overview levels
     target = tmp_path / "early.csv"
     monkeypatch.setattr(
-        replay_window.QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), "")
+        replay_export.QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), "")
     )
     window.export_csv_dialog()
     assert window.message.text() == "the window's samples are being read: export in a moment"
