@@ -12,7 +12,7 @@ FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
 # a newer major, which may change the meaning of what is already there.
 # 1.1 added /result/run_up; 1.2 the model angle wrapped (model_angle_rad); 1.3 the run's steady
-# holds (/result/holds)
+# holds (/result/holds) and the model's angle in float64
 FORMAT_VERSION = "1.3"
 FORMAT_MAJOR = 1
 
@@ -68,6 +68,18 @@ HOLD_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
 # The stored reading: float32 keeps a 16-bit ADC's codes distinct with room to spare (its
 # resolution at ±10 V is ~1 µV against an LSB of 305 µV) at half the size of float64.
 SAMPLE_DTYPE = np.dtype(np.float32)
+# The model traces kept in float64 (1.3; float32 before, still read): the model's drum angle,
+# from which a replay cuts the revolutions as the live run cut them. Float32 rounds an angle by
+# up to 2.4e-7 rad near 2π, so a played-back revolution could start a sample away from the live
+# one; float64 keeps the live run's angle exactly, at 8 bytes a sample for this one trace.
+SIM_FLOAT64_TRACES = frozenset({"model_angle_rad"})
+
+
+def sim_dtype(name: str) -> np.dtype:
+    """The stored type of the ``/sim`` trace ``name``."""
+    return np.dtype(np.float64) if name in SIM_FLOAT64_TRACES else SAMPLE_DTYPE
+
+
 # Lost samples are never written; a resized, unwritten region reads as this fill value.
 FILL_VALUE = np.float32(np.nan)
 

@@ -72,10 +72,11 @@ class HeldRows:
     float32 buffer allocated once: ``start`` is the recording index of the first, ``count`` how
     many are held."""
 
-    def __init__(self, rows: int, capacity: int) -> None:
+    def __init__(self, rows: int, capacity: int, dtype: np.dtype = fmt.SAMPLE_DTYPE) -> None:
         self.rows = rows
         self.capacity = capacity
-        self._buffer: npt.NDArray[np.float32] | None = None  # allocated on first use
+        self.dtype = dtype  # as stored: float32, or float64 for a trace kept so
+        self._buffer: npt.NDArray[np.floating] | None = None  # allocated on first use
         self.start = 0
         self.count = 0
 
@@ -97,14 +98,14 @@ class HeldRows:
         if self._buffer is None:
             # Filled at once: its pages are the process's from the first block, not one flush
             # interval deeper at a time as a late catch-up first reaches them.
-            self._buffer = np.full((self.rows, self.capacity), np.nan, dtype=fmt.SAMPLE_DTYPE)
+            self._buffer = np.full((self.rows, self.capacity), np.nan, dtype=self.dtype)
         if self.count == 0:
             self.start = position
         n = values.shape[-1]
-        self._buffer[:, self.count : self.count + n] = values  # converted to float32 here
+        self._buffer[:, self.count : self.count + n] = values  # converted to its type here
         self.count += n
 
-    def take(self) -> npt.NDArray[np.float32]:
+    def take(self) -> npt.NDArray[np.floating]:
         """What is held (a view, valid until the next ``add``), emptied."""
         assert self._buffer is not None
         held = self._buffer[:, : self.count]
@@ -115,7 +116,7 @@ class HeldRows:
         self._buffer = None
         self.count = 0
 
-    def head(self, end: int) -> npt.NDArray[np.float32]:
+    def head(self, end: int) -> npt.NDArray[np.floating]:
         """What is held before recording index ``end`` (a view; ``drop_head`` when written)."""
         assert self._buffer is not None
         return self._buffer[:, : end - self.start]
@@ -141,10 +142,11 @@ class SampleItem:
 
 @dataclass(frozen=True, slots=True)
 class SimItem:
-    """A block's model traces, each a float32 row of one buffer of the pool."""
+    """A block's model traces, each a float32 row of one buffer of the pool (a trace stored in
+    float64, ``format.SIM_FLOAT64_TRACES``, an array of its own)."""
 
     position: int
-    traces: dict[str, npt.NDArray[np.float32]]
+    traces: dict[str, npt.NDArray[np.floating]]
     buffers: tuple[npt.NDArray[np.float32], ...]
 
     @classmethod
@@ -152,19 +154,24 @@ class SimItem:
         cls, position: int, arrays: Mapping[str, npt.NDArray[Any]], pool: BufferPool
     ) -> SimItem:
         """The traces as float32 rows of pooled buffers: one buffer for traces of one length
-        (a session's block), a buffer each otherwise."""
-        lengths = {values.shape[0] for values in arrays.values()}
-        traces: dict[str, npt.NDArray[np.float32]] = {}
+        (a session's block), a buffer each otherwise; a float64 trace copied as it is."""
+        traces: dict[str, npt.NDArray[np.floating]] = {
+            name: values.astype(np.float64)
+            for name, values in arrays.items()
+            if name in fmt.SIM_FLOAT64_TRACES
+        }
+        narrow = {name: v for name, v in arrays.items() if name not in fmt.SIM_FLOAT64_TRACES}
+        lengths = {values.shape[0] for values in narrow.values()}
         buffers: list[npt.NDArray[np.float32]] = []
         if len(lengths) == 1:
             n = lengths.pop()
             buffer = pool.take(n)
             buffers.append(buffer)
-            for row, (name, values) in zip(buffer, arrays.items(), strict=False):
+            for row, (name, values) in zip(buffer, narrow.items(), strict=False):
                 traces[name] = row[:n]
                 np.copyto(traces[name], values, casting="unsafe")
         else:
-            for name, values in arrays.items():
+            for name, values in narrow.items():
                 traces[name] = values.astype(fmt.SAMPLE_DTYPE)
         return cls(position, traces, tuple(buffers))
 
@@ -197,7 +204,7 @@ class HeldData:
 
     def __init__(self, channels: int, trace_names: Sequence[str], capacity: int) -> None:
         self.samples = HeldRows(channels, capacity)
-        self.traces = {name: HeldRows(1, capacity) for name in trace_names}
+        self.traces = {name: HeldRows(1, capacity, fmt.sim_dtype(name)) for name in trace_names}
         self.written_samples = 0  # recording positions written to the store
         self.written_traces = dict.fromkeys(trace_names, 0)
 
@@ -244,7 +251,7 @@ class HeldData:
             held.add(position, values)
 
     def hold_traces(
-        self, store: RecordingStore, position: int, traces: dict[str, npt.NDArray[np.float32]]
+        self, store: RecordingStore, position: int, traces: dict[str, npt.NDArray[np.floating]]
     ) -> None:
         for name, values in traces.items():
             held = self.traces[name]

@@ -133,7 +133,7 @@ class RecordingStore:
 
         sim = f.create_group(fmt.SIM_GROUP)
         self._sim_ds: dict[str, h5py.Dataset] = {
-            name: self._growable(sim, name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
+            name: self._growable(sim, name, fmt.sim_dtype(name), chunk, fmt.FILL_VALUE)
             for name in sim_trace_names
         }
 
@@ -285,7 +285,7 @@ class RecordingStore:
             end = position + values.shape[0]
             if end > ds.shape[0]:
                 ds.resize((end,))
-            ds[position:end] = values.astype(fmt.SAMPLE_DTYPE, copy=False)
+            ds[position:end] = values.astype(ds.dtype, copy=False)
 
     def append_events(self, events: Sequence[Event]) -> None:
         if not events:

@@ -121,3 +121,50 @@ def test_a_recording_without_model_traces_falls_back_to_the_live_model(
         plan.recording.close()
     assert result.ok and result.revolutions > 0
     assert plan.session.model.time_s > 3.0
+
+
+def test_the_model_angle_is_stored_in_float64_the_other_traces_in_float32(
+    recording: Path,
+) -> None:
+    """Format 1.3: the model's drum angle keeps the live run's float64 (most of its values are
+    not float32 numbers); every other trace is float32 as before."""
+    import h5py
+    import numpy as np
+
+    with h5py.File(recording, "r") as f:
+        assert f.attrs["format_version"] == "1.3"
+        sim = f["sim"]
+        assert sim["model_angle_rad"].dtype == np.float64
+        assert {sim[n].dtype for n in sim if n != "model_angle_rad"} == {np.dtype(np.float32)}
+        angle = sim["model_angle_rad"][()]
+    moving = angle[np.isfinite(angle) & (angle > 0)]
+    assert moving.size > 1000
+    assert np.mean(moving.astype(np.float32).astype(np.float64) != moving) > 0.9
+
+
+def test_a_file_of_format_1_2_with_its_float32_angle_still_plays_back(
+    recording: Path, tmp_path: Path
+) -> None:
+    """An older file's angle (float32, format 1.2) is read and played back: the same
+    revolutions as the float64 angle of the same run, within float32 rounding."""
+    import shutil
+
+    import h5py
+    import numpy as np
+
+    older = tmp_path / "format-1.2.h5"
+    shutil.copy(recording, older)
+    with h5py.File(older, "r+") as f:
+        angle = f["sim/model_angle_rad"][()]
+        del f["sim/model_angle_rad"]
+        f["sim"].create_dataset(
+            "model_angle_rad", data=angle.astype(np.float32), maxshape=(None,), chunks=(4096,)
+        )
+        del f["result/holds"], f["result/holds_stored"]
+        f.attrs["format_version"] = "1.2"
+    _, new_revs, _ = _replayed(recording, playback=True)
+    old, old_revs, model_time = _replayed(older, playback=True)
+    assert old.ok and model_time == 0.0  # played back, not integrated
+    assert len(old_revs) == len(new_revs) > 30
+    for a, b in zip(old_revs, new_revs, strict=True):
+        assert_figures_close(a, b)
