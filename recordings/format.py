@@ -5,8 +5,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import h5py
 import numpy as np
+
+from recordings.errors import NotARecordingError, UnsupportedVersionError
 
 FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
@@ -15,6 +19,22 @@ FORMAT_NAME = "hwm-rig recording"
 # holds (/result/holds) and the model's angle in float64
 FORMAT_VERSION = "1.3"
 FORMAT_MAJOR = 1
+
+
+def check_version(path: Path, version: str) -> str:
+    """``version`` when a reader of ``FORMAT_MAJOR`` reads it (any minor of its major, or an
+    older major); raises NotARecordingError or UnsupportedVersionError."""
+    try:
+        major = int(version.split(".")[0])
+    except ValueError:
+        raise NotARecordingError(f"{path} has an unreadable format_version {version!r}") from None
+    if major > FORMAT_MAJOR:
+        raise UnsupportedVersionError(
+            f"{path} is recording format {version}, newer than this hwm-rig reads "
+            f"({FORMAT_MAJOR}.x); install a newer hwm-rig to open it"
+        )
+    return version
+
 
 # The HDF5 file-format versions a recording is written with: both bounds at 1.10, the oldest that
 # has SWMR, so HDF5 1.10 readers (MATLAB R2021b and later, h5dump/HDFView 1.10) open every object.
@@ -63,6 +83,12 @@ HOLD_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
     ("start_time_s", "s", np.dtype(np.float64)),
     ("end_time_s", "s", np.dtype(np.float64)),
     ("revolutions", "1", np.dtype(np.int64)),
+)
+
+# The run's result tables: (group, its "stored" flag, its columns), each written at the close.
+RESULT_TABLES: tuple[tuple[str, str, tuple[tuple[str, str, np.dtype], ...]], ...] = (
+    (RUN_UP_GROUP, RUN_UP_STORED_DATASET, RUN_UP_COLUMNS),
+    (HOLDS_GROUP, HOLDS_STORED_DATASET, HOLD_COLUMNS),
 )
 
 # The stored reading: float32 keeps a 16-bit ADC's codes distinct with room to spare (its

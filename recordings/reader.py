@@ -36,7 +36,6 @@ from recordings.errors import (
     NotARecordingError,
     RecordingFormatError,
     TruncatedRecordingError,
-    UnsupportedVersionError,
 )
 from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
 from recordings.overview import Overview
@@ -76,19 +75,6 @@ def _text(value: object) -> str:
     if isinstance(value, bytes):
         return value.decode("utf-8", errors="replace")
     return str(value)
-
-
-def _check_version(path: Path, version: str) -> str:
-    try:
-        major = int(version.split(".")[0])
-    except ValueError:
-        raise NotARecordingError(f"{path} has an unreadable format_version {version!r}") from None
-    if major > fmt.FORMAT_MAJOR:
-        raise UnsupportedVersionError(
-            f"{path} is recording format {version}, newer than this hwm-rig reads "
-            f"({fmt.FORMAT_MAJOR}.x); install a newer hwm-rig to open it"
-        )
-    return version
 
 
 class Recording(RecordingBase):
@@ -135,7 +121,7 @@ class Recording(RecordingBase):
                 f"{path} is an incomplete or damaged recording: it lacks the root "
                 f"attribute{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
             )
-        self.format_version = _check_version(path, _text(attrs["format_version"]))
+        self.format_version = fmt.check_version(path, _text(attrs["format_version"]))
         try:
             self._read_header(attrs)
         except RecordingFormatError:
@@ -187,18 +173,13 @@ class Recording(RecordingBase):
             (f"{fmt.GAPS_GROUP}/first_index", COUNTS),
             (f"{fmt.GAPS_GROUP}/count", COUNTS),
         ]
-        if fmt.RUN_UP_GROUP in f:
-            expected += [(fmt.RUN_UP_STORED_DATASET, FLAG)]
-            expected += [
-                (f"{fmt.RUN_UP_GROUP}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
-                for name, _, dtype in fmt.RUN_UP_COLUMNS
-            ]
-        if fmt.HOLDS_GROUP in f:
-            expected += [(fmt.HOLDS_STORED_DATASET, FLAG)]
-            expected += [
-                (f"{fmt.HOLDS_GROUP}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
-                for name, _, dtype in fmt.HOLD_COLUMNS
-            ]
+        for group, stored, columns in fmt.RESULT_TABLES:
+            if group in f:
+                expected += [(stored, FLAG)]
+                expected += [
+                    (f"{group}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
+                    for name, _, dtype in columns
+                ]
         for level in range(fmt.OVERVIEW_LEVELS):
             base = f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}"
             if base in f:

@@ -174,9 +174,8 @@ class RecordingStore:
     def _create_result_tables(self) -> None:
         """The run's result tables (the run-up curve, the holds), empty until the run ends
         (SWMR cannot create them then)."""
-        for group_name, columns, stored, into in (
-            (fmt.RUN_UP_GROUP, fmt.RUN_UP_COLUMNS, fmt.RUN_UP_STORED_DATASET, self._run_up_ds),
-            (fmt.HOLDS_GROUP, fmt.HOLD_COLUMNS, fmt.HOLDS_STORED_DATASET, self._holds_ds),
+        for (group_name, stored, columns), into in zip(
+            fmt.RESULT_TABLES, (self._run_up_ds, self._holds_ds), strict=True
         ):
             group = self._file.create_group(group_name)
             for name, units, dtype in columns:
