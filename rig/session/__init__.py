@@ -3,6 +3,7 @@ alarms, record, compare, display) on one session thread, which also drives the m
 spin profile or the operator, and ends every run in the safe state (docs/session.md).
 
 - ``runner``: ``Session``, the thread, the order of the stages, faults and the safe state;
+  ``ending``: how a run ends, whatever ends it (the safe state, the result once);
 - ``context``: the block context the stages fill, their reports, the recorded trace names;
 - ``stage``: the interface every stage implements;
 - ``calibrate``, ``speed``, ``model``, ``alarms``, ``record``, ``compare``, ``display``: the
