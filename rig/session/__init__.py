@@ -21,23 +21,63 @@ It may import ``rig.calibration``, ``rig.config``, ``rig.analysis``, ``rig.outpu
 the figures, the live process or the CLI, which all build on it.
 """
 
-from rig.analysis.holds import Hold, ShortHold, find_holds, find_short_holds
-from rig.analysis.run_up import RunUpPoint, run_up
-from rig.session.context import (
-    SETPOINT_TRACE,
-    SPEED_TRACE,
-    BlockContext,
-    ControlMode,
-    SessionEvent,
-    State,
-    Trip,
-)
-from rig.session.control import ControlRefused
-from rig.session.record import RecordingPlan
-from rig.session.results import InterlockTrip, RunResult, Snapshot
-from rig.session.rings import RingBuffer
-from rig.session.runner import Session
-from rig.session.stage import Stage
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rig.analysis.holds import Hold, ShortHold, find_holds, find_short_holds
+    from rig.analysis.run_up import RunUpPoint, run_up
+    from rig.session.context import (
+        SETPOINT_TRACE,
+        SPEED_TRACE,
+        BlockContext,
+        ControlMode,
+        SessionEvent,
+        State,
+        Trip,
+    )
+    from rig.session.control import ControlRefused
+    from rig.session.record import RecordingPlan
+    from rig.session.results import InterlockTrip, RunResult, Snapshot
+    from rig.session.rings import RingBuffer
+    from rig.session.runner import Session
+    from rig.session.stage import Stage
+
+# What each name is imported from, when first asked for: ``import rig.session.stop_signals``
+# (the CLI's, for every command) then loads no runner, no stage and no model.
+_WHERE = {
+    "Hold": "rig.analysis.holds",
+    "ShortHold": "rig.analysis.holds",
+    "find_holds": "rig.analysis.holds",
+    "find_short_holds": "rig.analysis.holds",
+    "RunUpPoint": "rig.analysis.run_up",
+    "run_up": "rig.analysis.run_up",
+    "SETPOINT_TRACE": "rig.session.context",
+    "SPEED_TRACE": "rig.session.context",
+    "BlockContext": "rig.session.context",
+    "ControlMode": "rig.session.context",
+    "SessionEvent": "rig.session.context",
+    "State": "rig.session.context",
+    "Trip": "rig.session.context",
+    "ControlRefused": "rig.session.control",
+    "RecordingPlan": "rig.session.record",
+    "InterlockTrip": "rig.session.results",
+    "RunResult": "rig.session.results",
+    "Snapshot": "rig.session.results",
+    "RingBuffer": "rig.session.rings",
+    "Session": "rig.session.runner",
+    "Stage": "rig.session.stage",
+}
+
+
+def __getattr__(name: str) -> Any:
+    where = _WHERE.get(name)
+    if where is None:
+        raise AttributeError(f"module 'rig.session' has no attribute {name!r}")
+    value = getattr(importlib.import_module(where), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "SETPOINT_TRACE",

@@ -295,7 +295,8 @@ def test_drawing_a_stored_recording_imports_neither_the_session_nor_the_model(
         "import sys; from rig.cli.main import main; "
         f"assert main(['plot', {str(recording)!r}, '--out', {str(tmp_path)!r}]) == 0; "
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'numba' "
-        "or m.startswith('rig.session') or m == 'sim.kernel'))"
+        "or (m.startswith('rig.session.') and m != 'rig.session.stop_signals') "
+        "or m == 'sim.kernel'))"
     )
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
