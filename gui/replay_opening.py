@@ -41,7 +41,7 @@ LOADED_BEHIND_THE_OVERVIEW = ("pyqtgraph", "gui.replay_window", "gui.plots")
 LOADED_ON_PLAY = (
     "rig.session.live_run",
     "rig.config",
-    "rig.session",
+    "rig.session.runner",  # the session (its package loads for the stop signals, alone)
     "rig.replay.opening",
     "rig.analysis.comparison",
     "sim",

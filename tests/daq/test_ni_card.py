@@ -840,7 +840,7 @@ def test_the_whole_backend_runs_through_nidaqmxs_own_code_down_to_the_c_interfac
 def test_hwm_acquire_refuses_it_in_one_line_exit_2_before_any_task(
     driver: FakeDriver, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from rig.cli import main
+    from rig.cli.main import main
     from rig.config import default_config_path
 
     bundled = default_config_path().read_text(encoding="utf-8")

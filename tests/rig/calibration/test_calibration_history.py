@@ -263,7 +263,7 @@ if sys.argv[3] == "no-fcntl":
     warnings.simplefilter("ignore")  # filelock says it falls back to a lock file here
 sys.path.insert(0, {repo!r})
 from pathlib import Path
-from rig.calibration import CalibrationHistory, ChannelCalibration
+from rig.calibration.history import CalibrationHistory, ChannelCalibration
 history = CalibrationHistory(Path(sys.argv[1]))
 print("ready", flush=True)
 sys.stdin.readline()

@@ -9,7 +9,7 @@ import pytest
 
 from daq import Heartbeat
 from recordings import Recording
-from rig.cli import main
+from rig.cli.main import main
 from rig.config import ConfigError, as_dict, default_config_path, parse_config, to_toml
 
 BUNDLED = default_config_path().read_text(encoding="utf-8")
