@@ -6,15 +6,36 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import h5py
 import numpy as np
 
+from recordings.errors import NotARecordingError, UnsupportedVersionError
+
 FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
 # a newer major, which may change the meaning of what is already there.
-FORMAT_VERSION = "1.2"  # 1.1 added /result/run_up; 1.2 the model angle wrapped (model_angle_rad)
+# 1.1 added /result/run_up; 1.2 the model angle wrapped (model_angle_rad); 1.3 the run's steady
+# holds (/result/holds) and the model's angle in float64
+FORMAT_VERSION = "1.3"
 FORMAT_MAJOR = 1
+
+
+def check_version(path: Path, version: str) -> str:
+    """``version`` when a reader of ``FORMAT_MAJOR`` reads it (any minor of its major, or an
+    older major); raises NotARecordingError or UnsupportedVersionError."""
+    try:
+        major = int(version.split(".")[0])
+    except ValueError:
+        raise NotARecordingError(f"{path} has an unreadable format_version {version!r}") from None
+    if major > FORMAT_MAJOR:
+        raise UnsupportedVersionError(
+            f"{path} is recording format {version}, newer than this hwm-rig reads "
+            f"({FORMAT_MAJOR}.x); install a newer hwm-rig to open it"
+        )
+    return version
+
 
 # The HDF5 file-format versions a recording is written with: both bounds at 1.10, the oldest that
 # has SWMR, so HDF5 1.10 readers (MATLAB R2021b and later, h5dump/HDFView 1.10) open every object.
@@ -85,9 +106,38 @@ def drift_columns(figures: Sequence[str]) -> tuple[tuple[str, str, np.dtype], ..
     )
 
 
+# The run's steady holds, one row a hold, as its table quotes them (docs/recording-format.md):
+# the figures draw these holds. 0 in the flag until they are written, as the run-up's.
+HOLDS_GROUP = "result/holds"
+HOLDS_STORED_DATASET = "result/holds_stored"
+HOLD_COLUMNS: tuple[tuple[str, str, np.dtype], ...] = (
+    ("speed_rpm", "rpm", np.dtype(np.float64)),
+    ("start_time_s", "s", np.dtype(np.float64)),
+    ("end_time_s", "s", np.dtype(np.float64)),
+    ("revolutions", "1", np.dtype(np.int64)),
+)
+
+# The run's result tables: (group, its "stored" flag, its columns), each written at the close.
+RESULT_TABLES: tuple[tuple[str, str, tuple[tuple[str, str, np.dtype], ...]], ...] = (
+    (RUN_UP_GROUP, RUN_UP_STORED_DATASET, RUN_UP_COLUMNS),
+    (HOLDS_GROUP, HOLDS_STORED_DATASET, HOLD_COLUMNS),
+)
+
 # The stored reading: float32 keeps a 16-bit ADC's codes distinct with room to spare (its
 # resolution at ±10 V is ~1 µV against an LSB of 305 µV) at half the size of float64.
 SAMPLE_DTYPE = np.dtype(np.float32)
+# The model traces kept in float64 (1.3; float32 before, still read): the model's drum angle,
+# from which a replay cuts the revolutions as the live run cut them. Float32 rounds an angle by
+# up to 2.4e-7 rad near 2π, so a played-back revolution could start a sample away from the live
+# one; float64 keeps the live run's angle exactly, at 8 bytes a sample for this one trace.
+SIM_FLOAT64_TRACES = frozenset({"model_angle_rad"})
+
+
+def sim_dtype(name: str) -> np.dtype:
+    """The stored type of the ``/sim`` trace ``name``."""
+    return np.dtype(np.float64) if name in SIM_FLOAT64_TRACES else SAMPLE_DTYPE
+
+
 # Lost samples are never written; a resized, unwritten region reads as this fill value.
 FILL_VALUE = np.float32(np.nan)
 

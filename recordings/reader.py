@@ -36,7 +36,6 @@ from recordings.errors import (
     NotARecordingError,
     RecordingFormatError,
     TruncatedRecordingError,
-    UnsupportedVersionError,
 )
 from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
 from recordings.overview import Overview
@@ -76,19 +75,6 @@ def _text(value: object) -> str:
     if isinstance(value, bytes):
         return value.decode("utf-8", errors="replace")
     return str(value)
-
-
-def _check_version(path: Path, version: str) -> str:
-    try:
-        major = int(version.split(".")[0])
-    except ValueError:
-        raise NotARecordingError(f"{path} has an unreadable format_version {version!r}") from None
-    if major > fmt.FORMAT_MAJOR:
-        raise UnsupportedVersionError(
-            f"{path} is recording format {version}, newer than this hwm-rig reads "
-            f"({fmt.FORMAT_MAJOR}.x); install a newer hwm-rig to open it"
-        )
-    return version
 
 
 class Recording(RecordingBase):
@@ -135,7 +121,7 @@ class Recording(RecordingBase):
                 f"{path} is an incomplete or damaged recording: it lacks the root "
                 f"attribute{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
             )
-        self.format_version = _check_version(path, _text(attrs["format_version"]))
+        self.format_version = fmt.check_version(path, _text(attrs["format_version"]))
         try:
             self._read_header(attrs)
         except RecordingFormatError:
@@ -187,12 +173,13 @@ class Recording(RecordingBase):
             (f"{fmt.GAPS_GROUP}/first_index", COUNTS),
             (f"{fmt.GAPS_GROUP}/count", COUNTS),
         ]
-        if fmt.RUN_UP_GROUP in f:
-            expected += [(fmt.RUN_UP_STORED_DATASET, FLAG)]
-            expected += [
-                (f"{fmt.RUN_UP_GROUP}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
-                for name, _, dtype in fmt.RUN_UP_COLUMNS
-            ]
+        for group, stored, columns in fmt.RESULT_TABLES:
+            if group in f:
+                expected += [(stored, FLAG)]
+                expected += [
+                    (f"{group}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
+                    for name, _, dtype in columns
+                ]
         for level in range(fmt.OVERVIEW_LEVELS):
             base = f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}"
             if base in f:
@@ -531,21 +518,31 @@ class Recording(RecordingBase):
     @property
     @_reads_file
     def run_up(self) -> dict[str, npt.NDArray[np.generic]] | None:
-        if fmt.RESULT_GROUP in self._set_aside or fmt.RUN_UP_GROUP not in self._file:
+        return self._result_table(fmt.RUN_UP_GROUP, fmt.RUN_UP_STORED_DATASET, fmt.RUN_UP_COLUMNS)
+
+    @property
+    @_reads_file
+    def holds(self) -> dict[str, npt.NDArray[np.generic]] | None:
+        return self._result_table(fmt.HOLDS_GROUP, fmt.HOLDS_STORED_DATASET, fmt.HOLD_COLUMNS)
+
+    def _result_table(
+        self, where: str, stored_flag: str, layout: tuple[tuple[str, str, np.dtype], ...]
+    ) -> dict[str, npt.NDArray[np.generic]] | None:
+        if fmt.RESULT_GROUP in self._set_aside or where not in self._file:
             return None
         if not self.complete:
             return None  # still being written, or its writer was killed: not stored yet
-        stored = self._file[fmt.RUN_UP_STORED_DATASET]
+        stored = self._file[stored_flag]
         if not bool(np.asarray(stored[()]).reshape(-1)[0]):
             return None
-        group = self._file[fmt.RUN_UP_GROUP]
+        group = self._file[where]
         columns = {
             name: self._read_rows(group[name], 0, int(group[name].shape[0]))
-            for name, _, _ in fmt.RUN_UP_COLUMNS
+            for name, _, _ in layout
         }
         if len({c.shape[0] for c in columns.values()}) != 1:
             raise DamagedRecordingError(
-                f"{self.path} is damaged: the columns of /{fmt.RUN_UP_GROUP} differ in length "
+                f"{self.path} is damaged: the columns of /{where} differ in length "
                 f"({', '.join(f'{n} {c.shape[0]}' for n, c in columns.items())})"
             )
         return columns

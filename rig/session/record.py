@@ -29,6 +29,7 @@ from recordings import (
     RecordingWriter,
 )
 from recordings import format as fmt
+from rig.analysis.holds import Hold
 from rig.analysis.run_up import RunUpPoint
 from rig.calibration.history import Calibration
 from rig.config import RigConfig
@@ -177,6 +178,13 @@ class RecordStage:
             with contextlib.suppress(RecorderError):
                 self.sink.store_drift(drift_columns(holds, self.drift_figures))
 
+    def store_holds(self, holds: Sequence[Hold]) -> None:
+        """The run's steady holds, kept in the recording as it is closed (``/result/holds``):
+        the holds `hwm plot` draws are then the ones the run's table quotes."""
+        if self.sink is not None:
+            with contextlib.suppress(RecorderError):
+                self.sink.store_holds(hold_columns(holds))
+
     @property
     def paths(self) -> tuple[Path, ...]:
         return self.sink.paths if self.sink is not None else ()
@@ -254,6 +262,14 @@ def recorded_drift(recording: RecordingBase) -> tuple[DriftHold, ...] | None:
             )
         )
     return tuple(holds)
+
+
+def hold_columns(holds: Sequence[Hold]) -> dict[str, np.ndarray]:
+    """The holds as the recording's columns (``recordings.format.HOLD_COLUMNS``)."""
+    return {
+        name: np.array([getattr(h, name) for h in holds], dtype=dtype)
+        for name, _, dtype in fmt.HOLD_COLUMNS
+    }
 
 
 def recorded_run_up(recording: RecordingBase) -> tuple[RunUpPoint, ...] | None:

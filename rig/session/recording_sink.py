@@ -68,6 +68,10 @@ class Sink(Protocol):
         """The drift test's figures per hold, kept as the file is closed (where it keeps them)."""
         ...
 
+    def store_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """The run's steady holds, for the file to keep as it is closed (where it keeps them)."""
+        ...
+
     def close(self) -> RecorderError | None:
         """Close every open file; never raises; returns the writer's error, if any."""
         ...
@@ -129,6 +133,10 @@ class ContinuousSink:
     def store_drift(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
         if self._writer.drift_figures is not None:
             self._writer.set_drift(columns)
+
+    def store_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        if self._writer.keeps_run_up:
+            self._writer.set_holds(columns)
 
     def close(self) -> RecorderError | None:
         self._writer.close()
@@ -238,6 +246,9 @@ class EventWindowSink:
 
     def store_drift(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
         """Nothing: the drift figures are the whole run's, like the run-up curve."""
+
+    def store_holds(self, columns: Mapping[str, npt.NDArray[np.generic]]) -> None:
+        """Nothing, as for the run-up curve: the holds are the whole run's."""
 
     def close(self) -> RecorderError | None:
         self._close_writer()
