@@ -7,6 +7,11 @@ is drawn no sooner than ``c / share`` seconds after it began, so that drawing ke
 ``share`` of the window's thread and the rest is left for the operator's clicks and the link to
 the run. The slow refresh (ranges, the table, the revolution plots, the status line) comes every
 ``slow_s`` seconds, however many frames were drawn or skipped meanwhile.
+
+What a frame shows goes by the display clock too (``DisplayClock``): the traces' right edge is a
+time that advances with the wall clock at every frame, a little behind the newest sample, not
+one that jumps a block at a time when a block comes in (10 to 20 blocks a second): the traces
+scroll smoothly at the frame rate while the data comes in blocks.
 """
 
 from __future__ import annotations
@@ -15,9 +20,64 @@ import time
 from collections import deque
 from collections.abc import Callable
 
-FRAME_S = 0.033  # ~30 redraws a second
+FRAME_S = 1.0 / 60.0  # the display clock: up to 60 redraws a second, as the machine allows
 SLOW_S = 1.0 / 3.0  # ranges, table, revolutions and status ~3 times a second
 SHARE = 0.5  # at most half of the window's thread spent drawing
+
+
+class DisplayClock:
+    """The time the traces show at their right edge, for a frame drawn at wall time ``wall``.
+
+    The newest sample's time jumps by a block when a block comes in. Shown as it is, the
+    traces would move only then, however often the window drew. Here the time shown runs with
+    the wall clock, as far behind it as the newest sample was at worst over the last
+    ``window_s`` (a block's period and the way to the window: the lag that keeps what is shown
+    within what has come). It never goes back, never passes the newest sample, and follows
+    a change of the lag smoothly: it runs at between ``slowest`` and ``fastest`` times the wall
+    clock's pace, and jumps only when it is more than ``most_behind_s`` behind the newest
+    sample (the first frame, a stall of the run)."""
+
+    def __init__(
+        self,
+        *,
+        window_s: float = 2.0,
+        slowest: float = 0.5,
+        fastest: float = 1.5,
+        most_behind_s: float = 0.45,
+    ) -> None:
+        if window_s <= 0 or not 0 <= slowest <= 1 <= fastest or most_behind_s <= 0:
+            raise ValueError(
+                "window_s and most_behind_s must be > 0 and slowest <= 1 <= fastest, got "
+                f"{window_s}, {most_behind_s}, {slowest}, {fastest}"
+            )
+        self.window_s, self.slowest, self.fastest = window_s, slowest, fastest
+        self.most_behind_s = most_behind_s
+        self._gaps: deque[tuple[float, float]] = deque()  # (wall, wall - newest)
+        self._shown: float | None = None
+        self._wall = 0.0
+
+    def reset(self) -> None:
+        self._gaps.clear()
+        self._shown = None
+
+    def shown(self, wall: float, newest: float) -> float:
+        """The time to show at ``wall``, the newest sample being at ``newest`` (both s)."""
+        gaps = self._gaps
+        gaps.append((wall, wall - newest))
+        while gaps[0][0] < wall - self.window_s:
+            gaps.popleft()
+        target = wall - max(gap for _, gap in gaps)
+        last = self._shown
+        if last is None or newest - last > self.most_behind_s:
+            shown = max(target, newest - self.most_behind_s)
+        else:
+            step = wall - self._wall
+            shown = last + min(max(target - last, self.slowest * step), self.fastest * step)
+        shown = min(shown, newest)
+        if last is not None:
+            shown = max(shown, last)
+        self._shown, self._wall = shown, wall
+        return shown
 
 
 class FramePacer:

@@ -19,3 +19,29 @@ def pen(kind: Kind, role: Role = "measured", shade: int = 0) -> pg.QtGui.QPen:
     # Cosmetic pens keep their width whatever the zoom; no antialiasing keeps redraws cheap.
     qpen.setCosmetic(True)
     return qpen
+
+
+# Several load cells of one kind on one plot: shades of one hue (rig.figures.style's) are hard to
+# tell apart on a screen, and harder with a colour-vision deficiency. On the window's plots the
+# cells of a kind get Okabe–Ito hues of their own instead, led by the kind's (the plot's title
+# names the kind; the names in it are in the cells' colours), chosen to differ in lightness as
+# well as in hue so that each pair stays apart under deuteranopia, protanopia and tritanopia.
+CELL_HUES: dict[str, tuple[str, ...]] = {
+    "damper_force": ("#CC79A7", "#0072B2", "#E69F00", "#000000", "#009E73"),
+    "spring_force": ("#009E73", "#56B4E9", "#000000", "#E69F00", "#CC79A7"),
+}
+
+
+def cell_colour(kind: Kind, index: int, count: int) -> str:
+    """The colour of the ``index``-th of ``count`` cells of ``kind`` on one plot."""
+    hues = CELL_HUES.get(kind)
+    if count <= 1 or hues is None:
+        return style(kind, "measured", index).colour
+    return hues[index % len(hues)]
+
+
+def cell_pen(kind: Kind, index: int, count: int, role: Role = "measured") -> pg.QtGui.QPen:
+    """``pen`` for the ``index``-th of ``count`` cells of ``kind`` on one plot (``cell_colour``)."""
+    qpen = pen(kind, role, index)
+    qpen.setColor(pg.mkColor(cell_colour(kind, index, count)))
+    return qpen

@@ -24,7 +24,7 @@ from rig.figures.style import SIMULATED_COLOUR, SIMULATED_LABEL, Role, hue
 from rig.kinds import Kind
 
 if TYPE_CHECKING:  # a type only: the replay window's first frame needs no comparison
-    from rig.analysis.revolution import RevolutionFigures
+    pass
 
 FloatArray = npt.NDArray[np.floating]
 
@@ -241,41 +241,6 @@ def data_range(rows: FloatArray, indices: Sequence[int]) -> tuple[float, float] 
     return low - pad, high + pad
 
 
-class RevolutionArrays:
-    """The compared revolutions' figures as growing arrays, one row a field: a frame converts
-    only the revolutions that are new, never the whole run's list again."""
-
-    FIELDS = (
-        "end_time_s",
-        "speed_rpm",
-        "energy_per_rev_measured_j",
-        "energy_per_rev_model_j",
-        "amplitude_x_measured_mm",
-        "amplitude_x_model_mm",
-        "amplitude_y_measured_mm",
-        "amplitude_y_model_mm",
-    )
-
-    def __init__(self) -> None:
-        self._data = np.empty((len(self.FIELDS), 256))
-        self.count = 0
-
-    def extend(self, revolutions: Sequence[RevolutionFigures]) -> None:
-        n = len(revolutions)
-        if n == 0:
-            return
-        if self.count + n > self._data.shape[1]:
-            grown = np.empty((len(self.FIELDS), 2 * (self.count + n)))
-            grown[:, : self.count] = self._data[:, : self.count]
-            self._data = grown
-        new = np.array([[getattr(r, f) for f in self.FIELDS] for r in revolutions], dtype=float)
-        self._data[:, self.count : self.count + n] = new.T
-        self.count += n
-
-    def __getitem__(self, field: str) -> npt.NDArray[np.float64]:
-        return self._data[self.FIELDS.index(field), : self.count]
-
-
 class Ranges:
     """Sets plots' ranges only when they have moved: re-ranging makes pyqtgraph rebuild the
     axis (tick values, labels, the grid), the dearest thing a frame can do, and a steady
@@ -315,7 +280,6 @@ __all__ = [
     "GridAxis",
     "Line",
     "Ranges",
-    "RevolutionArrays",
     "add_curve",
     "data_range",
     "feed",

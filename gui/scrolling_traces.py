@@ -22,12 +22,14 @@ import numpy as np
 import numpy.typing as npt
 import pyqtgraph as pg
 from PySide6.QtCore import QPointF, QRectF, Qt
-from PySide6.QtGui import QImage, QPainter, QPen, QPolygonF
+from PySide6.QtGui import QColor, QImage, QPainter, QPen, QPolygonF
 from PySide6.QtWidgets import QGraphicsItem, QStyleOptionGraphicsItem, QWidget
 
 from gui.decimate import ColumnStrip
 
 PAD = 64  # pixels of the picture beyond the plot's right edge: it scrolls once per PAD / 2
+LEAD_S = 0.5  # the newest samples may be this far ahead of the time shown (gui.frame_pacing)
+DASH = 6  # pixel columns on, then off, of an envelope's dashed outline (the model's)
 KEEP_CHUNKS = 64  # drawn pieces kept per trace (for ``points``) before the old ones are cut
 
 
@@ -42,11 +44,16 @@ class StripTrace:
     _owner: weakref.ref[ScrollingTraces]
     qpen: QPen
     row: int | None = None
+    # drawn as an envelope: a filled band (the measurement) or else its dashed outline (model)
+    band: bool = False
     _last: tuple[float, float] | None = None  # the last point drawn (abs time s, value)
     _trim_at: int = KEEP_CHUNKS  # drawn pieces kept before those out of view are let go
     _drawn: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]] = field(
         default_factory=list
     )
+    # an envelope's last column drawn: (column, its time s, lower and upper y in the picture;
+    # NaN where a dash is off). Its time, not its place: the picture scrolls under it
+    _outline: tuple[int, float, float, float] | None = None
 
     @property
     def owner(self) -> ScrollingTraces:
@@ -73,7 +80,8 @@ class StripTrace:
         t, v = self.points()
         now = self.owner.now_s
         x0 = self.owner.view_x[0]
-        keep = t >= now + x0 - self.owner.column_s
+        # what is newer than the time shown waits beyond the right edge, out of view
+        keep = (t >= now + x0 - self.owner.column_s) & (t <= now + 1e-9)
         return t[keep] - now, v[keep]
 
 
@@ -102,14 +110,18 @@ class ScrollingTraces(QGraphicsItem):
         self._pps = 1.0
         self._y = (0.0, 1.0)
         self._height = 1
+        self.envelope = 0  # columns an envelope's min/max runs over; 0: the waveforms
+        self._shown_s: float | None = None  # the time shown at the right edge (None: newest)
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresParentOpacity, False)
         plot.vb.sigRangeChanged.connect(self._view_changed)
         plot.vb.sigResized.connect(self._view_changed)
 
-    def add(self, qpen: QPen, row: int | None = None) -> StripTrace:
+    def add(self, qpen: QPen, row: int | None = None, *, band: bool = False) -> StripTrace:
+        """A trace of the strip's ``row``; ``band``: as an envelope, the measurement's filled
+        band (the pen's colour, lightened), else the model's dashed outline."""
         thin = QPen(qpen)
         thin.setWidthF(0.0)  # one pixel, as gui.plots.Line's
-        trace = StripTrace(weakref.ref(self), thin, row)
+        trace = StripTrace(weakref.ref(self), thin, row, band)
         self.traces.append(trace)
         self._geometry = None
         return trace
@@ -121,15 +133,53 @@ class ScrollingTraces(QGraphicsItem):
 
     # -- drawing ----------------------------------------------------------------------------------
 
-    def show_strip(self, strip: ColumnStrip) -> None:
+    def set_envelope(self, columns: int) -> None:
+        """Draw the traces as envelopes, each column's band the min/max over the ``columns``
+        columns up to it (about a revolution: the vibration's envelope, not aliased cycles),
+        or as the waveforms (``columns`` 0). A change redraws the picture whole."""
+        columns = max(0, int(columns))
+        if columns != self.envelope:
+            self.envelope = columns
+            self._geometry = None
+            if self._strip is not None:
+                self._show(self._strip)
+
+    def show_strip(self, strip: ColumnStrip, shown_s: float | None = None) -> None:
         """The strip's newest columns into the picture (only the new ones, when nothing else
-        changed), the picture moved under the axis, and the column being filled as the head."""
+        changed), the picture moved under the axis, and the column being filled as the head.
+        ``shown_s``: the time at the plot's right edge (the display clock's, at most
+        ``LEAD_S`` behind the newest sample); None: the newest sample's."""
+        self._shown_s = shown_s
         self._show(strip)
+
+    def move_to(self, shown_s: float) -> bool:
+        """The picture moved so that ``shown_s`` is at the plot's right edge, nothing drawn;
+        True when it moved by a pixel or more (a paint follows)."""
+        strip = self._strip
+        if strip is None or strip.end_index is None:
+            return False
+        self._shown_s = shown_s
+        before = self.pos().x()
+        self.now_s = self._now(strip)
+        self._move()
+        return self.pos().x() != before
+
+    def _now(self, strip: ColumnStrip) -> float:
+        newest = (strip.end_index or 0) / strip.rate
+        if self._shown_s is None:
+            return newest
+        return min(newest, max(self._shown_s, newest - LEAD_S))
+
+    def _move(self) -> None:
+        # the picture's pixel p is absolute time (p + base) / pps; the view's x = 0 is now + x0
+        offset = round(self._base - (self.now_s + self.view_x[0]) * self._pps)
+        if self.pos().x() != offset or self.pos().y() != 0.0:
+            self.setPos(float(offset), 0.0)
 
     def _show(self, strip: ColumnStrip) -> None:
         if strip.end_index is None:
             return
-        self.now_s = strip.end_index / strip.rate
+        self.now_s = self._now(strip)
         self.column_s = strip.per / strip.rate
         vb = self.plot.vb
         (x0, x1), (y0, y1) = vb.viewRange()
@@ -154,12 +204,14 @@ class ScrollingTraces(QGraphicsItem):
         self._y = (y0, y1)
         self._height = int(height)
         self._base = math.floor((self.now_s + x0) * self._pps) - 2
+        lead = math.ceil(LEAD_S * self._pps)  # the samples newer than the time shown
         self._image = QImage(
-            int(width) + PAD, int(height), QImage.Format.Format_ARGB32_Premultiplied
+            int(width) + PAD + lead, int(height), QImage.Format.Format_ARGB32_Premultiplied
         )
         self._image.fill(Qt.GlobalColor.transparent)
         for trace in self.traces:
             trace._last, trace._drawn, trace._trim_at = None, [], KEEP_CHUNKS
+            trace._outline = None
         self._next_column = strip.first_column
         self.redraws += 1
         self._draw_new(strip, whole=True)
@@ -174,6 +226,9 @@ class ScrollingTraces(QGraphicsItem):
         if not whole:
             self.columns_drawn += n
         self._scroll_for(strip, first + n)
+        if self.envelope:
+            self._draw_envelope(strip, first, n, active)
+            return
         # every trace's points at once, each row led by the trace's last point drawn (the same
         # time for every trace: the column before these), so that the lines join up
         rows = [trace.row for trace in active if trace.row is not None]
@@ -230,6 +285,97 @@ class ScrollingTraces(QGraphicsItem):
         else:
             pixels[:] = 0
 
+    def _draw_envelope(
+        self, strip: ColumnStrip, first: int, n: int, active: list[StripTrace]
+    ) -> None:
+        """Columns ``first`` to ``first + n`` as envelopes: each column's band is the min/max
+        of the ``envelope`` columns up to it (those before ``first`` from the strip, as far as
+        it holds them). A band is a vertical line a column in the pen's colour lightened; an
+        outline the band's upper and lower lines, dashed by absolute column number (so that
+        the dashes scroll with the trace and never restart per frame)."""
+        k = self.envelope
+        since, lo, hi = strip.complete_since(first - k + 1)
+        rows = [trace.row for trace in active if trace.row is not None]
+        lo, hi = lo[rows], hi[rows]
+        before = first - since  # columns of history before the new ones
+        if lo.shape[1] < n + before or n == 0:
+            return
+        # k - 1 columns of nothing before the oldest held: a window's min/max of what there is
+        pad_lo = np.concatenate((np.full((len(rows), k - 1), np.nan), lo), 1)
+        pad_hi = np.concatenate((np.full((len(rows), k - 1), np.nan), hi), 1)
+        with np.errstate(all="ignore"):
+            views_lo = np.lib.stride_tricks.sliding_window_view(pad_lo, k, axis=1)
+            views_hi = np.lib.stride_tricks.sliding_window_view(pad_hi, k, axis=1)
+            env_lo = np.fmin.reduce(views_lo[:, -n:], axis=2)
+            env_hi = np.fmax.reduce(views_hi[:, -n:], axis=2)
+        columns = first + np.arange(n)
+        times = (columns + 0.5) * strip.per / strip.rate
+        x, y_lo = self._to_picture(times, env_lo)
+        _, y_hi = self._to_picture(times, env_hi)
+        on = (columns // DASH) % 2 == 0
+        painter = QPainter(self._image)
+        try:
+            for k_row, trace in enumerate(active):
+                lo_row, hi_row = y_lo[k_row], y_hi[k_row]
+                last = trace._outline
+                joined = last is not None and last[0] == columns[0] - 1
+                if trace.band:
+                    # a filled polygon, joined to the last column drawn: lines a column apart
+                    # would leave a pixel blank wherever columns are wider than a pixel
+                    xs, los, his = x, lo_row, hi_row
+                    if joined:
+                        assert last is not None
+                        xs = np.concatenate(([last[1] * self._pps - self._base], x))
+                        los = np.concatenate(([last[2]], lo_row))
+                        his = np.concatenate(([last[3]], hi_row))
+                    ok = np.isfinite(los) & np.isfinite(his)
+                    painter.setPen(Qt.PenStyle.NoPen)
+                    painter.setBrush(_lightened(trace.qpen.color()))
+                    for piece in _runs(ok):
+                        if piece.stop - piece.start >= 2:
+                            painter.drawPolygon(
+                                _polyline(
+                                    np.concatenate((xs[piece], xs[piece][::-1])),
+                                    np.concatenate((his[piece], los[piece][::-1])),
+                                )
+                            )
+                    painter.setBrush(Qt.BrushStyle.NoBrush)
+                    trace._outline = (
+                        int(columns[-1]),
+                        float(times[-1]),
+                        float(lo_row[-1]),
+                        float(hi_row[-1]),
+                    )
+                else:
+                    solid = QPen(trace.qpen)
+                    solid.setStyle(Qt.PenStyle.SolidLine)
+                    painter.setPen(solid)
+                    # the model's outline dashed; a measured outline (several cells on one
+                    # plot, whose bands would hide one another) solid
+                    dashed = trace.qpen.style() != Qt.PenStyle.SolidLine
+                    shown_on = on if dashed else np.ones(n, dtype=bool)
+                    for line, value in ((0, lo_row), (1, hi_row)):
+                        xs, ys = x, np.where(shown_on, value, np.nan)
+                        if last is not None and shown_on[0] and joined:
+                            xs = np.concatenate(([last[1] * self._pps - self._base], xs))
+                            ys = np.concatenate(([last[2 + line]], ys))
+                        if np.isfinite(ys).sum() >= 2:
+                            painter.drawPath(pg.arrayToQPath(xs, ys, connect="finite"))
+                    trace._outline = (
+                        int(columns[-1]),
+                        float(times[-1]),
+                        float(lo_row[-1]) if shown_on[-1] else math.nan,
+                        float(hi_row[-1]) if shown_on[-1] else math.nan,
+                    )
+                pair = np.empty(2 * n)
+                pair[0::2], pair[1::2] = env_lo[k_row], env_hi[k_row]
+                trace._last = (float(times[-1]), float(env_hi[k_row, -1]))
+                trace._drawn.append((np.repeat(times, 2), pair))
+                if len(trace._drawn) > trace._trim_at:
+                    self._forget_old(trace)
+        finally:
+            painter.end()
+
     def _forget_old(self, trace: StripTrace) -> None:
         left = self.now_s + self.view_x[0] - self.column_s
         trace._drawn = [c for c in trace._drawn if c[0][-1] >= left]
@@ -238,13 +384,10 @@ class ScrollingTraces(QGraphicsItem):
     def _place(self, strip: ColumnStrip) -> None:
         partial = strip.partial()
         self._head = None
-        if partial is not None:
+        if partial is not None and not self.envelope:  # an envelope has no head: a column late
             lo, hi, middle = partial
             self._head = (self._next_column, lo, hi, middle)
-        # the picture's pixel p is absolute time (p + base) / pps; the view's x = 0 is now + x0
-        offset = round(self._base - (self.now_s + self.view_x[0]) * self._pps)
-        if self.pos().x() != offset or self.pos().y() != 0.0:
-            self.setPos(float(offset), 0.0)
+        self._move()
         # the heads' polylines made once a frame, not at every paint
         self._heads = []
         active = [trace for trace in self.traces if trace.row is not None]
@@ -305,6 +448,21 @@ class ScrollingTraces(QGraphicsItem):
             self._show(self._strip)
 
 
+def _runs(ok: npt.NDArray[np.bool_]) -> list[slice]:
+    """The runs of True in ``ok``, as slices."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], ok.astype(np.int8), [0]))))
+    return [slice(int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
+
+
+def _lightened(colour: QColor, towards_white: float = 0.55) -> QColor:
+    """``colour`` mixed with white: a band under its dashed model outline, both readable."""
+    r, g, b = colour.red(), colour.green(), colour.blue()
+    mix = towards_white
+    return QColor(
+        round(r + (255 - r) * mix), round(g + (255 - g) * mix), round(b + (255 - b) * mix)
+    )
+
+
 def _polyline(x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> QPolygonF:
     """A polyline through the points, filled from numpy in place (no point objects)."""
     polyline = QPolygonF()
@@ -316,4 +474,28 @@ def _polyline(x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> QPolygo
     return polyline
 
 
-__all__ = ["PAD", "ScrollingTraces", "StripTrace"]
+ENVELOPE_REVOLUTIONS = 12.0  # more revolutions than this in the window: envelopes
+WAVEFORM_REVOLUTIONS = 8.0  # fewer: waveforms (between the two: as it was, no flicker)
+
+
+def envelope_columns(span_s: float, rpm: float, column_s: float, current: int) -> int:
+    """The columns an envelope should run over for a window of ``span_s`` seconds at ``rpm``
+    drawn in columns of ``column_s``: about one revolution's (at least 2), when the window
+    holds more than ``ENVELOPE_REVOLUTIONS``; 0 (the waveforms) when it holds fewer than
+    ``WAVEFORM_REVOLUTIONS``, or the drum is still. ``current`` is kept between the two, and
+    while the speed moves by less than a quarter (each change redraws the plot whole)."""
+    if not (rpm > 0 and span_s > 0 and column_s > 0) or not math.isfinite(rpm):
+        return 0
+    revolutions = span_s * rpm / 60.0
+    if revolutions < WAVEFORM_REVOLUTIONS:
+        return 0
+    wanted = max(2, math.ceil(60.0 / rpm / column_s))
+    if revolutions <= ENVELOPE_REVOLUTIONS:
+        # between the two: an envelope stays one (over a revolution's columns), waveforms stay
+        return wanted if current else 0
+    if current and abs(wanted - current) <= 0.25 * current:
+        return current
+    return wanted
+
+
+__all__ = ["DASH", "LEAD_S", "PAD", "ScrollingTraces", "StripTrace", "envelope_columns"]

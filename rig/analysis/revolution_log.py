@@ -137,6 +137,13 @@ class RevolutionLog(Sequence[RevolutionFigures]):
         self._add(table)
         return [self._figures(values) for values in table.tolist()]
 
+    def add_rows(self, table: FloatArray) -> None:
+        """Add revolutions given as rows of numbers in the log's layout (``rows_since``'s), as
+        they are: no figures object made per revolution."""
+        if table.ndim != 2 or (table.size and table.shape[1] != self.width):
+            raise ValueError(f"rows must be (n, {self.width}), got {table.shape}")
+        self._add(table)
+
     def _add(self, table: FloatArray) -> None:
         count, done = self._count, 0
         while done < table.shape[0]:

@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from rig.analysis.revolution import ForceChannel, RevolutionFigures
+from rig.analysis.revolution import ForceChannel
 from rig.config import RigConfig
 from rig.config.profiles import SpinProfile
 from rig.session import RecordingPlan, RunResult, SessionEvent, Snapshot
@@ -63,7 +63,9 @@ class Update:
     snapshot: Snapshot
     events: tuple[SessionEvent, ...]
     events_total: int
-    revolutions: tuple[RevolutionFigures, ...]
+    # the revolutions new since the count held, as rows of numbers in the run's revolution log's
+    # layout (rig.analysis.revolution_log): columns end to end, never objects made per revolution
+    revolution_rows: FloatArray
     revolutions_total: int
     orbit: tuple[FloatArray, FloatArray] | None
     figure_latency_s: float | None

@@ -220,6 +220,12 @@ class LiveProcess:
             log = self._revolutions
             return tuple(log[i] for i in range(since, len(log)))
 
+    @property
+    def revolution_log(self) -> RevolutionLog:
+        """Every compared revolution so far, as columns (``RevolutionLog.column``): appended to
+        by the link thread, read by the window without a figures object per revolution."""
+        return self._revolutions
+
     def orbit(self) -> tuple[FloatArray, FloatArray] | None:
         return self._orbit
 
@@ -367,7 +373,7 @@ class LiveProcess:
     def _take(self, update: Update) -> None:
         with self._lock:
             self._events.extend(update.events)
-            self._revolutions.extend(update.revolutions)
+            self._revolutions.add_rows(update.revolution_rows)
             complete = len(self._events) == update.events_total
         self._orbit = update.orbit
         self._phase = update.phase

@@ -25,6 +25,8 @@ import traceback
 from multiprocessing.connection import Connection
 from pathlib import Path
 
+import numpy as np
+
 from rig.live_process.protocol import (
     MAX_EVENTS,
     MAX_REVOLUTIONS,
@@ -242,7 +244,7 @@ class Worker:
             snapshot=snapshot,
             events=events[events_held : events_held + MAX_EVENTS],
             events_total=len(events),
-            revolutions=tuple(log[i] for i in range(revolutions_held, upto)),
+            revolution_rows=np.array(log.rows_since(revolutions_held)[: upto - revolutions_held]),
             revolutions_total=total,
             orbit=session.orbit(),
             figure_latency_s=latencies[-1] if latencies else None,

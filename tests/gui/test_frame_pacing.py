@@ -4,11 +4,13 @@ by the clock, a frame's cost its update and its paint."""
 from __future__ import annotations
 
 import itertools
+import math
 
+import numpy as np
 import pytest
 
 from daq.clock import ManualClock
-from gui.frame_pacing import FramePacer
+from gui.frame_pacing import DisplayClock, FramePacer
 
 
 def _tick(pacer: FramePacer, clock: ManualClock, update_s: float, paint_s: float) -> bool:
@@ -96,3 +98,36 @@ def test_pacing_refuses_nonsense() -> None:
         FramePacer(share=0.0)
     with pytest.raises(ValueError, match="interval_s"):
         FramePacer(interval_s=0.0)
+
+
+def test_the_display_clock_runs_smoothly_over_blocks_and_never_passes_the_newest_sample() -> None:
+    # blocks of 0.1 s arriving 10 times a second (0.03 s after their last sample), frames at
+    # 60 Hz: the time shown advances at every frame by about a frame, not a block at a time
+    display = DisplayClock()
+    frame, block = 1.0 / 60.0, 0.1
+    shown, newest_at = [], []
+    for tick in range(600):  # 10 s
+        wall = tick * frame
+        newest = math.floor((wall - 0.03) / block) * block
+        if newest < 0:
+            continue
+        shown.append(display.shown(wall, newest))
+        newest_at.append(newest)
+    steps = np.diff(shown[120:])  # after its first 2 s (the lag's window)
+    assert np.all(np.asarray(shown) <= np.asarray(newest_at))
+    assert np.all(steps > 0)  # every frame moves
+    assert np.median(steps) == pytest.approx(frame, rel=0.05)
+    assert steps.max() < 2 * frame  # no block-sized jump
+    lag = np.asarray(newest_at[120:]) - np.asarray(shown[120:])
+    assert lag.max() <= block + frame  # a block behind at most
+
+
+def test_the_display_clock_jumps_only_after_a_stall_and_never_goes_back() -> None:
+    display = DisplayClock(most_behind_s=0.45)
+    assert display.shown(100.0, 5.0) == 5.0  # the first frame shows the newest sample
+    assert display.shown(100.1, 5.0) == 5.0  # nothing newer: it waits there
+    # the run stalled for 2 s, then 2 s of samples at once: it jumps (not 1.5 times the wall
+    # clock's pace for seconds) to the lag seen over the last 2 s, 0.1 s behind them
+    assert display.shown(102.1, 7.1) == pytest.approx(7.0)
+    before = display.shown(102.2, 7.2)
+    assert display.shown(102.3, 7.2) >= before  # never back, whatever the lag does

@@ -20,6 +20,7 @@ from gui.live_window import LiveWindow
 from gui.plots import Line
 from gui.scrolling_traces import ScrollingTraces
 from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.revolution_log import RevolutionLog
 from rig.config import RigConfig
 from rig.session import Snapshot
 from rig.session.display import DisplayStage
@@ -44,7 +45,7 @@ class HandFedRun:
         self.figure_latencies_s: list[float] = []
         self.samples = 0
         self._stopped = False
-        self._revolutions: list[RevolutionFigures] = []
+        self._revolutions = RevolutionLog(())  # columns, as the run's process hands them
         self._orbit: tuple[np.ndarray, np.ndarray] | None = None
         self._snapshot = self._snap()
 
@@ -91,7 +92,8 @@ class HandFedRun:
         circle = np.vstack([np.cos(angle), np.sin(angle)]) * (0.004 + 1e-4 * number)
         self._orbit = (circle, 0.9 * circle)
         figures = {f.name: 1.0 + number for f in dataclasses.fields(RevolutionFigures)}
-        figures.update(number=number, start_index=0, end_index=1, forces=())
+        start = int(self._revolutions[-1].end_index) if number else 0
+        figures.update(number=number, start_index=start, end_index=self.samples, forces=())
         figures.update(end_time_s=self.samples / RATE, speed_rpm=600.0)
         self._revolutions.append(RevolutionFigures(**figures))
         self._snapshot = self._snap()
@@ -102,8 +104,9 @@ class HandFedRun:
     def orbit(self) -> tuple[np.ndarray, np.ndarray] | None:
         return self._orbit
 
-    def revolutions(self, since: int = 0) -> tuple[RevolutionFigures, ...]:
-        return tuple(self._revolutions[since:])
+    @property
+    def revolution_log(self) -> RevolutionLog:
+        return self._revolutions
 
     def wait(self, timeout: float | None = None) -> bool:
         return self._stopped
@@ -235,9 +238,10 @@ def test_the_status_lines_frame_time_includes_the_paint(
     _attach(window, run)
     update, paint = window._draw_traces, pg.GraphicsView.paintEvent
 
-    def slow_update(*args: Any) -> None:
-        update(*args)
+    def slow_update(*args: Any) -> bool:
+        moved: bool = update(*args)
         clock.advance(0.003)
+        return moved
 
     def slow_paint(self: Any, event: Any) -> None:
         paint(self, event)

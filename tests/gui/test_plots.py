@@ -15,8 +15,9 @@ from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QGraphicsScene
 from pytestqt.qtbot import QtBot
 
-from gui.plots import GridAxis, Line, Ranges, RevolutionArrays
+from gui.plots import GridAxis, Line, Ranges
 from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.revolution_log import RevolutionLog, row_of
 from rig.analysis.run_up import RUN_UP_FIELDS, binned_run_up, run_up
 
 
@@ -121,16 +122,6 @@ def _revolution(number: int) -> RevolutionFigures:
     )
 
 
-def test_revolutions_grow_by_the_new_ones_and_keep_every_figure() -> None:
-    revolutions = RevolutionArrays()
-    all_of_them = [_revolution(n) for n in range(1_000)]
-    for start, stop in ((0, 1), (1, 300), (300, 300), (300, 1_000)):
-        revolutions.extend(all_of_them[start:stop])
-    assert revolutions.count == 1_000
-    for field in RevolutionArrays.FIELDS:
-        np.testing.assert_array_equal(revolutions[field], [getattr(r, field) for r in all_of_them])
-
-
 def _grid_plot(qtbot: QtBot, axes: dict[str, pg.AxisItem] | None) -> np.ndarray:
     widget = pg.GraphicsLayoutWidget()
     qtbot.addWidget(widget)
@@ -192,9 +183,9 @@ def test_the_window_draws_the_run_up_the_session_keeps() -> None:
         )
         for n, s in enumerate(speeds)
     ]
-    arrays = RevolutionArrays()
-    arrays.extend(revolutions)
-    centres, counts, curves = binned_run_up(arrays["speed_rpm"], arrays.__getitem__)
+    log = RevolutionLog(())  # the columns the live process hands the window
+    log.add_rows(np.array([row_of(r) for r in revolutions]))
+    centres, counts, curves = binned_run_up(log.column("speed_rpm"), log.column)
     kept = run_up(revolutions)
     np.testing.assert_array_equal(centres, [p.speed_rpm for p in kept])
     np.testing.assert_array_equal(counts, [p.revolutions for p in kept])
