@@ -2,7 +2,11 @@
 
 Loaded by ``rig/cli/commands/gui.py`` only when `hwm gui` runs, so that no other command pays for
 Qt. ``--screenshot FILE --quit-after S`` grabs the window after S seconds, saves it and quits
-with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``).
+with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``); ``--screenshot FILE`` alone
+grabs it when its first full frame is drawn (the live window: every plot drawn over the whole
+time window, a revolution compared, or the run ended; the replay window: the first window at
+full resolution) and quits. Qt's notices that say nothing to an operator (the offscreen
+platform's "does not support propagateSizeHints()") are not printed.
 """
 
 from __future__ import annotations
@@ -12,7 +16,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from PySide6.QtCore import QEventLoop, QTimer
+from PySide6.QtCore import (
+    QEventLoop,
+    QMessageLogContext,
+    QTimer,
+    QtMsgType,
+    qInstallMessageHandler,
+)
 from PySide6.QtWidgets import QApplication, QMainWindow
 
 from gui.gui_thread_gc import GuiThreadCollector
@@ -25,6 +35,35 @@ if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the 
 EXIT_SCREENSHOT_FAILED = 1
 EXIT_STOPPED_BY_SIGNAL = 1
 STOP_POLL_MS = 100  # how often the loop looks for a termination signal or console event
+FULL_FRAME_WAIT_S = 120.0  # --screenshot alone: taken by then whatever the window drew
+# Qt's words that tell an operator nothing: not printed
+QUIET_MESSAGES = ("This plugin does not support propagateSizeHints()",)
+
+
+class QtMessages:
+    """Qt's messages while a window is up, but for ``QUIET_MESSAGES``: the others go on to the
+    handler there was before (pytest-qt's in the tests) or, with none, to stderr as Qt writes
+    them."""
+
+    def __init__(self) -> None:
+        self._previous: object = None
+        self.held: list[str] = []  # the messages kept quiet
+
+    def install(self) -> None:
+        self._previous = qInstallMessageHandler(self._handle)
+
+    def remove(self) -> None:
+        qInstallMessageHandler(self._previous)  # type: ignore[arg-type]
+
+    def _handle(self, kind: QtMsgType, context: QMessageLogContext, message: str) -> None:
+        if any(quiet in message for quiet in QUIET_MESSAGES):
+            self.held.append(message)
+            return
+        previous = self._previous
+        if callable(previous):
+            previous(kind, context, message)
+        else:
+            print(message, file=sys.stderr)
 
 
 def application() -> QApplication:
@@ -100,6 +139,14 @@ def save_screenshot(window: QMainWindow, path: Path) -> None:
             raise OutputFileError(f"--screenshot {path}: cannot write the PNG")
 
 
+def _full_frame_shown(window: QMainWindow) -> bool:
+    """Whether the window has drawn its first full frame already."""
+    return (
+        getattr(window, "full_frame_s", None) is not None
+        or getattr(window, "first_window_s", None) is not None
+    )
+
+
 def _run(
     make: Callable[[], QMainWindow | None], screenshot: Path | None, quit_after_s: float | None
 ) -> int:
@@ -107,9 +154,12 @@ def _run(
     # Garbage cycles collected on this thread only while the window is up (gui/gui_thread_gc.py).
     collector = GuiThreadCollector()
     collector.hold()
+    messages = QtMessages()
+    messages.install()
     try:
         return _show(app, make, screenshot, quit_after_s)
     finally:
+        messages.remove()
         collector.release()
 
 
@@ -143,6 +193,34 @@ def _show(
 
     if quit_after_s is not None:
         QTimer.singleShot(round(quit_after_s * 1000), finish)
+    elif screenshot is not None:
+        # the picture of the first full frame (the window's own signal), or of what there is
+        # after FULL_FRAME_WAIT_S
+        taken = {"done": False}
+
+        def take() -> None:
+            if not taken["done"]:
+                taken["done"] = True
+                QTimer.singleShot(0, finish)
+
+        def late() -> None:
+            if not taken["done"]:
+                print(
+                    f"hwm gui: no full frame in {FULL_FRAME_WAIT_S:g} s: the picture is of "
+                    "what the window shows",
+                    file=sys.stderr,
+                )
+                take()
+
+        if _full_frame_shown(window):
+            take()
+        else:
+            signal = getattr(window, "full_frame_drawn", None) or getattr(
+                window, "first_window_shown", None
+            )
+            if signal is not None:
+                signal.connect(take)
+            QTimer.singleShot(round(FULL_FRAME_WAIT_S * 1000), late)
 
     # SIGTERM, SIGHUP, Ctrl-Break, the console closing (rig/session/stop_signals.py): a Qt slot
     # cannot take an exception, so the handlers only record the request and this timer acts on

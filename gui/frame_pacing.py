@@ -3,10 +3,11 @@
 A frame is the data handed to the plots (the window's update) and the paint that shows it; its
 cost is the sum of the two, the paint included, since on a raster display the paint is most of
 it. A display slower than the timer skips frames: after a frame that cost ``c`` seconds the next
-is drawn no sooner than ``c / share`` seconds after it began, so that drawing keeps at most
-``share`` of the window's thread and the rest is left for the operator's clicks and the link to
-the run. The slow refresh (ranges, the table, the revolution plots, the status line) comes every
-``slow_s`` seconds, however many frames were drawn or skipped meanwhile.
+is drawn no sooner than ``c / share`` seconds after it began (``c`` in the thread's CPU time),
+so that drawing keeps at most ``share`` of the window's thread and the rest is left for the
+operator's clicks and the link to the run. The slow refresh (ranges, the table, the revolution
+plots, the status line) comes every ``slow_s`` seconds, however many frames were drawn or
+skipped meanwhile.
 
 What a frame shows goes by the display clock too (``DisplayClock``): the traces' right edge is a
 time that advances with the wall clock at every frame, a little behind the newest sample, not
@@ -89,6 +90,7 @@ class FramePacer:
         slow_s: float = SLOW_S,
         share: float = SHARE,
         kept: int = 300,
+        cpu_clock: Callable[[], float] | None = None,
     ) -> None:
         if interval_s <= 0 or slow_s <= 0 or not 0 < share <= 1:
             raise ValueError(
@@ -96,6 +98,12 @@ class FramePacer:
                 f"{interval_s}, {slow_s}, {share}"
             )
         self.clock = clock
+        # What a frame costs the window's thread, for the pacing: its CPU from the update's
+        # start to the paint's end (``time.thread_time``), not its wall time, which on a busy
+        # machine counts the waits for a core as drawing and would skip frames for them. None:
+        # ``clock`` (a test's clock).
+        self.cpu_clock = cpu_clock if cpu_clock is not None else clock
+        self._began_cpu = 0.0
         self.interval_s, self.slow_s, self.share = interval_s, slow_s, share
         self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
         self.skipped = 0
@@ -125,6 +133,7 @@ class FramePacer:
             self._finish(0.0)
         now = self.clock()
         self._began = now
+        self._began_cpu = self.cpu_clock()
         return now
 
     def update_ended(self, began: float, changed: bool) -> None:
@@ -156,6 +165,7 @@ class FramePacer:
         assert self._began is not None
         cost = self._update_s + paint_s
         self.frame_seconds.append(cost)
-        self._next_frame = self._began + max(self.interval_s, cost / self.share)
+        cpu = self.cpu_clock() - self._began_cpu
+        self._next_frame = self._began + max(self.interval_s, cpu / self.share)
         self._began = None
         self._update_s = 0.0

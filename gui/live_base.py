@@ -99,5 +99,8 @@ class LiveBase(QMainWindow):
     def _buttons(self, running: bool) -> None:
         raise NotImplementedError
 
+    def _full_frame(self) -> None:
+        raise NotImplementedError
+
     def _say(self, text: str, colour: str = TRIPPED_COLOUR) -> None:
         raise NotImplementedError

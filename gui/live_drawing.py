@@ -64,6 +64,13 @@ class LiveDrawing(LiveBase):
         if slow:
             self._draw_revolutions(session, snap.time_s)
             self._draw_state(session, snap)
+            ended = snap.state in ("finished", "failed")
+            if ended or (
+                snap.time_s >= self._window_s
+                and self._revolutions_drawn > 0
+                and self._orbit is not None
+            ):
+                self._full_frame()
         self.frames_drawn += 1
         self.pacer.update_ended(began, changed=drew)
 

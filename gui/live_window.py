@@ -18,7 +18,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from PySide6.QtCore import Qt, QTimer, Slot
+from PySide6.QtCore import Qt, QTimer, Signal, Slot
 from PySide6.QtGui import QCloseEvent, QFont
 from PySide6.QtWidgets import (
     QComboBox,
@@ -62,6 +62,10 @@ def _widget_of(layout: QHBoxLayout) -> QWidget:
 
 
 class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
+    # the first full frame: every plot drawn over the whole time window and a revolution
+    # compared, or the run ended or could not start (``hwm gui --screenshot FILE`` alone)
+    full_frame_drawn = Signal()
+
     def __init__(
         self,
         request: LiveRequest,
@@ -70,7 +74,11 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         clock: Callable[[], float] = time.perf_counter,
     ) -> None:
         super().__init__()
-        self.pacer = FramePacer(clock)
+        # paced by the thread's CPU, timed (the status line) by the wall clock; a test's clock
+        # does both
+        self.pacer = FramePacer(
+            clock, cpu_clock=time.thread_time if clock is time.perf_counter else None
+        )
         self.display_clock = DisplayClock()
         self._clock = clock
         self.request = request
@@ -82,6 +90,7 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self.config: RigConfig = load_rig(request.config_path)
         self.frames_drawn = 0
         self._events_seen = 0
+        self.full_frame_s: float | None = None  # when the first full frame was drawn
         self._revolutions_drawn = 0
         self._shown_s: float | None = None  # the time the traces show at their right edge
         self._setpoints: deque[tuple[float, float]] = deque(maxlen=4000)
@@ -280,6 +289,12 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
     def _start_failed(self, message: str) -> None:
         self._say(f"cannot start: {message}")
         self._show_idle()
+        self._full_frame()
+
+    def _full_frame(self) -> None:
+        if self.full_frame_s is None:
+            self.full_frame_s = self._clock()
+            self.full_frame_drawn.emit()
 
     # -- closing ---------------------------------------------------------------------------------
 

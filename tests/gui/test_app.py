@@ -147,3 +147,52 @@ def test_the_screenshot_is_a_png_whatever_its_name_and_leaves_no_part_behind(
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert capsys.readouterr().out.splitlines() == [str(shot)]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["shot"]
+
+
+def test_a_screenshot_without_quit_after_is_taken_at_the_first_full_frame(
+    qapp: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from PySide6.QtCore import QTimer, Signal
+    from PySide6.QtWidgets import QLabel, QMainWindow
+
+    from tests.gui.conftest import deleted_at_the_end
+
+    class Drawing(QMainWindow):
+        full_frame_drawn = Signal()
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.full_frame_s: float | None = None
+            self.label = QLabel("drawing")
+            self.setCentralWidget(self.label)
+            self.resize(200, 100)
+            QTimer.singleShot(50, self.draw)
+
+        def draw(self) -> None:
+            self.label.setText("full frame")
+            self.full_frame_s = 0.05
+            self.full_frame_drawn.emit()
+
+    made: list[Drawing] = []
+
+    def make() -> QMainWindow:
+        made.append(deleted_at_the_end(Drawing()))
+        return made[-1]
+
+    shot = tmp_path / "shot.png"
+    assert gui.app._show(gui.app.application(), make, shot, None) == 0
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert capsys.readouterr().out.splitlines() == [str(shot)]
+    assert made[0].label.text() == "full frame"  # the picture came after the frame, not before
+
+
+def test_qts_notices_that_say_nothing_to_an_operator_are_not_printed(qapp: object) -> None:
+    from PySide6.QtCore import qWarning
+
+    messages = gui.app.QtMessages()
+    messages.install()
+    try:
+        qWarning("This plugin does not support propagateSizeHints()")
+    finally:
+        messages.remove()
+    assert messages.held == ["This plugin does not support propagateSizeHints()"]

@@ -65,8 +65,19 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="with --replay: open a truncated or damaged recording at the samples that are intact",
     )
-    p.add_argument("--screenshot", metavar="FILE", help="save the window as PNG, then quit")
-    p.add_argument("--quit-after", type=_seconds, metavar="S", help="close after S seconds")
+    p.add_argument(
+        "--screenshot",
+        metavar="FILE",
+        help="save the window as PNG, then quit: after --quit-after S seconds, or without it when "
+        "the first full frame is drawn (live: every plot over the whole time window and a "
+        "revolution compared, or the run ended; replay: the first window at full resolution)",
+    )
+    p.add_argument(
+        "--quit-after",
+        type=_seconds,
+        metavar="S",
+        help="close after S seconds (with --screenshot: take it then)",
+    )
     p.set_defaults(handler=run)
 
 
@@ -89,8 +100,6 @@ def choose_display(environ: MutableMapping[str, str], platform: str, screenshot:
 
 def run(args: argparse.Namespace) -> int:
     choose_display(os.environ, sys.platform, screenshot=args.screenshot is not None)
-    if args.screenshot is not None and args.quit_after is None:
-        raise CommandError("--screenshot needs --quit-after S (when to take it)")
     if args.replay is not None:
         check_replay_file(Path(args.replay))
     if args.screenshot is not None:
