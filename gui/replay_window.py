@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 import pyqtgraph as pg
 from PySide6.QtCore import QEvent, QObject, Qt, QTimer, Signal, Slot
 from PySide6.QtGui import QAction, QCloseEvent, QPen
@@ -39,7 +40,7 @@ from PySide6.QtWidgets import (
 from gui.background import BackgroundCall
 from gui.decimate import min_max
 from gui.file_reader import FileReader, FileSummary, WindowData
-from gui.pens import pen
+from gui.pens import cell_colour, cell_pen, pen
 from gui.plots import LINE_KEY, Line, new_plot, pixel_columns, title_html
 from gui.replay_opening import (
     DEFAULT_WINDOW_S,
@@ -233,7 +234,7 @@ class ReplayWindow(QMainWindow):
         self._plot_traces: list[list[str]] = []
         for r, (title, channels, unit) in enumerate(rows):
             colours = (
-                [(c, hue(self._kind(c), i)) for i, c in enumerate(channels)]
+                [(c, cell_colour(self._kind(c), i, len(channels))) for i, c in enumerate(channels)]
                 if len(channels) > 1
                 else []
             )
@@ -250,8 +251,9 @@ class ReplayWindow(QMainWindow):
             traces: list[str] = []
             for shade, c in enumerate(channels):
                 kind = self._kind(c)
-                self._add(plot, c, pen(kind, "measured", shade))
-                self._add(plot, f"model_{c}", pen(kind, "model", shade))
+                count = len(channels)  # several: hues of their own (gui.pens.cell_pen)
+                self._add(plot, c, cell_pen(kind, shade, count))
+                self._add(plot, f"model_{c}", cell_pen(kind, shade, count, "model"))
                 traces += [c, f"model_{c}"]
             if not channels:
                 self._add(plot, "speed_rpm", pen("speed"))
@@ -371,21 +373,33 @@ class ReplayWindow(QMainWindow):
         for item in self._timeline_items:
             plot.removeItem(item)
         self._timeline_items = []
-        plot.setTitle(
-            title_html(f"{Path(summary.path).name}: whole file (min/max)", summary.simulated)
-        )
-        plot.setLabel("left", timeline_unit(summary))
         t = summary.overview_times
         lvdts = False
-        for i, name in enumerate(summary.channel_names):
-            if not name.startswith("lvdt"):
-                continue
+        shown = timeline_order(summary)
+        plot.setTitle(
+            title_html(
+                f"{Path(summary.path).name}: whole file (min/max)",
+                summary.simulated,
+                [
+                    (summary.channel_names[i], hue(self._kind(summary.channel_names[i])))
+                    for i in sorted(shown)
+                ],
+            )
+        )
+        plot.setLabel("left", timeline_unit(summary))
+        for i in shown:
+            name = summary.channel_names[i]
             kind = self._kind(name)
             line_t = np.repeat(t, 2)
             values = np.empty(2 * t.size)
             values[0::2] = summary.overview_min[i]
             values[1::2] = summary.overview_max[i]
-            item = pg.PlotCurveItem(line_t, values, pen=pen(kind), connect="finite")
+            # the larger first, each a little transparent: x and y both seen where they overlap
+            qpen = pen(kind)
+            colour = qpen.color()
+            colour.setAlpha(TIMELINE_ALPHA)
+            qpen.setColor(colour)
+            item = pg.PlotCurveItem(line_t, values, pen=qpen, connect="finite")
             # Kept as a picture: the overview never changes, and the window's region is dragged
             # over it on every scrub step (redrawing the curves costs more than the region).
             item.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
@@ -401,16 +415,24 @@ class ReplayWindow(QMainWindow):
             )
             plot.addItem(band)
             self._timeline_items.append(band)
-        for event in summary.events:
-            if event.kind in ROUTINE_EVENTS:
-                continue
+        events = [e for e in summary.events if e.kind not in ROUTINE_EVENTS]
+        levels = event_label_levels(
+            np.array([e.sample_index / rate for e in events]), max(summary.duration_s, 1e-3)
+        )
+        for event, level in zip(events, levels, strict=True):
             colour = EVENT_COLOURS.get(event.kind, "#555555")
             line = pg.InfiniteLine(
                 pos=event.sample_index / rate,
                 angle=90,
                 pen=pg.mkPen(colour, width=1, style=Qt.PenStyle.DotLine),
                 label=event.kind,
-                labelOpts={"position": 0.9, "color": colour},
+                # labels close in time on rows of their own, on white: each one readable
+                labelOpts={
+                    "position": 0.9 - LABEL_ROW * level,
+                    "color": colour,
+                    "fill": pg.mkBrush(255, 255, 255, 220),
+                    "anchors": [(0, 0.5), (0, 0.5)],
+                },
             )
             line.setToolTip(event.message)
             plot.addItem(line)
@@ -603,7 +625,7 @@ class ReplayWindow(QMainWindow):
             value = data.value_at(name, at)
             if math.isfinite(value):
                 parts.append(f"{name.removesuffix('_rpm')} {value:.1f} rpm")
-        self.readout.setText(" · ".join(parts))
+        self.readout.setText(readout_text(parts))
 
     # -- playing through the pipeline ------------------------------------------------------------
 
@@ -878,3 +900,46 @@ def _follow_range(plot: pg.PlotItem, span: tuple[float, float]) -> None:
 
 def _fmt(value: float) -> str:
     return "–" if not math.isfinite(value) else f"{value:.3f}"
+
+
+TIMELINE_ALPHA = 170  # of 255: the timeline's traces, so that one never hides the other
+LABEL_ROW = 0.17  # of the timeline's height between two rows of event labels
+LABEL_ROWS = 5
+
+
+def timeline_order(summary: FileSummary) -> list[int]:
+    """The displacement channels the timeline draws, the one of widest swing first (drawn
+    under the others)."""
+    shown = [i for i, name in enumerate(summary.channel_names) if name.startswith("lvdt")]
+
+    def swing(i: int) -> float:
+        with np.errstate(all="ignore"):
+            span = np.nanmax(summary.overview_max[i]) - np.nanmin(summary.overview_min[i])
+        return float(span) if np.isfinite(span) else 0.0
+
+    return sorted(shown, key=swing, reverse=True)
+
+
+def event_label_levels(times_s: npt.NDArray[np.float64], span_s: float) -> list[int]:
+    """The row of each event's label on the timeline: the first row whose last label is far
+    enough before it (6 % of the timeline: a label's width), so that labels close in time do
+    not cover one another; past ``LABEL_ROWS`` rows they start again at the top."""
+    gap = 0.06 * span_s
+    last: list[float] = []  # the time of each row's last label
+    levels: list[int] = []
+    for t in (float(x) for x in times_s):
+        row = next((k for k, at in enumerate(last) if t - at >= gap), len(last))
+        if row == len(last):
+            if row >= LABEL_ROWS:
+                row = len(levels) % LABEL_ROWS
+            else:
+                last.append(t)
+        last[row] = t
+        levels.append(row)
+    return levels
+
+
+def readout_text(parts: list[str]) -> str:
+    """The cursor's readout: its values apart by " · ", each kept whole on its line (a line is
+    broken between values, never inside one)."""
+    return " · ".join(part.replace(" ", "\u00a0") for part in parts)

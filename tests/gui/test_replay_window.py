@@ -144,7 +144,7 @@ def test_zooming_reads_the_new_window_and_the_cursor_reads_every_trace(
         assert plot.viewRange()[0] == pytest.approx([3.0, 3.5], abs=0.01)
     window.cursors[1].setValue(3.2345)  # any plot's cursor moves them all
     assert all(c.value() == pytest.approx(3.2345) for c in window.cursors)
-    text = window.readout.text()
+    text = window.readout.text().replace("\u00a0", " ")  # the values kept whole on a line
     assert "t = 3.2345 s" in text
     with Recording.open(recording) as rec:
         index = round(3.2345 * rec.sample_rate_hz)
@@ -564,3 +564,24 @@ def test_a_short_window_is_named_with_the_decimals_its_length_needs(
     window.region.setRegion((2.003, 2.008))
     qtbot.waitUntil(lambda: shows(window, 2.003), timeout=30_000)
     assert window.message.text() == "window 2.0030–2.0080 s, full resolution"
+
+
+def test_event_labels_close_in_time_go_on_rows_of_their_own() -> None:
+    from gui.replay_window import LABEL_ROWS, event_label_levels
+
+    # over 100 s a label is 6 s wide: three events within 2 s, one far, one 7 s after the first
+    levels = event_label_levels(np.array([10.0, 10.5, 12.0, 17.0, 50.0]), 100.0)
+    assert levels[:3] == [0, 1, 2]  # none covers another
+    assert levels[3:] == [0, 0]  # far enough from row 0's last: back on top
+    many = event_label_levels(np.full(2 * LABEL_ROWS, 3.0), 100.0)
+    assert sorted(set(many)) == list(range(LABEL_ROWS))  # never more rows than there is room
+
+
+def test_the_cursor_readout_breaks_lines_between_values_never_inside_one() -> None:
+    from gui.replay_window import readout_text
+
+    text = readout_text(["<b>t = 1.0000 s</b>", "lvdt_x 0.453 (model 0.626) mm", "speed 200.0 rpm"])
+    values = text.split(" · ")
+    assert len(values) == 3
+    assert all(" " not in value for value in values)  # no space a line may break at
+    assert values[1] == "lvdt_x\u00a00.453\u00a0(model\u00a00.626)\u00a0mm"
