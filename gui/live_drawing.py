@@ -18,9 +18,11 @@ from PySide6.QtWidgets import (
 from gui.decimate import ColumnStrip, min_max
 from gui.live_base import LiveBase
 from gui.plots import (
+    LINE_KEY,
     Line,
     data_range,
     pixel_columns,
+    title_html,
 )
 from gui.scrolling_traces import envelope_columns
 from rig.analysis.run_up import binned_run_up
@@ -33,6 +35,8 @@ from rig.live_process import LiveProcess
 from rig.session import SessionEvent, Snapshot
 
 ALARM_KINDS = ("alarm", "interlock", "fault")
+# the key over the traces drawn as envelopes (gui.scrolling_traces): min/max over a revolution
+ENVELOPE_KEY = "▮ measured&nbsp;&nbsp;╍ model: min/max over each revolution"
 
 
 class LiveDrawing(LiveBase):
@@ -138,12 +142,17 @@ class LiveDrawing(LiveBase):
     def _choose_envelope(self, snap: Snapshot, strip: ColumnStrip) -> None:
         """Envelopes for a time window of many revolutions, waveforms for a few."""
         x0, x1 = self.time_plots[0].vb.viewRange()[0]
+        was = self._scrolling["x"].envelope > 0
         for key, traces in self._scrolling.items():
             if key == "speed":
                 continue  # the speed is drawn as it is: a line, not a vibration
             traces.set_envelope(
                 envelope_columns(x1 - x0, snap.speed_rpm, strip.per / strip.rate, traces.envelope)
             )
+        now = self._scrolling["x"].envelope > 0
+        if now != was:  # the key says how the traces are drawn
+            key = ENVELOPE_KEY if now else LINE_KEY
+            self.plots["x"].setTitle(title_html(f"x (mm) {key}", self.simulated))
 
     def _draw_setpoint(self, snap: Snapshot, shown: float) -> None:
         """The setpoints the snapshots gave, as a line in seconds since the start moved under
