@@ -113,6 +113,8 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self._show_idle()
         if start:
             QTimer.singleShot(0, self.start_run)
+        else:  # no run asked for: the idle window is whole once it is shown
+            QTimer.singleShot(0, self._full_frame)
 
     # -- layout -------------------------------------------------------------------------------
 

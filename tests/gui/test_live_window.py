@@ -272,9 +272,24 @@ def test_gui_screenshot_quits_with_exit_0(
     assert str(shot) in capsys.readouterr().out
 
 
-def test_gui_refuses_a_screenshot_without_a_time(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["gui", "--screenshot", "x.png"]) == 2
-    assert "--quit-after" in capsys.readouterr().err
+def test_gui_screenshot_without_a_time_is_taken_at_the_first_full_frame(
+    qtbot: QtBot, tmp_path: Path, calibration_dir: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # the idle window (no run asked for) is whole once shown; a run's once its plots are full
+    for argv, waited in (
+        ([], 0.0),
+        (["--rpm", "600", "--seconds", "1.5", "--calibration-dir", calibration_dir], 1.5),
+    ):
+        shot = tmp_path / f"live{len(argv)}.png"
+        began = time.monotonic()
+        code = main(["gui", *argv, "--screenshot", str(shot)])
+        for widget in QApplication.topLevelWidgets():  # the command's window, closed by now
+            if isinstance(widget, LiveWindow):
+                deleted_at_the_end(widget)
+        assert code == 0
+        assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert str(shot) in capsys.readouterr().out
+        assert time.monotonic() - began >= waited  # a run's picture: once its run has ended
 
 
 def test_gui_refuses_a_replay_of_a_missing_file(
