@@ -81,7 +81,9 @@ def test_frames_move_the_traces_between_blocks(window: LiveWindow, clock: Manual
             window.graphics.viewport().repaint()  # the paint the frame asked for
             assert window._shown_s is not None
             shown.append(window._shown_s)
-            positions.append(traces.pos().x())
+            # where the plot's left edge is in the picture's absolute pixels (the picture's
+            # own scrolls, a jump of its position by whole pixels, taken out)
+            positions.append(traces._base - traces.pos().x())
             frames.append(len(window.frame_seconds) - drawn)
             assert window._shown_s <= run.samples / RATE
     # from the second block on (the first shows its newest sample and waits: the lag is not
@@ -92,12 +94,12 @@ def test_frames_move_the_traces_between_blocks(window: LiveWindow, clock: Manual
     moved = [int(d != 0) for d in np.diff(positions[settled - 1 :])]
     assert all(f >= m for f, m in zip(frames[settled:], moved, strict=True))
     assert sum(moved) >= 0.8 * len(moved)
-    pixels = positions[settled - 1] - positions[-1]
+    pixels = positions[-1] - positions[settled - 1]
     assert pixels == pytest.approx((shown[-1] - shown[settled - 1]) * traces._pps, abs=1.0)
     steps = np.diff(shown[settled:])
     assert np.all(steps > 0)
     assert np.median(steps) == pytest.approx(FRAME_S, rel=0.1)
-    assert np.all(np.diff(positions[settled:]) <= 0)  # left, never back
+    assert np.all(np.diff(positions[settled:]) >= 0)  # on, never back
 
 
 def test_phase_of_places_each_sample_in_its_revolution() -> None:
