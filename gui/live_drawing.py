@@ -66,7 +66,9 @@ class LiveDrawing(LiveBase):
         if self.revolution_view.visible():
             drew |= self.revolution_view.draw(session)
         if slow:
-            self._draw_revolutions(session, snap.time_s)
+            # E_d on the traces' time base: the time they show
+            shown = self._shown_s if self._shown_s is not None else snap.time_s
+            self._draw_revolutions(session, shown)
             self._draw_state(session, snap)
             ended = snap.state in ("finished", "failed")
             if ended or (
@@ -111,7 +113,10 @@ class LiveDrawing(LiveBase):
         strip = self._ring_strip(session)
         if strip is None or strip.end_index is None:
             return False
-        shown = self.display_clock.shown(wall, strip.end_index / strip.rate)
+        newest = strip.end_index / strip.rate
+        shown = self.display_clock.shown(wall, newest)
+        if snap.state in ("finished", "failed"):
+            shown = newest  # the run's end: its last sample shown, not a lag behind it
         if slow:
             self._choose_envelope(snap, strip)
         moved = False
