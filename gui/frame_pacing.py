@@ -108,15 +108,20 @@ class FramePacer:
         self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
         self.skipped = 0
         self._next_frame = -float("inf")
+        self._interval_due = -float("inf")  # when the next frame is due by the interval alone
         self._next_slow = -float("inf")
         self._began: float | None = None  # the frame under way: when its update began
         self._update_s = 0.0
 
     def frame_due(self) -> bool:
-        """Whether a frame is drawn now (counted as skipped when not)."""
-        if self.clock() >= self._next_frame:
+        """Whether a frame is drawn now (counted as skipped when not, if the interval alone
+        would have let it: the timer ticks faster than the frames, so that a frame held back
+        by a slow one comes soon after it is due, not a whole tick later)."""
+        now = self.clock()
+        if now >= self._next_frame:
             return True
-        self.skipped += 1
+        if now >= self._interval_due:
+            self.skipped += 1
         return False
 
     def slow_due(self) -> bool:
@@ -167,5 +172,6 @@ class FramePacer:
         self.frame_seconds.append(cost)
         cpu = self.cpu_clock() - self._began_cpu
         self._next_frame = self._began + max(self.interval_s, cpu / self.share)
+        self._interval_due = self._began + self.interval_s
         self._began = None
         self._update_s = 0.0

@@ -107,7 +107,10 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         # the display clock: a frame (when one is due) at every tick, whatever the blocks do
         self._timer = QTimer(self)
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
-        self._timer.setInterval(round(FRAME_S * 1e3))
+        # ticking at twice the frame rate: a frame held back (a slow one before it, a wait for
+        # a core) is drawn within half a frame of being due, not a whole tick later; the pacer
+        # keeps the frames themselves to at most 60 a second
+        self._timer.setInterval(round(FRAME_S * 1e3 / 2))
         self._timer.timeout.connect(self.redraw)
         self._timer.start()
         self._show_idle()
