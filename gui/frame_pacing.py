@@ -3,10 +3,16 @@
 A frame is the data handed to the plots (the window's update) and the paint that shows it; its
 cost is the sum of the two, the paint included, since on a raster display the paint is most of
 it. A display slower than the timer skips frames: after a frame that cost ``c`` seconds the next
-is drawn no sooner than ``c / share`` seconds after it began, so that drawing keeps at most
-``share`` of the window's thread and the rest is left for the operator's clicks and the link to
-the run. The slow refresh (ranges, the table, the revolution plots, the status line) comes every
-``slow_s`` seconds, however many frames were drawn or skipped meanwhile.
+is drawn no sooner than ``c / share`` seconds after it began (``c`` in the thread's CPU time),
+so that drawing keeps at most ``share`` of the window's thread and the rest is left for the
+operator's clicks and the link to the run. The slow refresh (ranges, the table, the revolution
+plots, the status line) comes every ``slow_s`` seconds, however many frames were drawn or
+skipped meanwhile.
+
+What a frame shows goes by the display clock too (``DisplayClock``): the traces' right edge is a
+time that advances with the wall clock at every frame, a little behind the newest sample, not
+one that jumps a block at a time when a block comes in (10 to 20 blocks a second): the traces
+scroll smoothly at the frame rate while the data comes in blocks.
 """
 
 from __future__ import annotations
@@ -15,9 +21,64 @@ import time
 from collections import deque
 from collections.abc import Callable
 
-FRAME_S = 0.033  # ~30 redraws a second
+FRAME_S = 1.0 / 60.0  # the display clock: up to 60 redraws a second, as the machine allows
 SLOW_S = 1.0 / 3.0  # ranges, table, revolutions and status ~3 times a second
 SHARE = 0.5  # at most half of the window's thread spent drawing
+
+
+class DisplayClock:
+    """The time the traces show at their right edge, for a frame drawn at wall time ``wall``.
+
+    The newest sample's time jumps by a block when a block comes in. Shown as it is, the
+    traces would move only then, however often the window drew. Here the time shown runs with
+    the wall clock, as far behind it as the newest sample was at worst over the last
+    ``window_s`` (a block's period and the way to the window: the lag that keeps what is shown
+    within what has come). It never goes back, never passes the newest sample, and follows
+    a change of the lag smoothly: it runs at between ``slowest`` and ``fastest`` times the wall
+    clock's pace, and jumps only when it is more than ``most_behind_s`` behind the newest
+    sample (the first frame, a stall of the run)."""
+
+    def __init__(
+        self,
+        *,
+        window_s: float = 2.0,
+        slowest: float = 0.5,
+        fastest: float = 1.5,
+        most_behind_s: float = 0.45,
+    ) -> None:
+        if window_s <= 0 or not 0 <= slowest <= 1 <= fastest or most_behind_s <= 0:
+            raise ValueError(
+                "window_s and most_behind_s must be > 0 and slowest <= 1 <= fastest, got "
+                f"{window_s}, {most_behind_s}, {slowest}, {fastest}"
+            )
+        self.window_s, self.slowest, self.fastest = window_s, slowest, fastest
+        self.most_behind_s = most_behind_s
+        self._gaps: deque[tuple[float, float]] = deque()  # (wall, wall - newest)
+        self._shown: float | None = None
+        self._wall = 0.0
+
+    def reset(self) -> None:
+        self._gaps.clear()
+        self._shown = None
+
+    def shown(self, wall: float, newest: float) -> float:
+        """The time to show at ``wall``, the newest sample being at ``newest`` (both s)."""
+        gaps = self._gaps
+        gaps.append((wall, wall - newest))
+        while gaps[0][0] < wall - self.window_s:
+            gaps.popleft()
+        target = wall - max(gap for _, gap in gaps)
+        last = self._shown
+        if last is None or newest - last > self.most_behind_s:
+            shown = max(target, newest - self.most_behind_s)
+        else:
+            step = wall - self._wall
+            shown = last + min(max(target - last, self.slowest * step), self.fastest * step)
+        shown = min(shown, newest)
+        if last is not None:
+            shown = max(shown, last)
+        self._shown, self._wall = shown, wall
+        return shown
 
 
 class FramePacer:
@@ -29,6 +90,7 @@ class FramePacer:
         slow_s: float = SLOW_S,
         share: float = SHARE,
         kept: int = 300,
+        cpu_clock: Callable[[], float] | None = None,
     ) -> None:
         if interval_s <= 0 or slow_s <= 0 or not 0 < share <= 1:
             raise ValueError(
@@ -36,19 +98,30 @@ class FramePacer:
                 f"{interval_s}, {slow_s}, {share}"
             )
         self.clock = clock
+        # What a frame costs the window's thread, for the pacing: its CPU from the update's
+        # start to the paint's end (``time.thread_time``), not its wall time, which on a busy
+        # machine counts the waits for a core as drawing and would skip frames for them. None:
+        # ``clock`` (a test's clock).
+        self.cpu_clock = cpu_clock if cpu_clock is not None else clock
+        self._began_cpu = 0.0
         self.interval_s, self.slow_s, self.share = interval_s, slow_s, share
         self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
         self.skipped = 0
         self._next_frame = -float("inf")
+        self._interval_due = -float("inf")  # when the next frame is due by the interval alone
         self._next_slow = -float("inf")
         self._began: float | None = None  # the frame under way: when its update began
         self._update_s = 0.0
 
     def frame_due(self) -> bool:
-        """Whether a frame is drawn now (counted as skipped when not)."""
-        if self.clock() >= self._next_frame:
+        """Whether a frame is drawn now (counted as skipped when not, if the interval alone
+        would have let it: the timer ticks faster than the frames, so that a frame held back
+        by a slow one comes soon after it is due, not a whole tick later)."""
+        now = self.clock()
+        if now >= self._next_frame:
             return True
-        self.skipped += 1
+        if now >= self._interval_due:
+            self.skipped += 1
         return False
 
     def slow_due(self) -> bool:
@@ -65,6 +138,7 @@ class FramePacer:
             self._finish(0.0)
         now = self.clock()
         self._began = now
+        self._began_cpu = self.cpu_clock()
         return now
 
     def update_ended(self, began: float, changed: bool) -> None:
@@ -96,6 +170,8 @@ class FramePacer:
         assert self._began is not None
         cost = self._update_s + paint_s
         self.frame_seconds.append(cost)
-        self._next_frame = self._began + max(self.interval_s, cost / self.share)
+        cpu = self.cpu_clock() - self._began_cpu
+        self._next_frame = self._began + max(self.interval_s, cpu / self.share)
+        self._interval_due = self._began + self.interval_s
         self._began = None
         self._update_s = 0.0

@@ -1,9 +1,13 @@
 """What the replay window shows of a file, without Qt: the plots it stacks for the file's
-channels (``detail_rows``) and the line its cursor reads out (``readout_text``)."""
+channels (``detail_rows``), the line its cursor reads out (``readout_text``), the timeline's
+order of traces (``timeline_order``) and the rows of its event labels (``event_label_levels``)."""
 
 from __future__ import annotations
 
 import math
+
+import numpy as np
+import numpy.typing as npt
 
 from gui.file_reader import FileSummary, WindowData
 from gui.plots import LINE_KEY
@@ -55,7 +59,50 @@ def readout_text(data: WindowData, summary: FileSummary, at: float) -> str:
         value = data.value_at(name, at)
         if math.isfinite(value):
             parts.append(f"{name.removesuffix('_rpm')} {value:.1f} rpm")
-    return " · ".join(parts)
+    return readout_line(parts)
+
+
+def readout_line(parts: list[str]) -> str:
+    """The cursor's readout: its values apart by " · ", each kept whole on its line (a line is
+    broken between values, never inside one)."""
+    return " · ".join(part.replace(" ", "\u00a0") for part in parts)
+
+
+TIMELINE_ALPHA = 170  # of 255: the timeline's traces, so that one never hides the other
+LABEL_ROW = 0.17  # of the timeline's height between two rows of event labels
+LABEL_ROWS = 5
+
+
+def timeline_order(summary: FileSummary) -> list[int]:
+    """The displacement channels the timeline draws, the one of widest swing first (drawn
+    under the others)."""
+    shown = [i for i, name in enumerate(summary.channel_names) if name.startswith("lvdt")]
+
+    def swing(i: int) -> float:
+        with np.errstate(all="ignore"):
+            span = np.nanmax(summary.overview_max[i]) - np.nanmin(summary.overview_min[i])
+        return float(span) if np.isfinite(span) else 0.0
+
+    return sorted(shown, key=swing, reverse=True)
+
+
+def event_label_levels(times_s: npt.NDArray[np.float64], span_s: float) -> list[int]:
+    """The row of each event's label on the timeline: the first row whose last label is far
+    enough before it (6 % of the timeline: a label's width), so that labels close in time do
+    not cover one another; past ``LABEL_ROWS`` rows they start again at the top."""
+    gap = 0.06 * span_s
+    last: list[float] = []  # the time of each row's last label
+    levels: list[int] = []
+    for t in (float(x) for x in times_s):
+        row = next((k for k, at in enumerate(last) if t - at >= gap), len(last))
+        if row == len(last):
+            if row >= LABEL_ROWS:
+                row = len(levels) % LABEL_ROWS
+            else:
+                last.append(t)
+        last[row] = t
+        levels.append(row)
+    return levels
 
 
 def _fmt(value: float) -> str:

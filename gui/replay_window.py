@@ -28,7 +28,6 @@ from PySide6.QtGui import QAction, QCloseEvent, QPen
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
-    QGraphicsItem,
     QHBoxLayout,
     QLabel,
     QPushButton,
@@ -38,24 +37,20 @@ from PySide6.QtWidgets import (
 
 from gui.background import BackgroundCall
 from gui.file_reader import FileReader, FileSummary, WindowData
-from gui.pens import pen
-from gui.plots import Line, new_plot, pixel_columns, title_html
+from gui.pens import cell_colour, cell_pen, pen
+from gui.plots import Line, new_plot, pixel_columns
 from gui.replay_opening import (
     DEFAULT_WINDOW_S,
-    EVENT_COLOURS,
-    GAP_COLOUR,
-    ROUTINE_EVENTS,
     TIMELINE_HEIGHT,
     WINDOW_SIZE,
     Opening,
     channel_kind,
     first_columns,
-    timeline_unit,
-    y_span,
 )
 from gui.replay_playback import PlayingWindow
 from gui.replay_plots import detail_rows, readout_text
-from rig.figures.style import SIMULATED_LABEL, hue, span_text
+from gui.replay_timeline import draw_timeline
+from rig.figures.style import SIMULATED_LABEL, span_text
 from rig.kinds import Kind
 
 if TYPE_CHECKING:  # the replay pipeline is loaded when Play is first pressed, not to open a file
@@ -208,7 +203,7 @@ class ReplayWindow(PlayingWindow):
         self._plot_traces: list[list[str]] = []
         for r, (title, channels, unit) in enumerate(rows):
             colours = (
-                [(c, hue(self._kind(c), i)) for i, c in enumerate(channels)]
+                [(c, cell_colour(self._kind(c), i, len(channels))) for i, c in enumerate(channels)]
                 if len(channels) > 1
                 else []
             )
@@ -225,8 +220,9 @@ class ReplayWindow(PlayingWindow):
             traces: list[str] = []
             for shade, c in enumerate(channels):
                 kind = self._kind(c)
-                self._add(plot, c, pen(kind, "measured", shade))
-                self._add(plot, f"model_{c}", pen(kind, "model", shade))
+                count = len(channels)  # several: hues of their own (gui.pens.cell_pen)
+                self._add(plot, c, cell_pen(kind, shade, count))
+                self._add(plot, f"model_{c}", cell_pen(kind, shade, count, "model"))
                 traces += [c, f"model_{c}"]
             if not channels:
                 self._add(plot, "speed_rpm", pen("speed"))
@@ -342,57 +338,9 @@ class ReplayWindow(PlayingWindow):
             self._show_window(waiting)
 
     def _draw_timeline(self, summary: FileSummary) -> None:
-        plot = self.timeline
         for item in self._timeline_items:
-            plot.removeItem(item)
-        self._timeline_items = []
-        plot.setTitle(
-            title_html(f"{Path(summary.path).name}: whole file (min/max)", summary.simulated)
-        )
-        plot.setLabel("left", timeline_unit(summary))
-        t = summary.overview_times
-        lvdts = False
-        for i, name in enumerate(summary.channel_names):
-            if not name.startswith("lvdt"):
-                continue
-            kind = self._kind(name)
-            line_t = np.repeat(t, 2)
-            values = np.empty(2 * t.size)
-            values[0::2] = summary.overview_min[i]
-            values[1::2] = summary.overview_max[i]
-            item = pg.PlotCurveItem(line_t, values, pen=pen(kind), connect="finite")
-            # Kept as a picture: the overview never changes, and the window's region is dragged
-            # over it on every scrub step (redrawing the curves costs more than the region).
-            item.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
-            plot.addItem(item)
-            self._timeline_items.append(item)
-            lvdts = True
-        rate = summary.sample_rate_hz
-        for gap in summary.gaps:
-            band = pg.LinearRegionItem(
-                values=(gap.first_index / rate, gap.end_index / rate),
-                movable=False,
-                brush=pg.mkBrush(GAP_COLOUR),
-            )
-            plot.addItem(band)
-            self._timeline_items.append(band)
-        for event in summary.events:
-            if event.kind in ROUTINE_EVENTS:
-                continue
-            colour = EVENT_COLOURS.get(event.kind, "#555555")
-            line = pg.InfiniteLine(
-                pos=event.sample_index / rate,
-                angle=90,
-                pen=pg.mkPen(colour, width=1, style=Qt.PenStyle.DotLine),
-                label=event.kind,
-                labelOpts={"position": 0.9, "color": colour},
-            )
-            line.setToolTip(event.message)
-            plot.addItem(line)
-            self._timeline_items.append(line)
-        plot.setXRange(0.0, max(summary.duration_s, 1e-3), padding=0.01)
-        if lvdts:  # the range the window shown first drew the overview in
-            plot.setYRange(*y_span(summary), padding=0.0)
+            self.timeline.removeItem(item)
+        self._timeline_items = draw_timeline(self.timeline, summary)
 
     # -- the window ------------------------------------------------------------------------------
 
