@@ -27,12 +27,15 @@ FloatArray = npt.NDArray[np.float64]
 
 def default_true_parameters(nominal: RigParameters | None = None) -> RigParameters:
     """The virtual rig's "truth": the nominal rig with a 4 % larger unbalance radius and dampers
-    10 % stronger than the fitted law, differences a comparison must be able to see."""
+    10 % stronger than the fitted law, differences a comparison must be able to see; its dampers
+    stick as the exact law says whatever law the nominal model uses, so that a model with the
+    regularised law does not share its approximation with the truth it is compared to."""
     base = nominal if nominal is not None else RigParameters()
     return dataclasses.replace(
         base,
         unbalance_radius_m=base.unbalance_radius_m * 1.04,
         damper_law=base.damper_law.scaled(1.1),
+        friction_law="exact",
     )
 
 

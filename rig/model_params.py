@@ -10,6 +10,7 @@ from pathlib import Path
 
 from rig.cli_support import number_type
 from sim import ParameterError, RigParameters
+from sim.parameters import FRICTION_LAWS
 
 # Command-line option → RigParameters field (or damper_law coefficient), with its unit for --help.
 SCALAR_OPTIONS: tuple[tuple[str, str, str], ...] = (
@@ -21,7 +22,8 @@ SCALAR_OPTIONS: tuple[tuple[str, str, str], ...] = (
     (
         "--stick-velocity",
         "stick_velocity_m_s",
-        "friction regularisation scale ε, m/s (default 1e-3)",
+        "scale ε of the regularised friction law, m/s (default 1e-3; with --friction-law "
+        "regularised)",
     ),
 )
 LAW_OPTIONS: tuple[tuple[str, str, str], ...] = (
@@ -44,6 +46,13 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
     )
     for option, _field, text in SCALAR_OPTIONS + LAW_OPTIONS:
         group.add_argument(option, type=number_type(), default=None, help=text)
+    group.add_argument(
+        "--friction-law",
+        choices=FRICTION_LAWS,
+        default=None,
+        help="the damper law at v = 0: exact (set-valued: the dampers stick; the default) or "
+        "regularised (sign(v) smoothed at --stick-velocity, to compare)",
+    )
 
 
 def parameters_from_args(
@@ -74,4 +83,6 @@ def parameters_from_args(
     for name, value in changes.items():
         if not math.isfinite(value):
             raise ParameterError(f"{name} = {value!r}: must be a finite number")
+    if args.friction_law is not None:
+        base = replace(base, friction_law=args.friction_law)
     return replace(base, damper_law=law, **changes)  # type: ignore[arg-type]

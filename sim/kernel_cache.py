@@ -29,6 +29,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+# The compiled kernels' sources, and the constants they compile in.
+KERNEL_SOURCES = ("kernel.py", "kernel_stick.py", "kernel_layout.py")
 STALE_AFTER_S = 30 * 24 * 3600.0
 _KERNEL_FOLDER = re.compile(r"kernel-[0-9a-f]{16}")
 
@@ -58,7 +60,7 @@ def writable_folder(folder: Path) -> bool:
 def kernel_digest(package_dir: Path = PACKAGE_DIR) -> str:
     """A digest of the kernel's sources and of the Python running it."""
     digest = hashlib.sha256(f"{sys.version_info[0]}.{sys.version_info[1]}".encode())
-    for name in ("kernel.py", "kernel_layout.py"):
+    for name in KERNEL_SOURCES:
         digest.update((package_dir / name).read_bytes())
     return digest.hexdigest()[:16]
 
@@ -114,17 +116,21 @@ def kernel_is_compiled() -> bool:
     """True if a run will not compile the kernel first: it is compiled in this process already,
     or numba's index of a compiled copy is in the kernel's cache folder. Cheap, and loads no
     numba; False means the next run compiles (some seconds, once)."""
-    kernel = sys.modules.get("sim.kernel")
-    if kernel is not None and kernel.advance.signatures:
+    compiled = [sys.modules.get(f"sim.{name}") for name in ("kernel", "kernel_stick")]
+    if all(module is not None and module.advance.signatures for module in compiled):
         return True
     if KERNEL_CACHE_DIR is None:
         return False
     python = f"py{sys.version_info[0]}{sys.version_info[1]}"
-    return any(KERNEL_CACHE_DIR.glob(f"*/kernel.advance-*.{python}.nbi"))
+    return all(
+        any(KERNEL_CACHE_DIR.glob(f"*/{name}.advance-*.{python}.nbi"))
+        for name in ("kernel", "kernel_stick")
+    )
 
 
 __all__ = [
     "KERNEL_CACHE_DIR",
+    "KERNEL_SOURCES",
     "PACKAGE_DIR",
     "choose_cache_dir",
     "kernel_digest",

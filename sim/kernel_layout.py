@@ -36,11 +36,36 @@ STEPS_PER_REVOLUTION = 64.0
 # Margin on the linear forecast of when a piston reaches the band (its acceleration changes).
 LOOKAHEAD = 1.5
 
+# The exact-stick kernel (sim/kernel_stick.py). A group's mode: +1 / −1 slipping with its piston
+# extending / shortening, 0 stuck; MODE_UNKNOWN until the kernel has worked it out.
+MODE_UNKNOWN = 2.0
+# An event is first bracketed by sampling the step's interpolant at this many points (so that a
+# piston setting off from rest is not found at rest again), then found to round-off.
+EVENT_BRACKET_SAMPLES = 16
+EVENT_ROOT_ITERATIONS = 60
+# A holding force within this of the capacity still holds (round-off between two evaluations of
+# the same force must not make a group slip and stick again on the spot).
+HOLD_TOLERANCE_N = 1e-9
+# An event this close to the step's start is handled where the step starts; a run of this many
+# events that move no time (a degenerate case) ends event handling for that step.
+SHORTEST_EVENT_STEP_S = 1e-13
+MAX_EVENTS_WITHOUT_PROGRESS = 8
+# The exact kernel turns the phase's cosine and sine by each step's rotation, and computes them
+# from the phase afresh this often (a rotation's round-off is 1e-16 a step).
+EXACT_PHASE_EVERY = 256
+
 __all__ = [
     "CREEP_STEP_FRACTION",
+    "EVENT_BRACKET_SAMPLES",
+    "EVENT_ROOT_ITERATIONS",
+    "EXACT_PHASE_EVERY",
+    "HOLD_TOLERANCE_N",
     "LOOKAHEAD",
+    "MAX_EVENTS_WITHOUT_PROGRESS",
+    "MODE_UNKNOWN",
     "NEAR_STICK",
     "PARAMETER_LAYOUT",
+    "SHORTEST_EVENT_STEP_S",
     "SHORTEST_STEP_FRACTION",
     "STATE_SIZE",
     "STEPS_ACROSS_BAND",

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sim import kernel_layout
-from sim.parameters import ParameterError, RigParameters
+from sim.parameters import FRICTION_LAWS, ParameterError, RigParameters
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -64,6 +64,8 @@ class CompiledParameters:
     spring_axes: FloatArray
     step_s: float
     band_step_s: float
+    exact: bool
+    damper_groups: npt.NDArray[np.intp]  # each damper's group (its row in ``axes``)
 
     @classmethod
     def build(cls, params: RigParameters, settings: SolverSettings) -> CompiledParameters:
@@ -91,21 +93,34 @@ class CompiledParameters:
             grouped[damper.axis] = grouped.get(damper.axis, 0) + 1
         axes = np.array(list(grouped) or [(0.0, 1.0)], dtype=np.float64).reshape(-1, 2)
         counts = np.array(list(grouped.values()) or [0], dtype=np.float64)
-        eps = params.stick_velocity_m_s
-        band = kernel_layout.NEAR_STICK * eps
-        n_dampers = float(np.sum(counts))
-        # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
-        slope_inside = n_dampers * (law.c2 / eps + law.c1)
-        slope_outside = n_dampers * (law.c2 * eps * eps / (band * band + eps * eps) ** 1.5 + law.c1)
+        groups = np.array([list(grouped).index(d.axis) for d in params.dampers], dtype=np.intp)
+        damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
         limit = settings.stability_fraction * _RK4_REAL_STABILITY * params.tub_mass_kg
 
         def stable_step(slope: float) -> float:
             return limit / slope if slope > 0 else math.inf
 
+        n_dampers = float(np.sum(counts))
+        if params.friction_law == "exact":
+            if len(grouped) > 2:
+                raise ParameterError(
+                    f"dampers: {len(grouped)} different axes; the exact friction law takes "
+                    "dampers on two axes at most (one inclination a side): use "
+                    "friction_law = 'regularised' for more"
+                )
+            # Set-valued at v = 0, the law is no stiffer than its viscous part C1 + 2·C0·|v|.
+            speed = min(law.valid_speed_m_s, 10.0)
+            slope = n_dampers * (law.c1 + 2.0 * max(law.c0, 0.0) * speed)
+            step = min(settings.max_step_s, stable_step(slope))
+            return cls(vector, axes, counts, damper_axes, springs, step, step, True, groups)
+        eps = params.stick_velocity_m_s
+        band = kernel_layout.NEAR_STICK * eps
+        # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
+        slope_inside = n_dampers * (law.c2 / eps + law.c1)
+        slope_outside = n_dampers * (law.c2 * eps * eps / (band * band + eps * eps) ** 1.5 + law.c1)
         step = min(settings.max_step_s, stable_step(slope_outside))
         band_step = min(step * kernel_layout.CREEP_STEP_FRACTION, stable_step(slope_inside))
-        damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
-        return cls(vector, axes, counts, damper_axes, springs, step, band_step)
+        return cls(vector, axes, counts, damper_axes, springs, step, band_step, False, groups)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -119,6 +134,14 @@ class Trace:
     damper_axes: FloatArray
     spring_axes: FloatArray
     max_piston_speed_m_s: float
+    # With the exact friction law (None with the regularised one): (n, groups) each damper
+    # group's axial force, tension positive, the holding force while it is stuck, and its mode
+    # (+1 / −1 slipping with the piston extending / shortening, 0 stuck); each damper's group
+    # and the dampers in each group.
+    group_forces_n: FloatArray | None = None
+    group_modes: FloatArray | None = None
+    damper_groups: npt.NDArray[np.intp] | None = None
+    group_counts: FloatArray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -164,8 +187,27 @@ class Trace:
         return speeds
 
     @property
+    def stuck(self) -> npt.NDArray[np.bool_]:
+        """(n_dampers, n) True where a damper is stuck (always False with the regularised law,
+        whose pistons creep instead)."""
+        if self.group_modes is None or self.damper_groups is None:
+            return np.zeros((self.damper_axes.shape[0], self.n_samples), dtype=np.bool_)
+        return np.ascontiguousarray(self.group_modes[:, self.damper_groups].T == 0.0)
+
+    @property
     def damper_forces_n(self) -> FloatArray:
-        """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads."""
+        """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads.
+
+        With the exact law: the group's force shared by its dampers (identical dampers on one
+        axis hold alike), the holding force while stuck."""
+        if (
+            self.group_forces_n is not None
+            and self.damper_groups is not None
+            and self.group_counts is not None
+        ):
+            groups = self.damper_groups
+            shares = self.group_forces_n[:, groups] / self.group_counts[groups]
+            return np.ascontiguousarray(shares.T)
         # (v / √(v² + ε²)) · (c2 + c1·s + c0·s²), s = min(|v|, valid speed), in place: at a
         # card's full rate each temporary is a few hundred kB; the same operations in the same
         # order as written out, so the same values.
@@ -216,6 +258,11 @@ class LiveModel:
         self.settings = settings or SolverSettings()
         self._compiled = CompiledParameters.build(params, self.settings)
         self._state = np.zeros(kernel_layout.STATE_SIZE, dtype=np.float64)
+        # The exact law's damper-group modes (worked out by the kernel on its first call) and
+        # forces at the model's time, carried between calls with the state.
+        groups = self._compiled.axes.shape[0]
+        self._modes = np.full(groups, kernel_layout.MODE_UNKNOWN, dtype=np.float64)
+        self._forces: FloatArray | None = None
         self._state[4] = initial_phase_rad
         self._time_s = float(start_time_s)
         self._omega: float | None = initial_omega_rad_s
@@ -242,6 +289,11 @@ class LiveModel:
     @property
     def phase_rad(self) -> float:
         return float(self._state[4])
+
+    @property
+    def exact_friction(self) -> bool:
+        """True when the damper law is set-valued at v = 0 (sim/kernel_stick.py)."""
+        return self._compiled.exact
 
     def shift_phase(self, delta_rad: float) -> None:
         """Turn the unbalance by ``delta_rad``: used to align the model's phase with the rig's."""
@@ -272,6 +324,10 @@ class LiveModel:
             raise ValueError(f"output_every must be >= 1, got {output_every}")
         n = times.size
         fastest = 0.0
+        c = self._compiled
+        groups = c.axes.shape[0]
+        forces: FloatArray | None = None
+        modes: FloatArray | None = None
         if n and output_every > 1 and n > 2:
             picks = np.arange(output_every - 1, n, output_every)
             if picks[-1] != n - 1:
@@ -279,30 +335,100 @@ class LiveModel:
             knots = np.empty((picks.size + 1, kernel_layout.STATE_SIZE), dtype=np.float64)
             knots[0] = self._state
             knot_times = np.concatenate(([self._time_s], times[picks]))
-            fastest = self._integrate(times[picks], omegas[picks], knots[1:])
+            knot_forces = np.empty((picks.size + 1, groups), dtype=np.float64)
+            knot_modes = np.empty((picks.size + 1, groups), dtype=np.float64)
+            if c.exact and self._forces is None:
+                # The forces at the model's own time are not known before its first call: the
+                # kernel gives them as an output at that time (an interval of length 0).
+                start = self._omega if self._omega is not None else float(omegas[0])
+                fastest = self._integrate(
+                    knot_times,
+                    np.concatenate(([start], omegas[picks])),
+                    knots,
+                    knot_forces,
+                    knot_modes,
+                )
+            else:
+                knot_forces[0] = self._forces if self._forces is not None else 0.0
+                knot_modes[0] = self._modes
+                fastest = self._integrate(
+                    times[picks], omegas[picks], knots[1:], knot_forces[1:], knot_modes[1:]
+                )
             out = _interpolated(times, knot_times, knots, output_every)
             out[picks] = knots[1:]
+            if c.exact:
+                # Forces linear between knots (a slip's sign change spreads over one knot
+                # interval, at most 0.1 ms), modes those of the knot before.
+                forces = _interpolated(times, knot_times, knot_forces, output_every)
+                forces[picks] = knot_forces[1:]
+                modes = knot_modes[np.minimum(np.arange(n) // output_every, picks.size)]
+                modes[picks] = knot_modes[1:]
         else:
             out = np.empty((n, kernel_layout.STATE_SIZE), dtype=np.float64)
+            forces = np.empty((n, groups), dtype=np.float64)
+            modes = np.empty((n, groups), dtype=np.float64)
             if n:
-                fastest = self._integrate(times, omegas, out)
+                fastest = self._integrate(times, omegas, out, forces, modes)
+        if not c.exact:
+            return Trace(
+                self.params,
+                times,
+                omegas,
+                out,
+                c.damper_axes,
+                c.spring_axes,
+                float(fastest),
+            )
         return Trace(
             self.params,
             times,
             omegas,
             out,
-            self._compiled.damper_axes,
-            self._compiled.spring_axes,
+            c.damper_axes,
+            c.spring_axes,
             float(fastest),
+            group_forces_n=forces,
+            group_modes=modes,
+            damper_groups=c.damper_groups,
+            group_counts=c.counts,
         )
 
-    def _integrate(self, times: FloatArray, omegas: FloatArray, out: FloatArray) -> float:
+    def _integrate(
+        self,
+        times: FloatArray,
+        omegas: FloatArray,
+        out: FloatArray,
+        forces: FloatArray,
+        modes: FloatArray,
+    ) -> float:
         # Loaded on the first run, not on import: numba takes most of a second to load, and
         # a command can say what it is doing (or a run's thread load it) meanwhile.
-        from sim import kernel
-
         start_omega = self._omega if self._omega is not None else float(omegas[0])
         c = self._compiled
+        if c.exact:
+            from sim import kernel_stick
+
+            fastest = kernel_stick.advance(
+                self._state,
+                self._modes,
+                self._time_s,
+                start_omega,
+                times,
+                omegas,
+                c.vector,
+                c.axes,
+                c.counts,
+                c.step_s,
+                out,
+                forces,
+                modes,
+            )
+            self._forces = forces[-1].copy()
+            self._time_s = float(times[-1])
+            self._omega = float(omegas[-1])
+            return float(fastest)
+        from sim import kernel
+
         fastest = kernel.advance(
             self._state,
             self._time_s,
@@ -348,6 +474,8 @@ def _interpolated(
 
 
 def compile_kernel() -> None:
-    """Compile (or load from the cache) the integrator now, with the types every run uses, so a
-    caller can say so first instead of the first run pausing without a word."""
-    LiveModel(RigParameters()).advance(np.array([1e-3]), np.array([0.0]))
+    """Compile (or load from the cache) the integrators now (the exact friction law's and the
+    regularised one's), with the types every run uses, so a caller can say so first instead of
+    the first run pausing without a word."""
+    for law in FRICTION_LAWS:
+        LiveModel(RigParameters(friction_law=law)).advance(np.array([1e-3]), np.array([0.0]))

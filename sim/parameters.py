@@ -14,6 +14,8 @@ from typing import Literal
 STANDARD_GRAVITY_M_S2 = 9.80665
 
 Side = Literal["R", "L"]
+FrictionLaw = Literal["exact", "regularised"]
+FRICTION_LAWS: tuple[FrictionLaw, ...] = ("exact", "regularised")
 
 # How many dampers one side can carry: more than this is not a washing machine.
 MAX_DAMPERS_PER_SIDE = 9
@@ -153,9 +155,13 @@ class RigParameters:
     """The 2-DOF tub model's parameters. Defaults: the paper's LG WD 8990TDS rig, 1R2L at 33°.
 
     ``unbalance_radius_m`` is not given by the paper; 0.25 m is the radius of an 8 kg LG drum
-    (about 500 mm across), and it is a parameter to calibrate. ``stick_velocity_m_s`` is the
-    velocity scale of the smooth sign() that regularises the Coulomb part of the damper law (see
-    docs/model.md: results converge as it shrinks).
+    (about 500 mm across), and it is a parameter to calibrate.
+
+    ``friction_law`` is how the Coulomb part of the damper law is treated at v = 0: ``"exact"``
+    (the default) makes it set-valued, so a damper group sticks while its holding force is within
+    n·C2 (sim/kernel_stick.py); ``"regularised"`` replaces sign(v) by v/√(v² + ε²) with
+    ε = ``stick_velocity_m_s``, kept to compare (docs/model.md: it converges only at first order
+    in ε). ``stick_velocity_m_s`` is used by the regularised law only.
     """
 
     tub_mass_kg: float = 32.5
@@ -167,6 +173,7 @@ class RigParameters:
     dampers: tuple[Damper, ...] = field(default_factory=lambda: dampers_for("1R2L", 33.0))
     stick_velocity_m_s: float = 1e-3
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2
+    friction_law: FrictionLaw = "exact"
 
     def __post_init__(self) -> None:
         _require_positive("tub_mass_kg", self.tub_mass_kg)
@@ -187,6 +194,10 @@ class RigParameters:
         _require_angle("spring_angle_deg (θs)", self.spring_angle_deg, -90.0, 90.0)
         _require_positive("stick_velocity_m_s", self.stick_velocity_m_s)
         _require_positive("gravity_m_s2", self.gravity_m_s2)
+        if self.friction_law not in FRICTION_LAWS:
+            raise ParameterError(
+                f"friction_law = {self.friction_law!r}: must be one of {', '.join(FRICTION_LAWS)}"
+            )
         if not isinstance(self.damper_law, DamperLaw):
             raise ParameterError(f"damper_law = {self.damper_law!r}: must be a DamperLaw")
         if not isinstance(self.dampers, tuple) or not all(

@@ -322,7 +322,7 @@ def model_parameters(table: ModelSection, base: RigParameters, path: str) -> Rig
         except ParameterError as error:
             raise ConfigError(f"{where}{error}") from None
     try:
-        return dataclasses.replace(base, **table.scalars(), damper_law=law, dampers=dampers)
+        return dataclasses.replace(base, **table.scalars(), damper_law=law, dampers=dampers)  # type: ignore[arg-type]
     except ParameterError as error:
         raise ConfigError(f"{where}{error}") from None
 
@@ -334,6 +334,7 @@ def _simulated(t: SimulatedSection, model: RigParameters) -> SimulatedRig:
             model,
             unbalance_radius_m=model.unbalance_radius_m * t.unbalance_radius_factor,
             damper_law=model.damper_law.scaled(t.damper_law_factor),
+            friction_law="exact",  # the truth's dampers stick exactly, whatever the model's law
         )
     except ParameterError as error:
         raise ConfigError(f"simulated: {error}") from None

@@ -151,7 +151,9 @@ def _interval_mean_damper_forces(trace: Trace) -> FloatArray:
     smoothly with the parameters, and its first harmonic is the continuous signal's."""
     v = trace.piston_speeds_m_s
     law = trace.params.damper_law
-    eps = trace.params.stick_velocity_m_s
+    # The exact law is the limit ε → 0, and a stuck damper's force is the one holding it.
+    exact = trace.group_forces_n is not None
+    eps = 0.0 if exact else trace.params.stick_velocity_m_s
     half = np.empty((v.shape[0], v.shape[1] + 1))
     half[:, 1:-1] = 0.5 * (v[:, 1:] + v[:, :-1])
     half[:, 0] = v[:, 0]
@@ -163,13 +165,17 @@ def _interval_mean_damper_forces(trace: Trace) -> FloatArray:
         span = b - a
         safe = np.abs(span) > 1e-12
         point = 0.5 * (a + b)
-        at_point = point / np.sqrt(point * point + eps * eps)
+        at_point = np.sign(point) if exact else point / np.sqrt(point * point + eps * eps)
         return np.where(safe, (db - da) / np.where(safe, span, 1.0), at_point)
 
     sign = 0.5 * (mean_sign(half[:, :-1], v) + mean_sign(v, half[:, 1:]))
     speed = np.minimum(np.abs(v), law.valid_speed_m_s)
-    smooth = (v / np.sqrt(v * v + eps * eps)) * (law.c1 * speed + law.c0 * speed * speed)
-    return np.asarray(law.c2 * sign + smooth, dtype=np.float64)
+    direction = np.sign(v) if exact else v / np.sqrt(v * v + eps * eps)
+    smooth = direction * (law.c1 * speed + law.c0 * speed * speed)
+    forces = law.c2 * sign + smooth
+    if exact:
+        forces = np.where(trace.stuck, trace.damper_forces_n, forces)
+    return np.asarray(forces, dtype=np.float64)
 
 
 def residual_vector(

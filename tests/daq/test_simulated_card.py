@@ -121,6 +121,9 @@ def test_true_parameters_differ_from_nominal_and_can_be_set() -> None:
     truth = default_true_parameters()
     assert truth.unbalance_radius_m != nominal.unbalance_radius_m
     assert truth.damper_law.c2 == pytest.approx(1.1 * nominal.damper_law.c2)
+    # The truth's dampers stick exactly even beside a model with the regularised law.
+    regularised = dataclasses.replace(nominal, friction_law="regularised")
+    assert default_true_parameters(regularised).friction_law == "exact"
 
     def amplitude(parameters: RigParameters | None) -> float:
         card = _card(rig=VirtualRig(true_parameters=parameters), realtime=False)

@@ -41,6 +41,23 @@ def test_sim_json_has_the_contract_keys(capsys: pytest.CaptureFixture[str]) -> N
     assert figures["parameters"]["configuration"] == "1R2L"
 
 
+def test_sim_holds_a_stuck_tub_still_unless_the_regularised_law_is_asked_for(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # 250 rpm, 2R2L: the dampers hold the tub. The regularised law, kept to compare, creeps.
+    common = ("sim", "--rpm", "250", "--dampers", "2R2L", "--duration", "4", "--json")
+    code, out, _ = run_cli(capsys, *common)
+    assert code == 0
+    exact = json.loads(out)
+    assert exact["parameters"]["friction_law"] == "exact"
+    assert exact["amplitude_x_mm"] == 0.0 and exact["dissipated_energy_j"] == 0.0
+    code, out, _ = run_cli(capsys, *common, "--friction-law", "regularised")
+    assert code == 0
+    creeping = json.loads(out)
+    assert creeping["parameters"]["friction_law"] == "regularised"
+    assert creeping["amplitude_x_mm"] > 0.02
+
+
 def test_sim_readable_summary(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run_cli(capsys, "sim", "--duration", "3")
     assert code == 0

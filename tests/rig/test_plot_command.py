@@ -101,8 +101,13 @@ def test_a_window_with_no_hold_says_which_figures_it_skipped(
 
 
 def test_a_tdms_file_is_plotted_with_the_bundled_rig_file(
-    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    # A TDMS file has no tach: the speed comes from the orbit, which is there only once the
+    # tub moves. The simulated rig's dampers hold the tub still early in the ramp, so the
+    # estimate locks on later than the hold's start, and a 2 s steady hold needs a recording
+    # a second longer than the module's.
+    recording = make_recording(tmp_path / "run.h5", seconds=7.0)
     tdms = make_tdms(recording, tmp_path / "lab.tdms")
     assert main(["plot", str(tdms), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

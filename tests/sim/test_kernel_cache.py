@@ -12,6 +12,7 @@ import pytest
 
 from sim import KERNEL_CACHE_DIR, compile_kernel, kernel_is_compiled
 from sim.kernel_cache import (
+    KERNEL_SOURCES,
     PACKAGE_DIR,
     STALE_AFTER_S,
     choose_cache_dir,
@@ -62,7 +63,7 @@ def test_the_users_numba_cache_dir_is_the_base(tmp_path: Path) -> None:
 
 
 def test_a_change_to_the_kernel_or_its_constants_gets_a_new_cache_folder(tmp_path: Path) -> None:
-    for name in ("kernel.py", "kernel_layout.py"):
+    for name in KERNEL_SOURCES:
         (tmp_path / name).write_bytes((PACKAGE_DIR / name).read_bytes())
     assert kernel_digest(tmp_path) == kernel_digest(PACKAGE_DIR)
     layout = tmp_path / "kernel_layout.py"

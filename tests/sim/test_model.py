@@ -31,8 +31,10 @@ def test_one_run_matches_the_adaptive_reference() -> None:
 
 
 def test_spin_up_with_the_angular_acceleration_term_matches_the_reference() -> None:
-    # A fast ramp (300 rpm/s from 100 rpm) makes the φ̈ term of the unbalance force matter.
-    params = RigParameters()
+    # A fast ramp (300 rpm/s from 100 rpm) makes the φ̈ term of the unbalance force matter. The
+    # term does not depend on the friction law: shown with the regularised one, whose
+    # reference can drop the term.
+    params = RigParameters(friction_law="regularised")
     times = np.arange(0, 3001) / 1000.0
     speed = RampProfile(times_s=(0.0, 3.0), rpm=(100.0, 1000.0))
     ours = LiveModel(params).advance(times, speed.omega_at(times)).states
@@ -104,28 +106,34 @@ def test_load_cell_forces_have_the_right_signs_and_preload() -> None:
     assert np.all(springs[:, up] < params.spring_preload_n)
     dampers = result.trace.damper_forces_n
     assert dampers.shape == (3, result.trace.n_samples)
-    assert np.all(np.sign(dampers) == np.sign(result.trace.piston_speeds_m_s))
+    # A moving piston's force opposes its motion (at rest, at t = 0, it is its static friction).
+    speeds = result.trace.piston_speeds_m_s
+    moving = speeds != 0.0
+    assert np.all(np.sign(dampers[moving]) == np.sign(speeds[moving]))
+    assert np.all(np.abs(dampers[~moving]) <= params.damper_law.c2 + 1e-9)
 
 
-def test_friction_regularisation_converges_as_its_scale_shrinks() -> None:
+def test_the_regularised_law_tends_to_the_exact_one_as_its_scale_shrinks() -> None:
     # y and E_d: x carries a slow start-up transient that would mask the ε effect in 4 s.
-    amplitudes = []
-    energies = []
+    exact = simulate(RigParameters(), 600.0, 4.0).steady
+    errors = []
     for eps in (1e-3, 1e-4, 1e-5):
-        result = simulate(RigParameters(stick_velocity_m_s=eps), 600.0, 4.0)
-        amplitudes.append(result.steady.amplitude_y_m)
-        energies.append(result.steady.dissipated_energy_j)
-    # Each tenfold reduction of ε changes the result less than the one before, and the default
-    # ε = 1e-3 m/s is already within 0.1 % of the sharp-switch limit.
-    assert abs(amplitudes[2] - amplitudes[1]) < abs(amplitudes[1] - amplitudes[0])
-    assert abs(energies[2] - energies[1]) < abs(energies[1] - energies[0])
-    assert abs(amplitudes[0] / amplitudes[2] - 1) < 1e-3
-    assert abs(energies[0] / energies[2] - 1) < 1e-3
+        params = RigParameters(friction_law="regularised", stick_velocity_m_s=eps)
+        s = simulate(params, 600.0, 4.0).steady
+        errors.append(
+            max(
+                abs(s.amplitude_y_m / exact.amplitude_y_m - 1),
+                abs(s.dissipated_energy_j / exact.dissipated_energy_j - 1),
+            )
+        )
+    # At 600 rpm the pistons pass through 0 without sticking: each tenfold reduction of ε
+    # brings the regularised model closer to the set-valued law's.
+    assert errors[2] < errors[1] < errors[0] < 2e-3
 
 
 def test_steps_shorten_inside_the_friction_switch_band_as_its_scale_shrinks() -> None:
-    coarse = LiveModel(RigParameters(stick_velocity_m_s=1e-3))
-    fine = LiveModel(RigParameters(stick_velocity_m_s=1e-4))
+    coarse = LiveModel(RigParameters(friction_law="regularised", stick_velocity_m_s=1e-3))
+    fine = LiveModel(RigParameters(friction_law="regularised", stick_velocity_m_s=1e-4))
     assert fine.step_s == coarse.step_s  # outside the band the law is no stiffer
     assert fine.band_step_s < coarse.band_step_s / 3  # inside it, C2/ε sets the limit
 
