@@ -9,7 +9,10 @@ The window's process to the run's:
 - ``("go", ring_name)`` or ``("cancel",)``, once, after ``built``;
 - ``("update", events_held, revolutions_held)``: what is new since;
 - ``("command", number, name, argument)``: operator control, answered ``answer``;
-- ``("stop", reason)``; ``("bye",)`` once the result has arrived.
+- ``("stop", reason)``; ``("bye",)`` once the result has arrived;
+- ``("quit", reason)``: the window can no longer watch the run (its link failed): stop it as
+  by Stop and end without waiting long for the window to take the result (the portable
+  counterpart of SIGTERM: on Windows ``terminate()`` is TerminateProcess, no safe state).
 
 The run's process to the window's:
 - ``("built", Layout)``, ``("refused", message)`` (the run cannot start as asked: a
@@ -23,9 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from rig.comparison import ForceChannel, RevolutionFigures
+from rig.analysis.revolution import ForceChannel, RevolutionFigures
 from rig.config import RigConfig
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
 from rig.session import RecordingPlan, RunResult, SessionEvent, Snapshot
 from rig.session.context import FloatArray
 

@@ -15,6 +15,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from multiprocessing import shared_memory
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +26,14 @@ from recordings import Recording
 from rig.live_process import LiveProcess, exit_reason
 from rig.live_process.protocol import Layout
 from rig.live_process.proxy import safe_outputs_from_here
-from rig.live_run import LiveRequest, LiveRunError, build_session
 from rig.session import ControlRefused
+from rig.session.live_run import LiveRequest, LiveRunError, build_session
+from tests.platforms import WINDOWS, posix_only
 
 ROOT = Path(__file__).resolve().parents[3]
-pytestmark = pytest.mark.skipif(
-    not Path("/proc/self").is_dir() or not Path("/dev/shm").is_dir(),
-    reason="sends POSIX signals, looks for processes in /proc and segments in /dev/shm",
-)
+# The run's process is started with spawn on every platform (Windows' only start method), so
+# these run on Windows too, but for the ways of ending that only POSIX has.
+POSIX_SIGNALS = posix_only("sends POSIX signals (SIGTERM, SIGKILL, SIGSTOP) and reads /proc")
 
 
 def _until(condition: Callable[[], bool], timeout_s: float = 30.0) -> None:
@@ -43,10 +44,18 @@ def _until(condition: Callable[[], bool], timeout_s: float = 30.0) -> None:
 
 
 def _segment_gone(run: LiveProcess) -> bool:
+    if WINDOWS:  # no folder of segments: one that is gone cannot be attached by its name
+        try:
+            shared_memory.SharedMemory(run.display.name).close()
+        except FileNotFoundError:
+            return True
+        return False
     return not (Path("/dev/shm") / run.display.name).exists()
 
 
 def _rings_of_this_process() -> list[str]:
+    if WINDOWS:  # Windows cannot list its named segments; _segment_gone checks each run's
+        return []
     return [n for n in os.listdir("/dev/shm") if n.startswith(f"hwm-ring-{os.getpid()}-")]
 
 
@@ -65,6 +74,8 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     run = LiveProcess.start(
         LiveRequest(rpm=600.0, seconds=6.0, record=out, fast=True, calibration_dir=str(tmp_path))
     )
+    # Started as Windows starts every process (spawn), on every platform.
+    assert isinstance(run._process, multiprocessing.context.SpawnProcess)
     assert run.wait(60)
     result = run.result
     assert result is not None and result.ok, result
@@ -89,6 +100,7 @@ def test_a_run_in_its_own_process_reaches_the_window_whole(tmp_path: Path) -> No
     _all_gone(run)
 
 
+@POSIX_SIGNALS
 def test_operator_commands_reach_the_run_and_refusals_come_back_in_its_words(
     tmp_path: Path,
 ) -> None:
@@ -109,7 +121,7 @@ def test_operator_commands_reach_the_run_and_refusals_come_back_in_its_words(
         run.close()
     result = run.result
     assert result is not None and result.ok, result
-    assert result.stopped == "stopped by a termination signal (SIGTERM)"
+    assert result.stopped == "stopped by SIGTERM (a termination signal)"
     operator = [e.message for e in run.events if e.kind == "operator"]
     assert "operator: speed set to 300 rpm" in operator
     assert "operator: drive disabled" in operator
@@ -142,6 +154,7 @@ def test_a_fault_in_the_run_ends_it_with_the_sessions_reason(tmp_path: Path) -> 
     _all_gone(run)
 
 
+@POSIX_SIGNALS
 def test_a_killed_run_process_is_reported_and_its_recording_stays_readable(
     tmp_path: Path,
 ) -> None:
@@ -186,6 +199,26 @@ def test_a_run_process_that_fails_ends_its_run_safely_first(tmp_path: Path) -> N
     _all_gone(run)
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGHUP is POSIX's")
+def test_sighup_to_the_run_s_process_stops_the_run_as_stop_does(tmp_path: Path) -> None:
+    out = tmp_path / "hup.h5"
+    run = LiveProcess.start(LiveRequest(rpm=300.0, record=out, calibration_dir=str(tmp_path)))
+    try:
+        _until(lambda: run.snapshot().recorder_flushed_samples > 0)
+        os.kill(run.pid or 0, signal.SIGHUP)  # its terminal closed
+        assert run.wait(60)
+    finally:
+        run.close()
+    result = run.result
+    assert result is not None and result.ok, result
+    assert result.stopped == "stopped by SIGHUP (its terminal closed)"
+    assert run._process.exitcode == 0  # stopped by its handler, not killed by the signal
+    with Recording.open(out) as rec:
+        assert rec.complete
+        assert rec.events[-1].message == "run stopped by SIGHUP (its terminal closed)"
+    _all_gone(run)
+
+
 def test_a_window_that_loses_its_link_ends_the_run_cleanly_and_says_why(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -200,10 +233,11 @@ def test_a_window_that_loses_its_link_ends_the_run_cleanly_and_says_why(
     result = run.result
     assert result is not None and result.error is not None
     assert result.error.startswith("the window lost its link to the run's process (RuntimeError")
-    assert run._process.exitcode == 0  # stopped by its SIGTERM handler, not killed
+    assert run._process.exitcode == 0  # told to quit through its pipe, not terminated
     _all_gone(run)
 
 
+@POSIX_SIGNALS
 def test_a_run_process_that_stops_answering_is_ended_and_reported(tmp_path: Path) -> None:
     run = LiveProcess.start(
         LiveRequest(rpm=300.0, fast=True, calibration_dir=str(tmp_path)), silence_s=1.0
@@ -222,7 +256,7 @@ import os, sys
 from pathlib import Path
 sys.path.insert(0, {root!r})
 from rig.live_process import LiveProcess
-from rig.live_run import LiveRequest
+from rig.session.live_run import LiveRequest
 run = LiveProcess.start(LiveRequest(rpm=300.0, record=Path({out!r}), calibration_dir={cal!r}))
 while run.snapshot().recorder_flushed_samples < 3000:
     run.wait(0.02)
@@ -239,6 +273,7 @@ def _running(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+@POSIX_SIGNALS
 def test_the_run_ends_itself_safely_when_the_windows_process_dies(tmp_path: Path) -> None:
     out = tmp_path / "orphan.h5"
     code = _WINDOW_THAT_DIES.format(root=str(ROOT), out=str(out), cal=str(tmp_path))
@@ -342,7 +377,7 @@ def test_after_a_dead_run_process_a_real_cards_outputs_are_made_safe_from_the_wi
         calls.append(f"opened {device}")
         return Source(), Outputs()
 
-    monkeypatch.setattr("rig.commands.run_support.open_device", open_device)
+    monkeypatch.setattr("rig.session.device.open_device", open_device)
     note = safe_outputs_from_here(LiveRequest(device="Dev1"), _layout())
     assert note == "; the window put the outputs in their safe state"
     assert calls == ["opened Dev1", "safe_state", "source stopped", "outputs closed"]
