@@ -61,7 +61,8 @@ def cpu_time(fn, repeats: int = REPEATS) -> float:  # type: ignore[no-untyped-de
         start = time.process_time()
         fn()
         samples.append(time.process_time() - start)
-    return statistics.median(samples)
+    # The least of the repeats: other processes on the machine only ever add to it.
+    return min(samples)
 
 
 def cold_start_s() -> float:
@@ -117,7 +118,8 @@ def relative_errors(mine: dict[str, float], limit: dict[str, float]) -> dict[str
 
 def speed_section() -> tuple[bool, dict[tuple[float, str], float]]:
     print(
-        "real time at matched accuracy (hwm sim: 10 s from rest, 1 kHz output; CPU time, medians)"
+        "real time at matched accuracy (hwm sim: 10 s from rest, 1 kHz output, the default step, "
+        "whose figures are within 1.1e-4 of the converged limit below; CPU time, least of 21)"
     )
     ok = True
     ratios: dict[tuple[float, str], float] = {}
@@ -147,13 +149,16 @@ def speed_section() -> tuple[bool, dict[tuple[float, str], float]]:
 
 
 def step_section() -> None:
-    print("kernel error against the reference as the step halves (300 rpm 2R4L, 1.5 s, 100 Hz out)")
+    print(
+        "kernel error against the reference as the step halves (300 rpm 2R4L, 1.5 s, 100 Hz "
+        "out; the default step there is 6 ms)"
+    )
     params = RigParameters().with_configuration("2R4L")
     times = np.arange(151) / 100.0
     reference = exact_reference(params, 300.0, times, rtol=1e-12, atol=1e-15)
     scale = np.max(np.abs(reference.states[:, 0:2]))
     previous = None
-    for step in (2e-3, 1e-3, 5e-4, 2.5e-4):
+    for step in (8e-3, 4e-3, 2e-3, 1e-3, 5e-4):
         trace = simulate(
             params, 300.0, 1.5, output_rate_hz=100.0, settings=SolverSettings(max_step_s=step)
         ).trace

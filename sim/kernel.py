@@ -6,7 +6,7 @@ comparison must advance the model by exactly one DAQ block at a time and resume 
 Accuracy against a tight-tolerance adaptive reference is measured in bench/bench_model.py.
 
 State layout (6 floats): x, y (m), vx, vy (m/s), phase φ (rad), dissipated energy E_d (J).
-Parameter layout (10 floats): see ``PARAMETER_LAYOUT``.
+Parameter layout (11 floats): see ``PARAMETER_LAYOUT``.
 """
 
 from __future__ import annotations
@@ -82,8 +82,8 @@ def _derivatives(
     fy += p[1] * (w2 * sin_phase - alpha * cos_phase)
     out[0] = vx
     out[1] = vy
-    out[2] = fx / p[0]
-    out[3] = fy / p[0]
+    out[2] = fx * p[10]
+    out[3] = fy * p[10]
     out[4] = 0.0
     out[5] = power
     return fastest

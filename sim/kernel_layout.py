@@ -20,6 +20,7 @@ PARAMETER_LAYOUT = (
     "c2",
     "stick_velocity",
     "law_speed_limit",
+    "inverse_mass",  # 1/mass: a division costs as much as the rest of the rates together
 )
 
 # The regularised friction law switches sign within ±NEAR_STICK·ε of zero piston speed. A step
@@ -53,12 +54,19 @@ MAX_EVENTS_WITHOUT_PROGRESS = 8
 # The exact kernel turns the phase's cosine and sine by each step's rotation, and computes them
 # from the phase afresh this often (a rotation's round-off is 1e-16 a step).
 EXACT_PHASE_EVERY = 256
+# The exact kernel's longest step and fewest steps a turn: its error is of fourth order in the
+# step, and at these (3.1–6 ms from 200 to 800 rpm) every figure is within 1.1e-4 of the
+# converged reference (docs/model.md), a hundredth of the 1 % asked of it.
+EXACT_MAX_STEP_S = 6e-3
+EXACT_STEPS_PER_REVOLUTION = 16.0
 
 __all__ = [
     "CREEP_STEP_FRACTION",
     "EVENT_BRACKET_SAMPLES",
     "EVENT_ROOT_ITERATIONS",
+    "EXACT_MAX_STEP_S",
     "EXACT_PHASE_EVERY",
+    "EXACT_STEPS_PER_REVOLUTION",
     "HOLD_TOLERANCE_N",
     "LOOKAHEAD",
     "MAX_EVENTS_WITHOUT_PROGRESS",

@@ -48,7 +48,6 @@ from sim.kernel_layout import (
     MODE_UNKNOWN,
     SHORTEST_EVENT_STEP_S,
     STATE_SIZE,
-    STEPS_PER_REVOLUTION,
 )
 
 _CACHE = KERNEL_CACHE_DIR is not None
@@ -134,8 +133,8 @@ def _rates(
         fy -= hold * ey
     out[0] = vx
     out[1] = vy
-    out[2] = fx / p[0]
-    out[3] = fy / p[0]
+    out[2] = fx * p[10]
+    out[3] = fy * p[10]
     out[4] = 0.0
     out[5] = power
     return fastest
@@ -506,6 +505,73 @@ def _breakaway(
 
 
 @numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+def _interpolate_output(
+    theta: float,
+    h: float,
+    start: FloatArray,
+    k_start: FloatArray,
+    end: FloatArray,
+    k_end: FloatArray,
+    w0: float,
+    alpha: float,
+    p: FloatArray,
+    axes: FloatArray,
+    counts: FloatArray,
+    modes: FloatArray,
+    probe: FloatArray,
+    rates: FloatArray,
+    forces: FloatArray,
+    out: FloatArray,
+    out_forces: FloatArray,
+    row: int,
+) -> None:
+    """The state at ``theta`` ∈ (0, 1) of a step on its cubic Hermite interpolant (positions
+    from positions and velocities, velocities from velocities and accelerations, E_d from E_d
+    and power: each of the step's fourth order), the phase exact, and the groups' forces there
+    in the step's modes."""
+    h00, h10, h01, h11 = _hermite(theta)
+    for n in range(2):
+        probe[n] = h00 * start[n] + h10 * h * start[n + 2] + h01 * end[n] + h11 * h * end[n + 2]
+        probe[n + 2] = (
+            h00 * start[n + 2]
+            + h10 * h * k_start[n + 2]
+            + h01 * end[n + 2]
+            + h11 * h * k_end[n + 2]
+        )
+    probe[5] = h00 * start[5] + h10 * h * k_start[5] + h01 * end[5] + h11 * h * k_end[5]
+    tau = theta * h
+    probe[4] = start[4] + w0 * tau + 0.5 * alpha * tau * tau
+    for n in range(STATE_SIZE):
+        out[row, n] = probe[n]
+    stuck = False
+    for g in range(axes.shape[0]):
+        if modes[g] == 0.0:
+            stuck = True
+    if stuck:
+        # A holding force depends on every force on the tub, the unbalance's phase included.
+        _rates(
+            probe,
+            math.cos(probe[4]),
+            math.sin(probe[4]),
+            w0 + alpha * tau,
+            alpha,
+            p,
+            axes,
+            counts,
+            modes,
+            rates,
+            forces,
+        )
+        for g in range(axes.shape[0]):
+            out_forces[row, g] = forces[g]
+    else:
+        # Every group slipping: each force is its law at its piston's velocity.
+        for g in range(axes.shape[0]):
+            v = probe[2] * axes[g, 0] + probe[3] * axes[g, 1]
+            out_forces[row, g] = _slip_force(v, modes[g], counts[g], p)
+
+
+@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
 def advance(
     state: FloatArray,
     modes: FloatArray,
@@ -517,6 +583,8 @@ def advance(
     axes: FloatArray,
     counts: FloatArray,
     max_step_s: float,
+    steps_per_revolution: float,
+    dense: bool,
     out: FloatArray,
     out_forces: FloatArray,
     out_modes: FloatArray,
@@ -524,8 +592,16 @@ def advance(
     """Advance ``state`` and ``modes`` (in place) from ``time_s`` through every output time;
     fill ``out`` (states), ``out_forces`` (each group's axial force, tension positive) and
     ``out_modes``. ω is linear between consecutive known points, as in ``sim.kernel.advance``.
-    Returns the largest piston speed met on the way."""
+    Returns the largest piston speed met on the way.
+
+    Steps are at most ``max_step_s`` and ``steps_per_revolution`` a turn. Without ``dense``
+    every output time ends a step (so a run cut into blocks is the same run, to round-off);
+    with it, the output times along which ω is one straight line (a constant speed, a ramp)
+    are one stretch that the kernel crosses in its own steps, each output interpolated on its
+    step (a whole run at a rate far above what the steps need costs its steps, not its
+    outputs)."""
     n_groups = axes.shape[0]
+    n_out = out_times.shape[0]
     k1 = np.empty(STATE_SIZE)
     k2 = np.empty(STATE_SIZE)
     k3 = np.empty(STATE_SIZE)
@@ -549,8 +625,6 @@ def advance(
     # The phase's cosine and sine are carried by rotation from step to step and recomputed from
     # the phase every EXACT_PHASE_EVERY steps (and after each event), so that their round-off
     # does not build up; the regular step's rotation is kept while ω and the step stay the same.
-    c0 = math.cos(state[4])
-    s0 = math.sin(state[4])
     since_exact = 0
     last_w = math.nan
     last_h = math.nan
@@ -580,245 +654,335 @@ def advance(
                 at_rest[g] = True
         _resolve_at_rest(state, c0, s0, w, 0.0, p, axes, counts, modes, at_rest)
     _rates(state, c0, s0, w, 0.0, p, axes, counts, modes, k1, forces)
-    for i in range(out_times.shape[0]):
+    i = 0
+    while i < n_out:
         interval = out_times[i] - t
-        w_end = out_omegas[i]
-        if interval > 0.0:
-            alpha = (w_end - w) / interval
-            fastest_turn = max(abs(w), abs(w_end))
-            step_cap = max_step_s
-            if fastest_turn * max_step_s * STEPS_PER_REVOLUTION > 2.0 * math.pi:
-                step_cap = 2.0 * math.pi / (STEPS_PER_REVOLUTION * fastest_turn)
-            n_sub = math.ceil(interval / step_cap - 1e-9)
-            h_regular = interval / n_sub
-            regular_full = w * h_regular
-            if w != last_w or h_regular != last_h:
-                last_w = w
-                last_h = h_regular
-                cos_rh = math.cos(0.5 * regular_full)
-                sin_rh = math.sin(0.5 * regular_full)
-                cos_rf = math.cos(regular_full)
-                sin_rf = math.sin(regular_full)
-            elapsed = 0.0
-            if alpha != k1_alpha:
-                fresh = True
-            stalled = 0  # events in a row that moved no time
-            while interval - elapsed > 1e-9 * h_regular:
-                w0 = w + alpha * elapsed
-                if fresh or since_exact >= EXACT_PHASE_EVERY:
-                    c0 = math.cos(state[4])
-                    s0 = math.sin(state[4])
-                    since_exact = 0
-                if fresh:
-                    k1_alpha = alpha
-                    speed = _rates(state, c0, s0, w0, alpha, p, axes, counts, modes, k1, forces)
-                    if speed > fastest:
-                        fastest = speed
-                    # A holding force beyond capacity already (the phase was shifted, ω jumped
-                    # at the interval's start): that group breaks away now.
-                    broke = False
-                    if stalled < MAX_EVENTS_WITHOUT_PROGRESS:
-                        for g in range(n_groups):
-                            if modes[g] == 0.0 and abs(forces[g]) > _capacity(g, p, counts):
-                                modes[g] = 1.0 if forces[g] > 0.0 else -1.0
-                                broke = True
-                                break
-                    if broke:
-                        stalled += 1
-                        continue
-                    fresh = False
-                    stuck_groups = 0
-                    for g in range(n_groups):
-                        if modes[g] == 0.0:
-                            stuck_groups += 1
-                    held = stuck_groups == 2
-                h = h_regular
-                if h > interval - elapsed:
-                    h = interval - elapsed
-                if alpha == 0.0 and h == h_regular:
-                    full_turn = regular_full
-                    cos_half, sin_half, cos_full, sin_full = cos_rh, sin_rh, cos_rf, sin_rf
-                else:
-                    half_turn = w0 * 0.5 * h + alpha * h * h / 8.0
-                    full_turn = w0 * h + alpha * h * h / 2.0
-                    cos_half = math.cos(half_turn)
-                    sin_half = math.sin(half_turn)
-                    cos_full = math.cos(full_turn)
-                    sin_full = math.sin(full_turn)
-                if held:
-                    # Both groups stuck: the tub stands still, only the drum turns.
-                    for n in range(STATE_SIZE):
-                        new[n] = state[n]
-                    new[4] = state[4] + full_turn
-                    c1 = c0 * cos_full - s0 * sin_full
-                    s1 = s0 * cos_full + c0 * sin_full
-                else:
-                    c1, s1 = _rk4_step(
-                        state,
-                        k1,
-                        h,
-                        c0,
-                        s0,
-                        cos_half,
-                        sin_half,
-                        cos_full,
-                        sin_full,
-                        full_turn,
-                        w0,
-                        alpha,
-                        p,
-                        axes,
-                        counts,
-                        modes,
-                        k2,
-                        k3,
-                        k4,
-                        tmp,
-                        scratch,
-                        new,
-                    )
-                speed = _rates(
-                    new, c1, s1, w0 + alpha * h, alpha, p, axes, counts, modes, k_end, forces_end
-                )
-                # The earliest event in the step, if any.
-                first_event = 2.0
-                event_group = -1
+        if not interval > 0.0:
+            for n in range(STATE_SIZE):
+                out[i, n] = state[n]
+            for g in range(n_groups):
+                out_forces[i, g] = forces[g]
+                out_modes[i, g] = modes[g]
+            i += 1
+            continue
+        # The stretch: this interval, and with ``dense`` the following ones on the same line.
+        alpha = (out_omegas[i] - w) / interval
+        last = i
+        if dense:
+            tolerance = 1e-9 * (abs(alpha) + abs(w) / interval)
+            while last + 1 < n_out:
+                span = out_times[last + 1] - out_times[last]
+                if not span > 0.0:
+                    break
+                if abs(out_omegas[last + 1] - out_omegas[last] - alpha * span) > tolerance * span:
+                    break
+                last += 1
+            interval = out_times[last] - t
+        w_end = out_omegas[last]
+        alpha = (w_end - w) / interval
+        fastest_turn = max(abs(w), abs(w_end))
+        step_cap = max_step_s
+        if fastest_turn * max_step_s * steps_per_revolution > 2.0 * math.pi:
+            step_cap = 2.0 * math.pi / (steps_per_revolution * fastest_turn)
+        n_sub = math.ceil(interval / step_cap - 1e-9)
+        h_regular = interval / n_sub
+        regular_full = w * h_regular
+        if w != last_w or h_regular != last_h:
+            last_w = w
+            last_h = h_regular
+            cos_rh = math.cos(0.5 * regular_full)
+            sin_rh = math.sin(0.5 * regular_full)
+            cos_rf = math.cos(regular_full)
+            sin_rf = math.sin(regular_full)
+        elapsed = 0.0
+        if alpha != k1_alpha:
+            fresh = True
+        stalled = 0  # events in a row that moved no time
+        while interval - elapsed > 1e-9 * h_regular:
+            w0 = w + alpha * elapsed
+            if fresh or since_exact >= EXACT_PHASE_EVERY:
+                c0 = math.cos(state[4])
+                s0 = math.sin(state[4])
+                since_exact = 0
+            if fresh:
+                k1_alpha = alpha
+                speed = _rates(state, c0, s0, w0, alpha, p, axes, counts, modes, k1, forces)
+                if speed > fastest:
+                    fastest = speed
+                # A holding force beyond capacity already (the phase was shifted, ω jumped
+                # at the interval's start): that group breaks away now.
+                broke = False
                 if stalled < MAX_EVENTS_WITHOUT_PROGRESS:
                     for g in range(n_groups):
-                        if counts[g] == 0.0:
-                            continue
-                        ex = axes[g, 0]
-                        ey = axes[g, 1]
-                        if modes[g] != 0.0:
-                            if modes[g] * (new[2] * ex + new[3] * ey) < 0.0:
-                                theta = _velocity_zero(h, state, k1, new, k_end, ex, ey, modes[g])
-                                if theta < first_event:
-                                    first_event = theta
-                                    event_group = g
-                        elif abs(forces_end[g]) > _capacity(g, p, counts):
-                            side = 1.0 if forces_end[g] > 0.0 else -1.0
-                            theta = _breakaway(
-                                g,
-                                side,
-                                h,
-                                state,
-                                k1,
-                                new,
-                                k_end,
-                                w0,
-                                alpha,
-                                p,
-                                axes,
-                                counts,
-                                modes,
-                                probe,
-                                tmp,
-                                scratch,
-                            )
-                            if theta < first_event:
-                                first_event = theta
-                                event_group = g
-                if event_group < 0:
-                    if speed > fastest:
-                        fastest = speed
-                    for n in range(STATE_SIZE):
-                        state[n] = new[n]
-                        k1[n] = k_end[n]
-                    for g in range(n_groups):
-                        forces[g] = forces_end[g]
-                    c0 = c1
-                    s0 = s1
-                    since_exact += 1
-                    elapsed += h
-                    stalled = 0
-                    continue
-                # Take the step again, to the event, and change the modes there.
-                h_event = first_event * h
-                if h_event > SHORTEST_EVENT_STEP_S:
-                    half_turn = w0 * 0.5 * h_event + alpha * h_event * h_event / 8.0
-                    full_turn = w0 * h_event + alpha * h_event * h_event / 2.0
-                    _rk4_step(
-                        state,
-                        k1,
-                        h_event,
-                        c0,
-                        s0,
-                        math.cos(half_turn),
-                        math.sin(half_turn),
-                        math.cos(full_turn),
-                        math.sin(full_turn),
-                        full_turn,
-                        w0,
-                        alpha,
-                        p,
-                        axes,
-                        counts,
-                        modes,
-                        k2,
-                        k3,
-                        k4,
-                        tmp,
-                        scratch,
-                        new,
-                    )
-                    for n in range(STATE_SIZE):
-                        state[n] = new[n]
-                    elapsed += h_event
-                    stalled = 0
-                else:
+                        if modes[g] == 0.0 and abs(forces[g]) > _capacity(g, p, counts):
+                            modes[g] = 1.0 if forces[g] > 0.0 else -1.0
+                            broke = True
+                            break
+                if broke:
                     stalled += 1
-                g = event_group
-                if modes[g] != 0.0:
-                    # A piston came to rest: it and every stuck group are at rest now.
-                    for k in range(n_groups):
-                        at_rest[k] = k == g or (modes[k] == 0.0 and counts[k] != 0.0)
-                    w_event = w + alpha * elapsed
-                    _resolve_at_rest(
-                        state,
-                        math.cos(state[4]),
-                        math.sin(state[4]),
-                        w_event,
-                        alpha,
-                        p,
-                        axes,
-                        counts,
-                        modes,
-                        at_rest,
-                    )
-                else:
-                    # Breakaway: it slips toward the side that pushed it, with the force that
-                    # held it, so nothing else changes at this instant.
-                    modes[g] = 1.0 if forces_end[g] > 0.0 else -1.0
-                fresh = True
-            if fresh:
-                # The modes changed at the interval's very end: the forces in the new modes.
-                _rates(
-                    state,
-                    math.cos(state[4]),
-                    math.sin(state[4]),
-                    w_end,
-                    alpha,
-                    p,
-                    axes,
-                    counts,
-                    modes,
-                    k1,
-                    forces,
-                )
-                k1_alpha = alpha
+                    continue
                 fresh = False
                 stuck_groups = 0
                 for g in range(n_groups):
                     if modes[g] == 0.0:
                         stuck_groups += 1
                 held = stuck_groups == 2
-            t = out_times[i]
-            w = w_end
-        for n in range(STATE_SIZE):
-            out[i, n] = state[n]
-        for g in range(n_groups):
-            out_forces[i, g] = forces[g]
-            out_modes[i, g] = modes[g]
+            h = h_regular
+            if h > interval - elapsed:
+                h = interval - elapsed
+            if alpha == 0.0 and h == h_regular:
+                full_turn = regular_full
+                cos_half, sin_half, cos_full, sin_full = cos_rh, sin_rh, cos_rf, sin_rf
+            else:
+                half_turn = w0 * 0.5 * h + alpha * h * h / 8.0
+                full_turn = w0 * h + alpha * h * h / 2.0
+                cos_half = math.cos(half_turn)
+                sin_half = math.sin(half_turn)
+                cos_full = math.cos(full_turn)
+                sin_full = math.sin(full_turn)
+            if held:
+                # Both groups stuck: the tub stands still, only the drum turns.
+                for n in range(STATE_SIZE):
+                    new[n] = state[n]
+                new[4] = state[4] + full_turn
+                c1 = c0 * cos_full - s0 * sin_full
+                s1 = s0 * cos_full + c0 * sin_full
+            else:
+                c1, s1 = _rk4_step(
+                    state,
+                    k1,
+                    h,
+                    c0,
+                    s0,
+                    cos_half,
+                    sin_half,
+                    cos_full,
+                    sin_full,
+                    full_turn,
+                    w0,
+                    alpha,
+                    p,
+                    axes,
+                    counts,
+                    modes,
+                    k2,
+                    k3,
+                    k4,
+                    tmp,
+                    scratch,
+                    new,
+                )
+            speed = _rates(
+                new, c1, s1, w0 + alpha * h, alpha, p, axes, counts, modes, k_end, forces_end
+            )
+            # The earliest event in the step, if any.
+            first_event = 2.0
+            event_group = -1
+            if stalled < MAX_EVENTS_WITHOUT_PROGRESS:
+                for g in range(n_groups):
+                    if counts[g] == 0.0:
+                        continue
+                    ex = axes[g, 0]
+                    ey = axes[g, 1]
+                    if modes[g] != 0.0:
+                        if modes[g] * (new[2] * ex + new[3] * ey) < 0.0:
+                            theta = _velocity_zero(h, state, k1, new, k_end, ex, ey, modes[g])
+                            if theta < first_event:
+                                first_event = theta
+                                event_group = g
+                    elif abs(forces_end[g]) > _capacity(g, p, counts):
+                        side = 1.0 if forces_end[g] > 0.0 else -1.0
+                        theta = _breakaway(
+                            g,
+                            side,
+                            h,
+                            state,
+                            k1,
+                            new,
+                            k_end,
+                            w0,
+                            alpha,
+                            p,
+                            axes,
+                            counts,
+                            modes,
+                            probe,
+                            tmp,
+                            scratch,
+                        )
+                        if theta < first_event:
+                            first_event = theta
+                            event_group = g
+            if event_group < 0:
+                if speed > fastest:
+                    fastest = speed
+                # The outputs inside the step, on its interpolant.
+                if dense:
+                    step_start = t + elapsed
+                    while i < last and out_times[i] < step_start + h:
+                        _interpolate_output(
+                            (out_times[i] - step_start) / h,
+                            h,
+                            state,
+                            k1,
+                            new,
+                            k_end,
+                            w0,
+                            alpha,
+                            p,
+                            axes,
+                            counts,
+                            modes,
+                            probe,
+                            tmp,
+                            scratch,
+                            out,
+                            out_forces,
+                            i,
+                        )
+                        for g in range(n_groups):
+                            out_modes[i, g] = modes[g]
+                        i += 1
+                for n in range(STATE_SIZE):
+                    state[n] = new[n]
+                    k1[n] = k_end[n]
+                for g in range(n_groups):
+                    forces[g] = forces_end[g]
+                c0 = c1
+                s0 = s1
+                since_exact += 1
+                elapsed += h
+                stalled = 0
+                continue
+            # Take the step again, to the event, and change the modes there.
+            h_event = first_event * h
+            if h_event > SHORTEST_EVENT_STEP_S:
+                half_turn = w0 * 0.5 * h_event + alpha * h_event * h_event / 8.0
+                full_turn = w0 * h_event + alpha * h_event * h_event / 2.0
+                c1, s1 = _rk4_step(
+                    state,
+                    k1,
+                    h_event,
+                    c0,
+                    s0,
+                    math.cos(half_turn),
+                    math.sin(half_turn),
+                    math.cos(full_turn),
+                    math.sin(full_turn),
+                    full_turn,
+                    w0,
+                    alpha,
+                    p,
+                    axes,
+                    counts,
+                    modes,
+                    k2,
+                    k3,
+                    k4,
+                    tmp,
+                    scratch,
+                    new,
+                )
+                step_start = t + elapsed
+                if dense and i < last and out_times[i] < step_start + h_event:
+                    _rates(
+                        new,
+                        c1,
+                        s1,
+                        w0 + alpha * h_event,
+                        alpha,
+                        p,
+                        axes,
+                        counts,
+                        modes,
+                        k_end,
+                        forces_end,
+                    )
+                    while i < last and out_times[i] < step_start + h_event:
+                        _interpolate_output(
+                            (out_times[i] - step_start) / h_event,
+                            h_event,
+                            state,
+                            k1,
+                            new,
+                            k_end,
+                            w0,
+                            alpha,
+                            p,
+                            axes,
+                            counts,
+                            modes,
+                            probe,
+                            tmp,
+                            scratch,
+                            out,
+                            out_forces,
+                            i,
+                        )
+                        for g in range(n_groups):
+                            out_modes[i, g] = modes[g]
+                        i += 1
+                for n in range(STATE_SIZE):
+                    state[n] = new[n]
+                elapsed += h_event
+                stalled = 0
+            else:
+                stalled += 1
+            g = event_group
+            if modes[g] != 0.0:
+                # A piston came to rest: it and every stuck group are at rest now.
+                for k in range(n_groups):
+                    at_rest[k] = k == g or (modes[k] == 0.0 and counts[k] != 0.0)
+                w_event = w + alpha * elapsed
+                _resolve_at_rest(
+                    state,
+                    math.cos(state[4]),
+                    math.sin(state[4]),
+                    w_event,
+                    alpha,
+                    p,
+                    axes,
+                    counts,
+                    modes,
+                    at_rest,
+                )
+            else:
+                # Breakaway: it slips toward the side that pushed it, with the force that
+                # held it, so nothing else changes at this instant.
+                modes[g] = 1.0 if forces_end[g] > 0.0 else -1.0
+            fresh = True
+        if fresh:
+            # The modes changed at the stretch's very end: the forces in the new modes.
+            _rates(
+                state,
+                math.cos(state[4]),
+                math.sin(state[4]),
+                w_end,
+                alpha,
+                p,
+                axes,
+                counts,
+                modes,
+                k1,
+                forces,
+            )
+            k1_alpha = alpha
+            fresh = False
+            stuck_groups = 0
+            for g in range(n_groups):
+                if modes[g] == 0.0:
+                    stuck_groups += 1
+            held = stuck_groups == 2
+        t = out_times[last]
+        w = w_end
+        # The stretch's last output (and any the steps' round-off left), at its end.
+        while i <= last:
+            for n in range(STATE_SIZE):
+                out[i, n] = state[n]
+            for g in range(n_groups):
+                out_forces[i, g] = forces[g]
+                out_modes[i, g] = modes[g]
+            i += 1
     return fastest
 
 

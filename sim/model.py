@@ -20,6 +20,9 @@ FloatArray = npt.NDArray[np.float64]
 
 # RK4's stability interval on the negative real axis is about [-2.785, 0].
 _RK4_REAL_STABILITY = 2.785
+# The regularised law's longest step (its error is of first order in ε, and its steps cross the
+# switch band shortened: sim/kernel.py).
+REGULARISED_MAX_STEP_S = 1e-3
 
 # The fewest integrated output points a second a caller at a high sample rate needs: 10 000
 # resolves the orbit at the model's top speed (5000 rpm, 83 Hz: 120 points a turn, where linear
@@ -39,13 +42,18 @@ class SolverSettings:
     """Step control. The regular step is the smaller of ``max_step_s`` and a fraction of the
     explicit stability limit set by the friction law's slope outside the switch band
     (|v| > NEAR_STICK·ε); inside the band, where the slope peaks at C2/ε, steps are shortened to
-    that fraction of its own, much tighter, limit (see ``sim.kernel``)."""
+    that fraction of its own, much tighter, limit (see ``sim.kernel``). ``max_step_s`` None
+    takes the friction law's own: ``EXACT_MAX_STEP_S`` and ``EXACT_STEPS_PER_REVOLUTION`` with
+    the exact law (its error is of fourth order in the step, docs/model.md), 1 ms and 64 steps
+    a turn with the regularised one."""
 
-    max_step_s: float = 1e-3
+    max_step_s: float | None = None
     stability_fraction: float = 0.7
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_step_s) and self.max_step_s > 0):
+        if self.max_step_s is not None and not (
+            math.isfinite(self.max_step_s) and self.max_step_s > 0
+        ):
             raise ParameterError(f"max_step_s = {self.max_step_s!r}: must be > 0")
         if not 0 < self.stability_fraction <= 1:
             raise ParameterError(
@@ -84,6 +92,7 @@ class CompiledParameters:
                 law.c2,
                 params.stick_velocity_m_s,
                 law.valid_speed_m_s,
+                1.0 / params.tub_mass_kg,
             ],
             dtype=np.float64,
         )
@@ -96,12 +105,16 @@ class CompiledParameters:
         groups = np.array([list(grouped).index(d.axis) for d in params.dampers], dtype=np.intp)
         damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
         limit = settings.stability_fraction * _RK4_REAL_STABILITY * params.tub_mass_kg
+        exact = params.friction_law == "exact"
+        max_step = settings.max_step_s
+        if max_step is None:
+            max_step = kernel_layout.EXACT_MAX_STEP_S if exact else REGULARISED_MAX_STEP_S
 
         def stable_step(slope: float) -> float:
             return limit / slope if slope > 0 else math.inf
 
         n_dampers = float(np.sum(counts))
-        if params.friction_law == "exact":
+        if exact:
             if len(grouped) > 2:
                 raise ParameterError(
                     f"dampers: {len(grouped)} different axes; the exact friction law takes "
@@ -111,14 +124,14 @@ class CompiledParameters:
             # Set-valued at v = 0, the law is no stiffer than its viscous part C1 + 2·C0·|v|.
             speed = min(law.valid_speed_m_s, 10.0)
             slope = n_dampers * (law.c1 + 2.0 * max(law.c0, 0.0) * speed)
-            step = min(settings.max_step_s, stable_step(slope))
+            step = min(max_step, stable_step(slope))
             return cls(vector, axes, counts, damper_axes, springs, step, step, True, groups)
         eps = params.stick_velocity_m_s
         band = kernel_layout.NEAR_STICK * eps
         # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
         slope_inside = n_dampers * (law.c2 / eps + law.c1)
         slope_outside = n_dampers * (law.c2 * eps * eps / (band * band + eps * eps) ** 1.5 + law.c1)
-        step = min(settings.max_step_s, stable_step(slope_outside))
+        step = min(max_step, stable_step(slope_outside))
         band_step = min(step * kernel_layout.CREEP_STEP_FRACTION, stable_step(slope_inside))
         return cls(vector, axes, counts, damper_axes, springs, step, band_step, False, groups)
 
@@ -300,7 +313,12 @@ class LiveModel:
         self._state[4] += delta_rad
 
     def advance(
-        self, times_s: FloatArray, omega_rad_s: FloatArray, *, output_every: int = 1
+        self,
+        times_s: FloatArray,
+        omega_rad_s: FloatArray,
+        *,
+        output_every: int = 1,
+        dense: bool = False,
     ) -> Trace:
         """Advance through ``times_s`` at the speeds ``omega_rad_s``; the state at every time.
 
@@ -308,7 +326,13 @@ class LiveModel:
         the times between by linear interpolation of the state: the integrator still takes its
         own steps (at most ``max_step_s``, at least 64 a revolution), so a sample rate far above
         what resolves the motion (a card at 142 kS/s) costs the interpolation, not a step per
-        sample. Between those times ω is taken linear, as between any two output times."""
+        sample. Between those times ω is taken linear, as between any two output times.
+
+        ``dense`` (the exact friction law only; a whole run, ``simulate``): the kernel crosses
+        the output times along which ω is one straight line in its own steps and interpolates
+        each output on its step, to the step's order (sim/kernel_stick.py), so a 1 kHz trace
+        costs the steps the motion needs, not a step per output. Without it every output
+        time ends a step, so that a run cut into blocks is the same run to round-off."""
         times = np.ascontiguousarray(times_s, dtype=np.float64)
         omegas = np.ascontiguousarray(omega_rad_s, dtype=np.float64)
         if times.ndim != 1 or times.shape != omegas.shape:
@@ -368,7 +392,7 @@ class LiveModel:
             forces = np.empty((n, groups), dtype=np.float64)
             modes = np.empty((n, groups), dtype=np.float64)
             if n:
-                fastest = self._integrate(times, omegas, out, forces, modes)
+                fastest = self._integrate(times, omegas, out, forces, modes, dense)
         if not c.exact:
             return Trace(
                 self.params,
@@ -400,6 +424,7 @@ class LiveModel:
         out: FloatArray,
         forces: FloatArray,
         modes: FloatArray,
+        dense: bool = False,
     ) -> float:
         # Loaded on the first run, not on import: numba takes most of a second to load, and
         # a command can say what it is doing (or a run's thread load it) meanwhile.
@@ -419,6 +444,8 @@ class LiveModel:
                 c.axes,
                 c.counts,
                 c.step_s,
+                kernel_layout.EXACT_STEPS_PER_REVOLUTION,
+                dense,
                 out,
                 forces,
                 modes,

@@ -52,7 +52,7 @@ def simulate(
     n_out = round(duration_s * output_rate_hz)
     times = np.arange(n_out + 1, dtype=np.float64) / output_rate_hz
     model = LiveModel(params, settings, initial_phase_rad=initial_phase_rad)
-    trace = model.advance(times, spin.omega_at(times))
+    trace = model.advance(times, spin.omega_at(times), dense=True)
     return SimulationResult(
         params=params,
         duration_s=duration_s,

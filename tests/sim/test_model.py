@@ -11,6 +11,7 @@ from sim import (
     RampProfile,
     RigParameters,
     SampledSpeed,
+    SolverSettings,
     half_peak_to_peak,
     rpm_to_rad_s,
     simulate,
@@ -115,7 +116,8 @@ def test_load_cell_forces_have_the_right_signs_and_preload() -> None:
 
 def test_the_regularised_law_tends_to_the_exact_one_as_its_scale_shrinks() -> None:
     # y and E_d: x carries a slow start-up transient that would mask the ε effect in 4 s.
-    exact = simulate(RigParameters(), 600.0, 4.0).steady
+    # The exact law at a fine step (its default's error, 1e-4, would hide ε = 1e-5's).
+    exact = simulate(RigParameters(), 600.0, 4.0, settings=SolverSettings(max_step_s=5e-4)).steady
     errors = []
     for eps in (1e-3, 1e-4, 1e-5):
         params = RigParameters(friction_law="regularised", stick_velocity_m_s=eps)
