@@ -54,11 +54,12 @@ def test_an_interlock_trip_is_a_clear_line_an_end_event_and_exit_3(
     line = r"^INTERLOCK TRIPPED at (\d+\.\d\d) s: tub x: CRITICAL \(lvdt_x = "
     found = re.search(line, text, re.M)
     assert found is not None, text
-    assert found.group(1) == "1.81"
+    # (the truth's dampers stick: held at first in the ramp, the tub reaches 3 mm at 1.82 s)
+    assert found.group(1) == "1.82"
     with Recording.open(out) as rec:
         last = rec.events[-1]
     assert last.kind == "end"
-    assert last.message.startswith("run ended after an interlock trip at 1.81 s (tub x: CRITICAL")
+    assert last.message.startswith("run ended after an interlock trip at 1.82 s (tub x: CRITICAL")
     assert "normally" not in last.message
 
 

@@ -201,7 +201,12 @@ def test_an_older_recording_is_drawn_from_a_replay_with_its_curve(
     np.testing.assert_array_equal(run.envelope.min, stored.envelope.min)
 
 
-def test_a_tdms_file_is_replayed(recording: Path, tmp_path: Path) -> None:
+def test_a_tdms_file_is_replayed(tmp_path: Path) -> None:
+    # A TDMS file has no tach: the speed comes from the orbit, which is there only once the
+    # tub moves. The simulated rig's dampers hold the tub still early in the ramp, so the
+    # estimate locks on later, and a steady hold needs a recording a second longer than the
+    # module's (as the plot command's TDMS test).
+    recording = make_recording(tmp_path / "run.h5", seconds=7.0)
     tdms = make_tdms(recording, tmp_path / "lab.tdms")
     with pytest.raises(NotStored, match="not an HDF5 recording"):
         read_run(tdms)
