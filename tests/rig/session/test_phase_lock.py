@@ -97,8 +97,10 @@ def test_on_a_line_orbit_the_matched_model_stays_in_phase_without_a_warning() ->
     assert [e for e in result.events if e.kind == "alarm"] == []
     summary = result.summary
     assert summary is not None
-    # the tub does move along a line: the orbit's minor axis is under 2 % of its major
-    assert summary.amplitude_x_measured_mm == pytest.approx(0.99, abs=0.02)
+    # the tub does move along a line: the orbit's minor axis is under 2 % of its major; its x
+    # amplitude is the exact friction law's (0.840 mm converged, docs/model.md; the 0.99 mm
+    # once seen here was the regularised law's +17.6 %)
+    assert summary.amplitude_x_measured_mm == pytest.approx(0.85, abs=0.02)
     lag_x = summary.phase_lag_x_measured_deg - summary.phase_lag_x_model_deg
     lag_y = summary.phase_lag_y_measured_deg - summary.phase_lag_y_model_deg
     assert abs(lag_x) < 1.0 and abs(lag_y) < 1.0

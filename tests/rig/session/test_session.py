@@ -118,9 +118,12 @@ def test_replay_reproduces_the_live_figures(default_run: tuple[Session, RunResul
         plan.recording.close()
     assert replayed.ok
     assert replayed.samples_per_channel == live.samples_per_channel
-    assert replayed.summary == live.summary
+    # Compared by repr, every float to its last digit: a hold where the dampers hold the model
+    # tub still (90 rpm) has no model phase lag (NaN), and NaN != NaN.
+    assert repr(replayed.summary) == repr(live.summary)
     assert replayed.revolutions == live.revolutions
-    assert replayed.holds == live.holds and replayed.run_up == live.run_up
+    assert repr(replayed.holds) == repr(live.holds)
+    assert repr(replayed.run_up) == repr(live.run_up)
 
 
 def test_the_recording_keeps_the_run_up_curve_of_the_run(
