@@ -119,7 +119,7 @@ def relative_errors(mine: dict[str, float], limit: dict[str, float]) -> dict[str
 def speed_section() -> tuple[bool, dict[tuple[float, str], float]]:
     print(
         "real time at matched accuracy (hwm sim: 10 s from rest, 1 kHz output, the default step, "
-        "whose figures are within 1.1e-4 of the converged limit below; CPU time, least of 21)"
+        "whose figures are within 1.2e-4 of the converged limit below; CPU time, least of 21)"
     )
     ok = True
     ratios: dict[tuple[float, str], float] = {}

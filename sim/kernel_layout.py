@@ -55,7 +55,7 @@ MAX_EVENTS_WITHOUT_PROGRESS = 8
 # from the phase afresh this often (a rotation's round-off is 1e-16 a step).
 EXACT_PHASE_EVERY = 256
 # The exact kernel's longest step and fewest steps a turn: its error is of fourth order in the
-# step, and at these (3.1–6 ms from 200 to 800 rpm) every figure is within 1.1e-4 of the
+# step, and at these (6 ms up to 625 rpm, 4.7 ms at 800 rpm) every figure is within 1.2e-4 of the
 # converged reference (docs/model.md), a hundredth of the 1 % asked of it.
 EXACT_MAX_STEP_S = 6e-3
 EXACT_STEPS_PER_REVOLUTION = 16.0

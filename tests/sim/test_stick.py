@@ -55,7 +55,7 @@ def test_figures_match_the_event_driven_reference(
     reference = exact_reference(params, rpm, trace.times_s, rtol=1e-9, atol=1e-12)
     assert reference.events > 0
     _compare(trace, reference, 1.0, 1e-4)
-    # The whole path, at the default step (its error ≤ 1.1e-4 of the amplitude, docs/model.md).
+    # The whole path, at the default step (its error ≤ 1.2e-4 of the amplitude, docs/model.md).
     scale = np.max(np.abs(reference.states[:, 0:2]))
     assert np.max(np.abs(trace.states[:, 0:2] - reference.states[:, 0:2])) < 2e-4 * scale
 
