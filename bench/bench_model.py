@@ -17,7 +17,8 @@ Targets (the model where the dampers stick):
   simulation ≤ 2 s.
 The CI machine may be 3× slower than this one: each speed figure says whether it meets 3× its
 target (safe there) or only the target. ``--quick`` runs the reference comparisons over 6 s
-instead of 20 s (for a look, not for the record).
+instead of 20 s (for a look, not for the record); ``--grid`` adds every configuration of the
+paper (1R1L, 1R2L, 2R2L, 3R3L, 2R4L, 2R5L) at 200, 250, 300, 400, 600 and 800 rpm, 6 s each.
 """
 
 from __future__ import annotations
@@ -233,6 +234,38 @@ def convergence_section(duration_s: float) -> bool:
     return ok
 
 
+GRID_CONFIGURATIONS = ("1R1L", "1R2L", "2R2L", "3R3L", "2R4L", "2R5L")
+GRID_RPM = (200.0, 250.0, 300.0, 400.0, 600.0, 800.0)
+
+
+def grid_section() -> bool:
+    """Every configuration of the paper at every speed: 6 s from rest, last 2 s, against the
+    reference at rtol 1e-9 (shorter than the 20 s points above: 36 references)."""
+    print("every configuration at every speed (6 s from rest, last 2 s; worst figure's error)")
+    ok = True
+    for configuration in GRID_CONFIGURATIONS:
+        params = RigParameters().with_configuration(configuration)
+        cells = []
+        for rpm in GRID_RPM:
+            trace = simulate(params, rpm, 6.0).trace
+            times = trace.times_s
+            limit_run = exact_reference(params, rpm, times, rtol=1e-9, atol=1e-12)
+            limit = figures(limit_run.states, limit_run.damper_forces_n, params, times)
+            if max(limit["amp x"], limit["amp y"]) < STILL_M:
+                moved_um = 1e6 * float(np.max(np.abs(trace.states[:, 0:2])))
+                ok &= moved_um < 5.0
+                cells.append(f"{rpm:.0f}: held, {moved_um:.2g} µm")
+                continue
+            errors = relative_errors(
+                figures(trace.states, trace.damper_forces_n, params, times), limit
+            )
+            worst = max(errors.values())
+            ok &= worst <= FIGURE_TOLERANCE
+            cells.append(f"{rpm:.0f}: {worst:.1e}")
+        print(f"  {configuration}: " + ", ".join(cells))
+    return ok
+
+
 def table2_section() -> bool:
     print("Table 2 (1R2L, 10 s, last 2 s): exact law against the regularised default before it")
     ok = True
@@ -275,6 +308,11 @@ def regularisation_section() -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="6 s reference runs, not 20 s")
+    parser.add_argument(
+        "--grid",
+        action="store_true",
+        help="also every configuration of the paper at 200-800 rpm (36 references, minutes)",
+    )
     args = parser.parse_args()
     print("hwm-rig model benchmark (exact friction law, the default)")
     speed_ok, _ = speed_section()
@@ -284,8 +322,9 @@ def main() -> int:
     table2_ok = table2_section()
     step_section()
     figures_ok = convergence_section(6.0 if args.quick else 20.0)
+    grid_ok = grid_section() if args.grid else True
     regularisation_section()
-    met = speed_ok and cold_ok and table2_ok and figures_ok
+    met = speed_ok and cold_ok and table2_ok and figures_ok and grid_ok
     print("all targets met" if met else "TARGET MISSED")
     return 0 if met else 1
 
