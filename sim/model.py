@@ -14,12 +14,15 @@ import numpy as np
 import numpy.typing as npt
 
 from sim import kernel_layout
-from sim.parameters import ParameterError, RigParameters
+from sim.parameters import FRICTION_LAWS, ParameterError, RigParameters
 
 FloatArray = npt.NDArray[np.float64]
 
 # RK4's stability interval on the negative real axis is about [-2.785, 0].
 _RK4_REAL_STABILITY = 2.785
+# The regularised law's longest step (its error is of first order in ε, and its steps cross the
+# switch band shortened: sim/kernel.py).
+REGULARISED_MAX_STEP_S = 1e-3
 
 # The fewest integrated output points a second a caller at a high sample rate needs: 10 000
 # resolves the orbit at the model's top speed (5000 rpm, 83 Hz: 120 points a turn, where linear
@@ -39,13 +42,18 @@ class SolverSettings:
     """Step control. The regular step is the smaller of ``max_step_s`` and a fraction of the
     explicit stability limit set by the friction law's slope outside the switch band
     (|v| > NEAR_STICK·ε); inside the band, where the slope peaks at C2/ε, steps are shortened to
-    that fraction of its own, much tighter, limit (see ``sim.kernel``)."""
+    that fraction of its own, much tighter, limit (see ``sim.kernel``). ``max_step_s`` None
+    takes the friction law's own: ``EXACT_MAX_STEP_S`` and ``EXACT_STEPS_PER_REVOLUTION`` with
+    the exact law (its error is of fourth order in the step, docs/model.md), 1 ms and 64 steps
+    a turn with the regularised one."""
 
-    max_step_s: float = 1e-3
+    max_step_s: float | None = None
     stability_fraction: float = 0.7
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_step_s) and self.max_step_s > 0):
+        if self.max_step_s is not None and not (
+            math.isfinite(self.max_step_s) and self.max_step_s > 0
+        ):
             raise ParameterError(f"max_step_s = {self.max_step_s!r}: must be > 0")
         if not 0 < self.stability_fraction <= 1:
             raise ParameterError(
@@ -64,6 +72,8 @@ class CompiledParameters:
     spring_axes: FloatArray
     step_s: float
     band_step_s: float
+    exact: bool
+    damper_groups: npt.NDArray[np.intp]  # each damper's group (its row in ``axes``)
 
     @classmethod
     def build(cls, params: RigParameters, settings: SolverSettings) -> CompiledParameters:
@@ -82,6 +92,7 @@ class CompiledParameters:
                 law.c2,
                 params.stick_velocity_m_s,
                 law.valid_speed_m_s,
+                1.0 / params.tub_mass_kg,
             ],
             dtype=np.float64,
         )
@@ -93,21 +104,38 @@ class CompiledParameters:
             grouped[damper.axis] = grouped.get(damper.axis, 0.0) + damper.law_scale
         axes = np.array(list(grouped) or [(0.0, 1.0)], dtype=np.float64).reshape(-1, 2)
         counts = np.array(list(grouped.values()) or [0], dtype=np.float64)
-        eps = params.stick_velocity_m_s
-        band = kernel_layout.NEAR_STICK * eps
-        n_dampers = float(np.sum(counts))
-        # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
-        slope_inside = n_dampers * (law.c2 / eps + law.c1)
-        slope_outside = n_dampers * (law.c2 * eps * eps / (band * band + eps * eps) ** 1.5 + law.c1)
+        groups = np.array([list(grouped).index(d.axis) for d in params.dampers], dtype=np.intp)
+        damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
         limit = settings.stability_fraction * _RK4_REAL_STABILITY * params.tub_mass_kg
+        exact = params.friction_law == "exact"
+        max_step = settings.max_step_s
+        if max_step is None:
+            max_step = kernel_layout.EXACT_MAX_STEP_S if exact else REGULARISED_MAX_STEP_S
 
         def stable_step(slope: float) -> float:
             return limit / slope if slope > 0 else math.inf
 
-        step = min(settings.max_step_s, stable_step(slope_outside))
+        n_dampers = float(np.sum(counts))
+        if exact:
+            if len(grouped) > 2:
+                raise ParameterError(
+                    f"dampers: {len(grouped)} different axes; the exact friction law takes "
+                    "dampers on two axes at most (one inclination a side): use "
+                    "friction_law = 'regularised' for more"
+                )
+            # Set-valued at v = 0, the law is no stiffer than its viscous part C1 + 2·C0·|v|.
+            speed = min(law.valid_speed_m_s, 10.0)
+            slope = n_dampers * (law.c1 + 2.0 * max(law.c0, 0.0) * speed)
+            step = min(max_step, stable_step(slope))
+            return cls(vector, axes, counts, damper_axes, springs, step, step, True, groups)
+        eps = params.stick_velocity_m_s
+        band = kernel_layout.NEAR_STICK * eps
+        # d/dv of C2·v/√(v²+ε²) is C2·ε²/(v²+ε²)^1.5: C2/ε at v = 0, 32× less at the band edge.
+        slope_inside = n_dampers * (law.c2 / eps + law.c1)
+        slope_outside = n_dampers * (law.c2 * eps * eps / (band * band + eps * eps) ** 1.5 + law.c1)
+        step = min(max_step, stable_step(slope_outside))
         band_step = min(step * kernel_layout.CREEP_STEP_FRACTION, stable_step(slope_inside))
-        damper_axes = np.array([d.axis for d in params.dampers], dtype=np.float64).reshape(-1, 2)
-        return cls(vector, axes, counts, damper_axes, springs, step, band_step)
+        return cls(vector, axes, counts, damper_axes, springs, step, band_step, False, groups)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -121,6 +149,14 @@ class Trace:
     damper_axes: FloatArray
     spring_axes: FloatArray
     max_piston_speed_m_s: float
+    # With the exact friction law (None with the regularised one): (n, groups) each damper
+    # group's axial force, tension positive, the holding force while it is stuck, and its mode
+    # (+1 / −1 slipping with the piston extending / shortening, 0 stuck); each damper's group
+    # and the dampers in each group.
+    group_forces_n: FloatArray | None = None
+    group_modes: FloatArray | None = None
+    damper_groups: npt.NDArray[np.intp] | None = None
+    group_counts: FloatArray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -166,8 +202,29 @@ class Trace:
         return speeds
 
     @property
+    def stuck(self) -> npt.NDArray[np.bool_]:
+        """(n_dampers, n) True where a damper is stuck (always False with the regularised law,
+        whose pistons creep instead)."""
+        if self.group_modes is None or self.damper_groups is None:
+            return np.zeros((self.damper_axes.shape[0], self.n_samples), dtype=np.bool_)
+        return np.ascontiguousarray(self.group_modes[:, self.damper_groups].T == 0.0)
+
+    @property
     def damper_forces_n(self) -> FloatArray:
-        """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads."""
+        """(n_dampers, n) axial damper force, tension positive: what a damper load cell reads.
+
+        With the exact law: the group's force shared by its dampers in proportion to their own
+        law factors (identical dampers on one axis hold alike; a worn one carries its factor of
+        the law while slipping, and of the holding force while stuck)."""
+        if (
+            self.group_forces_n is not None
+            and self.damper_groups is not None
+            and self.group_counts is not None
+        ):
+            groups = self.damper_groups
+            scales = np.array([d.law_scale for d in self.params.dampers], dtype=np.float64)
+            shares = self.group_forces_n[:, groups] * (scales / self.group_counts[groups])
+            return np.ascontiguousarray(shares.T)
         # (v / √(v² + ε²)) · (c2 + c1·s + c0·s²), s = min(|v|, valid speed), in place: at a
         # card's full rate each temporary is a few hundred kB; the same operations in the same
         # order as written out, so the same values.
@@ -186,9 +243,9 @@ class Trace:
         np.sqrt(direction, out=direction)
         np.divide(v, direction, out=direction)
         direction *= law_value
-        scales = [d.law_scale for d in self.params.dampers]
-        if any(scale != 1.0 for scale in scales):
-            direction *= np.array(scales, dtype=np.float64)[:, None]
+        own = [d.law_scale for d in self.params.dampers]
+        if any(scale != 1.0 for scale in own):
+            direction *= np.array(own, dtype=np.float64)[:, None]
         return direction
 
     @property
@@ -221,6 +278,11 @@ class LiveModel:
         self.settings = settings or SolverSettings()
         self._compiled = CompiledParameters.build(params, self.settings)
         self._state = np.zeros(kernel_layout.STATE_SIZE, dtype=np.float64)
+        # The exact law's damper-group modes (worked out by the kernel on its first call) and
+        # forces at the model's time, carried between calls with the state.
+        groups = self._compiled.axes.shape[0]
+        self._modes = np.full(groups, kernel_layout.MODE_UNKNOWN, dtype=np.float64)
+        self._forces: FloatArray | None = None
         self._state[4] = initial_phase_rad
         self._time_s = float(start_time_s)
         self._omega: float | None = initial_omega_rad_s
@@ -253,13 +315,26 @@ class LiveModel:
         the simulated card's wear): the motion is continuous, the forces follow the new law."""
         self.params = params
         self._compiled = CompiledParameters.build(params, self.settings)
+        # A stuck group may no longer hold under the new law: its mode is found again from the
+        # present state at the next step, as at the start.
+        self._modes[:] = kernel_layout.MODE_UNKNOWN
+
+    @property
+    def exact_friction(self) -> bool:
+        """True when the damper law is set-valued at v = 0 (sim/kernel_stick.py)."""
+        return self._compiled.exact
 
     def shift_phase(self, delta_rad: float) -> None:
         """Turn the unbalance by ``delta_rad``: used to align the model's phase with the rig's."""
         self._state[4] += delta_rad
 
     def advance(
-        self, times_s: FloatArray, omega_rad_s: FloatArray, *, output_every: int = 1
+        self,
+        times_s: FloatArray,
+        omega_rad_s: FloatArray,
+        *,
+        output_every: int = 1,
+        dense: bool = False,
     ) -> Trace:
         """Advance through ``times_s`` at the speeds ``omega_rad_s``; the state at every time.
 
@@ -267,7 +342,13 @@ class LiveModel:
         the times between by linear interpolation of the state: the integrator still takes its
         own steps (at most ``max_step_s``, at least 64 a revolution), so a sample rate far above
         what resolves the motion (a card at 142 kS/s) costs the interpolation, not a step per
-        sample. Between those times ω is taken linear, as between any two output times."""
+        sample. Between those times ω is taken linear, as between any two output times.
+
+        ``dense`` (the exact friction law only; a whole run, ``simulate``): the kernel crosses
+        the output times along which ω is one straight line in its own steps and interpolates
+        each output on its step, to the step's order (sim/kernel_stick.py), so a 1 kHz trace
+        costs the steps the motion needs, not a step per output. Without it every output
+        time ends a step, so that a run cut into blocks is the same run to round-off."""
         times = np.ascontiguousarray(times_s, dtype=np.float64)
         omegas = np.ascontiguousarray(omega_rad_s, dtype=np.float64)
         if times.ndim != 1 or times.shape != omegas.shape:
@@ -283,6 +364,10 @@ class LiveModel:
             raise ValueError(f"output_every must be >= 1, got {output_every}")
         n = times.size
         fastest = 0.0
+        c = self._compiled
+        groups = c.axes.shape[0]
+        forces: FloatArray | None = None
+        modes: FloatArray | None = None
         if n and output_every > 1 and n > 2:
             picks = np.arange(output_every - 1, n, output_every)
             if picks[-1] != n - 1:
@@ -290,30 +375,103 @@ class LiveModel:
             knots = np.empty((picks.size + 1, kernel_layout.STATE_SIZE), dtype=np.float64)
             knots[0] = self._state
             knot_times = np.concatenate(([self._time_s], times[picks]))
-            fastest = self._integrate(times[picks], omegas[picks], knots[1:])
+            knot_forces = np.empty((picks.size + 1, groups), dtype=np.float64)
+            knot_modes = np.empty((picks.size + 1, groups), dtype=np.float64)
+            if c.exact and self._forces is None:
+                # The forces at the model's own time are not known before its first call: the
+                # kernel gives them as an output at that time (an interval of length 0).
+                start = self._omega if self._omega is not None else float(omegas[0])
+                fastest = self._integrate(
+                    knot_times,
+                    np.concatenate(([start], omegas[picks])),
+                    knots,
+                    knot_forces,
+                    knot_modes,
+                )
+            else:
+                knot_forces[0] = self._forces if self._forces is not None else 0.0
+                knot_modes[0] = self._modes
+                fastest = self._integrate(
+                    times[picks], omegas[picks], knots[1:], knot_forces[1:], knot_modes[1:]
+                )
             out = _interpolated(times, knot_times, knots, output_every)
             out[picks] = knots[1:]
+            if c.exact:
+                # Forces linear between knots (a slip's sign change spreads over one knot
+                # interval, at most 0.1 ms), modes those of the knot before.
+                forces = _interpolated(times, knot_times, knot_forces, output_every)
+                forces[picks] = knot_forces[1:]
+                modes = knot_modes[np.minimum(np.arange(n) // output_every, picks.size)]
+                modes[picks] = knot_modes[1:]
         else:
             out = np.empty((n, kernel_layout.STATE_SIZE), dtype=np.float64)
+            forces = np.empty((n, groups), dtype=np.float64)
+            modes = np.empty((n, groups), dtype=np.float64)
             if n:
-                fastest = self._integrate(times, omegas, out)
+                fastest = self._integrate(times, omegas, out, forces, modes, dense)
+        if not c.exact:
+            return Trace(
+                self.params,
+                times,
+                omegas,
+                out,
+                c.damper_axes,
+                c.spring_axes,
+                float(fastest),
+            )
         return Trace(
             self.params,
             times,
             omegas,
             out,
-            self._compiled.damper_axes,
-            self._compiled.spring_axes,
+            c.damper_axes,
+            c.spring_axes,
             float(fastest),
+            group_forces_n=forces,
+            group_modes=modes,
+            damper_groups=c.damper_groups,
+            group_counts=c.counts,
         )
 
-    def _integrate(self, times: FloatArray, omegas: FloatArray, out: FloatArray) -> float:
+    def _integrate(
+        self,
+        times: FloatArray,
+        omegas: FloatArray,
+        out: FloatArray,
+        forces: FloatArray,
+        modes: FloatArray,
+        dense: bool = False,
+    ) -> float:
         # Loaded on the first run, not on import: numba takes most of a second to load, and
         # a command can say what it is doing (or a run's thread load it) meanwhile.
-        from sim import kernel
-
         start_omega = self._omega if self._omega is not None else float(omegas[0])
         c = self._compiled
+        if c.exact:
+            from sim import kernel_stick
+
+            fastest = kernel_stick.advance(
+                self._state,
+                self._modes,
+                self._time_s,
+                start_omega,
+                times,
+                omegas,
+                c.vector,
+                c.axes,
+                c.counts,
+                c.step_s,
+                kernel_layout.EXACT_STEPS_PER_REVOLUTION,
+                dense,
+                out,
+                forces,
+                modes,
+            )
+            self._forces = forces[-1].copy()
+            self._time_s = float(times[-1])
+            self._omega = float(omegas[-1])
+            return float(fastest)
+        from sim import kernel
+
         fastest = kernel.advance(
             self._state,
             self._time_s,
@@ -359,6 +517,8 @@ def _interpolated(
 
 
 def compile_kernel() -> None:
-    """Compile (or load from the cache) the integrator now, with the types every run uses, so a
-    caller can say so first instead of the first run pausing without a word."""
-    LiveModel(RigParameters()).advance(np.array([1e-3]), np.array([0.0]))
+    """Compile (or load from the cache) the integrators now (the exact friction law's and the
+    regularised one's), with the types every run uses, so a caller can say so first instead of
+    the first run pausing without a word."""
+    for law in FRICTION_LAWS:
+        LiveModel(RigParameters(friction_law=law)).advance(np.array([1e-3]), np.array([0.0]))

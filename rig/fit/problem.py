@@ -181,8 +181,13 @@ class RecordingProblem:
 
 
 def _interval_mean_damper_forces(trace: Trace) -> FloatArray:
-    """``interval_mean_damper_forces`` of the trace's piston velocities."""
-    return interval_mean_damper_forces(trace.piston_speeds_m_s, trace.params)
+    """``interval_mean_damper_forces`` of the trace's piston velocities; with the exact law
+    (the trace carries the groups' forces) a stuck damper's force is the one holding it."""
+    exact = trace.group_forces_n is not None
+    forces = interval_mean_damper_forces(trace.piston_speeds_m_s, trace.params, exact=exact)
+    if exact:
+        forces = np.where(trace.stuck, trace.damper_forces_n, forces)
+    return np.asarray(forces, dtype=np.float64)
 
 
 def tangent_steps(v: FloatArray) -> FloatArray:
@@ -222,7 +227,7 @@ def tangent_steps(v: FloatArray) -> FloatArray:
 
 
 def interval_mean_damper_forces(
-    v: FloatArray, params: RigParameters, steps: FloatArray | None = None
+    v: FloatArray, params: RigParameters, steps: FloatArray | None = None, *, exact: bool = False
 ) -> FloatArray:
     """(dampers, samples) each damper's force averaged over its sample's interval (from half
     way to the previous sample to half way to the next).
@@ -235,9 +240,10 @@ def interval_mean_damper_forces(
     smoothly with the parameters, and its first harmonic is the continuous signal's: the mean,
     over a uniformly unknown offset of the sample grid, of what a card sampling at points
     reads. ``steps``: the tangents' change over a sample (default ``tangent_steps(v)``; given,
-    ``v`` may be any samples, not a sequence)."""
+    ``v`` may be any samples, not a sequence). ``exact``: the law set-valued at v = 0 (the
+    limit ε → 0 of the smooth sign: the mean of sign(v) along the tangent)."""
     law = params.damper_law
-    eps = params.stick_velocity_m_s
+    eps = 0.0 if exact else params.stick_velocity_m_s
     half_step = 0.5 * (tangent_steps(v) if steps is None else steps)
 
     def mean_sign(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -246,23 +252,26 @@ def interval_mean_damper_forces(
         span = b - a
         safe = np.abs(span) > 1e-12
         point = 0.5 * (a + b)
-        at_point = point / np.sqrt(point * point + eps * eps)
+        at_point = np.sign(point) if exact else point / np.sqrt(point * point + eps * eps)
         return np.where(safe, (db - da) / np.where(safe, span, 1.0), at_point)
 
     sign = mean_sign(v - half_step, v + half_step)
     speed = np.minimum(np.abs(v), law.valid_speed_m_s)
-    smooth = (v / np.sqrt(v * v + eps * eps)) * (law.c1 * speed + law.c0 * speed * speed)
+    direction = np.sign(v) if exact else v / np.sqrt(v * v + eps * eps)
+    smooth = direction * (law.c1 * speed + law.c0 * speed * speed)
     return np.asarray(law.c2 * sign + smooth, dtype=np.float64)
 
 
-def point_damper_forces(v: FloatArray, params: RigParameters) -> FloatArray:
+def point_damper_forces(v: FloatArray, params: RigParameters, *, exact: bool = False) -> FloatArray:
     """Each damper's force at the piston velocities ``v`` (dampers × samples) as a load cell
-    sampled at those instants reads it (``Trace.damper_forces_n``'s law)."""
+    sampled at those instants reads it (``Trace.damper_forces_n``'s law; ``exact``: the
+    set-valued law's sign(v))."""
     law = params.damper_law
     eps = params.stick_velocity_m_s
     speed = np.minimum(np.abs(v), law.valid_speed_m_s)
     value = law.c2 + law.c1 * speed + law.c0 * speed * speed
-    return np.asarray(v / np.sqrt(v * v + eps * eps) * value, dtype=np.float64)
+    direction = np.sign(v) if exact else v / np.sqrt(v * v + eps * eps)
+    return np.asarray(direction * value, dtype=np.float64)
 
 
 def residual_vector(

@@ -99,6 +99,7 @@ def _sampling_errors(
         return zero * replicas
     orbit = problem.orbit_of(signals)
     speeds = trace.piston_speeds_m_s[[channels[r].index for r in rows]]
+    exact = trace.group_forces_n is not None  # the law set-valued at v = 0 (sim/kernel_stick.py)
     rec = problem.recording
     group = max(1, rec.samples_averaged)
     step = float(np.median(np.diff(rec.times_s))) if rec.times_s.size > 1 else 0.0
@@ -127,9 +128,9 @@ def _sampling_errors(
             shifted = v_near + shift * slope_near
             total = np.zeros_like(shifted)
             for offset in within:
-                total += point_damper_forces(shifted + offset * slope_near, params)
+                total += point_damper_forces(shifted + offset * slope_near, params, exact=exact)
             total /= group
-            total -= interval_mean_damper_forces(shifted, params, steps_near)
+            total -= interval_mean_damper_forces(shifted, params, steps_near, exact=exact)
             forces[b * len(rows) + where_row, where_sample] = total
         per_rev = problem.per_revolution(forces, orbit)
         for b in range(count):
