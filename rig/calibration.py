@@ -38,6 +38,7 @@ import numpy.typing as npt
 from daq import BlockSource
 from recordings import CalibrationInfo
 from rig.config import RigConfig
+from rig.textfiles import TextFileError, refuse_special_file
 
 FloatArray = npt.NDArray[np.float64]
 HISTORY_FILE = "history.jsonl"
@@ -328,6 +329,10 @@ class CalibrationHistory:
         return parsed.entries
 
     def _read_bytes(self) -> bytes:
+        try:
+            refuse_special_file(self.path, "calibration history")
+        except TextFileError as error:
+            raise CalibrationError(str(error)) from None
         try:
             return self.path.read_bytes()
         except FileNotFoundError:

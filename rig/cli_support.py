@@ -38,6 +38,12 @@ class OneLineParser(argparse.ArgumentParser):
 # a step, and it is refused before the list is built.
 MAX_LIST_VALUES = 100_000
 
+# The largest magnitude any number from a user may have, whatever it measures: no time, speed,
+# rate, force or stiffness of the rig comes near it, and within it the products the commands form
+# (seconds × samples per second, a count of samples) stay exact 64-bit integers. Larger is a typo
+# (``--seconds 1e308`` overflowed to infinity on the way to a count of samples).
+MAX_MAGNITUDE = 1e12
+
 
 def number(
     text: str,
@@ -51,26 +57,39 @@ def number(
 ) -> float:
     """An option's number: finite, within the limits (``above``: strictly), whole if
     ``integer``; an ``argparse.ArgumentTypeError`` naming the value and the rule otherwise (argparse
-    prefixes the option)."""
+    prefixes the option).
+
+    Every number a user gives (options, profile rows) passes here, and none beyond
+    ``MAX_MAGNITUDE`` either way passes, whatever the limits the caller sets."""
     given = text.strip()
     try:
         value = float(int(given)) if integer else float(given)
     except ValueError:
         kind = "a whole number" if integer else "a number"
-        raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
-    except OverflowError:  # pragma: no cover - int() of a str never overflows float() of it
+        raise argparse.ArgumentTypeError(f"{short_text(text)!r} is not {kind}") from None
+    except OverflowError:  # int() of a huge whole number does not fit a float
         value = math.inf
     suffix = f" {unit}" if unit else ""
     reason = f" ({why})" if why else ""
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{given}: must be a finite number")
+        raise argparse.ArgumentTypeError(f"{short_text(given)}: must be a finite number")
     if above is not None and not value > above:
         raise argparse.ArgumentTypeError(f"{given}: must be > {above:g}{suffix}{reason}")
     if minimum is not None and value < minimum:
         raise argparse.ArgumentTypeError(f"{given}: must be >= {minimum:g}{suffix}{reason}")
     if maximum is not None and value > maximum:
         raise argparse.ArgumentTypeError(f"{given}: must be <= {maximum:g}{suffix}{reason}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise argparse.ArgumentTypeError(
+            f"{short_text(given)}: must be within ±{MAX_MAGNITUDE:g}{suffix} (no quantity of the "
+            "rig is larger)"
+        )
     return value
+
+
+def short_text(text: str) -> str:
+    """A user's word as a message quotes it: cut in the middle when it is long."""
+    return text if len(text) <= 40 else f"{text[:20]}…{text[-10:]}"
 
 
 def number_type(**limits: Any) -> Callable[[str], float]:

@@ -18,12 +18,15 @@ copy) goes through :func:`output_path` or :func:`open_output`, so the rules hold
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 from typing import TextIO
+
+from rig.textfiles import special_file
 
 # The first bytes of an HDF5 file (at offset 0, or after a user block of 512·2^k bytes) and of a
 # TDMS segment: what makes a file a recording, whatever its name.
@@ -40,6 +43,8 @@ class OutputFileError(Exception):
 
 def is_recording_file(path: PathLike) -> bool:
     """True when ``path`` holds an HDF5 file or a TDMS file (by content, not by name)."""
+    if special_file(path) is not None:
+        return False  # opening a named pipe to look would block
     try:
         with open(path, "rb") as handle:
             head = handle.read(4)
@@ -54,18 +59,38 @@ def is_recording_file(path: PathLike) -> bool:
     return False
 
 
-def missing_folder(folder: PathLike) -> str | None:
-    """Why a file cannot be created in ``folder``, or None when it is a folder: the nearest
-    part of the path that is in the way ("r/run.h5" where "r" is a file says so, rather than
-    "no such folder", which sends the user looking for a folder that should be made)."""
+def missing_folder(folder: PathLike, *, may_be_made: bool = False) -> str | None:
+    """Why a file cannot be created in ``folder``, or None when it is a folder the user may
+    write in (``may_be_made``: or a folder that does not exist yet and can be made, inside the
+    nearest one that does): the nearest part of the path that is in the way ("r/run.h5" where
+    "r" is a file says so, rather than "no such folder", which sends the user looking for a
+    folder that should be made), or the folder the user may not enter or write in (0700 and
+    another owner's).
+
+    Never raises: a path through a folder that cannot be entered makes ``Path.exists`` raise
+    PermissionError, which was a traceback. The permission is asked of ``os.access``, which
+    root passes too (tests refuse it by replacing ``os.access``)."""
     path = Path(folder)
-    if path.is_dir():
-        return None
+    blocked = False  # a part below the nearest existing one could not be looked at
     for part in (path, *path.parents):
-        if part.exists() or part.is_symlink():
-            if part.is_dir():
-                break
+        try:
+            mode = os.stat(part).st_mode
+        except PermissionError:
+            blocked = True
+            continue
+        except (OSError, ValueError):
+            if os.path.islink(part):  # a link to nothing is in the way as a file would be
+                return f"{os.fspath(part)} is a link to nothing, not a folder"
+            continue
+        if not stat.S_ISDIR(mode):
             return f"{os.fspath(part)} is a file, not a folder"
+        if blocked or not os.access(part, os.X_OK):
+            return f"cannot enter the folder {os.fspath(part)} (permission denied)"
+        if part != path and not may_be_made:
+            return f"no such folder {os.fspath(path)}"
+        if not os.access(part, os.W_OK):
+            return f"no permission to write in the folder {os.fspath(part)}"
+        return None
     return f"no such folder {os.fspath(path)}"
 
 
@@ -96,11 +121,14 @@ def check_output(
                 f"written onto{never}; give another output file"
             )
     real = Path(os.path.realpath(target))
-    if real.is_dir():
-        raise OutputFileError(f"{shown} is a folder; give a file name")
     problem = missing_folder(real.parent)
     if problem is not None:
         raise OutputFileError(f"{shown}: {problem}")
+    if real.is_dir():
+        raise OutputFileError(f"{shown} is a folder; give a file name")
+    kind = special_file(real)
+    if kind is not None:  # never replaced by a file, and never opened to look at it (it blocks)
+        raise OutputFileError(f"{shown} is {kind}; an output is a regular file{never}")
     if os.path.lexists(target) or real.exists():
         if is_recording_file(real):
             raise OutputFileError(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+from argparse import ArgumentTypeError
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Discriminator, Field, Tag, ValidationError
 
+from rig.cli_support import number as cli_number
 from rig.schema import FileModel, PlainText, describe, why
 from rig.textfiles import TextFileError, read_text, read_toml, short_repr
 from sim import ParameterError, RampProfile
@@ -163,15 +165,21 @@ def load_csv(path: Path) -> SpinProfile:
                 f"{path}:{number}: expected 'time_s,rpm', got {short_repr(','.join(row))}"
             )
         try:
-            t, n = float(row[0]), float(row[1])
+            float(row[0]), float(row[1])
         except ValueError:
             if not times:  # a header line
                 continue
             raise ProfileError(
                 f"{path}:{number}: {short_repr(','.join(row))} is not two numbers"
             ) from None
-        if not (math.isfinite(t) and math.isfinite(n)):
-            raise ProfileError(f"{path}:{number}: {short_repr(','.join(row))}: must be finite")
+        # Through the one parser of a user's numbers, with a profile's own limits.
+        column = "time_s"
+        try:
+            t = cli_number(row[0], minimum=0.0, maximum=MAX_PROFILE_S, unit="s", why=_DAY)
+            column = "rpm"
+            n = cli_number(row[1], minimum=0.0, maximum=MAX_PROFILE_RPM, unit="rpm", why=_TOP)
+        except ArgumentTypeError as error:
+            raise ProfileError(f"{path}:{number}: {column} {error}") from None
         times.append(t)
         speeds.append(n)
     if not times:
@@ -187,6 +195,8 @@ MAX_PROFILE_RPM = 5000.0
 # and a recording of it would not fit any disk).
 MAX_PROFILE_S = 86_400.0
 
+_DAY = "a profile lasts at most a day"
+_TOP = f"the model runs up to {MAX_PROFILE_RPM:g} rpm"
 _RPM_WHY = why(f"the model runs up to {MAX_PROFILE_RPM:g} rpm", "upper")
 _S_WHY = why("a profile lasts at most a day", "upper")
 

@@ -9,7 +9,9 @@ into their own layer's error (a rig file's ``ConfigError``, a profile's ``Profil
 from __future__ import annotations
 
 import errno
+import os
 import reprlib
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -23,6 +25,35 @@ class TextFileError(ValueError):
     """A text file that cannot be read or parsed; the message names the file and the reason."""
 
 
+# What a name may be that is not a file of data: reading one blocks (a named pipe waits for a
+# writer, a terminal for a line) or never ends (/dev/zero, /dev/urandom).
+_SPECIAL_KINDS = (
+    (stat.S_ISFIFO, "a named pipe (FIFO)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def special_file(path: str | os.PathLike[str]) -> str | None:
+    """What ``path`` is when it is no regular file to read (a named pipe, a device node, a
+    socket), else None (a regular file, a folder, or a name that does not exist: each said by
+    whoever opens it). Looked at without opening it, so it never blocks; links are followed."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return None
+    return next((kind for test, kind in _SPECIAL_KINDS if test(mode)), None)
+
+
+def refuse_special_file(path: Path | str, what: str = "file") -> None:
+    """A TextFileError when ``path`` is a named pipe, a device node or a socket: every command
+    refuses one at once, before reading it."""
+    kind = special_file(path)
+    if kind is not None:
+        raise TextFileError(f"{_short(str(path))} is {kind}, not a {what}")
+
+
 def read_text(path: Path | str, what: str = "file") -> str:
     """The file's text, decoded as UTF-8 (a byte-order mark is allowed and dropped).
 
@@ -31,6 +62,7 @@ def read_text(path: Path | str, what: str = "file") -> str:
     if "\x00" in name:
         raise TextFileError(f"{name!r}: a file name cannot contain a NUL character")
     file = Path(path)
+    refuse_special_file(file, what)
     try:
         with file.open("rb") as stream:
             data = stream.read(MAX_TEXT_BYTES + 1)

@@ -18,6 +18,14 @@ Side = Literal["R", "L"]
 # How many dampers one side can carry: more than this is not a washing machine.
 MAX_DAMPERS_PER_SIDE = 9
 
+# The fastest a damper's piston can move on the rig: the tub's whole travel (±25 mm, the LVDTs'
+# stroke) at the model's top speed (5000 rpm, 524 rad/s) is 13 m/s. A law is checked up to there.
+REACHABLE_PISTON_SPEED_M_S = 0.025 * 5000.0 * 2.0 * math.pi / 60.0
+# The largest force a damper law may give at a speed the rig reaches: the paper's dampers hold
+# 59 N; ten meganewtons is no friction damper, and far larger forces overflow the model's
+# arithmetic (a law with C1 = 1e308 passed every other check and then divided by zero).
+MAX_DAMPER_FORCE_N = 1e7
+
 _CONFIGURATION_PATTERN = re.compile(r"^\s*(\d+)\s*R\s*(\d+)\s*L\s*$", re.IGNORECASE)
 
 
@@ -77,6 +85,26 @@ class DamperLaw:
                 f"damper_law: the force turns negative below the fit limit "
                 f"{self.valid_speed_m_s:g} m/s; lower fit_limit_m_s"
             )
+        self._check_reachable_forces()
+
+    def _check_reachable_forces(self) -> None:
+        """Over the piston speeds the rig reaches the law's force must be a number a damper can
+        give: finite (no coefficient so large that C1·v or C0·v² overflows) and at most
+        ``MAX_DAMPER_FORCE_N``. The polynomial's extreme on the range is at its ends or at its
+        vertex, so those are the speeds checked."""
+        reach = REACHABLE_PISTON_SPEED_M_S
+        speeds = [0.0, reach]
+        if self.c0 != 0.0 and 0.0 < -self.c1 / (2.0 * self.c0) < reach:
+            speeds.append(-self.c1 / (2.0 * self.c0))
+        for speed in sorted(speeds):
+            force = self.c2 + self.c1 * speed + self.c0 * speed * speed
+            if not (math.isfinite(force) and abs(force) <= MAX_DAMPER_FORCE_N):
+                raise ParameterError(
+                    f"damper_law: c0 = {self.c0!r}, c1 = {self.c1!r}, c2 = {self.c2!r} give "
+                    f"{force:g} N at a piston speed of {speed:.3g} m/s; within the "
+                    f"{reach:.3g} m/s the rig reaches a damper's force must be finite and at "
+                    f"most {MAX_DAMPER_FORCE_N:g} N"
+                )
 
     @property
     def valid_speed_m_s(self) -> float:

@@ -17,7 +17,7 @@ from daq import USB_6251, ManualClock
 from recordings import RecordingMetadata
 from recordings.writer import reserve_bytes
 from rig import __version__
-from rig.cli_support import CommandError, number_type, print_json
+from rig.cli_support import CommandError, number_type, print_json, short_text
 from rig.commands.run_support import (
     add_calibration_dir_argument,
     add_config_argument,
@@ -42,17 +42,20 @@ from rig.profiles import (
 )
 from rig.session import RecordingPlan, Session
 
+MAX_SEED = 2**63 - 1  # as a rig file's simulated.seed: it is stored as a 64-bit integer
+
 
 def _seed(text: str | None) -> int | None:
-    """``--seed``: a simulated card's noise seed, an integer >= 0 (a CommandError: one line)."""
+    """``--seed``: a simulated card's noise seed, an integer from 0 to 2**63 - 1 as in a rig file
+    (a CommandError: one line). A seed is a label, not a quantity: not bounded as numbers are."""
     if text is None:
         return None
     try:
         value = int(text)
     except ValueError:
         value = -1
-    if value < 0:
-        raise CommandError(f"--seed {text}: must be an integer >= 0")
+    if not 0 <= value <= MAX_SEED:
+        raise CommandError(f"--seed {short_text(text)}: must be an integer from 0 to {MAX_SEED}")
     return value
 
 
@@ -304,6 +307,10 @@ def _check_out(out: Path, given: str | None, mode: str) -> None:
     """Bad input before the card starts: the recording's folder must exist and the file must
     be creatable there; an existing recording is never overwritten (nor an event window's)."""
     name = f"--out {given}" if given else str(out)
+    # The folder first: a name inside a folder the user cannot enter cannot even be looked at.
+    problem = missing_folder(out.parent)
+    if problem is not None:
+        raise CommandError(f"{name}: cannot create the recording ({problem})")
     if out.exists() or out.is_symlink():
         raise CommandError(f"{out} already exists; a recording is never overwritten")
     if mode == "events":
@@ -313,9 +320,6 @@ def _check_out(out: Path, given: str | None, mode: str) -> None:
                 f"{windows[0]} already exists (an event window of {out.name}); a recording is "
                 "never overwritten"
             )
-    problem = missing_folder(out.parent)
-    if problem is not None:
-        raise CommandError(f"{name}: cannot create the recording ({problem})")
     probe = out if mode != "events" else out.with_name(f"{out.stem}-000.probe")
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)

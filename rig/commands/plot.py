@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from rig.cli_support import CommandError, number_type, print_json
 from rig.config import ConfigError
-from rig.output_files import OutputFileError
+from rig.output_files import OutputFileError, missing_folder
 from rig.replay import CALIBRATION_CHOICES, ReplayError
 
 _seconds = number_type(minimum=0.0, unit="s")
@@ -64,16 +63,9 @@ def _channel_map(items: list[str] | None) -> dict[str, str] | None:
 def _check_out_folder(out: Path) -> None:
     """Refuse a folder for the figures that cannot be made or written, before the work: made
     only once there are figures to write (a run that fails leaves no empty folder behind)."""
-    if out.exists() and not out.is_dir():
-        raise CommandError(f"--out {out}: not a folder")
-    existing = out.absolute()
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir():
-        raise CommandError(f"--out {out}: {existing} is a file, not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        where = "" if existing == out.absolute() else f" (in {existing})"
-        raise CommandError(f"--out {out}: cannot write there{where}: permission denied")
+    problem = missing_folder(out, may_be_made=True)
+    if problem is not None:
+        raise CommandError(f"--out {out}: {problem}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,11 +4,10 @@ report attaches (rig/selftest.py does the checks; docs/hardware.md the loopback 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from typing import Any
 
-from rig.cli_support import CommandError, print_json
+from rig.cli_support import number_type, print_json
 from rig.commands.run_support import add_config_argument, config_from_args
 from rig.selftest import run_selftest
 
@@ -31,7 +30,10 @@ def register(subparsers: Any) -> None:
         "--loopback", action="store_true", help="run the loopback checks (wiring in the docs)"
     )
     parser.add_argument(
-        "--seconds", type=float, default=10.0, help="length of the acquisition check (10 s)"
+        "--seconds",
+        type=number_type(minimum=0.1, maximum=600.0, unit="s"),
+        default=10.0,
+        help="length of the acquisition check, 0.1 to 600 s (10 s)",
     )
     parser.add_argument(
         "--spare-input",
@@ -46,8 +48,6 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (math.isfinite(args.seconds) and 0.1 <= args.seconds <= 600):
-        raise CommandError(f"--seconds {args.seconds:g}: must be between 0.1 and 600")
     config = config_from_args(args)
     report = run_selftest(
         config,

@@ -212,11 +212,13 @@ def test_ctrl_c_is_recorded_as_the_operator_s_stop_exit_130_result_printed(
     assert last.kind == "end" and last.message == "run stopped by the operator (interrupt)"
 
 
-@pytest.mark.parametrize("seed", ["-1", "abc", "1.5"])
+@pytest.mark.parametrize("seed", ["-1", "abc", "1.5", str(2**63)])
 def test_a_bad_seed_is_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], seed: str) -> None:
     code, out, err = run_cli(capsys, *FAST, "--seed", seed)
     assert code == 2 and out == ""
-    assert err.strip() == f"hwm acquire: error: --seed {seed}: must be an integer >= 0"
+    assert err.strip() == (
+        f"hwm acquire: error: --seed {seed}: must be an integer from 0 to {2**63 - 1}"
+    )
 
 
 def _bad_out(capsys: pytest.CaptureFixture[str], out: Path, *extra: str) -> str:

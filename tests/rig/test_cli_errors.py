@@ -43,8 +43,8 @@ def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
             "(see 'hwm acquire --help')",
         ),
         (
-            ["sweep", "--rpm", "0:1e300:1e-300"],
-            "hwm sweep: error: argument --rpm: '0:1e300:1e-300': more than 100,000 values (check "
+            ["sweep", "--rpm", "0:1e6:1e-300"],
+            "hwm sweep: error: argument --rpm: '0:1e6:1e-300': more than 100,000 values (check "
             "the step) (see 'hwm sweep --help')",
         ),
         (

@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rig.cli_support import (
     MAX_LIST_VALUES,
+    MAX_MAGNITUDE,
     CommandError,
     OneLineParser,
     channel_map,
@@ -43,6 +46,34 @@ def test_numbers_within_their_limits() -> None:
     assert _refused(parse, "0") == "0: must be >= 1"
 
 
+def test_no_number_beyond_the_bound_passes_whatever_the_limits() -> None:
+    bound = f"must be within ±{MAX_MAGNITUDE:g} s (no quantity of the rig is larger)"
+    for text in ("1e308", "-1e308", "1e13"):
+        assert _refused(number, text, unit="s") == f"{text}: {bound}"
+    long = "9" * 400  # beyond a float: infinite, and said in a line of its own length
+    assert _refused(number, long) == f"{'9' * 20}…{'9' * 10}: must be a finite number"
+    assert number(f"{MAX_MAGNITUDE:g}") == MAX_MAGNITUDE
+    # A caller's own maximum is said first: it is the rule the user needs.
+    assert _refused(number, "1e308", maximum=600, unit="s") == "1e308: must be <= 600 s"
+    whole = whole_number_type(minimum=0)
+    huge = "1" + "0" * 30
+    rule = "must be within ±1e+12 (no quantity of the rig is larger)"
+    assert _refused(whole, huge) == f"{huge}: {rule}"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_every_accepted_number_is_finite_and_within_the_bound(value: float) -> None:
+    try:
+        parsed = number(repr(value))
+    except argparse.ArgumentTypeError:
+        assert not (abs(value) <= MAX_MAGNITUDE)
+    else:
+        assert parsed == value and abs(parsed) <= MAX_MAGNITUDE
+        # The products the commands form stay exact integers.
+        assert abs(round(parsed * 1.25e6)) < 2**63
+
+
 def test_number_lists_and_ranges() -> None:
     assert number_list("600,800") == [600.0, 800.0]
     assert number_list("10:45:5") == [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0]
@@ -52,8 +83,8 @@ def test_number_lists_and_ranges() -> None:
         "'1:2': expected START:STOP:STEP (e.g. 10:45:5) or numbers separated by commas"
     )
     assert _refused(number_list, "0:1:0") == "0: must be > 0"
-    assert _refused(number_list, "0:1e300:1e-300") == (
-        f"'0:1e300:1e-300': more than {MAX_LIST_VALUES:,} values (check the step)"
+    assert _refused(number_list, "0:1e11:1e-300") == (
+        f"'0:1e11:1e-300': more than {MAX_LIST_VALUES:,} values (check the step)"
     )
     assert len(number_list(f"1:{MAX_LIST_VALUES}:1")) == MAX_LIST_VALUES
     assert _refused(number_list, "1,nan") == "nan: must be a finite number"

@@ -15,6 +15,7 @@ from rig.output_files import (
     missing_folder,
     open_output,
 )
+from tests.locked_folder import unenterable
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
@@ -168,3 +169,33 @@ def test_a_command_without_force_is_not_offered_one(source: Path, tmp_path: Path
     with pytest.raises(OutputFileError, match="exists; give --overwrite to overwrite it"):
         check_output(existing, force_option="--overwrite")
     assert existing.read_text() == "old\n"
+
+
+def test_a_folder_the_user_cannot_enter_or_write_in_is_said_not_raised(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    with unenterable(monkeypatch, locked):
+        for target in (locked / "out.csv", locked / "sub" / "out.csv"):
+            with pytest.raises(OutputFileError) as raised:
+                check_output(target, force=True)
+            assert str(raised.value) == (
+                f"{target}: cannot enter the folder {locked} (permission denied)"
+            )
+        assert missing_folder(locked) == f"cannot enter the folder {locked} (permission denied)"
+    monkeypatch.setattr(os, "access", lambda path, mode: not mode & os.W_OK)
+    assert missing_folder(tmp_path) == f"no permission to write in the folder {tmp_path}"
+
+
+def test_a_named_pipe_is_neither_opened_nor_replaced(tmp_path: Path) -> None:
+    pipe = tmp_path / "out.csv"
+    os.mkfifo(pipe)
+    assert not is_recording_file(pipe)  # answered without opening it: no writer ever comes
+    with pytest.raises(OutputFileError) as raised:
+        check_output(pipe, force=True)
+    assert str(raised.value) == (
+        f"{pipe} is a named pipe (FIFO); an output is a regular file (not even with --force)"
+    )
+    with pytest.raises(OutputFileError, match="is a character device"):
+        check_output(os.devnull, force=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -160,10 +161,14 @@ def test_an_out_folder_that_cannot_be_made_is_refused_before_the_work(
     assert main(["plot", str(recording), "--out", str(blocker / "figures" / "run")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{blocker} is a file, not a folder" in err
-    monkeypatch.setattr(rig.commands.plot.os, "access", lambda *a: False)  # a read-only folder
+    # A read-only folder: entered, not written in (root writes everywhere: os.access says no).
+    monkeypatch.setattr(os, "access", lambda path, mode: not mode & os.W_OK)
     assert main(["plot", str(recording), "--out", str(tmp_path / "new")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "cannot write there" in err and "permission denied" in err
+    assert err == (
+        f"hwm plot: error: --out {tmp_path / 'new'}: no permission to write in the folder "
+        f"{tmp_path}\n"
+    )
     assert not (tmp_path / "new").exists()
 
 

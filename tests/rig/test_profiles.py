@@ -103,7 +103,15 @@ def test_csv(tmp_path: Path) -> None:
     bad.write_text("0,0\n1,x\n")
     assert _error(load_csv, bad) == f"{bad}:2: '1,x' is not two numbers"
     bad.write_text("0,0\n1,nan\n")
-    assert _error(load_csv, bad) == f"{bad}:2: '1,nan': must be finite"
+    assert _error(load_csv, bad) == f"{bad}:2: rpm nan: must be a finite number"
+    bad.write_text("0,0\n1e308,200\n")
+    assert _error(load_csv, bad) == (
+        f"{bad}:2: time_s 1e308: must be <= 86400 s (a profile lasts at most a day)"
+    )
+    bad.write_text("0,0\n5,1e308\n")
+    assert _error(load_csv, bad) == (
+        f"{bad}:2: rpm 1e308: must be <= 5000 rpm (the model runs up to 5000 rpm)"
+    )
     bad.write_text("0,0,1\n")
     assert _error(load_csv, bad) == f"{bad}:1: expected 'time_s,rpm', got '0,0,1'"
     (tmp_path / "empty.csv").write_text("time_s,rpm\n")

@@ -113,14 +113,19 @@ def test_a_real_device_without_a_driver_fails_at_the_first_check(
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--device", "sim", "--seconds", "0"], "--seconds 0: must be between 0.1 and 600"),
+        (["--device", "sim", "--seconds", "0"], "argument --seconds: 0: must be >= 0.1 s"),
+        (["--device", "sim", "--seconds", "1e308"], "argument --seconds: 1e308: must be <= 600 s"),
         (["--device", "sim", "--config", "/nonexistent/rig.toml"], "no such rig file"),
     ],
 )
 def test_usage_errors_are_one_line_and_exit_2(
     capsys: pytest.CaptureFixture[str], argv: list[str], message: str
 ) -> None:
-    assert main(["selftest", *argv]) == 2
+    try:
+        code = main(["selftest", *argv])
+    except SystemExit as exit_:  # argparse's own refusal of an option's value
+        code = int(exit_.code or 0)
+    assert code == 2
     captured = capsys.readouterr()
     assert captured.out == "" and message in captured.err and "Traceback" not in captured.err
     with pytest.raises(SystemExit) as exit_:

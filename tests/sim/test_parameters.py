@@ -76,3 +76,25 @@ def test_spring_preload_carries_the_weight() -> None:
     p = RigParameters()
     vertical = 2 * p.spring_preload_n * math.cos(math.radians(p.spring_angle_deg))
     assert vertical == pytest.approx(p.tub_mass_kg * p.gravity_m_s2)
+
+
+@pytest.mark.parametrize(
+    ("coefficients", "speed"),
+    [
+        ({"c1": 1e308}, "13.1"),  # C1·v overflows: it ran into a division by zero in a run
+        ({"c0": 1e300}, "13.1"),  # C0·v² overflows
+        ({"c0": 0.0, "c1": 1e7}, "13.1"),  # finite but beyond any damper
+        ({"c2": 2e7}, "0"),  # the Coulomb part alone
+        ({"c0": -1e6, "c1": 2e7}, "10"),  # a peak inside the range: the vertex is checked
+    ],
+)
+def test_a_damper_law_with_absurd_forces_at_the_rig_s_speeds_is_refused(
+    coefficients: dict[str, float], speed: str
+) -> None:
+    with pytest.raises(ParameterError, match=rf"at a piston speed of {speed} m/s; within the 13.1"):
+        DamperLaw(**coefficients)
+
+
+def test_a_damper_law_within_what_a_damper_gives_is_kept() -> None:
+    assert DamperLaw(c0=0.0, c1=5e5, c2=1e3).c1 == 5e5  # 6.5 MN at 13 m/s: strong, accepted
+    assert DamperLaw.linear(400.0).force_at(1.0) == 400.0
