@@ -7,7 +7,6 @@ everything up to the writer's last flush; ``refresh()`` shows what was flushed s
 from __future__ import annotations
 
 import functools
-import json
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -19,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from recordings import format as fmt
+from recordings import layout
 from recordings.base import RecordingBase, Units
 from recordings.damaged import (
     BINS,
@@ -42,6 +42,7 @@ from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, Record
 from recordings.overview import Overview
 
 _Method = TypeVar("_Method", bound=Callable[..., Any])
+_T = TypeVar("_T")
 
 
 def _reads_file(method: _Method) -> _Method:
@@ -137,7 +138,7 @@ class Recording(RecordingBase):
             )
         self.format_version = _check_version(path, _text(attrs["format_version"]))
         try:
-            self._read_header(attrs)
+            self._read_header(attrs, salvage)
         except RecordingFormatError:
             raise
         except (KeyError, ValueError, TypeError, OSError) as error:
@@ -161,7 +162,7 @@ class Recording(RecordingBase):
                 f"header says; {readable}"
             )
         self._cut = cut
-        self.notices: list[str] = []
+        self.notices: list[str] = list(self._header_notices)
         if cut:  # opened with salvage: said wherever the file is read, not only in its error
             intact = self.n_samples
             self.notices.append(
@@ -172,6 +173,7 @@ class Recording(RecordingBase):
         self._set_aside: set[str] = set()
         self._check_layout(salvage)
         self._check_lengths(salvage)
+        self._check_tables(salvage)
 
     def _check_layout(self, salvage: bool) -> None:
         """The datasets beside the channels (model traces, events, gaps, overview, the complete
@@ -179,7 +181,7 @@ class Recording(RecordingBase):
         or with salvage set aside with a notice (the channels still read)."""
         f = self._file
         expected: list[tuple[str, Expected]] = [(fmt.COMPLETE_DATASET, FLAG)]
-        expected += [(f"{fmt.SIM_GROUP}/{n}", CHANNEL) for n in self._sim_ds]
+        expected += [(f"{fmt.SIM_GROUP}/{n}", layout.READINGS) for n in self._sim_ds]
         expected += [
             (f"{fmt.EVENTS_GROUP}/sample_index", COUNTS),
             (f"{fmt.EVENTS_GROUP}/kind", TEXT),
@@ -255,6 +257,68 @@ class Recording(RecordingBase):
             f"({seconds:.3f} s) every channel has; the rest of the longer channels is left out"
         )
 
+    def _check_tables(self, salvage: bool) -> None:
+        """The rows of the events and gaps tables point at samples of the recording, gaps do not
+        overlap, and a closed file's model traces are no longer than its channels: checked once
+        here, so a replay or an export never meets an event 4.6e14 s into a 4 s file. A table
+        that breaks them is refused, or with salvage set aside with a notice."""
+        n = self.n_samples
+        # A file not closed may have events and gaps a little ahead of its flushed samples; a
+        # cut one's rows may point past its intact samples, up to the samples it was written with.
+        ahead = 0 if self.complete else int(60 * self.sample_rate_hz)
+        written = max(int(ds.shape[0]) for ds in self._channel_ds) if self._cut else n
+        span = layout.SamplesSpan(max(n, written) + ahead)
+        tables: list[tuple[str, Callable[[], None]]] = []
+        events = self._table_length(fmt.EVENTS_GROUP, ("sample_index",))
+        if events:
+            event_rows = self._readable(events[0])
+            tables.append(
+                (
+                    fmt.EVENTS_GROUP,
+                    lambda: layout.event_rows(self._read_rows(events[0], 0, event_rows), span),
+                )
+            )
+        gaps = self._table_length(fmt.GAPS_GROUP, ("first_index", "count"))
+        if len(gaps) == 2:
+            gap_rows = min(self._readable(d) for d in gaps)
+            tables.append(
+                (
+                    fmt.GAPS_GROUP,
+                    lambda: layout.gap_rows(
+                        self._read_rows(gaps[0], 0, gap_rows),
+                        self._read_rows(gaps[1], 0, gap_rows),
+                        span,
+                    ),
+                )
+            )
+        for group, check in tables:
+            try:
+                check()
+            except layout.LayoutProblem as problem:
+                if not salvage:
+                    raise DamagedRecordingError(
+                        f"{self.path} is damaged: {problem}; its channels can be read with "
+                        "salvage (--salvage)"
+                    ) from None
+                self._set_aside.add(group)
+                self.notices.append(f"{problem}: /{group} set aside")
+        if not self.complete or self._cut:
+            return
+        longer = layout.longer_traces(
+            [(name, int(ds.shape[0])) for name, ds in self._sim_ds.items()], n
+        )
+        if longer:
+            listed = ", ".join(f"{name} {rows}" for name, rows in longer)
+            if not salvage:
+                raise DamagedRecordingError(
+                    f"{self.path} is damaged: its model traces are longer than its {n} samples "
+                    f"a channel ({listed}); read at the channels' length with salvage (--salvage)"
+                )
+            self.notices.append(
+                f"its model traces are longer than its {n} samples a channel ({listed}): read "
+                "at the channels' length"
+            )
+
     def _update_limit(self) -> None:
         if not self._bound_by_file:
             return
@@ -262,16 +326,45 @@ class Recording(RecordingBase):
         self._file_size = size
         self._limit = min(intact_samples(ds, size) for ds in self._channel_ds)
 
-    def _read_header(self, attrs: h5py.AttributeManager) -> None:
+    def _field(self, check: Callable[[], _T], default: _T, salvage: bool) -> _T:
+        """One field through its layout check: a value the format does not allow is damage,
+        refused, or with salvage replaced by ``default`` with a notice."""
+        try:
+            return check()
+        except layout.LayoutProblem as problem:
+            if not salvage:
+                raise DamagedRecordingError(
+                    f"{self.path} is damaged: {problem}; the rest of it can be read with salvage "
+                    "(--salvage)"
+                ) from None
+            self._header_notices.append(f"{problem}: read as {default!r}")
+            return default
+
+    def _read_header(self, attrs: h5py.AttributeManager, salvage: bool) -> None:
         f = self._file
-        self.sample_rate_hz = float(attrs["sample_rate_hz"])
-        if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):
-            raise ValueError(f"sample_rate_hz is {self.sample_rate_hz}")
-        self.start_time_utc = _text(attrs["start_time_utc"])
-        self.first_sample_index = int(attrs["first_sample_index"])
-        names = json.loads(_text(attrs["channel_names"]))
-        self.sim_trace_names: tuple[str, ...] = tuple(
-            json.loads(_text(attrs.get("sim_trace_names", "[]")))
+        self._header_notices: list[str] = []
+        try:
+            # Without a time base or the list of channels nothing can be read: never salvaged.
+            self.sample_rate_hz = layout.sample_rate(attrs["sample_rate_hz"])
+            names = layout.name_list(
+                attrs["channel_names"], "root attribute channel_names", allow_empty=False
+            )
+        except layout.LayoutProblem as refused:
+            raise DamagedRecordingError(f"{self.path} is damaged: {refused}") from None
+        self.start_time_utc = self._field(
+            lambda: layout.start_time(attrs["start_time_utc"]), "", salvage
+        )
+        self.first_sample_index = self._field(
+            lambda: layout.first_sample_index(attrs["first_sample_index"]), 0, salvage
+        )
+        self.sim_trace_names: tuple[str, ...] = self._field(
+            lambda: layout.name_list(
+                attrs.get("sim_trace_names", "[]"),
+                "root attribute sim_trace_names",
+                allow_empty=True,
+            ),
+            (),
+            salvage,
         )
         group = f.get(fmt.CHANNELS_GROUP)
         if not isinstance(group, h5py.Group):
@@ -281,34 +374,73 @@ class Recording(RecordingBase):
             raise KeyError(f"channel datasets {missing} are missing from /{fmt.CHANNELS_GROUP}")
         self._channel_ds: list[h5py.Dataset] = [group[n] for n in names]
         for name, ds in zip(names, self._channel_ds, strict=True):
-            problem = dataset_problem(ds, CHANNEL)
+            problem = dataset_problem(ds, layout.READINGS)
             if problem:
                 raise DamagedRecordingError(
                     f"{self.path} is damaged: /{fmt.CHANNELS_GROUP}/{name} {problem} (a channel "
                     "is one reading per sample)"
                 )
         self.channels = tuple(
-            self._channel_info(n, ds) for n, ds in zip(names, self._channel_ds, strict=True)
+            self._channel_info(n, ds, salvage)
+            for n, ds in zip(names, self._channel_ds, strict=True)
         )
         config = f.get(fmt.CONFIG_DATASET)
         properties: dict[str, str | float] = {}
         for key, value in attrs.items():
             if key.startswith("test."):
-                properties[key[5:]] = value if isinstance(value, str) else float(value)
+                check = functools.partial(layout.test_property, value, f"root attribute {key}")
+                read = self._field(check, cast(str | float, ""), salvage)
+                properties[key[5:]] = read
+        texts = {
+            name: self._field(
+                functools.partial(layout.text, attrs.get(name, ""), f"root attribute {name}"),
+                "",
+                salvage,
+            )
+            for name in ("operator", "notes", "source", "software_version")
+        }
         self.metadata = RecordingMetadata(
-            operator=_text(attrs.get("operator", "")),
-            notes=_text(attrs.get("notes", "")),
-            source=_text(attrs.get("source", "")),
-            simulated=bool(attrs.get("simulated", False)),
+            operator=texts["operator"],
+            notes=texts["notes"],
+            source=texts["source"],
+            simulated=self._field(
+                lambda: layout.flag(attrs.get("simulated", 0), "root attribute simulated"),
+                False,
+                salvage,
+            ),
             test_properties=properties,
-            config_text=_text(config[()]) if config is not None else "",
-            software_version=_text(attrs.get("software_version", "")),
+            config_text=self._field(lambda: self._config_text(config), "", salvage),
+            software_version=texts["software_version"],
         )
         self._sim_ds = {
             n: f[f"{fmt.SIM_GROUP}/{n}"]
             for n in self.sim_trace_names
             if f"{fmt.SIM_GROUP}/{n}" in f
         }
+
+    @staticmethod
+    def _config_text(config: object) -> str:
+        if config is None:
+            return ""
+        if not isinstance(config, h5py.Dataset) or config.shape not in ((), (1,)):
+            raise layout.LayoutProblem(f"/{fmt.CONFIG_DATASET}", "is not one string")
+        return layout.text(config[()], f"/{fmt.CONFIG_DATASET}")
+
+    @property
+    def set_aside(self) -> frozenset[str]:
+        """The objects (``events``, ``events/kind``, ``overview``, ...) opened with salvage and
+        set aside as not readable as the format says."""
+        return frozenset(self._set_aside)
+
+    @property
+    def channel_datasets(self) -> tuple[h5py.Dataset, ...]:
+        """The channels' datasets, in channel order (for tools that copy them)."""
+        return tuple(self._channel_ds)
+
+    @property
+    def sim_datasets(self) -> dict[str, h5py.Dataset]:
+        """The model traces' datasets the reader accepted, by name."""
+        return dict(self._sim_ds)
 
     @property
     def stored_sim_traces(self) -> tuple[str, ...]:
@@ -323,22 +455,37 @@ class Recording(RecordingBase):
         by_channel = {f"model_{c.name}": c.calibration.units for c in self.channels}
         return tuple(by_channel.get(n) or _unit_from_suffix(n) for n in self._sim_ds)
 
-    @staticmethod
-    def _channel_info(name: str, ds: h5py.Dataset) -> ChannelInfo:
+    def _channel_info(self, name: str, ds: h5py.Dataset, salvage: bool) -> ChannelInfo:
         a = ds.attrs
+        where = f"/{fmt.CHANNELS_GROUP}/{name} attribute"
+
+        def number(key: str, default: float, nan_allowed: bool = False) -> float:
+            return self._field(
+                lambda: layout.finite_number(
+                    a.get(key, default), f"{where} {key}", nan_allowed=nan_allowed
+                ),
+                default,
+                salvage,
+            )
+
+        def words(key: str, default: str) -> str:
+            return self._field(
+                lambda: layout.text(a.get(key, default), f"{where} {key}"), default, salvage
+            )
+
         return ChannelInfo(
             name=name,
-            physical_channel=_text(a.get("physical_channel", "")),
-            units=_text(a.get("units", "V")),
-            range_v=float(a.get("range_v", math.nan)),
+            physical_channel=words("physical_channel", ""),
+            units=words("units", "V"),
+            range_v=number("range_v", math.nan, nan_allowed=True),
             calibration=CalibrationInfo(
-                scale=float(a.get("calibration_scale", 1.0)),
-                offset=float(a.get("calibration_offset", 0.0)),
-                units=_text(a.get("calibration_units", "V")),
-                date=_text(a.get("calibration_date", "")),
-                method=_text(a.get("calibration_method", "")),
-                sensor_model=_text(a.get("sensor_model", "")),
-                serial=_text(a.get("sensor_serial", "")),
+                scale=number("calibration_scale", 1.0),
+                offset=number("calibration_offset", 0.0),
+                units=words("calibration_units", "V"),
+                date=words("calibration_date", ""),
+                method=words("calibration_method", ""),
+                sensor_model=words("sensor_model", ""),
+                serial=words("sensor_serial", ""),
             ),
         )
 

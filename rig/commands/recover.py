@@ -138,6 +138,7 @@ def _report(
                 "action": action,
                 "out": str(target) if target else None,
                 "left_out": dict(copied.left_out) if copied else {},
+                "not_saved": dict(copied.not_saved) if copied else {},
             }
         )
         return 0
@@ -161,5 +162,7 @@ def _report(
     elif copied is not None and target is not None:
         for name, rows in copied.left_out.items():
             out.write(f"  left out    {rows} rows of {name} past what every channel has\n")
+        for name, why in copied.not_saved.items():
+            out.write(f"  not saved   {name}: {why}\n")
         out.write(f"  wrote       {target}: closed and complete, opens with any HDF5 tool\n")
     return 0

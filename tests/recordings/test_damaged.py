@@ -168,9 +168,13 @@ def _replace(path: Path, where: str, data: object) -> None:
 @pytest.mark.parametrize(
     ("data", "problem"),
     [
-        (1.5, "has shape (), not a 1-D dataset of numbers"),
-        (np.zeros((10, 3), np.float32), "has shape (10, 3), not a 1-D dataset of numbers"),
-        (np.array([b"a", b"b"]), "holds |S1 values, not a 1-D dataset of numbers"),
+        (1.5, "has shape (), not a 1-D dataset of floating-point readings"),
+        (
+            np.zeros((10, 3), np.float32),
+            "has shape (10, 3), not a 1-D dataset of floating-point readings",
+        ),
+        (np.array([b"a", b"b"]), "holds |S1 values, not a 1-D dataset of floating-point readings"),
+        (np.arange(100), "holds int64 values, not a 1-D dataset of floating-point readings"),
     ],
 )
 def test_a_channel_of_the_wrong_shape_or_type_is_one_line_exit_2(
