@@ -2,7 +2,8 @@
 
 Loaded by ``rig/commands/gui.py`` only when `hwm gui` runs, so that no other command pays for
 Qt. ``--screenshot FILE --quit-after S`` grabs the window after S seconds, saves it and quits
-with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``).
+with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``); a replay of a named file that
+cannot be read exits 2 with its reason on stderr, as any command does (the window says it too).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the 
     from rig.live_run import LiveRequest
 
 EXIT_SCREENSHOT_FAILED = 1
+EXIT_BAD_FILE = 2
 
 
 def application() -> QApplication:
@@ -60,6 +62,8 @@ def run_replay(
     """The replay window over ``path`` (HDF5 or TDMS): the file's overview first, painted by
     Qt alone while pyqtgraph and the replay window load (gui/replay_opening.py)."""
 
+    named_file_failed: list[str] = []
+
     def make() -> QMainWindow | None:
         from gui.replay_opening import OpeningWindow
 
@@ -68,6 +72,8 @@ def run_replay(
         waiting = QEventLoop()
         first.ended.connect(waiting.quit)
         waiting.exec()
+        if first.summary is None and first.failure is not None:
+            named_file_failed.append(first.failure)
         if first.closed_early:
             return None
         from gui.replay_window import ReplayWindow
@@ -84,7 +90,13 @@ def run_replay(
         QTimer.singleShot(0, first.deleteLater)
         return window
 
-    return _run(make, screenshot, quit_after_s)
+    code = _run(make, screenshot, quit_after_s)
+    if named_file_failed:
+        # The window says it (File → Open is there for another file), and so does the exit
+        # code: a script that names a file it cannot read learns it, as from any command.
+        print(f"hwm gui: error: {' '.join(named_file_failed[0].split())}", file=sys.stderr)
+        return code or EXIT_BAD_FILE
+    return code
 
 
 def save_screenshot(window: QMainWindow, path: Path) -> None:

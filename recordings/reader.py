@@ -95,6 +95,9 @@ def _check_version(path: Path, version: str) -> str:
 class Recording(RecordingBase):
     """An HDF5 recording opened for reading. Use ``Recording.open(path)``."""
 
+    sim_trace_names: tuple[str, ...]
+    _sim_ds: dict[str, h5py.Dataset]
+
     def __init__(
         self,
         path: Path,
@@ -227,6 +230,7 @@ class Recording(RecordingBase):
         for name in list(self._sim_ds):
             if f"{fmt.SIM_GROUP}/{name}" in self._set_aside:
                 del self._sim_ds[name]
+        self.sim_trace_names = tuple(n for n in self.sim_trace_names if n in self._sim_ds)
 
     def _check_lengths(self, salvage: bool) -> None:
         """Channels are sampled together: a closed file whose channels differ in length is
@@ -357,7 +361,7 @@ class Recording(RecordingBase):
         self.first_sample_index = self._field(
             lambda: layout.first_sample_index(attrs["first_sample_index"]), 0, salvage
         )
-        self.sim_trace_names: tuple[str, ...] = self._field(
+        self.sim_trace_names = self._field(
             lambda: layout.name_list(
                 attrs.get("sim_trace_names", "[]"),
                 "root attribute sim_trace_names",
@@ -417,6 +421,15 @@ class Recording(RecordingBase):
             for n in self.sim_trace_names
             if f"{fmt.SIM_GROUP}/{n}" in f
         }
+        absent = [n for n in self.sim_trace_names if n not in self._sim_ds]
+        if absent:
+            # Listed but not stored (a /sim group deleted or never written): every reader goes
+            # by what is stored, so a replay never asks for a trace that is not there.
+            self._header_notices.append(
+                f"root attribute sim_trace_names lists {', '.join(absent)}, which /"
+                f"{fmt.SIM_GROUP} does not hold: read without {'them' if len(absent) > 1 else 'it'}"
+            )
+            self.sim_trace_names = tuple(self._sim_ds)
 
     @staticmethod
     def _config_text(config: object) -> str:

@@ -14,6 +14,7 @@ import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -271,19 +272,43 @@ class RecordingStore:
     def append_events(self, events: Sequence[Event]) -> None:
         if not events:
             return
-        start = self._event_index.shape[0]
-        end = start + len(events)
-        for ds in (self._event_index, self._event_kind, self._event_message):
-            ds.resize((end,))
-        self._event_index[start:end] = np.array([e.sample_index for e in events], dtype=np.int64)
-        # One byte of each fixed-length string is its NUL terminator.
-        self._event_kind[start:end] = np.array(
-            [fmt.encode_fixed(e.kind, fmt.KIND_LENGTH - 1) for e in events], dtype=fmt.KIND_DTYPE
+        self._append_rows(
+            (
+                (self._event_index, np.array([e.sample_index for e in events], dtype=np.int64)),
+                # One byte of each fixed-length string is its NUL terminator.
+                (
+                    self._event_kind,
+                    np.array(
+                        [fmt.encode_fixed(e.kind, fmt.KIND_LENGTH - 1) for e in events],
+                        dtype=fmt.KIND_DTYPE,
+                    ),
+                ),
+                (
+                    self._event_message,
+                    np.array(
+                        [fmt.encode_fixed(e.message, fmt.MESSAGE_LENGTH - 1) for e in events],
+                        dtype=fmt.MESSAGE_DTYPE,
+                    ),
+                ),
+            )
         )
-        self._event_message[start:end] = np.array(
-            [fmt.encode_fixed(e.message, fmt.MESSAGE_LENGTH - 1) for e in events],
-            dtype=fmt.MESSAGE_DTYPE,
-        )
+
+    @staticmethod
+    def _append_rows(columns: Sequence[tuple[h5py.Dataset, npt.NDArray[Any]]]) -> None:
+        """Rows added to a table's columns together, or not at all: a write that fails (a full
+        disk) after the columns were grown would leave rows reserved and never written (an
+        event of kind "" at 0 s), so the columns are cut back to where they were."""
+        start = int(columns[0][0].shape[0])
+        end = start + len(columns[0][1])
+        try:
+            for ds, values in columns:
+                ds.resize((end,))
+                ds[start:end] = values
+        except BaseException:
+            with contextlib.suppress(Exception):
+                for ds, _ in columns:
+                    ds.resize((start,))
+            raise
 
     def record_gap(self, first: int, count: int) -> None:
         """Add the part of [first, first + count) not already in the gaps table."""
@@ -302,13 +327,13 @@ class RecordingStore:
         pieces = [(a, b) for a, b in pieces if b > a]
         if not pieces:
             return
+        self._append_rows(
+            (
+                (self._gap_first, np.array([a for a, _ in pieces], dtype=np.int64)),
+                (self._gap_count, np.array([b - a for a, b in pieces], dtype=np.int64)),
+            )
+        )
         self._gaps.extend(pieces)
-        start = self._gap_first.shape[0]
-        end = start + len(pieces)
-        self._gap_first.resize((end,))
-        self._gap_count.resize((end,))
-        self._gap_first[start:end] = np.array([a for a, _ in pieces], dtype=np.int64)
-        self._gap_count[start:end] = np.array([b - a for a, b in pieces], dtype=np.int64)
 
     def gaps(self) -> list[Gap]:
         return [Gap(a, b - a) for a, b in self._gaps]
@@ -319,6 +344,12 @@ class RecordingStore:
     def finish(self) -> None:
         """Close the overview's last bins and mark the file complete (before the last flush)."""
         self._write_overview(self._overview.finish())
+        indices = self._event_index[:]
+        if indices.size and int(indices.max()) > self.n_samples:
+            # An event after the last sample stored (the run stopped, or its recorder failed,
+            # before the block it happened in was written) is kept at the file's end, where the
+            # run stopped: a closed file's events point at its samples (docs/recording-format.md).
+            self._event_index[:] = np.minimum(indices, self.n_samples)
         self._file[fmt.COMPLETE_DATASET][()] = np.uint8(1)
         self._file.flush()
 

@@ -7,6 +7,7 @@ import errno
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -113,6 +114,14 @@ def _output_hint(parser: argparse.ArgumentParser, extra: Sequence[str]) -> str:
     return ""
 
 
+# What numpy says as it meets NaN or an infinity in the data (and nothing else: any other warning
+# still shows, and fails the tests).
+_NUMPY_ON_NAN = (
+    r"(invalid value|divide by zero|overflow|underflow) encountered|Mean of empty slice|"
+    r"All-NaN (slice|axis) encountered|Degrees of freedom <= 0"
+)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
     command = _command_in(words)
@@ -128,7 +137,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if entry is not None and entry.runs_model:
             compile_model_first()
-        code = args.handler(args)
+        with warnings.catch_warnings():
+            # What numpy says of a NaN or an infinity in a user's data (an all-NaN channel, an
+            # inf reading) is no message for the user: the figures it concerns show as NaN or
+            # empty, which is what the data holds. Every thread of the command is covered.
+            warnings.filterwarnings("ignore", _NUMPY_ON_NAN, RuntimeWarning)
+            code = args.handler(args)
     except CommandError as error:
         print(f"hwm {args.command}: error: {error.message}", file=sys.stderr)
         return error.exit_code

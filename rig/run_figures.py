@@ -538,13 +538,23 @@ def spectrum_figure(run: ReplayedRun) -> Figure | None:
         # Too short a stretch to resolve the band (a 50 ms window: one 20 Hz bin under 30 Hz,
         # drawn as a line beside the spin orders it cannot show).
         return None
+    drawn = [
+        (channel, role)
+        for channel in (lx, ly)
+        for role in ("measured", "model")
+        if run.has(channel.name, role)
+        # A spectrum of the samples that are there: none (a stretch all lost, NaN) is no line.
+        and np.count_nonzero(np.isfinite(stretch.data[run.row(channel.name, role)])) >= 64
+    ]
+    if not drawn:
+        return None
     fig = _new_figure(11, 6.5)
     axes = _axes(fig, 2, 1, right=1.35, sharex=True)
     for ax, channel, axis in zip(axes, (lx, ly), ("x", "y"), strict=True):
         kind: Kind = "displacement_x" if axis == "x" else "displacement_y"
         peak = 0.0
         for role in ("measured", "model"):
-            if run.has(channel.name, role):
+            if (channel, role) in drawn:
                 values = stretch.data[run.row(channel.name, role)].astype(np.float64)
                 f, a = _amplitude_spectrum(values, run.sample_rate_hz)
                 shown = slice(1, int(np.searchsorted(f, top, side="right")) + 1)  # no DC

@@ -7,6 +7,7 @@ import math
 from datetime import UTC, datetime
 from typing import Any
 
+from recordings import RecordingFormatError
 from rig.cli_support import CommandError, channel_map, channel_map_dict, print_json
 from rig.output_files import OutputFileError, check_output, open_output
 
@@ -88,7 +89,9 @@ def run(args: argparse.Namespace) -> int:
         ]
         base = base_rig_config(args.files[0], args.config) if args.save is not None else None
         result = fit(recordings, FitOptions(parameters=names))
-    except FitInputError as error:
+    except (FitInputError, RecordingFormatError) as error:
+        # A recording read as it is fitted (a damaged chunk is met only when its samples are
+        # read) is refused as any command refuses it: one line naming the file and the samples.
         raise CommandError(str(error)) from None
     saved = None
     if args.save is not None and result.determined:

@@ -124,6 +124,12 @@ def run(args: argparse.Namespace) -> int:
         for path in paths:
             print(path)
     if run_data.error:
+        from rig.session import RECORDING_UNREADABLE  # only then: a stored run needs no session
+
+        if run_data.error.startswith(RECORDING_UNREADABLE):
+            detail = run_data.error.removeprefix(RECORDING_UNREADABLE).lstrip(": ")
+            print(f"hwm plot: error: {detail}", file=sys.stderr)
+            return 2
         print(f"hwm plot: the replay failed: {run_data.error}", file=sys.stderr)
         return 1
     return 0

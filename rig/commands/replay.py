@@ -12,6 +12,7 @@ from rig.commands.run_support import result_json, result_text, watch
 from rig.comparison import TABLE_HELP
 from rig.config import ConfigError
 from rig.replay import CALIBRATION_CHOICES, ReplayError, open_replay
+from rig.session import RECORDING_UNREADABLE
 
 
 def register(subparsers: Any) -> None:
@@ -97,5 +98,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"note: {notice}")
         print(result_text(result, f"hwm replay: {args.file}"))
     if result.error:
+        if result.error.startswith(RECORDING_UNREADABLE):
+            # The file's fault (a damaged chunk met as it was played), said as any bad file is.
+            detail = result.error.removeprefix(RECORDING_UNREADABLE).lstrip(": ")
+            sys.stderr.write(f"hwm replay: error: {' '.join(detail.split())}\n")
+            return 2
         sys.stderr.write(f"hwm replay: FAILED: {' '.join(result.error.split())}\n")
     return 0 if result.ok else 1

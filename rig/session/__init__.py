@@ -13,6 +13,7 @@ spin profile or the operator, and ends every run in the safe state (docs/session
 
 from rig.comparison import Hold, RunUpPoint, ShortHold, find_holds, find_short_holds, run_up
 from rig.session.context import (
+    RECORDING_UNREADABLE,
     SETPOINT_TRACE,
     SPEED_TRACE,
     BlockContext,
@@ -29,6 +30,7 @@ from rig.session.runner import Session
 from rig.session.stage import Stage
 
 __all__ = [
+    "RECORDING_UNREADABLE",
     "SETPOINT_TRACE",
     "SPEED_TRACE",
     "BlockContext",

@@ -21,6 +21,11 @@ from sim import Trace
 
 FloatArray = npt.NDArray[np.float64]
 
+# How a run's failure begins when the recording being replayed could not be read (a damaged
+# chunk met while it is played): the file's fault, not the session's, which a command reports as
+# bad input (exit 2), as it does a file it cannot open.
+RECORDING_UNREADABLE = "the recording cannot be read"
+
 # Traces the recording keeps beside the channels (under /sim; docs/recording-format.md).
 SETPOINT_TRACE = "setpoint_rpm"  # the drive's input at each sample (0 once disabled or tripped)
 SPEED_TRACE = "speed_rpm"  # the speed the model was run at

@@ -38,7 +38,7 @@ from daq import (
     DeviceLostError,
     RigOutputs,
 )
-from recordings import RecorderError, RecordingWriter
+from recordings import RecorderError, RecordingFormatError, RecordingWriter
 from rig.alarms import AlarmMonitor, Interlock
 from rig.calibration import Calibration
 from rig.comparison import (
@@ -55,6 +55,7 @@ from rig.session.alarms import AlarmStage
 from rig.session.calibrate import CalibrateStage
 from rig.session.compare import CompareStage
 from rig.session.context import (
+    RECORDING_UNREADABLE,
     SETPOINT_TRACE,
     BlockContext,
     FloatArray,
@@ -378,6 +379,8 @@ class Session:
             outcome = f"recorder error: {error}"
         except DaqError as error:
             outcome = f"acquisition error: {error}"
+        except RecordingFormatError as error:  # a replayed file's damaged chunk
+            outcome = f"{RECORDING_UNREADABLE}: {error}"
         except BaseException as error:  # any failure at all must end in the safe state
             outcome = f"session error: {_describe(error)}"
         return outcome, source_started

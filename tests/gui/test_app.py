@@ -146,3 +146,16 @@ def test_the_screenshot_is_a_png_whatever_its_name_and_leaves_no_part_behind(
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert capsys.readouterr().out.splitlines() == [str(shot)]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["shot"]
+
+
+def test_a_replay_of_a_file_that_cannot_be_read_exits_2_with_its_reason(
+    tmp_path: Path, qapp: object, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"not a recording at all")
+    shot = tmp_path / "shot.png"
+    argv = ["gui", "--replay", str(bad), "--screenshot", str(shot), "--quit-after", "0.2"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == f"hwm gui: error: {bad} is not an HDF5 file (it starts with b'not a re')\n"
+    assert shot.exists()  # the window still showed the message, and was pictured

@@ -14,7 +14,7 @@ import pytest
 
 from daq.block import Block
 from daq.clock import ManualClock
-from recordings import RecorderError, Recording, RecordingWriter
+from recordings import Event, RecorderError, Recording, RecordingWriter
 from recordings import format as fmt
 from recordings.store import RecordingStore
 
@@ -483,3 +483,46 @@ def test_the_run_up_columns_are_checked_when_given(tmp_path: Path) -> None:
         uneven["speed_rpm"] = np.arange(4.0)
         with pytest.raises(ValueError, match="1-D of one length"):
             writer.set_run_up(uneven)
+
+
+def test_a_table_row_whose_write_fails_is_not_left_reserved(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A full disk fails the write of an event's message after its columns were grown: the row
+    # must not stay in the file as an event of kind "" at 0 s.
+    path = tmp_path / "full.h5"
+    store = RecordingStore(path, channels(), RATE, metadata(), ["x"], 0, datetime.now(UTC))
+    store.append_events([Event(0, "start", "run started")])
+    written = h5py.Dataset.__setitem__
+
+    def full_disk(self: h5py.Dataset, key: object, value: object) -> None:
+        if self.name in ("/events/message", "/gaps/count"):
+            raise OSError(28, "No space left on device")
+        written(self, key, value)
+
+    monkeypatch.setattr(h5py.Dataset, "__setitem__", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        store.append_events([Event(10, "end", "disk nearly full")])
+    with pytest.raises(OSError, match="No space left"):
+        store.record_gap(5, 3)
+    monkeypatch.undo()
+    store.finish()
+    store.close()
+    with Recording.open(path) as rec:
+        assert [(e.kind, e.message) for e in rec.events] == [("start", "run started")]
+        assert rec.gaps == ()
+
+
+def test_an_event_after_the_last_sample_stored_is_kept_at_the_end_of_a_closed_file(
+    tmp_path: Path,
+) -> None:
+    # A run that stopped before the block its last event happened in was written: the reader
+    # refuses a closed file whose events point past its samples, so the store keeps it at the end.
+    path = tmp_path / "ahead.h5"
+    store = RecordingStore(path, channels(), RATE, metadata(), [], 0, datetime.now(UTC))
+    store.append_samples(0, np.zeros((len(channels()), 100), dtype=np.float32))
+    store.append_events([Event(40, "start", "run started"), Event(164, "fault", "stopped")])
+    store.finish()
+    store.close()
+    with Recording.open(path) as rec:
+        assert [(e.sample_index, e.kind) for e in rec.events] == [(40, "start"), (100, "fault")]

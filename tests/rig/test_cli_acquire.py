@@ -264,12 +264,13 @@ def test_out_in_a_folder_that_cannot_be_written_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     folder = tmp_path / "ro"
-    with _unwritable_folder(folder) as reason:
+    with _unwritable_folder(folder):
         err = _bad_out(capsys, folder / "r.h5")
         assert list(folder.iterdir()) == []
-    assert (
-        err
-        == f"hwm acquire: error: --out {folder / 'r.h5'}: cannot create the recording ({reason})"
+    # Said before the run starts (the drive is never enabled for a file that cannot be made).
+    assert err == (
+        f"hwm acquire: error: --out {folder / 'r.h5'}: cannot create the recording (no "
+        f"permission to write in the folder {folder})"
     )
 
 
