@@ -3,17 +3,22 @@
 Run: ``python bench/bench_plot.py [--file REC.h5] [--seconds 600] [--repeats 3]
 [--path recording|replay|both]``. Without ``--file`` a recording of ``--seconds`` at
 7 × 10 kS/s is made first on the simulated card (``hwm acquire --fast --rpm 800``, about a
-minute). Each measurement is a fresh process running the command itself (``rig.cli.main(["plot",
-FILE, "--out", DIR])``); its wall time is taken from outside and its CPU time (user + system,
-the interpreter's start included) from the operating system's account of the child. Inside it,
-the CPU time of the imports, of getting the run (``rig.stored_run.run_for_figures``) and of
-drawing the figures (``rig.run_figures.write_figures``).
+minute). Each measurement is a fresh process running the command itself
+(``rig.cli.main.main(["plot", FILE, "--out", DIR])``); its wall time is taken from outside and its
+CPU time (user + system, the interpreter's start included) from the operating system's account of
+the child. Inside it, the CPU time of the imports, of getting the run
+(``rig.replay.stored_run.run_for_figures``) and of drawing the figures
+(``rig.figures.run_figures.write_figures``).
 
 ``--path recording`` (what `hwm plot` does with a recording that stores its result),
 ``replay`` (the same figures through the session, as for a TDMS or an older file), or
 ``both`` (the default: both, alternately, so that the two are compared in the same minutes).
 Target: 10 s for a 10-minute recording, met with the 3x margin a slower machine needs (<= 3.3 s
 here), in wall time and in CPU time, judged on the recording path.
+The report says how much of the file was in the page cache before each measurement
+(``bench/page_cache.py``): a recording the bench has just made, or read in the repeat before,
+is read from memory; ``--cold`` drops it before each measurement (Linux) to time reads from the
+disk.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from page_cache import cache_note, drop, resident_fraction  # beside this script
+
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_S = 10.0
 MARGIN = 3.0
@@ -36,12 +43,12 @@ _CHILD = """
 import json, sys, time
 t0 = time.process_time()
 sys.path.insert(0, {root!r})
-from rig.cli import main
+from rig.cli.main import main
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.figure, matplotlib.backends.backend_agg  # what `hwm plot` imports to draw
-import rig.run_figures, rig.stored_run
-from rig.replay_capture import replay_run
+import rig.figures.run_figures, rig.replay.stored_run
+from rig.replay.capture import replay_run
 t1 = time.process_time()
 times = {{}}
 got = {{}}
@@ -59,10 +66,10 @@ if {path!r} == "replay":
     def run_for_figures(path, before_replay=None, **kwargs):
         before_replay()
         return replay_run(path, replayed_because="bench", **kwargs)
-    rig.stored_run.run_for_figures = timed("run_s", run_for_figures)
+    rig.replay.stored_run.run_for_figures = timed("run_s", run_for_figures)
 else:
-    rig.stored_run.run_for_figures = timed("run_s", rig.stored_run.run_for_figures)
-rig.run_figures.write_figures = timed("figures_s", rig.run_figures.write_figures)
+    rig.replay.stored_run.run_for_figures = timed("run_s", rig.replay.stored_run.run_for_figures)
+rig.figures.run_figures.write_figures = timed("figures_s", rig.figures.run_figures.write_figures)
 code = main(["plot", {file!r}, "--out", {out!r}])
 run = got["run_s"]
 with open("/proc/self/status") as status:
@@ -74,7 +81,7 @@ print(json.dumps(dict(code=code, import_s=t1 - t0, run_s=times["run_s"], rss_mb=
 
 
 def make_recording(path: Path, seconds: float) -> None:
-    command = [sys.executable, "-m", "rig.cli", "acquire", "--device", "sim", "--fast"]
+    command = [sys.executable, "-m", "rig.cli.main", "acquire", "--device", "sim", "--fast"]
     command += ["--rpm", "800", "--seconds", f"{seconds:g}", "--out", str(path), "--json"]
     subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
 
@@ -105,6 +112,12 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=600.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--path", choices=("recording", "replay", "both"), default="both")
+    parser.add_argument(
+        "--cold",
+        action="store_true",
+        help="drop the file from the page cache before each measurement (Linux), so that it "
+        "is read from the disk as on its first reading after a reboot",
+    )
     args = parser.parse_args()
     paths = ["recording", "replay"] if args.path == "both" else [args.path]
     with tempfile.TemporaryDirectory() as tmp:
@@ -114,9 +127,16 @@ def main() -> int:
             print(f"making a {args.seconds:g} s recording on the simulated card ...", flush=True)
             make_recording(file, args.seconds)
         runs: dict[str, list[dict[str, float | str]]] = {p: [] for p in paths}
+        cached: list[float | None] = []
         for _ in range(args.repeats):
             for path in paths:  # alternately: both see the same load
+                if args.cold and not drop(file):
+                    raise SystemExit("--cold: this system cannot drop a file from its cache")
+                cached.append(resident_fraction(file))
                 runs[path].append(measure(file, Path(tmp), path))
+        # Said with the figures: a file just written, or read by the repeat before, is read from
+        # memory, and its times say nothing of a file read from the disk.
+        note = cache_note(file, written_here=args.file is None, fractions=cached)
     with open("/proc/loadavg") as load:
         load_average = " ".join(load.read().split()[:3])
     ok = True
@@ -136,6 +156,7 @@ def main() -> int:
             f"{median('run_s'):.2f} s, the figures {median('figures_s'):.2f} s; peak "
             f"RSS {max(float(r['rss_mb']) for r in rows):.0f} MB; load average {load_average}"
         )
+        print(f"  {note}")
         if path != "recording" and "recording" in paths:
             continue  # the fallback's figure is for comparison; the target is the main path's
         scaled = TARGET_S * duration / 600.0

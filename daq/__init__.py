@@ -10,9 +10,10 @@ are typed: DaqConfigurationError, DaqOverflowError, DeviceLostError, DaqTimeoutE
 DriverMissingError.
 
 Modules, one role each: config (what to acquire), device_spec (what a card can do), validation,
-buffering (buffer size rule), simulated_card (pacing, faults, ADC) on virtual_rig (sim/ model,
-drive, sensors, wiring), drive, sensors, tach (counts → Hz, shared by both cards), faults,
-ni_card (the only module that imports nidaqmx, lazily), cards (open_card, list_devices).
+buffering (buffer size rule), simulated/ (the card: pacing, faults, ADC, on its virtual rig: sim/
+model, drive, sensors, wiring; its loopback outputs), drive, sensors, tach (counts → Hz, shared
+by both cards), faults, loopback (the self-test's outputs), ni_card (the only module that imports
+nidaqmx, lazily), cards (open_card, list_devices).
 
 The simulated card and its virtual rig are imported on first use (``daq.SimulatedCard``, or
 ``open_card(config, "sim")``): importing daq for the NI card loads neither them nor the model.
@@ -57,17 +58,17 @@ from daq.source import (
 from daq.validation import validate
 
 if TYPE_CHECKING:
-    from daq.simulated_card import SimulatedCard, SimulatedOutputs
-    from daq.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
+    from daq.simulated.card import SimulatedCard, SimulatedOutputs
+    from daq.simulated.virtual_rig import DEFAULT_WIRING, VirtualRig, default_true_parameters
 
 # The simulated card runs the model (sim/, numba: most of a second to load): loaded on first
 # use, so the NI path and every module that only needs a Block or a config stay light.
 _SIMULATED = {
-    "SimulatedCard": "daq.simulated_card",
-    "SimulatedOutputs": "daq.simulated_card",
-    "VirtualRig": "daq.virtual_rig",
-    "DEFAULT_WIRING": "daq.virtual_rig",
-    "default_true_parameters": "daq.virtual_rig",
+    "SimulatedCard": "daq.simulated.card",
+    "SimulatedOutputs": "daq.simulated.card",
+    "VirtualRig": "daq.simulated.virtual_rig",
+    "DEFAULT_WIRING": "daq.simulated.virtual_rig",
+    "default_true_parameters": "daq.simulated.virtual_rig",
 }
 
 

@@ -1,7 +1,7 @@
 """The live window: the rig run from the operator's seat.
 
 The window owns no state of the rig. It starts the run in a process of its own
-(``rig.live_process``: the session and its recorder, built by ``rig.live_run``) from a
+(``rig.live_process``: the session and its recorder, built by ``rig.session.live_run``) from a
 background thread, then reads it: one ``QTimer`` on the GUI thread pulls the run's latest
 snapshot and the display ring's new samples (shared memory) about 30 times a second and hands
 each existing curve its data, decimated to two points per pixel column; ranges, the table, the
@@ -56,31 +56,30 @@ from gui.plots import (
     LINE_KEY,
     Line,
     Ranges,
-    Revolutions,
+    RevolutionArrays,
     add_curve,
-    binned_by_speed,
     data_range,
     new_plot,
     pixel_columns,
     title_html,
 )
 from gui.scrolling_traces import ScrollingTraces, StripTrace
-from rig.comparison import RevolutionFigures
+from rig.analysis.revolution import RevolutionFigures
+from rig.analysis.run_up import binned_run_up
 from rig.config import RigConfig
-from rig.live_process import LiveProcess, SharedRing
-from rig.live_run import LiveRequest, load_rig, tare_cells
-from rig.plot_style import (
+from rig.figures.style import (
     NORMAL_COLOUR,
     SIMULATED_COLOUR,
     SIMULATED_LABEL,
     TRIPPED_COLOUR,
     WARNING_COLOUR,
-    Kind,
     Role,
     hue,
-    kind_of_channel,
 )
+from rig.kinds import Kind, kind_of_channel
+from rig.live_process import LiveProcess, SharedRing
 from rig.session import ControlRefused, SessionEvent, Snapshot
+from rig.session.live_run import LiveRequest, load_rig, tare_cells
 
 ALARM_KINDS = ("alarm", "interlock", "fault")
 
@@ -147,7 +146,7 @@ class LiveWindow(QMainWindow):
         self._strip: ColumnStrip | None = None
         self._orbit: tuple[Any, Any] | None = None
         self._orbit_revolutions = -1
-        self._revolution_arrays = Revolutions()
+        self._revolution_arrays = RevolutionArrays()
         self._range_keeper = Ranges()
         self.resize(1600, 1000)
         self._build()
@@ -324,7 +323,7 @@ class LiveWindow(QMainWindow):
         g.clear()
         # new plots: nothing of the last run's is drawn on them yet
         self._orbit, self._orbit_revolutions = None, -1
-        self._revolution_arrays = Revolutions()
+        self._revolution_arrays = RevolutionArrays()
         self._range_keeper = Ranges()
         sim = self.simulated
         cfg = self.config
@@ -622,6 +621,12 @@ class LiveWindow(QMainWindow):
         if self.session is not None:
             self.session.stop("stopped by the operator (window)")
 
+    def stop_for(self, reason: str) -> None:
+        """Stop the run, and one being started, with ``reason`` in its events (a termination
+        signal or console event reached the window's process)."""
+        for run in {id(r): r for r in (self.session, self._starting) if r is not None}.values():
+            run.stop(reason)
+
     def _control(self, action: str, call: Any) -> None:
         if self.session is None:
             return
@@ -889,7 +894,6 @@ class LiveWindow(QMainWindow):
             )
         speeds = revs["speed_rpm"]
         top = float(np.max(speeds))
-        width = max(5.0, top / 80.0)
         amplitude = 0.0
         fields = (
             "amplitude_x_measured_mm",
@@ -897,11 +901,15 @@ class LiveWindow(QMainWindow):
             "amplitude_y_measured_mm",
             "amplitude_y_model_mm",
         )
+        # The run-up the session's results and the recording keep (rig.analysis.run_up): the
+        # rising revolutions in the same speed bins, the same means.
+        centres, _, curves = binned_run_up(speeds, revs.__getitem__)
         for curve, field in zip(self.runup, fields, strict=True):
-            centres, values = binned_by_speed(speeds, revs[field], width)
-            curve.item.setData(centres, values)
-            if values.size:
-                amplitude = max(amplitude, float(np.nanmax(values)))
+            values = curves[field]
+            drawn = np.isfinite(values)
+            curve.item.setData(centres[drawn], values[drawn])
+            if drawn.any():
+                amplitude = max(amplitude, float(np.max(values[drawn])))
         ranges.set(self.runup_plot, 0, 0.0, max(top * 1.05, 10.0))
         ranges.set(self.runup_plot, 1, 0.0, max(amplitude * 1.1, 0.1))
 

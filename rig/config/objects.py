@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+import platformdirs
+
 from daq import (
     USB_6251,
     AcquisitionConfig,
@@ -26,7 +28,7 @@ from daq import (
     default_block_size,
     validate,
 )
-from rig.profiles import SpinProfile
+from rig.config.profiles import SpinProfile
 from sim import RigParameters
 
 SensorKind = Literal["lvdt", "spring_cell", "damper_cell", "voltage"]
@@ -41,7 +43,15 @@ SENSOR_UNITS: Mapping[str, Mapping[str, float]] = {
 }
 RECORDING_MODES = ("all", "events")
 CALIBRATION_DIR_ENV = "HWM_CALIBRATION_DIR"
-DEFAULT_CALIBRATION_DIR = "~/.local/share/hwm-rig/calibration"
+
+
+def default_calibration_dir() -> Path:
+    """The user's data folder for the calibration history, as the platform keeps it
+    (``platformdirs``): Linux ``$XDG_DATA_HOME/hwm-rig/calibration`` (``~/.local/share`` when
+    unset), Windows ``%LOCALAPPDATA%\\hwm-rig\\calibration``, macOS
+    ``~/Library/Application Support/hwm-rig/calibration``."""
+    return platformdirs.user_data_path("hwm-rig", appauthor=False) / "calibration"
+
 
 # The quantities an alarm may watch besides a channel (a channel is watched in its calibrated
 # unit: mm for an LVDT, N for a load cell). Derived values are computed by the session per block.
@@ -76,7 +86,8 @@ class ChannelConfig:
     """One analog input and the transducer on it.
 
     ``scale`` is the datasheet sensitivity in ``units`` per volt and ``offset_v`` the nominal zero
-    (volts read at zero load); the calibration in force may replace both (rig/calibration.py).
+    (volts read at zero load); the calibration in force may replace both
+    (rig/calibration/history.py).
     ``axis`` (LVDT "x"/"y"), ``spring`` ("right"/"left") and ``damper`` (index into the model's
     dampers, right ones first) say which model quantity the channel is compared with.
     """
@@ -141,8 +152,9 @@ class SessionSettings:
     # The model-residual alarm is armed only once the drive has held a constant speed this long:
     # during a ramp the tub's free vibration makes a residual the model does not try to follow.
     residual_settle_s: float = 2.0
-    # Fraction of the measured-vs-model orbit phase difference removed per block: a slow loop,
-    # so the model's unbalance is nudged rather than jerked into place.
+    # Fraction of the measured-vs-model phase difference removed per revolution
+    # (rig/session/phase_lock.py): a slow loop, so the model's unbalance is nudged rather than
+    # jerked into place.
     phase_gain: float = 0.3
     recorder_queue_blocks: int = 64
     display_queue_frames: int = 8
@@ -205,9 +217,9 @@ class RigConfig:
 
     def calibration_dir(self) -> Path:
         """Where the calibration history lives: the rig file's ``calibration.directory``, else
-        $HWM_CALIBRATION_DIR, else ~/.local/share/hwm-rig/calibration."""
+        $HWM_CALIBRATION_DIR, else the user's data folder (``default_calibration_dir()``)."""
         chosen = self.calibration_directory or os.environ.get(CALIBRATION_DIR_ENV, "")
-        return Path(chosen or DEFAULT_CALIBRATION_DIR).expanduser()
+        return Path(chosen).expanduser() if chosen else default_calibration_dir()
 
     @property
     def samples_per_block(self) -> int:

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 import gui.app
-import rig.model_compile
+import rig.cli.model_compile
 from gui.replay_opening import LOADED_BEHIND_THE_OVERVIEW, LOADED_ON_PLAY
-from rig.cli import main
-from rig.cli_support import CommandError
+from rig.cli.main import main
+from rig.user_input import CommandError
 from tests.rig.plot_support import make_recording
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -58,7 +58,7 @@ def drive(app, make, screenshot, quit_after_s):
     return 0
 
 gui.app._show = drive
-from rig.cli import main
+from rig.cli.main import main
 code = main(["gui", "--replay", {path!r}])
 print(json.dumps(dict(seen, code=code)))
 """
@@ -85,7 +85,7 @@ def test_the_replay_window_opens_without_compiling_the_model(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     compiled: list[bool] = []
-    monkeypatch.setattr(rig.model_compile, "compile_model_first", lambda: compiled.append(True))
+    monkeypatch.setattr(rig.cli.model_compile, "compile_model_first", lambda: compiled.append(True))
     opened: list[str] = []
 
     def run_replay(path: str, **_: object) -> int:
@@ -107,7 +107,7 @@ def test_the_live_window_compiles_the_model_before_it_opens(
     def compile_first() -> bool:
         raise CommandError("compiled first")
 
-    monkeypatch.setattr(rig.model_compile, "compile_model_first", compile_first)
+    monkeypatch.setattr(rig.cli.model_compile, "compile_model_first", compile_first)
     monkeypatch.setattr(gui.app, "run_live", lambda *a, **k: pytest.fail("opened uncompiled"))
     monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
     assert main(["gui"]) == 2
@@ -129,8 +129,9 @@ def test_a_bad_rig_file_for_a_replay_is_one_line_before_any_window(
 
 
 def test_the_screenshot_is_a_png_whatever_its_name_and_leaves_no_part_behind(
-    qapp: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    qapp: object, tmp_path: Path, capsys: pytest.CaptureFixture[str], windows_rules: None
 ) -> None:
+    """Under Windows' rules for files (tests/windows_rules.py), as on the lab's PC."""
     from PySide6.QtWidgets import QLabel, QMainWindow
 
     from tests.gui.conftest import deleted_at_the_end
