@@ -49,10 +49,19 @@ class LayoutProblem(ValueError):
         self.problem = problem
 
 
-def _text(value: object) -> str:
+def readable_text(value: object) -> str:
+    """An attribute's text as readable text: bytes that are not UTF-8 (which h5py hands back as
+    a str holding lone surrogates, which no file or console can take) shown as U+FFFD."""
     if isinstance(value, bytes):
         return value.decode("utf-8", errors="replace")
-    return str(value)
+    text = str(value)
+    if any("\ud800" <= c <= "\udfff" for c in text):
+        try:
+            raw = text.encode("utf-8", "surrogateescape")
+        except UnicodeEncodeError:  # a surrogate that stands for no byte
+            raw = text.encode("utf-8", "surrogatepass")
+        return raw.decode("utf-8", errors="replace")
+    return text
 
 
 def _shown(value: object) -> str:
@@ -100,7 +109,7 @@ def first_sample_index(value: object) -> int:
 def start_time(value: object) -> str:
     """The ISO 8601 start time, as stored (``...Z``, or with an offset)."""
     field = "root attribute start_time_utc"
-    text = _text(_scalar(value, field)).strip()
+    text = readable_text(_scalar(value, field)).strip()
     try:
         datetime.fromisoformat(text)
     except ValueError:
@@ -112,7 +121,7 @@ def start_time(value: object) -> str:
 
 def name_list(value: object, field: str, *, allow_empty: bool) -> tuple[str, ...]:
     """A JSON list of distinct dataset names (``channel_names``, ``sim_trace_names``)."""
-    text = _text(_scalar(value, field))
+    text = readable_text(_scalar(value, field))
     try:
         names = json.loads(text)
     except (ValueError, RecursionError):
@@ -149,14 +158,14 @@ def text(value: object, field: str) -> str:
     value = _scalar(value, field)
     if not isinstance(value, str | bytes):
         raise LayoutProblem(field, f"is {_shown(value)}, not text")
-    return _text(value)
+    return readable_text(value)
 
 
 def test_property(value: object, field: str) -> str | float:
     """A ``test.<property>``: text, or a finite number."""
     value = _scalar(value, field)
     if isinstance(value, str | bytes):
-        return _text(value)
+        return readable_text(value)
     return finite_number(value, field)
 
 
@@ -227,6 +236,7 @@ __all__ = [
     "gap_rows",
     "longer_traces",
     "name_list",
+    "readable_text",
     "sample_rate",
     "start_time",
     "test_property",

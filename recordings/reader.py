@@ -73,12 +73,6 @@ def _unit_from_suffix(name: str) -> str:
     return _SUFFIX_UNITS.get(name.rsplit("_", 1)[-1].lower(), "") if "_" in name else ""
 
 
-def _text(value: object) -> str:
-    if isinstance(value, bytes):
-        return value.decode("utf-8", errors="replace")
-    return str(value)
-
-
 def _check_version(path: Path, version: str) -> str:
     try:
         major = int(version.split(".")[0])
@@ -115,7 +109,7 @@ class Recording(RecordingBase):
         attrs = file.attrs
         try:
             present = set(attrs.keys())
-            kind = _text(attrs.get("format", ""))
+            kind = layout.readable_text(attrs.get("format", ""))
         except (RuntimeError, OSError, KeyError):
             # Not even the list of attributes reads: their storage is damaged or cut off.
             present, kind = set(), ""
@@ -139,7 +133,7 @@ class Recording(RecordingBase):
                 f"{path} is an incomplete or damaged recording: it lacks the root "
                 f"attribute{'s' if len(missing) > 1 else ''} {', '.join(missing)}"
             )
-        self.format_version = _check_version(path, _text(attrs["format_version"]))
+        self.format_version = _check_version(path, layout.readable_text(attrs["format_version"]))
         try:
             self._read_header(attrs, salvage)
         except RecordingFormatError:

@@ -191,3 +191,11 @@ def test_every_command_says_the_field_in_one_line(
     code, _, err = run_cli(capsys, command, str(path))
     assert code == 2 and err.count("\n") == 1, err
     assert "root attribute sample_rate_hz is 1e-300" in err
+
+
+def test_text_that_is_not_utf_8_reads_as_replacement_characters(tmp_path: Path) -> None:
+    # h5py hands such bytes back as a str of lone surrogates, which no file or console takes
+    # (hwm recover failed writing them into its copy).
+    path = _make(tmp_path, lambda f: (_attr("notes", b"ok \x80")(f), _attr("operator", b"\xff")(f)))
+    with Recording.open(path) as rec:
+        assert (rec.metadata.notes, rec.metadata.operator) == ("ok \ufffd", "\ufffd")
