@@ -32,7 +32,8 @@ FIGURES: tuple[tuple[str, Callable[[ReplayedRun], Figure | None], str], ...] = (
     (
         "spectrum",
         spectrum_figure,
-        "no steady hold in the window, or too short a stretch to resolve the spin: no spectrum",
+        "no steady hold in the window, too short a stretch to resolve the spin, or no samples in "
+        "it (all lost): no spectrum",
     ),
 )
 

@@ -318,7 +318,7 @@ def test_a_window_too_short_to_resolve_the_spin_draws_no_spectrum(
     argv = ["plot", str(recording), "--out", str(tmp_path), "--start", "2.0", "--end", "2.05"]
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "too short a stretch to resolve the spin: no spectrum" in out
+    assert "too short a stretch to resolve the spin" in out and "no spectrum" in out
     assert not (tmp_path / "run-spectrum.png").exists()
     assert (tmp_path / "run-time.png").exists()
 
