@@ -56,6 +56,10 @@ def number(
     ``MAX_MAGNITUDE`` either way passes, whatever the limits the caller sets."""
     given = text.strip()
     try:
+        if not given.isascii():
+            # Python reads other scripts' digits ("١٢" is 12); a rig file (TOML) does not, and
+            # one number reads the same wherever it is written.
+            raise ValueError(given)
         value = float(int(given)) if integer else float(given)
     except ValueError:
         kind = "a whole number" if integer else "a number"

@@ -54,7 +54,7 @@ def _seed(text: str | None) -> int | None:
     if text is None:
         return None
     try:
-        value = int(text)
+        value = int(text) if text.strip().isascii() else -1  # "١٢" is no seed a rig file holds
     except ValueError:
         value = -1
     if not 0 <= value <= MAX_SEED:

@@ -30,6 +30,8 @@ def test_numbers_within_their_limits() -> None:
     assert number("0", minimum=0) == 0.0 and number("600", maximum=600) == 600.0
     assert _refused(number, "abc") == "'abc' is not a number"
     assert _refused(number, "") == "'' is not a number"
+    # Other scripts' digits: no rig file (TOML) reads them either.
+    assert _refused(number, "١٢") == "'١٢' is not a number"
     for text in ("nan", "inf", "-inf", "1e999"):
         assert _refused(number, text) == f"{text}: must be a finite number"
     assert _refused(number, "0", above=0) == "0: must be > 0"
