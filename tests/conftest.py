@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 from collections.abc import Iterator
@@ -32,6 +33,27 @@ os.environ[DRIVER_SWITCH] = "absent"
 # and no timing deadline makes a shared, noisy machine fail a correct test.
 settings.register_profile("hwm", derandomize=True, database=None, deadline=None)
 settings.load_profile("hwm")
+
+
+_SIGNALS = tuple(
+    getattr(signal, name)
+    for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGBREAK")
+    if hasattr(signal, name)
+)
+
+
+@pytest.fixture(autouse=True)
+def signal_handlers_restored() -> Iterator[None]:
+    """Each test leaves the process's signal handlers as it found them. A command that a signal
+    ended ignores further ones as it exits (rig/system/stop_signals.py): run in the test process,
+    it would leave SIGINT ignored, and every child a later test starts inherits that (a Ctrl-C
+    sent to a real `hwm acquire` then did nothing)."""
+    before = {sig: signal.getsignal(sig) for sig in _SIGNALS}
+    yield
+    if threading.current_thread() is threading.main_thread():
+        for sig, handler in before.items():
+            if handler is not None and signal.getsignal(sig) is not handler:
+                signal.signal(sig, handler)
 
 
 @pytest.fixture(autouse=True)
