@@ -6,7 +6,9 @@ with exit code 0 (offscreen too: ``QT_QPA_PLATFORM=offscreen``); ``--screenshot 
 grabs it when its first full frame is drawn (the live window: every plot drawn over the whole
 time window, a revolution compared, or the run ended; the replay window: the first window at
 full resolution) and quits. Qt's notices that say nothing to an operator (the offscreen
-platform's "does not support propagateSizeHints()") are not printed.
+platform's "does not support propagateSizeHints()") are not printed. A replay of a named file
+that cannot be read exits 2 with its reason on stderr, as any command does (the window says it
+too).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ if TYPE_CHECKING:  # the live run (the rig file, the session) is loaded for the 
     from rig.session.live_run import LiveRequest
 
 EXIT_SCREENSHOT_FAILED = 1
+EXIT_BAD_FILE = 2
 EXIT_STOPPED_BY_SIGNAL = 1
 STOP_POLL_MS = 100  # how often the loop looks for a termination signal or console event
 FULL_FRAME_WAIT_S = 120.0  # --screenshot alone: taken by then whatever the window drew
@@ -102,6 +105,8 @@ def run_replay(
     """The replay window over ``path`` (HDF5 or TDMS): the file's overview first, painted by
     Qt alone while pyqtgraph and the replay window load (gui/replay_opening.py)."""
 
+    named_file_failed: list[str] = []
+
     def make() -> QMainWindow | None:
         from gui.replay_opening import OpeningWindow
 
@@ -110,6 +115,8 @@ def run_replay(
         waiting = QEventLoop()
         first.ended.connect(waiting.quit)
         waiting.exec()
+        if first.summary is None and first.failure is not None:
+            named_file_failed.append(first.failure)
         if first.closed_early:
             return None
         from gui.replay_window import ReplayWindow
@@ -126,7 +133,13 @@ def run_replay(
         QTimer.singleShot(0, first.deleteLater)
         return window
 
-    return _run(make, screenshot, quit_after_s)
+    code = _run(make, screenshot, quit_after_s)
+    if named_file_failed:
+        # The window says it (File → Open is there for another file), and so does the exit
+        # code: a script that names a file it cannot read learns it, as from any command.
+        print(f"hwm gui: error: {' '.join(named_file_failed[0].split())}", file=sys.stderr)
+        return code or EXIT_BAD_FILE
+    return code
 
 
 def run_campaign(

@@ -7,6 +7,7 @@ import errno
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -117,6 +118,14 @@ def _output_hint(parser: argparse.ArgumentParser, extra: Sequence[str]) -> str:
     return ""
 
 
+# What numpy says as it meets NaN or an infinity in the data (and nothing else: any other warning
+# still shows, and fails the tests).
+_NUMPY_ON_NAN = (
+    r"(invalid value|divide by zero|overflow|underflow) encountered|Mean of empty slice|"
+    r"All-NaN (slice|axis) encountered|Degrees of freedom <= 0"
+)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     make_output_safe()  # a cp1252 console redirected to a file must not crash on "θ"
     words = list(sys.argv[1:] if argv is None else argv)
@@ -132,7 +141,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     entry = command_named(args.command)
     try:
         # SIGTERM, SIGHUP, Ctrl-Break, the console closing: a run ends as by Stop, exit 1.
-        with stop_signals.installed():
+        with stop_signals.installed(), warnings.catch_warnings():
+            # What numpy says of a NaN or an infinity in a user's data (an all-NaN channel, an
+            # inf reading) is no message for the user: the figures it concerns show as NaN or
+            # empty, which is what the data holds. Every thread of the command is covered.
+            warnings.filterwarnings("ignore", _NUMPY_ON_NAN, RuntimeWarning)
             if entry is not None and entry.runs_model:
                 compile_model_first()
             code = args.handler(args)

@@ -14,6 +14,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from rig.output_files import special_file
+
 # The largest text file the rig reads: a rig file or a profile is a few kB; anything this large
 # is the wrong file (a recording given by mistake) and is refused before it fills memory.
 MAX_TEXT_BYTES = 16 * 1024 * 1024
@@ -21,6 +23,15 @@ MAX_TEXT_BYTES = 16 * 1024 * 1024
 
 class TextFileError(ValueError):
     """A text file that cannot be read or parsed; the message names the file and the reason."""
+
+
+def refuse_special_file(path: Path | str, what: str = "file") -> None:
+    """A TextFileError when ``path`` is a named pipe, a device node or a socket: every command
+    refuses one at once, before reading it (reading one blocks: a named pipe waits for a writer,
+    a terminal for a line; or never ends: /dev/zero, /dev/urandom)."""
+    kind = special_file(path)
+    if kind is not None:
+        raise TextFileError(f"{_short(str(path))} is {kind}, not a {what}")
 
 
 def read_text(path: Path | str, what: str = "file") -> str:
@@ -31,6 +42,7 @@ def read_text(path: Path | str, what: str = "file") -> str:
     if "\x00" in name:
         raise TextFileError(f"{name!r}: a file name cannot contain a NUL character")
     file = Path(path)
+    refuse_special_file(file, what)
     try:
         with file.open("rb") as stream:
             data = stream.read(MAX_TEXT_BYTES + 1)

@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from rig.analysis.holds import Hold, ShortHold, find_holds, find_short_holds
     from rig.analysis.run_up import RunUpPoint, run_up
     from rig.session.context import (
+        RECORDING_UNREADABLE,
         SETPOINT_TRACE,
         SPEED_TRACE,
         BlockContext,
@@ -52,6 +53,7 @@ _WHERE = {
     "find_short_holds": "rig.analysis.holds",
     "RunUpPoint": "rig.analysis.run_up",
     "run_up": "rig.analysis.run_up",
+    "RECORDING_UNREADABLE": "rig.session.context",
     "SETPOINT_TRACE": "rig.session.context",
     "SPEED_TRACE": "rig.session.context",
     "BlockContext": "rig.session.context",
@@ -80,6 +82,7 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = [
+    "RECORDING_UNREADABLE",
     "SETPOINT_TRACE",
     "SPEED_TRACE",
     "BlockContext",

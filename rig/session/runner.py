@@ -37,7 +37,7 @@ from daq import (
     DeviceLostError,
     RigOutputs,
 )
-from recordings import RecorderError, RecordingWriter
+from recordings import RecorderError, RecordingFormatError, RecordingWriter
 from rig.analysis.comparison import Comparison
 from rig.analysis.holds import Hold, ShortHold
 from rig.analysis.revolution import RevolutionFigures
@@ -50,6 +50,7 @@ from rig.session.alarms import AlarmStage
 from rig.session.calibrate import CalibrateStage
 from rig.session.compare import CompareStage
 from rig.session.context import (
+    RECORDING_UNREADABLE,
     SETPOINT_TRACE,
     BlockContext,
     FloatArray,
@@ -385,6 +386,8 @@ class Session(RunEnding):
             outcome = f"recorder error: {error}"
         except DaqError as error:
             outcome = f"acquisition error: {error}"
+        except RecordingFormatError as error:  # a replayed file's damaged chunk
+            outcome = f"{RECORDING_UNREADABLE}: {error}"
         except BaseException as error:  # any failure at all must end in the safe state
             outcome = f"session error: {describe(error)}"
         return outcome, source_started

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
 from rig.cli.support import print_json
 from rig.config import ConfigError
-from rig.output_files import OutputFileError
+from rig.output_files import OutputFileError, missing_folder
 from rig.replay.opening import CALIBRATION_CHOICES, ReplayError
 from rig.user_input import CommandError, number_type
 
@@ -65,16 +64,9 @@ def _channel_map(items: list[str] | None) -> dict[str, str] | None:
 def _check_out_folder(out: Path) -> None:
     """Refuse a folder for the figures that cannot be made or written, before the work: made
     only once there are figures to write (a run that fails leaves no empty folder behind)."""
-    if out.exists() and not out.is_dir():
-        raise CommandError(f"--out {out}: not a folder")
-    existing = out.absolute()
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir():
-        raise CommandError(f"--out {out}: {existing} is a file, not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        where = "" if existing == out.absolute() else f" (in {existing})"
-        raise CommandError(f"--out {out}: cannot write there{where}: permission denied")
+    problem = missing_folder(out, may_be_made=True)
+    if problem is not None:
+        raise CommandError(f"--out {out}: {problem}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -133,6 +125,12 @@ def run(args: argparse.Namespace) -> int:
         for path in paths:
             print(path)
     if run_data.error:
+        from rig.session import RECORDING_UNREADABLE  # only then: a stored run needs no session
+
+        if run_data.error.startswith(RECORDING_UNREADABLE):
+            detail = run_data.error.removeprefix(RECORDING_UNREADABLE).lstrip(": ")
+            print(f"hwm plot: error: {detail}", file=sys.stderr)
+            return 2
         print(f"hwm plot: the replay failed: {run_data.error}", file=sys.stderr)
         return 1
     return 0
