@@ -5,11 +5,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import h5py
 import numpy as np
+import numpy.typing as npt
 
 from recordings.errors import NotARecordingError, UnsupportedVersionError
 
@@ -209,3 +210,20 @@ def decode_fixed(value: bytes | str) -> str:
     if isinstance(value, bytes):
         return value.decode("utf-8", errors="replace").rstrip("\x00")
     return value
+
+
+def table_arrays(
+    columns: Mapping[str, npt.ArrayLike],
+    layout: tuple[tuple[str, str, np.dtype], ...],
+    what: str,
+) -> dict[str, npt.NDArray[np.generic]]:
+    """A result table's columns as the file keeps them (``layout``: name, units, dtype each),
+    checked: exactly the layout's names, 1-D, of one length (ValueError naming ``what``)."""
+    wanted = [name for name, _, _ in layout]
+    if sorted(columns) != sorted(wanted):
+        raise ValueError(f"{what} columns must be {wanted}, got {sorted(columns)}")
+    arrays = {name: np.asarray(columns[name], dtype=dtype) for name, _, dtype in layout}
+    lengths = {a.shape for a in arrays.values()}
+    if len(lengths) != 1 or len(next(iter(lengths))) != 1:
+        raise ValueError(f"{what} columns must be 1-D of one length, got {sorted(lengths)}")
+    return arrays

@@ -21,12 +21,6 @@ from recordings import format as fmt
 from recordings import layout
 from recordings.base import RecordingBase, Units
 from recordings.damaged import (
-    BINS,
-    CHANNEL,
-    COUNTS,
-    FLAG,
-    TEXT,
-    Expected,
     dataset_problem,
     intact_samples,
     open_hdf5,
@@ -37,7 +31,8 @@ from recordings.errors import (
     RecordingFormatError,
     TruncatedRecordingError,
 )
-from recordings.metadata import CalibrationInfo, ChannelInfo, Event, Gap, RecordingMetadata
+from recordings.metadata import Event, Gap, RecordingMetadata
+from recordings.opening_checks import channel_info, check_layout, check_lengths, check_tables
 from recordings.overview import Overview
 
 _Method = TypeVar("_Method", bound=Callable[..., Any])
@@ -160,160 +155,11 @@ class Recording(RecordingBase):
                 "which are intact"
             )
         self._set_aside: set[str] = set()
-        self._check_layout(salvage)
-        self._check_lengths(salvage)
-        self._check_tables(salvage)
-
-    def _check_layout(self, salvage: bool) -> None:
-        """The datasets beside the channels (model traces, events, gaps, overview, the complete
-        flag) must be of their shape and type; one that is not makes the file damaged: refused,
-        or with salvage set aside with a notice (the channels still read)."""
-        f = self._file
-        expected: list[tuple[str, Expected]] = [(fmt.COMPLETE_DATASET, FLAG)]
-        expected += [(f"{fmt.SIM_GROUP}/{n}", layout.READINGS) for n in self._sim_ds]
-        expected += [
-            (f"{fmt.EVENTS_GROUP}/sample_index", COUNTS),
-            (f"{fmt.EVENTS_GROUP}/kind", TEXT),
-            (f"{fmt.EVENTS_GROUP}/message", TEXT),
-            (f"{fmt.GAPS_GROUP}/first_index", COUNTS),
-            (f"{fmt.GAPS_GROUP}/count", COUNTS),
-        ]
-        for group, stored, columns in fmt.RESULT_TABLES:
-            if group in f:
-                expected += [(stored, FLAG)]
-                expected += [
-                    (f"{group}/{name}", COUNTS if dtype.kind == "i" else CHANNEL)
-                    for name, _, dtype in columns
-                ]
-        for level in range(fmt.OVERVIEW_LEVELS):
-            base = f"{fmt.OVERVIEW_GROUP}/{fmt.overview_level_name(level)}"
-            if base in f:
-                expected += [(f"{base}/{n}", BINS) for n in self.channel_names]
-        for where, shape in expected:
-            try:
-                obj = f.get(where)
-            except (KeyError, OSError, RuntimeError, TypeError, ValueError) as error:
-                obj, problem = None, f"cannot be read ({error})"
-            else:
-                if obj is None:
-                    # Missing tables read as empty and a missing overview is computed, but a
-                    # missing level dataset, run-up column or flag is damage.
-                    damage = where.startswith((fmt.OVERVIEW_GROUP, fmt.RESULT_GROUP))
-                    if not damage and where != fmt.COMPLETE_DATASET:
-                        continue
-                    problem = "is missing"
-                else:
-                    problem = dataset_problem(obj, shape) or ""
-            if not problem:
-                continue
-            if not salvage:
-                raise DamagedRecordingError(
-                    f"{self.path} is damaged: /{where} {problem}; its channels can be read with "
-                    "salvage (--salvage)"
-                )
-            self._set_aside.add(where.split("/")[0] if "/" in where else where)
-            self._set_aside.add(where)
-            self.notices.append(f"/{where} {problem}: set aside")
-        for name in list(self._sim_ds):
-            if f"{fmt.SIM_GROUP}/{name}" in self._set_aside:
-                del self._sim_ds[name]
-        self.sim_trace_names = tuple(n for n in self.sim_trace_names if n in self._sim_ds)
-
-    def _check_lengths(self, salvage: bool) -> None:
-        """Channels are sampled together: a closed file whose channels differ in length is
-        damaged, and is read (at the common length) only with salvage."""
-        lengths = {
-            c.name: int(ds.shape[0]) for c, ds in zip(self.channels, self._channel_ds, strict=True)
-        }
-        if len(set(lengths.values())) <= 1:
-            return
-        common = min(lengths.values())
-        listed = ", ".join(f"{name} {n} samples" for name, n in lengths.items())
-        seconds = common / self.sample_rate_hz
-        if not self.complete:
-            # A writer running (or killed) extends one channel after the other.
-            self.notices.append(
-                f"its channels differ in length ({listed}), as in a file not closed: read at "
-                f"the {common} samples ({seconds:.3f} s) every channel has"
-            )
-            return
-        if not salvage:
-            raise DamagedRecordingError(
-                f"{self.path} is damaged: it was closed as complete but its channels differ in "
-                f"length ({listed}); the {common} samples ({seconds:.3f} s) every channel has "
-                "can be read with salvage (--salvage)"
-            )
-        self.notices.append(
-            f"its channels differ in length ({listed}): read at the {common} samples "
-            f"({seconds:.3f} s) every channel has; the rest of the longer channels is left out"
-        )
-
-    def _check_tables(self, salvage: bool) -> None:
-        """The rows of the events and gaps tables point at samples of the recording, gaps do not
-        overlap, and a closed file's model traces are no longer than its channels: checked once
-        here, so a replay or an export never meets an event 4.6e14 s into a 4 s file. A table
-        that breaks them is refused, or with salvage set aside with a notice."""
-        n = self.n_samples
-        # A file not closed may have events and gaps a little ahead of its flushed samples; a
-        # cut one's rows may point past its intact samples, up to the samples it was written with.
-        ahead = 0 if self.complete else int(60 * self.sample_rate_hz)
-        written = max(int(ds.shape[0]) for ds in self._channel_ds) if self._cut else n
-        span = layout.SamplesSpan(max(n, written) + ahead)
-        # A closed file's last event may be stamped a block after its last stored sample (the
-        # writer kept it so before format 1.3): up to a second past the end is the run's end.
-        events_span = layout.SamplesSpan(span.n_samples + max(0, int(self.sample_rate_hz) - ahead))
-        tables: list[tuple[str, Callable[[], None]]] = []
-        events = self._table_length(fmt.EVENTS_GROUP, ("sample_index",))
-        if events:
-            event_rows = self._readable(events[0])
-            tables.append(
-                (
-                    fmt.EVENTS_GROUP,
-                    lambda: layout.event_rows(
-                        self._read_rows(events[0], 0, event_rows), events_span
-                    ),
-                )
-            )
-        gaps = self._table_length(fmt.GAPS_GROUP, ("first_index", "count"))
-        if len(gaps) == 2:
-            gap_rows = min(self._readable(d) for d in gaps)
-            tables.append(
-                (
-                    fmt.GAPS_GROUP,
-                    lambda: layout.gap_rows(
-                        self._read_rows(gaps[0], 0, gap_rows),
-                        self._read_rows(gaps[1], 0, gap_rows),
-                        span,
-                    ),
-                )
-            )
-        for group, check in tables:
-            try:
-                check()
-            except layout.LayoutProblem as problem:
-                if not salvage:
-                    raise DamagedRecordingError(
-                        f"{self.path} is damaged: {problem}; its channels can be read with "
-                        "salvage (--salvage)"
-                    ) from None
-                self._set_aside.add(group)
-                self.notices.append(f"{problem}: /{group} set aside")
-        if not self.complete or self._cut:
-            return
-        longer = layout.longer_traces(
-            [(name, int(ds.shape[0])) for name, ds in self._sim_ds.items()], n
-        )
-        if longer:
-            listed = ", ".join(f"{name} {rows}" for name, rows in longer)
-            if not salvage:
-                raise DamagedRecordingError(
-                    f"{self.path} is damaged: its model traces are longer than its {n} samples "
-                    f"a channel ({listed}); read at the channels' length with salvage (--salvage)"
-                )
-            self.notices.append(
-                f"its model traces are longer than its {n} samples a channel ({listed}): read "
-                "at the channels' length"
-            )
+        # Each field once, here (recordings/opening_checks.py): a replay or an export then never
+        # meets a table row or a dataset the format does not allow.
+        check_layout(self, salvage)
+        check_lengths(self, salvage)
+        check_tables(self, salvage)
 
     def _update_limit(self) -> None:
         if not self._bound_by_file:
@@ -377,7 +223,7 @@ class Recording(RecordingBase):
                     "is one reading per sample)"
                 )
         self.channels = tuple(
-            self._channel_info(n, ds, salvage)
+            channel_info(self, n, ds, salvage)
             for n, ds in zip(names, self._channel_ds, strict=True)
         )
         config = f.get(fmt.CONFIG_DATASET)
@@ -459,40 +305,6 @@ class Recording(RecordingBase):
         ``…_rad`` rad, ``…_mm`` mm, ``…_n`` N; "" when the name says none."""
         by_channel = {f"model_{c.name}": c.calibration.units for c in self.channels}
         return tuple(by_channel.get(n) or _unit_from_suffix(n) for n in self._sim_ds)
-
-    def _channel_info(self, name: str, ds: h5py.Dataset, salvage: bool) -> ChannelInfo:
-        a = ds.attrs
-        where = f"/{fmt.CHANNELS_GROUP}/{name} attribute"
-
-        def number(key: str, default: float, nan_allowed: bool = False) -> float:
-            return self._field(
-                lambda: layout.finite_number(
-                    a.get(key, default), f"{where} {key}", nan_allowed=nan_allowed
-                ),
-                default,
-                salvage,
-            )
-
-        def words(key: str, default: str) -> str:
-            return self._field(
-                lambda: layout.text(a.get(key, default), f"{where} {key}"), default, salvage
-            )
-
-        return ChannelInfo(
-            name=name,
-            physical_channel=words("physical_channel", ""),
-            units=words("units", "V"),
-            range_v=number("range_v", math.nan, nan_allowed=True),
-            calibration=CalibrationInfo(
-                scale=number("calibration_scale", 1.0),
-                offset=number("calibration_offset", 0.0),
-                units=words("calibration_units", "V"),
-                date=words("calibration_date", ""),
-                method=words("calibration_method", ""),
-                sensor_model=words("sensor_model", ""),
-                serial=words("sensor_serial", ""),
-            ),
-        )
 
     @classmethod
     def open(cls, path: str | os.PathLike[str], *, salvage: bool = False) -> Recording:
@@ -660,25 +472,10 @@ class Recording(RecordingBase):
     @property
     @_reads_file
     def drift(self) -> dict[str, npt.NDArray[np.generic]] | None:
-        if fmt.RESULT_GROUP in self._set_aside or fmt.DRIFT_GROUP not in self._file:
-            return None
-        if not self.complete:
-            return None
-        stored = self._file[fmt.DRIFT_STORED_DATASET]
-        if not bool(np.asarray(stored[()]).reshape(-1)[0]):
-            return None
-        group = self._file[fmt.DRIFT_GROUP]
-        figures = [str(f) for f in group.attrs.get("figures", [])]
-        columns = {
-            name: self._read_rows(group[name], 0, int(group[name].shape[0]))
-            for name, _, _ in fmt.drift_columns(figures)
-            if name in group
-        }
-        if len({c.shape[0] for c in columns.values()}) > 1:
-            raise DamagedRecordingError(
-                f"{self.path} is damaged: the columns of /{fmt.DRIFT_GROUP} differ in length"
-            )
-        return columns
+        group = self._file.get(fmt.DRIFT_GROUP)
+        figures = group.attrs.get("figures", []) if isinstance(group, h5py.Group) else []
+        columns = fmt.drift_columns([str(f) for f in figures])
+        return self._result_table(fmt.DRIFT_GROUP, fmt.DRIFT_STORED_DATASET, columns)
 
     @property
     @_reads_file
@@ -704,6 +501,7 @@ class Recording(RecordingBase):
         columns = {
             name: self._read_rows(group[name], 0, int(group[name].shape[0]))
             for name, _, _ in layout
+            if name in group  # a drift table keeps the columns of the figures it watched
         }
         if len({c.shape[0] for c in columns.values()}) != 1:
             raise DamagedRecordingError(

@@ -388,7 +388,7 @@ class RecordingWriter:
         name of ``format.RUN_UP_COLUMNS``, one row a speed bin (a later call replaces it)."""
         if not self.keeps_run_up:
             raise ValueError(f"recording {self.path} was created without a run-up table")
-        arrays = self._result_table(columns, fmt.RUN_UP_COLUMNS, "run-up")
+        arrays = fmt.table_arrays(columns, fmt.RUN_UP_COLUMNS, "run-up")
         with self._lock:
             self._check_open()
             self._run_up = arrays
@@ -398,7 +398,7 @@ class RecordingWriter:
         name of ``format.drift_columns(drift_figures)``, one row a hold."""
         if self.drift_figures is None:
             raise ValueError(f"recording {self.path} was created without a drift table")
-        arrays = self._result_table(columns, fmt.drift_columns(self.drift_figures), "drift")
+        arrays = fmt.table_arrays(columns, fmt.drift_columns(self.drift_figures), "drift")
         with self._lock:
             self._check_open()
             self._drift = arrays
@@ -408,25 +408,10 @@ class RecordingWriter:
         per name of ``format.HOLD_COLUMNS``, one row a hold (a later call replaces them)."""
         if not self.keeps_run_up:
             raise ValueError(f"recording {self.path} was created without a holds table")
-        arrays = self._result_table(columns, fmt.HOLD_COLUMNS, "holds")
+        arrays = fmt.table_arrays(columns, fmt.HOLD_COLUMNS, "holds")
         with self._lock:
             self._check_open()
             self._holds = arrays
-
-    def _result_table(
-        self,
-        columns: Mapping[str, npt.ArrayLike],
-        layout: tuple[tuple[str, str, np.dtype], ...],
-        what: str,
-    ) -> dict[str, npt.NDArray[np.generic]]:
-        wanted = [name for name, _, _ in layout]
-        if sorted(columns) != sorted(wanted):
-            raise ValueError(f"{what} columns must be {wanted}, got {sorted(columns)}")
-        arrays = {name: np.asarray(columns[name], dtype=dtype) for name, _, dtype in layout}
-        lengths = {a.shape for a in arrays.values()}
-        if len(lengths) != 1 or len(next(iter(lengths))) != 1:
-            raise ValueError(f"{what} columns must be 1-D of one length, got {sorted(lengths)}")
-        return arrays
 
     def flush(self, timeout_s: float = 10.0) -> int:
         """Write and flush everything submitted so far; returns ``flushed_samples``."""
