@@ -76,7 +76,7 @@ class PlayingWindow(ExportingWindow):
             if not kernel_is_compiled():
                 self._note.emit(
                     f"replaying from {start:.1f} s at ×{speed:g}: the model is compiled for its "
-                    "first run (10-30 s, once) …"
+                    "first run (20-60 s, once) …"
                 )
             from rig.replay.opening import open_replay
 

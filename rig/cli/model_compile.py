@@ -22,7 +22,7 @@ def compile_model_first(stream: TextIO | None = None) -> bool:
         else "on every run: no folder for the compiled copy can be written (set NUMBA_CACHE_DIR)"
     )
     print(
-        f"hwm: compiling the model for its first run (10-30 s, {where}) ...", file=out, flush=True
+        f"hwm: compiling the model for its first run (20-60 s, {where}) ...", file=out, flush=True
     )
     started = time.perf_counter()
     compile_kernel()

@@ -106,7 +106,7 @@ def test_a_model_command_says_it_compiles_the_model_first_only_when_it_must(
     assert rig.cli.model_compile.compile_model_first() is True
     err = capsys.readouterr().err.splitlines()
     assert err[0] == (
-        "hwm: compiling the model for its first run (10-30 s, once: it is kept in "
+        "hwm: compiling the model for its first run (20-60 s, once: it is kept in "
         "/somewhere/numba) ..."
     )
     assert err[1].startswith("hwm: model compiled in ") and err[1].endswith(" s")
