@@ -32,7 +32,13 @@ import platformdirs
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 # The compiled kernels' sources, and the constants they compile in.
-KERNEL_SOURCES = ("kernel.py", "kernel_stick.py", "kernel_layout.py")
+KERNEL_SOURCES = (
+    "kernel.py",
+    "kernel_stick.py",
+    "kernel_stick_forces.py",
+    "kernel_stick_events.py",
+    "kernel_layout.py",
+)
 STALE_AFTER_S = 30 * 24 * 3600.0
 _KERNEL_FOLDER = re.compile(r"kernel-[0-9a-f]{16}")
 

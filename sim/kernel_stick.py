@@ -40,15 +40,14 @@ import numpy.typing as npt
 
 from sim.kernel_cache import KERNEL_CACHE_DIR
 from sim.kernel_layout import (
-    EVENT_BRACKET_SAMPLES,
-    EVENT_ROOT_ITERATIONS,
     EXACT_PHASE_EVERY,
-    HOLD_TOLERANCE_N,
     MAX_EVENTS_WITHOUT_PROGRESS,
     MODE_UNKNOWN,
     SHORTEST_EVENT_STEP_S,
     STATE_SIZE,
 )
+from sim.kernel_stick_events import breakaway, interpolate_output, velocity_zero
+from sim.kernel_stick_forces import capacity, resolve_at_rest, rk4_step, state_rates
 
 _CACHE = KERNEL_CACHE_DIR is not None
 _OTHERS_CACHE_DIR = numba.config.CACHE_DIR  # type: ignore[attr-defined]
@@ -56,519 +55,6 @@ if KERNEL_CACHE_DIR is not None:
     numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
 
 FloatArray = npt.NDArray[np.float64]
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _hold_two(
-    fx: float, fy: float, ax: float, ay: float, bx: float, by: float
-) -> tuple[float, float]:
-    """The forces λa, λb along two independent axes a, b that balance (fx, fy)."""
-    det = ax * by - bx * ay
-    return (fx * by - fy * bx) / det, (ax * fy - ay * fx) / det
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _slip_force(v: float, mode: float, count: float, p: FloatArray) -> float:
-    """A slipping group's axial force (tension positive) in its mode's direction: smooth in v
-    through the mode (mode·v may be a hair below 0 at the step where it ends)."""
-    along = mode * v
-    law_speed = along if along < p[9] else p[9]  # held beyond the fitted range
-    return mode * count * (p[7] + p[6] * law_speed + p[5] * law_speed * law_speed)
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _rates(
-    state: FloatArray,
-    cos_phase: float,
-    sin_phase: float,
-    omega: float,
-    alpha: float,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    modes: FloatArray,
-    out: FloatArray,
-    forces: FloatArray,
-) -> float:
-    """d(state)/dt in the given modes into ``out``; each group's axial force (the holding force
-    of a stuck one) into ``forces``; returns the largest piston speed."""
-    vx = state[2]
-    vy = state[3]
-    w2 = omega * omega
-    fx = -(p[2] * state[0] + p[3] * state[1]) + p[1] * (w2 * cos_phase + alpha * sin_phase)
-    fy = -(p[3] * state[0] + p[4] * state[1]) + p[1] * (w2 * sin_phase - alpha * cos_phase)
-    power = 0.0
-    fastest = 0.0
-    first = -1
-    second = -1
-    for g in range(axes.shape[0]):
-        ex = axes[g, 0]
-        ey = axes[g, 1]
-        v = vx * ex + vy * ey
-        if abs(v) > fastest:
-            fastest = abs(v)
-        if modes[g] == 0.0:
-            if first < 0:
-                first = g
-            else:
-                second = g
-            continue
-        force = _slip_force(v, modes[g], counts[g], p)
-        forces[g] = force
-        fx -= force * ex
-        fy -= force * ey
-        power += force * v
-    if second >= 0:
-        la, lb = _hold_two(fx, fy, axes[first, 0], axes[first, 1], axes[second, 0], axes[second, 1])
-        forces[first] = la
-        forces[second] = lb
-        fx = 0.0
-        fy = 0.0
-    elif first >= 0:
-        ex = axes[first, 0]
-        ey = axes[first, 1]
-        hold = fx * ex + fy * ey
-        forces[first] = hold
-        fx -= hold * ex
-        fy -= hold * ey
-    out[0] = vx
-    out[1] = vy
-    out[2] = fx * p[10]
-    out[3] = fy * p[10]
-    out[4] = 0.0
-    out[5] = power
-    return fastest
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _capacity(g: int, p: FloatArray, counts: FloatArray) -> float:
-    """The largest force group ``g`` holds without slipping (with a round-off margin)."""
-    return counts[g] * p[7] + HOLD_TOLERANCE_N
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
-def _resolve_at_rest(
-    state: FloatArray,
-    cos_phase: float,
-    sin_phase: float,
-    omega: float,
-    alpha: float,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    modes: FloatArray,
-    at_rest: npt.NDArray[np.bool_],
-) -> None:
-    """New modes for the groups ``at_rest`` (piston velocity 0): the solution of the
-    acceleration-level friction problem, by its stick/slip patterns. Their velocity components
-    are set to exactly 0 first (the event was located to within the interpolant's error)."""
-    first = -1
-    second = -1
-    for g in range(axes.shape[0]):
-        if at_rest[g]:
-            if first < 0:
-                first = g
-            else:
-                second = g
-    if first < 0:
-        return
-    if second >= 0:
-        state[2] = 0.0
-        state[3] = 0.0
-    else:
-        v = state[2] * axes[first, 0] + state[3] * axes[first, 1]
-        state[2] -= v * axes[first, 0]
-        state[3] -= v * axes[first, 1]
-    # b: every force but the friction of the groups at rest.
-    w2 = omega * omega
-    bx = -(p[2] * state[0] + p[3] * state[1]) + p[1] * (w2 * cos_phase + alpha * sin_phase)
-    by = -(p[3] * state[0] + p[4] * state[1]) + p[1] * (w2 * sin_phase - alpha * cos_phase)
-    for g in range(axes.shape[0]):
-        if at_rest[g] or counts[g] == 0.0:
-            continue
-        v = state[2] * axes[g, 0] + state[3] * axes[g, 1]
-        force = _slip_force(v, modes[g], counts[g], p)
-        bx -= force * axes[g, 0]
-        by -= force * axes[g, 1]
-    if second < 0:
-        push = bx * axes[first, 0] + by * axes[first, 1]
-        if abs(push) <= _capacity(first, p, counts):
-            modes[first] = 0.0
-        else:
-            modes[first] = 1.0 if push > 0.0 else -1.0
-        return
-    ax, ay = axes[first, 0], axes[first, 1]
-    cx, cy = axes[second, 0], axes[second, 1]
-    cap_a = _capacity(first, p, counts)
-    cap_c = _capacity(second, p, counts)
-    slip_a = counts[first] * p[7]
-    slip_c = counts[second] * p[7]
-    # Both stuck.
-    la, lc = _hold_two(bx, by, ax, ay, cx, cy)
-    if abs(la) <= cap_a and abs(lc) <= cap_c:
-        modes[first] = 0.0
-        modes[second] = 0.0
-        return
-    # One stuck, the other slipping: the slipping one's force is its capacity, the stuck one takes
-    # the rest along its axis, and the slip must go the way of the resulting acceleration.
-    for stuck in range(2):
-        kx, ky, jx, jy = (ax, ay, cx, cy) if stuck == 0 else (cx, cy, ax, ay)
-        cap_k = cap_a if stuck == 0 else cap_c
-        slip_j = slip_c if stuck == 0 else slip_a
-        for sign in (1.0, -1.0):
-            rx = bx - sign * slip_j * jx
-            ry = by - sign * slip_j * jy
-            hold = rx * kx + ry * ky
-            if abs(hold) > cap_k:
-                continue
-            if sign * ((rx - hold * kx) * jx + (ry - hold * ky) * jy) > 0.0:
-                modes[first] = 0.0 if stuck == 0 else sign
-                modes[second] = sign if stuck == 0 else 0.0
-                return
-    # Both slipping.
-    for sign_a in (1.0, -1.0):
-        for sign_c in (1.0, -1.0):
-            rx = bx - sign_a * slip_a * ax - sign_c * slip_c * cx
-            ry = by - sign_a * slip_a * ay - sign_c * slip_c * cy
-            if sign_a * (rx * ax + ry * ay) > 0.0 and sign_c * (rx * cx + ry * cy) > 0.0:
-                modes[first] = sign_a
-                modes[second] = sign_c
-                return
-    # Only a degenerate case (a zero capacity and a force exactly across an axis) gets here.
-    push_a = bx * ax + by * ay
-    push_c = bx * cx + by * cy
-    modes[first] = 0.0 if push_a == 0.0 else (1.0 if push_a > 0.0 else -1.0)
-    modes[second] = 0.0 if push_c == 0.0 else (1.0 if push_c > 0.0 else -1.0)
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _rk4_step(
-    state: FloatArray,
-    k1: FloatArray,
-    h: float,
-    c0: float,
-    s0: float,
-    cos_half: float,
-    sin_half: float,
-    cos_full: float,
-    sin_full: float,
-    full_turn: float,
-    w0: float,
-    alpha: float,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    modes: FloatArray,
-    k2: FloatArray,
-    k3: FloatArray,
-    k4: FloatArray,
-    tmp: FloatArray,
-    forces: FloatArray,
-    new: FloatArray,
-) -> tuple[float, float]:
-    """One RK4 step of length ``h`` from ``state`` (rates ``k1``) into ``new``; returns the
-    cosine and sine of the new phase."""
-    w_mid = w0 + alpha * (0.5 * h)
-    w1 = w0 + alpha * h
-    c_mid = c0 * cos_half - s0 * sin_half
-    s_mid = s0 * cos_half + c0 * sin_half
-    c1 = c0 * cos_full - s0 * sin_full
-    s1 = s0 * cos_full + c0 * sin_full
-    for n in range(STATE_SIZE):
-        tmp[n] = state[n] + 0.5 * h * k1[n]
-    _rates(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, modes, k2, forces)
-    for n in range(STATE_SIZE):
-        tmp[n] = state[n] + 0.5 * h * k2[n]
-    _rates(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, modes, k3, forces)
-    for n in range(STATE_SIZE):
-        tmp[n] = state[n] + h * k3[n]
-    _rates(tmp, c1, s1, w1, alpha, p, axes, counts, modes, k4, forces)
-    for n in range(STATE_SIZE):
-        new[n] = state[n] + (h / 6.0) * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
-    new[4] = state[4] + full_turn
-    return c1, s1
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _hermite(theta: float) -> tuple[float, float, float, float]:
-    t2 = theta * theta
-    t3 = t2 * theta
-    return 2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + theta, -2.0 * t3 + 3.0 * t2, t3 - t2
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _velocity_along(
-    theta: float,
-    h: float,
-    start: FloatArray,
-    k_start: FloatArray,
-    end: FloatArray,
-    k_end: FloatArray,
-    ex: float,
-    ey: float,
-) -> float:
-    """A piston's velocity on the step's cubic Hermite interpolant at ``theta`` ∈ [0, 1]."""
-    h00, h10, h01, h11 = _hermite(theta)
-    vx = h00 * start[2] + h10 * h * k_start[2] + h01 * end[2] + h11 * h * k_end[2]
-    vy = h00 * start[3] + h10 * h * k_start[3] + h01 * end[3] + h11 * h * k_end[3]
-    return vx * ex + vy * ey
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
-def _velocity_zero(
-    h: float,
-    start: FloatArray,
-    k_start: FloatArray,
-    end: FloatArray,
-    k_end: FloatArray,
-    ex: float,
-    ey: float,
-    mode: float,
-) -> float:
-    """The fraction of the step at which mode·v first reaches 0 (it is ≥ 0 at the start and < 0
-    at the end). The interpolant is sampled first so that a piston that set off from rest at
-    the step's start is not found at its start again."""
-    low = 0.0
-    high = 1.0
-    for i in range(1, EVENT_BRACKET_SAMPLES + 1):
-        theta = i / EVENT_BRACKET_SAMPLES
-        if mode * _velocity_along(theta, h, start, k_start, end, k_end, ex, ey) < 0.0:
-            high = theta
-            break
-        low = theta
-    for _ in range(EVENT_ROOT_ITERATIONS):
-        if high - low <= 1e-15:
-            break
-        middle = 0.5 * (low + high)
-        if mode * _velocity_along(middle, h, start, k_start, end, k_end, ex, ey) < 0.0:
-            high = middle
-        else:
-            low = middle
-    return high
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
-def _margin_at(
-    theta: float,
-    g: int,
-    side: float,
-    h: float,
-    start: FloatArray,
-    k_start: FloatArray,
-    end: FloatArray,
-    k_end: FloatArray,
-    w0: float,
-    alpha: float,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    modes: FloatArray,
-    probe: FloatArray,
-    rates: FloatArray,
-    forces: FloatArray,
-) -> float:
-    """Group ``g``'s capacity minus its holding force (on ``side``) at the step's interpolated
-    state at ``theta`` (positions from positions and velocities, velocities from velocities and
-    accelerations: both cubic Hermite)."""
-    h00, h10, h01, h11 = _hermite(theta)
-    for n in range(2):
-        probe[n] = h00 * start[n] + h10 * h * start[n + 2] + h01 * end[n] + h11 * h * end[n + 2]
-        probe[n + 2] = (
-            h00 * start[n + 2]
-            + h10 * h * k_start[n + 2]
-            + h01 * end[n + 2]
-            + h11 * h * k_end[n + 2]
-        )
-    tau = theta * h
-    phase = start[4] + w0 * tau + 0.5 * alpha * tau * tau
-    _rates(
-        probe,
-        math.cos(phase),
-        math.sin(phase),
-        w0 + alpha * tau,
-        alpha,
-        p,
-        axes,
-        counts,
-        modes,
-        rates,
-        forces,
-    )
-    return _capacity(g, p, counts) - side * forces[g]
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
-def _breakaway(
-    g: int,
-    side: float,
-    h: float,
-    start: FloatArray,
-    k_start: FloatArray,
-    end: FloatArray,
-    k_end: FloatArray,
-    w0: float,
-    alpha: float,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    modes: FloatArray,
-    probe: FloatArray,
-    rates: FloatArray,
-    forces: FloatArray,
-) -> float:
-    """The fraction of the step at which stuck group ``g``'s holding force reaches its capacity
-    on ``side`` (it is within at the start and beyond at the end): regula falsi, Illinois
-    variant, on the margin at the interpolated state."""
-    low = 0.0
-    high = 1.0
-    f_low = _margin_at(
-        0.0,
-        g,
-        side,
-        h,
-        start,
-        k_start,
-        end,
-        k_end,
-        w0,
-        alpha,
-        p,
-        axes,
-        counts,
-        modes,
-        probe,
-        rates,
-        forces,
-    )
-    if f_low <= 0.0:
-        return 0.0
-    f_high = _margin_at(
-        1.0,
-        g,
-        side,
-        h,
-        start,
-        k_start,
-        end,
-        k_end,
-        w0,
-        alpha,
-        p,
-        axes,
-        counts,
-        modes,
-        probe,
-        rates,
-        forces,
-    )
-    if f_high >= 0.0:
-        return 1.0
-    kept = 0  # how many times in a row the high end was kept (Illinois halves its value)
-    for _ in range(EVENT_ROOT_ITERATIONS):
-        if high - low <= 1e-14:
-            break
-        theta = (low * f_high - high * f_low) / (f_high - f_low)
-        if not low < theta < high:
-            theta = 0.5 * (low + high)
-        value = _margin_at(
-            theta,
-            g,
-            side,
-            h,
-            start,
-            k_start,
-            end,
-            k_end,
-            w0,
-            alpha,
-            p,
-            axes,
-            counts,
-            modes,
-            probe,
-            rates,
-            forces,
-        )
-        if value == 0.0:
-            return theta
-        if value > 0.0:
-            low = theta
-            f_low = value
-            kept += 1
-            if kept >= 2:
-                f_high *= 0.5
-        else:
-            high = theta
-            f_high = value
-            kept = 0
-    return high
-
-
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
-def _interpolate_output(
-    theta: float,
-    h: float,
-    start: FloatArray,
-    k_start: FloatArray,
-    end: FloatArray,
-    k_end: FloatArray,
-    w0: float,
-    alpha: float,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    modes: FloatArray,
-    probe: FloatArray,
-    rates: FloatArray,
-    forces: FloatArray,
-    out: FloatArray,
-    out_forces: FloatArray,
-    row: int,
-) -> None:
-    """The state at ``theta`` ∈ (0, 1) of a step on its cubic Hermite interpolant (positions
-    from positions and velocities, velocities from velocities and accelerations, E_d from E_d
-    and power: each of the step's fourth order), the phase exact, and the groups' forces there
-    in the step's modes."""
-    h00, h10, h01, h11 = _hermite(theta)
-    for n in range(2):
-        probe[n] = h00 * start[n] + h10 * h * start[n + 2] + h01 * end[n] + h11 * h * end[n + 2]
-        probe[n + 2] = (
-            h00 * start[n + 2]
-            + h10 * h * k_start[n + 2]
-            + h01 * end[n + 2]
-            + h11 * h * k_end[n + 2]
-        )
-    probe[5] = h00 * start[5] + h10 * h * k_start[5] + h01 * end[5] + h11 * h * k_end[5]
-    tau = theta * h
-    probe[4] = start[4] + w0 * tau + 0.5 * alpha * tau * tau
-    for n in range(STATE_SIZE):
-        out[row, n] = probe[n]
-    stuck = False
-    for g in range(axes.shape[0]):
-        if modes[g] == 0.0:
-            stuck = True
-    if stuck:
-        # A holding force depends on every force on the tub, the unbalance's phase included.
-        _rates(
-            probe,
-            math.cos(probe[4]),
-            math.sin(probe[4]),
-            w0 + alpha * tau,
-            alpha,
-            p,
-            axes,
-            counts,
-            modes,
-            rates,
-            forces,
-        )
-        for g in range(axes.shape[0]):
-            out_forces[row, g] = forces[g]
-    else:
-        # Every group slipping: each force is its law at its piston's velocity.
-        for g in range(axes.shape[0]):
-            v = probe[2] * axes[g, 0] + probe[3] * axes[g, 1]
-            out_forces[row, g] = _slip_force(v, modes[g], counts[g], p)
 
 
 @numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
@@ -652,8 +138,8 @@ def advance(
         for g in range(n_groups):
             if modes[g] == 0.0:
                 at_rest[g] = True
-        _resolve_at_rest(state, c0, s0, w, 0.0, p, axes, counts, modes, at_rest)
-    _rates(state, c0, s0, w, 0.0, p, axes, counts, modes, k1, forces)
+        resolve_at_rest(state, c0, s0, w, 0.0, p, axes, counts, modes, at_rest)
+    state_rates(state, c0, s0, w, 0.0, p, axes, counts, modes, k1, forces)
     i = 0
     while i < n_out:
         interval = out_times[i] - t
@@ -706,7 +192,7 @@ def advance(
                 since_exact = 0
             if fresh:
                 k1_alpha = alpha
-                speed = _rates(state, c0, s0, w0, alpha, p, axes, counts, modes, k1, forces)
+                speed = state_rates(state, c0, s0, w0, alpha, p, axes, counts, modes, k1, forces)
                 if speed > fastest:
                     fastest = speed
                 # A holding force beyond capacity already (the phase was shifted, ω jumped
@@ -714,7 +200,7 @@ def advance(
                 broke = False
                 if stalled < MAX_EVENTS_WITHOUT_PROGRESS:
                     for g in range(n_groups):
-                        if modes[g] == 0.0 and abs(forces[g]) > _capacity(g, p, counts):
+                        if modes[g] == 0.0 and abs(forces[g]) > capacity(g, p, counts):
                             modes[g] = 1.0 if forces[g] > 0.0 else -1.0
                             broke = True
                             break
@@ -748,7 +234,7 @@ def advance(
                 c1 = c0 * cos_full - s0 * sin_full
                 s1 = s0 * cos_full + c0 * sin_full
             else:
-                c1, s1 = _rk4_step(
+                c1, s1 = rk4_step(
                     state,
                     k1,
                     h,
@@ -772,7 +258,7 @@ def advance(
                     scratch,
                     new,
                 )
-            speed = _rates(
+            speed = state_rates(
                 new, c1, s1, w0 + alpha * h, alpha, p, axes, counts, modes, k_end, forces_end
             )
             # The earliest event in the step, if any.
@@ -786,13 +272,13 @@ def advance(
                     ey = axes[g, 1]
                     if modes[g] != 0.0:
                         if modes[g] * (new[2] * ex + new[3] * ey) < 0.0:
-                            theta = _velocity_zero(h, state, k1, new, k_end, ex, ey, modes[g])
+                            theta = velocity_zero(h, state, k1, new, k_end, ex, ey, modes[g])
                             if theta < first_event:
                                 first_event = theta
                                 event_group = g
-                    elif abs(forces_end[g]) > _capacity(g, p, counts):
+                    elif abs(forces_end[g]) > capacity(g, p, counts):
                         side = 1.0 if forces_end[g] > 0.0 else -1.0
-                        theta = _breakaway(
+                        theta = breakaway(
                             g,
                             side,
                             h,
@@ -820,7 +306,7 @@ def advance(
                 if dense:
                     step_start = t + elapsed
                     while i < last and out_times[i] < step_start + h:
-                        _interpolate_output(
+                        interpolate_output(
                             (out_times[i] - step_start) / h,
                             h,
                             state,
@@ -859,7 +345,7 @@ def advance(
             if h_event > SHORTEST_EVENT_STEP_S:
                 half_turn = w0 * 0.5 * h_event + alpha * h_event * h_event / 8.0
                 full_turn = w0 * h_event + alpha * h_event * h_event / 2.0
-                c1, s1 = _rk4_step(
+                c1, s1 = rk4_step(
                     state,
                     k1,
                     h_event,
@@ -885,7 +371,7 @@ def advance(
                 )
                 step_start = t + elapsed
                 if dense and i < last and out_times[i] < step_start + h_event:
-                    _rates(
+                    state_rates(
                         new,
                         c1,
                         s1,
@@ -899,7 +385,7 @@ def advance(
                         forces_end,
                     )
                     while i < last and out_times[i] < step_start + h_event:
-                        _interpolate_output(
+                        interpolate_output(
                             (out_times[i] - step_start) / h_event,
                             h_event,
                             state,
@@ -934,7 +420,7 @@ def advance(
                 for k in range(n_groups):
                     at_rest[k] = k == g or (modes[k] == 0.0 and counts[k] != 0.0)
                 w_event = w + alpha * elapsed
-                _resolve_at_rest(
+                resolve_at_rest(
                     state,
                     math.cos(state[4]),
                     math.sin(state[4]),
@@ -953,7 +439,7 @@ def advance(
             fresh = True
         if fresh:
             # The modes changed at the stretch's very end: the forces in the new modes.
-            _rates(
+            state_rates(
                 state,
                 math.cos(state[4]),
                 math.sin(state[4]),
