@@ -864,12 +864,12 @@ def test_hwm_acquire_refuses_it_in_one_line_exit_2_before_any_task(
         mock.patch.object(nidaqmx.system, "Device", autospec=True, return_value=make_device()),
     ):
         code = main([*argv, "--calibration-dir", str(tmp_path), "--out", str(tmp_path / "r.h5")])
-    # The model's first-compile notice comes first when no earlier test compiled it (a fresh
-    # checkout): it is not the refusal, which is one line.
+    # The model's first-compile notices come first when no earlier test compiled it (a fresh
+    # checkout): they are not the refusal, which is one line.
     errors = [
         line
         for line in capsys.readouterr().err.splitlines()
-        if not line.startswith("hwm: compiling the model")
+        if not line.startswith(("hwm: compiling the model", "hwm: model compiled"))
     ]
     assert code == 2
     assert len(errors) == 1 and "without a [heartbeat]" in errors[0], errors
