@@ -14,6 +14,7 @@ from rig.analysis.holds import find_holds
 from rig.analysis.revolution import ForceFigures, RevolutionFigures
 from rig.analysis.summary import HOLDING_NOTE, summarise
 from rig.cli.support import _json_safe
+from tests.rig.revolution_support import revolution
 
 
 def _rev(
@@ -29,28 +30,19 @@ def _rev(
     length = round(60.0 / 90.0 * rate)
     start = number * length
     error = (model_amplitude_mm - amplitude_mm) / amplitude_mm * 100.0
-    return RevolutionFigures(
-        number=number,
-        start_index=start,
-        end_index=start + length,
-        end_time_s=(start + length) / rate,
-        duration_s=length / rate,
+    return revolution(
+        number,
+        start,
+        start + length,
+        rate_hz=rate,
         speed_rpm=90.0,
-        amplitude_x_measured_mm=amplitude_mm,
-        amplitude_x_model_mm=model_amplitude_mm,
-        error_x_pct=error,
-        amplitude_y_measured_mm=0.5 * amplitude_mm,
-        amplitude_y_model_mm=0.5 * model_amplitude_mm,
-        error_y_pct=error,
-        phase_lag_x_measured_deg=100.0,
-        phase_lag_x_model_deg=102.0,
-        phase_lag_y_measured_deg=60.0,
-        phase_lag_y_model_deg=62.0,
-        orbit_phase_deg=0.5,
-        orbit_error_pct=56.0,
-        energy_per_rev_measured_j=0.002,
-        energy_per_rev_model_j=0.0022,
-        energy_error_pct=10.0,
+        amplitude_x_mm=(amplitude_mm, model_amplitude_mm),
+        amplitude_y_mm=(0.5 * amplitude_mm, 0.5 * model_amplitude_mm),
+        phase_lag_x_deg=(100.0, 102.0),
+        phase_lag_y_deg=(60.0, 62.0),
+        energy_per_rev_j=(0.002, 0.0022),
+        errors_pct=(error, error, 10.0),
+        orbit=(0.5, 56.0),
         forces=(ForceFigures("damper_r1", "damper", 15.8, 15.1, -4.4, 40.0, 38.0),),
         mean_x_measured_mm=0.04,
         mean_x_model_mm=mean_x_model_mm,

@@ -28,6 +28,7 @@ from rig.cli.main import main
 from rig.config.profiles import ramp_hold
 from rig.session import RunResult
 from sim import simulate
+from tests.rig.revolution_support import revolution
 from tests.rig.session_helpers import config_with, sim_session
 
 STEPS = "time_s,rpm\n0,0\n2,300\n8,300\n9.5,500\n15.5,500\n17,0\n"
@@ -38,28 +39,19 @@ def _rev(number: int, start_s: float, rpm: float, amplitude: float = 1.0) -> Rev
     duration = 60.0 / rpm
     start = round(start_s * rate)
     end = start + round(duration * rate)
-    return RevolutionFigures(
-        number=number,
-        start_index=start,
-        end_index=end,
-        end_time_s=end / rate,
-        duration_s=(end - start) / rate,
+    return revolution(
+        number,
+        start,
+        end,
+        rate_hz=rate,
         speed_rpm=rpm,
-        amplitude_x_measured_mm=amplitude,
-        amplitude_x_model_mm=amplitude * 1.1,
-        error_x_pct=10.0,
-        amplitude_y_measured_mm=amplitude,
-        amplitude_y_model_mm=amplitude,
-        error_y_pct=0.0,
-        phase_lag_x_measured_deg=10.0,
-        phase_lag_x_model_deg=10.0,
-        phase_lag_y_measured_deg=10.0,
-        phase_lag_y_model_deg=10.0,
-        orbit_phase_deg=0.0,
-        orbit_error_pct=1.0,
-        energy_per_rev_measured_j=2.0 * amplitude,
-        energy_per_rev_model_j=2.0 * amplitude,
-        energy_error_pct=0.0,
+        amplitude_x_mm=(amplitude, amplitude * 1.1),
+        amplitude_y_mm=(amplitude, amplitude),
+        phase_lag_x_deg=(10.0, 10.0),
+        phase_lag_y_deg=(10.0, 10.0),
+        energy_per_rev_j=(2.0 * amplitude, 2.0 * amplitude),
+        errors_pct=(10.0, 0.0, 0.0),
+        orbit=(0.0, 1.0),
     )
 
 
