@@ -19,6 +19,17 @@ def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
     return err.rstrip("\n")
 
 
+def _bad_map(*argv: str) -> tuple[list[str], str]:
+    """``argv`` (a command and a TDMS file) with a --map that is not NAME=TDMS_CHANNEL, and the
+    line the command says of it."""
+    command = argv[0]
+    return (
+        [*argv, "--map", "lvdt_x"],
+        f"hwm {command}: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
+        f"lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm {command} --help')",
+    )
+
+
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
@@ -52,31 +63,15 @@ def _error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
             "hwm calibrate tare: error: argument --rest-load: nan: must be a finite number "
             "(see 'hwm calibrate tare --help')",
         ),
-        (
-            ["replay", "x.tdms", "--map", "lvdt_x"],
-            "hwm replay: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
-            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm replay --help')",
-        ),
-        (
-            ["info", "x.tdms", "--map", "lvdt_x"],
-            "hwm info: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
-            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm info --help')",
-        ),
+        _bad_map("replay", "x.tdms"),
+        _bad_map("info", "x.tdms"),
         (
             ["export", "f.h5", "--csv", "out.csv"],
             "hwm export: error: unrecognized arguments: out.csv; an output file is given with "
             "-o/--out OUT (see 'hwm export --help')",
         ),
-        (
-            ["fit", "x.tdms", "--map", "lvdt_x"],
-            "hwm fit: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
-            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm fit --help')",
-        ),
-        (
-            ["gui", "--replay", "x.tdms", "--map", "lvdt_x"],
-            "hwm gui: error: argument --map: 'lvdt_x': expected NAME=TDMS_CHANNEL, e.g. "
-            "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0 (see 'hwm gui --help')",
-        ),
+        _bad_map("fit", "x.tdms"),
+        _bad_map("gui", "--replay", "x.tdms"),
         (
             ["plot", "x.h5", "--start", "-1"],
             "hwm plot: error: argument --start: -1: must be >= 0 s (see 'hwm plot --help')",
