@@ -22,11 +22,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from daq import ManualClock, open_card
-from recordings import RecordingMetadata
-from rig.config import as_dict, load_config, parse_config, simulated_rig, to_toml
+from fit_recordings import record  # beside this script
+
+from rig.config import as_dict, load_config, parse_config, to_toml
 from rig.fit import FitOptions, fit, load_recording
-from rig.session import RecordingPlan, Session
 
 TARGET_COVERAGE = 0.90
 PARAMETERS = ("unbalance_radius_m", "damper_law_scale", "spring_stiffness_n_m", "theta_d_deg")
@@ -58,34 +57,6 @@ def rig_file(seed: int, rate_hz: float) -> Any:
     truth["theta_d_deg"] = TRUTH["theta_d_deg"]
     data["simulated"]["seed"] = seed
     return parse_config(to_toml(data), "bench rig")
-
-
-def record(config: Any, out: Path) -> Path:
-    samples = round(config.profile.duration_s * config.sample_rate_hz)
-    card, outputs = open_card(
-        config.acquisition("sim", samples),
-        "sim",
-        clock=ManualClock(),
-        realtime=False,
-        seed=config.simulated.seed,
-        true_parameters=config.simulated.true_parameters,
-        rig=simulated_rig(config),
-    )
-    metadata = RecordingMetadata(
-        source=card.description, simulated=True, config_text=to_toml(as_dict(config))
-    )
-    session = Session(
-        config,
-        card,
-        outputs,
-        profile=config.profile,
-        recording=RecordingPlan(out, metadata, "all"),
-        samples_expected=samples,
-    )
-    result = session.run()
-    if not result.ok:
-        raise SystemExit(f"the simulated run failed: {result.error}")
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
