@@ -195,6 +195,35 @@ def chunk_samples(sample_rate_hz: float) -> int:
     return int(min(65536, max(1024, size)))
 
 
+def growable_dataset(
+    group: h5py.Group,
+    name: str,
+    dtype: np.dtype | h5py.Datatype,
+    chunk: int,
+    fill: object,
+    **access: float,
+) -> h5py.Dataset:
+    """A one-dimensional dataset of ``dtype`` in ``group``, empty and growable without limit in
+    chunks of ``chunk`` rows, as the writer lays out every column it appends to (and a recovered
+    copy the same); ``access``: h5py's chunk-cache options for this handle (``rdcc_*``), which
+    the file does not keep.
+
+    Fletcher-32 on every chunk: a bit flipped on the disk or in a copy is a read error (HDF5
+    checks it on every read; `hwm info --verify` reads every chunk), never a wrong number. Every
+    HDF5 reader (MATLAB, h5dump, HDFView) applies it without being asked.
+    """
+    return group.create_dataset(
+        name,
+        shape=(0,),
+        maxshape=(None,),
+        chunks=(chunk,),
+        dtype=dtype,
+        fillvalue=fill,
+        fletcher32=True,
+        **access,
+    )
+
+
 def encode_fixed(text: str, length: int) -> bytes:
     """UTF-8 bytes of at most ``length`` (a fixed-length HDF5 string); a longer text is cut at a
     character boundary and ends in ``CUT_MARK``, so a reader knows it was cut."""

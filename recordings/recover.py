@@ -115,7 +115,7 @@ def write_recovered_copy(recording: Recording, target: Path) -> Recovered:
         chunk = fmt.chunk_samples(rate)
         channels = dst.create_group(fmt.CHANNELS_GROUP)
         for info, ds in zip(recording.channels, recording.channel_datasets, strict=True):
-            out = _growable(channels, info.name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
+            out = fmt.growable_dataset(channels, info.name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
             _copy_rows(recording, ds, out, n)
             readable = recording.readable_rows(ds)
             if readable > n:
@@ -124,7 +124,7 @@ def write_recovered_copy(recording: Recording, target: Path) -> Recovered:
         sim = dst.create_group(fmt.SIM_GROUP)
         for name, ds in recording.sim_datasets.items():
             rows = min(recording.readable_rows(ds), n)
-            out = _growable(sim, name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
+            out = fmt.growable_dataset(sim, name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
             _copy_rows(recording, ds, out, rows)
             _copy_attributes(ds, out)
             sim_rows[name] = rows
@@ -252,20 +252,6 @@ def _copy_attributes(src: h5py.HLObject, out: h5py.HLObject) -> None:
             continue
 
 
-def _growable(
-    group: h5py.Group, name: str, dtype: np.dtype | h5py.Datatype, chunk: int, fill: object
-) -> h5py.Dataset:
-    return group.create_dataset(
-        name,
-        shape=(0,),
-        maxshape=(None,),
-        chunks=(chunk,),
-        dtype=dtype,
-        fillvalue=fill,
-        fletcher32=True,
-    )
-
-
 def _copy_rows(recording: Recording, ds: h5py.Dataset, out: h5py.Dataset, rows: int) -> None:
     out.resize((rows, *out.shape[1:]))
     for at in range(0, rows, _ROWS_PER_COPY):
@@ -310,7 +296,7 @@ def _write_tables(dst: h5py.File, events: list[Event], gaps: list[Gap]) -> None:
         ),
     )
     for name, dtype, chunk, fill, values in columns:
-        ds = _growable(group, name, dtype, chunk, fill)
+        ds = fmt.growable_dataset(group, name, dtype, chunk, fill)
         if values.size:
             ds.resize((values.size,))
             ds[:] = values
@@ -319,7 +305,7 @@ def _write_tables(dst: h5py.File, events: list[Event], gaps: list[Gap]) -> None:
         ("first_index", [g.first_index for g in gaps]),
         ("count", [g.count for g in gaps]),
     ):
-        ds = _growable(group, name, np.dtype(np.int64), 256, 0)
+        ds = fmt.growable_dataset(group, name, np.dtype(np.int64), 256, 0)
         if numbers:
             ds.resize((len(numbers),))
             ds[:] = np.array(numbers, dtype=np.int64)

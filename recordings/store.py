@@ -244,18 +244,8 @@ class RecordingStore:
     def _growable(
         group: h5py.Group, name: str, dtype: np.dtype | h5py.Datatype, chunk: int, fill: object
     ) -> h5py.Dataset:
-        # Fletcher-32 on every chunk: a bit flipped on the disk or in a copy is a read error
-        # (HDF5 checks it on every read; `hwm info --verify` reads every chunk), never a wrong
-        # number. Every HDF5 reader (MATLAB, h5dump, HDFView) applies it without being asked.
-        return group.create_dataset(
-            name,
-            shape=(0,),
-            maxshape=(None,),
-            chunks=(chunk,),
-            dtype=dtype,
-            fillvalue=fill,
-            fletcher32=True,
-            **_append_cache(chunk * np.dtype(dtype).itemsize),
+        return fmt.growable_dataset(
+            group, name, dtype, chunk, fill, **_append_cache(chunk * np.dtype(dtype).itemsize)
         )
 
     def append_samples(self, position: int, samples: npt.NDArray[np.float32]) -> None:
