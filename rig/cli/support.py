@@ -38,6 +38,19 @@ def channel_map(text: str) -> tuple[str, str]:
     return name_value(text, "TDMS_CHANNEL", "lvdt_x=Dev1_ai0 or lvdt_x=Group/Dev1_ai0")
 
 
+def add_channel_map_argument(
+    parser: argparse.ArgumentParser,
+    *,
+    metavar: str = "NAME=CHANNEL",
+    help: str = "TDMS: which TDMS channel holds rig channel NAME (repeat)",
+) -> None:
+    """``--map NAME=TDMS_CHANNEL``, repeated (``channel_map`` each; ``channel_map_dict`` of the
+    list), for the commands that read a TDMS file."""
+    parser.add_argument(
+        "--map", type=channel_map, action="append", default=None, metavar=metavar, help=help
+    )
+
+
 def channel_map_dict(pairs: list[tuple[str, str]] | None) -> dict[str, str] | None:
     """The ``--map`` options as one mapping; a rig channel named twice is a mistake."""
     if not pairs:

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from recordings import RecordingFormatError
-from rig.cli.support import channel_map, channel_map_dict, print_json
+from rig.cli.support import add_channel_map_argument, channel_map_dict, print_json
 from rig.output_files import OutputFileError, check_output, open_output
 from rig.user_input import CommandError
 
@@ -49,14 +49,7 @@ def register(subparsers: Any) -> None:
         help="rig file: the nominal model and the channels (default: each recording's own; "
         "a TDMS file: the bundled one)",
     )
-    p.add_argument(
-        "--map",
-        type=channel_map,
-        action="append",
-        default=None,
-        metavar="NAME=CHANNEL",
-        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
-    )
+    add_channel_map_argument(p)
     p.add_argument(
         "--save",
         metavar="FILE",

@@ -10,7 +10,7 @@ from collections.abc import MutableMapping
 from pathlib import Path
 from typing import Any
 
-from rig.cli.support import channel_map, channel_map_dict
+from rig.cli.support import add_channel_map_argument, channel_map_dict
 from rig.user_input import CommandError, number_type, whole_number_type
 
 _number = number_type(minimum=0.0)
@@ -52,14 +52,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--calibration-dir", metavar="DIR", default=None)
     p.add_argument("--replay", metavar="FILE", help="open a recording instead of the rig")
-    p.add_argument(
-        "--map",
-        type=channel_map,
-        action="append",
-        default=None,
-        metavar="NAME=TDMS_CHANNEL",
-        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
-    )
+    add_channel_map_argument(p, metavar="NAME=TDMS_CHANNEL")
     p.add_argument(
         "--salvage",
         action="store_true",

@@ -20,7 +20,7 @@ from recordings import (
 )
 from recordings.recover import file_state
 from recordings.verify import VerifyReport, verify
-from rig.cli.support import channel_map, channel_map_dict, print_json
+from rig.cli.support import add_channel_map_argument, channel_map_dict, print_json
 from rig.output_files import OutputFileError, check_output, open_output
 from rig.user_input import CommandError, number_type
 
@@ -271,10 +271,8 @@ def _add_file_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="open a truncated recording anyway, at the samples that are intact",
     )
-    parser.add_argument(
-        "--map",
-        type=channel_map,
-        action="append",
+    add_channel_map_argument(
+        parser,
         metavar="NAME=TDMS_CHANNEL",
         help="for a TDMS file: which TDMS channel (Channel or Group/Channel) is rig channel "
         "NAME; repeat per channel (default: every channel under its own name)",

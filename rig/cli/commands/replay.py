@@ -9,7 +9,7 @@ from typing import Any
 
 from rig.analysis.summary import TABLE_HELP
 from rig.cli.commands.run_support import result_json, result_text, watch
-from rig.cli.support import channel_map, channel_map_dict, print_json
+from rig.cli.support import add_channel_map_argument, channel_map_dict, print_json
 from rig.config import ConfigError
 from rig.replay.opening import CALIBRATION_CHOICES, ReplayError, open_replay
 from rig.session import RECORDING_UNREADABLE
@@ -31,14 +31,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("file", metavar="FILE")
     p.add_argument("--config", metavar="FILE", help="rig file for a TDMS file or to override")
-    p.add_argument(
-        "--map",
-        type=channel_map,
-        action="append",
-        default=None,
-        metavar="NAME=CHANNEL",
-        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
-    )
+    add_channel_map_argument(p)
     p.add_argument(
         "--calibration",
         choices=CALIBRATION_CHOICES,
