@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rig.analysis.holds import Hold
-from rig.campaign.folder import RecordingInfo, set_aside_name
+from rig.campaign.folder import RecordingInfo, finite_number, set_aside_name
 
 # A replay of one recording for its holds ends within this, or is abandoned (and said).
 REPLAY_TIMEOUT_S = 3600.0
@@ -21,14 +21,6 @@ REPLAY_TIMEOUT_S = 3600.0
 
 def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
-
-
-def _number(value: object) -> float | None:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return None
-    return number if math.isfinite(number) else None
 
 
 def hold_rows(holds: Sequence[Hold]) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
@@ -104,11 +96,11 @@ def attach_drift(
             listed.append(
                 {
                     "figure": figure,
-                    "mean_pct": _number(table[f"{figure}.mean_pct"][k]),
-                    "scatter_pct": _number(table[f"{figure}.scatter_pct"][k]),
+                    "mean_pct": finite_number(table[f"{figure}.mean_pct"][k]),
+                    "scatter_pct": finite_number(table[f"{figure}.scatter_pct"][k]),
                     "revolutions": int(revolutions[k]) if revolutions is not None else None,
-                    "shift_pct": _number(table[f"{figure}.shift_pct"][k]),
-                    "since_s": _number(table[f"{figure}.since_s"][k]),
+                    "shift_pct": finite_number(table[f"{figure}.shift_pct"][k]),
+                    "since_s": finite_number(table[f"{figure}.since_s"][k]),
                 }
             )
 
@@ -141,21 +133,21 @@ def run_row(folder: Path, info: RecordingInfo, props: Mapping[str, Any]) -> dict
         "campaign": info.campaign,
         "run_name": info.run_name or (aside[0] if aside else info.path.stem),
         "run_index": int(props["run_index"])
-        if _number(props.get("run_index")) is not None
+        if finite_number(props.get("run_index")) is not None
         else None,
         "dampers": info.configuration,
         "theta_d_deg": info.theta_d_deg,
         "instrumented": str(props.get("instrumented", "")),
         "started_utc": str(props.get("_started_utc", "")),
-        "seconds": _number(props.get("_seconds")),
-        "sample_rate_hz": _number(props.get("_rate")),
+        "seconds": finite_number(props.get("_seconds")),
+        "sample_rate_hz": finite_number(props.get("_rate")),
         "device": str(props.get("device", "")),
         "source": str(props.get("_source", "")),
         "simulated": int(bool(props.get("_simulated", False))),
         "operator": str(props.get("_operator", "")),
         "notes": str(props.get("_notes", "")),
         "profile": str(props.get("profile", "")),
-        "max_rpm": _number(props.get("max_rpm")),
+        "max_rpm": finite_number(props.get("max_rpm")),
         "complete": int(info.whole),
         "counted": int(info.whole and aside is None),
         "set_aside": aside[1] if aside else "",

@@ -71,7 +71,9 @@ class RecordingInfo:
         return self.samples_expected is None or self.samples >= self.samples_expected
 
 
-def _number(value: object) -> float | None:
+def finite_number(value: object) -> float | None:
+    """A value read from a recording (a test property, a stored figure) as a finite float; None
+    for one that is missing, not a number or not finite."""
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -88,7 +90,7 @@ def recording_info(path: Path) -> RecordingInfo:
         return RecordingInfo(path, "", "", False, 0, None, "", None, reason)
     try:
         props = recording.metadata.test_properties
-        seconds = _number(props.get("seconds"))
+        seconds = finite_number(props.get("seconds"))
         expected = round(seconds * recording.sample_rate_hz) if seconds is not None else None
         assert isinstance(recording, Recording)
         return RecordingInfo(
@@ -99,7 +101,7 @@ def recording_info(path: Path) -> RecordingInfo:
             samples=recording.n_samples,
             samples_expected=expected,
             configuration=str(props.get("damper_configuration", "")),
-            theta_d_deg=_number(props.get("theta_d_deg")),
+            theta_d_deg=finite_number(props.get("theta_d_deg")),
         )
     finally:
         recording.close()
