@@ -18,16 +18,8 @@ import tomli_w
 
 from rig.config.objects import ModelFit, RigConfig
 from rig.config.profiles import washing_spin_up
+from rig.config.schema.model import MODEL_SCALARS
 from sim import RigParameters
-
-_MODEL_NUMBERS = (
-    "tub_mass_kg",
-    "unbalance_mass_kg",
-    "unbalance_radius_m",
-    "spring_stiffness_n_m",
-    "spring_angle_deg",
-    "stick_velocity_m_s",
-)
 
 
 def _rounded(value: Any) -> Any:
@@ -45,7 +37,7 @@ def _model_table(params: RigParameters) -> dict[str, Any]:
     law = params.damper_law
     table: dict[str, Any] = {"configuration": params.configuration}
     table["theta_d_deg"] = params.theta_d_deg
-    table.update({name: getattr(params, name) for name in _MODEL_NUMBERS})
+    table.update({name: getattr(params, name) for name in MODEL_SCALARS})
     law_table: dict[str, Any] = {"c0": law.c0, "c1": law.c1, "c2": law.c2}
     if law.fit_limit_m_s is not None:
         law_table["fit_limit_m_s"] = law.fit_limit_m_s

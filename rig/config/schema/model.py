@@ -13,6 +13,16 @@ from rig.config.schema.common import InputFault
 
 # The smallest friction regularisation a rig file may ask for (see docs/model.md).
 MIN_STICK_VELOCITY_M_S = 1e-4
+# The numbers of ``RigParameters`` a ``[model]`` table sets one to one (what it is read into and
+# written from): the rest are the configuration, θD and the damper law.
+MODEL_SCALARS = (
+    "tub_mass_kg",
+    "unbalance_mass_kg",
+    "unbalance_radius_m",
+    "spring_stiffness_n_m",
+    "spring_angle_deg",
+    "stick_velocity_m_s",
+)
 
 
 class DamperLawSection(FileModel):
@@ -52,15 +62,7 @@ class ModelSection(FileModel):
 
     def scalars(self) -> dict[str, float]:
         """The RigParameters numbers this table sets."""
-        names = (
-            "tub_mass_kg",
-            "unbalance_mass_kg",
-            "unbalance_radius_m",
-            "spring_stiffness_n_m",
-            "spring_angle_deg",
-            "stick_velocity_m_s",
-        )
-        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+        return {n: getattr(self, n) for n in MODEL_SCALARS if getattr(self, n) is not None}
 
 
 class DriftNoiseEntry(FileModel):
