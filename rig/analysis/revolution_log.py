@@ -4,6 +4,7 @@ columns the holds and the run-up are found by (``RevolutionColumns``)."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import overload
 
@@ -39,48 +40,19 @@ class RevolutionColumns:
         self.end_time = get("end_time_s")
 
 
-SUMMARY_FIELDS = (
-    "speed_rpm",
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "phase_lag_x_measured_deg",
-    "phase_lag_x_model_deg",
-    "phase_lag_y_measured_deg",
-    "phase_lag_y_model_deg",
-    "orbit_phase_deg",
-    "orbit_error_pct",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
-    "mean_x_measured_mm",
-    "mean_x_model_mm",
-    "mean_y_measured_mm",
-    "mean_y_model_mm",
+# A revolution's figures, in ``RevolutionFigures``' order: every field but its number, its
+# sample indices and its load cells' figures (which follow, ``FORCE_FIELDS`` a cell).
+_REVOLUTION_FIELDS = tuple(
+    f.name
+    for f in dataclasses.fields(RevolutionFigures)
+    if f.name not in ("number", "start_index", "end_index", "forces")
 )
-_REVOLUTION_FIELDS = (
-    "end_time_s",
-    "duration_s",
-    "speed_rpm",
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "error_x_pct",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "error_y_pct",
-    "phase_lag_x_measured_deg",
-    "phase_lag_x_model_deg",
-    "phase_lag_y_measured_deg",
-    "phase_lag_y_model_deg",
-    "orbit_phase_deg",
-    "orbit_error_pct",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
-    "energy_error_pct",
-    "mean_x_measured_mm",
-    "mean_x_model_mm",
-    "mean_y_measured_mm",
-    "mean_y_model_mm",
+# The figures a summary averages: not a revolution's times (the summary spans its window) nor
+# the amplitudes' and the energy's errors (computed again from the averages: ``summary``).
+SUMMARY_FIELDS = tuple(
+    name
+    for name in _REVOLUTION_FIELDS
+    if name not in ("end_time_s", "duration_s", "error_x_pct", "error_y_pct", "energy_error_pct")
 )
 FORCE_FIELDS = (
     "amplitude_measured_n",
