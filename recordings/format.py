@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from recordings.errors import NotARecordingError, UnsupportedVersionError
+from recordings.metadata import ChannelInfo, RecordingMetadata
 
 FORMAT_NAME = "hwm-rig recording"
 # major.minor: a reader accepts any minor of its major (minor versions only add things) and refuses
@@ -222,6 +224,51 @@ def growable_dataset(
         fletcher32=True,
         **access,
     )
+
+
+def write_root_attributes(
+    attrs: h5py.AttributeManager,
+    metadata: RecordingMetadata,
+    *,
+    format_version: str,
+    start_time_utc: str,
+    sample_rate_hz: float,
+    first_sample_index: int,
+    channel_names: Sequence[str],
+    sim_trace_names: Sequence[str],
+) -> None:
+    """The recording's root attributes: the format, the run's time base, its metadata, the
+    names of its channels and model traces, and every test property as ``test.<key>``."""
+    attrs["format"] = FORMAT_NAME
+    attrs["format_version"] = format_version
+    attrs["start_time_utc"] = start_time_utc
+    attrs["sample_rate_hz"] = float(sample_rate_hz)
+    attrs["first_sample_index"] = int(first_sample_index)
+    attrs["source"] = metadata.source
+    # 0/1, not numpy's bool (an HDF5 enum that MATLAB reads as a cell of 'TRUE'/'FALSE').
+    attrs["simulated"] = np.uint8(metadata.simulated)
+    attrs["software_version"] = metadata.software_version
+    attrs["operator"] = metadata.operator
+    attrs["notes"] = metadata.notes
+    attrs["channel_names"] = json.dumps(list(channel_names))
+    attrs["sim_trace_names"] = json.dumps(list(sim_trace_names))
+    for key, value in metadata.test_properties.items():
+        attrs[f"test.{key}"] = value if isinstance(value, str) else float(value)
+
+
+def write_channel_attributes(attrs: h5py.AttributeManager, info: ChannelInfo) -> None:
+    """A channel's attributes: its units, its input, and the calibration and sensor in force."""
+    cal = info.calibration
+    attrs["units"] = info.units
+    attrs["physical_channel"] = info.physical_channel
+    attrs["range_v"] = float(info.range_v)
+    attrs["calibration_scale"] = float(cal.scale)
+    attrs["calibration_offset"] = float(cal.offset)
+    attrs["calibration_units"] = cal.units
+    attrs["calibration_date"] = cal.date
+    attrs["calibration_method"] = cal.method
+    attrs["sensor_model"] = cal.sensor_model
+    attrs["sensor_serial"] = cal.serial
 
 
 def encode_fixed(text: str, length: int) -> bytes:

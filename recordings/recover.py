@@ -12,7 +12,6 @@ to there, the overview's whole bins, the metadata, with ``/complete`` = 1, the r
 from __future__ import annotations
 
 import contextlib
-import json
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -202,46 +201,27 @@ def _write_root_attributes(recording: Recording, dst: h5py.File) -> None:
             dst.attrs[key] = value
         except (TypeError, ValueError, OSError):
             continue  # an attribute of no HDF5 type the copy can hold: left out
-    meta = recording.metadata
     attrs = dst.attrs
-    attrs["format"] = fmt.FORMAT_NAME
-    attrs["format_version"] = recording.format_version
-    attrs["start_time_utc"] = recording.start_time_utc or datetime.now(UTC).isoformat().replace(
-        "+00:00", "Z"
-    )
-    attrs["sample_rate_hz"] = float(recording.sample_rate_hz)
-    attrs["first_sample_index"] = int(recording.first_sample_index)
-    attrs["source"] = meta.source
-    attrs["simulated"] = np.uint8(meta.simulated)
-    attrs["software_version"] = meta.software_version
-    attrs["operator"] = meta.operator
-    attrs["notes"] = meta.notes
-    attrs["channel_names"] = json.dumps(list(recording.channel_names))
-    attrs["sim_trace_names"] = json.dumps(list(recording.stored_sim_traces))
     for key in [k for k in attrs if k.startswith("test.")]:
-        del attrs[key]
-    for key, value in meta.test_properties.items():
-        attrs[f"test.{key}"] = value if isinstance(value, str) else float(value)
+        del attrs[key]  # the test properties as the reader read them, and no other
+    fmt.write_root_attributes(
+        attrs,
+        recording.metadata,
+        format_version=recording.format_version,
+        start_time_utc=recording.start_time_utc
+        or datetime.now(UTC).isoformat().replace("+00:00", "Z"),
+        sample_rate_hz=recording.sample_rate_hz,
+        first_sample_index=recording.first_sample_index,
+        channel_names=recording.channel_names,
+        sim_trace_names=recording.stored_sim_traces,
+    )
     attrs["recovered_from"] = str(recording.path)
     attrs["recovered_utc"] = datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
 
 
 def _write_channel_attributes(info: ChannelInfo, src: h5py.Dataset, out: h5py.Dataset) -> None:
     _copy_attributes(src, out)
-    cal = info.calibration
-    for key, value in (
-        ("units", info.units),
-        ("physical_channel", info.physical_channel),
-        ("range_v", float(info.range_v)),
-        ("calibration_scale", float(cal.scale)),
-        ("calibration_offset", float(cal.offset)),
-        ("calibration_units", cal.units),
-        ("calibration_date", cal.date),
-        ("calibration_method", cal.method),
-        ("sensor_model", cal.sensor_model),
-        ("sensor_serial", cal.serial),
-    ):
-        out.attrs[key] = value
+    fmt.write_channel_attributes(out.attrs, info)
 
 
 def _copy_attributes(src: h5py.HLObject, out: h5py.HLObject) -> None:

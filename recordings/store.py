@@ -8,7 +8,6 @@ second thread would only wait). Everything a file will ever hold is created befo
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
@@ -98,22 +97,16 @@ class RecordingStore:
     ) -> None:
         f = self._file
         chunk = fmt.chunk_samples(sample_rate_hz)
-        attrs = f.attrs
-        attrs["format"] = fmt.FORMAT_NAME
-        attrs["format_version"] = fmt.FORMAT_VERSION
-        attrs["start_time_utc"] = start_time_utc.isoformat().replace("+00:00", "Z")
-        attrs["sample_rate_hz"] = float(sample_rate_hz)
-        attrs["first_sample_index"] = int(first_sample_index)
-        attrs["source"] = metadata.source
-        # 0/1, not numpy's bool (an HDF5 enum that MATLAB reads as a cell of 'TRUE'/'FALSE').
-        attrs["simulated"] = np.uint8(metadata.simulated)
-        attrs["software_version"] = metadata.software_version
-        attrs["operator"] = metadata.operator
-        attrs["notes"] = metadata.notes
-        attrs["channel_names"] = json.dumps(list(self._channel_names))
-        attrs["sim_trace_names"] = json.dumps(list(sim_trace_names))
-        for key, value in metadata.test_properties.items():
-            attrs[f"test.{key}"] = value if isinstance(value, str) else float(value)
+        fmt.write_root_attributes(
+            f.attrs,
+            metadata,
+            format_version=fmt.FORMAT_VERSION,
+            start_time_utc=start_time_utc.isoformat().replace("+00:00", "Z"),
+            sample_rate_hz=sample_rate_hz,
+            first_sample_index=first_sample_index,
+            channel_names=self._channel_names,
+            sim_trace_names=sim_trace_names,
+        )
 
         f.create_dataset(fmt.CONFIG_DATASET, data=metadata.config_text, dtype=h5py.string_dtype())
         # 0 while writing, 1 once closed cleanly: a dataset, because SWMR may not touch attributes.
@@ -123,17 +116,7 @@ class RecordingStore:
         self._channel_ds: list[h5py.Dataset] = []
         for info in channels:
             ds = self._growable(group, info.name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
-            cal = info.calibration
-            ds.attrs["units"] = info.units
-            ds.attrs["physical_channel"] = info.physical_channel
-            ds.attrs["range_v"] = float(info.range_v)
-            ds.attrs["calibration_scale"] = float(cal.scale)
-            ds.attrs["calibration_offset"] = float(cal.offset)
-            ds.attrs["calibration_units"] = cal.units
-            ds.attrs["calibration_date"] = cal.date
-            ds.attrs["calibration_method"] = cal.method
-            ds.attrs["sensor_model"] = cal.sensor_model
-            ds.attrs["sensor_serial"] = cal.serial
+            fmt.write_channel_attributes(ds.attrs, info)
             self._channel_ds.append(ds)
 
         sim = f.create_group(fmt.SIM_GROUP)
