@@ -123,7 +123,9 @@ def write_recovered_copy(recording: Recording, target: Path) -> Recovered:
         sim = dst.create_group(fmt.SIM_GROUP)
         for name, ds in recording.sim_datasets.items():
             rows = min(recording.readable_rows(ds), n)
-            out = fmt.growable_dataset(sim, name, fmt.SAMPLE_DTYPE, chunk, fmt.FILL_VALUE)
+            # the source's own type: a 1.3 file's float64 model angle stays float64, a 1.2
+            # file's float32 one stays as it was written
+            out = fmt.growable_dataset(sim, name, ds.dtype, chunk, fmt.FILL_VALUE)
             _copy_rows(recording, ds, out, rows)
             _copy_attributes(ds, out)
             sim_rows[name] = rows

@@ -168,3 +168,29 @@ def test_a_file_of_format_1_2_with_its_float32_angle_still_plays_back(
     assert len(old_revs) == len(new_revs) > 30
     for a, b in zip(old_revs, new_revs, strict=True):
         assert_figures_close(a, b)
+
+
+def test_a_recovered_copy_keeps_the_model_angle_in_float64(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`hwm recover` of a file left unclosed copies each model trace in its own type: the
+    float64 drum angle bit for bit, not narrowed to float32."""
+    import shutil
+
+    import h5py
+    import numpy as np
+
+    unclosed = tmp_path / "unclosed.h5"
+    shutil.copy(recording, unclosed)
+    with h5py.File(unclosed, "r+") as f:
+        f["complete"][()] = 0
+        want = {name: f["sim"][name][()] for name in f["sim"]}
+    copy = tmp_path / "copy.h5"
+    assert main(["recover", str(unclosed), "-o", str(copy)]) == 0
+    capsys.readouterr()
+    with h5py.File(copy, "r") as f:
+        assert set(f["sim"]) == set(want)
+        for name, values in want.items():
+            assert f["sim"][name].dtype == values.dtype, name
+            np.testing.assert_array_equal(f["sim"][name][()], values)
+        assert f["sim/model_angle_rad"].dtype == np.float64
