@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rig.cli.support import print_json
+from rig.cli.support import add_channel_map_argument, channel_map_dict, print_json
 from rig.config import ConfigError
 from rig.output_files import OutputFileError, missing_folder
 from rig.replay.opening import CALIBRATION_CHOICES, ReplayError
@@ -32,13 +32,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--start", type=_seconds, metavar="S", help="window start, s (default: 0)")
     p.add_argument("--end", type=_seconds, metavar="S", help="window end, s (default: the end)")
     p.add_argument("--config", metavar="FILE", help="rig file for a TDMS file or to override")
-    p.add_argument(
-        "--map",
-        action="append",
-        default=None,
-        metavar="NAME=CHANNEL",
-        help="TDMS: which TDMS channel holds rig channel NAME (repeat)",
-    )
+    add_channel_map_argument(p)
     p.add_argument("--calibration", choices=CALIBRATION_CHOICES, default=None)
     p.add_argument(
         "--salvage",
@@ -47,18 +41,6 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the paths as one JSON object")
     p.set_defaults(handler=run)
-
-
-def _channel_map(items: list[str] | None) -> dict[str, str] | None:
-    if not items:
-        return None
-    out = {}
-    for text in items:
-        name, sep, channel = text.partition("=")
-        if not sep or not name or not channel:
-            raise CommandError(f"--map {text!r}: expected NAME=CHANNEL (or Group/Channel)")
-        out[name] = channel
-    return out
 
 
 def _check_out_folder(out: Path) -> None:
@@ -86,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         run_data = run_for_figures(
             args.file,
             config_path=args.config,
-            channel_map=_channel_map(args.map),
+            channel_map=channel_map_dict(args.map),
             calibration=args.calibration,
             start_s=args.start,
             end_s=args.end,

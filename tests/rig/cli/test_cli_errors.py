@@ -72,6 +72,7 @@ def _bad_map(*argv: str) -> tuple[list[str], str]:
         ),
         _bad_map("fit", "x.tdms"),
         _bad_map("gui", "--replay", "x.tdms"),
+        _bad_map("plot", "x.tdms"),
         (
             ["plot", "x.h5", "--start", "-1"],
             "hwm plot: error: argument --start: -1: must be >= 0 s (see 'hwm plot --help')",
