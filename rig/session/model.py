@@ -1,6 +1,10 @@
 """Stage 3, model: the live model advances over the block at the block's speed, from its own
-state; its unbalance phase is then nudged so that its response turns in phase with the measured
-one (rig/session/phase_lock.py), which keeps the two curves overlaid. Adds the
+state; the phase lock (rig/session/phase_lock.py) then says how far its drum must turn to
+bring its response in phase with the measured one, which keeps the two curves overlaid. That
+correction is spread over the next block as a speed added to the block's (its drum angle
+continuous), not stepped into the drum angle between blocks: a step once a block is a phase
+modulation at the block rate, 20 Hz, and at 800 rpm (13.33 Hz) it put lines in the model's
+spectrum at |13.33 − 20| Hz = 0.5× and 20 Hz = 1.5× the spin. Adds the
 model's value for every channel, its E_d over the compared dampers, its traces for the recording
 and the model-residual quantities for the alarms.
 
@@ -31,6 +35,16 @@ from rig.session.phase_lock import PhaseLock
 from rig.session.steady import SteadySpeed
 from rig.session.stored_phase import wrapped_phase
 from sim import LiveModel, Trace, output_every_for
+
+# The most the phase lock's correction may add to or take from the block's speed, as a
+# fraction of it. The model's unbalance force goes as ω², so the speed the model is given must
+# stay near the drum's: 20 % is 44 % more force for a block, met only while the lock pulls in
+# from a large error (the loop asks for at most ``phase_gain``·|δ|/2π of the speed, 15 % at
+# the default 0.3 and δ = π, plus what the integral has learnt) or over a block much shorter
+# than the one the correction was computed on (the last of a run). The clamp also keeps the
+# model's drum turning the drum's way. What it holds back is not carried on: the lock sees it
+# again in its next window and asks for it again (carried, it would be counted twice).
+MAX_CORRECTION_FRACTION = 0.2
 
 
 class ModelStage:
@@ -69,6 +83,9 @@ class ModelStage:
             else None
         )
         self._energy_carry: tuple[float, float, float] | None = None
+        # The drum angle (rad) the phase lock asked for after the last block, to be turned
+        # over the next one.
+        self._pending_rad = 0.0
 
     def warm_up(self) -> None:
         """The model's first call loads its compiled kernel (~0.3 s; minutes the first time on
@@ -78,7 +95,12 @@ class ModelStage:
 
     def process(self, block: BlockContext) -> Sequence[Report]:
         omega = block.omega
-        trace = self.model.advance(block.times_s(), omega, output_every=self.output_every)
+        times = block.times_s()
+        given = omega
+        if self._pending_rad and times.size:
+            given = omega + self._correction_speed(self._pending_rad, times, omega)
+        self._pending_rad = 0.0
+        trace = self.model.advance(times, given, output_every=self.output_every)
         block.trace = trace
         ix, iy = self._ix, self._iy
         if ix is not None and iy is not None:
@@ -88,11 +110,12 @@ class ModelStage:
             picks = slice(self.output_every - 1, None, self.output_every)
             x, y = block.si[ix, picks], block.si[iy, picks]
             mx, my = trace.x_m[picks], trace.y_m[picks]
-            shift = self.phase_lock.update(
+            # The lock is told the block's speed, not the corrected one: its integral is the
+            # drum's speed less the block's, and ``trace.phase_rad`` is the model's own drum
+            # angle, every correction turned so far included.
+            self._pending_rad = self.phase_lock.update(
                 trace.times_s[picks], trace.phase_rad[picks], float(omega[-1]), (x, y), (mx, my)
             )
-            if shift:
-                self.model.shift_phase(shift)
             self._residual(block, x, y, mx, my)
         rows = self._model_rows(trace)
         block.model_rows = rows
@@ -103,6 +126,20 @@ class ModelStage:
             block.traces[MODEL_ENERGY_TRACE] = trace.dissipated_energy_j
             block.traces[MODEL_ANGLE_TRACE] = wrapped_phase(trace.phase_rad)
         return ()
+
+    def _correction_speed(self, angle_rad: float, times: FloatArray, omega: FloatArray) -> float:
+        """The speed (rad/s) that turns the model's drum by ``angle_rad`` more than ``omega``
+        over this block: from the model's time (the end of the last block) to the block's last
+        sample, whatever the block's length; within ``MAX_CORRECTION_FRACTION`` of the block's
+        slowest speed. ω is linear from the last block's last sample to this block's first, so
+        a change of the correction is spread over that interval too, and what it leaves of one
+        block's angle is turned at the start of the next: the corrections add up to the angles
+        asked for."""
+        duration = float(times[-1]) - self.model.time_s
+        if not duration > 0.0:
+            return 0.0
+        limit = MAX_CORRECTION_FRACTION * float(np.min(np.abs(omega)))
+        return min(max(angle_rad / duration, -limit), limit)
 
     def _residual(
         self, block: BlockContext, x: FloatArray, y: FloatArray, mx: FloatArray, my: FloatArray

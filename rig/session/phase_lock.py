@@ -23,6 +23,17 @@ block over a window of many blocks overshoots and oscillates at low speed, where
 blocks at 90 rpm). An integral term learns the difference between the drum's speed and the
 speed the model is given, so a speed estimate a fraction of a percent off leaves no lag.
 
+The correction is the angle the model's drum must turn more than its speed over the next block;
+the model stage spreads it over that block as a speed (rig/session/model.py), so the model's
+drum angle is continuous. The window then sees a correction half a block later than it would
+see a step, a delay the loop does not notice where the window spans many blocks; where a block
+is a large part of a turn it does (in a linear model of the loop, gain 1 diverged from 900 rpm,
+where the step had held to 2300 rpm). So the proportional part removes at most
+``MAX_BLOCK_GAIN`` of δ per block, the integral's gain following (ζ = 1): in that linear model
+the loop is then stable at any gain up to 1 and any speed up to the model's 5000 rpm (gain 1:
+a first error overshot by 16–51 %, within 1 % of it after 32–35 blocks at 800–5000 rpm). At
+the default gain the limit acts above 1400 rpm only.
+
 Nothing is corrected while either first harmonic is below ``min_amplitude_m`` (a held tub
 shows noise, whose phase turns at random) or the window holds less than its whole turns.
 """
@@ -37,6 +48,8 @@ import numpy as np
 from rig.session.context import FloatArray
 
 TWO_PI = 2.0 * math.pi
+# The largest fraction of δ the proportional part corrects in one block (see above).
+MAX_BLOCK_GAIN = 0.35
 
 
 class PhaseLock:
@@ -67,9 +80,9 @@ class PhaseLock:
         measured: tuple[FloatArray, FloatArray],
         model: tuple[FloatArray, FloatArray],
     ) -> float:
-        """The correction to add to the model's drum angle after this block (0.0 when nothing
-        can be seen). ``phase_rad`` is the model's drum angle at ``times_s``, at which the four
-        positions are sampled."""
+        """The angle (rad) the model's drum must turn more than its speed over the next block
+        (0.0 when nothing can be seen). ``phase_rad`` is the model's drum angle at ``times_s``,
+        at which the four positions are sampled."""
         self.last_error_rad = math.nan
         if times_s.size == 0:
             return 0.0
@@ -95,7 +108,7 @@ class PhaseLock:
         # A critically damped proportional-integral loop (ζ = 1: ki = kp²/4): the integral is
         # the drum's speed less the speed the model is given, which a steady error of the speed
         # estimate would otherwise turn into a steady phase lag of error / kp.
-        kp = self.gain * omega_rad_s / TWO_PI
+        kp = min(self.gain * omega_rad_s / TWO_PI, MAX_BLOCK_GAIN / block_s)
         self.speed_correction_rad_s += 0.25 * kp * kp * error * block_s
         return (kp * error + self.speed_correction_rad_s) * block_s
 

@@ -82,6 +82,38 @@ def test_a_model_drum_running_fast_is_pulled_back_without_a_lag() -> None:
     assert lock.speed_correction_rad_s == pytest.approx(OMEGA - model_speed, rel=0.05)
 
 
+@pytest.mark.parametrize(
+    ("gain", "rpm"), [(0.3, 800.0), (1.0, 800.0), (1.0, 1500.0), (1.0, 3000.0)]
+)
+def test_the_loop_settles_with_its_correction_spread_over_the_next_block(
+    gain: float, rpm: float
+) -> None:
+    """As the model stage applies it: the angle asked for after a block is turned over the
+    next one. That lags a step by half a block, and at gain 1 the loop without a limit on its
+    gain per block diverged from about 900 rpm (77–156° off after 20 s at 1500 and 3000
+    rpm); with it, the model's drum, started a radian ahead and given a speed 0.5 % high,
+    ends within 0.1° of the rig's, never more than 1.6 rad off on the way."""
+    omega = rpm * math.pi / 30.0
+    lock = PhaseLock(gain=gain, min_amplitude_m=3e-4)
+    n = round(RATE / 20)
+    model_speed = 1.005 * omega
+    start, pending = 1.0, 0.0
+    ramp = np.arange(1, n + 1) / n
+    worst = 0.0
+    for k in range(400):  # 20 s of 50 ms blocks
+        t = (k * n + np.arange(n)) / RATE
+        phi = start + model_speed * (t - t[0]) + pending * ramp
+        measured = _orbit(omega * t, 10.0, 0.3, 2e-6, k)
+        model = _orbit(phi, 10.0, 0.3, 0.0, 0)
+        start = float(phi[-1]) + model_speed / RATE
+        pending = lock.update(t, phi, model_speed, measured, model)
+        error = math.remainder(float(phi[-1]) - omega * t[-1], 2 * math.pi)
+        worst = max(worst, abs(error))
+        if k >= 300:  # the last 5 s
+            assert abs(math.degrees(error)) < 0.1
+    assert worst < 1.6
+
+
 def _matched(configuration: str) -> Any:
     def change(d: dict[str, Any]) -> None:
         d["model"]["configuration"] = configuration
