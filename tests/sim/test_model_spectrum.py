@@ -1,5 +1,6 @@
-"""The model's spectrum: lines at the spin's orders only, and where the 0.5× / 1.5× lines seen in a
-live run at 800 rpm come from (docs/model.md, "Streaming")."""
+"""The model's spectrum: lines at the spin's orders only, and where the 0.5× / 1.5× lines once seen
+in a live run at 800 rpm came from, a phase step once a block (docs/model.md, "Streaming"; the
+session's phase lock now turns its correction over a block: tests/rig/session/test_model.py)."""
 
 from __future__ import annotations
 
