@@ -13,10 +13,12 @@ arrives on a thread of its own: it only records the request (the run's watcher p
 ``requested``) and then holds that thread until the command has ended, since Windows ends the
 process as soon as the handler returns (and at the latest ``CONSOLE_GRACE_S`` after a close).
 
-While a run is already stopping (``stopping()``), a further signal or Ctrl-C raises nothing: it
-only asks to hurry (``hurried``). An exception landing in the middle of the stop is what left a
-recording open before: the main thread gave up on the recorder and exited while the writer
-still held h5py's lock.
+Once one signal or Ctrl-C has raised, and while a run is stopping (``stopping()``), a further
+signal or Ctrl-C raises nothing: it only asks to hurry (``hurried``). Two signals close together
+(``timeout -s INT`` sends one to the process and one to its group) would otherwise raise the
+second in the command's own handling of the first, before the run was told to stop. An
+exception landing in the middle of the stop is what left a recording open before: the main
+thread gave up on the recorder and exited while the writer still held h5py's lock.
 """
 
 from __future__ import annotations
@@ -89,6 +91,7 @@ class StopSignals:
         self._reason: str | None = None
         self._stopping = False
         self._signalled = False  # a real signal or console event reached this process
+        self._raised = False  # a stop or an interrupt has been raised: the command is ending
         # Whether a signal raises StopRequested in the main thread; a Qt window's loop cannot
         # take an exception in a slot, so it polls ``requested`` instead (gui/app.py).
         self.raising = True
@@ -113,7 +116,8 @@ class StopSignals:
     def raise_if_requested(self) -> None:
         """For a watcher's poll: a console event (recorded on its own thread) ends the wait."""
         reason = self.requested
-        if reason is not None and not self._stopping:
+        if reason is not None and not self._stopping and not self._raised:
+            self._raised = True
             raise StopRequested(reason)
 
     def ended(self) -> None:
@@ -151,12 +155,18 @@ class StopSignals:
         self._signalled = True
         name = signal.Signals(signum).name
         self.request(signal_reason(name))
-        if self.raising and not self._stopping:
+        if self.raising and not self._stopping and not self._raised:
+            self._raised = True
             raise StopRequested(signal_reason(name))
 
     def on_interrupt(self, signum: int, frame: FrameType | None) -> None:
-        """SIGINT (Ctrl-C): Python's own KeyboardInterrupt, noted as a signal received."""
+        """SIGINT (Ctrl-C): Python's own KeyboardInterrupt, noted as a signal received; once
+        one stop has been raised, only a hurry."""
         self._signalled = True
+        if self._raised:
+            self._hurry.set()
+            return
+        self._raised = True
         signal.default_int_handler(signum, frame)
 
     def on_console_event(self, event: int) -> bool:

@@ -79,6 +79,26 @@ def test_a_signal_raises_stop_requested_with_its_reason_then_only_hurries(
     assert stops.requested == "stopped by SIGTERM (a termination signal)"  # the first one's
 
 
+@pytest.mark.parametrize("first", ["interrupt", "signal"])
+def test_after_one_stop_has_raised_a_second_signal_only_hurries_even_before_the_stopping(
+    first: str,
+) -> None:
+    """Two signals close together (one to the process, one to its group): the second lands
+    while the command is still handling the first, before ``stopping()``; it raises nothing
+    there (it would cut the run's stop short), it asks to hurry."""
+    stops = StopSignals()
+    with pytest.raises(KeyboardInterrupt if first == "interrupt" else StopRequested):
+        if first == "interrupt":
+            stops.on_interrupt(signal.SIGINT, None)
+        else:
+            stops.on_signal(signal.SIGTERM, None)
+    assert not stops.hurried
+    stops.on_interrupt(signal.SIGINT, None)  # raises nothing
+    stops.on_signal(signal.SIGTERM, None)  # nor does a termination signal
+    stops.raise_if_requested()  # nor a console event's poll
+    assert stops.hurried
+
+
 def test_a_process_a_signal_ended_ignores_further_ones_as_it_exits(handlers_back: None) -> None:
     with stop_signals.installed() as stops, pytest.raises(StopRequested):
         stops.on_signal(signal.SIGTERM, None)
