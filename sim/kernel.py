@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
-from sim.kernel_cache import KERNEL_CACHE_DIR
+from sim.kernel_cache import kernel_function
 from sim.kernel_layout import (
     LOOKAHEAD,
     NEAR_STICK,
@@ -28,15 +27,8 @@ from sim.kernel_layout import (
     STEPS_PER_REVOLUTION,
 )
 
-# numba picks a function's cache folder when it is decorated: point it at the kernel's own
-# folder for the decorations below only, and give the setting back for any other numba user.
-_CACHE = KERNEL_CACHE_DIR is not None
-_OTHERS_CACHE_DIR = numba.config.CACHE_DIR  # type: ignore[attr-defined]
-if KERNEL_CACHE_DIR is not None:
-    numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
 
-
-@numba.njit(cache=_CACHE, nogil=True, inline="always")
+@kernel_function(nogil=True, inline="always")
 def _derivatives(
     state: npt.NDArray[np.float64],
     cos_phase: float,
@@ -89,7 +81,7 @@ def _derivatives(
     return fastest
 
 
-@numba.njit(cache=_CACHE, nogil=True, inline="always")
+@kernel_function(nogil=True, inline="always")
 def _step_length(
     state: npt.NDArray[np.float64],
     rates: npt.NDArray[np.float64],
@@ -119,7 +111,7 @@ def _step_length(
     return h
 
 
-@numba.njit(cache=_CACHE, nogil=True)
+@kernel_function(nogil=True)
 def advance(
     state: npt.NDArray[np.float64],
     time_s: float,
@@ -214,7 +206,5 @@ def advance(
             out[i, n] = state[n]
     return fastest
 
-
-numba.config.CACHE_DIR = _OTHERS_CACHE_DIR  # type: ignore[attr-defined]
 
 __all__ = ["PARAMETER_LAYOUT", "STATE_SIZE", "advance"]

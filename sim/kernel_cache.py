@@ -10,6 +10,10 @@ In that base the kernel has a folder of its own named by a digest of ``kernel.py
 kernel compiles in constants from the layout module too, so a change to either gets a fresh
 folder and a fresh compile.
 
+numba picks a function's cache folder when the function is decorated: ``kernel_function``
+decorates the kernel's functions with its setting pointed at the kernel's folder, and gives the
+setting back after each for any other user of numba in the process.
+
 Each run marks its folder as used (its modification time); the folders of other digests, left by
 earlier versions of the kernel, are removed once none has used them for ``STALE_AFTER_S`` (30
 days). Not at once: two installs of different versions may share the user cache folder, and each
@@ -25,8 +29,10 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, TypeVar
 
 import platformdirs
 
@@ -41,6 +47,7 @@ KERNEL_SOURCES = (
 )
 STALE_AFTER_S = 30 * 24 * 3600.0
 _KERNEL_FOLDER = re.compile(r"kernel-[0-9a-f]{16}")
+_Function = TypeVar("_Function", bound=Callable[..., object])
 
 
 def user_cache_dir() -> Path:
@@ -116,6 +123,35 @@ def mark_used_and_prune(folder: Path, now: float | None = None) -> list[Path]:
 KERNEL_CACHE_DIR: Path | None = choose_cache_dir()
 
 
+@contextmanager
+def kernel_cache_folder() -> Iterator[bool]:
+    """numba's cache folder set to the kernel's while it lasts, and given back after; yields
+    whether to cache at all (False when no folder can be written: compile on every run)."""
+    import numba
+
+    others = numba.config.CACHE_DIR  # type: ignore[attr-defined]
+    if KERNEL_CACHE_DIR is not None:
+        numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
+    try:
+        yield KERNEL_CACHE_DIR is not None
+    finally:
+        numba.config.CACHE_DIR = others  # type: ignore[attr-defined]
+
+
+def kernel_function(**options: Any) -> Callable[[_Function], _Function]:
+    """``numba.njit(**options)`` for a function of the compiled kernel, its compiled copy cached
+    in the kernel's folder (loads numba: for the kernel's own modules)."""
+
+    def decorate(function: _Function) -> _Function:
+        import numba
+
+        with kernel_cache_folder() as cache:
+            compiled: _Function = numba.njit(cache=cache, **options)(function)
+        return compiled
+
+    return decorate
+
+
 def kernel_is_compiled() -> bool:
     """True if a run will not compile the kernel first: it is compiled in this process already,
     or numba's index of a compiled copy is in the kernel's cache folder. Cheap, and loads no
@@ -137,7 +173,9 @@ __all__ = [
     "KERNEL_SOURCES",
     "PACKAGE_DIR",
     "choose_cache_dir",
+    "kernel_cache_folder",
     "kernel_digest",
+    "kernel_function",
     "kernel_is_compiled",
     "mark_used_and_prune",
     "user_cache_dir",

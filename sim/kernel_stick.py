@@ -34,11 +34,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
-from sim.kernel_cache import KERNEL_CACHE_DIR
+from sim.kernel_cache import kernel_function
 from sim.kernel_layout import (
     EXACT_PHASE_EVERY,
     MAX_EVENTS_WITHOUT_PROGRESS,
@@ -49,15 +48,10 @@ from sim.kernel_layout import (
 from sim.kernel_stick_events import breakaway, interpolate_output, velocity_zero
 from sim.kernel_stick_forces import capacity, resolve_at_rest, rk4_step, state_rates
 
-_CACHE = KERNEL_CACHE_DIR is not None
-_OTHERS_CACHE_DIR = numba.config.CACHE_DIR  # type: ignore[attr-defined]
-if KERNEL_CACHE_DIR is not None:
-    numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
-
 FloatArray = npt.NDArray[np.float64]
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy")
 def advance(
     state: FloatArray,
     modes: FloatArray,
@@ -471,7 +465,5 @@ def advance(
             i += 1
     return fastest
 
-
-numba.config.CACHE_DIR = _OTHERS_CACHE_DIR  # type: ignore[attr-defined]
 
 __all__ = ["advance"]

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
-from sim.kernel_cache import KERNEL_CACHE_DIR
+from sim.kernel_cache import kernel_function
 from sim.kernel_layout import (
     EVENT_BRACKET_SAMPLES,
     EVENT_ROOT_ITERATIONS,
@@ -18,22 +17,17 @@ from sim.kernel_layout import (
 )
 from sim.kernel_stick_forces import capacity, slip_force, state_rates
 
-_CACHE = KERNEL_CACHE_DIR is not None
-_OTHERS_CACHE_DIR = numba.config.CACHE_DIR  # type: ignore[attr-defined]
-if KERNEL_CACHE_DIR is not None:
-    numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
-
 FloatArray = npt.NDArray[np.float64]
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def hermite(theta: float) -> tuple[float, float, float, float]:
     t2 = theta * theta
     t3 = t2 * theta
     return 2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + theta, -2.0 * t3 + 3.0 * t2, t3 - t2
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def velocity_along(
     theta: float,
     h: float,
@@ -51,7 +45,7 @@ def velocity_along(
     return vx * ex + vy * ey
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy")
 def velocity_zero(
     h: float,
     start: FloatArray,
@@ -84,7 +78,7 @@ def velocity_zero(
     return high
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def margin_at(
     theta: float,
     g: int,
@@ -134,7 +128,7 @@ def margin_at(
     return capacity(g, p, counts) - side * forces[g]
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy")
 def breakaway(
     g: int,
     side: float,
@@ -241,7 +235,7 @@ def breakaway(
     return high
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy")
 def interpolate_output(
     theta: float,
     h: float,
@@ -307,8 +301,6 @@ def interpolate_output(
             v = probe[2] * axes[g, 0] + probe[3] * axes[g, 1]
             out_forces[row, g] = slip_force(v, modes[g], counts[g], p)
 
-
-numba.config.CACHE_DIR = _OTHERS_CACHE_DIR  # type: ignore[attr-defined]
 
 __all__ = [
     "breakaway",

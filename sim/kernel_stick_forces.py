@@ -5,25 +5,19 @@ acceleration-level friction problem of the groups at rest."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
-from sim.kernel_cache import KERNEL_CACHE_DIR
+from sim.kernel_cache import kernel_function
 from sim.kernel_layout import (
     HOLD_TOLERANCE_N,
     STATE_SIZE,
 )
 
-_CACHE = KERNEL_CACHE_DIR is not None
-_OTHERS_CACHE_DIR = numba.config.CACHE_DIR  # type: ignore[attr-defined]
-if KERNEL_CACHE_DIR is not None:
-    numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
-
 FloatArray = npt.NDArray[np.float64]
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def hold_two(
     fx: float, fy: float, ax: float, ay: float, bx: float, by: float
 ) -> tuple[float, float]:
@@ -32,7 +26,7 @@ def hold_two(
     return (fx * by - fy * bx) / det, (ax * fy - ay * fx) / det
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def slip_force(v: float, mode: float, count: float, p: FloatArray) -> float:
     """A slipping group's axial force (tension positive) in its mode's direction: smooth in v
     through the mode (mode·v may be a hair below 0 at the step where it ends)."""
@@ -41,7 +35,7 @@ def slip_force(v: float, mode: float, count: float, p: FloatArray) -> float:
     return mode * count * (p[7] + p[6] * law_speed + p[5] * law_speed * law_speed)
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def state_rates(
     state: FloatArray,
     cos_phase: float,
@@ -105,13 +99,13 @@ def state_rates(
     return fastest
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def capacity(g: int, p: FloatArray, counts: FloatArray) -> float:
     """The largest force group ``g`` holds without slipping (with a round-off margin)."""
     return counts[g] * p[7] + HOLD_TOLERANCE_N
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy")
 def resolve_at_rest(
     state: FloatArray,
     cos_phase: float,
@@ -206,7 +200,7 @@ def resolve_at_rest(
     modes[second] = 0.0 if push_c == 0.0 else (1.0 if push_c > 0.0 else -1.0)
 
 
-@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", inline="always")
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def rk4_step(
     state: FloatArray,
     k1: FloatArray,
@@ -253,7 +247,5 @@ def rk4_step(
     new[4] = state[4] + full_turn
     return c1, s1
 
-
-numba.config.CACHE_DIR = _OTHERS_CACHE_DIR  # type: ignore[attr-defined]
 
 __all__ = ["capacity", "hold_two", "resolve_at_rest", "rk4_step", "slip_force", "state_rates"]

@@ -136,3 +136,25 @@ def test_choosing_the_folder_marks_it_used(tmp_path: Path) -> None:
     os.utime(chosen, (0, 0))
     assert choose_cache_dir(tmp_path / "pkg", env, DIGEST) == chosen
     assert chosen.stat().st_mtime > STALE_AFTER_S
+
+
+def test_the_kernels_cache_folder_is_numbas_only_while_it_decorates(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import numba
+
+    from sim import kernel_cache
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "someone-elses")
+    with kernel_cache.kernel_cache_folder() as cache:
+        assert cache is (kernel_cache.KERNEL_CACHE_DIR is not None)
+        if kernel_cache.KERNEL_CACHE_DIR is not None:
+            assert str(kernel_cache.KERNEL_CACHE_DIR) == numba.config.CACHE_DIR
+    assert numba.config.CACHE_DIR == "someone-elses"
+    with pytest.raises(RuntimeError), kernel_cache.kernel_cache_folder():
+        raise RuntimeError
+    assert numba.config.CACHE_DIR == "someone-elses"
+    monkeypatch.setattr(kernel_cache, "KERNEL_CACHE_DIR", None)
+    with kernel_cache.kernel_cache_folder() as cache:
+        assert cache is False
+        assert numba.config.CACHE_DIR == "someone-elses"
