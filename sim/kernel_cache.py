@@ -5,10 +5,10 @@ written. An installed package's folder may be read-only (a system or shared site
 it goes to the user's cache folder, and if no folder can be written the kernel is compiled on
 every run rather than failing. ``NUMBA_CACHE_DIR``, when the user sets it, is the base instead.
 
-In that base the kernel has a folder of its own named by a digest of ``kernel.py`` and
-``kernel_layout.py``: numba checks only the decorated function's own file for changes, and the
-kernel compiles in constants from the layout module too, so a change to either gets a fresh
-folder and a fresh compile.
+In that base the kernel has a folder of its own named by a digest of its sources
+(``KERNEL_SOURCES``: the kernels, ``kernel_layout.py`` and this module): numba checks only the
+decorated function's own file for changes, and the kernel compiles in constants from the layout
+module and options from this one, so a change to any gets a fresh folder and a fresh compile.
 
 numba picks a function's cache folder when the function is decorated: ``kernel_function``
 decorates the kernel's functions with its setting pointed at the kernel's folder, and gives the
@@ -37,8 +37,10 @@ from typing import Any, TypeVar
 import platformdirs
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-# The compiled kernels' sources, and the constants they compile in.
+# The compiled kernels' sources, the constants they compile in, and this module (its
+# ``kernel_function`` turns their options into numba's).
 KERNEL_SOURCES = (
+    "kernel_cache.py",
     "kernel.py",
     "kernel_stick.py",
     "kernel_stick_forces.py",
@@ -138,9 +140,19 @@ def kernel_cache_folder() -> Iterator[bool]:
         numba.config.CACHE_DIR = others  # type: ignore[attr-defined]
 
 
-def kernel_function(**options: Any) -> Callable[[_Function], _Function]:
+def kernel_function(
+    *, reference_counted: bool = True, **options: Any
+) -> Callable[[_Function], _Function]:
     """``numba.njit(**options)`` for a function of the compiled kernel, its compiled copy cached
-    in the kernel's folder (loads numba: for the kernel's own modules)."""
+    in the kernel's folder (loads numba: for the kernel's own modules).
+
+    ``reference_counted=False`` compiles it without numba's reference counts (its ``_nrt``
+    option): a function that allocates no array (its scratch arrays handed in) and keeps none
+    past its return needs none, and the counts are an atomic increment and decrement on every
+    array each call hands to a helper, inlined or not (most of the exact-stick kernel's time
+    before, docs/model.md)."""
+    if not reference_counted:
+        options["_nrt"] = False
 
     def decorate(function: _Function) -> _Function:
         import numba

@@ -81,19 +81,66 @@ def advance(
     step (a whole run at a rate far above what the steps need costs its steps, not its
     outputs)."""
     n_groups = axes.shape[0]
+    return advance_steps(
+        state,
+        modes,
+        time_s,
+        omega_rad_s,
+        out_times,
+        out_omegas,
+        p,
+        axes,
+        counts,
+        max_step_s,
+        steps_per_revolution,
+        dense,
+        out,
+        out_forces,
+        out_modes,
+        np.empty((8, STATE_SIZE)),
+        np.zeros((3, n_groups)),
+        np.zeros(n_groups, dtype=np.bool_),
+    )
+
+
+@kernel_function(nogil=True, error_model="numpy", reference_counted=False)
+def advance_steps(
+    state: FloatArray,
+    modes: FloatArray,
+    time_s: float,
+    omega_rad_s: float,
+    out_times: FloatArray,
+    out_omegas: FloatArray,
+    p: FloatArray,
+    axes: FloatArray,
+    counts: FloatArray,
+    max_step_s: float,
+    steps_per_revolution: float,
+    dense: bool,
+    out: FloatArray,
+    out_forces: FloatArray,
+    out_modes: FloatArray,
+    work: FloatArray,
+    group_work: FloatArray,
+    at_rest: npt.NDArray[np.bool_],
+) -> float:
+    """``advance`` with its scratch arrays handed in (``work``: 8 states, ``group_work``: 3
+    rows of a value per group, zeros; ``at_rest``: a flag per group, False): it allocates
+    nothing, so it is compiled without reference counts (``kernel_function``), whose atomic
+    operations on every array handed to a helper took 64 % of a run at 600 rpm."""
+    n_groups = axes.shape[0]
     n_out = out_times.shape[0]
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    k_end = np.empty(STATE_SIZE)
-    tmp = np.empty(STATE_SIZE)
-    new = np.empty(STATE_SIZE)
-    probe = np.empty(STATE_SIZE)
-    forces = np.zeros(n_groups)
-    scratch = np.zeros(n_groups)
-    forces_end = np.zeros(n_groups)
-    at_rest = np.zeros(n_groups, dtype=np.bool_)
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    k_end = work[4]
+    tmp = work[5]
+    new = work[6]
+    probe = work[7]
+    forces = group_work[0]
+    scratch = group_work[1]
+    forces_end = group_work[2]
     fastest = 0.0
     t = time_s
     w = omega_rad_s
@@ -466,4 +513,4 @@ def advance(
     return fastest
 
 
-__all__ = ["advance"]
+__all__ = ["advance", "advance_steps"]

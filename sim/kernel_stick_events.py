@@ -45,7 +45,7 @@ def velocity_along(
     return vx * ex + vy * ey
 
 
-@kernel_function(nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy", reference_counted=False)
 def velocity_zero(
     h: float,
     start: FloatArray,
@@ -128,7 +128,7 @@ def margin_at(
     return capacity(g, p, counts) - side * forces[g]
 
 
-@kernel_function(nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy", reference_counted=False)
 def breakaway(
     g: int,
     side: float,
@@ -235,7 +235,7 @@ def breakaway(
     return high
 
 
-@kernel_function(nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy", reference_counted=False)
 def interpolate_output(
     theta: float,
     h: float,

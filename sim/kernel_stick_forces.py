@@ -105,7 +105,7 @@ def capacity(g: int, p: FloatArray, counts: FloatArray) -> float:
     return counts[g] * p[7] + HOLD_TOLERANCE_N
 
 
-@kernel_function(nogil=True, error_model="numpy")
+@kernel_function(nogil=True, error_model="numpy", reference_counted=False)
 def resolve_at_rest(
     state: FloatArray,
     cos_phase: float,
