@@ -45,8 +45,15 @@ from sim.kernel_layout import (
     SHORTEST_EVENT_STEP_S,
     STATE_SIZE,
 )
-from sim.kernel_stick_events import breakaway, interpolate_output, velocity_zero
-from sim.kernel_stick_forces import capacity, resolve_at_rest, rk4_step, state_rates
+from sim.kernel_stick_events import breakaway, outputs_in_step, velocity_zero
+from sim.kernel_stick_forces import (
+    capacity,
+    rates_at_phase,
+    resolve_at_rest,
+    rk4_step,
+    state_rates,
+    step_turn,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -81,8 +88,10 @@ def advance(
     step (a whole run at a rate far above what the steps need costs its steps, not its
     outputs)."""
     n_groups = axes.shape[0]
-    return advance_steps(
-        state,
+    work = np.empty((9, STATE_SIZE))
+    work[0] = state
+    fastest = advance_steps(
+        work,
         modes,
         time_s,
         omega_rad_s,
@@ -97,15 +106,16 @@ def advance(
         out,
         out_forces,
         out_modes,
-        np.empty((8, STATE_SIZE)),
         np.zeros((3, n_groups)),
         np.zeros(n_groups, dtype=np.bool_),
     )
+    state[:] = work[0]
+    return fastest
 
 
 @kernel_function(nogil=True, error_model="numpy", reference_counted=False)
 def advance_steps(
-    state: FloatArray,
+    work: FloatArray,
     modes: FloatArray,
     time_s: float,
     omega_rad_s: float,
@@ -120,24 +130,25 @@ def advance_steps(
     out: FloatArray,
     out_forces: FloatArray,
     out_modes: FloatArray,
-    work: FloatArray,
     group_work: FloatArray,
     at_rest: npt.NDArray[np.bool_],
 ) -> float:
-    """``advance`` with its scratch arrays handed in (``work``: 8 states, ``group_work``: 3
-    rows of a value per group, zeros; ``at_rest``: a flag per group, False): it allocates
-    nothing, so it is compiled without reference counts (``kernel_function``), whose atomic
-    operations on every array handed to a helper took 64 % of a run at 600 rpm."""
+    """``advance`` with the state in the first of 9 rows of ``work`` (the rest scratch) and its
+    other scratch arrays handed in (``group_work``: 3 rows of a value per group, zeros;
+    ``at_rest``: a flag per group, False): it allocates nothing, so it is compiled without
+    reference counts (``kernel_function``), whose atomic operations on every array handed to a
+    helper took 64 % of a run at 600 rpm."""
     n_groups = axes.shape[0]
     n_out = out_times.shape[0]
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    k_end = work[4]
-    tmp = work[5]
-    new = work[6]
-    probe = work[7]
+    # A step: its start (the state), the rates there, its end and the rates there.
+    ends = work[0:4]
+    state = work[0]
+    k1 = work[1]
+    new = work[2]
+    k_end = work[3]
+    stages = work[4:8]  # RK4's k2, k3, k4 and its stages' states
+    tmp = work[7]
+    probe = work[8]
     forces = group_work[0]
     scratch = group_work[1]
     forces_end = group_work[2]
@@ -258,118 +269,96 @@ def advance_steps(
             if h > interval - elapsed:
                 h = interval - elapsed
             if alpha == 0.0 and h == h_regular:
-                full_turn = regular_full
-                cos_half, sin_half, cos_full, sin_full = cos_rh, sin_rh, cos_rf, sin_rf
+                turn = (cos_rh, sin_rh, cos_rf, sin_rf, regular_full)
             else:
-                half_turn = w0 * 0.5 * h + alpha * h * h / 8.0
-                full_turn = w0 * h + alpha * h * h / 2.0
-                cos_half = math.cos(half_turn)
-                sin_half = math.sin(half_turn)
-                cos_full = math.cos(full_turn)
-                sin_full = math.sin(full_turn)
-            if held:
-                # Both groups stuck: the tub stands still, only the drum turns.
-                for n in range(STATE_SIZE):
-                    new[n] = state[n]
-                new[4] = state[4] + full_turn
-                c1 = c0 * cos_full - s0 * sin_full
-                s1 = s0 * cos_full + c0 * sin_full
-            else:
-                c1, s1 = rk4_step(
-                    state,
-                    k1,
-                    h,
-                    c0,
-                    s0,
-                    cos_half,
-                    sin_half,
-                    cos_full,
-                    sin_full,
-                    full_turn,
-                    w0,
-                    alpha,
-                    p,
-                    axes,
-                    counts,
-                    modes,
-                    k2,
-                    k3,
-                    k4,
-                    tmp,
-                    scratch,
-                    new,
-                )
-            speed = state_rates(
-                new, c1, s1, w0 + alpha * h, alpha, p, axes, counts, modes, k_end, forces_end
-            )
-            # The earliest event in the step, if any.
-            first_event = 2.0
+                turn = step_turn(w0, alpha, h)
+            # The step, and once more to end on its earliest event if it has one (h = 0: the
+            # event is where the step starts).
             event_group = -1
-            if stalled < MAX_EVENTS_WITHOUT_PROGRESS:
+            event_side = 0.0
+            while True:
+                if held:
+                    # Both groups stuck: the tub stands still, only the drum turns.
+                    for n in range(STATE_SIZE):
+                        new[n] = state[n]
+                    new[4] = state[4] + turn[4]
+                    c1 = c0 * turn[2] - s0 * turn[3]
+                    s1 = s0 * turn[2] + c0 * turn[3]
+                else:
+                    c1, s1 = rk4_step(
+                        state,
+                        k1,
+                        h,
+                        c0,
+                        s0,
+                        turn,
+                        w0,
+                        alpha,
+                        p,
+                        axes,
+                        counts,
+                        modes,
+                        stages,
+                        scratch,
+                        new,
+                    )
+                speed = state_rates(
+                    new, c1, s1, w0 + alpha * h, alpha, p, axes, counts, modes, k_end, forces_end
+                )
+                if event_group >= 0 or stalled >= MAX_EVENTS_WITHOUT_PROGRESS:
+                    break
+                first_event = 2.0
                 for g in range(n_groups):
                     if counts[g] == 0.0:
                         continue
                     ex = axes[g, 0]
                     ey = axes[g, 1]
+                    theta = 2.0
+                    side = 0.0
                     if modes[g] != 0.0:
                         if modes[g] * (new[2] * ex + new[3] * ey) < 0.0:
-                            theta = velocity_zero(h, state, k1, new, k_end, ex, ey, modes[g])
-                            if theta < first_event:
-                                first_event = theta
-                                event_group = g
+                            theta = velocity_zero(h, ends, ex, ey, modes[g])
                     elif abs(forces_end[g]) > capacity(g, p, counts):
                         side = 1.0 if forces_end[g] > 0.0 else -1.0
                         theta = breakaway(
-                            g,
-                            side,
-                            h,
-                            state,
-                            k1,
-                            new,
-                            k_end,
-                            w0,
-                            alpha,
-                            p,
-                            axes,
-                            counts,
-                            modes,
-                            probe,
-                            tmp,
-                            scratch,
+                            g, side, h, ends, w0, alpha, p, axes, counts, modes, probe, tmp, scratch
                         )
-                        if theta < first_event:
-                            first_event = theta
-                            event_group = g
-            if event_group < 0:
-                if speed > fastest:
-                    fastest = speed
-                # The outputs inside the step, on its interpolant.
+                    if theta < first_event:
+                        first_event = theta
+                        event_group = g
+                        event_side = side
+                if event_group < 0:
+                    break
+                h *= first_event
+                if not h > SHORTEST_EVENT_STEP_S:
+                    h = 0.0
+                    break
+                turn = step_turn(w0, alpha, h)
+            if event_group < 0 and speed > fastest:
+                fastest = speed
+            if h > 0.0:
+                # The step taken: its outputs on its interpolant, and its end.
                 if dense:
-                    step_start = t + elapsed
-                    while i < last and out_times[i] < step_start + h:
-                        interpolate_output(
-                            (out_times[i] - step_start) / h,
-                            h,
-                            state,
-                            k1,
-                            new,
-                            k_end,
-                            w0,
-                            alpha,
-                            p,
-                            axes,
-                            counts,
-                            modes,
-                            probe,
-                            tmp,
-                            scratch,
-                            out,
-                            out_forces,
-                            i,
-                        )
-                        for g in range(n_groups):
-                            out_modes[i, g] = modes[g]
-                        i += 1
+                    i = outputs_in_step(
+                        i,
+                        last,
+                        t + elapsed,
+                        h,
+                        ends,
+                        w0,
+                        alpha,
+                        p,
+                        axes,
+                        counts,
+                        modes,
+                        probe,
+                        tmp,
+                        scratch,
+                        out_times,
+                        out,
+                        out_forces,
+                        out_modes,
+                    )
                 for n in range(STATE_SIZE):
                     state[n] = new[n]
                     k1[n] = k_end[n]
@@ -380,81 +369,10 @@ def advance_steps(
                 since_exact += 1
                 elapsed += h
                 stalled = 0
-                continue
-            # Take the step again, to the event, and change the modes there.
-            h_event = first_event * h
-            if h_event > SHORTEST_EVENT_STEP_S:
-                half_turn = w0 * 0.5 * h_event + alpha * h_event * h_event / 8.0
-                full_turn = w0 * h_event + alpha * h_event * h_event / 2.0
-                c1, s1 = rk4_step(
-                    state,
-                    k1,
-                    h_event,
-                    c0,
-                    s0,
-                    math.cos(half_turn),
-                    math.sin(half_turn),
-                    math.cos(full_turn),
-                    math.sin(full_turn),
-                    full_turn,
-                    w0,
-                    alpha,
-                    p,
-                    axes,
-                    counts,
-                    modes,
-                    k2,
-                    k3,
-                    k4,
-                    tmp,
-                    scratch,
-                    new,
-                )
-                step_start = t + elapsed
-                if dense and i < last and out_times[i] < step_start + h_event:
-                    state_rates(
-                        new,
-                        c1,
-                        s1,
-                        w0 + alpha * h_event,
-                        alpha,
-                        p,
-                        axes,
-                        counts,
-                        modes,
-                        k_end,
-                        forces_end,
-                    )
-                    while i < last and out_times[i] < step_start + h_event:
-                        interpolate_output(
-                            (out_times[i] - step_start) / h_event,
-                            h_event,
-                            state,
-                            k1,
-                            new,
-                            k_end,
-                            w0,
-                            alpha,
-                            p,
-                            axes,
-                            counts,
-                            modes,
-                            probe,
-                            tmp,
-                            scratch,
-                            out,
-                            out_forces,
-                            i,
-                        )
-                        for g in range(n_groups):
-                            out_modes[i, g] = modes[g]
-                        i += 1
-                for n in range(STATE_SIZE):
-                    state[n] = new[n]
-                elapsed += h_event
-                stalled = 0
             else:
                 stalled += 1
+            if event_group < 0:
+                continue
             g = event_group
             if modes[g] != 0.0:
                 # A piston came to rest: it and every stuck group are at rest now.
@@ -476,23 +394,11 @@ def advance_steps(
             else:
                 # Breakaway: it slips toward the side that pushed it, with the force that
                 # held it, so nothing else changes at this instant.
-                modes[g] = 1.0 if forces_end[g] > 0.0 else -1.0
+                modes[g] = event_side
             fresh = True
         if fresh:
             # The modes changed at the stretch's very end: the forces in the new modes.
-            state_rates(
-                state,
-                math.cos(state[4]),
-                math.sin(state[4]),
-                w_end,
-                alpha,
-                p,
-                axes,
-                counts,
-                modes,
-                k1,
-                forces,
-            )
+            rates_at_phase(state, state[4], w_end, alpha, p, axes, counts, modes, k1, forces)
             k1_alpha = alpha
             fresh = False
             stuck_groups = 0

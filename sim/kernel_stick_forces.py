@@ -5,6 +5,8 @@ acceleration-level friction problem of the groups at rest."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -201,51 +203,115 @@ def resolve_at_rest(
 
 
 @kernel_function(nogil=True, error_model="numpy", inline="always")
+def rates_at_phase(
+    state: FloatArray,
+    phase: float,
+    omega: float,
+    alpha: float,
+    p: FloatArray,
+    axes: FloatArray,
+    counts: FloatArray,
+    modes: FloatArray,
+    out: FloatArray,
+    forces: FloatArray,
+) -> float:
+    """``state_rates`` with the unbalance at ``phase`` (its cosine and sine taken here)."""
+    return state_rates(
+        state, math.cos(phase), math.sin(phase), omega, alpha, p, axes, counts, modes, out, forces
+    )
+
+
+@kernel_function(nogil=True, error_model="numpy", inline="always")
+def step_turn(w0: float, alpha: float, h: float) -> tuple[float, float, float, float, float]:
+    """The drum's turn over a step of length ``h`` from speed ``w0`` at ``alpha`` = φ̈: the
+    cosine and sine of its half and of its whole, and the whole."""
+    half_turn = w0 * 0.5 * h + alpha * h * h / 8.0
+    full_turn = w0 * h + alpha * h * h / 2.0
+    return (
+        math.cos(half_turn),
+        math.sin(half_turn),
+        math.cos(full_turn),
+        math.sin(full_turn),
+        full_turn,
+    )
+
+
+@kernel_function(nogil=True, error_model="numpy", inline="always")
+def stage_rates(
+    state: FloatArray,
+    k: FloatArray,
+    step: float,
+    cos_phase: float,
+    sin_phase: float,
+    omega: float,
+    alpha: float,
+    p: FloatArray,
+    axes: FloatArray,
+    counts: FloatArray,
+    modes: FloatArray,
+    tmp: FloatArray,
+    out: FloatArray,
+    forces: FloatArray,
+) -> None:
+    """An RK4 stage: the rates into ``out`` at ``state + step·k`` (built in ``tmp``)."""
+    for n in range(STATE_SIZE):
+        tmp[n] = state[n] + step * k[n]
+    state_rates(tmp, cos_phase, sin_phase, omega, alpha, p, axes, counts, modes, out, forces)
+
+
+@kernel_function(nogil=True, error_model="numpy", inline="always")
 def rk4_step(
     state: FloatArray,
     k1: FloatArray,
     h: float,
     c0: float,
     s0: float,
-    cos_half: float,
-    sin_half: float,
-    cos_full: float,
-    sin_full: float,
-    full_turn: float,
+    turn: tuple[float, float, float, float, float],
     w0: float,
     alpha: float,
     p: FloatArray,
     axes: FloatArray,
     counts: FloatArray,
     modes: FloatArray,
-    k2: FloatArray,
-    k3: FloatArray,
-    k4: FloatArray,
-    tmp: FloatArray,
+    stages: FloatArray,
     forces: FloatArray,
     new: FloatArray,
 ) -> tuple[float, float]:
-    """One RK4 step of length ``h`` from ``state`` (rates ``k1``) into ``new``; returns the
-    cosine and sine of the new phase."""
+    """One RK4 step of length ``h`` from ``state`` (rates ``k1``) into ``new``, the drum turning
+    by ``turn`` (``step_turn``'s); ``stages``: 4 rows of scratch (k2, k3, k4 and the stages'
+    states). Returns the cosine and sine of the new phase."""
+    cos_half, sin_half, cos_full, sin_full, full_turn = turn
+    k2 = stages[0]
+    k3 = stages[1]
+    k4 = stages[2]
+    tmp = stages[3]
     w_mid = w0 + alpha * (0.5 * h)
     w1 = w0 + alpha * h
     c_mid = c0 * cos_half - s0 * sin_half
     s_mid = s0 * cos_half + c0 * sin_half
     c1 = c0 * cos_full - s0 * sin_full
     s1 = s0 * cos_full + c0 * sin_full
-    for n in range(STATE_SIZE):
-        tmp[n] = state[n] + 0.5 * h * k1[n]
-    state_rates(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, modes, k2, forces)
-    for n in range(STATE_SIZE):
-        tmp[n] = state[n] + 0.5 * h * k2[n]
-    state_rates(tmp, c_mid, s_mid, w_mid, alpha, p, axes, counts, modes, k3, forces)
-    for n in range(STATE_SIZE):
-        tmp[n] = state[n] + h * k3[n]
-    state_rates(tmp, c1, s1, w1, alpha, p, axes, counts, modes, k4, forces)
+    stage_rates(
+        state, k1, 0.5 * h, c_mid, s_mid, w_mid, alpha, p, axes, counts, modes, tmp, k2, forces
+    )
+    stage_rates(
+        state, k2, 0.5 * h, c_mid, s_mid, w_mid, alpha, p, axes, counts, modes, tmp, k3, forces
+    )
+    stage_rates(state, k3, h, c1, s1, w1, alpha, p, axes, counts, modes, tmp, k4, forces)
     for n in range(STATE_SIZE):
         new[n] = state[n] + (h / 6.0) * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n])
     new[4] = state[4] + full_turn
     return c1, s1
 
 
-__all__ = ["capacity", "hold_two", "resolve_at_rest", "rk4_step", "slip_force", "state_rates"]
+__all__ = [
+    "capacity",
+    "hold_two",
+    "rates_at_phase",
+    "resolve_at_rest",
+    "rk4_step",
+    "slip_force",
+    "stage_rates",
+    "state_rates",
+    "step_turn",
+]
