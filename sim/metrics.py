@@ -62,6 +62,13 @@ def _revolution_orbits(phase: FloatArray, x: FloatArray, y: FloatArray) -> Float
     return np.stack([np.interp(grid, phase, x), np.interp(grid, phase, y)], axis=1)
 
 
+def _slope(t: FloatArray, values: FloatArray) -> float:
+    """The least-squares line's slope through (t, values), written out: ``np.polyfit`` takes a
+    LAPACK solve (and wakes BLAS's threads, whose spinning a run's CPU time counts) for it."""
+    offsets = t - t.mean()
+    return float(np.sum(offsets * (values - values.mean())) / np.sum(offsets * offsets))
+
+
 @dataclass(frozen=True, slots=True)
 class SteadyState:
     """Figures over the last ``window_s`` of a run, in SI units (see the module doc)."""
@@ -132,8 +139,8 @@ def steady_state(trace: Trace, window_s: float = 2.0) -> SteadyState:
             phase,
             t,
         )
-        drift_x = float(np.polyfit(centres, means[:, 0], 1)[0])
-        drift_y = float(np.polyfit(centres, means[:, 1], 1)[0])
+        drift_x = _slope(centres, means[:, 0])
+        drift_y = _slope(centres, means[:, 1])
         steps = np.sqrt(np.mean(np.sum(np.diff(orbits, axis=0) ** 2, axis=1), axis=1))
         scale = max(amp_x, amp_y)
         repeatability = float(steps.mean() / scale) if scale > 0 else 0.0
