@@ -51,24 +51,43 @@ def velocity_zero(
     mode: float,
 ) -> float:
     """The fraction of the step at which mode·v first reaches 0 (it is ≥ 0 at the start and < 0
-    at the end). The interpolant is sampled first so that a piston that set off from rest at
-    the step's start is not found at its start again."""
+    at the end), to 1e-15 of the step, on the side where it is < 0. The interpolant is sampled
+    first so that a piston that set off from rest at the step's start is not found at its start
+    again; in the sample interval where it changes sign, regula falsi (Illinois variant: a few
+    evaluations of the cubic where bisection took 46)."""
     low = 0.0
     high = 1.0
+    f_low = mode * velocity_along(0.0, h, step, ex, ey)
+    f_high = -1.0
     for i in range(1, EVENT_BRACKET_SAMPLES + 1):
         theta = i / EVENT_BRACKET_SAMPLES
-        if mode * velocity_along(theta, h, step, ex, ey) < 0.0:
+        value = mode * velocity_along(theta, h, step, ex, ey)
+        if value < 0.0:
             high = theta
+            f_high = value
             break
         low = theta
+        f_low = value
+    side = 0  # which end the last iterate replaced: -1 low, +1 high
     for _ in range(EVENT_ROOT_ITERATIONS):
         if high - low <= 1e-15:
             break
-        middle = 0.5 * (low + high)
-        if mode * velocity_along(middle, h, step, ex, ey) < 0.0:
-            high = middle
+        theta = (low * f_high - high * f_low) / (f_high - f_low)
+        if not low < theta < high:
+            theta = 0.5 * (low + high)
+        value = mode * velocity_along(theta, h, step, ex, ey)
+        if value < 0.0:
+            high = theta
+            f_high = value
+            if side == 1:
+                f_low *= 0.5
+            side = 1
         else:
-            low = middle
+            low = theta
+            f_low = value
+            if side == -1:
+                f_high *= 0.5
+            side = -1
     return high
 
 
