@@ -132,11 +132,45 @@ def advance(
     largest that divides the interval into steps ≤ ``max_step_s``, shortened around the
     friction law's switch (see ``_step_length``). Returns the largest piston speed met on the way.
     """
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    tmp = np.empty(STATE_SIZE)
+    return advance_steps(
+        state,
+        time_s,
+        omega_rad_s,
+        out_times,
+        out_omegas,
+        p,
+        axes,
+        counts,
+        max_step_s,
+        band_step_s,
+        out,
+        np.empty((5, STATE_SIZE)),
+    )
+
+
+@kernel_function(nogil=True, reference_counted=False)
+def advance_steps(
+    state: npt.NDArray[np.float64],
+    time_s: float,
+    omega_rad_s: float,
+    out_times: npt.NDArray[np.float64],
+    out_omegas: npt.NDArray[np.float64],
+    p: npt.NDArray[np.float64],
+    axes: npt.NDArray[np.float64],
+    counts: npt.NDArray[np.float64],
+    max_step_s: float,
+    band_step_s: float,
+    out: npt.NDArray[np.float64],
+    work: npt.NDArray[np.float64],
+) -> float:
+    """``advance`` with its scratch (``work``: 5 states' rows) handed in: it allocates nothing,
+    so it is compiled without reference counts (``kernel_function``), as the exact-stick
+    kernel's stepping is."""
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    tmp = work[4]
     fastest = 0.0
     band = NEAR_STICK * p[8]
     t = time_s
@@ -207,4 +241,4 @@ def advance(
     return fastest
 
 
-__all__ = ["PARAMETER_LAYOUT", "STATE_SIZE", "advance"]
+__all__ = ["PARAMETER_LAYOUT", "STATE_SIZE", "advance", "advance_steps"]
