@@ -111,45 +111,8 @@ def _step_length(
     return h
 
 
-@kernel_function(nogil=True)
-def advance(
-    state: npt.NDArray[np.float64],
-    time_s: float,
-    omega_rad_s: float,
-    out_times: npt.NDArray[np.float64],
-    out_omegas: npt.NDArray[np.float64],
-    p: npt.NDArray[np.float64],
-    axes: npt.NDArray[np.float64],
-    counts: npt.NDArray[np.float64],
-    max_step_s: float,
-    band_step_s: float,
-    out: npt.NDArray[np.float64],
-) -> float:
-    """Advance ``state`` (in place) from ``time_s`` through every output time; fill ``out``.
-
-    ω is taken linear between consecutive known points (the current one, then each output time),
-    so φ̈ is constant over each interval and φ is an exact quadratic in time. The step is the
-    largest that divides the interval into steps ≤ ``max_step_s``, shortened around the
-    friction law's switch (see ``_step_length``). Returns the largest piston speed met on the way.
-    """
-    return advance_steps(
-        state,
-        time_s,
-        omega_rad_s,
-        out_times,
-        out_omegas,
-        p,
-        axes,
-        counts,
-        max_step_s,
-        band_step_s,
-        out,
-        np.empty((5, STATE_SIZE)),
-    )
-
-
 @kernel_function(nogil=True, reference_counted=False)
-def advance_steps(
+def advance(
     state: npt.NDArray[np.float64],
     time_s: float,
     omega_rad_s: float,
@@ -163,9 +126,15 @@ def advance_steps(
     out: npt.NDArray[np.float64],
     work: npt.NDArray[np.float64],
 ) -> float:
-    """``advance`` with its scratch (``work``: 5 states' rows) handed in: it allocates nothing,
-    so it is compiled without reference counts (``kernel_function``), as the exact-stick
-    kernel's stepping is."""
+    """Advance ``state`` (in place) from ``time_s`` through every output time; fill ``out``.
+
+    ω is taken linear between consecutive known points (the current one, then each output time),
+    so φ̈ is constant over each interval and φ is an exact quadratic in time. The step is the
+    largest that divides the interval into steps ≤ ``max_step_s``, shortened around the
+    friction law's switch (see ``_step_length``). Returns the largest piston speed met on the way.
+    ``work``: ``REGULARISED_WORK_ROWS`` states' rows of scratch, handed in so that it allocates
+    nothing and is compiled without reference counts, as the exact-stick kernel is.
+    """
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
@@ -241,4 +210,4 @@ def advance_steps(
     return fastest
 
 
-__all__ = ["PARAMETER_LAYOUT", "STATE_SIZE", "advance", "advance_steps"]
+__all__ = ["PARAMETER_LAYOUT", "STATE_SIZE", "advance"]

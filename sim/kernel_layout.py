@@ -54,6 +54,10 @@ MAX_EVENTS_WITHOUT_PROGRESS = 8
 # The exact kernel turns the phase's cosine and sine by each step's rotation, and computes them
 # from the phase afresh this often (a rotation's round-off is 1e-16 a step).
 EXACT_PHASE_EVERY = 256
+# The kernels' scratch, handed in by the model (they allocate nothing): the exact kernel's is the
+# state and the rows of a step's rates, its end and RK4's stages; the regularised one's RK4's.
+EXACT_WORK_ROWS = 9
+REGULARISED_WORK_ROWS = 5
 # The exact kernel's longest step and fewest steps a turn: its error is of fourth order in the
 # step, and at these (6 ms up to 625 rpm, 4.7 ms at 800 rpm) every figure is within 1.2e-4 of the
 # converged reference (docs/model.md), a hundredth of the 1 % asked of it.
@@ -67,12 +71,14 @@ __all__ = [
     "EXACT_MAX_STEP_S",
     "EXACT_PHASE_EVERY",
     "EXACT_STEPS_PER_REVOLUTION",
+    "EXACT_WORK_ROWS",
     "HOLD_TOLERANCE_N",
     "LOOKAHEAD",
     "MAX_EVENTS_WITHOUT_PROGRESS",
     "MODE_UNKNOWN",
     "NEAR_STICK",
     "PARAMETER_LAYOUT",
+    "REGULARISED_WORK_ROWS",
     "SHORTEST_EVENT_STEP_S",
     "SHORTEST_STEP_FRACTION",
     "STATE_SIZE",

@@ -58,63 +58,8 @@ from sim.kernel_stick_forces import (
 FloatArray = npt.NDArray[np.float64]
 
 
-@kernel_function(nogil=True, error_model="numpy")
-def advance(
-    state: FloatArray,
-    modes: FloatArray,
-    time_s: float,
-    omega_rad_s: float,
-    out_times: FloatArray,
-    out_omegas: FloatArray,
-    p: FloatArray,
-    axes: FloatArray,
-    counts: FloatArray,
-    max_step_s: float,
-    steps_per_revolution: float,
-    dense: bool,
-    out: FloatArray,
-    out_forces: FloatArray,
-    out_modes: FloatArray,
-) -> float:
-    """Advance ``state`` and ``modes`` (in place) from ``time_s`` through every output time;
-    fill ``out`` (states), ``out_forces`` (each group's axial force, tension positive) and
-    ``out_modes``. ω is linear between consecutive known points, as in ``sim.kernel.advance``.
-    Returns the largest piston speed met on the way.
-
-    Steps are at most ``max_step_s`` and ``steps_per_revolution`` a turn. Without ``dense``
-    every output time ends a step (so a run cut into blocks is the same run, to round-off);
-    with it, the output times along which ω is one straight line (a constant speed, a ramp)
-    are one stretch that the kernel crosses in its own steps, each output interpolated on its
-    step (a whole run at a rate far above what the steps need costs its steps, not its
-    outputs)."""
-    n_groups = axes.shape[0]
-    work = np.empty((9, STATE_SIZE))
-    work[0] = state
-    fastest = advance_steps(
-        work,
-        modes,
-        time_s,
-        omega_rad_s,
-        out_times,
-        out_omegas,
-        p,
-        axes,
-        counts,
-        max_step_s,
-        steps_per_revolution,
-        dense,
-        out,
-        out_forces,
-        out_modes,
-        np.zeros((3, n_groups)),
-        np.zeros(n_groups, dtype=np.bool_),
-    )
-    state[:] = work[0]
-    return fastest
-
-
 @kernel_function(nogil=True, error_model="numpy", reference_counted=False)
-def advance_steps(
+def advance(
     work: FloatArray,
     modes: FloatArray,
     time_s: float,
@@ -133,11 +78,23 @@ def advance_steps(
     group_work: FloatArray,
     at_rest: npt.NDArray[np.bool_],
 ) -> float:
-    """``advance`` with the state in the first of 9 rows of ``work`` (the rest scratch) and its
-    other scratch arrays handed in (``group_work``: 3 rows of a value per group, zeros;
-    ``at_rest``: a flag per group, False): it allocates nothing, so it is compiled without
-    reference counts (``kernel_function``), whose atomic operations on every array handed to a
-    helper took 64 % of a run at 600 rpm."""
+    """Advance the state (the first of ``work``'s ``EXACT_WORK_ROWS`` rows, the others scratch)
+    and ``modes`` in place from ``time_s`` through every output time; fill ``out`` (states),
+    ``out_forces`` (each group's axial force, tension positive) and ``out_modes``. ω is linear
+    between consecutive known points, as in ``sim.kernel.advance``. Returns the largest piston
+    speed met on the way. ``group_work`` (3 rows of a value per group) and ``at_rest`` (a flag
+    per group) come as zeros and False.
+
+    Steps are at most ``max_step_s`` and ``steps_per_revolution`` a turn. Without ``dense``
+    every output time ends a step (so a run cut into blocks is the same run, to round-off);
+    with it, the output times along which ω is one straight line (a constant speed, a ramp)
+    are one stretch that the kernel crosses in its own steps, each output interpolated on its
+    step (a whole run at a rate far above what the steps need costs its steps, not its
+    outputs).
+
+    Its scratch is handed in so that it allocates nothing, and so is compiled without
+    reference counts (``kernel_function``): their atomic operations on every array handed to
+    a helper took 64 % of a run at 600 rpm."""
     n_groups = axes.shape[0]
     n_out = out_times.shape[0]
     # A step: its start (the state), the rates there, its end and the rates there.
@@ -419,4 +376,4 @@ def advance_steps(
     return fastest
 
 
-__all__ = ["advance", "advance_steps"]
+__all__ = ["advance"]

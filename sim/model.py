@@ -277,7 +277,15 @@ class LiveModel:
         self.params = params
         self.settings = settings or SolverSettings()
         self._compiled = CompiledParameters.build(params, self.settings)
-        self._state = np.zeros(kernel_layout.STATE_SIZE, dtype=np.float64)
+        # The kernels' scratch, the state its first row (the exact kernel steps it there).
+        self._work = np.zeros(
+            (
+                max(kernel_layout.EXACT_WORK_ROWS, kernel_layout.REGULARISED_WORK_ROWS + 1),
+                kernel_layout.STATE_SIZE,
+            ),
+            dtype=np.float64,
+        )
+        self._state = self._work[0]
         # The exact law's damper-group modes (worked out by the kernel on its first call) and
         # forces at the model's time, carried between calls with the state.
         groups = self._compiled.axes.shape[0]
@@ -449,8 +457,9 @@ class LiveModel:
         if c.exact:
             from sim import kernel_stick
 
+            groups = c.axes.shape[0]
             fastest = kernel_stick.advance(
-                self._state,
+                self._work,
                 self._modes,
                 self._time_s,
                 start_omega,
@@ -465,6 +474,8 @@ class LiveModel:
                 out,
                 forces,
                 modes,
+                np.zeros((3, groups), dtype=np.float64),
+                np.zeros(groups, dtype=np.bool_),
             )
             self._forces = forces[-1].copy()
             self._time_s = float(times[-1])
@@ -484,6 +495,7 @@ class LiveModel:
             c.step_s,
             c.band_step_s,
             out,
+            self._work[1 : 1 + kernel_layout.REGULARISED_WORK_ROWS],
         )
         self._time_s = float(times[-1])
         self._omega = float(omegas[-1])
