@@ -5,10 +5,14 @@ written. An installed package's folder may be read-only (a system or shared site
 it goes to the user's cache folder, and if no folder can be written the kernel is compiled on
 every run rather than failing. ``NUMBA_CACHE_DIR``, when the user sets it, is the base instead.
 
-In that base the kernel has a folder of its own named by a digest of ``kernel.py`` and
-``kernel_layout.py``: numba checks only the decorated function's own file for changes, and the
-kernel compiles in constants from the layout module too, so a change to either gets a fresh
-folder and a fresh compile.
+In that base the kernel has a folder of its own named by a digest of its sources
+(``KERNEL_SOURCES``: the kernels, ``kernel_layout.py`` and this module): numba checks only the
+decorated function's own file for changes, and the kernel compiles in constants from the layout
+module and options from this one, so a change to any gets a fresh folder and a fresh compile.
+
+numba picks a function's cache folder when the function is decorated: ``kernel_function``
+decorates the kernel's functions with its setting pointed at the kernel's folder, and gives the
+setting back after each for any other user of numba in the process.
 
 Each run marks its folder as used (its modification time); the folders of other digests, left by
 earlier versions of the kernel, are removed once none has used them for ``STALE_AFTER_S`` (30
@@ -25,14 +29,18 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, TypeVar
 
 import platformdirs
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-# The compiled kernels' sources, and the constants they compile in.
+# The compiled kernels' sources, the constants they compile in, and this module (its
+# ``kernel_function`` turns their options into numba's).
 KERNEL_SOURCES = (
+    "kernel_cache.py",
     "kernel.py",
     "kernel_stick.py",
     "kernel_stick_forces.py",
@@ -41,6 +49,7 @@ KERNEL_SOURCES = (
 )
 STALE_AFTER_S = 30 * 24 * 3600.0
 _KERNEL_FOLDER = re.compile(r"kernel-[0-9a-f]{16}")
+_Function = TypeVar("_Function", bound=Callable[..., object])
 
 
 def user_cache_dir() -> Path:
@@ -116,6 +125,45 @@ def mark_used_and_prune(folder: Path, now: float | None = None) -> list[Path]:
 KERNEL_CACHE_DIR: Path | None = choose_cache_dir()
 
 
+@contextmanager
+def kernel_cache_folder() -> Iterator[bool]:
+    """numba's cache folder set to the kernel's while it lasts, and given back after; yields
+    whether to cache at all (False when no folder can be written: compile on every run)."""
+    import numba
+
+    others = numba.config.CACHE_DIR  # type: ignore[attr-defined]
+    if KERNEL_CACHE_DIR is not None:
+        numba.config.CACHE_DIR = str(KERNEL_CACHE_DIR)  # type: ignore[attr-defined]
+    try:
+        yield KERNEL_CACHE_DIR is not None
+    finally:
+        numba.config.CACHE_DIR = others  # type: ignore[attr-defined]
+
+
+def kernel_function(
+    *, reference_counted: bool = True, **options: Any
+) -> Callable[[_Function], _Function]:
+    """``numba.njit(**options)`` for a function of the compiled kernel, its compiled copy cached
+    in the kernel's folder (loads numba: for the kernel's own modules).
+
+    ``reference_counted=False`` compiles it without numba's reference counts (its ``_nrt``
+    option): a function that allocates no array (its scratch arrays handed in) and keeps none
+    past its return needs none, and the counts are an atomic increment and decrement on every
+    array each call hands to a helper, inlined or not (most of the exact-stick kernel's time
+    before, docs/model.md)."""
+    if not reference_counted:
+        options["_nrt"] = False
+
+    def decorate(function: _Function) -> _Function:
+        import numba
+
+        with kernel_cache_folder() as cache:
+            compiled: _Function = numba.njit(cache=cache, **options)(function)
+        return compiled
+
+    return decorate
+
+
 def kernel_is_compiled() -> bool:
     """True if a run will not compile the kernel first: it is compiled in this process already,
     or numba's index of a compiled copy is in the kernel's cache folder. Cheap, and loads no
@@ -137,7 +185,9 @@ __all__ = [
     "KERNEL_SOURCES",
     "PACKAGE_DIR",
     "choose_cache_dir",
+    "kernel_cache_folder",
     "kernel_digest",
+    "kernel_function",
     "kernel_is_compiled",
     "mark_used_and_prune",
     "user_cache_dir",
