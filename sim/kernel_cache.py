@@ -151,7 +151,7 @@ def kernel_function(
     past its return needs none, and the counts are an atomic increment and decrement on every
     array each call hands to a helper, inlined or not (most of the exact-stick kernel's time
     before, docs/model.md)."""
-    if not reference_counted:
+    if not reference_counted and numba_compiles_without_reference_counts():
         options["_nrt"] = False
 
     def decorate(function: _Function) -> _Function:
@@ -162,6 +162,19 @@ def kernel_function(
         return compiled
 
     return decorate
+
+
+def numba_compiles_without_reference_counts() -> bool:
+    """Whether this numba has the ``_nrt`` option ``kernel_function`` uses. It is numba's own,
+    not part of its public interface (numba 0.59-0.68 have it): a numba without it gets the
+    functions compiled with their reference counts, the same results about 2.5x slower, instead
+    of a kernel that fails to compile on its first call (numba checks its options only then)."""
+    try:
+        from numba.core.cpu import CPUTargetOptions
+        from numba.core.options import TargetOptions
+    except ImportError:
+        return False
+    return isinstance(getattr(CPUTargetOptions, "_nrt", None), TargetOptions.Mapping)
 
 
 def kernel_is_compiled() -> bool:

@@ -158,3 +158,28 @@ def test_the_kernels_cache_folder_is_numbas_only_while_it_decorates(
     with kernel_cache.kernel_cache_folder() as cache:
         assert cache is False
         assert numba.config.CACHE_DIR == "someone-elses"
+
+
+def test_the_kernel_compiles_with_reference_counts_on_a_numba_without_its_option(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``_nrt`` is numba's own option, not its public interface: this numba has it and the
+    kernel uses it; a numba without it compiles the same function with its reference counts
+    (numba would only refuse the option on the first call, a kernel that never runs)."""
+    import numpy as np
+
+    from sim import kernel_cache
+
+    monkeypatch.setattr(kernel_cache, "KERNEL_CACHE_DIR", None)  # nothing written to a cache
+
+    def total(values: np.ndarray) -> float:
+        return float(values.sum())
+
+    assert kernel_cache.numba_compiles_without_reference_counts()  # numba 0.59-0.68 (ours)
+    lean = kernel_cache.kernel_function(reference_counted=False)(total)
+    assert lean.targetoptions["_nrt"] is False  # type: ignore[attr-defined]
+    assert lean(np.arange(4.0)) == 6.0
+    monkeypatch.setattr(kernel_cache, "numba_compiles_without_reference_counts", lambda: False)
+    counted = kernel_cache.kernel_function(reference_counted=False)(total)
+    assert "_nrt" not in counted.targetoptions  # type: ignore[attr-defined]
+    assert counted(np.arange(4.0)) == 6.0
