@@ -5,9 +5,13 @@ cost is the sum of the two, the paint included, since on a raster display the pa
 it. A display slower than the timer skips frames: after a frame that cost ``c`` seconds the next
 is drawn no sooner than ``c / share`` seconds after it began (``c`` in the thread's CPU time),
 so that drawing keeps at most ``share`` of the window's thread and the rest is left for the
-operator's clicks and the link to the run. The slow refresh (ranges, the table, the revolution
-plots, the status line) comes every ``slow_s`` seconds, however many frames were drawn or
-skipped meanwhile.
+operator's clicks and the link to the run. Frames keep to a grid of ``interval_s`` (the display's
+60 Hz), not to "an interval after the last one": the timer ticks every ``TICK_S`` (twice a
+frame), and a frame is drawn at the tick nearest its slot (up to half a tick early). Timed from
+the last frame instead, a frame due 16.7 ms after it missed the tick at 16 ms and waited for the
+one at 24 ms: 41 frames a second however idle the machine. The slow refresh (ranges, the
+table, the revolution plots, the status line) comes every ``slow_s`` seconds, however many
+frames were drawn or skipped meanwhile.
 
 What a frame shows goes by the display clock too (``DisplayClock``): the traces' right edge is a
 time that advances with the wall clock at every frame, a little behind the newest sample, not
@@ -22,6 +26,9 @@ from collections import deque
 from collections.abc import Callable
 
 FRAME_S = 1.0 / 60.0  # the display clock: up to 60 redraws a second, as the machine allows
+# the window's timer: twice a frame (in its whole milliseconds), so that a frame held back by a
+# slow one or a wait for a core comes within half a frame of being due
+TICK_S = 0.008
 SLOW_S = 1.0 / 3.0  # ranges, table, revolutions and status ~3 times a second
 SHARE = 0.5  # at most half of the window's thread spent drawing
 
@@ -89,13 +96,14 @@ class FramePacer:
         interval_s: float = FRAME_S,
         slow_s: float = SLOW_S,
         share: float = SHARE,
+        tick_s: float = TICK_S,
         kept: int = 300,
         cpu_clock: Callable[[], float] | None = None,
     ) -> None:
-        if interval_s <= 0 or slow_s <= 0 or not 0 < share <= 1:
+        if interval_s <= 0 or slow_s <= 0 or not 0 < share <= 1 or not 0 <= tick_s < interval_s:
             raise ValueError(
-                f"interval_s and slow_s must be > 0 and share in (0, 1], got "
-                f"{interval_s}, {slow_s}, {share}"
+                f"interval_s and slow_s must be > 0, share in (0, 1] and tick_s in "
+                f"[0, interval_s), got {interval_s}, {slow_s}, {share}, {tick_s}"
             )
         self.clock = clock
         # What a frame costs the window's thread, for the pacing: its CPU from the update's
@@ -105,10 +113,14 @@ class FramePacer:
         self.cpu_clock = cpu_clock if cpu_clock is not None else clock
         self._began_cpu = 0.0
         self.interval_s, self.slow_s, self.share = interval_s, slow_s, share
+        self.early_s = tick_s / 2  # a frame is drawn at the tick nearest its slot
         self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
         self.skipped = 0
-        self._next_frame = -float("inf")
-        self._interval_due = -float("inf")  # when the next frame is due by the interval alone
+        # the next frame's slot on the grid (due half a tick before it, at the nearest tick),
+        # and when the share of the thread lets it come (not before, early or not)
+        self._interval_due = -float("inf")
+        self._share_due = -float("inf")
+        self._slot = 0.0  # the frame under way's place on the grid
         self._next_slow = -float("inf")
         self._began: float | None = None  # the frame under way: when its update began
         self._update_s = 0.0
@@ -118,9 +130,10 @@ class FramePacer:
         would have let it: the timer ticks faster than the frames, so that a frame held back
         by a slow one comes soon after it is due, not a whole tick later)."""
         now = self.clock()
-        if now >= self._next_frame:
+        on_grid = now + self.early_s >= self._interval_due
+        if on_grid and now >= self._share_due:
             return True
-        if now >= self._interval_due:
+        if on_grid:
             self.skipped += 1
         return False
 
@@ -139,6 +152,10 @@ class FramePacer:
         now = self.clock()
         self._began = now
         self._began_cpu = self.cpu_clock()
+        # on the grid while the frames keep to it; a frame half an interval late or more (a
+        # slow one before it, a stall) starts the grid again from now
+        due = max(self._interval_due, self._share_due)
+        self._slot = due if now - due < self.interval_s / 2 else now
         return now
 
     def update_ended(self, began: float, changed: bool) -> None:
@@ -156,7 +173,7 @@ class FramePacer:
 
     def reset(self) -> None:
         """A frame and the slow refresh both due now."""
-        self._next_frame = self._next_slow = -float("inf")
+        self._interval_due = self._share_due = self._next_slow = -float("inf")
 
     def median_ms(self) -> float | None:
         if not self.frame_seconds:
@@ -171,7 +188,7 @@ class FramePacer:
         cost = self._update_s + paint_s
         self.frame_seconds.append(cost)
         cpu = self.cpu_clock() - self._began_cpu
-        self._next_frame = self._began + max(self.interval_s, cpu / self.share)
-        self._interval_due = self._began + self.interval_s
+        self._interval_due = self._slot + self.interval_s
+        self._share_due = self._began + cpu / self.share
         self._began = None
         self._update_s = 0.0

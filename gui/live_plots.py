@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import pyqtgraph as pg
 from PySide6.QtGui import QPaintEvent
+from PySide6.QtWidgets import QGraphicsView
 
 from gui.live_base import LiveBase
 from gui.pens import cell_colour, cell_pen, pen
@@ -44,6 +45,12 @@ class TimedGraphics(pg.GraphicsLayoutWidget):
     def __init__(self, painted: Callable[[float], None], clock: Callable[[], float]) -> None:
         super().__init__()
         self._painted, self._clock = painted, clock
+        # No cached background (pyqtgraph caches it): a frame repaints the time plots' boxes
+        # only, a region of several rectangles, and the cached background (the whole view's
+        # image) was blended through that region by Qt's thread pool, the frame waiting for
+        # its threads (on 2 busy cores, most of the paint's time). The plain background is a
+        # fill of the same region.
+        self.setCacheMode(QGraphicsView.CacheModeFlag.CacheNone)
 
     def paintEvent(self, ev: QPaintEvent) -> None:
         began = self._clock()

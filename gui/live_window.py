@@ -35,7 +35,7 @@ from PySide6.QtWidgets import (
 from gui.background import BackgroundCall
 from gui.comparison_table import ComparisonTable
 from gui.decimate import ColumnStrip
-from gui.frame_pacing import FRAME_S, DisplayClock, FramePacer
+from gui.frame_pacing import TICK_S, DisplayClock, FramePacer
 from gui.live_controls import LiveControls, decimals_for
 from gui.live_drawing import ALARM_KINDS, LiveDrawing
 from gui.live_plots import LivePlots, RingCurve, TimedGraphics
@@ -111,7 +111,7 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         # ticking at twice the frame rate: a frame held back (a slow one before it, a wait for
         # a core) is drawn within half a frame of being due, not a whole tick later; the pacer
         # keeps the frames themselves to at most 60 a second
-        self._timer.setInterval(round(FRAME_S * 1e3 / 2))
+        self._timer.setInterval(round(TICK_S * 1e3))
         self._timer.timeout.connect(self.redraw)
         self._timer.start()
         self._show_idle()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from daq.clock import ManualClock
-from gui.frame_pacing import DisplayClock, FramePacer
+from gui.frame_pacing import FRAME_S, TICK_S, DisplayClock, FramePacer
 
 
 def _tick(pacer: FramePacer, clock: ManualClock, update_s: float, paint_s: float) -> bool:
@@ -41,6 +41,25 @@ def test_a_fast_display_draws_at_every_tick() -> None:
         drawn += _tick(pacer, clock, 0.002, 0.004)
         clock.advance(0.033 - 0.006)  # the timer's next tick
     assert drawn == 100 and pacer.skipped == 0
+
+
+def test_cheap_frames_keep_to_the_displays_60_hz_on_a_timer_ticking_twice_a_frame() -> None:
+    # the window's timer ticks every 8 ms; frames costing 3 ms are drawn 60 times a second, at
+    # the ticks nearest their slots (timed from the last frame instead, each waited for the
+    # tick after 16.7 ms, at 24 ms: 41.7 a second)
+    clock = ManualClock()
+    pacer = FramePacer(clock.now, interval_s=FRAME_S, tick_s=TICK_S)
+    starts: list[float] = []
+    for tick in range(1_250):  # 10 s of ticks
+        clock.advance(tick * TICK_S - clock.now())
+        now = clock.now()
+        if _tick(pacer, clock, 0.001, 0.002):
+            starts.append(now)
+    gaps = np.diff(starts)
+    assert len(starts) / 10.0 == pytest.approx(60.0, abs=0.5)
+    assert gaps.min() >= FRAME_S - TICK_S / 2 - 1e-9  # never more than half a tick early
+    assert gaps.max() <= FRAME_S + TICK_S  # nor later than the tick after its slot
+    assert pacer.skipped == 0
 
 
 def test_a_slow_display_skips_frames_to_keep_its_share_of_the_thread() -> None:
@@ -98,6 +117,8 @@ def test_pacing_refuses_nonsense() -> None:
         FramePacer(share=0.0)
     with pytest.raises(ValueError, match="interval_s"):
         FramePacer(interval_s=0.0)
+    with pytest.raises(ValueError, match="tick_s"):
+        FramePacer(interval_s=0.01, tick_s=0.01)
 
 
 def test_the_display_clock_runs_smoothly_over_blocks_and_never_passes_the_newest_sample() -> None:
