@@ -70,7 +70,7 @@ class LiveDrawing(LiveBase):
         if slow:
             # E_d on the traces' time base: the time they show
             shown = self._shown_s if self._shown_s is not None else snap.time_s
-            self._draw_revolutions(session, shown)
+            drew |= self._draw_revolutions(session, shown)
             self._draw_state(session, snap)
             ended = snap.state in ("finished", "failed")
             if ended or (
@@ -129,7 +129,9 @@ class LiveDrawing(LiveBase):
         else:
             for traces in self._scrolling.values():
                 moved |= traces.move_to(shown)
-        if shown != self._shown_s:
+        # The setpoint and the drift marks move with the traces, when they moved by a pixel:
+        # moved at every frame by less, they would repaint the plots for nothing.
+        if moved and shown != self._shown_s:
             self._draw_setpoint(snap, shown)
             self._shown_s = shown
             if self._drift_marks:
@@ -145,7 +147,7 @@ class LiveDrawing(LiveBase):
                 self.orbit_model.item.setData(model[0] * 1e3, model[1] * 1e3)
                 moved = True
         if slow:
-            self._ranges(strip.lines()[1])
+            moved |= self._ranges(strip.lines()[1])
         return moved
 
     def _choose_envelope(self, snap: Snapshot, strip: ColumnStrip) -> None:
@@ -192,21 +194,27 @@ class LiveDrawing(LiveBase):
             line.setData(points[:, 0], points[:, 1])
         line.setPos(-shown, 0.0)
 
-    def _place_energy(self, now: float) -> None:
+    def _place_energy(self, now: float) -> bool:
         """The energy per revolution drawn in seconds since the start and moved under the
         traces' time axis (seconds before ``now``), as the setpoint is: its path is made again
         only when revolutions come. The axis reaches back to the run's start and grows by a
         quarter when the run outgrows it, not at every frame: a new range rebuilds the axis
         and repaints the plot."""
+        moved = False
         for curve in (self.energy_measured, self.energy_model):
-            curve.item.setPos(-now, 0.0)
+            if curve.item.pos().x() != -now:
+                curve.item.setPos(-now, 0.0)
+                moved = True
         reach = max(now, 1.0)
         view_start = self.energy_plot.vb.viewRange()[0][0]
         if -reach < view_start or view_start < -2.0 * reach:
-            self._range_keeper.set(self.energy_plot, 0, -1.25 * reach, 0.0, padding=0.02)
+            moved |= self._range_keeper.set(self.energy_plot, 0, -1.25 * reach, 0.0, padding=0.02)
+        return moved
 
-    def _ranges(self, rows: Any) -> None:
+    def _ranges(self, rows: Any) -> bool:
+        """The plots' ranges to their data; True when one was set (a paint follows)."""
         ranges = self._range_keeper
+        changed = False
         for key, plot in self.plots.items():
             indices = list(self._axis_rows.get(key, []))
             for curve in self.curves:
@@ -220,26 +228,28 @@ class LiveDrawing(LiveBase):
                 top = max(peak, max((s for _, s in self._setpoints), default=0.0), 10.0)
                 if span is not None:
                     top = max(top, span[1])
-                ranges.set(plot, 1, min(span[0], 0.0) if span else 0.0, top * 1.1)
+                changed |= ranges.set(plot, 1, min(span[0], 0.0) if span else 0.0, top * 1.1)
                 continue
             span = data_range(rows, sorted(set(indices)))
             if span is not None:
-                ranges.set(plot, 1, *span)
+                changed |= ranges.set(plot, 1, *span)
         if self._orbit is not None:
             measured, model = self._orbit
             both = np.concatenate([measured, model], axis=1) * 1e3
             reach = float(np.nanmax(np.abs(both))) * 1.1 if np.isfinite(both).any() else 1.0
-            ranges.set(self.orbit_plot, 0, -reach, reach)
-            ranges.set(self.orbit_plot, 1, -reach, reach)
+            changed |= ranges.set(self.orbit_plot, 0, -reach, reach)
+            changed |= ranges.set(self.orbit_plot, 1, -reach, reach)
+        return changed
 
-    def _draw_revolutions(self, session: LiveProcess, now: float) -> None:
+    def _draw_revolutions(self, session: LiveProcess, now: float) -> bool:
         """E_d per revolution and the run-up, from the run's revolution log's columns (one
-        array a field, as the run's process keeps them), drawn again when revolutions came."""
-        self._place_energy(now)
+        array a field, as the run's process keeps them), drawn again when revolutions came;
+        True when anything moved (a paint follows)."""
+        moved = self._place_energy(now)
         log = session.revolution_log
         count = len(log)
         if count == self._revolutions_drawn:
-            return
+            return moved
         self._revolutions_drawn = count
 
         def column(name: str) -> npt.NDArray[np.float64]:
@@ -278,6 +288,7 @@ class LiveDrawing(LiveBase):
                 amplitude = max(amplitude, float(np.max(values[drawn])))
         ranges.set(self.runup_plot, 0, 0.0, max(top * 1.05, 10.0))
         ranges.set(self.runup_plot, 1, 0.0, max(amplitude * 1.1, 0.1))
+        return True
 
     def _draw_state(self, session: LiveProcess, snap: Snapshot) -> None:
         self.table.show_summary(snap.running_summary)

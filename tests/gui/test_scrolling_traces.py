@@ -8,6 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import pyqtgraph as pg
 import pytest
+from PySide6.QtCore import Qt
 from PySide6.QtGui import QColor, QImage, QPen
 from pytestqt.qtbot import QtBot
 
@@ -195,3 +196,31 @@ def test_a_trace_without_a_row_draws_nothing(qtbot: QtBot) -> None:
     strip.push(3_000, np.ones((1, 10)))
     traces.show_strip(strip)
     assert trace.points()[0].size > 0  # given a row, the trace is drawn whole
+
+
+def test_envelopes_drawn_a_frame_at_a_time_are_the_ones_drawn_whole(qtbot: QtBot) -> None:
+    # a band (the measurement), a dashed outline (the model) and a solid one, over samples
+    # with a gap: the columns drawn as they come give the picture drawn whole
+    plot = _plot(qtbot, -3.0, 3.0)
+    traces = ScrollingTraces(plot)
+    traces.add(_pen("#0072B2"), 0, band=True)
+    dashed = _pen("#0072B2")
+    dashed.setStyle(Qt.PenStyle.DashLine)
+    traces.add(dashed, 1)
+    traces.add(_pen("#D55E00"), 2)
+    strip = _strip(plot, rows=3)
+    traces.set_envelope(6)
+    data = np.vstack([_signal(31_111), 0.5 * _signal(31_111, seed=4)[:1]])
+    data[:, 25_000:26_500] = np.nan  # lost samples: every envelope breaks there
+    _feed(traces, strip, data)
+    assert traces.columns_drawn > strip.columns  # drawn a frame at a time, scrolled past
+    by_frames = _view(plot)
+    plot.setYRange(-4.0, 4.0, padding=0.0)  # and back: the same view, the picture drawn whole
+    plot.setYRange(-3.0, 3.0, padding=0.0)
+    whole = _view(plot)
+    drawn = np.abs(by_frames.astype(int) - 255).sum(axis=2) > 0
+    assert drawn.mean() > 0.15  # bands are wide
+    blank = ~drawn.any(axis=0)
+    assert blank.sum() >= 10  # the gap: columns with nothing drawn
+    differ = np.abs(by_frames.astype(int) - whole.astype(int)).sum(axis=2) > 0
+    assert differ.mean() < 0.002, differ.mean()
