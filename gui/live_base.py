@@ -52,6 +52,7 @@ class LiveBase(QMainWindow):
     _range_keeper: Ranges
     _speed_row: int | None
     _shown_s: float | None
+    _placed_s: float | None
     _drift_marks: list[tuple[float, list[pg.InfiniteLine]]]
     _window_s: float
     # the plots (gui.live_plots)

@@ -129,13 +129,13 @@ class LiveDrawing(LiveBase):
         else:
             for traces in self._scrolling.values():
                 moved |= traces.move_to(shown)
-        # The setpoint and the drift marks move with the traces, when they moved by a pixel:
+        # The setpoint and the drift marks move with the traces, when those moved by a pixel:
         # moved at every frame by less, they would repaint the plots for nothing.
-        if moved and shown != self._shown_s:
-            self._draw_setpoint(snap, shown)
-            self._shown_s = shown
-            if self._drift_marks:
-                self._move_drift_marks(shown)
+        placed = shown if moved or self._placed_s is None else self._placed_s
+        moved |= self._draw_setpoint(snap, placed)
+        if placed != self._placed_s and self._drift_marks:
+            self._move_drift_marks(placed)
+        self._shown_s, self._placed_s = shown, placed
         # The orbit is the last revolution's: drawn again only when a revolution came in.
         if snap.revolutions != self._orbit_revolutions:
             orbit = session.orbit()
@@ -165,10 +165,10 @@ class LiveDrawing(LiveBase):
             key = ENVELOPE_KEY if now else LINE_KEY
             self.plots["x"].setTitle(title_html(f"x (mm) {key}", self.simulated))
 
-    def _draw_setpoint(self, snap: Snapshot, shown: float) -> None:
+    def _draw_setpoint(self, snap: Snapshot, shown: float) -> bool:
         """The setpoints the snapshots gave, as a line in seconds since the start moved under
         the time axis: its path is made again only when the setpoint changed (or once a
-        window's length into a hold), not at every frame."""
+        window's length into a hold), not at every frame. True when the line changed."""
         setpoints, now, value = self._setpoints, snap.time_s, snap.setpoint_rpm
         seconds = self.config.session.display_seconds
         changed = False
@@ -192,7 +192,11 @@ class LiveDrawing(LiveBase):
             self._setpoint_until = now + seconds
             points = np.array([*setpoints, (self._setpoint_until, setpoints[-1][1])])
             line.setData(points[:, 0], points[:, 1])
-        line.setPos(-shown, 0.0)
+            changed = True
+        if line.pos().x() != -shown:
+            line.setPos(-shown, 0.0)
+            changed = True
+        return changed
 
     def _place_energy(self, now: float) -> bool:
         """The energy per revolution drawn in seconds since the start and moved under the

@@ -67,7 +67,7 @@ class LivePlots(LiveBase):
         # new plots: nothing of the last run's is drawn on them yet
         self._orbit, self._orbit_revolutions = None, -1
         self._revolutions_drawn = 0
-        self._shown_s = None
+        self._shown_s = self._placed_s = None
         self.display_clock.reset()
         self._range_keeper = Ranges()
         sim = self.simulated

@@ -93,6 +93,8 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self.full_frame_s: float | None = None  # when the first full frame was drawn
         self._revolutions_drawn = 0
         self._shown_s: float | None = None  # the time the traces show at their right edge
+        # the time the setpoint and drift marks are placed at (the traces', to their pixel)
+        self._placed_s: float | None = None
         self._drift_marks = []
         self._setpoints: deque[tuple[float, float]] = deque(maxlen=4000)
         self._setpoint_seen = self._setpoint_until = -float("inf")
