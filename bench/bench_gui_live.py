@@ -43,6 +43,8 @@ sys.path.insert(0, {root!r})
 os.environ["QT_QPA_PLATFORM"] = "offscreen"
 from pathlib import Path
 import numpy as np
+import psutil
+import threading
 from PySide6.QtCore import QEvent, QEventLoop, QObject, QTimer
 from gui.app import QtMessages, application
 from gui.live_window import LiveWindow
@@ -82,13 +84,31 @@ while window.session is None or window.session.snapshot().samples_acquired < 3 *
         raise SystemExit("the run did not start")
 session = window.session
 window.pacer.frame_seconds = deque(maxlen=1_000_000)  # every frame of the measurement
+window.pacer.frame_parts = deque(maxlen=1_000_000)
 first = session.snapshot().samples_acquired
+me = psutil.Process()
+load = lambda: os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+main_id = threading.get_native_id()
+link_id = next(t.native_id for t in threading.enumerate() if t.name == "hwm-live-link")
+
+
+def thread_cpu():
+    # CPU seconds of this process's threads: the window's, the run's link, the others (Qt's
+    # painting pool among them)
+    times = {{t.id: t.user_time + t.system_time for t in me.threads()}}
+    main, link = times.pop(main_id, 0.0), times.pop(link_id, 0.0)
+    return main, link, sum(times.values())
+
+
+threads0 = thread_cpu()
 painted0, cpu0, wall0 = Paints.count, time.thread_time(), time.perf_counter()
 loop = QEventLoop()
 QTimer.singleShot(round({seconds} * 1000), loop.quit)
 loop.exec()  # the window on its own: its timer, its frames, its paints
 wall = time.perf_counter() - wall0
 cpu = time.thread_time() - cpu0
+threads = [b - a for a, b in zip(threads0, thread_cpu())]
+parts = np.array(window.pacer.frame_parts).reshape(-1, 2)
 frames = np.array(window.pacer.frame_seconds)
 painted = Paints.count - painted0
 data_s = (session.snapshot().samples_acquired - first) / {rate}
@@ -105,6 +125,9 @@ print(json.dumps(dict(
     p99_ms=float(np.percentile(frames, 99)) * 1e3 if frames.size else 0.0,
     slowest_ms=float(frames.max()) * 1e3 if frames.size else 0.0,
     cpu_per_frame_ms=cpu / max(frames.size, 1) * 1e3, thread_cpu=cpu / wall,
+    update_ms=float(np.median(parts[:, 0])) * 1e3 if parts.size else 0.0,
+    paint_ms=float(np.median(parts[:, 1])) * 1e3 if parts.size else 0.0,
+    link_cpu=threads[1] / wall, other_cpu=threads[2] / wall, load=load(),
     status_ms=status_ms or 0.0, skipped=window.pacer.skipped, data_s=data_s,
     lost=result.samples_lost, gaps=len(result.gaps), ok=result.ok, error=result.error)))
 """
@@ -140,7 +163,8 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=None, help="a second case at R S/s")
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"load average {load:.1f} on {os.cpu_count()} CPUs")
     ok = True
     rates = [FULL_RATE] + ([args.rate] if args.rate else [])
     for rate in rates:
@@ -165,6 +189,13 @@ def main() -> int:
         print(
             f"  target >= {TARGET_FPS:.0f} frames/s achieved and 0 lost: "
             f"{'ok' if good else 'MISSED'} (margin {r['achieved'] / TARGET_FPS:.2f}x)"
+        )
+        print(
+            f"  the frame's parts: update {r['update_ms']:.1f} ms median, paint "
+            f"{r['paint_ms']:.1f} ms; besides the window's thread, the link to the run used "
+            f"{r['link_cpu'] * 100:.0f} % of a core and the process's other threads (Qt's "
+            f"painting pool among them) {r['other_cpu'] * 100:.0f} %; load average "
+            f"{r['load']:.1f} at the end"
         )
         print(
             f"  projection only: the window's thread used {r['thread_cpu'] * 100:.0f} % of a "

@@ -70,11 +70,15 @@ class DisplayClock:
 
     def shown(self, wall: float, newest: float) -> float:
         """The time to show at ``wall``, the newest sample being at ``newest`` (both s)."""
-        gaps = self._gaps
-        gaps.append((wall, wall - newest))
+        # the largest gap of the window's: the gaps kept in decreasing order (one smaller than
+        # a newer one can never be the largest again), the oldest kept first
+        gaps, gap = self._gaps, wall - newest
+        while gaps and gaps[-1][1] <= gap:
+            gaps.pop()
+        gaps.append((wall, gap))
         while gaps[0][0] < wall - self.window_s:
             gaps.popleft()
-        target = wall - max(gap for _, gap in gaps)
+        target = wall - gaps[0][1]
         last = self._shown
         if last is None or newest - last > self.most_behind_s:
             shown = max(target, newest - self.most_behind_s)
@@ -115,6 +119,7 @@ class FramePacer:
         self.interval_s, self.slow_s, self.share = interval_s, slow_s, share
         self.early_s = tick_s / 2  # a frame is drawn at the tick nearest its slot
         self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
+        self.frame_parts: deque[tuple[float, float]] = deque(maxlen=kept)  # (update, paint)
         self.skipped = 0
         # the next frame's slot on the grid (due half a tick before it, at the nearest tick),
         # and when the share of the thread lets it come (not before, early or not)
@@ -187,6 +192,7 @@ class FramePacer:
         assert self._began is not None
         cost = self._update_s + paint_s
         self.frame_seconds.append(cost)
+        self.frame_parts.append((self._update_s, paint_s))
         cpu = self.cpu_clock() - self._began_cpu
         self._interval_due = self._slot + self.interval_s
         self._share_due = self._began + cpu / self.share

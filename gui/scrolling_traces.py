@@ -301,13 +301,15 @@ class ScrollingTraces(QGraphicsItem):
         if lo.shape[1] < n + before or n == 0:
             return
         # k - 1 columns of nothing before the oldest held: a window's min/max of what there is
-        pad_lo = np.concatenate((np.full((len(rows), k - 1), np.nan), lo), 1)
-        pad_hi = np.concatenate((np.full((len(rows), k - 1), np.nan), hi), 1)
-        with np.errstate(all="ignore"):
-            views_lo = np.lib.stride_tricks.sliding_window_view(pad_lo, k, axis=1)
-            views_hi = np.lib.stride_tricks.sliding_window_view(pad_hi, k, axis=1)
-            env_lo = np.fmin.reduce(views_lo[:, -n:], axis=2)
-            env_hi = np.fmax.reduce(views_hi[:, -n:], axis=2)
+        # (the window slid by k shifted views: a frame draws a column or two, and a few ufunc
+        # calls cost less than building strided windows)
+        pad = np.full((2, len(rows), k - 1 + n), np.nan)
+        pad[0, :, k - 1 - before :] = lo[:, : before + n]
+        pad[1, :, k - 1 - before :] = hi[:, : before + n]
+        env_lo, env_hi = pad[0, :, :n].copy(), pad[1, :, :n].copy()
+        for shift in range(1, k):
+            np.fmin(env_lo, pad[0, :, shift : shift + n], out=env_lo)
+            np.fmax(env_hi, pad[1, :, shift : shift + n], out=env_hi)
         columns = first + np.arange(n)
         times = (columns + 0.5) * strip.per / strip.rate
         x, y_lo = self._to_picture(times, env_lo)
@@ -359,8 +361,7 @@ class ScrollingTraces(QGraphicsItem):
                         if last is not None and shown_on[0] and joined:
                             xs = np.concatenate(([last[1] * self._pps - self._base], xs))
                             ys = np.concatenate(([last[2 + line]], ys))
-                        if np.isfinite(ys).sum() >= 2:
-                            painter.drawPath(pg.arrayToQPath(xs, ys, connect="finite"))
+                        _draw_finite(painter, xs, ys)
                     trace._outline = (
                         int(columns[-1]),
                         float(times[-1]),
@@ -450,8 +451,23 @@ class ScrollingTraces(QGraphicsItem):
 
 def _runs(ok: npt.NDArray[np.bool_]) -> list[slice]:
     """The runs of True in ``ok``, as slices."""
+    if ok.all():
+        return [slice(0, ok.size)] if ok.size else []
     edges = np.flatnonzero(np.diff(np.concatenate(([0], ok.astype(np.int8), [0]))))
     return [slice(int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
+
+
+def _draw_finite(painter: QPainter, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> None:
+    """The line through the points, broken where ``y`` is NaN (a polyline a finite run of two
+    points or more: ``pg.arrayToQPath(connect="finite")``'s line, at a fraction of its cost)."""
+    ok = np.isfinite(y)
+    if ok.all():
+        if y.size >= 2:
+            painter.drawPolyline(_polyline(x, y))
+        return
+    for piece in _runs(ok):
+        if piece.stop - piece.start >= 2:
+            painter.drawPolyline(_polyline(x[piece], y[piece]))
 
 
 def _lightened(colour: QColor, towards_white: float = 0.55) -> QColor:
