@@ -82,13 +82,15 @@ def run_live(
     start: bool = False,
     screenshot: Path | None = None,
     quit_after_s: float | None = None,
+    view: str = "traces",
 ) -> int:
-    """The live window; ``start``: the run starts at once."""
+    """The live window, opened on ``view`` (``gui.live_window.VIEWS``); ``start``: the run
+    starts at once."""
 
     def make() -> QMainWindow:
         from gui.live_window import LiveWindow
 
-        return LiveWindow(request, start=start)
+        return LiveWindow(request, start=start, view=view)
 
     return _run(make, screenshot, quit_after_s)
 

@@ -72,15 +72,21 @@ class LiveDrawing(LiveBase):
             shown = self._shown_s if self._shown_s is not None else snap.time_s
             drew |= self._draw_revolutions(session, shown)
             self._draw_state(session, snap)
-            ended = snap.state in ("finished", "failed")
-            if ended or (
-                snap.time_s >= self._window_s
-                and self._revolutions_drawn > 0
-                and self._orbit is not None
-            ):
+            if snap.state in ("finished", "failed") or self._view_whole(snap):
                 self._full_frame()
         self.frames_drawn += 1
         self.pacer.update_ended(began, changed=drew)
+
+    def _view_whole(self, snap: Snapshot) -> bool:
+        """Whether the view shown is drawn whole: the traces over the whole time window and a
+        revolution compared; the last revolutions, as many as it shows."""
+        if self.revolution_view.visible():
+            return self.revolution_view.whole()
+        return (
+            snap.time_s >= self._window_s
+            and self._revolutions_drawn > 0
+            and self._orbit is not None
+        )
 
     def draw_now(self) -> None:
         """Everything drawn now, whatever the pacing: the traces, the revolutions, the state."""

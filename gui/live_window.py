@@ -53,6 +53,8 @@ from rig.live_process import LiveProcess, SharedRing
 from rig.session.live_run import LiveRequest, load_rig
 
 TIME_WINDOWS_S = (10.0, 5.0, 2.0, 1.0, 0.5)
+# the window's views, its tabs in order, by the names ``hwm gui --view`` takes
+VIEWS = ("traces", "revolutions")
 
 
 def _widget_of(layout: QHBoxLayout) -> QWidget:
@@ -72,8 +74,11 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         *,
         start: bool = False,
         clock: Callable[[], float] = time.perf_counter,
+        view: str = VIEWS[0],
     ) -> None:
         super().__init__()
+        if view not in VIEWS:
+            raise ValueError(f"view {view!r}: one of {', '.join(VIEWS)}")
         # paced by the thread's CPU, timed (the status line) by the wall clock; a test's clock
         # does both
         self.pacer = FramePacer(
@@ -107,6 +112,7 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self._window_s = self.config.session.display_seconds  # the traces' time window
         self.resize(1600, 1000)
         self._build()
+        self.views.setCurrentIndex(VIEWS.index(view))
         # the display clock: a frame (when one is due) at every tick, whatever the blocks do
         self._timer = QTimer(self)
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
@@ -307,6 +313,11 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self._show_idle()
         self._full_frame()
 
+    @property
+    def view(self) -> str:
+        """The view shown (``VIEWS``)."""
+        return VIEWS[self.views.currentIndex()]
+
     def _full_frame(self) -> None:
         if self.full_frame_s is None:
             self.full_frame_s = self._clock()
@@ -333,6 +344,7 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
 __all__ = [
     "ALARM_KINDS",
     "TIME_WINDOWS_S",
+    "VIEWS",
     "LiveWindow",
     "RingCurve",
     "TimedGraphics",

@@ -151,6 +151,10 @@ class RevolutionView:
     def visible(self) -> bool:
         return self.graphics.isVisible()
 
+    def whole(self) -> bool:
+        """Whether the view was drawn over as many revolutions as it shows."""
+        return self._drawn is not None and self._drawn[0] >= self.count
+
     def draw(self, run: Run) -> bool:
         """The last revolutions drawn, when one came in since; True when anything was drawn."""
         log = run.revolution_log

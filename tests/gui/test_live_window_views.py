@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pytestqt.qtbot import QtBot
 
 from daq.clock import ManualClock
 from gui.frame_pacing import FRAME_S
-from gui.live_window import LiveWindow
+from gui.live_window import VIEWS, LiveWindow
 from gui.revolution_view import phase_of
 from gui.scrolling_traces import envelope_columns
+from rig.session.live_run import LiveRequest
+from tests.gui.conftest import deleted_at_the_end
 from tests.gui.test_live_window_frames import SLOW_EVERY, HandFedRun, _attach, _frames
 
 # the fixtures, re-exported to this module
@@ -137,3 +140,35 @@ def test_the_last_revolutions_view_shows_each_cycle_at_its_drum_angle(
     assert view.draws == 2
     phase, _ = measured.item.getData()
     assert phase.min() >= -3.0
+
+
+def test_the_window_opened_on_the_last_revolutions_is_whole_once_it_shows_them_all(
+    qtbot: QtBot, clock: ManualClock
+) -> None:
+    # hwm gui --view revolutions --screenshot FILE: the picture is taken at the first full
+    # frame, which for this view is its revolutions drawn, not the traces' (never drawn here)
+    window = deleted_at_the_end(
+        LiveWindow(LiveRequest(rpm=800.0), clock=clock.now, view="revolutions")
+    )
+    window.show()
+    window._timer.stop()
+    assert window.view == "revolutions" and window.views.currentIndex() == VIEWS.index("revolutions")
+    assert window.revolution_view.visible() and not window.graphics.isVisible()
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    for _ in range(window.revolution_view.count - 1):
+        run.feed(100)
+        run.revolution()
+    with qtbot.assertNotEmitted(window.full_frame_drawn):
+        _frames(window, clock, SLOW_EVERY)
+    assert window.full_frame_s is None  # one revolution short of the view's
+    run.feed(100)
+    run.revolution()
+    with qtbot.waitSignal(window.full_frame_drawn, timeout=1_000):
+        _frames(window, clock, SLOW_EVERY)
+    assert window._orbit is None  # the traces' plots were never drawn
+
+
+def test_the_window_refuses_a_view_it_does_not_have() -> None:
+    with pytest.raises(ValueError, match="traces, revolutions"):
+        LiveWindow(LiveRequest(), view="orbit")

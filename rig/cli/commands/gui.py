@@ -27,7 +27,11 @@ LIVE_ONLY = (
     ("--notes", "notes"),
     ("--seed", "seed"),
     ("--calibration-dir", "calibration_dir"),
+    ("--view", "view"),
 )
+# The live window's views (its tabs), by the names --view takes: gui.live_window.VIEWS's, which
+# a test holds equal (rig never imports gui).
+LIVE_VIEWS = ("traces", "revolutions")
 
 
 def register(subparsers: Any) -> None:
@@ -71,6 +75,14 @@ def register(subparsers: Any) -> None:
         help="save the window as PNG, then quit: after --quit-after S seconds, or without it when "
         "the first full frame is drawn (live: every plot over the whole time window and a "
         "revolution compared, or the run ended; replay: the first window at full resolution)",
+    )
+    p.add_argument(
+        "--view",
+        choices=LIVE_VIEWS,
+        default=None,
+        help="live: the view the window opens on, 'traces' (the default: the time plots, "
+        "orbit, E_d and run-up) or 'revolutions' (the last revolutions, phase-aligned); with "
+        "--screenshot, the picture is of that view",
     )
     p.add_argument(
         "--quit-after",
@@ -152,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
         start=args.rpm is not None or args.profile is not None,
         screenshot=Path(args.screenshot) if args.screenshot else None,
         quit_after_s=args.quit_after,
+        view=args.view or LIVE_VIEWS[0],
     )
     return code
 

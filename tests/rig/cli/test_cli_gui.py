@@ -197,3 +197,48 @@ def test_salvage_without_a_replay_is_refused(
     assert capsys.readouterr().err.splitlines() == [
         "hwm gui: error: --salvage opens a damaged recording: give it with --replay FILE"
     ]
+
+
+def test_the_views_the_command_offers_are_the_windows() -> None:
+    from gui.live_window import VIEWS
+    from rig.cli.commands.gui import LIVE_VIEWS
+
+    assert LIVE_VIEWS == VIEWS
+
+
+def test_a_view_the_window_does_not_have_is_one_line_naming_those_it_has(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gui.app
+
+    monkeypatch.setattr(gui.app, "run_live", lambda *a, **k: pytest.fail("window opened"))
+    with pytest.raises(SystemExit) as raised:
+        main(["gui", "--view", "orbit", "--screenshot", "shot.png"])
+    assert raised.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "Traceback" not in "\n".join(err)
+    assert "--view: invalid choice: 'orbit' (choose from 'traces', 'revolutions')" in err[-1]
+
+
+def test_the_window_opens_on_the_view_asked_for(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import gui.app
+    import rig.cli.model_compile
+
+    opened: list[str] = []
+    monkeypatch.setattr(rig.cli.model_compile, "compile_model_first", lambda: True)
+    monkeypatch.setattr(gui.app, "run_live", lambda *a, **k: opened.append(k["view"]) or 0)
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    assert main(["gui", "--view", "revolutions", "--calibration-dir", str(tmp_path)]) == 0
+    assert main(["gui", "--calibration-dir", str(tmp_path)]) == 0
+    assert opened == ["revolutions", "traces"]
+
+
+def test_a_view_with_a_replay_is_refused_by_name(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    recording = tmp_path / "run.h5"
+    recording.write_bytes(b"")
+    assert main(["gui", "--replay", str(recording), "--view", "revolutions"]) == 2
+    assert "--view: for a live run, not with --replay" in capsys.readouterr().err
