@@ -4,6 +4,7 @@ defines and another uses (``gui.live_window.LiveWindow`` is made of ``gui.live_c
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from collections import deque
 from typing import TYPE_CHECKING, Any
 
@@ -82,27 +83,30 @@ class LiveBase(QMainWindow):
     reset_button: QPushButton
     drive_enable: QCheckBox
 
+    # What one part defines and another calls: abstract, so that mypy refuses a window that
+    # lacks one or defines it with another signature (a QMainWindow cannot take ABCMeta, whose
+    # metaclass conflicts with Qt's; mypy checks abstract methods without it).
     @property
-    def simulated(self) -> bool:
-        raise NotImplementedError
+    @abstractmethod
+    def simulated(self) -> bool: ...
 
-    def start_run(self) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def start_run(self) -> None: ...
 
-    def _build_plots(self) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _build_plots(self) -> None: ...
 
-    def _title(self, state: str) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _title(self, state: str) -> None: ...
 
-    def _banner(self, text: str, colour: str) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _banner(self, text: str, colour: str) -> None: ...
 
-    def _buttons(self, running: bool) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _buttons(self, running: bool) -> None: ...
 
-    def _full_frame(self) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _full_frame(self) -> None: ...
 
-    def _say(self, text: str, colour: str = TRIPPED_COLOUR) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _say(self, text: str, colour: str = TRIPPED_COLOUR) -> None: ...

@@ -152,7 +152,8 @@ def test_the_window_opened_on_the_last_revolutions_is_whole_once_it_shows_them_a
     )
     window.show()
     window._timer.stop()
-    assert window.view == "revolutions" and window.views.currentIndex() == VIEWS.index("revolutions")
+    assert window.view == "revolutions"
+    assert window.views.currentIndex() == VIEWS.index("revolutions")
     assert window.revolution_view.visible() and not window.graphics.isVisible()
     run = HandFedRun(window.config)
     _attach(window, run)
