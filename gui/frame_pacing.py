@@ -2,14 +2,17 @@
 
 A frame is the data handed to the plots (the window's update) and the paint that shows it; its
 cost is the sum of the two, the paint included, since on a raster display the paint is most of
-it. A display slower than the timer skips frames: after a frame that cost ``c`` seconds the next
-is drawn no sooner than ``c / share`` seconds after it began (``c`` in the thread's CPU time),
-so that drawing keeps at most ``share`` of the window's thread and the rest is left for the
-operator's clicks and the link to the run. Frames keep to a grid of ``interval_s`` (the display's
-60 Hz), not to "an interval after the last one": the timer ticks every ``TICK_S`` (twice a
-frame), and a frame is drawn at the tick nearest its slot (up to half a tick early). Timed from
-the last frame instead, a frame due 16.7 ms after it missed the tick at 16 ms and waited for the
-one at 24 ms: 41 frames a second however idle the machine. The slow refresh (ranges, the
+it. A display slower than the timer skips frames: with frames costing ``c`` seconds the next is
+drawn no sooner than ``c / share`` seconds after the last began (``c`` in the thread's CPU
+time, averaged over the last few frames), so that drawing keeps at most ``share`` of the
+window's thread and the rest is left for the operator's clicks and the link to the run. One
+dear frame among cheap ones (the slow refresh's, 3 a second) costs no slot: paced by each
+frame's own cost, every one of them held the next back, and 60 frames a second became 57.
+Frames keep to a grid of ``interval_s`` (the display's 60 Hz), not to "an interval after the
+last one": the timer ticks every ``TICK_S`` (twice a frame), and a frame is drawn at the tick
+nearest its slot (up to half a tick early). Timed from the last frame instead, a frame due
+16.7 ms after it missed the tick at 16 ms and waited for the one at 24 ms: 41 frames a second
+however idle the machine. The slow refresh (ranges, the
 table, the revolution plots, the status line) comes every ``slow_s`` seconds, however many
 frames were drawn or skipped meanwhile.
 
@@ -31,6 +34,7 @@ FRAME_S = 1.0 / 60.0  # the display clock: up to 60 redraws a second, as the mac
 TICK_S = 0.008
 SLOW_S = 1.0 / 3.0  # ranges, table, revolutions and status ~3 times a second
 SHARE = 0.5  # at most half of the window's thread spent drawing
+COST_WEIGHT = 0.2  # a frame's weight in the frames' mean cost (about the last 5 frames)
 
 
 class DisplayClock:
@@ -116,6 +120,7 @@ class FramePacer:
         # ``clock`` (a test's clock).
         self.cpu_clock = cpu_clock if cpu_clock is not None else clock
         self._began_cpu = 0.0
+        self._mean_cpu: float | None = None  # the frames' CPU cost, a moving mean
         self.interval_s, self.slow_s, self.share = interval_s, slow_s, share
         self.early_s = tick_s / 2  # a frame is drawn at the tick nearest its slot
         self.frame_seconds: deque[float] = deque(maxlen=kept)  # every frame's update + paint
@@ -129,6 +134,7 @@ class FramePacer:
         self._next_slow = -float("inf")
         self._began: float | None = None  # the frame under way: when its update began
         self._update_s = 0.0
+        self._update_cpu = 0.0  # the frame under way's update, in the thread's CPU
 
     def frame_due(self) -> bool:
         """Whether a frame is drawn now (counted as skipped when not, if the interval alone
@@ -153,7 +159,7 @@ class FramePacer:
     def update_began(self) -> float:
         """A frame's update begins; a frame whose paint never came ends here, as its update."""
         if self._began is not None:
-            self._finish(0.0)
+            self._finish(0.0, painted=False)
         now = self.clock()
         self._began = now
         self._began_cpu = self.cpu_clock()
@@ -168,13 +174,14 @@ class FramePacer:
         so a paint follows and the frame ends with it. Otherwise nothing was drawn."""
         if changed:
             self._update_s = self.clock() - began
+            self._update_cpu = self.cpu_clock() - self._began_cpu
         else:
             self._began = None
 
     def painted(self, paint_s: float) -> None:
         """The view painted for ``paint_s`` seconds: the frame under way (if any) ends."""
         if self._began is not None:
-            self._finish(paint_s)
+            self._finish(paint_s, painted=True)
 
     def reset(self) -> None:
         """A frame and the slow refresh both due now."""
@@ -188,13 +195,17 @@ class FramePacer:
         middle = 0.5 * (ordered[(n - 1) // 2] + ordered[n // 2])
         return middle * 1e3
 
-    def _finish(self, paint_s: float) -> None:
+    def _finish(self, paint_s: float, *, painted: bool) -> None:
         assert self._began is not None
         cost = self._update_s + paint_s
         self.frame_seconds.append(cost)
         self.frame_parts.append((self._update_s, paint_s))
-        cpu = self.cpu_clock() - self._began_cpu
+        # its CPU to the paint's end; a frame never painted, its update's (what came between it
+        # and this frame's update was not drawing)
+        cpu = self.cpu_clock() - self._began_cpu if painted else self._update_cpu
         self._interval_due = self._slot + self.interval_s
-        self._share_due = self._began + cpu / self.share
+        mean = cpu if self._mean_cpu is None else self._mean_cpu
+        self._mean_cpu = mean = mean + COST_WEIGHT * (cpu - mean)
+        self._share_due = self._began + mean / self.share
         self._began = None
-        self._update_s = 0.0
+        self._update_s = self._update_cpu = 0.0

@@ -62,6 +62,18 @@ def test_cheap_frames_keep_to_the_displays_60_hz_on_a_timer_ticking_twice_a_fram
     assert pacer.skipped == 0
 
 
+def test_a_dear_frame_among_cheap_ones_costs_no_slot() -> None:
+    # the slow refresh's frame (12 ms, 3 a second) among 3 ms ones: still 60 frames a second
+    clock = ManualClock()
+    pacer = FramePacer(clock.now, interval_s=FRAME_S, tick_s=TICK_S)
+    drawn = 0
+    for tick in range(1_250):  # 10 s of ticks
+        clock.advance(tick * TICK_S - clock.now())
+        dear = drawn % 20 == 0
+        drawn += _tick(pacer, clock, 0.002, 0.010 if dear else 0.001)
+    assert drawn / 10.0 == pytest.approx(60.0, abs=0.5)
+
+
 def test_a_slow_display_skips_frames_to_keep_its_share_of_the_thread() -> None:
     clock = ManualClock()
     pacer = FramePacer(clock.now, interval_s=0.033, share=0.5)
@@ -87,6 +99,22 @@ def test_a_frame_whose_paint_never_came_ends_at_the_next_update() -> None:
     clock.advance(1.0)  # no paint (nothing on screen changed)
     pacer.update_began()
     assert list(pacer.frame_seconds) == pytest.approx([0.004])
+
+
+def test_frames_never_painted_are_paced_by_their_update_not_by_the_wait_for_the_next() -> None:
+    # a frame whose paint never came (nothing on screen changed) ends at the next update: its
+    # cost is its update's 2 ms, not the 16 ms until then, so 60 frames a second go on
+    clock = ManualClock()
+    pacer = FramePacer(clock.now, interval_s=FRAME_S, tick_s=TICK_S)
+    drawn = 0
+    for tick in range(1_250):  # 10 s of ticks
+        clock.advance(tick * TICK_S - clock.now())
+        if pacer.frame_due():
+            began = pacer.update_began()
+            clock.advance(0.002)
+            pacer.update_ended(began, changed=True)
+            drawn += 1
+    assert drawn / 10.0 == pytest.approx(60.0, abs=0.5)
 
 
 def test_an_update_that_changed_nothing_is_no_frame() -> None:
