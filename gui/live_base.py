@@ -53,6 +53,7 @@ class LiveBase(QMainWindow):
     _range_keeper: Ranges
     _speed_row: int | None
     _shown_s: float | None
+    _slow_turn: int
     _placed_s: float | None
     _drift_marks: list[tuple[float, list[pg.InfiniteLine]]]
     _window_s: float

@@ -35,6 +35,9 @@ from rig.live_process import LiveProcess
 from rig.session import SessionEvent, Snapshot
 
 ALARM_KINDS = ("alarm", "interlock", "fault", "drift")
+# The slow refresh's parts, done in turn, one a frame: the traces' ranges (and envelope or
+# waveform), E_d and the run-up, the table, the alarms, the banner and the status line.
+SLOW_PARTS = ("ranges", "revolutions", "state")
 # A drift decision: a dashed line across the time plots at its time, until it scrolls out.
 DRIFT_MARK_STYLE = Qt.PenStyle.DashLine
 # the key over the traces drawn as envelopes (gui.scrolling_traces): min/max over a revolution
@@ -53,29 +56,45 @@ class LiveDrawing(LiveBase):
     def redraw(self) -> None:
         """One frame, when one is due (``gui.frame_pacing``): the ring's newest samples into
         the curves, the traces moved to the display clock's time (a frame at every tick while
-        the run goes, not one a block), and the slow refresh when that is due."""
+        the run goes, not one a block), and a part of the slow refresh when one is due."""
+        self._frame(every_part=False)
+
+    def _frame(self, *, every_part: bool) -> None:
         session = self.session
         if session is None or not self.pacer.frame_due():
             return
         began = self.pacer.update_began()
         snap = session.snapshot()
-        slow = self.pacer.slow_due()
+        parts = self._slow_parts(every_part)
         drew = False
         # Plots nobody can see (a minimised window, the other tab) are left as they are: the
         # next frame shown reads the ring from where this one left off.
         if self._plots_visible():
-            drew = self._draw_traces(session, snap, slow, began)
+            drew = self._draw_traces(session, snap, "ranges" in parts, began)
         if self.revolution_view.visible():
             drew |= self.revolution_view.draw(session)
-        if slow:
+        if "revolutions" in parts:
             # E_d on the traces' time base: the time they show
             shown = self._shown_s if self._shown_s is not None else snap.time_s
             drew |= self._draw_revolutions(session, shown)
+        if "state" in parts:
             self._draw_state(session, snap)
             if snap.state in ("finished", "failed") or self._view_whole(snap):
                 self._full_frame()
         self.frames_drawn += 1
         self.pacer.update_ended(began, changed=drew)
+
+    def _slow_parts(self, every_part: bool) -> tuple[str, ...]:
+        """The parts of the slow refresh this frame does: one at a time, in turn (each every
+        ``SLOW_S``), so that no frame does them all (together 8-10 ms, a frame's slot and more:
+        the next frame came late, 3 a second); all of them for a frame drawn at once."""
+        if not self.pacer.slow_due():
+            return ()
+        if every_part:
+            return SLOW_PARTS
+        turn = self._slow_turn
+        self._slow_turn = (turn + 1) % len(SLOW_PARTS)
+        return (SLOW_PARTS[turn],)
 
     def _view_whole(self, snap: Snapshot) -> bool:
         """Whether the view shown is drawn whole: the traces over the whole time window and a
@@ -91,7 +110,7 @@ class LiveDrawing(LiveBase):
     def draw_now(self) -> None:
         """Everything drawn now, whatever the pacing: the traces, the revolutions, the state."""
         self.pacer.reset()
-        self.redraw()
+        self._frame(every_part=True)
 
     def _plots_visible(self) -> bool:
         return self.graphics.isVisible() and not self.isMinimized()

@@ -35,9 +35,9 @@ from PySide6.QtWidgets import (
 from gui.background import BackgroundCall
 from gui.comparison_table import ComparisonTable
 from gui.decimate import ColumnStrip
-from gui.frame_pacing import TICK_S, DisplayClock, FramePacer
+from gui.frame_pacing import SLOW_S, TICK_S, DisplayClock, FramePacer
 from gui.live_controls import LiveControls, decimals_for
-from gui.live_drawing import ALARM_KINDS, LiveDrawing
+from gui.live_drawing import ALARM_KINDS, SLOW_PARTS, LiveDrawing
 from gui.live_plots import LivePlots, RingCurve, TimedGraphics
 from gui.plots import (
     Ranges,
@@ -82,8 +82,11 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         # paced by the thread's CPU, timed (the status line) by the wall clock; a test's clock
         # does both
         self.pacer = FramePacer(
-            clock, cpu_clock=time.thread_time if clock is time.perf_counter else None
+            clock,
+            cpu_clock=time.thread_time if clock is time.perf_counter else None,
+            slow_s=SLOW_S / len(SLOW_PARTS),  # each part every SLOW_S, one a frame in turn
         )
+        self._slow_turn = 0
         self.display_clock = DisplayClock()
         self._clock = clock
         self.request = request

@@ -290,3 +290,37 @@ def test_a_slow_display_draws_less_often_by_the_time_its_frames_take(
     clock.advance(1.0)
     window.redraw()  # the samples of the skipped ticks are drawn by the next frame
     assert window._strip is not None and window._strip.end_index == run.samples
+
+
+def test_the_slow_refresh_comes_a_part_a_frame_each_part_every_third_of_a_second(
+    window: LiveWindow, clock: ManualClock, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the ranges, the revolutions and the state (together a frame's slot and more) in turn, one
+    # a frame: no frame does two of them, each comes every SLOW_S
+    run = HandFedRun(window.config)
+    _attach(window, run)
+    done: list[tuple[int, str]] = []
+    for name, method in (
+        ("ranges", "_ranges"),
+        ("revolutions", "_draw_revolutions"),
+        ("state", "_draw_state"),
+    ):
+        original = getattr(window, method)
+
+        def note(*args: Any, _name: str = name, _original: Any = original) -> Any:
+            done.append((window.frames_drawn, _name))
+            return _original(*args)
+
+        monkeypatch.setattr(window, method, note)
+    for _ in range(3 * SLOW_EVERY):  # a little over a second
+        run.feed(20)
+        _frames(window, clock, 1)
+    frames = [frame for frame, _ in done]
+    assert len(frames) == len(set(frames))  # a part a frame
+    parts = Counter(name for _, name in done)
+    assert set(parts) == {"ranges", "revolutions", "state"}
+    assert all(3 <= n <= 4 for n in parts.values())  # each about 3 times a second
+    before = len(done)
+    window.draw_now()  # drawn at once (a view or a time window chosen): every part
+    assert len({frame for frame, _ in done[before:]}) == 1
+    assert sorted(name for _, name in done[before:]) == ["ranges", "revolutions", "state"]
