@@ -74,7 +74,8 @@ def register(subparsers: Any) -> None:
         metavar="FILE",
         help="save the window as PNG, then quit: after --quit-after S seconds, or without it when "
         "the first full frame is drawn (live: every plot over the whole time window and a "
-        "revolution compared, or the run ended; replay: the first window at full resolution)",
+        "revolution compared, with --view revolutions the revolutions it shows, or the run "
+        "ended; replay: the first window at full resolution)",
     )
     p.add_argument(
         "--view",
