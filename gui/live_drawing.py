@@ -35,6 +35,9 @@ from rig.live_process import LiveProcess
 from rig.session import SessionEvent, Snapshot
 
 ALARM_KINDS = ("alarm", "interlock", "fault", "drift")
+# The slow refresh's parts, done in turn, one a frame: the traces' ranges (and envelope or
+# waveform), E_d and the run-up, the table, the alarms, the banner and the status line.
+SLOW_PARTS = ("ranges", "revolutions", "state")
 # A drift decision: a dashed line across the time plots at its time, until it scrolls out.
 DRIFT_MARK_STYLE = Qt.PenStyle.DashLine
 # the key over the traces drawn as envelopes (gui.scrolling_traces): min/max over a revolution
@@ -53,39 +56,61 @@ class LiveDrawing(LiveBase):
     def redraw(self) -> None:
         """One frame, when one is due (``gui.frame_pacing``): the ring's newest samples into
         the curves, the traces moved to the display clock's time (a frame at every tick while
-        the run goes, not one a block), and the slow refresh when that is due."""
+        the run goes, not one a block), and a part of the slow refresh when one is due."""
+        self._frame(every_part=False)
+
+    def _frame(self, *, every_part: bool) -> None:
         session = self.session
         if session is None or not self.pacer.frame_due():
             return
         began = self.pacer.update_began()
         snap = session.snapshot()
-        slow = self.pacer.slow_due()
+        parts = self._slow_parts(every_part)
         drew = False
         # Plots nobody can see (a minimised window, the other tab) are left as they are: the
         # next frame shown reads the ring from where this one left off.
         if self._plots_visible():
-            drew = self._draw_traces(session, snap, slow, began)
+            drew = self._draw_traces(session, snap, "ranges" in parts, began)
         if self.revolution_view.visible():
             drew |= self.revolution_view.draw(session)
-        if slow:
+        if "revolutions" in parts:
             # E_d on the traces' time base: the time they show
             shown = self._shown_s if self._shown_s is not None else snap.time_s
-            self._draw_revolutions(session, shown)
+            drew |= self._draw_revolutions(session, shown)
+        if "state" in parts:
             self._draw_state(session, snap)
-            ended = snap.state in ("finished", "failed")
-            if ended or (
-                snap.time_s >= self._window_s
-                and self._revolutions_drawn > 0
-                and self._orbit is not None
-            ):
+            if snap.state in ("finished", "failed") or self._view_whole(snap):
                 self._full_frame()
         self.frames_drawn += 1
         self.pacer.update_ended(began, changed=drew)
 
+    def _slow_parts(self, every_part: bool) -> tuple[str, ...]:
+        """The parts of the slow refresh this frame does: one at a time, in turn (each every
+        ``SLOW_S``), so that no frame does them all (together 8-10 ms, a frame's slot and more:
+        the next frame came late, 3 a second); all of them for a frame drawn at once."""
+        if not self.pacer.slow_due():
+            return ()
+        if every_part:
+            return SLOW_PARTS
+        turn = self._slow_turn
+        self._slow_turn = (turn + 1) % len(SLOW_PARTS)
+        return (SLOW_PARTS[turn],)
+
+    def _view_whole(self, snap: Snapshot) -> bool:
+        """Whether the view shown is drawn whole: the traces over the whole time window and a
+        revolution compared; the last revolutions, as many as it shows."""
+        if self.revolution_view.visible():
+            return self.revolution_view.whole()
+        return (
+            snap.time_s >= self._window_s
+            and self._revolutions_drawn > 0
+            and self._orbit is not None
+        )
+
     def draw_now(self) -> None:
         """Everything drawn now, whatever the pacing: the traces, the revolutions, the state."""
         self.pacer.reset()
-        self.redraw()
+        self._frame(every_part=True)
 
     def _plots_visible(self) -> bool:
         return self.graphics.isVisible() and not self.isMinimized()
@@ -129,11 +154,13 @@ class LiveDrawing(LiveBase):
         else:
             for traces in self._scrolling.values():
                 moved |= traces.move_to(shown)
-        if shown != self._shown_s:
-            self._draw_setpoint(snap, shown)
-            self._shown_s = shown
-            if self._drift_marks:
-                self._move_drift_marks(shown)
+        # The setpoint and the drift marks move with the traces, when those moved by a pixel:
+        # moved at every frame by less, they would repaint the plots for nothing.
+        placed = shown if moved or self._placed_s is None else self._placed_s
+        moved |= self._draw_setpoint(snap, placed)
+        if placed != self._placed_s and self._drift_marks:
+            self._move_drift_marks(placed)
+        self._shown_s, self._placed_s = shown, placed
         # The orbit is the last revolution's: drawn again only when a revolution came in.
         if snap.revolutions != self._orbit_revolutions:
             orbit = session.orbit()
@@ -145,7 +172,7 @@ class LiveDrawing(LiveBase):
                 self.orbit_model.item.setData(model[0] * 1e3, model[1] * 1e3)
                 moved = True
         if slow:
-            self._ranges(strip.lines()[1])
+            moved |= self._ranges(strip.lines()[1])
         return moved
 
     def _choose_envelope(self, snap: Snapshot, strip: ColumnStrip) -> None:
@@ -163,10 +190,10 @@ class LiveDrawing(LiveBase):
             key = ENVELOPE_KEY if now else LINE_KEY
             self.plots["x"].setTitle(title_html(f"x (mm) {key}", self.simulated))
 
-    def _draw_setpoint(self, snap: Snapshot, shown: float) -> None:
+    def _draw_setpoint(self, snap: Snapshot, shown: float) -> bool:
         """The setpoints the snapshots gave, as a line in seconds since the start moved under
         the time axis: its path is made again only when the setpoint changed (or once a
-        window's length into a hold), not at every frame."""
+        window's length into a hold), not at every frame. True when the line changed."""
         setpoints, now, value = self._setpoints, snap.time_s, snap.setpoint_rpm
         seconds = self.config.session.display_seconds
         changed = False
@@ -190,23 +217,33 @@ class LiveDrawing(LiveBase):
             self._setpoint_until = now + seconds
             points = np.array([*setpoints, (self._setpoint_until, setpoints[-1][1])])
             line.setData(points[:, 0], points[:, 1])
-        line.setPos(-shown, 0.0)
+            changed = True
+        if line.pos().x() != -shown:
+            line.setPos(-shown, 0.0)
+            changed = True
+        return changed
 
-    def _place_energy(self, now: float) -> None:
+    def _place_energy(self, now: float) -> bool:
         """The energy per revolution drawn in seconds since the start and moved under the
         traces' time axis (seconds before ``now``), as the setpoint is: its path is made again
         only when revolutions come. The axis reaches back to the run's start and grows by a
         quarter when the run outgrows it, not at every frame: a new range rebuilds the axis
         and repaints the plot."""
+        moved = False
         for curve in (self.energy_measured, self.energy_model):
-            curve.item.setPos(-now, 0.0)
+            if curve.item.pos().x() != -now:
+                curve.item.setPos(-now, 0.0)
+                moved = True
         reach = max(now, 1.0)
         view_start = self.energy_plot.vb.viewRange()[0][0]
         if -reach < view_start or view_start < -2.0 * reach:
-            self._range_keeper.set(self.energy_plot, 0, -1.25 * reach, 0.0, padding=0.02)
+            moved |= self._range_keeper.set(self.energy_plot, 0, -1.25 * reach, 0.0, padding=0.02)
+        return moved
 
-    def _ranges(self, rows: Any) -> None:
+    def _ranges(self, rows: Any) -> bool:
+        """The plots' ranges to their data; True when one was set (a paint follows)."""
         ranges = self._range_keeper
+        changed = False
         for key, plot in self.plots.items():
             indices = list(self._axis_rows.get(key, []))
             for curve in self.curves:
@@ -220,26 +257,28 @@ class LiveDrawing(LiveBase):
                 top = max(peak, max((s for _, s in self._setpoints), default=0.0), 10.0)
                 if span is not None:
                     top = max(top, span[1])
-                ranges.set(plot, 1, min(span[0], 0.0) if span else 0.0, top * 1.1)
+                changed |= ranges.set(plot, 1, min(span[0], 0.0) if span else 0.0, top * 1.1)
                 continue
             span = data_range(rows, sorted(set(indices)))
             if span is not None:
-                ranges.set(plot, 1, *span)
+                changed |= ranges.set(plot, 1, *span)
         if self._orbit is not None:
             measured, model = self._orbit
             both = np.concatenate([measured, model], axis=1) * 1e3
             reach = float(np.nanmax(np.abs(both))) * 1.1 if np.isfinite(both).any() else 1.0
-            ranges.set(self.orbit_plot, 0, -reach, reach)
-            ranges.set(self.orbit_plot, 1, -reach, reach)
+            changed |= ranges.set(self.orbit_plot, 0, -reach, reach)
+            changed |= ranges.set(self.orbit_plot, 1, -reach, reach)
+        return changed
 
-    def _draw_revolutions(self, session: LiveProcess, now: float) -> None:
+    def _draw_revolutions(self, session: LiveProcess, now: float) -> bool:
         """E_d per revolution and the run-up, from the run's revolution log's columns (one
-        array a field, as the run's process keeps them), drawn again when revolutions came."""
-        self._place_energy(now)
+        array a field, as the run's process keeps them), drawn again when revolutions came;
+        True when anything moved (a paint follows)."""
+        moved = self._place_energy(now)
         log = session.revolution_log
         count = len(log)
         if count == self._revolutions_drawn:
-            return
+            return moved
         self._revolutions_drawn = count
 
         def column(name: str) -> npt.NDArray[np.float64]:
@@ -278,6 +317,7 @@ class LiveDrawing(LiveBase):
                 amplitude = max(amplitude, float(np.max(values[drawn])))
         ranges.set(self.runup_plot, 0, 0.0, max(top * 1.05, 10.0))
         ranges.set(self.runup_plot, 1, 0.0, max(amplitude * 1.1, 0.1))
+        return True
 
     def _draw_state(self, session: LiveProcess, snap: Snapshot) -> None:
         self.table.show_summary(snap.running_summary)

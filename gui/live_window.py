@@ -35,9 +35,9 @@ from PySide6.QtWidgets import (
 from gui.background import BackgroundCall
 from gui.comparison_table import ComparisonTable
 from gui.decimate import ColumnStrip
-from gui.frame_pacing import FRAME_S, DisplayClock, FramePacer
+from gui.frame_pacing import SLOW_S, TICK_S, DisplayClock, FramePacer
 from gui.live_controls import LiveControls, decimals_for
-from gui.live_drawing import ALARM_KINDS, LiveDrawing
+from gui.live_drawing import ALARM_KINDS, SLOW_PARTS, LiveDrawing
 from gui.live_plots import LivePlots, RingCurve, TimedGraphics
 from gui.plots import (
     Ranges,
@@ -53,6 +53,8 @@ from rig.live_process import LiveProcess, SharedRing
 from rig.session.live_run import LiveRequest, load_rig
 
 TIME_WINDOWS_S = (10.0, 5.0, 2.0, 1.0, 0.5)
+# the window's views, its tabs in order, by the names ``hwm gui --view`` takes
+VIEWS = ("traces", "revolutions")
 
 
 def _widget_of(layout: QHBoxLayout) -> QWidget:
@@ -72,13 +74,19 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         *,
         start: bool = False,
         clock: Callable[[], float] = time.perf_counter,
+        view: str = VIEWS[0],
     ) -> None:
         super().__init__()
+        if view not in VIEWS:
+            raise ValueError(f"view {view!r}: one of {', '.join(VIEWS)}")
         # paced by the thread's CPU, timed (the status line) by the wall clock; a test's clock
         # does both
         self.pacer = FramePacer(
-            clock, cpu_clock=time.thread_time if clock is time.perf_counter else None
+            clock,
+            cpu_clock=time.thread_time if clock is time.perf_counter else None,
+            slow_s=SLOW_S / len(SLOW_PARTS),  # each part every SLOW_S, one a frame in turn
         )
+        self._slow_turn = 0
         self.display_clock = DisplayClock()
         self._clock = clock
         self.request = request
@@ -93,6 +101,8 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self.full_frame_s: float | None = None  # when the first full frame was drawn
         self._revolutions_drawn = 0
         self._shown_s: float | None = None  # the time the traces show at their right edge
+        # the time the setpoint and drift marks are placed at (the traces', to their pixel)
+        self._placed_s: float | None = None
         self._drift_marks = []
         self._setpoints: deque[tuple[float, float]] = deque(maxlen=4000)
         self._setpoint_seen = self._setpoint_until = -float("inf")
@@ -105,13 +115,14 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self._window_s = self.config.session.display_seconds  # the traces' time window
         self.resize(1600, 1000)
         self._build()
+        self.views.setCurrentIndex(VIEWS.index(view))
         # the display clock: a frame (when one is due) at every tick, whatever the blocks do
         self._timer = QTimer(self)
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
         # ticking at twice the frame rate: a frame held back (a slow one before it, a wait for
         # a core) is drawn within half a frame of being due, not a whole tick later; the pacer
         # keeps the frames themselves to at most 60 a second
-        self._timer.setInterval(round(FRAME_S * 1e3 / 2))
+        self._timer.setInterval(round(TICK_S * 1e3))
         self._timer.timeout.connect(self.redraw)
         self._timer.start()
         self._show_idle()
@@ -305,6 +316,11 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
         self._show_idle()
         self._full_frame()
 
+    @property
+    def view(self) -> str:
+        """The view shown (``VIEWS``)."""
+        return VIEWS[self.views.currentIndex()]
+
     def _full_frame(self) -> None:
         if self.full_frame_s is None:
             self.full_frame_s = self._clock()
@@ -331,6 +347,7 @@ class LiveWindow(LiveControls, LivePlots, LiveDrawing, QMainWindow):
 __all__ = [
     "ALARM_KINDS",
     "TIME_WINDOWS_S",
+    "VIEWS",
     "LiveWindow",
     "RingCurve",
     "TimedGraphics",

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from daq.clock import ManualClock
-from gui.frame_pacing import DisplayClock, FramePacer
+from gui.frame_pacing import FRAME_S, TICK_S, DisplayClock, FramePacer
 
 
 def _tick(pacer: FramePacer, clock: ManualClock, update_s: float, paint_s: float) -> bool:
@@ -43,6 +43,37 @@ def test_a_fast_display_draws_at_every_tick() -> None:
     assert drawn == 100 and pacer.skipped == 0
 
 
+def test_cheap_frames_keep_to_the_displays_60_hz_on_a_timer_ticking_twice_a_frame() -> None:
+    # the window's timer ticks every 8 ms; frames costing 3 ms are drawn 60 times a second, at
+    # the ticks nearest their slots (timed from the last frame instead, each waited for the
+    # tick after 16.7 ms, at 24 ms: 41.7 a second)
+    clock = ManualClock()
+    pacer = FramePacer(clock.now, interval_s=FRAME_S, tick_s=TICK_S)
+    starts: list[float] = []
+    for tick in range(1_250):  # 10 s of ticks
+        clock.advance(tick * TICK_S - clock.now())
+        now = clock.now()
+        if _tick(pacer, clock, 0.001, 0.002):
+            starts.append(now)
+    gaps = np.diff(starts)
+    assert len(starts) / 10.0 == pytest.approx(60.0, abs=0.5)
+    assert gaps.min() >= FRAME_S - TICK_S / 2 - 1e-9  # never more than half a tick early
+    assert gaps.max() <= FRAME_S + TICK_S  # nor later than the tick after its slot
+    assert pacer.skipped == 0
+
+
+def test_a_dear_frame_among_cheap_ones_costs_no_slot() -> None:
+    # the slow refresh's frame (12 ms, 3 a second) among 3 ms ones: still 60 frames a second
+    clock = ManualClock()
+    pacer = FramePacer(clock.now, interval_s=FRAME_S, tick_s=TICK_S)
+    drawn = 0
+    for tick in range(1_250):  # 10 s of ticks
+        clock.advance(tick * TICK_S - clock.now())
+        dear = drawn % 20 == 0
+        drawn += _tick(pacer, clock, 0.002, 0.010 if dear else 0.001)
+    assert drawn / 10.0 == pytest.approx(60.0, abs=0.5)
+
+
 def test_a_slow_display_skips_frames_to_keep_its_share_of_the_thread() -> None:
     clock = ManualClock()
     pacer = FramePacer(clock.now, interval_s=0.033, share=0.5)
@@ -68,6 +99,22 @@ def test_a_frame_whose_paint_never_came_ends_at_the_next_update() -> None:
     clock.advance(1.0)  # no paint (nothing on screen changed)
     pacer.update_began()
     assert list(pacer.frame_seconds) == pytest.approx([0.004])
+
+
+def test_frames_never_painted_are_paced_by_their_update_not_by_the_wait_for_the_next() -> None:
+    # a frame whose paint never came (nothing on screen changed) ends at the next update: its
+    # cost is its update's 2 ms, not the 16 ms until then, so 60 frames a second go on
+    clock = ManualClock()
+    pacer = FramePacer(clock.now, interval_s=FRAME_S, tick_s=TICK_S)
+    drawn = 0
+    for tick in range(1_250):  # 10 s of ticks
+        clock.advance(tick * TICK_S - clock.now())
+        if pacer.frame_due():
+            began = pacer.update_began()
+            clock.advance(0.002)
+            pacer.update_ended(began, changed=True)
+            drawn += 1
+    assert drawn / 10.0 == pytest.approx(60.0, abs=0.5)
 
 
 def test_an_update_that_changed_nothing_is_no_frame() -> None:
@@ -98,6 +145,8 @@ def test_pacing_refuses_nonsense() -> None:
         FramePacer(share=0.0)
     with pytest.raises(ValueError, match="interval_s"):
         FramePacer(interval_s=0.0)
+    with pytest.raises(ValueError, match="tick_s"):
+        FramePacer(interval_s=0.01, tick_s=0.01)
 
 
 def test_the_display_clock_runs_smoothly_over_blocks_and_never_passes_the_newest_sample() -> None:
