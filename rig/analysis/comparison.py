@@ -6,7 +6,11 @@ phase φ, which it keeps aligned with the rig (rig/session.py). A revolution is 
 
 - amplitude per axis, half the peak-to-peak as in the paper's Table 2, measured and model, and
   the error (model − measured) / measured in %. Measured signals are smoothed by a 1 ms moving
-  average first, so the LVDT noise does not inflate their peaks;
+  average first, so the LVDT noise inflates their peaks less; what is left of it (10 µm RMS on
+  the simulated LVDTs, 3.2 µm after the average) still raises a half peak-to-peak by up to ~3σ
+  of it where the displacement rests near its extremes: a tub stuck at the ends of its travel
+  for ~22 % of a turn at 200 rpm 1R2L reads +9 µm, 2–3 % of its 0.43 × 0.28 mm orbit (0.02 % at
+  600 rpm). On a matched rig that is the whole of the amplitude error (bench/bench_phase_lock.py);
 - phase lag per axis: how far the displacement's once-per-revolution component lags the
   unbalance force's component on that axis (x behind cos φ, y behind sin φ), in degrees in
   [0, 360), measured and model. Both use the model's φ as the drum angle: the rig has no angle
