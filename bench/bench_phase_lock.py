@@ -164,7 +164,8 @@ def main() -> int:
             )
             held = not errors  # the dampers hold the tub: nothing to lock to
             radius_m = watch.model_radius_m(s.start_time_s, s.end_time_s)
-            floor_pct = math.sqrt(2.0) * noise_m / radius_m * 100.0
+            # A held tub's model stands still: no radius, and no orbit to judge.
+            floor_pct = math.sqrt(2.0) * noise_m / radius_m * 100.0 if radius_m else math.nan
             beyond_pct = beyond_noise_pct(s.orbit_error_pct, floor_pct)
             checks = [len(warnings) == 0]
             if not held:
