@@ -40,8 +40,28 @@ def cell_colour(kind: Kind, index: int, count: int) -> str:
     return hues[index % len(hues)]
 
 
+def halo_width(index: int, count: int) -> int:
+    """The pen's width in pixels of the ``index``-th of ``count`` cells on one plot, drawn in
+    that order: each one a pixel wider than the one drawn over it (the last 1 px), so that
+    where two cells' lines coincide (damper_l1 and damper_l2 of the paper's 1R2L rig carry the
+    same force) the lower one shows as a coloured edge around the upper one."""
+    if count <= 1:
+        return 1
+    return max(1, count - index)
+
+
 def cell_pen(kind: Kind, index: int, count: int, role: Role = "measured") -> pg.QtGui.QPen:
-    """``pen`` for the ``index``-th of ``count`` cells of ``kind`` on one plot (``cell_colour``)."""
+    """``pen`` for the ``index``-th of ``count`` cells of ``kind`` on one plot (``cell_colour``),
+    ``halo_width`` pixels wide (cosmetic, without antialiasing: whole pixels)."""
     qpen = pen(kind, role, index)
     qpen.setColor(pg.mkColor(cell_colour(kind, index, count)))
+    width = halo_width(index, count)
+    if width > 1:
+        qpen.setWidth(width)
+        # Flat ends: a trace drawn piece by piece (gui.scrolling_traces) would otherwise have
+        # each wide piece's square end paint over the end of the narrower line drawn over it.
+        qpen.setCapStyle(Qt.PenCapStyle.FlatCap)
+        if qpen.style() == Qt.PenStyle.DashLine:
+            # Qt's dashes are in pen widths: the same dashes in pixels as a one-pixel pen's
+            qpen.setDashPattern([4.0 / width, 2.0 / width])
     return qpen

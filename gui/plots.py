@@ -80,6 +80,33 @@ class Line(QGraphicsPathItem):
     def getData(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         return self._x, self._y
 
+    def drawn_pen(self) -> QPen:
+        """The pen the line is painted with (``pen()`` is the one-pixel pen of its bounds)."""
+        return self.pen()
+
+
+class WideLine(Line):
+    """A ``Line`` painted with a pen wider than a pixel (``gui.pens.halo_width``), its bounds
+    still the path's own: Qt works out a wide pen's bounds by stroking the whole path, in data
+    units, at every ``setData``. The paint is the one call through Python; the update region Qt
+    pads by 2 pixels covers the extra width of a line up to 5 pixels wide."""
+
+    def __init__(self, qpen: QPen) -> None:
+        super().__init__(qpen)
+        self._wide = QPen(qpen)
+
+    def drawn_pen(self) -> QPen:
+        return self._wide
+
+    def paint(self, painter: QPainter, option: object, widget: object = None) -> None:
+        painter.setPen(self._wide)
+        painter.drawPath(self.path())
+
+
+def make_line(qpen: QPen) -> Line:
+    """A ``Line`` in ``qpen``: a ``WideLine`` when the pen is wider than a pixel."""
+    return WideLine(qpen) if qpen.widthF() > 1.0 else Line(qpen)
+
 
 @dataclass(slots=True)
 class Curve:
@@ -280,10 +307,12 @@ __all__ = [
     "GridAxis",
     "Line",
     "Ranges",
+    "WideLine",
     "add_curve",
     "data_range",
     "feed",
     "hue",
+    "make_line",
     "new_plot",
     "pixel_columns",
     "title_html",

@@ -38,7 +38,7 @@ from PySide6.QtWidgets import (
 from gui.background import BackgroundCall
 from gui.file_reader import FileReader, FileSummary, WindowData
 from gui.pens import cell_colour, cell_pen, pen
-from gui.plots import Line, new_plot, pixel_columns
+from gui.plots import Line, make_line, new_plot, pixel_columns
 from gui.replay_opening import (
     DEFAULT_WINDOW_S,
     TIMELINE_HEIGHT,
@@ -241,8 +241,9 @@ class ReplayWindow(PlayingWindow):
 
     def _add(self, plot: pg.PlotItem, name: str, qpen: QPen) -> None:
         # A path painted by Qt alone, not a PlotDataItem or PlotCurveItem: the data is
-        # decimated already, and those paint (and work out their bounds) in Python.
-        item = Line(qpen)
+        # decimated already, and those paint (and work out their bounds) in Python (a cell's
+        # wider pen, several on one plot, is painted through Python: gui.plots.WideLine).
+        item = make_line(qpen)
         plot.addItem(item)
         self.detail_curves[name] = item
 

@@ -20,7 +20,7 @@ import pyqtgraph as pg
 
 from gui.decimate import min_max
 from gui.pens import cell_pen, pen
-from gui.plots import LINE_KEY, Line, Ranges, data_range, new_plot, pixel_columns
+from gui.plots import LINE_KEY, Line, Ranges, data_range, make_line, new_plot, pixel_columns
 from rig.analysis.revolution_log import RevolutionLog
 from rig.config import RigConfig
 from rig.kinds import kind_of_channel
@@ -125,7 +125,7 @@ class RevolutionView:
         self._set_x()
 
     def _add(self, plot: pg.PlotItem, qpen: object, names: tuple[str, ...]) -> None:
-        item = Line(qpen)  # type: ignore[arg-type]
+        item = make_line(qpen)  # type: ignore[arg-type]
         plot.addItem(item)
         self.curves.append(PhaseCurve(item, names, plot))
 

@@ -118,10 +118,14 @@ class ScrollingTraces(QGraphicsItem):
 
     def add(self, qpen: QPen, row: int | None = None, *, band: bool = False) -> StripTrace:
         """A trace of the strip's ``row``; ``band``: as an envelope, the measurement's filled
-        band (the pen's colour, lightened), else the model's dashed outline."""
-        thin = QPen(qpen)
-        thin.setWidthF(0.0)  # one pixel, as gui.plots.Line's
-        trace = StripTrace(weakref.ref(self), thin, row, band)
+        band (the pen's colour, lightened), else the model's dashed outline. Drawn in the
+        order added, in the pen's width when wider than a pixel, else one pixel."""
+        drawn = QPen(qpen)
+        if drawn.widthF() <= 1.0:
+            drawn.setWidthF(0.0)  # one pixel, as gui.plots.Line's: the raster engine's fast path
+        # wider (gui.pens.halo_width: several cells on one plot, the earlier drawn the wider)
+        # stays as it is, so that a cell lying under another shows as an edge around it
+        trace = StripTrace(weakref.ref(self), drawn, row, band)
         self.traces.append(trace)
         self._geometry = None
         return trace
