@@ -417,16 +417,7 @@ class LiveModel:
             modes = np.empty((n, groups), dtype=np.float64)
             if n:
                 fastest = self._integrate(times, omegas, out, forces, modes, dense)
-        if not c.exact:
-            return Trace(
-                self.params,
-                times,
-                omegas,
-                out,
-                c.damper_axes,
-                c.spring_axes,
-                float(fastest),
-            )
+        exact = c.exact  # the groups' forces and modes are the exact law's outputs only
         return Trace(
             self.params,
             times,
@@ -435,10 +426,10 @@ class LiveModel:
             c.damper_axes,
             c.spring_axes,
             float(fastest),
-            group_forces_n=forces,
-            group_modes=modes,
-            damper_groups=c.damper_groups,
-            group_counts=c.counts,
+            group_forces_n=forces if exact else None,
+            group_modes=modes if exact else None,
+            damper_groups=c.damper_groups if exact else None,
+            group_counts=c.counts if exact else None,
         )
 
     def _integrate(
