@@ -32,12 +32,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from daq import ManualClock, open_card
+from daq import ManualClock
 from recordings import RecordingMetadata
-from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
+from rig.config import RigConfig, as_dict, load_config, parse_config, to_toml
 from rig.config.profiles import SpinProfile
 from rig.fit import FitOptions, base_rig_config, fit, fitted_rig_text, load_recording
 from rig.session import RecordingPlan, Session
+from rig.session.device import open_device
 
 TARGETS_S = {0.90: 30.0, 0.85: 10.0}
 ACCEL_RPM_S = 150.0  # the bundled [drive]
@@ -45,14 +46,8 @@ ACCEL_RPM_S = 150.0  # the bundled [drive]
 
 def _session(config: RigConfig, profile: SpinProfile, out: Path | None = None) -> Session:
     samples = round(profile.duration_s * config.sample_rate_hz)
-    card, outputs = open_card(
-        config.acquisition("sim", samples),
-        "sim",
-        clock=ManualClock(),
-        realtime=False,
-        true_parameters=config.simulated.true_parameters,
-        rig=simulated_rig(config),
-    )
+    # the simulated card with the rig file's truth and seed, as fast as it can go
+    card, outputs = open_device(config, "sim", samples, realtime=False, clock=ManualClock())
     plan = None
     if out is not None:
         meta = RecordingMetadata(

@@ -51,10 +51,11 @@ from typing import Any
 
 import numpy as np
 
-from daq import ManualClock, open_card
+from daq import ManualClock
 from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
 from rig.config.profiles import SpinProfile, ramp_hold
 from rig.session import Session, phase_lock
+from rig.session.device import open_device
 
 ORBIT_TARGET_PCT = 3.0
 LAG_TARGET_DEG = 1.0
@@ -71,14 +72,8 @@ def _matched(configuration: str) -> RigConfig:
 
 def _session(config: RigConfig, seconds: float, profile: SpinProfile) -> Session:
     samples = round(seconds * config.sample_rate_hz)
-    card, outputs = open_card(
-        config.acquisition("sim", samples),
-        "sim",
-        clock=ManualClock(),
-        realtime=False,
-        true_parameters=config.simulated.true_parameters,
-        rig=simulated_rig(config),
-    )
+    # the simulated card with the rig file's truth and seed, as fast as it can go
+    card, outputs = open_device(config, "sim", samples, realtime=False, clock=ManualClock())
     return Session(config, card, outputs, profile=profile, samples_expected=samples)
 
 

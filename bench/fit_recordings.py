@@ -7,25 +7,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from daq import ManualClock, open_card
+from daq import ManualClock
 from recordings import RecordingMetadata
-from rig.config import RigConfig, as_dict, simulated_rig, to_toml
+from rig.config import RigConfig, as_dict, to_toml
 from rig.session import RecordingPlan, Session
+from rig.session.device import open_device
 
 
 def record(config: RigConfig, out: Path) -> Path:
     """Run the simulated card (its true rig and seed from ``config``) through ``config``'s
     profile, without waiting for real time, and record every channel to ``out``."""
     samples = round(config.profile.duration_s * config.sample_rate_hz)
-    card, outputs = open_card(
-        config.acquisition("sim", samples),
-        "sim",
-        clock=ManualClock(),
-        realtime=False,
-        seed=config.simulated.seed,
-        true_parameters=config.simulated.true_parameters,
-        rig=simulated_rig(config),
-    )
+    # the simulated card with the rig file's truth and seed, as fast as it can go
+    card, outputs = open_device(config, "sim", samples, realtime=False, clock=ManualClock())
     metadata = RecordingMetadata(
         source=card.description, simulated=True, config_text=to_toml(as_dict(config))
     )

@@ -7,10 +7,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from daq import ManualClock, open_card
+from daq import ManualClock
 from recordings import RecordingMetadata
-from rig.config import RigConfig, as_dict, load_config, parse_config, simulated_rig, to_toml
+from rig.config import RigConfig, as_dict, load_config, parse_config, to_toml
 from rig.session import RecordingPlan, Session
+from rig.session.device import open_device
 
 # Two holds, 600 and 800 rpm, each long enough to settle (2 s) and compare (>= 1 s).
 TWO_HOLDS = ((0.0, 4.0, 8.5, 9.5, 14.0), (0.0, 600.0, 600.0, 800.0, 800.0))
@@ -44,15 +45,8 @@ def record(data: dict[str, Any], out: Path, seconds: float | None = None) -> Pat
     config: RigConfig = parse_config(to_toml(data), "test rig")
     seconds = seconds if seconds is not None else config.profile.duration_s
     samples = round(seconds * config.sample_rate_hz)
-    card, outputs = open_card(
-        config.acquisition("sim", samples),
-        "sim",
-        clock=ManualClock(),
-        realtime=False,
-        seed=config.simulated.seed,
-        true_parameters=config.simulated.true_parameters,
-        rig=simulated_rig(config),
-    )
+    # the simulated card with the rig file's truth and seed, as fast as it can go
+    card, outputs = open_device(config, "sim", samples, realtime=False, clock=ManualClock())
     plan = RecordingPlan(
         out,
         RecordingMetadata(
