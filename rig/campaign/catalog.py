@@ -48,6 +48,7 @@ from typing import Any
 
 from rig.analysis.holds import Hold
 from rig.campaign.catalog_rows import (
+    HOLD_FIGURES,
     attach_drift,
     hold_rows,
     properties_of,
@@ -168,12 +169,7 @@ HOLD_COLUMNS = (
     "start_s",
     "end_s",
     "revolutions",
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
+    *HOLD_FIGURES,
 )
 CELL_COLUMNS = ("channel", "kind", "amplitude_measured_n", "amplitude_model_n")
 DRIFT_COLUMNS = ("figure", "mean_pct", "scatter_pct", "revolutions", "shift_pct", "since_s")

@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rig.analysis.holds import Hold
+from rig.analysis.run_up import RUN_UP_FIELDS
 from rig.campaign.folder import RecordingInfo, finite_number, set_aside_name
 
 # A replay of one recording for its holds ends within this, or is abandoned (and said).
@@ -21,6 +22,11 @@ REPLAY_TIMEOUT_S = 3600.0
 
 def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
+
+
+# A hold's figures in the catalog: the comparison's figures of one speed, the run-up's per
+# speed (its fields of ``RevolutionFigures``).
+HOLD_FIGURES = RUN_UP_FIELDS
 
 
 def hold_rows(holds: Sequence[Hold]) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
@@ -34,12 +40,7 @@ def hold_rows(holds: Sequence[Hold]) -> list[tuple[dict[str, Any], list[dict[str
             "start_s": hold.start_time_s,
             "end_s": hold.end_time_s,
             "revolutions": hold.revolutions,
-            "amplitude_x_measured_mm": _finite(f.amplitude_x_measured_mm),
-            "amplitude_x_model_mm": _finite(f.amplitude_x_model_mm),
-            "amplitude_y_measured_mm": _finite(f.amplitude_y_measured_mm),
-            "amplitude_y_model_mm": _finite(f.amplitude_y_model_mm),
-            "energy_per_rev_measured_j": _finite(f.energy_per_rev_measured_j),
-            "energy_per_rev_model_j": _finite(f.energy_per_rev_model_j),
+            **{name: _finite(getattr(f, name)) for name in HOLD_FIGURES},
         }
         cells = [
             {

@@ -96,15 +96,6 @@ def _added(folder: Path, files: list[str]) -> list[Path]:
     return paths
 
 
-HOLD_FIELDS = (
-    "speed_rpm",
-    "amplitude_x_measured_mm",
-    "amplitude_x_model_mm",
-    "amplitude_y_measured_mm",
-    "amplitude_y_model_mm",
-    "energy_per_rev_measured_j",
-    "energy_per_rev_model_j",
-)
 RUN_FIELDS = ("file", "campaign", "run_name", "dampers", "theta_d_deg", "counted", "set_aside")
 
 
@@ -140,8 +131,11 @@ def _text(runs: list[dict[str, Any]]) -> str:
 
 
 def _csv(runs: list[dict[str, Any]]) -> None:
+    from rig.campaign.catalog_rows import HOLD_FIGURES  # loaded by the catalog's query already
+
+    hold_fields = ("speed_rpm", *HOLD_FIGURES)
     cells = sorted({c["channel"] for r in runs for h in r["holds"] for c in h["cells"]})
-    header = [*RUN_FIELDS, "hold", *HOLD_FIELDS]
+    header = [*RUN_FIELDS, "hold", *hold_fields]
     for channel in cells:
         header += [f"{channel}_measured_n", f"{channel}_model_n"]
     # The drift figures of each hold (a fitted model's runs): the mean residual and the change
@@ -158,7 +152,7 @@ def _csv(runs: list[dict[str, Any]]) -> None:
                 writer.writerow(base)
                 continue
             by_channel = {c["channel"]: c for c in h["cells"]}
-            row = [*base, h["hold"], *(h[k] for k in HOLD_FIELDS)]
+            row = [*base, h["hold"], *(h[k] for k in hold_fields)]
             for channel in cells:
                 c = by_channel.get(channel)
                 row += [c["amplitude_measured_n"], c["amplitude_model_n"]] if c else ["", ""]
