@@ -12,6 +12,7 @@ from sim.parameters import (
     DamperLaw,
     ParameterError,
     RigParameters,
+    canonical_configuration,
     dampers_for,
     parse_configuration,
 )
@@ -47,6 +48,7 @@ __all__ = [
     "SweepCase",
     "SweepPoint",
     "Trace",
+    "canonical_configuration",
     "compile_kernel",
     "dampers_for",
     "grid_cases",

@@ -176,6 +176,17 @@ def parse_configuration(text: str) -> tuple[int, int]:
     return n_right, n_left
 
 
+def configuration_name(n_right: int, n_left: int) -> str:
+    """(1, 2) → '1R2L': a configuration as the rig's files and tables spell it."""
+    return f"{n_right}R{n_left}L"
+
+
+def canonical_configuration(text: str) -> str:
+    """'1r2l' → '1R2L': ``text`` checked (``parse_configuration``'s errors) and spelt the one
+    way, so that configurations written differently compare equal."""
+    return configuration_name(*parse_configuration(text))
+
+
 def dampers_for(configuration: str, angle_deg: float = 33.0) -> tuple[Damper, ...]:
     """The dampers of a configuration such as '1R2L', all at one inclination, right ones first."""
     n_right, n_left = parse_configuration(configuration)
@@ -251,7 +262,7 @@ class RigParameters:
     @property
     def configuration(self) -> str:
         n_right = sum(1 for d in self.dampers if d.side == "R")
-        return f"{n_right}R{len(self.dampers) - n_right}L"
+        return configuration_name(n_right, len(self.dampers) - n_right)
 
     @property
     def theta_d_deg(self) -> float:

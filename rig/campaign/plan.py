@@ -48,7 +48,7 @@ from rig.config.profiles import (
     load_profile_file,
 )
 from rig.config.textfiles import TextFileError, parse_toml, read_text
-from sim import ParameterError, parse_configuration
+from sim import ParameterError, canonical_configuration
 
 # A run's name is its recording's file name (``<name>.h5``): letters, digits, spaces, '.', '_'
 # and '-', as every filesystem (Windows' too) takes them, and not ending in a dot or a space.
@@ -207,10 +207,9 @@ def _configuration(key: str, text: str | None) -> str | None:
     if text is None:
         return None
     try:
-        n_right, n_left = parse_configuration(text)
+        return canonical_configuration(text)
     except ParameterError as error:
         raise PlanError(f"{key_value(key, text)}: {error}") from None
-    return f"{n_right}R{n_left}L"
 
 
 def _held_speeds(key: str, speeds: list[float], seconds: float) -> SpinProfile:

@@ -2,7 +2,14 @@ import math
 
 import pytest
 
-from sim import DamperLaw, ParameterError, RigParameters, dampers_for, parse_configuration
+from sim import (
+    DamperLaw,
+    ParameterError,
+    RigParameters,
+    canonical_configuration,
+    dampers_for,
+    parse_configuration,
+)
 
 
 @pytest.mark.parametrize(
@@ -13,10 +20,20 @@ def test_configurations_parse(text: str, expected: tuple[int, int]) -> None:
     assert parse_configuration(text) == expected
 
 
+@pytest.mark.parametrize(
+    ("text", "expected"), [("1r2l", "1R2L"), (" 3R3L ", "3R3L"), ("0R2L", "0R2L")]
+)
+def test_a_configuration_has_one_spelling(text: str, expected: str) -> None:
+    assert canonical_configuration(text) == expected
+    assert RigParameters().with_configuration(text).configuration == expected
+
+
 @pytest.mark.parametrize("text", ["1X2L", "0R0L", "R2L", "1R2", "", "10R1L", "-1R2L", "1.5R2L"])
 def test_bad_configurations_name_the_value(text: str) -> None:
     with pytest.raises(ParameterError, match="damper configuration"):
         parse_configuration(text)
+    with pytest.raises(ParameterError, match="damper configuration"):
+        canonical_configuration(text)
 
 
 def test_defaults_are_the_paper_rig() -> None:

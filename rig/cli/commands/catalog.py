@@ -64,13 +64,12 @@ def _note(text: str) -> None:
 def _configuration(text: str | None) -> str | None:
     if text is None:
         return None
-    from sim import ParameterError, parse_configuration
+    from sim import ParameterError, canonical_configuration
 
     try:
-        n_right, n_left = parse_configuration(text)
+        return canonical_configuration(text)
     except ParameterError as error:
         raise CommandError(f"--dampers {text}: {error}") from None
-    return f"{n_right}R{n_left}L"
 
 
 def _added(folder: Path, files: list[str]) -> list[Path]:
