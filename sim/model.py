@@ -333,7 +333,9 @@ class LiveModel:
         return self._compiled.exact
 
     def shift_phase(self, delta_rad: float) -> None:
-        """Turn the unbalance by ``delta_rad``: used to align the model's phase with the rig's."""
+        """Turn the unbalance by ``delta_rad`` at once, a step of the drum angle. The session's
+        phase lock does not use it: it turns its correction over a block as a speed, since a
+        step once a block puts lines in the model's spectrum (rig/session/model.py)."""
         self._state[4] += delta_rad
 
     def advance(
